@@ -1,0 +1,15 @@
+"""Continuum side: anisotropic plane-strain elasticity of a slab under a point force.
+
+See ``shared/INTERFACE.md``::
+
+    from continuum import Material, Floor, Slab, PointForce, solve, series
+"""
+
+from . import series
+from .floor import Floor
+from .load import PointForce
+from .material import Material, NearSingularMaterialWarning
+from .slab import Slab
+from .solve import solve
+
+__all__ = ["Material", "Floor", "Slab", "PointForce", "solve", "series", "NearSingularMaterialWarning"]

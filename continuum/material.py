@@ -1,0 +1,180 @@
+"""Plane-strain elastic materials: the 2D stiffness of the slab.
+
+A material is stored as its orthotropic 2D stiffness in Voigt form, with axes
+1 = x (horizontal) and 2 = z (vertical) and engineering shear strain
+``gamma_xz = du_x/dz + du_z/dx``::
+
+    [sxx]   [C11 C12  0 ] [exx ]
+    [szz] = [C12 C22  0 ] [ezz ]
+    [sxz]   [ 0   0  C66] [gxz ]
+
+Stiffnesses are forces per unit length in 2D (per unit thickness of a plane-strain
+body): any consistent unit.  Tension is positive.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from slab import checks
+
+#: Below this ratio of the softest normal-stress eigenvalue to C66 the material is
+#: called near-singular: its response is a narrow, nearly hyperbolic fan that a
+#: mesh must resolve (see :attr:`Material.near_singular`).
+NEAR_SINGULAR_RATIO = 0.05
+
+
+class NearSingularMaterialWarning(UserWarning):
+    """The stiffness is positive definite but close to singular."""
+
+
+@dataclass(frozen=True)
+class Material:
+    """Orthotropic plane-strain stiffness ``C11, C22, C12, C66`` (see module docstring).
+
+    Build one with :meth:`isotropic`, :meth:`orthotropic` or :meth:`lattice`;
+    the constructors validate positive definiteness.
+    """
+
+    C11: float
+    C22: float
+    C12: float
+    C66: float
+    label: str = "orthotropic"
+
+    def __post_init__(self):
+        for name in ("C11", "C22", "C12", "C66"):
+            object.__setattr__(self, name, checks.real(name, getattr(self, name)))
+        if self.C11 <= 0 or self.C22 <= 0 or self.C66 <= 0:
+            raise ValueError(
+                "the stiffness must be positive definite: C11, C22 and C66 must be > 0 "
+                f"(got C11={self.C11!r}, C22={self.C22!r}, C66={self.C66!r})"
+            )
+        if self.C11 * self.C22 - self.C12**2 <= 1e-14 * self.C11 * self.C22:
+            raise ValueError(
+                "the stiffness must be positive definite: C11*C22 - C12**2 must be > 0, "
+                f"got {self.C11 * self.C22 - self.C12**2!r} (C11={self.C11!r}, C22={self.C22!r}, "
+                f"C12={self.C12!r}); a semi-definite stiffness makes the static problem hyperbolic "
+                "(stress propagates along characteristics) and an elastic solve is ill-posed"
+            )
+
+    # ------------------------------------------------------------------ constructors
+    @classmethod
+    def isotropic(cls, E, nu) -> "Material":
+        """Isotropic material in plane strain.
+
+        Parameters
+        ----------
+        E : float
+            Young's modulus, > 0.
+        nu : float
+            Poisson's ratio (3D), in (-1, 0.5).  Values up to 0.4999 and beyond are
+            accepted; the finite-element solver uses a mixed formulation so it does not
+            lock as ``nu -> 0.5``.
+        """
+        E = checks.positive("E", E)
+        nu = checks.real("nu", nu, low=-1.0, high=0.5, low_open=True, high_open=True)
+        lam = E * nu / ((1 + nu) * (1 - 2 * nu))
+        mu = E / (2 * (1 + nu))
+        return cls(lam + 2 * mu, lam + 2 * mu, lam, mu, label=f"isotropic(E={E:g}, nu={nu:g})")
+
+    @classmethod
+    def orthotropic(cls, C11, C22, C12, C66) -> "Material":
+        """Orthotropic 2D stiffness; must be positive definite."""
+        m = cls(C11, C22, C12, C66, label=f"orthotropic({C11:g}, {C22:g}, {C12:g}, {C66:g})")
+        m._warn_if_near_singular()
+        return m
+
+    @classmethod
+    def lattice(cls, K1, K2) -> "Material":
+        """Continuum (long-wavelength) limit of a triangular spring lattice.
+
+        The lattice has spacing ``d = 1``, horizontal rows, horizontal springs of
+        stiffness ``K1`` and oblique springs (at +-60 degrees) of stiffness ``K2``.
+        For central springs of length ``l`` and stiffness ``k`` the Cauchy-Born energy
+        density is ``(1/2A) sum_b k l**2 (n_b . eps . n_b)**2`` with the unit-cell
+        area ``A = sqrt(3)/2`` holding one horizontal and two oblique bonds, so
+        ``C_ijkl = (1/A) sum_b k l**2 n_i n_j n_k n_l``.  With ``n = (1, 0)`` and
+        ``(1/2, +-sqrt(3)/2)``::
+
+            C11 = (2/sqrt 3) (K1 + K2/8)
+            C22 = (2/sqrt 3) (9 K2/8)
+            C12 = C66 = (2/sqrt 3) (3 K2/8)      (Cauchy relation: central forces)
+
+        For ``K1 = K2`` this is isotropic with 2D Poisson ratio ``C12/C11 = 1/3``
+        (3D plane-strain ``nu = 1/4``).  ``det = (2/sqrt 3)**2 (9/8) K1 K2`` vanishes at
+        ``K1 = 0``: the isostatic limit is only semi-definite and is refused.
+        The stress response depends on ``K2/K1`` only.
+
+        Parameters
+        ----------
+        K1, K2 : float
+            Spring stiffnesses (force per unit extension), ``K1 > 0``, ``K2 > 0``.
+        """
+        K2 = checks.positive("K2", K2)
+        K1 = checks.nonnegative("K1", K1)
+        if K1 == 0.0:
+            raise ValueError(
+                "K1 must be > 0: with K1 = 0 (no horizontal springs, the isostatic limit) "
+                "the lattice stiffness is only semi-definite (C11*C22 = C12**2) and the "
+                "continuum problem is hyperbolic, so no elastic Green's function exists; "
+                "use a small positive K1 (K1/K2 >= 1e-4) to approach the limit"
+            )
+        c = 2.0 / math.sqrt(3.0)
+        m = cls(c * (K1 + K2 / 8), c * 9 * K2 / 8, c * 3 * K2 / 8, c * 3 * K2 / 8,
+                label=f"lattice(K1={K1:g}, K2={K2:g})")
+        m._warn_if_near_singular()
+        return m
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 3x3 Voigt stiffness (xx, zz, xz) with engineering shear, float64."""
+        return np.array([[self.C11, self.C12, 0.0], [self.C12, self.C22, 0.0], [0.0, 0.0, self.C66]])
+
+    @property
+    def compliance(self) -> np.ndarray:
+        """Inverse of :attr:`matrix`."""
+        return np.linalg.inv(self.matrix)
+
+    @property
+    def is_isotropic(self) -> bool:
+        """True when ``C11 = C22`` and ``C66 = (C11 - C12)/2`` to 1e-12 relative."""
+        tol = 1e-12 * self.C11
+        return abs(self.C11 - self.C22) <= tol and abs(self.C11 - self.C12 - 2 * self.C66) <= tol
+
+    @property
+    def lame(self) -> tuple[float, float]:
+        """``(lambda, mu)`` of an isotropic material (plane strain); ValueError otherwise."""
+        if not self.is_isotropic:
+            raise ValueError(f"lame is defined for isotropic materials only, not {self.label}")
+        return self.C12, self.C66
+
+    @property
+    def poisson_2d(self) -> float:
+        """2D Poisson ratio ``C12/C11`` (for an isotropic material ``nu/(1-nu)``)."""
+        return self.C12 / self.C11
+
+    @property
+    def near_singular(self) -> bool:
+        """True when the softest eigenvalue of the normal-stress block is below
+        ``NEAR_SINGULAR_RATIO * C66``: the case of a lattice with ``K1/K2 -> 0``.
+
+        Near-incompressibility is not near-singularity in this sense (there one
+        eigenvalue grows while the others stay of order ``C66``).
+        """
+        lam_min = np.linalg.eigvalsh(self.matrix[:2, :2])[0]
+        return bool(lam_min < NEAR_SINGULAR_RATIO * self.C66)
+
+    def _warn_if_near_singular(self):
+        if self.near_singular:
+            warnings.warn(
+                f"{self.label} is close to singular: the response to a point force is a narrow, "
+                "nearly hyperbolic fan; the mesh must resolve it (use a fine mesh or rtol)",
+                NearSingularMaterialWarning,
+                stacklevel=3,
+            )
