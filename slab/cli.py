@@ -1,0 +1,51 @@
+"""The ``slab`` command line.
+
+Each subcommand lives in a module of its own (``slab/cmd_<name>.py``) that defines
+``register(subparsers)``; it adds its parser and sets ``func`` to a function taking the
+parsed arguments and returning an exit code.  Errors in user input are reported as one
+line on stderr with exit code 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+
+#: Subcommand modules, in the order ``slab --help`` lists them.
+COMMANDS = ["cmd_green"]
+
+
+class UserError(Exception):
+    """Bad input on the command line or in a scene file: reported, exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="slab",
+        description="Granular statics: continuum Green's functions, spring networks and their comparison.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f"slab.{name}").register(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (UserError, ValueError) as exc:
+        print(f"slab {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
