@@ -1,0 +1,218 @@
+"""Micro laid on continuum: the seed's figures for one scene.
+
+For a network and a load, :func:`compute` solves the network (:func:`micro.solve`), its
+equivalent continuum slab (:func:`micro.equivalent_slab`; series and optionally FE),
+coarse-grains the network and keeps everything needed for three figures:
+
+- :func:`plot_floor`: ``-h sigma_zz`` at the floor versus ``x/h``: the continuum curve(s),
+  the micro floor forces per unit length as points, the coarse-grained micro floor
+  stress for each width;
+- :func:`plot_contours`: side-by-side contour maps of ``-h sigma_zz`` in the slab, the
+  coarse-grained micro field next to the continuum one, on one colour scale;
+- :func:`plot_force_chains`: the bond forces, line width proportional to ``|T|``.
+
+Frames: the continuum slab's floor sits at the bottom-row centres (see
+:mod:`micro.equivalent`), so a continuum point ``(x, z)`` is the network point
+``(x, z + z_floor)``; maps are drawn in the continuum frame.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import coarse_grain as cg
+from .kernels import kernel as make_kernel
+
+
+@dataclass
+class Overlay:
+    """Everything :func:`compute` computed (arrays in the continuum frame, unit force)."""
+
+    params: dict
+    sol: object = field(repr=False)
+    slab: object = field(repr=False)
+    x_micro: np.ndarray = field(repr=False)
+    micro_floor: np.ndarray = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    series_floor: np.ndarray = field(repr=False)
+    fe_floor: object = field(repr=False)
+    cg_floor: dict = field(repr=False)
+    grid_x: np.ndarray = field(repr=False)
+    grid_z: np.ndarray = field(repr=False)
+    micro_szz: np.ndarray = field(repr=False)
+    continuum_szz: np.ndarray = field(repr=False)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def h(self):
+        return self.slab.height
+
+    def title(self):
+        p = self.params
+        return (f"{p['rows']} rows x {p['columns']} columns (h={self.h:.1f}d), K1={p['K1']:g}, K2={p['K2']:g}, "
+                f"floor {p['floor']}, walls {p['walls']}, force angle {p['angle']:g}°")
+
+
+def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kernel="gaussian", fe=False,
+            grid=(121, 61), contour_width=None) -> Overlay:
+    """Solve micro and continuum for one scene and coarse-grain.
+
+    Parameters
+    ----------
+    net : micro Network (e.g. :func:`micro.triangular_lattice`)
+    angle : float
+        Load angle in degrees (90 = straight down); unit force.
+    floor, walls : as for :func:`micro.solve` / :func:`micro.equivalent_slab`.
+    widths : sequence of float
+        Coarse-graining widths (diameters) for the floor profile.
+    kernel : {"gaussian", "lucy", "heaviside"}
+    fe : bool
+        Also solve the continuum by finite elements (:func:`continuum.solve`).
+    grid : (nx, nz)
+        Contour-map resolution.
+    contour_width : float, optional
+        Width of the coarse-grained map (default: the first of ``widths``).
+    """
+    import micro
+    from continuum import PointForce, series
+    from continuum.material import NearSingularMaterialWarning
+
+    widths = [float(w) for w in np.atleast_1d(widths)]
+    kers = [make_kernel(kernel, w) for w in widths]
+    cker = make_kernel(kernel, contour_width if contour_width is not None else widths[0])
+    sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
+    force = PointForce(1.0, angle)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NearSingularMaterialWarning)
+        slab = micro.equivalent_slab(net, floor=floor, walls=walls)
+    L, h = slab.width, slab.height
+    xm, sm = micro.equivalent.floor_stress(sol)
+    inside = micro.equivalent.floor_share(net, xm) > 0
+    x = np.linspace(-L / 2, L / 2, 801)
+    series_ok = walls == "roller"
+    s_series = series.floor_stress(slab, force, x) if series_ok else None
+    fe_floor = None
+    if fe or not series_ok:
+        from continuum import solve as fe_solve
+
+        fe_sol = fe_solve(slab, force)
+        fe_floor = fe_sol.floor_stress(x)
+        stress_fn = fe_sol.stress
+    else:
+        stress_fn = lambda p: series.stress(slab, force, p)  # noqa: E731
+    cgf = {k.width: cg.floor_stress(sol, x, kernel=k) for k in kers}
+    z0 = float(np.min(net.positions[net.floor_particles, 1]))
+    gx = np.linspace(-L / 2, L / 2, grid[0])
+    gz = np.linspace(0.0, h, grid[1])
+    micro_szz = cg.coarse_grain_grid(sol, gx, gz + z0, kernel=cker)[..., 1]
+    # the continuum field is singular at the load: stop just below it
+    gzc = gz.copy()
+    gzc[-1] = h - 0.5 * (gz[1] - gz[0])
+    X, Z = np.meshgrid(gx, gzc)
+    cont = stress_fn(np.column_stack([X.ravel(), Z.ravel()]))[:, 1].reshape(X.shape)
+    params = dict(rows=int(net.rows), columns=int(net.columns), K1=float(net.K1), K2=float(net.K2),
+                  floor=micro.boundary.floor_model(floor).describe(), walls=walls, angle=float(angle),
+                  widths=widths, kernel=cker.name, contour_width=cker.width)
+    return Overlay(params, sol, slab, xm[inside], sm[inside], x, s_series, fe_floor, cgf, gx, gz, micro_szz, cont)
+
+
+def _save(fig, folder, stem):
+    os.makedirs(folder, exist_ok=True)
+    out = []
+    for ext in ("png", "pdf"):
+        p = os.path.join(folder, f"{stem}.{ext}")
+        fig.savefig(p, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        out.append(p)
+    return out
+
+
+def plot_floor(ov: Overlay, folder, stem="overlay_floor") -> list:
+    """``-h sigma_zz(x, 0)`` versus ``x/h``; PNG and PDF paths."""
+    from matplotlib.figure import Figure
+
+    h = ov.h
+    fig = Figure(figsize=(7.5, 4.8))
+    ax = fig.add_subplot()
+    if ov.series_floor is not None:
+        ax.plot(ov.x / h, -h * ov.series_floor, "k-", lw=1.6, label="continuum (series)")
+    if ov.fe_floor is not None:
+        ax.plot(ov.x / h, -h * ov.fe_floor, "--", color="tab:orange", lw=1.4, label="continuum (FE)")
+    ax.plot(ov.x_micro / h, -h * ov.micro_floor, "o", ms=3.5, mfc="none", color="tab:blue",
+            label="micro: floor force / length")
+    for i, (w, prof) in enumerate(ov.cg_floor.items()):
+        ax.plot(ov.x / h, -h * prof, "-", lw=1.1, color=f"C{i + 2}", label=f"micro coarse-grained, {ov.params['kernel']} w={w:g}d")
+    ax.set_xlabel("x / h")
+    ax.set_ylabel(r"$-h\,\sigma_{zz}$ at the floor (per unit force)")
+    ax.set_title(ov.title(), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, folder, stem)
+
+
+def plot_contours(ov: Overlay, folder, stem="overlay_contours", levels=21) -> list:
+    """Side-by-side maps of ``-h sigma_zz``: coarse-grained micro | continuum, one colour
+    scale (from the micro field, capped at 4x the floor peak; both fields are clipped
+    to it near the load)."""
+    from matplotlib.figure import Figure
+
+    h = ov.h
+    m = -h * ov.micro_szz
+    c = -h * ov.continuum_szz
+    # the load spot dominates the range: cap at a few times the floor peak so that the
+    # spreading through the bulk is visible
+    vmax = min(float(np.percentile(m, 99.5)), 4.0 * float(np.max(-h * ov.micro_floor)))
+    vmin = min(0.0, float(m.min()))
+    lev = np.linspace(vmin, vmax, levels)
+    fig = Figure(figsize=(11.0, 3.6), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    X, Z = np.meshgrid(ov.grid_x / h, ov.grid_z / h)
+    for ax, f, name in ((axes[0], m, f"micro, coarse-grained ({ov.params['kernel']} w={ov.params['contour_width']:g}d)"),
+                        (axes[1], c, "continuum")):
+        cs = ax.contourf(X, Z, np.clip(f, vmin, vmax), levels=lev, cmap="viridis")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("x / h")
+        ax.set_aspect("equal")
+    axes[0].set_ylabel("z / h")
+    fig.colorbar(cs, ax=axes, shrink=0.85, label=r"$-h\,\sigma_{zz}$")
+    fig.suptitle(ov.title(), fontsize=9)
+    return _save(fig, folder, stem)
+
+
+def plot_force_chains(ov: Overlay, folder, stem="overlay_chains") -> list:
+    """The bond forces (line width ~ |T|; compression dark, tension red).  Uses
+    ``micro.plots`` when that module provides ``force_chains(ax, sol)``."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9.0, 4.8))
+    ax = fig.add_subplot()
+    try:  # the micro package's own picture, when it has one
+        from micro import plots as mplots  # noqa: F401
+
+        mplots.force_chains(ax, ov.sol)
+    except (ImportError, AttributeError, TypeError):
+        net = ov.sol.network
+        T = ov.sol.bond_forces
+        seg = net.positions[net.bonds]
+        big = np.abs(T).max() or 1.0
+        lw = 4.0 * np.abs(T) / big
+        col = np.where(T < 0, "0.1", "tab:red")
+        keep = lw > 0.02
+        ax.add_collection(LineCollection(seg[keep], linewidths=lw[keep], colors=col[keep]))
+        ax.set_xlim(net.positions[:, 0].min() - 1, net.positions[:, 0].max() + 1)
+        ax.set_ylim(-0.5, net.positions[:, 1].max() + 1)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x / d")
+        ax.set_ylabel("z / d")
+    ax.set_title("Force chains: " + ov.title(), fontsize=9)
+    return _save(fig, folder, stem)
+
+
+def save_all(ov: Overlay, folder, stem="overlay") -> dict:
+    """All three figures; returns ``{"floor": [png, pdf], "contours": [...], "chains": [...]}``."""
+    return dict(floor=plot_floor(ov, folder, stem + "_floor"), contours=plot_contours(ov, folder, stem + "_contours"),
+                chains=plot_force_chains(ov, folder, stem + "_chains"))
