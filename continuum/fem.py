@@ -1,0 +1,368 @@
+"""Finite-element discretisation of the slab: plane-strain orthotropic elasticity on scikit-fem.
+
+Elements (triangles from :mod:`meshes`):
+
+- ``order=k`` (1 to 4): continuous Pk displacement; with the mixed formulation Taylor-Hood
+  Pk-P(k-1) for ``k >= 2``, MINI (P1 + bubble, P1) for ``k = 1``.
+
+Mixed (u-p) formulation.  The stiffness is split as ``C = C_r + kappa m m^T`` where ``m`` is
+the unit eigenvector of the normal block ``[[C11, C12], [C12, C22]]`` with the larger
+eigenvalue ``lam_l`` and ``kappa = lam_l - lam_s`` (so the normal block of ``C_r`` is
+``lam_s I``; for an isotropic material ``kappa m m^T = lambda (1,1)(1,1)^T``, the usual split).
+The stiff part is carried by an independent pressure-like field ``p = kappa m . eps(u)``
+(tension positive), one per material region, giving the symmetric indefinite system::
+
+    [ A    B^T      ] [u]   [f]
+    [ B   -M/kappa  ] [p] = [0]
+
+which does not lock as ``kappa / C66 -> infinity`` (``nu -> 1/2``).  ``formulation="auto"``
+uses it when ``lam_l > 10 max(lam_s, C66)`` (isotropic: ``nu > 0.45``).
+
+Boundary conditions: rigid floor ``u = 0``, frictionless ``u_z = 0``, Winkler a boundary
+term ``int (kn u_z v_z + kt u_x v_x) ds`` on the floor, substrate a second region with its own
+material and ``u = 0`` on its base; walls (also on the substrate's sides) roller ``u_x = 0``,
+clamped ``u = 0``, free nothing.  The point force is a nodal load on the node at ``(0, h)``
+(exact for Lagrange elements: the Dirac delta tested with the basis).  Gravity is a body force
+``-gravity`` in ``z`` on the slab (the substrate is taken weightless).
+
+When nothing resists a horizontal translation (free walls on a frictionless floor or on a
+Winkler floor with ``kt = 0``) the translation is removed by holding ``u_x`` at the load node
+and then shifting ``u_x`` so that its mean over the floor is zero; that changes no stress.  A
+horizontal force component has no equilibrium then and is refused.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import (Basis, BilinearForm, ElementTriMini, ElementTriP1, ElementTriP2, ElementTriP3, ElementTriP4,
+                   ElementVector, FacetBasis, LinearForm, MeshTri, asm)
+
+from . import linear_solver
+
+FORMULATIONS = ("auto", "displacement", "mixed")
+#: ``formulation="auto"`` goes mixed above this ratio of ``kappa`` to ``min(lam_s, C66)``
+MIXED_RATIO = 10.0
+
+
+@dataclass
+class Split:
+    """``C = C_r + kappa m m^T`` (see module docstring); ``kappa = 0`` for a displacement region."""
+
+    C_r: np.ndarray
+    m: np.ndarray
+    kappa: float
+
+    @property
+    def mixed(self) -> bool:
+        return self.kappa > 0
+
+
+def split(C: np.ndarray, mixed: bool) -> Split:
+    if not mixed:
+        return Split(np.array(C, dtype=np.float64), np.zeros(2), 0.0)
+    w, V = np.linalg.eigh(C[:2, :2])
+    m = V[:, 1] * np.sign(V[:, 1].sum() or 1.0)
+    kappa = float(w[1] - w[0])
+    C_r = np.array(C, dtype=np.float64)
+    C_r[:2, :2] -= kappa * np.outer(m, m)
+    return Split(C_r, m, kappa)
+
+
+def wants_mixed(C: np.ndarray) -> bool:
+    """Nearly incompressible: the stiff normal eigenvalue dwarfs both the soft one and C66.
+
+    (A near-singular lattice has a *soft* eigenvalue near 0 but a stiff one of order C66:
+    no locking there, and the displacement formulation is used.)
+    """
+    w = np.linalg.eigvalsh(C[:2, :2])
+    return w[1] > MIXED_RATIO * max(w[0], C[2, 2])
+
+
+def _strain(u):
+    return (u.grad[0][0], u.grad[1][1], u.grad[0][1] + u.grad[1][0])
+
+
+def _elastic_form(C):
+    C = np.asarray(C, dtype=np.float64)
+    pairs = [(i, j, float(C[i, j])) for i in range(3) for j in range(3) if C[i, j] != 0.0]
+
+    @BilinearForm
+    def a(u, v, w):
+        e, f = _strain(u), _strain(v)
+        return sum(c * e[j] * f[i] for i, j, c in pairs)
+
+    return a
+
+
+def _coupling_form(m):
+    m0, m1 = float(m[0]), float(m[1])
+
+    @BilinearForm
+    def b(u, q, w):
+        return q * (m0 * u.grad[0][0] + m1 * u.grad[1][1])
+
+    return b
+
+
+@BilinearForm
+def _mass(p, q, w):
+    return p * q
+
+
+@dataclass
+class Region:
+    """One material region's share of the system."""
+
+    name: str
+    elements: np.ndarray
+    split: Split
+    basis_p: Basis | None = None
+    p_dofs: np.ndarray | None = None  # pressure dofs of basis_p kept (touched by the region)
+    p_slice: slice | None = None  # where they sit in the unknown vector
+    A: sp.csr_matrix | None = None
+    B: sp.csr_matrix | None = None  # (n_p kept, n_u)
+    M: sp.csr_matrix | None = None  # pressure mass / kappa
+
+
+@dataclass
+class FEResult:
+    """Everything a :class:`~continuum.solution.ContinuumSolution` needs from a solve."""
+
+    skmesh: MeshTri
+    basis_u: Basis
+    basis_s: Basis  # scalar basis of one displacement component (vector dof = 2 s + c)
+    x: np.ndarray  # all unknowns: displacement dofs, then the pressures of each mixed region
+    n_u: int
+    regions: list
+    floor_facets: np.ndarray
+    reaction: np.ndarray  # (n_u,) the force the floor (or substrate) exerts on the slab, at floor dofs
+    floor_z_dofs: np.ndarray
+    timings: dict = field(default_factory=dict)
+    solver: str = ""
+    formulation: str = ""
+    pinned: bool = False
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.x[: self.n_u]
+
+
+def facets_of(skmesh: MeshTri, edges: np.ndarray) -> np.ndarray:
+    """skfem facet indices of boundary edges given as node pairs (k, 2)."""
+    if len(edges) == 0:
+        return np.zeros(0, dtype=np.int64)
+    n = skmesh.p.shape[1]
+    f = np.sort(skmesh.facets, axis=0)
+    keys = f[0].astype(np.int64) * n + f[1]
+    order = np.argsort(keys)
+    e = np.sort(np.asarray(edges, dtype=np.int64), axis=1)
+    want = e[:, 0] * n + e[:, 1]
+    pos = np.searchsorted(keys, want, sorter=order)
+    idx = order[np.minimum(pos, len(order) - 1)]
+    if not np.array_equal(keys[idx], want):  # pragma: no cover - mesh groups are mesh edges
+        raise RuntimeError("a boundary edge of the mesh is not a facet")
+    return idx
+
+
+def _facet_dofs(basis_s: Basis, facets: np.ndarray, components=(0, 1)) -> np.ndarray:
+    """Vector displacement dofs (the given components) whose basis functions live on ``facets``.
+
+    ``basis_s`` is the scalar basis of one component; skfem's vector element interleaves
+    the components, so the vector dof of scalar dof ``s`` and component ``c`` is ``2 s + c``.
+    """
+    if len(facets) == 0:
+        return np.zeros(0, dtype=np.int64)
+    s = scalar_facet_dofs(basis_s, facets)
+    return np.concatenate([2 * s + c for c in components]).astype(np.int64)
+
+
+def scalar_facet_dofs(basis_s: Basis, facets: np.ndarray) -> np.ndarray:
+    """Dofs of the scalar basis whose functions do not vanish on ``facets`` (sorted)."""
+    nodes = np.unique(basis_s.mesh.facets[:, facets])
+    out = [basis_s.nodal_dofs[:, nodes].ravel()]
+    if basis_s.facet_dofs.size:
+        out.append(basis_s.facet_dofs[:, facets].ravel())
+    return np.unique(np.concatenate(out)).astype(np.int64)
+
+
+#: displacement element and, for the mixed formulation, the pressure element of each order
+_SCALAR = {1: ElementTriP1, 2: ElementTriP2, 3: ElementTriP3, 4: ElementTriP4}
+ORDERS = (1, 2, 3, 4)
+
+
+def displacement_element(order: int, mixed: bool):
+    """Scalar element of one displacement component."""
+    if order == 1 and mixed:
+        return ElementTriMini()
+    return _SCALAR[order]()
+
+
+def pressure_element(order: int):
+    return ElementTriP1() if order <= 2 else _SCALAR[order - 1]()
+
+
+def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "auto",
+                       solver: str = "auto") -> FEResult:
+    """Assemble the system for ``slab`` under ``force`` on ``mesh`` and solve it.
+
+    Parameters
+    ----------
+    slab : continuum.Slab
+    force : continuum.PointForce
+    mesh : meshes.SlabMesh
+        Must have been made for this slab (same width, height and substrate depth).
+    order : {1, 2, 3, 4}
+    formulation : {"auto", "displacement", "mixed"}
+    solver : see :mod:`continuum.linear_solver`
+
+    Returns
+    -------
+    FEResult
+        With the nodal reactions of the slab at the floor's vertical dofs (``reaction``), the
+        input of the consistent traction recovery (:mod:`continuum.floor_traction`).
+    """
+    t0 = time.perf_counter()
+    floor = slab.floor
+    materials = [("slab", slab.material)]
+    if floor.kind == "substrate":
+        materials.append(("substrate", floor.material))
+    if formulation == "auto":
+        mixed_any = [wants_mixed(m.matrix) for _, m in materials]
+    else:
+        mixed_any = [formulation == "mixed"] * len(materials)
+    mixed = any(mixed_any)
+    skmesh = MeshTri(np.ascontiguousarray(mesh.points.T), np.ascontiguousarray(mesh.triangles.T))
+    e_s = displacement_element(order, mixed)
+    e_u = ElementVector(e_s)
+    # affine triangles: gradients of Pk are P(k-1), so 2(k-1) integrates the stiffness and the
+    # pressure terms exactly (the MINI bubble is cubic: 4)
+    basis_u = Basis(skmesh, e_u, intorder=4 if order == 1 and mixed else max(2, 2 * (order - 1)))
+    basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
+    n_u = basis_u.N
+
+    regions = []
+    offset = n_u
+    for k, ((name, mat), mx) in enumerate(zip(materials, mixed_any)):
+        elements = np.flatnonzero(mesh.region == k)
+        reg = Region(name, elements, split(mat.matrix, mx))
+        bu = basis_u if len(materials) == 1 else Basis(skmesh, e_u, elements=elements, quadrature=basis_u.quadrature)
+        reg.A = asm(_elastic_form(reg.split.C_r), bu).tocsr()
+        if reg.split.mixed:
+            bp = Basis(skmesh, pressure_element(order), elements=elements, quadrature=bu.quadrature)
+            B = asm(_coupling_form(reg.split.m), bu, bp).tocsr()
+            M = asm(_mass, bp).tocsr()
+            keep = np.flatnonzero(M.diagonal() > 0)
+            reg.basis_p, reg.p_dofs = bp, keep
+            reg.B = B[keep]
+            reg.M = M[keep][:, keep] / reg.split.kappa
+            reg.p_slice = slice(offset, offset + len(keep))
+            offset += len(keep)
+        regions.append(reg)
+    n = offset
+
+    # the floor
+    floor_facets = facets_of(skmesh, mesh.boundaries["floor"])
+    floor_z = _facet_dofs(basis_s, floor_facets, components=(1,))
+    A = regions[0].A
+    for reg in regions[1:]:
+        A = A + reg.A
+    if floor.kind == "winkler":
+        fb = FacetBasis(skmesh, e_u, facets=floor_facets)
+        kn, kt = floor.kn, floor.kt
+
+        @BilinearForm
+        def springs(u, v, w):
+            return kn * u[1] * v[1] + kt * u[0] * v[0]
+
+        A = A + asm(springs, fb).tocsr()
+
+    blocks = [[A] + [None] * (len(regions))]
+    rows_p = []
+    for i, reg in enumerate(regions):
+        if reg.split.mixed:
+            blocks[0][1 + i] = reg.B.T
+            row = [None] * (1 + len(regions))
+            row[0], row[1 + i] = reg.B, -reg.M
+            rows_p.append(row)
+    if rows_p:
+        keep_cols = [0] + [1 + i for i, reg in enumerate(regions) if reg.split.mixed]
+        K = sp.bmat([[r[c] for c in keep_cols] for r in blocks + rows_p], format="csr")
+    else:
+        K = A.tocsr()
+
+    # loads (point force, gravity on the slab)
+    F_slab = np.zeros(n)
+    node = mesh.load_node
+    F_slab[basis_u.nodal_dofs[0, node]] += force.fx
+    F_slab[basis_u.nodal_dofs[1, node]] += force.fz
+    if slab.gravity > 0:
+        g = slab.gravity
+        b_slab = basis_u if len(materials) == 1 else Basis(skmesh, e_u, elements=regions[0].elements,
+                                                           quadrature=basis_u.quadrature)
+
+        @LinearForm
+        def weight(v, w):
+            return -g * v[1]
+
+        F_slab[:n_u] += asm(weight, b_slab)
+    F = F_slab
+
+    # essential conditions
+    fixed = []
+    if floor.kind == "rigid":
+        fixed.append(_facet_dofs(basis_s, floor_facets))
+    elif floor.kind == "frictionless":
+        fixed.append(floor_z)
+    elif floor.kind == "substrate":
+        fixed.append(_facet_dofs(basis_s, facets_of(skmesh, mesh.boundaries["base"])))
+    wall_facets = np.concatenate([facets_of(skmesh, mesh.boundaries[k])
+                                  for k in ("left", "right", "substrate_left", "substrate_right")])
+    if slab.walls == "roller":
+        fixed.append(_facet_dofs(basis_s, wall_facets, components=(0,)))
+    elif slab.walls == "clamped":
+        fixed.append(_facet_dofs(basis_s, wall_facets))
+    pinned = slab.walls == "free" and (floor.kind == "frictionless" or (floor.kind == "winkler" and floor.kt == 0))
+    if pinned:
+        if force.fx != 0.0:
+            raise ValueError(
+                "an oblique force (angle != 90) on a slab with free walls on a floor without friction "
+                f"({floor.describe()}) has no static equilibrium: nothing balances its horizontal "
+                "component; use roller or clamped walls, a rigid floor or kt > 0"
+            )
+        fixed.append(np.array([basis_u.nodal_dofs[0, node]]))
+    fixed = np.unique(np.concatenate(fixed)) if fixed else np.zeros(0, dtype=np.int64)
+    free = np.setdiff1d(np.arange(n), fixed)
+    t1 = time.perf_counter()
+
+    x = np.zeros(n)
+    Kff = K[free][:, free]
+    x[free], used = linear_solver.solve(Kff, F[free], solver=solver, definite=not rows_p)
+    t2 = time.perf_counter()
+
+    if pinned:
+        # the horizontal translation is arbitrary: fix it by a zero mean of u_x over the floor
+        # (a constant is represented exactly: shift every x dof of the Lagrange basis; the
+        # MINI bubble's dofs are not nodal values and stay)
+        floor_nodes = np.unique(skmesh.facets[:, floor_facets])
+        shift = x[basis_u.nodal_dofs[0, floor_nodes]].mean()
+        lagrange = np.concatenate([basis_s.nodal_dofs.ravel(), basis_s.facet_dofs.ravel(),
+                                   basis_s.interior_dofs.ravel() if order > 1 else np.zeros(0, int)])
+        x[2 * lagrange.astype(np.int64)] -= shift
+
+    # the force on the slab from below, at the floor's z dofs: slab-region rows of K x - f
+    s = regions[0]
+    rows = floor_z
+    Rz = s.A[rows] @ x[:n_u] - F_slab[rows]
+    if s.split.mixed:
+        Rz += s.B[:, rows].T @ x[s.p_slice]
+    reaction = np.zeros(n_u)
+    reaction[rows] = Rz
+    t3 = time.perf_counter()
+    return FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=x, n_u=n_u, regions=regions, floor_facets=floor_facets,
+                    reaction=reaction, floor_z_dofs=rows, solver=used,
+                    formulation="mixed" if mixed else "displacement", pinned=pinned,
+                    timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})

@@ -1,0 +1,59 @@
+"""How fine a mesh is: from the user's knobs to a :class:`meshes.MeshSpec`.
+
+One number, ``resolution`` (default 1), scales the whole graded mesh: element size
+``h_min = H_MIN[order] * h / resolution`` at the load and ``h_max = H_MAX[order] * h / resolution``
+far from it (``h`` the slab height), growing at ``GRADING[order]`` per unit distance in between.
+The defaults per order were chosen with ``benchmarks/continuum.py`` (lattice K1 = K2, L = 4h,
+rigid floor), measured error of the floor stress at x/h in {0, 0.5, 1} relative to the peak at
+resolution 1: 2.6e-3 (P1), 7e-4 (P2), 7e-5 (P3), 1.7e-5 (P4).  Doubling the
+resolution halves every element, so the error falls by ``2**p`` with the measured order ``p``
+(see ``tests/test_fem_convergence.py``); ``h_min``/``h_max``/``grading`` can also be given directly.
+
+Near-singular materials (:attr:`continuum.Material.near_singular`) respond in narrow fans
+along the characteristic lines ``x = +-s (h - z)`` from the load, where ``s`` is the real
+part of the characteristic roots ``p`` of ``C22 C66 p^4 + (C11 C22 - C12^2 - 2 C12 C66) p^2
++ C11 C66 = 0``; the fan's relative width is the imaginary part.  The mesh is then also
+refined along those lines, to a size ``FAN * |Im p| * h / resolution`` (at most h_max): a
+fixed number of elements across the fan.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from meshes import MeshSpec
+from slab import checks
+
+#: default sizes relative to the slab height at resolution 1 (calibrated by benchmarks/continuum.py)
+H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}
+H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
+GRADING = {1: 0.2, 2: 0.25, 3: 0.3, 4: 0.3}
+FAN = 0.25
+
+
+def characteristic_roots(C: np.ndarray) -> np.ndarray:
+    """The two roots ``p`` (Re p >= 0, Im p > 0) of the plane-wave equation of ``C``."""
+    C11, C22, C12, C66 = C[0, 0], C[1, 1], C[0, 1], C[2, 2]
+    b = C11 * C22 - C12**2 - 2 * C12 * C66
+    q = np.roots([C22 * C66, b, C11 * C66]).astype(complex)  # roots in p^2
+    p = np.sqrt(q)
+    p = np.where(p.imag < 0, -p, p)
+    return p
+
+
+def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2) -> MeshSpec:
+    """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated)."""
+    resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
+    h = slab.height
+    h_max = H_MAX[order] * h / resolution if h_max is None else checks.positive("h_max", h_max)
+    h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.positive("h_min", h_min)
+    grading = GRADING[order] if grading is None else grading
+    fan_slope = fan_size = 0.0
+    if slab.material.near_singular:
+        p = characteristic_roots(slab.material.matrix)
+        k = int(np.argmin(p.imag))
+        fan_slope = float(abs(p[k].real))
+        fan_size = float(min(h_max, max(h_min, FAN * abs(p[k].imag) * h / resolution)))
+    depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
+    return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
+                    substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size)

@@ -1,0 +1,150 @@
+"""The result of a finite-element solve: the Green's function of the slab, with provenance."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from slab import checks
+
+from .fem import scalar_facet_dofs
+from .floor_traction import FloorTrace
+
+
+class ContinuumSolution:
+    """Finite-element solution for one slab and force.
+
+    Attributes
+    ----------
+    slab, force
+        The problem solved.
+    mesh : meshes.SlabMesh
+    error_estimate : float or None
+        Estimated relative error of the floor stress (max over sample points, relative to
+        the peak ``|sigma_zz|`` on the floor), when the solve was asked for an accuracy
+        (``rtol``); ``None`` otherwise.
+    info : dict
+        ``h_min``, ``h_max``, ``n_elements``, ``n_dofs``, ``order``, ``formulation``, ``solver``,
+        ``timings`` (seconds: ``mesh``, ``assemble``, ``solve``, ``recover``, ``total``) and,
+        after an ``rtol`` solve, the ``levels`` tried.
+    """
+
+    def __init__(self, slab, force, mesh, fe, info, error_estimate=None):
+        self.slab, self.force, self.mesh, self._fe = slab, force, mesh, fe
+        self.info = info
+        self.error_estimate = error_estimate
+        sdofs = scalar_facet_dofs(fe.basis_s, fe.floor_facets)
+        self._trace = FloorTrace(fe.basis_s, fe.floor_facets, sdofs)
+        self._zdofs = 2 * sdofs + 1
+        # traction the floor exerts on the slab, t_z; sigma_zz(x, 0) = -t_z
+        self._tz = self._trace.recover(fe.reaction[self._zdofs])
+        #: total vertical force the floor exerts on the slab (sum of the nodal reactions)
+        self.floor_reaction = float(fe.reaction[self._zdofs].sum())
+
+    # ------------------------------------------------------------------ floor
+    def floor_stress(self, x) -> np.ndarray:
+        """``sigma_zz(x, 0)`` (tension positive) for an array of ``x`` in ``[-L/2, L/2]``.
+
+        From the consistent traction recovery (see :mod:`continuum.floor_traction`): its
+        integral over the floor is ``-floor_reaction`` exactly.  For a substrate floor this is
+        the stress at the slab/substrate interface.
+        """
+        x = self._floor_x(x)
+        return -self._trace.evaluate(self._tz, self._inside(x.ravel())).reshape(x.shape)
+
+    @property
+    def floor_force(self) -> float:
+        """``int sigma_zz(x, 0) dx`` over the floor (= minus the total vertical floor reaction)."""
+        return -self.floor_reaction
+
+    def floor_displacement(self, x) -> np.ndarray:
+        """``u_z(x, 0)`` on the floor, from the trace of the displacement."""
+        x = self._floor_x(x)
+        return self._trace.evaluate(self._fe.u[self._zdofs], self._inside(x.ravel())).reshape(x.shape)
+
+    def _inside(self, x):
+        L2 = self.slab.width / 2
+        return np.clip(x, -L2 * (1 - 1e-13), L2 * (1 - 1e-13))
+
+    def _floor_x(self, x):
+        x = checks.finite_array("x", x)
+        L2 = self.slab.width / 2
+        if np.any(np.abs(x) > L2 * (1 + 1e-12)):
+            raise ValueError(f"x must lie on the floor, in [-{L2:g}, {L2:g}]")
+        return x
+
+    # ------------------------------------------------------------------ bulk
+    def _locate(self, points):
+        pts = checks.finite_array("points", points, shape=(None, 2))
+        L2, h = self.slab.width / 2, self.slab.height
+        z_low = -self.slab.floor.depth if self.slab.floor.kind == "substrate" else 0.0
+        tol = 1e-12 * max(L2, h)
+        if np.any((np.abs(pts[:, 0]) > L2 + tol) | (pts[:, 1] > h + tol) | (pts[:, 1] < z_low - tol)):
+            raise ValueError(f"points must lie in the slab, -{L2:g} <= x <= {L2:g}, {z_low:g} <= z <= {h:g}")
+        # nudge boundary points inside so that the element search always finds a triangle
+        eps = 1e-10 * max(L2, h)
+        q = np.column_stack([np.clip(pts[:, 0], -L2 + eps, L2 - eps), np.clip(pts[:, 1], z_low + eps, h - eps)])
+        basis = self._fe.basis_u
+        cells = basis.mesh.element_finder(mapping=basis.mapping)(q[:, 0], q[:, 1])
+        X = basis.mapping.invF(q.T[:, :, None], tind=cells)
+        return pts, cells, X
+
+    def displacement(self, points) -> np.ndarray:
+        """``(u_x, u_z)`` at ``points`` (n, 2) -> (n, 2), interpolated from the FE field."""
+        pts = checks.finite_array("points", points, shape=(None, 2))
+        if len(pts) == 0:
+            return np.zeros((0, 2))
+        _, cells, X = self._locate(pts)
+        fe = self._fe
+        b = fe.basis_u
+        out = np.zeros((len(pts), 2))
+        for k in range(b.Nbfun):
+            phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
+            coef = fe.u[b.element_dofs[k, cells]]
+            out += (np.asarray(phi)[:, :, 0] * coef).T
+        return out
+
+    def stress(self, points) -> np.ndarray:
+        """Stress ``(sxx, szz, sxz)`` at ``points`` (n, 2) -> (n, 3), tension positive.
+
+        Evaluated from the FE field in the triangle containing each point (on an edge: one of
+        them): ``C_r eps(u) + p m`` in the mixed formulation, ``C eps(u)`` otherwise.  It is
+        discontinuous across elements and converges one order slower than the displacement
+        (``O(h^order)`` away from the load); near the load point it is singular (``~1/r``) and
+        the FE stress is only meaningful a few elements away.  For the floor, prefer
+        :meth:`floor_stress`, which is equilibrium-consistent.
+        """
+        pts = checks.finite_array("points", points, shape=(None, 2))
+        if len(pts) == 0:
+            return np.zeros((0, 3))
+        _, cells, X = self._locate(pts)
+        fe = self._fe
+        b = fe.basis_u
+        grad = np.zeros((2, 2, len(pts)))
+        for k in range(b.Nbfun):
+            phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
+            coef = fe.u[b.element_dofs[k, cells]]
+            grad += phi.grad[:, :, :, 0] * coef
+        eps = np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]])  # (3, n)
+        region = self.mesh.region[cells]
+        out = np.zeros((len(pts), 3))
+        for r, reg in enumerate(fe.regions):
+            sel = region == r
+            if not np.any(sel):
+                continue
+            out[sel] = (reg.split.C_r @ eps[:, sel]).T
+            if reg.split.mixed:
+                bp = reg.basis_p
+                pfull = np.zeros(bp.N)
+                pfull[reg.p_dofs] = fe.x[reg.p_slice]
+                p = np.zeros(np.count_nonzero(sel))
+                for k in range(bp.Nbfun):
+                    phi = bp.elem.gbasis(bp.mapping, X[:, sel], k, tind=cells[sel])[0]
+                    p += np.asarray(phi)[:, 0] * pfull[bp.dofs.element_dofs[k, cells[sel]]]
+                out[sel, 0] += reg.split.m[0] * p
+                out[sel, 1] += reg.split.m[1] * p
+        return out
+
+    def __repr__(self):
+        i = self.info
+        return (f"ContinuumSolution(order={i['order']}, n_elements={i['n_elements']}, n_dofs={i['n_dofs']}, "
+                f"solver={i['solver']!r}, error_estimate={self.error_estimate})")

@@ -1,0 +1,99 @@
+"""The public finite-element solve: ``continuum.solve(slab, force, order=2, rtol=None, ...)``."""
+
+from __future__ import annotations
+
+import time
+
+from meshes import slab_mesh
+from slab import checks
+
+from . import accuracy, linear_solver
+from .fem import FORMULATIONS, assemble_and_solve
+from .load import PointForce
+from .resolution import mesh_spec
+from .slab import Slab
+from .solution import ContinuumSolution
+
+
+def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
+          formulation="auto", solver="auto") -> ContinuumSolution:
+    """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
+
+    Parameters
+    ----------
+    slab : Slab
+    force : PointForce, optional
+        Default: unit vertical force ``PointForce(1.0, 90.0)``.
+    order : {1, 2, 3, 4}, optional
+        Polynomial order of the displacement (Pk triangles; with the mixed formulation MINI
+        for k = 1, Taylor-Hood Pk-P(k-1) otherwise).  Default (``None`` or ``"auto"``): 2
+        without ``rtol``; with ``rtol`` 3, the order with a reliable error estimate that is
+        among the cheapest for a given accuracy (see ``benchmarks/continuum.py``).
+    rtol : float, optional
+        Requested relative accuracy of the floor stress (max error over the floor's sample
+        points relative to its peak), in ``[1e-7, 0.5]``.  The solver then refines the mesh
+        until its error estimate (two levels, Richardson) meets it; the estimate is reported
+        as ``sol.error_estimate``.  ``None``: one solve at ``resolution`` (no estimate).
+    resolution : float, optional
+        Mesh fineness (> 0, default 1): every element size scales as ``1/resolution``; see
+        :mod:`continuum.resolution`.  With ``rtol``: the coarsest level to start from (default:
+        predicted from ``rtol``).
+    h_min, h_max, grading : float, optional
+        Element size at the load, far from it, and its growth rate (override ``resolution``;
+        not with ``rtol``, which chooses the mesh).
+    formulation : {"auto", "displacement", "mixed"}
+        ``"auto"``: the mixed u-p formulation for nearly incompressible materials (see
+        :mod:`continuum.fem`).
+    solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
+        Sparse solver (see :mod:`continuum.linear_solver`); ``"auto"`` is SuperLU, or PARDISO
+        (extra ``fast``) for systems of more than 300 000 unknowns.
+
+    Returns
+    -------
+    ContinuumSolution
+    """
+    if not isinstance(slab, Slab):
+        raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
+    if force is None:
+        force = PointForce()
+    if not isinstance(force, PointForce):
+        raise ValueError(f"force must be a continuum.PointForce, got {type(force).__name__}")
+    if order is None or (isinstance(order, str) and order == "auto"):
+        order = 2 if rtol is None else accuracy.AUTO_ORDER
+    order = checks.integer("order", order, low=1, high=4)
+    checks.choice("formulation", formulation, FORMULATIONS)
+    linear_solver.resolve(solver, definite=True)
+    knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver)
+    if resolution is not None:
+        resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
+    if rtol is not None:
+        rtol = checks.real("rtol", rtol, low=1e-7, high=0.5)
+        if h_min is not None or h_max is not None:
+            raise ValueError("h_min/h_max fix the mesh and rtol chooses it: give one or the other "
+                             "(with rtol, resolution sets the coarsest level)")
+        return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs)
+    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, **knobs)
+
+
+def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, formulation="auto",
+               solver="auto") -> ContinuumSolution:
+    """One solve on the mesh of the given knobs (no error estimate)."""
+    t0 = time.perf_counter()
+    spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
+    mesh = slab_mesh(spec)
+    t1 = time.perf_counter()
+    fe = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation, solver=solver)
+    t2 = time.perf_counter()
+    timings = {"mesh": t1 - t0, **fe.timings}
+    info = {
+        "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
+        "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
+        "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
+        "mesh_cached": mesh.seconds > t1 - t0,
+    }
+    if spec.fan_slope > 0:
+        info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
+    sol = ContinuumSolution(slab, force, mesh, fe, info)
+    timings["recover"] = timings.get("recover", 0.0) + time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t0
+    return sol

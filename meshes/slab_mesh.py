@@ -1,0 +1,203 @@
+"""Triangular meshes of a slab (optionally over a substrate layer), graded towards the load.
+
+gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
+``size(r) = min(h_max, h_min + grading * r)`` in the distance ``r`` from the load point
+``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
+small along the two characteristic lines of a near-singular material.  The mesh is written
+as ``.msh`` to a temporary directory, read back with meshio and mirrored about ``x = 0``,
+so the full mesh is exactly left-right symmetric.  Meshes are cached by their
+:class:`~meshes.spec.MeshSpec` (in-process), so a study does not mesh the same slab twice.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import io
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .session import gmsh_session
+from .spec import MeshSpec
+
+#: physical groups of a slab mesh: boundary lines (node pairs) and regions
+BOUNDARIES = ("floor", "top", "left", "right", "base", "substrate_left", "substrate_right")
+REGIONS = ("slab", "substrate")
+
+
+@dataclass(frozen=True, eq=False)
+class SlabMesh:
+    """A linear triangle mesh of a slab, with its physical groups.
+
+    Attributes
+    ----------
+    points : (n, 2) float64
+        Node coordinates ``(x, z)``.
+    triangles : (m, 3) int
+        Node indices, counter-clockwise.
+    region : (m,) int
+        0 for slab triangles, 1 for substrate triangles.
+    boundaries : dict[str, (k, 2) int]
+        Boundary edges (node pairs) of each group in :data:`BOUNDARIES` (empty if absent).
+        ``floor`` is the line ``z = 0`` (the slab/substrate interface when there is a substrate),
+        ``base`` the rigid base ``z = -depth`` of a substrate.
+    load_node : int
+        Index of the node at ``(0, h)``.
+    spec : MeshSpec
+    seconds : float
+        Time taken by gmsh and meshio to make it.
+    """
+
+    points: np.ndarray
+    triangles: np.ndarray
+    region: np.ndarray
+    boundaries: dict = field(repr=False)
+    load_node: int
+    spec: MeshSpec
+    seconds: float
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.triangles)
+
+    @property
+    def edge_lengths(self) -> tuple[float, float]:
+        """Shortest and longest edge."""
+        t = self.triangles
+        e = np.concatenate([self.points[t[:, i]] - self.points[t[:, (i + 1) % 3]] for i in range(3)])
+        lengths = np.hypot(e[:, 0], e[:, 1])
+        return float(lengths.min()), float(lengths.max())
+
+
+def slab_mesh(spec: MeshSpec) -> SlabMesh:
+    """The mesh for ``spec``, from the in-process cache when it was made before."""
+    if not isinstance(spec, MeshSpec):
+        raise ValueError(f"spec must be a meshes.MeshSpec, got {type(spec).__name__}")
+    return _cached(spec)
+
+
+@functools.lru_cache(maxsize=64)
+def _cached(spec: MeshSpec) -> SlabMesh:
+    return _generate(spec)
+
+
+def clear_cache() -> None:
+    """Forget all cached meshes."""
+    _cached.cache_clear()
+
+
+def cache_info():
+    """``functools`` cache statistics (hits, misses, size)."""
+    return _cached.cache_info()
+
+
+def _size_expression(spec: MeshSpec) -> str:
+    h = spec.height
+    expr = f"{spec.h_min!r} + {spec.grading!r}*Sqrt(x*x + (y - {h!r})*(y - {h!r}))"
+    if spec.fan_slope > 0:
+        s = spec.fan_slope
+        # distance to the line x = -s (h - z) (the left half's characteristic)
+        dist = f"Abs(x + {s!r}*({h!r} - y))/{math.hypot(1.0, s)!r}"
+        expr = f"Min({expr}, {spec.fan_size!r} + {spec.grading!r}*{dist})"
+    return f"Min({spec.h_max!r}, {expr})"
+
+
+def _generate(spec: MeshSpec) -> SlabMesh:
+    import meshio
+
+    t0 = time.perf_counter()
+    L2, h, D = spec.width / 2, spec.height, spec.substrate_depth
+    with tempfile.TemporaryDirectory(prefix="slab-mesh-") as tmp:
+        path = os.path.join(tmp, "half.msh")
+        with gmsh_session() as gmsh:
+            geo = gmsh.model.geo
+            gmsh.model.add("slab")
+            p_fl, p_fc, p_tc, p_tl = (geo.addPoint(-L2, 0, 0), geo.addPoint(0, 0, 0),
+                                      geo.addPoint(0, h, 0), geo.addPoint(-L2, h, 0))
+            floor, mid, top, left = (geo.addLine(p_fl, p_fc), geo.addLine(p_fc, p_tc),
+                                     geo.addLine(p_tc, p_tl), geo.addLine(p_tl, p_fl))
+            slab_surface = geo.addPlaneSurface([geo.addCurveLoop([floor, mid, top, left])])
+            if D > 0:
+                p_bl, p_bc = geo.addPoint(-L2, -D, 0), geo.addPoint(0, -D, 0)
+                sub_left, base, sub_mid = (geo.addLine(p_fl, p_bl), geo.addLine(p_bl, p_bc),
+                                           geo.addLine(p_bc, p_fc))
+                sub_surface = geo.addPlaneSurface([geo.addCurveLoop([sub_left, base, sub_mid, -floor])])
+            geo.synchronize()
+            gmsh.model.addPhysicalGroup(1, [floor], name="floor")
+            gmsh.model.addPhysicalGroup(1, [top], name="top")
+            gmsh.model.addPhysicalGroup(1, [left], name="left")
+            gmsh.model.addPhysicalGroup(2, [slab_surface], name="slab")
+            if D > 0:
+                gmsh.model.addPhysicalGroup(1, [base], name="base")
+                gmsh.model.addPhysicalGroup(1, [sub_left], name="substrate_left")
+                gmsh.model.addPhysicalGroup(2, [sub_surface], name="substrate")
+            fld = gmsh.model.mesh.field
+            f = fld.add("MathEval")
+            fld.setString(f, "F", _size_expression(spec))
+            fld.setAsBackgroundMesh(f)
+            opt = gmsh.option.setNumber
+            opt("Mesh.MeshSizeExtendFromBoundary", 0)
+            opt("Mesh.MeshSizeFromPoints", 0)
+            opt("Mesh.MeshSizeFromCurvature", 0)
+            opt("Mesh.Algorithm", 6)  # frontal-Delaunay: well-shaped triangles in a graded field
+            opt("Mesh.MshFileVersion", 4.1)
+            gmsh.model.mesh.generate(2)
+            gmsh.write(path)
+        with contextlib.redirect_stdout(io.StringIO()):  # meshio's msh reader prints a blank line
+            half = meshio.read(path)
+    mesh = _mirror(half, spec)
+    return SlabMesh(**mesh, spec=spec, seconds=time.perf_counter() - t0)
+
+
+def _cells(half, name: str, kind: str) -> np.ndarray:
+    sets = half.cell_sets_dict.get(name, {})
+    if kind not in sets:
+        return np.zeros((0, 3 if kind == "triangle" else 2), dtype=np.int64)
+    return half.cells_dict[kind][sets[kind]].astype(np.int64)
+
+
+def _mirror(half, spec: MeshSpec) -> dict:
+    """Full mesh from the left half: reflect ``x -> -x`` and merge the nodes on ``x = 0``."""
+    p = np.asarray(half.points[:, :2], dtype=np.float64)
+    tri = [_cells(half, "slab", "triangle"), _cells(half, "substrate", "triangle")]
+    used = np.unique(np.concatenate([t.ravel() for t in tri]))
+    renum = -np.ones(len(p), dtype=np.int64)
+    renum[used] = np.arange(len(used))
+    p = p[used]
+    on_mid = np.abs(p[:, 0]) <= 1e-12 * spec.width
+    p[on_mid, 0] = 0.0
+    n = len(p)
+    image = np.arange(n)
+    image[~on_mid] = n + np.arange(np.count_nonzero(~on_mid))
+    points = np.vstack([p, p[~on_mid] * [-1.0, 1.0]])
+    tris, region = [], []
+    for k, t in enumerate(tri):
+        t = renum[t]
+        tris += [t, image[t[:, [0, 2, 1]]]]  # the mirror image reverses orientation: swap two nodes
+        region += [np.full(2 * len(t), k)]
+    triangles = np.vstack(tris)
+    # counter-clockwise
+    a, b, c = (points[triangles[:, i]] for i in range(3))
+    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    triangles[cross < 0] = triangles[cross < 0][:, [0, 2, 1]]
+    bnd = {}
+    for name, mirrored_name in (("floor", None), ("top", None), ("left", "right"), ("base", None),
+                                ("substrate_left", "substrate_right")):
+        e = renum[_cells(half, name, "line")]
+        if mirrored_name is None:
+            bnd[name] = np.vstack([e, image[e]])
+        else:
+            bnd[name], bnd[mirrored_name] = e, image[e]
+    load = np.flatnonzero(on_mid & (np.abs(p[:, 1] - spec.height) <= 1e-12 * spec.height))
+    if len(load) != 1:  # pragma: no cover - the load point is a geometric vertex
+        raise RuntimeError("the load point (0, h) is not a mesh node")
+    for arr in [points, triangles, *bnd.values()]:
+        arr.flags.writeable = False
+    region = np.concatenate(region)
+    region.flags.writeable = False
+    return dict(points=points, triangles=triangles, region=region, boundaries=bnd, load_node=int(load[0]))

@@ -1,0 +1,109 @@
+"""gmsh slab meshes: physical groups, the load node, grading, symmetry, caching, workers, bad input."""
+
+import concurrent.futures as cf
+import multiprocessing as mp
+
+import numpy as np
+import pytest
+
+from meshes import MeshSpec, cache_info, slab_mesh
+
+
+def _lengths(mesh, name):
+    e = mesh.boundaries[name]
+    d = mesh.points[e[:, 0]] - mesh.points[e[:, 1]]
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+def _areas(mesh):
+    a, b, c = (mesh.points[mesh.triangles[:, i]] for i in range(3))
+    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+
+
+def test_groups_cover_the_boundary_and_the_load_is_a_node():
+    mesh = slab_mesh(MeshSpec(width=3.0, height=1.5, h_min=0.01, h_max=0.2, substrate_depth=0.5))
+    p = mesh.points
+    assert np.array_equal(p[mesh.load_node], [0.0, 1.5])
+    for name, length, coord, value in (("floor", 3.0, 1, 0.0), ("top", 3.0, 1, 1.5), ("base", 3.0, 1, -0.5),
+                                       ("left", 1.5, 0, -1.5), ("right", 1.5, 0, 1.5),
+                                       ("substrate_left", 0.5, 0, -1.5), ("substrate_right", 0.5, 0, 1.5)):
+        assert _lengths(mesh, name).sum() == pytest.approx(length, rel=1e-12), name
+        assert np.allclose(p[mesh.boundaries[name].ravel(), coord], value, atol=1e-12), name
+    area = _areas(mesh)
+    assert np.all(area > 0)  # counter-clockwise, no degenerate triangle
+    assert area[mesh.region == 0].sum() == pytest.approx(3.0 * 1.5, rel=1e-12)
+    assert area[mesh.region == 1].sum() == pytest.approx(3.0 * 0.5, rel=1e-12)
+    # substrate triangles lie below the floor, slab triangles above
+    zc = p[mesh.triangles, 1].mean(axis=1)
+    assert np.all(zc[mesh.region == 1] < 0) and np.all(zc[mesh.region == 0] > 0)
+    # every node is used (no orphan gmsh nodes)
+    assert len(np.unique(mesh.triangles)) == len(p)
+
+
+def test_no_substrate_groups_without_substrate():
+    mesh = slab_mesh(MeshSpec(width=2.0, height=1.0, h_min=0.05, h_max=0.2))
+    assert len(mesh.boundaries["base"]) == 0 and np.all(mesh.region == 0)
+
+
+def test_mesh_is_mirror_symmetric():
+    mesh = slab_mesh(MeshSpec(width=2.0, height=1.0, h_min=0.01, h_max=0.15))
+    p = mesh.points
+    a = p[np.lexsort((p[:, 1], p[:, 0]))]
+    m = p * [-1.0, 1.0]
+    b = m[np.lexsort((m[:, 1], m[:, 0]))]
+    assert np.array_equal(a, b)
+
+
+def test_size_field_is_graded_towards_the_load():
+    spec = MeshSpec(width=4.0, height=1.0, h_min=0.005, h_max=0.2, grading=0.3)
+    mesh = slab_mesh(spec)
+    t = mesh.triangles
+    near = np.any(t == mesh.load_node, axis=1)
+    edges = np.concatenate([mesh.points[t[:, i]] - mesh.points[t[:, (i + 1) % 3]] for i in range(3)])
+    lengths = np.hypot(edges[:, 0], edges[:, 1]).reshape(3, -1).max(axis=0)
+    assert lengths[near].max() < 2.5 * spec.h_min
+    # far from the load the elements reach h_max (but not much more)
+    assert 0.6 * spec.h_max < lengths.max() < 1.6 * spec.h_max
+    # size grows with distance: mean edge in rings around the load
+    r = np.hypot(*(mesh.points[t].mean(axis=1) - [0.0, 1.0]).T)
+    ring = [lengths[(r > a) & (r < 1.5 * a)].mean() for a in (0.02, 0.08, 0.3)]
+    assert ring[0] < ring[1] < ring[2]
+
+
+def test_meshes_are_cached_by_their_parameters():
+    spec = MeshSpec(width=2.0, height=1.0, h_min=0.03, h_max=0.3)
+    first = slab_mesh(spec)
+    hits = cache_info().hits
+    again = slab_mesh(MeshSpec(width=2.0, height=1.0, h_min=0.03, h_max=0.3))
+    assert again is first and cache_info().hits == hits + 1
+    assert not first.points.flags.writeable  # a cached mesh cannot be changed by a caller
+    assert slab_mesh(MeshSpec(width=2.0, height=1.0, h_min=0.03, h_max=0.25)) is not first
+
+
+def _n_elements(h_max):
+    return slab_mesh(MeshSpec(width=2.0, height=1.0, h_min=0.05, h_max=h_max)).n_elements
+
+
+def test_meshing_works_in_threads_and_worker_processes():
+    with cf.ThreadPoolExecutor(2) as ex:
+        threads = list(ex.map(_n_elements, [0.31, 0.29]))
+    with cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
+        procs = list(ex.map(_n_elements, [0.31, 0.29]))
+    assert threads == procs == [_n_elements(0.31), _n_elements(0.29)]
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(h_min=0.0), "h_min"), (dict(h_min=-1.0), "h_min"), (dict(h_max=float("nan")), "h_max"),
+    (dict(h_min=0.5, h_max=0.1), "h_min"), (dict(width=0.0), "width"), (dict(height=float("inf")), "height"),
+    (dict(grading=0.0), "grading"), (dict(grading=5.0), "grading"), (dict(substrate_depth=-1.0), "substrate_depth"),
+    (dict(fan_slope=0.5), "fan_size"), (dict(h_min=1e-7, h_max=1e-4), "elements"),
+])
+def test_bad_parameters_are_refused_before_gmsh(kwargs, word):
+    args = dict(width=2.0, height=1.0, h_min=0.01, h_max=0.1) | kwargs
+    with pytest.raises(ValueError, match=word):
+        MeshSpec(**args)
+
+
+def test_slab_mesh_needs_a_spec():
+    with pytest.raises(ValueError, match="MeshSpec"):
+        slab_mesh({"width": 1.0})
