@@ -1,0 +1,161 @@
+"""Speed of the micro solver: harmonic lattices 10^3 .. 10^6 particles, the one-sided
+active set relative to one linear solve, and PARDISO vs scipy spsolve side by side.
+
+    python benchmarks/micro.py            # 10^3 .. 10^5, ratios
+    python benchmarks/micro.py --big      # also 10^6 particles (~3x10^6 bonds)
+
+Each case runs in a fresh process so that its peak resident memory is its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+# this file is called micro.py: keep its directory off the path so `import micro` is the package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
+
+CASES = {
+    "harmonic": "run_harmonic",
+    "one_sided": "run_one_sided",
+    "versus": "run_versus",
+}
+
+
+def _lattice_for(n):
+    import math
+
+    columns = int(round(math.sqrt(n * 2 / math.sqrt(3)))) | 1
+    rows = max(2, int(round(n / columns)))
+    return columns, rows
+
+
+def run_harmonic(n, solver="auto"):
+    import time
+
+    import micro
+
+    c, r = _lattice_for(n)
+    t0 = time.perf_counter()
+    net = micro.triangular_lattice(c, r)
+    t1 = time.perf_counter()
+    sol = micro.solve(net, solver=solver)
+    t2 = time.perf_counter()
+    tm = sol.info["timings"]
+    return dict(particles=net.n_particles, bonds=net.n_bonds, dofs=sol.info["n_dof"], solver=sol.info["solver"],
+                build=t1 - t0, solve=t2 - t1, factorize=tm.get("factorize", 0.0), total=t2 - t0,
+                residual=sol.info["residual"])
+
+
+def run_one_sided(n):
+    import time
+
+    import micro
+
+    c, r = _lattice_for(n)
+    net = micro.triangular_lattice(c, r)
+    t = time.perf_counter()
+    h = micro.solve(net, force=150.0, gravity=1.0)
+    th = time.perf_counter() - t
+    t = time.perf_counter()
+    s = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+    ts = time.perf_counter() - t
+    return dict(particles=net.n_particles, dofs=s.info["n_dof"], solver=s.info["solver"], harmonic=th,
+                one_sided=ts, ratio=ts / th, iterations=s.info["iterations"],
+                factorizations=s.info["factorizations"], backsolves=s.info["backsolves"],
+                open_bonds=int(s.open_bonds.sum()))
+
+
+def run_versus(n):
+    """The same reduced stiffness solved by every linear solver, side by side."""
+    import time
+
+    import numpy as np
+
+    import micro
+    from micro import boundary as bd
+    from micro.linsolve import factorize, have_pardiso
+    from micro.load import external_forces
+    from micro.statics import LinearSystem
+
+    c, r = _lattice_for(n)
+    net = micro.triangular_lattice(c, r)
+    f, _ = external_forces(net)
+    fixed, owner, spring = bd.constraints(net, bd.FloorModel("rigid"), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring).reduce(np.ones(net.n_bonds, dtype=bool))
+    K, b = red["K"], red["rhs"]
+    out = dict(particles=net.n_particles, dofs=K.shape[0])
+    ref = None
+    methods = (["pardiso"] if have_pardiso() else []) + ["splu", "spsolve", "amg"]
+    for m in methods:
+        t = time.perf_counter()
+        F = factorize(K, m, rtol=1e-10)
+        x = F.solve(b)
+        out[m] = time.perf_counter() - t
+        if ref is None:
+            ref = x
+        out[m + "_err"] = float(np.abs(x - ref).max() / np.abs(ref).max())
+    return out
+
+
+def _child(case, n):
+    import resource
+
+    res = globals()[CASES[case]](n)
+    res["peak_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(json.dumps(res))
+
+
+def run(case, n):
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", case, str(n)],
+                       capture_output=True, text=True)
+    if p.returncode:
+        raise RuntimeError(p.stderr)
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--big", action="store_true", help="include 10^6 particles")
+    ap.add_argument("--versus", type=int, default=225_000, help="particles of the side-by-side case "
+                    "(225000 particles = 4.5e5 dofs)")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        _child(args.child[0], int(args.child[1]))
+        return
+
+    sizes = [1_000, 10_000, 100_000] + ([1_000_000] if args.big else [])
+    print("harmonic triangular lattice, rigid floor, roller walls (assembled and solved)")
+    print(f"{'particles':>10} {'bonds':>9} {'dofs':>9} {'solver':>8} {'build s':>8} {'solve s':>8} "
+          f"{'factor s':>9} {'total s':>8} {'peak MB':>8} {'residual':>9}")
+    for n in sizes:
+        r = run("harmonic", n)
+        print(f"{r['particles']:>10} {r['bonds']:>9} {r['dofs']:>9} {r['solver']:>8} {r['build']:8.2f} "
+              f"{r['solve']:8.2f} {r['factorize']:9.2f} {r['total']:8.2f} {r['peak_MB']:8.0f} {r['residual']:9.1e}")
+
+    print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")
+    print(f"{'particles':>10} {'solver':>8} {'harm s':>7} {'1-sided s':>9} {'ratio':>6} {'iters':>6} "
+          f"{'factor.':>7} {'backsolves':>10} {'open':>6}")
+    for n in (1_000, 10_000, 50_000):
+        r = run("one_sided", n)
+        print(f"{r['particles']:>10} {r['solver']:>8} {r['harmonic']:7.2f} {r['one_sided']:9.2f} {r['ratio']:6.1f} "
+              f"{r['iterations']:6d} {r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d}")
+
+    print("\nthe same matrix, every linear solver side by side")
+    r = run("versus", args.versus)
+    names = [m for m in ("pardiso", "splu", "spsolve", "amg") if m in r]
+    print(f"{'particles':>10} {'dofs':>9} " + " ".join(f"{m + ' s':>10}" for m in names) +
+          f" {'spsolve/pardiso':>16} {'peak MB':>8}")
+    ratio = r["spsolve"] / r["pardiso"] if "pardiso" in r else float("nan")
+    print(f"{r['particles']:>10} {r['dofs']:>9} " + " ".join(f"{r[m]:10.2f}" for m in names) +
+          f" {ratio:16.1f} {r['peak_MB']:8.0f}")
+    print("  max difference from the first solver: " + ", ".join(f"{m} {r[m + '_err']:.1e}" for m in names))
+
+
+if __name__ == "__main__":
+    main()

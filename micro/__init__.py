@@ -1,0 +1,25 @@
+"""Grain-scale statics: spring networks of disks solved directly.
+
+See ``shared/INTERFACE.md``::
+
+    import micro
+    net = micro.triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None)
+    sol = micro.solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller",
+                      one_sided=False, gravity=0.0)
+    x, fz = sol.floor_forces()
+    sol = micro.compress(net, strain=0.01)
+    slab = micro.equivalent_slab(net, floor="rigid", walls="roller")
+"""
+
+from .boundary import FloorModel
+from .compress import compress
+from .equivalent import equivalent_slab
+from .lattice import DISORDER_KINDS, dilution, triangular_lattice
+from .linsolve import SingularStiffnessError
+from .network import Network
+from .statics import DroppedLoadWarning, MicroSolution, solve
+
+__all__ = [
+    "Network", "FloorModel", "MicroSolution", "triangular_lattice", "dilution", "solve", "compress",
+    "equivalent_slab", "SingularStiffnessError", "DroppedLoadWarning", "DISORDER_KINDS",
+]

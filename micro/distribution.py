@@ -1,0 +1,85 @@
+"""Distribution of force magnitudes ``P(f/<f>)`` and its exponential tail."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from slab import checks
+
+
+@dataclass(frozen=True)
+class ForceDistribution:
+    """Histogram density of ``f/<f>`` and the fit ``log P = intercept + slope * f/<f>``
+    over the tail ``f/<f> >= tail_from`` (bins with at least ``min_count`` entries).
+
+    ``tail_range`` is the span of bin centres used; ``slope_error`` its standard error
+    (Poisson weights).  ``tensile_fraction`` is the fraction of nonzero forces that are
+    tensile."""
+
+    centres: np.ndarray
+    density: np.ndarray
+    counts: np.ndarray
+    mean: float
+    slope: float
+    intercept: float
+    slope_error: float
+    tail_range: tuple
+    tensile_fraction: float
+    n_forces: int
+
+
+def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, normalise="ensemble"):
+    """Distribution of force magnitudes with its exponential tail.
+
+    Parameters
+    ----------
+    forces : array or sequence of arrays
+        Bond forces (tension positive) of one system or of an ensemble (a list of
+        arrays, one per system).  Zero forces (open bonds, rattlers) are left out.
+    bin_width : float
+        Histogram bin width in units of the mean force.
+    tail_from : float
+        Start of the fitted tail, in units of the mean force.
+    min_count : int
+        Bins with fewer entries are left out of the fit (Poisson noise).
+    normalise : {"ensemble", "system"}
+        Divide by the ensemble mean force or by each system's own mean.
+    """
+    bin_width = checks.positive("bin_width", bin_width)
+    tail_from = checks.nonnegative("tail_from", tail_from)
+    min_count = checks.integer("min_count", min_count, low=1)
+    checks.choice("normalise", normalise, ("ensemble", "system"))
+    systems = [np.asarray(forces, dtype=np.float64)] if np.ndim(forces[0]) == 0 else \
+        [np.asarray(f, dtype=np.float64) for f in forces]
+    systems = [f[f != 0] for f in systems]
+    allf = np.concatenate(systems)
+    if allf.size == 0:
+        raise ValueError("forces: no nonzero force to build a distribution from")
+    mags = [np.abs(f) for f in systems]
+    mean = float(np.concatenate(mags).mean())
+    if normalise == "ensemble":
+        scaled = np.concatenate(mags) / mean
+    else:
+        scaled = np.concatenate([m / m.mean() for m in mags if m.size])
+    edges = np.arange(0.0, scaled.max() + bin_width, bin_width)
+    counts, edges = np.histogram(scaled, bins=edges)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    density = counts / (counts.sum() * bin_width)
+    use = (centres >= tail_from) & (counts >= min_count)
+    if use.sum() >= 3:
+        # weighted least squares on log P, weights = counts (var of log count ~ 1/count)
+        w = counts[use].astype(float)
+        A = np.column_stack([np.ones(use.sum()), centres[use]])
+        y = np.log(density[use])
+        W = np.sqrt(w)
+        coef, *_ = np.linalg.lstsq(A * W[:, None], y * W, rcond=None)
+        cov = np.linalg.inv((A * w[:, None]).T @ A)
+        slope, intercept, err = float(coef[1]), float(coef[0]), float(np.sqrt(cov[1, 1]))
+        rng = (float(centres[use].min()), float(centres[use].max()))
+    else:
+        slope = intercept = err = float("nan")
+        rng = (float("nan"), float("nan"))
+    return ForceDistribution(centres, density, counts, mean, slope, intercept, err, rng,
+                             float(np.mean(allf > 0)), int(allf.size))

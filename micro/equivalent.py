@@ -1,0 +1,99 @@
+"""The continuum slab a network corresponds to.
+
+Mapping (network built by :func:`micro.triangular_lattice`, ``d = 1``)
+--------------------------------------------------------------------
+- **material**: ``Material.lattice(K1, K2)``, the Cauchy-Born limit of the lattice
+  (:meth:`continuum.Material.lattice`); the floor stress depends on ``K2/K1`` only.
+- **height** ``h = (rows - 1) sqrt(3)/2``: from the bottom-row centres, where the floor
+  holds the network (rigid / frictionless floor: the centres are held; winkler floor:
+  the floor springs attach there), to the top-row centres, where the point force acts.
+- **width** ``L`` = distance between the centres of the left and right wall particles
+  (``columns - 1`` for the symmetric layout): the roller or clamped walls hold the
+  centres of the row ends.
+- **floor**: ``rigid`` -> ``Floor.rigid()``, ``frictionless`` -> ``Floor.frictionless()``,
+  winkler ``(kn, kt)`` per bottom particle -> ``Floor.winkler(kn / a, kt / a)`` with
+  ``a = 1`` the spacing of the bottom row (springs per unit length).
+- **walls** as given.
+
+The micro floor force of contact ``i`` compares with ``sigma_zz(x_i, 0) * a_i``, ``a_i``
+the length of floor the contact stands for (:func:`floor_share`: the bottom-row spacing
+1, halved on a wall line); :func:`floor_stress` returns ``fz_i / a_i``.  The two corner
+contacts, on the wall lines, also carry the discrete boundary layer of the zig-zag side
+of the lattice (an ``O(1/h)`` absolute, ``O(1)`` relative, local difference), so the
+comparison is made on the other contacts.  With this
+mapping the relative difference between the two falls as ``1/h`` as the lattice grows
+at fixed aspect ratio (``tests/test_micro_continuum.py``: fitted log-log slopes -0.8 to
+-1.1 for isotropic and anisotropic lattices, rigid, frictionless and winkler floors); the residual ``O(1/h)`` is
+the discreteness of the lattice (a half-row ambiguity of where the continuum
+boundaries sit, the finite load spot), not a fitted parameter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .boundary import WALL_KINDS, floor_model
+from .lattice import ROW_SPACING
+
+#: Bottom-row particle spacing (diameters): floor springs per unit length = per particle / this.
+FLOOR_SPACING = 1.0
+
+
+def equivalent_height(net) -> float:
+    return (net.rows - 1) * ROW_SPACING
+
+
+def equivalent_width(net) -> float:
+    x = net.positions[:, 0] if "lattice_positions" not in net.meta else net.meta["lattice_positions"][:, 0]
+    return float(x[net.right_particles].mean() - x[net.left_particles].mean())
+
+
+def equivalent_slab(net, floor="rigid", walls="roller"):
+    """The continuum :class:`continuum.Slab` of ``net`` (module docstring).
+
+    Raises ``ValueError`` for ``K1 = 0`` (no elastic continuum limit, see
+    :meth:`continuum.Material.lattice`).
+    """
+    from continuum import Floor, Material, Slab
+
+    fm = floor_model(floor)
+    if walls not in WALL_KINDS:
+        raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
+    if fm.kind == "rigid":
+        cf = Floor.rigid()
+    elif fm.kind == "frictionless":
+        cf = Floor.frictionless()
+    else:
+        cf = Floor.winkler(fm.kn / FLOOR_SPACING, fm.kt / FLOOR_SPACING)
+    return Slab(width=equivalent_width(net), height=equivalent_height(net),
+                material=Material.lattice(net.K1, net.K2), floor=cf, walls=walls)
+
+
+def floor_share(net, x=None) -> np.ndarray:
+    """Length of floor each bottom-row contact stands for, in the continuum slab of
+    :func:`equivalent_slab`: the bottom-row spacing ``1``, halved for a contact sitting on
+    a wall line (``|x| = L/2``: its cell is cut by the wall), 0 outside the walls.
+
+    ``x``: contact positions as returned by ``sol.floor_forces()`` (default: those of
+    ``net.floor_particles`` measured from the load particle, sorted).
+    """
+    if x is None:
+        fp = net.floor_particles
+        x = np.sort(net.positions[fp, 0] - net.positions[net.load_particle, 0])
+    x = np.asarray(x, dtype=np.float64)
+    lat = net.meta.get("lattice_positions", net.positions)
+    xl = lat[net.left_particles, 0].mean() - lat[net.load_particle, 0]
+    xr = lat[net.right_particles, 0].mean() - lat[net.load_particle, 0]
+    left = np.clip(x + 0.5 * FLOOR_SPACING, xl, xr) - np.clip(x - 0.5 * FLOOR_SPACING, xl, xr)
+    return left
+
+
+def floor_stress(sol):
+    """Micro floor stress per unit length: ``(x, fz / share)`` (see :func:`floor_share`),
+    to lay on ``continuum.series.floor_stress(equivalent_slab(net), force, x)``."""
+    x, fz = sol.floor_forces()
+    share = floor_share(sol.network, x)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return x, np.where(share > 0, fz / np.where(share > 0, share, 1.0), 0.0)

@@ -1,0 +1,205 @@
+"""Triangular lattices of disks, perfect, disordered and cutoff-diluted.
+
+Geometry (diameter ``d = 1``): horizontal rows spaced ``sqrt(3)/2``, the bottom row's
+centres at ``z = 0.5`` so the disks touch the floor ``z = 0``.  Two layouts:
+
+``"symmetric"`` (default)
+    Rows alternate between ``columns`` and ``columns - 1`` particles, the short rows
+    sitting in the gaps of the long ones; the top row is long.  The lattice is
+    mirror-symmetric about the loaded particle when ``columns`` is odd, and only the
+    long rows touch the side walls.
+``"staggered"``
+    Every row holds ``columns`` particles and odd rows are shifted by ``+1/2``: the
+    square patch of the seed's disordered ensemble (31 columns x 35 rows = 1085
+    particles, about 31 x 30.4 diameters).
+
+Bonds join nearest neighbours: horizontal bonds (same row) of stiffness ``K1`` and
+oblique bonds (neighbouring rows, at +-60 degrees) of stiffness ``K2``.  Every rest
+length is the initial length, so the reference state is force free.
+
+Disorder: every lattice point is displaced at random (numpy ``Generator`` seeded with
+``seed``) by an amount set by ``disorder`` and ``disorder_kind``; with a ``cutoff``,
+particles are connected when their displaced centres are closer than ``cutoff``
+(otherwise the perfect-lattice topology is kept).  Readings of the seed's
+"displaced by +-0.04 d" (see :data:`DISORDER_KINDS`):
+
+- ``"uniform"`` (default): each coordinate uniform in ``[-a, a]``;
+- ``"sign"``: each coordinate displaced by exactly ``+a`` or ``-a``;
+- ``"gaussian"``: each coordinate normal with standard deviation ``a``;
+- ``"radial"``: a displacement of length ``a`` in a uniformly random direction.
+
+The default is the reading that reproduces both the seed's ~12 % dilution and the
+-3.8 slope of the force-distribution tail (see ``benchmarks/micro_disorder.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from slab import checks
+
+from .network import HORIZONTAL, OBLIQUE, Network
+
+ROW_SPACING = math.sqrt(3.0) / 2.0
+
+#: The seed's disordered ensemble (1085 particles in a square, connected below 1.02 d),
+#: with the reading of "displaced by +-0.04 d" that reproduces its ~12 % dilution: each
+#: coordinate uniform in a window of total width 0.04 d (``disorder = 0.02``).
+#: ``micro.triangular_lattice(**SEED_ENSEMBLE, seed=s)``; see benchmarks/micro_disorder.py.
+SEED_ENSEMBLE = dict(columns=31, rows=35, disorder=0.02, cutoff=1.02, disorder_kind="uniform",
+                     layout="staggered")
+LAYOUTS = ("symmetric", "staggered")
+DISORDER_KINDS = ("uniform", "sign", "gaussian", "radial")
+#: Largest cutoff: below the next-nearest-neighbour distance sqrt(3) minus twice the
+#: largest displacement of half a diameter... kept simply below sqrt(3).
+MAX_CUTOFF = 1.7
+
+
+def _lattice_points(columns: int, rows: int, layout: str):
+    r = np.arange(rows)
+    if layout == "symmetric":
+        long_row = (rows - 1 - r) % 2 == 0
+        counts = np.where(long_row, columns, columns - 1)
+    else:
+        counts = np.full(rows, columns)
+    row = np.repeat(r, counts)
+    start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    col = np.arange(row.size) - np.repeat(start, counts)
+    if layout == "symmetric":
+        x = col - (counts[row] - 1) / 2.0
+    else:
+        x = col - (columns - 1) / 2.0 + 0.5 * (row % 2)
+    z = 0.5 + ROW_SPACING * row
+    return np.column_stack([x, z]).astype(np.float64), row.astype(np.int64), col.astype(np.int64)
+
+
+def _lattice_bonds(points: np.ndarray, row: np.ndarray):
+    # nearest neighbours of the perfect lattice are exactly at distance 1
+    pairs = cKDTree(points).query_pairs(1.0 + 1e-6, output_type="ndarray")
+    return np.sort(pairs, axis=1)
+
+
+def _displacements(rng, n: int, amplitude: float, kind: str) -> np.ndarray:
+    if kind == "uniform":
+        return rng.uniform(-amplitude, amplitude, size=(n, 2))
+    if kind == "sign":
+        return amplitude * rng.choice([-1.0, 1.0], size=(n, 2))
+    if kind == "gaussian":
+        return rng.normal(0.0, amplitude, size=(n, 2))
+    phi = rng.uniform(0.0, 2 * math.pi, size=n)
+    return amplitude * np.column_stack([np.cos(phi), np.sin(phi)])
+
+
+def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None,
+                       *, disorder_kind="uniform", layout="symmetric") -> Network:
+    """Build a triangular lattice of disks of diameter 1.
+
+    Parameters
+    ----------
+    columns : int
+        Particles in the long rows, >= 2.
+    rows : int
+        Number of horizontal rows, >= 2 (a single row has no oblique bonds and is not a
+        slab).
+    K1, K2 : float
+        Stiffness of horizontal and oblique springs.  ``K2 > 0``; ``K1 >= 0`` (``K1 = 0``
+        is the isostatic limit: the horizontal bonds are left out).
+    disorder : float
+        Displacement amplitude ``a`` in diameters, ``0 <= a < 0.5``.
+    cutoff : float or None
+        If given (``0 < cutoff <= 1.7``), connect particles whose displaced centres are
+        closer than ``cutoff``; otherwise keep the perfect lattice's bonds.
+    seed : int, numpy Generator or None
+        Seed of the random displacements.
+    disorder_kind : {"uniform", "sign", "gaussian", "radial"}
+        How ``disorder`` is read (module docstring).
+    layout : {"symmetric", "staggered"}
+        Row layout (module docstring).
+
+    Returns
+    -------
+    Network
+        Positions in the frame where the loaded particle (the top-row particle nearest
+        the centre) sits at ``x = 0``.
+    """
+    columns = checks.integer("columns", columns, low=2)
+    rows = checks.integer("rows", rows, low=2)
+    K1 = checks.nonnegative("K1", K1)
+    K2 = checks.positive("K2", K2)
+    disorder = checks.real("disorder", disorder, low=0.0, high=0.5, high_open=True)
+    if cutoff is not None:
+        cutoff = checks.real("cutoff", cutoff, low=0.0, high=MAX_CUTOFF, low_open=True)
+    checks.choice("disorder_kind", disorder_kind, DISORDER_KINDS)
+    checks.choice("layout", layout, LAYOUTS)
+
+    lattice, row, col = _lattice_points(columns, rows, layout)
+    N = len(lattice)
+    positions = lattice.copy()
+    if disorder > 0.0:
+        rng = np.random.default_rng(seed)
+        positions += _displacements(rng, N, disorder, disorder_kind)
+
+    if cutoff is None:
+        bonds = _lattice_bonds(lattice, row)
+    else:
+        bonds = np.sort(cKDTree(positions).query_pairs(cutoff, output_type="ndarray"), axis=1)
+        if len(bonds) == 0:
+            raise ValueError(
+                f"cutoff={cutoff!r} connects no pair of particles (nearest distances are about 1); "
+                f"use a cutoff in (0, {MAX_CUTOFF}] larger than the closest spacing"
+            )
+    bonds = bonds[np.lexsort((bonds[:, 1], bonds[:, 0]))].astype(np.int64)
+    family = np.where(row[bonds[:, 0]] == row[bonds[:, 1]], HORIZONTAL, OBLIQUE).astype(np.int8)
+    stiffness = np.where(family == HORIZONTAL, K1, K2).astype(np.float64)
+    if K1 == 0.0:
+        keep = stiffness > 0
+        bonds, family, stiffness = bonds[keep], family[keep], stiffness[keep]
+
+    top = np.flatnonzero(row == rows - 1)
+    # nearest the centre; ties (even columns) go to the left one
+    load = int(top[np.lexsort((lattice[top, 0], np.abs(lattice[top, 0])))[0]])
+    shift = positions[load, 0]
+    positions[:, 0] -= shift
+    lattice[:, 0] -= shift
+
+    # wall contacts: disk edges at the outermost lattice extent
+    left_edge = lattice[:, 0] - 0.5
+    right_edge = lattice[:, 0] + 0.5
+    left = np.flatnonzero(left_edge <= left_edge.min() + 1e-9)
+    right = np.flatnonzero(right_edge >= right_edge.max() - 1e-9)
+
+    rest = np.linalg.norm(positions[bonds[:, 1]] - positions[bonds[:, 0]], axis=1)
+    return Network(
+        positions=positions,
+        radius=np.full(N, 0.5),
+        bonds=bonds,
+        stiffness=stiffness,
+        rest_length=rest,
+        family=family,
+        row=row,
+        column=col,
+        floor_particles=np.flatnonzero(row == 0),
+        left_particles=left,
+        right_particles=right,
+        top_particles=top,
+        load_particle=load,
+        rows=rows,
+        columns=columns,
+        K1=K1,
+        K2=K2,
+        meta=dict(layout=layout, disorder=disorder, disorder_kind=disorder_kind, cutoff=cutoff,
+                  seed=seed if not isinstance(seed, np.random.Generator) else "Generator",
+                  lattice_positions=lattice),
+    )
+
+
+def dilution(net: Network) -> float:
+    """Fraction of the perfect lattice's bonds missing from ``net`` (0 for a perfect lattice)."""
+    lattice = net.meta.get("lattice_positions")
+    if lattice is None:
+        raise ValueError("net has no lattice_positions in its meta: not built by triangular_lattice")
+    full = len(_lattice_bonds(lattice, net.row))
+    return 1.0 - net.n_bonds / full

@@ -1,0 +1,290 @@
+"""Sparse solvers for the symmetric positive definite network stiffness.
+
+:func:`factorize` picks the fastest available direct solver and returns an object
+whose ``solve(b)`` reuses the factorisation (the one-sided active set relies on it).
+
+Methods
+-------
+``"auto"``
+    PARDISO if installed and the system has at least ``AUTO_PARDISO_MIN_DOF`` dofs,
+    SuperLU otherwise.
+``"pardiso"``
+    MKL PARDISO through ``pypardiso`` (optional extra ``fast``), run as a real
+    symmetric positive definite solver (``mtype = 2``, upper triangle, parallel nested
+    dissection ordering): the default for large systems when installed.
+``"splu"``
+    scipy SuperLU with the minimum-degree ordering of ``A^T + A`` (a fill-reducing
+    ordering suited to symmetric matrices; the scipy default COLAMD fills about twice
+    as much on these matrices).  The fallback.
+``"spsolve"``
+    Plain ``scipy.sparse.linalg.spsolve`` (the reference of the benchmark).
+``"amg"``
+    pyamg smoothed aggregation (optional extra ``amg``) with the rigid-body modes of
+    the plane (two translations and the rotation) as near-null space, used as a
+    preconditioner of conjugate gradients to relative residual ``rtol``: for systems
+    too large to factorise.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from slab import checks
+
+METHODS = ("auto", "pardiso", "splu", "spsolve", "amg")
+
+
+class SingularStiffnessError(ValueError):
+    """The stiffness is singular: the network has a floppy mode the graph checks missed."""
+
+
+def have_pardiso() -> bool:
+    return importlib.util.find_spec("pypardiso") is not None
+
+
+def have_pyamg() -> bool:
+    return importlib.util.find_spec("pyamg") is not None
+
+
+#: Below this many dofs "auto" uses SuperLU: it is as fast there and has no start-up cost.
+AUTO_PARDISO_MIN_DOF = 20_000
+
+
+def resolve_method(method: str, n_dof: int | None = None) -> str:
+    checks.choice("solver", method, METHODS)
+    if method == "auto":
+        if n_dof is not None and n_dof < AUTO_PARDISO_MIN_DOF:
+            return "splu"
+        return "pardiso" if have_pardiso() else "splu"
+    if method == "pardiso" and not have_pardiso():
+        raise ValueError("solver='pardiso' needs pypardiso (pip install granular-slab[fast])")
+    if method == "amg" and not have_pyamg():
+        raise ValueError("solver='amg' needs pyamg (pip install granular-slab[amg])")
+    return method
+
+
+class EmbeddedFactor:
+    """Solve a reduced system ``K_ff x = b`` through a solver of the full, node-blocked
+    system in which every held dof is decoupled (identity row and column): AMG then
+    aggregates particles (2x2 blocks) instead of single dofs."""
+
+    def __init__(self, inner, free_idx, n_full):
+        self.inner, self.free_idx, self.n_full = inner, free_idx, n_full
+        self.method, self.seconds = inner.method, inner.seconds
+
+    @property
+    def iterations(self):
+        return self.inner.iterations
+
+    @property
+    def n_solves(self):
+        return self.inner.n_solves
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        full = np.zeros((self.n_full,) + b.shape[1:])
+        full[self.free_idx] = b
+        return self.inner.solve(full)[self.free_idx]
+
+    __call__ = solve
+
+
+def embed(K_ff, free_idx, n_full):
+    """The full ``n_full`` matrix with ``K_ff`` on ``free_idx`` and identity elsewhere."""
+    K = sp.coo_matrix(K_ff)
+    held = np.setdiff1d(np.arange(n_full), free_idx)
+    rows = np.concatenate([free_idx[K.row], held])
+    cols = np.concatenate([free_idx[K.col], held])
+    scale = K.diagonal().mean() if K.nnz else 1.0
+    data = np.concatenate([K.data, np.full(len(held), scale)])
+    return sp.csr_matrix((data, (rows, cols)), shape=(n_full, n_full))
+
+
+class Factor:
+    """A reusable solver for ``K x = b``; ``solve`` accepts (n,) or (n, m) right-hand sides."""
+
+    method = "none"
+
+    def __init__(self, K):
+        self.n = K.shape[0]
+        self.seconds = 0.0
+        self.n_solves = 0
+
+    def solve(self, b):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __call__(self, b):
+        return self.solve(b)
+
+
+#: Idle PARDISO handles.  Creating a ``PyPardisoSolver`` costs about half a second
+#: (MKL start-up), more than factorising a 10^4-dof network, so handles are recycled
+#: (memory freed) instead of re-created.  A cache of resources, not of results.
+_PARDISO_POOL: list = []
+
+
+class PardisoFactor(Factor):
+    method = "pardiso"
+
+    def __init__(self, K):
+        super().__init__(K)
+        import pypardiso
+
+        t = time.perf_counter()
+        self._A = sp.triu(K, format="csr")
+        self._A.sort_indices()
+        self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
+        # non-default parameters: parallel (OpenMP) nested dissection; no built-in iterative
+        # refinement (statics.refine does it only when needed) -- 1.6x faster overall than
+        # pypardiso's defaults on these matrices, and 5-10x faster back-substitutions
+        self._solver.set_iparm(1, 1)
+        self._solver.set_iparm(2, 3)
+        self._phase(11)  # ordering (METIS nested dissection) and symbolic factorisation
+        self._phase(22)  # numerical factorisation
+        self.seconds = time.perf_counter() - t
+
+    def _phase(self, phase):
+        import pypardiso
+
+        self._solver.set_phase(phase)
+        try:
+            self._solver._call_pardiso(self._A, np.zeros((self._A.shape[0], 1)))
+        except pypardiso.pardiso_wrapper.PyPardisoError as err:
+            raise SingularStiffnessError(
+                f"the network stiffness is not positive definite (PARDISO: {err}): a floppy mode "
+                "(mechanism) remains after removing rattlers, dangling particles and unsupported clusters"
+            ) from None
+
+    def refactor(self, K) -> bool:
+        """Numerical refactorisation of a matrix with the same sparsity pattern, reusing
+        the ordering and symbolic analysis (about a third of the cost); False if the
+        pattern differs (nothing done)."""
+        A = sp.triu(sp.csr_matrix(K), format="csr")
+        A.sort_indices()
+        if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
+            return False
+        t = time.perf_counter()
+        self._A = A
+        self._phase(22)
+        self.seconds += time.perf_counter() - t
+        return True
+
+    def solve(self, b):
+        b = np.asfortranarray(np.asarray(b, dtype=np.float64))
+        self._solver.set_phase(33)
+        x = self._solver._call_pardiso(self._A, b)  # skip pypardiso's matrix re-hash
+        self.n_solves += 1
+        return x
+
+    def __del__(self):
+        try:
+            self._solver.free_memory(everything=True)
+            _PARDISO_POOL.append(self._solver)
+        except Exception:
+            pass
+
+
+class SpluFactor(Factor):
+    method = "splu"
+
+    def refactor(self, K) -> bool:
+        self.__init__(K)
+        return True
+
+
+    def __init__(self, K):
+        super().__init__(K)
+        t = time.perf_counter()
+        try:
+            self._lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A",
+                                 diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+        except RuntimeError as err:
+            raise SingularStiffnessError(
+                f"the network stiffness is singular ({err}): a floppy mode remains after "
+                "removing rattlers, dangling particles and unsupported clusters"
+            ) from None
+        self.seconds = time.perf_counter() - t
+
+    def solve(self, b):
+        self.n_solves += 1
+        return self._lu.solve(np.asarray(b, dtype=np.float64))
+
+
+class SpsolveFactor(Factor):
+    """No reuse: every solve refactorises (the plain scipy reference)."""
+
+    method = "spsolve"
+
+    def __init__(self, K):
+        super().__init__(K)
+        self._K = sp.csc_matrix(K)
+
+    def solve(self, b):
+        t = time.perf_counter()
+        x = spla.spsolve(self._K, np.asarray(b, dtype=np.float64))
+        self.seconds += time.perf_counter() - t
+        self.n_solves += 1
+        return x
+
+
+class AmgFactor(Factor):
+    method = "amg"
+
+    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1):
+        super().__init__(K)
+        import pyamg
+
+        t = time.perf_counter()
+        self._K = sp.csr_matrix(K)
+        self.rtol = rtol
+        B = near_null if near_null is not None else np.ones((self.n, 1))
+        A = self._K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else self._K
+        self._ml = pyamg.smoothed_aggregation_solver(A, B=B, symmetry="symmetric",
+                                                     strength="symmetric", max_coarse=500)
+        self.seconds = time.perf_counter() - t
+        self.iterations = []
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        if b.ndim == 2:
+            return np.column_stack([self.solve(b[:, i]) for i in range(b.shape[1])])
+        res = []
+        x = self._ml.solve(b, tol=self.rtol, accel="cg", maxiter=2000, residuals=res)
+        self.iterations.append(len(res))
+        self.n_solves += 1
+        return x
+
+
+def rigid_body_modes(positions: np.ndarray) -> np.ndarray:
+    """(2N, 3) translations in x, z and the infinitesimal rotation of particles at ``positions``."""
+    n = len(positions)
+    B = np.zeros((2 * n, 3))
+    B[0::2, 0] = 1.0
+    B[1::2, 1] = 1.0
+    B[0::2, 2] = -positions[:, 1]
+    B[1::2, 2] = positions[:, 0]
+    return B
+
+
+def factorize(K, method="auto", *, near_null=None, rtol=1e-10) -> Factor:
+    """Factorise (or precondition) the SPD matrix ``K`` with ``method`` (module docstring).
+
+    ``near_null`` ((n, m), e.g. :func:`rigid_body_modes` restricted to the free dofs) is
+    the near-null space for ``"amg"``; ``rtol`` its conjugate-gradient tolerance.
+    """
+    K = sp.csr_matrix(K)
+    method = resolve_method(method, K.shape[0])
+    if K.shape[0] and np.any(np.diff(K.indptr) == 0):
+        raise SingularStiffnessError("the stiffness has an empty row: a degree of freedom no spring holds")
+    if method == "pardiso":
+        return PardisoFactor(K)
+    if method == "splu":
+        return SpluFactor(K)
+    if method == "spsolve":
+        return SpsolveFactor(K)
+    return AmgFactor(K, near_null=near_null, rtol=checks.positive("rtol", rtol))

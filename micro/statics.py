@@ -1,0 +1,423 @@
+"""Linear statics of a spring network about its reference positions.
+
+``micro.solve`` is the entry point: harmonic (two-sided) springs take one sparse
+solve; one-sided springs go through :mod:`micro.active_set`.
+
+Equations: with the compatibility matrix ``C`` (:mod:`micro.stiffness`), bond tensions
+``t = k C u`` (tension positive), balance on every free dof
+``f_ext - C^T t - s u = 0`` (``s``: floor springs), and ``u`` prescribed on held dofs.
+The force a boundary exerts on a held particle is whatever balances it,
+``R = C^T t - f_ext``; a floor spring exerts ``-s u``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from slab import checks
+
+from . import boundary as bd
+from .linsolve import SingularStiffnessError, factorize, resolve_method, rigid_body_modes
+from .load import external_forces
+from .network import Network
+from .rattlers import find_floppy
+from .stiffness import compatibility, stiffness_matrix
+
+#: Relative residual above which a solve is declared failed (floppy mode missed).
+RESIDUAL_LIMIT = 1e-8
+
+
+class DroppedLoadWarning(UserWarning):
+    """Load on particles removed as floppy (or across a collinear chain) was dropped."""
+
+
+@dataclass(frozen=True, eq=False)
+class MicroSolution:
+    """Static solution of a network.
+
+    Attributes
+    ----------
+    network : Network
+    displacements : (N, 2)
+        Displacements from the reference positions (0 on removed rattlers).
+    bond_forces : (B,)
+        Central force in every bond, tension positive (0 for open bonds and bonds of
+        rattlers).
+    open_bonds : (B,) bool
+        Bonds carrying no force because they are open (one-sided springs in tension
+        would be) -- all False for harmonic springs.
+    rattlers : (R,) int
+        Particles removed from the solve as floppy (see :mod:`micro.rattlers`).
+    external_forces : (N, 2)
+        All applied loads (point force, gravity, top-row load), less any load that no
+        spring can carry (on rattlers, across collinear chains; then a
+        :class:`DroppedLoadWarning` and ``info["dropped_load"]``).
+    reactions : (N, 2)
+        Force the boundary (floor, floor springs, walls, prescribed particles) exerts
+        on each particle (0 on free particles).
+    info : dict
+        ``solver``, ``n_dof``, ``n_particles``, ``n_bonds``, ``residual`` (max
+        unbalanced force on a free dof relative to the largest load), ``timings``
+        (seconds), ``iterations`` (active set), ``floor``, ``walls``, ...
+    """
+
+    network: Network
+    displacements: np.ndarray
+    bond_forces: np.ndarray
+    open_bonds: np.ndarray
+    rattlers: np.ndarray
+    external_forces: np.ndarray
+    reactions: np.ndarray
+    owner: np.ndarray
+    load_particle: int
+    info: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ reports
+    def floor_forces(self):
+        """Floor contact forces.
+
+        Returns
+        -------
+        x : (F,) horizontal position of each floor contact measured from the loaded
+            particle (reference positions), increasing.
+        fz : (F,) vertical force the slab exerts on the floor (negative = pressing down).
+        """
+        net = self.network
+        fp = np.flatnonzero((self.owner == bd.FLOOR).any(axis=1))
+        fp = fp[np.argsort(net.positions[fp, 0], kind="stable")]
+        x = net.positions[fp, 0] - net.positions[self.load_particle, 0]
+        fz = np.where(self.owner[fp, 1] == bd.FLOOR, -self.reactions[fp, 1], 0.0)
+        return x, fz
+
+    def boundary_contacts(self):
+        """Every contact with a fixed boundary.
+
+        Returns
+        -------
+        particle : (M,) int
+        point : (M, 2) contact point on the boundary: floor ``(x_i, z_i - r_i)``, wall
+            ``(x_i -+ r_i, z_i)``, prescribed particle: its centre.
+        force : (M, 2) force the boundary exerts on the particle.
+        """
+        net = self.network
+        pos, r = net.positions, net.radius
+        parts, points, forces = [], [], []
+        for kind in (bd.FLOOR, bd.WALL, bd.PRESCRIBED):
+            mask = self.owner == kind
+            p = np.flatnonzero(mask.any(axis=1))
+            if kind == bd.WALL:
+                # left and right walls; a particle on both ends (one-particle rows) is split
+                for side, sign in ((net.left_particles, -1.0), (net.right_particles, 1.0)):
+                    q = np.intersect1d(p, side)
+                    if side is net.right_particles:
+                        q = np.setdiff1d(q, net.left_particles)
+                    parts.append(q)
+                    points.append(np.column_stack([pos[q, 0] + sign * r[q], pos[q, 1]]))
+                    forces.append(np.where(mask[q], self.reactions[q], 0.0))
+                continue
+            parts.append(p)
+            if kind == bd.FLOOR:
+                points.append(np.column_stack([pos[p, 0], pos[p, 1] - r[p]]))
+            else:
+                points.append(pos[p].copy())
+            forces.append(np.where(mask[p], self.reactions[p], 0.0))
+        return (np.concatenate(parts).astype(np.int64), np.concatenate(points).reshape(-1, 2),
+                np.concatenate(forces).reshape(-1, 2))
+
+    def net_forces(self) -> np.ndarray:
+        """(N, 2) total force on every particle (bonds + loads + boundary): zero in balance."""
+        C = compatibility(self.network)
+        internal = -(C.T @ self.bond_forces).reshape(-1, 2)
+        out = internal + self.external_forces + self.reactions
+        out[self.rattlers] = 0.0
+        return out
+
+
+# ---------------------------------------------------------------------- the linear system
+class LinearSystem:
+    """A network with its constraints and loads, ready to be solved for any bond set.
+
+    Builds the reduced (free-dof) stiffness for a subset of active bonds, removing
+    floppy particles first.
+    """
+
+    def __init__(self, net, f_ext, fixed, owner, spring, u_prescribed=None, solver="auto", rtol=1e-10):
+        self.net = net
+        self.f_ext = f_ext
+        self.fixed = fixed
+        self.owner = owner.copy()
+        self.spring = spring
+        self.u_prescribed = np.zeros((net.n_particles, 2)) if u_prescribed is None else u_prescribed
+        resolve_method(solver)  # validates; "auto" is resolved per matrix size
+        self.solver = solver
+        self.rtol = rtol
+        t = time.perf_counter()
+        self.C = compatibility(net)
+        self.k = np.asarray(net.stiffness, dtype=np.float64)
+        self.timings = {"assemble": time.perf_counter() - t}
+        self.timings["assemble_C"] = self.timings["assemble"]
+        # a winkler spring on a dof owned by nobody belongs to the floor
+        self.owner[(spring > 0) & ~fixed & (self.owner == bd.NONE)] = bd.FLOOR
+        self.supported = fixed | (spring > 0)
+
+    def floppy(self, active):
+        b = np.flatnonzero(active & (self.k > 0))
+        generic = bool(self.net.meta.get("disorder", 0.0))
+        return b, find_floppy(self.net.n_particles, self.net.bonds[b], self.net.directions[b], self.supported,
+                              generic=generic)
+
+    def reduce(self, active):
+        """Free dofs, rattler analysis and the stiffness restricted to them."""
+        t = time.perf_counter()
+        b, fl = self.floppy(active)
+        self.timings["rattlers"] = self.timings.get("rattlers", 0.0) + time.perf_counter() - t
+        t = time.perf_counter()
+        alive_b = b[fl.bond_alive]
+        k = np.zeros_like(self.k)
+        k[alive_b] = self.k[alive_b]
+        free = ~self.fixed & ~fl.removed[:, None]
+        free_idx = np.flatnonzero(free.ravel())
+        K = stiffness_matrix(self.C, k, self.spring)
+        if len(fl.stabilised):
+            kstab = float(np.mean(self.k[alive_b])) if len(alive_b) else 1.0
+            p, v = fl.stabilised, fl.perpendicular
+            r = np.concatenate([2 * p, 2 * p, 2 * p + 1, 2 * p + 1])
+            c = np.concatenate([2 * p, 2 * p + 1, 2 * p, 2 * p + 1])
+            d = kstab * np.concatenate([v[:, 0] ** 2, v[:, 0] * v[:, 1], v[:, 0] * v[:, 1], v[:, 1] ** 2])
+            K = (K + sp.csr_matrix((d, (r, c)), shape=K.shape)).tocsr()
+        Kff = K[free_idx][:, free_idx]
+        held = np.flatnonzero(self.fixed.ravel())
+        up = self.u_prescribed.ravel()
+        # loads no spring can carry are dropped (reported by finish): on removed particles,
+        # and across the line of a collinear particle
+        f_eff = self.f_ext.copy()
+        f_eff[fl.removed] = 0.0
+        if len(fl.stabilised):
+            p, v = fl.stabilised, fl.perpendicular
+            f_eff[p] -= np.einsum("ij,ij->i", f_eff[p], v)[:, None] * v
+        rhs = f_eff.ravel()[free_idx].copy()
+        if np.any(up[held]):
+            rhs -= K[free_idx][:, held] @ up[held]
+        self.timings["assemble"] += time.perf_counter() - t
+        return dict(k=k, free=free, free_idx=free_idx, K=Kff, rhs=rhs, floppy=fl, f_eff=f_eff)
+
+    def factor(self, red):
+        t = time.perf_counter()
+        if self.solver == "amg":
+            # node-blocked full system, rigid-body modes as near-null space
+            from .linsolve import AmgFactor, EmbeddedFactor, embed
+
+            n_full = 2 * self.net.n_particles
+            Kfull = embed(red["K"], red["free_idx"], n_full)
+            B = rigid_body_modes(self.net.positions - self.net.positions.mean(axis=0))
+            F = EmbeddedFactor(AmgFactor(Kfull, near_null=B, rtol=self.rtol, blocksize=2),
+                               red["free_idx"], n_full)
+        else:
+            F = factorize(red["K"], self.solver, rtol=self.rtol)
+        self.timings["factorize"] = self.timings.get("factorize", 0.0) + time.perf_counter() - t
+        return F
+
+    def displacement(self, red, x) -> np.ndarray:
+        u = self.u_prescribed.copy().ravel()
+        u[~self.fixed.ravel()] = 0.0
+        u[red["free_idx"]] = x
+        u = u.reshape(-1, 2)
+        u[red["floppy"].removed] = 0.0
+        return u
+
+    def finish(self, red, u, active, *, load_particle, info, check=True, u_strain=None):
+        """Bond forces, reactions, balance check; a :class:`MicroSolution`.
+
+        ``u_strain``: displacements minus a rigid-body motion (``C`` annihilates it), used for
+        the bond extensions to avoid cancellation when the rigid part is huge (soft floors)."""
+        net = self.net
+        fl = red["floppy"]
+        t = red["k"] * (self.C @ (u if u_strain is None else u_strain).ravel())
+        internal = -(self.C.T @ t).reshape(-1, 2)
+        f_eff = red["f_eff"]
+        reactions = -(internal + f_eff)
+        # free dofs must balance; floor springs exert -s u on theirs
+        free = red["free"]
+        sprung = free & (self.spring > 0)
+        scale = max(np.abs(self.f_ext).max(initial=0.0), np.abs(reactions[self.fixed]).max(initial=0.0), 1e-300)
+        unbalanced = np.where(free, reactions - np.where(sprung, -self.spring * u, 0.0), 0.0)
+        # stabilised collinear particles: the stabiliser must carry (almost) nothing
+        residual = float(np.abs(unbalanced).max(initial=0.0) / scale)
+        reactions = np.where(self.fixed | sprung, reactions, 0.0)
+        reactions[sprung & ~self.fixed] = (-self.spring * u)[sprung & ~self.fixed]
+        reactions[fl.removed] = 0.0
+        if check and not residual <= RESIDUAL_LIMIT:
+            raise SingularStiffnessError(
+                f"the solve left an unbalanced force of {residual:.3g} (relative to the load): the "
+                "network has a floppy mode (a mechanism) that the graph checks did not remove, or "
+                "the stiffness is too ill-conditioned for the chosen solver"
+            )
+        dropped = float(np.abs(self.f_ext - f_eff).sum())
+        if dropped > 0:
+            warnings.warn(
+                f"{fl.removed.sum()} floppy particles removed and {len(fl.stabilised)} collinear particles "
+                f"stabilised carried a load of total magnitude {dropped:.3g}, which no spring can balance; "
+                "that load was dropped", DroppedLoadWarning, stacklevel=3)
+        info = dict(info)
+        info.update(
+            n_dof=int(len(red["free_idx"])), n_particles=net.n_particles, n_bonds=net.n_bonds,
+            residual=residual, n_rattlers=int(fl.removed.sum()), n_stabilised=int(len(fl.stabilised)),
+            stabilised=fl.stabilised, dropped_load=float(dropped), timings=dict(self.timings),
+        )
+        open_b = ~active & (self.k > 0)
+        return MicroSolution(network=net, displacements=u, bond_forces=t, open_bonds=open_b,
+                             rattlers=fl.rattlers, external_forces=f_eff, reactions=reactions,
+                             owner=self.owner, load_particle=load_particle, info=info)
+
+
+def _check_network(net):
+    if not isinstance(net, Network):
+        raise ValueError(f"net must be a micro.Network (from micro.triangular_lattice), got {type(net).__name__}")
+    if np.any(net.tangential_stiffness != 0) or net.dofs_per_particle != 2:
+        raise ValueError("tangential_stiffness: tangential (frictional) springs need rotational degrees of "
+                         "freedom, which this solver does not have yet; use central springs only")
+    if not np.all(np.isfinite(net.stiffness)) or np.any(net.stiffness <= 0):
+        raise ValueError("stiffness: every bond stiffness must be finite and > 0 "
+                         "(K1 = 0 lattices leave the horizontal bonds out instead)")
+
+
+def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *,
+          top_force=0.0, load_particle=None, solver="auto", rtol=1e-10, initial_open=None,
+          max_iterations=100) -> MicroSolution:
+    """Static response of a network to a point force (plus gravity and a top-row load).
+
+    Parameters
+    ----------
+    net : Network
+    force : float
+        Point-force magnitude, >= 0, on ``load_particle`` (default the top-centre one).
+    angle : float
+        Degrees from the horizontal in [0, 180]; 90 pushes straight down.
+    floor : str, tuple, dict, FloorModel or continuum.Floor
+        ``"rigid"``, ``"frictionless"`` or a winkler floor (see :mod:`micro.boundary`).
+    walls : {"roller", "clamped", "free"}
+    one_sided : bool
+        Springs carry no tension (active-set solve, :mod:`micro.active_set`).  Needs a
+        load that holds every particle (gravity) for the network to be stable.
+    gravity : float
+        Weight per particle (>= 0).
+    top_force : float
+        Downward force on every top-row particle (>= 0).
+    load_particle : int, optional
+    solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
+        Linear solver (:mod:`micro.linsolve`); "auto" picks PARDISO when installed.
+    rtol : float
+        Relative tolerance of the iterative "amg" solver (the speed/accuracy knob of
+        huge systems); direct solvers are exact to round-off.
+    initial_open : (B,) bool, optional
+        One-sided only: the starting set of open bonds (default: all closed).
+    max_iterations : int
+        One-sided only: limit on active-set iterations.
+
+    Returns
+    -------
+    MicroSolution
+    """
+    _check_network(net)
+    fm = bd.floor_model(floor)
+    checks.choice("walls", walls, bd.WALL_KINDS)
+    f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
+    fixed, owner, spring = bd.constraints(net, fm, walls)
+    system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver, rtol=checks.positive("rtol", rtol))
+    _check_supports(system)
+    _check_isostatic(net, walls)
+    info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),
+                angle=float(angle), gravity=float(gravity), top_force=float(top_force))
+    if one_sided:
+        from .active_set import solve_one_sided
+
+        return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
+                               max_iterations=checks.integer("max_iterations", max_iterations, low=1))
+    return solve_harmonic(system, load_particle=lp, info=info)
+
+
+def refine(K, b, x, F, tol=1e-14, max_steps=4):
+    """Iterative refinement of a direct solve (ill-conditioned cases: very soft floors,
+    extreme stiffness ratios): ``x += F(b - K x)`` until the residual is below
+    ``tol * |b|``.  Returns ``(x, steps)``."""
+    if F.method == "amg" or not len(b):
+        return x, 0
+    bn = np.abs(b).max()
+    for step in range(max_steps + 1):
+        r = b - K @ x
+        if not np.abs(r).max() > tol * bn:
+            return x, step
+        if step < max_steps:
+            x = x + F.solve(r)
+    return x, max_steps
+
+
+def _check_supports(system):
+    """Refuse supports that leave a rigid-body motion (before factorising)."""
+    sup = system.supported
+    if not sup[:, 0].any():
+        raise ValueError(
+            "floor and walls hold no horizontal displacement (e.g. floor='frictionless' or a winkler floor "
+            "with kt=0, and walls='free'): the network can slide sideways; use walls='roller' or a floor "
+            "with tangential stiffness")
+    if not sup[:, 1].any():
+        raise ValueError("nothing holds the network vertically; use a floor")
+
+
+def _check_isostatic(net, walls):
+    if net.K1 == 0.0 and walls == "free":
+        raise ValueError(
+            "K1=0 (isostatic lattice, no horizontal springs) with walls='free' is a mechanism: the row ends "
+            "have a single bond below them and the stiffness is singular; use walls='roller' or 'clamped' "
+            "(then the isostatic lattice is solved), or a small K1 > 0")
+
+
+def solve_harmonic(system: LinearSystem, *, load_particle, info) -> MicroSolution:
+    t0 = time.perf_counter()
+    active = np.ones(system.net.n_bonds, dtype=bool)
+    red = system.reduce(active)
+    F = system.factor(red)
+    t = time.perf_counter()
+    R = _floating_modes(system, red)
+    rhs = red["rhs"]
+    if R is not None:
+        # soft floor: split off the rigid motion the floor springs alone resist, so that
+        # bond extensions are not differences of huge displacements
+        S = system.spring.ravel()[red["free_idx"]]
+        a = np.linalg.solve(R.T @ (S[:, None] * R), R.T @ rhs)
+        rhs = rhs - S * (R @ a)
+    x = F.solve(rhs) if len(rhs) else np.zeros(0)
+    x, refinements = refine(red["K"], rhs, x, F)
+    system.timings["solve"] = time.perf_counter() - t
+    u_strain = None
+    if R is not None:
+        u_strain = system.displacement(red, x)
+        x = x + R @ a
+    u = system.displacement(red, x)
+    info = dict(info, solver=F.method, iterations=0, refinements=refinements)
+    if F.method == "amg":
+        info["cg_iterations"] = F.iterations
+    sol = system.finish(red, u, active, load_particle=load_particle, info=info, u_strain=u_strain)
+    sol.info["timings"]["total"] = time.perf_counter() - t0 + system.timings["assemble_C"]
+    return sol
+
+
+def _floating_modes(system, red):
+    """Rigid-body modes (on the free dofs) held only by floor springs, or None.
+
+    Translations and the rotation about the centroid that vanish on every held dof and
+    on removed particles; only relevant with a winkler floor."""
+    if not np.any(system.spring) or np.any(system.u_prescribed):
+        return None
+    pos = system.net.positions - system.net.positions.mean(axis=0)
+    R = rigid_body_modes(pos)
+    held = system.fixed.ravel()
+    ok = [j for j in range(3) if not np.any(R[held, j])]
+    if not ok:
+        return None
+    return R[red["free_idx"]][:, ok]

@@ -1,0 +1,59 @@
+"""Micro floor forces approach the continuum Green's function of Material.lattice(K1, K2)
+as the lattice grows, with the documented mapping micro.equivalent_slab."""
+
+import math
+
+import numpy as np
+import pytest
+
+import micro
+from continuum import Floor, Material, PointForce, series
+from micro.equivalent import floor_share, floor_stress
+
+
+def floor_error(R, K1, K2, floor="rigid"):
+    h = (R - 1) * math.sqrt(3) / 2
+    C = int(round(2 * h)) | 1  # aspect L/h ~ 2, odd: a centred load
+    net = micro.triangular_lattice(C, R, K1=K1, K2=K2)
+    sol = micro.solve(net, floor=floor)
+    x, s_micro = floor_stress(sol)
+    slab = micro.equivalent_slab(net, floor=floor)
+    s_cont = series.floor_stress(slab, PointForce(1.0, 90.0), x)
+    # the two corner contacts (on the wall lines) carry the zig-zag wall's discrete boundary
+    # layer, an O(1) relative local difference; the comparison is over the other contacts
+    inner = floor_share(net, x) == 1.0
+    return h, np.linalg.norm((s_micro - s_cont)[inner]) / np.linalg.norm(s_cont[inner])
+
+
+@pytest.mark.parametrize("K1, K2, floor", [
+    (1.0, 1.0, "rigid"),            # isotropic
+    (1.0, 4.0, "rigid"),            # anisotropic, soft horizontally
+    (4.0, 1.0, "rigid"),            # anisotropic, stiff horizontally
+    (1.0, 1.0, "frictionless"),
+    (1.0, 1.0, ("winkler", 0.5, 0.5)),
+    (1.0, 4.0, ("winkler", 0.5, 0.1)),
+])
+def test_floor_forces_converge_to_continuum_as_one_over_h(K1, K2, floor):
+    hs, errs = zip(*(floor_error(R, K1, K2, floor) for R in (9, 17, 33)))
+    slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
+    # relative error ~ 1/h: the fitted log-log slope is close to -1 and errors fall monotonically
+    assert -1.3 < slope < -0.7, (hs, errs, slope)
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[-1] < 0.03
+
+
+def test_equivalent_slab_mapping():
+    net = micro.triangular_lattice(21, 9, K1=0.5, K2=2.0)
+    slab = micro.equivalent_slab(net)
+    assert slab.height == pytest.approx(8 * math.sqrt(3) / 2)
+    assert slab.width == pytest.approx(20.0)
+    assert slab.material == Material.lattice(0.5, 2.0)
+    assert slab.floor == Floor.rigid() and slab.walls == "roller"
+    w = micro.equivalent_slab(net, floor=("winkler", 3.0, 2.0), walls="clamped")
+    assert w.floor == Floor.winkler(3.0, 2.0) and w.walls == "clamped"
+    assert micro.equivalent_slab(net, floor=Floor.frictionless()).floor == Floor.frictionless()
+    # floor shares tile the continuum width exactly
+    x, _ = micro.solve(net).floor_forces()
+    share = floor_share(net, x)
+    assert share.sum() == pytest.approx(slab.width)
+    assert share[0] == share[-1] == 0.5 and np.all(share[1:-1] == 1.0)
