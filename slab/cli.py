@@ -15,7 +15,7 @@ import sys
 from . import __version__
 
 #: Subcommand modules, in the order ``slab --help`` lists them.
-COMMANDS = ["cmd_green"]
+COMMANDS = ["cmd_green", "cmd_run", "cmd_sweep", "cmd_crossover", "cmd_tradeoff", "cmd_demo"]
 
 
 class UserError(Exception):

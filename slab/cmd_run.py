@@ -1,0 +1,54 @@
+"""``slab run SCENE``: plan and run one scene, write its data, report and figures."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from . import clitools
+
+
+def register(sub):
+    p = sub.add_parser("run", help="run one scene: build only what its outputs need, write data and figures",
+                       description="Plan and run one scene. Only what the scene's outputs need is built; "
+                                   "the report lists what was modelled, skipped and why. Writes result.nc "
+                                   "(netCDF with provenance), report.txt and figures (PNG and PDF).")
+    clitools.add_scene(p)
+    clitools.add_common(p, "slab-out/<scene name>")
+    p.add_argument("--plan", action="store_true", help="print the plan (what would be modelled) and stop")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    from .plan import make_plan
+    from .run import execute, figures
+    from .study import Point, _stamp, write_atomic, write_text_atomic
+
+    scene = clitools.load_scene(args)
+    plan = make_plan(scene)
+    if args.plan:
+        print(plan.report())
+        return 0
+    out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}")
+    clitools.say(args, plan.report())
+    t0 = time.perf_counter()
+    result = execute(plan, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    ds = _stamp(result.dataset, Point(values={}, scene=scene), {"wall_time": wall, "host": "", "pid": 0})
+    write_atomic(ds, out / "result.nc")
+    write_text_atomic(plan.report() + "\n", out / "report.txt")
+    figs = figures(result.dataset, out, scene.name)
+    scalars = {k: float(v) for k, v in result.dataset.data_vars.items() if v.ndim == 0}
+    write_text_atomic(json.dumps(scalars, indent=1, sort_keys=True) + "\n", out / "summary.json")
+    if not args.quiet:
+        print()
+        width = max(map(len, scalars), default=0)
+        for k, v in scalars.items():
+            print(f"  {k:<{width}}  {v:.6g}")
+        print(f"\nwall time {wall:.2f} s; wrote {out}/result.nc, report.txt, summary.json"
+              + (f" and {len(figs)} figure files" if figs else ""))
+    return 0
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)

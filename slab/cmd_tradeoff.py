@@ -1,0 +1,58 @@
+"""``slab tradeoff SCENE``: error versus wall time over the solvers' accuracy knobs."""
+
+from __future__ import annotations
+
+from . import clitools
+
+
+def _floats(text):
+    from .study import parse_values
+
+    return tuple(float(v) for v in parse_values(text, name="tradeoff knob"))
+
+
+def register(sub):
+    p = sub.add_parser(
+        "tradeoff", help="measure speed against accuracy: mesh size, element order, rtol, coarse-graining width",
+        description="Time every accuracy knob of a scene and measure its error against the semi-analytical "
+                    "series (roller walls) or the finest finite-element solution: mesh resolution x element "
+                    "order, requested tolerance rtol, and (with a network) the coarse-graining width. Writes "
+                    "tradeoff.csv, tradeoff.nc and a plot (PNG and PDF) with the Pareto front marked.")
+    clitools.add_scene(p)
+    p.add_argument("--orders", default="1,2", help="element orders (default 1,2)")
+    p.add_argument("--resolutions", default="0.5,1,2", help="mesh resolutions at fixed mesh (default 0.5,1,2)")
+    p.add_argument("--rtols", default="0.1,0.03,0.01", help="requested tolerances (default 0.1,0.03,0.01)")
+    p.add_argument("--widths", default="0.5,1,2", help="coarse-graining widths (default 0.5,1,2)")
+    clitools.add_common(p, "slab-out/<scene name>-tradeoff")
+    p.set_defaults(func=main)
+
+
+def main(args) -> int:
+    import xarray as xr
+
+    from .cmd_run import _safe
+    from .study import write_atomic, write_text_atomic
+    from .tradeoff import Knobs, measure, plot
+
+    scene = clitools.load_scene(args)
+    if "continuum" not in scene.models:
+        raise ValueError(f"{scene.source}: scene.models: slab tradeoff measures the continuum solver; "
+                         "the scene must include 'continuum'")
+    knobs = Knobs(orders=tuple(int(v) for v in _floats(args.orders)), resolutions=_floats(args.resolutions),
+                  rtols=_floats(args.rtols), widths=_floats(args.widths))
+    out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}-tradeoff")
+    df, ref = measure(scene, knobs, progress=not args.quiet)
+    write_text_atomic(df.to_csv(index=False), out / "tradeoff.csv")
+    ds = xr.Dataset({c: ("config", df[c].to_numpy()) for c in df.columns if c != "knob"},
+                    coords={"config": df.index.to_numpy(), "knob": ("config", df["knob"].astype(str).to_numpy())},
+                    attrs={"reference": ref, "scene_hash": scene.content_hash(), "scene_json": scene.canonical_json()})
+    write_atomic(ds, out / "tradeoff.nc")
+    figs = plot(df, out, ref, title=f"{scene.name}: speed / accuracy")
+    if not args.quiet:
+        import pandas as pd
+
+        with pd.option_context("display.width", 160, "display.precision", 3):
+            print(df.to_string(index=False))
+        print(f"\nreference: {ref}; Pareto front marked; wrote {out}/tradeoff.csv, tradeoff.nc, "
+              + ", ".join(p.name for p in figs))
+    return 0

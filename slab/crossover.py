@@ -1,0 +1,156 @@
+"""``slab crossover``: compare's crossover study (:mod:`compare.crossover`), run as a
+study so that every size is one resumable result file, computed in parallel (local pool
+or Dask).
+
+Each study point is one size (``micro.rows``): :func:`crossover_point` calls
+:func:`compare.crossover.run` for that single size with the scene's springs, floor,
+walls, load angle, coarse-graining width and kernel, aspect ratio and continuum method,
+and stores its table row (``err_floor``, ``err_cg``, ``err_bulk``, sizes, timings) and
+floor profiles.  The sizes are then put together into one
+:class:`compare.crossover.CrossoverResult`, fitted with
+:func:`compare.crossover.fit_power_law` and plotted with its own figures: the overlay of
+the floor profiles (``crossover_profiles.png/.pdf``, also written as ``overlay.*``) and the
+error against size (``crossover.png/.pdf``).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from . import study
+from .scene import Scene, from_dict
+
+DEFAULT_ROWS = (8, 16, 32, 64)
+MEASURES = ("err_floor", "err_cg", "err_bulk")
+ROW_SPACING = math.sqrt(3.0) / 2.0
+
+
+@dataclass
+class CrossoverRun:
+    result: object  # compare.crossover.CrossoverResult
+    study: study.StudyResult
+    threshold: float
+    crossover_rows: Optional[int]
+    figures: list = field(default_factory=list)
+
+    @property
+    def rows(self):
+        return [int(r["rows"]) for r in self.result.table]
+
+
+def crossover_scene(scene: Scene) -> Scene:
+    """The scene reduced to what a crossover point computes: both models, floor profile
+    (and the bulk measure when the scene asks for bulk fields or an overlay)."""
+    if scene.micro is None:
+        raise study.StudyError(f"{scene.source}: scene.models: a crossover study needs 'micro' (and 'continuum')")
+    outs = ["floor_profile"] + [o for o in ("bulk_fields", "overlay") if o in scene.outputs]
+    d = dict(scene.data)
+    d["scene"] = dict(d["scene"], models=["continuum", "micro"], outputs=outs)
+    d.setdefault("continuum", {})
+    return from_dict(d, source=scene.source)
+
+
+def _aspect(scene: Scene) -> float:
+    m = scene.micro
+    if m.aspect is not None:
+        return float(m.aspect)
+    return (m.columns - 1) / max((m.rows - 1) * ROW_SPACING, 1e-12)
+
+
+def _floor(scene: Scene):
+    f = scene.floor
+    return ("winkler", f.kn, f.kt or 0.0) if f.kind == "winkler" else f.kind
+
+
+def compare_args(scene: Scene) -> dict:
+    """Keyword arguments of :func:`compare.crossover.run` for a scene (one size)."""
+    method = scene.continuum.method
+    if method == "auto":
+        method = "series" if scene.slab.walls == "roller" else "fe"
+    return dict(rows=[scene.micro.rows], K1=scene.material.K1, K2=scene.material.K2, floor=_floor(scene),
+                walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
+                aspect=_aspect(scene), angle=scene.load.angle,
+                bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method)
+
+
+def crossover_point(scene: Scene):
+    """One size of the crossover study (a study-point function): compare's row and
+    profiles as a dataset."""
+    import xarray as xr
+    from compare import crossover as cc
+
+    kw = compare_args(scene)
+    res = cc.run(out=None, progress=False, **kw)
+    row, pr = res.table[0], res.profiles[0]
+    data = {k: ((), float(v)) for k, v in row.items() if isinstance(v, (int, float, np.floating, np.integer))}
+    data.update({
+        "profile_micro": ("x", np.asarray(pr["micro"], float)),
+        "profile_continuum": ("x", np.asarray(pr["continuum"], float)),
+        "profile_micro_cg": ("x_cg", np.asarray(pr["micro_cg"], float)),
+        "profile_continuum_cg": ("x_cg", np.asarray(pr["continuum_cg"], float)),
+    })
+    coords = {"x": np.asarray(pr["x"], float), "x_cg": np.asarray(pr["x_cg"], float)}
+    attrs = {"solver": f"compare.crossover/{kw['continuum']}", "element_order": 0, "mesh_size": 0.0,
+             "slab_height": float(row["h"]), "slab_width": float(row["L"]), "floor_label": str(res.params["floor_label"])}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=None, workers=None,
+        quiet=False) -> CrossoverRun:
+    """Run the crossover study of ``scene`` into the folder ``out`` (resumable)."""
+    from compare import crossover as cc
+
+    t0 = time.perf_counter()
+    rows = sorted(rows or scene.crossover.rows or DEFAULT_ROWS)
+    small = [r for r in rows if r < 3]
+    if small:
+        raise study.StudyError(f"--rows: compare's crossover study needs rows >= 3, got {small[0]}")
+    threshold = float(threshold if threshold is not None else scene.crossover.threshold)
+    sc = crossover_scene(scene)
+    points = study.expand(sc, {"micro.rows": rows})
+    sres = study.run(points, out, func=crossover_point, jobs=jobs, scheduler=scheduler, workers=workers,
+                     quiet=quiet, base=sc, figures=False)
+    out = Path(out)
+    table, profiles = [], []
+    for p in sorted(points, key=lambda p: p.scene.micro.rows):
+        ds = study.read_result(out / study.POINTS_DIR / p.filename)
+        row = {k: float(ds[k]) for k in ("rows", "columns", "n_particles", "n_bonds", "h", "L", *MEASURES,
+                                          "t_micro", "t_continuum", "t_cg")}
+        for k in ("rows", "columns", "n_particles", "n_bonds"):
+            row[k] = int(row[k])
+        table.append(row)
+        profiles.append(dict(h=row["h"], x=ds["x"].values, micro=ds["profile_micro"].values,
+                             continuum=ds["profile_continuum"].values, x_cg=ds["x_cg"].values,
+                             micro_cg=ds["profile_micro_cg"].values,
+                             continuum_cg=ds["profile_continuum_cg"].values))
+    kw = compare_args(sc)
+    kw.pop("rows")
+    fit = {m: cc.fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
+    params = dict(rows=rows, K1=kw["K1"], K2=kw["K2"], floor=kw["floor"], floor_label=cc._floor_label(kw["floor"]),
+                  walls=kw["walls"], width=float(kw["width"]), kernel=kw["kernel"], aspect=kw["aspect"],
+                  angle=float(kw["angle"]), continuum=kw["continuum"])
+    result = cc.CrossoverResult(table, fit, params, profiles,
+                                info=dict(total_seconds=time.perf_counter() - t0, continuum=kw["continuum"]))
+    err = np.array([t["err_floor"] for t in table])
+    cross = None
+    for i in range(len(table)):
+        if np.all(err[i:] < threshold):
+            cross = table[i]["rows"]
+            break
+    result.write_csv(out / "crossover.csv")
+    study.write_text_atomic(result.summary() + "\n", out / "crossover.txt")
+    figs = result.plot(out)
+    for ext in ("png", "pdf"):  # the overlay of the floor profiles, under its plain name too
+        src = out / f"crossover_profiles.{ext}"
+        if src.exists():
+            shutil.copyfile(src, out / f"overlay.{ext}")
+            figs.append(out / f"overlay.{ext}")
+    return CrossoverRun(result=result, study=sres, threshold=threshold, crossover_rows=cross,
+                        figures=[Path(f) for f in figs])

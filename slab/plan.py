@@ -1,0 +1,249 @@
+"""Model only what a scene requires.
+
+:func:`make_plan` reads a scene's models and requested outputs and decides which parts
+to build, and how finely; :meth:`Plan.report` lists what is modelled, what is skipped and
+why.  The rules:
+
+- ``micro``: the network is built and solved when the scene's models include it.  The
+  active-set solve is used only for one-sided springs; two-sided springs are linear and
+  take one direct sparse solve.
+- ``continuum``: built only when an output needs it (``floor_profile``, ``bulk_fields``,
+  ``overlay``).  ``method = "series"`` needs no mesh at all; ``"auto"`` (default) takes the
+  series where it is exact (roller walls) and finite elements otherwise.  With finite elements and
+  ``order = "auto"`` the element order is the one predicted to reach the accuracy target
+  with the fewest unknowns (from the solver's measured error model,
+  :mod:`continuum.accuracy`), and the solver refines the mesh only until its error
+  estimate meets the target: the coarsest mesh that does.
+- coarse-graining of the network: the bulk grid is built only for ``bulk_fields`` and
+  ``overlay``; a floor profile uses the floor forces alone (a 1D smoothing, no grid).
+- continuum bulk fields are evaluated only for ``bulk_fields`` and ``overlay``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from .scene import Scene
+
+#: Element orders the finite-element solver accepts (continuum.solve checks it too).
+FE_ORDERS = (1, 2)
+#: Error model used when continuum.accuracy does not provide one: relative floor-stress
+#: error at resolution 1 and its order in the resolution.
+_ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 3e-5}
+_ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
+
+CONTINUUM_OUTPUTS = ("floor_profile", "bulk_fields", "overlay")
+BULK_OUTPUTS = ("bulk_fields", "overlay")
+
+
+@dataclass(frozen=True)
+class Step:
+    """One part of the model: built or skipped, and why."""
+
+    part: str
+    built: bool
+    why: str
+
+
+@dataclass(frozen=True)
+class ContinuumPlan:
+    method: str  # fe | series
+    order: Optional[int]
+    rtol: Optional[float]
+    resolution: Optional[float]
+    solver: str
+    floor_points: int
+    bulk: bool
+    predicted_resolution: Optional[float] = None
+
+
+@dataclass(frozen=True)
+class MicroPlan:
+    rows: int
+    columns: int
+    one_sided: bool
+    active_set: bool
+
+
+@dataclass(frozen=True)
+class CoarseGrainPlan:
+    width: float
+    kernel: str
+    floor: bool  # 1D floor-force smoothing
+    grid: Optional[tuple]  # (nx, nz) bulk grid, None: no bulk coarse-graining
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a run of ``scene`` builds."""
+
+    scene: Scene
+    continuum: Optional[ContinuumPlan]
+    micro: Optional[MicroPlan]
+    coarse_grain: Optional[CoarseGrainPlan]
+    outputs: tuple
+    steps: tuple = field(default=())
+
+    def built(self) -> list[str]:
+        return [s.part for s in self.steps if s.built]
+
+    def skipped(self) -> list[str]:
+        return [s.part for s in self.steps if not s.built]
+
+    def report(self) -> str:
+        """Plain-text report: modelled and skipped parts with the reason for each."""
+        lines = [f"scene {self.scene.name!r} ({self.scene.source})",
+                 f"  outputs: {', '.join(self.outputs)}", "  modelled:"]
+        lines += [f"    + {s.part}: {s.why}" for s in self.steps if s.built]
+        skipped = [s for s in self.steps if not s.built]
+        if skipped:
+            lines.append("  skipped:")
+            lines += [f"    - {s.part}: {s.why}" for s in skipped]
+        return "\n".join(lines)
+
+
+def _error_model():
+    try:
+        from continuum import accuracy
+
+        return dict(getattr(accuracy, "ERROR_AT_1", _ERROR_AT_1)), dict(getattr(accuracy, "ORDER", _ORDER))
+    except ImportError:  # pragma: no cover
+        return _ERROR_AT_1, _ORDER
+
+
+def choose_order(rtol: float, orders=FE_ORDERS) -> tuple[int, float]:
+    """The element order predicted to meet ``rtol`` with the fewest unknowns.
+
+    With the error model ``e(r) = E1 * r**-p`` the resolution needed is
+    ``r = (E1/rtol)**(1/p)`` (at least 1).  The solver's meshes hold about the same
+    number of unknowns at equal resolution whatever the order (measured with
+    ``slab tradeoff``: 24110 dofs for P1, 24718 for P2 at resolution 1), so the cost is
+    ``r**2`` and a tie goes to the higher, more accurate order.
+    Returns ``(order, predicted resolution)``.
+    """
+    e1, p = _error_model()
+    best = None
+    for k in orders:
+        if k not in e1 or k not in p:
+            continue
+        r = max(1.0, (e1[k] / rtol) ** (1.0 / p[k]))
+        cost = r ** 2
+        if best is None or cost <= best[2]:
+            best = (k, r, cost)
+    if best is None:
+        return orders[-1], 1.0
+    return best[0], best[1]
+
+
+def make_plan(scene: Scene) -> Plan:
+    """Decide what a scene needs (see the module docstring)."""
+    outs = scene.outputs
+    steps: list[Step] = []
+    want_cont = [o for o in outs if o in CONTINUUM_OUTPUTS]
+    bulk = any(o in BULK_OUTPUTS for o in outs)
+
+    # ---- micro
+    micro = None
+    if "micro" in scene.models:
+        m = scene.micro
+        micro = MicroPlan(rows=m.rows, columns=m.columns, one_sided=m.one_sided, active_set=m.one_sided)
+        desc = f"{m.columns} x {m.rows} triangular lattice, K1={scene.material.K1:g}, K2={scene.material.K2:g}"
+        if m.disorder:
+            desc += f", disorder {m.disorder:g} ({m.disorder_kind}), seed {m.seed}"
+        if m.cutoff is not None:
+            desc += f", cutoff {m.cutoff:g}"
+        steps.append(Step("micro network", True, desc))
+        if scene.load.kind == "compression":
+            steps.append(Step("micro load", True, f"isotropic compression {scene.load.strain:g} prescribed on the "
+                              "boundary particles (no floor, no point force)"))
+        if m.one_sided:
+            steps.append(Step("micro active set", True, "one-sided springs: bonds that would be in tension open"))
+        else:
+            steps.append(Step("micro active set", False, "two-sided springs are linear: one direct sparse solve"))
+    else:
+        steps.append(Step("micro network", False, "scene.models does not include micro"))
+
+    # ---- continuum
+    cont = None
+    if "continuum" not in scene.models:
+        steps.append(Step("continuum solution", False, "scene.models does not include continuum"))
+    elif not want_cont:
+        steps.append(Step("continuum solution", False,
+                          f"no requested output ({', '.join(outs)}) uses the continuum solution"))
+    else:
+        c = scene.continuum
+        target = c.target
+        method = c.method
+        if method == "auto":
+            method = "series" if scene.slab.walls == "roller" else "fe"
+            steps.append(Step("continuum method", True,
+                              "series: exact (Fourier/modal) for roller walls, no mesh needed" if method == "series"
+                              else f"finite elements: the series needs roller walls, these are {scene.slab.walls!r}"))
+        if method == "series":
+            cont = ContinuumPlan("series", None, target, None, c.solver, scene.compare.floor_points, bulk)
+            steps.append(Step("continuum solution", True, "semi-analytical Fourier series (continuum.series), "
+                              f"truncation tolerance {target if target is not None else 1e-8:g}"))
+            steps.append(Step("finite-element mesh", False, "the series solution needs no mesh"))
+        else:
+            if c.order == "auto":
+                if target is not None:
+                    order, r = choose_order(target)
+                    why_order = (f"order {order}: predicted to reach rtol {target:g} with the fewest unknowns "
+                                 f"(resolution ~{r:.2g})")
+                else:
+                    order, r = 2, None
+                    why_order = "order 2 (fixed resolution, no accuracy target)"
+            else:
+                order, r = c.order, None
+                why_order = f"order {order} (set in the scene)"
+            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, scene.compare.floor_points, bulk,
+                                 predicted_resolution=r)
+            if target is not None:
+                mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
+                            f"stress is below rtol {target:g}"
+                            + (f" (starting at resolution {c.resolution:g})" if c.resolution else ""))
+            else:
+                mesh_why = f"graded towards the load at fixed resolution {c.resolution:g} (no error estimate)"
+            steps.append(Step("continuum solution", True, f"finite elements, {why_order}"))
+            steps.append(Step("finite-element mesh", True, mesh_why))
+        steps.append(Step("continuum floor profile", True, f"sigma_zz(x, 0) at {scene.compare.floor_points} points")
+                     if "floor_profile" in outs or "overlay" in outs else
+                     Step("continuum floor profile", False, "not requested"))
+        steps.append(Step("continuum bulk fields", True, f"stress on the {scene.compare.grid[0]} x "
+                          f"{scene.compare.grid[1]} grid") if bulk else
+                     Step("continuum bulk fields", False, "only the floor profile is requested"))
+    if cont is None:
+        steps.append(Step("finite-element mesh", False, "no continuum solution is needed"))
+
+    # ---- coarse-graining
+    cg = None
+    if micro is not None:
+        floor_cg = "floor_profile" in outs or "overlay" in outs
+        grid = tuple(scene.compare.grid) if bulk else None
+        if floor_cg or grid:
+            cg = CoarseGrainPlan(scene.compare.width, scene.compare.kernel, floor_cg, grid)
+        if floor_cg:
+            steps.append(Step("floor coarse-graining", True,
+                              f"floor forces smoothed with the {scene.compare.kernel} kernel's 1D marginal, "
+                              f"w = {scene.compare.width:g} (no grid)"))
+        if grid:
+            steps.append(Step("bulk coarse-graining", True, f"exact Glasser-Goldhirsch stress on a {grid[0]} x "
+                              f"{grid[1]} grid, w = {scene.compare.width:g}"))
+        else:
+            steps.append(Step("bulk coarse-graining", False,
+                              "no bulk field or overlay is requested (the floor profile needs the floor forces only)"))
+        steps.append(Step("force chains", "force_chains" in outs,
+                          "bond forces drawn as lines" if "force_chains" in outs else "not requested"))
+        steps.append(Step("force distribution", "force_distribution" in outs,
+                          "histogram of bond forces / mean" if "force_distribution" in outs else "not requested"))
+    else:
+        steps.append(Step("bulk coarse-graining", False, "no network to coarse-grain"))
+    return Plan(scene=scene, continuum=cont, micro=micro, coarse_grain=cg, outputs=tuple(outs), steps=tuple(steps))
+
+
+def gravity_per_particle(gravity: float) -> float:
+    """Weight per particle of a triangular lattice (d = 1) for a weight per unit area:
+    each particle occupies ``sqrt(3)/2``."""
+    return gravity * math.sqrt(3.0) / 2.0

@@ -1,0 +1,152 @@
+"""The speed/accuracy trade of a scene, measured.
+
+For the scene's continuum slab, every finite-element knob (mesh resolution x element
+order at a fixed mesh; requested tolerance ``rtol`` with automatic refinement) is timed
+and its floor stress compared with the reference: the semi-analytical series when the
+slab has roller walls, else the finest finite-element solution of the sweep.  For a
+scene with a network, the coarse-graining width ``w`` is timed and its bulk
+``sigma_zz`` compared with the continuum reference (relative L2 over the lower half of
+the slab, clear of floor and walls: the deviation that a width buys).  The table
+marks the Pareto front: configurations that no other one beats in both time and error.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class Knobs:
+    orders: tuple = (1, 2)
+    resolutions: tuple = (0.5, 1.0, 2.0)
+    rtols: tuple = (0.1, 0.03, 0.01)
+    widths: tuple = (0.5, 1.0, 2.0)
+
+
+def pareto(time_s, error) -> np.ndarray:
+    """Boolean mask of the non-dominated rows (no other row is at least as fast and as
+    accurate, and strictly better in one)."""
+    t, e = np.asarray(time_s, float), np.asarray(error, float)
+    keep = np.ones(t.size, bool)
+    for i in range(t.size):
+        dominated = (t <= t[i]) & (e <= e[i]) & ((t < t[i]) | (e < e[i]))
+        keep[i] = not dominated.any()
+    return keep
+
+
+def _err(s, ref) -> float:
+    return float(np.max(np.abs(s - ref)) / np.max(np.abs(ref)))
+
+
+def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
+    """Run every configuration; returns ``(table DataFrame, reference name)``."""
+    import pandas as pd
+    from tqdm.auto import tqdm
+
+    from continuum import series, solve
+
+    from .run import build_network, continuum_slab, micro_floor
+    from .plan import gravity_per_particle
+
+    net = build_network(scene) if scene.micro is not None else None
+    slab = continuum_slab(scene, net)
+    force = scene.load.build()
+    x = np.linspace(-slab.width / 2, slab.width / 2, scene.compare.floor_points)
+    jobs = [("fe", k, r, None) for k in knobs.orders for r in knobs.resolutions]
+    jobs += [("fe-rtol", k, None, t) for k in knobs.orders for t in knobs.rtols]
+    n_cg = len(knobs.widths) if net is not None else 0
+    bar = tqdm(total=len(jobs) + n_cg + 1, desc="tradeoff", unit="solve", disable=not progress)
+    rows = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        if slab.walls == "roller":
+            ref_name = "series"
+            t0 = time.perf_counter()
+            ref_sol = series.solve(slab, force, rtol=1e-10)
+            ref = np.asarray(ref_sol.floor_stress(x))
+            bar.update(1)
+            rows.append(dict(knob="series", order=0, resolution=np.nan, rtol=1e-10, width=np.nan,
+                             wall_time=time.perf_counter() - t0, error=0.0, n_dofs=0))
+        else:
+            ref_name = "finest FE"
+            t0 = time.perf_counter()
+            ref_sol = solve(slab, force, order=max(knobs.orders), rtol=None, resolution=2 * max(knobs.resolutions))
+            ref = np.asarray(ref_sol.floor_stress(x))
+            bar.update(1)
+        for kind, k, r, tol in jobs:
+            t0 = time.perf_counter()
+            sol = solve(slab, force, order=k, rtol=tol, **({} if r is None else {"resolution": r}))
+            dt = time.perf_counter() - t0
+            rows.append(dict(knob=kind, order=k, resolution=float(sol.info.get("resolution", r or np.nan)),
+                             rtol=np.nan if tol is None else tol, width=np.nan, wall_time=dt,
+                             error=_err(np.asarray(sol.floor_stress(x)), ref),
+                             n_dofs=int(sol.info.get("n_dofs", 0))))
+            bar.update(1)
+        if net is not None:
+            import micro
+            from compare import coarse_grain as cg
+
+            msol = micro.solve(net, force=scene.load.magnitude, angle=scene.load.angle, floor=micro_floor(scene),
+                               walls=scene.slab.walls, one_sided=scene.micro.one_sided,
+                               gravity=gravity_per_particle(scene.load.gravity))
+            z0 = float(np.min(np.asarray(net.positions)[:, 1]))
+            nx, nz = scene.compare.grid
+            h = slab.height
+            # the lower half of the slab, clear of the floor and walls by 3 widths of the
+            # widest kernel (compare.crossover's bulk region): away from the singular load
+            c = 3 * max(knobs.widths)
+            gx = np.linspace(-slab.width / 2 + c, slab.width / 2 - c, nx)
+            gz = np.linspace(min(c, 0.25 * h), 0.5 * h, nz)
+            X, Z = np.meshgrid(gx, gz)
+            cref = np.asarray(ref_sol.stress(np.column_stack([X.ravel(), Z.ravel()])))[:, 1].reshape(X.shape)
+            for w in knobs.widths:
+                t0 = time.perf_counter()
+                # the continuum floor sits at the bottom-row centres (micro.equivalent)
+                s = np.asarray(cg.coarse_grain_grid(msol, gx, gz + z0, width=w, kernel=scene.compare.kernel))[..., 1]
+                dt = time.perf_counter() - t0
+                err = float(np.sqrt(np.sum((s - cref) ** 2) / np.sum(cref ** 2)))  # relative L2
+                rows.append(dict(knob="cg-width", order=0, resolution=np.nan, rtol=np.nan, width=w, wall_time=dt,
+                                 error=err, n_dofs=0))
+                bar.update(1)
+    bar.close()
+    df = pd.DataFrame(rows)
+    df["pareto"] = False
+    fe = df["knob"].isin(["fe", "fe-rtol"])
+    df.loc[fe, "pareto"] = pareto(df.loc[fe, "wall_time"], np.maximum(df.loc[fe, "error"], 1e-16))
+    return df, ref_name
+
+
+def plot(df, out, ref_name: str, title: str = "") -> list:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.4))
+    ax = fig.add_subplot(111)
+    styles = {"fe": "o", "fe-rtol": "s", "cg-width": "^"}
+    for knob, g in df.groupby("knob"):
+        if knob == "series":
+            continue
+        for order, gg in g.groupby("order"):
+            lab = {"fe": f"FE order {order}, fixed mesh", "fe-rtol": f"FE order {order}, rtol",
+                   "cg-width": "coarse-graining width (vs continuum)"}[knob]
+            ax.loglog(gg["wall_time"], np.maximum(gg["error"], 1e-16), styles.get(knob, "o"), label=lab, alpha=0.8)
+    front = df[df["pareto"]].sort_values("wall_time")
+    if len(front):
+        ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "k-", lw=1.2, label="Pareto front (FE)")
+        ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "o", mfc="none", mec="k", ms=11)
+    ax.set_xlabel("wall time [s]")
+    ax.set_ylabel(f"max floor-stress error / peak (vs {ref_name})")
+    ax.set_title(title or "speed / accuracy")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    paths = []
+    for ext in ("png", "pdf"):
+        p = out / f"tradeoff.{ext}"
+        fig.savefig(p, dpi=130)
+        paths.append(p)
+    return paths

@@ -1,0 +1,287 @@
+"""The ``slab`` command line on tiny scenes: bad input (exit code 2, one line), model
+only what a scene requires, run / sweep / crossover / tradeoff outputs, Dask."""
+
+import json
+import socket
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from slab import cli, plan, scene, study
+
+MICRO_ONLY = """
+[scene]
+name = "tiny-micro"
+models = ["micro"]
+outputs = ["floor_profile"]
+[micro]
+rows = 4
+"""
+
+BOTH_FLOOR = """
+[scene]
+name = "tiny-both"
+models = ["continuum", "micro"]
+outputs = ["floor_profile"]
+[micro]
+rows = 4
+[continuum]
+method = "fe"
+order = 1
+resolution = 0.5
+"""
+
+
+def write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def slab(argv, capsys):
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_scene_typo_exit_2_one_line_naming_file_and_key(tmp_path, capsys):
+    p = write(tmp_path, MICRO_ONLY.replace("rows = 4", "rows = 4\nrowz = 5"))
+    code, out, err = slab(["run", p, "--out", tmp_path / "o"], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert str(p) in err and "micro.rowz" in err and "did you mean 'micro.rows'" in err
+
+
+@pytest.mark.parametrize("line, key", [('rows = "4"', "micro.rows"), ("rows = 0", "micro.rows"),
+                                       ("rows = 4\nseed = -1", "micro.seed")])
+def test_scene_type_and_range_errors_exit_2(tmp_path, capsys, line, key):
+    p = write(tmp_path, MICRO_ONLY.replace("rows = 4", line))
+    code, _, err = slab(["run", p, "--plan"], capsys)
+    assert code == 2 and key in err and "allowed" in err and err.count("\n") == 1
+
+
+def test_sweep_without_values_and_unwritable_out(tmp_path, capsys):
+    p = write(tmp_path, MICRO_ONLY)
+    code, _, err = slab(["sweep", p, "--param", "micro.rows=", "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "micro.rows" in err and "at least one value" in err
+    code, _, err = slab(["sweep", p, "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "nothing to sweep" in err
+    code, _, err = slab(["sweep", p, "--param", "micro.rowz=3,4", "--out", tmp_path / "o"], capsys)
+    assert code == 2 and "'micro.rows'" in err
+    blocker = write(tmp_path, "x", "file")
+    code, _, err = slab(["run", p, "--out", blocker / "sub", "--quiet"], capsys)
+    assert code == 2 and "cannot be written" in err and str(blocker / "sub") in err
+
+
+def test_scheduler_that_does_not_answer(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setattr(study, "CONNECT_TIMEOUT", 2.0)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    p = write(tmp_path, MICRO_ONLY)
+    t0 = time.monotonic()
+    code, _, err = slab(["sweep", p, "--param", "micro.rows=3,4", "--scheduler", f"tcp://127.0.0.1:{port}",
+                         "--out", tmp_path / "o", "--quiet"], capsys)
+    assert code == 2 and "no Dask scheduler answered" in err and time.monotonic() - t0 < 15
+
+
+def test_set_overrides_a_scene_value_and_is_validated(tmp_path, capsys):
+    p = write(tmp_path, MICRO_ONLY)
+    code, out, _ = slab(["run", p, "--set", "micro.rows=5", "--plan"], capsys)
+    assert code == 0 and "9 x 5 triangular lattice" in out
+    code, _, err = slab(["run", p, "--set", "micro.rowz=5", "--plan"], capsys)
+    assert code == 2 and "micro.rowz" in err and "'micro.rows'" in err
+    code, _, err = slab(["run", p, "--set", "micro.rows=1", "--plan"], capsys)
+    assert code == 2 and "micro.rows" in err and "out of range" in err
+
+
+def test_every_subcommand_has_help_out_quiet(capsys):
+    for name in ("run", "sweep", "crossover", "tradeoff", "demo"):
+        with pytest.raises(SystemExit) as e:
+            cli.main([name, "--help"])
+        assert e.value.code == 0
+        text = capsys.readouterr().out
+        assert "--out" in text and "--quiet" in text, name
+
+
+# ----------------------------------------------------------------------------- the plan
+def _forbid(monkeypatch, module, name):
+    calls = []
+
+    def boom(*a, **k):
+        calls.append(name)
+        raise AssertionError(f"{name} must not be called for this scene")
+
+    monkeypatch.setattr(module, name, boom)
+    return calls
+
+
+def test_floor_profile_only_does_no_bulk_coarse_graining(tmp_path, capsys, monkeypatch):
+    from compare import coarse_grain as cg
+
+    s = scene.loads(BOTH_FLOOR)
+    pl = plan.make_plan(s)
+    assert pl.coarse_grain.grid is None and "bulk coarse-graining" in pl.skipped()
+    assert "continuum bulk fields" in pl.skipped()
+    for name in ("coarse_grain_grid", "stress_grid", "stress", "coarse_grain"):
+        _forbid(monkeypatch, cg, name)
+    code, out, err = slab(["run", write(tmp_path, BOTH_FLOOR), "--out", tmp_path / "o"], capsys)
+    assert code == 0, err
+    assert "- bulk coarse-graining" in out
+    ds = study.read_result(tmp_path / "o" / "result.nc")
+    assert "micro_stress" not in ds and "continuum_stress" not in ds
+    assert "micro_floor_szz" in ds and "continuum_floor_szz" in ds
+    # the instrumentation does catch a bulk request
+    bulk = scene.loads(BOTH_FLOOR.replace('outputs = ["floor_profile"]', 'outputs = ["bulk_fields"]'))
+    assert plan.make_plan(bulk).coarse_grain.grid == (41, 21)
+    from slab import run
+
+    with pytest.raises(AssertionError, match="coarse_grain_grid must not be called"):
+        run.execute(plan.make_plan(bulk))
+
+
+def test_micro_only_scene_builds_no_mesh_and_two_sided_springs_no_active_set(monkeypatch):
+    import continuum
+    import micro.active_set
+
+    from slab import run
+
+    _forbid(monkeypatch, continuum, "solve")
+    _forbid(monkeypatch, continuum.series, "solve")
+    _forbid(monkeypatch, micro.active_set, "solve_one_sided")
+    s = scene.loads(MICRO_ONLY)
+    pl = plan.make_plan(s)
+    assert pl.continuum is None and {"finite-element mesh", "micro active set"} <= set(pl.skipped())
+    ds = run.execute(pl).dataset
+    assert ds["floor_force_micro"] == pytest.approx(-1.0, abs=1e-12)  # the floor carries the load
+    one = scene.loads(MICRO_ONLY + "one_sided = true\n[load]\ngravity = 0.02\n")
+    assert "micro active set" in plan.make_plan(one).built()
+    with pytest.raises(AssertionError, match="solve_one_sided must not be called"):
+        run.execute(plan.make_plan(one))
+
+
+def test_auto_order_meets_target_with_least_work():
+    e1, p = plan._error_model()
+    for rtol in (0.1, 1e-2, 1e-3, 1e-4):
+        k, r = plan.choose_order(rtol)
+        assert k in plan.FE_ORDERS
+        # the chosen order is predicted to meet the target at its resolution ...
+        assert e1[k] * r ** -p[k] <= rtol * (1 + 1e-12) or r == 1.0 and e1[k] <= rtol
+        # ... and no other order needs a coarser mesh
+        for j in plan.FE_ORDERS:
+            assert max(1.0, (e1[j] / rtol) ** (1 / p[j])) >= r - 1e-12
+
+
+# ----------------------------------------------------------------------------- outputs
+def test_run_writes_verified_result_report_and_figures(tmp_path, capsys):
+    p = write(tmp_path, MICRO_ONLY.replace('outputs = ["floor_profile"]',
+                                           'outputs = ["floor_profile", "force_chains", "force_distribution"]'))
+    code, out, err = slab(["run", p, "--out", tmp_path / "o", "--quiet"], capsys)
+    assert code == 0 and out == "", err
+    o = tmp_path / "o"
+    ds = study.read_result(o / "result.nc")
+    assert ds.attrs["scene_hash"] == scene.load(p).content_hash()
+    # the floor profile integrates to the applied load (coarse-graining conserves force)
+    x = ds["x_floor"].values
+    assert np.trapezoid(ds["micro_floor_szz"].values, x) == pytest.approx(-1.0, rel=2e-2)
+    for stem in ("floor_profile", "force_chains", "force_distribution"):
+        assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
+    assert "skipped" in (o / "report.txt").read_text()
+    assert json.loads((o / "summary.json").read_text())["n_particles"] > 0
+
+
+def test_sweep_resume_and_provenance_refusal(tmp_path, capsys):
+    text = MICRO_ONLY.replace("rows = 4", "rows = 4\ndisorder = 0.05")
+    p = write(tmp_path, text)
+    o = tmp_path / "o"
+    code, out, err = slab(["sweep", p, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o, "--jobs", "1"],
+                          capsys)
+    assert code == 0, err
+    assert "4 computed, 0 already done" in out
+    t = pd.read_csv(o / "table.csv")
+    assert len(t) == 4 and t["point"].is_unique and set(t["micro.seed"]) == {0, 1}
+    assert (o / "study.png").exists() and (o / "study.pdf").exists()
+    code, out, _ = slab(["sweep", p, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o], capsys)
+    assert code == 0 and "0 computed, 4 already done" in out
+    p2 = write(tmp_path, text.replace("disorder = 0.05", "disorder = 0.1"), "s2.toml")
+    code, _, err = slab(["sweep", p2, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o], capsys)
+    assert code == 2 and "micro.disorder: 0.05 -> 0.1" in err and "refusing to resume" in err
+
+
+def test_dask_local_cluster_gives_the_local_pool_results(tmp_path, capsys):
+    pytest.importorskip("dask.distributed")
+    p = write(tmp_path, MICRO_ONLY.replace("rows = 4", "rows = 4\ndisorder = 0.05"))
+    args = ["sweep", p, "--seeds", "3", "--quiet"]
+    assert slab(args + ["--jobs", "2", "--out", tmp_path / "pool"], capsys)[0] == 0
+    code, _, err = slab(args + ["--workers", "2", "--out", tmp_path / "dask"], capsys)
+    assert code == 0, err
+    a = sorted((tmp_path / "pool" / "points").glob("*.nc"))
+    b = sorted((tmp_path / "dask" / "points").glob("*.nc"))
+    assert [f.name for f in a] == [f.name for f in b] and len(a) == 3
+    for fa, fb in zip(a, b):
+        da, db = study.read_result(fa), study.read_result(fb)
+        assert da.attrs["scene_hash"] == db.attrs["scene_hash"]
+        names = sorted(v for v in da.variables if not str(v).startswith("time_"))  # timings differ
+        assert names == sorted(v for v in db.variables if not str(v).startswith("time_"))
+        assert "micro_floor_fz" in names and "micro_floor_szz" in names
+        for v in names:
+            np.testing.assert_array_equal(da[v].values, db[v].values)
+
+
+def test_crossover_difference_falls_with_size(tmp_path, capsys):
+    p = write(tmp_path, BOTH_FLOOR.replace('method = "fe"\n', ""))
+    o = tmp_path / "x"
+    code, out, err = slab(["crossover", p, "--rows", "4,8", "--jobs", "1", "--out", o], capsys)
+    assert code == 0, err
+    t = pd.read_csv(o / "crossover.csv")
+    assert list(t["rows"]) == [4, 8]
+    for m in ("err_floor", "err_cg"):  # the network approaches the continuum as it grows
+        assert t[m].iloc[1] < t[m].iloc[0]
+    for stem in ("overlay", "crossover"):
+        assert (o / f"{stem}.png").exists() and (o / f"{stem}.pdf").exists()
+    assert len(list((o / "points").glob("p-*.nc"))) == 2
+    assert "err_floor" in out and "crossover" in out
+    # resumable like any study: a re-run computes nothing
+    code, _, _ = slab(["crossover", p, "--rows", "4,8", "--jobs", "1", "--out", o, "--quiet"], capsys)
+    assert code == 0
+
+
+def test_pareto_front():
+    from slab.tradeoff import pareto
+
+    t = np.array([1.0, 2.0, 3.0, 1.5, 0.5])
+    e = np.array([1e-2, 1e-3, 1e-3, 2e-2, 1.0])
+    assert pareto(t, e).tolist() == [True, True, False, False, True]
+
+
+def test_tradeoff_table_and_plot(tmp_path, capsys):
+    p = write(tmp_path, """
+[scene]
+models = ["continuum"]
+outputs = ["floor_profile"]
+[slab]
+width = 4.0
+height = 2.0
+[material]
+kind = "isotropic"
+E = 1.0
+nu = 0.25
+""")
+    o = tmp_path / "t"
+    code, out, err = slab(["tradeoff", p, "--orders", "1,2", "--resolutions", "0.5,1", "--rtols", "0.1",
+                           "--out", o, "--quiet"], capsys)
+    assert code == 0, err
+    t = pd.read_csv(o / "tradeoff.csv")
+    fe = t[t["knob"] == "fe"].set_index(["order", "resolution"])
+    # refining the mesh and raising the order reduce the error against the series
+    assert fe.loc[(1, 1.0), "error"] < fe.loc[(1, 0.5), "error"]
+    assert fe.loc[(2, 1.0), "error"] < fe.loc[(1, 1.0), "error"]
+    front = t[t["pareto"]]
+    assert len(front) >= 1
+    for _, r in front.iterrows():  # nothing beats a front point in both time and error
+        assert not ((t["wall_time"] < r["wall_time"]) & (t["error"] < r["error"]) & (t["knob"] != "series")).any()
+    assert (o / "tradeoff.png").exists() and (o / "tradeoff.pdf").exists()

@@ -1,0 +1,280 @@
+"""The study engine: sweep expansion, executors, atomic result files, resume, corruption,
+provenance.  Points are computed by the closed-form ``study_toy.profile`` so these tests
+exercise the engine, not the solvers."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import study_toy
+from slab import scene, study
+from slab.study import StudyError, StudyIncomplete
+
+HERE = Path(__file__).resolve().parent
+
+BASE = """
+[scene]
+models = ["micro"]
+outputs = ["floor_profile"]
+[micro]
+rows = 4
+[material]
+K1 = 1.0
+K2 = 1.0
+"""
+
+
+def base(text=BASE):
+    return scene.loads(text, source="toy.toml")
+
+
+def points(s=None, **kw):
+    s = s or base()
+    kw.setdefault("sweep", {"micro.rows": [3, 4, 5]})
+    return study.expand(s, **kw)
+
+
+def go(pts, out, **kw):
+    kw.setdefault("jobs", 1)
+    kw.setdefault("quiet", True)
+    kw.setdefault("figures", False)
+    return study.run(pts, out, func=study_toy.profile, **kw)
+
+
+# ----------------------------------------------------------------------------- sweeps
+def test_parse_values():
+    assert study.parse_values("4,8,16") == [4, 8, 16]
+    assert study.parse_values("0.5,1") == [0.5, 1]
+    assert study.parse_values("0:1:3") == [0.0, 0.5, 1.0]
+    assert study.parse_values("4:8:3") == [4, 6, 8]
+    assert np.allclose(study.parse_values("1:100:3:log"), [1, 10, 100])
+    assert study.parse_values("true,rigid") == [True, "rigid"]
+    for bad in ("", " ", "1,,2", "1:2", "a:b:3"):
+        with pytest.raises(StudyError):
+            study.parse_values(bad)
+    with pytest.raises(StudyError, match="micro.rows.*at least one value"):
+        study.parse_params(["micro.rows="])
+
+
+def test_expand_grid_zip_and_seeds():
+    s = base()
+    grid = study.expand(s, {"micro.rows": [3, 4], "material.K2": [1.0, 2.0, 3.0]})
+    assert len(grid) == 6 and len({p.id for p in grid}) == 6
+    assert {(p.scene.micro.rows, p.scene.material.K2) for p in grid} == {
+        (r, k) for r in (3, 4) for k in (1.0, 2.0, 3.0)}
+    z = study.expand(s, {"micro.rows": [3, 4], "material.K2": [1.0, 2.0]}, mode="zip")
+    assert [(p.scene.micro.rows, p.scene.material.K2) for p in z] == [(3, 1.0), (4, 2.0)]
+    with pytest.raises(StudyError, match="equal length"):
+        study.expand(s, {"micro.rows": [3, 4], "material.K2": [1.0]}, mode="zip")
+    ens = study.expand(s, {"micro.rows": [3, 4]}, seeds=3)
+    assert sorted((p.scene.micro.rows, p.scene.micro.seed) for p in ens) == [
+        (r, k) for r in (3, 4) for k in range(3)]
+    # seeds declared in the scene
+    ens2 = study.expand(base(BASE + "[study]\nseeds = [5, 7]\n"))
+    assert [p.scene.micro.seed for p in ens2] == [5, 7]
+
+
+def test_sweep_errors_name_the_parameter():
+    s = base()
+    with pytest.raises(StudyError, match="nothing to sweep"):
+        study.expand(s)
+    with pytest.raises(StudyError, match=r"--param micro\.rowz.*'micro\.rows'"):
+        study.expand(s, {"micro.rowz": [3]})
+    with pytest.raises(StudyError, match=r"--param micro\.rows\[1\]"):
+        study.expand(s, {"micro.rows": [3, 1]})
+    with pytest.raises(StudyError, match="no values"):
+        study.expand(s, {"micro.rows": []})
+
+
+# ----------------------------------------------------------------------------- results
+def test_files_carry_provenance_and_table_has_every_point(tmp_path):
+    pts = points()
+    r = go(pts, tmp_path)
+    assert len(r.computed) == 3 and not r.skipped
+    files = sorted((tmp_path / "points").glob("*.nc"))
+    assert len(files) == 3
+    for p in pts:
+        ds = study.read_result(tmp_path / "points" / p.filename)
+        assert ds.attrs["scene_hash"] == p.scene.content_hash()
+        assert json.loads(ds.attrs["scene_json"]) == p.scene.physics()
+        assert ds.attrs["package_version"] == study.__version__
+        assert ds.attrs["solver"] == "toy" and ds.attrs["timing_wall_s"] >= 0
+        np.testing.assert_array_equal(ds["floor_szz"].values, study_toy.profile(p.scene)["floor_szz"].values)
+    import pandas as pd
+
+    csv = pd.read_csv(tmp_path / "table.csv")
+    assert sorted(csv["micro.rows"]) == [3, 4, 5] and csv["point"].is_unique
+    with xr.open_dataset(tmp_path / "table.nc", engine="scipy") as t:
+        assert t.sizes["point"] == 3
+        np.testing.assert_allclose(sorted(t["peak"].values), sorted(csv["peak"]))
+
+
+def test_local_pool_matches_inline(tmp_path):
+    pts = points(seeds=2)
+    a = go(pts, tmp_path / "inline", jobs=1)
+    b = go(pts, tmp_path / "pool", jobs=2)
+    assert len(b.computed) == len(pts) == 6
+    pa = a.table.sort_values("point").reset_index(drop=True)
+    pb = b.table.sort_values("point").reset_index(drop=True)
+    for col in ("point", "micro.rows", "micro.seed", "peak", "width"):
+        assert (pa[col] == pb[col]).all()
+
+
+def test_resume_skips_done_points_and_computes_new_ones(tmp_path):
+    go(points(), tmp_path)
+    before = {f.name: f.stat().st_ino for f in (tmp_path / "points").glob("*.nc")}
+    again = go(points(), tmp_path)
+    assert not again.computed and len(again.skipped) == 3
+    more = go(points(sweep={"micro.rows": [3, 4, 5, 6]}), tmp_path)
+    assert [p.scene.micro.rows for p in more.computed] == [6] and len(more.skipped) == 3
+    after = {f.name: f.stat().st_ino for f in (tmp_path / "points").glob("*.nc")}
+    assert all(after[n] == ino for n, ino in before.items())  # untouched
+    assert len(more.table) == 4
+
+
+def test_truncated_or_altered_files_are_recomputed(tmp_path):
+    pts = points()
+    go(pts, tmp_path)
+    f_trunc = tmp_path / "points" / pts[0].filename
+    f_flip = tmp_path / "points" / pts[1].filename
+    data = f_trunc.read_bytes()
+    f_trunc.write_bytes(data[: len(data) // 2])
+    raw = bytearray(f_flip.read_bytes())
+    raw[-3] ^= 0x40  # inside the last variable's data: still opens, checksum differs
+    f_flip.write_bytes(bytes(raw))
+    for f in (f_trunc, f_flip):
+        with pytest.raises(study.CorruptResult):
+            study.read_result(f)
+    r = go(pts, tmp_path)
+    assert {p.id for p in r.recomputed} == {pts[0].id, pts[1].id}
+    assert {p.id for p in r.computed} == {pts[0].id, pts[1].id}
+    for p in pts:
+        ds = study.read_result(tmp_path / "points" / p.filename)
+        np.testing.assert_array_equal(ds["floor_szz"].values, study_toy.profile(p.scene)["floor_szz"].values)
+
+
+def test_write_is_atomic(tmp_path, monkeypatch):
+    ds = study_toy.profile(base())
+    target = tmp_path / "p.nc"
+    real = xr.Dataset.to_netcdf
+
+    def dies_half_way(self, path, *a, **k):
+        real(self, path, *a, **k)
+        with open(path, "r+b") as fh:  # a crash in the middle of writing
+            fh.truncate(100)
+        raise OSError("disk full")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", dies_half_way)
+    with pytest.raises(OSError, match="disk full"):
+        study.write_atomic(ds, target)
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", real)
+    # an old complete file survives a failed rewrite
+    study.write_atomic(ds, target)
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", dies_half_way)
+    with pytest.raises(OSError):
+        study.write_atomic(ds * 2, target)
+    np.testing.assert_array_equal(study.read_result(target)["floor_szz"].values, ds["floor_szz"].values)
+
+
+def test_leftover_temporary_files_do_not_count(tmp_path):
+    pts = points()
+    (tmp_path / "points").mkdir(parents=True)
+    (tmp_path / "points" / f".{pts[0].filename}.999.abcd.tmp").write_bytes(b"CDF\x01junk")
+    r = go(pts, tmp_path)
+    assert len(r.computed) == 3
+
+
+def test_provenance_mismatch_is_refused_naming_the_difference(tmp_path, monkeypatch):
+    go(points(), tmp_path)
+    other = base(BASE.replace("K2 = 1.0", "K2 = 2.0"))
+    with pytest.raises(StudyError, match=r"material\.K2: 1\.0 -> 2\.0"):
+        go(points(other), tmp_path, base=other)
+    # the point files alone also catch it (manifest removed)
+    (tmp_path / "study.json").unlink()
+    with pytest.raises(StudyError, match=r"material\.K2"):
+        go(points(other), tmp_path, base=other)
+    monkeypatch.setattr(study, "__version__", "9.9.9")
+    with pytest.raises(StudyError, match="package version '0"):
+        go(points(), tmp_path)
+
+
+def test_unwritable_output_folder(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(StudyError, match="--out .*cannot be written"):
+        go(points(), blocker / "study")
+
+
+def test_failed_point_is_reported_and_retried(tmp_path, monkeypatch):
+    pts = points()
+    monkeypatch.setattr(study_toy, "boom", lambda sc: 1 / (sc.micro.rows - 4) and study_toy.profile(sc),
+                        raising=False)
+    with pytest.raises(StudyIncomplete, match="1 of 3 points failed.*micro.rows=4.*ZeroDivisionError"):
+        study.run(pts, tmp_path, func=study_toy.boom, jobs=1, quiet=True, figures=False)
+    assert len(list((tmp_path / "points").glob("*.nc"))) == 2
+    r = go(pts, tmp_path)
+    assert [p.scene.micro.rows for p in r.computed] == [4] and len(r.table) == 3
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {here!r})
+    import study_toy
+    from slab import scene, study
+    s = scene.loads({base!r}, source="toy.toml")
+    pts = study.expand(s, {{"micro.rows": [3, 4, 5, 6, 7, 8, 9, 10]}})
+    study.run(pts, {out!r}, func=study_toy.profile, jobs=2, quiet=True, figures=False)
+""")
+
+
+def _pool_workers(pid):
+    """Child processes forked by the pool (same command line as the parent; this leaves
+    out multiprocessing's resource tracker)."""
+    kids = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        kids += [int(k) for k in (task / "children").read_text().split()]
+    me = Path(f"/proc/{pid}/cmdline").read_bytes()
+    return [k for k in kids if Path(f"/proc/{k}/cmdline").read_bytes() == me]
+
+
+def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
+    out = tmp_path / "study"
+    env = dict(os.environ, STUDY_TOY_SLEEP="1.0")
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(here=str(HERE), base=BASE, out=str(out))],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            done = list((out / "points").glob("p-*.nc")) if (out / "points").exists() else []
+            if len(done) >= 1:
+                break
+            time.sleep(0.05)
+        assert done, proc.stderr.read() if proc.poll() is not None else "no point finished"
+        victims = _pool_workers(proc.pid)
+        assert victims, "no worker process found"
+        os.kill(victims[0], signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0
+    assert "worker process died" in stderr and "re-run" in stderr
+    saved = {f.name: f.stat().st_ino for f in (out / "points").glob("p-*.nc")}
+    assert 1 <= len(saved) < 8
+    pts = study.expand(base(), {"micro.rows": [3, 4, 5, 6, 7, 8, 9, 10]})
+    r = go(pts, out)
+    assert len(r.skipped) == len(saved) and len(r.computed) == 8 - len(saved)
+    assert sorted(r.table["micro.rows"]) == list(range(3, 11)) and r.table["point"].is_unique
+    files = sorted((out / "points").glob("p-*.nc"))
+    assert len(files) == 8
+    assert all((out / "points" / n).stat().st_ino == ino for n, ino in saved.items())
