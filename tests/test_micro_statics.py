@@ -9,6 +9,7 @@ import pytest
 
 import micro
 from micro.boundary import FLOOR, WALL
+from micro.linsolve import have_pardiso, have_pyamg
 
 
 def free_particles(sol):
@@ -104,8 +105,17 @@ def test_uniform_strain_equal_forces(K1, K2):
     assert np.allclose(point, net.positions[particle])
 
 
+_OPTIONAL = {"pardiso": have_pardiso, "amg": have_pyamg}
+
+
+def _needs(solver):
+    if solver in _OPTIONAL and not _OPTIONAL[solver]():
+        pytest.skip(f"solver {solver!r} needs an optional extra that is not installed")
+
+
 @pytest.mark.parametrize("solver", ["splu", "spsolve", "pardiso", "amg"])
 def test_solvers_agree(solver):
+    _needs(solver)
     net = micro.triangular_lattice(21, 14, K1=0.5, K2=1.0)
     ref = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="splu")
     sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver=solver, rtol=1e-12)
@@ -234,7 +244,7 @@ def test_undetected_mechanism_is_a_clear_error():
     keep_b = [i for i in bbb if i not in pair and net.bonds[i].max() > bb][-1:]
     drop = [i for i in np.union1d(ab, bbb) if i not in pair and i not in keep_a and i not in keep_b]
     sick = _drop_bonds(net, drop)
-    for solver in ("splu", "pardiso"):
+    for solver in ("splu", "pardiso") if have_pardiso() else ("splu",):
         with pytest.raises(micro.SingularStiffnessError, match="floppy"):
             micro.solve(sick, solver=solver)
     assert issubclass(micro.SingularStiffnessError, ValueError)
@@ -250,7 +260,7 @@ def test_tangential_springs_refused_until_friction():
 def test_larger_lattice_balanced_and_solvers_agree():
     net = micro.triangular_lattice(131, 100)  # 1.3e4 particles, 2.6e4 dofs: PARDISO under "auto"
     sol = micro.solve(net, angle=80.0)
-    assert sol.info["solver"] == "pardiso" and sol.info["n_dof"] > 20_000
+    assert sol.info["solver"] == ("pardiso" if have_pardiso() else "splu") and sol.info["n_dof"] > 20_000
     assert_balanced(sol)
     lu = micro.solve(net, angle=80.0, solver="splu")
     assert np.abs(lu.bond_forces - sol.bond_forces).max() < 1e-12 * np.abs(sol.bond_forces).max()
