@@ -183,31 +183,16 @@ def plot_contours(ov: Overlay, folder, stem="overlay_contours", levels=21) -> li
 
 
 def plot_force_chains(ov: Overlay, folder, stem="overlay_chains") -> list:
-    """The bond forces (line width ~ |T|; compression dark, tension red).  Uses
-    ``micro.plots`` when that module provides ``force_chains(ax, sol)``."""
-    from matplotlib.collections import LineCollection
+    """The bond forces in the seed's style, drawn by :func:`micro.plots.force_chains`
+    (line width ~ |T|; above-mean forces solid, the others thin dotted; compressive grey,
+    tensile black)."""
     from matplotlib.figure import Figure
+
+    from micro import plots as mplots
 
     fig = Figure(figsize=(9.0, 4.8))
     ax = fig.add_subplot()
-    try:  # the micro package's own picture, when it has one
-        from micro import plots as mplots  # noqa: F401
-
-        mplots.force_chains(ax, ov.sol)
-    except (ImportError, AttributeError, TypeError):
-        net = ov.sol.network
-        T = ov.sol.bond_forces
-        seg = net.positions[net.bonds]
-        big = np.abs(T).max() or 1.0
-        lw = 4.0 * np.abs(T) / big
-        col = np.where(T < 0, "0.1", "tab:red")
-        keep = lw > 0.02
-        ax.add_collection(LineCollection(seg[keep], linewidths=lw[keep], colors=col[keep]))
-        ax.set_xlim(net.positions[:, 0].min() - 1, net.positions[:, 0].max() + 1)
-        ax.set_ylim(-0.5, net.positions[:, 1].max() + 1)
-        ax.set_aspect("equal")
-        ax.set_xlabel("x / d")
-        ax.set_ylabel("z / d")
+    mplots.force_chains(ov.sol, ax=ax)
     ax.set_title("Force chains: " + ov.title(), fontsize=9)
     return _save(fig, folder, stem)
 

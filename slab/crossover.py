@@ -9,14 +9,13 @@ and stores its table row (``err_floor``, ``err_cg``, ``err_bulk``, sizes, timing
 floor profiles.  The sizes are then put together into one
 :class:`compare.crossover.CrossoverResult`, fitted with
 :func:`compare.crossover.fit_power_law` and plotted with its own figures: the overlay of
-the floor profiles (``crossover_profiles.png/.pdf``, also written as ``overlay.*``) and the
+the floor profiles (``crossover_profiles.png/.pdf``), the overlay figures of one size (``overlay_*``) and the
 error against size (``crossover.png/.pdf``).
 """
 
 from __future__ import annotations
 
 import math
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -102,6 +101,28 @@ def crossover_point(scene: Scene):
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
+#: The overlay figures are drawn for the study size nearest this many rows: large enough
+#: for the coarse-grained field to look like a field, small enough to draw in a second.
+OVERLAY_ROWS = 24
+
+
+def overlay_figures(kw, rows, out) -> list:
+    """The seed's three pictures for one size of the study (``overlay_floor``,
+    ``overlay_contours``, ``overlay_chains``; PNG and PDF): the continuum floor curve with
+    the micro floor forces and the coarse-grained profile for widths ``w`` and ``3w``,
+    side-by-side maps of ``-h sigma_zz`` on one colour scale, and the force chains."""
+    import micro
+    from compare import crossover as cc
+    from compare import overlay
+
+    r = min(rows, key=lambda n: abs(n - OVERLAY_ROWS))
+    net = micro.triangular_lattice(cc.lattice_size(r, kw["aspect"]), r, K1=kw["K1"], K2=kw["K2"])
+    w = float(kw["width"])
+    ov = overlay.compute(net, angle=float(kw["angle"]), floor=kw["floor"], walls=kw["walls"],
+                         widths=(w, 3 * w), kernel=kw["kernel"])
+    return [Path(f) for paths in overlay.save_all(ov, out).values() for f in paths]
+
+
 def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=None, workers=None,
         quiet=False) -> CrossoverRun:
     """Run the crossover study of ``scene`` into the folder ``out`` (resumable)."""
@@ -147,10 +168,6 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
     result.write_csv(out / "crossover.csv")
     study.write_text_atomic(result.summary() + "\n", out / "crossover.txt")
     figs = result.plot(out)
-    for ext in ("png", "pdf"):  # the overlay of the floor profiles, under its plain name too
-        src = out / f"crossover_profiles.{ext}"
-        if src.exists():
-            shutil.copyfile(src, out / f"overlay.{ext}")
-            figs.append(out / f"overlay.{ext}")
+    figs += overlay_figures(kw, rows, out)
     return CrossoverRun(result=result, study=sres, threshold=threshold, crossover_rows=cross,
                         figures=[Path(f) for f in figs])

@@ -241,7 +241,7 @@ def test_crossover_difference_falls_with_size(tmp_path, capsys):
     assert list(t["rows"]) == [4, 8]
     for m in ("err_floor", "err_cg"):  # the network approaches the continuum as it grows
         assert t[m].iloc[1] < t[m].iloc[0]
-    for stem in ("overlay", "crossover"):
+    for stem in ("overlay_floor", "overlay_contours", "overlay_chains", "crossover"):
         assert (o / f"{stem}.png").exists() and (o / f"{stem}.pdf").exists()
     assert len(list((o / "points").glob("p-*.nc"))) == 2
     assert "err_floor" in out and "crossover" in out
