@@ -13,12 +13,18 @@ missing), the fraction of tensile forces and the fitted slope of ``log P(f/<f>)`
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
-import numpy as np
+# benchmarks/micro.py would shadow the micro package: keep this folder off the path
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-import micro
-from micro.distribution import force_distribution
+import numpy as np  # noqa: E402
+
+import micro  # noqa: E402
+from micro.distribution import force_distribution  # noqa: E402
 
 READINGS = [
     ("uniform", 0.04, "each coordinate uniform in [-0.04, 0.04]"),
