@@ -925,12 +925,9 @@ def _json_clean(n: dict) -> dict:
 
 
 def bundled_scenes_dir() -> Path:
-    """The ``scenes/`` folder shipped with the project."""
-    here = Path(__file__).resolve().parent
-    for cand in (here.parent / "scenes", here / "scenes"):
-        if cand.is_dir():
-            return cand
-    return here.parent / "scenes"
+    """The bundled scenes: ``slab/scenes`` (package data; the project's top-level
+    ``scenes/`` links to it)."""
+    return Path(__file__).resolve().parent / "scenes"
 
 
 def default_scene_path() -> Path:
