@@ -15,6 +15,12 @@ part of the characteristic roots ``p`` of ``C22 C66 p^4 + (C11 C22 - C12^2 - 2 C
 + C11 C66 = 0``; the fan's relative width is the imaginary part.  The mesh is then also
 refined along those lines, to a size ``FAN * |Im p| * h / resolution`` (at most h_max): a
 fixed number of elements across the fan.
+
+Clamped and free walls can meet the floor (or the slab/substrate interface) in a singular
+corner (see :mod:`continuum.accuracy`); the mesh is then also graded towards the two floor
+corners ``(+-L/2, 0)``, from a size ``CORNER * H_MIN[order] * h / resolution`` there.  Measured
+(lattice slab L = 4h over a soft substrate, clamped walls, P3): without it the Richardson
+estimate stalled at 0.02 up to 59 000 unknowns; with it rtol = 1e-4 is met with 13 000.
 """
 
 from __future__ import annotations
@@ -29,6 +35,8 @@ H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}
 H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
 GRADING = {1: 0.2, 2: 0.25, 3: 0.3, 4: 0.3}
 FAN = 0.25
+#: element size at a floor corner of a clamped or free wall, in units of the size at the load
+CORNER = 1.0
 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
@@ -55,5 +63,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
         fan_slope = float(abs(p[k].real))
         fan_size = float(min(h_max, max(h_min, FAN * abs(p[k].imag) * h / resolution)))
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
+    # clamped and free walls may meet the floor in a singular corner: grade towards it too
+    corner = 0.0 if slab.walls == "roller" else min(h_max, CORNER * H_MIN[order] * h / resolution)
     return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
-                    substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size)
+                    substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner)

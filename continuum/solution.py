@@ -19,13 +19,15 @@ class ContinuumSolution:
         The problem solved.
     mesh : meshes.SlabMesh
     error_estimate : float or None
-        Estimated relative error of the floor stress (max over sample points, relative to
-        the peak ``|sigma_zz|`` on the floor), when the solve was asked for an accuracy
-        (``rtol``); ``None`` otherwise.
+        Estimated relative error of the floor stress (max over the floor sample points,
+        relative to the peak ``|sigma_zz|`` there; away from clamped or free walls by a
+        margin, see :mod:`continuum.accuracy` and ``info["accuracy"]``), when the solve was
+        asked for an accuracy (``rtol``); ``None`` otherwise.
     info : dict
         ``h_min``, ``h_max``, ``n_elements``, ``n_dofs``, ``order``, ``formulation``, ``solver``,
         ``timings`` (seconds: ``mesh``, ``assemble``, ``solve``, ``recover``, ``total``) and,
-        after an ``rtol`` solve, the ``levels`` tried.
+        after an ``rtol`` solve, the ``levels`` tried, ``rtol``, ``rtol_met``, ``max_dofs`` and
+        ``accuracy`` (the norm the estimate is in: its description, ``x_max``, ``wall_margin``).
     """
 
     def __init__(self, slab, force, mesh, fe, info, error_estimate=None):
@@ -35,10 +37,50 @@ class ContinuumSolution:
         sdofs = scalar_facet_dofs(fe.basis_s, fe.floor_facets)
         self._trace = FloorTrace(fe.basis_s, fe.floor_facets, sdofs)
         self._zdofs = 2 * sdofs + 1
+        R = fe.reaction[self._zdofs].copy()
+        if slab.walls == "clamped":
+            # the floor's two corner nodes are also clamped wall nodes: their reaction holds the
+            # wall's shear traction tested with the corner function too, which the floor trace
+            # must not carry (measured: an O(1) error at x = +-L/2 that rings over a few floor
+            # elements and never converges); take the wall's share out, integrated from the FE stress
+            corner, share = self._wall_share_at_floor_corners(sdofs)
+            R[corner] -= share
         # traction the floor exerts on the slab, t_z; sigma_zz(x, 0) = -t_z
-        self._tz = self._trace.recover(fe.reaction[self._zdofs])
-        #: total vertical force the floor exerts on the slab (sum of the nodal reactions)
-        self.floor_reaction = float(fe.reaction[self._zdofs].sum())
+        self._tz = self._trace.recover(R)
+        #: total vertical force the floor exerts on the slab: the sum of the nodal reactions at the
+        #: floor (with clamped walls, less the walls' share at the two corner nodes)
+        self.floor_reaction = float(R.sum())
+
+    def _wall_share_at_floor_corners(self, sdofs):
+        """Positions in ``sdofs`` of the floor's corner nodes and the wall's part of their reaction.
+
+        ``int_wall (sigma n)_z phi_c ds`` over the slab's wall edges at each corner node ``c``
+        (``n`` the outward normal, ``(-1, 0)`` left, ``(1, 0)`` right), Gauss-Legendre on each edge.
+        """
+        mesh, fe = self.mesh, self._fe
+        L2 = self.slab.width / 2
+        pts = mesh.points
+        gx, gw = np.polynomial.legendre.leggauss(fe.basis_s.elem.maxdeg + 3)
+        pos, share = [], []
+        for side, sign in (("left", -1.0), ("right", 1.0)):
+            nodes = np.flatnonzero((np.abs(pts[:, 0] - sign * L2) <= 1e-12 * L2) & (np.abs(pts[:, 1]) <= 1e-12 * L2))
+            if len(nodes) != 1:  # pragma: no cover - the corners are geometric vertices
+                raise RuntimeError(f"the {side} floor corner is not a mesh node")
+            c = int(nodes[0])
+            edges = mesh.boundaries[side]
+            edges = edges[np.any(edges == c, axis=1)]
+            a, b = pts[edges[:, 0]], pts[edges[:, 1]]
+            t = 0.5 * (gx + 1.0)
+            q = (a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]).reshape(-1, 2)
+            ds = (0.5 * np.hypot(*(b - a).T)[:, None] * gw[None, :]).ravel()
+            sxz = self.stress(q)[:, 2]
+            q_in = q.copy()
+            q_in[:, 0] -= sign * 1e-10 * L2
+            s = int(fe.basis_s.nodal_dofs[0, c])
+            phi = fe.basis_s.probes(q_in.T).tocsc()[:, [s]].toarray().ravel()
+            pos.append(int(np.searchsorted(sdofs, s)))
+            share.append(float(np.sum(sign * sxz * phi * ds)))
+        return np.array(pos), np.array(share)
 
     # ------------------------------------------------------------------ floor
     def floor_stress(self, x) -> np.ndarray:

@@ -16,7 +16,7 @@ from .solution import ContinuumSolution
 
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
-          formulation="auto", solver="auto") -> ContinuumSolution:
+          formulation="auto", solver="auto", max_dofs=None) -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -30,10 +30,23 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         without ``rtol``; with ``rtol`` 3, the order with a reliable error estimate that is
         among the cheapest for a given accuracy (see ``benchmarks/continuum.py``).
     rtol : float, optional
-        Requested relative accuracy of the floor stress (max error over the floor's sample
-        points relative to its peak), in ``[1e-7, 0.5]``.  The solver then refines the mesh
-        until its error estimate (two levels, Richardson) meets it; the estimate is reported
-        as ``sol.error_estimate``.  ``None``: one solve at ``resolution`` (no estimate).
+        Requested relative accuracy of the floor stress, in ``[1e-7, 0.5]``: the norm is the
+        maximum error of ``sigma_zz(x, 0)`` over floor sample points relative to the peak
+        ``|sigma_zz|`` there; with roller walls the points cover the whole floor, with clamped
+        or free walls they keep ``0.2 h`` (at most ``L/4``) from each wall, where the
+        wall/floor corner may carry a stress singularity that no mesh resolves pointwise (the
+        mesh is graded towards those corners; see
+        :mod:`continuum.accuracy`; the norm is restated in ``sol.info["accuracy"]``).  The
+        solver refines the mesh until its error estimate (two levels, Richardson) meets it; the
+        estimate is reported as ``sol.error_estimate``.  ``None``: one solve at ``resolution``
+        (no estimate).
+    max_dofs : int, optional
+        Work budget of an ``rtol`` solve: no level has more displacement unknowns than this
+        (predicted from the mesh before assembly; default ``continuum.accuracy.MAX_DOFS`` = 250 000, in
+        ``[1000, 2e7]``).  If the budget stops the refinement before the estimate meets
+        ``rtol``, the finest solution is returned with a
+        :class:`continuum.accuracy.ToleranceNotReachedWarning` stating the estimate reached
+        (``sol.info["rtol_met"]`` is then False).
     resolution : float, optional
         Mesh fineness (> 0, default 1): every element size scales as ``1/resolution``; see
         :mod:`continuum.resolution`.  With ``rtol``: the coarsest level to start from (default:
@@ -71,7 +84,11 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         if h_min is not None or h_max is not None:
             raise ValueError("h_min/h_max fix the mesh and rtol chooses it: give one or the other "
                              "(with rtol, resolution sets the coarsest level)")
-        return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs)
+        max_dofs = accuracy.MAX_DOFS if max_dofs is None else checks.integer("max_dofs", max_dofs, low=1000,
+                                                                              high=20_000_000)
+        return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=max_dofs)
+    if max_dofs is not None:
+        raise ValueError("max_dofs is the work budget of an rtol solve: give it with rtol")
     return solve_once(slab, force, order, 1.0 if resolution is None else resolution, **knobs)
 
 

@@ -3,17 +3,24 @@
 gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 ``size(r) = min(h_max, h_min + grading * r)`` in the distance ``r`` from the load point
 ``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
-small along the two characteristic lines of a near-singular material.  The mesh is written
+small along the two characteristic lines of a near-singular material, and near the two
+floor corners ``(+-L/2, 0)`` (``corner_size``).  The mesh is written
 as ``.msh`` to a temporary directory, read back with meshio and mirrored about ``x = 0``,
 so the full mesh is exactly left-right symmetric.  Meshes are cached by their
 :class:`~meshes.spec.MeshSpec` (in-process), so a study does not mesh the same slab twice.
+
+Optionally also on disk, shared by worker processes and runs: set the environment variable
+``SLAB_MESH_CACHE`` to a directory (unset: no disk cache, nothing written).  A mesh is stored
+there as ``.npz`` under a hash of its spec, the gmsh version and :data:`CACHE_FORMAT`; it is
+written to a temporary file and renamed (atomic, so concurrent workers never read half a file),
+and an unreadable file is remade.
 """
 
 from __future__ import annotations
 
-import contextlib
+import dataclasses
 import functools
-import io
+import hashlib
 import math
 import os
 import tempfile
@@ -83,7 +90,61 @@ def slab_mesh(spec: MeshSpec) -> SlabMesh:
 
 @functools.lru_cache(maxsize=64)
 def _cached(spec: MeshSpec) -> SlabMesh:
-    return _generate(spec)
+    directory = os.environ.get(CACHE_ENV)
+    if not directory:
+        return _generate(spec)
+    path = os.path.join(directory, f"{_cache_key(spec)}.npz")
+    mesh = _load(path, spec)
+    if mesh is None:
+        mesh = _generate(spec)
+        _store(path, mesh)
+    return mesh
+
+
+#: environment variable naming the on-disk mesh cache directory (unset: none)
+CACHE_ENV = "SLAB_MESH_CACHE"
+#: bumped whenever the mesh generation changes (so old cache files are not reused)
+CACHE_FORMAT = 1
+
+
+def _cache_key(spec: MeshSpec) -> str:
+    import gmsh
+
+    fields = tuple((f.name, repr(getattr(spec, f.name))) for f in dataclasses.fields(spec))
+    text = repr((CACHE_FORMAT, gmsh.__version__, fields))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _store(path: str, mesh: SlabMesh) -> None:
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    arrays = {"points": mesh.points, "triangles": mesh.triangles, "region": mesh.region,
+              "load_node": np.array(mesh.load_node), "seconds": np.array(mesh.seconds)}
+    arrays |= {f"boundary_{k}": v for k, v in mesh.boundaries.items()}
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path), suffix=".npz.tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _load(path: str, spec: MeshSpec):
+    """The mesh stored at ``path``, or None if absent or unreadable."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with np.load(path) as z:
+            bnd = {k: z[f"boundary_{k}"] for k in BOUNDARIES}
+            mesh = dict(points=z["points"], triangles=z["triangles"], region=z["region"], boundaries=bnd,
+                        load_node=int(z["load_node"]), seconds=float(z["seconds"]))
+    except Exception:  # a corrupt or foreign file: make the mesh again (and overwrite it)
+        return None
+    for arr in [mesh["points"], mesh["triangles"], mesh["region"], *bnd.values()]:
+        arr.flags.writeable = False
+    return SlabMesh(**mesh, spec=spec)
 
 
 def clear_cache() -> None:
@@ -104,6 +165,10 @@ def _size_expression(spec: MeshSpec) -> str:
         # distance to the line x = -s (h - z) (the left half's characteristic)
         dist = f"Abs(x + {s!r}*({h!r} - y))/{math.hypot(1.0, s)!r}"
         expr = f"Min({expr}, {spec.fan_size!r} + {spec.grading!r}*{dist})"
+    if spec.corner_size > 0:
+        # distance to the floor corner (-L/2, 0) of the left half (the right one is its mirror)
+        L2 = spec.width / 2
+        expr = f"Min({expr}, {spec.corner_size!r} + {spec.grading!r}*Sqrt((x + {L2!r})*(x + {L2!r}) + y*y))"
     return f"Min({spec.h_max!r}, {expr})"
 
 
@@ -148,8 +213,9 @@ def _generate(spec: MeshSpec) -> SlabMesh:
             opt("Mesh.MshFileVersion", 4.1)
             gmsh.model.mesh.generate(2)
             gmsh.write(path)
-        with contextlib.redirect_stdout(io.StringIO()):  # meshio's msh reader prints a blank line
-            half = meshio.read(path)
+        # the format named: guessed from ".msh", meshio first tries another reader and prints its
+        # (empty) ReadError message to stdout, a blank line per mesh
+        half = meshio.read(path, file_format="gmsh")
     mesh = _mirror(half, spec)
     return SlabMesh(**mesh, spec=spec, seconds=time.perf_counter() - t0)
 

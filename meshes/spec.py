@@ -33,6 +33,10 @@ class MeshSpec:
         from the load to the floor (near-singular materials, whose response is a narrow fan).
     fan_size : float
         Element size on those lines (> 0 when ``fan_slope > 0``).
+    corner_size : float
+        If > 0, also grade the mesh towards the two floor corners ``(+-L/2, 0)`` (where a clamped
+        or free wall meets the floor or the substrate: a possible stress singularity), with
+        ``size = corner_size + grading * distance`` there.
     """
 
     width: float
@@ -43,6 +47,7 @@ class MeshSpec:
     substrate_depth: float = 0.0
     fan_slope: float = 0.0
     fan_size: float = 0.0
+    corner_size: float = 0.0
 
     #: refuse meshes that would not fit in memory / take minutes before gmsh sees them
     MAX_ELEMENTS = 4_000_000
@@ -54,6 +59,7 @@ class MeshSpec:
         object.__setattr__(self, "substrate_depth", checks.nonnegative("substrate_depth", self.substrate_depth))
         object.__setattr__(self, "fan_slope", checks.nonnegative("fan_slope", self.fan_slope))
         object.__setattr__(self, "fan_size", checks.nonnegative("fan_size", self.fan_size))
+        object.__setattr__(self, "corner_size", checks.nonnegative("corner_size", self.corner_size))
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:
@@ -76,12 +82,16 @@ class MeshSpec:
 
         area = self.width * (self.height + self.substrate_depth)
         # graded disc around the load: integral of 2 r dr theta / size(r)^2 (half disc)
-        r_max = (self.h_max - self.h_min) / self.grading
-        if r_max > 0:
-            g, a = self.grading, self.h_min
-            disc = math.pi * (math.log((a + g * r_max) / a) / g**2 + a / (g**2 * (a + g * r_max)) - 1 / g**2)
-        else:
-            disc = 0.0
+        def half_disc(a):
+            r_max = (self.h_max - a) / self.grading
+            if r_max <= 0:
+                return 0.0
+            g = self.grading
+            return math.pi * (math.log((a + g * r_max) / a) / g**2 + a / (g**2 * (a + g * r_max)) - 1 / g**2)
+
+        disc = half_disc(self.h_min)
+        if self.corner_size > 0:  # a quarter disc at each corner, a half one over a substrate
+            disc += (2.0 if self.substrate_depth > 0 else 1.0) * half_disc(min(self.corner_size, self.h_max))
         fan = 0.0
         if self.fan_slope > 0:
             # a strip a few elements wide along each of the two lines

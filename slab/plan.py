@@ -28,7 +28,7 @@ from typing import Optional
 from .scene import Scene
 
 #: Element orders the finite-element solver accepts (continuum.solve checks it too).
-FE_ORDERS = (1, 2)
+FE_ORDERS = (1, 2, 3, 4)
 #: Error model used when continuum.accuracy does not provide one: relative floor-stress
 #: error at resolution 1 and its order in the resolution.
 _ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 3e-5}

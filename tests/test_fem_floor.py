@@ -115,3 +115,34 @@ def test_winkler_floor_stress_is_kn_times_the_floor_displacement():
     sol = solve(slab, PointForce(1.0, 60.0), resolution=0.5)
     x = np.linspace(-1.5, 1.5, 31)
     assert np.max(np.abs(sol.floor_stress(x) - 3.0 * sol.floor_displacement(x))) < 1e-13
+
+
+def _edge_quadrature(sol, name, n=8):
+    """Gauss-Legendre points and weights on the boundary edges of group ``name``."""
+    e = sol.mesh.boundaries[name]
+    a, b = sol.mesh.points[e[:, 0]], sol.mesh.points[e[:, 1]]
+    t, w = np.polynomial.legendre.leggauss(n)
+    pts = (a[:, None, :] + 0.5 * (t + 1)[None, :, None] * (b - a)[:, None, :]).reshape(-1, 2)
+    ds = (0.5 * np.hypot(*(b - a).T)[:, None] * w[None, :]).ravel()
+    return pts, ds
+
+
+@pytest.mark.parametrize("floor", [Floor.rigid(), Floor.substrate(Material.isotropic(0.5, 0.3), 0.4)],
+                         ids=["rigid", "substrate"])
+def test_clamped_walls_and_floor_share_the_vertical_load(floor):
+    # with clamped walls the floor's corner nodes are wall nodes too; the floor force excludes the
+    # walls' share, so floor + walls balance the load (walls integrated from the FE stress: to
+    # discretisation accuracy), and the floor trace still integrates to the floor force exactly
+    slab = Slab(3.0, 1.0, MAT, floor=floor, walls="clamped")
+    force = PointForce(1.0, 75.0)
+    sol = solve(slab, force, order=3, resolution=1.0)
+    pts, ds = _edge_quadrature(sol, "floor")
+    assert np.sum(sol.floor_stress(pts[:, 0]) * ds) == pytest.approx(sol.floor_force, rel=1e-11)
+    walls = 0.0
+    for side, sign in (("left", -1.0), ("right", 1.0)):
+        q, dq = _edge_quadrature(sol, side)
+        walls += np.sum(sign * sol.stress(q)[:, 2] * dq)  # (sigma n)_z, the wall's force on the slab
+    # measured imbalance: 1.2e-5 (rigid), 1.0e-3 (substrate; the clamped/free top corners are singular
+    # and not graded, so the wall integral of the FE stress converges there as ~r**-0.8)
+    assert sol.floor_reaction + walls == pytest.approx(-force.fz, rel=3e-3)
+    assert abs(walls) > 0.01  # the walls do carry part of the load

@@ -107,3 +107,71 @@ def test_bad_parameters_are_refused_before_gmsh(kwargs, word):
 def test_slab_mesh_needs_a_spec():
     with pytest.raises(ValueError, match="MeshSpec"):
         slab_mesh({"width": 1.0})
+
+
+def test_meshing_prints_nothing(capfd):
+    # fd-level capture: gmsh's C++ logger writes to fd 1 directly, meshio's reader through print
+    # (a blank line per mesh when it had to guess the format of ".msh")
+    capfd.readouterr()
+    for spec in (MeshSpec(width=2.0, height=1.0, h_min=0.0413, h_max=0.2713),
+                 MeshSpec(width=2.0, height=1.0, h_min=0.0413, h_max=0.2713, substrate_depth=0.37,
+                          fan_slope=0.6, fan_size=0.05)):
+        assert slab_mesh(spec).n_elements > 0
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+@pytest.mark.parametrize("depth", [0.0, 0.4])
+def test_corner_size_grades_the_mesh_towards_the_floor_corners(depth):
+    base = dict(width=4.0, height=1.0, h_min=0.01, h_max=0.2, grading=0.3, substrate_depth=depth)
+    plain, graded = slab_mesh(MeshSpec(**base)), slab_mesh(MeshSpec(**base, corner_size=0.01))
+    for mesh in (plain, graded):
+        corners = np.flatnonzero((np.abs(np.abs(mesh.points[:, 0]) - 2.0) < 1e-12) & (np.abs(mesh.points[:, 1]) < 1e-12))
+        assert len(corners) == 2
+        t = mesh.triangles
+        lengths = np.hypot(*np.concatenate([mesh.points[t[:, i]] - mesh.points[t[:, (i + 1) % 3]]
+                                            for i in range(3)]).T).reshape(3, -1).max(axis=0)
+        at_corner = lengths[np.any(np.isin(t, corners), axis=1)].max()
+        if mesh is graded:
+            assert at_corner < 2.5 * 0.01
+        else:
+            assert at_corner > 0.5 * 0.2
+    # the element estimate used for validation counts the graded corners
+    est = MeshSpec(**base, corner_size=0.01).estimated_elements()
+    assert 0.7 < graded.n_elements / est < 1.5
+
+
+def test_disk_cache_is_shared_and_remakes_unreadable_files(tmp_path, monkeypatch):
+    import importlib
+
+    sm = importlib.import_module("meshes.slab_mesh")  # the module (the package exports a function of that name)
+    from meshes import clear_cache
+
+    monkeypatch.setenv("SLAB_MESH_CACHE", str(tmp_path))
+    spec = MeshSpec(width=2.0, height=1.0, h_min=0.0377, h_max=0.2377, substrate_depth=0.3, corner_size=0.05)
+    clear_cache()
+    made = slab_mesh(spec)
+    files = list(tmp_path.glob("*.npz"))
+    assert len(files) == 1 and not list(tmp_path.glob("*.tmp"))
+
+    def no_gmsh():
+        raise AssertionError("gmsh must not run for a mesh on disk")
+
+    monkeypatch.setattr(sm, "gmsh_session", no_gmsh)
+    clear_cache()  # a fresh process: only the disk has it
+    loaded = slab_mesh(spec)
+    assert loaded is not made and loaded.spec == spec and loaded.load_node == made.load_node
+    for a, b in [(loaded.points, made.points), (loaded.triangles, made.triangles), (loaded.region, made.region),
+                 *[(loaded.boundaries[k], made.boundaries[k]) for k in made.boundaries]]:
+        assert np.array_equal(a, b) and not a.flags.writeable
+    # another spec is another file; a corrupt file is remade
+    monkeypatch.undo()
+    monkeypatch.setenv("SLAB_MESH_CACHE", str(tmp_path))
+    files[0].write_bytes(b"not a mesh")
+    clear_cache()
+    again = slab_mesh(spec)
+    assert np.array_equal(again.triangles, made.triangles)
+    clear_cache()
+    assert np.array_equal(np.load(files[0])["triangles"], made.triangles)
+    monkeypatch.delenv("SLAB_MESH_CACHE")
+    clear_cache()
