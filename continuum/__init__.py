@@ -6,10 +6,12 @@ See ``shared/INTERFACE.md``::
 """
 
 from . import series
+from .accuracy import ToleranceNotReachedWarning
 from .floor import Floor
 from .load import PointForce
 from .material import Material, NearSingularMaterialWarning
 from .slab import Slab
 from .solve import solve
 
-__all__ = ["Material", "Floor", "Slab", "PointForce", "solve", "series", "NearSingularMaterialWarning"]
+__all__ = ["Material", "Floor", "Slab", "PointForce", "solve", "series", "NearSingularMaterialWarning",
+           "ToleranceNotReachedWarning"]
