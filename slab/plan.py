@@ -113,24 +113,32 @@ def _error_model():
         return _ERROR_AT_1, _ORDER
 
 
+#: Unknowns of the solver's mesh at resolution 1 by element order (slab L = 4h, lattice
+#: material, rigid floor; measured with ``continuum.solve(..., resolution=1)``): higher
+#: orders use larger elements, so the count is not the same for every order.
+DOFS_AT_1 = {1: 24094, 2: 24670, 3: 7670, 4: 9802}
+
+
 def choose_order(rtol: float, orders=FE_ORDERS) -> tuple[int, float]:
     """The element order predicted to meet ``rtol`` with the fewest unknowns.
 
-    With the error model ``e(r) = E1 * r**-p`` the resolution needed is
-    ``r = (E1/rtol)**(1/p)`` (at least 1).  The solver's meshes hold about the same
-    number of unknowns at equal resolution whatever the order (measured with
-    ``slab tradeoff``: 24110 dofs for P1, 24718 for P2 at resolution 1), so the cost is
-    ``r**2`` and a tie goes to the higher, more accurate order.
+    With the solver's error model ``e(r) = E1 * r**-p`` (``continuum.accuracy``) the
+    resolution needed is ``r = (E1/rtol)**(1/p)``, at least the solver's smallest
+    resolution for that order; the unknowns grow as ``DOFS_AT_1[k] * r**2``.
     Returns ``(order, predicted resolution)``.
     """
     e1, p = _error_model()
+    try:
+        from continuum.accuracy import MIN_RESOLUTION
+    except ImportError:  # pragma: no cover
+        MIN_RESOLUTION = {}
     best = None
     for k in orders:
-        if k not in e1 or k not in p:
+        if k not in e1 or k not in p or k not in DOFS_AT_1:
             continue
-        r = max(1.0, (e1[k] / rtol) ** (1.0 / p[k]))
-        cost = r ** 2
-        if best is None or cost <= best[2]:
+        r = max(MIN_RESOLUTION.get(k, 1.0), (e1[k] / rtol) ** (1.0 / p[k]))
+        cost = DOFS_AT_1[k] * r ** 2
+        if best is None or cost < best[2]:
             best = (k, r, cost)
     if best is None:
         return orders[-1], 1.0

@@ -165,15 +165,24 @@ def test_micro_only_scene_builds_no_mesh_and_two_sided_springs_no_active_set(mon
 
 
 def test_auto_order_meets_target_with_least_work():
-    e1, p = plan._error_model()
-    for rtol in (0.1, 1e-2, 1e-3, 1e-4):
-        k, r = plan.choose_order(rtol)
+    """The order the plan picks for an accuracy target is the one whose rtol solve
+    really needs the fewest unknowns (measured, against the other orders)."""
+    import warnings
+
+    from continuum import Material, PointForce, Slab, solve
+
+    slab_ = Slab(4.0, 1.0, Material.lattice(1.0, 1.0))
+    for rtol, orders in ((1e-2, (2, 3, 4)), (1e-3, (2, 3, 4)), (1e-4, (3, 4))):
+        k, _ = plan.choose_order(rtol)
         assert k in plan.FE_ORDERS
-        # the chosen order is predicted to meet the target at its resolution ...
-        assert e1[k] * r ** -p[k] <= rtol * (1 + 1e-12) or r == 1.0 and e1[k] <= rtol
-        # ... and no other order needs a coarser mesh
-        for j in plan.FE_ORDERS:
-            assert max(1.0, (e1[j] / rtol) ** (1 / p[j])) >= r - 1e-12
+        dofs = {}
+        for j in set(orders) | {k}:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")          # the target must be met, not given up on
+                sol = solve(slab_, PointForce(), order=j, rtol=rtol)
+            assert sol.error_estimate <= rtol
+            dofs[j] = sol.info["n_dofs"]
+        assert dofs[k] == min(dofs.values()), (rtol, k, dofs)
 
 
 # ----------------------------------------------------------------------------- outputs
