@@ -3,6 +3,7 @@ active set relative to one linear solve, and PARDISO vs scipy spsolve side by si
 
     python benchmarks/micro.py            # 10^3 .. 10^5, ratios
     python benchmarks/micro.py --big      # also 10^6 particles (~3x10^6 bonds)
+    python benchmarks/micro.py --only one_sided   # one section
 
 Each case runs in a fresh process so that its peak resident memory is its own.
 """
@@ -51,23 +52,44 @@ def run_harmonic(n, solver="auto"):
                 residual=sol.info["residual"])
 
 
-def run_one_sided(n):
+def run_one_sided(n, repeats=2):
+    """One-sided vs harmonic on the same network, side by side, each a full ``micro.solve``
+    (assembly, rattler checks, factorisation(s), solves).  A warm-up on a small lattice first:
+    process start-up (imports, MKL's PARDISO handle, about 0.5 s once per process) is not the
+    cost of either solve.  Best of ``repeats`` alternated runs of each."""
     import time
 
     import micro
 
     c, r = _lattice_for(n)
     net = micro.triangular_lattice(c, r)
-    t = time.perf_counter()
-    h = micro.solve(net, force=150.0, gravity=1.0)
-    th = time.perf_counter() - t
-    t = time.perf_counter()
-    s = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
-    ts = time.perf_counter() - t
-    return dict(particles=net.n_particles, dofs=s.info["n_dof"], solver=s.info["solver"], harmonic=th,
-                one_sided=ts, ratio=ts / th, iterations=s.info["iterations"],
+    small = micro.triangular_lattice(21, 10)
+    for solver in ("auto", "pardiso") if _have_pardiso() else ("auto",):
+        micro.solve(small, force=150.0, gravity=1.0, solver=solver)
+    micro.solve(small, force=150.0, gravity=1.0, one_sided=True)
+    th, ts, tsame = [], [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        h = micro.solve(net, force=150.0, gravity=1.0)
+        th.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        s = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+        ts.append(time.perf_counter() - t)
+        # the harmonic solve with the linear solver the one-sided solve used
+        t = time.perf_counter()
+        micro.solve(net, force=150.0, gravity=1.0, solver=s.info["solver"])
+        tsame.append(time.perf_counter() - t)
+    return dict(particles=net.n_particles, dofs=s.info["n_dof"], harmonic_solver=h.info["solver"],
+                solver=s.info["solver"], harmonic=min(th), harmonic_same=min(tsame), one_sided=min(ts),
+                ratio=min(ts) / min(th), ratio_same=min(ts) / min(tsame), iterations=s.info["iterations"],
                 factorizations=s.info["factorizations"], backsolves=s.info["backsolves"],
-                open_bonds=int(s.open_bonds.sum()))
+                open_bonds=int(s.open_bonds.sum()), residual=s.info["residual"])
+
+
+def _have_pardiso():
+    from micro.linsolve import have_pardiso
+
+    return have_pardiso()
 
 
 def run_versus(n):
@@ -123,6 +145,7 @@ def main(argv=None):
     ap.add_argument("--big", action="store_true", help="include 10^6 particles")
     ap.add_argument("--versus", type=int, default=225_000, help="particles of the side-by-side case "
                     "(225000 particles = 4.5e5 dofs)")
+    ap.add_argument("--only", choices=sorted(CASES), help="run one section only")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -130,21 +153,30 @@ def main(argv=None):
         return
 
     sizes = [1_000, 10_000, 100_000] + ([1_000_000] if args.big else [])
-    print("harmonic triangular lattice, rigid floor, roller walls (assembled and solved)")
-    print(f"{'particles':>10} {'bonds':>9} {'dofs':>9} {'solver':>8} {'build s':>8} {'solve s':>8} "
-          f"{'factor s':>9} {'total s':>8} {'peak MB':>8} {'residual':>9}")
-    for n in sizes:
-        r = run("harmonic", n)
-        print(f"{r['particles']:>10} {r['bonds']:>9} {r['dofs']:>9} {r['solver']:>8} {r['build']:8.2f} "
-              f"{r['solve']:8.2f} {r['factorize']:9.2f} {r['total']:8.2f} {r['peak_MB']:8.0f} {r['residual']:9.1e}")
+    if args.only in (None, "harmonic"):
+        print("harmonic triangular lattice, rigid floor, roller walls (assembled and solved)")
+        print(f"{'particles':>10} {'bonds':>9} {'dofs':>9} {'solver':>8} {'build s':>8} {'solve s':>8} "
+              f"{'factor s':>9} {'total s':>8} {'peak MB':>8} {'residual':>9}")
+        for n in sizes:
+            r = run("harmonic", n)
+            print(f"{r['particles']:>10} {r['bonds']:>9} {r['dofs']:>9} {r['solver']:>8} {r['build']:8.2f} "
+                  f"{r['solve']:8.2f} {r['factorize']:9.2f} {r['total']:8.2f} {r['peak_MB']:8.0f} "
+                  f"{r['residual']:9.1e}")
 
-    print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")
-    print(f"{'particles':>10} {'solver':>8} {'harm s':>7} {'1-sided s':>9} {'ratio':>6} {'iters':>6} "
-          f"{'factor.':>7} {'backsolves':>10} {'open':>6}")
-    for n in (1_000, 10_000, 50_000):
-        r = run("one_sided", n)
-        print(f"{r['particles']:>10} {r['solver']:>8} {r['harmonic']:7.2f} {r['one_sided']:9.2f} {r['ratio']:6.1f} "
-              f"{r['iterations']:6d} {r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d}")
+    if args.only in (None, "one_sided"):
+        print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")
+        print("(full micro.solve each, same network, side by side, best of 2; 'same' = the harmonic solve with the")
+        print(" linear solver the one-sided solve used)")
+        print(f"{'particles':>10} {'dofs':>7} {'solvers':>14} {'harm s':>7} {'same s':>7} {'1-sided s':>9} "
+              f"{'ratio':>6} {'same':>5} {'iters':>6} {'factor.':>7} {'backsolves':>10} {'open':>6} {'residual':>9}")
+        for n in (1_000, 10_000, 50_000):
+            r = run("one_sided", n)
+            solvers = f"{r['harmonic_solver']}/{r['solver']}"
+            print(f"{r['particles']:>10} {r['dofs']:>7} {solvers:>14} {r['harmonic']:7.3f} {r['harmonic_same']:7.3f} "
+                  f"{r['one_sided']:9.3f} {r['ratio']:6.1f} {r['ratio_same']:5.1f} {r['iterations']:6d} "
+                  f"{r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d} {r['residual']:9.1e}")
+    if args.only not in (None, "versus"):
+        return
 
     print("\nthe same matrix, every linear solver side by side")
     r = run("versus", args.versus)

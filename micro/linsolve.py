@@ -131,12 +131,12 @@ _PARDISO_POOL: list = []
 class PardisoFactor(Factor):
     method = "pardiso"
 
-    def __init__(self, K):
+    def __init__(self, K, upper=False):
         super().__init__(K)
         import pypardiso
 
         t = time.perf_counter()
-        self._A = sp.triu(K, format="csr")
+        self._A = sp.csr_matrix(K) if upper else sp.triu(K, format="csr")
         self._A.sort_indices()
         self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
         # non-default parameters: parallel (OpenMP) nested dissection; no built-in iterative
@@ -160,11 +160,12 @@ class PardisoFactor(Factor):
                 "(mechanism) remains after removing rattlers, dangling particles and unsupported clusters"
             ) from None
 
-    def refactor(self, K) -> bool:
+    def refactor(self, K, upper=False) -> bool:
         """Numerical refactorisation of a matrix with the same sparsity pattern, reusing
         the ordering and symbolic analysis (about a third of the cost); False if the
-        pattern differs (nothing done)."""
-        A = sp.triu(sp.csr_matrix(K), format="csr")
+        pattern differs (nothing done).  ``upper``: ``K`` is already the upper triangle
+        (CSR, sorted indices), e.g. from a fixed-pattern assembly."""
+        A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
         A.sort_indices()
         if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
             return False

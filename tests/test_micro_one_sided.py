@@ -4,8 +4,10 @@ seed's double-peaked floor response to a force of 150 particle weights."""
 import numpy as np
 import pytest
 
+import scipy.sparse as sp
+
 import micro
-from micro.active_set import ActiveSetConvergenceError
+from micro.active_set import ActiveSetConvergenceError, _Assembly, _line_search
 from micro.stiffness import compatibility
 
 
@@ -91,4 +93,69 @@ def test_bad_initial_set(lattice):
 def test_one_sided_reuses_factorisation(loaded):
     info = loaded.info
     assert info["iterations"] >= 2
-    assert info["factorizations"] <= info["iterations"] + 1
+    # some sets are solved by CG on an earlier factorisation instead of refactorising
+    assert info["factorizations"] < info["iterations"]
+    assert not all(info["refactor_trace"][1:])
+
+
+def test_linear_solver_paths_agree(lattice, loaded):
+    """SuperLU (refactorised from scratch) and the default path (PARDISO numerical
+    refactorisations when installed) reach the same solution."""
+    other = micro.solve(lattice, force=150.0, gravity=1.0, one_sided=True, solver="splu")
+    assert other.info["solver"] == "splu"
+    assert np.abs(other.bond_forces - loaded.bond_forces).max() <= 1e-9 * np.abs(loaded.bond_forces).max()
+
+
+def test_compliant_floor_balance_and_complementarity(lattice):
+    sol = micro.solve(lattice, force=150.0, gravity=1.0, one_sided=True, floor=("winkler", 20.0, 20.0))
+    f, ob = sol.bond_forces, sol.open_bonds
+    e = extensions(sol)
+    assert ob.sum() > 0 and f.max() <= 1e-12 * np.abs(f).max()
+    assert e[ob].min() >= -1e-10 * np.abs(e).max()
+    assert np.abs(sol.net_forces()).max() <= 1e-10 * 150.0
+
+
+def test_fixed_pattern_assembly_matches_product(lattice):
+    """K(k) assembled on the fixed pattern equals C^T diag(k) C + diag(S) for any k,
+    including zeros and cancelling entries, and its pattern does not depend on k."""
+    net = lattice
+    C = compatibility(net)
+    free = np.flatnonzero(np.arange(2 * net.n_particles) % 7 != 3)  # some held dofs
+    Cf = C[:, free].tocsr()
+    rng = np.random.default_rng(3)
+    S = np.where(rng.random(len(free)) < 0.1, rng.random(len(free)), 0.0)
+    asm = _Assembly(Cf, S, free // 2)
+    for k in (rng.random(net.n_bonds), np.where(rng.random(net.n_bonds) < 0.5, 0.0, 1.0), np.ones(net.n_bonds)):
+        ref = (Cf.T @ sp.diags(k) @ Cf + sp.diags(S)).toarray()
+        U = asm.upper(k)
+        assert np.array_equal(U.indices, asm.indices) and np.array_equal(U.indptr, asm.indptr)
+        assert np.abs(sp.triu(U).toarray() - U.toarray()).max() == 0.0      # upper triangle only
+        assert np.abs(asm.full(k).toarray() - ref).max() <= 1e-14 * np.abs(ref).max()
+
+
+def test_line_search_finds_the_exact_minimiser():
+    """On E(x + a d) (piecewise quadratic in a) the step is the exact minimiser in (0, 1]."""
+    rng = np.random.default_rng(5)
+    nb, n = 400, 50
+    C = rng.standard_normal((nb, n))
+    k = rng.random(nb) + 0.1
+    S = rng.random(n)
+    f = rng.standard_normal(n)
+    x = rng.standard_normal(n)
+    # a descent direction (minus the gradient), long enough that the minimiser is inside (0, 1)
+    d = -(C.T @ (k * np.minimum(C @ x, 0.0)) + S * x - f)
+
+    def E(a):
+        y = x + a * d
+        e = C @ y
+        return 0.5 * np.sum(k * np.minimum(e, 0.0) ** 2) + 0.5 * np.sum(S * y * y) - f @ y
+
+    while E(1.0) < E(0.5):
+        d *= 4.0
+    a = _line_search(C @ x, C @ d, x, d, S, f, k)
+    grid = np.linspace(0.0, 1.0, 20001)
+    Eg = np.array([E(t) for t in grid])
+    assert 0.0 < a < 1.0
+    assert E(a) <= Eg.min() + 1e-12 * abs(Eg.min())
+    h = 1e-7
+    assert E(a) <= min(E(a - h), E(a + h))
