@@ -86,6 +86,11 @@ from .kernels import Kernel, kernel as make_kernel
 #: Pairs (segment, point) evaluated per chunk: small enough for the working arrays
 #: (about 25 of this length) to stay in cache, large enough to amortise the calls.
 CHUNK_PAIRS = 300_000
+#: At most this many pieces per segment: splitting only narrows the search radius (the chord
+#: integral is exact for any length), so for a kernel much narrower than a bond the pieces
+#: may be longer than its cutoff instead of multiplying without bound (a width of 1e-9 d
+#: would otherwise ask for 1e9 pieces per bond).
+MAX_PIECES = 16
 
 
 # ---------------------------------------------------------------------------- contacts
@@ -157,8 +162,8 @@ class Contacts:
 # ---------------------------------------------------------------------------- engine
 class _Segments:
     """Segments prepared for evaluation: zero-length ones dropped (zero branch), long
-    ones split into equal pieces no longer than ``max_len`` (exact: the line integral
-    is additive and every piece carries the same ``f (x) t``)."""
+    ones split into equal pieces no longer than ``max_len``, at most ``MAX_PIECES`` of them
+    (exact: the line integral is additive and every piece carries the same ``f (x) t``)."""
 
     def __init__(self, contacts: Contacts, max_len: float):
         a, b, f = contacts.start, contacts.end, contacts.force
@@ -167,7 +172,7 @@ class _Segments:
         keep = (ell > 0) & np.any(f != 0, axis=1)
         a, d, f, ell = a[keep], d[keep], f[keep], ell[keep]
         t = d / ell[:, None]
-        npieces = np.maximum(1, np.ceil(ell / max_len)).astype(np.int64)
+        npieces = np.clip(np.ceil(ell / max_len), 1, MAX_PIECES).astype(np.int64)
         if np.any(npieces > 1):
             idx = np.repeat(np.arange(len(ell)), npieces)
             first = np.cumsum(npieces) - npieces
@@ -464,9 +469,11 @@ def traction(x, contact_x, contact_force, width=1.0, kernel="gaussian", *, cutof
     pairs = cKDTree(cx[:, None]).sparse_distance_matrix(cKDTree(x[:, None]), ker.cutoff, output_type="ndarray")
     i, j = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
     phi = ker.marginal(x[j] - cx[i])
+    # float64 even when no contact is within reach (bincount of no pairs returns int zeros)
     if F.ndim == 1:
-        return np.bincount(j, weights=phi * F[i], minlength=x.size)
-    return np.stack([np.bincount(j, weights=phi * F[i, c], minlength=x.size) for c in range(F.shape[1])], axis=1)
+        return np.bincount(j, weights=phi * F[i], minlength=x.size).astype(np.float64)
+    return np.stack([np.bincount(j, weights=phi * F[i, c], minlength=x.size) for c in range(F.shape[1])],
+                    axis=1).astype(np.float64)
 
 
 def _increasing(name, v):

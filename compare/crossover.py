@@ -91,7 +91,8 @@ class CrossoverResult:
         p = self.params
         lines = [
             f"crossover: K1={p['K1']:g} K2={p['K2']:g} floor={p['floor_label']} walls={p['walls']} "
-            f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}",
+            f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
+            + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else ""),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
             f"{'t_micro':>8} {'t_cont':>7} {'t_cg':>6}",
         ]
@@ -141,7 +142,8 @@ def _floor_label(floor):
 
 
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
-        aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True) -> CrossoverResult:
+        aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
+        disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric") -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -170,6 +172,10 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         Folder: writes ``crossover.csv``, ``crossover.txt`` and the plots there.
     progress : bool
         Print one line per size to stderr.
+    disorder, cutoff, seed, disorder_kind, layout
+        The network of every size, as in :func:`micro.triangular_lattice` (default: the
+        perfect lattice): a disordered network is compared with the continuum of its
+        lattice's ``K1``, ``K2``.
 
     Returns
     -------
@@ -191,12 +197,15 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
     ker = make_kernel(kernel, width)
     force = PointForce(1.0, angle)
+    if out is not None:  # before the work: a folder that cannot be written is a ValueError
+        checks.folder("out", out)
     t_start = time.perf_counter()
     table, profiles = [], []
     for r in sorted(rows):
         cols = lattice_size(r, aspect)
         t0 = time.perf_counter()
-        net = micro.triangular_lattice(cols, r, K1=K1, K2=K2)
+        net = micro.triangular_lattice(cols, r, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, seed=seed,
+                                       disorder_kind=disorder_kind, layout=layout)
         sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
         t1 = time.perf_counter()
         with warnings.catch_warnings():
@@ -232,10 +241,11 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
     params = dict(rows=sorted(rows), K1=K1, K2=K2, floor=floor, floor_label=_floor_label(floor), walls=walls,
                   width=float(width), kernel=ker.name, aspect=aspect, angle=float(angle), continuum=continuum)
+    if disorder or cutoff is not None:
+        params.update(disorder=float(disorder), cutoff=cutoff, seed=seed, disorder_kind=disorder_kind)
     result = CrossoverResult(table, fit, params, profiles,
                              info=dict(total_seconds=time.perf_counter() - t_start, continuum=continuum))
     if out is not None:
-        os.makedirs(out, exist_ok=True)
         result.write_csv(os.path.join(out, "crossover.csv"))
         with open(os.path.join(out, "crossover.txt"), "w") as fh:
             fh.write(result.summary() + "\n")
@@ -379,11 +389,12 @@ def fit_power_law(h, err, thresholds=THRESHOLDS):
 def _title(res):
     p = res.params
     return (f"K1={p['K1']:g}, K2={p['K2']:g}, floor {p['floor_label']}, walls {p['walls']}, "
-            f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d")
+            f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
+            + (f", disorder {p['disorder']:g} (seed {p['seed']})" if "disorder" in p else ""))
 
 
 def _save(fig, folder, stem):
-    os.makedirs(folder, exist_ok=True)
+    checks.folder("folder", folder)
     paths = []
     for ext in ("png", "pdf"):
         path = os.path.join(folder, f"{stem}.{ext}")

@@ -130,7 +130,7 @@ def plot_fractions(fractions, folder, stem="force_fraction", title="") -> list:
     ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    os.makedirs(folder, exist_ok=True)
+    checks.folder("folder", folder)
     paths = []
     for ext in ("png", "pdf"):
         p = os.path.join(folder, f"{stem}.{ext}")

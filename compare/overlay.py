@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from slab import checks
+
 from . import coarse_grain as cg
 from .kernels import kernel as make_kernel
 
@@ -54,7 +56,18 @@ class Overlay:
     def title(self):
         p = self.params
         return (f"{p['rows']} rows x {p['columns']} columns (h={self.h:.1f}d), K1={p['K1']:g}, K2={p['K2']:g}, "
-                f"floor {p['floor']}, walls {p['walls']}, force angle {p['angle']:g}°")
+                f"floor {p['floor']}, walls {p['walls']}, force angle {p['angle']:g}°"
+                + self._disorder())
+
+    def _disorder(self) -> str:
+        meta = getattr(getattr(self.sol, "network", None), "meta", None) or {}
+        a = meta.get("disorder", 0.0)
+        return f", disorder {a:g} (seed {meta.get('seed')})" if a else ""
+
+
+#: Largest contour grid per axis (the coarse-grained map costs bonds x kernel support,
+#: its arrays nx x nz x 4).
+MAX_GRID = 4096
 
 
 def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kernel="gaussian", fe=False,
@@ -81,7 +94,13 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
     from continuum import PointForce, series
     from continuum.material import NearSingularMaterialWarning
 
-    widths = [float(w) for w in np.atleast_1d(widths)]
+    widths = [checks.positive("widths", w) for w in np.atleast_1d(np.asarray(widths, dtype=object))]
+    if not widths:
+        raise ValueError("widths must list at least one coarse-graining width (> 0)")
+    grid = tuple(grid) if isinstance(grid, (tuple, list, np.ndarray)) else (grid,)
+    if len(grid) != 2:
+        raise ValueError(f"grid must be (nx, nz), two integers in [2, {MAX_GRID}], got {grid!r}")
+    grid = tuple(checks.integer("grid", g, low=2, high=MAX_GRID) for g in grid)
     kers = [make_kernel(kernel, w) for w in widths]
     cker = make_kernel(kernel, contour_width if contour_width is not None else widths[0])
     sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
@@ -121,7 +140,7 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
 
 
 def _save(fig, folder, stem):
-    os.makedirs(folder, exist_ok=True)
+    checks.folder("folder", folder)
     out = []
     for ext in ("png", "pdf"):
         p = os.path.join(folder, f"{stem}.{ext}")

@@ -54,10 +54,12 @@ class Material:
                 "the stiffness must be positive definite: C11, C22 and C66 must be > 0 "
                 f"(got C11={self.C11!r}, C22={self.C22!r}, C66={self.C66!r})"
             )
-        if self.C11 * self.C22 - self.C12**2 <= 1e-14 * self.C11 * self.C22:
+        # relative form, C12**2/(C11*C22) < 1: no overflow for huge moduli (float ** raises
+        # OverflowError where a product just gives inf)
+        if (self.C12 / self.C11) * (self.C12 / self.C22) >= 1.0 - 1e-14:
             raise ValueError(
                 "the stiffness must be positive definite: C11*C22 - C12**2 must be > 0, "
-                f"got {self.C11 * self.C22 - self.C12**2!r} (C11={self.C11!r}, C22={self.C22!r}, "
+                f"got {self.C11 * self.C22 - self.C12 * self.C12!r} (C11={self.C11!r}, C22={self.C22!r}, "
                 f"C12={self.C12!r}); a semi-definite stiffness makes the static problem hyperbolic "
                 "(stress propagates along characteristics) and an elastic solve is ill-posed"
             )
@@ -85,6 +87,8 @@ class Material:
     @classmethod
     def orthotropic(cls, C11, C22, C12, C66) -> "Material":
         """Orthotropic 2D stiffness; must be positive definite."""
+        # validate before the label formats them, so that None or a list gets the usual message
+        C11, C22, C12, C66 = (checks.real(n, v) for n, v in zip(("C11", "C22", "C12", "C66"), (C11, C22, C12, C66)))
         m = cls(C11, C22, C12, C66, label=f"orthotropic({C11:g}, {C22:g}, {C12:g}, {C66:g})")
         m._warn_if_near_singular()
         return m

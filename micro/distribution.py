@@ -30,14 +30,34 @@ class ForceDistribution:
     n_forces: int
 
 
+def _systems(forces):
+    """The per-system force arrays of ``forces`` (see :func:`force_distribution`)."""
+    if hasattr(forces, "bond_forces"):
+        return [forces.bond_forces]
+    try:
+        scalar = isinstance(forces, (str, bytes)) or np.ndim(forces) == 0 or len(forces) == 0
+    except ValueError:  # ragged nesting: an ensemble of systems of different sizes
+        scalar = False
+    if scalar:
+        raise ValueError("forces must be an array of bond forces, a micro solution, or a non-empty "
+                         f"sequence of either; got {forces!r}")
+    if isinstance(forces, np.ndarray) and forces.ndim == 1:
+        return [forces]
+    first = forces[0]
+    if hasattr(first, "bond_forces") or np.ndim(first) > 0:
+        return [f.bond_forces if hasattr(f, "bond_forces") else f for f in forces]
+    return [forces]
+
+
 def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, normalise="ensemble"):
     """Distribution of force magnitudes with its exponential tail.
 
     Parameters
     ----------
-    forces : array or sequence of arrays
+    forces : array, MicroSolution, or sequence of either
         Bond forces (tension positive) of one system or of an ensemble (a list of
-        arrays, one per system).  Zero forces (open bonds, rattlers) are left out.
+        arrays, one per system); a solution stands for its ``bond_forces``.  Zero forces
+        (open bonds, rattlers) are left out.
     bin_width : float
         Histogram bin width in units of the mean force.
     tail_from : float
@@ -51,8 +71,7 @@ def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, no
     tail_from = checks.nonnegative("tail_from", tail_from)
     min_count = checks.integer("min_count", min_count, low=1)
     checks.choice("normalise", normalise, ("ensemble", "system"))
-    systems = [np.asarray(forces, dtype=np.float64)] if np.ndim(forces[0]) == 0 else \
-        [np.asarray(f, dtype=np.float64) for f in forces]
+    systems = [checks.finite_array("forces", f, shape=(None,)) for f in _systems(forces)]
     systems = [f[f != 0] for f in systems]
     allf = np.concatenate(systems)
     if allf.size == 0:

@@ -93,6 +93,15 @@ def _displacements(rng, n: int, amplitude: float, kind: str) -> np.ndarray:
     return amplitude * np.column_stack([np.cos(phi), np.sin(phi)])
 
 
+def _check_seed(seed):
+    """``None``, a numpy Generator or SeedSequence, or an integer >= 0 (as numpy accepts)."""
+    if seed is None or isinstance(seed, (np.random.Generator, np.random.SeedSequence)):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be None, an integer >= 0 or a numpy Generator, got {seed!r}")
+    return int(seed)
+
+
 def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None,
                        *, disorder_kind="uniform", layout="symmetric") -> Network:
     """Build a triangular lattice of disks of diameter 1.
@@ -134,6 +143,7 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
         cutoff = checks.real("cutoff", cutoff, low=0.0, high=MAX_CUTOFF, low_open=True)
     checks.choice("disorder_kind", disorder_kind, DISORDER_KINDS)
     checks.choice("layout", layout, LAYOUTS)
+    seed = _check_seed(seed)
 
     lattice, row, col = _lattice_points(columns, rows, layout)
     N = len(lattice)

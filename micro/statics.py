@@ -324,6 +324,9 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     MicroSolution
     """
     _check_network(net)
+    if not isinstance(one_sided, (bool, np.bool_)):
+        # a string such as "no" is truthy: it would quietly switch the active set on
+        raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
     fm = bd.floor_model(floor)
     checks.choice("walls", walls, bd.WALL_KINDS)
     f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)

@@ -57,7 +57,10 @@ def integer(name: str, value, *, low=None, high=None) -> int:
 def choice(name: str, value, allowed) -> str:
     """One of a fixed set of strings."""
     allowed = tuple(allowed)
-    if value not in allowed:
+    # compare member by member, of the member's type: ``in`` would let a one-element numpy
+    # array through (``array(['roller']) == 'roller'`` is truthy) and later string
+    # comparisons with it would return arrays
+    if not any(isinstance(value, type(a)) and value == a for a in allowed):
         raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}; got {value!r}")
     return value
 
@@ -85,3 +88,16 @@ def _range(low, high, low_open, high_open) -> str:
     if high is not None:
         return f"{'<' if high_open else '<='} {high}"
     return "a real number"
+
+
+def folder(name: str, path) -> str:
+    """Create the output folder ``path`` (and parents) or raise ``ValueError`` naming it."""
+    import os
+
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"{name}: the folder {str(path)!r} cannot be created ({exc.strerror or exc})") from None
+    if not os.access(path, os.W_OK):
+        raise ValueError(f"{name}: the folder {str(path)!r} is not writable")
+    return path

@@ -9,8 +9,10 @@ line on stderr with exit code 2, never as a traceback.
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import sys
+import warnings
 
 from . import __version__
 
@@ -40,11 +42,37 @@ def main(argv=None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
+    # only the text of warnings changes (formatwarning, not showwarning: recorders such as
+    # pytest.warns still see every warning), and only while the command runs
+    saved = warnings.formatwarning
+    warnings.formatwarning = functools.partial(_one_line_warning, command=args.command)
+    try:
+        return _run(args)
+    finally:
+        warnings.formatwarning = saved
+
+
+def _one_line_warning(message, category, filename, lineno, line=None, *, command=""):
+    """A warning as one line naming its class, without the source line of the package code
+    that raised it (which reads like a fragment of a traceback)."""
+    return f"slab {command}: warning: {message} ({category.__name__})\n"
+
+
+def _run(args) -> int:
     try:
         return int(args.func(args) or 0)
     except (UserError, ValueError) as exc:
         print(f"slab {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        # a one-sided network with no stable state (no gravity pre-stress) is a scene that
+        # cannot be solved as given: the solver's own message, on one line, not a traceback
+        from micro.active_set import ActiveSetConvergenceError, ActiveSetCyclingError
+
+        if isinstance(exc, (ActiveSetCyclingError, ActiveSetConvergenceError)):
+            print(f"slab {args.command}: error: {exc}", file=sys.stderr)
+            return 2
+        raise
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,9 +34,9 @@ def main(args) -> int:
     rows = None
     if args.rows is not None:
         rows = study.parse_values(args.rows, name="--rows")
-        bad = [r for r in rows if isinstance(r, bool) or not isinstance(r, int) or r < 2]
+        bad = [r for r in rows if isinstance(r, bool) or not isinstance(r, int) or r < 3]
         if bad:
-            raise study.StudyError(f"--rows must be integers >= 2, got {bad[0]!r}")
+            raise study.StudyError(f"--rows must be integers >= 3 (a lattice of at least three rows), got {bad[0]!r}")
     if args.threshold is not None and not 0 < args.threshold < 1:
         raise study.StudyError(f"--threshold must be in (0, 1), got {args.threshold!r}")
     out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}-crossover")

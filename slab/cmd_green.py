@@ -89,6 +89,7 @@ def main(args) -> int:
 
     from continuum import PointForce, Slab, series, solve
     from slab import checks
+    from slab.study import check_out_dir
 
     slab = Slab(width=args.width, height=args.height, material=_material(args), floor=_floor(args), walls=args.walls)
     force = PointForce(magnitude=args.force, angle=args.angle)
@@ -106,7 +107,9 @@ def main(args) -> int:
             ref = series.floor_stress(slab, force, x)
         except Exception as exc:  # the reference is a bonus column; the FE profile stands alone
             print(f"slab green: note: no series column ({exc})", file=sys.stderr)
-    out.mkdir(parents=True, exist_ok=True)
+    # a folder that cannot be created or written is a one-line error (exit code 2), not an
+    # OSError traceback; made only now, so that bad parameters leave no folder behind
+    check_out_dir(out)
     csv_path, png_path = out / "floor_profile.csv", out / "floor_profile.png"
     with open(csv_path, "w", newline="") as fh:
         w = csv.writer(fh)

@@ -37,7 +37,7 @@ def main(args) -> int:
     ds = _stamp(result.dataset, Point(values={}, scene=scene), {"wall_time": wall, "host": "", "pid": 0})
     write_atomic(ds, out / "result.nc")
     write_text_atomic(plan.report() + "\n", out / "report.txt")
-    figs = figures(result.dataset, out, scene.name)
+    figs = figures(ds, out, scene.name)  # the stamped dataset: its scene_json titles the figures
     scalars = {k: float(v) for k, v in result.dataset.data_vars.items() if v.ndim == 0}
     write_text_atomic(json.dumps(scalars, indent=1, sort_keys=True) + "\n", out / "summary.json")
     if not args.quiet:

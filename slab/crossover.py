@@ -49,6 +49,18 @@ def crossover_scene(scene: Scene) -> Scene:
     (and the bulk measure when the scene asks for bulk fields or an overlay)."""
     if scene.micro is None:
         raise study.StudyError(f"{scene.source}: scene.models: a crossover study needs 'micro' (and 'continuum')")
+    # the study compares Green's functions of linear springs (per unit point force); it must
+    # not quietly run a different network than the scene describes
+    if scene.micro.one_sided:
+        raise study.StudyError(
+            f"{scene.source}: micro.one_sided: a crossover study compares the Green's function of linear "
+            "(two-sided) springs with the continuum; one-sided springs respond nonlinearly to the force and "
+            "gravity; set micro.one_sided = false, or use slab run / slab sweep for this scene")
+    if scene.load.gravity:
+        raise study.StudyError(
+            f"{scene.source}: load.gravity: a crossover study compares the response to the point force alone "
+            f"(per unit force; with linear springs gravity only adds its own response); got "
+            f"gravity = {scene.load.gravity:g}, set load.gravity = 0 or use slab run / slab sweep")
     outs = ["floor_profile"] + [o for o in ("bulk_fields", "overlay") if o in scene.outputs]
     d = dict(scene.data)
     d["scene"] = dict(d["scene"], models=["continuum", "micro"], outputs=outs)
@@ -76,7 +88,15 @@ def compare_args(scene: Scene) -> dict:
     return dict(rows=[scene.micro.rows], K1=scene.material.K1, K2=scene.material.K2, floor=_floor(scene),
                 walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
                 aspect=_aspect(scene), angle=scene.load.angle,
-                bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method)
+                bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method,
+                **network_args(scene))
+
+
+def network_args(scene: Scene) -> dict:
+    """The scene's network beyond its size and springs (disorder, bond cutoff, seed, layout),
+    as :func:`micro.triangular_lattice` keywords."""
+    m = scene.micro
+    return dict(disorder=m.disorder, cutoff=m.cutoff, seed=m.seed, disorder_kind=m.disorder_kind, layout=m.layout)
 
 
 def crossover_point(scene: Scene):
@@ -116,7 +136,9 @@ def overlay_figures(kw, rows, out) -> list:
     from compare import overlay
 
     r = min(rows, key=lambda n: abs(n - OVERLAY_ROWS))
-    net = micro.triangular_lattice(cc.lattice_size(r, kw["aspect"]), r, K1=kw["K1"], K2=kw["K2"])
+    net = micro.triangular_lattice(cc.lattice_size(r, kw["aspect"]), r, K1=kw["K1"], K2=kw["K2"],
+                                   **{k: kw[k] for k in ("disorder", "cutoff", "seed", "disorder_kind", "layout")
+                                      if k in kw})
     w = float(kw["width"])
     ov = overlay.compute(net, angle=float(kw["angle"]), floor=kw["floor"], walls=kw["walls"],
                          widths=(w, 3 * w), kernel=kw["kernel"])
@@ -157,6 +179,9 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
     params = dict(rows=rows, K1=kw["K1"], K2=kw["K2"], floor=kw["floor"], floor_label=cc._floor_label(kw["floor"]),
                   walls=kw["walls"], width=float(kw["width"]), kernel=kw["kernel"], aspect=kw["aspect"],
                   angle=float(kw["angle"]), continuum=kw["continuum"])
+    if kw.get("disorder") or kw.get("cutoff") is not None:
+        params.update(disorder=float(kw["disorder"]), cutoff=kw["cutoff"], seed=kw["seed"],
+                      disorder_kind=kw["disorder_kind"])
     result = cc.CrossoverResult(table, fit, params, profiles,
                                 info=dict(total_seconds=time.perf_counter() - t0, continuum=kw["continuum"]))
     err = np.array([t["err_floor"] for t in table])

@@ -333,12 +333,56 @@ def save_figure(fig, out: Path, stem: str) -> list[Path]:
     return paths
 
 
+def _g(v) -> str:
+    return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+
+def parameters(ds) -> str:
+    """One line of the physical parameters of a run (from the scene stored in ``ds``), for
+    figure titles: material, network size, floor, walls, load."""
+    try:
+        sc = json.loads(ds.attrs.get("scene_json", "{}"))
+    except (TypeError, ValueError):
+        return ""
+    parts = []
+    mat = sc.get("material", {})
+    keys = {"lattice": ("K1", "K2"), "isotropic": ("E", "nu"),
+            "orthotropic": ("C11", "C22", "C12", "C66")}.get(mat.get("kind"), ())
+    if keys:
+        parts.append(", ".join(f"{k}={_g(mat[k])}" for k in keys if k in mat))
+    models = sc.get("scene", {}).get("models", [])
+    mic = sc.get("micro")
+    if mic and "micro" in models:
+        desc = f"{mic.get('rows', '?')} rows"
+        if mic.get("one_sided"):
+            desc += ", one-sided"
+        if mic.get("disorder"):
+            desc += f", disorder {_g(mic['disorder'])}"
+        parts.append(desc)
+    fl = sc.get("floor", {})
+    if fl:
+        extra = ", ".join(f"{k}={_g(fl[k])}" for k in ("kn", "kt", "depth") if k in fl)
+        parts.append(f"{fl.get('kind', '?')} floor" + (f" ({extra})" if extra else ""))
+    walls = sc.get("slab", {}).get("walls")
+    if walls:
+        parts.append(f"{walls} walls")
+    load = sc.get("load", {})
+    if "angle" in load:
+        parts.append(f"angle {_g(load['angle'])}" + r"$^\circ$")
+    if load.get("gravity"):
+        parts.append(f"g={_g(load['gravity'])}")
+    return "; ".join(parts)
+
+
 def figures(ds, out: Path, name: str = "run") -> list[Path]:
-    """Figures of a run's dataset (PNG and PDF) for the outputs it holds."""
+    """Figures of a run's dataset (PNG and PDF) for the outputs it holds; every title names
+    the scene and its parameters."""
     from matplotlib.figure import Figure
 
     paths = []
     h = float(ds.attrs.get("slab_height", 1.0)) or 1.0
+    params = parameters(ds)
+    sub = f"\n{params}" if params else ""
     if "x_floor" in ds.coords and ("micro_floor_szz" in ds or "continuum_floor_szz" in ds):
         fig = Figure(figsize=(6, 4))
         ax = fig.add_subplot(111)
@@ -350,22 +394,31 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
             ax.plot(ds["x_floor"] / h, -h * ds["continuum_floor_szz"], "C3--", label="continuum")
         ax.set_xlabel("x / h")
         ax.set_ylabel(r"$-h\,\sigma_{zz}(x, 0)$")
-        ax.set_title(f"{name}: floor profile")
+        ax.set_title(f"{name}: floor profile{sub}", fontsize=9 if sub else None)
         ax.legend(fontsize=8)
         fig.tight_layout()
         paths += save_figure(fig, out, "floor_profile")
     if "gx" in ds.coords and ("micro_stress" in ds or "continuum_stress" in ds):
         panels = [k for k in ("micro_stress", "continuum_stress") if k in ds]
-        fig = Figure(figsize=(5 * len(panels), 3.6))
-        for i, k in enumerate(panels):
+        fig = Figure(figsize=(5 * len(panels), 3.9))
+        fields = [-h * ds[k].sel(component="szz").values for k in panels]
+        # one colour scale for every panel, so that micro and continuum compare by colour; the
+        # point load is singular: clip its peak (and show the load point itself, where the
+        # continuum field is undefined, at the top of the scale rather than as a hole)
+        lo, hi = np.nanpercentile(np.concatenate([v.ravel() for v in fields]), [1, 97])
+        if not hi > lo:
+            hi = lo + 1e-12 * max(1.0, abs(lo))
+        levels = np.linspace(lo, hi, 21)
+        for i, (k, v) in enumerate(zip(panels, fields)):
             ax = fig.add_subplot(1, len(panels), i + 1)
-            v = -h * ds[k].sel(component="szz").values
-            lo, hi = np.nanpercentile(v, [1, 97])  # the point load is singular: clip its peak
-            cs = ax.contourf(ds["gx"], ds["gz"], np.clip(v, lo, hi), levels=np.linspace(lo, hi, 21),
-                             cmap="viridis")
+            v = np.clip(np.where(np.isnan(v), hi, v), lo, hi)
+            cs = ax.contourf(ds["gx"], ds["gz"], v, levels=levels, cmap="viridis")
             fig.colorbar(cs, ax=ax)
             ax.set_aspect("equal")
+            ax.set_xlabel("x")
+            ax.set_ylabel("z")
             ax.set_title(("micro (coarse-grained)" if k.startswith("micro") else "continuum") + r": $-h\sigma_{zz}$")
+        fig.suptitle(f"{name}: bulk stress{sub}", fontsize=9)
         fig.tight_layout()
         paths += save_figure(fig, out, "bulk_fields")
     if "bond_force" in ds:
@@ -382,16 +435,21 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
         ax.add_collection(lc)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_title(f"{name}: force chains (black compression, red tension)")
+        ax.set_xlabel("x / d")
+        ax.set_ylabel("z / d")
+        ax.set_title(f"{name}: force chains (black compression, red tension){sub}", fontsize=9)
         fig.tight_layout()
         paths += save_figure(fig, out, "force_chains")
     if "force_hist" in ds:
         fig = Figure(figsize=(5, 3.6))
         ax = fig.add_subplot(111)
-        ax.semilogy(ds["force_bin"], np.maximum(ds["force_hist"], 1e-6), "o-", ms=3)
+        # empty bins have no logarithm: leave them out rather than draw a cliff to a floor value
+        P = np.asarray(ds["force_hist"], dtype=float)
+        seen = P > 0
+        ax.semilogy(np.asarray(ds["force_bin"])[seen], P[seen], "o-", ms=3)
         ax.set_xlabel("|f| / <|f|>")
         ax.set_ylabel("P")
-        ax.set_title(f"{name}: force distribution")
+        ax.set_title(f"{name}: force distribution{sub}", fontsize=9)
         fig.tight_layout()
         paths += save_figure(fig, out, "force_distribution")
     return paths
