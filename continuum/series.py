@@ -355,14 +355,17 @@ class SeriesSolution:
 
     # ---------------------------------------------------------------- public
     def floor_stress(self, x) -> np.ndarray:
-        """``sigma_zz(x, 0)`` at the floor, shape ``(n,)`` (negative: pressing down).
+        """``sigma_zz(x, 0)`` at the floor, shape ``(n,)`` (negative: pressing down); a
+        scalar ``x`` gives a 0-d array, as the FE solution's ``floor_stress`` does.
 
         For a substrate floor this is the slab/substrate interface ``z = 0``.
         ``x`` in ``[-L/2, L/2]``, measured from the load.
         """
+        scalar = np.ndim(x) == 0
         x = self._check_x(x)
         pts = np.column_stack([x, np.zeros_like(x)])
-        return self._fields(pts, want_stress=True)[:, 1]
+        out = self._fields(pts, want_stress=True)[:, 1]
+        return out.reshape(()) if scalar else out
 
     def floor_traction(self, x) -> np.ndarray:
         """``(sigma_xz, sigma_zz)`` at the floor, shape ``(n, 2)``.
@@ -370,10 +373,11 @@ class SeriesSolution:
         The slab pushes on the floor with ``(sigma_xz, sigma_zz)``: the floor exerts
         ``-(sigma_xz, sigma_zz)`` on the slab.
         """
+        scalar = np.ndim(x) == 0
         x = self._check_x(x)
         pts = np.column_stack([x, np.zeros_like(x)])
         s = self._fields(pts, want_stress=True)
-        return s[:, [2, 1]]
+        return s[0, [2, 1]] if scalar else s[:, [2, 1]]
 
     def stress(self, points) -> np.ndarray:
         """Stress at ``points`` ``(n, 2)`` of the slab -> ``(n, 3)``: ``sxx, szz, sxz``.

@@ -91,6 +91,8 @@ class ContinuumSolution:
         the stress at the slab/substrate interface.
         """
         x = self._floor_x(x)
+        if x.size == 0:
+            return np.zeros(x.shape)
         return -self._trace.evaluate(self._tz, self._inside(x.ravel())).reshape(x.shape)
 
     @property
@@ -101,6 +103,8 @@ class ContinuumSolution:
     def floor_displacement(self, x) -> np.ndarray:
         """``u_z(x, 0)`` on the floor, from the trace of the displacement."""
         x = self._floor_x(x)
+        if x.size == 0:
+            return np.zeros(x.shape)
         return self._trace.evaluate(self._fe.u[self._zdofs], self._inside(x.ravel())).reshape(x.shape)
 
     def _inside(self, x):

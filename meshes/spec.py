@@ -65,6 +65,12 @@ class MeshSpec:
         if self.fan_slope > 0 and self.fan_size <= 0:
             raise ValueError(f"fan_size must be > 0 when fan_slope > 0, got {self.fan_size!r}")
         size = max(self.height, self.width, self.substrate_depth)
+        if self.h_min < 1e-9 * size:
+            # below this gmsh's geometric tolerance merges the nodes around the load point
+            raise ValueError(
+                f"h_min must be >= 1e-9 * max(width, height, substrate depth) = {1e-9 * size:.3g}, "
+                f"got {self.h_min!r}"
+            )
         if self.h_max > 2 * size:
             object.__setattr__(self, "h_max", 2 * size)  # larger elements cannot exist anyway
             if self.h_min > self.h_max:

@@ -239,3 +239,27 @@ def test_cli_warnings_are_one_line_and_still_recordable(tmp_path):
     with pytest.warns(NearSingularMaterialWarning):
         main(args)
     assert warnings.formatwarning is before
+
+
+# ---------------------------------------------------------------- FE solution edge cases
+def test_fe_and_series_floor_stress_shapes_agree():
+    from continuum import Material, PointForce, Slab, series, solve
+
+    slab_ = Slab(4.0, 1.0, Material.lattice(1.0, 1.0))
+    sol = solve(slab_, PointForce(), order=1)
+    assert sol.floor_stress([]).shape == (0,)
+    assert sol.floor_displacement([]).shape == (0,)
+    assert series.floor_stress(slab_, PointForce(), []).shape == (0,)
+    fe0, se0 = sol.floor_stress(0.5), series.floor_stress(slab_, PointForce(), 0.5)
+    assert np.shape(fe0) == np.shape(se0) == ()
+    assert series.floor_traction(slab_, PointForce(), 0.5).shape == (2,)
+    # the scalar path gives the same number as the array path
+    assert float(se0) == series.floor_stress(slab_, PointForce(), [0.5])[0]
+    assert float(fe0) == sol.floor_stress([0.5])[0]
+
+
+def test_tiny_h_min_refused_before_gmsh():
+    from continuum import Material, PointForce, Slab, solve
+
+    with pytest.raises(ValueError, match=r"h_min must be >= 1e-9 \* max"):
+        solve(Slab(4.0, 1.0, Material.lattice(1.0, 1.0)), PointForce(), order=1, h_min=1e-12)
