@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from slab import checks
+from slab.figures import save_figure
 
 from . import coarse_grain as cg
 from .kernels import kernel as make_kernel
@@ -394,13 +395,7 @@ def _title(res):
 
 
 def _save(fig, folder, stem):
-    checks.folder("folder", folder)
-    paths = []
-    for ext in ("png", "pdf"):
-        path = os.path.join(folder, f"{stem}.{ext}")
-        fig.savefig(path, dpi=150 if ext == "png" else None, bbox_inches="tight")
-        paths.append(path)
-    return paths
+    return save_figure(fig, folder, stem)
 
 
 def plot_error(res: CrossoverResult, folder, stem="crossover") -> list:

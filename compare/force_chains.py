@@ -17,12 +17,12 @@ choice) or over the bonds crossing that cut (``"slice"``).
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from slab import checks
+from slab.figures import save_figure
 
 
 @dataclass(frozen=True)
@@ -130,10 +130,4 @@ def plot_fractions(fractions, folder, stem="force_fraction", title="") -> list:
     ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=9)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
-    checks.folder("folder", folder)
-    paths = []
-    for ext in ("png", "pdf"):
-        p = os.path.join(folder, f"{stem}.{ext}")
-        fig.savefig(p, dpi=150 if ext == "png" else None, bbox_inches="tight")
-        paths.append(p)
-    return paths
+    return save_figure(fig, folder, stem)

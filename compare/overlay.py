@@ -18,13 +18,13 @@ Frames: the continuum slab's floor sits at the bottom-row centres (see
 
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from slab import checks
+from slab.figures import save_figure
 
 from . import coarse_grain as cg
 from .kernels import kernel as make_kernel
@@ -140,13 +140,7 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
 
 
 def _save(fig, folder, stem):
-    checks.folder("folder", folder)
-    out = []
-    for ext in ("png", "pdf"):
-        p = os.path.join(folder, f"{stem}.{ext}")
-        fig.savefig(p, dpi=150 if ext == "png" else None, bbox_inches="tight")
-        out.append(p)
-    return out
+    return save_figure(fig, folder, stem)
 
 
 def plot_floor(ov: Overlay, folder, stem="overlay_floor") -> list:

@@ -30,7 +30,6 @@ boundaries sit, the finite load spot), not a fitted parameter.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .figures import save_figure as _save_pair
 from .plan import Plan, gravity_per_particle, make_plan
 from .scene import Scene
 
@@ -325,12 +326,7 @@ def run_point(scene: Scene):
 
 # ----------------------------------------------------------------------------- figures
 def save_figure(fig, out: Path, stem: str) -> list[Path]:
-    paths = []
-    for ext in ("png", "pdf"):
-        p = Path(out) / f"{stem}.{ext}"
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    return paths
+    return [Path(p) for p in _save_pair(fig, out, stem, dpi=130)]
 
 
 def _g(v) -> str:

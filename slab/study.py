@@ -41,6 +41,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import __version__
+from .figures import save_figure
 from .scene import SceneError, Scene, canonical_json, check_sweep, diff
 
 #: Version of the on-disk layout.
@@ -785,12 +786,7 @@ def plot_table(df, out: Path, swept: list) -> list:
         ax.set_xlabel(x)
         ax.set_ylabel(m)
     fig.tight_layout()
-    paths = []
-    for ext in ("png", "pdf"):
-        path = out / f"study.{ext}"
-        fig.savefig(path, dpi=120)
-        paths.append(path)
-    return paths
+    return [Path(p) for p in save_figure(fig, out, "study", dpi=120)]
 
 
 def plot_ensemble(datasets: list, out: Path) -> list:
@@ -823,8 +819,5 @@ def plot_ensemble(datasets: list, out: Path) -> list:
         ax.set_ylabel(ylabel)
         ax.set_title(f"ensemble of {len(datasets)} points")
         fig.tight_layout()
-        for ext in ("png", "pdf"):
-            p = out / f"{stem}.{ext}"
-            fig.savefig(p, dpi=120)
-            paths.append(p)
+        paths += [Path(p) for p in save_figure(fig, out, stem, dpi=120)]
     return paths

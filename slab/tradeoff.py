@@ -13,11 +13,13 @@ marks the Pareto front: configurations that no other one beats in both time and 
 from __future__ import annotations
 
 import time
+from pathlib import Path
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
+from .figures import save_figure
 from .scene import Scene
 
 
@@ -144,9 +146,4 @@ def plot(df, out, ref_name: str, title: str = "") -> list:
     ax.set_title(title or "speed / accuracy")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    paths = []
-    for ext in ("png", "pdf"):
-        p = out / f"tradeoff.{ext}"
-        fig.savefig(p, dpi=130)
-        paths.append(p)
-    return paths
+    return [Path(p) for p in save_figure(fig, out, "tradeoff", dpi=130)]
