@@ -21,8 +21,11 @@ Methods
 ``"amg"``
     pyamg smoothed aggregation (optional extra ``amg``) with the rigid-body modes of
     the plane (two translations and the rotation) as near-null space, used as a
-    preconditioner of conjugate gradients to relative residual ``rtol``: for systems
-    too large to factorise.
+    preconditioner of conjugate gradients to relative residual ``rtol`` (checked on the
+    true residual; :class:`AmgConvergenceError` if not reached in ``maxiter`` iterations):
+    for systems too large to factorise.  :func:`factorize` alone has no particle
+    positions: it falls back to constants as near-null space (about 10x slower on a
+    network); ``micro.solve(..., solver="amg")`` passes the rigid-body modes.
 """
 
 from __future__ import annotations
@@ -233,20 +236,63 @@ class SpsolveFactor(Factor):
         return x
 
 
-class AmgFactor(Factor):
-    method = "amg"
+class AmgConvergenceError(SingularStiffnessError):
+    """Conjugate gradients preconditioned by AMG did not reach the requested tolerance
+    within ``maxiter`` iterations (a :class:`SingularStiffnessError`: whoever handles a
+    singular stiffness handles this too; the usual cause is a (nearly) floppy mode)."""
 
-    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1):
+
+class AmgFactor(Factor):
+    """Smoothed-aggregation AMG (pyamg) as the preconditioner of conjugate gradients.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric positive definite.
+    near_null : (n, m) array, optional
+        Near-null space: for a network, :func:`rigid_body_modes` in the dof ordering of
+        ``K`` (``blocksize=2``: particle-major, x then z).  Default: constants (scalar
+        problems only -- on a network without it AMG needs about 10x the time).
+    rtol : float
+        Stopping test of every solve, ``|b - K x| <= rtol |b|`` (2-norm).
+    blocksize : int
+        Dofs per node (2: aggregate particles, not single dofs).
+    maxiter : int
+        Conjugate-gradient iterations allowed per solve; :class:`AmgConvergenceError` if
+        the tolerance is not reached within them (never a silently inaccurate answer).
+
+    Choices (measured on triangular lattices, K1/K2 = 1e-4 .. 1e4, benchmarks in the
+    helper report): strength of connection ``symmetric`` with ``theta = 0`` (every
+    coupling): a positive theta drops whole 2x2 blocks -- at K1 = K2 it stops coarsening
+    (10-20x the iterations), at K1/K2 = 1e2 it builds 4-6x denser coarse levels.  The
+    smoother is block (2x2) Gauss-Seidel, a forward sweep before the coarse correction
+    and the backward sweep after it: the V-cycle is then a symmetric positive definite
+    preconditioner, as CG needs, at half the smoothing work of symmetric sweeps on both
+    sides (1.3-1.6x the iterations, 10-25% less time).  Chebyshev smoothing is cheaper
+    per cycle but fails at K1/K2 = 1e4.
+    """
+
+    method = "amg"
+    #: strength of connection (pyamg spelling), see the class docstring
+    STRENGTH = ("symmetric", {"theta": 0.0})
+    PRESMOOTHER = ("block_gauss_seidel", {"sweep": "forward", "iterations": 1})
+    POSTSMOOTHER = ("block_gauss_seidel", {"sweep": "backward", "iterations": 1})
+    #: CG restarts when its recursive residual met rtol but the true residual did not
+    MAX_RESTARTS = 3
+
+    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000):
         super().__init__(K)
         import pyamg
 
         t = time.perf_counter()
-        self._K = sp.csr_matrix(K)
-        self.rtol = rtol
+        self.rtol, self.maxiter = rtol, maxiter
         B = near_null if near_null is not None else np.ones((self.n, 1))
-        A = self._K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else self._K
-        self._ml = pyamg.smoothed_aggregation_solver(A, B=B, symmetry="symmetric",
-                                                     strength="symmetric", max_coarse=500)
+        K = sp.csr_matrix(K)
+        # the hierarchy keeps the fine matrix: no second copy is kept here
+        A = K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else K
+        del K
+        self._ml = pyamg.smoothed_aggregation_solver(
+            A, B=np.asarray(B, dtype=np.float64), symmetry="symmetric", strength=self.STRENGTH,
+            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500)
         self.seconds = time.perf_counter() - t
         self.iterations = []
 
@@ -254,10 +300,28 @@ class AmgFactor(Factor):
         b = np.asarray(b, dtype=np.float64)
         if b.ndim == 2:
             return np.column_stack([self.solve(b[:, i]) for i in range(b.shape[1])])
-        res = []
-        x = self._ml.solve(b, tol=self.rtol, accel="cg", maxiter=2000, residuals=res)
-        self.iterations.append(len(res))
+        A = self._ml.levels[0].A
+        goal = self.rtol * np.linalg.norm(b)
+        x, its, restarts = None, 0, 0
+        # CG stops on its recursively updated residual, which drifts from the true one
+        # near round-off: the true residual is checked, and CG restarted from x (a few times)
+        while True:
+            res = []
+            x = self._ml.solve(b, x0=x, tol=self.rtol, accel="cg", maxiter=self.maxiter - its, residuals=res)
+            its += max(len(res) - 1, 0)  # res[0] is the initial residual
+            r = np.linalg.norm(b - A @ x)
+            if r <= goal or its >= self.maxiter or restarts == self.MAX_RESTARTS or not np.isfinite(r):
+                break
+            restarts += 1
+        self.iterations.append(its)
         self.n_solves += 1
+        if not r <= goal:
+            rel = r / np.linalg.norm(b)
+            raise AmgConvergenceError(
+                f"solver='amg': conjugate gradients reached a relative residual of {rel:.2e} after {its} "
+                f"iterations, not rtol={self.rtol:.1e} (maxiter={self.maxiter}); the stiffness may be "
+                "singular or too ill-conditioned for it: use a direct solver (solver='pardiso' or "
+                "'splu') or a larger rtol")
         return x
 
 

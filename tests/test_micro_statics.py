@@ -124,6 +124,34 @@ def test_solvers_agree(solver):
     assert np.abs(sol.bond_forces - ref.bond_forces).max() <= tol * np.abs(ref.bond_forces).max()
 
 
+@pytest.mark.parametrize("K1", [0.5, 1e-2, 1e2])
+def test_amg_multilevel_agrees_anisotropic(K1):
+    """A lattice large enough for a real AMG hierarchy (the one above is solved on a
+    single level), isotropic and anisotropic: CG to rtol reproduces the direct solve."""
+    _needs("amg")
+    net = micro.triangular_lattice(61, 40, K1=K1, K2=1.0)
+    ref = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="splu")
+    sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="amg", rtol=1e-12)
+    assert sol.info["solver"] == "amg" and sol.info["cg_iterations"][0] > 1
+    assert np.abs(sol.bond_forces - ref.bond_forces).max() <= 1e-9 * np.abs(ref.bond_forces).max()
+
+
+def test_amg_not_converged_is_an_error():
+    _needs("amg")
+    from micro.linsolve import AmgConvergenceError, AmgFactor, rigid_body_modes
+    from micro.stiffness import compatibility, stiffness_matrix
+
+    net = micro.triangular_lattice(61, 40, K1=1e-2, K2=1.0)
+    # every particle on a weak spring: SPD, but far from solved in 3 iterations
+    K = stiffness_matrix(compatibility(net), net.stiffness, np.full((net.n_particles, 2), 1e-6))
+    F = AmgFactor(K, near_null=rigid_body_modes(net.positions), rtol=1e-10, blocksize=2, maxiter=3)
+    b = np.random.default_rng(0).standard_normal(K.shape[0])
+    with pytest.raises(AmgConvergenceError, match="maxiter=3"):
+        F.solve(b)
+    x = AmgFactor(K, near_null=rigid_body_modes(net.positions), rtol=1e-10, blocksize=2).solve(b)
+    assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+
+
 @pytest.mark.parametrize("ratio", [1e-4, 1e-2, 1.0, 1e2, 1e4])
 def test_stiffness_ratio_extremes(ratio):
     net = micro.triangular_lattice(21, 12, K1=ratio, K2=1.0)
