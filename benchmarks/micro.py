@@ -115,7 +115,12 @@ def run_versus(n):
     methods = (["pardiso"] if have_pardiso() else []) + ["splu", "spsolve", "amg"]
     for m in methods:
         t = time.perf_counter()
-        F = factorize(K, m, rtol=1e-10)
+        if m == "amg":
+            # as micro.solve does it: smoothed aggregation with the rigid-body near-nullspace
+            # of the particle dofs (plain factorize(K, "amg") would not know the modes)
+            F = LinearSystem(net, f, fixed, owner, spring, solver="amg", rtol=1e-10).factor(red)
+        else:
+            F = factorize(K, m, rtol=1e-10)
         x = F.solve(b)
         out[m] = time.perf_counter() - t
         if ref is None:

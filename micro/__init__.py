@@ -15,11 +15,11 @@ from .boundary import FloorModel
 from .compress import compress
 from .equivalent import equivalent_slab
 from .lattice import DISORDER_KINDS, dilution, triangular_lattice
-from .linsolve import SingularStiffnessError
+from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
 from .statics import DroppedLoadWarning, MicroSolution, solve
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "dilution", "solve", "compress",
-    "equivalent_slab", "SingularStiffnessError", "DroppedLoadWarning", "DISORDER_KINDS",
+    "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
 ]

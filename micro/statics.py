@@ -339,6 +339,13 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     if one_sided:
         from .active_set import solve_one_sided
 
+        if solver == "amg":
+            raise ValueError(
+                "solver='amg' is not available with one_sided=True: open bonds leave near-mechanisms "
+                "that the rigid-body-mode AMG preconditioner cannot handle; use solver='auto', "
+                "'pardiso' or 'splu'"
+            )
+
         return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
                                max_iterations=checks.integer("max_iterations", max_iterations, low=1))
     return solve_harmonic(system, load_particle=lp, info=info)

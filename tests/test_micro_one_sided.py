@@ -159,3 +159,9 @@ def test_line_search_finds_the_exact_minimiser():
     assert E(a) <= Eg.min() + 1e-12 * abs(Eg.min())
     h = 1e-7
     assert E(a) <= min(E(a - h), E(a + h))
+
+
+def test_one_sided_refuses_amg_with_a_reason():
+    net = micro.triangular_lattice(11, 6)
+    with pytest.raises(ValueError, match="solver='amg' is not available with one_sided=True"):
+        micro.solve(net, force=5.0, gravity=1.0, one_sided=True, solver="amg")
