@@ -28,9 +28,9 @@ def real(name: str, value, *, low=None, high=None, low_open=False, high_open=Fal
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value!r}")
     if low is not None and (value < low or (low_open and value == low)):
-        raise ValueError(f"{name} must be {_range(low, high, low_open, high_open)}, got {value!r}")
+        raise ValueError(f"{name} must be {range_text(low, high, low_open, high_open)}, got {value!r}")
     if high is not None and (value > high or (high_open and value == high)):
-        raise ValueError(f"{name} must be {_range(low, high, low_open, high_open)}, got {value!r}")
+        raise ValueError(f"{name} must be {range_text(low, high, low_open, high_open)}, got {value!r}")
     return value
 
 
@@ -50,7 +50,7 @@ def integer(name: str, value, *, low=None, high=None) -> int:
         raise ValueError(f"{name} must be an integer, got {value!r}")
     value = int(value)
     if (low is not None and value < low) or (high is not None and value > high):
-        raise ValueError(f"{name} must be an integer {_range(low, high, False, False)}, got {value!r}")
+        raise ValueError(f"{name} must be an integer {range_text(low, high)}, got {value!r}")
     return value
 
 
@@ -80,14 +80,19 @@ def finite_array(name: str, value, *, shape=None, dtype=np.float64) -> np.ndarra
     return arr
 
 
-def _range(low, high, low_open, high_open) -> str:
+def range_text(low, high, low_open=False, high_open=False, fmt="", unbounded="a real number") -> str:
+    """``"in [0, 1)"``, ``"> 0"``, ...: the allowed range for an error message; ``fmt`` is
+    the format spec of the bounds (e.g. ``"g"``)."""
     if low is not None and high is not None:
-        return f"in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        return f"in {'(' if low_open else '['}{low:{fmt}}, {high:{fmt}}{')' if high_open else ']'}"
     if low is not None:
-        return f"{'>' if low_open else '>='} {low}"
+        return f"{'>' if low_open else '>='} {low:{fmt}}"
     if high is not None:
-        return f"{'<' if high_open else '<='} {high}"
-    return "a real number"
+        return f"{'<' if high_open else '<='} {high:{fmt}}"
+    return unbounded
+
+
+
 
 
 def folder(name: str, path) -> str:
