@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 from scipy.integrate import quad  # noqa: E402
 
 import micro  # noqa: E402
+from micro.stiffness import affine_tension  # noqa: E402
 from compare import crossover  # noqa: E402
 from compare.coarse_grain import CHUNK_PAIRS, Contacts, _chord_values, _Segments, stress_grid  # noqa: E402
 from compare.kernels import kernel  # noqa: E402
@@ -36,12 +37,7 @@ from compare.kernels import kernel  # noqa: E402
 def strained_lattice(columns, rows, eps):
     """Triangular lattice (micro's builder) with the linear bond forces of a uniform strain."""
     net = micro.triangular_lattice(columns, rows)
-    pos, bonds = net.positions, net.bonds
-    d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
-    ell = np.hypot(d[:, 0], d[:, 1])
-    t = d / ell[:, None]
-    T = net.stiffness * ell * np.einsum("bi,ij,bj->b", t, eps, t)
-    return net, Contacts.from_bonds(pos, bonds, T)
+    return net, Contacts.from_bonds(net.positions, net.bonds, affine_tension(net, eps))
 
 
 def grid_pairs(seg, ker, x, z):

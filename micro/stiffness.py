@@ -47,3 +47,19 @@ def stiffness_matrix(C: sp.csr_matrix, k: np.ndarray, spring=None) -> sp.csr_mat
     K.sum_duplicates()
     K.sort_indices()
     return K
+
+
+def affine_tension(net, eps) -> np.ndarray:
+    """Bond tensions ``(B,)`` of the uniform (affine) strain ``eps`` (2x2, symmetric,
+    tensor strain) to linear order: ``T_b = k_b l_b (n_b . eps . n_b)``, tension positive.
+
+    The reference against which a coarse-grained stress of a uniformly strained lattice is
+    checked (``Material.lattice`` is its continuum limit).
+    """
+    eps = np.asarray(eps, dtype=np.float64)
+    if eps.shape != (2, 2) or not np.allclose(eps, eps.T) or not np.all(np.isfinite(eps)):
+        raise ValueError(f"eps must be a finite symmetric 2x2 strain tensor, got {eps!r}")
+    d = net.positions[net.bonds[:, 1]] - net.positions[net.bonds[:, 0]]
+    ell = np.hypot(d[:, 0], d[:, 1])
+    n = d / ell[:, None]
+    return net.stiffness * ell * np.einsum("bi,ij,bj->b", n, eps, n)

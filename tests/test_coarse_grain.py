@@ -15,6 +15,7 @@ from scipy.integrate import quad
 
 import compare
 import micro
+from micro.stiffness import affine_tension
 from compare.coarse_grain import Contacts, body_force, contacts, stress, stress_grid, stress_line
 from compare.kernels import kernel
 from continuum.material import Material, NearSingularMaterialWarning
@@ -91,12 +92,7 @@ def uniform_strain_patch(columns, rows, K1, K2, eps):
     """A perfect lattice under the uniform strain ``eps`` (2x2, symmetric): linear bond
     tension ``T = k l (t . eps . t)`` in every bond."""
     net = micro.triangular_lattice(columns, rows, K1=K1, K2=K2)
-    pos, bonds = net.positions, net.bonds
-    d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
-    ell = np.hypot(d[:, 0], d[:, 1])
-    t = d / ell[:, None]
-    T = net.stiffness * ell * np.einsum("bi,ij,bj->b", t, eps, t)
-    return net, Contacts.from_bonds(pos, bonds, T)
+    return net, Contacts.from_bonds(net.positions, net.bonds, affine_tension(net, eps))
 
 
 # ---------------------------------------------------------------------------- kernels

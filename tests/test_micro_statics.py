@@ -292,3 +292,15 @@ def test_larger_lattice_balanced_and_solvers_agree():
     assert_balanced(sol)
     lu = micro.solve(net, angle=80.0, solver="splu")
     assert np.abs(lu.bond_forces - sol.bond_forces).max() < 1e-12 * np.abs(sol.bond_forces).max()
+
+
+def test_affine_tension_is_the_compression_solution():
+    # a perfect lattice compressed on its boundary deforms affinely inside: the solved bond
+    # forces are the affine tensions of eps = -strain * I
+    from micro.stiffness import affine_tension
+
+    net = micro.triangular_lattice(15, 10, K1=0.3, K2=1.0)
+    sol = micro.compress(net, strain=0.01)
+    np.testing.assert_allclose(sol.bond_forces, affine_tension(net, -0.01 * np.eye(2)), rtol=1e-10, atol=1e-14)
+    with pytest.raises(ValueError, match="eps"):
+        affine_tension(net, [[0.0, 1.0], [0.0, 0.0]])
