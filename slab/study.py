@@ -604,6 +604,17 @@ def _write_manifest(out: Path, base: Scene, points: list):
     write_text_atomic(json.dumps(man, indent=1, sort_keys=True), out / MANIFEST)
 
 
+def _completed(futs, as_completed):
+    """``(point, result | exception)`` for a ``{future: point}`` map, in completion order
+    (the same for Dask and concurrent.futures futures)."""
+    for fut in as_completed(futs):
+        p = futs[fut]
+        try:
+            yield p, fut.result()
+        except Exception as exc:
+            yield p, exc
+
+
 @contextlib.contextmanager
 def _executor(jobs, scheduler, workers, n_todo):
     """Yield ``submit(func, points)`` -> iterator of ``(point, (ds, where) | exception)``
@@ -613,14 +624,9 @@ def _executor(jobs, scheduler, workers, n_todo):
             def submit(func, points):
                 from dask.distributed import as_completed
 
-                futs = {client.submit(_timed, func, p.scene, pure=False, key=f"slab-point-{p.id}-"
-                                      f"{uuid.uuid4().hex[:6]}"): p for p in points}
-                for fut in as_completed(futs):
-                    p = futs[fut]
-                    try:
-                        yield p, fut.result()
-                    except Exception as exc:
-                        yield p, exc
+                return _completed({client.submit(_timed, func, p.scene, pure=False,
+                                                 key=f"slab-point-{p.id}-{uuid.uuid4().hex[:6]}"): p
+                                   for p in points}, as_completed)
 
             yield submit
         return
@@ -642,13 +648,7 @@ def _executor(jobs, scheduler, workers, n_todo):
     pool = ProcessPoolExecutor(max_workers=min(jobs, n_todo))
     try:
         def submit(func, points):
-            futs = {pool.submit(_timed, func, p.scene): p for p in points}
-            for fut in as_completed(futs):
-                p = futs[fut]
-                try:
-                    yield p, fut.result()
-                except Exception as exc:
-                    yield p, exc
+            return _completed({pool.submit(_timed, func, p.scene): p for p in points}, as_completed)
 
         yield submit
     finally:
