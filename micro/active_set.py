@@ -223,8 +223,8 @@ class _Solver:
         if self.method == "pardiso":
             if first:
                 self.F = PardisoFactor(self.asm.upper(kc), upper=True)
-            elif not self.F.refactor(self.asm.upper(kc), upper=True):  # pragma: no cover - fixed pattern
-                raise RuntimeError("one-sided springs: the stiffness pattern changed")
+            else:  # the fixed-pattern assembly guarantees the pattern
+                self.F.refactor(self.asm.upper(kc), upper=True, same_pattern=True)
         elif self.method == "amg":
             self.F = self.system.factor(dict(self.red, K=self.asm.full(kc)))
         else:
@@ -263,16 +263,23 @@ def _line_search(e, c, x, d, S, f, k):
 
     ``phi'(alpha) = sum_b k_b min(e_b + alpha c_b, 0) c_b + alpha d.S.d + x.S.d - f.d`` is
     piecewise linear and non-decreasing: safeguarded Newton (bisection fallback) on it
-    ends on the exact root in a few steps."""
+    ends on the exact root in a few steps.  Bonds compressed over the whole step add a
+    fixed linear term, so each evaluation only visits the bonds that cross ``e = 0``."""
     Sd = S * d
     dSd = _dot(d, Sd)
     lin = _dot(x, Sd) - _dot(f, d)
+    y1 = e + c
+    both = (e < 0) & (y1 < 0)
+    kc_all = k[both] * c[both]
+    lin += _dot(kc_all, e[both])
+    dSd += _dot(kc_all, c[both])
+    cross = (e < 0) != (y1 < 0)
+    ec, cc, kcc = e[cross], c[cross], k[cross] * c[cross]
 
     def dphi(a):
-        y = e + a * c
+        y = ec + a * cc
         m = y < 0
-        kc = k[m] * c[m]
-        return _dot(kc, y[m]) + a * dSd + lin, _dot(kc, c[m]) + dSd
+        return _dot(kcc[m], y[m]) + a * dSd + lin, _dot(kcc[m], cc[m]) + dSd
 
     g, h = dphi(1.0)
     if g <= 0:
@@ -351,6 +358,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
     tol = 1e-10 * scale_e
     trace = dict(open=[], changed=[], cg=[], alpha=[], viol=[], refactor=[])
     x = np.zeros(len(f))
+    ex = np.zeros(B)  # extensions of the current iterate, Cf @ x
     seen = {}
     final = False  # the current set was consistent at the inexact level: solve it to rtol
     iterations = 0
@@ -392,22 +400,21 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             kc0 = np.where(closed, k_all, 0.0)
             x, it, _ = _pcg(matvec_for(kc0), f, xn, lin.solve, 1e-14, 40, fnorm)
             trace["cg"].append(it)
-            e = Cf @ x
+            e = ex = Cf @ x
             if np.all(e[closed] <= tol) and np.all(e[~closed] >= -tol):
                 break
             closed = np.where(closed, e <= tol, e < -tol)
             final = False
             continue
         if consistent:
-            x = xn
+            x, ex = xn, e
             final = True  # same set, solved to rtol next
             continue
         d = xn - x
-        e0 = Cf @ x
-        c = e - e0
-        alpha = _line_search(e0, c, x, d, S, f, k_all) if line_search else 1.0
+        c = e - ex
+        alpha = _line_search(ex, c, x, d, S, f, k_all) if line_search else 1.0
         x = x + alpha * d
-        e = e0 + alpha * c
+        e = ex = ex + alpha * c
         em = np.minimum(e, 0.0)
         E_new = 0.5 * _dot(k_all * em, em) + 0.5 * _dot(S * x, x) - _dot(f, x)
         # hysteresis: a bond changes state only when clearly on the other side

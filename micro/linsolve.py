@@ -147,31 +147,63 @@ class PardisoFactor(Factor):
         # pypardiso's defaults on these matrices, and 5-10x faster back-substitutions
         self._solver.set_iparm(1, 1)
         self._solver.set_iparm(2, 3)
+        # iparm[23] = 10 (two-level parallel factorisation) would make the numerical phase
+        # 1.2-1.3x faster, but crashed MKL (segfault) when handles were recycled: not used
         self._phase(11)  # ordering (METIS nested dissection) and symbolic factorisation
         self._phase(22)  # numerical factorisation
         self.seconds = time.perf_counter() - t
 
-    def _phase(self, phase):
+    def _phase(self, phase, b=None):
+        """One PARDISO call (``phase`` 11 analysis, 22 numerical factorisation, 33 solve).
+
+        Calls MKL through pypardiso's handle, but with the 1-based int32 index arrays made
+        once per pattern: pypardiso's own call converts them again on every call (about
+        2 ms per call at 10^5 dofs, the price of a back-substitution)."""
+        import ctypes
+
         import pypardiso
 
-        self._solver.set_phase(phase)
-        try:
-            self._solver._call_pardiso(self._A, np.zeros((self._A.shape[0], 1)))
-        except pypardiso.pardiso_wrapper.PyPardisoError as err:
+        A = self._A
+        if getattr(self, "_ia_for", None) is not A.indptr:
+            self._ia = (A.indptr.astype(np.int32) + 1)
+            self._ja = (A.indices.astype(np.int32) + 1)
+            self._ia_for = A.indptr
+        if b is None:
+            b = np.zeros((A.shape[0], 1))
+        x = np.zeros_like(b)
+        p = self._solver
+        err = ctypes.c_int32(0)
+        i32, f64 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+        one = ctypes.byref(ctypes.c_int32(1))
+        p._mkl_pardiso(p.pt.ctypes.data_as(ctypes.POINTER(p._pt_type[0])), one, one,
+                       ctypes.byref(ctypes.c_int32(p.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+                       ctypes.byref(ctypes.c_int32(A.shape[0])), A.data.ctypes.data_as(f64),
+                       self._ia.ctypes.data_as(i32), self._ja.ctypes.data_as(i32), p.perm.ctypes.data_as(i32),
+                       ctypes.byref(ctypes.c_int32(1 if b.ndim == 1 else b.shape[1])),
+                       p.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(p.msglvl)),
+                       b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+        if err.value != 0:
+            if phase == 33:
+                raise pypardiso.pardiso_wrapper.PyPardisoError(err.value)
             raise SingularStiffnessError(
-                f"the network stiffness is not positive definite (PARDISO: {err}): a floppy mode "
-                "(mechanism) remains after removing rattlers, dangling particles and unsupported clusters"
-            ) from None
+                f"the network stiffness is not positive definite (PARDISO error {err.value}): a floppy "
+                "mode (mechanism) remains after removing rattlers, dangling particles and unsupported clusters")
+        return x
 
-    def refactor(self, K, upper=False) -> bool:
+    def refactor(self, K, upper=False, same_pattern=False) -> bool:
         """Numerical refactorisation of a matrix with the same sparsity pattern, reusing
         the ordering and symbolic analysis (about a third of the cost); False if the
         pattern differs (nothing done).  ``upper``: ``K`` is already the upper triangle
-        (CSR, sorted indices), e.g. from a fixed-pattern assembly."""
-        A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
-        A.sort_indices()
-        if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
-            return False
+        (CSR, sorted indices), e.g. from a fixed-pattern assembly; ``same_pattern``: the
+        caller guarantees the pattern (its index arrays are those of the factorised matrix)."""
+        if same_pattern:
+            A = K
+        else:
+            A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
+            A.sort_indices()
+            if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
+                return False
+            A.indptr, A.indices = self._A.indptr, self._A.indices  # keep the cached 1-based copies valid
         t = time.perf_counter()
         self._A = A
         self._phase(22)
@@ -179,11 +211,11 @@ class PardisoFactor(Factor):
         return True
 
     def solve(self, b):
-        b = np.asfortranarray(np.asarray(b, dtype=np.float64))
-        self._solver.set_phase(33)
-        x = self._solver._call_pardiso(self._A, b)  # skip pypardiso's matrix re-hash
+        b = np.asarray(b, dtype=np.float64)
+        vec = b.ndim == 1
+        x = self._phase(33, np.asfortranarray(b[:, None] if vec else b))
         self.n_solves += 1
-        return x
+        return x[:, 0] if vec else np.ascontiguousarray(x)
 
     def __del__(self):
         try:
