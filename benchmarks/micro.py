@@ -67,7 +67,7 @@ def run_one_sided(n, repeats=2):
     for solver in ("auto", "pardiso") if _have_pardiso() else ("auto",):
         micro.solve(small, force=150.0, gravity=1.0, solver=solver)
     micro.solve(small, force=150.0, gravity=1.0, one_sided=True)
-    th, ts, tsame = [], [], []
+    th, ts, tsame, tls = [], [], [], []
     for _ in range(repeats):
         t = time.perf_counter()
         h = micro.solve(net, force=150.0, gravity=1.0)
@@ -77,11 +77,14 @@ def run_one_sided(n, repeats=2):
         ts.append(time.perf_counter() - t)
         # the harmonic solve with the linear solver the one-sided solve used
         t = time.perf_counter()
-        micro.solve(net, force=150.0, gravity=1.0, solver=s.info["solver"])
+        same = micro.solve(net, force=150.0, gravity=1.0, solver=s.info["solver"])
         tsame.append(time.perf_counter() - t)
+        # the bare linear solve inside it: factorisation + back-substitution
+        tls.append(same.info["timings"]["factorize"] + same.info["timings"].get("solve", 0.0))
     return dict(particles=net.n_particles, dofs=s.info["n_dof"], harmonic_solver=h.info["solver"],
                 solver=s.info["solver"], harmonic=min(th), harmonic_same=min(tsame), one_sided=min(ts),
-                ratio=min(ts) / min(th), ratio_same=min(ts) / min(tsame), iterations=s.info["iterations"],
+                ratio=min(ts) / min(th), ratio_same=min(ts) / min(tsame), ratio_ls=min(ts) / min(tls),
+                linear_solve=min(tls), iterations=s.info["iterations"],
                 factorizations=s.info["factorizations"], backsolves=s.info["backsolves"],
                 open_bonds=int(s.open_bonds.sum()), residual=s.info["residual"])
 
@@ -171,14 +174,16 @@ def main(argv=None):
     if args.only in (None, "one_sided"):
         print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")
         print("(full micro.solve each, same network, side by side, best of 2; 'same' = the harmonic solve with the")
-        print(" linear solver the one-sided solve used)")
+        print(" linear solver the one-sided solve used; 'vs LS' = one-sided time over the bare linear solve,")
+        print(" factorisation + back-substitution, inside that harmonic solve)")
         print(f"{'particles':>10} {'dofs':>7} {'solvers':>14} {'harm s':>7} {'same s':>7} {'1-sided s':>9} "
-              f"{'ratio':>6} {'same':>5} {'iters':>6} {'factor.':>7} {'backsolves':>10} {'open':>6} {'residual':>9}")
-        for n in (1_000, 10_000, 50_000):
+              f"{'ratio':>6} {'same':>5} {'vs LS':>6} {'iters':>6} {'factor.':>7} {'backsolves':>10} {'open':>6} "
+              f"{'residual':>9}")
+        for n in (1_000, 10_000, 50_000, 100_000):
             r = run("one_sided", n)
             solvers = f"{r['harmonic_solver']}/{r['solver']}"
             print(f"{r['particles']:>10} {r['dofs']:>7} {solvers:>14} {r['harmonic']:7.3f} {r['harmonic_same']:7.3f} "
-                  f"{r['one_sided']:9.3f} {r['ratio']:6.1f} {r['ratio_same']:5.1f} {r['iterations']:6d} "
+                  f"{r['one_sided']:9.3f} {r['ratio']:6.1f} {r['ratio_same']:5.1f} {r['ratio_ls']:6.1f} {r['iterations']:6d} "
                   f"{r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d} {r['residual']:9.1e}")
     if args.only not in (None, "versus"):
         return

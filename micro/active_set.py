@@ -9,53 +9,52 @@ A one-sided spring is *closed* and acts as a linear spring while compressed
 and is characterised by complementarity: closed bonds have ``t_b = k_b e_b <= 0``,
 open bonds have a gap ``e_b >= 0``.
 
-Method (primal-dual active set = semismooth Newton).  For the current set ``A`` of
-closed bonds solve the linear problem ``K_A u = f``; switch off every closed bond now
-in tension, switch back on every open bond whose ends now overlap, and repeat until
-the set is consistent.  Safeguards:
+Method: regularised semismooth Newton (a primal active-set method) on the true energy.
+At the iterate ``u`` with out-of-balance force ``r = f - C^T (k min(e, 0)) - S u`` and
+the set ``A`` of closed bonds, the step solves
 
-- an exact line search on ``E`` along each Newton step (``E`` is piecewise quadratic
-  along a line, so its derivative is piecewise linear: safeguarded Newton on it finds
-  the minimiser exactly), so the energy decreases monotonically;
-- a record of every active set visited: meeting one again without lowering the
-  energy raises :class:`ActiveSetCyclingError`.
+    (C^T diag(k_A + gamma k_open) C + S) d = r ,     gamma = theta |r| / |f| ,
 
-While iterating, open bonds keep a tiny stiffness ``EPS_OPEN * k`` so that a trial set
-that leaves some particle unsupported does not make the matrix singular; the final
-consistent set is re-solved without it, so the reported balance is exact.
+followed by an exact line search on ``E`` (``E`` is piecewise quadratic along a line,
+its derivative piecewise linear: safeguarded Newton on it finds the minimiser exactly,
+visiting only the bonds that cross ``e = 0`` on the step), so the energy decreases
+monotonically.  A closed bond in tension then opens, an open bond that overlaps closes
+(with a hysteresis of ``1e-10`` of the load's extension scale), and the iteration stops
+when the set no longer changes and ``|r| <= rtol |f|`` (``1e-12``): the balance is then
+exact on the final set, open bonds carrying nothing.
 
-Cost.  The linear algebra is arranged so that one iteration costs about one numerical
-refactorisation, and often only a few back-substitutions:
+Why the regularisation.  Opening every bond in tension at once (the first step from the
+all-closed solution) leaves large regions without horizontal springs: near-mechanisms,
+along which the plain Newton step is huge and the line search cuts it to a few percent
+for many iterations.  Keeping a fraction ``gamma`` of the open bonds' stiffness in the
+Newton matrix (a Levenberg-Marquardt-type regularisation) bounds the step; ``gamma``
+follows the residual down (``theta = REGULARISATION``), and below ``10 EPS_OPEN`` it is
+``EPS_OPEN``, which only keeps the matrix non-singular, so the final steps are plain
+Newton steps (fast local convergence).  Measured (``benchmarks/micro.py --only one_sided``,
+force of 150 weights under gravity): 13 / 14 / 14-15 / 17 iterations at 10^3 / 10^4 /
+5x10^4 / 10^5 particles, against 15 / 16 / 19 / 23-25 for the unregularised method.
 
-- *fixed pattern*: since open bonds keep ``EPS_OPEN * k``, every ``K_A`` has the
-  pattern of the all-closed stiffness.  Its values are assembled by one sparse
-  matrix-vector product ``K_A.data = M k_A`` (``M`` maps bond stiffnesses to matrix
-  entries, built once), never by a sparse matrix product (which drops entries that
-  cancel and so changes the pattern).  PARDISO then repeats only its numerical phase
-  on the upper triangle: the ordering and symbolic analysis (about two thirds of a
-  factorisation) are done once.  For this reason ``solver="auto"`` uses PARDISO, when
-  installed, for one-sided solves from ``ONE_SIDED_PARDISO_MIN_DOF`` dofs (a harmonic
-  solve switches at a larger size, where the one factorisation dominates).
-- *inexact Newton*: while the set is still changing, the Newton system need only be
-  solved until its residual has dropped by the factor ``inexact``; when the set has
-  changed by at most
-  ``max_pcg`` bonds since the last factorisation it is solved by conjugate gradients
-  preconditioned with that factorisation (a rank-``m`` change of the factorised
-  matrix), warm-started from the current iterate, and refactorised only when that
-  does not converge within the number of back-substitutions a refactorisation costs
-  (measured as the solve goes).  A set consistent at the inexact level is re-solved
-  to ``rtol``, then without the ``EPS_OPEN`` regularisation, and accepted only if that
-  solution is still consistent.
+Cost.  Every iteration is one numerical refactorisation and one back-substitution:
+
+- *fixed pattern*: since open bonds keep ``gamma k``, every matrix has the pattern of
+  the all-closed stiffness.  Its values are assembled by one sparse matrix-vector
+  product ``K.data = M k_A`` (``M`` maps bond stiffnesses to matrix entries, built
+  once), never by a sparse matrix product (which drops entries that cancel and so
+  changes the pattern).  PARDISO then repeats only its numerical phase on the upper
+  triangle: the ordering and symbolic analysis (about two thirds of a factorisation)
+  are done once.  For this reason ``solver="auto"`` uses PARDISO, when installed, for
+  one-sided solves from ``ONE_SIDED_PARDISO_MIN_DOF`` dofs.
+- *warm start*: each step solves for the correction from the current iterate, so a
+  step on an unchanged set (the last ones) is a back-substitution on the factorisation
+  already made.  Reusing a factorisation across *changed* sets (conjugate gradients
+  preconditioned by it) was measured and dropped: the sets change by hundreds of bonds
+  per step, and CG then needs more back-substitutions than a refactorisation costs.
 - no BLAS in the loop: vector inner products use ``einsum``; a threaded BLAS ``ddot``
-  next to PARDISO's spinning OpenMP threads took milliseconds each on 2 busy cores (it
-  made the line search cost more than the factorisations).
+  next to PARDISO's spinning OpenMP threads took milliseconds each on 2 busy cores.
 
-``info`` records iterations, factorisations, back-substitutions and traces (open bonds,
-bonds changed since the last factorisation, refactorised or not, CG iterations,
-line-search steps).  Measured in ``benchmarks/micro.py --only one_sided`` (force of 150
-weights under gravity, 10^3 - 5x10^4 particles): 14-19 sets, 7-16 factorisations, a
-one-sided solve costs about 2-6 harmonic solves; the outer iteration count (each large
-change of the set needs a refactorisation) is what is left.
+A record of every set visited detects cycling (:class:`ActiveSetCyclingError`); ``info``
+records iterations, factorisations, back-substitutions and per-iteration traces (open
+bonds, bonds changed since the last factorisation, ``gamma``, step length, residual).
 """
 
 from __future__ import annotations
@@ -67,8 +66,17 @@ import scipy.sparse as sp
 
 from .linsolve import PardisoFactor, SingularStiffnessError, factorize, have_pardiso, resolve_method
 
-#: Stiffness fraction kept by open bonds during the iteration.
+#: Smallest stiffness fraction kept by open bonds in the Newton matrix (keeps it
+#: non-singular when a trial set leaves a particle unsupported; the residual, and so the
+#: solution, has open bonds carrying exactly nothing).
 EPS_OPEN = 1e-9
+
+#: ``theta`` of the regularisation ``gamma = theta |r| / |f|`` of open bonds in the Newton
+#: matrix (measured best over 1e-3 .. 1e-1 on 10^3 - 10^5 particles).
+REGULARISATION = 1e-2
+
+#: Largest open-bond stiffness fraction in the Newton matrix.
+GAMMA_MAX = 1e-1
 
 #: From this many dofs ``solver="auto"`` uses PARDISO for one-sided solves (numerical
 #: refactorisations reuse its ordering; SuperLU refactorises from scratch).
@@ -92,42 +100,6 @@ def _dot(a, b) -> float:
 
 def _norm(a) -> float:
     return float(np.sqrt(_dot(a, a)))
-
-
-def _pcg(matvec, b, x0, precond, rtol, maxiter, bnorm=None, forcing=None):
-    """Preconditioned conjugate gradients to ``|r| <= rtol |b|`` (or, with ``forcing``, to
-    ``|r| <= max(rtol |b|, forcing |r0|)``: an inexact Newton step); returns
-    (x, iterations, converged)."""
-    x = x0.copy()
-    bnorm = _norm(b) if bnorm is None else bnorm
-    if bnorm == 0:
-        return np.zeros_like(b), 0, True
-    r = b - matvec(x)
-    r0 = _norm(r)
-    if forcing is not None:
-        rtol = max(rtol, forcing * r0 / bnorm)
-    if r0 <= rtol * bnorm:
-        return x, 0, True
-    z = precond(r)
-    p = z.copy()
-    rz = _dot(r, z)
-    for it in range(1, maxiter + 1):
-        Ap = matvec(p)
-        pAp = _dot(p, Ap)
-        if not pAp > 0:
-            return x, it, False
-        alpha = rz / pAp
-        x += alpha * p
-        r -= alpha * Ap
-        if _norm(r) <= rtol * bnorm:
-            return x, it, True
-        if it == maxiter:
-            break
-        z = precond(r)
-        rz_new = _dot(r, z)
-        p = z + (rz_new / rz) * p
-        rz = rz_new
-    return x, maxiter, False
 
 
 class _Assembly:
@@ -202,8 +174,8 @@ class _Assembly:
 
 
 class _Solver:
-    """The factorisation of one ``K_A`` (the preconditioner), refactorised on demand,
-    with the measured cost of a refactorisation and of a back-substitution."""
+    """The factorisation of the current Newton matrix, refactorised on demand (PARDISO:
+    numerical phase only, on the fixed pattern)."""
 
     def __init__(self, system, red, asm, kc):
         self.system, self.red, self.asm = system, red, asm
@@ -215,7 +187,6 @@ class _Solver:
         self.method = method
         self.factorizations = 0
         self.backsolves = 0
-        self.t_solve = None
         self._factor(kc, first=True)
 
     def _factor(self, kc, first=False):
@@ -235,27 +206,13 @@ class _Solver:
         dt = time.perf_counter() - t
         self.system.timings["factorize"] = self.system.timings.get("factorize", 0.0) + dt
         self.factorizations += 1
-        # cost of the next refactorisation: PARDISO's numerical phase is about a third of
-        # its first factorisation (ordering + symbolic analysis are kept)
-        self.t_factor = dt * (0.35 if (first and self.method == "pardiso") else 1.0)
 
     refactor = _factor
 
     def solve(self, r):
-        t = time.perf_counter()
         x = self.F.solve(r)
-        dt = time.perf_counter() - t
-        self.t_solve = dt if self.t_solve is None else 0.5 * (self.t_solve + dt)
         self.backsolves += 1
         return x
-
-    def cg_budget(self) -> int:
-        """Back-substitutions worth one refactorisation (CG beyond that is not worth it)."""
-        if self.method == "amg":
-            return 3
-        if not self.t_solve:
-            return 4
-        return int(np.clip(self.t_factor / self.t_solve, 2, 50))
 
 
 def _line_search(e, c, x, d, S, f, k):
@@ -301,17 +258,41 @@ def _line_search(e, c, x, d, S, f, k):
     return a
 
 
+def _check_stable(lin, closed, k_all, x, r, Cf):
+    """Refuse a consistent set whose closed bonds leave a mechanism, else polish on it.
+
+    The iteration keeps ``EPS_OPEN`` of the open bonds' stiffness, so it also balances a
+    set that cannot carry a load change: a mechanism of the closed bonds, along which the
+    displacement is arbitrary.  One refactorisation without that stiffness tells: on a
+    stable set its correction to the (balanced) iterate is as small as the regularised
+    one; along a mechanism it is amplified by the inverse of a round-off pivot (or the
+    factorisation fails)."""
+    d_eps = lin.solve(r)
+    try:
+        lin.refactor(np.where(closed, k_all, 0.0))
+        d = lin.solve(r)
+    except SingularStiffnessError:
+        d = None
+    scale = max(_norm(x), 1e-300)
+    if d is None or not np.all(np.isfinite(d)) or _norm(d) > 1e3 * _norm(d_eps) + 1e-12 * scale:
+        raise SingularStiffnessError(
+            f"one-sided springs: the consistent set of {int((~closed).sum())} open bonds leaves a mechanism "
+            "(the closed bonds cannot hold every particle): the network needs gravity pre-stress (or a "
+            "larger one) to be stable")
+    x = x + d
+    return x, Cf @ x
+
+
 def solve_one_sided(system, *, load_particle, info, initial_open=None, max_iterations=100,
-                    max_pcg=64, rtol=1e-12, inexact=1e-2, line_search=True):
+                    regularisation=REGULARISATION, rtol=1e-12):
     """Solve a :class:`micro.statics.LinearSystem` with one-sided (tensionless) bonds.
 
-    ``max_pcg``: largest change of the bond set (since the last factorisation) tried by
-    preconditioned CG before refactorising; ``inexact``: relative residual of the Newton
-    solves while the set is still changing (accepted sets are re-solved to ``rtol``).
+    Regularised semismooth Newton on the true energy (module docstring).  ``regularisation``
+    is ``theta`` in ``gamma = theta |r| / |f|``; ``rtol`` the relative residual (true
+    internal forces, open bonds carrying nothing) at which a consistent set is accepted.
     """
     t0 = time.perf_counter()
-    net = system.net
-    B = net.n_bonds
+    B = system.net.n_bonds
     if initial_open is None:
         closed = np.ones(B, dtype=bool)
     else:
@@ -332,124 +313,107 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
         raise SingularStiffnessError("one-sided springs on a network with collinear (stabilised) particles "
                                      "are not supported")
     f = red["rhs"]
-    fnorm = _norm(f)
+    fnorm = max(_norm(f), 1e-300)
     t = time.perf_counter()
     asm = _Assembly(Cf, S, free_idx // 2)
     system.timings["assemble"] = system.timings.get("assemble", 0.0) + time.perf_counter() - t
 
-    def kc_of(cl):
-        return np.where(cl, k_all, EPS_OPEN * k_all)
-
-    def matvec_for(kc):
-        return lambda x: CfT @ (kc * (Cf @ x)) + S * x
-
-    lin = _Solver(system, red, asm, kc_of(closed))
-    closed_at_factor = closed.copy()
-
-    def exact(kc, goal):
-        """Solve with the factorisation of exactly this set, polished by CG to rtol."""
-        xn = lin.solve(f)
-        # while the set is still changing a direct solve is plenty (only a residual check)
-        xn, it, ok = _pcg(matvec_for(kc), f, xn, lin.solve, max(rtol, 1e-8) if goal is None else goal, 5, fnorm)
-        return xn, it + 1, ok
-
     # extension scale of the load: force over the softest spring
     scale_e = max(np.abs(f).max(initial=0.0), 1e-300) / max(k_all[k_all > 0].min(initial=1.0), 1e-300)
     tol = 1e-10 * scale_e
-    trace = dict(open=[], changed=[], cg=[], alpha=[], viol=[], refactor=[])
+
+    def gamma_of(res):
+        g = regularisation * res
+        return EPS_OPEN if g < 10 * EPS_OPEN else min(g, GAMMA_MAX)
+
     x = np.zeros(len(f))
     ex = np.zeros(B)  # extensions of the current iterate, Cf @ x
+    r = f.copy()      # true out-of-balance force at x
+    res = 1.0
+    gamma = gamma_of(res)
+    lin = _Solver(system, red, asm, np.where(closed, k_all, gamma * k_all))
+    factored = (closed.copy(), gamma)
+    trace = dict(open=[], changed=[], gamma=[], alpha=[], res=[], refactor=[])
     seen = {}
-    final = False  # the current set was consistent at the inexact level: solve it to rtol
     iterations = 0
+    gamma_floor = False  # set when the regularisation alone held a step: plain Newton from then on
+    res_prev = np.inf
+    energy_ref = 1.0
     for iterations in range(1, max_iterations + 1):
-        kc = kc_of(closed)
-        changed = int(np.count_nonzero(closed != closed_at_factor))
-        goal = rtol if final else None
-        xn, its, ok, refactored = None, 0, False, False
-        if changed == 0:
-            xn, its, ok = exact(kc, goal)
-        elif changed <= max_pcg and (not final or changed + 2 <= lin.cg_budget()):
-            # a rank-`changed` change of the factorised matrix: CG preconditioned with the
-            # factorisation, as long as it costs less than refactorising (to rtol that
-            # takes about changed + 1 steps; an inexact Newton step often far fewer)
-            xn, its, ok = _pcg(matvec_for(kc), f, x, lin.solve, rtol, lin.cg_budget(), fnorm,
-                               forcing=None if final else inexact)
-        if not ok:
-            lin.refactor(kc)
-            closed_at_factor = closed.copy()
+        changed = int(np.count_nonzero(closed != factored[0]))
+        refactored = False
+        if changed or gamma != factored[1]:
+            lin.refactor(np.where(closed, k_all, gamma * k_all))
+            factored = (closed.copy(), gamma)
             refactored = True
-            xn, it2, ok = exact(kc, goal)
-            its += it2
-            if not ok:
-                raise SingularStiffnessError("the one-sided network has no stable equilibrium for this trial "
-                                             "set of contacts (linear solve did not converge)")
-        solved_exactly = changed == 0 or refactored or final
+        d = lin.solve(r)
+        if not np.all(np.isfinite(d)):
+            raise SingularStiffnessError("the one-sided network has no stable equilibrium for this trial "
+                                         "set of contacts (linear solve failed)")
+        c = Cf @ d
         trace["open"].append(int((~closed).sum()))
         trace["changed"].append(changed)
-        trace["cg"].append(its)
+        trace["gamma"].append(gamma)
         trace["refactor"].append(refactored)
-        e = Cf @ xn
-        kk = k_all * e
-        viol = max(np.max(kk[closed], initial=0.0), -np.min(kk[~closed], initial=0.0))
-        trace["viol"].append(float(viol / max(np.abs(kk).max(initial=0.0), 1e-300)))
-        consistent = np.all(e[closed] <= tol) and np.all(e[~closed] >= -tol)
-        if consistent and solved_exactly:
-            # polish without the open-bond regularisation (exact balance on this set) and
-            # accept the set only if the polished solution is still consistent
-            kc0 = np.where(closed, k_all, 0.0)
-            x, it, _ = _pcg(matvec_for(kc0), f, xn, lin.solve, 1e-14, 40, fnorm)
-            trace["cg"].append(it)
-            e = ex = Cf @ x
-            if np.all(e[closed] <= tol) and np.all(e[~closed] >= -tol):
-                break
-            closed = np.where(closed, e <= tol, e < -tol)
-            final = False
-            continue
-        if consistent:
-            x, ex = xn, e
-            final = True  # same set, solved to rtol next
-            continue
-        d = xn - x
-        c = e - ex
-        alpha = _line_search(ex, c, x, d, S, f, k_all) if line_search else 1.0
-        x = x + alpha * d
-        e = ex = ex + alpha * c
-        em = np.minimum(e, 0.0)
-        E_new = 0.5 * _dot(k_all * em, em) + 0.5 * _dot(S * x, x) - _dot(f, x)
-        # hysteresis: a bond changes state only when clearly on the other side
-        new_closed = np.where(closed, e <= tol, e < -tol)
+        alpha = _line_search(ex, c, x, d, S, f, k_all)
         trace["alpha"].append(float(alpha))
+        x = x + alpha * d
+        ex = ex + alpha * c
+        r = f - (CfT @ (k_all * np.minimum(ex, 0.0)) + S * x)
+        res = _norm(r) / fnorm
+        trace["res"].append(res)
+        # hysteresis: a bond changes state only when clearly on the other side
+        new_closed = np.where(closed, ex <= tol, ex < -tol)
+        same_set = np.array_equal(new_closed, closed)
+        if res <= rtol and same_set:
+            break
+        em = np.minimum(ex, 0.0)
+        energy = 0.5 * _dot(k_all * em, em) + 0.5 * _dot(S * x, x) - _dot(f, x)
+        if iterations == 1:
+            energy_ref = abs(energy)
+        elif energy < -1e8 * max(energy_ref, 1e-300):
+            # a convex energy that keeps falling this far has no minimiser
+            raise ActiveSetConvergenceError(
+                f"one-sided springs: no stable equilibrium: after {iterations} iterations the energy is "
+                f"{-energy / max(energy_ref, 1e-300):.1e} times that of the all-closed network and still "
+                "falling (the load drives a mechanism of the closed bonds: too little gravity pre-stress, "
+                "or walls that do not confine, such as walls='free')")
+        if changed == 0 and same_set and alpha == 1.0 and res > 0.5 * res_prev:
+            # a full Newton step on an unchanged set that leaves the residual: the closed
+            # bonds are (nearly) a mechanism along it, held only by the regularisation
+            if gamma_floor:
+                if res <= 1e-9:
+                    break  # round-off floor of the residual: _check_stable polishes
+                raise ActiveSetConvergenceError(
+                    f"one-sided springs: no stable equilibrium: the closed bonds of the set reached after "
+                    f"{iterations} iterations ({int((~closed).sum())} open) form a mechanism that the load "
+                    f"drives (relative residual {res:.2g}); add gravity pre-stress, or confining walls")
+            gamma_floor = True
         key = np.packbits(new_closed).tobytes()
-        if key in seen and E_new >= seen[key] - 1e-14 * abs(seen[key]):
+        if key in seen and energy >= seen[key] - 1e-14 * abs(seen[key]) and not np.array_equal(new_closed, closed):
             raise ActiveSetCyclingError(
                 f"the active set cycled after {iterations} iterations: set {iterations} repeats an earlier "
                 f"one without lowering the energy ({int((~new_closed).sum())} open bonds); "
                 "the one-sided problem may have no stable solution (add gravity pre-stress)")
-        seen[key] = E_new
-        if np.any(new_closed != closed):
-            final = False  # a new set: inexact solves again until it looks consistent
+        seen[key] = energy
         closed = new_closed
+        res_prev = res
+        gamma = EPS_OPEN if gamma_floor else gamma_of(res)
     else:
         raise ActiveSetConvergenceError(
             f"one-sided springs: no consistent active set after max_iterations={max_iterations} "
-            f"({int((~closed).sum())} bonds open at the last iterate)")
+            f"({int((~closed).sum())} bonds open at the last iterate, relative residual {res:.2g})")
 
-    kc = np.where(closed, k_all, 0.0)
-    res = _norm(matvec_for(kc)(x) - f) / max(fnorm, 1e-300)
-    if res > 1e-11:
-        raise SingularStiffnessError(
-            f"one-sided springs: the consistent contact set leaves particles unsupported (relative residual "
-            f"{res:.2g}); the network needs more gravity pre-stress to be stable")
-    e = Cf @ x
+    x, ex = _check_stable(lin, closed, k_all, x, r, Cf)
     u = system.displacement(red, x)
     active = closed & (k_all > 0)
+    e = ex
     red_final = dict(red, k=np.where(active, k_all, 0.0))
     info = dict(info, solver=lin.method, iterations=iterations, factorizations=lin.factorizations,
-                backsolves=lin.backsolves, pcg_iterations=trace["cg"],
+                backsolves=lin.backsolves,
                 max_tension=float(np.max(np.where(active, k_all * e, 0.0), initial=0.0)),
-                alpha=trace["alpha"], viol=trace["viol"], n_open_trace=trace["open"],
-                changed_trace=trace["changed"], refactor_trace=trace["refactor"],
+                alpha=trace["alpha"], residual_trace=trace["res"], gamma_trace=trace["gamma"],
+                n_open_trace=trace["open"], changed_trace=trace["changed"], refactor_trace=trace["refactor"],
                 min_gap=float(np.min(np.where(~active & (k_all > 0), e, np.inf), initial=np.inf)))
     sol = system.finish(red_final, u, active, load_particle=load_particle, info=info)
     sol.info["timings"]["total"] = time.perf_counter() - t0 + system.timings["assemble_C"]

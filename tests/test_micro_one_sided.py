@@ -7,7 +7,8 @@ import pytest
 import scipy.sparse as sp
 
 import micro
-from micro.active_set import ActiveSetConvergenceError, _Assembly, _line_search
+from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search
+from micro.linsolve import have_pardiso
 from micro.stiffness import compatibility
 
 
@@ -85,17 +86,59 @@ def test_convergence_failure_is_reported(lattice):
         micro.solve(lattice, force=150.0, gravity=1.0, one_sided=True, max_iterations=2)
 
 
+def test_unconfined_one_sided_lattice_has_no_equilibrium():
+    # free walls: gravity spreads the one-sided lattice sideways, the horizontal bonds open
+    # and the rest is a mechanism the load drives: reported, not iterated to max_iterations
+    net = micro.triangular_lattice(21, 10)
+    with pytest.raises(ActiveSetConvergenceError, match="no stable equilibrium"):
+        micro.solve(net, force=150.0, gravity=1.0, one_sided=True, walls="free")
+
+
+def test_one_sided_without_prestress_is_a_mechanism_error():
+    # without gravity the consistent set balances the force but its closed bonds are a
+    # mechanism (the displacement is arbitrary along it): refused with the remedy
+    net = micro.triangular_lattice(13, 6)
+    with pytest.raises(micro.SingularStiffnessError, match="mechanism.*gravity pre-stress"):
+        micro.solve(net, force=1.0, one_sided=True)
+    # with gravity the same network is stable
+    sol = micro.solve(net, force=1.0, gravity=0.05, one_sided=True)
+    assert np.abs(sol.net_forces()).max() <= 1e-10
+
+
 def test_bad_initial_set(lattice):
     with pytest.raises(ValueError, match="initial_open"):
         micro.solve(lattice, gravity=1.0, one_sided=True, initial_open=np.ones(3, bool))
 
 
-def test_one_sided_reuses_factorisation(loaded):
+def test_one_sided_cost_is_one_refactorisation_per_iteration(loaded):
     info = loaded.info
     assert info["iterations"] >= 2
-    # some sets are solved by CG on an earlier factorisation instead of refactorising
-    assert info["factorizations"] < info["iterations"]
-    assert not all(info["refactor_trace"][1:])
+    # each Newton step: at most one numerical refactorisation and exactly one back-substitution;
+    # then one refactorisation without the open bonds' regularisation (the stability check)
+    # and two back-substitutions (with and without it)
+    assert info["factorizations"] <= info["iterations"] + 1
+    assert info["backsolves"] == info["iterations"] + 2
+    # the regularisation follows the residual down to EPS_OPEN, and the residual falls to rtol
+    assert info["gamma_trace"][-1] == EPS_OPEN and info["residual_trace"][-1] <= 1e-12
+
+
+@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (extra 'fast') not installed")
+def test_one_sided_orders_and_analyses_once(lattice, monkeypatch):
+    """With PARDISO the fill-reducing ordering and symbolic analysis (phase 11) are done
+    once per solve; every later set costs a numerical refactorisation (phase 22) only."""
+    from micro.linsolve import PardisoFactor
+
+    calls = []
+    original = PardisoFactor._phase
+
+    def counted(self, phase, b=None):
+        calls.append(phase)
+        return original(self, phase, b)
+
+    monkeypatch.setattr(PardisoFactor, "_phase", counted)
+    sol = micro.solve(lattice, force=150.0, gravity=1.0, one_sided=True, solver="pardiso")
+    assert calls.count(11) == 1
+    assert calls.count(22) == sol.info["factorizations"] and calls.count(33) == sol.info["backsolves"]
 
 
 def test_linear_solver_paths_agree(lattice, loaded):

@@ -211,13 +211,15 @@ def test_one_sided_must_be_a_bool():
 
 
 def test_unstable_one_sided_scene_is_one_line_error(tmp_path, capsys):
-    # one-sided springs without gravity pre-stress cycle: this was a traceback from the CLI
+    # one-sided springs without gravity pre-stress leave a mechanism (an earlier solver cycled
+    # instead): this was a traceback from the CLI
     from slab.cli import main
 
     code = main(["run", "one_sided_gravity", "--set", "load.gravity=0", "--set", "micro.rows=6",
                  "--out", str(tmp_path), "--quiet"])
     err = capsys.readouterr().err
-    assert code == 2 and "active set cycled" in err and "Traceback" not in err and err.count("\n") == 1
+    assert code == 2 and "mechanism" in err and "gravity pre-stress" in err and "Traceback" not in err
+    assert err.count("\n") == 1
 
 
 def test_cli_warnings_are_one_line_and_still_recordable(tmp_path):
