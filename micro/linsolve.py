@@ -147,8 +147,9 @@ class PardisoFactor(Factor):
         # pypardiso's defaults on these matrices, and 5-10x faster back-substitutions
         self._solver.set_iparm(1, 1)
         self._solver.set_iparm(2, 3)
-        # iparm[23] = 10 (two-level parallel factorisation) would make the numerical phase
-        # 1.2-1.3x faster, but crashed MKL (segfault) when handles were recycled: not used
+        # iparm[23] = 10 (two-level parallel factorisation) makes the numerical phase 1.2-1.3x
+        # faster, but segfaults once gmsh has run in the same process (two OpenMP runtimes:
+        # gmsh's libgomp, MKL's libiomp5), as it does in every comparison: not used
         self._phase(11)  # ordering (METIS nested dissection) and symbolic factorisation
         self._phase(22)  # numerical factorisation
         self.seconds = time.perf_counter() - t
