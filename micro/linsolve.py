@@ -26,6 +26,15 @@ Methods
     for systems too large to factorise.  :func:`factorize` alone has no particle
     positions: it falls back to constants as near-null space (about 10x slower on a
     network); ``micro.solve(..., solver="amg")`` passes the rigid-body modes.
+
+Threads.  After each PARDISO call MKL's OpenMP threads keep spinning for
+``KMP_BLOCKTIME`` (200 ms by default) before they sleep; a threaded OpenBLAS call from
+numpy inside that window competes with them for the cores and can be 10-20x slower
+(measured once on 2 cores: 2000 dot products of length 2e4 in 0.15 s instead of 0.008 s;
+not reproduced in later runs).  ``KMP_BLOCKTIME=0`` in the environment, set before the
+first import, removes the window but made PARDISO itself 12-15% slower here, so the
+default is kept; loops that interleave PARDISO with many small vector operations (the
+one-sided active set) avoid BLAS instead.
 """
 
 from __future__ import annotations
