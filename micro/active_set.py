@@ -258,29 +258,31 @@ def _line_search(e, c, x, d, S, f, k):
     return a
 
 
-def _check_stable(lin, closed, k_all, x, r, Cf):
-    """Refuse a consistent set whose closed bonds leave a mechanism, else polish on it.
+def _check_stable(lin, closed, k_all, gamma, Cf, CfT, S):
+    """Refuse a consistent set whose closed bonds leave a mechanism.
 
-    The iteration keeps ``EPS_OPEN`` of the open bonds' stiffness, so it also balances a
-    set that cannot carry a load change: a mechanism of the closed bonds, along which the
-    displacement is arbitrary.  One refactorisation without that stiffness tells: on a
-    stable set its correction to the (balanced) iterate is as small as the regularised
-    one; along a mechanism it is amplified by the inverse of a round-off pivot (or the
-    factorisation fails)."""
-    d_eps = lin.solve(r)
-    try:
-        lin.refactor(np.where(closed, k_all, 0.0))
-        d = lin.solve(r)
-    except SingularStiffnessError:
-        d = None
-    scale = max(_norm(x), 1e-300)
-    if d is None or not np.all(np.isfinite(d)) or _norm(d) > 1e3 * _norm(d_eps) + 1e-12 * scale:
+    The iteration keeps a fraction ``gamma`` of the open bonds' stiffness in its matrix
+    ``K_gamma = K_0 + gamma K_open``, so it also balances a set that cannot carry a load
+    change: a mechanism of the closed bonds (``K_0 v = 0``), along which the displacement
+    is arbitrary.  Such a mode maximises ``mu = v.K_open.v / v.K_gamma.v`` at ``1/gamma``,
+    while on a stable set ``mu`` stays well below it; two steps of inverse iteration with
+    the factorisation already made (``v <- K_gamma^-1 K_open v``, seeded start) find the
+    mode, at the price of two back-substitutions."""
+    k_open = np.where(closed, 0.0, k_all)
+    if not np.any(k_open > 0):
+        return
+    k_gamma = np.where(closed, k_all, gamma * k_all)
+    v = np.random.default_rng(0).standard_normal(Cf.shape[1])
+    for _ in range(2):
+        v = lin.solve(CfT @ (k_open * (Cf @ v)))
+        v /= max(_norm(v), 1e-300)
+    cv = Cf @ v
+    mu = _dot(k_open * cv, cv) / max(_dot(k_gamma * cv, cv) + _dot(S * v, v), 1e-300)
+    if not mu < 0.1 / gamma:
         raise SingularStiffnessError(
             f"one-sided springs: the consistent set of {int((~closed).sum())} open bonds leaves a mechanism "
             "(the closed bonds cannot hold every particle): the network needs gravity pre-stress (or a "
             "larger one) to be stable")
-    x = x + d
-    return x, Cf @ x
 
 
 def solve_one_sided(system, *, load_particle, info, initial_open=None, max_iterations=100,
@@ -383,7 +385,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             # bonds are (nearly) a mechanism along it, held only by the regularisation
             if gamma_floor:
                 if res <= 1e-9:
-                    break  # round-off floor of the residual: _check_stable polishes
+                    break  # the round-off floor of the residual
                 raise ActiveSetConvergenceError(
                     f"one-sided springs: no stable equilibrium: the closed bonds of the set reached after "
                     f"{iterations} iterations ({int((~closed).sum())} open) form a mechanism that the load "
@@ -404,7 +406,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             f"one-sided springs: no consistent active set after max_iterations={max_iterations} "
             f"({int((~closed).sum())} bonds open at the last iterate, relative residual {res:.2g})")
 
-    x, ex = _check_stable(lin, closed, k_all, x, r, Cf)
+    _check_stable(lin, closed, k_all, factored[1], Cf, CfT, S)
     u = system.displacement(red, x)
     active = closed & (k_all > 0)
     e = ex

@@ -114,9 +114,8 @@ def test_one_sided_cost_is_one_refactorisation_per_iteration(loaded):
     info = loaded.info
     assert info["iterations"] >= 2
     # each Newton step: at most one numerical refactorisation and exactly one back-substitution;
-    # then one refactorisation without the open bonds' regularisation (the stability check)
-    # and two back-substitutions (with and without it)
-    assert info["factorizations"] <= info["iterations"] + 1
+    # then two back-substitutions of the stability check (inverse iteration for a mechanism)
+    assert info["factorizations"] <= info["iterations"]
     assert info["backsolves"] == info["iterations"] + 2
     # the regularisation follows the residual down to EPS_OPEN, and the residual falls to rtol
     assert info["gamma_trace"][-1] == EPS_OPEN and info["residual_trace"][-1] <= 1e-12
