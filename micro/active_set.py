@@ -120,16 +120,20 @@ class _Assembly:
         m = max(int(cnt.max(initial=0)), 1)
         bond = np.repeat(np.arange(B), cnt)
         slot = np.arange(len(C.indices)) - np.repeat(C.indptr[:-1], cnt)
+        # 32-bit entry names while they fit: these arrays hold ~10 entries per bond and
+        # their construction is memory-bound
+        p, q = np.triu_indices(m)
+        itype = np.int32 if 4 * n + B * len(p) < 2**31 - 1 else np.int64
         # pad each bond to m columns with its first column and a zero coefficient
-        idx = np.repeat(C.indices[C.indptr[:-1].clip(max=max(len(C.indices) - 1, 0))].astype(np.int64)[:, None],
-                        m, axis=1) if len(C.indices) else np.zeros((B, m), dtype=np.int64)
+        idx = np.repeat(C.indices[C.indptr[:-1].clip(max=max(len(C.indices) - 1, 0))].astype(itype)[:, None],
+                        m, axis=1) if len(C.indices) else np.zeros((B, m), dtype=itype)
         val = np.zeros((B, m))
         idx[bond, slot] = C.indices
         val[bond, slot] = C.data
-        p, q = np.triu_indices(m)
         pad = (q[None, :] >= cnt[:, None])  # q >= p: a pair with a padded column
-        I = np.where(pad, idx[:, :1], np.minimum(idx[:, p], idx[:, q])).ravel()
-        J = np.where(pad, idx[:, :1], np.maximum(idx[:, p], idx[:, q])).ravel()
+        # a bond's columns are sorted, so idx[:, p] <= idx[:, q] for p <= q: upper triangle
+        I = np.where(pad, idx[:, :1], idx[:, p]).ravel()
+        J = np.where(pad, idx[:, :1], idx[:, q]).ravel()
         V = (val[:, p] * val[:, q]).ravel()
         # Entries without a sort: the two dofs of a particle are consecutive (a bond's
         # columns are those of two particles), so an entry within one particle's 2x2 block
@@ -154,7 +158,7 @@ class _Assembly:
         rows[~d], cols[~d] = I[~block], J[~block]
         P = sp.coo_matrix((np.arange(1, len(ids) + 1, dtype=np.float64), (rows, cols)), shape=(n, n)).tocsr()
         P.sort_indices()
-        slot_of = np.zeros(len(used), dtype=np.int64)
+        slot_of = np.zeros(len(used), dtype=itype)
         slot_of[ids[P.data.astype(np.int64) - 1]] = np.arange(P.nnz)
         self.n = n
         self.indices, self.indptr = P.indices.astype(np.int32), P.indptr.astype(np.int32)
