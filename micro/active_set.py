@@ -30,9 +30,11 @@ for many iterations.  Keeping a fraction ``gamma`` of the open bonds' stiffness 
 Newton matrix (a Levenberg-Marquardt-type regularisation) bounds the step; ``gamma``
 follows the residual down (``theta = REGULARISATION``), and below ``10 EPS_OPEN`` it is
 ``EPS_OPEN``, which only keeps the matrix non-singular, so the final steps are plain
-Newton steps (fast local convergence).  Measured (``benchmarks/micro.py --only one_sided``,
-force of 150 weights under gravity): 13 / 14 / 14-15 / 17 iterations at 10^3 / 10^4 /
-5x10^4 / 10^5 particles, against 15 / 16 / 19 / 23-25 for the unregularised method.
+Newton steps (fast local convergence).  The first solve, all bonds closed, only picks the first set
+(its bonds in tension); the iteration then restarts from ``u = 0``, where the residual,
+and so ``gamma``, is largest.  Measured (``benchmarks/micro.py --only one_sided``, force
+of 150 weights under gravity): 11 / 12 / 14 / 14 iterations at 10^3 / 10^4 / 5x10^4 /
+10^5 particles, against 15 / 16 / 19 / 23-25 for the unregularised method.
 
 Cost.  Every iteration is one numerical refactorisation and one back-substitution:
 
@@ -405,6 +407,14 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
         closed = new_closed
         res_prev = res
         gamma = EPS_OPEN if gamma_floor else gamma_of(res)
+        if iterations == 1 and initial_open is None:
+            # the all-closed solve only picks the first set (its bonds in tension): the Newton
+            # iteration then starts afresh from u = 0, where the residual, and so gamma, is
+            # largest -- the first, largest opening is taken with the most regularisation
+            # (measured: 1-2 fewer iterations on 10^3 - 10^5 particles, rarely one more)
+            x, ex, r, res_prev = np.zeros(len(f)), np.zeros(B), f.copy(), np.inf
+            gamma = gamma_of(1.0)
+            seen.clear()  # energies from before the restart are not comparable
     else:
         raise ActiveSetConvergenceError(
             f"one-sided springs: no consistent active set after max_iterations={max_iterations} "
