@@ -10,8 +10,9 @@ Methods
     SuperLU otherwise.
 ``"pardiso"``
     MKL PARDISO through ``pypardiso`` (optional extra ``fast``), run as a real
-    symmetric positive definite solver (``mtype = 2``, upper triangle, parallel nested
-    dissection ordering): the default for large systems when installed.
+    symmetric positive definite solver (``mtype = 2``, upper triangle; minimum-degree
+    ordering for a single factorisation, parallel nested dissection when the numerical
+    phase is repeated): the default for large systems when installed.
 ``"splu"``
     scipy SuperLU with the minimum-degree ordering of ``A^T + A`` (a fill-reducing
     ordering suited to symmetric matrices; the scipy default COLAMD fills about twice
@@ -143,23 +144,30 @@ _PARDISO_POOL: list = []
 class PardisoFactor(Factor):
     method = "pardiso"
 
-    def __init__(self, K, upper=False):
+    def __init__(self, K, upper=False, ordering="md"):
         super().__init__(K)
         import pypardiso
 
+        checks.choice("ordering", ordering, ("md", "nd"))
         t = time.perf_counter()
         self._A = sp.csr_matrix(K) if upper else sp.triu(K, format="csr")
         self._A.sort_indices()
         self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
-        # non-default parameters: parallel (OpenMP) nested dissection; no built-in iterative
-        # refinement (statics.refine does it only when needed) -- 1.6x faster overall than
-        # pypardiso's defaults on these matrices, and 5-10x faster back-substitutions
+        # non-default parameters; no built-in iterative refinement (statics.refine does it
+        # only when needed): 1.6x faster overall than pypardiso's defaults on these
+        # matrices, and 5-10x faster back-substitutions.  Ordering: minimum degree ("md")
+        # for a single factorisation -- its analysis is 3x cheaper than METIS nested
+        # dissection, and a harmonic solve is 1.25-1.65x faster at 10^3 - 10^6 particles
+        # (+19 % memory at 10^6); parallel nested dissection ("nd") when the numerical
+        # phase is repeated (the one-sided active set): less fill, a 1.2-1.4x faster
+        # numerical phase and back-substitution
         self._solver.set_iparm(1, 1)
-        self._solver.set_iparm(2, 3)
+        self._solver.set_iparm(2, 3 if ordering == "nd" else 0)
+        self.ordering = ordering
         # iparm[23] = 10 (two-level parallel factorisation) makes the numerical phase 1.2-1.3x
         # faster, but segfaults once gmsh has run in the same process (two OpenMP runtimes:
         # gmsh's libgomp, MKL's libiomp5), as it does in every comparison: not used
-        self._phase(11)  # ordering (METIS nested dissection) and symbolic factorisation
+        self._phase(11)  # fill-reducing ordering and symbolic factorisation
         self._phase(22)  # numerical factorisation
         self.seconds = time.perf_counter() - t
 

@@ -304,3 +304,25 @@ def test_affine_tension_is_the_compression_solution():
     np.testing.assert_allclose(sol.bond_forces, affine_tension(net, -0.01 * np.eye(2)), rtol=1e-10, atol=1e-14)
     with pytest.raises(ValueError, match="eps"):
         affine_tension(net, [[0.0, 1.0], [0.0, 0.0]])
+
+
+@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (extra 'fast') not installed")
+def test_pardiso_orderings_agree_and_bad_ordering_refused():
+    """Minimum degree (single factorisations) and nested dissection (repeated numerical
+    phases) factorise the same matrix: the solutions agree to round-off."""
+    from micro import boundary as bd
+    from micro.linsolve import PardisoFactor
+    from micro.load import external_forces
+    from micro.statics import LinearSystem
+
+    net = micro.triangular_lattice(61, 40)
+    f, _ = external_forces(net, 1.0, 70.0)
+    fixed, owner, spring = bd.constraints(net, bd.FloorModel("rigid"), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring).reduce(np.ones(net.n_bonds, dtype=bool))
+    K, b = red["K"], red["rhs"]
+    x_md = PardisoFactor(K).solve(b)
+    x_nd = PardisoFactor(K, ordering="nd").solve(b)
+    assert np.linalg.norm(K @ x_md - b) <= 1e-12 * np.linalg.norm(b)
+    assert np.abs(x_md - x_nd).max() <= 1e-10 * np.abs(x_md).max()
+    with pytest.raises(ValueError, match="ordering"):
+        PardisoFactor(K, ordering="metis")
