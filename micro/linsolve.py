@@ -135,6 +135,10 @@ class Factor:
         return self.solve(b)
 
 
+#: From this many dofs PARDISO orders by nested dissection instead of minimum degree
+#: (measured at 2x10^6 dofs: the same time, 3.26 GB instead of 3.86 GB).
+PARDISO_ND_FROM = 1_000_000
+
 #: Idle PARDISO handles.  Creating a ``PyPardisoSolver`` costs about half a second
 #: (MKL start-up), more than factorising a 10^4-dof network, so handles are recycled
 #: (memory freed) instead of re-created.  A cache of resources, not of results.
@@ -144,23 +148,25 @@ _PARDISO_POOL: list = []
 class PardisoFactor(Factor):
     method = "pardiso"
 
-    def __init__(self, K, upper=False, ordering="md"):
+    def __init__(self, K, upper=False, ordering="auto"):
         super().__init__(K)
         import pypardiso
 
-        checks.choice("ordering", ordering, ("md", "nd"))
+        checks.choice("ordering", ordering, ("auto", "md", "nd"))
+        if ordering == "auto":
+            ordering = "md" if K.shape[0] < PARDISO_ND_FROM else "nd"
         t = time.perf_counter()
         self._A = sp.csr_matrix(K) if upper else sp.triu(K, format="csr")
         self._A.sort_indices()
         self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
         # non-default parameters; no built-in iterative refinement (statics.refine does it
         # only when needed): 1.6x faster overall than pypardiso's defaults on these
-        # matrices, and 5-10x faster back-substitutions.  Ordering: minimum degree ("md")
-        # for a single factorisation -- its analysis is 3x cheaper than METIS nested
-        # dissection, and a harmonic solve is 1.25-1.65x faster at 10^3 - 10^6 particles
-        # (+19 % memory at 10^6); parallel nested dissection ("nd") when the numerical
-        # phase is repeated (the one-sided active set): less fill, a 1.2-1.4x faster
-        # numerical phase and back-substitution
+        # matrices, and 5-10x faster back-substitutions.  Ordering ("auto"): minimum
+        # degree ("md") for a single factorisation -- its analysis is 3x cheaper than
+        # METIS nested dissection, and a harmonic solve 1.25-1.6x faster from 10^3 to
+        # 2x10^5 particles; from PARDISO_ND_FROM dofs parallel nested dissection ("nd"),
+        # as fast there and 16 % less memory (10^6 particles).  The one-sided active set,
+        # which repeats the numerical phase, asks for "nd" (less fill)
         self._solver.set_iparm(1, 1)
         self._solver.set_iparm(2, 3 if ordering == "nd" else 0)
         self.ordering = ordering

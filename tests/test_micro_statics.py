@@ -320,7 +320,7 @@ def test_pardiso_orderings_agree_and_bad_ordering_refused():
     fixed, owner, spring = bd.constraints(net, bd.FloorModel("rigid"), "roller")
     red = LinearSystem(net, f, fixed, owner, spring).reduce(np.ones(net.n_bonds, dtype=bool))
     K, b = red["K"], red["rhs"]
-    x_md = PardisoFactor(K).solve(b)
+    x_md = PardisoFactor(K, ordering="md").solve(b)
     x_nd = PardisoFactor(K, ordering="nd").solve(b)
     assert np.linalg.norm(K @ x_md - b) <= 1e-12 * np.linalg.norm(b)
     assert np.abs(x_md - x_nd).max() <= 1e-10 * np.abs(x_md).max()
