@@ -6,8 +6,9 @@ whose ``solve(b)`` reuses the factorisation (the one-sided active set relies on 
 Methods
 -------
 ``"auto"``
-    PARDISO if installed and the system has at least ``AUTO_PARDISO_MIN_DOF`` dofs,
-    SuperLU otherwise.
+    PARDISO if installed and the system has at least ``AUTO_PARDISO_MIN_DOF`` dofs
+    (``AUTO_PARDISO_MIN_DOF_WARM`` once PARDISO has run in the process: its start-up is
+    paid), SuperLU otherwise.
 ``"pardiso"``
     MKL PARDISO through ``pypardiso`` (optional extra ``fast``), run as a real
     symmetric positive definite solver (``mtype = 2``, upper triangle; minimum-degree
@@ -64,16 +65,25 @@ def have_pyamg() -> bool:
     return importlib.util.find_spec("pyamg") is not None
 
 
-#: Below this many dofs "auto" uses SuperLU: it is as fast there and has no start-up cost.
-AUTO_PARDISO_MIN_DOF = 20_000
+#: "auto" uses SuperLU below this many dofs while PARDISO has not run in the process:
+#: MKL's start-up (about 0.25 s, once per process) costs more than a SuperLU solve there.
+AUTO_PARDISO_MIN_DOF = 40_000
+
+#: ... and below this many once PARDISO has run (a study solving many networks): above it
+#: PARDISO is faster (measured 5460 dofs: 0.014 s against SuperLU's 0.019 s; 22 120 dofs:
+#: 0.045 s against 0.104 s).
+AUTO_PARDISO_MIN_DOF_WARM = 5_000
+
+_pardiso_started = False  # MKL loaded in this process (a resource, like the handle pool)
 
 
 def resolve_method(method: str, n_dof: int | None = None) -> str:
     checks.choice("solver", method, METHODS)
     if method == "auto":
-        if n_dof is not None and n_dof < AUTO_PARDISO_MIN_DOF:
+        if not have_pardiso():
             return "splu"
-        return "pardiso" if have_pardiso() else "splu"
+        least = AUTO_PARDISO_MIN_DOF_WARM if _pardiso_started else AUTO_PARDISO_MIN_DOF
+        return "splu" if n_dof is not None and n_dof < least else "pardiso"
     if method == "pardiso" and not have_pardiso():
         raise ValueError("solver='pardiso' needs pypardiso (pip install granular-slab[fast])")
     if method == "amg" and not have_pyamg():
@@ -158,7 +168,9 @@ class PardisoFactor(Factor):
         t = time.perf_counter()
         self._A = sp.csr_matrix(K) if upper else sp.triu(K, format="csr")
         self._A.sort_indices()
+        global _pardiso_started
         self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
+        _pardiso_started = True
         # non-default parameters; no built-in iterative refinement (statics.refine does it
         # only when needed): 1.6x faster overall than pypardiso's defaults on these
         # matrices, and 5-10x faster back-substitutions.  Ordering ("auto"): minimum

@@ -286,7 +286,9 @@ def test_tangential_springs_refused_until_friction():
 
 
 def test_larger_lattice_balanced_and_solvers_agree():
-    net = micro.triangular_lattice(131, 100)  # 1.3e4 particles, 2.6e4 dofs: PARDISO under "auto"
+    net = micro.triangular_lattice(131, 100)  # 1.3e4 particles, 2.6e4 dofs
+    if have_pardiso():
+        micro.solve(micro.triangular_lattice(5, 3), solver="pardiso")  # MKL started: "auto" may use it
     sol = micro.solve(net, angle=80.0)
     assert sol.info["solver"] == ("pardiso" if have_pardiso() else "splu") and sol.info["n_dof"] > 20_000
     assert_balanced(sol)
@@ -326,3 +328,17 @@ def test_pardiso_orderings_agree_and_bad_ordering_refused():
     assert np.abs(x_md - x_nd).max() <= 1e-10 * np.abs(x_md).max()
     with pytest.raises(ValueError, match="ordering"):
         PardisoFactor(K, ordering="metis")
+
+
+def test_auto_solver_choice_accounts_for_pardiso_start_up(monkeypatch):
+    from micro import linsolve
+
+    monkeypatch.setattr(linsolve, "have_pardiso", lambda: True)
+    monkeypatch.setattr(linsolve, "_pardiso_started", False)
+    assert linsolve.resolve_method("auto", 20_000) == "splu"          # a cold start costs more
+    assert linsolve.resolve_method("auto", linsolve.AUTO_PARDISO_MIN_DOF) == "pardiso"
+    monkeypatch.setattr(linsolve, "_pardiso_started", True)
+    assert linsolve.resolve_method("auto", 20_000) == "pardiso"       # started: PARDISO is faster
+    assert linsolve.resolve_method("auto", 1_000) == "splu"
+    monkeypatch.setattr(linsolve, "have_pardiso", lambda: False)
+    assert linsolve.resolve_method("auto", 10**6) == "splu"
