@@ -52,7 +52,7 @@ def run_harmonic(n, solver="auto"):
                 residual=sol.info["residual"])
 
 
-def run_one_sided(n, repeats=2):
+def run_one_sided(n, repeats=3):
     """One-sided vs harmonic on the same network, side by side, each a full ``micro.solve``
     (assembly, rattler checks, factorisation(s), solves).  A warm-up on a small lattice first:
     process start-up (imports, MKL's PARDISO handle, about 0.5 s once per process) is not the
@@ -173,7 +173,7 @@ def main(argv=None):
 
     if args.only in (None, "one_sided"):
         print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")
-        print("(full micro.solve each, same network, side by side, best of 2; 'same' = the harmonic solve with the")
+        print("(full micro.solve each, same network, side by side, best of 3; 'same' = the harmonic solve with the")
         print(" linear solver the one-sided solve used; 'vs LS' = one-sided time over the bare linear solve,")
         print(" factorisation + back-substitution, inside that harmonic solve)")
         print(f"{'particles':>10} {'dofs':>7} {'solvers':>14} {'harm s':>7} {'same s':>7} {'1-sided s':>9} "

@@ -43,7 +43,7 @@ Cost.  Every iteration is one numerical refactorisation and one back-substitutio
   product ``K.data = M k_A`` (``M`` maps bond stiffnesses to matrix entries, built
   once), never by a sparse matrix product (which drops entries that cancel and so
   changes the pattern).  PARDISO then repeats only its numerical phase on the upper
-  triangle: the ordering and symbolic analysis (about two thirds of a factorisation)
+  triangle: the ordering and symbolic analysis (half or more of a factorisation)
   are done once.  For this reason ``solver="auto"`` uses PARDISO, when installed, for
   one-sided solves from ``ONE_SIDED_PARDISO_MIN_DOF`` dofs.
 - *warm start*: each step solves for the correction from the current iterate, so a
@@ -199,7 +199,7 @@ class _Solver:
         t = time.perf_counter()
         if self.method == "pardiso":
             if first:
-                self.F = PardisoFactor(self.asm.upper(kc), upper=True, ordering="nd")
+                self.F = PardisoFactor(self.asm.upper(kc), upper=True)
             else:  # the fixed-pattern assembly guarantees the pattern
                 self.F.refactor(self.asm.upper(kc), upper=True, same_pattern=True)
         elif self.method == "amg":

@@ -12,8 +12,8 @@ Methods
 ``"pardiso"``
     MKL PARDISO through ``pypardiso`` (optional extra ``fast``), run as a real
     symmetric positive definite solver (``mtype = 2``, upper triangle; minimum-degree
-    ordering for a single factorisation, parallel nested dissection when the numerical
-    phase is repeated): the default for large systems when installed.
+    ordering below ``PARDISO_ND_FROM`` dofs, parallel nested dissection from there): the
+    default for large systems when installed.
 ``"splu"``
     scipy SuperLU with the minimum-degree ordering of ``A^T + A`` (a fill-reducing
     ordering suited to symmetric matrices; the scipy default COLAMD fills about twice
@@ -177,8 +177,10 @@ class PardisoFactor(Factor):
         # degree ("md") for a single factorisation -- its analysis is 3x cheaper than
         # METIS nested dissection, and a harmonic solve 1.25-1.6x faster from 10^3 to
         # 2x10^5 particles; from PARDISO_ND_FROM dofs parallel nested dissection ("nd"),
-        # as fast there and 16 % less memory (10^6 particles).  The one-sided active set,
-        # which repeats the numerical phase, asks for "nd" (less fill)
+        # as fast there and 16 % less memory (10^6 particles).  The one-sided active set
+        # repeats the numerical phase, where nested dissection has less fill, yet measured
+        # it is as fast with minimum degree up to 10^5 particles (within 5 %), so it uses
+        # the same choice
         self._solver.set_iparm(1, 1)
         self._solver.set_iparm(2, 3 if ordering == "nd" else 0)
         self.ordering = ordering
