@@ -30,11 +30,21 @@ for many iterations.  Keeping a fraction ``gamma`` of the open bonds' stiffness 
 Newton matrix (a Levenberg-Marquardt-type regularisation) bounds the step; ``gamma``
 follows the residual down (``theta = REGULARISATION``), and below ``10 EPS_OPEN`` it is
 ``EPS_OPEN``, which only keeps the matrix non-singular, so the final steps are plain
-Newton steps (fast local convergence).  The first solve, all bonds closed, only picks the first set
-(its bonds in tension); the iteration then restarts from ``u = 0``, where the residual,
-and so ``gamma``, is largest.  Measured (``benchmarks/micro.py --only one_sided``, force
-of 150 weights under gravity): 11 / 12 / 14 / 14 iterations at 10^3 / 10^4 / 5x10^4 /
-10^5 particles, against 15 / 16 / 19 / 23-25 for the unregularised method.
+Newton steps (fast local convergence).  The first solve, all bonds closed, only picks
+the first set (its bonds in tension); the iteration then restarts from ``u = 0``, where
+the residual, and so ``gamma``, is largest.  Measured (``benchmarks/micro.py --only
+one_sided``, force of 150 weights under gravity): 11 / 12 / 14 / 14 iterations at
+10^3 / 10^4 / 5x10^4 / 10^5 particles, against 15 / 16 / 19 / 23-25 for the plain
+method; the solve costs 2.7-4.6 harmonic solves of the same network.
+
+What is refused.  A consistent set whose closed bonds form a mechanism (no gravity
+pre-stress: the forces balance, the displacement is arbitrary) is found by two steps of
+inverse iteration on the last factorisation (:func:`_check_stable`) and raises
+:class:`~micro.linsolve.SingularStiffnessError`; a load that drives a mechanism (the
+energy, convex, keeps falling: ``walls="free"`` under gravity) raises
+:class:`ActiveSetConvergenceError` as soon as a full Newton step on an unchanged set
+leaves the residual where it was, or the energy has fallen 1e8 times below the
+all-closed one.
 
 Cost.  Every iteration is one numerical refactorisation and one back-substitution:
 
