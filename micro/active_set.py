@@ -431,6 +431,26 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             f"({int((~closed).sum())} bonds open at the last iterate, relative residual {res:.2g})")
 
     _check_stable(lin, closed, k_all, factored[1], Cf, CfT, S)
+    # The iteration balanced the true forces, min(e, 0) k; the solution reports k e on every
+    # closed bond, and bonds inside the hysteresis (0 < e <= tol) differ by up to k tol
+    # (1e-8 of the load at K1/K2 = 1e-4).  Balance those forces to round-off: a step or
+    # two on the factorisation already made.
+    k_set = np.where(closed, k_all, 0.0)
+    ex = Cf @ x  # afresh: the iteration updated the extensions step by step
+
+    def set_residual(x, ex):
+        return _norm(f - (CfT @ (k_set * ex) + S * x))
+
+    res_set = set_residual(x, ex)
+    for _ in range(2):
+        if res_set <= 1e-13 * fnorm:
+            break
+        x_try = x + lin.solve(f - (CfT @ (k_set * ex) + S * x))
+        ex_try = Cf @ x_try
+        res_try = set_residual(x_try, ex_try)
+        if not res_try < res_set:  # an ill-conditioned set: the step would not help
+            break
+        x, ex, res_set = x_try, ex_try, res_try
     u = system.displacement(red, x)
     active = closed & (k_all > 0)
     e = ex

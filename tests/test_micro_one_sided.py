@@ -115,8 +115,9 @@ def test_one_sided_cost_is_one_refactorisation_per_iteration(loaded):
     assert info["iterations"] >= 2
     # each Newton step: at most one numerical refactorisation and exactly one back-substitution;
     # then two back-substitutions of the stability check (inverse iteration for a mechanism)
+    # and at most two of the final balance of the reported forces
     assert info["factorizations"] <= info["iterations"]
-    assert info["backsolves"] == info["iterations"] + 2
+    assert info["iterations"] + 2 <= info["backsolves"] <= info["iterations"] + 4
     # the regularisation follows the residual down to EPS_OPEN, and the residual falls to rtol
     assert info["gamma_trace"][-1] == EPS_OPEN and info["residual_trace"][-1] <= 1e-12
 
@@ -207,3 +208,14 @@ def test_one_sided_refuses_amg_with_a_reason():
     net = micro.triangular_lattice(11, 6)
     with pytest.raises(ValueError, match="solver='amg' is not available with one_sided=True"):
         micro.solve(net, force=5.0, gravity=1.0, one_sided=True, solver="amg")
+
+
+@pytest.mark.parametrize("ratio", [1e-4, 1e4])
+def test_one_sided_extreme_anisotropy_balanced(ratio):
+    # K1/K2 = 1e-4 makes the hysteresis of the set (relative to the softest spring) wide:
+    # the reported forces are still balanced to round-off, and carry no tension
+    net = micro.triangular_lattice(41, 20, K1=ratio, K2=1.0)
+    sol = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+    f = sol.bond_forces
+    assert sol.open_bonds.sum() > 0 and f.max() <= 1e-10 * np.abs(f).max()
+    assert np.abs(sol.net_forces()).max() <= 1e-10 * 150.0
