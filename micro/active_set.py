@@ -400,8 +400,11 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             # a full Newton step on an unchanged set that leaves the residual: the closed
             # bonds are (nearly) a mechanism along it, held only by the regularisation
             if gamma_floor:
-                if res <= 1e-9:
-                    break  # the round-off floor of the residual
+                if res <= 1e-6:
+                    # the round-off floor of an ill-conditioned set (1e-8 at K1/K2 = 1e4),
+                    # not a mechanism: that leaves a residual of order one.  The polish,
+                    # the stability check and the balance check of the solution follow
+                    break
                 raise ActiveSetConvergenceError(
                     f"one-sided springs: no stable equilibrium: the closed bonds of the set reached after "
                     f"{iterations} iterations ({int((~closed).sum())} open) form a mechanism that the load "

@@ -219,3 +219,13 @@ def test_one_sided_extreme_anisotropy_balanced(ratio):
     f = sol.bond_forces
     assert sol.open_bonds.sum() > 0 and f.max() <= 1e-10 * np.abs(f).max()
     assert np.abs(sol.net_forces()).max() <= 1e-10 * 150.0
+
+
+def test_round_off_floor_is_not_taken_for_a_mechanism():
+    # at K1/K2 = 1e4 on 201 x 100 the residual stalls at ~1e-8 (conditioning), on a stable
+    # set: solved, not refused as a load-driven mechanism (which stalls at order one)
+    net = micro.triangular_lattice(201, 100, K1=1e4, K2=1.0)
+    sol = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+    f = sol.bond_forces
+    assert sol.open_bonds.sum() > 0 and f.max() <= 1e-10 * np.abs(f).max()
+    assert np.abs(sol.net_forces()).max() <= 1e-10 * 150.0
