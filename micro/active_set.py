@@ -442,28 +442,27 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
     ex = Cf @ x  # afresh: the iteration updated the extensions step by step
 
     def set_residual(x, ex):
-        return _norm(f - (CfT @ (k_set * ex) + S * x))
+        return f - (CfT @ (k_set * ex) + S * x)
 
-    res_set = set_residual(x, ex)
+    r_set = set_residual(x, ex)
     for _ in range(2):
-        if res_set <= 1e-13 * fnorm:
+        if _norm(r_set) <= 1e-13 * fnorm:
             break
-        x_try = x + lin.solve(f - (CfT @ (k_set * ex) + S * x))
+        x_try = x + lin.solve(r_set)
         ex_try = Cf @ x_try
-        res_try = set_residual(x_try, ex_try)
-        if not res_try < res_set:  # an ill-conditioned set: the step would not help
+        r_try = set_residual(x_try, ex_try)
+        if not _norm(r_try) < _norm(r_set):  # an ill-conditioned set: the step would not help
             break
-        x, ex, res_set = x_try, ex_try, res_try
+        x, ex, r_set = x_try, ex_try, r_try
     u = system.displacement(red, x)
     active = closed & (k_all > 0)
-    e = ex
     red_final = dict(red, k=np.where(active, k_all, 0.0))
     info = dict(info, solver=lin.method, iterations=iterations, factorizations=lin.factorizations,
                 backsolves=lin.backsolves,
-                max_tension=float(np.max(np.where(active, k_all * e, 0.0), initial=0.0)),
+                max_tension=float(np.max(np.where(active, k_all * ex, 0.0), initial=0.0)),
                 alpha=trace["alpha"], residual_trace=trace["res"], gamma_trace=trace["gamma"],
                 n_open_trace=trace["open"], changed_trace=trace["changed"], refactor_trace=trace["refactor"],
-                min_gap=float(np.min(np.where(~active & (k_all > 0), e, np.inf), initial=np.inf)))
+                min_gap=float(np.min(np.where(~active & (k_all > 0), ex, np.inf), initial=np.inf)))
     sol = system.finish(red_final, u, active, load_particle=load_particle, info=info)
     sol.info["timings"]["total"] = time.perf_counter() - t0 + system.timings["assemble_C"]
     return sol

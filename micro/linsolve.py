@@ -149,7 +149,7 @@ class Factor:
 #: (measured at 2x10^6 dofs: the same time, 3.26 GB instead of 3.86 GB).
 PARDISO_ND_FROM = 1_000_000
 
-#: Idle PARDISO handles.  Creating a ``PyPardisoSolver`` costs about half a second
+#: Idle PARDISO handles.  The first ``PyPardisoSolver`` of a process costs 0.25-0.5 s
 #: (MKL start-up), more than factorising a 10^4-dof network, so handles are recycled
 #: (memory freed) instead of re-created.  A cache of resources, not of results.
 _PARDISO_POOL: list = []
