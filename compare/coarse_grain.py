@@ -79,7 +79,7 @@ import scipy.sparse as sp
 from scipy import special
 from scipy.spatial import cKDTree
 
-from slab import checks
+from core import checks
 
 from .kernels import Kernel, kernel as make_kernel
 

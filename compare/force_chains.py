@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slab import checks
-from slab.figures import save_figure
+from core import checks
+from core.figures import save_figure
 
 
 @dataclass(frozen=True)

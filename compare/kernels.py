@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import special
 
-from slab import checks
+from core import checks
 
 KERNELS = ("gaussian", "lucy", "heaviside")
 

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from slab import checks
-from slab.figures import save_figure
+from core import checks
+from core.figures import save_figure
 
 from . import coarse_grain as cg
 from .kernels import kernel as make_kernel

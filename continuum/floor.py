@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-from slab import checks
+from core import checks
 
 from .material import Material
 

@@ -45,7 +45,7 @@ PARDISO_FROM = 300_000
 
 def resolve(name: str, definite: bool, n: int = 0) -> str:
     """The solver that ``name`` stands for (``"auto"``: the best available for ``n`` unknowns)."""
-    from slab import checks
+    from core import checks
 
     checks.choice("solver", name, SOLVERS)
     avail = available_solvers()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from slab import checks
+from core import checks
 
 
 @dataclass(frozen=True)

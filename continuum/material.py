@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 #: Below this ratio of the softest normal-stress eigenvalue to C66 the material is
 #: called near-singular: its response is a narrow, nearly hyperbolic fan that a

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from meshes import MeshSpec
-from slab import checks
+from core import checks
 
 #: default sizes relative to the slab height at resolution 1 (calibrated by benchmarks/continuum.py)
 H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}

@@ -147,7 +147,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from slab import checks
+from core import checks
 
 from .load import PointForce
 from .material import Material

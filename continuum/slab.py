@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from slab import checks
+from core import checks
 
 from .floor import Floor
 from .material import Material

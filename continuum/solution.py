@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 from .fem import scalar_facet_dofs
 from .floor_traction import FloorTrace

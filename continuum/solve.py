@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from meshes import slab_mesh
-from slab import checks
+from core import checks
 
 from . import accuracy, linear_solver
 from .fem import FORMULATIONS, assemble_and_solve

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from slab import checks
+from core import checks
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 FLOOR_KINDS = ("rigid", "frictionless", "winkler")
 WALL_KINDS = ("roller", "clamped", "free")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 from . import boundary as bd
 from .statics import LinearSystem, _check_network, solve_harmonic

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from slab import checks
+from core import checks
 
 from .network import HORIZONTAL, OBLIQUE, Network
 

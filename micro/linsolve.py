@@ -48,7 +48,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from slab import checks
+from core import checks
 
 METHODS = ("auto", "pardiso", "splu", "spsolve", "amg")
 

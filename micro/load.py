@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from slab import checks
+from core import checks
 
 
 def point_force(magnitude: float, angle: float) -> np.ndarray:

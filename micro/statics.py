@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from slab import checks
+from core import checks
 
 from . import boundary as bd
 from .linsolve import SingularStiffnessError, factorize, resolve_method, rigid_body_modes

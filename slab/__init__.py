@@ -1,3 +1,3 @@
-"""The toolkit's shared layer: input checks, the ``slab`` command line."""
+"""The command line, scene files, sweeps and studies (the top layer)."""
 
 __version__ = "0.1.0"

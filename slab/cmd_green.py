@@ -88,7 +88,7 @@ def main(args) -> int:
     import numpy as np
 
     from continuum import PointForce, Slab, series, solve
-    from slab import checks
+    from core import checks
     from slab.study import check_out_dir
 
     slab = Slab(width=args.width, height=args.height, material=_material(args), floor=_floor(args), walls=args.walls)

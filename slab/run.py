@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figures import save_figure as _save_pair
+from core.figures import save_figure as _save_pair
 from .plan import Plan, gravity_per_particle, make_plan
 from .scene import Scene
 

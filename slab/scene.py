@@ -96,7 +96,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-from . import checks
+from core import checks
 
 try:  # Python >= 3.11
     import tomllib

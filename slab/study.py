@@ -41,7 +41,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import __version__
-from .figures import save_figure
+from core.figures import save_figure
 from .scene import SceneError, Scene, canonical_json, check_sweep, diff
 
 #: Version of the on-disk layout.

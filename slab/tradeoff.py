@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .figures import save_figure
+from core.figures import save_figure
 from .scene import Scene
 
 

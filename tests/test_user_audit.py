@@ -15,7 +15,7 @@ import compare
 import micro
 from continuum import Material, Slab
 from micro.distribution import force_distribution
-from slab import checks
+from core import checks
 
 
 # ---------------------------------------------------------------------------- continuum

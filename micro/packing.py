@@ -1,0 +1,154 @@
+"""The data model of a packing: disks in contact, at rest between two walls on a floor.
+
+A :class:`Packing` is what a deposition (or compression) protocol returns and what the
+frictional statics of :func:`micro.solve` start from.  It is a contact network: the
+particle-particle contacts are its bonds (so every tool that reads ``positions``,
+``radius`` and ``bonds`` accepts it), and the contacts with the floor and the two side
+walls are listed beside them.
+
+Units: lengths in mean particle diameters (the mean diameter is 1), forces in mean
+particle weights (the mean weight is 1, gravity points along ``-z``).  Stiffnesses are
+in mean weights per mean diameter (the paper's ``kn = 3000 m g / R`` is 6000 here).
+Coordinates: ``x`` horizontal, ``z`` vertical, floor at ``z = 0``, the walls at
+``x = left_wall`` and ``x = right_wall``.  Signs: normal forces tension positive (so a
+resting contact has a normal force <= 0); the tangential force of contact ``(i, j)`` is
+the force on ``j`` along ``t = (-n_z, n_x)``, with ``n`` the unit vector from ``i`` to
+``j``; the force on ``i`` is the opposite.  For a wall contact ``n`` points from the
+particle to the wall (``(0, -1)`` for the floor) and the tangential force is the force
+the particle exerts on the wall along ``t``.
+
+Contact model (linear spring-dashpot, as LAMMPS ``pair granular`` with ``hooke`` normal
+and ``linear_history`` tangential and a Coulomb limit): normal force
+``-kn * overlap`` with ``overlap = r_i + r_j - |x_j - x_i|`` (> 0 in contact), tangential
+spring ``-kt * xi`` with ``|kt xi| <= mu |f_n|``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+#: Wall kinds, stored in :attr:`Packing.wall_side`.
+FLOOR, LEFT, RIGHT = 0, 1, 2
+
+
+@dataclass(frozen=True, eq=False)
+class Packing:
+    """A packing of disks at rest.
+
+    Attributes
+    ----------
+    positions : (N, 2) float64
+        Disk centres ``(x, z)``, in the frame in which the loaded particle sits at ``x = 0``.
+    radius : (N,) float64
+        Disk radii (mean diameter 1).
+    weight : (N,) float64
+        Particle weights (mean 1; proportional to the disk area).
+    bonds : (C, 2) int64
+        Particle-particle contacts ``(i, j)``, ``i < j``.
+    normal_forces : (C,) float64
+        Resting normal contact forces, tension positive (<= 0).
+    tangential_forces : (C,) float64
+        Resting tangential forces (see the module docstring for the sign).
+    tangential_displacement : (C,) float64
+        The tangential springs' elastic stretch ``xi`` (history), with
+        ``tangential_forces = -kt * xi`` up to the Coulomb cap.
+    wall_particles : (W,) int64
+        Particles in contact with the floor or a wall.
+    wall_side : (W,) int8
+        :data:`FLOOR`, :data:`LEFT` or :data:`RIGHT`.
+    wall_normal_forces, wall_tangential_forces, wall_tangential_displacement : (W,) float64
+        The same for the wall contacts.
+    left_wall, right_wall : float
+        ``x`` of the side-wall planes.
+    kn, kt : float
+        Normal and tangential contact stiffness (mean weights per mean diameter).
+    friction, wall_friction : float
+        Coulomb coefficients between particles and with the walls and floor.
+    gravity : float
+        Weight per unit mass the packing rests under (1 for poured packings, 0 for
+        compressed ones).
+    top_particles : (T,) int64
+        The particles of the top layer, sorted by ``x``.
+    load_particle : int
+        The top-layer particle nearest the centre (the point force acts on it).
+    rattlers : (R,) int64
+        Particles that carry no force in the resting state (fewer than the contacts
+        needed to hold them); kept in the packing, taken out of solves.
+    meta : dict
+        How it was made: protocol, engine and version, seed, polydispersity and size
+        distribution, number of steps, final kinetic energy per particle, wall time.
+    """
+
+    positions: np.ndarray
+    radius: np.ndarray
+    weight: np.ndarray
+    bonds: np.ndarray
+    normal_forces: np.ndarray
+    tangential_forces: np.ndarray
+    tangential_displacement: np.ndarray
+    wall_particles: np.ndarray
+    wall_side: np.ndarray
+    wall_normal_forces: np.ndarray
+    wall_tangential_forces: np.ndarray
+    wall_tangential_displacement: np.ndarray
+    left_wall: float
+    right_wall: float
+    kn: float
+    kt: float
+    friction: float
+    wall_friction: float
+    gravity: float
+    top_particles: np.ndarray
+    load_particle: int
+    rattlers: np.ndarray
+    meta: dict = field(default_factory=dict)
+    floor_z: float = 0.0
+    top_z: Optional[float] = None
+
+    def __post_init__(self):
+        for name in ("positions", "radius", "weight", "bonds", "normal_forces", "tangential_forces",
+                     "tangential_displacement", "wall_particles", "wall_side", "wall_normal_forces",
+                     "wall_tangential_forces", "wall_tangential_displacement"):
+            arr = getattr(self, name)
+            if isinstance(arr, np.ndarray):
+                arr.setflags(write=False)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n_particles(self) -> int:
+        return len(self.positions)
+
+    @property
+    def n_bonds(self) -> int:
+        return len(self.bonds)
+
+    @property
+    def frictional(self) -> bool:
+        """True when tangential springs act (``kt > 0`` and some friction)."""
+        return self.kt > 0 and max(self.friction, self.wall_friction) > 0
+
+    @property
+    def floor_particles(self) -> np.ndarray:
+        """Particles touching the floor, sorted by ``x``."""
+        p = self.wall_particles[self.wall_side == FLOOR]
+        return p[np.argsort(self.positions[p, 0], kind="stable")]
+
+    @property
+    def directions(self) -> np.ndarray:
+        """(C, 2) unit vectors from particle ``i`` to particle ``j`` of every contact."""
+        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
+        return d / np.linalg.norm(d, axis=1)[:, None]
+
+    @property
+    def overlaps(self) -> np.ndarray:
+        """(C,) ``r_i + r_j - |x_j - x_i|`` of every contact (> 0 in contact)."""
+        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
+        return self.radius[self.bonds].sum(axis=1) - np.linalg.norm(d, axis=1)
+
+    def coordination(self) -> np.ndarray:
+        """(N,) number of contacts per particle, wall contacts included."""
+        n = np.bincount(self.bonds.ravel(), minlength=self.n_particles)
+        return n + np.bincount(self.wall_particles, minlength=self.n_particles)
