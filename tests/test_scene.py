@@ -156,3 +156,41 @@ def test_compression_load_is_micro_only_without_floor_outputs():
     assert err(MICRO + "[load]\nstrain = 0.01\n").key == "load.strain"
     assert "not valid TOML" in str(err(comp + "[micro]\n"))  # a table given twice
     assert err(comp.replace("rows = 4", "rows = 4\none_sided = true")).key == "micro.one_sided"
+
+
+def test_scene_files_are_read_with_a_bound(tmp_path, capsys):
+    """/dev/zero (endless) and an oversized file are refused after reading at most the
+    bound, with one line naming the file."""
+    import time
+
+    from slab import cli
+
+    t0 = time.monotonic()
+    with pytest.raises(SceneError, match="larger than 1024 KiB") as info:
+        scene.load("/dev/zero")
+    assert info.value.source == "/dev/zero" and time.monotonic() - t0 < 5
+    big = tmp_path / "big.toml"
+    big.write_text(MICRO + "# " + "x" * scene.MAX_SCENE_BYTES + "\n")
+    with pytest.raises(SceneError, match="larger than"):
+        scene.load(big)
+    ok = tmp_path / "ok.toml"
+    ok.write_text(MICRO + "# " + "x" * (scene.MAX_SCENE_BYTES - len(MICRO) - 10) + "\n")
+    assert scene.load(ok).micro.rows == 4  # just under the bound is read whole
+    assert cli.main(["run", "/dev/zero", "--plan"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "/dev/zero" in err and "Traceback" not in err
+
+
+def test_validation_and_rules_are_separate_stages():
+    """Each section is checked alone by slab.scene.validate; slab.scene.rules then checks
+    what sections must agree on: an isotropic material is a valid [material] by itself,
+    and refused only by the rule that a network needs lattice springs."""
+    from slab.scene import rules, validate
+
+    data = {"scene": {"models": ["micro"], "outputs": ["floor_profile"]}, "micro": {"rows": 4},
+            "material": {"kind": "isotropic", "E": 1.0, "nu": 0.2}}
+    n = validate.Validator("v.toml").sections(data)
+    assert n["material"] == {"kind": "isotropic", "E": 1.0, "nu": 0.2}
+    with pytest.raises(SceneError) as info:
+        rules.apply(n, data, validate.Validator("v.toml"))
+    assert info.value.key == "material.kind" and "lattice" in str(info.value)

@@ -1,0 +1,164 @@
+"""The physics rules of a scene: what keys of different sections must agree on.
+
+:mod:`slab.scene.validate` checks each section by itself; these rules check the scene as
+a whole, in this order:
+
+- a spring network (``micro`` in ``scene.models``) needs lattice springs, sets the slab's
+  size itself (no ``slab.width``/``slab.height``) and rests on a rigid, frictionless or
+  Winkler floor (not a substrate); it needs ``micro.rows``;
+- a continuum-only scene needs ``slab.width`` and ``slab.height``;
+- a compression load is applied to a network alone (``scene.models = ["micro"]``), which
+  then has no floor (only the outputs of :data:`~slab.scene.schema.COMPRESSION_OUTPUTS`),
+  with two-sided springs;
+- ``[micro]`` and ``[continuum]`` are only given for models the scene includes, and every
+  output's models are included (:data:`~slab.scene.schema.OUTPUT_NEEDS`);
+- the material (and a substrate's) is one the continuum constructors accept (positive
+  definite stiffness);
+- every swept value gives a valid scene, ``study.mode = "zip"`` sweeps lists of equal
+  length, and seed ensembles and crossover studies need a network.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+
+from .schema import (COMPRESSION_OUTPUTS, OUTPUTS, OUTPUT_NEEDS, SCHEMA, STUDY_SECTIONS, SceneError)
+from .specs import MaterialSpec
+from .validate import Validator, set_path
+
+
+def normalise(data, source="<scene>") -> dict:
+    """The normalised content of a raw scene dict (as parsed from TOML): every section
+    checked, every default filled in, the physics rules applied.
+
+    Raises
+    ------
+    SceneError
+        At the first problem, naming its key path.
+    """
+    v = Validator(source)
+    n = v.sections(data)
+    apply(n, data, v)
+    return n
+
+
+def apply(n: dict, data: dict, v: Validator):
+    """Apply the physics rules to the sections ``n`` checked from the raw ``data``
+    (in place: keys a model does not use are dropped)."""
+    models, outputs = n["scene"]["models"], n["scene"]["outputs"]
+    micro = "micro" in models
+    kind = n["floor"]["kind"]
+    if micro and n["material"]["kind"] != "lattice":
+        v.err("material.kind", f"a spring network needs kind = 'lattice', got {n['material']['kind']!r}",
+              "lattice (when scene.models includes micro)")
+
+    sraw = data.get("slab", {})
+    if micro:
+        for key in ("width", "height"):
+            if key in sraw:
+                v.err(f"slab.{key}", "is set by the network when scene.models includes micro "
+                      "(use micro.rows, micro.columns or micro.aspect)")
+        n["slab"] = {"walls": n["slab"]["walls"]}
+    else:
+        for key in ("width", "height"):
+            if n["slab"][key] is None:
+                v.err(f"slab.{key}", "is required for a continuum-only scene", SCHEMA["slab"][key].allowed())
+
+    if n["load"]["kind"] == "compression":
+        if models != ["micro"]:
+            v.err("load.kind", "a compression load is applied to a network only: scene.models = ['micro']")
+        bad = [o for o in outputs if o not in COMPRESSION_OUTPUTS]
+        if bad:
+            v.err("scene.outputs", f"{bad[0]!r} needs a floor, and a compressed network has none",
+                  ", ".join(COMPRESSION_OUTPUTS) + " (with load.kind = 'compression')")
+
+    if micro:
+        mi = n["micro"]
+        if mi["rows"] is None:
+            v.err("micro.rows", "is required when scene.models includes micro", SCHEMA["micro"]["rows"].allowed())
+        if mi["one_sided"] and n["load"]["kind"] == "compression":
+            v.err("micro.one_sided", "a compression is solved with two-sided springs only",
+                  "false (with load.kind = 'compression')")
+    else:
+        if "micro" in data:
+            v.err("micro", "is only used when scene.models includes 'micro'")
+        n["micro"] = None
+
+    if "continuum" not in models:
+        if "continuum" in data:
+            v.err("continuum", "is only used when scene.models includes 'continuum'")
+        n["continuum"] = None
+
+    if micro and kind == "substrate":
+        v.err("floor.kind", "a spring network rests on a rigid, frictionless or winkler floor, not a substrate",
+              "rigid | frictionless | winkler (when scene.models includes micro)")
+
+    for out in outputs:
+        for m in OUTPUT_NEEDS.get(out, ()):
+            if m not in models:
+                v.err("scene.outputs", f"{out!r} needs model {m!r} in scene.models",
+                      f"outputs for models {models}: " + ", ".join(
+                          o for o in OUTPUTS if all(x in models for x in OUTPUT_NEEDS.get(o, ()))))
+
+    if "continuum" in models:
+        check_build(v, "material", lambda: MaterialSpec(**n["material"]).build())
+        if kind == "substrate":
+            check_build(v, "floor.material", lambda: MaterialSpec(**n["floor"]["material"]).build())
+
+    st = n["study"]
+    if st["sweep"]:
+        base = {k: val for k, val in data.items() if k not in STUDY_SECTIONS}
+        st["sweep"] = check_sweep(base, st["sweep"], v.source, prefix="study.sweep.")
+    if st["mode"] == "zip" and len({len(vals) for vals in st["sweep"].values()}) > 1:
+        v.err("study.sweep", "mode = 'zip' needs lists of equal length",
+              ", ".join(f"{k}: {len(vals)}" for k, vals in st["sweep"].items()))
+    if st["seeds"] is not None and not micro:
+        v.err("study.seeds", "a seed ensemble needs scene.models to include 'micro'")
+    if n["crossover"]["rows"] is not None and not micro:
+        v.err("crossover", "a crossover study needs scene.models to include 'micro'")
+
+
+def check_build(v: Validator, key: str, fn):
+    """Run a model constructor; its ``ValueError`` becomes a :class:`SceneError` at ``key``
+    (its warnings are for the run, not for validation)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fn()
+    except ValueError as exc:
+        v.err(key, str(exc))
+
+
+def check_sweep(base: dict, sweep: dict, source, prefix: str = "") -> dict:
+    """Validate ``{dotted.path: [values]}`` against a raw scene dict: every value must
+    give a valid scene.  Returns the sweep with lists of validated values."""
+    out = {}
+    for path, values in sweep.items():
+        key = f"{prefix}{path}"
+        if not isinstance(values, (list, tuple)):
+            values = [values]
+        if len(values) == 0:
+            raise SceneError(source, key, "has no values", "a non-empty list of values")
+        checked = []
+        for i, val in enumerate(values):
+            probe = copy.deepcopy(base)
+            try:
+                set_path(probe, path, val, source=source)
+            except SceneError as exc:
+                raise SceneError(source, key, exc.message, exc.allowed) from None
+            try:
+                norm = normalise(probe, source)
+            except SceneError as exc:
+                msg = exc.message if exc.key == path else (
+                    f"value {val!r}: {exc.key}: {exc.message}" if exc.key else f"value {val!r}: {exc.message}")
+                raise SceneError(source, f"{key}[{i}]", msg, exc.allowed) from None
+            sec, *rest = path.split(".")
+            node = norm[sec]
+            for r in rest:
+                node = node[r]
+            checked.append(node)
+        if len(set(map(repr, checked))) != len(checked):
+            raise SceneError(source, key, "lists a value twice", "distinct values")
+        out[path] = checked
+    return out

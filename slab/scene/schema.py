@@ -1,0 +1,170 @@
+"""The scene schema: every key of every section, its type, default and allowed range.
+
+This module is data: :data:`SCHEMA` maps ``section -> key -> F``.  What a key may hold by
+itself is said here; what keys must agree on across sections (a network needs lattice
+springs, an output needs its model, ...) is in :mod:`slab.scene.rules`; how a TOML table
+is checked against the schema is in :mod:`slab.scene.validate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Optional
+
+from core import checks
+
+
+class SceneError(ValueError):
+    """A scene that is not valid: carries the file, the key path and what is allowed."""
+
+    def __init__(self, source, key: str, message: str, allowed: str | None = None):
+        self.source = str(source) if source is not None else "<scene>"
+        self.key = key
+        self.message = message
+        self.allowed = allowed
+        text = f"{self.source}: {key}: {message}" if key else f"{self.source}: {message}"
+        if allowed:
+            text += f" (allowed: {allowed})"
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class F:
+    """One key of the schema."""
+
+    kind: str  # float, int, bool, str, choice, choices, floats, ints, order, seeds, table
+    default: Any = None
+    required: bool = False
+    low: Optional[float] = None
+    high: Optional[float] = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    length: Optional[int] = None
+    doc: str = ""
+
+    def allowed(self) -> str:
+        if self.kind in ("choice", "choices"):
+            what = " | ".join(map(str, self.choices))
+            return what if self.kind == "choice" else f"a list of: {what}"
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "str":
+            return "a string"
+        if self.kind == "order":
+            return '1, 2, 3, 4 or "auto"'
+        if self.kind == "seeds":
+            return "an integer >= 1 (ensemble size) or a list of integers >= 0"
+        if self.kind == "table":
+            return "a table"
+        base = {"float": "a number", "int": "an integer", "floats": "a list of numbers",
+                "ints": "a list of integers"}[self.kind]
+        rng = checks.range_text(self.low, self.high, self.low_open, self.high_open, fmt="g", unbounded="")
+        if self.length:
+            base += f" of length {self.length}"
+        return f"{base} {rng}".strip()
+
+
+MODELS = ("continuum", "micro")
+OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "overlay")
+MATERIAL_KINDS = ("lattice", "isotropic", "orthotropic")
+FLOOR_KINDS = ("rigid", "frictionless", "winkler", "substrate")
+
+MATERIAL = {
+    "kind": F("choice", "lattice", choices=MATERIAL_KINDS),
+    "K1": F("float", None, low=0.0),
+    "K2": F("float", None, low=0.0, low_open=True),
+    "E": F("float", None, low=0.0, low_open=True),
+    "nu": F("float", None, low=-1.0, high=0.5, low_open=True, high_open=True),
+    "C11": F("float", None),
+    "C22": F("float", None),
+    "C12": F("float", None),
+    "C66": F("float", None),
+}
+#: The parameters of each material kind, and the defaults of those that have one.
+MATERIAL_KEYS = {"lattice": ("K1", "K2"), "isotropic": ("E", "nu"),
+                 "orthotropic": ("C11", "C22", "C12", "C66")}
+MATERIAL_DEFAULTS = {"K1": 1.0, "K2": 1.0}
+#: The floor keys that belong to one floor kind only.
+FLOOR_KEYS = {"winkler": ("kn", "kt"), "substrate": ("depth", "material")}
+
+SCHEMA: dict[str, dict[str, F]] = {
+    "scene": {
+        "name": F("str", None),
+        "description": F("str", ""),
+        "models": F("choices", None, required=True, choices=MODELS),
+        "outputs": F("choices", None, required=True, choices=OUTPUTS),
+    },
+    "slab": {
+        "width": F("float", None, low=0.0, low_open=True),
+        "height": F("float", None, low=0.0, low_open=True),
+        "walls": F("choice", "roller", choices=("roller", "clamped", "free")),
+    },
+    "material": MATERIAL,
+    "floor": {
+        "kind": F("choice", "rigid", choices=FLOOR_KINDS),
+        "kn": F("float", None, low=0.0, low_open=True),
+        "kt": F("float", None, low=0.0),
+        "depth": F("float", None, low=0.0, low_open=True),
+        "material": F("table"),
+    },
+    "load": {
+        "kind": F("choice", "point", choices=("point", "compression")),
+        "strain": F("float", None, low=0.0, high=1.0, low_open=True, high_open=True),
+        "magnitude": F("float", 1.0, low=0.0, low_open=True),
+        "angle": F("float", 90.0, low=0.0, high=180.0, low_open=True, high_open=True),
+        "gravity": F("float", 0.0, low=0.0),
+    },
+    "micro": {
+        "rows": F("int", None, low=2, high=4000),
+        "columns": F("int", None, low=3, high=20000),
+        "aspect": F("float", None, low=0.1, high=50.0),
+        "disorder": F("float", 0.0, low=0.0, high=0.5, high_open=True),
+        "disorder_kind": F("choice", "uniform", choices=("uniform", "sign", "gaussian", "radial")),
+        "cutoff": F("float", None, low=0.0, high=1.7, low_open=True),
+        "layout": F("choice", "symmetric", choices=("symmetric", "staggered")),
+        "seed": F("int", 0, low=0, high=2**63 - 1),
+        "one_sided": F("bool", False),
+    },
+    "continuum": {
+        "method": F("choice", "auto", choices=("auto", "fe", "series")),
+        "order": F("order", "auto"),  # 1..4; continuum.solve says which it supports
+        "rtol": F("float", None, low=1e-7, high=0.5),
+        "resolution": F("float", None, low=0.0, high=100.0, low_open=True),
+        "solver": F("choice", "auto", choices=("auto", "pardiso", "splu", "spsolve", "amg")),
+    },
+    "compare": {
+        "width": F("float", 1.0, low=0.0, low_open=True),
+        "kernel": F("choice", "gaussian", choices=("gaussian", "lucy", "heaviside")),
+        "grid": F("ints", [41, 21], low=2, high=2000, length=2),
+        "floor_points": F("int", 201, low=3, high=100000),
+    },
+    "study": {
+        "mode": F("choice", "grid", choices=("grid", "zip")),
+        "seeds": F("seeds", None),
+        "sweep": F("table"),
+    },
+    "crossover": {
+        "rows": F("ints", None, low=2, high=4000),
+        "threshold": F("float", 0.1, low=0.0, high=1.0, low_open=True, high_open=True),
+    },
+}
+
+#: Sections that describe how a scene is studied, not what one point computes; they
+#: are left out of a point's content hash.
+STUDY_SECTIONS = ("study", "crossover")
+#: Keys that are labels only (not physics); left out of the content hash too.
+LABEL_KEYS = (("scene", "name"), ("scene", "description"))
+#: Outputs and the models each one needs.
+OUTPUT_NEEDS = {"force_chains": ("micro",), "force_distribution": ("micro",), "overlay": ("continuum", "micro")}
+#: Outputs of a compressed network (it has no floor).
+COMPRESSION_OUTPUTS = ("force_chains", "force_distribution", "bulk_fields")
+
+DEFAULT_ASPECT = 2.0
+DEFAULT_RTOL = 1e-2
+DEFAULT_STRAIN = 0.01
+ROW_SPACING = math.sqrt(3.0) / 2.0
+#: The largest scene file read (bytes): a scene is a few hundred bytes of TOML, and a path
+#: such as /dev/zero must not be read without limit.
+MAX_SCENE_BYTES = 1 << 20

@@ -1,0 +1,127 @@
+"""The typed sections of a validated scene, and the model objects they build.
+
+Each section of a scene becomes a small frozen dataclass; those that describe a model
+object build it (:meth:`MaterialSpec.build` -> :class:`continuum.Material`,
+:meth:`FloorSpec.build` -> :class:`continuum.Floor`, :meth:`LoadSpec.build` ->
+:class:`continuum.PointForce`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Optional
+
+from continuum.floor import Floor
+from continuum.load import PointForce
+from continuum.material import Material
+
+from .schema import DEFAULT_RTOL
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    kind: str
+    K1: Optional[float] = None
+    K2: Optional[float] = None
+    E: Optional[float] = None
+    nu: Optional[float] = None
+    C11: Optional[float] = None
+    C22: Optional[float] = None
+    C12: Optional[float] = None
+    C66: Optional[float] = None
+
+    def build(self) -> Material:
+        """The :class:`continuum.Material`."""
+        if self.kind == "lattice":
+            return Material.lattice(self.K1, self.K2)
+        if self.kind == "isotropic":
+            return Material.isotropic(self.E, self.nu)
+        return Material.orthotropic(self.C11, self.C22, self.C12, self.C66)
+
+
+@dataclass(frozen=True)
+class FloorSpec:
+    kind: str = "rigid"
+    kn: Optional[float] = None
+    kt: Optional[float] = None
+    depth: Optional[float] = None
+    material: Optional[MaterialSpec] = None
+
+    def build(self) -> Floor:
+        """The :class:`continuum.Floor`."""
+        if self.kind == "winkler":
+            return Floor.winkler(self.kn, self.kt or 0.0)
+        if self.kind == "substrate":
+            return Floor.substrate(self.material.build(), self.depth)
+        return Floor(self.kind)
+
+
+@dataclass(frozen=True)
+class SlabSpec:
+    width: Optional[float] = None
+    height: Optional[float] = None
+    walls: str = "roller"
+
+
+@dataclass(frozen=True)
+class LoadSpec:
+    kind: str = "point"
+    strain: Optional[float] = None
+    magnitude: float = 1.0
+    angle: float = 90.0
+    gravity: float = 0.0
+
+    def build(self) -> PointForce:
+        """The :class:`continuum.PointForce`."""
+        return PointForce(self.magnitude, self.angle)
+
+
+@dataclass(frozen=True)
+class MicroSpec:
+    rows: Optional[int] = None
+    columns: Optional[int] = None
+    aspect: Optional[float] = None
+    disorder: float = 0.0
+    disorder_kind: str = "uniform"
+    cutoff: Optional[float] = None
+    layout: str = "symmetric"
+    seed: int = 0
+    one_sided: bool = False
+
+
+@dataclass(frozen=True)
+class ContinuumSpec:
+    method: str = "auto"
+    order: Any = "auto"
+    rtol: Optional[float] = None
+    resolution: Optional[float] = None
+    solver: str = "auto"
+
+    @property
+    def target(self) -> Optional[float]:
+        """The accuracy target in force: ``rtol``, or 0.01 when neither ``rtol`` nor a
+        fixed ``resolution`` is given."""
+        if self.rtol is None and self.resolution is None:
+            return DEFAULT_RTOL
+        return self.rtol
+
+
+@dataclass(frozen=True)
+class CompareSpec:
+    width: float = 1.0
+    kernel: str = "gaussian"
+    grid: tuple = (41, 21)
+    floor_points: int = 201
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    mode: str = "grid"
+    seeds: Optional[tuple] = None
+    sweep: tuple = ()  # ((path, (values...)), ...)
+
+
+@dataclass(frozen=True)
+class CrossoverSpec:
+    rows: Optional[tuple] = None
+    threshold: float = 0.1
