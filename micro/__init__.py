@@ -9,8 +9,10 @@ See ``shared/INTERFACE.md``::
     x, fz = sol.floor_forces()
     sol = micro.compress(net, strain=0.01)
     slab = micro.equivalent_slab(net, floor="rigid", walls="roller")
+    x, fz = micro.series.floor_forces(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0)
 """
 
+from . import series
 from .boundary import FloorModel
 from .compress import compress
 from .equivalent import equivalent_slab

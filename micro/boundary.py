@@ -25,7 +25,30 @@ contact point is ``(x_i -+ r_i, z_i)``.
 
 - ``"roller"``: frictionless wall, ``u_x = 0`` (the wall pushes horizontally only);
 - ``"clamped"``: ``u = 0``;
-- ``"free"``: no wall.
+- ``"free"``: no wall;
+- ``"mirror"``: the walls are mirror-symmetry planes, and the network is the cell of the
+  lattice continued by reflection at them (period twice the wall distance).  The planes
+  pass through the centres of the wall particles: a triangular lattice is mirror
+  symmetric about a vertical line through a site, whereas a plane at the disk edges
+  would need a particle on it in the rows that do not reach the wall.  What is exact
+  for the reflected lattice, restricted to one cell:
+
+  * a wall particle (on the plane) has ``u_x = 0`` (symmetry), all its bonds at full
+    stiffness (the bonds to its mirror images are images of its real bonds);
+  * a particle on the plane is shared by two cells, so its floor springs, its weight
+    and a top-row load on it count half (``kn/2``, ``g/2``); a point force on it is
+    refused (it is not shared in any natural way);
+  * the end particle of a row that does not reach the wall (the short rows of the
+    symmetric layout, every other row of the staggered one) sits half a spacing from
+    the plane; in the reflected lattice a horizontal bond ``K1`` joins it to its mirror
+    image across the plane, stretched by ``2 u_x``.  Half of it belongs to the cell:
+    a horizontal spring of stiffness ``2 K1`` from the particle to the wall (the
+    half-bond, a spring of half the length).  Its force is a wall reaction.
+
+  With these the perfect lattice under mirror walls is translation invariant in the
+  reflected picture, and :mod:`micro.series` solves it exactly by discrete Fourier
+  modes.  ``"roller"`` differs only by the missing half-bonds and full springs and
+  weights on the wall particles.  The continuum equivalent is a roller wall.
 
 Continuum equivalents are in :mod:`micro.equivalent`.
 """
@@ -39,7 +62,7 @@ import numpy as np
 from core import checks
 
 FLOOR_KINDS = ("rigid", "frictionless", "winkler")
-WALL_KINDS = ("roller", "clamped", "free")
+WALL_KINDS = ("roller", "clamped", "free", "mirror")
 
 #: dof owners, used to attribute boundary reactions to floor or walls
 NONE, FLOOR, WALL, PRESCRIBED = 0, 1, 2, 3
@@ -105,7 +128,8 @@ def constraints(net, floor: FloorModel, walls: str):
     owner : (N, 2) int8
         Who holds each fixed dof (``FLOOR`` or ``WALL``); the floor takes precedence.
     spring : (N, 2) float64
-        Floor-spring stiffness on every dof (winkler floor only).
+        Spring stiffness to a fixed point on every dof: the winkler floor, and with mirror
+        walls the half-bonds ``2 K1`` and the halving of floor springs on the planes.
     """
     checks.choice("walls", walls, WALL_KINDS)
     N = net.n_particles
@@ -113,7 +137,7 @@ def constraints(net, floor: FloorModel, walls: str):
     owner = np.zeros((N, 2), dtype=np.int8)
     spring = np.zeros((N, 2))
     walled = np.concatenate([net.left_particles, net.right_particles])
-    if walls == "roller":
+    if walls in ("roller", "mirror"):
         fixed[walled, 0] = True
         owner[walled, 0] = WALL
     elif walls == "clamped":
@@ -130,4 +154,33 @@ def constraints(net, floor: FloorModel, walls: str):
         spring[fp, 0] = floor.kt
         spring[fp, 1] = floor.kn
         # a winkler-supported dof is not fixed, unless a wall holds it
+        if walls == "mirror":
+            # a floor particle on a mirror plane is shared by two cells
+            spring[np.intersect1d(fp, walled)] *= 0.5
+        sprung = (spring > 0) & ~fixed
+        owner[sprung] = FLOOR
+    if walls == "mirror" and net.K1 > 0:
+        for ends in half_bond_particles(net):
+            np.add.at(spring[:, 0], ends, 2.0 * net.K1)  # a one-particle row is tied to both walls
+            owner[ends, 0] = np.where(owner[ends, 0] == FLOOR, FLOOR, WALL)  # the floor takes precedence
     return fixed, owner, spring
+
+
+def half_bond_particles(net):
+    """``(left, right)``: the first and last particles of the rows that do not reach the left
+    and the right wall; with mirror walls each is tied to its wall by a half-bond ``2 K1``
+    (module docstring)."""
+    N = net.n_particles
+    idx = np.arange(N)
+    first = np.full(net.rows, N, dtype=np.int64)
+    last = np.full(net.rows, -1, dtype=np.int64)
+    # the first and last of a row by lattice column (the order is that of the rows' x)
+    key = net.row.astype(np.int64) * (N + 1) + net.column
+    order = np.argsort(key, kind="stable")
+    r_sorted = net.row[order]
+    starts = np.flatnonzero(np.r_[True, r_sorted[1:] != r_sorted[:-1]])
+    stops = np.r_[starts[1:], N] - 1
+    first[r_sorted[starts]] = idx[order][starts]
+    last[r_sorted[stops]] = idx[order][stops]
+    first, last = first[first < N], last[last >= 0]
+    return (np.setdiff1d(first, net.left_particles), np.setdiff1d(last, net.right_particles))

@@ -13,7 +13,8 @@ Mapping (network built by :func:`micro.triangular_lattice`, ``d = 1``)
 - **floor**: ``rigid`` -> ``Floor.rigid()``, ``frictionless`` -> ``Floor.frictionless()``,
   winkler ``(kn, kt)`` per bottom particle -> ``Floor.winkler(kn / a, kt / a)`` with
   ``a = 1`` the spacing of the bottom row (springs per unit length).
-- **walls** as given.
+- **walls** as given; ``"mirror"`` (symmetry planes through the wall particles' centres)
+  is a roller wall.
 
 The micro floor force of contact ``i`` compares with ``sigma_zz(x_i, 0) * a_i``, ``a_i``
 the length of floor the contact stands for (:func:`floor_share`: the bottom-row spacing
@@ -55,19 +56,26 @@ def equivalent_slab(net, floor="rigid", walls="roller"):
     Raises ``ValueError`` for ``K1 = 0`` (no elastic continuum limit, see
     :meth:`continuum.Material.lattice`).
     """
+    if walls not in WALL_KINDS:
+        raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
+    return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor, walls)
+
+
+def slab_of(width, height, K1, K2, floor="rigid", walls="roller"):
+    """The continuum slab ``width x height`` of a lattice ``K1, K2`` on ``floor`` between
+    ``walls`` (the mapping of the module docstring)."""
     from continuum import Floor, Material, Slab
 
     fm = floor_model(floor)
-    if walls not in WALL_KINDS:
-        raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
     if fm.kind == "rigid":
         cf = Floor.rigid()
     elif fm.kind == "frictionless":
         cf = Floor.frictionless()
     else:
         cf = Floor.winkler(fm.kn / FLOOR_SPACING, fm.kt / FLOOR_SPACING)
-    return Slab(width=equivalent_width(net), height=equivalent_height(net),
-                material=Material.lattice(net.K1, net.K2), floor=cf, walls=walls)
+    # mirror planes through the wall particles' centres are roller walls of the continuum
+    return Slab(width=width, height=height, material=Material.lattice(K1, K2), floor=cf,
+                walls="roller" if walls == "mirror" else walls)
 
 
 def floor_share(net, x=None) -> np.ndarray:

@@ -111,13 +111,23 @@ class MicroSolution:
             mask = self.owner == kind
             p = np.flatnonzero(mask.any(axis=1))
             if kind == bd.WALL:
+                mirror = self.info.get("walls") == "mirror"
+                if mirror:
+                    # the planes through the wall particles' centres; the half-bond particles
+                    # (half a spacing inside) meet them at their disk edges
+                    hl, hr = bd.half_bond_particles(net)
+                    sides = ((np.union1d(net.left_particles, hl), -1.0, pos[net.left_particles, 0].mean()),
+                             (np.union1d(net.right_particles, hr), 1.0, pos[net.right_particles, 0].mean()))
+                else:
+                    sides = ((net.left_particles, -1.0, None), (net.right_particles, 1.0, None))
                 # left and right walls; a particle on both ends (one-particle rows) is split
-                for side, sign in ((net.left_particles, -1.0), (net.right_particles, 1.0)):
+                for i, (side, sign, plane) in enumerate(sides):
                     q = np.intersect1d(p, side)
-                    if side is net.right_particles:
-                        q = np.setdiff1d(q, net.left_particles)
+                    if i == 1:
+                        q = np.setdiff1d(q, sides[0][0])
                     parts.append(q)
-                    points.append(np.column_stack([pos[q, 0] + sign * r[q], pos[q, 1]]))
+                    xc = pos[q, 0] + sign * r[q] if plane is None else np.full(len(q), plane)
+                    points.append(np.column_stack([xc, pos[q, 1]]))
                     forces.append(np.where(mask[q], self.reactions[q], 0.0))
                 continue
             parts.append(p)
@@ -300,7 +310,12 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         Degrees from the horizontal in [0, 180]; 90 pushes straight down.
     floor : str, tuple, dict, FloorModel or continuum.Floor
         ``"rigid"``, ``"frictionless"`` or a winkler floor (see :mod:`micro.boundary`).
-    walls : {"roller", "clamped", "free"}
+    walls : {"roller", "clamped", "free", "mirror"}
+        ``"mirror"``: the side walls are mirror-symmetry planes through the wall particles'
+        centres (:mod:`micro.boundary`: ``u_x = 0`` there, half-bonds ``2 K1`` tie the ends
+        of the rows that do not reach the wall, floor springs, weights and top-row loads on
+        the planes count half); a perfect lattice under them is solved exactly, at any
+        size, by :func:`micro.series.floor_forces`.
     one_sided : bool
         Springs carry no tension (active-set solve, :mod:`micro.active_set`).  Needs a
         load that holds every particle (gravity) for the network to be stable.
@@ -330,6 +345,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     fm = bd.floor_model(floor)
     checks.choice("walls", walls, bd.WALL_KINDS)
     f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
+    if walls == "mirror":
+        f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
     fixed, owner, spring = bd.constraints(net, fm, walls)
     system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver, rtol=checks.positive("rtol", rtol))
     _check_supports(system)
@@ -349,6 +366,18 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
                                max_iterations=checks.integer("max_iterations", max_iterations, low=1))
     return solve_harmonic(system, load_particle=lp, info=info)
+
+
+def _mirror_loads(net, f_ext, lp, gravity, top_force):
+    """Loads on a mirror plane count half: the particle is shared by two cells."""
+    walled = np.union1d(net.left_particles, net.right_particles)
+    if lp in walled:
+        raise ValueError(f"load_particle={lp} sits on a mirror wall (walls='mirror'), where a point force "
+                         "is shared by two cells; load a particle inside the walls")
+    f = f_ext.copy()
+    f[walled, 1] += 0.5 * gravity
+    f[np.intersect1d(walled, net.top_particles), 1] += 0.5 * top_force
+    return f
 
 
 def refine(K, b, x, F, tol=1e-14, max_steps=4):
