@@ -132,7 +132,8 @@ def n_particles(columns: int, rows: int) -> int:
     return n_long * columns + (rows - n_long) * (columns - 1)
 
 
-def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0) -> LatticeFloor:
+def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0, *,
+                   drop=DROP) -> LatticeFloor:
     """Floor forces of ``triangular_lattice(columns, rows, K1, K2)`` between mirror walls.
 
     Parameters
@@ -150,6 +151,9 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
         Point-force magnitude, >= 0.
     angle : float
         Degrees from the horizontal in [0, 180]; 90 pushes straight down.
+    drop : float
+        A mode is dropped once its condensed load falls below ``drop`` times the largest
+        top-row one, in [0, 1e-12] (0: every mode through every row).
 
     Returns
     -------
@@ -157,6 +161,7 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
     """
     t0 = time.perf_counter()
     columns, rows, K1, K2, fm, (fx, fz_load) = _check(columns, rows, K1, K2, floor, force, angle)
+    drop = checks.real("drop", drop, low=0.0, high=1e-12)
     W = columns - 1
     M = W + 1
     m = np.arange(M, dtype=np.float64)
@@ -200,25 +205,45 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
 
     live = np.arange(M)
     p_top = mask(rows - 1)
-    S = _assemble_diag(diag(rows - 1), p_top)
-    g = np.where(p_top, g, 0.0)
-    prev = None  # (S, g, live) of the row above the current one, for the frictionless floor
+    D_top = diag(rows - 1)
+    # S_r as its three entries (a, b; b, d), g_r as two: contiguous arrays over the live modes
+    a, b, d = np.where(p_top[:, 0], D_top[:, 0], 1.0), np.zeros(M), np.where(p_top[:, 1], D_top[:, 1], 1.0)
+    g0, g1 = np.where(p_top[:, 0], g[:, 0], 0.0), np.where(p_top[:, 1], g[:, 1], 0.0)
+    gmax0 = max(np.abs(g0).max(), np.abs(g1).max(), 1e-300)
+    cache = {}
+
+    def coupling(r):
+        """Masked U_r (row r to r+1) and masked diagonal of row r, restricted to the live modes."""
+        key = (is_long(r), r == 0)
+        if key not in cache:
+            pr, pa = mask(r)[live], mask(r + 1)[live]
+            Ul, Dr = U[live], diag(r)[live]
+            cache[key] = (Ul[:, 0, 0] * (pr[:, 0] & pa[:, 0]), Ul[:, 0, 1] * (pr[:, 0] & pa[:, 1]),
+                          Ul[:, 1, 0] * (pr[:, 1] & pa[:, 0]), Ul[:, 1, 1] * (pr[:, 1] & pa[:, 1]),
+                          np.where(pr[:, 0], Dr[:, 0], 1.0), np.where(pr[:, 1], Dr[:, 1], 1.0))
+        return cache[key]
+
+    prev = None  # row 1 before the last step, for the frictionless floor
     t_sweep = time.perf_counter()
-    gmax0 = max(np.abs(g).max(), 1e-300)
     for r in range(rows - 2, bottom - 1, -1):
-        pr, pa = mask(r), mask(r + 1)
-        Ur = U[live] * pr[live][:, :, None] * pa[live][:, None, :]
-        Sinv = _inv2(S)
-        P = np.einsum("mij,mjk->mik", Ur, Sinv)
+        u00, u01, u10, u11, Da, Dd = coupling(r)
         if r == 0 and fm.kind == "frictionless":
-            prev = (S, g, live, Ur)
-        S = _assemble_diag(diag(r)[live], pr[live]) - np.einsum("mij,mkj->mik", P, Ur)
-        g = -np.einsum("mij,mj->mi", P, g)
+            prev = (a, b, d, g0, g1, u00, u01, u10, u11)
+        det = a * d - b * b
+        ia, ib, id_ = d / det, -b / det, a / det
+        P00, P01 = u00 * ia + u01 * ib, u00 * ib + u01 * id_
+        P10, P11 = u10 * ia + u11 * ib, u10 * ib + u11 * id_
+        a = Da - (P00 * u00 + P01 * u01)
+        b = -(P00 * u10 + P01 * u11)
+        d = Dd - (P10 * u10 + P11 * u11)
+        g0, g1 = -(P00 * g0 + P01 * g1), -(P10 * g0 + P11 * g1)
         if (rows - 2 - r) % COMPACT_EVERY == COMPACT_EVERY - 1 and r > bottom + 1:
-            keep = np.abs(g).max(axis=1) > DROP * gmax0
+            keep = np.maximum(np.abs(g0), np.abs(g1)) > drop * gmax0
             if not keep.all():
-                live, S, g = live[keep], S[keep], g[keep]
-    u = _solve2(S, g)
+                live, a, b, d, g0, g1 = live[keep], a[keep], b[keep], d[keep], g0[keep], g1[keep]
+                cache.clear()
+    S = _blocks(a, b, d)
+    u = _solve2(S, np.column_stack([g0, g1]))
     if not np.all(np.isfinite(u)) or not _definite(S):
         raise SingularStiffnessError(
             f"the lattice (K1={K1:g}, K2={K2:g}, floor {fm.describe()}) has a mechanism under mirror walls: "
@@ -230,8 +255,9 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
         if fm.kind == "frictionless":
             # the bonds pull on the held dof of row 0 through row 1: u_1 from u_0 (the modes
             # are not compacted in the last two steps, so both rows have the same live set)
-            S1, g1, _, U0 = prev
-            u = _solve2(S1, g1 - np.einsum("mji,mj->mi", U0, u))
+            a1, b1, d1, h0, h1, u00, u01, u10, u11 = prev
+            rhs = np.column_stack([h0 - (u00 * u[:, 0] + u10 * u[:, 1]), h1 - (u01 * u[:, 0] + u11 * u[:, 1])])
+            u = _solve2(_blocks(a1, b1, d1), rhs)
         Phi[live] = K2 * (_A * s[live] * u[:, 0] + 1.5 * c[live] * u[:, 1])
     t_dct = time.perf_counter()
     if is_long(0):
@@ -251,7 +277,7 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
     t_end = time.perf_counter()
     info = dict(method="lattice series (mirror walls, exact DCT modes)", columns=columns, rows=rows,
                 n_particles=n_particles(columns, rows), modes=M, modes_live_at_floor=int(len(live)),
-                floor=fm.describe(), walls="mirror", K1=K1, K2=K2, force=float(force), angle=float(angle),
+                floor=fm.describe(), walls="mirror", K1=K1, K2=K2, force=float(force), angle=float(angle), drop=drop,
                 timings=dict(setup=t_sweep - t0, sweep=t_dct - t_sweep, dct=t_end - t_dct, total=t_end - t0))
     return LatticeFloor(x=xi - k_load, fz=fz, share=share, info=info)
 
@@ -275,12 +301,9 @@ def equivalent_slab(columns, rows, K1=1.0, K2=1.0, floor="rigid"):
 
 
 # ---------------------------------------------------------------------- 2x2 batches
-def _assemble_diag(D, present):
-    """(n, 2, 2) diagonal blocks with identity on the absent dofs."""
-    out = np.zeros((len(D), 2, 2))
-    out[:, 0, 0] = np.where(present[:, 0], D[:, 0], 1.0)
-    out[:, 1, 1] = np.where(present[:, 1], D[:, 1], 1.0)
-    return out
+def _blocks(a, b, d):
+    """(n, 2, 2) symmetric blocks [[a, b], [b, d]]."""
+    return np.stack([np.stack([a, b], axis=1), np.stack([b, d], axis=1)], axis=1)
 
 
 def _definite(S, tol=1e-12):
