@@ -22,7 +22,7 @@ def register(sub):
 def main(args) -> int:
     from .plan import make_plan
     from .run import execute, figures
-    from .study import Point, _stamp, write_atomic, write_text_atomic
+    from .study import Point, stamp as _stamp, write_atomic, write_text_atomic
 
     scene = clitools.load_scene(args)
     plan = make_plan(scene)

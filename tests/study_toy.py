@@ -23,3 +23,26 @@ def profile(scene):
         coords={"x": x},
         attrs={"solver": "toy", "mesh_size": 0.0, "element_order": 0},
     )
+
+
+def ragged(scene):
+    """The profile on a grid whose length grows with the size (as a network's floor
+    contacts do), for gathering profiles of different lengths."""
+    n = 5 + 2 * scene.micro.rows
+    x = np.linspace(-3.0, 3.0, n)
+    ds = profile(scene)
+    w = float(ds["width"])
+    return xr.Dataset({"floor_szz": ("x", -np.exp(-(x / w) ** 2)), "peak": ((), -1.0), "width": ((), w),
+                       "n_samples": ((), float(n))}, coords={"x": x}, attrs=dict(ds.attrs))
+
+
+def fails_deterministically(scene):
+    if scene.micro.rows == 4:
+        raise ValueError("micro.rows = 4 is not supported by the toy")
+    return profile(scene)
+
+
+def runs_out_of_memory(scene):
+    if scene.micro.rows == 4:
+        raise MemoryError("toy out of memory")
+    return profile(scene)

@@ -78,7 +78,7 @@ def test_sweep_without_values_and_unwritable_out(tmp_path, capsys):
 
 def test_scheduler_that_does_not_answer(tmp_path, capsys, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr(study, "CONNECT_TIMEOUT", 2.0)
+    monkeypatch.setattr(study.executors, "CONNECT_TIMEOUT", 2.0)
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]

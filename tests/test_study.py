@@ -5,6 +5,7 @@ exercise the engine, not the solvers."""
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import textwrap
@@ -96,7 +97,8 @@ def test_sweep_errors_name_the_parameter():
 
 
 # ----------------------------------------------------------------------------- results
-def test_files_carry_provenance_and_table_has_every_point(tmp_path):
+def test_files_carry_provenance_and_table_has_every_point(tmp_path, monkeypatch):
+    monkeypatch.setenv("STUDY_TOY_SLEEP", "0.05")
     pts = points()
     r = go(pts, tmp_path)
     assert len(r.computed) == 3 and not r.skipped
@@ -107,15 +109,20 @@ def test_files_carry_provenance_and_table_has_every_point(tmp_path):
         assert ds.attrs["scene_hash"] == p.scene.content_hash()
         assert json.loads(ds.attrs["scene_json"]) == p.scene.physics()
         assert ds.attrs["package_version"] == study.__version__
-        assert ds.attrs["solver"] == "toy" and ds.attrs["timing_wall_s"] >= 0
+        # where and how long: inline, in this process, and at least the point's sleep
+        assert ds.attrs["solver"] == "toy" and ds.attrs["worker_pid"] == os.getpid()
+        assert ds.attrs["host"] == socket.gethostname()
+        assert 0.05 <= ds.attrs["timing_wall_s"] < 0.05 + 10.0
         np.testing.assert_array_equal(ds["floor_szz"].values, study_toy.profile(p.scene)["floor_szz"].values)
     import pandas as pd
 
     csv = pd.read_csv(tmp_path / "table.csv")
     assert sorted(csv["micro.rows"]) == [3, 4, 5] and csv["point"].is_unique
+    assert (csv["timing_wall_s"] >= 0.05).all()
     with xr.open_dataset(tmp_path / "table.nc", engine="scipy") as t:
-        assert t.sizes["point"] == 3
-        np.testing.assert_allclose(sorted(t["peak"].values), sorted(csv["peak"]))
+        assert dict(t.sizes) == {"micro_rows": 3}  # a one-parameter product: a grid of 3
+        assert t.micro_rows.values.tolist() == [3, 4, 5] and t.micro_rows.attrs["key"] == "micro.rows"
+        np.testing.assert_allclose(t["peak"].values, csv.sort_values("micro.rows")["peak"])
 
 
 def test_local_pool_matches_inline(tmp_path):
@@ -186,12 +193,36 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     np.testing.assert_array_equal(study.read_result(target)["floor_szz"].values, ds["floor_szz"].values)
 
 
-def test_leftover_temporary_files_do_not_count(tmp_path):
+def _dead_pid():
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_leftover_temporary_files_are_removed_on_resume(tmp_path):
+    """A temporary file of a write that was interrupted (its process is gone) does not
+    count as a result and is deleted; one of a live process (a write in progress) stays."""
     pts = points()
-    (tmp_path / "points").mkdir(parents=True)
-    (tmp_path / "points" / f".{pts[0].filename}.999.abcd.tmp").write_bytes(b"CDF\x01junk")
+    pdir = tmp_path / "points"
+    pdir.mkdir(parents=True)
+    dead = pdir / f".{pts[0].filename}.{_dead_pid()}.abcd1234.tmp"
+    dead.write_bytes(b"CDF\x01junk")
+    stale_table = tmp_path / f".table.nc.{_dead_pid()}.0badc0de.tmp"
+    stale_table.write_bytes(b"CDF\x01")
+    live = pdir / f".{pts[1].filename}.{os.getppid()}.feedbeef.tmp"
+    live.write_bytes(b"CDF\x01")
     r = go(pts, tmp_path)
     assert len(r.computed) == 3
+    assert not dead.exists() and not stale_table.exists() and live.exists()
+    assert sorted(r.removed) == sorted([dead, stale_table])
+    assert sorted(f.name for f in pdir.iterdir()) == sorted([p.filename for p in pts] + [live.name])
+
+
+def test_jobs_below_one_is_refused(tmp_path):
+    for jobs in (0, -2, True, 1.5):
+        with pytest.raises(StudyError, match=r"--jobs must be an integer( >= 1)?, got"):
+            go(points(), tmp_path, jobs=jobs)
+    assert not (tmp_path / "points").exists()  # refused before anything is written
 
 
 def test_provenance_mismatch_is_refused_naming_the_difference(tmp_path, monkeypatch):
@@ -203,7 +234,7 @@ def test_provenance_mismatch_is_refused_naming_the_difference(tmp_path, monkeypa
     (tmp_path / "study.json").unlink()
     with pytest.raises(StudyError, match=r"material\.K2"):
         go(points(other), tmp_path, base=other)
-    monkeypatch.setattr(study, "__version__", "9.9.9")
+    monkeypatch.setattr(study.store, "__version__", "9.9.9")
     with pytest.raises(StudyError, match="package version '0"):
         go(points(), tmp_path)
 
@@ -224,6 +255,26 @@ def test_failed_point_is_reported_and_retried(tmp_path, monkeypatch):
     assert len(list((tmp_path / "points").glob("*.nc"))) == 2
     r = go(pts, tmp_path)
     assert [p.scene.micro.rows for p in r.computed] == [4] and len(r.table) == 3
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_deterministic_and_retryable_failures_are_told_apart(tmp_path, jobs):
+    """A point that raises from the model fails the same way again: reported as
+    deterministic, without "re-run"; running out of memory may pass: "re-run to retry"."""
+    pts = points()
+    with pytest.raises(StudyIncomplete) as info:
+        study.run(pts, tmp_path / "det", func=study_toy.fails_deterministically, jobs=jobs, quiet=True,
+                  figures=False)
+    e = info.value
+    assert set(e.failed) == {pts[1].id} and not e.retryable and set(e.deterministic) == {pts[1].id}
+    assert "failed deterministically" in str(e) and "ValueError" in str(e) and "re-run" not in str(e)
+    with pytest.raises(StudyIncomplete) as info:
+        study.run(pts, tmp_path / "mem", func=study_toy.runs_out_of_memory, jobs=jobs, quiet=True, figures=False)
+    e = info.value
+    assert set(e.retryable) == {pts[1].id} and not e.deterministic
+    assert "may pass" in str(e) and "re-run the same command to retry" in str(e) and "MemoryError" in str(e)
+    assert study.is_retryable(OSError(28, "No space left on device"))
+    assert not study.is_retryable(FileNotFoundError(2, "No such file"))
 
 
 KILL_SCRIPT = textwrap.dedent("""
@@ -278,3 +329,54 @@ def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
     files = sorted((out / "points").glob("p-*.nc"))
     assert len(files) == 8
     assert all((out / "points" / n).stat().st_ino == ino for n, ino in saved.items())
+
+
+PARENT_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {here!r})
+    import study_toy
+    from slab import scene, study
+    s = scene.loads({base!r}, source="toy.toml")
+    pts = study.expand(s, {{"micro.rows": [3, 4, 5, 6]}})
+    study.run(pts, {out!r}, func=study_toy.profile, jobs=2, quiet=True, figures=False)
+""")
+
+
+def _alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state not in ("Z", "X")  # a zombie has exited
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs /proc to find the pool's workers")
+def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
+    """SIGKILL of the process running a study (no chance to shut its pool down): its
+    workers, busy with a long point, exit too instead of running on."""
+    env = dict(os.environ, STUDY_TOY_SLEEP="60")
+    proc = subprocess.Popen([sys.executable, "-c", PARENT_SCRIPT.format(here=str(HERE), base=BASE,
+                                                                         out=str(tmp_path / "s"))],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        workers = []
+        while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
+            time.sleep(0.05)
+            workers = _pool_workers(proc.pid)
+        assert len(workers) == 2, proc.stderr.read() if proc.poll() is not None else "no pool started"
+        time.sleep(0.3)  # the workers are inside their first (60 s) point
+        assert all(_alive(w) for w in workers)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and any(_alive(w) for w in workers):
+            time.sleep(0.05)
+        survivors = [w for w in workers if _alive(w)]
+    finally:
+        for w in workers if "workers" in dir() else []:
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+    assert not survivors, f"workers {survivors} outlived their parent"

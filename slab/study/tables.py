@@ -1,0 +1,203 @@
+"""The tables of a study: one row per point (``table.csv``), the same as netCDF
+(``table.nc``: a grid over the swept parameters when the sweep is a product), the
+per-point profiles gathered into one dataset (``profiles.nc``), a text summary and the
+study figures.
+
+In the netCDF files a swept parameter is a coordinate named so that it can be used as an
+attribute (``micro.rows`` -> ``ds.micro_rows``), its scene key path kept in the ``key``
+attribute; every variable has ``units`` and ``long_name`` (:mod:`slab.study.variables`).
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from .errors import StudyError
+from .points import Point, product_axes
+from .store import MANIFEST, POINTS_DIR, read_result, write_atomic, write_text_atomic
+from .variables import describe, netcdf_name
+
+#: Attributes of a point file that are results too (one value per point).
+SCALAR_ATTRS = ("solver", "mesh_size", "element_order", "timing_wall_s")
+
+
+def scalars(ds) -> dict:
+    """The scalar results of a point dataset (integers kept as integers)."""
+    out = {}
+    for name, v in ds.data_vars.items():
+        if v.ndim == 0 and v.dtype.kind in "biuf":
+            out[str(name)] = int(v.values) if v.dtype.kind in "biu" else float(v.values)
+    for key in SCALAR_ATTRS:
+        if key in ds.attrs and ds.attrs[key] != "":
+            out.setdefault(key, ds.attrs[key])
+    return out
+
+
+def assemble_table(points: list[Point], results: dict):
+    """One row per point: ``point`` id, the swept values, the scalar results."""
+    import pandas as pd
+
+    rows = []
+    for p in points:
+        row = {"point": p.id}
+        row.update(p.values)
+        row.update(scalars(results[p.id]))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _names(columns, swept) -> dict:
+    """``{column: netCDF name}``, refusing two columns that would get one name."""
+    names = {c: netcdf_name(c) for c in columns}
+    seen = {}
+    for c, n in names.items():
+        if n in seen:
+            raise StudyError(f"table columns {seen[n]!r} and {c!r} would both be stored as {n!r}")
+        seen[n] = c
+    return names
+
+
+def table_dataset(df, swept: list):
+    """The study table as an :class:`xarray.Dataset`.
+
+    When the rows are every combination of the swept values (a product sweep) the
+    dataset is a grid: one dimension per swept parameter, its values sorted, every result
+    an array over them, and the point ids in the variable ``point``.  Otherwise the
+    dimension is ``point`` and the swept values are coordinates along it.
+    """
+    import xarray as xr
+
+    swept = [k for k in swept if k in df.columns]
+    names = _names(df.columns, swept)
+    df = df.copy()
+    for c in df.columns:
+        if df[c].dtype == object:
+            df[c] = df[c].astype(str)
+    combos = df[swept].astype(str).agg("\x1f".join, axis=1) if swept else None
+    counts = [df[k].nunique() for k in swept]
+    grid = bool(swept) and combos.is_unique and int(np.prod(counts)) == len(df)
+    if grid:
+        ds = df.set_index(swept).to_xarray()
+        layout = "grid"
+    else:
+        ds = df.set_index("point").to_xarray().set_coords(swept)
+        layout = "points"
+    ds = ds.rename({c: names[c] for c in list(ds.variables) if c in names and names[c] != c})
+    for c, n in names.items():
+        if n in ds.variables:
+            ds[n].attrs.update(describe(n, key=c if c in swept else None))
+    ds.attrs.update({"package_version": __version__, "n_points": len(df), "layout": layout,
+                     "swept": json.dumps(swept)})
+    return ds
+
+
+def write_table(df, out: Path, swept: list | None = None):
+    """``table.csv`` (one row per point, the scene key paths as column names) and
+    ``table.nc`` (:func:`table_dataset`) in ``out``, both atomic."""
+    write_text_atomic(df.to_csv(index=False), out / "table.csv")
+    write_atomic(table_dataset(df, list(swept or [])), out / "table.nc")
+
+
+def gather(out, variables=None):
+    """The profiles of every point of the study in ``out`` as one dataset.
+
+    Parameters
+    ----------
+    out : path
+        A study folder (its ``study.json`` lists the points; every point file is read
+        and verified).
+    variables : list of str, optional
+        The variables to gather (default: every variable with a dimension).
+
+    Returns
+    -------
+    xarray.Dataset
+        On the grid of the swept parameters when the study is a product (else along
+        ``point``).  A profile dimension whose coordinate values are the same for every
+        point stays a coordinate; one that differs (``x_floor`` of different sizes)
+        becomes a position index ``<dim>_index`` and its values the variable ``<dim>``
+        over the points, padded with NaN where a point has fewer samples.
+    """
+    import pandas as pd
+    import xarray as xr
+
+    out = Path(out)
+    try:
+        man = json.loads((out / MANIFEST).read_text())
+    except (OSError, ValueError) as exc:
+        raise StudyError(f"{out}: not a study folder ({MANIFEST} cannot be read: {exc})") from None
+    ids = list(man["points"])
+    values = [man["points"][i] for i in ids]
+    datasets = []
+    for i in ids:
+        datasets.append(read_result(out / POINTS_DIR / f"p-{i}.nc"))
+    if variables is None:
+        variables = sorted({str(v) for ds in datasets for v in ds.data_vars if ds[v].ndim >= 1})
+    missing = [v for v in variables if not all(v in ds for ds in datasets)]
+    if missing:
+        raise StudyError(f"variables={missing}: not in every point of {out}")
+    parts = [ds[variables] for ds in datasets]
+    dims = sorted({str(d) for p in parts for d in p.dims})
+    for d in dims:
+        coords = [p[d].values if d in p.coords else None for p in parts]
+        same = all(c is not None and c.shape == coords[0].shape and np.array_equal(c, coords[0]) for c in coords)
+        if not same:
+            parts = [_positional(p, d) for p in parts]
+    for p, i in zip(parts, ids):
+        p["point_id"] = ((), i)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ds = xr.concat(parts, dim="point", join="outer", fill_value=np.nan, coords="minimal",
+                       compat="override", data_vars="all")
+    swept = list(values[0]) if values else []
+    axes = product_axes([Point(values=v, scene=None) for v in values])
+    for k in swept:
+        ds = ds.assign_coords({netcdf_name(k): ("point", [v[k] for v in values])})
+    if axes is not None and swept:
+        ds = ds.set_index(point=[netcdf_name(k) for k in swept]).unstack("point")
+        ds = ds.rename_vars(point_id="point")
+    else:
+        ds = ds.drop_vars("point_id").assign_coords(point=ids)
+    for k in swept:
+        ds[netcdf_name(k)].attrs.update(describe(netcdf_name(k), key=k))
+    for d in dims:
+        if f"{d}_index" in ds.dims:
+            ds[d].attrs["comment"] = f"NaN where a point has fewer than {ds.sizes[f'{d}_index']} samples"
+    ds.attrs.update({"package_version": __version__, "n_points": len(ids), "swept": json.dumps(swept),
+                     "layout": "grid" if axes is not None and swept else "points"})
+    return ds
+
+
+def _positional(p, d):
+    """``p`` with dimension ``d`` replaced by a position index ``<d>_index`` (its
+    coordinate values kept as the variable ``d``), so that profiles of different
+    lengths line up by position."""
+    if d not in p.dims:
+        return p
+    p = p.rename_dims({d: f"{d}_index"})
+    if d in p.coords:
+        p = p.reset_coords(d)
+    return p.assign_coords({f"{d}_index": np.arange(p.sizes[f"{d}_index"])})
+
+
+def summary(df, swept=None, max_rows: int = 40) -> str:
+    """A text table of the study: the swept parameters, then the results that vary
+    between points (constant columns are listed once underneath)."""
+    import pandas as pd
+
+    swept = [c for c in (swept or []) if c in df.columns]
+    rest = [c for c in df.columns if c not in swept and c != "point"]
+    varying = [c for c in rest if df[c].nunique(dropna=False) > 1]
+    constant = [c for c in rest if c not in varying]
+    with pd.option_context("display.max_columns", 14, "display.width", 160, "display.precision", 4):
+        text = df[swept + varying].head(max_rows).to_string(index=False)
+    if len(df) > max_rows:
+        text += f"\n... {len(df) - max_rows} more rows in table.csv"
+    if constant:
+        text += "\nsame for every point: " + ", ".join(f"{c} = {df[c].iloc[0]}" for c in constant)
+    return text

@@ -1,0 +1,145 @@
+"""What the variables of the toolkit's netCDF files mean: CF-style ``units`` and
+``long_name``, which are integers, and names usable as attributes.
+
+Units are written in the toolkit's own units: ``d`` is the length unit of the scene (the
+particle diameter for a network, ``d = 1``), ``F`` the force unit of ``load.magnitude``;
+a two-dimensional stress (and a floor force per unit length) is ``F d-1``; ``1`` marks a
+count or a ratio, ``s`` wall-clock seconds.  (``d`` and ``F`` are not udunits symbols,
+which the ``units_convention`` attribute of every file says.)
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+UNITS_CONVENTION = ("d: the scene's length unit (the particle diameter, d = 1, for a network); F: the force "
+                    "unit of load.magnitude; F d-1: force per unit length (2D stress); 1: count or ratio; "
+                    "s: seconds (d and F are not udunits symbols)")
+
+#: ``name: (units, long_name)`` of every variable the toolkit writes.
+VARIABLES = {
+    # coordinates
+    "x_floor": ("d", "horizontal position on the floor, from the loaded point"),
+    "x_contact": ("d", "horizontal position of a floor contact, from the loaded particle"),
+    "x": ("d", "horizontal position of a floor contact, from the loaded particle"),
+    "x_cg": ("d", "horizontal position of the coarse-grained floor profile, from the loaded point"),
+    "gx": ("d", "horizontal position of the bulk-field grid"),
+    "gz": ("d", "height of the bulk-field grid above the floor"),
+    "component": ("1", "stress component (sxx, szz, sxz; tension positive)"),
+    "force_bin": ("1", "bond force magnitude over its mean, |f|/<|f|> (bin centre)"),
+    "bond": ("1", "bond index"),
+    "point": ("1", "study point id (sha256 of its swept values)"),
+    # micro
+    "micro_floor_fz": ("F", "vertical force on the floor at each contact (negative presses the floor)"),
+    "floor_force_micro": ("F", "total vertical force of the network on the floor"),
+    "micro_floor_szz": ("F d-1", "coarse-grained micro floor stress sigma_zz(x, 0)"),
+    "floor_peak_micro": ("F d-1", "peak of -sigma_zz(x, 0) of the coarse-grained micro floor profile"),
+    "micro_stress": ("F d-1", "coarse-grained micro stress on the bulk grid (sxx, szz, sxz)"),
+    "micro_residual": ("1", "relative force residual of the micro solve"),
+    "micro_load_dropped": ("1", "1 when the load acted on a particle taken out of the network"),
+    "n_particles": ("1", "number of particles"),
+    "n_bonds": ("1", "number of bonds"),
+    "n_open_bonds": ("1", "number of open (tension-free) bonds"),
+    "force_hist": ("1", "probability density of |f|/<|f|> over the bonds"),
+    "force_mean": ("F", "mean bond force magnitude <|f|>"),
+    "bond_x0": ("d", "x of a bond's first particle"),
+    "bond_z0": ("d", "z of a bond's first particle"),
+    "bond_x1": ("d", "x of a bond's second particle"),
+    "bond_z1": ("d", "z of a bond's second particle"),
+    "bond_force": ("F", "bond force (tension positive)"),
+    # continuum
+    "continuum_floor_szz": ("F d-1", "continuum floor stress sigma_zz(x, 0)"),
+    "continuum_floor_szz_at_contacts": ("F d-1", "continuum floor stress sigma_zz(x, 0) at the floor contacts"),
+    "floor_force_continuum": ("F", "total vertical force of the continuum slab on the floor"),
+    "floor_peak_continuum": ("F d-1", "peak of -sigma_zz(x, 0) of the continuum floor profile"),
+    "continuum_stress": ("F d-1", "continuum stress on the bulk grid (sxx, szz, sxz)"),
+    "continuum_error_estimate": ("1", "estimated maximum error of the continuum floor stress over its peak"),
+    # comparisons
+    "floor_difference": ("1", "max |micro - continuum| floor stress over the continuum peak"),
+    "floor_l2_difference": ("1", "relative L2 distance of the micro and continuum floor profiles"),
+    "bulk_difference": ("1", "max |micro - continuum| bulk sigma_zz over the continuum maximum"),
+    "err_floor": ("1", "relative L2 distance of the micro floor forces and the continuum floor stress"),
+    "err_cg": ("1", "relative L2 distance of the coarse-grained micro and continuum floor profiles"),
+    "err_bulk": ("1", "relative L2 distance of the coarse-grained micro and continuum bulk stress"),
+    "profile_micro": ("F d-1", "micro floor force per unit length at each contact"),
+    "profile_continuum": ("F d-1", "continuum floor stress sigma_zz at each contact"),
+    "profile_micro_cg": ("F d-1", "coarse-grained micro floor stress sigma_zz(x, 0)"),
+    "profile_continuum_cg": ("F d-1", "continuum floor stress coarse-grained with the same kernel"),
+    # sizes
+    "rows": ("1", "rows of particles"),
+    "columns": ("1", "columns of particles"),
+    "h": ("d", "slab height"),
+    "L": ("d", "slab width"),
+    "element_order": ("1", "finite-element order (0: no finite elements)"),
+    "mesh_size": ("d", "smallest mesh element size (0: no mesh)"),
+    "solver": ("1", "how the point was solved"),
+    "timing_wall_s": ("s", "wall-clock time of the point"),
+}
+#: Prefixes whose variables are timings.
+TIMING_PREFIXES = ("time_", "t_")
+#: Variables that hold counts or flags and are stored as integers.
+INTEGERS = frozenset({"n_particles", "n_bonds", "n_open_bonds", "micro_load_dropped", "rows", "columns",
+                      "element_order", "bond", "micro_rows", "micro_columns", "micro_seed"})
+
+_NOT_NAME = re.compile(r"[^0-9A-Za-z_]")
+
+
+def netcdf_name(key: str) -> str:
+    """A variable name usable as an attribute (``ds.micro_rows``) for a scene key path
+    (``"micro.rows"``) or any result name: every character other than letters, digits
+    and ``_`` becomes ``_``, and a leading digit gets a ``v`` in front."""
+    name = _NOT_NAME.sub("_", str(key))
+    return f"v{name}" if not name or name[0].isdigit() else name
+
+
+def describe(name: str, key: str | None = None) -> dict:
+    """``{"units", "long_name"}`` of a variable; ``key`` is the scene key path it was
+    made from (a swept parameter), named in the long_name and kept as ``key``."""
+    if key is not None:
+        return {"long_name": f"scene parameter {key}", "key": key, "units": _key_units(key)}
+    if name in VARIABLES:
+        units, long_name = VARIABLES[name]
+        return {"units": units, "long_name": long_name}
+    if name.startswith(TIMING_PREFIXES):
+        what = name.split("_", 1)[1].replace("_", " ")
+        return {"units": "s", "long_name": f"wall-clock time of the {what} step"}
+    return {"long_name": name.replace("_", " ")}
+
+
+#: Units of the scene keys that can be swept.
+_KEY_UNITS = {"micro.rows": "1", "micro.columns": "1", "micro.aspect": "1", "micro.seed": "1",
+              "micro.disorder": "d", "micro.cutoff": "d", "slab.width": "d", "slab.height": "d",
+              "material.K1": "F d-1", "material.K2": "F d-1", "material.E": "F d-1", "material.nu": "1",
+              "material.C11": "F d-1", "material.C22": "F d-1", "material.C12": "F d-1", "material.C66": "F d-1",
+              "floor.kn": "F d-2", "floor.kt": "F d-2", "floor.depth": "d", "load.magnitude": "F",
+              "load.angle": "degree", "load.gravity": "F d-2", "load.strain": "1", "compare.width": "d",
+              "compare.floor_points": "1", "continuum.rtol": "1", "continuum.resolution": "1",
+              "continuum.order": "1"}
+
+
+def _key_units(key: str) -> str:
+    if key.startswith("floor.material."):
+        key = "material." + key.split(".", 2)[2]
+    return _KEY_UNITS.get(key, "1")
+
+
+def annotate(ds):
+    """A copy of ``ds`` with ``units`` and ``long_name`` on every variable that lacks
+    them, count variables as integers, and the units convention in the attributes."""
+    ds = ds.copy()
+    for name in list(ds.variables):
+        var = ds.variables[name]
+        if str(name) in INTEGERS and var.dtype.kind == "f":
+            vals = var.values
+            if vals.size and np.all(np.isfinite(vals)) and np.all(vals == np.round(vals)) \
+                    and np.all(np.abs(vals) < 2**31):
+                ds[name] = var.astype("i4") if name not in ds.coords else var
+        meta = describe(str(name))
+        attrs = dict(ds.variables[name].attrs)
+        for k, v in meta.items():
+            attrs.setdefault(k, v)
+        ds[name].attrs = attrs
+    ds.attrs.setdefault("units_convention", UNITS_CONVENTION)
+    return ds
