@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from . import clitools
+from . import clitools, study
+from .cmd_run import _safe
 
 
 def register(sub):
@@ -22,15 +23,15 @@ def register(sub):
                    help="an ensemble: repeat every point for micro.seed = 0..N-1")
     p.add_argument("--mode", choices=("grid", "zip"), default=None,
                    help="grid: all combinations (default); zip: the i-th values together")
+    p.add_argument("--gather", action="store_true",
+                   help="also gather every point's profiles into one dataset, profiles.nc (on the grid of the "
+                        "swept parameters for a product sweep)")
     clitools.add_executor(p)
     clitools.add_common(p, "slab-out/<scene name>-sweep")
     p.set_defaults(func=main)
 
 
 def main(args) -> int:
-    from . import study
-    from .cmd_run import _safe
-
     scene = clitools.load_scene(args)
     sweep = study.parse_params(args.param)
     points = study.expand(scene, sweep, seeds=args.seeds, mode=args.mode)
@@ -45,10 +46,14 @@ def main(args) -> int:
     except KeyboardInterrupt:
         print(f"slab sweep: interrupted; the points done are saved in {out}; re-run to finish", file=sys.stderr)
         return 130
+    gathered = ""
+    if args.gather:
+        study.write_atomic(study.gather(out), out / "profiles.nc")
+        gathered = f", {out}/profiles.nc"
     if not args.quiet:
         print(study.summary(res.table, swept=sorted({k for p in points for k in p.values})))
         print(f"\n{len(res.computed)} computed, {len(res.skipped)} already done"
               + (f", {len(res.recomputed)} recomputed (corrupted)" if res.recomputed else "")
-              + f"; {res.wall_time:.1f} s; table: {out}/table.csv, {out}/table.nc"
+              + f"; {res.wall_time:.1f} s; table: {out}/table.csv, {out}/table.nc{gathered}"
               + (f"; figures: {', '.join(p.name for p in res.figures)}" if res.figures else ""))
     return 0

@@ -18,11 +18,16 @@ def profile(scene):
     x = np.linspace(-3.0, 3.0, 13)
     w = rows * (1.0 + scene.material.K2 / scene.material.K1) / 4 + 0.1 * scene.micro.seed
     szz = -np.exp(-(x / w) ** 2) / (np.sqrt(np.pi) * w)
-    return xr.Dataset(
+    ds = xr.Dataset(
         {"floor_szz": ("x", szz), "peak": ((), float(szz.min())), "width": ((), float(w))},
         coords={"x": x},
         attrs={"solver": "toy", "mesh_size": 0.0, "element_order": 0},
     )
+    # a point function describes what it returns (the study keeps its own words)
+    ds["peak"].attrs.update(units="F d-1", long_name="toy peak floor stress")
+    ds["width"].attrs.update(units="d", long_name="toy profile width")
+    ds["floor_szz"].attrs.update(units="F d-1", long_name="toy floor stress")
+    return ds
 
 
 def ragged(scene):
@@ -32,8 +37,11 @@ def ragged(scene):
     x = np.linspace(-3.0, 3.0, n)
     ds = profile(scene)
     w = float(ds["width"])
-    return xr.Dataset({"floor_szz": ("x", -np.exp(-(x / w) ** 2)), "peak": ((), -1.0), "width": ((), w),
+    out = xr.Dataset({"floor_szz": ("x", -np.exp(-(x / w) ** 2)), "peak": ((), -1.0), "width": ((), w),
                        "n_samples": ((), float(n))}, coords={"x": x}, attrs=dict(ds.attrs))
+    for name in ("floor_szz", "peak", "width"):
+        out[name].attrs.update(ds[name].attrs)
+    return out
 
 
 def fails_deterministically(scene):

@@ -76,6 +76,14 @@ def test_sweep_without_values_and_unwritable_out(tmp_path, capsys):
     assert code == 2 and "cannot be written" in err and str(blocker / "sub") in err
 
 
+def test_jobs_zero_is_refused(tmp_path, capsys):
+    p = write(tmp_path, MICRO_ONLY)
+    for bad in ("0", "-1"):
+        code, _, err = slab(["sweep", p, "--param", "micro.rows=3,4", "--jobs", bad, "--out", tmp_path / "o"], capsys)
+        assert code == 2 and "--jobs must be an integer >= 1" in err and err.count("\n") == 1
+    assert not (tmp_path / "o" / "points").exists()
+
+
 def test_scheduler_that_does_not_answer(tmp_path, capsys, monkeypatch):
     pytest.importorskip("dask.distributed")
     monkeypatch.setattr(study.executors, "CONNECT_TIMEOUT", 2.0)
@@ -201,6 +209,16 @@ def test_run_writes_verified_result_report_and_figures(tmp_path, capsys):
         assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
     assert "skipped" in (o / "report.txt").read_text()
     assert json.loads((o / "summary.json").read_text())["n_particles"] > 0
+    # a file people can open: every variable says what it is, counts are integers
+    import xarray as xr
+
+    with xr.open_dataset(o / "result.nc") as opened:
+        bare = [str(n) for n in opened.variables if not {"units", "long_name"} <= set(opened[n].attrs)]
+        assert not bare, bare
+        assert opened["micro_floor_fz"].attrs["units"] == "F" and opened["x_floor"].attrs["units"] == "d"
+        for n in ("n_particles", "n_bonds", "n_open_bonds"):
+            assert opened[n].dtype.kind == "i", n
+        assert int(opened["n_particles"]) == json.loads((o / "summary.json").read_text())["n_particles"]
 
 
 def test_sweep_resume_and_provenance_refusal(tmp_path, capsys):
@@ -214,8 +232,19 @@ def test_sweep_resume_and_provenance_refusal(tmp_path, capsys):
     t = pd.read_csv(o / "table.csv")
     assert len(t) == 4 and t["point"].is_unique and set(t["micro.seed"]) == {0, 1}
     assert (o / "study.png").exists() and (o / "study.pdf").exists()
-    code, out, _ = slab(["sweep", p, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o], capsys)
+    before = {f.name: (f.stat().st_ino, f.stat().st_mtime_ns) for f in (o / "points").glob("p-*.nc")}
+    code, out, _ = slab(["sweep", p, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o, "--gather"], capsys)
     assert code == 0 and "0 computed, 4 already done" in out
+    assert {f.name: (f.stat().st_ino, f.stat().st_mtime_ns) for f in (o / "points").glob("p-*.nc")} == before
+    import xarray as xr
+
+    with xr.open_dataset(o / "table.nc") as grid, xr.open_dataset(o / "profiles.nc") as prof:
+        assert dict(grid.sizes) == {"micro_rows": 2, "micro_seed": 2}
+        assert set(prof.micro_floor_szz.dims) == {"micro_rows", "micro_seed", "x_floor_index"}
+        for _, r in t.iterrows():  # the gathered peak is the table's, cell by cell
+            cell = prof.sel(micro_rows=r["micro.rows"], micro_seed=r["micro.seed"])
+            assert float(-np.nanmin(cell.micro_floor_szz)) == pytest.approx(r["floor_peak_micro"], rel=1e-12)
+            assert str(cell.point.values) == r["point"]
     p2 = write(tmp_path, text.replace("disorder = 0.05", "disorder = 0.1"), "s2.toml")
     code, _, err = slab(["sweep", p2, "--param", "micro.rows=3,4", "--seeds", "2", "--out", o], capsys)
     assert code == 2 and "micro.disorder: 0.05 -> 0.1" in err and "refusing to resume" in err
@@ -241,7 +270,7 @@ def test_dask_local_cluster_gives_the_local_pool_results(tmp_path, capsys):
             np.testing.assert_array_equal(da[v].values, db[v].values)
 
 
-def test_crossover_difference_falls_with_size(tmp_path, capsys):
+def test_crossover_difference_falls_with_size(tmp_path, capsys, monkeypatch):
     p = write(tmp_path, BOTH_FLOOR.replace('method = "fe"\n', ""))
     o = tmp_path / "x"
     code, out, err = slab(["crossover", p, "--rows", "4,8", "--jobs", "1", "--out", o], capsys)
@@ -254,9 +283,17 @@ def test_crossover_difference_falls_with_size(tmp_path, capsys):
         assert (o / f"{stem}.png").exists() and (o / f"{stem}.pdf").exists()
     assert len(list((o / "points").glob("p-*.nc"))) == 2
     assert "err_floor" in out and "crossover" in out
-    # resumable like any study: a re-run computes nothing
-    code, _, _ = slab(["crossover", p, "--rows", "4,8", "--jobs", "1", "--out", o, "--quiet"], capsys)
-    assert code == 0
+    # resumable like any study: a re-run computes nothing (a point function that would fail
+    # is never called, and the point files are the same files, untouched)
+    from slab import crossover as slab_crossover
+
+    before = {f.name: (f.stat().st_ino, f.stat().st_mtime_ns) for f in (o / "points").glob("p-*.nc")}
+    calls = _forbid(monkeypatch, slab_crossover, "crossover_point")
+    code, _, err = slab(["crossover", p, "--rows", "4,8", "--jobs", "1", "--out", o, "--quiet"], capsys)
+    assert code == 0, err
+    assert calls == []
+    assert {f.name: (f.stat().st_ino, f.stat().st_mtime_ns) for f in (o / "points").glob("p-*.nc")} == before
+    assert pd.read_csv(o / "crossover.csv")["err_floor"].tolist() == t["err_floor"].tolist()
 
 
 def test_pareto_front():
@@ -289,8 +326,17 @@ nu = 0.25
     # refining the mesh and raising the order reduce the error against the series
     assert fe.loc[(1, 1.0), "error"] < fe.loc[(1, 0.5), "error"]
     assert fe.loc[(2, 1.0), "error"] < fe.loc[(1, 1.0), "error"]
-    front = t[t["pareto"]]
-    assert len(front) >= 1
-    for _, r in front.iterrows():  # nothing beats a front point in both time and error
-        assert not ((t["wall_time"] < r["wall_time"]) & (t["error"] < r["error"]) & (t["knob"] != "series")).any()
+    # the front is the Pareto front of the FE rows: no FE row dominates a front row (at
+    # least as fast and as accurate, better in one), and every other FE row is dominated
+    fe_rows = t[t["knob"].isin(["fe", "fe-rtol"])]
+    front, rest = fe_rows[fe_rows["pareto"]], fe_rows[~fe_rows["pareto"]]
+    assert len(front) >= 1 and not t.loc[~t["knob"].isin(["fe", "fe-rtol"]), "pareto"].any()
+
+    def dominated(r, by):
+        tt, ee = by["wall_time"], np.maximum(by["error"], 1e-16)
+        e = max(r["error"], 1e-16)
+        return ((tt <= r["wall_time"]) & (ee <= e) & ((tt < r["wall_time"]) | (ee < e))).any()
+
+    assert not any(dominated(r, fe_rows) for _, r in front.iterrows())
+    assert all(dominated(r, front) for _, r in rest.iterrows())
     assert (o / "tradeoff.png").exists() and (o / "tradeoff.pdf").exists()

@@ -3,6 +3,7 @@
 import csv
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -50,20 +51,41 @@ def test_isotropic_error_falls_as_one_over_h(iso_study):
     assert res.column("h")[-1] > h_at[0.01] * 0.5
 
 
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _numbers(line):
+    return [float(t) for t in _NUMBER.findall(line)]
+
+
 def test_outputs_written_and_consistent(iso_study):
     res, out = iso_study
-    for name in ("crossover.csv", "crossover.txt", "crossover.png", "crossover.pdf",
-                 "crossover_profiles.png", "crossover_profiles.pdf"):
-        assert os.path.getsize(out / name) > 1000 or name.endswith((".csv", ".txt"))
+    for name in ("crossover.png", "crossover.pdf", "crossover_profiles.png", "crossover_profiles.pdf"):
+        assert os.path.getsize(out / name) > 1000, name
     with open(out / "crossover.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
     with open(out / "crossover.pdf", "rb") as fh:
         assert fh.read(5) == b"%PDF-"
+    # the CSV is the table: every column of every size, values exactly as computed
     with open(out / "crossover.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [int(r["rows"]) for r in rows] == [8, 16, 32, 64]
-    assert np.allclose([float(r["err_floor"]) for r in rows], res.column("err_floor"), rtol=1e-12)
-    assert "err_floor: err =" in (out / "crossover.txt").read_text()
+    assert list(rows[0]) == list(res.table[0])
+    for r, t in zip(rows, res.table):
+        for k, v in t.items():
+            assert float(r[k]) == pytest.approx(float(v), rel=1e-12, abs=0.0), k
+    # the text report has one line per size with its distances, and the fitted exponents
+    lines = (out / "crossover.txt").read_text().splitlines()
+    for t in res.table:
+        line = [ln for ln in lines if _numbers(ln)[:2] == [t["rows"], t["columns"]]]
+        assert len(line) == 1, (t["rows"], lines)
+        nums = _numbers(line[0])
+        for m in ("err_floor", "err_cg", "err_bulk"):
+            assert any(math.isclose(x, t[m], rel_tol=5e-3) for x in nums), (m, line[0])
+    for m, fit in res.fit.items():
+        line = [ln for ln in lines if ln.startswith(m)]
+        assert len(line) == 1, m
+        assert any(math.isclose(x, fit["exponent"], abs_tol=1e-3) for x in _numbers(line[0])), line[0]
 
 
 def test_profiles_balance_the_load(iso_study):

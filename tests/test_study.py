@@ -380,3 +380,111 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert not survivors, f"workers {survivors} outlived their parent"
+
+
+# ----------------------------------------------------------------------------- tables
+def _every_variable_described(ds):
+    bare = [str(n) for n in ds.variables if not {"units", "long_name"} <= set(ds[n].attrs)]
+    assert not bare, f"variables without units/long_name: {bare}"
+
+
+def test_product_sweep_table_opens_as_a_grid(tmp_path):
+    pts = study.expand(base(), {"micro.rows": [3, 4], "material.K2": [3.0, 1.0, 2.0]}, seeds=2)
+    r = go(pts, tmp_path)
+    with xr.open_dataset(tmp_path / "table.nc") as t:
+        t = t.load()
+    assert t.attrs["layout"] == "grid"
+    assert dict(t.sizes) == {"micro_rows": 2, "material_K2": 3, "micro_seed": 2}
+    assert t.material_K2.values.tolist() == [1.0, 2.0, 3.0]  # sorted
+    assert t.micro_rows.attrs["key"] == "micro.rows" and t.micro_seed.attrs["key"] == "micro.seed"
+    assert t.micro_rows.dtype.kind == "i" and t.micro_seed.dtype.kind == "i"
+    assert t.peak.dims == ("micro_rows", "material_K2", "micro_seed")
+    _every_variable_described(t)
+    assert t.peak.attrs["long_name"] == "toy peak floor stress" and t.peak.attrs["units"] == "F d-1"
+    assert t.timing_wall_s.attrs["units"] == "s"
+    for p in pts:  # every cell is its point: same id, same value as the point function gives
+        cell = t.sel(micro_rows=p.values["micro.rows"], material_K2=p.values["material.K2"],
+                     micro_seed=p.values["micro.seed"])
+        assert str(cell.point.values) == p.id
+        assert float(cell.peak) == float(study_toy.profile(p.scene)["peak"])
+    assert len(r.table) == 12
+
+
+def test_zip_sweep_table_is_indexed_by_point(tmp_path):
+    pts = study.expand(base(), {"micro.rows": [3, 4, 5], "material.K2": [1.0, 2.0, 3.0]}, mode="zip")
+    go(pts, tmp_path)
+    with xr.open_dataset(tmp_path / "table.nc") as t:
+        t = t.load()
+    assert t.attrs["layout"] == "points" and dict(t.sizes) == {"point": 3}
+    assert sorted(zip(t.micro_rows.values.tolist(), t.material_K2.values.tolist())) == [(3, 1.0), (4, 2.0), (5, 3.0)]
+    _every_variable_described(t)
+
+
+def test_point_files_have_units_long_names_and_integers(tmp_path):
+    pts = points(sweep={"micro.rows": [3, 4]})
+    study.run(pts, tmp_path, func=study_toy.ragged, jobs=1, quiet=True, figures=False)
+    with xr.open_dataset(tmp_path / "points" / pts[0].filename) as ds:
+        ds = ds.load()
+    bare = [str(n) for n in ds.variables if not {"units", "long_name"} <= set(ds[n].attrs)]
+    assert bare == ["n_samples"]  # the toy does not describe it, and its unit is not guessed
+    assert ds["n_samples"].attrs["long_name"] == "n samples"
+    assert ds["n_samples"].dtype.kind == "f"  # not a count the toolkit knows: left as given
+    assert ds.x.attrs["units"] == "d" and "from the loaded particle" in ds.x.attrs["long_name"]
+    assert "d:" in ds.attrs["units_convention"]
+
+
+def test_gathered_profiles_form_one_dataset(tmp_path):
+    # same x for every point: the profile grid is shared, stacked on the sweep grid
+    pts = study.expand(base(), {"micro.rows": [3, 4], "material.K2": [1.0, 2.0]})
+    go(pts, tmp_path / "same")
+    g = study.gather(tmp_path / "same")
+    assert g.floor_szz.dims == ("x", "micro_rows", "material_K2") or set(g.floor_szz.dims) == {
+        "x", "micro_rows", "material_K2"}
+    for p in pts:
+        np.testing.assert_array_equal(
+            g.floor_szz.sel(micro_rows=p.values["micro.rows"], material_K2=p.values["material.K2"])
+            .transpose("x").values, study_toy.profile(p.scene)["floor_szz"].values)
+        assert str(g.point.sel(micro_rows=p.values["micro.rows"], material_K2=p.values["material.K2"]).values) == p.id
+    # a profile whose length grows with the size: by position, padded with NaN
+    pts = points(sweep={"micro.rows": [3, 5]})
+    study.run(pts, tmp_path / "ragged", func=study_toy.ragged, jobs=1, quiet=True, figures=False)
+    g = study.gather(tmp_path / "ragged", variables=["floor_szz"])
+    assert g.attrs["layout"] == "grid" and g.sizes["x_index"] == 15
+    for p in pts:
+        ref = study_toy.ragged(p.scene)
+        got = g.sel(micro_rows=p.values["micro.rows"])
+        n = ref.sizes["x"]
+        np.testing.assert_array_equal(got.floor_szz.values[:n], ref.floor_szz.values)
+        np.testing.assert_array_equal(got.x.values[:n], ref.x.values)
+        assert np.isnan(got.floor_szz.values[n:]).all() and got.floor_szz.values[n:].size == 15 - n
+    path = tmp_path / "ragged" / "profiles.nc"
+    study.write_atomic(g, path)
+    with xr.open_dataset(path) as back:
+        _every_variable_described(back)
+        assert back.micro_rows.attrs["key"] == "micro.rows"
+    with pytest.raises(StudyError, match="variables="):
+        study.gather(tmp_path / "ragged", variables=["nope"])
+
+
+def test_study_figures_are_drawn_and_failures_reported(tmp_path, monkeypatch):
+    import warnings
+
+    from slab.study import runner
+
+    pts = study.expand(base(), {"micro.rows": [3, 4, 5], "material.K2": [1.0, 2.0]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", study.StudyFigureWarning)
+        r = go(pts, tmp_path / "ok", figures=True)
+    assert sorted(f.name for f in r.figures) == ["study.pdf", "study.png"] and not r.figure_errors
+    for f in r.figures:
+        assert f.stat().st_size > 1000
+    assert (tmp_path / "ok" / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    def broken(*a, **k):
+        raise RuntimeError("no display")
+
+    monkeypatch.setattr(runner, "plot_table", broken)
+    with pytest.warns(study.StudyFigureWarning, match="study figure could not be drawn.*RuntimeError: no display"):
+        r = go(pts, tmp_path / "broken", figures=True)
+    assert r.figure_errors and "no display" in r.figure_errors[0]
+    assert (tmp_path / "broken" / "table.nc").exists()  # the study itself is kept

@@ -27,7 +27,7 @@ from .points import Point, expand, parse_params, parse_values, product_axes
 from .runner import StudyFigureWarning, StudyResult, default_point_function, run
 from .store import (FORMAT, MANIFEST, POINTS_DIR, checksum, check_out_dir, netcdf_engine, read_result,
                     remove_stale_temporaries, stamp, write_atomic, write_text_atomic)
-from .tables import assemble_table, gather, summary, table_dataset, write_table
+from .tables import assemble_table, column_attrs, gather, summary, table_dataset, write_table
 from .variables import UNITS_CONVENTION, VARIABLES, annotate, describe, netcdf_name
 
 #: Old private spelling used by ``slab run`` (the point's provenance stamp).
@@ -36,6 +36,6 @@ _stamp = stamp
 __all__ = ["StudyError", "StudyIncomplete", "CorruptResult", "Point", "expand", "parse_params", "parse_values",
            "product_axes", "run", "StudyResult", "StudyFigureWarning", "default_point_function", "read_result",
            "write_atomic", "write_text_atomic", "checksum", "check_out_dir", "netcdf_engine", "stamp",
-           "remove_stale_temporaries", "assemble_table", "write_table", "table_dataset", "gather", "summary",
+           "remove_stale_temporaries", "assemble_table", "column_attrs", "write_table", "table_dataset", "gather", "summary",
            "plot_table", "plot_ensemble", "annotate", "describe", "netcdf_name", "VARIABLES", "UNITS_CONVENTION",
            "FORMAT", "MANIFEST", "POINTS_DIR", "CONNECT_TIMEOUT", "PLOT_FIRST", "check_jobs", "is_retryable"]

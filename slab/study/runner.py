@@ -24,7 +24,7 @@ from .figures import plot_ensemble, plot_table
 from .points import Point
 from .store import (POINTS_DIR, check_manifest, check_out_dir, provenance_problem, read_result,
                     remove_stale_temporaries, stamp, write_atomic, write_manifest)
-from .tables import assemble_table, write_table
+from .tables import assemble_table, column_attrs, write_table
 
 
 class StudyFigureWarning(UserWarning):
@@ -169,7 +169,7 @@ def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Opti
         raise StudyIncomplete(_failure_message(failed, retryable, len(points), out), failed=failed,
                               retryable=retryable)
     result.table = assemble_table(points, cached)
-    write_table(result.table, out, swept)
+    write_table(result.table, out, swept, column_attrs(cached[p.id] for p in points))
     if figures:
         _figures(result, out, swept, [cached[p.id] for p in points])
     result.wall_time = time.perf_counter() - t_start

@@ -62,13 +62,27 @@ def _names(columns, swept) -> dict:
     return names
 
 
-def table_dataset(df, swept: list):
+def column_attrs(datasets) -> dict:
+    """``{name: {"units", "long_name"}}`` of the scalar results, as the point datasets
+    describe them (the first that does)."""
+    out = {}
+    for ds in datasets:
+        for name, v in ds.data_vars.items():
+            meta = {k: v.attrs[k] for k in ("units", "long_name") if k in v.attrs}
+            if v.ndim == 0 and meta and str(name) not in out:
+                out[str(name)] = meta
+    return out
+
+
+def table_dataset(df, swept: list, attrs: dict | None = None):
     """The study table as an :class:`xarray.Dataset`.
 
     When the rows are every combination of the swept values (a product sweep) the
     dataset is a grid: one dimension per swept parameter, its values sorted, every result
     an array over them, and the point ids in the variable ``point``.  Otherwise the
-    dimension is ``point`` and the swept values are coordinates along it.
+    dimension is ``point`` and the swept values are coordinates along it.  ``attrs``
+    (from :func:`column_attrs`) describe the results; the others get the toolkit's own
+    description (:func:`slab.study.variables.describe`).
     """
     import xarray as xr
 
@@ -88,19 +102,20 @@ def table_dataset(df, swept: list):
         ds = df.set_index("point").to_xarray().set_coords(swept)
         layout = "points"
     ds = ds.rename({c: names[c] for c in list(ds.variables) if c in names and names[c] != c})
+    attrs = attrs or {}
     for c, n in names.items():
         if n in ds.variables:
-            ds[n].attrs.update(describe(n, key=c if c in swept else None))
+            ds[n].attrs.update(attrs.get(c) or describe(n, key=c if c in swept else None))
     ds.attrs.update({"package_version": __version__, "n_points": len(df), "layout": layout,
                      "swept": json.dumps(swept)})
     return ds
 
 
-def write_table(df, out: Path, swept: list | None = None):
+def write_table(df, out: Path, swept: list | None = None, attrs: dict | None = None):
     """``table.csv`` (one row per point, the scene key paths as column names) and
     ``table.nc`` (:func:`table_dataset`) in ``out``, both atomic."""
     write_text_atomic(df.to_csv(index=False), out / "table.csv")
-    write_atomic(table_dataset(df, list(swept or [])), out / "table.nc")
+    write_atomic(table_dataset(df, list(swept or []), attrs), out / "table.nc")
 
 
 def gather(out, variables=None):
@@ -123,7 +138,6 @@ def gather(out, variables=None):
         becomes a position index ``<dim>_index`` and its values the variable ``<dim>``
         over the points, padded with NaN where a point has fewer samples.
     """
-    import pandas as pd
     import xarray as xr
 
     out = Path(out)
@@ -153,14 +167,17 @@ def gather(out, variables=None):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ds = xr.concat(parts, dim="point", join="outer", fill_value=np.nan, coords="minimal",
-                       compat="override", data_vars="all")
+                       compat="override", data_vars="all", combine_attrs="drop")
     swept = list(values[0]) if values else []
     axes = product_axes([Point(values=v, scene=None) for v in values])
     for k in swept:
         ds = ds.assign_coords({netcdf_name(k): ("point", [v[k] for v in values])})
     if axes is not None and swept:
-        ds = ds.set_index(point=[netcdf_name(k) for k in swept]).unstack("point")
-        ds = ds.rename_vars(point_id="point")
+        if len(swept) == 1:
+            ds = ds.swap_dims(point=netcdf_name(swept[0])).sortby(netcdf_name(swept[0]))
+        else:
+            ds = ds.set_index(point=[netcdf_name(k) for k in swept]).unstack("point")
+        ds = ds.rename_vars(point_id="point").transpose(*[netcdf_name(k) for k in swept], ...)
     else:
         ds = ds.drop_vars("point_id").assign_coords(point=ids)
     for k in swept:
@@ -168,6 +185,7 @@ def gather(out, variables=None):
     for d in dims:
         if f"{d}_index" in ds.dims:
             ds[d].attrs["comment"] = f"NaN where a point has fewer than {ds.sizes[f'{d}_index']} samples"
+            ds[f"{d}_index"].attrs.update(units="1", long_name=f"position in the {d} profile of a point")
     ds.attrs.update({"package_version": __version__, "n_points": len(ids), "swept": json.dumps(swept),
                      "layout": "grid" if axes is not None and swept else "points"})
     return ds
@@ -179,9 +197,11 @@ def _positional(p, d):
     lengths line up by position."""
     if d not in p.dims:
         return p
+    coord = p[d] if d in p.variables else None
+    p = p.drop_vars(d) if coord is not None else p
     p = p.rename_dims({d: f"{d}_index"})
-    if d in p.coords:
-        p = p.reset_coords(d)
+    if coord is not None:
+        p[d] = (f"{d}_index", coord.values, dict(coord.attrs))
     return p.assign_coords({f"{d}_index": np.arange(p.sizes[f"{d}_index"])})
 
 
