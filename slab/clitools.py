@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import copy
 import sys
 from pathlib import Path
 
 from . import scene as scene_mod
-from .study import StudyError, check_out_dir
+from .study import StudyError, check_out_dir, parse_values
 
 
 def add_common(parser: argparse.ArgumentParser, default_out: str):
@@ -51,8 +52,6 @@ def load_scene(args) -> "scene_mod.Scene":
         if "=" not in item:
             raise StudyError(f"--set {item!r}: expected KEY=VALUE, e.g. micro.rows=8")
         key, val = item.split("=", 1)
-        from .study import parse_values
-
         vals = parse_values(val, name=f"--set {key}")
         over[key.strip()] = vals[0] if len(vals) == 1 else vals
     if over:
@@ -61,8 +60,6 @@ def load_scene(args) -> "scene_mod.Scene":
 
 
 def _override(s, over: dict) -> dict:
-    import copy
-
     d = copy.deepcopy(s.data)
     for k, v in over.items():
         try:
