@@ -167,7 +167,8 @@ def gather(out, variables=None):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ds = xr.concat(parts, dim="point", join="outer", fill_value=np.nan, coords="minimal",
-                       compat="override", data_vars="all", combine_attrs="drop")
+                       compat="override", data_vars="all")
+    ds.attrs = {}  # the first point's provenance is not the gathered dataset's
     swept = list(values[0]) if values else []
     axes = product_axes([Point(values=v, scene=None) for v in values])
     for k in swept:
