@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import scene as scene_mod
-from .study import StudyError, check_out_dir, parse_values
+from .study import StudyError, check_out_dir, parse_values, remove_stale_temporaries
 
 
 def add_common(parser: argparse.ArgumentParser, default_out: str):
@@ -75,7 +75,11 @@ def _override(s, over: dict) -> dict:
 
 
 def out_dir(args, default: str) -> Path:
-    return check_out_dir(args.out or default)
+    """The output folder, created and writable, without the temporary files of writes
+    that an earlier, interrupted run left there."""
+    out = check_out_dir(args.out or default)
+    remove_stale_temporaries(out)
+    return out
 
 
 def say(args, *msg):

@@ -340,3 +340,19 @@ nu = 0.25
     assert not any(dominated(r, fe_rows) for _, r in front.iterrows())
     assert all(dominated(r, front) for _, r in rest.iterrows())
     assert (o / "tradeoff.png").exists() and (o / "tradeoff.pdf").exists()
+
+
+def test_run_removes_temporary_files_of_an_interrupted_run(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()  # a pid that is gone: the writer of the leftover died
+    o = tmp_path / "o"
+    o.mkdir()
+    stale = o / f".result.nc.{child.pid}.0a1b2c3d.tmp"
+    stale.write_bytes(b"CDF\x01")
+    code, _, err = slab(["run", write(tmp_path, MICRO_ONLY), "--out", o, "--quiet"], capsys)
+    assert code == 0, err
+    assert not stale.exists() and (o / "result.nc").exists()
+    assert not list(o.glob(".*"))

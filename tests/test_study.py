@@ -209,7 +209,7 @@ def test_leftover_temporary_files_are_removed_on_resume(tmp_path):
     dead.write_bytes(b"CDF\x01junk")
     stale_table = tmp_path / f".table.nc.{_dead_pid()}.0badc0de.tmp"
     stale_table.write_bytes(b"CDF\x01")
-    live = pdir / f".{pts[1].filename}.{os.getppid()}.feedbeef.tmp"
+    live = pdir / f".{pts[1].filename}.{os.getppid()}.12345678.tmp"  # an all-digit random part
     live.write_bytes(b"CDF\x01")
     r = go(pts, tmp_path)
     assert len(r.computed) == 3

@@ -167,8 +167,9 @@ def remove_stale_temporaries(folder) -> list[Path]:
     if not folder.is_dir():
         return removed
     for f in list(folder.glob(".*.tmp")) + list(folder.glob(".write-test-*")):
-        parts = f.name.split(".") if f.suffix == ".tmp" else f.name.split("-")
-        pid = next((int(s) for s in reversed(parts[:-1] if f.suffix == ".tmp" else parts) if s.isdigit()), None)
+        # .<name>.<pid>.<hex>.tmp (see _tmp_name) and .write-test-<pid>-<hex> (check_out_dir)
+        field = f.name.split(".")[-3] if f.suffix == ".tmp" else (f.name.split("-") + ["", "", ""])[2]
+        pid = int(field) if field.isdigit() else None
         if pid is not None and pid != os.getpid() and _alive(pid):
             continue
         with contextlib.suppress(FileNotFoundError):
