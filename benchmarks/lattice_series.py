@@ -13,6 +13,8 @@ process's, imports included: about 100 MB for numpy and scipy alone) is its own.
 - side by side: time of the sparse solve (network built and solved) and of the series,
   their ratio, the peak memory of each, and the largest difference of the floor forces
   relative to the largest force;
+- one row (``micro.series.row_response``) at the largest size: the bottom, middle and top
+  rows (the top row keeps every mode: the rows below it carry no load to decay);
 - series alone: time, peak memory, how many of the ``columns`` Fourier modes were still
   live at the floor (the others decayed below ``micro.series.DROP`` on the way down), and
   the time with no mode dropped (``DROP = 0``, every mode swept through every row) with the
@@ -80,10 +82,25 @@ def child_series(n, K1, floor, drop=None):
     return out
 
 
+def child_row(n, K1, floor, which):
+    import time
+
+    import micro
+
+    c, r = lattice_for(n)
+    row = {"bottom": 0, "middle": r // 2, "top": r - 1}[which]
+    t0 = time.perf_counter()
+    res = micro.series.row_response(c, r, row, K1, 1.0, floor)
+    t1 = time.perf_counter()
+    return dict(columns=c, rows=r, row=row, particles=res.info["n_particles"], time=t1 - t0,
+                live=res.info["modes_live"], modes=res.info["modes"],
+                load_displacement=float(-res.displacements[res.x == 0.0, 1][0]) if which == "top" else None)
+
+
 def run(kind, n, K1, floor, drop=None):
     args = [sys.executable, os.path.abspath(__file__), "--child", kind, repr(n), repr(K1), json.dumps(floor)]
     if drop is not None:
-        args.append(repr(drop))
+        args.append(drop if isinstance(drop, str) else repr(drop))
     p = subprocess.run(args, capture_output=True, text=True)
     if p.returncode:
         raise RuntimeError(p.stderr[-2000:])
@@ -107,9 +124,12 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.child:
         kind, n, K1, floor = a.child[:4]
-        drop = float(a.child[4]) if len(a.child) > 4 else None
-        f = child_sparse if kind == "sparse" else child_series
-        res = f(float(n), float(K1), _floor_arg(floor), *(() if kind == "sparse" else (drop,)))
+        drop = float(a.child[4]) if len(a.child) > 4 and kind != "row" else None
+        if kind == "row":
+            res = child_row(float(n), float(K1), _floor_arg(floor), a.child[4])
+        else:
+            f = child_sparse if kind == "sparse" else child_series
+            res = f(float(n), float(K1), _floor_arg(floor), *(() if kind == "sparse" else (drop,)))
         res["peak_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(json.dumps(res))
         return
@@ -139,6 +159,13 @@ def main(argv=None):
                   f"{se['time']:8.2f} {se['peak_MB']:8.0f} {se['live']:>5d}/{se['modes']:<6d} {nd['time']:9.2f} "
                   f"{nd['peak_MB']:10.0f} {nd['diff']:9.1e}")
         n *= 10
+    n = n / 10
+    print()
+    print("one row (micro.series.row_response: displacements and bond forces), K1/K2 = 1, rigid floor")
+    print(f"{'row':>8} {'particles':>11} {'time s':>8} {'peak MB':>8} {'live/modes':>12}")
+    for which in ("bottom", "middle", "top"):
+        ro = run("row", n, 1.0, "rigid", which)
+        print(f"{which:>8} {ro['particles']:11d} {ro['time']:8.2f} {ro['peak_MB']:8.0f} {ro['live']:>5d}/{ro['modes']:<6d}")
 
 
 if __name__ == "__main__":

@@ -3,11 +3,14 @@
 The lattice counterpart of :mod:`continuum.series`::
 
     x, fz = micro.series.floor_forces(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0)
+    res = micro.series.floor_response(columns, rows, ...)      # x, fz, share, stress, info
+    row = micro.series.row_response(columns, rows, row, ...)   # one row's displacements and bond forces
 
-returns, to round-off, what ``micro.solve(micro.triangular_lattice(columns, rows, K1, K2),
-force=force, angle=angle, floor=floor, walls="mirror").floor_forces()`` returns, without
-building the network: 10^8 particles take seconds and a few arrays of ``columns`` numbers
-(``benchmarks/lattice_series.py``).
+``floor_forces`` returns, to round-off, what ``micro.solve(micro.triangular_lattice(columns,
+rows, K1, K2), force=force, angle=angle, floor=floor, walls="mirror").floor_forces()``
+returns, without building the network: the work is ``O(rows x live modes)`` and the memory
+a few arrays of ``columns`` numbers, so 10^8 particles and more are in reach (times in
+``benchmarks/lattice_series.py``).
 
 Method
 ------
@@ -160,94 +163,15 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
     LatticeFloor
     """
     t0 = time.perf_counter()
-    columns, rows, K1, K2, fm, (fx, fz_load) = _check(columns, rows, K1, K2, floor, force, angle)
+    lat = _Modes(*_check(columns, rows, K1, K2, floor, force, angle))
     drop = checks.real("drop", drop, low=0.0, high=1e-12)
-    W = columns - 1
-    M = W + 1
-    m = np.arange(M, dtype=np.float64)
-    q = math.pi * m / W
-    c, s, cq = np.cos(q / 2), np.sin(q / 2), np.cos(q)
-    # coupling of row r to row r+1 in the (B, A) = (x, z) ordering
-    U = np.empty((M, 2, 2))
-    U[:, 0, 0] = -K2 * c / 2
-    U[:, 0, 1] = K2 * _A * s
-    U[:, 1, 0] = -K2 * _A * s
-    U[:, 1, 1] = -K2 * 1.5 * c
-    # dofs present on long and short rows, per mode
-    present = {True: np.column_stack([(m > 0) & (m < W), np.ones(M, bool)]),
-               False: np.column_stack([m > 0, m < W])}
-
-    def is_long(r):
-        return (rows - 1 - r) % 2 == 0
-
-    bottom = 0 if fm.kind != "rigid" else 1  # the lowest row with unknowns
-
-    def mask(r):
-        p = present[is_long(r)].copy()
-        if r == 0 and fm.kind == "frictionless":
-            p[:, 1] = False
-        return p
-
-    def diag(r):
-        n_nb = (r > 0) + (r < rows - 1)
-        D = np.zeros((M, 2))
-        D[:, 0] = 2 * K1 * (1 - cq) + K2 * n_nb / 2
-        D[:, 1] = 1.5 * K2 * n_nb
-        if r == 0 and fm.kind == "winkler":
-            D[:, 0] += fm.kt
-            D[:, 1] += fm.kn
-        return D
-
-    # top row: load of every mode (the load particle and its mirror image)
-    k_load = (columns - 1) // 2  # nearest the centre, ties to the left
-    e = np.where((m == 0) | (m == W), 0.5, 1.0)
-    g = np.column_stack([2.0 / W * fx * np.sin(q * k_load), 2.0 / W * e * fz_load * np.cos(q * k_load)])
-
-    live = np.arange(M)
-    p_top = mask(rows - 1)
-    D_top = diag(rows - 1)
-    # S_r as its three entries (a, b; b, d), g_r as two: contiguous arrays over the live modes
-    a, b, d = np.where(p_top[:, 0], D_top[:, 0], 1.0), np.zeros(M), np.where(p_top[:, 1], D_top[:, 1], 1.0)
-    g0, g1 = np.where(p_top[:, 0], g[:, 0], 0.0), np.where(p_top[:, 1], g[:, 1], 0.0)
-    gmax0 = max(np.abs(g0).max(), np.abs(g1).max(), 1e-300)
-    cache = {}
-
-    def coupling(r):
-        """Masked U_r (row r to r+1) and masked diagonal of row r, restricted to the live modes."""
-        key = (is_long(r), r == 0)
-        if key not in cache:
-            pr, pa = mask(r)[live], mask(r + 1)[live]
-            Ul, Dr = U[live], diag(r)[live]
-            cache[key] = (Ul[:, 0, 0] * (pr[:, 0] & pa[:, 0]), Ul[:, 0, 1] * (pr[:, 0] & pa[:, 1]),
-                          Ul[:, 1, 0] * (pr[:, 1] & pa[:, 0]), Ul[:, 1, 1] * (pr[:, 1] & pa[:, 1]),
-                          np.where(pr[:, 0], Dr[:, 0], 1.0), np.where(pr[:, 1], Dr[:, 1], 1.0))
-        return cache[key]
-
-    prev = None  # row 1 before the last step, for the frictionless floor
+    columns, rows, K1, K2, fm, W, M, c, s = (lat.columns, lat.rows, lat.K1, lat.K2, lat.fm, lat.W, lat.M,
+                                             lat.c, lat.s)
     t_sweep = time.perf_counter()
-    for r in range(rows - 2, bottom - 1, -1):
-        u00, u01, u10, u11, Da, Dd = coupling(r)
-        if r == 0 and fm.kind == "frictionless":
-            prev = (a, b, d, g0, g1, u00, u01, u10, u11)
-        det = a * d - b * b
-        ia, ib, id_ = d / det, -b / det, a / det
-        P00, P01 = u00 * ia + u01 * ib, u00 * ib + u01 * id_
-        P10, P11 = u10 * ia + u11 * ib, u10 * ib + u11 * id_
-        a = Da - (P00 * u00 + P01 * u01)
-        b = -(P00 * u10 + P01 * u11)
-        d = Dd - (P10 * u10 + P11 * u11)
-        g0, g1 = -(P00 * g0 + P01 * g1), -(P10 * g0 + P11 * g1)
-        if (rows - 2 - r) % COMPACT_EVERY == COMPACT_EVERY - 1 and r > bottom + 1:
-            keep = np.maximum(np.abs(g0), np.abs(g1)) > drop * gmax0
-            if not keep.all():
-                live, a, b, d, g0, g1 = live[keep], a[keep], b[keep], d[keep], g0[keep], g1[keep]
-                cache.clear()
+    live, (a, b, d, g0, g1), prev = lat.sweep_down(lat.bottom, drop)
     S = _blocks(a, b, d)
     u = _solve2(S, np.column_stack([g0, g1]))
-    if not np.all(np.isfinite(u)) or not _definite(S):
-        raise SingularStiffnessError(
-            f"the lattice (K1={K1:g}, K2={K2:g}, floor {fm.describe()}) has a mechanism under mirror walls: "
-            "a mode's stiffness is singular; use K1 > 0 or a floor that holds the bottom row")
+    lat.check(S, u)
     Phi = np.zeros(M)
     if fm.kind == "winkler":
         Phi[live] = fm.kn * u[:, 1]
@@ -255,12 +179,10 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
         if fm.kind == "frictionless":
             # the bonds pull on the held dof of row 0 through row 1: u_1 from u_0 (the modes
             # are not compacted in the last two steps, so both rows have the same live set)
-            a1, b1, d1, h0, h1, u00, u01, u10, u11 = prev
-            rhs = np.column_stack([h0 - (u00 * u[:, 0] + u10 * u[:, 1]), h1 - (u01 * u[:, 0] + u11 * u[:, 1])])
-            u = _solve2(_blocks(a1, b1, d1), rhs)
+            u = _up_one(prev, u)
         Phi[live] = K2 * (_A * s[live] * u[:, 0] + 1.5 * c[live] * u[:, 1])
     t_dct = time.perf_counter()
-    if is_long(0):
+    if lat.is_long(0):
         coef = Phi / 2
         coef[[0, -1]] = Phi[[0, -1]]
         fz = scipy.fft.dct(coef, type=1)
@@ -279,7 +201,133 @@ def floor_response(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angl
                 n_particles=n_particles(columns, rows), modes=M, modes_live_at_floor=int(len(live)),
                 floor=fm.describe(), walls="mirror", K1=K1, K2=K2, force=float(force), angle=float(angle), drop=drop,
                 timings=dict(setup=t_sweep - t0, sweep=t_dct - t_sweep, dct=t_end - t_dct, total=t_end - t0))
-    return LatticeFloor(x=xi - k_load, fz=fz, share=share, info=info)
+    return LatticeFloor(x=xi - lat.k_load, fz=fz, share=share, info=info)
+
+
+@dataclass(frozen=True, eq=False)
+class LatticeRow:
+    """Displacements of one row and the forces of its bonds (:func:`row_response`).
+
+    Attributes
+    ----------
+    row : int
+        The row (0 = bottom).
+    x : (n,) float64
+        Particle centres of the row, measured from the loaded particle, increasing.
+    displacements : (n, 2) float64
+        ``(u_x, u_z)`` of every particle of the row, in the unit of ``force / K2``.
+    horizontal_x, horizontal_forces : (n - 1,) float64
+        Midpoints and tensions (positive = tension) of the row's horizontal bonds ``K1``
+        (empty for ``K1 = 0``; the half-bonds to the mirror planes are wall reactions, not
+        listed).
+    oblique_x, oblique_forces : (2 W,) float64
+        Midpoints (in ``x``) and tensions of the oblique bonds from the row to the row above,
+        increasing in ``x`` (empty for the top row).
+    info : dict
+        As :class:`LatticeFloor`, with ``modes_live`` at the row.
+    """
+
+    row: int
+    x: np.ndarray
+    displacements: np.ndarray
+    horizontal_x: np.ndarray
+    horizontal_forces: np.ndarray
+    oblique_x: np.ndarray
+    oblique_forces: np.ndarray
+    info: dict = field(default_factory=dict)
+
+
+def row_response(columns, rows, row, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0, *,
+                 drop=DROP) -> LatticeRow:
+    """Displacements and bond forces of one row of ``triangular_lattice(columns, rows, K1, K2)``
+    between mirror walls, exactly as :func:`micro.solve` with ``walls="mirror"``.
+
+    The rows above ``row`` are eliminated from the top down and those below it (unloaded)
+    from the bottom up, over the modes still live at the row; the row's amplitudes solve the
+    sum of the two Schur complements, the row above follows from them.  Cost ``O(rows x
+    modes)``, memory ``O(columns)``.
+
+    Parameters
+    ----------
+    row : int
+        0 (the bottom row) to ``rows - 1`` (the loaded top row).
+    columns, rows, K1, K2, floor, force, angle, drop
+        As :func:`floor_response`.
+
+    Returns
+    -------
+    LatticeRow
+    """
+    t0 = time.perf_counter()
+    lat = _Modes(*_check(columns, rows, K1, K2, floor, force, angle))
+    row = checks.integer("row", row, low=0, high=lat.rows - 1)
+    drop = checks.real("drop", drop, low=0.0, high=1e-12)
+    M = lat.M
+    rho = max(row, lat.bottom)  # a rigid floor holds row 0: its bonds follow from row 1
+    live, (a, b, d, g0, g1), prev = lat.sweep_down(rho, drop)
+    ua, ub, ud = lat.sweep_up(rho, live)
+    D = lat.diag(rho)[live]
+    S = _blocks(a + ua - D[:, 0], b + ub, d + ud - D[:, 1])
+    u = _solve2(S, np.column_stack([g0, g1]))
+    lat.check(S, u)
+    amp = np.zeros((M, 2))
+    amp[live] = u
+    above = None
+    if rho < lat.rows - 1:
+        above = np.zeros((M, 2))
+        above[live] = _up_one(prev, u)
+    if row < rho:  # rigid floor, row 0: held
+        amp, above = np.zeros((M, 2)), amp
+    xi, disp = _synthesis(lat, row, amp)
+    k_load = lat.k_load
+    hx, hf = np.zeros(0), np.zeros(0)
+    if lat.K1 > 0:
+        hx = xi[:-1] + 0.5 - k_load
+        hf = lat.K1 * np.diff(disp[:, 0])
+    ox, of = np.zeros(0), np.zeros(0)
+    if above is not None:
+        xu, du = _synthesis(lat, row + 1, above)
+        # every pair half a spacing apart in x: the lower site and the upper one
+        lo = np.concatenate([np.arange(len(xi)), np.arange(len(xi))])
+        up = np.concatenate([np.searchsorted(xu, xi - 0.5), np.searchsorted(xu, xi + 0.5)])
+        dx = np.concatenate([np.full(len(xi), -0.5), np.full(len(xi), 0.5)])
+        ok = (up < len(xu)) & (up >= 0)
+        ok[ok] &= np.abs(xu[up[ok]] - xi[lo[ok]] - dx[ok]) < 1e-9
+        lo, up, dx = lo[ok], up[ok], dx[ok]
+        t = lat.K2 * (dx * (du[up, 0] - disp[lo, 0]) + _A * (du[up, 1] - disp[lo, 1]))
+        mid = xi[lo] + dx / 2 - k_load
+        order = np.argsort(mid, kind="stable")
+        ox, of = mid[order], t[order]
+    t_end = time.perf_counter()
+    info = dict(method="lattice series (mirror walls, exact DCT modes)", columns=lat.columns, rows=lat.rows,
+                row=row, n_particles=n_particles(lat.columns, lat.rows), modes=M, modes_live=int(len(live)),
+                floor=lat.fm.describe(), walls="mirror", K1=lat.K1, K2=lat.K2, force=float(force),
+                angle=float(angle), drop=drop, timings=dict(total=t_end - t0))
+    return LatticeRow(row=row, x=xi - k_load, displacements=disp, horizontal_x=hx, horizontal_forces=hf,
+                      oblique_x=ox, oblique_forces=of, info=info)
+
+
+def _synthesis(lat, r, amp):
+    """Sites ``xi`` of row ``r`` and the displacements ``(u_x, u_z)`` there of the mode
+    amplitudes ``amp`` ((M, 2): ``B, A``): sine and cosine transforms."""
+    W, B, A = lat.W, amp[:, 0], amp[:, 1]
+    if lat.is_long(r):
+        xi = np.arange(W + 1, dtype=np.float64)
+        cz = A / 2
+        cz[[0, -1]] = A[[0, -1]]
+        uz = scipy.fft.dct(cz, type=1)
+        ux = np.zeros(W + 1)
+        if W > 1:
+            ux[1:-1] = scipy.fft.dst(B[1:W] / 2, type=1)  # the planes have u_x = 0
+    else:
+        xi = np.arange(W, dtype=np.float64) + 0.5
+        cz = A[:W] / 2
+        cz[0] = A[0]
+        uz = scipy.fft.dct(cz, type=3)
+        cx = B[1:] / 2
+        cx[-1] = B[W]
+        ux = scipy.fft.dst(cx, type=3)
+    return xi, np.column_stack([ux, uz])
 
 
 def floor_forces(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0):
@@ -298,6 +346,139 @@ def equivalent_slab(columns, rows, K1=1.0, K2=1.0, floor="rigid"):
     rows = checks.integer("rows", rows, low=2)
     return slab_of(float(columns - 1), (rows - 1) * ROW_SPACING, checks.nonnegative("K1", K1),
                    checks.positive("K2", K2), floor, "roller")
+
+
+# ---------------------------------------------------------------------- the mode systems
+class _Modes:
+    """The block-tridiagonal systems of all modes of one lattice (module docstring)."""
+
+    def __init__(self, columns, rows, K1, K2, fm, f):
+        self.columns, self.rows, self.K1, self.K2, self.fm = columns, rows, K1, K2, fm
+        self.W = W = columns - 1
+        self.M = M = W + 1
+        m = np.arange(M, dtype=np.float64)
+        self.q = q = math.pi * m / W
+        self.c, self.s, self.cq = np.cos(q / 2), np.sin(q / 2), np.cos(q)
+        # coupling of row r to row r+1 in the (B, A) = (x, z) ordering
+        U = np.empty((M, 2, 2))
+        U[:, 0, 0] = -K2 * self.c / 2
+        U[:, 0, 1] = K2 * _A * self.s
+        U[:, 1, 0] = -K2 * _A * self.s
+        U[:, 1, 1] = -K2 * 1.5 * self.c
+        self.U = U
+        # dofs present on long and short rows, per mode
+        self.present = {True: np.column_stack([(m > 0) & (m < W), np.ones(M, bool)]),
+                        False: np.column_stack([m > 0, m < W])}
+        self.bottom = 0 if fm.kind != "rigid" else 1  # the lowest row with unknowns
+        self.k_load = (columns - 1) // 2  # nearest the centre, ties to the left
+        # top row: load of every mode (the load particle and its mirror image)
+        fx, fz = f
+        e = np.where((m == 0) | (m == W), 0.5, 1.0)
+        self.load = np.column_stack([2.0 / W * fx * np.sin(q * self.k_load),
+                                     2.0 / W * e * fz * np.cos(q * self.k_load)])
+
+    def is_long(self, r):
+        return (self.rows - 1 - r) % 2 == 0
+
+    def mask(self, r):
+        p = self.present[self.is_long(r)].copy()
+        if r == 0 and self.fm.kind == "frictionless":
+            p[:, 1] = False
+        return p
+
+    def diag(self, r):
+        """(M, 2) diagonal of row ``r``'s block, identity on the absent dofs."""
+        n_nb = (r > 0) + (r < self.rows - 1)
+        D = np.zeros((self.M, 2))
+        D[:, 0] = 2 * self.K1 * (1 - self.cq) + self.K2 * n_nb / 2
+        D[:, 1] = 1.5 * self.K2 * n_nb
+        if r == 0 and self.fm.kind == "winkler":
+            D[:, 0] += self.fm.kt
+            D[:, 1] += self.fm.kn
+        return np.where(self.mask(r), D, 1.0)
+
+    def coupling(self, r, live):
+        """Masked U_r (row r to r+1) as four component arrays over the ``live`` modes."""
+        pr, pa = self.mask(r)[live], self.mask(r + 1)[live]
+        Ul = self.U[live]
+        return (Ul[:, 0, 0] * (pr[:, 0] & pa[:, 0]), Ul[:, 0, 1] * (pr[:, 0] & pa[:, 1]),
+                Ul[:, 1, 0] * (pr[:, 1] & pa[:, 0]), Ul[:, 1, 1] * (pr[:, 1] & pa[:, 1]))
+
+    def sweep_down(self, r_to, drop):
+        """Eliminate the rows above ``r_to`` from the top down.
+
+        Returns ``live`` (the modes kept), ``(a, b, d, g0, g1)`` (the Schur complement and
+        condensed load of row ``r_to``) and the same of row ``r_to + 1`` with the coupling
+        ``U_{r_to}`` (None when ``r_to`` is the top row); the last two steps keep the live
+        set, so both rows have the same one."""
+        rows = self.rows
+        live = np.arange(self.M)
+        D = self.diag(rows - 1)
+        # S_r as its three entries (a, b; b, d), g_r as two: contiguous arrays over the live modes
+        a, b, d = D[:, 0].copy(), np.zeros(self.M), D[:, 1].copy()
+        p = self.mask(rows - 1)
+        g0, g1 = np.where(p[:, 0], self.load[:, 0], 0.0), np.where(p[:, 1], self.load[:, 1], 0.0)
+        gmax0 = max(np.abs(g0).max(), np.abs(g1).max(), 1e-300)
+        cache = {}
+        prev = None
+        for r in range(rows - 2, r_to - 1, -1):
+            key = (self.is_long(r), r == 0)
+            if key not in cache:
+                Dr = self.diag(r)[live]
+                cache[key] = self.coupling(r, live) + (Dr[:, 0], Dr[:, 1])
+            u00, u01, u10, u11, Da, Dd = cache[key]
+            if r == r_to:
+                prev = (a, b, d, g0, g1, u00, u01, u10, u11)
+            det = a * d - b * b
+            ia, ib, id_ = d / det, -b / det, a / det
+            P00, P01 = u00 * ia + u01 * ib, u00 * ib + u01 * id_
+            P10, P11 = u10 * ia + u11 * ib, u10 * ib + u11 * id_
+            a = Da - (P00 * u00 + P01 * u01)
+            b = -(P00 * u10 + P01 * u11)
+            d = Dd - (P10 * u10 + P11 * u11)
+            g0, g1 = -(P00 * g0 + P01 * g1), -(P10 * g0 + P11 * g1)
+            if (rows - 2 - r) % COMPACT_EVERY == COMPACT_EVERY - 1 and r > r_to + 1:
+                keep = np.maximum(np.abs(g0), np.abs(g1)) > drop * gmax0
+                if not keep.all():
+                    live, a, b, d, g0, g1 = live[keep], a[keep], b[keep], d[keep], g0[keep], g1[keep]
+                    cache.clear()
+        return live, (a, b, d, g0, g1), prev
+
+    def sweep_up(self, r_to, live):
+        """Schur complement ``(a, b, d)`` of the (unloaded) rows ``bottom .. r_to`` onto row
+        ``r_to``, over the ``live`` modes, eliminated from the bottom up."""
+        D = self.diag(self.bottom)[live]
+        a, b, d = D[:, 0].copy(), np.zeros(len(live)), D[:, 1].copy()
+        cache = {}
+        for r in range(self.bottom + 1, r_to + 1):
+            key = (self.is_long(r), r - 1 == 0, r == self.rows - 1)
+            if key not in cache:
+                Dr = self.diag(r)[live]
+                cache[key] = self.coupling(r - 1, live) + (Dr[:, 0], Dr[:, 1])
+            u00, u01, u10, u11, Da, Dd = cache[key]
+            det = a * d - b * b
+            ia, ib, id_ = d / det, -b / det, a / det
+            # Q = U^T S^-1, S' = D - Q U
+            Q00, Q01 = u00 * ia + u10 * ib, u00 * ib + u10 * id_
+            Q10, Q11 = u01 * ia + u11 * ib, u01 * ib + u11 * id_
+            a = Da - (Q00 * u00 + Q01 * u10)
+            b = -(Q00 * u01 + Q01 * u11)
+            d = Dd - (Q10 * u01 + Q11 * u11)
+        return a, b, d
+
+    def check(self, S, u):
+        if not np.all(np.isfinite(u)) or not _definite(S):
+            raise SingularStiffnessError(
+                f"the lattice (K1={self.K1:g}, K2={self.K2:g}, floor {self.fm.describe()}) has a mechanism "
+                "under mirror walls: a mode's stiffness is singular; use K1 > 0 or a floor that holds the "
+                "bottom row")
+
+
+def _up_one(prev, u):
+    """Amplitudes of row ``r + 1`` from those of row ``r`` (``prev`` from :meth:`_Modes.sweep_down`)."""
+    a1, b1, d1, h0, h1, u00, u01, u10, u11 = prev
+    rhs = np.column_stack([h0 - (u00 * u[:, 0] + u10 * u[:, 1]), h1 - (u01 * u[:, 0] + u11 * u[:, 1])])
+    return _solve2(_blocks(a1, b1, d1), rhs)
 
 
 # ---------------------------------------------------------------------- 2x2 batches

@@ -9,6 +9,7 @@ import pytest
 import micro
 from continuum import PointForce, series
 from micro import series as ms
+from micro.lattice import ROW_SPACING
 
 
 def sparse(columns, rows, K1, K2, floor, angle, **kw):
@@ -159,3 +160,49 @@ def test_dropping_decayed_modes_changes_nothing():
     assert np.abs(res.fz - ref.fz).max() <= 1e-14 * np.abs(ref.fz).max()
     with pytest.raises(ValueError, match="drop"):
         ms.floor_response(11, 6, drop=0.1)
+
+
+def _row_of_sparse(sol, row):
+    """Displacements of a row and the forces of its horizontal bonds and of its oblique bonds
+    to the row above, from the sparse solution, ordered by x."""
+    net = sol.network
+    x0 = net.positions[net.load_particle, 0]
+    p = np.flatnonzero(net.row == row)
+    p = p[np.argsort(net.positions[p, 0])]
+    b = net.bonds
+    lo, hi = np.minimum(net.row[b[:, 0]], net.row[b[:, 1]]), np.maximum(net.row[b[:, 0]], net.row[b[:, 1]])
+    mid = net.positions[b, 0].mean(axis=1) - x0
+    h = np.flatnonzero((lo == row) & (hi == row))
+    o = np.flatnonzero((lo == row) & (hi == row + 1))
+    h, o = h[np.argsort(mid[h])], o[np.argsort(mid[o])]
+    return net.positions[p, 0] - x0, sol.displacements[p], mid[h], sol.bond_forces[h], mid[o], sol.bond_forces[o]
+
+
+@pytest.mark.parametrize("columns, rows", [(12, 7), (41, 30)])
+@pytest.mark.parametrize("ratio", [0.01, 1.0, 100.0])
+@pytest.mark.parametrize("floor", FLOORS[:3], ids=str)
+def test_row_response_equal_to_the_sparse_solve(columns, rows, ratio, floor):
+    sol = sparse(columns, rows, ratio, 1.0, floor, 60.0)
+    u_scale, f_scale = np.abs(sol.displacements).max(), np.abs(sol.bond_forces).max()
+    for row in (0, 1, rows // 2, rows - 2, rows - 1):
+        res = ms.row_response(columns, rows, row, ratio, 1.0, floor, angle=60.0)
+        x, u, hx, hf, ox, of = _row_of_sparse(sol, row)
+        np.testing.assert_allclose(res.x, x, atol=1e-12)
+        np.testing.assert_allclose(res.horizontal_x, hx, atol=1e-12)
+        np.testing.assert_allclose(res.oblique_x, ox, atol=1e-12)
+        assert np.abs(res.displacements - u).max() <= 1e-10 * u_scale
+        assert np.abs(res.horizontal_forces - hf).max(initial=0.0) <= 1e-10 * f_scale
+        assert np.abs(res.oblique_forces - of).max(initial=0.0) <= 1e-10 * f_scale
+    # the oblique bonds of a row carry the load down: their vertical tensions balance it (compression < 0)
+    res = ms.row_response(columns, rows, rows // 2, ratio, 1.0, floor, angle=60.0)
+    assert (ROW_SPACING * res.oblique_forces).sum() == pytest.approx(-math.sin(math.radians(60.0)), rel=1e-12)
+
+
+def test_row_response_of_the_isostatic_lattice_and_its_arguments():
+    sol = sparse(21, 12, 0.0, 1.0, "rigid", 90.0)
+    res = ms.row_response(21, 12, 5, K1=0.0)
+    x, u, hx, hf, ox, of = _row_of_sparse(sol, 5)
+    assert len(res.horizontal_forces) == len(hf) == 0
+    assert np.abs(res.oblique_forces - of).max() <= 1e-10 * np.abs(of).max()
+    with pytest.raises(ValueError, match="row"):
+        ms.row_response(21, 12, 12)
