@@ -15,6 +15,8 @@ process's, imports included: about 100 MB for numpy and scipy alone) is its own.
   relative to the largest force;
 - one row (``micro.series.row_response``) at the largest size: the bottom, middle and top
   rows (the top row keeps every mode: the rows below it carry no load to decay);
+- crossover reach: the series against ``continuum.series`` on the equivalent slab up to
+  ``h = 10^4 d``, the difference times ``h`` (about constant: it falls as ``1/h``);
 - series alone: time, peak memory, how many of the ``columns`` Fourier modes were still
   live at the floor (the others decayed below ``micro.series.DROP`` on the way down), and
   the time with no mode dropped (``DROP = 0``, every mode swept through every row) with the
@@ -127,6 +129,8 @@ def main(argv=None):
         drop = float(a.child[4]) if len(a.child) > 4 and kind != "row" else None
         if kind == "row":
             res = child_row(float(n), float(K1), _floor_arg(floor), a.child[4])
+        elif kind == "reach":
+            res = child_reach(float(n), float(K1), _floor_arg(floor))
         else:
             f = child_sparse if kind == "sparse" else child_series
             res = f(float(n), float(K1), _floor_arg(floor), *(() if kind == "sparse" else (drop,)))
@@ -166,6 +170,38 @@ def main(argv=None):
     for which in ("bottom", "middle", "top"):
         ro = run("row", n, 1.0, "rigid", which)
         print(f"{which:>8} {ro['particles']:11d} {ro['time']:8.2f} {ro['peak_MB']:8.0f} {ro['live']:>5d}/{ro['modes']:<6d}")
+    print()
+    print("crossover reach: isotropic lattice on a rigid floor at L/h = 2 against continuum.series on its")
+    print("equivalent slab (relative L2 floor-stress difference over every contact, corners included)")
+    print(f"{'h/d':>8} {'particles':>11} {'series s':>9} {'continuum s':>11} {'difference':>10} {'x h':>7}")
+    for h in (1e2, 1e3, 1e4):
+        ro = run("reach", h, 1.0, "rigid")
+        print(f"{ro['h']:8.0f} {ro['particles']:11d} {ro['time']:9.2f} {ro['time_continuum']:11.2f} "
+              f"{ro['difference']:10.2e} {ro['difference'] * ro['h']:7.3f}")
+
+
+def child_reach(h, K1, floor):
+    """The lattice of height ``h`` at ``L/h = 2`` against the continuum series."""
+    import time
+    import warnings
+
+    import numpy as np
+
+    import micro
+    from continuum import PointForce, series
+
+    r = int(round(h / (math.sqrt(3) / 2))) + 1
+    c = int(round(2 * (r - 1) * math.sqrt(3) / 2)) | 1
+    t0 = time.perf_counter()
+    res = micro.series.floor_response(c, r, K1, 1.0, floor)
+    t1 = time.perf_counter()
+    slab = micro.series.equivalent_slab(c, r, K1, 1.0, floor)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = series.floor_stress(slab, PointForce(1.0, 90.0), res.x)
+    t2 = time.perf_counter()
+    return dict(h=slab.height, particles=res.info["n_particles"], time=t1 - t0, time_continuum=t2 - t1,
+                difference=float(np.linalg.norm(res.stress - s) / np.linalg.norm(s)))
 
 
 if __name__ == "__main__":
