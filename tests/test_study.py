@@ -438,8 +438,7 @@ def test_gathered_profiles_form_one_dataset(tmp_path):
     pts = study.expand(base(), {"micro.rows": [3, 4], "material.K2": [1.0, 2.0]})
     go(pts, tmp_path / "same")
     g = study.gather(tmp_path / "same")
-    assert g.floor_szz.dims == ("x", "micro_rows", "material_K2") or set(g.floor_szz.dims) == {
-        "x", "micro_rows", "material_K2"}
+    assert set(g.floor_szz.dims) == {"x", "micro_rows", "material_K2"}
     for p in pts:
         np.testing.assert_array_equal(
             g.floor_szz.sel(micro_rows=p.values["micro.rows"], material_K2=p.values["material.K2"])
@@ -464,6 +463,15 @@ def test_gathered_profiles_form_one_dataset(tmp_path):
         assert back.micro_rows.attrs["key"] == "micro.rows"
     with pytest.raises(StudyError, match="variables="):
         study.gather(tmp_path / "ragged", variables=["nope"])
+    (tmp_path / "ragged" / "points" / pts[1].filename).unlink()
+    with pytest.raises(StudyError, match=r"1 of 2 points are not available.*micro.rows=5"):
+        study.gather(tmp_path / "ragged")
+    # the gathered grid keeps the sweep's order of parameters (as table.nc does)
+    pts = study.expand(base(), {"micro.rows": [3, 4], "material.K2": [1.0, 2.0]})
+    go(pts, tmp_path / "order")
+    with xr.open_dataset(tmp_path / "order" / "table.nc") as t:
+        assert list(t.peak.dims) == ["micro_rows", "material_K2"]
+    assert list(study.gather(tmp_path / "order").floor_szz.dims) == ["micro_rows", "material_K2", "x"]
 
 
 def test_study_figures_are_drawn_and_failures_reported(tmp_path, monkeypatch):

@@ -302,6 +302,7 @@ def write_manifest(out: Path, base: Scene, points: list):
         "base_scene": base.physics(),
         "base_scene_hash": base.content_hash(),
         "swept": sorted({k for p in points for k in p.values}),
+        "sweep_order": list(dict.fromkeys(k for p in points for k in p.values)),
         "points": {p.id: p.values for p in points},
     }
     write_text_atomic(json.dumps(man, indent=1, sort_keys=True), out / MANIFEST)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
-from .errors import StudyError
+from .errors import CorruptResult, StudyError
 from .points import Point, product_axes
 from .store import MANIFEST, POINTS_DIR, read_result, write_atomic, write_text_atomic
 from .variables import describe, netcdf_name
@@ -146,10 +146,17 @@ def gather(out, variables=None):
     except (OSError, ValueError) as exc:
         raise StudyError(f"{out}: not a study folder ({MANIFEST} cannot be read: {exc})") from None
     ids = list(man["points"])
-    values = [man["points"][i] for i in ids]
-    datasets = []
-    for i in ids:
-        datasets.append(read_result(out / POINTS_DIR / f"p-{i}.nc"))
+    order = man.get("sweep_order") or sorted({k for v in man["points"].values() for k in v})
+    values = [{k: man["points"][i][k] for k in order if k in man["points"][i]} for i in ids]
+    datasets, missing = [], []
+    for i, v in zip(ids, values):
+        try:
+            datasets.append(read_result(out / POINTS_DIR / f"p-{i}.nc"))
+        except CorruptResult as exc:
+            missing.append(f"p-{i}.nc ({', '.join(f'{k}={x}' for k, x in v.items())}) {exc}")
+    if missing:
+        raise StudyError(f"{out}: {len(missing)} of {len(ids)} points are not available (re-run the study "
+                         f"to complete it): " + "; ".join(missing[:3]))
     if variables is None:
         variables = sorted({str(v) for ds in datasets for v in ds.data_vars if ds[v].ndim >= 1})
     missing = [v for v in variables if not all(v in ds for ds in datasets)]
