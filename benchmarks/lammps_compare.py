@@ -65,7 +65,6 @@ Without LAMMPS the script prints why and exits with status 0.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import os
 import re
 import sys
@@ -78,34 +77,14 @@ import numpy as np
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 import micro  # noqa: E402
-
-LAMMPS_HINT = "pip install 'lammps[mpi]'  (or the project extra: pip install -e '.[lammps]')"
+from micro import engine  # noqa: E402
 
 
 def load_lammps():
-    """The ``lammps.lammps`` class, or raise ImportError saying why it is unavailable.
-
-    The PyPI wheels link ``libmpi.so.12`` (MPICH); the ``mpich`` wheel (the ``mpi`` extra of
-    ``lammps``) puts it in ``<prefix>/lib``, which the dynamic loader does not search from a
-    virtual environment, so it is preloaded from there when present.
-    """
-    for lib in ("libmpi.so.12", "libmpi.12.dylib"):
-        path = os.path.join(sys.prefix, "lib", lib)
-        if os.path.exists(path):
-            try:
-                ctypes.CDLL(path, mode=ctypes.RTLD_GLOBAL)
-            except OSError:
-                pass
-            break
-    try:
-        from lammps import lammps
-    except ImportError as exc:
-        raise ImportError(f"the Python package 'lammps' is not installed ({exc}); {LAMMPS_HINT}") from exc
-    try:
-        lammps(cmdargs=["-screen", "none", "-log", "none", "-nocite"]).close()
-    except OSError as exc:  # the shared library (or its MPI) cannot be loaded
-        raise ImportError(f"the LAMMPS shared library cannot be loaded: {exc}; {LAMMPS_HINT}") from exc
-    return lammps
+    """The ``lammps.lammps`` class, or raise ImportError saying why it is unavailable
+    (``micro.engine``: the MPICH library of the ``mpich`` wheel is preloaded, so no
+    library path has to be set)."""
+    return engine.lammps_class()
 
 
 # atom types encode which displacement components are held

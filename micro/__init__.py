@@ -10,18 +10,25 @@ See ``shared/INTERFACE.md``::
     sol = micro.compress(net, strain=0.01)
     slab = micro.equivalent_slab(net, floor="rigid", walls="roller")
     x, fz = micro.series.floor_forces(columns, rows, K1=1.0, K2=1.0, floor="rigid", force=1.0, angle=90.0)
+    pk = micro.deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0,
+                       kn=6000.0, kt=3000.0, seed=None)          # poured with LAMMPS
+    pk = micro.compress_packing(columns, rows, pressure=6.0, seed=None)   # jammed, bidisperse
 """
 
 from . import series
 from .boundary import FloorModel
 from .compress import compress
+from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
+from .engine import EngineUnavailableError
 from .equivalent import equivalent_slab
 from .lattice import DISORDER_KINDS, dilution, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
+from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution, solve
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "dilution", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
+    "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
 ]

@@ -30,8 +30,8 @@ from typing import Optional
 
 import numpy as np
 
-#: Wall kinds, stored in :attr:`Packing.wall_side`.
-FLOOR, LEFT, RIGHT = 0, 1, 2
+#: Wall kinds, stored in :attr:`Packing.wall_side` (``TOP``: the lid of a compressed packing).
+FLOOR, LEFT, RIGHT, TOP = 0, 1, 2, 3
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,7 +58,7 @@ class Packing:
     wall_particles : (W,) int64
         Particles in contact with the floor or a wall.
     wall_side : (W,) int8
-        :data:`FLOOR`, :data:`LEFT` or :data:`RIGHT`.
+        :data:`FLOOR`, :data:`LEFT`, :data:`RIGHT` or (compressed packings only) :data:`TOP`.
     wall_normal_forces, wall_tangential_forces, wall_tangential_displacement : (W,) float64
         The same for the wall contacts.
     left_wall, right_wall : float
@@ -77,6 +77,13 @@ class Packing:
     rattlers : (R,) int64
         Particles that carry no force in the resting state (fewer than the contacts
         needed to hold them); kept in the packing, taken out of solves.
+    floor_z : float
+        ``z`` of the floor (0).
+    top_z : float, optional
+        Height of the free top surface: the mean of ``z + r`` over the top layer.
+    top_wall : float, optional
+        ``z`` of the lid (normal ``(0, 1)`` from the particle) of a compressed packing;
+        ``None`` for a poured one.
     meta : dict
         How it was made: protocol, engine and version, seed, polydispersity and size
         distribution, number of steps, final kinetic energy per particle, wall time.
@@ -107,6 +114,7 @@ class Packing:
     meta: dict = field(default_factory=dict)
     floor_z: float = 0.0
     top_z: Optional[float] = None
+    top_wall: Optional[float] = None
 
     def __post_init__(self):
         for name in ("positions", "radius", "weight", "bonds", "normal_forces", "tangential_forces",
@@ -152,3 +160,57 @@ class Packing:
         """(N,) number of contacts per particle, wall contacts included."""
         n = np.bincount(self.bonds.ravel(), minlength=self.n_particles)
         return n + np.bincount(self.wall_particles, minlength=self.n_particles)
+
+    def balance(self):
+        """Force and torque left on every particle by its contacts, walls and weight.
+
+        Returns
+        -------
+        force : (N, 2)
+            Net force (mean weights): contacts + walls - ``gravity * weight`` along ``z``.
+        torque : (N,)
+            Net torque about the centre (mean weights x mean diameters, counter-clockwise
+            in the ``(x, z)`` plane positive), with LAMMPS's lever arms: ``r_i - overlap / 2``
+            for particle contacts, ``r`` for wall contacts.
+        """
+        out = net_load(self.n_particles, self.positions, self.radius, self.bonds, self.normal_forces,
+                       self.tangential_forces, self.wall_particles, self.wall_side, self.wall_normal_forces,
+                       self.wall_tangential_forces, self.weight, self.gravity)
+        return out[:, :2], out[:, 2]
+
+    def friction_excess(self):
+        """``|f_t| - mu |f_n|`` of every particle contact (C,) and wall contact (W,); <= 0
+        inside the friction cone, 0 on it (sliding)."""
+        return (np.abs(self.tangential_forces) - self.friction * np.abs(self.normal_forces),
+                np.abs(self.wall_tangential_forces) - self.wall_friction * np.abs(self.wall_normal_forces))
+
+
+def wall_normals(side):
+    """(W, 2) unit normals from the particle to the wall of each wall contact."""
+    table = np.array([[0.0, -1.0], [-1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    return table[np.asarray(side, dtype=np.int64)]
+
+
+def net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, weight, gravity):
+    """(N, 3): net force ``(x, z)`` and torque on every particle from its contacts, walls and
+    weight (see :meth:`Packing.balance`; arrays as the :class:`Packing` fields)."""
+    i, j = bonds[:, 0], bonds[:, 1]
+    d = pos[j] - pos[i]
+    r = np.linalg.norm(d, axis=1)
+    nrm = d / r[:, None]
+    t = np.column_stack([-nrm[:, 1], nrm[:, 0]])
+    ov = radius[i] + radius[j] - r
+    # the force on j is -f_n n + f_t t (f_n tension positive), its opposite on i
+    f_j = -fn[:, None] * nrm + ft[:, None] * t
+    out = np.zeros((n, 3))
+    np.add.at(out[:, :2], j, f_j)
+    np.add.at(out[:, :2], i, -f_j)
+    np.add.at(out[:, 2], i, -(radius[i] - 0.5 * ov) * ft)
+    np.add.at(out[:, 2], j, -(radius[j] - 0.5 * ov) * ft)
+    wn = wall_normals(ws)
+    wt = np.column_stack([-wn[:, 1], wn[:, 0]])
+    # on the particle: f_n n (pushing it off the wall when f_n < 0) and -f_t t
+    np.add.at(out[:, :2], wp, wfn[:, None] * wn - wft[:, None] * wt)
+    np.add.at(out[:, 2], wp, -radius[wp] * wft)
+    out[:, 1] -= gravity * weight
+    return out

@@ -1,0 +1,97 @@
+"""Packings poured and compressed with LAMMPS: wall time, rest and balance.
+
+Cases (one run, side by side):
+
+- ``paper``: the paper's frictional packing, 80 columns x 29 rows (2320 disks),
+  dR/R = 8e-3, kn = 6000, kt = 3000 (mean weights per mean diameter), mu = 0.94, mu_wall
+  = 0.35, poured and relaxed to the paper's rest criterion (kinetic energy per particle
+  < 1e-9 mean weight x mean radius) and a largest net force < 1e-6 mean weights; once with
+  the walls ``columns`` mean diameters apart (the interface's default) and once
+  ``columns x d_max`` apart, to show what a commensurate box does to near-monodisperse
+  rows (horizontal forces of tens of mean weights between the walls);
+- ``frictionless``: 10 % polydisperse frictionless disks, 40 x 20;
+- ``jammed``: bidisperse 1 : 1.4 frictionless disks compressed isotropically to a wall
+  pressure of 1e-3 kn, 20 x 20;
+- ``--large N``: a pour of about N particles (square box), for the timing at scale.
+
+Columns: wall time (s), LAMMPS steps, microseconds per particle-step, final kinetic energy
+per particle (mean weight x mean radius), largest net force and torque left (LAMMPS), the
+largest |force| and |torque| rebuilt from the read-back contacts (``Packing.balance``),
+the largest friction-cone excess (|f_t| - mu |f_n|, <= 0), contacts, rattlers, the largest
+contact force, the largest side-wall force and the floor's share of the weight.
+
+    python benchmarks/deposit.py [--cases paper frictionless jammed] [--large 100000] [--seed 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+import micro  # noqa: E402
+from micro.packing import FLOOR, LEFT, RIGHT  # noqa: E402
+
+PAPER = dict(polydispersity=8e-3, friction=0.94, wall_friction=0.35, kn=6000.0, kt=3000.0)
+
+
+def _d_max(polydispersity):
+    return 1.0 / (1.0 - 0.5 * polydispersity)
+
+
+def cases(names, seed, large):
+    if "paper" in names:
+        yield "paper, width 80", lambda: micro.deposit(80, 29, seed=seed, **PAPER)
+        yield "paper, width 80 d_max", lambda: micro.deposit(80, 29, seed=seed, width=80 * _d_max(8e-3), **PAPER)
+    if "frictionless" in names:
+        yield "frictionless 10 %", lambda: micro.deposit(40, 20, polydispersity=0.1, seed=seed)
+    if "jammed" in names:
+        yield "jammed 1:1.4", lambda: micro.compress_packing(20, 20, pressure=6.0, seed=seed)
+    if large:
+        side = int(round(np.sqrt(large)))
+        yield f"pour {side}x{side}", lambda: micro.deposit(side, side, polydispersity=0.1, friction=0.5,
+                                                            wall_friction=0.35, seed=seed)
+
+
+def row(name, pk, wall):
+    force, torque = pk.balance()
+    e, e_wall = pk.friction_excess()
+    side = np.isin(pk.wall_side, (LEFT, RIGHT))
+    floor = -pk.wall_normal_forces[pk.wall_side == FLOOR].sum() / max(pk.gravity * pk.weight.sum(), 1e-300)
+    m = pk.meta
+    return (f"{name:>22} {pk.n_particles:>7} {wall:>8.1f} {m['steps']:>8} "
+            f"{1e6 * wall / (m['steps'] * pk.n_particles):>8.3f} {m['kinetic_energy'] / 0.5:>9.1e} "
+            f"{m['max_net_force']:>9.1e} {np.abs(force).max():>9.1e} {np.abs(torque).max():>9.1e} "
+            f"{max(e.max(initial=-np.inf), e_wall.max(initial=-np.inf)):>9.1e} {pk.n_bonds:>8} {len(pk.rattlers):>6} "
+            f"{-pk.normal_forces.min():>8.1f} {-pk.wall_normal_forces[side].min(initial=0.0):>8.1f} "
+            f"{floor if pk.gravity else float('nan'):>6.3f}")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cases", nargs="+", default=["paper", "frictionless", "jammed"],
+                   choices=["paper", "frictionless", "jammed"])
+    p.add_argument("--large", type=int, default=0, help="also pour about this many particles")
+    p.add_argument("--seed", type=int, default=1)
+    args = p.parse_args(argv)
+    if not micro.engine.available():
+        print("deposit benchmark skipped: LAMMPS cannot be loaded (pip install -e '.[lammps]')")
+        return 0
+    print(f"LAMMPS {micro.engine.version()}, serial; kinetic energy in mean weight x mean radius, forces in mean weights")
+    print(f"{'case':>22} {'N':>7} {'wall s':>8} {'steps':>8} {'us/p/st':>8} {'KE/N':>9} {'lmp |F|':>9} "
+          f"{'|F| rb':>9} {'|T| rb':>9} {'cone':>9} {'contacts':>8} {'ratt':>6} {'max f':>8} {'wall f':>8} "
+          f"{'floor':>6}")
+    for name, make in cases(args.cases, args.seed, args.large):
+        t0 = time.perf_counter()
+        pk = make()
+        print(row(name, pk, time.perf_counter() - t0), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,683 @@
+"""Packings of disks made by an engine: poured under gravity, or compressed isotropically.
+
+Both protocols run LAMMPS (:mod:`micro.engine`) in 2D (``dimension 2``, ``fix
+enforce2d``, disks with the disk moment of inertia, ``fix nve/sphere disc``), with
+
+- particle contacts ``pair_style granular``: ``hooke`` normal (``kn``, force independent of
+  the radii), ``linear_history`` tangential (``kt``, Coulomb limit ``friction``) and
+  ``mass_velocity`` damping;
+- the floor, the side walls (and the lid of a compression) as ``fix wall/gran`` planes with
+  the same contact law and their own friction ``wall_friction``.
+
+Units: mean diameter 1, mean particle mass 1 and gravity 1 (so the mean weight is 1 and
+the time unit is ``sqrt(d / g)``); the masses are proportional to the disk areas.
+
+Rest: the run goes on in chunks until the kinetic energy (translational and rotational)
+per particle is below ``rest_energy`` mean weights times the mean radius (the paper's
+criterion, ``1e-9``) and the largest net force left on a particle is below
+``force_tol`` mean weights.  Damping only matters on the way: the resting state is a static
+equilibrium of the spring contact law alone.
+
+Read back: positions, radii, the particle-particle contacts (``compute pair/local``:
+the tangential force, with the normal force ``kn * overlap`` from the geometry, exact at
+rest) and the wall contacts (``fix wall/gran ... contacts``: the force the wall exerts and
+the contact point).  The tangential-spring history is ``xi = -f_t / kt``: LAMMPS rescales
+``xi`` to the Coulomb cap of a slipping contact, so at rest the relation holds for
+sticking and sliding contacts alike.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from core import checks
+
+from . import engine
+from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, net_load, wall_normals
+
+#: Size distributions of :func:`deposit` and :func:`compress_packing`.
+SIZE_DISTRIBUTIONS = ("uniform", "bidisperse")
+
+#: The paper's rest criterion: kinetic energy per particle in mean weights x mean radius.
+REST_ENERGY = 1e-9
+
+MEAN_RADIUS = 0.5
+
+
+# ----------------------------------------------------------------------------- input
+def _check_seed(seed):
+    """An integer seed (drawn when ``None``, and recorded, so every packing can be remade)."""
+    if seed is None:
+        return int(np.random.SeedSequence().entropy % (2**63))
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be None or an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
+def _check_common(polydispersity, friction, wall_friction, kn, kt, size_distribution, size_ratio,
+                  damping, rest_energy, force_tol):
+    p = checks.real("polydispersity", polydispersity, low=0.0, high=1.0, high_open=True)
+    mu = checks.nonnegative("friction", friction)
+    mu_w = checks.nonnegative("wall_friction", wall_friction)
+    kn = checks.positive("kn", kn)
+    kt = checks.nonnegative("kt", kt)
+    if kt > kn:
+        # beyond kt = kn a linear tangential spring makes the contact stiffer sideways than
+        # normally, which no elastic contact does (Mindlin: kt/kn = 2(1-nu)/(2-nu) <= 1)
+        raise ValueError(f"kt must be in [0, kn] = [0, {kn:g}], got {kt!r}")
+    dist = checks.choice("size_distribution", size_distribution, SIZE_DISTRIBUTIONS)
+    ratio = checks.real("size_ratio", size_ratio, low=1.0, high=10.0)
+    zeta = checks.real("damping", damping, low=0.0, high=1.0, low_open=True)
+    e = checks.positive("rest_energy", rest_energy)
+    ftol = checks.positive("force_tol", force_tol)
+    return p, mu, mu_w, kn, kt, dist, ratio, zeta, e, ftol
+
+
+def sample_radii(n, polydispersity=0.0, size_distribution="uniform", size_ratio=1.4, rng=None):
+    """Radii of ``n`` disks whose mean diameter is 1.
+
+    ``"uniform"``: uniform in ``[Rmax (1 - polydispersity), Rmax]`` with
+    ``Rmax = 0.5 / (1 - polydispersity / 2)``; ``"bidisperse"``: half the disks (the number
+    rounded down) of diameter ratio ``size_ratio`` to the other half (O'Hern et al. 2003:
+    1.4), each diameter spread by ``polydispersity`` as above, in a random order.
+    """
+    rng = np.random.default_rng(rng)
+    if size_distribution == "uniform":
+        rmax = MEAN_RADIUS / (1.0 - 0.5 * polydispersity)
+        return rng.uniform(rmax * (1.0 - polydispersity), rmax, n)
+    small = 2.0 * MEAN_RADIUS / (1.0 + size_ratio)
+    base = np.where(np.arange(n) < n // 2, small, small * size_ratio)
+    # exact mean diameter 1 also for odd n
+    base *= MEAN_RADIUS / base.mean()
+    spread = rng.uniform(1.0 - polydispersity, 1.0, n) / (1.0 - 0.5 * polydispersity)
+    return rng.permutation(base) * spread
+
+
+# ----------------------------------------------------------------------------- engine
+def _contact_args(kn, kt, mu, zeta, m_eff):
+    """``pair_coeff`` / ``fix wall/gran`` arguments of the linear spring-dashpot with Coulomb.
+
+    ``mass_velocity`` damping is ``eta0 * m_eff * v_n``; ``eta0 = 2 zeta sqrt(kn / m_eff)``
+    makes it a fraction ``zeta`` of the critical damping of a contact of effective mass
+    ``m_eff``.  The tangential dashpot is half the normal one.
+    """
+    eta0 = 2.0 * zeta * np.sqrt(kn / m_eff)
+    return (f"hooke {kn:.17g} {eta0:.17g} tangential linear_history {kt:.17g} 0.5 {mu:.17g} "
+            f"damping mass_velocity")
+
+
+def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt):
+    n = len(radius)
+    (xlo, xhi), (zlo, zhi) = box
+    lmp.commands_string(f"""
+        units lj
+        dimension 2
+        boundary f f p
+        atom_style sphere
+        atom_modify map array
+        comm_modify vel yes
+        region box block {xlo:.17g} {xhi:.17g} {zlo:.17g} {zhi:.17g} -0.5 0.5
+        create_box 1 box
+    """)
+    x3 = np.zeros((n, 3))
+    x3[:, :2] = pos
+    v3 = np.zeros((n, 3))
+    v3[:, :2] = vel
+    lmp.create_atoms(n, list(range(1, n + 1)), [1] * n, x3.ravel().tolist(), v3.ravel().tolist())
+    ids = np.asarray(lmp.numpy.extract_atom("id")) - 1
+    lmp.numpy.extract_atom("radius")[:] = radius[ids]
+    lmp.numpy.extract_atom("rmass")[:] = mass[ids]
+    pair = _contact_args(kn, kt, mu, zeta, 0.5)
+    wall = _contact_args(kn, kt, mu_w, zeta, 1.0)
+    lmp.commands_string(f"""
+        pair_style granular
+        pair_coeff * * {pair}
+        neighbor {0.2 * 2 * radius.max():.6g} bin
+        neigh_modify delay 0 every 1 check yes
+        fix integrate all nve/sphere disc
+        fix plane all enforce2d
+        compute ke all ke
+        compute rke all erotate/sphere
+        compute pl all pair/local force p1 p2 cutoff radius
+        compute pp all property/local patom1 patom2 cutoff radius
+        thermo_style custom step c_ke c_rke
+        thermo 0
+        timestep {dt:.17g}
+    """)
+    if gravity:
+        lmp.command(f"fix gravity all gravity {gravity:.17g} vector 0 -1 0")
+    return wall
+
+
+def _walls(lmp, wall, left, right, floor):
+    """The floor and the two side walls: one ``fix wall/gran`` plane each (fix ``w<side>``),
+    so that each reports its own contacts."""
+    lmp.command(f"fix w{FLOOR} all wall/gran granular {wall} yplane {floor:.17g} NULL contacts")
+    lmp.command(f"fix w{LEFT} all wall/gran granular {wall} xplane {left:.17g} NULL contacts")
+    lmp.command(f"fix w{RIGHT} all wall/gran granular {wall} xplane NULL {right:.17g} contacts")
+
+
+def _kinetic_energy(lmp) -> float:
+    return float(lmp.numpy.extract_compute("ke", 0, 0)) + float(lmp.numpy.extract_compute("rke", 0, 0))
+
+
+def _net_force(lmp) -> float:
+    """Largest net force component, or torque, on any particle (of the last step)."""
+    f = np.asarray(lmp.numpy.extract_atom("f"))[:, :2]
+    tq = np.asarray(lmp.numpy.extract_atom("torque"))[:, 2]
+    return float(max(np.abs(f).max(), np.abs(tq).max())) if f.size else 0.0
+
+
+def _run(lmp, steps, first=False):
+    lmp.command(f"run {int(steps)}" + ("" if first else " pre no post no"))
+
+
+def _relax(lmp, n, rest_energy, force_tol, check_every, max_steps, steps_done=0, first=False):
+    """Run until at rest (kinetic energy per particle and largest net force); returns steps."""
+    e_tol = rest_energy * MEAN_RADIUS * n
+    steps = steps_done
+    while True:
+        _run(lmp, check_every, first=first and steps == steps_done)
+        steps += check_every
+        if _kinetic_energy(lmp) < e_tol and _net_force(lmp) < force_tol:
+            return steps
+        if steps >= max_steps:
+            raise RuntimeError(
+                f"the packing did not come to rest within max_steps = {max_steps} steps (kinetic energy per "
+                f"particle {_kinetic_energy(lmp) / n:.3g}, largest net force {_net_force(lmp):.3g}); "
+                f"raise max_steps or relax rest_energy / force_tol")
+
+
+def _read(lmp, n, kn, kt):
+    """Positions, radii and the contact data of the current state, in particle order."""
+    _run(lmp, 0, first=True)  # evaluates the local computes on the current state
+    ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
+    if len(ids) != n:
+        raise RuntimeError(f"LAMMPS lost {n - len(ids)} particles (they left the box)")
+    pos = np.empty((n, 2))
+    pos[ids] = np.asarray(lmp.numpy.extract_atom("x"))[:, :2]
+    radius = np.empty(n)
+    radius[ids] = np.asarray(lmp.numpy.extract_atom("radius"))
+    # copies: the numpy views point into LAMMPS's memory, freed when the session closes
+    pl = np.array(lmp.numpy.extract_compute("pl", 2, 2), dtype=np.float64).reshape(-1, 3)
+    pp = np.array(lmp.numpy.extract_compute("pp", 2, 2), dtype=np.float64).reshape(-1, 2).astype(np.int64) - 1
+    walls = {}
+    for side in (FLOOR, LEFT, RIGHT, TOP):
+        if f"w{side}" in lmp.available_ids("fix"):
+            arr = np.empty((n, 8))
+            arr[ids] = np.asarray(lmp.numpy.extract_fix(f"w{side}", 1, 2)).reshape(-1, 8)
+            walls[side] = arr
+    # the net force and torque LAMMPS applies: the reference the read-back is checked against
+    net = np.empty((n, 3))
+    net[ids, :2] = np.asarray(lmp.numpy.extract_atom("f"))[:, :2]
+    net[ids, 2] = np.asarray(lmp.numpy.extract_atom("torque"))[:, 2]
+    return pos, radius, pl, pp, walls, net
+
+
+def _pair_contacts(pos, radius, pl, pp, kt):
+    """Bonds ``i < j`` in contact, their normal force ``-kn overlap`` is formed by the caller;
+    here the tangential force on ``j`` along ``t`` from LAMMPS's force on atom ``I``."""
+    a, b = pp[:, 0], pp[:, 1]
+    d = pos[b] - pos[a]
+    r = np.linalg.norm(d, axis=1)
+    touching = radius[a] + radius[b] - r > 0
+    a, b, ft_on_a = a[touching], b[touching], pl[touching, 1:3]
+    swap = a > b
+    i = np.where(swap, b, a)
+    j = np.where(swap, a, b)
+    # LAMMPS's p1, p2: the tangential force on its atom I; the force on j is minus that when
+    # I = i, and that itself when I = j
+    f_on_j = np.where(swap[:, None], ft_on_a, -ft_on_a)
+    order = np.lexsort((j, i))
+    i, j, f_on_j = i[order], j[order], f_on_j[order]
+    n = pos[j] - pos[i]
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    t = np.column_stack([-n[:, 1], n[:, 0]])
+    return np.column_stack([i, j]), np.einsum("ij,ij->i", f_on_j, t)
+
+
+def _wall_contacts(pos, radius, walls, left, right, floor, top):
+    """(particle, side, overlap, tangential force) of every wall contact, sorted."""
+    gaps = {FLOOR: pos[:, 1] - floor, LEFT: pos[:, 0] - left, RIGHT: right - pos[:, 0]}
+    if top is not None:
+        gaps[TOP] = top - pos[:, 1]
+    parts, sides, overlap, ft = [], [], [], []
+    for side, arr in walls.items():
+        ov = radius - gaps[side]
+        hit = np.flatnonzero((arr[:, 0] != 0) & (ov > 0))
+        nx, nz = wall_normals([side])[0]
+        # the force the particle exerts on the wall along t = (-n_z, n_x) is minus the
+        # wall's force on it
+        ft.append(-(arr[hit, 1:3] @ np.array([-nz, nx])))
+        parts.append(hit)
+        sides.append(np.full(len(hit), side, dtype=np.int8))
+        overlap.append(ov[hit])
+    parts = np.concatenate(parts).astype(np.int64)
+    sides = np.concatenate(sides)
+    overlap = np.concatenate(overlap)
+    ft = np.concatenate(ft)
+    order = np.lexsort((sides, parts))
+    return parts[order], sides[order], overlap[order], ft[order]
+
+
+# ----------------------------------------------------------------------------- analysis
+def find_rattlers(n, bonds, wall_particles, needed, carrying=None, wall_carrying=None):
+    """Particles with fewer than ``needed`` force-carrying contacts, pruned to a fixed point.
+
+    Taking a rattler out takes its contacts from its neighbours, which may then become
+    rattlers too.  ``carrying`` (C,) and ``wall_carrying`` (W,) bool select the contacts that
+    carry force (default all).
+    """
+    alive = np.ones(len(bonds), bool) if carrying is None else np.asarray(carrying, bool).copy()
+    walls = wall_particles if wall_carrying is None else wall_particles[np.asarray(wall_carrying, bool)]
+    wall_count = np.bincount(walls, minlength=n)
+    rattler = np.zeros(n, bool)
+    while True:
+        count = np.bincount(bonds[alive].ravel(), minlength=n) + wall_count
+        new = (count < needed) & ~rattler
+        if not new.any():
+            return np.flatnonzero(rattler)
+        rattler |= new
+        alive &= ~(rattler[bonds[:, 0]] | rattler[bonds[:, 1]])
+        wall_count = np.where(rattler, 0, wall_count)
+
+
+def top_layer(positions, radius, left, right, samples_per_diameter=20):
+    """The particles seen from above (highest surface over some ``x`` between the walls),
+    sorted by ``x``.
+
+    The surface is sampled every ``1 / samples_per_diameter``; each particle covers the
+    samples under it (vectorised by repeating particles over their samples).
+    """
+    dx = 1.0 / samples_per_diameter
+    xs0 = left + 0.5 * dx
+    lo = np.ceil((positions[:, 0] - radius - xs0) / dx).astype(np.int64)
+    hi = np.floor((positions[:, 0] + radius - xs0) / dx).astype(np.int64)
+    m = int(np.floor((right - xs0) / dx)) + 1
+    lo = np.clip(lo, 0, m - 1)
+    hi = np.clip(hi, 0, m - 1)
+    count = np.maximum(hi - lo + 1, 0)
+    owner = np.repeat(np.arange(len(radius)), count)
+    start = np.repeat(lo - np.cumsum(count) + count, count)
+    sample = start + np.arange(count.sum())
+    xs = xs0 + sample * dx
+    h = positions[owner, 1] + np.sqrt(np.maximum(radius[owner] ** 2 - (xs - positions[owner, 0]) ** 2, 0.0))
+    order = np.lexsort((-h, sample))
+    first = np.r_[True, sample[order][1:] != sample[order][:-1]]
+    top = np.unique(owner[order][first])
+    return top[np.argsort(positions[top, 0], kind="stable")]
+
+
+def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
+    """Correct the tangential forces that ``compute pair/local`` read from a wrong history slot.
+
+    LAMMPS's ``pair granular`` ``single()`` finds a contact's history by searching ``j`` in
+    ``i``'s list of the pair style's neighbour list; when the compute's own list stores the
+    pair under the other atom, the search fails and the value read is another contact's (or
+    uninitialised memory).  Such a contact shows as a mismatch between the net force and
+    torque rebuilt from the read-back and the ones LAMMPS applied, on both its particles.
+    The tangential forces of the contacts of mismatched particles are then solved for, by
+    least squares, from LAMMPS's net forces and torques (three equations per particle);
+    returns the corrected forces and the number of contacts changed.
+    """
+    bad = np.abs(mine - lammps_net).max(axis=1) > tol
+    if not bad.any():
+        return ft, 0
+    unknown = np.flatnonzero(bad[bonds[:, 0]] | bad[bonds[:, 1]])
+    rows = np.flatnonzero(bad)
+    where = -np.ones(len(radius), np.int64)
+    where[rows] = np.arange(len(rows))
+    i, j = bonds[unknown, 0], bonds[unknown, 1]
+    d = pos[j] - pos[i]
+    r = np.linalg.norm(d, axis=1)
+    t = np.column_stack([-d[:, 1], d[:, 0]]) / r[:, None]
+    ov = radius[i] + radius[j] - r
+    A = np.zeros((3 * len(rows), len(unknown)))
+    cols = np.arange(len(unknown))
+    for p, sign, lever in ((i, -1.0, radius[i] - 0.5 * ov), (j, 1.0, radius[j] - 0.5 * ov)):
+        k = where[p]
+        ok = k >= 0
+        A[3 * k[ok], cols[ok]] = sign * t[ok, 0]
+        A[3 * k[ok] + 1, cols[ok]] = sign * t[ok, 1]
+        A[3 * k[ok] + 2, cols[ok]] = -lever[ok]
+    # unknown contacts' current values taken out, then solved for
+    rhs = (lammps_net - mine)[rows].ravel() + A @ ft[unknown]
+    sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    ft = ft.copy()
+    changed = np.abs(sol - ft[unknown]) > tol
+    ft[unknown] = sol
+    return ft, int(changed.sum())
+
+
+# ----------------------------------------------------------------------------- assembly
+def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, top, kn, kt, mu, mu_w, gravity,
+           force_tol, meta):
+    n = len(radius)
+    bonds, ft = _pair_contacts(pos, radius, pl, pp, kt)
+    d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
+    fn = -kn * (radius[bonds].sum(axis=1) - np.linalg.norm(d, axis=1))
+    wp, ws, wov, wft = _wall_contacts(pos, radius, walls, left, right, floor, top)
+    wfn = -kn * wov
+    scale = max(np.abs(fn).max(initial=0.0), np.abs(wfn).max(initial=0.0), 1.0)
+    # above the damping and drag forces of the residual motion, far below a wrong history
+    tol = max(1e-9 * scale, 10.0 * force_tol)
+    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity)
+    ft, repaired = _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol)
+    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity)
+    # what is left is LAMMPS's own damping and drag on the residual motion (<< tol at rest)
+    mismatch = float(np.abs(mine - lammps_net).max())
+    if mismatch > tol:
+        raise RuntimeError(f"the contact forces read back from LAMMPS do not add up to its net forces "
+                           f"(mismatch {mismatch:.3g} of the largest contact force {scale:.3g})")
+    meta["repaired_tangential"] = repaired
+    meta["readback_mismatch"] = mismatch
+    xi = -ft / kt if kt > 0 else np.zeros_like(ft)
+    wxi = -wft / kt if kt > 0 else np.zeros_like(wft)
+    # a force below round-off of the largest is no load path
+    needed = 2 if gravity > 0 or (kt > 0 and mu > 0) else 3
+    rattlers = find_rattlers(n, bonds, wp, needed, np.abs(fn) > 1e-12 * scale, np.abs(wfn) > 1e-12 * scale)
+    top_p = top_layer(pos, radius, left, right)
+    centre = 0.5 * (left + right)
+    load = int(top_p[np.argmin(np.abs(pos[top_p, 0] - centre))])
+    shift = np.array([pos[load, 0], floor])
+    pos = pos - shift
+    return Packing(
+        positions=pos, radius=radius, weight=mass.copy(), bonds=bonds.astype(np.int64),
+        normal_forces=fn, tangential_forces=ft, tangential_displacement=xi,
+        wall_particles=wp, wall_side=ws, wall_normal_forces=wfn, wall_tangential_forces=wft,
+        wall_tangential_displacement=wxi, left_wall=float(left - shift[0]), right_wall=float(right - shift[0]),
+        kn=kn, kt=kt, friction=mu, wall_friction=mu_w, gravity=float(gravity), top_particles=top_p,
+        load_particle=load, rattlers=rattlers, meta=meta, floor_z=0.0,
+        top_z=float(np.mean(pos[top_p, 1] + radius[top_p])),
+        top_wall=None if top is None else float(top - floor),
+    )
+
+
+def _timestep(kn, mass, radius_fraction=0.05):
+    """A twentieth of the collision time ``pi sqrt(m_eff / kn)`` of the lightest pair."""
+    m_eff = 0.5 * mass.min()
+    return radius_fraction * np.pi * np.sqrt(m_eff / kn)
+
+
+def _masses(radius):
+    return radius**2 / np.mean(radius**2)
+
+
+def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0, kt=3000.0, seed=None,
+            *, width=None, size_distribution="uniform", size_ratio=1.4, damping=0.5, viscous=1.0,
+            rest_energy=REST_ENERGY, force_tol=1e-6, check_every=500, max_steps=2_000_000) -> Packing:
+    """Pour ``columns * rows`` disks under gravity between two walls onto a floor; relax to rest.
+
+    Parameters
+    ----------
+    columns : int >= 2
+        Distance between the side walls, in mean diameters (and particles per layer).
+    rows : int >= 1
+        Layers (about): ``columns * rows`` particles are poured.
+    polydispersity : float in [0, 1)
+        Radii uniform in ``[Rmax (1 - polydispersity), Rmax]`` (mean diameter 1).
+    friction, wall_friction : float >= 0
+        Coulomb coefficients between particles, and with the walls and the floor.
+    kn, kt : float
+        Normal (> 0) and tangential (``0 <= kt <= kn``) contact stiffness, mean weights per
+        mean diameter (the paper's ``kn = 3000 m g / R`` is 6000).
+    width : float, optional
+        Distance between the walls (mean diameters), default ``columns``.  Nearly
+        monodisperse disks crystallise in rows of ``columns`` disks, whose diameters add up
+        to ``columns`` only on average: in a box exactly that wide about half the rows end up
+        squeezed between the walls, with horizontal forces of ``kn`` times the excess
+        (tens of mean weights for the paper's packing); ``width = columns * d_max`` (the
+        largest diameter) leaves every row room.
+    seed : int >= 0, optional
+        Seeds the radii, the initial positions and velocities; the same seed gives the same
+        packing (LAMMPS runs serially and deterministically).  Drawn (and recorded in
+        ``meta["seed"]``) when ``None``.
+    size_distribution : {"uniform", "bidisperse"}
+        ``"bidisperse"``: half the disks ``size_ratio`` times the diameter of the others.
+    damping : float in (0, 1]
+        Contact damping, fraction of the critical damping of a contact of two mean disks.
+    viscous : float >= 0
+        A background drag ``-viscous * m * v`` (per unit time) that speeds up the relaxation
+        of the slow collective modes; it acts only on moving particles, so the resting state
+        is unchanged by it.
+    rest_energy : float
+        Rest criterion: kinetic energy per particle below this many mean weights x mean radius.
+    force_tol : float
+        ... and the largest net force component (mean weights) and torque (mean weights x
+        mean diameters) on a particle below this.
+    check_every, max_steps : int
+        Steps between rest checks, and the cap (a ``RuntimeError`` if reached).
+
+    Returns
+    -------
+    Packing
+        In the frame with the floor at ``z = 0`` and the load particle (the top-layer
+        particle nearest the centre) at ``x = 0``; ``meta`` records the protocol, engine,
+        seed, steps, time step, final kinetic energy and net force, and the wall time.
+    """
+    columns = checks.integer("columns", columns, low=2)
+    rows = checks.integer("rows", rows, low=1)
+    p, mu, mu_w, kn, kt, dist, ratio, zeta, e_rest, ftol = _check_common(
+        polydispersity, friction, wall_friction, kn, kt, size_distribution, size_ratio, damping, rest_energy,
+        force_tol)
+    viscous = checks.nonnegative("viscous", viscous)
+    check_every = checks.integer("check_every", check_every, low=1)
+    max_steps = checks.integer("max_steps", max_steps, low=1)
+    seed = _check_seed(seed)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    n = columns * rows
+    radius = sample_radii(n, p, dist, ratio, rng)
+    mass = _masses(radius)
+    width = float(columns) if width is None else checks.real("width", width, low=2.0 * radius.max(), low_open=True)
+    # start on a loose grid a little above the final layers (no overlaps, a short fall),
+    # shuffled and jittered so that the pour is random
+    cell = 2.0 * radius.max() * 1.02
+    per_row = max(int(width // cell), 1)
+    slot = np.arange(n)
+    ix, iz = slot % per_row, slot // per_row
+    spacing = width / per_row
+    slack = spacing - 2.0 * radius.max()
+    pos = np.column_stack([(ix + 0.5) * spacing + rng.uniform(-0.5, 0.5, n) * slack,
+                           radius.max() * 1.02 + iz * cell * 1.02])
+    pos = pos[rng.permutation(n)]
+    vel = rng.normal(0.0, 0.1, (n, 2))
+    height = pos[:, 1].max() + 4.0
+    dt = _timestep(kn, mass)
+    engine_meta = {}
+    with engine.lammps_session() as lmp:
+        wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu, mu_w, zeta, 1.0, dt)
+        _walls(lmp, wall, 0.0, width, 0.0)
+        if viscous > 0:
+            lmp.command(f"fix drag all viscous {viscous:.17g}")
+        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
+        ke = _kinetic_energy(lmp) / n
+        fmax = _net_force(lmp)
+        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n, kn, kt)
+        engine_meta = {"engine": "LAMMPS", "version": engine.version()}
+    meta = dict(protocol="deposit", **engine_meta, seed=seed, columns=columns, rows=rows, width=width,
+                polydispersity=p,
+                size_distribution=dist, size_ratio=ratio if dist == "bidisperse" else None, damping=zeta,
+                viscous=viscous, timestep=dt, steps=steps, kinetic_energy=ke, max_net_force=fmax,
+                rest_energy=e_rest, force_tol=ftol, wall_time=None)
+    pk = _build(pos_r, radius_r, mass, pl, pp, walls, lammps_net, left=0.0, right=width, floor=0.0, top=None, kn=kn, kt=kt,
+                mu=mu, mu_w=mu_w, gravity=1.0, force_tol=ftol, meta=meta)
+    meta["wall_time"] = time.perf_counter() - t0
+    return pk
+
+
+def _wall_pressure(lmp, walls_ids, length):
+    """Mean normal force per unit length the walls exert (mean weights per mean diameter)."""
+    total = 0.0
+    for side, axis in walls_ids:
+        arr = np.asarray(lmp.numpy.extract_fix(f"w{side}", 1, 2)).reshape(-1, 8)
+        total += float(np.abs(arr[:, 1 + axis]).sum())
+    return total / length
+
+
+def compress_packing(columns, rows, pressure=6.0, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0,
+                     kt=3000.0, seed=None, *, size_distribution="bidisperse", size_ratio=1.4, damping=0.5,
+                     viscous=1.0, rest_energy=REST_ENERGY, force_tol=1e-6, pressure_tol=0.02, max_strain_rate=0.05,
+                     check_every=200, max_steps=2_000_000) -> Packing:
+    """Jam ``columns * rows`` disks by isotropic compression in a box to a target pressure.
+
+    The disks start on a loose jittered grid (``columns`` by ``rows`` cells, no overlaps,
+    random velocities) in a box of floor, side walls and lid, without gravity.  The right
+    wall and the lid move towards the floor-left corner with one strain ``1 - lambda`` (so
+    the box keeps its aspect ratio), driven by a servo on the wall pressure (the mean normal
+    force per unit length on the four walls); once within ``pressure_tol`` the walls stop,
+    the packing relaxes to rest (the criteria of :func:`deposit`), and the strain is corrected
+    by secant steps on the resting pressure until that is within ``pressure_tol`` too.
+    Walls are ``fix wall/gran/region`` planes moved by LAMMPS (``region plane ... move``),
+    so that they move smoothly and their velocity enters the damping.
+
+    Parameters
+    ----------
+    columns, rows : int >= 2
+        The initial grid (``columns * rows`` particles).
+    pressure : float > 0
+        Target wall pressure, mean weights per mean diameter (``pressure / kn`` is about
+        the mean overlap per diameter; the default is ``1e-3 kn``).
+    polydispersity, friction, wall_friction, kn, kt, seed, damping, viscous, rest_energy, force_tol
+        As in :func:`deposit`.
+    size_distribution, size_ratio
+        Default ``"bidisperse"`` 1 : 1.4 by diameter, half and half (O'Hern et al. 2003).
+    pressure_tol : float in (0, 1)
+        Relative tolerance on the resting wall pressure.
+    max_strain_rate : float > 0
+        Largest compression rate of the servo, per unit time.
+
+    Returns
+    -------
+    Packing
+        ``gravity = 0``; the lid is ``top_wall`` and its contacts have side :data:`TOP`;
+        the floor at ``z = 0`` and the load particle (the top-layer particle nearest the
+        centre) at ``x = 0``; ``meta["pressure"]`` is the resting wall pressure reached,
+        ``meta["packing_fraction"]`` the disk area over the box area.
+    """
+    columns = checks.integer("columns", columns, low=2)
+    rows = checks.integer("rows", rows, low=2)
+    pressure = checks.positive("pressure", pressure)
+    p, mu, mu_w, kn, kt, dist, ratio, zeta, e_rest, ftol = _check_common(
+        polydispersity, friction, wall_friction, kn, kt, size_distribution, size_ratio, damping, rest_energy,
+        force_tol)
+    viscous = checks.nonnegative("viscous", viscous)
+    pressure_tol = checks.real("pressure_tol", pressure_tol, low=0.0, high=1.0, low_open=True, high_open=True)
+    rate_max = checks.positive("max_strain_rate", max_strain_rate)
+    check_every = checks.integer("check_every", check_every, low=1)
+    max_steps = checks.integer("max_steps", max_steps, low=1)
+    if pressure > 0.05 * kn:
+        raise ValueError(f"pressure must be <= 0.05 kn = {0.05 * kn:g} (overlaps of a few percent of a "
+                         f"diameter at most; linear contacts), got {pressure!r}")
+    seed = _check_seed(seed)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    n = columns * rows
+    radius = sample_radii(n, p, dist, ratio, rng)
+    mass = _masses(radius)
+    cell = 2.0 * radius.max() * 1.05
+    W0, H0 = columns * cell, rows * cell
+    slot = rng.permutation(n)
+    slack = cell - 2.0 * radius
+    pos = np.column_stack([(slot % columns + 0.5) * cell + rng.uniform(-0.5, 0.5, n) * slack,
+                           (slot // columns + 0.5) * cell + rng.uniform(-0.5, 0.5, n) * slack])
+    vel = rng.normal(0.0, 0.1, (n, 2))
+    dt = _timestep(kn, mass)
+    walls_ids = [(FLOOR, 1), (LEFT, 0), (RIGHT, 0), (TOP, 1)]
+    disk_area = float(np.pi * np.sum(radius**2))
+    with engine.lammps_session() as lmp:
+        wall = _setup(lmp, radius, mass, pos, vel, ((-1.0, W0 + 1.0), (-1.0, H0 + 1.0)), kn, kt, mu, mu_w, zeta,
+                      0.0, dt)
+        state = {"lam": 1.0, "time": 0.0}
+
+        def set_rate(rate):
+            # lambda(t) continuous in time, linear from now on: the walls never jump
+            if "lam" in lmp.available_ids("variable"):
+                state["lam"] = float(lmp.extract_variable("lam"))
+                state["time"] = float(lmp.get_thermo("time"))
+            lmp.command(f"variable lam equal {state['lam']:.17g}-{rate * state['lam']:.17g}*(time-{state['time']:.17g})")
+
+        def advance(steps, first=False):
+            _run(lmp, steps, first=first)
+
+        set_rate(0.0)
+        lmp.commands_string(f"""
+            variable dxr equal {W0:.17g}*(v_lam-1)
+            variable dzt equal {H0:.17g}*(v_lam-1)
+            region r{FLOOR} plane 0 0 0 0 1 0 side in units box
+            region r{LEFT} plane 0 0 0 1 0 0 side in units box
+            region r{RIGHT} plane {W0:.17g} 0 0 -1 0 0 side in move v_dxr NULL NULL units box
+            region r{TOP} plane 0 {H0:.17g} 0 0 -1 0 side in move NULL v_dzt NULL units box
+        """)
+        for side, _ in walls_ids:
+            lmp.command(f"fix w{side} all wall/gran/region granular {wall} region r{side} contacts")
+        if viscous > 0:
+            lmp.command(f"fix drag all viscous {viscous:.17g}")
+        steps = 0
+        first = True
+        inside = 0
+        # 1. servo: compress at the largest rate until contacts load the walls, then in
+        #    proportion to the pressure error (a contact network's pressure is ~ kn x strain)
+        while True:
+            lam = float(lmp.extract_variable("lam"))
+            P = _wall_pressure(lmp, walls_ids, 2.0 * lam * (W0 + H0)) if not first else 0.0
+            # a single collision with a wall can touch the target in passing: the servo stops
+            # once the pressure has stayed within the tolerance for several checks
+            inside = inside + 1 if abs(pressure - P) < pressure_tol * pressure else 0
+            if inside >= 5:
+                break
+            if P < 0.5 * pressure:
+                rate = rate_max
+            else:
+                rate = float(np.clip(0.5 * (pressure - P) / kn / (check_every * dt), -rate_max, rate_max))
+            set_rate(rate)
+            advance(check_every, first=first)
+            first = False
+            steps += check_every
+            if steps >= max_steps:
+                raise RuntimeError(f"the compression did not reach pressure = {pressure:g} within max_steps = "
+                                   f"{max_steps} steps (wall pressure {P:.3g})")
+        # 2. walls held: relax to rest, then secant steps on the resting pressure
+        set_rate(0.0)
+        history = []
+        while True:
+            steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, steps_done=steps)
+            lam = float(lmp.extract_variable("lam"))
+            P = _wall_pressure(lmp, walls_ids, 2.0 * lam * (W0 + H0))
+            history.append((lam, P))
+            if abs(P - pressure) < pressure_tol * pressure:
+                break
+            if len(history) > 20:
+                raise RuntimeError(f"the resting pressure did not settle within pressure_tol = {pressure_tol:g} "
+                                   f"of {pressure:g} in 20 corrections (last {P:.4g})")
+            slope = -4.0 * kn  # dP/dlambda of a dense contact network, a first guess
+            if len(history) >= 2:
+                (l1, p1), (l2, p2) = history[-2], history[-1]
+                if l2 != l1 and np.isfinite((p2 - p1) / (l2 - l1)) and (p2 - p1) / (l2 - l1) < 0:
+                    slope = (p2 - p1) / (l2 - l1)
+            # pressure rises as the box shrinks (slope < 0); steps of at most 1 % of strain
+            target = lam + float(np.clip((pressure - P) / slope, -0.01 * lam, 0.01 * lam))
+            # move there in one smooth ramp over a few chunks, then hold
+            ramp = 5 * check_every
+            set_rate((lam - target) / lam / (ramp * dt))
+            advance(ramp)
+            steps += ramp
+            set_rate(0.0)
+        ke = _kinetic_energy(lmp) / n
+        fmax = _net_force(lmp)
+        lam = float(lmp.extract_variable("lam"))
+        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n, kn, kt)
+        engine_meta = {"engine": "LAMMPS", "version": engine.version()}
+    width, height = W0 * lam, H0 * lam
+    meta = dict(protocol="compress", **engine_meta, seed=seed, columns=columns, rows=rows, polydispersity=p,
+                size_distribution=dist, size_ratio=ratio if dist == "bidisperse" else None, damping=zeta,
+                viscous=viscous, timestep=dt, steps=steps, kinetic_energy=ke, max_net_force=fmax,
+                rest_energy=e_rest, force_tol=ftol, target_pressure=pressure, pressure=history[-1][1],
+                corrections=len(history) - 1, packing_fraction=disk_area / (width * height), width=width,
+                height=height, wall_time=None)
+    pk = _build(pos_r, radius_r, mass, pl, pp, walls, lammps_net, left=0.0, right=width, floor=0.0, top=height,
+                kn=kn, kt=kt, mu=mu, mu_w=mu_w, gravity=0.0, force_tol=ftol, meta=meta)
+    meta["wall_time"] = time.perf_counter() - t0
+    return pk

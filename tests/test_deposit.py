@@ -1,0 +1,258 @@
+"""Packings poured (and compressed) with LAMMPS: rest, balance, friction cones, reproducibility.
+
+Small packings only (~100-250 particles, a few seconds each); the paper's 2320-particle
+pour and its timing are in ``benchmarks/deposit.py``.
+"""
+
+import os
+import subprocess
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+import pytest
+
+import micro
+from micro import engine
+from micro.deposition import find_rattlers, sample_radii, top_layer
+from micro.packing import FLOOR, LEFT, RIGHT, TOP
+from micro.plots import packing as packing_plot
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+needs_lammps = pytest.mark.skipif(not engine.available(), reason="LAMMPS (extra 'lammps') cannot be loaded")
+
+
+@pytest.fixture(scope="module")
+def frictional():
+    return micro.deposit(16, 8, polydispersity=0.1, friction=0.5, wall_friction=0.35, seed=7)
+
+
+@pytest.fixture(scope="module")
+def frictionless():
+    return micro.deposit(12, 8, polydispersity=0.1, seed=3)
+
+
+# ----------------------------------------------------------------------------- engine
+def _version_in_worker(_):
+    return engine.version()
+
+
+@needs_lammps
+def test_engine_loads_without_environment_and_prints_nothing():
+    """A fresh interpreter with no library path set loads LAMMPS, finds GRANULAR, and a
+    session prints nothing on stdout or stderr."""
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_LIBRARY_PATH", "DYLD_LIBRARY_PATH")}
+    env["PYTHONPATH"] = ROOT
+    code = ("from micro.engine import lammps_session\n"
+            "with lammps_session() as lmp:\n"
+            "    lmp.command('units lj')\n"
+            "    assert 'GRANULAR' in lmp.installed_packages\n")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == "" and out.stderr == ""
+
+
+@needs_lammps
+def test_engine_loads_in_worker_processes():
+    with ProcessPoolExecutor(1, mp_context=get_context("spawn")) as pool:
+        versions = list(pool.map(_version_in_worker, range(2)))
+    assert versions == [engine.version()] * 2
+
+
+# ----------------------------------------------------------------------------- pour
+@needs_lammps
+@pytest.mark.parametrize("name", ["frictional", "frictionless"])
+def test_poured_packing_is_at_rest_and_balanced(name, request):
+    """Every particle's contact, wall and weight forces add up to zero (to the rest
+    criterion's 1e-6 mean weights, plus the read-back's round-off), torques too; every
+    contact is compressive and inside its friction cone."""
+    pk = request.getfixturevalue(name)
+    assert pk.meta["kinetic_energy"] < 1e-9 * 0.5
+    force, torque = pk.balance()
+    assert np.abs(force).max() < 2e-6
+    assert np.abs(torque).max() < 2e-6
+    # the balance is not trivially met: the floor carries most of the weight
+    assert -pk.wall_normal_forces[pk.wall_side == FLOOR].sum() > 0.5 * pk.weight.sum()
+    assert (pk.normal_forces < 0).all() and (pk.wall_normal_forces < 0).all()
+    assert (pk.overlaps > 0).all()
+    fmax = np.abs(pk.normal_forces).max()
+    e, e_wall = pk.friction_excess()
+    assert e.max() <= 1e-9 * fmax and e_wall.max(initial=-1.0) <= 1e-9 * fmax
+    if pk.friction == 0:
+        assert np.abs(pk.tangential_forces).max() < 1e-12 * fmax
+    else:
+        # friction is at work: tangential forces are a sizeable fraction of the normal ones
+        assert np.abs(pk.tangential_forces).max() > 0.05 * fmax
+    np.testing.assert_allclose(-pk.kt * pk.tangential_displacement, pk.tangential_forces, atol=1e-12 * fmax)
+
+
+@needs_lammps
+def test_poured_packing_data_model(frictional):
+    pk = frictional
+    assert pk.n_particles == 16 * 8
+    assert (pk.bonds[:, 0] < pk.bonds[:, 1]).all()
+    assert len(np.unique(pk.bonds, axis=0)) == pk.n_bonds
+    # every contact is found: a brute-force search over all pairs gives the same set
+    i, j = np.triu_indices(pk.n_particles, 1)
+    gap = np.linalg.norm(pk.positions[j] - pk.positions[i], axis=1) - pk.radius[i] - pk.radius[j]
+    assert {tuple(b) for b in np.column_stack([i, j])[gap < 0]} == {tuple(b) for b in pk.bonds}
+    # walls: the right sides, and nobody inside a wall
+    x, z, r = pk.positions[:, 0], pk.positions[:, 1], pk.radius
+    p, s = pk.wall_particles, pk.wall_side
+    assert np.all(z[p[s == FLOOR]] < r[p[s == FLOOR]])
+    assert np.all(x[p[s == LEFT]] - pk.left_wall < r[p[s == LEFT]])
+    assert np.all(pk.right_wall - x[p[s == RIGHT]] < r[p[s == RIGHT]])
+    assert np.isclose(pk.right_wall - pk.left_wall, 16.0)
+    assert (z > 0).all() and (x > pk.left_wall).all() and (x < pk.right_wall).all()
+    # mean diameter 1, mean weight 1 (within sampling), weights proportional to areas
+    assert abs(2 * r.mean() - 1) < 0.02 and np.isclose(pk.weight.mean(), 1.0)
+    np.testing.assert_allclose(pk.weight / r**2, (pk.weight / r**2)[0])
+    assert r.min() >= r.max() * (1 - 0.1) - 1e-12
+    # top layer and load particle
+    assert pk.load_particle in pk.top_particles and pk.positions[pk.load_particle, 0] == 0.0
+    assert np.argmax(z + r) in pk.top_particles
+    assert (np.diff(x[pk.top_particles]) > 0).all()
+    centre = 0.5 * (pk.left_wall + pk.right_wall)
+    assert np.abs(x[pk.load_particle] - centre) == np.abs(x[pk.top_particles] - centre).min()
+    assert pk.frictional and pk.gravity == 1.0 and pk.meta["protocol"] == "deposit"
+
+
+@needs_lammps
+def test_same_seed_same_packing(frictionless):
+    again = micro.deposit(12, 8, polydispersity=0.1, seed=3)
+    np.testing.assert_array_equal(again.positions, frictionless.positions)
+    np.testing.assert_array_equal(again.bonds, frictionless.bonds)
+    other = micro.deposit(12, 8, polydispersity=0.1, seed=4)
+    assert not np.array_equal(other.radius, frictionless.radius)
+
+
+@needs_lammps
+def test_seed_drawn_when_none_is_recorded_and_remakes_the_packing():
+    pk = micro.deposit(4, 3, seed=None)
+    again = micro.deposit(4, 3, seed=pk.meta["seed"])
+    np.testing.assert_array_equal(again.positions, pk.positions)
+
+
+# ----------------------------------------------------------------------------- compress
+@needs_lammps
+def test_compressed_bidisperse_packing_reaches_the_pressure():
+    pk = micro.compress_packing(12, 12, pressure=6.0, seed=1)
+    assert pk.gravity == 0.0 and pk.top_wall is not None
+    # the four walls' normal force per unit length, from the read-back contacts
+    width, height = pk.right_wall - pk.left_wall, pk.top_wall
+    P = -pk.wall_normal_forces.sum() / (2 * (width + height))
+    assert abs(P - 6.0) < 0.02 * 6.0
+    assert set(np.unique(pk.wall_side)) == {FLOOR, LEFT, RIGHT, TOP}
+    force, torque = pk.balance()
+    assert np.abs(force).max() < 2e-6 and np.abs(torque).max() < 2e-6
+    # bidisperse 1 : 1.4 by diameter, half and half
+    d = np.sort(2 * pk.radius)
+    assert np.isclose(d[-1] / d[0], 1.4) and np.isclose(d.mean(), 1.0)
+    # jammed: packing fraction near (below, with walls) the random close packing of 0.84,
+    # and the non-rattlers have more than 3 contacts on average (isostatic is 4 - wall share)
+    assert 0.78 < pk.meta["packing_fraction"] < 0.86
+    keep = np.setdiff1d(np.arange(pk.n_particles), pk.rattlers)
+    assert pk.coordination()[keep].mean() > 3.5
+    assert np.all(pk.coordination()[keep] >= 3)
+
+
+# ----------------------------------------------------------------------------- pieces
+def test_rattlers_are_pruned_to_a_fixed_point():
+    """A particle held by 3 contacts becomes a rattler when one of its supports is one."""
+    bonds = np.array([[0, 1], [1, 2], [2, 3], [0, 3], [3, 4]])
+    walls = np.array([0, 0, 1, 2, 3])
+    # 4 has one contact (a rattler); then 3 has 3 (2, 0 and walls) and stays
+    np.testing.assert_array_equal(find_rattlers(5, bonds, walls, 3), [4])
+    # with the contact 2-3 carrying no force, 2 has 2 contacts: it goes, then 1, 3 and 0 in
+    # turn (a cascade); with 2 needed, only 4 goes
+    carrying = np.array([True, True, False, True, True])
+    np.testing.assert_array_equal(find_rattlers(5, bonds, walls, 3, carrying), [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(find_rattlers(5, bonds, walls, 2, carrying), [4])
+
+
+def test_top_layer_of_a_pyramid():
+    # two disks on the floor, one on top of them: the top one and the outer halves of the
+    # bottom ones are seen from above
+    pos = np.array([[0.5, 0.5], [1.5, 0.5], [1.0, 0.5 + np.sqrt(3) / 2], [3.5, 0.5]])
+    r = np.full(4, 0.5)
+    np.testing.assert_array_equal(top_layer(pos, r, 0.0, 4.0), [0, 2, 1, 3])
+    # a disk hidden under a bigger one is not
+    pos = np.array([[1.0, 0.3], [1.0, 1.3]])
+    np.testing.assert_array_equal(top_layer(pos, np.array([0.3, 0.7]), 0.0, 2.0), [1])
+
+
+def test_radii_distributions():
+    r = sample_radii(10000, 0.2, rng=1)
+    assert r.max() <= 0.5 / 0.9 and r.min() >= 0.5 / 0.9 * 0.8 and abs(r.mean() - 0.5) < 0.002
+    r = sample_radii(101, 0.0, "bidisperse", 1.4, rng=1)
+    assert np.isclose(2 * r.mean(), 1.0) and set(np.round(r / r.min(), 12)) == {1.0, 1.4}
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(columns=1), "columns"),
+    (dict(rows=0), "rows"),
+    (dict(columns=2.5), "columns"),
+    (dict(polydispersity=1.0), "polydispersity"),
+    (dict(polydispersity=-0.1), "polydispersity"),
+    (dict(friction=-0.1), "friction"),
+    (dict(wall_friction=float("nan")), "wall_friction"),
+    (dict(kn=0.0), "kn"),
+    (dict(kt=-1.0), "kt"),
+    (dict(kt=7000.0), "kt must be in \\[0, kn\\]"),
+    (dict(size_distribution="lognormal"), "size_distribution"),
+    (dict(size_ratio=0.5), "size_ratio"),
+    (dict(seed=-1), "seed"),
+    (dict(seed="a"), "seed"),
+    (dict(damping=0.0), "damping"),
+    (dict(rest_energy=0.0), "rest_energy"),
+])
+def test_bad_input_is_refused_before_the_engine_runs(kwargs, match):
+    args = dict(columns=4, rows=3)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        micro.deposit(**args)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(pressure=0.0), "pressure"),
+    (dict(pressure=1000.0), "pressure must be <= 0.05 kn"),
+    (dict(rows=1), "rows"),
+    (dict(pressure_tol=1.0), "pressure_tol"),
+])
+def test_compression_bad_input(kwargs, match):
+    args = dict(columns=4, rows=3)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        micro.compress_packing(**args)
+
+
+@needs_lammps
+def test_a_run_that_cannot_come_to_rest_in_time_says_so():
+    with pytest.raises(RuntimeError, match="max_steps"):
+        micro.deposit(4, 3, seed=1, max_steps=100, check_every=50)
+
+
+# ----------------------------------------------------------------------------- picture
+@needs_lammps
+def test_packings_example_draws_both_systems(tmp_path):
+    """examples/packings.py pours both systems of the paper (small here) and saves their
+    pictures; line widths are proportional to the contact forces."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("packings_example", os.path.join(ROOT, "examples", "packings.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    systems = mod.main(["--out", str(tmp_path), "--columns", "10", "--rows", "5", "--paper-columns", "10",
+                        "--paper-rows", "5"])
+    for name in ("frictionless", "frictional"):
+        for ext in ("png", "pdf"):
+            assert (tmp_path / f"packing_{name}.{ext}").stat().st_size > 5000
+    pk = systems["frictional"]
+    assert pk.friction == 0.94 and pk.wall_friction == 0.35
+    _, _, lines = packing_plot(pk)
+    widths = np.asarray(lines["contacts"].get_linewidths())
+    f = np.hypot(pk.normal_forces, pk.tangential_forces)
+    np.testing.assert_allclose(widths / f, widths[0] / f[0], rtol=1e-12)
+    assert np.isclose(max(widths.max(), np.max(lines["walls"].get_linewidths())), 3.0)
