@@ -74,7 +74,7 @@ def row(name, pk, wall):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cases", nargs="+", default=["paper", "frictionless", "jammed"],
+    p.add_argument("--cases", nargs="*", default=["paper", "frictionless", "jammed"],
                    choices=["paper", "frictionless", "jammed"])
     p.add_argument("--large", type=int, default=0, help="also pour about this many particles")
     p.add_argument("--seed", type=int, default=1)

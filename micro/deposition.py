@@ -20,10 +20,12 @@ equilibrium of the spring contact law alone.
 
 Read back: positions, radii, the particle-particle contacts (``compute pair/local``:
 the tangential force, with the normal force ``kn * overlap`` from the geometry, exact at
-rest) and the wall contacts (``fix wall/gran ... contacts``: the force the wall exerts and
-the contact point).  The tangential-spring history is ``xi = -f_t / kt``: LAMMPS rescales
-``xi`` to the Coulomb cap of a slipping contact, so at rest the relation holds for
-sticking and sliding contacts alike.
+rest) and the wall contacts (``fix wall/gran ... contacts``: the force the wall exerts).
+The tangential-spring history is ``xi = -f_t / kt``: LAMMPS rescales ``xi`` to the Coulomb
+cap of a slipping contact, so at rest the relation holds for sticking and sliding contacts
+alike.  The read-back is checked against the net force and torque LAMMPS applied to every
+particle (see :func:`_repair_tangential` for the one LAMMPS defect this catches); a
+mismatch above ``10 force_tol`` is an error, never a silently wrong packing.
 """
 
 from __future__ import annotations
@@ -159,6 +161,15 @@ def _walls(lmp, wall, left, right, floor):
     lmp.command(f"fix w{RIGHT} all wall/gran granular {wall} xplane NULL {right:.17g} contacts")
 
 
+def _drag(lmp, viscous):
+    """Background drag on translation (``-viscous m v``) and rotation (the same rate for a
+    mean disk, ``-viscous I_mean omega``): a rattler spinning in its cage would otherwise
+    never come to rest."""
+    if viscous > 0:
+        lmp.command(f"fix drag all viscous {viscous:.17g}")
+        lmp.command(f"fix spin all viscous/sphere {viscous * 0.5 * MEAN_RADIUS**2:.17g}")
+
+
 def _kinetic_energy(lmp) -> float:
     return float(lmp.numpy.extract_compute("ke", 0, 0)) + float(lmp.numpy.extract_compute("rke", 0, 0))
 
@@ -190,7 +201,7 @@ def _relax(lmp, n, rest_energy, force_tol, check_every, max_steps, steps_done=0,
                 f"raise max_steps or relax rest_energy / force_tol")
 
 
-def _read(lmp, n, kn, kt):
+def _read(lmp, n):
     """Positions, radii and the contact data of the current state, in particle order."""
     _run(lmp, 0, first=True)  # evaluates the local computes on the current state
     ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
@@ -216,9 +227,9 @@ def _read(lmp, n, kn, kt):
     return pos, radius, pl, pp, walls, net
 
 
-def _pair_contacts(pos, radius, pl, pp, kt):
-    """Bonds ``i < j`` in contact, their normal force ``-kn overlap`` is formed by the caller;
-    here the tangential force on ``j`` along ``t`` from LAMMPS's force on atom ``I``."""
+def _pair_contacts(pos, radius, pl, pp):
+    """The touching pairs as bonds ``i < j`` (sorted) and the tangential force on ``j``
+    along ``t`` of each, from LAMMPS's tangential force on its atom ``I``."""
     a, b = pp[:, 0], pp[:, 1]
     d = pos[b] - pos[a]
     r = np.linalg.norm(d, axis=1)
@@ -355,7 +366,7 @@ def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
 def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, top, kn, kt, mu, mu_w, gravity,
            force_tol, meta):
     n = len(radius)
-    bonds, ft = _pair_contacts(pos, radius, pl, pp, kt)
+    bonds, ft = _pair_contacts(pos, radius, pl, pp)
     d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
     fn = -kn * (radius[bonds].sum(axis=1) - np.linalg.norm(d, axis=1))
     wp, ws, wov, wft = _wall_contacts(pos, radius, walls, left, right, floor, top)
@@ -439,9 +450,10 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     damping : float in (0, 1]
         Contact damping, fraction of the critical damping of a contact of two mean disks.
     viscous : float >= 0
-        A background drag ``-viscous * m * v`` (per unit time) that speeds up the relaxation
-        of the slow collective modes; it acts only on moving particles, so the resting state
-        is unchanged by it.
+        A background drag ``-viscous * m * v`` (per unit time, and the same rate on the
+        rotation of a mean disk) that speeds up the relaxation of the slow collective modes
+        and stops spinning rattlers; it acts only on moving particles, so the resting state
+        is a static equilibrium of the contacts, walls and weight alone.
     rest_energy : float
         Rest criterion: kinetic energy per particle below this many mean weights x mean radius.
     force_tol : float
@@ -490,12 +502,11 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     with engine.lammps_session() as lmp:
         wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu, mu_w, zeta, 1.0, dt)
         _walls(lmp, wall, 0.0, width, 0.0)
-        if viscous > 0:
-            lmp.command(f"fix drag all viscous {viscous:.17g}")
+        _drag(lmp, viscous)
         steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
         ke = _kinetic_energy(lmp) / n
         fmax = _net_force(lmp)
-        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n, kn, kt)
+        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n)
         engine_meta = {"engine": "LAMMPS", "version": engine.version()}
     meta = dict(protocol="deposit", **engine_meta, seed=seed, columns=columns, rows=rows, width=width,
                 polydispersity=p,
@@ -613,8 +624,7 @@ def compress_packing(columns, rows, pressure=6.0, polydispersity=0.0, friction=0
         """)
         for side, _ in walls_ids:
             lmp.command(f"fix w{side} all wall/gran/region granular {wall} region r{side} contacts")
-        if viscous > 0:
-            lmp.command(f"fix drag all viscous {viscous:.17g}")
+        _drag(lmp, viscous)
         steps = 0
         first = True
         inside = 0
@@ -668,7 +678,7 @@ def compress_packing(columns, rows, pressure=6.0, polydispersity=0.0, friction=0
         ke = _kinetic_energy(lmp) / n
         fmax = _net_force(lmp)
         lam = float(lmp.extract_variable("lam"))
-        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n, kn, kt)
+        pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n)
         engine_meta = {"engine": "LAMMPS", "version": engine.version()}
     width, height = W0 * lam, H0 * lam
     meta = dict(protocol="compress", **engine_meta, seed=seed, columns=columns, rows=rows, polydispersity=p,
