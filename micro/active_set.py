@@ -76,6 +76,8 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from core.piecewise import line_search
+
 from .linsolve import PardisoFactor, SingularStiffnessError, factorize, have_pardiso, resolve_method
 
 #: Smallest stiffness fraction kept by open bonds in the Newton matrix (keeps it
@@ -235,43 +237,10 @@ def _line_search(e, c, x, d, S, f, k):
     """Exact minimiser ``alpha`` of ``E(x + alpha d)`` in (0, 1] (1 if E still decreases there).
 
     ``phi'(alpha) = sum_b k_b min(e_b + alpha c_b, 0) c_b + alpha d.S.d + x.S.d - f.d`` is
-    piecewise linear and non-decreasing: safeguarded Newton (bisection fallback) on it
-    ends on the exact root in a few steps.  Bonds compressed over the whole step add a
-    fixed linear term, so each evaluation only visits the bonds that cross ``e = 0``."""
+    piecewise linear and non-decreasing: :func:`core.piecewise.line_search` finds its root
+    exactly, visiting only the bonds that cross ``e = 0``."""
     Sd = S * d
-    dSd = _dot(d, Sd)
-    lin = _dot(x, Sd) - _dot(f, d)
-    y1 = e + c
-    both = (e < 0) & (y1 < 0)
-    kc_all = k[both] * c[both]
-    lin += _dot(kc_all, e[both])
-    dSd += _dot(kc_all, c[both])
-    cross = (e < 0) != (y1 < 0)
-    ec, cc, kcc = e[cross], c[cross], k[cross] * c[cross]
-
-    def dphi(a):
-        y = ec + a * cc
-        m = y < 0
-        return _dot(kcc[m], y[m]) + a * dSd + lin, _dot(kcc[m], cc[m]) + dSd
-
-    g, h = dphi(1.0)
-    if g <= 0:
-        return 1.0
-    g0 = abs(g)
-    lo, hi, a = 0.0, 1.0, 1.0
-    for _ in range(100):
-        an = a - g / h if h > 0 else 0.5 * (lo + hi)
-        if not lo < an < hi:
-            an = 0.5 * (lo + hi)
-        a = an
-        g, h = dphi(a)
-        if g > 0:
-            hi = a
-        else:
-            lo = a
-        if abs(g) <= 1e-14 * g0 or hi - lo <= 1e-15:
-            break
-    return a
+    return line_search(e, c, k, _dot(d, Sd), _dot(x, Sd) - _dot(f, d))
 
 
 def _check_stable(lin, closed, k_all, gamma, Cf, CfT, S):
