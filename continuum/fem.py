@@ -271,14 +271,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     for reg in regions[1:]:
         A = A + reg.A
     if floor.kind == "winkler":
-        fb = FacetBasis(skmesh, e_u, facets=floor_facets)
-        kn, kt = floor.kn, floor.kt
-
-        @BilinearForm
-        def springs(u, v, w):
-            return kn * u[1] * v[1] + kt * u[0] * v[0]
-
-        A = A + asm(springs, fb).tocsr()
+        A = A + winkler_matrix(floor, skmesh, e_u, floor_facets)
 
     blocks = [[A] + [None] * (len(regions))]
     rows_p = []
@@ -295,28 +288,78 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
         K = A.tocsr()
 
     # loads (point force, gravity on the slab)
-    F_slab = np.zeros(n)
+    F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None if len(materials) == 1 else regions[0].elements, n)
+    F = F_slab
+    fixed, pinned = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
+    free = np.setdiff1d(np.arange(n), fixed)
+    t1 = time.perf_counter()
+
+    x = np.zeros(n)
+    Kff = K[free][:, free]
+    x[free], used = linear_solver.solve(Kff, F[free], solver=solver, definite=not rows_p)
+    t2 = time.perf_counter()
+
+    if pinned:
+        remove_translation(x, skmesh, basis_u, basis_s, floor_facets, order)
+
+    # the force on the slab from below, at the floor's z dofs: slab-region rows of K x - f
+    s = regions[0]
+    rows = floor_z
+    Rz = s.A[rows] @ x[:n_u] - F_slab[rows]
+    if s.split.mixed:
+        Rz += s.B[:, rows].T @ x[s.p_slice]
+    reaction = np.zeros(n_u)
+    reaction[rows] = Rz
+    t3 = time.perf_counter()
+    return FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=x, n_u=n_u, regions=regions, floor_facets=floor_facets,
+                    reaction=reaction, floor_z_dofs=rows, solver=used,
+                    formulation="mixed" if mixed else "displacement", pinned=pinned,
+                    timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})
+
+
+def winkler_matrix(floor, skmesh, e_u, floor_facets) -> sp.csr_matrix:
+    """``int (kn u_z v_z + kt u_x v_x) ds`` over the floor facets (the Winkler springs)."""
+    fb = FacetBasis(skmesh, e_u, facets=floor_facets)
+    kn, kt = floor.kn, floor.kt
+
+    @BilinearForm
+    def springs(u, v, w):
+        return kn * u[1] * v[1] + kt * u[0] * v[0]
+
+    return asm(springs, fb).tocsr()
+
+
+def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n) -> np.ndarray:
+    """The load vector (n,): the point force at the load node and gravity on the slab.
+
+    ``slab_elements``: the slab's elements when the mesh also holds a substrate (taken
+    weightless), ``None`` when it is all slab."""
+    F = np.zeros(n)
     node = mesh.load_node
-    F_slab[basis_u.nodal_dofs[0, node]] += force.fx
-    F_slab[basis_u.nodal_dofs[1, node]] += force.fz
+    F[basis_u.nodal_dofs[0, node]] += force.fx
+    F[basis_u.nodal_dofs[1, node]] += force.fz
     if slab.gravity > 0:
         g = slab.gravity
-        b_slab = basis_u if len(materials) == 1 else Basis(skmesh, e_u, elements=regions[0].elements,
-                                                           quadrature=basis_u.quadrature)
+        b_slab = basis_u if slab_elements is None else Basis(skmesh, e_u, elements=slab_elements,
+                                                             quadrature=basis_u.quadrature)
 
         @LinearForm
         def weight(v, w):
             return -g * v[1]
 
-        F_slab[:n_u] += asm(weight, b_slab)
-    F = F_slab
+        F[:basis_u.N] += asm(weight, b_slab)
+    return F
 
-    # essential conditions
+
+def essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets) -> tuple[np.ndarray, bool]:
+    """The displacement dofs held at zero by the floor, base and walls, and whether the
+    horizontal translation had to be pinned at the load node (see module docstring)."""
+    floor = slab.floor
     fixed = []
     if floor.kind == "rigid":
         fixed.append(_facet_dofs(basis_s, floor_facets))
     elif floor.kind == "frictionless":
-        fixed.append(floor_z)
+        fixed.append(_facet_dofs(basis_s, floor_facets, components=(1,)))
     elif floor.kind == "substrate":
         fixed.append(_facet_dofs(basis_s, facets_of(skmesh, mesh.boundaries["base"])))
     wall_facets = np.concatenate([facets_of(skmesh, mesh.boundaries[k])
@@ -333,36 +376,17 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
                 f"({floor.describe()}) has no static equilibrium: nothing balances its horizontal "
                 "component; use roller or clamped walls, a rigid floor or kt > 0"
             )
-        fixed.append(np.array([basis_u.nodal_dofs[0, node]]))
+        fixed.append(np.array([basis_u.nodal_dofs[0, mesh.load_node]]))
     fixed = np.unique(np.concatenate(fixed)) if fixed else np.zeros(0, dtype=np.int64)
-    free = np.setdiff1d(np.arange(n), fixed)
-    t1 = time.perf_counter()
+    return fixed, pinned
 
-    x = np.zeros(n)
-    Kff = K[free][:, free]
-    x[free], used = linear_solver.solve(Kff, F[free], solver=solver, definite=not rows_p)
-    t2 = time.perf_counter()
 
-    if pinned:
-        # the horizontal translation is arbitrary: fix it by a zero mean of u_x over the floor
-        # (a constant is represented exactly: shift every x dof of the Lagrange basis; the
-        # MINI bubble's dofs are not nodal values and stay)
-        floor_nodes = np.unique(skmesh.facets[:, floor_facets])
-        shift = x[basis_u.nodal_dofs[0, floor_nodes]].mean()
-        lagrange = np.concatenate([basis_s.nodal_dofs.ravel(), basis_s.facet_dofs.ravel(),
-                                   basis_s.interior_dofs.ravel() if order > 1 else np.zeros(0, int)])
-        x[2 * lagrange.astype(np.int64)] -= shift
-
-    # the force on the slab from below, at the floor's z dofs: slab-region rows of K x - f
-    s = regions[0]
-    rows = floor_z
-    Rz = s.A[rows] @ x[:n_u] - F_slab[rows]
-    if s.split.mixed:
-        Rz += s.B[:, rows].T @ x[s.p_slice]
-    reaction = np.zeros(n_u)
-    reaction[rows] = Rz
-    t3 = time.perf_counter()
-    return FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=x, n_u=n_u, regions=regions, floor_facets=floor_facets,
-                    reaction=reaction, floor_z_dofs=rows, solver=used,
-                    formulation="mixed" if mixed else "displacement", pinned=pinned,
-                    timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})
+def remove_translation(x, skmesh, basis_u, basis_s, floor_facets, order):
+    """Shift ``u_x`` (in place) to a zero mean over the floor: the arbitrary horizontal
+    translation of a pinned solve (a constant is represented exactly: shift every x dof of
+    the Lagrange basis; the MINI bubble's dofs are not nodal values and stay)."""
+    floor_nodes = np.unique(skmesh.facets[:, floor_facets])
+    shift = x[basis_u.nodal_dofs[0, floor_nodes]].mean()
+    lagrange = np.concatenate([basis_s.nodal_dofs.ravel(), basis_s.facet_dofs.ravel(),
+                               basis_s.interior_dofs.ravel() if order > 1 else np.zeros(0, int)])
+    x[2 * lagrange.astype(np.int64)] -= shift

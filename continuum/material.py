@@ -45,6 +45,11 @@ class Material:
     C12: float
     C66: float
     label: str = "orthotropic"
+    #: spring stiffnesses of a lattice material (:meth:`lattice`), else None
+    K1: float | None = None
+    K2: float | None = None
+    #: each bond family of the lattice acts only in compression (:meth:`lattice`)
+    one_sided: bool = False
 
     def __post_init__(self):
         for name in ("C11", "C22", "C12", "C66"):
@@ -63,6 +68,11 @@ class Material:
                 f"C12={self.C12!r}); a semi-definite stiffness makes the static problem hyperbolic "
                 "(stress propagates along characteristics) and an elastic solve is ill-posed"
             )
+        if not isinstance(self.one_sided, (bool, np.bool_)):
+            raise ValueError(f"one_sided must be True or False, got {self.one_sided!r}")
+        if self.one_sided and (self.K1 is None or self.K2 is None):
+            raise ValueError("one_sided=True needs the bond families of a lattice: use "
+                             "Material.lattice(K1, K2, one_sided=True)")
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -94,7 +104,7 @@ class Material:
         return m
 
     @classmethod
-    def lattice(cls, K1, K2) -> "Material":
+    def lattice(cls, K1, K2, one_sided=False) -> "Material":
         """Continuum (long-wavelength) limit of a triangular spring lattice.
 
         The lattice has spacing ``d = 1``, horizontal rows, horizontal springs of
@@ -114,10 +124,23 @@ class Material:
         ``K1 = 0``: the isostatic limit is only semi-definite and is refused.
         The stress response depends on ``K2/K1`` only.
 
+        One-sided springs (``one_sided=True``, springs that carry no tension): each bond
+        family ``f`` (directions :attr:`families`) contributes only while its total strain
+        ``eps_f = n_f . eps . n_f`` (the gravity pre-strain included) is compressive, so the
+        energy density is convex and piecewise quadratic::
+
+            W(eps) = sum_f (k_f / 2) (2/sqrt 3) min(eps_f, 0)**2
+
+        which is ``eps . C . eps / 2`` with the moduli above while every family is
+        compressed.  :func:`continuum.solve` then solves the nonlinear problem (see
+        :mod:`continuum.one_sided`); :attr:`matrix` is the all-closed stiffness.
+
         Parameters
         ----------
         K1, K2 : float
             Spring stiffnesses (force per unit extension), ``K1 > 0``, ``K2 > 0``.
+        one_sided : bool
+            Springs carry no tension (default False: harmonic springs).
         """
         K2 = checks.positive("K2", K2)
         K1 = checks.nonnegative("K1", K1)
@@ -128,9 +151,12 @@ class Material:
                 "continuum problem is hyperbolic, so no elastic Green's function exists; "
                 "use a small positive K1 (K1/K2 >= 1e-4) to approach the limit"
             )
+        if not isinstance(one_sided, (bool, np.bool_)):
+            raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
         c = 2.0 / math.sqrt(3.0)
+        tail = ", one_sided=True" if one_sided else ""
         m = cls(c * (K1 + K2 / 8), c * 9 * K2 / 8, c * 3 * K2 / 8, c * 3 * K2 / 8,
-                label=f"lattice(K1={K1:g}, K2={K2:g})")
+                label=f"lattice(K1={K1:g}, K2={K2:g}{tail})", K1=K1, K2=K2, one_sided=bool(one_sided))
         m._warn_if_near_singular()
         return m
 
@@ -139,6 +165,21 @@ class Material:
     def matrix(self) -> np.ndarray:
         """The 3x3 Voigt stiffness (xx, zz, xz) with engineering shear, float64."""
         return np.array([[self.C11, self.C12, 0.0], [self.C12, self.C22, 0.0], [0.0, 0.0, self.C66]])
+
+    @property
+    def families(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bond families of a lattice material: ``(n, c)``.
+
+        ``n`` (3, 2): unit directions, horizontal ``(1, 0)`` then ``(1/2, +-sqrt 3/2)``;
+        ``c`` (3,): their stiffness per unit area ``(2/sqrt 3) k_f`` (force per unit length),
+        so that ``C = sum_f c_f (n_f n_f)(n_f n_f)`` in Voigt form.  ``ValueError`` for a
+        material that is not :meth:`lattice`.
+        """
+        if self.K1 is None:
+            raise ValueError(f"families are defined for lattice materials only, not {self.label}")
+        s3 = math.sqrt(3.0) / 2
+        n = np.array([[1.0, 0.0], [0.5, s3], [0.5, -s3]])
+        return n, (2.0 / math.sqrt(3.0)) * np.array([self.K1, self.K2, self.K2], dtype=np.float64)
 
     @property
     def compliance(self) -> np.ndarray:

@@ -35,6 +35,8 @@ H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}
 H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
 GRADING = {1: 0.2, 2: 0.25, 3: 0.3, 4: 0.3}
 FAN = 0.25
+#: element size along the characteristics of a one-sided lattice, relative to h (resolution 1)
+ONE_SIDED_FAN = 0.01
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load
 CORNER = 1.0
 
@@ -57,7 +59,13 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.positive("h_min", h_min)
     grading = GRADING[order] if grading is None else grading
     fan_slope = fan_size = 0.0
-    if slab.material.near_singular:
+    if slab.material.one_sided:
+        # where the horizontal family opens (a wedge below the load) the material is the
+        # K1 = 0 lattice, hyperbolic: the force runs down the characteristics x = +-(h - z)/sqrt 3
+        # from the load in narrow rays that the mesh must resolve
+        fan_slope = 1.0 / np.sqrt(3.0)
+        fan_size = float(min(h_max, max(h_min, ONE_SIDED_FAN * h / resolution)))
+    elif slab.material.near_singular:
         p = characteristic_roots(slab.material.matrix)
         k = int(np.argmin(p.imag))
         fan_slope = float(abs(p[k].real))

@@ -640,6 +640,10 @@ def solve(
         raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
     if not isinstance(force, PointForce):
         raise ValueError(f"force must be a continuum.PointForce, got {type(force).__name__}")
+    if slab.material.one_sided:
+        raise ValueError(
+            f"material {slab.material.label}: the series is linear elasticity; a one-sided material is "
+            "nonlinear, use continuum.solve (finite elements, continuum.one_sided)")
     if slab.walls != "roller":
         raise ValueError(
             f"walls={slab.walls!r}: the Fourier series exists for roller walls only "

@@ -149,6 +149,19 @@ class ContinuumSolution:
             out += (np.asarray(phi)[:, :, 0] * coef).T
         return out
 
+    def _strain_at(self, pts):
+        """Voigt strain ``(exx, ezz, gxz)`` (3, n) of the FE field at ``pts`` (n, 2), with the
+        triangle holding each point and its reference coordinates."""
+        _, cells, X = self._locate(pts)
+        fe = self._fe
+        b = fe.basis_u
+        grad = np.zeros((2, 2, len(pts)))
+        for k in range(b.Nbfun):
+            phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
+            coef = fe.u[b.element_dofs[k, cells]]
+            grad += phi.grad[:, :, :, 0] * coef
+        return np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]]), cells, X
+
     def stress(self, points) -> np.ndarray:
         """Stress ``(sxx, szz, sxz)`` at ``points`` (n, 2) -> (n, 3), tension positive.
 
@@ -162,15 +175,8 @@ class ContinuumSolution:
         pts = checks.finite_array("points", points, shape=(None, 2))
         if len(pts) == 0:
             return np.zeros((0, 3))
-        _, cells, X = self._locate(pts)
+        eps, cells, X = self._strain_at(pts)
         fe = self._fe
-        b = fe.basis_u
-        grad = np.zeros((2, 2, len(pts)))
-        for k in range(b.Nbfun):
-            phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
-            coef = fe.u[b.element_dofs[k, cells]]
-            grad += phi.grad[:, :, :, 0] * coef
-        eps = np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]])  # (3, n)
         region = self.mesh.region[cells]
         out = np.zeros((len(pts), 3))
         for r, reg in enumerate(fe.regions):

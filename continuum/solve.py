@@ -7,7 +7,7 @@ import time
 from meshes import slab_mesh
 from core import checks
 
-from . import accuracy, linear_solver
+from . import accuracy, linear_solver, one_sided
 from .fem import FORMULATIONS, assemble_and_solve
 from .load import PointForce
 from .resolution import mesh_spec
@@ -61,6 +61,11 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         Sparse solver (see :mod:`continuum.linear_solver`); ``"auto"`` is SuperLU, or PARDISO
         (extra ``fast``) for systems of more than 300 000 unknowns.
 
+    A one-sided material (``Material.lattice(K1, K2, one_sided=True)``) makes the problem
+    nonlinear: it is solved by the semismooth Newton method of :mod:`continuum.one_sided`
+    (needs ``gravity > 0`` and roller or clamped walls; the displacement formulation), and the
+    result is a :class:`continuum.one_sided.OneSidedSolution`.
+
     Returns
     -------
     ContinuumSolution
@@ -75,6 +80,11 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         order = 2 if rtol is None else accuracy.AUTO_ORDER
     order = checks.integer("order", order, low=1, high=4)
     checks.choice("formulation", formulation, FORMULATIONS)
+    if slab.material.one_sided:
+        one_sided.check_supported(slab, force)
+        if formulation == "mixed":
+            raise ValueError("formulation='mixed' is not available for a one-sided material; "
+                             "use 'auto' or 'displacement'")
     linear_solver.resolve(solver, definite=True)
     knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver)
     if resolution is not None:
@@ -93,24 +103,35 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
 
 
 def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, formulation="auto",
-               solver="auto") -> ContinuumSolution:
-    """One solve on the mesh of the given knobs (no error estimate)."""
+               solver="auto", one_sided_options=None) -> ContinuumSolution:
+    """One solve on the mesh of the given knobs (no error estimate).
+
+    ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
+    (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material."""
     t0 = time.perf_counter()
     spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
     mesh = slab_mesh(spec)
     t1 = time.perf_counter()
-    fe = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation, solver=solver)
+    if slab.material.one_sided:
+        fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver,
+                                                        **(one_sided_options or {}))
+    else:
+        fe, extra, state = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation,
+                                              solver=solver), {}, None
     t2 = time.perf_counter()
     timings = {"mesh": t1 - t0, **fe.timings}
     info = {
         "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
         "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
         "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
-        "mesh_cached": mesh.seconds > t1 - t0,
+        "mesh_cached": mesh.seconds > t1 - t0, **extra,
     }
     if spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
-    sol = ContinuumSolution(slab, force, mesh, fe, info)
+    if state is not None:
+        sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)
+    else:
+        sol = ContinuumSolution(slab, force, mesh, fe, info)
     timings["recover"] = timings.get("recover", 0.0) + time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     return sol

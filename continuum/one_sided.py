@@ -1,0 +1,398 @@
+"""The continuum of one-sided springs: nonlinear FE for ``Material.lattice(K1, K2, one_sided=True)``.
+
+The energy.  Each bond family ``f`` of the triangular lattice (directions ``n_f``: horizontal,
++60 and -60 degrees; stiffness per unit area ``c_f = (2/sqrt 3) k_f``) contributes only while
+its strain ``eps_f = n_f . eps(u) . n_f`` is compressive:
+
+    E(u) = int_slab sum_f c_f/2 min(eps_f, 0)**2 dA + (linear parts)/2 - F.u ,
+
+where the linear parts are a substrate (linear elastic) and Winkler springs, and ``F`` holds
+the point force and the weight ``-gravity`` per unit area.  ``E`` is convex, C1 and piecewise
+quadratic; its minimiser is the static solution, the stress ``sigma = sum_f c_f min(eps_f, 0)
+n_f n_f`` (tension positive, every family carrying only compression).  ``u`` is the *total*
+displacement, so the strain that decides whether a family is open includes the gravity
+pre-strain, as the bond extension of :func:`micro.solve` does.
+
+The method (as the network's, :mod:`micro.active_set`): a regularised semismooth Newton
+method over the quadrature points.  Starting from the gravity state (the linear solve under
+gravity alone, itself checked for open families and iterated if needed), each step solves
+
+    (sum_f G_f^T diag(w c_f chi_f) G_f + A_lin) d = r ,   chi_f = 1 closed, gamma open,
+
+with ``r = F - grad E(u)`` the out-of-balance force, ``G_f`` the map from displacement dofs to
+``eps_f`` at the quadrature points (weights ``w``), and ``gamma = 1e-2 |r|/|F|`` (between
+``1e-9`` and ``0.1``) keeping a little of the open families' stiffness: it bounds the first
+steps, where large regions open at once, and fades to a non-singular plain Newton step.  An
+exact line search on ``E`` (:func:`core.piecewise.line_search`) makes the energy fall
+monotonically.  The iteration stops when ``|r| <= rtol |F|`` (default 1e-10): the balance is
+then that of the true one-sided energy at every quadrature point.  The element matrices are
+summed into a fixed sparse pattern (computed once) by one ``bincount``.  With every family
+closed at every quadrature point the Newton matrix is exactly the linear stiffness of
+``Material.lattice(K1, K2)`` (same quadrature), so where the linear solution keeps every
+family compressed the one-sided solution *is* the linear one.
+
+Well-posedness where a family opens.  Where the horizontal family is open the remaining
+stiffness is the ``K1 = 0`` lattice: semi-definite, with the zero-energy strain ``exx =
+-3 ezz, gxz = 0`` (both oblique strains zero), locally hyperbolic (stress carried along the
++-60 degree characteristics).  Where two families open only one direction is stiff.  The
+problem stays well posed as long as every characteristic through an open region leaves it into
+closed material or a support: the zero mode of the open region is then held by its
+surroundings, as the rows of the isostatic network are held by the rows below.  Under gravity
+the oblique families are compressed everywhere (``eps_+- = 3/4 eps_zz < 0``) and, with roller
+walls, the horizontal family sits at exactly zero strain; the point force opens it in a wedge
+below the load (where Poisson expansion pulls it) and in the lower corners of the response,
+always surrounded by material where it is closed.  Measured (``tests/test_one_sided.py``):
+the Newton matrix on the final set without regularisation is positive definite and the floor
+profile converges under mesh refinement.
+
+The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
+gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
+energy ``1/2 int sigma0 : (grad u^T grad u) dA``.  It does not appear here, on purpose: the
+networks it is compared with (:func:`micro.solve`) are geometrically linear (bond extension
+``e = n . (u_j - u_i)`` about the reference positions, no ``t/l (I - n n)`` term), so their
+stabilisation by gravity is only that gravity *closes* bonds, which the total strain above
+already holds.  The term is also of relative size ``|sigma0| / c ~ g h / K``, which in a
+linear model is arbitrary (the stress response depends on ``F / (g h^2)`` and ``K2/K1`` only):
+adding it would make the continuum depend on the absolute load, which the networks do not.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import Basis, ElementVector, MeshTri, asm
+
+from core import checks
+from core.piecewise import line_search
+
+from . import linear_solver
+from .fem import (FEResult, Region, _elastic_form, _facet_dofs, displacement_element, essential_dofs, facets_of,
+                  slab_load, split, winkler_matrix)
+from .solution import ContinuumSolution
+
+#: names of the three bond families, in the order of ``Material.families``
+FAMILIES = ("horizontal", "+60", "-60")
+#: ``gamma = REGULARISATION |r| / |F|`` of the open families in the Newton matrix ...
+REGULARISATION = 1e-2
+#: ... kept between these (the lower one only keeps the matrix non-singular)
+EPS_OPEN, GAMMA_MAX = 1e-9, 1e-1
+#: a family counts as closed in the Newton matrix up to this strain, relative to the largest
+#: strain: the horizontal family of the gravity state sits at exactly zero (round-off either side)
+CLOSED_TOL = 1e-12
+MAX_ITERATIONS = 100
+
+
+def _dot(a, b) -> float:
+    # no BLAS ddot: threaded, it competes with the sparse solvers' threads on a busy machine
+    return float(np.einsum("i,i->", a, b))
+
+
+def _norm(a) -> float:
+    return float(np.sqrt(_dot(a, a)))
+
+
+class OneSidedConvergenceError(RuntimeError):
+    """The Newton iteration did not balance the one-sided energy within ``max_iterations``."""
+
+
+def check_supported(slab, force):
+    """Refuse the one-sided problems without a stable equilibrium (before meshing)."""
+    if slab.gravity <= 0.0:
+        raise ValueError(
+            "gravity must be > 0 for a one-sided material (Material.lattice(..., one_sided=True)): the "
+            "weight pre-compresses the bond families; without it every family far from the load sits at "
+            "zero strain and the network it stands for is a mechanism (micro.solve refuses it too)")
+    if slab.walls == "free":
+        raise ValueError(
+            "walls must be 'roller' or 'clamped' for a one-sided material: with free walls gravity spreads "
+            "the slab sideways, the horizontal family opens everywhere and the oblique families alone "
+            "are a mechanism that the weight drives (no static equilibrium, as for the network)")
+
+
+class _Energy:
+    """The one-sided energy of the slab region on the free dofs, with a fixed-pattern Newton matrix.
+
+    ``Gl`` (F, E, Q, Nb): ``eps_f`` at quadrature point ``q`` of element ``e`` per unit value
+    of its local dof ``i``; ``k`` (F, E, Q): ``c_f w_eq``; ``dofs`` (Nb, E) the element dofs.
+    """
+
+    def __init__(self, basis, n_f, c_f, free, n_u, A_lin):
+        grads = [basis.basis[i][0].grad for i in range(basis.Nbfun)]  # each (2, 2, E, Q)
+        G = np.stack(grads, axis=-1)  # (2, 2, E, Q, Nb): d(u_a)/d(x_b)
+        self.Gl = np.einsum("fa,fb,abeqi->feqi", n_f, n_f, G)
+        self.k = c_f[:, None, None] * basis.dx[None]
+        self.dofs = basis.element_dofs  # (Nb, E)
+        self.n_u = n_u
+        self.free = free
+        fmap = -np.ones(n_u, dtype=np.int64)
+        fmap[free] = np.arange(len(free))
+        self.fmap = fmap
+        nf = len(free)
+        # the fixed pattern: element entries between free dofs, then the linear part's
+        ld = fmap[self.dofs]  # (Nb, E)
+        I = np.broadcast_to(ld[:, None, :], (ld.shape[0], ld.shape[0], ld.shape[1]))
+        J = np.broadcast_to(ld[None, :, :], I.shape)
+        keep = (I >= 0) & (J >= 0)
+        self._keep = keep
+        A_ff = A_lin[free][:, free].tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
+        rows = np.concatenate([I[keep], A_ff.row])
+        cols = np.concatenate([J[keep], A_ff.col])
+        key = rows * nf + cols
+        ukey, self._slot = np.unique(key, return_inverse=True)
+        self._indices = (ukey % nf).astype(np.int32)
+        self._indptr = np.searchsorted(ukey // nf, np.arange(nf + 1)).astype(np.int32)
+        self._A_data = A_ff.data
+        self._nf = nf
+        self.A_lin = A_lin
+
+    def strains(self, u) -> np.ndarray:
+        """``eps_f`` (F, E, Q) of the displacement ``u`` (n_u,)."""
+        return np.einsum("feqi,ie->feq", self.Gl, u[self.dofs])
+
+    def internal_force(self, s) -> np.ndarray:
+        """``sum G_f^T s`` (n_u,) of family stresses times weights ``s`` (F, E, Q)."""
+        loc = np.einsum("feqi,feq->ie", self.Gl, s)
+        return np.bincount(self.dofs.ravel(), weights=loc.ravel(), minlength=self.n_u)
+
+    def matrix(self, chi) -> sp.csr_matrix:
+        """Newton matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]."""
+        kl = self.k * chi
+        Ke = np.einsum("feqi,feq,feqj->ije", self.Gl, kl, self.Gl)  # (Nb, Nb, E)
+        vals = np.concatenate([Ke[self._keep], self._A_data])
+        data = np.bincount(self._slot, weights=vals, minlength=len(self._indices))
+        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self._nf, self._nf))
+
+
+@dataclass
+class NewtonTrace:
+    """One Newton solve: per iteration (the state *before* the step) energy, residual, the open
+    fraction (by area) of each family, the regularisation and the step length."""
+
+    energy: list = field(default_factory=list)
+    residual: list = field(default_factory=list)
+    open_fraction: list = field(default_factory=list)
+    gamma: list = field(default_factory=list)
+    alpha: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"iterations": len(self.alpha), "energy": list(self.energy), "residual": list(self.residual),
+                "open_fraction": [list(o) for o in self.open_fraction], "gamma": list(self.gamma),
+                "alpha": list(self.alpha)}
+
+
+def _newton(en: _Energy, F, u, A_lin, solver, rtol, max_iterations, what):
+    """Minimise the energy from ``u`` (n_u, zero on fixed dofs); returns ``(u, trace)``."""
+    free = en.free
+    Ff = F[free]
+    fnorm = _norm(Ff) or 1.0
+    area = en.k.sum(axis=(1, 2))
+    tr = NewtonTrace()
+    used = ""
+    for it in range(max_iterations + 1):
+        eps = en.strains(u)
+        neg = np.minimum(eps, 0.0)
+        g = en.internal_force(en.k * neg)
+        Au = A_lin @ u if A_lin is not None else 0.0
+        r = (F - g - Au)[free]
+        energy = 0.5 * float(np.einsum("feq,feq,feq->", en.k, neg, neg)) - _dot(F, u)
+        if A_lin is not None:
+            energy += 0.5 * _dot(u, Au)
+        rn = _norm(r)
+        tol_e = CLOSED_TOL * max(float(np.abs(eps).max()), 1e-300)
+        closed = eps <= tol_e
+        tr.energy.append(energy)
+        tr.residual.append(rn / fnorm)
+        tr.open_fraction.append([float(np.sum(en.k[f] * ~closed[f]) / area[f]) for f in range(3)])
+        if rn <= rtol * fnorm:
+            return u, tr, used
+        if it == max_iterations:
+            break
+        gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
+        K = en.matrix(np.where(closed, 1.0, gamma))
+        d = np.zeros_like(u)
+        d[free], used = linear_solver.solve(K, r, solver=solver, definite=True)
+        c = en.strains(d)
+        Ad = A_lin @ d if A_lin is not None else np.zeros_like(d)
+        quad, lin = _dot(d, Ad), _dot(u, Ad) - _dot(F, d)
+        alpha = line_search(eps.ravel(), c.ravel(), en.k.ravel(), quad, lin)
+        u = u + alpha * d
+        tr.gamma.append(gamma)
+        tr.alpha.append(float(alpha))
+    raise OneSidedConvergenceError(
+        f"the one-sided Newton iteration ({what}) did not balance within max_iterations={max_iterations}: "
+        f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh")
+
+
+def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
+                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0):
+    """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
+
+    ``confinement`` (>= 0, roller walls on a frictionless floor only): the walls are pushed in
+    by ``confinement * L/2`` each, a uniform horizontal pre-strain ``-confinement`` that closes
+    the horizontal family (the lateral confinement of a compacted packing); with it a small
+    enough point force keeps every family compressed, and the solution is the linear one.
+    """
+    check_supported(slab, force)
+    rtol = checks.real("rtol", rtol, low=1e-15, high=1e-3)
+    max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
+    confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
+    if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
+        raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
+                         f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")
+    t0 = time.perf_counter()
+    floor = slab.floor
+    mat = slab.material
+    n_f, c_f = mat.families
+    skmesh = MeshTri(np.ascontiguousarray(mesh.points.T), np.ascontiguousarray(mesh.triangles.T))
+    e_s = displacement_element(order, False)
+    e_u = ElementVector(e_s)
+    # the quadrature of the linear solve: all closed, the Newton matrix is its stiffness exactly
+    basis_u = Basis(skmesh, e_u, intorder=max(2, 2 * (order - 1)))
+    basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
+    n_u = basis_u.N
+    two = floor.kind == "substrate"
+    slab_el = np.flatnonzero(mesh.region == 0)
+    b_slab = Basis(skmesh, e_u, elements=slab_el, quadrature=basis_u.quadrature) if two else basis_u
+    regions = [Region("slab", slab_el, split(mat.matrix, False))]
+    A_lin = None
+    if two:
+        sub_el = np.flatnonzero(mesh.region == 1)
+        reg = Region("substrate", sub_el, split(floor.material.matrix, False))
+        reg.A = asm(_elastic_form(reg.split.C_r), Basis(skmesh, e_u, elements=sub_el,
+                                                        quadrature=basis_u.quadrature)).tocsr()
+        regions.append(reg)
+        A_lin = reg.A
+    floor_facets = facets_of(skmesh, mesh.boundaries["floor"])
+    floor_z = _facet_dofs(basis_s, floor_facets, components=(1,))
+    if floor.kind == "winkler":
+        W = winkler_matrix(floor, skmesh, e_u, floor_facets)
+        A_lin = W if A_lin is None else (A_lin + W).tocsr()
+    F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
+    Fg = slab_load(slab, _NoForce, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
+    fixed, _ = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
+    free = np.setdiff1d(np.arange(n_u), fixed)
+    en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin)
+    t1 = time.perf_counter()
+
+    # the gravity state: Newton from the walls' prescribed displacement under the weight alone;
+    # its first step, every family closed, is the linear solve, and it ends there unless the
+    # weight itself opens a family (it does not with roller walls)
+    u = np.zeros(n_u)
+    if confinement > 0:
+        # the walls' displacement, extended over the slab as the uniform horizontal
+        # compression, which keeps every family closed at the start
+        wx = 2 * np.arange(basis_s.N)
+        u[wx] = -confinement * basis_u.doflocs[0, wx]
+    u, tr_g, used = _newton(en, Fg, u, A_lin, solver, rtol, max_iterations, "gravity state")
+    eps_g = en.strains(u)
+    u, tr, used2 = _newton(en, F, u, A_lin, solver, rtol, max_iterations, "gravity and point force")
+    t2 = time.perf_counter()
+
+    eps = en.strains(u)
+    g_slab = en.internal_force(en.k * np.minimum(eps, 0.0))
+    rows = floor_z
+    reaction = np.zeros(n_u)
+    reaction[rows] = g_slab[rows] - F[rows]
+    t3 = time.perf_counter()
+    fe = FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=u, n_u=n_u, regions=regions,
+                  floor_facets=floor_facets, reaction=reaction, floor_z_dofs=rows, solver=used2 or used,
+                  formulation="one-sided", pinned=False,
+                  timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})
+    qp = b_slab.mapping.F(b_slab.quadrature[0])  # (2, E, Q)
+    state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
+             "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
+    info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
+            "confinement": confinement}
+    return fe, info, state
+
+
+class _NoForceType:
+    """A load without the point force (the gravity state)."""
+
+    fx = 0.0
+    fz = 0.0
+
+
+_NoForce = _NoForceType()
+
+
+class OneSidedSolution(ContinuumSolution):
+    """The solution for a slab of one-sided bond families (:mod:`continuum.one_sided`).
+
+    Besides the :class:`~continuum.solution.ContinuumSolution` interface (``floor_stress``,
+    ``stress``, ``displacement``, ``info``) it reports the Newton iteration in
+    ``info["newton"]`` (``iterations``, ``energy`` and ``residual`` per iteration, the open
+    area fraction of each family, ``gamma``, step lengths ``alpha``; the gravity state's in
+    ``info["gravity_state"]``) and the open regions (:meth:`open_region`, :meth:`is_open`).
+    """
+
+    def __init__(self, slab, force, mesh, fe, info, state, error_estimate=None):
+        self._state = state
+        super().__init__(slab, force, mesh, fe, info, error_estimate=error_estimate)
+        area = state["weights"].sum(axis=(1, 2))
+        info["open_area"] = {name: float(np.sum(state["weights"][f] * (state["eps"][f] > 0)))
+                             for f, name in enumerate(FAMILIES)}
+        info["open_fraction"] = {name: info["open_area"][name] / float(area[f]) for f, name in enumerate(FAMILIES)}
+
+    @staticmethod
+    def _family(family) -> int:
+        if isinstance(family, str):
+            checks.choice("family", family, FAMILIES)
+            return FAMILIES.index(family)
+        return checks.integer("family", family, low=0, high=2)
+
+    def family_strain(self, points) -> np.ndarray:
+        """``eps_f = n_f . eps . n_f`` at ``points`` (n, 2) -> (n, 3): columns horizontal,
+        +60, -60 degrees (positive: the family is stretched, so open)."""
+        pts = checks.finite_array("points", points, shape=(None, 2))
+        if len(pts) == 0:
+            return np.zeros((0, 3))
+        eps, _, _ = self._strain_at(pts)
+        n, _ = self.slab.material.families
+        V = np.stack([n[:, 0] ** 2, n[:, 1] ** 2, n[:, 0] * n[:, 1]], axis=1)  # (3 families, 3 voigt)
+        return (V @ eps).T
+
+    def is_open(self, points, family="horizontal") -> np.ndarray:
+        """Whether ``family`` (name or index 0-2) is open (stretched) at ``points`` (n, 2) -> (n,) bool."""
+        return self.family_strain(points)[:, self._family(family)] > 0
+
+    def open_region(self, family="horizontal"):
+        """The quadrature points where ``family`` is open: ``(points (m, 2), areas (m,))``
+        (the areas sum to the open area, ``info["open_area"]``)."""
+        f = self._family(family)
+        st = self._state
+        m = st["eps"][f] > 0
+        return st["points"][m], st["weights"][f][m]
+
+    def tangent_stiffness(self, open_weight=0.0) -> sp.csr_matrix:
+        """The Newton matrix on the free dofs at the solution, the open families weighted by
+        ``open_weight`` (0: the true generalised Hessian of the one-sided energy, whose
+        definiteness decides whether the open regions are held by their surroundings)."""
+        w = checks.real("open_weight", open_weight, low=0.0, high=1.0)
+        return self._state["energy"].matrix(np.where(self._state["eps"] > 0, w, 1.0))
+
+    def stress(self, points) -> np.ndarray:
+        """Stress ``(sxx, szz, sxz)`` at ``points`` (n, 2) -> (n, 3): ``sum_f c_f min(eps_f, 0)
+        n_f n_f`` in the slab (every family in compression or carrying nothing), the linear
+        stress in a substrate."""
+        pts = checks.finite_array("points", points, shape=(None, 2))
+        if len(pts) == 0:
+            return np.zeros((0, 3))
+        eps, cells, _ = self._strain_at(pts)
+        n, c = self.slab.material.families
+        V = np.stack([n[:, 0] ** 2, n[:, 1] ** 2, n[:, 0] * n[:, 1]], axis=1)
+        s_f = c[:, None] * np.minimum(V @ eps, 0.0)  # (3, n)
+        out = (V.T @ s_f).T
+        region = self.mesh.region[cells]
+        for r, reg in enumerate(self._fe.regions[1:], start=1):
+            sel = region == r
+            out[sel] = (reg.split.C_r @ eps[:, sel]).T
+        return out
+
+    def __repr__(self):
+        i = self.info
+        return (f"OneSidedSolution(order={i['order']}, n_elements={i['n_elements']}, n_dofs={i['n_dofs']}, "
+                f"newton_iterations={i['newton']['iterations']}, error_estimate={self.error_estimate})")

@@ -1,0 +1,124 @@
+"""The continuum of one-sided springs (continuum.one_sided): the all-closed limit is linear
+elasticity to round-off, the paper's case is double-peaked like the network, the Newton
+iteration lowers the energy monotonically and balances the load."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+from continuum import Floor, Material, PointForce, Slab, fem, one_sided, series, solve
+from continuum.resolution import mesh_spec
+from continuum.solution import ContinuumSolution
+from meshes import slab_mesh
+
+ROW = math.sqrt(3.0) / 2
+
+
+@pytest.mark.parametrize("K1, K2", [(1.0, 1.0), (0.3, 2.0)])
+def test_family_energy_is_the_lattice_stiffness_when_all_closed(K1, K2):
+    m = Material.lattice(K1, K2, one_sided=True)
+    n, c = m.families
+    V = np.stack([n[:, 0] ** 2, n[:, 1] ** 2, n[:, 0] * n[:, 1]], axis=1)  # eps_f = V @ (exx, ezz, gxz)
+    assert np.abs(V.T @ np.diag(c) @ V - Material.lattice(K1, K2).matrix).max() <= 1e-15 * m.C22
+    assert np.array_equal(m.matrix, Material.lattice(K1, K2).matrix)
+
+
+@pytest.mark.parametrize("K1, K2", [(1.0, 1.0), (0.5, 2.0)])
+def test_equals_linear_elasticity_where_every_family_stays_compressed(K1, K2):
+    # walls pushed in (horizontal pre-strain -1e-2) and gravity close every family; a small
+    # oblique force keeps them closed at every quadrature point: the solution is the linear one
+    sl = Slab(width=2.0, height=1.0, material=Material.lattice(K1, K2, one_sided=True),
+              floor=Floor.frictionless(), gravity=1.0)
+    lin_slab = Slab(width=2.0, height=1.0, material=Material.lattice(K1, K2), floor=Floor.frictionless(),
+                    gravity=1.0)
+    mesh = slab_mesh(mesh_spec(sl, 0.3, order=2))
+    f = PointForce(1e-5, 80.0)
+    fe, info, state = one_sided.assemble_and_solve(sl, f, mesh, order=2, confinement=1e-2)
+    s = one_sided.OneSidedSolution(sl, f, mesh, fe, {"order": 2, "n_elements": mesh.n_elements,
+                                                     "n_dofs": fe.n_u, **info}, state)
+    lin = ContinuumSolution(lin_slab, f, mesh, fem.assemble_and_solve(lin_slab, f, mesh, order=2), {})
+    zero_force = ContinuumSolution(lin_slab, f, mesh, fem.assemble_and_solve(lin_slab, PointForce(1e-300), mesh,
+                                                                             order=2), {})
+    assert all(v == 0.0 for v in s.info["open_fraction"].values())
+    x = np.linspace(-1.0, 1.0, 41)
+    response = np.abs(lin.floor_stress(x) - zero_force.floor_stress(x)).max()   # the point force's share
+    assert np.abs(s.floor_stress(x) - lin.floor_stress(x)).max() <= 1e-7 * response
+    # in the bulk: the linear stress plus the uniform confinement stress sxx = -eps0 (C11 - C12^2/C22)
+    m = sl.material
+    pts = np.random.default_rng(0).random((50, 2)) * [2.0, 1.0] - [1.0, 0.0]
+    conf = np.array([-1e-2 * (m.C11 - m.C12**2 / m.C22), 0.0, 0.0])
+    assert np.abs(s.stress(pts) - lin.stress(pts) - conf).max() <= 1e-10 * np.abs(conf).max()
+
+
+@pytest.fixture(scope="module")
+def paper():
+    """The paper's case: 30 rows x 81 columns' slab, force 150 particle weights."""
+    h = 29 * ROW
+    sl = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    return sl, solve(sl, PointForce(150.0), order=2, resolution=0.25)
+
+
+def test_paper_case_is_double_peaked_as_the_network(paper):
+    sl, s = paper
+    h = sl.height
+    x = np.linspace(0.0, sl.width / 2, 401)
+    response = -s.floor_stress(x) - sl.gravity * h          # the floor response to the point force
+    peak = np.argmax(response)
+    # measured on the 30 x 81 one-sided network: peaks at +-0.42 h, centre/peak 0.12
+    assert 0.38 <= x[peak] / h <= 0.46
+    assert response[0] < 0.15 * response[peak]
+    # the harmonic lattice responds with a single central peak
+    lin = series.floor_stress(Slab(width=sl.width, height=h, material=Material.lattice(1.0, 1.0)),
+                              PointForce(150.0), x)
+    assert np.argmax(-lin) == 0
+    # horizontal family open in a wedge below the load, reaching the floor within |x| < 0.5 h
+    assert s.is_open([[0.0, 0.5 * h]])[0] and s.is_open([[0.0, 0.05 * h]])[0]
+    assert not s.is_open([[0.8 * h, 0.05 * h]])[0]
+    p, a = s.open_region("horizontal")
+    floor_band = p[:, 1] < 0.05 * h
+    assert np.abs(p[floor_band, 0]).max() < 0.5 * h
+    assert abs(a.sum() - s.info["open_area"]["horizontal"]) <= 1e-12 * a.sum()
+
+
+def test_newton_energy_falls_monotonically_and_the_load_balances(paper):
+    sl, s = paper
+    E = np.array(s.info["newton"]["energy"])
+    assert len(E) >= 3
+    assert np.all(np.diff(E) <= 1e-13 * np.abs(E).max())
+    assert s.info["newton"]["residual"][-1] <= 1e-10
+    total = 150.0 + sl.gravity * sl.height * sl.width
+    assert abs(s.floor_force + total) <= 1e-10 * total
+    # no family carries tension: the stress is compressive along every family direction
+    pts = np.random.default_rng(2).random((200, 2)) * [sl.width, sl.height] - [sl.width / 2, 0.0]
+    st = s.stress(pts)
+    n, _ = sl.material.families
+    along = st[:, None, 0] * n[None, :, 0] ** 2 + st[:, None, 1] * n[None, :, 1] ** 2 + 2 * st[:, None, 2] * n[None, :, 0] * n[None, :, 1]
+    open_ = s.family_strain(pts) > 0
+    # a family's own stress is c min(eps, 0) <= 0; the total normal stress along an open family's
+    # direction comes from the others
+    assert np.all(along[~open_.any(axis=1)] <= 1e-12 * np.abs(st).max())
+
+
+def test_open_regions_are_held_by_their_surroundings(paper):
+    # the generalised Hessian of the final set (open families weightless) is positive definite
+    _, s = paper
+    K = s.tangent_stiffness(0.0)
+    lam_min = spla.eigsh(K, k=1, sigma=0.0, which="LM", return_eigenvectors=False)[0]
+    lam_max = spla.eigsh(K, k=1, which="LA", return_eigenvectors=False)[0]
+    assert lam_min > 1e-9 * lam_max
+
+
+def test_refusals():
+    m = Material.lattice(1.0, 1.0, one_sided=True)
+    with pytest.raises(ValueError, match="gravity must be > 0"):
+        solve(Slab(width=2.0, height=1.0, material=m), PointForce(1.0))
+    with pytest.raises(ValueError, match="walls must be 'roller' or 'clamped'"):
+        solve(Slab(width=2.0, height=1.0, material=m, walls="free", gravity=1.0), PointForce(1.0))
+    with pytest.raises(ValueError, match="series is linear"):
+        series.floor_stress(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), [0.0])
+    with pytest.raises(ValueError, match="one_sided must be True or False"):
+        Material.lattice(1.0, 1.0, one_sided="yes")
+    with pytest.raises(ValueError, match="formulation='mixed'"):
+        solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
