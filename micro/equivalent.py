@@ -34,11 +34,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from core import checks
+
 from .boundary import WALL_KINDS, floor_model
 from .lattice import ROW_SPACING
 
 #: Bottom-row particle spacing (diameters): floor springs per unit length = per particle / this.
 FLOOR_SPACING = 1.0
+#: Area per particle of the triangular lattice (d = 1): weight per unit area = weight per particle / this.
+CELL_AREA = ROW_SPACING
 
 
 def equivalent_height(net) -> float:
@@ -50,20 +54,25 @@ def equivalent_width(net) -> float:
     return float(x[net.right_particles].mean() - x[net.left_particles].mean())
 
 
-def equivalent_slab(net, floor="rigid", walls="roller"):
+def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity=0.0):
     """The continuum :class:`continuum.Slab` of ``net`` (module docstring).
+
+    ``one_sided`` and ``gravity`` (weight per particle, as in :func:`micro.solve`) give the
+    continuum of one-sided springs, ``Material.lattice(K1, K2, one_sided=True)``, under the
+    weight per unit area ``gravity / (sqrt(3)/2)`` (one particle per cell of area sqrt(3)/2).
 
     Raises ``ValueError`` for ``K1 = 0`` (no elastic continuum limit, see
     :meth:`continuum.Material.lattice`).
     """
     if walls not in WALL_KINDS:
         raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
-    return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor, walls)
+    return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor, walls,
+                   one_sided=one_sided, gravity=gravity)
 
 
-def slab_of(width, height, K1, K2, floor="rigid", walls="roller"):
+def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=False, gravity=0.0):
     """The continuum slab ``width x height`` of a lattice ``K1, K2`` on ``floor`` between
-    ``walls`` (the mapping of the module docstring)."""
+    ``walls`` (the mapping of the module docstring); ``gravity`` is the weight per particle."""
     from continuum import Floor, Material, Slab
 
     fm = floor_model(floor)
@@ -74,8 +83,11 @@ def slab_of(width, height, K1, K2, floor="rigid", walls="roller"):
     else:
         cf = Floor.winkler(fm.kn / FLOOR_SPACING, fm.kt / FLOOR_SPACING)
     # mirror planes through the wall particles' centres are roller walls of the continuum
-    return Slab(width=width, height=height, material=Material.lattice(K1, K2), floor=cf,
-                walls="roller" if walls == "mirror" else walls)
+    if not isinstance(one_sided, (bool, np.bool_)):
+        raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
+    g = checks.nonnegative("gravity", gravity) / CELL_AREA
+    return Slab(width=width, height=height, material=Material.lattice(K1, K2, one_sided=bool(one_sided)), floor=cf,
+                walls="roller" if walls == "mirror" else walls, gravity=g)
 
 
 def floor_share(net, x=None) -> np.ndarray:

@@ -122,3 +122,17 @@ def test_refusals():
         Material.lattice(1.0, 1.0, one_sided="yes")
     with pytest.raises(ValueError, match="formulation='mixed'"):
         solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
+
+
+def test_equivalent_slab_of_a_one_sided_network_carries_its_weight():
+    import micro
+
+    net = micro.triangular_lattice(21, 10)
+    sl = micro.equivalent_slab(net, one_sided=True, gravity=2.0)
+    assert sl.material.one_sided and sl.material.K1 == net.K1 and sl.material.K2 == net.K2
+    # one particle per lattice cell of area sqrt(3)/2: weight per unit area = weight per particle / area
+    assert sl.gravity == pytest.approx(2.0 / ROW, rel=1e-15)
+    # the slab's weight is the network's weight of its rows above the floor row, per column spacing
+    assert sl.gravity * sl.height * sl.width == pytest.approx(2.0 * (net.rows - 1) * sl.width, rel=1e-12)
+    with pytest.raises(ValueError, match="gravity"):
+        micro.equivalent_slab(net, one_sided=True, gravity=-1.0)
