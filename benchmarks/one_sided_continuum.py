@@ -21,9 +21,15 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
 import time
 
-import matplotlib
+# benchmarks/micro.py would shadow the micro package when this folder is on the path
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -71,17 +77,23 @@ def peak_stats(x, r, h):
     return xr[i] / h, centre / rr[i]
 
 
+#: the band above the floor where the open regions' half-widths are compared: from the second
+#: row (the floor row's bonds join two held particles and carry nothing) to 0.1 h
+BAND = (0.4, 0.1)
+
+
 def open_halfwidth_network(net, sol, h):
-    """Largest |x| of an open horizontal bond in the lowest tenth of the slab."""
+    """Largest |x| / h of an open horizontal bond in the band above the floor (:data:`BAND`)."""
     mid = net.positions[net.bonds].mean(axis=1)
     x0 = net.positions[net.load_particle, 0]
-    sel = (net.family == 0) & sol.open_bonds & (mid[:, 1] - 0.5 < 0.1 * h)
+    z = mid[:, 1] - 0.5
+    sel = (net.family == 0) & sol.open_bonds & (z > BAND[0]) & (z < BAND[1] * h)
     return float(np.abs(mid[sel, 0] - x0).max()) / h if sel.any() else 0.0
 
 
 def open_halfwidth_continuum(c, h):
     p, _ = c.open_region("horizontal")
-    sel = (p[:, 1] < 0.1 * h) & (np.abs(p[:, 0]) < 0.9 * c.slab.width / 2)
+    sel = (p[:, 1] > BAND[0]) & (p[:, 1] < BAND[1] * h)
     return float(np.abs(p[sel, 0]).max()) / h if sel.any() else 0.0
 
 
@@ -99,8 +111,8 @@ def agreement(net, sol, c):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="one-sided-continuum")
-    ap.add_argument("--bench", action="store_true")
+    ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
+    ap.add_argument("--bench", action="store_true", help="also time the continuum at three mesh resolutions")
     args = ap.parse_args(argv)
 
     rows, columns = 30, 81
@@ -112,7 +124,7 @@ def main(argv=None):
     print(f"{'F/weight':>9} {'peak x/h net':>13} {'cont':>7} {'centre/peak net':>16} {'cont':>7} "
           f"{'open |x|/h at floor net':>24} {'cont':>7} {'horiz. state agree':>19} {'L2 dist':>8} "
           f"{'t net s':>8} {'t cont s':>9} {'Newton it':>9}")
-    styles = {50.0: ":", 150.0: "-", 450.0: "--"}
+    styles = {50.0: (":", "^"), 150.0: ("-", "o"), 450.0: ("--", "s")}
     paper = None
     for F in (50.0, 150.0, 450.0):
         net, s, x, r, tn = network_case(rows, columns, F)
@@ -126,8 +138,8 @@ def main(argv=None):
               f"{open_halfwidth_continuum(c, h):7.3f} {agree:19.3f} {dist:8.3f} {tn:8.2f} {tc:9.2f} "
               f"{c.info['newton']['iterations']:9d}")
         xx = np.linspace(-width / 2, width / 2, 801)
-        ax[1].plot(x / h, r * h / F, "o", ms=2.5, color="0.5", mfc="none", label=f"network, F = {F:g} w")
-        ax[1].plot(xx / h, continuum_response(sl, c, xx) * h / F, styles[F], color="k",
+        ax[1].plot(x / h, r * h / F, styles[F][1], ms=2.5, color="0.5", mfc="none", label=f"network, F = {F:g} w")
+        ax[1].plot(xx / h, continuum_response(sl, c, xx) * h / F, styles[F][0], color="k",
                    label=f"continuum, F = {F:g} w")
         if F == 150.0:
             paper = (net, s, sl, c)
@@ -166,11 +178,11 @@ def main(argv=None):
     ax[2].plot((mid[ob, 0] - x0) / h, (mid[ob, 1] - 0.5) / h, "s", ms=2.5, mfc="none", color="k",
                label="network: horizontal bond open")
     ax[2].set_xlim(-1.0, 1.0)
-    ax[2].set_ylim(0.0, 1.0)
+    ax[2].set_ylim(0.0, 1.15)
     ax[2].set_xlabel("x / h")
     ax[2].set_ylabel("z / h")
     ax[2].set_title("open horizontal bonds, F = 150 w")
-    ax[2].legend(fontsize=7, loc="lower right")
+    ax[2].legend(fontsize=7, loc="upper right")
     for a, title in ((ax[0], "growing networks, F/(w h^2) fixed"), (ax[1], "30 x 81: sweep of F/weight")):
         a.set_xlabel("x / h")
         a.set_ylabel("floor response  -Δσ_zz h / F  (per unit length)")
