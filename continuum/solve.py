@@ -85,6 +85,12 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         if formulation == "mixed":
             raise ValueError("formulation='mixed' is not available for a one-sided material; "
                              "use 'auto' or 'displacement'")
+        if rtol is not None:
+            # the Richardson estimate assumes the linear solve's convergence orders, which the
+            # free boundaries of the open regions do not have (not measured to hold)
+            raise ValueError("rtol is not available for a one-sided material (its error estimate assumes "
+                             "the convergence order of linear elasticity); give order and resolution, "
+                             "see benchmarks/one_sided_continuum.py --bench for their accuracy")
     linear_solver.resolve(solver, definite=True)
     knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver)
     if resolution is not None:

@@ -120,6 +120,8 @@ def test_refusals():
         series.floor_stress(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), [0.0])
     with pytest.raises(ValueError, match="one_sided must be True or False"):
         Material.lattice(1.0, 1.0, one_sided="yes")
+    with pytest.raises(ValueError, match="rtol is not available"):
+        solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), rtol=1e-3)
     with pytest.raises(ValueError, match="formulation='mixed'"):
         solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
 
