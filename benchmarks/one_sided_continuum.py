@@ -78,8 +78,9 @@ def peak_stats(x, r, h):
 
 
 #: the band above the floor where the open regions' half-widths are compared: from the second
-#: row (the floor row's bonds join two held particles and carry nothing) to 0.1 h
-BAND = (0.4, 0.1)
+#: row (the floor row's bonds join two held particles and carry nothing) to 0.1 h, and within
+#: 0.75 h of the load (away from the lower corners, where small loads open a few bonds too)
+BAND = (0.4, 0.1, 0.75)
 
 
 def open_halfwidth_network(net, sol, h):
@@ -87,13 +88,13 @@ def open_halfwidth_network(net, sol, h):
     mid = net.positions[net.bonds].mean(axis=1)
     x0 = net.positions[net.load_particle, 0]
     z = mid[:, 1] - 0.5
-    sel = (net.family == 0) & sol.open_bonds & (z > BAND[0]) & (z < BAND[1] * h)
+    sel = (net.family == 0) & sol.open_bonds & (z > BAND[0]) & (z < BAND[1] * h) & (np.abs(mid[:, 0] - x0) < BAND[2] * h)
     return float(np.abs(mid[sel, 0] - x0).max()) / h if sel.any() else 0.0
 
 
 def open_halfwidth_continuum(c, h):
     p, _ = c.open_region("horizontal")
-    sel = (p[:, 1] > BAND[0]) & (p[:, 1] < BAND[1] * h)
+    sel = (p[:, 1] > BAND[0]) & (p[:, 1] < BAND[1] * h) & (np.abs(p[:, 0]) < BAND[2] * h)
     return float(np.abs(p[sel, 0]).max()) / h if sel.any() else 0.0
 
 
