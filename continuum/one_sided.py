@@ -41,9 +41,14 @@ surroundings, as the rows of the isostatic network are held by the rows below.  
 the oblique families are compressed everywhere (``eps_+- = 3/4 eps_zz < 0``) and, with roller
 walls, the horizontal family sits at exactly zero strain; the point force opens it in a wedge
 below the load (where Poisson expansion pulls it) and in the lower corners of the response,
-always surrounded by material where it is closed.  Measured (``tests/test_one_sided.py``):
-the Newton matrix on the final set without regularisation is positive definite and the floor
-profile converges under mesh refinement.
+always surrounded by material where it is closed.  Measured
+(``tests/test_one_sided_continuum.py``): the Newton matrix on the final set without
+regularisation is positive definite, so the discrete problem has a unique solution.  Its
+mesh limit is another matter (``benchmarks/one_sided_continuum.py --bench``): inside the open
+wedge the force runs in rays along the characteristics, as wide as the mesh lets them be, and
+the floor response at the centre of the double peak keeps falling as the mesh is refined
+(P2, centre/peak 0.016, -0.030, -0.077 at resolutions 0.25, 0.5, 1), as it does in the
+networks as they grow, while the peak position (0.41-0.42 h) and height (within 1 %) stay.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
