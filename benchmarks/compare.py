@@ -30,7 +30,7 @@ from scipy.integrate import quad  # noqa: E402
 import micro  # noqa: E402
 from micro.stiffness import affine_tension  # noqa: E402
 from compare import crossover  # noqa: E402
-from compare.coarse_grain import CHUNK_PAIRS, Contacts, _chord_values, _Segments, stress_grid  # noqa: E402
+from compare.contact_stress import CHUNK_PAIRS, Contacts, _chord_values, _Segments, stress_grid  # noqa: E402
 from compare.kernels import kernel  # noqa: E402
 
 

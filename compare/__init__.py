@@ -1,13 +1,18 @@
 """Micro meets continuum: exact coarse-graining of network forces into a stress field,
-overlays on the continuum Green's function, and crossover studies versus system size.
+the one pipeline that pairs a network with its continuum slab, the micro-continuum
+distances, overlays on the continuum Green's function, and crossover studies versus
+system size.
 
-``compare.coarse_grain(sol, points, width=1.0, kernel="gaussian")`` -> (n, 3) stress
-(see ``shared/INTERFACE.md``); the module :mod:`compare.coarse_grain` is itself callable
-and holds the array-level API (:class:`~compare.coarse_grain.Contacts`,
-:func:`~compare.coarse_grain.stress`, :func:`~compare.coarse_grain.stress_grid`, ...).
-The plotting and study modules import the continuum and micro packages and are
-loaded on first use:
+``compare.coarse_grain(sol, points, width=1.0, kernel="gaussian")`` -> (n, 3) stress at
+any points (a plain function).  The array-level API lives in
+:mod:`compare.contact_stress` (:class:`~compare.contact_stress.Contacts`,
+:func:`~compare.contact_stress.stress`, :func:`~compare.contact_stress.stress_grid`, ...).
 
+- :mod:`compare.measures`: the floor distance, the coarse-grained floor distance and the
+  bulk distance (one definition each);
+- :mod:`compare.pipeline`: ``run(Pairing(...))`` builds a network, its solution, the
+  equivalent slab, the continuum solution, the coarse-grained fields and the measures,
+  only what is asked for;
 - :mod:`compare.overlay`: ``compute(net, ...)`` then ``save_all(ov, folder)`` (floor
   profile, side-by-side contour maps, force chains; PNG + PDF);
 - :mod:`compare.crossover`: ``run(rows=[...], K1, K2, floor, walls, width, kernel, ...)``
@@ -15,17 +20,21 @@ loaded on first use:
   ``run_matrix`` over anisotropies and floors;
 - :mod:`compare.force_chains`: the load fraction carried by forces above the mean,
   slice by slice through the depth.
+
+The pipeline, measure, plotting and study modules import the continuum and micro
+packages and are loaded on first use.
 """
 
 import importlib
 
-from . import coarse_grain, kernels
-from .coarse_grain import Contacts, floor_stress
+from . import contact_stress, kernels
+from .contact_stress import Contacts, coarse_grain, coarse_grain_grid, floor_stress
 from .kernels import Kernel, kernel
 
-_LAZY = ("overlay", "crossover", "force_chains")
+_LAZY = ("measures", "pipeline", "overlay", "crossover", "force_chains")
 
-__all__ = ["coarse_grain", "kernels", "Contacts", "floor_stress", "Kernel", "kernel", *_LAZY]
+__all__ = ["coarse_grain", "coarse_grain_grid", "contact_stress", "kernels", "Contacts", "floor_stress", "Kernel",
+           "kernel", *_LAZY]
 
 
 def __getattr__(name):

@@ -6,25 +6,14 @@ study solves the network (:func:`micro.solve`) and its equivalent continuum slab
 or, optionally, the finite-element :func:`continuum.solve`), coarse-grains the network
 and measures the distance between the two.
 
-Norms (all relative, all in the continuum frame of :mod:`micro.equivalent`: floor at
-the bottom-row centres, ``x`` from the loaded particle)
-    ``err_floor``
-        Weighted discrete L2 distance between the micro floor forces per unit length
-        ``f_i / a_i`` (``a_i``: the floor length the contact stands for,
-        :func:`micro.equivalent.floor_share`) and ``sigma_zz(x_i, 0)``:
-        ``sqrt(sum a_i (f_i/a_i - s_i)**2 / sum a_i s_i**2)``.  No coarse-graining:
-        the primary, parameter-free measure.
-    ``err_cg``
-        L2 distance on ``[-L/2, L/2]`` between the coarse-grained floor stress
-        (:func:`compare.coarse_grain.floor_stress`, width ``w``) and the continuum floor
-        stress smeared with the same 1D kernel (so the comparison has no ``O(w**2/h**2)``
-        smoothing bias), relative to the latter's L2 norm.
-    ``err_bulk``
-        Frobenius L2 distance between the coarse-grained micro stress and the continuum
-        stress (all three components) on a grid covering the lower half of the slab at
-        least one kernel cutoff from the floor and the walls, relative to the
-        continuum's norm there (NaN when that region is empty).  The continuum is not
-        smeared here: the bias is ``(w**2/4) laplacian(sigma) / sigma ~ (w/h)**2``.
+The distances are those of :mod:`compare.measures` (one definition each, with its
+formula there and in the README): ``err_floor`` (micro floor forces per length against
+``sigma_zz(x, 0)``, share-weighted L2), ``err_cg`` (coarse-grained floor forces against
+the equally smeared continuum floor stress) and ``err_bulk`` (coarse-grained stress
+against the continuum stress over the slab without ``R = c + d`` of the load point and
+the corners).  Each size is one :func:`compare.pipeline.run` of
+:func:`compare.pipeline.size_pairing`; :func:`size_row` turns its result into a table
+row and :func:`assemble` fits the sizes into a :class:`CrossoverResult`.
 
 Fit: ``err = A (h/d)**p`` by least squares in log-log over the sizes with a finite
 error; the size where an error falls below 10 %, 5 %, 1 % is ``(thr/A)**(1/p)`` and, for
@@ -38,21 +27,21 @@ import math
 import os
 import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+import micro
 from core import checks
 from core.figures import save_figure
 
-from . import coarse_grain as cg
+from . import pipeline
 from .kernels import kernel as make_kernel
+from .measures import DESCRIPTIONS, NAMES
 
 DEFAULT_ROWS = (4, 8, 16, 32, 64, 128, 256)
 THRESHOLDS = (0.10, 0.05, 0.01)
-MEASURES = ("err_floor", "err_cg", "err_bulk")
-ROW_SPACING = math.sqrt(3.0) / 2.0
+MEASURES = NAMES
 
 
 @dataclass
@@ -108,6 +97,7 @@ class CrossoverResult:
                 continue
             at = ", ".join(f"{100 * t:g}%: h/d={f['h_at'][t]:.3g}" for t in THRESHOLDS)
             lines.append(f"{m}: err = {f['prefactor']:.3g} (h/d)^{f['exponent']:.3f};  below {at}")
+        lines += [f"  {m}: {DESCRIPTIONS[m]}" for m in MEASURES]
         lines.append(f"total {self.info.get('total_seconds', float('nan')):.1f} s")
         return "\n".join(lines)
 
@@ -127,14 +117,12 @@ class CrossoverResult:
 
 # ---------------------------------------------------------------------------- study
 def lattice_size(rows, aspect):
-    """``columns`` (odd, so the load sits on the centre line) for ``rows`` at
-    ``L/h = aspect`` with ``h = (rows - 1) sqrt(3)/2`` and ``L = columns - 1``."""
-    h = (rows - 1) * ROW_SPACING
-    half = max(1, int(round(0.5 * aspect * h)))
-    return 2 * half + 1
+    """``columns`` for ``rows`` at ``L/h = aspect``: :func:`micro.columns_for`."""
+    return micro.columns_for(rows, aspect)
 
 
-def _floor_label(floor):
+def floor_label(floor) -> str:
+    """A floor as the reports print it."""
     if isinstance(floor, str):
         return floor
     if isinstance(floor, tuple):
@@ -142,9 +130,56 @@ def _floor_label(floor):
     return getattr(floor, "describe", lambda: repr(floor))()
 
 
+def size_row(paired) -> tuple:
+    """One size of the study from a :func:`compare.pipeline.run` result: the table row
+    (``rows, columns, n_particles, n_bonds, h, L``, the distances, ``t_micro,
+    t_continuum, t_cg`` in s) and the floor profiles."""
+    net, slab, t = paired.network, paired.slab, paired.info["times"]
+    row = dict(rows=int(net.rows), columns=int(net.columns), n_particles=int(net.positions.shape[0]),
+               n_bonds=int(net.bonds.shape[0]), h=float(slab.height), L=float(slab.width),
+               **{m: paired.measure(m) for m in MEASURES},
+               t_micro=t.get("network", 0.0) + t.get("micro solution", 0.0), t_continuum=t.get("continuum solution", 0.0),
+               t_cg=sum(t.get(m, 0.0) for m in MEASURES))
+    fl, cg = paired.distances["err_floor"].data, paired.distances["err_cg"].data
+    profile = dict(h=row["h"], x=fl["x"], share=fl["share"], micro=fl["micro"], continuum=fl["continuum"],
+                   x_cg=cg["x"], micro_cg=cg["micro"], continuum_cg=cg["continuum"])
+    return row, profile
+
+
+def assemble(table, profiles, params, seconds) -> "CrossoverResult":
+    """The study from its sizes: rows sorted by size, power laws fitted
+    (:func:`fit_power_law`)."""
+    order = np.argsort([r["rows"] for r in table], kind="stable")
+    table = [table[i] for i in order]
+    profiles = [profiles[i] for i in order]
+    fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
+    return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds,
+                                                                   continuum=params.get("continuum")))
+
+
+def study_params(rows, K1, K2, floor, walls, width, kernel, aspect, angle, continuum, rtol=None, disorder=0.0,
+                 cutoff=None, seed=None, disorder_kind="uniform") -> dict:
+    """The ``params`` of a :class:`CrossoverResult`."""
+    params = dict(rows=sorted(rows), K1=K1, K2=K2, floor=floor, floor_label=floor_label(floor), walls=walls,
+                  width=float(width), kernel=make_kernel(kernel, width).name, aspect=aspect, angle=float(angle),
+                  continuum=continuum, rtol=rtol)
+    if disorder or cutoff is not None:
+        params.update(disorder=float(disorder), cutoff=cutoff, seed=seed, disorder_kind=disorder_kind)
+    return params
+
+
+def write(result, out) -> None:
+    """``crossover.csv``, ``crossover.txt`` and the plots of ``result`` in ``out``."""
+    result.write_csv(os.path.join(out, "crossover.csv"))
+    with open(os.path.join(out, "crossover.txt"), "w") as fh:
+        fh.write(result.summary() + "\n")
+    result.plot(out)
+
+
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
         aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
-        disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric") -> CrossoverResult:
+        disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric",
+        rtol=None) -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -162,7 +197,7 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         Coarse-graining width (RMS radius, diameters), > 0.
     kernel : {"gaussian", "lucy", "heaviside"}
     aspect : float
-        ``L/h``, > 0.
+        ``L/h`` of the equivalent slab, > 0 (``columns = micro.columns_for(rows, aspect)``).
     angle : float
         Load angle in degrees (90 = straight down), unit magnitude.
     bulk : bool
@@ -177,15 +212,14 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         The network of every size, as in :func:`micro.triangular_lattice` (default: the
         perfect lattice): a disordered network is compared with the continuum of its
         lattice's ``K1``, ``K2``.
+    rtol : float, optional
+        Accuracy of the continuum solution (series truncation, FE target); default the
+        series' own (1e-12) and FE's fixed mesh.
 
     Returns
     -------
     CrossoverResult
     """
-    import micro
-    from continuum import PointForce, series
-    from continuum.material import NearSingularMaterialWarning
-
     rows = [checks.integer("rows", r, low=3) for r in np.atleast_1d(np.asarray(rows)).tolist()]
     if not rows:
         raise ValueError("rows must list at least one size")
@@ -196,61 +230,28 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     checks.choice("continuum", continuum, ("series", "fe"))
     if continuum == "series" and walls != "roller":
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
-    ker = make_kernel(kernel, width)
-    force = PointForce(1.0, angle)
+    make_kernel(kernel, width)
     if out is not None:  # before the work: a folder that cannot be written is a ValueError
         checks.folder("out", out)
     t_start = time.perf_counter()
     table, profiles = [], []
     for r in sorted(rows):
-        cols = lattice_size(r, aspect)
-        t0 = time.perf_counter()
-        net = micro.triangular_lattice(cols, r, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, seed=seed,
-                                       disorder_kind=disorder_kind, layout=layout)
-        sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
-        t1 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", NearSingularMaterialWarning)
-            slab = micro.equivalent_slab(net, floor=floor, walls=walls)
-            if continuum == "series":
-                floor_fn = lambda x: series.floor_stress(slab, force, x)  # noqa: E731
-                stress_fn = lambda p: series.stress(slab, force, p)  # noqa: E731
-            else:
-                from continuum import solve as fe_solve
-
-                fe = fe_solve(slab, force)
-                floor_fn, stress_fn = fe.floor_stress, fe.stress
-        x, s_micro = micro.equivalent.floor_stress(sol)
-        share = micro.equivalent.floor_share(net, x)
-        inside = share > 0
-        s_cont = floor_fn(x[inside])
-        t2 = time.perf_counter()
-        err_floor = _rel_l2(s_micro[inside], s_cont, share[inside])
-        err_cg, (xg, t_micro_cg, t_cont_cg) = _floor_cg_error(sol, slab, floor_fn, ker)
-        err_bulk = _bulk_error(sol, slab, stress_fn, ker) if bulk else float("nan")
-        t3 = time.perf_counter()
-        row = dict(rows=r, columns=cols, n_particles=int(net.positions.shape[0]), n_bonds=int(net.bonds.shape[0]),
-                   h=float(slab.height), L=float(slab.width), err_floor=err_floor, err_cg=err_cg,
-                   err_bulk=err_bulk, t_micro=t1 - t0, t_continuum=t2 - t1, t_cg=t3 - t2)
+        pairing = pipeline.size_pairing(r, aspect=aspect, K1=K1, K2=K2, floor=floor, walls=walls, angle=angle,
+                                        width=width, kernel=kernel, continuum=continuum, rtol=rtol, bulk=bulk,
+                                        disorder=disorder, cutoff=cutoff, seed=seed, disorder_kind=disorder_kind,
+                                        layout=layout)
+        row, profile = size_row(pipeline.run(pairing))
         table.append(row)
-        profiles.append(dict(h=float(slab.height), x=x[inside], share=share[inside], micro=s_micro[inside],
-                             continuum=s_cont,
-                             x_cg=xg, micro_cg=t_micro_cg, continuum_cg=t_cont_cg))
+        profiles.append(profile)
         if progress:
-            print(f"crossover rows={r:4d} cols={cols:4d} h/d={slab.height:7.2f} err_floor={err_floor:.3e} "
-                  f"err_cg={err_cg:.3e} err_bulk={err_bulk:.3e} ({t3 - t0:.2f} s)", file=sys.stderr, flush=True)
-    fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
-    params = dict(rows=sorted(rows), K1=K1, K2=K2, floor=floor, floor_label=_floor_label(floor), walls=walls,
-                  width=float(width), kernel=ker.name, aspect=aspect, angle=float(angle), continuum=continuum)
-    if disorder or cutoff is not None:
-        params.update(disorder=float(disorder), cutoff=cutoff, seed=seed, disorder_kind=disorder_kind)
-    result = CrossoverResult(table, fit, params, profiles,
-                             info=dict(total_seconds=time.perf_counter() - t_start, continuum=continuum))
+            print(f"crossover rows={r:4d} cols={row['columns']:4d} h/d={row['h']:7.2f} "
+                  + " ".join(f"{m}={row[m]:.3e}" for m in MEASURES)
+                  + f" ({row['t_micro'] + row['t_continuum'] + row['t_cg']:.2f} s)", file=sys.stderr, flush=True)
+    params = study_params(rows, K1, K2, floor, walls, width, kernel, aspect, angle, continuum, rtol, disorder,
+                          cutoff, seed, disorder_kind)
+    result = assemble(table, profiles, params, time.perf_counter() - t_start)
     if out is not None:
-        result.write_csv(os.path.join(out, "crossover.csv"))
-        with open(os.path.join(out, "crossover.txt"), "w") as fh:
-            fh.write(result.summary() + "\n")
-        result.plot(out)
+        write(result, out)
     return result
 
 
@@ -272,10 +273,10 @@ def run_matrix(rows=DEFAULT_ROWS, K1s=MATRIX_K1, floors=MATRIX_FLOORS, width=1.0
         for floor in floors:
             sub = None
             if out is not None:
-                sub = os.path.join(out, f"K1_{K1:g}_{_floor_label(floor).replace(' ', '').replace(',', '_')}")
+                sub = os.path.join(out, f"K1_{K1:g}_{floor_label(floor).replace(' ', '').replace(',', '_')}")
             res = run(rows=rows, K1=K1, K2=1.0, floor=floor, width=width, kernel=kernel, aspect=aspect, bulk=bulk,
                       out=sub, progress=progress)
-            results[(K1, _floor_label(floor))] = res
+            results[(K1, floor_label(floor))] = res
     if out is not None:
         with open(os.path.join(out, "matrix.txt"), "w") as fh:
             fh.write(matrix_summary(results) + "\n")
@@ -322,48 +323,6 @@ def plot_matrix(results, folder, stem="matrix", measure="err_floor") -> list:
     return _save(fig, folder, stem)
 
 
-def _rel_l2(a, b, weights=None):
-    w = np.ones_like(b) if weights is None else weights
-    den = np.sum(w * b**2)
-    return float(np.sqrt(np.sum(w * (a - b) ** 2) / den)) if den > 0 else float("nan")
-
-
-def _floor_cg_error(sol, slab, floor_fn, ker):
-    """Coarse-grained micro floor stress against the equally smeared continuum one."""
-    L = slab.width
-    n = int(math.ceil(4 * L / ker.width)) + 1
-    xg = np.linspace(-L / 2, L / 2, n)
-    micro_cg = cg.floor_stress(sol, xg, kernel=ker)
-    # the continuum smeared with the same 1D kernel: Gauss-Legendre on panels of w/2
-    npan = int(math.ceil(2 * L / ker.width))
-    g, wg = np.polynomial.legendre.leggauss(8)
-    edges = np.linspace(-L / 2, L / 2, npan + 1)
-    half = 0.5 * np.diff(edges)
-    xq = (0.5 * (edges[:-1] + edges[1:])[:, None] + half[:, None] * g[None, :]).ravel()
-    wq = (half[:, None] * wg[None, :]).ravel()
-    cont_cg = cg.traction(xg, xq, floor_fn(xq) * wq, kernel=ker)
-    return _rel_l2(micro_cg, cont_cg), (xg, micro_cg, cont_cg)
-
-
-def _bulk_error(sol, slab, stress_fn, ker, n=(41, 17)):
-    """CG micro stress vs continuum stress on the lower half of the slab, at least a
-    cutoff from the floor and walls (micro frame: continuum z + the floor offset)."""
-    L, h = slab.width, slab.height
-    c = ker.cutoff
-    z0 = float(np.min(sol.network.positions[:, 1]))  # bottom-row centres = continuum floor
-    if L / 2 - c <= 0 or h / 2 <= c:
-        return float("nan")
-    x = np.linspace(-L / 2 + c, L / 2 - c, n[0])
-    zc = np.linspace(c, h / 2, n[1])
-    X, Z = np.meshgrid(x, zc)
-    pts = np.column_stack([X.ravel(), Z.ravel()])
-    micro_s = cg.coarse_grain_grid(sol, x, zc + z0, kernel=ker).reshape(-1, 3)
-    cont = stress_fn(pts)
-    # Frobenius: the shear counts twice in the tensor
-    w = np.array([1.0, 1.0, 2.0])
-    return float(np.sqrt(np.sum(w * (micro_s - cont) ** 2) / np.sum(w * cont**2)))
-
-
 def fit_power_law(h, err, thresholds=THRESHOLDS):
     """Least-squares ``err = A h**p`` in log-log over the finite, positive errors.
 
@@ -405,8 +364,8 @@ def plot_error(res: CrossoverResult, folder, stem="crossover") -> list:
     fig = Figure(figsize=(7.0, 5.0))
     ax = fig.add_subplot()
     h = res.column("h")
-    labels = {"err_floor": "floor forces per length (no CG)", "err_cg": "CG floor stress",
-              "err_bulk": "CG bulk stress (lower half)"}
+    labels = {"err_floor": "err_floor: floor forces per length (no CG)", "err_cg": "err_cg: CG floor stress",
+              "err_bulk": "err_bulk: CG bulk stress"}
     for m, mk in zip(MEASURES, ("o", "s", "^")):
         e = res.column(m)
         ok = np.isfinite(e)

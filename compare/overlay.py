@@ -1,8 +1,8 @@
 """Micro laid on continuum: the seed's figures for one scene.
 
-For a network and a load, :func:`compute` solves the network (:func:`micro.solve`), its
-equivalent continuum slab (:func:`micro.equivalent_slab`; series and optionally FE),
-coarse-grains the network and keeps everything needed for three figures:
+For a network and a load, :func:`compute` runs the pipeline (:func:`compare.pipeline.run`:
+the network's solution, its equivalent continuum slab, series or FE, the coarse-grained
+fields) and keeps everything needed for three figures:
 
 - :func:`plot_floor`: ``-h sigma_zz`` at the floor versus ``x/h``: the continuum curve(s),
   the micro floor forces per unit length as points, the coarse-grained micro floor
@@ -18,15 +18,16 @@ Frames: the continuum slab's floor sits at the bottom-row centres (see
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+import micro
+from continuum import PointForce, series
 from core import checks
 from core.figures import save_figure
 
-from . import coarse_grain as cg
+from . import measures, pipeline
 from .kernels import kernel as make_kernel
 
 
@@ -48,6 +49,7 @@ class Overlay:
     micro_szz: np.ndarray = field(repr=False)
     continuum_szz: np.ndarray = field(repr=False)
     info: dict = field(default_factory=dict)
+    distances: dict = field(default_factory=dict)
 
     @property
     def h(self):
@@ -72,7 +74,8 @@ MAX_GRID = 4096
 
 def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kernel="gaussian", fe=False,
             grid=(121, 61), contour_width=None) -> Overlay:
-    """Solve micro and continuum for one scene and coarse-grain.
+    """Solve micro and continuum for one scene and coarse-grain: one
+    :func:`compare.pipeline.run`.
 
     Parameters
     ----------
@@ -90,10 +93,6 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
     contour_width : float, optional
         Width of the coarse-grained map (default: the first of ``widths``).
     """
-    import micro
-    from continuum import PointForce, series
-    from continuum.material import NearSingularMaterialWarning
-
     widths = [checks.positive("widths", w) for w in np.atleast_1d(np.asarray(widths, dtype=object))]
     if not widths:
         raise ValueError("widths must list at least one coarse-graining width (> 0)")
@@ -101,42 +100,30 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
     if len(grid) != 2:
         raise ValueError(f"grid must be (nx, nz), two integers in [2, {MAX_GRID}], got {grid!r}")
     grid = tuple(checks.integer("grid", g, low=2, high=MAX_GRID) for g in grid)
-    kers = [make_kernel(kernel, w) for w in widths]
     cker = make_kernel(kernel, contour_width if contour_width is not None else widths[0])
-    sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
-    force = PointForce(1.0, angle)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NearSingularMaterialWarning)
-        slab = micro.equivalent_slab(net, floor=floor, walls=walls)
-    L, h = slab.width, slab.height
-    xm, sm = micro.equivalent.floor_stress(sol)
-    inside = micro.equivalent.floor_share(net, xm) > 0
-    x = np.linspace(-L / 2, L / 2, 801)
     series_ok = walls == "roller"
-    s_series = series.floor_stress(slab, force, x) if series_ok else None
-    fe_floor = None
-    if fe or not series_ok:
-        from continuum import solve as fe_solve
-
-        fe_sol = fe_solve(slab, force)
-        fe_floor = fe_sol.floor_stress(x)
-        stress_fn = fe_sol.stress
+    use_fe = fe or not series_ok
+    pairing = pipeline.Pairing(
+        continuum=pipeline.ContinuumPlan("fe" if use_fe else "series", order=2 if use_fe else None),
+        coarse_grain=pipeline.CoarseGrainPlan(cker.width, kernel, floor_widths=tuple(widths)),
+        load=pipeline.LoadPlan("point", 1.0, angle), floor=floor, walls=walls, floor_points=801, grid=grid,
+        measures=measures.NAMES)
+    res = pipeline.run(pairing, network=net)
+    slab, fl = res.slab, res.floor
+    x = fl["x"]
+    if use_fe:
+        fe_floor = fl["continuum"]
+        # the series is exact for roller walls and takes milliseconds: drawn beside FE
+        s_series = series.floor_stress(slab, PointForce(1.0, angle), x) if series_ok else None
     else:
-        stress_fn = lambda p: series.stress(slab, force, p)  # noqa: E731
-    cgf = {k.width: cg.floor_stress(sol, x, kernel=k) for k in kers}
-    z0 = float(np.min(net.positions[net.floor_particles, 1]))
-    gx = np.linspace(-L / 2, L / 2, grid[0])
-    gz = np.linspace(0.0, h, grid[1])
-    micro_szz = cg.coarse_grain_grid(sol, gx, gz + z0, kernel=cker)[..., 1]
-    # the continuum field is singular at the load: stop just below it
-    gzc = gz.copy()
-    gzc[-1] = h - 0.5 * (gz[1] - gz[0])
-    X, Z = np.meshgrid(gx, gzc)
-    cont = stress_fn(np.column_stack([X.ravel(), Z.ravel()]))[:, 1].reshape(X.shape)
+        fe_floor, s_series = None, fl["continuum"]
+    fd = res.distances["err_floor"]
     params = dict(rows=int(net.rows), columns=int(net.columns), K1=float(net.K1), K2=float(net.K2),
                   floor=micro.boundary.floor_model(floor).describe(), walls=walls, angle=float(angle),
                   widths=widths, kernel=cker.name, contour_width=cker.width)
-    return Overlay(params, sol, slab, xm[inside], sm[inside], x, s_series, fe_floor, cgf, gx, gz, micro_szz, cont)
+    return Overlay(params, res.sol, slab, fd.data["x"], fd.data["micro"], x, s_series, fe_floor,
+                   fl["micro_widths"], res.bulk["x"], res.bulk["z"], res.bulk["micro"][..., 1],
+                   res.bulk["continuum"][..., 1], info=res.info, distances=res.distances)
 
 
 def _save(fig, folder, stem):

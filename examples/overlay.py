@@ -14,8 +14,6 @@ Run:  python examples/overlay.py [folder] [rows] [columns]
 
 import sys
 
-import numpy as np
-
 import compare
 import micro
 
@@ -24,10 +22,9 @@ def main(folder="overlay_out", rows=24, columns=41):
     net = micro.triangular_lattice(columns, rows, K1=1.0, K2=1.0)
     ov = compare.overlay.compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0, 3.0))
     paths = compare.overlay.save_all(ov, folder)
-    # how close the two pictures are at the floor: micro points vs the series curve
-    s = np.interp(ov.x_micro, ov.x, ov.series_floor)
-    err = np.sqrt(np.sum((ov.micro_floor - s) ** 2) / np.sum(s**2))
-    print(f"h/d = {ov.h:.2f}: relative L2 distance of the floor forces from continuum = {err:.3%}")
+    # how close the two pictures are (compare.measures)
+    for name, d in ov.distances.items():
+        print(f"h/d = {ov.h:.2f}: {name} = {d.value:.3%}  ({compare.measures.DESCRIPTIONS[name]})")
     for kind, p in paths.items():
         print(f"{kind}: {', '.join(p)}")
     return ov, paths

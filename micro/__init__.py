@@ -21,14 +21,14 @@ from .compress import compress
 from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
 from .engine import EngineUnavailableError
 from .equivalent import equivalent_slab
-from .lattice import DISORDER_KINDS, dilution, triangular_lattice
+from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
 from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution, solve
 
 __all__ = [
-    "Network", "FloorModel", "MicroSolution", "triangular_lattice", "dilution", "solve", "compress",
+    "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
 ]

@@ -54,6 +54,15 @@ def equivalent_width(net) -> float:
     return float(x[net.right_particles].mean() - x[net.left_particles].mean())
 
 
+def floor_level(net) -> float:
+    """Height of the continuum floor in the network's frame: the bottom-row centres of
+    the lattice (``z = 0.5`` for :func:`micro.triangular_lattice`; the undisplaced ones
+    for a disordered network).  A continuum point ``(x, z)`` is the network point
+    ``(x, z + floor_level(net))``."""
+    z = net.positions[:, 1] if "lattice_positions" not in net.meta else net.meta["lattice_positions"][:, 1]
+    return float(np.mean(z[net.floor_particles]))
+
+
 def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity=0.0):
     """The continuum :class:`continuum.Slab` of ``net`` (module docstring).
 

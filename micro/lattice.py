@@ -43,6 +43,7 @@ from core import checks
 
 from .network import HORIZONTAL, OBLIQUE, Network
 
+#: Vertical distance between neighbouring rows (diameters): the one definition in the project.
 ROW_SPACING = math.sqrt(3.0) / 2.0
 
 #: The seed's disordered ensemble (1085 particles in a square, connected below 1.02 d),
@@ -204,6 +205,48 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
                   seed=seed if not isinstance(seed, np.random.Generator) else "Generator",
                   lattice_positions=lattice),
     )
+
+
+def columns_for(rows, aspect) -> int:
+    """Odd ``columns`` (so that the load sits on the centre line) whose equivalent slab
+    (:func:`micro.equivalent_slab`: ``h = (rows - 1) sqrt(3)/2``, ``L = columns - 1``)
+    has ``L/h`` closest to ``aspect``; at least 3.
+
+    Parameters
+    ----------
+    rows : int
+        Rows, >= 2.
+    aspect : float
+        Width over height of the equivalent slab, > 0.
+    """
+    rows = checks.integer("rows", rows, low=2)
+    aspect = checks.positive("aspect", aspect)
+    half = max(1, int(round(0.5 * aspect * (rows - 1) * ROW_SPACING)))
+    return 2 * half + 1
+
+
+def slab_lattice(rows, *, columns=None, aspect=None, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None,
+                 disorder_kind="uniform", layout="symmetric") -> Network:
+    """The network of a slab described by its size: the one builder that scenes, studies
+    and the crossover study all call.
+
+    Parameters
+    ----------
+    rows : int
+        Rows, >= 2.
+    columns : int, optional
+        Particles in the long rows (>= 2).  Exactly one of ``columns`` and ``aspect``.
+    aspect : float, optional
+        ``L/h`` of the equivalent slab, > 0: ``columns = columns_for(rows, aspect)``.
+    K1, K2, disorder, cutoff, seed, disorder_kind, layout
+        As for :func:`triangular_lattice`.
+    """
+    if (columns is None) == (aspect is None):
+        raise ValueError(f"give exactly one of columns and aspect, got columns={columns!r}, aspect={aspect!r}")
+    if columns is None:
+        columns = columns_for(rows, aspect)
+    return triangular_lattice(columns, rows, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, seed=seed,
+                              disorder_kind=disorder_kind, layout=layout)
 
 
 def dilution(net: Network) -> float:

@@ -2,20 +2,19 @@
 study so that every size is one resumable result file, computed in parallel (local pool
 or Dask).
 
-Each study point is one size (``micro.rows``): :func:`crossover_point` calls
-:func:`compare.crossover.run` for that single size with the scene's springs, floor,
-walls, load angle, coarse-graining width and kernel, aspect ratio and continuum method,
-and stores its table row (``err_floor``, ``err_cg``, ``err_bulk``, sizes, timings) and
-floor profiles.  The sizes are then put together into one
-:class:`compare.crossover.CrossoverResult`, fitted with
-:func:`compare.crossover.fit_power_law` and plotted with its own figures: the overlay of
-the floor profiles (``crossover_profiles.png/.pdf``), the overlay figures of one size (``overlay_*``) and the
-error against size (``crossover.png/.pdf``).
+Each study point is one size (``micro.rows``): :func:`crossover_point` plans the
+scene at that size (:func:`slab.plan.make_plan`, as ``slab run`` does), runs the plan's
+pairing (:func:`compare.pipeline.run`) and stores the table row of
+:func:`compare.crossover.size_row` (the distances ``err_floor``, ``err_cg``,
+``err_bulk`` of :mod:`compare.measures`, sizes, timings) and floor profiles.  The sizes
+are then put together with :func:`compare.crossover.assemble` into one
+:class:`compare.crossover.CrossoverResult` and plotted with its own figures: the overlay
+of the floor profiles (``crossover_profiles.png/.pdf``), the overlay figures of one size
+(``overlay_*``) and the error against size (``crossover.png/.pdf``).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,12 +22,16 @@ from typing import Optional
 
 import numpy as np
 
+import micro
+from compare import crossover as cc
+from compare import overlay, pipeline
+
 from . import study
+from .plan import make_plan
 from .scene import Scene, from_dict
 
 DEFAULT_ROWS = (8, 16, 32, 64)
-MEASURES = ("err_floor", "err_cg", "err_bulk")
-ROW_SPACING = math.sqrt(3.0) / 2.0
+MEASURES = cc.MEASURES
 
 
 @dataclass
@@ -72,7 +75,7 @@ def _aspect(scene: Scene) -> float:
     m = scene.micro
     if m.aspect is not None:
         return float(m.aspect)
-    return (m.columns - 1) / max((m.rows - 1) * ROW_SPACING, 1e-12)
+    return (m.columns - 1) / max((m.rows - 1) * micro.ROW_SPACING, 1e-12)
 
 
 def _floor(scene: Scene):
@@ -89,7 +92,7 @@ def compare_args(scene: Scene) -> dict:
                 walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
                 aspect=_aspect(scene), angle=scene.load.angle,
                 bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method,
-                **network_args(scene))
+                rtol=scene.continuum.target, **network_args(scene))
 
 
 def network_args(scene: Scene) -> dict:
@@ -100,24 +103,25 @@ def network_args(scene: Scene) -> dict:
 
 
 def crossover_point(scene: Scene):
-    """One size of the crossover study (a study-point function): compare's row and
-    profiles as a dataset."""
+    """One size of the crossover study (a study-point function): the scene planned as
+    ``slab run`` plans it, its pairing run by the pipeline, compare's row and profiles
+    as a dataset."""
     import xarray as xr
-    from compare import crossover as cc
 
-    kw = compare_args(scene)
-    res = cc.run(out=None, progress=False, **kw)
-    row, pr = res.table[0], res.profiles[0]
+    plan = make_plan(scene)
+    row, pr = cc.size_row(pipeline.run(plan.pairing))
     data = {k: ((), float(v)) for k, v in row.items() if isinstance(v, (int, float, np.floating, np.integer))}
     data.update({
         "profile_micro": ("x", np.asarray(pr["micro"], float)),
         "profile_continuum": ("x", np.asarray(pr["continuum"], float)),
+        "profile_share": ("x", np.asarray(pr["share"], float)),
         "profile_micro_cg": ("x_cg", np.asarray(pr["micro_cg"], float)),
         "profile_continuum_cg": ("x_cg", np.asarray(pr["continuum_cg"], float)),
     })
     coords = {"x": np.asarray(pr["x"], float), "x_cg": np.asarray(pr["x_cg"], float)}
-    attrs = {"solver": f"compare.crossover/{kw['continuum']}", "element_order": 0, "mesh_size": 0.0,
-             "slab_height": float(row["h"]), "slab_width": float(row["L"]), "floor_label": str(res.params["floor_label"])}
+    attrs = {"solver": f"compare.pipeline/{plan.pairing.continuum.method}", "element_order": 0, "mesh_size": 0.0,
+             "slab_height": float(row["h"]), "slab_width": float(row["L"]),
+             "floor_label": cc.floor_label(_floor(scene))}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
@@ -131,14 +135,9 @@ def overlay_figures(kw, rows, out) -> list:
     ``overlay_contours``, ``overlay_chains``; PNG and PDF): the continuum floor curve with
     the micro floor forces and the coarse-grained profile for widths ``w`` and ``3w``,
     side-by-side maps of ``-h sigma_zz`` on one colour scale, and the force chains."""
-    import micro
-    from compare import crossover as cc
-    from compare import overlay
-
     r = min(rows, key=lambda n: abs(n - OVERLAY_ROWS))
-    net = micro.triangular_lattice(cc.lattice_size(r, kw["aspect"]), r, K1=kw["K1"], K2=kw["K2"],
-                                   **{k: kw[k] for k in ("disorder", "cutoff", "seed", "disorder_kind", "layout")
-                                      if k in kw})
+    net = micro.slab_lattice(r, aspect=kw["aspect"], K1=kw["K1"], K2=kw["K2"],
+                             **{k: kw[k] for k in ("disorder", "cutoff", "seed", "disorder_kind", "layout") if k in kw})
     w = float(kw["width"])
     ov = overlay.compute(net, angle=float(kw["angle"]), floor=kw["floor"], walls=kw["walls"],
                          widths=(w, 3 * w), kernel=kw["kernel"])
@@ -148,8 +147,6 @@ def overlay_figures(kw, rows, out) -> list:
 def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=None, workers=None,
         quiet=False) -> CrossoverRun:
     """Run the crossover study of ``scene`` into the folder ``out`` (resumable)."""
-    from compare import crossover as cc
-
     t0 = time.perf_counter()
     rows = sorted(rows or scene.crossover.rows or DEFAULT_ROWS)
     small = [r for r in rows if r < 3]
@@ -162,28 +159,24 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
                      quiet=quiet, base=sc, figures=False)
     out = Path(out)
     table, profiles = [], []
-    for p in sorted(points, key=lambda p: p.scene.micro.rows):
+    for p in points:
         ds = study.read_result(out / study.POINTS_DIR / p.filename)
         row = {k: float(ds[k]) for k in ("rows", "columns", "n_particles", "n_bonds", "h", "L", *MEASURES,
                                           "t_micro", "t_continuum", "t_cg")}
         for k in ("rows", "columns", "n_particles", "n_bonds"):
             row[k] = int(row[k])
         table.append(row)
-        profiles.append(dict(h=row["h"], x=ds["x"].values, micro=ds["profile_micro"].values,
-                             continuum=ds["profile_continuum"].values, x_cg=ds["x_cg"].values,
-                             micro_cg=ds["profile_micro_cg"].values,
+        profiles.append(dict(h=row["h"], x=ds["x"].values, share=ds["profile_share"].values,
+                             micro=ds["profile_micro"].values, continuum=ds["profile_continuum"].values,
+                             x_cg=ds["x_cg"].values, micro_cg=ds["profile_micro_cg"].values,
                              continuum_cg=ds["profile_continuum_cg"].values))
     kw = compare_args(sc)
     kw.pop("rows")
-    fit = {m: cc.fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
-    params = dict(rows=rows, K1=kw["K1"], K2=kw["K2"], floor=kw["floor"], floor_label=cc._floor_label(kw["floor"]),
-                  walls=kw["walls"], width=float(kw["width"]), kernel=kw["kernel"], aspect=kw["aspect"],
-                  angle=float(kw["angle"]), continuum=kw["continuum"])
-    if kw.get("disorder") or kw.get("cutoff") is not None:
-        params.update(disorder=float(kw["disorder"]), cutoff=kw["cutoff"], seed=kw["seed"],
-                      disorder_kind=kw["disorder_kind"])
-    result = cc.CrossoverResult(table, fit, params, profiles,
-                                info=dict(total_seconds=time.perf_counter() - t0, continuum=kw["continuum"]))
+    params = cc.study_params(rows, kw["K1"], kw["K2"], kw["floor"], kw["walls"], kw["width"], kw["kernel"],
+                             kw["aspect"], kw["angle"], kw["continuum"], kw["rtol"], kw["disorder"], kw["cutoff"],
+                             kw["seed"], kw["disorder_kind"])
+    result = cc.assemble(table, profiles, params, time.perf_counter() - t0)
+    table = result.table
     err = np.array([t["err_floor"] for t in table])
     cross = None
     for i in range(len(table)):

@@ -21,21 +21,26 @@ why.  The rules:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Optional
+
+from compare import measures
+from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, Pairing, gravity_per_particle
+from continuum import series
+from continuum.accuracy import ERROR_AT_1, MIN_RESOLUTION, ORDER
+from continuum.slab import Slab
 
 from .scene import Scene
 
 #: Element orders the finite-element solver accepts (continuum.solve checks it too).
 FE_ORDERS = (1, 2, 3, 4)
-#: Error model used when continuum.accuracy does not provide one: relative floor-stress
-#: error at resolution 1 and its order in the resolution.
-_ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 3e-5}
-_ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
 
 CONTINUUM_OUTPUTS = ("floor_profile", "bulk_fields", "overlay")
 BULK_OUTPUTS = ("bulk_fields", "overlay")
+FLOOR_OUTPUTS = ("floor_profile", "overlay")
+
+__all__ = ["Step", "Plan", "make_plan", "choose_order", "gravity_per_particle", "micro_floor", "MicroPlan",
+           "ContinuumPlan", "CoarseGrainPlan", "LoadPlan", "Pairing", "FE_ORDERS", "continuum_slab"]
 
 
 @dataclass(frozen=True)
@@ -48,43 +53,26 @@ class Step:
 
 
 @dataclass(frozen=True)
-class ContinuumPlan:
-    method: str  # fe | series
-    order: Optional[int]
-    rtol: Optional[float]
-    resolution: Optional[float]
-    solver: str
-    floor_points: int
-    bulk: bool
-    predicted_resolution: Optional[float] = None
-
-
-@dataclass(frozen=True)
-class MicroPlan:
-    rows: int
-    columns: int
-    one_sided: bool
-    active_set: bool
-
-
-@dataclass(frozen=True)
-class CoarseGrainPlan:
-    width: float
-    kernel: str
-    floor: bool  # 1D floor-force smoothing
-    grid: Optional[tuple]  # (nx, nz) bulk grid, None: no bulk coarse-graining
-
-
-@dataclass(frozen=True)
 class Plan:
-    """What a run of ``scene`` builds."""
+    """What a run of ``scene`` builds: ``pairing`` is what :func:`compare.pipeline.run`
+    executes; ``steps`` say why each part is built or skipped."""
 
     scene: Scene
-    continuum: Optional[ContinuumPlan]
-    micro: Optional[MicroPlan]
-    coarse_grain: Optional[CoarseGrainPlan]
+    pairing: Pairing
     outputs: tuple
     steps: tuple = field(default=())
+
+    @property
+    def continuum(self) -> Optional[ContinuumPlan]:
+        return self.pairing.continuum
+
+    @property
+    def micro(self) -> Optional[MicroPlan]:
+        return self.pairing.micro
+
+    @property
+    def coarse_grain(self) -> Optional[CoarseGrainPlan]:
+        return self.pairing.coarse_grain
 
     def built(self) -> list[str]:
         return [s.part for s in self.steps if s.built]
@@ -104,15 +92,6 @@ class Plan:
         return "\n".join(lines)
 
 
-def _error_model():
-    try:
-        from continuum import accuracy
-
-        return dict(getattr(accuracy, "ERROR_AT_1", _ERROR_AT_1)), dict(getattr(accuracy, "ORDER", _ORDER))
-    except ImportError:  # pragma: no cover
-        return _ERROR_AT_1, _ORDER
-
-
 #: Unknowns of the solver's mesh at resolution 1 by element order (slab L = 4h, lattice
 #: material, rigid floor; measured with ``continuum.solve(..., resolution=1)``): higher
 #: orders use larger elements, so the count is not the same for every order.
@@ -127,11 +106,7 @@ def choose_order(rtol: float, orders=FE_ORDERS) -> tuple[int, float]:
     resolution for that order; the unknowns grow as ``DOFS_AT_1[k] * r**2``.
     Returns ``(order, predicted resolution)``.
     """
-    e1, p = _error_model()
-    try:
-        from continuum.accuracy import MIN_RESOLUTION
-    except ImportError:  # pragma: no cover
-        MIN_RESOLUTION = {}
+    e1, p = ERROR_AT_1, ORDER
     best = None
     for k in orders:
         if k not in e1 or k not in p or k not in DOFS_AT_1:
@@ -151,20 +126,25 @@ def make_plan(scene: Scene) -> Plan:
     steps: list[Step] = []
     want_cont = [o for o in outs if o in CONTINUUM_OUTPUTS]
     bulk = any(o in BULK_OUTPUTS for o in outs)
+    want_floor = any(o in FLOOR_OUTPUTS for o in outs)
+    ld = scene.load
+    load = LoadPlan(ld.kind, ld.magnitude, ld.angle, ld.gravity, ld.strain)
 
     # ---- micro
     micro = None
     if "micro" in scene.models:
         m = scene.micro
-        micro = MicroPlan(rows=m.rows, columns=m.columns, one_sided=m.one_sided, active_set=m.one_sided)
+        micro = MicroPlan(rows=m.rows, columns=m.columns, K1=scene.material.K1, K2=scene.material.K2,
+                          disorder=m.disorder, disorder_kind=m.disorder_kind, cutoff=m.cutoff, seed=m.seed,
+                          layout=m.layout, one_sided=m.one_sided)
         desc = f"{m.columns} x {m.rows} triangular lattice, K1={scene.material.K1:g}, K2={scene.material.K2:g}"
         if m.disorder:
             desc += f", disorder {m.disorder:g} ({m.disorder_kind}), seed {m.seed}"
         if m.cutoff is not None:
             desc += f", cutoff {m.cutoff:g}"
         steps.append(Step("micro network", True, desc))
-        if scene.load.kind == "compression":
-            steps.append(Step("micro load", True, f"isotropic compression {scene.load.strain:g} prescribed on the "
+        if ld.kind == "compression":
+            steps.append(Step("micro load", True, f"isotropic compression {ld.strain:g} prescribed on the "
                               "boundary particles (no floor, no point force)"))
         if m.one_sided:
             steps.append(Step("micro active set", True, "one-sided springs: bonds that would be in tension open"))
@@ -190,9 +170,10 @@ def make_plan(scene: Scene) -> Plan:
                               "series: exact (Fourier/modal) for roller walls, no mesh needed" if method == "series"
                               else f"finite elements: the series needs roller walls, these are {scene.slab.walls!r}"))
         if method == "series":
-            cont = ContinuumPlan("series", None, target, None, c.solver, scene.compare.floor_points, bulk)
+            cont = ContinuumPlan("series", None, target, None, c.solver)
+            tol = min(target, 0.1) if target is not None else series.DEFAULT_RTOL
             steps.append(Step("continuum solution", True, "semi-analytical Fourier series (continuum.series), "
-                              f"truncation tolerance {target if target is not None else 1e-8:g}"))
+                              f"truncation tolerance {tol:g}"))
             steps.append(Step("finite-element mesh", False, "the series solution needs no mesh"))
         else:
             if c.order == "auto":
@@ -206,8 +187,7 @@ def make_plan(scene: Scene) -> Plan:
             else:
                 order, r = c.order, None
                 why_order = f"order {order} (set in the scene)"
-            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, scene.compare.floor_points, bulk,
-                                 predicted_resolution=r)
+            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, predicted_resolution=r)
             if target is not None:
                 mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
                             f"stress is below rtol {target:g}"
@@ -217,8 +197,7 @@ def make_plan(scene: Scene) -> Plan:
             steps.append(Step("continuum solution", True, f"finite elements, {why_order}"))
             steps.append(Step("finite-element mesh", True, mesh_why))
         steps.append(Step("continuum floor profile", True, f"sigma_zz(x, 0) at {scene.compare.floor_points} points")
-                     if "floor_profile" in outs or "overlay" in outs else
-                     Step("continuum floor profile", False, "not requested"))
+                     if want_floor else Step("continuum floor profile", False, "not requested"))
         steps.append(Step("continuum bulk fields", True, f"stress on the {scene.compare.grid[0]} x "
                           f"{scene.compare.grid[1]} grid") if bulk else
                      Step("continuum bulk fields", False, "only the floor profile is requested"))
@@ -228,17 +207,15 @@ def make_plan(scene: Scene) -> Plan:
     # ---- coarse-graining
     cg = None
     if micro is not None:
-        floor_cg = "floor_profile" in outs or "overlay" in outs
-        grid = tuple(scene.compare.grid) if bulk else None
-        if floor_cg or grid:
-            cg = CoarseGrainPlan(scene.compare.width, scene.compare.kernel, floor_cg, grid)
-        if floor_cg:
+        if want_floor or bulk:
+            cg = CoarseGrainPlan(scene.compare.width, scene.compare.kernel)
+        if want_floor:
             steps.append(Step("floor coarse-graining", True,
                               f"floor forces smoothed with the {scene.compare.kernel} kernel's 1D marginal, "
                               f"w = {scene.compare.width:g} (no grid)"))
-        if grid:
-            steps.append(Step("bulk coarse-graining", True, f"exact Glasser-Goldhirsch stress on a {grid[0]} x "
-                              f"{grid[1]} grid, w = {scene.compare.width:g}"))
+        if bulk:
+            steps.append(Step("bulk coarse-graining", True, f"exact Glasser-Goldhirsch stress on a "
+                              f"{scene.compare.grid[0]} x {scene.compare.grid[1]} grid, w = {scene.compare.width:g}"))
         else:
             steps.append(Step("bulk coarse-graining", False,
                               "no bulk field or overlay is requested (the floor profile needs the floor forces only)"))
@@ -248,10 +225,33 @@ def make_plan(scene: Scene) -> Plan:
                           "histogram of bond forces / mean" if "force_distribution" in outs else "not requested"))
     else:
         steps.append(Step("bulk coarse-graining", False, "no network to coarse-grain"))
-    return Plan(scene=scene, continuum=cont, micro=micro, coarse_grain=cg, outputs=tuple(outs), steps=tuple(steps))
+
+    # ---- distances (compare.measures)
+    wanted = []
+    if micro is not None and cont is not None and ld.kind == "point":
+        wanted = [m for m, on in zip(measures.NAMES, (want_floor, want_floor, bulk)) if on]
+    for m in measures.NAMES:
+        steps.append(Step(m, True, measures.DESCRIPTIONS[m]) if m in wanted else
+                      Step(m, False, "needs both models and " + ("a bulk output" if m == "err_bulk"
+                                                                else "a floor profile")))
+
+    slab = continuum_slab(scene) if micro is None and cont is not None else None
+    pairing = Pairing(micro=micro, continuum=cont, coarse_grain=cg, load=load,
+                      floor=micro_floor(scene) if micro is not None else "rigid", walls=scene.slab.walls, slab=slab,
+                      floor_points=scene.compare.floor_points if want_floor else None,
+                      grid=tuple(scene.compare.grid) if bulk else None, measures=tuple(wanted),
+                      force_distribution="force_distribution" in outs and micro is not None)
+    return Plan(scene=scene, pairing=pairing, outputs=tuple(outs), steps=tuple(steps))
 
 
-def gravity_per_particle(gravity: float) -> float:
-    """Weight per particle of a triangular lattice (d = 1) for a weight per unit area:
-    each particle occupies ``sqrt(3)/2``."""
-    return gravity * math.sqrt(3.0) / 2.0
+def continuum_slab(scene: Scene) -> Slab:
+    """The scene's own ``[slab]`` (the continuum of a scene without a network; a
+    network's is its equivalent slab, :func:`compare.pipeline.counterpart`)."""
+    return Slab(width=scene.slab.width, height=scene.slab.height, material=scene.material.build(),
+                floor=scene.floor.build(), walls=scene.slab.walls, gravity=scene.load.gravity)
+
+
+def micro_floor(scene: Scene):
+    """The network's floor of a scene: its kind, or the Winkler floor."""
+    f = scene.floor
+    return f.build() if f.kind == "winkler" else f.kind

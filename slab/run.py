@@ -1,39 +1,42 @@
-"""Execute a planned scene: call the continuum, micro and compare packages for exactly
-the parts that :mod:`slab.plan` decided to build, and gather the results in one
+"""Execute a planned scene: :func:`compare.pipeline.run` of the plan's pairing (exactly
+the parts that :mod:`slab.plan` decided to build), gathered in one
 :class:`xarray.Dataset` (the form a study stores per point).
 
-Dataset layout (only the parts that were built are present)::
+Dataset layout (only the parts that were built are present; the continuum frame of
+:mod:`micro.equivalent`: floor at the bottom-row centres, ``continuum_z_offset`` above
+the network's floor)::
 
-    coords   x_floor (continuum/coarse-grained floor profile), x_contact (floor contacts),
-             gx, gz (bulk grid), component = sxx, szz, sxz, force_bin
+    coords   x_floor (floor profile), x_contact (floor contacts),
+             gx, gz (bulk grid over the slab), component = sxx, szz, sxz, force_bin
     micro    micro_floor_fz (x_contact)          vertical force on the floor per contact
              micro_floor_szz (x_floor)           coarse-grained floor stress (1D, width w)
              micro_stress (gz, gx, component)    coarse-grained bulk stress
-             force_hist (force_bin), force_bin_edges
+             force_hist (force_bin), force_mean  micro.distribution.force_distribution
              bond_x0, bond_z0, bond_x1, bond_z1, bond_force (bond)   for force chains
     continuum continuum_floor_szz (x_floor), continuum_floor_szz_at_contacts (x_contact),
-             continuum_stress (gz, gx, component)
+             continuum_stress (gz, gx, component)  (NaN at the load point)
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
-             floor_difference (max |micro - continuum| / max |continuum| on the floor,
-             leaving out the 3 w next to the walls where the kernel is cut off),
-             floor_l2_difference, bulk_difference, micro_residual, continuum_error_estimate,
-             n_particles, n_bonds, n_open_bonds, time_micro, time_continuum, time_coarse_grain
-    attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report), ...
+             err_floor, err_cg, err_bulk (the distances of compare.measures),
+             micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
+             time_micro, time_continuum, time_coarse_grain
+    attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
+             pipeline_built, pipeline_skipped, ...
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
+import sys
 import time
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from compare import measures, pipeline
 from core.figures import save_figure as _save_pair
-from .plan import Plan, gravity_per_particle, make_plan
+
+from .plan import Plan, make_plan
 from .scene import Scene
 
 COMPONENTS = ("sxx", "szz", "sxz")
@@ -46,130 +49,67 @@ class RunResult:
     figures: list = field(default_factory=list)
     wall_time: float = 0.0
     calls: dict = field(default_factory=dict)
+    paired: object = field(default=None, repr=False)
 
 
-def build_network(scene: Scene):
-    import micro
-
-    m = scene.micro
-    return micro.triangular_lattice(m.columns, m.rows, K1=scene.material.K1, K2=scene.material.K2,
-                                    disorder=m.disorder, cutoff=m.cutoff, seed=m.seed,
-                                    disorder_kind=m.disorder_kind, layout=m.layout)
-
-
-def micro_floor(scene: Scene):
-    f = scene.floor
-    if f.kind == "winkler":
-        return f.build()
-    return f.kind
-
-
-def continuum_slab(scene: Scene, net=None):
-    """The continuum slab of a scene: the network's equivalent slab when there is a
-    network, else the scene's ``[slab]``."""
-    from continuum import Slab
-
-    if net is not None:
-        import micro
-
-        slab = micro.equivalent_slab(net, floor=micro_floor(scene), walls=scene.slab.walls)
-        if scene.load.gravity:
-            # the same total weight as the network's particles (each weighs
-            # gravity * sqrt(3)/2), spread over the equivalent slab
-            weight = net.positions.shape[0] * gravity_per_particle(scene.load.gravity)
-            slab = dataclasses.replace(slab, gravity=weight / (slab.width * slab.height))
-        return slab
-    return Slab(width=scene.slab.width, height=scene.slab.height, material=scene.material.build(),
-                floor=scene.floor.build(), walls=scene.slab.walls, gravity=scene.load.gravity)
-
-
-def solve_continuum(cplan, slab, force):
-    """Series or finite-element solution, as planned."""
-    from continuum import series, solve
-
-    if cplan.method == "series":
-        rtol = min(cplan.rtol, 0.1) if cplan.rtol is not None else 1e-8
-        return series.solve(slab, force, rtol=rtol)
-    kw = {}
-    if cplan.resolution is not None:
-        kw["resolution"] = cplan.resolution
-    if cplan.solver != "auto":
-        kw["solver"] = cplan.solver
-    return solve(slab, force, order=cplan.order, rtol=cplan.rtol, **kw)
+def _timings(info) -> str:
+    return json.dumps({k: float(v) for k, v in info["timings"].items() if isinstance(v, (int, float))},
+                      sort_keys=True)
 
 
 def execute(plan: Plan, *, progress: bool = False) -> RunResult:
-    """Run the plan; returns the dataset (no files written)."""
+    """Run the plan (:func:`compare.pipeline.run` of ``plan.pairing``); returns the
+    dataset (no files written)."""
     import xarray as xr
-
-    import sys
-
     from tqdm.auto import tqdm
 
     t_all = time.perf_counter()
-    scene = plan.scene
-    bulk = any(o in plan.outputs for o in ("bulk_fields", "overlay"))
-    n_stages = (plan.micro is not None) + (plan.continuum is not None) + 1 + bulk
+    scene, pr = plan.scene, plan.pairing
+    n_stages = (pr.micro is not None) * 2 + (pr.continuum is not None) + (pr.floor_points is not None) \
+        + (pr.grid is not None) + len(pr.measures)
     bar = tqdm(total=n_stages, desc=f"run {scene.name}", unit="stage", disable=not progress, file=sys.stderr,
                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}] {postfix}")
-    data, coords, attrs, calls = {}, {}, {}, {}
+
+    def on_stage(name):
+        bar.set_postfix_str(name)
+        bar.update(1)
+
+    res = pipeline.run(pr, on_stage=on_stage)
+    bar.close()
+    data, coords, attrs = {}, {}, {}
     attrs["plan"] = plan.report()
     attrs["models_built"] = ",".join(p for p in ("micro", "continuum") if getattr(plan, p) is not None)
-    solvers = []
+    attrs["pipeline_built"] = ",".join(res.info["built"])
+    attrs["pipeline_skipped"] = ",".join(res.info["skipped"])
+    times = res.info["times"]
+    net, sol, csol, slab = res.network, res.sol, res.continuum, res.slab
 
-    # ------------------------------------------------------------------ micro
-    net = sol = None
-    if plan.micro is not None:
-        import micro
-
-        t0 = time.perf_counter()
-        net = build_network(scene)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", getattr(micro, "DroppedLoadWarning", UserWarning))
-            if scene.load.kind == "compression":
-                sol = micro.compress(net, strain=scene.load.strain)
-                calls["micro.compress"] = 1
-            else:
-                sol = micro.solve(net, force=scene.load.magnitude, angle=scene.load.angle,
-                                  floor=micro_floor(scene), walls=scene.slab.walls, one_sided=plan.micro.one_sided,
-                                  gravity=gravity_per_particle(scene.load.gravity))
-                calls["micro.solve"] = 1
-        dropped = [str(w.message) for w in caught if "dropped" in str(w.message).lower()]
-        if dropped:
-            # e.g. a diluted network whose loaded particle is floppy: say so in the data
-            attrs["micro_warning"] = dropped[0]
-            data["micro_load_dropped"] = ((), 1.0)
-        t_micro = time.perf_counter() - t0
+    if sol is not None:
         info = sol.info
-        solvers.append(f"micro:{info.get('solver', '?')}")
+        if "micro_warning" in res.info:
+            # e.g. a diluted network whose loaded particle is floppy: say so in the data
+            attrs["micro_warning"] = res.info["micro_warning"]
+            data["micro_load_dropped"] = ((), 1.0)
         if isinstance(info.get("timings"), dict):
-            attrs["micro_timings"] = json.dumps({k: float(v) for k, v in info["timings"].items()
-                                                 if isinstance(v, (int, float))}, sort_keys=True)
-        if scene.load.kind == "point":
-            xc, fz = sol.floor_forces()
-            coords["x_contact"] = ("x_contact", np.asarray(xc, float))
-            data["micro_floor_fz"] = ("x_contact", np.asarray(fz, float))
-            data["floor_force_micro"] = ((), float(np.sum(fz)))
+            attrs["micro_timings"] = _timings(info)
         data["n_particles"] = ((), float(net.positions.shape[0]))
         data["n_bonds"] = ((), float(net.bonds.shape[0]))
         data["n_open_bonds"] = ((), float(np.count_nonzero(sol.open_bonds)))
         if "residual" in info:
             data["micro_residual"] = ((), float(info["residual"]))
-        if plan.micro.active_set:
+        if pr.micro is not None and pr.micro.active_set:
             attrs["active_set_iterations"] = int(info.get("iterations", 0))
-        data["time_micro"] = ((), t_micro)
-        bar.set_postfix_str("micro solved")
-        bar.update(1)
-        if "force_distribution" in plan.outputs:
-            f = np.abs(np.asarray(sol.bond_forces, float))
-            f = f[f > 1e-12 * max(f.max(initial=0.0), 1e-300)]
-            mean = f.mean() if f.size else 1.0
-            edges = np.linspace(0.0, 5.0, 51)
-            hist, _ = np.histogram(f / mean, bins=edges)
-            hist = hist / max(hist.sum(), 1) / np.diff(edges)  # density; zero when no force
-            coords["force_bin"] = ("force_bin", 0.5 * (edges[1:] + edges[:-1]))
-            data["force_hist"] = ("force_bin", hist.astype(float))
-            data["force_mean"] = ((), float(mean))
+        data["time_micro"] = ((), times.get("network", 0.0) + times["micro solution"])
+        if pr.load.kind == "point":
+            xc, fz = sol.floor_forces()
+            coords["x_contact"] = ("x_contact", np.asarray(xc, float))
+            data["micro_floor_fz"] = ("x_contact", np.asarray(fz, float))
+            data["floor_force_micro"] = ((), float(np.sum(fz)))
+        if res.distribution is not None:
+            d = res.distribution
+            coords["force_bin"] = ("force_bin", d.centres)
+            data["force_hist"] = ("force_bin", d.density.astype(float))
+            data["force_mean"] = ((), float(d.mean))
         if "force_chains" in plan.outputs:
             b = np.asarray(net.bonds)
             p = np.asarray(net.positions, float)
@@ -177,27 +117,15 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
                               ("bond_z1", p[b[:, 1], 1]), ("bond_force", np.asarray(sol.bond_forces, float))):
                 data[name] = ("bond", arr)
 
-    # ------------------------------------------------------------------ continuum
-    csol = slab = None
-    if plan.continuum is not None or plan.coarse_grain is not None:
-        slab = continuum_slab(scene, net) if (plan.continuum is not None or net is None) else None
-    if plan.continuum is not None:
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            csol = solve_continuum(plan.continuum, slab, scene.load.build())
-        calls["continuum"] = 1
-        t_cont = time.perf_counter() - t0
-        data["time_continuum"] = ((), t_cont)
+    if csol is not None:
+        data["time_continuum"] = ((), times["continuum solution"])
         info = getattr(csol, "info", {}) or {}
-        if plan.continuum.method == "series":
-            solvers.append("continuum:series")
+        if pr.continuum.method == "series":
             attrs["element_order"] = 0
             attrs["mesh_size"] = 0.0
             attrs["n_modes"] = int(info.get("n_modes", getattr(csol, "n_modes", 0)) or 0)
         else:
-            solvers.append(f"continuum:fe/{info.get('solver', '?')}")
-            attrs["element_order"] = int(info.get("order", plan.continuum.order))
+            attrs["element_order"] = int(info.get("order", pr.continuum.order))
             attrs["mesh_size"] = float(info.get("h_min", 0.0))
             attrs["mesh_size_max"] = float(info.get("h_max", 0.0))
             attrs["n_elements"] = int(info.get("n_elements", 0))
@@ -206,116 +134,49 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
             if "levels" in info:
                 attrs["continuum_levels"] = len(info["levels"])
         if isinstance(info.get("timings"), dict):
-            attrs["continuum_timings"] = json.dumps({k: float(v) for k, v in info["timings"].items()
-                                                     if isinstance(v, (int, float))}, sort_keys=True)
+            attrs["continuum_timings"] = _timings(info)
         est = getattr(csol, "error_estimate", None)
         if est is not None:
             data["continuum_error_estimate"] = ((), float(est))
         attrs["slab_width"] = float(slab.width)
         attrs["slab_height"] = float(slab.height)
-        bar.set_postfix_str("continuum solved")
-        bar.update(1)
 
-    # ------------------------------------------------------------------ floor profiles
-    L = slab.width if slab is not None else None
-    want_floor = "floor_profile" in plan.outputs or "overlay" in plan.outputs
-    if want_floor:
-        if L is None and net is not None:
-            pos = np.asarray(net.positions, float)
-            L = float(pos[:, 0].max() - pos[:, 0].min() + 1.0)
-        n = scene.compare.floor_points
-        xf = np.linspace(-L / 2, L / 2, n)
-        coords["x_floor"] = ("x_floor", xf)
-        if csol is not None:
-            szz = np.asarray(csol.floor_stress(xf), float)
+    fl = res.floor
+    if fl:
+        coords["x_floor"] = ("x_floor", fl["x"])
+        if "continuum" in fl:
+            szz = fl["continuum"]
             data["continuum_floor_szz"] = ("x_floor", szz)
-            data["floor_force_continuum"] = ((), float(np.trapezoid(szz, xf)))
+            data["floor_force_continuum"] = ((), float(np.trapezoid(szz, fl["x"])))
             data["floor_peak_continuum"] = ((), float(-szz.min()))
-            if net is not None:
-                xc = coords["x_contact"][1]
-                data["continuum_floor_szz_at_contacts"] = ("x_contact", np.asarray(
-                    csol.floor_stress(np.clip(xc, -L / 2, L / 2)), float))
-        if sol is not None:
-            from compare import coarse_grain as cgmod
-
-            t0 = time.perf_counter()
-            # a network's floor extends over its contacts; sample inside it
-            ms = np.asarray(cgmod.floor_stress(sol, xf, width=scene.compare.width, kernel=scene.compare.kernel), float)
-            calls["compare.floor_stress"] = 1
-            data["micro_floor_szz"] = ("x_floor", ms)
-            data["floor_peak_micro"] = ((), float(-ms.min()))
-            data["time_coarse_grain"] = ((), time.perf_counter() - t0)
-            if csol is not None:
-                # compare where the smoothing kernel lies over the floor: within 3 w of a
-                # wall it is cut off and the coarse-grained profile drops by construction
-                cs = data["continuum_floor_szz"][1]
-                band = np.abs(xf) <= L / 2 - 3 * scene.compare.width
-                if band.sum() < 3:
-                    band = np.ones_like(xf, dtype=bool)
-                attrs["floor_compare_halfwidth"] = float(np.abs(xf[band]).max())
-                scale = np.max(np.abs(cs))
-                data["floor_difference"] = ((), float(np.max(np.abs(ms - cs)[band]) / scale))
-                data["floor_l2_difference"] = ((), float(np.sqrt(np.trapezoid((ms - cs)[band] ** 2, xf[band])
-                                                                 / np.trapezoid(cs[band] ** 2, xf[band]))))
-
-    bar.set_postfix_str("floor profiles")
-    bar.update(1)
-
-    # ------------------------------------------------------------------ bulk fields
-    if bulk:
-        nx, nz = scene.compare.grid
-        if sol is not None:
-            from compare import coarse_grain as cgmod
-
-            xmin, xmax, zmin, zmax = cgmod.domain(sol)
-            gx = np.linspace(xmin, xmax, nx)
-            gz = np.linspace(max(zmin, 0.0), zmax, nz)
-        else:
-            gx = np.linspace(-slab.width / 2, slab.width / 2, nx)
-            gz = np.linspace(0.0, slab.height, nz)
-        coords["gx"] = ("gx", gx)
-        coords["gz"] = ("gz", gz)
+        if "continuum_contact" in fl:
+            data["continuum_floor_szz_at_contacts"] = ("x_contact", fl["continuum_contact"])
+        if "micro" in fl:
+            data["micro_floor_szz"] = ("x_floor", fl["micro"])
+            data["floor_peak_micro"] = ((), float(-fl["micro"].min()))
+    cg_time = times.get("floor profile", 0.0) if (fl and "micro" in fl) else 0.0
+    if res.bulk:
+        coords["gx"] = ("gx", res.bulk["x"])
+        coords["gz"] = ("gz", res.bulk["z"])
         coords["component"] = ("component", np.array(COMPONENTS))
-        if sol is not None and plan.coarse_grain is not None and plan.coarse_grain.grid is not None:
-            from compare import coarse_grain as cgmod
+        attrs["continuum_z_offset"] = float(res.z0)
+        if "micro" in res.bulk:
+            data["micro_stress"] = (("gz", "gx", "component"), res.bulk["micro"])
+            cg_time += times["bulk fields"]
+        if "continuum" in res.bulk:
+            data["continuum_stress"] = (("gz", "gx", "component"), res.bulk["continuum"])
+    if cg_time:
+        data["time_coarse_grain"] = ((), cg_time)
+    for name, d in res.distances.items():
+        data[name] = ((), float(d.value))
+        attrs[f"{name}_definition"] = measures.DESCRIPTIONS[name]
 
-            t0 = time.perf_counter()
-            s = np.asarray(cgmod.coarse_grain_grid(sol, gx, gz, width=scene.compare.width,
-                                                   kernel=scene.compare.kernel), float)
-            calls["compare.coarse_grain_grid"] = 1
-            data["micro_stress"] = (("gz", "gx", "component"), s)
-            data["time_coarse_grain"] = ((), data.get("time_coarse_grain", ((), 0.0))[1]
-                                         + time.perf_counter() - t0)
-        if csol is not None:
-            # the continuum floor is at the bottom-row centres of a network (micro.equivalent)
-            z0 = float(np.min(np.asarray(net.positions)[:, 1])) if net is not None else 0.0
-            attrs["continuum_z_offset"] = z0
-            X, Z = np.meshgrid(np.clip(gx, -slab.width / 2, slab.width / 2), np.clip(gz - z0, 0.0, slab.height))
-            pts = np.column_stack([X.ravel(), Z.ravel()])
-            # the load point itself is singular: leave it out (NaN)
-            at_load = (np.abs(pts[:, 0]) < 1e-9 * slab.width) & (pts[:, 1] > slab.height * (1 - 1e-9))
-            cs = np.full((pts.shape[0], 3), np.nan)
-            cs[~at_load] = np.asarray(csol.stress(pts[~at_load]), float)
-            cs = cs.reshape(len(gz), len(gx), 3)
-            data["continuum_stress"] = (("gz", "gx", "component"), cs)
-            if "micro_stress" in data:
-                # compare away from the load and the floor, where the kernel is whole
-                w = scene.compare.width
-                inner = (Z > 2 * w) & (Z < slab.height - 2 * w) & (np.abs(X) < slab.width / 2 - 2 * w)
-                if inner.any():
-                    ms = data["micro_stress"][1][..., 1][inner]
-                    c = cs[..., 1][inner]
-                    data["bulk_difference"] = ((), float(np.max(np.abs(ms - c)) / np.max(np.abs(c))))
-
-        bar.set_postfix_str("bulk fields")
-        bar.update(1)
-    bar.close()
-
-    attrs["solver"] = "+".join(solvers)
+    attrs["solver"] = "+".join(res.info["solvers"])
     attrs.setdefault("element_order", 0)
     attrs.setdefault("mesh_size", 0.0)
-    ds = xr.Dataset({k: v for k, v in data.items()}, coords={k: v for k, v in coords.items()}, attrs=attrs)
-    return RunResult(plan=plan, dataset=ds, wall_time=time.perf_counter() - t_all, calls=calls)
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    return RunResult(plan=plan, dataset=ds, wall_time=time.perf_counter() - t_all, calls=res.info["calls"],
+                     paired=res)
 
 
 def run_point(scene: Scene):

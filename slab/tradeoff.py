@@ -4,22 +4,26 @@ For the scene's continuum slab, every finite-element knob (mesh resolution x ele
 order at a fixed mesh; requested tolerance ``rtol`` with automatic refinement) is timed
 and its floor stress compared with the reference: the semi-analytical series when the
 slab has roller walls, else the finest finite-element solution of the sweep.  For a
-scene with a network, the coarse-graining width ``w`` is timed and its bulk
-``sigma_zz`` compared with the continuum reference (relative L2 over the lower half of
-the slab, clear of floor and walls: the deviation that a width buys).  The table
+scene with a network, the coarse-graining width ``w`` is timed and its bulk distance
+to the continuum reference measured (``err_bulk`` of :mod:`compare.measures`: the
+deviation that a width buys).  The table
 marks the Pareto front: configurations that no other one beats in both time and error.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
-from pathlib import Path
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
+from compare import measures, pipeline
 from core.figures import save_figure
+
+from .plan import continuum_slab, make_plan
 from .scene import Scene
 
 
@@ -53,11 +57,9 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
 
     from continuum import series, solve
 
-    from .run import build_network, continuum_slab, micro_floor
-    from .plan import gravity_per_particle
-
-    net = build_network(scene) if scene.micro is not None else None
-    slab = continuum_slab(scene, net)
+    pr = make_plan(scene).pairing
+    net = pr.micro.build() if pr.micro is not None else None
+    slab = pipeline.counterpart(pr, net) if net is not None else continuum_slab(scene)
     force = scene.load.build()
     x = np.linspace(-slab.width / 2, slab.width / 2, scene.compare.floor_points)
     jobs = [("fe", k, r, None) for k in knobs.orders for r in knobs.resolutions]
@@ -91,28 +93,14 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
                              n_dofs=int(sol.info.get("n_dofs", 0))))
             bar.update(1)
         if net is not None:
-            import micro
-            from compare import coarse_grain as cg
-
-            msol = micro.solve(net, force=scene.load.magnitude, angle=scene.load.angle, floor=micro_floor(scene),
-                               walls=scene.slab.walls, one_sided=scene.micro.one_sided,
-                               gravity=gravity_per_particle(scene.load.gravity))
-            z0 = float(np.min(np.asarray(net.positions)[:, 1]))
-            nx, nz = scene.compare.grid
-            h = slab.height
-            # the lower half of the slab, clear of the floor and walls by 3 widths of the
-            # widest kernel (compare.crossover's bulk region): away from the singular load
-            c = 3 * max(knobs.widths)
-            gx = np.linspace(-slab.width / 2 + c, slab.width / 2 - c, nx)
-            gz = np.linspace(min(c, 0.25 * h), 0.5 * h, nz)
-            X, Z = np.meshgrid(gx, gz)
-            cref = np.asarray(ref_sol.stress(np.column_stack([X.ravel(), Z.ravel()])))[:, 1].reshape(X.shape)
+            # the micro solution alone: no continuum, no coarse-graining in the pipeline
+            only_micro = dataclasses.replace(pr, continuum=None, coarse_grain=None, floor_points=None, grid=None,
+                                             measures=(), force_distribution=False)
+            msol = pipeline.run(only_micro, network=net).sol
             for w in knobs.widths:
                 t0 = time.perf_counter()
-                # the continuum floor sits at the bottom-row centres (micro.equivalent)
-                s = np.asarray(cg.coarse_grain_grid(msol, gx, gz + z0, width=w, kernel=scene.compare.kernel))[..., 1]
+                err = measures.bulk_distance(msol, ref_sol, slab, width=w, kernel=scene.compare.kernel).value
                 dt = time.perf_counter() - t0
-                err = float(np.sqrt(np.sum((s - cref) ** 2) / np.sum(cref ** 2)))  # relative L2
                 rows.append(dict(knob="cg-width", order=0, resolution=np.nan, rtol=np.nan, width=w, wall_time=dt,
                                  error=err, n_dofs=0))
                 bar.update(1)

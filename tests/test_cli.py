@@ -100,7 +100,8 @@ def test_scheduler_that_does_not_answer(tmp_path, capsys, monkeypatch):
 def test_set_overrides_a_scene_value_and_is_validated(tmp_path, capsys):
     p = write(tmp_path, MICRO_ONLY)
     code, out, _ = slab(["run", p, "--set", "micro.rows=5", "--plan"], capsys)
-    assert code == 0 and "9 x 5 triangular lattice" in out
+    # columns from the default aspect L/h = 2 of the equivalent slab: micro.columns_for(5, 2.0)
+    assert code == 0 and "7 x 5 triangular lattice" in out
     code, _, err = slab(["run", p, "--set", "micro.rowz=5", "--plan"], capsys)
     assert code == 2 and "micro.rowz" in err and "'micro.rows'" in err
     code, _, err = slab(["run", p, "--set", "micro.rows=1", "--plan"], capsys)
@@ -129,11 +130,11 @@ def _forbid(monkeypatch, module, name):
 
 
 def test_floor_profile_only_does_no_bulk_coarse_graining(tmp_path, capsys, monkeypatch):
-    from compare import coarse_grain as cg
+    from compare import contact_stress as cg
 
     s = scene.loads(BOTH_FLOOR)
     pl = plan.make_plan(s)
-    assert pl.coarse_grain.grid is None and "bulk coarse-graining" in pl.skipped()
+    assert pl.pairing.grid is None and "bulk coarse-graining" in pl.skipped()
     assert "continuum bulk fields" in pl.skipped()
     for name in ("coarse_grain_grid", "stress_grid", "stress", "coarse_grain"):
         _forbid(monkeypatch, cg, name)
@@ -145,7 +146,7 @@ def test_floor_profile_only_does_no_bulk_coarse_graining(tmp_path, capsys, monke
     assert "micro_floor_szz" in ds and "continuum_floor_szz" in ds
     # the instrumentation does catch a bulk request
     bulk = scene.loads(BOTH_FLOOR.replace('outputs = ["floor_profile"]', 'outputs = ["bulk_fields"]'))
-    assert plan.make_plan(bulk).coarse_grain.grid == (41, 21)
+    assert plan.make_plan(bulk).pairing.grid == (41, 21)
     from slab import run
 
     with pytest.raises(AssertionError, match="coarse_grain_grid must not be called"):
@@ -202,9 +203,16 @@ def test_run_writes_verified_result_report_and_figures(tmp_path, capsys):
     o = tmp_path / "o"
     ds = study.read_result(o / "result.nc")
     assert ds.attrs["scene_hash"] == scene.load(p).content_hash()
-    # the floor profile integrates to the applied load (coarse-graining conserves force)
+    # the floor profile on the slab [-L/2, L/2] carries the floor forces times the part of
+    # each one's kernel marginal that lies on the slab (coarse-graining conserves force)
+    from compare.kernels import kernel
+
     x = ds["x_floor"].values
-    assert np.trapezoid(ds["micro_floor_szz"].values, x) == pytest.approx(-1.0, rel=2e-2)
+    xc, fz = ds["x_contact"].values, ds["micro_floor_fz"].values
+    assert fz.sum() == pytest.approx(-1.0, abs=1e-12)
+    fine = np.linspace(x[0], x[-1], 20001)
+    inside = [np.trapezoid(kernel("gaussian", 1.0).marginal(fine - c), fine) for c in xc]
+    assert np.trapezoid(ds["micro_floor_szz"].values, x) == pytest.approx(np.dot(fz, inside), rel=1e-4)
     for stem in ("floor_profile", "force_chains", "force_distribution"):
         assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
     assert "skipped" in (o / "report.txt").read_text()

@@ -16,7 +16,7 @@ from scipy.integrate import quad
 import compare
 import micro
 from micro.stiffness import affine_tension
-from compare.coarse_grain import Contacts, body_force, contacts, stress, stress_grid, stress_line
+from compare.contact_stress import Contacts, body_force, contacts, stress, stress_grid, stress_line
 from compare.kernels import kernel
 from continuum.material import Material, NearSingularMaterialWarning
 
@@ -380,10 +380,6 @@ def test_bad_input(slab_solutions):
         compare.coarse_grain(sol, pts, width=-1.0)
     with pytest.raises(ValueError, match="kernel"):
         compare.coarse_grain(sol, pts, kernel="triangle")
-    with pytest.raises(ValueError, match="inside the slab"):
-        compare.coarse_grain(sol, np.array([[0.0, -0.5]]))
-    with pytest.raises(ValueError, match="inside the slab"):
-        compare.coarse_grain(sol, np.array([[40.0, 3.0]]))
     with pytest.raises(ValueError, match="points"):
         compare.coarse_grain(sol, np.array([[0.0, np.nan]]))
 
@@ -406,10 +402,83 @@ def test_interface_spelling(slab_solutions):
     sol = slab_solutions["vertical_roller"]
     pts = np.array([[0.0, 5.0], [3.0, 2.0]])
     out = compare.coarse_grain(sol, pts, width=1.0, kernel="gaussian")
-    full = compare.coarse_grain.coarse_grain(sol, pts, 1.0, "gaussian", full=True)
+    full = compare.coarse_grain(sol, pts, 1.0, "gaussian", full=True)
     assert out.shape == (2, 3)
     assert np.array_equal(out, full[:, [0, 1, 0], [0, 1, 1]])
     assert out[0, 1] < 0  # compression under the load, tension positive
+
+
+def test_points_anywhere_the_field_decays_outside(slab_solutions):
+    """Outside the network the field is defined: below the floor it is the floor contacts'
+    segments smeared, beyond one kernel cutoff of every segment it vanishes exactly."""
+    sol = slab_solutions["vertical_roller"]
+    c = contacts(sol)
+    ends = np.concatenate([c.start, c.end])
+    below = np.array([[0.0, -0.3], [2.0, -1.0]])  # under the floor, within the kernel's reach
+    far = np.array([[0.0, ends[:, 1].min() - 3.0 - 1e-9], [ends[:, 0].max() + 3.0 + 1e-9, 5.0], [1e3, -1e3]])
+    s_below = compare.coarse_grain(sol, below, width=1.0)
+    assert np.all(s_below[:, 1] < 0)  # the floor reactions press up: compressive
+    np.testing.assert_array_equal(compare.coarse_grain(sol, far, width=1.0), 0.0)
+    # the grid form agrees with the scattered form off the network too
+    g = compare.coarse_grain_grid(sol, np.array([-20.0, 0.0, 2.0]), np.array([-1.0, -0.3]), width=1.0)
+    np.testing.assert_allclose(g[1, 1], s_below[0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(g[0, 2], s_below[1], rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(g[:, 0], 0.0)
+
+
+class _HalfSegments:
+    """A hand-made solution offering ``contact_segments()`` (as a frictional packing
+    does): half-segments centre -> contact point with the full force on that particle."""
+
+    def __init__(self, start, vector, force, network=None):
+        self._seg = (start, vector, force)
+        self.network = network
+
+    def contact_segments(self):
+        return self._seg
+
+
+def test_contact_segments_of_central_bonds_reproduce_the_bond_stress(slab_solutions):
+    """Two half-segments per bond, centre to midpoint, each with the bond's force on its
+    particle: the same stress as the bond itself (the bond's term -f_ij (x) r_ij split in
+    two), to round-off."""
+    sol = slab_solutions["oblique_roller"]
+    net = sol.network
+    pos, b = net.positions, net.bonds
+    whole = Contacts.from_bonds(pos, b, sol.bond_forces)
+    mid = 0.5 * (pos[b[:, 0]] + pos[b[:, 1]])
+    start = np.concatenate([pos[b[:, 0]], pos[b[:, 1]]])
+    vector = np.concatenate([mid - pos[b[:, 0]], mid - pos[b[:, 1]]])
+    force = np.concatenate([whole.force, -whole.force])
+
+    class Halves(_HalfSegments):
+        def boundary_contacts(self):
+            return sol.boundary_contacts()
+
+    half = Halves(start, vector, force, network=net)
+    pts = np.array([[0.0, 5.0], [3.0, 2.0], [-7.3, 9.1], [0.2, 0.4]])
+    ref = compare.coarse_grain(sol, pts, width=1.0, full=True)
+    np.testing.assert_allclose(compare.coarse_grain(half, pts, width=1.0, full=True), ref, rtol=1e-12,
+                               atol=1e-14 * np.abs(ref).max())
+
+
+def test_contact_segments_carry_the_tangential_force():
+    """One contact with a tangential force: the coarse-grained stress integrates over the
+    plane to sum(-f (x) (start - end)) of its two halves, -f_12 (x) r_12, asymmetric part
+    included (a central-force reading would have a symmetric integral)."""
+    r1, r2 = np.array([0.0, 0.0]), np.array([0.6, 0.8])  # |r12| = 1
+    cpt = 0.5 * (r1 + r2)
+    f12 = np.array([0.3, -1.1])  # force on 1 by 2: not along r12
+    sol = _HalfSegments(np.array([r1, r2]), np.array([cpt - r1, cpt - r2]), np.array([f12, -f12]))
+    x = np.linspace(-5.0, 5.6, 425)
+    z = np.linspace(-5.0, 5.8, 433)
+    s = compare.coarse_grain_grid(sol, x, z, width=0.7, full=True)  # (nz, nx, 2, 2)
+    integral = np.trapezoid(np.trapezoid(s, x, axis=1), z, axis=0)
+    expected = -np.outer(f12, r1 - r2)
+    # the trapezoidal rule on a 0.025 grid: the truncated kernel jumps by exp(-9) at its
+    # cutoff, a quadrature error of a few 1e-8 relative
+    np.testing.assert_allclose(integral, expected, rtol=1e-6, atol=0)
+    assert abs(expected[0, 1] - expected[1, 0]) > 0.5
 
 
 def test_cost_is_bonds_times_support_not_bonds_times_points(monkeypatch):

@@ -7,22 +7,18 @@ import numpy as np
 import pytest
 
 import micro
+from compare import measures
 from continuum import Floor, Material, PointForce, series
-from micro.equivalent import floor_share, floor_stress
+from micro.equivalent import floor_share
 
 
 def floor_error(R, K1, K2, floor="rigid"):
-    h = (R - 1) * math.sqrt(3) / 2
-    C = int(round(2 * h)) | 1  # aspect L/h ~ 2, odd: a centred load
-    net = micro.triangular_lattice(C, R, K1=K1, K2=K2)
+    """The floor distance err_floor (compare.measures) of ``R`` rows at L/h = 2."""
+    net = micro.slab_lattice(R, aspect=2.0, K1=K1, K2=K2)
     sol = micro.solve(net, floor=floor)
-    x, s_micro = floor_stress(sol)
     slab = micro.equivalent_slab(net, floor=floor)
-    s_cont = series.floor_stress(slab, PointForce(1.0, 90.0), x)
-    # the two corner contacts (on the wall lines) carry the zig-zag wall's discrete boundary
-    # layer, an O(1) relative local difference; the comparison is over the other contacts
-    inner = floor_share(net, x) == 1.0
-    return h, np.linalg.norm((s_micro - s_cont)[inner]) / np.linalg.norm(s_cont[inner])
+    d = measures.floor_distance(sol, series.solve(slab, PointForce(1.0, 90.0)), slab)
+    return slab.height, d.value
 
 
 @pytest.mark.parametrize("K1, K2, floor", [

@@ -117,8 +117,10 @@ def test_columns_follow_rows_through_the_aspect():
     s = scene.loads(MICRO)
     assert s.micro.columns % 2 == 1
     big = s.with_values({"micro.rows": 20})
-    height = 19 * math.sqrt(3) / 2 + 1
-    assert abs(big.micro.columns / height - 2.0) < 0.1
+    # the aspect is L/h of the equivalent slab: L = columns - 1, h = (rows - 1) sqrt(3)/2,
+    # odd columns within one of 2 h
+    height = 19 * math.sqrt(3) / 2
+    assert abs((big.micro.columns - 1) - 2.0 * height) <= 1.0
     fixed = scene.loads(MICRO + "columns = 9\n").with_values({"micro.rows": 20})
     assert fixed.micro.columns == 9
 

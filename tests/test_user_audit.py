@@ -74,7 +74,7 @@ def test_force_distribution_takes_solutions():
 # ---------------------------------------------------------------------------- compare
 def test_coarse_grain_narrow_kernel_is_bounded_and_exact(monkeypatch):
     # width=1e-9 split every bond into 1e9 pieces: MemoryError (1.6 TiB) from numpy
-    from compare import coarse_grain as cg
+    from compare import contact_stress as cg
 
     sol = micro.solve(micro.triangular_lattice(11, 6))
     pts = np.array([[0.0, 2.0], [0.25, 3.1], [1.0, 2.6], [-0.7, 1.4]])
@@ -177,7 +177,7 @@ def test_crossover_refuses_what_it_cannot_model(sections, key):
 def test_coarse_floor_stress_is_float_even_out_of_reach():
     # bincount over no pairs returned int zeros: array([0]) of dtype int64
     sol = micro.solve(micro.triangular_lattice(11, 6))
-    far = compare.coarse_grain.floor_stress(sol, [100.0, 200.0])
+    far = compare.floor_stress(sol, [100.0, 200.0])
     assert far.dtype == np.float64 and np.array_equal(far, [0.0, 0.0])
 
 

@@ -61,7 +61,7 @@ Reference (every section is optional unless marked; defaults in brackets)::
     [micro]                              # the spring network (models include micro)
     rows = 16                            # integer >= 2 (required with micro)
     columns = 33                         # integer >= 3 [from aspect]
-    aspect = 2.0                         # width/height used when columns is not given [2.0]
+    aspect = 2.0                         # L/h of the equivalent slab when columns is not given [2.0]
     disorder = 0.0                       # positional disorder amplitude (units of d) in [0, 0.5) [0.0]
     disorder_kind = "uniform"            # uniform | sign | gaussian | radial ["uniform"]
     cutoff = 1.02                        # bond cutoff distance in (0, 1.7] [none: lattice bonds]

@@ -14,8 +14,10 @@ import json
 from dataclasses import dataclass, field
 from typing import Optional
 
+import micro
+
 from .rules import normalise
-from .schema import LABEL_KEYS, ROW_SPACING, STUDY_SECTIONS
+from .schema import LABEL_KEYS, STUDY_SECTIONS
 from .specs import (CompareSpec, ContinuumSpec, CrossoverSpec, FloorSpec, LoadSpec, MaterialSpec, MicroSpec,
                     SlabSpec, StudySpec)
 from .validate import set_path
@@ -112,11 +114,10 @@ def diff(a: dict, b: dict, prefix: str = "") -> list[str]:
 
 
 def columns_for(rows: int, aspect: float) -> int:
-    """An odd number of columns (so that one particle sits on the centre line) giving
-    width/height close to ``aspect`` for ``rows`` rows of spacing sqrt(3)/2."""
-    height = (rows - 1) * ROW_SPACING + 1.0
-    c = max(3, int(round(aspect * height)))
-    return c if c % 2 == 1 else c + 1
+    """Odd columns whose equivalent slab has ``L/h`` closest to ``aspect``: the one rule,
+    :func:`micro.columns_for` (the same network as ``slab crossover`` and
+    :func:`compare.crossover.run` build)."""
+    return micro.columns_for(rows, aspect)
 
 
 def _build(n: dict, source: str) -> Scene:

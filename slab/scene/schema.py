@@ -8,11 +8,11 @@ is checked against the schema is in :mod:`slab.scene.validate`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Optional
 
 from core import checks
+from micro.lattice import ROW_SPACING  # noqa: F401  (re-exported by slab.scene; defined once, in micro)
 
 
 class SceneError(ValueError):
@@ -164,7 +164,6 @@ COMPRESSION_OUTPUTS = ("force_chains", "force_distribution", "bulk_fields")
 DEFAULT_ASPECT = 2.0
 DEFAULT_RTOL = 1e-2
 DEFAULT_STRAIN = 0.01
-ROW_SPACING = math.sqrt(3.0) / 2.0
 #: The largest scene file read (bytes): a scene is a few hundred bytes of TOML, and a path
 #: such as /dev/zero must not be read without limit.
 MAX_SCENE_BYTES = 1 << 20

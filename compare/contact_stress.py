@@ -69,8 +69,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
-import types
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -364,7 +362,7 @@ def _points_stress(seg: _Segments, ker: Kernel, points, workers=None):
     return _run(list(range(0, seg.n, step)), chunk, (npts, 4), workers)
 
 
-def _as_kernel(kernel, width, cutoff) -> Kernel:
+def as_kernel(kernel, width, cutoff) -> Kernel:
     if isinstance(kernel, Kernel):
         return kernel
     if not isinstance(kernel, str):
@@ -404,7 +402,7 @@ def stress(points, contacts: Contacts, width=1.0, kernel="gaussian", *, cutoff=N
     -------
     ndarray, force per length (2D stress), tension positive.
     """
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     points = checks.finite_array("points", points, shape=(None, 2))
     seg = _Segments(contacts, max_len=ker.cutoff)
     return _finish(_points_stress(seg, ker, points, workers), full, (points.shape[0],))
@@ -415,7 +413,7 @@ def stress_grid(x, z, contacts: Contacts, width=1.0, kernel="gaussian", *, cutof
     """Coarse-grained contact stress on the tensor grid ``x`` (nx,) by ``z`` (nz,)
     (each strictly increasing, spacing arbitrary).  Returns ``(nz, nx, 3)`` (or
     ``(nz, nx, 2, 2)`` with ``full``); row ``j`` is height ``z[j]``."""
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     x = _increasing("x", x)
     z = _increasing("z", z)
     seg = _Segments(contacts, max_len=ker.cutoff)
@@ -437,7 +435,7 @@ def body_force(points, positions, forces, width=1.0, kernel="gaussian", *, cutof
     """Coarse-grained density ``b(r) = sum_i F_i phi(r - r_i)`` of point forces
     ``forces`` (N, 2) applied at ``positions`` (N, 2); (n, 2), force per area.
     With it ``div sigma + b = 0`` exactly (see the module docstring)."""
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     points = checks.finite_array("points", points, shape=(None, 2))
     positions = checks.finite_array("positions", positions, shape=(None, 2))
     forces = checks.finite_array("forces", forces, shape=(positions.shape[0], 2))
@@ -460,7 +458,7 @@ def traction(x, contact_x, contact_force, width=1.0, kernel="gaussian", *, cutof
 
     contact_x (M,), contact_force (M,) or (M, k); returns (n,) or (n, k).
     """
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     x = checks.finite_array("x", x, shape=(None,))
     cx = checks.finite_array("contact_x", contact_x, shape=(None,))
     F = checks.finite_array("contact_force", contact_force)
@@ -488,27 +486,42 @@ LOAD_AT = ("centre", "surface")
 
 
 def contacts(sol, load_at="centre") -> Contacts:
-    """The force-carrying segments of a micro solution: every bond (reference
-    positions, central force ``sol.bond_forces``) and every boundary contact
-    (``sol.boundary_contacts()``: segment from the particle centre to the contact
-    point).  ``load_at="surface"`` adds the external point forces as contacts at the
-    top of their particles (see the module docstring); ``"centre"`` (default, the
-    literal formula) leaves them as body forces."""
+    """The force-carrying segments of a micro solution.
+
+    Particle-particle contacts: if the solution offers ``sol.contact_segments()``
+    returning ``(start (M, 2), vector (M, 2), force (M, 2))`` -- half-segments from a
+    particle centre to the contact point with the full (normal + tangential) force on
+    that particle -- those are used (both halves of a contact together carry
+    ``-f_ij (x) r_ij``, the bond's term); otherwise every bond of ``sol.network``
+    (reference positions) with its central force ``sol.bond_forces``.  Then every
+    boundary contact (``sol.boundary_contacts()``: a segment from the particle centre
+    to the contact point).  ``load_at="surface"`` adds the external point forces as
+    contacts at the top of their particles (see the module docstring); ``"centre"``
+    (default, the literal formula) leaves them as body forces."""
     checks.choice("load_at", load_at, LOAD_AT)
-    net, tension = _network_and_forces(sol)
-    pos = np.asarray(net.positions, dtype=np.float64)
-    parts = [Contacts.from_bonds(pos, np.asarray(net.bonds), tension)]
+    halves = getattr(sol, "contact_segments", None)
+    if callable(halves):
+        start, vector, force = (np.asarray(a, dtype=np.float64) for a in halves())
+        start = checks.finite_array("contact_segments start", start, shape=(None, 2))
+        vector = checks.finite_array("contact_segments vector", vector, shape=(start.shape[0], 2))
+        parts = [Contacts(start, start + vector, force)]
+        net = getattr(sol, "network", None)
+        pos = None if net is None else np.asarray(net.positions, dtype=np.float64)
+    else:
+        net, tension = _network_and_forces(sol)
+        pos = np.asarray(net.positions, dtype=np.float64)
+        parts = [Contacts.from_bonds(pos, np.asarray(net.bonds), tension)]
     bc = getattr(sol, "boundary_contacts", None)
-    if callable(bc):
+    if callable(bc) and pos is not None:
         particle, point, force = bc()
         particle = np.asarray(particle, dtype=np.int64)
         if particle.size:
             parts.append(Contacts(pos[particle], np.asarray(point, float), np.asarray(force, float)))
-    if load_at == "surface":
+    if load_at == "surface" and pos is not None:
         ext = np.asarray(getattr(sol, "external_forces", np.zeros_like(pos)), dtype=np.float64)
         loaded = np.flatnonzero(np.any(ext != 0, axis=1))
         if loaded.size:
-            r = np.asarray(net.radius, dtype=np.float64)[loaded]
+            r = np.broadcast_to(np.asarray(net.radius, dtype=np.float64), (pos.shape[0],))[loaded]
             top = pos[loaded] + np.column_stack([np.zeros_like(r), r])
             parts.append(Contacts(pos[loaded], top, ext[loaded]))
     return Contacts.concatenate(parts)
@@ -539,31 +552,19 @@ def _network_and_forces(sol):
     return net, tension
 
 
-def _check_inside(sol, points, name="points"):
-    xmin, xmax, zmin, zmax = domain(sol)
-    tol = 1e-9 * max(1.0, xmax - xmin, zmax - zmin)
-    px, pz = points[..., 0], points[..., 1]
-    bad = (px < xmin - tol) | (px > xmax + tol) | (pz < zmin - tol) | (pz > zmax + tol)
-    if np.any(bad):
-        i = int(np.flatnonzero(bad.ravel())[0])
-        p = points.reshape(-1, 2)[i]
-        raise ValueError(
-            f"{name} must lie inside the slab {xmin:g} <= x <= {xmax:g}, {zmin:g} <= z <= {zmax:g}; "
-            f"got ({p[0]:g}, {p[1]:g}) (use compare.coarse_grain.stress for points anywhere)"
-        )
-
-
 def coarse_grain(sol, points, width=1.0, kernel="gaussian", *, cutoff=None, load_at="centre", full=False):
-    """Coarse-grained stress of a micro solution at points inside the slab.
+    """Coarse-grained stress of a micro solution at any points.
 
     Parameters
     ----------
     sol : micro solution
-        Needs ``sol.network`` (positions, bonds, radius), ``sol.bond_forces`` and,
-        for the boundary contacts, ``sol.boundary_contacts()``.
+        Needs ``sol.contact_segments()`` or ``sol.network`` (positions, bonds, radius)
+        with ``sol.bond_forces``, and, for the boundary contacts,
+        ``sol.boundary_contacts()`` (see :func:`contacts`).
     points : (n, 2) array
-        ``(x, z)`` inside the network's extent (centres +- radius), in the network's
-        frame (``x`` from the loaded particle, floor at ``z = 0``).
+        ``(x, z)`` anywhere, in the network's frame (``x`` from the loaded particle,
+        floor at ``z = 0``); the field is defined everywhere and vanishes farther than
+        the kernel cutoff from every contact segment.
     width : float
         Kernel RMS radius in particle diameters, > 0 (Gaussian:
         ``phi = exp(-(r/w)**2)/(pi w**2)``).
@@ -574,18 +575,16 @@ def coarse_grain(sol, points, width=1.0, kernel="gaussian", *, cutoff=None, load
     -------
     (n, 3) ``sxx, szz, sxz`` (tension positive), or (n, 2, 2) with ``full``.
     """
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     points = checks.finite_array("points", points, shape=(None, 2))
-    _check_inside(sol, points)
     return stress(points, contacts(sol, load_at), kernel=ker, full=full)
 
 
 def coarse_grain_grid(sol, x, z, width=1.0, kernel="gaussian", *, cutoff=None, load_at="centre", full=False):
     """:func:`coarse_grain` on the tensor grid ``x`` by ``z``: ``(nz, nx, 3)``."""
-    ker = _as_kernel(kernel, width, cutoff)
+    ker = as_kernel(kernel, width, cutoff)
     x = _increasing("x", x)
     z = _increasing("z", z)
-    _check_inside(sol, np.array([[x[0], z[0]], [x[-1], z[-1]]]), "grid")
     return stress_grid(x, z, contacts(sol, load_at), kernel=ker, full=full)
 
 
@@ -593,18 +592,10 @@ def floor_stress(sol, x, width=1.0, kernel="gaussian", *, cutoff=None) -> np.nda
     """Coarse-grained floor stress ``sigma_zz(x, 0)`` (n,): the floor forces per unit
     length smeared with the kernel's 1D marginal (see the module docstring).
     ``x`` measured from the loaded particle; negative = the slab presses on the floor."""
-    ker = _as_kernel(kernel, width, cutoff)
-    _network_and_forces(sol)
+    ker = as_kernel(kernel, width, cutoff)
+    if not callable(getattr(sol, "contact_segments", None)):
+        _network_and_forces(sol)
+    if not callable(getattr(sol, "floor_forces", None)):
+        raise ValueError("floor_stress needs a micro solution with sol.floor_forces() (from micro.solve)")
     xf, fz = sol.floor_forces()
     return traction(x, np.asarray(xf, float), np.asarray(fz, float), kernel=ker)
-
-
-class _CallableModule(types.ModuleType):
-    """``compare.coarse_grain`` is this module and, called, :func:`coarse_grain`
-    (the INTERFACE.md spelling), so ``compare.coarse_grain.stress_grid`` works too."""
-
-    def __call__(self, sol, points, width=1.0, kernel="gaussian", **kwargs):
-        return coarse_grain(sol, points, width, kernel, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

@@ -1,0 +1,448 @@
+"""The one pipeline: a network, its solution, the equivalent continuum slab, its
+solution, the coarse-grained fields and the micro-continuum distances, for one
+description, building only what the description asks for.
+
+A :class:`Pairing` says what to build: the network (:class:`MicroPlan`, or a network
+passed to :func:`run`), the load (:class:`LoadPlan`), the floor and walls, the continuum
+solution (:class:`ContinuumPlan`; the counterpart of a network is its equivalent slab,
+:func:`micro.equivalent_slab`), the coarse-graining (:class:`CoarseGrainPlan`), the floor
+profile (``floor_points``), the bulk fields (``grid``) and the distances (``measures``,
+names of :mod:`compare.measures`).  :func:`run` executes it and returns a
+:class:`Paired` that records what was built, what was skipped and the time of each
+stage.  ``slab run``, ``slab crossover``, :func:`compare.crossover.run` and
+:func:`compare.overlay.compute` are thin layers over :func:`run`.
+
+Frames: the arrays of a :class:`Paired` are in the continuum frame of
+:mod:`micro.equivalent` (``x`` from the loaded particle, floor ``z = 0`` at the
+bottom-row centres, slab ``-L/2 <= x <= L/2``, ``0 <= z <= h``); the coarse-grained
+field at ``(x, z)`` is evaluated at the network point ``(x, z + z0)``,
+``z0 = Paired.z0``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+import micro
+from continuum import PointForce, Slab, series
+from continuum import solve as fe_solve
+from continuum.material import NearSingularMaterialWarning
+from core import checks
+from micro.distribution import force_distribution
+from micro.equivalent import equivalent_height, equivalent_width, floor_level
+
+from . import contact_stress as cs
+from . import measures as M
+from .kernels import kernel as make_kernel
+
+METHODS = ("series", "fe")
+LOAD_KINDS = ("point", "compression")
+
+
+# ----------------------------------------------------------------------------- the description
+@dataclass(frozen=True)
+class MicroPlan:
+    """The network: :func:`micro.slab_lattice` of these parameters, and how it is solved.
+
+    ``columns`` is the resolved number (``micro.columns_for(rows, aspect)`` when a scene
+    gives an aspect); ``one_sided`` springs are solved by the active set.
+    """
+
+    rows: int
+    columns: int
+    K1: float = 1.0
+    K2: float = 1.0
+    disorder: float = 0.0
+    disorder_kind: str = "uniform"
+    cutoff: Optional[float] = None
+    seed: Optional[int] = None
+    layout: str = "symmetric"
+    one_sided: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "rows", checks.integer("rows", self.rows, low=2))
+        object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
+
+    @property
+    def active_set(self) -> bool:
+        return self.one_sided
+
+    def build(self):
+        """The network (:func:`micro.slab_lattice`)."""
+        return micro.slab_lattice(self.rows, columns=self.columns, K1=self.K1, K2=self.K2, disorder=self.disorder,
+                                  cutoff=self.cutoff, seed=self.seed, disorder_kind=self.disorder_kind,
+                                  layout=self.layout)
+
+
+@dataclass(frozen=True)
+class LoadPlan:
+    """A point force ``magnitude`` at ``angle`` degrees on the loaded particle (and the
+    top-centre of the slab) with ``gravity`` (weight per unit area, down), or an
+    isotropic ``compression`` of the network by ``strain`` (no floor, no continuum)."""
+
+    kind: str = "point"
+    magnitude: float = 1.0
+    angle: float = 90.0
+    gravity: float = 0.0
+    strain: Optional[float] = None
+
+    def __post_init__(self):
+        checks.choice("load kind", self.kind, LOAD_KINDS)
+        object.__setattr__(self, "magnitude", checks.nonnegative("magnitude", self.magnitude))
+        object.__setattr__(self, "angle", checks.real("angle", self.angle))
+        object.__setattr__(self, "gravity", checks.nonnegative("gravity", self.gravity))
+        if self.kind == "compression":
+            object.__setattr__(self, "strain", checks.real("strain", self.strain))
+
+    def force(self) -> PointForce:
+        return PointForce(self.magnitude, self.angle)
+
+
+@dataclass(frozen=True)
+class ContinuumPlan:
+    """How the continuum is solved: ``method`` ``"series"`` (truncated to ``rtol``, the
+    series' default when None) or ``"fe"`` (:func:`continuum.solve` with ``order``,
+    ``rtol``, ``resolution``, ``solver``; ``predicted_resolution`` is the plan's
+    prediction, for the report)."""
+
+    method: str
+    order: Optional[int] = None
+    rtol: Optional[float] = None
+    resolution: Optional[float] = None
+    solver: str = "auto"
+    predicted_resolution: Optional[float] = None
+
+    def __post_init__(self):
+        checks.choice("continuum method", self.method, METHODS)
+
+
+@dataclass(frozen=True)
+class CoarseGrainPlan:
+    """Coarse-graining of the network: kernel ``kernel`` of width ``width`` (d), and the
+    extra widths of the floor profile (``floor_widths``, for overlays)."""
+
+    width: float = 1.0
+    kernel: str = "gaussian"
+    floor_widths: tuple = ()
+
+    def __post_init__(self):
+        make_kernel(self.kernel, self.width)
+        for w in self.floor_widths:
+            checks.positive("floor_widths", w)
+
+
+@dataclass(frozen=True)
+class Pairing:
+    """What :func:`run` builds (module docstring).
+
+    Attributes
+    ----------
+    micro : MicroPlan or None
+        The network; None: no micro side (unless a network is passed to :func:`run`).
+    continuum : ContinuumPlan or None
+        None: no continuum solution.
+    coarse_grain : CoarseGrainPlan or None
+        None: no coarse-graining (no micro floor profile or bulk field, no ``err_cg`` or
+        ``err_bulk``).
+    load : LoadPlan
+    floor : "rigid", "frictionless" or ("winkler", kn, kt)
+        The network's floor (its continuum counterpart: :func:`micro.equivalent_slab`).
+    walls : {"roller", "clamped", "free", "mirror"}
+    slab : continuum.Slab, optional
+        The continuum slab when there is no network (a network's is its equivalent slab).
+    floor_points : int or None
+        Points of the floor profile on ``[-L/2, L/2]``; None: no floor profile.
+    grid : (nx, nz) or None
+        The bulk fields on an ``nx`` by ``nz`` grid over the slab; None: none.
+    measures : tuple of str
+        Names in :data:`compare.measures.NAMES`.
+    force_distribution : bool
+        Also the distribution of bond forces (:func:`micro.distribution.force_distribution`).
+    """
+
+    micro: Optional[MicroPlan] = None
+    continuum: Optional[ContinuumPlan] = None
+    coarse_grain: Optional[CoarseGrainPlan] = None
+    load: LoadPlan = LoadPlan()
+    floor: object = "rigid"
+    walls: str = "roller"
+    slab: Optional[Slab] = None
+    floor_points: Optional[int] = None
+    grid: Optional[tuple] = None
+    measures: tuple = ()
+    force_distribution: bool = False
+
+    def __post_init__(self):
+        for m in self.measures:
+            checks.choice("measures", m, M.NAMES)
+        object.__setattr__(self, "measures", tuple(self.measures))
+        if self.floor_points is not None:
+            object.__setattr__(self, "floor_points", checks.integer("floor_points", self.floor_points, low=3))
+        if self.grid is not None:
+            g = tuple(self.grid)
+            if len(g) != 2:
+                raise ValueError(f"grid must be (nx, nz), two integers >= 2, got {self.grid!r}")
+            object.__setattr__(self, "grid", tuple(checks.integer("grid", n, low=2) for n in g))
+        if self.load.kind == "compression" and (self.continuum is not None or self.measures):
+            raise ValueError("load kind 'compression' has no continuum counterpart: continuum and measures "
+                             "must be empty")
+        if self.continuum is not None and self.continuum.method == "series" and self.walls != "roller":
+            raise ValueError(f"continuum method 'series' needs walls='roller', got walls={self.walls!r}; "
+                             "use method 'fe'")
+
+
+# ----------------------------------------------------------------------------- the result
+@dataclass
+class Paired:
+    """What :func:`run` built (None where it was not built).
+
+    Attributes
+    ----------
+    pairing : Pairing
+    network, sol : micro network and solution
+    slab : continuum.Slab
+        The equivalent slab of the network (with the network's weight spread over it),
+        or the pairing's slab.
+    continuum : continuum solution (series or FE)
+    z0 : float
+        Network height of the continuum floor (:func:`micro.equivalent.floor_level`).
+    floor : dict
+        The floor profile: ``x`` (n,), ``continuum`` (``sigma_zz(x, 0)``), ``micro``
+        (coarse-grained, width ``w``), ``micro_widths`` ({w: (n,)} for the extra widths),
+        ``x_contact``, ``fz_contact`` (the micro floor forces), ``continuum_contact``
+        (``sigma_zz`` at the contacts, clipped to the slab).
+    bulk : dict
+        ``x`` (nx,), ``z`` (nz,) and ``micro``, ``continuum`` (nz, nx, 3) ``sxx, szz, sxz``
+        (the continuum NaN at the load point, where it is singular).
+    distances : dict
+        ``{name: compare.measures.Distance}``.
+    distribution : micro.distribution.ForceDistribution
+    info : dict
+        ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
+        ``calls`` ({function: count}), ``solvers`` and the solvers' own ``info``.
+    """
+
+    pairing: Pairing
+    network: object = None
+    sol: object = None
+    slab: object = None
+    continuum: object = None
+    z0: float = 0.0
+    floor: dict = field(default_factory=dict)
+    bulk: dict = field(default_factory=dict)
+    distances: dict = field(default_factory=dict)
+    distribution: object = None
+    info: dict = field(default_factory=dict)
+
+    def measure(self, name) -> float:
+        """The value of a distance, NaN if it was not computed."""
+        d = self.distances.get(name)
+        return float("nan") if d is None else float(d.value)
+
+
+def gravity_per_particle(gravity: float) -> float:
+    """Weight per particle of a triangular lattice (d = 1) for a weight per unit area:
+    each particle occupies ``sqrt(3)/2``."""
+    return gravity * micro.ROW_SPACING
+
+
+def solve_continuum(cplan: ContinuumPlan, slab, force):
+    """The continuum solution of ``slab`` under ``force`` as ``cplan`` says."""
+    if cplan.method == "series":
+        if cplan.rtol is None:
+            return series.solve(slab, force)
+        return series.solve(slab, force, rtol=min(cplan.rtol, 0.1))
+    kw = {}
+    if cplan.resolution is not None:
+        kw["resolution"] = cplan.resolution
+    if cplan.solver != "auto":
+        kw["solver"] = cplan.solver
+    return fe_solve(slab, force, order=cplan.order if cplan.order is not None else 2, rtol=cplan.rtol, **kw)
+
+
+def counterpart(pairing: Pairing, net):
+    """The continuum slab of a network: its equivalent slab, with the network's total
+    weight spread over it as gravity (each particle weighs ``gravity * sqrt(3)/2``)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NearSingularMaterialWarning)
+        slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls)
+    if pairing.load.gravity:
+        weight = net.positions.shape[0] * gravity_per_particle(pairing.load.gravity)
+        slab = dataclasses.replace(slab, gravity=weight / (slab.width * slab.height))
+    return slab
+
+
+def _extent(net, slab):
+    if slab is not None:
+        return float(slab.width), float(slab.height)
+    return equivalent_width(net), equivalent_height(net)
+
+
+def run(pairing: Pairing, network=None, on_stage=None) -> Paired:
+    """Execute ``pairing`` (module docstring); ``network`` replaces the one
+    ``pairing.micro`` describes; ``on_stage(name)`` is called after each built stage
+    (for progress bars)."""
+    p = pairing
+    built, skipped, times, calls = [], [], {}, {}
+    out = Paired(p)
+
+    def stage(name, t0):
+        built.append(name)
+        times[name] = time.perf_counter() - t0
+        if on_stage is not None:
+            on_stage(name)
+
+    # ------------------------------------------------------------------ micro
+    net = network
+    if net is None and p.micro is not None:
+        t0 = time.perf_counter()
+        net = p.micro.build()
+        stage("network", t0)
+    if net is not None:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", micro.DroppedLoadWarning)
+            if p.load.kind == "compression":
+                sol = micro.compress(net, strain=p.load.strain)
+                calls["micro.compress"] = 1
+            else:
+                sol = micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
+                                  one_sided=p.micro.one_sided if p.micro is not None else False,
+                                  gravity=gravity_per_particle(p.load.gravity))
+                calls["micro.solve"] = 1
+        for w in caught:
+            if issubclass(w.category, micro.DroppedLoadWarning):
+                out.info["micro_warning"] = str(w.message)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        stage("micro solution", t0)
+        out.network, out.sol, out.z0 = net, sol, floor_level(net)
+    else:
+        skipped.append("micro solution")
+
+    # ------------------------------------------------------------------ continuum
+    has_point_load = p.load.kind == "point"
+    if net is not None and has_point_load:
+        out.slab = counterpart(p, net)
+    elif p.slab is not None:
+        out.slab = p.slab
+    if p.continuum is not None:
+        if out.slab is None:
+            raise ValueError("pairing: a continuum solution needs a network or a slab")
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.continuum = solve_continuum(p.continuum, out.slab, p.load.force())
+        calls["continuum." + ("series.solve" if p.continuum.method == "series" else "solve")] = 1
+        stage("continuum solution", t0)
+    else:
+        skipped.append("continuum solution")
+    csol, sol = out.continuum, out.sol
+    cgp = p.coarse_grain if sol is not None else None
+    L, h = _extent(net, out.slab) if (net is not None or out.slab is not None) else (None, None)
+
+    # ------------------------------------------------------------------ floor profile
+    if p.floor_points is not None and (csol is not None or (cgp is not None and has_point_load)):
+        t0 = time.perf_counter()
+        x = np.linspace(-L / 2, L / 2, p.floor_points)
+        fl = dict(x=x)
+        if csol is not None:
+            fl["continuum"] = np.asarray(csol.floor_stress(x), dtype=np.float64)
+        if sol is not None and has_point_load:
+            xc, fz = sol.floor_forces()
+            fl["x_contact"], fl["fz_contact"] = np.asarray(xc, float), np.asarray(fz, float)
+            if csol is not None:
+                fl["continuum_contact"] = np.asarray(csol.floor_stress(np.clip(fl["x_contact"], -L / 2, L / 2)),
+                                                     dtype=np.float64)
+            if cgp is not None:
+                fl["micro"] = cs.floor_stress(sol, x, width=cgp.width, kernel=cgp.kernel)
+                fl["micro_widths"] = {w: cs.floor_stress(sol, x, width=w, kernel=cgp.kernel) for w in cgp.floor_widths}
+                calls["compare.floor_stress"] = 1 + len(cgp.floor_widths)
+        out.floor = fl
+        stage("floor profile", t0)
+    else:
+        skipped.append("floor profile")
+
+    # ------------------------------------------------------------------ bulk fields
+    if p.grid is not None and (csol is not None or cgp is not None):
+        t0 = time.perf_counter()
+        nx, nz = p.grid
+        gx = np.linspace(-L / 2, L / 2, nx)
+        gz = np.linspace(0.0, h, nz)
+        bulk = dict(x=gx, z=gz)
+        if cgp is not None:
+            bulk["micro"] = np.asarray(cs.coarse_grain_grid(sol, gx, gz + out.z0, width=cgp.width, kernel=cgp.kernel))
+            calls["compare.coarse_grain_grid"] = 1
+        if csol is not None:
+            X, Z = np.meshgrid(gx, gz)
+            pts = np.column_stack([X.ravel(), Z.ravel()])
+            # the load point is singular: NaN there
+            at_load = np.hypot(pts[:, 0], pts[:, 1] - h) < 1e-9 * max(L, h)
+            field_ = np.full((pts.shape[0], 3), np.nan)
+            field_[~at_load] = np.asarray(csol.stress(pts[~at_load]), dtype=np.float64)
+            bulk["continuum"] = field_.reshape(nz, nx, 3)
+        out.bulk = bulk
+        stage("bulk fields", t0)
+    else:
+        skipped.append("bulk fields")
+
+    # ------------------------------------------------------------------ distances
+    for name in M.NAMES:
+        ok = name in p.measures and csol is not None and sol is not None and has_point_load
+        if ok and name != "err_floor":
+            ok = cgp is not None
+        if not ok:
+            skipped.append(name)
+            continue
+        t0 = time.perf_counter()
+        if name == "err_floor":
+            out.distances[name] = M.floor_distance(sol, csol, out.slab)
+        elif name == "err_cg":
+            out.distances[name] = M.floor_cg_distance(sol, csol, out.slab, cgp.width, cgp.kernel)
+        else:
+            out.distances[name] = M.bulk_distance(sol, csol, out.slab, cgp.width, cgp.kernel)
+        stage(name, t0)
+
+    if p.force_distribution and sol is not None and np.any(np.asarray(sol.bond_forces) != 0):
+        out.distribution = force_distribution(sol)
+        built.append("force distribution")
+    elif p.force_distribution:
+        skipped.append("force distribution")
+
+    out.info.update(built=built, skipped=skipped, times=times, calls=calls,
+                    solvers=[s for s in (f"micro:{sol.info.get('solver', '?')}" if sol is not None else None,
+                                         _continuum_label(p.continuum, csol)) if s])
+    return out
+
+
+def _continuum_label(cplan, csol):
+    if csol is None:
+        return None
+    if cplan.method == "series":
+        return "continuum:series"
+    return f"continuum:fe/{(getattr(csol, 'info', {}) or {}).get('solver', '?')}"
+
+
+def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roller", angle=90.0, width=1.0,
+                 kernel="gaussian", continuum="series", rtol=None, bulk=True, disorder=0.0, cutoff=None,
+                 seed=None, disorder_kind="uniform", layout="symmetric") -> Pairing:
+    """The pairing of one size of a crossover study: a lattice of ``rows`` at ``L/h =
+    aspect`` under a unit force, its continuum by ``continuum`` (``"series"`` or
+    ``"fe"``, to ``rtol``), and the distances (``err_bulk`` with ``bulk``)."""
+    cols = micro.columns_for(rows, aspect)
+    return Pairing(
+        micro=MicroPlan(rows=rows, columns=cols, K1=K1, K2=K2, disorder=disorder, disorder_kind=disorder_kind,
+                        cutoff=cutoff, seed=seed, layout=layout),
+        continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol),
+        coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle), floor=floor, walls=walls,
+        measures=M.NAMES if bulk else M.NAMES[:2])
+
+
+__all__ = ["MicroPlan", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+           "solve_continuum", "gravity_per_particle", "size_pairing"]
