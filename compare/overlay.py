@@ -2,7 +2,8 @@
 
 For a network and a load, :func:`compute` runs the pipeline (:func:`compare.pipeline.run`:
 the network's solution, its equivalent continuum slab, series or FE, the coarse-grained
-fields) and keeps everything needed for three figures:
+fields and the distances of :mod:`compare.measures`, ``Overlay.distances``) and keeps
+everything needed for three figures:
 
 - :func:`plot_floor`: ``-h sigma_zz`` at the floor versus ``x/h``: the continuum curve(s),
   the micro floor forces per unit length as points, the coarse-grained micro floor
@@ -121,9 +122,13 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
     params = dict(rows=int(net.rows), columns=int(net.columns), K1=float(net.K1), K2=float(net.K2),
                   floor=micro.boundary.floor_model(floor).describe(), walls=walls, angle=float(angle),
                   widths=widths, kernel=cker.name, contour_width=cker.width)
+    # the continuum stress is singular at the load point (NaN in the pipeline's field): the
+    # map shows it at the most compressive value of the rest, as the field tends there
+    cont = res.bulk["continuum"][..., 1]
+    cont = np.where(np.isnan(cont), np.nanmin(cont), cont)
     return Overlay(params, res.sol, slab, fd.data["x"], fd.data["micro"], x, s_series, fe_floor,
-                   fl["micro_widths"], res.bulk["x"], res.bulk["z"], res.bulk["micro"][..., 1],
-                   res.bulk["continuum"][..., 1], info=res.info, distances=res.distances)
+                   fl["micro_widths"], res.bulk["x"], res.bulk["z"], res.bulk["micro"][..., 1], cont,
+                   info=res.info, distances=res.distances)
 
 
 def _save(fig, folder, stem):
