@@ -54,8 +54,8 @@ def test_example_runs(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sys, "argv", [EXAMPLE, str(tmp_path), "12", "21"])
     runpy.run_path(EXAMPLE, run_name="__main__")
     out = capsys.readouterr().out
-    assert "relative L2 distance" in out
-    pct = float(out.split("continuum = ")[1].split("%")[0])
+    assert "floor distance" in out  # the measure is named
+    pct = float(out.split("err_floor = ")[1].split("%")[0])
     assert 0 < pct < 10  # a 12-row lattice is already within 10 % of elasticity
     for stem in ("overlay_floor", "overlay_contours", "overlay_chains"):
         for ext in ("png", "pdf"):
