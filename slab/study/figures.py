@@ -11,7 +11,7 @@ from core.figures import save_figure
 
 
 #: Results plotted first by :func:`plot_table` (the comparisons, then the profiles' peaks).
-PLOT_FIRST = ("floor_difference", "floor_l2_difference", "bulk_difference", "err_floor", "err_cg", "err_bulk",
+PLOT_FIRST = ("err_floor", "err_cg", "err_bulk",
               "floor_peak_micro", "floor_peak_continuum", "continuum_error_estimate", "force_mean")
 
 

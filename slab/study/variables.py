@@ -14,6 +14,8 @@ import re
 
 import numpy as np
 
+from compare.measures import DESCRIPTIONS
+
 UNITS_CONVENTION = ("d: the scene's length unit (the particle diameter, d = 1, for a network); F: the force "
                     "unit of load.magnitude; F d-1: force per unit length (2D stress); 1: count or ratio; "
                     "s: seconds (d and F are not udunits symbols)")
@@ -26,7 +28,7 @@ VARIABLES = {
     "x": ("d", "horizontal position of a floor contact, from the loaded particle"),
     "x_cg": ("d", "horizontal position of the coarse-grained floor profile, from the loaded point"),
     "gx": ("d", "horizontal position of the bulk-field grid"),
-    "gz": ("d", "height of the bulk-field grid above the floor"),
+    "gz": ("d", "height of the bulk-field grid above the continuum floor (a network's bottom-row centres)"),
     "component": ("1", "stress component (sxx, szz, sxz; tension positive)"),
     "force_bin": ("1", "bond force magnitude over its mean, |f|/<|f|> (bin centre)"),
     "bond": ("1", "bond index"),
@@ -57,12 +59,8 @@ VARIABLES = {
     "continuum_stress": ("F d-1", "continuum stress on the bulk grid (sxx, szz, sxz)"),
     "continuum_error_estimate": ("1", "estimated maximum error of the continuum floor stress over its peak"),
     # comparisons
-    "floor_difference": ("1", "max |micro - continuum| floor stress over the continuum peak"),
-    "floor_l2_difference": ("1", "relative L2 distance of the micro and continuum floor profiles"),
-    "bulk_difference": ("1", "max |micro - continuum| bulk sigma_zz over the continuum maximum"),
-    "err_floor": ("1", "relative L2 distance of the micro floor forces and the continuum floor stress"),
-    "err_cg": ("1", "relative L2 distance of the coarse-grained micro and continuum floor profiles"),
-    "err_bulk": ("1", "relative L2 distance of the coarse-grained micro and continuum bulk stress"),
+    **{name: ("1", text) for name, text in DESCRIPTIONS.items()},  # compare.measures: one definition each
+    "profile_share": ("d", "floor length each contact stands for"),
     "profile_micro": ("F d-1", "micro floor force per unit length at each contact"),
     "profile_continuum": ("F d-1", "continuum floor stress sigma_zz at each contact"),
     "profile_micro_cg": ("F d-1", "coarse-grained micro floor stress sigma_zz(x, 0)"),
