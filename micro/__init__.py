@@ -24,11 +24,14 @@ from .equivalent import equivalent_slab
 from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
+from .friction import PackingInstabilityError, PackingSolution, solve, solve_packing
+from .hexpack import hexagonal_packing
 from .packing import Packing
-from .statics import DroppedLoadWarning, MicroSolution, solve
+from .statics import DroppedLoadWarning, MicroSolution
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
+    "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
 ]

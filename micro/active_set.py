@@ -313,9 +313,11 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
         g = regularisation * res
         return EPS_OPEN if g < 10 * EPS_OPEN else min(g, GAMMA_MAX)
 
+    e0 = system.e0  # pre-stress of the reference state as an extension offset (zero for lattices)
     x = np.zeros(len(f))
-    ex = np.zeros(B)  # extensions of the current iterate, Cf @ x
-    r = f.copy()      # true out-of-balance force at x
+    ex = e0.copy()    # extensions of the current iterate, e0 + Cf @ x
+    r0 = f - CfT @ (k_all * np.minimum(e0, 0.0))  # true out-of-balance force at x = 0
+    r = r0.copy()
     res = 1.0
     gamma = gamma_of(res)
     lin = _Solver(system, red, asm, np.where(closed, k_all, gamma * k_all))
@@ -394,7 +396,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             # iteration then starts afresh from u = 0, where the residual, and so gamma, is
             # largest -- the first, largest opening is taken with the most regularisation
             # (measured: 1-2 fewer iterations on 10^3 - 10^5 particles, rarely one more)
-            x, ex, r, res_prev = np.zeros(len(f)), np.zeros(B), f.copy(), np.inf
+            x, ex, r, res_prev = np.zeros(len(f)), e0.copy(), r0.copy(), np.inf
             gamma = gamma_of(1.0)
             seen.clear()  # energies from before the restart are not comparable
     else:
@@ -408,7 +410,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
     # (1e-8 of the load at K1/K2 = 1e-4).  Balance those forces to round-off: a step or
     # two on the factorisation already made.
     k_set = np.where(closed, k_all, 0.0)
-    ex = Cf @ x  # afresh: the iteration updated the extensions step by step
+    ex = e0 + Cf @ x  # afresh: the iteration updated the extensions step by step
 
     def set_residual(x, ex):
         return f - (CfT @ (k_set * ex) + S * x)
@@ -418,7 +420,7 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
         if _norm(r_set) <= 1e-13 * fnorm:
             break
         x_try = x + lin.solve(r_set)
-        ex_try = Cf @ x_try
+        ex_try = e0 + Cf @ x_try
         r_try = set_residual(x_try, ex_try)
         if not _norm(r_try) < _norm(r_set):  # an ill-conditioned set: the step would not help
             break

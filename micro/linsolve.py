@@ -289,6 +289,31 @@ class SpluFactor(Factor):
         return self._lu.solve(np.asarray(b, dtype=np.float64))
 
 
+class GeneralFactor(SpluFactor):
+    """SuperLU of a general (not symmetric) sparse matrix: the minimum-degree ordering of
+    ``A^T + A`` (the matrices are structurally symmetric) with threshold partial pivoting,
+    for Jacobians that are not symmetric (slipping frictional contacts)."""
+
+    method = "splu"
+
+    def __init__(self, K):
+        Factor.__init__(self, K)
+        t = time.perf_counter()
+        try:
+            self._lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+        except RuntimeError as err:
+            raise SingularStiffnessError(f"the Jacobian is singular ({err}): a mechanism") from None
+        self.seconds = time.perf_counter() - t
+
+
+def factorize_general(K) -> Factor:
+    """LU factorisation of a square sparse matrix that need not be symmetric (:class:`GeneralFactor`)."""
+    K = sp.csr_matrix(K)
+    if K.shape[0] and np.any(np.diff(K.indptr) == 0):
+        raise SingularStiffnessError("the Jacobian has an empty row: a degree of freedom no contact holds")
+    return GeneralFactor(K)
+
+
 class SpsolveFactor(Factor):
     """No reuse: every solve refactorises (the plain scipy reference)."""
 

@@ -156,7 +156,8 @@ class LinearSystem:
     floppy particles first.
     """
 
-    def __init__(self, net, f_ext, fixed, owner, spring, u_prescribed=None, solver="auto", rtol=1e-10):
+    def __init__(self, net, f_ext, fixed, owner, spring, u_prescribed=None, solver="auto", rtol=1e-10,
+                 prestress=None):
         self.net = net
         self.f_ext = f_ext
         self.fixed = fixed
@@ -169,6 +170,9 @@ class LinearSystem:
         t = time.perf_counter()
         self.C = compatibility(net)
         self.k = np.asarray(net.stiffness, dtype=np.float64)
+        # bond forces of the reference state (tension positive), as an extension offset
+        # e0 = t0 / k: a one-sided bond carries k min(e0 + C u, 0) (a pre-stressed packing)
+        self.e0 = np.zeros(net.n_bonds) if prestress is None else np.asarray(prestress, dtype=np.float64) / self.k
         self.timings = {"assemble": time.perf_counter() - t}
         self.timings["assemble_C"] = self.timings["assemble"]
         # a winkler spring on a dof owned by nobody belongs to the floor
@@ -247,7 +251,7 @@ class LinearSystem:
         the bond extensions to avoid cancellation when the rigid part is huge (soft floors)."""
         net = self.net
         fl = red["floppy"]
-        t = red["k"] * (self.C @ (u if u_strain is None else u_strain).ravel())
+        t = red["k"] * (self.C @ (u if u_strain is None else u_strain).ravel() + self.e0)
         internal = -(self.C.T @ t).reshape(-1, 2)
         f_eff = red["f_eff"]
         reactions = -(internal + f_eff)
@@ -417,6 +421,8 @@ def _check_isostatic(net, walls):
 
 
 def solve_harmonic(system: LinearSystem, *, load_particle, info) -> MicroSolution:
+    if np.any(system.e0):
+        raise ValueError("prestress: a pre-stressed reference state is supported with one-sided springs only")
     t0 = time.perf_counter()
     active = np.ones(system.net.n_bonds, dtype=bool)
     red = system.reduce(active)

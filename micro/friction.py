@@ -1,0 +1,698 @@
+"""Quasi-static frictional statics of a packing of disks.
+
+``micro.solve(pk, ...)`` for a :class:`~micro.packing.Packing`.  Three dofs per
+particle (``u_x``, ``u_z``, ``theta``; kinematics in :mod:`micro.contact`), every
+contact (particle-particle, floor, side walls) a normal spring ``kn`` that opens when
+its force would become tensile and a tangential spring ``kt`` at the contact point,
+capped by Coulomb, ``|f_t| <= mu |f_n|``.  Geometrically linear: small displacements
+about the resting configuration, whose contact forces (``pk.normal_forces``,
+``pk.tangential_forces`` and the wall ones) are the starting state (the overlaps are
+not used: the stored forces are the pre-stress).
+
+Contact law over a load increment (backward Euler return mapping), from the state at
+the start of the increment (displacement ``u_p``, elastic tangential stretch ``xi_p =
+-f_t / kt``) to the trial displacement ``u``::
+
+    f_n = min(0, f_n0 + kn Gn u)                       (open: f_n = f_t = 0, xi = 0)
+    f_t* = -kt (xi_p + Gt (u - u_p))                   (trial tangential force)
+    f_t = f_t*            if |f_t*| <= mu |f_n|        (stick)
+    f_t = mu |f_n| f_t*/|f_t*|   otherwise              (slip: the slip opposes the
+                                                        tangential displacement increment)
+
+Balance on every free dof: ``F(lambda) - Gn^T f_n + Gt^T f_t = 0`` (forces and torques),
+with the load ``F(lambda)`` = gravity + ``lambda`` times the point force.
+
+Method.  ``lambda`` goes from 0 (the resting state re-balanced under gravity alone: a
+packing relaxed by damped dynamics is balanced only to its kinetic-energy criterion) to
+1 in ``increments`` equal steps.  Each increment is solved exactly by a semismooth
+Newton method on the balance equations over the three contact states (open, stick,
+slip): its generalised Jacobian is
+
+    J = Gn^T diag(kn_closed) Gn + Gt^T diag(kt_stick) Gt + Gt^T diag(mu s kn_slip) Gn ,
+
+(``s`` the sign of the slipping force) -- not symmetric where contacts slip, so it is
+factorised by SuperLU with partial pivoting (:func:`micro.linsolve.factorize_general`)
+-- its values assembled on a fixed pattern by three sparse matrix-vector products.  Open
+and slipping contacts keep a fraction ``gamma`` of ``kn`` in the matrix (as in
+:mod:`micro.active_set`: a rotation held only by slipping contacts, or a particle whose
+contacts all open, would make it singular); ``gamma`` follows the residual down to
+``1e-9``, so the last steps are Newton steps.  A backtracking line search on the
+residual norm globalises the iteration.  An increment is accepted when the largest
+unbalanced force or torque is below ``rtol`` (1e-12) of the load; the forces are the
+return mapping of the accepted displacement, so every sticking contact is inside its
+cone and every slipping one on it, exactly.
+
+What is refused or reported.  An increment whose iteration does not converge in
+``max_iterations``, or whose set of contact states cycles (a set visited again without a
+lower residual), is halved (``info["halvings"]``, ``info["cycles"]``), up to
+``max_halvings`` times in a row.  If even the smallest increment fails, or a state
+moves a particle by more than ``max_displacement`` (where geometric linearity no longer
+holds), the load drives a mechanism -- the top row buckling under an oblique force is
+the typical case -- and :class:`PackingInstabilityError` names the particles that move.
+
+Frictionless packings (``kt = 0`` or ``mu = 0`` everywhere) go to the one-sided active
+set of :mod:`micro.active_set` on the contact network (walls as fixed ghost particles,
+the resting forces as pre-stress): translations only, path independent.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from core import checks
+
+from . import boundary as bd
+from .active_set import solve_one_sided
+from .contact import Contacts, contact_forces, contacts
+from .linsolve import SingularStiffnessError, factorize_general
+from .load import point_force
+from .network import Network
+from .packing import FLOOR, LEFT, RIGHT, Packing
+from .statics import LinearSystem
+from .statics import solve as statics_solve
+
+#: Contact states.
+OPEN, STICK, SLIP = 0, 1, 2
+
+#: Smallest fraction of ``kn`` that open and slipping contacts keep in the Newton matrix.
+EPS_REG = 1e-9
+#: ``gamma = REGULARISATION * |R| / |F|``, capped at ``GAMMA_MAX``.
+REGULARISATION = 1e-2
+GAMMA_MAX = 1e-1
+
+PACKING_FLOORS = ("rigid", "frictionless")
+PACKING_WALLS = ("roller", "frictionless", "free")
+METHODS = ("auto", "newton")
+
+
+class PackingInstabilityError(RuntimeError):
+    """The load drives a mechanism of the packing (no nearby static state).
+
+    Attributes
+    ----------
+    particles : (P,) int
+        The particles that move along the mechanism (largest displacement first).
+    load_factor : float
+        Fraction of the point force reached by the last balanced state.
+    """
+
+    def __init__(self, message, particles, load_factor):
+        super().__init__(message)
+        self.particles = np.asarray(particles, dtype=np.int64)
+        self.load_factor = float(load_factor)
+
+
+@dataclass(frozen=True, eq=False)
+class PackingSolution:
+    """A loaded, balanced state of a packing.
+
+    Per-contact arrays come in the order of :func:`micro.contact.contacts`: the packing's
+    bonds (``C``), then its wall contacts (``W``); contacts dropped from the solve (of
+    rattlers, or with walls removed) carry zero force and are marked open.
+
+    Attributes
+    ----------
+    network : Packing
+    displacements : (N, 2)
+        Displacements from the resting positions (mean diameters; 0 on rattlers).
+    rotations : (N,)
+        Rotations from the resting state (radians, counter-clockwise in ``(x, z)``).
+    contact_normal_forces, contact_tangential_forces : (C + W,)
+        Normal force (tension positive, <= 0) and tangential force (on ``j`` along
+        ``t``; for walls the force the particle exerts on the wall along ``t``), in mean
+        particle weights.
+    state : (C + W,) int8
+        :data:`OPEN`, :data:`STICK` or :data:`SLIP`.
+    friction : (C + W,)
+        Coulomb coefficient of every contact in this solve.
+    rattlers : (R,) int
+        Particles taken out of the solve.
+    external_forces : (N, 2)
+        The applied loads (gravity and the point force; 0 on rattlers).
+    load_particle : int
+    contacts : micro.contact.Contacts
+    info : dict
+        ``method``, ``increments`` (one dict per accepted increment: ``load_factor``,
+        ``iterations``, ``open``, ``stick``, ``slip``, ``halvings``, ``residual``),
+        ``iterations`` (total), ``halvings``, ``cycles``, ``factorizations``,
+        ``residual`` (largest unbalanced force or torque over the load), ``max_cone``
+        (largest ``|f_t| - mu |f_n|`` over the load, <= 0), ``max_displacement``,
+        ``max_rotation``, ``timings`` ...
+    """
+
+    network: Packing
+    displacements: np.ndarray
+    rotations: np.ndarray
+    contact_normal_forces: np.ndarray
+    contact_tangential_forces: np.ndarray
+    state: np.ndarray
+    friction: np.ndarray
+    rattlers: np.ndarray
+    external_forces: np.ndarray
+    load_particle: int
+    contacts: Contacts
+    info: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ per contact kind
+    @property
+    def bond_forces(self) -> np.ndarray:
+        """(C,) normal forces of the particle-particle contacts, tension positive (<= 0)."""
+        return self.contact_normal_forces[:self.contacts.n_pairs]
+
+    @property
+    def tangential_forces(self) -> np.ndarray:
+        """(C,) tangential forces of the particle-particle contacts (on ``j`` along ``t``)."""
+        return self.contact_tangential_forces[:self.contacts.n_pairs]
+
+    @property
+    def open_bonds(self) -> np.ndarray:
+        """(C,) bool: particle-particle contacts that are open."""
+        return self.state[:self.contacts.n_pairs] == OPEN
+
+    @property
+    def slipping_bonds(self) -> np.ndarray:
+        """(C,) bool: particle-particle contacts that slip."""
+        return self.state[:self.contacts.n_pairs] == SLIP
+
+    @property
+    def wall_normal_forces(self) -> np.ndarray:
+        return self.contact_normal_forces[self.contacts.n_pairs:]
+
+    @property
+    def wall_tangential_forces(self) -> np.ndarray:
+        return self.contact_tangential_forces[self.contacts.n_pairs:]
+
+    # ------------------------------------------------------------------ reports
+    def _wall_force_on_particles(self):
+        """(W,) particle, (W, 2) point, (W, 2) force the wall exerts on the particle."""
+        ct, m = self.contacts, slice(self.contacts.n_pairs, None)
+        F = contact_forces(ct, self.contact_normal_forces, self.contact_tangential_forces)[m]
+        return ct.i[m], ct.points(self.network.positions)[m], F, ct.side[m]
+
+    def floor_forces(self):
+        """Floor contact forces.
+
+        Returns
+        -------
+        x : (F,) horizontal position of each floor contact measured from the loaded
+            particle, increasing.
+        fz : (F,) vertical force the packing exerts on the floor (negative = pressing down).
+        """
+        p, pts, F, side = self._wall_force_on_particles()
+        fl = np.flatnonzero(side == FLOOR)
+        fl = fl[np.argsort(pts[fl, 0], kind="stable")]
+        return pts[fl, 0] - self.network.positions[self.load_particle, 0], -F[fl, 1]
+
+    def boundary_contacts(self):
+        """Every contact with the floor and the walls.
+
+        Returns
+        -------
+        particle : (M,) int
+        point : (M, 2) contact point on the plane.
+        force : (M, 2) force the boundary exerts on the particle (normal and tangential).
+        """
+        p, pts, F, _ = self._wall_force_on_particles()
+        return p.astype(np.int64), pts, F
+
+    def _generalised(self):
+        N = self.network.n_particles
+        Gn, Gt = self.contacts.matrices(N)
+        g = -(Gn.T @ self.contact_normal_forces) + Gt.T @ self.contact_tangential_forces
+        g = g.reshape(N, 3)
+        g[:, :2] += self.external_forces
+        g[self.rattlers] = 0.0
+        return g
+
+    def net_forces(self) -> np.ndarray:
+        """(N, 2) total force on every particle (contacts + loads): zero in balance."""
+        return self._generalised()[:, :2]
+
+    def net_torques(self) -> np.ndarray:
+        """(N,) total torque on every particle about its centre: zero in balance."""
+        return self._generalised()[:, 2]
+
+    def contact_segments(self):
+        """The half-segments of every contact, for the coarse-grained stress.
+
+        Every particle-particle contact gives two segments (from the centre of ``i`` and
+        from the centre of ``j`` to the contact point), every wall contact one (from the
+        particle's centre to the contact point on the plane); closed contacts only.
+
+        Returns
+        -------
+        start : (S, 2) the particle centre.
+        vector : (S, 2) from the centre to the contact point (the branch vector ``b``).
+        force : (S, 2) the full contact force (normal + tangential) that the contact
+            partner (particle or wall) exerts *on the particle at* ``start``.
+
+        With ``phi`` the coarse-graining kernel, the Glasser-Goldhirsch contact stress
+        (tension positive, in general not symmetric) is
+
+            sigma_ab(r) = sum_segments force_a vector_b int_0^1 ds phi(r - start - s vector),
+
+        which is ``-1/2 sum_{i != j} f_ij,a r_ij,b int ...`` (``f_ij`` on ``i`` from ``j``,
+        ``r_ij = x_i - x_j``) with each bond's line split at its contact point, and with
+        the wall contacts integrated from the centre to the plane.
+        """
+        ct = self.contacts
+        F = contact_forces(ct, self.contact_normal_forces, self.contact_tangential_forces)
+        closed = self.state != OPEN
+        pos = self.network.positions
+        pair = closed & ~ct.wall
+        wall = closed & ct.wall
+        start = np.concatenate([pos[ct.i[pair]], pos[ct.j[pair]], pos[ct.i[wall]]])
+        vec = np.concatenate([ct.li[pair, None] * ct.normal[pair], -ct.lj[pair, None] * ct.normal[pair],
+                              ct.li[wall, None] * ct.normal[wall]])
+        force = np.concatenate([F[pair], -F[pair], F[wall]])
+        return start.reshape(-1, 2), vec.reshape(-1, 2), force.reshape(-1, 2)
+
+
+# ---------------------------------------------------------------------- the solve
+def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
+                  increments=10, load_particle=None, method="auto", max_iterations=50, max_halvings=8,
+                  rtol=1e-12, max_displacement=0.1) -> PackingSolution:
+    """Quasi-static response of a packing to a point force ramped from zero (module docstring).
+
+    Parameters
+    ----------
+    pk : Packing
+    force : float
+        Point-force magnitude (mean particle weights, >= 0) on ``load_particle``.
+    angle : float
+        Degrees from the horizontal in [0, 180]; 90 pushes straight down.
+    floor : {"rigid", "frictionless"}
+        The floor plane, with the packing's ``wall_friction`` ("rigid") or without friction.
+    walls : {"roller", "frictionless", "free"}
+        The packing's side-wall planes with its ``wall_friction`` ("roller", the
+        interface's spelling), without friction, or no side walls.
+    gravity : float, optional
+        Weight per unit mass (>= 0); default the packing's own (the one it rests under).
+    increments : int
+        Equal load increments from 0 to the full force (>= 1).
+    load_particle : int, optional
+        Default ``pk.load_particle``.
+    method : {"auto", "newton"}
+        "auto": frictionless packings through the one-sided active set, the others by
+        the frictional Newton method; "newton": always the frictional method.
+    max_iterations : int
+        Newton iterations per increment before it is halved.
+    max_halvings : int
+        Consecutive halvings of an increment before the load is declared unstable.
+    rtol : float
+        Accepted unbalanced force or torque, relative to the load.
+    max_displacement : float
+        Largest particle displacement (mean diameters) accepted as small.
+
+    Returns
+    -------
+    PackingSolution
+
+    Raises
+    ------
+    ValueError
+        Bad input, naming the parameter.
+    PackingInstabilityError
+        The load drives a mechanism (e.g. the top row buckles).
+    """
+    t0 = time.perf_counter()
+    if not isinstance(pk, Packing):
+        raise ValueError(f"pk must be a micro.Packing, got {type(pk).__name__}")
+    checks.choice("floor", floor, PACKING_FLOORS)
+    checks.choice("walls", walls, PACKING_WALLS)
+    checks.choice("method", method, METHODS)
+    fvec = point_force(force, angle)
+    gravity = pk.gravity if gravity is None else gravity
+    gravity = checks.nonnegative("gravity", gravity)
+    increments = checks.integer("increments", increments, low=1)
+    max_iterations = checks.integer("max_iterations", max_iterations, low=1)
+    max_halvings = checks.integer("max_halvings", max_halvings, low=0)
+    rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)
+    max_displacement = checks.positive("max_displacement", max_displacement)
+    N = pk.n_particles
+    lp = pk.load_particle if load_particle is None else load_particle
+    lp = checks.integer("load_particle", lp, low=0, high=N - 1)
+    kn = checks.positive("kn", pk.kn)
+    kt = checks.nonnegative("kt", pk.kt)
+    checks.nonnegative("friction", pk.friction)
+    checks.nonnegative("wall_friction", pk.wall_friction)
+
+    ct = contacts(pk)
+    M = ct.n_contacts
+    fn0 = np.concatenate([pk.normal_forces, pk.wall_normal_forces]).astype(np.float64)
+    ft0 = np.concatenate([pk.tangential_forces, pk.wall_tangential_forces]).astype(np.float64)
+    if fn0.shape != (M,) or ft0.shape != (M,) or not (np.all(np.isfinite(fn0)) and np.all(np.isfinite(ft0))):
+        raise ValueError("pk: the resting contact forces must be finite, one per contact (bonds, then walls)")
+    if not np.all(ct.li > 0) or not np.all(ct.lj[~ct.wall] > 0):
+        raise ValueError("pk: every contact point must lie inside both disks (overlaps smaller than the radii)")
+    wall_mu = pk.wall_friction
+    mu = np.select([ct.side < 0, ct.side == FLOOR],
+                   [pk.friction, wall_mu if floor == "rigid" else 0.0],
+                   wall_mu if walls == "roller" else 0.0).astype(np.float64)
+    # contacts in the solve: not with a removed wall, not of a rattler
+    alive = np.ones(N, dtype=bool)
+    alive[np.asarray(pk.rattlers, dtype=np.int64)] = False
+    use = ~((walls == "free") & ((ct.side == LEFT) | (ct.side == RIGHT)))
+    while True:  # particles left without any contact are rattlers too
+        use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
+        deg = np.bincount(ct.i[use], minlength=N) + np.bincount(ct.j[use & ~ct.wall], minlength=N)
+        lost = alive & (deg == 0)
+        if not lost.any():
+            break
+        alive &= ~lost
+    if not alive[lp]:
+        raise ValueError(f"load_particle: particle {lp} is a rattler (no contacts carry it); choose another")
+    rattlers = np.flatnonzero(~alive)
+    fn0 = np.where(use, np.minimum(fn0, 0.0), 0.0)
+    # the start inside the cone of this solve's friction (a frictionless floor or wall chosen
+    # for a packing that rests on friction); the first solve restores the balance
+    ft0 = np.where(use, np.clip(ft0, mu * fn0, -mu * fn0), 0.0)
+    if kt == 0:
+        ft0[:] = 0.0
+
+    weight = np.asarray(pk.weight, dtype=np.float64)
+    grav = np.zeros((N, 2))
+    grav[:, 1] = -gravity * weight
+    grav[~alive] = 0.0
+    point = np.zeros((N, 2))
+    point[lp] = fvec
+    scale = max(float(force), gravity * float(weight.max(initial=0.0)))
+    if scale == 0.0:
+        scale = max(float(np.abs(fn0).max(initial=0.0)), 1.0)
+    info = dict(floor=floor, walls=walls, force=float(force), angle=float(angle), gravity=gravity,
+                n_particles=N, n_contacts=int(use.sum()), n_rattlers=int(len(rattlers)),
+                dropped_load=float(gravity * weight[~alive].sum()))
+    frictional = kt > 0 and np.any(mu[use] > 0)
+    if method == "auto" and not frictional:
+        sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn)
+    else:
+        sol = _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
+                                increments, max_iterations, max_halvings, rtol, max_displacement)
+    sol.info["timings"]["total"] = time.perf_counter() - t0
+    _final_checks(sol, scale, mu)
+    return sol
+
+
+def _final_checks(sol, scale, mu):
+    """Balance (forces and torques) and cone conditions of the returned state."""
+    g = sol._generalised()
+    residual = float(np.abs(g).max(initial=0.0) / scale)
+    fn, ft = sol.contact_normal_forces, sol.contact_tangential_forces
+    cone = float(np.max(np.abs(ft) + mu * fn, initial=-np.inf) / scale) if len(fn) else 0.0
+    sol.info.update(residual=residual, max_cone=cone, max_tension=float(fn.max(initial=0.0) / scale),
+                    max_displacement=float(np.hypot(*sol.displacements.T).max(initial=0.0)),
+                    max_rotation=float(np.abs(sol.rotations).max(initial=0.0)))
+    if not residual <= 1e-10 or not cone <= 1e-12 or not fn.max(initial=0.0) <= 0.0:
+        raise SingularStiffnessError(  # never an unbalanced state returned silently
+            f"the frictional solve ended unbalanced (residual {residual:.2g} of the load, cone excess "
+            f"{cone:.2g}): an ill-conditioned contact network")
+
+
+# ---------------------------------------------------------------------- frictionless
+def _solve_frictionless(pk, ct, use, alive, fn0, f_ext, lp, info, kn):
+    """One-sided normal springs through :func:`micro.active_set.solve_one_sided`: the walls
+    become fixed ghost particles on the far side of each wall contact."""
+    N = pk.n_particles
+    t = time.perf_counter()
+    sel = np.flatnonzero(use)
+    wsel = sel[ct.wall[sel]]
+    psel = sel[~ct.wall[sel]]
+    W = len(wsel)
+    ghost = ct.points(pk.positions)[wsel] + ct.li[wsel, None] * ct.normal[wsel]
+    pos = np.concatenate([pk.positions, ghost]).reshape(-1, 2)
+    bonds = np.concatenate([np.column_stack([ct.i[psel], ct.j[psel]]),
+                            np.column_stack([ct.i[wsel], N + np.arange(W)])]).astype(np.int64).reshape(-1, 2)
+    order = np.concatenate([psel, wsel])
+    d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
+    none = np.zeros(0, dtype=np.int64)
+    net = Network(positions=pos, radius=np.concatenate([pk.radius, np.zeros(W)]), bonds=bonds,
+                  stiffness=np.full(len(bonds), kn), rest_length=np.hypot(d[:, 0], d[:, 1]),
+                  family=np.zeros(len(bonds), dtype=np.int8), row=np.zeros(N + W, dtype=np.int64),
+                  column=np.arange(N + W), floor_particles=none, left_particles=none, right_particles=none,
+                  top_particles=np.asarray(pk.top_particles, dtype=np.int64), load_particle=lp, rows=1,
+                  columns=N + W, K1=kn, K2=kn, meta=dict(packing=True))
+    fixed = np.zeros((N + W, 2), dtype=bool)
+    fixed[N:] = True
+    owner = np.zeros((N + W, 2), dtype=np.int8)
+    owner[N:] = np.where(ct.side[wsel] == FLOOR, bd.FLOOR, bd.WALL)[:, None]
+    fe = np.zeros((N + W, 2))
+    fe[:N] = f_ext
+    system = LinearSystem(net, fe, fixed, owner, np.zeros((N + W, 2)), solver="auto", prestress=fn0[order])
+    system.timings["assemble_C"] = system.timings.get("assemble_C", 0.0) + time.perf_counter() - t
+    ms = solve_one_sided(system, load_particle=lp, info=dict(info, method="one-sided active set"))
+    M = ct.n_contacts
+    fn = np.zeros(M)
+    fn[order] = ms.bond_forces
+    state = np.full(M, OPEN, dtype=np.int8)
+    state[order] = np.where(ms.open_bonds, OPEN, STICK)
+    removed = np.zeros(N, dtype=bool)
+    removed[ms.rattlers[ms.rattlers < N]] = True
+    removed |= ~alive
+    ext = np.where(removed[:, None], 0.0, f_ext)
+    n_open = int(np.sum(state[use] == OPEN))
+    inc = dict(load_factor=1.0, iterations=ms.info["iterations"], open=n_open, stick=int(use.sum()) - n_open,
+               slip=0, halvings=0)
+    out = dict(ms.info, increments=[inc], halvings=0, cycles=0)
+    out["dropped_load"] = float(np.abs(f_ext - ext).sum())
+    return PackingSolution(network=pk, displacements=np.where(removed[:, None], 0.0, ms.displacements[:N]),
+                           rotations=np.zeros(N), contact_normal_forces=fn, contact_tangential_forces=np.zeros(M),
+                           state=state, friction=np.zeros(M), rattlers=np.flatnonzero(removed),
+                           external_forces=ext, load_particle=lp, contacts=ct, info=out)
+
+
+# ---------------------------------------------------------------------- frictional
+def _matrices(ct, alive, use, N):
+    """(Gn, Gt) restricted to the contacts in use and the dofs of live particles, and their
+    (M, 6) column slots and coefficients."""
+    live = np.repeat(alive, 3)
+    dof_of = -np.ones(3 * N, dtype=np.int64)
+    dof_of[live] = np.arange(int(live.sum()))
+    sel = np.flatnonzero(use)
+    cols, gn, gt = ct.slots(sel, dof_of)
+    nd = int(live.sum())
+    return ct.csr(cols, gn, nd), ct.csr(cols, gt, nd), cols, gn, gt, live
+
+
+class _Jacobian:
+    """``J(Dnn, Dtt, Dtn) = Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T Dtn Gn`` on the fixed pattern
+    of all contacts in the solve (entries that cancel are kept), from the (M, 6) column
+    slots of :meth:`micro.contact.Contacts.slots`: ``J.data = Ann Dnn + Att Dtt + Atn Dtn``,
+    three sparse matrix-vector products per matrix."""
+
+    def __init__(self, cols, gn, gt, n):
+        M = len(cols)
+        a, b = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
+        a, b = a.ravel(), b.ravel()
+        R, C = cols[:, a], cols[:, b]
+        ok = (R >= 0) & (C >= 0)
+        keys = (R * n + C)[ok]
+        contact = np.broadcast_to(np.arange(M)[:, None], R.shape)[ok]
+        vnn, vtt, vtn = ((gn[:, a] * gn[:, b])[ok], (gt[:, a] * gt[:, b])[ok], (gt[:, a] * gn[:, b])[ok])
+        uniq, inv = np.unique(np.concatenate([keys, np.arange(n, dtype=np.int64) * (n + 1)]), return_inverse=True)
+        inv = inv[:len(keys)]
+        self.n, self.nnz = n, len(uniq)
+        rows = uniq // n
+        self.indices = (uniq % n).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int32)
+        shape = (len(uniq), M)
+        self.Ann = sp.csr_matrix((vnn, (inv, contact)), shape=shape)
+        self.Att = sp.csr_matrix((vtt, (inv, contact)), shape=shape)
+        self.Atn = sp.csr_matrix((vtn, (inv, contact)), shape=shape)
+
+    def matrix(self, dnn, dtt, dtn):
+        data = self.Ann @ dnn + self.Att @ dtt + self.Atn @ dtn
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+
+class _Law:
+    """The contact law of one increment (return mapping) and the balance residual."""
+
+    def __init__(self, Gn, Gt, kn, kt, mu, fn0):
+        self.Gn, self.Gt = Gn, Gt
+        self.GnT, self.GtT = Gn.T.tocsr(), Gt.T.tocsr()
+        self.kn, self.kt, self.mu, self.fn0 = kn, kt, mu, fn0
+
+    def forces(self, u, u_p, xi_p):
+        """``(fn, ft, xi, state, sign)`` at ``u`` from the increment's start ``(u_p, xi_p)``."""
+        fn_tr = self.fn0 + self.kn * (self.Gn @ u)
+        closed = fn_tr < 0.0
+        fn = np.where(closed, fn_tr, 0.0)
+        xi_tr = np.where(closed, xi_p + self.Gt @ (u - u_p), 0.0)
+        ft_tr = -self.kt * xi_tr
+        cap = -self.mu * fn
+        slip = closed & (np.abs(ft_tr) > cap)
+        sign = np.sign(ft_tr)
+        ft = np.where(slip, sign * cap, ft_tr)
+        xi = np.where(slip, -ft / self.kt if self.kt > 0 else 0.0, xi_tr)
+        state = np.where(closed, np.where(slip, SLIP, STICK), OPEN).astype(np.int8)
+        return fn, ft, xi, state, sign
+
+    def residual(self, f, fn, ft):
+        return f - self.GnT @ fn + self.GtT @ ft
+
+
+def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
+                      increments, max_iterations, max_halvings, rtol, max_displacement):
+    N = pk.n_particles
+    t_start = time.perf_counter()
+    Gn, Gt, cols, gn, gt, live = _matrices(ct, alive, use, N)
+    sel = np.flatnonzero(use)
+    law = _Law(Gn, Gt, kn, kt, mu[sel], fn0[sel])
+    jac = _Jacobian(cols, gn, gt, Gn.shape[1])
+    timings = dict(assemble=time.perf_counter() - t_start, factorize=0.0, solve=0.0)
+    live_p = np.flatnonzero(alive)
+
+    def load(lam):
+        f = np.zeros((N, 3))
+        f[:, :2] = grav + lam * point
+        return f.ravel()[live]
+
+    n = Gn.shape[1]
+    u = np.zeros(n)
+    xi = np.where(kt > 0, -ft0[sel] / kt if kt > 0 else 0.0, 0.0)
+    fn, ft = fn0[sel].copy(), ft0[sel].copy()
+    counters = dict(iterations=0, factorizations=0, cycles=0)
+    tol = rtol * scale
+    fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
+
+    def increment(lam, u_p, xi_p):
+        """Newton from ``u_p`` to the balance at ``lam``: the new state or ``(None, reason, du)``."""
+        f = load(lam)
+        x = u_p.copy()
+        fn_, ft_, xi_, st, sg = law.forces(x, u_p, xi_p)
+        R = law.residual(f, fn_, ft_)
+        rn = float(np.linalg.norm(R))
+        seen = {}
+        last_d = np.zeros(n)
+        for it in range(max_iterations + 1):
+            if np.abs(R).max(initial=0.0) <= tol:
+                return dict(u=x, fn=fn_, ft=ft_, xi=xi_, state=st, iterations=it, residual=float(
+                    np.abs(R).max(initial=0.0) / scale))
+            if it == max_iterations:
+                return None, "no convergence", last_d
+            key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
+            if key in seen and rn >= seen[key] * (1 - 1e-12):
+                counters["cycles"] += 1
+                return None, "cycling", last_d
+            seen[key] = rn
+            gamma = min(max(REGULARISATION * rn / fnorm, EPS_REG), GAMMA_MAX)
+            closed = st != OPEN
+            dnn = np.where(closed, kn, gamma * kn)
+            dtt = np.where(st == STICK, kt, 0.0) + np.where(st == STICK, 0.0, gamma * kn)
+            if kt == 0:
+                dtt = dtt + gamma * kn * (st == STICK)
+            dtn = np.where(st == SLIP, law.mu * sg * kn, 0.0)
+            t = time.perf_counter()
+            J = jac.matrix(dnn, dtt, dtn)
+            try:
+                F = factorize_general(J)
+            except SingularStiffnessError:
+                return None, "singular", last_d
+            counters["factorizations"] += 1
+            timings["factorize"] += time.perf_counter() - t
+            t = time.perf_counter()
+            d = F.solve(R)
+            timings["solve"] += time.perf_counter() - t
+            counters["iterations"] += 1
+            if not np.all(np.isfinite(d)):
+                return None, "singular", last_d
+            last_d = d
+            # backtracking on the residual norm (Armijo); the best trial if none passes
+            best = None
+            alpha = 1.0
+            for _ in range(12):
+                xt = x + alpha * d
+                trial = law.forces(xt, u_p, xi_p)
+                Rt = law.residual(f, trial[0], trial[1])
+                rt = float(np.linalg.norm(Rt))
+                if best is None or rt < best[0]:
+                    best = (rt, xt, trial, Rt)
+                if rt <= (1 - 1e-4 * alpha) * rn:
+                    break
+                alpha *= 0.5
+            rn, x, (fn_, ft_, xi_, st, sg), R = best
+        return None, "no convergence", last_d
+
+    history = []
+    state = None
+    lam, step, base = 0.0, 0.0, 1.0 / increments
+    halvings = 0
+    first = True
+    while first or lam < 1.0:
+        target = 0.0 if first else min(lam + step, 1.0)
+        if not first and 1.0 - target < 1e-12:
+            target = 1.0
+        res = increment(target, u, xi)
+        if isinstance(res, tuple):
+            halvings += 1
+            if first or step <= base / 2 ** max_halvings:
+                _unstable(res, live_p, lam, first)
+            step *= 0.5
+            continue
+        u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
+        disp = np.hypot(*u.reshape(-1, 3)[:, :2].T)
+        if disp.max(initial=0.0) > max_displacement:
+            moved = live_p[np.argsort(-disp)][: max(1, int(np.sum(disp > 0.5 * disp.max())))]
+            raise PackingInstabilityError(
+                f"the load drives a mechanism: at {target:.3g} of the force, {len(moved)} particles "
+                f"(e.g. {', '.join(map(str, moved[:8]))}) move by up to {disp.max():.3g} mean diameters, beyond "
+                f"max_displacement={max_displacement:g} where the geometrically linear contact model "
+                "holds (under an oblique force the top row buckles)", moved[:50], lam)
+        history.append(dict(load_factor=float(target), iterations=res["iterations"],
+                            open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
+                            slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["residual"]))
+        halvings = 0
+        lam = target
+        if first:
+            first = False
+            step = base
+        else:
+            step = min(2 * step, base)  # back to the requested increment after a halving
+
+    M = ct.n_contacts
+    FN, FT = np.zeros(M), np.zeros(M)
+    FN[sel], FT[sel] = fn, ft
+    ST = np.full(M, OPEN, dtype=np.int8)
+    ST[sel] = state
+    U = np.zeros((N, 3))
+    U.ravel()[live] = u
+    ext = np.where(alive[:, None], grav + point, 0.0)
+    timings["total_newton"] = time.perf_counter() - t_start
+    out = dict(info, method="frictional semismooth Newton", solver="splu", increments=history,
+               iterations=counters["iterations"], factorizations=counters["factorizations"],
+               halvings=int(sum(h["halvings"] for h in history)), cycles=counters["cycles"],
+               n_dof=int(n), timings=timings)
+    return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
+                           contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),
+                           rattlers=np.flatnonzero(~alive), external_forces=ext, load_particle=lp,
+                           contacts=ct, info=out)
+
+
+def _unstable(res, live_p, lam, first):
+    _, reason, d = res
+    m = np.hypot(*d.reshape(-1, 3)[:, :2].T) if len(d) else np.zeros(0)
+    order = np.argsort(-m)
+    moved = live_p[order][: max(1, int(np.sum(m > 0.5 * m.max(initial=0.0))))] if len(m) else np.zeros(0, int)
+    where = "under gravity alone (the resting state)" if first else f"beyond {lam:.3g} of the force"
+    raise PackingInstabilityError(
+        f"no static state {where}: the increment failed ({reason}) even after halving it; the load drives a "
+        f"mechanism of the contact network (e.g. the top row buckles) moving particles "
+        f"{', '.join(map(str, moved[:8]))}", moved[:50], lam)
+
+
+def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=None, gravity=None, **kwargs):
+    """``micro.solve``: a :class:`~micro.network.Network` goes to :func:`micro.statics.solve`
+    (``one_sided`` default False, ``gravity`` default 0), a :class:`~micro.packing.Packing`
+    to :func:`solve_packing` (its contacts are always one-sided: ``one_sided`` may only be
+    None or True; ``gravity`` default the packing's own)."""
+    if isinstance(net, Packing):
+        if one_sided is not None and one_sided is not True:
+            raise ValueError(f"one_sided: the contacts of a packing are always one-sided (None or True), "
+                             f"got {one_sided!r}")
+        return solve_packing(net, force, angle, floor, walls, gravity, **kwargs)
+    return statics_solve(net, force, angle, floor, walls, False if one_sided is None else one_sided,
+                         0.0 if gravity is None else gravity, **kwargs)
