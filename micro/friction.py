@@ -83,6 +83,13 @@ EPS_REG = 1e-9
 #: ``gamma = REGULARISATION * |R| / |F|``, capped at ``GAMMA_MAX``.
 REGULARISATION = 1e-2
 GAMMA_MAX = 1e-1
+#: Smallest Levenberg-Marquardt damping (fraction of ``kn`` on the diagonal) once the line
+#: search has failed.
+DAMPING_MIN = 1e-6
+DAMPING_MAX = 1e3
+#: Outer Tresca steps of the fallback, and Newton iterations tried after each.
+MAX_TRESCA = 40
+POLISH_ITERATIONS = 8
 
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
@@ -274,8 +281,8 @@ class PackingSolution:
 
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, load_particle=None, method="auto", max_iterations=50, max_halvings=8,
-                  rtol=1e-12, max_displacement=0.1) -> PackingSolution:
+                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=50,
+                  max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
     Parameters
@@ -299,6 +306,9 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     method : {"auto", "newton"}
         "auto": frictionless packings through the one-sided active set, the others by
         the frictional Newton method; "newton": always the frictional method.
+    solver : {"auto", "pardiso", "splu"}
+        Sparse LU of the Newton matrices: PARDISO's nonsymmetric solver (numerical
+        refactorisation on the fixed pattern) when installed, else SuperLU.
     max_iterations : int
         Newton iterations per increment before it is halved.
     max_halvings : int
@@ -325,6 +335,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     checks.choice("floor", floor, PACKING_FLOORS)
     checks.choice("walls", walls, PACKING_WALLS)
     checks.choice("method", method, METHODS)
+    checks.choice("solver", solver, ("auto", "pardiso", "splu"))
     fvec = point_force(force, angle)
     gravity = pk.gravity if gravity is None else gravity
     gravity = checks.nonnegative("gravity", gravity)
@@ -391,7 +402,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn)
     else:
         sol = _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
-                                increments, max_iterations, max_halvings, rtol, max_displacement)
+                                increments, max_iterations, max_halvings, rtol, max_displacement, solver)
     sol.info["timings"]["total"] = time.perf_counter() - t0
     _final_checks(sol, scale, mu)
     return sol
@@ -502,9 +513,12 @@ class _Jacobian:
         self.Ann = sp.csr_matrix((vnn, (inv, contact)), shape=shape)
         self.Att = sp.csr_matrix((vtt, (inv, contact)), shape=shape)
         self.Atn = sp.csr_matrix((vtn, (inv, contact)), shape=shape)
+        self.diag = np.searchsorted(uniq, np.arange(n, dtype=np.int64) * (n + 1))
 
-    def matrix(self, dnn, dtt, dtn):
+    def matrix(self, dnn, dtt, dtn, diagonal=0.0):
         data = self.Ann @ dnn + self.Att @ dtt + self.Atn @ dtn
+        if diagonal:
+            data[self.diag] += diagonal
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 
@@ -534,9 +548,29 @@ class _Law:
     def residual(self, f, fn, ft):
         return f - self.GnT @ fn + self.GtT @ ft
 
+    def caps(self, u):
+        """``mu |f_n|`` of the normal forces at ``u`` (0 on open contacts)."""
+        return -self.mu * np.minimum(self.fn0 + self.kn * (self.Gn @ u), 0.0)
+
+    def tresca(self, f, u, u_p, xi_p, g):
+        """Energy, gradient and states of the increment with frozen caps ``g``:
+        ``sum min(0, f_n)^2 / (2 kn) + sum H_g(xi) - f.u`` (``H_g`` quadratic while
+        ``kt |xi| <= g``, linear beyond), whose gradient is minus the residual."""
+        fn_tr = self.fn0 + self.kn * (self.Gn @ u)
+        fn = np.minimum(fn_tr, 0.0)
+        xi = xi_p + self.Gt @ (u - u_p)
+        ft_tr = -self.kt * xi
+        slip = np.abs(ft_tr) > g
+        ft = np.where(slip, np.sign(ft_tr) * g, ft_tr)
+        kt = max(self.kt, 1e-300)
+        H = np.where(slip, g * np.abs(xi) - g**2 / (2 * kt), 0.5 * self.kt * xi**2)
+        E = float(fn @ fn) / (2 * self.kn) + float(H.sum()) - float(f @ u)
+        state = np.where(fn_tr < 0, np.where(slip, SLIP, STICK), OPEN).astype(np.int8)
+        return E, -self.residual(f, fn, ft), state
+
 
 def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
-                      increments, max_iterations, max_halvings, rtol, max_displacement):
+                      increments, max_iterations, max_halvings, rtol, max_displacement, solver):
     N = pk.n_particles
     t_start = time.perf_counter()
     Gn, Gt, cols, gn, gt, live = _matrices(ct, alive, use, N)
@@ -555,27 +589,60 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     u = np.zeros(n)
     xi = np.where(kt > 0, -ft0[sel] / kt if kt > 0 else 0.0, 0.0)
     fn, ft = fn0[sel].copy(), ft0[sel].copy()
-    counters = dict(iterations=0, factorizations=0, cycles=0)
+    counters = dict(iterations=0, factorizations=0, cycles=0, fallbacks=0, tresca=0)
+    lin = dict(F=None)
     tol = rtol * scale
     fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
 
+    def factor(dnn, dtt, dtn, diagonal=0.0):
+        t = time.perf_counter()
+        J = jac.matrix(dnn, dtt, dtn, diagonal)
+        if lin["F"] is None:
+            lin["F"] = factorize_general(J, solver)
+        elif lin["F"].method == "pardiso":  # numerical phase only: the pattern is fixed
+            lin["F"].refactor(J, upper=True, same_pattern=True)
+        else:
+            lin["F"].refactor(J)
+        counters["factorizations"] += 1
+        timings["factorize"] += time.perf_counter() - t
+        return lin["F"]
+
     def increment(lam, u_p, xi_p):
-        """Newton from ``u_p`` to the balance at ``lam``: the new state or ``(None, reason, du)``."""
+        """The balance at ``lam`` from the state ``(u_p, xi_p)``: semismooth Newton, and if it
+        fails, the Tresca fixed point (:func:`tresca`) followed by Newton again from its
+        iterate.  The new state, or ``(None, reason, du)``."""
         f = load(lam)
+        res = newton(f, u_p, u_p, xi_p, max_iterations)
+        if not isinstance(res, tuple):
+            return res
+        counters["fallbacks"] += 1
         x = u_p.copy()
+        for _ in range(MAX_TRESCA):
+            x, r_coulomb = tresca(f, x, u_p, xi_p)
+            if x is None:
+                break
+            polish = newton(f, x, u_p, xi_p, POLISH_ITERATIONS)
+            if not isinstance(polish, tuple):
+                return polish
+        return res
+
+    def newton(f, x0, u_p, xi_p, max_it):
+        """Semismooth Newton from ``x0``: the state, or ``(None, reason, du)``."""
+        x = x0.copy()
         fn_, ft_, xi_, st, sg = law.forces(x, u_p, xi_p)
         R = law.residual(f, fn_, ft_)
         rn = float(np.linalg.norm(R))
         seen = {}
         last_d = np.zeros(n)
-        for it in range(max_iterations + 1):
+        damping = 0.0
+        for it in range(max_it + 1):
             if np.abs(R).max(initial=0.0) <= tol:
                 return dict(u=x, fn=fn_, ft=ft_, xi=xi_, state=st, iterations=it, residual=float(
                     np.abs(R).max(initial=0.0) / scale))
-            if it == max_iterations:
+            if it == max_it:
                 return None, "no convergence", last_d
             key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
-            if key in seen and rn >= seen[key] * (1 - 1e-12):
+            if key in seen and rn >= seen[key] * (1 - 1e-12) and damping == 0.0:
                 counters["cycles"] += 1
                 return None, "cycling", last_d
             seen[key] = rn
@@ -586,14 +653,10 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             if kt == 0:
                 dtt = dtt + gamma * kn * (st == STICK)
             dtn = np.where(st == SLIP, law.mu * sg * kn, 0.0)
-            t = time.perf_counter()
-            J = jac.matrix(dnn, dtt, dtn)
             try:
-                F = factorize_general(J)
+                F = factor(dnn, dtt, dtn, damping * kn)
             except SingularStiffnessError:
                 return None, "singular", last_d
-            counters["factorizations"] += 1
-            timings["factorize"] += time.perf_counter() - t
             t = time.perf_counter()
             d = F.solve(R)
             timings["solve"] += time.perf_counter() - t
@@ -614,8 +677,61 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                 if rt <= (1 - 1e-4 * alpha) * rn:
                     break
                 alpha *= 0.5
+            else:
+                # no sufficient descent along the Newton direction (a kink of the contact law):
+                # damp the next steps towards a scaled gradient step (Levenberg-Marquardt)
+                damping = max(10 * damping, DAMPING_MIN)
+                if damping > DAMPING_MAX:
+                    return None, "stalled", last_d
+                if best[0] >= rn:  # nothing better: stay, retry with more damping
+                    continue
+                alpha = None
+            if alpha is not None:
+                damping = damping / 10 if damping > DAMPING_MIN else 0.0
             rn, x, (fn_, ft_, xi_, st, sg), R = best
         return None, "no convergence", last_d
+
+    def tresca(f, x, u_p, xi_p):
+        """One outer step of the Tresca fixed point: with the friction caps frozen at
+        ``g = mu |f_n(x)|`` the increment minimises a convex, piecewise quadratic energy
+        (one-sided normal springs, Huber tangential terms), by Newton with a symmetric
+        matrix and an Armijo line search on that energy, which cannot stall.  Returns the
+        minimiser and its Coulomb residual, or ``(None, None)`` if it fails."""
+        counters["tresca"] += 1
+        g = law.caps(x)
+        E, grad, st = law.tresca(f, x, u_p, xi_p, g)
+        # the caps change with the next outer step: solve only well below the current
+        # distance from the Coulomb balance
+        inner_tol = max(0.1 * tol, 1e-2 * float(np.abs(grad).max(initial=0.0)))
+        for k in range(max_iterations):
+            if np.abs(grad).max(initial=0.0) <= inner_tol:
+                break
+            gamma = min(max(REGULARISATION * float(np.linalg.norm(grad)) / fnorm, EPS_REG), GAMMA_MAX)
+            dnn = np.where(st != OPEN, kn, gamma * kn)
+            dtt = np.where(st == STICK, kt, 0.0) + np.where(st == STICK, 0.0, gamma * kn)
+            try:
+                F = factor(dnn, dtt, np.zeros_like(dnn))
+            except SingularStiffnessError:
+                return None, None
+            d = -F.solve(grad)
+            counters["iterations"] += 1
+            if not np.all(np.isfinite(d)):
+                return None, None
+            slope = float(grad @ d)
+            if not slope < 0:
+                break
+            alpha = 1.0
+            for _ in range(30):
+                Et, gt_, stt = law.tresca(f, x + alpha * d, u_p, xi_p, g)
+                if Et <= E + 1e-4 * alpha * slope:
+                    break
+                alpha *= 0.5
+            else:
+                break
+            x, E, grad, st = x + alpha * d, Et, gt_, stt
+        fn_, ft_, _, _, _ = law.forces(x, u_p, xi_p)
+        rc = float(np.abs(law.residual(f, fn_, ft_)).max(initial=0.0))
+        return x, rc
 
     history = []
     state = None
@@ -662,9 +778,11 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     U.ravel()[live] = u
     ext = np.where(alive[:, None], grav + point, 0.0)
     timings["total_newton"] = time.perf_counter() - t_start
-    out = dict(info, method="frictional semismooth Newton", solver="splu", increments=history,
+    out = dict(info, method="frictional semismooth Newton",
+               solver=lin["F"].method if lin["F"] is not None else "none", increments=history,
                iterations=counters["iterations"], factorizations=counters["factorizations"],
                halvings=int(sum(h["halvings"] for h in history)), cycles=counters["cycles"],
+               fallbacks=counters["fallbacks"], tresca_steps=counters["tresca"],
                n_dof=int(n), timings=timings)
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
                            contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),

@@ -7,12 +7,14 @@ mean diameter 1, and ``s = 2 R (1 - polydispersity)(1 - overlap)`` so that every
 nearest-neighbour pair, the bottom row and the floor, the long rows' ends and the walls
 overlap slightly (by ``overlap`` of a diameter or more).  The resting state is then
 solved, not relaxed: from touching contacts without force (the overlaps are not used as
-forces) the packing's own frictional statics balances it under gravity, and its contact
-forces become the packing's pre-stress.  Small and fast: a test configuration for
+forces) the one-sided normal springs are balanced under gravity (tangential forces zero,
+inside every friction cone), and these contact forces become the packing's pre-stress.  Small and fast: a test configuration for
 frictional statics, with exact mirror symmetry about the loaded particle on request.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -104,7 +106,9 @@ def hexagonal_packing(columns, rows, *, polydispersity=0.008, friction=0.94, wal
                  top_z=float(pos[:, 1].max() + R))
     if not settle:
         return pk
-    rest = solve_packing(pk, force=0.0, gravity=gravity, increments=1)
+    # the resting state: the balance of one-sided normal springs (unique, found by the convex
+    # active set); with no tangential force it lies inside every friction cone
+    rest = solve_packing(replace(pk, friction=0.0, wall_friction=0.0), force=0.0, gravity=gravity)
     ft = rest.contact_tangential_forces
     xi = -ft / kt if kt > 0 else np.zeros_like(ft)
     fn = rest.contact_normal_forces

@@ -158,7 +158,7 @@ _PARDISO_POOL: list = []
 class PardisoFactor(Factor):
     method = "pardiso"
 
-    def __init__(self, K, upper=False, ordering="auto"):
+    def __init__(self, K, upper=False, ordering="auto", symmetric=True):
         super().__init__(K)
         import pypardiso
 
@@ -166,10 +166,14 @@ class PardisoFactor(Factor):
         if ordering == "auto":
             ordering = "md" if K.shape[0] < PARDISO_ND_FROM else "nd"
         t = time.perf_counter()
-        self._A = sp.csr_matrix(K) if upper else sp.triu(K, format="csr")
-        self._A.sort_indices()
+        # symmetric positive definite (mtype 2, upper triangle) or general (mtype 11, the
+        # whole matrix: Jacobians of slipping frictional contacts)
+        self.symmetric = bool(symmetric)
+        mtype = 2 if self.symmetric else 11
+        self._A = self._stored(K, upper)
         global _pardiso_started
-        self._solver = _PARDISO_POOL.pop() if _PARDISO_POOL else pypardiso.PyPardisoSolver(mtype=2)
+        pooled = [k for k, h in enumerate(_PARDISO_POOL) if h.mtype == mtype]
+        self._solver = _PARDISO_POOL.pop(pooled[-1]) if pooled else pypardiso.PyPardisoSolver(mtype=mtype)
         _pardiso_started = True
         # non-default parameters; no built-in iterative refinement (statics.refine does it
         # only when needed): 1.6x faster overall than pypardiso's defaults on these
@@ -183,6 +187,13 @@ class PardisoFactor(Factor):
         # the same choice
         self._solver.set_iparm(1, 1)
         self._solver.set_iparm(2, 3 if ordering == "nd" else 0)
+        if not self.symmetric:
+            # MKL's defaults for mtype 11, which iparm(1) = 1 would otherwise zero: pivot
+            # perturbation 1e-13, scaling and weighted matching (the Newton iteration works
+            # with the true residual, so a perturbed pivot only costs an iteration)
+            self._solver.set_iparm(10, 13)
+            self._solver.set_iparm(11, 1)
+            self._solver.set_iparm(13, 1)
         self.ordering = ordering
         # iparm[23] = 10 (two-level parallel factorisation) makes the numerical phase 1.2-1.3x
         # faster, but segfaults once gmsh has run in the same process (two OpenMP runtimes:
@@ -190,6 +201,15 @@ class PardisoFactor(Factor):
         self._phase(11)  # fill-reducing ordering and symbolic factorisation
         self._phase(22)  # numerical factorisation
         self.seconds = time.perf_counter() - t
+
+    def _stored(self, K, upper):
+        """The matrix as PARDISO reads it: CSR, sorted; the upper triangle when symmetric."""
+        if self.symmetric:
+            A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
+        else:
+            A = sp.csr_matrix(K)
+        A.sort_indices()
+        return A
 
     def _phase(self, phase, b=None):
         """One PARDISO call (``phase`` 11 analysis, 22 numerical factorisation, 33 solve).
@@ -237,8 +257,7 @@ class PardisoFactor(Factor):
         if same_pattern:
             A = K
         else:
-            A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
-            A.sort_indices()
+            A = self._stored(K, upper)
             if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
                 return False
             A.indptr, A.indices = self._A.indptr, self._A.indices  # keep the cached 1-based copies valid
@@ -306,11 +325,18 @@ class GeneralFactor(SpluFactor):
         self.seconds = time.perf_counter() - t
 
 
-def factorize_general(K) -> Factor:
-    """LU factorisation of a square sparse matrix that need not be symmetric (:class:`GeneralFactor`)."""
+def factorize_general(K, method="auto") -> Factor:
+    """LU factorisation of a square sparse matrix that need not be symmetric: PARDISO's
+    real nonsymmetric solver (``mtype = 11``, refactorisable on the same pattern) when
+    installed and ``method`` is "auto" or "pardiso", else :class:`GeneralFactor` (SuperLU)."""
+    checks.choice("solver", method, ("auto", "pardiso", "splu"))
     K = sp.csr_matrix(K)
     if K.shape[0] and np.any(np.diff(K.indptr) == 0):
         raise SingularStiffnessError("the Jacobian has an empty row: a degree of freedom no contact holds")
+    if method != "splu" and have_pardiso():
+        return PardisoFactor(K, symmetric=False)
+    if method == "pardiso":
+        raise ValueError("solver='pardiso' needs pypardiso (pip install granular-slab[fast])")
     return GeneralFactor(K)
 
 
