@@ -89,6 +89,8 @@ DAMPING_MIN = 1e-6
 DAMPING_MAX = 1e3
 #: Outer Tresca steps of the fallback, and Newton iterations tried after each.
 MAX_TRESCA = 40
+#: Newton iterations of one convex (Tresca) minimisation.
+TRESCA_ITERATIONS = 30
 POLISH_ITERATIONS = 8
 
 PACKING_FLOORS = ("rigid", "frictionless")
@@ -281,7 +283,7 @@ class PackingSolution:
 
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=50,
+                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=15,
                   max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
@@ -310,7 +312,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         Sparse LU of the Newton matrices: PARDISO's nonsymmetric solver (numerical
         refactorisation on the fixed pattern) when installed, else SuperLU.
     max_iterations : int
-        Newton iterations per increment before it is halved.
+        Semismooth Newton iterations of an increment before the Tresca fallback takes over
+        (and, if that fails too, the increment is halved).
     max_halvings : int
         Consecutive halvings of an increment before the load is declared unstable.
     rtol : float
@@ -703,7 +706,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         # the caps change with the next outer step: solve only well below the current
         # distance from the Coulomb balance
         inner_tol = max(0.1 * tol, 1e-2 * float(np.abs(grad).max(initial=0.0)))
-        for k in range(max_iterations):
+        for k in range(TRESCA_ITERATIONS):
             if np.abs(grad).max(initial=0.0) <= inner_tol:
                 break
             gamma = min(max(REGULARISATION * float(np.linalg.norm(grad)) / fnorm, EPS_REG), GAMMA_MAX)

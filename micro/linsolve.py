@@ -327,16 +327,19 @@ class GeneralFactor(SpluFactor):
 
 def factorize_general(K, method="auto") -> Factor:
     """LU factorisation of a square sparse matrix that need not be symmetric: PARDISO's
-    real nonsymmetric solver (``mtype = 11``, refactorisable on the same pattern) when
-    installed and ``method`` is "auto" or "pardiso", else :class:`GeneralFactor` (SuperLU)."""
+    real nonsymmetric solver (``mtype = 11``, refactorisable on the same pattern) for
+    ``method="pardiso"`` (and "auto" from ``AUTO_PARDISO_MIN_DOF`` dofs), else
+    :class:`GeneralFactor` (SuperLU)."""
     checks.choice("solver", method, ("auto", "pardiso", "splu"))
     K = sp.csr_matrix(K)
     if K.shape[0] and np.any(np.diff(K.indptr) == 0):
         raise SingularStiffnessError("the Jacobian has an empty row: a degree of freedom no contact holds")
-    if method != "splu" and have_pardiso():
+    # "auto": SuperLU below AUTO_PARDISO_MIN_DOF (measured at 7e3 dofs on 2 busy cores: a
+    # SuperLU factorisation 0.12 s, a PARDISO nonsymmetric refactorisation 0.25 s)
+    if method == "pardiso" or (method == "auto" and have_pardiso() and K.shape[0] >= AUTO_PARDISO_MIN_DOF):
+        if not have_pardiso():
+            raise ValueError("solver='pardiso' needs pypardiso (pip install granular-slab[fast])")
         return PardisoFactor(K, symmetric=False)
-    if method == "pardiso":
-        raise ValueError("solver='pardiso' needs pypardiso (pip install granular-slab[fast])")
     return GeneralFactor(K)
 
 

@@ -1,0 +1,202 @@
+"""Quasi-static frictional statics of packings: balance of forces and torques, the
+friction cones, path dependence, the frictionless and all-stick limits against
+independent solves, mirror symmetry, rattlers, instabilities and bad input."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.sparse.linalg as spla
+
+import micro
+from micro.contact import contacts
+from micro.friction import OPEN, SLIP, STICK
+
+
+@pytest.fixture(scope="module")
+def pk():
+    return micro.hexagonal_packing(9, 5, seed=1)
+
+
+@pytest.fixture(scope="module")
+def loaded(pk):
+    return micro.solve(pk, force=20.0, angle=60.0, increments=4)
+
+
+def assert_balanced(sol, load):
+    assert np.abs(sol.net_forces()).max() <= 1e-10 * load
+    assert np.abs(sol.net_torques()).max() <= 1e-10 * load
+
+
+def assert_in_cones(sol):
+    fn, ft, mu, st = (sol.contact_normal_forces, sol.contact_tangential_forces, sol.friction, sol.state)
+    scale = np.abs(fn).max()
+    assert fn.max() <= 0.0
+    assert np.all(np.abs(ft) <= -mu * fn + 1e-13 * scale)
+    assert np.allclose(np.abs(ft[st == SLIP]), -mu[st == SLIP] * fn[st == SLIP], rtol=1e-12, atol=1e-13 * scale)
+    assert np.all(fn[st == OPEN] == 0.0) and np.all(ft[st == OPEN] == 0.0)
+
+
+def test_resting_packing_is_balanced(pk):
+    rest = micro.solve(pk, force=0.0)
+    assert rest.info["increments"][0]["iterations"] == 0   # the stored state is already balanced
+    assert_balanced(rest, 1.0)
+    x, fz = rest.floor_forces()
+    assert np.all(fz <= 0) and np.all(np.diff(x) > 0)
+    up = rest.boundary_contacts()[2][:, 1].sum()
+    assert abs(up - pk.weight.sum()) <= 1e-10 * pk.weight.sum()   # floor and walls carry the weight
+
+
+def test_balance_cones_and_counts(pk, loaded):
+    assert_balanced(loaded, 20.0)
+    assert_in_cones(loaded)
+    inc = loaded.info["increments"]
+    assert [round(h["load_factor"], 12) for h in inc] == [0.0, 0.25, 0.5, 0.75, 1.0]
+    last = inc[-1]
+    assert last["slip"] > 0 and last["open"] > 0 and last["stick"] > 0
+    n = len(loaded.state)
+    assert last["open"] + last["stick"] + last["slip"] == n
+    assert last["slip"] == int(np.sum(loaded.state == SLIP))
+    # the whole packing: boundary forces balance the loads
+    _, _, F = loaded.boundary_contacts()
+    assert np.allclose(F.sum(axis=0), -loaded.external_forces.sum(axis=0), rtol=0, atol=1e-10 * 20)
+    # rotations are largest next to the loaded particle
+    lp = pk.load_particle
+    near = np.hypot(*(pk.positions - pk.positions[lp]).T) < 1.1
+    assert np.abs(loaded.rotations[near]).max() == np.abs(loaded.rotations).max()
+
+
+def test_contact_segments_virial(pk, loaded):
+    """sum over segments of force_a vector_b = sum of wall forces x contact point + loads x
+    centres: the sign convention that the Glasser-Goldhirsch stress is built on."""
+    start, vec, force = loaded.contact_segments()
+    lhs = np.einsum("sa,sb->ab", force, vec)
+    p, point, F = loaded.boundary_contacts()
+    rhs = np.einsum("sa,sb->ab", F, point) + np.einsum("pa,pb->ab", loaded.external_forces, pk.positions)
+    assert np.abs(lhs - rhs).max() <= 1e-10 * np.abs(lhs).max()
+    # each particle's segments balance its load
+    idx = np.array([np.flatnonzero((pk.positions == s).all(axis=1))[0] for s in start])
+    tot = np.zeros_like(pk.positions)
+    np.add.at(tot, idx, force)
+    assert np.abs(tot + loaded.external_forces).max() <= 1e-10 * 20
+
+
+def test_path_dependence(pk):
+    weak = replace(pk, friction=0.2, wall_friction=0.2)
+    one = micro.solve(weak, force=20.0, angle=45.0, increments=1)
+    many = micro.solve(weak, force=20.0, angle=45.0, increments=8)
+    for sol in (one, many):
+        assert_balanced(sol, 20.0)
+        assert_in_cones(sol)
+        assert sol.info["increments"][-1]["slip"] > 0
+    assert np.abs(one.tangential_forces - many.tangential_forces).max() > 1e-3 * 20.0
+
+
+def test_frictionless_limit_is_the_one_sided_active_set(pk):
+    smooth = replace(pk, friction=0.0, wall_friction=0.0)
+    ref = micro.solve(smooth, force=20.0, angle=60.0)
+    assert ref.info["method"] == "one-sided active set"
+    assert np.all(ref.tangential_forces == 0.0) and np.all(ref.rotations == 0.0)
+    assert_balanced(ref, 20.0)
+    for kw in (dict(pk=smooth), dict(pk=replace(pk, kt=0.0))):
+        newton = micro.solve(kw["pk"], force=20.0, angle=60.0, method="newton", increments=3)
+        assert newton.info["method"] == "frictional semismooth Newton"
+        assert np.abs(newton.contact_tangential_forces).max() <= 1e-12 * 20
+        assert np.abs(newton.contact_normal_forces - ref.contact_normal_forces).max() <= 1e-9 * 20
+        assert np.abs(newton.displacements - ref.displacements).max() <= 1e-9 * np.abs(ref.displacements).max()
+
+
+def test_infinite_friction_is_the_linear_all_stick_solve(pk):
+    sticky = replace(pk, friction=1e12, wall_friction=1e12)
+    sol = micro.solve(sticky, force=0.5, angle=70.0, increments=1)
+    rest = micro.solve(sticky, force=0.0)
+    assert not np.any(sol.state == SLIP)
+    closed = sol.state == STICK
+    # contacts that open or close under the load are those touching without force at rest,
+    # so the forces of the closed set are linear in the displacement from rest
+    changed = closed != (rest.state == STICK)
+    assert np.all(rest.contact_normal_forces[changed] == 0.0)
+    # the linear 3-dof system of the closed contacts, solved independently
+    ct = contacts(pk)
+    Gn, Gt = ct.matrices(pk.n_particles)
+    Gn, Gt = Gn[closed], Gt[closed]
+    K = (pk.kn * Gn.T @ Gn + pk.kt * Gt.T @ Gt).tocsc()
+    f = np.zeros((pk.n_particles, 3))
+    f[pk.load_particle, :2] = micro.load.point_force(0.5, 70.0)
+    u = spla.spsolve(K, f.ravel()).reshape(-1, 3)
+    scale = np.abs(u).max()
+    assert np.abs(sol.displacements - u[:, :2]).max() <= 1e-9 * scale
+    assert np.abs(sol.rotations - u[:, 2]).max() <= 1e-9 * scale
+    fn = rest.contact_normal_forces[closed] + pk.kn * (Gn @ u.ravel())
+    ft = rest.contact_tangential_forces[closed] - pk.kt * (Gt @ u.ravel())
+    assert np.abs(sol.contact_normal_forces[closed] - fn).max() <= 1e-9
+    assert np.abs(sol.contact_tangential_forces[closed] - ft).max() <= 1e-9
+
+
+def _mirror_map(pk):
+    key = np.round(pk.positions * 1e6).astype(np.int64)
+    lookup = {tuple(k): i for i, k in enumerate(key)}
+    return np.array([lookup[(-k[0], k[1])] for k in key])
+
+
+def test_mirror_symmetry():
+    sym = micro.hexagonal_packing(9, 5, seed=3, symmetric=True)
+    P = _mirror_map(sym)
+    assert np.array_equal(sym.radius[P], sym.radius)
+    a = micro.solve(sym, force=20.0, angle=60.0, increments=4)
+    b = micro.solve(sym, force=20.0, angle=120.0, increments=4)
+    scale = np.abs(a.displacements).max()
+    assert np.abs(b.displacements[P] - a.displacements * [-1, 1]).max() <= 1e-9 * scale
+    assert np.abs(b.rotations[P] + a.rotations).max() <= 1e-9 * np.abs(a.rotations).max()
+    x, fa = a.floor_forces()
+    xb, fb = b.floor_forces()
+    assert np.allclose(xb, -x[::-1], atol=1e-12) and np.abs(fb - fa[::-1]).max() <= 1e-9 * 20
+    v = micro.solve(sym, force=20.0, angle=90.0, increments=2)
+    assert np.abs(v.displacements[P] - v.displacements * [-1, 1]).max() <= 1e-9 * np.abs(v.displacements).max()
+
+
+def test_rattlers_are_taken_out(pk):
+    inner = int(np.argmin(np.hypot(*(pk.positions - pk.positions.mean(axis=0)).T)))
+    rat = replace(pk, rattlers=np.array([inner]))
+    sol = micro.solve(rat, force=20.0, angle=60.0, increments=2)
+    assert inner in sol.rattlers
+    assert np.all(sol.displacements[inner] == 0) and sol.rotations[inner] == 0
+    ct = sol.contacts
+    mine = (ct.i == inner) | (ct.j == inner)
+    assert np.all(sol.state[mine] == OPEN) and np.all(sol.contact_normal_forces[mine] == 0)
+    assert sol.info["dropped_load"] == pytest.approx(pk.weight[inner], rel=1e-12)
+    assert_balanced(sol, 20.0)
+
+
+def test_buckling_is_reported():
+    pk = micro.hexagonal_packing(9, 5, seed=1)
+    with pytest.raises(micro.PackingInstabilityError) as err:
+        micro.solve(pk, force=150.0, angle=0.0, increments=2)
+    moved = err.value.particles
+    assert len(moved) and err.value.load_factor < 1.0
+    top = pk.positions[:, 1].max()
+    assert np.all(pk.positions[moved, 1] > top - 2.0)   # the top rows move
+
+
+def test_halving_is_reported(pk):
+    sol = micro.solve(pk, force=20.0, angle=60.0, increments=1, max_iterations=1)
+    assert sol.info["fallbacks"] > 0
+    assert_balanced(sol, 20.0)
+    assert_in_cones(sol)
+
+
+@pytest.mark.parametrize("kw, name", [
+    (dict(floor="winkler"), "floor"), (dict(walls="clamped"), "walls"), (dict(angle=200.0), "angle"),
+    (dict(force=-1.0), "force"), (dict(increments=0), "increments"), (dict(gravity=-1.0), "gravity"),
+    (dict(method="dr"), "method"), (dict(max_displacement=0.0), "max_displacement"),
+    (dict(one_sided=False), "one_sided"), (dict(solver="amg"), "solver"),
+])
+def test_bad_input(pk, kw, name):
+    with pytest.raises(ValueError, match=name):
+        micro.solve(pk, **kw)
+
+
+def test_networks_still_go_to_the_lattice_solver():
+    net = micro.triangular_lattice(5, 4)
+    sol = micro.solve(net, force=1.0)
+    assert isinstance(sol, micro.MicroSolution)
