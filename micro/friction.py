@@ -93,6 +93,9 @@ MAX_TRESCA = 40
 TRESCA_ITERATIONS = 30
 POLISH_ITERATIONS = 8
 
+#: Relaxation of the caps between outer Tresca steps (measured: 0.5 converges no better).
+TRESCA_RELAXATION = 1.0
+
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
 METHODS = ("auto", "newton")
@@ -283,7 +286,7 @@ class PackingSolution:
 
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=15,
+                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=40,
                   max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
@@ -593,12 +596,13 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     xi = np.where(kt > 0, -ft0[sel] / kt if kt > 0 else 0.0, 0.0)
     fn, ft = fn0[sel].copy(), ft0[sel].copy()
     counters = dict(iterations=0, factorizations=0, cycles=0, fallbacks=0, tresca=0)
-    lin = dict(F=None)
+    lin = dict(F=None, key=None)
     tol = rtol * scale
     fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
 
     def factor(dnn, dtt, dtn, diagonal=0.0):
         t = time.perf_counter()
+        lin["key"] = None
         J = jac.matrix(dnn, dtt, dtn, diagonal)
         if lin["F"] is None:
             lin["F"] = factorize_general(J, solver)
@@ -620,10 +624,13 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             return res
         counters["fallbacks"] += 1
         x = u_p.copy()
+        g = law.caps(x)
         for _ in range(MAX_TRESCA):
-            x, r_coulomb = tresca(f, x, u_p, xi_p)
+            x, r_coulomb = tresca(f, x, u_p, xi_p, g)
             if x is None:
                 break
+            # under-relaxed caps: the plain fixed point g <- mu |f_n| oscillates
+            g = g + TRESCA_RELAXATION * (law.caps(x) - g)
             polish = newton(f, x, u_p, xi_p, POLISH_ITERATIONS)
             if not isinstance(polish, tuple):
                 return polish
@@ -656,8 +663,15 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             if kt == 0:
                 dtt = dtt + gamma * kn * (st == STICK)
             dtn = np.where(st == SLIP, law.mu * sg * kn, 0.0)
+            # an unchanged set of states reuses the factorisation (only gamma differs: the
+            # residual is exact, so this changes the convergence rate, not the solution)
+            fkey = (key, damping)
             try:
-                F = factor(dnn, dtt, dtn, damping * kn)
+                if lin["key"] != fkey:
+                    F = factor(dnn, dtt, dtn, damping * kn)
+                    lin["key"] = fkey
+                else:
+                    F = lin["F"]
             except SingularStiffnessError:
                 return None, "singular", last_d
             t = time.perf_counter()
@@ -694,14 +708,13 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             rn, x, (fn_, ft_, xi_, st, sg), R = best
         return None, "no convergence", last_d
 
-    def tresca(f, x, u_p, xi_p):
+    def tresca(f, x, u_p, xi_p, g):
         """One outer step of the Tresca fixed point: with the friction caps frozen at
-        ``g = mu |f_n(x)|`` the increment minimises a convex, piecewise quadratic energy
+        ``g`` (relaxed towards ``mu |f_n|``) the increment minimises a convex, piecewise quadratic energy
         (one-sided normal springs, Huber tangential terms), by Newton with a symmetric
         matrix and an Armijo line search on that energy, which cannot stall.  Returns the
         minimiser and its Coulomb residual, or ``(None, None)`` if it fails."""
         counters["tresca"] += 1
-        g = law.caps(x)
         E, grad, st = law.tresca(f, x, u_p, xi_p, g)
         # the caps change with the next outer step: solve only well below the current
         # distance from the Coulomb balance
@@ -745,10 +758,11 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         target = 0.0 if first else min(lam + step, 1.0)
         if not first and 1.0 - target < 1e-12:
             target = 1.0
+        smallest = first or step <= base / 2 ** max_halvings
         res = increment(target, u, xi)
         if isinstance(res, tuple):
             halvings += 1
-            if first or step <= base / 2 ** max_halvings:
+            if smallest:
                 _unstable(res, live_p, lam, first)
             step *= 0.5
             continue
