@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .packing import FLOOR, LEFT, RIGHT
+from .packing import FLOOR, LEFT, RIGHT, TOP
 
 #: Unit normals (particle to wall) of the walls, by wall kind.
-WALL_NORMAL = {FLOOR: (0.0, -1.0), LEFT: (-1.0, 0.0), RIGHT: (1.0, 0.0)}
+WALL_NORMAL = {FLOOR: (0.0, -1.0), LEFT: (-1.0, 0.0), RIGHT: (1.0, 0.0), TOP: (0.0, 1.0)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,7 +46,8 @@ class Contacts:
     i, j : (M,) int64
         Particles; ``j = -1`` for a wall contact.
     side : (M,) int8
-        -1 for particle-particle contacts, else the wall kind (``FLOOR``, ``LEFT``, ``RIGHT``).
+        -1 for particle-particle contacts, else the wall kind (``FLOOR``, ``LEFT``, ``RIGHT``,
+        ``TOP``: the lid of a compressed packing).
     normal, tangent : (M, 2)
         ``n`` and ``t = (-n_z, n_x)``.
     li, lj : (M,)
@@ -122,9 +123,11 @@ def contacts(pk) -> Contacts:
     lj_pp = r[b[:, 1]] - 0.5 * overlap
     wp = np.asarray(pk.wall_particles, dtype=np.int64)
     ws = np.asarray(pk.wall_side, dtype=np.int8)
-    n_w = np.array([WALL_NORMAL[int(s)] for s in (FLOOR, LEFT, RIGHT)])[ws] if len(ws) else np.zeros((0, 2))
-    li_w = np.select([ws == FLOOR, ws == LEFT, ws == RIGHT],
-                     [pos[wp, 1] - pk.floor_z, pos[wp, 0] - pk.left_wall, pk.right_wall - pos[wp, 0]])
+    n_w = np.array([WALL_NORMAL[k] for k in (FLOOR, LEFT, RIGHT, TOP)])[ws] if len(ws) else np.zeros((0, 2))
+    top = np.nan if getattr(pk, "top_wall", None) is None else pk.top_wall
+    li_w = np.select([ws == FLOOR, ws == LEFT, ws == RIGHT, ws == TOP],
+                     [pos[wp, 1] - pk.floor_z, pos[wp, 0] - pk.left_wall, pk.right_wall - pos[wp, 0],
+                      top - pos[wp, 1]], np.nan)
     normal = np.concatenate([n_pp, n_w]).reshape(-1, 2)
     tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
     return Contacts(

@@ -71,7 +71,7 @@ from .contact import Contacts, contact_forces, contacts
 from .linsolve import SingularStiffnessError, factorize_general
 from .load import point_force
 from .network import Network
-from .packing import FLOOR, LEFT, RIGHT, Packing
+from .packing import FLOOR, LEFT, RIGHT, TOP, Packing
 from .statics import LinearSystem
 from .statics import solve as statics_solve
 
@@ -300,8 +300,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     floor : {"rigid", "frictionless"}
         The floor plane, with the packing's ``wall_friction`` ("rigid") or without friction.
     walls : {"roller", "frictionless", "free"}
-        The packing's side-wall planes with its ``wall_friction`` ("roller", the
-        interface's spelling), without friction, or no side walls.
+        The packing's side-wall planes (and the lid of a compressed packing) with its
+        ``wall_friction`` ("roller", the interface's spelling), without friction, or none.
     gravity : float, optional
         Weight per unit mass (>= 0); default the packing's own (the one it rests under).
     increments : int
@@ -364,7 +364,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     ft0 = np.concatenate([pk.tangential_forces, pk.wall_tangential_forces]).astype(np.float64)
     if fn0.shape != (M,) or ft0.shape != (M,) or not (np.all(np.isfinite(fn0)) and np.all(np.isfinite(ft0))):
         raise ValueError("pk: the resting contact forces must be finite, one per contact (bonds, then walls)")
-    if not np.all(ct.li > 0) or not np.all(ct.lj[~ct.wall] > 0):
+    if not np.all(ct.li > 0) or not np.all(ct.lj[~ct.wall] > 0):  # (NaN: a lid without top_wall)
         raise ValueError("pk: every contact point must lie inside both disks (overlaps smaller than the radii)")
     wall_mu = pk.wall_friction
     mu = np.select([ct.side < 0, ct.side == FLOOR],
@@ -373,7 +373,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     # contacts in the solve: not with a removed wall, not of a rattler
     alive = np.ones(N, dtype=bool)
     alive[np.asarray(pk.rattlers, dtype=np.int64)] = False
-    use = ~((walls == "free") & ((ct.side == LEFT) | (ct.side == RIGHT)))
+    use = ~((walls == "free") & ((ct.side == LEFT) | (ct.side == RIGHT) | (ct.side == TOP)))
     while True:  # particles left without any contact are rattlers too
         use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
         deg = np.bincount(ct.i[use], minlength=N) + np.bincount(ct.j[use & ~ct.wall], minlength=N)
