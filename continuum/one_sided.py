@@ -47,7 +47,7 @@ regularisation is positive definite, so the discrete problem has a unique soluti
 mesh limit is another matter (``benchmarks/one_sided_continuum.py --bench``): inside the open
 wedge the force runs in rays along the characteristics, as wide as the mesh lets them be, and
 the floor response at the centre of the double peak keeps falling as the mesh is refined
-(P2, centre/peak 0.016, -0.030, -0.077 at resolutions 0.25, 0.5, 1), as it does in the
+(P2, centre/peak 0.016, -0.030, -0.077, -0.091 at resolutions 0.25, 0.5, 1, 2), as in the
 networks as they grow, while the peak position (0.41-0.42 h) and height (within 1 %) stay.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
