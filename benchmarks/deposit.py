@@ -5,7 +5,7 @@ Cases (one run, side by side):
 - ``paper``: the paper's frictional packing, 80 columns x 29 rows (2320 disks),
   dR/R = 8e-3, kn = 6000, kt = 3000 (mean weights per mean diameter), mu = 0.94, mu_wall
   = 0.35, poured and relaxed to the paper's rest criterion (kinetic energy per particle
-  < 1e-9 mean weight x mean radius) and a largest net force < 1e-6 mean weights; once with
+  < 1e-9 mean weight x mean radius) and a largest net force and torque < 1e-5 mean weights (the default); once with
   the walls ``columns`` mean diameters apart (the interface's default) and once
   ``columns x d_max`` apart, to show what a commensurate box does to near-monodisperse
   rows (horizontal forces of tens of mean weights between the walls);

@@ -418,7 +418,7 @@ def _masses(radius):
 
 def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0, kt=3000.0, seed=None,
             *, width=None, size_distribution="uniform", size_ratio=1.4, damping=0.5, viscous=1.0,
-            rest_energy=REST_ENERGY, force_tol=1e-6, check_every=500, max_steps=2_000_000) -> Packing:
+            rest_energy=REST_ENERGY, force_tol=1e-5, check_every=500, max_steps=2_000_000) -> Packing:
     """Pour ``columns * rows`` disks under gravity between two walls onto a floor; relax to rest.
 
     Parameters
@@ -458,7 +458,10 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
         Rest criterion: kinetic energy per particle below this many mean weights x mean radius.
     force_tol : float
         ... and the largest net force component (mean weights) and torque (mean weights x
-        mean diameters) on a particle below this.
+        mean diameters) on a particle below this.  Frictional packings can creep after the
+        kinetic energy criterion is met (a contact on its Coulomb limit sliding slowly under
+        gravity against the drag, net forces of a few 1e-6 that fade over 1e5 steps or
+        more): far smaller values can cost many times the pour.
     check_every, max_steps : int
         Steps between rest checks, and the cap (a ``RuntimeError`` if reached).
 
@@ -530,7 +533,7 @@ def _wall_pressure(lmp, walls_ids, length):
 
 def compress_packing(columns, rows, pressure=6.0, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0,
                      kt=3000.0, seed=None, *, size_distribution="bidisperse", size_ratio=1.4, damping=0.5,
-                     viscous=1.0, rest_energy=REST_ENERGY, force_tol=1e-6, pressure_tol=0.02, max_strain_rate=0.05,
+                     viscous=1.0, rest_energy=REST_ENERGY, force_tol=1e-5, pressure_tol=0.02, max_strain_rate=0.05,
                      check_every=200, max_steps=2_000_000) -> Packing:
     """Jam ``columns * rows`` disks by isotropic compression in a box to a target pressure.
 

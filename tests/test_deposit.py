@@ -26,12 +26,12 @@ needs_lammps = pytest.mark.skipif(not engine.available(), reason="LAMMPS (extra 
 
 @pytest.fixture(scope="module")
 def frictional():
-    return micro.deposit(16, 8, polydispersity=0.1, friction=0.5, wall_friction=0.35, seed=7)
+    return micro.deposit(16, 8, polydispersity=0.1, friction=0.5, wall_friction=0.35, seed=7, force_tol=1e-6)
 
 
 @pytest.fixture(scope="module")
 def frictionless():
-    return micro.deposit(12, 8, polydispersity=0.1, seed=3)
+    return micro.deposit(12, 8, polydispersity=0.1, seed=3, force_tol=1e-6)
 
 
 # ----------------------------------------------------------------------------- engine
@@ -66,7 +66,7 @@ def test_engine_loads_in_worker_processes():
 @pytest.mark.parametrize("name", ["frictional", "frictionless"])
 def test_poured_packing_is_at_rest_and_balanced(name, request):
     """Every particle's contact, wall and weight forces add up to zero (to the rest
-    criterion's 1e-6 mean weights, plus the read-back's round-off), torques too; every
+    criterion's force_tol = 1e-6 mean weights, plus the read-back's round-off), torques too; every
     contact is compressive and inside its friction cone."""
     pk = request.getfixturevalue(name)
     assert pk.meta["kinetic_energy"] < 1e-9 * 0.5
@@ -121,10 +121,10 @@ def test_poured_packing_data_model(frictional):
 
 @needs_lammps
 def test_same_seed_same_packing(frictionless):
-    again = micro.deposit(12, 8, polydispersity=0.1, seed=3)
+    again = micro.deposit(12, 8, polydispersity=0.1, seed=3, force_tol=1e-6)
     np.testing.assert_array_equal(again.positions, frictionless.positions)
     np.testing.assert_array_equal(again.bonds, frictionless.bonds)
-    other = micro.deposit(12, 8, polydispersity=0.1, seed=4)
+    other = micro.deposit(12, 8, polydispersity=0.1, seed=4, force_tol=1e-6)
     assert not np.array_equal(other.radius, frictionless.radius)
 
 
@@ -138,7 +138,7 @@ def test_seed_drawn_when_none_is_recorded_and_remakes_the_packing():
 # ----------------------------------------------------------------------------- compress
 @needs_lammps
 def test_compressed_bidisperse_packing_reaches_the_pressure():
-    pk = micro.compress_packing(12, 12, pressure=6.0, seed=1)
+    pk = micro.compress_packing(12, 12, pressure=6.0, seed=1, force_tol=1e-6)
     assert pk.gravity == 0.0 and pk.top_wall is not None
     # the four walls' normal force per unit length, from the read-back contacts
     width, height = pk.right_wall - pk.left_wall, pk.top_wall
