@@ -14,7 +14,9 @@ Cases (one run, side by side):
   pressure of 1e-3 kn, 20 x 20;
 - ``--large N``: a pour of about N particles (square box), for the timing at scale.
 
-Columns: wall time (s), LAMMPS steps, microseconds per particle-step, final kinetic energy
+Columns: wall time and CPU time of this process (s; LAMMPS runs serially in it, so the CPU
+time is what an unloaded core needs), LAMMPS steps, CPU microseconds per particle-step,
+final kinetic energy
 per particle (mean weight x mean radius), largest net force and torque left (LAMMPS), the
 largest |force| and |torque| rebuilt from the read-back contacts (``Packing.balance``),
 the largest friction-cone excess (|f_t| - mu |f_n|, <= 0), contacts, rattlers, the largest
@@ -58,14 +60,14 @@ def cases(names, seed, large):
                                                             wall_friction=0.35, seed=seed)
 
 
-def row(name, pk, wall):
+def row(name, pk, wall, cpu):
     force, torque = pk.balance()
     e, e_wall = pk.friction_excess()
     side = np.isin(pk.wall_side, (LEFT, RIGHT))
     floor = -pk.wall_normal_forces[pk.wall_side == FLOOR].sum() / max(pk.gravity * pk.weight.sum(), 1e-300)
     m = pk.meta
-    return (f"{name:>22} {pk.n_particles:>7} {wall:>8.1f} {m['steps']:>8} "
-            f"{1e6 * wall / (m['steps'] * pk.n_particles):>8.3f} {m['kinetic_energy'] / 0.5:>9.1e} "
+    return (f"{name:>22} {pk.n_particles:>7} {wall:>8.1f} {cpu:>7.1f} {m['steps']:>8} "
+            f"{1e6 * cpu / (m['steps'] * pk.n_particles):>8.3f} {m['kinetic_energy'] / 0.5:>9.1e} "
             f"{m['max_net_force']:>9.1e} {np.abs(force).max():>9.1e} {np.abs(torque).max():>9.1e} "
             f"{max(e.max(initial=-np.inf), e_wall.max(initial=-np.inf)):>9.1e} {pk.n_bonds:>8} {len(pk.rattlers):>6} "
             f"{-pk.normal_forces.min():>8.1f} {-pk.wall_normal_forces[side].min(initial=0.0):>8.1f} "
@@ -83,13 +85,13 @@ def main(argv=None):
         print("deposit benchmark skipped: LAMMPS cannot be loaded (pip install -e '.[lammps]')")
         return 0
     print(f"LAMMPS {micro.engine.version()}, serial; kinetic energy in mean weight x mean radius, forces in mean weights")
-    print(f"{'case':>22} {'N':>7} {'wall s':>8} {'steps':>8} {'us/p/st':>8} {'KE/N':>9} {'lmp |F|':>9} "
+    print(f"{'case':>22} {'N':>7} {'wall s':>8} {'cpu s':>7} {'steps':>8} {'us/p/st':>8} {'KE/N':>9} {'lmp |F|':>9} "
           f"{'|F| rb':>9} {'|T| rb':>9} {'cone':>9} {'contacts':>8} {'ratt':>6} {'max f':>8} {'wall f':>8} "
           f"{'floor':>6}")
     for name, make in cases(args.cases, args.seed, args.large):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         pk = make()
-        print(row(name, pk, time.perf_counter() - t0), flush=True)
+        print(row(name, pk, time.perf_counter() - t0, time.process_time() - c0), flush=True)
     return 0
 
 
