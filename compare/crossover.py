@@ -33,6 +33,7 @@ import numpy as np
 
 import micro
 from core import checks
+from core import figures as fs
 from core.figures import save_figure
 
 from . import pipeline
@@ -42,6 +43,8 @@ from .measures import DESCRIPTIONS, NAMES
 DEFAULT_ROWS = (4, 8, 16, 32, 64, 128, 256)
 THRESHOLDS = (0.10, 0.05, 0.01)
 MEASURES = NAMES
+#: Points of the continuum floor curve drawn for every size (:func:`plot_profiles`).
+PROFILE_POINTS = 401
 
 
 @dataclass
@@ -61,7 +64,8 @@ class CrossoverResult:
         The study's inputs.
     profiles : list of dict
         Per size: ``h``; ``x``, ``share`` (floor length per contact), ``micro`` (floor
-        stress per unit length), ``continuum`` (at the same ``x``); ``x_cg``,
+        stress per unit length), ``continuum`` (at the same ``x``); ``x_fine``,
+        ``continuum_fine`` (the continuum floor stress on a fine grid); ``x_cg``,
         ``micro_cg``, ``continuum_cg`` (the coarse-grained and equally smeared profiles).
     info : dict
         ``total_seconds`` and the solver used.
@@ -141,7 +145,10 @@ def size_row(paired) -> tuple:
                t_micro=t.get("network", 0.0) + t.get("micro solution", 0.0), t_continuum=t.get("continuum solution", 0.0),
                t_cg=sum(t.get(m, 0.0) for m in MEASURES))
     fl, cg = paired.distances["err_floor"].data, paired.distances["err_cg"].data
+    # the continuum curve of the profile figure, on a grid much finer than the contacts
+    x_fine = np.linspace(-slab.width / 2, slab.width / 2, PROFILE_POINTS)
     profile = dict(h=row["h"], x=fl["x"], share=fl["share"], micro=fl["micro"], continuum=fl["continuum"],
+                   x_fine=x_fine, continuum_fine=np.asarray(paired.continuum.floor_stress(x_fine), float),
                    x_cg=cg["x"], micro_cg=cg["micro"], continuum_cg=cg["continuum"])
     return row, profile
 
@@ -300,26 +307,24 @@ def matrix_summary(results) -> str:
 
 def plot_matrix(results, folder, stem="matrix", measure="err_floor") -> list:
     """Error versus ``h/d`` for every case of :func:`run_matrix` on one log-log plot."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.0, 5.0))
+    fig = fs.new_figure((7.0, 5.0))
     ax = fig.add_subplot()
     for i, ((K1, fl), res) in enumerate(results.items()):
         h, e = res.column("h"), res.column(measure)
         ok = np.isfinite(e)
         mk = "o" if "rigid" in fl else "s"
         f = res.fit.get(measure)
-        lab = f"K1/K2={K1:g}, {fl}" + (f": ~(h/d)^{f['exponent']:.2f}" if f else "")
+        lab = f"K1/K2 = {K1:g}, {fl}" + (rf": $\propto (h/d)^{{{f['exponent']:.2f}}}$" if f else "")
         ax.loglog(h[ok], e[ok], mk + "-", color=f"C{i}", lw=0.8, ms=4, label=lab)
-    for t in THRESHOLDS:
-        ax.axhline(t, color="0.6", lw=0.8, ls=":")
+    _thresholds(ax, None)
+    fs.log_axes(ax)
     first = next(iter(results.values()))
-    ax.set_xlabel("slab height h/d")
-    ax.set_ylabel(f"relative L2 distance ({measure})")
+    ax.set_xlabel("slab height h / d")
+    ax.set_ylabel(MEASURE_LABELS.get(measure, measure) + " (relative)")
     ax.set_title(f"Micro vs continuum by anisotropy and floor ({first.params['kernel']} "
-                 f"w={first.params['width']:g}d, L/h={first.params['aspect']:g})", fontsize=9)
+                 f"w = {first.params['width']:g} d, L/h = {first.params['aspect']:g})", fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    fs.legend(ax, fontsize=7)
     return _save(fig, folder, stem)
 
 
@@ -357,57 +362,72 @@ def _save(fig, folder, stem):
     return save_figure(fig, folder, stem)
 
 
+#: Figure labels of the measures.
+MEASURE_LABELS = {"err_floor": "err_floor: floor forces per unit length (no CG)",
+                  "err_cg": "err_cg: CG floor stress", "err_bulk": "err_bulk: CG bulk stress"}
+#: Colours of the measures: the floor forces as the micro points, the coarse-grained
+#: measures as the coarse-grained curves.
+MEASURE_COLOURS = {"err_floor": fs.MICRO, "err_cg": fs.COARSE_GRAINED[0], "err_bulk": fs.COARSE_GRAINED[1]}
+
+
+def _thresholds(ax, h):
+    for t in THRESHOLDS:
+        ax.axhline(t, color="0.6", lw=0.8, ls=":")
+        if h is not None:
+            ax.text(h.min() * 0.82, t * 1.05, f"{100 * t:g}%", color="0.4", fontsize=8)
+
+
 def plot_error(res: CrossoverResult, folder, stem="crossover") -> list:
     """Log-log error versus ``h/d`` with fitted power laws and the 10/5/1 % lines."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.0, 5.0))
+    fig = fs.new_figure((7.0, 5.0))
     ax = fig.add_subplot()
     h = res.column("h")
-    labels = {"err_floor": "err_floor: floor forces per length (no CG)", "err_cg": "err_cg: CG floor stress",
-              "err_bulk": "err_bulk: CG bulk stress"}
-    for m, mk in zip(MEASURES, ("o", "s", "^")):
+    for m, mk in zip(MEASURES, fs.MEASURE_MARKERS):
         e = res.column(m)
         ok = np.isfinite(e)
         if not ok.any():
             continue
         f = res.fit.get(m)
-        lab = labels[m] + (f"  ~ (h/d)^{f['exponent']:.2f}" if f else "")
-        line, = ax.loglog(h[ok], e[ok], mk, label=lab)
+        col = MEASURE_COLOURS[m]
+        ax.loglog(h[ok], e[ok], mk, color=col, label=MEASURE_LABELS[m])
         if f:
             hh = np.geomspace(h.min() * 0.8, h.max() * 1.25, 50)
-            ax.loglog(hh, f["prefactor"] * hh ** f["exponent"], "-", color=line.get_color(), lw=1)
-    for t in THRESHOLDS:
-        ax.axhline(t, color="0.6", lw=0.8, ls=":")
-        ax.text(h.min() * 0.82, t * 1.05, f"{100 * t:g}%", color="0.4", fontsize=8)
-    ax.set_xlabel("slab height h/d")
-    ax.set_ylabel("relative L2 distance micro vs continuum")
-    ax.set_title("Crossover to elasticity: " + _title(res), fontsize=9)
+            ax.loglog(hh, f["prefactor"] * hh ** f["exponent"], "-", color=col, lw=1,
+                      label=fs.power_law_label(f["prefactor"], f["exponent"]))
+    _thresholds(ax, h)
+    fs.log_axes(ax)
+    ax.set_xlabel("slab height h / d")
+    ax.set_ylabel("relative L2 distance micro - continuum")
+    ax.set_title("Crossover to elasticity: " + _title(res), fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    fs.legend(ax)
     return _save(fig, folder, stem)
 
 
 def plot_profiles(res: CrossoverResult, folder, stem="crossover_profiles") -> list:
-    """``-h sigma_zz`` at the floor versus ``x/h`` for every size: micro points (at most
-    ~60 per size) and the continuum curve, showing the approach to the elastic profile."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.5, 5.0))
+    """``-sigma_zz(x, 0)`` [F/h] versus ``x/h`` for every size: the micro floor forces
+    per unit length as points (at most ~60 per size) and the continuum curve on a fine
+    grid, showing the approach to the elastic profile."""
+    fig = fs.new_figure((8.0, 5.2))
     ax = fig.add_subplot()
-    cmap = __import__("matplotlib").colormaps["viridis"]
-    n = len(res.profiles)
-    for i, pr in enumerate(res.profiles):
-        col = cmap(i / max(1, n - 1))
+    colours = fs.size_colours(len(res.profiles))
+    points, curves = [], []
+    for col, pr in zip(colours, res.profiles):
         h = pr["h"]
         order = np.argsort(pr["x"])
         every = order[:: max(1, len(order) // 60)]  # at most ~60 points per size stay readable
-        ax.plot(pr["x"][every] / h, -h * pr["micro"][every], "o", ms=2.5, color=col, label=f"micro h/d={h:.0f}")
-        ax.plot(pr["x"][order] / h, -h * pr["continuum"][order], "-", lw=1, color=col)
+        points += ax.plot(pr["x"][every] / h, -h * pr["micro"][every], **fs.style("micro", color=col),
+                          label=f"micro, h/d = {h:.3g}")
+        # results stored before the fine grid existed: the continuum at the contacts
+        xc, sc = (pr["x_fine"], pr["continuum_fine"]) if "x_fine" in pr else (pr["x"][order], pr["continuum"][order])
+        curves += ax.plot(np.asarray(xc) / h, -h * np.asarray(sc), **fs.style("continuum", color=col, lw=1.2),
+                          label=f"continuum, h/d = {h:.3g}")
     ax.set_xlim(-1.0, 1.0)
-    ax.set_xlabel("x / h")
-    ax.set_ylabel(r"$-h\,\sigma_{zz}$ at the floor (unit force)")
-    ax.set_title("Floor profiles, micro (points) vs continuum (lines): " + _title(res), fontsize=9)
+    ax.set_xlabel(fs.axis_label("x", "h"))
+    ax.set_ylabel(fs.stress_label(floor=True))
+    ax.set_title("Floor profiles, micro (points) vs continuum (lines):\n" + _title(res), fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    # one column of points, one of curves, a row per size
+    fs.legend(ax, handles=points + curves, fontsize=7, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              borderaxespad=0.0)
     return _save(fig, folder, stem)

@@ -9,8 +9,11 @@ everything needed for three figures:
   the micro floor forces per unit length as points, the coarse-grained micro floor
   stress for each width;
 - :func:`plot_contours`: side-by-side contour maps of ``-h sigma_zz`` in the slab, the
-  coarse-grained micro field next to the continuum one, on one colour scale;
-- :func:`plot_force_chains`: the bond forces, line width proportional to ``|T|``.
+  coarse-grained micro field next to the continuum one, on one colour scale, and their
+  difference;
+- :func:`plot_force_chains`: the bond forces, line width proportional to ``|f|``.
+
+The figures follow the toolkit's style (:mod:`core.figures`).
 
 Frames: the continuum slab's floor sits at the bottom-row centres (see
 :mod:`micro.equivalent`), so a continuum point ``(x, z)`` is the network point
@@ -26,7 +29,9 @@ import numpy as np
 import micro
 from continuum import PointForce, series
 from core import checks
+from core import figures as fs
 from core.figures import save_figure
+from micro import plots as mplots
 
 from . import measures, pipeline
 from .kernels import kernel as make_kernel
@@ -136,69 +141,74 @@ def _save(fig, folder, stem):
 
 
 def plot_floor(ov: Overlay, folder, stem="overlay_floor") -> list:
-    """``-h sigma_zz(x, 0)`` versus ``x/h``; PNG and PDF paths."""
-    from matplotlib.figure import Figure
-
+    """``-sigma_zz(x, 0)`` in units of ``F/h`` versus ``x/h``: the continuum curves on a
+    fine grid, the micro floor forces per unit length as points, the coarse-grained
+    micro floor stress for each width; PNG and PDF paths."""
     h = ov.h
-    fig = Figure(figsize=(7.5, 4.8))
+    fig = fs.new_figure((7.5, 4.8))
     ax = fig.add_subplot()
     if ov.series_floor is not None:
-        ax.plot(ov.x / h, -h * ov.series_floor, "k-", lw=1.6, label="continuum (series)")
+        ax.plot(ov.x / h, -h * ov.series_floor, **fs.style("continuum"), label="continuum (series)")
     if ov.fe_floor is not None:
-        ax.plot(ov.x / h, -h * ov.fe_floor, "--", color="tab:orange", lw=1.4, label="continuum (FE)")
-    ax.plot(ov.x_micro / h, -h * ov.micro_floor, "o", ms=3.5, mfc="none", color="tab:blue",
-            label="micro: floor force / length")
+        q = "continuum_fe" if ov.series_floor is not None else "continuum"
+        ax.plot(ov.x / h, -h * ov.fe_floor, **fs.style(q), label="continuum (FE)")
+    ax.plot(ov.x_micro / h, -h * ov.micro_floor, **fs.style("micro"), label="micro: floor force per unit length")
     for i, (w, prof) in enumerate(ov.cg_floor.items()):
-        ax.plot(ov.x / h, -h * prof, "-", lw=1.1, color=f"C{i + 2}", label=f"micro coarse-grained, {ov.params['kernel']} w={w:g}d")
-    ax.set_xlabel("x / h")
-    ax.set_ylabel(r"$-h\,\sigma_{zz}$ at the floor (per unit force)")
-    ax.set_title(ov.title(), fontsize=9)
+        ax.plot(ov.x / h, -h * prof, **fs.style("coarse_grained", i),
+                label=f"micro coarse-grained, {ov.params['kernel']} w = {w:g} d")
+    ax.axhline(0.0, color="0.7", lw=0.6)
+    ax.set_xlabel(fs.axis_label("x", "h"))
+    ax.set_ylabel(fs.stress_label(floor=True))
+    ax.set_title(ov.title(), fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    fs.legend(ax)
     return _save(fig, folder, stem)
 
 
-def plot_contours(ov: Overlay, folder, stem="overlay_contours", levels=21) -> list:
-    """Side-by-side maps of ``-h sigma_zz``: coarse-grained micro | continuum, one colour
-    scale (from the micro field, capped at 4x the floor peak; both fields are clipped
-    to it near the load)."""
-    from matplotlib.figure import Figure
-
+def plot_contours(ov: Overlay, folder, stem="overlay_contours", levels=None) -> list:
+    """Maps of ``-sigma_zz`` [F/h]: coarse-grained micro | continuum on one colour scale
+    (capped at 4x the floor peak: the point load is singular; the colour bar's arrow
+    marks the clipped values), and their difference on a diverging scale (clipped at the
+    98th percentile of its magnitude, which near the load is dominated by the
+    singularity).  ``levels`` is accepted for compatibility; the levels are the colour
+    scale's round ones."""
     h = ov.h
     m = -h * ov.micro_szz
     c = -h * ov.continuum_szz
+    diff = m - c
     # the load spot dominates the range: cap at a few times the floor peak so that the
     # spreading through the bulk is visible
-    vmax = min(float(np.percentile(m, 99.5)), 4.0 * float(np.max(-h * ov.micro_floor)))
-    vmin = min(0.0, float(m.min()))
-    lev = np.linspace(vmin, vmax, levels)
-    fig = Figure(figsize=(11.0, 3.6), layout="constrained")
-    axes = fig.subplots(1, 2, sharey=True)
-    X, Z = np.meshgrid(ov.grid_x / h, ov.grid_z / h)
-    for ax, f, name in ((axes[0], m, f"micro, coarse-grained ({ov.params['kernel']} w={ov.params['contour_width']:g}d)"),
-                        (axes[1], c, "continuum")):
-        cs = ax.contourf(X, Z, np.clip(f, vmin, vmax), levels=lev, cmap="viridis")
-        ax.set_title(name, fontsize=9)
-        ax.set_xlabel("x / h")
+    cap = min(float(np.nanpercentile(m, 99.5)), 4.0 * float(np.max(-h * ov.micro_floor)))
+    scale = fs.colour_scale(m, c, upper=cap)
+    q = float(np.nanpercentile(np.abs(diff), 98.0))
+    dscale = fs.colour_scale(diff, lower=-q, upper=q, symmetric=True)
+    fig = fs.new_figure((15.0, 3.7), layout="constrained")
+    axes = fig.subplots(1, 3, sharey=True)
+    xh, zh = ov.grid_x / h, ov.grid_z / h
+    names = (f"micro, coarse-grained ({ov.params['kernel']} w = {ov.params['contour_width']:g} d)", "continuum",
+             "difference micro - continuum")
+    for ax, f, sc, name in zip(axes, (m, c, diff), (scale, scale, dscale), names):
+        cs = fs.contour_map(ax, xh, zh, f, sc)
+        ax.set_title(name, fontsize=fs.TITLE_SIZE)
+        ax.set_xlabel(fs.axis_label("x", "h"))
         ax.set_aspect("equal")
-    axes[0].set_ylabel("z / h")
-    fig.colorbar(cs, ax=axes, shrink=0.85, label=r"$-h\,\sigma_{zz}$")
-    fig.suptitle(ov.title(), fontsize=9)
+        if sc is scale:
+            field_cs = cs
+    axes[0].set_ylabel(fs.axis_label("z", "h"))
+    fs.colour_bar(fig, field_cs, scale, ax=axes[:2], shrink=0.85, label=fs.stress_label())
+    fs.colour_bar(fig, cs, dscale, ax=axes[2], shrink=0.85, label=r"$\Delta(-\sigma_{zz})$  [F/h]")
+    fig.suptitle(ov.title(), fontsize=fs.TITLE_SIZE)
     return _save(fig, folder, stem)
 
 
 def plot_force_chains(ov: Overlay, folder, stem="overlay_chains") -> list:
-    """The bond forces in the seed's style, drawn by :func:`micro.plots.force_chains`
-    (line width ~ |T|; above-mean forces solid, the others thin dotted; compressive grey,
-    tensile black)."""
-    from matplotlib.figure import Figure
-
-    from micro import plots as mplots
-
-    fig = Figure(figsize=(9.0, 4.8))
+    """The bond forces drawn by :func:`micro.plots.force_chains` (compression grey,
+    tension black, line width proportional to ``|f|``, legend with a force scale in
+    units of the applied force ``F``)."""
+    fig = fs.new_figure((10.0, 4.8))
     ax = fig.add_subplot()
     mplots.force_chains(ov.sol, ax=ax)
-    ax.set_title("Force chains: " + ov.title(), fontsize=9)
+    ax.set_title("Force chains: " + ov.title(), fontsize=fs.TITLE_SIZE)
     return _save(fig, folder, stem)
 
 

@@ -117,8 +117,10 @@ def crossover_point(scene: Scene):
         "profile_share": ("x", np.asarray(pr["share"], float)),
         "profile_micro_cg": ("x_cg", np.asarray(pr["micro_cg"], float)),
         "profile_continuum_cg": ("x_cg", np.asarray(pr["continuum_cg"], float)),
+        "profile_continuum_fine": ("x_fine", np.asarray(pr["continuum_fine"], float)),
     })
-    coords = {"x": np.asarray(pr["x"], float), "x_cg": np.asarray(pr["x_cg"], float)}
+    coords = {"x": np.asarray(pr["x"], float), "x_cg": np.asarray(pr["x_cg"], float),
+              "x_fine": np.asarray(pr["x_fine"], float)}
     attrs = {"solver": f"compare.pipeline/{plan.pairing.continuum.method}", "element_order": 0, "mesh_size": 0.0,
              "slab_height": float(row["h"]), "slab_width": float(row["L"]),
              "floor_label": cc.floor_label(_floor(scene))}
@@ -170,6 +172,8 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
                              micro=ds["profile_micro"].values, continuum=ds["profile_continuum"].values,
                              x_cg=ds["x_cg"].values, micro_cg=ds["profile_micro_cg"].values,
                              continuum_cg=ds["profile_continuum_cg"].values))
+        if "x_fine" in ds.coords:  # the continuum curve on a fine grid (for the profile figure)
+            profiles[-1].update(x_fine=ds["x_fine"].values, continuum_fine=ds["profile_continuum_fine"].values)
     kw = compare_args(sc)
     kw.pop("rows")
     params = cc.study_params(rows, kw["K1"], kw["K2"], kw["floor"], kw["walls"], kw["width"], kw["kernel"],

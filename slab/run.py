@@ -12,7 +12,7 @@ the network's floor)::
              micro_floor_szz (x_floor)           coarse-grained floor stress (1D, width w)
              micro_stress (gz, gx, component)    coarse-grained bulk stress
              force_hist (force_bin), force_mean  micro.distribution.force_distribution
-             bond_x0, bond_z0, bond_x1, bond_z1, bond_force (bond)   for force chains
+             bond_x0, bond_z0, bond_x1, bond_z1, bond_force, bond_open (bond)   for force chains
     continuum continuum_floor_szz (x_floor), continuum_floor_szz_at_contacts (x_contact),
              continuum_stress (gz, gx, component)  (NaN at the load point)
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
@@ -34,7 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from compare import measures, pipeline
+from core import figures as fs
 from core.figures import save_figure as _save_pair
+from micro import plots as mplots
 
 from .plan import Plan, make_plan
 from .scene import Scene
@@ -114,7 +116,8 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
             b = np.asarray(net.bonds)
             p = np.asarray(net.positions, float)
             for name, arr in (("bond_x0", p[b[:, 0], 0]), ("bond_z0", p[b[:, 0], 1]), ("bond_x1", p[b[:, 1], 0]),
-                              ("bond_z1", p[b[:, 1], 1]), ("bond_force", np.asarray(sol.bond_forces, float))):
+                              ("bond_z1", p[b[:, 1], 1]), ("bond_force", np.asarray(sol.bond_forces, float)),
+                              ("bond_open", np.asarray(sol.open_bonds, float))):
                 data[name] = ("bond", arr)
 
     if csol is not None:
@@ -197,9 +200,8 @@ def _g(v) -> str:
 def parameters(ds) -> str:
     """One line of the physical parameters of a run (from the scene stored in ``ds``), for
     figure titles: material, network size, floor, walls, load."""
-    try:
-        sc = json.loads(ds.attrs.get("scene_json", "{}"))
-    except (TypeError, ValueError):
+    sc = _scene(ds)
+    if not sc:
         return ""
     parts = []
     mat = sc.get("material", {})
@@ -231,82 +233,123 @@ def parameters(ds) -> str:
     return "; ".join(parts)
 
 
-def figures(ds, out: Path, name: str = "run") -> list[Path]:
-    """Figures of a run's dataset (PNG and PDF) for the outputs it holds; every title names
-    the scene and its parameters."""
-    from matplotlib.figure import Figure
+def _scene(ds) -> dict:
+    try:
+        return json.loads(ds.attrs.get("scene_json", "{}"))
+    except (TypeError, ValueError):
+        return {}
 
+
+def _units(ds):
+    """How the figures scale forces and stresses: ``(force, force_unit, stress_unit)``.
+
+    Under a point force ``F`` (with or without gravity, whose weights are given in the
+    same unit) every force is drawn in units of ``F`` and every stress (a force per unit
+    length in 2D) as ``sigma h / F``, in units of ``F/h``.  A prescribed compression has
+    no force scale: forces in spring constant times diameter (``K d``), stresses in ``K``."""
+    load = _scene(ds).get("load", {})
+    F = float(load.get("magnitude", 1.0) or 0.0)
+    if load.get("kind", "point") == "point" and F > 0:
+        return F, "F", "F/h"
+    return 1.0, "K d", "K"
+
+
+def figures(ds, out: Path, name: str = "run") -> list[Path]:
+    """Figures of a run's dataset (PNG and PDF) for the outputs it holds, in the
+    toolkit's style (:mod:`core.figures`); every title names the scene and its parameters.
+
+    ``floor_profile``: ``-sigma_zz(x, 0)`` against ``x/h`` (micro floor forces per unit
+    length as points, coarse-grained micro and continuum curves); ``bulk_fields``: maps
+    of ``-sigma_zz`` (micro, continuum, their difference) against ``x/h``, ``z/h`` on one
+    colour scale; ``force_chains``: the bond forces (:func:`micro.plots.draw_forces`);
+    ``force_distribution``: ``P(|f|/<|f|>)``."""
     paths = []
     h = float(ds.attrs.get("slab_height", 1.0)) or 1.0
+    F, force_unit, stress_unit = _units(ds)
+    k = h / F if stress_unit == "F/h" else 1.0  # stress drawn: -k sigma
     params = parameters(ds)
     sub = f"\n{params}" if params else ""
     if "x_floor" in ds.coords and ("micro_floor_szz" in ds or "continuum_floor_szz" in ds):
-        fig = Figure(figsize=(6, 4))
+        fig = fs.new_figure((6.4, 4.4))
         ax = fig.add_subplot(111)
-        if "micro_floor_fz" in ds:
-            ax.plot(ds["x_contact"] / h, -h * ds["micro_floor_fz"], "k.", ms=4, label="micro: floor forces")
-        if "micro_floor_szz" in ds:
-            ax.plot(ds["x_floor"] / h, -h * ds["micro_floor_szz"], "C0-", label="micro: coarse-grained")
         if "continuum_floor_szz" in ds:
-            ax.plot(ds["x_floor"] / h, -h * ds["continuum_floor_szz"], "C3--", label="continuum")
-        ax.set_xlabel("x / h")
-        ax.set_ylabel(r"$-h\,\sigma_{zz}(x, 0)$")
-        ax.set_title(f"{name}: floor profile{sub}", fontsize=9 if sub else None)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
+            ax.plot(ds["x_floor"] / h, -k * ds["continuum_floor_szz"], **fs.style("continuum"), label="continuum")
+        if "micro_floor_fz" in ds:
+            # contacts one diameter apart: a force per contact is a force per unit length d
+            ax.plot(ds["x_contact"] / h, -k * ds["micro_floor_fz"], **fs.style("micro"),
+                    label="micro: floor force per unit length")
+        if "micro_floor_szz" in ds:
+            w = _scene(ds).get("compare", {}).get("width")
+            ax.plot(ds["x_floor"] / h, -k * ds["micro_floor_szz"], **fs.style("coarse_grained", 0),
+                    label="micro: coarse-grained" + (f", w = {w:g} d" if isinstance(w, (int, float)) else ""))
+        ax.axhline(0.0, color="0.7", lw=0.6)
+        ax.set_xlabel(fs.axis_label("x", "h"))
+        ax.set_ylabel(fs.stress_label(floor=True, unit=stress_unit))
+        ax.set_title(f"{name}: floor profile{sub}", fontsize=fs.TITLE_SIZE)
+        ax.grid(True, alpha=0.3)
+        fs.legend(ax)
         paths += save_figure(fig, out, "floor_profile")
     if "gx" in ds.coords and ("micro_stress" in ds or "continuum_stress" in ds):
-        panels = [k for k in ("micro_stress", "continuum_stress") if k in ds]
-        fig = Figure(figsize=(5 * len(panels), 3.9))
-        fields = [-h * ds[k].sel(component="szz").values for k in panels]
-        # one colour scale for every panel, so that micro and continuum compare by colour; the
-        # point load is singular: clip its peak (and show the load point itself, where the
-        # continuum field is undefined, at the top of the scale rather than as a hole)
-        lo, hi = np.nanpercentile(np.concatenate([v.ravel() for v in fields]), [1, 97])
-        if not hi > lo:
-            hi = lo + 1e-12 * max(1.0, abs(lo))
-        levels = np.linspace(lo, hi, 21)
-        for i, (k, v) in enumerate(zip(panels, fields)):
-            ax = fig.add_subplot(1, len(panels), i + 1)
-            v = np.clip(np.where(np.isnan(v), hi, v), lo, hi)
-            cs = ax.contourf(ds["gx"], ds["gz"], v, levels=levels, cmap="viridis")
-            fig.colorbar(cs, ax=ax)
+        panels = [v for v in ("micro_stress", "continuum_stress") if v in ds]
+        fields = [-k * ds[v].sel(component="szz").values for v in panels]
+        # one colour scale for both fields, so that micro and continuum compare by colour;
+        # the point load is singular: clip its peak (the colour bar's arrow says so) and show
+        # the load point itself, where the continuum is undefined, at the top of the scale
+        scale = fs.colour_scale(*fields, upper=float(np.nanpercentile(np.concatenate(
+            [v.ravel() for v in fields]), 97)))
+        names = {"micro_stress": "micro (coarse-grained)", "continuum_stress": "continuum"}
+        if len(fields) == 2:
+            panels.append("difference")
+            fields.append(fields[0] - fields[1])
+            q = float(np.nanpercentile(np.abs(fields[2]), 98))
+            dscale = fs.colour_scale(fields[2], lower=-q, upper=q, symmetric=True)
+            names["difference"] = "difference micro - continuum"
+        fig = fs.new_figure((4.6 * len(panels) + 0.8, 3.6), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True))
+        xh, zh = ds["gx"].values / h, ds["gz"].values / h  # the continuum frame
+        drawn = {}
+        for ax, key, v in zip(axes, panels, fields):
+            sc = dscale if key == "difference" else scale
+            if key != "difference":
+                v = np.where(np.isnan(v), sc.vmax, v)
+            drawn[key] = (fs.contour_map(ax, xh, zh, v, sc), sc)
             ax.set_aspect("equal")
-            ax.set_xlabel("x")
-            ax.set_ylabel("z")
-            ax.set_title(("micro (coarse-grained)" if k.startswith("micro") else "continuum") + r": $-h\sigma_{zz}$")
-        fig.suptitle(f"{name}: bulk stress{sub}", fontsize=9)
-        fig.tight_layout()
+            ax.set_xlabel(fs.axis_label("x", "h"))
+            ax.set_title(names[key], fontsize=fs.TITLE_SIZE)
+        axes[0].set_ylabel(fs.axis_label("z", "h"))
+        field_axes = [a for a, key in zip(axes, panels) if key != "difference"]
+        fs.colour_bar(fig, drawn[panels[0]][0], scale, ax=field_axes, shrink=0.9,
+                      label=fs.stress_label(unit=stress_unit))
+        if "difference" in drawn:
+            fs.colour_bar(fig, drawn["difference"][0], dscale, ax=axes[-1], shrink=0.9,
+                          label=rf"$\Delta(-\sigma_{{zz}})$  [{stress_unit}]")
+        fig.suptitle(f"{name}: bulk stress{sub}", fontsize=fs.TITLE_SIZE)
         paths += save_figure(fig, out, "bulk_fields")
     if "bond_force" in ds:
-        from matplotlib.collections import LineCollection
-
-        fig = Figure(figsize=(7, 4))
+        fig = fs.new_figure((8.5, 4.4))
         ax = fig.add_subplot(111)
-        f = -ds["bond_force"].values  # compression positive for drawing
         segs = np.stack([np.column_stack([ds["bond_x0"], ds["bond_z0"]]),
                          np.column_stack([ds["bond_x1"], ds["bond_z1"]])], axis=1)
-        scale = np.max(np.abs(f)) or 1.0
-        lc = LineCollection(segs, linewidths=0.2 + 4 * np.abs(f) / scale,
-                            colors=np.where(f >= 0, "k", "r"))
-        ax.add_collection(lc)
+        is_open = np.asarray(ds["bond_open"], float) > 0 if "bond_open" in ds else None
+        mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_xlabel("x / d")
-        ax.set_ylabel("z / d")
-        ax.set_title(f"{name}: force chains (black compression, red tension){sub}", fontsize=9)
-        fig.tight_layout()
+        ax.set_xlabel(fs.axis_label("x", "d"))
+        ax.set_ylabel(fs.axis_label("z", "d"))
+        ax.set_title(f"{name}: force chains{sub}", fontsize=fs.TITLE_SIZE)
         paths += save_figure(fig, out, "force_chains")
     if "force_hist" in ds:
-        fig = Figure(figsize=(5, 3.6))
+        fig = fs.new_figure((5.4, 3.9))
         ax = fig.add_subplot(111)
         # empty bins have no logarithm: leave them out rather than draw a cliff to a floor value
         P = np.asarray(ds["force_hist"], dtype=float)
         seen = P > 0
-        ax.semilogy(np.asarray(ds["force_bin"])[seen], P[seen], "o-", ms=3)
-        ax.set_xlabel("|f| / <|f|>")
-        ax.set_ylabel("P")
-        ax.set_title(f"{name}: force distribution{sub}", fontsize=9)
+        ax.semilogy(np.asarray(ds["force_bin"])[seen], P[seen], "o-", ms=3, color="0.3", lw=0.8,
+                    label="bond forces")
+        ax.set_xlabel(r"$|f|\,/\,\langle |f| \rangle$  (dimensionless)")
+        ax.set_ylabel(r"probability density $P(|f| / \langle |f| \rangle)$")
+        ax.set_title(f"{name}: force distribution{sub}", fontsize=fs.TITLE_SIZE)
+        fs.legend(ax)
         fig.tight_layout()
         paths += save_figure(fig, out, "force_distribution")
     return paths
