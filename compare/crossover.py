@@ -397,7 +397,7 @@ def plot_error(res: CrossoverResult, folder, stem="crossover") -> list:
     _thresholds(ax, h)
     fs.log_axes(ax)
     ax.set_xlabel("slab height h / d")
-    ax.set_ylabel("relative L2 distance micro - continuum")
+    ax.set_ylabel("L2 distance micro - continuum (relative)")
     ax.set_title("Crossover to elasticity: " + _title(res), fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="both", alpha=0.3)
     fs.legend(ax)

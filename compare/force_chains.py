@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core import checks
+from core import figures as fs
 from core.figures import save_figure
 
 
@@ -117,17 +118,15 @@ def study(rows=40, columns=61, disorder=(0.0, 0.05, 0.1), load="point", seed=1, 
 def plot_fractions(fractions, folder, stem="force_fraction", title="") -> list:
     """Fraction of the vertical load carried by all and by the strong (> mean) forces
     versus depth, PNG and PDF."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.5, 4.5))
+    fig = fs.new_figure((6.5, 4.5))
     ax = fig.add_subplot()
-    for ff in fractions:
-        line, = ax.plot(ff.depth, ff.strong, "-o", ms=2.5, label=f"> mean: {ff.label}")
-        ax.plot(ff.depth, ff.total, ":", color=line.get_color(), lw=1)
-    ax.set_xlabel("depth below the top row (d)")
-    ax.set_ylabel("fraction of the vertical load")
+    for i, ff in enumerate(fractions):
+        line, = ax.plot(ff.depth, ff.strong, "-o", ms=2.5, color=f"C{i % 10}", label=f"> mean: {ff.label}")
+        ax.plot(ff.depth, ff.total, ":", color=line.get_color(), lw=1, label=f"all forces: {ff.label}")
+    ax.set_xlabel("depth below the top row  [d]")
+    ax.set_ylabel("fraction of the vertical load (dimensionless)")
     ax.set_ylim(0, 1.1)
-    ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=9)
+    ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    fs.legend(ax, fontsize=7)
     return save_figure(fig, folder, stem)

@@ -172,8 +172,9 @@ def _round_ticks(lo: float, hi: float, n: int, lo_fixed: bool, hi_fixed: bool) -
     if last - first < 0.5 * step:  # a clip window narrower than one step: its own ends
         return np.array([lo, hi])
     k = int(round((last - first) / step))
-    # integer multiples of the step: no 0.30000000000000004 on the colour bar
-    return (np.round(first / step) + np.arange(k + 1)) * step
+    # integer multiples of the step, rounded to its digits: no 0.30000000000000004
+    digits = max(0, 2 - int(np.floor(np.log10(step))))
+    return np.round((np.round(first / step) + np.arange(k + 1)) * step, digits)
 
 
 def colour_scale(*fields, lower=None, upper=None, symmetric=False, cmap=None, n_ticks=6,
@@ -226,7 +227,7 @@ def colour_scale(*fields, lower=None, upper=None, symmetric=False, cmap=None, n_
     if symmetric and ticks.size > 2:  # keep zero in the middle after rounding
         step = ticks[1] - ticks[0]
         k = int(round(max(abs(ticks[0]), abs(ticks[-1])) / step))
-        ticks = np.arange(-k, k + 1) * step
+        ticks = np.round(np.arange(-k, k + 1) * step, max(0, 2 - int(np.floor(np.log10(step)))))
     vmin, vmax = float(ticks[0]), float(ticks[-1])
     levels = np.linspace(vmin, vmax, (len(ticks) - 1) * levels_per_tick + 1)
     tol = 1e-12 * (vmax - vmin)

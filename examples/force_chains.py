@@ -21,6 +21,7 @@ import micro
 from micro.distribution import force_distribution
 from micro.lattice import SEED_ENSEMBLE
 from micro.plots import force_chains, force_distribution_plot
+from core.figures import save_figure
 
 
 def main(argv=None):
@@ -37,24 +38,26 @@ def main(argv=None):
     harmonic = micro.solve(net, force=1.0)
     fig, ax, _ = force_chains(harmonic, xlim=(-half, half))
     ax.set_title("harmonic springs, vertical force at the top centre")
-    fig.savefig(args.out / "harmonic.png", dpi=120)
+    save_figure(fig, args.out, "harmonic", dpi=120)
 
     one_sided = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
     weight = micro.solve(net, force=0.0, gravity=1.0, one_sided=True)
-    fig, ax, _ = force_chains(one_sided, xlim=(-half, half))
+    # forces in particle weights: the applied force is 150 of them
+    fig, ax, _ = force_chains(one_sided, xlim=(-half, half), force_unit="mg")
     ax.set_title("one-sided springs, gravity, force = 150 weights")
-    fig.savefig(args.out / "one_sided.png", dpi=120)
+    save_figure(fig, args.out, "one_sided", dpi=120)
     x, fz = one_sided.floor_forces()
     response = -(fz - weight.floor_forces()[1])
 
     sols = [micro.compress(micro.triangular_lattice(**SEED_ENSEMBLE, seed=s), strain=0.01)
             for s in range(args.systems)]
-    fig, ax, _ = force_chains(sols[0])
+    # forces in spring constant x diameter (a prescribed strain, no applied force)
+    fig, ax, _ = force_chains(sols[0], force_unit="K d")
     ax.set_title("disordered network, 1 % isotropic compression")
-    fig.savefig(args.out / "disordered.png", dpi=120)
+    save_figure(fig, args.out, "disordered", dpi=120)
     dist = force_distribution([s.bond_forces for s in sols])
     fig, ax, _ = force_distribution_plot(dist)
-    fig.savefig(args.out / "distribution.png", dpi=120)
+    save_figure(fig, args.out, "distribution", dpi=120)
 
     dilution = np.mean([micro.dilution(s.network) for s in sols])
     print(f"one-sided: {one_sided.open_bonds.sum()} open bonds, {one_sided.info['iterations']} active-set "

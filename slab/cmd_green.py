@@ -4,8 +4,9 @@
 
 writes ``green/floor_profile.csv`` (columns ``x``, ``x_over_h``, ``sigma_zz``,
 ``h_sigma_zz`` and, when the semi-analytical series applies (roller walls, no gravity),
-``sigma_zz_series``), ``green/floor_profile.png`` (``-h sigma_zz`` against ``x/h``) and
-``green/floor_profile.json`` (the parameters and how the solution was computed).
+``sigma_zz_series``), ``green/floor_profile.png`` and ``.pdf`` (``-sigma_zz`` in units of
+``F/h`` against ``x/h``, in the toolkit's style) and ``green/floor_profile.json`` (the
+parameters and how the solution was computed).
 """
 
 from __future__ import annotations
@@ -17,12 +18,14 @@ import math
 import sys
 from pathlib import Path
 
+from core import figures as fs
+
 
 def register(sub):
     p = sub.add_parser(
-        "green", help="continuum Green's function of a slab: floor profile CSV and plot",
+        "green", help="continuum Green's function of a slab: floor profile CSV and plot (PNG and PDF)",
         description="Solve the finite-element continuum problem of a slab under a point force at the top "
-                    "centre and write the floor stress profile (CSV) and a plot (PNG).",
+                    "centre and write the floor stress profile (CSV) and a plot (PNG and PDF).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     g = p.add_argument_group("geometry")
     g.add_argument("--width", "-L", type=float, default=4.0, help="slab width L")
@@ -110,7 +113,7 @@ def main(args) -> int:
     # a folder that cannot be created or written is a one-line error (exit code 2), not an
     # OSError traceback; made only now, so that bad parameters leave no folder behind
     check_out_dir(out)
-    csv_path, png_path = out / "floor_profile.csv", out / "floor_profile.png"
+    csv_path = out / "floor_profile.csv"
     with open(csv_path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["x", "x_over_h", "sigma_zz", "h_sigma_zz"] + (["sigma_zz_series"] if ref is not None else []))
@@ -122,14 +125,15 @@ def main(args) -> int:
     info = {"problem": _title(slab, force), "solution": _provenance(sol),
             "info": {k: v for k, v in sol.info.items() if k != "levels"}, "error_estimate": sol.error_estimate}
     (out / "floor_profile.json").write_text(json.dumps(info, indent=2, default=float) + "\n")
-    _plot(png_path, x / h, -h * szz, None if ref is None else -h * ref, slab, force, sol)
+    k = h / force.magnitude  # stresses drawn in units of F/h
+    fig_paths = _plot(out, x / h, -k * szz, None if ref is None else -k * ref, slab, force, sol)
     if not args.quiet:
         print(f"slab green: {_title(slab, force)}")
         print(f"  {_provenance(sol)}")
         if ref is not None:
             err = np.max(np.abs(szz - ref)) / np.max(np.abs(ref))
             print(f"  max |FE - series| / peak = {err:.2e}")
-        print(f"  wrote {csv_path} and {png_path}")
+        print(f"  wrote {csv_path}, {fig_paths[0]} and {fig_paths[1]}")
     return 0
 
 
@@ -145,23 +149,23 @@ def _provenance(sol) -> str:
             f"solver {i['solver']}, {i['timings']['total']:.2f} s{est}")
 
 
-def _plot(path, xh, y, y_ref, slab, force, sol):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7, 4.2))
+def _plot(out, xh, y, y_ref, slab, force, sol) -> list:
+    """The floor profile, PNG and PDF (``out/floor_profile.*``); returns the two paths."""
+    if not math.isfinite(float(max(abs(y)))):  # pragma: no cover
+        raise ValueError("the floor profile is not finite")
+    fig = fs.new_figure((7, 4.2))
     ax = fig.add_subplot()
-    ax.plot(xh, y, "-", lw=1.8, label=f"finite elements (P{sol.info['order']})")
+    fe = "continuum_fe" if y_ref is not None else "continuum"
     if y_ref is not None:
-        ax.plot(xh, y_ref, "--", lw=1.2, color="k", label="series (semi-analytical)")
-    ax.set_xlabel("x / h")
-    ax.set_ylabel(r"$-h\,\sigma_{zz}(x, 0)$ per unit force")
+        ax.plot(xh, y_ref, **fs.style("continuum"), label="series (semi-analytical)")
+    ax.plot(xh, y, **fs.style(fe), label=f"finite elements (P{sol.info['order']})")
+    ax.set_xlabel(fs.axis_label("x", "h"))
+    ax.set_ylabel(fs.stress_label(floor=True))
     ax.axhline(0.0, color="0.7", lw=0.6)
     title = _title(slab, force)
     cut = title.find(", floor")
-    ax.set_title(title[:cut] + "\n" + title[cut + 2:] if cut > 0 else title, fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(title[:cut] + "\n" + title[cut + 2:] if cut > 0 else title, fontsize=fs.TITLE_SIZE)
+    fs.legend(ax)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    if not math.isfinite(float(max(abs(y)))):  # pragma: no cover
-        raise ValueError("the floor profile is not finite")
+    return fs.save_figure(fig, out, "floor_profile", dpi=110)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from compare import measures, pipeline
-from core.figures import save_figure
+from core import figures as fs
 
 from .plan import continuum_slab, make_plan
 from .scene import Scene
@@ -113,9 +113,7 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
 
 
 def plot(df, out, ref_name: str, title: str = "") -> list:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.4, 4.4))
+    fig = fs.new_figure((6.8, 4.6))
     ax = fig.add_subplot(111)
     styles = {"fe": "o", "fe-rtol": "s", "cg-width": "^"}
     for knob, g in df.groupby("knob"):
@@ -129,9 +127,11 @@ def plot(df, out, ref_name: str, title: str = "") -> list:
     if len(front):
         ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "k-", lw=1.2, label="Pareto front (FE)")
         ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "o", mfc="none", mec="k", ms=11)
-    ax.set_xlabel("wall time [s]")
-    ax.set_ylabel(f"max floor-stress error / peak (vs {ref_name})")
-    ax.set_title(title or "speed / accuracy")
-    ax.legend(fontsize=7)
+    fs.log_axes(ax)
+    ax.set_xlabel("wall time  [s]")
+    ax.set_ylabel(f"max floor-stress error / peak (vs {ref_name}, relative)")
+    ax.set_title(title or "speed / accuracy", fontsize=fs.TITLE_SIZE)
+    ax.grid(True, which="major", alpha=0.3)
+    fs.legend(ax, fontsize=7)
     fig.tight_layout()
-    return [Path(p) for p in save_figure(fig, out, "tradeoff", dpi=130)]
+    return [Path(p) for p in fs.save_figure(fig, out, "tradeoff", dpi=130)]

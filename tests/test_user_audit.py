@@ -120,11 +120,14 @@ def test_run_figures_carry_parameters_and_one_colour_scale(tmp_path, monkeypatch
     bulk = figs["bulk_fields"]
     assert "K1=0.5" in bulk._suptitle.get_text()
     panels = [ax for ax in bulk.axes if ax.get_title()]
-    assert len(panels) == 2 and all(ax.get_xlabel() == "x" and ax.get_ylabel() == "z" for ax in panels)
+    # micro, continuum, their difference; lengths in slab heights
+    assert len(panels) == 3 and all(ax.get_xlabel() == "x / h" for ax in panels)
+    assert panels[0].get_ylabel() == "z / h"
     levels = [ax.collections[0].levels if hasattr(ax.collections[0], "levels") else None for ax in panels]
     if levels[0] is None:  # matplotlib >= 3.8: the ContourSet is the artist itself
         levels = [[c for c in ax.get_children() if hasattr(c, "levels")][0].levels for ax in panels]
-    np.testing.assert_array_equal(levels[0], levels[1])
+    np.testing.assert_array_equal(levels[0], levels[1])           # micro and continuum on one scale
+    assert levels[2][0] == -levels[2][-1]                         # the difference centred on zero
 
 
 def test_force_distribution_figure_leaves_empty_bins_out(tmp_path, monkeypatch):

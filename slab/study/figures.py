@@ -1,5 +1,12 @@
 """The figures of a study: each scalar result against the first numeric swept parameter
-(``study.png``/``.pdf``), and the averages of an ensemble's shared profiles."""
+(``study.png``/``.pdf``), and the averages of an ensemble's shared profiles, in the
+toolkit's style (:mod:`core.figures`).
+
+Axes are labelled with short readable names (:data:`NAMES`) and the units of
+:mod:`slab.study.variables` (not the raw keys of the result table); distances between
+micro and continuum and error estimates are drawn on a logarithmic axis
+(:func:`is_error`), and so is a swept size that spans a decade or more.
+"""
 
 from __future__ import annotations
 
@@ -7,18 +14,83 @@ from pathlib import Path
 
 import numpy as np
 
-from core.figures import save_figure
+from core import figures as fs
 
+from .variables import describe
 
 #: Results plotted first by :func:`plot_table` (the comparisons, then the profiles' peaks).
 PLOT_FIRST = ("err_floor", "err_cg", "err_bulk",
               "floor_peak_micro", "floor_peak_continuum", "continuum_error_estimate", "force_mean")
 
+#: Short names of scene keys and result columns for axis labels (units are added from
+#: :mod:`slab.study.variables`).
+NAMES = {
+    "micro.rows": "network rows",
+    "micro.columns": "network columns",
+    "micro.aspect": "aspect ratio L/h",
+    "micro.disorder": "disorder a",
+    "micro.cutoff": "bond cutoff",
+    "micro.seed": "seed",
+    "material.K1": "K1, horizontal springs",
+    "material.K2": "K2, oblique springs",
+    "material.E": "Young's modulus E",
+    "material.nu": r"Poisson's ratio $\nu$",
+    "floor.kn": r"floor stiffness $k_n$",
+    "floor.kt": r"floor stiffness $k_t$",
+    "floor.depth": "substrate depth",
+    "slab.width": "slab width L",
+    "slab.height": "slab height h",
+    "load.angle": "force angle",
+    "load.magnitude": "force F",
+    "load.gravity": "gravity g",
+    "load.strain": "compressive strain",
+    "compare.width": "coarse-graining width w",
+    "continuum.order": "element order",
+    "continuum.resolution": "mesh resolution",
+    "continuum.rtol": "requested tolerance rtol",
+    "floor_difference": "floor distance, max norm",
+    "floor_l2_difference": "floor distance, L2",
+    "bulk_difference": "bulk distance",
+    "err_floor": "floor-force distance, L2",
+    "err_cg": "CG floor distance, L2",
+    "err_bulk": "CG bulk distance, L2",
+    "floor_peak_micro": r"micro floor peak $-\sigma_{zz}$",
+    "floor_peak_continuum": r"continuum floor peak $-\sigma_{zz}$",
+    "continuum_error_estimate": "FE error estimate",
+    "force_mean": r"mean bond force $\langle |f| \rangle$",
+    "n_open_bonds": "open bonds",
+    "n_particles": "particles",
+    "n_bonds": "bonds",
+    "micro_load_dropped": "load dropped",
+}
+_COUNTS = ("micro.rows", "micro.columns", "micro.seed", "n_open_bonds", "n_particles", "n_bonds",
+           "continuum.order", "micro_load_dropped")
 
-def plot_table(df, out: Path, swept: list) -> list:
-    """Each scalar result against the first numeric swept parameter (PNG and PDF)."""
-    from matplotlib.figure import Figure
 
+def is_error(key: str) -> bool:
+    """A relative distance or error (drawn on a log axis)."""
+    return "difference" in key or key.startswith("err") or "error" in key or key == "continuum.rtol"
+
+
+def label(key: str, swept: bool = False) -> str:
+    """Axis label of a result column (or, ``swept``, a scene key path): its short name and
+    its unit (``[F/d]``, ``[deg]``, ``(relative)``, ``(count)``, ``(dimensionless)``)."""
+    name = NAMES.get(key, key.replace("_", " "))
+    units = describe(key, key=key if swept else None).get("units")
+    if units is None:
+        return name
+    if units == "1":
+        kind = "relative" if is_error(key) else "count" if key in _COUNTS else "dimensionless"
+        return f"{name} ({kind})"
+    pretty = {"F d-1": "F/d", "F d-2": "F/d²", "degree": "deg"}.get(units, units)
+    return f"{name}  [{pretty}]"
+
+
+def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
+    """Each scalar result against the first numeric swept parameter (PNG and PDF), with
+    readable labels and units, log axes for the distances.
+
+    ``first``: result columns to draw first (the others follow, six panels at most)."""
     from pandas.api.types import is_numeric_dtype
 
     numeric = [k for k in swept if k in df and is_numeric_dtype(df[k]) and k != "micro.seed"]
@@ -30,41 +102,44 @@ def plot_table(df, out: Path, swept: list) -> list:
                                                                   "element_order", "solver")
             and is_numeric_dtype(df[c]) and df[c].nunique() > 1
             and not c.startswith(("time_", "t_")) and "residual" not in c and not c.startswith("floor_force")]
-    first = [c for c in PLOT_FIRST if c in cand]
-    metrics = (first + [c for c in cand if c not in first])[:6]
+    top = [c for c in first if c in cand]
+    metrics = (top + [c for c in cand if c not in top])[:6]
     if not metrics:
         return []
-    fig = Figure(figsize=(4.0 * min(3, len(metrics)), 3.2 * ((len(metrics) + 2) // 3)))
     ncol = min(3, len(metrics))
     nrow = (len(metrics) + ncol - 1) // ncol
+    fig = fs.new_figure((4.3 * ncol, 3.4 * nrow), layout="constrained")
+    xs = np.asarray(df[x], dtype=float)
+    log_x = bool(np.all(xs > 0) and xs.max() >= 8 * xs.min())
+    groups = list(df.groupby(others)) if others else [((), df)]
     for i, m in enumerate(metrics):
         ax = fig.add_subplot(nrow, ncol, i + 1)
-        groups = df.groupby(others) if others else [((), df)]
-        for key, g in groups:
+        for j, (key, g) in enumerate(groups):
             g = g.sort_values(x)
             key = key if isinstance(key, tuple) else (key,)
-            label = ", ".join(f"{k}={v}" for k, v in zip(others, key)) if others else None
-            ax.plot(g[x], g[m], "o-", ms=3, label=label)
+            lab = ", ".join(f"{NAMES.get(k, k)} = {v:g}" if isinstance(v, (int, float)) else f"{NAMES.get(k, k)} = {v}"
+                            for k, v in zip(others, key)) if others else None
+            ax.plot(g[x], g[m], "o-", ms=3.5, lw=1.0, color=f"C{j % 10}", label=lab)
+        ys = np.asarray(df[m], dtype=float)
+        log_y = is_error(m) and bool(np.all(ys[np.isfinite(ys)] > 0))
+        fs.log_axes(ax, x=log_x, y=log_y)
         if others and i == 0:
-            ax.legend(fontsize=6)
-        ax.set_xlabel(x)
-        ax.set_ylabel(m)
-    fig.tight_layout()
-    return [Path(p) for p in save_figure(fig, out, "study", dpi=120)]
+            fs.legend(ax, fontsize=6)
+        ax.set_xlabel(label(x, swept=True))
+        ax.set_ylabel(label(m))
+        ax.grid(True, which="major", alpha=0.3)
+    return [Path(p) for p in fs.save_figure(fig, out, "study", dpi=120)]
 
 
 def plot_ensemble(datasets: list, out: Path) -> list:
     """Averages over all points of the profiles they share (PNG and PDF): the force
     distribution (mean of the per-point histograms) and the floor profile (mean and
     spread), when every point has them on the same grid."""
-    from matplotlib.figure import Figure
-
     paths = []
     if len(datasets) < 2:
         return paths
-    for var, coord, stem, xlabel, ylabel, log in (
-            ("force_hist", "force_bin", "ensemble_force_distribution", "|f| / <|f|>", "P", True),
-            ("micro_floor_szz", "x_floor", "ensemble_floor_profile", "x", r"$\sigma_{zz}(x, 0)$", False)):
+    for var, coord, stem in (("force_hist", "force_bin", "ensemble_force_distribution"),
+                             ("micro_floor_szz", "x_floor", "ensemble_floor_profile")):
         if not all(var in ds and coord in ds.coords for ds in datasets):
             continue
         xs = [ds[coord].values for ds in datasets]
@@ -72,16 +147,23 @@ def plot_ensemble(datasets: list, out: Path) -> list:
             continue
         ys = np.array([ds[var].values for ds in datasets])
         mean, std = ys.mean(axis=0), ys.std(axis=0)
-        fig = Figure(figsize=(5.6, 4.0))
+        fig = fs.new_figure((5.8, 4.0), layout="constrained")
         ax = fig.add_subplot(111)
-        if log:
-            ax.semilogy(xs[0], np.where(mean > 0, mean, np.nan), "o-", ms=3)
+        if var == "force_hist":
+            ax.semilogy(xs[0], np.where(mean > 0, mean, np.nan), "o-", ms=3, lw=0.8, color="0.3",
+                        label=f"mean of {len(datasets)} points")
+            ax.set_xlabel(r"$|f|\,/\,\langle |f| \rangle$  (dimensionless)")
+            ax.set_ylabel(r"probability density $P(|f| / \langle |f| \rangle)$")
         else:
-            ax.plot(xs[0], mean, "-")
-            ax.fill_between(xs[0], mean - std, mean + std, alpha=0.3)
-        ax.set_xlabel(xlabel)
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"ensemble of {len(datasets)} points")
-        fig.tight_layout()
-        paths += [Path(p) for p in save_figure(fig, out, stem, dpi=120)]
+            h = float(datasets[0].attrs.get("slab_height", 0.0) or 0.0)
+            unit, xk = ("h", 1.0 / h) if h > 0 else ("d", 1.0)
+            st = fs.style("coarse_grained", 0)
+            ax.plot(xs[0] * xk, -mean, **st, label=f"mean of {len(datasets)} points")
+            ax.fill_between(xs[0] * xk, -mean - std, -mean + std, color=st["color"], alpha=0.25,
+                            label="± one standard deviation")
+            ax.set_xlabel(fs.axis_label("x", unit))
+            ax.set_ylabel(fs.stress_label(floor=True, unit="F/d"))
+        ax.set_title(f"ensemble of {len(datasets)} points", fontsize=fs.TITLE_SIZE)
+        fs.legend(ax)
+        paths += [Path(p) for p in fs.save_figure(fig, out, stem, dpi=120)]
     return paths
