@@ -320,7 +320,7 @@ def plot_matrix(results, folder, stem="matrix", measure="err_floor") -> list:
     fs.log_axes(ax)
     first = next(iter(results.values()))
     ax.set_xlabel("slab height h / d")
-    ax.set_ylabel(MEASURE_LABELS.get(measure, measure) + " (relative)")
+    ax.set_ylabel(f"L2 distance, {MEASURE_LABELS.get(measure, measure)} (relative)")
     ax.set_title(f"Micro vs continuum by anisotropy and floor ({first.params['kernel']} "
                  f"w = {first.params['width']:g} d, L/h = {first.params['aspect']:g})", fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="both", alpha=0.3)

@@ -51,8 +51,9 @@ def main(argv=None):
 
     sols = [micro.compress(micro.triangular_lattice(**SEED_ENSEMBLE, seed=s), strain=0.01)
             for s in range(args.systems)]
-    # forces in spring constant x diameter (a prescribed strain, no applied force)
-    fig, ax, _ = force_chains(sols[0], force_unit="K d")
+    # forces in spring constant x diameter (a prescribed strain, no applied force); forces
+    # below the mean dotted, as in the paper's diluted network
+    fig, ax, _ = force_chains(sols[0], force_unit="K d", split_at_mean=True)  # the paper's fig. 3
     ax.set_title("disordered network, 1 % isotropic compression")
     save_figure(fig, args.out, "disordered", dpi=120)
     dist = force_distribution([s.bond_forces for s in sols])
