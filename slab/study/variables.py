@@ -51,6 +51,7 @@ VARIABLES = {
     "bond_x1": ("d", "x of a bond's second particle"),
     "bond_z1": ("d", "z of a bond's second particle"),
     "bond_force": ("F", "bond force (tension positive)"),
+    "bond_open": ("1", "1 when the bond is open (a one-sided spring that would be in tension), else 0"),
     # continuum
     "continuum_floor_szz": ("F d-1", "continuum floor stress sigma_zz(x, 0)"),
     "continuum_floor_szz_at_contacts": ("F d-1", "continuum floor stress sigma_zz(x, 0) at the floor contacts"),
@@ -79,7 +80,7 @@ VARIABLES = {
 TIMING_PREFIXES = ("time_", "t_")
 #: Variables that hold counts or flags and are stored as integers.
 INTEGERS = frozenset({"n_particles", "n_bonds", "n_open_bonds", "micro_load_dropped", "rows", "columns",
-                      "element_order", "bond", "micro_rows", "micro_columns", "micro_seed"})
+                      "element_order", "bond", "bond_open", "micro_rows", "micro_columns", "micro_seed"})
 
 _NOT_NAME = re.compile(r"[^0-9A-Za-z_]")
 
