@@ -293,12 +293,13 @@ def packing(pk, ax=None, *, width_scale=None, max_width=3.0, xlim=None, zlim=Non
     fmax = max(f.max(initial=0.0), fw.max(initial=0.0), 1e-300)
     if width_scale is None:
         width_scale = max_width / fmax
-    colour = np.where(pk.normal_forces > 0, "black", "0.45")
+    colour = np.where(pk.normal_forces > 0, style.TENSION, style.COMPRESSION)
     lines = {"contacts": LineCollection(pos[pk.bonds], linewidths=width_scale * f, colors=list(colour),
                                         capstyle="round")}
     p = pk.wall_particles
     wall_seg = np.stack([pos[p], pos[p] + r[p, None] * wall_normals], axis=1)
-    lines["walls"] = LineCollection(wall_seg, linewidths=width_scale * fw, colors="0.45", capstyle="round")
+    lines["walls"] = LineCollection(wall_seg, linewidths=width_scale * fw, colors=style.COMPRESSION,
+                                    capstyle="round")
     for lc in lines.values():
         ax.add_collection(lc)
     top = pk.top_wall if pk.top_wall is not None else pos[:, 1].max() + 1.0
@@ -308,10 +309,13 @@ def packing(pk, ax=None, *, width_scale=None, max_width=3.0, xlim=None, zlim=Non
     ax.set_aspect("equal")
     ax.set_xlim(xlim if xlim is not None else (pk.left_wall - 0.5, pk.right_wall + 0.5))
     ax.set_ylim(zlim if zlim is not None else (-0.5, top + 0.5))
-    ax.set_xlabel("x / d (from the loaded particle)")
-    ax.set_ylabel("z / d")
-    ax.legend(handles=[Line2D([], [], color="0.45", lw=max_width, label=f"compression, {fmax:.3g} mean weights"),
-                       Line2D([], [], color="0.45", lw=max_width / 4, label=f"{fmax / 4:.3g}"),
-                       Patch(facecolor="0.85", edgecolor="0.6", label="rattler")],
-              loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=8, frameon=False)
+    ax.set_xlabel(style.axis_label("x", "d") + " (from the loaded particle)")
+    ax.set_ylabel(style.axis_label("z", "d"))
+    # the toolkit's force scale: reference widths in mean particle weights (mg)
+    scale = [Line2D([], [], color="0.3", lw=width_scale * v, solid_capstyle="butt", label=f"|f| = {v:g} mg")
+             for v in reference_forces(fmax)[::-1]]
+    style.legend(ax, handles=[Line2D([], [], color=style.COMPRESSION, lw=2.0, label="compression"),
+                              Line2D([], [], color=style.TENSION, lw=2.0, label="tension"), *scale,
+                              Patch(facecolor="0.85", edgecolor="0.6", label="rattler")],
+                 loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3 + len(scale), frameon=False)
     return fig, ax, lines
