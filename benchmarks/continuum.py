@@ -15,25 +15,33 @@ give the time to reach the target error (default 1e-4) and the ratio to the base
 measured in this run.
 
     python benchmarks/continuum.py [--target 1e-4] [--repeat 2] [--quick]
+    python benchmarks/continuum.py --series     # the cost of the series reference
+
+Results go to ``benchmarks/results/continuum.txt`` (``continuum_series.txt``) as well.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 import time
+import warnings
 
 # run as a script, this folder is sys.path[0] and this file would shadow the continuum package
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 import numpy as np  # noqa: E402
 
 import meshes  # noqa: E402
-from continuum import Material, PointForce, Slab, series, solve  # noqa: E402
+from continuum import Material, NearSingularMaterialWarning, PointForce, Slab, series, solve  # noqa: E402
 from continuum.fem import assemble_and_solve  # noqa: E402
-from continuum.linear_solver import available_solvers  # noqa: E402
+from core.linsolve import available as available_solvers  # noqa: E402
 from continuum.solution import ContinuumSolution  # noqa: E402
 
 SLAB = Slab(width=4.0, height=1.0, material=Material.lattice(1.0, 1.0))
@@ -108,7 +116,43 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="fewer rows")
     ap.add_argument("--baseline-budget", type=float, default=20.0,
                     help="stop refining the naive baseline after a run longer than this (s)")
+    ap.add_argument("--series", action="store_true", help="time the series reference instead")
     args = ap.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    if args.series:
+        with results.record("continuum_series", argv):
+            series_cost(args.repeat)
+        return 0
+    with results.record("continuum", argv):
+        return _fe(args)
+
+
+def series_cost(repeat):
+    """Modes and time of the series: solve + floor_stress at 100 points, and stress at 100
+    scattered points, over width and anisotropy (best of ``repeat``)."""
+    rng = np.random.default_rng(0)
+    warnings.simplefilter("ignore", NearSingularMaterialWarning)  # the near-singular lattices are meant
+    print("series reference (continuum.series), rigid floor, roller walls, h = 1, unit vertical force")
+    print(f"{'material':<22} {'L/h':>5} {'modes':>7} {'floor 100 pts s':>16} {'stress 100 pts s':>17}")
+    for name, mat in (("isotropic (lattice 1,1)", Material.lattice(1.0, 1.0)),
+                      ("lattice K1/K2 = 1e-3", Material.lattice(1e-3, 1.0)),
+                      ("lattice K1/K2 = 1e-4", Material.lattice(1e-4, 1.0))):
+        for L in (4.0, 50.0):
+            slab = Slab(width=L, height=1.0, material=mat)
+            x = np.linspace(-L / 2, L / 2, 100)
+            pts = np.column_stack([rng.uniform(-L / 2, L / 2, 100), rng.uniform(0.0, 1.0, 100)])
+
+            def floor():
+                sol = series.solve(slab, FORCE)
+                sol.floor_stress(x)
+                return sol
+
+            t_floor, sol = timed(floor, repeat)
+            t_stress, _ = timed(lambda: series.solve(slab, FORCE).stress(pts), repeat)
+            print(f"{name:<22} {L:5g} {sol.n_modes:7d} {t_floor:16.4f} {t_stress:17.4f}", flush=True)
+
+
+def _fe(args):
     ref = series.floor_stress(SLAB, FORCE, X)
     print(f"case: L=4, h=1, lattice(1,1), rigid floor, roller walls, unit vertical force; x/h = {X.tolist()}")
     print(f"series: sigma_zz = {np.array2string(ref, precision=8)}")

@@ -2,15 +2,17 @@
 active set relative to one linear solve, and PARDISO vs scipy spsolve side by side.
 
     python benchmarks/micro.py            # 10^3 .. 10^5, ratios
-    python benchmarks/micro.py --big      # also 10^6 particles (~3x10^6 bonds)
+    python benchmarks/micro.py --big      # also 10^6 particles (1155 columns x 866 rows, ~3x10^6 bonds)
     python benchmarks/micro.py --only one_sided   # one section
 
-Each case runs in a fresh process so that its peak resident memory is its own.
+Each case runs in a fresh process so that its peak resident memory is its own.  The tables
+go to ``benchmarks/results/micro.txt`` too (with the date, the machine and the versions).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -19,6 +21,9 @@ import sys
 # this file is called micro.py: keep its directory off the path so `import micro` is the package
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 CASES = {
     "harmonic": "run_harmonic",
@@ -27,9 +32,17 @@ CASES = {
 }
 
 
+#: the 10^6-particle case: 1155 columns x 866 rows (1 000 230 particles, a square slab)
+BIG = "1155x866"
+
+
 def _lattice_for(n):
+    """(columns, rows) of about ``n`` particles, or those of a ``"COLUMNSxROWS"`` string."""
     import math
 
+    if isinstance(n, str):
+        c, r = n.split("x")
+        return int(c), int(r)
     columns = int(round(math.sqrt(n * 2 / math.sqrt(3)))) | 1
     rows = max(2, int(round(n / columns)))
     return columns, rows
@@ -90,7 +103,7 @@ def run_one_sided(n, repeats=3):
 
 
 def _have_pardiso():
-    from micro.linsolve import have_pardiso
+    from core.linsolve import have_pardiso
 
     return have_pardiso()
 
@@ -103,7 +116,8 @@ def run_versus(n):
 
     import micro
     from micro import boundary as bd
-    from micro.linsolve import factorize, have_pardiso
+    from core.linsolve import have_pardiso
+    from micro.linsolve import factorize
     from micro.load import external_forces
     from micro.statics import LinearSystem
 
@@ -132,16 +146,16 @@ def run_versus(n):
     return out
 
 
-def _child(case, n):
+def _child(case, n, *extra):
     import resource
 
-    res = globals()[CASES[case]](n)
+    res = globals()[CASES[case]](n if "x" in n else int(n), *extra)
     res["peak_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps(res))
 
 
-def run(case, n):
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", case, str(n)],
+def run(case, n, *extra):
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", case, str(n), *extra],
                        capture_output=True, text=True)
     if p.returncode:
         raise RuntimeError(p.stderr)
@@ -154,22 +168,29 @@ def main(argv=None):
     ap.add_argument("--versus", type=int, default=225_000, help="particles of the side-by-side case "
                     "(225000 particles = 4.5e5 dofs)")
     ap.add_argument("--only", choices=sorted(CASES), help="run one section only")
-    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--solvers", default="auto", help="comma-separated solvers of the harmonic table "
+                    "(e.g. auto,splu: the default install against the scipy fallback)")
+    ap.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        _child(args.child[0], int(args.child[1]))
+        _child(*args.child)
         return
+    with results.record("micro", sys.argv[1:] if argv is None else argv):
+        _tables(args)
 
-    sizes = [1_000, 10_000, 100_000] + ([1_000_000] if args.big else [])
+
+def _tables(args):
+    sizes = [1_000, 10_000, 100_000] + ([BIG] if args.big else [])
     if args.only in (None, "harmonic"):
         print("harmonic triangular lattice, rigid floor, roller walls (assembled and solved)")
         print(f"{'particles':>10} {'bonds':>9} {'dofs':>9} {'solver':>8} {'build s':>8} {'solve s':>8} "
               f"{'factor s':>9} {'total s':>8} {'peak MB':>8} {'residual':>9}")
         for n in sizes:
-            r = run("harmonic", n)
-            print(f"{r['particles']:>10} {r['bonds']:>9} {r['dofs']:>9} {r['solver']:>8} {r['build']:8.2f} "
-                  f"{r['solve']:8.2f} {r['factorize']:9.2f} {r['total']:8.2f} {r['peak_MB']:8.0f} "
-                  f"{r['residual']:9.1e}")
+            for solver in args.solvers.split(","):
+                r = run("harmonic", n, solver)
+                print(f"{r['particles']:>10} {r['bonds']:>9} {r['dofs']:>9} {r['solver']:>8} {r['build']:8.2f} "
+                      f"{r['solve']:8.2f} {r['factorize']:9.2f} {r['total']:8.2f} {r['peak_MB']:8.0f} "
+                      f"{r['residual']:9.1e}", flush=True)
 
     if args.only in (None, "one_sided"):
         print("\none-sided springs, gravity + force of 150 weights: cost relative to one harmonic solve")

@@ -31,6 +31,11 @@ import warnings
 
 import numpy as np
 
+from meshes import MeshSpec, slab_mesh
+
+from .resolution import mesh_spec
+from .single import solve_once
+
 #: measured asymptotic order of the floor-stress error in the resolution (uniform scaling)
 ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
 #: error at resolution 1 relative to the peak, roughly (sets the starting resolution)
@@ -49,8 +54,8 @@ MAX_RESOLUTION = 64.0
 
 #: distance (in units of the slab height h) kept from clamped or free walls by the floor-stress norm
 WALL_MARGIN = 0.2
-#: default work budget: most unknowns of one level (measured on this 2-core machine: a level of
-#: 375 000 unknowns takes 10 s for P3, 450 000 take 17 s for P1; the levels before it add about as much)
+#: default work budget: most unknowns of one level (the time per level is in the output of
+#: benchmarks/continuum.py; the levels before the last add about as much again)
 MAX_DOFS = 250_000
 
 
@@ -95,10 +100,6 @@ def predicted_dofs(slab, order, resolution, knobs) -> int:
     displacement has ``2 (V + (k-1) E + F (k-1)(k-2)/2)`` unknowns (the pressure of a mixed
     formulation adds less than a third more).
     """
-    from meshes import slab_mesh
-
-    from .resolution import mesh_spec
-
     spec = mesh_spec(slab, resolution, None, None, knobs.get("grading"), order=order)
     mesh = slab_mesh(spec)
     V, F = len(mesh.points), mesh.n_elements
@@ -108,18 +109,12 @@ def predicted_dofs(slab, order, resolution, knobs) -> int:
 
 
 def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS):
-    from .solve import solve_once
-
     p = ORDER[order]
     x = sample_x(slab)
     r1 = max(MIN_RESOLUTION[order] if resolution is None else resolution, (ERROR_AT_1[order] / rtol) ** (1.0 / p) / RATIO)
     r1 = min(r1, MAX_RESOLUTION / RATIO)
     if slab.material.near_singular:
         r1 = max(r1, 1.0)
-
-    from meshes import MeshSpec
-
-    from .resolution import mesh_spec
 
     # elements grow about as r**2 (spec.estimated_elements is an upper-ish count), and a Pk
     # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses

@@ -41,7 +41,7 @@ import scipy.sparse as sp
 from skfem import (Basis, BilinearForm, ElementTriMini, ElementTriP1, ElementTriP2, ElementTriP3, ElementTriP4,
                    ElementVector, FacetBasis, LinearForm, MeshTri, asm)
 
-from . import linear_solver
+from core import linsolve
 
 FORMULATIONS = ("auto", "displacement", "mixed")
 #: ``formulation="auto"`` goes mixed above this ratio of ``kappa`` to ``min(lam_s, C66)``
@@ -217,7 +217,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
         Must have been made for this slab (same width, height and substrate depth).
     order : {1, 2, 3, 4}
     formulation : {"auto", "displacement", "mixed"}
-    solver : see :mod:`continuum.linear_solver`
+    solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
+        See :mod:`core.linsolve` (``use="fe"``).
 
     Returns
     -------
@@ -296,7 +297,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
 
     x = np.zeros(n)
     Kff = K[free][:, free]
-    x[free], used = linear_solver.solve(Kff, F[free], solver=solver, definite=not rows_p)
+    x[free], used = linsolve.solve(Kff, F[free], solver, use="fe", definite=not rows_p)
     t2 = time.perf_counter()
 
     if pinned:

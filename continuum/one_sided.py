@@ -71,9 +71,9 @@ import scipy.sparse as sp
 from skfem import Basis, ElementVector, MeshTri, asm
 
 from core import checks
+from core.linsolve import solve as linear_solve
 from core.piecewise import line_search
 
-from . import linear_solver
 from .fem import (FEResult, Region, _elastic_form, _facet_dofs, displacement_element, essential_dofs, facets_of,
                   slab_load, split, winkler_matrix)
 from .solution import ContinuumSolution
@@ -218,7 +218,7 @@ def _newton(en: _Energy, F, u, A_lin, solver, rtol, max_iterations, what):
         gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
         K = en.matrix(np.where(closed, 1.0, gamma))
         d = np.zeros_like(u)
-        d[free], used = linear_solver.solve(K, r, solver=solver, definite=True)
+        d[free], used = linear_solve(K, r, solver, use="fe", definite=True)
         c = en.strains(d)
         Ad = A_lin @ d if A_lin is not None else np.zeros_like(d)
         quad, lin = _dot(d, Ad), _dot(u, Ad) - _dot(F, d)

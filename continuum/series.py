@@ -117,8 +117,8 @@ asymptotic rate ``exp(-pi h Re(lambda_min)/L)`` per mode) is below
 mean floor stress, a lower bound of its peak, so ``rtol`` is relative to the peak.  Near the isostatic limit ``Re(lambda_min)`` is small
 and ``N`` grows like ``sqrt(K2/K1)``; up to :data:`MAX_MODES` modes are used.
 
-Accuracy and cost (measured on this project's 2-core machine)
---------------------------------------------------------------
+Accuracy and cost
+-----------------
 - Floor stress at the default ``rtol = 1e-12``: error against an ``rtol = 1e-15``
   solution below ``1e-15`` of the peak (isotropic, lattice ``K1/K2 = 1e-3``); force
   balance by quadrature to ``1e-14``.  ``truncation_bound`` overestimates the true error
@@ -126,12 +126,11 @@ Accuracy and cost (measured on this project's 2-core machine)
 - Bulk stress converges at the same rate everywhere, also next to the load; there the
   relative accuracy is about ``eps h / r`` (``r`` the distance to the load), the
   conditioning of a point ``z`` close to ``h`` given in absolute coordinates.
-- Cost (solve + ``floor_stress`` at 100 points): isotropic, ``L/h = 4``: 48 modes,
-  ~2 ms; ``L/h = 50``: 630 modes, ~4 ms.  Lattice ``K1/K2 = 1e-3``: 1.4e3 modes
-  (``L/h = 4``, ~6 ms) to 1.9e4 (``L/h = 50``, ~0.1 s); ``K1/K2 = 1e-4``, ``L/h = 50``:
-  6.5e4 modes, ~0.3 s.  ``stress`` at 100 scattered points costs 3-10x more (one
-  propagator per mode and point): up to ~2.5 s in that last case.  A vertical force
-  needs the even modes only (half the work).
+- Cost: the number of modes grows with ``L/h`` and, near the isostatic limit, as the
+  response narrows (``K1/K2 -> 0``); ``stress`` at scattered points costs more than
+  ``floor_stress`` (one propagator per mode and point).  A vertical force needs the even
+  modes only (half the work).  Measured by ``python benchmarks/continuum.py --series``
+  (results in ``benchmarks/results/continuum_series.txt``).
 
 Units: any consistent set; stresses are force per unit length (2D), displacements
 length, per the force given (the Green's function is linear in ``force.magnitude``).

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import time
+from core import checks, linsolve
 
-from meshes import slab_mesh
-from core import checks
-
-from . import accuracy, linear_solver, one_sided
-from .fem import FORMULATIONS, assemble_and_solve
+from . import accuracy, one_sided
+from .fem import FORMULATIONS
 from .load import PointForce
-from .resolution import mesh_spec
+from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
 from .slab import Slab
 from .solution import ContinuumSolution
 
@@ -58,8 +55,9 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         ``"auto"``: the mixed u-p formulation for nearly incompressible materials (see
         :mod:`continuum.fem`).
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
-        Sparse solver (see :mod:`continuum.linear_solver`); ``"auto"`` is SuperLU, or PARDISO
-        (extra ``fast``) for systems of more than 300 000 unknowns.
+        Sparse solver (see :mod:`core.linsolve`); ``"auto"`` is PARDISO where installed (the
+        base install on x86-64 Linux and Windows) for systems large enough to pay its
+        start-up, SuperLU otherwise.
 
     A one-sided material (``Material.lattice(K1, K2, one_sided=True)``) makes the problem
     nonlinear: it is solved by the semismooth Newton method of :mod:`continuum.one_sided`
@@ -91,7 +89,7 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
             raise ValueError("rtol is not available for a one-sided material (its error estimate assumes "
                              "the convergence order of linear elasticity); give order and resolution, "
                              "see benchmarks/one_sided_continuum.py --bench for their accuracy")
-    linear_solver.resolve(solver, definite=True)
+    linsolve.resolve(solver, use="fe")
     knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver)
     if resolution is not None:
         resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
@@ -106,38 +104,3 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if max_dofs is not None:
         raise ValueError("max_dofs is the work budget of an rtol solve: give it with rtol")
     return solve_once(slab, force, order, 1.0 if resolution is None else resolution, **knobs)
-
-
-def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, formulation="auto",
-               solver="auto", one_sided_options=None) -> ContinuumSolution:
-    """One solve on the mesh of the given knobs (no error estimate).
-
-    ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
-    (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material."""
-    t0 = time.perf_counter()
-    spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
-    mesh = slab_mesh(spec)
-    t1 = time.perf_counter()
-    if slab.material.one_sided:
-        fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver,
-                                                        **(one_sided_options or {}))
-    else:
-        fe, extra, state = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation,
-                                              solver=solver), {}, None
-    t2 = time.perf_counter()
-    timings = {"mesh": t1 - t0, **fe.timings}
-    info = {
-        "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
-        "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
-        "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
-        "mesh_cached": mesh.seconds > t1 - t0, **extra,
-    }
-    if spec.fan_slope > 0:
-        info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
-    if state is not None:
-        sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)
-    else:
-        sol = ContinuumSolution(slab, force, mesh, fe, info)
-    timings["recover"] = timings.get("recover", 0.0) + time.perf_counter() - t2
-    timings["total"] = time.perf_counter() - t0
-    return sol

@@ -32,15 +32,14 @@ follows the residual down (``theta = REGULARISATION``), and below ``10 EPS_OPEN`
 ``EPS_OPEN``, which only keeps the matrix non-singular, so the final steps are plain
 Newton steps (fast local convergence).  The first solve, all bonds closed, only picks
 the first set (its bonds in tension); the iteration then restarts from ``u = 0``, where
-the residual, and so ``gamma``, is largest.  Measured (``benchmarks/micro.py --only
-one_sided``, force of 150 weights under gravity): 11 / 12 / 14 / 14 iterations at
-10^3 / 10^4 / 5x10^4 / 10^5 particles, against 15 / 16 / 19 / 23-25 for the plain
-method; the solve costs 2.7-4.6 harmonic solves of the same network.
+the residual, and so ``gamma``, is largest.  Its iterations and its cost relative to a
+harmonic solve of the same network are measured by ``benchmarks/micro.py --only one_sided``
+(results in ``benchmarks/results/micro.txt``).
 
 What is refused.  A consistent set whose closed bonds form a mechanism (no gravity
 pre-stress: the forces balance, the displacement is arbitrary) is found by two steps of
 inverse iteration on the last factorisation (:func:`_check_stable`) and raises
-:class:`~micro.linsolve.SingularStiffnessError`; a load that drives a mechanism (the
+:class:`~core.linsolve.SingularStiffnessError`; a load that drives a mechanism (the
 energy, convex, keeps falling: ``walls="free"`` under gravity) raises
 :class:`ActiveSetConvergenceError` as soon as a full Newton step on an unchanged set
 leaves the residual where it was, or the energy has fallen 1e8 times below the
@@ -55,14 +54,16 @@ Cost.  Every iteration is one numerical refactorisation and one back-substitutio
   changes the pattern).  PARDISO then repeats only its numerical phase on the upper
   triangle: the ordering and symbolic analysis (half or more of a factorisation)
   are done once.  For this reason ``solver="auto"`` uses PARDISO, when installed, for
-  one-sided solves from ``ONE_SIDED_PARDISO_MIN_DOF`` dofs.
+  one-sided solves from far smaller sizes than for one solve (``use="one_sided"`` in
+  :data:`core.linsolve.AUTO_PARDISO_FROM`).
 - *warm start*: each step solves for the correction from the current iterate, so a
   step on an unchanged set (the last ones) is a back-substitution on the factorisation
   already made.  Reusing a factorisation across *changed* sets (conjugate gradients
   preconditioned by it) was measured and dropped: the sets change by hundreds of bonds
   per step, and CG then needs more back-substitutions than a refactorisation costs.
-- no BLAS in the loop: vector inner products use ``einsum``; a threaded BLAS ``ddot``
-  next to PARDISO's spinning OpenMP threads took milliseconds each on 2 busy cores.
+- no BLAS in the loop: vector inner products use ``einsum``, so that no threaded BLAS
+  call competes with PARDISO's OpenMP threads for the cores (see :mod:`core.linsolve`,
+  Threads).
 
 A record of every set visited detects cycling (:class:`ActiveSetCyclingError`); ``info``
 records iterations, factorisations, back-substitutions and per-iteration traces (open
@@ -76,9 +77,8 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
+from core.linsolve import PardisoFactor, SingularStiffnessError, factorize, resolve
 from core.piecewise import line_search
-
-from .linsolve import PardisoFactor, SingularStiffnessError, factorize, have_pardiso, resolve_method
 
 #: Smallest stiffness fraction kept by open bonds in the Newton matrix (keeps it
 #: non-singular when a trial set leaves a particle unsupported; the residual, and so the
@@ -92,11 +92,6 @@ REGULARISATION = 1e-2
 #: Largest open-bond stiffness fraction in the Newton matrix.
 GAMMA_MAX = 1e-1
 
-#: From this many dofs ``solver="auto"`` uses PARDISO for one-sided solves (numerical
-#: refactorisations reuse its ordering; SuperLU refactorises from scratch).
-ONE_SIDED_PARDISO_MIN_DOF = 1_000
-
-
 class ActiveSetCyclingError(RuntimeError):
     """The active-set iteration returned to a set of open bonds it had already tried."""
 
@@ -106,9 +101,8 @@ class ActiveSetConvergenceError(RuntimeError):
 
 
 def _dot(a, b) -> float:
-    """Inner product without BLAS: a threaded BLAS ``ddot`` competes with PARDISO's
-    OpenMP threads (which keep spinning after each call) and then takes milliseconds
-    instead of microseconds on a busy 2-core machine."""
+    """Inner product without BLAS: no threaded BLAS ``ddot`` next to PARDISO's OpenMP
+    threads (:mod:`core.linsolve`, Threads)."""
     return float(np.einsum("i,i->", a, b))
 
 
@@ -198,11 +192,8 @@ class _Solver:
     def __init__(self, system, red, asm, kc):
         self.system, self.red, self.asm = system, red, asm
         n = asm.n
-        method = system.solver
-        if method == "auto":
-            method = "pardiso" if (have_pardiso() and n >= ONE_SIDED_PARDISO_MIN_DOF) else \
-                resolve_method("auto", n)
-        self.method = method
+        # numerical refactorisations reuse PARDISO's ordering (SuperLU's start from scratch)
+        self.method = resolve(system.solver, n, use="one_sided")
         self.factorizations = 0
         self.backsolves = 0
         self._factor(kc, first=True)
@@ -220,7 +211,7 @@ class _Solver:
             K = self.asm.full(kc)
             if not len(K.indptr) or np.any(np.diff(K.indptr) == 0):
                 raise SingularStiffnessError("the stiffness has an empty row: a degree of freedom no spring holds")
-            self.F = factorize(K, self.method)
+            self.F = factorize(K, self.method, use="one_sided")
         dt = time.perf_counter() - t
         self.system.timings["factorize"] = self.system.timings.get("factorize", 0.0) + dt
         self.factorizations += 1

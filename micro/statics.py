@@ -20,9 +20,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from core import checks
+from core.linsolve import AmgFactor, EmbeddedFactor, SingularStiffnessError, embed
 
 from . import boundary as bd
-from .linsolve import SingularStiffnessError, factorize, resolve_method, rigid_body_modes
+from .linsolve import factorize, resolve_method, rigid_body_modes
 from .load import external_forces
 from .network import Network
 from .rattlers import find_floppy
@@ -224,8 +225,6 @@ class LinearSystem:
         t = time.perf_counter()
         if self.solver == "amg":
             # node-blocked full system, rigid-body modes as near-null space
-            from .linsolve import AmgFactor, EmbeddedFactor, embed
-
             n_full = 2 * self.net.n_particles
             Kfull = embed(red["K"], red["free_idx"], n_full)
             B = rigid_body_modes(self.net.positions - self.net.positions.mean(axis=0))
@@ -329,7 +328,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         Downward force on every top-row particle (>= 0).
     load_particle : int, optional
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
-        Linear solver (:mod:`micro.linsolve`); "auto" picks PARDISO when installed.
+        Linear solver (:mod:`core.linsolve`); "auto" picks PARDISO when installed and
+        the system is large enough to pay its start-up.
     rtol : float
         Relative tolerance of the iterative "amg" solver (the speed/accuracy knob of
         huge systems); direct solvers are exact to round-off.
@@ -346,6 +346,13 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     if not isinstance(one_sided, (bool, np.bool_)):
         # a string such as "no" is truthy: it would quietly switch the active set on
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
+    if one_sided and solver == "amg":
+        # refused before the solver is looked up: the reason holds whether pyamg is installed or not
+        raise ValueError(
+            "solver='amg' is not available with one_sided=True: open bonds leave near-mechanisms "
+            "that the rigid-body-mode AMG preconditioner cannot handle; use solver='auto', "
+            "'pardiso' or 'splu'"
+        )
     fm = bd.floor_model(floor)
     checks.choice("walls", walls, bd.WALL_KINDS)
     f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
@@ -359,13 +366,6 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
                 angle=float(angle), gravity=float(gravity), top_force=float(top_force))
     if one_sided:
         from .active_set import solve_one_sided
-
-        if solver == "amg":
-            raise ValueError(
-                "solver='amg' is not available with one_sided=True: open bonds leave near-mechanisms "
-                "that the rigid-body-mode AMG preconditioner cannot handle; use solver='auto', "
-                "'pardiso' or 'splu'"
-            )
 
         return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
                                max_iterations=checks.integer("max_iterations", max_iterations, low=1))

@@ -120,10 +120,10 @@ def test_bad_problem_and_queries_are_refused():
 
 
 def test_solvers_agree():
-    from continuum.linear_solver import available_solvers
+    from core.linsolve import available
 
     ref = solve(SLAB, resolution=0.5, solver="spsolve").floor_stress(X)
-    for name in available_solvers():
+    for name in available():
         s = solve(SLAB, resolution=0.5, solver=name)
         assert s.info["solver"] == name
         assert np.max(np.abs(s.floor_stress(X) - ref)) < 1e-9

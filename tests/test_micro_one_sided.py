@@ -8,7 +8,7 @@ import scipy.sparse as sp
 
 import micro
 from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search
-from micro.linsolve import have_pardiso
+from core.linsolve import have_pardiso
 from micro.stiffness import compatibility
 
 
@@ -122,7 +122,7 @@ def test_one_sided_cost_is_one_refactorisation_per_iteration(loaded):
     assert info["gamma_trace"][-1] == EPS_OPEN and info["residual_trace"][-1] <= 1e-12
 
 
-@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (extra 'fast') not installed")
+@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (pypardiso) has no MKL wheels on this platform")
 def test_one_sided_orders_and_analyses_once(lattice, monkeypatch):
     """With PARDISO the fill-reducing ordering and symbolic analysis (phase 11) are done
     once per solve; every later set costs a numerical refactorisation (phase 22) only."""

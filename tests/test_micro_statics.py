@@ -9,7 +9,7 @@ import pytest
 
 import micro
 from micro.boundary import FLOOR, WALL
-from micro.linsolve import have_pardiso, have_pyamg
+from core.linsolve import have_pardiso, have_pyamg
 
 
 def free_particles(sol):
@@ -308,7 +308,7 @@ def test_affine_tension_is_the_compression_solution():
         affine_tension(net, [[0.0, 1.0], [0.0, 0.0]])
 
 
-@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (extra 'fast') not installed")
+@pytest.mark.skipif(not have_pardiso(), reason="PARDISO (pypardiso) has no MKL wheels on this platform")
 def test_pardiso_orderings_agree_and_bad_ordering_refused():
     """Minimum degree (single factorisations) and nested dissection (repeated numerical
     phases) factorise the same matrix: the solutions agree to round-off."""
@@ -329,16 +329,3 @@ def test_pardiso_orderings_agree_and_bad_ordering_refused():
     with pytest.raises(ValueError, match="ordering"):
         PardisoFactor(K, ordering="metis")
 
-
-def test_auto_solver_choice_accounts_for_pardiso_start_up(monkeypatch):
-    from micro import linsolve
-
-    monkeypatch.setattr(linsolve, "have_pardiso", lambda: True)
-    monkeypatch.setattr(linsolve, "_pardiso_started", False)
-    assert linsolve.resolve_method("auto", 20_000) == "splu"          # a cold start costs more
-    assert linsolve.resolve_method("auto", linsolve.AUTO_PARDISO_MIN_DOF) == "pardiso"
-    monkeypatch.setattr(linsolve, "_pardiso_started", True)
-    assert linsolve.resolve_method("auto", 20_000) == "pardiso"       # started: PARDISO is faster
-    assert linsolve.resolve_method("auto", 1_000) == "splu"
-    monkeypatch.setattr(linsolve, "have_pardiso", lambda: False)
-    assert linsolve.resolve_method("auto", 10**6) == "splu"

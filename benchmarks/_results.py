@@ -1,0 +1,101 @@
+"""Benchmark output that is kept: every table a benchmark prints also goes to
+``benchmarks/results/NAME.txt``, headed by the date and the machine (CPU, cores, memory,
+Python and the versions of the packages that set the speed).
+
+    with results.record("micro", argv):
+        print(...)
+
+Measured numbers live there (and in the printed output), not in docstrings.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime
+import importlib.metadata
+import io
+import os
+import platform
+import sys
+
+DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+PACKAGES = ("numpy", "scipy", "scikit-fem", "gmsh", "pypardiso", "mkl", "pyamg", "threadpoolctl", "dask",
+            "lammps")
+
+
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _memory_gb() -> str:
+    try:
+        return f"{os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES') / 2**30:.1f} GB"
+    except (ValueError, OSError, AttributeError):
+        return "unknown"
+
+
+def _load() -> str:
+    try:
+        return " ".join(f"{v:.1f}" for v in os.getloadavg())
+    except OSError:
+        return "unknown"
+
+
+def header(name: str, argv) -> str:
+    versions = []
+    for p in PACKAGES:
+        try:
+            versions.append(f"{p} {importlib.metadata.version(p)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{p} -")
+    now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return "\n".join([
+        f"# benchmarks/{name}.py {' '.join(argv)}".rstrip(),
+        f"# date: {now}",
+        f"# machine: {_cpu()}, {os.cpu_count()} cores, {_memory_gb()}, {platform.system()} {platform.machine()}",
+        f"# load average at the start (other work on the machine): {_load()}",
+        f"# python {platform.python_version()} ({sys.prefix})",
+        f"# {', '.join(versions)}",
+        "",
+    ])
+
+
+class _Tee(io.TextIOBase):
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, s):
+        for st in self.streams:
+            st.write(s)
+            st.flush()
+        return len(s)
+
+    def flush(self):
+        for st in self.streams:
+            st.flush()
+
+
+@contextlib.contextmanager
+def record(name: str, argv=None, path: str | None = None):
+    """Print to the terminal and to ``benchmarks/results/NAME.txt`` (or ``path``) at once.
+
+    The file is written as the run goes (a long run that is stopped keeps its rows)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    path = path or os.path.join(DIR, f"{name}.txt")
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        f.write(header(name, argv) + "\n")
+        old = sys.stdout
+        sys.stdout = _Tee(old, f)
+        try:
+            yield path
+        finally:
+            sys.stdout = old
+    print(f"(written to {os.path.relpath(path)})")

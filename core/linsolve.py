@@ -1,0 +1,620 @@
+"""Sparse linear solvers of symmetric stiffness matrices, for every layer above.
+
+One family for the finite-element systems of :mod:`continuum` and the network stiffness
+of :mod:`micro`: the same method names, the same errors, one ``"auto"`` rule whose
+thresholds are measured per use (``benchmarks/linsolve.py`` prints the crossovers).
+
+Methods
+-------
+``"auto"``
+    PARDISO when installed and the system has at least the use's threshold of unknowns
+    (:data:`AUTO_PARDISO_FROM`: a lower one once PARDISO has run in the process, its
+    start-up being paid), SuperLU otherwise.
+``"pardiso"``
+    MKL PARDISO through ``pypardiso`` (in the base install where MKL has wheels: x86-64
+    Linux and Windows), on the upper triangle: real symmetric positive definite
+    (``mtype = 2``) or, for the indefinite mixed u-p systems, symmetric indefinite
+    (``mtype = -2``).  Minimum-degree ordering below :data:`PARDISO_ND_FROM` unknowns,
+    parallel nested dissection from there.
+``"splu"``
+    scipy's SuperLU with the minimum-degree ordering of ``A^T + A`` and diagonal pivots
+    (symmetric mode): the fill-reducing ordering suited to symmetric patterns (scipy's
+    default COLAMD fills about twice as much).  The fallback where PARDISO is missing.
+``"spsolve"``
+    Plain ``scipy.sparse.linalg.spsolve``, the naive reference of the benchmarks.
+``"amg"``
+    Conjugate gradients preconditioned by smoothed-aggregation AMG (``pyamg``), positive
+    definite systems only, to a relative residual ``rtol`` checked on the true residual
+    (:class:`AmgConvergenceError` otherwise).  For systems too large to factorise; the
+    caller passes a near-null space (a network: its rigid-body modes) where it has one.
+
+Errors
+------
+:class:`SingularStiffnessError` (a ``ValueError``) for a singular or not positive definite
+matrix, :class:`AmgConvergenceError` (a ``SingularStiffnessError``) for an iterative solve
+that misses its tolerance; a method that is not installed is a ``ValueError`` naming it.
+
+Threads
+-------
+After each PARDISO call the Intel OpenMP threads that MKL runs keep spinning for
+``KMP_BLOCKTIME`` (200 ms by default) before they sleep; numpy's threaded OpenBLAS called
+inside that window competes with them for the cores.  The back-substitution (the last
+call of every solve) therefore runs with the OpenMP block time set to zero, reached
+through ``threadpoolctl``'s controller of the loaded OpenMP runtime, and restored after
+it: the threads sleep as soon as a solve returns (``tests/test_linsolve.py`` measures the
+idle CPU after a solve), while the factorisation keeps the default, under which its many
+parallel regions follow each other without waking threads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import importlib.util
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import threadpoolctl
+
+from . import checks
+
+METHODS = ("auto", "pardiso", "splu", "spsolve", "amg")
+#: what a matrix is, for the "auto" thresholds: a network's stiffness (micro), a finite-
+#: element system (continuum), or the repeated refactorisations of a one-sided network
+USES = ("network", "fe", "one_sided", "general")
+
+#: ``"auto"`` uses PARDISO from this many unknowns, per use: ``(cold, warm)``, the first
+#: before PARDISO has run in the process (its start-up, MKL loading its kernels, is then
+#: part of the cost), the second after.  ``benchmarks/linsolve.py`` measures both
+#: crossovers against SuperLU on network and finite-element matrices (its results file
+#: lists them); the values are rounded to the sizes where PARDISO is clearly ahead.
+#: One-sided solves refactorise the same pattern many times, and only PARDISO repeats the
+#: numerical phase alone: it pays from small sizes (``benchmarks/micro.py --only one_sided``).
+AUTO_PARDISO_FROM = {
+    "network": (80_000, 20_000),
+    "fe": (80_000, 20_000),
+    "one_sided": (1_000, 1_000),
+    # nonsymmetric Jacobians (slipping frictional contacts, :func:`factorize_general`): a
+    # PARDISO nonsymmetric refactorisation was measured slower than a SuperLU factorisation
+    # at 7e3 unknowns on 2 busy cores
+    "general": (40_000, 40_000),
+}
+
+#: From this many unknowns PARDISO orders by nested dissection instead of minimum degree
+#: (the same time there, and less memory; ``benchmarks/micro.py``).
+PARDISO_ND_FROM = 1_000_000
+
+#: relative residual a direct solve through :func:`solve` must reach before it is trusted
+#: (SuperLU with diagonal pivots on an indefinite system may miss it: then refined, and
+#: if that fails solved again with threshold pivoting)
+RESIDUAL = 1e-10
+
+
+class SingularStiffnessError(ValueError):
+    """The stiffness is singular (or not positive definite): a floppy mode, a mechanism,
+    or a body not held by enough supports."""
+
+
+class AmgConvergenceError(SingularStiffnessError):
+    """Conjugate gradients preconditioned by AMG did not reach the requested tolerance
+    within ``maxiter`` iterations (a :class:`SingularStiffnessError`: whoever handles a
+    singular stiffness handles this too; the usual cause is a (nearly) floppy mode)."""
+
+
+def have_pardiso() -> bool:
+    return importlib.util.find_spec("pypardiso") is not None
+
+
+def have_pyamg() -> bool:
+    return importlib.util.find_spec("pyamg") is not None
+
+
+def available() -> list[str]:
+    """The methods that can run here, best first (without ``"auto"``)."""
+    return (["pardiso"] if have_pardiso() else []) + ["splu", "spsolve"] + (["amg"] if have_pyamg() else [])
+
+
+_state = {"pardiso_started": False}  # MKL loaded in this process (a resource, like the handle pool)
+
+
+def pardiso_started() -> bool:
+    """Whether PARDISO has run in this process (its start-up is paid)."""
+    return _state["pardiso_started"]
+
+
+def resolve(method: str, n: int | None = None, *, use: str = "network", definite: bool = True) -> str:
+    """The method that ``method`` stands for on a system of ``n`` unknowns.
+
+    Parameters
+    ----------
+    method : {"auto", "pardiso", "splu", "spsolve", "amg"}
+    n : int, optional
+        Unknowns; ``None``: no size known yet (``"auto"`` then answers as for a large system).
+    use : {"network", "fe", "one_sided"}
+        Which thresholds of :data:`AUTO_PARDISO_FROM` apply.
+    definite : bool
+        False for a symmetric indefinite system (the mixed u-p formulation): AMG is refused.
+    """
+    checks.choice("solver", method, METHODS)
+    checks.choice("use", use, USES)
+    if method == "auto":
+        if not have_pardiso():
+            return "splu"
+        cold, warm = AUTO_PARDISO_FROM[use]
+        least = warm if pardiso_started() else cold
+        return "splu" if n is not None and n < least else "pardiso"
+    if method == "pardiso" and not have_pardiso():
+        raise ValueError("solver='pardiso' needs pypardiso (MKL), which has no wheels for this platform; "
+                         "use solver='auto', 'splu' or 'spsolve'")
+    if method == "amg" and not have_pyamg():
+        raise ValueError("solver='amg' needs pyamg (pip install pyamg)")
+    if method == "amg" and not definite:
+        raise ValueError("solver='amg' needs a positive definite system; the mixed (u-p) formulation is "
+                         "indefinite: use 'pardiso', 'splu' or 'spsolve'")
+    return method
+
+
+# --- threads ---------------------------------------------------------------------------
+
+_omp = {}  # the Intel OpenMP runtime's ctypes handle, found once (None: not loaded)
+
+
+def _intel_openmp():
+    if "lib" not in _omp:
+        lib = None
+        for c in threadpoolctl.ThreadpoolController().lib_controllers:
+            if c.internal_api == "openmp" and hasattr(c.dynlib, "kmp_set_blocktime"):
+                lib = c.dynlib
+                lib.kmp_get_blocktime.restype = ctypes.c_int
+                break
+        _omp["lib"] = lib
+    return _omp["lib"]
+
+
+@contextlib.contextmanager
+def _quiet_after():
+    """Run the enclosed OpenMP call with block time 0: its threads sleep when it returns."""
+    lib = _intel_openmp()
+    if lib is None:
+        yield
+        return
+    old = lib.kmp_get_blocktime()
+    lib.kmp_set_blocktime(0)
+    try:
+        yield
+    finally:
+        lib.kmp_set_blocktime(old)
+
+
+# --- factorisations --------------------------------------------------------------------
+
+
+class Factor:
+    """A reusable solver for ``K x = b``; ``solve`` accepts (n,) or (n, m) right-hand sides.
+
+    ``seconds`` is the time spent factorising, ``n_solves`` the solves made."""
+
+    method = "none"
+
+    def __init__(self, K):
+        self.n = K.shape[0]
+        self.seconds = 0.0
+        self.n_solves = 0
+
+    def solve(self, b):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def __call__(self, b):
+        return self.solve(b)
+
+
+#: Idle PARDISO handles, per matrix type.  The first ``PyPardisoSolver`` of a process costs
+#: more than factorising a 10^4-unknown system (MKL start-up), so handles are recycled
+#: (memory freed) instead of re-created.  A pool of resources, not of results.
+_PARDISO_POOL: dict[int, list] = {2: [], -2: [], 11: []}
+
+
+class PardisoFactor(Factor):
+    """MKL PARDISO on the upper triangle of a symmetric matrix.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric (or its upper triangle, with ``upper=True``).
+    upper : bool
+        ``K`` is already the upper triangle.
+    ordering : {"auto", "md", "nd"}
+        Minimum degree or nested dissection; ``"auto"``: minimum degree below
+        :data:`PARDISO_ND_FROM` unknowns.
+    definite : bool
+        Positive definite (``mtype = 2``) or symmetric indefinite (``mtype = -2``).
+    symmetric : bool
+        False: a general real matrix (``mtype = 11``, the whole matrix is stored; Jacobians
+        of slipping frictional contacts).
+    """
+
+    method = "pardiso"
+
+    def __init__(self, K, upper=False, ordering="auto", definite=True, symmetric=True):
+        super().__init__(K)
+        import pypardiso
+
+        checks.choice("ordering", ordering, ("auto", "md", "nd"))
+        if ordering == "auto":
+            ordering = "md" if K.shape[0] < PARDISO_ND_FROM else "nd"
+        t = time.perf_counter()
+        self.symmetric = bool(symmetric)
+        self.mtype = (2 if definite else -2) if self.symmetric else 11
+        self._A = self._stored(K, upper)
+        pool = _PARDISO_POOL[self.mtype]
+        self._solver = pool.pop() if pool else pypardiso.PyPardisoSolver(mtype=self.mtype)
+        _state["pardiso_started"] = True
+        # non-default parameters; no built-in iterative refinement (callers refine when
+        # needed), which makes back-substitutions several times faster.  Ordering: minimum
+        # degree ("md") for moderate sizes -- its analysis is much cheaper than METIS nested
+        # dissection -- and parallel nested dissection ("nd") from PARDISO_ND_FROM, as fast
+        # there with less fill.  iparm[23] = 10 (two-level parallel factorisation) segfaults
+        # once gmsh has run in the same process (gmsh's libgomp next to MKL's libiomp5): off
+        self._solver.set_iparm(1, 1)
+        self._solver.set_iparm(2, 3 if ordering == "nd" else 0)
+        if not self.symmetric:
+            # MKL's defaults for mtype 11, which iparm(1) = 1 would otherwise zero: pivot
+            # perturbation 1e-13, scaling and weighted matching (the Newton iteration works
+            # with the true residual, so a perturbed pivot only costs an iteration)
+            self._solver.set_iparm(10, 13)
+            self._solver.set_iparm(11, 1)
+            self._solver.set_iparm(13, 1)
+        elif not definite:
+            # symmetric indefinite (saddle point): Bunch-Kaufman pivoting, small pivots
+            # perturbed to 1e-8, symmetric scaling and weighted matching (MKL's advice for
+            # saddle-point systems; callers refine against the residual)
+            self._solver.set_iparm(10, 8)
+            self._solver.set_iparm(11, 1)
+            self._solver.set_iparm(13, 1)
+            self._solver.set_iparm(21, 1)
+        self.ordering = ordering
+        self._phase(11)  # fill-reducing ordering and symbolic factorisation
+        self._phase(22)  # numerical factorisation
+        self.seconds = time.perf_counter() - t
+
+    def _stored(self, K, upper):
+        """The matrix as PARDISO reads it: CSR, sorted; the upper triangle when symmetric."""
+        if self.symmetric:
+            A = sp.csr_matrix(K) if upper else sp.triu(sp.csr_matrix(K), format="csr")
+        else:
+            A = sp.csr_matrix(K)
+        A.sort_indices()
+        return A
+
+    def _phase(self, phase, b=None):
+        """One PARDISO call (``phase`` 11 analysis, 22 numerical factorisation, 33 solve).
+
+        Calls MKL through pypardiso's handle, but with the 1-based int32 index arrays made
+        once per pattern: pypardiso's own call converts them again on every call, which
+        costs as much as a back-substitution."""
+        import pypardiso
+
+        A = self._A
+        if getattr(self, "_ia_for", None) is not A.indptr:
+            self._ia = (A.indptr.astype(np.int32) + 1)
+            self._ja = (A.indices.astype(np.int32) + 1)
+            self._ia_for = A.indptr
+        if b is None:
+            b = np.zeros((A.shape[0], 1))
+        x = np.zeros_like(b)
+        p = self._solver
+        err = ctypes.c_int32(0)
+        i32, f64 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+        one = ctypes.byref(ctypes.c_int32(1))
+        with _quiet_after() if phase == 33 else contextlib.nullcontext():
+            p._mkl_pardiso(p.pt.ctypes.data_as(ctypes.POINTER(p._pt_type[0])), one, one,
+                           ctypes.byref(ctypes.c_int32(p.mtype)), ctypes.byref(ctypes.c_int32(phase)),
+                           ctypes.byref(ctypes.c_int32(A.shape[0])), A.data.ctypes.data_as(f64),
+                           self._ia.ctypes.data_as(i32), self._ja.ctypes.data_as(i32),
+                           p.perm.ctypes.data_as(i32),
+                           ctypes.byref(ctypes.c_int32(1 if b.ndim == 1 else b.shape[1])),
+                           p.iparm.ctypes.data_as(i32), ctypes.byref(ctypes.c_int32(p.msglvl)),
+                           b.ctypes.data_as(f64), x.ctypes.data_as(f64), ctypes.byref(err))
+        if err.value != 0:
+            if phase == 33:
+                raise pypardiso.pardiso_wrapper.PyPardisoError(err.value)
+            kind = "positive definite" if self.mtype == 2 else "non-singular"
+            if self.mtype == 11:
+                raise SingularStiffnessError(f"the Jacobian is singular (PARDISO error {err.value}): a mechanism")
+            raise SingularStiffnessError(
+                f"the stiffness is not {kind} (PARDISO error {err.value}): a floppy mode (a mechanism) "
+                "remains, or the body is not held by its supports")
+        return x
+
+    def refactor(self, K, upper=False, same_pattern=False) -> bool:
+        """Numerical refactorisation of a matrix with the same sparsity pattern, reusing
+        the ordering and symbolic analysis; False if the pattern differs (nothing done).
+
+        ``upper``: ``K`` is already the upper triangle (CSR, sorted indices), e.g. from a
+        fixed-pattern assembly; ``same_pattern``: the caller guarantees the pattern (its
+        index arrays are those of the factorised matrix)."""
+        if same_pattern:
+            A = K
+        else:
+            A = self._stored(K, upper)
+            if not (np.array_equal(A.indptr, self._A.indptr) and np.array_equal(A.indices, self._A.indices)):
+                return False
+            A.indptr, A.indices = self._A.indptr, self._A.indices  # keep the cached 1-based copies valid
+        t = time.perf_counter()
+        self._A = A
+        self._phase(22)
+        self.seconds += time.perf_counter() - t
+        return True
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        vec = b.ndim == 1
+        x = self._phase(33, np.asfortranarray(b[:, None] if vec else b))
+        self.n_solves += 1
+        return x[:, 0] if vec else np.ascontiguousarray(x)
+
+    def __del__(self):
+        try:
+            self._solver.free_memory(everything=True)
+            _PARDISO_POOL[self.mtype].append(self._solver)
+        except Exception:
+            pass
+
+
+class SpluFactor(Factor):
+    """SuperLU, minimum degree on ``A^T + A``, diagonal pivots (symmetric mode)."""
+
+    method = "splu"
+
+    def __init__(self, K):
+        super().__init__(K)
+        t = time.perf_counter()
+        try:
+            self._lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A",
+                                 diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+        except RuntimeError as err:
+            raise SingularStiffnessError(
+                f"the stiffness is singular ({err}): a floppy mode (a mechanism) remains, or the body "
+                "is not held by its supports") from None
+        self.seconds = time.perf_counter() - t
+
+    def refactor(self, K) -> bool:
+        self.__init__(K)
+        return True
+
+    def solve(self, b):
+        self.n_solves += 1
+        return self._lu.solve(np.asarray(b, dtype=np.float64))
+
+
+class GeneralFactor(SpluFactor):
+    """SuperLU of a general (not symmetric) sparse matrix: the minimum-degree ordering of
+    ``A^T + A`` (the matrices are structurally symmetric) with threshold partial pivoting,
+    for Jacobians that are not symmetric (slipping frictional contacts)."""
+
+    method = "splu"
+
+    def __init__(self, K):
+        Factor.__init__(self, K)
+        t = time.perf_counter()
+        try:
+            self._lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+        except RuntimeError as err:
+            raise SingularStiffnessError(f"the Jacobian is singular ({err}): a mechanism") from None
+        self.seconds = time.perf_counter() - t
+
+
+def factorize_general(K, method="auto") -> Factor:
+    """LU factorisation of a square sparse matrix that need not be symmetric: PARDISO's
+    real nonsymmetric solver (``mtype = 11``, refactorisable on the same pattern) for
+    ``method="pardiso"`` (and "auto" from the ``"general"`` threshold of
+    :data:`AUTO_PARDISO_FROM`), else :class:`GeneralFactor` (SuperLU)."""
+    checks.choice("solver", method, ("auto", "pardiso", "splu"))
+    K = sp.csr_matrix(K)
+    if K.shape[0] and np.any(np.diff(K.indptr) == 0):
+        raise SingularStiffnessError("the Jacobian has an empty row: a degree of freedom no contact holds")
+    if resolve(method, K.shape[0], use="general") == "pardiso":
+        return PardisoFactor(K, symmetric=False)
+    return GeneralFactor(K)
+
+
+class SpsolveFactor(Factor):
+    """No reuse: every solve refactorises (the plain scipy reference)."""
+
+    method = "spsolve"
+
+    def __init__(self, K):
+        super().__init__(K)
+        self._K = sp.csc_matrix(K)
+
+    def solve(self, b):
+        t = time.perf_counter()
+        x = spla.spsolve(self._K, np.asarray(b, dtype=np.float64))
+        self.seconds += time.perf_counter() - t
+        self.n_solves += 1
+        return x
+
+
+class AmgFactor(Factor):
+    """Smoothed-aggregation AMG (pyamg) as the preconditioner of conjugate gradients.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric positive definite.
+    near_null : (n, m) array, optional
+        Near-null space (a network: its rigid-body modes in the dof ordering of ``K``).
+        Default: constants (right for scalar problems only; on an elastic system AMG then
+        needs many times the iterations).
+    rtol : float
+        Stopping test of every solve, ``|b - K x| <= rtol |b|`` (2-norm).
+    blocksize : int
+        Dofs per node (2: aggregate nodes, not single dofs).
+    maxiter : int
+        Conjugate-gradient iterations allowed per solve; :class:`AmgConvergenceError` if
+        the tolerance is not reached within them (never a silently inaccurate answer).
+
+    Choices (measured on triangular lattices, K1/K2 = 1e-4 .. 1e4): strength of connection
+    ``symmetric`` with ``theta = 0`` (every coupling): a positive theta drops whole 2x2
+    blocks -- at K1 = K2 it stops coarsening, at strong anisotropy it builds much denser
+    coarse levels.  The smoother is block Gauss-Seidel, a forward sweep before the coarse
+    correction and the backward sweep after it: the V-cycle is then a symmetric positive
+    definite preconditioner, as CG needs, at half the smoothing work of symmetric sweeps
+    on both sides.  Chebyshev smoothing is cheaper per cycle but fails at K1/K2 = 1e4.
+    """
+
+    method = "amg"
+    STRENGTH = ("symmetric", {"theta": 0.0})
+    PRESMOOTHER = ("block_gauss_seidel", {"sweep": "forward", "iterations": 1})
+    POSTSMOOTHER = ("block_gauss_seidel", {"sweep": "backward", "iterations": 1})
+    #: CG restarts when its recursive residual met rtol but the true residual did not
+    MAX_RESTARTS = 3
+
+    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000):
+        super().__init__(K)
+        import pyamg
+
+        t = time.perf_counter()
+        self.rtol = checks.positive("rtol", rtol)
+        self.maxiter = checks.integer("maxiter", maxiter, low=1)
+        B = near_null if near_null is not None else np.ones((self.n, 1))
+        K = sp.csr_matrix(K)
+        # the hierarchy keeps the fine matrix: no second copy is kept here
+        A = K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else K
+        del K
+        self._ml = pyamg.smoothed_aggregation_solver(
+            A, B=np.asarray(B, dtype=np.float64), symmetry="symmetric", strength=self.STRENGTH,
+            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500)
+        self.seconds = time.perf_counter() - t
+        self.iterations = []
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        if b.ndim == 2:
+            return np.column_stack([self.solve(b[:, i]) for i in range(b.shape[1])])
+        A = self._ml.levels[0].A
+        goal = self.rtol * np.linalg.norm(b)
+        x, its, restarts = None, 0, 0
+        # CG stops on its recursively updated residual, which drifts from the true one
+        # near round-off: the true residual is checked, and CG restarted from x (a few times)
+        while True:
+            res = []
+            x = self._ml.solve(b, x0=x, tol=self.rtol, accel="cg", maxiter=self.maxiter - its, residuals=res)
+            its += max(len(res) - 1, 0)  # res[0] is the initial residual
+            r = np.linalg.norm(b - A @ x)
+            if r <= goal or its >= self.maxiter or restarts == self.MAX_RESTARTS or not np.isfinite(r):
+                break
+            restarts += 1
+        self.iterations.append(its)
+        self.n_solves += 1
+        if not r <= goal:
+            rel = r / np.linalg.norm(b)
+            raise AmgConvergenceError(
+                f"solver='amg': conjugate gradients reached a relative residual of {rel:.2e} after {its} "
+                f"iterations, not rtol={self.rtol:.1e} (maxiter={self.maxiter}); the stiffness may be "
+                "singular or too ill-conditioned for it: use a direct solver (solver='pardiso' or "
+                "'splu') or a larger rtol")
+        return x
+
+
+class EmbeddedFactor:
+    """Solve a reduced system ``K_ff x = b`` through a solver of the full, node-blocked
+    system in which every held dof is decoupled (identity row and column, :func:`embed`):
+    AMG then aggregates whole nodes (2x2 blocks) instead of single dofs."""
+
+    def __init__(self, inner, free_idx, n_full):
+        self.inner, self.free_idx, self.n_full = inner, free_idx, n_full
+        self.method, self.seconds = inner.method, inner.seconds
+
+    @property
+    def iterations(self):
+        return self.inner.iterations
+
+    @property
+    def n_solves(self):
+        return self.inner.n_solves
+
+    def solve(self, b):
+        b = np.asarray(b, dtype=np.float64)
+        full = np.zeros((self.n_full,) + b.shape[1:])
+        full[self.free_idx] = b
+        return self.inner.solve(full)[self.free_idx]
+
+    __call__ = solve
+
+
+def embed(K_ff, free_idx, n_full):
+    """The full ``n_full`` matrix with ``K_ff`` on ``free_idx`` and a scaled identity elsewhere."""
+    K = sp.coo_matrix(K_ff)
+    held = np.setdiff1d(np.arange(n_full), free_idx)
+    rows = np.concatenate([free_idx[K.row], held])
+    cols = np.concatenate([free_idx[K.col], held])
+    scale = K.diagonal().mean() if K.nnz else 1.0
+    data = np.concatenate([K.data, np.full(len(held), scale)])
+    return sp.csr_matrix((data, (rows, cols)), shape=(n_full, n_full))
+
+
+def factorize(K, method="auto", *, use="network", definite=True, near_null=None, rtol=1e-10,
+              blocksize=1) -> Factor:
+    """Factorise (or precondition) the symmetric matrix ``K`` with ``method``.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric.
+    method, use, definite
+        See :func:`resolve`.
+    near_null : (n, m) array, optional
+        Near-null space for ``"amg"``.
+    rtol : float
+        Conjugate-gradient tolerance of ``"amg"``.
+    blocksize : int
+        Dofs per node for ``"amg"``.
+
+    Raises
+    ------
+    SingularStiffnessError
+        An empty row, or a factorisation that finds the matrix singular.
+    """
+    K = sp.csr_matrix(K)
+    method = resolve(method, K.shape[0], use=use, definite=definite)
+    if K.shape[0] and np.any(np.diff(K.indptr) == 0):
+        raise SingularStiffnessError("the stiffness has an empty row: a degree of freedom nothing holds")
+    if method == "pardiso":
+        return PardisoFactor(K, definite=definite)
+    if method == "splu":
+        return SpluFactor(K)
+    if method == "spsolve":
+        return SpsolveFactor(K)
+    return AmgFactor(K, near_null=near_null, rtol=rtol, blocksize=blocksize)
+
+
+def solve(K, b, method="auto", *, use="fe", definite=True, rtol=1e-12) -> tuple[np.ndarray, str]:
+    """Solve ``K x = b`` once, checked: ``(x, the method used)``.
+
+    A direct solve must reach the relative residual :data:`RESIDUAL`; SuperLU (diagonal
+    pivots, which an indefinite system may not tolerate) is refined twice and, if still
+    short, replaced by threshold-pivoting ``spsolve`` (reported as ``"splu->spsolve"``).
+
+    Raises
+    ------
+    SingularStiffnessError
+        A singular matrix, or a solve with non-finite values.
+    """
+    K = sp.csr_matrix(K, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    F = factorize(K, method, use=use, definite=definite, rtol=rtol)
+    name = F.method
+    x = F.solve(b)
+    if name in ("splu", "pardiso"):
+        bnorm = np.linalg.norm(b) or 1.0
+        for _ in range(2):
+            r = b - K @ x
+            if np.linalg.norm(r) <= RESIDUAL * bnorm:
+                break
+            x = x + F.solve(r)
+        if name == "splu" and (not np.all(np.isfinite(x)) or np.linalg.norm(b - K @ x) > RESIDUAL * bnorm):
+            x = spla.spsolve(K.tocsc(), b)
+            name = "splu->spsolve"
+    if not np.all(np.isfinite(x)):
+        raise SingularStiffnessError(f"the {name} solve returned non-finite values: the system is singular")
+    return x, name

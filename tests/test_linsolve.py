@@ -1,0 +1,111 @@
+"""The one sparse-solver family (core.linsolve) shared by continuum and micro."""
+
+import time
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import continuum
+import micro
+from core import linsolve
+
+needs_pardiso = pytest.mark.skipif(not linsolve.have_pardiso(), reason="no MKL wheels on this platform")
+
+
+def _laplacian(n, shift=0.0):
+    return sp.diags([-1.0, 2.0 + shift, -1.0], [-1, 0, 1], shape=(n, n), format="csr")
+
+
+def test_one_error_hierarchy_exported_by_micro():
+    assert micro.SingularStiffnessError is linsolve.SingularStiffnessError
+    assert micro.AmgConvergenceError is linsolve.AmgConvergenceError
+    assert issubclass(linsolve.AmgConvergenceError, linsolve.SingularStiffnessError)
+    assert issubclass(linsolve.SingularStiffnessError, ValueError)
+
+
+@pytest.mark.parametrize("method", [m for m in linsolve.available() if m != "amg"])
+def test_singular_matrix_is_a_singular_stiffness_error(method):
+    K = _laplacian(50).tolil()
+    K[0, 0], K[-1, -1] = 1.0, 1.0  # free-free chain: constants are a null vector
+    with pytest.raises(linsolve.SingularStiffnessError):
+        linsolve.solve(K.tocsr(), np.ones(50), method)
+    with pytest.raises(linsolve.SingularStiffnessError, match="empty row"):
+        linsolve.factorize(sp.csr_matrix((3, 3)), method)
+
+
+def test_bad_method_and_use_refused():
+    with pytest.raises(ValueError, match="solver"):
+        linsolve.resolve("cholmod", 10)
+    with pytest.raises(ValueError, match="use"):
+        linsolve.resolve("auto", 10, use="lattice")
+    with pytest.raises(ValueError, match="indefinite"):
+        linsolve.resolve("amg", 10, definite=False)
+
+
+def test_auto_thresholds_per_use_and_start_up(monkeypatch):
+    monkeypatch.setattr(linsolve, "have_pardiso", lambda: True)
+    for use, (cold, warm) in linsolve.AUTO_PARDISO_FROM.items():
+        assert warm <= cold
+        monkeypatch.setitem(linsolve._state, "pardiso_started", False)
+        assert linsolve.resolve("auto", cold - 1, use=use) == "splu"     # a cold start costs more
+        assert linsolve.resolve("auto", cold, use=use) == "pardiso"
+        monkeypatch.setitem(linsolve._state, "pardiso_started", True)
+        assert linsolve.resolve("auto", warm, use=use) == "pardiso"      # started: PARDISO is faster
+        assert linsolve.resolve("auto", warm - 1, use=use) == "splu"
+    monkeypatch.setattr(linsolve, "have_pardiso", lambda: False)
+    assert linsolve.resolve("auto", 10**7) == "splu"
+    with pytest.raises(ValueError, match="pardiso.*splu"):
+        linsolve.resolve("pardiso", 10)
+
+
+def test_forced_fallback_gives_the_same_solutions(monkeypatch):
+    """Where MKL has no wheels "auto" is SuperLU: forced here, the network and the FE
+    solution equal those of the default path (PARDISO where installed) to round-off."""
+    net = micro.triangular_lattice(131, 100)  # 2.6e4 dofs
+    slab = continuum.Slab(4.0, 1.0, continuum.Material.lattice(1.0, 0.5), walls="clamped")
+    x = np.linspace(-1.5, 1.5, 7)
+    assert min(linsolve.AUTO_PARDISO_FROM["network"][1], linsolve.AUTO_PARDISO_FROM["fe"][1]) <= 24_000
+    monkeypatch.setitem(linsolve._state, "pardiso_started", True)  # "auto" picks PARDISO where it can
+    ref_net = micro.solve(net, angle=80.0)
+    ref_fe = continuum.solve(slab, order=2, resolution=1.0)  # 2.4e4 unknowns
+    if linsolve.have_pardiso():
+        assert ref_net.info["solver"] == "pardiso" and ref_fe.info["solver"] == "pardiso"
+    monkeypatch.setattr(linsolve, "have_pardiso", lambda: False)
+    assert "pardiso" not in linsolve.available()
+    fb_net = micro.solve(net, angle=80.0)
+    fb_fe = continuum.solve(slab, order=2, resolution=1.0)
+    assert fb_net.info["solver"] == "splu" and fb_fe.info["solver"] == "splu"
+    f = ref_net.bond_forces
+    assert np.abs(fb_net.bond_forces - f).max() <= 1e-12 * np.abs(f).max()
+    s = ref_fe.floor_stress(x)
+    assert np.abs(fb_fe.floor_stress(x) - s).max() <= 1e-10 * np.abs(s).max()
+
+
+@needs_pardiso
+def test_pardiso_indefinite_mixed_system_agrees_with_superlu():
+    # nu = 0.499: the mixed u-p formulation, a symmetric indefinite (saddle-point) system
+    slab = continuum.Slab(3.0, 1.0, continuum.Material.isotropic(1.0, 0.499), walls="clamped")
+    x = np.linspace(-1.0, 1.0, 5)
+    a = continuum.solve(slab, order=2, solver="pardiso")
+    b = continuum.solve(slab, order=2, solver="splu")
+    assert a.info["formulation"] == "mixed" and a.info["solver"] == "pardiso"
+    assert np.abs(a.floor_stress(x) - b.floor_stress(x)).max() <= 1e-9 * np.abs(b.floor_stress(x)).max()
+
+
+@needs_pardiso
+def test_threads_sleep_after_a_pardiso_solve():
+    """MKL's OpenMP threads spin for KMP_BLOCKTIME (200 ms) after a parallel region unless
+    told otherwise: measured as CPU time burnt by this process while it sleeps."""
+    net = micro.triangular_lattice(201, 100)
+    K = micro.stiffness.stiffness_matrix(micro.stiffness.compatibility(net), net.stiffness,
+                                         np.full((net.n_particles, 2), 1e-3))
+    b = np.ones(K.shape[0])
+    F = linsolve.PardisoFactor(K)
+    F.solve(b)
+    c = time.process_time()
+    time.sleep(0.3)
+    idle = time.process_time() - c
+    assert idle < 0.005, f"{idle:.3f} s of CPU burnt while idle after a PARDISO solve"
+    x = F.solve(b)
+    assert np.linalg.norm(K @ x - b) <= 1e-12 * np.linalg.norm(b)
