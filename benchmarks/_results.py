@@ -86,11 +86,14 @@ class _Tee(io.TextIOBase):
 def record(name: str, argv=None, path: str | None = None):
     """Print to the terminal and to ``benchmarks/results/NAME.txt`` (or ``path``) at once.
 
-    The file is written as the run goes (a long run that is stopped keeps its rows)."""
+    The rows go to ``NAME.txt.partial`` as the run goes, renamed to ``NAME.txt`` when it
+    completes: a run that fails or is stopped (or only prints ``--help``) keeps the last
+    complete results."""
     argv = sys.argv[1:] if argv is None else list(argv)
     path = path or os.path.join(DIR, f"{name}.txt")
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    with open(path, "w") as f:
+    partial = path + ".partial"
+    with open(partial, "w") as f:
         f.write(header(name, argv) + "\n")
         old = sys.stdout
         sys.stdout = _Tee(old, f)
@@ -98,4 +101,5 @@ def record(name: str, argv=None, path: str | None = None):
             yield path
         finally:
             sys.stdout = old
+    os.replace(partial, path)
     print(f"(written to {os.path.relpath(path)})")

@@ -13,6 +13,7 @@ Run:  python benchmarks/compare.py [--quick]
 """
 
 import argparse
+import importlib.util
 import math
 import os
 import resource
@@ -23,6 +24,9 @@ import tracemalloc
 # this script is named like the package it measures: keep its folder off the path
 _here = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _here]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_here, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 import numpy as np  # noqa: E402
 from scipy.integrate import quad  # noqa: E402
@@ -163,4 +167,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    with results.record("compare"):
+        status = main()
+    sys.exit(status)

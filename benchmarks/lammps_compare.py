@@ -65,6 +65,7 @@ Without LAMMPS the script prints why and exits with status 0.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import re
 import sys
@@ -76,6 +77,9 @@ import numpy as np
 # run as a script, this folder is sys.path[0] and benchmarks/micro.py would shadow the package
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 import micro  # noqa: E402
 from micro import engine  # noqa: E402
 
@@ -327,4 +331,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    with results.record("lammps_compare"):
+        status = main()
+    sys.exit(status)

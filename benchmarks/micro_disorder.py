@@ -13,6 +13,7 @@ missing), the fraction of tensile forces and the fitted slope of ``log P(f/<f>)`
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 import time
@@ -20,6 +21,9 @@ import time
 # benchmarks/micro.py would shadow the micro package: keep this folder off the path
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 import numpy as np  # noqa: E402
 
@@ -69,4 +73,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    with results.record("micro_disorder"):
+        main()

@@ -11,6 +11,8 @@ results (floor profiles equal to round-off; timings differ by nature).
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
 import shutil
 import sys
 import tempfile
@@ -19,6 +21,9 @@ from pathlib import Path
 
 # benchmarks/micro.py and benchmarks/compare.py would shadow the packages of those names
 sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(os.path.dirname(os.path.abspath(__file__)), "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 import numpy as np  # noqa: E402
 
@@ -75,4 +80,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with results.record("study_executors"):
+        main()

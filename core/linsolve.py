@@ -52,6 +52,7 @@ import contextlib
 import ctypes
 import importlib.util
 import time
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -430,7 +431,14 @@ class SpsolveFactor(Factor):
 
     def solve(self, b):
         t = time.perf_counter()
-        x = spla.spsolve(self._K, np.asarray(b, dtype=np.float64))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", spla.MatrixRankWarning)
+            try:
+                x = spla.spsolve(self._K, np.asarray(b, dtype=np.float64))
+            except spla.MatrixRankWarning:
+                raise SingularStiffnessError(
+                    "the stiffness is exactly singular (spsolve): a floppy mode (a mechanism) remains, or "
+                    "the body is not held by its supports") from None
         self.seconds += time.perf_counter() - t
         self.n_solves += 1
         return x
