@@ -57,7 +57,7 @@ def header(name: str, argv) -> str:
             versions.append(f"{p} -")
     now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     return "\n".join([
-        f"# benchmarks/{name}.py {' '.join(argv)}".rstrip(),
+        f"# python benchmarks/{os.path.basename(sys.argv[0]) or name + '.py'} {' '.join(argv)}".rstrip(),
         f"# date: {now}",
         f"# machine: {_cpu()}, {os.cpu_count()} cores, {_memory_gb()}, {platform.system()} {platform.machine()}",
         f"# load average at the start (other work on the machine): {_load()}",
