@@ -26,6 +26,7 @@ process's, imports included: about 100 MB for numpy and scipy alone) is its own.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import os
@@ -35,6 +36,9 @@ import sys
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 
 def lattice_for(n):
@@ -205,4 +209,8 @@ def child_reach(h, K1, floor):
 
 
 if __name__ == "__main__":
-    main()
+    if "--child" in sys.argv:  # one case of a run, in its own process: its output is the parent's
+        main()
+    else:
+        with results.record("lattice_series"):
+            main()
