@@ -28,6 +28,7 @@ contact force, the largest side-wall force and the floor's share of the weight.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import sys
 import time
@@ -36,6 +37,9 @@ import numpy as np
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 import micro  # noqa: E402
 from micro.packing import FLOOR, LEFT, RIGHT  # noqa: E402
 
@@ -96,4 +100,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    with results.record("deposit"):
+        status = main()
+    sys.exit(status)

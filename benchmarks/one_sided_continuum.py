@@ -20,6 +20,7 @@ regions of the horizontal family.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
 import sys
@@ -28,6 +29,9 @@ import time
 # benchmarks/micro.py would shadow the micro package when this folder is on the path
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 
 import matplotlib  # noqa: E402
 
@@ -210,4 +214,5 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    with results.record("one_sided_continuum"):
+        main()
