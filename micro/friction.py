@@ -31,7 +31,7 @@ slip): its generalised Jacobian is
     J = Gn^T diag(kn_closed) Gn + Gt^T diag(kt_stick) Gt + Gt^T diag(mu s kn_slip) Gn ,
 
 (``s`` the sign of the slipping force) -- not symmetric where contacts slip, so it is
-factorised by SuperLU with partial pivoting (:func:`micro.linsolve.factorize_general`)
+factorised by SuperLU with partial pivoting (:func:`core.linsolve.factorize_general`)
 -- its values assembled on a fixed pattern by three sparse matrix-vector products.  Open
 and slipping contacts keep a fraction ``gamma`` of ``kn`` in the matrix (as in
 :mod:`micro.active_set`: a rotation held only by slipping contacts, or a particle whose
