@@ -32,7 +32,7 @@ def main(args) -> int:
 
     from .cmd_run import _safe
     from .study import write_atomic, write_text_atomic
-    from .tradeoff import Knobs, measure, plot
+    from .tradeoff import ERRORS, Knobs, measure, plot
 
     scene = clitools.load_scene(args)
     if "continuum" not in scene.models:
@@ -53,6 +53,7 @@ def main(args) -> int:
 
         with pd.option_context("display.width", 160, "display.precision", 3):
             print(df.to_string(index=False))
+        print(ERRORS)
         print(f"\nreference: {ref}; Pareto front marked; wrote {out}/tradeoff.csv, tradeoff.nc, "
               + ", ".join(p.name for p in figs))
     return 0

@@ -27,6 +27,11 @@ from .plan import continuum_slab, make_plan
 from .scene import Scene
 
 
+#: What the ``error`` column is, as the command prints it.
+ERRORS = ("error: FE rows, max |floor stress - reference| / peak; cg-width rows, err_bulk (compare.measures: "
+          + measures.DESCRIPTIONS["err_bulk"] + ")")
+
+
 @dataclass(frozen=True)
 class Knobs:
     orders: tuple = (1, 2)
@@ -121,7 +126,7 @@ def plot(df, out, ref_name: str, title: str = "") -> list:
             continue
         for order, gg in g.groupby("order"):
             lab = {"fe": f"FE order {order}, fixed mesh", "fe-rtol": f"FE order {order}, rtol",
-                   "cg-width": "coarse-graining width (vs continuum)"}[knob]
+                   "cg-width": "coarse-graining width: err_bulk vs continuum"}[knob]
             ax.loglog(gg["wall_time"], np.maximum(gg["error"], 1e-16), styles.get(knob, "o"), label=lab, alpha=0.8)
     front = df[df["pareto"]].sort_values("wall_time")
     if len(front):
@@ -129,7 +134,7 @@ def plot(df, out, ref_name: str, title: str = "") -> list:
         ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "o", mfc="none", mec="k", ms=11)
     fs.log_axes(ax)
     ax.set_xlabel("wall time  [s]")
-    ax.set_ylabel(f"max floor-stress error / peak (vs {ref_name}, relative)")
+    ax.set_ylabel(f"error vs {ref_name}  (FE: max floor-stress error / peak; CG: err_bulk)")
     ax.set_title(title or "speed / accuracy", fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="major", alpha=0.3)
     fs.legend(ax, fontsize=7)
