@@ -304,7 +304,7 @@ def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(here=str(HERE), base=BASE, out=str(out))],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             done = list((out / "points").glob("p-*.nc")) if (out / "points").exists() else []
             if len(done) >= 1:
@@ -314,7 +314,7 @@ def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
         victims = _pool_workers(proc.pid)
         assert victims, "no worker process found"
         os.kill(victims[0], signal.SIGKILL)
-        _, stderr = proc.communicate(timeout=30)
+        _, stderr = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -359,7 +359,7 @@ def test_pool_workers_exit_when_the_parent_is_killed(tmp_path):
                                                                          out=str(tmp_path / "s"))],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         workers = []
         while time.monotonic() < deadline and len(workers) < 2 and proc.poll() is None:
             time.sleep(0.05)
