@@ -1,6 +1,6 @@
 """Continuum side: anisotropic plane-strain elasticity of a slab under a point force.
 
-See ``shared/INTERFACE.md``::
+The scripting interface (README, "The scripting interface")::
 
     from continuum import Material, Floor, Slab, PointForce, solve, series
 """

@@ -1,6 +1,6 @@
 """Grain-scale statics: spring networks of disks solved directly.
 
-See ``shared/INTERFACE.md``::
+The scripting interface (README, "The scripting interface")::
 
     import micro
     net = micro.triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None)

@@ -26,3 +26,17 @@ def test_ci_installs_nothing_the_readme_does_not():
     # the only install of its own is pip upgrading itself; the project comes from the README
     assert installs == ["python -m pip install --quiet --upgrade pip"], installs
     assert any("readme_commands.py README.md" in ln for ln in code)
+
+
+def test_the_product_cites_no_file_outside_it():
+    """The repository documents its own interface: no file refers to the steering folder."""
+    hits = []
+    for path in ROOT.rglob("*"):
+        if ".git" in path.parts or ".ci-venv" in path.parts or not path.is_file():
+            continue
+        if path.suffix not in (".py", ".md", ".toml", ".txt", ".cfg") or path.name == "test_ci.py":
+            continue
+        text = path.read_text(encoding="utf-8", errors="ignore")
+        if "shared/INTERFACE" in text or "../shared" in text:
+            hits.append(str(path.relative_to(ROOT)))
+    assert not hits, hits

@@ -1,4 +1,4 @@
-"""The scripting interface of shared/INTERFACE.md, spelled exactly as users' scripts spell it.
+"""The scripting interface of the README, spelled exactly as users' scripts spell it.
 
 Each call is checked against a law it must obey (balance, symmetry, an independent
 reference), so that a change that keeps a name but breaks its meaning fails here.
