@@ -1,4 +1,5 @@
-"""Finite-element discretisation of the slab: plane-strain orthotropic elasticity on scikit-fem.
+"""Finite-element discretisation of the slab: plane-strain anisotropic elasticity on scikit-fem
+(the full 3x3 Voigt stiffness, couplings ``C16, C26`` included).
 
 Elements (triangles from :mod:`meshes`):
 
@@ -79,7 +80,12 @@ def wants_mixed(C: np.ndarray) -> bool:
     no locking there, and the displacement formulation is used.)
     """
     w = np.linalg.eigvalsh(C[:2, :2])
-    return w[1] > MIXED_RATIO * max(w[0], C[2, 2])
+    if not w[1] > MIXED_RATIO * max(w[0], C[2, 2]):
+        return False
+    # with couplings C16, C26 the remainder C_r of the split must stay positive
+    # semi-definite for the u-p system to be stable; where it does not, the displacement
+    # formulation is used
+    return bool(np.linalg.eigvalsh(split(C, True).C_r)[0] >= -1e-12 * w[1])
 
 
 def _strain(u):

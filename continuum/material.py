@@ -1,12 +1,16 @@
 """Plane-strain elastic materials: the 2D stiffness of the slab.
 
-A material is stored as its orthotropic 2D stiffness in Voigt form, with axes
-1 = x (horizontal) and 2 = z (vertical) and engineering shear strain
-``gamma_xz = du_x/dz + du_z/dx``::
+A material is stored as its 2D stiffness in Voigt form, with axes 1 = x (horizontal)
+and 2 = z (vertical) and engineering shear strain ``gamma_xz = du_x/dz + du_z/dx``::
 
-    [sxx]   [C11 C12  0 ] [exx ]
-    [szz] = [C12 C22  0 ] [ezz ]
-    [sxz]   [ 0   0  C66] [gxz ]
+    [sxx]   [C11 C12 C16] [exx ]
+    [szz] = [C12 C22 C26] [ezz ]
+    [sxz]   [C16 C26 C66] [gxz ]
+
+The couplings ``C16``, ``C26`` (normal strain to shear stress) are zero for an
+orthotropic material with axes along x and z (every constructor but
+:meth:`Material.anisotropic` and :meth:`Material.rotated`); the finite elements solve the
+general case, the Fourier series (:mod:`continuum.series`) the orthotropic one only.
 
 Stiffnesses are forces per unit length in 2D (per unit thickness of a plane-strain
 body): any consistent unit.  Tension is positive.
@@ -34,10 +38,11 @@ class NearSingularMaterialWarning(UserWarning):
 
 @dataclass(frozen=True)
 class Material:
-    """Orthotropic plane-strain stiffness ``C11, C22, C12, C66`` (see module docstring).
+    """Plane-strain stiffness ``C11, C22, C12, C66`` and couplings ``C16, C26`` (module
+    docstring).
 
-    Build one with :meth:`isotropic`, :meth:`orthotropic` or :meth:`lattice`;
-    the constructors validate positive definiteness.
+    Build one with :meth:`isotropic`, :meth:`orthotropic`, :meth:`lattice` or
+    :meth:`anisotropic`; construction validates positive definiteness.
     """
 
     C11: float
@@ -50,9 +55,11 @@ class Material:
     K2: float | None = None
     #: each bond family of the lattice acts only in compression (:meth:`lattice`)
     one_sided: bool = False
+    C16: float = 0.0
+    C26: float = 0.0
 
     def __post_init__(self):
-        for name in ("C11", "C22", "C12", "C66"):
+        for name in ("C11", "C22", "C12", "C66", "C16", "C26"):
             object.__setattr__(self, name, checks.real(name, getattr(self, name)))
         if self.C11 <= 0 or self.C22 <= 0 or self.C66 <= 0:
             raise ValueError(
@@ -73,6 +80,17 @@ class Material:
         if self.one_sided and (self.K1 is None or self.K2 is None):
             raise ValueError("one_sided=True needs the bond families of a lattice: use "
                              "Material.lattice(K1, K2, one_sided=True)")
+        if self.C16 != 0.0 or self.C26 != 0.0:
+            # the normal block is positive definite (above); the full matrix is iff its Schur
+            # complement on the shear entry is positive
+            c = np.array([self.C16, self.C26])
+            schur = self.C66 - c @ np.linalg.solve(self.matrix[:2, :2], c)
+            if not schur > 1e-14 * self.C66:
+                raise ValueError(
+                    "the stiffness must be positive definite: with the couplings C16, C26 the shear "
+                    f"Schur complement C66 - c^T N^-1 c must be > 0, got {schur!r} (C16={self.C16!r}, "
+                    f"C26={self.C26!r}, C66={self.C66!r})"
+                )
 
     # ------------------------------------------------------------------ constructors
     @classmethod
@@ -102,6 +120,54 @@ class Material:
         m = cls(C11, C22, C12, C66, label=f"orthotropic({C11:g}, {C22:g}, {C12:g}, {C66:g})")
         m._warn_if_near_singular()
         return m
+
+    @classmethod
+    def anisotropic(cls, C11, C22, C12, C66, C16=0.0, C26=0.0, *, label=None) -> "Material":
+        """General (monoclinic in the plane) 2D stiffness with the couplings ``C16``
+        (``sxz`` from ``exx``) and ``C26`` (``sxz`` from ``ezz``); must be positive definite.
+
+        With ``C16 = C26 = 0`` it equals :meth:`orthotropic`.
+        """
+        vals = [checks.real(n, v) for n, v in zip(("C11", "C22", "C12", "C66", "C16", "C26"),
+                                                   (C11, C22, C12, C66, C16, C26))]
+        if label is None:
+            label = "anisotropic(" + ", ".join(f"{v:g}" for v in vals) + ")"
+        m = cls(*vals[:4], label=label, C16=vals[4], C26=vals[5])
+        m._warn_if_near_singular()
+        return m
+
+    @classmethod
+    def from_matrix(cls, C, *, label="anisotropic") -> "Material":
+        """The material of a 3x3 Voigt stiffness ``C`` (xx, zz, xz; engineering shear),
+        symmetrised; ``ValueError`` if it is not finite and positive definite."""
+        C = checks.finite_array("C", C, shape=(3, 3))
+        C = 0.5 * (C + C.T)
+        return cls.anisotropic(C[0, 0], C[1, 1], C[0, 1], C[2, 2], C[0, 2], C[1, 2], label=label)
+
+    def rotated(self, theta) -> "Material":
+        """The material turned by ``theta`` degrees counter-clockwise in the x-z plane.
+
+        ``C' = T C T^T`` with ``T`` the Voigt stress rotation (engineering shear), so that
+        a stress ``s`` of the original material in its own axes appears as ``T s`` in the
+        fixed x-z frame.  An orthotropic material turned by an angle that is not a multiple
+        of 90 degrees has couplings ``C16, C26``.
+        """
+        t = math.radians(checks.real("theta", theta))
+        c, s = math.cos(t), math.sin(t)
+        T = np.array([[c * c, s * s, -2 * s * c], [s * s, c * c, 2 * s * c], [s * c, -s * c, c * c - s * s]])
+        return Material.from_matrix(T @ self.matrix @ T.T, label=f"{self.label} rotated by {float(theta):g} deg")
+
+    @property
+    def has_couplings(self) -> bool:
+        """True when ``C16`` or ``C26`` is not zero (not orthotropic in the x-z axes)."""
+        return self.C16 != 0.0 or self.C26 != 0.0
+
+    def orthotropic_part(self) -> "Material":
+        """The material with ``C16 = C26 = 0`` (for a statistically mirror-symmetric
+        disordered network the couplings are fluctuations that average to zero)."""
+        if not self.has_couplings:
+            return self
+        return Material(self.C11, self.C22, self.C12, self.C66, label=f"orthotropic part of {self.label}")
 
     @classmethod
     def lattice(cls, K1, K2, one_sided=False) -> "Material":
@@ -164,7 +230,8 @@ class Material:
     @property
     def matrix(self) -> np.ndarray:
         """The 3x3 Voigt stiffness (xx, zz, xz) with engineering shear, float64."""
-        return np.array([[self.C11, self.C12, 0.0], [self.C12, self.C22, 0.0], [0.0, 0.0, self.C66]])
+        return np.array([[self.C11, self.C12, self.C16], [self.C12, self.C22, self.C26],
+                         [self.C16, self.C26, self.C66]])
 
     @property
     def families(self) -> tuple[np.ndarray, np.ndarray]:
@@ -190,6 +257,8 @@ class Material:
     def is_isotropic(self) -> bool:
         """True when ``C11 = C22`` and ``C66 = (C11 - C12)/2`` to 1e-12 relative."""
         tol = 1e-12 * self.C11
+        if self.has_couplings:
+            return False
         return abs(self.C11 - self.C22) <= tol and abs(self.C11 - self.C12 - 2 * self.C66) <= tol
 
     @property

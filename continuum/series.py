@@ -648,6 +648,14 @@ def solve(
             f"walls={slab.walls!r}: the Fourier series exists for roller walls only "
             "(walls='roller'); use continuum.solve (finite elements) for clamped or free walls"
         )
+    for what, mat in (("slab.material", slab.material), ("slab.floor.material", slab.floor.material)):
+        if mat is not None and mat.has_couplings:
+            raise ValueError(
+                f"{what} has couplings C16={mat.C16:g}, C26={mat.C26:g}: the Fourier series supports "
+                "orthotropic materials (C16 = C26 = 0) only, whose response to a vertical force is "
+                "mirror-symmetric mode by mode; use continuum.solve (finite elements) or "
+                "material.orthotropic_part()"
+            )
     rtol = checks.real("rtol", rtol, low=1e-15, high=0.1)
     if n_modes is not None:
         n_modes = checks.integer("n_modes", n_modes, low=0, high=MAX_MODES)

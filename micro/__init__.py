@@ -20,6 +20,7 @@ from .boundary import FloorModel
 from .compress import compress
 from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
 from .engine import EngineUnavailableError
+from .effective import EnsembleModuli, effective_moduli, effective_stiffness, ensemble_moduli
 from .equivalent import equivalent_slab
 from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
@@ -34,4 +35,5 @@ __all__ = [
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
+    "effective_moduli", "effective_stiffness", "ensemble_moduli", "EnsembleModuli",
 ]
