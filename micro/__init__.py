@@ -22,7 +22,7 @@ from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
 from .engine import EngineUnavailableError
 from .effective import EnsembleModuli, effective_moduli, effective_stiffness, ensemble_moduli
 from .equivalent import equivalent_slab
-from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilution, slab_lattice, triangular_lattice
+from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilute_bonds, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
 from .friction import PackingInstabilityError, PackingSolution, solve, solve_packing
@@ -31,7 +31,7 @@ from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution
 
 __all__ = [
-    "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "solve", "compress",
+    "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",

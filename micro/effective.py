@@ -32,7 +32,7 @@ symmetric positive semi-definite by construction (equal to the virial of the bon
     are moved affinely, the others relax.  ``A`` is the area of the convex hull of the
     centres.  The bonds along the hull count in full where their cell is cut in half, and
     the boundary is stiffer than the bulk: an ``O(1/L)`` error (a perfect lattice
-    ``n x n``: about ``1.3/n`` relative, ``tests/test_effective_moduli.py``).
+    ``n x n``: about ``0.5/n`` relative, ``tests/test_effective_moduli.py``).
 
 Floppy parts (rattlers, dangling clusters: diluted networks) carry no energy; ``K`` is
 regularised by ``DELTA`` times the mean spring constant on the diagonal so that it can be
@@ -54,7 +54,7 @@ from scipy.spatial import ConvexHull, cKDTree
 from continuum import Material
 from core import checks
 
-from .lattice import ROW_SPACING, triangular_lattice
+from .lattice import ROW_SPACING, bond_keep_mask, triangular_lattice
 from .linsolve import factorize, resolve_method
 from .network import HORIZONTAL, Network
 from .packing import Packing
@@ -64,6 +64,10 @@ BOUNDARIES = ("auto", "periodic", "fixed")
 #: Diagonal regularisation of the relaxation stiffness, relative to the mean spring
 #: constant (floppy parts of diluted networks make ``K`` singular).
 DELTA = 1e-10
+
+#: A network whose relaxed stiffness has an eigenvalue below this fraction of its affine
+#: stiffness is floppy (well above the regulariser's ``DELTA``).
+FLOPPY = 1e-8
 
 #: Voigt unit strains (xx, zz, xz with engineering shear) as tensors.
 _UNIT_STRAINS = np.array([[[1.0, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 1.0]], [[0.0, 0.5], [0.5, 0.0]]])
@@ -130,6 +134,9 @@ def _periodic_closure(net: Network):
     row = net.row[idx]
     k = np.where(row[pairs[:, 0]] == row[pairs[:, 1]], net.K1, net.K2).astype(np.float64)
     live = k > 0
+    if "bond_keep" in meta:
+        # the same dilution as the network's own bonds (a function of the particle pair)
+        live &= bond_keep_mask(idx[pairs], net.n_particles, meta["bond_keep"], meta["bond_seed"])
     return dict(n=len(idx), bonds=pairs[live], d=d[live], k=k[live], area=Lx * Lz, box=(Lx, Lz),
                 dropped=int(net.n_particles - len(idx)))
 
@@ -248,6 +255,12 @@ def effective_moduli(net, *, boundary="auto", solver="auto", full_output=False):
         error says so, and ``full_output`` is of no help; use :func:`stiffness_matrix`).
     """
     mat, info = _moduli(net, boundary, solver)
+    # floppy networks keep only the regulariser's stiffness, DELTA of the springs'
+    if np.linalg.eigvalsh(mat)[0] <= FLOPPY * np.linalg.eigvalsh(info["affine"])[-1]:
+        raise ValueError(
+            f"net: its effective stiffness has a zero mode (smallest eigenvalue {np.linalg.eigvalsh(mat)[0]:.3g}, "
+            "below 1e-8 of the affine stiffness): the network is floppy, as a diluted network below "
+            "rigidity percolation is; effective_stiffness gives the matrix")
     try:
         m = Material.from_matrix(info["matrix"], label=_label(net, info))
     except ValueError as err:

@@ -34,6 +34,7 @@ The default is the reading that reproduces both the seed's ~12 % dilution and th
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -256,3 +257,52 @@ def dilution(net: Network) -> float:
         raise ValueError("net has no lattice_positions in its meta: not built by triangular_lattice")
     full = len(_lattice_bonds(lattice, net.row))
     return 1.0 - net.n_bonds / full
+
+
+def _bond_uniform(i, j, n, seed) -> np.ndarray:
+    """A uniform number in [0, 1) for every bond ``(i, j)``, ``i < j``, a pure function of
+    ``(i, j, n, seed)`` (splitmix64 of the pair's key): the same bond gets the same number in
+    the network and in its periodic closure (:mod:`micro.effective`)."""
+    with np.errstate(over="ignore"):
+        z = (np.asarray(i, dtype=np.uint64) * np.uint64(n) + np.asarray(j, dtype=np.uint64)
+             + np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15))
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        z = z ^ (z >> np.uint64(31))
+    return (z >> np.uint64(11)).astype(np.float64) / float(2**53)
+
+
+def bond_keep_mask(bonds, n_particles, keep, seed) -> np.ndarray:
+    """(B,) bool: which of ``bonds`` (original particle indices) a random bond dilution keeping
+    a fraction ``keep`` with ``seed`` keeps (see :func:`dilute_bonds`)."""
+    b = np.sort(np.asarray(bonds, dtype=np.int64), axis=1)
+    return _bond_uniform(b[:, 0], b[:, 1], n_particles, seed) < keep
+
+
+def dilute_bonds(net: Network, keep, seed=0) -> Network:
+    """Random bond dilution: every bond of ``net`` kept independently with probability ``keep``.
+
+    Whether a bond is kept is a function of its two particles and ``seed`` only, so the
+    dilutions of one network at growing ``keep`` are nested (every bond kept at ``keep`` is
+    kept at any larger value) and the periodic closure of :func:`micro.effective_moduli`
+    dilutes its wrap-around bonds the same way (``meta["bond_keep"]``, ``meta["bond_seed"]``).
+
+    Parameters
+    ----------
+    keep : float
+        Fraction of bonds kept, in (0, 1].
+    seed : int
+        >= 0.
+    """
+    if not isinstance(net, Network):
+        raise ValueError(f"net must be a micro.Network, got {type(net).__name__}")
+    keep = checks.real("keep", keep, low=0.0, high=1.0, low_open=True)
+    seed = checks.integer("seed", seed, low=0, high=2**63 - 1)
+    if "bond_keep" in net.meta:
+        raise ValueError("net is already bond-diluted; dilute the undiluted network with the product of the "
+                         "two keep fractions")
+    m = bond_keep_mask(net.bonds, net.n_particles, keep, seed)
+    meta = dict(net.meta, bond_keep=keep, bond_seed=seed)
+    return dataclasses.replace(net, bonds=net.bonds[m].copy(), stiffness=net.stiffness[m].copy(),
+                               rest_length=net.rest_length[m].copy(), family=net.family[m].copy(),
+                               tangential_stiffness=net.tangential_stiffness[m].copy(), meta=meta)
