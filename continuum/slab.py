@@ -23,7 +23,9 @@ class Slab:
     material : Material
         Its plane-strain stiffness.
     floor : Floor
-        What it rests on at ``z = 0`` (default: rigid, no slip).
+        What it rests on at ``z = 0`` (default: rigid, no slip); a
+        :meth:`Floor.winkler_scaled` floor is resolved against this slab's height and
+        material.
     walls : {"roller", "clamped", "free"}
         Side walls at ``x = +-L/2``: roller (``u_x = 0``, zero shear traction),
         clamped (``u = 0``) or free (traction free).
@@ -46,6 +48,7 @@ class Slab:
             raise ValueError(f"material must be a continuum.Material, got {type(self.material).__name__}")
         if not isinstance(self.floor, Floor):
             raise ValueError(f"floor must be a continuum.Floor, got {type(self.floor).__name__}")
+        object.__setattr__(self, "floor", self.floor.resolved(self.height, self.material))
         checks.choice("walls", self.walls, WALLS)
         object.__setattr__(self, "gravity", checks.nonnegative("gravity", self.gravity))
 

@@ -55,6 +55,7 @@ Continuum equivalents are in :mod:`micro.equivalent`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,10 +90,41 @@ class FloorModel:
         return self.kind
 
 
-def floor_model(floor) -> FloorModel:
-    """Normalise any accepted floor specification (module docstring) to a :class:`FloorModel`."""
+def scaled_winkler(net, kn_scaled, kt_scaled=0.0) -> FloorModel:
+    """The per-particle Winkler floor of dimensionless stiffness ``kn h / C22`` and
+    ``kt h / C66`` under ``net``: ``h = (rows - 1) sqrt(3)/2`` the height of its equivalent
+    slab and ``C22 = (2/sqrt 3)(9 K2/8)``, ``C66 = (2/sqrt 3)(3 K2/8)`` the Cauchy-Born
+    moduli of its lattice (``Material.lattice``; they do not depend on ``K1``), the bottom-row
+    spacing 1.  A fixed reference, whatever continuum the network is then compared with, so
+    the network's springs are the same for every comparison; the equivalent slab gets the
+    same springs per unit length (``Floor.winkler(kn, kt)``).
+    """
+    sn = checks.positive("kn_scaled", kn_scaled)
+    st = checks.nonnegative("kt_scaled", kt_scaled)
+    h = (net.rows - 1) * math.sqrt(3.0) / 2.0
+    if not h > 0:
+        raise ValueError(f"rows must be >= 2 for a scaled winkler floor (the slab height), got {net.rows}")
+    c = 2.0 / math.sqrt(3.0)
+    return FloorModel("winkler", sn * c * 9 * net.K2 / 8 / h, st * c * 3 * net.K2 / 8 / h)
+
+
+def floor_model(floor, net=None) -> FloorModel:
+    """Normalise any accepted floor specification (module docstring) to a :class:`FloorModel`.
+
+    A scaled Winkler floor, ``("winkler_scaled", kn h / C22, kt h / C66)`` or
+    ``continuum.Floor.winkler_scaled(...)``, needs ``net`` (:func:`scaled_winkler`)."""
     if isinstance(floor, FloorModel):
         return floor
+    scaled = None
+    if isinstance(floor, tuple) and len(floor) == 3 and floor[0] == "winkler_scaled":
+        scaled = floor[1:]
+    elif getattr(floor, "scaled", None) is not None:
+        scaled = floor.scaled
+    if scaled is not None:
+        if net is None:
+            raise ValueError("floor: a scaled winkler floor (kn h / C22) needs the network it carries; "
+                             "use micro.solve(net, floor=...) or micro.boundary.scaled_winkler(net, ...)")
+        return scaled_winkler(net, *scaled)
     if isinstance(floor, str):
         if floor == "winkler":
             raise ValueError("floor='winkler' needs stiffnesses: use floor=('winkler', kn, kt) "
@@ -106,7 +138,8 @@ def floor_model(floor) -> FloorModel:
     if isinstance(floor, tuple):
         if len(floor) == 3 and floor[0] == "winkler":
             return FloorModel("winkler", floor[1], floor[2])
-        raise ValueError(f"floor as a tuple must be ('winkler', kn, kt), got {floor!r}")
+        raise ValueError(f"floor as a tuple must be ('winkler', kn, kt) or ('winkler_scaled', kn h/C22, kt h/C66), "
+                         f"got {floor!r}")
     kind = getattr(floor, "kind", None)  # a continuum.Floor (duck-typed: no import cycle)
     if kind in ("rigid", "frictionless"):
         return FloorModel(kind)

@@ -4,6 +4,8 @@ Mapping (network built by :func:`micro.triangular_lattice`, ``d = 1``)
 --------------------------------------------------------------------
 - **material**: ``Material.lattice(K1, K2)``, the Cauchy-Born limit of the lattice
   (:meth:`continuum.Material.lattice`); the floor stress depends on ``K2/K1`` only.
+  ``moduli="effective"``: the network's own effective moduli (:mod:`micro.effective`),
+  for disordered and diluted networks.
 - **height** ``h = (rows - 1) sqrt(3)/2``: from the bottom-row centres, where the floor
   holds the network (rigid / frictionless floor: the centres are held; winkler floor:
   the floor springs attach there), to the top-row centres, where the point force acts.
@@ -34,9 +36,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from continuum import Floor, Material, Slab
 from core import checks
 
 from .boundary import WALL_KINDS, floor_model
+from .effective import effective_moduli
 from .lattice import ROW_SPACING
 
 #: Bottom-row particle spacing (diameters): floor springs per unit length = per particle / this.
@@ -63,27 +67,55 @@ def floor_level(net) -> float:
     return float(np.mean(z[net.floor_particles]))
 
 
-def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity=0.0):
+MODULI = ("lattice", "effective", "effective_orthotropic")
+
+
+def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *, moduli="lattice"):
     """The continuum :class:`continuum.Slab` of ``net`` (module docstring).
 
-    ``one_sided`` and ``gravity`` (weight per particle, as in :func:`micro.solve`) give the
-    continuum of one-sided springs, ``Material.lattice(K1, K2, one_sided=True)``, under the
-    weight per unit area ``gravity / (sqrt(3)/2)`` (one particle per cell of area sqrt(3)/2).
+    Parameters
+    ----------
+    floor, walls
+        As :func:`micro.solve` (a scaled winkler floor is resolved against ``net``).
+    one_sided, gravity
+        ``one_sided`` and ``gravity`` (weight per particle, as in :func:`micro.solve`) give
+        the continuum of one-sided springs, ``Material.lattice(K1, K2, one_sided=True)``,
+        under the weight per unit area ``gravity / (sqrt(3)/2)`` (one particle per cell of
+        area sqrt(3)/2).
+    moduli : {"lattice", "effective", "effective_orthotropic"} or continuum.Material
+        ``"lattice"``: ``Material.lattice(K1, K2)``, the perfect lattice's Cauchy-Born
+        moduli; ``"effective"``: :func:`micro.effective_moduli` of this network (its
+        periodic closure: disorder and dilution relaxed non-affinely), couplings ``C16``,
+        ``C26`` included (FE only); ``"effective_orthotropic"``: the same without the
+        couplings (a realisation's couplings are fluctuations of a statistically
+        mirror-symmetric ensemble; the Fourier series needs them zero); a ``Material``:
+        that one (e.g. an ensemble mean, :func:`micro.ensemble_moduli`).  Anything but
+        ``"lattice"`` is linear elastic (``one_sided`` refused).
 
-    Raises ``ValueError`` for ``K1 = 0`` (no elastic continuum limit, see
-    :meth:`continuum.Material.lattice`).
+    Raises ``ValueError`` for ``K1 = 0`` with the lattice moduli (no elastic continuum
+    limit, see :meth:`continuum.Material.lattice`).
     """
     if walls not in WALL_KINDS:
         raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
-    return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor, walls,
-                   one_sided=one_sided, gravity=gravity)
+    if isinstance(moduli, Material):
+        material = moduli
+    else:
+        checks.choice("moduli", moduli, MODULI)
+        material = None
+        if moduli != "lattice":
+            material = effective_moduli(net)
+            if moduli == "effective_orthotropic":
+                material = material.orthotropic_part()
+    if material is not None and one_sided:
+        raise ValueError("moduli: the effective moduli are linear elastic; one_sided=True needs moduli='lattice'")
+    return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor_model(floor, net), walls,
+                   one_sided=one_sided, gravity=gravity, material=material)
 
 
-def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=False, gravity=0.0):
+def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *, material=None):
     """The continuum slab ``width x height`` of a lattice ``K1, K2`` on ``floor`` between
-    ``walls`` (the mapping of the module docstring); ``gravity`` is the weight per particle."""
-    from continuum import Floor, Material, Slab
-
+    ``walls`` (the mapping of the module docstring); ``gravity`` is the weight per particle;
+    ``material`` replaces ``Material.lattice(K1, K2)``."""
     fm = floor_model(floor)
     if fm.kind == "rigid":
         cf = Floor.rigid()
@@ -95,7 +127,9 @@ def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=Fals
     if not isinstance(one_sided, (bool, np.bool_)):
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
     g = checks.nonnegative("gravity", gravity) / CELL_AREA
-    return Slab(width=width, height=height, material=Material.lattice(K1, K2, one_sided=bool(one_sided)), floor=cf,
+    if material is None:
+        material = Material.lattice(K1, K2, one_sided=bool(one_sided))
+    return Slab(width=width, height=height, material=material, floor=cf,
                 walls="roller" if walls == "mirror" else walls, gravity=g)
 
 

@@ -312,7 +312,9 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     angle : float
         Degrees from the horizontal in [0, 180]; 90 pushes straight down.
     floor : str, tuple, dict, FloorModel or continuum.Floor
-        ``"rigid"``, ``"frictionless"`` or a winkler floor (see :mod:`micro.boundary`).
+        ``"rigid"``, ``"frictionless"``, a winkler floor, or a scaled winkler floor
+        ``("winkler_scaled", kn h / C22, kt h / C66)`` whose springs follow the network's
+        height (see :mod:`micro.boundary`).
     walls : {"roller", "clamped", "free", "mirror"}
         ``"mirror"``: the side walls are mirror-symmetry planes through the wall particles'
         centres (:mod:`micro.boundary`: ``u_x = 0`` there, half-bonds ``2 K1`` tie the ends
@@ -353,7 +355,7 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
             "that the rigid-body-mode AMG preconditioner cannot handle; use solver='auto', "
             "'pardiso' or 'splu'"
         )
-    fm = bd.floor_model(floor)
+    fm = bd.floor_model(floor, net)
     checks.choice("walls", walls, bd.WALL_KINDS)
     f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
     if walls == "mirror":

@@ -28,6 +28,7 @@ def floor_error(R, K1, K2, floor="rigid"):
     (1.0, 1.0, "frictionless"),
     (1.0, 1.0, ("winkler", 0.5, 0.5)),
     (1.0, 4.0, ("winkler", 0.5, 0.1)),
+    (1.0, 1.0, ("winkler_scaled", 1.0, 0.5)),   # the floor's springs follow the height
 ])
 def test_floor_forces_converge_to_continuum_as_one_over_h(K1, K2, floor):
     hs, errs = zip(*(floor_error(R, K1, K2, floor) for R in (9, 17, 33)))
