@@ -18,6 +18,10 @@ any points (a plain function).  The array-level API lives in
 - :mod:`compare.crossover`: ``run(rows=[...], K1, K2, floor, walls, width, kernel, ...)``
   -> ``CrossoverResult`` (``.table``, ``.fit``, ``.summary()``, ``.plot(folder)``), and
   ``run_matrix`` over anisotropies and floors;
+- :mod:`compare.ensemble`: disorder averaging, ``floor_profiles(columns, rows, seeds, ...)``
+  (ensemble-mean floor profiles and coarse-grained fields with standard errors) and
+  ``disorder_crossover(rows, seeds, ...)`` (a disordered crossover against the perfect
+  lattice's and the effective moduli, single realisations and the ensemble mean);
 - :mod:`compare.force_chains`: the load fraction carried by forces above the mean,
   slice by slice through the depth.
 
@@ -31,7 +35,7 @@ from . import contact_stress, kernels
 from .contact_stress import Contacts, coarse_grain, coarse_grain_grid, floor_stress
 from .kernels import Kernel, kernel
 
-_LAZY = ("measures", "pipeline", "overlay", "crossover", "force_chains")
+_LAZY = ("measures", "pipeline", "overlay", "crossover", "force_chains", "ensemble")
 
 __all__ = ["coarse_grain", "coarse_grain_grid", "contact_stress", "kernels", "Contacts", "floor_stress", "Kernel",
            "kernel", *_LAZY]
