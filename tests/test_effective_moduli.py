@@ -1,5 +1,6 @@
 """Effective moduli of networks and the general anisotropic material they produce."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -165,3 +166,24 @@ def test_bad_input_is_refused_with_the_parameter_named():
     floppy = micro.dilute_bonds(micro.triangular_lattice(20, 20, layout="staggered"), 0.5, seed=1)
     with pytest.raises(ValueError, match="rigidity percolation"):
         micro.effective_moduli(floppy)
+
+
+@pytest.mark.skipif(not micro.engine.available(), reason="LAMMPS (extra 'lammps') cannot be loaded")
+def test_jammed_packing_relaxes_shear_more_than_compression():
+    """A frictionless packing near jamming (O'Hern et al. 2003): the non-affine relaxation
+    of the contact network softens the shear modulus much more than the bulk modulus, so
+    G/G_affine < K/K_affine, and G/K falls well below its affine value."""
+    pk = micro.compress_packing(10, 10, pressure=6.0, seed=1)
+    m, info = micro.effective_moduli(pk, full_output=True)
+    assert info["boundary"] == "fixed"
+
+    def bulk_shear(C):
+        return (C[0, 0] + C[1, 1] + 2 * C[0, 1]) / 4, C[2, 2]
+
+    K, G = bulk_shear(m.matrix)
+    Ka, Ga = bulk_shear(info["affine"])
+    assert G / Ga < 0.5 * (K / Ka)
+    assert G / K < 0.5 * Ga / Ka
+    assert np.linalg.eigvalsh(info["affine"] - m.matrix)[0] > -1e-9 * Ka
+    with pytest.raises(ValueError, match="kt"):
+        micro.effective_moduli(dataclasses.replace(pk, friction=0.5))
