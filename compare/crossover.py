@@ -129,6 +129,8 @@ def floor_label(floor) -> str:
     """A floor as the reports print it."""
     if isinstance(floor, str):
         return floor
+    if isinstance(floor, tuple) and floor[0] == "winkler_scaled":
+        return f"winkler(kn h/C22={floor[1]:g}, kt h/C66={floor[2]:g})"
     if isinstance(floor, tuple):
         return f"winkler(kn={floor[1]:g}, kt={floor[2]:g})"
     return getattr(floor, "describe", lambda: repr(floor))()

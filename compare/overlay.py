@@ -125,7 +125,7 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
         fe_floor, s_series = None, fl["continuum"]
     fd = res.distances["err_floor"]
     params = dict(rows=int(net.rows), columns=int(net.columns), K1=float(net.K1), K2=float(net.K2),
-                  floor=micro.boundary.floor_model(floor).describe(), walls=walls, angle=float(angle),
+                  floor=micro.boundary.floor_model(floor, net).describe(), walls=walls, angle=float(angle),
                   widths=widths, kernel=cker.name, contour_width=cker.width)
     # the continuum stress is singular at the load point (NaN in the pipeline's field): the
     # map shows it at the most compressive value of the rest, as the field tends there

@@ -80,7 +80,9 @@ def _aspect(scene: Scene) -> float:
 
 def _floor(scene: Scene):
     f = scene.floor
-    return ("winkler", f.kn, f.kt or 0.0) if f.kind == "winkler" else f.kind
+    if f.kind == "winkler":
+        return ("winkler_scaled" if f.scaled else "winkler", f.kn, f.kt or 0.0)
+    return f.kind
 
 
 def compare_args(scene: Scene) -> dict:

@@ -8,6 +8,8 @@ import pytest
 
 import micro
 from continuum import Floor, Material, PointForce, Slab, series
+from slab import scene as sc
+from slab.run import build_network, continuum_slab, micro_floor
 
 
 def test_scaled_winkler_profile_is_the_same_at_every_height():
@@ -49,3 +51,16 @@ def test_scaled_floor_needs_a_network_and_valid_stiffnesses():
         Floor.winkler_scaled(1.0, -1.0)
     with pytest.raises(ValueError, match="needs the network"):
         micro.boundary.floor_model(("winkler_scaled", 1.0, 0.0))
+
+
+def test_scene_key_scaled_gives_the_scaled_floor_to_network_and_slab():
+    s = sc.loads('[scene]\nmodels = ["continuum", "micro"]\noutputs = ["floor_profile"]\n'
+                 '[floor]\nkind = "winkler"\nscaled = true\nkn = 1.0\nkt = 0.5\n[micro]\nrows = 9\n')
+    assert s.floor.build() == Floor.winkler_scaled(1.0, 0.5)
+    net = build_network(s)
+    slab = continuum_slab(s, net)
+    fm = micro.boundary.floor_model(micro_floor(s), net)
+    assert slab.floor.kn == pytest.approx(fm.kn) and slab.floor.kn == pytest.approx(slab.material.C22 / slab.height)
+    with pytest.raises(sc.SceneError, match="floor.scaled"):
+        sc.loads('[scene]\nmodels = ["continuum"]\noutputs = ["floor_profile"]\n[slab]\nwidth = 2.0\nheight = 1.0\n'
+                 '[floor]\nkind = "rigid"\nscaled = true\n')

@@ -43,6 +43,7 @@ Reference (every section is optional unless marked; defaults in brackets)::
     kind = "winkler"
     kn = 10.0                            # winkler: normal stiffness > 0 (required)
     kt = 0.0                             # winkler: tangential stiffness >= 0 [0.0]
+    scaled = false                       # winkler: kn, kt are kn h/C22, kt h/C66 (springs follow the slab) [false]
     depth = 5.0                          # substrate: layer depth > 0 (required)
     [floor.material]                     # substrate: same keys as [material], not lattice
 

@@ -87,7 +87,7 @@ MATERIAL_KEYS = {"lattice": ("K1", "K2"), "isotropic": ("E", "nu"),
                  "orthotropic": ("C11", "C22", "C12", "C66")}
 MATERIAL_DEFAULTS = {"K1": 1.0, "K2": 1.0}
 #: The floor keys that belong to one floor kind only.
-FLOOR_KEYS = {"winkler": ("kn", "kt"), "substrate": ("depth", "material")}
+FLOOR_KEYS = {"winkler": ("kn", "kt", "scaled"), "substrate": ("depth", "material")}
 
 SCHEMA: dict[str, dict[str, F]] = {
     "scene": {
@@ -106,6 +106,8 @@ SCHEMA: dict[str, dict[str, F]] = {
         "kind": F("choice", "rigid", choices=FLOOR_KINDS),
         "kn": F("float", None, low=0.0, low_open=True),
         "kt": F("float", None, low=0.0),
+        # winkler: kn, kt are the dimensionless kn h / C22, kt h / C66 (the springs follow the slab)
+        "scaled": F("bool", False),
         "depth": F("float", None, low=0.0, low_open=True),
         "material": F("table"),
     },

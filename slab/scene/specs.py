@@ -44,11 +44,15 @@ class FloorSpec:
     kind: str = "rigid"
     kn: Optional[float] = None
     kt: Optional[float] = None
+    #: winkler: kn, kt are kn h / C22 and kt h / C66 (Floor.winkler_scaled)
+    scaled: bool = False
     depth: Optional[float] = None
     material: Optional[MaterialSpec] = None
 
     def build(self) -> Floor:
         """The :class:`continuum.Floor`."""
+        if self.kind == "winkler" and self.scaled:
+            return Floor.winkler_scaled(self.kn, self.kt or 0.0)
         if self.kind == "winkler":
             return Floor.winkler(self.kn, self.kt or 0.0)
         if self.kind == "substrate":

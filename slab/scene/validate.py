@@ -210,7 +210,7 @@ class Validator:
         """The floor table: its kind and that kind's keys only."""
         fl = self.table("floor", SCHEMA["floor"], raw)
         kind = fl["kind"]
-        for key in ("kn", "kt", "depth", "material"):
+        for key in ("kn", "kt", "scaled", "depth", "material"):
             if key in raw and key not in FLOOR_KEYS.get(kind, ()):
                 owner = next(k for k, keys in FLOOR_KEYS.items() if key in keys)
                 self.err(f"floor.{key}", f"is only used with kind = {owner!r}, not {kind!r}")
@@ -220,6 +220,7 @@ class Validator:
                 self.err("floor.kn", "is required for kind = 'winkler'", SCHEMA["floor"]["kn"].allowed())
             floor["kn"] = fl["kn"]
             floor["kt"] = 0.0 if fl["kt"] is None else fl["kt"]
+            floor["scaled"] = bool(fl["scaled"])
         elif kind == "substrate":
             if fl["depth"] is None:
                 self.err("floor.depth", "is required for kind = 'substrate'", SCHEMA["floor"]["depth"].allowed())
