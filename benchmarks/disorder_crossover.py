@@ -5,7 +5,7 @@ the continuum of the perfect lattice's moduli and of the effective moduli.
     python benchmarks/disorder_crossover.py [--rows 8 16 32 64] [--seeds 16]
 
 Prints one row per size and the fitted exponents of ``err = A (h/d)^p``.  The measure is
-``err_floor`` of :mod:`compare.crossover` (relative L2 of the floor forces per unit
+``err_floor`` of :mod:`compare.measures` (relative L2 of the floor forces per unit
 length against the continuum floor stress).  The cost is dominated by the rattler
 analysis of ``micro.solve`` on disordered networks (printed per size).
 """

@@ -21,9 +21,10 @@ measuring, at every size,
 ``mean_lattice``
     the ensemble mean against the perfect lattice's moduli;
 
-each as the relative L2 floor distance of :mod:`compare.crossover` (``err_floor``: micro
-floor forces per unit length against ``sigma_zz`` at the contacts, weighted by the floor
-length each contact stands for, the wall-line contacts at half weight).  The single
+each as the floor distance ``err_floor`` of :mod:`compare.measures` (micro floor forces per
+unit length against ``sigma_zz`` at the contacts, weighted by the floor length each
+contact stands for, over the contacts ``5d/4`` or more from the walls), with the contacts
+at their lattice positions (so that all realisations share them).  The single
 errors are averaged over the realisations (with their standard error); ``noise`` is the
 relative L2 norm of the ensemble mean's standard error, the part of ``mean_*`` that is
 sampling noise, and ``systematic_* = sqrt(mean_*^2 - noise^2)`` (0 when the mean is within
@@ -47,8 +48,9 @@ from continuum import Material, PointForce, series
 from continuum.material import NearSingularMaterialWarning
 from core import checks
 
-from . import coarse_grain as cg
-from .crossover import _rel_l2, fit_power_law, lattice_size
+from . import measures
+from .contact_stress import coarse_grain
+from .crossover import fit_power_law, lattice_size
 
 MEASURES = ("single_lattice", "single_effective", "mean_effective", "mean_lattice")
 
@@ -167,7 +169,7 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
                              "needs the same floor row in every network")
         prof.append(np.where(share > 0, fz / np.where(share > 0, share, 1.0), 0.0))
         if cg_points is not None:
-            cgs.append(cg.coarse_grain(sol, cg_points, width=width, kernel=kernel))
+            cgs.append(coarse_grain(sol, cg_points, width=width, kernel=kernel))
         m, info = micro.effective_moduli(net, full_output=True)
         mats.append(m)
         mods.append(info["matrix"])
@@ -182,6 +184,7 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
         G = np.array(cgs)
         cg_mean, cg_se = G.mean(axis=0), G.std(axis=0, ddof=1) / math.sqrt(n)
     info = dict(columns=columns, rows=rows, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, floor=floor,
+                width=micro.equivalent.equivalent_width(net),
                 walls=walls, angle=angle, layout=layout, skipped=tuple(skipped), moduli_mean=M.mean(axis=0),
                 moduli_stderr=M.std(axis=0, ddof=1) / math.sqrt(n), seconds=time.perf_counter() - t0)
     return EnsembleProfile(x=x0, share=share0, samples=P, mean=P.mean(axis=0),
@@ -231,8 +234,11 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
                              disorder_kind=disorder_kind, layout=layout)
         net0 = micro.triangular_lattice(cols, r, K1, K2, disorder, cutoff, ens.seeds[0], disorder_kind=disorder_kind,
                                         layout=layout)
-        inside = ens.share > 0
+        # err_floor of compare.measures: the contacts WALL_BAND or more from the wall lines
+        L = ens.info["width"]
+        inside = (ens.share > 0) & (np.abs(ens.x) <= 0.5 * L - measures.WALL_BAND)
         x, w = ens.x[inside], ens.share[inside]
+        _rel_l2 = measures.relative_l2
         lat = _continuum(net0, floor, "roller", "lattice", x, angle)
         single_eff = [_rel_l2(p[inside], _continuum(net0, floor, "roller", m.orthotropic_part(), x, angle), w)
                       for p, m in zip(ens.samples, ens.materials)]
@@ -259,5 +265,5 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
     fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES + ("noise",)}
     params = dict(rows=rows, seeds=seeds, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, aspect=aspect,
                   floor=floor, angle=angle, layout=layout,
-                  measure="relative L2 floor distance err_floor of compare.crossover")
+                  measure="err_floor of compare.measures (" + measures.DESCRIPTIONS["err_floor"] + ")")
     return dict(table=table, fit=fit, params=params)

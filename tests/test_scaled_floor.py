@@ -9,7 +9,7 @@ import pytest
 import micro
 from continuum import Floor, Material, PointForce, Slab, series
 from slab import scene as sc
-from slab.run import build_network, continuum_slab, micro_floor
+from slab.plan import micro_floor
 
 
 def test_scaled_winkler_profile_is_the_same_at_every_height():
@@ -57,8 +57,8 @@ def test_scene_key_scaled_gives_the_scaled_floor_to_network_and_slab():
     s = sc.loads('[scene]\nmodels = ["continuum", "micro"]\noutputs = ["floor_profile"]\n'
                  '[floor]\nkind = "winkler"\nscaled = true\nkn = 1.0\nkt = 0.5\n[micro]\nrows = 9\n')
     assert s.floor.build() == Floor.winkler_scaled(1.0, 0.5)
-    net = build_network(s)
-    slab = continuum_slab(s, net)
+    net = micro.triangular_lattice(s.micro.columns, s.micro.rows)
+    slab = micro.equivalent_slab(net, floor=micro_floor(s))
     fm = micro.boundary.floor_model(micro_floor(s), net)
     assert slab.floor.kn == pytest.approx(fm.kn) and slab.floor.kn == pytest.approx(slab.material.C22 / slab.height)
     with pytest.raises(sc.SceneError, match="floor.scaled"):
