@@ -11,9 +11,15 @@ analysis of ``micro.solve`` on disordered networks (printed per size).
 """
 
 import argparse
+import os
+import sys
 import time
 
-import compare
+# benchmarks/micro.py would shadow the micro package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+
+import compare  # noqa: E402
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--rows", type=int, nargs="+", default=[8, 16, 32, 64])

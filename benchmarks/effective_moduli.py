@@ -8,13 +8,19 @@ Target (issue 11): 10^5 particles in <= 30 s.
 """
 
 import argparse
+import os
+import sys
 import time
 
-import numpy as np
+# benchmarks/micro.py would shadow the micro package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-import micro
-from continuum import Material
-from micro.linsolve import have_pardiso
+import numpy as np  # noqa: E402
+
+import micro  # noqa: E402
+from continuum import Material  # noqa: E402
+from micro.linsolve import have_pardiso  # noqa: E402
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--max", type=int, default=100_000)
