@@ -15,10 +15,15 @@ particle can make its neighbour floppy):
    along that perpendicular, which carries no force unless a load acts across the
    line (then the problem has no static solution and the load is reported dropped).
 
-Removed particles carry zero force.  Mechanisms that need global rigidity analysis
-(e.g. two rigid clusters joined by a single hinge particle with no other support) are
-not found here; the solver then stops with a clear ``SingularStiffnessError`` rather
-than a scipy traceback.
+4. *Generically floppy particles*: every particle not rigidly connected to the boundary
+   by the pebble game (:mod:`micro.rigidity`: compiled, near-linear, any size), e.g. two
+   rigid clusters joined by a single hinge particle.  Exact for disordered (generic)
+   networks; on perfect lattices with cut bonds it finds every mechanism the bond graph
+   implies (a generically floppy particle is floppy in every realisation).
+
+Removed particles carry zero force.  Mechanisms of special positions only (parallel or
+concurrent bars of a perfect lattice) are not found here; the solver then stops with a
+clear ``SingularStiffnessError`` rather than a scipy traceback.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+
+from .rigidity import floppy_particles
 
 #: Directions whose 2x2 direction tensor has ``det < RANK_TOL * trace**2`` are collinear.
 RANK_TOL = 1e-8
@@ -60,12 +67,8 @@ class FloppyModes:
         return np.flatnonzero(self.removed)
 
 
-#: Largest network on which the (pure Python) pebble game runs.
-PEBBLE_GAME_LIMIT = 300_000
-
-
 def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray,
-                supported: np.ndarray, generic: bool = False) -> FloppyModes:
+                supported: np.ndarray) -> FloppyModes:
     """Find floppy particles of a network.
 
     Parameters
@@ -77,10 +80,6 @@ def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray,
         Unit bond vectors.
     supported : (N, 2) bool
         Dofs held by a constraint or a floor spring.
-    generic : bool
-        The positions are generic (a disordered network): also remove every particle
-        not rigidly connected to the boundary, found by the pebble game
-        (:mod:`micro.rigidity`; networks up to ``PEBBLE_GAME_LIMIT`` particles).
     """
     N = n_particles
     bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
@@ -111,9 +110,7 @@ def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray,
         degree = np.bincount(b.ravel(), minlength=N) + supported.sum(axis=1)
         dangling = degree <= 1
         dead = alive & (~reach | dangling)
-        if not dead.any() and generic and not pebbles_done and N <= PEBBLE_GAME_LIMIT:
-            from .rigidity import floppy_particles
-
+        if not dead.any() and not pebbles_done:
             pebbles_done = True
             dead = alive & floppy_particles(N, b, supported & alive[:, None])
         if not dead.any():

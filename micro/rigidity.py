@@ -1,119 +1,268 @@
-"""Generic rigidity of a pinned bar network: the 2D pebble game.
+"""Generic rigidity of a pinned bar network: the 2D pebble game, compiled, near-linear.
 
 Which particles of a network are rigidly held by the boundary?  For bars in generic
 positions (disordered networks) this is combinatorial (Laman's theorem) and the pebble
-game of Jacobs & Hendrickson (J. Comput. Phys. 137, 346, 1997) decides it exactly in
-about ``O(N B)`` worst case and near-linear time in practice.
+game of Jacobs & Hendrickson (J. Comput. Phys. 137, 346, 1997) decides it exactly.
 
-The boundary is a rigid "ground" body: two anchor nodes joined by a bar.  A particle
-held in both directions is tied to both anchors (a rigid triangle); a single held
-direction (roller wall, one floor spring) is a bar to an extra anchor node that is
-itself tied rigidly to the ground.  After every bar has been played, the ground is
-pinned (its three rigid-body pebbles held) and every particle from which a free pebble
-can still be reached has a motion relative to the ground: it is *floppy*.
+Three stages, each exact for generic positions:
+
+1. *Growth from the ground* (Henneberg type-I moves): the boundary is one rigid body
+   (a held direction is a bar to it).  A particle with two bars to the rigid body
+   (held in both directions, one held direction and one bond, or two bonds to rigid
+   particles) is rigid and joins it.  A breadth-first sweep, ``O(N + B)``; on a
+   network well above rigidity percolation (the paper's 12 % dilution) it takes in
+   nearly every rigid particle.
+2. *The residue*: the particles not taken in split into connected components of the
+   bonds among them; the rigid body is pinned, so the components are independent.
+   Each gets its own ground (two nodes joined by a bar) and anchor nodes tied rigidly
+   to that ground: one per grown particle it is bonded to (bars meeting at one point
+   are concurrent: they leave a rotation about it), one per held direction.
+3. *The pebble game* on all the residue components at once (no edge crosses between
+   them, so no search does): every bar played, the ground of each component pinned
+   (three pebbles held on it), and every particle from which a free pebble can still
+   be reached has a motion relative to the ground: it is *floppy*.  A node holds two
+   pebbles, so its out-degree is at most two: the directed pebble graph is an
+   ``(n, 2)`` array, and the searches are compiled with numba (plain Python without
+   it: the same code, slower).
+
+Generically floppy particles are floppy in every realisation (special positions only
+lower the rank), so the test is also a safe first pass on perfect lattices with cut
+bonds; their additional non-generic mechanisms (parallel bars) it cannot see.
 
 For networks in generic position, unloaded floppy particles carry no force, so they
-are removed from the solve (:mod:`micro.rattlers`).  Perfect lattices are special
-(collinear rows) and rigid anyway; they skip this test.
+are removed from the solve (:mod:`micro.rattlers`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+try:  # compiled searches; without numba the same functions run as plain Python
+    import numba
+
+    _jit = numba.njit(cache=True, nogil=True)
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - numba is a base dependency where wheels exist
+    def _jit(f):
+        return f
+
+    HAVE_NUMBA = False
 
 
-class _PebbleGame:
-    def __init__(self, n):
-        self.pebbles = [2] * n
-        self.out = [[] for _ in range(n)]
-
-    def _find(self, start, blocked):
-        """Move a free pebble to ``start`` along a directed path avoiding ``blocked``."""
-        out, peb = self.out, self.pebbles
-        seen = set(blocked)
-        seen.add(start)
-        parent = {start: None}
-        stack = [start]
-        while stack:
-            a = stack.pop()
-            for b in out[a]:
-                if b in seen:
-                    continue
-                seen.add(b)
-                parent[b] = a
-                if peb[b] > 0:
-                    # reverse the path start -> ... -> b
-                    peb[b] -= 1
-                    peb[start] += 1
-                    while parent[b] is not None:
-                        a2 = parent[b]
-                        out[a2].remove(b)
-                        out[b].append(a2)
-                        b = a2
-                    return True
-                stack.append(b)
-        return False
-
-    def add(self, u, v):
-        peb = self.pebbles
-        while peb[u] < 2 and self._find(u, (v,)):
-            pass
-        while peb[v] < 2 and self._find(v, (u,)):
-            pass
-        if peb[u] + peb[v] < 4:
-            return False
-        peb[u] -= 1
-        self.out[u].append(v)
-        return True
+@_jit
+def _grow(indptr, nbr, n_held):
+    """Henneberg type-I growth: particles with >= 2 bars to the rigid body join it."""
+    N = len(n_held)
+    rigid = n_held >= 2
+    count = n_held.astype(np.int64)
+    queue = np.empty(N, np.int64)
+    tail = 0
+    for p in range(N):
+        if rigid[p]:
+            queue[tail] = p
+            tail += 1
+    head = 0
+    while head < tail:
+        p = queue[head]
+        head += 1
+        for k in range(indptr[p], indptr[p + 1]):
+            q = nbr[k]
+            if not rigid[q]:
+                count[q] += 1
+                if count[q] >= 2:
+                    rigid[q] = True
+                    queue[tail] = q
+                    tail += 1
+    return rigid
 
 
-def floppy_particles(n_particles, bonds, supported) -> np.ndarray:
+@_jit
+def _find(start, blocked, peb, out, seen, parent, stack, stamp):
+    """Move a free pebble to ``start`` along a directed path avoiding ``blocked``."""
+    seen[start] = stamp
+    seen[blocked] = stamp
+    parent[start] = -1
+    top = 1
+    stack[0] = start
+    while top > 0:
+        top -= 1
+        a = stack[top]
+        for s in range(2):
+            b = out[a, s]
+            if b < 0 or seen[b] == stamp:
+                continue
+            seen[b] = stamp
+            parent[b] = a
+            if peb[b] > 0:
+                # reverse the path start -> ... -> b
+                peb[b] -= 1
+                peb[start] += 1
+                while parent[b] != -1:
+                    a2 = parent[b]
+                    if out[a2, 0] == b:
+                        out[a2, 0] = -1
+                    else:
+                        out[a2, 1] = -1
+                    if out[b, 0] == -1:
+                        out[b, 0] = a2
+                    else:
+                        out[b, 1] = a2
+                    b = a2
+                return True
+            stack[top] = b
+            top += 1
+    return False
+
+
+@_jit
+def _play(n, bar_u, bar_v, g0, g1, ground):
+    """Play every bar, pin every ground (``g0[c]``, ``g1[c]``), return floppy nodes."""
+    peb = np.full(n, 2, np.int64)
+    out = np.full((n, 2), -1, np.int64)
+    seen = np.zeros(n, np.int64)
+    parent = np.empty(n, np.int64)
+    stack = np.empty(n, np.int64)
+    stamp = 0
+    for e in range(len(bar_u)):
+        u = bar_u[e]
+        v = bar_v[e]
+        while peb[u] < 2:
+            stamp += 1
+            if not _find(u, v, peb, out, seen, parent, stack, stamp):
+                break
+        while peb[v] < 2:
+            stamp += 1
+            if not _find(v, u, peb, out, seen, parent, stack, stamp):
+                break
+        if peb[u] + peb[v] >= 4:
+            peb[u] -= 1
+            if out[u, 0] == -1:
+                out[u, 0] = v
+            else:
+                out[u, 1] = v
+    for c in range(len(g0)):
+        while peb[g0[c]] < 2:
+            stamp += 1
+            if not _find(g0[c], g1[c], peb, out, seen, parent, stack, stamp):
+                break
+        while peb[g1[c]] < 2:
+            stamp += 1
+            if not _find(g1[c], g0[c], peb, out, seen, parent, stack, stamp):
+                break
+    # nodes that can reach a free pebble (other than a ground's) move relative to it:
+    # a breadth-first sweep over the reversed edges
+    indeg = np.zeros(n + 1, np.int64)
+    for a in range(n):
+        for s in range(2):
+            if out[a, s] >= 0:
+                indeg[out[a, s] + 1] += 1
+    for a in range(n):
+        indeg[a + 1] += indeg[a]
+    inn = np.empty(indeg[n], np.int64)
+    fill = indeg[:n].copy()
+    for a in range(n):
+        for s in range(2):
+            b = out[a, s]
+            if b >= 0:
+                inn[fill[b]] = a
+                fill[b] += 1
+    floppy = np.zeros(n, np.bool_)
+    tail = 0
+    for a in range(n):
+        if peb[a] > 0 and not ground[a]:
+            floppy[a] = True
+            stack[tail] = a
+            tail += 1
+    head = 0
+    while head < tail:
+        b = stack[head]
+        head += 1
+        for k in range(indeg[b], indeg[b + 1]):
+            a = inn[k]
+            if not floppy[a] and not ground[a]:
+                floppy[a] = True
+                stack[tail] = a
+                tail += 1
+    return floppy
+
+
+def floppy_particles(n_particles, bonds, supported, *, return_info=False):
     """(N,) bool: particles not rigidly connected to the boundary (generic rigidity).
 
     Parameters
     ----------
     n_particles : int
     bonds : (B, 2) int
-        Bars between particles.
+        Bars between particles (a repeated pair counts once).
     supported : (N, 2) bool
-        Directions held by the boundary (fixed dof or floor spring).
+        Directions held by the boundary (fixed dof or floor spring); each is a bar to
+        the boundary.
+    return_info : bool
+        Also return a dict: ``grown`` (particles found rigid by growth), ``residue``
+        (particles left to the pebble game), ``components`` (their number),
+        ``largest_component``, ``compiled`` (numba in use).
+
+    Returns
+    -------
+    floppy : (N,) bool
+    info : dict, only with ``return_info``
     """
-    N = n_particles
-    supported = np.asarray(supported, dtype=bool)
-    g0, g1 = N, N + 1
-    both = np.flatnonzero(supported.all(axis=1))
-    one = np.flatnonzero(supported.any(axis=1) & ~supported.all(axis=1))
-    n_nodes = N + 2 + len(one)
-    game = _PebbleGame(n_nodes)
-    game.add(g0, g1)
-    for p in both:
-        game.add(int(p), g0)
-        game.add(int(p), g1)
-    for j, p in enumerate(one):
-        a = N + 2 + j
-        game.add(a, g0)
-        game.add(a, g1)
-        game.add(int(p), a)
-    for i, j in np.asarray(bonds, dtype=np.int64):
-        game.add(int(i), int(j))
-    # pin the ground: hold three pebbles on g0, g1
-    while game.pebbles[g0] < 2 and game._find(g0, (g1,)):
-        pass
-    while game.pebbles[g1] < 2 and game._find(g1, (g0,)):
-        pass
-    # nodes that can reach a free pebble (other than the ground's) move relative to the ground
-    inn = [[] for _ in range(n_nodes)]
-    for a, targets in enumerate(game.out):
-        for b in targets:
-            inn[b].append(a)
-    floppy = np.zeros(n_nodes, dtype=bool)
-    stack = [a for a in range(n_nodes) if a not in (g0, g1) and game.pebbles[a] > 0]
-    for a in stack:
-        floppy[a] = True
-    while stack:
-        b = stack.pop()
-        for a in inn[b]:
-            if not floppy[a] and a not in (g0, g1):
-                floppy[a] = True
-                stack.append(a)
-    return floppy[:N]
+    N = int(n_particles)
+    supported = np.asarray(supported, dtype=bool).reshape(N, 2)
+    b = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+    b = b[b[:, 0] != b[:, 1]]
+    if len(b):
+        lo, hi = np.minimum(b[:, 0], b[:, 1]), np.maximum(b[:, 0], b[:, 1])
+        key = np.sort(lo * N + hi)  # a 1-D key sorted: far faster than unique rows
+        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
+        b = np.column_stack([key // N, key % N])
+    n_held = supported.sum(axis=1).astype(np.int64)
+    # 1. growth from the ground on the symmetric adjacency
+    ends = np.concatenate([b[:, 0], b[:, 1]])
+    other = np.concatenate([b[:, 1], b[:, 0]])
+    nbr = other[np.argsort(ends, kind="stable")]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=N))]).astype(np.int64)
+    rigid = _grow(indptr, nbr, n_held)
+    # 2. the residue: components of the bonds among the particles not grown
+    res = np.flatnonzero(~rigid)
+    floppy = np.zeros(N, dtype=bool)
+    info = dict(grown=int(rigid.sum()), residue=int(len(res)), components=0, largest_component=0,
+                compiled=HAVE_NUMBA)
+    if len(res):
+        local = np.full(N, -1, dtype=np.int64)
+        local[res] = np.arange(len(res))
+        inner = b[~rigid[b[:, 0]] & ~rigid[b[:, 1]]]
+        cross = b[rigid[b[:, 0]] != rigid[b[:, 1]]]
+        R = len(res)
+        A = sp.coo_matrix((np.ones(len(inner)), (local[inner[:, 0]], local[inner[:, 1]])), shape=(R, R))
+        n_comp, comp = connected_components(A, directed=False)
+        info["components"] = int(n_comp)
+        info["largest_component"] = int(np.bincount(comp).max())
+        # bars to the rigid body.  Bonds to one grown particle meet at one point (bars
+        # concurrent there leave a rotation about it): one anchor per component and grown
+        # particle.  A held direction is a bar to a point of its own (one per residue
+        # particle at most, else it would have grown).
+        p_in = np.where(rigid[cross[:, 0]], cross[:, 1], cross[:, 0])
+        q_out = np.where(rigid[cross[:, 0]], cross[:, 0], cross[:, 1])
+        key, which = np.unique(np.column_stack([comp[local[p_in]], q_out]), axis=0, return_inverse=True)
+        which = np.asarray(which).ravel()
+        held = np.repeat(np.arange(R), n_held[res])
+        to_body = np.concatenate([local[p_in], held])
+        n_anchor = len(key) + len(held)
+        anchor_of = np.concatenate([which, len(key) + np.arange(len(held))])
+        c_anchor = np.concatenate([key[:, 0], comp[held]]).astype(np.int64)
+        # nodes: residue particles, then each component's ground pair, then the anchors
+        g0 = R + 2 * np.arange(n_comp)
+        g1 = g0 + 1
+        anchors = R + 2 * n_comp + np.arange(n_anchor)
+        n = R + 2 * n_comp + n_anchor
+        # the grounds first, anchors tied to them, then the bars to anchors and the bonds
+        bar_u = np.concatenate([g0, anchors, anchors, to_body, local[inner[:, 0]]])
+        bar_v = np.concatenate([g1, g0[c_anchor], g1[c_anchor], anchors[anchor_of], local[inner[:, 1]]])
+        ground = np.zeros(n, dtype=bool)
+        ground[g0] = ground[g1] = True
+        fl = _play(n, bar_u, bar_v, g0, g1, ground)
+        floppy[res] = fl[:R]
+    return (floppy, info) if return_info else floppy

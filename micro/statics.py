@@ -182,9 +182,7 @@ class LinearSystem:
 
     def floppy(self, active):
         b = np.flatnonzero(active & (self.k > 0))
-        generic = bool(self.net.meta.get("disorder", 0.0))
-        return b, find_floppy(self.net.n_particles, self.net.bonds[b], self.net.directions[b], self.supported,
-                              generic=generic)
+        return b, find_floppy(self.net.n_particles, self.net.bonds[b], self.net.directions[b], self.supported)
 
     def reduce(self, active):
         """Free dofs, rattler analysis and the stiffness restricted to them."""

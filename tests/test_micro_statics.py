@@ -260,8 +260,8 @@ def test_unsupported_cluster_and_mechanism_in_disordered_network():
     assert_balanced(sol)
 
 
-def test_undetected_mechanism_is_a_clear_error():
-    # perfect (non-generic) positions skip the pebble game; a hinged pair remains a mechanism
+def test_hinged_pair_of_a_perfect_lattice_found_and_removed():
+    # perfect positions: the pebble game still finds a generically floppy hinged pair
     net = micro.triangular_lattice(15, 10)
     a = np.flatnonzero((net.row == 3) & (np.abs(net.positions[:, 0] + 3) < 0.6))[0]
     bb = a + 1
@@ -272,9 +272,25 @@ def test_undetected_mechanism_is_a_clear_error():
     keep_b = [i for i in bbb if i not in pair and net.bonds[i].max() > bb][-1:]
     drop = [i for i in np.union1d(ab, bbb) if i not in pair and i not in keep_a and i not in keep_b]
     sick = _drop_bonds(net, drop)
+    sol = micro.solve(sick)
+    assert set(sol.rattlers.tolist()) == {a, bb}
+    assert_balanced(sol)
+
+
+def test_mechanism_of_special_positions_is_a_clear_error():
+    # rows 0-4 and 5-9 joined only by parallel bars (every up-right oblique bond): generically
+    # rigid, but the upper block slides across the bars; free walls do not stop it
+    net = micro.triangular_lattice(15, 10)
+    lo, hi = net.row[net.bonds[:, 0]], net.row[net.bonds[:, 1]]
+    d = net.positions[net.bonds[:, 1]] - net.positions[net.bonds[:, 0]]
+    across = np.minimum(lo, hi) == 4
+    across &= np.maximum(lo, hi) == 5
+    up_right = np.sign(d[:, 0]) == np.sign(d[:, 1])
+    sick = _drop_bonds(net, np.flatnonzero(across & ~up_right))
+    assert micro.rigidity.floppy_particles(sick.n_particles, sick.bonds, np.repeat(sick.row[:, None] == 0, 2, 1)).sum() == 0
     for solver in ("splu", "pardiso") if have_pardiso() else ("splu",):
         with pytest.raises(micro.SingularStiffnessError, match="floppy"):
-            micro.solve(sick, solver=solver)
+            micro.solve(sick, walls="free", solver=solver)
     assert issubclass(micro.SingularStiffnessError, ValueError)
 
 
