@@ -23,10 +23,12 @@ from core import checks
 from core.linsolve import AmgFactor, EmbeddedFactor, SingularStiffnessError, embed
 
 from . import boundary as bd
+from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError, solve_one_sided
 from .linsolve import factorize, resolve_method, rigid_body_modes
 from .load import external_forces
 from .network import Network
 from .rattlers import find_floppy
+from .tensionless import check_held, diagnose
 from .stiffness import compatibility, stiffness_matrix
 
 #: Relative residual above which a solve is declared failed (floppy mode missed).
@@ -365,10 +367,17 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),
                 angle=float(angle), gravity=float(gravity), top_force=float(top_force))
     if one_sided:
-        from .active_set import solve_one_sided
-
-        return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
-                               max_iterations=checks.integer("max_iterations", max_iterations, low=1))
+        max_iterations = checks.integer("max_iterations", max_iterations, low=1)
+        check_held(system)  # particles that can only hang: refused before iterating
+        try:
+            return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
+                                   max_iterations=max_iterations)
+        except (ActiveSetConvergenceError, ActiveSetCyclingError) as err:
+            # no consistent set: name the particles when no tension-free equilibrium exists
+            found = diagnose(system, err)
+            if found is err:
+                raise
+            raise found from err
     return solve_harmonic(system, load_particle=lp, info=info)
 
 

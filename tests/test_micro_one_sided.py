@@ -229,3 +229,59 @@ def test_round_off_floor_is_not_taken_for_a_mechanism():
     f = sol.bond_forces
     assert sol.open_bonds.sum() > 0 and f.max() <= 1e-10 * np.abs(f).max()
     assert np.abs(sol.net_forces()).max() <= 1e-10 * 150.0
+
+
+def test_paper_network_under_gravity_names_the_particles_that_can_only_hang():
+    # the paper's disordered network (12 % dilution) under gravity: some particles have no
+    # bond below them, so no tension-free equilibrium exists; the refusal names them
+    from scipy.optimize import linprog
+
+    from micro.tensionless import NoTensionlessEquilibriumError
+
+    net = micro.triangular_lattice(81, 30, disorder=0.02, cutoff=1.02, seed=3)
+    with pytest.raises(NoTensionlessEquilibriumError, match="can only hang") as err:
+        micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+    p = err.value.particles
+    assert isinstance(err.value, ActiveSetConvergenceError) and 0 < len(p) < 0.05 * net.n_particles
+    assert str(p[0]) in str(err.value)
+    # each named particle alone has a motion that opens (or keeps) every bond it has while
+    # its weight does work: the energy falls without bound along it (Farkas certificate)
+    for i in p:
+        mine = np.flatnonzero((net.bonds == i).any(axis=1))
+        other = np.where(net.bonds[mine, 0] == i, net.bonds[mine, 1], net.bonds[mine, 0])
+        n = net.positions[other] - net.positions[i]
+        n /= np.linalg.norm(n, axis=1)[:, None]
+        # maximise the work of the weight (0, -1).v with n.v <= 0 on every bond, |v| <= 1
+        res = linprog([0.0, 1.0], A_ub=n, b_ub=np.zeros(len(n)), bounds=(-1, 1), method="highs")
+        assert res.status == 0 and -res.fun > 1e-3
+
+
+def test_where_a_tension_free_equilibrium_exists_it_is_found():
+    # the same network less diluted (cutoff 1.1: every bond of the lattice kept) solves
+    net = micro.triangular_lattice(81, 30, disorder=0.02, cutoff=1.1, seed=3)
+    sol = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
+    assert sol.info["max_tension"] <= 1e-9 * 150.0 and sol.open_bonds.any()
+    assert np.abs(sol.net_forces()).max() <= 1e-9 * 150.0
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_global_program_finds_the_load_driven_mechanism_or_none(seed):
+    from micro import boundary as bd
+    from micro.load import external_forces
+    from micro.statics import LinearSystem
+    from micro.tensionless import load_driven_mechanism
+
+    for cutoff, exists in ((1.02, True), (1.1, False)):
+        net = micro.triangular_lattice(31, 12, disorder=0.02, cutoff=cutoff, seed=seed)
+        f, _ = external_forces(net, 0.0, 90.0, 1.0, 0.0, None)
+        fixed, owner, spring = bd.constraints(net, bd.floor_model("rigid"), "roller")
+        system = LinearSystem(net, f, fixed, owner, spring)
+        red = system.reduce(np.ones(net.n_bonds, dtype=bool))
+        C = system.C.tocsc()[np.flatnonzero(red["k"] > 0)]
+        found = load_driven_mechanism(C, red["f_eff"], red["free_idx"], net.n_particles)
+        assert (found is not None) == exists
+        if exists:
+            v, work = found
+            # a certificate: held dofs still, every bond opens or keeps its length, the load works
+            assert np.all(v[fixed] == 0) and (C @ v.ravel()).min() >= -1e-12
+            assert np.isclose(work, np.einsum("ij,ij->", red["f_eff"], v)) and work > 1.0
