@@ -29,11 +29,12 @@ from .friction import PackingInstabilityError, PackingSolution, solve, solve_pac
 from .hexpack import hexagonal_packing
 from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution
+from .tensionless import NoTensionlessEquilibriumError
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
-    "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
+    "NoTensionlessEquilibriumError", "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
     "effective_moduli", "effective_stiffness", "ensemble_moduli", "EnsembleModuli",
 ]

@@ -5,11 +5,16 @@ import numpy as np
 import pytest
 
 import scipy.sparse as sp
+from scipy.optimize import linprog
 
 import micro
-from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search
 from core.linsolve import have_pardiso
+from micro import boundary as bd
+from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search
+from micro.load import external_forces
+from micro.statics import LinearSystem
 from micro.stiffness import compatibility
+from micro.tensionless import NoTensionlessEquilibriumError, load_driven_mechanism
 
 
 @pytest.fixture(scope="module")
@@ -234,10 +239,6 @@ def test_round_off_floor_is_not_taken_for_a_mechanism():
 def test_paper_network_under_gravity_names_the_particles_that_can_only_hang():
     # the paper's disordered network (12 % dilution) under gravity: some particles have no
     # bond below them, so no tension-free equilibrium exists; the refusal names them
-    from scipy.optimize import linprog
-
-    from micro.tensionless import NoTensionlessEquilibriumError
-
     net = micro.triangular_lattice(81, 30, disorder=0.02, cutoff=1.02, seed=3)
     with pytest.raises(NoTensionlessEquilibriumError, match="can only hang") as err:
         micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
@@ -266,11 +267,6 @@ def test_where_a_tension_free_equilibrium_exists_it_is_found():
 
 @pytest.mark.parametrize("seed", [0, 2])
 def test_global_program_finds_the_load_driven_mechanism_or_none(seed):
-    from micro import boundary as bd
-    from micro.load import external_forces
-    from micro.statics import LinearSystem
-    from micro.tensionless import load_driven_mechanism
-
     for cutoff, exists in ((1.02, True), (1.1, False)):
         net = micro.triangular_lattice(31, 12, disorder=0.02, cutoff=cutoff, seed=seed)
         f, _ = external_forces(net, 0.0, 90.0, 1.0, 0.0, None)
