@@ -191,6 +191,12 @@ class LinearSystem:
         t = time.perf_counter()
         b, fl = self.floppy(active)
         self.timings["rattlers"] = self.timings.get("rattlers", 0.0) + time.perf_counter() - t
+        if fl.removed.all() and np.any(self.f_ext):
+            # nothing rigid is left to carry the load: a mechanism, not a solution of zeros
+            raise SingularStiffnessError(
+                f"every one of the {self.net.n_particles} particles is floppy (not rigidly held by the floor "
+                "and walls, by the pebble game of micro.rigidity): the network is a mechanism; hold it "
+                "(floor='rigid', walls='roller') or add bonds (K1 > 0)")
         t = time.perf_counter()
         alive_b = b[fl.bond_alive]
         k = np.zeros_like(self.k)
