@@ -22,8 +22,9 @@ import scipy.sparse as sp
 from core import checks
 from core.linsolve import AmgFactor, EmbeddedFactor, SingularStiffnessError, embed
 
+from . import active_set
 from . import boundary as bd
-from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError, solve_one_sided
+from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError
 from .linsolve import factorize, resolve_method, rigid_body_modes
 from .load import external_forces
 from .network import Network
@@ -376,7 +377,7 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         max_iterations = checks.integer("max_iterations", max_iterations, low=1)
         check_held(system)  # particles that can only hang: refused before iterating
         try:
-            return solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
+            return active_set.solve_one_sided(system, load_particle=lp, info=info, initial_open=initial_open,
                                    max_iterations=max_iterations)
         except (ActiveSetConvergenceError, ActiveSetCyclingError) as err:
             # no consistent set: name the particles when no tension-free equilibrium exists
