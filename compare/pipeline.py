@@ -68,6 +68,10 @@ class MicroPlan:
     def __post_init__(self):
         object.__setattr__(self, "rows", checks.integer("rows", self.rows, low=2))
         object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
+        micro.lattice.check_size(self.columns, self.rows)
+        # checked here, not only when built: a plan is also a scene's record and a study's key
+        object.__setattr__(self, "K1", checks.nonnegative("K1", self.K1))
+        object.__setattr__(self, "K2", checks.positive("K2", self.K2))
 
     @property
     def active_set(self) -> bool:

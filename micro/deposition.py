@@ -37,6 +37,7 @@ import numpy as np
 from core import checks
 
 from . import engine
+from .lattice import check_size
 from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, net_load, wall_normals
 
 #: Size distributions of :func:`deposit` and :func:`compress_packing`.
@@ -474,6 +475,7 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     """
     columns = checks.integer("columns", columns, low=2)
     rows = checks.integer("rows", rows, low=1)
+    check_size(columns, rows)
     p, mu, mu_w, kn, kt, dist, ratio, zeta, e_rest, ftol = _check_common(
         polydispersity, friction, wall_friction, kn, kt, size_distribution, size_ratio, damping, rest_energy,
         force_tol)
@@ -573,6 +575,7 @@ def compress_packing(columns, rows, pressure=6.0, polydispersity=0.0, friction=0
     """
     columns = checks.integer("columns", columns, low=2)
     rows = checks.integer("rows", rows, low=2)
+    check_size(columns, rows)
     pressure = checks.positive("pressure", pressure)
     p, mu, mu_w, kn, kt, dist, ratio, zeta, e_rest, ftol = _check_common(
         polydispersity, friction, wall_friction, kn, kt, size_distribution, size_ratio, damping, rest_energy,

@@ -57,6 +57,8 @@ the resting forces as pre-stress): translations only, path independent.
 
 from __future__ import annotations
 
+import inspect
+
 import time
 from dataclasses import dataclass, field
 
@@ -819,6 +821,16 @@ def _unstable(res, live_p, lam, first):
         f"{', '.join(map(str, moved[:8]))}", moved[:50], lam)
 
 
+def _known_options(target, kwargs, what):
+    # the two solvers take different options (top_force for networks, increments for
+    # packings): name the wrong one instead of a TypeError from deep inside
+    allowed = [n for n, p in inspect.signature(target).parameters.items() if p.kind is p.KEYWORD_ONLY
+               or n not in ("net", "pk", "force", "angle", "floor", "walls", "one_sided", "gravity")]
+    for name in kwargs:
+        if name not in allowed:
+            raise ValueError(f"{name}: not an option of micro.solve for {what}; allowed: {', '.join(allowed)}")
+
+
 def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=None, gravity=None, **kwargs):
     """``micro.solve``: a :class:`~micro.network.Network` goes to :func:`micro.statics.solve`
     (``one_sided`` default False, ``gravity`` default 0), a :class:`~micro.packing.Packing`
@@ -828,6 +840,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=N
         if one_sided is not None and one_sided is not True:
             raise ValueError(f"one_sided: the contacts of a packing are always one-sided (None or True), "
                              f"got {one_sided!r}")
+        _known_options(solve_packing, kwargs, "a packing (micro.Packing)")
         return solve_packing(net, force, angle, floor, walls, gravity, **kwargs)
+    _known_options(statics_solve, kwargs, "a network (micro.Network)")
     return statics_solve(net, force, angle, floor, walls, False if one_sided is None else one_sided,
                          0.0 if gravity is None else gravity, **kwargs)

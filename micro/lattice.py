@@ -59,6 +59,19 @@ DISORDER_KINDS = ("uniform", "sign", "gaussian", "radial")
 #: largest displacement of half a diameter... kept simply below sqrt(3).
 MAX_CUTOFF = 1.7
 
+#: the most particles a network or packing is built with (``columns * rows``): a network
+#: takes a few hundred bytes per particle, so 10^8 is tens of GB; beyond it numpy would
+#: spend minutes before failing.  Larger perfect lattices: :mod:`micro.series`.
+MAX_PARTICLES = 10**8
+
+
+def check_size(columns: int, rows: int) -> None:
+    """Refuse ``columns * rows`` above :data:`MAX_PARTICLES` with a ``ValueError``."""
+    if columns * rows > MAX_PARTICLES:
+        raise ValueError(f"columns * rows must be at most {MAX_PARTICLES:.0e} particles, got "
+                         f"{columns} * {rows} = {columns * rows:.3g} (micro.series gives perfect "
+                         f"lattices' floor forces without building the network)")
+
 
 def _lattice_points(columns: int, rows: int, layout: str):
     r = np.arange(rows)
@@ -111,7 +124,7 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
     Parameters
     ----------
     columns : int
-        Particles in the long rows, >= 2.
+        Particles in the long rows, >= 2 (``columns * rows <= MAX_PARTICLES``, 10^8).
     rows : int
         Number of horizontal rows, >= 2 (a single row has no oblique bonds and is not a
         slab).
@@ -138,6 +151,7 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
     """
     columns = checks.integer("columns", columns, low=2)
     rows = checks.integer("rows", rows, low=2)
+    check_size(columns, rows)
     K1 = checks.nonnegative("K1", K1)
     K2 = checks.positive("K2", K2)
     disorder = checks.real("disorder", disorder, low=0.0, high=0.5, high_open=True)

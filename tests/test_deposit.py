@@ -207,6 +207,7 @@ def test_radii_distributions():
     (dict(seed="a"), "seed"),
     (dict(damping=0.0), "damping"),
     (dict(rest_energy=0.0), "rest_energy"),
+    (dict(columns=10**6, rows=10**6), "columns \\* rows must be at most"),   # was a MemoryError in numpy
 ])
 def test_bad_input_is_refused_before_the_engine_runs(kwargs, match):
     args = dict(columns=4, rows=3)
@@ -220,6 +221,7 @@ def test_bad_input_is_refused_before_the_engine_runs(kwargs, match):
     (dict(pressure=1000.0), "pressure must be <= 0.05 kn"),
     (dict(rows=1), "rows"),
     (dict(pressure_tol=1.0), "pressure_tol"),
+    (dict(columns=10**5, rows=10**5), "columns \\* rows must be at most"),
 ])
 def test_compression_bad_input(kwargs, match):
     args = dict(columns=4, rows=3)

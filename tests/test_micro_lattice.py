@@ -85,6 +85,8 @@ def test_seed_ensemble_recipe_constants():
     (dict(disorder=-0.1), "disorder"),
     (dict(disorder_kind="lorentzian"), "disorder_kind"),
     (dict(layout="hex"), "layout"),
+    # used to hang in numpy for minutes instead of refusing
+    (dict(columns=10**9, rows=10**9), "columns \\* rows must be at most 1e\\+08"),
 ])
 def test_bad_lattice_input(kwargs, name):
     args = dict(columns=5, rows=4)
@@ -103,6 +105,7 @@ def test_bad_lattice_input(kwargs, name):
     (dict(floor="ice"), "floor"),
     (dict(floor=("winkler", 0.0, 1.0)), "kn"),
     (dict(floor={"kn": 1.0, "kt": -1.0}), "kt"),
+    (dict(increments=3), "increments: not an option of micro.solve for a network"),
 ])
 def test_bad_solve_input(kwargs, name):
     net = micro.triangular_lattice(5, 4)

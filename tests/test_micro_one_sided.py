@@ -209,7 +209,10 @@ def test_line_search_finds_the_exact_minimiser():
     assert E(a) <= min(E(a - h), E(a + h))
 
 
-def test_one_sided_refuses_amg_with_a_reason():
+@pytest.mark.parametrize("installed", [True, False])
+def test_one_sided_refuses_amg_with_a_reason(installed, monkeypatch):
+    # the reason, not "needs pyamg", also where pyamg is missing (pip install ".[test]")
+    monkeypatch.setattr(micro.linsolve, "have_pyamg", lambda: installed)
     net = micro.triangular_lattice(11, 6)
     with pytest.raises(ValueError, match="solver='amg' is not available with one_sided=True"):
         micro.solve(net, force=5.0, gravity=1.0, one_sided=True, solver="amg")

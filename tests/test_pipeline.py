@@ -126,6 +126,13 @@ def test_pairing_refuses_bad_descriptions_by_name():
         pipeline.ContinuumPlan("spectral")
     with pytest.raises(ValueError, match="columns"):
         pipeline.MicroPlan(rows=8, columns=1)
+    # a NaN stiffness used to pass the description and surface only when built
+    with pytest.raises(ValueError, match="K1 must be finite"):
+        pipeline.size_pairing(8, K1=float("nan"))
+    with pytest.raises(ValueError, match="K2 must be > 0"):
+        pipeline.MicroPlan(rows=8, columns=13, K2=0.0)
+    with pytest.raises(ValueError, match="columns \\* rows must be at most"):
+        pipeline.size_pairing(10**7)
     with pytest.raises(ValueError, match="exactly one of columns and aspect"):
         micro.slab_lattice(8, columns=13, aspect=2.0)
 
