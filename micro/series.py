@@ -117,9 +117,19 @@ class LatticeFloor:
         return self.fz / self.share
 
 
+#: Largest ``columns`` (the modes and the per-mode work arrays are O(columns) in memory:
+#: about 1 GB here) and largest ``columns * rows`` (the sweep costs O(columns * rows) time:
+#: minutes here) the series accepts.
+MAX_COLUMNS = 10**8
+MAX_SITES = 10**11
+
+
 def _check(columns, rows, K1, K2, floor, force, angle):
-    columns = checks.integer("columns", columns, low=3)  # 2 columns put the load on a wall
+    columns = checks.integer("columns", columns, low=3, high=MAX_COLUMNS)  # 2 columns put the load on a wall
     rows = checks.integer("rows", rows, low=2)
+    if columns * rows > MAX_SITES:
+        raise ValueError(f"columns * rows must be at most {MAX_SITES:.0e} for the lattice series, "
+                         f"got {columns} * {rows} = {columns * rows:.3e}")
     K1 = checks.nonnegative("K1", K1)
     K2 = checks.positive("K2", K2)
     fm = bd.floor_model(floor)

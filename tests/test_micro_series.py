@@ -206,3 +206,9 @@ def test_row_response_of_the_isostatic_lattice_and_its_arguments():
     assert np.abs(res.oblique_forces - of).max() <= 1e-10 * np.abs(of).max()
     with pytest.raises(ValueError, match="row"):
         ms.row_response(21, 12, 12)
+
+
+@pytest.mark.parametrize("columns, rows, name", [(10**12, 10**12, "columns"), (10**7, 10**5, "columns \\* rows")])
+def test_sizes_beyond_the_budget_are_refused_before_allocating(columns, rows, name):
+    with pytest.raises(ValueError, match=name):
+        micro.series.floor_forces(columns, rows)
