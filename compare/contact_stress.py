@@ -488,14 +488,15 @@ LOAD_AT = ("centre", "surface")
 def contacts(sol, load_at="centre") -> Contacts:
     """The force-carrying segments of a micro solution.
 
-    Particle-particle contacts: if the solution offers ``sol.contact_segments()``
-    returning ``(start (M, 2), vector (M, 2), force (M, 2))`` -- half-segments from a
-    particle centre to the contact point with the full (normal + tangential) force on
-    that particle -- those are used (both halves of a contact together carry
-    ``-f_ij (x) r_ij``, the bond's term); otherwise every bond of ``sol.network``
-    (reference positions) with its central force ``sol.bond_forces``.  Then every
-    boundary contact (``sol.boundary_contacts()``: a segment from the particle centre
-    to the contact point).  ``load_at="surface"`` adds the external point forces as
+    If the solution offers ``sol.contact_segments()`` returning ``(start (M, 2),
+    vector (M, 2), force (M, 2))`` -- half-segments from a particle centre to the
+    contact point with the full (normal + tangential) force on that particle, the
+    floor and wall contacts included (as frictional packings do) -- those are the
+    contacts (both halves of a particle contact together carry ``-f_ij (x) r_ij``, the
+    bond's term).  Otherwise every bond of ``sol.network`` (reference positions) with
+    its central force ``sol.bond_forces``, and then every boundary contact
+    (``sol.boundary_contacts()``: a segment from the particle centre to the contact
+    point).  ``load_at="surface"`` adds the external point forces as
     contacts at the top of their particles (see the module docstring); ``"centre"``
     (default, the literal formula) leaves them as body forces."""
     checks.choice("load_at", load_at, LOAD_AT)
@@ -507,11 +508,12 @@ def contacts(sol, load_at="centre") -> Contacts:
         parts = [Contacts(start, start + vector, force)]
         net = getattr(sol, "network", None)
         pos = None if net is None else np.asarray(net.positions, dtype=np.float64)
+        bc = None  # the wall contacts are among the segments already
     else:
         net, tension = _network_and_forces(sol)
         pos = np.asarray(net.positions, dtype=np.float64)
         parts = [Contacts.from_bonds(pos, np.asarray(net.bonds), tension)]
-    bc = getattr(sol, "boundary_contacts", None)
+        bc = getattr(sol, "boundary_contacts", None)
     if callable(bc) and pos is not None:
         particle, point, force = bc()
         particle = np.asarray(particle, dtype=np.int64)

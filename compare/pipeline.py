@@ -87,17 +87,21 @@ class MicroPlan:
 @dataclass(frozen=True)
 class LoadPlan:
     """A point force ``magnitude`` at ``angle`` degrees on the loaded particle (and the
-    top-centre of the slab) with ``gravity`` (weight per unit area, down), or an
-    isotropic ``compression`` of the network by ``strain`` (no floor, no continuum)."""
+    top-centre of the slab) with ``gravity`` (weight per unit area, down; for a packing
+    the weight per unit mass, see :func:`solve_network`), or an isotropic
+    ``compression`` of the network by ``strain`` (no floor, no continuum).
+    ``increments``: load steps of a packing's frictional solve (its path)."""
 
     kind: str = "point"
     magnitude: float = 1.0
     angle: float = 90.0
     gravity: float = 0.0
     strain: Optional[float] = None
+    increments: int = 10
 
     def __post_init__(self):
         checks.choice("load kind", self.kind, LOAD_KINDS)
+        object.__setattr__(self, "increments", checks.integer("increments", self.increments, low=1))
         object.__setattr__(self, "magnitude", checks.nonnegative("magnitude", self.magnitude))
         object.__setattr__(self, "angle", checks.real("angle", self.angle))
         object.__setattr__(self, "gravity", checks.nonnegative("gravity", self.gravity))
@@ -270,15 +274,41 @@ def solve_continuum(cplan: ContinuumPlan, slab, force):
     return fe_solve(slab, force, order=cplan.order if cplan.order is not None else 2, rtol=cplan.rtol, **kw)
 
 
+def solve_network(pairing: Pairing, net):
+    """``micro.solve`` of ``net`` under the pairing's load.
+
+    A lattice network is solved with ``pairing.micro.one_sided`` and the weight per
+    particle :func:`gravity_per_particle`; a :class:`micro.Packing` by its frictional
+    (or, with ``kt = 0``, frictionless) statics with ``pairing.load.gravity`` as the
+    weight per unit mass (each disk weighs ``gravity * pk.weight``), the point force ramped
+    in ``pairing.load.increments``."""
+    p = pairing
+    if isinstance(net, micro.Packing):
+        return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
+                           gravity=p.load.gravity, increments=p.load.increments)
+    return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
+                       one_sided=p.micro.one_sided if p.micro is not None else False,
+                       gravity=gravity_per_particle(p.load.gravity))
+
+
+def network_weight(pairing: Pairing, net) -> float:
+    """Total weight of the network under the pairing's gravity (mean weights)."""
+    if isinstance(net, micro.Packing):
+        alive = np.ones(net.n_particles, dtype=bool)
+        alive[np.asarray(net.rattlers, dtype=np.int64)] = False
+        return float(pairing.load.gravity * np.asarray(net.weight)[alive].sum())
+    return net.positions.shape[0] * gravity_per_particle(pairing.load.gravity)
+
+
 def counterpart(pairing: Pairing, net):
-    """The continuum slab of a network: its equivalent slab, with the network's total
-    weight spread over it as gravity (each particle weighs ``gravity * sqrt(3)/2``)."""
+    """The continuum slab of a network: its equivalent slab (for a packing the isotropic
+    estimate of :mod:`micro.equivalent`), with the network's total weight
+    (:func:`network_weight`) spread over it as gravity."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NearSingularMaterialWarning)
         slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls)
     if pairing.load.gravity:
-        weight = net.positions.shape[0] * gravity_per_particle(pairing.load.gravity)
-        slab = dataclasses.replace(slab, gravity=weight / (slab.width * slab.height))
+        slab = dataclasses.replace(slab, gravity=network_weight(pairing, net) / (slab.width * slab.height))
     return slab
 
 
@@ -316,9 +346,7 @@ def run(pairing: Pairing, network=None, on_stage=None) -> Paired:
                 sol = micro.compress(net, strain=p.load.strain)
                 calls["micro.compress"] = 1
             else:
-                sol = micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
-                                  one_sided=p.micro.one_sided if p.micro is not None else False,
-                                  gravity=gravity_per_particle(p.load.gravity))
+                sol = solve_network(p, net)
                 calls["micro.solve"] = 1
         for w in caught:
             if issubclass(w.category, micro.DroppedLoadWarning):
@@ -449,4 +477,4 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
 
 
 __all__ = ["MicroPlan", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
-           "solve_continuum", "gravity_per_particle", "size_pairing"]
+           "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight"]

@@ -18,6 +18,24 @@ Mapping (network built by :func:`micro.triangular_lattice`, ``d = 1``)
 - **walls** as given; ``"mirror"`` (symmetry planes through the wall particles' centres)
   is a roller wall.
 
+Packings (:class:`micro.Packing`)
+---------------------------------
+- **height**: from the mean centre height of the particles touching the floor to the
+  mean centre height of the top layer; **width**: between the mean centres of the
+  particles touching the left and the right wall (the wall plane minus a mean radius
+  where no particle touches it); ``x`` from the loaded particle as for lattices.
+- **material**: an isotropic estimate, not a measured modulus: the affine
+  (Voigt) average of the normal contact springs, ``lambda = mu = n Z kn l^2 / 16``
+  (``n`` particles per unit area, ``Z`` mean number of force-carrying particle contacts
+  per particle, ``l`` the mean distance between contacting centres), i.e.
+  ``Material.lattice(k, k)`` with ``k = kn n Z l^2 sqrt(3) / 12`` (``k = kn`` for the
+  triangular lattice, ``n = 2/sqrt 3``, ``Z = 6``, ``l = 1``).  Affine estimates
+  overestimate the moduli of disordered packings and the tangential springs are left
+  out; the floor stress of an isotropic slab on a rigid floor does not depend on the
+  modulus, only on Poisson's ratio (1/3 here).
+- **floor share** of a floor contact: from the midpoint to its left neighbour to the
+  midpoint to its right neighbour, clipped to the walls.
+
 The micro floor force of contact ``i`` compares with ``sigma_zz(x_i, 0) * a_i``, ``a_i``
 the length of floor the contact stands for (:func:`floor_share`: the bottom-row spacing
 1, halved on a wall line); :func:`floor_stress` returns ``fz_i / a_i``.  The two corner
@@ -42,6 +60,7 @@ from core import checks
 from .boundary import WALL_KINDS, floor_model
 from .effective import effective_moduli
 from .lattice import ROW_SPACING
+from .packing import LEFT, RIGHT, Packing
 
 #: Bottom-row particle spacing (diameters): floor springs per unit length = per particle / this.
 FLOOR_SPACING = 1.0
@@ -50,12 +69,42 @@ CELL_AREA = ROW_SPACING
 
 
 def equivalent_height(net) -> float:
+    if isinstance(net, Packing):
+        return float(net.positions[net.top_particles, 1].mean() - floor_level(net))
     return (net.rows - 1) * ROW_SPACING
 
 
+def _wall_centre(pk: Packing, side, wall, sign) -> float:
+    """Mean ``x`` of the centres of the particles touching ``side`` (or the plane moved
+    inwards by a mean radius when none touches it)."""
+    p = pk.wall_particles[pk.wall_side == side]
+    if p.size:
+        return float(pk.positions[p, 0].mean())
+    return float(wall + sign * pk.radius.mean())
+
+
 def equivalent_width(net) -> float:
+    if isinstance(net, Packing):
+        return _wall_centre(net, RIGHT, net.right_wall, -1.0) - _wall_centre(net, LEFT, net.left_wall, 1.0)
     x = net.positions[:, 0] if "lattice_positions" not in net.meta else net.meta["lattice_positions"][:, 0]
     return float(x[net.right_particles].mean() - x[net.left_particles].mean())
+
+
+def packing_stiffness(pk: Packing) -> float:
+    """The spring ``k`` of the isotropic estimate ``Material.lattice(k, k)`` of a packing
+    (module docstring): ``kn n Z l^2 sqrt(3) / 12``, in mean weights per mean diameter."""
+    alive = np.ones(pk.n_particles, dtype=bool)
+    alive[np.asarray(pk.rattlers, dtype=np.int64)] = False
+    b = np.asarray(pk.bonds)
+    carrying = (np.asarray(pk.normal_forces) < 0) & alive[b[:, 0]] & alive[b[:, 1]]
+    if not carrying.any():
+        raise ValueError("pk: no particle contact carries force; the packing has no elastic estimate")
+    n_alive = int(alive.sum())
+    Z = 2.0 * carrying.sum() / n_alive
+    d = pk.positions[b[carrying, 1]] - pk.positions[b[carrying, 0]]
+    ell2 = float(np.mean(np.einsum("ij,ij->i", d, d)))
+    area = (pk.right_wall - pk.left_wall) * float((pk.positions[alive, 1] + pk.radius[alive]).max() - pk.floor_z)
+    return float(pk.kn * (n_alive / area) * Z * ell2 * np.sqrt(3.0) / 12.0)
 
 
 def floor_level(net) -> float:
@@ -97,6 +146,11 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     """
     if walls not in WALL_KINDS:
         raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
+    if isinstance(net, Packing) and not isinstance(moduli, Material) and moduli == "lattice":
+        # the isotropic affine estimate of the module docstring (packings have no K1, K2)
+        k = packing_stiffness(net)
+        return slab_of(equivalent_width(net), equivalent_height(net), k, k, floor_model(floor), walls,
+                       one_sided=one_sided, gravity=gravity)
     if isinstance(moduli, Material):
         material = moduli
     else:
@@ -145,6 +199,16 @@ def floor_share(net, x=None) -> np.ndarray:
         fp = net.floor_particles
         x = np.sort(net.positions[fp, 0] - net.positions[net.load_particle, 0])
     x = np.asarray(x, dtype=np.float64)
+    if isinstance(net, Packing):
+        x0 = net.positions[net.load_particle, 0]
+        xl = _wall_centre(net, LEFT, net.left_wall, 1.0) - x0
+        xr = _wall_centre(net, RIGHT, net.right_wall, -1.0) - x0
+        order = np.argsort(x, kind="stable")
+        xs = x[order]
+        mid = np.concatenate([[-np.inf], 0.5 * (xs[1:] + xs[:-1]), [np.inf]])
+        share = np.empty_like(x)
+        share[order] = np.clip(mid[1:], xl, xr) - np.clip(mid[:-1], xl, xr)
+        return share
     lat = net.meta.get("lattice_positions", net.positions)
     xl = lat[net.left_particles, 0].mean() - lat[net.load_particle, 0]
     xr = lat[net.right_particles, 0].mean() - lat[net.load_particle, 0]

@@ -450,10 +450,16 @@ def test_contact_segments_of_central_bonds_reproduce_the_bond_stress(slab_soluti
     start = np.concatenate([pos[b[:, 0]], pos[b[:, 1]]])
     vector = np.concatenate([mid - pos[b[:, 0]], mid - pos[b[:, 1]]])
     force = np.concatenate([whole.force, -whole.force])
+    # the floor and wall contacts are segments too (centre -> contact point), as a
+    # frictional packing's are; boundary_contacts() is then not read again
+    particle, point, fb = sol.boundary_contacts()
+    start = np.concatenate([start, pos[particle]])
+    vector = np.concatenate([vector, point - pos[particle]])
+    force = np.concatenate([force, fb])
 
     class Halves(_HalfSegments):
         def boundary_contacts(self):
-            return sol.boundary_contacts()
+            raise AssertionError("the walls are among the segments")
 
     half = Halves(start, vector, force, network=net)
     pts = np.array([[0.0, 5.0], [3.0, 2.0], [-7.3, 9.1], [0.2, 0.4]])
@@ -505,3 +511,58 @@ def test_cost_is_bonds_times_support_not_bonds_times_points(monkeypatch):
     # boxes of a grid with spacing 2 > the support: a few points per segment at most
     assert sum(seen) / x.size / z.size < bound
     assert len(con) > 30_000
+
+
+# ---------------------------------------------------------------------------- frictional packings
+@pytest.fixture(scope="module")
+def packing_solution():
+    pk = micro.hexagonal_packing(21, 9, seed=2)
+    return micro.solve(pk, force=20.0, angle=60.0, floor="rigid", walls="roller", increments=4)
+
+
+def test_packing_flux_balances_load_weight_and_walls_above(packing_solution):
+    """A frictional packing (normal + tangential forces, frictional walls): across a
+    horizontal line farther than the kernel's reach from every centre, the sigma_xz and
+    sigma_zz fluxes are the applied force plus the weight plus the wall forces on the
+    particles above the line, exactly."""
+    sol = packing_solution
+    pk = sol.network
+    assert np.abs(sol.tangential_forces).max() > 1e-3 * np.abs(sol.bond_forces).max()
+    z = pk.positions[:, 1]
+    ker = kernel("gaussian", 0.12)
+    con = contacts(sol)
+    xlo, xhi = pk.left_wall - 1.0, pk.right_wall + 1.0
+    rows = np.sort(z)
+    gaps = np.flatnonzero(np.diff(rows) > 2 * ker.cutoff + 0.05)
+    assert len(gaps) >= 5
+    particle, _, wall_force = sol.boundary_contacts()
+    for g in gaps[1::2]:
+        z0 = 0.5 * (rows[g] + rows[g + 1])
+        above = z > z0
+        expect = sol.external_forces[above].sum(axis=0) + wall_force[above[particle]].sum(axis=0)
+        flux = line_flux(con, z0, xlo, xhi, ker)
+        scale = np.abs(sol.external_forces).sum()
+        assert np.max(np.abs(flux[:, 1] - expect)) < 1e-9 * scale, z0
+
+
+def test_packing_flux_any_height_and_asymmetric_stress(packing_solution):
+    """At any height (a wide kernel overlapping the centres) the flux is the smeared
+    point forces above the line, and the frictional stress is returned whole: its
+    ``xz`` and ``zx`` components differ."""
+    sol = packing_solution
+    ker = kernel("gaussian", 1.0)
+    con = contacts(sol)
+    at, F = all_point_forces(sol)
+    pk = sol.network
+    xlo, xhi = pk.left_wall - 4.0, pk.right_wall + 4.0
+    scale = np.abs(sol.external_forces).sum()
+    for z0 in (1.3, 3.7, 5.2):
+        flux = line_flux(con, z0, xlo, xhi, ker)
+        frac = np.array([cumulative_marginal(ker, z0 - zc) for zc in at[:, 1]])
+        expect = -(F * frac[:, None]).sum(axis=0)
+        assert np.max(np.abs(flux[:, 1] - expect)) < 1e-9 * scale, z0
+    pts = np.column_stack([np.linspace(-8, 8, 33), np.full(33, 4.0)])
+    full = compare.coarse_grain(sol, pts, width=1.0, full=True)
+    short = compare.coarse_grain(sol, pts, width=1.0)
+    assert np.allclose(short, full[:, [0, 1, 0], [0, 1, 1]], rtol=0, atol=1e-12 * np.abs(full).max())
+    assert np.abs(full[:, 0, 1] - full[:, 1, 0]).max() > 1e-4 * np.abs(full).max()

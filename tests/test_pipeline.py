@@ -160,3 +160,33 @@ def test_slab_run_slab_crossover_and_compare_crossover_agree(tmp_path, capsys):
         assert float(ds[m]) == pytest.approx(row[m], rel=1e-12), m
         assert float(t[m][0]) == pytest.approx(row[m], rel=1e-12), m
     assert "err_bulk" in res.summary() and measures.DESCRIPTIONS["err_bulk"] in res.summary()
+
+
+def test_a_frictional_packing_goes_through_the_pipeline():
+    """A packing is a network of the pipeline: its equivalent slab spans its floor-contact
+    centres to its top layer and its wall-contact centres, the floor shares tile that
+    width, the micro floor profile carries the whole floor force, and the distances are
+    computed from the full contact forces."""
+    import micro
+    from compare import pipeline as P
+    from micro.equivalent import floor_share
+
+    pk = micro.hexagonal_packing(21, 9, seed=3)
+    pr = P.Pairing(continuum=P.ContinuumPlan("series"), coarse_grain=P.CoarseGrainPlan(1.0),
+                   load=P.LoadPlan("point", 20.0, 60.0, gravity=1.0, increments=4), floor_points=401,
+                   measures=("err_floor", "err_cg"))
+    out = P.run(pr, network=pk)
+    z = pk.positions[:, 1]
+    assert out.slab.height == pytest.approx(z[pk.top_particles].mean() - z[pk.floor_particles].mean(), rel=1e-12)
+    share = floor_share(pk, out.floor["x_contact"])
+    assert share.sum() == pytest.approx(out.slab.width, rel=1e-12)
+    assert np.all(share > 0)
+    fz = out.floor["fz_contact"]
+    # the floor carries the weight and the load less what the frictional side walls hold
+    particle, point, fb = out.sol.boundary_contacts()
+    side = point[:, 1] > 1e-9
+    ext_z = -(pk.weight.sum() + 20.0 * np.sin(np.radians(60.0)))
+    assert fz.sum() == pytest.approx(ext_z + fb[side, 1].sum(), abs=1e-9 * abs(ext_z))
+    assert 0 < fb[side, 1].sum() < 0.2 * abs(ext_z)
+    assert out.sol.info["increments"] and "err_floor" in out.distances
+    assert 0 < out.measure("err_floor") < 1 and 0 < out.measure("err_cg") < 1
