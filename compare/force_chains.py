@@ -1,36 +1,49 @@
 """How much of the load do the strong forces carry?  Slice by slice through the depth.
 
-The seed (Fig. "forcechainspercent") cuts a packing by horizontal lines and finds that
-the forces larger than the mean carry about 80 % of the applied vertical force.  Here:
-for a cut at height ``z`` the bonds crossing it (one end below, one above) transmit the
-vertical force ``sum T n_z`` (``T`` tension positive, ``n`` the unit vector from the lower
-to the upper particle: a compressed bond pushes the lower particle down).  The fraction
-carried by the strong bonds is
+The paper cuts a packing by horizontal lines and finds that the forces larger than the
+mean carry about 80 % of the applied vertical force (an exponential force distribution
+would give 2/e).  Here: for a cut at height ``z`` the contacts crossing it (one
+particle below, one above) transmit the vertical force ``sum F_z``, ``F`` the full
+contact force (normal + tangential for packings; ``T n`` for central springs, ``T``
+tension positive, ``n`` from the lower to the upper particle) that the upper particle
+exerts on the lower one (a compressed contact pushes the lower particle down).  With
+``F_load(z)`` the vertical external force on the particles above the cut (point force,
+uniform top load, weight),
 
-    ``strong(z) = sum_{crossing, |T| > mean} T n_z / F_z``
+    ``strong(z) = sum_{crossing, |F| > mean} F_z / F_load(z)``,
 
-with ``F_z`` the total vertical external force above the cut, and ``total(z)`` the same
-sum over all crossing bonds (1 when no wall carries vertical force).  ``mean`` is the
-mean ``|T|`` over all force-carrying bonds of the network (``"global"``, the seed's
-choice) or over the bonds crossing that cut (``"slice"``).
+``total(z)`` the same sum over all crossing contacts and ``wall(z)`` the vertical force
+the side walls take from the particles above the cut over ``F_load(z)``, so that
+``total + wall = 1`` in every slice (balance of the particles above the cut; ``wall = 0``
+for frictionless or roller walls of a lattice).  ``mean`` is the mean ``|F|`` over all
+force-carrying particle contacts (``"global"``, the paper's choice) or over those crossing
+that cut (``"slice"``).  The strong forces alone are not in balance: ``strong`` need not
+be constant through the depth.
+
+:func:`strong_directions` is the histogram of the strong contacts' directions (angle
+of the line of centres from the horizontal, folded to ``(-90, 90]``), weighted by
+``|F|``: chains along the lattice directions (0, ±60°) or along ±30° and 90° show up as
+its peaks.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+import micro
 from core import checks
 from core import figures as fs
 from core.figures import save_figure
+from micro.contact import contact_forces
 
 
 @dataclass(frozen=True)
 class ForceFraction:
     """Per cut: ``z`` (height of the cut, diameters), ``depth`` (below the top-row
-    centres), ``total`` and ``strong`` fractions of the vertical load above the cut,
-    ``n_crossing`` and ``n_strong`` bonds."""
+    centres), ``total``, ``strong`` and ``wall`` fractions of the vertical load above
+    the cut (module docstring), ``n_crossing`` and ``n_strong`` contacts."""
 
     z: np.ndarray
     depth: np.ndarray
@@ -39,6 +52,7 @@ class ForceFraction:
     n_crossing: np.ndarray
     n_strong: np.ndarray
     label: str = ""
+    wall: np.ndarray = field(default=None)
 
     def mean_strong(self, skip_top=1):
         """Average strong fraction over the cuts (without the ``skip_top`` topmost)."""
@@ -46,54 +60,170 @@ class ForceFraction:
         return float(np.mean(s)) if s.size else float("nan")
 
 
+def contact_vectors(sol):
+    """The particle contacts of a micro solution as force vectors.
+
+    Returns
+    -------
+    lower, upper : (C,) int
+        The lower and the upper particle of every contact (by centre height).
+    force : (C, 2)
+        Force the upper particle exerts on the lower one (mean weights): ``T n`` for a
+        central spring, the full contact force (normal + tangential) for a packing.
+    """
+    net = sol.network
+    pos = np.asarray(net.positions, dtype=np.float64)
+    ct = getattr(sol, "contacts", None)
+    if ct is not None and hasattr(ct, "n_pairs"):  # a packing: the full contact force
+        m = ct.n_pairs
+        F = contact_forces(ct, sol.contact_normal_forces, sol.contact_tangential_forces)[:m]  # on i from j
+        i, j = ct.i[:m], ct.j[:m]
+    else:
+        T = np.asarray(getattr(sol, "bond_forces", None), dtype=np.float64)
+        if T.ndim != 1 or T.shape[0] != net.bonds.shape[0]:
+            raise ValueError("the solution carries no bond forces")
+        i, j = net.bonds[:, 0], net.bonds[:, 1]
+        d = pos[j] - pos[i]
+        F = T[:, None] * d / np.hypot(d[:, 0], d[:, 1])[:, None]  # on i from j (tension pulls i to j)
+    swap = pos[i, 1] > pos[j, 1]
+    lower, upper = np.where(swap, j, i), np.where(swap, i, j)
+    return lower, upper, np.where(swap[:, None], -F, F)
+
+
+def cut_fractions(z_lower, z_upper, force_z, magnitude, cuts, load_above, threshold, wall_above=None):
+    """Fractions of the load through horizontal cuts, from arrays (module docstring).
+
+    Parameters
+    ----------
+    z_lower, z_upper : (C,) heights of the lower and upper particle of every contact.
+    force_z : (C,) vertical force the upper particle exerts on the lower one.
+    magnitude : (C,) ``|F|`` of every contact (what "strong" compares).
+    cuts : (K,) heights of the cuts.
+    load_above : (K,) vertical external force on the particles above each cut.
+    threshold : float or (K,)
+        Contacts with ``magnitude > threshold`` are strong.
+    wall_above : (K,), optional
+        Vertical force the walls exert on the particles above each cut.
+
+    Returns
+    -------
+    total, strong, wall : (K,) fractions (NaN where ``load_above`` is 0);
+    n_crossing, n_strong : (K,) counts.
+    """
+    cuts = np.asarray(cuts, dtype=np.float64)
+    cross = (np.asarray(z_lower)[None, :] < cuts[:, None]) & (np.asarray(z_upper)[None, :] > cuts[:, None])
+    thr = np.broadcast_to(np.asarray(threshold, dtype=np.float64), cuts.shape)
+    strong_mask = cross & (np.asarray(magnitude)[None, :] > thr[:, None])
+    fz = np.asarray(force_z, dtype=np.float64)
+    load_above = np.asarray(load_above, dtype=np.float64)
+    wall_above = np.zeros_like(cuts) if wall_above is None else np.asarray(wall_above, dtype=np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = np.where(load_above != 0, load_above, np.nan)
+        return (cross @ fz) / den, (strong_mask @ fz) / den, -wall_above / den, cross.sum(axis=1), \
+            strong_mask.sum(axis=1)
+
+
+def _default_cuts(net):
+    pos = net.positions
+    row = getattr(net, "row", None)
+    if row is not None:
+        zr = np.array([pos[row == k, 1].mean() for k in range(int(row.max()) + 1)])
+    else:  # a packing: one cut per mean layer thickness between the lowest and highest centre
+        z = pos[:, 1]
+        n = max(int(round((z.max() - z.min()) / (np.sqrt(3.0) / 2))), 1)
+        zr = np.linspace(z.min(), z.max(), n + 1)
+    return 0.5 * (zr[1:] + zr[:-1])
+
+
 def strong_force_fraction(sol, mean="global", cuts=None, label="") -> ForceFraction:
     """Fraction of the vertical load carried by forces larger than the mean, per cut.
 
     Parameters
     ----------
-    sol : micro solution (``network``, ``bond_forces``, ``external_forces``)
+    sol : micro solution (``network``, ``bond_forces``, ``external_forces``), lattice
+        or packing (the full contact force, normal + tangential).
     mean : {"global", "slice"}
     cuts : array of heights, optional
-        Default: midway between consecutive particle rows (for lattices; the mean row
-        heights for disordered ones).
+        Default: midway between consecutive particle rows (lattices; the mean row
+        heights for disordered ones), or one cut per ``sqrt(3)/2`` of height (packings).
     """
     checks.choice("mean", mean, ("global", "slice"))
     net = sol.network
-    T = np.asarray(getattr(sol, "bond_forces", None) if sol is not None else None, dtype=float)
-    if T.ndim != 1 or T.shape[0] != net.bonds.shape[0]:
-        raise ValueError("the solution carries no bond forces")
-    pos = net.positions
-    zi, zj = pos[net.bonds[:, 0], 1], pos[net.bonds[:, 1], 1]
-    lo, hi = np.minimum(zi, zj), np.maximum(zi, zj)
-    d = pos[net.bonds[:, 1]] - pos[net.bonds[:, 0]]
-    nz = np.abs(d[:, 1]) / np.hypot(d[:, 0], d[:, 1])  # from lower to upper: n_z >= 0
-    if cuts is None:
-        row = getattr(net, "row", None)
-        if row is not None:
-            zr = np.array([pos[row == k, 1].mean() for k in range(int(row.max()) + 1)])
-        else:
-            zr = np.unique(np.round(pos[:, 1], 6))
-        cuts = 0.5 * (zr[1:] + zr[:-1])
-    cuts = np.asarray(cuts, dtype=float)
-    ext = np.asarray(sol.external_forces, dtype=float)
-    carrying = T != 0
-    gmean = np.abs(T[carrying]).mean() if carrying.any() else 0.0
-    cross = (lo[None, :] < cuts[:, None]) & (hi[None, :] > cuts[:, None])  # (ncut, B)
-    fz = T * nz
-    total = cross @ fz
+    pos = np.asarray(net.positions, dtype=np.float64)
+    lower, upper, F = contact_vectors(sol)
+    mag = np.hypot(F[:, 0], F[:, 1])
+    cuts = _default_cuts(net) if cuts is None else checks.finite_array("cuts", cuts, shape=(None,))
+    zl, zu = pos[lower, 1], pos[upper, 1]
+    carrying = mag > 0
     if mean == "global":
-        thr = np.full(len(cuts), gmean)
+        thr = mag[carrying].mean() if carrying.any() else 0.0
     else:
-        cnt = np.maximum((cross & carrying).sum(axis=1), 1)
-        thr = (cross * np.abs(T)).sum(axis=1) / cnt
-    strong_mask = cross & (np.abs(T)[None, :] > thr[:, None])
-    strong = strong_mask @ fz
-    above = (pos[:, 1][None, :] > cuts[:, None]) @ ext[:, 1]  # vertical load above each cut
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tot_f = np.where(above != 0, total / above, np.nan)
-        str_f = np.where(above != 0, strong / above, np.nan)
-    top = pos[net.top_particles, 1].mean() if hasattr(net, "top_particles") else pos[:, 1].max()
-    return ForceFraction(cuts, top - cuts, tot_f, str_f, cross.sum(axis=1), strong_mask.sum(axis=1), label)
+        cross = (zl[None, :] < cuts[:, None]) & (zu[None, :] > cuts[:, None]) & carrying[None, :]
+        thr = (cross * mag).sum(axis=1) / np.maximum(cross.sum(axis=1), 1)
+    ext = np.asarray(sol.external_forces, dtype=np.float64)
+    above = pos[:, 1][None, :] > cuts[:, None]  # (K, N)
+    load_above = above @ ext[:, 1]
+    wall_above = np.zeros_like(cuts)
+    bc = getattr(sol, "boundary_contacts", None)
+    if callable(bc):
+        particle, _, fb = bc()
+        particle = np.asarray(particle, dtype=np.int64)
+        if particle.size:
+            wall_above = above[:, particle] @ np.asarray(fb, dtype=np.float64)[:, 1]
+    total, strong, wall, nc, ns = cut_fractions(zl, zu, F[:, 1], mag, cuts, load_above, thr, wall_above)
+    tp = getattr(net, "top_particles", None)
+    top = pos[tp, 1].mean() if tp is not None else pos[:, 1].max()
+    return ForceFraction(cuts, top - cuts, total, strong, nc, ns, label, wall)
+
+
+@dataclass(frozen=True)
+class DirectionHistogram:
+    """Directions of the strong contacts: ``edges`` (bins + 1,) degrees from the
+    horizontal in ``[-90, 90]``; ``strong`` (bins,) the ``|F|``-weighted share of the
+    strong contacts per bin (sums to 1); ``all`` the same for every force-carrying
+    contact; ``threshold`` the mean ``|F|``."""
+
+    edges: np.ndarray
+    strong: np.ndarray
+    all: np.ndarray
+    threshold: float
+    label: str = ""
+
+    @property
+    def centres(self) -> np.ndarray:
+        return 0.5 * (self.edges[1:] + self.edges[:-1])
+
+    def share_near(self, angles, tolerance=5.0) -> float:
+        """Share of the strong weight within ``tolerance`` degrees of any of ``angles``
+        (folded like the histogram)."""
+        c = self.centres
+        a = np.asarray(angles, dtype=np.float64)
+        d = np.abs(((c[:, None] - a[None, :]) + 90.0) % 180.0 - 90.0)
+        return float(self.strong[(d <= tolerance).any(axis=1)].sum())
+
+
+def strong_directions(sol, bins=36, label="") -> DirectionHistogram:
+    """The ``|F|``-weighted histogram of the directions of the strong (``|F| > mean``)
+    particle contacts (module docstring); ``bins`` equal bins over ``(-90, 90]``."""
+    bins = checks.integer("bins", bins, low=2)
+    pos = np.asarray(sol.network.positions, dtype=np.float64)
+    lower, upper, F = contact_vectors(sol)
+    mag = np.hypot(F[:, 0], F[:, 1])
+    carrying = mag > 0
+    if not carrying.any():
+        raise ValueError("the solution carries no contact forces")
+    thr = float(mag[carrying].mean())
+    d = pos[upper] - pos[lower]
+    ang = np.degrees(np.arctan2(d[:, 1], d[:, 0]))  # lower -> upper: in [0, 180]
+    ang = np.where(ang > 90.0, ang - 180.0, ang)  # folded to (-90, 90]
+    # offset the edges by half a bin so that 0, +-30, +-60, 90 fall on bin centres when bins | 180/30
+    edges = np.linspace(-90.0, 90.0, bins + 1) + 90.0 / bins
+    ang = np.where(ang > edges[-1], ang - 180.0, ang)
+    ang = np.where(ang < edges[0], ang + 180.0, ang)
+    strong = carrying & (mag > thr)
+    hs, _ = np.histogram(ang[strong], edges, weights=mag[strong])
+    ha, _ = np.histogram(ang[carrying], edges, weights=mag[carrying])
+    return DirectionHistogram(edges, hs / hs.sum(), ha / ha.sum(), thr, label)
 
 
 def study(rows=40, columns=61, disorder=(0.0, 0.05, 0.1), load="point", seed=1, mean="global"):
@@ -101,8 +231,6 @@ def study(rows=40, columns=61, disorder=(0.0, 0.05, 0.1), load="point", seed=1, 
     :func:`micro.triangular_lattice`), under a point force (``load="point"``) or a
     uniform load on the top row (``"uniform"``, the seed's case).  Returns a list of
     :class:`ForceFraction`."""
-    import micro
-
     checks.choice("load", load, ("point", "uniform"))
     out = []
     for dis in disorder:

@@ -1,0 +1,61 @@
+"""Force chains measured: the load fraction of the strong forces through the depth and
+the directions of the strong contacts, for lattices and frictional packings."""
+
+import math
+
+import numpy as np
+import pytest
+
+import micro
+from compare.force_chains import cut_fractions, strong_directions, strong_force_fraction
+
+
+@pytest.fixture(scope="module")
+def frictional():
+    pk = micro.hexagonal_packing(21, 11, seed=5)
+    return micro.solve(pk, force=30.0, angle=60.0, floor="rigid", walls="roller", increments=4)
+
+
+def test_all_contacts_and_walls_carry_the_load_above_every_cut(frictional):
+    """A frictional packing (full contact force, frictional side walls): in every slice
+    the crossing contacts plus the walls above carry the whole vertical load above, to
+    round-off; the walls take a share, the strong contacts most of it."""
+    ff = strong_force_fraction(frictional)
+    assert len(ff.z) >= 8
+    assert np.max(np.abs(ff.total + ff.wall - 1.0)) < 1e-10
+    assert np.max(np.abs(ff.wall)) > 1e-3
+    assert np.all((ff.strong > 0.3) & (ff.strong < ff.total + 1e-12))
+    sl = strong_force_fraction(frictional, mean="slice")
+    assert np.max(np.abs(sl.total + sl.wall - 1.0)) < 1e-10
+
+
+def test_frictionless_walls_leave_the_whole_load_to_the_contacts():
+    pk = micro.hexagonal_packing(21, 11, seed=5, friction=0.0, wall_friction=0.0, kt=0.0)
+    sol = micro.solve(pk, force=30.0, angle=90.0)
+    ff = strong_force_fraction(sol)
+    assert np.max(np.abs(ff.wall)) < 1e-12
+    assert np.max(np.abs(ff.total - 1.0)) < 1e-10
+
+
+def test_an_exponential_force_distribution_gives_two_over_e():
+    """Forces with P(f) = exp(-f) (mean 1) all crossing one cut vertically: those above
+    the mean carry int_1^inf f e^-f df = 2/e of the load (quantiles of the distribution,
+    so the sum is a midpoint rule of that integral)."""
+    n = 200_000
+    f = -np.log1p(-(np.arange(n) + 0.5) / n)
+    total, strong, wall, nc, ns = cut_fractions(np.zeros(n), np.ones(n), -f, f, [0.5], [-f.sum()], f.mean())
+    assert total[0] == pytest.approx(1.0, abs=1e-12)
+    assert abs(strong[0] - 2 / math.e) < 1e-4
+    assert ns[0] == pytest.approx(n / math.e, rel=1e-3)  # P(f > 1) = 1/e
+
+
+def test_strong_directions_of_a_near_crystal_follow_the_lattice(frictional):
+    """In a slightly polydisperse triangular packing every contact lies along 0 or
+    +-60 degrees: the histogram puts its weight there, none near +-30 or 90."""
+    h = strong_directions(frictional, bins=36)
+    assert h.strong.sum() == pytest.approx(1.0, abs=1e-12) and h.all.sum() == pytest.approx(1.0, abs=1e-12)
+    assert h.share_near([0.0, 60.0, -60.0], tolerance=5.0) > 0.99
+    assert h.share_near([30.0, -30.0, 90.0], tolerance=5.0) < 1e-12
+    np.testing.assert_allclose(h.centres[[0, -1]], [-85.0, 90.0])
+    with pytest.raises(ValueError, match="bins"):
+        strong_directions(frictional, bins=1)
