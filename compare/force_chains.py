@@ -15,7 +15,11 @@ uniform top load, weight),
 ``total(z)`` the same sum over all crossing contacts and ``wall(z)`` the vertical force
 the side walls take from the particles above the cut over ``F_load(z)``, so that
 ``total + wall = 1`` in every slice (balance of the particles above the cut; ``wall = 0``
-for frictionless or roller walls of a lattice).  ``mean`` is the mean ``|F|`` over all
+for frictionless or roller walls of a lattice).  The lid of a compressed packing
+(:data:`micro.packing.TOP` contacts) is its load on the top layer: its force counts in
+``F_load``, not in ``wall``; :func:`micro.resting_state` makes a solution of a packing at
+rest (the paper's frictionless system: disks between side walls and a floor, pressed
+from above, no gravity).  ``mean`` is the mean ``|F|`` over all
 force-carrying particle contacts (``"global"``, the paper's choice) or over those crossing
 that cut (``"slice"``).  The strong forces alone are not in balance: ``strong`` need not
 be constant through the depth.
@@ -37,6 +41,7 @@ from core import checks
 from core import figures as fs
 from core.figures import save_figure
 from micro.contact import contact_forces
+from micro.packing import TOP
 
 
 @dataclass(frozen=True)
@@ -169,7 +174,14 @@ def strong_force_fraction(sol, mean="global", cuts=None, label="") -> ForceFract
         particle, _, fb = bc()
         particle = np.asarray(particle, dtype=np.int64)
         if particle.size:
-            wall_above = above[:, particle] @ np.asarray(fb, dtype=np.float64)[:, 1]
+            fbz = np.asarray(fb, dtype=np.float64)[:, 1]
+            ct = getattr(sol, "contacts", None)
+            lid = np.zeros(particle.size, dtype=bool)
+            if ct is not None and hasattr(ct, "side"):
+                lid = ct.side[ct.n_pairs:] == TOP  # boundary_contacts come in wall-contact order
+            # the lid of a compressed packing is its load on the top layer, not a wall
+            load_above = load_above + above[:, particle[lid]] @ fbz[lid]
+            wall_above = above[:, particle[~lid]] @ fbz[~lid]
     total, strong, wall, nc, ns = cut_fractions(zl, zu, F[:, 1], mag, cuts, load_above, thr, wall_above)
     tp = getattr(net, "top_particles", None)
     top = pos[tp, 1].mean() if tp is not None else pos[:, 1].max()

@@ -25,7 +25,7 @@ from .equivalent import equivalent_slab
 from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilute_bonds, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
-from .friction import PackingInstabilityError, PackingSolution, solve, solve_packing
+from .friction import PackingInstabilityError, PackingSolution, resting_state, solve, solve_packing
 from .hexpack import hexagonal_packing
 from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution
@@ -34,7 +34,7 @@ from .tensionless import NoTensionlessEquilibriumError
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
-    "NoTensionlessEquilibriumError", "Packing", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
+    "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
     "effective_moduli", "effective_stiffness", "ensemble_moduli", "EnsembleModuli",
 ]

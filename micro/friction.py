@@ -286,9 +286,37 @@ class PackingSolution:
         return start.reshape(-1, 2), vec.reshape(-1, 2), force.reshape(-1, 2)
 
 
+def resting_state(pk: Packing) -> PackingSolution:
+    """The resting state of a packing as a solution (no load added, no displacement):
+    its contact forces as the engine left them, its weight as the external force, the
+    lid of a compressed packing among the wall contacts.  What the tools that read a
+    solution (force chains, coarse-graining) read of an unloaded packing.
+
+    ``info["residual"]`` is the largest unbalanced force or torque over the largest
+    weight or contact force (the engine's rest tolerance, not round-off)."""
+    if not isinstance(pk, Packing):
+        raise ValueError(f"pk must be a micro.Packing, got {type(pk).__name__}")
+    ct = contacts(pk)
+    fn = np.concatenate([pk.normal_forces, pk.wall_normal_forces]).astype(np.float64)
+    ft = np.concatenate([pk.tangential_forces, pk.wall_tangential_forces]).astype(np.float64)
+    mu = np.where(ct.side < 0, pk.friction, pk.wall_friction).astype(np.float64)
+    state = np.where(fn < 0, STICK, OPEN).astype(np.int8)
+    state[(state == STICK) & (np.abs(ft) >= mu * np.abs(fn) * (1 - 1e-9)) & (mu > 0)] = SLIP
+    N = pk.n_particles
+    ext = np.zeros((N, 2))
+    ext[:, 1] = -pk.gravity * np.asarray(pk.weight, dtype=np.float64)
+    sol = PackingSolution(network=pk, displacements=np.zeros((N, 2)), rotations=np.zeros(N),
+                          contact_normal_forces=fn, contact_tangential_forces=ft, state=state, friction=mu,
+                          rattlers=np.zeros(0, dtype=np.int64), external_forces=ext, load_particle=pk.load_particle,
+                          contacts=ct, info=dict(method="resting state", increments=[]))
+    scale = max(float(np.abs(fn).max(initial=0.0)), float(np.abs(ext).max(initial=0.0)), 1e-300)
+    sol.info["residual"] = float(np.abs(sol._generalised()).max(initial=0.0) / scale)
+    return sol
+
+
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, load_particle=None, method="auto", solver="auto", max_iterations=40,
+                  increments=10, top_force=0.0, load_particle=None, method="auto", solver="auto", max_iterations=40,
                   max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
@@ -308,6 +336,9 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         Weight per unit mass (>= 0); default the packing's own (the one it rests under).
     increments : int
         Equal load increments from 0 to the full force (>= 1).
+    top_force : float
+        A uniform downward force on every particle of ``pk.top_particles`` (mean particle
+        weights each, >= 0), ramped with the point force.
     load_particle : int, optional
         Default ``pk.load_particle``.
     method : {"auto", "newton"}
@@ -348,6 +379,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     gravity = pk.gravity if gravity is None else gravity
     gravity = checks.nonnegative("gravity", gravity)
     increments = checks.integer("increments", increments, low=1)
+    top_force = checks.nonnegative("top_force", top_force)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1)
     max_halvings = checks.integer("max_halvings", max_halvings, low=0)
     rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)
@@ -399,10 +431,13 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     grav[~alive] = 0.0
     point = np.zeros((N, 2))
     point[lp] = fvec
-    scale = max(float(force), gravity * float(weight.max(initial=0.0)))
+    top = np.asarray(pk.top_particles, dtype=np.int64)
+    point[top[alive[top]], 1] -= top_force
+    scale = max(float(force), float(top_force), gravity * float(weight.max(initial=0.0)))
     if scale == 0.0:
         scale = max(float(np.abs(fn0).max(initial=0.0)), 1.0)
     info = dict(floor=floor, walls=walls, force=float(force), angle=float(angle), gravity=gravity,
+                top_force=float(top_force),
                 n_particles=N, n_contacts=int(use.sum()), n_rattlers=int(len(rattlers)),
                 dropped_load=float(gravity * weight[~alive].sum()))
     frictional = kt > 0 and np.any(mu[use] > 0)

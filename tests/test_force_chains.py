@@ -59,3 +59,33 @@ def test_strong_directions_of_a_near_crystal_follow_the_lattice(frictional):
     np.testing.assert_allclose(h.centres[[0, -1]], [-85.0, 90.0])
     with pytest.raises(ValueError, match="bins"):
         strong_directions(frictional, bins=1)
+
+
+def test_a_uniform_top_load_on_a_frictional_packing():
+    """``top_force`` pushes every top-layer particle down; the slices balance it (with the
+    weight) to round-off, and a negative one is refused by name."""
+    pk = micro.hexagonal_packing(21, 11, seed=5)
+    sol = micro.solve(pk, force=0.0, top_force=5.0, increments=2)
+    ext = sol.external_forces.sum(axis=0)
+    assert ext[1] == pytest.approx(-(pk.weight.sum() + 5.0 * len(pk.top_particles)), rel=1e-13)
+    ff = strong_force_fraction(sol)
+    assert np.max(np.abs(ff.total + ff.wall - 1.0)) < 1e-10
+    with pytest.raises(ValueError, match="top_force"):
+        micro.solve(pk, force=0.0, top_force=-1.0)
+
+
+def test_resting_state_is_the_packing_at_rest():
+    """A packing's own resting state as a solution: no displacement, its weight as the
+    load, balanced as the packing is, and measured like any solution."""
+    pk = micro.hexagonal_packing(21, 11, seed=5)
+    rest = micro.resting_state(pk)
+    force, torque = pk.balance()
+    scale = np.abs(pk.normal_forces).max()
+    assert rest.info["residual"] == pytest.approx(max(np.abs(force).max(), np.abs(torque).max()) / scale, rel=1e-6,
+                                                  abs=1e-13)
+    assert rest.info["residual"] < 1e-10
+    np.testing.assert_array_equal(rest.bond_forces, pk.normal_forces)
+    ff = strong_force_fraction(rest)
+    assert np.max(np.abs(ff.total + ff.wall - 1.0)) < 1e-9
+    with pytest.raises(ValueError, match="pk"):
+        micro.resting_state(micro.triangular_lattice(5, 4))
