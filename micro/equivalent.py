@@ -146,11 +146,15 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     """
     if walls not in WALL_KINDS:
         raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
-    if isinstance(net, Packing) and not isinstance(moduli, Material) and moduli == "lattice":
+    if isinstance(net, Packing):
+        if not isinstance(moduli, Material) and moduli != "lattice":
+            raise ValueError(f"moduli: a packing has the isotropic estimate ('lattice') or a given Material, "
+                             f"got {moduli!r}")
         # the isotropic affine estimate of the module docstring (packings have no K1, K2)
         k = packing_stiffness(net)
         return slab_of(equivalent_width(net), equivalent_height(net), k, k, floor_model(floor), walls,
-                       one_sided=one_sided, gravity=gravity)
+                       one_sided=one_sided, gravity=gravity,
+                       material=moduli if isinstance(moduli, Material) else None)
     if isinstance(moduli, Material):
         material = moduli
     else:
