@@ -14,6 +14,8 @@ import importlib
 import sys
 import warnings
 
+from micro.active_set import ActiveSetConvergenceError, ActiveSetCyclingError
+
 from . import __version__
 
 #: Subcommand modules, in the order ``slab --help`` lists them.
@@ -22,7 +24,6 @@ COMMANDS = ["cmd_green", "cmd_run", "cmd_sweep", "cmd_crossover", "cmd_tradeoff"
 
 class UserError(Exception):
     """Bad input on the command line or in a scene file: reported, exit code 2."""
-
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
@@ -67,7 +68,6 @@ def _run(args) -> int:
     except RuntimeError as exc:
         # a one-sided network with no stable state (no gravity pre-stress) is a scene that
         # cannot be solved as given: the solver's own message, on one line, not a traceback
-        from micro.active_set import ActiveSetConvergenceError, ActiveSetCyclingError
 
         if isinstance(exc, (ActiveSetCyclingError, ActiveSetConvergenceError)):
             print(f"slab {args.command}: error: {exc}", file=sys.stderr)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import sys
 
-from . import clitools
+from . import clitools, crossover, study
+from .cmd_run import _safe
 
 
 def register(sub):
@@ -27,8 +28,6 @@ def register(sub):
 
 
 def main(args) -> int:
-    from . import crossover, study
-    from .cmd_run import _safe
 
     scene = clitools.load_scene(args)
     rows = None

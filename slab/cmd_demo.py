@@ -5,7 +5,8 @@ from __future__ import annotations
 import sys
 import time
 
-from . import clitools
+from . import clitools, crossover, scene, study
+from .cmd_crossover import report
 
 #: Sizes of the demo: small enough for < 2 minutes on 2 cores, large enough to see the
 #: difference fall.
@@ -24,8 +25,6 @@ def register(sub):
 
 
 def main(args) -> int:
-    from . import crossover, scene, study
-    from .cmd_crossover import report
 
     t0 = time.perf_counter()
     sc = scene.load(scene.default_scene_path())

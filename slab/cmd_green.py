@@ -18,7 +18,13 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from continuum import Floor, Material, PointForce, Slab, series, solve
+from core import checks
 from core import figures as fs
+
+from .study import check_out_dir
 
 
 def register(sub):
@@ -53,7 +59,6 @@ def register(sub):
 
 
 def _material(args):
-    from continuum import Material
 
     lattice = [args.K1, args.K2]
     iso = [args.E, args.nu]
@@ -76,7 +81,6 @@ def _material(args):
 
 
 def _floor(args):
-    from continuum import Floor
 
     if args.floor == "winkler":
         if args.kn is None:
@@ -88,11 +92,7 @@ def _floor(args):
 
 
 def main(args) -> int:
-    import numpy as np
 
-    from continuum import PointForce, Slab, series, solve
-    from core import checks
-    from slab.study import check_out_dir
 
     slab = Slab(width=args.width, height=args.height, material=_material(args), floor=_floor(args), walls=args.walls)
     force = PointForce(magnitude=args.force, angle=args.angle)

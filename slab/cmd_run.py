@@ -6,6 +6,9 @@ import json
 import time
 
 from . import clitools
+from .plan import make_plan
+from .run import execute, figures
+from .study import Point, stamp as _stamp, write_atomic, write_text_atomic
 
 
 def register(sub):
@@ -20,9 +23,6 @@ def register(sub):
 
 
 def main(args) -> int:
-    from .plan import make_plan
-    from .run import execute, figures
-    from .study import Point, stamp as _stamp, write_atomic, write_text_atomic
 
     scene = clitools.load_scene(args)
     plan = make_plan(scene)

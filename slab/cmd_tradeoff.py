@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from . import clitools
+from .cmd_run import _safe
+from .study import parse_values, write_atomic, write_text_atomic
+from .tradeoff import ERRORS, Knobs, measure, plot
 
 
 def _floats(text):
-    from .study import parse_values
 
     return tuple(float(v) for v in parse_values(text, name="tradeoff knob"))
 
@@ -30,9 +32,6 @@ def register(sub):
 def main(args) -> int:
     import xarray as xr
 
-    from .cmd_run import _safe
-    from .study import write_atomic, write_text_atomic
-    from .tradeoff import ERRORS, Knobs, measure, plot
 
     scene = clitools.load_scene(args)
     if "continuum" not in scene.models:
