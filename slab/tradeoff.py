@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from compare import measures, pipeline
+from continuum import series, solve
 from core import figures as fs
 
 from .plan import continuum_slab, make_plan
@@ -59,8 +60,6 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
     """Run every configuration; returns ``(table DataFrame, reference name)``."""
     import pandas as pd
     from tqdm.auto import tqdm
-
-    from continuum import series, solve
 
     pr = make_plan(scene).pairing
     net = pr.micro.build() if pr.micro is not None else None

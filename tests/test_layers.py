@@ -46,3 +46,25 @@ def test_core_imports_nothing_of_the_project():
         for lineno, module in _imports(path):
             top = module.split(".")[0]
             assert top not in RANK or top == "core", f"{path.name}:{lineno} imports {module}"
+
+
+def test_no_function_local_imports_of_project_modules():
+    """Project modules are imported at module level, so the import graph the layer test
+    reads is the whole graph (no cycle hidden inside a function)."""
+    local = []
+    for package in LAYERS:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            tree = ast.parse(path.read_text(), filename=str(path))
+            for fn in ast.walk(tree):
+                if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    continue
+                for node in ast.walk(fn):
+                    if isinstance(node, ast.ImportFrom):
+                        names = [node.module or ""] if node.level == 0 else ["." * node.level]
+                    elif isinstance(node, ast.Import):
+                        names = [a.name for a in node.names]
+                    else:
+                        continue
+                    if any(n.startswith(".") or n.split(".")[0] in RANK for n in names):
+                        local.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not local, "function-local imports of project modules:\n" + "\n".join(local)
