@@ -56,7 +56,7 @@ from core import checks
 
 from .lattice import ROW_SPACING, bond_keep_mask, triangular_lattice
 from .linsolve import factorize, resolve_method
-from .network import HORIZONTAL, Network
+from .network import Network
 from .packing import Packing
 
 BOUNDARIES = ("auto", "periodic", "fixed")

@@ -84,7 +84,6 @@ def table_dataset(df, swept: list, attrs: dict | None = None):
     (from :func:`column_attrs`) describe the results; the others get the toolkit's own
     description (:func:`slab.study.variables.describe`).
     """
-    import xarray as xr
 
     swept = [k for k in swept if k in df.columns]
     names = _names(df.columns, swept)
