@@ -190,7 +190,7 @@ def test_halving_is_reported(pk):
     (dict(force=-1.0), "force"), (dict(increments=0), "increments"), (dict(gravity=-1.0), "gravity"),
     (dict(method="dr"), "method"), (dict(max_displacement=0.0), "max_displacement"),
     (dict(one_sided=False), "one_sided"), (dict(solver="amg"), "solver"),
-    (dict(force=0.0, top_force=1.0), "top_force: not an option of micro.solve for a packing"),  # was a TypeError
+    (dict(force=0.0, top_force=-1.0), "top_force"), (dict(increments=2.5), "increments"),
 ])
 def test_bad_input(pk, kw, name):
     with pytest.raises(ValueError, match=name):
