@@ -77,3 +77,37 @@ def test_compare_interface():
     mid = np.argmin(np.abs(xs))
     assert s[mid, 1] < 0
     assert abs(s[mid, 2]) < 1e-10 * abs(s[mid, 1]) + 1e-14
+
+
+def test_mirror_walls_and_the_lattice_series():
+    # the exact lattice Green's function equals the sparse solve with mirror walls
+    net = micro.triangular_lattice(15, 8, K1=0.5, K2=1.0)
+    x, fz = micro.solve(net, force=1.0, angle=60.0, floor="rigid", walls="mirror").floor_forces()
+    xs, fzs = micro.series.floor_forces(15, 8, K1=0.5, K2=1.0, floor="rigid", force=1.0, angle=60.0)
+    np.testing.assert_allclose(xs, x, atol=1e-12)
+    np.testing.assert_allclose(fzs, fz, rtol=1e-10, atol=1e-12)
+    assert fzs.sum() == pytest.approx(-math.sin(math.radians(60.0)), abs=1e-10)
+
+
+def test_effective_moduli_of_the_perfect_lattice_are_cauchy_born():
+    m = micro.effective_moduli(micro.triangular_lattice(12, 12, K1=0.5, K2=1.0))
+    ref = Material.lattice(0.5, 1.0)
+    for name in ("C11", "C22", "C12", "C66"):
+        assert getattr(m, name) == pytest.approx(getattr(ref, name), rel=1e-6)
+
+
+def test_one_sided_continuum_carries_load_and_weight():
+    slab = Slab(width=8.0, height=2.5, material=Material.lattice(1.0, 1.0, one_sided=True),
+                floor=Floor.rigid(), walls="roller", gravity=1.0)
+    sol = solve(slab, PointForce(magnitude=1.5, angle=90.0))
+    # the floor carries the point force and the weight of the slab (8 x 2.5 x 1)
+    assert sol.floor_force == pytest.approx(-(1.5 + 20.0), rel=1e-8)
+
+
+def test_coarse_grain_anywhere():
+    net = micro.triangular_lattice(21, 10)
+    sol = micro.solve(net, force=1.0)
+    far = compare.coarse_grain(sol, [[0.0, 40.0], [60.0, 4.0]], width=1.0, kernel="gaussian")
+    inside = compare.coarse_grain(sol, [[0.0, 4.0]], width=1.0, kernel="gaussian")
+    assert np.all(np.isfinite(far)) and np.all(far == 0.0)     # beyond the kernel's reach
+    assert inside[0, 1] < 0
