@@ -21,6 +21,11 @@ from typing import Optional
 
 import numpy as np
 
+def bond_vectors(positions: np.ndarray, bonds: np.ndarray) -> np.ndarray:
+    """(B, 2) vectors ``x_j - x_i`` of the bonds ``(i, j)`` (shared by networks and packings)."""
+    return positions[bonds[:, 1]] - positions[bonds[:, 0]]
+
+
 #: Bond families, stored in :attr:`Network.family`.
 HORIZONTAL, OBLIQUE = 0, 1
 
@@ -108,14 +113,13 @@ class Network:
     @property
     def directions(self) -> np.ndarray:
         """(B, 2) unit vectors from particle ``i`` to particle ``j`` of every bond."""
-        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
+        d = bond_vectors(self.positions, self.bonds)
         return d / np.linalg.norm(d, axis=1)[:, None]
 
     @property
     def lengths(self) -> np.ndarray:
         """(B,) current (reference) bond lengths."""
-        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
-        return np.linalg.norm(d, axis=1)
+        return np.linalg.norm(bond_vectors(self.positions, self.bonds), axis=1)
 
     @property
     def boundary_particles(self) -> np.ndarray:

@@ -30,6 +30,8 @@ from typing import Optional
 
 import numpy as np
 
+from .network import bond_vectors
+
 #: Wall kinds, stored in :attr:`Packing.wall_side` (``TOP``: the lid of a compressed packing).
 FLOOR, LEFT, RIGHT, TOP = 0, 1, 2, 3
 
@@ -147,14 +149,13 @@ class Packing:
     @property
     def directions(self) -> np.ndarray:
         """(C, 2) unit vectors from particle ``i`` to particle ``j`` of every contact."""
-        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
+        d = bond_vectors(self.positions, self.bonds)
         return d / np.linalg.norm(d, axis=1)[:, None]
 
     @property
     def overlaps(self) -> np.ndarray:
         """(C,) ``r_i + r_j - |x_j - x_i|`` of every contact (> 0 in contact)."""
-        d = self.positions[self.bonds[:, 1]] - self.positions[self.bonds[:, 0]]
-        return self.radius[self.bonds].sum(axis=1) - np.linalg.norm(d, axis=1)
+        return self.radius[self.bonds].sum(axis=1) - np.linalg.norm(bond_vectors(self.positions, self.bonds), axis=1)
 
     def coordination(self) -> np.ndarray:
         """(N,) number of contacts per particle, wall contacts included."""
