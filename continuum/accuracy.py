@@ -31,6 +31,7 @@ import warnings
 
 import numpy as np
 
+from core.diagnostics import AccuracyWarning
 from meshes import MeshSpec, slab_mesh
 
 from .resolution import mesh_spec
@@ -59,7 +60,7 @@ WALL_MARGIN = 0.2
 MAX_DOFS = 250_000
 
 
-class ToleranceNotReachedWarning(RuntimeWarning):
+class ToleranceNotReachedWarning(AccuracyWarning, RuntimeWarning):
     """``solve(..., rtol=...)`` stopped refining (at ``max_dofs``, :data:`MAX_LEVELS` or
     :data:`MAX_RESOLUTION`) before its error estimate met ``rtol``; the message states the
     estimate reached, which is also ``sol.error_estimate``."""

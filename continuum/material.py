@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core import checks
+from core.diagnostics import ModelWarning
 
 #: Below this ratio of the softest normal-stress eigenvalue to C66 the material is
 #: called near-singular: its response is a narrow, nearly hyperbolic fan that a
@@ -32,7 +33,7 @@ from core import checks
 NEAR_SINGULAR_RATIO = 0.05
 
 
-class NearSingularMaterialWarning(UserWarning):
+class NearSingularMaterialWarning(ModelWarning):
     """The stiffness is positive definite but close to singular."""
 
 

@@ -147,6 +147,7 @@ import numpy as np
 import scipy.linalg
 
 from core import checks
+from core.diagnostics import AccuracyWarning
 
 from .load import PointForce
 from .material import Material
@@ -172,7 +173,7 @@ MAX_MODES = 400_000
 _CHUNK = 250_000
 
 
-class SeriesAccuracyWarning(UserWarning):
+class SeriesAccuracyWarning(AccuracyWarning):
     """The requested tolerance could not be met within :data:`MAX_MODES` modes."""
 
 

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from core import checks
+from core.diagnostics import ModelWarning
 from core.linsolve import AmgFactor, EmbeddedFactor, SingularStiffnessError, embed
 
 from . import active_set
@@ -36,7 +37,7 @@ from .stiffness import compatibility, stiffness_matrix
 RESIDUAL_LIMIT = 1e-8
 
 
-class DroppedLoadWarning(UserWarning):
+class DroppedLoadWarning(ModelWarning):
     """Load on particles removed as floppy (or across a collinear chain) was dropped."""
 
 
