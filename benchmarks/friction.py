@@ -7,7 +7,7 @@ A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal
 dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94, mu_wall = 0.35, at rest under gravity) is
 loaded on the same resting state by a point force of 150 weights at 90, 75, 60, 45, 30 and
 15 degrees, ramped in equal increments.  For each angle: wall time, Newton iterations,
-factorisations, Tresca fallbacks and halvings, the contact states at full load, the
+factorisations, cap updates (frozen-cap minimisations) and halvings, the contact states at full load, the
 largest rotation and its distance from the loaded particle -- or the instability
 reported.  The frictionless solve of the same packing (one-sided active set) at 90
 degrees is timed beside it.
@@ -50,7 +50,7 @@ def main(argv=None):
     t_smooth = time.perf_counter() - t
     print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, "
           f"{smooth.info['iterations']} iterations\n")
-    head = (f"{'angle':>5} {'time s':>7} {'/frictionless':>13} {'iter':>5} {'fact':>5} {'fallb':>5} {'halv':>5} "
+    head = (f"{'angle':>5} {'time s':>7} {'/frictionless':>13} {'iter':>5} {'fact':>5} {'caps':>5} {'halv':>5} "
             f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
     print(head)
     total = 0.0
@@ -73,7 +73,7 @@ def main(argv=None):
         k = int(np.argmax(np.abs(sol.rotations)))
         dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
         print(f"{angle:5.0f} {dt:7.2f} {dt / t_smooth:13.1f} {i['iterations']:5d} {i['factorizations']:5d} "
-              f"{i['fallbacks']:5d} {i['halvings']:5d} {last['open']:5d} {last['stick']:5d} {last['slip']:5d} "
+              f"{i['cap_updates']:5d} {i['halvings']:5d} {last['open']:5d} {last['stick']:5d} {last['slip']:5d} "
               f"{i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
     print(f"\nall angles: {total:.2f} s (target <= 10 s on 2 cores)")
 

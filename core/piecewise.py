@@ -32,7 +32,9 @@ def line_search(e, c, k, quad, lin) -> float:
         The one-sided quantities at the iterate and their change along the direction
         (``e_i(x)``, ``e_i(d) = C d``); negative ``e`` is the active (compressed) side.
     k : (m,) float
-        Their weights, >= 0.
+        Their weights.  Negative weights are allowed where ``phi`` stays convex: a Huber
+        term ``H_g(y)`` is ``k y^2/2 - k/2 min(g/k - y, 0)^2 - k/2 min(g/k + y, 0)^2``
+        (the frozen-cap friction of :mod:`micro.coulomb`).
     quad : float
         ``d.Q.d`` of the quadratic part, >= 0.
     lin : float

@@ -24,27 +24,21 @@ with the load ``F(lambda)`` = gravity + ``lambda`` times the point force.
 
 Method.  ``lambda`` goes from 0 (the resting state re-balanced under gravity alone: a
 packing relaxed by damped dynamics is balanced only to its kinetic-energy criterion) to
-1 in ``increments`` equal steps.  Each increment is solved exactly by a semismooth
-Newton method on the balance equations over the three contact states (open, stick,
-slip): its generalised Jacobian is
+1 in ``increments`` equal steps.  Each increment is solved by :mod:`micro.coulomb`: with
+the friction caps ``mu |f_n|`` frozen the increment minimises a convex piecewise-quadratic
+energy (one-sided normal springs, Huber tangential terms), solved by semismooth Newton
+with an exact line search (symmetric matrices: a Cholesky refactorised on a fixed
+pattern); a coupled Newton step on the return-mapping residual from each minimiser
+(nonsymmetric Jacobian ``Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T (mu s kn) Gn`` on the slipping
+contacts) ends the increment once the contact states are right, else the caps are
+updated from the normal forces (a fixed point with Anderson mixing).  An increment is
+accepted when the largest unbalanced force or torque is below ``rtol`` (1e-12) of the
+load; the forces are the return mapping of the accepted displacement, so every sticking
+contact is inside its cone and every slipping one on it, exactly.
 
-    J = Gn^T diag(kn_closed) Gn + Gt^T diag(kt_stick) Gt + Gt^T diag(mu s kn_slip) Gn ,
-
-(``s`` the sign of the slipping force) -- not symmetric where contacts slip, so it is
-factorised by SuperLU with partial pivoting (:func:`core.linsolve.factorize_general`)
--- its values assembled on a fixed pattern by three sparse matrix-vector products.  Open
-and slipping contacts keep a fraction ``gamma`` of ``kn`` in the matrix (as in
-:mod:`micro.active_set`: a rotation held only by slipping contacts, or a particle whose
-contacts all open, would make it singular); ``gamma`` follows the residual down to
-``1e-9``, so the last steps are Newton steps.  A backtracking line search on the
-residual norm globalises the iteration.  An increment is accepted when the largest
-unbalanced force or torque is below ``rtol`` (1e-12) of the load; the forces are the
-return mapping of the accepted displacement, so every sticking contact is inside its
-cone and every slipping one on it, exactly.
-
-What is refused or reported.  An increment whose iteration does not converge in
-``max_iterations``, or whose set of contact states cycles (a set visited again without a
-lower residual), is halved (``info["halvings"]``, ``info["cycles"]``), up to
+What is refused or reported.  An increment whose caps do not converge in
+``max_iterations`` updates, or whose set of contact states cycles (a set met again with
+the caps no closer to their fixed point), is halved (``info["halvings"]``, ``info["cycles"]``), up to
 ``max_halvings`` times in a row.  If even the smallest increment fails, or a state
 moves a particle by more than ``max_displacement`` (where geometric linearity no longer
 holds), the load drives a mechanism -- the top row buckling under an oblique force is
@@ -70,33 +64,13 @@ from core import checks
 from . import boundary as bd
 from .active_set import solve_one_sided
 from .contact import Contacts, contact_forces, contacts
-from .linsolve import SingularStiffnessError, factorize_general
+from .coulomb import OPEN, SLIP, STICK, CoulombIncrements, IncrementFailure
+from .linsolve import SingularStiffnessError
 from .load import point_force
 from .network import Network
 from .packing import FLOOR, LEFT, RIGHT, TOP, Packing
 from .statics import LinearSystem
 from .statics import solve as statics_solve
-
-#: Contact states.
-OPEN, STICK, SLIP = 0, 1, 2
-
-#: Smallest fraction of ``kn`` that open and slipping contacts keep in the Newton matrix.
-EPS_REG = 1e-9
-#: ``gamma = REGULARISATION * |R| / |F|``, capped at ``GAMMA_MAX``.
-REGULARISATION = 1e-2
-GAMMA_MAX = 1e-1
-#: Smallest Levenberg-Marquardt damping (fraction of ``kn`` on the diagonal) once the line
-#: search has failed.
-DAMPING_MIN = 1e-6
-DAMPING_MAX = 1e3
-#: Outer Tresca steps of the fallback, and Newton iterations tried after each.
-MAX_TRESCA = 40
-#: Newton iterations of one convex (Tresca) minimisation.
-TRESCA_ITERATIONS = 30
-POLISH_ITERATIONS = 8
-
-#: Relaxation of the caps between outer Tresca steps (measured: 0.5 converges no better).
-TRESCA_RELAXATION = 1.0
 
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
@@ -345,11 +319,11 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         "auto": frictionless packings through the one-sided active set, the others by
         the frictional Newton method; "newton": always the frictional method.
     solver : {"auto", "pardiso", "splu"}
-        Sparse LU of the Newton matrices: PARDISO's nonsymmetric solver (numerical
-        refactorisation on the fixed pattern) when installed, else SuperLU.
+        Sparse factorisations of the Newton matrices: PARDISO (Cholesky of the frozen-cap
+        matrices, LU of the coupled ones, numerical refactorisation on the fixed pattern)
+        when installed, else SuperLU.
     max_iterations : int
-        Semismooth Newton iterations of an increment before the Tresca fallback takes over
-        (and, if that fails too, the increment is halved).
+        Cap updates (frozen-cap minimisations) of an increment before it is halved.
     max_halvings : int
         Consecutive halvings of an increment before the load is declared unstable.
     rtol : float
@@ -531,96 +505,12 @@ def _matrices(ct, alive, use, N):
     return ct.csr(cols, gn, nd), ct.csr(cols, gt, nd), cols, gn, gt, live
 
 
-class _Jacobian:
-    """``J(Dnn, Dtt, Dtn) = Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T Dtn Gn`` on the fixed pattern
-    of all contacts in the solve (entries that cancel are kept), from the (M, 6) column
-    slots of :meth:`micro.contact.Contacts.slots`: ``J.data = Ann Dnn + Att Dtt + Atn Dtn``,
-    three sparse matrix-vector products per matrix."""
-
-    def __init__(self, cols, gn, gt, n):
-        M = len(cols)
-        a, b = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
-        a, b = a.ravel(), b.ravel()
-        R, C = cols[:, a], cols[:, b]
-        ok = (R >= 0) & (C >= 0)
-        keys = (R * n + C)[ok]
-        contact = np.broadcast_to(np.arange(M)[:, None], R.shape)[ok]
-        vnn, vtt, vtn = ((gn[:, a] * gn[:, b])[ok], (gt[:, a] * gt[:, b])[ok], (gt[:, a] * gn[:, b])[ok])
-        uniq, inv = np.unique(np.concatenate([keys, np.arange(n, dtype=np.int64) * (n + 1)]), return_inverse=True)
-        inv = inv[:len(keys)]
-        self.n, self.nnz = n, len(uniq)
-        rows = uniq // n
-        self.indices = (uniq % n).astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int32)
-        shape = (len(uniq), M)
-        self.Ann = sp.csr_matrix((vnn, (inv, contact)), shape=shape)
-        self.Att = sp.csr_matrix((vtt, (inv, contact)), shape=shape)
-        self.Atn = sp.csr_matrix((vtn, (inv, contact)), shape=shape)
-        self.diag = np.searchsorted(uniq, np.arange(n, dtype=np.int64) * (n + 1))
-
-    def matrix(self, dnn, dtt, dtn, diagonal=0.0):
-        data = self.Ann @ dnn + self.Att @ dtt + self.Atn @ dtn
-        if diagonal:
-            data[self.diag] += diagonal
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
-
-
-class _Law:
-    """The contact law of one increment (return mapping) and the balance residual."""
-
-    def __init__(self, Gn, Gt, kn, kt, mu, fn0):
-        self.Gn, self.Gt = Gn, Gt
-        self.GnT, self.GtT = Gn.T.tocsr(), Gt.T.tocsr()
-        self.kn, self.kt, self.mu, self.fn0 = kn, kt, mu, fn0
-
-    def forces(self, u, u_p, xi_p):
-        """``(fn, ft, xi, state, sign)`` at ``u`` from the increment's start ``(u_p, xi_p)``."""
-        fn_tr = self.fn0 + self.kn * (self.Gn @ u)
-        closed = fn_tr < 0.0
-        fn = np.where(closed, fn_tr, 0.0)
-        xi_tr = np.where(closed, xi_p + self.Gt @ (u - u_p), 0.0)
-        ft_tr = -self.kt * xi_tr
-        cap = -self.mu * fn
-        slip = closed & (np.abs(ft_tr) > cap)
-        sign = np.sign(ft_tr)
-        ft = np.where(slip, sign * cap, ft_tr)
-        xi = np.where(slip, -ft / self.kt if self.kt > 0 else 0.0, xi_tr)
-        state = np.where(closed, np.where(slip, SLIP, STICK), OPEN).astype(np.int8)
-        return fn, ft, xi, state, sign
-
-    def residual(self, f, fn, ft):
-        return f - self.GnT @ fn + self.GtT @ ft
-
-    def caps(self, u):
-        """``mu |f_n|`` of the normal forces at ``u`` (0 on open contacts)."""
-        return -self.mu * np.minimum(self.fn0 + self.kn * (self.Gn @ u), 0.0)
-
-    def tresca(self, f, u, u_p, xi_p, g):
-        """Energy, gradient and states of the increment with frozen caps ``g``:
-        ``sum min(0, f_n)^2 / (2 kn) + sum H_g(xi) - f.u`` (``H_g`` quadratic while
-        ``kt |xi| <= g``, linear beyond), whose gradient is minus the residual."""
-        fn_tr = self.fn0 + self.kn * (self.Gn @ u)
-        fn = np.minimum(fn_tr, 0.0)
-        xi = xi_p + self.Gt @ (u - u_p)
-        ft_tr = -self.kt * xi
-        slip = np.abs(ft_tr) > g
-        ft = np.where(slip, np.sign(ft_tr) * g, ft_tr)
-        kt = max(self.kt, 1e-300)
-        H = np.where(slip, g * np.abs(xi) - g**2 / (2 * kt), 0.5 * self.kt * xi**2)
-        E = float(fn @ fn) / (2 * self.kn) + float(H.sum()) - float(f @ u)
-        state = np.where(fn_tr < 0, np.where(slip, SLIP, STICK), OPEN).astype(np.int8)
-        return E, -self.residual(f, fn, ft), state
-
-
 def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
                       increments, max_iterations, max_halvings, rtol, max_displacement, solver):
     N = pk.n_particles
     t_start = time.perf_counter()
     Gn, Gt, cols, gn, gt, live = _matrices(ct, alive, use, N)
     sel = np.flatnonzero(use)
-    law = _Law(Gn, Gt, kn, kt, mu[sel], fn0[sel])
-    jac = _Jacobian(cols, gn, gt, Gn.shape[1])
-    timings = dict(assemble=time.perf_counter() - t_start, factorize=0.0, solve=0.0)
     live_p = np.flatnonzero(alive)
 
     def load(lam):
@@ -632,159 +522,17 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     u = np.zeros(n)
     xi = np.where(kt > 0, -ft0[sel] / kt if kt > 0 else 0.0, 0.0)
     fn, ft = fn0[sel].copy(), ft0[sel].copy()
-    counters = dict(iterations=0, factorizations=0, cycles=0, fallbacks=0, tresca=0)
-    lin = dict(F=None, key=None)
     tol = rtol * scale
     fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
-
-    def factor(dnn, dtt, dtn, diagonal=0.0):
-        t = time.perf_counter()
-        lin["key"] = None
-        J = jac.matrix(dnn, dtt, dtn, diagonal)
-        if lin["F"] is None:
-            lin["F"] = factorize_general(J, solver)
-        elif lin["F"].method == "pardiso":  # numerical phase only: the pattern is fixed
-            lin["F"].refactor(J, upper=True, same_pattern=True)
-        else:
-            lin["F"].refactor(J)
-        counters["factorizations"] += 1
-        timings["factorize"] += time.perf_counter() - t
-        return lin["F"]
+    law = CoulombIncrements(Gn, Gt, cols, gn, gt, kn, kt, mu[sel], fn0[sel], tol, fnorm, solver=solver,
+                            max_move=10 * max_displacement, max_outer=max_iterations)
+    timings = dict(assemble=time.perf_counter() - t_start)
 
     def increment(lam, u_p, xi_p):
-        """The balance at ``lam`` from the state ``(u_p, xi_p)``: semismooth Newton, and if it
-        fails, the Tresca fixed point (:func:`tresca`) followed by Newton again from its
-        iterate.  The new state, or ``(None, reason, du)``."""
-        f = load(lam)
-        res = newton(f, u_p, u_p, xi_p, max_iterations)
-        if not isinstance(res, tuple):
-            return res
-        counters["fallbacks"] += 1
-        x = u_p.copy()
-        g = law.caps(x)
-        for _ in range(MAX_TRESCA):
-            x, r_coulomb = tresca(f, x, u_p, xi_p, g)
-            if x is None:
-                break
-            # under-relaxed caps: the plain fixed point g <- mu |f_n| oscillates
-            g = g + TRESCA_RELAXATION * (law.caps(x) - g)
-            polish = newton(f, x, u_p, xi_p, POLISH_ITERATIONS)
-            if not isinstance(polish, tuple):
-                return polish
-        return res
-
-    def newton(f, x0, u_p, xi_p, max_it):
-        """Semismooth Newton from ``x0``: the state, or ``(None, reason, du)``."""
-        x = x0.copy()
-        fn_, ft_, xi_, st, sg = law.forces(x, u_p, xi_p)
-        R = law.residual(f, fn_, ft_)
-        rn = float(np.linalg.norm(R))
-        seen = {}
-        last_d = np.zeros(n)
-        damping = 0.0
-        for it in range(max_it + 1):
-            if np.abs(R).max(initial=0.0) <= tol:
-                return dict(u=x, fn=fn_, ft=ft_, xi=xi_, state=st, iterations=it, residual=float(
-                    np.abs(R).max(initial=0.0) / scale))
-            if it == max_it:
-                return None, "no convergence", last_d
-            key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
-            if key in seen and rn >= seen[key] * (1 - 1e-12) and damping == 0.0:
-                counters["cycles"] += 1
-                return None, "cycling", last_d
-            seen[key] = rn
-            gamma = min(max(REGULARISATION * rn / fnorm, EPS_REG), GAMMA_MAX)
-            closed = st != OPEN
-            dnn = np.where(closed, kn, gamma * kn)
-            dtt = np.where(st == STICK, kt, 0.0) + np.where(st == STICK, 0.0, gamma * kn)
-            if kt == 0:
-                dtt = dtt + gamma * kn * (st == STICK)
-            dtn = np.where(st == SLIP, law.mu * sg * kn, 0.0)
-            # an unchanged set of states reuses the factorisation (only gamma differs: the
-            # residual is exact, so this changes the convergence rate, not the solution)
-            fkey = (key, damping)
-            try:
-                if lin["key"] != fkey:
-                    F = factor(dnn, dtt, dtn, damping * kn)
-                    lin["key"] = fkey
-                else:
-                    F = lin["F"]
-            except SingularStiffnessError:
-                return None, "singular", last_d
-            t = time.perf_counter()
-            d = F.solve(R)
-            timings["solve"] += time.perf_counter() - t
-            counters["iterations"] += 1
-            if not np.all(np.isfinite(d)):
-                return None, "singular", last_d
-            last_d = d
-            # backtracking on the residual norm (Armijo); the best trial if none passes
-            best = None
-            alpha = 1.0
-            for _ in range(12):
-                xt = x + alpha * d
-                trial = law.forces(xt, u_p, xi_p)
-                Rt = law.residual(f, trial[0], trial[1])
-                rt = float(np.linalg.norm(Rt))
-                if best is None or rt < best[0]:
-                    best = (rt, xt, trial, Rt)
-                if rt <= (1 - 1e-4 * alpha) * rn:
-                    break
-                alpha *= 0.5
-            else:
-                # no sufficient descent along the Newton direction (a kink of the contact law):
-                # damp the next steps towards a scaled gradient step (Levenberg-Marquardt)
-                damping = max(10 * damping, DAMPING_MIN)
-                if damping > DAMPING_MAX:
-                    return None, "stalled", last_d
-                if best[0] >= rn:  # nothing better: stay, retry with more damping
-                    continue
-                alpha = None
-            if alpha is not None:
-                damping = damping / 10 if damping > DAMPING_MIN else 0.0
-            rn, x, (fn_, ft_, xi_, st, sg), R = best
-        return None, "no convergence", last_d
-
-    def tresca(f, x, u_p, xi_p, g):
-        """One outer step of the Tresca fixed point: with the friction caps frozen at
-        ``g`` (relaxed towards ``mu |f_n|``) the increment minimises a convex, piecewise quadratic energy
-        (one-sided normal springs, Huber tangential terms), by Newton with a symmetric
-        matrix and an Armijo line search on that energy, which cannot stall.  Returns the
-        minimiser and its Coulomb residual, or ``(None, None)`` if it fails."""
-        counters["tresca"] += 1
-        E, grad, st = law.tresca(f, x, u_p, xi_p, g)
-        # the caps change with the next outer step: solve only well below the current
-        # distance from the Coulomb balance
-        inner_tol = max(0.1 * tol, 1e-2 * float(np.abs(grad).max(initial=0.0)))
-        for k in range(TRESCA_ITERATIONS):
-            if np.abs(grad).max(initial=0.0) <= inner_tol:
-                break
-            gamma = min(max(REGULARISATION * float(np.linalg.norm(grad)) / fnorm, EPS_REG), GAMMA_MAX)
-            dnn = np.where(st != OPEN, kn, gamma * kn)
-            dtt = np.where(st == STICK, kt, 0.0) + np.where(st == STICK, 0.0, gamma * kn)
-            try:
-                F = factor(dnn, dtt, np.zeros_like(dnn))
-            except SingularStiffnessError:
-                return None, None
-            d = -F.solve(grad)
-            counters["iterations"] += 1
-            if not np.all(np.isfinite(d)):
-                return None, None
-            slope = float(grad @ d)
-            if not slope < 0:
-                break
-            alpha = 1.0
-            for _ in range(30):
-                Et, gt_, stt = law.tresca(f, x + alpha * d, u_p, xi_p, g)
-                if Et <= E + 1e-4 * alpha * slope:
-                    break
-                alpha *= 0.5
-            else:
-                break
-            x, E, grad, st = x + alpha * d, Et, gt_, stt
-        fn_, ft_, _, _, _ = law.forces(x, u_p, xi_p)
-        rc = float(np.abs(law.residual(f, fn_, ft_)).max(initial=0.0))
-        return x, rc
+        try:
+            return law.solve(load(lam), u_p, xi_p)
+        except IncrementFailure as err:
+            return None, err.reason, err.d
 
     history = []
     state = None
@@ -814,7 +562,8 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                 "holds (under an oblique force the top row buckles)", moved[:50], lam)
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
-                            slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["residual"]))
+                            slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
+                            cap_updates=res["outer"]))
         halvings = 0
         lam = target
         if first:
@@ -831,12 +580,13 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     U = np.zeros((N, 3))
     U.ravel()[live] = u
     ext = np.where(alive[:, None], grav + point, 0.0)
-    timings["total_newton"] = time.perf_counter() - t_start
+    timings.update(law.timings, total_newton=time.perf_counter() - t_start)
+    c = law.counters
     out = dict(info, method="frictional semismooth Newton",
-               solver=lin["F"].method if lin["F"] is not None else "none", increments=history,
-               iterations=counters["iterations"], factorizations=counters["factorizations"],
-               halvings=int(sum(h["halvings"] for h in history)), cycles=counters["cycles"],
-               fallbacks=counters["fallbacks"], tresca_steps=counters["tresca"],
+               solver=law.sym_method, increments=history,
+               iterations=c["iterations"], factorizations=c["factorizations"],
+               halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
+               tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
                n_dof=int(n), timings=timings)
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
                            contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),

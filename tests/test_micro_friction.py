@@ -179,8 +179,11 @@ def test_buckling_is_reported():
 
 
 def test_halving_is_reported(pk):
+    # one cap update per increment is too few: the increment is halved, and reported
     sol = micro.solve(pk, force=20.0, angle=60.0, increments=1, max_iterations=1)
-    assert sol.info["fallbacks"] > 0
+    assert sol.info["halvings"] > 0
+    assert sum(h["halvings"] for h in sol.info["increments"]) == sol.info["halvings"]
+    assert 0.0 < sol.info["increments"][1]["load_factor"] < 1.0
     assert_balanced(sol, 20.0)
     assert_in_cones(sol)
 

@@ -1,0 +1,371 @@
+"""One load increment of frictional contacts: Tresca minimisations and a coupled Newton step.
+
+The increment problem of :mod:`micro.friction` (one-sided normal springs ``kn``,
+tangential springs ``kt`` capped by Coulomb, backward-Euler return mapping from the state
+``(u_p, xi_p)`` at the start of the increment) is not a minimisation: the cap
+``mu |f_n|`` moves with the normal force.  With the caps frozen at ``g`` it is one
+(the *Tresca* problem)::
+
+    E_g(u) = sum_c kn/2 min(e_c, 0)^2 + sum_c H_g(xi_c) - f.u ,
+    e = fn0/kn + Gn u ,   xi = xi_p + Gt (u - u_p) ,
+    H_g(xi) = kt xi^2 / 2              for kt |xi| <= g   (stick)
+            = g |xi| - g^2 / (2 kt)    beyond              (slip),
+
+convex, C1 and piecewise quadratic (``H_g`` is Huber's function), whose gradient is
+minus the balance residual with the caps ``g``.  Its semismooth Newton method with the
+exact line search of :func:`core.piecewise.line_search` lowers ``E_g`` at every step and
+stops at the minimiser (the matrix ``Gn^T Dn Gn + Gt^T Dt Gt`` is symmetric: a Cholesky
+factorisation refactorised numerically on a fixed pattern).
+
+The Coulomb increment is then reached in two ways, tried in turn after every Tresca
+solve:
+
+1. a coupled semismooth Newton step on the return-mapping residual from the Tresca
+   minimiser (nonsymmetric Jacobian with the slip coupling ``Gt^T (mu s kn) Gn``).  With
+   the contact states right the equations are linear, so one or two steps end at the
+   balance to round-off; a step is kept only if it lowers the residual;
+2. otherwise the caps are updated from the minimiser's normal forces, ``g <- mu |f_n|``
+   (the classic fixed point), and the next Tresca problem is solved from there.
+
+Open contacts and slipping ones keep a fraction ``gamma`` of ``kn`` in the matrices (a
+rotation held only by slipping contacts would make them singular); ``gamma`` follows the
+residual down to 1e-9, so the last steps are Newton steps.  The solution is accepted
+only as the return mapping of its displacement with a residual below the tolerance, so
+sticking contacts are inside their cones and slipping ones on them exactly.
+
+An increment fails (:class:`IncrementFailure`, the caller halves it) when the fixed point
+does not converge in its budget, when its contact states cycle (a set of states met
+again without a lower residual), when a matrix is singular, or when a Tresca iterate
+moves a particle further than the caller's bound (the frozen-cap energy falls without
+bound along a mechanism: the top row buckling).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from core.linsolve import PardisoFactor, SingularStiffnessError, factorize, factorize_general, resolve
+from core.piecewise import line_search
+
+#: Contact states.
+OPEN, STICK, SLIP = 0, 1, 2
+
+#: Smallest fraction of ``kn`` that open and slipping contacts keep in the matrices.
+EPS_REG = 1e-9
+#: ``gamma = REGULARISATION * |R| / |F|``, capped at ``GAMMA_MAX``.
+REGULARISATION = 1e-2
+GAMMA_MAX = 1e-1
+#: Newton steps of one Tresca minimisation.
+TRESCA_ITERATIONS = 60
+#: Coupled Newton steps tried after each Tresca solve.
+POLISH_ITERATIONS = 8
+#: Memory of the Anderson mixing of the caps (0: the plain fixed point).
+ANDERSON = 5
+#: Halvings of a coupled step before it is given up.
+BACKTRACK = 8
+
+
+def _dot(a, b) -> float:
+    # no BLAS next to PARDISO's spinning OpenMP threads (core.linsolve, Threads)
+    return float(np.einsum("i,i->", a, b))
+
+
+class IncrementFailure(Exception):
+    """An increment without a balanced state: ``reason`` and the last direction ``d``."""
+
+    def __init__(self, reason, d):
+        super().__init__(reason)
+        self.reason = reason
+        self.d = d
+
+
+class _Pattern:
+    """``Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T Dtn Gn`` on the fixed pattern of all contacts
+    (entries that cancel are kept), from the (M, 6) column slots of
+    :meth:`micro.contact.Contacts.slots`: ``data = Ann Dnn + Att Dtt + Atn Dtn``, sparse
+    matrix-vector products.  ``upper``: only the upper triangle (symmetric matrices,
+    ``Dtn = 0``), as PARDISO's Cholesky reads it."""
+
+    def __init__(self, cols, gn, gt, n, upper=False):
+        M = len(cols)
+        a, b = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
+        a, b = a.ravel(), b.ravel()
+        R, C = cols[:, a], cols[:, b]
+        ok = (R >= 0) & (C >= 0)
+        if upper:
+            ok &= R <= C
+        keys = (R * n + C)[ok]
+        contact = np.broadcast_to(np.arange(M)[:, None], R.shape)[ok]
+        vnn, vtt, vtn = ((gn[:, a] * gn[:, b])[ok], (gt[:, a] * gt[:, b])[ok], (gt[:, a] * gn[:, b])[ok])
+        uniq, inv = np.unique(np.concatenate([keys, np.arange(n, dtype=np.int64) * (n + 1)]), return_inverse=True)
+        inv = inv[:len(keys)]
+        self.n, self.nnz = n, len(uniq)
+        rows = uniq // n
+        self.indices = (uniq % n).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n))]).astype(np.int32)
+        shape = (len(uniq), M)
+        self.Ann = sp.csr_matrix((vnn, (inv, contact)), shape=shape)
+        self.Att = sp.csr_matrix((vtt, (inv, contact)), shape=shape)
+        self.Atn = None if upper else sp.csr_matrix((vtn, (inv, contact)), shape=shape)
+        self.diag = np.searchsorted(uniq, np.arange(n, dtype=np.int64) * (n + 1))
+        self.upper = upper
+
+    def matrix(self, dnn, dtt, dtn=None):
+        data = self.Ann @ dnn + self.Att @ dtt
+        if dtn is not None:
+            data += self.Atn @ dtn
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def full(self, U):
+        """The whole symmetric matrix of an upper triangle from :meth:`matrix`."""
+        return (U + U.T - sp.diags(U.data[self.diag])).tocsr()
+
+
+class CoulombIncrements:
+    """The increment solver of one contact network (module docstring).
+
+    Parameters
+    ----------
+    Gn, Gt : (M, n) CSR
+        Normal extension and tangential relative displacement of the contacts in the solve
+        per dof (:meth:`micro.contact.Contacts.matrices`, restricted).
+    cols, gn, gt : (M, 6)
+        Their column slots and coefficients (:meth:`micro.contact.Contacts.slots`).
+    kn, kt : float
+        Contact stiffnesses (weights per diameter; ``kt >= 0``).
+    mu : (M,)
+        Coulomb coefficients.
+    fn0 : (M,)
+        Normal forces at zero displacement (the pre-stress; tension positive, <= 0).
+    tol : float
+        Accepted largest unbalanced force or torque (absolute).
+    fnorm : float
+        Norm of the load, the scale of ``gamma``.
+    solver : {"auto", "pardiso", "splu"}
+    max_move : float
+        A Tresca iterate moving a particle further than this from the start of the
+        increment (diameters) is taken as a mechanism.
+    """
+
+    def __init__(self, Gn, Gt, cols, gn, gt, kn, kt, mu, fn0, tol, fnorm, solver="auto", max_move=1.0,
+                 max_outer=40):
+        self.Gn, self.Gt = Gn, Gt
+        self.GnT, self.GtT = Gn.T.tocsr(), Gt.T.tocsr()
+        self.kn, self.kt, self.mu, self.fn0 = float(kn), float(kt), mu, fn0
+        self.n = Gn.shape[1]
+        self.tol, self.fnorm, self.max_move, self.max_outer = tol, fnorm, max_move, max_outer
+        self._cols, self._gn, self._gt = cols, gn, gt
+        self.hess = _Pattern(cols, gn, gt, self.n, upper=True)
+        self._jac = None
+        self.sym_method = resolve(solver, self.n, use="one_sided")
+        self.solver = solver
+        self._sym = None
+        self._gen = None
+        self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
+                             mechanisms=0)
+        self.timings = dict(factorize=0.0, solve=0.0)
+
+    # ------------------------------------------------------------------ the contact law
+    def forces(self, u, u_p, xi_p):
+        """Return mapping at ``u`` from ``(u_p, xi_p)``: ``(fn, ft, xi, state, sign)``."""
+        fn_tr = self.fn0 + self.kn * (self.Gn @ u)
+        closed = fn_tr < 0.0
+        fn = np.where(closed, fn_tr, 0.0)
+        xi_tr = np.where(closed, xi_p + self.Gt @ (u - u_p), 0.0)
+        ft_tr = -self.kt * xi_tr
+        cap = -self.mu * fn
+        slip = closed & (np.abs(ft_tr) > cap)
+        sign = np.sign(ft_tr)
+        ft = np.where(slip, sign * cap, ft_tr)
+        xi = np.where(slip, -ft / self.kt if self.kt > 0 else 0.0, xi_tr)
+        state = np.where(closed, np.where(slip, SLIP, STICK), OPEN).astype(np.int8)
+        return fn, ft, xi, state, sign
+
+    def residual(self, f, fn, ft):
+        """Unbalanced generalised force ``f - Gn^T f_n + Gt^T f_t``."""
+        return f - self.GnT @ fn + self.GtT @ ft
+
+    def caps(self, u):
+        """``mu |f_n|`` of the normal forces at ``u`` (0 on open contacts)."""
+        return -self.mu * np.minimum(self.fn0 + self.kn * (self.Gn @ u), 0.0)
+
+    # ------------------------------------------------------------------ factorisations
+    def _factor_sym(self, dn, dt):
+        t = time.perf_counter()
+        U = self.hess.matrix(dn, dt)
+        if self.sym_method == "pardiso":
+            if self._sym is None:
+                self._sym = PardisoFactor(U, upper=True)
+            else:  # the fixed-pattern assembly guarantees the pattern
+                self._sym.refactor(U, upper=True, same_pattern=True)
+        else:
+            self._sym = factorize(self.hess.full(U), self.sym_method, use="one_sided")
+        self.counters["factorizations"] += 1
+        self.timings["factorize"] += time.perf_counter() - t
+        return self._sym
+
+    def _factor_general(self, dnn, dtt, dtn):
+        t = time.perf_counter()
+        if self._jac is None:
+            self._jac = _Pattern(self._cols, self._gn, self._gt, self.n)
+        J = self._jac.matrix(dnn, dtt, dtn)
+        if self._gen is None:
+            # PARDISO's nonsymmetric refactorisation where the Cholesky is PARDISO's too
+            # (SuperLU with partial pivoting is several times slower at 7e3 unknowns)
+            self._gen = factorize_general(J, "pardiso" if self.sym_method == "pardiso" else self.solver)
+        elif self._gen.method == "pardiso":
+            self._gen.refactor(J, same_pattern=True)
+        else:
+            self._gen.refactor(J)
+        self.counters["factorizations"] += 1
+        self.timings["factorize"] += time.perf_counter() - t
+        return self._gen
+
+    def _gamma(self, r):
+        return min(max(REGULARISATION * float(np.sqrt(_dot(r, r))) / self.fnorm, EPS_REG), GAMMA_MAX)
+
+    def _moved(self, d):
+        return float(np.max(np.hypot(d[0::3], d[1::3]), initial=0.0))
+
+    # ------------------------------------------------------------------ Tresca
+    def tresca(self, f, x, u_p, xi_p, g):
+        """Minimise the frozen-cap energy ``E_g`` from ``x``: semismooth Newton with the
+        exact line search.  Returns the minimiser (gradient below ``tol``)."""
+        self.counters["tresca"] += 1
+        kn, kt = self.kn, self.kt
+        b = g / kt if kt > 0 else np.zeros_like(g)
+        e0 = self.fn0 / kn
+        for _ in range(TRESCA_ITERATIONS):
+            e = e0 + self.Gn @ x
+            xi = xi_p + self.Gt @ (x - u_p)
+            closed = e < 0
+            stick = np.abs(xi) < b
+            grad = kn * (self.GnT @ np.minimum(e, 0.0)) + self.GtT @ (kt * np.clip(xi, -b, b)) - f
+            if np.abs(grad).max(initial=0.0) <= self.tol:
+                return x
+            gamma = self._gamma(grad)
+            dn = np.where(closed, kn, gamma * kn)
+            dt = np.where(stick, kt, gamma * kn)
+            try:
+                F = self._factor_sym(dn, dt)
+            except SingularStiffnessError as err:
+                raise IncrementFailure("singular", np.zeros(self.n)) from err
+            t = time.perf_counter()
+            d = -F.solve(grad)
+            self.timings["solve"] += time.perf_counter() - t
+            self.counters["iterations"] += 1
+            if not np.all(np.isfinite(d)):
+                raise IncrementFailure("singular", np.zeros(self.n))
+            # phi'(a) = kn Gn d . min(e + a Gn d, 0) + kt Gt d . clip(xi + a Gt d, -b, b) - f.d,
+            # the clip written as xi - min(b - xi, 0)... with weights -kt (convex in sum)
+            cn, ct_ = self.Gn @ d, self.Gt @ d
+            if kt > 0:
+                ee = np.concatenate([e, b - xi, b + xi])
+                cc = np.concatenate([cn, -ct_, ct_])
+                kk = np.concatenate([np.full(len(e), kn), np.full(2 * len(xi), -kt)])
+                quad, lin = kt * _dot(ct_, ct_), kt * _dot(xi, ct_) - _dot(f, d)
+            else:
+                ee, cc, kk = e, cn, np.full(len(e), kn)
+                quad, lin = 0.0, -_dot(f, d)
+            alpha = line_search(ee, cc, kk, quad, lin)
+            x = x + alpha * d
+            if self._moved(x - u_p) > self.max_move:
+                self.counters["mechanisms"] += 1
+                raise IncrementFailure("mechanism", x - u_p)
+        return x
+
+    # ------------------------------------------------------------------ coupled Newton
+    def coupled(self, f, x, u_p, xi_p):
+        """Coupled semismooth Newton steps on the return-mapping residual from ``x``, each
+        kept only if it lowers the residual: ``(state dict or None, best x, states)``."""
+        fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
+        R = self.residual(f, fn, ft)
+        rn = float(np.sqrt(_dot(R, R)))
+        kn, kt = self.kn, self.kt
+        for it in range(POLISH_ITERATIONS + 1):
+            if np.abs(R).max(initial=0.0) <= self.tol:
+                return dict(u=x, fn=fn, ft=ft, xi=xi, state=st, unbalanced=float(np.abs(R).max(initial=0.0))), x, st
+            if it == POLISH_ITERATIONS:
+                break
+            gamma = self._gamma(R)
+            dnn = np.where(st != OPEN, kn, gamma * kn)
+            dtt = np.where(st == STICK, kt, gamma * kn)
+            dtn = np.where(st == SLIP, self.mu * sg * kn, 0.0)
+            try:
+                F = self._factor_general(dnn, dtt, dtn)
+            except SingularStiffnessError:
+                break
+            t = time.perf_counter()
+            d = F.solve(R)
+            self.timings["solve"] += time.perf_counter() - t
+            self.counters["iterations"] += 1
+            self.counters["coupled"] += 1
+            if not np.all(np.isfinite(d)):
+                break
+            # backtracking on the residual norm (Armijo)
+            alpha = 1.0
+            for _ in range(BACKTRACK):
+                y = x + alpha * d
+                trial = self.forces(y, u_p, xi_p)
+                Ry = self.residual(f, trial[0], trial[1])
+                ry = float(np.sqrt(_dot(Ry, Ry)))
+                if ry <= (1 - 1e-4 * alpha) * rn:
+                    break
+                alpha *= 0.5
+            else:
+                break
+            x, R, rn = y, Ry, ry
+            fn, ft, xi, st, sg = trial
+        return None, x, st
+
+    @staticmethod
+    def _anderson(hist, g, G):
+        """Anderson mixing of the cap fixed point ``g <- G(g)`` (memory ``ANDERSON``):
+        the plain iteration oscillates where many contacts slip."""
+        r = G - g
+        hist.append((g.copy(), r))
+        del hist[:-ANDERSON - 1]
+        if len(hist) < 2 or ANDERSON == 0:
+            return G
+        dR = np.column_stack([hist[k + 1][1] - hist[k][1] for k in range(len(hist) - 1)])
+        dG = np.column_stack([(hist[k + 1][0] + hist[k + 1][1]) - (hist[k][0] + hist[k][1])
+                              for k in range(len(hist) - 1)])
+        c, *_ = np.linalg.lstsq(dR, r, rcond=1e-10)
+        return np.maximum(G - dG @ c, 0.0)
+
+    # ------------------------------------------------------------------ one increment
+    def solve(self, f, u_p, xi_p):
+        """The balanced state at the load ``f`` from ``(u_p, xi_p)``: a dict ``u, fn, ft,
+        xi, state, iterations, outer`` or :class:`IncrementFailure`."""
+        it0 = self.counters["iterations"]
+        x = u_p.copy()
+        # the caps of the start, and a first coupled try (the increment may not change
+        # the contact states at all)
+        g = self.caps(x)
+        seen = {}
+        last = np.zeros(self.n)
+        hist = []
+        for outer in range(self.max_outer):
+            self.counters["outer"] += 1
+            x_t = self.tresca(f, x, u_p, xi_p, g)
+            last = x_t - x
+            done, y, st = self.coupled(f, x_t, u_p, xi_p)
+            if done is not None:
+                done.update(iterations=self.counters["iterations"] - it0, outer=outer + 1)
+                return done
+            g_new = self.caps(x_t)
+            # the fixed point of the caps: a set of states met again with caps no closer
+            # to their fixed point is a cycle
+            gap = float(np.abs(g_new - g).max(initial=0.0))
+            fn, ft, _, st, sg = self.forces(x_t, u_p, xi_p)
+            key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
+            if key in seen and gap >= seen[key] * (1 - 1e-12):
+                self.counters["cycles"] += 1
+                raise IncrementFailure("cycling", last)
+            seen[key] = gap
+            x = x_t
+            g = self._anderson(hist, g, g_new)
+        raise IncrementFailure("no convergence", last)
