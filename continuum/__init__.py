@@ -7,6 +7,7 @@ The scripting interface (README, "The scripting interface")::
 
 from . import series
 from .accuracy import ToleranceNotReachedWarning
+from .cosserat import CosseratMaterial, PointCouple
 from .floor import Floor
 from .load import PointForce
 from .material import Material, NearSingularMaterialWarning
@@ -14,4 +15,4 @@ from .slab import Slab
 from .solve import solve
 
 __all__ = ["Material", "Floor", "Slab", "PointForce", "solve", "series", "NearSingularMaterialWarning",
-           "ToleranceNotReachedWarning"]
+           "ToleranceNotReachedWarning", "CosseratMaterial", "PointCouple"]

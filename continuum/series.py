@@ -150,6 +150,7 @@ from core import checks
 from core.diagnostics import AccuracyWarning
 
 from .load import PointForce
+from .cosserat import CosseratMaterial
 from .material import Material
 from .slab import Slab
 
@@ -644,6 +645,9 @@ def solve(
         raise ValueError(
             f"material {slab.material.label}: the series is linear elasticity; a one-sided material is "
             "nonlinear, use continuum.solve (finite elements, continuum.one_sided)")
+    if isinstance(slab.material, CosseratMaterial):
+        raise ValueError(f"material {slab.material.label}: the series is classical elasticity; a Cosserat "
+                         "slab is solved by continuum.solve (finite elements, continuum.cosserat)")
     if slab.walls != "roller":
         raise ValueError(
             f"walls={slab.walls!r}: the Fourier series exists for roller walls only "

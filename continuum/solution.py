@@ -73,7 +73,7 @@ class ContinuumSolution:
             t = 0.5 * (gx + 1.0)
             q = (a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]).reshape(-1, 2)
             ds = (0.5 * np.hypot(*(b - a).T)[:, None] * gw[None, :]).ravel()
-            sxz = self.stress(q)[:, 2]
+            sxz = self._wall_shear(q)
             q_in = q.copy()
             q_in[:, 0] -= sign * 1e-10 * L2
             s = int(fe.basis_s.nodal_dofs[0, c])
@@ -81,6 +81,10 @@ class ContinuumSolution:
             pos.append(int(np.searchsorted(sdofs, s)))
             share.append(float(np.sum(sign * sxz * phi * ds)))
         return np.array(pos), np.array(share)
+
+    def _wall_shear(self, q):
+        """The z-traction on a surface of normal x at the points ``q`` (n, 2): ``sxz``."""
+        return self.stress(q)[:, 2]
 
     # ------------------------------------------------------------------ floor
     def floor_stress(self, x) -> np.ndarray:

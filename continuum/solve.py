@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from core import checks, linsolve
 
-from . import accuracy, one_sided
+from . import accuracy, cosserat, one_sided
 from .fem import FORMULATIONS
 from .load import PointForce
 from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
@@ -64,12 +64,20 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     (needs ``gravity > 0`` and roller or clamped walls; the displacement formulation), and the
     result is a :class:`continuum.one_sided.OneSidedSolution`.
 
+    A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
+    :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
+    :class:`continuum.PointCouple` or a sequence of loads), and the result is a
+    :class:`continuum.cosserat.CosseratSolution`.
+
     Returns
     -------
     ContinuumSolution
     """
     if not isinstance(slab, Slab):
         raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
+    if isinstance(slab.material, cosserat.CosseratMaterial):
+        return cosserat.solve(slab, force, order, rtol, resolution=resolution, h_min=h_min, h_max=h_max,
+                              grading=grading, formulation=formulation, solver=solver, max_dofs=max_dofs)
     if force is None:
         force = PointForce()
     if not isinstance(force, PointForce):

@@ -18,6 +18,7 @@ The scripting interface (README, "The scripting interface")::
 from . import series
 from .boundary import FloorModel
 from .compress import compress
+from .cosserat import cosserat_moduli
 from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
 from .engine import EngineUnavailableError
 from .effective import EnsembleModuli, effective_moduli, effective_stiffness, ensemble_moduli
@@ -36,5 +37,5 @@ __all__ = [
     "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
-    "effective_moduli", "effective_stiffness", "ensemble_moduli", "EnsembleModuli",
+    "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
 ]
