@@ -120,7 +120,7 @@ def cosserat_moduli(pk: Packing, *, bending=None, full_output=False):
     Parameters
     ----------
     pk : Packing
-        Frictional (``kt > 0`` and friction > 0).
+        Frictional between particles (``kt > 0`` and ``friction > 0``).
     bending : float, optional
         Bending modulus ``B`` (>= 0) replacing the particle-centred estimate.
     full_output : bool
@@ -137,8 +137,9 @@ def cosserat_moduli(pk: Packing, *, bending=None, full_output=False):
     """
     if not isinstance(pk, Packing):
         raise ValueError(f"pk must be a micro.Packing, got {type(pk).__name__}")
-    if not pk.frictional:
-        raise ValueError(f"pk: a frictionless packing (kt={pk.kt:g}, friction={pk.friction:g}) has no Cosserat "
+    if not (pk.kt > 0 and pk.friction > 0):
+        raise ValueError(f"pk: a packing frictionless between particles (kt={pk.kt:g}, friction={pk.friction:g}) "
+                         "has no Cosserat "
                          "coupling (its grains rotate freely); micro.effective_moduli gives its classical moduli")
     C, Bt, info = voigt_stiffness(pk)
     lam, mu, mu_c, residual = isotropic_part(C)
