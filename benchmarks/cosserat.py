@@ -1,15 +1,16 @@
 """The Cosserat slab: its classical limit l -> 0, its cost beside the classical solve, and the
 coarse-grained antisymmetric stress of a frictional packing against the kernel width.
 
-    python benchmarks/cosserat.py            # l/h = 0.2 ... 0.05
-    python benchmarks/cosserat.py --big      # and l/h = 0.025 (~180 000 unknowns, a minute)
+    python benchmarks/cosserat.py            # l/h = 0.2 ... 0.025
+    python benchmarks/cosserat.py --big      # and l/h = 0.0125 (~180 000 unknowns)
 
 1. Isotropic slab (E = 1, nu = 1/4), L = 2h, rigid floor, roller walls, vertical unit force;
-   mu_c = mu/2 (N = 0.58); the mesh resolves the rotation boundary layer (h_max = l/2,
-   h_min = 0.004 h).  Max |floor stress - classical| over |x| <= 0.6 h relative to the
-   classical peak (classical: P3, resolution 2), with the rotation held at the floor
-   (phi = 0) and free (m_z = 0); the time of the Cosserat solve and of the classical P2
-   solve on the same mesh, side by side.
+   mu_c = mu/2 (N = 0.58); the mesh resolves the rotation boundary layer, l/N wide
+   (h_max = l, h_min = 0.004 h; h_max = l/2 changes the numbers in the third digit).  Max
+   |floor stress - classical| over |x| <= 0.6 h relative to the classical peak (classical:
+   P3, resolution 2), with the rotation held at the floor (phi = 0; also the signed
+   difference at x = 0 divided by l/h) and free (m_z = 0); the time of the Cosserat solve and
+   of the classical P2 solve on the same mesh, side by side.
 2. ``micro.hexagonal_packing(41, 21)`` under 80 weights at 90 deg: the largest
    coarse-grained |s_xz - s_zx| along z = h/2 for Gaussian kernels of width w, beside the
    Cosserat slab's (Voigt moduli).
@@ -43,24 +44,27 @@ def limit_table(lengths):
     x = np.linspace(-0.6, 0.6, 25)
     ref = solve(Slab(2.0, 1.0, mc), PointForce(), order=3, resolution=2).floor_stress(x)
     peak = np.abs(ref).max()
-    print(f"{'l/h':>6} {'dofs':>7} {'phi=0 at floor':>15} {'phi free':>9} {'t cosserat s':>13} "
+    print(f"{'l/h':>6} {'dofs':>7} {'phi=0 at floor':>15} {'(x=0)/l':>8} {'phi free':>9} {'t cosserat s':>13} "
           f"{'t classical s':>14} {'ratio':>6}")
     prev = None
     for ell in lengths:
         m = CosseratMaterial.from_classical(mc, 0.5 * mu, ell)
-        knobs = dict(h_max=ell / 2, h_min=0.004)
+        knobs = dict(h_max=ell, h_min=0.004)
         d = []
         for fr in ("fixed", "free"):
             t = time.perf_counter()
             sol = cosserat.solve(Slab(2.0, 1.0, m), PointForce(), **knobs, floor_rotation=fr)
             tc = time.perf_counter() - t
-            d.append(float(np.abs(sol.floor_stress(x) - ref).max() / peak))
+            diff = (sol.floor_stress(x) - ref) / peak
+            d.append(float(np.abs(diff).max()))
+            if fr == "fixed":
+                centre = float(diff[len(x) // 2] / ell)
         t = time.perf_counter()
         solve(Slab(2.0, 1.0, mc), PointForce(), **knobs)
         tk = time.perf_counter() - t
         rate = "" if prev is None else f"  (free: x{prev / d[1]:.2f} per halving)"
         prev = d[1]
-        print(f"{ell:6.3f} {sol.info['n_dofs']:7d} {d[0]:15.2e} {d[1]:9.2e} {tc:13.2f} {tk:14.2f} "
+        print(f"{ell:6.4f} {sol.info['n_dofs']:7d} {d[0]:15.2e} {centre:8.3f} {d[1]:9.2e} {tc:13.2f} {tk:14.2f} "
               f"{tc / tk:6.1f}{rate}", flush=True)
 
 
@@ -88,10 +92,10 @@ def antisymmetric_table(widths):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--big", action="store_true", help="also l/h = 0.025")
+    p.add_argument("--big", action="store_true", help="also l/h = 0.0125")
     args = p.parse_args(argv)
     with results.record("cosserat", argv if argv is not None else sys.argv[1:]):
-        limit_table((0.2, 0.1, 0.05) + ((0.025,) if args.big else ()))
+        limit_table((0.2, 0.1, 0.05, 0.025) + ((0.0125,) if args.big else ()))
         antisymmetric_table((1.0, 1.5, 3.0, 6.0))
 
 

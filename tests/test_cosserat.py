@@ -75,7 +75,7 @@ def test_vanishing_length_gives_the_classical_floor_stress():
         sol = cosserat.solve(Slab(2.0, 1.0, cos_mat(length=ell)), force, h_max=ell / 2, h_min=0.004,
                              floor_rotation="free")
         d.append(rel(sol.floor_stress(x), c))
-    # measured 0.066, 0.031, 0.012 (towards order 1.5: 0.0036 at l = 0.025 h)
+    # measured 0.066, 0.031, 0.012 (benchmarks/cosserat.py: towards order 2 at smaller l)
     assert d[0] / d[1] > 1.9 and d[1] / d[2] > 2.3 and d[2] < 0.015
 
 
