@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from skfem import Basis, BilinearForm, ElementVector, LinearForm, MeshTri, asm
+from skfem import Basis, BilinearForm, ElementVector, MeshTri, asm
 
 from core import checks, linsolve
 from meshes import slab_mesh
