@@ -46,5 +46,6 @@ for t in res["table"]:
 print("fitted exponents p of err = A (h/d)^p:")
 for m, f in res["fit"].items():
     if f is not None:
-        print(f"  {m:>18}: p = {f['exponent']:+.2f}  A = {f['prefactor']:.3f}")
+        print(f"  {m:>18}: p = {f['exponent']:+.2f} +- {f['exponent_stderr']:.2f}  A = {f['prefactor']:.3f}"
+              f"  (h/d = {f['h_range'][0]:.3g} to {f['h_range'][1]:.3g}, {f['n_points']} sizes)")
 print(f"total {time.perf_counter() - t0:.1f} s")

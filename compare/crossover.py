@@ -16,8 +16,10 @@ the corners).  Each size is one :func:`compare.pipeline.run` of
 row and :func:`assemble` fits the sizes into a :class:`CrossoverResult`.
 
 Fit: ``err = A (h/d)**p`` by least squares in log-log over the sizes with a finite
-error; the size where an error falls below 10 %, 5 %, 1 % is ``(thr/A)**(1/p)`` and, for
-reference, the smallest measured size at or below it.
+error (at least three: two points leave no scatter to measure the fit by), with the
+standard error of ``p``; the size where an error falls below 10 %, 5 %, 1 % is
+``(thr/A)**(1/p)``, flagged as an extrapolation when it lies outside the sizes fitted,
+and, for reference, the smallest measured size at or below it.
 """
 
 from __future__ import annotations
@@ -58,8 +60,11 @@ class CrossoverResult:
         in ``d``), ``L``, ``err_floor, err_cg, err_bulk``, ``t_micro, t_continuum,
         t_cg`` (seconds).
     fit : dict
-        Per measure: ``{"exponent": p, "prefactor": A, "h_at": {0.1: h, ...},
-        "measured_at": {0.1: h or None, ...}}`` (``h`` in particle diameters).
+        Per measure the :func:`fit_power_law` dict (``exponent`` with its
+        ``exponent_stderr``, ``prefactor``, ``h_range`` fitted over, ``h_at`` and
+        ``extrapolated`` per threshold, ``measured_at``; ``h`` in particle diameters), or
+        None where the fit was refused (fewer than three sizes; the reason in
+        ``info["fit_refused"]``).
     params : dict
         The study's inputs.
     profiles : list of dict
@@ -68,7 +73,7 @@ class CrossoverResult:
         ``continuum_fine`` (the continuum floor stress on a fine grid); ``x_cg``,
         ``micro_cg``, ``continuum_cg`` (the coarse-grained and equally smeared profiles).
     info : dict
-        ``total_seconds`` and the solver used.
+        ``total_seconds``, the solver used, ``fit_refused`` ({measure: reason}).
     """
 
     table: list
@@ -96,11 +101,7 @@ class CrossoverResult:
                 f"{r['err_bulk']:10.3e} {r['t_micro']:8.2f} {r['t_continuum']:7.3f} {r['t_cg']:6.2f}"
             )
         for m, f in self.fit.items():
-            if f is None:
-                lines.append(f"{m}: too few finite points to fit")
-                continue
-            at = ", ".join(f"{100 * t:g}%: h/d={f['h_at'][t]:.3g}" for t in THRESHOLDS)
-            lines.append(f"{m}: err = {f['prefactor']:.3g} (h/d)^{f['exponent']:.3f};  below {at}")
+            lines.append(fit_text(m, f if f is not None else self.info.get("fit_refused", {}).get(m, "no fit")))
         lines += [f"  {m}: {DESCRIPTIONS[m]}" for m in MEASURES]
         lines.append(f"total {self.info.get('total_seconds', float('nan')):.1f} s")
         return "\n".join(lines)
@@ -161,8 +162,10 @@ def assemble(table, profiles, params, seconds) -> "CrossoverResult":
     order = np.argsort([r["rows"] for r in table], kind="stable")
     table = [table[i] for i in order]
     profiles = [profiles[i] for i in order]
-    fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
-    return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds,
+    fits = {m: fit_or_reason([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES}
+    fit = {m: (f if isinstance(f, dict) else None) for m, f in fits.items()}
+    refused = {m: f for m, f in fits.items() if not isinstance(f, dict)}
+    return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds, fit_refused=refused,
                                                                    continuum=params.get("continuum")))
 
 
@@ -294,16 +297,27 @@ def run_matrix(rows=DEFAULT_ROWS, K1s=MATRIX_K1, floors=MATRIX_FLOORS, width=1.0
 
 
 def matrix_summary(results) -> str:
-    """One line per case: fitted exponent and the sizes for 10/5/1 % (floor measure)."""
-    lines = [f"{'K1/K2':>6} {'floor':>28} {'exponent':>9} {'h(10%)':>8} {'h(5%)':>8} {'h(1%)':>8}  err_floor by h/d"]
+    """One line per case: fitted exponent with its standard error and the sizes for
+    10/5/1 % (floor measure); a size outside the measured range is marked ``*``
+    (an extrapolation of the fitted law)."""
+    lines = [f"{'K1/K2':>6} {'floor':>28} {'exponent':>15} {'h(10%)':>8} {'h(5%)':>8} {'h(1%)':>8}  "
+             "err_floor by h/d"]
+    marked = False
     for (K1, fl), res in results.items():
         f = res.fit["err_floor"]
         errs = " ".join(f"{r['h']:.0f}:{r['err_floor']:.2g}" for r in res.table)
         if f is None:
-            lines.append(f"{K1:6g} {fl:>28} {'-':>9}  {errs}")
+            lines.append(f"{K1:6g} {fl:>28} {'-':>15}  {errs}")
             continue
-        lines.append(f"{K1:6g} {fl:>28} {f['exponent']:9.3f} {f['h_at'][0.1]:8.3g} {f['h_at'][0.05]:8.3g} "
-                     f"{f['h_at'][0.01]:8.3g}  {errs}")
+        sizes = []
+        for t in THRESHOLDS:
+            star = "*" if f["extrapolated"][t] and math.isfinite(f["h_at"][t]) else ""
+            marked = marked or bool(star)
+            sizes.append(f"{f['h_at'][t]:.3g}{star}".rjust(8))
+        exp = f"{f['exponent']:.3f}+-{f['exponent_stderr']:.3f}"
+        lines.append(f"{K1:6g} {fl:>28} {exp:>15} {' '.join(sizes)}  {errs}")
+    if marked:
+        lines.append("* outside the sizes measured: an extrapolation of the fitted law")
     return "\n".join(lines)
 
 
@@ -330,26 +344,89 @@ def plot_matrix(results, folder, stem="matrix", measure="err_floor") -> list:
     return _save(fig, folder, stem)
 
 
+#: Fewest sizes a power law is fitted through: two points fix the two parameters and
+#: leave nothing to measure the fit's uncertainty by.
+MIN_FIT_POINTS = 3
+
+
+class FitRefused(ValueError):
+    """Too few sizes with a finite, positive error to fit a power law through."""
+
+
 def fit_power_law(h, err, thresholds=THRESHOLDS):
     """Least-squares ``err = A h**p`` in log-log over the finite, positive errors.
 
-    Returns ``None`` with fewer than two points, else a dict with ``exponent``,
-    ``prefactor``, ``h_at`` (threshold -> size from the fit, ``inf`` if the fitted error
-    does not decrease) and ``measured_at`` (threshold -> the smallest measured ``h`` with
-    error at or below it, or None)."""
+    Returns
+    -------
+    dict
+        ``exponent`` ``p`` and ``exponent_stderr`` (its standard error from the residual
+        scatter, ``n - 2`` degrees of freedom), ``prefactor`` ``A`` and
+        ``log_prefactor_stderr`` (standard error of ``ln A``), ``n_points`` and
+        ``h_range`` (smallest and largest fitted ``h``), ``h_at`` (threshold -> size
+        from the fit, ``inf`` if the fitted error does not decrease), ``extrapolated``
+        (threshold -> True when that size lies outside ``h_range``: not measured, only
+        the fitted law's continuation) and ``measured_at`` (threshold -> the smallest
+        measured ``h`` with error at or below it, or None).
+
+    Raises
+    ------
+    FitRefused
+        (a ``ValueError``) fewer than :data:`MIN_FIT_POINTS` sizes with a finite,
+        positive error: the message says how many there are.
+    """
     h = np.asarray(h, dtype=float)
     err = np.asarray(err, dtype=float)
     ok = np.isfinite(err) & (err > 0) & np.isfinite(h) & (h > 0)
-    if ok.sum() < 2:
-        return None
-    p, logA = np.polyfit(np.log(h[ok]), np.log(err[ok]), 1)
+    n = int(ok.sum())
+    if n < MIN_FIT_POINTS:
+        raise FitRefused(f"a power-law fit needs at least {MIN_FIT_POINTS} sizes with a finite, positive error; "
+                         f"got {n} of {h.size}")
+    X, Y = np.log(h[ok]), np.log(err[ok])
+    (p, logA), cov = np.polyfit(X, Y, 1, cov="unscaled")
+    resid = Y - (p * X + logA)
+    s2 = float(resid @ resid) / (n - 2)  # residual variance; the covariance is s2 (X^T X)^-1
     A = math.exp(logA)
+    lo, hi = float(h[ok].min()), float(h[ok].max())
     h_at = {t: (float((t / A) ** (1.0 / p)) if p < 0 else math.inf) for t in thresholds}
+    # a relative tolerance: a threshold met exactly at a measured end is not an extrapolation
+    extrapolated = {t: not (lo * (1 - 1e-12) <= v <= hi * (1 + 1e-12)) for t, v in h_at.items()}
     measured = {}
     for t in thresholds:
         below = h[ok][err[ok] <= t]
         measured[t] = float(below.min()) if below.size else None
-    return dict(exponent=float(p), prefactor=A, h_at=h_at, measured_at=measured, n_points=int(ok.sum()))
+    return dict(exponent=float(p), exponent_stderr=math.sqrt(s2 * cov[0, 0]), prefactor=A,
+                log_prefactor_stderr=math.sqrt(s2 * cov[1, 1]), h_at=h_at, extrapolated=extrapolated,
+                measured_at=measured, n_points=n, h_range=(lo, hi))
+
+
+def fit_or_reason(h, err, thresholds=THRESHOLDS):
+    """:func:`fit_power_law`, or the reason it was refused (a string)."""
+    try:
+        return fit_power_law(h, err, thresholds)
+    except FitRefused as exc:
+        return str(exc)
+
+
+def fit_text(name: str, f) -> str:
+    """One line of a fit for summaries: the power law with the exponent's standard error,
+    the fit range, and the threshold sizes, those outside the measured range marked as
+    extrapolations (``f`` a :func:`fit_power_law` dict, or the reason there is none)."""
+    if not isinstance(f, dict):
+        return f"{name}: not fitted: {f}"
+    lo, hi = f["h_range"]
+    at = []
+    for t in THRESHOLDS:
+        v = f["h_at"][t]
+        if not math.isfinite(v):
+            at.append(f"{100 * t:g}%: never (the fitted error does not fall)")
+        elif f["extrapolated"][t]:
+            at.append(f"{100 * t:g}%: h/d={v:.3g} extrapolated")
+        else:
+            at.append(f"{100 * t:g}%: h/d={v:.3g}")
+    return (f"{name}: err = {f['prefactor']:.3g} (h/d)^({f['exponent']:.3f} +- {f['exponent_stderr']:.3f}) "
+            f"fitted over h/d = {lo:.3g} to {hi:.3g} ({f['n_points']} sizes);  below {', '.join(at)}"
+            + ("  [extrapolated: outside the sizes measured, the fitted law's continuation only]"
+               if any(f["extrapolated"][t] and math.isfinite(f["h_at"][t]) for t in THRESHOLDS) else ""))
 
 
 # ---------------------------------------------------------------------------- plots

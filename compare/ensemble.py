@@ -50,7 +50,7 @@ from core import checks
 
 from . import measures
 from .contact_stress import coarse_grain
-from .crossover import fit_power_law, lattice_size
+from .crossover import fit_or_reason, lattice_size
 
 MEASURES = ("single_lattice", "single_effective", "mean_effective", "mean_lattice")
 
@@ -221,7 +221,8 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         :data:`MEASURES`, ``single_*_stderr``, ``noise``, ``systematic_effective``,
         ``systematic_lattice``, ``n_seeds`` (realisations used), ``C11_eff``, ``C22_eff``,
         ``C12_eff``, ``C66_eff`` (ensemble means), ``seconds``), ``fit`` (measure ->
-        :func:`compare.crossover.fit_power_law`), ``params``.
+        :func:`compare.crossover.fit_power_law`; None where fewer than three sizes were
+        measured), ``params``.
     """
     rows = sorted(checks.integer("rows", r, low=4) for r in np.atleast_1d(rows).tolist())
     seeds = _seeds(seeds)
@@ -262,7 +263,8 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         table.append(row)
         if progress:
             print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
-    fit = {m: fit_power_law([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES + ("noise",)}
+    fits = {m: fit_or_reason([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES + ("noise",)}
+    fit = {m: (f if isinstance(f, dict) else None) for m, f in fits.items()}
     params = dict(rows=rows, seeds=seeds, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, aspect=aspect,
                   floor=floor, angle=angle, layout=layout,
                   measure="err_floor of compare.measures (" + measures.DESCRIPTIONS["err_floor"] + ")")

@@ -23,9 +23,42 @@ def test_power_law_fit_recovers_exponent_and_thresholds():
     for t in crossover.THRESHOLDS:
         assert 4.0 * f["h_at"][t] ** -1.3 == pytest.approx(t, rel=1e-12)
     assert f["measured_at"][0.1] == 40.0 and f["measured_at"][0.01] is None
-    assert crossover.fit_power_law([1.0, 2.0], [0.1, np.nan]) is None
-    rising = crossover.fit_power_law([1.0, 2.0], [0.1, 0.2])
+    assert f["exponent_stderr"] == pytest.approx(0.0, abs=1e-12)  # an exact power law: no scatter
+    assert f["h_range"] == (5.0, 40.0) and f["n_points"] == 3
+    rising = crossover.fit_power_law([1.0, 2.0, 4.0], [0.1, 0.2, 0.4])
     assert rising["h_at"][0.05] == math.inf
+
+
+def test_power_law_fit_through_fewer_than_three_sizes_is_refused():
+    with pytest.raises(ValueError, match="at least 3 sizes.*got 2 of 3"):
+        crossover.fit_power_law([1.0, 2.0, 4.0], [0.1, 0.05, np.nan])
+    assert "got 2 of 2" in crossover.fit_or_reason([1.0, 2.0], [0.1, 0.05])
+
+
+def test_power_law_fit_standard_error_matches_linear_regression():
+    """The exponent's standard error is the textbook one of the log-log regression
+    (scipy.stats.linregress, an independent implementation)."""
+    from scipy import stats
+
+    rng = np.random.default_rng(3)
+    h = np.geomspace(3.0, 200.0, 7)
+    err = 0.3 * h**-0.9 * np.exp(0.1 * rng.standard_normal(h.size))
+    f = crossover.fit_power_law(h, err)
+    ref = stats.linregress(np.log(h), np.log(err))
+    assert f["exponent"] == pytest.approx(ref.slope, rel=1e-12)
+    assert f["exponent_stderr"] == pytest.approx(ref.stderr, rel=1e-10)
+    assert f["log_prefactor_stderr"] == pytest.approx(ref.intercept_stderr, rel=1e-10)
+    assert f["exponent_stderr"] > 0
+
+
+def test_thresholds_outside_the_measured_sizes_are_flagged_extrapolations():
+    h = np.array([6.06, 12.1, 24.2, 48.5])
+    f = crossover.fit_power_law(h, 0.3 * h**-1.0)  # 10 % at h = 3, 5 % at 6, 1 % at 30
+    assert f["extrapolated"] == {0.1: True, 0.05: True, 0.01: False}
+    line = crossover.fit_text("err_floor", f)
+    assert "10%: h/d=3 extrapolated" in line and "1%: h/d=30," not in line and "1%: h/d=30" in line
+    assert "+- 0.000" in line and "fitted over h/d = 6.06 to 48.5 (4 sizes)" in line
+    assert crossover.fit_text("err_cg", "too few").startswith("err_cg: not fitted: too few")
 
 
 @pytest.fixture(scope="module")
