@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -32,8 +31,7 @@ import numpy as np
 import micro
 from continuum import PointForce, Slab, series
 from continuum import solve as fe_solve
-from continuum.material import NearSingularMaterialWarning
-from core import checks
+from core import checks, diagnostics
 from micro.distribution import force_distribution
 from micro.equivalent import equivalent_height, equivalent_width, floor_level
 
@@ -233,7 +231,8 @@ class Paired:
     distribution : micro.distribution.ForceDistribution
     info : dict
         ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
-        ``calls`` ({function: count}), ``solvers`` and the solvers' own ``info``.
+        ``calls`` ({function: count}), ``solvers``, ``warnings`` (the model warnings of
+        the solves, see :func:`run`) and the solvers' own ``info``.
     """
 
     pairing: Pairing
@@ -255,9 +254,9 @@ class Paired:
 
 
 def gravity_per_particle(gravity: float) -> float:
-    """Weight per particle of a triangular lattice (d = 1) for a weight per unit area:
-    each particle occupies ``sqrt(3)/2``."""
-    return gravity * micro.ROW_SPACING
+    """Weight per particle of a triangular lattice (d = 1) for a weight per unit area
+    (:func:`micro.weight_per_particle`): each particle occupies ``sqrt(3)/2``."""
+    return micro.weight_per_particle(gravity)
 
 
 def solve_continuum(cplan: ContinuumPlan, slab, force):
@@ -292,23 +291,19 @@ def solve_network(pairing: Pairing, net):
 
 
 def network_weight(pairing: Pairing, net) -> float:
-    """Total weight of the network under the pairing's gravity (mean weights)."""
-    if isinstance(net, micro.Packing):
-        alive = np.ones(net.n_particles, dtype=bool)
-        alive[np.asarray(net.rattlers, dtype=np.int64)] = False
-        return float(pairing.load.gravity * np.asarray(net.weight)[alive].sum())
-    return net.positions.shape[0] * gravity_per_particle(pairing.load.gravity)
+    """Total weight of the network under the pairing's gravity (:func:`micro.total_weight`)."""
+    g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
+    return micro.total_weight(net, g)
 
 
 def counterpart(pairing: Pairing, net):
     """The continuum slab of a network: its equivalent slab (for a packing the isotropic
     estimate of :mod:`micro.equivalent`), with the network's total weight
     (:func:`network_weight`) spread over it as gravity."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NearSingularMaterialWarning)
-        slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls)
+    slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls)
     if pairing.load.gravity:
-        slab = dataclasses.replace(slab, gravity=network_weight(pairing, net) / (slab.width * slab.height))
+        g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
+        slab = dataclasses.replace(slab, gravity=micro.body_force(g, net))
     return slab
 
 
@@ -318,13 +313,21 @@ def _extent(net, slab):
     return equivalent_width(net), equivalent_height(net)
 
 
-def run(pairing: Pairing, network=None, on_stage=None) -> Paired:
+def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> Paired:
     """Execute ``pairing`` (module docstring); ``network`` replaces the one
     ``pairing.micro`` describes; ``on_stage(name)`` is called after each built stage
-    (for progress bars)."""
+    (for progress bars).
+
+    Every model warning of the solves (:class:`core.diagnostics.ModelWarning`: an
+    accuracy not reached, load dropped on floppy particles, a near-singular material) is
+    recorded in ``info["warnings"]`` (:func:`core.diagnostics.record_of`: category,
+    message, stage, accuracy) and, with ``warn`` (the default), warned again to the
+    caller; ``warn=False`` leaves the reporting to the caller (the command line writes
+    them into its result files and prints them from there)."""
     p = pairing
     built, skipped, times, calls = [], [], {}, {}
     out = Paired(p)
+    recorded = out.info.setdefault("warnings", [])
 
     def stage(name, t0):
         built.append(name)
@@ -340,19 +343,17 @@ def run(pairing: Pairing, network=None, on_stage=None) -> Paired:
         stage("network", t0)
     if net is not None:
         t0 = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", micro.DroppedLoadWarning)
+        with diagnostics.recording(recorded, "micro solution", reemit=warn):
             if p.load.kind == "compression":
                 sol = micro.compress(net, strain=p.load.strain)
                 calls["micro.compress"] = 1
             else:
                 sol = solve_network(p, net)
                 calls["micro.solve"] = 1
-        for w in caught:
-            if issubclass(w.category, micro.DroppedLoadWarning):
-                out.info["micro_warning"] = str(w.message)
-            else:
-                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        dropped = [r for r in recorded if r["category"] == micro.DroppedLoadWarning.__name__]
+        if dropped:
+            # e.g. a diluted network whose loaded particle is floppy (kept: the older spelling)
+            out.info["micro_warning"] = dropped[-1]["message"]
         stage("micro solution", t0)
         out.network, out.sol, out.z0 = net, sol, floor_level(net)
     else:
@@ -361,15 +362,15 @@ def run(pairing: Pairing, network=None, on_stage=None) -> Paired:
     # ------------------------------------------------------------------ continuum
     has_point_load = p.load.kind == "point"
     if net is not None and has_point_load:
-        out.slab = counterpart(p, net)
+        with diagnostics.recording(recorded, "equivalent slab", reemit=warn):
+            out.slab = counterpart(p, net)
     elif p.slab is not None:
         out.slab = p.slab
     if p.continuum is not None:
         if out.slab is None:
             raise ValueError("pairing: a continuum solution needs a network or a slab")
         t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with diagnostics.recording(recorded, "continuum solution", reemit=warn):
             out.continuum = solve_continuum(p.continuum, out.slab, p.load.force())
         calls["continuum." + ("series.solve" if p.continuum.method == "series" else "solve")] = 1
         stage("continuum solution", t0)

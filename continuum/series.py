@@ -354,6 +354,14 @@ class SeriesSolution:
     _bhs: tuple = field(default=(), repr=False)  # (b_hs even, b_hs odd), (2,) each
     _w0: float = field(default=0.0, repr=False)  # floor displacement of the uniform mode
 
+    def __repr__(self):
+        # one line, not the dataclass's fields (the internals are mode arrays)
+        sl, f = self.slab, self.force
+        return (f"SeriesSolution(slab {sl.width:g} x {sl.height:g}, {sl.material.label}, floor {sl.floor.kind}, "
+                f"walls {sl.walls}" + (f", gravity {sl.gravity:g} per unit area" if sl.gravity else "")
+                + f"; force {f.magnitude:g} at {f.angle:g} deg; floor force {self.floor_force:.6g}; "
+                f"Fourier series, {self.n_modes} modes, truncation bound {self.truncation_bound:.2g})")
+
     # ---------------------------------------------------------------- public
     def floor_stress(self, x) -> np.ndarray:
         """``sigma_zz(x, 0)`` at the floor, shape ``(n,)`` (negative: pressing down); a
@@ -367,6 +375,15 @@ class SeriesSolution:
         pts = np.column_stack([x, np.zeros_like(x)])
         out = self._fields(pts, want_stress=True)[:, 1]
         return out.reshape(()) if scalar else out
+
+    @property
+    def floor_force(self) -> float:
+        """``int sigma_zz(x, 0) dx`` over the floor (negative: the slab presses on it), the
+        uniform mode's ``L (f_z/L - g h)`` exactly: every other mode, and the summed
+        half-space part, is a cosine or sine of ``pi nu x / L`` (``nu >= 1``) that
+        integrates to zero over ``[-L/2, L/2]``; ``fz`` the force's vertical component
+        (negative down), ``g`` the body force per unit area."""
+        return float(self.force.fz - self.slab.gravity * self.slab.width * self.slab.height)
 
     def floor_traction(self, x) -> np.ndarray:
         """``(sigma_xz, sigma_zz)`` at the floor, shape ``(n, 2)``.

@@ -12,6 +12,9 @@ the command line exits non-zero on it when a scene asked for that accuracy.
 
 from __future__ import annotations
 
+import contextlib
+import warnings
+
 
 class ModelWarning(UserWarning):
     """A model's warning about its own result (base class of all such warnings)."""
@@ -19,3 +22,35 @@ class ModelWarning(UserWarning):
 
 class AccuracyWarning(ModelWarning):
     """The accuracy a caller requested was not reached (the result is returned anyway)."""
+
+
+# ----------------------------------------------------------------------------- records
+
+
+def record_of(message, category, stage: str = "") -> dict:
+    """A model warning as a plain, JSON-serialisable record: ``category`` (the class
+    name), ``message`` (on one line), ``stage`` (where it was raised, e.g. ``"continuum
+    solution"``) and ``accuracy`` (an :class:`AccuracyWarning`: the requested accuracy
+    was not reached)."""
+    return {"category": category.__name__, "message": " ".join(str(message).split()), "stage": str(stage),
+            "accuracy": bool(issubclass(category, AccuracyWarning))}
+
+
+@contextlib.contextmanager
+def recording(into: list, stage: str = "", *, reemit: bool = True):
+    """Record every :class:`ModelWarning` raised inside the block in ``into`` (records of
+    :func:`record_of`), each occurrence (no once-per-location filtering).
+
+    ``reemit``: warn them again after the block, so that the caller's filters and
+    handlers see them too; ``False`` when the caller reports them itself (the command
+    line prints them from the result files, whatever process computed them).  Warnings
+    that are not model warnings always pass through unchanged."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ModelWarning)
+        yield into
+    for w in caught:
+        if issubclass(w.category, ModelWarning):
+            into.append(record_of(w.message, w.category, stage))
+            if not reemit:
+                continue
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)

@@ -4,6 +4,12 @@ Each subcommand lives in a module of its own (``slab/cmd_<name>.py``) that defin
 ``register(subparsers)``; it adds its parser and sets ``func`` to a function taking the
 parsed arguments and returning an exit code.  Errors in user input are reported as one
 line on stderr with exit code 2, never as a traceback.
+
+Model warnings (:class:`core.diagnostics.ModelWarning`) are printed one line each, and
+decide the exit code when the command itself succeeded (:data:`slab.clitools.EXIT_CODES`):
+those raised in this process are caught here; those of models run for result files (run,
+sweep, crossover, demo: possibly in worker processes) are recorded in the files and
+printed by the command from there.
 """
 
 from __future__ import annotations
@@ -14,9 +20,11 @@ import importlib
 import sys
 import warnings
 
+from core.diagnostics import ModelWarning, record_of
 from micro.active_set import ActiveSetConvergenceError, ActiveSetCyclingError
 
 from . import __version__
+from .clitools import EXIT_CODES, combine_exit, warnings_exit
 
 #: Subcommand modules, in the order ``slab --help`` lists them.
 COMMANDS = ["cmd_green", "cmd_run", "cmd_sweep", "cmd_crossover", "cmd_tradeoff", "cmd_demo"]
@@ -29,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="slab",
         description="Granular statics: continuum Green's functions, spring networks and their comparison.",
+        epilog="exit codes:\n" + "\n".join(f"  {code:<4} {text}" for code, text in EXIT_CODES.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -43,20 +53,34 @@ def main(argv=None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2
-    # only the text of warnings changes (formatwarning, not showwarning: recorders such as
-    # pytest.warns still see every warning), and only while the command runs
-    saved = warnings.formatwarning
-    warnings.formatwarning = functools.partial(_one_line_warning, command=args.command)
-    try:
-        return _run(args)
-    finally:
-        warnings.formatwarning = saved
+    # only the text of warnings changes (formatwarning), and showwarning is wrapped, not
+    # replaced (recorders such as pytest.warns still see every warning), only while the
+    # command runs; every model warning is shown, not once per source line
+    seen = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", ModelWarning)
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, ModelWarning):
+                seen.append(record_of(message, category))
+            shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        saved = warnings.formatwarning
+        warnings.formatwarning = functools.partial(_one_line_warning, command=args.command)
+        try:
+            code = _run(args)
+        finally:
+            warnings.formatwarning = saved
+    return combine_exit(code, warnings_exit(seen))
 
 
 def _one_line_warning(message, category, filename, lineno, line=None, *, command=""):
     """A warning as one line naming its class, without the source line of the package code
     that raised it (which reads like a fragment of a traceback)."""
-    return f"slab {command}: warning: {message} ({category.__name__})\n"
+    text = " ".join(str(message).split())
+    return f"slab {command}: warning: {text} ({category.__name__})\n"
 
 
 def _run(args) -> int:

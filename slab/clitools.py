@@ -10,6 +10,28 @@ from pathlib import Path
 from . import scene as scene_mod
 from .study import StudyError, check_out_dir, parse_values, remove_stale_temporaries
 
+#: Exit codes of every ``slab`` command (``slab --help`` lists them, README too).
+EXIT_OK = 0
+EXIT_INCOMPLETE = 1
+EXIT_USAGE = 2
+EXIT_ACCURACY = 3
+EXIT_DROPPED_LOAD = 4
+EXIT_INTERRUPTED = 130
+EXIT_CODES = {
+    EXIT_OK: "done; every model reached what it was asked for",
+    EXIT_INCOMPLETE: "a study is incomplete: some points failed (those done are saved; the message says "
+                     "whether a re-run may help)",
+    EXIT_USAGE: "bad input on the command line or in a scene (one line names the parameter), or a model "
+                "that cannot be solved as given",
+    EXIT_ACCURACY: "results written, but a requested accuracy was not reached (an AccuracyWarning, e.g. "
+                   "continuum.rtol; the warning says by how much)",
+    EXIT_DROPPED_LOAD: "results written, but load on particles taken out of a network was dropped (a "
+                       "DroppedLoadWarning: that load never reached the floor)",
+    EXIT_INTERRUPTED: "interrupted (the points done are saved)",
+}
+#: The model warning that exits with EXIT_DROPPED_LOAD (micro.DroppedLoadWarning).
+DROPPED_LOAD = "DroppedLoadWarning"
+
 
 def add_common(parser: argparse.ArgumentParser, default_out: str):
     parser.add_argument("--out", metavar="DIR", default=None,
@@ -89,3 +111,50 @@ def say(args, *msg):
 
 def warn(msg: str):
     print(msg, file=sys.stderr)
+
+
+# ----------------------------------------------------------------------------- model warnings
+def warning_line(command: str, record: dict, label: str | None = None) -> str:
+    """One line for a model-warning record (:func:`core.diagnostics.record_of`)."""
+    where = f"{label}: " if label else ""
+    return f"slab {command}: warning: {where}{record['message']} ({record['category']})"
+
+
+def report_warnings(command: str, records, label: str | None = None) -> int:
+    """Print every record on stderr, one line each (also with ``--quiet``: they change the
+    exit code); returns the exit code they call for (:func:`warnings_exit`)."""
+    for r in records:
+        print(warning_line(command, r, label), file=sys.stderr)
+    return warnings_exit(records)
+
+
+def report_study_warnings(command: str, res) -> int:
+    """:func:`report_warnings` for every point of a :class:`slab.study.StudyResult`, each
+    line naming its point; the exit code of all of them."""
+    code = EXIT_OK
+    for p in res.points:
+        code = combine_exit(code, report_warnings(command, res.warnings.get(p.id, []), p.label()))
+    return code
+
+
+def warnings_exit(records) -> int:
+    """:data:`EXIT_ACCURACY` when a record is an accuracy not reached, else
+    :data:`EXIT_DROPPED_LOAD` when one is a dropped load, else :data:`EXIT_OK`."""
+    records = list(records)
+    if any(r.get("accuracy") for r in records):
+        return EXIT_ACCURACY
+    if any(r.get("category") == DROPPED_LOAD for r in records):
+        return EXIT_DROPPED_LOAD
+    return EXIT_OK
+
+
+def combine_exit(code: int, warned: int) -> int:
+    """The exit code of a command that returned ``code`` and whose warnings call for
+    ``warned``: a failure (1, 2, 130) stands; of the warning codes the accuracy wins over
+    the dropped load."""
+    if code not in (EXIT_OK, EXIT_ACCURACY, EXIT_DROPPED_LOAD):
+        return code
+    for c in (EXIT_ACCURACY, EXIT_DROPPED_LOAD):
+        if c in (code, warned):
+            return c
+    return EXIT_OK

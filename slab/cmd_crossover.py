@@ -47,7 +47,7 @@ def main(args) -> int:
         return 1
     if not args.quiet:
         print(report(res, out))
-    return 0
+    return clitools.report_study_warnings("crossover", res.study)
 
 
 def report(res, out) -> str:

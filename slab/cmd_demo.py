@@ -39,4 +39,4 @@ def main(args) -> int:
     if not args.quiet:
         print(report(res, out))
     print(f"slab demo: results in {out.resolve()} ({time.perf_counter() - t0:.0f} s)")
-    return 0
+    return clitools.report_study_warnings("demo", res.study)

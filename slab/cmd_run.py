@@ -5,9 +5,11 @@ from __future__ import annotations
 import json
 import time
 
+from core import diagnostics
+
 from . import clitools
 from .plan import make_plan
-from .run import execute, figures
+from .run import execute, figures, warning_records
 from .study import Point, stamp as _stamp, write_atomic, write_text_atomic
 
 
@@ -15,7 +17,10 @@ def register(sub):
     p = sub.add_parser("run", help="run one scene: build only what its outputs need, write data and figures",
                        description="Plan and run one scene. Only what the scene's outputs need is built; "
                                    "the report lists what was modelled, skipped and why. Writes result.nc "
-                                   "(netCDF with provenance), report.txt and figures (PNG and PDF).")
+                                   "(netCDF with provenance), report.txt and figures (PNG and PDF). Model "
+                                   "warnings are printed one line each and kept in result.nc (model_warnings); "
+                                   "exit code 3 when a requested accuracy was not reached, 4 when load was "
+                                   "dropped (see slab --help).")
     clitools.add_scene(p)
     clitools.add_common(p, "slab-out/<scene name>")
     p.add_argument("--plan", action="store_true", help="print the plan (what would be modelled) and stop")
@@ -25,20 +30,24 @@ def register(sub):
 def main(args) -> int:
 
     scene = clitools.load_scene(args)
-    plan = make_plan(scene)
+    warned = []
+    # warnings of the plan (the scene's own slab) go into the result file with the solves'
+    with diagnostics.recording(warned, "plan", reemit=args.plan):
+        plan = make_plan(scene)
     if args.plan:
         print(plan.report())
         return 0
     out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}")
     clitools.say(args, plan.report())
     t0 = time.perf_counter()
-    result = execute(plan, progress=not args.quiet)
+    result = execute(plan, progress=not args.quiet, warned=warned)
     wall = time.perf_counter() - t0
     ds = _stamp(result.dataset, Point(values={}, scene=scene), {"wall_time": wall, "host": "", "pid": 0})
     write_atomic(ds, out / "result.nc")
     write_text_atomic(plan.report() + "\n", out / "report.txt")
     figs = figures(ds, out, scene.name)  # the stamped dataset: its scene_json titles the figures
     scalars = {k: float(v) for k, v in result.dataset.data_vars.items() if v.ndim == 0}
+    records = warning_records(ds)
     write_text_atomic(json.dumps(scalars, indent=1, sort_keys=True) + "\n", out / "summary.json")
     if not args.quiet:
         print()
@@ -47,7 +56,7 @@ def main(args) -> int:
             print(f"  {k:<{width}}  {v:.6g}")
         print(f"\nwall time {wall:.2f} s; wrote {out}/result.nc, report.txt, summary.json"
               + (f" and {len(figs)} figure files" if figs else ""))
-    return 0
+    return clitools.report_warnings("run", records)
 
 
 def _safe(name: str) -> str:

@@ -56,4 +56,4 @@ def main(args) -> int:
               + (f", {len(res.recomputed)} recomputed (corrupted)" if res.recomputed else "")
               + f"; {res.wall_time:.1f} s; table: {out}/table.csv, {out}/table.nc{gathered}"
               + (f"; figures: {', '.join(p.name for p in res.figures)}" if res.figures else ""))
-    return 0
+    return clitools.report_study_warnings("sweep", res)

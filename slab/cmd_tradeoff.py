@@ -51,8 +51,15 @@ def main(args) -> int:
         import pandas as pd
 
         with pd.option_context("display.width", 160, "display.precision", 3):
-            print(df.to_string(index=False))
+            print(df.drop(columns="warnings").to_string(index=False))
         print(ERRORS)
         print(f"\nreference: {ref}; Pareto front marked; wrote {out}/tradeoff.csv, tradeoff.nc, "
               + ", ".join(p.name for p in figs))
+    # a configuration's warnings are part of the measurement (its warnings column): shown,
+    # one line each, without turning the exit code
+    for i, row in df.iterrows():
+        if row["warnings"]:
+            for text in row["warnings"].split(" | "):
+                clitools.warn(f"slab tradeoff: warning: configuration {i} ({row['knob']}, order {row['order']}): "
+                              f"{text}")
     return 0

@@ -25,9 +25,11 @@ import numpy as np
 import micro
 from compare import crossover as cc
 from compare import overlay, pipeline
+from core import diagnostics
 
 from . import study
 from .plan import make_plan
+from .run import warning_fields
 from .scene import Scene, from_dict
 
 DEFAULT_ROWS = (8, 16, 32, 64)
@@ -107,12 +109,17 @@ def network_args(scene: Scene) -> dict:
 def crossover_point(scene: Scene):
     """One size of the crossover study (a study-point function): the scene planned as
     ``slab run`` plans it, its pairing run by the pipeline, compare's row and profiles
-    as a dataset."""
+    as a dataset, with the model warnings of the size (:func:`slab.run.warning_fields`)."""
     import xarray as xr
 
-    plan = make_plan(scene)
-    row, pr = cc.size_row(pipeline.run(plan.pairing))
+    warned = []
+    with diagnostics.recording(warned, "plan", reemit=False):
+        plan = make_plan(scene)
+    paired = pipeline.run(plan.pairing, warn=False)
+    row, pr = cc.size_row(paired)
     data = {k: ((), float(v)) for k, v in row.items() if isinstance(v, (int, float, np.floating, np.integer))}
+    wdata, wattrs = warning_fields(warned + paired.info["warnings"])
+    data.update(wdata)
     data.update({
         "profile_micro": ("x", np.asarray(pr["micro"], float)),
         "profile_continuum": ("x", np.asarray(pr["continuum"], float)),
@@ -125,7 +132,7 @@ def crossover_point(scene: Scene):
               "x_fine": np.asarray(pr["x_fine"], float)}
     attrs = {"solver": f"compare.pipeline/{plan.pairing.continuum.method}", "element_order": 0, "mesh_size": 0.0,
              "slab_height": float(row["h"]), "slab_width": float(row["L"]),
-             "floor_label": cc.floor_label(_floor(scene))}
+             "floor_label": cc.floor_label(_floor(scene)), **wattrs}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 

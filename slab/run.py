@@ -18,9 +18,10 @@ the network's floor)::
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
              err_floor, err_cg, err_bulk (the distances of compare.measures),
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
-             time_micro, time_continuum, time_coarse_grain
+             micro_load_dropped, micro_dropped_load, time_micro, time_continuum, time_coarse_grain,
+             n_warnings, accuracy_not_met (the model warnings, see warning_fields)
     attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
-             pipeline_built, pipeline_skipped, ...
+             pipeline_built, pipeline_skipped, model_warnings, warnings, ...
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from compare import measures, pipeline
+from core import diagnostics
 from core import figures as fs
 from core.figures import save_figure as _save_pair
 from micro import plots as mplots
@@ -59,9 +61,13 @@ def _timings(info) -> str:
                       sort_keys=True)
 
 
-def execute(plan: Plan, *, progress: bool = False) -> RunResult:
+def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -> RunResult:
     """Run the plan (:func:`compare.pipeline.run` of ``plan.pairing``); returns the
-    dataset (no files written)."""
+    dataset (no files written).
+
+    The model warnings of the solves are not warned but recorded in the dataset
+    (:func:`warning_fields`), after ``warned`` (records of warnings raised while the plan
+    was made, e.g. a near-singular material of the scene's own slab)."""
     import xarray as xr
     from tqdm.auto import tqdm
 
@@ -76,9 +82,12 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
         bar.set_postfix_str(name)
         bar.update(1)
 
-    res = pipeline.run(pr, on_stage=on_stage)
+    res = pipeline.run(pr, on_stage=on_stage, warn=False)
     bar.close()
     data, coords, attrs = {}, {}, {}
+    wdata, wattrs = warning_fields(list(warned or []) + res.info["warnings"])
+    data.update(wdata)
+    attrs.update(wattrs)
     attrs["plan"] = plan.report()
     attrs["models_built"] = ",".join(p for p in ("micro", "continuum") if getattr(plan, p) is not None)
     attrs["pipeline_built"] = ",".join(res.info["built"])
@@ -91,7 +100,8 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
         if "micro_warning" in res.info:
             # e.g. a diluted network whose loaded particle is floppy: say so in the data
             attrs["micro_warning"] = res.info["micro_warning"]
-            data["micro_load_dropped"] = ((), 1.0)
+        data["micro_load_dropped"] = ((), float("micro_warning" in res.info))
+        data["micro_dropped_load"] = ((), float(info.get("dropped_load", 0.0)))
         if isinstance(info.get("timings"), dict):
             attrs["micro_timings"] = _timings(info)
         data["n_particles"] = ((), float(net.positions.shape[0]))
@@ -150,7 +160,8 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
         if "continuum" in fl:
             szz = fl["continuum"]
             data["continuum_floor_szz"] = ("x_floor", szz)
-            data["floor_force_continuum"] = ((), float(np.trapezoid(szz, fl["x"])))
+            # from the solution's own reactions (exact), not a quadrature of the sampled profile
+            data["floor_force_continuum"] = ((), float(csol.floor_force))
             data["floor_peak_continuum"] = ((), float(-szz.min()))
         if "continuum_contact" in fl:
             data["continuum_floor_szz_at_contacts"] = ("x_contact", fl["continuum_contact"])
@@ -184,8 +195,39 @@ def execute(plan: Plan, *, progress: bool = False) -> RunResult:
 
 def run_point(scene: Scene):
     """One study point: plan and execute ``scene``; the dataset (picklable function for
-    the process pool and Dask workers)."""
-    return execute(make_plan(scene)).dataset
+    the process pool and Dask workers), its model warnings recorded in it."""
+    warned = []
+    with diagnostics.recording(warned, "plan", reemit=False):
+        plan = make_plan(scene)
+    return execute(plan, warned=warned).dataset
+
+
+def warning_fields(records: list) -> tuple[dict, dict]:
+    """The model warnings of a run as dataset fields: ``(data, attrs)``.
+
+    ``data``: ``n_warnings`` (how many), ``accuracy_not_met`` (1 when one of them is an
+    :class:`core.diagnostics.AccuracyWarning`: the requested accuracy was not reached;
+    a dropped load is ``micro_load_dropped``); ``attrs``:
+    ``model_warnings`` (the records as JSON: category, message, stage, accuracy) and, when
+    there are any, ``warnings`` (one line each, ``Category: message``, joined by ``" | "``:
+    a column of the study table)."""
+    recs = [dict(r) for r in records]
+    data = {"n_warnings": ((), float(len(recs))),
+            "accuracy_not_met": ((), float(any(r["accuracy"] for r in recs)))}
+    attrs = {"model_warnings": json.dumps(recs)}
+    if recs:
+        attrs["warnings"] = " | ".join(f"{r['category']}: {r['message']}" for r in recs)
+    return data, attrs
+
+
+def warning_records(ds) -> list:
+    """The model-warning records stored in a result dataset (:func:`warning_fields`);
+    ``[]`` for files written before they were recorded."""
+    try:
+        recs = json.loads(ds.attrs.get("model_warnings", "[]") or "[]")
+    except (TypeError, ValueError):
+        return []
+    return [r for r in recs if isinstance(r, dict) and {"category", "message"} <= set(r)]
 
 
 # ----------------------------------------------------------------------------- figures

@@ -8,13 +8,16 @@ scene with a network, the coarse-graining width ``w`` is timed and its bulk dist
 to the continuum reference measured (``err_bulk`` of :mod:`compare.measures`: the
 deviation that a width buys).  The table
 marks the Pareto front: configurations that no other one beats in both time and error.
+A configuration's model warnings (a coarse ``rtol`` not reached within its budget, ...)
+are measurements here, not failures: they go into its ``warnings`` column; those of the
+network, its equivalent slab and the reference are warned (the command line prints them
+and exits non-zero on an accuracy not reached).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +25,7 @@ import numpy as np
 
 from compare import measures, pipeline
 from continuum import series, solve
+from core import diagnostics
 from core import figures as fs
 
 from .plan import continuum_slab, make_plan
@@ -52,6 +56,11 @@ def pareto(time_s, error) -> np.ndarray:
     return keep
 
 
+def _text(records) -> str:
+    """A configuration's model warnings for its table cell: ``Category: message`` each."""
+    return " | ".join(f"{r['category']}: {r['message']}" for r in records)
+
+
 def _err(s, ref) -> float:
     return float(np.max(np.abs(s - ref)) / np.max(np.abs(ref)))
 
@@ -71,43 +80,43 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
     n_cg = len(knobs.widths) if net is not None else 0
     bar = tqdm(total=len(jobs) + n_cg + 1, desc="tradeoff", unit="solve", disable=not progress)
     rows = []
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if slab.walls == "roller":
-            ref_name = "series"
-            t0 = time.perf_counter()
-            ref_sol = series.solve(slab, force, rtol=1e-10)
-            ref = np.asarray(ref_sol.floor_stress(x))
-            bar.update(1)
-            rows.append(dict(knob="series", order=0, resolution=np.nan, rtol=1e-10, width=np.nan,
-                             wall_time=time.perf_counter() - t0, error=0.0, n_dofs=0))
-        else:
-            ref_name = "finest FE"
-            t0 = time.perf_counter()
-            ref_sol = solve(slab, force, order=max(knobs.orders), rtol=None, resolution=2 * max(knobs.resolutions))
-            ref = np.asarray(ref_sol.floor_stress(x))
-            bar.update(1)
-        for kind, k, r, tol in jobs:
-            t0 = time.perf_counter()
+    if slab.walls == "roller":
+        ref_name = "series"
+        t0 = time.perf_counter()
+        ref_sol = series.solve(slab, force, rtol=1e-10)
+        ref = np.asarray(ref_sol.floor_stress(x))
+        bar.update(1)
+        rows.append(dict(knob="series", order=0, resolution=np.nan, rtol=1e-10, width=np.nan,
+                         wall_time=time.perf_counter() - t0, error=0.0, n_dofs=0, warnings=""))
+    else:
+        ref_name = "finest FE"
+        t0 = time.perf_counter()
+        ref_sol = solve(slab, force, order=max(knobs.orders), rtol=None, resolution=2 * max(knobs.resolutions))
+        ref = np.asarray(ref_sol.floor_stress(x))
+        bar.update(1)
+    for kind, k, r, tol in jobs:
+        t0 = time.perf_counter()
+        recs = []
+        with diagnostics.recording(recs, kind, reemit=False):
             sol = solve(slab, force, order=k, rtol=tol, **({} if r is None else {"resolution": r}))
+        dt = time.perf_counter() - t0
+        rows.append(dict(knob=kind, order=k, resolution=float(sol.info.get("resolution", r or np.nan)),
+                         rtol=np.nan if tol is None else tol, width=np.nan, wall_time=dt,
+                         error=_err(np.asarray(sol.floor_stress(x)), ref),
+                         n_dofs=int(sol.info.get("n_dofs", 0)), warnings=_text(recs)))
+        bar.update(1)
+    if net is not None:
+        # the micro solution alone: no continuum, no coarse-graining in the pipeline
+        only_micro = dataclasses.replace(pr, continuum=None, coarse_grain=None, floor_points=None, grid=None,
+                                         measures=(), force_distribution=False)
+        msol = pipeline.run(only_micro, network=net).sol
+        for w in knobs.widths:
+            t0 = time.perf_counter()
+            err = measures.bulk_distance(msol, ref_sol, slab, width=w, kernel=scene.compare.kernel).value
             dt = time.perf_counter() - t0
-            rows.append(dict(knob=kind, order=k, resolution=float(sol.info.get("resolution", r or np.nan)),
-                             rtol=np.nan if tol is None else tol, width=np.nan, wall_time=dt,
-                             error=_err(np.asarray(sol.floor_stress(x)), ref),
-                             n_dofs=int(sol.info.get("n_dofs", 0))))
+            rows.append(dict(knob="cg-width", order=0, resolution=np.nan, rtol=np.nan, width=w, wall_time=dt,
+                             error=err, n_dofs=0, warnings=""))
             bar.update(1)
-        if net is not None:
-            # the micro solution alone: no continuum, no coarse-graining in the pipeline
-            only_micro = dataclasses.replace(pr, continuum=None, coarse_grain=None, floor_points=None, grid=None,
-                                             measures=(), force_distribution=False)
-            msol = pipeline.run(only_micro, network=net).sol
-            for w in knobs.widths:
-                t0 = time.perf_counter()
-                err = measures.bulk_distance(msol, ref_sol, slab, width=w, kernel=scene.compare.kernel).value
-                dt = time.perf_counter() - t0
-                rows.append(dict(knob="cg-width", order=0, resolution=np.nan, rtol=np.nan, width=w, wall_time=dt,
-                                 error=err, n_dofs=0))
-                bar.update(1)
     bar.close()
     df = pd.DataFrame(rows)
     df["pareto"] = False

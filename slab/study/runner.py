@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Optional
 
-from ..run import run_point
+from ..run import run_point, warning_records
 from ..scene import Scene
 from .errors import CorruptResult, StudyError, StudyIncomplete
 from .executors import check_jobs, executor, is_retryable, is_worker_death
@@ -41,7 +41,9 @@ class StudyResult:
     """What :func:`run` did: the folder, the table, which points were computed.
 
     ``figure_errors`` lists the figures that could not be drawn (each also warned as a
-    :class:`StudyFigureWarning`); ``removed`` the stale temporary files deleted on resume.
+    :class:`StudyFigureWarning`); ``removed`` the stale temporary files deleted on resume;
+    ``warnings`` the model warnings recorded in each point's file (``{point id: [record,
+    ...]}``, :func:`slab.run.warning_records`), those of points computed earlier included.
     """
 
     out: Path
@@ -55,6 +57,7 @@ class StudyResult:
     figures: list = field(default_factory=list)
     figure_errors: list = field(default_factory=list)
     removed: list = field(default_factory=list)
+    warnings: dict = field(default_factory=dict)
 
 
 def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Optional[int] = None,
@@ -168,6 +171,7 @@ def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Opti
     if failed:
         raise StudyIncomplete(_failure_message(failed, retryable, len(points), out), failed=failed,
                               retryable=retryable)
+    result.warnings = {p.id: warning_records(cached[p.id]) for p in points}
     result.table = assemble_table(points, cached)
     write_table(result.table, out, swept, column_attrs(cached[p.id] for p in points))
     if figures:

@@ -23,7 +23,7 @@ from .store import MANIFEST, POINTS_DIR, read_result, write_atomic, write_text_a
 from .variables import describe, netcdf_name
 
 #: Attributes of a point file that are results too (one value per point).
-SCALAR_ATTRS = ("solver", "mesh_size", "element_order", "timing_wall_s")
+SCALAR_ATTRS = ("solver", "mesh_size", "element_order", "timing_wall_s", "warnings")
 
 
 def scalars(ds) -> dict:
@@ -218,7 +218,8 @@ def summary(df, swept=None, max_rows: int = 40) -> str:
     import pandas as pd
 
     swept = [c for c in (swept or []) if c in df.columns]
-    rest = [c for c in df.columns if c not in swept and c != "point"]
+    # the warnings' text is printed one line each by the command, not squeezed into the table
+    rest = [c for c in df.columns if c not in swept and c not in ("point", "warnings")]
     varying = [c for c in rest if df[c].nunique(dropna=False) > 1]
     constant = [c for c in rest if c not in varying]
     with pd.option_context("display.max_columns", 14, "display.width", 160, "display.precision", 4):

@@ -40,7 +40,10 @@ VARIABLES = {
     "floor_peak_micro": ("F d-1", "peak of -sigma_zz(x, 0) of the coarse-grained micro floor profile"),
     "micro_stress": ("F d-1", "coarse-grained micro stress on the bulk grid (sxx, szz, sxz)"),
     "micro_residual": ("1", "relative force residual of the micro solve"),
-    "micro_load_dropped": ("1", "1 when the load acted on a particle taken out of the network"),
+    "micro_load_dropped": ("1", "1 when load acted on particles taken out of the network (DroppedLoadWarning)"),
+    "micro_dropped_load": ("F", "total magnitude of the load dropped on particles taken out of the network"),
+    "n_warnings": ("1", "number of model warnings of the run (attribute model_warnings lists them)"),
+    "accuracy_not_met": ("1", "1 when a requested accuracy was not reached (an AccuracyWarning), else 0"),
     "n_particles": ("1", "number of particles"),
     "n_bonds": ("1", "number of bonds"),
     "n_open_bonds": ("1", "number of open (tension-free) bonds"),
@@ -74,12 +77,14 @@ VARIABLES = {
     "element_order": ("1", "finite-element order (0: no finite elements)"),
     "mesh_size": ("d", "smallest mesh element size (0: no mesh)"),
     "solver": ("1", "how the point was solved"),
+    "warnings": ("1", "model warnings of the point, 'Category: message' each, joined by ' | '"),
     "timing_wall_s": ("s", "wall-clock time of the point"),
 }
 #: Prefixes whose variables are timings.
 TIMING_PREFIXES = ("time_", "t_")
 #: Variables that hold counts or flags and are stored as integers.
-INTEGERS = frozenset({"n_particles", "n_bonds", "n_open_bonds", "micro_load_dropped", "rows", "columns",
+INTEGERS = frozenset({"n_particles", "n_bonds", "n_open_bonds", "micro_load_dropped", "n_warnings",
+                      "accuracy_not_met", "rows", "columns",
                       "element_order", "bond", "bond_open", "micro_rows", "micro_columns", "micro_seed"})
 
 _NOT_NAME = re.compile(r"[^0-9A-Za-z_]")
