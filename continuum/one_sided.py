@@ -398,6 +398,4 @@ class OneSidedSolution(ContinuumSolution):
         return out
 
     def __repr__(self):
-        i = self.info
-        return (f"OneSidedSolution(order={i['order']}, n_elements={i['n_elements']}, n_dofs={i['n_dofs']}, "
-                f"newton_iterations={i['newton']['iterations']}, error_estimate={self.error_estimate})")
+        return f"OneSidedSolution({self._repr_parts()}, {self.info['newton']['iterations']} Newton iterations)"

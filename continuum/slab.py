@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
+from typing import Optional
 
 from core import checks
 
@@ -30,8 +31,14 @@ class Slab:
         Side walls at ``x = +-L/2``: roller (``u_x = 0``, zero shear traction),
         clamped (``u = 0``) or free (traction free).
     gravity : float
-        Body force per unit area pointing in ``-z`` (weight density), >= 0.
-        The Green's function is per unit point force; gravity adds a load of its own.
+        Body force per unit area pointing in ``-z`` (weight density, force per length
+        squared), >= 0.  The Green's function is per unit point force; gravity adds a
+        load of its own.  Not a weight per particle, which :func:`micro.solve`'s
+        ``gravity`` is: :func:`micro.body_force` converts (for the triangular lattice
+        ``weight / (sqrt(3)/2)``, one particle per cell of area ``sqrt(3)/2 d^2``).
+    body_force : float, optional
+        The same as ``gravity``, spelled by its meaning; give one of the two (the slab
+        keeps it as ``gravity``).
     """
 
     width: float
@@ -40,8 +47,14 @@ class Slab:
     floor: Floor = field(default_factory=Floor.rigid)
     walls: str = "roller"
     gravity: float = 0.0
+    body_force: InitVar[Optional[float]] = None
 
-    def __post_init__(self):
+    def __post_init__(self, body_force=None):
+        if body_force is not None:
+            if self.gravity:
+                raise ValueError(f"body_force={body_force!r} and gravity={self.gravity!r}: both are the body force "
+                                 "per unit area; give one of them")
+            object.__setattr__(self, "gravity", body_force)
         object.__setattr__(self, "width", checks.positive("width", self.width))
         object.__setattr__(self, "height", checks.positive("height", self.height))
         if not isinstance(self.material, Material):

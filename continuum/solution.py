@@ -200,7 +200,18 @@ class ContinuumSolution:
                 out[sel, 1] += reg.split.m[1] * p
         return out
 
+    def _repr_parts(self) -> str:
+        """The one-line summary shared by the FE solutions' reprs: the slab, the load, the
+        floor force total and how it was computed."""
+        i, sl, f = self.info, self.slab, self.force
+        est = "" if self.error_estimate is None else f", error estimate {self.error_estimate:.2g}"
+        if "rtol" in i:
+            est += f" (rtol {i['rtol']:g}{'' if i.get('rtol_met', True) else ', not met'})"
+        return (f"slab {sl.width:g} x {sl.height:g}, {sl.material.label}, floor {sl.floor.kind}, walls {sl.walls}"
+                + (f", gravity {sl.gravity:g} per unit area" if sl.gravity else "")
+                + f"; force {f.magnitude:g} at {f.angle:g} deg; floor force {self.floor_force:.6g}; "
+                f"P{i['order']} {i.get('formulation', '')}, {i['n_elements']} elements, {i['n_dofs']} dofs, "
+                f"solver={i['solver']!r}{est}")
+
     def __repr__(self):
-        i = self.info
-        return (f"ContinuumSolution(order={i['order']}, n_elements={i['n_elements']}, n_dofs={i['n_dofs']}, "
-                f"solver={i['solver']!r}, error_estimate={self.error_estimate})")
+        return f"ContinuumSolution({self._repr_parts()})"

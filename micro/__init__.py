@@ -22,7 +22,7 @@ from .cosserat import cosserat_moduli
 from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
 from .engine import EngineUnavailableError
 from .effective import EnsembleModuli, effective_moduli, effective_stiffness, ensemble_moduli
-from .equivalent import equivalent_slab
+from .equivalent import body_force, equivalent_slab, total_weight, weight_per_particle
 from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilute_bonds, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
@@ -34,7 +34,7 @@ from .tensionless import NoTensionlessEquilibriumError
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
-    "equivalent_slab", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
+    "equivalent_slab", "body_force", "total_weight", "weight_per_particle", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",

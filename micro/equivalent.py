@@ -68,6 +68,55 @@ FLOOR_SPACING = 1.0
 CELL_AREA = ROW_SPACING
 
 
+def total_weight(net, gravity) -> float:
+    """Total weight of ``net`` under :func:`micro.solve`'s ``gravity``: ``gravity`` per
+    particle for a network (``N gravity``); for a :class:`micro.Packing` its weight per
+    unit mass, so ``gravity * sum(pk.weight)`` over the particles that are not rattlers
+    (their weight is dropped by the solve)."""
+    g = checks.nonnegative("gravity", gravity)
+    if isinstance(net, Packing):
+        alive = np.ones(net.n_particles, dtype=bool)
+        alive[np.asarray(net.rattlers, dtype=np.int64)] = False
+        return float(g * np.asarray(net.weight)[alive].sum())
+    return float(net.positions.shape[0] * g)
+
+
+def body_force(weight, net=None) -> float:
+    """The body force per unit area (:class:`continuum.Slab`'s ``gravity``) that stands
+    for a weight per particle (:func:`micro.solve`'s ``gravity``).
+
+    Parameters
+    ----------
+    weight : float
+        Weight per particle of a triangular lattice (force units, >= 0); for a
+        :class:`micro.Packing` (with ``net``) its weight per unit mass, as
+        :func:`micro.solve` takes it.
+    net : Network or Packing, optional
+        Without it: the lattice's bulk weight density ``weight / (sqrt(3)/2)`` (one
+        particle per cell of area ``sqrt(3)/2 d^2``), what the interior of a large lattice
+        carries per unit area (:func:`equivalent_slab` uses it).  With it: the network's
+        whole weight (:func:`total_weight`) spread over its equivalent slab,
+        ``total / (L h)``, so that slab and network put the same total force on the floor
+        (the slab's ``L h`` is not ``N sqrt(3)/2``: the bottom row's and half the top
+        row's cells lie outside it); the pipeline's counterpart slabs use this.
+
+    Returns
+    -------
+    float
+        Force per unit area (``F d^-2``), pointing down.
+    """
+    if net is None:
+        return checks.nonnegative("weight", weight) / CELL_AREA
+    return total_weight(net, weight) / (equivalent_width(net) * equivalent_height(net))
+
+
+def weight_per_particle(body_force_per_area) -> float:
+    """The inverse of the bulk conversion of :func:`body_force`: the weight per particle
+    of a triangular lattice (``d = 1``) whose interior carries ``body_force_per_area``,
+    ``body_force_per_area * sqrt(3)/2``."""
+    return checks.nonnegative("body force", body_force_per_area) * CELL_AREA
+
+
 def equivalent_height(net) -> float:
     if isinstance(net, Packing):
         return float(net.positions[net.top_particles, 1].mean() - floor_level(net))
@@ -184,7 +233,7 @@ def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=Fals
     # mirror planes through the wall particles' centres are roller walls of the continuum
     if not isinstance(one_sided, (bool, np.bool_)):
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
-    g = checks.nonnegative("gravity", gravity) / CELL_AREA
+    g = body_force(checks.nonnegative("gravity", gravity))
     if material is None:
         material = Material.lattice(K1, K2, one_sided=bool(one_sided))
     return Slab(width=width, height=height, material=material, floor=cf,

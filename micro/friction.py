@@ -145,6 +145,27 @@ class PackingSolution:
     contacts: Contacts
     info: dict = field(default_factory=dict)
 
+    def __repr__(self):
+        # one line: what was solved and how (the arrays are attributes)
+        i, pk = self.info, self.network
+        counts = {name: int(np.count_nonzero(self.state == code)) for name, code in
+                  (("open", OPEN), ("stick", STICK), ("slip", SLIP))}
+        load = f"force={i.get('force', 0.0):g} at {i.get('angle', 90.0):g} deg"
+        if i.get("gravity"):
+            load += f", gravity {i['gravity']:g} per unit mass"
+        if i.get("top_force"):
+            load += f", top_force {i['top_force']:g}"
+        try:
+            floor = f"floor force {float(np.sum(self.floor_forces()[1])):.6g}; "
+        except Exception:  # a state without floor contacts (a compressed box's lid): no total
+            floor = ""
+        incs = i.get("increments")
+        return (f"PackingSolution({pk.n_particles} disks, {self.contacts.n_contacts} contacts "
+                f"({counts['open']} open, {counts['stick']} stick, {counts['slip']} slip), "
+                f"{len(self.rattlers)} rattlers; {load}; {floor}"
+                f"residual {i.get('residual', float('nan')):.2g}; method={i.get('method', '?')!r}"
+                + (f", {len(incs)} increments" if isinstance(incs, list) else "") + ")")
+
     # ------------------------------------------------------------------ per contact kind
     @property
     def bond_forces(self) -> np.ndarray:

@@ -82,6 +82,27 @@ class MicroSolution:
     load_particle: int
     info: dict = field(default_factory=dict)
 
+    def __repr__(self):
+        # what was solved and how, in one line: the arrays are attributes, not the summary
+        i, net = self.info, self.network
+        kind = "one-sided" if i.get("one_sided") else "harmonic"
+        load = f"force={i.get('force', 0.0):g} at {i.get('angle', 90.0):g} deg"
+        if i.get("gravity"):
+            load += f", weight per particle {i['gravity']:g}"
+        if i.get("top_force"):
+            load += f", top_force {i['top_force']:g}"
+        _, fz = self.floor_forces()
+        how = f"solver={i.get('solver', '?')!r}"
+        if i.get("one_sided"):
+            how += f", {i.get('iterations', 0)} active-set iterations"
+        total = i.get("timings", {}).get("total")
+        return (f"MicroSolution({kind}, {net.n_particles} particles, {net.n_bonds} bonds "
+                f"({int(np.count_nonzero(self.open_bonds))} open), {len(self.rattlers)} rattlers; "
+                f"floor={i.get('floor', '?')!r}, walls={i.get('walls', '?')!r}; {load}; "
+                f"floor force {float(np.sum(fz)):.6g}, dropped load {i.get('dropped_load', 0.0):.3g}; "
+                f"residual {i.get('residual', float('nan')):.2g}; {how}"
+                + (f", {total:.3g} s)" if isinstance(total, float) else ")"))
+
     # ------------------------------------------------------------------ reports
     def floor_forces(self):
         """Floor contact forces.
@@ -308,8 +329,8 @@ def _check_network(net):
 
 
 def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *,
-          top_force=0.0, load_particle=None, solver="auto", rtol=1e-10, initial_open=None,
-          max_iterations=100) -> MicroSolution:
+          top_force=0.0, load_particle=None, solver="auto", amg_rtol=1e-10, initial_open=None,
+          max_iterations=100, weight=None, rtol=None) -> MicroSolution:
     """Static response of a network to a point force (plus gravity and a top-row load).
 
     Parameters
@@ -333,26 +354,44 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         Springs carry no tension (active-set solve, :mod:`micro.active_set`).  Needs a
         load that holds every particle (gravity) for the network to be stable.
     gravity : float
-        Weight per particle (>= 0).
+        Weight per particle (>= 0, in the force unit of ``force``; each particle of the
+        network is pulled down by ``gravity``).  Not a body force per unit area, which
+        :class:`continuum.Slab`'s ``gravity`` is: :func:`micro.body_force` converts.
     top_force : float
         Downward force on every top-row particle (>= 0).
     load_particle : int, optional
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
         Linear solver (:mod:`core.linsolve`); "auto" picks PARDISO when installed and
         the system is large enough to pay its start-up.
-    rtol : float
-        Relative tolerance of the iterative "amg" solver (the speed/accuracy knob of
-        huge systems); direct solvers are exact to round-off.
+    amg_rtol : float
+        Relative residual tolerance of the iterative "amg" solver (the speed/accuracy
+        knob of huge systems); direct solvers are exact to round-off.
+    weight : float, optional
+        The same as ``gravity``, spelled by its meaning (weight per particle); give one
+        of the two.
     initial_open : (B,) bool, optional
         One-sided only: the starting set of open bonds (default: all closed).
     max_iterations : int
         One-sided only: limit on active-set iterations.
+    rtol : float, optional
+        Deprecated spelling of ``amg_rtol`` (a DeprecationWarning): ``rtol`` is the
+        requested accuracy of a result elsewhere (:func:`continuum.solve`), not a linear
+        solver's tolerance.
 
     Returns
     -------
     MicroSolution
     """
     _check_network(net)
+    if rtol is not None:
+        warnings.warn("micro.solve(rtol=...) is the AMG solver's tolerance, now spelled amg_rtol=...; rtol is "
+                      "deprecated here", DeprecationWarning, stacklevel=3)
+        amg_rtol = rtol
+    if weight is not None:
+        if gravity:
+            raise ValueError(f"weight={weight!r} and gravity={gravity!r}: both are the weight per particle; "
+                             "give one of them")
+        gravity = weight
     if not isinstance(one_sided, (bool, np.bool_)):
         # a string such as "no" is truthy: it would quietly switch the active set on
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
@@ -369,7 +408,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     if walls == "mirror":
         f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
     fixed, owner, spring = bd.constraints(net, fm, walls)
-    system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver, rtol=checks.positive("rtol", rtol))
+    system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver,
+                          rtol=checks.positive("amg_rtol", amg_rtol))
     _check_supports(system)
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),

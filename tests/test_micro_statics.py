@@ -118,7 +118,7 @@ def test_solvers_agree(solver):
     _needs(solver)
     net = micro.triangular_lattice(21, 14, K1=0.5, K2=1.0)
     ref = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="splu")
-    sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver=solver, rtol=1e-12)
+    sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver=solver, amg_rtol=1e-12)
     assert sol.info["solver"] == solver
     tol = 1e-9 if solver == "amg" else 1e-12
     assert np.abs(sol.bond_forces - ref.bond_forces).max() <= tol * np.abs(ref.bond_forces).max()
@@ -131,7 +131,7 @@ def test_amg_multilevel_agrees_anisotropic(K1):
     _needs("amg")
     net = micro.triangular_lattice(61, 40, K1=K1, K2=1.0)
     ref = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="splu")
-    sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="amg", rtol=1e-12)
+    sol = micro.solve(net, angle=70.0, floor=("winkler", 1.0, 1.0), solver="amg", amg_rtol=1e-12)
     assert sol.info["solver"] == "amg" and sol.info["cg_iterations"][0] > 1
     assert np.abs(sol.bond_forces - ref.bond_forces).max() <= 1e-9 * np.abs(ref.bond_forces).max()
 
