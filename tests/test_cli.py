@@ -348,6 +348,8 @@ nu = 0.25
     assert not any(dominated(r, fe_rows) for _, r in front.iterrows())
     assert all(dominated(r, front) for _, r in rest.iterrows())
     assert (o / "tradeoff.png").exists() and (o / "tradeoff.pdf").exists()
+    # every configuration reached what it was asked: its warnings column is empty
+    assert "warnings" in t.columns and t["warnings"].isna().all() and ": warning: " not in err
 
 
 def test_run_removes_temporary_files_of_an_interrupted_run(tmp_path, capsys):
