@@ -151,10 +151,20 @@ class FEResult:
     solver: str = ""
     formulation: str = ""
     pinned: bool = False
+    #: ``x`` less the slab's rigid-body motion (``x - N a``, see :func:`deflation_modes`), which
+    #: carries the slab's strain without the round-off of a large rigid motion; None: ``x`` itself
+    y: np.ndarray | None = None
+    #: the a-posteriori check of the solve (:func:`balance`): residual, imbalance, support forces
+    check: dict | None = None
 
     @property
     def u(self) -> np.ndarray:
         return self.x[: self.n_u]
+
+    @property
+    def u_strain(self) -> np.ndarray:
+        """The displacement dofs that carry the slab's strain (``u`` up to a rigid motion)."""
+        return self.u if self.y is None else self.y[: self.n_u]
 
 
 def facets_of(skmesh: MeshTri, edges: np.ndarray) -> np.ndarray:
@@ -274,54 +284,180 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     # the floor
     floor_facets = facets_of(skmesh, mesh.boundaries["floor"])
     floor_z = _facet_dofs(basis_s, floor_facets, components=(1,))
-    A = regions[0].A
+    # the stiff part (the slab's own blocks) and the soft part (what holds it: Winkler springs,
+    # a substrate) apart: the near-rigid-body modes of the slab are deflated against the soft
+    # part (see deflation_modes), which needs K_soft N exactly
+    K_slab = _region_system(regions[0], n_u, n)
+    K_soft = None
     for reg in regions[1:]:
-        A = A + reg.A
+        K_soft = _region_system(reg, n_u, n)
     if floor.kind == "winkler":
-        A = A + winkler_matrix(floor, skmesh, e_u, floor_facets)
-
-    blocks = [[A] + [None] * (len(regions))]
-    rows_p = []
-    for i, reg in enumerate(regions):
-        if reg.split.mixed:
-            blocks[0][1 + i] = reg.B.T
-            row = [None] * (1 + len(regions))
-            row[0], row[1 + i] = reg.B, -reg.M
-            rows_p.append(row)
-    if rows_p:
-        keep_cols = [0] + [1 + i for i, reg in enumerate(regions) if reg.split.mixed]
-        K = sp.bmat([[r[c] for c in keep_cols] for r in blocks + rows_p], format="csr")
-    else:
-        K = A.tocsr()
+        W = winkler_matrix(floor, skmesh, e_u, floor_facets)
+        K_soft = W if n == n_u else sp.block_diag([W, sp.csr_matrix((n - n_u, n - n_u))], format="csr")
+    K = K_slab if K_soft is None else (K_slab + K_soft).tocsr()
+    if K_soft is None:
+        K_soft = sp.csr_matrix((n, n))
+    indefinite = any(reg.split.mixed for reg in regions)
 
     # loads (point force, gravity on the slab)
     F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None if len(materials) == 1 else regions[0].elements, n)
     F = F_slab
     fixed, pinned = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
     free = np.setdiff1d(np.arange(n), fixed)
+    slab_dofs = _region_dofs(basis_u, regions[0], skmesh)
+    N = deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions)
     t1 = time.perf_counter()
 
-    x = np.zeros(n)
-    Kff = K[free][:, free]
-    x[free], used = linsolve.solve(Kff, F[free], solver, use="fe", definite=not rows_p)
+    KN = K_soft @ N  # K_slab N = 0: the modes are rigid motions of the slab, exactly
+    ds = linsolve.solve_deflated(K[free][:, free], F[free], N[free], KN[free], solver, use="fe",
+                                 definite=not indefinite)
+    y = np.zeros(n)
+    y[free] = ds.y
+    x = N @ ds.a + y
     t2 = time.perf_counter()
+
+    # the force on the slab from its supports, at every slab dof: the slab-region rows of
+    # K_slab y - f (the rigid part N a strains nothing, so only y enters: no cancellation)
+    R = K_slab @ y - F_slab
+    support = np.union1d(np.intersect1d(fixed, slab_dofs), _facet_dofs(basis_s, floor_facets))
+    check = balance(R[:n_u], support, force, slab, ds.residual)
+    check.update(deflated_modes=int(N.shape[1]), refinements=ds.refinements)
+    if N.shape[1]:
+        check["rigid_amplitudes"] = [float(v) for v in ds.a]
 
     if pinned:
         remove_translation(x, skmesh, basis_u, basis_s, floor_facets, order)
 
-    # the force on the slab from below, at the floor's z dofs: slab-region rows of K x - f
-    s = regions[0]
     rows = floor_z
-    Rz = s.A[rows] @ x[:n_u] - F_slab[rows]
-    if s.split.mixed:
-        Rz += s.B[:, rows].T @ x[s.p_slice]
     reaction = np.zeros(n_u)
-    reaction[rows] = Rz
+    reaction[rows] = R[rows]
     t3 = time.perf_counter()
     return FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=x, n_u=n_u, regions=regions, floor_facets=floor_facets,
-                    reaction=reaction, floor_z_dofs=rows, solver=used,
+                    reaction=reaction, floor_z_dofs=rows, solver=ds.method,
                     formulation="mixed" if mixed else "displacement", pinned=pinned,
-                    timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})
+                    timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2},
+                    y=y if N.shape[1] else None, check=check)
+
+
+def _region_system(reg, n_u, n) -> sp.csr_matrix:
+    """One region's blocks ``[[A, B^T], [B, -M]]`` placed in the full ``n x n`` system."""
+    if not reg.split.mixed and n == n_u:
+        return reg.A
+    A = sp.coo_matrix(reg.A)
+    rows, cols, data = [A.row], [A.col], [A.data]
+    if reg.split.mixed:
+        B = sp.coo_matrix(reg.B)
+        M = sp.coo_matrix(reg.M)
+        p0 = reg.p_slice.start
+        rows += [B.row + p0, B.col, M.row + p0]
+        cols += [B.col, B.row + p0, M.col + p0]
+        data += [B.data, B.data, -M.data]
+    return sp.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+
+
+def _region_dofs(basis_u, reg, skmesh) -> np.ndarray:
+    """The unknowns of a region: the displacement dofs of its elements and its pressures."""
+    mask = np.zeros(basis_u.N, dtype=bool)
+    mask[basis_u.element_dofs[:, reg.elements]] = True
+    u = np.flatnonzero(mask)
+    if reg.split.mixed:
+        u = np.concatenate([u, np.arange(reg.p_slice.start, reg.p_slice.stop)])
+    return u.astype(np.int64)
+
+
+def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions) -> np.ndarray:
+    """The slab's rigid-body motions that its supports leave free, as unknown vectors (n, m).
+
+    Candidates: the translations ``u = (1, 0)``, ``(0, 1)`` and the rotation
+    ``u = (-(z - h), x)`` about the load point, interpolated at the slab's dofs (exact: Pk
+    holds linear fields; the MINI bubble and every pressure are zero), combined into the
+    motions that vanish at the slab's fixed dofs (the null space of those rows, by SVD).  A
+    rigid floor or roller walls on a frictionless floor leave none; a Winkler floor or a
+    substrate leaves the vertical translation under roller walls and all three under free walls
+    (the translation along x is held by the pin at the load node where nothing else holds it).
+
+    Under a substrate each mode is extended into the substrate's own dofs by the discrete
+    elastic field it drives there (with the mode at the interface and the base held), so that
+    ``K N`` vanishes at every dof but those of the interface: ``N`` is then the near-null space
+    itself, not only its trace on the slab.  For the vertical translation between roller walls
+    over an orthotropic substrate that field is the uniform compression ``u_z = (z + D)/D``
+    (a linear field, which the elements hold exactly: no solve); otherwise the substrate's
+    system is solved for it.
+    """
+    loc = basis_s.doflocs
+    h = slab.height
+    n_s = basis_s.N
+    lagrange = np.ones(n_s, dtype=bool)
+    if isinstance(e_s, ElementTriMini):
+        lagrange[basis_s.interior_dofs.ravel()] = False
+    c = np.zeros((n, 3))
+    ix, iz = 2 * np.arange(n_s), 2 * np.arange(n_s) + 1
+    c[ix, 0] = lagrange
+    c[iz, 1] = lagrange
+    c[ix, 2] = np.where(lagrange, -(loc[1] - h), 0.0)
+    c[iz, 2] = np.where(lagrange, loc[0], 0.0)
+    on_slab = np.zeros(n, dtype=bool)
+    on_slab[slab_dofs] = True
+    on_slab[basis_u.N:] = False  # pressures: a rigid motion carries none
+    c[~on_slab] = 0.0
+    c[:, 2] /= max(slab.width, slab.height)  # the three columns of one size
+    held = fixed[on_slab[fixed]]
+    if len(held):
+        _, sv, Vt = np.linalg.svd(c[held], full_matrices=True)
+        rank = int(np.sum(sv > 1e-10 * max(sv.max(), 1.0)))
+        V = Vt[rank:].T
+    else:
+        V = np.eye(3)
+    if V.shape[1] == 0:
+        return np.zeros((n, 0))
+    N = c @ V
+    N[fixed] = 0.0
+    in_slab = np.zeros(n, dtype=bool)
+    in_slab[slab_dofs] = True
+    other = free[~in_slab[free]]
+    sub = regions[1] if len(regions) > 1 else None
+    vertical = V.shape[1] == 1 and abs(abs(V[1, 0]) - 1.0) < 1e-12
+    if len(other) and vertical and not slab.floor.material.has_couplings:
+        N = c[:, [1]].copy()
+        D = slab.floor.depth
+        zs = loc[1]
+        below = np.zeros(n, dtype=bool)
+        below[other] = True
+        below[basis_u.N:] = False
+        sel = below[iz] & lagrange  # a MINI bubble's coefficient of a linear field is zero
+        N[iz[sel], 0] = (zs[sel] + D) / D
+        if sub.split.mixed:  # the uniform strain's pressure, kappa m . eps = kappa m_z / D
+            N[sub.p_slice, 0] = sub.split.kappa * sub.split.m[1] / D
+        N[fixed] = 0.0
+    elif len(other):
+        # the substrate's response to each mode at the interface (base and walls held)
+        Koo = K[other][:, other]
+        rhs = -(K[other] @ N)
+        ext, _ = linsolve.solve(Koo, rhs, solver, use="fe", definite=not np.any(other >= basis_u.N))
+        N[other] = ext.reshape(len(other), -1)
+    return N
+
+
+def balance(R, support, force, slab, residual) -> dict:
+    """The self-check of a solve: its relative residual and the balance of the support forces.
+
+    ``R`` (n,): the force on the slab from outside at each dof (the slab's internal force less
+    the applied load), ``support``: the dofs where floor and walls act.  At every other dof
+    ``R`` must vanish; summed over the supports it must balance the applied point force and
+    the weight ``g L h``.  Returns the totals and ``imbalance``, the size of their sum relative
+    to ``|F| + g L h``.
+    """
+    sx = support[support % 2 == 0] if len(support) else support
+    sz = support[support % 2 == 1] if len(support) else support
+    n_u = len(R)
+    sx, sz = sx[sx < n_u], sz[sz < n_u]
+    fx_s, fz_s = float(R[sx].sum()), float(R[sz].sum())
+    weight = slab.gravity * slab.width * slab.height
+    ax, az = force.fx, force.fz - weight
+    scale = force.magnitude + weight
+    imb = float(np.hypot(fx_s + ax, fz_s + az) / scale)
+    return {"residual": float(residual), "imbalance": imb, "support_force": [fx_s, fz_s],
+            "applied_force": [float(ax), float(az)]}
 
 
 def winkler_matrix(floor, skmesh, e_u, floor_facets) -> sp.csr_matrix:

@@ -74,8 +74,8 @@ from core import checks
 from core.linsolve import solve as linear_solve
 from core.piecewise import line_search
 
-from .fem import (FEResult, Region, _elastic_form, _facet_dofs, displacement_element, essential_dofs, facets_of,
-                  slab_load, split, winkler_matrix)
+from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
+                  facets_of, slab_load, split, winkler_matrix)
 from .solution import ContinuumSolution
 
 #: names of the three bond families, in the order of ``Material.families``
@@ -301,11 +301,14 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     rows = floor_z
     reaction = np.zeros(n_u)
     reaction[rows] = g_slab[rows] - F[rows]
+    slab_dofs = np.unique(basis_u.element_dofs[:, slab_el])
+    support = np.union1d(np.intersect1d(fixed, slab_dofs), _facet_dofs(basis_s, floor_facets))
+    check = balance(g_slab - F, support, force, slab, tr.residual[-1])
     t3 = time.perf_counter()
     fe = FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=u, n_u=n_u, regions=regions,
                   floor_facets=floor_facets, reaction=reaction, floor_z_dofs=rows, solver=used2 or used,
                   formulation="one-sided", pinned=False,
-                  timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2})
+                  timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2}, check=check)
     qp = b_slab.mapping.F(b_slab.quadrature[0])  # (2, E, Q)
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}

@@ -163,6 +163,7 @@ __all__ = [
     "displacement",
     "DEFAULT_RTOL",
     "MAX_MODES",
+    "WORK_MODES",
     "SeriesAccuracyWarning",
 ]
 
@@ -170,6 +171,9 @@ __all__ = [
 DEFAULT_RTOL = 1e-12
 #: Largest number of Fourier modes the automatic choice will use.
 MAX_MODES = 400_000
+#: Work budget: a slab whose predicted mode count (an overestimate, see :func:`solve`) exceeds
+#: this is refused before any mode is solved (about L/h > 1e6 at the default rtol).
+WORK_MODES = 100 * MAX_MODES
 #: Work arrays are chunked to about this many (mode, point) entries.
 _CHUNK = 250_000
 
@@ -716,7 +720,15 @@ def solve(
     if n_modes is None:
         target = rtol * scale
         # decay exp(-rate nu) times a polynomial prefactor; the margin is checked below
-        nmax = int(math.ceil((math.log(1 / rtol) + math.log(1 + L / h) + math.log(1 + 1 / rate) + 10) / rate))
+        need = (math.log(1 / rtol) + math.log1p(L / h) + math.log1p(1 / rate) + 10) / rate if rate > 0 else math.inf
+        if not need <= WORK_MODES:
+            # the work budget, before anything is allocated: the modes a slab this wide needs
+            # (this count overestimates the modes used about tenfold) cannot be summed
+            raise ValueError(
+                f"slab.width: L/h = {L / h:.3g} needs about {need:.3g} Fourier modes for rtol={rtol:g} "
+                f"(decay {rate:.3g} per mode), beyond the series' budget of {WORK_MODES:.3g}: make the slab "
+                "narrower (the response is confined to a few h around the load), or raise rtol")
+        nmax = int(math.ceil(need))
         nmax = max(16, min(nmax, MAX_MODES))
         while True:
             nu, a, b, after = modes_upto(nmax)

@@ -10,20 +10,27 @@ import time
 
 from meshes import slab_mesh
 
-from . import one_sided
-from .fem import assemble_and_solve
+from . import budget, one_sided, selfcheck
+from .fem import assemble_and_solve, wants_mixed
 from .resolution import mesh_spec
 from .solution import ContinuumSolution
 
 
 def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, formulation="auto",
-               solver="auto", one_sided_options=None) -> ContinuumSolution:
+               solver="auto", one_sided_options=None, max_dofs=None, max_memory=budget.MAX_MEMORY) -> ContinuumSolution:
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
-    (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material."""
+    (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material.
+    ``max_dofs``, ``max_memory``: the work budget, checked on the prediction of
+    :func:`continuum.budget.predict` before meshing (``ValueError`` beyond it)."""
     t0 = time.perf_counter()
     spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
+    mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
+    mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
+                                       and any(wants_mixed(m.matrix) for m in mats))
+    predicted = budget.predict(spec, order, mixed)
+    budget.check(predicted, max_dofs=max_dofs, max_memory=max_memory)
     mesh = slab_mesh(spec)
     t1 = time.perf_counter()
     if slab.material.one_sided:
@@ -33,12 +40,20 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         fe, extra, state = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation,
                                               solver=solver), {}, None
     t2 = time.perf_counter()
+    # the a-posteriori check: warn or refuse rather than return a wrong answer
+    warn = selfcheck.WARN
+    if slab.material.one_sided:
+        warn = max(warn, 10.0 * extra.get("rtol_newton", 0.0))
+    check = selfcheck.verify(fe.check, f"continuum.solve ({slab.floor.describe()} floor, {slab.walls} walls, "
+                                       f"order {order}, {len(fe.x)} unknowns)", warn=warn)
     timings = {"mesh": t1 - t0, **fe.timings}
     info = {
         "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
         "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
         "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
-        "mesh_cached": mesh.seconds > t1 - t0, **extra,
+        "mesh_cached": mesh.seconds > t1 - t0, "check": check,
+        "predicted": {"elements": int(predicted["elements"]), "dofs": int(predicted["dofs"]),
+                      "memory": float(predicted["memory"])}, **extra,
     }
     if spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}

@@ -159,10 +159,15 @@ class ContinuumSolution:
         _, cells, X = self._locate(pts)
         fe = self._fe
         b = fe.basis_u
+        # in the slab the strain comes from u less its rigid-body part (fe.u_strain): a large
+        # rigid motion (a stiff slab on a soft floor) would swamp it in round-off
+        in_slab = self.mesh.region[cells] == 0
+        u, u_slab = fe.u, fe.u_strain
         grad = np.zeros((2, 2, len(pts)))
         for k in range(b.Nbfun):
             phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
-            coef = fe.u[b.element_dofs[k, cells]]
+            dofs = b.element_dofs[k, cells]
+            coef = np.where(in_slab, u_slab[dofs], u[dofs])
             grad += phi.grad[:, :, :, 0] * coef
         return np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]]), cells, X
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from core import checks, linsolve
 
-from . import accuracy, cosserat, one_sided
+from . import accuracy, budget, cosserat, one_sided
 from .fem import FORMULATIONS
 from .load import PointForce
 from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
@@ -13,7 +13,7 @@ from .solution import ContinuumSolution
 
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
-          formulation="auto", solver="auto", max_dofs=None) -> ContinuumSolution:
+          formulation="auto", solver="auto", max_dofs=None, max_memory=None) -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -38,12 +38,19 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         estimate is reported as ``sol.error_estimate``.  ``None``: one solve at ``resolution``
         (no estimate).
     max_dofs : int, optional
-        Work budget of an ``rtol`` solve: no level has more displacement unknowns than this
-        (predicted from the mesh before assembly; default ``continuum.accuracy.MAX_DOFS`` = 250 000, in
-        ``[1000, 2e7]``).  If the budget stops the refinement before the estimate meets
-        ``rtol``, the finest solution is returned with a
+        Work budget in unknowns, in ``[1000, 2e7]``.  With ``rtol``: no level has more
+        displacement unknowns than this (predicted from the mesh before assembly; default
+        ``continuum.accuracy.MAX_DOFS`` = 250 000); if the budget stops the refinement before
+        the estimate meets ``rtol``, the finest solution is returned with a
         :class:`continuum.accuracy.ToleranceNotReachedWarning` stating the estimate reached
-        (``sol.info["rtol_met"]`` is then False).
+        (``sol.info["rtol_met"]`` is then False).  Without ``rtol`` (default: no limit but
+        ``max_memory``): a mesh predicted (before meshing, :func:`continuum.budget.predict`)
+        to give more unknowns is refused with a ``ValueError``.
+    max_memory : float, optional
+        Memory budget of each solve in bytes, in ``[1e6, 1e15]`` (default
+        ``continuum.budget.MAX_MEMORY`` = 4e9): a solve whose predicted peak memory (assembly
+        and factorisation, from the mesh spec before meshing) exceeds it is refused with a
+        ``ValueError`` naming the knobs to turn.
     resolution : float, optional
         Mesh fineness (> 0, default 1): every element size scales as ``1/resolution``; see
         :mod:`continuum.resolution`.  With ``rtol``: the coarsest level to start from (default:
@@ -98,7 +105,10 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                              "the convergence order of linear elasticity); give order and resolution, "
                              "see benchmarks/one_sided_continuum.py --bench for their accuracy")
     linsolve.resolve(solver, use="fe")
-    knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver)
+    max_memory = budget.MAX_MEMORY if max_memory is None else checks.real("max_memory", max_memory, low=1e6,
+                                                                          high=1e15)
+    knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver,
+                 max_memory=max_memory)
     if resolution is not None:
         resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
     if rtol is not None:
@@ -110,5 +120,5 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                                                                               high=20_000_000)
         return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=max_dofs)
     if max_dofs is not None:
-        raise ValueError("max_dofs is the work budget of an rtol solve: give it with rtol")
-    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, **knobs)
+        max_dofs = checks.integer("max_dofs", max_dofs, low=1000, high=20_000_000)
+    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs, **knobs)

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import dataclasses
 import importlib.util
 import time
 import warnings
@@ -626,3 +627,129 @@ def solve(K, b, method="auto", *, use="fe", definite=True, rtol=1e-12) -> tuple[
     if not np.all(np.isfinite(x)):
         raise SingularStiffnessError(f"the {name} solve returned non-finite values: the system is singular")
     return x, name
+
+
+#: most refinement steps (back-substitutions on the exact residual) of :func:`solve_deflated`
+MAX_REFINE = 4
+
+
+@dataclasses.dataclass
+class DeflatedSolve:
+    """The answer of :func:`solve_deflated`: ``x = N a + y``, kept apart.
+
+    Attributes
+    ----------
+    a : (m,) float
+        Amplitudes of the near-null modes ``N``.
+    y : (n,) float
+        The rest, ``K``-orthogonal to ``N`` (``(K N)^T y = 0``).
+    method : str
+        The factorisation used (``"splu->spsolve"`` when SuperLU's diagonal pivots missed
+        the residual and threshold pivoting took over).
+    residual : float
+        ``|b - K N a - K y| / |b|`` (2-norms), computed with the exact ``K N``.
+    refinements : int
+        Back-substitutions after the first.
+    """
+
+    a: np.ndarray
+    y: np.ndarray
+    method: str
+    residual: float
+    refinements: int
+
+
+def solve_deflated(K, b, N=None, KN=None, method="auto", *, use="fe", definite=True, rtol=RESIDUAL,
+                   max_refine=MAX_REFINE, amg_rtol=1e-12) -> DeflatedSolve:
+    """Solve ``K x = b`` when ``K`` has near-null modes ``N`` whose product ``K N`` is known exactly.
+
+    A stiff body on a much softer support (a slab on soft springs or on a soft layer) has a
+    stiffness ``K = K_stiff + K_soft`` whose near-rigid-body modes ``N`` (``K_stiff N = 0``)
+    have energies ``eps`` times the others: ``K`` is then ill-conditioned by ``1/eps`` and
+    ``x`` holds a rigid motion ``1/eps`` times its deformation.  Stored as one vector, the
+    deformation drowns in round-off (its strain, ``K_stiff x``, is a difference of numbers
+    ``1/eps`` times larger).  Here the two parts stay apart, ``x = N a + y``:
+
+    - ``a = G^{-1} N^T b`` with ``G = N^T K N`` (from ``K N = K_soft N``: no cancellation);
+    - ``y`` solves ``K y = b - (K N) a`` (a load the modes balance, ``N^T (b - K N a) = 0``,
+      so ``y`` is of the size of the deformation), with the factorisation of ``K``, each
+      correction ``K``-projected off ``N`` (``d - N G^{-1} (K N)^T d``: the factorisation's
+      error lies mostly along ``N``, and the projection removes it exactly), then refined
+      on the exact residual ``b - (K N) a - K y`` until it is below ``rtol |b|``.
+
+    With no modes (``N`` None or of zero columns) this is a direct solve refined on its
+    residual.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric.
+    b : (n,) float
+    N : (n, m) float, optional
+        Near-null modes (linearly independent).
+    KN : (n, m) float, optional
+        ``K @ N`` computed without cancellation (given with ``N``).
+    method, use, definite
+        As :func:`factorize`.
+    rtol : float
+        Relative residual to reach (2-norm).
+    max_refine : int
+        Refinement steps allowed; if the residual is still above ``rtol`` after them (and,
+        for SuperLU, after switching to threshold-pivoting ``spsolve``), the best ``y`` is
+        returned with its ``residual``: the caller decides (a solve that checks itself).
+
+    Raises
+    ------
+    SingularStiffnessError
+        A singular matrix, a singular ``G`` (the supports hold no mode), or non-finite values.
+    """
+    K = sp.csr_matrix(K, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    n = K.shape[0]
+    if N is None or np.shape(N)[1] == 0:
+        N, KN = np.zeros((n, 0)), np.zeros((n, 0))
+    N, KN = np.asarray(N, dtype=np.float64), np.asarray(KN, dtype=np.float64)
+    if N.shape != (n, N.shape[1]) or KN.shape != N.shape:
+        raise ValueError(f"N and KN must both have shape ({n}, m), got {N.shape} and {KN.shape}")
+    bnorm = np.linalg.norm(b) or 1.0
+    m = N.shape[1]
+    if m:
+        G = N.T @ KN
+        G = 0.5 * (G + G.T)
+        w = np.linalg.eigvalsh(G)
+        if not w[0] > 1e-14 * w[-1]:
+            raise SingularStiffnessError(
+                "a rigid-body mode of the stiff part is held by nothing (its energy in the soft part is zero): "
+                "the body is not held by its supports")
+        a = np.linalg.solve(G, N.T @ b)
+        b1 = b - KN @ a
+    else:
+        a, b1 = np.zeros(0), b
+
+    def project(d):
+        return d - N @ np.linalg.solve(G, KN.T @ d) if m else d
+
+    F = factorize(K, method, use=use, definite=definite, rtol=amg_rtol)
+    name = F.method
+    y = project(F.solve(b1))
+    r = b1 - K @ y
+    res = np.linalg.norm(r) / bnorm
+    steps = 0
+    while True:
+        while res > rtol and steps < max_refine and np.isfinite(res):
+            y_new = y + project(F.solve(r))
+            r_new = b1 - K @ y_new
+            res_new = np.linalg.norm(r_new) / bnorm
+            steps += 1
+            if not res_new < res:  # refinement stalls: keep the better one
+                break
+            y, r, res = y_new, r_new, res_new
+        if res <= rtol or name != "splu":
+            break
+        # SuperLU's diagonal pivots may not suit an indefinite system: threshold pivoting
+        F, name = SpsolveFactor(K), "splu->spsolve"
+        y = project(F.solve(b1))
+        r = b1 - K @ y
+        res = np.linalg.norm(r) / bnorm
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(a))):
+        raise SingularStiffnessError(f"the {name} solve returned non-finite values: the system is singular")
+    return DeflatedSolve(a=a, y=y, method=name, residual=float(res), refinements=steps)
