@@ -2,7 +2,6 @@
 check on every solve, and a work budget refused before meshing."""
 
 import time
-import warnings
 
 import numpy as np
 import pytest
