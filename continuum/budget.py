@@ -40,17 +40,19 @@ FACTOR_BYTES = 4.0
 BASE_BYTES = 2500.0
 
 
-def predict(spec, order: int, mixed: bool = False) -> dict:
+def predict(spec, order: int, mixed: bool = False, fields: int = 2) -> dict:
     """Predicted ``elements``, ``dofs`` (all unknowns) and ``memory`` (bytes) of a solve of
-    order ``order`` on the mesh of ``spec`` (a :class:`meshes.MeshSpec`; nothing is meshed)."""
+    order ``order`` on the mesh of ``spec`` (a :class:`meshes.MeshSpec`; nothing is meshed).
+
+    ``fields``: scalar Pk fields per node (2: the displacement; 3: with a Cosserat rotation)."""
     n_e = float(spec.estimated_elements())
     k = int(order)
-    n = k * k * n_e
+    n = 0.5 * fields * k * k * n_e
     if mixed:
         n += (0.5 if k <= 2 else 0.5 * (k - 1) ** 2) * n_e
-    per_element = ((k + 1) * (k + 2)) ** 2
+    per_element = (fields * (k + 1) * (k + 2) // 2) ** 2
     memory = (ASSEMBLY_BYTES * per_element * n_e + FACTOR_BYTES * n * math.log2(max(n, 2.0))
-              + BASE_BYTES * n_e * (k * k) / 4.0)
+              + BASE_BYTES * n_e * fields * (k * k) / 8.0)
     return {"elements": n_e, "dofs": n, "memory": memory}
 
 

@@ -64,8 +64,9 @@ from skfem import Basis, BilinearForm, ElementVector, MeshTri, asm
 from core import checks, linsolve
 from meshes import slab_mesh
 
-from .fem import (_SCALAR, FEResult, _elastic_form, _facet_dofs, essential_dofs, facets_of, remove_translation,
-                  scalar_facet_dofs, slab_load, winkler_matrix)
+from . import budget, selfcheck
+from .fem import (_SCALAR, FEResult, _elastic_form, _facet_dofs, balance, essential_dofs, facets_of,
+                  remove_translation, scalar_facet_dofs, slab_load, winkler_matrix)
 from .load import PointForce
 from .material import Material
 from .resolution import mesh_spec
@@ -260,7 +261,8 @@ def stiffness(material: CosseratMaterial, skmesh: MeshTri, order: int = 2):
 
 # ---------------------------------------------------------------------------------- the solve
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
-          formulation="auto", solver="auto", max_dofs=None, floor_rotation="fixed") -> "CosseratSolution":
+          formulation="auto", solver="auto", max_dofs=None, floor_rotation="fixed",
+          max_memory=budget.MAX_MEMORY) -> "CosseratSolution":
     """Finite-element Green's function of a Cosserat ``slab`` (``slab.material`` a
     :class:`CosseratMaterial`): reached through :func:`continuum.solve`, which dispatches here.
 
@@ -308,6 +310,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                                                            low_open=True)
     t0 = time.perf_counter()
     spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
+    predicted = budget.predict(spec, order, fields=3)
+    budget.check(predicted, max_memory=max_memory)
     mesh = slab_mesh(spec)
     t1 = time.perf_counter()
     skmesh = MeshTri(np.ascontiguousarray(mesh.points.T), np.ascontiguousarray(mesh.triangles.T))
@@ -343,6 +347,13 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     floor_z = _facet_dofs(basis_s, floor_facets, components=(1,))
     reaction = np.zeros(n_u)
     reaction[floor_z] = R[floor_z]
+    # the a-posteriori check of continuum.selfcheck: residual, and floor + walls against the load
+    bnorm = np.linalg.norm(F[free]) or 1.0
+    residual = float(np.linalg.norm(F[free] - A[free] @ x) / bnorm)
+    support = np.union1d(fixed_u, _facet_dofs(basis_s, floor_facets))
+    scale = float(np.hypot(load.fx, load.fz)) + slab.gravity * slab.width * slab.height + abs(load.couple) / slab.height
+    check = selfcheck.verify(balance(R[:n_u], support, load, slab, residual, scale=scale),
+                             f"continuum.solve (Cosserat, {slab.floor.describe()} floor, {slab.walls} walls)")
     fe = FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=x, n_u=n_u, regions=[],
                   floor_facets=floor_facets, reaction=reaction, floor_z_dofs=floor_z, solver=used,
                   formulation="cosserat", pinned=pinned,
@@ -352,7 +363,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
             "solver": used, "floor_rotation": floor_rotation if slab.floor.kind == "rigid" else "free",
             "load": {"fx": load.fx, "fz": load.fz, "couple": load.couple},
             "material": {"lambda": m.lam, "mu": m.mu, "mu_c": m.mu_c, "bending": m.bending, "length": m.length},
-            "timings": {"mesh": t1 - t0, **fe.timings}}
+            "timings": {"mesh": t1 - t0, **fe.timings}, "check": check,
+            "predicted": {k: float(v) for k, v in predicted.items()}}
     sol = CosseratSolution(slab, load, mesh, fe, info, basis_phi, R, fixed, floor_facets, wall_facets)
     info["timings"]["total"] = time.perf_counter() - t0
     return sol

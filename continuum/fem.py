@@ -438,14 +438,14 @@ def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, s
     return N
 
 
-def balance(R, support, force, slab, residual) -> dict:
+def balance(R, support, force, slab, residual, scale=None) -> dict:
     """The self-check of a solve: its relative residual and the balance of the support forces.
 
     ``R`` (n,): the force on the slab from outside at each dof (the slab's internal force less
     the applied load), ``support``: the dofs where floor and walls act.  At every other dof
     ``R`` must vanish; summed over the supports it must balance the applied point force and
     the weight ``g L h``.  Returns the totals and ``imbalance``, the size of their sum relative
-    to ``|F| + g L h``.
+    to ``|F| + g L h`` (or to ``scale``, where other loads count too).
     """
     sx = support[support % 2 == 0] if len(support) else support
     sz = support[support % 2 == 1] if len(support) else support
@@ -454,7 +454,9 @@ def balance(R, support, force, slab, residual) -> dict:
     fx_s, fz_s = float(R[sx].sum()), float(R[sz].sum())
     weight = slab.gravity * slab.width * slab.height
     ax, az = force.fx, force.fz - weight
-    scale = force.magnitude + weight
+    if scale is None:
+        scale = float(np.hypot(force.fx, force.fz)) + weight
+    scale = scale or 1.0
     imb = float(np.hypot(fx_s + ax, fz_s + az) / scale)
     return {"residual": float(residual), "imbalance": imb, "support_force": [fx_s, fz_s],
             "applied_force": [float(ax), float(az)]}

@@ -84,7 +84,9 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
     if isinstance(slab.material, cosserat.CosseratMaterial):
         return cosserat.solve(slab, force, order, rtol, resolution=resolution, h_min=h_min, h_max=h_max,
-                              grading=grading, formulation=formulation, solver=solver, max_dofs=max_dofs)
+                              grading=grading, formulation=formulation, solver=solver, max_dofs=max_dofs,
+                              max_memory=budget.MAX_MEMORY if max_memory is None else
+                              checks.real("max_memory", max_memory, low=1e6, high=1e15))
     if force is None:
         force = PointForce()
     if not isinstance(force, PointForce):
