@@ -56,6 +56,7 @@ import time
 import warnings
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import threadpoolctl
@@ -633,6 +634,24 @@ def solve(K, b, method="auto", *, use="fe", definite=True, rtol=1e-12) -> tuple[
 MAX_REFINE = 4
 
 
+class _AnchoredFactor:
+    """Solves with ``K`` less one row and column per mode of ``N`` (the unknowns where the modes
+    are most independent, by pivoted QR of ``N^T``), those unknowns returned as zero."""
+
+    def __init__(self, K, N, factor):
+        m = N.shape[1]
+        _, _, piv = scipy.linalg.qr(N.T, mode="economic", pivoting=True)
+        self.keep = np.setdiff1d(np.arange(K.shape[0]), piv[:m])
+        self.n = K.shape[0]
+        self.inner = factor(K[self.keep][:, self.keep])
+        self.method = f"{self.inner.method} (anchored)"
+
+    def solve(self, b):
+        x = np.zeros(self.n)
+        x[self.keep] = self.inner.solve(np.asarray(b)[self.keep])
+        return x
+
+
 @dataclasses.dataclass
 class DeflatedSolve:
     """The answer of :func:`solve_deflated`: ``x = N a + y``, kept apart.
@@ -728,9 +747,22 @@ def solve_deflated(K, b, N=None, KN=None, method="auto", *, use="fe", definite=T
     def project(d):
         return d - N @ np.linalg.solve(G, KN.T @ d) if m else d
 
-    F = factorize(K, method, use=use, definite=definite, rtol=amg_rtol)
+    try:
+        F = factorize(K, method, use=use, definite=definite, rtol=amg_rtol)
+        y = project(F.solve(b1))
+        if m and not np.all(np.isfinite(y)):
+            raise SingularStiffnessError("non-finite values")
+    except SingularStiffnessError:
+        if not m:
+            raise
+        # a factorisation can meet a non-positive or zero pivot where a mode's energy is below
+        # round-off of the others (soft supports 1e-15 times the body's stiffness or less):
+        # factorise instead with one unknown per mode held (the body anchored, well
+        # conditioned); its error is along the modes, which the projection removes, up to
+        # O(energy ratio), which the refinement on the exact residual takes out
+        F = _AnchoredFactor(K, N, lambda A: factorize(A, method, use=use, definite=definite, rtol=amg_rtol))
+        y = project(F.solve(b1))
     name = F.method
-    y = project(F.solve(b1))
     r = b1 - K @ y
     res = np.linalg.norm(r) / bnorm
     steps = 0

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from continuum import Floor, Material, PointForce, Slab, accuracy, fem, selfcheck, series, solve
+from core import linsolve
 
 LATTICE = Material.lattice(1.0, 1.0)
 PTS = np.array([[0.3, 0.5], [-1.0, 0.2], [1.5, 0.8]])
@@ -46,17 +47,25 @@ def test_floor_slab_stiffness_ratio_1e_minus12_to_1e12():
             assert chk["deflated_modes"] == 1  # the vertical translation between roller walls
 
 
+@pytest.mark.parametrize("solver", [m for m in ("splu", "pardiso") if m in linsolve.available()])
 @pytest.mark.parametrize("slab", [
     Slab(4, 1, LATTICE, floor=Floor.winkler(1e-15, 0)),
     Slab(4, 1, LATTICE, floor=Floor.winkler(1e-12, 1e-12)),
     Slab(4, 1, LATTICE, floor=Floor.substrate(Material.isotropic(1e-12, 0.3), 0.5)),
     Slab(4, 1, Material.lattice(1e12, 1e12), floor=Floor.winkler(1, 1)),
-], ids=["winkler-1e-15", "winkler-1e-12", "substrate-1e-12", "stiff-lattice"])
-def test_the_audits_cases(slab):
-    sol = solve(slab)
+    Slab(4, 1, LATTICE, floor=Floor.winkler(1e-20, 1e-20), walls="free"),
+], ids=["winkler-1e-15", "winkler-1e-12", "substrate-1e-12", "stiff-lattice", "winkler-1e-20-free"])
+def test_the_audits_cases(slab, solver):
+    """Also with PARDISO, whose Cholesky meets a non-positive pivot at kn = 1e-15 (the body is
+    then factorised anchored at one unknown per mode, see core.linsolve.solve_deflated), and
+    below round-off (1e-20: the floor's springs vanish from the sum K_slab + K_soft)."""
+    sol = solve(slab, solver=solver)
     x = np.linspace(-2, 2, 41)
     assert abs(sol.floor_force + 1.0) <= 1e-8
-    assert _floor_error(sol, slab, x) <= 1e-6  # measured 5e-13: the floor spreads the load uniformly
+    if slab.walls == "roller":
+        assert _floor_error(sol, slab, x) <= 1e-6  # measured 5e-13: the floor spreads the load uniformly
+    else:  # no series: a floor 1e-20 times the slab's stiffness takes F/L uniformly, to 1e-20
+        assert np.max(np.abs(sol.floor_stress(x) + 0.25)) <= 1e-8
 
 
 def test_free_walls_reach_the_soft_limit_smoothly():
