@@ -88,7 +88,8 @@ def test_the_check_refuses_what_the_undeflated_solve_returned(monkeypatch):
     the check finds the imbalance and refuses the answer."""
     monkeypatch.setattr(fem, "deflation_modes", lambda *a: np.zeros((a[3], 0)))
     with pytest.raises(selfcheck.SelfCheckError, match="imbalance"):
-        solve(Slab(4, 1, LATTICE, floor=Floor.winkler(1e-15, 0)))
+        # SuperLU, the solver "auto" chose for it (PARDISO refuses the matrix outright)
+        solve(Slab(4, 1, LATTICE, floor=Floor.winkler(1e-15, 0)), solver="splu")
 
 
 def test_the_check_warns_with_its_numbers(monkeypatch):
