@@ -3,12 +3,19 @@ the result files, and the exit code says when a requested accuracy was not reach
 load was dropped (4); totals are exact (the floor force from the reactions)."""
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
 import xarray as xr
 
+from core.diagnostics import ModelWarning
 from slab import cli, clitools
+
+ROOT = Path(__file__).resolve().parents[1]
 
 #: A continuum-only scene whose series cannot reach its rtol: K1/K2 = 1e-8 is so close to
 #: the isostatic limit that 400000 modes leave a truncation bound of about 7e-3.
@@ -171,3 +178,23 @@ def test_crossover_summary_refuses_two_sizes_and_flags_extrapolations(tmp_path, 
     # h/d = 2.6 to 6.06 measured: the 1 % size (about 30 d) is the fitted law's continuation
     assert "+-" in line and "fitted over h/d = 2.6 to 6.06 (3 sizes)" in line
     assert "1%: h/d=" in line and line.split("1%: h/d=")[1].split()[1].startswith("extrapolated")
+
+
+def test_warnings_raised_in_the_command_process_print_and_exit_3(tmp_path):
+    """Warnings of models the command runs itself (no result file in between): ``slab
+    green``'s series reference of a near-isostatic lattice cannot reach its accuracy.  In a
+    process of its own, as a user runs it (under pytest its recorder takes the warnings)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    run = subprocess.run([sys.executable, "-m", "slab.cli", "green", "--K1", "1e-8", "--K2", "1",
+                          "--out", str(tmp_path / "g"), "-q"], capture_output=True, text=True, env=env, timeout=600)
+    assert run.returncode == 3, run.stderr
+    lines = run.stderr.splitlines()
+    assert len(lines) == 2 and all(ln.startswith("slab green: warning: ") for ln in lines), run.stderr
+    assert lines[0].endswith("(NearSingularMaterialWarning)") and lines[1].endswith("(SeriesAccuracyWarning)")
+
+
+def test_plan_only_warns_the_plan_warnings(tmp_path, capsys, recwarn):
+    code, out, err = slab(["run", write(tmp_path, SERIES_NOT_REACHED), "--plan"], capsys)
+    assert code == 0 and "continuum solution" in out
+    assert [w.category.__name__ for w in recwarn if issubclass(w.category, ModelWarning)] == \
+        ["NearSingularMaterialWarning"]
