@@ -157,19 +157,24 @@ class ContinuumSolution:
         """Voigt strain ``(exx, ezz, gxz)`` (3, n) of the FE field at ``pts`` (n, 2), with the
         triangle holding each point and its reference coordinates."""
         _, cells, X = self._locate(pts)
+        return self._strain_in(cells, X), cells, X
+
+    def _strain_in(self, cells, X):
+        """Voigt strain (3, n) at the reference coordinates ``X`` (2, n, 1) of the triangles
+        ``cells`` (n,)."""
         fe = self._fe
         b = fe.basis_u
         # in the slab the strain comes from u less its rigid-body part (fe.u_strain): a large
         # rigid motion (a stiff slab on a soft floor) would swamp it in round-off
         in_slab = self.mesh.region[cells] == 0
         u, u_slab = fe.u, fe.u_strain
-        grad = np.zeros((2, 2, len(pts)))
+        grad = np.zeros((2, 2, len(cells)))
         for k in range(b.Nbfun):
             phi = b.elem.gbasis(b.mapping, X, k, tind=cells)[0]
             dofs = b.element_dofs[k, cells]
             coef = np.where(in_slab, u_slab[dofs], u[dofs])
             grad += phi.grad[:, :, :, 0] * coef
-        return np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]]), cells, X
+        return np.stack([grad[0, 0], grad[1, 1], grad[0, 1] + grad[1, 0]])
 
     def stress(self, points) -> np.ndarray:
         """Stress ``(sxx, szz, sxz)`` at ``points`` (n, 2) -> (n, 3), tension positive.
@@ -184,10 +189,16 @@ class ContinuumSolution:
         pts = checks.finite_array("points", points, shape=(None, 2))
         if len(pts) == 0:
             return np.zeros((0, 3))
-        eps, cells, X = self._strain_at(pts)
+        _, cells, X = self._locate(pts)
+        return self._stress_in(cells, X)
+
+    def _stress_in(self, cells, X) -> np.ndarray:
+        """Stress (n, 3) at the reference coordinates ``X`` (2, n, 1) of the triangles
+        ``cells`` (n,): the value inside that triangle (the FE stress jumps between them)."""
+        eps = self._strain_in(cells, X)
         fe = self._fe
         region = self.mesh.region[cells]
-        out = np.zeros((len(pts), 3))
+        out = np.zeros((len(cells), 3))
         for r, reg in enumerate(fe.regions):
             sel = region == r
             if not np.any(sel):
