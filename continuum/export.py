@@ -9,7 +9,8 @@ the vertices).  Fields, in the slab's length unit and the force unit of the load
 - point data ``displacement`` (n, 3): ``u_x, u_z, 0`` (VTK vectors are 3D), the FE nodal
   values;
 - point data ``stress`` (n, 3): ``sxx, szz, sxz`` at each node, the mean over the
-  triangles that share it (the FE stress jumps between triangles);
+  triangles that share it (the FE stress jumps between triangles); a Cosserat solution's
+  whole stress has four columns, ``sxx, szz, sxz, szx``;
 - cell data ``stress`` (m, 3): at the centroid of each triangle, the FE value there;
 - cell data ``region``: 0 slab, 1 substrate.
 
@@ -82,17 +83,33 @@ def to_meshio(sol):
     # the stress of each triangle at its own nodes, then averaged over the triangles of a node
     tri = np.repeat(np.arange(m), k)
     X = np.tile(ref.T, (1, m))[:, :, None]
-    s_nodes = sol._stress_in(tri, X)
+    s_nodes = _element_stress(sol, tri, X)
     count = np.bincount(cells.ravel(), minlength=len(points)).astype(float)
     s_point = np.stack([np.bincount(cells.ravel(), weights=s_nodes[:, c], minlength=len(points))
-                        for c in range(3)], axis=1) / count[:, None]
+                        for c in range(s_nodes.shape[1])], axis=1) / count[:, None]
     centre = np.full((2, m, 1), 1.0 / 3.0)
-    s_cell = sol._stress_in(np.arange(m), centre)
+    s_cell = _element_stress(sol, np.arange(m), centre)
     region = np.asarray(sol.mesh.region, dtype=np.int32)
     pts3 = np.column_stack([points, np.zeros(len(points))])
     return meshio.Mesh(pts3, [(kind, cells.astype(np.int64))],
                        point_data={"displacement": disp, "stress": s_point},
                        cell_data={"stress": [s_cell], "region": [region]})
+
+
+def _element_stress(sol, cells, X):
+    """The stress inside the triangles ``cells`` at their reference coordinates ``X``
+    (2, n, 1).  A solution whose stress is its own (one-sided, Cosserat: ``(n, 4)``) is
+    asked at the point a hair inside the triangle, towards its centroid, so that the
+    element search lands in that triangle."""
+    if type(sol).stress is ContinuumSolution.stress:
+        return sol._stress_in(cells, X)
+    t = sol._fe.basis_s.mesh.t[:, cells]
+    p = sol._fe.basis_s.mesh.p
+    x = X[:, :, 0]
+    lam = np.vstack([1.0 - x[0] - x[1], x[0], x[1]])
+    lam = (1.0 - 1e-9) * lam + 1e-9 / 3.0
+    q = np.einsum("kn,dkn->nd", lam, p[:, t])
+    return np.asarray(sol.stress(q), float)
 
 
 def write_vtk(sol, path) -> Path:

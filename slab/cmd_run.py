@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
 import time
 
+from continuum import export as cexport
+from continuum.solution import ContinuumSolution
 from core import diagnostics
+from micro import export as mexport
 
 from . import clitools
 from .plan import make_plan
@@ -24,7 +29,23 @@ def register(sub):
     clitools.add_scene(p)
     clitools.add_common(p, "slab-out/<scene name>")
     p.add_argument("--plan", action="store_true", help="print the plan (what would be modelled) and stop")
+    p.add_argument("--format", dest="formats", metavar="LIST", default="nc", type=_formats,
+                   help="what to write besides result.nc, comma-separated: vtk (continuum.vtu: the FE fields; "
+                        "network.vtu: particles and contacts with their forces, for ParaView), csv "
+                        "(network_particles.csv, network_contacts.csv and network.nc); default: nc only")
     p.set_defaults(func=main)
+
+
+#: ``--format`` values: result.nc is always written.
+FORMATS = ("nc", "vtk", "csv")
+
+
+def _formats(text: str) -> tuple:
+    got = tuple(dict.fromkeys(t.strip() for t in text.split(",") if t.strip()))
+    bad = [t for t in got if t not in FORMATS]
+    if bad or not got:
+        raise argparse.ArgumentTypeError(f"must be a comma-separated list of {', '.join(FORMATS)}, got {text!r}")
+    return got
 
 
 def main(args) -> int:
@@ -46,6 +67,7 @@ def main(args) -> int:
     write_atomic(ds, out / "result.nc")
     write_text_atomic(plan.report() + "\n", out / "report.txt")
     figs = figures(ds, out, scene.name)  # the stamped dataset: its scene_json titles the figures
+    exported = export(result.paired, out, args.formats)
     scalars = {k: float(v) for k, v in result.dataset.data_vars.items() if v.ndim == 0}
     records = warning_records(ds)
     write_text_atomic(json.dumps(scalars, indent=1, sort_keys=True) + "\n", out / "summary.json")
@@ -55,8 +77,27 @@ def main(args) -> int:
         for k, v in scalars.items():
             print(f"  {k:<{width}}  {v:.6g}")
         print(f"\nwall time {wall:.2f} s; wrote {out}/result.nc, report.txt, summary.json"
-              + (f" and {len(figs)} figure files" if figs else ""))
+              + "".join(f", {p.name}" for p in exported) + (f" and {len(figs)} figure files" if figs else ""))
     return clitools.report_warnings("run", records)
+
+
+def export(paired, out, formats) -> list:
+    """Write the ``formats`` (``vtk``, ``csv``) of a run's solutions to ``out``; the paths
+    written.  A series continuum (no mesh) has no VTK file, which is said on stderr."""
+    paths = []
+    csol, msol = getattr(paired, "continuum", None), getattr(paired, "sol", None)
+    if "vtk" in formats:
+        if isinstance(csol, ContinuumSolution):
+            paths.append(cexport.write_vtk(csol, out / "continuum.vtu"))
+        elif csol is not None:
+            print("slab run: --format vtk: the continuum was solved by the series (no mesh): no continuum.vtu",
+                  file=sys.stderr)
+        if msol is not None:
+            paths.append(mexport.write_vtk(msol, out / "network.vtu"))
+    if "csv" in formats and msol is not None:
+        paths += list(mexport.write_csv(msol, out / "network"))
+        paths.append(mexport.write_netcdf(msol, out / "network.nc"))
+    return paths
 
 
 def _safe(name: str) -> str:

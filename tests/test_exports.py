@@ -160,3 +160,48 @@ def test_network_export_refusal(tmp_path):
     net = micro.triangular_lattice(5, 3)
     with pytest.raises(ValueError, match="path must end in .vtu"):
         mexport.write_vtk(micro.solve(net), tmp_path / "n.vtp")
+
+
+# ----------------------------------------------------------------------------- slab run --format
+BOTH = """
+[scene]
+name = "tiny-both"
+models = ["continuum", "micro"]
+outputs = ["floor_profile"]
+[micro]
+rows = 4
+[continuum]
+method = "fe"
+order = 2
+resolution = 0.5
+"""
+
+
+def test_slab_run_format_vtk_csv(tmp_path, capsys):
+    from slab import cli
+
+    p = tmp_path / "s.toml"
+    p.write_text(BOTH)
+    o = tmp_path / "o"
+    code = cli.main(["run", str(p), "--out", str(o), "--quiet", "--format", "vtk,csv"])
+    assert code == 0, capsys.readouterr().err
+    with xr.open_dataset(o / "result.nc") as res:
+        res = res.load()
+    fe = meshio.read(o / "continuum.vtu")
+    assert fe.cells[0].type == "triangle6" and len(fe.cells[0].data) == res.attrs["n_elements"]
+    assert 2 * len(fe.points) == res.attrs["n_dofs"]
+    net = meshio.read(o / "network.vtu")
+    parts = pd.read_csv(o / "network_particles.csv")
+    conts = pd.read_csv(o / "network_contacts.csv")
+    assert len(net.points) == len(parts) == int(res.n_particles)
+    assert len(conts) == int(res.n_bonds)
+    np.testing.assert_array_equal(net.cell_data["normal_force"][0], conts["normal_force"])
+    # the same floor forces as result.nc: the boundary's z-force on the bottom row, minus
+    bottom = np.isclose(parts["z"], parts["z"].min())
+    np.testing.assert_allclose(np.sort(-parts["fz_boundary"][bottom].to_numpy()), np.sort(res.micro_floor_fz.values),
+                               atol=1e-13)
+    with xr.open_dataset(o / "network.nc") as nc:
+        np.testing.assert_array_equal(nc.normal_force.values, conts["normal_force"].to_numpy())
+    with pytest.raises(SystemExit):
+        cli.main(["run", str(p), "--out", str(o), "--format", "vtk,png"])
+    assert "must be a comma-separated list of nc, vtk, csv" in capsys.readouterr().err
