@@ -167,7 +167,7 @@ BOTH = """
 [scene]
 name = "tiny-both"
 models = ["continuum", "micro"]
-outputs = ["floor_profile"]
+outputs = ["floor_profile", "bulk_fields"]
 [micro]
 rows = 4
 [continuum]
@@ -187,6 +187,14 @@ def test_slab_run_format_vtk_csv(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     with xr.open_dataset(o / "result.nc") as res:
         res = res.load()
+    # the one NaN of the continuum stress is the load point, and the file says so
+    cs = res.continuum_stress
+    nan = np.argwhere(np.isnan(cs.values).any(axis=2))
+    assert len(nan) == 1
+    gz, gx = nan[0]
+    assert res.gx.values[gx] == 0.0 and res.gz.values[gz] == res.gz.values.max()
+    assert "NaN at the load point" in cs.attrs["comment"]
+    assert "comment" not in res.micro_stress.attrs
     fe = meshio.read(o / "continuum.vtu")
     assert fe.cells[0].type == "triangle6" and len(fe.cells[0].data) == res.attrs["n_elements"]
     assert 2 * len(fe.points) == res.attrs["n_dofs"]

@@ -80,6 +80,11 @@ VARIABLES = {
     "warnings": ("1", "model warnings of the point, 'Category: message' each, joined by ' | '"),
     "timing_wall_s": ("s", "wall-clock time of the point"),
 }
+#: ``name: comment`` of the variables that may hold NaN, and what it means there.
+COMMENTS = {
+    "continuum_stress": "NaN at the load point (0, h), where the continuum stress is singular (~1/r): "
+                        "not available there",
+}
 #: Prefixes whose variables are timings.
 TIMING_PREFIXES = ("time_", "t_")
 #: Variables that hold counts or flags and are stored as integers.
@@ -141,6 +146,8 @@ def annotate(ds):
                     and np.all(np.abs(vals) < 2**31):
                 ds[name] = var.astype("i4") if name not in ds.coords else var
         meta = describe(str(name))
+        if str(name) in COMMENTS and ds.variables[name].dtype.kind == "f" and np.isnan(ds.variables[name].values).any():
+            meta["comment"] = COMMENTS[str(name)]
         attrs = dict(ds.variables[name].attrs)
         for k, v in meta.items():
             attrs.setdefault(k, v)
