@@ -1,5 +1,6 @@
 """A solved network or packing with its forces, as files other tools open: two tables
-(pandas / CSV), one netCDF dataset (xarray), one VTK file (ParaView, through meshio).
+(pandas / CSV), one netCDF dataset (xarray), one VTK file (ParaView: PolyData, or an unstructured grid
+through meshio).
 
 Two tables, one row per particle and one per contact:
 
@@ -207,10 +208,43 @@ def to_meshio(sol):
 
 
 def write_vtk(sol, path) -> Path:
-    """Write the network with its forces to ``path`` (``.vtu``, through meshio; see
-    :func:`to_meshio` for the fields).  ``meshio.read(path)`` reads it back."""
+    """Write the network with its forces to ``path``: ``.vtp`` (VTK PolyData: the points
+    and lines of :func:`to_meshio` with its fields, as text, values to 17 digits) or
+    ``.vtu`` (the same as an unstructured grid, through meshio; ``meshio.read(path)`` reads
+    it back).  Both open in ParaView."""
     path = Path(path)
-    if path.suffix.lower() != ".vtu":
-        raise ValueError(f"path must end in .vtu, got {str(path)!r}")
-    to_meshio(sol).write(path, file_format="vtu")
+    suffix = path.suffix.lower()
+    if suffix not in (".vtp", ".vtu"):
+        raise ValueError(f"path must end in .vtp or .vtu, got {str(path)!r}")
+    mesh = to_meshio(sol)
+    if suffix == ".vtu":
+        mesh.write(path, file_format="vtu")
+    else:
+        path.write_text(_polydata(mesh))
     return path
+
+
+def _data_array(name, values) -> str:
+    v = np.asarray(values)
+    kind = "Int32" if v.dtype.kind in "iu" else "Float64"
+    fmt = "%d" if kind == "Int32" else "%.17g"
+    comps = f' NumberOfComponents="{v.shape[1]}"' if v.ndim == 2 else ""
+    label = f' Name="{name}"' if name else ""
+    text = " ".join(fmt % x for x in v.ravel())
+    return f'<DataArray type="{kind}"{label}{comps} format="ascii">{text}</DataArray>\n'
+
+
+def _polydata(mesh) -> str:
+    """VTK XML PolyData text of a mesh of ``line`` cells (a format meshio does not write)."""
+    lines = mesh.cells[0].data
+    out = ['<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian">\n<PolyData>\n',
+           f'<Piece NumberOfPoints="{len(mesh.points)}" NumberOfVerts="0" NumberOfLines="{len(lines)}" '
+           'NumberOfStrips="0" NumberOfPolys="0">\n<PointData Scalars="radius">\n']
+    out += [_data_array(k, v) for k, v in mesh.point_data.items()]
+    out.append('</PointData>\n<CellData Scalars="normal_force">\n')
+    out += [_data_array(k, v[0]) for k, v in mesh.cell_data.items()]
+    out.append("</CellData>\n<Points>\n" + _data_array("", mesh.points) + "</Points>\n<Lines>\n")
+    out.append(_data_array("connectivity", lines.ravel().astype(np.int32)))
+    out.append(_data_array("offsets", (2 * np.arange(1, len(lines) + 1)).astype(np.int32)))
+    out.append("</Lines>\n</Piece>\n</PolyData>\n</VTKFile>\n")
+    return "".join(out)

@@ -31,7 +31,7 @@ def register(sub):
     p.add_argument("--plan", action="store_true", help="print the plan (what would be modelled) and stop")
     p.add_argument("--format", dest="formats", metavar="LIST", default="nc", type=_formats,
                    help="what to write besides result.nc, comma-separated: vtk (continuum.vtu: the FE fields; "
-                        "network.vtu: particles and contacts with their forces, for ParaView), csv "
+                        "network.vtp: particles and contacts with their forces, for ParaView), csv "
                         "(network_particles.csv, network_contacts.csv and network.nc); default: nc only")
     p.set_defaults(func=main)
 
@@ -93,7 +93,7 @@ def export(paired, out, formats) -> list:
             print("slab run: --format vtk: the continuum was solved by the series (no mesh): no continuum.vtu",
                   file=sys.stderr)
         if msol is not None:
-            paths.append(mexport.write_vtk(msol, out / "network.vtu"))
+            paths.append(mexport.write_vtk(msol, out / "network.vtp"))
     if "csv" in formats and msol is not None:
         paths += list(mexport.write_csv(msol, out / "network"))
         paths.append(mexport.write_netcdf(msol, out / "network.nc"))

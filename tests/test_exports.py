@@ -1,6 +1,8 @@
 """Exports people can open: FE fields (VTU/XDMF) and networks (VTU, CSV, netCDF), each read
 back by an independent reader (meshio, pandas, xarray) with the values of the solution."""
 
+import xml.etree.ElementTree as ET
+
 import meshio
 import numpy as np
 import pandas as pd
@@ -101,6 +103,40 @@ def test_network_vtu_read_back_by_meshio(net_sol, tmp_path):
     assert net_sol.open_bonds.any()  # one-sided under an oblique force: some bonds open
 
 
+def _vtp_piece(path):
+    root = ET.parse(path).getroot()
+    assert root.get("type") == "PolyData"
+    return root.find("PolyData/Piece")
+
+
+def _vtp_array(piece, path, name=None):
+    for a in piece.findall(path + "/DataArray"):
+        if name is None or a.get("Name") == name:
+            kind = int if a.get("type") == "Int32" else float
+            v = np.array([kind(t) for t in a.text.split()])
+            n = int(a.get("NumberOfComponents", 1))
+            return v.reshape(-1, n) if n > 1 else v
+    raise KeyError(name)
+
+
+def test_network_polydata_parsed_back(pk_sol, tmp_path):
+    # VTK XML PolyData (meshio reads no PolyData): parsed with the standard library's XML
+    piece = _vtp_piece(mexport.write_vtk(pk_sol, tmp_path / "pk.vtp"))
+
+    def array(path, name=None):
+        return _vtp_array(piece, path, name)
+
+    ref = mexport.to_meshio(pk_sol)
+    assert int(piece.get("NumberOfLines")) == pk_sol.contacts.n_contacts
+    np.testing.assert_array_equal(array("Points"), ref.points)
+    np.testing.assert_array_equal(array("Lines", "connectivity").reshape(-1, 2), ref.cells[0].data)
+    np.testing.assert_array_equal(array("Lines", "offsets"), 2 * np.arange(1, pk_sol.contacts.n_contacts + 1))
+    np.testing.assert_array_equal(array("CellData", "normal_force"), pk_sol.contact_normal_forces)
+    np.testing.assert_array_equal(array("CellData", "tangential_force"), pk_sol.contact_tangential_forces)
+    np.testing.assert_array_equal(array("CellData", "state"), pk_sol.state)
+    np.testing.assert_array_equal(array("PointData", "radius")[:pk_sol.network.n_particles], pk_sol.network.radius)
+
+
 def test_packing_vtu_has_wall_contacts_and_slip_states(pk_sol, tmp_path):
     m = meshio.read(mexport.write_vtk(pk_sol, tmp_path / "pk.vtu"))
     ct = pk_sol.contacts
@@ -158,8 +194,8 @@ def test_network_export_refusal(tmp_path):
     with pytest.raises(ValueError, match="sol must be a micro.solve result"):
         mexport.tables(None)
     net = micro.triangular_lattice(5, 3)
-    with pytest.raises(ValueError, match="path must end in .vtu"):
-        mexport.write_vtk(micro.solve(net), tmp_path / "n.vtp")
+    with pytest.raises(ValueError, match="path must end in .vtp or .vtu"):
+        mexport.write_vtk(micro.solve(net), tmp_path / "n.vtk")
 
 
 # ----------------------------------------------------------------------------- slab run --format
@@ -198,12 +234,12 @@ def test_slab_run_format_vtk_csv(tmp_path, capsys):
     fe = meshio.read(o / "continuum.vtu")
     assert fe.cells[0].type == "triangle6" and len(fe.cells[0].data) == res.attrs["n_elements"]
     assert 2 * len(fe.points) == res.attrs["n_dofs"]
-    net = meshio.read(o / "network.vtu")
+    net = _vtp_piece(o / "network.vtp")
     parts = pd.read_csv(o / "network_particles.csv")
     conts = pd.read_csv(o / "network_contacts.csv")
-    assert len(net.points) == len(parts) == int(res.n_particles)
+    assert int(net.get("NumberOfPoints")) == len(parts) == int(res.n_particles)
     assert len(conts) == int(res.n_bonds)
-    np.testing.assert_array_equal(net.cell_data["normal_force"][0], conts["normal_force"])
+    np.testing.assert_array_equal(_vtp_array(net, "CellData", "normal_force"), conts["normal_force"])
     # the same floor forces as result.nc: the boundary's z-force on the bottom row, minus
     bottom = np.isclose(parts["z"], parts["z"].min())
     np.testing.assert_allclose(np.sort(-parts["fz_boundary"][bottom].to_numpy()), np.sort(res.micro_floor_fz.values),
