@@ -107,8 +107,15 @@ def _contact_args(kn, kt, mu, zeta, m_eff):
     ``m_eff``.  The tangential dashpot is half the normal one.
     """
     eta0 = 2.0 * zeta * np.sqrt(kn / m_eff)
-    return (f"hooke {kn:.17g} {eta0:.17g} tangential linear_history {kt:.17g} 0.5 {mu:.17g} "
-            f"damping mass_velocity")
+    if kt == 0:
+        # no tangential spring: LAMMPS's linear_history rescales the history of a sliding
+        # contact by 1 / kt (NaN coordinates at kt = 0).  A tangential dashpot capped by
+        # Coulomb carries nothing at rest, so the resting state is frictionless, as the
+        # statics take kt = 0 to be.
+        tangential = f"linear_nohistory 0.5 {mu:.17g}"
+    else:
+        tangential = f"linear_history {kt:.17g} 0.5 {mu:.17g}"
+    return f"hooke {kn:.17g} {eta0:.17g} tangential {tangential} damping mass_velocity"
 
 
 def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt):

@@ -135,6 +135,26 @@ def test_seed_drawn_when_none_is_recorded_and_remakes_the_packing():
     np.testing.assert_array_equal(again.positions, pk.positions)
 
 
+@needs_lammps
+def test_kt_zero_pours_the_frictionless_packing(frictionless):
+    """kt = 0 (no tangential spring) crashed LAMMPS ("Non-numeric atom coords": its
+    linear_history model divides a sliding contact's history by kt).  Without friction it
+    is the same pour as with any kt (no tangential force either way), to the bit; with
+    friction only a tangential dashpot acts, which carries nothing at rest: the packing is
+    frictionless, at rest, balanced, and the statics solve it as such."""
+    again = micro.deposit(12, 8, polydispersity=0.1, seed=3, force_tol=1e-6, kt=0.0)
+    np.testing.assert_array_equal(again.positions, frictionless.positions)
+    np.testing.assert_array_equal(again.bonds, frictionless.bonds)
+    assert np.all(again.tangential_forces == 0.0) and np.all(again.tangential_displacement == 0.0)
+    damped = micro.deposit(12, 8, polydispersity=0.1, friction=0.5, seed=3, force_tol=1e-6, kt=0.0)
+    assert np.all(np.isfinite(damped.positions)) and damped.meta["kinetic_energy"] < 0.5e-9
+    assert not damped.frictional
+    force, torque = damped.balance()
+    assert np.abs(force).max() < 1e-5 and np.abs(torque).max() < 1e-5
+    sol = micro.solve(damped, force=1.0)
+    assert sol.info["method"] == "one-sided active set" and sol.info["residual"] < 1e-10
+
+
 # ----------------------------------------------------------------------------- compress
 @needs_lammps
 def test_compressed_bidisperse_packing_reaches_the_pressure():
