@@ -261,6 +261,30 @@ def _check_stable(lin, closed, k_all, gamma, Cf, CfT, S):
             "larger one) to be stable")
 
 
+def _unloaded_floppy(system, red, closed, k_all):
+    """The set's mechanism, if it moves only particles that carry nothing.
+
+    A particle whose bonds have all opened and that carries no load (in a packing without
+    gravity: one that only the pre-stress held) is floppy in the consistent set but in
+    balance with zero force: a rattler of the solution, not a mechanism.  The floppy
+    particles of the closed bonds (the graph checks and pebble game of
+    :mod:`micro.rattlers`) are found; if none of them carries a load, they are taken out
+    (``red`` with them removed and their bonds' stiffness zero) and the rest is rigid;
+    otherwise None (a mechanism the load drives)."""
+    _, fl = system.floppy(closed & (k_all > 0))
+    new = fl.removed & ~red["floppy"].removed
+    if not new.any() or len(fl.stabilised) or np.any(red["f_eff"][new]):
+        return None
+    b = system.net.bonds
+    dead = new[b[:, 0]] | new[b[:, 1]]
+    if np.any(closed & dead & (k_all > 0)):
+        return None  # a closed bond of a floppy particle: it may carry force, not a rattler
+    removed = red["floppy"].removed | new
+    floppy = type(fl)(removed, red["floppy"].bond_alive & ~dead, red["floppy"].stabilised,
+                      red["floppy"].perpendicular)
+    return dict(red, k=np.where(dead, 0.0, k_all), floppy=floppy)
+
+
 def solve_one_sided(system, *, load_particle, info, initial_open=None, max_iterations=100,
                     regularisation=REGULARISATION, rtol=1e-12):
     """Solve a :class:`micro.statics.LinearSystem` with one-sided (tensionless) bonds.
@@ -395,7 +419,13 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
             f"one-sided springs: no consistent active set after max_iterations={max_iterations} "
             f"({int((~closed).sum())} bonds open at the last iterate, relative residual {res:.2g})")
 
-    _check_stable(lin, closed, k_all, factored[1], Cf, CfT, S)
+    try:
+        _check_stable(lin, closed, k_all, factored[1], Cf, CfT, S)
+    except SingularStiffnessError:
+        red = _unloaded_floppy(system, red, closed, k_all)
+        if red is None:
+            raise
+        k_all = red["k"]
     # The iteration balanced the true forces, min(e, 0) k; the solution reports k e on every
     # closed bond, and bonds inside the hysteresis (0 < e <= tol) differ by up to k tol
     # (1e-8 of the load at K1/K2 = 1e-4).  Balance those forces to round-off: a step or

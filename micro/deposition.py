@@ -38,7 +38,7 @@ from core import checks
 
 from . import engine
 from .lattice import check_size
-from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, net_load, wall_normals
+from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, find_rattlers, net_load, rattler_threshold, wall_normals
 
 #: Size distributions of :func:`deposit` and :func:`compress_packing`.
 SIZE_DISTRIBUTIONS = ("uniform", "bidisperse")
@@ -282,27 +282,6 @@ def _wall_contacts(pos, radius, walls, left, right, floor, top):
 
 
 # ----------------------------------------------------------------------------- analysis
-def find_rattlers(n, bonds, wall_particles, needed, carrying=None, wall_carrying=None):
-    """Particles with fewer than ``needed`` force-carrying contacts, pruned to a fixed point.
-
-    Taking a rattler out takes its contacts from its neighbours, which may then become
-    rattlers too.  ``carrying`` (C,) and ``wall_carrying`` (W,) bool select the contacts that
-    carry force (default all).
-    """
-    alive = np.ones(len(bonds), bool) if carrying is None else np.asarray(carrying, bool).copy()
-    walls = wall_particles if wall_carrying is None else wall_particles[np.asarray(wall_carrying, bool)]
-    wall_count = np.bincount(walls, minlength=n)
-    rattler = np.zeros(n, bool)
-    while True:
-        count = np.bincount(bonds[alive].ravel(), minlength=n) + wall_count
-        new = (count < needed) & ~rattler
-        if not new.any():
-            return np.flatnonzero(rattler)
-        rattler |= new
-        alive &= ~(rattler[bonds[:, 0]] | rattler[bonds[:, 1]])
-        wall_count = np.where(rattler, 0, wall_count)
-
-
 def top_layer(positions, radius, left, right, samples_per_diameter=20):
     """The particles seen from above (highest surface over some ``x`` between the walls),
     sorted by ``x``.
@@ -372,8 +351,11 @@ def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
 
 # ----------------------------------------------------------------------------- assembly
 def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, top, kn, kt, mu, mu_w, gravity,
-           force_tol, meta):
+           force_tol, meta, top_particles=None, top_force=0.0):
     n = len(radius)
+    top_p = top_layer(pos, radius, left, right) if top_particles is None else np.asarray(top_particles)
+    top_load = np.zeros(n)
+    top_load[top_p] = -top_force
     bonds, ft = _pair_contacts(pos, radius, pl, pp)
     d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
     fn = -kn * (radius[bonds].sum(axis=1) - np.linalg.norm(d, axis=1))
@@ -382,9 +364,9 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
     scale = max(np.abs(fn).max(initial=0.0), np.abs(wfn).max(initial=0.0), 1.0)
     # above the damping and drag forces of the residual motion, far below a wrong history
     tol = max(1e-9 * scale, 10.0 * force_tol)
-    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity)
+    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity, top_load)
     ft, repaired = _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol)
-    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity)
+    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity, top_load)
     # what is left is LAMMPS's own damping and drag on the residual motion (<< tol at rest)
     mismatch = float(np.abs(mine - lammps_net).max())
     if mismatch > tol:
@@ -395,9 +377,8 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
     xi = -ft / kt if kt > 0 else np.zeros_like(ft)
     wxi = -wft / kt if kt > 0 else np.zeros_like(wft)
     # a force below round-off of the largest is no load path
-    needed = 2 if gravity > 0 or (kt > 0 and mu > 0) else 3
+    needed = rattler_threshold(n, gravity > 0, kt > 0 and mu > 0, top_p if top_force > 0 else ())
     rattlers = find_rattlers(n, bonds, wp, needed, np.abs(fn) > 1e-12 * scale, np.abs(wfn) > 1e-12 * scale)
-    top_p = top_layer(pos, radius, left, right)
     centre = 0.5 * (left + right)
     load = int(top_p[np.argmin(np.abs(pos[top_p, 0] - centre))])
     shift = np.array([pos[load, 0], floor])
@@ -410,7 +391,7 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
         kn=kn, kt=kt, friction=mu, wall_friction=mu_w, gravity=float(gravity), top_particles=top_p,
         load_particle=load, rattlers=rattlers, meta=meta, floor_z=0.0,
         top_z=float(np.mean(pos[top_p, 1] + radius[top_p])),
-        top_wall=None if top is None else float(top - floor),
+        top_wall=None if top is None else float(top - floor), top_force=float(top_force),
     )
 
 
@@ -426,7 +407,8 @@ def _masses(radius):
 
 def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0, kt=3000.0, seed=None,
             *, width=None, size_distribution="uniform", size_ratio=1.4, damping=0.5, viscous=1.0,
-            rest_energy=REST_ENERGY, force_tol=1e-5, check_every=500, max_steps=2_000_000) -> Packing:
+            rest_energy=REST_ENERGY, force_tol=1e-5, check_every=500, max_steps=2_000_000, top_force=0.0,
+            final_gravity=1.0, pour_wall_friction=None) -> Packing:
     """Pour ``columns * rows`` disks under gravity between two walls onto a floor; relax to rest.
 
     Parameters
@@ -472,13 +454,27 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
         more): far smaller values can cost many times the pour.
     check_every, max_steps : int
         Steps between rest checks, and the cap (a ``RuntimeError`` if reached).
+    top_force : float >= 0
+        After the pour has come to rest: a downward force (mean weights) on each disk of the
+        top layer, held while the packing relaxes to rest again (``pk.top_force``; those
+        disks are ``pk.top_particles``).
+    final_gravity : float >= 0
+        Weight per unit mass the packing finally rests under (``pk.gravity``); the pour
+        itself is under gravity 1.  ``final_gravity=0`` with a ``top_force`` is the paper's
+        frictionless system: pressed from above, no gravity.
+    pour_wall_friction : float >= 0, optional
+        Friction of the floor and walls during the pour (default ``wall_friction``); when
+        it differs, ``wall_friction`` is switched on at rest (the wall contacts' tangential
+        springs start unstretched) and the packing relaxes again.  ``pour_wall_friction=0``
+        keeps friction from locking horizontal forces between the walls during the pour.
 
     Returns
     -------
     Packing
         In the frame with the floor at ``z = 0`` and the load particle (the top-layer
         particle nearest the centre) at ``x = 0``; ``meta`` records the protocol, engine,
-        seed, steps, time step, final kinetic energy and net force, and the wall time.
+        seed, steps, time step, final kinetic energy and net force, and the wall time
+        (``meta["stages"]``: the steps of the pour and of the relaxation after the change).
     """
     columns = checks.integer("columns", columns, low=2)
     rows = checks.integer("rows", rows, low=1)
@@ -489,6 +485,12 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     viscous = checks.nonnegative("viscous", viscous)
     check_every = checks.integer("check_every", check_every, low=1)
     max_steps = checks.integer("max_steps", max_steps, low=1)
+    top_force = checks.nonnegative("top_force", top_force)
+    g_final = checks.nonnegative("final_gravity", final_gravity)
+    mu_pour = mu_w if pour_wall_friction is None else checks.nonnegative("pour_wall_friction", pour_wall_friction)
+    if g_final == 0 and top_force == 0:
+        raise ValueError("final_gravity: 0 needs a top_force > 0 (nothing else would press the disks together: "
+                         "every contact would open)")
     seed = _check_seed(seed)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -512,10 +514,17 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     dt = _timestep(kn, mass)
     engine_meta = {}
     with engine.lammps_session() as lmp:
-        wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu, mu_w, zeta, 1.0, dt)
+        wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu, mu_pour, zeta, 1.0,
+                      dt)
         _walls(lmp, wall, 0.0, width, 0.0)
         _drag(lmp, viscous)
         steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
+        stages = {"pour": steps}
+        top_p = None
+        if top_force > 0 or g_final != 1.0 or mu_pour != mu_w:
+            top_p = _change_load(lmp, n, width, kn, kt, mu_w, zeta, mu_pour != mu_w, g_final, top_force)
+            steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, steps_done=steps)
+            stages["relax"] = steps - stages["pour"]
         ke = _kinetic_energy(lmp) / n
         fmax = _net_force(lmp)
         pos_r, radius_r, pl, pp, walls, lammps_net = _read(lmp, n)
@@ -523,12 +532,38 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     meta = dict(protocol="deposit", **engine_meta, seed=seed, columns=columns, rows=rows, width=width,
                 polydispersity=p,
                 size_distribution=dist, size_ratio=ratio if dist == "bidisperse" else None, damping=zeta,
-                viscous=viscous, timestep=dt, steps=steps, kinetic_energy=ke, max_net_force=fmax,
-                rest_energy=e_rest, force_tol=ftol, wall_time=None)
+                viscous=viscous, timestep=dt, steps=steps, stages=stages, kinetic_energy=ke, max_net_force=fmax,
+                rest_energy=e_rest, force_tol=ftol, pour_wall_friction=mu_pour, wall_time=None)
     pk = _build(pos_r, radius_r, mass, pl, pp, walls, lammps_net, left=0.0, right=width, floor=0.0, top=None, kn=kn, kt=kt,
-                mu=mu, mu_w=mu_w, gravity=1.0, force_tol=ftol, meta=meta)
+                mu=mu, mu_w=mu_w, gravity=g_final, force_tol=ftol, meta=meta, top_particles=top_p,
+                top_force=top_force)
     meta["wall_time"] = time.perf_counter() - t0
     return pk
+
+
+def _change_load(lmp, n, width, kn, kt, mu_w, zeta, walls, gravity, top_force):
+    """At rest after the pour: the walls' friction (``walls``: new ``fix wall/gran`` planes,
+    whose tangential springs start unstretched), gravity and a force on the top layer
+    changed as asked.  Returns the top layer that carries the force (or None)."""
+    if walls:
+        for side in (FLOOR, LEFT, RIGHT):
+            lmp.command(f"unfix w{side}")
+        _walls(lmp, _contact_args(kn, kt, mu_w, zeta, 1.0), 0.0, width, 0.0)
+    if gravity != 1.0:
+        lmp.command("unfix gravity")
+        if gravity > 0:
+            lmp.command(f"fix gravity all gravity {gravity:.17g} vector 0 -1 0")
+    if top_force <= 0:
+        return None
+    ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
+    pos = np.empty((n, 2))
+    pos[ids] = np.asarray(lmp.numpy.extract_atom("x"))[:, :2]
+    radius = np.empty(n)
+    radius[ids] = np.asarray(lmp.numpy.extract_atom("radius"))
+    top = top_layer(pos, radius, 0.0, width)
+    lmp.command("group top id " + " ".join(str(int(i) + 1) for i in top))
+    lmp.command(f"fix press top addforce 0 {-top_force:.17g} 0")
+    return top
 
 
 def _wall_pressure(lmp, walls_ids, length):

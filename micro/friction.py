@@ -62,13 +62,13 @@ import scipy.sparse as sp
 from core import checks
 
 from . import boundary as bd
-from .active_set import solve_one_sided
+from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError, solve_one_sided
 from .contact import Contacts, contact_forces, contacts
 from .coulomb import OPEN, SLIP, STICK, CoulombIncrements, IncrementFailure
 from .linsolve import SingularStiffnessError
 from .load import point_force
 from .network import Network
-from .packing import FLOOR, LEFT, RIGHT, TOP, Packing
+from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, find_rattlers, rattler_threshold
 from .statics import LinearSystem
 from .statics import solve as statics_solve
 
@@ -298,8 +298,7 @@ def resting_state(pk: Packing) -> PackingSolution:
     state = np.where(fn < 0, STICK, OPEN).astype(np.int8)
     state[(state == STICK) & (np.abs(ft) >= mu * np.abs(fn) * (1 - 1e-9)) & (mu > 0)] = SLIP
     N = pk.n_particles
-    ext = np.zeros((N, 2))
-    ext[:, 1] = -pk.gravity * np.asarray(pk.weight, dtype=np.float64)
+    ext = pk.resting_load()
     sol = PackingSolution(network=pk, displacements=np.zeros((N, 2)), rotations=np.zeros(N),
                           contact_normal_forces=fn, contact_tangential_forces=ft, state=state, friction=mu,
                           rattlers=np.zeros(0, dtype=np.int64), external_forces=ext, load_particle=pk.load_particle,
@@ -311,7 +310,7 @@ def resting_state(pk: Packing) -> PackingSolution:
 
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, top_force=0.0, load_particle=None, method="auto", solver="auto", max_iterations=40,
+                  increments=10, top_force=None, load_particle=None, method="auto", solver="auto", max_iterations=40,
                   max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
@@ -331,9 +330,11 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         Weight per unit mass (>= 0); default the packing's own (the one it rests under).
     increments : int
         Equal load increments from 0 to the full force (>= 1).
-    top_force : float
+    top_force : float, optional
         A uniform downward force on every particle of ``pk.top_particles`` (mean particle
-        weights each, >= 0), ramped with the point force.
+        weights each, >= 0); default the packing's own ``pk.top_force`` (0 for a plain
+        pour).  Like ``gravity`` it is the whole load, not an addition: the packing's own
+        top force is there from the start, the difference is ramped with the point force.
     load_particle : int, optional
         Default ``pk.load_particle``.
     method : {"auto", "newton"}
@@ -374,7 +375,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     gravity = pk.gravity if gravity is None else gravity
     gravity = checks.nonnegative("gravity", gravity)
     increments = checks.integer("increments", increments, low=1)
-    top_force = checks.nonnegative("top_force", top_force)
+    top_force = checks.nonnegative("top_force", pk.top_force if top_force is None else top_force)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1)
     max_halvings = checks.integer("max_halvings", max_halvings, low=0)
     rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)
@@ -399,17 +400,15 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     mu = np.select([ct.side < 0, ct.side == FLOOR],
                    [pk.friction, wall_mu if floor == "rigid" else 0.0],
                    wall_mu if walls == "roller" else 0.0).astype(np.float64)
+    if force == 0 and top_force == 0 and gravity == 0 and not (kt > 0 and np.any(mu > 0)):
+        raise ValueError("force, top_force, gravity: all 0 leaves a frictionless packing without load (every "
+                         "contact would open); give one of them > 0")
     # contacts in the solve: not with a removed wall, not of a rattler
-    alive = np.ones(N, dtype=bool)
-    alive[np.asarray(pk.rattlers, dtype=np.int64)] = False
     use = ~((walls == "free") & ((ct.side == LEFT) | (ct.side == RIGHT) | (ct.side == TOP)))
-    while True:  # particles left without any contact are rattlers too
-        use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
-        deg = np.bincount(ct.i[use], minlength=N) + np.bincount(ct.j[use & ~ct.wall], minlength=N)
-        lost = alive & (deg == 0)
-        if not lost.any():
-            break
-        alive &= ~lost
+    top = np.asarray(pk.top_particles, dtype=np.int64)
+    alive = _held(pk, ct, use, kt > 0 and np.any(mu[use] > 0), gravity > 0,
+                  np.concatenate([top if top_force > 0 else top[:0], [lp] if force > 0 else []]))
+    use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
     if not alive[lp]:
         raise ValueError(f"load_particle: particle {lp} is a rattler (no contacts carry it); choose another")
     rattlers = np.flatnonzero(~alive)
@@ -423,11 +422,13 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     weight = np.asarray(pk.weight, dtype=np.float64)
     grav = np.zeros((N, 2))
     grav[:, 1] = -gravity * weight
+    # the packing's own top force is part of the load it starts from; the rest is ramped
+    rest_top = float(pk.top_force)
+    grav[top, 1] -= rest_top
     grav[~alive] = 0.0
     point = np.zeros((N, 2))
     point[lp] = fvec
-    top = np.asarray(pk.top_particles, dtype=np.int64)
-    point[top[alive[top]], 1] -= top_force
+    point[top[alive[top]], 1] -= top_force - rest_top
     scale = max(float(force), float(top_force), gravity * float(weight.max(initial=0.0)))
     if scale == 0.0:
         scale = max(float(np.abs(fn0).max(initial=0.0)), 1.0)
@@ -437,7 +438,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
                 dropped_load=float(gravity * weight[~alive].sum()))
     frictional = kt > 0 and np.any(mu[use] > 0)
     if method == "auto" and not frictional:
-        sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn)
+        sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn, gravity, top_force)
     else:
         sol = _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
                                 increments, max_iterations, max_halvings, rtol, max_displacement, solver)
@@ -461,8 +462,26 @@ def _final_checks(sol, scale, mu):
             f"{cone:.2g}): an ill-conditioned contact network")
 
 
+def _held(pk, ct, use, frictional, weighted, loaded):
+    """(N,) bool: the particles this solve can hold (the others are its rattlers).
+
+    The packing's own rattlers, then the cascade of :func:`micro.packing.find_rattlers` on
+    the contacts in use with the thresholds of this solve's load
+    (:func:`micro.packing.rattler_threshold`): a frictionless disk that carries no load
+    needs three contacts, so a packing poured under gravity and solved without it has more
+    rattlers than it rests with."""
+    N = pk.n_particles
+    needed = rattler_threshold(N, weighted, frictional, np.asarray(loaded, dtype=np.int64))
+    needed[np.asarray(pk.rattlers, dtype=np.int64)] = np.iinfo(np.int64).max
+    w = ct.wall
+    bonds = np.column_stack([ct.i[~w], ct.j[~w]])
+    alive = np.ones(N, dtype=bool)
+    alive[find_rattlers(N, bonds, ct.i[w], needed, use[~w], use[w])] = False
+    return alive
+
+
 # ---------------------------------------------------------------------- frictionless
-def _solve_frictionless(pk, ct, use, alive, fn0, f_ext, lp, info, kn):
+def _solve_frictionless(pk, ct, use, alive, fn0, f_ext, lp, info, kn, gravity, top_force):
     """One-sided normal springs through :func:`micro.active_set.solve_one_sided`: the walls
     become fixed ghost particles on the far side of each wall contact."""
     N = pk.n_particles
@@ -492,10 +511,16 @@ def _solve_frictionless(pk, ct, use, alive, fn0, f_ext, lp, info, kn):
     fe[:N] = f_ext
     system = LinearSystem(net, fe, fixed, owner, np.zeros((N + W, 2)), solver="auto", prestress=fn0[order])
     system.timings["assemble_C"] = system.timings.get("assemble_C", 0.0) + time.perf_counter() - t
-    ms = solve_one_sided(system, load_particle=lp, info=dict(info, method="one-sided active set"))
+    try:
+        ms = solve_one_sided(system, load_particle=lp, info=dict(info, method="one-sided active set"))
+    except (ActiveSetConvergenceError, ActiveSetCyclingError, SingularStiffnessError) as err:
+        raise _frictionless_instability(pk, err, gravity, top_force) from err
     M = ct.n_contacts
     fn = np.zeros(M)
     fn[order] = ms.bond_forces
+    # a closed contact inside the active set's hysteresis carries a tension of round-off
+    # (1e-16 of the load): no tension; the balance checked afterwards includes the change
+    fn[(fn > 0) & (fn <= 1e-12 * np.abs(fn).max(initial=0.0))] = 0.0
     state = np.full(M, OPEN, dtype=np.int8)
     state[order] = np.where(ms.open_bonds, OPEN, STICK)
     removed = np.zeros(N, dtype=bool)
@@ -511,6 +536,19 @@ def _solve_frictionless(pk, ct, use, alive, fn0, f_ext, lp, info, kn):
                            rotations=np.zeros(N), contact_normal_forces=fn, contact_tangential_forces=np.zeros(M),
                            state=state, friction=np.zeros(M), rattlers=np.flatnonzero(removed),
                            external_forces=ext, load_particle=lp, contacts=ct, info=out)
+
+
+def _frictionless_instability(pk, err, gravity, top_force):
+    """The active set found no stable state: say why a frictionless packing has none."""
+    same = gravity == pk.gravity and top_force == pk.top_force
+    why = ("the load opens contacts, and a frictionless packing, nearly isostatic, is a mechanism once a few "
+           "have opened: it would rearrange (no nearby static state in this geometrically linear model)")
+    if not same:
+        why += (f"; it rests under gravity {pk.gravity:g} and top force {pk.top_force:g}, this solve asks for "
+                f"gravity {gravity:g} and top force {top_force:g}: pour it under that load "
+                f"(micro.deposit(..., top_force={top_force:g}, final_gravity={gravity:g})) and load it from there")
+    return PackingInstabilityError(f"no static state of the frictionless packing under this load: {why} "
+                                   f"[{type(err).__name__}: {err}]", np.zeros(0, dtype=np.int64), 0.0)
 
 
 # ---------------------------------------------------------------------- frictional

@@ -86,6 +86,9 @@ class Packing:
     top_wall : float, optional
         ``z`` of the lid (normal ``(0, 1)`` from the particle) of a compressed packing;
         ``None`` for a poured one.
+    top_force : float
+        Downward force (mean weights) on each particle of ``top_particles`` that the
+        packing rests under (:func:`micro.deposit` with ``top_force``; 0 otherwise).
     meta : dict
         How it was made: protocol, engine and version, seed, polydispersity and size
         distribution, number of steps, final kinetic energy per particle, wall time.
@@ -117,6 +120,7 @@ class Packing:
     floor_z: float = 0.0
     top_z: Optional[float] = None
     top_wall: Optional[float] = None
+    top_force: float = 0.0
 
     def __post_init__(self):
         for name in ("positions", "radius", "weight", "bonds", "normal_forces", "tangential_forces",
@@ -139,6 +143,14 @@ class Packing:
     def frictional(self) -> bool:
         """True when tangential springs act (``kt > 0`` and some friction)."""
         return self.kt > 0 and max(self.friction, self.wall_friction) > 0
+
+    def resting_load(self) -> np.ndarray:
+        """(N, 2) the external force the packing rests under: its weight (``gravity``
+        times ``weight``) and ``top_force`` on each top-layer particle, along ``-z``."""
+        f = np.zeros((self.n_particles, 2))
+        f[:, 1] = -self.gravity * np.asarray(self.weight, dtype=np.float64)
+        f[np.asarray(self.top_particles, dtype=np.int64), 1] -= self.top_force
+        return f
 
     @property
     def floor_particles(self) -> np.ndarray:
@@ -168,7 +180,7 @@ class Packing:
         Returns
         -------
         force : (N, 2)
-            Net force (mean weights): contacts + walls - ``gravity * weight`` along ``z``.
+            Net force (mean weights): contacts + walls + :meth:`resting_load`.
         torque : (N,)
             Net torque about the centre (mean weights x mean diameters, counter-clockwise
             in the ``(x, z)`` plane positive), with LAMMPS's lever arms: ``r_i - overlap / 2``
@@ -176,7 +188,8 @@ class Packing:
         """
         out = net_load(self.n_particles, self.positions, self.radius, self.bonds, self.normal_forces,
                        self.tangential_forces, self.wall_particles, self.wall_side, self.wall_normal_forces,
-                       self.wall_tangential_forces, self.weight, self.gravity)
+                       self.wall_tangential_forces, self.weight, self.gravity,
+                       top=self.resting_load()[:, 1] + self.gravity * np.asarray(self.weight))
         return out[:, :2], out[:, 2]
 
     def friction_excess(self):
@@ -192,9 +205,10 @@ def wall_normals(side):
     return table[np.asarray(side, dtype=np.int64)]
 
 
-def net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, weight, gravity):
+def net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, weight, gravity, top=None):
     """(N, 3): net force ``(x, z)`` and torque on every particle from its contacts, walls and
-    weight (see :meth:`Packing.balance`; arrays as the :class:`Packing` fields)."""
+    weight (see :meth:`Packing.balance`; arrays as the :class:`Packing` fields); ``top``
+    (N,), optional: a further vertical external force (``-top_force`` on the top layer)."""
     i, j = bonds[:, 0], bonds[:, 1]
     d = pos[j] - pos[i]
     r = np.linalg.norm(d, axis=1)
@@ -214,4 +228,41 @@ def net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, weight, gravity):
     np.add.at(out[:, :2], wp, wfn[:, None] * wn - wft[:, None] * wt)
     np.add.at(out[:, 2], wp, -radius[wp] * wft)
     out[:, 1] -= gravity * weight
+    if top is not None:
+        out[:, 1] += top
     return out
+
+
+def find_rattlers(n, bonds, wall_particles, needed, carrying=None, wall_carrying=None):
+    """Particles with fewer than ``needed`` (int or (N,) ints) force-carrying contacts,
+    pruned to a fixed point.
+
+    Taking a rattler out takes its contacts from its neighbours, which may then become
+    rattlers too.  ``carrying`` (C,) and ``wall_carrying`` (W,) bool select the contacts that
+    carry force (default all).
+    """
+    alive = np.ones(len(bonds), bool) if carrying is None else np.asarray(carrying, bool).copy()
+    walls = wall_particles if wall_carrying is None else wall_particles[np.asarray(wall_carrying, bool)]
+    wall_count = np.bincount(walls, minlength=n)
+    rattler = np.zeros(n, bool)
+    while True:
+        count = np.bincount(bonds[alive].ravel(), minlength=n) + wall_count
+        new = (count < needed) & ~rattler
+        if not new.any():
+            return np.flatnonzero(rattler)
+        rattler |= new
+        alive &= ~(rattler[bonds[:, 0]] | rattler[bonds[:, 1]])
+        wall_count = np.where(rattler, 0, wall_count)
+
+
+def rattler_threshold(n, weighted, frictional, loaded=()):
+    """(N,) contacts a disk needs to be held: 2 under a load (its weight, or a force on
+    the ``loaded`` particles) or with friction, else 3.
+
+    A frictionless disk without a load balances only compressive forces that span the
+    plane, three at least (two would have to be collinear and opposite: a disk squeezed
+    between two, which buckles); a loaded one, or a frictional one (contact forces inside
+    their cones), can rest on two.  One never holds a disk: it rolls off."""
+    needed = np.full(n, 2 if weighted or frictional else 3, dtype=np.int64)
+    needed[np.asarray(loaded, dtype=np.int64)] = 2
+    return needed
