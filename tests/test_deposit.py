@@ -18,6 +18,7 @@ from micro import engine
 from micro.deposition import find_rattlers, sample_radii, top_layer
 from micro.packing import FLOOR, LEFT, RIGHT, TOP
 from micro.plots import packing as packing_plot
+from compare import force_chains
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -155,6 +156,36 @@ def test_kt_zero_pours_the_frictionless_packing(frictionless):
     assert sol.info["method"] == "one-sided active set" and sol.info["residual"] < 1e-10
 
 
+@needs_lammps
+def test_the_papers_frictionless_system_rests_under_its_top_force_and_solves(frictionless):
+    """The paper's first system (pressed from above, no gravity).  A packing poured under
+    gravity is refused under that load: taking the weight away and pressing the top layer
+    opens contacts of the nearly isostatic packing, which rearranges -- the engine moves
+    its disks by a hundred overlaps when it does so.  Poured under it (top_force,
+    final_gravity=0), it rests balanced, and micro.solve returns that resting state
+    balanced to round-off, with the engine's contact forces to its rest tolerance, the
+    vertical force through every cut carried by the contacts (frictionless walls)."""
+    with pytest.raises(micro.PackingInstabilityError, match="final_gravity=0"):
+        micro.solve(frictionless, force=0.0, top_force=5.0, gravity=0.0)
+    pk = micro.deposit(12, 8, polydispersity=0.1, seed=3, force_tol=1e-6, top_force=5.0, final_gravity=0.0)
+    assert pk.gravity == 0.0 and pk.top_force == 5.0 and set(pk.meta["stages"]) == {"pour", "relax"}
+    force, torque = pk.balance()
+    assert np.abs(force).max() < 2e-6 and np.abs(torque).max() < 2e-6
+    # the top force is part of the balance: without it the top layer is 5 weights off
+    assert np.allclose(pk.resting_load()[pk.top_particles], [0.0, -5.0])
+    moved = np.abs((pk.positions - [pk.left_wall, 0]) - (frictionless.positions - [frictionless.left_wall, 0]))
+    assert moved.max() > 100 * frictionless.overlaps.mean()
+    sol = micro.solve(pk, force=0.0, gravity=0.0)        # top_force: the packing's own
+    assert sol.info["residual"] < 1e-10 and sol.info["top_force"] == 5.0
+    assert np.abs(sol.bond_forces - pk.normal_forces).max() < 100 * 1e-6
+    ff = force_chains.strong_force_fraction(sol)
+    np.testing.assert_allclose(ff.total, 1.0, atol=1e-10)
+    assert np.all(ff.wall == 0.0) and np.all((ff.strong[:-1] > 0) & (ff.strong[:-1] < 1))
+    # a point force on top of the top load (the same packing, still pressed)
+    sol = micro.solve(pk, force=2.0, gravity=0.0)
+    assert sol.info["residual"] < 1e-10 and set(pk.rattlers) <= set(sol.rattlers)
+
+
 # ----------------------------------------------------------------------------- compress
 @needs_lammps
 def test_compressed_bidisperse_packing_reaches_the_pressure():
@@ -227,6 +258,10 @@ def test_radii_distributions():
     (dict(seed="a"), "seed"),
     (dict(damping=0.0), "damping"),
     (dict(rest_energy=0.0), "rest_energy"),
+    (dict(top_force=-1.0), "top_force"),
+    (dict(final_gravity=0.0), "final_gravity: 0 needs a top_force"),
+    (dict(final_gravity=-1.0), "final_gravity"),
+    (dict(pour_wall_friction=-0.1), "pour_wall_friction"),
     (dict(columns=10**6, rows=10**6), "columns \\* rows must be at most"),   # was a MemoryError in numpy
 ])
 def test_bad_input_is_refused_before_the_engine_runs(kwargs, match):

@@ -10,7 +10,7 @@ from scipy.optimize import linprog
 import micro
 from core.linsolve import have_pardiso
 from micro import boundary as bd
-from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search
+from micro.active_set import EPS_OPEN, ActiveSetConvergenceError, _Assembly, _line_search, _unloaded_floppy
 from micro.load import external_forces
 from micro.statics import LinearSystem
 from micro.stiffness import compatibility
@@ -284,3 +284,51 @@ def test_global_program_finds_the_load_driven_mechanism_or_none(seed):
             # a certificate: held dofs still, every bond opens or keeps its length, the load works
             assert np.all(v[fixed] == 0) and (C @ v.ravel()).min() >= -1e-12
             assert np.isclose(work, np.einsum("ij,ij->", red["f_eff"], v)) and work > 1.0
+
+
+def _pulled_pair(side_load=0.0):
+    """Particle 0 held between two fixed particles below and particle 1 above, all three
+    bonds pre-compressed by 0.01 (balanced); particle 1 held by three fixed particles above
+    it.  Pulling 1 up by 1 opens 0-1, and 0, pushed up by the bonds below, leaves them."""
+    c, s3 = 0.01, np.sqrt(3) / 2
+    pos = np.array([[0, 0], [0, 1], [-s3, -0.5], [s3, -0.5], [s3, 1.5], [-s3, 1.5], [0, 2.0]])
+    bonds = np.array([[0, 1], [0, 2], [0, 3], [1, 4], [1, 5], [1, 6]])
+    n = len(pos)
+    d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
+    none = np.zeros(0, dtype=np.int64)
+    net = micro.Network(positions=pos, radius=np.full(n, 0.5), bonds=bonds, stiffness=np.ones(len(bonds)),
+                        rest_length=np.hypot(*d.T), family=np.zeros(len(bonds), dtype=np.int8),
+                        row=np.zeros(n, dtype=np.int64), column=np.arange(n), floor_particles=none,
+                        left_particles=none, right_particles=none, top_particles=np.array([1]), load_particle=1,
+                        rows=1, columns=n, K1=1.0, K2=1.0, meta={})
+    fixed = np.zeros((n, 2), dtype=bool)
+    fixed[2:] = True
+    f = np.zeros((n, 2))
+    f[1, 1] = 1.0
+    f[0, 0] = side_load
+    pre = -c * np.array([1, 1, 1, 0.5, 0.5, 0.5])
+    return LinearSystem(net, f, fixed, np.zeros((n, 2), dtype=np.int8), np.zeros((n, 2)), prestress=pre)
+
+
+def test_a_particle_left_unloaded_by_its_opened_bonds_is_a_rattler_not_a_mechanism():
+    """Without gravity a particle that only the pre-stress held is floppy once its bonds
+    open, and in balance with nothing on it: a rattler of the solution (it was refused as a
+    mechanism, which made poured packings pressed from above fail under a point force)."""
+    sol = micro.active_set.solve_one_sided(_pulled_pair(), load_particle=1, info={})
+    np.testing.assert_array_equal(sol.rattlers, [0])
+    assert np.all(sol.bond_forces[:3] == 0) and np.all(sol.displacements[0] == 0)
+    # particle 1 hangs from the three bonds above it: their forces carry the pull and the
+    # pre-stress they had (0.005 c each, compressive), to round-off
+    assert sol.info["residual"] < 1e-14
+    np.testing.assert_allclose(sol.bond_forces[3:], [-0.335, -0.335, -0.665], rtol=1e-12)
+    # the same set with a load on the floppy particle is a mechanism the load drives
+    for load, removed in ((0.0, [0]), (1e-3, None)):
+        system = _pulled_pair(side_load=load)
+        red = system.reduce(np.ones(6, dtype=bool))
+        closed = np.array([False, False, False, True, True, True])
+        out = _unloaded_floppy(system, red, closed, red["k"])
+        if removed is None:
+            assert out is None
+        else:
+            np.testing.assert_array_equal(np.flatnonzero(out["floppy"].removed), removed)
+            np.testing.assert_array_equal(out["k"], [0, 0, 0, 1, 1, 1])
