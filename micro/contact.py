@@ -9,8 +9,13 @@ from the particle to the wall) and the tangent ``t = (-n_z, n_x)``, the conventi
 
 The contact point lies on the line of centres, split at the middle of the overlap:
 ``l_i = r_i - overlap / 2`` from ``i`` and ``l_j = r_j - overlap / 2`` from ``j``
-(``l_i + l_j = |x_j - x_i|``); on a wall it is the foot of the perpendicular from the
-centre (``l_i`` = distance from the centre to the plane).  To linear order the contact
+(``l_i + l_j = |x_j - x_i|``); on a wall it is the point of the disk's surface facing
+the plane (``l_i = r_i``, overlap ``r_i`` minus the distance from the centre to the plane
+beyond it), the lever arm of LAMMPS's ``fix wall/gran``: the engine's resting state
+balances its torques with it, so that the statics start from a balanced state (with the
+foot of the perpendicular, ``r_i - overlap``, the resting torques of a poured frictional
+packing were off by ``overlap x f_t``, 1e-2 mean weights x diameters, four orders above the
+engine's rest).  To linear order the contact
 point of ``j`` moves by ``u_j - theta_j l_j t`` and that of ``i`` by
 ``u_i + theta_i l_i t``, so the normal extension and the tangential relative
 displacement (of ``j``'s contact point relative to ``i``'s) are
@@ -125,9 +130,12 @@ def contacts(pk) -> Contacts:
     ws = np.asarray(pk.wall_side, dtype=np.int8)
     n_w = np.array([WALL_NORMAL[k] for k in (FLOOR, LEFT, RIGHT, TOP)])[ws] if len(ws) else np.zeros((0, 2))
     top = np.nan if getattr(pk, "top_wall", None) is None else pk.top_wall
-    li_w = np.select([ws == FLOOR, ws == LEFT, ws == RIGHT, ws == TOP],
-                     [pos[wp, 1] - pk.floor_z, pos[wp, 0] - pk.left_wall, pk.right_wall - pos[wp, 0],
-                      top - pos[wp, 1]], np.nan)
+    gap = np.select([ws == FLOOR, ws == LEFT, ws == RIGHT, ws == TOP],
+                    [pos[wp, 1] - pk.floor_z, pos[wp, 0] - pk.left_wall, pk.right_wall - pos[wp, 0],
+                     top - pos[wp, 1]], np.nan)
+    # the disk's surface point, not the foot on the plane (module docstring); NaN kept for a
+    # lid without a plane, and a centre beyond its plane is no contact
+    li_w = np.where(gap > 0, r[wp], np.where(np.isnan(gap), np.nan, gap))
     normal = np.concatenate([n_pp, n_w]).reshape(-1, 2)
     tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
     return Contacts(

@@ -186,6 +186,20 @@ def test_the_papers_frictionless_system_rests_under_its_top_force_and_solves(fri
     assert sol.info["residual"] < 1e-10 and set(pk.rattlers) <= set(sol.rattlers)
 
 
+@needs_lammps
+def test_the_statics_start_from_the_engines_balance(frictional):
+    """The statics' contact kinematics take the wall contacts' lever arm as LAMMPS does
+    (the disk radius), so a frictional packing's resting state is balanced in their model
+    to the engine's rest tolerance, torques included (with the plane's foot, r - overlap,
+    the torques were off by overlap x f_t, ~1e-2), and re-balancing it under its own
+    weight moves nothing beyond the engine's residual."""
+    rest = micro.resting_state(frictional)
+    assert np.abs(rest.net_torques()).max() < 2e-6 and np.abs(rest.net_forces()).max() < 2e-6
+    assert np.abs(frictional.wall_tangential_forces).max() * frictional.overlaps.max() > 100 * 2e-6
+    sol = micro.solve(frictional, force=0.0)
+    assert sol.info["max_displacement"] < 1e-6 and sol.info["residual"] < 1e-10
+
+
 # ----------------------------------------------------------------------------- compress
 @needs_lammps
 def test_compressed_bidisperse_packing_reaches_the_pressure():
