@@ -408,7 +408,7 @@ def _masses(radius):
 def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, kn=6000.0, kt=3000.0, seed=None,
             *, width=None, size_distribution="uniform", size_ratio=1.4, damping=0.5, viscous=1.0,
             rest_energy=REST_ENERGY, force_tol=1e-5, check_every=500, max_steps=2_000_000, top_force=0.0,
-            final_gravity=1.0, pour_wall_friction=None) -> Packing:
+            final_gravity=1.0, pour_wall_friction=None, pour_friction=None) -> Packing:
     """Pour ``columns * rows`` disks under gravity between two walls onto a floor; relax to rest.
 
     Parameters
@@ -466,7 +466,13 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
         Friction of the floor and walls during the pour (default ``wall_friction``); when
         it differs, ``wall_friction`` is switched on at rest (the wall contacts' tangential
         springs start unstretched) and the packing relaxes again.  ``pour_wall_friction=0``
-        keeps friction from locking horizontal forces between the walls during the pour.
+        keeps the walls from holding the pour by friction.
+    pour_friction : float >= 0, optional
+        Friction between the disks during the pour (default ``friction``); when it differs,
+        ``friction`` is switched on at rest (tangential springs unstretched) and the packing
+        relaxes again.  ``pour_friction=0`` (with ``pour_wall_friction=0``) pours a
+        frictionless packing and makes it frictional at rest: the paper's near-monodisperse
+        frictional pour otherwise locks in contact forces of about 100 mean weights.
 
     Returns
     -------
@@ -488,6 +494,7 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     top_force = checks.nonnegative("top_force", top_force)
     g_final = checks.nonnegative("final_gravity", final_gravity)
     mu_pour = mu_w if pour_wall_friction is None else checks.nonnegative("pour_wall_friction", pour_wall_friction)
+    mu_pair = mu if pour_friction is None else checks.nonnegative("pour_friction", pour_friction)
     if g_final == 0 and top_force == 0:
         raise ValueError("final_gravity: 0 needs a top_force > 0 (nothing else would press the disks together: "
                          "every contact would open)")
@@ -514,14 +521,16 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
     dt = _timestep(kn, mass)
     engine_meta = {}
     with engine.lammps_session() as lmp:
-        wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu, mu_pour, zeta, 1.0,
-                      dt)
+        wall = _setup(lmp, radius, mass, pos, vel, ((0.0, width), (-1.0, height)), kn, kt, mu_pair, mu_pour, zeta,
+                      1.0, dt)
         _walls(lmp, wall, 0.0, width, 0.0)
         _drag(lmp, viscous)
         steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
         stages = {"pour": steps}
         top_p = None
-        if top_force > 0 or g_final != 1.0 or mu_pour != mu_w:
+        if top_force > 0 or g_final != 1.0 or mu_pour != mu_w or mu_pair != mu:
+            if mu_pair != mu:
+                lmp.command(f"pair_coeff * * {_contact_args(kn, kt, mu, zeta, 0.5)}")
             top_p = _change_load(lmp, n, width, kn, kt, mu_w, zeta, mu_pour != mu_w, g_final, top_force)
             steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, steps_done=steps)
             stages["relax"] = steps - stages["pour"]
@@ -533,7 +542,8 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
                 polydispersity=p,
                 size_distribution=dist, size_ratio=ratio if dist == "bidisperse" else None, damping=zeta,
                 viscous=viscous, timestep=dt, steps=steps, stages=stages, kinetic_energy=ke, max_net_force=fmax,
-                rest_energy=e_rest, force_tol=ftol, pour_wall_friction=mu_pour, wall_time=None)
+                rest_energy=e_rest, force_tol=ftol, pour_wall_friction=mu_pour, pour_friction=mu_pair,
+                wall_time=None)
     pk = _build(pos_r, radius_r, mass, pl, pp, walls, lammps_net, left=0.0, right=width, floor=0.0, top=None, kn=kn, kt=kt,
                 mu=mu, mu_w=mu_w, gravity=g_final, force_tol=ftol, meta=meta, top_particles=top_p,
                 top_force=top_force)
