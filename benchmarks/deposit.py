@@ -8,10 +8,15 @@ Cases (one run, side by side):
   < 1e-9 mean weight x mean radius) and a largest net force and torque < 1e-5 mean weights (the default); once with
   the walls ``columns`` mean diameters apart (the interface's default) and once
   ``columns x d_max`` apart, to show what a commensurate box does to near-monodisperse
-  rows (horizontal forces of tens of mean weights between the walls);
+  rows (horizontal forces of tens of mean weights between the walls); and poured
+  frictionless and made frictional at rest (``pour_friction=0, pour_wall_friction=0``), the
+  protocol that leaves no friction-locked forces (compare ``max f`` and ``wall f``);
 - ``frictionless``: 10 % polydisperse frictionless disks, 40 x 20;
 - ``jammed``: bidisperse 1 : 1.4 frictionless disks compressed isotropically to a wall
   pressure of 1e-3 kn, 20 x 20;
+- ``pressed``: the paper's frictionless system, 10 % polydisperse, 40 x 20, poured, then
+  gravity off and 10 mean weights on every top-layer disk (``top_force``,
+  ``final_gravity=0``), relaxed again;
 - ``--large N``: a pour of about N particles (square box), for the timing at scale.
 
 Columns: wall time and CPU time of this process (s; LAMMPS runs serially in it, so the CPU
@@ -22,7 +27,7 @@ largest |force| and |torque| rebuilt from the read-back contacts (``Packing.bala
 the largest friction-cone excess (|f_t| - mu |f_n|, <= 0), contacts, rattlers, the largest
 contact force, the largest side-wall force and the floor's share of the weight.
 
-    python benchmarks/deposit.py [--cases paper frictionless jammed] [--large 100000] [--seed 1]
+    python benchmarks/deposit.py [--cases paper frictionless jammed pressed] [--large 100000] [--seed 1]
 """
 
 from __future__ import annotations
@@ -54,10 +59,15 @@ def cases(names, seed, large):
     if "paper" in names:
         yield "paper, width 80", lambda: micro.deposit(80, 29, seed=seed, **PAPER)
         yield "paper, width 80 d_max", lambda: micro.deposit(80, 29, seed=seed, width=80 * _d_max(8e-3), **PAPER)
+        yield "paper, frictionless pour", lambda: micro.deposit(80, 29, seed=seed, pour_friction=0.0,
+                                                               pour_wall_friction=0.0, **PAPER)
     if "frictionless" in names:
         yield "frictionless 10 %", lambda: micro.deposit(40, 20, polydispersity=0.1, seed=seed)
     if "jammed" in names:
         yield "jammed 1:1.4", lambda: micro.compress_packing(20, 20, pressure=6.0, seed=seed)
+    if "pressed" in names:
+        yield "pressed 10 %, no g", lambda: micro.deposit(40, 20, polydispersity=0.1, seed=seed, top_force=10.0,
+                                                          final_gravity=0.0)
     if large:
         side = int(round(np.sqrt(large)))
         yield f"pour {side}x{side}", lambda: micro.deposit(side, side, polydispersity=0.1, friction=0.5,
@@ -80,8 +90,8 @@ def row(name, pk, wall, cpu):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--cases", nargs="*", default=["paper", "frictionless", "jammed"],
-                   choices=["paper", "frictionless", "jammed"])
+    p.add_argument("--cases", nargs="*", default=["paper", "frictionless", "jammed", "pressed"],
+                   choices=["paper", "frictionless", "jammed", "pressed"])
     p.add_argument("--large", type=int, default=0, help="also pour about this many particles")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args(argv)

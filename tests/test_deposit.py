@@ -200,6 +200,27 @@ def test_the_statics_start_from_the_engines_balance(frictional):
     assert sol.info["max_displacement"] < 1e-6 and sol.info["residual"] < 1e-10
 
 
+@needs_lammps
+def test_poured_frictionless_then_made_frictional():
+    """pour_friction=0, pour_wall_friction=0: the frictionless pour (to the engine's
+    residual motion), then friction switched on at rest with unstretched tangential
+    springs: a frictional packing at rest, balanced, with no friction mobilised, that the
+    frictional statics load."""
+    plain = micro.deposit(16, 8, polydispersity=0.1, seed=7, force_tol=1e-6)
+    pk = micro.deposit(16, 8, polydispersity=0.1, friction=0.5, wall_friction=0.35, seed=7, force_tol=1e-6,
+                       pour_friction=0.0, pour_wall_friction=0.0)
+    assert pk.friction == 0.5 and pk.wall_friction == 0.35 and pk.frictional and "relax" in pk.meta["stages"]
+    assert pk.meta["stages"]["pour"] == plain.meta["steps"]
+    np.testing.assert_allclose(pk.positions, plain.positions, atol=1e-6)
+    scale = np.abs(pk.normal_forces).max()
+    assert np.abs(pk.tangential_forces).max() < 1e-6 * scale
+    assert np.abs(pk.wall_tangential_forces).max() < 1e-6 * scale
+    force, torque = pk.balance()
+    assert np.abs(force).max() < 2e-6 and np.abs(torque).max() < 2e-6
+    sol = micro.solve(pk, force=2.0, angle=60.0, increments=2)
+    assert sol.info["residual"] < 1e-10 and np.abs(sol.tangential_forces).max() > 0.05
+
+
 # ----------------------------------------------------------------------------- compress
 @needs_lammps
 def test_compressed_bidisperse_packing_reaches_the_pressure():
@@ -276,6 +297,7 @@ def test_radii_distributions():
     (dict(final_gravity=0.0), "final_gravity: 0 needs a top_force"),
     (dict(final_gravity=-1.0), "final_gravity"),
     (dict(pour_wall_friction=-0.1), "pour_wall_friction"),
+    (dict(pour_friction=-0.1), "pour_friction"),
     (dict(columns=10**6, rows=10**6), "columns \\* rows must be at most"),   # was a MemoryError in numpy
 ])
 def test_bad_input_is_refused_before_the_engine_runs(kwargs, match):
