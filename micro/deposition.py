@@ -4,8 +4,8 @@ Both protocols run LAMMPS (:mod:`micro.engine`) in 2D (``dimension 2``, ``fix
 enforce2d``, disks with the disk moment of inertia, ``fix nve/sphere disc``), with
 
 - particle contacts ``pair_style granular``: ``hooke`` normal (``kn``, force independent of
-  the radii), ``linear_history`` tangential (``kt``, Coulomb limit ``friction``) and
-  ``mass_velocity`` damping;
+  the radii), ``linear_history`` tangential (``kt``, Coulomb limit ``friction``; with
+  ``kt = 0`` ``linear_nohistory``, a tangential dashpot only) and ``mass_velocity`` damping;
 - the floor, the side walls (and the lid of a compression) as ``fix wall/gran`` planes with
   the same contact law and their own friction ``wall_friction``.
 
