@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import warnings
 
-from core.diagnostics import ModelWarning
+from core.diagnostics import AccuracyWarning
 
 #: above this relative residual or imbalance a solve warns
 WARN = 1e-8
@@ -29,7 +29,7 @@ WARN = 1e-8
 FAIL = 1e-5
 
 
-class SelfCheckWarning(ModelWarning, RuntimeWarning):
+class SelfCheckWarning(AccuracyWarning, RuntimeWarning):
     """A solve's residual or support-force balance is worse than :data:`WARN` (the message
     states both numbers; they are also in ``sol.info["check"]``)."""
 

@@ -95,6 +95,14 @@ class Network:
     dofs_per_particle: int = 2
     meta: dict = field(default_factory=dict)
 
+    def __repr__(self):
+        # the arrays are attributes; the summary says what network this is
+        layout = self.meta.get("layout", "network")
+        extra = "".join(f", {k}={self.meta[k]!r}" for k in ("disorder", "cutoff", "seed")
+                        if self.meta.get(k) not in (None, 0, 0.0))
+        return (f"Network({layout}, {len(self.positions)} particles, {len(self.bonds)} bonds, "
+                f"{self.rows} rows x {self.columns} columns, K1={self.K1:g}, K2={self.K2:g}{extra})")
+
     def __post_init__(self):
         if self.tangential_stiffness is None:
             object.__setattr__(self, "tangential_stiffness", np.zeros(len(self.bonds)))

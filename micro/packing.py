@@ -122,6 +122,16 @@ class Packing:
     top_wall: Optional[float] = None
     top_force: float = 0.0
 
+    def __repr__(self):
+        # the arrays are attributes; the summary says what packing this is
+        protocol = self.meta.get("protocol", "packing")
+        seed = self.meta.get("seed")
+        return (f"Packing({protocol}, {len(self.positions)} particles, {len(self.bonds)} contacts"
+                f" + {len(self.wall_particles)} with walls, {len(self.rattlers)} rattlers, "
+                f"kn={self.kn:g}, kt={self.kt:g}, friction={self.friction:g}, "
+                f"wall_friction={self.wall_friction:g}, gravity={self.gravity:g}"
+                + (f", seed={seed!r}" if seed is not None else "") + ")")
+
     def __post_init__(self):
         for name in ("positions", "radius", "weight", "bonds", "normal_forces", "tangential_forces",
                      "tangential_displacement", "wall_particles", "wall_side", "wall_normal_forces",

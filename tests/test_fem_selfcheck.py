@@ -8,6 +8,7 @@ import pytest
 
 from continuum import Floor, Material, PointForce, Slab, accuracy, fem, selfcheck, series, solve
 from core import linsolve
+from core.diagnostics import AccuracyWarning
 
 LATTICE = Material.lattice(1.0, 1.0)
 PTS = np.array([[0.3, 0.5], [-1.0, 0.2], [1.5, 0.8]])
@@ -98,7 +99,8 @@ def test_the_check_warns_with_its_numbers(monkeypatch):
         sol = solve(Slab(4, 1, LATTICE), resolution=0.5)
     assert f"{sol.info['check']['residual']:.2e}" in str(rec[0].message)
     assert sol.info["check"]["status"] == "warned"
-    assert issubclass(selfcheck.SelfCheckWarning, selfcheck.ModelWarning)
+    # an AccuracyWarning: the command line exits 3 on a solve whose own check failed
+    assert issubclass(selfcheck.SelfCheckWarning, AccuracyWarning)
 
 
 @pytest.mark.parametrize("walls, floor", [("clamped", Floor.winkler(1e-12, 1e-12)), ("roller", Floor.rigid()),
@@ -161,3 +163,4 @@ def test_the_prediction_is_close_and_recorded():
     assert 0.9 <= p["dofs"] / sol.info["n_dofs"] <= 1.1
     assert 0.9 <= p["elements"] / sol.info["n_elements"] <= 1.1
     assert p["memory"] > 0
+

@@ -102,3 +102,14 @@ def test_reprs_are_one_line_summaries(lattice):
     r = repr(psol)
     assert _short(r) and r.startswith(f"PackingSolution({pk.n_particles} disks")
     assert f"floor force {float(psol.floor_forces()[1].sum()):.6g};" in r and "increments" in r
+
+
+def test_network_and_packing_reprs_are_one_line_summaries():
+    net = micro.triangular_lattice(11, 4, disorder=0.01, seed=3)
+    r = repr(net)
+    assert _short(r) and f"{len(net.positions)} particles, {len(net.bonds)} bonds" in r
+    assert "disorder=0.01" in r and "seed=3" in r
+    pk = micro.hexagonal_packing(9, 5)
+    r = repr(pk)
+    assert _short(r) and r.startswith(f"Packing(hexagonal, {pk.n_particles} particles, {pk.n_bonds} contacts")
+    assert f"friction={pk.friction:g}" in r
