@@ -59,6 +59,10 @@ class Contacts:
         Distances from the centres of ``i`` and ``j`` to the contact point (``lj = 0`` on walls).
     n_pairs : int
         Number of particle-particle contacts (the first ``n_pairs`` rows).
+    reach : (M,), optional
+        Distance from the centre of ``i`` to the contact point: ``li`` for particle
+        contacts, the distance to the plane for wall contacts (whose lever ``li`` is the
+        radius); :meth:`points` puts wall contacts on their planes.
     """
 
     i: np.ndarray
@@ -69,6 +73,7 @@ class Contacts:
     li: np.ndarray
     lj: np.ndarray
     n_pairs: int
+    reach: np.ndarray = None
 
     @property
     def n_contacts(self) -> int:
@@ -79,8 +84,10 @@ class Contacts:
         return self.j < 0
 
     def points(self, positions) -> np.ndarray:
-        """(M, 2) contact points."""
-        return positions[self.i] + self.li[:, None] * self.normal
+        """(M, 2) contact points: on the line of centres for particle contacts, on the plane
+        for wall contacts (``reach``: the distance from the centre, ``li`` where not given)."""
+        reach = self.li if self.reach is None else self.reach
+        return positions[self.i] + reach[:, None] * self.normal
 
     def slots(self, sel=None, dof_of=None):
         """Column slots and coefficients of the rows of ``Gn`` and ``Gt``.
@@ -141,7 +148,8 @@ def contacts(pk) -> Contacts:
     return Contacts(
         i=np.concatenate([b[:, 0], wp]), j=np.concatenate([b[:, 1], np.full(len(wp), -1, dtype=np.int64)]),
         side=np.concatenate([np.full(len(b), -1, dtype=np.int8), ws]), normal=normal, tangent=tangent,
-        li=np.concatenate([li_pp, li_w]), lj=np.concatenate([lj_pp, np.zeros(len(wp))]), n_pairs=len(b))
+        li=np.concatenate([li_pp, li_w]), lj=np.concatenate([lj_pp, np.zeros(len(wp))]), n_pairs=len(b),
+        reach=np.concatenate([li_pp, gap]))
 
 
 def contact_forces(ct: Contacts, fn, ft) -> np.ndarray:

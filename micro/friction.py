@@ -276,7 +276,7 @@ class PackingSolution:
         wall = closed & ct.wall
         start = np.concatenate([pos[ct.i[pair]], pos[ct.j[pair]], pos[ct.i[wall]]])
         vec = np.concatenate([ct.li[pair, None] * ct.normal[pair], -ct.lj[pair, None] * ct.normal[pair],
-                              ct.li[wall, None] * ct.normal[wall]])
+                              ct.points(pos)[wall] - pos[ct.i[wall]]])
         force = np.concatenate([F[pair], -F[pair], F[wall]])
         return start.reshape(-1, 2), vec.reshape(-1, 2), force.reshape(-1, 2)
 
