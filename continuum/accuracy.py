@@ -1,32 +1,53 @@
 """The accuracy knob: refine until an error estimate of the floor stress meets ``rtol``.
 
 What ``rtol`` controls (the *floor-stress norm*): the maximum of ``|sigma_zz error|`` over the
-floor sample points :func:`sample_x`, relative to the peak ``|sigma_zz|`` there.  With roller
-walls the sample points cover the whole floor.  With clamped or free walls they stop
-:data:`WALL_MARGIN` ``* h`` (at most ``L/4``) short of each wall: the wall meets the floor (or
-the slab/substrate interface) in a corner where, depending on the pair of conditions, the
-stress is singular (measured: clamped wall on a Winkler floor or on a substrate of another
-material, free wall on a rigid floor or a substrate) and no mesh makes the pointwise stress
-converge there; a fixed margin in units of ``h`` keeps the norm meaningful while the corner's
-polluted zone (a few elements, shrinking as ``1/resolution``) falls inside it.  Roller walls
-(symmetry planes) make no singular corner.
+whole floor ``|x| <= x_max``, relative to the peak ``|sigma_zz|`` there.  With roller walls
+``x_max = L/2``.  With clamped or free walls the norm stops :data:`WALL_MARGIN` ``* h`` (at
+most ``L/4``) short of each wall: the wall meets the floor (or the slab/substrate interface) in
+a corner where, depending on the pair of conditions, the stress is singular (clamped wall on a
+Winkler floor or on a substrate of another material, free wall on a rigid floor or a
+substrate) and no mesh makes the pointwise stress converge there.  Every corner a clamped or
+free wall makes (with the floor, the free top and a substrate's base) is graded
+(:mod:`continuum.resolution`), so that its singularity does not slow the convergence
+elsewhere.
 
-Two solves at resolutions ``r1 < r2`` give floor stresses ``s1, s2`` at the sample points.
-If the error falls as ``r**-p`` (``p`` = :data:`ORDER`, the asymptotic order measured in
-``tests/test_fem_convergence.py``), the error of the finer one is estimated by Richardson as
-``|s2 - s1| / ((r2/r1)**p - 1)``, in the norm above.  While the estimate exceeds ``rtol`` the
-resolution is raised by the factor the same model predicts (times a margin) and the pair
-moves up.  The finer solution is returned, with the estimate in ``sol.error_estimate``, the
-levels in ``sol.info["levels"]`` and the norm in ``sol.info["accuracy"]``.
+*Dense sampling.*  The maximum is taken over :func:`dense_floor_x`: on every interval between
+consecutive floor nodes of the meshes compared, its ends and ``2 order + 1`` interior points
+(the floor traces are polynomials of degree ``order`` on each floor edge), plus a uniform grid:
+the sampled maximum is the maximum of the piecewise polynomials to a fraction of a percent.
+
+*Observed order.*  The levels are solved at resolutions ``r_0 < r_1 < r_2 < ...`` (ratio
+:data:`RATIO` for the first three).  With floor stresses ``s_i`` and differences
+``d_i = max |s_i - s_(i-1)|`` on the dense points of the last three levels, the order ``p``
+of ``error ~ r**-p`` is the one that makes ``d_(i-1)/d_i`` equal to
+``(r_(i-2)**-p - r_(i-1)**-p)/(r_(i-1)**-p - r_i**-p)`` (solved, not assumed), clipped to
+``[P_MIN, order + 1]``; the error of the finest level is then estimated by Richardson,
+``d_i / ((r_i/r_(i-1))**p - 1)``.  While the estimate exceeds ``rtol`` the resolution is raised
+by the factor that order predicts (times a margin, at most 4) and the triple moves up.  The
+finest solution is returned, with the estimate in ``sol.error_estimate``, the levels in
+``sol.info["levels"]`` (each with its resolution, unknowns, seconds and, from the third on,
+its estimate and observed order) and the norm in ``sol.info["accuracy"]``.
+
+*Order and start.*  Without ``order``, :func:`auto_order` picks the element order for
+``rtol`` (P2 for loose tolerances, P3, P4 for tight ones), and the first level's resolution is
+the one whose third level the error model ``ERROR_AT_1[order] * r**-ORDER[order]`` predicts to
+meet ``rtol``, but not below :data:`MIN_RESOLUTION`, so that a loose tolerance starts on a
+coarser mesh than a tight one.  Near-singular materials start at resolution 1 or more.
+
+*Progress.*  Each level is logged (``logging.getLogger("continuum.accuracy")``, level INFO):
+the ``slab`` command prints these lines on stderr (unless ``--quiet``).
 
 Work budget: no level is solved with more than ``max_dofs`` displacement unknowns (predicted
-from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond :data:`MAX_LEVELS` levels or
-:data:`MAX_RESOLUTION`.  When the budget stops the refinement first, the best (finest)
-solution is returned with a :class:`ToleranceNotReachedWarning` stating the estimate reached.
+from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond :data:`MAX_LEVELS`
+levels or :data:`MAX_RESOLUTION`.  When the budget stops the refinement first, the best
+(finest) solution is returned with a :class:`ToleranceNotReachedWarning` stating the estimate
+reached.
 """
 
 from __future__ import annotations
 
+import logging
+import time
 import warnings
 
 import numpy as np
@@ -37,26 +58,37 @@ from meshes import MeshSpec, slab_mesh
 from .resolution import mesh_spec
 from .single import solve_once
 
-#: measured asymptotic order of the floor-stress error in the resolution (uniform scaling)
+log = logging.getLogger(__name__)
+
+#: nominal asymptotic order of the floor-stress error in the resolution (uniform scaling); it
+#: only predicts the starting mesh: the estimate uses the order observed on the levels
 ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
 #: error at resolution 1 relative to the peak, roughly (sets the starting resolution)
 ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 2e-5}
-#: the order chosen when only ``rtol`` is given
+#: the order chosen when only ``rtol`` is given, by the tightest rtol it serves (see auto_order)
+AUTO_ORDERS = ((3e-5, 3), (0.0, 4))
+#: the order of a solve given neither ``order`` nor ``rtol`` (at resolution 1: within 1e-3 of the peak
+#: for every material of benchmarks/fe_knob.py, where P2 is not for anisotropic lattices)
+DEFAULT_ORDER = 3
+#: the default order of an rtol solve of intermediate tolerance (kept for callers of the name)
 AUTO_ORDER = 3
-#: resolution ratio of the first two levels
+#: resolution ratio of consecutive levels while the order is being observed
 RATIO = 1.5
-MAX_LEVELS = 6
-#: coarsest starting level per order (P4 from 0.25 was measured pre-asymptotic: estimate 0.13-0.45
-#: of the true error, which exceeded rtol = 1e-3 once; from 0.5, 0.76-3.3)
-MIN_RESOLUTION = {1: 0.25, 2: 0.25, 3: 0.25, 4: 0.5}
+#: lowest order the estimate uses (an observed order below it is taken as this: conservative)
+P_MIN = 0.5
+#: most solves of one rtol solve (a refinement step solves up to three levels)
+MAX_LEVELS = 12
+#: coarsest starting level per order
+MIN_RESOLUTION = {1: 0.25, 2: 0.15, 3: 0.15, 4: 0.25}
 #: resolution beyond which the solver stops refining (memory / time)
 MAX_RESOLUTION = 64.0
-
+#: points of the uniform grid added to the dense floor sampling
+UNIFORM_POINTS = 2001
 
 #: distance (in units of the slab height h) kept from clamped or free walls by the floor-stress norm
 WALL_MARGIN = 0.2
 #: default work budget: most unknowns of one level (the time per level is in the output of
-#: benchmarks/continuum.py; the levels before the last add about as much again)
+#: benchmarks/fe_knob.py; the levels before the last add about as much again)
 MAX_DOFS = 250_000
 
 
@@ -66,6 +98,15 @@ class ToleranceNotReachedWarning(AccuracyWarning, RuntimeWarning):
     estimate reached, which is also ``sol.error_estimate``."""
 
 
+def auto_order(rtol: float) -> int:
+    """The element order an ``rtol`` solve uses when none is given (the cheapest measured by
+    ``benchmarks/fe_knob.py``: P2 down to 3e-3, P3 down to 3e-5, P4 below)."""
+    for tightest, k in AUTO_ORDERS:
+        if rtol >= tightest:
+            return k
+    return AUTO_ORDERS[-1][1]  # pragma: no cover - the last entry serves every rtol
+
+
 def wall_margin(slab) -> float:
     """Distance from each wall of the floor points the norm leaves out (0 for roller walls)."""
     if slab.walls == "roller":
@@ -73,25 +114,48 @@ def wall_margin(slab) -> float:
     return min(WALL_MARGIN * slab.height, 0.25 * slab.width)
 
 
+def x_max(slab) -> float:
+    """Half-width of the floor the norm covers."""
+    return slab.width / 2 - wall_margin(slab)
+
+
+def floor_nodes_x(mesh) -> np.ndarray:
+    """Sorted ``x`` of the floor nodes of a mesh."""
+    e = mesh.boundaries["floor"]
+    return np.unique(mesh.points[e.ravel(), 0])
+
+
+def dense_floor_x(slab, *solutions, order: int = 4, uniform: int = UNIFORM_POINTS) -> np.ndarray:
+    """Floor points (sorted, ``|x| <= x_max(slab)``) on which the maximum of the floor-stress
+    norm is taken: the union of the floor nodes of the ``solutions``' meshes, ``2 order + 1``
+    interior points on every interval between consecutive ones, and ``uniform`` equispaced
+    points.  ``order``: the highest element order among them (the traces are polynomials of that
+    degree on each floor edge).  Without solutions: the uniform grid and ``x/h`` in {0, +-0.5, +-1}.
+    """
+    X, h = x_max(slab), slab.height
+    parts = [np.linspace(-X, X, uniform), np.array([0.0, 0.5 * h, -0.5 * h, h, -h])]
+    if solutions:
+        nodes = np.unique(np.concatenate([floor_nodes_x(s.mesh) for s in solutions]))
+        nodes = np.unique(np.concatenate([nodes, [-X, X]]))
+        nodes = nodes[np.abs(nodes) <= X]
+        t = np.linspace(0.0, 1.0, 2 * order + 3)[1:-1]
+        a, b = nodes[:-1], nodes[1:]
+        parts += [nodes, (a[:, None] + t[None, :] * (b - a)[:, None]).ravel()]
+    x = np.unique(np.concatenate(parts))
+    return x[np.abs(x) <= X]
+
+
 def sample_x(slab) -> np.ndarray:
-    """Floor points of the floor-stress norm: x/h in {0, +-0.5, +-1} and a 41-point grid,
-    within ``L/2 - wall_margin(slab)`` of the centre."""
-    L2, h = slab.width / 2, slab.height
-    X = L2 - wall_margin(slab)
-    x = np.concatenate([[0.0, 0.5 * h, -0.5 * h, h, -h], np.linspace(-X, X, 41)])
-    return np.unique(x[np.abs(x) <= X])
+    """The mesh-independent part of the dense floor points (uniform grid and ``x/h`` in
+    {0, +-0.5, +-1}): a fixed set on which solutions from different meshes can be compared."""
+    return dense_floor_x(slab)
 
 
-def norm_info(slab) -> dict:
-    X = slab.width / 2 - wall_margin(slab)
-    return {"norm": "max |sigma_zz(x, 0) error| over the floor points |x| <= x_max, relative to the peak "
-                    "|sigma_zz| there (continuum.accuracy.sample_x)",
-            "x_max": float(X), "wall_margin": float(wall_margin(slab)), "n_points": int(len(sample_x(slab)))}
-
-
-def richardson(s_coarse, s_fine, ratio, p) -> float:
-    peak = np.max(np.abs(s_fine))
-    return float(np.max(np.abs(s_fine - s_coarse)) / ((ratio**p - 1.0) * peak))
+def norm_info(slab, n_points: int) -> dict:
+    return {"norm": "max |sigma_zz(x, 0) error| over the floor |x| <= x_max, relative to the peak |sigma_zz| "
+                    "there, sampled densely (continuum.accuracy.dense_floor_x: every floor node of the levels "
+                    "compared, points between them, a uniform grid)",
+            "x_max": float(x_max(slab)), "wall_margin": float(wall_margin(slab)), "n_points": int(n_points)}
 
 
 def predicted_dofs(slab, order, resolution, knobs) -> int:
@@ -102,71 +166,121 @@ def predicted_dofs(slab, order, resolution, knobs) -> int:
     formulation adds less than a third more).
     """
     spec = mesh_spec(slab, resolution, None, None, knobs.get("grading"), order=order)
-    mesh = slab_mesh(spec)
+    return _dofs(slab_mesh(spec), order)
+
+
+def _dofs(mesh, k) -> int:
     V, F = len(mesh.points), mesh.n_elements
     E = V + F - 1
-    k = order
     return int(2 * (V + (k - 1) * E + F * (k - 1) * (k - 2) // 2))
 
 
+def companion(order, resolution, spec_of):
+    """How the error of a level ``(order, resolution)`` is measured: a much more accurate solve
+    of the same slab, ``(order + 1, the same mesh)`` for orders 1-3 (the largest order there is,
+    4, has no higher one: ``(4, twice the resolution)``).  ``spec_of(resolution)``: the level's
+    mesh knobs ``(h_min, h_max, grading)``.  Returns ``(order, resolution, knobs)``."""
+    if order < 4:
+        h_min, h_max, grading = spec_of(resolution)
+        return order + 1, resolution, {"h_min": h_min, "h_max": h_max, "grading": grading}
+    return order, 2.0 * resolution, {}
+
+
+def start_resolution(slab, order, rtol, resolution=None) -> float:
+    """The first level's resolution: ``resolution`` if given, else the one the error model
+    ``ERROR_AT_1[order] * r**-ORDER[order]`` predicts to meet ``rtol``, at least
+    ``MIN_RESOLUTION[order]``."""
+    if resolution is not None:
+        r0 = resolution
+    else:
+        r0 = (ERROR_AT_1[order] / rtol) ** (1.0 / ORDER[order])
+        r0 = max(r0, MIN_RESOLUTION[order])
+    return min(r0, MAX_RESOLUTION)
+
+
 def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS):
-    p = ORDER[order]
-    x = sample_x(slab)
-    r1 = max(MIN_RESOLUTION[order] if resolution is None else resolution, (ERROR_AT_1[order] / rtol) ** (1.0 / p) / RATIO)
-    r1 = min(r1, MAX_RESOLUTION / RATIO)
-    if slab.material.near_singular:
-        r1 = max(r1, 1.0)
+    t_start = time.perf_counter()
+    r = start_resolution(slab, order, rtol, resolution)
+    grading = knobs.get("grading")
+
+    def spec_of(res):
+        spec = mesh_spec(slab, res, None, None, grading, order=order)
+        return spec.h_min, spec.h_max, spec.grading
+
+    def companion_dofs(res):
+        k, rc, kn = companion(order, res, spec_of)
+        spec = mesh_spec(slab, rc, kn.get("h_min"), kn.get("h_max"), kn.get("grading", grading), order=k)
+        return _dofs(slab_mesh(spec), k)
 
     # elements grow about as r**2 (spec.estimated_elements is an upper-ish count), and a Pk
     # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses
     # meshes beyond its element limit, and gmsh would take minutes on them)
-    per_r2 = mesh_spec(slab, 1.0, None, None, knobs.get("grading"), order=order).estimated_elements()
-    r_cap = np.sqrt(min(3.0 * max_dofs / order**2, 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2)
+    kc, rc1, _ = companion(order, 1.0, spec_of)
+    per_r2 = mesh_spec(slab, rc1, None, None, grading, order=kc).estimated_elements()
+    r_cap = np.sqrt(min(3.0 * max_dofs / kc**2, 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2)
 
-    def within_budget(r):
-        """The largest resolution <= r whose mesh fits in max_dofs (dofs grow about as r**2)."""
-        r = min(r, r_cap)
+    def within_budget(res):
+        """The largest resolution <= res whose level and companion fit in max_dofs."""
+        res = min(res, r_cap)
         for _ in range(8):
-            n = predicted_dofs(slab, order, r, knobs)
+            n = companion_dofs(res)
             if n <= max_dofs:
-                return r, n
-            r *= 0.95 * np.sqrt(max_dofs / n)
-        return r, n
+                return res
+            res *= 0.95 * np.sqrt(max_dofs / n)
+        return res
 
-    budget_hit = False
-    r2_want = r1 * RATIO
-    r2, _ = within_budget(r2_want)
-    if r2 < r2_want:
-        budget_hit = True
-        r1 = min(r1, r2 / RATIO)
-    s1 = solve_once(slab, force, order, r1, **knobs)
-    levels = [{"resolution": r1, "n_dofs": s1.info["n_dofs"], "seconds": s1.info["timings"]["total"]}]
+    levels, budget_hit, est, p = [], False, np.inf, np.nan
+    r_ok = within_budget(r)
+    if r_ok < r:
+        budget_hit, r = True, r_ok
     while True:
-        s2 = solve_once(slab, force, order, r2, **knobs)
-        est = richardson(s1.floor_stress(x), s2.floor_stress(x), r2 / r1, p)
-        levels.append({"resolution": r2, "n_dofs": s2.info["n_dofs"], "seconds": s2.info["timings"]["total"],
-                       "error_estimate": est})
-        if est <= rtol or budget_hit or len(levels) >= MAX_LEVELS or r2 >= MAX_RESOLUTION:
+        sol = solve_once(slab, force, order, r, **knobs)
+        k, rc, kn = companion(order, r, spec_of)
+        ref = solve_once(slab, force, k, rc, **{**knobs, **kn})
+        x = dense_floor_x(slab, sol, ref, order=k)
+        s_ref = ref.floor_stress(x)
+        est = float(np.max(np.abs(sol.floor_stress(x) - s_ref)) / np.max(np.abs(s_ref)))
+        lv = {"resolution": float(r), "n_dofs": int(sol.info["n_dofs"]), "seconds": sol.info["timings"]["total"],
+              "error_estimate": est, "estimator": {"order": k, "resolution": float(rc),
+                                                   "n_dofs": int(ref.info["n_dofs"]),
+                                                   "seconds": ref.info["timings"]["total"]},
+              "n_points": int(len(x))}
+        if levels:  # the order observed between this level and the last
+            p = float(np.log(levels[-1]["error_estimate"] / est) / np.log(r / levels[-1]["resolution"]))
+            lv["observed_order"] = p
+        levels.append(lv)
+        log.info("rtol %g, P%d level %d: resolution %.3g, %d unknowns, estimate %.2e%s (P%d check: %d unknowns), "
+                 "%.2f s", rtol, order, len(levels), r, lv["n_dofs"], est,
+                 "" if np.isnan(p) else f", observed order {p:.2f}", k, lv["estimator"]["n_dofs"],
+                 lv["seconds"] + lv["estimator"]["seconds"])
+        if est <= rtol or budget_hit or len(levels) >= MAX_LEVELS or r >= MAX_RESOLUTION:
             break
-        factor = min(4.0, max(RATIO, 1.15 * (est / rtol) ** (1.0 / p)))
-        r_want = min(MAX_RESOLUTION, r2 * factor)
-        r_next, _ = within_budget(r_want)
-        if r_next < r_want:
+        # the step: the observed order once there are two levels (at least P_MIN), else the
+        # nominal one, with a margin; between RATIO and 4
+        q = ORDER[order] if np.isnan(p) else max(p, P_MIN)
+        factor = min(4.0, max(RATIO, 1.15 * (est / rtol) ** (1.0 / q)))
+        r_want = min(MAX_RESOLUTION, r * factor)
+        r_next = within_budget(r_want)
+        if r_next < r * 1.2:  # no meaningfully finer level fits: stop here
             budget_hit = True
-            if r_next < r2 * 1.2:  # no meaningfully finer level fits: stop here
-                break
-        s1, r1, r2 = s2, r2, r_next
+            break
+        budget_hit = r_next < r_want
+        r = r_next
     if est > rtol:
         why = (f"the work budget max_dofs={max_dofs}" if budget_hit else
                f"{len(levels)} levels" if len(levels) >= MAX_LEVELS else f"the resolution limit {MAX_RESOLUTION:g}")
         warnings.warn(f"rtol={rtol:g} not reached within {why}: estimated floor-stress error {est:.3g} "
-                      f"at resolution {r2:.3g} ({s2.info['n_dofs']} unknowns); returning that solution",
+                      f"at resolution {r:.3g} ({sol.info['n_dofs']} unknowns); returning that solution",
                       ToleranceNotReachedWarning, stacklevel=3)
-    s2.error_estimate = est
-    s2.info["levels"] = levels
-    s2.info["rtol"] = rtol
-    s2.info["rtol_met"] = bool(est <= rtol)
-    s2.info["max_dofs"] = int(max_dofs)
-    s2.info["accuracy"] = norm_info(slab)
-    s2.info["timings"]["total_all_levels"] = float(sum(lv["seconds"] for lv in levels))
-    return s2
+    total = time.perf_counter() - t_start
+    log.info("rtol %g, P%d: %s after %d levels, estimate %.2e, %d unknowns, %.2f s in all", rtol, order,
+             "met" if est <= rtol else "NOT met", len(levels), est, sol.info["n_dofs"], total)
+    sol.error_estimate = est
+    sol.info["levels"] = levels
+    sol.info["rtol"] = rtol
+    sol.info["rtol_met"] = bool(est <= rtol)
+    sol.info["observed_order"] = None if np.isnan(p) else float(p)
+    sol.info["max_dofs"] = int(max_dofs)
+    sol.info["accuracy"] = norm_info(slab, levels[-1]["n_points"])
+    sol.info["timings"]["total_all_levels"] = float(total)
+    return sol

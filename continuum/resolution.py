@@ -9,16 +9,17 @@ resolution 1: 2.6e-3 (P1), 7e-4 (P2), 7e-5 (P3), 1.7e-5 (P4).  Doubling the
 resolution halves every element, so the error falls by ``2**p`` with the measured order ``p``
 (see ``tests/test_fem_convergence.py``); ``h_min``/``h_max``/``grading`` can also be given directly.
 
-Near-singular materials (:attr:`continuum.Material.near_singular`) respond in narrow fans
+The mesh adapts to the material's response width.  An anisotropic material responds in fans
 along the characteristic lines ``x = +-s (h - z)`` from the load, where ``s`` is the real
 part of the characteristic roots ``p`` of ``C22 C66 p^4 + (C11 C22 - C12^2 - 2 C12 C66) p^2
-+ C11 C66 = 0``; the fan's relative width is the imaginary part.  The mesh is then also
-refined along those lines, to a size ``FAN * |Im p| * h / resolution`` (at most h_max): a
-fixed number of elements across the fan.
++ C11 C66 = 0``; the fan's relative width is the imaginary part (1 for an isotropic material,
+0.35 for the lattice K1/K2 = 0.1, 0.11 for K1/K2 = 0.01).  When ``min |Im p| <``
+:data:`FAN_WIDTH` the mesh is also refined along those lines, to a size ``FAN * |Im p| * h /
+resolution`` (at most h_max): a fixed number of elements across the fan.
 
-Clamped and free walls can meet the floor (or the slab/substrate interface) in a singular
-corner (see :mod:`continuum.accuracy`); the mesh is then also graded towards the two floor
-corners ``(+-L/2, 0)``, from a size ``CORNER * H_MIN[order] * h / resolution`` there.  Measured
+Clamped and free walls can meet the floor (or the slab/substrate interface), the free top and
+a substrate's base in singular corners (see :mod:`continuum.accuracy`); the mesh is then also
+graded towards every wall corner, from a size ``CORNER * H_MIN[order] * h / resolution`` there.  Measured
 (lattice slab L = 4h over a soft substrate, clamped walls, P3): without it the Richardson
 estimate stalled at 0.02 up to 59 000 unknowns; with it rtol = 1e-4 is met with 13 000.
 """
@@ -34,7 +35,9 @@ from core import checks
 H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}
 H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
 GRADING = {1: 0.2, 2: 0.25, 3: 0.3, 4: 0.3}
-FAN = 0.25
+FAN = 0.12
+#: fans narrower than this (``min |Im p|``, relative to the isotropic 1) get a refined band
+FAN_WIDTH = 0.8
 #: element size along the characteristics of a one-sided lattice, relative to h (resolution 1)
 ONE_SIDED_FAN = 0.01
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load
@@ -65,13 +68,14 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
         # from the load in narrow rays that the mesh must resolve
         fan_slope = 1.0 / np.sqrt(3.0)
         fan_size = float(min(h_max, max(h_min, ONE_SIDED_FAN * h / resolution)))
-    elif slab.material.near_singular:
+    else:
         p = characteristic_roots(slab.material.matrix)
         k = int(np.argmin(p.imag))
-        fan_slope = float(abs(p[k].real))
-        fan_size = float(min(h_max, max(h_min, FAN * abs(p[k].imag) * h / resolution)))
+        if slab.material.near_singular or abs(p[k].imag) < FAN_WIDTH:
+            fan_slope = float(abs(p[k].real))
+            fan_size = float(min(h_max, max(h_min, FAN * abs(p[k].imag) * h / resolution)))
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
-    # clamped and free walls may meet the floor in a singular corner: grade towards it too
+    # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
     corner = 0.0 if slab.walls == "roller" else min(h_max, CORNER * H_MIN[order] * h / resolution)
     return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                     substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner)

@@ -92,7 +92,7 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if not isinstance(force, PointForce):
         raise ValueError(f"force must be a continuum.PointForce, got {type(force).__name__}")
     if order is None or (isinstance(order, str) and order == "auto"):
-        order = 2 if rtol is None else accuracy.AUTO_ORDER
+        order = accuracy.DEFAULT_ORDER if rtol is None else accuracy.auto_order(rtol)
     order = checks.integer("order", order, low=1, high=4)
     checks.choice("formulation", formulation, FORMULATIONS)
     if slab.material.one_sided:

@@ -3,8 +3,8 @@
 gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 ``size(r) = min(h_max, h_min + grading * r)`` in the distance ``r`` from the load point
 ``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
-small along the two characteristic lines of a near-singular material, and near the two
-floor corners ``(+-L/2, 0)`` (``corner_size``).  The mesh is written
+small along the two characteristic lines of a near-singular material, and near the corners
+of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``).  The mesh is written
 as ``.msh`` to a temporary directory, read back with meshio and mirrored about ``x = 0``,
 so the full mesh is exactly left-right symmetric.  Meshes are cached by their
 :class:`~meshes.spec.MeshSpec` (in-process), so a study does not mesh the same slab twice.
@@ -104,7 +104,7 @@ def _cached(spec: MeshSpec) -> SlabMesh:
 #: environment variable naming the on-disk mesh cache directory (unset: none)
 CACHE_ENV = "SLAB_MESH_CACHE"
 #: bumped whenever the mesh generation changes (so old cache files are not reused)
-CACHE_FORMAT = 1
+CACHE_FORMAT = 2
 
 
 def _cache_key(spec: MeshSpec) -> str:
@@ -166,9 +166,13 @@ def _size_expression(spec: MeshSpec) -> str:
         dist = f"Abs(x + {s!r}*({h!r} - y))/{math.hypot(1.0, s)!r}"
         expr = f"Min({expr}, {spec.fan_size!r} + {spec.grading!r}*{dist})"
     if spec.corner_size > 0:
-        # distance to the floor corner (-L/2, 0) of the left half (the right one is its mirror)
+        # distance to the left half's wall corners (the right ones are their mirror images)
         L2 = spec.width / 2
-        expr = f"Min({expr}, {spec.corner_size!r} + {spec.grading!r}*Sqrt((x + {L2!r})*(x + {L2!r}) + y*y))"
+        zs = [0.0, h] + ([-spec.substrate_depth] if spec.substrate_depth > 0 else [])
+        for z in zs:
+            dz = f"(y + {-z!r})" if z < 0 else f"(y - {z!r})"  # MathEval does not parse "y - -0.4"
+            expr = (f"Min({expr}, {spec.corner_size!r} + {spec.grading!r}*"
+                    f"Sqrt((x + {L2!r})*(x + {L2!r}) + {dz}*{dz}))")
     return f"Min({spec.h_max!r}, {expr})"
 
 

@@ -34,9 +34,11 @@ class MeshSpec:
     fan_size : float
         Element size on those lines (> 0 when ``fan_slope > 0``).
     corner_size : float
-        If > 0, also grade the mesh towards the two floor corners ``(+-L/2, 0)`` (where a clamped
-        or free wall meets the floor or the substrate: a possible stress singularity), with
-        ``size = corner_size + grading * distance`` there.
+        If > 0, also grade the mesh towards every corner a wall makes: ``(+-L/2, 0)`` (the wall
+        against the floor or the slab/substrate interface), ``(+-L/2, h)`` (against the free top)
+        and, over a substrate, ``(+-L/2, -depth)`` (against the rigid base), with ``size =
+        corner_size + grading * distance`` there.  A clamped or free wall can make any of them a
+        stress singularity, which, ungraded, slows the convergence of the whole solution.
     """
 
     width: float
@@ -96,8 +98,11 @@ class MeshSpec:
             return math.pi * (math.log((a + g * r_max) / a) / g**2 + a / (g**2 * (a + g * r_max)) - 1 / g**2)
 
         disc = half_disc(self.h_min)
-        if self.corner_size > 0:  # a quarter disc at each corner, a half one over a substrate
-            disc += (2.0 if self.substrate_depth > 0 else 1.0) * half_disc(min(self.corner_size, self.h_max))
+        if self.corner_size > 0:
+            # a quarter disc at each top corner and each base corner, a half one at a floor corner
+            # over a substrate: quarters per side, in half discs for the two sides
+            quarters = 4.0 if self.substrate_depth > 0 else 2.0
+            disc += quarters * half_disc(min(self.corner_size, self.h_max))
         fan = 0.0
         if self.fan_slope > 0:
             # a strip a few elements wide along each of the two lines

@@ -1,44 +1,105 @@
-"""The accuracy knob: solve(..., rtol=...) and its error estimate, checked against the series."""
+"""The accuracy knob: solve(..., rtol=...) and its error estimate, checked against independent
+references on the dense floor (the series for roller walls, a much finer P4 solve otherwise).
+
+A fast subset of the matrix of benchmarks/fe_knob.py, which runs the whole of it."""
+
+import functools
+import logging
 
 import numpy as np
 import pytest
 
 from continuum import Floor, Material, PointForce, Slab, series, solve
-from continuum.accuracy import sample_x
+from continuum.accuracy import (ToleranceNotReachedWarning, auto_order, dense_floor_x, predicted_dofs, sample_x,
+                                wall_margin)
+from continuum.solve import solve_once
 
+FORCE = PointForce(1.0, 80.0)
 CASES = {
     "lattice, rigid, L=4": Slab(4.0, 1.0, Material.lattice(1.0, 1.0)),
-    "anisotropic lattice, frictionless": Slab(3.0, 1.0, Material.lattice(0.2, 1.0), floor=Floor.frictionless()),
+    "K1/K2=0.1, rigid, L=8": Slab(8.0, 1.0, Material.lattice(0.1, 1.0)),
+    "K1/K2=0.2, frictionless": Slab(3.0, 1.0, Material.lattice(0.2, 1.0), floor=Floor.frictionless()),
+    "nu=0.49, soft winkler": Slab(4.0, 1.0, Material.isotropic(1.0, 0.49), floor=Floor.winkler_scaled(0.3, 0.3)),
     "orthotropic, winkler": Slab(2.0, 1.0, Material.orthotropic(3.0, 1.0, 0.5, 0.4), floor=Floor.winkler(1.0, 1.0)),
 }
 
 
-@pytest.mark.parametrize("rtol", [1e-3, 1e-4])
-@pytest.mark.parametrize("case", list(CASES))
-def test_error_estimate_is_honest_and_the_tolerance_is_met(case, rtol):
+def dense_error(sol, ref_fn, *others):
+    """Max |error| / peak over the dense floor points of ``sol`` (and of the reference's mesh)."""
+    x = dense_floor_x(sol.slab, sol, *others, order=4, uniform=4001)
+    ref = ref_fn(x)
+    return float(np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("rtol", [1e-2, 1e-3, 1e-4])
+@pytest.mark.parametrize("case", ["lattice, rigid, L=4", "K1/K2=0.2, frictionless", "orthotropic, winkler"])
+def test_the_estimate_is_the_dense_error_within_a_factor_two(case, rtol):
     slab = CASES[case]
-    force = PointForce(1.0, 80.0)
-    sol = solve(slab, force, rtol=rtol)
-    x = sample_x(slab)
-    ref = series.floor_stress(slab, force, x)
-    true = np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref))
+    sol = solve(slab, FORCE, rtol=rtol)
+    true = dense_error(sol, lambda x: series.floor_stress(slab, FORCE, x))
     est = sol.error_estimate
-    # measured ratios est/true: 0.3 - 2.3 over these and harder cases (rtol down to 1e-5)
-    assert 0.25 <= est / true <= 4.0
-    assert est <= rtol and true <= 2 * rtol
-    assert len(sol.info["levels"]) >= 2 and sol.info["rtol"] == rtol
+    # measured est/true 0.85 - 1.3 (benchmarks/fe_knob.py); the promise is a factor 2
+    assert 0.5 <= est / true <= 2.0
+    assert sol.info["rtol_met"] and est <= rtol and true <= rtol
+    assert sol.info["rtol"] == rtol and sol.info["levels"][-1]["error_estimate"] == est
+    # the norm is the whole floor, sampled densely (not 41 points)
+    assert sol.info["accuracy"]["x_max"] == slab.width / 2 and sol.info["accuracy"]["n_points"] > 2000
 
 
-def test_a_tighter_tolerance_costs_more_and_gives_less_error():
+def test_dense_points_hold_every_floor_node_and_points_between():
     slab = CASES["lattice, rigid, L=4"]
-    loose, tight = solve(slab, rtol=1e-2), solve(slab, rtol=1e-5)
-    assert tight.info["n_dofs"] > 3 * loose.info["n_dofs"]
-    assert tight.error_estimate < 1e-5 < loose.error_estimate
+    a, b = solve_once(slab, FORCE, 2, 0.5), solve_once(slab, FORCE, 3, 0.7)
+    x = dense_floor_x(slab, a, b, order=3)
+    for s in (a, b):
+        nodes = np.unique(s.mesh.points[s.mesh.boundaries["floor"].ravel(), 0])
+        assert np.isin(nodes, x).all()
+    # 2 order + 1 = 7 points inside each interval of the union of the two floor partitions
+    union = np.unique(np.concatenate([np.unique(s.mesh.points[s.mesh.boundaries["floor"].ravel(), 0]) for s in (a, b)]))
+    inside = np.searchsorted(union, x, side="left")
+    assert np.min(np.bincount(inside[~np.isin(x, union)])[1:]) >= 7
+    assert np.array_equal(sample_x(slab), dense_floor_x(slab)) and np.all(np.diff(x) > 0)
 
 
-def test_without_rtol_there_is_no_estimate():
-    sol = solve(CASES["lattice, rigid, L=4"], resolution=0.5)
+@pytest.mark.parametrize("case", ["K1/K2=0.1, rigid, L=8", "nu=0.49, soft winkler"])
+def test_the_default_solve_is_within_1e3_of_the_peak(case):
+    # measured 4.8e-4 (K1/K2 = 0.1, L = 8h: 1.9e-3 with the former default P2) and 7.8e-6
+    slab = CASES[case]
+    sol = solve(slab, FORCE)
     assert sol.error_estimate is None and "levels" not in sol.info
+    assert dense_error(sol, lambda x: series.floor_stress(slab, FORCE, x)) <= 1e-3
+
+
+def test_a_loose_tolerance_is_cheaper_than_a_tight_one():
+    slab = CASES["K1/K2=0.1, rigid, L=8"]
+    work = {}
+    for rtol in (1e-2, 1e-3):
+        sol = solve(slab, FORCE, rtol=rtol)
+        # everything solved: every level and its check
+        work[rtol] = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
+        assert sol.error_estimate <= rtol
+    assert work[1e-2] < 0.5 * work[1e-3]  # measured 4.6e3 against 5.0e4
+
+
+def test_levels_are_logged_with_the_observed_order_and_the_total_time(caplog):
+    slab = CASES["K1/K2=0.1, rigid, L=8"]
+    with caplog.at_level(logging.INFO, logger="continuum.accuracy"):
+        sol = solve(slab, FORCE, rtol=1e-3)
+    lines = [r.getMessage() for r in caplog.records if r.name == "continuum.accuracy"]
+    levels = sol.info["levels"]
+    assert len(levels) >= 2 and len(lines) == len(levels) + 1
+    assert all(f"level {i + 1}:" in line for i, line in enumerate(lines[:-1]))
+    assert "observed order" in lines[1] and "s in all" in lines[-1]
+    # the order observed between levels: the estimates fall as resolution**-p
+    p = levels[1]["observed_order"]
+    e0, e1 = levels[0]["error_estimate"], levels[1]["error_estimate"]
+    assert e0 / e1 == pytest.approx((levels[1]["resolution"] / levels[0]["resolution"]) ** p)
+    assert sol.info["timings"]["total_all_levels"] >= sum(lv["seconds"] + lv["estimator"]["seconds"] for lv in levels)
+
+
+def test_the_order_for_rtol_and_without():
+    assert auto_order(1e-2) == auto_order(1e-4) == 3 and auto_order(1e-6) == 4
+    sol = solve(CASES["lattice, rigid, L=4"], resolution=0.5)
+    assert sol.info["order"] == 3 and sol.error_estimate is None
     for key in ("h_min", "h_max", "n_elements", "n_dofs", "order", "solver", "formulation"):
         assert key in sol.info
     assert set(sol.info["timings"]) >= {"mesh", "assemble", "solve", "total"}
@@ -47,42 +108,39 @@ def test_without_rtol_there_is_no_estimate():
 # ------------------------------------------------------------------ clamped and free walls
 # The wall/floor corner of a clamped or free wall can carry a stress singularity (clamped wall on a
 # substrate of another material or on a Winkler floor, free wall on a rigid floor): the norm rtol
-# controls then leaves out 0.2 h next to each wall, and the mesh is graded towards the corners
-# (continuum.accuracy).  Before, such a solve never met rtol = 1e-2 (the estimate stalled at ~0.03
-# past 1.5M unknowns).
+# controls then leaves out 0.2 h next to each wall.  Every corner of such a wall (with the floor,
+# the free top, a substrate's base) is graded, so that none slows the convergence elsewhere.
 WALLED = {
     "clamped, soft substrate": Slab(4.0, 1.0, Material.lattice(1.0, 1.0), walls="clamped",
                                     floor=Floor.substrate(Material.isotropic(0.2, 0.3), 0.5)),
-    "clamped, lattice substrate": Slab(4.0, 1.0, Material.lattice(1.0, 1.0), walls="clamped",
-                                       floor=Floor.substrate(Material.lattice(1.0, 1.0), 0.5)),
+    "nu=0.49, clamped, rigid": Slab(4.0, 1.0, Material.isotropic(1.0, 0.49), walls="clamped"),
     "free, rigid": Slab(4.0, 1.0, Material.lattice(1.0, 1.0), walls="free"),
 }
 
 
-@pytest.mark.parametrize("rtol", [1e-2, 1e-4])
+@functools.lru_cache(maxsize=None)
+def walled_reference(case):
+    return solve_once(WALLED[case], FORCE, 4, 2.0)  # much finer: within 2e-5 of resolution 3 (benchmarks/fe_knob.py)
+
+
+@pytest.mark.parametrize("rtol", [1e-2, 1e-3])
 @pytest.mark.parametrize("case", list(WALLED))
 def test_walled_slabs_meet_rtol_with_an_honest_estimate(case, rtol):
-    from continuum.solve import solve_once
-
-    slab, force = WALLED[case], PointForce(1.0, 80.0)
-    sol = solve(slab, force, rtol=rtol)
-    x = sample_x(slab)
-    assert np.max(np.abs(x)) == pytest.approx(2.0 - 0.2) and sol.info["accuracy"]["wall_margin"] == 0.2
-    ref = solve_once(slab, force, 4, 1.5).floor_stress(x)  # much finer: within 6e-6 of resolution 4 (measured)
-    true = np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref))
-    # measured est/true: 0.68 - 0.79 (rtol 1e-2), 1.06 - 1.5 (rtol 1e-4)
+    slab = WALLED[case]
+    sol = solve(slab, FORCE, rtol=rtol)
+    assert wall_margin(slab) == 0.2 and sol.info["accuracy"]["x_max"] == pytest.approx(2.0 - 0.2)
+    ref = walled_reference(case)
+    true = dense_error(sol, ref.floor_stress, ref)
     assert sol.info["rtol_met"] and sol.error_estimate <= rtol and true <= rtol
-    assert 0.25 <= sol.error_estimate / true <= 4.0
-    assert sol.info["n_dofs"] < (10_000 if rtol == 1e-2 else 30_000)  # measured 3300-4900, 13000-16300
+    assert 0.5 <= sol.error_estimate / true <= 2.0
 
 
 def test_clamped_corner_floor_stress_is_the_interface_stress():
     # a substrate of the slab's own material: (+-L/2, 0) is a smooth point of the clamped wall,
     # where the floor trace must agree with the stress of the field (before the wall's share was
     # taken out of the corner node's reaction it was off by 2% of the peak and rang over 3 elements)
-    from continuum.solve import solve_once
-
-    slab = WALLED["clamped, lattice substrate"]
+    slab = Slab(4.0, 1.0, Material.lattice(1.0, 1.0), walls="clamped",
+                floor=Floor.substrate(Material.lattice(1.0, 1.0), 0.5))
     sol = solve_once(slab, PointForce(), 3, 1.0)
     x = np.array([-2.0, -1.98, -1.95, 1.95, 1.98, 2.0])
     direct = sol.stress(np.column_stack([x, np.zeros_like(x)]))[:, 1]
@@ -91,16 +149,16 @@ def test_clamped_corner_floor_stress_is_the_interface_stress():
 
 
 def test_the_work_budget_stops_refinement_with_a_warning():
-    from continuum.accuracy import ToleranceNotReachedWarning, predicted_dofs
-
     slab = WALLED["clamped, soft substrate"]
     with pytest.warns(ToleranceNotReachedWarning, match=r"max_dofs=20000: estimated floor-stress error") as rec:
         sol = solve(slab, rtol=1e-6, max_dofs=20_000)
     assert f"{sol.error_estimate:.3g}" in str(rec[0].message)
     assert not sol.info["rtol_met"] and sol.error_estimate > 1e-6
-    assert all(lv["n_dofs"] <= 20_000 for lv in sol.info["levels"]) and len(sol.info["levels"]) >= 2
+    # every solve, the checks (one order up, on the same mesh) included, within the budget
+    # (here the first level predicted for 1e-6 is already cut down to the budget: the only one)
+    assert all(lv["estimator"]["n_dofs"] <= 20_000 for lv in sol.info["levels"]) and len(sol.info["levels"]) >= 1
     # the budget is checked on the mesh before assembly: the prediction is the exact count
-    assert predicted_dofs(slab, 3, sol.info["resolution"], {}) == sol.info["n_dofs"]
+    assert predicted_dofs(slab, sol.info["order"], sol.info["resolution"], {}) == sol.info["n_dofs"]
     with pytest.raises(ValueError, match="max_dofs"):
         solve(slab, rtol=1e-2, max_dofs=10)
     with pytest.raises(ValueError, match="max_dofs"):

@@ -122,20 +122,24 @@ def test_meshing_prints_nothing(capfd):
 
 
 @pytest.mark.parametrize("depth", [0.0, 0.4])
-def test_corner_size_grades_the_mesh_towards_the_floor_corners(depth):
+def test_corner_size_grades_the_mesh_towards_every_wall_corner(depth):
     base = dict(width=4.0, height=1.0, h_min=0.01, h_max=0.2, grading=0.3, substrate_depth=depth)
     plain, graded = slab_mesh(MeshSpec(**base)), slab_mesh(MeshSpec(**base, corner_size=0.01))
+    # floor, top and (over a substrate) base corners of both walls
+    heights = [0.0, 1.0] + ([-depth] if depth > 0 else [])
     for mesh in (plain, graded):
-        corners = np.flatnonzero((np.abs(np.abs(mesh.points[:, 0]) - 2.0) < 1e-12) & (np.abs(mesh.points[:, 1]) < 1e-12))
-        assert len(corners) == 2
         t = mesh.triangles
         lengths = np.hypot(*np.concatenate([mesh.points[t[:, i]] - mesh.points[t[:, (i + 1) % 3]]
                                             for i in range(3)]).T).reshape(3, -1).max(axis=0)
-        at_corner = lengths[np.any(np.isin(t, corners), axis=1)].max()
-        if mesh is graded:
-            assert at_corner < 2.5 * 0.01
-        else:
-            assert at_corner > 0.5 * 0.2
+        for z in heights:
+            corners = np.flatnonzero((np.abs(np.abs(mesh.points[:, 0]) - 2.0) < 1e-12)
+                                     & (np.abs(mesh.points[:, 1] - z) < 1e-12))
+            assert len(corners) == 2
+            at_corner = lengths[np.any(np.isin(t, corners), axis=1)].max()
+            if mesh is graded:
+                assert at_corner < 2.5 * 0.01
+            else:
+                assert at_corner > 0.5 * 0.2
     # the element estimate used for validation counts the graded corners
     est = MeshSpec(**base, corner_size=0.01).estimated_elements()
     assert 0.7 < graded.n_elements / est < 1.5

@@ -1,0 +1,182 @@
+"""The FE accuracy knob measured: is ``solve(..., rtol=...)`` honest, and what does it cost?
+
+For a matrix of slabs (materials: isotropic nu = 0.3 and 0.49, lattice K1/K2 = 1, 0.1, 0.01;
+floors: rigid, frictionless, Winkler soft and stiff, substrate; walls: roller, clamped, free)
+and requested tolerances, each row gives the solver's estimate, the true error, their ratio,
+the wall time (all levels and their checks) and the unknowns of the returned solution.
+
+True error: the maximum of ``|sigma_zz(x, 0) - reference|`` over the dense floor points
+(``continuum.accuracy.dense_floor_x`` of the returned solution, with an 8001-point uniform
+grid; with clamped or free walls inside the norm's wall margin), relative to the reference's
+peak.  Reference: ``continuum.series`` (rtol 1e-12) for roller walls; for clamped and free
+walls a much finer solve of the project itself (P4 at resolution ``--ref-resolution``, its own
+accuracy printed: the difference to P4 at two thirds of that resolution).
+
+The first table is the default solve (``solve(slab, force)``: no order, no rtol), whose error
+the README promises to be at most 1e-3 of the peak for every material of the matrix.
+
+    python benchmarks/fe_knob.py [--quick] [--rtols 1e-2,1e-3,1e-4,1e-5] [--cases NAME,...]
+
+Results go to ``benchmarks/results/fe_knob.txt`` as well.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import os
+import sys
+import time
+import warnings
+
+# run as a script, this folder is sys.path[0] and this file would shadow the continuum package
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
+
+import numpy as np  # noqa: E402
+
+import meshes  # noqa: E402
+from continuum import Floor, Material, PointForce, Slab, series, solve  # noqa: E402
+from continuum.accuracy import dense_floor_x  # noqa: E402
+from continuum.solve import solve_once  # noqa: E402
+
+MATERIALS = {
+    "iso nu=0.3": Material.isotropic(1.0, 0.3),
+    "iso nu=0.49": Material.isotropic(1.0, 0.49),
+    "K1/K2=1": Material.lattice(1.0, 1.0),
+    "K1/K2=0.1": Material.lattice(0.1, 1.0),
+    "K1/K2=0.01": Material.lattice(0.01, 1.0),
+}
+FLOORS = {
+    "rigid": Floor.rigid(),
+    "frictionless": Floor.frictionless(),
+    "winkler soft": Floor.winkler_scaled(0.3, 0.3),
+    "winkler stiff": Floor.winkler_scaled(30.0, 30.0),
+    "substrate": Floor.substrate(Material.isotropic(0.3, 0.3), 0.5),
+}
+FORCE = PointForce(1.0, 80.0)
+
+
+def case_list():
+    """(name, slab): every material on a rigid floor (L = 4h and the issue's L = 8h), every
+    floor under two materials, and every wall kind over three floors."""
+    out = []
+    for m in MATERIALS:
+        out.append((f"{m}, rigid, roller, L=8", Slab(8.0, 1.0, MATERIALS[m])))
+    for f in FLOORS:
+        for m in ("K1/K2=1", "K1/K2=0.1", "iso nu=0.49"):
+            out.append((f"{m}, {f}, roller, L=4", Slab(4.0, 1.0, MATERIALS[m], floor=FLOORS[f])))
+    for w in ("clamped", "free"):
+        for f in ("rigid", "winkler stiff", "substrate"):
+            for m in ("K1/K2=1", "iso nu=0.49"):
+                out.append((f"{m}, {f}, {w}, L=4", Slab(4.0, 1.0, MATERIALS[m], floor=FLOORS[f], walls=w)))
+    out.append(("K1/K2=0.1, rigid, free, L=4", Slab(4.0, 1.0, MATERIALS["K1/K2=0.1"], walls="free")))
+    return out
+
+
+QUICK = {"K1/K2=1, rigid, roller, L=8", "K1/K2=0.1, rigid, roller, L=8", "K1/K2=0.01, rigid, roller, L=8",
+         "iso nu=0.49, winkler soft, roller, L=4", "K1/K2=1, substrate, roller, L=4",
+         "iso nu=0.49, rigid, clamped, L=4", "K1/K2=1, substrate, free, L=4"}
+
+
+class Reference:
+    """The reference floor stress of one slab (series, or a fine P4 solve, cached)."""
+
+    def __init__(self, slab, ref_resolution):
+        self.slab = slab
+        self.sol = None
+        self.accuracy = 0.0
+        self.seconds = 0.0
+        if slab.walls != "roller":
+            t0 = time.perf_counter()
+            self.sol = solve_once(slab, FORCE, 4, ref_resolution)
+            coarse = solve_once(slab, FORCE, 4, ref_resolution / 1.5)
+            self.seconds = time.perf_counter() - t0
+            x = dense_floor_x(slab, self.sol, coarse)
+            s = self.sol.floor_stress(x)
+            self.accuracy = float(np.max(np.abs(s - coarse.floor_stress(x))) / np.max(np.abs(s)))
+
+    def __call__(self, x):
+        if self.sol is None:
+            return series.floor_stress(self.slab, FORCE, x)
+        return self.sol.floor_stress(x)
+
+    @property
+    def name(self):
+        return "series" if self.sol is None else f"P4 fine (+-{self.accuracy:.0e})"
+
+
+def true_error(sol, ref):
+    x = dense_floor_x(sol.slab, sol, *([] if ref.sol is None else [ref.sol]), order=4, uniform=8001)
+    r = ref(x)
+    return float(np.max(np.abs(sol.floor_stress(x) - r)) / np.max(np.abs(r)))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="a subset of the cases, rtol 1e-2 and 1e-3")
+    ap.add_argument("--rtols", default=None, help="comma-separated tolerances (default 1e-2,1e-3,1e-4,1e-5)")
+    ap.add_argument("--cases", default=None, help="substrings of case names to keep, comma-separated")
+    ap.add_argument("--ref-resolution", type=float, default=3.0, help="P4 reference resolution (walled slabs)")
+    ap.add_argument("--no-default", action="store_true", help="skip the default-solve table")
+    args = ap.parse_args(argv)
+    rtols = [float(t) for t in (args.rtols or ("1e-2,1e-3" if args.quick else "1e-2,1e-3,1e-4,1e-5")).split(",")
+             if t != "none"]
+    cases = case_list()
+    if args.quick:
+        cases = [c for c in cases if c[0] in QUICK]
+    if args.cases:
+        keys = args.cases.split(",")
+        cases = [c for c in cases if any(k in c[0] for k in keys)]
+    warnings.simplefilter("ignore")
+    with results.record("fe_knob", argv):
+        print(f"force {FORCE.magnitude:g} at {FORCE.angle:g} deg; true error = max over the dense floor "
+              f"(see the docstring) / peak; times: wall clock, mesh cache emptied per case")
+        refs = {}
+        if not args.no_default:
+            print("\n== the default solve: solve(slab, force) ==")
+            print(f"{'case':44s} {'order':>5s} {'dofs':>8s} {'time s':>7s} {'true err':>9s}  reference")
+            for name, slab in cases:
+                refs[name] = ref = Reference(slab, args.ref_resolution)
+                meshes.clear_cache()
+                t0 = time.perf_counter()
+                sol = solve(slab, FORCE)
+                dt = time.perf_counter() - t0
+                print(f"{name:44s} {sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f} "
+                      f"{true_error(sol, ref):9.2e}  {ref.name}", flush=True)
+        print("\n== the knob: solve(slab, force, rtol=rtol) ==")
+        print(f"{'case':44s} {'rtol':>7s} {'estimate':>9s} {'true err':>9s} {'est/true':>8s} {'met':>4s} "
+              f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'time s':>7s}")
+        ratios, worst = [], []
+        for name, slab in cases:
+            ref = refs.get(name) or Reference(slab, args.ref_resolution)
+            for rtol in rtols:
+                meshes.clear_cache()
+                t0 = time.perf_counter()
+                sol = solve(slab, FORCE, rtol=rtol)
+                dt = time.perf_counter() - t0
+                true = true_error(sol, ref)
+                ratio = sol.error_estimate / true
+                if true > 5 * ref.accuracy:  # the reference resolves this error: the ratio means something
+                    ratios.append(ratio)
+                    worst.append(true / rtol if sol.info["rtol_met"] else np.nan)
+                print(f"{name:44s} {rtol:7.0e} {sol.error_estimate:9.2e} {true:9.2e} {ratio:8.2f} "
+                      f"{'yes' if sol.info['rtol_met'] else 'NO':>4s} {len(sol.info['levels']):6d} "
+                      f"{sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f}", flush=True)
+        r = np.array(ratios)
+        if len(r) == 0:
+            return
+        print(f"\nestimate / true error over {len(r)} solves (reference at least 5x finer than the error): "
+              f"min {r.min():.2f}, median {np.median(r):.2f}, max {r.max():.2f}; within [0.5, 2]: "
+              f"{np.mean((r >= 0.5) & (r <= 2.0)) * 100:.0f} %")
+        w = np.array(worst)
+        w = w[np.isfinite(w)]
+        if len(w):
+            print(f"true error / rtol where rtol was met: max {w.max():.2f}")
+
+
+if __name__ == "__main__":
+    main()
