@@ -37,7 +37,7 @@ H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
 GRADING = {1: 0.2, 2: 0.25, 3: 0.3, 4: 0.3}
 FAN = 0.12
 #: fans narrower than this (``min |Im p|``, relative to the isotropic 1) get a refined band
-FAN_WIDTH = 0.8
+FAN_WIDTH = 0.6
 #: element size along the characteristics of a one-sided lattice, relative to h (resolution 1)
 ONE_SIDED_FAN = 0.01
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import functools
 import importlib
+import logging
 import sys
 import warnings
 
@@ -69,11 +70,37 @@ def main(argv=None) -> int:
         warnings.showwarning = show
         saved = warnings.formatwarning
         warnings.formatwarning = functools.partial(_one_line_warning, command=args.command)
+        progress = _Progress(args.command) if not getattr(args, "quiet", False) else None
         try:
             code = _run(args)
         finally:
             warnings.formatwarning = saved
+            if progress is not None:
+                progress.close()
     return combine_exit(code, warnings_exit(seen))
+
+
+#: loggers whose INFO lines are progress a user waits on (one line per refinement level)
+PROGRESS_LOGGERS = ("continuum.accuracy",)
+
+
+class _Progress:
+    """While a command runs, the progress loggers' INFO lines go to stderr as ``slab CMD: ...``."""
+
+    def __init__(self, command):
+        self.handler = logging.StreamHandler(sys.stderr)
+        self.handler.setFormatter(logging.Formatter(f"slab {command}: %(message)s"))
+        self.saved = []
+        for name in PROGRESS_LOGGERS:
+            lg = logging.getLogger(name)
+            self.saved.append((lg, lg.level))
+            lg.addHandler(self.handler)
+            lg.setLevel(logging.INFO)
+
+    def close(self):
+        for lg, level in self.saved:
+            lg.removeHandler(self.handler)
+            lg.setLevel(level)
 
 
 def _one_line_warning(message, category, filename, lineno, line=None, *, command=""):

@@ -50,7 +50,7 @@ def register(sub):
     f.add_argument("--angle", type=float, default=90.0, help="force angle from the horizontal, degrees (0, 180)")
     f.add_argument("--force", type=float, default=1.0, help="force magnitude")
     s = p.add_argument_group("accuracy and output")
-    s.add_argument("--order", type=int, default=None, help="element order 1-4 (default: 2, or chosen by --rtol)")
+    s.add_argument("--order", type=int, default=None, help="element order 1-4 (default: 3, or chosen by --rtol)")
     s.add_argument("--rtol", type=float, default=None, help="requested relative accuracy of the floor stress")
     s.add_argument("--points", type=int, default=201, help="number of floor points in the profile")
     s.add_argument("--out", metavar="DIR", default="slab-green", help="output folder (created)")
@@ -145,8 +145,11 @@ def _title(slab, force) -> str:
 def _provenance(sol) -> str:
     i = sol.info
     est = "" if sol.error_estimate is None else f", error estimate {sol.error_estimate:.2e}"
+    levels = i.get("levels")
+    total = ("" if not levels else
+             f" ({len(levels)} levels and their checks: {i['timings']['total_all_levels']:.2f} s in all)")
     return (f"P{i['order']} {i['formulation']}, {i['n_elements']} elements, {i['n_dofs']} dofs, "
-            f"solver {i['solver']}, {i['timings']['total']:.2f} s{est}")
+            f"solver {i['solver']}, {i['timings']['total']:.2f} s{total}{est}")
 
 
 def _plot(out, xh, y, y_ref, slab, force, sol) -> list:

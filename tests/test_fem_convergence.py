@@ -30,13 +30,13 @@ def _error(slab, force, **kw):
 
 
 @pytest.mark.parametrize("material, floor", CASES)
-def test_p2_converges_at_second_order_and_meets_the_default_accuracy(material, floor):
+def test_p2_converges_at_second_order_and_the_default_meets_its_accuracy(material, floor):
     slab = Slab(2.5, 1.0, MATERIALS[material], floor=FLOORS[floor])
     force = PointForce(1.0, 90.0)
     coarse = _error(slab, force, order=2, resolution=0.5)
-    default = _error(slab, force)  # order 2, resolution 1
-    assert default < 1e-3
-    assert np.log2(coarse / default) >= 1.5
+    fine = _error(slab, force, order=2, resolution=1.0)
+    assert fine < 1e-3 and _error(slab, force) < 1e-3  # the default solve: order 3, resolution 1
+    assert np.log2(coarse / fine) >= 1.5
 
 
 @pytest.mark.parametrize("material, floor", CASES)
