@@ -15,15 +15,23 @@ def _floats(text):
 
 def register(sub):
     p = sub.add_parser(
-        "tradeoff", help="measure speed against accuracy: mesh size, element order, rtol, coarse-graining width",
-        description="Time every accuracy knob of a scene and measure its error against the semi-analytical "
-                    "series (roller walls) or the finest finite-element solution: mesh resolution x element "
-                    "order, requested tolerance rtol, and (with a network) the coarse-graining width. Writes "
-                    "tradeoff.csv, tradeoff.nc and a plot (PNG and PDF) with the Pareto front marked.")
+        "tradeoff", help="measure speed against accuracy: FE mesh, order and rtol, series, network solvers",
+        description="Time every accuracy knob of a scene and measure its numerical error against the best "
+                    "answer to the same problem: FE mesh resolution x element order and requested tolerance "
+                    "rtol, the continuum series (roller walls; reference: the series at 1e-12, else the "
+                    "finest FE), and with a harmonic network the direct solve, AMG at several tolerances and "
+                    "the exact lattice series (perfect lattices, mirror walls). The coarse-graining width's "
+                    "network-continuum difference (physics) is measured and drawn apart. Writes tradeoff.csv, "
+                    "tradeoff.nc and a plot (PNG and PDF) with each family's Pareto front and every point "
+                    "labelled with its setting.")
     clitools.add_scene(p)
-    p.add_argument("--orders", default="1,2", help="element orders (default 1,2)")
+    p.add_argument("--orders", default="2,3", help="element orders (default 2,3)")
     p.add_argument("--resolutions", default="0.5,1,2", help="mesh resolutions at fixed mesh (default 0.5,1,2)")
-    p.add_argument("--rtols", default="0.1,0.03,0.01", help="requested tolerances (default 0.1,0.03,0.01)")
+    p.add_argument("--rtols", default="1e-2,1e-3,1e-4",
+                   help="requested FE tolerances, order chosen by the solver (default 1e-2,1e-3,1e-4)")
+    p.add_argument("--series-rtols", default="1e-3,1e-6", help="continuum series tolerances (default 1e-3,1e-6)")
+    p.add_argument("--amg-rtols", default="1e-8,1e-10,1e-12",
+                   help="network AMG tolerances (default 1e-8,1e-10,1e-12)")
     p.add_argument("--widths", default="0.5,1,2", help="coarse-graining widths (default 0.5,1,2)")
     clitools.add_common(p, "slab-out/<scene name>-tradeoff")
     p.set_defaults(func=main)
@@ -38,7 +46,8 @@ def main(args) -> int:
         raise ValueError(f"{scene.source}: scene.models: slab tradeoff measures the continuum solver; "
                          "the scene must include 'continuum'")
     knobs = Knobs(orders=tuple(int(v) for v in _floats(args.orders)), resolutions=_floats(args.resolutions),
-                  rtols=_floats(args.rtols), widths=_floats(args.widths))
+                  rtols=_floats(args.rtols), widths=_floats(args.widths), series_rtols=_floats(args.series_rtols),
+                  amg_rtols=_floats(args.amg_rtols))
     out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}-tradeoff")
     df, ref = measure(scene, knobs, progress=not args.quiet)
     write_text_atomic(df.to_csv(index=False), out / "tradeoff.csv")

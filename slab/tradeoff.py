@@ -1,17 +1,31 @@
 """The speed/accuracy trade of a scene, measured.
 
-For the scene's continuum slab, every finite-element knob (mesh resolution x element
-order at a fixed mesh; requested tolerance ``rtol`` with automatic refinement) is timed
-and its floor stress compared with the reference: the semi-analytical series when the
-slab has roller walls, else the finest finite-element solution of the sweep.  For a
-scene with a network, the coarse-graining width ``w`` is timed and its bulk distance
-to the continuum reference measured (``err_bulk`` of :mod:`compare.measures`: the
-deviation that a width buys).  The table
-marks the Pareto front: configurations that no other one beats in both time and error.
+Two families of *numerical* error, each against the best answer to its own problem:
+
+- **continuum** (the scene's slab): every finite-element knob (mesh resolution x element
+  order at a fixed mesh; requested tolerance ``rtol`` with automatic refinement and order) and, with roller walls, the series at looser tolerances, against the
+  series at ``rtol = 1e-12`` (roller walls) or else the finest finite-element solution of the
+  sweep.  Error: ``max |floor stress - reference| / peak`` on the scene's floor points.
+- **micro** (with a harmonic network): the direct sparse solve, AMG at several tolerances (one
+  too loose for ``micro.solve``'s balance check is listed as refused, without a point) and,
+  for a perfect lattice, the exact lattice series (``micro.series``), against the series
+  (perfect lattice: the network is then ``micro.triangular_lattice`` with mirror walls, the
+  problem the series solves exactly) or else the direct solve.  Error: ``max |floor force -
+  reference| / peak`` over the floor particles.
+
+The *physics* difference is kept apart: for a scene with a network, the coarse-graining width
+``w`` is timed and its bulk distance to the continuum reference measured (``err_bulk`` of
+:mod:`compare.measures`); these rows are drawn on a panel of their own, never on the
+numerical-error axis, and are never on a Pareto front.
+
 A configuration's model warnings (a coarse ``rtol`` not reached within its budget, ...)
 are measurements here, not failures: they go into its ``warnings`` column; those of the
 network, its equivalent slab and the reference are warned (the command line prints them
 and exits non-zero on an accuracy not reached).
+
+The table marks the Pareto front of each numerical family: configurations that no other one of
+the family beats in both time and error.  The figure draws the fronts and labels every point
+with its setting.
 """
 
 from __future__ import annotations
@@ -23,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+import micro
 from compare import measures, pipeline
 from continuum import series, solve
 from core import diagnostics
@@ -33,16 +48,26 @@ from .scene import Scene
 
 
 #: What the ``error`` column is, as the command prints it.
-ERRORS = ("error: FE rows, max |floor stress - reference| / peak; cg-width rows, err_bulk (compare.measures: "
-          + measures.DESCRIPTIONS["err_bulk"] + ")")
+ERRORS = ("error: continuum rows (fe, fe-rtol, series), max |floor stress - reference| / peak; micro rows, "
+          "max |floor force - reference| / peak; cg-width rows (physics, not numerical error), err_bulk "
+          "(compare.measures: " + measures.DESCRIPTIONS["err_bulk"] + ")")
+#: the family of every knob: a Pareto front per numerical family, none for the physics rows
+FAMILY = {"fe": "continuum", "fe-rtol": "continuum", "series": "continuum", "micro-direct": "micro",
+          "micro-amg": "micro", "lattice-series": "micro", "cg-width": "physics"}
+#: the series tolerance of the continuum reference
+REFERENCE_RTOL = 1e-12
+#: plotted in place of an error of exactly 0 (a reference against itself, or round-off)
+ERROR_FLOOR = 1e-16
 
 
 @dataclass(frozen=True)
 class Knobs:
-    orders: tuple = (1, 2)
+    orders: tuple = (2, 3)
     resolutions: tuple = (0.5, 1.0, 2.0)
-    rtols: tuple = (0.1, 0.03, 0.01)
+    rtols: tuple = (1e-2, 1e-3, 1e-4)
     widths: tuple = (0.5, 1.0, 2.0)
+    series_rtols: tuple = (1e-3, 1e-6)
+    amg_rtols: tuple = (1e-8, 1e-10, 1e-12)
 
 
 def pareto(time_s, error) -> np.ndarray:
@@ -56,13 +81,75 @@ def pareto(time_s, error) -> np.ndarray:
     return keep
 
 
+def _err(s, ref) -> float:
+    return float(np.max(np.abs(np.asarray(s) - ref)) / np.max(np.abs(ref)))
+
+
 def _text(records) -> str:
     """A configuration's model warnings for its table cell: ``Category: message`` each."""
     return " | ".join(f"{r['category']}: {r['message']}" for r in records)
 
 
-def _err(s, ref) -> float:
-    return float(np.max(np.abs(s - ref)) / np.max(np.abs(ref)))
+def _row(knob, setting, wall_time, error, **kw):
+    row = dict(knob=knob, setting=setting, order=0, resolution=np.nan, rtol=np.nan, width=np.nan,
+               wall_time=float(wall_time), error=float(error), n_dofs=0, warnings="")
+    row.update(kw)
+    return row
+
+
+def _timed(fn):
+    t0 = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t0
+
+
+def _perfect_lattice(plan) -> bool:
+    return (plan is not None and not plan.one_sided and plan.disorder == 0.0 and plan.cutoff is None)
+
+
+def micro_rows(pairing, net, knobs: Knobs, bar=None) -> list:
+    """The micro family: direct, AMG at ``knobs.amg_rtols`` and (perfect lattice) the lattice series,
+    each timed and compared with the reference (module docstring)."""
+    p, mp = pairing, pairing.micro
+    if mp is None or mp.one_sided or isinstance(net, micro.Packing):
+        return []
+    force, angle = p.load.magnitude, p.load.angle
+    gravity = pipeline.gravity_per_particle(p.load.gravity)
+    exact = _perfect_lattice(mp) and gravity == 0.0 and isinstance(p.floor, str)
+    rows = []
+    if exact:
+        # the problem the series solves exactly: the perfect lattice under mirror walls
+        net = micro.triangular_lattice(mp.columns, mp.rows, K1=mp.K1, K2=mp.K2)
+        walls = "mirror"
+        (xs, ref), dt = _timed(lambda: micro.series.floor_forces(mp.columns, mp.rows, K1=mp.K1, K2=mp.K2,
+                                                                 floor=p.floor, force=force, angle=angle))
+    else:
+        walls = p.walls
+
+    def run(solver, rtol=1e-10):
+        return micro.solve(net, force=force, angle=angle, floor=p.floor, walls=walls, gravity=gravity,
+                           solver=solver, amg_rtol=rtol).floor_forces()[1]
+
+    fz, t_direct = _timed(lambda: run("auto"))
+    if not exact:
+        ref = fz
+    n = 2 * net.n_particles
+    rows.append(_row("micro-direct", f"direct ({walls} walls)", t_direct, _err(fz, ref), n_dofs=n))
+    if bar is not None:
+        bar.update(1)
+    if exact:
+        rows.append(_row("lattice-series", "lattice series", dt, 0.0, n_dofs=n))
+    for tol in knobs.amg_rtols:
+        try:
+            fz, t = _timed(lambda: run("amg", tol))
+            err, setting = _err(fz, ref), f"AMG rtol={tol:g}"
+        except (micro.SingularStiffnessError, micro.AmgConvergenceError) as exc:
+            # a loose tolerance leaves more unbalanced force than micro.solve accepts: refused, no point
+            t, err, setting = np.nan, np.nan, f"AMG rtol={tol:g}: refused ({type(exc).__name__})"
+        rows.append(_row("micro-amg", setting, t, err, rtol=tol, n_dofs=n))
+        if bar is not None:
+            bar.update(1)
+    return rows
 
 
 def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
@@ -76,21 +163,23 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
     force = scene.load.build()
     x = np.linspace(-slab.width / 2, slab.width / 2, scene.compare.floor_points)
     jobs = [("fe", k, r, None) for k in knobs.orders for r in knobs.resolutions]
-    jobs += [("fe-rtol", k, None, t) for k in knobs.orders for t in knobs.rtols]
+    jobs += [("fe-rtol", None, None, t) for t in knobs.rtols]  # the order the solver picks for rtol
+    n_micro = (1 + len(knobs.amg_rtols)) if net is not None else 0
     n_cg = len(knobs.widths) if net is not None else 0
-    bar = tqdm(total=len(jobs) + n_cg + 1, desc="tradeoff", unit="solve", disable=not progress)
+    bar = tqdm(total=len(jobs) + n_cg + n_micro + 1, desc="tradeoff", unit="solve", disable=not progress)
     rows = []
     if slab.walls == "roller":
-        ref_name = "series"
-        t0 = time.perf_counter()
-        ref_sol = series.solve(slab, force, rtol=1e-10)
+        ref_name = f"series (rtol {REFERENCE_RTOL:g})"
+        ref_sol, t_ref = _timed(lambda: series.solve(slab, force, rtol=REFERENCE_RTOL))
         ref = np.asarray(ref_sol.floor_stress(x))
         bar.update(1)
-        rows.append(dict(knob="series", order=0, resolution=np.nan, rtol=1e-10, width=np.nan,
-                         wall_time=time.perf_counter() - t0, error=0.0, n_dofs=0, warnings=""))
+        rows.append(_row("series", f"series rtol={REFERENCE_RTOL:g} (reference)", t_ref, 0.0,
+                         rtol=REFERENCE_RTOL))
+        for tol in knobs.series_rtols:
+            s, t = _timed(lambda: series.solve(slab, force, rtol=tol).floor_stress(x))
+            rows.append(_row("series", f"series rtol={tol:g}", t, _err(s, ref), rtol=tol))
     else:
         ref_name = "finest FE"
-        t0 = time.perf_counter()
         ref_sol = solve(slab, force, order=max(knobs.orders), rtol=None, resolution=2 * max(knobs.resolutions))
         ref = np.asarray(ref_sol.floor_stress(x))
         bar.update(1)
@@ -99,13 +188,18 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
         recs = []
         with diagnostics.recording(recs, kind, reemit=False):
             sol = solve(slab, force, order=k, rtol=tol, **({} if r is None else {"resolution": r}))
+        s = np.asarray(sol.floor_stress(x))
         dt = time.perf_counter() - t0
-        rows.append(dict(knob=kind, order=k, resolution=float(sol.info.get("resolution", r or np.nan)),
-                         rtol=np.nan if tol is None else tol, width=np.nan, wall_time=dt,
-                         error=_err(np.asarray(sol.floor_stress(x)), ref),
-                         n_dofs=int(sol.info.get("n_dofs", 0)), warnings=_text(recs)))
+        order = sol.info["order"]
+        setting = (f"P{order} r={r:g}" if kind == "fe" else
+                   f"rtol={tol:g}" + (f" P{order}" if k is not None else f" (auto P{order})"))
+        rows.append(_row(kind, setting, dt, _err(s, ref), order=order,
+                         resolution=float(sol.info.get("resolution", r or np.nan)),
+                         rtol=np.nan if tol is None else tol, n_dofs=int(sol.info.get("n_dofs", 0)),
+                         warnings=_text(recs)))
         bar.update(1)
     if net is not None:
+        rows += micro_rows(pr, net, knobs, bar)
         # the micro solution alone: no continuum, no coarse-graining in the pipeline
         only_micro = dataclasses.replace(pr, continuum=None, coarse_grain=None, floor_points=None, grid=None,
                                          measures=(), force_distribution=False)
@@ -114,37 +208,64 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
             t0 = time.perf_counter()
             err = measures.bulk_distance(msol, ref_sol, slab, width=w, kernel=scene.compare.kernel).value
             dt = time.perf_counter() - t0
-            rows.append(dict(knob="cg-width", order=0, resolution=np.nan, rtol=np.nan, width=w, wall_time=dt,
-                             error=err, n_dofs=0, warnings=""))
+            rows.append(_row("cg-width", f"w={w:g}", dt, err, width=w))
             bar.update(1)
     bar.close()
     df = pd.DataFrame(rows)
+    df["family"] = df["knob"].map(FAMILY)
     df["pareto"] = False
-    fe = df["knob"].isin(["fe", "fe-rtol"])
-    df.loc[fe, "pareto"] = pareto(df.loc[fe, "wall_time"], np.maximum(df.loc[fe, "error"], 1e-16))
+    for fam in ("continuum", "micro"):
+        sel = df["family"] == fam
+        sel &= np.isfinite(df["error"]) & np.isfinite(df["wall_time"])
+        if sel.any():
+            df.loc[sel, "pareto"] = pareto(df.loc[sel, "wall_time"], np.maximum(df.loc[sel, "error"], ERROR_FLOOR))
     return df, ref_name
 
 
+#: marker per knob; continuum in black, micro in grey (the toolkit's two inks)
+STYLES = {"fe": ("o", "k"), "fe-rtol": ("s", "k"), "series": ("D", "k"), "micro-direct": ("v", "0.45"),
+          "micro-amg": ("^", "0.45"), "lattice-series": ("P", "0.45"), "cg-width": ("x", "k")}
+NAMES = {"fe": "FE, fixed mesh", "fe-rtol": "FE, rtol", "series": "continuum series",
+         "micro-direct": "network, direct", "micro-amg": "network, AMG", "lattice-series": "lattice series",
+         "cg-width": "coarse-graining width"}
+
+
 def plot(df, out, ref_name: str, title: str = "") -> list:
-    fig = fs.new_figure((6.8, 4.6))
-    ax = fig.add_subplot(111)
-    styles = {"fe": "o", "fe-rtol": "s", "cg-width": "^"}
-    for knob, g in df.groupby("knob"):
-        if knob == "series":
-            continue
-        for order, gg in g.groupby("order"):
-            lab = {"fe": f"FE order {order}, fixed mesh", "fe-rtol": f"FE order {order}, rtol",
-                   "cg-width": "coarse-graining width: err_bulk vs continuum"}[knob]
-            ax.loglog(gg["wall_time"], np.maximum(gg["error"], 1e-16), styles.get(knob, "o"), label=lab, alpha=0.8)
-    front = df[df["pareto"]].sort_values("wall_time")
-    if len(front):
-        ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "k-", lw=1.2, label="Pareto front (FE)")
-        ax.loglog(front["wall_time"], np.maximum(front["error"], 1e-16), "o", mfc="none", mec="k", ms=11)
+    physics = df[df["family"] == "physics"]
+    fig = fs.new_figure((11.0, 5.2) if len(physics) else (7.6, 5.2))
+    ax = fig.add_subplot(1, 2, 1) if len(physics) else fig.add_subplot(111)
+    num = df[(df["family"] != "physics") & np.isfinite(df["error"])]
+    for knob, g in num.groupby("knob", sort=False):
+        marker, colour = STYLES[knob]
+        ax.loglog(g["wall_time"], np.maximum(g["error"], ERROR_FLOOR), marker, color=colour, mfc="none"
+                  if knob in ("fe-rtol", "micro-amg") else colour, label=NAMES[knob], alpha=0.9)
+        for _, r in g.iterrows():
+            ax.annotate(r["setting"], (r["wall_time"], max(r["error"], ERROR_FLOOR)), fontsize=5.5,
+                        xytext=(3, 2), textcoords="offset points", color=colour)
+    for fam, colour, style in (("continuum", "k", "-"), ("micro", "0.45", "--")):
+        front = num[(num["family"] == fam) & num["pareto"]].sort_values("wall_time")
+        if len(front) > 1:
+            ax.loglog(front["wall_time"], np.maximum(front["error"], ERROR_FLOOR), style, color=colour, lw=1.0,
+                      label=f"Pareto front ({fam})")
     fs.log_axes(ax)
     ax.set_xlabel("wall time  [s]")
-    ax.set_ylabel(f"error vs {ref_name}  (FE: max floor-stress error / peak; CG: err_bulk)")
-    ax.set_title(title or "speed / accuracy", fontsize=fs.TITLE_SIZE)
+    ax.set_ylabel("numerical error  (max |floor stress or force - reference| / peak)  [-]")
+    ax.set_title(f"numerical error vs wall time (continuum reference: {ref_name})", fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="major", alpha=0.3)
-    fs.legend(ax, fontsize=7)
+    fs.legend(ax, fontsize=6.5, loc="lower left")
+    if len(physics):
+        ax2 = fig.add_subplot(1, 2, 2)
+        marker, colour = STYLES["cg-width"]
+        ax2.plot(physics["width"], physics["error"], marker + "-", color=colour, label="err_bulk (physics)")
+        for _, r in physics.iterrows():
+            ax2.annotate(f"{r['setting']}, {r['wall_time']:.2g} s", (r["width"], r["error"]), fontsize=6,
+                         xytext=(3, 2), textcoords="offset points")
+        ax2.set_xlabel("coarse-graining width w  [d]")
+        ax2.set_ylabel("err_bulk: network vs continuum  [-]")
+        ax2.set_title("micro-continuum difference (physics, not numerical error)", fontsize=fs.TITLE_SIZE)
+        ax2.grid(True, alpha=0.3)
+        fs.legend(ax2, fontsize=6.5)
+    if title:
+        fig.suptitle(title, fontsize=fs.TITLE_SIZE)
     fig.tight_layout()
     return [Path(p) for p in fs.save_figure(fig, out, "tradeoff", dpi=130)]

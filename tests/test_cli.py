@@ -334,11 +334,12 @@ nu = 0.25
     # refining the mesh and raising the order reduce the error against the series
     assert fe.loc[(1, 1.0), "error"] < fe.loc[(1, 0.5), "error"]
     assert fe.loc[(2, 1.0), "error"] < fe.loc[(1, 1.0), "error"]
-    # the front is the Pareto front of the FE rows: no FE row dominates a front row (at
-    # least as fast and as accurate, better in one), and every other FE row is dominated
-    fe_rows = t[t["knob"].isin(["fe", "fe-rtol"])]
+    # the front is the Pareto front of the continuum rows (FE and series): no such row dominates
+    # a front row (at least as fast and as accurate, better in one), and every other is dominated
+    fe_rows = t[t["family"] == "continuum"]
+    assert set(fe_rows["knob"]) == {"fe", "fe-rtol", "series"}
     front, rest = fe_rows[fe_rows["pareto"]], fe_rows[~fe_rows["pareto"]]
-    assert len(front) >= 1 and not t.loc[~t["knob"].isin(["fe", "fe-rtol"]), "pareto"].any()
+    assert len(front) >= 1 and not t.loc[t["family"] == "physics", "pareto"].any()
 
     def dominated(r, by):
         tt, ee = by["wall_time"], np.maximum(by["error"], 1e-16)

@@ -26,7 +26,7 @@ def test_zero_coupling_is_the_classical_slab_to_round_off():
     """mu_c = 0 decouples the rotation: u is the classical field on the same mesh."""
     force = PointForce(1.0, 70.0)
     a = solve(Slab(3.0, 1.0, cos_mat(mu_c=0.0, length=0.2)), force, resolution=0.5)
-    b = solve(Slab(3.0, 1.0, CLASSICAL), force, resolution=0.5)
+    b = solve(Slab(3.0, 1.0, CLASSICAL), force, order=2, resolution=0.5)
     x = np.linspace(-1.5, 1.5, 31)
     assert rel(a.floor_stress(x), b.floor_stress(x)) < 1e-10
     pts = np.array([[0.3, 0.4], [-1.1, 0.8], [0.7, 0.05]])
@@ -43,7 +43,7 @@ def test_zero_bending_converges_to_the_classical_slab_under_refinement():
     x = np.linspace(-1.0, 1.0, 21)
     errs = []
     for res in (0.5, 1.0):
-        c = solve(Slab(2.0, 1.0, CLASSICAL), force, resolution=res).floor_stress(x)
+        c = solve(Slab(2.0, 1.0, CLASSICAL), force, order=2, resolution=res).floor_stress(x)
         s = solve(Slab(2.0, 1.0, CosseratMaterial.from_lame(LAM, MU, 0.5 * MU, 0.0)), force,
                   resolution=res).floor_stress(x)
         errs.append(rel(s, c))
@@ -54,7 +54,7 @@ def test_zero_bending_converges_to_the_classical_slab_under_refinement():
 def test_small_coupling_departs_from_the_classical_slab_linearly():
     force = PointForce(1.0, 90.0)
     x = np.linspace(-1.0, 1.0, 21)
-    c = solve(Slab(2.0, 1.0, CLASSICAL), force, resolution=0.5).floor_stress(x)
+    c = solve(Slab(2.0, 1.0, CLASSICAL), force, order=2, resolution=0.5).floor_stress(x)
     d = [rel(solve(Slab(2.0, 1.0, cos_mat(mu_c=f * MU, length=0.3)), force, resolution=0.5).floor_stress(x), c)
          for f in (0.02, 0.01, 0.005)]
     # d = a mu_c + b mu_c^2 (same mesh, so no discretisation difference): the ratio of successive
