@@ -13,7 +13,10 @@ walls a much finer solve of the project itself (P4 at resolution ``--ref-resolut
 accuracy printed: the difference to P4 at two thirds of that resolution).
 
 The first table is the default solve (``solve(slab, force)``: no order, no rtol), whose error
-the README promises to be at most 1e-3 of the peak for every material of the matrix.
+the README promises to be at most 1e-3 of the peak for every material of the matrix.  Where
+NGSolve is installed (the optional ``bench`` extra), the last table times ``rtol = 1e-5`` side
+by side with NGSolve's order-6 solve of the same slab on a mesh refined geometrically towards
+the load, both against the series.
 
     python benchmarks/fe_knob.py [--quick] [--rtols 1e-2,1e-3,1e-4,1e-5] [--cases NAME,...]
 
@@ -115,6 +118,78 @@ def true_error(sol, ref):
     return float(np.max(np.abs(sol.floor_stress(x) - r)) / np.max(np.abs(r)))
 
 
+def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
+    """NGSolve (optional, the ``bench`` extra) on the same slab: isotropic material, rigid floor,
+    roller walls, the point force a nodal load at the load vertex (NGSolve's H1 basis is
+    hierarchical: only the vertex function is non-zero there), the mesh refined geometrically
+    towards the load (``RefineHP``).  Returns ``(callable x -> sigma_zz(x, 0), unknowns, seconds)``;
+    the time covers meshing, assembly and the sparse Cholesky solve (no TaskManager: its
+    spinning threads were measured to slow it down 20 times on this shared machine)."""
+    import ngsolve as ng
+    from netgen.geom2d import SplineGeometry
+
+    L, h = slab.width, slab.height
+    C = slab.material.matrix
+    lam, mu = C[0, 1], C[2, 2]
+    t0 = time.perf_counter()
+    geo = SplineGeometry()
+    corners = [((-L / 2, 0), 0), ((0, 0), 0), ((L / 2, 0), 0), ((L / 2, h), 0), ((0, h), 1), ((-L / 2, h), 0)]
+    pts = [geo.AppendPoint(*p, hpref=hp) for p, hp in corners]
+    for i, bc in enumerate(["floor", "floor", "right", "top", "top", "left"]):
+        geo.Append(["line", pts[i], pts[(i + 1) % 6]], bc=bc, leftdomain=1, rightdomain=0)
+    mesh = ng.Mesh(geo.GenerateMesh(maxh=maxh))
+    mesh.RefineHP(levels=levels, factor=0.2)
+    fes = ng.VectorH1(mesh, order=order, dirichlet="floor", dirichletx="left|right")
+    u, v = fes.TnT()
+
+    def sig(w):
+        e = ng.Sym(ng.Grad(w))
+        return 2 * mu * e + lam * ng.Trace(e) * ng.Id(2)
+
+    a = ng.BilinearForm(ng.InnerProduct(sig(u), ng.Sym(ng.Grad(v))) * ng.dx).Assemble()
+    f = ng.LinearForm(fes).Assemble()
+    vid = [i for i, vv in enumerate(mesh.vertices) if abs(vv.point[0]) < 1e-12 and abs(vv.point[1] - h) < 1e-12][0]
+    dofs = fes.GetDofNrs(ng.NodeId(ng.VERTEX, vid))
+    th = np.radians(force.angle)
+    f.vec[dofs[0]] += force.magnitude * np.cos(th)
+    f.vec[dofs[1]] -= force.magnitude * np.sin(th)
+    gfu = ng.GridFunction(fes)
+    gfu.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse="sparsecholesky") * f.vec
+    seconds = time.perf_counter() - t0
+    szz = sig(gfu)[1, 1]
+    return (lambda x: np.array([szz(mesh(float(xx), 0.0)) for xx in x])), int(fes.ndof), seconds
+
+
+def ngsolve_side_by_side():
+    """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab."""
+    try:
+        import ngsolve  # noqa: F401
+    except ImportError:
+        print("\n(NGSolve not installed: pip install -e '.[bench]' for the side-by-side with it)")
+        return
+    print("\n== rtol = 1e-5 side by side with NGSolve order 6, graded towards the load (same slab) ==")
+    print(f"{'case':34s} {'solver':34s} {'dofs':>8s} {'time s':>7s} {'true err':>9s} {'estimate':>9s}")
+    force = PointForce(1.0, 90.0)
+    for name, slab in (("iso nu=0.3, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.3"])),
+                       ("K1/K2=1, rigid, roller, L=8", Slab(8.0, 1.0, MATERIALS["K1/K2=1"]))):
+        x = dense_floor_x(slab, uniform=4001)
+        ref = series.floor_stress(slab, force, x)
+        peak = np.max(np.abs(ref))
+        meshes.clear_cache()
+        t0 = time.perf_counter()
+        sol = solve(slab, force, rtol=1e-5)
+        dt = time.perf_counter() - t0
+        err = np.max(np.abs(sol.floor_stress(x) - ref)) / peak
+        print(f"{name:34s} {'slab rtol=1e-5 (P' + str(sol.info['order']) + ')':34s} {sol.info['n_dofs']:8d} "
+              f"{dt:7.2f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
+        for maxh, levels in ((0.3, 6), (0.25, 8)):
+            fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels)
+            err = np.max(np.abs(fn(x) - ref)) / peak
+            print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {err:9.2e} "
+                  f"{'-':>9s}", flush=True)
+        print(f"{'':34s} time ratio slab / NGSolve (last row): {dt / t:.1f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a subset of the cases, rtol 1e-2 and 1e-3")
@@ -122,6 +197,7 @@ def main(argv=None):
     ap.add_argument("--cases", default=None, help="substrings of case names to keep, comma-separated")
     ap.add_argument("--ref-resolution", type=float, default=3.0, help="P4 reference resolution (walled slabs)")
     ap.add_argument("--no-default", action="store_true", help="skip the default-solve table")
+    ap.add_argument("--no-ngsolve", action="store_true", help="skip the side-by-side with NGSolve")
     args = ap.parse_args(argv)
     rtols = [float(t) for t in (args.rtols or ("1e-2,1e-3" if args.quick else "1e-2,1e-3,1e-4,1e-5")).split(",")
              if t != "none"]
@@ -166,6 +242,8 @@ def main(argv=None):
                 print(f"{name:44s} {rtol:7.0e} {sol.error_estimate:9.2e} {true:9.2e} {ratio:8.2f} "
                       f"{'yes' if sol.info['rtol_met'] else 'NO':>4s} {len(sol.info['levels']):6d} "
                       f"{sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f}", flush=True)
+        if not args.no_ngsolve:
+            ngsolve_side_by_side()
         r = np.array(ratios)
         if len(r) == 0:
             return

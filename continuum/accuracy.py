@@ -16,29 +16,33 @@ consecutive floor nodes of the meshes compared, its ends and ``2 order + 1`` int
 (the floor traces are polynomials of degree ``order`` on each floor edge), plus a uniform grid:
 the sampled maximum is the maximum of the piecewise polynomials to a fraction of a percent.
 
-*Observed order.*  The levels are solved at resolutions ``r_0 < r_1 < r_2 < ...`` (ratio
-:data:`RATIO` for the first three).  With floor stresses ``s_i`` and differences
-``d_i = max |s_i - s_(i-1)|`` on the dense points of the last three levels, the order ``p``
-of ``error ~ r**-p`` is the one that makes ``d_(i-1)/d_i`` equal to
-``(r_(i-2)**-p - r_(i-1)**-p)/(r_(i-1)**-p - r_i**-p)`` (solved, not assumed), clipped to
-``[P_MIN, order + 1]``; the error of the finest level is then estimated by Richardson,
-``d_i / ((r_i/r_(i-1))**p - 1)``.  While the estimate exceeds ``rtol`` the resolution is raised
-by the factor that order predicts (times a margin, at most 4) and the triple moves up.  The
-finest solution is returned, with the estimate in ``sol.error_estimate``, the levels in
-``sol.info["levels"]`` (each with its resolution, unknowns, seconds and, from the third on,
-its estimate and observed order) and the norm in ``sol.info["accuracy"]``.
+*The estimate: measured one order up.*  Each level ``(order k, resolution r)`` is checked
+against the same slab solved at order ``k + 1`` on the same mesh (:func:`companion`; P4, the
+highest order there is, against P4 at ``2 r``): the estimate is the maximum difference of the
+two floor stresses on the dense points, relative to the peak.  The check is much more accurate
+than the level (P4 against P3, measured against the series: 7-40 times smaller errors from
+resolution 0.34 on, 1-20 times at 0.15), so the estimate is the level's true error within the
+check's error, and stays within a factor 2 on pre-asymptotic coarse meshes, where a
+three-level Richardson estimate with its observed order was off by factors 0.3 to 30.  The returned solution is the level
+itself (order ``k``), the check only measures it.
+
+*Refinement.*  While the estimate exceeds ``rtol`` the resolution is raised by the factor
+``1.15 (estimate / rtol)**(1/p)`` (between :data:`RATIO` and 4), with ``p`` the order
+*observed* between the last two levels (``estimate ~ r**-p``; the nominal :data:`ORDER` for
+the first step).  Each level is recorded in ``sol.info["levels"]``: resolution, unknowns,
+seconds, estimate, the check's order/resolution/unknowns/seconds and, from the second level
+on, the observed order.
 
 *Order and start.*  Without ``order``, :func:`auto_order` picks the element order for
-``rtol`` (P2 for loose tolerances, P3, P4 for tight ones), and the first level's resolution is
-the one whose third level the error model ``ERROR_AT_1[order] * r**-ORDER[order]`` predicts to
-meet ``rtol``, but not below :data:`MIN_RESOLUTION`, so that a loose tolerance starts on a
-coarser mesh than a tight one.  Near-singular materials start at resolution 1 or more.
+``rtol``, and the first level's resolution is the one the error model ``ERROR_AT_1[order] *
+r**-ORDER[order]`` predicts to meet ``rtol``, but not below :data:`MIN_RESOLUTION`, so that a
+loose tolerance starts on a coarser mesh than a tight one.
 
 *Progress.*  Each level is logged (``logging.getLogger("continuum.accuracy")``, level INFO):
 the ``slab`` command prints these lines on stderr (unless ``--quiet``).
 
-Work budget: no level is solved with more than ``max_dofs`` displacement unknowns (predicted
-from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond :data:`MAX_LEVELS`
+Work budget: no level, and no check, is solved with more than ``max_dofs`` displacement
+unknowns (predicted from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond :data:`MAX_LEVELS`
 levels or :data:`MAX_RESOLUTION`.  When the budget stops the refinement first, the best
 (finest) solution is returned with a :class:`ToleranceNotReachedWarning` stating the estimate
 reached.
@@ -72,12 +76,12 @@ AUTO_ORDERS = ((3e-5, 3), (0.0, 4))
 DEFAULT_ORDER = 3
 #: the default order of an rtol solve of intermediate tolerance (kept for callers of the name)
 AUTO_ORDER = 3
-#: resolution ratio of consecutive levels while the order is being observed
+#: smallest resolution step between levels
 RATIO = 1.5
-#: lowest order the estimate uses (an observed order below it is taken as this: conservative)
+#: lowest order a refinement step assumes (a smaller observed one would make a giant step)
 P_MIN = 0.5
-#: most solves of one rtol solve (a refinement step solves up to three levels)
-MAX_LEVELS = 12
+#: most levels of one rtol solve
+MAX_LEVELS = 8
 #: coarsest starting level per order
 MIN_RESOLUTION = {1: 0.25, 2: 0.15, 3: 0.15, 4: 0.25}
 #: resolution beyond which the solver stops refining (memory / time)

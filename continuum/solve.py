@@ -23,23 +23,24 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         Default: unit vertical force ``PointForce(1.0, 90.0)``.
     order : {1, 2, 3, 4}, optional
         Polynomial order of the displacement (Pk triangles; with the mixed formulation MINI
-        for k = 1, Taylor-Hood Pk-P(k-1) otherwise).  Default (``None`` or ``"auto"``): 2
-        without ``rtol``; with ``rtol`` 3, the order with a reliable error estimate that is
-        among the cheapest for a given accuracy (see ``benchmarks/continuum.py``).
+        for k = 1, Taylor-Hood Pk-P(k-1) otherwise).  Default (``None`` or ``"auto"``): 3
+        (``continuum.accuracy.DEFAULT_ORDER``: within 1e-3 of the peak floor stress at
+        resolution 1 for every material of ``benchmarks/fe_knob.py``); with ``rtol``
+        :func:`continuum.accuracy.auto_order` (3, or 4 below 3e-5).
     rtol : float, optional
         Requested relative accuracy of the floor stress, in ``[1e-7, 0.5]``: the norm is the
-        maximum error of ``sigma_zz(x, 0)`` over floor sample points relative to the peak
-        ``|sigma_zz|`` there; with roller walls the points cover the whole floor, with clamped
-        or free walls they keep ``0.2 h`` (at most ``L/4``) from each wall, where the
-        wall/floor corner may carry a stress singularity that no mesh resolves pointwise (the
-        mesh is graded towards those corners; see
-        :mod:`continuum.accuracy`; the norm is restated in ``sol.info["accuracy"]``).  The
-        solver refines the mesh until its error estimate (two levels, Richardson) meets it; the
-        estimate is reported as ``sol.error_estimate``.  ``None``: one solve at ``resolution``
-        (no estimate).
+        maximum error of ``sigma_zz(x, 0)`` over the whole floor (sampled densely), relative to
+        the peak ``|sigma_zz|``; with clamped or free walls it keeps ``0.2 h`` (at most ``L/4``)
+        from each wall, where the wall/floor corner may carry a stress singularity that no mesh
+        resolves pointwise (every wall corner is graded; see :mod:`continuum.accuracy`; the
+        norm is restated in ``sol.info["accuracy"]``).  The solver refines the mesh until the
+        error of a level, measured against the same slab solved one order up on the same mesh,
+        meets it; that estimate is ``sol.error_estimate``.  ``None``: one solve at
+        ``resolution`` (no estimate).
     max_dofs : int, optional
         Work budget in unknowns, in ``[1000, 2e7]``.  With ``rtol``: no level has more
-        displacement unknowns than this (predicted from the mesh before assembly; default
+        displacement unknowns than this (the check one order up included; predicted from the
+        mesh before assembly; default
         ``continuum.accuracy.MAX_DOFS`` = 250 000); if the budget stops the refinement before
         the estimate meets ``rtol``, the finest solution is returned with a
         :class:`continuum.accuracy.ToleranceNotReachedWarning` stating the estimate reached

@@ -173,7 +173,7 @@ def measure(scene: Scene, knobs: Knobs = Knobs(), *, progress: bool = True):
         ref_sol, t_ref = _timed(lambda: series.solve(slab, force, rtol=REFERENCE_RTOL))
         ref = np.asarray(ref_sol.floor_stress(x))
         bar.update(1)
-        rows.append(_row("series", f"series rtol={REFERENCE_RTOL:g} (reference)", t_ref, 0.0,
+        rows.append(_row("series", f"series rtol={REFERENCE_RTOL:g}", t_ref, 0.0,
                          rtol=REFERENCE_RTOL))
         for tol in knobs.series_rtols:
             s, t = _timed(lambda: series.solve(slab, force, rtol=tol).floor_stress(x))
@@ -232,27 +232,32 @@ NAMES = {"fe": "FE, fixed mesh", "fe-rtol": "FE, rtol", "series": "continuum ser
 
 def plot(df, out, ref_name: str, title: str = "") -> list:
     physics = df[df["family"] == "physics"]
-    fig = fs.new_figure((11.0, 5.2) if len(physics) else (7.6, 5.2))
+    fig = fs.new_figure((11.0, 6.0) if len(physics) else (7.6, 6.0))
     ax = fig.add_subplot(1, 2, 1) if len(physics) else fig.add_subplot(111)
-    num = df[(df["family"] != "physics") & np.isfinite(df["error"])]
+    num = df[(df["family"] != "physics") & np.isfinite(df["error"])].copy()
+    # a reference has error 0 against itself: drawn on the axis floor (a decade below the smallest
+    # error measured), labelled as the reference, so that its time is on the plot too
+    positive = num.loc[num["error"] > 0, "error"]
+    floor_y = (positive.min() if len(positive) else 1.0) / 10.0
+    num["y"] = np.where(num["error"] > 0, num["error"], floor_y)
     for knob, g in num.groupby("knob", sort=False):
         marker, colour = STYLES[knob]
-        ax.loglog(g["wall_time"], np.maximum(g["error"], ERROR_FLOOR), marker, color=colour, mfc="none"
+        ax.loglog(g["wall_time"], g["y"], marker, color=colour, mfc="none"
                   if knob in ("fe-rtol", "micro-amg") else colour, label=NAMES[knob], alpha=0.9)
         for _, r in g.iterrows():
-            ax.annotate(r["setting"], (r["wall_time"], max(r["error"], ERROR_FLOOR)), fontsize=5.5,
-                        xytext=(3, 2), textcoords="offset points", color=colour)
+            text = r["setting"] + ("" if r["error"] > 0 else " (ref., 0)")
+            ax.annotate(text, (r["wall_time"], r["y"]), fontsize=5.5, xytext=(3, 2), textcoords="offset points",
+                        color=colour)
     for fam, colour, style in (("continuum", "k", "-"), ("micro", "0.45", "--")):
         front = num[(num["family"] == fam) & num["pareto"]].sort_values("wall_time")
         if len(front) > 1:
-            ax.loglog(front["wall_time"], np.maximum(front["error"], ERROR_FLOOR), style, color=colour, lw=1.0,
-                      label=f"Pareto front ({fam})")
-    fs.log_axes(ax)
+            ax.loglog(front["wall_time"], front["y"], style, color=colour, lw=1.0, label=f"Pareto front ({fam})")
+    fs.log_axes(ax, y=False)
     ax.set_xlabel("wall time  [s]")
-    ax.set_ylabel("numerical error  (max |floor stress or force - reference| / peak)  [-]")
+    ax.set_ylabel("numerical error: max |floor stress (force) - reference| / peak  [-]")
     ax.set_title(f"numerical error vs wall time (continuum reference: {ref_name})", fontsize=fs.TITLE_SIZE)
     ax.grid(True, which="major", alpha=0.3)
-    fs.legend(ax, fontsize=6.5, loc="lower left")
+    fs.legend(ax, fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4)
     if len(physics):
         ax2 = fig.add_subplot(1, 2, 2)
         marker, colour = STYLES["cg-width"]

@@ -77,7 +77,7 @@ def test_a_loose_tolerance_is_cheaper_than_a_tight_one():
         # everything solved: every level and its check
         work[rtol] = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
         assert sol.error_estimate <= rtol
-    assert work[1e-2] < 0.5 * work[1e-3]  # measured 4.6e3 against 5.0e4
+    assert work[1e-2] < 0.5 * work[1e-3]  # measured 5.5e3 against 9.0e4 unknowns solved
 
 
 def test_levels_are_logged_with_the_observed_order_and_the_total_time(caplog):
