@@ -31,14 +31,14 @@ def test_floor_slab_stiffness_ratio_1e_minus12_to_1e12():
     same mesh; the bulk stress too.  (Before: floor force -0.154 at kn = 1e-15, 6-17 % errors.)"""
     x = accuracy.sample_x(Slab(4.0, 1.0, LATTICE))
     rigid = Slab(4.0, 1.0, LATTICE)
-    sol = solve(rigid, resolution=0.5)
+    sol = solve(rigid, order=2, resolution=0.5)  # the order it was calibrated with (the default is 3 now)
     promised, promised_bulk = _floor_error(sol, rigid, x), _bulk_error(sol, rigid)
     C22, C66 = LATTICE.C22, LATTICE.C66
     for r in (1e-12, 1e-8, 1e-4, 1.0, 1e4, 1e8, 1e12):
         for floor in (Floor.winkler(r * C22, r * C66), Floor.winkler(r * C22, 0.0),
                       Floor.substrate(Material.isotropic(r * C22, 0.3), 1.0)):
             slab = Slab(4.0, 1.0, LATTICE, floor=floor)
-            sol = solve(slab, resolution=0.5)
+            sol = solve(slab, order=2, resolution=0.5)
             assert abs(sol.floor_force + 1.0) <= 1e-8, (r, floor)
             # measured: 1e-12 (soft: nearly uniform) .. 1.0 times the rigid floor's error
             assert _floor_error(sol, slab, x) <= 1.01 * promised, (r, floor)
