@@ -1,35 +1,92 @@
-"""Quasi-static frictional statics of a packing: the paper's six loaded states.
+"""Quasi-static frictional statics of a packing: the paper's six loaded states, and a big one.
 
     python benchmarks/friction.py                      # 80 x 29 (~2300 particles), F = 150
     python benchmarks/friction.py --columns 40 --rows 15 --increments 5
+    python benchmarks/friction.py --big                # + ~1e5 particles at 90 degrees
+    python benchmarks/friction.py --threads 0          # MKL's own thread count
 
 A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal_packing``:
 dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94, mu_wall = 0.35, at rest under gravity) is
 loaded on the same resting state by a point force of 150 weights at 90, 75, 60, 45, 30 and
-15 degrees, ramped in equal increments.  For each angle: wall time, Newton iterations,
-factorisations, cap updates (frozen-cap minimisations) and halvings, the contact states at full load, the
-largest rotation and its distance from the loaded particle -- or the instability
-reported.  The frictionless solve of the same packing (one-sided active set) at 90
-degrees is timed beside it.
+15 degrees, ramped in equal increments.  For each angle: wall time, linear solves
+(factorisations), cap updates (frozen-cap minimisations), coupled Newton steps, halvings,
+the contact states at full load, the largest rotation and its distance from the loaded
+particle -- or the instability reported, with the particles it names.  The frictionless
+solve of the same packing (one-sided active set) at 90 degrees is timed beside it.
+``--big``: a 500 x 200 packing (~1e5 particles) at 90 degrees, wall time and peak memory.
+
+MKL runs PARDISO single-threaded unless ``--threads`` says otherwise (the variable
+``MKL_NUM_THREADS`` is set before MKL loads): on a 2-core machine shared with other jobs
+its OpenMP threads wait for each other, and each refactorisation takes several times
+longer (``--threads 0`` measures that).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
-from dataclasses import replace
+import resource
 import sys
 import time
+from dataclasses import replace
 
-import numpy as np
-
-# benchmarks/micro.py would shadow the package: keep this directory off the path
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
 
+
+def _threads(argv):
+    # before numpy, scipy or MKL load: the thread count is read once
+    ap = argparse.ArgumentParser(add_help=False)
+    ap.add_argument("--threads", type=int, default=1)
+    n = ap.parse_known_args(argv)[0].threads
+    if n > 0:
+        os.environ["MKL_NUM_THREADS"] = str(n)
+    return n
+
+
+_THREADS = _threads(sys.argv[1:])
+
+import numpy as np  # noqa: E402
+
+_spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
 import micro  # noqa: E402
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
+
+
+def _peak_gb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+
+def _row(pk, angle, force, increments, t_ref):
+    lp = pk.load_particle
+    t = time.perf_counter()
+    try:
+        sol = micro.solve(pk, force=force, angle=angle, increments=increments)
+    except micro.PackingInstabilityError as err:
+        dt = time.perf_counter() - t
+        print(f"{angle:5.0f} {dt:7.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} {'':>5} "
+              f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F: {len(err.particles)} "
+              f"particles, e.g. {', '.join(map(str, err.particles[:6]))} (rows from the top: "
+              f"{_rows_from_top(pk, err.particles[:6])})")
+        return dt, None
+    dt = time.perf_counter() - t
+    i = sol.info
+    last = i["increments"][-1]
+    k = int(np.argmax(np.abs(sol.rotations)))
+    dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
+    print(f"{angle:5.0f} {dt:7.2f} {dt / t_ref:6.1f} {i['iterations']:5d} {i['factorizations']:5d} "
+          f"{i['cap_updates']:5d} {i['coupled_steps']:5d} {i['halvings']:4d} {last['open']:5d} {last['stick']:5d} "
+          f"{last['slip']:5d} {i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
+    return dt, sol
+
+
+def _rows_from_top(pk, particles):
+    z = pk.positions[:, 1]
+    return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
 
 
 def main(argv=None):
@@ -39,7 +96,11 @@ def main(argv=None):
     ap.add_argument("--force", type=float, default=150.0)
     ap.add_argument("--increments", type=int, default=10)
     ap.add_argument("--angles", type=str, default=",".join(f"{a:g}" for a in ANGLES))
+    ap.add_argument("--big", action="store_true", help="also a 500 x 200 packing (~1e5 particles) at 90 deg")
+    ap.add_argument("--big-size", type=str, default="500x200")
+    ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
     args = ap.parse_args(argv)
+    print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}")
     t = time.perf_counter()
     pk = micro.hexagonal_packing(args.columns, args.rows)
     t_pack = time.perf_counter() - t
@@ -50,33 +111,28 @@ def main(argv=None):
     t_smooth = time.perf_counter() - t
     print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, "
           f"{smooth.info['iterations']} iterations\n")
-    head = (f"{'angle':>5} {'time s':>7} {'/frictionless':>13} {'iter':>5} {'fact':>5} {'caps':>5} {'halv':>5} "
-            f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
-    print(head)
+    print("time / fl.: over the frictionless solve; solves: linear solves (= factorisations); caps: cap updates;\n"
+          "coupled: coupled Newton steps; halv: increment halvings; open/stick/slip at full load\n")
+    print(f"{'angle':>5} {'time s':>7} {'/fl.':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
+          f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
     total = 0.0
-    lp = pk.load_particle
     for angle in (float(a) for a in args.angles.split(",")):
-        t = time.perf_counter()
-        try:
-            sol = micro.solve(pk, force=args.force, angle=angle, increments=args.increments)
-        except micro.PackingInstabilityError as err:
-            dt = time.perf_counter() - t
-            total += dt
-            print(f"{angle:5.0f} {dt:7.2f} {dt / t_smooth:13.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>5} {'':>5} "
-                  f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F: particles "
-                  f"{', '.join(map(str, err.particles[:6]))}")
-            continue
-        dt = time.perf_counter() - t
+        dt, _ = _row(pk, angle, args.force, args.increments, t_smooth)
         total += dt
-        i = sol.info
-        last = i["increments"][-1]
-        k = int(np.argmax(np.abs(sol.rotations)))
-        dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
-        print(f"{angle:5.0f} {dt:7.2f} {dt / t_smooth:13.1f} {i['iterations']:5d} {i['factorizations']:5d} "
-              f"{i['cap_updates']:5d} {i['halvings']:5d} {last['open']:5d} {last['stick']:5d} {last['slip']:5d} "
-              f"{i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
     print(f"\nall angles: {total:.2f} s (target <= 10 s on 2 cores)")
+    if args.big:
+        c, r = (int(v) for v in args.big_size.split("x"))
+        t = time.perf_counter()
+        big = micro.hexagonal_packing(c, r)
+        t_pack = time.perf_counter() - t
+        print(f"\nbig packing {c} x {r}: {big.n_particles} particles, {big.n_bonds} contacts; built and settled in "
+              f"{t_pack:.1f} s; peak memory so far {_peak_gb():.2f} GB")
+        print(f"{'angle':>5} {'time s':>7} {'/pack':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
+              f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
+        dt, _ = _row(big, 90.0, args.force, args.increments, t_pack)
+        print(f"peak memory of the process: {_peak_gb():.2f} GB (target: loaded in <= 300 s)")
 
 
 if __name__ == "__main__":
-    main()
+    with results.record("friction"):
+        main()

@@ -224,6 +224,16 @@ class CoulombIncrements:
         self.timings["factorize"] += time.perf_counter() - t
         return self._gen
 
+    def linear_solve(self, dn, dt, dtn, b):
+        """Solve ``(Gn^T Dn Gn + Gt^T Dt Gt + Gt^T Dtn Gn) x = b``: the Cholesky (``dtn`` None:
+        symmetric) or the LU, refactorised numerically on their fixed patterns."""
+        t = time.perf_counter()
+        try:
+            F = self._factor_sym(dn, dt) if dtn is None else self._factor_general(dn, dt, dtn)
+            return F.solve(b)
+        finally:
+            self.timings["solve"] += time.perf_counter() - t
+
     def _gamma(self, r):
         return min(max(REGULARISATION * float(np.sqrt(_dot(r, r))) / self.fnorm, EPS_REG), GAMMA_MAX)
 
@@ -250,12 +260,9 @@ class CoulombIncrements:
             dn = np.where(closed, kn, gamma * kn)
             dt = np.where(stick, kt, gamma * kn)
             try:
-                F = self._factor_sym(dn, dt)
+                d = -self.linear_solve(dn, dt, None, grad)
             except SingularStiffnessError as err:
                 raise IncrementFailure("singular", np.zeros(self.n)) from err
-            t = time.perf_counter()
-            d = -F.solve(grad)
-            self.timings["solve"] += time.perf_counter() - t
             self.counters["iterations"] += 1
             if not np.all(np.isfinite(d)):
                 raise IncrementFailure("singular", np.zeros(self.n))
@@ -295,12 +302,9 @@ class CoulombIncrements:
             dtt = np.where(st == STICK, kt, gamma * kn)
             dtn = np.where(st == SLIP, self.mu * sg * kn, 0.0)
             try:
-                F = self._factor_general(dnn, dtt, dtn)
+                d = self.linear_solve(dnn, dtt, dtn, R)
             except SingularStiffnessError:
                 break
-            t = time.perf_counter()
-            d = F.solve(R)
-            self.timings["solve"] += time.perf_counter() - t
             self.counters["iterations"] += 1
             self.counters["coupled"] += 1
             if not np.all(np.isfinite(d)):
@@ -337,13 +341,12 @@ class CoulombIncrements:
         return np.maximum(G - dG @ c, 0.0)
 
     # ------------------------------------------------------------------ one increment
-    def solve(self, f, u_p, xi_p):
+    def solve(self, f, u_p, xi_p, x0=None):
         """The balanced state at the load ``f`` from ``(u_p, xi_p)``: a dict ``u, fn, ft,
-        xi, state, iterations, outer`` or :class:`IncrementFailure`."""
+        xi, state, iterations, outer`` or :class:`IncrementFailure`.  ``x0``: the first
+        iterate (a predictor; default ``u_p``), whose normal forces give the first caps."""
         it0 = self.counters["iterations"]
-        x = u_p.copy()
-        # the caps of the start, and a first coupled try (the increment may not change
-        # the contact states at all)
+        x = u_p.copy() if x0 is None else x0.copy()
         g = self.caps(x)
         seen = {}
         last = np.zeros(self.n)
@@ -352,6 +355,10 @@ class CoulombIncrements:
             self.counters["outer"] += 1
             x_t = self.tresca(f, x, u_p, xi_p, g)
             last = x_t - x
+            fn, ft, _, st, sg = self.forces(x_t, u_p, xi_p)
+            key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
+            # (measured: trying it only once the states of two successive minimisers agree
+            # costs more cap updates than it saves coupled steps)
             done, y, st = self.coupled(f, x_t, u_p, xi_p)
             if done is not None:
                 done.update(iterations=self.counters["iterations"] - it0, outer=outer + 1)
@@ -360,8 +367,6 @@ class CoulombIncrements:
             # the fixed point of the caps: a set of states met again with caps no closer
             # to their fixed point is a cycle
             gap = float(np.abs(g_new - g).max(initial=0.0))
-            fn, ft, _, st, sg = self.forces(x_t, u_p, xi_p)
-            key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
             if key in seen and gap >= seen[key] * (1 - 1e-12):
                 self.counters["cycles"] += 1
                 raise IncrementFailure("cycling", last)

@@ -72,6 +72,9 @@ from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, find_rattlers, rattler_th
 from .statics import LinearSystem
 from .statics import solve as statics_solve
 
+#: Start each increment from the extrapolated displacement of the last one.
+PREDICTOR = True
+
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
 METHODS = ("auto", "newton")
@@ -587,14 +590,15 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                             max_move=10 * max_displacement, max_outer=max_iterations)
     timings = dict(assemble=time.perf_counter() - t_start)
 
-    def increment(lam, u_p, xi_p):
+    def increment(lam, u_p, xi_p, x0):
         try:
-            return law.solve(load(lam), u_p, xi_p)
+            return law.solve(load(lam), u_p, xi_p, x0)
         except IncrementFailure as err:
             return None, err.reason, err.d
 
     history = []
     state = None
+    prev = None
     lam, step, base = 0.0, 0.0, 1.0 / increments
     halvings = 0
     first = True
@@ -603,13 +607,17 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         if not first and 1.0 - target < 1e-12:
             target = 1.0
         smallest = first or step <= base / 2 ** max_halvings
-        res = increment(target, u, xi)
+        # predictor: the last increment's displacement rate (the path is piecewise linear in
+        # the load between changes of the contact states)
+        x0 = None if prev is None or not PREDICTOR else u + (target - lam) / (lam - prev[0]) * (u - prev[1])
+        res = increment(target, u, xi, x0)
         if isinstance(res, tuple):
             halvings += 1
             if smallest:
                 _unstable(res, live_p, lam, first)
             step *= 0.5
             continue
+        u_old = u
         u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
         disp = np.hypot(*u.reshape(-1, 3)[:, :2].T)
         if disp.max(initial=0.0) > max_displacement:
@@ -624,6 +632,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
                             cap_updates=res["outer"]))
         halvings = 0
+        prev = None if first else (lam, u_old)
         lam = target
         if first:
             first = False
