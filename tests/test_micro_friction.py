@@ -106,7 +106,9 @@ def test_frictionless_limit_is_the_one_sided_active_set(pk):
         assert np.abs(newton.displacements - ref.displacements).max() <= 1e-9 * np.abs(ref.displacements).max()
 
 
-def test_infinite_friction_is_the_linear_all_stick_solve(pk):
+@pytest.mark.parametrize("kt", [3000.0, 6000.0])   # the paper's kt = kn/2, and kt = kn
+def test_infinite_friction_is_the_linear_all_stick_solve(pk, kt):
+    pk = replace(pk, kt=kt)
     sticky = replace(pk, friction=1e12, wall_friction=1e12)
     sol = micro.solve(sticky, force=0.5, angle=70.0, increments=1)
     rest = micro.solve(sticky, force=0.0)
@@ -176,6 +178,42 @@ def test_buckling_is_reported():
     assert len(moved) and err.value.load_factor < 1.0
     top = pk.positions[:, 1].max()
     assert np.all(pk.positions[moved, 1] > top - 2.0)   # the top rows move
+
+
+def test_tangential_as_stiff_as_normal(pk):
+    """kt = kn with the paper's friction: balanced, inside the cones, contacts slip."""
+    sol = micro.solve(replace(pk, kt=pk.kn), force=20.0, angle=60.0, increments=4)
+    assert_balanced(sol, 20.0)
+    assert_in_cones(sol)
+    assert sol.info["increments"][-1]["slip"] > 0
+
+
+def test_monodisperse_crystal():
+    """Polydispersity 0: a perfect crystal (every radius equal, the packing mirror symmetric
+    about the loaded particle); it rests and carries the load like the others, and a
+    vertical force gives a mirror-symmetric state."""
+    cr = micro.hexagonal_packing(9, 5, polydispersity=0.0, seed=1)
+    assert np.ptp(cr.radius) == 0.0
+    P = _mirror_map(cr)
+    sol = micro.solve(cr, force=20.0, angle=90.0, increments=4)
+    assert_balanced(sol, 20.0)
+    assert_in_cones(sol)
+    scale = np.abs(sol.displacements).max()
+    assert np.abs(sol.displacements[P] - sol.displacements * [-1, 1]).max() <= 1e-9 * scale
+    assert np.abs(sol.rotations[P] + sol.rotations).max() <= 1e-9 * np.abs(sol.rotations).max()
+
+
+def test_cycling_increment_is_halved_and_reported(pk):
+    """A single increment on which the contact states of the cap fixed point cycle: the
+    cycle is detected, the increment halved, both reported, and the state balanced."""
+    weak = replace(pk, friction=0.3)
+    sol = micro.solve(weak, force=20.0, angle=60.0, increments=1)
+    assert sol.info["cycles"] >= 1
+    assert sol.info["halvings"] >= sol.info["cycles"]
+    inc = sol.info["increments"]
+    assert inc[1]["halvings"] >= 1 and inc[1]["load_factor"] < 1.0
+    assert_balanced(sol, 20.0)
+    assert_in_cones(sol)
 
 
 def test_halving_is_reported(pk):
