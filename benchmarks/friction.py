@@ -3,6 +3,7 @@
     python benchmarks/friction.py                      # 80 x 29 (~2300 particles), F = 150
     python benchmarks/friction.py --columns 40 --rows 15 --increments 5
     python benchmarks/friction.py --big                # + ~1e5 particles at 90 degrees
+    python benchmarks/friction.py --big --angles ""    # that alone (results/friction_big.txt)
     python benchmarks/friction.py --threads 0          # MKL's own thread count
 
 A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal_packing``:
@@ -116,7 +117,7 @@ def main(argv=None):
     print(f"{'angle':>5} {'time s':>7} {'/fl.':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
           f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
     total = 0.0
-    for angle in (float(a) for a in args.angles.split(",")):
+    for angle in (float(a) for a in args.angles.split(",") if a):
         dt, _ = _row(pk, angle, args.force, args.increments, t_smooth)
         total += dt
     print(f"\nall angles: {total:.2f} s (target <= 10 s on 2 cores)")
@@ -134,5 +135,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    with results.record("friction"):
+    # the big run alone (--angles "") keeps its own results file
+    alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
+        ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
+    with results.record("friction_big" if alone else "friction"):
         main()

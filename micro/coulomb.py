@@ -62,8 +62,11 @@ GAMMA_MAX = 1e-1
 TRESCA_ITERATIONS = 60
 #: Coupled Newton steps tried after each Tresca solve.
 POLISH_ITERATIONS = 8
+#: Cap updates without halving the distance to the fixed point that make a recurring set
+#: of contact states a cycle.
+STALL = 6
 #: Memory of the Anderson mixing of the caps (0: the plain fixed point).
-ANDERSON = 5
+ANDERSON = 10
 #: Halvings of a coupled step before it is given up.
 BACKTRACK = 8
 
@@ -348,7 +351,8 @@ class CoulombIncrements:
         it0 = self.counters["iterations"]
         x = u_p.copy() if x0 is None else x0.copy()
         g = self.caps(x)
-        seen = {}
+        seen = set()
+        best, stall = np.inf, 0
         last = np.zeros(self.n)
         hist = []
         for outer in range(self.max_outer):
@@ -364,13 +368,18 @@ class CoulombIncrements:
                 done.update(iterations=self.counters["iterations"] - it0, outer=outer + 1)
                 return done
             g_new = self.caps(x_t)
-            # the fixed point of the caps: a set of states met again with caps no closer
-            # to their fixed point is a cycle
+            # the fixed point of the caps: a set of states met again while the caps have
+            # come no closer to their fixed point for STALL updates is a cycle (Anderson
+            # mixing is not monotone: a single step back is not one)
             gap = float(np.abs(g_new - g).max(initial=0.0))
-            if key in seen and gap >= seen[key] * (1 - 1e-12):
+            if gap < 0.5 * best:
+                best, stall = gap, 0
+            else:
+                stall += 1
+            if key in seen and stall >= STALL:
                 self.counters["cycles"] += 1
                 raise IncrementFailure("cycling", last)
-            seen[key] = gap
+            seen.add(key)
             x = x_t
             g = self._anderson(hist, g, g_new)
         raise IncrementFailure("no convergence", last)
