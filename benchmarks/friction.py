@@ -70,7 +70,7 @@ def _row(pk, angle, force, increments, t_ref):
     except micro.PackingInstabilityError as err:
         dt = time.perf_counter() - t
         print(f"{angle:5.0f} {dt:7.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} {'':>5} "
-              f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F: {len(err.particles)} "
+              f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): {len(err.particles)} "
               f"particles, e.g. {', '.join(map(str, err.particles[:6]))} (rows from the top: "
               f"{_rows_from_top(pk, err.particles[:6])})")
         return dt, None

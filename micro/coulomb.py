@@ -165,8 +165,8 @@ class CoulombIncrements:
         self._jac = None
         self.sym_method = resolve(solver, self.n, use="one_sided")
         self.solver = solver
-        self._sym = None
-        self._gen = None
+        self._sym = self._sym_at = None
+        self._gen = self._gen_at = None
         self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
                              mechanisms=0)
         self.timings = dict(factorize=0.0, solve=0.0)
@@ -197,6 +197,11 @@ class CoulombIncrements:
 
     # ------------------------------------------------------------------ factorisations
     def _factor_sym(self, dn, dt):
+        # the same matrix again (a minimisation starting with the states its predecessor
+        # ended with): the factorisation is kept
+        if self._sym_at is not None and np.array_equal(dn, self._sym_at[0]) and np.array_equal(dt, self._sym_at[1]):
+            return self._sym
+        self._sym_at = None   # (until the factorisation succeeds)
         t = time.perf_counter()
         U = self.hess.matrix(dn, dt)
         if self.sym_method == "pardiso":
@@ -206,11 +211,16 @@ class CoulombIncrements:
                 self._sym.refactor(U, upper=True, same_pattern=True)
         else:
             self._sym = factorize(self.hess.full(U), self.sym_method, use="one_sided")
+        self._sym_at = (dn.copy(), dt.copy())
         self.counters["factorizations"] += 1
         self.timings["factorize"] += time.perf_counter() - t
         return self._sym
 
     def _factor_general(self, dnn, dtt, dtn):
+        at = (dnn, dtt, dtn)
+        if self._gen_at is not None and all(np.array_equal(a, b) for a, b in zip(at, self._gen_at)):
+            return self._gen
+        self._gen_at = None
         t = time.perf_counter()
         if self._jac is None:
             self._jac = _Pattern(self._cols, self._gn, self._gt, self.n)
@@ -223,6 +233,7 @@ class CoulombIncrements:
             self._gen.refactor(J, same_pattern=True)
         else:
             self._gen.refactor(J)
+        self._gen_at = tuple(a.copy() for a in at)
         self.counters["factorizations"] += 1
         self.timings["factorize"] += time.perf_counter() - t
         return self._gen

@@ -89,12 +89,18 @@ class PackingInstabilityError(RuntimeError):
         The particles that move along the mechanism (largest displacement first).
     load_factor : float
         Fraction of the point force reached by the last balanced state.
+    reason : str
+        ``"displacement"`` (a balanced state moved a particle beyond ``max_displacement``),
+        or why the smallest increment failed: ``"mechanism"`` (the frozen-cap energy
+        falls without bound: a Newton iterate moved a particle ten times that far),
+        ``"cycling"``, ``"no convergence"``, ``"singular"``.
     """
 
-    def __init__(self, message, particles, load_factor):
+    def __init__(self, message, particles, load_factor, reason="mechanism"):
         super().__init__(message)
         self.particles = np.asarray(particles, dtype=np.int64)
         self.load_factor = float(load_factor)
+        self.reason = str(reason)
 
 
 @dataclass(frozen=True, eq=False)
@@ -626,7 +632,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                 f"the load drives a mechanism: at {target:.3g} of the force, {len(moved)} particles "
                 f"(e.g. {', '.join(map(str, moved[:8]))}) move by up to {disp.max():.3g} mean diameters, beyond "
                 f"max_displacement={max_displacement:g} where the geometrically linear contact model "
-                "holds (under an oblique force the top row buckles)", moved[:50], lam)
+                "holds (under an oblique force the top row buckles)", moved[:50], lam, "displacement")
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
@@ -671,7 +677,7 @@ def _unstable(res, live_p, lam, first):
     raise PackingInstabilityError(
         f"no static state {where}: the increment failed ({reason}) even after halving it; the load drives a "
         f"mechanism of the contact network (e.g. the top row buckles) moving particles "
-        f"{', '.join(map(str, moved[:8]))}", moved[:50], lam)
+        f"{', '.join(map(str, moved[:8]))}", moved[:50], lam, reason)
 
 
 def _known_options(target, kwargs, what):

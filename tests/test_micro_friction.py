@@ -170,12 +170,14 @@ def test_rattlers_are_taken_out(pk):
     assert_balanced(sol, 20.0)
 
 
-def test_buckling_is_reported():
-    pk = micro.hexagonal_packing(9, 5, seed=1)
+@pytest.mark.parametrize("size, angle", [((9, 5), 0.0), ((20, 9), 15.0)])   # 15 deg: the paper's buckling
+def test_buckling_is_reported(size, angle):
+    pk = micro.hexagonal_packing(*size, seed=1)
     with pytest.raises(micro.PackingInstabilityError) as err:
-        micro.solve(pk, force=150.0, angle=0.0, increments=2)
+        micro.solve(pk, force=150.0, angle=angle, increments=5)
     moved = err.value.particles
     assert len(moved) and err.value.load_factor < 1.0
+    assert err.value.reason in ("displacement", "mechanism")
     top = pk.positions[:, 1].max()
     assert np.all(pk.positions[moved, 1] > top - 2.0)   # the top rows move
 
