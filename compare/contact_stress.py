@@ -404,6 +404,8 @@ def stress(points, contacts: Contacts, width=1.0, kernel="gaussian", *, cutoff=N
     """
     ker = as_kernel(kernel, width, cutoff)
     points = checks.finite_array("points", points, shape=(None, 2))
+    checks.instance("contacts", contacts, Contacts, "a compare.Contacts (compare.contact_stress.contacts(sol))")
+    checks.boolean("full", full)
     seg = _Segments(contacts, max_len=ker.cutoff)
     return _finish(_points_stress(seg, ker, points, workers), full, (points.shape[0],))
 
@@ -416,6 +418,8 @@ def stress_grid(x, z, contacts: Contacts, width=1.0, kernel="gaussian", *, cutof
     ker = as_kernel(kernel, width, cutoff)
     x = _increasing("x", x)
     z = _increasing("z", z)
+    checks.instance("contacts", contacts, Contacts, "a compare.Contacts (compare.contact_stress.contacts(sol))")
+    checks.boolean("full", full)
     seg = _Segments(contacts, max_len=ker.cutoff)
     return _finish(_grid_stress(seg, ker, x, z, workers), full, (len(z), len(x)))
 
@@ -542,7 +546,8 @@ def _network_and_forces(sol):
     tension = getattr(sol, "bond_forces", None)
     if net is None or tension is None:
         raise ValueError(
-            "the solution carries no forces: coarse_grain needs a micro solution with "
+            f"sol must be a micro solution (from micro.solve or micro.compress), got {type(sol).__name__}: "
+            "it carries no forces: coarse_grain needs a micro solution with "
             "sol.network and sol.bond_forces (from micro.solve or micro.compress)"
         )
     tension = np.asarray(tension, dtype=np.float64)

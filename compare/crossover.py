@@ -238,6 +238,7 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     K1 = checks.positive("K1", K1)
     K2 = checks.positive("K2", K2)
     aspect = checks.positive("aspect", aspect)
+    bulk, progress = checks.boolean("bulk", bulk), checks.boolean("progress", progress)
     checks.choice("walls", walls, ("roller", "clamped", "free"))
     checks.choice("continuum", continuum, ("series", "fe"))
     if continuum == "series" and walls != "roller":

@@ -324,7 +324,11 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
     message, stage, accuracy) and, with ``warn`` (the default), warned again to the
     caller; ``warn=False`` leaves the reporting to the caller (the command line writes
     them into its result files and prints them from there)."""
-    p = pairing
+    p = checks.instance("pairing", pairing, Pairing, "a compare.pipeline.Pairing (e.g. size_pairing(rows))")
+    if network is not None:
+        checks.instance("network", network, (micro.Network, micro.Packing), "a micro.Network or micro.Packing")
+    if on_stage is not None and not callable(on_stage):
+        raise ValueError(f"on_stage must be a function of the stage name, got {type(on_stage).__name__}")
     built, skipped, times, calls = [], [], {}, {}
     out = Paired(p)
     recorded = out.info.setdefault("warnings", [])

@@ -103,7 +103,7 @@ class OneSidedConvergenceError(RuntimeError):
     """The Newton iteration did not balance the one-sided energy within ``max_iterations``."""
 
 
-def check_supported(slab, force):
+def check_supported(slab, force=None):
     """Refuse the one-sided problems without a stable equilibrium (before meshing)."""
     if slab.gravity <= 0.0:
         raise ValueError(

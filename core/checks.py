@@ -13,6 +13,12 @@ from numbers import Integral, Real
 import numpy as np
 
 
+#: The largest force magnitude accepted (any force unit): solvers form squares of forces
+#: (norms, energies), which overflow beyond about 1e154 (a load of 1e300 left NaN in
+#: results); 1e100 keeps a wide margin and any physical scale.
+MAX_FORCE = 1e100
+
+
 def _is_real(value) -> bool:
     return isinstance(value, (Real, np.floating, np.integer)) and not isinstance(value, bool)
 
@@ -65,12 +71,49 @@ def choice(name: str, value, allowed) -> str:
     return value
 
 
+def boolean(name: str, value) -> bool:
+    """``True`` or ``False`` (also numpy's): a string such as ``"yes"`` or ``"no"`` is truthy
+    and would silently switch an option on."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def instance(name: str, value, types, what: str):
+    """``value`` if it is one of ``types``; else a ``ValueError`` naming ``name`` and
+    ``what`` was expected (``None`` or a string where a network is expected would
+    otherwise end in an AttributeError deep inside)."""
+    if not isinstance(value, types):
+        raise ValueError(f"{name} must be {what}, got {type(value).__name__}")
+    return value
+
+
+def _all_real(value) -> bool:
+    """Every element a real number (no strings, booleans, None, complex)."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "iuf":
+            return True
+        if value.dtype.kind != "O":
+            return False
+        return all(_all_real(v) for v in value.flat)
+    if isinstance(value, (list, tuple)):
+        return all(_all_real(v) for v in value)
+    return _is_real(value)
+
+
 def finite_array(name: str, value, *, shape=None, dtype=np.float64) -> np.ndarray:
-    """A float64 array with no NaN or infinity; ``shape`` may use ``None`` for any size."""
+    """A float64 array with no NaN or infinity; ``shape`` may use ``None`` for any size.
+
+    Only real numbers are coordinates: strings (``"0"``) and booleans (``[True]``), which
+    numpy would convert to floats, are refused.
+    """
+    if not _all_real(value):
+        raise ValueError(f"{name} must be an array of real numbers (not strings, booleans or None), "
+                         f"got {_short(value)}")
     try:
         arr = np.asarray(value, dtype=dtype)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of real numbers") from None
+        raise ValueError(f"{name} must be an array of real numbers (a rectangular one)") from None
     if shape is not None:
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
             want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
@@ -78,6 +121,11 @@ def finite_array(name: str, value, *, shape=None, dtype=np.float64) -> np.ndarra
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must contain only finite values")
     return arr
+
+
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def range_text(low, high, low_open=False, high_open=False, fmt="", unbounded="a real number") -> str:

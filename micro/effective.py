@@ -54,7 +54,7 @@ from scipy.spatial import ConvexHull, cKDTree
 from continuum import Material
 from core import checks
 
-from .lattice import ROW_SPACING, bond_keep_mask, triangular_lattice
+from .lattice import CUTOFF_TOLERANCE, ROW_SPACING, bond_keep_mask, triangular_lattice
 from .linsolve import factorize, resolve_method
 from .network import Network
 from .packing import Packing
@@ -127,7 +127,7 @@ def _periodic_closure(net: Network):
         pairs = cKDTree(pts, boxsize=box).query_pairs(1.0 + 1e-6, output_type="ndarray")
     else:
         pts = np.mod(pos - origin, box)
-        pairs = cKDTree(pts, boxsize=box).query_pairs(cutoff, output_type="ndarray")
+        pairs = cKDTree(pts, boxsize=box).query_pairs(cutoff + CUTOFF_TOLERANCE, output_type="ndarray")
     pairs = np.sort(pairs, axis=1)
     d = pos[pairs[:, 1]] - pos[pairs[:, 0]]
     d -= box * np.round(d / box)
@@ -254,6 +254,7 @@ def effective_moduli(net, *, boundary="auto", solver="auto", full_output=False):
         percolation the stiffness is only semi-definite and no ``Material`` exists: the
         error says so, and ``full_output`` is of no help; use :func:`stiffness_matrix`).
     """
+    full_output = checks.boolean("full_output", full_output)
     mat, info = _moduli(net, boundary, solver)
     # floppy networks keep only the regulariser's stiffness, DELTA of the springs'
     if np.linalg.eigvalsh(mat)[0] <= FLOPPY * np.linalg.eigvalsh(info["affine"])[-1]:

@@ -55,10 +55,12 @@ from __future__ import annotations
 import numpy as np
 
 from continuum import Floor, Material, Slab
+from continuum.one_sided import check_supported
 from core import checks
 
 from .boundary import WALL_KINDS, floor_model
 from .effective import effective_moduli
+from .network import Network
 from .lattice import ROW_SPACING
 from .packing import LEFT, RIGHT, Packing
 
@@ -193,8 +195,8 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     Raises ``ValueError`` for ``K1 = 0`` with the lattice moduli (no elastic continuum
     limit, see :meth:`continuum.Material.lattice`).
     """
-    if walls not in WALL_KINDS:
-        raise ValueError(f"walls must be one of {WALL_KINDS}; got {walls!r}")
+    checks.instance("net", net, (Network, Packing), "a micro.Network or micro.Packing")
+    checks.choice("walls", walls, WALL_KINDS)
     if isinstance(net, Packing):
         if not isinstance(moduli, Material) and moduli != "lattice":
             raise ValueError(f"moduli: a packing has the isotropic estimate ('lattice') or a given Material, "
@@ -236,8 +238,11 @@ def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=Fals
     g = body_force(checks.nonnegative("gravity", gravity))
     if material is None:
         material = Material.lattice(K1, K2, one_sided=bool(one_sided))
-    return Slab(width=width, height=height, material=material, floor=cf,
+    slab = Slab(width=width, height=height, material=material, floor=cf,
                 walls="roller" if walls == "mirror" else walls, gravity=g)
+    if material.one_sided:
+        check_supported(slab)  # the slab continuum.solve would refuse: refused here, by name
+    return slab
 
 
 def floor_share(net, x=None) -> np.ndarray:

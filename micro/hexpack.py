@@ -65,6 +65,8 @@ def hexagonal_packing(columns, rows, *, polydispersity=0.008, friction=0.94, wal
     kt = checks.nonnegative("kt", kt)
     gravity = checks.nonnegative("gravity", gravity)
     seed = checks.integer("seed", seed, low=0)
+    symmetric = checks.boolean("symmetric", symmetric)
+    settle = checks.boolean("settle", settle)
     if symmetric and columns % 2 == 0:
         raise ValueError(f"columns must be odd for a symmetric packing, got {columns}")
     lat = triangular_lattice(columns, rows)
