@@ -54,6 +54,9 @@ GAUSSIAN_CUTOFF = 3.0
 #: Allowed Gaussian truncation radii (in widths): below 1 the kernel is a disk-like
 #: blob, beyond 10 the truncation is below double precision anyway.
 GAUSSIAN_CUTOFF_RANGE = (1.0, 10.0)
+#: Allowed widths (length): the chord formulas hold ``w**4`` and ``1/w**2``, which stay
+#: normal floats inside this range (beyond it they overflow or lose all digits).
+WIDTH_RANGE = (1e-50, 1e50)
 
 
 @dataclass(frozen=True)
@@ -165,8 +168,8 @@ def kernel(name="gaussian", width=1.0, cutoff=None) -> Kernel:
     ----------
     name : {"gaussian", "lucy", "heaviside"}
     width : float
-        RMS radius ``w`` > 0 (length); see the module docstring for each kernel's
-        shape and the MercuryCG conversion.
+        RMS radius ``w`` (length), in ``[1e-50, 1e50]``; see the module docstring for each
+        kernel's shape and the MercuryCG conversion.
     cutoff : float, optional
         Gaussian only: truncation radius in units of ``width``, in [1, 10]
         (default 3).  Lucy and Heaviside have their own compact support.
@@ -178,7 +181,7 @@ def kernel(name="gaussian", width=1.0, cutoff=None) -> Kernel:
     if isinstance(name, Kernel):
         return name
     checks.choice("kernel", name, KERNELS)
-    w = checks.positive("width", width)
+    w = checks.real("width", width, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1])
     if name == "gaussian":
         lo, hi = GAUSSIAN_CUTOFF_RANGE
         k = GAUSSIAN_CUTOFF if cutoff is None else checks.real("cutoff", cutoff, low=lo, high=hi)

@@ -6,10 +6,17 @@ from dataclasses import dataclass
 from typing import Optional
 
 from core import checks
+from meshes.spec import LENGTH_RANGE as MESH_LENGTHS
 
 from .material import Material
 
 FLOOR_KINDS = ("rigid", "frictionless", "winkler", "substrate")
+
+
+#: Allowed lengths of a slab and a substrate (any unit): the mesh and the series form powers
+#: of the lengths, which stay normal floats inside this range (``Slab(1e-300, 1e-300)``
+#: divided by zero in the mesh estimate).
+LENGTH_RANGE = (1e-100, MESH_LENGTHS[1])
 
 
 @dataclass(frozen=True)
@@ -88,10 +95,11 @@ class Floor:
 
     @classmethod
     def substrate(cls, material, depth) -> "Floor":
-        """An elastic layer of ``material`` and thickness ``depth`` (> 0) on a rigid base."""
+        """An elastic layer of ``material`` and thickness ``depth`` (in ``[1e-100, 1e100]``) on a rigid base."""
         if not isinstance(material, Material):
             raise ValueError(f"material must be a continuum.Material, got {type(material).__name__}")
-        return cls("substrate", material=material, depth=checks.positive("depth", depth))
+        depth = checks.real("depth", depth, low=LENGTH_RANGE[0], high=LENGTH_RANGE[1])
+        return cls("substrate", material=material, depth=depth)
 
     def describe(self) -> str:
         if self.kind == "winkler" and self.scaled is not None:

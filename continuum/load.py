@@ -15,7 +15,7 @@ class PointForce:
     Parameters
     ----------
     magnitude : float
-        > 0 (force per unit thickness in plane strain).
+        In ``(0, 1e100]`` (force per unit thickness in plane strain).
     angle : float
         Degrees from the horizontal, in (0, 180): 90 pushes straight down, 60 pushes
         down and towards +x.
@@ -25,7 +25,8 @@ class PointForce:
     angle: float = 90.0
 
     def __post_init__(self):
-        object.__setattr__(self, "magnitude", checks.positive("magnitude", self.magnitude))
+        object.__setattr__(self, "magnitude", checks.real("magnitude", self.magnitude, low=0.0, high=checks.MAX_FORCE,
+                                                                 low_open=True))
         object.__setattr__(
             self, "angle", checks.real("angle", self.angle, low=0.0, high=180.0, low_open=True, high_open=True)
         )

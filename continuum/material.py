@@ -37,6 +37,10 @@ class NearSingularMaterialWarning(ModelWarning):
     """The stiffness is positive definite but close to singular."""
 
 
+#: The smallest K1/K2 of Material.lattice: below it C11 C22 - C12**2 is round-off.
+MIN_K1_RATIO = 1e-12
+
+
 @dataclass(frozen=True)
 class Material:
     """Plane-strain stiffness ``C11, C22, C12, C66`` and couplings ``C16, C26`` (module
@@ -205,7 +209,7 @@ class Material:
         Parameters
         ----------
         K1, K2 : float
-            Spring stiffnesses (force per unit extension), ``K1 > 0``, ``K2 > 0``.
+            Spring stiffnesses (force per unit extension), ``K2 > 0``, ``K1 >= 1e-12 K2``.
         one_sided : bool
             Springs carry no tension (default False: harmonic springs).
         """
@@ -217,6 +221,14 @@ class Material:
                 "the lattice stiffness is only semi-definite (C11*C22 = C12**2) and the "
                 "continuum problem is hyperbolic, so no elastic Green's function exists; "
                 "use a small positive K1 (K1/K2 >= 1e-4) to approach the limit"
+            )
+        if K1 < MIN_K1_RATIO * K2:
+            # C12**2/(C11 C22) = K2/(8 K1 + K2): within round-off of 1 the positive-definiteness
+            # test below would fail with a determinant of pure round-off, naming no parameter
+            raise ValueError(
+                f"K1 must be >= {MIN_K1_RATIO:g} * K2 = {MIN_K1_RATIO * K2:.3g} (got K1={K1:.3g}, K2={K2:.3g}): "
+                "nearer the isostatic limit K1 = 0 the lattice stiffness is semi-definite to round-off; "
+                "use K1/K2 >= 1e-4 to approach the limit"
             )
         if not isinstance(one_sided, (bool, np.bool_)):
             raise ValueError(f"one_sided must be True or False, got {one_sided!r}")

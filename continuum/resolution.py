@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from meshes import MeshSpec
+from meshes import MeshSizeError, MeshSpec
 from core import checks
 
 #: default sizes relative to the slab height at resolution 1 (calibrated by benchmarks/continuum.py)
@@ -57,6 +57,7 @@ def characteristic_roots(C: np.ndarray) -> np.ndarray:
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated)."""
     resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
+    given = (h_min, h_max)
     h = slab.height
     h_max = H_MAX[order] * h / resolution if h_max is None else checks.positive("h_max", h_max)
     h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.positive("h_min", h_min)
@@ -77,5 +78,12 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
     # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
     corner = 0.0 if slab.walls == "roller" else min(h_max, CORNER * H_MIN[order] * h / resolution)
-    return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
-                    substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner)
+    try:
+        return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
+                        substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner)
+    except MeshSizeError as err:
+        # name the knob the user turned: the sizes came from resolution unless given
+        knobs = [f"resolution={resolution:g}"] + [f"{k}={v:g}" for k, v in (("h_min", given[0]), ("h_max", given[1]))
+                                                  if v is not None]
+        raise MeshSizeError(f"{', '.join(knobs)} (order {order}, L/h = {slab.width / h:.3g}): {err}; "
+                            f"lower resolution", err.elements) from None

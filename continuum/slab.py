@@ -7,7 +7,7 @@ from typing import Optional
 
 from core import checks
 
-from .floor import Floor
+from .floor import LENGTH_RANGE, Floor
 from .material import Material
 
 WALLS = ("roller", "clamped", "free")
@@ -20,7 +20,7 @@ class Slab:
     Parameters
     ----------
     width, height : float
-        ``L`` and ``h``, > 0 (any length unit).
+        ``L`` and ``h``, in ``[1e-100, 1e100]`` (any length unit).
     material : Material
         Its plane-strain stiffness.
     floor : Floor
@@ -55,8 +55,9 @@ class Slab:
                 raise ValueError(f"body_force={body_force!r} and gravity={self.gravity!r}: both are the body force "
                                  "per unit area; give one of them")
             object.__setattr__(self, "gravity", body_force)
-        object.__setattr__(self, "width", checks.positive("width", self.width))
-        object.__setattr__(self, "height", checks.positive("height", self.height))
+        lo, hi = LENGTH_RANGE
+        object.__setattr__(self, "width", checks.real("width", self.width, low=lo, high=hi))
+        object.__setattr__(self, "height", checks.real("height", self.height, low=lo, high=hi))
         if not isinstance(self.material, Material):
             raise ValueError(f"material must be a continuum.Material, got {type(self.material).__name__}")
         if not isinstance(self.floor, Floor):

@@ -6,6 +6,6 @@
 
 from .session import gmsh_session
 from .slab_mesh import BOUNDARIES, REGIONS, SlabMesh, cache_info, clear_cache, slab_mesh
-from .spec import MeshSpec
+from .spec import MeshSizeError, MeshSpec
 
-__all__ = ["MeshSpec", "SlabMesh", "slab_mesh", "gmsh_session", "clear_cache", "cache_info", "BOUNDARIES", "REGIONS"]
+__all__ = ["MeshSpec", "MeshSizeError", "SlabMesh", "slab_mesh", "gmsh_session", "clear_cache", "cache_info", "BOUNDARIES", "REGIONS"]

@@ -10,6 +10,19 @@ from dataclasses import dataclass
 
 from core import checks
 
+#: Allowed lengths (any unit) of a slab, its substrate and its elements: the size estimate
+#: and gmsh form powers of them, which stay normal floats inside this range.
+LENGTH_RANGE = (1e-110, 1e100)
+
+
+class MeshSizeError(ValueError):
+    """The mesh asked for would have more than :attr:`MeshSpec.MAX_ELEMENTS` elements
+    (``elements``: the estimate); raised before gmsh runs."""
+
+    def __init__(self, message, elements):
+        super().__init__(message)
+        self.elements = elements
+
 
 @dataclass(frozen=True)
 class MeshSpec:
@@ -56,7 +69,8 @@ class MeshSpec:
 
     def __post_init__(self):
         for name in ("width", "height", "h_min", "h_max"):
-            object.__setattr__(self, name, checks.positive(name, getattr(self, name)))
+            object.__setattr__(self, name, checks.real(name, getattr(self, name), low=LENGTH_RANGE[0],
+                                                       high=LENGTH_RANGE[1]))
         object.__setattr__(self, "grading", checks.real("grading", self.grading, low=0.0, high=2.0, low_open=True))
         object.__setattr__(self, "substrate_depth", checks.nonnegative("substrate_depth", self.substrate_depth))
         object.__setattr__(self, "fan_slope", checks.nonnegative("fan_slope", self.fan_slope))
@@ -79,10 +93,9 @@ class MeshSpec:
                 object.__setattr__(self, "h_min", self.h_max)
         est = self.estimated_elements()
         if est > self.MAX_ELEMENTS:
-            raise ValueError(
+            raise MeshSizeError(
                 f"the mesh would have about {est:.3g} elements (> {self.MAX_ELEMENTS:g}): "
-                "increase h_min/h_max or grading"
-            )
+                "increase h_min/h_max or grading", est)
 
     def estimated_elements(self) -> float:
         """A cheap upper-ish estimate of the element count (for validation)."""

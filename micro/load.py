@@ -12,7 +12,7 @@ from core import checks
 def point_force(magnitude: float, angle: float) -> np.ndarray:
     """``(fx, fz)`` of a force of ``magnitude`` at ``angle`` degrees from the horizontal;
     90 pushes straight down (``fz = -magnitude``), 60 pushes down and towards ``+x``."""
-    magnitude = checks.nonnegative("force", magnitude)
+    magnitude = checks.real("force", magnitude, low=0.0, high=checks.MAX_FORCE)
     angle = checks.real("angle", angle, low=0.0, high=180.0)
     fx = 0.0 if angle == 90.0 else magnitude * math.cos(math.radians(angle))  # exact 0: symmetry
     return np.array([fx, -magnitude * math.sin(math.radians(angle))])

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from continuum.floor import LENGTH_RANGE
 from core import checks
 from micro.lattice import ROW_SPACING  # noqa: F401  (re-exported by slab.scene; defined once, in micro)
 
@@ -97,8 +98,8 @@ SCHEMA: dict[str, dict[str, F]] = {
         "outputs": F("choices", None, required=True, choices=OUTPUTS),
     },
     "slab": {
-        "width": F("float", None, low=0.0, low_open=True),
-        "height": F("float", None, low=0.0, low_open=True),
+        "width": F("float", None, low=LENGTH_RANGE[0], high=LENGTH_RANGE[1]),
+        "height": F("float", None, low=LENGTH_RANGE[0], high=LENGTH_RANGE[1]),
         "walls": F("choice", "roller", choices=("roller", "clamped", "free")),
     },
     "material": MATERIAL,
@@ -108,13 +109,13 @@ SCHEMA: dict[str, dict[str, F]] = {
         "kt": F("float", None, low=0.0),
         # winkler: kn, kt are the dimensionless kn h / C22, kt h / C66 (the springs follow the slab)
         "scaled": F("bool", False),
-        "depth": F("float", None, low=0.0, low_open=True),
+        "depth": F("float", None, low=LENGTH_RANGE[0], high=LENGTH_RANGE[1]),
         "material": F("table"),
     },
     "load": {
         "kind": F("choice", "point", choices=("point", "compression")),
         "strain": F("float", None, low=0.0, high=1.0, low_open=True, high_open=True),
-        "magnitude": F("float", 1.0, low=0.0, low_open=True),
+        "magnitude": F("float", 1.0, low=0.0, high=checks.MAX_FORCE, low_open=True),
         "angle": F("float", 90.0, low=0.0, high=180.0, low_open=True, high_open=True),
         "gravity": F("float", 0.0, low=0.0),
     },
