@@ -110,10 +110,17 @@ class Distance:
 
 
 def relative_l2(a, b, weights=None) -> float:
-    """``sqrt(sum w (a - b)**2 / sum w b**2)`` (NaN when ``b`` vanishes)."""
+    """``sqrt(sum w (a - b)**2 / sum w b**2)`` (NaN when ``b`` vanishes: not available).
+
+    Scale free: both are divided by their largest magnitude first, so that the squares
+    neither overflow (a load of 1e300) nor underflow."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     w = np.ones_like(b) if weights is None else np.asarray(weights, dtype=np.float64)
+    scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
+    if not 0.0 < scale < np.inf:
+        return float("nan")
+    a, b = a / scale, b / scale
     den = float(np.sum(w * b**2))
     return float(np.sqrt(np.sum(w * (a - b) ** 2) / den)) if den > 0 else float("nan")
 
@@ -234,8 +241,6 @@ def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distanc
     s_cont = np.full(s_micro.shape, np.nan)
     s_cont[inside] = np.asarray(continuum.stress(np.column_stack([X[inside], Z[inside]])), dtype=np.float64)
     w = W[inside][:, None] * FROBENIUS
-    num = float(np.sum(w * (s_micro[inside] - s_cont[inside]) ** 2))
-    den = float(np.sum(w * s_cont[inside] ** 2))
     s_micro[~inside] = np.nan
-    value = math.sqrt(num / den) if den > 0 else float("nan")
+    value = relative_l2(s_micro[inside], s_cont[inside], w)
     return Distance("err_bulk", value, dict(x=x, z=z, weight=W, micro=s_micro, continuum=s_cont), info)

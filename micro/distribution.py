@@ -15,8 +15,13 @@ class ForceDistribution:
     over the tail ``f/<f> >= tail_from`` (bins with at least ``min_count`` entries).
 
     ``tail_range`` is the span of bin centres used; ``slope_error`` its standard error
-    (Poisson weights).  ``tensile_fraction`` is the fraction of nonzero forces that are
-    tensile."""
+    (Poisson weights); ``tail_bins`` the number of bins fitted.  ``tensile_fraction`` is
+    the fraction of nonzero forces that are tensile.
+
+    Not available: with fewer than 3 tail bins of ``min_count`` forces (a small system:
+    ``force_distribution([1, 2, 3])``) there is no fit; then ``tail_bins`` is 0 and
+    ``slope``, ``intercept``, ``slope_error`` and ``tail_range`` are NaN (the histogram is
+    still there)."""
 
     centres: np.ndarray
     density: np.ndarray
@@ -28,6 +33,7 @@ class ForceDistribution:
     tail_range: tuple
     tensile_fraction: float
     n_forces: int
+    tail_bins: int = 0
 
 
 def _systems(forces):
@@ -87,7 +93,8 @@ def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, no
     centres = 0.5 * (edges[1:] + edges[:-1])
     density = counts / (counts.sum() * bin_width)
     use = (centres >= tail_from) & (counts >= min_count)
-    if use.sum() >= 3:
+    n_tail = int(use.sum())
+    if n_tail >= 3:
         # weighted least squares on log P, weights = counts (var of log count ~ 1/count)
         w = counts[use].astype(float)
         A = np.column_stack([np.ones(use.sum()), centres[use]])
@@ -98,7 +105,9 @@ def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, no
         slope, intercept, err = float(coef[1]), float(coef[0]), float(np.sqrt(cov[1, 1]))
         rng = (float(centres[use].min()), float(centres[use].max()))
     else:
+        # not available (class docstring): too few tail bins for a fit
+        n_tail = 0
         slope = intercept = err = float("nan")
         rng = (float("nan"), float("nan"))
     return ForceDistribution(centres, density, counts, mean, slope, intercept, err, rng,
-                             float(np.mean(allf > 0)), int(allf.size))
+                             float(np.mean(allf > 0)), int(allf.size), n_tail)

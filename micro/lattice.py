@@ -58,6 +58,10 @@ DISORDER_KINDS = ("uniform", "sign", "gaussian", "radial")
 #: Largest cutoff: below the next-nearest-neighbour distance sqrt(3) minus twice the
 #: largest displacement of half a diameter... kept simply below sqrt(3).
 MAX_CUTOFF = 1.7
+#: Distances within this (diameters) of ``cutoff`` count as at the cutoff: the lattice
+#: spacing computed from ``sqrt(3)/2`` rows is 1 only to round-off, and a perfect lattice
+#: with ``cutoff=1.0`` lost a quarter of its bonds to it.
+CUTOFF_TOLERANCE = 1e-9
 
 #: the most particles a network or packing is built with (``columns * rows``): a network
 #: takes a few hundred bytes per particle, so 10^8 is tens of GB; beyond it numpy would
@@ -135,7 +139,8 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
         Displacement amplitude ``a`` in diameters, ``0 <= a < 0.5``.
     cutoff : float or None
         If given (``0 < cutoff <= 1.7``), connect particles whose displaced centres are
-        closer than ``cutoff``; otherwise keep the perfect lattice's bonds.
+        at most ``cutoff`` apart (to 1e-9 d: at ``cutoff=1`` a perfect lattice keeps every
+        bond); otherwise keep the perfect lattice's bonds.
     seed : int, numpy Generator or None
         Seed of the random displacements.
     disorder_kind : {"uniform", "sign", "gaussian", "radial"}
@@ -171,7 +176,7 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
     if cutoff is None:
         bonds = _lattice_bonds(lattice, row)
     else:
-        bonds = np.sort(cKDTree(positions).query_pairs(cutoff, output_type="ndarray"), axis=1)
+        bonds = np.sort(cKDTree(positions).query_pairs(cutoff + CUTOFF_TOLERANCE, output_type="ndarray"), axis=1)
         if len(bonds) == 0:
             raise ValueError(
                 f"cutoff={cutoff!r} connects no pair of particles (nearest distances are about 1); "

@@ -80,11 +80,16 @@ VARIABLES = {
     "warnings": ("1", "model warnings of the point, 'Category: message' each, joined by ' | '"),
     "timing_wall_s": ("s", "wall-clock time of the point"),
 }
-#: ``name: comment`` of the variables that may hold NaN, and what it means there.
-COMMENTS = {
+#: What a NaN means in the variables that may hold one (each NaN is "not available"); a
+#: variable holding NaN gets this as its ``comment`` attribute when it is written.
+NOT_AVAILABLE = {
     "continuum_stress": "NaN at the load point (0, h), where the continuum stress is singular (~1/r): "
                         "not available there",
+    "micro_stress": "NaN where the grid point lies outside the network (not available)",
+    **{name: "NaN: not available (the continuum reference vanishes on the points compared, or no point is "
+             "left to compare: the slab is smaller than the kernel's reach)" for name in DESCRIPTIONS},
 }
+NOT_AVAILABLE_DEFAULT = "NaN: not available (not computed for this point)"
 #: Prefixes whose variables are timings.
 TIMING_PREFIXES = ("time_", "t_")
 #: Variables that hold counts or flags and are stored as integers.
@@ -136,7 +141,9 @@ def _key_units(key: str) -> str:
 
 def annotate(ds):
     """A copy of ``ds`` with ``units`` and ``long_name`` on every variable that lacks
-    them, count variables as integers, and the units convention in the attributes."""
+    them, a ``comment`` saying what its NaNs mean on every variable that holds some
+    (:data:`NOT_AVAILABLE`), count variables as integers, and the units convention in the
+    attributes."""
     ds = ds.copy()
     for name in list(ds.variables):
         var = ds.variables[name]
@@ -146,11 +153,13 @@ def annotate(ds):
                     and np.all(np.abs(vals) < 2**31):
                 ds[name] = var.astype("i4") if name not in ds.coords else var
         meta = describe(str(name))
-        if str(name) in COMMENTS and ds.variables[name].dtype.kind == "f" and np.isnan(ds.variables[name].values).any():
-            meta["comment"] = COMMENTS[str(name)]
         attrs = dict(ds.variables[name].attrs)
         for k, v in meta.items():
             attrs.setdefault(k, v)
+        vals = ds.variables[name].values
+        if vals.dtype.kind == "f" and np.isnan(vals).any():
+            # a NaN is never a number: say what it stands for, in the file
+            attrs.setdefault("comment", NOT_AVAILABLE.get(str(name), NOT_AVAILABLE_DEFAULT))
         ds[name].attrs = attrs
     ds.attrs.setdefault("units_convention", UNITS_CONVENTION)
     return ds
