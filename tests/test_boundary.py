@@ -1,0 +1,164 @@
+"""The public boundary (issue 13, item 3): every case found by fuzzing the entry points
+(``benchmarks/fuzz_boundary.py``) is refused with a ``ValueError`` that names the parameter,
+or answered right.  Before the fix each of these ended in an AttributeError, TypeError,
+OverflowError, ZeroDivisionError or MemoryError from deep inside, a misleading error, a
+silent NaN, or a string or boolean taken for a number.
+"""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+import compare
+import micro
+from compare import contact_stress, force_chains, measures, pipeline
+from continuum import Floor, Material, PointForce, Slab, series, solve
+from core import checks
+from micro.distribution import force_distribution
+
+
+@functools.cache
+def _net():
+    return micro.triangular_lattice(11, 6)
+
+
+@functools.cache
+def _msol():
+    return micro.solve(_net())
+
+
+def _slab(**kw):
+    return Slab(4.0, 1.0, Material.lattice(1.0, 1.0), **kw)
+
+
+@functools.cache
+def _csol():
+    return solve(_slab(), PointForce(), order=1, resolution=0.5)
+
+
+@functools.cache
+def _packing():
+    return micro.hexagonal_packing(11, 5)
+
+
+# (id, call, word the message must name); each raised something else or nothing before
+REFUSED = [
+    # strings and booleans are not coordinates (numpy converts both to floats)
+    ("fe floor_stress string", lambda: _csol().floor_stress("0"), "x"),
+    ("fe floor_stress bool", lambda: _csol().floor_stress([True]), "x"),
+    ("fe floor_stress mixed bool", lambda: _csol().floor_stress([0.5, True]), "x"),
+    ("fe stress string", lambda: _csol().stress([["0", "1"]]), "points"),
+    ("fe stress bool", lambda: _csol().stress(np.array([[True, False]])), "points"),
+    ("series floor_stress string", lambda: series.floor_stress(_slab(), PointForce(), "0"), "x"),
+    ("series floor_stress bool", lambda: series.floor_stress(_slab(), PointForce(), [True]), "x"),
+    ("coarse_grain points bool", lambda: compare.coarse_grain(_msol(), [[True, False]]), "points"),
+    ("coarse_grain points None", lambda: compare.coarse_grain(_msol(), [[None, 1.0]]), "points"),
+    # None or a string where a network, a solution, contacts or a pairing is expected
+    ("coarse_grain sol None", lambda: compare.coarse_grain(None, [[0.0, 1.0]]), "sol must be"),
+    ("floor_stress sol None", lambda: compare.floor_stress(None, [0.0]), "sol must be"),
+    ("equivalent_slab None", lambda: micro.equivalent_slab(None), "net must be"),
+    ("stress contacts None", lambda: contact_stress.stress([[0.0, 1.0]], None), "contacts must be"),
+    ("stress_grid contacts str", lambda: contact_stress.stress_grid([0.0, 1.0], [0.0, 1.0], "abc"),
+     "contacts must be"),
+    ("pipeline.run str", lambda: pipeline.run("abc"), "pairing must be"),
+    ("pipeline.run network str", lambda: pipeline.run(pipeline.size_pairing(4), network="abc"), "network must be"),
+    # a packing without weight or lid has no resting state (was: PackingInstabilityError)
+    ("packing without gravity", lambda: micro.solve(_packing(), force=1.0, gravity=0.0), "gravity must be > 0"),
+    # the one-sided continuum needs gravity: refused where the slab is made, not by solve
+    ("one-sided equivalent slab g=0", lambda: micro.equivalent_slab(_net(), one_sided=True), "gravity must be > 0"),
+    ("one-sided equivalent slab free walls",
+     lambda: micro.equivalent_slab(_net(), walls="free", one_sided=True, gravity=1.0), "walls must be"),
+    # kernel widths whose powers overflow (OverflowError) or vanish (NaN)
+    ("kernel width 1e160", lambda: compare.kernel("gaussian", width=1e160), "width must be in"),
+    ("kernel width 1e-160", lambda: compare.kernel("lucy", width=1e-160), "width must be in"),
+    ("coarse_grain width 1e160", lambda: compare.coarse_grain(_msol(), [[0.0, 1.0]], width=1e160), "width"),
+    ("floor_stress width 1e-160", lambda: compare.floor_stress(_msol(), [0.0, 0.5], width=1e-160), "width"),
+    # lengths whose powers underflow (ZeroDivisionError in the mesh estimate)
+    ("Slab 1e-300", lambda: Slab(1e-300, 1e-300, Material.lattice(1.0, 1.0)), "width must be in"),
+    ("Slab height 1e300", lambda: Slab(1.0, 1e300, Material.lattice(1.0, 1.0)), "height must be in"),
+    ("substrate depth 1e-300", lambda: Floor.substrate(Material.lattice(1.0, 1.0), 1e-300), "depth must be in"),
+    # forces whose squares overflow (NaN in result.nc)
+    ("PointForce 1e300", lambda: PointForce(1e300), "magnitude must be in"),
+    ("micro force 1e300", lambda: micro.solve(_net(), force=1e300), "force must be in"),
+    # sizes checked before allocating
+    ("lattice 1e12 columns", lambda: micro.triangular_lattice(10**12, 4), "columns * rows"),
+    # booleans that are not booleans ('yes' is truthy)
+    ("coarse_grain full='yes'", lambda: compare.coarse_grain(_msol(), [[0.0, 1.0]], full="yes"), "full must be"),
+    ("effective_moduli full_output=1", lambda: micro.effective_moduli(_net(), full_output=1), "full_output must be"),
+    ("crossover progress='no'", lambda: compare.crossover.run(rows=[4], progress="no"), "progress must be"),
+    ("hexagonal_packing settle='no'", lambda: micro.hexagonal_packing(11, 5, settle="no"), "settle must be"),
+    # messages that named no parameter
+    ("Material.lattice K1 1e-300", lambda: Material.lattice(1e-300, 1.0), "K1 must be >="),
+    ("resolution 1e3", lambda: solve(_slab(), PointForce(), order=1, resolution=1e3), "resolution=1000"),
+]
+
+
+@pytest.mark.parametrize("call, word", [pytest.param(c, w, id=i) for i, c, w in REFUSED])
+def test_refused_by_name(call, word):
+    with pytest.raises(ValueError) as err:
+        call()
+    assert word in str(err.value)
+
+
+def test_boolean_and_real_helpers():
+    assert checks.boolean("flag", np.bool_(True)) is True
+    for bad in ("yes", 1, None, [True]):
+        with pytest.raises(ValueError, match="flag must be True or False"):
+            checks.boolean("flag", bad)
+    # numeric arrays of any real dtype pass, object arrays of numbers too
+    for good in ([1, 2.5], np.arange(3), np.array([1.0, 2], dtype=object), np.float32([1.5])):
+        assert checks.finite_array("x", good).dtype == np.float64
+    for bad in ("1", [1, "2"], [[1.0, True]], np.array([True]), [1 + 2j], None):
+        with pytest.raises(ValueError, match="x must be an array of real numbers"):
+            checks.finite_array("x", bad)
+
+
+# ---------------------------------------------------------------- answered right instead
+def test_cutoff_one_keeps_every_bond_of_a_perfect_lattice():
+    # distances computed from sqrt(3)/2 rows are 1 only to round-off: 24 % of the bonds
+    # of triangular_lattice(21, 12, cutoff=1.0) were lost
+    perfect = micro.triangular_lattice(21, 12)
+    cut = micro.triangular_lattice(21, 12, cutoff=1.0)
+    assert cut.n_bonds == perfect.n_bonds
+    assert np.array_equal(np.sort(cut.bonds, axis=1), np.sort(perfect.bonds, axis=1))
+    # and the cutoff still cuts: just below the spacing no bond survives
+    with pytest.raises(ValueError, match="connects no pair"):
+        micro.triangular_lattice(21, 12, cutoff=0.999)
+
+
+def test_force_distribution_without_a_tail_says_so():
+    # slope was a bare NaN; now the fit is marked as not available
+    d = force_distribution([1.0, 2.0, 3.0])
+    assert d.tail_bins == 0 and math.isnan(d.slope) and math.isnan(d.slope_error)
+    assert np.isclose(np.sum(d.density) * 0.1, 1.0)  # the histogram is still there
+    rng = np.random.default_rng(0)
+    e = force_distribution(-rng.exponential(1.0, 20000))
+    assert e.tail_bins >= 3 and abs(e.slope + 1.0) < 0.1
+
+
+def test_relative_l2_is_scale_free():
+    # a load of 1e300 overflowed the squares: err_floor and err_bulk were NaN in result.nc
+    rng = np.random.default_rng(1)
+    a, b, w = rng.normal(size=50), rng.normal(size=50), rng.uniform(size=50)
+    ref = measures.relative_l2(a, b, w)
+    for s in (1e-300, 1e300):
+        assert measures.relative_l2(s * a, s * b, w) == pytest.approx(ref, rel=1e-14)
+    assert math.isnan(measures.relative_l2(a, np.zeros(50)))  # documented: not available
+
+
+def test_nan_in_written_files_is_marked(tmp_path):
+    # the NaN at the load point in continuum_stress carried no attribute saying so
+    import xarray as xr
+
+    from slab.study import write_atomic
+
+    ds = xr.Dataset({"continuum_stress": (("gz", "gx"), np.array([[1.0, np.nan]])),
+                     "err_bulk": ((), np.nan), "err_floor": ((), 0.1), "other": ((), np.nan)})
+    write_atomic(ds, tmp_path / "r.nc")
+    back = xr.open_dataset(tmp_path / "r.nc")
+    assert "singular" in back.continuum_stress.attrs["comment"]
+    assert "not available" in back.err_bulk.attrs["comment"]
+    assert "not available" in back.other.attrs["comment"]
+    assert "comment" not in back.err_floor.attrs  # no NaN, no comment
