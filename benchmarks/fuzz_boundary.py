@@ -31,7 +31,6 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 SETUP = """
 import math, numpy as np
@@ -39,6 +38,8 @@ import continuum, micro, compare
 from continuum import Material, Floor, Slab, PointForce, solve, series
 from micro.distribution import force_distribution
 from compare import force_chains, pipeline, crossover, overlay, measures, ensemble, contact_stress
+import meshes
+from slab import scene as slab_scene, study as slab_study
 def net(): return micro.triangular_lattice(11, 6)
 def msol(): return micro.solve(net())
 def slab(**kw): return Slab(4.0, 1.0, Material.lattice(1.0, 1.0), **kw)
@@ -86,32 +87,278 @@ CASES = [
 ]
 
 
-def _run_case(code: str, timeout: float, mem_gb: float) -> dict:
-    prog = SETUP + "\n" + f"""
+_PRELUDE = """
 import json, sys, traceback, warnings
 warnings.simplefilter("ignore")
 def _finite(v, depth=0):
     if depth > 3: return True
     if isinstance(v, (str, bytes)): return True
-    if isinstance(v, (float, int, np.floating, np.integer)): return bool(np.isfinite(v))
+    if isinstance(v, int): return True
+    if isinstance(v, (float, np.floating, np.integer)): return bool(np.isfinite(v))
     if isinstance(v, np.ndarray):
         return not np.issubdtype(v.dtype, np.number) or bool(np.all(np.isfinite(v)))
     if isinstance(v, (tuple, list)): return all(_finite(e, depth + 1) for e in v)
     if isinstance(v, dict): return all(_finite(e, depth + 1) for e in v.values())
     return True
-try:
-    r = None
-    exec(compile({code!r}, "<case>", "exec"))
-    out = {{"kind": "ok" if _finite(r) else "nan", "message": repr(r)[:200]}}
-except ValueError as e:
-    out = {{"kind": "ValueError", "type": type(e).__name__, "message": str(e)}}
-except Exception as e:
-    tb = traceback.extract_tb(e.__traceback__)[-1]
-    out = {{"kind": "CRASH", "type": type(e).__name__, "message": str(e)[:300],
-           "where": f"{{tb.filename.split('/')[-2:]}}:{{tb.lineno}}"}}
-print("@@" + json.dumps(out))
+def _outcome(code, env):
+    try:
+        exec(compile(code, "<case>", "exec"), env)
+        r = env.get("r")
+        return {"kind": "ok" if _finite(r) else "nan", "message": repr(r)[:200]}
+    except ValueError as e:
+        return {"kind": "ValueError", "type": type(e).__name__, "message": str(e)}
+    except Exception as e:
+        tb = traceback.extract_tb(e.__traceback__)[-1]
+        return {"kind": "CRASH", "type": type(e).__name__, "message": str(e)[:300],
+                "where": f"{'/'.join(tb.filename.split('/')[-2:])}:{tb.lineno}"}
 """
-    # results are in the last expression assigned to r: wrap bare expressions
+
+
+FIXTURES = """
+_NET, _MSOL, _CSOL, _PK = net(), msol(), csol(), pk()
+net, msol, csol, pk = (lambda: _NET), (lambda: _MSOL), (lambda: _CSOL), (lambda: _PK)
+"""
+
+#: bad values per kind of parameter; those marked * are not of the parameter's type and must
+#: never be accepted (``accepted!``)
+BAD = {
+    "real": ["*'1'", "*True", "*None", "*[1.0]", "*1j", "float('nan')", "float('inf')", "-1.0", "0.0",
+             "1e300", "1e-300"],
+    "int": ["*'3'", "*True", "*None", "*2.5", "*float('nan')", "-1", "0", "10**20"],
+    "array": ["*'0'", "*[True]", "*None", "[float('nan')]", "[[[0.0]]]", "[]", "[1e300]"],
+    "points": ["*'0'", "*[[True, 0.0]]", "*None", "[[float('nan'), 0]]", "[0.0, 1.0]", "[[0.0, 1.0, 2.0]]",
+               "[[1e300, 0]]", "np.zeros((0, 2))"],
+    "choice": ["*'nope'", "*None", "*1", "*['rigid']", "*''"],
+    "bool": ["*'yes'", "*None", "*1", "*'False'"],
+    "obj": ["*None", "*'abc'", "*1.0", "*[]"],
+    "seed": ["*'a'", "-1", "*2.5", "*True", "10**30"],
+}
+
+#: (callee, {parameter: (baseline, kind)}): one case per parameter and bad value, the
+#: others at their baseline (keyword arguments throughout)
+SPECS = [
+    ("Material.isotropic", {"E": ("1.0", "real"), "nu": ("0.3", "real")}),
+    ("Material.orthotropic", {"C11": ("2.0", "real"), "C22": ("2.0", "real"), "C12": ("0.5", "real"),
+                              "C66": ("1.0", "real")}),
+    ("Material.lattice", {"K1": ("1.0", "real"), "K2": ("1.0", "real"), "one_sided": ("False", "bool")}),
+    ("Material.anisotropic", {"C11": ("2.0", "real"), "C22": ("2.0", "real"), "C12": ("0.5", "real"),
+                              "C66": ("1.0", "real"), "C16": ("0.1", "real"), "C26": ("0.1", "real")}),
+    ("Material.from_matrix", {"C": ("np.diag([2.0, 2.0, 1.0])", "array")}),
+    ("Material.lattice(1, 1).rotated", {"theta": ("30.0", "real")}),
+    ("Floor.winkler", {"kn": ("1.0", "real"), "kt": ("1.0", "real")}),
+    ("Floor.winkler_scaled", {"kn_scaled": ("1.0", "real"), "kt_scaled": ("1.0", "real")}),
+    ("Floor.substrate", {"material": ("Material.lattice(1, 1)", "obj"), "depth": ("0.5", "real")}),
+    ("Slab", {"width": ("4.0", "real"), "height": ("1.0", "real"), "material": ("Material.lattice(1, 1)", "obj"),
+              "floor": ("Floor.rigid()", "obj"), "walls": ("'roller'", "choice"), "gravity": ("0.0", "real")}),
+    ("PointForce", {"magnitude": ("1.0", "real"), "angle": ("90.0", "real")}),
+    ("solve", {"slab": ("slab()", "obj"), "force": ("PointForce()", "obj"), "order": ("1", "int"),
+               "resolution": ("0.5", "real"), "h_min": ("None", "real"), "h_max": ("None", "real"),
+               "grading": ("None", "real"), "formulation": ("'auto'", "choice"), "solver": ("'auto'", "choice"),
+               "max_dofs": ("None", "int")}),
+    ("solve", {"slab": ("slab()", "obj"), "rtol": ("0.05", "real")}),
+    ("csol().floor_stress", {"x": ("[0.0, 0.5]", "array")}),
+    ("csol().floor_displacement", {"x": ("[0.0, 0.5]", "array")}),
+    ("csol().stress", {"points": ("[[0.0, 0.5]]", "points")}),
+    ("csol().displacement", {"points": ("[[0.0, 0.5]]", "points")}),
+    ("series.floor_stress", {"slab": ("slab()", "obj"), "force": ("PointForce()", "obj"),
+                             "x": ("[0.0, 0.5]", "array"), "rtol": ("1e-12", "real"), "n_modes": ("None", "int")}),
+    ("series.stress", {"slab": ("slab()", "obj"), "force": ("PointForce()", "obj"), "points": ("[[0.0, 0.5]]", "points")}),
+    ("series.displacement", {"slab": ("slab()", "obj"), "force": ("PointForce()", "obj"),
+                             "points": ("[[0.0, 0.5]]", "points")}),
+    ("micro.triangular_lattice", {"columns": ("11", "int"), "rows": ("6", "int"), "K1": ("1.0", "real"),
+                                  "K2": ("1.0", "real"), "disorder": ("0.1", "real"), "cutoff": ("1.1", "real"),
+                                  "seed": ("1", "seed"), "disorder_kind": ("'uniform'", "choice"),
+                                  "layout": ("'symmetric'", "choice")}),
+    ("micro.slab_lattice", {"rows": ("6", "int"), "aspect": ("2.0", "real")}),
+    ("micro.columns_for", {"rows": ("6", "int"), "aspect": ("2.0", "real")}),
+    ("micro.dilution", {"net": ("net()", "obj")}),
+    ("micro.dilute_bonds", {"net": ("net()", "obj"), "keep": ("0.9", "real"), "seed": ("0", "seed")}),
+    ("micro.solve", {"net": ("net()", "obj"), "force": ("1.0", "real"), "angle": ("90.0", "real"),
+                     "floor": ("'rigid'", "choice"), "walls": ("'roller'", "choice"),
+                     "one_sided": ("False", "bool"), "gravity": ("0.0", "real"), "top_force": ("0.0", "real")}),
+    ("micro.solve", {"net": ("net()", "obj"), "one_sided": ("True", "bool"), "gravity": ("0.1", "real"),
+                     "force": ("1.0", "real")}),
+    ("micro.solve", {"net": ("pk()", "obj"), "force": ("1.0", "real"), "angle": ("60.0", "real"),
+                     "gravity": ("1.0", "real"), "top_force": ("0.0", "real"), "floor": ("'rigid'", "choice"),
+                     "walls": ("'roller'", "choice")}),
+    ("micro.compress", {"net": ("net()", "obj"), "strain": ("0.01", "real"), "solver": ("'auto'", "choice")}),
+    ("msol().floor_forces", {}),
+    ("micro.series.floor_forces", {"columns": ("11", "int"), "rows": ("6", "int"), "K1": ("1.0", "real"),
+                                   "K2": ("1.0", "real"), "floor": ("'rigid'", "choice"), "force": ("1.0", "real"),
+                                   "angle": ("90.0", "real")}),
+    ("micro.deposit", {"columns": ("4", "int"), "rows": ("2", "int"), "polydispersity": ("0.0", "real"),
+                       "friction": ("0.0", "real"), "wall_friction": ("0.0", "real"), "kn": ("6000.0", "real"),
+                       "kt": ("3000.0", "real"), "seed": ("1", "seed"), "max_steps": ("1", "int")}),
+    ("micro.compress_packing", {"columns": ("4", "int"), "rows": ("2", "int"), "pressure": ("6.0", "real"),
+                                "max_steps": ("1", "int")}),
+    ("micro.effective_moduli", {"net": ("net()", "obj"), "boundary": ("'auto'", "choice"),
+                                "solver": ("'auto'", "choice"), "full_output": ("False", "bool")}),
+    ("micro.equivalent_slab", {"net": ("net()", "obj"), "floor": ("'rigid'", "choice"),
+                               "walls": ("'roller'", "choice"), "one_sided": ("False", "bool"),
+                               "gravity": ("0.0", "real"), "moduli": ("'lattice'", "choice")}),
+    ("micro.hexagonal_packing", {"columns": ("11", "int"), "rows": ("5", "int"), "polydispersity": ("0.008", "real"),
+                                 "friction": ("0.94", "real"), "overlap": ("1e-3", "real"), "gravity": ("1.0", "real"),
+                                 "seed": ("0", "seed"), "symmetric": ("False", "bool"), "settle": ("False", "bool")}),
+    ("micro.ensemble_moduli", {"seeds": ("[0, 1]", "array"), "columns": ("11", "int"), "rows": ("6", "int"),
+                               "disorder": ("0.05", "real")}),
+    ("micro.resting_state", {"pk": ("pk()", "obj")}),
+    ("force_distribution", {"forces": ("msol().bond_forces", "array"), "bin_width": ("0.1", "real"),
+                            "tail_from": ("2.0", "real"), "min_count": ("10", "int"),
+                            "normalise": ("'ensemble'", "choice")}),
+    ("compare.coarse_grain", {"sol": ("msol()", "obj"), "points": ("[[0.0, 2.0]]", "points"),
+                              "width": ("1.0", "real"), "kernel": ("'gaussian'", "choice"),
+                              "cutoff": ("None", "real"), "load_at": ("'centre'", "choice"), "full": ("False", "bool")}),
+    ("compare.coarse_grain_grid", {"sol": ("msol()", "obj"), "x": ("[0.0, 1.0]", "array"),
+                                   "z": ("[1.0, 2.0]", "array"), "width": ("1.0", "real")}),
+    ("compare.floor_stress", {"sol": ("msol()", "obj"), "x": ("[0.0, 0.5]", "array"), "width": ("1.0", "real"),
+                              "kernel": ("'gaussian'", "choice"), "cutoff": ("None", "real")}),
+    ("compare.kernel", {"name": ("'gaussian'", "choice"), "width": ("1.0", "real"), "cutoff": ("None", "real")}),
+    ("compare.kernel('lucy').chord", {"A": ("[-0.5]", "array"), "B": ("[0.5]", "array"), "q2": ("[0.1]", "array")}),
+    ("contact_stress.stress_line", {"start": ("[0.0, 1.0]", "array"), "end": ("[0.0, 3.0]", "array"),
+                                    "n": ("5", "int"), "contacts": ("contact_stress.contacts(msol())", "obj")}),
+    ("contact_stress.traction", {"x": ("[0.0]", "array"), "contact_x": ("[0.0, 1.0]", "array"),
+                                 "contact_force": ("[1.0, 1.0]", "array"), "width": ("1.0", "real")}),
+    ("contact_stress.body_force", {"points": ("[[0.0, 1.0]]", "points"), "positions": ("[[0.0, 1.0]]", "points"),
+                                   "forces": ("[[0.0, -1.0]]", "points")}),
+    ("contact_stress.contacts", {"sol": ("msol()", "obj"), "load_at": ("'centre'", "choice")}),
+    ("contact_stress.Contacts.from_bonds", {"positions": ("[[0.0, 0.0], [1.0, 0.0]]", "points"),
+                                            "bonds": ("[[0, 1]]", "array"), "tension": ("[1.0]", "array")}),
+    ("pipeline.size_pairing", {"rows": ("6", "int"), "aspect": ("2.0", "real"), "K1": ("1.0", "real"),
+                               "K2": ("1.0", "real"), "floor": ("'rigid'", "choice"), "walls": ("'roller'", "choice"),
+                               "angle": ("90.0", "real"), "width": ("1.0", "real"), "kernel": ("'gaussian'", "choice"),
+                               "continuum": ("'series'", "choice"), "rtol": ("None", "real"), "bulk": ("True", "bool"),
+                               "disorder": ("0.0", "real"), "cutoff": ("None", "real"), "seed": ("None", "seed")}),
+    ("pipeline.run", {"pairing": ("pipeline.size_pairing(6)", "obj")}),
+    ("crossover.fit_power_law", {"h": ("[4.0, 8.0, 16.0]", "array"), "err": ("[0.4, 0.2, 0.1]", "array"),
+                                 "thresholds": ("(0.1,)", "array")}),
+    ("crossover.run", {"rows": ("[4, 5]", "array"), "K1": ("1.0", "real"), "width": ("1.0", "real"),
+                       "aspect": ("2.0", "real"), "angle": ("90.0", "real"), "floor": ("'rigid'", "choice"),
+                       "kernel": ("'gaussian'", "choice"), "continuum": ("'series'", "choice"),
+                       "bulk": ("False", "bool"), "progress": ("False", "bool"), "out": ("None", "obj")}),
+    ("overlay.compute", {"net": ("net()", "obj"), "angle": ("90.0", "real"), "floor": ("'rigid'", "choice"),
+                         "walls": ("'roller'", "choice"), "widths": ("(1.0,)", "array"),
+                         "kernel": ("'gaussian'", "choice"), "fe": ("False", "bool"), "grid": ("(21, 11)", "array"),
+                         "contour_width": ("None", "real")}),
+    ("force_chains.strong_force_fraction", {"sol": ("msol()", "obj"), "mean": ("'global'", "choice"),
+                                            "cuts": ("[1.0, 2.0]", "array"), "label": ("''", "obj")}),
+    ("force_chains.strong_directions", {"sol": ("msol()", "obj"), "bins": ("36", "int")}),
+    ("force_chains.study", {"rows": ("6", "int"), "columns": ("11", "int"), "disorder": ("(0.0,)", "array"),
+                            "load": ("'point'", "choice"), "seed": ("1", "seed"), "mean": ("'global'", "choice")}),
+    ("ensemble.floor_profiles", {"columns": ("11", "int"), "rows": ("6", "int"), "seeds": ("[0, 1]", "array"),
+                                 "disorder": ("0.02", "real"), "cutoff": ("1.02", "real"),
+                                 "cg_points": ("None", "points"), "width": ("1.0", "real")}),
+    ("measures.relative_l2", {"a": ("[1.0, 2.0]", "array"), "b": ("[1.0, 2.5]", "array")}),
+    ("measures.floor_distance", {"sol": ("msol()", "obj"), "continuum": ("series.solve(micro.equivalent_slab(net()), PointForce())", "obj"),
+                                 "slab": ("micro.equivalent_slab(net())", "obj")}),
+    ("meshes.MeshSpec", {"width": ("4.0", "real"), "height": ("1.0", "real"), "h_min": ("0.05", "real"),
+                         "h_max": ("0.5", "real"), "grading": ("0.25", "real"), "substrate_depth": ("0.0", "real"),
+                         "fan_slope": ("0.0", "real"), "fan_size": ("0.0", "real"), "corner_size": ("0.0", "real")}),
+    ("meshes.slab_mesh", {"spec": ("meshes.MeshSpec(4.0, 1.0, 0.05, 0.5)", "obj")}),
+    ("slab_scene.loads", {"text": ("'[scene]\\nname = \"t\"\\nmodels = [\"micro\"]\\noutputs = [\"floor_profile\"]\\n'",
+                                   "obj")}),
+    ("slab_scene.load", {"path": ("'isotropic_rigid'", "obj")}),
+    ("slab_study.parse_values", {"text": ("'1,2,3'", "obj")}),
+]
+
+
+def generated_cases():
+    """One case per parameter of :data:`SPECS` and value of :data:`BAD`, plus the baseline."""
+    cases = []
+    for callee, params in SPECS:
+        base = {k: v for k, (v, _) in params.items()}
+        call = lambda kw: f"{callee}({', '.join(f'{k}={v}' for k, v in kw.items())})"
+        cases.append((f"{callee}()", call(base), None))
+        for name, (_, kind) in params.items():
+            for bad in BAD[kind]:
+                typed = bad.startswith("*")
+                value = bad.lstrip("*")
+                cases.append((f"{callee}({name}={value})", call(dict(base, **{name: value})),
+                              ("!" if typed else "") + name))
+    return cases
+
+
+#: command lines (``slab ...``): each must exit 0 or 2 with one line naming the word
+CLI_CASES = [
+    ("cli run magnitude 1e300", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "load.magnitude=1e300"],
+     "load.magnitude"),
+    ("cli run width 1e-300", ["run", "isotropic_rigid", "--set", "slab.width=1e-300"], "slab.width"),
+    ("cli run compare.width 1e-160", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set",
+                                      "compare.width=1e-160"], "compare.width"),
+    ("cli run compare.width 1e160", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set",
+                                     "compare.width=1e160"], "compare.width"),
+    ("cli run /dev/zero", ["run", "/dev/zero"], "scene"),
+    ("cli run directory", ["run", "/tmp"], "scene"),
+    ("cli run rows string", ["run", "isotropic_rigid", "--set", "micro.rows=abc"], "micro.rows"),
+    ("cli run set no =", ["run", "isotropic_rigid", "--set", "micro.rows"], "--set"),
+    ("cli run resolution 1e3", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "continuum.rtol=none",
+                                "--set", "continuum.resolution=1e3"], "resolution"),
+    ("cli sweep jobs 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "0"], "--jobs"),
+    ("cli sweep jobs -3", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "-3"], "--jobs"),
+    ("cli sweep workers 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--workers", "0"], "--workers"),
+    ("cli sweep param bad", ["sweep", "isotropic_rigid", "-p", "micro.rows=a,b"], "micro.rows"),
+    ("cli sweep param empty", ["sweep", "isotropic_rigid", "-p", "micro.rows="], "micro.rows"),
+    ("cli sweep seeds 0", ["sweep", "isotropic_rigid", "--seeds", "0"], "--seeds"),
+    ("cli sweep seeds huge", ["sweep", "isotropic_rigid", "--seeds", "1000000000000"], "--seeds"),
+    ("cli crossover rows 2", ["crossover", "isotropic_rigid", "--rows", "2,4"], "--rows"),
+    ("cli crossover threshold 2", ["crossover", "isotropic_rigid", "--rows", "4,5", "--threshold", "2"],
+     "--threshold"),
+    ("cli crossover threshold nan", ["crossover", "isotropic_rigid", "--rows", "4,5", "--threshold", "nan"],
+     "--threshold"),
+    ("cli green width 1e-300", ["green", "--width", "1e-300"], "width"),
+    ("cli green force 1e300", ["green", "--force", "1e300"], "magnitude"),
+    ("cli green K1 1e-300", ["green", "--K1", "1e-300", "--K2", "1"], "K1"),
+    ("cli green points 0", ["green", "--points", "0"], "--points"),
+    ("cli green order 9", ["green", "--order", "9"], "order"),
+    ("cli green rtol 0", ["green", "--rtol", "0"], "rtol"),
+    ("cli green nan angle", ["green", "--angle", "nan"], "angle"),
+    ("cli tradeoff orders", ["tradeoff", "isotropic_rigid", "--orders", "0,9"], "--orders"),
+    ("cli tradeoff widths", ["tradeoff", "isotropic_rigid", "--widths", "1e-300"], "width"),
+    ("cli tradeoff rtols", ["tradeoff", "isotropic_rigid", "--rtols", "nan"], "--rtols"),
+    ("cli tradeoff resolutions", ["tradeoff", "isotropic_rigid", "--resolutions", "1e9"], "resolution"),
+]
+
+
+def _run_cli(args, timeout) -> dict:
+    out = tempfile.mkdtemp(prefix="fuzz-cli-")
+    if "--out" not in args and args[0] != "demo":
+        args = args + ["--out", os.path.join(out, "o"), "--quiet"]
+    env = dict(os.environ, PYTHONPATH=ROOT, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    try:
+        p = subprocess.run([sys.executable, "-m", "slab.cli", *args], capture_output=True, text=True,
+                           timeout=timeout, env=env, cwd=out)
+    except subprocess.TimeoutExpired:
+        return {"kind": "TIMEOUT"}
+    err = p.stderr.strip()
+    errors = [line for line in err.splitlines() if "warning:" not in line]
+    if "Traceback" in err:
+        return {"kind": "CRASH", "type": "traceback", "message": err.splitlines()[-1][:300]}
+    if p.returncode == 2 and len(errors) == 1:
+        return {"kind": "ValueError", "type": "exit 2", "message": errors[0]}
+    if p.returncode == 0:
+        nan = _nan_in_outputs(os.path.join(out, "o"))
+        return {"kind": "nan" if nan else "ok", "message": (nan or "exit 0") + (" | " + err if err else "")}
+    return {"kind": "CRASH", "type": f"exit {p.returncode}", "message": err[-300:]}
+
+
+def _nan_in_outputs(folder) -> str:
+    """The netCDF variables of ``folder`` holding a NaN without a ``comment`` saying why."""
+    import glob
+
+    import numpy as np
+    import xarray as xr
+
+    bad = []
+    for f in glob.glob(os.path.join(folder, "**", "*.nc"), recursive=True):
+        with xr.open_dataset(f) as ds:
+            for name, v in ds.variables.items():
+                if v.dtype.kind == "f" and np.isnan(v.values).any() and "comment" not in v.attrs:
+                    bad.append(f"{os.path.basename(f)}:{name}")
+    return ", ".join(bad)
+
+
+def _run_case(code: str, timeout: float, mem_gb: float) -> dict:
+    """``code`` in a fresh interpreter (``--spawn``)."""
+    prog = SETUP + _PRELUDE + f"\nprint('@@' + json.dumps(_outcome({code!r}, dict(globals()))))\n"
     env = dict(os.environ, PYTHONPATH=ROOT, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1")
     limit = int(mem_gb * 2**30)
@@ -130,6 +377,55 @@ print("@@" + json.dumps(out))
     return {"kind": "DIED", "message": (p.stderr.strip().splitlines() or ["?"])[-1][:200]}
 
 
+class ForkServer:
+    """The modules imported and the fixtures built once; each case runs in a fork of this
+    process (a process of its own, with its own time and memory limit, at the cost of a
+    fork rather than of an interpreter start)."""
+
+    def __init__(self):
+        for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+            os.environ[k] = "1"  # no thread pool crosses a fork
+        self.env = {}
+        exec(compile(SETUP + _PRELUDE + FIXTURES, "<setup>", "exec"), self.env)
+
+    def run(self, code: str, timeout: float, mem_gb: float) -> dict:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: never returns
+            os.close(r)
+            try:
+                limit = int(mem_gb * 2**30)
+                resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+                os.chdir(tempfile.mkdtemp(prefix="fuzz-"))
+                out = self.env["_outcome"](code, dict(self.env))
+                data = json.dumps(out).encode()
+            except BaseException as e:  # MemoryError while reporting, ...
+                data = json.dumps({"kind": "DIED", "message": repr(e)[:200]}).encode()
+            os.write(w, data)
+            os._exit(0)
+        os.close(w)
+        chunks, deadline = [], time.monotonic() + timeout
+        import select
+
+        while True:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([r], [], [], max(left, 0))
+            if not ready:
+                os.kill(pid, 9)
+                os.waitpid(pid, 0)
+                os.close(r)
+                return {"kind": "TIMEOUT"}
+            chunk = os.read(r, 1 << 16)
+            if not chunk:
+                break
+            chunks.append(chunk)
+        os.close(r)
+        _, status = os.waitpid(pid, 0)
+        if not chunks:
+            return {"kind": "DIED", "message": f"status {status}"}
+        return json.loads(b"".join(chunks))
+
+
 def _as_assignment(code: str) -> str:
     """``expr`` -> ``r = expr`` so that its value is checked for NaN."""
     last = code.rsplit(";", 1)
@@ -141,12 +437,14 @@ def _as_assignment(code: str) -> str:
 
 def classify(res: dict, word) -> str:
     kind = res["kind"]
+    typed = word is not None and word.startswith("!")
+    word = word.lstrip("!") if word else word
     if kind == "ValueError":
         if word is None:
             return "refused?"  # a call that should work was refused
         return "refused" if word.lower() in res["message"].lower() else "unnamed"
     if kind == "ok" and word is not None:
-        return "accepted"
+        return "accepted!" if typed else "accepted"
     return kind
 
 
@@ -156,19 +454,29 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds per case")
     ap.add_argument("--memory", type=float, default=3.0, help="GB of address space per case")
     ap.add_argument("--cli", action="store_true", help="the command-line cases too")
+    ap.add_argument("--spawn", action="store_true", help="a fresh interpreter per case instead of a fork")
+    ap.add_argument("--show", default="", help="only print outcomes in this comma list (e.g. CRASH,nan)")
     args = ap.parse_args(argv)
-    cases = [c for c in CASES if args.only in c[0]]
+    cases = [c for c in CASES + generated_cases() if args.only in c[0]]
     if args.cli:
-        from fuzz_cli import CLI_CASES
         cases += [c for c in CLI_CASES if args.only in c[0]]
+    server = None if args.spawn else ForkServer()
+    show = set(filter(None, args.show.split(",")))
     counts: dict = {}
     for cid, code, word in cases:
         t0 = time.perf_counter()
-        res = _run_case(_as_assignment(code), args.timeout, args.memory)
+        if isinstance(code, list):
+            res = _run_cli(code, args.timeout)
+        elif args.spawn:
+            res = _run_case(_as_assignment(code), args.timeout, args.memory)
+        else:
+            res = server.run(_as_assignment(code), args.timeout, args.memory)
         out = classify(res, word)
         counts[out] = counts.get(out, 0) + 1
         msg = res.get("message", "")
         extra = f" {res.get('type', '')} {res.get('where', '')}".rstrip()
+        if show and out not in show:
+            continue
         print(f"{cid:28s} {out:9s} {time.perf_counter() - t0:5.1f}s{extra}: {msg[:150]}", flush=True)
     print("outcomes:", ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
 

@@ -89,6 +89,11 @@ CHUNK_PAIRS = 300_000
 #: may be longer than its cutoff instead of multiplying without bound (a width of 1e-9 d
 #: would otherwise ask for 1e9 pieces per bond).
 MAX_PIECES = 16
+#: Largest coordinate magnitude of points and particles (length): the neighbour search
+#: squares distances, which overflow beyond about 1e154.
+MAX_COORDINATE = 1e100
+#: Most points of :func:`stress_line` (10^7 points of (2, 2) stress are 320 MB).
+MAX_LINE_POINTS = 10**7
 
 
 # ---------------------------------------------------------------------------- contacts
@@ -127,13 +132,13 @@ class Contacts:
 
         positions (N, 2), bonds (B, 2) int, tension (B,).
         """
-        positions = checks.finite_array("positions", positions, shape=(None, 2))
+        positions = checks.finite_array("positions", positions, shape=(None, 2), limit=MAX_COORDINATE)
         bonds = np.asarray(bonds)
         if bonds.ndim != 2 or bonds.shape[1] != 2 or not np.issubdtype(bonds.dtype, np.integer):
             raise ValueError(f"bonds must be an integer array of shape (B, 2), got {bonds.shape} {bonds.dtype}")
         if bonds.size and (bonds.min() < 0 or bonds.max() >= positions.shape[0]):
             raise ValueError(f"bonds must index positions (0..{positions.shape[0] - 1})")
-        tension = checks.finite_array("bond forces", tension, shape=(bonds.shape[0],))
+        tension = checks.finite_array("tension (bond forces)", tension, shape=(bonds.shape[0],))
         a, b = positions[bonds[:, 0]], positions[bonds[:, 1]]
         d = b - a
         ell = np.hypot(d[:, 0], d[:, 1])
@@ -403,7 +408,7 @@ def stress(points, contacts: Contacts, width=1.0, kernel="gaussian", *, cutoff=N
     ndarray, force per length (2D stress), tension positive.
     """
     ker = as_kernel(kernel, width, cutoff)
-    points = checks.finite_array("points", points, shape=(None, 2))
+    points = checks.finite_array("points", points, shape=(None, 2), limit=MAX_COORDINATE)
     checks.instance("contacts", contacts, Contacts, "a compare.Contacts (compare.contact_stress.contacts(sol))")
     checks.boolean("full", full)
     seg = _Segments(contacts, max_len=ker.cutoff)
@@ -429,7 +434,7 @@ def stress_line(start, end, n, contacts: Contacts, width=1.0, kernel="gaussian",
     Returns ``(points (n, 2), stress (n, 3))``."""
     start = checks.finite_array("start", start, shape=(2,))
     end = checks.finite_array("end", end, shape=(2,))
-    n = checks.integer("n", n, low=1)
+    n = checks.integer("n", n, low=1, high=MAX_LINE_POINTS)
     s = np.linspace(0.0, 1.0, n)
     pts = start[None, :] + s[:, None] * (end - start)[None, :]
     return pts, stress(pts, contacts, width, kernel, cutoff=cutoff, full=full)
@@ -440,8 +445,8 @@ def body_force(points, positions, forces, width=1.0, kernel="gaussian", *, cutof
     ``forces`` (N, 2) applied at ``positions`` (N, 2); (n, 2), force per area.
     With it ``div sigma + b = 0`` exactly (see the module docstring)."""
     ker = as_kernel(kernel, width, cutoff)
-    points = checks.finite_array("points", points, shape=(None, 2))
-    positions = checks.finite_array("positions", positions, shape=(None, 2))
+    points = checks.finite_array("points", points, shape=(None, 2), limit=MAX_COORDINATE)
+    positions = checks.finite_array("positions", positions, shape=(None, 2), limit=MAX_COORDINATE)
     forces = checks.finite_array("forces", forces, shape=(positions.shape[0], 2))
     nz = np.any(forces != 0, axis=1)
     positions, forces = positions[nz], forces[nz]
@@ -463,8 +468,8 @@ def traction(x, contact_x, contact_force, width=1.0, kernel="gaussian", *, cutof
     contact_x (M,), contact_force (M,) or (M, k); returns (n,) or (n, k).
     """
     ker = as_kernel(kernel, width, cutoff)
-    x = checks.finite_array("x", x, shape=(None,))
-    cx = checks.finite_array("contact_x", contact_x, shape=(None,))
+    x = checks.finite_array("x", x, shape=(None,), limit=MAX_COORDINATE)
+    cx = checks.finite_array("contact_x", contact_x, shape=(None,), limit=MAX_COORDINATE)
     F = checks.finite_array("contact_force", contact_force)
     if F.shape[0] != cx.shape[0]:
         raise ValueError(f"contact_force must have {cx.shape[0]} rows, got {F.shape[0]}")
@@ -479,7 +484,7 @@ def traction(x, contact_x, contact_force, width=1.0, kernel="gaussian", *, cutof
 
 
 def _increasing(name, v):
-    v = checks.finite_array(name, v, shape=(None,))
+    v = checks.finite_array(name, v, shape=(None,), limit=MAX_COORDINATE)
     if v.size == 0 or np.any(np.diff(v) <= 0):
         raise ValueError(f"{name} must be a non-empty, strictly increasing 1D array")
     return v
@@ -583,7 +588,7 @@ def coarse_grain(sol, points, width=1.0, kernel="gaussian", *, cutoff=None, load
     (n, 3) ``sxx, szz, sxz`` (tension positive), or (n, 2, 2) with ``full``.
     """
     ker = as_kernel(kernel, width, cutoff)
-    points = checks.finite_array("points", points, shape=(None, 2))
+    points = checks.finite_array("points", points, shape=(None, 2), limit=MAX_COORDINATE)
     return stress(points, contacts(sol, load_at), kernel=ker, full=full)
 
 

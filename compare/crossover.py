@@ -375,8 +375,13 @@ def fit_power_law(h, err, thresholds=THRESHOLDS):
         (a ``ValueError``) fewer than :data:`MIN_FIT_POINTS` sizes with a finite,
         positive error: the message says how many there are.
     """
-    h = np.asarray(h, dtype=float)
-    err = np.asarray(err, dtype=float)
+    # NaN marks a size or an error that is not available: left out of the fit
+    h = checks.finite_array("h", h, shape=(None,), allow_nan=True)
+    err = checks.finite_array("err", err, shape=(h.size,), allow_nan=True)
+    thresholds = checks.finite_array("thresholds", thresholds, shape=(None,))
+    if np.any((thresholds <= 0) | (thresholds >= 1)):
+        raise ValueError(f"thresholds must be relative errors in (0, 1), got {thresholds.tolist()}")
+    thresholds = thresholds.tolist()
     ok = np.isfinite(err) & (err > 0) & np.isfinite(h) & (h > 0)
     n = int(ok.sum())
     if n < MIN_FIT_POINTS:

@@ -49,8 +49,9 @@ from continuum.material import NearSingularMaterialWarning
 from core import checks
 
 from . import measures
-from .contact_stress import coarse_grain
+from .contact_stress import MAX_COORDINATE, coarse_grain
 from .crossover import fit_or_reason, lattice_size
+from .kernels import kernel as make_kernel
 
 MEASURES = ("single_lattice", "single_effective", "mean_effective", "mean_lattice")
 
@@ -135,8 +136,9 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
     EnsembleProfile
     """
     seeds = _seeds(seeds)
+    make_kernel(kernel, width)  # before the ensemble is solved
     if cg_points is not None:
-        cg_points = checks.finite_array("cg_points", cg_points, shape=(None, 2))
+        cg_points = checks.finite_array("cg_points", cg_points, shape=(None, 2), limit=MAX_COORDINATE)
     t0 = time.perf_counter()
     prof, cgs, mats, mods, used, skipped = [], [], [], [], [], []
     x0 = share0 = None

@@ -128,6 +128,14 @@ def cut_fractions(z_lower, z_upper, force_z, magnitude, cuts, load_above, thresh
             strong_mask.sum(axis=1)
 
 
+def _network_of(sol):
+    """The network of a micro solution, or a ``ValueError`` naming ``sol``."""
+    net = getattr(sol, "network", None)
+    if net is None or getattr(sol, "bond_forces", None) is None:
+        raise ValueError(f"sol must be a micro solution (from micro.solve), got {type(sol).__name__}")
+    return net
+
+
 def _default_cuts(net):
     pos = net.positions
     row = getattr(net, "row", None)
@@ -153,11 +161,18 @@ def strong_force_fraction(sol, mean="global", cuts=None, label="") -> ForceFract
         heights for disordered ones), or one cut per ``sqrt(3)/2`` of height (packings).
     """
     checks.choice("mean", mean, ("global", "slice"))
-    net = sol.network
+    net = _network_of(sol)
+    if not isinstance(label, str):
+        raise ValueError(f"label must be a str, got {type(label).__name__}")
     pos = np.asarray(net.positions, dtype=np.float64)
     lower, upper, F = contact_vectors(sol)
     mag = np.hypot(F[:, 0], F[:, 1])
     cuts = _default_cuts(net) if cuts is None else checks.finite_array("cuts", cuts, shape=(None,))
+    lo, hi = float(pos[:, 1].min()), float(pos[:, 1].max())
+    if cuts.size and not (np.all(cuts > lo) and np.all(cuts < hi)):
+        # a cut that no contact crosses carries no load: its fractions would be 0/0
+        raise ValueError(f"cuts must lie between the lowest and highest particle centres ({lo:.4g}, {hi:.4g}), "
+                         f"got {cuts.min():.4g} to {cuts.max():.4g}")
     zl, zu = pos[lower, 1], pos[upper, 1]
     carrying = mag > 0
     if mean == "global":
@@ -217,8 +232,8 @@ class DirectionHistogram:
 def strong_directions(sol, bins=36, label="") -> DirectionHistogram:
     """The ``|F|``-weighted histogram of the directions of the strong (``|F| > mean``)
     particle contacts (module docstring); ``bins`` equal bins over ``(-90, 90]``."""
-    bins = checks.integer("bins", bins, low=2)
-    pos = np.asarray(sol.network.positions, dtype=np.float64)
+    bins = checks.integer("bins", bins, low=2, high=100_000)
+    pos = np.asarray(_network_of(sol).positions, dtype=np.float64)
     lower, upper, F = contact_vectors(sol)
     mag = np.hypot(F[:, 0], F[:, 1])
     carrying = mag > 0
@@ -244,6 +259,10 @@ def study(rows=40, columns=61, disorder=(0.0, 0.05, 0.1), load="point", seed=1, 
     uniform load on the top row (``"uniform"``, the seed's case).  Returns a list of
     :class:`ForceFraction`."""
     checks.choice("load", load, ("point", "uniform"))
+    checks.choice("mean", mean, ("global", "slice"))
+    disorder = checks.finite_array("disorder", disorder, shape=(None,))
+    if disorder.size == 0:
+        raise ValueError("disorder must list at least one amplitude")
     out = []
     for dis in disorder:
         net = micro.triangular_lattice(columns, rows, disorder=dis, seed=seed)

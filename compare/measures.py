@@ -65,6 +65,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from continuum import Slab
+from core import checks
 from micro.equivalent import floor_level, floor_share
 from micro.equivalent import floor_stress as micro_floor_stress
 
@@ -114,15 +116,26 @@ def relative_l2(a, b, weights=None) -> float:
 
     Scale free: both are divided by their largest magnitude first, so that the squares
     neither overflow (a load of 1e300) nor underflow."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    w = np.ones_like(b) if weights is None else np.asarray(weights, dtype=np.float64)
+    a = checks.finite_array("a", a)
+    b = checks.finite_array("b", b, shape=a.shape)
+    w = np.ones_like(b) if weights is None else checks.finite_array("weights", weights)
     scale = max(float(np.max(np.abs(a), initial=0.0)), float(np.max(np.abs(b), initial=0.0)))
     if not 0.0 < scale < np.inf:
         return float("nan")
     a, b = a / scale, b / scale
     den = float(np.sum(w * b**2))
     return float(np.sqrt(np.sum(w * (a - b) ** 2) / den)) if den > 0 else float("nan")
+
+
+def _check_pair(sol, continuum, slab, needs="floor_stress"):
+    """The three arguments of a distance, or a ``ValueError`` naming the one that is not
+    what it should be (a micro solution, a continuum solution, its slab)."""
+    if not callable(getattr(sol, "floor_forces", None)) or getattr(sol, "network", None) is None:
+        raise ValueError(f"sol must be a micro solution (from micro.solve), got {type(sol).__name__}")
+    if not callable(getattr(continuum, needs, None)):
+        raise ValueError(f"continuum must be a continuum solution (continuum.solve or continuum.series.solve), "
+                         f"got {type(continuum).__name__}")
+    checks.instance("slab", slab, Slab, "a continuum.Slab (micro.equivalent_slab(net))")
 
 
 #: Floor contacts closer than this to a wall line (in d) are left out of ``err_floor``.
@@ -137,6 +150,7 @@ def floor_distance(sol, continuum, slab) -> Distance:
     ``continuum`` (``sigma_zz(x_i, 0)``), all ``(n,)``, negative pressing on the floor,
     and ``used`` (n,) bool: the contacts the distance is taken over.
     """
+    _check_pair(sol, continuum, slab)
     x, s_micro = micro_floor_stress(sol)
     share = floor_share(sol.network, x)
     inside = share > 0
@@ -169,6 +183,7 @@ def floor_cg_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Dis
     ``continuum`` (``t_cont``), force per length.
     """
     ker = as_kernel(kernel, width, None)
+    _check_pair(sol, continuum, slab)
     L = slab.width
     x = np.linspace(-L / 2, L / 2, int(math.ceil(4 * L / ker.width)) + 1)
     t_micro = cs.floor_stress(sol, x, kernel=ker)
@@ -230,6 +245,7 @@ def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distanc
     (nz, nx, 3) ``sxx, szz, sxz`` (NaN outside ``Omega``).
     """
     ker = as_kernel(kernel, width, None)
+    _check_pair(sol, continuum, slab, needs="stress")
     x, z, W, R = bulk_region(slab, kernel=ker)
     inside = W > 0
     info = dict(radius=R, width=ker.width, kernel=ker.name, n_points=int(inside.sum()))

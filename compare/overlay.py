@@ -106,6 +106,9 @@ def compute(net, angle=90.0, floor="rigid", walls="roller", widths=(1.0,), kerne
     if len(grid) != 2:
         raise ValueError(f"grid must be (nx, nz), two integers in [2, {MAX_GRID}], got {grid!r}")
     grid = tuple(checks.integer("grid", g, low=2, high=MAX_GRID) for g in grid)
+    fe = checks.boolean("fe", fe)
+    if contour_width is not None:
+        contour_width = checks.positive("contour_width", contour_width)
     cker = make_kernel(kernel, contour_width if contour_width is not None else widths[0])
     series_ok = walls == "roller"
     use_fe = fe or not series_ok

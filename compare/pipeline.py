@@ -32,6 +32,7 @@ import micro
 from continuum import PointForce, Slab, series
 from continuum import solve as fe_solve
 from core import checks, diagnostics
+from core.linsolve import METHODS as SOLVERS
 from micro.distribution import force_distribution
 from micro.equivalent import equivalent_height, equivalent_width, floor_level
 
@@ -64,12 +65,13 @@ class MicroPlan:
     one_sided: bool = False
 
     def __post_init__(self):
-        object.__setattr__(self, "rows", checks.integer("rows", self.rows, low=2))
-        object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
-        micro.lattice.check_size(self.columns, self.rows)
         # checked here, not only when built: a plan is also a scene's record and a study's key
-        object.__setattr__(self, "K1", checks.nonnegative("K1", self.K1))
-        object.__setattr__(self, "K2", checks.positive("K2", self.K2))
+        # (a Generator seed is kept as given: it is not a record)
+        names = ("columns", "rows", "K1", "K2", "disorder", "cutoff", "seed", "disorder_kind", "layout")
+        values = micro.lattice.check_parameters(*(getattr(self, n) for n in names))
+        for name, value in zip(names, values):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "one_sided", checks.boolean("one_sided", self.one_sided))
 
     @property
     def active_set(self) -> bool:
@@ -100,9 +102,10 @@ class LoadPlan:
     def __post_init__(self):
         checks.choice("load kind", self.kind, LOAD_KINDS)
         object.__setattr__(self, "increments", checks.integer("increments", self.increments, low=1))
-        object.__setattr__(self, "magnitude", checks.nonnegative("magnitude", self.magnitude))
-        object.__setattr__(self, "angle", checks.real("angle", self.angle))
-        object.__setattr__(self, "gravity", checks.nonnegative("gravity", self.gravity))
+        object.__setattr__(self, "magnitude", checks.real("magnitude", self.magnitude, low=0.0,
+                                                          high=checks.MAX_FORCE))
+        object.__setattr__(self, "angle", checks.real("angle", self.angle, low=0.0, high=180.0))
+        object.__setattr__(self, "gravity", checks.real("gravity", self.gravity, low=0.0, high=checks.MAX_FORCE))
         if self.kind == "compression":
             object.__setattr__(self, "strain", checks.real("strain", self.strain))
 
@@ -126,6 +129,14 @@ class ContinuumPlan:
 
     def __post_init__(self):
         checks.choice("continuum method", self.method, METHODS)
+        if self.order is not None:
+            object.__setattr__(self, "order", checks.integer("order", self.order, low=1, high=4))
+        if self.rtol is not None:
+            object.__setattr__(self, "rtol", checks.real("rtol", self.rtol, low=0.0, high=1.0, low_open=True,
+                                                         high_open=True))
+        if self.resolution is not None:
+            object.__setattr__(self, "resolution", checks.positive("resolution", self.resolution))
+        checks.choice("solver", self.solver, SOLVERS)
 
 
 @dataclass(frozen=True)
@@ -140,7 +151,7 @@ class CoarseGrainPlan:
     def __post_init__(self):
         make_kernel(self.kernel, self.width)
         for w in self.floor_widths:
-            checks.positive("floor_widths", w)
+            make_kernel(self.kernel, checks.real("floor_widths", w))
 
 
 @dataclass(frozen=True)
@@ -185,6 +196,16 @@ class Pairing:
     force_distribution: bool = False
 
     def __post_init__(self):
+        for name, value, cls in (("micro", self.micro, MicroPlan), ("continuum", self.continuum, ContinuumPlan),
+                                 ("coarse_grain", self.coarse_grain, CoarseGrainPlan), ("slab", self.slab, Slab)):
+            if value is not None:
+                checks.instance(name, value, cls, f"a {cls.__name__} or None")
+        checks.instance("load", self.load, LoadPlan, "a LoadPlan")
+        f = self.floor
+        if not (isinstance(f, tuple) and len(f) == 3 and f[0] == "winkler_scaled") and getattr(f, "scaled", None) is None:
+            micro.boundary.floor_model(f)  # a bad floor named now (a scaled one needs the network)
+        checks.choice("walls", self.walls, micro.boundary.WALL_KINDS)
+        object.__setattr__(self, "force_distribution", checks.boolean("force_distribution", self.force_distribution))
         for m in self.measures:
             checks.choice("measures", m, M.NAMES)
         object.__setattr__(self, "measures", tuple(self.measures))
@@ -473,6 +494,7 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
     aspect`` under a unit force, its continuum by ``continuum`` (``"series"`` or
     ``"fe"``, to ``rtol``), and the distances (``err_bulk`` with ``bulk``)."""
     cols = micro.columns_for(rows, aspect)
+    bulk = checks.boolean("bulk", bulk)
     return Pairing(
         micro=MicroPlan(rows=rows, columns=cols, K1=K1, K2=K2, disorder=disorder, disorder_kind=disorder_kind,
                         cutoff=cutoff, seed=seed, layout=layout),

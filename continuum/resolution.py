@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from meshes import MeshSizeError, MeshSpec
+from meshes.spec import LENGTH_RANGE as MESH_LENGTHS
 from core import checks
 
 #: default sizes relative to the slab height at resolution 1 (calibrated by benchmarks/continuum.py)
@@ -56,11 +57,13 @@ def characteristic_roots(C: np.ndarray) -> np.ndarray:
 
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated)."""
-    resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
+    resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
     given = (h_min, h_max)
     h = slab.height
-    h_max = H_MAX[order] * h / resolution if h_max is None else checks.positive("h_max", h_max)
-    h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.positive("h_min", h_min)
+    lo, hi = MESH_LENGTHS
+    h_max = H_MAX[order] * h / resolution if h_max is None else checks.real("h_max", h_max, low=lo, high=hi)
+    h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.real("h_min", h_min, low=lo,
+                                                                                          high=hi)
     grading = GRADING[order] if grading is None else grading
     fan_slope = fan_size = 0.0
     if slab.material.one_sided:

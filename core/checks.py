@@ -101,11 +101,13 @@ def _all_real(value) -> bool:
     return _is_real(value)
 
 
-def finite_array(name: str, value, *, shape=None, dtype=np.float64) -> np.ndarray:
+def finite_array(name: str, value, *, shape=None, dtype=np.float64, limit=None, allow_nan=False) -> np.ndarray:
     """A float64 array with no NaN or infinity; ``shape`` may use ``None`` for any size.
 
     Only real numbers are coordinates: strings (``"0"``) and booleans (``[True]``), which
-    numpy would convert to floats, are refused.
+    numpy would convert to floats, are refused.  ``limit``: the largest magnitude allowed
+    (coordinates whose squares must stay finite); ``allow_nan``: NaN (not available) is
+    let through, infinities are not.
     """
     if not _all_real(value):
         raise ValueError(f"{name} must be an array of real numbers (not strings, booleans or None), "
@@ -118,8 +120,13 @@ def finite_array(name: str, value, *, shape=None, dtype=np.float64) -> np.ndarra
         if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
             want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
             raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    bad = ~np.isfinite(arr)
+    if allow_nan:
+        bad &= ~np.isnan(arr)
+    if np.any(bad):
         raise ValueError(f"{name} must contain only finite values")
+    if limit is not None and arr.size and np.nanmax(np.abs(arr)) > limit:
+        raise ValueError(f"{name} must lie within +-{limit:g}, got a magnitude of {np.nanmax(np.abs(arr)):.3g}")
     return arr
 
 
@@ -147,6 +154,8 @@ def folder(name: str, path) -> str:
     """Create the output folder ``path`` (and parents) or raise ``ValueError`` naming it."""
     import os
 
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"{name} must be a folder path (a str or Path), got {type(path).__name__}")
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as exc:

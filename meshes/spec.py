@@ -38,7 +38,7 @@ class MeshSpec:
         Largest element size, reached at distance ``(h_max - h_min)/grading`` from the load.
     grading : float
         Growth rate of the element size with the distance ``r`` from the load,
-        ``size(r) = min(h_max, h_min + grading * r)``, in (0, 2].
+        ``size(r) = min(h_max, h_min + grading * r)``, in [1e-3, 2].
     substrate_depth : float
         Depth (>= 0) of an elastic layer ``-depth <= z <= 0`` meshed below the slab (0: none).
     fan_slope : float
@@ -71,8 +71,10 @@ class MeshSpec:
         for name in ("width", "height", "h_min", "h_max"):
             object.__setattr__(self, name, checks.real(name, getattr(self, name), low=LENGTH_RANGE[0],
                                                        high=LENGTH_RANGE[1]))
-        object.__setattr__(self, "grading", checks.real("grading", self.grading, low=0.0, high=2.0, low_open=True))
-        object.__setattr__(self, "substrate_depth", checks.nonnegative("substrate_depth", self.substrate_depth))
+        # below 1e-3 the graded disc around the load would be the whole slab at h_min
+        object.__setattr__(self, "grading", checks.real("grading", self.grading, low=1e-3, high=2.0))
+        object.__setattr__(self, "substrate_depth", checks.real("substrate_depth", self.substrate_depth, low=0.0,
+                                                                high=LENGTH_RANGE[1]))
         object.__setattr__(self, "fan_slope", checks.nonnegative("fan_slope", self.fan_slope))
         object.__setattr__(self, "fan_size", checks.nonnegative("fan_size", self.fan_size))
         object.__setattr__(self, "corner_size", checks.nonnegative("corner_size", self.corner_size))

@@ -70,6 +70,9 @@ def _check_common(polydispersity, friction, wall_friction, kn, kt, size_distribu
         # beyond kt = kn a linear tangential spring makes the contact stiffer sideways than
         # normally, which no elastic contact does (Mindlin: kt/kn = 2(1-nu)/(2-nu) <= 1)
         raise ValueError(f"kt must be in [0, kn] = [0, {kn:g}], got {kt!r}")
+    if 0.0 < kt < 1e-9 * kn:
+        # LAMMPS divides the tangential history by kt: a vanishing spring blows the run up
+        raise ValueError(f"kt must be 0 (no tangential spring) or >= 1e-9 kn = {1e-9 * kn:.3g}, got {kt!r}")
     dist = checks.choice("size_distribution", size_distribution, SIZE_DISTRIBUTIONS)
     ratio = checks.real("size_ratio", size_ratio, low=1.0, high=10.0)
     zeta = checks.real("damping", damping, low=0.0, high=1.0, low_open=True)

@@ -36,6 +36,10 @@ class ForceDistribution:
     tail_bins: int = 0
 
 
+#: Most histogram bins (``max f/<f> / bin_width``).
+MAX_BINS = 10**7
+
+
 def _systems(forces):
     """The per-system force arrays of ``forces`` (see :func:`force_distribution`)."""
     if hasattr(forces, "bond_forces"):
@@ -88,6 +92,9 @@ def force_distribution(forces, *, bin_width=0.1, tail_from=2.0, min_count=10, no
         scaled = np.concatenate(mags) / mean
     else:
         scaled = np.concatenate([m / m.mean() for m in mags if m.size])
+    if scaled.max() / bin_width > MAX_BINS:
+        raise ValueError(f"bin_width must be >= {scaled.max() / MAX_BINS:.3g} (at most {MAX_BINS:.0e} bins up to "
+                         f"the largest f/<f> = {scaled.max():.3g}), got {bin_width:g}")
     edges = np.arange(0.0, scaled.max() + bin_width, bin_width)
     counts, edges = np.histogram(scaled, bins=edges)
     centres = 0.5 * (edges[1:] + edges[:-1])

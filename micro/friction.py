@@ -382,7 +382,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     checks.choice("solver", solver, ("auto", "pardiso", "splu"))
     fvec = point_force(force, angle)
     gravity = pk.gravity if gravity is None else gravity
-    gravity = checks.nonnegative("gravity", gravity)
+    gravity = checks.real("gravity", gravity, low=0.0, high=checks.MAX_FORCE)
     if gravity == 0.0 and pk.top_wall is None:
         # contacts are one-sided: without weight and without a lid nothing presses the
         # particles together, every contact of the resting state opens and there is no
@@ -392,7 +392,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
             "without weight or confinement every contact opens and there is no resting state to load; "
             "a compressed packing (micro.compress_packing) is held by its lid instead")
     increments = checks.integer("increments", increments, low=1)
-    top_force = checks.nonnegative("top_force", pk.top_force if top_force is None else top_force)
+    top_force = checks.real("top_force", pk.top_force if top_force is None else top_force, low=0.0,
+                            high=checks.MAX_FORCE)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1)
     max_halvings = checks.integer("max_halvings", max_halvings, low=0)
     rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)

@@ -63,7 +63,7 @@ def hexagonal_packing(columns, rows, *, polydispersity=0.008, friction=0.94, wal
     wall_friction = checks.nonnegative("wall_friction", wall_friction)
     kn = checks.positive("kn", kn)
     kt = checks.nonnegative("kt", kt)
-    gravity = checks.nonnegative("gravity", gravity)
+    gravity = checks.real("gravity", gravity, low=0.0, high=checks.MAX_FORCE)
     seed = checks.integer("seed", seed, low=0)
     symmetric = checks.boolean("symmetric", symmetric)
     settle = checks.boolean("settle", settle)

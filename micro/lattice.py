@@ -77,6 +77,33 @@ def check_size(columns: int, rows: int) -> None:
                          f"lattices' floor forces without building the network)")
 
 
+#: Largest stiffness ratio K1/K2 of a network (and smallest, K1 = 0 apart): beyond it the
+#: stiffness matrix is singular to round-off (a floppy mode the graph checks cannot see).
+MAX_STIFFNESS_RATIO = 1e12
+
+
+def check_parameters(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None, seed=None,
+                     disorder_kind="uniform", layout="symmetric") -> tuple:
+    """The parameters of :func:`triangular_lattice`, validated (a ``ValueError`` naming the
+    first bad one) and normalised, in that order; also what a plan of a lattice checks
+    when it is made (:class:`compare.pipeline.MicroPlan`)."""
+    columns = checks.integer("columns", columns, low=2)
+    rows = checks.integer("rows", rows, low=2)
+    check_size(columns, rows)
+    K1 = checks.nonnegative("K1", K1)
+    K2 = checks.positive("K2", K2)
+    if K1 != 0.0 and not (K2 / MAX_STIFFNESS_RATIO <= K1 <= K2 * MAX_STIFFNESS_RATIO):
+        raise ValueError(f"K1/K2 must be 0 or in [1e-12, 1e12] (got K1={K1:g}, K2={K2:g}): beyond that the "
+                         "network's stiffness matrix is singular to round-off")
+    disorder = checks.real("disorder", disorder, low=0.0, high=0.5, high_open=True)
+    if cutoff is not None:
+        cutoff = checks.real("cutoff", cutoff, low=0.0, high=MAX_CUTOFF, low_open=True)
+    checks.choice("disorder_kind", disorder_kind, DISORDER_KINDS)
+    checks.choice("layout", layout, LAYOUTS)
+    seed = _check_seed(seed)
+    return columns, rows, K1, K2, disorder, cutoff, seed, disorder_kind, layout
+
+
 def _lattice_points(columns: int, rows: int, layout: str):
     r = np.arange(rows)
     if layout == "symmetric":
@@ -154,17 +181,8 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
         Positions in the frame where the loaded particle (the top-row particle nearest
         the centre) sits at ``x = 0``.
     """
-    columns = checks.integer("columns", columns, low=2)
-    rows = checks.integer("rows", rows, low=2)
-    check_size(columns, rows)
-    K1 = checks.nonnegative("K1", K1)
-    K2 = checks.positive("K2", K2)
-    disorder = checks.real("disorder", disorder, low=0.0, high=0.5, high_open=True)
-    if cutoff is not None:
-        cutoff = checks.real("cutoff", cutoff, low=0.0, high=MAX_CUTOFF, low_open=True)
-    checks.choice("disorder_kind", disorder_kind, DISORDER_KINDS)
-    checks.choice("layout", layout, LAYOUTS)
-    seed = _check_seed(seed)
+    columns, rows, K1, K2, disorder, cutoff, seed, disorder_kind, layout = check_parameters(
+        columns, rows, K1, K2, disorder, cutoff, seed, disorder_kind, layout)
 
     lattice, row, col = _lattice_points(columns, rows, layout)
     N = len(lattice)
@@ -227,6 +245,10 @@ def triangular_lattice(columns, rows, K1=1.0, K2=1.0, disorder=0.0, cutoff=None,
     )
 
 
+#: Largest aspect ratio L/h of a network's slab (10^8 particles allow about 10^4 at two rows).
+MAX_ASPECT = 1e6
+
+
 def columns_for(rows, aspect) -> int:
     """Odd ``columns`` (so that the load sits on the centre line) whose equivalent slab
     (:func:`micro.equivalent_slab`: ``h = (rows - 1) sqrt(3)/2``, ``L = columns - 1``)
@@ -237,10 +259,10 @@ def columns_for(rows, aspect) -> int:
     rows : int
         Rows, >= 2.
     aspect : float
-        Width over height of the equivalent slab, > 0.
+        Width over height of the equivalent slab, in ``(0, 1e6]``.
     """
     rows = checks.integer("rows", rows, low=2)
-    aspect = checks.positive("aspect", aspect)
+    aspect = checks.real("aspect", aspect, low=0.0, high=MAX_ASPECT, low_open=True)
     half = max(1, int(round(0.5 * aspect * (rows - 1) * ROW_SPACING)))
     return 2 * half + 1
 
@@ -271,6 +293,7 @@ def slab_lattice(rows, *, columns=None, aspect=None, K1=1.0, K2=1.0, disorder=0.
 
 def dilution(net: Network) -> float:
     """Fraction of the perfect lattice's bonds missing from ``net`` (0 for a perfect lattice)."""
+    checks.instance("net", net, Network, "a micro.Network (from micro.triangular_lattice)")
     lattice = net.meta.get("lattice_positions")
     if lattice is None:
         raise ValueError("net has no lattice_positions in its meta: not built by triangular_lattice")

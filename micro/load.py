@@ -43,8 +43,8 @@ def external_forces(net, force=1.0, angle=90.0, gravity=0.0, top_force=0.0,
     if load_particle is None:
         load_particle = net.load_particle
     load_particle = checks.integer("load_particle", load_particle, low=0, high=N - 1)
-    gravity = checks.nonnegative("gravity", gravity)
-    top_force = checks.nonnegative("top_force", top_force)
+    gravity = checks.real("gravity", gravity, low=0.0, high=checks.MAX_FORCE)
+    top_force = checks.real("top_force", top_force, low=0.0, high=checks.MAX_FORCE)
     f = np.zeros((N, 2))
     f[:, 1] -= gravity
     f[net.top_particles, 1] -= top_force

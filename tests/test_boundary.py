@@ -12,11 +12,15 @@ import numpy as np
 import pytest
 
 import compare
+import meshes
 import micro
-from compare import contact_stress, force_chains, measures, pipeline
+from compare import contact_stress, crossover, ensemble, force_chains, measures, overlay, pipeline
 from continuum import Floor, Material, PointForce, Slab, series, solve
 from core import checks
+from micro import engine
 from micro.distribution import force_distribution
+from slab import scene as slab_scene
+from slab import study as slab_study
 
 
 @functools.cache
@@ -92,6 +96,56 @@ REFUSED = [
     # messages that named no parameter
     ("Material.lattice K1 1e-300", lambda: Material.lattice(1e-300, 1.0), "K1 must be >="),
     ("resolution 1e3", lambda: solve(_slab(), PointForce(), order=1, resolution=1e3), "resolution=1000"),
+    # found by benchmarks/fuzz_boundary.py
+    ("resolution 1e-300", lambda: solve(_slab(), PointForce(), order=1, resolution=1e-300), "resolution must be"),
+    ("h_max 1e-300", lambda: solve(_slab(), PointForce(), order=1, h_max=1e-300), "h_max must be"),
+    ("grading 1e-300 (ZeroDivisionError)", lambda: solve(_slab(), PointForce(), order=1, grading=1e-300),
+     "grading must be"),
+    ("MeshSpec substrate_depth 1e300", lambda: meshes.MeshSpec(4.0, 1.0, 0.05, 0.5, substrate_depth=1e300),
+     "substrate_depth must be"),
+    ("columns_for aspect 1e300", lambda: micro.columns_for(6, 1e300), "aspect must be"),
+    ("slab_lattice aspect 1e300", lambda: micro.slab_lattice(6, aspect=1e300), "aspect must be"),
+    ("dilution None (AttributeError)", lambda: micro.dilution(None), "net must be"),
+    ("lattice K1/K2 1e300 (SingularStiffnessError)", lambda: micro.triangular_lattice(11, 6, K1=1e300), "K1"),
+    ("micro gravity 1e300", lambda: micro.solve(_net(), gravity=1e300), "gravity must be in"),
+    ("micro top_force 1e300", lambda: micro.solve(_net(), force=0.0, top_force=1e300), "top_force must be in"),
+    ("packing gravity 1e300", lambda: micro.solve(_packing(), gravity=1e300), "gravity must be in"),
+    ("force_distribution bin_width 1e-300", lambda: force_distribution(_msol(), bin_width=1e-300), "bin_width"),
+    ("coarse_grain points 1e300", lambda: compare.coarse_grain(_msol(), [[1e300, 0.0]]), "points must lie"),
+    ("coarse_grain_grid x 1e300 (IndexError)", lambda: compare.coarse_grain_grid(_msol(), [1e300], [1.0]), "x"),
+    ("floor_stress x 1e300", lambda: compare.floor_stress(_msol(), [1e300]), "x must lie"),
+    ("stress_line n 1e20", lambda: contact_stress.stress_line([0, 1], [0, 2], 10**20,
+                                                               contact_stress.contacts(_msol())), "n must be"),
+    ("from_bonds tension named", lambda: contact_stress.Contacts.from_bonds([[0, 0], [1, 0]], [[0, 1]], "0"),
+     "tension"),
+    ("size_pairing disorder nan", lambda: pipeline.size_pairing(6, disorder=float("nan")), "disorder must be"),
+    ("size_pairing cutoff -1", lambda: pipeline.size_pairing(6, cutoff=-1.0), "cutoff must be"),
+    ("size_pairing seed 'a'", lambda: pipeline.size_pairing(6, seed="a"), "seed must be"),
+    ("size_pairing floor 'nope'", lambda: pipeline.size_pairing(6, floor="nope"), "floor must be"),
+    ("size_pairing rtol 1j", lambda: pipeline.size_pairing(6, rtol=1j), "rtol must be"),
+    ("size_pairing bulk 'yes'", lambda: pipeline.size_pairing(6, bulk="yes"), "bulk must be"),
+    ("size_pairing angle 1e300", lambda: pipeline.size_pairing(6, angle=1e300), "angle must be"),
+    ("fit_power_law h [True] (IndexError)", lambda: crossover.fit_power_law([True], [0.1]), "h must be"),
+    ("fit_power_law err length", lambda: crossover.fit_power_law([4.0, 8.0], [0.1]), "err must have shape"),
+    ("fit_power_law thresholds None (TypeError)", lambda: crossover.fit_power_law([4, 8, 16], [.4, .2, .1], None),
+     "thresholds"),
+    ("fit_power_law thresholds nan", lambda: crossover.fit_power_law([4, 8, 16], [.4, .2, .1], [float("nan")]),
+     "thresholds"),
+    ("crossover out 1.0 (TypeError)", lambda: crossover.run(rows=[4], out=1.0, progress=False), "out must be"),
+    ("overlay fe 'yes'", lambda: overlay.compute(_net(), fe="yes"), "fe must be"),
+    ("overlay contour_width named", lambda: overlay.compute(_net(), contour_width="1"), "contour_width"),
+    ("strong_force_fraction None (AttributeError)", lambda: force_chains.strong_force_fraction(None), "sol must be"),
+    ("strong_force_fraction cut above (NaN)", lambda: force_chains.strong_force_fraction(_msol(), cuts=[1e300]),
+     "cuts must lie"),
+    ("strong_directions None (AttributeError)", lambda: force_chains.strong_directions(None), "sol must be"),
+    ("strong_directions bins 1e20", lambda: force_chains.strong_directions(_msol(), bins=10**20), "bins must be"),
+    ("force_chains.study disorder None (TypeError)", lambda: force_chains.study(disorder=None), "disorder"),
+    ("floor_profiles width '1'", lambda: ensemble.floor_profiles(11, 6, [0, 1], width="1"), "width must be"),
+    ("relative_l2 a '0'", lambda: measures.relative_l2("0", [1.0]), "a must be"),
+    ("floor_distance sol None (AttributeError)", lambda: measures.floor_distance(None, None, None), "sol must be"),
+    ("floor_distance continuum None", lambda: measures.floor_distance(_msol(), None, None), "continuum must be"),
+    ("scene.load None (TypeError)", lambda: slab_scene.load(None), "scene path"),
+    ("parse_values None (AttributeError)", lambda: slab_study.parse_values(None), "--param"),
 ]
 
 
@@ -162,3 +216,16 @@ def test_nan_in_written_files_is_marked(tmp_path):
     assert "not available" in back.err_bulk.attrs["comment"]
     assert "not available" in back.other.attrs["comment"]
     assert "comment" not in back.err_floor.attrs  # no NaN, no comment
+
+
+@pytest.mark.skipif(not engine.available(), reason="LAMMPS (extra 'lammps') cannot be loaded")
+def test_deposit_without_tangential_spring_comes_to_rest():
+    # kt = 0 was accepted and LAMMPS stopped on "Non-numeric atom coords" (linear_history
+    # divides by kt); a vanishing kt is refused, kt = 0 pours a packing at rest
+    with pytest.raises(ValueError, match="kt must be 0"):
+        micro.deposit(6, 3, kt=1e-300, seed=1)
+    pk = micro.deposit(6, 3, kt=0.0, seed=1)
+    force, torque = pk.balance()
+    # at rest to the engine's force tolerance (force_tol = 1e-5 mean weights)
+    assert np.max(np.abs(force)) < 1e-5 and np.max(np.abs(torque)) < 1e-5
+    assert np.all(pk.normal_forces <= 0)  # contacts only push

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from .build import Scene, from_dict
@@ -17,6 +18,8 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 def load(path) -> Scene:
     """Read and validate a scene file (at most :data:`~slab.scene.schema.MAX_SCENE_BYTES`
     bytes are read: a larger file, or a device such as ``/dev/zero``, is refused)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise SceneError(None, "", f"a scene path is a str or Path, got {type(path).__name__}")
     path = Path(path)
     try:
         with open(path, "rb") as fh:

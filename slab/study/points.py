@@ -41,6 +41,8 @@ def parse_values(text: str, name: str = "--param") -> list:
     ``a,b,c`` (a list; numbers, true/false or words), ``start:stop:num`` (``num`` evenly
     spaced numbers, ends included) or ``start:stop:num:log`` (geometric spacing).
     """
+    if not isinstance(text, str):
+        raise StudyError(f"{name}: the values are text (v1,v2,... or start:stop:num), got {type(text).__name__}")
     text = text.strip()
     if not text:
         raise StudyError(f"{name}: a sweep needs at least one value (NAME=v1,v2,... or NAME=start:stop:num)")
