@@ -82,6 +82,28 @@ CASES = [
      "magnitude"),
     ("fd_three", "d = force_distribution([1, 2, 3]); r = (d.tail_bins == 0 and math.isnan(d.slope)) or 1 / 0", None),
     ("sff_cuts_nan", "force_chains.strong_force_fraction(msol(), cuts=[float('nan')])", "cuts"),
+    # objects taken apart and put together wrongly
+    ("net_nan_positions", "import dataclasses; micro.solve(dataclasses.replace(net(), positions=net().positions * np.nan))",
+     "positions"),
+    ("net_short_stiffness", "import dataclasses; micro.solve(dataclasses.replace(net(), stiffness=net().stiffness[:3]))",
+     "stiffness"),
+    ("net_bad_bonds", "import dataclasses; micro.solve(dataclasses.replace(net(), bonds=net().bonds + 10**6))", "bonds"),
+    ("one_sided_rtol", "solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), PointForce(0.1), "
+                       "rtol=0.01)", "rtol"),
+    ("one_sided_series", "series.floor_stress(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                         "PointForce(), [0.0])", "one_sided"),
+    ("packing_coarse_grain", "compare.coarse_grain(micro.solve(pk(), force=1.0), [[0.0, 2.0]])", None),
+    ("packing_equivalent", "micro.equivalent_slab(pk())", None),
+    ("packing_resting_floor", "compare.floor_stress(micro.resting_state(pk()), [0.0, 1.0])", None),
+    ("packing_compress", "micro.compress(pk())", "net"),
+    ("fd_none_in_list", "force_distribution([msol(), None])", "forces"),
+    ("fd_ragged", "force_distribution([[1.0, 2.0], [3.0]])", None),
+    ("load_particle_huge", "micro.solve(net(), load_particle=10**9)", "load_particle"),
+    ("unknown_option", "micro.solve(net(), bogus=1)", "bogus"),
+    ("floor_winkler_nan", "micro.solve(net(), floor=('winkler', float('nan'), 1.0))", "kn"),
+    ("floor_winkler_str", "micro.solve(net(), floor=('winkler', '1', 1.0))", "kn"),
+    ("floor_dict_str", "micro.solve(net(), floor={'kn': '1'})", "kn"),
+    ("floor_scaled_nan", "micro.solve(net(), floor=('winkler_scaled', float('nan'), 1.0))", "kn"),
     ("cutoff_1", "n = micro.triangular_lattice(21, 12, cutoff=1.0); "
                  "r = n.n_bonds == micro.triangular_lattice(21, 12).n_bonds or 1 / 0", None),
 ]
@@ -292,6 +314,23 @@ CLI_CASES = [
     ("cli run set no =", ["run", "isotropic_rigid", "--set", "micro.rows"], "--set"),
     ("cli run resolution 1e3", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "continuum.rtol=none",
                                 "--set", "continuum.resolution=1e3"], "resolution"),
+    ("cli run K1 1e-300", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "material.K1=1e-300"],
+     "K1"),
+    ("cli run K1 1e300", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "material.K1=1e300"], "K1"),
+    ("cli run cutoff tiny", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "micro.disorder=0.1",
+                             "--set", "micro.cutoff=0.1"], "cutoff"),
+    ("cli run winkler soft", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "floor.kind=winkler",
+                              "--set", "floor.kn=1e-300", "--set", "floor.kt=0"], "floor.kn"),
+    ("cli run gravity huge", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "load.gravity=1e300"],
+     "load.gravity"),
+    ("cli run angle tiny", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "load.angle=1e-300"],
+     "load.angle"),
+    ("cli run seed negative", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "micro.seed=-1"],
+     "micro.seed"),
+    ("cli run grid huge", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "compare.grid=[2000,2000]"],
+     "compare.grid"),
+    ("cli run width huge", ["run", "isotropic_rigid", "--set", "slab.width=1e100"], "slab.width"),
+    ("cli run aspect 50", ["run", "isotropic_rigid", "--set", "micro.rows=3", "--set", "micro.aspect=50"], None),
     ("cli sweep jobs 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "0"], "--jobs"),
     ("cli sweep jobs -3", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "-3"], "--jobs"),
     ("cli sweep workers 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--workers", "0"], "--workers"),
@@ -473,7 +512,7 @@ def main(argv=None):
             res = server.run(_as_assignment(code), args.timeout, args.memory)
         out = classify(res, word)
         counts[out] = counts.get(out, 0) + 1
-        msg = res.get("message", "")
+        msg = " ".join(str(res.get("message", "")).split())
         extra = f" {res.get('type', '')} {res.get('where', '')}".rstrip()
         if show and out not in show:
             continue

@@ -135,6 +135,23 @@ def _short(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[:limit] + "..."
 
 
+def index_array(name: str, value, n: int, *, shape=None) -> np.ndarray:
+    """An integer array of indices into ``n`` items (``0 <= i < n``); ``shape`` as for
+    :func:`finite_array`."""
+    arr = np.asarray(value)
+    if arr.size == 0:
+        arr = arr.astype(np.int64)
+    if arr.dtype.kind not in "iu":
+        raise ValueError(f"{name} must be an integer array of indices, got dtype {arr.dtype}")
+    if shape is not None:
+        if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
+            want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+            raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise ValueError(f"{name} must index 0..{n - 1}, got values {arr.min()}..{arr.max()}")
+    return arr
+
+
 def range_text(low, high, low_open=False, high_open=False, fmt="", unbounded="a real number") -> str:
     """``"in [0, 1)"``, ``"> 0"``, ...: the allowed range for an error message; ``fmt`` is
     the format spec of the bounds (e.g. ``"g"``)."""

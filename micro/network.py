@@ -21,6 +21,8 @@ from typing import Optional
 
 import numpy as np
 
+from core import checks
+
 def bond_vectors(positions: np.ndarray, bonds: np.ndarray) -> np.ndarray:
     """(B, 2) vectors ``x_j - x_i`` of the bonds ``(i, j)`` (shared by networks and packings)."""
     return positions[bonds[:, 1]] - positions[bonds[:, 0]]
@@ -104,6 +106,29 @@ class Network:
                 f"{self.rows} rows x {self.columns} columns, K1={self.K1:g}, K2={self.K2:g}{extra})")
 
     def __post_init__(self):
+        # a network put together by hand (or dataclasses.replace) is checked like a built one:
+        # NaN positions or a bond to a missing particle were found deep in the solve
+        pos = checks.finite_array("positions", self.positions, shape=(None, 2))
+        N = pos.shape[0]
+        bonds = checks.index_array("bonds", self.bonds, N, shape=(None, 2))
+        B = bonds.shape[0]
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "bonds", bonds)
+        radius = checks.finite_array("radius", self.radius)
+        if radius.shape not in ((), (N,)) or np.any(radius < 0):
+            # (0: the point particles a packing's walls are solved as)
+            raise ValueError(f"radius must be >= 0, one per particle ({N}) or one for all")
+        stiffness = checks.finite_array("stiffness", self.stiffness, shape=(B,))
+        if np.any(stiffness < 0):
+            raise ValueError("stiffness must be >= 0 (one per bond)")
+        object.__setattr__(self, "stiffness", stiffness)
+        object.__setattr__(self, "rest_length", checks.finite_array("rest_length", self.rest_length, shape=(B,)))
+        for name in ("floor_particles", "left_particles", "right_particles", "top_particles"):
+            object.__setattr__(self, name, checks.index_array(name, getattr(self, name), N, shape=(None,)))
+        for name in ("row", "column"):
+            if np.asarray(getattr(self, name)).shape != (N,):
+                raise ValueError(f"{name} must have one entry per particle ({N})")
+        checks.integer("load_particle", self.load_particle, low=0, high=N - 1)
         if self.tangential_stiffness is None:
             object.__setattr__(self, "tangential_stiffness", np.zeros(len(self.bonds)))
         for name in ("positions", "bonds", "stiffness"):

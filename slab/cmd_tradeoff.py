@@ -45,7 +45,7 @@ def main(args) -> int:
     if "continuum" not in scene.models:
         raise ValueError(f"{scene.source}: scene.models: slab tradeoff measures the continuum solver; "
                          "the scene must include 'continuum'")
-    knobs = Knobs(orders=tuple(int(v) for v in _floats(args.orders)), resolutions=_floats(args.resolutions),
+    knobs = Knobs(orders=tuple(parse_values(args.orders, name="--orders")), resolutions=_floats(args.resolutions),
                   rtols=_floats(args.rtols), widths=_floats(args.widths), series_rtols=_floats(args.series_rtols),
                   amg_rtols=_floats(args.amg_rtols))
     out = clitools.out_dir(args, f"slab-out/{_safe(scene.name)}-tradeoff")

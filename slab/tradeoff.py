@@ -40,7 +40,8 @@ import numpy as np
 import micro
 from compare import measures, pipeline
 from continuum import series, solve
-from core import diagnostics
+from compare.kernels import WIDTH_RANGE
+from core import checks, diagnostics
 from core import figures as fs
 
 from .plan import continuum_slab, make_plan
@@ -68,6 +69,15 @@ class Knobs:
     widths: tuple = (0.5, 1.0, 2.0)
     series_rtols: tuple = (1e-3, 1e-6)
     amg_rtols: tuple = (1e-8, 1e-10, 1e-12)
+
+    def __post_init__(self):
+        # before any configuration is timed: a bad last knob was found after minutes of work
+        object.__setattr__(self, "orders", tuple(checks.integer("--orders", v, low=1, high=4) for v in self.orders))
+        object.__setattr__(self, "resolutions", tuple(checks.real("--resolutions", v, low=1e-3, high=1e3)
+                                                      for v in self.resolutions))
+        object.__setattr__(self, "rtols", tuple(checks.real("--rtols", v, low=1e-7, high=0.5) for v in self.rtols))
+        object.__setattr__(self, "widths", tuple(checks.real("--widths", v, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1])
+                                                 for v in self.widths))
 
 
 def pareto(time_s, error) -> np.ndarray:

@@ -229,3 +229,40 @@ def test_deposit_without_tangential_spring_comes_to_rest():
     # at rest to the engine's force tolerance (force_tol = 1e-5 mean weights)
     assert np.max(np.abs(force)) < 1e-5 and np.max(np.abs(torque)) < 1e-5
     assert np.all(pk.normal_forces <= 0)  # contacts only push
+
+
+def _network_with(**changes):
+    import dataclasses
+
+    return dataclasses.replace(_net(), **changes)
+
+
+@pytest.mark.parametrize("changes, word", [
+    (dict(positions=np.full((63, 2), np.nan)), "positions must contain only finite"),  # was SingularStiffnessError
+    (dict(stiffness=np.ones(3)), "stiffness must have shape"),                          # was a broadcast error
+    (dict(bonds=np.array([[0, 10**6]])), "bonds must index"),                            # was IndexError
+    (dict(load_particle=10**6), "load_particle must be"),
+], ids=["nan positions", "short stiffness", "bond to a missing particle", "load particle"])
+def test_a_network_put_together_by_hand_is_checked(changes, word):
+    with pytest.raises(ValueError, match=word):
+        _network_with(**changes)
+
+
+# ---------------------------------------------------------------- the command line
+@pytest.mark.parametrize("args, word", [
+    (["sweep", "isotropic_rigid", "--seeds", "1000000000000"], "--seeds must be in"),   # was MemoryError
+    (["sweep", "isotropic_rigid", "-p", "micro.rows=4:5:100000000"], "num in"),
+    (["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--seeds", "100000"], "a study holds at most"),
+    (["run", "isotropic_rigid", "--set", "compare.width=1e-160"], "compare.width"),     # named no key
+    (["run", "isotropic_rigid", "--set", "load.magnitude=1e300"], "load.magnitude"),    # NaN in result.nc
+    (["tradeoff", "isotropic_rigid", "--widths", "1e-300"], "--widths"),                # after minutes of work
+    (["tradeoff", "isotropic_rigid", "--orders", "1.5"], "--orders"),                    # int(1.5) = 1, silently
+], ids=["seeds 1e12", "range num 1e8", "product 2e5", "compare.width", "magnitude 1e300", "tradeoff widths",
+        "tradeoff orders"])
+def test_cli_refuses_by_name_before_the_work(args, word, tmp_path, capsys):
+    from slab.cli import main
+
+    code = main([*args, "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and word in err and "Traceback" not in err
+    assert not (tmp_path / "o" / "points").exists()  # nothing was computed

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from continuum.floor import LENGTH_RANGE
+from compare.kernels import WIDTH_RANGE
 from core import checks
 from micro.lattice import ROW_SPACING  # noqa: F401  (re-exported by slab.scene; defined once, in micro)
 
@@ -56,7 +57,7 @@ class F:
         if self.kind == "order":
             return '1, 2, 3, 4 or "auto"'
         if self.kind == "seeds":
-            return "an integer >= 1 (ensemble size) or a list of integers >= 0"
+            return f"an integer in [1, {MAX_SEEDS}] (ensemble size) or a list of integers >= 0"
         if self.kind == "table":
             return "a table"
         base = {"float": "a number", "int": "an integer", "floats": "a list of numbers",
@@ -66,6 +67,9 @@ class F:
             base += f" of length {self.length}"
         return f"{base} {rng}".strip()
 
+
+#: The largest ensemble a scene's ``study.seeds`` asks for.
+MAX_SEEDS = 100_000
 
 MODELS = ("continuum", "micro")
 OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "overlay")
@@ -117,7 +121,7 @@ SCHEMA: dict[str, dict[str, F]] = {
         "strain": F("float", None, low=0.0, high=1.0, low_open=True, high_open=True),
         "magnitude": F("float", 1.0, low=0.0, high=checks.MAX_FORCE, low_open=True),
         "angle": F("float", 90.0, low=0.0, high=180.0, low_open=True, high_open=True),
-        "gravity": F("float", 0.0, low=0.0),
+        "gravity": F("float", 0.0, low=0.0, high=checks.MAX_FORCE),
     },
     "micro": {
         "rows": F("int", None, low=2, high=4000),
@@ -138,7 +142,7 @@ SCHEMA: dict[str, dict[str, F]] = {
         "solver": F("choice", "auto", choices=("auto", "pardiso", "splu", "spsolve", "amg")),
     },
     "compare": {
-        "width": F("float", 1.0, low=0.0, low_open=True),
+        "width": F("float", 1.0, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1]),
         "kernel": F("choice", "gaussian", choices=("gaussian", "lucy", "heaviside")),
         "grid": F("ints", [41, 21], low=2, high=2000, length=2),
         "floor_points": F("int", 201, low=3, high=100000),

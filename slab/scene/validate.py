@@ -16,7 +16,7 @@ import math
 from typing import Any
 
 from .schema import (DEFAULT_ASPECT, DEFAULT_STRAIN, F, FLOOR_KEYS, MATERIAL, MATERIAL_DEFAULTS, MATERIAL_KEYS,
-                     SCHEMA, STUDY_SECTIONS, SceneError)
+                     MAX_SEEDS, SCHEMA, STUDY_SECTIONS, SceneError)
 
 
 def suggest(key, candidates, prefix="") -> str:
@@ -147,8 +147,8 @@ class Validator:
             if isinstance(v, bool):
                 self.err(key, f"must be an integer or a list, got {v!r}", f.allowed())
             if isinstance(v, int):
-                if v < 1:
-                    self.err(key, f"an ensemble needs at least 1 seed, got {v}", f.allowed())
+                if not 1 <= v <= MAX_SEEDS:
+                    self.err(key, f"an ensemble needs 1 to {MAX_SEEDS} seeds, got {v}", f.allowed())
                 return list(range(v))
             if isinstance(v, list) and v:
                 one = F("int", low=0, high=2**63 - 1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -35,6 +36,9 @@ class Point:
         return ", ".join(f"{k}={v}" for k, v in self.values.items()) or "(base scene)"
 
 
+#: Most points of one study (the sweep's combinations, seeds included), checked before they are listed.
+MAX_POINTS = 100_000
+
 def parse_values(text: str, name: str = "--param") -> list:
     """Parse the VALUES of ``--param NAME=VALUES``.
 
@@ -55,8 +59,8 @@ def parse_values(text: str, name: str = "--param") -> list:
             n = int(parts[2])
         except ValueError:
             raise StudyError(f"{name}: a range is start:stop:num (numbers), got {text!r}") from None
-        if n < 1:
-            raise StudyError(f"{name}: a range needs num >= 1, got {n}")
+        if not 1 <= n <= MAX_POINTS:
+            raise StudyError(f"{name}: a range needs num in [1, {MAX_POINTS}], got {n}")
         if len(parts) == 4:
             if a <= 0 or b <= 0:
                 raise StudyError(f"{name}: a log range needs start, stop > 0, got {text!r}")
@@ -132,8 +136,8 @@ def expand(scene: Scene, sweep: Optional[dict] = None, seeds=None, mode: Optiona
     if seeds is None:
         seeds = scene.study.seeds
     elif isinstance(seeds, int) and not isinstance(seeds, bool):
-        if seeds < 1:
-            raise StudyError(f"--seeds must be >= 1, got {seeds}")
+        if not 1 <= seeds <= MAX_POINTS:
+            raise StudyError(f"--seeds must be in [1, {MAX_POINTS}], got {seeds}")
         seeds = list(range(seeds))
     if seeds is not None:
         if scene.micro is None:
@@ -145,6 +149,16 @@ def expand(scene: Scene, sweep: Optional[dict] = None, seeds=None, mode: Optiona
         raise StudyError("nothing to sweep: give --param NAME=VALUES (or --seeds N), or a [study.sweep] "
                          "table in the scene")
     names = list(merged)
+    lengths = [len(merged[n]) for n in names]
+    if mode == "zip":
+        others = [len(merged[n]) for n in names if n != "micro.seed" or seeds is None]
+        total = max(others, default=1) * (len(merged["micro.seed"]) if seeds is not None else 1)
+    else:
+        total = math.prod(lengths)
+    if total > MAX_POINTS:
+        # counted before the combinations are listed (a product of long lists would not fit)
+        raise StudyError(f"the sweep has {total:.3g} points; a study holds at most {MAX_POINTS} "
+                         f"({', '.join(f'{n}: {k}' for n, k in zip(names, lengths))})")
     if mode == "zip":
         ens = merged.pop("micro.seed", None) if seeds is not None else None
         zipped = [n for n in names if n != "micro.seed" or ens is None]
