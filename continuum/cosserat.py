@@ -111,7 +111,7 @@ class CosseratMaterial(Material):
         """From ``lambda``, ``mu`` (plane-strain Lame moduli, ``mu > 0``, ``lambda + mu > 0``),
         the coupling modulus ``mu_c >= 0`` and the bending modulus ``bending >= 0`` (not both 0)."""
         mu = checks.positive("mu", mu)
-        lam = checks.real("lam", lam, low=-mu, low_open=True)
+        lam = checks.real("lam", lam, low=-mu, high=1e12 * mu, low_open=True)  # beyond: incompressible to round-off
         mu_c = checks.nonnegative("mu_c", mu_c)
         bending = checks.nonnegative("bending", bending)
         if label is None:
@@ -125,9 +125,12 @@ class CosseratMaterial(Material):
         if not isinstance(material, Material) or not material.is_isotropic:
             raise ValueError(f"material must be an isotropic continuum.Material, got {material!r}")
         lam, mu = material.lame
+        mu_c = checks.nonnegative("mu_c", mu_c)  # before the label formats it
         length = checks.nonnegative("length", length)
-        return cls.from_lame(lam, mu, mu_c, 4.0 * mu * length**2,
-                             label=f"cosserat({material.label}, mu_c={float(mu_c):g}, l={length:g})")
+        bending = 4.0 * mu * length * length  # a product: float ** raises OverflowError
+        if not math.isfinite(bending):
+            raise ValueError(f"length: the bending modulus 4 mu length**2 overflows (mu={mu:g}, length={length:g})")
+        return cls.from_lame(lam, mu, mu_c, bending, label=f"cosserat({material.label}, mu_c={mu_c:g}, l={length:g})")
 
     @property
     def lam(self) -> float:

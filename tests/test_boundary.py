@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import compare
+import continuum
 import meshes
 import micro
 from compare import contact_stress, crossover, ensemble, force_chains, measures, overlay, pipeline
@@ -266,3 +267,13 @@ def test_cli_refuses_by_name_before_the_work(args, word, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and word in err and "Traceback" not in err
     assert not (tmp_path / "o" / "points").exists()  # nothing was computed
+
+
+@pytest.mark.parametrize("call, word", [
+    (lambda: continuum.CosseratMaterial.from_classical(Material.isotropic(1.0, 0.3), None, 0.1), "mu_c must be"),
+    (lambda: continuum.CosseratMaterial.from_classical(Material.isotropic(1.0, 0.3), 0.5, 1e300), "length"),
+    (lambda: continuum.CosseratMaterial.from_lame(1e300, 1.0, 0.5, 0.1), "lam must be"),
+], ids=["mu_c None (TypeError)", "length 1e300 (OverflowError)", "lam 1e300 (named no parameter)"])
+def test_cosserat_materials_refused_by_name(call, word):
+    with pytest.raises(ValueError, match=word):
+        call()

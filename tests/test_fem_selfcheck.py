@@ -146,7 +146,10 @@ def test_a_mesh_beyond_the_memory_budget_is_refused_before_meshing():
 
 def test_a_substrate_slab_1e300_wide_is_refused_fast():
     """A scene with slab.width = 1e300 on a substrate never ended (in the series)."""
-    slab = Slab(1e300, 10.0, Material.isotropic(1.0, 0.25), floor=Floor.substrate(Material.isotropic(0.2, 0.3), 5.0))
+    with pytest.raises(ValueError, match="width must be in"):  # beyond the lengths floats hold (the Slab)
+        Slab(1e300, 10.0, Material.isotropic(1.0, 0.25))
+    # the widest slab that can be made: refused by the series' mode budget and the mesh, fast
+    slab = Slab(1e100, 10.0, Material.isotropic(1.0, 0.25), floor=Floor.substrate(Material.isotropic(0.2, 0.3), 5.0))
     t = time.perf_counter()
     with pytest.raises(ValueError, match="slab.width: L/h = 1e"):
         series.solve(slab, PointForce())
