@@ -383,17 +383,18 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     fvec = point_force(force, angle)
     gravity = pk.gravity if gravity is None else gravity
     gravity = checks.real("gravity", gravity, low=0.0, high=checks.MAX_FORCE)
-    if gravity == 0.0 and pk.top_wall is None:
-        # contacts are one-sided: without weight and without a lid nothing presses the
-        # particles together, every contact of the resting state opens and there is no
-        # resting state to load (the increment search would report a mechanism)
-        raise ValueError(
-            f"gravity must be > 0 for a packing without a lid (this one rests under gravity={pk.gravity:g}): "
-            "without weight or confinement every contact opens and there is no resting state to load; "
-            "a compressed packing (micro.compress_packing) is held by its lid instead")
     increments = checks.integer("increments", increments, low=1)
     top_force = checks.real("top_force", pk.top_force if top_force is None else top_force, low=0.0,
                             high=checks.MAX_FORCE)
+    if gravity == 0.0 and top_force == 0.0 and pk.top_wall is None:
+        # contacts are one-sided: without weight, top load or lid nothing presses the
+        # particles together, every contact of the resting state opens and there is no
+        # resting state to load (the increment search would report a mechanism)
+        raise ValueError(
+            f"gravity must be > 0 for a packing without a lid or top_force (this one rests under "
+            f"gravity={pk.gravity:g}): "
+            "without weight or confinement every contact opens and there is no resting state to load; "
+            "a compressed packing (micro.compress_packing) is held by its lid instead")
     max_iterations = checks.integer("max_iterations", max_iterations, low=1)
     max_halvings = checks.integer("max_halvings", max_halvings, low=0)
     rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)
