@@ -102,6 +102,87 @@ class EnsembleProfile:
         return Material.from_matrix(self.info["moduli_mean"], label=f"ensemble mean of {len(self.seeds)} networks")
 
 
+@dataclass(frozen=True)
+class ProfileMean:
+    """The ensemble mean of profiles sampled on different grids (one per realisation).
+
+    Attributes
+    ----------
+    x : (K,)
+        The common grid (inside every realisation's range).
+    samples : (n, K)
+        Every realisation interpolated linearly onto ``x`` (NaN where it has no value).
+    mean, std, stderr : (K,)
+        Mean, standard deviation (``ddof = 1``) and standard error ``std / sqrt(count)``
+        over the realisations that have a value at each point.
+    count : (K,) int
+        Realisations with a value at each point.
+    """
+
+    x: np.ndarray
+    samples: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    stderr: np.ndarray
+    count: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return int(self.samples.shape[0])
+
+
+def mean_and_stderr(samples):
+    """Mean, standard deviation (``ddof = 1``), standard error and count over axis 0 of
+    ``samples`` (NaN entries left out); the one estimate of every ensemble here."""
+    A = np.asarray(samples, dtype=np.float64)
+    count = np.sum(np.isfinite(A), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+        mean = np.nanmean(A, axis=0)
+        std = np.nanstd(A, axis=0, ddof=1)
+    std = np.where(count >= 2, std, np.nan)
+    return mean, std, std / np.sqrt(np.maximum(count, 1)), count
+
+
+def mean_profiles(xs, ys, x=None) -> ProfileMean:
+    """Ensemble mean of profiles ``ys[k]`` sampled at ``xs[k]`` (each increasing or
+    decreasing; NaN values allowed), interpolated onto a common grid.
+
+    Parameters
+    ----------
+    xs, ys : sequences of (K_k,) arrays
+        At least 2 realisations.
+    x : (K,) array, optional
+        The common grid; default the first realisation's points inside the range that
+        every realisation covers.
+
+    Returns
+    -------
+    ProfileMean
+    """
+    if len(xs) != len(ys) or len(xs) < 2:
+        raise ValueError(f"xs, ys: at least 2 profiles of equal count are needed, got {len(xs)} and {len(ys)}")
+    pairs = []
+    for k, (a, b) in enumerate(zip(xs, ys)):
+        a = np.asarray(a, dtype=np.float64).ravel()
+        b = np.asarray(b, dtype=np.float64).ravel()
+        if a.shape != b.shape or a.size < 2 or not np.all(np.isfinite(a)):
+            raise ValueError(f"xs[{k}], ys[{k}]: a profile needs >= 2 finite positions, one value each")
+        order = np.argsort(a, kind="stable")
+        pairs.append((a[order], b[order]))
+    lo = max(a[0] for a, _ in pairs)
+    hi = min(a[-1] for a, _ in pairs)
+    if x is None:
+        a0 = pairs[0][0]
+        x = a0[(a0 >= lo - 1e-12) & (a0 <= hi + 1e-12)]
+    x = checks.finite_array("x", x, shape=(None,))
+    if x.size == 0 or lo > hi:
+        raise ValueError("xs: the profiles have no range in common")
+    samples = np.array([np.interp(x, a, b, left=np.nan, right=np.nan) for a, b in pairs])
+    mean, std, se, count = mean_and_stderr(samples)
+    return ProfileMean(x=x, samples=samples, mean=mean, std=std, stderr=se, count=count)
+
+
 def _seeds(seeds):
     try:
         seeds = tuple(int(s) for s in seeds)
@@ -183,14 +264,13 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
     M = np.array(mods)
     cg_mean = cg_se = None
     if cgs:
-        G = np.array(cgs)
-        cg_mean, cg_se = G.mean(axis=0), G.std(axis=0, ddof=1) / math.sqrt(n)
+        cg_mean, _, cg_se, _ = mean_and_stderr(np.array(cgs))
     info = dict(columns=columns, rows=rows, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, floor=floor,
                 width=micro.equivalent.equivalent_width(net),
                 walls=walls, angle=angle, layout=layout, skipped=tuple(skipped), moduli_mean=M.mean(axis=0),
                 moduli_stderr=M.std(axis=0, ddof=1) / math.sqrt(n), seconds=time.perf_counter() - t0)
-    return EnsembleProfile(x=x0, share=share0, samples=P, mean=P.mean(axis=0),
-                           stderr=P.std(axis=0, ddof=1) / math.sqrt(n), cg_mean=cg_mean, cg_stderr=cg_se,
+    p_mean, _, p_se, _ = mean_and_stderr(P)
+    return EnsembleProfile(x=x0, share=share0, samples=P, mean=p_mean, stderr=p_se, cg_mean=cg_mean, cg_stderr=cg_se,
                            materials=tuple(mats), seeds=tuple(used), info=info)
 
 

@@ -274,18 +274,79 @@ def study(rows=40, columns=61, disorder=(0.0, 0.05, 0.1), load="point", seed=1, 
     return out
 
 
-def plot_fractions(fractions, folder, stem="force_fraction", title="") -> list:
+#: The paper's strong-force load fraction of the frictionless system (about 80 %), and
+#: what an exponential force distribution gives (2/e).
+PAPER_STRONG_FRACTION = 0.8
+EXPONENTIAL_STRONG_FRACTION = 2.0 / np.e
+
+
+def plot_fractions(fractions, folder, stem="force_fraction", title="", references=False) -> list:
     """Fraction of the vertical load carried by all and by the strong (> mean) forces
-    versus depth, PNG and PDF."""
+    versus depth, PNG and PDF; ``references``: the paper's 0.8 and 2/e as lines."""
     fig = fs.new_figure((6.5, 4.5))
     ax = fig.add_subplot()
     for i, ff in enumerate(fractions):
         line, = ax.plot(ff.depth, ff.strong, "-o", ms=2.5, color=f"C{i % 10}", label=f"> mean: {ff.label}")
         ax.plot(ff.depth, ff.total, ":", color=line.get_color(), lw=1, label=f"all forces: {ff.label}")
+    if references:
+        _reference_lines(ax)
     ax.set_xlabel("depth below the top row  [d]")
     ax.set_ylabel("fraction of the vertical load (dimensionless)")
     ax.set_ylim(0, 1.1)
     ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=fs.TITLE_SIZE)
+    ax.grid(True, alpha=0.3)
+    fs.legend(ax, fontsize=7)
+    return save_figure(fig, folder, stem)
+
+
+def _reference_lines(ax):
+    ax.axhline(PAPER_STRONG_FRACTION, color="k", ls="--", lw=0.8, label="paper: about 0.80")
+    ax.axhline(EXPONENTIAL_STRONG_FRACTION, color="k", ls="-.", lw=0.8, label="exponential distribution: 2/e")
+
+
+def plot_fraction_ensemble(depth, mean, stderr, std, folder, stem="strong_fraction_ensemble", title="",
+                           n=None) -> list:
+    """The ensemble's strong-force load fraction through the depth: the mean with its
+    standard error (band) and the spread of the realisations (one standard deviation,
+    lighter band), against the paper's 0.8 and 2/e; PNG and PDF.  ``depth`` in
+    diameters below the top layer."""
+    fig = fs.new_figure((6.5, 4.5))
+    ax = fig.add_subplot()
+    what = f" of {n} packings" if n else ""
+    ax.fill_between(depth, mean - std, mean + std, color="0.88", label="± 1 standard deviation (spread)")
+    ax.fill_between(depth, mean - stderr, mean + stderr, color="0.65", label="± 1 standard error of the mean")
+    ax.plot(depth, mean, "-o", ms=3, color="k", lw=1.2, label=f"forces > mean: ensemble mean{what}")
+    _reference_lines(ax)
+    ax.set_xlabel("depth below the top layer  [d]")
+    ax.set_ylabel("fraction of the vertical load (dimensionless)")
+    ax.set_ylim(0.4, 1.1)
+    ax.set_title(title or "Load carried by forces larger than the mean", fontsize=fs.TITLE_SIZE)
+    ax.grid(True, alpha=0.3)
+    fs.legend(ax, fontsize=7, loc="lower left")
+    return save_figure(fig, folder, stem)
+
+
+def plot_directions(histograms, folder, stem="strong_directions", title="") -> list:
+    """The ``|F|``-weighted histograms of the strong forces' directions
+    (:func:`strong_directions`), one step curve each, with the lattice directions (0,
+    ±60°, solid) and ±30°, 90° (dotted) marked; PNG and PDF."""
+    fig = fs.new_figure((6.5, 4.2))
+    ax = fig.add_subplot()
+    greys = ("k", "0.55", "tab:blue", "tab:orange")
+    for i, hist in enumerate(histograms):
+        ax.stairs(hist.strong, hist.edges, color=greys[i % len(greys)], lw=1.4 if i == 0 else 1.2,
+                  ls="-" if i == 0 else "--", label=f"forces > mean: {hist.label}" if hist.label else "forces > mean")
+    for a in (-60.0, 0.0, 60.0):
+        ax.axvline(a, color="0.75", lw=0.8, zorder=0)
+    for a in (-30.0, 30.0, 90.0):
+        ax.axvline(a, color="0.75", lw=0.8, ls=":", zorder=0)
+    ax.plot([], [], color="0.75", lw=0.8, label="lattice directions 0, ±60°")
+    ax.plot([], [], color="0.75", lw=0.8, ls=":", label="±30°, 90°")
+    ax.set_xlim(-90, 90)
+    ax.set_xticks(np.arange(-90, 91, 30))
+    ax.set_xlabel("direction of the line of centres from the horizontal  [deg]")
+    ax.set_ylabel("share of the strong |F| per bin (dimensionless)")
+    ax.set_title(title or "Directions of the forces larger than the mean", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
     fs.legend(ax, fontsize=7)
     return save_figure(fig, folder, stem)

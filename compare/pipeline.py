@@ -22,8 +22,13 @@ field at ``(x, z)`` is evaluated at the network point ``(x, z + z0)``,
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
+import os
 import time
 from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -37,11 +42,16 @@ from micro.distribution import force_distribution
 from micro.equivalent import equivalent_height, equivalent_width, floor_level
 
 from . import contact_stress as cs
+from . import force_chains as fc
 from . import measures as M
 from .kernels import kernel as make_kernel
 
 METHODS = ("series", "fe")
 LOAD_KINDS = ("point", "compression")
+#: How a :class:`PackingPlan` makes its packing.
+PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
+#: Environment variable naming the folder of cached packings (``off``: no cache).
+PACKING_CACHE_ENV = "SLAB_PACKING_CACHE"
 
 
 # ----------------------------------------------------------------------------- the description
@@ -85,12 +95,133 @@ class MicroPlan:
 
 
 @dataclass(frozen=True)
+class PackingPlan:
+    """The network as a packing of disks, and how it is made.
+
+    ``protocol``: ``"deposit"`` (:func:`micro.deposit`: poured under gravity between two
+    walls onto a floor, LAMMPS), ``"compress"`` (:func:`micro.compress_packing`: jammed in a
+    box with a lid at ``pressure``, no gravity, LAMMPS) or ``"hexagonal"``
+    (:func:`micro.hexagonal_packing`: disks on a triangular lattice at rest under their
+    weight, no engine).  ``columns``, ``rows``: the engine's ``columns * rows`` disks (the
+    hexagonal packing's long rows and rows).  Radii: ``size_distribution`` ``"uniform"`` in
+    ``[Rmax (1 - polydispersity), Rmax]`` or ``"bidisperse"`` (``size_ratio``), mean
+    diameter 1.  Contacts: ``kn``, ``kt`` (mean weights per mean diameter), Coulomb
+    ``friction`` between disks and ``wall_friction`` with the floor and walls.  ``seed``
+    makes the packing (the same seed, the same packing).
+
+    The engine's packings are cached on disk (:meth:`build`), keyed by these parameters.
+    """
+
+    protocol: str = "deposit"
+    columns: int = 20
+    rows: int = 10
+    polydispersity: float = 0.0
+    size_distribution: str = "uniform"
+    size_ratio: float = 1.4
+    friction: float = 0.0
+    wall_friction: float = 0.0
+    kn: float = 6000.0
+    kt: float = 3000.0
+    pressure: float = 6.0
+    seed: int = 0
+
+    def __post_init__(self):
+        checks.choice("protocol", self.protocol, PACKING_PROTOCOLS)
+        object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
+        object.__setattr__(self, "rows", checks.integer("rows", self.rows, low=2))
+        micro.lattice.check_size(self.columns, self.rows)
+        high = 0.1 if self.protocol == "hexagonal" else 1.0
+        object.__setattr__(self, "polydispersity", checks.real("polydispersity", self.polydispersity, low=0.0,
+                                                               high=high, high_open=True))
+        checks.choice("size_distribution", self.size_distribution, micro.SIZE_DISTRIBUTIONS)
+        if self.protocol == "hexagonal" and self.size_distribution != "uniform":
+            raise ValueError(f"size_distribution: a hexagonal packing has uniform radii, got "
+                             f"{self.size_distribution!r}")
+        object.__setattr__(self, "size_ratio", checks.real("size_ratio", self.size_ratio, low=1.0, high=10.0))
+        object.__setattr__(self, "friction", checks.nonnegative("friction", self.friction))
+        object.__setattr__(self, "wall_friction", checks.nonnegative("wall_friction", self.wall_friction))
+        object.__setattr__(self, "kn", checks.positive("kn", self.kn))
+        object.__setattr__(self, "kt", checks.real("kt", self.kt, low=0.0, high=self.kn))
+        object.__setattr__(self, "pressure", checks.real("pressure", self.pressure, low=0.0, high=0.05 * self.kn,
+                                                         low_open=True))
+        object.__setattr__(self, "seed", checks.integer("seed", self.seed, low=0))
+
+    @property
+    def active_set(self) -> bool:
+        """Packings' contacts are one-sided: always solved by an active set."""
+        return True
+
+    def key(self) -> str:
+        """The cache key: sha256 of the parameters, the file format and the package
+        version (a new version may make a different packing from the same seed)."""
+        try:
+            version = metadata.version("granular-slab")
+        except metadata.PackageNotFoundError:
+            version = "unknown"
+        text = json.dumps(dict(dataclasses.asdict(self), format=micro.packing.PACKING_FORMAT, version=version),
+                          sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+    def make(self):
+        """The packing, made now (no cache)."""
+        if self.protocol == "hexagonal":
+            return micro.hexagonal_packing(self.columns, self.rows, polydispersity=self.polydispersity,
+                                           friction=self.friction, wall_friction=self.wall_friction, kn=self.kn,
+                                           kt=self.kt, seed=self.seed)
+        common = dict(polydispersity=self.polydispersity, friction=self.friction, wall_friction=self.wall_friction,
+                      kn=self.kn, kt=self.kt, seed=self.seed, size_distribution=self.size_distribution,
+                      size_ratio=self.size_ratio)
+        if self.protocol == "deposit":
+            return micro.deposit(self.columns, self.rows, **common)
+        return micro.compress_packing(self.columns, self.rows, pressure=self.pressure, **common)
+
+    def build(self, cache="default"):
+        """The packing: read from the cache when it is there, else made and stored.
+
+        Parameters
+        ----------
+        cache : path, None or "default"
+            Folder of cached packings (``<key>.npz``, :meth:`micro.Packing.save`);
+            ``None``: no cache; ``"default"``: :func:`packing_cache_dir`.  Hexagonal
+            packings take milliseconds and are never cached.
+        """
+        folder = packing_cache_dir() if cache == "default" else (None if cache is None else Path(cache))
+        if folder is None or self.protocol == "hexagonal":
+            return self.make()
+        path = folder / f"{self.protocol}-{self.key()}.npz"
+        if path.exists():
+            try:
+                return micro.Packing.load(path)
+            except (OSError, ValueError, KeyError):
+                pass  # unreadable (an older format, a damaged file): made again and replaced
+        pk = self.make()
+        try:
+            pk.save(path)
+        except OSError as exc:
+            warnings.warn(f"the packing could not be cached in {folder} ({exc}); it will be made again next time",
+                          RuntimeWarning, stacklevel=2)
+        return pk
+
+
+def packing_cache_dir() -> Optional[Path]:
+    """The folder of cached packings: ``$SLAB_PACKING_CACHE`` (``off``, ``0`` or empty:
+    no cache), else ``$XDG_CACHE_HOME/granular-slab/packings`` (``~/.cache/...``)."""
+    env = os.environ.get(PACKING_CACHE_ENV)
+    if env is not None:
+        return None if env.strip().lower() in ("", "0", "off", "none", "no") else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "granular-slab" / "packings"
+
+
+@dataclass(frozen=True)
 class LoadPlan:
     """A point force ``magnitude`` at ``angle`` degrees on the loaded particle (and the
     top-centre of the slab) with ``gravity`` (weight per unit area, down; for a packing
     the weight per unit mass, see :func:`solve_network`), or an isotropic
     ``compression`` of the network by ``strain`` (no floor, no continuum).
-    ``increments``: load steps of a packing's frictional solve (its path)."""
+    ``increments``: load steps of a packing's frictional solve (its path).
+    ``top_force``: a uniform downward force on every top-layer particle (``F`` each;
+    ramped with the point force), on a network only (no continuum counterpart)."""
 
     kind: str = "point"
     magnitude: float = 1.0
@@ -98,10 +229,13 @@ class LoadPlan:
     gravity: float = 0.0
     strain: Optional[float] = None
     increments: int = 10
+    top_force: float = 0.0
 
     def __post_init__(self):
         checks.choice("load kind", self.kind, LOAD_KINDS)
         object.__setattr__(self, "increments", checks.integer("increments", self.increments, low=1))
+        object.__setattr__(self, "top_force", checks.real("top_force", self.top_force, low=0.0,
+                                                          high=checks.MAX_FORCE))
         object.__setattr__(self, "magnitude", checks.real("magnitude", self.magnitude, low=0.0,
                                                           high=checks.MAX_FORCE))
         object.__setattr__(self, "angle", checks.real("angle", self.angle, low=0.0, high=180.0))
@@ -181,6 +315,9 @@ class Pairing:
         Names in :data:`compare.measures.NAMES`.
     force_distribution : bool
         Also the distribution of bond forces (:func:`micro.distribution.force_distribution`).
+    strong_forces : bool
+        Also the load fraction of the strong forces through the depth and the strong
+        directions (:mod:`compare.force_chains`).
     """
 
     micro: Optional[MicroPlan] = None
@@ -194,6 +331,7 @@ class Pairing:
     grid: Optional[tuple] = None
     measures: tuple = ()
     force_distribution: bool = False
+    strong_forces: bool = False
 
     def __post_init__(self):
         for name, value, cls in (("micro", self.micro, MicroPlan), ("continuum", self.continuum, ContinuumPlan),
@@ -222,6 +360,8 @@ class Pairing:
         if self.continuum is not None and self.continuum.method == "series" and self.walls != "roller":
             raise ValueError(f"continuum method 'series' needs walls='roller', got walls={self.walls!r}; "
                              "use method 'fe'")
+        if self.load.top_force and (self.continuum is not None or self.measures):
+            raise ValueError("load top_force has no continuum counterpart: continuum and measures must be empty")
 
 
 # ----------------------------------------------------------------------------- the result
@@ -246,10 +386,16 @@ class Paired:
         (``sigma_zz`` at the contacts, clipped to the slab).
     bulk : dict
         ``x`` (nx,), ``z`` (nz,) and ``micro``, ``continuum`` (nz, nx, 3) ``sxx, szz, sxz``
-        (the continuum NaN at the load point, where it is singular).
+        (the continuum NaN at the load point, where it is singular); for a packing also
+        ``micro_szx`` (nz, nx): its stress is not symmetric (``sxz`` the x-force through
+        horizontal lines, ``szx`` the z-force through vertical lines).
     distances : dict
         ``{name: compare.measures.Distance}``.
     distribution : micro.distribution.ForceDistribution
+    strong : compare.force_chains.ForceFraction
+        The load fraction of the strong forces per horizontal cut.
+    directions : compare.force_chains.DirectionHistogram
+        The strong contacts' directions.
     info : dict
         ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
         ``calls`` ({function: count}), ``solvers``, ``warnings`` (the model warnings of
@@ -266,6 +412,8 @@ class Paired:
     bulk: dict = field(default_factory=dict)
     distances: dict = field(default_factory=dict)
     distribution: object = None
+    strong: object = None
+    directions: object = None
     info: dict = field(default_factory=dict)
 
     def measure(self, name) -> float:
@@ -305,10 +453,11 @@ def solve_network(pairing: Pairing, net):
     p = pairing
     if isinstance(net, micro.Packing):
         return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
-                           gravity=p.load.gravity, increments=p.load.increments)
+                           gravity=p.load.gravity, increments=p.load.increments, top_force=p.load.top_force)
+    kw = {"top_force": p.load.top_force} if p.load.top_force else {}
     return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
                        one_sided=p.micro.one_sided if p.micro is not None else False,
-                       gravity=gravity_per_particle(p.load.gravity))
+                       gravity=gravity_per_particle(p.load.gravity), **kw)
 
 
 def network_weight(pairing: Pairing, net) -> float:
@@ -434,7 +583,15 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         gx = np.linspace(-L / 2, L / 2, nx)
         gz = np.linspace(0.0, h, nz)
         bulk = dict(x=gx, z=gz)
-        if cgp is not None:
+        if cgp is not None and isinstance(net, micro.Packing):
+            # frictional contacts: the stress is not symmetric; szx (z-force through
+            # vertical lines) is kept beside sxz (x-force through horizontal lines)
+            full = np.asarray(cs.coarse_grain_grid(sol, gx, gz + out.z0, width=cgp.width, kernel=cgp.kernel,
+                                                   full=True))
+            bulk["micro"] = np.stack([full[..., 0, 0], full[..., 1, 1], full[..., 0, 1]], axis=-1)
+            bulk["micro_szx"] = full[..., 1, 0]
+            calls["compare.coarse_grain_grid"] = 1
+        elif cgp is not None:
             bulk["micro"] = np.asarray(cs.coarse_grain_grid(sol, gx, gz + out.z0, width=cgp.width, kernel=cgp.kernel))
             calls["compare.coarse_grain_grid"] = 1
         if csol is not None:
@@ -473,6 +630,14 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
     elif p.force_distribution:
         skipped.append("force distribution")
 
+    if p.strong_forces and sol is not None and has_point_load:
+        t0 = time.perf_counter()
+        out.strong = fc.strong_force_fraction(sol)
+        out.directions = fc.strong_directions(sol)
+        stage("strong forces", t0)
+    elif p.strong_forces:
+        skipped.append("strong forces")
+
     out.info.update(built=built, skipped=skipped, times=times, calls=calls,
                     solvers=[s for s in (f"micro:{sol.info.get('solver', '?')}" if sol is not None else None,
                                          _continuum_label(p.continuum, csol)) if s])
@@ -503,5 +668,5 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
         measures=M.NAMES if bulk else M.NAMES[:2])
 
 
-__all__ = ["MicroPlan", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+__all__ = ["MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
            "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight"]

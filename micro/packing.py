@@ -25,7 +25,11 @@ spring ``-kt * xi`` with ``|kt xi| <= mu |f_n|``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -202,11 +206,91 @@ class Packing:
                        top=self.resting_load()[:, 1] + self.gravity * np.asarray(self.weight))
         return out[:, :2], out[:, 2]
 
+    # ------------------------------------------------------------------ files
+    def save(self, path) -> Path:
+        """Write the packing to ``path`` (``.npz``, uncompressed; written to a temporary
+        file in the same folder and renamed, so a reader never sees half a file).
+
+        Every field is stored: the arrays as they are, the scalars as 0-d arrays, ``meta``
+        as JSON (it must hold JSON values only: numbers, strings, lists, dicts, None).
+        :meth:`load` gives back an equal packing.
+        """
+        path = Path(path)
+        if path.suffix != ".npz":
+            raise ValueError(f"path must end in .npz, got {str(path)!r}")
+        arrays = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "meta":
+                arrays["meta_json"] = np.array(json.dumps(_json_meta(v), sort_keys=True))
+            elif v is None:
+                continue  # optional scalars (top_z, top_wall) absent stay None
+            else:
+                arrays[f.name] = np.asarray(v)
+        arrays["format"] = np.array(PACKING_FORMAT)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz.tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path) -> "Packing":
+        """Read a packing written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            The file is not a packing of this format (names the missing field).
+        """
+        path = Path(path)
+        with np.load(path, allow_pickle=False) as z:
+            if "format" not in z.files or int(z["format"]) != PACKING_FORMAT:
+                raise ValueError(f"{path}: not a packing file of format {PACKING_FORMAT}")
+            kw = {}
+            for f in fields(cls):
+                if f.name == "meta":
+                    kw["meta"] = json.loads(str(z["meta_json"]))
+                elif f.name in z.files:
+                    v = z[f.name]
+                    kw[f.name] = v if f.name in _ARRAYS else v.item()
+                elif f.name not in _OPTIONAL:
+                    raise ValueError(f"{path}: the packing file has no field {f.name!r}")
+        return cls(**kw)
+
     def friction_excess(self):
         """``|f_t| - mu |f_n|`` of every particle contact (C,) and wall contact (W,); <= 0
         inside the friction cone, 0 on it (sliding)."""
         return (np.abs(self.tangential_forces) - self.friction * np.abs(self.normal_forces),
                 np.abs(self.wall_tangential_forces) - self.wall_friction * np.abs(self.wall_normal_forces))
+
+
+#: Version of the ``.npz`` layout of :meth:`Packing.save`.
+PACKING_FORMAT = 1
+_ARRAYS = ("positions", "radius", "weight", "bonds", "normal_forces", "tangential_forces",
+           "tangential_displacement", "wall_particles", "wall_side", "wall_normal_forces",
+           "wall_tangential_forces", "wall_tangential_displacement", "top_particles", "rattlers")
+_OPTIONAL = ("floor_z", "top_z", "top_wall")
+
+
+def _json_meta(v):
+    """``meta`` with numpy scalars and arrays turned into JSON values."""
+    if isinstance(v, dict):
+        return {str(k): _json_meta(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_meta(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
 
 
 def wall_normals(side):

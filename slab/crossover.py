@@ -56,6 +56,9 @@ def crossover_scene(scene: Scene) -> Scene:
         raise study.StudyError(f"{scene.source}: scene.models: a crossover study needs 'micro' (and 'continuum')")
     # the study compares Green's functions of linear springs (per unit point force); it must
     # not quietly run a different network than the scene describes
+    if scene.micro.is_packing:
+        raise study.StudyError(f"{scene.source}: micro.kind: a crossover study grows triangular lattices; a "
+                               "packing is one system: use slab run, or slab sweep over its seeds")
     if scene.micro.one_sided:
         raise study.StudyError(
             f"{scene.source}: micro.one_sided: a crossover study compares the Green's function of linear "

@@ -31,6 +31,7 @@ from continuum.accuracy import ERROR_AT_1, MIN_RESOLUTION, ORDER
 from continuum.slab import Slab
 
 from .scene import Scene
+from .scene.rules import packing_plan
 
 #: Element orders the finite-element solver accepts (continuum.solve checks it too).
 FE_ORDERS = (1, 2, 3, 4)
@@ -128,11 +129,36 @@ def make_plan(scene: Scene) -> Plan:
     bulk = any(o in BULK_OUTPUTS for o in outs)
     want_floor = any(o in FLOOR_OUTPUTS for o in outs)
     ld = scene.load
-    load = LoadPlan(ld.kind, ld.magnitude, ld.angle, ld.gravity, ld.strain)
+    inc = scene.micro.increments if scene.micro is not None and scene.micro.is_packing else 10
+    load = LoadPlan(ld.kind, ld.magnitude, ld.angle, ld.gravity, ld.strain, increments=inc, top_force=ld.top_force)
 
     # ---- micro
     micro = None
-    if "micro" in scene.models:
+    if "micro" in scene.models and scene.micro.is_packing:
+        m = scene.micro
+        micro = packing_plan(scene.data["micro"])
+        made = {"deposit": "poured under gravity between two walls onto a floor (LAMMPS)",
+                "compress": f"jammed by isotropic compression to the lid pressure {m.pressure or 0.0:g} (LAMMPS, "
+                            "no gravity)",
+                "hexagonal": "disks on a triangular lattice at rest under their weight"}[m.protocol]
+        dist = (f"radii uniform within {m.polydispersity:g} of the largest" if m.size_distribution == "uniform"
+                else f"bidisperse 1:{m.size_ratio:g}")
+        steps.append(Step("micro network", True, f"packing of {m.columns} x {m.rows} disks {made}; {dist}; "
+                          f"kn={m.kn:g}, kt={m.kt:g}, friction {m.friction:g}, wall friction {m.wall_friction:g}, "
+                          f"seed {m.seed}" + ("" if m.protocol == "hexagonal" else
+                                              "; cached on disk by its parameters")))
+        frictional = m.kt > 0 and max(m.friction, m.wall_friction) > 0
+        loads = []
+        if ld.magnitude:
+            loads.append(f"point force {ld.magnitude:g} at {ld.angle:g} deg")
+        if ld.top_force:
+            loads.append(f"{ld.top_force:g} on every top-layer disk")
+        loads.append(f"gravity {ld.gravity:g} per unit mass" if ld.gravity else "no gravity")
+        steps.append(Step("micro load", True, ", ".join(loads)))
+        steps.append(Step("micro active set", True, (
+            f"frictional contacts (open, stick, slip), the load ramped in {inc} increments" if frictional else
+            "frictionless one-sided contacts (path independent)")))
+    elif "micro" in scene.models:
         m = scene.micro
         micro = MicroPlan(rows=m.rows, columns=m.columns, K1=scene.material.K1, K2=scene.material.K2,
                           disorder=m.disorder, disorder_kind=m.disorder_kind, cutoff=m.cutoff, seed=m.seed,
@@ -223,6 +249,9 @@ def make_plan(scene: Scene) -> Plan:
                           "bond forces drawn as lines" if "force_chains" in outs else "not requested"))
         steps.append(Step("force distribution", "force_distribution" in outs,
                           "histogram of bond forces / mean" if "force_distribution" in outs else "not requested"))
+        steps.append(Step("strong forces", "strong_forces" in outs,
+                          "load fraction of the forces above the mean per horizontal cut, and their directions"
+                          if "strong_forces" in outs else "not requested"))
     else:
         steps.append(Step("bulk coarse-graining", False, "no network to coarse-grain"))
 
@@ -240,7 +269,8 @@ def make_plan(scene: Scene) -> Plan:
                       floor=micro_floor(scene) if micro is not None else "rigid", walls=scene.slab.walls, slab=slab,
                       floor_points=scene.compare.floor_points if want_floor else None,
                       grid=tuple(scene.compare.grid) if bulk else None, measures=tuple(wanted),
-                      force_distribution="force_distribution" in outs and micro is not None)
+                      force_distribution="force_distribution" in outs and micro is not None,
+                      strong_forces="strong_forces" in outs and micro is not None)
     return Plan(scene=scene, pairing=pairing, outputs=tuple(outs), steps=tuple(steps))
 
 

@@ -13,13 +13,24 @@ the network's floor)::
              micro_stress (gz, gx, component)    coarse-grained bulk stress
              force_hist (force_bin), force_mean  micro.distribution.force_distribution
              bond_x0, bond_z0, bond_x1, bond_z1, bond_force, bond_open (bond)   for force chains
+             (packings also bond_tangential, bond_radius0 (bond) and particle_x, particle_z,
+             particle_radius, particle_rotation (particle))
+             strong_fraction, total_fraction, wall_fraction, n_strong, n_crossing (cut: cut_z,
+             cut_depth), direction_strong, direction_all (direction)   strong_forces
+             micro_stress_szx (gz, gx)           a packing's stress is not symmetric:
+                                                 micro_stress's sxz is the x-force through
+                                                 horizontal lines, szx the z-force through
+                                                 vertical lines
     continuum continuum_floor_szz (x_floor), continuum_floor_szz_at_contacts (x_contact),
              continuum_stress (gz, gx, component)  (NaN at the load point)
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
              err_floor, err_cg, err_bulk (the distances of compare.measures),
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
              micro_load_dropped, micro_dropped_load, time_micro, time_continuum, time_coarse_grain,
-             n_warnings, accuracy_not_met (the model warnings, see warning_fields)
+             n_warnings, accuracy_not_met (the model warnings, see warning_fields),
+             strong_fraction_mean, strong_share_lattice, strong_share_30 (strong_forces),
+             packings: n_sticking, n_slipping, max_rotation (rad), max_rotation_x,
+             max_rotation_depth (where, from the loaded particle), max_rotation_far
     attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
              pipeline_built, pipeline_skipped, model_warnings, warnings, ...
 """
@@ -34,16 +45,41 @@ from pathlib import Path
 
 import numpy as np
 
+import micro
+from compare import force_chains as fchains
 from compare import measures, pipeline
 from core import diagnostics
 from core import figures as fs
 from core.figures import save_figure as _save_pair
 from micro import plots as mplots
+from micro.friction import SLIP, STICK
 
 from .plan import Plan, make_plan
 from .scene import Scene
 
 COMPONENTS = ("sxx", "szz", "sxz")
+#: Chain directions (degrees from the horizontal) read from the strong-direction histogram:
+#: the triangular lattice's, and the paper's oblique-load chains along +-30 and 90 degrees.
+LATTICE_DIRECTIONS = (0.0, 60.0, -60.0)
+OFF_LATTICE_DIRECTIONS = (30.0, -30.0, 90.0)
+#: Rotations farther than this (d) from the loaded particle count as "away from the load".
+NEAR_LOAD = 1.5
+
+
+def _packing_scalars(data, pk, sol):
+    """A packing solution's contact states and rotations: the largest rotation and where
+    (from the loaded particle), the largest away from the load."""
+    st = np.asarray(sol.state)
+    data["n_sticking"] = ((), float(np.count_nonzero(st == STICK)))
+    data["n_slipping"] = ((), float(np.count_nonzero(st == SLIP)))
+    rot = np.abs(np.asarray(sol.rotations, float))
+    p = np.asarray(pk.positions, float) - np.asarray(pk.positions, float)[sol.load_particle]
+    k = int(np.argmax(rot))
+    data["max_rotation"] = ((), float(rot[k]))
+    data["max_rotation_x"] = ((), float(p[k, 0]))
+    data["max_rotation_depth"] = ((), float(-p[k, 1]))
+    far = np.hypot(p[:, 0], p[:, 1]) > NEAR_LOAD
+    data["max_rotation_far"] = ((), float(rot[far].max(initial=0.0)))
 
 
 @dataclass
@@ -74,7 +110,7 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
     t_all = time.perf_counter()
     scene, pr = plan.scene, plan.pairing
     n_stages = (pr.micro is not None) * 2 + (pr.continuum is not None) + (pr.floor_points is not None) \
-        + (pr.grid is not None) + len(pr.measures)
+        + (pr.grid is not None) + len(pr.measures) + bool(pr.strong_forces and pr.micro is not None)
     bar = tqdm(total=n_stages, desc=f"run {scene.name}", unit="stage", disable=not progress, file=sys.stderr,
                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}] {postfix}")
 
@@ -122,6 +158,9 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             coords["force_bin"] = ("force_bin", d.centres)
             data["force_hist"] = ("force_bin", d.density.astype(float))
             data["force_mean"] = ((), float(d.mean))
+        packing = isinstance(net, micro.Packing)
+        if packing:
+            _packing_scalars(data, net, sol)
         if "force_chains" in plan.outputs:
             b = np.asarray(net.bonds)
             p = np.asarray(net.positions, float)
@@ -129,6 +168,27 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
                               ("bond_z1", p[b[:, 1], 1]), ("bond_force", np.asarray(sol.bond_forces, float)),
                               ("bond_open", np.asarray(sol.open_bonds, float))):
                 data[name] = ("bond", arr)
+            if packing:
+                data["bond_tangential"] = ("bond", np.asarray(sol.tangential_forces, float))
+                data["bond_radius0"] = ("bond", np.asarray(net.radius, float)[b[:, 0]])
+                for name, arr in (("particle_x", p[:, 0]), ("particle_z", p[:, 1]),
+                                  ("particle_radius", np.asarray(net.radius, float)),
+                                  ("particle_rotation", np.asarray(sol.rotations, float))):
+                    data[name] = ("particle", arr)
+        if res.strong is not None:
+            ff, dh = res.strong, res.directions
+            coords["cut_z"] = ("cut", ff.z)
+            coords["cut_depth"] = ("cut", ff.depth)
+            for name, arr in (("strong_fraction", ff.strong), ("total_fraction", ff.total),
+                              ("wall_fraction", ff.wall), ("n_strong", ff.n_strong.astype(float)),
+                              ("n_crossing", ff.n_crossing.astype(float))):
+                data[name] = ("cut", np.asarray(arr, float))
+            data["strong_fraction_mean"] = ((), ff.mean_strong())
+            coords["direction"] = ("direction", dh.centres)
+            data["direction_strong"] = ("direction", dh.strong)
+            data["direction_all"] = ("direction", dh.all)
+            data["strong_share_lattice"] = ((), dh.share_near(LATTICE_DIRECTIONS))
+            data["strong_share_30"] = ((), dh.share_near(OFF_LATTICE_DIRECTIONS))
 
     if csol is not None:
         data["time_continuum"] = ((), times["continuum solution"])
@@ -177,6 +237,8 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
         if "micro" in res.bulk:
             data["micro_stress"] = (("gz", "gx", "component"), res.bulk["micro"])
             cg_time += times["bulk fields"]
+        if "micro_szx" in res.bulk:
+            data["micro_stress_szx"] = (("gz", "gx"), res.bulk["micro_szx"])
         if "continuum" in res.bulk:
             data["continuum_stress"] = (("gz", "gx", "component"), res.bulk["continuum"])
     if cg_time:
@@ -253,7 +315,11 @@ def parameters(ds) -> str:
         parts.append(", ".join(f"{k}={_g(mat[k])}" for k in keys if k in mat))
     models = sc.get("scene", {}).get("models", [])
     mic = sc.get("micro")
-    if mic and "micro" in models:
+    if mic and "micro" in models and mic.get("kind") == "packing":
+        parts.append(f"{mic.get('protocol')} packing {mic.get('columns')} x {mic.get('rows')}, "
+                     f"polydispersity {_g(mic.get('polydispersity'))}, mu={_g(mic.get('friction'))}, "
+                     f"mu_wall={_g(mic.get('wall_friction'))}, seed {mic.get('seed')}")
+    elif mic and "micro" in models:
         desc = f"{mic.get('rows', '?')} rows"
         if mic.get("one_sided"):
             desc += ", one-sided"
@@ -268,11 +334,20 @@ def parameters(ds) -> str:
     if walls:
         parts.append(f"{walls} walls")
     load = sc.get("load", {})
-    if "angle" in load:
-        parts.append(f"angle {_g(load['angle'])}" + r"$^\circ$")
+    if "angle" in load and load.get("magnitude", 1.0):
+        parts.append(f"F={_g(load.get('magnitude', 1.0))} at {_g(load['angle'])}" + r"$^\circ$")
+    if load.get("top_force"):
+        parts.append(f"{_g(load['top_force'])} per top disk")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
     return "; ".join(parts)
+
+
+def _edges(centres):
+    """Bin edges of equal bins with these centres."""
+    c = np.asarray(centres, float)
+    w = c[1] - c[0] if c.size > 1 else 1.0
+    return np.concatenate([c - 0.5 * w, [c[-1] + 0.5 * w]])
 
 
 def _scene(ds) -> dict:
@@ -293,6 +368,10 @@ def _units(ds):
     F = float(load.get("magnitude", 1.0) or 0.0)
     if load.get("kind", "point") == "point" and F > 0:
         return F, "F", "F/h"
+    top = float(load.get("top_force", 0.0) or 0.0)
+    if top > 0:
+        # a uniform load f on the top-layer disks (about one per d): stresses in f/d
+        return top, "f", "f/d"
     return 1.0, "K d", "K"
 
 
@@ -308,7 +387,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
     paths = []
     h = float(ds.attrs.get("slab_height", 1.0)) or 1.0
     F, force_unit, stress_unit = _units(ds)
-    k = h / F if stress_unit == "F/h" else 1.0  # stress drawn: -k sigma
+    k = {"F/h": h / F, "f/d": 1.0 / F}.get(stress_unit, 1.0)  # stress drawn: -k sigma
     params = parameters(ds)
     sub = f"\n{params}" if params else ""
     if "x_floor" in ds.coords and ("micro_floor_szz" in ds or "continuum_floor_szz" in ds):
@@ -373,13 +452,46 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
         segs = np.stack([np.column_stack([ds["bond_x0"], ds["bond_z0"]]),
                          np.column_stack([ds["bond_x1"], ds["bond_z1"]])], axis=1)
         is_open = np.asarray(ds["bond_open"], float) > 0 if "bond_open" in ds else None
-        mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit)
+        packing = "bond_tangential" in ds
+        kw = {}
+        if packing:
+            kw = dict(tangential=ds["bond_tangential"].values / F, contact_radius=ds["bond_radius0"].values,
+                      centres=np.column_stack([ds["particle_x"], ds["particle_z"]]),
+                      radii=ds["particle_radius"].values)
+        mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit, **kw)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_xlabel(fs.axis_label("x", "d"))
+        ax.set_xlabel(fs.axis_label("x", "d") + (" (from the loaded particle)" if packing else ""))
         ax.set_ylabel(fs.axis_label("z", "d"))
         ax.set_title(f"{name}: force chains{sub}", fontsize=fs.TITLE_SIZE)
         paths += save_figure(fig, out, "force_chains")
+        if packing:
+            # the paper's view: the central third of the upper half, tangential forces visible
+            x, z = ds["particle_x"].values, ds["particle_z"].values
+            L = float(x.max() - x.min())
+            zlim = (0.5 * (z.min() + z.max()), z.max() + 1.0)
+            fig = fs.new_figure((7.5, 5.2))
+            ax = fig.add_subplot(111)
+            mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit,
+                               **kw)
+            ax.set_xlim(-L / 6, L / 6)
+            ax.set_ylim(*zlim)
+            ax.set_aspect("equal")
+            ax.set_xlabel(fs.axis_label("x", "d") + " (from the loaded particle)")
+            ax.set_ylabel(fs.axis_label("z", "d"))
+            ax.set_title(f"{name}: force chains, central third of the upper half{sub}", fontsize=fs.TITLE_SIZE)
+            paths += save_figure(fig, out, "force_chains_centre")
+    if "strong_fraction" in ds:
+        ff = fchains.ForceFraction(ds["cut_z"].values, ds["cut_depth"].values, ds["total_fraction"].values,
+                                   ds["strong_fraction"].values, ds["n_crossing"].values, ds["n_strong"].values,
+                                   label=name, wall=ds["wall_fraction"].values)
+        paths += [Path(p) for p in fchains.plot_fractions([ff], out, "strong_fraction", references=True,
+                                                          title=f"{name}: load carried by forces above the "
+                                                                f"mean{sub}")]
+        dh = fchains.DirectionHistogram(_edges(ds["direction"].values), ds["direction_strong"].values,
+                                        ds["direction_all"].values, float("nan"), label=name)
+        paths += [Path(p) for p in fchains.plot_directions([dh], out, "strong_directions",
+                                                           title=f"{name}: directions of the strong forces{sub}")]
     if "force_hist" in ds:
         fig = fs.new_figure((5.4, 3.9))
         ax = fig.add_subplot(111)

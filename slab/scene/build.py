@@ -36,7 +36,7 @@ class Scene:
     models: tuple
     outputs: tuple
     slab: SlabSpec
-    material: MaterialSpec
+    material: Optional[MaterialSpec]  # None for a packing
     floor: FloorSpec
     load: LoadSpec
     micro: Optional[MicroSpec]
@@ -134,7 +134,7 @@ def _build(n: dict, source: str) -> Scene:
         models=tuple(n["scene"]["models"]),
         outputs=tuple(n["scene"]["outputs"]),
         slab=SlabSpec(**n["slab"]),
-        material=MaterialSpec(**n["material"]),
+        material=None if n["material"] is None else MaterialSpec(**n["material"]),
         floor=FloorSpec(**fl),
         load=LoadSpec(**n["load"]),
         micro=None if n["micro"] is None else _micro(n["micro"]),
@@ -150,7 +150,7 @@ def _build(n: dict, source: str) -> Scene:
 
 def _micro(mi: dict) -> MicroSpec:
     mi = dict(mi)
-    if mi.get("columns") is None:
+    if mi.get("kind") != "packing" and mi.get("columns") is None:
         mi["columns"] = columns_for(mi["rows"], mi["aspect"])
     return MicroSpec(**mi)
 

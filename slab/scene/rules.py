@@ -6,6 +6,12 @@ a whole, in this order:
 - a spring network (``micro`` in ``scene.models``) needs lattice springs, sets the slab's
   size itself (no ``slab.width``/``slab.height``) and rests on a rigid, frictionless or
   Winkler floor (not a substrate); it needs ``micro.rows``;
+- a packing (``micro.kind = "packing"``) has no ``[material]`` (its continuum moduli are
+  its own isotropic estimate), needs ``micro.columns``, rests on a rigid or frictionless
+  floor between roller (frictional, ``micro.wall_friction``) or no walls, takes a point
+  force and/or ``load.top_force`` (not a compression), and its parameters are ones
+  :class:`compare.pipeline.PackingPlan` accepts;
+- a ``load.top_force`` has no continuum counterpart: ``scene.models = ["micro"]``;
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
 - a compression load is applied to a network alone (``scene.models = ["micro"]``), which
   then has no floor (only the outputs of :data:`~slab.scene.schema.COMPRESSION_OUTPUTS`),
@@ -23,7 +29,10 @@ from __future__ import annotations
 import copy
 import warnings
 
-from .schema import (COMPRESSION_OUTPUTS, OUTPUTS, OUTPUT_NEEDS, SCHEMA, STUDY_SECTIONS, SceneError)
+from compare.pipeline import PackingPlan
+
+from .schema import (COMPRESSION_OUTPUTS, OUTPUTS, OUTPUT_NEEDS, PACKING_FLOORS, PACKING_WALLS, SCHEMA,
+                     STUDY_SECTIONS, SceneError)
 from .specs import MaterialSpec
 from .validate import Validator, set_path
 
@@ -49,7 +58,10 @@ def apply(n: dict, data: dict, v: Validator):
     models, outputs = n["scene"]["models"], n["scene"]["outputs"]
     micro = "micro" in models
     kind = n["floor"]["kind"]
-    if micro and n["material"]["kind"] != "lattice":
+    packing = micro and n["micro"].get("kind") == "packing"
+    if packing:
+        packing_rules(n, data, v)
+    elif micro and n["material"]["kind"] != "lattice":
         v.err("material.kind", f"a spring network needs kind = 'lattice', got {n['material']['kind']!r}",
               "lattice (when scene.models includes micro)")
 
@@ -77,7 +89,7 @@ def apply(n: dict, data: dict, v: Validator):
         mi = n["micro"]
         if mi["rows"] is None:
             v.err("micro.rows", "is required when scene.models includes micro", SCHEMA["micro"]["rows"].allowed())
-        if mi["one_sided"] and n["load"]["kind"] == "compression":
+        if mi.get("one_sided") and n["load"]["kind"] == "compression":
             v.err("micro.one_sided", "a compression is solved with two-sided springs only",
                   "false (with load.kind = 'compression')")
     else:
@@ -101,7 +113,11 @@ def apply(n: dict, data: dict, v: Validator):
                       f"outputs for models {models}: " + ", ".join(
                           o for o in OUTPUTS if all(x in models for x in OUTPUT_NEEDS.get(o, ()))))
 
-    if "continuum" in models:
+    if "top_force" in n["load"] and models != ["micro"]:
+        v.err("load.top_force", "a uniform load on the top layer has no continuum counterpart: "
+              "scene.models = ['micro']")
+
+    if "continuum" in models and n["material"] is not None:
         check_build(v, "material", lambda: MaterialSpec(**n["material"]).build())
         if kind == "substrate":
             check_build(v, "floor.material", lambda: MaterialSpec(**n["floor"]["material"]).build())
@@ -117,6 +133,34 @@ def apply(n: dict, data: dict, v: Validator):
         v.err("study.seeds", "a seed ensemble needs scene.models to include 'micro'")
     if n["crossover"]["rows"] is not None and not micro:
         v.err("crossover", "a crossover study needs scene.models to include 'micro'")
+
+
+def packing_rules(n: dict, data: dict, v: Validator):
+    """The rules of a packing scene (module docstring); ``n["material"]`` becomes None."""
+    mi = n["micro"]
+    if "material" in data:
+        v.err("material", "a packing has no [material]: its continuum moduli are its own isotropic estimate "
+              "(micro.kn and the contact network)")
+    n["material"] = None
+    if mi["columns"] is None:
+        v.err("micro.columns", "is required with micro.kind = 'packing'", SCHEMA["micro"]["columns"].allowed())
+    if n["floor"]["kind"] not in PACKING_FLOORS:
+        v.err("floor.kind", f"a packing rests on a rigid or frictionless floor, got {n['floor']['kind']!r}",
+              " | ".join(PACKING_FLOORS) + " (with micro.kind = 'packing')")
+    if n["slab"]["walls"] not in PACKING_WALLS:
+        v.err("slab.walls", f"a packing's walls are roller (its wall planes, with micro.wall_friction) or free "
+              f"(none), got {n['slab']['walls']!r}", " | ".join(PACKING_WALLS) + " (with micro.kind = 'packing')")
+    if n["load"]["kind"] != "point":
+        v.err("load.kind", "a packing takes a point force and/or load.top_force, not a compression",
+              "point (with micro.kind = 'packing')")
+    check_build(v, "micro", lambda: packing_plan(mi))
+
+
+def packing_plan(mi: dict) -> PackingPlan:
+    """The :class:`compare.pipeline.PackingPlan` of a normalised packing ``[micro]`` table."""
+    keys = ("protocol", "columns", "rows", "polydispersity", "size_distribution", "size_ratio", "friction",
+            "wall_friction", "kn", "kt", "pressure", "seed")
+    return PackingPlan(**{k: mi[k] for k in keys if k in mi})
 
 
 def check_build(v: Validator, key: str, fn):

@@ -72,9 +72,12 @@ class F:
 MAX_SEEDS = 100_000
 
 MODELS = ("continuum", "micro")
-OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "overlay")
+OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "strong_forces", "overlay")
 MATERIAL_KINDS = ("lattice", "isotropic", "orthotropic")
 FLOOR_KINDS = ("rigid", "frictionless", "winkler", "substrate")
+#: Networks: a triangular spring lattice, or a packing of disks.
+NETWORK_KINDS = ("lattice", "packing")
+PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
 
 MATERIAL = {
     "kind": F("choice", "lattice", choices=MATERIAL_KINDS),
@@ -119,11 +122,14 @@ SCHEMA: dict[str, dict[str, F]] = {
     "load": {
         "kind": F("choice", "point", choices=("point", "compression")),
         "strain": F("float", None, low=0.0, high=1.0, low_open=True, high_open=True),
-        "magnitude": F("float", 1.0, low=0.0, high=checks.MAX_FORCE, low_open=True),
+        # 0 only with a top_force (rules)
+        "magnitude": F("float", 1.0, low=0.0, high=checks.MAX_FORCE),
         "angle": F("float", 90.0, low=0.0, high=180.0, low_open=True, high_open=True),
         "gravity": F("float", 0.0, low=0.0, high=checks.MAX_FORCE),
+        "top_force": F("float", None, low=0.0, high=checks.MAX_FORCE),
     },
     "micro": {
+        "kind": F("choice", "lattice", choices=NETWORK_KINDS),
         "rows": F("int", None, low=2, high=4000),
         "columns": F("int", None, low=3, high=20000),
         "aspect": F("float", None, low=0.1, high=50.0),
@@ -133,6 +139,17 @@ SCHEMA: dict[str, dict[str, F]] = {
         "layout": F("choice", "symmetric", choices=("symmetric", "staggered")),
         "seed": F("int", 0, low=0, high=2**63 - 1),
         "one_sided": F("bool", False),
+        # packings (kind = "packing")
+        "protocol": F("choice", "deposit", choices=PACKING_PROTOCOLS),
+        "polydispersity": F("float", 0.0, low=0.0, high=1.0, high_open=True),
+        "size_distribution": F("choice", "uniform", choices=("uniform", "bidisperse")),
+        "size_ratio": F("float", 1.4, low=1.0, high=10.0),
+        "friction": F("float", 0.0, low=0.0),
+        "wall_friction": F("float", 0.0, low=0.0),
+        "kn": F("float", 6000.0, low=0.0, low_open=True),
+        "kt": F("float", 3000.0, low=0.0),
+        "pressure": F("float", 6.0, low=0.0, low_open=True),
+        "increments": F("int", 10, low=1, high=10000),
     },
     "continuum": {
         "method": F("choice", "auto", choices=("auto", "fe", "series")),
@@ -163,8 +180,17 @@ SCHEMA: dict[str, dict[str, F]] = {
 STUDY_SECTIONS = ("study", "crossover")
 #: Keys that are labels only (not physics); left out of the content hash too.
 LABEL_KEYS = (("scene", "name"), ("scene", "description"))
+#: The ``[micro]`` keys of each network kind (``rows``, ``columns``, ``seed`` are shared;
+#: ``pressure`` belongs to ``protocol = "compress"`` only).
+MICRO_KEYS = {"lattice": ("aspect", "disorder", "disorder_kind", "cutoff", "layout", "one_sided"),
+              "packing": ("protocol", "polydispersity", "size_distribution", "size_ratio", "friction",
+                          "wall_friction", "kn", "kt", "pressure", "increments")}
+#: Floors and walls of a packing (micro.solve_packing).
+PACKING_FLOORS = ("rigid", "frictionless")
+PACKING_WALLS = ("roller", "free")
 #: Outputs and the models each one needs.
-OUTPUT_NEEDS = {"force_chains": ("micro",), "force_distribution": ("micro",), "overlay": ("continuum", "micro")}
+OUTPUT_NEEDS = {"force_chains": ("micro",), "force_distribution": ("micro",), "strong_forces": ("micro",),
+                "overlay": ("continuum", "micro")}
 #: Outputs of a compressed network (it has no floor).
 COMPRESSION_OUTPUTS = ("force_chains", "force_distribution", "bulk_fields")
 

@@ -74,6 +74,7 @@ class LoadSpec:
     magnitude: float = 1.0
     angle: float = 90.0
     gravity: float = 0.0
+    top_force: float = 0.0
 
     def build(self) -> PointForce:
         """The :class:`continuum.PointForce`."""
@@ -91,6 +92,22 @@ class MicroSpec:
     layout: str = "symmetric"
     seed: int = 0
     one_sided: bool = False
+    #: "lattice" or "packing"; the keys below are a packing's (None for a lattice)
+    kind: str = "lattice"
+    protocol: Optional[str] = None
+    polydispersity: Optional[float] = None
+    size_distribution: Optional[str] = None
+    size_ratio: Optional[float] = None
+    friction: Optional[float] = None
+    wall_friction: Optional[float] = None
+    kn: Optional[float] = None
+    kt: Optional[float] = None
+    pressure: Optional[float] = None
+    increments: Optional[int] = None
+
+    @property
+    def is_packing(self) -> bool:
+        return self.kind == "packing"
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ import math
 from typing import Any
 
 from .schema import (DEFAULT_ASPECT, DEFAULT_STRAIN, F, FLOOR_KEYS, MATERIAL, MATERIAL_DEFAULTS, MATERIAL_KEYS,
-                     MAX_SEEDS, SCHEMA, STUDY_SECTIONS, SceneError)
+                     MAX_SEEDS, MICRO_KEYS, SCHEMA, STUDY_SECTIONS, SceneError)
 
 
 def suggest(key, candidates, prefix="") -> str:
@@ -234,18 +234,46 @@ class Validator:
         """The load table: a point force or a compression, with that kind's keys only."""
         ld = self.table("load", SCHEMA["load"], raw)
         if ld["kind"] == "compression":
-            for key in ("magnitude", "angle", "gravity"):
+            for key in ("magnitude", "angle", "gravity", "top_force"):
                 if key in raw:
                     self.err(f"load.{key}", "is only used with load.kind = 'point'")
                 ld.pop(key)
             ld["strain"] = DEFAULT_STRAIN if ld["strain"] is None else ld["strain"]
         elif ld["strain"] is not None:
             self.err("load.strain", "is only used with load.kind = 'compression'")
+        if ld.get("top_force") is None:
+            # absent (0): left out of the normalised content, so that scenes without a top
+            # load keep their content hash
+            ld.pop("top_force", None)
+        elif ld["top_force"] == 0.0:
+            ld.pop("top_force")
+        if ld["kind"] == "point" and ld["magnitude"] == 0.0 and "top_force" not in ld:
+            self.err("load.magnitude", "0 is out of range without a load.top_force", "a number > 0 "
+                     "(or >= 0 with load.top_force > 0)")
         return ld
 
     def micro(self, raw) -> dict:
-        """The network table; ``columns`` or ``aspect`` (its default), not both."""
+        """The network table: a lattice (``columns`` or ``aspect``, its default, not both)
+        or a packing (``columns`` required); each kind's keys only.  A lattice's
+        normalised table has no ``kind`` (as before packings existed: its content hash
+        is unchanged)."""
         mi = self.table("micro", SCHEMA["micro"], raw)
+        kind = mi.pop("kind")
+        other = "packing" if kind == "lattice" else "lattice"
+        for key in raw if isinstance(raw, dict) else ():
+            if key in MICRO_KEYS[other]:
+                self.err(f"micro.{key}", f"is only used with micro.kind = {other!r}, not {kind!r}",
+                         ", ".join(f"micro.{k}" for k in MICRO_KEYS[kind]))
+        for key in MICRO_KEYS[other]:
+            mi.pop(key, None)
+        if kind == "packing":
+            mi = {"kind": "packing", **mi}
+            if mi["protocol"] != "compress":
+                if "pressure" in raw:
+                    self.err("micro.pressure", f"is only used with micro.protocol = 'compress', not "
+                             f"{mi['protocol']!r}")
+                mi.pop("pressure")
+            return mi
         if mi["columns"] is not None and mi["aspect"] is not None:
             self.err("micro.aspect", "give micro.columns or micro.aspect, not both")
         if mi["columns"] is None:

@@ -14,8 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.force_chains import plot_fraction_ensemble
 from core import figures as fs
 
+from .tables import ensemble
 from .variables import describe
 
 #: Results plotted first by :func:`plot_table` (the comparisons, then the profiles' peaks).
@@ -130,39 +132,49 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     return [Path(p) for p in fs.save_figure(fig, out, "study", dpi=120)]
 
 
-def plot_ensemble(datasets: list, out: Path) -> list:
+def plot_ensemble(datasets: list, out: Path, ens=None) -> list:
     """Averages over all points of the profiles they share (PNG and PDF): the force
-    distribution (mean of the per-point histograms) and the floor profile (mean and
-    spread), when every point has them on the same grid."""
+    distribution (mean of the per-point histograms, when every point has it on the same
+    grid), the floor profile and the strong-force load fraction through the depth (the
+    ensemble mean, its standard error and the spread, :func:`slab.study.tables.ensemble`
+    ``ens``, from the points when not given)."""
     paths = []
     if len(datasets) < 2:
         return paths
-    for var, coord, stem in (("force_hist", "force_bin", "ensemble_force_distribution"),
-                             ("micro_floor_szz", "x_floor", "ensemble_floor_profile")):
-        if not all(var in ds and coord in ds.coords for ds in datasets):
-            continue
-        xs = [ds[coord].values for ds in datasets]
-        if any(x.shape != xs[0].shape or not np.allclose(x, xs[0]) for x in xs):
-            continue
-        ys = np.array([ds[var].values for ds in datasets])
-        mean, std = ys.mean(axis=0), ys.std(axis=0)
-        fig = fs.new_figure((5.8, 4.0), layout="constrained")
-        ax = fig.add_subplot(111)
-        if var == "force_hist":
+    if ens is None:
+        ens = ensemble(datasets)
+    if all("force_hist" in ds and "force_bin" in ds.coords for ds in datasets):
+        xs = [ds["force_bin"].values for ds in datasets]
+        if all(x.shape == xs[0].shape and np.allclose(x, xs[0]) for x in xs):
+            mean = np.array([ds["force_hist"].values for ds in datasets]).mean(axis=0)
+            fig = fs.new_figure((5.8, 4.0), layout="constrained")
+            ax = fig.add_subplot(111)
             ax.semilogy(xs[0], np.where(mean > 0, mean, np.nan), "o-", ms=3, lw=0.8, color="0.3",
                         label=f"mean of {len(datasets)} points")
             ax.set_xlabel(r"$|f|\,/\,\langle |f| \rangle$  (dimensionless)")
             ax.set_ylabel(r"probability density $P(|f| / \langle |f| \rangle)$")
-        else:
-            h = float(datasets[0].attrs.get("slab_height", 0.0) or 0.0)
-            unit, xk = ("h", 1.0 / h) if h > 0 else ("d", 1.0)
-            st = fs.style("coarse_grained", 0)
-            ax.plot(xs[0] * xk, -mean, **st, label=f"mean of {len(datasets)} points")
-            ax.fill_between(xs[0] * xk, -mean - std, -mean + std, color=st["color"], alpha=0.25,
-                            label="± one standard deviation")
-            ax.set_xlabel(fs.axis_label("x", unit))
-            ax.set_ylabel(fs.stress_label(floor=True, unit="F/d"))
-        ax.set_title(f"ensemble of {len(datasets)} points", fontsize=fs.TITLE_SIZE)
+            ax.set_title(f"ensemble of {len(datasets)} points", fontsize=fs.TITLE_SIZE)
+            fs.legend(ax)
+            paths += [Path(p) for p in fs.save_figure(fig, out, "ensemble_force_distribution", dpi=120)]
+    if "micro_floor_szz_mean" in ens:
+        x = ens["x_floor"].values
+        mean, se, std = (ens[f"micro_floor_szz_{k}"].values for k in ("mean", "stderr", "std"))
+        fig = fs.new_figure((5.8, 4.0), layout="constrained")
+        ax = fig.add_subplot(111)
+        st = fs.style("coarse_grained", 0)
+        ax.fill_between(x, -mean - std, -mean + std, color=st["color"], alpha=0.15,
+                        label="± one standard deviation (spread)")
+        ax.fill_between(x, -mean - se, -mean + se, color=st["color"], alpha=0.4,
+                        label="± one standard error of the mean")
+        ax.plot(x, -mean, **st, label=f"mean of {ens.sizes['micro_seed']} points (coarse-grained)")
+        ax.set_xlabel(fs.axis_label("x", "d") + " (from the loaded particle)")
+        ax.set_ylabel(fs.stress_label(floor=True, unit="F/d"))
+        ax.set_title(f"ensemble of {ens.sizes['micro_seed']} points: floor profile", fontsize=fs.TITLE_SIZE)
         fs.legend(ax)
-        paths += [Path(p) for p in fs.save_figure(fig, out, stem, dpi=120)]
+        paths += [Path(p) for p in fs.save_figure(fig, out, "ensemble_floor_profile", dpi=120)]
+    if "strong_fraction_mean" in ens and "cut_depth" in ens.dims:
+        paths += [Path(p) for p in plot_fraction_ensemble(
+            ens["cut_depth"].values, ens["strong_fraction_mean"].values, ens["strong_fraction_stderr"].values,
+            ens["strong_fraction_std"].values, out, "ensemble_strong_fraction", n=ens.sizes["micro_seed"],
+            title=f"ensemble of {ens.sizes['micro_seed']} points: load carried by forces above the mean")]
     return paths

@@ -24,7 +24,7 @@ from .figures import plot_ensemble, plot_table
 from .points import Point
 from .store import (POINTS_DIR, check_manifest, check_out_dir, provenance_problem, read_result,
                     remove_stale_temporaries, stamp, write_atomic, write_manifest)
-from .tables import assemble_table, column_attrs, write_table
+from .tables import assemble_table, column_attrs, ensemble, write_table
 
 
 class StudyFigureWarning(UserWarning):
@@ -58,6 +58,8 @@ class StudyResult:
     figure_errors: list = field(default_factory=list)
     removed: list = field(default_factory=list)
     warnings: dict = field(default_factory=dict)
+    #: a seed ensemble (only micro.seed swept): its means and standard errors (ensemble.nc)
+    ensemble: object = None
 
 
 def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Optional[int] = None,
@@ -174,6 +176,14 @@ def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Opti
     result.warnings = {p.id: warning_records(cached[p.id]) for p in points}
     result.table = assemble_table(points, cached)
     write_table(result.table, out, swept, column_attrs(cached[p.id] for p in points))
+    if swept == ["micro.seed"] and len(points) >= 2:
+        # a seed ensemble: the means and standard errors of the profiles the points share
+        try:
+            result.ensemble = ensemble([cached[p.id] for p in points], [p.values["micro.seed"] for p in points])
+        except ValueError as exc:  # profiles without a common range: the table stands, say why
+            warnings.warn(f"the ensemble could not be averaged ({exc})", StudyFigureWarning, stacklevel=2)
+        else:
+            write_atomic(result.ensemble, out / "ensemble.nc")
     if figures:
         _figures(result, out, swept, [cached[p.id] for p in points])
     result.wall_time = time.perf_counter() - t_start
@@ -199,7 +209,7 @@ def _figures(result: StudyResult, out: Path, swept: list, datasets: list):
     """Draw the study figures; each failure is warned and recorded, never hidden."""
     jobs = [("study", lambda: plot_table(result.table, out, swept))]
     if swept == ["micro.seed"]:  # an ensemble: average what the points share
-        jobs.append(("ensemble", lambda: plot_ensemble(datasets, out)))
+        jobs.append(("ensemble", lambda: plot_ensemble(datasets, out, result.ensemble)))
     for name, draw in jobs:
         try:
             result.figures += draw()

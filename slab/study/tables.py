@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.ensemble import mean_and_stderr, mean_profiles
+
 from .. import __version__
 from .errors import CorruptResult, StudyError
 from .points import Point, product_axes
@@ -195,6 +197,57 @@ def gather(out, variables=None):
             ds[f"{d}_index"].attrs.update(units="1", long_name=f"position in the {d} profile of a point")
     ds.attrs.update({"package_version": __version__, "n_points": len(ids), "swept": json.dumps(swept),
                      "layout": "grid" if axes is not None and swept else "points"})
+    return ds
+
+
+#: The profiles an ensemble averages: ``(variable, its coordinate)``.
+ENSEMBLE_PROFILES = (("micro_floor_szz", "x_floor"), ("strong_fraction", "cut_depth"),
+                     ("total_fraction", "cut_depth"), ("wall_fraction", "cut_depth"),
+                     ("direction_strong", "direction"))
+#: Scalars of every point whose ensemble mean and standard error are given.
+ENSEMBLE_SCALARS = ("strong_fraction_mean", "strong_share_lattice", "strong_share_30", "floor_peak_micro",
+                    "max_rotation", "max_rotation_far", "err_floor", "err_cg", "err_bulk")
+
+
+def ensemble(datasets, seeds=None):
+    """The ensemble of a seed sweep as one dataset (``ensemble.nc``).
+
+    For every profile of :data:`ENSEMBLE_PROFILES` that all points have, the
+    realisations interpolated onto a common grid (:func:`compare.ensemble.mean_profiles`:
+    packings of different seeds have floor contacts and cuts at different places) as
+    ``<var>`` (``micro_seed``, grid), and ``<var>_mean``, ``<var>_std``, ``<var>_stderr``
+    (standard error of the mean), ``<var>_count`` on the grid; for every scalar of
+    :data:`ENSEMBLE_SCALARS` the per-seed values and ``<name>_ensemble_mean``,
+    ``<name>_ensemble_stderr``.
+    """
+    import xarray as xr
+
+    seeds = list(range(len(datasets))) if seeds is None else list(seeds)
+    data, coords = {}, {"micro_seed": ("micro_seed", np.asarray(seeds))}
+    for var, coord in ENSEMBLE_PROFILES:
+        if not datasets or not all(var in ds and coord in ds.variables for ds in datasets) or len(datasets) < 2:
+            continue
+        pm = mean_profiles([ds[coord].values for ds in datasets], [ds[var].values for ds in datasets])
+        units, long_name = describe(var).get("units", "1"), describe(var).get("long_name", var)
+        coords[coord] = (coord, pm.x, describe(coord))
+        data[var] = (("micro_seed", coord), pm.samples, {"units": units, "long_name": f"{long_name} (per seed)"})
+        for k, what in (("mean", "ensemble mean"), ("std", "standard deviation over the seeds"),
+                        ("stderr", "standard error of the ensemble mean")):
+            data[f"{var}_{k}"] = (coord, getattr(pm, k), {"units": units, "long_name": f"{long_name}: {what}"})
+        data[f"{var}_count"] = (coord, pm.count.astype(np.int32), {"units": "1", "long_name": "seeds averaged"})
+    for name in ENSEMBLE_SCALARS:
+        if datasets and all(name in ds and ds[name].ndim == 0 for ds in datasets):
+            vals = np.array([float(ds[name]) for ds in datasets])
+            meta = describe(name)
+            data[f"{name}_per_seed"] = ("micro_seed", vals, meta)
+            m, _, se, _ = mean_and_stderr(vals[:, None])
+            data[f"{name}_ensemble_mean"] = ((), float(m[0]), {**meta, "long_name": f"{meta.get('long_name', name)}: "
+                                                                                    "ensemble mean"})
+            data[f"{name}_ensemble_stderr"] = ((), float(se[0]), {**meta, "long_name": f"{meta.get('long_name', name)}"
+                                                                                       ": standard error of the mean"})
+    ds = xr.Dataset({k: xr.Variable(*v) for k, v in data.items()},
+                    coords={k: xr.Variable(*v) for k, v in coords.items()})
+    ds.attrs.update({"package_version": __version__, "n_points": len(datasets)})
     return ds
 
 

@@ -55,6 +55,38 @@ VARIABLES = {
     "bond_z1": ("d", "z of a bond's second particle"),
     "bond_force": ("F", "bond force (tension positive)"),
     "bond_open": ("1", "1 when the bond is open (a one-sided spring that would be in tension), else 0"),
+    # packings
+    "bond_tangential": ("F", "tangential contact force (on the bond's second particle, along n rotated +90 deg)"),
+    "bond_radius0": ("d", "radius of a bond's first particle (its contact point lies that far along the bond)"),
+    "particle": ("1", "particle index"),
+    "particle_x": ("d", "x of a particle centre"),
+    "particle_z": ("d", "z of a particle centre"),
+    "particle_radius": ("d", "particle radius"),
+    "particle_rotation": ("rad", "rotation of a particle from its resting state (counter-clockwise)"),
+    "n_sticking": ("1", "number of sticking contacts"),
+    "n_slipping": ("1", "number of slipping contacts (on their Coulomb limit)"),
+    "max_rotation": ("rad", "largest particle rotation |theta|"),
+    "max_rotation_x": ("d", "x of the most rotated particle, from the loaded particle"),
+    "max_rotation_depth": ("d", "depth of the most rotated particle below the loaded particle"),
+    "max_rotation_far": ("rad", "largest |theta| farther than 1.5 d from the loaded particle"),
+    "micro_stress_szx": ("F d-1", "coarse-grained micro stress szx (z-force through vertical lines; a "
+                                  "frictional packing's stress is not symmetric: micro_stress sxz is the "
+                                  "x-force through horizontal lines)"),
+    # strong forces (compare.force_chains)
+    "cut": ("1", "horizontal cut index"),
+    "cut_z": ("d", "height of a horizontal cut"),
+    "cut_depth": ("d", "depth of a horizontal cut below the top-layer centres"),
+    "strong_fraction": ("1", "fraction of the vertical load above the cut carried by contacts with |F| > mean"),
+    "total_fraction": ("1", "fraction of the vertical load above the cut carried by all crossing contacts"),
+    "wall_fraction": ("1", "fraction of the vertical load above the cut carried by the side walls"),
+    "n_strong": ("1", "contacts crossing the cut with |F| above the mean"),
+    "n_crossing": ("1", "contacts crossing the cut"),
+    "strong_fraction_mean": ("1", "strong-force load fraction averaged over the cuts (the topmost left out)"),
+    "direction": ("degree", "direction of the line of centres from the horizontal (bin centre)"),
+    "direction_strong": ("1", "|F|-weighted share of the strong contacts per direction bin"),
+    "direction_all": ("1", "|F|-weighted share of all force-carrying contacts per direction bin"),
+    "strong_share_lattice": ("1", "share of the strong |F| within 5 deg of 0, +-60 deg"),
+    "strong_share_30": ("1", "share of the strong |F| within 5 deg of +-30, 90 deg"),
     # continuum
     "continuum_floor_szz": ("F d-1", "continuum floor stress sigma_zz(x, 0)"),
     "continuum_floor_szz_at_contacts": ("F d-1", "continuum floor stress sigma_zz(x, 0) at the floor contacts"),
@@ -95,6 +127,7 @@ TIMING_PREFIXES = ("time_", "t_")
 #: Variables that hold counts or flags and are stored as integers.
 INTEGERS = frozenset({"n_particles", "n_bonds", "n_open_bonds", "micro_load_dropped", "n_warnings",
                       "accuracy_not_met", "rows", "columns",
+                      "n_sticking", "n_slipping", "n_strong", "n_crossing", "particle", "cut",
                       "element_order", "bond", "bond_open", "micro_rows", "micro_columns", "micro_seed"})
 
 _NOT_NAME = re.compile(r"[^0-9A-Za-z_]")
@@ -128,7 +161,9 @@ _KEY_UNITS = {"micro.rows": "1", "micro.columns": "1", "micro.aspect": "1", "mic
               "material.K1": "F d-1", "material.K2": "F d-1", "material.E": "F d-1", "material.nu": "1",
               "material.C11": "F d-1", "material.C22": "F d-1", "material.C12": "F d-1", "material.C66": "F d-1",
               "floor.kn": "F d-2", "floor.kt": "F d-2", "floor.depth": "d", "load.magnitude": "F",
-              "load.angle": "degree", "load.gravity": "F d-2", "load.strain": "1", "compare.width": "d",
+              "load.angle": "degree", "load.gravity": "F d-2", "load.top_force": "F",
+              "micro.polydispersity": "1", "micro.friction": "1", "micro.wall_friction": "1",
+              "micro.kn": "F d-1", "micro.kt": "F d-1", "micro.pressure": "F d-1", "micro.increments": "1", "load.strain": "1", "compare.width": "d",
               "compare.floor_points": "1", "continuum.rtol": "1", "continuum.resolution": "1",
               "continuum.order": "1"}
 
