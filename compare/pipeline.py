@@ -107,7 +107,10 @@ class PackingPlan:
     ``[Rmax (1 - polydispersity), Rmax]`` or ``"bidisperse"`` (``size_ratio``), mean
     diameter 1.  Contacts: ``kn``, ``kt`` (mean weights per mean diameter), Coulomb
     ``friction`` between disks and ``wall_friction`` with the floor and walls.  ``seed``
-    makes the packing (the same seed, the same packing).
+    makes the packing (the same seed, the same packing).  ``solve_frictionless``: the
+    packing made with its friction is solved without (``friction = wall_friction = 0``
+    in the solve: the same disks and resting forces, frictionless contacts), to compare
+    a frictional packing with its frictionless counterpart.
 
     The engine's packings are cached on disk (:meth:`build`), keyed by these parameters.
     """
@@ -124,9 +127,12 @@ class PackingPlan:
     kt: float = 3000.0
     pressure: float = 6.0
     seed: int = 0
+    solve_frictionless: bool = False
 
     def __post_init__(self):
         checks.choice("protocol", self.protocol, PACKING_PROTOCOLS)
+        if not isinstance(self.solve_frictionless, (bool, np.bool_)):
+            raise ValueError(f"solve_frictionless must be True or False, got {self.solve_frictionless!r}")
         object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
         object.__setattr__(self, "rows", checks.integer("rows", self.rows, low=2))
         micro.lattice.check_size(self.columns, self.rows)
@@ -142,6 +148,11 @@ class PackingPlan:
         object.__setattr__(self, "wall_friction", checks.nonnegative("wall_friction", self.wall_friction))
         object.__setattr__(self, "kn", checks.positive("kn", self.kn))
         object.__setattr__(self, "kt", checks.real("kt", self.kt, low=0.0, high=self.kn))
+        if self.kt == 0 and self.protocol != "hexagonal":
+            # LAMMPS's linear_history tangential law blows up with kt = 0 ("Non-numeric atom
+            # coords"); without friction kt carries no force anyway
+            raise ValueError("kt: the engine (LAMMPS) needs kt > 0; for frictionless contacts set friction = "
+                             "wall_friction = 0 (kt then carries no force)")
         object.__setattr__(self, "pressure", checks.real("pressure", self.pressure, low=0.0, high=0.05 * self.kn,
                                                          low_open=True))
         object.__setattr__(self, "seed", checks.integer("seed", self.seed, low=0))
@@ -158,8 +169,8 @@ class PackingPlan:
             version = metadata.version("granular-slab")
         except metadata.PackageNotFoundError:
             version = "unknown"
-        text = json.dumps(dict(dataclasses.asdict(self), format=micro.packing.PACKING_FORMAT, version=version),
-                          sort_keys=True)
+        made = {k: v for k, v in dataclasses.asdict(self).items() if k != "solve_frictionless"}  # a solve option
+        text = json.dumps(dict(made, format=micro.packing.PACKING_FORMAT, version=version), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
     def make(self):
@@ -176,7 +187,16 @@ class PackingPlan:
         return micro.compress_packing(self.columns, self.rows, pressure=self.pressure, **common)
 
     def build(self, cache="default"):
-        """The packing: read from the cache when it is there, else made and stored.
+        """The packing (without friction with ``solve_frictionless``), from
+        :meth:`made`."""
+        pk = self.made(cache)
+        if self.solve_frictionless:
+            pk = dataclasses.replace(pk, friction=0.0, wall_friction=0.0,
+                                     meta=dict(pk.meta, solved_frictionless=True))
+        return pk
+
+    def made(self, cache="default"):
+        """The packing as made: read from the cache when it is there, else made and stored.
 
         Parameters
         ----------

@@ -147,7 +147,10 @@ def make_plan(scene: Scene) -> Plan:
                           f"kn={m.kn:g}, kt={m.kt:g}, friction {m.friction:g}, wall friction {m.wall_friction:g}, "
                           f"seed {m.seed}" + ("" if m.protocol == "hexagonal" else
                                               "; cached on disk by its parameters")))
-        frictional = m.kt > 0 and max(m.friction, m.wall_friction) > 0
+        frictional = m.kt > 0 and max(m.friction, m.wall_friction) > 0 and not m.solve_frictionless
+        if m.solve_frictionless:
+            steps.append(Step("frictionless solve", True, "the packing made with friction is solved with "
+                              "friction = wall_friction = 0 (the same disks and resting forces)"))
         loads = []
         if ld.magnitude:
             loads.append(f"point force {ld.magnitude:g} at {ld.angle:g} deg")

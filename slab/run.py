@@ -77,7 +77,7 @@ def _packing_scalars(data, pk, sol):
     k = int(np.argmax(rot))
     data["max_rotation"] = ((), float(rot[k]))
     data["max_rotation_x"] = ((), float(p[k, 0]))
-    data["max_rotation_depth"] = ((), float(-p[k, 1]))
+    data["max_rotation_depth"] = ((), float(-p[k, 1]) + 0.0)  # no "-0"
     far = np.hypot(p[:, 0], p[:, 1]) > NEAR_LOAD
     data["max_rotation_far"] = ((), float(rot[far].max(initial=0.0)))
 

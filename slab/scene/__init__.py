@@ -26,7 +26,8 @@ Reference (every section is optional unless marked; defaults in brackets)::
     description = "..."                  # free text [""]
     models  = ["continuum", "micro"]     # subset of continuum, micro            (required)
     outputs = ["floor_profile"]          # subset of floor_profile, bulk_fields,
-                                         # force_chains, force_distribution, overlay (required)
+                                         # force_chains, force_distribution, strong_forces,
+                                         # overlay (required)
 
     [slab]                               # continuum geometry; only for continuum-only scenes
     width = 40.0                         # L > 0 (required without micro)
@@ -57,9 +58,14 @@ Reference (every section is optional unless marked; defaults in brackets)::
     angle = 90.0                         # degrees from horizontal in (0, 180) [90.0]
     gravity = 0.0                        # weight per unit area, >= 0 [0.0]; on a lattice each
                                          # particle weighs gravity * sqrt(3)/2 and the equivalent
-                                         # continuum slab carries the same total weight
+                                         # continuum slab carries the same total weight; on a
+                                         # packing the weight per unit mass (1: its own weight)
+    top_force = 0.0                      # a downward force on every top-layer particle, >= 0
+                                         # [0.0]; micro only (scene.models = ["micro"]);
+                                         # magnitude may then be 0
 
     [micro]                              # the spring network (models include micro)
+    kind = "lattice"                     # lattice | packing (disks in contact, below) ["lattice"]
     rows = 16                            # integer >= 2 (required with micro)
     columns = 33                         # integer >= 3 [from aspect]
     aspect = 2.0                         # L/h of the equivalent slab when columns is not given [2.0]
@@ -69,6 +75,24 @@ Reference (every section is optional unless marked; defaults in brackets)::
     layout = "symmetric"                 # symmetric | staggered row layout ["symmetric"]
     seed = 0                             # integer >= 0 [0]
     one_sided = false                    # springs carry no tension [false]
+    # kind = "packing" (rows, columns (required) and seed as above; the lattice keys are refused,
+    # and so is [material]: the continuum moduli are the packing's own isotropic estimate; floor
+    # rigid | frictionless, walls roller | free, a point force and/or load.top_force):
+    protocol = "deposit"                 # deposit (poured under gravity, LAMMPS) | compress (jammed
+                                         # in a box with a lid, no gravity, LAMMPS) | hexagonal
+                                         # (disks on a triangular lattice at rest) ["deposit"];
+                                         # the engine's packings are cached on disk by their
+                                         # parameters ($SLAB_PACKING_CACHE, "off": no cache)
+    polydispersity = 0.0                 # radii uniform in [Rmax (1 - p), Rmax], [0, 1) [0.0]
+    size_distribution = "uniform"        # uniform | bidisperse ["uniform"]
+    size_ratio = 1.4                     # bidisperse diameter ratio in [1, 10] [1.4]
+    friction = 0.0                       # Coulomb coefficient between disks >= 0 [0.0]
+    wall_friction = 0.0                  # ... with the floor and walls >= 0 [0.0]
+    kn = 6000.0                          # normal stiffness, mean weights per mean diameter [6000]
+    kt = 3000.0                          # tangential stiffness in [0, kn] [3000]
+    pressure = 6.0                       # compress: the lid pressure [6.0]
+    increments = 10                      # load steps of the frictional solve [10]
+    solve_frictionless = false           # solve the same packing without friction [false]
 
     [continuum]
     method = "auto"                      # fe (finite elements) | series (semi-analytical) |

@@ -159,7 +159,7 @@ def packing_rules(n: dict, data: dict, v: Validator):
 def packing_plan(mi: dict) -> PackingPlan:
     """The :class:`compare.pipeline.PackingPlan` of a normalised packing ``[micro]`` table."""
     keys = ("protocol", "columns", "rows", "polydispersity", "size_distribution", "size_ratio", "friction",
-            "wall_friction", "kn", "kt", "pressure", "seed")
+            "wall_friction", "kn", "kt", "pressure", "seed", "solve_frictionless")
     return PackingPlan(**{k: mi[k] for k in keys if k in mi})
 
 

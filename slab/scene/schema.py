@@ -150,6 +150,7 @@ SCHEMA: dict[str, dict[str, F]] = {
         "kt": F("float", 3000.0, low=0.0),
         "pressure": F("float", 6.0, low=0.0, low_open=True),
         "increments": F("int", 10, low=1, high=10000),
+        "solve_frictionless": F("bool", False),
     },
     "continuum": {
         "method": F("choice", "auto", choices=("auto", "fe", "series")),
@@ -184,7 +185,7 @@ LABEL_KEYS = (("scene", "name"), ("scene", "description"))
 #: ``pressure`` belongs to ``protocol = "compress"`` only).
 MICRO_KEYS = {"lattice": ("aspect", "disorder", "disorder_kind", "cutoff", "layout", "one_sided"),
               "packing": ("protocol", "polydispersity", "size_distribution", "size_ratio", "friction",
-                          "wall_friction", "kn", "kt", "pressure", "increments")}
+                          "wall_friction", "kn", "kt", "pressure", "increments", "solve_frictionless")}
 #: Floors and walls of a packing (micro.solve_packing).
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "free")

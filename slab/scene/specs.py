@@ -104,6 +104,7 @@ class MicroSpec:
     kt: Optional[float] = None
     pressure: Optional[float] = None
     increments: Optional[int] = None
+    solve_frictionless: Optional[bool] = None
 
     @property
     def is_packing(self) -> bool:

@@ -1,0 +1,271 @@
+"""Packings in scenes: the packing file and its cache, the scene rules of a packing,
+``slab run`` of a packing (tangential forces, rotations, the asymmetric stress, strong
+forces) and seed ensembles (means and standard errors)."""
+
+import dataclasses
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import compare
+import micro
+from compare import ensemble, pipeline
+from compare.force_chains import strong_force_fraction
+from slab import scene, study
+from slab.crossover import crossover_scene
+from slab.plan import make_plan
+from slab.run import execute, figures
+
+HEX = """
+[scene]
+name = "hex"
+models = ["continuum", "micro"]
+outputs = ["floor_profile", "bulk_fields", "force_chains", "strong_forces"]
+[micro]
+kind = "packing"
+protocol = "hexagonal"
+columns = 15
+rows = 7
+polydispersity = 0.008
+friction = 0.94
+wall_friction = 0.35
+[load]
+magnitude = 10.0
+gravity = 1.0
+[compare]
+grid = [13, 7]
+"""
+
+
+def err(text):
+    with pytest.raises(scene.SceneError) as info:
+        scene.loads(text, source="bad.toml")
+    return info.value
+
+
+@pytest.fixture(autouse=True)
+def packing_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(pipeline.PACKING_CACHE_ENV, str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def same_packing(a, b):
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert x.dtype == np.asarray(y).dtype and np.array_equal(x, y), f.name
+        else:
+            assert x == y, f.name
+
+
+# ----------------------------------------------------------------------------- the file, the cache
+def test_packing_file_round_trip(tmp_path):
+    pk = micro.hexagonal_packing(9, 5, seed=3)
+    back = micro.Packing.load(pk.save(tmp_path / "pk.npz"))
+    same_packing(pk, back)
+    # the loaded packing solves to the same state
+    a = micro.solve(pk, force=5.0, increments=2)
+    b = micro.solve(back, force=5.0, increments=2)
+    assert np.array_equal(a.bond_forces, b.bond_forces)
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(ValueError, match="not a packing file"):
+        micro.Packing.load(tmp_path / "other.npz")
+    with pytest.raises(ValueError, match="path must end in .npz"):
+        pk.save(tmp_path / "pk.txt")
+
+
+def test_engine_packings_are_made_once_per_parameters(monkeypatch, packing_cache):
+    made = []
+
+    def fake_deposit(columns, rows, seed=None, **kw):  # the engine, counted
+        made.append(seed)
+        return micro.hexagonal_packing(columns, rows, seed=seed, friction=kw["friction"])
+
+    monkeypatch.setattr(micro, "deposit", fake_deposit)
+    plan = pipeline.PackingPlan("deposit", 9, 5, friction=0.5, seed=2)
+    first = plan.build()
+    again = plan.build()
+    assert made == [2]
+    same_packing(first, again)
+    # a solve option is not a new packing; another seed is
+    nf = dataclasses.replace(plan, solve_frictionless=True).build()
+    assert made == [2] and nf.friction == 0.0 and nf.wall_friction == 0.0
+    assert np.array_equal(nf.positions, first.positions)
+    dataclasses.replace(plan, seed=3).build()
+    assert made == [2, 3]
+    # a damaged cache file is made again, never read half
+    (path,) = [p for p in packing_cache.glob("*.npz") if plan.key() in p.name]
+    path.write_bytes(b"garbage")
+    plan.build()
+    assert made == [2, 3, 2]
+    monkeypatch.setenv(pipeline.PACKING_CACHE_ENV, "off")
+    plan.build()
+    assert made == [2, 3, 2, 2]
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(protocol="pour"), "protocol"),
+    (dict(kt=7000.0), "kt"),
+    (dict(kt=0.0), "LAMMPS"),
+    (dict(protocol="hexagonal", polydispersity=0.2), "polydispersity"),
+    (dict(pressure=400.0), "pressure"),
+    (dict(seed=-1), "seed"),
+])
+def test_packing_plan_refuses_bad_parameters(kw, words):
+    with pytest.raises(ValueError, match=words):
+        pipeline.PackingPlan(**{"columns": 9, "rows": 5, **kw})
+
+
+# ----------------------------------------------------------------------------- scene rules
+@pytest.mark.parametrize("edit, key, words", [
+    (("protocol = \"hexagonal\"", "protocol = \"hexagonal\"\ndisorder = 0.1"), "micro.disorder",
+     "only used with micro.kind = 'lattice'"),
+    (("[micro]", "[material]\nK1 = 1.0\n[micro]"), "material", "no [material]"),
+    (("[load]", "[floor]\nkind = \"winkler\"\nkn = 3.0\n[load]"), "floor.kind", "rigid or frictionless"),
+    (("[load]", "[slab]\nwalls = \"clamped\"\n[load]"), "slab.walls", "roller"),
+    (("gravity = 1.0", "gravity = 1.0\ntop_force = 1.0"), "load.top_force", "no continuum counterpart"),
+    (("magnitude = 10.0", "magnitude = 0.0"), "load.magnitude", "without a load.top_force"),
+    (("protocol = \"hexagonal\"", "protocol = \"deposit\"\npressure = 3.0"), "micro.pressure", "'compress'"),
+    (("protocol = \"hexagonal\"", "protocol = \"deposit\"\nkt = 0.0"), "micro", "LAMMPS"),
+    (("columns = 15\n", ""), "micro.columns", "required"),
+])
+def test_packing_scene_rules(edit, key, words):
+    e = err(HEX.replace(*edit))
+    assert e.key == key and words in str(e)
+
+
+def test_lattice_keys_of_a_packing_are_refused_and_lattices_unchanged():
+    e = err("[scene]\nmodels = [\"micro\"]\noutputs = [\"force_chains\"]\n[micro]\nrows = 4\nfriction = 0.5\n")
+    assert e.key == "micro.friction" and "micro.kind = 'packing'" in str(e)
+    # a lattice's normalised content has no packing keys (its content hash is as before packings)
+    lat = scene.load(scene.bundled_scenes_dir() / "isotropic_rigid.toml")
+    assert "kind" not in lat.data["micro"] and "friction" not in lat.data["micro"]
+    assert "top_force" not in lat.data["load"]
+    pk = scene.loads(HEX)
+    assert pk.material is None and "material" not in pk.data and pk.micro.is_packing
+    with pytest.raises(study.StudyError, match="micro.kind"):
+        crossover_scene(pk)
+
+
+def test_bundled_paper_scenes():
+    a = scene.load(scene.bundled_scenes_dir() / "frictionless_polydisperse.toml")
+    assert a.micro.is_packing and a.micro.polydispersity == 0.1 and a.micro.friction == 0.0
+    assert a.load.top_force > 0 and a.load.gravity == 0.0 and len(a.study.seeds) >= 20
+    b = scene.load(scene.bundled_scenes_dir() / "frictional_dem.toml")
+    assert (b.micro.columns, b.micro.rows, b.micro.kn, b.micro.kt) == (80, 29, 6000.0, 3000.0)
+    assert (b.micro.friction, b.micro.wall_friction, b.micro.polydispersity) == (0.94, 0.35, 0.008)
+    assert dict(b.study.sweep)["load.angle"] == (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
+    # the six angles are one packing: one cache key
+    keys = {make_plan(b.with_values({"load.angle": t})).micro.key() for t in (90.0, 15.0)}
+    assert len(keys) == 1
+
+
+# ----------------------------------------------------------------------------- slab run
+def test_run_of_a_frictional_packing(tmp_path):
+    sc = scene.loads(HEX)
+    res = execute(make_plan(sc))
+    ds, paired = res.dataset, res.paired
+    sol = paired.sol
+    assert isinstance(sol.network, micro.Packing) and sol.info["residual"] < 1e-10
+    # tangential forces and rotations are written, and they are the solve's
+    assert np.array_equal(ds["bond_tangential"].values, sol.tangential_forces)
+    assert np.array_equal(ds["particle_rotation"].values, sol.rotations)
+    assert np.count_nonzero(ds["bond_tangential"].values) > 0
+    assert float(ds["max_rotation"]) == pytest.approx(np.abs(sol.rotations).max())
+    assert float(ds["max_rotation_far"]) <= float(ds["max_rotation"])
+    # the asymmetric stress: sxz and szx of the grid are the full tensor at those points
+    X, Z = np.meshgrid(ds["gx"].values, ds["gz"].values + paired.z0)
+    full = compare.coarse_grain(sol, np.column_stack([X.ravel(), Z.ravel()]), width=1.0, full=True)
+    np.testing.assert_allclose(ds["micro_stress"].sel(component="sxz").values.ravel(), full[:, 0, 1],
+                               rtol=1e-10, atol=1e-12 * np.abs(full).max())
+    np.testing.assert_allclose(ds["micro_stress_szx"].values.ravel(), full[:, 1, 0], rtol=1e-10,
+                               atol=1e-12 * np.abs(full).max())
+    assert np.abs(full[:, 0, 1] - full[:, 1, 0]).max() > 1e-6 * np.abs(full).max()
+    # balance of the particles above every cut: crossing contacts + walls carry the load
+    np.testing.assert_allclose(ds["total_fraction"] + ds["wall_fraction"], 1.0, atol=1e-9)
+    assert np.isclose(float(ds["direction_strong"].sum()), 1.0)
+    paths = {p.name for p in figures(ds, tmp_path, sc.name)}
+    assert {"force_chains_centre.png", "strong_fraction.png", "strong_directions.png",
+            "floor_profile.png", "bulk_fields.png"} <= paths
+
+
+def test_top_force_of_a_frictionless_packing():
+    sc = scene.loads(HEX.replace('models = ["continuum", "micro"]', 'models = ["micro"]')
+                     .replace('"bulk_fields", ', "")
+                     .replace("friction = 0.94\nwall_friction = 0.35", "friction = 0.0\nwall_friction = 0.0")
+                     .replace("magnitude = 10.0\ngravity = 1.0", "magnitude = 0.0\ntop_force = 2.0"))
+    res = execute(make_plan(sc))
+    sol = res.paired.sol
+    pk = sol.network
+    # the load is the top force alone: the floor and walls carry the number of top disks times it
+    assert res.dataset.attrs["solver"].startswith("micro:")
+    assert sol.external_forces[:, 1].sum() == pytest.approx(-2.0 * len(pk.top_particles), rel=1e-12)
+    ff = strong_force_fraction(sol)
+    np.testing.assert_allclose(ff.total + ff.wall, 1.0, atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- ensembles
+def test_mean_profiles_on_shifted_grids():
+    xs = [np.linspace(-5, 5, 21), np.linspace(-4.5, 5.5, 17), np.linspace(-6, 4.8, 40)]
+    line = [2.0 * x + 1.0 for x in xs]
+    pm = ensemble.mean_profiles(xs, line)
+    assert pm.x.min() >= -4.5 and pm.x.max() <= 4.8 and pm.n == 3
+    np.testing.assert_allclose(pm.mean, 2.0 * pm.x + 1.0, atol=1e-12)  # linear interpolation is exact
+    np.testing.assert_allclose(pm.stderr, 0.0, atol=1e-12)
+    pm = ensemble.mean_profiles(xs[:2], [np.ones(21), -np.ones(17)])
+    np.testing.assert_allclose(pm.mean, 0.0, atol=1e-15)
+    np.testing.assert_allclose(pm.std, math.sqrt(2.0))
+    np.testing.assert_allclose(pm.stderr, 1.0)
+    with pytest.raises(ValueError, match="no range in common"):
+        ensemble.mean_profiles([np.array([0.0, 1.0]), np.array([2.0, 3.0])], [np.zeros(2), np.zeros(2)])
+
+
+def test_seed_sweep_of_packings_gives_means_and_standard_errors(tmp_path):
+    sc = scene.loads(HEX.replace('"bulk_fields", ', ""))
+    points = study.expand(sc, seeds=[0, 1, 2])
+    res = study.run(points, tmp_path / "sweep", jobs=1, quiet=True, base=sc)
+    ens = res.ensemble
+    assert (tmp_path / "sweep" / "ensemble.nc").exists()
+    assert {"ensemble_strong_fraction.png", "ensemble_floor_profile.png"} <= {p.name for p in res.figures}
+    # against the per-point files, averaged here independently (hexagonal packings share the grid)
+    per = [study.read_result(tmp_path / "sweep" / "points" / p.filename) for p in points]
+    order = np.argsort(per[0]["cut_depth"].values)  # the ensemble's grid runs down from the top
+    np.testing.assert_allclose(ens["cut_depth"].values, per[0]["cut_depth"].values[order])
+    S = np.array([ds["strong_fraction"].values[order] for ds in per])
+    np.testing.assert_allclose(ens["strong_fraction_mean"].values, S.mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(ens["strong_fraction_stderr"].values, S.std(axis=0, ddof=1) / math.sqrt(3),
+                               rtol=1e-10, atol=1e-15)
+    Fp = np.array([ds["micro_floor_szz"].values for ds in per])
+    np.testing.assert_allclose(ens["micro_floor_szz_mean"].values, Fp.mean(axis=0), rtol=1e-12)
+    m = np.array([float(ds["strong_fraction_mean"]) for ds in per])
+    assert float(ens["strong_fraction_mean_ensemble_mean"]) == pytest.approx(m.mean())
+    assert float(ens["strong_fraction_mean_ensemble_stderr"]) == pytest.approx(m.std(ddof=1) / math.sqrt(3))
+    # the realisations differ (their radii do), so the standard error is not zero
+    assert float(ens["micro_floor_szz_stderr"].max()) > 0
+
+
+# ----------------------------------------------------------------------------- the example
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_packings.py"
+
+
+def test_paper_packings_example(tmp_path):
+    spec = importlib.util.spec_from_file_location("paper_packings_example", EXAMPLE)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main(["--small", "--packings", "2", "--out", str(tmp_path)])
+    fl = out["frictionless"]["ensemble"]
+    np.testing.assert_allclose(fl["total_fraction"].values + fl["wall_fraction"].values, 1.0, atol=1e-9)
+    assert 0.3 < out["frictionless"]["mean"] < 1.0
+    fr = out["frictional"]
+    (row,) = fr["rows"]
+    # a near crystal at 90 degrees: strong chains along the lattice directions, not +-30
+    assert row["strong_share_lattice"] > 0.9 and row["strong_share_30"] < 0.05
+    # at 90 degrees friction changes the floor profile little (the paper's finding)
+    assert fr["floor_difference"] < 0.1
+    for name in ("frictional/directions_frictional_vs_frictionless.png",
+                 "frictional/floor_frictional_vs_frictionless.png", "frictional/angle_90/force_chains_centre.png",
+                 "frictionless/ensemble_strong_fraction.png"):
+        assert (tmp_path / name).stat().st_size > 5000
