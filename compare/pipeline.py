@@ -107,10 +107,11 @@ class PackingPlan:
     ``[Rmax (1 - polydispersity), Rmax]`` or ``"bidisperse"`` (``size_ratio``), mean
     diameter 1.  Contacts: ``kn``, ``kt`` (mean weights per mean diameter), Coulomb
     ``friction`` between disks and ``wall_friction`` with the floor and walls.  ``seed``
-    makes the packing (the same seed, the same packing).  ``solve_frictionless``: the
-    packing made with its friction is solved without (``friction = wall_friction = 0``
-    in the solve: the same disks and resting forces, frictionless contacts), to compare
-    a frictional packing with its frictionless counterpart.
+    makes the packing (the same seed, the same packing).  ``solve_frictionless`` (an
+    option of the solve, like ``MicroPlan.one_sided``): the packing made with its friction
+    is solved without (``micro.solve(..., friction=0, wall_friction=0)``: the same disks
+    and resting forces, frictionless contacts), to compare a frictional packing with its
+    frictionless counterpart.
 
     The engine's packings are cached on disk (:meth:`build`), keyed by these parameters.
     """
@@ -187,15 +188,6 @@ class PackingPlan:
         return micro.compress_packing(self.columns, self.rows, pressure=self.pressure, **common)
 
     def build(self, cache="default"):
-        """The packing (without friction with ``solve_frictionless``), from
-        :meth:`made`."""
-        pk = self.made(cache)
-        if self.solve_frictionless:
-            pk = dataclasses.replace(pk, friction=0.0, wall_friction=0.0,
-                                     meta=dict(pk.meta, solved_frictionless=True))
-        return pk
-
-    def made(self, cache="default"):
         """The packing as made: read from the cache when it is there, else made and stored.
 
         Parameters
@@ -472,8 +464,10 @@ def solve_network(pairing: Pairing, net):
     in ``pairing.load.increments``."""
     p = pairing
     if isinstance(net, micro.Packing):
+        frictionless = isinstance(p.micro, PackingPlan) and p.micro.solve_frictionless
+        kw = {"friction": 0.0, "wall_friction": 0.0} if frictionless else {}
         return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
-                           gravity=p.load.gravity, increments=p.load.increments, top_force=p.load.top_force)
+                           gravity=p.load.gravity, increments=p.load.increments, top_force=p.load.top_force, **kw)
     kw = {"top_force": p.load.top_force} if p.load.top_force else {}
     return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
                        one_sided=p.micro.one_sided if p.micro is not None else False,

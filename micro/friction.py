@@ -319,8 +319,9 @@ def resting_state(pk: Packing) -> PackingSolution:
 
 # ---------------------------------------------------------------------- the solve
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
-                  increments=10, top_force=None, load_particle=None, method="auto", solver="auto", max_iterations=40,
-                  max_halvings=8, rtol=1e-12, max_displacement=0.1) -> PackingSolution:
+                  increments=10, top_force=None, load_particle=None, friction=None, wall_friction=None, method="auto",
+                  solver="auto", max_iterations=40, max_halvings=8, rtol=1e-12,
+                  max_displacement=0.1) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
     Parameters
@@ -346,6 +347,11 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         top force is there from the start, the difference is ramped with the point force.
     load_particle : int, optional
         Default ``pk.load_particle``.
+    friction, wall_friction : float, optional
+        Coulomb coefficients of this solve between disks and with the floor and walls
+        (>= 0); default the packing's own.  ``friction=0, wall_friction=0`` solves the same
+        disks and resting forces with frictionless contacts (the resting tangential forces
+        are dropped and the first increment restores the balance).
     method : {"auto", "newton"}
         "auto": frictionless packings through the one-sided active set, the others by
         the frictional Newton method; "newton": always the frictional method.
@@ -404,8 +410,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     lp = checks.integer("load_particle", lp, low=0, high=N - 1)
     kn = checks.positive("kn", pk.kn)
     kt = checks.nonnegative("kt", pk.kt)
-    checks.nonnegative("friction", pk.friction)
-    checks.nonnegative("wall_friction", pk.wall_friction)
+    pk_mu = checks.nonnegative("friction", pk.friction if friction is None else friction)
+    wall_mu = checks.nonnegative("wall_friction", pk.wall_friction if wall_friction is None else wall_friction)
 
     ct = contacts(pk)
     M = ct.n_contacts
@@ -415,9 +421,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         raise ValueError("pk: the resting contact forces must be finite, one per contact (bonds, then walls)")
     if not np.all(ct.li > 0) or not np.all(ct.lj[~ct.wall] > 0):  # (NaN: a lid without top_wall)
         raise ValueError("pk: every contact point must lie inside both disks (overlaps smaller than the radii)")
-    wall_mu = pk.wall_friction
     mu = np.select([ct.side < 0, ct.side == FLOOR],
-                   [pk.friction, wall_mu if floor == "rigid" else 0.0],
+                   [pk_mu, wall_mu if floor == "rigid" else 0.0],
                    wall_mu if walls == "roller" else 0.0).astype(np.float64)
     if force == 0 and top_force == 0 and gravity == 0 and not (kt > 0 and np.any(mu > 0)):
         raise ValueError("force, top_force, gravity: all 0 leaves a frictionless packing without load (every "
@@ -452,7 +457,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     if scale == 0.0:
         scale = max(float(np.abs(fn0).max(initial=0.0)), 1.0)
     info = dict(floor=floor, walls=walls, force=float(force), angle=float(angle), gravity=gravity,
-                top_force=float(top_force),
+                top_force=float(top_force), friction=pk_mu, wall_friction=wall_mu,
                 n_particles=N, n_contacts=int(use.sum()), n_rattlers=int(len(rattlers)),
                 dropped_load=float(gravity * weight[~alive].sum()))
     frictional = kt > 0 and np.any(mu[use] > 0)

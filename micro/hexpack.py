@@ -14,8 +14,6 @@ frictional statics, with exact mirror symmetry about the loaded particle on requ
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from core import checks
@@ -110,7 +108,7 @@ def hexagonal_packing(columns, rows, *, polydispersity=0.008, friction=0.94, wal
         return pk
     # the resting state: the balance of one-sided normal springs (unique, found by the convex
     # active set); with no tangential force it lies inside every friction cone
-    rest = solve_packing(replace(pk, friction=0.0, wall_friction=0.0), force=0.0, gravity=gravity)
+    rest = solve_packing(pk, force=0.0, gravity=gravity, friction=0.0, wall_friction=0.0)
     ft = rest.contact_tangential_forces
     xi = -ft / kt if kt > 0 else np.zeros_like(ft)
     fn = rest.contact_normal_forces

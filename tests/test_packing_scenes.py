@@ -91,9 +91,10 @@ def test_engine_packings_are_made_once_per_parameters(monkeypatch, packing_cache
     assert made == [2]
     same_packing(first, again)
     # a solve option is not a new packing; another seed is
-    nf = dataclasses.replace(plan, solve_frictionless=True).build()
-    assert made == [2] and nf.friction == 0.0 and nf.wall_friction == 0.0
-    assert np.array_equal(nf.positions, first.positions)
+    nf = dataclasses.replace(plan, solve_frictionless=True)
+    assert nf.key() == plan.key()
+    same_packing(nf.build(), first)
+    assert made == [2]
     dataclasses.replace(plan, seed=3).build()
     assert made == [2, 3]
     # a damaged cache file is made again, never read half
@@ -117,6 +118,29 @@ def test_engine_packings_are_made_once_per_parameters(monkeypatch, packing_cache
 def test_packing_plan_refuses_bad_parameters(kw, words):
     with pytest.raises(ValueError, match=words):
         pipeline.PackingPlan(**{"columns": 9, "rows": 5, **kw})
+
+
+def test_frictionless_solve_of_a_frictional_packing():
+    """micro.solve(pk, friction=0, wall_friction=0) is the solve of the same disks made
+    without friction (the hexagonal packing rests on normal forces alone, so both start
+    from the same state), and the scene's micro.solve_frictionless runs it."""
+    kw = dict(columns=11, rows=5, polydispersity=0.008, seed=4)
+    fr = micro.hexagonal_packing(friction=0.94, wall_friction=0.35, **kw)
+    ref = micro.solve(micro.hexagonal_packing(friction=0.0, wall_friction=0.0, **kw), force=10.0, gravity=1.0)
+    sol = micro.solve(fr, force=10.0, gravity=1.0, friction=0.0, wall_friction=0.0)
+    assert sol.info["friction"] == 0.0 and sol.info["wall_friction"] == 0.0
+    np.testing.assert_allclose(sol.bond_forces, ref.bond_forces, rtol=0, atol=1e-12 * 10.0)
+    assert not np.any(sol.tangential_forces) and not np.any(sol.rotations)
+    # with its friction the same packing carries tangential forces
+    assert np.count_nonzero(micro.solve(fr, force=10.0, gravity=1.0, increments=2).tangential_forces) > 0
+    for name in ("friction", "wall_friction"):
+        with pytest.raises(ValueError, match=name):
+            micro.solve(fr, force=10.0, **{name: -0.1})
+    sc = scene.loads(HEX.replace("columns = 15\nrows = 7", "columns = 11\nrows = 5\nseed = 4\n"
+                                                           "solve_frictionless = true"))
+    assert sc.micro.solve_frictionless
+    run = pipeline.run(dataclasses.replace(make_plan(sc).pairing, continuum=None, grid=None, measures=()))
+    np.testing.assert_allclose(run.sol.bond_forces, ref.bond_forces, rtol=0, atol=1e-12 * 10.0)
 
 
 # ----------------------------------------------------------------------------- scene rules
