@@ -319,10 +319,11 @@ def plot_fraction_ensemble(depth, mean, stderr, std, folder, stem="strong_fracti
     _reference_lines(ax)
     ax.set_xlabel("depth below the top layer  [d]")
     ax.set_ylabel("fraction of the vertical load (dimensionless)")
-    ax.set_ylim(0.4, 1.1)
+    low = np.nanmin(np.asarray(mean, float) - np.asarray(std, float), initial=0.4)
+    ax.set_ylim(min(0.4, np.floor(10 * low) / 10 if np.isfinite(low) else 0.4), 1.1)
     ax.set_title(title or "Load carried by forces larger than the mean", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
-    fs.legend(ax, fontsize=7, loc="lower left")
+    fs.legend(ax, fontsize=7, loc="best")
     return save_figure(fig, folder, stem)
 
 

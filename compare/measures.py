@@ -153,7 +153,9 @@ def floor_distance(sol, continuum, slab) -> Distance:
     _check_pair(sol, continuum, slab)
     x, s_micro = micro_floor_stress(sol)
     share = floor_share(sol.network, x)
-    inside = share > 0
+    # a packing's loaded particle sits up to half a disk off the middle of its walls, while
+    # the equivalent slab is centred on the load: contacts beyond its ends have no counterpart
+    inside = (share > 0) & (np.abs(x) <= 0.5 * slab.width)
     x, share, s_micro = x[inside], share[inside], s_micro[inside]
     s_cont = np.asarray(continuum.floor_stress(x), dtype=np.float64)
     used = np.abs(x) <= 0.5 * slab.width - WALL_BAND

@@ -47,7 +47,7 @@ from . import measures as M
 from .kernels import kernel as make_kernel
 
 METHODS = ("series", "fe")
-LOAD_KINDS = ("point", "compression")
+LOAD_KINDS = ("point", "compression", "rest")
 #: How a :class:`PackingPlan` makes its packing.
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
 #: Environment variable naming the folder of cached packings (``off``: no cache).
@@ -230,8 +230,9 @@ class LoadPlan:
     """A point force ``magnitude`` at ``angle`` degrees on the loaded particle (and the
     top-centre of the slab) with ``gravity`` (weight per unit area, down; for a packing
     the weight per unit mass, see :func:`solve_network`), or an isotropic
-    ``compression`` of the network by ``strain`` (no floor, no continuum).
-    ``increments``: load steps of a packing's frictional solve (its path).
+    ``compression`` of the network by ``strain`` (no floor, no continuum), or a packing
+    at ``rest`` under its own load (:func:`micro.resting_state`: its weight, the lid of a
+    compressed packing; no continuum).  ``increments``: load steps of a packing's frictional solve (its path).
     ``top_force``: a uniform downward force on every top-layer particle (``F`` each;
     ramped with the point force), on a network only (no continuum counterpart)."""
 
@@ -366,8 +367,8 @@ class Pairing:
             if len(g) != 2:
                 raise ValueError(f"grid must be (nx, nz), two integers >= 2, got {self.grid!r}")
             object.__setattr__(self, "grid", tuple(checks.integer("grid", n, low=2) for n in g))
-        if self.load.kind == "compression" and (self.continuum is not None or self.measures):
-            raise ValueError("load kind 'compression' has no continuum counterpart: continuum and measures "
+        if self.load.kind in ("compression", "rest") and (self.continuum is not None or self.measures):
+            raise ValueError(f"load kind {self.load.kind!r} has no continuum counterpart: continuum and measures "
                              "must be empty")
         if self.continuum is not None and self.continuum.method == "series" and self.walls != "roller":
             raise ValueError(f"continuum method 'series' needs walls='roller', got walls={self.walls!r}; "
@@ -461,8 +462,13 @@ def solve_network(pairing: Pairing, net):
     particle :func:`gravity_per_particle`; a :class:`micro.Packing` by its frictional
     (or, with ``kt = 0``, frictionless) statics with ``pairing.load.gravity`` as the
     weight per unit mass (each disk weighs ``gravity * pk.weight``), the point force ramped
-    in ``pairing.load.increments``."""
+    in ``pairing.load.increments``; a packing at ``rest`` is :func:`micro.resting_state`
+    (its own contact forces, no solve)."""
     p = pairing
+    if p.load.kind == "rest":
+        if not isinstance(net, micro.Packing):
+            raise ValueError(f"load kind 'rest' is a packing at rest; got a {type(net).__name__}")
+        return micro.resting_state(net)
     if isinstance(net, micro.Packing):
         frictionless = isinstance(p.micro, PackingPlan) and p.micro.solve_frictionless
         kw = {"friction": 0.0, "wall_friction": 0.0} if frictionless else {}
@@ -548,8 +554,9 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         skipped.append("micro solution")
 
     # ------------------------------------------------------------------ continuum
-    has_point_load = p.load.kind == "point"
-    if net is not None and has_point_load:
+    # a point load or a packing at rest stands on its floor (a compression has none)
+    has_point_load = p.load.kind in ("point", "rest")
+    if net is not None and p.load.kind == "point":
         with diagnostics.recording(recorded, "equivalent slab", reemit=warn):
             out.slab = counterpart(p, net)
     elif p.slab is not None:

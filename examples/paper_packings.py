@@ -4,7 +4,9 @@ Goldenberg & Goldhirsch measure two systems; both are bundled scenes
 (``scenes/frictionless_polydisperse.toml``, ``scenes/frictional_dem.toml``), and this
 script runs them through the toolkit's own scene pipeline (``slab run`` / ``slab sweep``):
 
-1. **Frictionless polydisperse disks** under a uniform force on the top layer, no gravity:
+1. **Frictionless polydisperse disks** jammed under a frictionless lid (the load on the top
+   layer: the same displacement for every top disk, where the paper has the same force),
+   measured at rest, no gravity:
    the fraction of the vertical load carried, cut by cut through the depth, by the forces
    above the mean.  An ensemble of ``--packings`` packings (a seed sweep: ``ensemble.nc``
    with the mean, spread and standard error per depth) against the paper's ~80 % and 2/e.
@@ -68,7 +70,7 @@ def frictionless(args, out: Path) -> dict:
     samples = ens["strong_fraction"].values
     balance = ens["total_fraction"].values + ens["wall_fraction"].values
     print(f"1. frictionless: {res.table.shape[0]} packings of {args.columns} x {args.rows} disks "
-          f"(polydispersity 0.1, top force {base.load.top_force:g} per disk, no gravity); "
+          f"(polydispersity 0.1, at rest under the lid pressure {base.micro.pressure:g}, no gravity); "
           f"|total + wall - 1| <= {np.nanmax(np.abs(balance - 1)):.1e}")
     print(f"{'depth/d':>8} {'strong mean':>12} {'stderr':>7} {'std':>7}")
     for k in range(len(depth)):

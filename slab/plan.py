@@ -152,15 +152,23 @@ def make_plan(scene: Scene) -> Plan:
             steps.append(Step("frictionless solve", True, "the packing made with friction is solved with "
                               "friction = wall_friction = 0 (the same disks and resting forces)"))
         loads = []
-        if ld.magnitude:
+        if ld.kind == "rest":
+            loads.append("none added: the packing at rest under its own load (its weight, the lid of a "
+                         "compressed packing; micro.resting_state)")
+        elif ld.magnitude:
             loads.append(f"point force {ld.magnitude:g} at {ld.angle:g} deg")
         if ld.top_force:
             loads.append(f"{ld.top_force:g} on every top-layer disk")
-        loads.append(f"gravity {ld.gravity:g} per unit mass" if ld.gravity else "no gravity")
+        if ld.kind != "rest":
+            loads.append(f"gravity {ld.gravity:g} per unit mass" if ld.gravity else "no gravity")
         steps.append(Step("micro load", True, ", ".join(loads)))
-        steps.append(Step("micro active set", True, (
-            f"frictional contacts (open, stick, slip), the load ramped in {inc} increments" if frictional else
-            "frictionless one-sided contacts (path independent)")))
+        if ld.kind == "rest":
+            how = "none: the resting state is the engine's"
+        elif frictional:
+            how = f"frictional contacts (open, stick, slip), the load ramped in {inc} increments"
+        else:
+            how = "frictionless one-sided contacts (path independent)"
+        steps.append(Step("micro active set", ld.kind != "rest", how))
     elif "micro" in scene.models:
         m = scene.micro
         micro = MicroPlan(rows=m.rows, columns=m.columns, K1=scene.material.K1, K2=scene.material.K2,

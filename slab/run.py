@@ -76,8 +76,9 @@ def _packing_scalars(data, pk, sol):
     p = np.asarray(pk.positions, float) - np.asarray(pk.positions, float)[sol.load_particle]
     k = int(np.argmax(rot))
     data["max_rotation"] = ((), float(rot[k]))
-    data["max_rotation_x"] = ((), float(p[k, 0]))
-    data["max_rotation_depth"] = ((), float(-p[k, 1]) + 0.0)  # no "-0"
+    # no rotation at all (frictionless, at rest): there is no "where"
+    data["max_rotation_x"] = ((), float(p[k, 0]) if rot[k] > 0 else float("nan"))
+    data["max_rotation_depth"] = ((), float(-p[k, 1]) + 0.0 if rot[k] > 0 else float("nan"))  # no "-0"
     far = np.hypot(p[:, 0], p[:, 1]) > NEAR_LOAD
     data["max_rotation_far"] = ((), float(rot[far].max(initial=0.0)))
 
@@ -338,6 +339,8 @@ def parameters(ds) -> str:
         parts.append(f"F={_g(load.get('magnitude', 1.0))} at {_g(load['angle'])}" + r"$^\circ$")
     if load.get("top_force"):
         parts.append(f"{_g(load['top_force'])} per top disk")
+    if load.get("kind") == "rest":
+        parts.append("at rest under its own load")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
     return "; ".join(parts)
@@ -368,6 +371,9 @@ def _units(ds):
     F = float(load.get("magnitude", 1.0) or 0.0)
     if load.get("kind", "point") == "point" and F > 0:
         return F, "F", "F/h"
+    if load.get("kind") == "rest":
+        # a packing's own load: forces in mean particle weights (the unit of kn and pressure)
+        return 1.0, "mg", "mg/d"
     top = float(load.get("top_force", 0.0) or 0.0)
     if top > 0:
         # a uniform load f on the top-layer disks (about one per d): stresses in f/d

@@ -155,10 +155,17 @@ def test_frictionless_solve_of_a_frictional_packing():
     (("protocol = \"hexagonal\"", "protocol = \"deposit\"\npressure = 3.0"), "micro.pressure", "'compress'"),
     (("protocol = \"hexagonal\"", "protocol = \"deposit\"\nkt = 0.0"), "micro", "LAMMPS"),
     (("columns = 15\n", ""), "micro.columns", "required"),
+    (("magnitude = 10.0\ngravity = 1.0", "kind = \"rest\""), "load.kind", "no continuum counterpart"),
+    (("[load]", "[load]\nkind = \"rest\""), "load.magnitude", "a packing at rest carries its own load"),
 ])
 def test_packing_scene_rules(edit, key, words):
     e = err(HEX.replace(*edit))
     assert e.key == key and words in str(e)
+
+
+def test_rest_is_for_packings():
+    e = err("[scene]\nmodels = [\"micro\"]\noutputs = [\"force_chains\"]\n[micro]\nrows = 4\n[load]\nkind = \"rest\"\n")
+    assert e.key == "load.kind" and "micro.kind = 'packing'" in str(e)
 
 
 def test_lattice_keys_of_a_packing_are_refused_and_lattices_unchanged():
@@ -177,7 +184,7 @@ def test_lattice_keys_of_a_packing_are_refused_and_lattices_unchanged():
 def test_bundled_paper_scenes():
     a = scene.load(scene.bundled_scenes_dir() / "frictionless_polydisperse.toml")
     assert a.micro.is_packing and a.micro.polydispersity == 0.1 and a.micro.friction == 0.0
-    assert a.load.top_force > 0 and a.load.gravity == 0.0 and len(a.study.seeds) >= 20
+    assert a.load.kind == "rest" and a.micro.protocol == "compress" and len(a.study.seeds) >= 20
     b = scene.load(scene.bundled_scenes_dir() / "frictional_dem.toml")
     assert (b.micro.columns, b.micro.rows, b.micro.kn, b.micro.kt) == (80, 29, 6000.0, 3000.0)
     assert (b.micro.friction, b.micro.wall_friction, b.micro.polydispersity) == (0.94, 0.35, 0.008)
@@ -229,6 +236,35 @@ def test_top_force_of_a_frictionless_packing():
     assert sol.external_forces[:, 1].sum() == pytest.approx(-2.0 * len(pk.top_particles), rel=1e-12)
     ff = strong_force_fraction(sol)
     np.testing.assert_allclose(ff.total + ff.wall, 1.0, atol=1e-9)
+
+
+def test_packing_at_rest():
+    """load.kind = "rest": the packing's own resting forces (no solve), balanced by the
+    floor and walls cut by cut."""
+    sc = scene.loads(HEX.replace('models = ["continuum", "micro"]', 'models = ["micro"]')
+                     .replace('"bulk_fields", ', "").replace("magnitude = 10.0\ngravity = 1.0", 'kind = "rest"'))
+    res = execute(make_plan(sc))
+    sol, ds = res.paired.sol, res.dataset
+    pk = sol.network
+    np.testing.assert_array_equal(sol.bond_forces, pk.normal_forces)
+    np.testing.assert_array_equal(sol.tangential_forces, pk.tangential_forces)
+    # its load is its weight; the floor carries nearly all of it (the walls some, by friction),
+    # and per cut the crossing contacts and the walls carry all of it
+    assert sol.external_forces[:, 1].sum() == pytest.approx(-pk.gravity * float(np.sum(pk.weight)), rel=1e-12)
+    assert -float(np.sum(sol.floor_forces()[1])) == pytest.approx(float(np.sum(pk.weight)) * pk.gravity, rel=0.02)
+    np.testing.assert_allclose(ds["total_fraction"] + ds["wall_fraction"], 1.0, atol=1e-9)
+    assert float(ds["max_rotation"]) == 0.0 and np.isnan(float(ds["max_rotation_x"]))
+
+
+def test_even_columns_pair_with_the_continuum():
+    """A packing's loaded particle sits off the middle of its walls (even columns): the
+    floor contacts beyond the centred equivalent slab are left out of err_floor."""
+    sc = scene.loads(HEX.replace("columns = 15\nrows = 7", "columns = 12\nrows = 4")
+                     .replace('"bulk_fields", "force_chains", "strong_forces"', "")
+                     .replace("[compare]\ngrid = [13, 7]\n", ""))
+    res = pipeline.run(make_plan(sc).pairing)
+    d = res.distances["err_floor"]
+    assert np.all(np.abs(d.data["x"]) <= 0.5 * res.slab.width) and 0 < d.value < 1
 
 
 # ----------------------------------------------------------------------------- ensembles

@@ -52,7 +52,10 @@ Reference (every section is optional unless marked; defaults in brackets)::
     kind = "point"                       # point: force at the top centre | compression: isotropic
                                          # compression of the network's boundary (micro only,
                                          # no floor; outputs force_chains, force_distribution,
-                                         # bulk_fields) ["point"]
+                                         # bulk_fields) | rest: a packing at rest under its
+                                         # own load (micro.resting_state: its weight, the lid
+                                         # of a compressed packing; micro only, no other
+                                         # load keys) ["point"]
     strain = 0.01                        # compression: strain in (0, 1) [0.01]
     magnitude = 1.0                      # > 0 [1.0]
     angle = 90.0                         # degrees from horizontal in (0, 180) [90.0]

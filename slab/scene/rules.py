@@ -9,7 +9,8 @@ a whole, in this order:
 - a packing (``micro.kind = "packing"``) has no ``[material]`` (its continuum moduli are
   its own isotropic estimate), needs ``micro.columns``, rests on a rigid or frictionless
   floor between roller (frictional, ``micro.wall_friction``) or no walls, takes a point
-  force and/or ``load.top_force`` (not a compression), and its parameters are ones
+  force and/or ``load.top_force``, or rests under its own load (``load.kind = "rest"``,
+  micro only: its weight, the lid of a compressed packing), and its parameters are ones
   :class:`compare.pipeline.PackingPlan` accepts;
 - a ``load.top_force`` has no continuum counterpart: ``scene.models = ["micro"]``;
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
@@ -76,6 +77,13 @@ def apply(n: dict, data: dict, v: Validator):
         for key in ("width", "height"):
             if n["slab"][key] is None:
                 v.err(f"slab.{key}", "is required for a continuum-only scene", SCHEMA["slab"][key].allowed())
+
+    if n["load"]["kind"] == "rest":
+        if not packing:
+            v.err("load.kind", "'rest' is a packing at rest under its own load (micro.kind = 'packing')",
+                  "point | compression (with a lattice)")
+        elif models != ["micro"]:
+            v.err("load.kind", "a packing at rest has no continuum counterpart: scene.models = ['micro']")
 
     if n["load"]["kind"] == "compression":
         if models != ["micro"]:
@@ -150,9 +158,9 @@ def packing_rules(n: dict, data: dict, v: Validator):
     if n["slab"]["walls"] not in PACKING_WALLS:
         v.err("slab.walls", f"a packing's walls are roller (its wall planes, with micro.wall_friction) or free "
               f"(none), got {n['slab']['walls']!r}", " | ".join(PACKING_WALLS) + " (with micro.kind = 'packing')")
-    if n["load"]["kind"] != "point":
-        v.err("load.kind", "a packing takes a point force and/or load.top_force, not a compression",
-              "point (with micro.kind = 'packing')")
+    if n["load"]["kind"] == "compression":
+        v.err("load.kind", "a packing takes a point force and/or load.top_force, or rests under its own load, "
+              "not a compression", "point | rest (with micro.kind = 'packing')")
     check_build(v, "micro", lambda: packing_plan(mi))
 
 

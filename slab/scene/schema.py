@@ -120,7 +120,7 @@ SCHEMA: dict[str, dict[str, F]] = {
         "material": F("table"),
     },
     "load": {
-        "kind": F("choice", "point", choices=("point", "compression")),
+        "kind": F("choice", "point", choices=("point", "compression", "rest")),
         "strain": F("float", None, low=0.0, high=1.0, low_open=True, high_open=True),
         # 0 only with a top_force (rules)
         "magnitude": F("float", 1.0, low=0.0, high=checks.MAX_FORCE),

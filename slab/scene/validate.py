@@ -231,16 +231,21 @@ class Validator:
         return floor
 
     def load(self, raw) -> dict:
-        """The load table: a point force or a compression, with that kind's keys only."""
+        """The load table: a point force, a compression or a packing at rest, with that
+        kind's keys only."""
         ld = self.table("load", SCHEMA["load"], raw)
-        if ld["kind"] == "compression":
+        if ld["kind"] in ("compression", "rest"):
             for key in ("magnitude", "angle", "gravity", "top_force"):
                 if key in raw:
-                    self.err(f"load.{key}", "is only used with load.kind = 'point'")
+                    self.err(f"load.{key}", "is only used with load.kind = 'point'" + (
+                        " (a packing at rest carries its own load: its weight, the lid of a compressed packing)"
+                        if ld["kind"] == "rest" else ""))
                 ld.pop(key)
+        if ld["kind"] == "compression":
             ld["strain"] = DEFAULT_STRAIN if ld["strain"] is None else ld["strain"]
-        elif ld["strain"] is not None:
-            self.err("load.strain", "is only used with load.kind = 'compression'")
+        else:
+            if ld["strain"] is not None:
+                self.err("load.strain", "is only used with load.kind = 'compression'")
         if ld.get("top_force") is None:
             # absent (0): left out of the normalised content, so that scenes without a top
             # load keep their content hash

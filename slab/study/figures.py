@@ -166,15 +166,15 @@ def plot_ensemble(datasets: list, out: Path, ens=None) -> list:
                         label="± one standard deviation (spread)")
         ax.fill_between(x, -mean - se, -mean + se, color=st["color"], alpha=0.4,
                         label="± one standard error of the mean")
-        ax.plot(x, -mean, **st, label=f"mean of {ens.sizes['micro_seed']} points (coarse-grained)")
+        ax.plot(x, -mean, **st, label=f"mean of {ens.sizes['micro_seed']} seeds (coarse-grained)")
         ax.set_xlabel(fs.axis_label("x", "d") + " (from the loaded particle)")
         ax.set_ylabel(fs.stress_label(floor=True, unit="F/d"))
-        ax.set_title(f"ensemble of {ens.sizes['micro_seed']} points: floor profile", fontsize=fs.TITLE_SIZE)
+        ax.set_title(f"ensemble of {ens.sizes['micro_seed']} seeds: floor profile", fontsize=fs.TITLE_SIZE)
         fs.legend(ax)
         paths += [Path(p) for p in fs.save_figure(fig, out, "ensemble_floor_profile", dpi=120)]
     if "strong_fraction_mean" in ens and "cut_depth" in ens.dims:
         paths += [Path(p) for p in plot_fraction_ensemble(
             ens["cut_depth"].values, ens["strong_fraction_mean"].values, ens["strong_fraction_stderr"].values,
             ens["strong_fraction_std"].values, out, "ensemble_strong_fraction", n=ens.sizes["micro_seed"],
-            title=f"ensemble of {ens.sizes['micro_seed']} points: load carried by forces above the mean")]
+            title=f"ensemble of {ens.sizes['micro_seed']} seeds: load carried by forces above the mean")]
     return paths
