@@ -27,7 +27,10 @@ be constant through the depth.
 :func:`strong_directions` is the histogram of the strong contacts' directions (angle
 of the line of centres from the horizontal, folded to ``(-90, 90]``), weighted by
 ``|F|``: chains along the lattice directions (0, ±60°) or along ±30° and 90° show up as
-its peaks.
+its peaks.  In a near crystal the lines of centres are the lattice directions whatever
+the forces; ``of="force"`` histograms the direction of the full contact force instead,
+which the tangential forces turn away from the line of centres (the paper's ±30° chains
+"of the forces themselves, and not just the contact points").
 """
 
 from __future__ import annotations
@@ -229,10 +232,16 @@ class DirectionHistogram:
         return float(self.strong[(d <= tolerance).any(axis=1)].sum())
 
 
-def strong_directions(sol, bins=36, label="") -> DirectionHistogram:
+#: What :func:`strong_directions` measures the direction of.
+DIRECTION_OF = ("contact", "force")
+
+
+def strong_directions(sol, bins=36, label="", of="contact") -> DirectionHistogram:
     """The ``|F|``-weighted histogram of the directions of the strong (``|F| > mean``)
-    particle contacts (module docstring); ``bins`` equal bins over ``(-90, 90]``."""
+    particle contacts (module docstring); ``bins`` equal bins over ``(-90, 90]``;
+    ``of``: ``"contact"`` the line of centres, ``"force"`` the full contact force."""
     bins = checks.integer("bins", bins, low=2, high=100_000)
+    checks.choice("of", of, DIRECTION_OF)
     pos = np.asarray(_network_of(sol).positions, dtype=np.float64)
     lower, upper, F = contact_vectors(sol)
     mag = np.hypot(F[:, 0], F[:, 1])
@@ -240,7 +249,7 @@ def strong_directions(sol, bins=36, label="") -> DirectionHistogram:
     if not carrying.any():
         raise ValueError("the solution carries no contact forces")
     thr = float(mag[carrying].mean())
-    d = pos[upper] - pos[lower]
+    d = pos[upper] - pos[lower] if of == "contact" else -F  # a compressive force on the lower one points down
     ang = np.degrees(np.arctan2(d[:, 1], d[:, 0]))  # lower -> upper: in [0, 180]
     ang = np.where(ang > 90.0, ang - 180.0, ang)  # folded to (-90, 90]
     # offset the edges by half a bin so that 0, +-30, +-60, 90 fall on bin centres when bins | 180/30

@@ -408,7 +408,10 @@ class Paired:
     strong : compare.force_chains.ForceFraction
         The load fraction of the strong forces per horizontal cut.
     directions : compare.force_chains.DirectionHistogram
-        The strong contacts' directions.
+        The strong contacts' directions (lines of centres).
+    force_directions : compare.force_chains.DirectionHistogram
+        The directions of the strong contact forces themselves (``of="force"``; a
+        packing's tangential forces turn them off the lines of centres).
     info : dict
         ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
         ``calls`` ({function: count}), ``solvers``, ``warnings`` (the model warnings of
@@ -427,6 +430,7 @@ class Paired:
     distribution: object = None
     strong: object = None
     directions: object = None
+    force_directions: object = None
     info: dict = field(default_factory=dict)
 
     def measure(self, name) -> float:
@@ -655,6 +659,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         t0 = time.perf_counter()
         out.strong = fc.strong_force_fraction(sol)
         out.directions = fc.strong_directions(sol)
+        out.force_directions = fc.strong_directions(sol, of="force")
         stage("strong forces", t0)
     elif p.strong_forces:
         skipped.append("strong forces")

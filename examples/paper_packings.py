@@ -39,6 +39,7 @@ from slab import scene as scenes
 from slab import study
 from slab.plan import make_plan
 from slab.run import execute, figures
+from slab.study.tables import ensemble
 
 #: Depth cuts nearer than this (d) to the top layer or the floor are boundary layers.
 BOUNDARY = 1.0
@@ -61,15 +62,25 @@ def frictionless(args, out: Path) -> dict:
     base = scenes.load(scenes.bundled_scenes_dir() / "frictionless_polydisperse.toml")
     base = base.with_values({"micro.columns": args.columns, "micro.rows": args.rows})
     points = study.expand(base, seeds=list(range(1, args.packings + 1)))
-    res = study.run(points, out, jobs=args.jobs, quiet=True, base=base)
-    ens = res.ensemble
+    try:
+        study.run(points, out, jobs=args.jobs, quiet=True, base=base)
+        failed = {}
+    except study.StudyIncomplete as exc:  # a packing the engine could not make: said, and left out
+        failed = exc.failed
+        print(f"1. frictionless: {len(failed)} of {len(points)} packings failed and are left out: " + "; ".join(
+            f"micro.seed={p.values['micro.seed']}: {failed[p.id][:120]}" for p in points if p.id in failed))
+    points = [p for p in points if p.id not in failed]
+    datasets = [study.read_result(out / study.POINTS_DIR / p.filename) for p in points]
+    ens = ensemble(datasets, [p.values["micro.seed"] for p in points])
+    study.write_atomic(ens, out / "ensemble.nc")
+    study.plot_ensemble(datasets, out, ens)
     depth = ens["cut_depth"].values
     height = float(depth.max())
     inner = (depth > BOUNDARY) & (depth < height - BOUNDARY)
     mean, se, sd = (ens[f"strong_fraction_{k}"].values for k in ("mean", "stderr", "std"))
     samples = ens["strong_fraction"].values
     balance = ens["total_fraction"].values + ens["wall_fraction"].values
-    print(f"1. frictionless: {res.table.shape[0]} packings of {args.columns} x {args.rows} disks "
+    print(f"1. frictionless: {len(points)} packings of {args.columns} x {args.rows} disks "
           f"(polydispersity 0.1, at rest under the lid pressure {base.micro.pressure:g}, no gravity); "
           f"|total + wall - 1| <= {np.nanmax(np.abs(balance - 1)):.1e}")
     print(f"{'depth/d':>8} {'strong mean':>12} {'stderr':>7} {'std':>7}")
@@ -77,8 +88,8 @@ def frictionless(args, out: Path) -> dict:
         print(f"{depth[k]:8.2f} {mean[k]:12.3f} {se[k]:7.3f} {sd[k]:7.3f}" + ("" if inner[k] else "  (boundary)"))
     # what the force distribution alone gives: every contact carrying its force vertically
     dist = []
-    for pt in points:
-        f = np.abs(study.read_result(out / study.POINTS_DIR / pt.filename)["bond_force"].values)
+    for ds in datasets:
+        f = np.abs(ds["bond_force"].values)
         f = f[f > 0]
         dist.append(f[f > f.mean()].sum() / f.sum())
     inner_mean = float(np.nanmean(samples[:, inner]))
@@ -88,7 +99,7 @@ def frictionless(args, out: Path) -> dict:
           f"packings); paper ~0.80; 2/e = {2 / math.e:.3f}; spread of one cut of one packing "
           f"{np.nanstd(samples[:, inner], ddof=1):.3f}; the force distribution alone (sum of f > mean over sum "
           f"of f): {np.mean(dist):.3f} +- {np.std(dist, ddof=1) / math.sqrt(len(dist)):.3f}")
-    return dict(mean=inner_mean, stderr=inner_se, n=len(per_packing), ensemble=ens, table=res.table,
+    return dict(mean=inner_mean, stderr=inner_se, n=len(per_packing), ensemble=ens, failed=failed,
                 distribution_only=float(np.mean(dist)))
 
 
@@ -115,29 +126,35 @@ def frictional(args, out: Path) -> dict:
                        out / f"angle_{ref:g}_frictionless")
     print(f"2. frictional packing {base.micro.columns} x {base.micro.rows} ({base.micro.protocol}), "
           f"F = {base.load.magnitude:g} mg:")
+    print("   (on 0,+-60 and on +-30,90: the share of the strong |F| whose line of centres / force lies within "
+          "5 deg of those directions)")
     print(f"{'angle':>6} {'slip':>5} {'open':>5} {'strong>mean':>11} {'on 0,+-60':>9} {'on +-30,90':>10} "
-          f"{'max rot':>9} {'at x, depth':>13} {'max rot >1.5d':>13}")
+          f"{'force +-30,90':>13} {'max rot':>9} {'at x, depth':>13} {'max rot >1.5d':>13}")
     rows = []
     for angle, (ds, res) in runs.items():
         r = dict(angle=angle, **{k: float(ds[k]) for k in ("n_slipping", "n_open_bonds", "strong_fraction_mean",
-                                                          "strong_share_lattice", "strong_share_30", "max_rotation",
+                                                          "strong_share_lattice", "strong_share_30",
+                                                          "strong_force_share_30", "max_rotation",
                                                           "max_rotation_x", "max_rotation_depth",
                                                           "max_rotation_far")})
         rows.append(r)
         print(f"{angle:6g} {r['n_slipping']:5.0f} {r['n_open_bonds']:5.0f} {r['strong_fraction_mean']:11.3f} "
-              f"{r['strong_share_lattice']:9.3f} {r['strong_share_30']:10.3f} {r['max_rotation']:9.2e} "
+              f"{r['strong_share_lattice']:9.3f} {r['strong_share_30']:10.3f} {r['strong_force_share_30']:13.3f} "
+              f"{r['max_rotation']:9.2e} "
               f"{r['max_rotation_x']:6.2f},{r['max_rotation_depth']:6.2f} {r['max_rotation_far']:13.2e}")
         _rotations(res.paired.sol, angle)
     ds_f, res_f = runs[ref]
     ds_0, res_0 = nofric
-    hf = res_f.paired.directions
-    h0 = res_0.paired.directions
-    fc.plot_directions([_label(hf, f"frictional, {ref:g} deg"), _label(h0, f"frictionless solve, {ref:g} deg")],
+    hf = res_f.paired.force_directions
+    h0 = res_0.paired.force_directions
+    fc.plot_directions([_label(hf, f"frictional, {ref:g} deg"), _label(h0, f"frictionless solve, {ref:g} deg"),
+                        _label(res_f.paired.directions, f"frictional, {ref:g} deg: lines of centres")],
                        out, "directions_frictional_vs_frictionless",
-                       title=f"Strong-force directions of the same packing, F = {base.load.magnitude:g} at {ref:g} deg")
+                       title=f"Directions of the strong contact forces of the same packing, F = "
+                             f"{base.load.magnitude:g} at {ref:g} deg")
     diff = _floor_figure(ds_f, ds_0, out, ref, base.load.magnitude)
     print(f"floor profile at {ref:g} deg, frictional against frictionless (same packing): relative L2 difference of "
-          f"the coarse-grained profiles {diff:.3f}; strong share on +-30, 90 deg: frictional "
+          f"the coarse-grained profiles {diff:.3f}; strong force directions within 5 deg of +-30, 90 deg: frictional "
           f"{hf.share_near([30, -30, 90]):.3f}, frictionless {h0.share_near([30, -30, 90]):.3f}")
     return dict(runs=runs, failed=failed, rows=rows, floor_difference=diff, frictionless=nofric)
 

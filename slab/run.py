@@ -28,7 +28,9 @@ the network's floor)::
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
              micro_load_dropped, micro_dropped_load, time_micro, time_continuum, time_coarse_grain,
              n_warnings, accuracy_not_met (the model warnings, see warning_fields),
-             strong_fraction_mean, strong_share_lattice, strong_share_30 (strong_forces),
+             strong_fraction_mean, strong_share_lattice, strong_share_30 (strong_forces; and
+             of the force directions: direction_force_strong (direction),
+             strong_force_share_lattice, strong_force_share_30),
              packings: n_sticking, n_slipping, max_rotation (rad), max_rotation_x,
              max_rotation_depth (where, from the loaded particle), max_rotation_far
     attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
@@ -190,6 +192,10 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             data["direction_all"] = ("direction", dh.all)
             data["strong_share_lattice"] = ((), dh.share_near(LATTICE_DIRECTIONS))
             data["strong_share_30"] = ((), dh.share_near(OFF_LATTICE_DIRECTIONS))
+            fh = res.force_directions
+            data["direction_force_strong"] = ("direction", fh.strong)
+            data["strong_force_share_lattice"] = ((), fh.share_near(LATTICE_DIRECTIONS))
+            data["strong_force_share_30"] = ((), fh.share_near(OFF_LATTICE_DIRECTIONS))
 
     if csol is not None:
         data["time_continuum"] = ((), times["continuum solution"])
@@ -494,9 +500,13 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
         paths += [Path(p) for p in fchains.plot_fractions([ff], out, "strong_fraction", references=True,
                                                           title=f"{name}: load carried by forces above the "
                                                                 f"mean{sub}")]
-        dh = fchains.DirectionHistogram(_edges(ds["direction"].values), ds["direction_strong"].values,
-                                        ds["direction_all"].values, float("nan"), label=name)
-        paths += [Path(p) for p in fchains.plot_directions([dh], out, "strong_directions",
+        dh = [fchains.DirectionHistogram(_edges(ds["direction"].values), ds["direction_strong"].values,
+                                         ds["direction_all"].values, float("nan"), label="lines of centres")]
+        if "direction_force_strong" in ds:
+            dh.append(fchains.DirectionHistogram(_edges(ds["direction"].values), ds["direction_force_strong"].values,
+                                                 ds["direction_all"].values, float("nan"),
+                                                 label="the contact forces themselves"))
+        paths += [Path(p) for p in fchains.plot_directions(dh, out, "strong_directions",
                                                            title=f"{name}: directions of the strong forces{sub}")]
     if "force_hist" in ds:
         fig = fs.new_figure((5.4, 3.9))

@@ -13,6 +13,7 @@ import pytest
 import compare
 import micro
 from compare import ensemble, pipeline
+from compare import force_chains as fc
 from compare.force_chains import strong_force_fraction
 from slab import scene, study
 from slab.crossover import crossover_scene
@@ -223,6 +224,24 @@ def test_run_of_a_frictional_packing(tmp_path):
             "floor_profile.png", "bulk_fields.png"} <= paths
 
 
+def test_strong_directions_of_the_forces_themselves():
+    """of="force": without friction the contact forces lie along the lines of centres (the
+    two histograms agree); with it the tangential forces turn them off the lattice directions."""
+    pk = micro.hexagonal_packing(15, 7, seed=2)
+    fl = micro.solve(pk, force=10.0, gravity=1.0, friction=0.0, wall_friction=0.0)
+    a, b = fc.strong_directions(fl), fc.strong_directions(fl, of="force")
+    np.testing.assert_allclose(b.strong, a.strong, atol=1e-12)
+    fr = micro.solve(pk, force=10.0, angle=60.0, gravity=1.0, increments=4)
+    c, f = fc.strong_directions(fr, bins=180), fc.strong_directions(fr, bins=180, of="force")
+    assert np.abs(f.strong - c.strong).max() > 0.01
+    # the lines of centres of a near crystal are the lattice directions; the forces leave them
+    lattice = (0.0, 60.0, -60.0)
+    assert c.share_near(lattice, tolerance=0.5) == pytest.approx(1.0, abs=1e-12)
+    assert f.share_near(lattice, tolerance=0.5) < 0.99
+    with pytest.raises(ValueError, match="of"):
+        fc.strong_directions(fr, of="normal")
+
+
 def test_top_force_of_a_frictionless_packing():
     sc = scene.loads(HEX.replace('models = ["continuum", "micro"]', 'models = ["micro"]')
                      .replace('"bulk_fields", ', "")
@@ -315,9 +334,12 @@ def test_paper_packings_example(tmp_path):
     spec = importlib.util.spec_from_file_location("paper_packings_example", EXAMPLE)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    out = mod.main(["--small", "--packings", "2", "--out", str(tmp_path)])
+    out = mod.main(["--small", "--out", str(tmp_path)])
     fl = out["frictionless"]["ensemble"]
-    np.testing.assert_allclose(fl["total_fraction"].values + fl["wall_fraction"].values, 1.0, atol=1e-9)
+    # the packings at rest are the engine's (LAMMPS relaxes to force_tol = 1e-5 of the mean
+    # contact force), so each cut balances to that, not to round-off
+    np.testing.assert_allclose(fl["total_fraction"].values + fl["wall_fraction"].values, 1.0, atol=1e-5)
+    assert out["frictionless"]["failed"] == {} and out["frictionless"]["n"] == 3  # --small: 3 packings
     assert 0.3 < out["frictionless"]["mean"] < 1.0
     fr = out["frictional"]
     (row,) = fr["rows"]

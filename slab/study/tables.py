@@ -203,9 +203,10 @@ def gather(out, variables=None):
 #: The profiles an ensemble averages: ``(variable, its coordinate)``.
 ENSEMBLE_PROFILES = (("micro_floor_szz", "x_floor"), ("strong_fraction", "cut_depth"),
                      ("total_fraction", "cut_depth"), ("wall_fraction", "cut_depth"),
-                     ("direction_strong", "direction"))
+                     ("direction_strong", "direction"), ("direction_force_strong", "direction"))
 #: Scalars of every point whose ensemble mean and standard error are given.
-ENSEMBLE_SCALARS = ("strong_fraction_mean", "strong_share_lattice", "strong_share_30", "floor_peak_micro",
+ENSEMBLE_SCALARS = ("strong_fraction_mean", "strong_share_lattice", "strong_share_30", "strong_force_share_lattice",
+                    "strong_force_share_30", "floor_peak_micro",
                     "max_rotation", "max_rotation_far", "err_floor", "err_cg", "err_bulk")
 
 

@@ -87,6 +87,10 @@ VARIABLES = {
     "direction_all": ("1", "|F|-weighted share of all force-carrying contacts per direction bin"),
     "strong_share_lattice": ("1", "share of the strong |F| within 5 deg of 0, +-60 deg"),
     "strong_share_30": ("1", "share of the strong |F| within 5 deg of +-30, 90 deg"),
+    "direction_force_strong": ("1", "|F|-weighted share of the strong contacts per bin of the direction of the "
+                                    "contact force itself (normal + tangential)"),
+    "strong_force_share_lattice": ("1", "share of the strong |F| whose force direction is within 5 deg of 0, +-60 deg"),
+    "strong_force_share_30": ("1", "share of the strong |F| whose force direction is within 5 deg of +-30, 90 deg"),
     # continuum
     "continuum_floor_szz": ("F d-1", "continuum floor stress sigma_zz(x, 0)"),
     "continuum_floor_szz_at_contacts": ("F d-1", "continuum floor stress sigma_zz(x, 0) at the floor contacts"),
