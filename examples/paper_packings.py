@@ -68,7 +68,7 @@ def frictionless(args, out: Path) -> dict:
     except study.StudyIncomplete as exc:  # a packing the engine could not make: said, and left out
         failed = exc.failed
         print(f"1. frictionless: {len(failed)} of {len(points)} packings failed and are left out: " + "; ".join(
-            f"micro.seed={p.values['micro.seed']}: {failed[p.id][:120]}" for p in points if p.id in failed))
+            failed[p.id][:160] for p in points if p.id in failed))
     points = [p for p in points if p.id not in failed]
     datasets = [study.read_result(out / study.POINTS_DIR / p.filename) for p in points]
     ens = ensemble(datasets, [p.values["micro.seed"] for p in points])
