@@ -354,7 +354,7 @@ def plot_directions(histograms, folder, stem="strong_directions", title="") -> l
     ax.plot([], [], color="0.75", lw=0.8, ls=":", label="±30°, 90°")
     ax.set_xlim(-90, 90)
     ax.set_xticks(np.arange(-90, 91, 30))
-    ax.set_xlabel("direction of the line of centres from the horizontal  [deg]")
+    ax.set_xlabel("direction from the horizontal (line of centres or contact force, see legend)  [deg]")
     ax.set_ylabel("share of the strong |F| per bin (dimensionless)")
     ax.set_title(title or "Directions of the forces larger than the mean", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)

@@ -342,7 +342,8 @@ def parameters(ds) -> str:
         parts.append(f"{walls} walls")
     load = sc.get("load", {})
     if "angle" in load and load.get("magnitude", 1.0):
-        parts.append(f"F={_g(load.get('magnitude', 1.0))} at {_g(load['angle'])}" + r"$^\circ$")
+        F = float(load.get("magnitude", 1.0))
+        parts.append(f"angle {_g(load['angle'])}" + r"$^\circ$" + (f", F={_g(F)}" if F != 1.0 else ""))
     if load.get("top_force"):
         parts.append(f"{_g(load['top_force'])} per top disk")
     if load.get("kind") == "rest":
