@@ -477,7 +477,8 @@ def solve_network(pairing: Pairing, net):
         frictionless = isinstance(p.micro, PackingPlan) and p.micro.solve_frictionless
         kw = {"friction": 0.0, "wall_friction": 0.0} if frictionless else {}
         return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
-                           gravity=p.load.gravity, increments=p.load.increments, top_force=p.load.top_force, **kw)
+                           gravity=p.load.gravity, increments=p.load.increments,
+                           top_force=p.load.top_force or None, **kw)  # none given: the packing's own
     kw = {"top_force": p.load.top_force} if p.load.top_force else {}
     return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
                        one_sided=p.micro.one_sided if p.micro is not None else False,
