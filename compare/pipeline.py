@@ -347,10 +347,12 @@ class Pairing:
     strong_forces: bool = False
 
     def __post_init__(self):
-        for name, value, cls in (("micro", self.micro, MicroPlan), ("continuum", self.continuum, ContinuumPlan),
-                                 ("coarse_grain", self.coarse_grain, CoarseGrainPlan), ("slab", self.slab, Slab)):
+        for name, value, cls, what in (("micro", self.micro, (MicroPlan, PackingPlan), "a MicroPlan, a PackingPlan"),
+                                       ("continuum", self.continuum, ContinuumPlan, "a ContinuumPlan"),
+                                       ("coarse_grain", self.coarse_grain, CoarseGrainPlan, "a CoarseGrainPlan"),
+                                       ("slab", self.slab, Slab, "a Slab")):
             if value is not None:
-                checks.instance(name, value, cls, f"a {cls.__name__} or None")
+                checks.instance(name, value, cls, f"{what} or None")
         checks.instance("load", self.load, LoadPlan, "a LoadPlan")
         f = self.floor
         if not (isinstance(f, tuple) and len(f) == 3 and f[0] == "winkler_scaled") and getattr(f, "scaled", None) is None:
