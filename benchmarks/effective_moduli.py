@@ -16,7 +16,6 @@ import time
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 
-import numpy as np  # noqa: E402
 
 import micro  # noqa: E402
 from continuum import Material  # noqa: E402

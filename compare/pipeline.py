@@ -149,11 +149,6 @@ class PackingPlan:
         object.__setattr__(self, "wall_friction", checks.nonnegative("wall_friction", self.wall_friction))
         object.__setattr__(self, "kn", checks.positive("kn", self.kn))
         object.__setattr__(self, "kt", checks.real("kt", self.kt, low=0.0, high=self.kn))
-        if self.kt == 0 and self.protocol != "hexagonal":
-            # LAMMPS's linear_history tangential law blows up with kt = 0 ("Non-numeric atom
-            # coords"); without friction kt carries no force anyway
-            raise ValueError("kt: the engine (LAMMPS) needs kt > 0; for frictionless contacts set friction = "
-                             "wall_friction = 0 (kt then carries no force)")
         object.__setattr__(self, "pressure", checks.real("pressure", self.pressure, low=0.0, high=0.05 * self.kn,
                                                          low_open=True))
         object.__setattr__(self, "seed", checks.integer("seed", self.seed, low=0))

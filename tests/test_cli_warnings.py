@@ -14,6 +14,7 @@ import xarray as xr
 
 from core.diagnostics import ModelWarning
 from slab import cli, clitools
+from test_cli import slab, write  # the CLI test helpers, written once
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,18 +68,6 @@ method = "fe"
 order = 2
 resolution = 0.5
 """
-
-
-def write(tmp_path, text, name="s.toml"):
-    p = tmp_path / name
-    p.write_text(text)
-    return p
-
-
-def slab(argv, capsys):
-    code = cli.main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def warning_lines(err):

@@ -2,7 +2,6 @@
 against the null space of the rigidity matrix."""
 
 import numpy as np
-import pytest
 import scipy.linalg as sl
 
 import micro

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import micro
-from micro.boundary import FLOOR, WALL
 from core.linsolve import have_pardiso, have_pyamg
 
 
