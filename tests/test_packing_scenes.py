@@ -111,7 +111,7 @@ def test_engine_packings_are_made_once_per_parameters(monkeypatch, packing_cache
 @pytest.mark.parametrize("kw, words", [
     (dict(protocol="pour"), "protocol"),
     (dict(kt=7000.0), "kt"),
-    (dict(kt=0.0), "LAMMPS"),
+    (dict(kt=-1.0), "kt"),
     (dict(protocol="hexagonal", polydispersity=0.2), "polydispersity"),
     (dict(pressure=400.0), "pressure"),
     (dict(seed=-1), "seed"),
@@ -154,7 +154,6 @@ def test_frictionless_solve_of_a_frictional_packing():
     (("gravity = 1.0", "gravity = 1.0\ntop_force = 1.0"), "load.top_force", "no continuum counterpart"),
     (("magnitude = 10.0", "magnitude = 0.0"), "load.magnitude", "without a load.top_force"),
     (("protocol = \"hexagonal\"", "protocol = \"deposit\"\npressure = 3.0"), "micro.pressure", "'compress'"),
-    (("protocol = \"hexagonal\"", "protocol = \"deposit\"\nkt = 0.0"), "micro", "LAMMPS"),
     (("columns = 15\n", ""), "micro.columns", "required"),
     (("magnitude = 10.0\ngravity = 1.0", "kind = \"rest\""), "load.kind", "no continuum counterpart"),
     (("[load]", "[load]\nkind = \"rest\""), "load.magnitude", "a packing at rest carries its own load"),
