@@ -1,12 +1,11 @@
 """FE that checks itself: right answers over 24 orders of floor/slab stiffness, an a-posteriori
 check on every solve, and a work budget refused before meshing."""
 
-import time
 
 import numpy as np
 import pytest
 
-from continuum import Floor, Material, PointForce, Slab, accuracy, fem, selfcheck, series, solve
+from continuum import Floor, Material, PointForce, Slab, accuracy, fem, selfcheck, series, single, solve
 from core import linsolve
 from core.diagnostics import AccuracyWarning
 
@@ -129,12 +128,19 @@ def test_one_sided_solves_are_checked_too():
 
 
 # ------------------------------------------------------------------------- the work budget
-def test_a_mesh_beyond_the_memory_budget_is_refused_before_meshing():
+def _no_meshing(monkeypatch):
+    """Make any mesh generation fail: a refusal "before meshing" must not reach gmsh."""
+    def mesh_built(*args, **kwargs):
+        raise AssertionError("a mesh was built before the refusal")
+    for module in (single, accuracy):
+        monkeypatch.setattr(module, "slab_mesh", mesh_built)
+
+
+def test_a_mesh_beyond_the_memory_budget_is_refused_before_meshing(monkeypatch):
     """L/h = 1000 on the default mesh ran 205 s and died with MemoryError at 7.6 GB."""
-    t = time.perf_counter()
+    _no_meshing(monkeypatch)
     with pytest.raises(ValueError, match=r"max_memory: the solve would need about .* GB") as exc:
         solve(Slab(1000.0, 1.0, LATTICE))
-    assert time.perf_counter() - t < 5.0
     assert "raise max_memory" in str(exc.value) and "resolution" in str(exc.value)
     with pytest.raises(ValueError, match="max_dofs: the mesh would give about"):
         solve(Slab(1000.0, 1.0, LATTICE), max_dofs=1_000_000, max_memory=1e15)
@@ -144,18 +150,17 @@ def test_a_mesh_beyond_the_memory_budget_is_refused_before_meshing():
         solve(Slab(4.0, 1.0, LATTICE), max_memory=1e6)  # the smallest budget refuses the default mesh
 
 
-def test_a_substrate_slab_1e300_wide_is_refused_fast():
+def test_a_substrate_slab_1e300_wide_is_refused_fast(monkeypatch):
     """A scene with slab.width = 1e300 on a substrate never ended (in the series)."""
     with pytest.raises(ValueError, match="width must be in"):  # beyond the lengths floats hold (the Slab)
         Slab(1e300, 10.0, Material.isotropic(1.0, 0.25))
     # the widest slab that can be made: refused by the series' mode budget and the mesh, fast
     slab = Slab(1e100, 10.0, Material.isotropic(1.0, 0.25), floor=Floor.substrate(Material.isotropic(0.2, 0.3), 5.0))
-    t = time.perf_counter()
+    _no_meshing(monkeypatch)  # refused from the mode budget and the mesh prediction, not after meshing
     with pytest.raises(ValueError, match="slab.width: L/h = 1e"):
         series.solve(slab, PointForce())
     with pytest.raises(ValueError):
         solve(slab)
-    assert time.perf_counter() - t < 5.0
 
 
 def test_the_prediction_is_close_and_recorded():
