@@ -64,7 +64,9 @@ class Slab:
             raise ValueError(f"floor must be a continuum.Floor, got {type(self.floor).__name__}")
         object.__setattr__(self, "floor", self.floor.resolved(self.height, self.material))
         checks.choice("walls", self.walls, WALLS)
-        object.__setattr__(self, "gravity", checks.nonnegative("gravity", self.gravity))
+        # named as the caller spelled it
+        object.__setattr__(self, "gravity", checks.nonnegative("gravity" if body_force is None else "body_force",
+                                                               self.gravity))
 
     @property
     def aspect(self) -> float:

@@ -391,7 +391,7 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         if gravity:
             raise ValueError(f"weight={weight!r} and gravity={gravity!r}: both are the weight per particle; "
                              "give one of them")
-        gravity = weight
+        gravity = checks.real("weight", weight, low=0.0, high=checks.MAX_FORCE)  # named as the caller spelled it
     if not isinstance(one_sided, (bool, np.bool_)):
         # a string such as "no" is truthy: it would quietly switch the active set on
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")

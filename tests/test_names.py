@@ -64,8 +64,11 @@ def test_gravity_spelled_by_its_meaning_in_both_packages(lattice):
     assert dataclasses.replace(Slab(4.0, 1.0, m, body_force=0.5), width=3.0).gravity == 0.5
     with pytest.raises(ValueError, match="body_force=.*gravity=.*give one"):
         Slab(4.0, 1.0, m, gravity=0.5, body_force=0.5)
-    with pytest.raises(ValueError, match="gravity"):
+    # a bad value is named as the caller spelled it
+    with pytest.raises(ValueError, match="body_force must be"):
         Slab(4.0, 1.0, m, body_force=-1.0)
+    with pytest.raises(ValueError, match="weight must be"):
+        micro.solve(lattice, weight=-1.0)
 
 
 def test_amg_tolerance_is_amg_rtol_and_rtol_is_deprecated(lattice):
