@@ -28,7 +28,7 @@ import numpy as np
 import compare
 import micro
 from continuum import PointForce, Slab, solve
-from core.figures import axis_label, legend, new_figure, save_figure, style
+from core.figures import MICRO, axis_label, legend, new_figure, save_figure, style
 from micro.equivalent import floor_level
 from micro.equivalent import floor_stress as micro_floor_stress
 
@@ -101,9 +101,9 @@ def main(argv=None):
         phi, omega = cs.rotation(line_c), cs.macro_rotation(line_c)
         corr = float(np.corrcoef(np.interp(xr, xline, phi), rot)[0, 1])
         ax = row[1]
-        ax.plot(xr / h, rot * 1e3, color="tab:blue", marker=".", ms=2.5, ls="none", alpha=0.5,
+        ax.plot(xr / h, rot * 1e3, color=MICRO, marker=".", ms=2.5, ls="none", alpha=0.5,
                 label=r"particles, $|z - h/2| \leq d$")
-        ax.plot(xline / h, mean * 1e3, color="tab:blue", lw=1.2, label="particles, running mean (2 d)")
+        ax.plot(xline / h, mean * 1e3, color=MICRO, lw=1.2, label="particles, running mean (2 d)")
         ax.plot(xline / h, phi * 1e3, label=r"Cosserat $\varphi$", **style("continuum"))
         ax.plot(xline / h, omega * 1e3, label=r"Cosserat $\omega$", **style("continuum_fe"))
         ax.set_xlabel(axis_label("x"))
