@@ -383,7 +383,10 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
     needed = rattler_threshold(n, gravity > 0, kt > 0 and mu > 0, top_p if top_force > 0 else ())
     rattlers = find_rattlers(n, bonds, wp, needed, np.abs(fn) > 1e-12 * scale, np.abs(wfn) > 1e-12 * scale)
     centre = 0.5 * (left + right)
-    load = int(top_p[np.argmin(np.abs(pos[top_p, 0] - centre))])
+    # the top disk nearest the centre that something holds (a rattler cannot take a force)
+    held = np.setdiff1d(top_p, rattlers)
+    pick = held if len(held) else top_p
+    load = int(pick[np.argmin(np.abs(pos[pick, 0] - centre))])
     shift = np.array([pos[load, 0], floor])
     pos = pos - shift
     return Packing(

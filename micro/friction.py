@@ -44,6 +44,19 @@ moves a particle by more than ``max_displacement`` (where geometric linearity no
 holds), the load drives a mechanism -- the top row buckling under an oblique force is
 the typical case -- and :class:`PackingInstabilityError` names the particles that move.
 
+Every returned state, frictionless or frictional, is then checked as a whole: a disk that
+carries load and has lost every contact is a mechanism (refused); one that carries nothing
+and has lost every contact is a rattler of that state (displacement zero, listed in
+``rattlers``); every other disk must stay within ``max_displacement`` (its centre and its
+surface, ``r |theta|``), or the state is refused with ``reason="displacement"``.  The
+bound matters most for frictionless packings, which are nearly isostatic: a disk whose
+contacts below open (a compressed packing's lid lifting off under a top force) can be left
+wedged between two side neighbours, its contacts a degree off the horizontal; the linear
+model gives it a vertical stiffness of ``kn sin^2`` of that angle, a balanced answer tens
+of diameters away, where the real packing rearranges.  Load on rattlers (their weight, a
+top force on the top layer's) is dropped and counted in ``info["dropped_load"]``; a top
+force dropped so is named by a :class:`~micro.statics.DroppedLoadWarning`.
+
 Frictionless packings (``kt = 0`` or ``mu = 0`` everywhere) go to the one-sided active
 set of :mod:`micro.active_set` on the contact network (walls as fixed ghost particles,
 the resting forces as pre-stress): translations only, path independent.
@@ -54,11 +67,13 @@ from __future__ import annotations
 import inspect
 
 import time
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from core import checks
+from core.diagnostics import ModelWarning
 
 from . import boundary as bd
 from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError, solve_one_sided
@@ -68,7 +83,7 @@ from .linsolve import SingularStiffnessError
 from .load import point_force
 from .network import Network
 from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, find_rattlers, rattler_threshold
-from .statics import LinearSystem
+from .statics import DroppedLoadWarning, LinearSystem
 from .statics import solve as statics_solve
 
 #: Start each increment from the extrapolated displacement of the last one.
@@ -77,6 +92,16 @@ PREDICTOR = True
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
 METHODS = ("auto", "newton")
+
+
+#: ``info["second_order_force"]`` above which a state is reported as near the limit of the
+#: geometrically linear model (:class:`GeometricNonlinearityWarning`).
+SECOND_ORDER_WARN = 0.1
+
+
+class GeometricNonlinearityWarning(ModelWarning):
+    """A state inside ``max_displacement`` whose contacts turn far enough that the overlap
+    change the linear model leaves out is a sizeable fraction of the load."""
 
 
 class PackingInstabilityError(RuntimeError):
@@ -89,7 +114,9 @@ class PackingInstabilityError(RuntimeError):
     load_factor : float
         Fraction of the point force reached by the last balanced state.
     reason : str
-        ``"displacement"`` (a balanced state moved a particle beyond ``max_displacement``),
+        ``"displacement"`` (a balanced state moved a particle beyond ``max_displacement``;
+        for frictionless packings, solved at the full load at once, ``load_factor`` is 0),
+        ``"mechanism"`` also when a loaded particle lost every contact,
         or why the smallest increment failed: ``"mechanism"`` (the frozen-cap energy
         falls without bound: a Newton iterate moved a particle ten times that far),
         ``"cycling"``, ``"no convergence"``, ``"singular"``.
@@ -365,7 +392,12 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     rtol : float
         Accepted unbalanced force or torque, relative to the load.
     max_displacement : float
-        Largest particle displacement (mean diameters) accepted as small.
+        The small-displacement bound of the geometrically linear model (mean diameters):
+        every returned state has ``max(|u|, r |theta|) <= max_displacement`` on every disk
+        that is not a rattler, frictionless or frictional; beyond it the load is refused
+        (``PackingInstabilityError``, ``reason="displacement"``, the disks named farthest
+        first).  ``info["normal_turn"]`` and ``info["second_order_force"]`` say how far a
+        state inside the bound is from the model's assumption (see ``_normal_turn``).
 
     Returns
     -------
@@ -432,7 +464,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     alive = _held(pk, ct, use, kt > 0 and np.any(mu[use] > 0), gravity > 0,
                   np.concatenate([top if top_force > 0 else top[:0], [lp] if force > 0 else []]))
     use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
-    if not alive[lp]:
+    if force > 0 and not alive[lp]:
         raise ValueError(f"load_particle: particle {lp} is a rattler (no contacts carry it); choose another")
     rattlers = np.flatnonzero(~alive)
     fn0 = np.where(use, np.minimum(fn0, 0.0), 0.0)
@@ -448,17 +480,23 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     # the packing's own top force is part of the load it starts from; the rest is ramped
     rest_top = float(pk.top_force)
     grav[top, 1] -= rest_top
-    grav[~alive] = 0.0
     point = np.zeros((N, 2))
     point[lp] = fvec
-    point[top[alive[top]], 1] -= top_force - rest_top
+    point[top, 1] -= top_force - rest_top
+    # a rattler carries nothing: its share of the load (weight, top force) is dropped, counted
+    # whole in info["dropped_load"], and named by a warning when more than its weight
+    requested = grav + point
+    grav[~alive] = 0.0
+    point[~alive] = 0.0
+    dropped = float(np.abs(requested - grav - point).sum())
+    _warn_dropped(pk, alive, top, top_force, dropped)
     scale = max(float(force), float(top_force), gravity * float(weight.max(initial=0.0)))
     if scale == 0.0:
         scale = max(float(np.abs(fn0).max(initial=0.0)), 1.0)
     info = dict(floor=floor, walls=walls, force=float(force), angle=float(angle), gravity=gravity,
                 top_force=float(top_force), friction=pk_mu, wall_friction=wall_mu,
                 n_particles=N, n_contacts=int(use.sum()), n_rattlers=int(len(rattlers)),
-                dropped_load=float(gravity * weight[~alive].sum()))
+                dropped_load=dropped)
     frictional = kt > 0 and np.any(mu[use] > 0)
     if method == "auto" and not frictional:
         sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn, gravity, top_force)
@@ -466,23 +504,126 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         sol = _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
                                 increments, max_iterations, max_halvings, rtol, max_displacement, solver)
     sol.info["timings"]["total"] = time.perf_counter() - t0
-    _final_checks(sol, scale, mu)
-    return sol
+    return _final_checks(sol, scale, mu, max_displacement)
 
 
-def _final_checks(sol, scale, mu):
-    """Balance (forces and torques) and cone conditions of the returned state."""
+def _warn_dropped(pk, alive, top, top_force, dropped):
+    """A top force on rattlers of the top layer cannot be carried: say so (their weight
+    alone is the usual, documented drop, reported in ``info["dropped_load"]`` only)."""
+    lost = top[~alive[top]]
+    if top_force > 0 and len(lost):
+        warnings.warn(
+            f"{len(lost)} disks of the top layer ({_names(lost)}) are rattlers (fewer contacts than hold "
+            f"them): the top force on them, {top_force:g} each, was dropped (the load dropped in all, weights "
+            f"of rattlers included: {dropped:.3g}); under it they would fall onto their neighbours, a rearrangement this model does "
+            "not follow", DroppedLoadWarning, stacklevel=4)
+
+
+def _names(p, shown=8):
+    p = [int(i) for i in p]
+    return ", ".join(map(str, p[:shown])) + (f", ... ({len(p)} in all)" if len(p) > shown else "")
+
+
+def closed_contacts(i, j, wall, state, n):
+    """(N,) number of closed (sticking or slipping) contacts of every particle, from the
+    contacts' particles ``i``, ``j`` (M,), ``wall`` (M,) bool and ``state`` (M,)."""
+    closed = np.asarray(state) != OPEN
+    return np.bincount(i[closed], minlength=n) + np.bincount(j[closed & ~wall], minlength=n)
+
+
+def particle_motion(u, theta, radius):
+    """(N,) how far each disk's surface moves: ``max(|u|, r |theta|)`` (mean diameters)."""
+    return np.maximum(np.hypot(u[:, 0], u[:, 1]), radius * np.abs(theta))
+
+
+def _too_far(motion, max_displacement, target, lam, particles, ncl, what):
+    """Refuse a state that moves particles beyond the geometrically linear model's bound."""
+    far = np.flatnonzero(motion > max_displacement)
+    if not len(far):
+        return
+    far = far[np.argsort(-motion[far], kind="stable")]
+    moved = particles[far]
+    few = ", ".join(f"{int(p)} ({motion[k]:.3g} d, {int(ncl[k])} contacts)" for p, k in zip(moved[:6], far[:6]))
+    raise PackingInstabilityError(
+        f"the {what} at {target:.3g} of the load moves {len(far)} particles by up to {motion[far[0]]:.3g} mean "
+        f"diameters (their surfaces: max(|u|, r |theta|)), beyond max_displacement={max_displacement:g}, the "
+        f"bound of the geometrically linear contact model it was solved with: {few}.  A disk held by "
+        "nearly collinear contacts (wedged between two neighbours once the lid or the contacts below it "
+        "open) or a buckling top row: the packing would rearrange", moved[:50], lam, "displacement")
+
+
+def _final_checks(sol, scale, mu, max_displacement):
+    """The returned state: free of mechanisms, inside the small-displacement bound,
+    balanced (forces and torques) and inside the friction cones; a solution with the
+    particles that lost every contact while carrying nothing among its rattlers.
+
+    Frictionless packings are solved at the full load at once: their refusals have
+    ``load_factor`` 0 (no state beyond the resting one was accepted)."""
+    pk, ct = sol.network, sol.contacts
+    N = pk.n_particles
+    live = np.ones(N, dtype=bool)
+    live[sol.rattlers] = False
+    ncl = closed_contacts(ct.i, ct.j, ct.wall, sol.state, N)
+    loaded = np.abs(sol.external_forces).max(axis=1) > 0
+    lam = float(sol.info["increments"][-2]["load_factor"]) if len(sol.info.get("increments", [])) > 1 else 0.0
+    hanging = np.flatnonzero(live & (ncl == 0) & loaded)
+    if len(hanging):
+        raise PackingInstabilityError(
+            f"the load drives a mechanism: {len(hanging)} loaded particles lost every contact "
+            f"({_names(hanging)}): nothing holds them against their load", hanging[:50], lam, "mechanism")
+    freed = np.flatnonzero(live & (ncl == 0))
+    if len(freed):
+        # every contact opened and nothing loads them: rattlers of this state, at rest where
+        # they are (their displacement was set by the solver's regularisation, not by a force)
+        keep = np.ones(N, dtype=bool)
+        keep[freed] = False
+        sol = replace(sol, displacements=np.where(keep[:, None], sol.displacements, 0.0),
+                      rotations=np.where(keep, sol.rotations, 0.0),
+                      rattlers=np.union1d(sol.rattlers, freed).astype(np.int64),
+                      info=dict(sol.info, n_rattlers=int(len(sol.rattlers) + len(freed)), freed=len(freed)))
+        live &= keep
+    motion = particle_motion(sol.displacements, sol.rotations, pk.radius)
+    idx = np.flatnonzero(live)
+    _too_far(motion[idx], max_displacement, 1.0, lam, idx, ncl[idx], "solution")
     g = sol._generalised()
     residual = float(np.abs(g).max(initial=0.0) / scale)
     fn, ft = sol.contact_normal_forces, sol.contact_tangential_forces
     cone = float(np.max(np.abs(ft) + mu * fn, initial=-np.inf) / scale) if len(fn) else 0.0
     sol.info.update(residual=residual, max_cone=cone, max_tension=float(fn.max(initial=0.0) / scale),
                     max_displacement=float(np.hypot(*sol.displacements.T).max(initial=0.0)),
-                    max_rotation=float(np.abs(sol.rotations).max(initial=0.0)))
+                    max_rotation=float(np.abs(sol.rotations).max(initial=0.0)),
+                    max_motion=float(motion[idx].max(initial=0.0)))
+    sol.info["normal_turn"], sol.info["second_order_force"] = _normal_turn(sol, scale)
     if not residual <= 1e-10 or not cone <= 1e-12 or not fn.max(initial=0.0) <= 0.0:
         raise SingularStiffnessError(  # never an unbalanced state returned silently
             f"the frictional solve ended unbalanced (residual {residual:.2g} of the load, cone excess "
             f"{cone:.2g}): an ill-conditioned contact network")
+    if sol.info["second_order_force"] > SECOND_ORDER_WARN:
+        warnings.warn(
+            f"the state is near the limit of the geometrically linear contact model: a closed contact's line "
+            f"of centres turns by {sol.info['normal_turn']:.3g} rad, and the overlap change the model leaves "
+            f"out, kn L turn^2 / 2, is {sol.info['second_order_force']:.3g} of the load (the disks move by up "
+            f"to {sol.info['max_motion']:.3g} d, max_displacement={max_displacement:g}); a smaller load or "
+            "max_displacement gives states the model describes", GeometricNonlinearityWarning, stacklevel=4)
+    return sol
+
+
+def _normal_turn(sol, scale):
+    """How far the state is from the geometrically linear model's assumption, on the closed
+    particle-particle contacts: the largest turn (radians) of a line of centres,
+    ``theta = |(u_j - u_i) . t| / L`` (``L = |x_j - x_i|``), which the model leaves out of
+    the force directions, and the largest change of overlap it leaves out,
+    ``kn L theta^2 / 2``, as a force over the load ``scale``.  Returns ``(theta, force)``."""
+    ct = sol.contacts
+    pair = np.flatnonzero((sol.state != OPEN) & ~ct.wall)
+    if not len(pair):
+        return 0.0, 0.0
+    i, j = ct.i[pair], ct.j[pair]
+    du = sol.displacements[j] - sol.displacements[i]
+    n = ct.normal[pair]
+    L = ct.li[pair] + ct.lj[pair]
+    turn = np.abs(du[:, 1] * n[:, 0] - du[:, 0] * n[:, 1]) / L
+    return float(turn.max()), float(np.max(sol.network.kn * L * turn**2 / 2) / scale)
 
 
 def _held(pk, ct, use, frictional, weighted, loaded):
@@ -639,14 +780,14 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             continue
         u_old = u
         u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
-        disp = np.hypot(*u.reshape(-1, 3)[:, :2].T)
-        if disp.max(initial=0.0) > max_displacement:
-            moved = live_p[np.argsort(-disp)][: max(1, int(np.sum(disp > 0.5 * disp.max())))]
-            raise PackingInstabilityError(
-                f"the load drives a mechanism: at {target:.3g} of the force, {len(moved)} particles "
-                f"(e.g. {', '.join(map(str, moved[:8]))}) move by up to {disp.max():.3g} mean diameters, beyond "
-                f"max_displacement={max_displacement:g} where the geometrically linear contact model "
-                "holds (under an oblique force the top row buckles)", moved[:50], lam, "displacement")
+        U3 = u.reshape(-1, 3)
+        motion = particle_motion(U3[:, :2], U3[:, 2], pk.radius[live_p])
+        # a particle whose every contact opened while nothing loads it is a rattler of this
+        # state (its motion is the solver's regularisation): not a displacement to bound
+        ncl = closed_contacts(ct.i[sel], ct.j[sel], ct.wall[sel], state, N)[live_p]
+        held = (ncl > 0) | (np.abs(load(target).reshape(-1, 3)).max(axis=1) > 0)
+        _too_far(np.where(held, motion, 0.0), max_displacement, target, lam, live_p, ncl,
+                 "increment (under an oblique force the top row buckles)")
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
