@@ -202,7 +202,12 @@ def start_resolution(slab, order, rtol, resolution=None) -> float:
     return min(r0, MAX_RESOLUTION)
 
 
-def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS):
+def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS, once=solve_once, fields=2):
+    """Refine until the estimate meets ``rtol`` (module docstring).  ``once(slab, force, order,
+    resolution, **knobs)`` solves one level (default :func:`continuum.single.solve_once`; the
+    Cosserat slab passes its own, :func:`continuum.cosserat.solve_once`); ``fields``: scalar
+    Pk fields per node of that solve (2 displacement components, 3 with a rotation), for the
+    budget ``max_dofs`` on all of its unknowns."""
     t_start = time.perf_counter()
     r = start_resolution(slab, order, rtol, resolution)
     grading = knobs.get("grading")
@@ -214,14 +219,14 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     def companion_dofs(res):
         k, rc, kn = companion(order, res, spec_of)
         spec = mesh_spec(slab, rc, kn.get("h_min"), kn.get("h_max"), kn.get("grading", grading), order=k)
-        return _dofs(slab_mesh(spec), k)
+        return _dofs(slab_mesh(spec), k) * fields // 2
 
     # elements grow about as r**2 (spec.estimated_elements is an upper-ish count), and a Pk
     # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses
     # meshes beyond its element limit, and gmsh would take minutes on them)
     kc, rc1, _ = companion(order, 1.0, spec_of)
     per_r2 = mesh_spec(slab, rc1, None, None, grading, order=kc).estimated_elements()
-    r_cap = np.sqrt(min(3.0 * max_dofs / kc**2, 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2)
+    r_cap = np.sqrt(min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2)
 
     def within_budget(res):
         """The largest resolution <= res whose level and companion fit in max_dofs."""
@@ -238,9 +243,9 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     if r_ok < r:
         budget_hit, r = True, r_ok
     while True:
-        sol = solve_once(slab, force, order, r, **knobs)
+        sol = once(slab, force, order, r, **knobs)
         k, rc, kn = companion(order, r, spec_of)
-        ref = solve_once(slab, force, k, rc, **{**knobs, **kn})
+        ref = once(slab, force, k, rc, **{**knobs, **kn})
         x = dense_floor_x(slab, sol, ref, order=k)
         s_ref = ref.floor_stress(x)
         est = float(np.max(np.abs(sol.floor_stress(x) - s_ref)) / np.max(np.abs(s_ref)))

@@ -365,12 +365,14 @@ def _region_dofs(basis_u, reg, skmesh) -> np.ndarray:
     return u.astype(np.int64)
 
 
-def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions) -> np.ndarray:
+def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions,
+                    rotation_dofs=None) -> np.ndarray:
     """The slab's rigid-body motions that its supports leave free, as unknown vectors (n, m).
 
     Candidates: the translations ``u = (1, 0)``, ``(0, 1)`` and the rotation
     ``u = (-(z - h), x)`` about the load point, interpolated at the slab's dofs (exact: Pk
-    holds linear fields; the MINI bubble and every pressure are zero), combined into the
+    holds linear fields; the MINI bubble and every pressure are zero; ``rotation_dofs``, the
+    unknowns of a Cosserat microrotation, turn with the rotation by the same angle), combined into the
     motions that vanish at the slab's fixed dofs (the null space of those rows, by SVD).  A
     rigid floor or roller walls on a frictionless floor leave none; a Winkler floor or a
     substrate leaves the vertical translation under roller walls and all three under free walls
@@ -400,6 +402,9 @@ def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, s
     on_slab[slab_dofs] = True
     on_slab[basis_u.N:] = False  # pressures: a rigid motion carries none
     c[~on_slab] = 0.0
+    if rotation_dofs is not None:
+        c[rotation_dofs, 2] = 1.0
+        on_slab[rotation_dofs] = True
     c[:, 2] /= max(slab.width, slab.height)  # the three columns of one size
     held = fixed[on_slab[fixed]]
     if len(held):

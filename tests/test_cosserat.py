@@ -211,12 +211,10 @@ def test_bad_moduli_are_refused_by_name(kwargs, name):
 
 def test_unsupported_requests_are_refused():
     slab = Slab(3.0, 1.0, cos_mat())
-    with pytest.raises(ValueError, match="rtol"):
-        solve(slab, rtol=1e-3)
     with pytest.raises(ValueError, match="series"):
         series.floor_stress(slab, PointForce(), [0.0])
-    with pytest.raises(ValueError, match="substrate"):
-        solve(Slab(3.0, 1.0, cos_mat(), floor=Floor.substrate(CLASSICAL, 0.5)))
+    with pytest.raises(ValueError, match="substrate is nearly incompressible"):
+        solve(Slab(3.0, 1.0, cos_mat(), floor=Floor.substrate(Material.isotropic(1.0, 0.49), 0.5)))
     with pytest.raises(ValueError, match="moment"):
         PointCouple(0.0)
     with pytest.raises(ValueError, match="force"):
