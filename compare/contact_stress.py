@@ -600,6 +600,37 @@ def coarse_grain_grid(sol, x, z, width=1.0, kernel="gaussian", *, cutoff=None, l
     return stress_grid(x, z, contacts(sol, load_at), kernel=ker, full=full)
 
 
+def coarse_grain_rotation(sol, points, width=1.0, kernel="gaussian", *, cutoff=None) -> np.ndarray:
+    """The particles' rotations coarse-grained: the mass-weighted kernel mean
+
+        ``phi(r) = sum_p m_p theta_p k(r - r_p) / sum_p m_p k(r - r_p)``
+
+    (``m_p`` proportional to the disk area ``R_p**2``; rad, counter-clockwise in ``(x, z)``,
+    the sign of :attr:`micro` solutions' ``rotations``), the microrotation field a Cosserat
+    continuum's ``phi`` is compared with.  ``points`` (n, 2) in the network's frame; NaN
+    where no particle lies within the kernel's reach.  (n,)."""
+    ker = as_kernel(kernel, width, cutoff)
+    net, _ = _network_and_forces(sol)
+    theta = getattr(sol, "rotations", None)
+    if theta is None:
+        raise ValueError("coarse_grain_rotation needs a packing's solution (sol.rotations, from micro.solve)")
+    points = checks.finite_array("points", points, shape=(None, 2), limit=MAX_COORDINATE)
+    pos = np.asarray(net.positions, dtype=np.float64)
+    theta = checks.finite_array("rotations", theta, shape=(pos.shape[0],))
+    mass = np.broadcast_to(np.asarray(net.radius, dtype=np.float64), (pos.shape[0],)) ** 2
+    out = np.full(points.shape[0], np.nan)
+    if points.shape[0] == 0:
+        return out
+    pairs = cKDTree(pos).sparse_distance_matrix(cKDTree(points), ker.cutoff, output_type="ndarray")
+    i, j = pairs["i"].astype(np.int64), pairs["j"].astype(np.int64)
+    w = ker(np.hypot(*(points[j] - pos[i]).T)) * mass[i]
+    num = np.bincount(j, weights=w * theta[i], minlength=points.shape[0])
+    den = np.bincount(j, weights=w, minlength=points.shape[0])
+    has = den > 0
+    out[has] = num[has] / den[has]
+    return out
+
+
 def floor_stress(sol, x, width=1.0, kernel="gaussian", *, cutoff=None) -> np.ndarray:
     """Coarse-grained floor stress ``sigma_zz(x, 0)`` (n,): the floor forces per unit
     length smeared with the kernel's 1D marginal (see the module docstring).

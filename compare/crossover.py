@@ -89,7 +89,7 @@ class CrossoverResult:
         """The table and the fits as text."""
         p = self.params
         lines = [
-            f"crossover: K1={p['K1']:g} K2={p['K2']:g} floor={p['floor_label']} walls={p['walls']} "
+            f"crossover: {network_text(p)} floor={p['floor_label']} walls={p['walls']} "
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
             + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else ""),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
@@ -142,7 +142,9 @@ def size_row(paired) -> tuple:
     (``rows, columns, n_particles, n_bonds, h, L``, the distances, ``t_micro,
     t_continuum, t_cg`` in s) and the floor profiles."""
     net, slab, t = paired.network, paired.slab, paired.info["times"]
-    row = dict(rows=int(net.rows), columns=int(net.columns), n_particles=int(net.positions.shape[0]),
+    plan = paired.pairing.micro  # a packing has no rows and columns of its own: its plan's
+    rows, columns = (getattr(net, "rows", None) or plan.rows), (getattr(net, "columns", None) or plan.columns)
+    row = dict(rows=int(rows), columns=int(columns), n_particles=int(net.positions.shape[0]),
                n_bonds=int(net.bonds.shape[0]), h=float(slab.height), L=float(slab.width),
                **{m: paired.measure(m) for m in MEASURES},
                t_micro=t.get("network", 0.0) + t.get("micro solution", 0.0), t_continuum=t.get("continuum solution", 0.0),
@@ -167,6 +169,14 @@ def assemble(table, profiles, params, seconds) -> "CrossoverResult":
     refused = {m: f for m, f in fits.items() if not isinstance(f, dict)}
     return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds, fit_refused=refused,
                                                                    continuum=params.get("continuum")))
+
+
+def network_text(p, sep=" ") -> str:
+    """What the study grows: ``params["network"]`` (a packing's description) or the lattice's
+    ``K1``, ``K2``."""
+    if p.get("network"):
+        return p["network"]
+    return f"K1={p['K1']:g}{sep}K2={p['K2']:g}"
 
 
 def study_params(rows, K1, K2, floor, walls, width, kernel, aspect, angle, continuum, rtol=None, disorder=0.0,
@@ -438,7 +448,7 @@ def fit_text(name: str, f) -> str:
 # ---------------------------------------------------------------------------- plots
 def _title(res):
     p = res.params
-    return (f"K1={p['K1']:g}, K2={p['K2']:g}, floor {p['floor_label']}, walls {p['walls']}, "
+    return (f"{network_text(p, ', ')}, floor {p['floor_label']}, walls {p['walls']}, "
             f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
             + (f", disorder {p['disorder']:g} (seed {p['seed']})" if "disorder" in p else ""))
 

@@ -41,7 +41,9 @@ quadrature on panels of ``w/2``.
                    / int_Omega |sigma(x, z)|_F**2 dA ),   |s|_F**2 = sxx**2 + szz**2 + 2 sxz**2
 
 ``sigma_cg`` the Glasser-Goldhirsch coarse-grained stress of the network
-(:func:`compare.coarse_grain`, width ``w``), ``sigma`` the continuum stress, ``Omega``
+(:func:`compare.coarse_grain`, width ``w``), ``sigma`` the continuum stress (against a
+Cosserat continuum both whole, non-symmetric: ``|s|_F**2 = sxx**2 + szz**2 + sxz**2 +
+szx**2``), ``Omega``
 the slab without the disks of radius ``R = c + d`` about the load point and about the
 four corners (``c`` the kernel cutoff, ``3 w`` for the Gaussian): within ``R`` of the
 load the continuum stress is singular (``~ 1/r``) where the coarse-grained one is
@@ -229,14 +231,24 @@ def bulk_region(slab, width=1.0, kernel="gaussian"):
     coarse = max(fine, COARSEST * h)
     x = graded_nodes(-L / 2, L / 2, (-L / 2, 0.0, L / 2), fine, coarse)
     z = graded_nodes(0.0, h, (0.0, h), fine, coarse)
+    keep, R = bulk_mask(slab, x, z, kernel=ker)
+    W = trapezoid_weights(z)[:, None] * trapezoid_weights(x)[None, :] * keep
+    return x, z, W, R
+
+
+def bulk_mask(slab, x, z, width=1.0, kernel="gaussian"):
+    """``(keep (nz, nx) bool, R)``: the points of the grid ``x`` by ``z`` (continuum frame)
+    in ``Omega``, the slab without the disks of radius ``R = c + d`` about the load and the
+    corners (module docstring)."""
+    ker = as_kernel(kernel, width, None)
+    L, h = slab.width, slab.height
     R = ker.cutoff + 1.0
-    X, Z = np.meshgrid(x, z)
+    X, Z = np.meshgrid(np.asarray(x, dtype=np.float64), np.asarray(z, dtype=np.float64))
     keep = np.hypot(X, Z - h) >= R
     for cx in (-L / 2, L / 2):
         for cz in (0.0, h):
             keep &= np.hypot(X - cx, Z - cz) >= R
-    W = trapezoid_weights(z)[:, None] * trapezoid_weights(x)[None, :] * keep
-    return x, z, W, R
+    return keep, R
 
 
 def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distance:
@@ -244,7 +256,10 @@ def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distanc
 
     ``data``: ``x`` (nx,), ``z`` (nz,) the quadrature grid (continuum frame), ``weight``
     (nz, nx) its area weights (zero outside ``Omega``), ``micro`` and ``continuum``
-    (nz, nx, 3) ``sxx, szz, sxz`` (NaN outside ``Omega``).
+    (nz, nx, 3) ``sxx, szz, sxz`` (NaN outside ``Omega``); against a Cosserat continuum
+    (whose ``stress`` is the whole tensor, (n, 4)) the whole tensors, (nz, nx, 4) ``sxx, szz,
+    sxz, szx``, with ``|s|_F**2 = sxx**2 + szz**2 + sxz**2 + szx**2`` (the same norm for a
+    symmetric tensor).
     """
     ker = as_kernel(kernel, width, None)
     _check_pair(sol, continuum, slab, needs="stress")
@@ -254,11 +269,15 @@ def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distanc
     if not inside.any():
         return Distance("err_bulk", float("nan"), {}, info)
     z0 = floor_level(sol.network)
-    s_micro = cs.stress_grid(x, z + z0, cs.contacts(sol), kernel=ker)
     X, Z = np.meshgrid(x, z)
+    cont = np.asarray(continuum.stress(np.column_stack([X[inside], Z[inside]])), dtype=np.float64)
+    whole = cont.shape[1] == 4  # a Cosserat continuum: the whole, non-symmetric tensor
+    s_micro = cs.stress_grid(x, z + z0, cs.contacts(sol), kernel=ker, full=whole)
+    if whole:
+        s_micro = np.stack([s_micro[..., 0, 0], s_micro[..., 1, 1], s_micro[..., 0, 1], s_micro[..., 1, 0]], axis=-1)
     s_cont = np.full(s_micro.shape, np.nan)
-    s_cont[inside] = np.asarray(continuum.stress(np.column_stack([X[inside], Z[inside]])), dtype=np.float64)
-    w = W[inside][:, None] * FROBENIUS
+    s_cont[inside] = cont
+    w = W[inside][:, None] * (np.ones(4) if whole else FROBENIUS)
     s_micro[~inside] = np.nan
     value = relative_l2(s_micro[inside], s_cont[inside], w)
     return Distance("err_bulk", value, dict(x=x, z=z, weight=W, micro=s_micro, continuum=s_cont), info)

@@ -26,6 +26,7 @@ import hashlib
 import json
 import os
 import time
+import warnings
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -34,7 +35,7 @@ from typing import Optional
 import numpy as np
 
 import micro
-from continuum import PointForce, Slab, series
+from continuum import CosseratMaterial, PointForce, Slab, cosserat, series
 from continuum import solve as fe_solve
 from core import checks, diagnostics
 from core.linsolve import METHODS as SOLVERS
@@ -47,6 +48,10 @@ from . import measures as M
 from .kernels import kernel as make_kernel
 
 METHODS = ("series", "fe")
+#: The continuum models a pairing can lay over its network: classical elasticity, or the
+#: Cosserat (micropolar) slab of :mod:`continuum.cosserat` with a packing's
+#: :func:`micro.cosserat_moduli` (frictional packings: the rotations and the antisymmetric stress).
+CONTINUUM_MODELS = ("classical", "cosserat")
 LOAD_KINDS = ("point", "compression", "rest")
 #: How a :class:`PackingPlan` makes its packing.
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
@@ -260,7 +265,12 @@ class ContinuumPlan:
     """How the continuum is solved: ``method`` ``"series"`` (truncated to ``rtol``, the
     series' default when None) or ``"fe"`` (:func:`continuum.solve` with ``order``,
     ``rtol``, ``resolution``, ``solver``; ``predicted_resolution`` is the plan's
-    prediction, for the report)."""
+    prediction, for the report).
+
+    ``model``: ``"classical"`` (the network's equivalent slab, :func:`micro.equivalent_slab`)
+    or ``"cosserat"`` (a frictional packing's Cosserat slab: the same slab with the moduli of
+    :func:`micro.cosserat_moduli`, solved by :func:`continuum.cosserat.solve` with
+    ``floor_rotation`` on a rigid floor; finite elements only)."""
 
     method: str
     order: Optional[int] = None
@@ -268,6 +278,8 @@ class ContinuumPlan:
     resolution: Optional[float] = None
     solver: str = "auto"
     predicted_resolution: Optional[float] = None
+    model: str = "classical"
+    floor_rotation: str = "fixed"
 
     def __post_init__(self):
         checks.choice("continuum method", self.method, METHODS)
@@ -279,6 +291,11 @@ class ContinuumPlan:
         if self.resolution is not None:
             object.__setattr__(self, "resolution", checks.positive("resolution", self.resolution))
         checks.choice("solver", self.solver, SOLVERS)
+        checks.choice("continuum model", self.model, CONTINUUM_MODELS)
+        checks.choice("floor_rotation", self.floor_rotation, cosserat.FLOOR_ROTATIONS)
+        if self.model == "cosserat" and self.method != "fe":
+            raise ValueError(f"continuum model 'cosserat' is solved by finite elements only (method 'fe'), "
+                             f"got method {self.method!r}")
 
 
 @dataclass(frozen=True)
@@ -370,6 +387,10 @@ class Pairing:
         if self.continuum is not None and self.continuum.method == "series" and self.walls != "roller":
             raise ValueError(f"continuum method 'series' needs walls='roller', got walls={self.walls!r}; "
                              "use method 'fe'")
+        if (self.continuum is not None and self.continuum.model == "cosserat" and self.micro is not None
+                and not isinstance(self.micro, PackingPlan)):
+            raise ValueError("continuum model 'cosserat': its moduli are a frictional packing's "
+                             "(micro.cosserat_moduli); the micro plan must be a PackingPlan, got a lattice")
         if self.load.top_force and (self.continuum is not None or self.measures):
             raise ValueError("load top_force has no continuum counterpart: continuum and measures must be empty")
 
@@ -398,7 +419,11 @@ class Paired:
         ``x`` (nx,), ``z`` (nz,) and ``micro``, ``continuum`` (nz, nx, 3) ``sxx, szz, sxz``
         (the continuum NaN at the load point, where it is singular); for a packing also
         ``micro_szx`` (nz, nx): its stress is not symmetric (``sxz`` the x-force through
-        horizontal lines, ``szx`` the z-force through vertical lines).
+        horizontal lines, ``szx`` the z-force through vertical lines), and
+        ``micro_rotation`` (nz, nx), the particles' rotations coarse-grained
+        (:func:`compare.contact_stress.coarse_grain_rotation`, rad, counter-clockwise); for a
+        Cosserat continuum ``continuum_szx`` and ``continuum_rotation`` (its microrotation
+        ``phi``), NaN at the load point.
     distances : dict
         ``{name: compare.measures.Distance}``.
     distribution : micro.distribution.ForceDistribution
@@ -443,7 +468,14 @@ def gravity_per_particle(gravity: float) -> float:
 
 
 def solve_continuum(cplan: ContinuumPlan, slab, force):
-    """The continuum solution of ``slab`` under ``force`` as ``cplan`` says."""
+    """The continuum solution of ``slab`` under ``force`` as ``cplan`` says (a Cosserat
+    slab by :func:`continuum.cosserat.solve`, with the plan's ``floor_rotation``)."""
+    if isinstance(slab.material, CosseratMaterial):
+        if cplan.method != "fe":
+            raise ValueError("a Cosserat slab is solved by finite elements only (method 'fe')")
+        kw = {"resolution": cplan.resolution, "solver": cplan.solver}
+        return cosserat.solve(slab, force, order=cplan.order, rtol=cplan.rtol,
+                              floor_rotation=cplan.floor_rotation, **kw)
     if cplan.method == "series":
         if cplan.rtol is None:
             return series.solve(slab, force)
@@ -490,9 +522,18 @@ def network_weight(pairing: Pairing, net) -> float:
 
 def counterpart(pairing: Pairing, net):
     """The continuum slab of a network: its equivalent slab (for a packing the isotropic
-    estimate of :mod:`micro.equivalent`), with the network's total weight
-    (:func:`network_weight`) spread over it as gravity."""
-    slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls)
+    estimate of :mod:`micro.equivalent`; with ``pairing.continuum.model == "cosserat"`` the
+    packing's Cosserat moduli, :func:`micro.cosserat_moduli`), with the network's total
+    weight (:func:`network_weight`) spread over it as gravity.
+
+    This is the one place where the continuum of a pairing is chosen."""
+    moduli = "lattice"
+    if pairing.continuum is not None and pairing.continuum.model == "cosserat":
+        if not isinstance(net, micro.Packing):
+            raise ValueError(f"continuum model 'cosserat' needs a frictional packing (micro.cosserat_moduli), "
+                             f"got a {type(net).__name__}")
+        moduli = micro.cosserat_moduli(net)
+    slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls, moduli=moduli)
     if pairing.load.gravity:
         g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
         slab = dataclasses.replace(slab, gravity=micro.body_force(g, net))
@@ -613,6 +654,9 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
                                                    full=True))
             bulk["micro"] = np.stack([full[..., 0, 0], full[..., 1, 1], full[..., 0, 1]], axis=-1)
             bulk["micro_szx"] = full[..., 1, 0]
+            Xg, Zg = np.meshgrid(gx, gz + out.z0)
+            bulk["micro_rotation"] = cs.coarse_grain_rotation(sol, np.column_stack([Xg.ravel(), Zg.ravel()]),
+                                                              width=cgp.width, kernel=cgp.kernel).reshape(Xg.shape)
             calls["compare.coarse_grain_grid"] = 1
         elif cgp is not None:
             bulk["micro"] = np.asarray(cs.coarse_grain_grid(sol, gx, gz + out.z0, width=cgp.width, kernel=cgp.kernel))
@@ -622,9 +666,16 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
             pts = np.column_stack([X.ravel(), Z.ravel()])
             # the load point is singular: NaN there
             at_load = np.hypot(pts[:, 0], pts[:, 1] - h) < 1e-9 * max(L, h)
-            field_ = np.full((pts.shape[0], 3), np.nan)
-            field_[~at_load] = np.asarray(csol.stress(pts[~at_load]), dtype=np.float64)
-            bulk["continuum"] = field_.reshape(nz, nx, 3)
+            st = np.asarray(csol.stress(pts[~at_load]), dtype=np.float64)
+            field_ = np.full((pts.shape[0], st.shape[1]), np.nan)
+            field_[~at_load] = st
+            bulk["continuum"] = field_[:, :3].reshape(nz, nx, 3)
+            if st.shape[1] == 4:  # a Cosserat slab's stress is not symmetric either
+                bulk["continuum_szx"] = field_[:, 3].reshape(nz, nx)
+            if callable(getattr(csol, "rotation", None)):
+                rot = np.full(pts.shape[0], np.nan)
+                rot[~at_load] = csol.rotation(pts[~at_load])
+                bulk["continuum_rotation"] = rot.reshape(nz, nx)
         out.bulk = bulk
         stage("bulk fields", t0)
     else:

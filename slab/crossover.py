@@ -2,7 +2,8 @@
 study so that every size is one resumable result file, computed in parallel (local pool
 or Dask).
 
-Each study point is one size (``micro.rows``): :func:`crossover_point` plans the
+Each study point is one size (``micro.rows``; a packing grows with ``micro.columns`` in
+proportion, under the scene's force and weight): :func:`crossover_point` plans the
 scene at that size (:func:`slab.plan.make_plan`, as ``slab run`` does), runs the plan's
 pairing (:func:`compare.pipeline.run`) and stores the table row of
 :func:`compare.crossover.size_row` (the distances ``err_floor``, ``err_cg``,
@@ -55,10 +56,16 @@ def crossover_scene(scene: Scene) -> Scene:
     if scene.micro is None:
         raise study.StudyError(f"{scene.source}: scene.models: a crossover study needs 'micro' (and 'continuum')")
     # the study compares Green's functions of linear springs (per unit point force); it must
-    # not quietly run a different network than the scene describes
+    # not quietly run a different network than the scene describes.  A packing is grown
+    # with its parameters (rows, and columns in proportion); it rests under its weight, which
+    # its continuum carries too, and takes the scene's force (frictional contacts: the
+    # response is not per unit force)
     if scene.micro.is_packing:
-        raise study.StudyError(f"{scene.source}: micro.kind: a crossover study grows triangular lattices; a "
-                               "packing is one system: use slab run, or slab sweep over its seeds")
+        outs = ["floor_profile"] + [o for o in ("bulk_fields",) if o in scene.outputs]
+        d = dict(scene.data)
+        d["scene"] = dict(d["scene"], models=["continuum", "micro"], outputs=outs)
+        d.setdefault("continuum", {})
+        return from_dict(d, source=scene.source)
     if scene.micro.one_sided:
         raise study.StudyError(
             f"{scene.source}: micro.one_sided: a crossover study compares the Green's function of linear "
@@ -168,7 +175,13 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
         raise study.StudyError(f"--rows: compare's crossover study needs rows >= 3, got {small[0]}")
     threshold = float(threshold if threshold is not None else scene.crossover.threshold)
     sc = crossover_scene(scene)
-    points = study.expand(sc, {"micro.rows": rows})
+    packing = sc.micro.is_packing
+    if packing:
+        # the packing grows in proportion: columns / rows as in the scene
+        cols = [max(2, round(r * sc.micro.columns / sc.micro.rows)) for r in rows]
+        points = study.expand(sc, {"micro.rows": rows, "micro.columns": cols}, mode="zip")
+    else:
+        points = study.expand(sc, {"micro.rows": rows})
     sres = study.run(points, out, func=crossover_point, jobs=jobs, scheduler=scheduler, workers=workers,
                      quiet=quiet, base=sc, figures=False)
     out = Path(out)
@@ -186,11 +199,19 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
                              continuum_cg=ds["profile_continuum_cg"].values))
         if "x_fine" in ds.coords:  # the continuum curve on a fine grid (for the profile figure)
             profiles[-1].update(x_fine=ds["x_fine"].values, continuum_fine=ds["profile_continuum_fine"].values)
-    kw = compare_args(sc)
-    kw.pop("rows")
-    params = cc.study_params(rows, kw["K1"], kw["K2"], kw["floor"], kw["walls"], kw["width"], kw["kernel"],
-                             kw["aspect"], kw["angle"], kw["continuum"], kw["rtol"], kw["disorder"], kw["cutoff"],
-                             kw["seed"], kw["disorder_kind"])
+    if packing:
+        m, c = sc.micro, sc.continuum
+        params = cc.study_params(rows, float("nan"), float("nan"), _floor(sc), sc.slab.walls, sc.compare.width,
+                                 sc.compare.kernel, _aspect(sc), sc.load.angle, "fe", c.target)
+        params.update(network=f"{m.protocol} packing (friction {m.friction:g}, kn={m.kn:g}, kt={m.kt:g}, seed "
+                              f"{m.seed}), F={sc.load.magnitude:g}, gravity {sc.load.gravity:g}, "
+                              f"{c.model} continuum", continuum_model=c.model)
+    else:
+        kw = compare_args(sc)
+        kw.pop("rows")
+        params = cc.study_params(rows, kw["K1"], kw["K2"], kw["floor"], kw["walls"], kw["width"], kw["kernel"],
+                                 kw["aspect"], kw["angle"], kw["continuum"], kw["rtol"], kw["disorder"], kw["cutoff"],
+                                 kw["seed"], kw["disorder_kind"])
     result = cc.assemble(table, profiles, params, time.perf_counter() - t0)
     table = result.table
     err = np.array([t["err_floor"] for t in table])
@@ -202,6 +223,7 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
     result.write_csv(out / "crossover.csv")
     study.write_text_atomic(result.summary() + "\n", out / "crossover.txt")
     figs = result.plot(out)
-    figs += overlay_figures(kw, rows, out)
+    if not packing:  # the overlay figures draw a lattice
+        figs += overlay_figures(kw, rows, out)
     return CrossoverRun(result=result, study=sres, threshold=threshold, crossover_rows=cross,
                         figures=[Path(f) for f in figs])

@@ -201,7 +201,16 @@ def make_plan(scene: Scene) -> Plan:
         c = scene.continuum
         target = c.target
         method = c.method
-        if method == "auto":
+        cosserat = c.model == "cosserat"
+        if cosserat:
+            steps.append(Step("continuum model", True, "Cosserat (micropolar) slab with the packing's Voigt moduli "
+                              "(micro.cosserat_moduli), displacement and rotation, rotation "
+                              + ("held (phi = 0)" if c.floor_rotation == "fixed" else "free")
+                              + " on a rigid floor"))
+        if method == "auto" and cosserat:
+            method = "fe"
+            steps.append(Step("continuum method", True, "finite elements: the series has no Cosserat slab"))
+        elif method == "auto":
             method = "series" if scene.slab.walls == "roller" else "fe"
             steps.append(Step("continuum method", True,
                               "series: exact (Fourier/modal) for roller walls, no mesh needed" if method == "series"
@@ -224,7 +233,8 @@ def make_plan(scene: Scene) -> Plan:
             else:
                 order, r = c.order, None
                 why_order = f"order {order} (set in the scene)"
-            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, predicted_resolution=r)
+            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, predicted_resolution=r,
+                                 model=c.model, floor_rotation=c.floor_rotation)
             if target is not None:
                 mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
                             f"stress is below rtol {target:g}"

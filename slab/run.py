@@ -20,9 +20,13 @@ the network's floor)::
              micro_stress_szx (gz, gx)           a packing's stress is not symmetric:
                                                  micro_stress's sxz is the x-force through
                                                  horizontal lines, szx the z-force through
-                                                 vertical lines
+                                                 vertical lines; micro_stress_antisym
+                                                 (gz, gx) = sxz - szx
+             micro_rotation (gz, gx)             a packing's rotations coarse-grained (rad)
     continuum continuum_floor_szz (x_floor), continuum_floor_szz_at_contacts (x_contact),
              continuum_stress (gz, gx, component)  (NaN at the load point)
+             a Cosserat continuum (continuum.model = "cosserat"): continuum_stress_szx,
+             continuum_stress_antisym, continuum_rotation (its microrotation phi) (gz, gx)
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
              err_floor, err_cg, err_bulk (the distances of compare.measures),
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
@@ -31,9 +35,13 @@ the network's floor)::
              strong_fraction_mean, strong_share_lattice, strong_share_30 (strong_forces; and
              of the force directions: direction_force_strong (direction),
              strong_force_share_lattice, strong_force_share_30),
+             max_antisym_micro, max_antisym_continuum (max |sxz - szx| on the grid points
+             of the err_bulk region: R = c + d from the load and the corners),
              packings: n_sticking, n_slipping, max_rotation (rad), max_rotation_x,
              max_rotation_depth (where, from the loaded particle), max_rotation_far
     attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
+             continuum_model, cosserat_lambda, _mu, _mu_c, _bending, _length, _coupling_number,
+             _floor_rotation (a Cosserat continuum's moduli and floor condition),
              pipeline_built, pipeline_skipped, model_warnings, warnings, ...
 """
 
@@ -220,6 +228,13 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             data["continuum_error_estimate"] = ((), float(est))
         attrs["slab_width"] = float(slab.width)
         attrs["slab_height"] = float(slab.height)
+        attrs["continuum_model"] = pr.continuum.model
+        if pr.continuum.model == "cosserat":
+            m = slab.material
+            attrs.update(cosserat_lambda=float(m.lam), cosserat_mu=float(m.mu), cosserat_mu_c=float(m.mu_c),
+                         cosserat_bending=float(m.bending), cosserat_length=float(m.length),
+                         cosserat_coupling_number=float(m.coupling_number),
+                         cosserat_floor_rotation=str(info.get("floor_rotation", pr.continuum.floor_rotation)))
 
     fl = res.floor
     if fl:
@@ -244,10 +259,32 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
         if "micro" in res.bulk:
             data["micro_stress"] = (("gz", "gx", "component"), res.bulk["micro"])
             cg_time += times["bulk fields"]
+        # the largest antisymmetric stress in the bulk measure's region (away from the load,
+        # where the continuum's is singular, and from the corners)
+        keep = (measures.bulk_mask(slab, res.bulk["x"], res.bulk["z"], pr.coarse_grain.width,
+                                   pr.coarse_grain.kernel)[0] if slab is not None and pr.coarse_grain is not None
+                else np.ones((len(res.bulk["z"]), len(res.bulk["x"])), dtype=bool))
+
+        def bulk_max(a):
+            a = np.abs(a[keep])
+            return float(np.nanmax(a)) if np.any(np.isfinite(a)) else float("nan")
+
         if "micro_szx" in res.bulk:
             data["micro_stress_szx"] = (("gz", "gx"), res.bulk["micro_szx"])
+            asym = res.bulk["micro"][..., 2] - res.bulk["micro_szx"]
+            data["micro_stress_antisym"] = (("gz", "gx"), asym)
+            data["max_antisym_micro"] = ((), bulk_max(asym))
+        if "micro_rotation" in res.bulk:
+            data["micro_rotation"] = (("gz", "gx"), res.bulk["micro_rotation"])
         if "continuum" in res.bulk:
             data["continuum_stress"] = (("gz", "gx", "component"), res.bulk["continuum"])
+        if "continuum_szx" in res.bulk:
+            data["continuum_stress_szx"] = (("gz", "gx"), res.bulk["continuum_szx"])
+            asym = res.bulk["continuum"][..., 2] - res.bulk["continuum_szx"]
+            data["continuum_stress_antisym"] = (("gz", "gx"), asym)
+            data["max_antisym_continuum"] = ((), bulk_max(asym))
+        if "continuum_rotation" in res.bulk:
+            data["continuum_rotation"] = (("gz", "gx"), res.bulk["continuum_rotation"])
     if cg_time:
         data["time_coarse_grain"] = ((), cg_time)
     for name, d in res.distances.items():
@@ -388,6 +425,42 @@ def _units(ds):
     return 1.0, "K d", "K"
 
 
+def _rotation_figure(ds, out, name, sub, h, k, stress_unit) -> list:
+    """The rotation fields and the antisymmetric stresses, micro beside continuum (rows), on
+    one symmetric colour scale per row (98th percentile of |value|: the load point is
+    singular in the continuum)."""
+    xh, zh = ds["gx"].values / h, ds["gz"].values / h
+    rows = [("rotation", [("micro_rotation", "micro: disks' rotations, coarse-grained"),
+                          ("continuum_rotation", r"continuum: Cosserat $\varphi$")], 1e3,
+             "rotation [mrad], counter-clockwise"),
+            ("antisym", [("micro_stress_antisym", "micro: coarse-grained"),
+                         ("continuum_stress_antisym", "continuum (Cosserat)")], k,
+             rf"$\sigma_{{xz}} - \sigma_{{zx}}$  [{stress_unit}]")]
+    rows = [(r, [(v, t) for v, t in panels if v in ds], f, lab) for r, panels, f, lab in rows]
+    rows = [r for r in rows if r[1]]
+    ncol = max(len(r[1]) for r in rows)
+    fig = fs.new_figure((4.6 * ncol + 0.8, 3.2 * len(rows)), layout="constrained")
+    axes = np.atleast_2d(fig.subplots(len(rows), ncol, squeeze=False))
+    for i, (_, panels, factor, label) in enumerate(rows):
+        fields = [factor * ds[v].values for v, _ in panels]
+        finite = np.concatenate([f[np.isfinite(f)].ravel() for f in fields])
+        q = float(np.percentile(np.abs(finite), 98)) if finite.size else 1.0
+        scale = fs.colour_scale(*fields, lower=-(q or 1.0), upper=q or 1.0, symmetric=True)
+        drawn = None
+        for j, ((_, title), v) in enumerate(zip(panels, fields)):
+            ax = axes[i, j]
+            drawn = fs.contour_map(ax, xh, zh, np.where(np.isnan(v), 0.0, v), scale)
+            ax.set_aspect("equal")
+            ax.set_xlabel(fs.axis_label("x", "h"))
+            ax.set_ylabel(fs.axis_label("z", "h"))
+            ax.set_title(title, fontsize=fs.TITLE_SIZE)
+        for j in range(len(panels), ncol):
+            axes[i, j].set_visible(False)
+        fs.colour_bar(fig, drawn, scale, ax=list(axes[i, :len(panels)]), shrink=0.9, label=label)
+    fig.suptitle(f"{name}: rotations and antisymmetric stress{sub}", fontsize=fs.TITLE_SIZE)
+    return save_figure(fig, out, "rotation_fields")
+
+
 def figures(ds, out: Path, name: str = "run") -> list[Path]:
     """Figures of a run's dataset (PNG and PDF) for the outputs it holds, in the
     toolkit's style (:mod:`core.figures`); every title names the scene and its parameters.
@@ -396,7 +469,9 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
     length as points, coarse-grained micro and continuum curves); ``bulk_fields``: maps
     of ``-sigma_zz`` (micro, continuum, their difference) against ``x/h``, ``z/h`` on one
     colour scale; ``force_chains``: the bond forces (:func:`micro.plots.draw_forces`);
-    ``force_distribution``: ``P(|f|/<|f|>)``."""
+    ``force_distribution``: ``P(|f|/<|f|>)``; a packing's bulk fields (and a Cosserat
+    continuum's) also ``rotation_fields``: the rotation (micro coarse-grained, continuum
+    ``phi``, mrad) and the antisymmetric stress ``sxz - szx`` of both, on symmetric scales."""
     paths = []
     h = float(ds.attrs.get("slab_height", 1.0)) or 1.0
     F, force_unit, stress_unit = _units(ds)
@@ -459,6 +534,9 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
                           label=rf"$\Delta(-\sigma_{{zz}})$  [{stress_unit}]")
         fig.suptitle(f"{name}: bulk stress{sub}", fontsize=fs.TITLE_SIZE)
         paths += save_figure(fig, out, "bulk_fields")
+    if "gx" in ds.coords and any(v in ds for v in ("micro_rotation", "continuum_rotation",
+                                                    "micro_stress_antisym", "continuum_stress_antisym")):
+        paths += _rotation_figure(ds, out, name, sub, h, k, stress_unit)
     if "bond_force" in ds:
         fig = fs.new_figure((8.5, 4.4))
         ax = fig.add_subplot(111)

@@ -177,8 +177,9 @@ def test_lattice_keys_of_a_packing_are_refused_and_lattices_unchanged():
     assert "top_force" not in lat.data["load"]
     pk = scene.loads(HEX)
     assert pk.material is None and "material" not in pk.data and pk.micro.is_packing
-    with pytest.raises(study.StudyError, match="micro.kind"):
-        crossover_scene(pk)
+    # a packing's crossover grows the packing (tests/test_cosserat_scenes.py)
+    xs = crossover_scene(pk)
+    assert xs.micro.is_packing and xs.outputs == ("floor_profile", "bulk_fields")
 
 
 def test_bundled_paper_scenes():

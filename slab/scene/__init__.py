@@ -106,6 +106,9 @@ Reference (every section is optional unless marked; defaults in brackets)::
     resolution = 1.0                     # mesh fineness > 0: fixed mesh without rtol,
                                          # starting mesh with it [none]
     solver = "auto"                      # auto | pardiso | splu | spsolve | amg ["auto"]
+    model = "classical"                  # classical | cosserat: a frictional packing's
+                                         # micropolar slab (micro.cosserat_moduli; fe) ["classical"]
+    floor_rotation = "fixed"             # cosserat: phi = 0 on a rigid floor | free ["fixed"]
 
     [compare]
     width = 1.0                          # coarse-graining width w > 0 [1.0]

@@ -12,6 +12,10 @@ a whole, in this order:
   force and/or ``load.top_force``, or rests under its own load (``load.kind = "rest"``,
   micro only: its weight, the lid of a compressed packing), and its parameters are ones
   :class:`compare.pipeline.PackingPlan` accepts;
+- a Cosserat continuum (``continuum.model = "cosserat"``) is a frictional packing's
+  (``micro.kind = "packing"``, ``micro.friction > 0``, ``micro.kt > 0``, not
+  ``micro.solve_frictionless``), solved by finite elements (not ``method = "series"``);
+  ``continuum.floor_rotation`` belongs to it;
 - a ``load.top_force`` has no continuum counterpart: ``scene.models = ["micro"]``;
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
 - a compression load is applied to a network alone (``scene.models = ["micro"]``), which
@@ -105,6 +109,8 @@ def apply(n: dict, data: dict, v: Validator):
             v.err("micro", "is only used when scene.models includes 'micro'")
         n["micro"] = None
 
+    if "continuum" in models:
+        cosserat_rules(n, data, v, packing)
     if "continuum" not in models:
         if "continuum" in data:
             v.err("continuum", "is only used when scene.models includes 'continuum'")
@@ -162,6 +168,27 @@ def packing_rules(n: dict, data: dict, v: Validator):
         v.err("load.kind", "a packing takes a point force and/or load.top_force, or rests under its own load, "
               "not a compression", "point | rest (with micro.kind = 'packing')")
     check_build(v, "micro", lambda: packing_plan(mi))
+
+
+def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
+    """The rules of ``continuum.model`` (module docstring)."""
+    c, raw = n["continuum"], data.get("continuum", {})
+    if c["model"] != "cosserat":
+        if "floor_rotation" in raw:
+            v.err("continuum.floor_rotation", "belongs to a Cosserat continuum", "continuum.model = 'cosserat'")
+        return
+    mi = n["micro"] if "micro" in n["scene"]["models"] else None
+    if not packing or mi is None:
+        v.err("continuum.model", "a Cosserat continuum takes its moduli from a frictional packing "
+              "(micro.cosserat_moduli)", "micro.kind = 'packing' with scene.models including micro")
+    if not (mi["kt"] > 0 and mi["friction"] > 0) or mi.get("solve_frictionless"):
+        v.err("continuum.model", f"a Cosserat continuum needs tangential springs held by friction between the "
+              f"disks (micro.kt = {mi['kt']:g}, micro.friction = {mi['friction']:g}"
+              + (", solved frictionless" if mi.get("solve_frictionless") else "") + "): a frictionless packing's "
+              "grains rotate freely", "micro.kt > 0, micro.friction > 0, micro.solve_frictionless = false")
+    if c["method"] == "series":
+        v.err("continuum.method", "a Cosserat slab is solved by finite elements", "auto | fe "
+              "(with continuum.model = 'cosserat')")
 
 
 def packing_plan(mi: dict) -> PackingPlan:

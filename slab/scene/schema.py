@@ -78,6 +78,8 @@ FLOOR_KINDS = ("rigid", "frictionless", "winkler", "substrate")
 #: Networks: a triangular spring lattice, or a packing of disks.
 NETWORK_KINDS = ("lattice", "packing")
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
+#: The continuum laid over the network: classical elasticity or a Cosserat (micropolar) slab.
+CONTINUUM_MODELS = ("classical", "cosserat")
 
 MATERIAL = {
     "kind": F("choice", "lattice", choices=MATERIAL_KINDS),
@@ -158,6 +160,10 @@ SCHEMA: dict[str, dict[str, F]] = {
         "rtol": F("float", None, low=1e-7, high=0.5),
         "resolution": F("float", None, low=0.0, high=100.0, low_open=True),
         "solver": F("choice", "auto", choices=("auto", "pardiso", "splu", "spsolve", "amg")),
+        # "cosserat": a frictional packing's Cosserat slab (micro.cosserat_moduli), finite elements
+        "model": F("choice", "classical", choices=CONTINUUM_MODELS),
+        # the Cosserat slab's rotation on a rigid floor: held (phi = 0) or free
+        "floor_rotation": F("choice", "fixed", choices=("fixed", "free")),
     },
     "compare": {
         "width": F("float", 1.0, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1]),

@@ -118,6 +118,9 @@ class ContinuumSpec:
     rtol: Optional[float] = None
     resolution: Optional[float] = None
     solver: str = "auto"
+    #: "classical" or "cosserat" (a frictional packing's micropolar slab)
+    model: str = "classical"
+    floor_rotation: str = "fixed"
 
     @property
     def target(self) -> Optional[float]:

@@ -1,0 +1,133 @@
+"""A frictional packing paired with its Cosserat slab through scenes: ``[continuum] model =
+"cosserat"`` (compare.pipeline.counterpart, micro.cosserat_moduli), ``slab run`` (the
+rotation fields and the antisymmetric stress of both), ``slab crossover`` (the packing
+grown), and the scene rules."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+import micro
+from compare import pipeline
+from continuum import CosseratMaterial
+from continuum.cosserat import CosseratSolution
+from slab import scene
+from slab.plan import make_plan
+from slab.run import execute
+from test_cli import slab, write  # the CLI test helpers, written once
+
+HEXC = """
+[scene]
+name = "hexc"
+models = ["continuum", "micro"]
+outputs = ["floor_profile", "bulk_fields"]
+[micro]
+kind = "packing"
+protocol = "hexagonal"
+columns = 15
+rows = 7
+polydispersity = 0.008
+friction = 0.94
+wall_friction = 0.35
+[continuum]
+model = "cosserat"
+resolution = 0.5
+[load]
+magnitude = 10.0
+angle = 75.0
+gravity = 1.0
+[compare]
+grid = [25, 13]
+"""
+
+
+@pytest.fixture(autouse=True)
+def packing_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(pipeline.PACKING_CACHE_ENV, str(tmp_path / "cache"))
+
+
+def err(text):
+    with pytest.raises(scene.SceneError) as info:
+        scene.loads(text, source="bad.toml")
+    return info.value
+
+
+def test_the_pairing_lays_the_packings_cosserat_slab_over_it():
+    """The one place the continuum is chosen (pipeline.counterpart) gives the packing's
+    Voigt Cosserat moduli; the continuum carries the packing's weight and force, so its floor
+    takes all of it (roller walls hold no vertical force); the rotations of the disks,
+    coarse-grained, and the slab's phi agree in sign and shape (both turn away from the load
+    on either side of it)."""
+    res = execute(make_plan(scene.loads(HEXC)))
+    pk, ds, csol = res.paired.network, res.dataset, res.paired.continuum
+    assert isinstance(csol, CosseratSolution)
+    m, m_ref = res.paired.slab.material, micro.cosserat_moduli(pk)
+    assert isinstance(m, CosseratMaterial)
+    assert (m.lam, m.mu, m.mu_c, m.bending) == (m_ref.lam, m_ref.mu, m_ref.mu_c, m_ref.bending)
+    assert ds.attrs["continuum_model"] == "cosserat" and ds.attrs["cosserat_floor_rotation"] == "fixed"
+    assert ds.attrs["cosserat_length"] == pytest.approx(m.length)
+    load = 1.0 * float(np.sum(pk.weight)) + 10.0 * np.sin(np.radians(75.0))
+    assert float(ds["floor_force_continuum"]) == pytest.approx(-load, rel=1e-9)
+    assert float(ds["err_floor"]) < 0.1  # measured 0.038
+    for v in ("micro_rotation", "continuum_rotation", "micro_stress_antisym", "continuum_stress_antisym",
+              "continuum_stress_szx"):
+        assert ds[v].dims == ("gz", "gx"), v
+    mr, cr = ds["micro_rotation"].values, ds["continuum_rotation"].values
+    ok = np.isfinite(mr) & np.isfinite(cr)
+    assert np.corrcoef(mr[ok], cr[ok])[0, 1] > 0.8  # measured 0.93
+    # the continuum's antisymmetric stress is its moment balance: 4 mu_c (phi - omega)
+    X, Z = np.meshgrid(ds["gx"].values, ds["gz"].values)
+    pts = np.column_stack([X.ravel(), Z.ravel()])[[40, 100, 200]]
+    s = csol.stress(pts)
+    assert np.allclose(s[:, 2] - s[:, 3], 4 * m.mu_c * (csol.rotation(pts) - csol.macro_rotation(pts)),
+                       rtol=1e-9, atol=1e-12 * np.abs(s).max())
+    assert np.isfinite(float(ds["max_antisym_micro"])) and np.isfinite(float(ds["max_antisym_continuum"]))
+
+
+def test_slab_run_and_crossover_on_the_cosserat_scene(tmp_path, capsys):
+    p = write(tmp_path, HEXC)
+    code, out, err_ = slab(["run", p, "--out", tmp_path / "run", "--quiet"], capsys)
+    assert code == 0, err_
+    assert (tmp_path / "run" / "rotation_fields.png").exists()
+    ds = xr.open_dataset(tmp_path / "run" / "result.nc")
+    assert "continuum_rotation" in ds and "micro_stress_antisym" in ds
+    code, out, err_ = slab(["crossover", p, "--rows", "5,9", "--jobs", "1", "--out", tmp_path / "xo", "--quiet"],
+                           capsys)
+    assert code == 0, err_
+    t = pd.read_csv(tmp_path / "xo" / "crossover.csv")
+    assert list(t["rows"]) == [5, 9] and list(t["columns"]) == [11, 19]
+    # the packing approaches its Cosserat slab as it grows (measured 0.064, 0.038, 0.019 at 5,
+    # 7, 11 rows)
+    assert t["err_floor"].iloc[1] < 0.7 * t["err_floor"].iloc[0]
+    assert "cosserat continuum" in (tmp_path / "xo" / "crossover.txt").read_text()
+
+
+@pytest.mark.parametrize("change, key", [
+    (('model = "cosserat"', 'model = "cosserat"\nmethod = "series"'), "continuum.method"),
+    (("friction = 0.94", "friction = 0.0"), "continuum.model"),
+    (('model = "cosserat"', 'floor_rotation = "free"'), "continuum.floor_rotation"),
+    (('model = "cosserat"', 'model = "micropolar"'), "continuum.model"),
+])
+def test_cosserat_scene_rules(change, key):
+    e = err(HEXC.replace(*change))
+    assert e.key == key
+
+
+def test_a_lattice_has_no_cosserat_moduli():
+    text = ("[scene]\nmodels = [\"continuum\", \"micro\"]\noutputs = [\"floor_profile\"]\n[micro]\nrows = 4\n"
+            "[continuum]\nmodel = \"cosserat\"\n")
+    assert err(text).key == "continuum.model"
+    with pytest.raises(ValueError, match="PackingPlan"):
+        pipeline.Pairing(micro=pipeline.MicroPlan(rows=4, columns=7),
+                         continuum=pipeline.ContinuumPlan("fe", model="cosserat"))
+    with pytest.raises(ValueError, match="finite elements"):
+        pipeline.ContinuumPlan("series", model="cosserat")
+
+
+def test_bundled_cosserat_scene():
+    s = scene.load(scene.bundled_scenes_dir() / "frictional_cosserat.toml")
+    assert s.continuum.model == "cosserat" and s.micro.is_packing and s.micro.friction > 0
+    plan = make_plan(s)
+    assert plan.pairing.continuum.model == "cosserat" and plan.pairing.continuum.method == "fe"
+    assert "continuum model" in plan.report()
