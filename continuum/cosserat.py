@@ -36,8 +36,8 @@ The classical limit ``l -> 0`` (``benchmarks/cosserat.py``, which measures all o
 With ``phi`` free on the floor the floor stress tends to the classical one at order 2 in
 ``l`` (the bulk couple stresses).  With ``phi = 0`` held on a rigid floor it tends to it only
 at order 1, and the distance is not monotone in ``l``; that is the physics of the held
-rotation, not a discretisation error (the numbers do not move when the mesh is refined
-four times in ``h_max`` at P3).  The classical field rotates at the floor by
+rotation, not a discretisation error (refining the mesh four times in ``h_max`` at P3
+moves the held distance at ``x = 0`` by 0.01 ``l``).  The classical field rotates at the floor by
 ``omega = -tau / (2 mu)`` (``tau = s_xz(x, 0)``, the floor's shear traction), and holding
 ``phi = 0`` there makes a boundary layer of width ``l / N`` in which ``phi`` rises to ``omega``
 (:func:`sheared_layer`).  In it the z-force through vertical lines changes by
