@@ -131,3 +131,6 @@ def test_bundled_cosserat_scene():
     plan = make_plan(s)
     assert plan.pairing.continuum.model == "cosserat" and plan.pairing.continuum.method == "fe"
     assert "continuum model" in plan.report()
+    # a classical scene's normalised content (and so its hash) has no Cosserat keys
+    c = scene.load(scene.bundled_scenes_dir() / "isotropic_rigid.toml").data["continuum"]
+    assert "model" not in c and "floor_rotation" not in c

@@ -176,6 +176,9 @@ def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
     if c["model"] != "cosserat":
         if "floor_rotation" in raw:
             v.err("continuum.floor_rotation", "belongs to a Cosserat continuum", "continuum.model = 'cosserat'")
+        # a classical continuum's normalised content is as before the Cosserat keys (its hash too)
+        c.pop("model", None)
+        c.pop("floor_rotation", None)
         return
     mi = n["micro"] if "micro" in n["scene"]["models"] else None
     if not packing or mi is None:
