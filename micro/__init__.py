@@ -26,7 +26,7 @@ from .equivalent import body_force, equivalent_slab, total_weight, weight_per_pa
 from .lattice import DISORDER_KINDS, ROW_SPACING, columns_for, dilute_bonds, dilution, slab_lattice, triangular_lattice
 from .linsolve import AmgConvergenceError, SingularStiffnessError
 from .network import Network
-from .friction import PackingInstabilityError, PackingSolution, resting_state, solve, solve_packing
+from .friction import PackingInstabilityError, PackingSolution, near_contacts, resting_state, solve, solve_packing
 from .hexpack import hexagonal_packing
 from .packing import Packing
 from .statics import DroppedLoadWarning, MicroSolution
@@ -36,6 +36,6 @@ __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "body_force", "total_weight", "weight_per_particle", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
-    "PackingSolution", "PackingInstabilityError", "solve_packing", "hexagonal_packing",
+    "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
 ]

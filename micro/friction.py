@@ -71,6 +71,7 @@ import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from core import checks
 from core.diagnostics import ModelWarning
@@ -316,6 +317,78 @@ class PackingSolution:
         return start.reshape(-1, 2), vec.reshape(-1, 2), force.reshape(-1, 2)
 
 
+def near_contacts(pk: Packing, gap: float) -> Packing:
+    """``pk`` with its open near pairs as contacts: every pair of disks, and every disk and
+    wall (floor, side walls, lid), whose surfaces are less than ``gap`` mean diameters apart
+    without touching becomes a contact carrying nothing at rest (its forces and tangential
+    stretch zero, appended after the packing's own bonds and wall contacts).
+
+    In a solve such a contact is a one-sided spring with that initial gap: open until the
+    load closes the gap, then a contact like the others (its tangential spring starting
+    from the increment in which it closes).  The geometrically linear model knows only the
+    contacts it is given, and a pour with friction leaves arches over gaps of 1e-2 to 5e-2
+    diameters (the top layer of the paper's packing rests largely on its side neighbours'
+    friction): without its near pairs a load of a few weights finds no support below them.
+
+    Parameters
+    ----------
+    pk : Packing
+    gap : float
+        Largest gap, mean diameters, >= 0 (0: ``pk`` itself).
+
+    Returns
+    -------
+    Packing
+        ``meta["near_gap"]``, ``meta["near_pairs"]``, ``meta["near_walls"]``: the bound and the
+        numbers of contacts added.
+    """
+    if not isinstance(pk, Packing):
+        raise ValueError(f"pk must be a micro.Packing, got {type(pk).__name__}")
+    gap = checks.real("gap", gap, low=0.0, high=1.0)
+    if gap == 0.0:
+        return pk
+    pos, r = np.asarray(pk.positions, dtype=np.float64), np.asarray(pk.radius, dtype=np.float64)
+    N = len(r)
+    pairs = cKDTree(pos).query_pairs(2.0 * float(r.max()) + gap, output_type="ndarray").astype(np.int64)
+    pairs = pairs.reshape(-1, 2)
+    g = np.hypot(*(pos[pairs[:, 1]] - pos[pairs[:, 0]]).T) - r[pairs].sum(axis=1)
+    b = np.sort(np.asarray(pk.bonds, dtype=np.int64).reshape(-1, 2), axis=1)
+    new = pairs[(g > 0) & (g <= gap) & ~np.isin(pairs[:, 0] * N + pairs[:, 1], b[:, 0] * N + b[:, 1])]
+    wp0, ws0 = np.asarray(pk.wall_particles, dtype=np.int64), np.asarray(pk.wall_side, dtype=np.int8)
+    planes = [(FLOOR, pos[:, 1] - pk.floor_z), (LEFT, pos[:, 0] - pk.left_wall), (RIGHT, pk.right_wall - pos[:, 0])]
+    if getattr(pk, "top_wall", None) is not None:
+        planes.append((TOP, pk.top_wall - pos[:, 1]))
+    wp, ws = [], []
+    for side, dist in planes:
+        q = np.flatnonzero((dist - r > 0) & (dist - r <= gap))
+        q = q[~np.isin(q, wp0[ws0 == side])]
+        wp.append(q)
+        ws.append(np.full(len(q), side, dtype=np.int8))
+    wp, ws = np.concatenate(wp), np.concatenate(ws)
+    G, W = len(new), len(wp)
+
+    def more(a, k):
+        return np.concatenate([np.asarray(a, dtype=np.float64), np.zeros(k)])
+
+    return replace(
+        pk, bonds=np.concatenate([np.asarray(pk.bonds, dtype=np.int64).reshape(-1, 2), new]),
+        normal_forces=more(pk.normal_forces, G), tangential_forces=more(pk.tangential_forces, G),
+        tangential_displacement=more(pk.tangential_displacement, G),
+        wall_particles=np.concatenate([wp0, wp]), wall_side=np.concatenate([ws0, ws]),
+        wall_normal_forces=more(pk.wall_normal_forces, W), wall_tangential_forces=more(pk.wall_tangential_forces, W),
+        wall_tangential_displacement=more(pk.wall_tangential_displacement, W),
+        meta=dict(pk.meta, near_gap=gap, near_pairs=int(G), near_walls=int(W)))
+
+
+def contact_gaps(pk: Packing, ct: Contacts) -> np.ndarray:
+    """(M,) gap of every contact of ``pk`` (mean diameters; > 0: open, <= 0: an overlap):
+    between the surfaces of the two disks, or between the disk and its wall's plane."""
+    r = np.asarray(pk.radius, dtype=np.float64)
+    partner = np.where(ct.wall, 0.0, r[np.where(ct.wall, 0, ct.j)])
+    reach = ct.li + ct.lj if ct.reach is None else np.where(ct.wall, ct.reach, ct.li + ct.lj)
+    return reach - r[ct.i] - partner
+
+
 def resting_state(pk: Packing) -> PackingSolution:
     """The resting state of a packing as a solution (no load added, no displacement):
     its contact forces as the engine left them, its weight as the external force, the
@@ -347,7 +420,7 @@ def resting_state(pk: Packing) -> PackingSolution:
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
                   increments=10, top_force=None, load_particle=None, friction=None, wall_friction=None, method="auto",
                   solver="auto", max_iterations=40, max_halvings=8, rtol=1e-12,
-                  max_displacement=0.1) -> PackingSolution:
+                  max_displacement=0.1, gaps=0.0) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
     Parameters
@@ -398,6 +471,13 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         (``PackingInstabilityError``, ``reason="displacement"``, the disks named farthest
         first).  ``info["normal_turn"]`` and ``info["second_order_force"]`` say how far a
         state inside the bound is from the model's assumption (see ``_normal_turn``).
+    gaps : float
+        Near pairs (:func:`near_contacts`): disks, and disks and walls, less than ``gaps``
+        mean diameters apart join the solve as contacts with that initial gap, which the
+        load may close (>= 0; 0: the resting contacts only).  ``sol.network`` is then the
+        packing with them (its ``bonds`` aligned with ``sol.bond_forces``).  A bound of the
+        order of ``max_displacement`` lets a disk that the load pushes into a gap find the
+        disk below it, as the engine's dynamics would.
 
     Returns
     -------
@@ -444,6 +524,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     pk_mu = checks.nonnegative("friction", pk.friction if friction is None else friction)
     wall_mu = checks.nonnegative("wall_friction", pk.wall_friction if wall_friction is None else wall_friction)
 
+    gaps = checks.real("gaps", gaps, low=0.0, high=1.0)
+    pk = near_contacts(pk, gaps)
     ct = contacts(pk)
     M = ct.n_contacts
     fn0 = np.concatenate([pk.normal_forces, pk.wall_normal_forces]).astype(np.float64)
@@ -461,7 +543,11 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     # contacts in the solve: not with a removed wall, not of a rattler
     use = ~((walls == "free") & ((ct.side == LEFT) | (ct.side == RIGHT) | (ct.side == TOP)))
     top = np.asarray(pk.top_particles, dtype=np.int64)
-    alive = _held(pk, ct, use, kt > 0 and np.any(mu[use] > 0), gravity > 0,
+    # a contact whose surfaces do not touch at rest starts open, its gap as the offset of the
+    # normal spring (f_n = min(0, kn (gap + Gn u))); it holds no disk at rest
+    gapv = contact_gaps(pk, ct)
+    apart = gapv > 0
+    alive = _held(pk, ct, use & ~apart, kt > 0 and np.any(mu[use] > 0), gravity > 0,
                   np.concatenate([top if top_force > 0 else top[:0], [lp] if force > 0 else []]))
     use &= alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
     if force > 0 and not alive[lp]:
@@ -470,7 +556,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     fn0 = np.where(use, np.minimum(fn0, 0.0), 0.0)
     # the start inside the cone of this solve's friction (a frictionless floor or wall chosen
     # for a packing that rests on friction); the first solve restores the balance
-    ft0 = np.where(use, np.clip(ft0, mu * fn0, -mu * fn0), 0.0)
+    ft0 = np.where(use & ~apart, np.clip(ft0, mu * fn0, -mu * fn0), 0.0)
+    fn0 = np.where(use & apart, kn * gapv, fn0)
     if kt == 0:
         ft0[:] = 0.0
 

@@ -139,3 +139,58 @@ def test_near_the_linear_limit_is_reported(jammed):
     assert sol.info["normal_turn"] == pytest.approx(turn.max(), rel=1e-3)
     assert sol.info["second_order_force"] == pytest.approx(jammed.kn * np.max(L * turn**2) / 2 / 15.0, rel=1e-2)
     assert sol.info["second_order_force"] > 0.1 and sol.info["max_motion"] <= BOUND
+
+
+# ----------------------------------------------------------------------------- near contacts
+@pytest.fixture(scope="module")
+def poured():
+    # the paper's frictional disks, a small pour: its top rests on arches over gaps
+    return micro.deposit(20, 10, polydispersity=8e-3, friction=0.94, wall_friction=0.35, kn=6000.0, kt=3000.0,
+                         seed=2)
+
+
+@needs_lammps
+def test_near_contacts_are_the_open_pairs_within_the_gap(poured):
+    g = 0.05
+    pk = micro.near_contacts(poured, g)
+    C, W = poured.n_bonds, len(poured.wall_particles)
+    assert np.array_equal(pk.bonds[:C], poured.bonds) and np.array_equal(pk.wall_particles[:W], poured.wall_particles)
+    assert np.all(pk.normal_forces[C:] == 0) and np.all(pk.wall_normal_forces[W:] == 0)
+    # every pair, brute force
+    pos, r = poured.positions, poured.radius
+    i, j = np.triu_indices(poured.n_particles, 1)
+    gap = np.hypot(*(pos[j] - pos[i]).T) - r[i] - r[j]
+    want = {(int(a), int(b)) for a, b, s in zip(i, j, gap) if 0 < s <= g}
+    want -= {tuple(sorted(map(int, b))) for b in poured.bonds}
+    assert {tuple(sorted(map(int, b))) for b in pk.bonds[C:]} == want and len(want) > 0
+    floor_gap = pos[:, 1] - r
+    new_floor = pk.wall_particles[W:][pk.wall_side[W:] == micro.packing.FLOOR]
+    assert set(map(int, new_floor)) == set(np.flatnonzero((floor_gap > 0) & (floor_gap <= g))) - set(
+        map(int, poured.wall_particles[poured.wall_side == micro.packing.FLOOR]))
+
+
+@needs_lammps
+def test_a_load_into_a_gap_finds_the_disk_below(poured):
+    # without its near pairs the load finds no support once the top disk's friction is
+    # used up (refused near 3 weights); with them, the gaps it pushes the disks into close
+    with pytest.raises(micro.PackingInstabilityError) as err:
+        micro.solve(poured, force=10.0, increments=5)
+    assert err.value.load_factor < 0.5
+    sol = micro.solve(poured, force=30.0, increments=5, gaps=0.1)
+    assert_balanced(sol, 30.0)
+    fn, ft, mu = sol.contact_normal_forces, sol.contact_tangential_forces, sol.friction
+    assert fn.max() <= 0.0 and np.all(np.abs(ft) <= -mu * fn + 1e-12 * 30.0)
+    C, W = poured.n_bonds, len(poured.wall_particles)
+    near = np.r_[np.arange(C, sol.network.n_bonds),
+                 sol.network.n_bonds + np.arange(W, len(sol.network.wall_particles))]
+    closed = near[sol.state[near] != OPEN]
+    assert len(closed) > 0 and np.all(fn[closed] < 0)
+    # a near contact that closed has closed its gap: the normal extension of the state
+    ct = sol.contacts
+    Gn, _ = ct.matrices(poured.n_particles)
+    U = np.zeros((poured.n_particles, 3))
+    U[:, :2], U[:, 2] = sol.displacements, sol.rotations
+    gap = micro.friction.contact_gaps(sol.network, ct)
+    assert np.allclose(fn[closed], poured.kn * np.minimum(gap + Gn @ U.ravel(), 0.0)[closed], rtol=1e-9,
+                       atol=1e-9 * 30.0)
+    assert sol.network.bonds.shape[0] == len(sol.bond_forces) and sol.info["max_motion"] <= BOUND
