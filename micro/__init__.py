@@ -13,6 +13,8 @@ The scripting interface (README, "The scripting interface")::
     pk = micro.deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0,
                        kn=6000.0, kt=3000.0, seed=None)          # poured with LAMMPS
     pk = micro.compress_packing(columns, rows, pressure=6.0, seed=None)   # jammed, bidisperse
+    path = micro.relax_load_path(pk, force, angle, increments)   # the same load path in LAMMPS
+    micro.compare_states(path.states[-1], micro.solve(path.packing, force, angle, increments=increments))
 """
 
 from . import series
@@ -29,6 +31,7 @@ from .network import Network
 from .friction import PackingInstabilityError, PackingSolution, near_contacts, resting_state, solve, solve_packing
 from .hexpack import hexagonal_packing
 from .packing import Packing
+from .relax import EngineLoadPath, EngineState, compare_states, relax_load_path
 from .statics import DroppedLoadWarning, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
 
@@ -37,5 +40,6 @@ __all__ = [
     "equivalent_slab", "body_force", "total_weight", "weight_per_particle", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
+    "relax_load_path", "compare_states", "EngineState", "EngineLoadPath",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
 ]

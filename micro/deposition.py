@@ -121,14 +121,18 @@ def _contact_args(kn, kt, mu, zeta, m_eff):
     return f"hooke {kn:.17g} {eta0:.17g} tangential {tangential} damping mass_velocity"
 
 
-def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt):
+def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt, rotations=False):
+    """A 2D granular system of disks at ``pos`` with velocities ``vel``; returns the
+    contact arguments of the walls.  ``rotations``: every disk carries a unit vector
+    (LAMMPS's dipole, turned by the integrator with the disk: ``update dipole``) from which
+    :func:`_rotations` reads the angle the disk has turned through."""
     n = len(radius)
     (xlo, xhi), (zlo, zhi) = box
     lmp.commands_string(f"""
         units lj
         dimension 2
         boundary f f p
-        atom_style sphere
+        atom_style {"hybrid sphere dipole" if rotations else "sphere"}
         atom_modify map array
         comm_modify vel yes
         region box block {xlo:.17g} {xhi:.17g} {zlo:.17g} {zhi:.17g} -0.5 0.5
@@ -149,7 +153,7 @@ def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt
         pair_coeff * * {pair}
         neighbor {0.2 * 2 * radius.max():.6g} bin
         neigh_modify delay 0 every 1 check yes
-        fix integrate all nve/sphere disc
+        fix integrate all {_INTEGRATE_ROT if rotations else _INTEGRATE}
         fix plane all enforce2d
         compute ke all ke
         compute rke all erotate/sphere
@@ -159,17 +163,36 @@ def _setup(lmp, radius, mass, pos, vel, box, kn, kt, mu, mu_w, zeta, gravity, dt
         thermo 0
         timestep {dt:.17g}
     """)
+    if rotations:
+        lmp.command("set group all dipole 1 0 0")
     if gravity:
         lmp.command(f"fix gravity all gravity {gravity:.17g} vector 0 -1 0")
     return wall
 
 
-def _walls(lmp, wall, left, right, floor):
-    """The floor and the two side walls: one ``fix wall/gran`` plane each (fix ``w<side>``),
-    so that each reports its own contacts."""
+#: The integrators of :func:`_setup` (disks; with the rotation tracker turned along).
+_INTEGRATE = "nve/sphere disc"
+_INTEGRATE_ROT = "nve/sphere update dipole disc"
+
+
+def _rotations(lmp, n):
+    """(N,) angle (radians, counter-clockwise) each disk has turned through since
+    :func:`_setup` with ``rotations=True`` (in (-pi, pi]: far beyond what a static load turns)."""
+    ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
+    mu = np.asarray(lmp.numpy.extract_atom("mu"))
+    theta = np.empty(n)
+    theta[ids] = np.arctan2(mu[:, 1], mu[:, 0])
+    return theta
+
+
+def _walls(lmp, wall, left, right, floor, top=None):
+    """The floor and the two side walls (and a lid at ``top``): one ``fix wall/gran`` plane
+    each (fix ``w<side>``), so that each reports its own contacts."""
     lmp.command(f"fix w{FLOOR} all wall/gran granular {wall} yplane {floor:.17g} NULL contacts")
     lmp.command(f"fix w{LEFT} all wall/gran granular {wall} xplane {left:.17g} NULL contacts")
     lmp.command(f"fix w{RIGHT} all wall/gran granular {wall} xplane NULL {right:.17g} contacts")
+    if top is not None:
+        lmp.command(f"fix w{TOP} all wall/gran granular {wall} yplane NULL {top:.17g} contacts")
 
 
 def _drag(lmp, viscous):
@@ -353,12 +376,17 @@ def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
 
 
 # ----------------------------------------------------------------------------- assembly
-def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, top, kn, kt, mu, mu_w, gravity,
-           force_tol, meta, top_particles=None, top_force=0.0):
+def _contact_state(pos, radius, pl, pp, walls, lammps_net, external, *, left, right, floor, top, kn, force_tol):
+    """The contacts of a state read back by :func:`_read`, checked against LAMMPS's net forces.
+
+    ``external`` (N, 2) is every external force on the disks (weight, top force, a point
+    force).  Returns the bonds and their normal and tangential forces, the wall contacts
+    ``(particle, side, normal force, tangential force)``, the largest contact force, the
+    number of tangential forces repaired (:func:`_repair_tangential`) and the mismatch
+    left (LAMMPS's damping and drag of the residual motion); a mismatch above the tolerance
+    is a ``RuntimeError``.
+    """
     n = len(radius)
-    top_p = top_layer(pos, radius, left, right) if top_particles is None else np.asarray(top_particles)
-    top_load = np.zeros(n)
-    top_load[top_p] = -top_force
     bonds, ft = _pair_contacts(pos, radius, pl, pp)
     d = pos[bonds[:, 1]] - pos[bonds[:, 0]]
     fn = -kn * (radius[bonds].sum(axis=1) - np.linalg.norm(d, axis=1))
@@ -367,16 +395,38 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
     scale = max(np.abs(fn).max(initial=0.0), np.abs(wfn).max(initial=0.0), 1.0)
     # above the damping and drag forces of the residual motion, far below a wrong history
     tol = max(1e-9 * scale, 10.0 * force_tol)
-    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity, top_load)
-    ft, repaired = _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol)
-    mine = net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, mass, gravity, top_load)
+    ext = np.zeros((n, 3))
+    ext[:, :2] = external
+
+    def net(ft):
+        return net_load(n, pos, radius, bonds, fn, ft, wp, ws, wfn, wft, np.zeros(n), 0.0) + ext
+
+    ft, repaired = _repair_tangential(lammps_net, net(ft), pos, radius, bonds, ft, tol)
     # what is left is LAMMPS's own damping and drag on the residual motion (<< tol at rest)
-    mismatch = float(np.abs(mine - lammps_net).max())
+    mismatch = float(np.abs(net(ft) - lammps_net).max())
     if mismatch > tol:
         raise RuntimeError(f"the contact forces read back from LAMMPS do not add up to its net forces "
                            f"(mismatch {mismatch:.3g} of the largest contact force {scale:.3g})")
-    meta["repaired_tangential"] = repaired
-    meta["readback_mismatch"] = mismatch
+    return {"bonds": bonds.astype(np.int64), "fn": fn, "ft": ft, "wp": wp, "ws": ws, "wfn": wfn, "wft": wft,
+            "scale": scale, "repaired": repaired, "mismatch": mismatch}
+
+
+def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, top, kn, kt, mu, mu_w, gravity,
+           force_tol, meta, top_particles=None, top_force=0.0, shift=None,
+           load_particle=None):
+    """The :class:`Packing` of a state at rest read back by :func:`_read`, in the frame with
+    the floor at ``z = 0`` and the load particle at ``x = 0`` (``shift``: the frame's origin
+    in LAMMPS's coordinates, default found from the state)."""
+    n = len(radius)
+    top_p = top_layer(pos, radius, left, right) if top_particles is None else np.asarray(top_particles)
+    external = np.zeros((n, 2))
+    external[:, 1] = -gravity * mass
+    external[top_p, 1] -= top_force
+    c = _contact_state(pos, radius, pl, pp, walls, lammps_net, external, left=left, right=right, floor=floor,
+                       top=top, kn=kn, force_tol=force_tol)
+    bonds, fn, ft, wp, ws, wfn, wft, scale = (c[k] for k in ("bonds", "fn", "ft", "wp", "ws", "wfn", "wft", "scale"))
+    meta["repaired_tangential"] = c["repaired"]
+    meta["readback_mismatch"] = c["mismatch"]
     xi = -ft / kt if kt > 0 else np.zeros_like(ft)
     wxi = -wft / kt if kt > 0 else np.zeros_like(wft)
     # a force below round-off of the largest is no load path
@@ -386,8 +436,10 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
     # the top disk nearest the centre that something holds (a rattler cannot take a force)
     held = np.setdiff1d(top_p, rattlers)
     pick = held if len(held) else top_p
-    load = int(pick[np.argmin(np.abs(pos[pick, 0] - centre))])
-    shift = np.array([pos[load, 0], floor])
+    load = int(pick[np.argmin(np.abs(pos[pick, 0] - centre))]) if load_particle is None else int(load_particle)
+    if shift is None:
+        shift = np.array([pos[load, 0], floor])
+    floor = floor - shift[1]
     pos = pos - shift
     return Packing(
         positions=pos, radius=radius, weight=mass.copy(), bonds=bonds.astype(np.int64),
@@ -395,9 +447,9 @@ def _build(pos, radius, mass, pl, pp, walls, lammps_net, *, left, right, floor, 
         wall_particles=wp, wall_side=ws, wall_normal_forces=wfn, wall_tangential_forces=wft,
         wall_tangential_displacement=wxi, left_wall=float(left - shift[0]), right_wall=float(right - shift[0]),
         kn=kn, kt=kt, friction=mu, wall_friction=mu_w, gravity=float(gravity), top_particles=top_p,
-        load_particle=load, rattlers=rattlers, meta=meta, floor_z=0.0,
+        load_particle=load, rattlers=rattlers, meta=meta, floor_z=float(floor),
         top_z=float(np.mean(pos[top_p, 1] + radius[top_p])),
-        top_wall=None if top is None else float(top - floor), top_force=float(top_force),
+        top_wall=None if top is None else float(top - shift[1]), top_force=float(top_force),
     )
 
 

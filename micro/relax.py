@@ -1,0 +1,524 @@
+"""A packing loaded in the engine: the cross-check of the quasi-static frictional solver.
+
+:func:`relax_load_path` puts a :class:`~micro.packing.Packing` into one LAMMPS session
+(the contact law, walls, damping and rest criterion of :mod:`micro.deposition`, its
+``_setup``, ``_relax`` and ``_read``), with the packing's tangential-spring history, lets it
+come to rest under its own load, then ramps a point force on the load particle from zero
+through ``increments`` equal levels, relaxing the packing by damped dynamics to the paper's
+rest criterion (kinetic energy per particle below ``1e-9`` mean weight x mean radius, and
+the largest net force below ``force_tol``) at every level, and reads each resting state back
+(:class:`EngineState`).  :func:`compare_states` measures one such state against the
+quasi-static solution of the same packing and load path (:func:`micro.solve` from
+:attr:`EngineLoadPath.packing` with the same ``increments``), contact by contact.
+
+Setting the history.  LAMMPS keeps the tangential spring of every contact as a history
+vector ``h`` (the tangential displacement of ``i``'s contact point relative to ``j``'s,
+built up as ``h += dt v_t`` each step from the relative tangential velocity ``v_t`` at the
+contact, with the disk radii as lever arms); no command sets it.  A step with the
+integrator off (no disk moves) and velocities ``V`` adds ``dt G V`` to every contact's
+``h``: with ``G`` the tangential rows of the contact kinematics (:mod:`micro.contact`, the
+radii as levers), the least-norm ``V`` of ``G V dt = xi`` sets the packing's springs
+``xi`` (:attr:`Packing.tangential_displacement`, ``h . t = -xi``) in one step.  The step
+length is made huge (the dashpots then see a vanishing velocity) and the step is split
+into several, since LAMMPS takes the tangential part at the half-step normal (an error of
+second order in the step); the springs left are read back, corrected the same way, and
+the state is checked against LAMMPS's net forces.  ``G`` has a row per contact and three
+columns per disk: a packing with more contacts than ``3 N`` (a crystal) can carry springs
+no velocities make -- those are refused (a packing whose springs are all zero, such as
+:func:`micro.hexagonal_packing`, needs none).
+
+What differs between the two, by construction (measured by :func:`compare_states`):
+
+- geometry: LAMMPS moves the disks (normals, lever arms and overlaps follow them); the
+  solver is linear about the resting configuration and keeps the resting forces' directions
+  fixed (no initial-stress stiffness), so forces differ by about
+  ``(|f_0| + F) |u| / d``, ``|u| ~ F / kn`` -- first order in ``F / kn``;
+- path: LAMMPS reaches each level by a ramp and damped oscillations, slipping where the
+  motion overshoots; the solver follows the static path, so slip histories, and with them
+  the tangential forces of contacts that slipped, can differ beyond that bound;
+- rest: LAMMPS stops at its rest criterion, the solver balances to round-off;
+- contacts: LAMMPS closes new contacts, the solver only has the resting ones.
+
+Units as in :mod:`micro.packing` (mean diameter, mean weight; the time unit
+``sqrt(d / g)``); signs and contact conventions of :class:`~micro.packing.Packing`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from core import checks
+
+from . import engine
+from .contact import contacts
+from .coulomb import OPEN, SLIP
+from .deposition import (
+    _INTEGRATE_ROT,
+    REST_ENERGY,
+    _build,
+    _contact_state,
+    _drag,
+    _kinetic_energy,
+    _net_force,
+    _read,
+    _relax,
+    _rotations,
+    _run,
+    _setup,
+    _timestep,
+    _walls,
+)
+from .friction import PackingSolution
+from .load import point_force
+from .packing import FLOOR, Packing
+
+#: Sub-steps of one history setting, and correction passes after it.
+HISTORY_SUBSTEPS = 8
+HISTORY_PASSES = 4
+#: Length of the history-setting steps (time units): the dashpots see ``xi / HISTORY_DT``.
+HISTORY_DT = 1e9
+
+
+@dataclass(frozen=True, eq=False)
+class EngineState:
+    """A loaded state of a packing at rest in the engine.
+
+    Attributes
+    ----------
+    load_factor : float
+        Fraction of the point force applied.
+    force : (2,)
+        The point force ``(fx, fz)`` on ``load_particle`` (mean weights).
+    positions, displacements : (N, 2)
+        Disk centres (the resting packing's frame) and their change from rest.
+    rotations : (N,)
+        Rotation of every disk from rest (radians, counter-clockwise in ``(x, z)``).
+    bonds : (C, 2)
+        The touching pairs ``i < j`` (new contacts included), sorted.
+    normal_forces, tangential_forces : (C,)
+        Their forces (tension positive; the tangential force on ``j`` along ``t``).
+    wall_particles, wall_side, wall_normal_forces, wall_tangential_forces : (W,)
+        The wall contacts, as in :class:`~micro.packing.Packing`.
+    load_particle : int
+    friction, wall_friction : float
+    info : dict
+        ``steps`` (of this level), ``kinetic_energy`` (per particle, mean weight x mean
+        radius), ``max_net_force``, ``wall_time`` and ``cpu_time`` (s, of this level),
+        ``repaired_tangential``, ``readback_mismatch``.
+    """
+
+    load_factor: float
+    force: np.ndarray
+    positions: np.ndarray
+    displacements: np.ndarray
+    rotations: np.ndarray
+    bonds: np.ndarray
+    normal_forces: np.ndarray
+    tangential_forces: np.ndarray
+    wall_particles: np.ndarray
+    wall_side: np.ndarray
+    wall_normal_forces: np.ndarray
+    wall_tangential_forces: np.ndarray
+    load_particle: int
+    friction: float
+    wall_friction: float
+    info: dict = field(default_factory=dict)
+
+    def floor_forces(self):
+        """``(particle, fz)`` of every floor contact: the vertical force the packing exerts
+        on the floor (negative = pressing down), by floor particle (sorted)."""
+        fl = self.wall_side == FLOOR
+        p = self.wall_particles[fl]
+        order = np.argsort(p, kind="stable")
+        # the floor pushes the disk up by -f_n (n = (0, -1)): the disk presses down with f_n <= 0
+        return p[order], self.wall_normal_forces[fl][order]
+
+    def slipping(self):
+        """``(C,)`` and ``(W,)`` bool: closed contacts on their Coulomb limit (to 1e-9)."""
+        on = np.abs(self.tangential_forces) >= self.friction * np.abs(self.normal_forces) * (1 - 1e-9)
+        w_on = np.abs(self.wall_tangential_forces) >= self.wall_friction * np.abs(self.wall_normal_forces) * (1 - 1e-9)
+        return on & (self.normal_forces < 0) & (self.friction > 0), \
+            w_on & (self.wall_normal_forces < 0) & (self.wall_friction > 0)
+
+
+@dataclass(frozen=True, eq=False)
+class EngineLoadPath:
+    """The load path of :func:`relax_load_path`.
+
+    Attributes
+    ----------
+    packing : Packing
+        The resting state in the engine, where the load path starts (and the quasi-static
+        solve of the comparison should start): ``pk`` relaxed in LAMMPS under its own load.
+        Equal to ``pk`` up to the rest criterion when ``pk`` came from LAMMPS; a packing
+        whose stored forces are not its overlaps times ``kn`` (``micro.hexagonal_packing``)
+        settles to the forces of its overlaps.
+    force, angle : float
+        The full point force (mean weights) and its angle (degrees from the horizontal).
+    states : tuple of EngineState
+        One per level ``k / increments``, ``k = 1 .. increments``.
+    info : dict
+        ``wall_time``, ``cpu_time`` (s, all of it), ``rest_wall_time`` (setting up and
+        relaxing the packing), ``load_wall_time``, ``load_cpu_time`` (the levels), ``steps``,
+        ``history_passes``, ``history_error`` (largest spring error left, mean diameters),
+        ``set_net_force`` (largest net force or torque in the engine once the springs are
+        set, before any motion: the packing's own imbalance; NaN when none were set),
+        ``rest_change`` (largest contact-force change from ``pk`` to :attr:`packing`, mean
+        weights; contacts present in both), ``engine``, ``version``, ``timestep``.
+    """
+
+    packing: Packing
+    force: float
+    angle: float
+    states: tuple
+    info: dict = field(default_factory=dict)
+
+
+# ----------------------------------------------------------------------------- history
+def _history_matrix(pk, ct):
+    """(M, 3N) CSR: the tangential relative displacement ``s`` of every contact per dof,
+    with the radii as lever arms (LAMMPS's relative velocity at the contact)."""
+    r = np.asarray(pk.radius, dtype=np.float64)
+    wall = ct.wall
+    levers = replace(ct, li=r[ct.i], lj=np.where(wall, 0.0, r[np.where(wall, 0, ct.j)]))
+    return levers.matrices(pk.n_particles)[1].tocsr()
+
+
+def _local(lmp, n):
+    ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
+    if len(ids) != n:
+        raise RuntimeError(f"LAMMPS lost {n - len(ids)} particles (they left the box)")
+    return ids
+
+
+def _set_velocities(lmp, n, V):
+    """Velocities and angular velocities of the (N, 3) dofs ``V`` (x, z, theta)."""
+    ids = _local(lmp, n)
+    v = lmp.numpy.extract_atom("v")
+    w = lmp.numpy.extract_atom("omega")
+    v[:, 0], v[:, 1], v[:, 2] = V[ids, 0], V[ids, 1], 0.0
+    w[:, 0], w[:, 1], w[:, 2] = 0.0, 0.0, V[ids, 2]
+
+
+def _springs(pk, state, ct):
+    """The springs ``xi`` LAMMPS holds for the contacts of ``pk`` (``-f_t / kt`` of the read
+    state; 0 where LAMMPS has no such contact)."""
+    key = _keys(pk.n_particles, state["bonds"], state["wp"], state["ws"])
+    mine = _keys(pk.n_particles, pk.bonds, pk.wall_particles, pk.wall_side)
+    ft = np.zeros(ct.n_contacts)
+    _, a, b = np.intersect1d(mine, key, return_indices=True)
+    ft[a] = np.concatenate([state["ft"], state["wft"]])[b]
+    return -ft / pk.kt
+
+
+def _set_history(lmp, pk, ct, dt, external, box):
+    """Give LAMMPS's tangential springs the packing's ``xi`` (module docstring); returns
+    the passes made, the largest spring error left (mean diameters) and the largest net
+    force or torque LAMMPS applies in the state set (NaN when nothing was set)."""
+    n = pk.n_particles
+    target = np.concatenate([pk.tangential_displacement, pk.wall_tangential_displacement]).astype(np.float64)
+    if pk.kt == 0 or not np.any(target):
+        return 0, 0.0, float("nan")
+    G = _history_matrix(pk, ct)
+    if G.shape[0] > G.shape[1]:
+        raise ValueError(f"pk: {G.shape[0]} contacts with tangential springs and only {G.shape[1]} dofs: "
+                         "no velocities set springs that many (a crystal); only packings with fewer contacts "
+                         "than 3 N, or without springs, can be loaded in the engine")
+    # least-norm velocities: V = G^T y, (G G^T) y = b; G G^T is small and sparse (one row
+    # per contact, coupled through shared disks)
+    GGt = (G @ G.T).tocsc()
+    try:
+        solve = spla.factorized(GGt + 1e-14 * sp.identity(GGt.shape[0], format="csc") * abs(GGt).max())
+    except RuntimeError as exc:
+        raise ValueError(f"pk: its contacts' tangential kinematics are singular ({exc}); its springs cannot be "
+                         "set in the engine") from exc
+    lmp.command("unfix integrate")
+    lmp.command(f"timestep {HISTORY_DT:.17g}")
+    scale = max(float(np.abs(target).max()), 1e-300)
+    err = scale
+    passes = 0
+    xi = np.zeros_like(target)
+    for passes in range(1, HISTORY_PASSES + 1):
+        V = (G.T @ solve(target - xi)).reshape(n, 3) / (HISTORY_DT * HISTORY_SUBSTEPS)
+        _set_velocities(lmp, n, V)
+        for _ in range(HISTORY_SUBSTEPS):
+            # with the setup (pre yes): the engine re-reads the step length
+            _run(lmp, 1, first=True)
+        _set_velocities(lmp, n, np.zeros((n, 3)))
+        state = _read_state(lmp, pk, external, box)
+        xi = _springs(pk, state, ct)
+        err = float(np.abs(xi - target).max())
+        if err <= 1e-12 * max(scale, 1.0):
+            break
+    lmp.command(f"timestep {dt:.17g}")
+    lmp.command(f"fix integrate all {_INTEGRATE_ROT}")
+    # the net force and torque LAMMPS applies in the state set: the packing's own imbalance
+    return passes, err, float(np.abs(state["net"]).max())
+
+
+# ----------------------------------------------------------------------------- read back
+def _read_state(lmp, pk, external, box, force_tol=1e-5):
+    """The contact state of the current configuration (:func:`deposition._contact_state`)."""
+    n = pk.n_particles
+    pos, radius, pl, pp, walls, net = _read(lmp, n)
+    st = _contact_state(pos, radius, pl, pp, walls, net, external, left=pk.left_wall, right=pk.right_wall,
+                        floor=pk.floor_z, top=pk.top_wall, kn=pk.kn, force_tol=force_tol)
+    st.update(pos=pos, radius=radius, pl=pl, pp=pp, walls=walls, net=net)
+    return st
+
+
+def _keys(n, bonds, wp, ws):
+    """One integer per contact: ``i N + j`` for pairs, ``-(4 i + side) - 1`` for walls."""
+    bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
+    return np.concatenate([bonds[:, 0] * n + bonds[:, 1],
+                           -(4 * np.asarray(wp, dtype=np.int64) + np.asarray(ws, dtype=np.int64)) - 1])
+
+
+# ----------------------------------------------------------------------------- the path
+def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, damping=0.5, viscous=1.0,
+                    rest_energy=REST_ENERGY, force_tol=1e-5, ramp_steps=2000, check_every=500,
+                    max_steps=2_000_000) -> EngineLoadPath:
+    """Relax a packing in LAMMPS under a point force ramped from zero in equal levels.
+
+    Parameters
+    ----------
+    pk : Packing
+        The resting state to load (its positions, radii, walls, contact law and
+        tangential springs; a lid ``top_wall`` is a wall too).
+    force : float >= 0
+        Full point force (mean weights) on ``pk.load_particle``.
+    angle : float in [0, 180]
+        Degrees from the horizontal; 90 pushes straight down.
+    increments : int >= 1
+        Load levels ``k / increments`` of the force, each relaxed to rest and read back
+        (the quasi-static solve of the comparison takes the same ``increments``).
+    damping, viscous, rest_energy, force_tol, check_every, max_steps
+        As in :func:`micro.deposit`: contact damping (fraction of critical), background
+        drag (per unit time), the rest criterion, the steps between rest checks and the cap
+        per level (a ``RuntimeError`` if reached).
+    ramp_steps : int >= 1
+        Steps over which the force goes linearly from one level to the next before the
+        relaxation (a step change would ring the packing and slip contacts the static path
+        does not).
+
+    Returns
+    -------
+    EngineLoadPath
+
+    Raises
+    ------
+    ValueError
+        Bad input, naming the parameter; a packing whose springs cannot be set (a crystal
+        with springs).
+    RuntimeError
+        A level did not come to rest within ``max_steps``, or the read-back does not add up.
+    engine.EngineUnavailableError
+        LAMMPS cannot be loaded.
+    """
+    t0, c0 = time.perf_counter(), time.process_time()
+    if not isinstance(pk, Packing):
+        raise ValueError(f"pk must be a micro.Packing, got {type(pk).__name__}")
+    fvec = point_force(force, angle)
+    increments = checks.integer("increments", increments, low=1, high=10_000)
+    zeta = checks.real("damping", damping, low=0.0, high=1.0, low_open=True)
+    viscous = checks.nonnegative("viscous", viscous)
+    e_rest = checks.positive("rest_energy", rest_energy)
+    ftol = checks.positive("force_tol", force_tol)
+    ramp_steps = checks.integer("ramp_steps", ramp_steps, low=1)
+    check_every = checks.integer("check_every", check_every, low=1)
+    max_steps = checks.integer("max_steps", max_steps, low=1)
+    if 0.0 < pk.kt < 1e-9 * pk.kn:
+        raise ValueError(f"pk: kt must be 0 or >= 1e-9 kn for the engine, got kt = {pk.kt!r}")
+    n = pk.n_particles
+    lp = int(pk.load_particle)
+    pos = np.asarray(pk.positions, dtype=np.float64)
+    radius = np.asarray(pk.radius, dtype=np.float64)
+    mass = np.asarray(pk.weight, dtype=np.float64)
+    top_p = np.asarray(pk.top_particles, dtype=np.int64)
+    lid = pk.top_wall
+    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + 4.0
+    box = ((pk.left_wall - 1.0, pk.right_wall + 1.0), (pk.floor_z - 1.0, zhi))
+    if np.any(pos[:, 0] - radius < box[0][0]) or np.any(pos[:, 1] - radius < box[1][0]):
+        raise ValueError("pk: disks beyond its walls or floor (by more than a diameter)")
+    resting = pk.resting_load()
+    dt = _timestep(pk.kn, mass)
+    ct = contacts(pk)
+    states = []
+    with engine.lammps_session() as lmp:
+        wall = _setup(lmp, radius, mass, pos, np.zeros((n, 2)), box, pk.kn, pk.kt, pk.friction, pk.wall_friction,
+                      zeta, pk.gravity, dt, rotations=True)
+        _walls(lmp, wall, pk.left_wall, pk.right_wall, pk.floor_z, lid)
+        _drag(lmp, viscous)
+        if pk.top_force > 0:
+            lmp.command("group top id " + " ".join(str(int(i) + 1) for i in top_p))
+            lmp.command(f"fix press top addforce 0 {-pk.top_force:.17g} 0")
+        _run(lmp, 0, first=True)
+        passes, h_err, set_net = _set_history(lmp, pk, ct, dt, resting, box)
+        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
+        st = _read_state(lmp, pk, resting, box, ftol)
+        meta = dict(pk.meta, engine_rest={"steps": steps, "kinetic_energy": _kinetic_energy(lmp) / n,
+                                               "max_net_force": _net_force(lmp), "history_passes": passes,
+                                               "history_error": h_err, "source": pk.meta.get("protocol")})
+        rest = _build(st["pos"], st["radius"], mass, st["pl"], st["pp"], st["walls"], st["net"],
+                      left=pk.left_wall, right=pk.right_wall, floor=pk.floor_z, top=lid, kn=pk.kn, kt=pk.kt,
+                      mu=pk.friction, mu_w=pk.wall_friction, gravity=pk.gravity, force_tol=ftol, meta=meta,
+                      top_particles=top_p, top_force=pk.top_force, shift=np.zeros(2), load_particle=lp)
+        pos0 = st["pos"].copy()
+        theta0 = _rotations(lmp, n)
+        t_rest = time.perf_counter() - t0
+        t1, c1 = time.perf_counter(), time.process_time()
+        lmp.command(f"group load id {lp + 1}")
+        lam_prev = 0.0
+        for k in range(1, increments + 1):
+            tk, ck = time.perf_counter(), time.process_time()
+            lam = k / increments
+            s0 = int(lmp.get_thermo("step"))
+            # linear in the step from the last level to this one, then held
+            lmp.command(f"variable lam equal {lam_prev:.17g}+{lam - lam_prev:.17g}*ternary(step-{s0}>={ramp_steps},1,(step-{s0})/{ramp_steps})")
+            lmp.command(f"variable fx equal {fvec[0]:.17g}*v_lam")
+            lmp.command(f"variable fz equal {fvec[1]:.17g}*v_lam")
+            if k == 1:
+                lmp.command("fix point load addforce v_fx v_fz 0")
+            _run(lmp, ramp_steps, first=True)  # the setup: a new or changed fix takes effect
+            level_steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps) + ramp_steps
+            steps += level_steps
+            ext = resting.copy()
+            ext[lp] += lam * fvec
+            ke, fmax = _kinetic_energy(lmp) / n, _net_force(lmp)
+            st = _read_state(lmp, pk, ext, box, ftol)
+            theta = _rotations(lmp, n) - theta0
+            states.append(EngineState(
+                load_factor=lam, force=lam * fvec, positions=st["pos"], displacements=st["pos"] - pos0,
+                rotations=(theta + np.pi) % (2 * np.pi) - np.pi, bonds=st["bonds"], normal_forces=st["fn"],
+                tangential_forces=st["ft"], wall_particles=st["wp"], wall_side=st["ws"],
+                wall_normal_forces=st["wfn"], wall_tangential_forces=st["wft"], load_particle=lp,
+                friction=pk.friction, wall_friction=pk.wall_friction,
+                info={"steps": level_steps, "kinetic_energy": ke, "max_net_force": fmax,
+                          "wall_time": time.perf_counter() - tk, "cpu_time": time.process_time() - ck,
+                          "repaired_tangential": st["repaired"], "readback_mismatch": st["mismatch"]}))
+            lam_prev = lam
+        version = engine.version()
+    # how far the engine's rest is from the packing given (contacts in both)
+    a = _keys(n, pk.bonds, pk.wall_particles, pk.wall_side)
+    b = _keys(n, rest.bonds, rest.wall_particles, rest.wall_side)
+    _, ia, ib = np.intersect1d(a, b, return_indices=True)
+    fa = np.column_stack([np.concatenate([pk.normal_forces, pk.wall_normal_forces]),
+                          np.concatenate([pk.tangential_forces, pk.wall_tangential_forces])])
+    fb = np.column_stack([np.concatenate([rest.normal_forces, rest.wall_normal_forces]),
+                          np.concatenate([rest.tangential_forces, rest.wall_tangential_forces])])
+    change = float(np.abs(fa[ia] - fb[ib]).max(initial=0.0))
+    info = {"wall_time": time.perf_counter() - t0, "cpu_time": time.process_time() - c0, "rest_wall_time": t_rest,
+                "load_wall_time": time.perf_counter() - t1, "load_cpu_time": time.process_time() - c1, "steps": steps,
+                "history_passes": passes, "history_error": h_err, "set_net_force": set_net, "rest_change": change,
+                "rest_contacts": (len(a), len(b), len(ia)), "engine": "LAMMPS", "version": version, "timestep": dt,
+                "damping": zeta, "viscous": viscous, "rest_energy": e_rest, "force_tol": ftol, "ramp_steps": ramp_steps}
+    return EngineLoadPath(packing=rest, force=float(force), angle=float(angle), states=tuple(states), info=info)
+
+
+# ----------------------------------------------------------------------------- compare
+def compare_states(state: EngineState, sol: PackingSolution, cone_tol=1e-2) -> dict:
+    """An engine state against the quasi-static solution of the same packing and load.
+
+    Contacts are matched by pair (and by particle and side for the walls); a contact of
+    the solution missing from the engine's state has opened there (zero force).  Forces
+    are in units of the point force ``F`` of the state.
+
+    Slip sets: the solution's slipping contacts are exactly on their cones, the engine's
+    only to its rest criterion and its geometry (a contact the solution slips can rest at
+    0.999 of its cone in the engine, the tangential force differing by the geometric
+    bound).  ``slip_diff`` counts the contacts slipping in one and below ``1 - cone_tol``
+    of the cone in the other; ``slip_diff_strict`` those slipping in one only (the engine's
+    slip to 1e-9 of its cone).
+
+    Returns
+    -------
+    dict
+        ``F``; ``fn_max``, ``fn_rms``, ``ft_max``, ``ft_rms``: largest and rms difference
+        of the normal and tangential forces over the solution's contacts, over ``F``;
+        ``fn_scale``: the largest normal force of either, over ``F``; ``floor_max``: largest
+        difference of the floor forces (by floor particle) over ``F``; ``open_q``,
+        ``open_e``, ``open_diff``: contacts open in the solution, in the engine, in one
+        only; ``slip_q``, ``slip_e``, ``slip_diff``, ``slip_diff_strict``: the same for
+        slipping contacts (above);
+        ``new``, ``new_max``: contacts the engine closed that the solution does not have,
+        and their largest force over ``F``; ``u_max``, ``du_max``: largest displacement of
+        the solution and largest difference (mean diameters); ``rot_max``, ``drot_max``,
+        ``drot_rel``: the same for rotations (radians; ``drot_rel = drot_max / rot_max``);
+        ``rot_where``: the particle of the solution's largest rotation and its distance
+        from the load particle (mean diameters).
+    """
+    if not isinstance(state, EngineState):
+        raise ValueError(f"state must be an EngineState, got {type(state).__name__}")
+    if not isinstance(sol, PackingSolution):
+        raise ValueError(f"sol must be a PackingSolution, got {type(sol).__name__}")
+    pk = sol.network
+    n = pk.n_particles
+    if len(state.positions) != n:
+        raise ValueError(f"state has {len(state.positions)} particles, the solution's packing {n}")
+    ct = sol.contacts
+    wall = ct.wall
+    q_keys = np.where(wall, -(4 * ct.i + np.maximum(ct.side, 0)) - 1, ct.i * n + np.where(wall, 0, ct.j))
+    e_keys = _keys(n, state.bonds, state.wall_particles, state.wall_side)
+    e_fn = np.concatenate([state.normal_forces, state.wall_normal_forces])
+    e_ft = np.concatenate([state.tangential_forces, state.wall_tangential_forces])
+    slip_p, slip_w = state.slipping()
+    e_slip = np.concatenate([slip_p, slip_w])
+    # the engine's values on the solution's contacts (absent: opened)
+    order = np.argsort(e_keys, kind="stable")
+    at = np.minimum(np.searchsorted(e_keys[order], q_keys), max(len(e_keys) - 1, 0))
+    have = (e_keys[order][at] == q_keys) if len(e_keys) else np.zeros(len(q_keys), bool)
+    idx = np.where(have, order[at] if len(e_keys) else 0, -1)
+    fn_e = np.where(have, e_fn[np.maximum(idx, 0)], 0.0)
+    ft_e = np.where(have, e_ft[np.maximum(idx, 0)], 0.0)
+    sl_e = have & e_slip[np.maximum(idx, 0)]
+    op_e = ~have | (fn_e >= 0)
+    F = float(np.hypot(*state.force))
+    F = F if F > 0 else 1.0
+    fn_q, ft_q = sol.contact_normal_forces, sol.contact_tangential_forces
+    op_q = sol.state == OPEN
+    sl_q = sol.state == SLIP
+    mu = sol.friction
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio_e = np.where((fn_e < 0) & (mu > 0), np.abs(ft_e) / (mu * np.abs(fn_e)), 0.0)
+        ratio_q = np.where((fn_q < 0) & (mu > 0), np.abs(ft_q) / (mu * np.abs(fn_q)), 0.0)
+    near = 1.0 - checks.real("cone_tol", cone_tol, low=0.0, high=1.0)
+    slip_diff = int(np.sum((sl_q & (ratio_e < near)) | (sl_e & (ratio_q < near))))
+    new = np.setdiff1d(np.arange(len(e_keys)), idx[have])
+    # floor forces by particle
+    pe, fe = state.floor_forces()
+    fl = np.flatnonzero(ct.side == FLOOR)
+    pq, fq = ct.i[fl], fn_q[fl]
+    allp = np.union1d(pe, pq)
+    ve, vq = np.zeros(len(allp)), np.zeros(len(allp))
+    ve[np.searchsorted(allp, pe)] = fe
+    vq[np.searchsorted(allp, pq)] = fq
+    alive = np.ones(n, bool)
+    alive[sol.rattlers] = False
+    du = np.hypot(*(state.displacements - sol.displacements)[alive].T)
+    uq = np.hypot(*sol.displacements[alive].T)
+    rq = np.abs(sol.rotations)
+    drot = np.abs(state.rotations - sol.rotations)[alive]
+    imax = int(np.argmax(rq))
+    rot_max = float(rq.max(initial=0.0))
+    return {
+        "F": F,
+        "fn_max": float(np.abs(fn_e - fn_q).max(initial=0.0) / F),
+        "fn_rms": float(np.sqrt(np.mean((fn_e - fn_q) ** 2)) / F) if len(fn_q) else 0.0,
+        "ft_max": float(np.abs(ft_e - ft_q).max(initial=0.0) / F),
+        "ft_rms": float(np.sqrt(np.mean((ft_e - ft_q) ** 2)) / F) if len(ft_q) else 0.0,
+        "fn_scale": float(max(np.abs(fn_q).max(initial=0.0), np.abs(e_fn).max(initial=0.0)) / F),
+        "floor_max": float(np.abs(ve - vq).max(initial=0.0) / F),
+        "open_q": int(op_q.sum()), "open_e": int(op_e.sum()), "open_diff": int(np.sum(op_q != op_e)),
+        "slip_q": int(sl_q.sum()), "slip_e": int(sl_e.sum()), "slip_diff": slip_diff,
+        "slip_diff_strict": int(np.sum(sl_q != sl_e)),
+        "new": len(new), "new_max": float(np.abs(e_fn[new]).max(initial=0.0) / F),
+        "u_max": float(uq.max(initial=0.0)), "du_max": float(du.max(initial=0.0)),
+        "rot_max": rot_max, "drot_max": float(drot.max(initial=0.0)),
+        "drot_rel": float(drot.max(initial=0.0) / rot_max) if rot_max > 0 else float("nan"),
+        "rot_where": (imax, float(np.hypot(*(pk.positions[imax] - pk.positions[sol.load_particle])))),
+    }
