@@ -1,4 +1,4 @@
-"""One load increment of frictional contacts: Tresca minimisations and a coupled Newton step.
+"""One load increment of frictional contacts: coupled semismooth Newton, Tresca minimisations as fallback.
 
 The increment problem of :mod:`micro.friction` (one-sided normal springs ``kn``,
 tangential springs ``kt`` capped by Coulomb, backward-Euler return mapping from the state
@@ -17,15 +17,21 @@ exact line search of :func:`core.piecewise.line_search` lowers ``E_g`` at every 
 stops at the minimiser (the matrix ``Gn^T Dn Gn + Gt^T Dt Gt`` is symmetric: a Cholesky
 factorisation refactorised numerically on a fixed pattern).
 
-The Coulomb increment is then reached in two ways, tried in turn after every Tresca
-solve:
+The Coulomb increment is solved first by a semismooth Newton method on the full
+return-mapping residual from the caller's predictor (:meth:`CoulombIncrements.coupled`):
+the generalised Jacobian of the current contact states, nonsymmetric with the slip
+coupling ``Gt^T (mu s kn) Gn`` (the cap moves with the normal force), refactorised on a
+fixed pattern.  A full step is kept when it at least halves the residual norm; else its
+length is the exact minimiser of ``E_g`` with the caps of the current iterate (whose
+gradient there is minus the residual), along the coupled direction when that descends
+``E_g``, else along the Tresca Newton direction.  Open, stick and slip sets (and slip
+signs) are those of the return mapping at every iterate: a primal active-set method.
+With the states right the equations are linear and a full step ends at the balance.
 
-1. a coupled semismooth Newton step on the return-mapping residual from the Tresca
-   minimiser (nonsymmetric Jacobian with the slip coupling ``Gt^T (mu s kn) Gn``).  With
-   the contact states right the equations are linear, so one or two steps end at the
-   balance to round-off; a step is kept only if it lowers the residual;
-2. otherwise the caps are updated from the minimiser's normal forces, ``g <- mu |f_n|``
-   (the classic fixed point), and the next Tresca problem is solved from there.
+If it has not converged in :data:`NEWTON_ITERATIONS` steps, the cap fixed point takes
+over from its last iterate: Tresca minimisations, each followed by a few coupled Newton
+steps, with the caps updated from the minimiser's normal forces, ``g <- mu |f_n|``
+(Anderson-mixed) in between.
 
 Open contacts and slipping ones keep a fraction ``gamma`` of ``kn`` in the matrices (a
 rotation held only by slipping contacts would make them singular); ``gamma`` follows the
@@ -36,8 +42,8 @@ sticking contacts are inside their cones and slipping ones on them exactly.
 An increment fails (:class:`IncrementFailure`, the caller halves it) when the fixed point
 does not converge in its budget, when its contact states cycle (a set of states met
 again without a lower residual), when a matrix is singular, or when a Tresca iterate
-moves a particle further than the caller's bound (the frozen-cap energy falls without
-bound along a mechanism: the top row buckling).
+or a Newton iterate moves a particle further than the caller's bound (the
+frozen-cap energy falls without bound along a mechanism: the top row buckling).
 """
 
 from __future__ import annotations
@@ -62,13 +68,16 @@ GAMMA_MAX = 1e-1
 TRESCA_ITERATIONS = 60
 #: Coupled Newton steps tried after each Tresca solve.
 POLISH_ITERATIONS = 8
+#: Coupled Newton steps from the predictor before the cap fixed point takes over.
+NEWTON_ITERATIONS = 25
+#: A full coupled Newton step is kept when it brings the residual norm below this
+#: fraction (else the step length comes from the frozen-cap energy).
+FULL_STEP = 0.5
 #: Cap updates without halving the distance to the fixed point that make a recurring set
 #: of contact states a cycle.
 STALL = 6
 #: Memory of the Anderson mixing of the caps (0: the plain fixed point).
 ANDERSON = 10
-#: Halvings of a coupled step before it is given up.
-BACKTRACK = 8
 
 
 def _dot(a, b) -> float:
@@ -149,7 +158,7 @@ class CoulombIncrements:
         Norm of the load, the scale of ``gamma``.
     solver : {"auto", "pardiso", "splu"}
     max_move : float
-        A Tresca iterate moving a particle further than this from the start of the
+        A Tresca or Newton iterate moving a particle further than this from the start of the
         increment (diameters) is taken as a mechanism.
     """
 
@@ -299,18 +308,51 @@ class CoulombIncrements:
         return x
 
     # ------------------------------------------------------------------ coupled Newton
-    def coupled(self, f, x, u_p, xi_p):
-        """Coupled semismooth Newton steps on the return-mapping residual from ``x``, each
-        kept only if it lowers the residual: ``(state dict or None, best x, states)``."""
-        fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
-        R = self.residual(f, fn, ft)
-        rn = float(np.sqrt(_dot(R, R)))
+    def _energy_alpha(self, f, x, u_p, xi_p, g, d):
+        """Exact minimiser in ``(0, 1]`` of the frozen-cap energy ``E_g(x + alpha d)``
+        (convex and piecewise quadratic along the line: :func:`core.piecewise.line_search`)."""
         kn, kt = self.kn, self.kt
-        for it in range(POLISH_ITERATIONS + 1):
+        b = g / kt if kt > 0 else np.zeros_like(g)
+        e = self.fn0 / kn + self.Gn @ x
+        xi = xi_p + self.Gt @ (x - u_p)
+        cn, ct_ = self.Gn @ d, self.Gt @ d
+        # phi'(a) = kn Gn d . min(e + a Gn d, 0) + kt Gt d . clip(xi + a Gt d, -b, b) - f.d,
+        # the clip written as xi - min(b - xi, 0) + min(b + xi, 0) (weights -kt: convex in sum)
+        if kt > 0:
+            ee = np.concatenate([e, b - xi, b + xi])
+            cc = np.concatenate([cn, -ct_, ct_])
+            kk = np.concatenate([np.full(len(e), kn), np.full(2 * len(xi), -kt)])
+            quad, lin = kt * _dot(ct_, ct_), kt * _dot(xi, ct_) - _dot(f, d)
+        else:
+            ee, cc, kk = e, cn, np.full(len(e), kn)
+            quad, lin = 0.0, -_dot(f, d)
+        return line_search(ee, cc, kk, quad, lin)
+
+    def coupled(self, f, x, u_p, xi_p, iterations):
+        """Semismooth Newton on the return-mapping residual (the full Coulomb problem) from
+        ``x``: ``(state dict or None, last x, states)``.
+
+        Each step solves with the generalised Jacobian of the current contact states
+        (``Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T (mu s kn) Gn``: the cap moves with the normal
+        force).  The full step is kept when it at least halves the residual norm (near the
+        solution: quadratic convergence).  Otherwise the step length is the exact
+        minimiser of the frozen-cap energy ``E_g`` with the caps ``g = mu |f_n|`` of the
+        current iterate, whose gradient there is minus the residual: the coupled direction
+        when it descends ``E_g``, else the Tresca Newton direction (symmetric matrix, always
+        a descent direction).  Measured on the paper's packing: an Armijo backtracking on
+        the residual norm instead stalls at steps of 1e-5 where a particle's contacts all
+        slip (its rotation has no stiffness in the Jacobian, the regularised step spins it),
+        while the energy's line search stops such a step where the contacts reach their
+        caps."""
+        kn, kt = self.kn, self.kt
+        for it in range(iterations + 1):
+            fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
+            R = self.residual(f, fn, ft)
             if np.abs(R).max(initial=0.0) <= self.tol:
                 return dict(u=x, fn=fn, ft=ft, xi=xi, state=st, unbalanced=float(np.abs(R).max(initial=0.0))), x, st
-            if it == POLISH_ITERATIONS:
+            if it == iterations:
                 break
+            rn = float(np.sqrt(_dot(R, R)))
             gamma = self._gamma(R)
             dnn = np.where(st != OPEN, kn, gamma * kn)
             dtt = np.where(st == STICK, kt, gamma * kn)
@@ -323,20 +365,25 @@ class CoulombIncrements:
             self.counters["coupled"] += 1
             if not np.all(np.isfinite(d)):
                 break
-            # backtracking on the residual norm (Armijo)
-            alpha = 1.0
-            for _ in range(BACKTRACK):
-                y = x + alpha * d
-                trial = self.forces(y, u_p, xi_p)
-                Ry = self.residual(f, trial[0], trial[1])
-                ry = float(np.sqrt(_dot(Ry, Ry)))
-                if ry <= (1 - 1e-4 * alpha) * rn:
-                    break
-                alpha *= 0.5
+            y = x + d
+            trial = self.forces(y, u_p, xi_p)
+            Ry = self.residual(f, trial[0], trial[1])
+            if float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn:
+                x = y
             else:
-                break
-            x, R, rn = y, Ry, ry
-            fn, ft, xi, st, sg = trial
+                if _dot(R, d) <= 0.0:
+                    # the Tresca Newton direction of E_g at x (the stick set of its caps)
+                    try:
+                        d = self.linear_solve(dnn, np.where(st == STICK, kt, gamma * kn), None, R)
+                    except SingularStiffnessError:
+                        break
+                    self.counters["iterations"] += 1
+                    if not np.all(np.isfinite(d)):
+                        break
+                x = x + self._energy_alpha(f, x, u_p, xi_p, -self.mu * fn, d) * d
+            if self._moved(x - u_p) > self.max_move:
+                self.counters["mechanisms"] += 1
+                raise IncrementFailure("mechanism", x - u_p)
         return None, x, st
 
     @staticmethod
@@ -361,6 +408,12 @@ class CoulombIncrements:
         iterate (a predictor; default ``u_p``), whose normal forces give the first caps."""
         it0 = self.counters["iterations"]
         x = u_p.copy() if x0 is None else x0.copy()
+        # first the coupled Newton method from the predictor: it ends most increments; the
+        # cap fixed point below is the fallback
+        done, x, _ = self.coupled(f, x, u_p, xi_p, NEWTON_ITERATIONS)
+        if done is not None:
+            done.update(iterations=self.counters["iterations"] - it0, outer=0)
+            return done
         g = self.caps(x)
         seen = set()
         best, stall = np.inf, 0
@@ -374,7 +427,7 @@ class CoulombIncrements:
             key = (st.tobytes(), (sg * (st == SLIP)).astype(np.int8).tobytes())
             # (measured: trying it only once the states of two successive minimisers agree
             # costs more cap updates than it saves coupled steps)
-            done, y, st = self.coupled(f, x_t, u_p, xi_p)
+            done, y, st = self.coupled(f, x_t, u_p, xi_p, POLISH_ITERATIONS)
             if done is not None:
                 done.update(iterations=self.counters["iterations"] - it0, outer=outer + 1)
                 return done

@@ -24,14 +24,17 @@ with the load ``F(lambda)`` = gravity + ``lambda`` times the point force.
 
 Method.  ``lambda`` goes from 0 (the resting state re-balanced under gravity alone: a
 packing relaxed by damped dynamics is balanced only to its kinetic-energy criterion) to
-1 in ``increments`` equal steps.  Each increment is solved by :mod:`micro.coulomb`: with
-the friction caps ``mu |f_n|`` frozen the increment minimises a convex piecewise-quadratic
-energy (one-sided normal springs, Huber tangential terms), solved by semismooth Newton
-with an exact line search (symmetric matrices: a Cholesky refactorised on a fixed
-pattern); a coupled Newton step on the return-mapping residual from each minimiser
-(nonsymmetric Jacobian ``Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T (mu s kn) Gn`` on the slipping
-contacts) ends the increment once the contact states are right, else the caps are
-updated from the normal forces (a fixed point with Anderson mixing).  An increment is
+1 in ``increments`` equal steps.  Each increment is solved by :mod:`micro.coulomb`, from
+the extrapolated displacement of the last increment (the predictor): first by a
+semismooth Newton method on the full Coulomb problem (the nonsymmetric generalised
+Jacobian ``Gn^T Dnn Gn + Gt^T Dtt Gt + Gt^T (mu s kn) Gn`` of the open, stick and slip
+sets of the current iterate -- the slip coupling is the cap's dependence on the normal
+force -- globalised by the exact line search of the frozen-cap energy).  Where that has
+not converged in its budget, the friction caps ``mu |f_n|`` are frozen and the increment
+minimises a convex piecewise-quadratic energy (one-sided normal springs, Huber
+tangential terms; semismooth Newton with an exact line search on a Cholesky refactorised
+on a fixed pattern), the caps are updated from its normal forces (a fixed point with
+Anderson mixing) and coupled Newton steps are tried after each minimisation.  An increment is
 accepted when the largest unbalanced force or torque is below ``rtol`` (1e-12) of the
 load; the forces are the return mapping of the accepted displacement, so every sticking
 contact is inside its cone and every slipping one on it, exactly.

@@ -9,6 +9,7 @@ import pytest
 import scipy.sparse.linalg as spla
 
 import micro
+from micro import coulomb
 from micro.contact import contacts
 from micro.friction import OPEN, SLIP, STICK
 
@@ -157,6 +158,24 @@ def test_mirror_symmetry():
     assert np.abs(v.displacements[P] - v.displacements * [-1, 1]).max() <= 1e-9 * np.abs(v.displacements).max()
 
 
+def test_newton_start_and_cap_fixed_point_agree(pk, monkeypatch):
+    """The coupled Newton method from the predictor and the cap fixed point (Tresca
+    minimisations) solve the same increment problems: the same path, the same state."""
+    fast = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    assert fast.info["tresca_solves"] == 0   # Newton alone
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
+    slow = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    assert slow.info["tresca_solves"] >= 4   # each loaded increment by the fixed point
+    for sol in (fast, slow):
+        assert_balanced(sol, 20.0)
+        assert_in_cones(sol)
+    assert np.array_equal(fast.state, slow.state)
+    scale = np.abs(fast.displacements).max()
+    assert np.abs(fast.displacements - slow.displacements).max() <= 1e-9 * scale
+    assert np.abs(fast.rotations - slow.rotations).max() <= 1e-9 * np.abs(fast.rotations).max()
+    assert np.abs(fast.contact_tangential_forces - slow.contact_tangential_forces).max() <= 1e-9 * 20
+
+
 def test_rattlers_are_taken_out(pk):
     inner = int(np.argmin(np.hypot(*(pk.positions - pk.positions.mean(axis=0)).T)))
     rat = replace(pk, rattlers=np.array([inner]))
@@ -205,9 +224,12 @@ def test_monodisperse_crystal():
     assert np.abs(sol.rotations[P] + sol.rotations).max() <= 1e-9 * np.abs(sol.rotations).max()
 
 
-def test_cycling_increment_is_halved_and_reported(pk):
-    """A single increment on which the contact states of the cap fixed point cycle: the
-    cycle is detected, the increment halved, both reported, and the state balanced."""
+def test_cycling_increment_is_halved_and_reported(pk, monkeypatch):
+    """A single increment on which the contact states of the cap fixed point cycle (the
+    coupled Newton steps switched off: they solve it): the cycle is detected, the
+    increment halved, both reported, and the state balanced."""
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(coulomb, "POLISH_ITERATIONS", 0)
     weak = replace(pk, friction=0.3)
     sol = micro.solve(weak, force=20.0, angle=60.0, increments=1)
     assert sol.info["cycles"] >= 1
@@ -218,8 +240,9 @@ def test_cycling_increment_is_halved_and_reported(pk):
     assert_in_cones(sol)
 
 
-def test_halving_is_reported(pk):
+def test_halving_is_reported(pk, monkeypatch):
     # one cap update per increment is too few: the increment is halved, and reported
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
     sol = micro.solve(pk, force=20.0, angle=60.0, increments=1, max_iterations=1)
     assert sol.info["halvings"] > 0
     assert sum(h["halvings"] for h in sol.info["increments"]) == sol.info["halvings"]
