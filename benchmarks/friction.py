@@ -5,6 +5,7 @@
     python benchmarks/friction.py --big                # + ~1e5 particles at 90 degrees
     python benchmarks/friction.py --big --angles ""    # that alone (results/friction_big.txt)
     python benchmarks/friction.py --threads 0          # MKL's own thread count
+    python benchmarks/friction.py --trade --angles 60  # speed against accuracy (results/friction_trade.txt)
 
 A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal_packing``:
 dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94, mu_wall = 0.35, at rest under gravity) is
@@ -15,6 +16,12 @@ the contact states at full load, the largest rotation and its distance from the 
 particle -- or the instability reported, with the particles it names.  The frictionless
 solve of the same packing (one-sided active set) at 90 degrees is timed beside it.
 ``--big``: a 500 x 200 packing (~1e5 particles) at 90 degrees, wall time and peak memory.
+``--trade``: the speed/accuracy trade at each angle given: the number of increments (the
+path is backward Euler in the load: its error against the finest path) and the balance
+tolerance ``rtol``, each row timed and compared with the reference of 40 increments.
+
+Times: wall clock and the CPU time of the process (on a machine shared with other jobs
+the wall clock is up to the number of jobs per core times the CPU time).
 
 MKL runs PARDISO single-threaded unless ``--threads`` says otherwise (the variable
 ``MKL_NUM_THREADS`` is set before MKL loads): on a 2-core machine shared with other jobs
@@ -64,25 +71,53 @@ def _peak_gb():
 
 def _row(pk, angle, force, increments, t_ref):
     lp = pk.load_particle
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     try:
         sol = micro.solve(pk, force=force, angle=angle, increments=increments)
     except micro.PackingInstabilityError as err:
-        dt = time.perf_counter() - t
-        print(f"{angle:5.0f} {dt:7.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} {'':>5} "
+        dt, dc = time.perf_counter() - t, time.process_time() - c
+        print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} {'':>5} "
               f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): {len(err.particles)} "
               f"particles, e.g. {', '.join(map(str, err.particles[:6]))} (rows from the top: "
               f"{_rows_from_top(pk, err.particles[:6])})")
-        return dt, None
-    dt = time.perf_counter() - t
+        return dt, dc, None
+    dt, dc = time.perf_counter() - t, time.process_time() - c
     i = sol.info
     last = i["increments"][-1]
     k = int(np.argmax(np.abs(sol.rotations)))
     dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
-    print(f"{angle:5.0f} {dt:7.2f} {dt / t_ref:6.1f} {i['iterations']:5d} {i['factorizations']:5d} "
+    print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {i['iterations']:5d} {i['factorizations']:5d} "
           f"{i['cap_updates']:5d} {i['coupled_steps']:5d} {i['halvings']:4d} {last['open']:5d} {last['stick']:5d} "
           f"{last['slip']:5d} {i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
-    return dt, sol
+    return dt, dc, sol
+
+
+def _trade(pk, angle, force):
+    """Increments and rtol against time and the difference from the finest path."""
+    print(f"\nspeed against accuracy at {angle:g} deg (reference: 40 increments, rtol 1e-12); differences in "
+          "units of F:\nd fn, d ft: largest difference of a normal / tangential contact force; d floor: of a floor "
+          "force;\nstates: contacts in another state (open/stick/slip) than in the reference\n")
+    runs = [(40, 1e-12), (20, 1e-12), (10, 1e-12), (10, 1e-10), (5, 1e-12), (2, 1e-12), (1, 1e-12)]
+    ref = None
+    print(f"{'incr':>4} {'rtol':>7} {'time s':>7} {'cpu s':>6} {'fact':>5} {'halv':>4} {'d fn':>8} {'d ft':>8} "
+          f"{'d floor':>8} {'states':>6}")
+    for n, rtol in runs:
+        t, c = time.perf_counter(), time.process_time()
+        try:
+            sol = micro.solve(pk, force=force, angle=angle, increments=n, rtol=rtol)
+        except micro.PackingInstabilityError as err:
+            print(f"{n:4d} {rtol:7.0e} {time.perf_counter() - t:7.2f} {time.process_time() - c:6.2f}  unstable "
+                  f"beyond {err.load_factor:.3g} of F ({err.reason})")
+            continue
+        dt, dc = time.perf_counter() - t, time.process_time() - c
+        if ref is None:
+            ref = sol
+        dfn = np.abs(sol.contact_normal_forces - ref.contact_normal_forces).max() / force
+        dft = np.abs(sol.contact_tangential_forces - ref.contact_tangential_forces).max() / force
+        dfl = np.abs(sol.floor_forces()[1] - ref.floor_forces()[1]).max() / force
+        nst = int(np.sum(sol.state != ref.state))
+        print(f"{n:4d} {rtol:7.0e} {dt:7.2f} {dc:6.2f} {sol.info['factorizations']:5d} {sol.info['halvings']:4d} "
+              f"{dfn:8.1e} {dft:8.1e} {dfl:8.1e} {nst:6d}")
 
 
 def _rows_from_top(pk, particles):
@@ -100,6 +135,7 @@ def main(argv=None):
     ap.add_argument("--big", action="store_true", help="also a 500 x 200 packing (~1e5 particles) at 90 deg")
     ap.add_argument("--big-size", type=str, default="500x200")
     ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
+    ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
     args = ap.parse_args(argv)
     print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}")
     t = time.perf_counter()
@@ -107,20 +143,27 @@ def main(argv=None):
     t_pack = time.perf_counter() - t
     print(f"packing {args.columns} x {args.rows}: {pk.n_particles} particles, {pk.n_bonds} contacts + "
           f"{len(pk.wall_particles)} wall contacts; built and settled in {t_pack:.2f} s")
+    if args.trade:
+        for angle in (float(a) for a in args.angles.split(",") if a):
+            _trade(pk, angle, args.force)
+        return
     t = time.perf_counter()
     smooth = micro.solve(replace(pk, friction=0.0, wall_friction=0.0), force=args.force, angle=90.0)
     t_smooth = time.perf_counter() - t
     print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, "
           f"{smooth.info['iterations']} iterations\n")
-    print("time / fl.: over the frictionless solve; solves: linear solves (= factorisations); caps: cap updates;\n"
+    print("time: wall clock, cpu: CPU time of the process; /fl.: wall time over the frictionless solve;\n"
+          "solves: linear solves (= factorisations); caps: cap updates (frozen-cap minimisations);\n"
           "coupled: coupled Newton steps; halv: increment halvings; open/stick/slip at full load\n")
-    print(f"{'angle':>5} {'time s':>7} {'/fl.':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
+    print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/fl.':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
           f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
-    total = 0.0
+    total = cpu = 0.0
     for angle in (float(a) for a in args.angles.split(",") if a):
-        dt, _ = _row(pk, angle, args.force, args.increments, t_smooth)
+        dt, dc, _ = _row(pk, angle, args.force, args.increments, t_smooth)
         total += dt
-    print(f"\nall angles: {total:.2f} s (target <= 10 s on 2 cores)")
+        cpu += dc
+    print(f"\nall angles: {total:.2f} s wall, {cpu:.2f} s CPU (target <= 10 s on 2 cores); load average now "
+          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     if args.big:
         c, r = (int(v) for v in args.big_size.split("x"))
         t = time.perf_counter()
@@ -128,9 +171,9 @@ def main(argv=None):
         t_pack = time.perf_counter() - t
         print(f"\nbig packing {c} x {r}: {big.n_particles} particles, {big.n_bonds} contacts; built and settled in "
               f"{t_pack:.1f} s; peak memory so far {_peak_gb():.2f} GB")
-        print(f"{'angle':>5} {'time s':>7} {'/pack':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
+        print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/pack':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
               f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
-        dt, _ = _row(big, 90.0, args.force, args.increments, t_pack)
+        _row(big, 90.0, args.force, args.increments, t_pack)
         print(f"peak memory of the process: {_peak_gb():.2f} GB (target: loaded in <= 300 s)")
 
 
@@ -138,5 +181,6 @@ if __name__ == "__main__":
     # the big run alone (--angles "") keeps its own results file
     alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
         ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
-    with results.record("friction_big" if alone else "friction"):
+    name = "friction_trade" if "--trade" in sys.argv else "friction_big" if alone else "friction"
+    with results.record(name):
         main()
