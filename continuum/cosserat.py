@@ -46,8 +46,8 @@ onto the floor: ``delta sigma_zz(x, 0) = -2 N l dtau/dx``, first order in ``l``.
 also stiffens the floor in shear like a negative slip length ``N l``, which changes the
 outer field by ``O(l)`` too, but with a coefficient four times smaller at the floor and
 30 times smaller in the bulk.)  Away from the floor (at ``z = h/4``, ``h/2``) the held and the
-free rotation differ by at most ``0.02 l``, 25-50 times less than at the floor, and both
-fall towards order 2.  At the floor the held-minus-free difference per ``l`` at ``x = 0``
+free rotation differ by at most ``0.023 l`` (their own peaks as the scale), about 25 times
+less than at the floor, and both fall towards order 2.  At the floor the held-minus-free difference per ``l`` at ``x = 0``
 approaches the layer's ``-N (2 dtau/dx + slip term)`` (measured -0.08, -0.29, -0.46, -0.56 at
 ``l/h`` = 0.1 .. 0.0125 towards the predicted -0.86, its distance falling as ``l**0.45``); the
 bulk term is positive at ``x = 0`` and of higher order, so the two cancel near ``l/h = 0.05``,
