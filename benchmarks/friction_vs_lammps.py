@@ -84,7 +84,13 @@ def _case(name, rest, force, angles, increments):
     print(HEAD)
     tq_all = tl_all = cq_all = cl_all = 0.0
     for angle in angles:
-        path = relax_load_path(rest, force=force, angle=angle, increments=increments)
+        t, c = time.perf_counter(), time.process_time()
+        try:
+            path = relax_load_path(rest, force=force, angle=angle, increments=increments)
+        except micro.PackingInstabilityError as err:
+            tl, cl = time.perf_counter() - t, time.process_time() - c
+            print(f"{angle:5.0f} {'':>7} {'':>7} {tl:7.1f} {cl:7.1f}  lammps: {err}", flush=True)
+            continue
         tl, cl = path.info["load_wall_time"], path.info["load_cpu_time"]
         steps = sum(s.info["steps"] for s in path.states)
         t, c = time.perf_counter(), time.process_time()

@@ -73,7 +73,7 @@ from .deposition import (
     _timestep,
     _walls,
 )
-from .friction import PackingSolution
+from .friction import PackingInstabilityError, PackingSolution
 from .load import point_force
 from .packing import FLOOR, Packing
 
@@ -315,6 +315,9 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     ValueError
         Bad input, naming the parameter; a packing whose springs cannot be set (a crystal
         with springs).
+    micro.PackingInstabilityError
+        The load throws disks out of the box (the top row gives way: ``reason`` ``"engine:
+        lost disks"``, ``load_factor`` the last level at rest).
     RuntimeError
         A level did not come to rest within ``max_steps``, or the read-back does not add up.
     engine.EngineUnavailableError
@@ -341,7 +344,8 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     mass = np.asarray(pk.weight, dtype=np.float64)
     top_p = np.asarray(pk.top_particles, dtype=np.int64)
     lid = pk.top_wall
-    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + 4.0
+    # room above a free top for disks a load throws up (they fall back under gravity)
+    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + (4.0 if lid is not None else 40.0)
     box = ((pk.left_wall - 1.0, pk.right_wall + 1.0), (pk.floor_z - 1.0, zhi))
     if np.any(pos[:, 0] - radius < box[0][0]) or np.any(pos[:, 1] - radius < box[1][0]):
         raise ValueError("pk: disks beyond its walls or floor (by more than a diameter)")
@@ -384,8 +388,16 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
             lmp.command(f"variable fz equal {fvec[1]:.17g}*v_lam")
             if k == 1:
                 lmp.command("fix point load addforce v_fx v_fz 0")
-            _run(lmp, ramp_steps, first=True)  # the setup: a new or changed fix takes effect
-            level_steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps) + ramp_steps
+            try:
+                _run(lmp, ramp_steps, first=True)  # the setup: a new or changed fix takes effect
+                level_steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps) + ramp_steps
+            except Exception as exc:  # LAMMPS raises a bare Exception with its error line
+                if "Lost atoms" not in str(exc):
+                    raise
+                raise PackingInstabilityError(
+                    f"in LAMMPS the load throws disks out of the box between {lam_prev:.3g} and {lam:.3g} of the "
+                    f"force (the top gives way and rearranges; {exc})", np.zeros(0, dtype=np.int64), lam_prev,
+                    "engine: lost disks") from exc
             steps += level_steps
             ext = resting.copy()
             ext[lp] += lam * fvec
