@@ -113,7 +113,7 @@ class Reference:
 
 
 def true_error(sol, ref):
-    x = dense_floor_x(sol.slab, sol, *([] if ref.sol is None else [ref.sol]), order=4, uniform=8001)
+    x = dense_floor_x(sol.slab, sol, *([] if ref.sol is None else [ref.sol]), order=7, uniform=8001)
     r = ref(x)
     return float(np.max(np.abs(sol.floor_stress(x) - r)) / np.max(np.abs(r)))
 
@@ -161,7 +161,9 @@ def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
 
 
 def ngsolve_side_by_side():
-    """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab."""
+    """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab, in
+    the same run: each timed from an empty mesh cache (meshing included on both sides), the
+    project with its default solver (PARDISO, MKL threads as installed), NGSolve on one thread."""
     try:
         import ngsolve  # noqa: F401
     except ImportError:
@@ -175,19 +177,49 @@ def ngsolve_side_by_side():
         x = dense_floor_x(slab, uniform=4001)
         ref = series.floor_stress(slab, force, x)
         peak = np.max(np.abs(ref))
-        meshes.clear_cache()
-        t0 = time.perf_counter()
-        sol = solve(slab, force, rtol=1e-5)
-        dt = time.perf_counter() - t0
-        err = np.max(np.abs(sol.floor_stress(x) - ref)) / peak
-        print(f"{name:34s} {'slab rtol=1e-5 (P' + str(sol.info['order']) + ')':34s} {sol.info['n_dofs']:8d} "
-              f"{dt:7.2f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
-        for maxh, levels in ((0.3, 6), (0.25, 8)):
-            fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels)
-            err = np.max(np.abs(fn(x) - ref)) / peak
-            print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {err:9.2e} "
-                  f"{'-':>9s}", flush=True)
-        print(f"{'':34s} time ratio slab / NGSolve (last row): {dt / t:.1f}")
+        times = {}
+        for rep in range(2):  # twice, interleaved: the machine's load drifts
+            meshes.clear_cache()
+            t0 = time.perf_counter()
+            sol = solve(slab, force, rtol=1e-5)
+            dt = time.perf_counter() - t0
+            times.setdefault("slab", []).append(dt)
+            xs = dense_floor_x(slab, sol, order=7, uniform=4001)
+            rs = series.floor_stress(slab, force, xs)
+            err = np.max(np.abs(sol.floor_stress(xs) - rs)) / np.max(np.abs(rs))
+            lv = "+".join(f"P{v['order']}/P{v['estimator']['order']}" for v in sol.info["levels"])
+            print(f"{name:34s} {'slab rtol=1e-5 (' + lv + ')':34s} {sol.info['n_dofs']:8d} "
+                  f"{dt:7.2f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
+            for maxh, levels in ((0.3, 6), (0.25, 8)):
+                fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels)
+                times.setdefault(maxh, []).append(t)
+                err = np.max(np.abs(fn(x) - ref)) / peak
+                print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {err:9.2e} "
+                      f"{'-':>9s}", flush=True)
+        print(f"{'':34s} time ratio slab / NGSolve maxh=0.25 (best of 2 each): "
+              f"{min(times['slab']) / min(times[0.25]):.2f}", flush=True)
+
+
+ORDER_CASES = (("iso nu=0.3, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.3"])),
+               ("K1/K2=0.1, rigid, roller, L=8", Slab(8.0, 1.0, MATERIALS["K1/K2=0.1"])),
+               ("iso nu=0.49, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.49"])))
+
+
+def orders_table():
+    """Error, unknowns and time per order on the hp mesh family (one solve each, no estimate)."""
+    print("\n== per order on the hp mesh (continuum.solve.solve_once(..., family='hp')), against the series ==")
+    print(f"{'case':34s} {'resol':>5s} {'order':>5s} {'dofs':>8s} {'time s':>7s} {'true err':>9s}")
+    for name, slab in ORDER_CASES:
+        for r in (0.7, 1.0, 1.5, 2.0):
+            for k in (3, 4, 5, 6, 7):
+                meshes.clear_cache()
+                t0 = time.perf_counter()
+                sol = solve_once(slab, FORCE, k, r, family="hp")
+                dt = time.perf_counter() - t0
+                x = dense_floor_x(slab, sol, order=k, uniform=4001)
+                ref = series.floor_stress(slab, FORCE, x)
+                err = np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref))
+                print(f"{name:34s} {r:5.2f} {k:5d} {sol.info['n_dofs']:8d} {dt:7.2f} {err:9.2e}", flush=True)
 
 
 def main(argv=None):
@@ -198,6 +230,7 @@ def main(argv=None):
     ap.add_argument("--ref-resolution", type=float, default=3.0, help="P4 reference resolution (walled slabs)")
     ap.add_argument("--no-default", action="store_true", help="skip the default-solve table")
     ap.add_argument("--no-ngsolve", action="store_true", help="skip the side-by-side with NGSolve")
+    ap.add_argument("--no-orders", action="store_true", help="skip the per-order table")
     args = ap.parse_args(argv)
     rtols = [float(t) for t in (args.rtols or ("1e-2,1e-3" if args.quick else "1e-2,1e-3,1e-4,1e-5")).split(",")
              if t != "none"]
@@ -211,6 +244,10 @@ def main(argv=None):
     with results.record("fe_knob", argv):
         print(f"force {FORCE.magnitude:g} at {FORCE.angle:g} deg; true error = max over the dense floor "
               f"(see the docstring) / peak; times: wall clock, mesh cache emptied per case")
+        if not args.no_ngsolve:
+            ngsolve_side_by_side()
+        if not args.no_orders:
+            orders_table()
         refs = {}
         if not args.no_default:
             print("\n== the default solve: solve(slab, force) ==")
@@ -226,7 +263,7 @@ def main(argv=None):
         print("\n== the knob: solve(slab, force, rtol=rtol) ==")
         print(f"{'case':44s} {'rtol':>7s} {'estimate':>9s} {'true err':>9s} {'est/true':>8s} {'met':>4s} "
               f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'time s':>7s}")
-        ratios, worst = [], []
+        ratios, worst, tol_rows = [], [], {}
         for name, slab in cases:
             ref = refs.get(name) or Reference(slab, args.ref_resolution)
             for rtol in rtols:
@@ -242,8 +279,7 @@ def main(argv=None):
                 print(f"{name:44s} {rtol:7.0e} {sol.error_estimate:9.2e} {true:9.2e} {ratio:8.2f} "
                       f"{'yes' if sol.info['rtol_met'] else 'NO':>4s} {len(sol.info['levels']):6d} "
                       f"{sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f}", flush=True)
-        if not args.no_ngsolve:
-            ngsolve_side_by_side()
+                tol_rows.setdefault(name, []).append((rtol, dt))
         r = np.array(ratios)
         if len(r) == 0:
             return
@@ -254,6 +290,9 @@ def main(argv=None):
         w = w[np.isfinite(w)]
         if len(w):
             print(f"true error / rtol where rtol was met: max {w.max():.2f}")
+        loose = [rows for rows in tol_rows.values() if len(rows) > 1]
+        cheaper = sum(all(a[1] < b[1] for a, b in zip(rows[:-1], rows[1:])) for rows in loose)
+        print(f"cases whose time grows strictly with each tighter rtol: {cheaper} of {len(loose)}")
 
 
 if __name__ == "__main__":

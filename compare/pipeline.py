@@ -284,7 +284,7 @@ class ContinuumPlan:
     def __post_init__(self):
         checks.choice("continuum method", self.method, METHODS)
         if self.order is not None:
-            object.__setattr__(self, "order", checks.integer("order", self.order, low=1, high=4))
+            object.__setattr__(self, "order", checks.integer("order", self.order, low=1, high=6))
         if self.rtol is not None:
             object.__setattr__(self, "rtol", checks.real("rtol", self.rtol, low=0.0, high=1.0, low_open=True,
                                                          high_open=True))

@@ -17,35 +17,48 @@ consecutive floor nodes of the meshes compared, its ends and ``2 order + 1`` int
 the sampled maximum is the maximum of the piecewise polynomials to a fraction of a percent.
 
 *The estimate: measured one order up.*  Each level ``(order k, resolution r)`` is checked
-against the same slab solved at order ``k + 1`` on the same mesh (:func:`companion`; P4, the
-highest order there is, against P4 at ``2 r``): the estimate is the maximum difference of the
-two floor stresses on the dense points, relative to the peak.  The check is much more accurate
-than the level (P4 against P3, measured against the series: 7-40 times smaller errors from
-resolution 0.34 on, 1-20 times at 0.15), so the estimate is the level's true error within the
-check's error, and stays within a factor 2 on pre-asymptotic coarse meshes, where a
-three-level Richardson estimate with its observed order was off by factors 0.3 to 30.  The returned solution is the level
-itself (order ``k``), the check only measures it.
+against the same slab solved at order ``k + 1`` on the same mesh (:func:`companion`): the
+estimate is the maximum difference of the two floor stresses on the dense points, relative to
+the peak.  Where the check is much more accurate than the level it is the level's true error
+within the check's error (``benchmarks/fe_knob.py`` prints estimate / true error for every
+case of its matrix).  The returned solution is the level itself (order ``k``); the check only
+measures it.
 
-*Refinement.*  While the estimate exceeds ``rtol`` the resolution is raised by the factor
-``1.15 (estimate / rtol)**(1/p)`` (between :data:`RATIO` and 4), with ``p`` the order
-*observed* between the last two levels (``estimate ~ r**-p``; the nominal :data:`ORDER` for
-the first step).  Each level is recorded in ``sol.info["levels"]``: resolution, unknowns,
-seconds, estimate, the check's order/resolution/unknowns/seconds and, from the second level
-on, the observed order.
+*The mesh: hp.*  An ``rtol`` solve of order 3 or more (unless the material's response fan is
+narrower than :data:`HP_FAN_WIDTH`) uses the ``"hp"`` mesh family of
+:mod:`continuum.resolution`: large elements away from the load, sizes proportional to the
+distance from the load and from every wall corner down to a tiny ``h_min`` (a geometric mesh),
+on which the error falls exponentially with the order.  Orders 1 and 2 use the per-order
+``"graded"`` family of the default solve.
 
-*Order and start.*  Without ``order``, :func:`auto_order` picks the element order for
-``rtol``, and the first level's resolution is the one the error model ``ERROR_AT_1[order] *
-r**-ORDER[order]`` predicts to meet ``rtol``, but not below :data:`MIN_RESOLUTION`, so that a
-loose tolerance starts on a coarser mesh than a tight one.
+*The error model* (:func:`predicted_error`: the one model of the solver's error, also used by
+``slab.plan.choose_order``): on the hp family ``e(k, r) = HP_ERROR_AT_1[k] (w r)**-k``, with
+``w`` the material's :func:`fan_factor` (1 unless its response fan is narrow); on the graded
+family ``ERROR_AT_1[k] r**-ORDER[k]``.  The constants are rounded up from the worst case of
+``benchmarks/fe_knob.py``'s matrix, so that a level predicted to meet ``rtol`` usually does.
+
+*Levels.*  Without ``order`` the first level is the pair of an order of :func:`knob_orders`
+(:data:`KNOB_ORDERS`; P3 alone for a fan narrower than :data:`HP_FAN_WIDTH`) and a resolution predicted to meet ``rtol`` with the fewest unknowns solved (the level and
+its check, :func:`plan_level`).  While the estimate exceeds ``rtol`` the model is recalibrated
+by it (``e -> e * estimate / predicted``) and the next level is again the cheapest predicted to
+meet ``rtol``: a higher order on the same mesh (p-refinement: when it is the last check's
+order, that solve is reused and only its own check is new) or a finer mesh (h-refinement by a
+factor between :data:`RATIO` and 4).  With ``order`` given only the mesh is refined.  P4 is not
+a level of the automatic choice: P4 and P5 differ too little on one mesh for P5 to measure P4
+(measured ratios of their errors 1.6 to 3), so P4 only checks P3.
+
+Each level is recorded in ``sol.info["levels"]``: order, resolution, unknowns, seconds,
+estimate, the check's order/resolution/unknowns/seconds and, from the second level at the same
+order on, the order observed in the resolution (``estimate ~ r**-p``).
 
 *Progress.*  Each level is logged (``logging.getLogger("continuum.accuracy")``, level INFO):
 the ``slab`` command prints these lines on stderr (unless ``--quiet``).
 
 Work budget: no level, and no check, is solved with more than ``max_dofs`` displacement
-unknowns (predicted from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond :data:`MAX_LEVELS`
-levels or :data:`MAX_RESOLUTION`.  When the budget stops the refinement first, the best
-(finest) solution is returned with a :class:`ToleranceNotReachedWarning` stating the estimate
-reached.
+unknowns (predicted from the mesh before assembling, default :data:`MAX_DOFS`), nor beyond
+:data:`MAX_LEVELS` levels or :data:`MAX_RESOLUTION`.  When the budget stops the refinement
+first, the best (finest) solution is returned with a :class:`ToleranceNotReachedWarning`
+stating the estimate reached.
 """
 
 from __future__ import annotations
@@ -57,33 +70,50 @@ import warnings
 import numpy as np
 
 from core.diagnostics import AccuracyWarning
-from meshes import MeshSpec, slab_mesh
+from meshes import MeshSizeError, MeshSpec, slab_mesh
 
-from .resolution import mesh_spec
+from . import budget
+from .fem import MAX_SOLVE_ORDER
+from .resolution import characteristic_roots, mesh_spec
 from .single import solve_once
 
 log = logging.getLogger(__name__)
 
-#: nominal asymptotic order of the floor-stress error in the resolution (uniform scaling); it
-#: only predicts the starting mesh: the estimate uses the order observed on the levels
-ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
-#: error at resolution 1 relative to the peak, roughly (sets the starting resolution)
+#: the graded family (orders 1, 2 of an rtol solve; the default solve): the floor-stress error
+#: at resolution 1 relative to the peak, roughly, and its nominal order in the resolution
 ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 2e-5}
-#: the order chosen when only ``rtol`` is given, by the tightest rtol it serves (see auto_order)
-AUTO_ORDERS = ((3e-5, 3), (0.0, 4))
+ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
+#: the hp family (orders 3 to 6): the error at resolution 1 relative to the peak, the worst over
+#: the wide-fan materials of benchmarks/fe_knob.py rounded up; it falls as ``(w r)**-order``
+HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 2e-4, 6: 2e-5}
+#: the orders an rtol solve without ``order`` chooses from (P4 only checks P3: see the docstring)
+KNOB_ORDERS = (3, 5, 6)
+#: a Cosserat rtol solve (graded family) takes P4 below this rtol, P3 above (:func:`auto_order`)
+AUTO_ORDER_P4_BELOW = 3e-5
+#: the narrowest fan (``min |Im p|``) the hp family serves: measured, K1/K2 = 0.1 (0.35) is served
+#: with estimate / true error 0.67-1.18, K1/K2 = 0.01 (0.11) is not (P7 on the hp mesh does not
+#: resolve its fan much better than P6: estimate / true down to 0.31); narrower fans get the
+#: graded family at P3, checked by P4
+HP_FAN_WIDTH = 0.2
+#: the fan width (``min |Im p|``, :func:`continuum.resolution.characteristic_roots`) from which
+#: on the response fan no longer slows the hp family, and the power of the width ratio in
+#: :func:`fan_factor` (measured: K1/K2 = 0.01, width 0.11, needs about twice the resolution of
+#: K1/K2 = 0.1, width 0.35, for the same error)
+FAN_REFERENCE, FAN_POWER = 0.35, 0.6
 #: the order of a solve given neither ``order`` nor ``rtol`` (at resolution 1: within 1e-3 of the peak
 #: for every material of benchmarks/fe_knob.py, where P2 is not for anisotropic lattices)
 DEFAULT_ORDER = 3
-#: the default order of an rtol solve of intermediate tolerance (kept for callers of the name)
-AUTO_ORDER = 3
-#: smallest resolution step between levels
+#: :func:`work` counts the unknowns on the mesh below this many predicted ones; above, it takes
+#: the prediction times HP_UNDERCOUNT (the prediction's measured undercount on hp meshes: 2.2-3.3)
+COUNT_BELOW, HP_UNDERCOUNT = 100_000, 3.0
+#: smallest resolution step between levels of one order
 RATIO = 1.5
-#: lowest order a refinement step assumes (a smaller observed one would make a giant step)
-P_MIN = 0.5
 #: most levels of one rtol solve
 MAX_LEVELS = 8
-#: coarsest starting level per order
+#: coarsest level per order on the graded family, and on the hp family (below it the error no
+#: longer falls monotonically with the order)
 MIN_RESOLUTION = {1: 0.25, 2: 0.15, 3: 0.15, 4: 0.25}
+HP_MIN_RESOLUTION = 0.7
 #: resolution beyond which the solver stops refining (memory / time)
 MAX_RESOLUTION = 64.0
 #: points of the uniform grid added to the dense floor sampling
@@ -100,15 +130,6 @@ class ToleranceNotReachedWarning(AccuracyWarning, RuntimeWarning):
     """``solve(..., rtol=...)`` stopped refining (at ``max_dofs``, :data:`MAX_LEVELS` or
     :data:`MAX_RESOLUTION`) before its error estimate met ``rtol``; the message states the
     estimate reached, which is also ``sol.error_estimate``."""
-
-
-def auto_order(rtol: float) -> int:
-    """The element order an ``rtol`` solve uses when none is given (the cheapest measured by
-    ``benchmarks/fe_knob.py``: P2 down to 3e-3, P3 down to 3e-5, P4 below)."""
-    for tightest, k in AUTO_ORDERS:
-        if rtol >= tightest:
-            return k
-    return AUTO_ORDERS[-1][1]  # pragma: no cover - the last entry serves every rtol
 
 
 def wall_margin(slab) -> float:
@@ -162,14 +183,126 @@ def norm_info(slab, n_points: int) -> dict:
             "x_max": float(x_max(slab)), "wall_margin": float(wall_margin(slab)), "n_points": int(n_points)}
 
 
-def predicted_dofs(slab, order, resolution, knobs) -> int:
-    """Displacement unknowns of the mesh at ``resolution`` (meshed, and so cached, not assembled).
+def fan_width(slab) -> float:
+    """The relative width of the material's response fan, ``min |Im p|`` (1: isotropic)."""
+    if slab.material.one_sided:
+        return 1.0
+    return float(np.min(np.abs(characteristic_roots(slab.material.matrix).imag)))
+
+
+def auto_order(rtol: float) -> int:
+    """The order of an rtol solve of a Cosserat slab (graded family only: P3, P4 below 3e-5);
+    the classical slab chooses its order per level (:func:`plan_level`)."""
+    return 3 if rtol >= AUTO_ORDER_P4_BELOW else 4
+
+
+def _microrotation(slab) -> bool:
+    return getattr(slab.material, "mu_c", None) is not None
+
+
+def family(slab, order: int) -> str:
+    """The mesh family of an rtol level of ``order``: ``"hp"`` from order 3 on unless the
+    material's fan is narrower than :data:`HP_FAN_WIDTH` (then from order 5 on: the graded
+    family's sizes are made for orders up to 4), else ``"graded"`` (always for a Cosserat slab)."""
+    if _microrotation(slab):  # the hp family is measured for the classical slab only
+        return "graded"
+    return "hp" if order >= 5 or (order >= 3 and fan_width(slab) >= HP_FAN_WIDTH) else "graded"
+
+
+def knob_orders(slab) -> tuple:
+    """The orders an rtol solve without ``order`` chooses from: :data:`KNOB_ORDERS` on the hp
+    family, P3 alone (checked by P4) on the graded one (narrow fans)."""
+    return KNOB_ORDERS if family(slab, 3) == "hp" else (3,)
+
+
+def fan_factor(slab) -> float:
+    """``w`` of the error model: ``min(1, (min |Im p| / FAN_REFERENCE)**FAN_POWER)``."""
+    return float(min(1.0, (max(fan_width(slab), 1e-6) / FAN_REFERENCE) ** FAN_POWER))
+
+
+def predicted_error(slab, order: int, resolution: float) -> float:
+    """The error model: the floor-stress error (relative to the peak) of an rtol level of
+    ``order`` at ``resolution`` on its family's mesh (see the module docstring)."""
+    if family(slab, order) == "hp":
+        return HP_ERROR_AT_1[order] * (fan_factor(slab) * resolution) ** -float(order)
+    return ERROR_AT_1[order] * resolution ** -ORDER[order]
+
+
+def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
+    """The resolution at which ``scale * predicted_error(slab, order, r)`` is ``error``."""
+    if family(slab, order) == "hp":
+        return (scale * HP_ERROR_AT_1[order] / error) ** (1.0 / order) / fan_factor(slab)
+    return (scale * ERROR_AT_1[order] / error) ** (1.0 / ORDER[order])
+
+
+def min_resolution(slab, order: int) -> float:
+    return HP_MIN_RESOLUTION if family(slab, order) == "hp" else MIN_RESOLUTION[order]
+
+
+def _spec(slab, order, resolution, grading=None):
+    return mesh_spec(slab, resolution, None, None, grading, order=order, family=family(slab, order))
+
+
+def work(slab, order: int, resolution: float, count: bool = False) -> float:
+    """Unknowns of a level of ``order`` at ``resolution`` on its family's mesh, predicted by
+    :func:`continuum.budget.predict` (nothing meshed; times :data:`HP_UNDERCOUNT` on the hp
+    family) or, with ``count`` on an hp mesh of fewer than :data:`COUNT_BELOW` predicted
+    unknowns, counted on the mesh (cached, and the same mesh for every order at a resolution)."""
+    try:
+        spec = _spec(slab, order, resolution)
+    except MeshSizeError:
+        return float("inf")
+    predicted = budget.predict(spec, order)["dofs"]
+    if family(slab, order) != "hp":
+        return predicted
+    if count and predicted <= COUNT_BELOW:
+        return float(_dofs(slab_mesh(spec), order))
+    return predicted * HP_UNDERCOUNT
+
+
+def plan_level(slab, rtol, orders, scale=1.0, after=None):
+    """The cheapest next level ``(order, resolution)`` predicted to meet ``rtol``.
+
+    ``orders``: the orders allowed; ``scale``: the model's calibration (estimate / predicted
+    of the last level); ``after``: the last level ``(order, resolution, check order)``, or None
+    for the first.  After a level, the next one has an order at least as high and, at the same
+    order, a resolution at least :data:`RATIO` times finer; its cost is the unknowns of the
+    new solves (a level whose order is the last check's, on the same mesh, reuses that solve).
+    The costs are predicted for every candidate and counted on the meshes of those within a
+    factor 2 of the cheapest prediction.  Returns ``(order, resolution)``."""
+    candidates = []
+    for k in orders:
+        if after is not None and k < after[0]:
+            continue
+        r = max(resolution_for(slab, k, rtol, scale), min_resolution(slab, k))
+        if after is not None:
+            k0, r0, _ = after
+            r = max(r, r0 * (RATIO if k == k0 else 1.0))
+            if k != k0 and r < r0 * RATIO:
+                r = r0  # a higher order on the same mesh: no new mesh for a small gain
+        r = min(r, MAX_RESOLUTION)
+        reuse = after is not None and k == after[2] and r == after[1]
+
+        def cost(count, k=k, r=r, reuse=reuse):
+            return (0.0 if reuse else work(slab, k, r, count)) + work(slab, k + 1, r, count)
+
+        candidates.append((k, r, cost))
+    predicted = [c(False) for _, _, c in candidates]
+    least = min(predicted)
+    counted = [c(True) if p <= 2.0 * least else np.inf for (_, _, c), p in zip(candidates, predicted)]
+    i = int(np.argmin(counted))
+    return candidates[i][0], candidates[i][1]
+
+
+def predicted_dofs(slab, order, resolution, knobs, mesh_order=None) -> int:
+    """Displacement unknowns of order ``order`` on the mesh of a level of ``mesh_order``
+    (default ``order``) at ``resolution`` (meshed, and so cached, not assembled).
 
     A planar triangulation with V nodes and F triangles has E = V + F - 1 edges, so a Pk
     displacement has ``2 (V + (k-1) E + F (k-1)(k-2)/2)`` unknowns (the pressure of a mixed
     formulation adds less than a third more).
     """
-    spec = mesh_spec(slab, resolution, None, None, knobs.get("grading"), order=order)
+    spec = _spec(slab, order if mesh_order is None else mesh_order, resolution, knobs.get("grading"))
     return _dofs(slab_mesh(spec), order)
 
 
@@ -179,102 +312,114 @@ def _dofs(mesh, k) -> int:
     return int(2 * (V + (k - 1) * E + F * (k - 1) * (k - 2) // 2))
 
 
-def companion(order, resolution, spec_of):
-    """How the error of a level ``(order, resolution)`` is measured: a much more accurate solve
-    of the same slab, ``(order + 1, the same mesh)`` for orders 1-3 (the largest order there is,
-    4, has no higher one: ``(4, twice the resolution)``).  ``spec_of(resolution)``: the level's
-    mesh knobs ``(h_min, h_max, grading)``.  Returns ``(order, resolution, knobs)``."""
-    if order < 4:
-        h_min, h_max, grading = spec_of(resolution)
-        return order + 1, resolution, {"h_min": h_min, "h_max": h_max, "grading": grading}
-    return order, 2.0 * resolution, {}
+def companion(order, resolution, fam="hp"):
+    """How the error of a level ``(order, resolution)`` on the mesh family ``fam`` is measured:
+    the same slab at ``order + 1`` on the same mesh; on the graded family from order 4 on
+    (whose sizes are made for orders up to 4) at the same order on the mesh of twice the
+    resolution.  Returns ``(order, resolution, same mesh)``."""
+    if fam == "graded" and order >= 4:
+        return order, 2.0 * resolution, False
+    return order + 1, resolution, True
 
 
-def start_resolution(slab, order, rtol, resolution=None) -> float:
-    """The first level's resolution: ``resolution`` if given, else the one the error model
-    ``ERROR_AT_1[order] * r**-ORDER[order]`` predicts to meet ``rtol``, at least
-    ``MIN_RESOLUTION[order]``."""
-    if resolution is not None:
-        r0 = resolution
-    else:
-        r0 = (ERROR_AT_1[order] / rtol) ** (1.0 / ORDER[order])
-        r0 = max(r0, MIN_RESOLUTION[order])
-    return min(r0, MAX_RESOLUTION)
-
-
-def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS, once=solve_once, fields=2):
-    """Refine until the estimate meets ``rtol`` (module docstring).  ``once(slab, force, order,
-    resolution, **knobs)`` solves one level (default :func:`continuum.single.solve_once`; the
-    Cosserat slab passes its own, :func:`continuum.cosserat.solve_once`); ``fields``: scalar
-    Pk fields per node of that solve (2 displacement components, 3 with a rotation), for the
-    budget ``max_dofs`` on all of its unknowns."""
+def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX_DOFS, once=None, fields=2):
+    """The rtol solve (see the module docstring).  ``order``: None (the automatic choice among
+    :func:`knob_orders`) or fixed; ``resolution``: the first level's, or None (planned).
+    ``once(slab, force, order, resolution, **knobs)`` solves one level on the graded family
+    (default: :func:`continuum.single.solve_once` with the level's family; the Cosserat slab
+    passes its own, :func:`continuum.cosserat.solve_once`); ``fields``: scalar Pk fields per
+    node of that solve (2 displacement components, 3 with a rotation), for the budget
+    ``max_dofs`` on all of its unknowns."""
     t_start = time.perf_counter()
-    r = start_resolution(slab, order, rtol, resolution)
+    orders = knob_orders(slab) if order is None else (int(order),)
+    if max(orders) + 1 > MAX_SOLVE_ORDER:  # pragma: no cover - the orders are checked by solve
+        raise ValueError(f"order must be at most {MAX_SOLVE_ORDER - 1} with rtol")
     grading = knobs.get("grading")
+    knobs = {key: v for key, v in knobs.items() if key != "grading"}
 
-    def spec_of(res):
-        spec = mesh_spec(slab, res, None, None, grading, order=order)
-        return spec.h_min, spec.h_max, spec.grading
+    def check_of(k, res):
+        """``(order, resolution, knobs)`` of the check of the level ``(k, res)``."""
+        kc, rc, same = companion(k, res, family(slab, k))
+        if not same:
+            return kc, rc, {"grading": grading}
+        spec = _spec(slab, k, res, grading)  # the level's own mesh (the graded sizes depend on the order)
+        return kc, rc, {"h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading}
 
-    def companion_dofs(res):
-        k, rc, kn = companion(order, res, spec_of)
-        spec = mesh_spec(slab, rc, kn.get("h_min"), kn.get("h_max"), kn.get("grading", grading), order=k)
-        return _dofs(slab_mesh(spec), k) * fields // 2
+    def solve_level(k, res, sizes=None):
+        sizes = {"grading": grading} if sizes is None else sizes
+        if once is not None:
+            return once(slab, force, k, res, **sizes, **knobs)
+        return solve_once(slab, force, k, res, family=family(slab, k), **sizes, **knobs)
+
+    def check_dofs(k, res):
+        kc, rc, same = companion(k, res, family(slab, k))
+        n = predicted_dofs(slab, kc, rc, {"grading": grading}, mesh_order=k if same else kc)
+        return n * fields // 2
 
     # elements grow about as r**2 (spec.estimated_elements is an upper-ish count), and a Pk
     # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses
     # meshes beyond its element limit, and gmsh would take minutes on them)
-    kc, rc1, _ = companion(order, 1.0, spec_of)
-    per_r2 = mesh_spec(slab, rc1, None, None, grading, order=kc).estimated_elements()
-    r_cap = np.sqrt(min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2)
+    def r_cap(k):
+        kc, rc, _ = companion(k, 1.0, family(slab, k))
+        per_r2 = _spec(slab, k, rc, grading).estimated_elements()
+        return float(np.sqrt(min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2))
 
-    def within_budget(res):
-        """The largest resolution <= res whose level and companion fit in max_dofs."""
-        res = min(res, r_cap)
-        for _ in range(8):
-            n = companion_dofs(res)
-            if n <= max_dofs:
-                return res
-            res *= 0.95 * np.sqrt(max_dofs / n)
-        return res
+    def within_budget(k, res):
+        """``(order, resolution)``: the largest resolution <= res whose level and check fit in
+        max_dofs, at order ``k`` or, where even its coarsest mesh does not fit (the hp mesh's
+        rings and corners do not coarsen), at the next lower allowed order."""
+        for kk in [k] + sorted((o for o in orders if o < k), reverse=True):
+            rr = min(res, r_cap(kk))
+            for _ in range(8):
+                n = check_dofs(kk, rr)
+                if n <= max_dofs:
+                    return kk, rr
+                rr *= 0.95 * np.sqrt(max_dofs / n)
+        return kk, rr
 
+    if resolution is not None:
+        k, r = orders[0], float(resolution)
+    else:
+        k, r = plan_level(slab, rtol, orders)
     levels, budget_hit, est, p = [], False, np.inf, np.nan
-    r_ok = within_budget(r)
-    if r_ok < r:
-        budget_hit, r = True, r_ok
+    k_ok, r_ok = within_budget(k, r)
+    if (k_ok, r_ok) != (k, r):
+        budget_hit, k, r = True, k_ok, r_ok
+    sol, reused = solve_level(k, r), False
     while True:
-        sol = once(slab, force, order, r, **knobs)
-        k, rc, kn = companion(order, r, spec_of)
-        ref = once(slab, force, k, rc, **{**knobs, **kn})
-        x = dense_floor_x(slab, sol, ref, order=k)
+        kc, rc, sizes = check_of(k, r)
+        ref = solve_level(kc, rc, sizes)
+        x = dense_floor_x(slab, sol, ref, order=kc)
         s_ref = ref.floor_stress(x)
         est = float(np.max(np.abs(sol.floor_stress(x) - s_ref)) / np.max(np.abs(s_ref)))
-        lv = {"resolution": float(r), "n_dofs": int(sol.info["n_dofs"]), "seconds": sol.info["timings"]["total"],
-              "error_estimate": est, "estimator": {"order": k, "resolution": float(rc),
-                                                   "n_dofs": int(ref.info["n_dofs"]),
-                                                   "seconds": ref.info["timings"]["total"]},
-              "n_points": int(len(x))}
-        if levels:  # the order observed between this level and the last
+        lv = {"order": int(k), "resolution": float(r), "n_dofs": int(sol.info["n_dofs"]),
+              "seconds": 0.0 if reused else sol.info["timings"]["total"], "reused_check": reused,
+              "error_estimate": est,
+              "estimator": {"order": int(kc), "resolution": float(rc), "n_dofs": int(ref.info["n_dofs"]),
+                            "seconds": ref.info["timings"]["total"]},
+              "n_points": int(len(x)), "mesh_family": family(slab, k)}
+        p = np.nan
+        if levels and levels[-1]["order"] == k:  # the order observed in the resolution
             p = float(np.log(levels[-1]["error_estimate"] / est) / np.log(r / levels[-1]["resolution"]))
             lv["observed_order"] = p
         levels.append(lv)
-        log.info("rtol %g, P%d level %d: resolution %.3g, %d unknowns, estimate %.2e%s (P%d check: %d unknowns), "
-                 "%.2f s", rtol, order, len(levels), r, lv["n_dofs"], est,
-                 "" if np.isnan(p) else f", observed order {p:.2f}", k, lv["estimator"]["n_dofs"],
+        log.info("rtol %g, level %d: P%d, resolution %.3g, %d unknowns, estimate %.2e%s (P%d check: %d unknowns), "
+                 "%.2f s", rtol, len(levels), k, r, lv["n_dofs"], est,
+                 "" if np.isnan(p) else f", observed order {p:.2f}", kc, lv["estimator"]["n_dofs"],
                  lv["seconds"] + lv["estimator"]["seconds"])
         if est <= rtol or budget_hit or len(levels) >= MAX_LEVELS or r >= MAX_RESOLUTION:
             break
-        # the step: the observed order once there are two levels (at least P_MIN), else the
-        # nominal one, with a margin; between RATIO and 4
-        q = ORDER[order] if np.isnan(p) else max(p, P_MIN)
-        factor = min(4.0, max(RATIO, 1.15 * (est / rtol) ** (1.0 / q)))
-        r_want = min(MAX_RESOLUTION, r * factor)
-        r_next = within_budget(r_want)
-        if r_next < r * 1.2:  # no meaningfully finer level fits: stop here
+        scale = max(est / predicted_error(slab, k, r), 1e-3)
+        k_want, r_want = plan_level(slab, rtol, orders, scale, after=(k, r, kc))
+        k_next, r_next = within_budget(k_want, r_want)
+        if k_next < k or (k_next == k and r_next < r * 1.2):  # no better level fits: stop here
             budget_hit = True
             break
-        budget_hit = r_next < r_want
-        r = r_next
+        budget_hit = (k_next, r_next) != (k_want, r_want)
+        # p-refinement onto the check's own solve (the hp family: one mesh for every order)
+        reused = k_next == kc and r_next == rc and family(slab, k_next) == "hp"
+        sol = ref if reused else solve_level(k_next, r_next)
+        k, r = k_next, r_next
     if est > rtol:
         why = (f"the work budget max_dofs={max_dofs}" if budget_hit else
                f"{len(levels)} levels" if len(levels) >= MAX_LEVELS else f"the resolution limit {MAX_RESOLUTION:g}")
@@ -282,8 +427,8 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
                       f"at resolution {r:.3g} ({sol.info['n_dofs']} unknowns); returning that solution",
                       ToleranceNotReachedWarning, stacklevel=3)
     total = time.perf_counter() - t_start
-    log.info("rtol %g, P%d: %s after %d levels, estimate %.2e, %d unknowns, %.2f s in all", rtol, order,
-             "met" if est <= rtol else "NOT met", len(levels), est, sol.info["n_dofs"], total)
+    log.info("rtol %g: %s after %d levels, P%d, estimate %.2e, %d unknowns, %.2f s in all", rtol,
+             "met" if est <= rtol else "NOT met", len(levels), k, est, sol.info["n_dofs"], total)
     sol.error_estimate = est
     sol.info["levels"] = levels
     sol.info["rtol"] = rtol

@@ -41,8 +41,12 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import (Basis, BilinearForm, ElementTriMini, ElementTriP1, ElementTriP2, ElementTriP3, ElementTriP4,
                    ElementVector, FacetBasis, LinearForm, MeshTri, asm)
+from skfem.element.element_h1 import ElementH1
 
 from core import linsolve
+
+from . import assembly
+from .elements import MAX_ORDER, ElementTriPk, reference_integrals
 
 FORMULATIONS = ("auto", "displacement", "mixed")
 #: ``formulation="auto"`` goes mixed above this ratio of ``kappa`` to ``min(lam_s, C66)``
@@ -132,6 +136,7 @@ class Region:
     A: sp.csr_matrix | None = None
     B: sp.csr_matrix | None = None  # (n_p kept, n_u)
     M: sp.csr_matrix | None = None  # pressure mass / kappa
+    condensed: object = None  # continuum.assembly.Condensed of a condensed displacement region
 
 
 @dataclass
@@ -206,8 +211,13 @@ def scalar_facet_dofs(basis_s: Basis, facets: np.ndarray) -> np.ndarray:
 
 
 #: displacement element and, for the mixed formulation, the pressure element of each order
-_SCALAR = {1: ElementTriP1, 2: ElementTriP2, 3: ElementTriP3, 4: ElementTriP4}
-ORDERS = (1, 2, 3, 4)
+#: (scikit-fem's own up to P4, :class:`continuum.elements.ElementTriPk` above: the same family)
+_SCALAR = {1: ElementTriP1, 2: ElementTriP2, 3: ElementTriP3, 4: ElementTriP4,
+           **{k: (lambda k=k: ElementTriPk(k)) for k in range(5, MAX_ORDER + 1)}}
+#: the element orders a solve accepts (an error estimate one order up uses MAX_ORDER - 1 at most)
+ORDERS = (1, 2, 3, 4, 5, 6)
+#: the highest order a solve is made at (its checks one order up: 7)
+MAX_SOLVE_ORDER = 7
 
 
 def displacement_element(order: int, mixed: bool):
@@ -222,7 +232,7 @@ def pressure_element(order: int):
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "auto",
-                       solver: str = "auto") -> FEResult:
+                       solver: str = "auto", condense=None) -> FEResult:
     """Assemble the system for ``slab`` under ``force`` on ``mesh`` and solve it.
 
     Parameters
@@ -231,10 +241,16 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     force : continuum.PointForce
     mesh : meshes.SlabMesh
         Must have been made for this slab (same width, height and substrate depth).
-    order : {1, 2, 3, 4}
+    order : int
+        1 to :data:`MAX_SOLVE_ORDER`.
     formulation : {"auto", "displacement", "mixed"}
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
         See :mod:`core.linsolve` (``use="fe"``).
+    condense : bool, optional
+        Condense the element-interior dofs out before the global solve
+        (:class:`continuum.assembly.Condensed`; the same solution to round-off, a smaller
+        system).  Default: for the displacement formulation from order 3 on (the mixed
+        formulation is not condensed).
 
     Returns
     -------
@@ -255,23 +271,39 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     skmesh = MeshTri(np.ascontiguousarray(mesh.points.T), np.ascontiguousarray(mesh.triangles.T))
     e_s = displacement_element(order, mixed)
     e_u = ElementVector(e_s)
-    # affine triangles: gradients of Pk are P(k-1), so 2(k-1) integrates the stiffness and the
-    # pressure terms exactly (the MINI bubble is cubic: 4)
-    basis_u = Basis(skmesh, e_u, intorder=4 if order == 1 and mixed else max(2, 2 * (order - 1)))
+    # the matrices are assembled from reference integrals (continuum.assembly, exact on affine
+    # triangles): the bases need no quadrature of their own, one point keeps them cheap
+    basis_u = Basis(skmesh, e_u, intorder=1)
     basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
+    dofs_s = basis_s.element_dofs
 
     regions = []
     offset = n_u
+    # the element-interior dofs of a displacement formulation are condensed out element by
+    # element (continuum.assembly.Condensed): the global system keeps the vertex and edge dofs
+    condense = (not mixed and order >= 3) if condense is None else bool(condense and not mixed and order >= 3)
     for k, ((name, mat), mx) in enumerate(zip(materials, mixed_any)):
         elements = np.flatnonzero(mesh.region == k)
         reg = Region(name, elements, split(mat.matrix, mx))
-        bu = basis_u if len(materials) == 1 else Basis(skmesh, e_u, elements=elements, quadrature=basis_u.quadrature)
-        reg.A = asm(_elastic_form(reg.split.C_r), bu).tocsr()
+        sub = None if len(materials) == 1 else elements
+        if condense:
+            Ke = assembly.elastic_elements(skmesh, e_s, reg.split.C_r, elements=sub)
+            gd = assembly.vector_dofs(dofs_s, sub)
+            fe = None
+            if k == 0 and slab.gravity > 0:  # the slab's weight (a substrate is weightless)
+                _, J = assembly.affine(skmesh, sub)
+                fe = np.zeros(gd.shape)
+                fe[:, 1::2] = -slab.gravity * J[:, None] * reference_integrals(e_s)["m"][None, :]
+            reg.condensed = assembly.Condensed(Ke, gd, fe, 3 * order)
+            reg.A = reg.condensed.matrix(n_u)
+        else:
+            reg.A = assembly.elastic_matrix(skmesh, e_s, dofs_s, reg.split.C_r, n_u, elements=sub)
         if reg.split.mixed:
-            bp = Basis(skmesh, pressure_element(order), elements=elements, quadrature=bu.quadrature)
-            B = asm(_coupling_form(reg.split.m), bu, bp).tocsr()
-            M = asm(_mass, bp).tocsr()
+            e_p = pressure_element(order)
+            bp = Basis(skmesh, e_p, elements=elements, quadrature=basis_u.quadrature)
+            B, M = assembly.coupling_matrices(skmesh, e_s, dofs_s, e_p, bp.dofs.element_dofs, reg.split.m, n_u,
+                                              bp.N, elements=elements)
             keep = np.flatnonzero(M.diagonal() > 0)
             reg.basis_p, reg.p_dofs = bp, keep
             reg.B = B[keep]
@@ -300,10 +332,17 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     indefinite = any(reg.split.mixed for reg in regions)
 
     # loads (point force, gravity on the slab)
-    F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None if len(materials) == 1 else regions[0].elements, n)
+    if condense:  # the point force at its node, the weight condensed onto the element boundaries
+        F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None, n, gravity=False)
+        F_slab += regions[0].condensed.load(n)
+        interior = np.concatenate([reg.condensed.interior for reg in regions])
+    else:
+        F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None if len(materials) == 1
+                           else regions[0].elements, n)
+        interior = np.zeros(0, dtype=np.int64)
     F = F_slab
     fixed, pinned = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
-    free = np.setdiff1d(np.arange(n), fixed)
+    free = np.setdiff1d(np.arange(n), np.union1d(fixed, interior))
     slab_dofs = _region_dofs(basis_u, regions[0], skmesh)
     N = deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions)
     t1 = time.perf_counter()
@@ -314,6 +353,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     y = np.zeros(n)
     y[free] = ds.y
     x = N @ ds.a + y
+    if condense:  # the interior dofs from the boundary ones, element by element
+        for reg in regions:
+            reg.condensed.recover(x)
+            reg.condensed.recover(y)
     t2 = time.perf_counter()
 
     # the force on the slab from its supports, at every slab dof: the slab-region rows of
@@ -408,7 +451,9 @@ def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, s
     c[:, 2] /= max(slab.width, slab.height)  # the three columns of one size
     held = fixed[on_slab[fixed]]
     if len(held):
-        _, sv, Vt = np.linalg.svd(c[held], full_matrices=True)
+        # only V is wanted: the thin SVD (U of all the held dofs squared was a tenth of a
+        # second at 10^4 of them); full V when fewer rows than columns
+        _, sv, Vt = np.linalg.svd(c[held], full_matrices=len(held) < 3)
         rank = int(np.sum(sv > 1e-10 * max(sv.max(), 1.0)))
         V = Vt[rank:].T
     else:
@@ -467,10 +512,20 @@ def balance(R, support, force, slab, residual, scale=None) -> dict:
             "applied_force": [float(ax), float(az)]}
 
 
+def _vector_of_h1(e_u) -> bool:
+    """A two-component ``ElementVector`` of a scalar H1 element (the vectorised assembly's case)."""
+    return isinstance(e_u, ElementVector) and e_u.dim == 2 and isinstance(e_u.elem, ElementH1)
+
+
 def winkler_matrix(floor, skmesh, e_u, floor_facets) -> sp.csr_matrix:
     """``int (kn u_z v_z + kt u_x v_x) ds`` over the floor facets (the Winkler springs)."""
-    fb = FacetBasis(skmesh, e_u, facets=floor_facets)
     kn, kt = floor.kn, floor.kt
+    if _vector_of_h1(e_u):
+        # the scalar trace mass, on both components (vector dof 2 s + c: a Kronecker product)
+        dofs = Basis(skmesh, e_u.elem, intorder=1).element_dofs
+        M = assembly.EdgeTrace(skmesh, e_u.elem, dofs, floor_facets).mass(int(dofs.max()) + 1)
+        return sp.kron(M, sp.diags([kt, kn]), format="csr")
+    fb = FacetBasis(skmesh, e_u, facets=floor_facets)
 
     @BilinearForm
     def springs(u, v, w):
@@ -479,8 +534,9 @@ def winkler_matrix(floor, skmesh, e_u, floor_facets) -> sp.csr_matrix:
     return asm(springs, fb).tocsr()
 
 
-def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n) -> np.ndarray:
-    """The load vector (n,): the point force at the load node and gravity on the slab.
+def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity=True) -> np.ndarray:
+    """The load vector (n,): the point force at the load node and gravity on the slab
+    (``gravity=False``: the point force alone).
 
     ``slab_elements``: the slab's elements when the mesh also holds a substrate (taken
     weightless), ``None`` when it is all slab."""
@@ -488,10 +544,15 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n) -> np.n
     node = mesh.load_node
     F[basis_u.nodal_dofs[0, node]] += force.fx
     F[basis_u.nodal_dofs[1, node]] += force.fz
-    if slab.gravity > 0:
+    if not gravity:
+        return F
+    if slab.gravity > 0 and _vector_of_h1(e_u):
+        bs = Basis(skmesh, e_u.elem, intorder=1)
+        F[1:2 * bs.N:2] -= slab.gravity * assembly.load_vector(skmesh, e_u.elem, bs.element_dofs, bs.N,
+                                                               elements=slab_elements)
+    elif slab.gravity > 0:
         g = slab.gravity
-        b_slab = basis_u if slab_elements is None else Basis(skmesh, e_u, elements=slab_elements,
-                                                             quadrature=basis_u.quadrature)
+        b_slab = Basis(skmesh, e_u, elements=slab_elements, intorder=2 * e_u.maxdeg)
 
         @LinearForm
         def weight(v, w):

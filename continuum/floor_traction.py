@@ -14,12 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse.linalg as spla
-from skfem import BilinearForm, FacetBasis, asm
 
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
+from .assembly import EdgeTrace
 
 
 class FloorTrace:
@@ -37,19 +33,18 @@ class FloorTrace:
 
     def __init__(self, basis_s, floor_facets, dofs):
         self.basis_s, self.dofs = basis_s, np.asarray(dofs)
-        fb = FacetBasis(basis_s.mesh, basis_s.elem, facets=floor_facets)
-        self.M = asm(_mass, fb).tocsr()[self.dofs][:, self.dofs].tocsc()
+        self._edges = EdgeTrace(basis_s.mesh, basis_s.elem, basis_s.element_dofs, floor_facets)
+        self.M = self._edges.mass(basis_s.N)[self.dofs][:, self.dofs].tocsc()
 
     def recover(self, reactions: np.ndarray) -> np.ndarray:
         """Coefficients ``t`` (on :attr:`dofs`) with ``M t = reactions``."""
         return spla.splu(self.M).solve(np.asarray(reactions, dtype=np.float64))
 
-    def evaluate(self, coef: np.ndarray, x: np.ndarray, z: float = 0.0) -> np.ndarray:
-        """Value at ``(x, z)`` of the function with coefficients ``coef`` on :attr:`dofs`."""
+    def evaluate(self, coef: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Value at ``(x, 0)`` of the function with coefficients ``coef`` on :attr:`dofs`."""
         x = np.asarray(x, dtype=np.float64)
         full = np.zeros(self.basis_s.N)
         full[self.dofs] = coef
-        # a point on the floor lies in a floor triangle (or on its corner), where only the
-        # floor dofs' functions are non-zero on the floor edge
-        pts = np.vstack([x, np.full_like(x, z)])
-        return self.basis_s.probes(pts) @ full
+        # on a floor edge only the floor dofs' functions are non-zero: the trace of the triangle
+        # holding the edge, evaluated on it (no search of the whole mesh)
+        return self._edges.probes(x, self.basis_s.N) @ full

@@ -43,6 +43,16 @@ FAN_WIDTH = 0.6
 ONE_SIDED_FAN = 0.01
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load
 CORNER = 1.0
+#: the mesh families: ``"graded"`` (per-order sizes, the default solve) and ``"hp"`` (for high orders)
+FAMILIES = ("graded", "hp")
+#: the ``"hp"`` family at resolution 1, relative to h: large elements far from the load
+#: (``h_max``), sizes proportional to the distance from the load and from every wall corner
+#: (``grading``: a geometric mesh, whose layers reach ``h_min``, with about ``log(h_max/h_min)
+#: / grading`` rings), and a band along narrow fans of ``fan`` times their relative width at
+#: the load, widening by ``fan_growth`` times it per unit distance from the load (the fan widens
+#: with the depth).  With it the error falls exponentially in the order on one mesh
+#: (``benchmarks/fe_knob.py`` measures it per order)
+HP = {"h_min": 1e-5, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 1e-5, "fan_growth": 0.25}
 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
@@ -55,17 +65,31 @@ def characteristic_roots(C: np.ndarray) -> np.ndarray:
     return p
 
 
-def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2) -> MeshSpec:
-    """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated)."""
+def family_sizes(family: str, order: int) -> tuple[float, float, float, float, float]:
+    """``(h_min, h_max, grading, fan, corner)`` at resolution 1 (sizes relative to ``h``) of a
+    mesh family: ``"graded"`` (the per-order defaults :data:`H_MIN`, :data:`H_MAX`,
+    :data:`GRADING`) or ``"hp"`` (:data:`HP`, the same for every order)."""
+    if family == "hp":
+        return HP["h_min"], HP["h_max"], HP["grading"], HP["fan"], HP["corner"]
+    k = min(order, max(H_MIN))
+    return H_MIN[k], H_MAX[k], GRADING[k], FAN, CORNER * H_MIN[k]
+
+
+def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2,
+              family: str = "graded") -> MeshSpec:
+    """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated); ``family``
+    ``"graded"`` or ``"hp"`` (see the module docstring)."""
     resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
+    checks.choice("family", family, FAMILIES)
+    f_min, f_max, f_grading, f_fan, f_corner = family_sizes(family, order)
     given = (h_min, h_max)
     h = slab.height
     lo, hi = MESH_LENGTHS
-    h_max = H_MAX[order] * h / resolution if h_max is None else checks.real("h_max", h_max, low=lo, high=hi)
-    h_min = min(H_MIN[order] * h / resolution, h_max) if h_min is None else checks.real("h_min", h_min, low=lo,
-                                                                                          high=hi)
-    grading = GRADING[order] if grading is None else grading
-    fan_slope = fan_size = 0.0
+    h_max = f_max * h / resolution if h_max is None else checks.real("h_max", h_max, low=lo, high=hi)
+    h_min = min(f_min * h / resolution, h_max) if h_min is None else checks.real("h_min", h_min, low=lo,
+                                                                                  high=hi)
+    grading = f_grading if grading is None else grading
+    fan_slope = fan_size = fan_growth = 0.0
     if slab.material.one_sided:
         # where the horizontal family opens (a wedge below the load) the material is the
         # K1 = 0 lattice, hyperbolic: the force runs down the characteristics x = +-(h - z)/sqrt 3
@@ -77,13 +101,18 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
         k = int(np.argmin(p.imag))
         if slab.material.near_singular or abs(p[k].imag) < FAN_WIDTH:
             fan_slope = float(abs(p[k].real))
-            fan_size = float(min(h_max, max(h_min, FAN * abs(p[k].imag) * h / resolution)))
+            fan_size = float(min(h_max, max(h_min, f_fan * abs(p[k].imag) * h / resolution)))
+            if family == "hp":
+                # on the coarse hp mesh a band of one size misses the fan's widening with depth
+                # (measured: the error then jumps by factors up to 100 between resolutions)
+                fan_growth = min(grading, HP["fan_growth"] * abs(p[k].imag) / resolution)
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
     # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
-    corner = 0.0 if slab.walls == "roller" else min(h_max, CORNER * H_MIN[order] * h / resolution)
+    corner = 0.0 if slab.walls == "roller" else min(h_max, max(f_corner * h / resolution, 1e-9 * h))
     try:
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
-                        substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner)
+                        substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
+                        fan_growth=fan_growth)
     except MeshSizeError as err:
         # name the knob the user turned: the sizes came from resolution unless given
         knobs = [f"resolution={resolution:g}"] + [f"{k}={v:g}" for k, v in (("h_min", given[0]), ("h_max", given[1]))

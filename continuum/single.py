@@ -16,16 +16,18 @@ from .resolution import mesh_spec
 from .solution import ContinuumSolution
 
 
-def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, formulation="auto",
-               solver="auto", one_sided_options=None, max_dofs=None, max_memory=budget.MAX_MEMORY) -> ContinuumSolution:
+def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, family="graded",
+               formulation="auto", solver="auto", one_sided_options=None, max_dofs=None,
+               max_memory=budget.MAX_MEMORY) -> ContinuumSolution:
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
     (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material.
+    ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`).
     ``max_dofs``, ``max_memory``: the work budget, checked on the prediction of
     :func:`continuum.budget.predict` before meshing (``ValueError`` beyond it)."""
     t0 = time.perf_counter()
-    spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order)
+    spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family)
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
@@ -49,6 +51,7 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     timings = {"mesh": t1 - t0, **fe.timings}
     info = {
         "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
+        "mesh_family": family,
         "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
         "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
         "mesh_cached": mesh.seconds > t1 - t0, "check": check,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from core import checks, linsolve
 
 from . import accuracy, budget, cosserat, one_sided
-from .fem import FORMULATIONS
+from .fem import FORMULATIONS, ORDERS
 from .load import PointForce
 from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
 from .slab import Slab
@@ -21,12 +21,15 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     slab : Slab
     force : PointForce, optional
         Default: unit vertical force ``PointForce(1.0, 90.0)``.
-    order : {1, 2, 3, 4}, optional
+    order : {1, 2, 3, 4, 5, 6}, optional
         Polynomial order of the displacement (Pk triangles; with the mixed formulation MINI
         for k = 1, Taylor-Hood Pk-P(k-1) otherwise).  Default (``None`` or ``"auto"``): 3
         (``continuum.accuracy.DEFAULT_ORDER``: within 1e-3 of the peak floor stress at
-        resolution 1 for every material of ``benchmarks/fe_knob.py``); with ``rtol``
-        :func:`continuum.accuracy.auto_order` (3, or 4 below 3e-5).
+        resolution 1 for every material of ``benchmarks/fe_knob.py``); with ``rtol`` the
+        solver chooses the order and the mesh per level (orders 3, 5, 6 on a geometric "hp"
+        mesh, the cheapest predicted to meet ``rtol``: see :mod:`continuum.accuracy`), and
+        a given order is kept while only the mesh is refined.  Orders 5 and 6 without ``rtol``
+        use the hp mesh family (:mod:`continuum.resolution`), orders 1-4 the graded one.
     rtol : float, optional
         Requested relative accuracy of the floor stress, in ``[1e-7, 0.5]``: the norm is the
         maximum error of ``sigma_zz(x, 0)`` over the whole floor (sampled densely), relative to
@@ -93,8 +96,9 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if not isinstance(force, PointForce):
         raise ValueError(f"force must be a continuum.PointForce, got {type(force).__name__}")
     if order is None or (isinstance(order, str) and order == "auto"):
-        order = accuracy.DEFAULT_ORDER if rtol is None else accuracy.auto_order(rtol)
-    order = checks.integer("order", order, low=1, high=4)
+        order = accuracy.DEFAULT_ORDER if rtol is None else None
+    if order is not None:
+        order = checks.integer("order", order, low=1, high=max(ORDERS))
     checks.choice("formulation", formulation, FORMULATIONS)
     if slab.material.one_sided:
         one_sided.check_supported(slab, force)
@@ -124,4 +128,5 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=max_dofs)
     if max_dofs is not None:
         max_dofs = checks.integer("max_dofs", max_dofs, low=1000, high=20_000_000)
-    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs, **knobs)
+    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs,
+                      family="hp" if order >= 5 else "graded", **knobs)

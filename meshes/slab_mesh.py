@@ -104,7 +104,7 @@ def _cached(spec: MeshSpec) -> SlabMesh:
 #: environment variable naming the on-disk mesh cache directory (unset: none)
 CACHE_ENV = "SLAB_MESH_CACHE"
 #: bumped whenever the mesh generation changes (so old cache files are not reused)
-CACHE_FORMAT = 2
+CACHE_FORMAT = 3
 
 
 def _cache_key(spec: MeshSpec) -> str:
@@ -164,7 +164,10 @@ def _size_expression(spec: MeshSpec) -> str:
         s = spec.fan_slope
         # distance to the line x = -s (h - z) (the left half's characteristic)
         dist = f"Abs(x + {s!r}*({h!r} - y))/{math.hypot(1.0, s)!r}"
-        expr = f"Min({expr}, {spec.fan_size!r} + {spec.grading!r}*{dist})"
+        along = f"{spec.fan_size!r}"
+        if spec.fan_growth > 0:
+            along += f" + {spec.fan_growth!r}*Sqrt(x*x + (y - {h!r})*(y - {h!r}))"
+        expr = f"Min({expr}, {along} + {spec.grading!r}*{dist})"
     if spec.corner_size > 0:
         # distance to the left half's wall corners (the right ones are their mirror images)
         L2 = spec.width / 2

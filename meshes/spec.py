@@ -45,7 +45,10 @@ class MeshSpec:
         If > 0, also refine along the two characteristic lines ``x = +-fan_slope (h - z)``
         from the load to the floor (near-singular materials, whose response is a narrow fan).
     fan_size : float
-        Element size on those lines (> 0 when ``fan_slope > 0``).
+        Element size on those lines at the load (> 0 when ``fan_slope > 0``).
+    fan_growth : float
+        Growth of the size on those lines with the distance ``r`` from the load, ``fan_size +
+        fan_growth * r`` (>= 0; a fan widens in proportion to the depth below the load).
     corner_size : float
         If > 0, also grade the mesh towards every corner a wall makes: ``(+-L/2, 0)`` (the wall
         against the floor or the slab/substrate interface), ``(+-L/2, h)`` (against the free top)
@@ -63,6 +66,7 @@ class MeshSpec:
     fan_slope: float = 0.0
     fan_size: float = 0.0
     corner_size: float = 0.0
+    fan_growth: float = 0.0
 
     #: refuse meshes that would not fit in memory / take minutes before gmsh sees them
     MAX_ELEMENTS = 4_000_000
@@ -78,6 +82,7 @@ class MeshSpec:
         object.__setattr__(self, "fan_slope", checks.nonnegative("fan_slope", self.fan_slope))
         object.__setattr__(self, "fan_size", checks.nonnegative("fan_size", self.fan_size))
         object.__setattr__(self, "corner_size", checks.nonnegative("corner_size", self.corner_size))
+        object.__setattr__(self, "fan_growth", checks.real("fan_growth", self.fan_growth, low=0.0, high=2.0))
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:
@@ -121,5 +126,10 @@ class MeshSpec:
         fan = 0.0
         if self.fan_slope > 0:
             # a strip a few elements wide along each of the two lines
-            fan = 2 * self.height * math.hypot(1.0, self.fan_slope) * 8.0 / self.fan_size
+            length = self.height * math.hypot(1.0, self.fan_slope)
+            if self.fan_growth > 0:  # sizes fan_size + fan_growth * r along the line
+                g = self.fan_growth
+                fan = 2 * 8.0 * math.log1p(g * length / self.fan_size) / g
+            else:
+                fan = 2 * length * 8.0 / self.fan_size
         return 2.3 * (area / self.h_max**2 + disc + fan)

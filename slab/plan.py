@@ -27,14 +27,15 @@ from typing import Optional
 from compare import measures
 from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, Pairing, gravity_per_particle
 from continuum import series
-from continuum.accuracy import ERROR_AT_1, MIN_RESOLUTION, ORDER
+from continuum import accuracy
+from continuum.material import Material
 from continuum.slab import Slab
 
 from .scene import Scene
 from .scene.rules import packing_plan
 
 #: Element orders the finite-element solver accepts (continuum.solve checks it too).
-FE_ORDERS = (1, 2, 3, 4)
+FE_ORDERS = (1, 2, 3, 4, 5, 6)
 
 CONTINUUM_OUTPUTS = ("floor_profile", "bulk_fields", "overlay")
 BULK_OUTPUTS = ("bulk_fields", "overlay")
@@ -93,32 +94,24 @@ class Plan:
         return "\n".join(lines)
 
 
-#: Unknowns of the solver's mesh at resolution 1 by element order (slab L = 4h, lattice
-#: material, rigid floor; measured with ``continuum.solve(..., resolution=1)``): higher
-#: orders use larger elements, so the count is not the same for every order.
-DOFS_AT_1 = {1: 24094, 2: 24670, 3: 7670, 4: 9802}
+#: the slab an order is chosen for when the plan has none at hand (a lattice K1 = K2, L = 4h, rigid floor)
+REFERENCE_SLAB = Slab(4.0, 1.0, Material.lattice(1.0, 1.0))
 
 
-def choose_order(rtol: float, orders=FE_ORDERS) -> tuple[int, float]:
-    """The element order predicted to meet ``rtol`` with the fewest unknowns.
+def choose_order(rtol: float, orders=None, slab=None) -> tuple[int, float]:
+    """The element order predicted to meet ``rtol`` with the fewest unknowns, and its resolution.
 
-    With the solver's error model ``e(r) = E1 * r**-p`` (``continuum.accuracy``) the
-    resolution needed is ``r = (E1/rtol)**(1/p)``, at least the solver's smallest
-    resolution for that order; the unknowns grow as ``DOFS_AT_1[k] * r**2``.
+    The solver's own first level (:func:`continuum.accuracy.plan_level`, from its one error
+    model): the cheapest pair (order, resolution) predicted to meet ``rtol``, counting the level
+    and its check one order up, among ``orders`` (default the solver's automatic choice,
+    :func:`continuum.accuracy.knob_orders`) for ``slab`` (default :data:`REFERENCE_SLAB`).
     Returns ``(order, predicted resolution)``.
     """
-    e1, p = ERROR_AT_1, ORDER
-    best = None
-    for k in orders:
-        if k not in e1 or k not in p or k not in DOFS_AT_1:
-            continue
-        r = max(MIN_RESOLUTION.get(k, 1.0), (e1[k] / rtol) ** (1.0 / p[k]))
-        cost = DOFS_AT_1[k] * r ** 2
-        if best is None or cost < best[2]:
-            best = (k, r, cost)
-    if best is None:
-        return orders[-1], 1.0
-    return best[0], best[1]
+    slab = REFERENCE_SLAB if slab is None else slab
+    usable = [k for k in (accuracy.knob_orders(slab) if orders is None else orders) if k in FE_ORDERS]
+    if not usable:
+        raise ValueError(f"orders: none of {orders} is an element order the solver has ({FE_ORDERS})")
+    return accuracy.plan_level(slab, rtol, tuple(usable))
 
 
 def make_plan(scene: Scene) -> Plan:
@@ -224,7 +217,8 @@ def make_plan(scene: Scene) -> Plan:
         else:
             if c.order == "auto":
                 if target is not None:
-                    order, r = choose_order(target)
+                    order, r = choose_order(target, slab=continuum_slab(scene) if "micro" not in scene.models
+                                            else None)
                     why_order = (f"order {order}: predicted to reach rtol {target:g} with the fewest unknowns "
                                  f"(resolution ~{r:.2g})")
                 else:

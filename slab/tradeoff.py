@@ -72,7 +72,7 @@ class Knobs:
 
     def __post_init__(self):
         # before any configuration is timed: a bad last knob was found after minutes of work
-        object.__setattr__(self, "orders", tuple(checks.integer("--orders", v, low=1, high=4) for v in self.orders))
+        object.__setattr__(self, "orders", tuple(checks.integer("--orders", v, low=1, high=6) for v in self.orders))
         object.__setattr__(self, "resolutions", tuple(checks.real("--resolutions", v, low=1e-3, high=1e3)
                                                       for v in self.resolutions))
         object.__setattr__(self, "rtols", tuple(checks.real("--rtols", v, low=1e-7, high=0.5) for v in self.rtols))

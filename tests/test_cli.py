@@ -174,24 +174,26 @@ def test_micro_only_scene_builds_no_mesh_and_two_sided_springs_no_active_set(mon
 
 
 def test_auto_order_meets_target_with_least_work():
-    """The order the plan picks for an accuracy target is the one whose rtol solve
-    really needs the fewest unknowns (measured, against the other orders)."""
+    """The order the plan picks for an accuracy target is the one whose rtol solve really
+    needs the fewest unknowns solved (every level and its check; measured against the other
+    orders the solver chooses from, each held fixed)."""
     import warnings
 
     from continuum import Material, PointForce, Slab, solve
 
     slab_ = Slab(4.0, 1.0, Material.lattice(1.0, 1.0))
-    for rtol, orders in ((1e-2, (2, 3, 4)), (1e-3, (2, 3, 4)), (1e-4, (3, 4))):
-        k, _ = plan.choose_order(rtol)
+    for rtol in (1e-2, 1e-3, 1e-4):
+        k, _ = plan.choose_order(rtol, slab=slab_)
         assert k in plan.FE_ORDERS
-        dofs = {}
-        for j in set(orders) | {k}:
+        work = {}
+        for j in (3, 5, 6):
             with warnings.catch_warnings():
                 warnings.simplefilter("error")          # the target must be met, not given up on
                 sol = solve(slab_, PointForce(), order=j, rtol=rtol)
             assert sol.error_estimate <= rtol
-            dofs[j] = sol.info["n_dofs"]
-        assert dofs[k] == min(dofs.values()), (rtol, k, dofs)
+            work[j] = sum(lv["n_dofs"] * (not lv["reused_check"]) + lv["estimator"]["n_dofs"]
+                          for lv in sol.info["levels"])
+        assert work[k] == min(work.values()), (rtol, k, work)
 
 
 # ----------------------------------------------------------------------------- outputs

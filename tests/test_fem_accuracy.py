@@ -9,9 +9,10 @@ import logging
 import numpy as np
 import pytest
 
+from continuum import accuracy
 from continuum import Floor, Material, PointForce, Slab, series, solve
-from continuum.accuracy import (ToleranceNotReachedWarning, auto_order, dense_floor_x, predicted_dofs, sample_x,
-                                wall_margin)
+from continuum.accuracy import (KNOB_ORDERS, ToleranceNotReachedWarning, dense_floor_x, knob_orders, plan_level,
+                                predicted_dofs, predicted_error, sample_x, wall_margin)
 from continuum.solve import solve_once
 
 FORCE = PointForce(1.0, 80.0)
@@ -83,11 +84,11 @@ def test_a_loose_tolerance_is_cheaper_than_a_tight_one():
 def test_levels_are_logged_with_the_observed_order_and_the_total_time(caplog):
     slab = CASES["K1/K2=0.1, rigid, L=8"]
     with caplog.at_level(logging.INFO, logger="continuum.accuracy"):
-        sol = solve(slab, FORCE, rtol=1e-3)
+        sol = solve(slab, FORCE, order=3, rtol=1e-3, resolution=0.3)  # fixed order, a coarse start: h-levels
     lines = [r.getMessage() for r in caplog.records if r.name == "continuum.accuracy"]
     levels = sol.info["levels"]
     assert len(levels) >= 2 and len(lines) == len(levels) + 1
-    assert all(f"level {i + 1}:" in line for i, line in enumerate(lines[:-1]))
+    assert all(f"level {i + 1}: P3" in line for i, line in enumerate(lines[:-1]))
     assert "observed order" in lines[1] and "s in all" in lines[-1]
     # the order observed between levels: the estimates fall as resolution**-p
     p = levels[1]["observed_order"]
@@ -97,12 +98,42 @@ def test_levels_are_logged_with_the_observed_order_and_the_total_time(caplog):
 
 
 def test_the_order_for_rtol_and_without():
-    assert auto_order(1e-2) == auto_order(1e-4) == 3 and auto_order(1e-6) == 4
     sol = solve(CASES["lattice, rigid, L=4"], resolution=0.5)
     assert sol.info["order"] == 3 and sol.error_estimate is None
     for key in ("h_min", "h_max", "n_elements", "n_dofs", "order", "solver", "formulation"):
         assert key in sol.info
     assert set(sol.info["timings"]) >= {"mesh", "assemble", "solve", "total"}
+    # with rtol the first level is the cheapest (order, resolution) the error model predicts to meet it
+    slab = CASES["lattice, rigid, L=4"]
+    for rtol in (1e-2, 1e-5):
+        k, r = plan_level(slab, rtol, KNOB_ORDERS)
+        assert predicted_error(slab, k, r) <= rtol * (1 + 1e-9)
+        sol = solve(slab, FORCE, rtol=rtol)
+        assert (sol.info["levels"][0]["order"], sol.info["levels"][0]["resolution"]) == (k, pytest.approx(r))
+    # a loose tolerance takes a low order, a tight one a high order
+    assert plan_level(slab, 1e-2, KNOB_ORDERS)[0] == 3 and plan_level(slab, 1e-5, KNOB_ORDERS)[0] == 6
+    # a narrow fan (K1/K2 = 0.01) is refined on the graded mesh at P3: P6 on the hp mesh did not resolve it
+    with pytest.warns(UserWarning, match="close to singular"):
+        narrow = Slab(4.0, 1.0, Material.lattice(0.01, 1.0))
+    assert knob_orders(narrow) == (3,)
+
+
+def test_p_refinement_onto_the_check_is_planned_and_reuses_it(monkeypatch):
+    slab = CASES["lattice, rigid, L=4"]
+    # after a P5 level (checked by P6) at resolution 1 that missed rtol, P6 on the same mesh is
+    # predicted to meet it: that level costs only its own check (P7), cheaper than any other
+    rtol = predicted_error(slab, 6, 1.0) * 1.01
+    assert plan_level(slab, rtol, KNOB_ORDERS, 1.0, after=(5, 1.0, 6)) == (6, 1.0)
+    # and the solve takes it: a model too optimistic about P5 makes the first level P5 and miss
+    monkeypatch.setitem(accuracy.HP_ERROR_AT_1, 5, 2e-5)
+    monkeypatch.setitem(accuracy.HP_ERROR_AT_1, 6, 2e-5)
+    sol = solve(slab, FORCE, rtol=2e-4)
+    levels = sol.info["levels"]
+    assert [lv["order"] for lv in levels] == [5, 6] and levels[1]["reused_check"]
+    assert levels[1]["resolution"] == levels[0]["resolution"] and levels[1]["seconds"] == 0.0
+    assert levels[1]["n_dofs"] == levels[0]["estimator"]["n_dofs"]
+    true = dense_error(sol, lambda x: series.floor_stress(slab, FORCE, x))
+    assert sol.info["rtol_met"] and true <= 2e-4 and 0.5 <= sol.error_estimate / true <= 2.0
 
 
 # ------------------------------------------------------------------ clamped and free walls

@@ -85,7 +85,7 @@ SLAB = Slab(2.0, 1.0, Material.lattice(1.0, 1.0))
 
 
 @pytest.mark.parametrize("kwargs, word", [
-    (dict(order=5), "order"), (dict(order=0), "order"), (dict(order=2.0), "order"),
+    (dict(order=7), "order"), (dict(order=0), "order"), (dict(order=2.0), "order"),
     (dict(rtol=0.0), "rtol"), (dict(rtol=float("nan")), "rtol"), (dict(rtol=2.0), "rtol"),
     (dict(resolution=-1.0), "resolution"), (dict(resolution=float("inf")), "resolution"),
     (dict(h_min=float("nan")), "h_min"), (dict(h_max=0.0), "h_max"), (dict(h_min=0.2, h_max=0.1), "h_min"),

@@ -55,7 +55,7 @@ class F:
         if self.kind == "str":
             return "a string"
         if self.kind == "order":
-            return '1, 2, 3, 4 or "auto"'
+            return '1, 2, 3, 4, 5, 6 or "auto"'
         if self.kind == "seeds":
             return f"an integer in [1, {MAX_SEEDS}] (ensemble size) or a list of integers >= 0"
         if self.kind == "table":
@@ -156,7 +156,7 @@ SCHEMA: dict[str, dict[str, F]] = {
     },
     "continuum": {
         "method": F("choice", "auto", choices=("auto", "fe", "series")),
-        "order": F("order", "auto"),  # 1..4; continuum.solve says which it supports
+        "order": F("order", "auto"),  # 1..6; continuum.solve says which it supports
         "rtol": F("float", None, low=1e-7, high=0.5),
         "resolution": F("float", None, low=0.0, high=100.0, low_open=True),
         "solver": F("choice", "auto", choices=("auto", "pardiso", "splu", "spsolve", "amg")),

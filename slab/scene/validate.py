@@ -140,7 +140,7 @@ class Validator:
         if k == "order":
             if v == "auto":
                 return v
-            if isinstance(v, bool) or not isinstance(v, int) or v not in (1, 2, 3, 4):
+            if isinstance(v, bool) or not isinstance(v, int) or v not in (1, 2, 3, 4, 5, 6):
                 self.err(key, f"{v!r} is not allowed", f.allowed())
             return v
         if k == "seeds":
