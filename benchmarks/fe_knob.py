@@ -9,14 +9,16 @@ True error: the maximum of ``|sigma_zz(x, 0) - reference|`` over the dense floor
 (``continuum.accuracy.dense_floor_x`` of the returned solution, with an 8001-point uniform
 grid; with clamped or free walls inside the norm's wall margin), relative to the reference's
 peak.  Reference: ``continuum.series`` (rtol 1e-12) for roller walls; for clamped and free
-walls a much finer solve of the project itself (P4 at resolution ``--ref-resolution``, its own
-accuracy printed: the difference to P4 at two thirds of that resolution).
+walls a much finer solve of the project itself (P6 on the hp mesh at resolution
+``--ref-resolution``, its own accuracy printed: the difference to P6 at two thirds of that
+resolution; a ratio is counted only where the error is at least 5 times that).
 
-The first table is the default solve (``solve(slab, force)``: no order, no rtol), whose error
-the README promises to be at most 1e-3 of the peak for every material of the matrix.  Where
-NGSolve is installed (the optional ``bench`` extra), the last table times ``rtol = 1e-5`` side
-by side with NGSolve's order-6 solve of the same slab on a mesh refined geometrically towards
-the load, both against the series.
+Tables, in the order printed: where NGSolve is installed (the optional ``bench`` extra),
+``rtol = 1e-5`` timed side by side with NGSolve's order-6 solve of the same slab on a mesh
+refined geometrically towards the load, both against the series, in the same run; the error,
+unknowns and time per order on the hp mesh family; the default solve (``solve(slab, force)``:
+no order, no rtol), whose error the README promises to be at most 1e-3 of the peak for every
+material of the matrix; the knob.
 
     python benchmarks/fe_knob.py [--quick] [--rtols 1e-2,1e-3,1e-4,1e-5] [--cases NAME,...]
 
@@ -61,6 +63,8 @@ FLOORS = {
     "substrate": Floor.substrate(Material.isotropic(0.3, 0.3), 0.5),
 }
 FORCE = PointForce(1.0, 80.0)
+#: the order of the reference of walled slabs (on the hp mesh at --ref-resolution)
+REF_ORDER = 6
 
 
 def case_list():
@@ -95,8 +99,8 @@ class Reference:
         self.seconds = 0.0
         if slab.walls != "roller":
             t0 = time.perf_counter()
-            self.sol = solve_once(slab, FORCE, 4, ref_resolution)
-            coarse = solve_once(slab, FORCE, 4, ref_resolution / 1.5)
+            self.sol = solve_once(slab, FORCE, REF_ORDER, ref_resolution, family="hp")
+            coarse = solve_once(slab, FORCE, REF_ORDER, ref_resolution / 1.5, family="hp")
             self.seconds = time.perf_counter() - t0
             x = dense_floor_x(slab, self.sol, coarse)
             s = self.sol.floor_stress(x)
@@ -109,7 +113,7 @@ class Reference:
 
     @property
     def name(self):
-        return "series" if self.sol is None else f"P4 fine (+-{self.accuracy:.0e})"
+        return "series" if self.sol is None else f"P{REF_ORDER} hp fine (+-{self.accuracy:.0e})"
 
 
 def true_error(sol, ref):
@@ -227,7 +231,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="a subset of the cases, rtol 1e-2 and 1e-3")
     ap.add_argument("--rtols", default=None, help="comma-separated tolerances (default 1e-2,1e-3,1e-4,1e-5)")
     ap.add_argument("--cases", default=None, help="substrings of case names to keep, comma-separated")
-    ap.add_argument("--ref-resolution", type=float, default=3.0, help="P4 reference resolution (walled slabs)")
+    ap.add_argument("--ref-resolution", type=float, default=3.0, help="P6 hp reference resolution (walled slabs)")
     ap.add_argument("--no-default", action="store_true", help="skip the default-solve table")
     ap.add_argument("--no-ngsolve", action="store_true", help="skip the side-by-side with NGSolve")
     ap.add_argument("--no-orders", action="store_true", help="skip the per-order table")

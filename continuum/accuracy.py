@@ -106,6 +106,9 @@ DEFAULT_ORDER = 3
 #: :func:`work` counts the unknowns on the mesh below this many predicted ones; above, it takes
 #: the prediction times HP_UNDERCOUNT (the prediction's measured undercount on hp meshes: 2.2-3.3)
 COUNT_BELOW, HP_UNDERCOUNT = 100_000, 3.0
+#: plan_level counts the unknowns on the meshes of the candidates predicted within this factor
+#: of the cheapest (the undercount varies by 1.5 between meshes; each count is a gmsh run)
+COUNT_MARGIN = 1.5
 #: smallest resolution step between levels of one order
 RATIO = 1.5
 #: most levels of one rtol solve
@@ -269,7 +272,7 @@ def plan_level(slab, rtol, orders, scale=1.0, after=None):
     order, a resolution at least :data:`RATIO` times finer; its cost is the unknowns of the
     new solves (a level whose order is the last check's, on the same mesh, reuses that solve).
     The costs are predicted for every candidate and counted on the meshes of those within a
-    factor 2 of the cheapest prediction.  Returns ``(order, resolution)``."""
+    factor :data:`COUNT_MARGIN` of the cheapest prediction.  Returns ``(order, resolution)``."""
     candidates = []
     for k in orders:
         if after is not None and k < after[0]:
@@ -289,7 +292,7 @@ def plan_level(slab, rtol, orders, scale=1.0, after=None):
         candidates.append((k, r, cost))
     predicted = [c(False) for _, _, c in candidates]
     least = min(predicted)
-    counted = [c(True) if p <= 2.0 * least else np.inf for (_, _, c), p in zip(candidates, predicted)]
+    counted = [c(True) if p <= COUNT_MARGIN * least else np.inf for (_, _, c), p in zip(candidates, predicted)]
     i = int(np.argmin(counted))
     return candidates[i][0], candidates[i][1]
 

@@ -55,8 +55,21 @@ def elastic_elements(skmesh, elem, C, elements=None) -> np.ndarray:
     # W[e, c, d, p, q] = |det| sum_ab D[c, d, a, b] G[e, a, p] G[e, b, q]
     GG = np.einsum("eap,ebq->eabpq", G, G).reshape(len(J), 4, 4)
     W = np.matmul(D.reshape(4, 4), GG) * J[:, None, None]  # (e, cd, pq)
-    Ke = (W.reshape(-1, 4) @ S.reshape(4, nb * nb)).reshape(len(J), 2, 2, nb, nb)
-    return np.ascontiguousarray(Ke.transpose(0, 3, 1, 4, 2)).reshape(len(J), 2 * nb, 2 * nb)
+    # Ke[e, (i, c), (j, d)] = sum_pq W[e, cd, pq] S[pq, ij], in the local order 2 i + c at once:
+    # one product with S spread over the component pairs (a transpose of the product afterwards,
+    # or writing it block by block, cost more than the product itself)
+    Ke = W.reshape(len(J), 16) @ _spread(S)
+    return Ke.reshape(len(J), 2 * nb, 2 * nb)
+
+
+def _spread(S):
+    """``T[(c, d, p, q), (i, c', j, d')] = S[p, q, i, j] delta_cc' delta_dd'`` (16, 4 nb**2)."""
+    nb = S.shape[-1]
+    T = np.zeros((2, 2, 2, 2, nb, 2, nb, 2))
+    for c in range(2):
+        for d in range(2):
+            T[c, d, :, :, :, c, :, d] = S
+    return T.reshape(16, 4 * nb * nb)
 
 
 def vector_dofs(element_dofs, elements=None) -> np.ndarray:
