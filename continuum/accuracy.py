@@ -338,7 +338,8 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     if max(orders) + 1 > MAX_SOLVE_ORDER:  # pragma: no cover - the orders are checked by solve
         raise ValueError(f"order must be at most {MAX_SOLVE_ORDER - 1} with rtol")
     grading = knobs.get("grading")
-    knobs = {key: v for key, v in knobs.items() if key != "grading"}
+    # the sizes are the levels' own (rtol refuses h_min and h_max)
+    knobs = {key: v for key, v in knobs.items() if key not in ("grading", "h_min", "h_max")}
 
     def check_of(k, res):
         """``(order, resolution, knobs)`` of the check of the level ``(k, res)``."""
