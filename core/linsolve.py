@@ -451,7 +451,9 @@ class AmgFactor(Factor):
 
     Parameters
     ----------
-    K : (n, n) sparse, symmetric positive definite.
+    K : (n, n) sparse, symmetric positive definite, or a one-element list holding it (the
+        list is emptied: the hierarchy then holds the only reference to the fine matrix).
+        A BSR matrix of blocks ``blocksize`` is used as it is.
     near_null : (n, m) array, optional
         Near-null space (a network: its rigid-body modes in the dof ordering of ``K``).
         Default: constants (right for scalar problems only; on an elastic system AMG then
@@ -479,8 +481,16 @@ class AmgFactor(Factor):
     POSTSMOOTHER = ("block_gauss_seidel", {"sweep": "backward", "iterations": 1})
     #: CG restarts when its recursive residual met rtol but the true residual did not
     MAX_RESTARTS = 3
+    #: The near-null space is given exactly (a network's rigid-body modes): pyamg's default
+    #: smoothing of the candidates on every level is not needed, and was most of the set-up
+    #: time (``benchmarks/micro_scaling.py``); the coarsest level is factorised sparse
+    #: (pyamg's default dense pseudo-inverse costs an SVD of the coarsest matrix).
+    IMPROVE_CANDIDATES = None
+    COARSE_SOLVER = "splu"
 
     def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000):
+        holder = K if isinstance(K, list) else None
+        K = holder[-1] if holder else K
         super().__init__(K)
         import pyamg
 
@@ -488,13 +498,21 @@ class AmgFactor(Factor):
         self.rtol = checks.positive("rtol", rtol)
         self.maxiter = checks.integer("maxiter", maxiter, low=1)
         B = near_null if near_null is not None else np.ones((self.n, 1))
-        K = sp.csr_matrix(K)
-        # the hierarchy keeps the fine matrix: no second copy is kept here
-        A = K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else K
+        # the hierarchy keeps the fine matrix: no second copy is kept here.  A caller may
+        # hand the matrix over in a one-element list, which is emptied (so that the only
+        # reference left is the hierarchy's: half the peak memory of a 10^7-particle set-up)
+        if holder:
+            holder.pop()
+        if blocksize > 1 and sp.isspmatrix_bsr(K) and K.blocksize == (blocksize, blocksize):
+            A = K
+        else:
+            K = sp.csr_matrix(K)
+            A = K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else K
         del K
         self._ml = pyamg.smoothed_aggregation_solver(
             A, B=np.asarray(B, dtype=np.float64), symmetry="symmetric", strength=self.STRENGTH,
-            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500)
+            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500,
+            improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
         self.seconds = time.perf_counter() - t
         self.iterations = []
 

@@ -36,8 +36,12 @@ from scipy.sparse.csgraph import connected_components
 
 from .rigidity import floppy_particles
 
-#: Directions whose 2x2 direction tensor has ``det < RANK_TOL * trace**2`` are collinear.
-RANK_TOL = 1e-8
+#: Directions whose 2x2 direction tensor has ``det < RANK_TOL * trace**2`` are collinear:
+#: collinear to round-off, no more.  A stabilising spring on a particle whose bonds are only
+#: nearly collinear (a disordered network's two-bond particle, ``det / trace**2`` of order
+#: ``1e-9``) would carry a force of that order and leave the state unbalanced by it; such a
+#: particle is solved as what it is, a stiff direction and a soft one.
+RANK_TOL = 1e-14
 
 
 @dataclass(frozen=True)

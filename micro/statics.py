@@ -33,8 +33,11 @@ from .rattlers import find_floppy
 from .tensionless import check_held, diagnose
 from .stiffness import compatibility, stiffness_matrix
 
-#: Relative residual above which a solve is declared failed (floppy mode missed).
-RESIDUAL_LIMIT = 1e-8
+#: Largest unbalanced force on any particle, relative to the largest load or reaction, of
+#: a state a direct solve returns; above it the solve is refused, naming the particles
+#: (a floppy mode missed, or a near-mechanism too ill-conditioned for double precision).
+#: An AMG solve is held to what its ``amg_rtol`` guarantees (see ``LinearSystem.finish``).
+RESIDUAL_LIMIT = 1e-10
 
 
 class DroppedLoadWarning(ModelWarning):
@@ -234,9 +237,22 @@ class LinearSystem:
             c = np.concatenate([2 * p, 2 * p + 1, 2 * p, 2 * p + 1])
             d = kstab * np.concatenate([v[:, 0] ** 2, v[:, 0] * v[:, 1], v[:, 0] * v[:, 1], v[:, 1] ** 2])
             K = (K + sp.csr_matrix((d, (r, c)), shape=K.shape)).tocsr()
-        Kff = K[free_idx][:, free_idx]
         held = np.flatnonzero(self.fixed.ravel())
         up = self.u_prescribed.ravel()
+        # the prescribed displacements' load on the free dofs, K[free, held] u[held], as one
+        # product with the full matrix (no column slice of it)
+        load_up = None
+        if np.any(up[held]):
+            v = np.zeros(K.shape[0])
+            v[held] = up[held]
+            load_up = (K @ v)[free_idx]
+        if self.solver == "amg":
+            # AMG works on the full node-blocked matrix with the held dofs decoupled: built
+            # from K in place, without the reduced copy (memory at 10^7 particles)
+            Kff, Kemb = None, _decoupled(K, free.ravel())
+        else:
+            Kff, Kemb = K[free_idx][:, free_idx], None
+        del K
         # loads no spring can carry are dropped (reported by finish): on removed particles,
         # and across the line of a collinear particle
         f_eff = self.f_ext.copy()
@@ -245,19 +261,24 @@ class LinearSystem:
             p, v = fl.stabilised, fl.perpendicular
             f_eff[p] -= np.einsum("ij,ij->i", f_eff[p], v)[:, None] * v
         rhs = f_eff.ravel()[free_idx].copy()
-        if np.any(up[held]):
-            rhs -= K[free_idx][:, held] @ up[held]
+        if load_up is not None:
+            rhs -= load_up
         self.timings["assemble"] += time.perf_counter() - t
-        return dict(k=k, free=free, free_idx=free_idx, K=Kff, rhs=rhs, floppy=fl, f_eff=f_eff)
+        return dict(k=k, free=free, free_idx=free_idx, K=Kff, K_embedded=Kemb, rhs=rhs, floppy=fl, f_eff=f_eff)
 
     def factor(self, red):
         t = time.perf_counter()
         if self.solver == "amg":
             # node-blocked full system, rigid-body modes as near-null space
             n_full = 2 * self.net.n_particles
-            Kfull = embed(red["K"], red["free_idx"], n_full)
+            Kfull = red.pop("K_embedded", None)
+            if Kfull is None:
+                Kfull = embed(red["K"], red["free_idx"], n_full)
             B = rigid_body_modes(self.net.positions - self.net.positions.mean(axis=0))
-            F = EmbeddedFactor(AmgFactor(Kfull, near_null=B, rtol=self.rtol, blocksize=2),
+            # the node-blocked copy is AMG's fine matrix; the CSR one is dropped before its set-up
+            holder = [Kfull.tobsr(blocksize=(2, 2))]
+            del Kfull
+            F = EmbeddedFactor(AmgFactor(holder, near_null=B, rtol=self.rtol, blocksize=2),
                                red["free_idx"], n_full)
         else:
             F = factorize(red["K"], self.solver, rtol=self.rtol)
@@ -293,12 +314,26 @@ class LinearSystem:
         reactions = np.where(self.fixed | sprung, reactions, 0.0)
         reactions[sprung & ~self.fixed] = (-self.spring * u)[sprung & ~self.fixed]
         reactions[fl.removed] = 0.0
-        if check and not residual <= RESIDUAL_LIMIT:
-            raise SingularStiffnessError(
-                f"the solve left an unbalanced force of {residual:.3g} (relative to the load): the "
-                "network has a floppy mode (a mechanism) that the graph checks did not remove, or "
-                "the stiffness is too ill-conditioned for the chosen solver"
+        limit = RESIDUAL_LIMIT
+        if info.get("solver") == "amg":
+            # CG stops at |r|_2 <= amg_rtol |b|_2, which bounds the largest unbalanced force by
+            # amg_rtol |b|_2: the balance the user's tolerance asked for
+            b2 = float(np.linalg.norm(red["rhs"])) if len(red["rhs"]) else 0.0
+            limit = max(RESIDUAL_LIMIT, 1.01 * self.rtol * b2 / scale)
+        if check and not residual <= limit:
+            worst = np.abs(unbalanced).max(axis=1)
+            bad = np.flatnonzero(worst > limit * scale)
+            bad = bad[np.argsort(-worst[bad], kind="stable")]
+            shown = ", ".join(str(int(p)) for p in bad[:12]) + (f", ... ({len(bad)} in all)" if len(bad) > 12 else "")
+            err = SingularStiffnessError(
+                f"the solve left an unbalanced force of {residual:.3g} (relative to the load; at most "
+                f"{limit:.1g} is accepted) on particles {shown}: the network has a floppy mode (a "
+                "mechanism) that the graph checks did not remove, or a near-mechanism there (e.g. a "
+                "particle held by nearly collinear bonds) makes the stiffness too ill-conditioned "
+                "for the chosen solver"
             )
+            err.particles = bad
+            raise err
         dropped = float(np.abs(self.f_ext - f_eff).sum())
         if dropped > 0:
             warnings.warn(
@@ -315,6 +350,19 @@ class LinearSystem:
         return MicroSolution(network=net, displacements=u, bond_forces=t, open_bonds=open_b,
                              rattlers=fl.rattlers, external_forces=f_eff, reactions=reactions,
                              owner=self.owner, load_particle=load_particle, info=info)
+
+
+def _decoupled(K, free):
+    """``K`` (CSR, consumed) with every held dof's row and column replaced by a diagonal entry
+    of the mean diagonal: the reduced system embedded in the full one, for AMG's 2x2 node
+    blocks.  Masked in place; one sum makes the result."""
+    rows = np.repeat(free, np.diff(K.indptr))
+    K.data *= rows & free[K.indices]
+    del rows
+    K.eliminate_zeros()
+    d = K.diagonal()
+    scale = float(d[free].mean()) if free.any() else 1.0
+    return (K + sp.diags(np.where(free, 0.0, scale))).tocsr()
 
 
 def _check_network(net):
@@ -494,7 +542,7 @@ def solve_harmonic(system: LinearSystem, *, load_particle, info) -> MicroSolutio
         a = np.linalg.solve(R.T @ (S[:, None] * R), R.T @ rhs)
         rhs = rhs - S * (R @ a)
     x = F.solve(rhs) if len(rhs) else np.zeros(0)
-    x, refinements = refine(red["K"], rhs, x, F)
+    x, refinements = refine(red.get("K"), rhs, x, F)
     system.timings["solve"] = time.perf_counter() - t
     u_strain = None
     if R is not None:

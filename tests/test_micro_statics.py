@@ -344,3 +344,54 @@ def test_pardiso_orderings_agree_and_bad_ordering_refused():
     with pytest.raises(ValueError, match="ordering"):
         PardisoFactor(K, ordering="metis")
 
+
+
+def _nearly_collinear(det_over_tr2):
+    """A disordered network with one particle held by two bonds at an angle ``phi`` from a
+    straight line, ``sin(phi)**2 / 4 = det_over_tr2`` (its direction tensor's ``det / tr**2``)."""
+    net = micro.triangular_lattice(15, 10, disorder=0.02, seed=4)
+    pos = net.positions.copy()
+    p = int(np.flatnonzero((net.row == 5) & (np.abs(pos[:, 0]) < 0.6))[0])
+    b = _bonds_of(net, p)
+    horizontal = [i for i in b if net.family[i] == 0]
+    sick = _drop_bonds(net, [i for i in b if i not in horizontal])
+    a, c = [int(net.bonds[i][net.bonds[i] != p][0]) for i in horizontal]
+    # put p on the line a-c, then off it by the height that makes the angle phi
+    d = pos[c] - pos[a]
+    L = np.linalg.norm(d)
+    normal = np.array([-d[1], d[0]]) / L
+    phi = 2 * np.arcsin(np.sqrt(det_over_tr2))
+    pos[p] = 0.5 * (pos[a] + pos[c]) + normal * 0.5 * L * np.tan(phi / 2)
+    sick = dataclasses.replace(sick, positions=pos,
+                               rest_length=np.linalg.norm(pos[sick.bonds[:, 1]] - pos[sick.bonds[:, 0]], axis=1))
+    return sick, p
+
+
+@pytest.mark.parametrize("solver", ["splu"] + (["pardiso"] if have_pardiso() else []))
+def test_nearly_collinear_particle_solved_balanced_not_stabilised(solver):
+    # found at 10^6 particles of the paper's network: a two-bond particle with det/tr^2 = 8.9e-10
+    # was given a stabilising spring, which then carried 3.5e-8 of the load
+    sick, p = _nearly_collinear(1e-9)
+    T = sick.directions[_bonds_of(sick, p)]
+    T = T.T @ T
+    assert np.linalg.det(T) / np.trace(T) ** 2 == pytest.approx(1e-9, rel=1e-3)
+    sol = micro.solve(sick, solver=solver)
+    assert p not in sol.info["stabilised"] and p not in sol.rattlers
+    assert sol.info["residual"] <= 1e-10
+    assert_balanced(sol)
+
+
+def test_unbalanced_state_refused_naming_the_particles():
+    # the parallel-bar mechanism of special positions (above): SuperLU factorises it, the
+    # balance check refuses the state and names the particles worst out of balance, the
+    # sliding upper block (rows 5-9) first
+    net = micro.triangular_lattice(15, 10)
+    lo, hi = net.row[net.bonds[:, 0]], net.row[net.bonds[:, 1]]
+    d = net.positions[net.bonds[:, 1]] - net.positions[net.bonds[:, 0]]
+    across = (np.minimum(lo, hi) == 4) & (np.maximum(lo, hi) == 5)
+    sick = _drop_bonds(net, np.flatnonzero(across & (np.sign(d[:, 0]) != np.sign(d[:, 1]))))
+    with pytest.raises(micro.SingularStiffnessError, match=r"on particles \d+, ") as err:
+        micro.solve(sick, walls="free", solver="splu")
+    named = err.value.particles
+    assert len(named) and str(named[0]) in str(err.value)
+    assert np.all(sick.row[named[:12]] >= 5)
