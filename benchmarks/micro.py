@@ -65,22 +65,24 @@ def run_harmonic(n, solver="auto"):
                 residual=sol.info["residual"])
 
 
-def run_one_sided(n, repeats=3):
+def run_one_sided(n, K1="1.0", repeats=3):
     """One-sided vs harmonic on the same network, side by side, each a full ``micro.solve``
     (assembly, rattler checks, factorisation(s), solves).  A warm-up on a small lattice first:
     process start-up (imports, MKL's PARDISO handle, about 0.5 s once per process) is not the
     cost of either solve.  Best of ``repeats`` alternated runs of each."""
     import time
 
+    import numpy as np
+
     import micro
 
     c, r = _lattice_for(n)
-    net = micro.triangular_lattice(c, r)
-    small = micro.triangular_lattice(21, 10)
+    net = micro.triangular_lattice(c, r, K1=float(K1), K2=1.0)
+    small = micro.triangular_lattice(21, 10, K1=float(K1), K2=1.0)
     for solver in ("auto", "pardiso") if _have_pardiso() else ("auto",):
         micro.solve(small, force=150.0, gravity=1.0, solver=solver)
     micro.solve(small, force=150.0, gravity=1.0, one_sided=True)
-    th, ts, tsame, tls = [], [], [], []
+    th, ts, tsame, tls, parts = [], [], [], [], []
     for _ in range(repeats):
         t = time.perf_counter()
         h = micro.solve(net, force=150.0, gravity=1.0)
@@ -88,13 +90,18 @@ def run_one_sided(n, repeats=3):
         t = time.perf_counter()
         s = micro.solve(net, force=150.0, gravity=1.0, one_sided=True)
         ts.append(time.perf_counter() - t)
+        tm = s.info["timings"]
+        parts.append((tm.get("factorize", 0.0), tm.get("rattlers", 0.0) + tm.get("assemble", 0.0)))
         # the harmonic solve with the linear solver the one-sided solve used
         t = time.perf_counter()
         same = micro.solve(net, force=150.0, gravity=1.0, solver=s.info["solver"])
         tsame.append(time.perf_counter() - t)
         # the bare linear solve inside it: factorisation + back-substitution
         tls.append(same.info["timings"]["factorize"] + same.info["timings"].get("solve", 0.0))
-    return dict(particles=net.n_particles, dofs=s.info["n_dof"], harmonic_solver=h.info["solver"],
+    best = int(np.argmin(ts))
+    return dict(particles=net.n_particles, dofs=s.info["n_dof"], harmonic_solver=h.info["solver"], K1=float(K1),
+                factor_time=parts[best][0], setup_time=parts[best][1],
+                refactor_trace=[bool(v) for v in s.info["refactor_trace"]], changed=s.info["changed_trace"],
                 solver=s.info["solver"], harmonic=min(th), harmonic_same=min(tsame), one_sided=min(ts),
                 ratio=min(ts) / min(th), ratio_same=min(ts) / min(tsame), ratio_ls=min(ts) / min(tls),
                 linear_solve=min(tls), iterations=s.info["iterations"],
@@ -170,6 +177,10 @@ def main(argv=None):
     ap.add_argument("--only", choices=sorted(CASES), help="run one section only")
     ap.add_argument("--solvers", default="auto", help="comma-separated solvers of the harmonic table "
                     "(e.g. auto,splu: the default install against the scipy fallback)")
+    ap.add_argument("--ratios", default="1", help="comma-separated K1/K2 of the one-sided table (K2 = 1), "
+                    "e.g. 0.01,1,100")
+    ap.add_argument("--one-sided-sizes", default="1000,10000,50000,100000",
+                    help="comma-separated particle counts of the one-sided table")
     ap.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -200,12 +211,30 @@ def _tables(args):
         print(f"{'particles':>10} {'dofs':>7} {'solvers':>14} {'harm s':>7} {'same s':>7} {'1-sided s':>9} "
               f"{'ratio':>6} {'same':>5} {'vs LS':>6} {'iters':>6} {'factor.':>7} {'backsolves':>10} {'open':>6} "
               f"{'residual':>9}")
-        for n in (1_000, 10_000, 50_000, 100_000):
-            r = run("one_sided", n)
-            solvers = f"{r['harmonic_solver']}/{r['solver']}"
-            print(f"{r['particles']:>10} {r['dofs']:>7} {solvers:>14} {r['harmonic']:7.3f} {r['harmonic_same']:7.3f} "
-                  f"{r['one_sided']:9.3f} {r['ratio']:6.1f} {r['ratio_same']:5.1f} {r['ratio_ls']:6.1f} {r['iterations']:6d} "
-                  f"{r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d} {r['residual']:9.1e}")
+        detail = []
+        for K1 in args.ratios.split(","):
+            if len(args.ratios.split(",")) > 1 or K1 != "1":
+                print(f"K1/K2 = {K1}")
+            for n in [int(float(v)) for v in args.one_sided_sizes.split(",")]:
+                r = run("one_sided", n, K1)
+                detail.append(r)
+                solvers = f"{r['harmonic_solver']}/{r['solver']}"
+                print(f"{r['particles']:>10} {r['dofs']:>7} {solvers:>14} {r['harmonic']:7.3f} {r['harmonic_same']:7.3f} "
+                      f"{r['one_sided']:9.3f} {r['ratio']:6.1f} {r['ratio_same']:5.1f} {r['ratio_ls']:6.1f} "
+                      f"{r['iterations']:6d} {r['factorizations']:7d} {r['backsolves']:10d} {r['open_bonds']:6d} "
+                      f"{r['residual']:9.1e}", flush=True)
+        print("\nwhere a one-sided solve's time goes (the fastest of the repeats): the first factorisation (ordering,")
+        print("symbolic and numerical phases) and the numerical refactorisations, against the rest (rattler and")
+        print("pebble-game analysis, assembly, line searches, residuals); 'changed' = bonds that changed state")
+        print("before each refactorisation")
+        print(f"{'K1/K2':>7} {'particles':>10} {'1-sided s':>9} {'bare LS s':>9} {'factor. s':>9} {'setup s':>7} "
+              f"{'rest s':>7} {'per refactor/LS':>15}  changed")
+        for r in detail:
+            rest = r["one_sided"] - r["factor_time"] - r["setup_time"]
+            per = (r["factor_time"] / max(r["factorizations"], 1)) / r["linear_solve"]
+            ch = [c for c, f in zip(r["changed"], r["refactor_trace"]) if f]
+            print(f"{r['K1']:7g} {r['particles']:>10} {r['one_sided']:9.3f} {r['linear_solve']:9.3f} "
+                  f"{r['factor_time']:9.3f} {r['setup_time']:7.3f} {rest:7.3f} {per:15.2f}  {ch}")
     if args.only not in (None, "versus"):
         return
 

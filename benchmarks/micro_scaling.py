@@ -59,7 +59,7 @@ def one(n, solver, seed=6):
     out.update(rigidity=time.perf_counter() - t, floppy=int(fl.sum()), residue=info["residue"],
                largest_component=info["largest_component"])
     out["rss_rigidity"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
-    if solver:
+    if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
         micro.solve(micro.triangular_lattice(21, 10, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
         t = time.perf_counter()
@@ -106,7 +106,8 @@ def _watch(cmd, env, max_gb, min_free_gb):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=float, nargs="+", default=[1e3, 1e4, 1e5, 1e6])
-    p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"], help="linear solvers, each size in turn")
+    p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"],
+                   help="linear solvers, each size in turn ('none': the pebble game alone)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -123,7 +124,7 @@ def main(argv=None):
 
 
 def _table(args):
-    rows = []
+    rows, games = [], []
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.dirname(_HERE), os.environ.get("PYTHONPATH", "")]))
     print(f"disordered network (disorder 0.02, cutoff 1.02, seed {args.seed}), rigid floor, roller walls, "
           "unit point force (floor: the force the floor carries)")
@@ -134,7 +135,7 @@ def _table(args):
           f"{'balance':>8} {'floor':>6} {'GB game':>7} {'GB all':>6}")
     for n in args.sizes:
         for solver in args.solvers:
-            if solver != "amg" and n > args.direct_max:
+            if solver not in ("amg", "none") and n > args.direct_max:
                 continue
             cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--solver", solver,
                    "--seed", str(args.seed)]
@@ -145,6 +146,11 @@ def _table(args):
                 continue
             d = json.loads(out.strip().splitlines()[-1])
             d["asked"] = solver
+            if "solve" not in d:  # --solvers none: the pebble game alone
+                games.append(d)
+                print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
+                      f"{d['floppy']:>6} {'(none)':>8} {'':>80} {d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
+                continue
             rows.append(d)
             if d["solver"].startswith("failed"):
                 print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
@@ -155,7 +161,7 @@ def _table(args):
                   f"{d['factorize']:8.2f} {d['backsolve']:7.2f} {d['solve']:7.2f} {d['cg']:5d} {d['residual']:8.1e} {d['floor']:6.3f} "
                   f"{d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
     ok = [r for r in rows if not r["solver"].startswith("failed")]
-    if len(ok) < 2:
+    if len(ok) + len(games) < 2:
         return
     print("\nexponents between successive sizes (time ~ N^a): game vs O(N), factorisation and total vs O(N^1.5)")
     for solver in args.solvers:
@@ -165,16 +171,20 @@ def _table(args):
             e = {k: np.log(max(b[k], 1e-6) / max(a[k], 1e-6)) / ln for k in ("rigidity", "factorize", "solve", "rss")}
             print(f"  {solver:>8} {a['particles']:>9} -> {b['particles']:>9}: game {e['rigidity']:5.2f}  "
                   f"factorisation {e['factorize']:5.2f}  total {e['solve']:5.2f}  memory {e['rss']:5.2f}")
+    allgames = sorted({r["particles"]: r for r in ok + games}.values(), key=lambda r: r["particles"])
+    for a, b in zip(allgames, allgames[1:]):
+        g = np.log(max(b["rigidity"], 1e-6) / max(a["rigidity"], 1e-6)) / np.log(b["particles"] / a["particles"])
+        print(f"  {'game':>8} {a['particles']:>9} -> {b['particles']:>9}: game {g:5.2f}")
     print("\ngame / factorisation time per N (the floppy-mode detection against the linear algebra)")
     for r in ok:
         print(f"  {r['particles']:>9} {r['solver']:>8}: {r['rigidity'] / max(r['factorize'], 1e-9):6.3f}")
-    _figure(ok, args.out)
+    _figure(ok, games, args.out)
 
 
 MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU")}
 
 
-def _figure(rows, folder):
+def _figure(rows, games, folder):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -183,7 +193,7 @@ def _figure(rows, folder):
     from core.figures import save_figure
 
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.6), gridspec_kw=dict(wspace=0.28))
-    game = {r["particles"]: r["rigidity"] for r in rows}
+    game = {r["particles"]: r["rigidity"] for r in rows + games}
     Ng = np.array(sorted(game), float)
     ax.loglog(Ng, [game[n] for n in sorted(game)], "o--", color="black", mfc="white",
               label="pebble game (floppy modes)")
@@ -200,7 +210,7 @@ def _figure(rows, folder):
             f = np.array([r["factorize"] for r in mine])
             ax.loglog(N, f[-1] * (N / N[-1]) ** 1.5, "-.", color="black", lw=0.8,
                       label=r"$\propto N^{1.5}$ (nested dissection)")
-    bx.loglog(Ng, [max(r["rss_rigidity"] for r in rows if r["particles"] == n) for n in sorted(game)], "o--",
+    bx.loglog(Ng, [max(r["rss_rigidity"] for r in rows + games if r["particles"] == n) for n in sorted(game)], "o--",
               color="black", mfc="white", label="build + pebble game")
     bx.axhline(20.0, color="grey", lw=0.8, ls="--")
     bx.text(Ng[0], 20.0 * 1.08, "20 GB target", fontsize=8, color="grey")
@@ -212,7 +222,8 @@ def _figure(rows, folder):
     bx.set_xlabel("particles N")
     bx.set_ylabel("peak resident memory (GB)")
     bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))
-    fig.suptitle("disordered network (disorder 0.02, cutoff 1.02), rigid floor, roller walls; 2 cores")
+    fig.suptitle("disordered network (disorder 0.02, cutoff 1.02), rigid floor, roller walls; 2 cores, "
+                 f"load average {os.getloadavg()[0]:.1f} at the end of the run")
     paths = save_figure(fig, folder, "micro_scaling")
     plt.close(fig)
     print("figure:", ", ".join(paths))
