@@ -148,10 +148,14 @@ def main(argv=None):
             _trade(pk, angle, args.force)
         return
     t = time.perf_counter()
-    smooth = micro.solve(replace(pk, friction=0.0, wall_friction=0.0), force=args.force, angle=90.0)
+    try:
+        smooth = micro.solve(replace(pk, friction=0.0, wall_friction=0.0), force=args.force, angle=90.0)
+        what = f"{smooth.info['iterations']} iterations"
+    except micro.PackingInstabilityError as err:
+        # (reported, not hidden: a frictionless packing of these disks may have no nearby state)
+        what = f"refused: {str(err)[:160]}..."
     t_smooth = time.perf_counter() - t
-    print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, "
-          f"{smooth.info['iterations']} iterations\n")
+    print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, {what}\n")
     print("time: wall clock, cpu: CPU time of the process; /fl.: wall time over the frictionless solve;\n"
           "solves: linear solves (= factorisations); caps: cap updates (frozen-cap minimisations);\n"
           "coupled: coupled Newton steps; halv: increment halvings; open/stick/slip at full load\n")
