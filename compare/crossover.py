@@ -91,7 +91,10 @@ class CrossoverResult:
         lines = [
             f"crossover: {network_text(p)} floor={p['floor_label']} walls={p['walls']} "
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
-            + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else ""),
+            + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else "")
+            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""),
+            *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
+                "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
             f"{'t_micro':>8} {'t_cont':>7} {'t_cg':>6}",
         ]
@@ -99,6 +102,7 @@ class CrossoverResult:
             lines.append(
                 f"{r['rows']:5d} {r['columns']:5d} {r['h']:8.2f} {r['err_floor']:10.3e} {r['err_cg']:10.3e} "
                 f"{r['err_bulk']:10.3e} {r['t_micro']:8.2f} {r['t_continuum']:7.3f} {r['t_cg']:6.2f}"
+                + ("  +- " + " ".join(f"{r[m + '_stderr']:.2e}" for m in MEASURES) if "err_floor_stderr" in r else "")
             )
         for m, f in self.fit.items():
             lines.append(fit_text(m, f if f is not None else self.info.get("fit_refused", {}).get(m, "no fit")))
@@ -201,7 +205,7 @@ def write(result, out) -> None:
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
         aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
         disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric",
-        rtol=None) -> CrossoverResult:
+        rtol=None, moduli="lattice") -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -232,8 +236,11 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         Print one line per size to stderr.
     disorder, cutoff, seed, disorder_kind, layout
         The network of every size, as in :func:`micro.triangular_lattice` (default: the
-        perfect lattice): a disordered network is compared with the continuum of its
-        lattice's ``K1``, ``K2``.
+        perfect lattice).
+    moduli : {"lattice", "effective"}
+        The continuum's moduli (:class:`compare.pipeline.ContinuumPlan`): the lattice's
+        ``Material.lattice(K1, K2)``, or every network's own effective moduli (for
+        disordered networks; :mod:`compare.ensemble` for ensembles).
     rtol : float, optional
         Accuracy of the continuum solution (series truncation, FE target); default the
         series' own (1e-12) and FE's fixed mesh.
@@ -262,7 +269,7 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         pairing = pipeline.size_pairing(r, aspect=aspect, K1=K1, K2=K2, floor=floor, walls=walls, angle=angle,
                                         width=width, kernel=kernel, continuum=continuum, rtol=rtol, bulk=bulk,
                                         disorder=disorder, cutoff=cutoff, seed=seed, disorder_kind=disorder_kind,
-                                        layout=layout)
+                                        layout=layout, moduli=moduli)
         row, profile = size_row(pipeline.run(pairing))
         table.append(row)
         profiles.append(profile)

@@ -47,9 +47,10 @@ import micro
 from continuum import Material, PointForce, series
 from continuum.material import NearSingularMaterialWarning
 from core import checks
+from core import figures as fs
 
 from . import measures
-from .contact_stress import MAX_COORDINATE, coarse_grain
+from .contact_stress import MAX_COORDINATE, coarse_grain, traction
 from .crossover import fit_or_reason, lattice_size
 from .kernels import kernel as make_kernel
 
@@ -274,80 +275,230 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
                            materials=tuple(mats), seeds=tuple(used), info=info)
 
 
-def _continuum(net, floor, walls, material, x, angle):
+def _continuum(net, floor, material, angle):
+    """The series solution of the equivalent slab of ``net`` with ``material`` (roller walls)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NearSingularMaterialWarning)
-        slab = micro.equivalent_slab(net, floor=floor, walls=walls, moduli=material)
-        return series.floor_stress(slab, PointForce(1.0, angle), x)
+        slab = micro.equivalent_slab(net, floor=floor, walls="roller", moduli=material)
+        return slab, series.solve(slab, PointForce(1.0, angle))
+
+
+#: The two scales of :func:`disorder_crossover`: the contacts themselves and a Gaussian
+#: smearing whose width grows with the slab.
+SCALES = ("contact", "cg")
+#: Bootstrap resamples of the systematic part's standard error (seeded: reproducible).
+BOOTSTRAP = 400
+
+
+def _views(scale, ens, inside, L, width):
+    """How ``scale`` sees a floor: ``micro(P)`` maps profiles per unit length ``P``
+    ``(n, F)`` to the compared values ``(n, K)``, ``continuum(slab, sol)`` a continuum
+    solution to ``(K,)``, ``weights`` ``(K,)`` the L2 weights."""
+    if scale == "contact":
+        x = ens.x[inside]
+        return (lambda P: P[:, inside], lambda slab, sol: np.asarray(sol.floor_stress(x), dtype=np.float64),
+                ens.share[inside])
+    # err_cg of compare.measures at width w: the contact forces smeared with the kernel's
+    # marginal against the equally smeared continuum floor stress, on a grid of w/4
+    on = ens.share > 0
+    xg = np.linspace(-L / 2, L / 2, math.ceil(4 * L / width) + 1)
+
+    def micro_view(P):
+        return traction(xg, ens.x[on], (P[:, on] * ens.share[on]).T, width=width).T
+
+    def cont_view(slab, sol):
+        return measures.smeared_floor_stress(sol, slab, xg, width=width)
+
+    return micro_view, cont_view, np.ones_like(xg)
+
+
+def _decompose(S, W, C_single, C_lat, C_mean, rng):
+    """The measures of one size at one scale (:func:`disorder_crossover`).
+
+    ``S`` (n, K) micro values, ``W`` (K,) weights, ``C_single`` (n, K) every realisation's
+    own effective continuum, ``C_lat``, ``C_mean`` (K,) the lattice's and the ensemble-mean
+    moduli's continuum."""
+    n = S.shape[0]
+    rel = measures.relative_l2
+
+    def norm2(a):
+        return float(np.sum(W * a**2))
+
+    single_lat = np.array([rel(s, C_lat, W) for s in S])
+    single_eff = np.array([rel(s, c, W) for s, c in zip(S, C_single)])
+    m, _, se, _ = mean_and_stderr(S)
+    c2 = norm2(C_mean)
+    noise = math.sqrt(norm2(se) / c2)
+    # one realisation minus the ensemble mean, relative to the continuum; sqrt(n/(n-1))
+    # undoes the mean's share of each realisation (E|s_k - m|^2 = (n-1)/n sigma^2)
+    fluct = np.sqrt(np.sum(W * (S - m) ** 2, axis=1) / c2 * n / (n - 1))
+    out = dict(single_lattice=float(single_lat.mean()),
+               single_lattice_stderr=float(single_lat.std(ddof=1) / math.sqrt(n)),
+               single_effective=float(single_eff.mean()),
+               single_effective_stderr=float(single_eff.std(ddof=1) / math.sqrt(n)),
+               mean_effective=rel(m, C_mean, W), mean_lattice=rel(m, C_lat, W), noise=noise,
+               fluctuation=float(fluct.mean()), fluctuation_stderr=float(fluct.std(ddof=1) / math.sqrt(n)),
+               moduli=rel(C_lat, C_mean, W))
+    # E|mean - c|^2 = |bias|^2 + |stderr|^2: the systematic part with the noise taken out
+    for name, C in (("effective", C_mean), ("lattice", C_lat)):
+        out["systematic_" + name] = math.sqrt(max(out["mean_" + name] ** 2 - noise**2, 0.0))
+    # standard errors of the systematic part and of the moduli part: the same estimates on
+    # ensembles resampled from this one (the moduli to first order: the continuum of the
+    # mean moduli is the mean of the realisations' continua)
+    sys_b, mod_b = [], []
+    for chunk in np.array_split(np.arange(BOOTSTRAP), max(1, BOOTSTRAP * S.size // 20_000_000)):
+        idx = rng.integers(0, n, size=(chunk.size, n))
+        Sb = S[idx]
+        bias2 = (np.sum(W * (Sb.mean(axis=1) - C_mean) ** 2, axis=1) - np.sum(W * Sb.var(axis=1, ddof=1), axis=1) / n)
+        sys_b.append(np.sqrt(np.maximum(bias2 / c2, 0.0)))
+        Cb = C_single[idx].mean(axis=1)
+        mod_b.append(np.sqrt(np.sum(W * (C_lat - Cb) ** 2, axis=1) / np.sum(W * Cb**2, axis=1)))
+    out["systematic_effective_stderr"] = float(np.concatenate(sys_b).std(ddof=1))
+    out["moduli_stderr"] = float(np.concatenate(mod_b).std(ddof=1))
+    return out
 
 
 def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, *, aspect=2.0, floor="rigid",
-                       angle=90.0, disorder_kind="uniform", layout="symmetric", progress=False) -> dict:
-    """The crossover of a disordered network measured the four ways of the module docstring.
+                       angle=90.0, disorder_kind="uniform", layout="symmetric", cg_fraction=0.125,
+                       progress=False) -> dict:
+    """The crossover of a disordered network measured the ways of the module docstring,
+    at two scales.
 
     Parameters
     ----------
     rows : sequence of int
         Sizes (rows >= 4); columns follow at ``L/h = aspect`` (:func:`compare.crossover.lattice_size`).
-    seeds : sequence of int
-        The ensemble (at least 2).
+    seeds : sequence of int, or dict
+        The ensemble (at least 2 seeds); a dict ``{rows: seeds}`` gives each size its own
+        (more seeds for the cheap small sizes, where the systematic part is largest).
     K1, K2, disorder, cutoff, disorder_kind, layout
         As :func:`micro.triangular_lattice`.
     floor, angle
         As :func:`micro.solve`; roller walls (the Fourier series).
+    cg_fraction : float
+        The ``cg`` scale smears the floor with a Gaussian of width ``w = cg_fraction * h``
+        (in (0, 1]): a probe that grows with the slab.
 
     Returns
     -------
     dict
-        ``table`` (one dict per size: ``rows``, ``columns``, ``h``, every measure of
-        :data:`MEASURES`, ``single_*_stderr``, ``noise``, ``systematic_effective``,
-        ``systematic_lattice``, ``n_seeds`` (realisations used), ``C11_eff``, ``C22_eff``,
-        ``C12_eff``, ``C66_eff`` (ensemble means), ``seconds``), ``fit`` (measure ->
-        :func:`compare.crossover.fit_power_law`; None where fewer than three sizes were
-        measured), ``params``.
+        ``table``: one dict per size with ``rows``, ``columns``, ``h``, ``width_cg`` (the
+        ``cg`` width, d), ``n_seeds`` (realisations used), ``C11_eff``, ``C22_eff``,
+        ``C12_eff``, ``C66_eff`` (ensemble means), ``seconds`` and, at the contact scale
+        (no prefix; ``err_floor``) and the ``cg`` scale (prefix ``cg_``; ``err_cg`` at
+        ``w``): every measure of :data:`MEASURES` (the single ones with ``_stderr``),
+        ``noise`` (the ensemble mean's standard error, relative L2),
+        ``fluctuation`` (+ ``_stderr``: one realisation minus the ensemble mean, relative
+        to the continuum, the noise of a single realisation), ``systematic_effective``
+        (+ ``_stderr``, bootstrap over the seeds) and ``systematic_lattice`` (the mean's
+        distance with its noise taken out), ``moduli`` (the continuum of the lattice's
+        moduli against that of the ensemble-mean effective moduli).  ``fit``: measure
+        (the same keys) -> :func:`compare.crossover.fit_power_law`, None where it was
+        refused.  ``params``.
     """
     rows = sorted(checks.integer("rows", r, low=4) for r in np.atleast_1d(rows).tolist())
-    seeds = _seeds(seeds)
+    if isinstance(seeds, dict):
+        if sorted(int(k) for k in seeds) != rows:
+            raise ValueError(f"seeds: a dict of seeds needs one entry per size {rows}, got {sorted(seeds)}")
+        per_size = {int(k): _seeds(v) for k, v in seeds.items()}
+    else:
+        per_size = dict.fromkeys(rows, _seeds(seeds))
     aspect = checks.positive("aspect", aspect)
+    cg_fraction = checks.real("cg_fraction", cg_fraction, low=0.0, high=1.0, low_open=True)
+    rng = np.random.default_rng(20260101)
     table = []
     for r in rows:
         t0 = time.perf_counter()
         cols = lattice_size(r, aspect)
-        ens = floor_profiles(cols, r, seeds, K1, K2, disorder, cutoff, floor=floor, angle=angle,
+        ens = floor_profiles(cols, r, per_size[r], K1, K2, disorder, cutoff, floor=floor, angle=angle,
                              disorder_kind=disorder_kind, layout=layout)
         net0 = micro.triangular_lattice(cols, r, K1, K2, disorder, cutoff, ens.seeds[0], disorder_kind=disorder_kind,
                                         layout=layout)
         # err_floor of compare.measures: the contacts WALL_BAND or more from the wall lines
         L = ens.info["width"]
         inside = (ens.share > 0) & (np.abs(ens.x) <= 0.5 * L - measures.WALL_BAND)
-        x, w = ens.x[inside], ens.share[inside]
-        _rel_l2 = measures.relative_l2
-        lat = _continuum(net0, floor, "roller", "lattice", x, angle)
-        single_eff = [_rel_l2(p[inside], _continuum(net0, floor, "roller", m.orthotropic_part(), x, angle), w)
-                      for p, m in zip(ens.samples, ens.materials)]
-        single_lat = [_rel_l2(p[inside], lat, w) for p in ens.samples]
-        mean_eff = _continuum(net0, floor, "roller", ens.mean_material.orthotropic_part(), x, angle)
-        row = dict(rows=r, columns=cols, h=(r - 1) * math.sqrt(3) / 2,
-                   single_lattice=float(np.mean(single_lat)),
-                   single_lattice_stderr=float(np.std(single_lat, ddof=1) / math.sqrt(len(ens.seeds))),
-                   single_effective=float(np.mean(single_eff)),
-                   single_effective_stderr=float(np.std(single_eff, ddof=1) / math.sqrt(len(ens.seeds))),
-                   n_seeds=len(ens.seeds),
-                   mean_effective=_rel_l2(ens.mean[inside], mean_eff, w),
-                   mean_lattice=_rel_l2(ens.mean[inside], lat, w),
-                   noise=float(np.sqrt(np.sum(w * ens.stderr[inside] ** 2) / np.sum(w * mean_eff ** 2))),
-                   seconds=time.perf_counter() - t0)
-        # E|mean - c|^2 = |bias|^2 + |stderr|^2: the systematic part with the noise taken out
-        row["systematic_effective"] = math.sqrt(max(row["mean_effective"] ** 2 - row["noise"] ** 2, 0.0))
-        row["systematic_lattice"] = math.sqrt(max(row["mean_lattice"] ** 2 - row["noise"] ** 2, 0.0))
+        h = (r - 1) * math.sqrt(3) / 2
+        width = cg_fraction * h
+        conts_single = [_continuum(net0, floor, m.orthotropic_part(), angle) for m in ens.materials]
+        cont_lat = _continuum(net0, floor, "lattice", angle)
+        cont_mean = _continuum(net0, floor, ens.mean_material.orthotropic_part(), angle)
+        row = dict(rows=r, columns=cols, h=h, width_cg=width, n_seeds=len(ens.seeds))
+        for scale in SCALES:
+            micro_view, cont_view, W = _views(scale, ens, inside, L, width)
+            res = _decompose(micro_view(ens.samples), W, np.array([cont_view(*c) for c in conts_single]),
+                             cont_view(*cont_lat), cont_view(*cont_mean), rng)
+            prefix = "" if scale == "contact" else scale + "_"
+            row.update({prefix + k: v for k, v in res.items()})
         C = ens.info["moduli_mean"]
-        row.update(C11_eff=C[0, 0], C22_eff=C[1, 1], C12_eff=C[0, 1], C66_eff=C[2, 2])
+        row.update(C11_eff=C[0, 0], C22_eff=C[1, 1], C12_eff=C[0, 1], C66_eff=C[2, 2],
+                   seconds=time.perf_counter() - t0)
         table.append(row)
         if progress:
             print(" ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
-    fits = {m: fit_or_reason([t["h"] for t in table], [t[m] for t in table]) for m in MEASURES + ("noise",)}
+    names = [k for k in table[0] if k.split("cg_")[-1] in MEASURES + FITTED]
+    fits = {m: fit_or_reason([t["h"] for t in table], [t[m] for t in table]) for m in names}
     fit = {m: (f if isinstance(f, dict) else None) for m, f in fits.items()}
-    params = dict(rows=rows, seeds=seeds, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, aspect=aspect,
-                  floor=floor, angle=angle, layout=layout,
-                  measure="err_floor of compare.measures (" + measures.DESCRIPTIONS["err_floor"] + ")")
+    params = dict(rows=rows, seeds=per_size, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, aspect=aspect,
+                  floor=floor, angle=angle, layout=layout, cg_fraction=cg_fraction,
+                  measure="err_floor of compare.measures (" + measures.DESCRIPTIONS["err_floor"] + "); cg: err_cg "
+                          f"at w = {cg_fraction:g} h")
     return dict(table=table, fit=fit, params=params)
+
+
+#: The parts of :func:`disorder_crossover` fitted besides :data:`MEASURES`.
+FITTED = ("noise", "fluctuation", "systematic_effective", "systematic_lattice", "moduli")
+
+
+#: The three parts of :func:`plot_decomposition`: key, legend label, marker.
+PARTS = (("fluctuation", "noise: one realisation minus the ensemble mean", "o"),
+         ("systematic_effective", "systematic: ensemble mean minus the effective continuum (noise removed)", "s"),
+         ("moduli", "moduli: lattice-moduli minus effective-moduli continuum", "^"))
+
+
+def plot_decomposition(res, folder, stem="disorder_crossover", reference=None):
+    """The three parts of a disordered crossover (:func:`disorder_crossover`) against the
+    size, one panel per scale, with their standard errors and fitted power laws; saved as
+    ``folder/stem.png`` and ``.pdf`` (:func:`core.figures.save_figure`, which returns the
+    paths).
+
+    ``reference``: optionally the result of the same study on the perfect lattice
+    (``disorder=0``), whose distance (discreteness alone) is drawn dashed."""
+    fig = fs.new_figure(figsize=(10.0, 4.4), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    h = np.array([t["h"] for t in res["table"]])
+    p = res["params"]
+    for ax, scale, title in zip(axes, SCALES, ("contacts (err_floor: no coarse-graining)",
+                                               f"coarse-grained, Gaussian w = {p['cg_fraction']:g} h (err_cg)")):
+        prefix = "" if scale == "contact" else scale + "_"
+        for k, (key, label, marker) in enumerate(PARTS):
+            y = np.array([t[prefix + key] for t in res["table"]])
+            se = np.array([t.get(prefix + key + "_stderr", 0.0) for t in res["table"]])
+            colour = fs.COARSE_GRAINED[k]
+            shown = y > 0
+            ax.errorbar(h[shown], y[shown], yerr=np.minimum(se[shown], 0.999 * y[shown]), fmt=marker, color=colour,
+                        mfc="none", capsize=3, label=label)
+            zero = ~shown
+            if zero.any():  # within its noise: plotted as its one-standard-error upper bound
+                ax.plot(h[zero], se[zero], "v", color=colour, ms=5, label=f"{key}: within noise, 1 s.e. bound")
+            f = res["fit"].get(prefix + key)
+            if f is not None and f["n_points"] == len(h):
+                hh = np.geomspace(h.min(), h.max(), 50)
+                ax.plot(hh, f["prefactor"] * hh ** f["exponent"], "-", color=colour, lw=1,
+                        label=fs.power_law_label(f["prefactor"], f["exponent"])
+                        + rf" $\pm {f['exponent_stderr']:.2f}$")
+        if reference is not None:
+            yr = np.array([t[prefix + "mean_effective"] for t in reference["table"]])
+            ax.plot([t["h"] for t in reference["table"]], yr, "--", color=fs.CONTINUUM, lw=1,
+                    label="perfect lattice: its distance (discreteness)")
+        hh = np.geomspace(h.min(), h.max(), 2)
+        ax.plot(hh, 0.5 * (hh / hh[0]) ** -0.5 * (0.5 if scale == "cg" else 1), ":", color="0.5", lw=1,
+                label=r"slope $-1/2$")
+        fs.log_axes(ax)
+        ax.set_xlabel("h / d")
+        ax.set_title(title, fontsize=fs.TITLE_SIZE)
+        fs.legend(ax, loc="lower left", fontsize=6.5)
+    axes[0].set_ylabel("relative L2 distance (dimensionless)")
+    seeds = sorted({len(s) for s in p["seeds"].values()})
+    fig.suptitle(f"disorder {p['disorder']:g}, cutoff {p['cutoff']:g}, floor {p['floor']}, roller walls, "
+                 f"L/h = {p['aspect']:g}, {'-'.join(str(s) for s in seeds)} seeds per size", fontsize=fs.TITLE_SIZE)
+    return fs.save_figure(fig, folder, stem)

@@ -52,6 +52,10 @@ METHODS = ("series", "fe")
 #: Cosserat (micropolar) slab of :mod:`continuum.cosserat` with a packing's
 #: :func:`micro.cosserat_moduli` (frictional packings: the rotations and the antisymmetric stress).
 CONTINUUM_MODELS = ("classical", "cosserat")
+#: The moduli of a network's continuum (:class:`ContinuumPlan`): the perfect lattice's
+#: Cauchy-Born moduli (a packing: its isotropic estimate) or the network's own effective
+#: moduli (:func:`micro.effective_moduli`).
+CONTINUUM_MODULI = ("lattice", "effective")
 LOAD_KINDS = ("point", "compression", "rest")
 #: How a :class:`PackingPlan` makes its packing.
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
@@ -265,7 +269,12 @@ class ContinuumPlan:
     """How the continuum is solved: ``method`` ``"series"`` (truncated to ``rtol``, the
     series' default when None) or ``"fe"`` (:func:`continuum.solve` with ``order``,
     ``rtol``, ``resolution``, ``solver``; ``predicted_resolution`` is the plan's
-    prediction, for the report).
+    prediction, for the report).  ``moduli`` (:data:`CONTINUUM_MODULI`): the material of
+    a network's equivalent slab, ``"lattice"`` (``Material.lattice(K1, K2)``; a packing's
+    isotropic estimate) or ``"effective"`` (the network's own :func:`micro.effective_moduli`:
+    disorder, dilution and non-affine relaxation; by finite elements with the couplings
+    ``C16, C26``, by the series without them, as it needs).  A pairing's own ``slab`` keeps
+    its material.
 
     ``model``: ``"classical"`` (the network's equivalent slab, :func:`micro.equivalent_slab`)
     or ``"cosserat"`` (a frictional packing's Cosserat slab: the same slab with the moduli of
@@ -280,9 +289,11 @@ class ContinuumPlan:
     predicted_resolution: Optional[float] = None
     model: str = "classical"
     floor_rotation: str = "fixed"
+    moduli: str = "lattice"
 
     def __post_init__(self):
         checks.choice("continuum method", self.method, METHODS)
+        checks.choice("continuum moduli", self.moduli, CONTINUUM_MODULI)
         if self.order is not None:
             object.__setattr__(self, "order", checks.integer("order", self.order, low=1, high=6))
         if self.rtol is not None:
@@ -521,23 +532,25 @@ def network_weight(pairing: Pairing, net) -> float:
 
 
 def counterpart(pairing: Pairing, net):
-    """The continuum slab of a network: its equivalent slab (for a packing the isotropic
-    estimate of :mod:`micro.equivalent`; with ``pairing.continuum.model == "cosserat"`` the
-    packing's Cosserat moduli, :func:`micro.cosserat_moduli`), with the network's total
+    """The continuum slab of a network: its equivalent slab (:func:`micro.equivalent_slab`;
+    for a packing the isotropic estimate of :mod:`micro.equivalent`) with the moduli of
+    ``pairing.continuum.moduli`` (with ``pairing.continuum.model == "cosserat"`` the
+    packing's Cosserat moduli, :func:`micro.cosserat_moduli`) and the network's total
     weight (:func:`network_weight`) spread over it as gravity.
 
     This is the one place where the continuum of a pairing is chosen."""
+    g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
     moduli = "lattice"
     if pairing.continuum is not None and pairing.continuum.model == "cosserat":
         if not isinstance(net, micro.Packing):
             raise ValueError(f"continuum model 'cosserat' needs a frictional packing (micro.cosserat_moduli), "
                              f"got a {type(net).__name__}")
         moduli = micro.cosserat_moduli(net)
-    slab = micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls, moduli=moduli)
-    if pairing.load.gravity:
-        g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
-        slab = dataclasses.replace(slab, gravity=micro.body_force(g, net))
-    return slab
+    elif pairing.continuum is not None and pairing.continuum.moduli == "effective":
+        # the series needs an orthotropic material (a realisation's couplings are
+        # fluctuations of a statistically mirror-symmetric ensemble); FE keeps them
+        moduli = "effective_orthotropic" if pairing.continuum.method == "series" else "effective"
+    return micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls, gravity=g, moduli=moduli)
 
 
 def _extent(net, slab):
@@ -729,19 +742,20 @@ def _continuum_label(cplan, csol):
 
 def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roller", angle=90.0, width=1.0,
                  kernel="gaussian", continuum="series", rtol=None, bulk=True, disorder=0.0, cutoff=None,
-                 seed=None, disorder_kind="uniform", layout="symmetric") -> Pairing:
+                 seed=None, disorder_kind="uniform", layout="symmetric", moduli="lattice") -> Pairing:
     """The pairing of one size of a crossover study: a lattice of ``rows`` at ``L/h =
     aspect`` under a unit force, its continuum by ``continuum`` (``"series"`` or
-    ``"fe"``, to ``rtol``), and the distances (``err_bulk`` with ``bulk``)."""
+    ``"fe"``, to ``rtol``, with ``moduli`` of :class:`ContinuumPlan`), and the distances
+    (``err_bulk`` with ``bulk``)."""
     cols = micro.columns_for(rows, aspect)
     bulk = checks.boolean("bulk", bulk)
     return Pairing(
         micro=MicroPlan(rows=rows, columns=cols, K1=K1, K2=K2, disorder=disorder, disorder_kind=disorder_kind,
                         cutoff=cutoff, seed=seed, layout=layout),
-        continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol),
+        continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol, moduli=moduli),
         coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle), floor=floor, walls=walls,
         measures=M.NAMES if bulk else M.NAMES[:2])
 
 
-__all__ = ["MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+__all__ = ["CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
            "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight"]

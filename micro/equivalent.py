@@ -17,6 +17,15 @@ Mapping (network built by :func:`micro.triangular_lattice`, ``d = 1``)
   ``a = 1`` the spacing of the bottom row (springs per unit length).
 - **walls** as given; ``"mirror"`` (symmetry planes through the wall particles' centres)
   is a roller wall.
+- **gravity** (a weight per particle, as :func:`micro.solve` takes it): the body force
+  ``N w / (L h)`` (:func:`body_force` with the network), so that the slab puts the
+  network's whole weight on the floor (body force x area = total weight, lattices and
+  packings alike).  The network's bottom row and half its top row lie outside the slab
+  ``L x h``: spread over it, their weight makes the body force heavier than the bulk
+  density ``w / (sqrt(3)/2)`` by ``N (sqrt(3)/2) / (L h) - 1`` (19 % at 8 rows, 2 % at 64;
+  an ``O(d/h)`` difference like the lattice's other discreteness).  Floor forces, which
+  every distance compares, carry the whole weight; the bulk density would leave the
+  continuum's floor lighter than the network's by that fraction of the weight.
 
 Packings (:class:`micro.Packing`)
 ---------------------------------
@@ -94,13 +103,13 @@ def body_force(weight, net=None) -> float:
         :class:`micro.Packing` (with ``net``) its weight per unit mass, as
         :func:`micro.solve` takes it.
     net : Network or Packing, optional
-        Without it: the lattice's bulk weight density ``weight / (sqrt(3)/2)`` (one
-        particle per cell of area ``sqrt(3)/2 d^2``), what the interior of a large lattice
-        carries per unit area (:func:`equivalent_slab` uses it).  With it: the network's
-        whole weight (:func:`total_weight`) spread over its equivalent slab,
-        ``total / (L h)``, so that slab and network put the same total force on the floor
-        (the slab's ``L h`` is not ``N sqrt(3)/2``: the bottom row's and half the top
-        row's cells lie outside it); the pipeline's counterpart slabs use this.
+        With it (what :func:`equivalent_slab` uses): the network's whole weight
+        (:func:`total_weight`) spread over its equivalent slab, ``total / (L h)``, so that
+        slab and network put the same total force on the floor.  Without it: the
+        lattice's bulk weight density ``weight / (sqrt(3)/2)`` (one particle per cell of
+        area ``sqrt(3)/2 d^2``), what the interior of a large lattice carries per unit
+        area; the two differ by ``N (sqrt(3)/2) / (L h) - 1`` (the bottom row's and half
+        the top row's cells lie outside the slab): ``O(d/h)``.
 
     Returns
     -------
@@ -178,10 +187,10 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     floor, walls
         As :func:`micro.solve` (a scaled winkler floor is resolved against ``net``).
     one_sided, gravity
-        ``one_sided`` and ``gravity`` (weight per particle, as in :func:`micro.solve`) give
-        the continuum of one-sided springs, ``Material.lattice(K1, K2, one_sided=True)``,
-        under the weight per unit area ``gravity / (sqrt(3)/2)`` (one particle per cell of
-        area sqrt(3)/2).
+        ``one_sided`` gives the continuum of one-sided springs, ``Material.lattice(K1, K2,
+        one_sided=True)``; ``gravity`` (weight per particle, as in :func:`micro.solve`; for
+        a packing its weight per unit mass) the body force of the module docstring,
+        :func:`body_force` of ``net``: body force x ``L h`` = :func:`total_weight`.
     moduli : {"lattice", "effective", "effective_orthotropic"} or continuum.Material
         ``"lattice"``: ``Material.lattice(K1, K2)``, the perfect lattice's Cauchy-Born
         moduli; ``"effective"``: :func:`micro.effective_moduli` of this network (its
@@ -190,7 +199,9 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
         couplings (a realisation's couplings are fluctuations of a statistically
         mirror-symmetric ensemble; the Fourier series needs them zero); a ``Material``:
         that one (e.g. an ensemble mean, :func:`micro.ensemble_moduli`).  Anything but
-        ``"lattice"`` is linear elastic (``one_sided`` refused).
+        ``"lattice"`` is linear elastic (``one_sided`` refused).  A packing: ``"lattice"``
+        is its isotropic estimate (module docstring), ``"effective"`` its
+        :func:`micro.effective_moduli` (fixed boundary; frictional packings refused).
 
     Raises ``ValueError`` for ``K1 = 0`` with the lattice moduli (no elastic continuum
     limit, see :meth:`continuum.Material.lattice`).
@@ -198,14 +209,24 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     checks.instance("net", net, (Network, Packing), "a micro.Network or micro.Packing")
     checks.choice("walls", walls, WALL_KINDS)
     if isinstance(net, Packing):
-        if not isinstance(moduli, Material) and moduli != "lattice":
-            raise ValueError(f"moduli: a packing has the isotropic estimate ('lattice') or a given Material, "
-                             f"got {moduli!r}")
-        # the isotropic affine estimate of the module docstring (packings have no K1, K2)
+        material = None
+        if isinstance(moduli, Material):
+            material = moduli
+        else:
+            checks.choice("moduli", moduli, MODULI)
+            if moduli != "lattice":
+                # its central (normal-spring) moduli relaxed non-affinely, boundary held
+                # affinely (micro.effective; a frictional packing is refused there, by name)
+                material = effective_moduli(net)
+                if moduli == "effective_orthotropic":
+                    material = material.orthotropic_part()
+        if material is not None and one_sided:
+            raise ValueError("moduli: a given or effective material is linear elastic; one_sided=True needs "
+                             "moduli='lattice'")
+        # else the isotropic affine estimate of the module docstring (packings have no K1, K2)
         k = packing_stiffness(net)
         return slab_of(equivalent_width(net), equivalent_height(net), k, k, floor_model(floor), walls,
-                       one_sided=one_sided, gravity=gravity,
-                       material=moduli if isinstance(moduli, Material) else None)
+                       one_sided=one_sided, body_force=body_force(gravity, net), material=material)
     if isinstance(moduli, Material):
         material = moduli
     else:
@@ -218,13 +239,14 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
     if material is not None and one_sided:
         raise ValueError("moduli: the effective moduli are linear elastic; one_sided=True needs moduli='lattice'")
     return slab_of(equivalent_width(net), equivalent_height(net), net.K1, net.K2, floor_model(floor, net), walls,
-                   one_sided=one_sided, gravity=gravity, material=material)
+                   one_sided=one_sided, body_force=body_force(gravity, net), material=material)
 
 
-def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *, material=None):
+def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=False, body_force=0.0, *,
+            material=None):
     """The continuum slab ``width x height`` of a lattice ``K1, K2`` on ``floor`` between
-    ``walls`` (the mapping of the module docstring); ``gravity`` is the weight per particle;
-    ``material`` replaces ``Material.lattice(K1, K2)``."""
+    ``walls`` (the mapping of the module docstring); ``body_force`` per unit area (the
+    slab's ``gravity``); ``material`` replaces ``Material.lattice(K1, K2)``."""
     fm = floor_model(floor)
     if fm.kind == "rigid":
         cf = Floor.rigid()
@@ -235,7 +257,7 @@ def slab_of(width, height, K1, K2, floor="rigid", walls="roller", one_sided=Fals
     # mirror planes through the wall particles' centres are roller walls of the continuum
     if not isinstance(one_sided, (bool, np.bool_)):
         raise ValueError(f"one_sided must be True or False, got {one_sided!r}")
-    g = body_force(checks.nonnegative("gravity", gravity))
+    g = checks.nonnegative("body_force", body_force)
     if material is None:
         material = Material.lattice(K1, K2, one_sided=bool(one_sided))
     slab = Slab(width=width, height=height, material=material, floor=cf,

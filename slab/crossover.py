@@ -25,7 +25,7 @@ import numpy as np
 
 import micro
 from compare import crossover as cc
-from compare import overlay, pipeline
+from compare import ensemble, overlay, pipeline
 from core import diagnostics
 
 from . import study
@@ -106,7 +106,7 @@ def compare_args(scene: Scene) -> dict:
                 walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
                 aspect=_aspect(scene), angle=scene.load.angle,
                 bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method,
-                rtol=scene.continuum.target, **network_args(scene))
+                rtol=scene.continuum.target, moduli=scene.continuum.moduli, **network_args(scene))
 
 
 def network_args(scene: Scene) -> dict:
@@ -165,6 +165,43 @@ def overlay_figures(kw, rows, out) -> list:
     return [Path(f) for paths in overlay.save_all(ov, out).values() for f in paths]
 
 
+def _profile(ds) -> dict:
+    prof = dict(x=ds["x"].values, share=ds["profile_share"].values, micro=ds["profile_micro"].values,
+                continuum=ds["profile_continuum"].values, x_cg=ds["x_cg"].values,
+                micro_cg=ds["profile_micro_cg"].values, continuum_cg=ds["profile_continuum_cg"].values)
+    if "x_fine" in ds.coords:  # the continuum curve on a fine grid (for the profile figure)
+        prof.update(x_fine=ds["x_fine"].values, continuum_fine=ds["profile_continuum_fine"].values)
+    return prof
+
+
+def size_entry(datasets):
+    """The table row and profiles of one size from its point datasets: one realisation as
+    it is; a seed ensemble (``[study] seeds``) as the ensemble mean of every measure over
+    the realisations, each measured against its own continuum (``<measure>_stderr``: the
+    standard error of that mean, :func:`compare.ensemble.mean_and_stderr`; ``n_seeds``),
+    and the ensemble-mean profiles (:func:`compare.ensemble.mean_profiles`)."""
+    keys = ("rows", "columns", "n_particles", "n_bonds", "h", "L", *MEASURES, "t_micro", "t_continuum", "t_cg")
+    vals = {k: np.array([float(ds[k]) for ds in datasets]) for k in keys}
+    row = {k: float(v[0]) for k, v in vals.items()}
+    for k in ("rows", "columns", "n_particles", "n_bonds"):
+        row[k] = int(row[k])
+    prof = _profile(datasets[0])
+    prof["h"] = row["h"]
+    if len(datasets) > 1:
+        row["n_particles"] = round(float(vals["n_particles"].mean()))
+        row["n_bonds"] = round(float(vals["n_bonds"].mean()))
+        for m in MEASURES:
+            mean, _, se, _ = ensemble.mean_and_stderr(vals[m])
+            row[m], row[m + "_stderr"] = float(mean), float(se)
+        row["n_seeds"] = len(datasets)
+        for x, ys in (("x", ("micro", "continuum")), ("x_cg", ("micro_cg", "continuum_cg"))):
+            ps = [_profile(ds) for ds in datasets]
+            for y in ys:
+                pm = ensemble.mean_profiles([q[x] for q in ps], [q[y] for q in ps], x=prof[x])
+                prof[y] = pm.mean
+    return row, prof
+
+
 def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=None, workers=None,
         quiet=False) -> CrossoverRun:
     """Run the crossover study of ``scene`` into the folder ``out`` (resumable)."""
@@ -185,33 +222,30 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
     sres = study.run(points, out, func=crossover_point, jobs=jobs, scheduler=scheduler, workers=workers,
                      quiet=quiet, base=sc, figures=False)
     out = Path(out)
-    table, profiles = [], []
+    by_size = {}
     for p in points:
-        ds = study.read_result(out / study.POINTS_DIR / p.filename)
-        row = {k: float(ds[k]) for k in ("rows", "columns", "n_particles", "n_bonds", "h", "L", *MEASURES,
-                                          "t_micro", "t_continuum", "t_cg")}
-        for k in ("rows", "columns", "n_particles", "n_bonds"):
-            row[k] = int(row[k])
+        by_size.setdefault(int(p.values["micro.rows"]), []).append(
+            study.read_result(out / study.POINTS_DIR / p.filename))
+    table, profiles = [], []
+    for r in rows:
+        row, prof = size_entry(by_size[r])
         table.append(row)
-        profiles.append(dict(h=row["h"], x=ds["x"].values, share=ds["profile_share"].values,
-                             micro=ds["profile_micro"].values, continuum=ds["profile_continuum"].values,
-                             x_cg=ds["x_cg"].values, micro_cg=ds["profile_micro_cg"].values,
-                             continuum_cg=ds["profile_continuum_cg"].values))
-        if "x_fine" in ds.coords:  # the continuum curve on a fine grid (for the profile figure)
-            profiles[-1].update(x_fine=ds["x_fine"].values, continuum_fine=ds["profile_continuum_fine"].values)
+        profiles.append(prof)
     if packing:
         m, c = sc.micro, sc.continuum
         params = cc.study_params(rows, float("nan"), float("nan"), _floor(sc), sc.slab.walls, sc.compare.width,
                                  sc.compare.kernel, _aspect(sc), sc.load.angle, "fe", c.target)
         params.update(network=f"{m.protocol} packing (friction {m.friction:g}, kn={m.kn:g}, kt={m.kt:g}, seed "
                               f"{m.seed}), F={sc.load.magnitude:g}, gravity {sc.load.gravity:g}, "
-                              f"{c.model} continuum", continuum_model=c.model)
+                              f"{c.model} continuum", continuum_model=c.model, moduli=c.moduli)
     else:
         kw = compare_args(sc)
         kw.pop("rows")
         params = cc.study_params(rows, kw["K1"], kw["K2"], kw["floor"], kw["walls"], kw["width"], kw["kernel"],
                                  kw["aspect"], kw["angle"], kw["continuum"], kw["rtol"], kw["disorder"], kw["cutoff"],
                                  kw["seed"], kw["disorder_kind"])
+        params.update(moduli=kw["moduli"])
+    params.update(n_seeds=max(len(v) for v in by_size.values()))
     result = cc.assemble(table, profiles, params, time.perf_counter() - t0)
     table = result.table
     err = np.array([t["err_floor"] for t in table])

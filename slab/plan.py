@@ -38,6 +38,21 @@ from .scene.rules import packing_plan
 FE_ORDERS = (1, 2, 3, 4, 5, 6)
 
 CONTINUUM_OUTPUTS = ("floor_profile", "bulk_fields", "overlay")
+#: Why a network's continuum has its moduli: (continuum.moduli, method, packing) -> text.
+_EFFECTIVE = ("the network's own effective moduli (micro.effective_moduli: uniform-strain tests with "
+              "non-affine relaxation, {how})")
+MODULI_WHY = {
+    **{("lattice", m, False): "the perfect lattice's Cauchy-Born moduli Material.lattice(K1, K2)"
+       for m in ("series", "fe")},
+    **{("lattice", m, True): "the packing's isotropic estimate (affine average of its normal contact springs)"
+       for m in ("series", "fe")},
+    ("effective", "series", False): _EFFECTIVE.format(how="periodic closure; orthotropic part: the series has no "
+                                                          "C16, C26"),
+    ("effective", "fe", False): _EFFECTIVE.format(how="periodic closure; couplings C16, C26 kept"),
+    ("effective", "series", True): _EFFECTIVE.format(how="boundary held affinely; orthotropic part: the series has "
+                                                         "no C16, C26"),
+    ("effective", "fe", True): _EFFECTIVE.format(how="boundary held affinely; couplings C16, C26 kept"),
+}
 BULK_OUTPUTS = ("bulk_fields", "overlay")
 FLOOR_OUTPUTS = ("floor_profile", "overlay")
 
@@ -209,7 +224,7 @@ def make_plan(scene: Scene) -> Plan:
                               "series: exact (Fourier/modal) for roller walls, no mesh needed" if method == "series"
                               else f"finite elements: the series needs roller walls, these are {scene.slab.walls!r}"))
         if method == "series":
-            cont = ContinuumPlan("series", None, target, None, c.solver)
+            cont = ContinuumPlan("series", None, target, None, c.solver, moduli=c.moduli)
             tol = min(target, 0.1) if target is not None else series.DEFAULT_RTOL
             steps.append(Step("continuum solution", True, "semi-analytical Fourier series (continuum.series), "
                               f"truncation tolerance {tol:g}"))
@@ -228,7 +243,8 @@ def make_plan(scene: Scene) -> Plan:
                 order, r = c.order, None
                 why_order = f"order {order} (set in the scene)"
             cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, predicted_resolution=r,
-                                 model=c.model, floor_rotation=c.floor_rotation)
+                                 model=c.model, floor_rotation=c.floor_rotation,
+                                 moduli=c.moduli)
             if target is not None:
                 mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
                             f"stress is below rtol {target:g}"
@@ -237,6 +253,8 @@ def make_plan(scene: Scene) -> Plan:
                 mesh_why = f"graded towards the load at fixed resolution {c.resolution:g} (no error estimate)"
             steps.append(Step("continuum solution", True, f"finite elements, {why_order}"))
             steps.append(Step("finite-element mesh", True, mesh_why))
+        if micro is not None and not cosserat:
+            steps.append(Step("continuum moduli", True, MODULI_WHY[c.moduli, method, scene.micro.is_packing]))
         steps.append(Step("continuum floor profile", True, f"sigma_zz(x, 0) at {scene.compare.floor_points} points")
                      if want_floor else Step("continuum floor profile", False, "not requested"))
         steps.append(Step("continuum bulk fields", True, f"stress on the {scene.compare.grid[0]} x "

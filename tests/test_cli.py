@@ -369,3 +369,72 @@ def test_run_removes_temporary_files_of_an_interrupted_run(tmp_path, capsys):
     assert code == 0, err
     assert not stale.exists() and (o / "result.nc").exists()
     assert not list(o.glob(".*"))
+
+
+EFFECTIVE = """
+[scene]
+name = "tiny-effective"
+models = ["continuum", "micro"]
+outputs = ["floor_profile"]
+[micro]
+rows = 6
+disorder = 0.02
+cutoff = 1.02
+[continuum]
+method = "series"
+moduli = "effective"
+[study]
+seeds = [1, 2, 3]
+"""
+
+
+def test_crossover_of_a_seed_ensemble_against_the_effective_continuum(tmp_path, capsys):
+    """[continuum] moduli = "effective" with [study] seeds: every size is the ensemble
+    mean of the realisations' distances, each against the continuum of its own effective
+    moduli, with the standard error of that mean."""
+    p = write(tmp_path, EFFECTIVE)
+    code, out, _ = slab(["run", p, "--plan"], capsys)
+    assert code == 0 and "continuum moduli: the network's own effective moduli" in out
+    o = tmp_path / "x"
+    code, out, err = slab(["crossover", p, "--rows", "6,8", "--jobs", "1", "--out", o, "--quiet"], capsys)
+    assert code == 0, err
+    t = pd.read_csv(o / "crossover.csv")
+    assert list(t["rows"]) == [6, 8] and list(t["n_seeds"]) == [3, 3]
+    per = {}
+    for f in (o / "points").glob("p-*.nc"):
+        ds = study.read_result(f)
+        per.setdefault(int(ds["rows"]), []).append(float(ds["err_floor"]))
+    for _, r in t.iterrows():
+        e = np.array(per[int(r["rows"])])
+        assert len(e) == 3 and r["err_floor"] == pytest.approx(e.mean(), rel=1e-12)
+        assert r["err_floor_stderr"] == pytest.approx(e.std(ddof=1) / np.sqrt(3), rel=1e-9)
+    # each realisation against its own moduli: the seeds' continua differ, so do their distances
+    assert np.ptp(per[8]) > 0
+    assert "moduli=effective" in (o / "crossover.txt").read_text()
+
+
+def test_effective_moduli_of_a_perfect_lattice_give_the_lattice_continuum(tmp_path, capsys):
+    """The periodic closure of a perfect lattice has its Cauchy-Born moduli to round-off,
+    so the crossover against the 'effective' continuum is the one against the lattice's."""
+    base = BOTH_FLOOR.replace('method = "fe"\norder = 1\nresolution = 0.5\n', 'method = "series"\n')
+    errs = {}
+    for moduli in ("lattice", "effective"):
+        p = write(tmp_path, base + f'moduli = "{moduli}"\n', name=f"{moduli}.toml")
+        code, _, err = slab(["crossover", p, "--rows", "6,8", "--jobs", "1", "--out", tmp_path / moduli, "--quiet"],
+                            capsys)
+        assert code == 0, err
+        errs[moduli] = pd.read_csv(tmp_path / moduli / "crossover.csv")
+    for m in ("err_floor", "err_cg"):
+        np.testing.assert_allclose(errs["effective"][m], errs["lattice"][m], rtol=1e-6)
+
+
+@pytest.mark.parametrize("text, key", [
+    (EFFECTIVE.replace('models = ["continuum", "micro"]', 'models = ["continuum"]')
+     .split("[micro]")[0] + '[slab]\nwidth = 4.0\nheight = 2.0\n[continuum]\nmoduli = "effective"\n', "continuum.moduli"),
+    (EFFECTIVE.replace("cutoff = 1.02", "one_sided = true"), "continuum.moduli"),
+    (EFFECTIVE.replace('moduli = "effective"', 'moduli = "affine"'), "continuum.moduli"),
+])
+def test_effective_moduli_refused_where_they_do_not_exist(tmp_path, capsys, text, key):
+    p = write(tmp_path, text)
+    code, _, err = slab(["run", p, "--plan"], capsys)
+    assert code == 2 and key in err and "Traceback" not in err

@@ -136,19 +136,28 @@ def test_bond_diluted_moduli_fall_and_vanish_near_rigidity_percolation():
 
 
 def test_ensemble_standard_errors_shrink_as_one_over_root_n():
-    """The spread of ensemble means over disjoint batches of n realisations falls as
-    1/sqrt(n), and the standard error an ensemble reports matches that spread.  256 periodic
-    10 x 10 networks: the spread of 64 batch means of 4 is known to 9 %, of 16 batch means
-    of 16 to 18 %, so their ratio to 20 % and the tolerances are 2 sigma."""
-    ens = micro.ensemble_moduli(range(256), 10, 10, disorder=0.02, cutoff=1.02)
+    """Self-averaging of the moduli: the spread of ensemble means over disjoint batches of
+    n = 4, 16, 64 realisations falls as n^(-1/2) (log-log slope -1/2 within three of its
+    own standard errors, which follow from the number of batches: the log of a sample
+    standard deviation of k values has variance 1/(2(k-1))), and the standard error an
+    ensemble reports (std / sqrt(n)) predicts that spread.  512 periodic 10 x 10 networks."""
+    ens = micro.ensemble_moduli(range(512), 10, 10, disorder=0.02, cutoff=1.02)
+    ns = np.array([4, 16, 64])
     for c in (ens.samples[:, 0, 0], ens.samples[:, 2, 2]):
-        spread = {n: c.reshape(-1, n).mean(axis=1).std(ddof=1) for n in (4, 16)}
-        assert spread[4] / spread[16] == pytest.approx(2.0, rel=0.4)
+        spread = np.array([c.reshape(-1, n).mean(axis=1).std(ddof=1) for n in ns])
+        k = c.size // ns
+        w = 2.0 * (k - 1)  # inverse variances of log(spread)
+        X, Y = np.log(ns), np.log(spread)
+        xm = np.sum(w * X) / w.sum()
+        slope = np.sum(w * (X - xm) * (Y - np.sum(w * Y) / w.sum())) / np.sum(w * (X - xm) ** 2)
+        slope_se = 1.0 / np.sqrt(np.sum(w * (X - xm) ** 2))
+        assert abs(slope + 0.5) < 3 * slope_se and slope_se < 0.15
+        # the reported standard error of a 64-realisation ensemble against the spread of such means
+        reported = np.mean(c.reshape(-1, 64).std(axis=1, ddof=1)) / 8.0
+        assert abs(np.log(reported / spread[-1])) < 3 * np.sqrt(1 / w[-1] + 1 / (2 * 63 * k[-1]))
     sub = micro.ensemble_moduli(range(16), 10, 10, disorder=0.02, cutoff=1.02)
-    spread16 = ens.samples[:, 0, 0].reshape(-1, 16).mean(axis=1).std(ddof=1)
-    assert sub.stderr[0, 0] == pytest.approx(spread16, rel=0.5)
     np.testing.assert_allclose(sub.samples, ens.samples[:16], rtol=1e-12)  # seeded: the same networks
-    assert ens.stderr[0, 0] == pytest.approx(ens.std[0, 0] / 16.0, rel=1e-12)
+    assert sub.stderr[0, 0] == pytest.approx(sub.std[0, 0] / 4.0, rel=1e-12)
 
 
 def test_bad_input_is_refused_with_the_parameter_named():

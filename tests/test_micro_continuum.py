@@ -54,3 +54,23 @@ def test_equivalent_slab_mapping():
     share = floor_share(net, x)
     assert share.sum() == pytest.approx(slab.width)
     assert share[0] == share[-1] == 0.5 and np.all(share[1:-1] == 1.0)
+
+
+@pytest.mark.parametrize("net", [
+    micro.triangular_lattice(13, 8), micro.triangular_lattice(12, 7, layout="staggered"),
+    micro.triangular_lattice(111, 64), micro.triangular_lattice(27, 16, disorder=0.02, cutoff=1.02, seed=3),
+    micro.hexagonal_packing(9, 5), micro.hexagonal_packing(14, 6, polydispersity=0.05, seed=2),
+], ids=["8 rows", "staggered", "64 rows", "disordered", "packing", "polydisperse packing"])
+def test_equivalent_slab_carries_the_networks_whole_weight(net):
+    """Body force x slab area = the network's total weight, which is what its floor
+    carries: the continuum floor under gravity alone balances the network's floor forces."""
+    w = 0.7
+    slab = micro.equivalent_slab(net, gravity=w)
+    assert slab.gravity * slab.width * slab.height == pytest.approx(micro.total_weight(net, w), rel=1e-12)
+    if isinstance(net, micro.Network):
+        assert micro.total_weight(net, w) == pytest.approx(w * net.n_particles, rel=1e-15)
+        fz = micro.solve(net, force=1.0, gravity=w).floor_forces()[1]
+        assert fz.sum() == pytest.approx(-(1.0 + w * net.n_particles), rel=1e-12)
+    # the series' floor reaction is the same total
+    assert series.solve(slab, PointForce(1.0, 90.0)).floor_force == pytest.approx(
+        -(1.0 + micro.total_weight(net, w)), rel=1e-12)

@@ -132,9 +132,8 @@ def test_equivalent_slab_of_a_one_sided_network_carries_its_weight():
     net = micro.triangular_lattice(21, 10)
     sl = micro.equivalent_slab(net, one_sided=True, gravity=2.0)
     assert sl.material.one_sided and sl.material.K1 == net.K1 and sl.material.K2 == net.K2
-    # one particle per lattice cell of area sqrt(3)/2: weight per unit area = weight per particle / area
-    assert sl.gravity == pytest.approx(2.0 / ROW, rel=1e-15)
-    # the slab's weight is the network's weight of its rows above the floor row, per column spacing
-    assert sl.gravity * sl.height * sl.width == pytest.approx(2.0 * (net.rows - 1) * sl.width, rel=1e-12)
+    # the network's whole weight spread over the slab (micro.equivalent: body force x area = N w)
+    assert sl.gravity * sl.height * sl.width == pytest.approx(2.0 * net.n_particles, rel=1e-12)
+    assert sl.gravity == pytest.approx(micro.body_force(2.0, net), rel=1e-15)
     with pytest.raises(ValueError, match="gravity"):
         micro.equivalent_slab(net, one_sided=True, gravity=-1.0)

@@ -115,6 +115,16 @@ def apply(n: dict, data: dict, v: Validator):
         if "continuum" in data:
             v.err("continuum", "is only used when scene.models includes 'continuum'")
         n["continuum"] = None
+    elif n["continuum"].get("moduli") == "effective":
+        if not micro:
+            v.err("continuum.moduli", "'effective' are a network's own moduli: scene.models must include "
+                  "'micro' (a continuum-only scene has its [material])", "lattice (without micro)")
+        elif packing and n["micro"]["kt"] > 0 and max(n["micro"]["friction"], n["micro"]["wall_friction"]) > 0:
+            v.err("continuum.moduli", "the effective moduli of a frictional packing need its particle rotations, "
+                  "which micro.effective_moduli does not relax", "lattice (with friction), or kt = 0")
+        elif micro and n["micro"].get("one_sided"):
+            v.err("continuum.moduli", "the effective moduli are linear elastic; one-sided springs have the "
+                  "lattice's continuum", "lattice (with micro.one_sided)")
 
     if micro and kind == "substrate":
         v.err("floor.kind", "a spring network rests on a rigid, frictionless or winkler floor, not a substrate",

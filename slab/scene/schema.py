@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Optional
 
+from compare.pipeline import CONTINUUM_MODULI
 from continuum.floor import LENGTH_RANGE
 from compare.kernels import WIDTH_RANGE
 from core import checks
@@ -164,6 +165,7 @@ SCHEMA: dict[str, dict[str, F]] = {
         "model": F("choice", "classical", choices=CONTINUUM_MODELS),
         # the Cosserat slab's rotation on a rigid floor: held (phi = 0) or free
         "floor_rotation": F("choice", "fixed", choices=("fixed", "free")),
+        "moduli": F("choice", "lattice", choices=CONTINUUM_MODULI),
     },
     "compare": {
         "width": F("float", 1.0, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1]),

@@ -121,6 +121,7 @@ class ContinuumSpec:
     #: "classical" or "cosserat" (a frictional packing's micropolar slab)
     model: str = "classical"
     floor_rotation: str = "fixed"
+    moduli: str = "lattice"
 
     @property
     def target(self) -> Optional[float]:
