@@ -74,3 +74,16 @@ def test_equivalent_slab_carries_the_networks_whole_weight(net):
     # the series' floor reaction is the same total
     assert series.solve(slab, PointForce(1.0, 90.0)).floor_force == pytest.approx(
         -(1.0 + micro.total_weight(net, w)), rel=1e-12)
+
+
+def test_equivalent_slab_with_effective_moduli_of_networks_and_packings():
+    net = micro.triangular_lattice(27, 16, disorder=0.02, cutoff=1.02, seed=3)
+    eff = micro.effective_moduli(net)
+    assert micro.equivalent_slab(net, moduli="effective").material == eff
+    assert micro.equivalent_slab(net, moduli="effective_orthotropic").material == eff.orthotropic_part()
+    pk = micro.hexagonal_packing(9, 5, friction=0.0, wall_friction=0.0)
+    assert micro.equivalent_slab(pk, moduli="effective").material == micro.effective_moduli(pk)
+    with pytest.raises(ValueError, match="kt="):  # a frictional packing's rotations are not relaxed
+        micro.equivalent_slab(micro.hexagonal_packing(9, 5), moduli="effective")
+    with pytest.raises(ValueError, match="moduli"):
+        micro.equivalent_slab(pk, moduli="affine")

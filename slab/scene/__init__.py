@@ -109,6 +109,11 @@ Reference (every section is optional unless marked; defaults in brackets)::
     model = "classical"                  # classical | cosserat: a frictional packing's
                                          # micropolar slab (micro.cosserat_moduli; fe) ["classical"]
     floor_rotation = "fixed"             # cosserat: phi = 0 on a rigid floor | free ["fixed"]
+    moduli = "lattice"                   # a network's continuum: lattice (Cauchy-Born
+                                         # Material.lattice(K1, K2); a packing's isotropic
+                                         # estimate) | effective (the network's own
+                                         # micro.effective_moduli: disordered, diluted
+                                         # networks, frictionless packings) ["lattice"]
 
     [compare]
     width = 1.0                          # coarse-graining width w > 0 [1.0]
