@@ -3,7 +3,7 @@ dilution) decomposed: noise of one realisation, systematic part of the ensemble 
 the error of the perfect lattice's moduli, at the contacts and coarse-grained over a
 width that grows with the slab.
 
-    python benchmarks/disorder_crossover.py [--rows 8 16 32 64 128] [--seeds 1024 512 256 256 64]
+    python benchmarks/disorder_crossover.py [--rows 8 16 32 64 128] [--seeds 1024 512 256 128 32]
                                             [--cg-fraction 0.125] [--figure benchmarks/results]
 
 ``--seeds``: one number (every size) or one per size.  Prints one row per size and scale,
@@ -33,7 +33,7 @@ from continuum import Material  # noqa: E402
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("--rows", type=int, nargs="+", default=[8, 16, 32, 64, 128])
-p.add_argument("--seeds", type=int, nargs="+", default=[1024, 512, 256, 256, 64])
+p.add_argument("--seeds", type=int, nargs="+", default=[1024, 512, 256, 128, 32])
 p.add_argument("--disorder", type=float, default=0.02)
 p.add_argument("--cutoff", type=float, default=1.02)
 p.add_argument("--cg-fraction", type=float, default=0.125)
@@ -44,8 +44,8 @@ if len(a.seeds) not in (1, len(a.rows)):
 seeds = {r: range(n) for r, n in zip(a.rows, a.seeds * len(a.rows) if len(a.seeds) == 1 else a.seeds)}
 
 SCALES = (("", "contacts"), ("cg_", f"cg w={a.cg_fraction:g}h"))
-COLS = ("single_lattice", "single_effective", "mean_effective", "noise", "fluctuation", "systematic_effective",
-        "moduli")
+COLS = ("single_effective_median", "single_lattice", "single_effective", "mean_effective", "noise", "fluctuation",
+        "systematic_effective", "moduli")
 
 
 def cell(t, key):
@@ -61,6 +61,8 @@ with results.record("disorder_crossover"):
     ref = compare.ensemble.disorder_crossover(a.rows, [0, 1], disorder=0.0, cutoff=None, cg_fraction=a.cg_fraction)
     print(f"disorder {a.disorder}, cutoff {a.cutoff}, rigid floor, roller walls, L/h = 2, unit point force at 90 deg; "
           f"seeds per size { {r: len(s) for r, s in seeds.items()} }")
+    print(f"realisations with a bond force above {res['params']['max_force']:g} F (a near-mechanism at the load) are "
+          "left out of the means (column out) and kept in the medians")
     print("parts (compare.ensemble.disorder_crossover): fluctuation = one realisation minus the ensemble mean; "
           "systematic_effective = ensemble mean minus its effective continuum, sampling noise removed "
           "(+- bootstrap); moduli = lattice-moduli continuum minus effective-moduli continuum; "
@@ -68,10 +70,11 @@ with results.record("disorder_crossover"):
     C11_lat = Material.lattice(1.0, 1.0).C11
     for prefix, label in SCALES:
         print(f"\n[{label}]")
-        print(f"{'rows':>5} {'h/d':>7} {'w/d':>6} {'n':>4} " + " ".join(f"{c:>22}" for c in COLS)
-              + f" {'perfect lattice':>15}")
+        print(f"{'rows':>5} {'h/d':>7} {'w/d':>6} {'n':>4} {'out':>3} {'max f/F':>8} "
+              + " ".join(f"{c:>22}" for c in COLS) + f" {'perfect lattice':>15}")
         for t, r in zip(res["table"], ref["table"]):
             print(f"{t['rows']:5d} {t['h']:7.2f} {t['width_cg'] if prefix else 0:6.2f} {t['n_seeds']:4d} "
+                  f"{t['n_outliers']:3d} {t['max_bond_force']:8.3g} "
                   + " ".join(f"{cell(t, prefix + c):>22}" for c in COLS) + f" {r[prefix + 'mean_effective']:15.4f}")
     print("\neffective moduli (ensemble means, periodic closures) against the perfect lattice's:")
     print(f"{'rows':>5} {'C11/C11_lat':>11} {'C22/C11':>8} {'C12/C11':>8} {'C66/C11':>8}   (perfect: 1, 1, 1/3, 1/3)")

@@ -83,7 +83,8 @@ class EnsembleProfile:
         that the rattler checks of :func:`micro.solve` do not remove.
     info : dict
         Parameters, the ensemble-mean effective stiffness (``moduli_mean``, 3x3) and its
-        standard error (``moduli_stderr``), seconds.
+        standard error (``moduli_stderr``), ``max_bond_force`` (n,): every realisation's
+        largest bond force magnitude per unit load, seconds.
     """
 
     x: np.ndarray
@@ -222,7 +223,7 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
     if cg_points is not None:
         cg_points = checks.finite_array("cg_points", cg_points, shape=(None, 2), limit=MAX_COORDINATE)
     t0 = time.perf_counter()
-    prof, cgs, mats, mods, used, skipped = [], [], [], [], [], []
+    prof, cgs, mats, mods, used, skipped, peak = [], [], [], [], [], [], []
     x0 = share0 = None
     for s in seeds:  # one realisation per seed; each solve is a vectorised sparse solve
         net = micro.triangular_lattice(columns, rows, K1, K2, disorder, cutoff, s, disorder_kind=disorder_kind,
@@ -258,6 +259,7 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
         mats.append(m)
         mods.append(info["matrix"])
         used.append(s)
+        peak.append(float(np.abs(sol.bond_forces).max()))
     if len(used) < 2:
         raise ValueError(f"seeds: fewer than 2 of the {len(seeds)} realisations could be solved (skipped: {skipped})")
     P = np.array(prof)
@@ -268,7 +270,8 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
         cg_mean, _, cg_se, _ = mean_and_stderr(np.array(cgs))
     info = dict(columns=columns, rows=rows, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, floor=floor,
                 width=micro.equivalent.equivalent_width(net),
-                walls=walls, angle=angle, layout=layout, skipped=tuple(skipped), moduli_mean=M.mean(axis=0),
+                walls=walls, angle=angle, layout=layout, skipped=tuple(skipped), max_bond_force=np.array(peak),
+                moduli_mean=M.mean(axis=0),
                 moduli_stderr=M.std(axis=0, ddof=1) / math.sqrt(n), seconds=time.perf_counter() - t0)
     p_mean, _, p_se, _ = mean_and_stderr(P)
     return EnsembleProfile(x=x0, share=share0, samples=P, mean=p_mean, stderr=p_se, cg_mean=cg_mean, cg_stderr=cg_se,
@@ -312,20 +315,26 @@ def _views(scale, ens, inside, L, width):
     return micro_view, cont_view, np.ones_like(xg)
 
 
-def _decompose(S, W, C_single, C_lat, C_mean, rng):
+def _decompose(S, W, C_single, C_lat, C_mean, keep, rng):
     """The measures of one size at one scale (:func:`disorder_crossover`).
 
     ``S`` (n, K) micro values, ``W`` (K,) weights, ``C_single`` (n, K) every realisation's
     own effective continuum, ``C_lat``, ``C_mean`` (K,) the lattice's and the ensemble-mean
-    moduli's continuum."""
-    n = S.shape[0]
+    moduli's continuum, ``keep`` (n,) the realisations averaged (the medians take all)."""
     rel = measures.relative_l2
 
     def norm2(a):
         return float(np.sum(W * a**2))
 
-    single_lat = np.array([rel(s, C_lat, W) for s in S])
-    single_eff = np.array([rel(s, c, W) for s, c in zip(S, C_single)])
+    all_lat = np.array([rel(s, C_lat, W) for s in S])
+    all_eff = np.array([rel(s, c, W) for s, c in zip(S, C_single)])
+    # medians over every realisation: robust to the heavy tail of near-mechanisms at the load
+    med = {}
+    for name, v in (("single_lattice", all_lat), ("single_effective", all_eff)):
+        boot = np.median(v[rng.integers(0, v.size, size=(BOOTSTRAP, v.size))], axis=1)
+        med[name + "_median"], med[name + "_median_stderr"] = float(np.median(v)), float(boot.std(ddof=1))
+    S, C_single, single_lat, single_eff = S[keep], C_single[keep], all_lat[keep], all_eff[keep]
+    n = S.shape[0]
     m, _, se, _ = mean_and_stderr(S)
     c2 = norm2(C_mean)
     noise = math.sqrt(norm2(se) / c2)
@@ -338,7 +347,7 @@ def _decompose(S, W, C_single, C_lat, C_mean, rng):
                single_effective_stderr=float(single_eff.std(ddof=1) / math.sqrt(n)),
                mean_effective=rel(m, C_mean, W), mean_lattice=rel(m, C_lat, W), noise=noise,
                fluctuation=float(fluct.mean()), fluctuation_stderr=float(fluct.std(ddof=1) / math.sqrt(n)),
-               moduli=rel(C_lat, C_mean, W))
+               moduli=rel(C_lat, C_mean, W), **med)
     # E|mean - c|^2 = |bias|^2 + |stderr|^2: the systematic part with the noise taken out
     for name, C in (("effective", C_mean), ("lattice", C_lat)):
         out["systematic_" + name] = math.sqrt(max(out["mean_" + name] ** 2 - noise**2, 0.0))
@@ -360,7 +369,7 @@ def _decompose(S, W, C_single, C_lat, C_mean, rng):
 
 def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, *, aspect=2.0, floor="rigid",
                        angle=90.0, disorder_kind="uniform", layout="symmetric", cg_fraction=0.125,
-                       progress=False) -> dict:
+                       max_force=10.0, progress=False) -> dict:
     """The crossover of a disordered network measured the ways of the module docstring,
     at two scales.
 
@@ -378,12 +387,24 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
     cg_fraction : float
         The ``cg`` scale smears the floor with a Gaussian of width ``w = cg_fraction * h``
         (in (0, 1]): a probe that grows with the slab.
+    max_force : float or None
+        Realisations whose largest bond force exceeds ``max_force`` times the load are
+        left out of the means (counted in ``n_outliers``; the medians keep them): a near
+        mechanism at the load, typically the loaded particle held only by its two nearly
+        collinear horizontal bonds, whose tension ``~ F / (2 theta)`` and displacement
+        ``~ F / (k theta^2)`` grow without bound as their angle ``theta`` closes.  Their
+        distances have a tail ``P(err > t) ~ 1/t`` at every size, so the mean over
+        realisations does not converge; the perfect lattice's largest bond force is about
+        ``0.6 F``.  None keeps every realisation.
 
     Returns
     -------
     dict
         ``table``: one dict per size with ``rows``, ``columns``, ``h``, ``width_cg`` (the
-        ``cg`` width, d), ``n_seeds`` (realisations used), ``C11_eff``, ``C22_eff``,
+        ``cg`` width, d), ``n_seeds`` (realisations averaged), ``n_outliers`` (left out
+        by ``max_force``), ``max_bond_force`` (the largest of any realisation, per unit
+        load), ``single_lattice_median``, ``single_effective_median`` (+ ``_stderr``,
+        bootstrap; over every realisation), ``C11_eff``, ``C22_eff``,
         ``C12_eff``, ``C66_eff`` (ensemble means), ``seconds`` and, at the contact scale
         (no prefix; ``err_floor``) and the ``cg`` scale (prefix ``cg_``; ``err_cg`` at
         ``w``): every measure of :data:`MEASURES` (the single ones with ``_stderr``),
@@ -405,6 +426,8 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         per_size = dict.fromkeys(rows, _seeds(seeds))
     aspect = checks.positive("aspect", aspect)
     cg_fraction = checks.real("cg_fraction", cg_fraction, low=0.0, high=1.0, low_open=True)
+    if max_force is not None:
+        max_force = checks.positive("max_force", max_force)
     rng = np.random.default_rng(20260101)
     table = []
     for r in rows:
@@ -421,15 +444,23 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         width = cg_fraction * h
         conts_single = [_continuum(net0, floor, m.orthotropic_part(), angle) for m in ens.materials]
         cont_lat = _continuum(net0, floor, "lattice", angle)
-        cont_mean = _continuum(net0, floor, ens.mean_material.orthotropic_part(), angle)
-        row = dict(rows=r, columns=cols, h=h, width_cg=width, n_seeds=len(ens.seeds))
+        peak = ens.info["max_bond_force"]
+        keep = np.ones(peak.size, dtype=bool) if max_force is None else peak <= max_force
+        if keep.sum() < 2:
+            raise ValueError(f"max_force: fewer than 2 realisations of {r} rows have no bond force above "
+                             f"{max_force:g} F")
+        # the ensemble mean of the realisations averaged (the moduli's too)
+        C = np.mean([m.matrix for m, k in zip(ens.materials, keep) if k], axis=0)
+        mean_material = Material.from_matrix(C, label=f"ensemble mean of {int(keep.sum())} networks")
+        cont_mean = _continuum(net0, floor, mean_material.orthotropic_part(), angle)
+        row = dict(rows=r, columns=cols, h=h, width_cg=width, n_seeds=int(keep.sum()),
+                   n_outliers=int((~keep).sum()), max_bond_force=float(peak.max()))
         for scale in SCALES:
             micro_view, cont_view, W = _views(scale, ens, inside, L, width)
             res = _decompose(micro_view(ens.samples), W, np.array([cont_view(*c) for c in conts_single]),
-                             cont_view(*cont_lat), cont_view(*cont_mean), rng)
+                             cont_view(*cont_lat), cont_view(*cont_mean), keep, rng)
             prefix = "" if scale == "contact" else scale + "_"
             row.update({prefix + k: v for k, v in res.items()})
-        C = ens.info["moduli_mean"]
         row.update(C11_eff=C[0, 0], C22_eff=C[1, 1], C12_eff=C[0, 1], C66_eff=C[2, 2],
                    seconds=time.perf_counter() - t0)
         table.append(row)
@@ -439,14 +470,15 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
     fits = {m: fit_or_reason([t["h"] for t in table], [t[m] for t in table]) for m in names}
     fit = {m: (f if isinstance(f, dict) else None) for m, f in fits.items()}
     params = dict(rows=rows, seeds=per_size, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, aspect=aspect,
-                  floor=floor, angle=angle, layout=layout, cg_fraction=cg_fraction,
+                  floor=floor, angle=angle, layout=layout, cg_fraction=cg_fraction, max_force=max_force,
                   measure="err_floor of compare.measures (" + measures.DESCRIPTIONS["err_floor"] + "); cg: err_cg "
                           f"at w = {cg_fraction:g} h")
     return dict(table=table, fit=fit, params=params)
 
 
 #: The parts of :func:`disorder_crossover` fitted besides :data:`MEASURES`.
-FITTED = ("noise", "fluctuation", "systematic_effective", "systematic_lattice", "moduli")
+FITTED = ("noise", "fluctuation", "systematic_effective", "systematic_lattice", "moduli", "single_lattice_median",
+          "single_effective_median")
 
 
 #: The three parts of :func:`plot_decomposition`: key, legend label, marker.
@@ -463,28 +495,31 @@ def plot_decomposition(res, folder, stem="disorder_crossover", reference=None):
 
     ``reference``: optionally the result of the same study on the perfect lattice
     (``disorder=0``), whose distance (discreteness alone) is drawn dashed."""
-    fig = fs.new_figure(figsize=(10.0, 4.4), layout="constrained")
+    fig = fs.new_figure(figsize=(10.0, 6.2), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     h = np.array([t["h"] for t in res["table"]])
     p = res["params"]
     for ax, scale, title in zip(axes, SCALES, ("contacts (err_floor: no coarse-graining)",
                                                f"coarse-grained, Gaussian w = {p['cg_fraction']:g} h (err_cg)")):
         prefix = "" if scale == "contact" else scale + "_"
+        shown_values = []
         for k, (key, label, marker) in enumerate(PARTS):
             y = np.array([t[prefix + key] for t in res["table"]])
             se = np.array([t.get(prefix + key + "_stderr", 0.0) for t in res["table"]])
             colour = fs.COARSE_GRAINED[k]
             shown = y > 0
+            shown_values += list(y[shown])
             ax.errorbar(h[shown], y[shown], yerr=np.minimum(se[shown], 0.999 * y[shown]), fmt=marker, color=colour,
                         mfc="none", capsize=3, label=label)
             zero = ~shown
             if zero.any():  # within its noise: plotted as its one-standard-error upper bound
                 ax.plot(h[zero], se[zero], "v", color=colour, ms=5, label=f"{key}: within noise, 1 s.e. bound")
+                shown_values += list(se[zero])
             f = res["fit"].get(prefix + key)
             if f is not None and f["n_points"] == len(h):
                 hh = np.geomspace(h.min(), h.max(), 50)
                 ax.plot(hh, f["prefactor"] * hh ** f["exponent"], "-", color=colour, lw=1,
-                        label=fs.power_law_label(f["prefactor"], f["exponent"])
+                        label=key.split("_")[0] + " " + fs.power_law_label(f["prefactor"], f["exponent"])
                         + rf" $\pm {f['exponent_stderr']:.2f}$")
         if reference is not None:
             yr = np.array([t[prefix + "mean_effective"] for t in reference["table"]])
@@ -494,11 +529,14 @@ def plot_decomposition(res, folder, stem="disorder_crossover", reference=None):
         ax.plot(hh, 0.5 * (hh / hh[0]) ** -0.5 * (0.5 if scale == "cg" else 1), ":", color="0.5", lw=1,
                 label=r"slope $-1/2$")
         fs.log_axes(ax)
+        # error bars that reach zero run off the bottom instead of stretching the axis
+        ax.set_ylim(0.3 * min(shown_values), 3.0 * max(shown_values))
         ax.set_xlabel("h / d")
         ax.set_title(title, fontsize=fs.TITLE_SIZE)
-        fs.legend(ax, loc="lower left", fontsize=6.5)
+        fs.legend(ax, loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7)
     axes[0].set_ylabel("relative L2 distance (dimensionless)")
-    seeds = sorted({len(s) for s in p["seeds"].values()})
+    seeds = ", ".join(f"{len(s)}" for _, s in sorted(p["seeds"].items()))
     fig.suptitle(f"disorder {p['disorder']:g}, cutoff {p['cutoff']:g}, floor {p['floor']}, roller walls, "
-                 f"L/h = {p['aspect']:g}, {'-'.join(str(s) for s in seeds)} seeds per size", fontsize=fs.TITLE_SIZE)
+                 f"L/h = {p['aspect']:g}; seeds per size: {seeds}; error bars: one standard error",
+                 fontsize=fs.TITLE_SIZE)
     return fs.save_figure(fig, folder, stem)

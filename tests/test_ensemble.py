@@ -40,3 +40,20 @@ def test_bad_ensembles_are_refused():
         compare.ensemble.disorder_crossover([8], "ab")
     with pytest.raises(ValueError, match="rows"):
         compare.ensemble.disorder_crossover([3], [0, 1])
+
+
+def test_a_loaded_particle_on_two_nearly_collinear_bonds_is_left_out_of_the_means():
+    """Seed 616 at 8 rows: the loaded particle hangs on its two horizontal bonds, 0.3 degrees
+    from collinear, so they carry ~F / (2 theta) (bond forces ~ 100 F; the perfect lattice's
+    are below F).  Such realisations make the mean over realisations diverge; the means
+    leave them out (n_outliers), the medians keep them."""
+    net = micro.triangular_lattice(13, 8, disorder=0.02, cutoff=1.02, seed=616)
+    at = net.bonds[(net.bonds == net.load_particle).any(axis=1)]
+    d = net.positions[at[:, 1]] - net.positions[at[:, 0]]
+    assert len(at) == 2 and abs(abs(d[0] @ d[1]) / np.prod(np.linalg.norm(d, axis=1)) - 1) < 1e-4
+    res = compare.ensemble.disorder_crossover([8], [3, 4, 616])
+    t = res["table"][0]
+    assert t["n_outliers"] == 1 and t["n_seeds"] == 2 and t["max_bond_force"] > 50
+    kept = compare.ensemble.disorder_crossover([8], [3, 4])["table"][0]
+    for m in ("single_effective", "mean_effective", "fluctuation", "cg_single_lattice"):
+        assert t[m] == pytest.approx(kept[m], rel=1e-9)
