@@ -457,7 +457,9 @@ def _title(res):
     p = res.params
     return (f"{network_text(p, ', ')}, floor {p['floor_label']}, walls {p['walls']}, "
             f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
-            + (f", disorder {p['disorder']:g} (seed {p['seed']})" if "disorder" in p else ""))
+            + ((f", disorder {p['disorder']:g} " + (f"(mean of {p['n_seeds']} seeds)" if p.get("n_seeds", 1) > 1
+                                                     else f"(seed {p['seed']})")) if "disorder" in p else "")
+            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""))
 
 
 def _save(fig, folder, stem):
