@@ -1,11 +1,11 @@
 """Disorder averaging: ensemble-mean floor profiles and coarse-grained fields over seeds,
-and the crossover of a disordered network measured three ways.
+and the crossover of a disordered network decomposed.
 
 A disordered network (:func:`micro.triangular_lattice` with ``disorder``, ``cutoff``)
-differs from the continuum in two ways that one crossover curve mixes: its moduli are
-not the perfect lattice's (dilution and non-affine relaxation soften it), and one
-realisation carries noise of its own.  :func:`disorder_crossover` separates them by
-measuring, at every size,
+differs from the continuum in ways that one crossover curve mixes: its moduli are not
+the perfect lattice's (dilution and non-affine relaxation soften it), one realisation
+carries noise of its own, and the ensemble mean may keep a systematic difference.
+:func:`disorder_crossover` separates them by measuring, at every size,
 
 ``single_lattice``
     one realisation against the continuum of the perfect lattice's ``Material.lattice(K1,
@@ -15,20 +15,68 @@ measuring, at every size,
     (:func:`micro.effective_moduli`, orthotropic part: the Fourier series needs
     ``C16 = C26 = 0``; a realisation's couplings are fluctuations of a statistically
     mirror-symmetric ensemble);
-``mean_effective``
-    the ensemble-mean floor profile against the continuum of the ensemble-mean
-    effective moduli;
-``mean_lattice``
-    the ensemble mean against the perfect lattice's moduli;
+``mean_effective``, ``mean_lattice``
+    the ensemble-mean floor profile against the continuum of the ensemble-mean effective
+    moduli, and of the perfect lattice's;
+``fluctuation``
+    one realisation minus the ensemble mean, relative to the continuum: the noise of a
+    single realisation;
+``systematic_effective``
+    the ensemble mean minus its effective continuum with the sampling noise taken out,
+    ``sqrt(mean_effective^2 - noise^2)`` (``E |mean - c|^2 = |bias|^2 + |stderr|^2``;
+    0 when the mean is within its noise; a bootstrap standard error), ``noise`` being the
+    relative L2 norm of the ensemble mean's standard error;
+``moduli``
+    the continuum of the lattice's moduli minus that of the effective moduli: the error
+    of taking the wrong moduli;
 
-each as the floor distance ``err_floor`` of :mod:`compare.measures` (micro floor forces per
-unit length against ``sigma_zz`` at the contacts, weighted by the floor length each
-contact stands for, over the contacts ``5d/4`` or more from the walls), with the contacts
-at their lattice positions (so that all realisations share them).  The single
-errors are averaged over the realisations (with their standard error); ``noise`` is the
-relative L2 norm of the ensemble mean's standard error, the part of ``mean_*`` that is
-sampling noise, and ``systematic_* = sqrt(mean_*^2 - noise^2)`` (0 when the mean is within
-its noise) the part that is not (``E |mean - c|^2 = |bias|^2 + |stderr|^2``).
+each at two scales: the contacts themselves (``err_floor`` of :mod:`compare.measures`:
+micro floor forces per unit length against ``sigma_zz`` at the contacts, weighted by the
+floor length each contact stands for, over the contacts ``5d/4`` or more from the walls)
+and coarse-grained over a probe that grows with the slab (``err_cg`` at Gaussian width
+``w = h/8``, prefix ``cg_``), with the contacts at their lattice positions (so that all
+realisations share them).  Realisations with a near-mechanism at the load (a bond force
+above ``max_force`` times the load) are left out of the means and counted; the medians
+keep them.
+
+What the disordered crossover is
+--------------------------------
+Measured for the seed's network (``disorder=0.02, cutoff=1.02``: 12 % of the bonds
+missing), rigid floor, roller walls, ``L/h = 2``, h = 6 to 110 d, 1024 to 32 seeds per
+size (``python benchmarks/disorder_crossover.py``; the numbers in
+``benchmarks/results/disorder_crossover.txt``, the figure beside it):
+
+- The moduli are not the cause.  The effective moduli are 0.58 of the lattice's
+  (``C22/C11 = 1.04``, ``C12/C11 = 0.29``, ``C66/C11 = 0.37`` against 1, 1/3, 1/3), but a
+  rigid floor's profile depends on their ratios only, and the lattice-moduli continuum is
+  within 0.3 % of the effective one at every size (``moduli`` 0.0006-0.0027); single
+  distances with either moduli agree to 1e-3.
+- At the contacts a single realisation never reaches the continuum: its floor forces
+  fluctuate by 48 % of the local stress (relative L2) about the ensemble mean at every
+  size, exponent -0.007 +- 0.011.  No size makes one realisation's contact forces
+  continuum-like; only averaging does.
+- Averaged in space over a probe of a fixed fraction of the slab (``w = h/8``) a single
+  realisation converges as ``1.7 (h/d)^-0.85+-0.02`` (the local slope steepening from
+  -0.8 to -0.93 over the sizes): below 10 % from ``h ~ 28 d``, 5 % from ``h ~ 64 d``
+  (measured), 1 % at ``h ~ 430 d`` (extrapolated).  This is not white, self-averaging
+  contact noise, which would fall as ``h^-1/2`` with amplitude 0.48 (sqrt(2 pi) w)^-1/2
+  (0.08 at 128 rows, against 0.030 measured): neighbouring contacts share the load
+  (their fluctuations are anticorrelated), so a probe averages them out faster.
+- The ensemble mean has no systematic difference from its effective continuum beyond
+  its noise: at ``w = h/8`` 0.0025-0.0065 (+- 0.003-0.004) from h = 13 d on, below the
+  perfect lattice's own discreteness distance (0.022 to 0.0024); disorder averaging
+  smooths the lattice's discreteness (at 8 rows 0.021 +- 0.005 against 0.055).  At the
+  contacts it is 0.007-0.031 (+- 0.006-0.016), the order of the perfect lattice's
+  distance there (0.040 to 0.003), too noisy for a power law.
+- 1-3 % of the realisations (17 of 1013 at 8 rows, 7 of 252 at 32; none of the 124 and
+  29 at 64 and 128 rows) have a near-mechanism at the load, their loaded particle on two
+  nearly collinear bonds: bond forces up to 510 F, a tail ``P(err > t) ~ 1/t`` of the
+  distance that makes the plain mean over realisations diverge (with them, 1.03 +- 0.19
+  at 8 rows and 1.16 +- 0.61 at 16; without, 0.50 and 0.48).
+
+So a "crossover exponent" of a disordered network is a property of the measure, not of
+the network: none at the contacts, about -0.85 (tending to -1) for a probe ``~ h``, and
+the ensemble mean sits on the continuum within noise.
 
 Profiles are averaged by contact: with ``disorder < 1/2`` the floor contacts keep their
 lattice order, and each is placed at its lattice position.
