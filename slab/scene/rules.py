@@ -115,7 +115,13 @@ def apply(n: dict, data: dict, v: Validator):
         if "continuum" in data:
             v.err("continuum", "is only used when scene.models includes 'continuum'")
         n["continuum"] = None
-    elif n["continuum"].get("moduli") == "effective":
+    elif n["continuum"].get("moduli", "lattice") == "lattice":
+        # the default: a scene's normalised content (its hash too) is as before the key
+        n["continuum"].pop("moduli", None)
+    else:
+        if n["continuum"].get("model") == "cosserat":
+            v.err("continuum.moduli", "a Cosserat continuum has the packing's Cosserat moduli "
+                  "(micro.cosserat_moduli)", "lattice (with continuum.model = 'cosserat')")
         if not micro:
             v.err("continuum.moduli", "'effective' are a network's own moduli: scene.models must include "
                   "'micro' (a continuum-only scene has its [material])", "lattice (without micro)")
