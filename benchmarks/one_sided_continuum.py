@@ -1,6 +1,6 @@
-"""The continuum of one-sided springs against one-sided networks, and its cost.
+"""The continuum of one-sided springs against one-sided networks, its cost, accuracy and robustness.
 
-Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench]``.
+Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [--quick]``.
 
 1. The paper's case (30 rows x 81 columns, K1 = K2 = 1, rigid floor, roller walls, gravity 1 per
    particle) on a sweep of the force F / weight: floor response to the point force (floor force
@@ -8,13 +8,21 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench]``.
    centre/peak, the half-width at the floor of the region where horizontal bonds (network) and
    the horizontal family (continuum) are open, and the share of the network's horizontal bonds
    whose state (open/closed) the continuum predicts at their midpoint.
-2. Growing networks at the paper's dimensionless load (F / (weight h^2) and L/h fixed, so that one
-   continuum profile, in units of F/h against x/h, serves every size): the relative L2 distance
-   of the network floor response to the continuum's, and its fitted power of h.
-3. ``--bench``: time and floor-response change between mesh resolutions (P2) of the paper's case.
+2. Growing networks at the paper's F / (weight h^2) and L/h (one continuum profile, in units of
+   F/h against x/h, serves every size): the relative L2 distance of the network floor response
+   to the continuum's, and its fitted power of h; then the crossover study of
+   :func:`compare.crossover.run` (``one_sided=True``, the one measure ``err_floor`` of
+   :mod:`compare.measures`, of the total floor stress, weight included).
+3. ``--bench``: cost and accuracy of the continuum in the paper's case: P2 and P3 at several
+   mesh resolutions against a much finer P2 solve, in the same run (max error of the floor
+   response over the whole floor relative to its peak, the same away from the steep inner
+   flank of the peaks, relative L2 error), with Newton iterations and seconds.
+4. ``--sweep``: robustness over F / weight 0.1 .. 1000 and K1/K2 0.01 .. 100 (the paper's
+   geometry, P2 at resolution 0.25): solved (iterations, seconds) or refused (the reason);
+   and the slab whose Newton iteration once failed, at the default mesh.
 
-The figure (PNG + PDF): floor responses of the networks and of the continuum, and the open
-regions of the horizontal family.
+The figure (PNG + PDF): floor responses of the networks and of the continuum, the open
+regions of the horizontal family, and the distances against the size.
 """
 
 from __future__ import annotations
@@ -40,7 +48,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import micro  # noqa: E402
-from continuum import PointForce, solve  # noqa: E402
+from compare import crossover  # noqa: E402
+from continuum import Floor, Material, PointForce, Slab, solve  # noqa: E402
+from continuum.one_sided import OneSidedConvergenceError  # noqa: E402
 from core.figures import save_figure  # noqa: E402
 from micro.equivalent import floor_share  # noqa: E402
 
@@ -114,24 +124,98 @@ def agreement(net, sol, c):
     return float(np.mean(mine == sol.open_bonds[sel])), int(sel.sum())
 
 
+def response_l2(net_x, net_r, sl, c, scale_x=1.0, scale_r=1.0):
+    rc = continuum_response(sl, c, np.clip(net_x * scale_x, -sl.width / 2, sl.width / 2)) * scale_r
+    return float(np.linalg.norm(net_r - rc) / np.linalg.norm(rc))
+
+
+def flank_mask(x, h):
+    """Away from the steep inner flank of each peak (0.25 h < |x| < 0.45 h), where the
+    continuum's floor response rises by half its peak within a few elements."""
+    return ~((np.abs(x) > 0.25 * h) & (np.abs(x) < 0.45 * h))
+
+
+def bench(paper_net, h, width):
+    print("\n3. cost and accuracy of the continuum, paper's case (F = 150 w), against P2 at resolution 2")
+    print(f"   load average {os.getloadavg()[0]:.1f} (1 min); OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    xs = np.linspace(-width / 2, width / 2, 1601)
+    runs = []
+    for order, res in ((2, 2.0), (2, 0.25), (2, 0.5), (2, 1.0), (3, 0.5), (3, 1.0)):
+        sl = micro.equivalent_slab(paper_net, one_sided=True, gravity=1.0)
+        t = time.perf_counter()
+        cc = solve(sl, PointForce(150.0), order=order, resolution=res)
+        tc = time.perf_counter() - t
+        runs.append((order, res, cc, tc, continuum_response(sl, cc, xs)))
+    ref = runs[0][4]
+    pk = ref.max()
+    away = flank_mask(xs, h)
+    print(f"{'order':>5} {'resolution':>10} {'dofs':>7} {'Newton it':>9} {'factorisations':>14} {'seconds':>8} "
+          f"{'peak x/h':>9} {'centre/peak':>12} {'max err/peak':>13} {'away from flank':>16} {'L2 err':>8}")
+    for order, res, cc, tc, rr in runs:
+        pkx, cp = peak_stats(xs, rr, h)
+        err = np.abs(rr - ref)
+        print(f"{order:5d} {res:10.2f} {cc.info['n_dofs']:7d} {cc.info['newton']['iterations']:9d} "
+              f"{cc.info['factorisations']:14d} {tc:8.2f} {pkx:9.3f} {cp:12.3f} {err.max() / pk:13.2e} "
+              f"{err[away].max() / pk:16.2e} {np.linalg.norm(rr - ref) / np.linalg.norm(ref):8.2e}")
+    print("   (the first row is the reference itself)")
+
+
+SWEEP_F = (0.1, 1.0, 10.0, 150.0, 1000.0)
+SWEEP_K1 = (0.01, 0.1, 1.0, 10.0, 100.0)
+
+
+def sweep(quick=False):
+    print("\n4. robustness: F / weight x K1/K2 (K2 = 1), 30 x 81 paper geometry, P2 resolution 0.25")
+    print(f"   load average {os.getloadavg()[0]:.1f} (1 min)")
+    h = 29 * ROW
+    print(f"{'F/weight':>9} {'K1/K2':>7} {'status':>8} {'Newton it':>9} {'seconds':>8} {'open horiz.':>11} "
+          f"{'open +60':>9}  reason")
+    for F in SWEEP_F[::2] if quick else SWEEP_F:
+        for K1 in SWEEP_K1[::2] if quick else SWEEP_K1:
+            sl = Slab(width=80.0, height=h, material=Material.lattice(K1, 1.0, one_sided=True), gravity=1.0 / ROW)
+            t = time.perf_counter()
+            try:
+                c = solve(sl, PointForce(F), resolution=0.25)
+                of = c.info["open_fraction"]
+                print(f"{F:9g} {K1:7g} {'solved':>8} {c.info['newton']['iterations']:9d} "
+                      f"{time.perf_counter() - t:8.2f} {of['horizontal']:11.3f} {of['+60']:9.3f}")
+            except (OneSidedConvergenceError, ValueError) as exc:
+                print(f"{F:9g} {K1:7g} {'refused':>8} {'':>9} {time.perf_counter() - t:8.2f} {'':>11} {'':>9}  "
+                      f"{type(exc).__name__}: {exc}")
+    print("\n   the slab that once failed (OneSidedConvergenceError after 100 iterations, residual 4e-3):")
+    sl = Slab(width=4.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), floor=Floor.rigid(),
+              gravity=1.0)
+    t = time.perf_counter()
+    c = solve(sl, PointForce(5.0))
+    nt = c.info["newton"]
+    print(f"   solve(Slab(width=4, height=1, ..., floor=Floor.rigid(), gravity=1.0), PointForce(5.0)): "
+          f"{nt['iterations']} Newton iterations ({nt['full_steps']} full steps), residual {nt['residual'][-1]:.1e}, "
+          f"{c.info['n_dofs']} dofs, {time.perf_counter() - t:.1f} s; open area: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in c.info["open_fraction"].items()))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
-    ap.add_argument("--bench", action="store_true", help="also time the continuum at three mesh resolutions")
+    ap.add_argument("--bench", action="store_true", help="also the cost and accuracy table (section 3)")
+    ap.add_argument("--sweep", action="store_true", help="also the robustness sweep (section 4)")
+    ap.add_argument("--quick", action="store_true", help="fewer forces and sizes")
     args = ap.parse_args(argv)
+    print(f"load average {os.getloadavg()[0]:.1f} (1 min) at the start")
 
     rows, columns = 30, 81
     h = (rows - 1) * ROW
     width = columns - 1.0
-    fig, ax = plt.subplots(1, 3, figsize=(16, 4.4))
+    fig, ax = plt.subplots(1, 4, figsize=(21, 4.6))
 
     print("1. the paper's case, 30 rows x 81 columns: sweep of F/weight")
     print(f"{'F/weight':>9} {'peak x/h net':>13} {'cont':>7} {'centre/peak net':>16} {'cont':>7} "
           f"{'open |x|/h at floor net':>24} {'cont':>7} {'horiz. state agree':>19} {'L2 dist':>8} "
           f"{'t net s':>8} {'t cont s':>9} {'Newton it':>9}")
-    styles = {50.0: (":", "^"), 150.0: ("-", "o"), 450.0: ("--", "s")}
+    forces = (50.0, 150.0, 450.0) if args.quick else (15.0, 50.0, 150.0, 450.0, 1500.0)
+    shades = dict(zip(forces, ("0.75", "0.6", "0.0", "0.35", "0.2")))
     paper = None
-    for F in (50.0, 150.0, 450.0):
+    for F in forces:
         net, s, x, r, tn = network_case(rows, columns, F)
         sl, c, tc = continuum_case(net, F)
         rc = continuum_response(sl, c, x)
@@ -143,36 +227,58 @@ def main(argv=None):
               f"{open_halfwidth_continuum(c, h):7.3f} {agree:19.3f} {dist:8.3f} {tn:8.2f} {tc:9.2f} "
               f"{c.info['newton']['iterations']:9d}")
         xx = np.linspace(-width / 2, width / 2, 801)
-        ax[1].plot(x / h, r * h / F, styles[F][1], ms=2.5, color="0.5", mfc="none", label=f"network, F = {F:g} w")
-        ax[1].plot(xx / h, continuum_response(sl, c, xx) * h / F, styles[F][0], color="k",
-                   label=f"continuum, F = {F:g} w")
+        if F in (50.0, 150.0, 450.0):
+            ax[1].plot(x / h, r * h / F, "o", ms=2.5, color=shades[F], mfc="none", label=f"network, F = {F:g} w")
+            ax[1].plot(xx / h, continuum_response(sl, c, xx) * h / F, "-", color=shades[F],
+                       label=f"continuum, F = {F:g} w")
         if F == 150.0:
             paper = (net, s, sl, c)
 
     print("\n2. growing networks at the paper's F/(weight h^2) and L/h")
     net, s, sl, c = paper
     print(f"{'rows':>5} {'columns':>8} {'h':>7} {'F/weight':>9} {'peak x/h':>9} {'centre/peak':>12} "
-          f"{'L2 dist to continuum':>21} {'t net s':>8}")
+          f"{'L2 dist of the response':>24} {'t net s':>8}")
     sizes, dists = [], []
     xx = np.linspace(-width / 2, width / 2, 801)
     ax[0].plot(xx / h, continuum_response(sl, c, xx) * h / 150.0, "-", color="k", lw=1.5,
                label="continuum (one-sided)")
-    shades = {16: "0.7", 30: "0.45", 60: "0.2"}
-    for rws in (16, 30, 60):
+    grow = (8, 16, 32, 64) if args.quick else (8, 16, 32, 64, 128)
+    shades_g = dict(zip(grow, ("0.8", "0.65", "0.5", "0.35", "0.2")))
+    for rws in grow:
         hh = (rws - 1) * ROW
         cols = int(round(width / h * hh)) + 1
         F = 150.0 * (hh / h) ** 2
         netk, sk, x, r, tn = network_case(rws, cols, F)
-        # the same dimensionless problem: the continuum profile in F/h against x/h
-        rc = continuum_response(sl, c, np.clip(x * h / hh, -width / 2, width / 2)) * (F / 150.0) * (h / hh)
-        d = float(np.linalg.norm(r - rc) / np.linalg.norm(rc))
+        d = response_l2(x, r, sl, c, scale_x=h / hh, scale_r=(F / 150.0) * (h / hh))
         pk, cp = peak_stats(x, r, hh)
         sizes.append(hh)
         dists.append(d)
-        print(f"{rws:5d} {cols:8d} {hh:7.2f} {F:9.1f} {pk:9.3f} {cp:12.3f} {d:21.3f} {tn:8.2f}")
-        ax[0].plot(x / hh, r * hh / F, "o-", ms=2, lw=0.6, color=shades[rws], label=f"network {rws} rows")
+        print(f"{rws:5d} {cols:8d} {hh:7.2f} {F:9.1f} {pk:9.3f} {cp:12.3f} {d:24.3f} {tn:8.2f}")
+        ax[0].plot(x / hh, r * hh / F, "o-", ms=2, lw=0.6, color=shades_g[rws], label=f"network {rws} rows")
     slope = np.polyfit(np.log(sizes), np.log(dists), 1)[0]
-    print(f"fitted distance ~ h^{slope:.2f}")
+    print(f"fitted distance of the response ~ h^{slope:.2f}")
+
+    # the one measure, through the one pipeline: compare.crossover with one-sided springs
+    weight = (1.0 / ROW) * h * h / 150.0  # g h^2 / F of the paper's case
+    print(f"\n   compare.crossover.run(one_sided=True, weight={weight:.3f}, continuum='fe'): err_floor and err_cg "
+          "of the total floor stress (weight included)")
+    cr = crossover.run(rows=grow, aspect=width / h, continuum="fe", one_sided=True, weight=weight, bulk=False,
+                       progress=False)
+    print(f"{'rows':>5} {'h':>7} {'err_floor':>10} {'err_cg':>8} {'t micro':>8} {'t cont':>7}")
+    for row in cr.table:
+        print(f"{row['rows']:5d} {row['h']:7.2f} {row['err_floor']:10.4f} {row['err_cg']:8.4f} {row['t_micro']:8.2f} "
+              f"{row['t_continuum']:7.2f}")
+    for m in ("err_floor", "err_cg"):
+        f = cr.fit.get(m)
+        if f:
+            print(f"   {m} ~ h^{f['exponent']:.2f} +- {f['exponent_stderr']:.2f}")
+    hs = np.array([t["h"] for t in cr.table])
+    ax[3].loglog(sizes, dists, "o-", color="k", label="floor response (point force), L2")
+    ax[3].loglog(hs, [t["err_floor"] for t in cr.table], "s--", color="0.5", label="err_floor (total, weight incl.)")
+    ax[3].set_xlabel("h / d")
+    ax[3].set_ylabel("relative distance network - continuum")
+    ax[3].set_title("one-sided networks to the one-sided continuum")
+    ax[3].legend(fontsize=7)
 
     # open regions of the horizontal family, paper case
     mid = net.positions[net.bonds].mean(axis=1)
@@ -182,11 +288,11 @@ def main(argv=None):
     ax[2].plot(p[:, 0] / h, p[:, 1] / h, ".", ms=1, color="0.6", label="continuum: horizontal family open")
     ax[2].plot((mid[ob, 0] - x0) / h, (mid[ob, 1] - 0.5) / h, "s", ms=2.5, mfc="none", color="k",
                label="network: horizontal bond open")
-    ax[2].set_xlim(-1.0, 1.0)
+    ax[2].set_xlim(-1.6, 1.6)
     ax[2].set_ylim(0.0, 1.15)
     ax[2].set_xlabel("x / h")
     ax[2].set_ylabel("z / h")
-    ax[2].set_title("open horizontal bonds, F = 150 w")
+    ax[2].set_title("open horizontal bonds, 30 x 81, F = 150 w")
     ax[2].legend(fontsize=7, loc="upper right")
     for a, title in ((ax[0], "growing networks, F/(w h^2) fixed"), (ax[1], "30 x 81: sweep of F/weight")):
         a.set_xlabel("x / h")
@@ -198,19 +304,9 @@ def main(argv=None):
     print("figure:", ", ".join(paths))
 
     if args.bench:
-        print("\n3. cost and mesh convergence of the continuum, paper's case (P2)")
-        print(f"{'resolution':>10} {'dofs':>7} {'Newton it':>9} {'seconds':>8} {'peak x/h':>9} {'centre/peak':>12} "
-              f"{'max change from previous / peak':>32}")
-        xs = np.linspace(-width / 2, width / 2, 401)
-        prev = None
-        for res in (0.25, 0.5, 1.0):
-            slb, cc, tc = continuum_case(paper[0], 150.0, resolution=res)
-            rr = continuum_response(slb, cc, xs)
-            pk, cp = peak_stats(xs, rr, h)
-            ch = "" if prev is None else f"{np.abs(rr - prev).max() / rr.max():32.2e}"
-            print(f"{res:10.2f} {cc.info['n_dofs']:7d} {cc.info['newton']['iterations']:9d} {tc:8.2f} {pk:9.3f} "
-                  f"{cp:12.3f} {ch}")
-            prev = rr
+        bench(paper[0], h, width)
+    if args.sweep:
+        sweep(args.quick)
 
 
 if __name__ == "__main__":

@@ -205,7 +205,7 @@ def write(result, out) -> None:
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
         aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
         disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric",
-        rtol=None, moduli="lattice") -> CrossoverResult:
+        rtol=None, moduli="lattice", one_sided=False, weight=0.0) -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -244,6 +244,14 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     rtol : float, optional
         Accuracy of the continuum solution (series truncation, FE target); default the
         series' own (1e-12) and FE's fixed mesh.
+    one_sided, weight
+        One-sided springs (no tension) under gravity, compared with the continuum of
+        one-sided bond families (:mod:`continuum.one_sided`; needs ``continuum="fe"``).
+        ``weight`` (> 0 with ``one_sided``) is the dimensionless load ``g h**2 / F`` (``g``
+        the weight per unit area of the slab, ``F`` the point force): held fixed as the
+        network grows, so that every size solves the same dimensionless problem and one
+        continuum profile (``sigma h / F`` against ``x / h``) serves them all; each size
+        has ``F = 1`` and ``g = weight / h**2``.
 
     Returns
     -------
@@ -258,6 +266,14 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     bulk, progress = checks.boolean("bulk", bulk), checks.boolean("progress", progress)
     checks.choice("walls", walls, ("roller", "clamped", "free"))
     checks.choice("continuum", continuum, ("series", "fe"))
+    one_sided = checks.boolean("one_sided", one_sided)
+    weight = checks.real("weight", weight, low=0.0, high=1e12)
+    if one_sided and not weight > 0:
+        raise ValueError("weight must be > 0 with one_sided springs: g h^2 / F, the weight that pre-compresses "
+                         "them (the paper's 30 rows x 81 under 150 particle weights: about 4.9)")
+    if weight > 0 and not one_sided:
+        raise ValueError("weight > 0 needs one_sided=True: with linear springs gravity only adds its own "
+                         "response, and the study compares the point force's")
     if continuum == "series" and walls != "roller":
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
     make_kernel(kernel, width)
@@ -269,7 +285,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         pairing = pipeline.size_pairing(r, aspect=aspect, K1=K1, K2=K2, floor=floor, walls=walls, angle=angle,
                                         width=width, kernel=kernel, continuum=continuum, rtol=rtol, bulk=bulk,
                                         disorder=disorder, cutoff=cutoff, seed=seed, disorder_kind=disorder_kind,
-                                        layout=layout, moduli=moduli)
+                                        layout=layout, moduli=moduli, one_sided=one_sided,
+                                        gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0)
         row, profile = size_row(pipeline.run(pairing))
         table.append(row)
         profiles.append(profile)
@@ -279,6 +296,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                   + f" ({row['t_micro'] + row['t_continuum'] + row['t_cg']:.2f} s)", file=sys.stderr, flush=True)
     params = study_params(rows, K1, K2, floor, walls, width, kernel, aspect, angle, continuum, rtol, disorder,
                           cutoff, seed, disorder_kind)
+    if one_sided:
+        params.update(one_sided=True, weight=float(weight))
     result = assemble(table, profiles, params, time.perf_counter() - t_start)
     if out is not None:
         write(result, out)

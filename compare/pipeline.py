@@ -36,6 +36,7 @@ import numpy as np
 
 import micro
 from continuum import CosseratMaterial, PointForce, Slab, cosserat, series
+from continuum import one_sided as one_sided_continuum
 from continuum import solve as fe_solve
 from core import checks, diagnostics
 from core.linsolve import METHODS as SOLVERS
@@ -487,6 +488,9 @@ def solve_continuum(cplan: ContinuumPlan, slab, force):
         kw = {"resolution": cplan.resolution, "solver": cplan.solver}
         return cosserat.solve(slab, force, order=cplan.order, rtol=cplan.rtol,
                               floor_rotation=cplan.floor_rotation, **kw)
+    if cplan.method == "series" and getattr(slab.material, "one_sided", False):
+        raise ValueError("continuum method 'series': the series is linear and a one-sided material is not; "
+                         "use method 'fe' (continuum.one_sided)")
     if cplan.method == "series":
         if cplan.rtol is None:
             return series.solve(slab, force)
@@ -536,7 +540,10 @@ def counterpart(pairing: Pairing, net):
     for a packing the isotropic estimate of :mod:`micro.equivalent`) with the moduli of
     ``pairing.continuum.moduli`` (with ``pairing.continuum.model == "cosserat"`` the
     packing's Cosserat moduli, :func:`micro.cosserat_moduli`) and the network's total
-    weight (:func:`network_weight`) spread over it as gravity.
+    weight (:func:`network_weight`) spread over it as gravity.  A lattice of one-sided springs
+    (``pairing.micro.one_sided``) has the continuum of one-sided bond families,
+    ``Material.lattice(K1, K2, one_sided=True)`` (:mod:`continuum.one_sided`), which needs
+    the weight (``load.gravity > 0``, as the network does).
 
     This is the one place where the continuum of a pairing is chosen."""
     g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
@@ -550,7 +557,10 @@ def counterpart(pairing: Pairing, net):
         # the series needs an orthotropic material (a realisation's couplings are
         # fluctuations of a statistically mirror-symmetric ensemble); FE keeps them
         moduli = "effective_orthotropic" if pairing.continuum.method == "series" else "effective"
-    return micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls, gravity=g, moduli=moduli)
+    one_sided = (isinstance(pairing.micro, MicroPlan) and pairing.micro.one_sided
+                 and not isinstance(net, micro.Packing))
+    return micro.equivalent_slab(net, floor=pairing.floor, walls=pairing.walls, one_sided=one_sided, gravity=g,
+                                 moduli=moduli)
 
 
 def _extent(net, slab):
@@ -742,19 +752,34 @@ def _continuum_label(cplan, csol):
 
 def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roller", angle=90.0, width=1.0,
                  kernel="gaussian", continuum="series", rtol=None, bulk=True, disorder=0.0, cutoff=None,
-                 seed=None, disorder_kind="uniform", layout="symmetric", moduli="lattice") -> Pairing:
+                 seed=None, disorder_kind="uniform", layout="symmetric", moduli="lattice", one_sided=False,
+                 gravity=0.0) -> Pairing:
     """The pairing of one size of a crossover study: a lattice of ``rows`` at ``L/h =
     aspect`` under a unit force, its continuum by ``continuum`` (``"series"`` or
     ``"fe"``, to ``rtol``, with ``moduli`` of :class:`ContinuumPlan`), and the distances
-    (``err_bulk`` with ``bulk``)."""
+    (``err_bulk`` with ``bulk``).
+
+    ``one_sided`` springs under ``gravity`` (weight per unit area, per unit force; > 0):
+    the continuum of one-sided bond families by finite elements (``continuum="fe"``; at the
+    one-sided scene resolution, :data:`continuum.one_sided.SCENE_RESOLUTION`, unless
+    ``rtol`` is given)."""
     cols = micro.columns_for(rows, aspect)
     bulk = checks.boolean("bulk", bulk)
+    one_sided = checks.boolean("one_sided", one_sided)
+    if one_sided and continuum != "fe":
+        raise ValueError(f"continuum={continuum!r}: the series is linear; one_sided springs need continuum='fe' "
+                         "(the continuum of one-sided bond families, continuum.one_sided)")
+    if one_sided and not gravity > 0:
+        raise ValueError(f"gravity must be > 0 with one_sided springs (the weight pre-compresses them), got "
+                         f"{gravity!r}")
+    resolution = one_sided_continuum.SCENE_RESOLUTION if one_sided and rtol is None else None
     return Pairing(
         micro=MicroPlan(rows=rows, columns=cols, K1=K1, K2=K2, disorder=disorder, disorder_kind=disorder_kind,
-                        cutoff=cutoff, seed=seed, layout=layout),
-        continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol, moduli=moduli),
-        coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle), floor=floor, walls=walls,
-        measures=M.NAMES if bulk else M.NAMES[:2])
+                        cutoff=cutoff, seed=seed, layout=layout, one_sided=one_sided),
+        continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol,
+                                resolution=resolution, moduli=moduli),
+        coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle, gravity=gravity),
+        floor=floor, walls=walls, measures=M.NAMES if bulk else M.NAMES[:2])
 
 
 __all__ = ["CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",

@@ -22,11 +22,22 @@ gravity alone, itself checked for open families and iterated if needed), each st
 with ``r = F - grad E(u)`` the out-of-balance force, ``G_f`` the map from displacement dofs to
 ``eps_f`` at the quadrature points (weights ``w``), and ``gamma = 1e-2 |r|/|F|`` (between
 ``1e-9`` and ``0.1``) keeping a little of the open families' stiffness: it bounds the first
-steps, where large regions open at once, and fades to a non-singular plain Newton step.  An
-exact line search on ``E`` (:func:`core.piecewise.line_search`) makes the energy fall
-monotonically.  The iteration stops when ``|r| <= rtol |F|`` (default 1e-10): the balance is
-then that of the true one-sided energy at every quadrature point.  The element matrices are
-summed into a fixed sparse pattern (computed once) by one ``bincount``.  With every family
+steps, where large regions open at once, and fades to a non-singular plain Newton step.  The
+step is the full one when it lowers ``E`` by at least ``ARMIJO r.d`` (it then moves the
+open/closed set as far as the direction says), else the exact minimiser of ``E`` along ``d``
+(:func:`core.piecewise.line_search`): the energy falls at every step, and since every Newton
+matrix is positive definite with eigenvalues bounded between ``EPS_OPEN`` times and once the
+all-closed stiffness, the iteration converges from any start (a descent method with uniformly
+bounded metrics on a convex function with a Lipschitz gradient).  Its rate is not always
+fast: where two families are open over large regions (a load heavier than the slab) only one
+direction is stiff there, the energy is flat along many modes and the iteration needs a
+few hundred steps (``MAX_ITERATIONS``; ``benchmarks/one_sided_continuum.py`` counts them).  The
+iteration stops when ``|r| <= rtol |F|`` (default 1e-10): the balance is then that of the true
+one-sided energy at every quadrature point; a convex energy that keeps falling far below
+its starting scale is refused as a mechanism (:class:`OneSidedConvergenceError`).  The
+element matrices are summed into a fixed sparse pattern (computed once, the upper triangle)
+by one ``bincount``; PARDISO then repeats only its numerical factorisation per step
+(``use="one_sided"`` of :func:`core.linsolve.resolve`).  With every family
 closed at every quadrature point the Newton matrix is exactly the linear stiffness of
 ``Material.lattice(K1, K2)`` (same quadrature), so where the linear solution keeps every
 family compressed the one-sided solution *is* the linear one.
@@ -42,8 +53,13 @@ the oblique families are compressed everywhere (``eps_+- = 3/4 eps_zz < 0``) and
 walls, the horizontal family sits at exactly zero strain; the point force opens it in a wedge
 below the load (where Poisson expansion pulls it) and in the lower corners of the response,
 always surrounded by material where it is closed.  Measured
-(``tests/test_one_sided_continuum.py``): the Newton matrix on the final set without
-regularisation is positive definite, so the discrete problem has a unique solution.  Its
+(``tests/test_one_sided_continuum.py``): in the paper's case the Newton matrix on the final
+set without regularisation is positive definite, so the discrete problem has a unique
+solution.  Under heavier loads (a force of the order of the slab's weight) two families open
+over large regions, the matrix on the final set is singular and the displacement there is
+not unique; the stress still is: the energy is strictly convex in the strain of every
+closed family (``c/2 min(e, 0)^2`` has a derivative with Lipschitz constant ``c``, so two
+minimisers ``u1, u2`` have ``sum w/(2c) (s(u1) - s(u2))^2 <= E(u1) - E(u2) = 0``).  Its
 mesh limit is another matter (``benchmarks/one_sided_continuum.py --bench``): inside the open
 wedge the force runs in rays along the characteristics, as wide as the mesh lets them be, and
 the floor response at the centre of the double peak keeps falling as the mesh is refined
@@ -70,8 +86,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import Basis, ElementVector, MeshTri, asm
 
-from core import checks
-from core.linsolve import solve as linear_solve
+from core import checks, linsolve
 from core.piecewise import line_search
 
 from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
@@ -87,7 +102,17 @@ EPS_OPEN, GAMMA_MAX = 1e-9, 1e-1
 #: a family counts as closed in the Newton matrix up to this strain, relative to the largest
 #: strain: the horizontal family of the gravity state sits at exactly zero (round-off either side)
 CLOSED_TOL = 1e-12
-MAX_ITERATIONS = 100
+MAX_ITERATIONS = 500
+#: the element order of ``continuum.solve`` for a one-sided material when none is given: P3
+#: takes twice P2's Newton iterations for no better floor stress at the same unknowns
+#: (``benchmarks/one_sided_continuum.py --bench``)
+DEFAULT_ORDER = 2
+#: the resolution of a scene's one-sided continuum when the scene sets neither rtol nor a resolution
+SCENE_RESOLUTION = 0.5
+#: a full Newton step is taken when it lowers the energy by this share of ``r.d``
+ARMIJO = 1e-4
+#: an energy this many times below its starting scale means a mechanism (no minimiser)
+UNBOUNDED = 1e8
 
 
 def _dot(a, b) -> float:
@@ -145,7 +170,10 @@ class _Energy:
         A_ff = A_lin[free][:, free].tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
         rows = np.concatenate([I[keep], A_ff.row])
         cols = np.concatenate([J[keep], A_ff.col])
-        key = rows * nf + cols
+        # the upper triangle only (PARDISO reads it; the full matrix is U + U^T - diag U)
+        up = rows <= cols
+        rows, cols, self._from = rows[up], cols[up], np.flatnonzero(up)
+        key = rows.astype(np.int64) * nf + cols
         ukey, self._slot = np.unique(key, return_inverse=True)
         self._indices = (ukey % nf).astype(np.int32)
         self._indptr = np.searchsorted(ukey // nf, np.arange(nf + 1)).astype(np.int32)
@@ -162,13 +190,23 @@ class _Energy:
         loc = np.einsum("feqi,feq->ie", self.Gl, s)
         return np.bincount(self.dofs.ravel(), weights=loc.ravel(), minlength=self.n_u)
 
-    def matrix(self, chi) -> sp.csr_matrix:
-        """Newton matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]."""
+    def upper(self, chi) -> sp.csr_matrix:
+        """Upper triangle (CSR, sorted, the same index arrays every call) of the Newton
+        matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]."""
         kl = self.k * chi
-        Ke = np.einsum("feqi,feq,feqj->ije", self.Gl, kl, self.Gl)  # (Nb, Nb, E)
+        # (F, E, Q, Nb) x (F, E, Q) -> contracted pairwise: einsum with three operands and
+        # no path is several times slower than these two steps
+        w = self.Gl * kl[..., None]
+        Ke = np.einsum("feqi,feqj->ije", w, self.Gl, optimize=True)  # (Nb, Nb, E)
         vals = np.concatenate([Ke[self._keep], self._A_data])
-        data = np.bincount(self._slot, weights=vals, minlength=len(self._indices))
+        data = np.bincount(self._slot, weights=vals[self._from], minlength=len(self._indices))
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self._nf, self._nf))
+
+    def matrix(self, chi) -> sp.csr_matrix:
+        """Newton matrix (full, symmetric) on the free dofs with family weights ``chi`` (F, E, Q)."""
+        U = self.upper(chi)
+        d = sp.diags(U.diagonal())
+        return (U + U.T - d).tocsr()
 
 
 @dataclass
@@ -183,19 +221,56 @@ class NewtonTrace:
     alpha: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
-        return {"iterations": len(self.alpha), "energy": list(self.energy), "residual": list(self.residual),
+        return {"iterations": len(self.alpha), "full_steps": int(sum(a == 1.0 for a in self.alpha)), "energy": list(self.energy), "residual": list(self.residual),
                 "open_fraction": [list(o) for o in self.open_fraction], "gamma": list(self.gamma),
                 "alpha": list(self.alpha)}
 
 
-def _newton(en: _Energy, F, u, A_lin, solver, rtol, max_iterations, what):
-    """Minimise the energy from ``u`` (n_u, zero on fixed dofs); returns ``(u, trace)``."""
+class _Factors:
+    """The Newton matrices of one solve, all on the fixed pattern of :class:`_Energy`: PARDISO
+    (``use="one_sided"`` of :func:`core.linsolve.resolve`) repeats only its numerical phase
+    on the upper triangle, the ordering and symbolic analysis are done once; the other
+    methods factorise the full matrix afresh."""
+
+    def __init__(self, en: _Energy, solver: str):
+        self.en = en
+        self.method = linsolve.resolve(solver, en._nf, use="one_sided")
+        self.factor = None
+        self.count = 0
+
+    def solve(self, chi, r) -> np.ndarray:
+        U = self.en.upper(chi)
+        if self.method == "pardiso":
+            if self.factor is None:
+                self.factor = linsolve.PardisoFactor(U, upper=True)
+            else:
+                self.factor.refactor(U, upper=True, same_pattern=True)
+        else:
+            self.factor = linsolve.factorize((U + U.T - sp.diags(U.diagonal())).tocsr(), self.method,
+                                             use="one_sided")
+        self.count += 1
+        d = self.factor.solve(r)
+        if not np.all(np.isfinite(d)):
+            raise linsolve.SingularStiffnessError("the one-sided Newton matrix is singular (non-finite step)")
+        return d
+
+
+def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, what):
+    """Minimise the energy from ``u`` (n_u, zero on fixed dofs); returns ``(u, trace)``.
+
+    Each step: the regularised semismooth Newton direction ``d`` (module docstring), the full
+    step when it lowers the energy by at least ``ARMIJO`` of its first-order prediction
+    ``r.d`` (it then moves the open/closed set as far as the direction says, which the
+    exact minimiser along ``d``, stopped at the first family that closes, does not), the
+    exact minimiser along ``d`` (:func:`core.piecewise.line_search`) otherwise: either way
+    the energy falls at every step."""
     free = en.free
     Ff = F[free]
     fnorm = _norm(Ff) or 1.0
     area = en.k.sum(axis=(1, 2))
     tr = NewtonTrace()
-    used = ""
+    k = en.k.ravel()
+    energy0 = 1e-300
     for it in range(max_iterations + 1):
         eps = en.strains(u)
         neg = np.minimum(eps, 0.0)
@@ -212,17 +287,34 @@ def _newton(en: _Energy, F, u, A_lin, solver, rtol, max_iterations, what):
         tr.residual.append(rn / fnorm)
         tr.open_fraction.append([float(np.sum(en.k[f] * ~closed[f]) / area[f]) for f in range(3)])
         if rn <= rtol * fnorm:
-            return u, tr, used
+            return u, tr
+        if it == 1:
+            # the scale: the energy after the first step (every family closed: the linear
+            # solution's, as the network's active set takes it)
+            energy0 = max(abs(energy), 1e-300)
+        elif it > 1 and energy < -UNBOUNDED * energy0:
+            # a convex energy that keeps falling this far has no minimiser
+            raise OneSidedConvergenceError(
+                f"the one-sided slab ({what}) has no stable equilibrium: after {it} Newton iterations the "
+                f"energy is {-energy / energy0:.1e} times its starting scale and still falling (the load "
+                "drives a mechanism of the compressed families)")
         if it == max_iterations:
             break
         gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
-        K = en.matrix(np.where(closed, 1.0, gamma))
         d = np.zeros_like(u)
-        d[free], used = linear_solve(K, r, solver, use="fe", definite=True)
-        c = en.strains(d)
+        d[free] = factors.solve(np.where(closed, 1.0, gamma), r)
+        c = en.strains(d).ravel()
+        e = eps.ravel()
         Ad = A_lin @ d if A_lin is not None else np.zeros_like(d)
         quad, lin = _dot(d, Ad), _dot(u, Ad) - _dot(F, d)
-        alpha = line_search(eps.ravel(), c.ravel(), en.k.ravel(), quad, lin)
+        m1 = np.minimum(e + c, 0.0)
+        m0 = neg.ravel()
+        full_drop = 0.5 * (_dot(k * m1, m1) - _dot(k * m0, m0)) + 0.5 * quad + lin
+        decrease = _dot(r, d[free])
+        if decrease > 0 and full_drop <= -ARMIJO * decrease:
+            alpha = 1.0
+        else:
+            alpha = line_search(e, c, k, quad, lin)
         u = u + alpha * d
         tr.gamma.append(gamma)
         tr.alpha.append(float(alpha))
@@ -291,9 +383,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
         # compression, which keeps every family closed at the start
         wx = 2 * np.arange(basis_s.N)
         u[wx] = -confinement * basis_u.doflocs[0, wx]
-    u, tr_g, used = _newton(en, Fg, u, A_lin, solver, rtol, max_iterations, "gravity state")
+    factors = _Factors(en, solver)
+    u, tr_g = _newton(en, Fg, u, A_lin, factors, rtol, max_iterations, "gravity state")
     eps_g = en.strains(u)
-    u, tr, used2 = _newton(en, F, u, A_lin, solver, rtol, max_iterations, "gravity and point force")
+    u, tr = _newton(en, F, u, A_lin, factors, rtol, max_iterations, "gravity and point force")
     t2 = time.perf_counter()
 
     eps = en.strains(u)
@@ -306,13 +399,14 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     check = balance(g_slab - F, support, force, slab, tr.residual[-1])
     t3 = time.perf_counter()
     fe = FEResult(skmesh=skmesh, basis_u=basis_u, basis_s=basis_s, x=u, n_u=n_u, regions=regions,
-                  floor_facets=floor_facets, reaction=reaction, floor_z_dofs=rows, solver=used2 or used,
+                  floor_facets=floor_facets, reaction=reaction, floor_z_dofs=rows, solver=factors.method,
                   formulation="one-sided", pinned=False,
                   timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2}, check=check)
     qp = b_slab.mapping.F(b_slab.quadrature[0])  # (2, E, Q)
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
+            "factorisations": factors.count,
             "confinement": confinement}
     return fe, info, state
 

@@ -72,8 +72,10 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
 
     A one-sided material (``Material.lattice(K1, K2, one_sided=True)``) makes the problem
     nonlinear: it is solved by the semismooth Newton method of :mod:`continuum.one_sided`
-    (needs ``gravity > 0`` and roller or clamped walls; the displacement formulation), and the
-    result is a :class:`continuum.one_sided.OneSidedSolution`.
+    (needs ``gravity > 0`` and roller or clamped walls; the displacement formulation; default
+    order :data:`continuum.one_sided.DEFAULT_ORDER`), and the result is a
+    :class:`continuum.one_sided.OneSidedSolution`; ``rtol`` is refused for it (give ``order``
+    and ``resolution``).
 
     A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
     :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
@@ -96,7 +98,10 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if not isinstance(force, PointForce):
         raise ValueError(f"force must be a continuum.PointForce, got {type(force).__name__}")
     if order is None or (isinstance(order, str) and order == "auto"):
-        order = accuracy.DEFAULT_ORDER if rtol is None else None
+        if slab.material.one_sided:
+            order = one_sided.DEFAULT_ORDER
+        else:
+            order = accuracy.DEFAULT_ORDER if rtol is None else None
     if order is not None:
         order = checks.integer("order", order, low=1, high=max(ORDERS))
     checks.choice("formulation", formulation, FORMULATIONS)
@@ -106,10 +111,10 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
             raise ValueError("formulation='mixed' is not available for a one-sided material; "
                              "use 'auto' or 'displacement'")
         if rtol is not None:
-            # the Richardson estimate assumes the linear solve's convergence orders, which the
-            # free boundaries of the open regions do not have (not measured to hold)
+            # the error estimate checks a level one order up on the same mesh, which does not see
+            # the one-sided error (the open regions' boundaries, the force rays: the mesh's)
             raise ValueError("rtol is not available for a one-sided material (its error estimate assumes "
-                             "the convergence order of linear elasticity); give order and resolution, "
+                             "the convergence of linear elasticity); give order and resolution, "
                              "see benchmarks/one_sided_continuum.py --bench for their accuracy")
     linsolve.resolve(solver, use="fe")
     max_memory = budget.MAX_MEMORY if max_memory is None else checks.real("max_memory", max_memory, low=1e6,

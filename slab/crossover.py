@@ -67,11 +67,12 @@ def crossover_scene(scene: Scene) -> Scene:
         d.setdefault("continuum", {})
         return from_dict(d, source=scene.source)
     if scene.micro.one_sided:
-        raise study.StudyError(
-            f"{scene.source}: micro.one_sided: a crossover study compares the Green's function of linear "
-            "(two-sided) springs with the continuum; one-sided springs respond nonlinearly to the force and "
-            "gravity; set micro.one_sided = false, or use slab run / slab sweep for this scene")
-    if scene.load.gravity:
+        # one-sided springs respond nonlinearly to the force and the weight together: every size
+        # keeps the scene's dimensionless load g h^2 / F (run() scales the gravity with the rows)
+        if not scene.load.gravity:
+            raise study.StudyError(f"{scene.source}: load.gravity: micro.one_sided springs stand on the weight's "
+                                   "pre-compression (without it the network is a mechanism); set load.gravity > 0")
+    elif scene.load.gravity:
         raise study.StudyError(
             f"{scene.source}: load.gravity: a crossover study compares the response to the point force alone "
             f"(per unit force; with linear springs gravity only adds its own response); got "
@@ -100,13 +101,29 @@ def _floor(scene: Scene):
 def compare_args(scene: Scene) -> dict:
     """Keyword arguments of :func:`compare.crossover.run` for a scene (one size)."""
     method = scene.continuum.method
+    one_sided = scene.micro.one_sided
     if method == "auto":
-        method = "series" if scene.slab.walls == "roller" else "fe"
-    return dict(rows=[scene.micro.rows], K1=scene.material.K1, K2=scene.material.K2, floor=_floor(scene),
-                walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
-                aspect=_aspect(scene), angle=scene.load.angle,
-                bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method,
-                rtol=scene.continuum.target, moduli=scene.continuum.moduli, **network_args(scene))
+        method = "series" if scene.slab.walls == "roller" and not one_sided else "fe"
+    kw = dict(rows=[scene.micro.rows], K1=scene.material.K1, K2=scene.material.K2, floor=_floor(scene),
+              walls=scene.slab.walls, width=scene.compare.width, kernel=scene.compare.kernel,
+              aspect=_aspect(scene), angle=scene.load.angle,
+              bulk=any(o in scene.outputs for o in ("bulk_fields", "overlay")), continuum=method,
+              rtol=scene.continuum.rtol if one_sided else scene.continuum.target,
+              moduli=scene.continuum.moduli, **network_args(scene))
+    if one_sided:
+        kw.update(one_sided=True, weight=weight_ratio(scene))
+    return kw
+
+
+def weight_ratio(scene: Scene) -> float:
+    """``g h**2 / F`` of a one-sided scene (the dimensionless load a crossover keeps)."""
+    h = (scene.micro.rows - 1) * micro.ROW_SPACING
+    return float(scene.load.gravity) * h * h / float(scene.load.magnitude)
+
+
+def size_gravity(scene: Scene, rows) -> list:
+    """The gravity of each size of a one-sided crossover: the scene's ``g h**2 / F`` kept."""
+    return [weight_ratio(scene) * float(scene.load.magnitude) / ((r - 1) * micro.ROW_SPACING) ** 2 for r in rows]
 
 
 def network_args(scene: Scene) -> dict:
@@ -217,6 +234,8 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
         # the packing grows in proportion: columns / rows as in the scene
         cols = [max(2, round(r * sc.micro.columns / sc.micro.rows)) for r in rows]
         points = study.expand(sc, {"micro.rows": rows, "micro.columns": cols}, mode="zip")
+    elif sc.micro.one_sided:
+        points = study.expand(sc, {"micro.rows": rows, "load.gravity": size_gravity(sc, rows)}, mode="zip")
     else:
         points = study.expand(sc, {"micro.rows": rows})
     sres = study.run(points, out, func=crossover_point, jobs=jobs, scheduler=scheduler, workers=workers,
@@ -245,6 +264,8 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
                                  kw["aspect"], kw["angle"], kw["continuum"], kw["rtol"], kw["disorder"], kw["cutoff"],
                                  kw["seed"], kw["disorder_kind"])
         params.update(moduli=kw["moduli"])
+        if kw.get("one_sided"):
+            params.update(one_sided=True, weight=kw["weight"])
     params.update(n_seeds=max(len(v) for v in by_size.values()))
     result = cc.assemble(table, profiles, params, time.perf_counter() - t0)
     table = result.table
@@ -257,7 +278,9 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
     result.write_csv(out / "crossover.csv")
     study.write_text_atomic(result.summary() + "\n", out / "crossover.txt")
     figs = result.plot(out)
-    if not packing:  # the overlay figures draw a lattice
+    if not packing and not kw.get("one_sided"):
+        # the overlay figures draw a lattice of linear springs (compare.overlay); a one-sided
+        # study has its own in slab run of the scene
         figs += overlay_figures(kw, rows, out)
     return CrossoverRun(result=result, study=sres, threshold=threshold, crossover_rows=cross,
                         figures=[Path(f) for f in figs])

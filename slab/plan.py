@@ -26,6 +26,7 @@ from typing import Optional
 
 from compare import measures
 from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, Pairing, gravity_per_particle
+from continuum import one_sided as one_sided_continuum
 from continuum import series
 from continuum import accuracy
 from continuum.material import Material
@@ -209,6 +210,15 @@ def make_plan(scene: Scene) -> Plan:
         c = scene.continuum
         target = c.target
         method = c.method
+        one_sided = micro is not None and isinstance(micro, MicroPlan) and micro.one_sided
+        resolution = c.resolution
+        if one_sided and c.rtol is None:
+            # the one-sided continuum converges slowly in the floor stress's maximum norm (a steep
+            # flank beside each peak moves with the mesh): the scenes' default target 0.01 would
+            # take minutes per solve, so without an explicit rtol it is one solve at a fixed
+            # resolution, whose accuracy benchmarks/one_sided_continuum.py --bench measures
+            target = None
+            resolution = c.resolution or one_sided_continuum.SCENE_RESOLUTION
         cosserat = c.model == "cosserat"
         if cosserat:
             steps.append(Step("continuum model", True, "Cosserat (micropolar) slab with the packing's Voigt moduli "
@@ -219,10 +229,13 @@ def make_plan(scene: Scene) -> Plan:
             method = "fe"
             steps.append(Step("continuum method", True, "finite elements: the series has no Cosserat slab"))
         elif method == "auto":
-            method = "series" if scene.slab.walls == "roller" else "fe"
+            method = "series" if scene.slab.walls == "roller" and not one_sided else "fe"
             steps.append(Step("continuum method", True,
                               "series: exact (Fourier/modal) for roller walls, no mesh needed" if method == "series"
-                              else f"finite elements: the series needs roller walls, these are {scene.slab.walls!r}"))
+                              else "finite elements: one-sided springs have the nonlinear continuum of one-sided "
+                              "bond families (continuum.one_sided), which the linear series cannot solve"
+                              if one_sided else
+                              f"finite elements: the series needs roller walls, these are {scene.slab.walls!r}"))
         if method == "series":
             cont = ContinuumPlan("series", None, target, None, c.solver, moduli=c.moduli)
             tol = min(target, 0.1) if target is not None else series.DEFAULT_RTOL
@@ -231,7 +244,11 @@ def make_plan(scene: Scene) -> Plan:
             steps.append(Step("finite-element mesh", False, "the series solution needs no mesh"))
         else:
             if c.order == "auto":
-                if target is not None:
+                if one_sided:
+                    order, r = one_sided_continuum.DEFAULT_ORDER, None
+                    why_order = (f"order {order}: the default of the one-sided continuum (higher orders take more "
+                                 "Newton iterations for no better floor stress)")
+                elif target is not None:
                     order, r = choose_order(target, slab=continuum_slab(scene) if "micro" not in scene.models
                                             else None)
                     why_order = (f"order {order}: predicted to reach rtol {target:g} with the fewest unknowns "
@@ -242,15 +259,18 @@ def make_plan(scene: Scene) -> Plan:
             else:
                 order, r = c.order, None
                 why_order = f"order {order} (set in the scene)"
-            cont = ContinuumPlan("fe", order, target, c.resolution, c.solver, predicted_resolution=r,
+            cont = ContinuumPlan("fe", order, target, resolution, c.solver, predicted_resolution=r,
                                  model=c.model, floor_rotation=c.floor_rotation,
                                  moduli=c.moduli)
             if target is not None:
                 mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
                             f"stress is below rtol {target:g}"
-                            + (f" (starting at resolution {c.resolution:g})" if c.resolution else ""))
+                            + (f" (starting at resolution {resolution:g})" if resolution else ""))
             else:
-                mesh_why = f"graded towards the load at fixed resolution {c.resolution:g} (no error estimate)"
+                mesh_why = f"graded towards the load at fixed resolution {resolution:g} (no error estimate)"
+                if one_sided and c.rtol is None and c.resolution is None:
+                    mesh_why += (", the one-sided continuum's scene default (set continuum.rtol for a refinement "
+                                 "to a tolerance)")
             steps.append(Step("continuum solution", True, f"finite elements, {why_order}"))
             steps.append(Step("finite-element mesh", True, mesh_why))
         if micro is not None and not cosserat:

@@ -431,10 +431,69 @@ def test_effective_moduli_of_a_perfect_lattice_give_the_lattice_continuum(tmp_pa
 @pytest.mark.parametrize("text, key", [
     (EFFECTIVE.replace('models = ["continuum", "micro"]', 'models = ["continuum"]')
      .split("[micro]")[0] + '[slab]\nwidth = 4.0\nheight = 2.0\n[continuum]\nmoduli = "effective"\n', "continuum.moduli"),
-    (EFFECTIVE.replace("cutoff = 1.02", "one_sided = true"), "continuum.moduli"),
+    (EFFECTIVE.replace("cutoff = 1.02", "one_sided = true").replace('method = "series"', 'method = "fe"')
+     + "[load]\ngravity = 0.05\n", "continuum.moduli"),
     (EFFECTIVE.replace('moduli = "effective"', 'moduli = "affine"'), "continuum.moduli"),
 ])
 def test_effective_moduli_refused_where_they_do_not_exist(tmp_path, capsys, text, key):
     p = write(tmp_path, text)
     code, _, err = slab(["run", p, "--plan"], capsys)
     assert code == 2 and key in err and "Traceback" not in err
+ONE_SIDED = """
+[scene]
+name = "tiny-one-sided"
+models = ["continuum", "micro"]
+outputs = ["floor_profile"]
+[material]
+kind = "lattice"
+K1 = 1.0
+K2 = 1.0
+[load]
+magnitude = 1.0
+gravity = 0.05
+[micro]
+rows = 6
+aspect = 2.0
+one_sided = true
+[continuum]
+resolution = 0.3
+"""
+
+
+def test_one_sided_scene_pairs_the_one_sided_network_with_the_one_sided_continuum(tmp_path, capsys):
+    from compare import pipeline
+    from continuum.one_sided import OneSidedSolution
+
+    sc = scene.load(write(tmp_path, ONE_SIDED))
+    pl = plan.make_plan(sc)
+    assert pl.pairing.micro.one_sided and pl.pairing.continuum.method == "fe"
+    paired = pipeline.run(pl.pairing)
+    assert isinstance(paired.continuum, OneSidedSolution)
+    sl = paired.slab
+    assert sl.material.one_sided
+    assert sl.gravity * sl.height * sl.width == pytest.approx(pipeline.network_weight(pl.pairing, paired.network))
+    # one pipeline: the continuum carries the network's weight, the floor both of them
+    assert paired.continuum.floor_force == pytest.approx(paired.sol.floor_forces()[1].sum(), rel=1e-9)
+    # the series is linear: refused for one-sided springs, naming the key
+    bad = write(tmp_path, ONE_SIDED.replace("[continuum]", '[continuum]\nmethod = "series"'), "bad.toml")
+    code, _, err = slab(["run", bad, "--out", tmp_path / "b"], capsys)
+    assert code == 2 and "continuum.method" in err
+    nog = write(tmp_path, ONE_SIDED.replace("gravity = 0.05", "gravity = 0.0"), "nog.toml")
+    code, _, err = slab(["run", nog, "--out", tmp_path / "g"], capsys)
+    assert code == 2 and "load.gravity" in err
+
+
+def test_one_sided_crossover_keeps_the_dimensionless_load(tmp_path, capsys):
+    p = write(tmp_path, ONE_SIDED)
+    o = tmp_path / "x"
+    code, _, err = slab(["crossover", p, "--rows", "5,7", "--jobs", "1", "--out", o, "--quiet"], capsys)
+    assert code == 0, err
+    t = pd.read_csv(o / "crossover.csv")
+    assert list(t["rows"]) == [5, 7] and np.all(np.isfinite(t["err_floor"]))
+    # every size keeps the scene's g h^2 / F (the gravity falls as 1/h^2)
+    h = t["h"].to_numpy()
+    g = 0.05 * (5 * np.sqrt(3) / 2) ** 2 / h**2
+    from slab import crossover as slab_crossover
+
+    sc = scene.load(p)
+    assert slab_crossover.size_gravity(sc, [5, 7]) == pytest.approx(list(g))

@@ -137,3 +137,35 @@ def test_equivalent_slab_of_a_one_sided_network_carries_its_weight():
     assert sl.gravity == pytest.approx(micro.body_force(2.0, net), rel=1e-15)
     with pytest.raises(ValueError, match="gravity"):
         micro.equivalent_slab(net, one_sided=True, gravity=-1.0)
+
+
+def _tension_free(sl, s, n_points=300, seed=3):
+    """Largest normal stress along a family direction that is closed (compressed) there,
+    relative to the largest stress: <= 0 up to round-off when no family carries tension."""
+    pts = np.random.default_rng(seed).random((n_points, 2)) * [sl.width, sl.height] - [sl.width / 2, 0.0]
+    st = s.stress(pts)
+    n, _ = sl.material.families
+    along = (st[:, None, 0] * n[None, :, 0] ** 2 + st[:, None, 1] * n[None, :, 1] ** 2
+             + 2 * st[:, None, 2] * n[None, :, 0] * n[None, :, 1])
+    closed_everywhere = ~(s.family_strain(pts) > 0).any(axis=1)
+    return float(along[closed_everywhere].max()) / float(np.abs(st).max())
+
+
+def test_a_load_heavier_than_the_slab_is_balanced_with_the_energy_falling_at_every_step():
+    # once OneSidedConvergenceError after 100 iterations (relative residual 4e-3): the force
+    # (5) outweighs the slab (4); a fifth of the area has the horizontal family open and a third
+    # the oblique ones, regions where one family alone is stiff.  (The same slab at the default
+    # resolution is benchmarks/one_sided_continuum.py's robustness case.)
+    sl = Slab(width=4.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), floor=Floor.rigid(),
+              gravity=1.0)
+    s = solve(sl, PointForce(5.0), resolution=0.35)
+    nt = s.info["newton"]
+    assert nt["residual"][-1] <= 1e-10
+    E = np.array(nt["energy"])
+    assert np.all(np.diff(E) <= 1e-13 * np.abs(E).max())
+    assert 0.1 < s.info["open_fraction"]["horizontal"] and 0.2 < s.info["open_fraction"]["+60"]
+    total = 5.0 + sl.gravity * sl.height * sl.width
+    assert abs(s.floor_force + total) <= 1e-10 * total
+    assert _tension_free(sl, s) <= 1e-12
+    # the whole floor presses (no family pulls it up), under the load too
+    assert np.all(s.floor_stress(np.linspace(-2.0, 2.0, 201)) <= 1e-12 * total)

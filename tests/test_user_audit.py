@@ -171,9 +171,12 @@ def test_crossover_runs_the_scene_network_not_a_perfect_lattice():
                                            ({"micro": {"rows": 6}, "load": {"gravity": 0.01}}, "load.gravity")])
 def test_crossover_refuses_what_it_cannot_model(sections, key):
     from slab.crossover import crossover_scene
+    from slab.scene import SceneError
     from slab.study import StudyError
 
-    with pytest.raises(StudyError, match=key):
+    # one-sided springs without gravity: refused when the scene is read (a crossover of
+    # one-sided springs under gravity is modelled: tests/test_cli.py)
+    with pytest.raises((StudyError, SceneError), match=key):
         crossover_scene(_scene(**sections))
 
 

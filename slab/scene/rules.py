@@ -104,6 +104,15 @@ def apply(n: dict, data: dict, v: Validator):
         if mi.get("one_sided") and n["load"]["kind"] == "compression":
             v.err("micro.one_sided", "a compression is solved with two-sided springs only",
                   "false (with load.kind = 'compression')")
+        if mi.get("one_sided") and "continuum" in models and n.get("continuum"):
+            # the continuum of one-sided springs (continuum.one_sided) is nonlinear and
+            # stands on the weight's pre-compression
+            if n["continuum"].get("method") == "series":
+                v.err("continuum.method", "the series is linear; one-sided springs have the nonlinear "
+                      "continuum of one-sided bond families, solved by finite elements", "auto | fe")
+            if not n["load"].get("gravity"):
+                v.err("load.gravity", "micro.one_sided springs and their continuum need the gravity pre-stress "
+                      "(without it the network is a mechanism)", "> 0 (with micro.one_sided)")
     else:
         if "micro" in data:
             v.err("micro", "is only used when scene.models includes 'micro'")
