@@ -20,7 +20,7 @@ unknowns and time per order on the hp mesh family; the default solve (``solve(sl
 no order, no rtol), whose error the README promises to be at most 1e-3 of the peak for every
 material of the matrix; the knob.
 
-    python benchmarks/fe_knob.py [--quick] [--rtols 1e-2,1e-3,1e-4,1e-5] [--cases NAME,...]
+    python benchmarks/fe_knob.py [--quick] [--rtols 1e-2,1e-3,1e-4,1e-5] [--cases 'NAME;NAME...']
 
 Results go to ``benchmarks/results/fe_knob.txt`` as well.
 """
@@ -230,7 +230,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="a subset of the cases, rtol 1e-2 and 1e-3")
     ap.add_argument("--rtols", default=None, help="comma-separated tolerances (default 1e-2,1e-3,1e-4,1e-5)")
-    ap.add_argument("--cases", default=None, help="substrings of case names to keep, comma-separated")
+    ap.add_argument("--cases", default=None, help="substrings of case names to keep, separated by ';'")
     ap.add_argument("--ref-resolution", type=float, default=3.0, help="P6 hp reference resolution (walled slabs)")
     ap.add_argument("--no-default", action="store_true", help="skip the default-solve table")
     ap.add_argument("--no-ngsolve", action="store_true", help="skip the side-by-side with NGSolve")
@@ -242,7 +242,7 @@ def main(argv=None):
     if args.quick:
         cases = [c for c in cases if c[0] in QUICK]
     if args.cases:
-        keys = args.cases.split(",")
+        keys = args.cases.split(";")  # case names hold commas
         cases = [c for c in cases if any(k in c[0] for k in keys)]
     warnings.simplefilter("ignore")
     with results.record("fe_knob", argv):
