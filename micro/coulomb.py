@@ -289,18 +289,7 @@ class CoulombIncrements:
             self.counters["iterations"] += 1
             if not np.all(np.isfinite(d)):
                 raise IncrementFailure("singular", np.zeros(self.n))
-            # phi'(a) = kn Gn d . min(e + a Gn d, 0) + kt Gt d . clip(xi + a Gt d, -b, b) - f.d,
-            # the clip written as xi - min(b - xi, 0)... with weights -kt (convex in sum)
-            cn, ct_ = self.Gn @ d, self.Gt @ d
-            if kt > 0:
-                ee = np.concatenate([e, b - xi, b + xi])
-                cc = np.concatenate([cn, -ct_, ct_])
-                kk = np.concatenate([np.full(len(e), kn), np.full(2 * len(xi), -kt)])
-                quad, lin = kt * _dot(ct_, ct_), kt * _dot(xi, ct_) - _dot(f, d)
-            else:
-                ee, cc, kk = e, cn, np.full(len(e), kn)
-                quad, lin = 0.0, -_dot(f, d)
-            alpha = line_search(ee, cc, kk, quad, lin)
+            alpha = self._energy_alpha(f, x, u_p, xi_p, g, d)
             x = x + alpha * d
             if self._moved(x - u_p) > self.max_move:
                 self.counters["mechanisms"] += 1
