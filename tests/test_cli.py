@@ -439,6 +439,8 @@ def test_effective_moduli_refused_where_they_do_not_exist(tmp_path, capsys, text
     p = write(tmp_path, text)
     code, _, err = slab(["run", p, "--plan"], capsys)
     assert code == 2 and key in err and "Traceback" not in err
+
+
 ONE_SIDED = """
 [scene]
 name = "tiny-one-sided"
