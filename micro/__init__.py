@@ -21,7 +21,7 @@ from . import series
 from .boundary import FloorModel
 from .compress import compress
 from .cosserat import cosserat_moduli
-from .deposition import SIZE_DISTRIBUTIONS, compress_packing, deposit
+from .deposition import SIZE_DISTRIBUTIONS, NotAtRestError, compress_packing, deposit
 from .engine import EngineUnavailableError
 from .effective import EnsembleModuli, effective_moduli, effective_stiffness, ensemble_moduli
 from .equivalent import body_force, equivalent_slab, total_weight, weight_per_particle
@@ -39,6 +39,7 @@ __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "body_force", "total_weight", "weight_per_particle", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
+    "NotAtRestError",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
     "relax_load_path", "compare_states", "EngineState", "EngineLoadPath",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",

@@ -216,23 +216,91 @@ def _net_force(lmp) -> float:
 
 
 def _run(lmp, steps, first=False):
+    """``run steps``; ``first=False`` skips LAMMPS's setup (``pre no post no``), which is
+    only right when nothing has changed since the last run: a ``pair_coeff``, a new or
+    removed fix or a new time step takes effect only through the setup (with ``pre no`` the
+    new ``pair granular`` contact model keeps an unset time step, whatever the heap held)."""
     lmp.command(f"run {int(steps)}" + ("" if first else " pre no post no"))
 
 
-def _relax(lmp, n, rest_energy, force_tol, check_every, max_steps, steps_done=0, first=False):
-    """Run until at rest (kinetic energy per particle and largest net force); returns steps."""
+#: Time (units of ``sqrt(d / g)``) over which :func:`_relax` expects the motion to decay:
+#: the background drag alone halves a free disk's kinetic energy in ``ln 2 / (2 viscous)``
+#: (0.35 at the default), contact damping a rattler's in a few collisions, and a pour falls
+#: its height in ``sqrt(2 h)``; kinetic energy and net force that have not halved within
+#: this much damped motion are fed by something (:class:`NotAtRestError`).
+DECAY_TIME = 200.0
+
+
+class NotAtRestError(RuntimeError):
+    """The engine's damped dynamics did not come to rest.
+
+    Attributes
+    ----------
+    reason : str
+        ``"max_steps"`` (still settling when the cap was reached) or ``"no decay"``: over
+        :data:`DECAY_TIME` of damped motion neither the kinetic energy nor the largest net
+        force halved -- energy is fed in (an engine instability, or a load that the packing
+        cannot hold), so more steps would not help.
+    steps : int
+        Steps run.
+    kinetic_energy : float
+        Kinetic energy per particle at the end (mean weights x mean radius).
+    net_force : float
+        Largest net force component or torque on a particle at the end (mean weights).
+    particle : int
+        The particle (0-based, the engine's order: the particles as given) carrying it.
+    """
+
+    def __init__(self, message, reason, steps, kinetic_energy, net_force, particle):
+        super().__init__(message)
+        self.reason = str(reason)
+        self.steps = int(steps)
+        self.kinetic_energy = float(kinetic_energy)
+        self.net_force = float(net_force)
+        self.particle = int(particle)
+
+
+def _largest_net_force(lmp):
+    """(particle, its position (x, z)) of the largest net force component or torque."""
+    ids = np.asarray(lmp.numpy.extract_atom("id")).astype(np.int64) - 1
+    f = np.asarray(lmp.numpy.extract_atom("f"))[:, :2]
+    tq = np.asarray(lmp.numpy.extract_atom("torque"))[:, 2]
+    k = int(np.argmax(np.maximum(np.abs(f).max(axis=1), np.abs(tq))))
+    return int(ids[k]), np.asarray(lmp.numpy.extract_atom("x"))[k, :2].copy()
+
+
+def _relax(lmp, n, rest_energy, force_tol, check_every, max_steps, steps_done=0):
+    """Run until at rest (kinetic energy per particle and largest net force); returns steps.
+
+    The first chunk runs with LAMMPS's setup, so that whatever the caller changed before
+    (contact law, walls, gravity, forces) takes effect; a motion that does not decay
+    (:data:`DECAY_TIME`) or the cap ``max_steps`` is a :class:`NotAtRestError`."""
     e_tol = rest_energy * MEAN_RADIUS * n
+    window = max(int(np.ceil(DECAY_TIME / float(lmp.extract_global("dt")))), check_every)
     steps = steps_done
+    ref = None  # (kinetic energy, net force, step) the motion must fall below half of
     while True:
-        _run(lmp, check_every, first=first and steps == steps_done)
+        _run(lmp, check_every, first=steps == steps_done)
         steps += check_every
-        if _kinetic_energy(lmp) < e_tol and _net_force(lmp) < force_tol:
+        ke, fmax = _kinetic_energy(lmp), _net_force(lmp)
+        if ke < e_tol and fmax < force_tol:
             return steps
-        if steps >= max_steps:
-            raise RuntimeError(
-                f"the packing did not come to rest within max_steps = {max_steps} steps (kinetic energy per "
-                f"particle {_kinetic_energy(lmp) / n:.3g}, largest net force {_net_force(lmp):.3g}); "
-                f"raise max_steps or relax rest_energy / force_tol")
+        if ref is None or ke < e_tol or ke < 0.5 * ref[0] or fmax < 0.5 * ref[1]:
+            ref = (ke, fmax, steps)
+        stalled = steps - ref[2] >= window
+        if stalled or steps >= max_steps:
+            i, x_i = _largest_net_force(lmp)
+            state = (f"kinetic energy per particle {ke / n:.3g}, largest net force {fmax:.3g} on disk {i} at "
+                     f"({x_i[0]:.3g}, {x_i[1]:.3g})")
+            if stalled:
+                msg = (f"the motion does not decay: over the last {steps - ref[2]} steps ({DECAY_TIME:g} time "
+                       f"units of damped dynamics) neither the kinetic energy nor the largest net force halved "
+                       f"({state}); energy is being fed in -- an engine instability or a load the packing cannot "
+                       f"hold -- and more steps would not bring it to rest")
+            else:
+                msg = (f"the packing did not come to rest within max_steps = {max_steps} steps ({state}); raise "
+                       f"max_steps or relax rest_energy / force_tol")
+            raise NotAtRestError(msg, "no decay" if stalled else "max_steps", steps, ke / n, fmax, i)
 
 
 def _read(lmp, n):
@@ -491,7 +559,9 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
         largest diameter) leaves every row room.
     seed : int >= 0, optional
         Seeds the radii, the initial positions and velocities; the same seed gives the same
-        packing (LAMMPS runs serially and deterministically).  Drawn (and recorded in
+        packing, bit for bit, whatever ran before in the process (LAMMPS runs serially and
+        deterministically; every change of the contact law, walls or loads after the pour
+        takes effect through LAMMPS's setup, never from memory it left unset).  Drawn (and recorded in
         ``meta["seed"]``) when ``None``.
     size_distribution : {"uniform", "bidisperse"}
         ``"bidisperse"``: half the disks ``size_ratio`` times the diameter of the others.
@@ -511,7 +581,9 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
         gravity against the drag, net forces of a few 1e-6 that fade over 1e5 steps or
         more): far smaller values can cost many times the pour.
     check_every, max_steps : int
-        Steps between rest checks, and the cap (a ``RuntimeError`` if reached).
+        Steps between rest checks, and the cap (a :class:`NotAtRestError`, a
+        ``RuntimeError``, if reached; also, long before it, when the motion stops decaying:
+        reason ``"no decay"``, see :data:`DECAY_TIME`).
     top_force : float >= 0
         After the pour has come to rest: a downward force (mean weights) on each disk of the
         top layer, held while the packing relaxes to rest again (``pk.top_force``; those
@@ -583,7 +655,7 @@ def deposit(columns, rows, polydispersity=0.0, friction=0.0, wall_friction=0.0, 
                       1.0, dt)
         _walls(lmp, wall, 0.0, width, 0.0)
         _drag(lmp, viscous)
-        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
+        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps)
         stages = {"pour": steps}
         top_p = None
         if top_force > 0 or g_final != 1.0 or mu_pour != mu_w or mu_pair != mu:

@@ -300,7 +300,8 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     damping, viscous, rest_energy, force_tol, check_every, max_steps
         As in :func:`micro.deposit`: contact damping (fraction of critical), background
         drag (per unit time), the rest criterion, the steps between rest checks and the cap
-        per level (a ``RuntimeError`` if reached).
+        per level (a :class:`~micro.deposition.NotAtRestError` if reached, or when the
+        motion stops decaying).
     ramp_steps : int >= 1
         Steps over which the force goes linearly from one level to the next before the
         relaxation (a step change would ring the packing and slip contacts the static path
@@ -318,8 +319,10 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     micro.PackingInstabilityError
         The load throws disks out of the box (the top row gives way: ``reason`` ``"engine:
         lost disks"``, ``load_factor`` the last level at rest).
+    micro.NotAtRestError
+        A level did not come to rest within ``max_steps``, or its motion does not decay.
     RuntimeError
-        A level did not come to rest within ``max_steps``, or the read-back does not add up.
+        The read-back does not add up.
     engine.EngineUnavailableError
         LAMMPS cannot be loaded.
     """
@@ -363,7 +366,7 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
             lmp.command(f"fix press top addforce 0 {-pk.top_force:.17g} 0")
         _run(lmp, 0, first=True)
         passes, h_err, set_net = _set_history(lmp, pk, ct, dt, resting, box)
-        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps, first=True)
+        steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps)
         st = _read_state(lmp, pk, resting, box, ftol)
         meta = dict(pk.meta, engine_rest={"steps": steps, "kinetic_energy": _kinetic_energy(lmp) / n,
                                                "max_net_force": _net_force(lmp), "history_passes": passes,

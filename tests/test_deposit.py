@@ -15,7 +15,19 @@ import pytest
 
 import micro
 from micro import engine
-from micro.deposition import find_rattlers, sample_radii, top_layer
+from micro.deposition import (
+    DECAY_TIME,
+    REST_ENERGY,
+    NotAtRestError,
+    _drag,
+    _relax,
+    _setup,
+    _timestep,
+    _walls,
+    find_rattlers,
+    sample_radii,
+    top_layer,
+)
 from micro.packing import FLOOR, LEFT, RIGHT, TOP
 from micro.plots import packing as packing_plot
 from compare import force_chains
@@ -219,6 +231,50 @@ def test_poured_frictionless_then_made_frictional():
     assert np.abs(force).max() < 2e-6 and np.abs(torque).max() < 2e-6
     sol = micro.solve(pk, force=2.0, angle=60.0, increments=2)
     assert sol.info["residual"] < 1e-10 and np.abs(sol.tangential_forces).max() > 0.05
+    # the same seed, the same packing, bit for bit, whatever ran in the process before
+    again = micro.deposit(16, 8, polydispersity=0.1, friction=0.5, wall_friction=0.35, seed=7, force_tol=1e-6,
+                          pour_friction=0.0, pour_wall_friction=0.0)
+    assert np.array_equal(again.positions, pk.positions)
+    assert np.array_equal(again.tangential_forces, pk.tangential_forces)
+
+
+def _dirty_heap(value, largest=8192):
+    """Fill freed heap memory of every small size with the float64 ``value`` (glibc hands
+    such chunks to the next allocations of their size): memory a library reads without
+    setting then holds ``value`` instead of whatever the process left there."""
+    import ctypes
+
+    libc = ctypes.CDLL("libc.so.6")
+    libc.malloc.restype = ctypes.c_void_p
+    libc.malloc.argtypes = [ctypes.c_size_t]
+    libc.free.argtypes = [ctypes.c_void_p]
+    blocks = []
+    for size in range(16, largest, 16):
+        for _ in range(8):
+            p = libc.malloc(size)
+            (ctypes.c_double * (size // 8)).from_address(p)[:] = [value] * (size // 8)
+            blocks.append(p)
+    for p in blocks:
+        libc.free(p)
+
+
+@needs_lammps
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the heap is filled through glibc")
+@pytest.mark.parametrize("value", [0.0, 0.1])
+def test_friction_switched_on_at_rest_does_not_read_unset_engine_memory(value):
+    """Switching friction on at rest changes LAMMPS's contact law (``pair_coeff``); the
+    relaxation after it must run LAMMPS's setup, without which the new contact model's
+    time step is whatever the heap held: the packing then depended on what ran earlier in
+    the process, and a heap holding 0.1 fed energy in for ever (the CI failure: kinetic
+    energy per particle ~1e-5, net forces ~20 weights at max_steps)."""
+    kw = {"polydispersity": 0.1, "friction": 0.5, "wall_friction": 0.35, "seed": 7, "force_tol": 1e-6,
+          "pour_friction": 0.0, "pour_wall_friction": 0.0, "max_steps": 100_000}
+    clean = micro.deposit(16, 8, **kw)
+    _dirty_heap(value)
+    dirty = micro.deposit(16, 8, **kw)
+    assert np.array_equal(dirty.positions, clean.positions)
+    assert np.array_equal(dirty.tangential_forces, clean.tangential_forces)
+    assert dirty.meta["stages"] == clean.meta["stages"]
 
 
 # ----------------------------------------------------------------------------- compress
@@ -323,8 +379,31 @@ def test_compression_bad_input(kwargs, match):
 
 @needs_lammps
 def test_a_run_that_cannot_come_to_rest_in_time_says_so():
-    with pytest.raises(RuntimeError, match="max_steps"):
+    with pytest.raises(NotAtRestError, match="max_steps") as err:
         micro.deposit(4, 3, seed=1, max_steps=100, check_every=50)
+    assert err.value.reason == "max_steps" and err.value.steps == 100
+
+
+@needs_lammps
+def test_motion_that_energy_feeds_is_refused_long_before_max_steps():
+    """A disk driven round a circle by a rotating force (no gravity, far from the walls)
+    moves for ever at a steady kinetic energy and net force: refused as motion that does
+    not decay, with the disk named, after DECAY_TIME of damped dynamics (not max_steps)."""
+    radius, mass = np.array([0.5]), np.array([1.0])
+    dt = _timestep(6000.0, mass)
+    with engine.lammps_session() as lmp:
+        wall = _setup(lmp, radius, mass, np.array([[5.0, 5.0]]), np.zeros((1, 2)), ((0.0, 10.0), (0.0, 10.0)),
+                      6000.0, 3000.0, 0.5, 0.5, 0.5, 0.0, dt)
+        _walls(lmp, wall, 0.0, 10.0, 0.0)
+        _drag(lmp, 1.0)
+        lmp.command("variable fx equal cos(time)")
+        lmp.command("variable fz equal sin(time)")
+        lmp.command("fix drive all addforce v_fx v_fz 0")
+        with pytest.raises(NotAtRestError, match="does not decay") as err:
+            _relax(lmp, 1, REST_ENERGY, 1e-6, 500, 1_000_000)
+    assert err.value.reason == "no decay" and err.value.particle == 0
+    assert err.value.steps <= DECAY_TIME / dt + 2 * 500
+    assert err.value.net_force > 0.5 and err.value.kinetic_energy > 0.1
 
 
 # ----------------------------------------------------------------------------- picture
