@@ -60,6 +60,9 @@ CONTINUUM_MODULI = ("lattice", "effective")
 LOAD_KINDS = ("point", "compression", "rest")
 #: How a :class:`PackingPlan` makes its packing.
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
+#: :class:`PackingPlan` fields that say how the packing is solved, not how it is made (not
+#: in its cache key).
+SOLVE_OPTIONS = ("solve_frictionless", "gaps")
 #: Environment variable naming the folder of cached packings (``off``: no cache).
 PACKING_CACHE_ENV = "SLAB_PACKING_CACHE"
 
@@ -121,9 +124,15 @@ class PackingPlan:
     option of the solve, like ``MicroPlan.one_sided``): the packing made with its friction
     is solved without (``micro.solve(..., friction=0, wall_friction=0)``: the same disks
     and resting forces, frictionless contacts), to compare a frictional packing with its
-    frictionless counterpart.
+    frictionless counterpart.  ``gaps`` (a solve option too, in mean diameters, in [0, 1]):
+    near pairs, disks and disks and walls closer than ``gaps`` but not touching, join the
+    solve as one-sided contacts with their initial gap (``micro.solve(pk, gaps=gaps)``,
+    :func:`micro.near_contacts`): a poured packing's loose top rests on arches over such
+    gaps, and with its resting contacts alone the solve finds no static state beyond a small
+    load.
 
-    The engine's packings are cached on disk (:meth:`build`), keyed by these parameters.
+    The engine's packings are cached on disk (:meth:`build`), keyed by these parameters
+    (the solve options left out).
     """
 
     protocol: str = "deposit"
@@ -139,6 +148,7 @@ class PackingPlan:
     pressure: float = 6.0
     seed: int = 0
     solve_frictionless: bool = False
+    gaps: float = 0.0
 
     def __post_init__(self):
         checks.choice("protocol", self.protocol, PACKING_PROTOCOLS)
@@ -162,6 +172,7 @@ class PackingPlan:
         object.__setattr__(self, "pressure", checks.real("pressure", self.pressure, low=0.0, high=0.05 * self.kn,
                                                          low_open=True))
         object.__setattr__(self, "seed", checks.integer("seed", self.seed, low=0))
+        object.__setattr__(self, "gaps", checks.real("gaps", self.gaps, low=0.0, high=1.0))
 
     @property
     def active_set(self) -> bool:
@@ -175,7 +186,7 @@ class PackingPlan:
             version = metadata.version("granular-slab")
         except metadata.PackageNotFoundError:
             version = "unknown"
-        made = {k: v for k, v in dataclasses.asdict(self).items() if k != "solve_frictionless"}  # a solve option
+        made = {k: v for k, v in dataclasses.asdict(self).items() if k not in SOLVE_OPTIONS}
         text = json.dumps(dict(made, format=micro.packing.PACKING_FORMAT, version=version), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -510,7 +521,7 @@ def solve_network(pairing: Pairing, net):
     particle :func:`gravity_per_particle`; a :class:`micro.Packing` by its frictional
     (or, with ``kt = 0``, frictionless) statics with ``pairing.load.gravity`` as the
     weight per unit mass (each disk weighs ``gravity * pk.weight``), the point force ramped
-    in ``pairing.load.increments``; a packing at ``rest`` is :func:`micro.resting_state`
+    in ``pairing.load.increments``, the near pairs of ``pairing.micro.gaps`` added; a packing at ``rest`` is :func:`micro.resting_state`
     (its own contact forces, no solve)."""
     p = pairing
     if p.load.kind == "rest":
@@ -518,8 +529,10 @@ def solve_network(pairing: Pairing, net):
             raise ValueError(f"load kind 'rest' is a packing at rest; got a {type(net).__name__}")
         return micro.resting_state(net)
     if isinstance(net, micro.Packing):
-        frictionless = isinstance(p.micro, PackingPlan) and p.micro.solve_frictionless
-        kw = {"friction": 0.0, "wall_friction": 0.0} if frictionless else {}
+        plan = p.micro if isinstance(p.micro, PackingPlan) else PackingPlan()
+        kw = {"friction": 0.0, "wall_friction": 0.0} if plan.solve_frictionless else {}
+        if plan.gaps:
+            kw["gaps"] = plan.gaps
         return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
                            gravity=p.load.gravity, increments=p.load.increments,
                            top_force=p.load.top_force or None, **kw)  # none given: the packing's own

@@ -160,6 +160,10 @@ def make_plan(scene: Scene) -> Plan:
         if m.solve_frictionless:
             steps.append(Step("frictionless solve", True, "the packing made with friction is solved with "
                               "friction = wall_friction = 0 (the same disks and resting forces)"))
+        if m.gaps:
+            steps.append(Step("near contacts", True, f"pairs (and disks and walls) closer than {m.gaps:g} d but "
+                              "not touching join the solve as one-sided contacts with their initial gap "
+                              "(micro.near_contacts)"))
         loads = []
         if ld.kind == "rest":
             loads.append("none added: the packing at rest under its own load (its weight, the lid of a "

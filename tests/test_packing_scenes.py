@@ -144,6 +144,62 @@ def test_frictionless_solve_of_a_frictional_packing():
     np.testing.assert_allclose(run.sol.bond_forces, ref.bond_forces, rtol=0, atol=1e-12 * 10.0)
 
 
+POURED = """
+[scene]
+name = "poured"
+models = ["micro"]
+outputs = ["force_chains"]
+[micro]
+kind = "packing"
+protocol = "deposit"
+columns = 10
+rows = 6
+polydispersity = 0.1
+friction = 0.5
+wall_friction = 0.35
+seed = 7
+increments = 2
+gaps = 0.1
+[load]
+magnitude = 1.0
+angle = 60.0
+gravity = 1.0
+"""
+
+
+@pytest.mark.skipif(not micro.engine.available(), reason="LAMMPS (extra 'lammps') cannot be loaded")
+def test_gaps_in_a_scene_are_the_solves_near_contacts():
+    """micro.gaps in a scene is micro.solve(pk, gaps=...) of the same cached packing: the
+    same state bit for bit, with the near pairs among its contacts (which it needs: without
+    them the load finds no static state); 0 (the default) leaves the scene's content (and
+    hash) as before the key; refused by name for a lattice and out of [0, 1]."""
+    sc = scene.loads(POURED)
+    assert sc.micro.gaps == 0.1
+    plan = make_plan(sc)
+    assert plan.micro.gaps == 0.1 and plan.micro.key() == dataclasses.replace(plan.micro, gaps=0.0).key()
+    assert any(s.part == "near contacts" and s.built for s in plan.steps)
+    run = pipeline.run(dataclasses.replace(plan.pairing, continuum=None, grid=None, measures=()))
+    pk = plan.micro.build()
+    ref = micro.solve(pk, force=1.0, angle=60.0, gravity=1.0, increments=2, gaps=0.1)
+    assert len(ref.network.bonds) > len(pk.bonds)  # near pairs joined the solve
+    for name in ("bond_forces", "tangential_forces", "displacements", "rotations"):
+        assert np.array_equal(getattr(run.sol, name), getattr(ref, name)), name
+    assert np.array_equal(run.sol.network.bonds, ref.network.bonds)
+    # without the key the solve has the resting contacts only, and with them alone this
+    # packing has no static state at F = 1 (its top rests on arches over the gaps)
+    plain = scene.loads(POURED.replace("gaps = 0.1\n", ""))
+    assert "gaps" not in plain.data["micro"]
+    assert plain.content_hash() == scene.loads(POURED.replace("gaps = 0.1", "gaps = 0.0")).content_hash()
+    with pytest.raises(micro.PackingInstabilityError):
+        pipeline.run(dataclasses.replace(make_plan(plain).pairing, continuum=None, grid=None, measures=()))
+    e = err(POURED.replace("gaps = 0.1", "gaps = 1.5"))
+    assert e.key == "micro.gaps"
+    e = err("[scene]\nmodels = [\"micro\"]\noutputs = [\"force_chains\"]\n[micro]\nrows = 4\ngaps = 0.1\n")
+    assert e.key == "micro.gaps" and "micro.kind = 'packing'" in str(e)
+    with pytest.raises(ValueError, match="gaps"):
+        pipeline.PackingPlan(columns=9, rows=5, gaps=-0.1)
+
+
 # ----------------------------------------------------------------------------- scene rules
 @pytest.mark.parametrize("edit, key, words", [
     (("protocol = \"hexagonal\"", "protocol = \"hexagonal\"\ndisorder = 0.1"), "micro.disorder",

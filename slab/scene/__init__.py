@@ -96,6 +96,9 @@ Reference (every section is optional unless marked; defaults in brackets)::
     pressure = 6.0                       # compress: the lid pressure [6.0]
     increments = 10                      # load steps of the frictional solve [10]
     solve_frictionless = false           # solve the same packing without friction [false]
+    gaps = 0.0                           # near pairs closer than this (mean diameters, [0, 1])
+                                         # join the solve as one-sided contacts with their
+                                         # initial gap (micro.near_contacts) [0.0]
 
     [continuum]
     method = "auto"                      # fe (finite elements) | series (semi-analytical) |

@@ -222,7 +222,7 @@ def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
 def packing_plan(mi: dict) -> PackingPlan:
     """The :class:`compare.pipeline.PackingPlan` of a normalised packing ``[micro]`` table."""
     keys = ("protocol", "columns", "rows", "polydispersity", "size_distribution", "size_ratio", "friction",
-            "wall_friction", "kn", "kt", "pressure", "seed", "solve_frictionless")
+            "wall_friction", "kn", "kt", "pressure", "seed", "solve_frictionless", "gaps")
     return PackingPlan(**{k: mi[k] for k in keys if k in mi})
 
 

@@ -154,6 +154,8 @@ SCHEMA: dict[str, dict[str, F]] = {
         "pressure": F("float", 6.0, low=0.0, low_open=True),
         "increments": F("int", 10, low=1, high=10000),
         "solve_frictionless": F("bool", False),
+        # near pairs closer than this (mean diameters) solved as one-sided contacts
+        "gaps": F("float", 0.0, low=0.0, high=1.0),
     },
     "continuum": {
         "method": F("choice", "auto", choices=("auto", "fe", "series")),
@@ -193,7 +195,7 @@ LABEL_KEYS = (("scene", "name"), ("scene", "description"))
 #: ``pressure`` belongs to ``protocol = "compress"`` only).
 MICRO_KEYS = {"lattice": ("aspect", "disorder", "disorder_kind", "cutoff", "layout", "one_sided"),
               "packing": ("protocol", "polydispersity", "size_distribution", "size_ratio", "friction",
-                          "wall_friction", "kn", "kt", "pressure", "increments", "solve_frictionless")}
+                          "wall_friction", "kn", "kt", "pressure", "increments", "solve_frictionless", "gaps")}
 #: Floors and walls of a packing (micro.solve_packing).
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "free")

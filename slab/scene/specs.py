@@ -105,6 +105,7 @@ class MicroSpec:
     pressure: Optional[float] = None
     increments: Optional[int] = None
     solve_frictionless: Optional[bool] = None
+    gaps: Optional[float] = None
 
     @property
     def is_packing(self) -> bool:

@@ -278,6 +278,9 @@ class Validator:
                     self.err("micro.pressure", f"is only used with micro.protocol = 'compress', not "
                              f"{mi['protocol']!r}")
                 mi.pop("pressure")
+            if mi["gaps"] == 0.0:
+                # the default: the normalised content (and its hash) is as before the key
+                mi.pop("gaps")
             return mi
         if mi["columns"] is not None and mi["aspect"] is not None:
             self.err("micro.aspect", "give micro.columns or micro.aspect, not both")
