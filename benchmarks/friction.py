@@ -76,8 +76,8 @@ def _row(pk, angle, force, increments, t_ref):
         sol = micro.solve(pk, force=force, angle=angle, increments=increments)
     except micro.PackingInstabilityError as err:
         dt, dc = time.perf_counter() - t, time.process_time() - c
-        print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} {'':>5} "
-              f"{'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): {len(err.particles)} "
+        print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} "
+              f"{'':>5} {'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): {len(err.particles)} "
               f"particles, e.g. {', '.join(map(str, err.particles[:6]))} (rows from the top: "
               f"{_rows_from_top(pk, err.particles[:6])})")
         return dt, dc, None
@@ -87,7 +87,7 @@ def _row(pk, angle, force, increments, t_ref):
     k = int(np.argmax(np.abs(sol.rotations)))
     dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
     print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {i['iterations']:5d} {i['factorizations']:5d} "
-          f"{i['cap_updates']:5d} {i['coupled_steps']:5d} {i['halvings']:4d} {last['open']:5d} {last['stick']:5d} "
+          f"{i.get('low_rank_solves', 0):5d} {i['cap_updates']:5d} {i['coupled_steps']:5d} {i['halvings']:4d} {last['open']:5d} {last['stick']:5d} "
           f"{last['slip']:5d} {i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
     return dt, dc, sol
 
@@ -157,10 +157,10 @@ def main(argv=None):
     t_smooth = time.perf_counter() - t
     print(f"frictionless (one-sided active set) at 90 deg: {t_smooth:.2f} s, {what}\n")
     print("time: wall clock, cpu: CPU time of the process; /fl.: wall time over the frictionless solve;\n"
-          "solves: linear solves (= factorisations); caps: cap updates (frozen-cap minimisations);\n"
+          "solves: linear solves; fact: factorisations; lr: solves as low-rank updates; caps: cap updates (frozen-cap minimisations);\n"
           "coupled: coupled Newton steps; halv: increment halvings; open/stick/slip at full load\n")
-    print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/fl.':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
-          f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
+    print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/fl.':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} {'coupl':>5} "
+          f"{'halv':>4} {'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
     total = cpu = 0.0
     for angle in (float(a) for a in args.angles.split(",") if a):
         dt, dc, _ = _row(pk, angle, args.force, args.increments, t_smooth)
@@ -175,7 +175,7 @@ def main(argv=None):
         t_pack = time.perf_counter() - t
         print(f"\nbig packing {c} x {r}: {big.n_particles} particles, {big.n_bonds} contacts; built and settled in "
               f"{t_pack:.1f} s; peak memory so far {_peak_gb():.2f} GB")
-        print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/pack':>6} {'solve':>5} {'fact':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
+        print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/pack':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
               f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
         _row(big, 90.0, args.force, args.increments, t_pack)
         print(f"peak memory of the process: {_peak_gb():.2f} GB (target: loaded in <= 300 s)")

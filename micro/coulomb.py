@@ -35,7 +35,13 @@ steps, with the caps updated from the minimiser's normal forces, ``g <- mu |f_n|
 
 Open contacts and slipping ones keep a fraction ``gamma`` of ``kn`` in the matrices (a
 rotation held only by slipping contacts would make them singular); ``gamma`` follows the
-residual down to 1e-9, so the last steps are Newton steps.  The solution is accepted
+residual down to 1e-9, so the last steps are Newton steps.  It follows it in bands (a
+value is kept while the residual stays within :data:`GAMMA_BAND` of the one it was set
+from), so that the matrices of successive steps differ only on the contacts that changed
+state.  Such a matrix is solved as a low-rank (Woodbury) update of the last factorisation
+(:meth:`CoulombIncrements._updated`: two solves per changed contact, one per step) while
+at most ``RANK_MAX / 2`` contacts differ, and refactorised beyond: most steps of a slow
+increment change one to three contacts, far fewer than a refactorisation costs in solves.  The solution is accepted
 only as the return mapping of its displacement with a residual below the tolerance, so
 sticking contacts are inside their cones and slipping ones on them exactly.
 
@@ -78,6 +84,13 @@ FULL_STEP = 0.5
 STALL = 6
 #: Memory of the Anderson mixing of the caps (0: the plain fixed point).
 ANDERSON = 10
+#: Largest rank of the low-rank (Woodbury) update of a factorisation: a matrix differing
+#: from the last factorised one on at most RANK_MAX / 2 contacts is solved through it
+#: (two columns per contact), beyond that it is refactorised (0: always refactorise).
+RANK_MAX = 40
+#: ``gamma`` is kept while the residual's value stays within this factor of the one it was
+#: set from (a matrix that differs only on the contacts that changed state: low rank).
+GAMMA_BAND = 10.0
 
 
 def _dot(a, b) -> float:
@@ -174,10 +187,15 @@ class CoulombIncrements:
         self._jac = None
         self.sym_method = resolve(solver, self.n, use="one_sided")
         self.solver = solver
-        self._sym = self._sym_at = None
-        self._gen = self._gen_at = None
+        self._sym = self._gen = None
+        # per matrix kind (symmetric, general): the coefficients factorised and the
+        # low-rank update on top of them (:meth:`_updated`)
+        self._base = {True: None, False: None}
+        self._lr = {True: None, False: None}
+        self._gamma_at = None
+        self.rank_max = RANK_MAX
         self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
-                             mechanisms=0)
+                             mechanisms=0, updates=0)
         self.timings = dict(factorize=0.0, solve=0.0)
 
     # ------------------------------------------------------------------ the contact law
@@ -206,11 +224,6 @@ class CoulombIncrements:
 
     # ------------------------------------------------------------------ factorisations
     def _factor_sym(self, dn, dt):
-        # the same matrix again (a minimisation starting with the states its predecessor
-        # ended with): the factorisation is kept
-        if self._sym_at is not None and np.array_equal(dn, self._sym_at[0]) and np.array_equal(dt, self._sym_at[1]):
-            return self._sym
-        self._sym_at = None   # (until the factorisation succeeds)
         t = time.perf_counter()
         U = self.hess.matrix(dn, dt)
         if self.sym_method == "pardiso":
@@ -220,16 +233,11 @@ class CoulombIncrements:
                 self._sym.refactor(U, upper=True, same_pattern=True)
         else:
             self._sym = factorize(self.hess.full(U), self.sym_method, use="one_sided")
-        self._sym_at = (dn.copy(), dt.copy())
         self.counters["factorizations"] += 1
         self.timings["factorize"] += time.perf_counter() - t
         return self._sym
 
     def _factor_general(self, dnn, dtt, dtn):
-        at = (dnn, dtt, dtn)
-        if self._gen_at is not None and all(np.array_equal(a, b) for a, b in zip(at, self._gen_at)):
-            return self._gen
-        self._gen_at = None
         t = time.perf_counter()
         if self._jac is None:
             self._jac = _Pattern(self._cols, self._gn, self._gt, self.n)
@@ -242,23 +250,86 @@ class CoulombIncrements:
             self._gen.refactor(J, same_pattern=True)
         else:
             self._gen.refactor(J)
-        self._gen_at = tuple(a.copy() for a in at)
         self.counters["factorizations"] += 1
         self.timings["factorize"] += time.perf_counter() - t
         return self._gen
 
+    def _updated(self, sym, coef, b):
+        """``b`` solved with the matrix of ``coef = (dnn, dtt, dtn)`` as a low-rank update of
+        the last factorised one, or None when it differs on more than ``rank_max / 2``
+        contacts (the caller refactorises).
+
+        With ``S`` the contacts whose coefficients differ, ``P = [Gn_S^T, Gt_S^T]`` and
+        ``C = [[diag dnn, 0], [diag dtn, diag dtt]]`` of the differences, the matrix is
+        ``A0 + P C P^T`` and (Woodbury, without inverting ``C``)::
+
+            x = y - Z v,   y = A0^-1 b,   Z = A0^-1 P,   (I + C P^T Z) v = C P^T y.
+
+        ``Z`` is kept for the contacts already met since the factorisation (a contact that
+        changes state again only changes ``C``): each new contact costs two solves."""
+        base, lr = self._base[sym], self._lr[sym]
+        if base is None:
+            return None
+        diff = [c - c0 for c, c0 in zip(coef, base)]
+        changed = np.flatnonzero((diff[0] != 0) | (diff[1] != 0) | (diff[2] != 0))
+        if not len(changed):
+            return (self._sym if sym else self._gen).solve(b)
+        known = lr["contacts"]
+        new = np.setdiff1d(changed, known, assume_unique=True)
+        k = len(known) + len(new)
+        if 2 * k > self.rank_max:
+            return None
+        F = self._sym if sym else self._gen
+        if len(new):
+            Pn = sp.vstack([self.Gn[new], self.Gt[new]], format="csr").T.tocsc()
+            Zn = F.solve(Pn.toarray())
+            m = len(new)
+            lr["Zn"] = np.hstack([lr["Zn"], Zn[:, :m]])
+            lr["Zt"] = np.hstack([lr["Zt"], Zn[:, m:]])
+            lr["contacts"] = known = np.concatenate([known, new])
+            lr["P"] = sp.vstack([self.Gn[known], self.Gt[known]], format="csr")
+        P, Z = lr["P"], np.hstack([lr["Zn"], lr["Zt"]])
+        dn, dt, dtn = (d[known] for d in diff)
+        C = np.zeros((2 * k, 2 * k))
+        idx = np.arange(k)
+        C[idx, idx], C[k + idx, k + idx], C[k + idx, idx] = dn, dt, dtn
+        y = F.solve(b)
+        cap = np.eye(2 * k) + C @ (P @ Z)
+        v = np.linalg.solve(cap, C @ (P @ y))
+        self.counters["updates"] += 1
+        return y - Z @ v
+
     def linear_solve(self, dn, dt, dtn, b):
         """Solve ``(Gn^T Dn Gn + Gt^T Dt Gt + Gt^T Dtn Gn) x = b``: the Cholesky (``dtn`` None:
-        symmetric) or the LU, refactorised numerically on their fixed patterns."""
+        symmetric) or the LU, refactorised numerically on their fixed patterns, or a
+        low-rank update of the last one (:meth:`_updated`)."""
         t = time.perf_counter()
+        sym = dtn is None
+        coef = (dn, dt, np.zeros_like(dn) if sym else dtn)
         try:
-            F = self._factor_sym(dn, dt) if dtn is None else self._factor_general(dn, dt, dtn)
-            return F.solve(b)
+            x = self._updated(sym, coef, b) if self.rank_max > 0 else None
+            if x is None:
+                F = self._factor_sym(dn, dt) if sym else self._factor_general(dn, dt, dtn)
+                self._base[sym] = tuple(c.copy() for c in coef)
+                self._lr[sym] = {"contacts": np.zeros(0, dtype=np.int64), "Zn": np.zeros((self.n, 0)),
+                                 "Zt": np.zeros((self.n, 0)), "P": None}
+                x = F.solve(b)
+            return x
+        except SingularStiffnessError:
+            self._base[sym] = None
+            raise
+        except np.linalg.LinAlgError as err:
+            raise SingularStiffnessError(f"a singular low-rank update ({err})") from err
         finally:
             self.timings["solve"] += time.perf_counter() - t
 
     def _gamma(self, r):
-        return min(max(REGULARISATION * float(np.sqrt(_dot(r, r))) / self.fnorm, EPS_REG), GAMMA_MAX)
+        # kept while the residual stays in its band: the matrices of successive steps then
+        # differ only where contacts changed state, a low-rank update of one factorisation
+        g = min(max(REGULARISATION * float(np.sqrt(_dot(r, r))) / self.fnorm, EPS_REG), GAMMA_MAX)
+        if self._gamma_at is None or not self._gamma_at / GAMMA_BAND <= g <= self._gamma_at * GAMMA_BAND:
+            self._gamma_at = g
+        return self._gamma_at
 
     def _moved(self, d):
         return float(np.max(np.hypot(d[0::3], d[1::3]), initial=0.0))
@@ -391,7 +462,7 @@ class CoulombIncrements:
         return np.maximum(G - dG @ c, 0.0)
 
     # ------------------------------------------------------------------ one increment
-    def solve(self, f, u_p, xi_p, x0=None):
+    def solve(self, f, u_p, xi_p, x0=None, fallback=True):
         """The balanced state at the load ``f`` from ``(u_p, xi_p)``: a dict ``u, fn, ft,
         xi, state, iterations, outer`` or :class:`IncrementFailure`.  ``x0``: the first
         iterate (a predictor; default ``u_p``), whose normal forces give the first caps."""
@@ -403,6 +474,8 @@ class CoulombIncrements:
         if done is not None:
             done.update(iterations=self.counters["iterations"] - it0, outer=0)
             return done
+        if not fallback:
+            raise IncrementFailure("no convergence", x - u_p)
         g = self.caps(x)
         seen = set()
         best, stall = np.inf, 0

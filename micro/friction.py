@@ -39,7 +39,10 @@ accepted when the largest unbalanced force or torque is below ``rtol`` (1e-12) o
 load; the forces are the return mapping of the accepted displacement, so every sticking
 contact is inside its cone and every slipping one on it, exactly.
 
-What is refused or reported.  An increment whose caps do not converge in
+What is refused or reported.  An increment of the requested size on which the coupled
+Newton method fails is halved at once (the cap fixed point is tried from half the
+requested increment down, :data:`FALLBACK_FROM`: it costs several times more solves than
+two half increments); one whose caps do not converge in
 ``max_iterations`` updates, or whose set of contact states cycles (a set met again with
 the caps no closer to their fixed point), is halved (``info["halvings"]``, ``info["cycles"]``), up to
 ``max_halvings`` times in a row.  If even the smallest increment fails, or a state
@@ -92,6 +95,9 @@ from .statics import solve as statics_solve
 
 #: Start each increment from the extrapolated displacement of the last one.
 PREDICTOR = True
+#: An increment larger than this fraction of the requested one is halved as soon as the
+#: coupled Newton method fails; smaller ones try the cap fixed point first.
+FALLBACK_FROM = 0.5
 
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
@@ -165,7 +171,8 @@ class PackingSolution:
     info : dict
         ``method``, ``increments`` (one dict per accepted increment: ``load_factor``,
         ``iterations``, ``open``, ``stick``, ``slip``, ``halvings``, ``residual``),
-        ``iterations`` (total), ``halvings``, ``cycles``, ``factorizations``,
+        ``iterations`` (total), ``halvings``, ``cycles``, ``factorizations``, ``low_rank_solves``
+        (linear solves made as low-rank updates of a factorisation instead),
         ``residual`` (largest unbalanced force or torque over the load), ``max_cone``
         (largest ``|f_t| - mu |f_n|`` over the load, <= 0), ``max_displacement``,
         ``max_rotation``, ``timings`` ...
@@ -841,9 +848,9 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                             max_move=10 * max_displacement, max_outer=max_iterations)
     timings = dict(assemble=time.perf_counter() - t_start)
 
-    def increment(lam, u_p, xi_p, x0):
+    def increment(lam, u_p, xi_p, x0, fallback):
         try:
-            return law.solve(load(lam), u_p, xi_p, x0)
+            return law.solve(load(lam), u_p, xi_p, x0, fallback)
         except IncrementFailure as err:
             return None, err.reason, err.d
 
@@ -861,7 +868,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         # predictor: the last increment's displacement rate (the path is piecewise linear in
         # the load between changes of the contact states)
         x0 = None if prev is None or not PREDICTOR else u + (target - lam) / (lam - prev[0]) * (u - prev[1])
-        res = increment(target, u, xi, x0)
+        res = increment(target, u, xi, x0, smallest or step <= base * FALLBACK_FROM)
         if isinstance(res, tuple):
             halvings += 1
             if smallest:
@@ -906,6 +913,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                iterations=c["iterations"], factorizations=c["factorizations"],
                halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
                tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
+               low_rank_solves=c["updates"],
                n_dof=int(n), timings=timings)
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
                            contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),

@@ -6,10 +6,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 import micro
-from micro import coulomb
+from micro import coulomb, friction
 from micro.contact import contacts
 from micro.friction import OPEN, SLIP, STICK
 
@@ -164,6 +165,7 @@ def test_newton_start_and_cap_fixed_point_agree(pk, monkeypatch):
     fast = micro.solve(pk, force=20.0, angle=45.0, increments=4)
     assert fast.info["tresca_solves"] == 0   # Newton alone
     monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(friction, "FALLBACK_FROM", 1.0)   # the fixed point on every increment
     slow = micro.solve(pk, force=20.0, angle=45.0, increments=4)
     assert slow.info["tresca_solves"] >= 4   # each loaded increment by the fixed point
     for sol in (fast, slow):
@@ -173,6 +175,57 @@ def test_newton_start_and_cap_fixed_point_agree(pk, monkeypatch):
     scale = np.abs(fast.displacements).max()
     assert np.abs(fast.displacements - slow.displacements).max() <= 1e-9 * scale
     assert np.abs(fast.rotations - slow.rotations).max() <= 1e-9 * np.abs(fast.rotations).max()
+    assert np.abs(fast.contact_tangential_forces - slow.contact_tangential_forces).max() <= 1e-9 * 20
+
+
+def test_low_rank_update_solves_the_changed_matrix(pk):
+    """The Woodbury update of one factorisation solves the matrix of other contact
+    coefficients on a few contacts (states changed: stick to slip with the coupling, closed
+    to open) as a fresh factorisation does, to round-off; beyond the rank bound it
+    refactorises."""
+    ct = contacts(pk)
+    alive = np.ones(pk.n_particles, dtype=bool)
+    use = np.ones(ct.n_contacts, dtype=bool)
+    Gn, Gt, cols, gn, gt, _ = friction._matrices(ct, alive, use, pk.n_particles)
+    M, kn, kt = Gn.shape[0], pk.kn, pk.kt
+    mu = np.full(M, 0.5)
+    law = coulomb.CoulombIncrements(Gn, Gt, cols, gn, gt, kn, kt, mu, np.full(M, -1.0), 1e-12, 1.0,
+                                    solver="splu")
+    rng = np.random.default_rng(3)
+    b = rng.standard_normal(Gn.shape[1])
+    dnn, dtt, dtn = np.full(M, kn), np.full(M, kt), np.zeros(M)
+    law.linear_solve(dnn, dtt, dtn, b)
+    assert law.counters["factorizations"] == 1
+    for step in range(3):   # the changed set grows, then one contact changes again
+        k = rng.choice(M, size=3, replace=False)
+        dtt[k[:2]], dtn[k[:2]] = 1e-3 * kn, mu[k[:2]] * kn * np.array([1.0, -1.0])   # slip
+        dnn[k[2]], dtt[k[2]] = 1e-3 * kn, 1e-3 * kn                                   # open
+        x = law.linear_solve(dnn, dtt, dtn, b)
+        J = (Gn.T @ sp.diags(dnn) @ Gn + Gt.T @ sp.diags(dtt) @ Gt + Gt.T @ sp.diags(dtn) @ Gn).tocsc()
+        assert np.abs(J @ x - b).max() <= 1e-10 * np.abs(b).max()
+        assert np.abs(x - spla.spsolve(J, b)).max() <= 1e-9 * np.abs(x).max()
+    assert law.counters["factorizations"] == 1 and law.counters["updates"] == 3
+    law.rank_max = 2   # now over the bound: a refactorisation
+    dtt[:5] = 2 * kt
+    x = law.linear_solve(dnn, dtt, dtn, b)
+    assert law.counters["factorizations"] == 2
+
+
+def test_low_rank_updates_give_the_refactorised_path(pk, monkeypatch):
+    """The same load path with every Newton matrix factorised afresh (RANK_MAX = 0) and
+    with low-rank updates: the same states, displacements and forces to 1e-9 of the load."""
+    fast = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    monkeypatch.setattr(coulomb, "RANK_MAX", 0)
+    slow = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    assert fast.info["low_rank_solves"] > 0 and slow.info["low_rank_solves"] == 0
+    assert slow.info["factorizations"] > fast.info["factorizations"]
+    for sol in (fast, slow):
+        assert_balanced(sol, 20.0)
+        assert_in_cones(sol)
+    assert np.array_equal(fast.state, slow.state)
+    assert np.abs(fast.displacements - slow.displacements).max() <= 1e-9 * np.abs(fast.displacements).max()
+    assert np.abs(fast.rotations - slow.rotations).max() <= 1e-9 * np.abs(fast.rotations).max()
+    assert np.abs(fast.contact_normal_forces - slow.contact_normal_forces).max() <= 1e-9 * 20
     assert np.abs(fast.contact_tangential_forces - slow.contact_tangential_forces).max() <= 1e-9 * 20
 
 
@@ -229,6 +282,7 @@ def test_cycling_increment_is_halved_and_reported(pk, monkeypatch):
     coupled Newton steps switched off: they solve it): the cycle is detected, the
     increment halved, both reported, and the state balanced."""
     monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(friction, "FALLBACK_FROM", 1.0)   # the fixed point on every increment
     monkeypatch.setattr(coulomb, "POLISH_ITERATIONS", 0)
     weak = replace(pk, friction=0.3)
     sol = micro.solve(weak, force=20.0, angle=60.0, increments=1)
@@ -241,8 +295,11 @@ def test_cycling_increment_is_halved_and_reported(pk, monkeypatch):
 
 
 def test_halving_is_reported(pk, monkeypatch):
-    # one cap update per increment is too few: the increment is halved, and reported
+    # one cap update per increment (and four coupled steps after it) is too few: the
+    # increment is halved, and reported
     monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 0)
+    monkeypatch.setattr(coulomb, "POLISH_ITERATIONS", 4)
+    monkeypatch.setattr(friction, "FALLBACK_FROM", 1.0)   # the fixed point on every increment
     sol = micro.solve(pk, force=20.0, angle=60.0, increments=1, max_iterations=1)
     assert sol.info["halvings"] > 0
     assert sum(h["halvings"] for h in sol.info["increments"]) == sol.info["halvings"]
