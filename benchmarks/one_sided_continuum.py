@@ -15,8 +15,13 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    :mod:`compare.measures`, of the total floor stress, weight included).
 3. ``--bench``: cost and accuracy of the continuum in the paper's case: P2 and P3 at several
    mesh resolutions against a much finer P2 solve, in the same run (max error of the floor
-   response over the whole floor relative to its peak, the same away from the steep inner
-   flank of the peaks, relative L2 error), with Newton iterations and seconds.
+   response over the whole floor relative to its peak and where it is, the same away from the
+   steep inner flank of the peaks, relative L2 error, the difference from the same order at
+   twice the resolution, the floor stress recovered from the strain instead of the consistent
+   reaction, a degree-6 quadrature rule), with Newton iterations and seconds; then nested
+   uniform refinements of one mesh (every triangle split in four) with the differences
+   between levels and the area of the sliver where a second family opens below the load
+   (why the maximum does not fall: :mod:`continuum.one_sided`).
 4. ``--sweep``: robustness over F / weight 0.1 .. 1000 and K1/K2 0.01 .. 100 (the paper's
    geometry, P2 at resolution 0.25): solved (iterations, seconds) or refused (the reason);
    and the slab whose Newton iteration once failed, at the default mesh.
@@ -46,11 +51,16 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from skfem import MeshTri  # noqa: E402
 
 import micro  # noqa: E402
 from compare import crossover  # noqa: E402
-from continuum import Floor, Material, PointForce, Slab, solve  # noqa: E402
+from continuum import Floor, Material, PointForce, Slab, one_sided, solve  # noqa: E402
 from continuum.one_sided import OneSidedConvergenceError  # noqa: E402
+from continuum.resolution import mesh_spec  # noqa: E402
+from continuum.single import solve_once  # noqa: E402
+from meshes import slab_mesh  # noqa: E402
+from meshes.slab_mesh import SlabMesh  # noqa: E402
 from core.figures import save_figure  # noqa: E402
 from micro.equivalent import floor_share  # noqa: E402
 
@@ -135,29 +145,95 @@ def flank_mask(x, h):
     return ~((np.abs(x) > 0.25 * h) & (np.abs(x) < 0.45 * h))
 
 
-def bench(paper_net, h, width):
+def _refined(mesh):
+    """The mesh with every triangle split in four (nested uniform refinement: every element
+    size halves, the open/closed boundaries are sampled twice as finely)."""
+    m = MeshTri(np.ascontiguousarray(mesh.points.T), np.ascontiguousarray(mesh.triangles.T)).refined()
+    P, T = m.p.T.copy(), m.t.T.copy()
+    e = m.facets[:, m.boundary_facets()].T
+    a, b = P[e[:, 0]], P[e[:, 1]]
+    L2, H = mesh.spec.width / 2, mesh.spec.height
+    tol = 1e-9 * H
+    on = {"floor": (1, 0.0), "top": (1, H), "left": (0, -L2), "right": (0, L2)}
+    bnd = {k: np.zeros((0, 2), dtype=np.int64) for k in mesh.boundaries}
+    for k, (ax_, v) in on.items():
+        bnd[k] = e[(np.abs(a[:, ax_] - v) < tol) & (np.abs(b[:, ax_] - v) < tol)]
+    return SlabMesh(points=P, triangles=T, region=np.zeros(len(T), dtype=np.int64), boundaries=bnd,
+                    load_node=int(np.argmin(np.hypot(P[:, 0], P[:, 1] - H))), spec=mesh.spec, seconds=0.0)
+
+
+def _on_mesh(sl, force, mesh, **kw):
+    fe, info, state = one_sided.assemble_and_solve(sl, force, mesh, order=2, **kw)
+    info.update({"order": 2, "n_elements": mesh.n_elements, "n_dofs": fe.n_u})
+    return one_sided.OneSidedSolution(sl, force, mesh, fe, info, state)
+
+
+def bench(paper_net, h, width, quick=False):
     print("\n3. cost and accuracy of the continuum, paper's case (F = 150 w), against P2 at resolution 2")
     print(f"   load average {os.getloadavg()[0]:.1f} (1 min); OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
     xs = np.linspace(-width / 2, width / 2, 1601)
+    on_floor = np.column_stack([xs, np.full_like(xs, 1e-9 * h)])
+    sl = micro.equivalent_slab(paper_net, one_sided=True, gravity=1.0)
+    force = PointForce(150.0)
     runs = []
-    for order, res in ((2, 2.0), (2, 0.25), (2, 0.5), (2, 1.0), (3, 0.5), (3, 1.0)):
-        sl = micro.equivalent_slab(paper_net, one_sided=True, gravity=1.0)
+    cases = ((2, 2.0, None), (2, 0.25, None), (2, 0.5, None), (2, 1.0, None), (3, 0.5, None), (3, 1.0, None),
+             (2, 0.5, 6))
+    if quick:
+        cases = ((2, 0.5, None), (2, 0.125, None), (2, 0.25, None), (2, 0.25, 6))
+    for order, res, intorder in cases:
         t = time.perf_counter()
-        cc = solve(sl, PointForce(150.0), order=order, resolution=res)
+        cc = solve_once(sl, force, order, res, one_sided_options=None if intorder is None else {"intorder": intorder})
         tc = time.perf_counter() - t
-        runs.append((order, res, cc, tc, continuum_response(sl, cc, xs)))
-    ref = runs[0][4]
+        grad = -cc.stress(on_floor)[:, 1] - sl.gravity * sl.height
+        runs.append((order, res, intorder, cc, tc, continuum_response(sl, cc, xs), grad))
+    ref, ref_grad = runs[0][5], runs[0][6]
     pk = ref.max()
     away = flank_mask(xs, h)
-    print(f"{'order':>5} {'resolution':>10} {'dofs':>7} {'Newton it':>9} {'factorisations':>14} {'seconds':>8} "
-          f"{'peak x/h':>9} {'centre/peak':>12} {'max err/peak':>13} {'away from flank':>16} {'L2 err':>8}")
-    for order, res, cc, tc, rr in runs:
+    p2 = {res: rr for order, res, io, _, _, rr, _ in runs if order == 2 and io is None}
+    print(f"{'order':>5} {'res':>5} {'quad':>4} {'dofs':>7} {'Newton it':>9} {'factor.':>7} {'seconds':>8} "
+          f"{'peak x/h':>9} {'centre/peak':>12} {'max err/peak':>13} {'at x/h':>7} {'away from flank':>16} "
+          f"{'L2 err':>8} {'to 2x res':>9} {'gradient-recovered':>19}")
+    for order, res, io, cc, tc, rr, gg in runs:
         pkx, cp = peak_stats(xs, rr, h)
         err = np.abs(rr - ref)
-        print(f"{order:5d} {res:10.2f} {cc.info['n_dofs']:7d} {cc.info['newton']['iterations']:9d} "
-              f"{cc.info['factorisations']:14d} {tc:8.2f} {pkx:9.3f} {cp:12.3f} {err.max() / pk:13.2e} "
-              f"{err[away].max() / pk:16.2e} {np.linalg.norm(rr - ref) / np.linalg.norm(ref):8.2e}")
-    print("   (the first row is the reference itself)")
+        nxt = p2.get(2 * res) if order == 2 and io is None else None
+        step = f"{np.abs(rr - nxt).max() / pk:9.2e}" if nxt is not None else f"{'':>9}"
+        print(f"{order:5d} {res:5.2f} {io or cc.info.get('intorder', 0):4d} {cc.info['n_dofs']:7d} "
+              f"{cc.info['newton']['iterations']:9d} {cc.info['factorisations']:7d} {tc:8.2f} {pkx:9.3f} {cp:12.3f} "
+              f"{err.max() / pk:13.2e} {abs(xs[np.argmax(err)]) / h:7.3f} {err[away].max() / pk:16.2e} "
+              f"{np.linalg.norm(rr - ref) / np.linalg.norm(ref):8.2e} {step} "
+              f"{np.abs(gg - ref_grad).max() / pk:19.2e}")
+    print("   (the first row is the reference itself; 'quad': degree of the quadrature rule; 'to 2x res': max "
+          "difference from the same order at twice the resolution, relative to the peak; 'gradient-recovered': "
+          "the floor stress from the strain at z = 0 against the reference's, instead of the consistent reaction)")
+
+    print("\n   nested uniform refinement of the resolution-0.25 mesh (every triangle split in four), P2:")
+    print(f"{'level':>5} {'elements':>9} {'dofs':>7} {'Newton it':>9} {'seconds':>8} {'max diff to next/peak':>22} "
+          f"{'at x/h':>7} {'L2 diff to next':>16} {'-60 sliver area/h^2':>19}")
+    mesh = slab_mesh(mesh_spec(sl, 0.125 if quick else 0.25, order=2))
+    levels = []
+    for lev in range(2 if quick else 3):
+        if lev:
+            mesh = _refined(mesh)
+        t = time.perf_counter()
+        cc = _on_mesh(sl, force, mesh)
+        levels.append((lev, mesh.n_elements, cc, time.perf_counter() - t, continuum_response(sl, cc, xs)))
+    for i, (lev, ne, cc, tc, rr) in enumerate(levels):
+        st = cc._state
+        q = st["points"]
+        tongue = (q[..., 0] < 0) & (q[..., 0] > -0.4 * h) & (q[..., 1] > 0.5 * h) & (q[..., 1] < 0.8 * h)
+        only = (st["eps"][2] > 0) & (st["eps"][0] <= 0) & tongue
+        area = float(np.sum(st["weights"][2][only]))
+        if i + 1 < len(levels):
+            d = rr - levels[i + 1][4]
+            tail = (f"{np.abs(d).max() / pk:22.2e} {abs(xs[np.argmax(np.abs(d))]) / h:7.3f} "
+                    f"{np.linalg.norm(d) / np.linalg.norm(ref):16.2e}")
+        else:
+            tail = f"{'':>22} {'':>7} {'':>16}"
+        print(f"{lev:5d} {ne:9d} {cc.info['n_dofs']:7d} {cc.info['newton']['iterations']:9d} {tc:8.2f} {tail} "
+              f"{area / h**2:19.2e}")
+    print("   ('-60 sliver area': where the -60 family is open and the horizontal one closed in -0.4 h < x < 0, "
+          "0.5 h < z < 0.8 h: the sliver along the open wedge's flank below the load)")
 
 
 SWEEP_F = (0.1, 1.0, 10.0, 150.0, 1000.0)
@@ -304,7 +380,7 @@ def main(argv=None):
     print("figure:", ", ".join(paths))
 
     if args.bench:
-        bench(paper[0], h, width)
+        bench(paper[0], h, width, args.quick)
     if args.sweep:
         sweep(args.quick)
 

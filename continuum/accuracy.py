@@ -72,7 +72,7 @@ import numpy as np
 from core.diagnostics import AccuracyWarning
 from meshes import MeshSizeError, MeshSpec, slab_mesh
 
-from . import budget
+from . import budget, one_sided
 from .fem import MAX_SOLVE_ORDER
 from .resolution import characteristic_roots, mesh_spec
 from .single import solve_once
@@ -117,6 +117,9 @@ MAX_LEVELS = 8
 #: longer falls monotonically with the order)
 MIN_RESOLUTION = {1: 0.25, 2: 0.15, 3: 0.15, 4: 0.25}
 HP_MIN_RESOLUTION = 0.7
+#: a one-sided level whose estimate fell by less than this factor from the previous level's
+#: stops the refinement: its pointwise floor error does not fall with the mesh (see the docstring)
+ONE_SIDED_STALL = 1.5
 #: resolution beyond which the solver stops refining (memory / time)
 MAX_RESOLUTION = 64.0
 #: points of the uniform grid added to the dense floor sampling
@@ -207,7 +210,7 @@ def family(slab, order: int) -> str:
     """The mesh family of an rtol level of ``order``: ``"hp"`` from order 3 on unless the
     material's fan is narrower than :data:`HP_FAN_WIDTH` (then from order 5 on: the graded
     family's sizes are made for orders up to 4), else ``"graded"`` (always for a Cosserat slab)."""
-    if _microrotation(slab):  # the hp family is measured for the classical slab only
+    if _microrotation(slab) or getattr(slab.material, "one_sided", False):  # the hp family is measured for the classical slab only
         return "graded"
     return "hp" if order >= 5 or (order >= 3 and fan_width(slab) >= HP_FAN_WIDTH) else "graded"
 
@@ -215,6 +218,8 @@ def family(slab, order: int) -> str:
 def knob_orders(slab) -> tuple:
     """The orders an rtol solve without ``order`` chooses from: :data:`KNOB_ORDERS` on the hp
     family, P3 alone (checked by P4) on the graded one (narrow fans)."""
+    if getattr(slab.material, "one_sided", False):
+        return (one_sided.DEFAULT_ORDER,)
     return KNOB_ORDERS if family(slab, 3) == "hp" else (3,)
 
 
@@ -315,12 +320,12 @@ def _dofs(mesh, k) -> int:
     return int(2 * (V + (k - 1) * E + F * (k - 1) * (k - 2) // 2))
 
 
-def companion(order, resolution, fam="hp"):
+def companion(order, resolution, fam="hp", one_sided=False):
     """How the error of a level ``(order, resolution)`` on the mesh family ``fam`` is measured:
     the same slab at ``order + 1`` on the same mesh; on the graded family from order 4 on
-    (whose sizes are made for orders up to 4) at the same order on the mesh of twice the
-    resolution.  Returns ``(order, resolution, same mesh)``."""
-    if fam == "graded" and order >= 4:
+    (whose sizes are made for orders up to 4), and for a one-sided material at every order, at
+    the same order on the mesh of twice the resolution.  Returns ``(order, resolution, same mesh)``."""
+    if one_sided or (fam == "graded" and order >= 4):
         return order, 2.0 * resolution, False
     return order + 1, resolution, True
 
@@ -334,6 +339,7 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     node of that solve (2 displacement components, 3 with a rotation), for the budget
     ``max_dofs`` on all of its unknowns."""
     t_start = time.perf_counter()
+    os_ = bool(getattr(slab.material, "one_sided", False))
     orders = knob_orders(slab) if order is None else (int(order),)
     if max(orders) + 1 > MAX_SOLVE_ORDER:  # pragma: no cover - the orders are checked by solve
         raise ValueError(f"order must be at most {MAX_SOLVE_ORDER - 1} with rtol")
@@ -343,7 +349,7 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
 
     def check_of(k, res):
         """``(order, resolution, knobs)`` of the check of the level ``(k, res)``."""
-        kc, rc, same = companion(k, res, family(slab, k))
+        kc, rc, same = companion(k, res, family(slab, k), os_)
         if not same:
             return kc, rc, {"grading": grading}
         spec = _spec(slab, k, res, grading)  # the level's own mesh (the graded sizes depend on the order)
@@ -356,7 +362,7 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
         return solve_once(slab, force, k, res, family=family(slab, k), **sizes, **knobs)
 
     def check_dofs(k, res):
-        kc, rc, same = companion(k, res, family(slab, k))
+        kc, rc, same = companion(k, res, family(slab, k), os_)
         n = predicted_dofs(slab, kc, rc, {"grading": grading}, mesh_order=k if same else kc)
         return n * fields // 2
 
@@ -364,7 +370,7 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses
     # meshes beyond its element limit, and gmsh would take minutes on them)
     def r_cap(k):
-        kc, rc, _ = companion(k, 1.0, family(slab, k))
+        kc, rc, _ = companion(k, 1.0, family(slab, k), os_)
         per_r2 = _spec(slab, k, rc, grading).estimated_elements()
         return float(np.sqrt(min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2))
 
@@ -383,9 +389,13 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
 
     if resolution is not None:
         k, r = orders[0], float(resolution)
+    elif os_:
+        # no error model: the pointwise error of a one-sided slab does not fall as a power of
+        # the resolution; start where a scene's one-sided continuum is solved
+        k, r = orders[0], one_sided.SCENE_RESOLUTION
     else:
         k, r = plan_level(slab, rtol, orders)
-    levels, budget_hit, est, p = [], False, np.inf, np.nan
+    levels, budget_hit, stalled, est, p = [], False, False, np.inf, np.nan
     k_ok, r_ok = within_budget(k, r)
     if (k_ok, r_ok) != (k, r):
         budget_hit, k, r = True, k_ok, r_ok
@@ -413,19 +423,29 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
                  lv["seconds"] + lv["estimator"]["seconds"])
         if est <= rtol or budget_hit or len(levels) >= MAX_LEVELS or r >= MAX_RESOLUTION:
             break
-        scale = max(est / predicted_error(slab, k, r), 1e-3)
-        k_want, r_want = plan_level(slab, rtol, orders, scale, after=(k, r, kc))
+        if os_ and len(levels) > 1 and levels[-2]["error_estimate"] < ONE_SIDED_STALL * est:
+            stalled = True
+            break
+        if os_:
+            # the next level is the check just solved (twice the resolution), checked in turn
+            k_want, r_want = k, rc
+        else:
+            scale = max(est / predicted_error(slab, k, r), 1e-3)
+            k_want, r_want = plan_level(slab, rtol, orders, scale, after=(k, r, kc))
         k_next, r_next = within_budget(k_want, r_want)
         if k_next < k or (k_next == k and r_next < r * 1.2):  # no better level fits: stop here
             budget_hit = True
             break
         budget_hit = (k_next, r_next) != (k_want, r_want)
         # p-refinement onto the check's own solve (the hp family: one mesh for every order)
-        reused = k_next == kc and r_next == rc and family(slab, k_next) == "hp"
+        reused = k_next == kc and r_next == rc and (family(slab, k_next) == "hp" or os_)
         sol = ref if reused else solve_level(k_next, r_next)
         k, r = k_next, r_next
     if est > rtol:
-        why = (f"the work budget max_dofs={max_dofs}" if budget_hit else
+        why = (f"{len(levels)} levels: the estimate of a one-sided slab stalls (it fell from "
+               f"{levels[-2]['error_estimate']:.3g} to {est:.3g} with twice the resolution; its pointwise "
+               "floor error does not fall with the mesh, see continuum.one_sided)" if stalled else
+               f"the work budget max_dofs={max_dofs}" if budget_hit else
                f"{len(levels)} levels" if len(levels) >= MAX_LEVELS else f"the resolution limit {MAX_RESOLUTION:g}")
         warnings.warn(f"rtol={rtol:g} not reached within {why}: estimated floor-stress error {est:.3g} "
                       f"at resolution {r:.3g} ({sol.info['n_dofs']} unknowns); returning that solution",

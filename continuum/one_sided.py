@@ -59,12 +59,35 @@ solution.  Under heavier loads (a force of the order of the slab's weight) two f
 over large regions, the matrix on the final set is singular and the displacement there is
 not unique; the stress still is: the energy is strictly convex in the strain of every
 closed family (``c/2 min(e, 0)^2`` has a derivative with Lipschitz constant ``c``, so two
-minimisers ``u1, u2`` have ``sum w/(2c) (s(u1) - s(u2))^2 <= E(u1) - E(u2) = 0``).  Its
-mesh limit is another matter (``benchmarks/one_sided_continuum.py --bench``): inside the open
-wedge the force runs in rays along the characteristics, as wide as the mesh lets them be, and
-the floor response at the centre of the double peak keeps falling as the mesh is refined
-(P2, centre/peak 0.016, -0.030, -0.077, -0.091 at resolutions 0.25, 0.5, 1, 2), as in the
-networks as they grow, while the peak position (0.41-0.42 h) and height (within 1 %) stay.
+minimisers ``u1, u2`` have ``sum w/(2c) (s(u1) - s(u2))^2 <= E(u1) - E(u2) = 0``).
+
+The floor stress in the mesh limit (``benchmarks/one_sided_continuum.py --bench`` measures
+all of this in one run).  In the paper's case the relative L2 error of the floor response
+falls with the mesh, but its maximum does not: it sits on the steep inner flank of each peak
+(``|x|`` about 0.36-0.38 h, inside the open wedge just short of its edge at the floor), and
+the difference between a level and the same order at twice the resolution stays at a few
+per cent of the response's peak at every resolution measured, on the graded meshes and on
+nested uniform refinements of one mesh alike; the centre of the double peak keeps falling
+too, as in the networks as they grow, while the peak position and height stay.  What it is
+not: the reference (the finest solves differ from each other as much as from the coarse
+ones), the recovery of the floor stress (it is the consistent reaction of
+:mod:`continuum.floor_traction`; the stress of the strain at ``z = 0`` is further off), the
+quadrature of the kinked energy in the elements an open/closed boundary cuts (a degree-6
+rule moves the floor stress by less than the error and not towards the reference), the
+Newton iteration (its residual is at round-off).  What the measurements point to: inside the open wedge only the
+oblique families are stiff, ``sigma = s_+ n_+ n_+ + s_- n_- n_-``, and equilibrium makes each
+``s_+-`` constant along its own direction (up to the weight): the wedge carries onto the
+floor, undamped, what its boundary feeds in, and the flank's floor stress is the oblique
+stress fed in high on the far side of the wedge, below the load, where a sliver in which the
+other oblique family opens as well runs along the wedge boundary, about one element wide at
+every resolution (its area falls with the mesh; ``--bench`` prints it).  The error is then
+that of open/closed structures at the scale of the mesh and of their transport through the
+wedge, not a power of the element size; a mesh that resolves them would follow the switching
+surfaces (refinement driven by the open/closed state), which is not done here.
+The stress is unique on each mesh (above), so the answer is reproducible; its pointwise floor
+value is known to a few per cent of the response's peak, which is well under one per cent
+of the floor stress *with* the weight, the norm of ``rtol`` (:func:`continuum.solve`: each
+level checked at twice the resolution, stopped with a warning where the estimate stalls).
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
@@ -324,8 +347,14 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
-                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0):
+                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None):
     """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
+
+    ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
+    quadrature rule on which the open/closed state is decided and the energy integrated; a
+    higher one samples the kink of ``min(eps_f, 0)**2`` in the elements an open/closed
+    boundary cuts more finely (``benchmarks/one_sided_continuum.py --bench`` measures that it
+    does not change the accuracy of the floor stress).
 
     ``confinement`` (>= 0, roller walls on a frictionless floor only): the walls are pushed in
     by ``confinement * L/2`` each, a uniform horizontal pre-strain ``-confinement`` that closes
@@ -335,6 +364,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     check_supported(slab, force)
     rtol = checks.real("rtol", rtol, low=1e-15, high=1e-3)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
+    if intorder is not None:
+        intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=20)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
@@ -347,7 +378,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     e_s = displacement_element(order, False)
     e_u = ElementVector(e_s)
     # the quadrature of the linear solve: all closed, the Newton matrix is its stiffness exactly
-    basis_u = Basis(skmesh, e_u, intorder=max(2, 2 * (order - 1)))
+    basis_u = Basis(skmesh, e_u, intorder=max(2, 2 * (order - 1)) if intorder is None else intorder)
     basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
     two = floor.kind == "substrate"
@@ -406,6 +437,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
+            "intorder": max(2, 2 * (order - 1)) if intorder is None else intorder,
             "factorisations": factors.count,
             "confinement": confinement}
     return fe, info, state

@@ -74,8 +74,15 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     nonlinear: it is solved by the semismooth Newton method of :mod:`continuum.one_sided`
     (needs ``gravity > 0`` and roller or clamped walls; the displacement formulation; default
     order :data:`continuum.one_sided.DEFAULT_ORDER`), and the result is a
-    :class:`continuum.one_sided.OneSidedSolution`; ``rtol`` is refused for it (give ``order``
-    and ``resolution``).
+    :class:`continuum.one_sided.OneSidedSolution`.  With ``rtol`` its levels are order 2 (or
+    the given order) from resolution :data:`continuum.one_sided.SCENE_RESOLUTION` (or the given
+    one), each checked by the same order at twice the resolution (one order up on the same
+    mesh does not see the one-sided error: the open/closed boundaries are the mesh's), and the
+    check becomes the next level; the peak of the norm is that of the whole floor stress,
+    the weight's included.  The pointwise error of a one-sided slab does not fall steadily with
+    the mesh (:mod:`continuum.one_sided`): when a level's estimate falls by less than
+    :data:`continuum.accuracy.ONE_SIDED_STALL` from the previous level's, the refinement stops
+    there with a :class:`continuum.accuracy.ToleranceNotReachedWarning`.
 
     A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
     :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
@@ -110,12 +117,6 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         if formulation == "mixed":
             raise ValueError("formulation='mixed' is not available for a one-sided material; "
                              "use 'auto' or 'displacement'")
-        if rtol is not None:
-            # the error estimate checks a level one order up on the same mesh, which does not see
-            # the one-sided error (the open regions' boundaries, the force rays: the mesh's)
-            raise ValueError("rtol is not available for a one-sided material (its error estimate assumes "
-                             "the convergence of linear elasticity); give order and resolution, "
-                             "see benchmarks/one_sided_continuum.py --bench for their accuracy")
     linsolve.resolve(solver, use="fe")
     max_memory = budget.MAX_MEMORY if max_memory is None else checks.real("max_memory", max_memory, low=1e6,
                                                                           high=1e15)

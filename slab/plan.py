@@ -217,10 +217,10 @@ def make_plan(scene: Scene) -> Plan:
         one_sided = micro is not None and isinstance(micro, MicroPlan) and micro.one_sided
         resolution = c.resolution
         if one_sided and c.rtol is None:
-            # the one-sided continuum converges slowly in the floor stress's maximum norm (a steep
-            # flank beside each peak moves with the mesh): the scenes' default target 0.01 would
-            # take minutes per solve, so without an explicit rtol it is one solve at a fixed
-            # resolution, whose accuracy benchmarks/one_sided_continuum.py --bench measures
+            # the one-sided continuum's pointwise floor error does not fall steadily with the mesh
+            # (continuum.one_sided): without an explicit rtol it is one solve at a fixed
+            # resolution, whose accuracy benchmarks/one_sided_continuum.py --bench measures; with
+            # one, continuum.solve refines it checking each level at twice the resolution
             target = None
             resolution = c.resolution or one_sided_continuum.SCENE_RESOLUTION
         cosserat = c.model == "cosserat"

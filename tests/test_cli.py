@@ -483,6 +483,12 @@ def test_one_sided_scene_pairs_the_one_sided_network_with_the_one_sided_continuu
     nog = write(tmp_path, ONE_SIDED.replace("gravity = 0.05", "gravity = 0.0"), "nog.toml")
     code, _, err = slab(["run", nog, "--out", tmp_path / "g"], capsys)
     assert code == 2 and "load.gravity" in err
+    # continuum.rtol is honoured: levels checked at twice the resolution, from the scene's resolution
+    tol = plan.make_plan(scene.load(write(tmp_path, ONE_SIDED.replace("[continuum]", "[continuum]\nrtol = 0.2"),
+                                          "tol.toml")))
+    c = pipeline.run(tol.pairing).continuum
+    assert c.info["rtol"] == 0.2 and c.info["rtol_met"] and c.error_estimate <= 0.2
+    assert [(v["resolution"], v["estimator"]["resolution"]) for v in c.info["levels"]] == [(0.3, 0.6)]
 
 
 def test_one_sided_crossover_keeps_the_dimensionless_load(tmp_path, capsys):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from continuum import Floor, Material, PointForce, Slab, fem, one_sided, series, solve
+from continuum import Floor, Material, PointForce, Slab, accuracy, fem, one_sided, series, solve
 from continuum.resolution import mesh_spec
 from continuum.solution import ContinuumSolution
 from meshes import slab_mesh
@@ -120,8 +120,6 @@ def test_refusals():
         series.floor_stress(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), [0.0])
     with pytest.raises(ValueError, match="one_sided must be True or False"):
         Material.lattice(1.0, 1.0, one_sided="yes")
-    with pytest.raises(ValueError, match="rtol is not available"):
-        solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), rtol=1e-3)
     with pytest.raises(ValueError, match="formulation='mixed'"):
         solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
 
@@ -169,3 +167,25 @@ def test_a_load_heavier_than_the_slab_is_balanced_with_the_energy_falling_at_eve
     assert _tension_free(sl, s) <= 1e-12
     # the whole floor presses (no family pulls it up), under the load too
     assert np.all(s.floor_stress(np.linspace(-2.0, 2.0, 201)) <= 1e-12 * total)
+
+
+def test_rtol_estimate_of_a_one_sided_slab_against_a_finer_reference():
+    # each level is checked by the same order at twice the resolution; the estimate of the
+    # first level (0.25 against 0.5) must be within 2x of its error against resolution 1;
+    # an rtol below what the mesh reaches stops where the estimate stalls, with the warning
+    sl = Slab(width=1.2, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
+    f = PointForce(0.2)
+    with pytest.warns(accuracy.ToleranceNotReachedWarning, match="stalls"):
+        s = solve(sl, f, rtol=1e-4, resolution=0.25)
+    lv = s.info["levels"]
+    assert [v["resolution"] for v in lv] == [0.25, 0.5] and not s.info["rtol_met"]
+    assert [v["estimator"]["resolution"] for v in lv] == [0.5, 1.0]
+    assert s.info["resolution"] == 0.5 and s.error_estimate == lv[-1]["error_estimate"]
+    first, ref = solve(sl, f, resolution=0.25), solve(sl, f, resolution=1.0)
+    x = accuracy.dense_floor_x(sl, first, ref, order=2)
+    s_ref = ref.floor_stress(x)
+    true = np.abs(first.floor_stress(x) - s_ref).max() / np.abs(s_ref).max()
+    assert 0.5 <= lv[0]["error_estimate"] / true <= 2.0
+    # a tolerance the first level meets: one level, met, the level's own solution
+    met = solve(sl, f, rtol=2 * lv[0]["error_estimate"], resolution=0.25)
+    assert met.info["rtol_met"] and len(met.info["levels"]) == 1 and met.info["resolution"] == 0.25
