@@ -58,6 +58,18 @@ continuum stress is largest.
 
 Each function returns a :class:`Distance`: the value and the arrays it was computed
 from (the profiles the crossover study plots).
+
+``lateral_ratio`` -- not a distance: the lateral stress ratio of a state (:func:`lateral_ratio`)::
+
+    K = int_C sigma_xx dA / int_C sigma_zz dA,   C: |x| <= L/4, h/4 <= z <= 3h/4
+
+the coarse-grained stress over the central part of the slab, away from the walls (whose
+friction carries part of the weight), the floor and the free top.  For the weight state of
+an elastic slab between roller walls on a rigid floor (uniaxial strain, ``u_x = 0``) it is
+``C12/C22`` (:func:`continuum_lateral_ratio`); for a packing's resting state it is what its
+making left.  The pipeline reports both beside a ``"response"`` comparison
+(:mod:`compare.pipeline`): the resting state the response is taken from, and the weight
+state the continuum would have had.
 """
 
 from __future__ import annotations
@@ -249,6 +261,35 @@ def bulk_mask(slab, x, z, width=1.0, kernel="gaussian"):
         for cz in (0.0, h):
             keep &= np.hypot(X - cx, Z - cz) >= R
     return keep, R
+
+
+#: The central region of :func:`lateral_ratio`, as fractions of ``L`` (half-width) and ``h``.
+LATERAL_REGION = (0.25, 0.25, 0.75)
+
+
+def lateral_ratio(sol, slab, width=1.0, kernel="gaussian", points=(21, 11)) -> float:
+    """``K = int sxx / int szz`` of a micro state's coarse-grained stress over the central
+    region (module docstring; ``points`` (nx, nz) of a uniform grid over it, the continuum
+    frame of ``slab``).  Dimensionless; NaN where ``szz`` integrates to 0 (a weightless,
+    unloaded state)."""
+    ker = as_kernel(kernel, width, None)
+    if getattr(sol, "network", None) is None:
+        raise ValueError(f"sol must be a micro solution (from micro.solve), got {type(sol).__name__}")
+    checks.instance("slab", slab, Slab, "a continuum.Slab (micro.equivalent_slab(net))")
+    nx, nz = (checks.integer("points", n, low=2) for n in points)
+    fx, z_lo, z_hi = LATERAL_REGION
+    x = np.linspace(-fx * slab.width, fx * slab.width, nx)
+    z = np.linspace(z_lo * slab.height, z_hi * slab.height, nz)
+    s = cs.stress_grid(x, z + floor_level(sol.network), cs.contacts(sol), kernel=ker)
+    szz = float(np.sum(s[..., 1]))
+    return float(np.sum(s[..., 0]) / szz) if szz != 0.0 else float("nan")
+
+
+def continuum_lateral_ratio(material) -> float:
+    """``C12/C22``: the lateral ratio ``sigma_xx/sigma_zz`` of the weight state of a slab of
+    ``material`` between roller walls on a rigid or frictionless floor (uniaxial strain;
+    ``lambda/(lambda + 2 mu)`` for an isotropic or Cosserat material)."""
+    return float(material.C12 / material.C22)
 
 
 def bulk_distance(sol, continuum, slab, width=1.0, kernel="gaussian") -> Distance:

@@ -58,6 +58,11 @@ CONTINUUM_MODELS = ("classical", "cosserat")
 #: moduli (:func:`micro.effective_moduli`).
 CONTINUUM_MODULI = ("lattice", "effective")
 LOAD_KINDS = ("point", "compression", "rest")
+#: The state a network is compared in with its continuum (:class:`Pairing`, ``state``):
+#: ``"total"`` (the loaded state, weight included, against the continuum with the
+#: network's weight) or ``"response"`` (the loaded state less the resting state,
+#: :func:`micro.load_response`, against the weightless continuum under the same force).
+STATES = micro.response.STATES
 #: How a :class:`PackingPlan` makes its packing.
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
 #: :class:`PackingPlan` fields that say how the packing is solved, not how it is made (not
@@ -366,6 +371,21 @@ class Pairing:
     strong_forces : bool
         Also the load fraction of the strong forces through the depth and the strong
         directions (:mod:`compare.force_chains`).
+    state : {"total", "response"} or None
+        What of the network is laid on the continuum (:data:`STATES`, :func:`compared_state`):
+        ``"total"``, the loaded state with its weight, against the continuum carrying the
+        network's weight; ``"response"``, the loaded state less the resting state under the
+        same weight (:func:`micro.load_response`), against the weightless continuum under
+        the same force.  None (the default): ``"response"`` for a packing, ``"total"`` for a
+        spring lattice.  A packing's resting state is a pre-stress its making left (a pour,
+        a compression, or the frictionless springs a hexagonal packing is settled with): its
+        lateral ratio ``sigma_xx/sigma_zz`` is not the continuum's ``C12/C22``, so its total
+        state measures that history; its response to the load is what the elastic continuum
+        describes.  A lattice built stress-free is linear: its gravity state *is* its
+        elastic response to its weight, and ``"response"`` equals its weightless response
+        (to round-off).  Refused (naming ``state``) without a point load on a network with a
+        continuum, and ``"response"`` for one-sided springs (their continuum is nonlinear and
+        stands on the weight's pre-compression).
     """
 
     micro: Optional[MicroPlan] = None
@@ -380,6 +400,7 @@ class Pairing:
     measures: tuple = ()
     force_distribution: bool = False
     strong_forces: bool = False
+    state: Optional[str] = None
 
     def __post_init__(self):
         for name, value, cls, what in (("micro", self.micro, (MicroPlan, PackingPlan), "a MicroPlan, a PackingPlan"),
@@ -416,6 +437,15 @@ class Pairing:
                              "(micro.cosserat_moduli); the micro plan must be a PackingPlan, got a lattice")
         if self.load.top_force and (self.continuum is not None or self.measures):
             raise ValueError("load top_force has no continuum counterpart: continuum and measures must be empty")
+        if self.state is not None:
+            checks.choice("state", self.state, STATES)
+            if self.load.kind != "point" or self.continuum is None:
+                raise ValueError(f"state {self.state!r}: the state a network is compared in with its continuum; "
+                                 "it needs a point load and a continuum (or None)")
+            if self.state == "response" and isinstance(self.micro, MicroPlan) and self.micro.one_sided:
+                raise ValueError("state 'response': one-sided springs have a nonlinear continuum that stands on the "
+                                 "weight's pre-compression (continuum.one_sided), so their response to the force "
+                                 "is not a weightless one; use state 'total' (or None)")
 
 
 # ----------------------------------------------------------------------------- the result
@@ -457,10 +487,21 @@ class Paired:
     force_directions : compare.force_chains.DirectionHistogram
         The directions of the strong contact forces themselves (``of="force"``; a
         packing's tangential forces turn them off the lines of centres).
+    rest : micro solution or None
+        The resting state the response is taken from (``state == "response"``): the same
+        network under its weight alone (``micro.solve(..., force=0)``, the same floor, walls,
+        friction), None otherwise.
+    compared : micro solution
+        What the floor profile, the bulk fields and the distances read of the network:
+        ``sol`` (``state == "total"``) or ``micro.load_response(sol, rest)``.
+        ``sol`` stays the loaded state itself (force chains, strong forces, rotations).
     info : dict
         ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
         ``calls`` ({function: count}), ``solvers``, ``warnings`` (the model warnings of
-        the solves, see :func:`run`) and the solvers' own ``info``.
+        the solves, see :func:`run`), ``state`` (the state compared, :func:`compared_state`),
+        with a response ``lateral_ratio`` (:func:`compare.measures.lateral_ratio` of the
+        resting state, beside the continuum's ``C12/C22``, when there is a coarse-graining)
+        and the solvers' own ``info``.
     """
 
     pairing: Pairing
@@ -476,6 +517,8 @@ class Paired:
     strong: object = None
     directions: object = None
     force_directions: object = None
+    rest: object = None
+    compared: object = None
     info: dict = field(default_factory=dict)
 
     def measure(self, name) -> float:
@@ -548,6 +591,26 @@ def network_weight(pairing: Pairing, net) -> float:
     return micro.total_weight(net, g)
 
 
+def compared_state(pairing: Pairing, net) -> str:
+    """The state ``net`` is compared in with its continuum (:class:`Pairing`, ``state``):
+    the pairing's own, else ``"response"`` for a :class:`micro.Packing` and ``"total"`` for
+    a spring network.  ``"total"`` when there is nothing to compare (no point load or no
+    continuum)."""
+    if pairing.load.kind != "point" or pairing.continuum is None:
+        return "total"
+    if pairing.state is not None:
+        return pairing.state
+    return "response" if isinstance(net, micro.Packing) else "total"
+
+
+def rest_state(pairing: Pairing, net):
+    """The resting state of ``net`` under the pairing's load less its point force: the same
+    network, weight, floor, walls and friction (:func:`solve_network` with ``magnitude =
+    0``; a packing's in one increment: nothing is ramped)."""
+    rest = dataclasses.replace(pairing, load=dataclasses.replace(pairing.load, magnitude=0.0, increments=1))
+    return solve_network(rest, net)
+
+
 def counterpart(pairing: Pairing, net):
     """The continuum slab of a network: its equivalent slab (:func:`micro.equivalent_slab`;
     for a packing the isotropic estimate of :mod:`micro.equivalent`) with the moduli of
@@ -558,8 +621,13 @@ def counterpart(pairing: Pairing, net):
     ``Material.lattice(K1, K2, one_sided=True)`` (:mod:`continuum.one_sided`), which needs
     the weight (``load.gravity > 0``, as the network does).
 
+    Compared in the ``"response"`` state (:func:`compared_state`) the slab is weightless:
+    the network's resting state is taken off, the continuum carries the force alone.
+
     This is the one place where the continuum of a pairing is chosen."""
     g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
+    if compared_state(pairing, net) == "response":
+        g = 0.0
     moduli = "lattice"
     if pairing.continuum is not None and pairing.continuum.model == "cosserat":
         if not isinstance(net, micro.Packing):
@@ -629,8 +697,23 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
             out.info["micro_warning"] = dropped[-1]["message"]
         stage("micro solution", t0)
         out.network, out.sol, out.z0 = net, sol, floor_level(net)
+        out.compared = sol
     else:
         skipped.append("micro solution")
+    state = compared_state(p, net) if net is not None else "total"
+    out.info["state"] = state
+    if net is not None and state == "response":
+        weighted = p.load.gravity > 0 or isinstance(net, micro.Packing)
+        if weighted:
+            t0 = time.perf_counter()
+            with diagnostics.recording(recorded, "rest state", reemit=warn):
+                out.rest = rest_state(p, net)
+            calls["micro.solve"] += 1
+            out.compared = micro.load_response(out.sol, out.rest)
+            stage("rest state", t0)
+        # a weightless lattice rests unstressed: its loaded state is its response
+    else:
+        skipped.append("rest state")
 
     # ------------------------------------------------------------------ continuum
     # a point load or a packing at rest stands on its floor (a compression has none)
@@ -650,7 +733,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         stage("continuum solution", t0)
     else:
         skipped.append("continuum solution")
-    csol, sol = out.continuum, out.sol
+    csol, sol = out.continuum, out.compared  # what is laid on the continuum (the loaded state: out.sol)
     cgp = p.coarse_grain if sol is not None else None
     L, h = _extent(net, out.slab) if (net is not None or out.slab is not None) else (None, None)
 
@@ -734,6 +817,12 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
             out.distances[name] = M.bulk_distance(sol, csol, out.slab, cgp.width, cgp.kernel)
         stage(name, t0)
 
+    if out.rest is not None and cgp is not None and out.slab is not None:
+        t0 = time.perf_counter()
+        out.info["lateral_ratio"] = {"rest": M.lateral_ratio(out.rest, out.slab, cgp.width, cgp.kernel),
+                                     "continuum": M.continuum_lateral_ratio(out.slab.material)}
+        stage("lateral ratio", t0)
+    sol = out.sol  # the loaded state itself: its forces, chains and directions
     if p.force_distribution and sol is not None and np.any(np.asarray(sol.bond_forces) != 0):
         out.distribution = force_distribution(sol)
         built.append("force distribution")
@@ -795,5 +884,5 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
         floor=floor, walls=walls, measures=M.NAMES if bulk else M.NAMES[:2])
 
 
-__all__ = ["CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+__all__ = ["STATES", "compared_state", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
            "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight"]

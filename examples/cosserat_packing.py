@@ -6,7 +6,7 @@ kn = 6000, kt = 3000, mu = 0.94, at rest under gravity).  The continuum: the sla
 (:func:`micro.cosserat_moduli`), rigid floor holding the rotation, roller walls, the same
 point force; the classical slab of the same ``lambda``, ``mu`` beside it.  The micro
 response is the loaded state less the state under gravity alone (the continuum is linear
-and weightless).  Three panels per force angle:
+and weightless: :func:`micro.load_response`, the pipeline's ``state = "response"``).  Three panels per force angle:
 
 1. the floor stress ``-sigma_zz h / F``: the packing's floor contact forces per unit floor
    length (:func:`micro.equivalent.floor_stress`), the Cosserat and the classical slab;
@@ -67,8 +67,6 @@ def main(argv=None):
     xline = np.linspace(-0.5 * slab.width + 1.0, 0.5 * slab.width - 1.0, 161)
     line_c = np.column_stack([xline, np.full_like(xline, 0.5 * h)])
     line_pk = line_c + [0.0, z0]
-    cg0 = compare.coarse_grain(base, line_pk, width=args.cg_width, full=True)
-    xb0, fb0 = micro_floor_stress(base)
 
     fig = new_figure(figsize=(13.0, 7.2), layout="constrained")
     axes = fig.subplots(len(ANGLES), 3)
@@ -77,11 +75,11 @@ def main(argv=None):
           f"{'max |asym| CG':>14} {'max |asym| cont':>16}")
     for row, angle in zip(axes, ANGLES):
         sol = micro.solve(pk, force=F, angle=angle)
+        response = micro.load_response(sol, base)  # the loaded state less the resting state
         cs = solve(slab, PointForce(F, angle), h_max=args.h_max)
         cl = solve(classical, PointForce(F, angle), h_max=args.h_max)
         # floor: the load's share of the floor forces per unit length
-        xf, ff = micro_floor_stress(sol)
-        resp = ff - np.interp(xf, xb0, fb0)
+        xf, resp = micro_floor_stress(response)
         inside = np.abs(xf) <= 0.5 * slab.width
         xf, resp = xf[inside], resp[inside]
         s_cos, s_cl = cs.floor_stress(xf), cl.floor_stress(xf)
@@ -96,7 +94,7 @@ def main(argv=None):
         ax.set_title(f"floor stress, force at {angle:g} deg", fontsize=9)
         legend(ax)
         # rotations along the mid-height band
-        xr, rot = pk.positions[band, 0], sol.rotations[band] - base.rotations[band]
+        xr, rot = pk.positions[band, 0], response.rotations[band]
         mean = _running_mean(xr, rot, xline, 2.0)
         phi, omega = cs.rotation(line_c), cs.macro_rotation(line_c)
         corr = float(np.corrcoef(np.interp(xr, xline, phi), rot)[0, 1])
@@ -111,7 +109,7 @@ def main(argv=None):
         ax.set_title(f"rotations, F = {F:g} weights", fontsize=9)
         legend(ax)
         # antisymmetric stress along the same line
-        cg = compare.coarse_grain(sol, line_pk, width=args.cg_width, full=True) - cg0
+        cg = compare.coarse_grain(response, line_pk, width=args.cg_width, full=True)
         asym_cg = cg[:, 0, 1] - cg[:, 1, 0]
         st = cs.stress(line_c)
         asym_c = st[:, 2] - st[:, 3]

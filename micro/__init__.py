@@ -31,6 +31,7 @@ from .network import Network
 from .friction import PackingInstabilityError, PackingSolution, near_contacts, resting_state, solve, solve_packing
 from .hexpack import hexagonal_packing
 from .packing import Packing
+from .response import LoadResponse, PackingResponse, load_response
 from .relax import EngineLoadPath, EngineState, compare_states, relax_load_path
 from .statics import DroppedLoadWarning, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
@@ -43,4 +44,5 @@ __all__ = [
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
     "relax_load_path", "compare_states", "EngineState", "EngineLoadPath",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
+    "load_response", "LoadResponse", "PackingResponse",
 ]

@@ -256,7 +256,8 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
                                  sc.compare.kernel, _aspect(sc), sc.load.angle, "fe", c.target)
         params.update(network=f"{m.protocol} packing (friction {m.friction:g}, kn={m.kn:g}, kt={m.kt:g}, seed "
                               f"{m.seed}), F={sc.load.magnitude:g}, gravity {sc.load.gravity:g}, "
-                              f"{c.model} continuum", continuum_model=c.model, moduli=c.moduli)
+                              f"{c.model} continuum, {sc.compare.state or 'response'} state",
+                      continuum_model=c.model, moduli=c.moduli, state=sc.compare.state or "response")
     else:
         kw = compare_args(sc)
         kw.pop("rows")

@@ -54,6 +54,18 @@ MODULI_WHY = {
                                                          "no C16, C26"),
     ("effective", "fe", True): _EFFECTIVE.format(how="boundary held affinely; couplings C16, C26 kept"),
 }
+#: Why a network is laid on its continuum in its state: (compare.state, packing) -> text.
+STATE_WHY = {
+    ("response", True): "the load response: the loaded packing less its resting state under the same weight "
+                        "(micro.load_response), against the weightless continuum under the same force (a resting "
+                        "state is what the packing's making left, not the continuum's elastic weight state)",
+    ("response", False): "the load response: the loaded lattice less its state under the weight alone, against "
+                         "the weightless continuum (for linear springs, their weightless response)",
+    ("total", True): "the total state: the loaded packing with its resting pre-stress, against the continuum "
+                     "carrying the packing's weight",
+    ("total", False): "the total state: the loaded lattice with its weight, against the continuum carrying the "
+                      "same weight (a stress-free lattice's weight state is its elastic response)",
+}
 BULK_OUTPUTS = ("bulk_fields", "overlay")
 FLOOR_OUTPUTS = ("floor_profile", "overlay")
 
@@ -321,13 +333,19 @@ def make_plan(scene: Scene) -> Plan:
                       Step(m, False, "needs both models and " + ("a bulk output" if m == "err_bulk"
                                                                 else "a floor profile")))
 
+    if micro is not None and cont is not None and ld.kind == "point":
+        packing = scene.micro.is_packing
+        state = scene.compare.state or ("response" if packing else "total")
+        steps.append(Step("compared state", True, STATE_WHY[state, packing]))
     slab = continuum_slab(scene) if micro is None and cont is not None else None
     pairing = Pairing(micro=micro, continuum=cont, coarse_grain=cg, load=load,
                       floor=micro_floor(scene) if micro is not None else "rigid", walls=scene.slab.walls, slab=slab,
                       floor_points=scene.compare.floor_points if want_floor else None,
                       grid=tuple(scene.compare.grid) if bulk else None, measures=tuple(wanted),
                       force_distribution="force_distribution" in outs and micro is not None,
-                      strong_forces="strong_forces" in outs and micro is not None)
+                      strong_forces="strong_forces" in outs and micro is not None,
+                      state=scene.compare.state if cont is not None and micro is not None and ld.kind == "point"
+                      else None)
     return Plan(scene=scene, pairing=pairing, outputs=tuple(outs), steps=tuple(steps))
 
 

@@ -11,6 +11,10 @@ the network's floor)::
     micro    micro_floor_fz (x_contact)          vertical force on the floor per contact
              micro_floor_szz (x_floor)           coarse-grained floor stress (1D, width w)
              micro_stress (gz, gx, component)    coarse-grained bulk stress
+             (these, the micro rotation and antisymmetric stress, and the distances are of
+             the state laid on the continuum, attrs compare_state: "total", or "response",
+             the loaded state less the resting state, against the weightless continuum --
+             the default for packings; the bond and particle fields are the loaded state's)
              force_hist (force_bin), force_mean  micro.distribution.force_distribution
              bond_x0, bond_z0, bond_x1, bond_z1, bond_force, bond_open (bond)   for force chains
              (packings also bond_tangential, bond_radius0 (bond) and particle_x, particle_z,
@@ -37,9 +41,12 @@ the network's floor)::
              strong_force_share_lattice, strong_force_share_30),
              max_antisym_micro, max_antisym_continuum (max |sxz - szx| on the grid points
              of the err_bulk region: R = c + d from the load and the corners),
+             rest_lateral_ratio, continuum_lateral_ratio (a response: sxx/szz of the resting
+             state over the slab's centre, compare.measures.lateral_ratio, and the
+             continuum's weight state C12/C22),
              packings: n_sticking, n_slipping, max_rotation (rad), max_rotation_x,
              max_rotation_depth (where, from the loaded particle), max_rotation_far
-    attrs    solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
+    attrs    compare_state, solver, mesh_size, element_order, n_elements, n_dofs, plan (the report),
              continuum_model, cosserat_lambda, _mu, _mu_c, _bending, _length, _coupling_number,
              _floor_rotation (a Cosserat continuum's moduli and floor condition),
              pipeline_built, pipeline_skipped, model_warnings, warnings, ...
@@ -139,6 +146,10 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
     attrs["models_built"] = ",".join(p for p in ("micro", "continuum") if getattr(plan, p) is not None)
     attrs["pipeline_built"] = ",".join(res.info["built"])
     attrs["pipeline_skipped"] = ",".join(res.info["skipped"])
+    attrs["compare_state"] = res.info["state"]
+    if "lateral_ratio" in res.info:
+        data["rest_lateral_ratio"] = ((), float(res.info["lateral_ratio"]["rest"]))
+        data["continuum_lateral_ratio"] = ((), float(res.info["lateral_ratio"]["continuum"]))
     times = res.info["times"]
     net, sol, csol, slab = res.network, res.sol, res.continuum, res.slab
 
@@ -160,7 +171,8 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             attrs["active_set_iterations"] = int(info.get("iterations", 0))
         data["time_micro"] = ((), times.get("network", 0.0) + times["micro solution"])
         if pr.load.kind == "point":
-            xc, fz = sol.floor_forces()
+            # in the state laid on the continuum (the response: the rest's floor forces taken off)
+            xc, fz = res.compared.floor_forces()
             coords["x_contact"] = ("x_contact", np.asarray(xc, float))
             data["micro_floor_fz"] = ("x_contact", np.asarray(fz, float))
             data["floor_force_micro"] = ((), float(np.sum(fz)))
@@ -387,6 +399,8 @@ def parameters(ds) -> str:
         parts.append("at rest under its own load")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
+    if sc.get("compare", {}).get("state") == "response":
+        parts.append("load response (rest subtracted)")
     return "; ".join(parts)
 
 

@@ -123,6 +123,12 @@ Reference (every section is optional unless marked; defaults in brackets)::
     kernel = "gaussian"                  # gaussian | lucy | heaviside ["gaussian"]
     grid = [41, 21]                      # bulk-field grid points [nx, nz], each >= 2 [[41, 21]]
     floor_points = 201                   # points of the continuum floor profile >= 3 [201]
+    state = "response"                   # the state laid on the continuum (both models, a point
+                                         # load): total (weight included, the continuum carries
+                                         # the network's weight) | response (the loaded state
+                                         # less the resting state, micro.load_response, against
+                                         # the weightless continuum; refused for one-sided
+                                         # springs) [response for a packing, total for a lattice]
 
     [study]                              # used by `slab sweep` (the command line may add more)
     mode = "grid"                        # grid (all combinations) | zip (element-wise) ["grid"]

@@ -16,6 +16,11 @@ a whole, in this order:
   (``micro.kind = "packing"``, ``micro.friction > 0``, ``micro.kt > 0``, not
   ``micro.solve_frictionless``), solved by finite elements (not ``method = "series"``);
   ``continuum.floor_rotation`` belongs to it;
+- ``compare.state`` (the state a network is laid on its continuum in,
+  :class:`compare.pipeline.Pairing`) needs both models and a point load; a packing's is
+  ``"response"`` unless the scene says ``"total"`` (written into the normalised content), a
+  lattice's ``"total"`` (left out of it: the content and its hash as before the key), and
+  one-sided springs refuse ``"response"``;
 - a ``load.top_force`` has no continuum counterpart: ``scene.models = ["micro"]``;
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
 - a compression load is applied to a network alone (``scene.models = ["micro"]``), which
@@ -141,6 +146,8 @@ def apply(n: dict, data: dict, v: Validator):
             v.err("continuum.moduli", "the effective moduli are linear elastic; one-sided springs have the "
                   "lattice's continuum", "lattice (with micro.one_sided)")
 
+    state_rules(n, data, v, packing)
+
     if micro and kind == "substrate":
         v.err("floor.kind", "a spring network rests on a rigid, frictionless or winkler floor, not a substrate",
               "rigid | frictionless | winkler (when scene.models includes micro)")
@@ -217,6 +224,27 @@ def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
     if c["method"] == "series":
         v.err("continuum.method", "a Cosserat slab is solved by finite elements", "auto | fe "
               "(with continuum.model = 'cosserat')")
+
+
+def state_rules(n: dict, data: dict, v: Validator, packing: bool):
+    """The rules of ``compare.state`` (module docstring)."""
+    models = n["scene"]["models"]
+    given = data.get("compare", {}).get("state")
+    comparable = "micro" in models and "continuum" in models and n["load"]["kind"] == "point"
+    if given is not None and not comparable:
+        v.err("compare.state", "is the state a network is compared in with its continuum: it needs "
+              "scene.models = ['continuum', 'micro'] and a point load", "none (without a comparison)")
+    one_sided = "micro" in models and not packing and n["micro"].get("one_sided")
+    if given == "response" and one_sided:
+        v.err("compare.state", "one-sided springs have a nonlinear continuum that stands on the weight's "
+              "pre-compression: their response to the force is not a weightless one", "total (with micro.one_sided)")
+    if comparable and packing:
+        n["compare"]["state"] = given or "response"
+    elif given == "response":
+        n["compare"]["state"] = given
+    else:
+        # a lattice compared in its total state: the normalised content (its hash too) as before the key
+        n["compare"].pop("state", None)
 
 
 def packing_plan(mi: dict) -> PackingPlan:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from compare.pipeline import CONTINUUM_MODULI
+from compare.pipeline import CONTINUUM_MODULI, STATES
 from continuum.floor import LENGTH_RANGE
 from compare.kernels import WIDTH_RANGE
 from core import checks
@@ -174,6 +174,10 @@ SCHEMA: dict[str, dict[str, F]] = {
         "kernel": F("choice", "gaussian", choices=("gaussian", "lucy", "heaviside")),
         "grid": F("ints", [41, 21], low=2, high=2000, length=2),
         "floor_points": F("int", 201, low=3, high=100000),
+        # the state laid on the continuum: "total" (weight included) or "response" (the
+        # loaded state less the resting state, weightless continuum); default by the
+        # network (rules): response for a packing, total for a lattice
+        "state": F("choice", None, choices=STATES),
     },
     "study": {
         "mode": F("choice", "grid", choices=("grid", "zip")),

@@ -139,6 +139,8 @@ class CompareSpec:
     kernel: str = "gaussian"
     grid: tuple = (41, 21)
     floor_points: int = 201
+    #: "total" | "response"; None: the network's default (compare.pipeline.compared_state)
+    state: Optional[str] = None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,204 @@
+"""The load response of a network: a loaded state less its resting state.
+
+A packing poured or compressed by an engine rests under a pre-stress that the engine's
+history made (the pour, the compression, the damping), not the elastic response of its
+contact stiffness to its weight: a poured frictional packing's lateral stress ratio at rest
+``sigma_xx / sigma_zz`` is about 1/3 where the linear continuum of its contact springs
+gives ``C12 / C22`` (1/7 for the Voigt moduli with tangential springs).  What the
+continuum describes is the *increment* of stress the load adds: the loaded state less the
+resting state under the same weight, the same floor, walls and friction.  A spring lattice
+built stress-free is linear: its loaded state less its state under the weight alone is
+exactly its weightless response to the load (to round-off).
+
+:func:`load_response` forms that difference from two solutions of the same network; the
+result reads like a micro solution (``floor_forces``, ``boundary_contacts``, and for
+packings ``contact_segments``, ``rotations``), so that every tool that reads a solution
+(:func:`compare.coarse_grain`, the floor profiles, the distances of
+:mod:`compare.measures`) reads the response the same way.  It is exact: the coarse-grained
+stress and the floor forces are linear in the contact forces of a geometrically linear
+solution, so the difference of the two states' segments (the rest's with their forces
+negated) gives the difference of their stresses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .friction import PackingSolution
+from .statics import MicroSolution
+
+#: The two states a network can be compared in (:mod:`compare.pipeline`).
+STATES = ("total", "response")
+
+
+def _same(name, a, b, what):
+    a, b = np.asarray(a), np.asarray(b)
+    if a.shape != b.shape or not np.array_equal(a, b):
+        raise ValueError(f"rest: its {name} differ from the loaded state's ({what}); a response is the difference "
+                         "of two solutions of the same network with the same floor and walls")
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class LoadResponse:
+    """``loaded - rest`` of two solutions of one spring network (:func:`load_response`).
+
+    Attributes
+    ----------
+    loaded, rest : micro.MicroSolution
+        The loaded state and the resting state (the same network, floor and walls).
+    network : micro.Network
+    bond_forces : (B,)
+        Bond force increments, tension positive.
+    displacements : (N, 2)
+    external_forces : (N, 2)
+        The load the response answers: the point force (and any load the rest has not).
+    load_particle : int
+    info : dict
+        ``state`` ("response"), ``residual`` (the larger of the two states' own residuals).
+    """
+
+    loaded: object
+    rest: object
+    info: dict = field(default_factory=dict)
+
+    @property
+    def network(self):
+        return self.loaded.network
+
+    @property
+    def load_particle(self) -> int:
+        return int(self.loaded.load_particle)
+
+    @property
+    def bond_forces(self) -> np.ndarray:
+        return np.asarray(self.loaded.bond_forces, float) - np.asarray(self.rest.bond_forces, float)
+
+    @property
+    def open_bonds(self) -> np.ndarray:
+        """(B,) bool: bonds open in both states (they carry no increment)."""
+        return np.asarray(self.loaded.open_bonds) & np.asarray(self.rest.open_bonds)
+
+    @property
+    def displacements(self) -> np.ndarray:
+        return np.asarray(self.loaded.displacements, float) - np.asarray(self.rest.displacements, float)
+
+    @property
+    def external_forces(self) -> np.ndarray:
+        return np.asarray(self.loaded.external_forces, float) - np.asarray(self.rest.external_forces, float)
+
+    @property
+    def rattlers(self) -> np.ndarray:
+        return np.union1d(self.loaded.rattlers, self.rest.rattlers).astype(np.int64)
+
+    def floor_forces(self):
+        """``(x, fz)``: the floor contacts (as :meth:`micro.MicroSolution.floor_forces`) and the
+        vertical force increment on each (negative = pressing down)."""
+        x, fz = self.loaded.floor_forces()
+        x0, fz0 = self.rest.floor_forces()
+        _same("floor contacts", x, x0, "positions")
+        return x, np.asarray(fz, float) - np.asarray(fz0, float)
+
+    def boundary_contacts(self):
+        """``(particle, point, force)``: the loaded state's boundary contacts, then the rest's
+        with their forces negated (the coarse-grained stress is linear in them)."""
+        p1, x1, f1 = self.loaded.boundary_contacts()
+        p0, x0, f0 = self.rest.boundary_contacts()
+        return (np.concatenate([p1, p0]).astype(np.int64), np.concatenate([x1, x0]).reshape(-1, 2),
+                np.concatenate([np.asarray(f1, float), -np.asarray(f0, float)]).reshape(-1, 2))
+
+    def net_forces(self) -> np.ndarray:
+        """(N, 2) total force increment on every particle: zero when both states balance."""
+        return np.asarray(self.loaded.net_forces(), float) - np.asarray(self.rest.net_forces(), float)
+
+    def __repr__(self):
+        _, fz = self.floor_forces()
+        return (f"{type(self).__name__}({self.network.n_particles} particles; the loaded state less its rest: "
+                f"floor force {float(np.sum(fz)):.6g}; residual {self.info.get('residual', float('nan')):.2g})")
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class PackingResponse(LoadResponse):
+    """``loaded - rest`` of two solutions of one packing (:func:`load_response`): also the
+    tangential forces, the rotations and the contact half-segments of the coarse-grained
+    stress (:meth:`micro.PackingSolution.contact_segments`)."""
+
+    @property
+    def tangential_forces(self) -> np.ndarray:
+        return np.asarray(self.loaded.tangential_forces, float) - np.asarray(self.rest.tangential_forces, float)
+
+    @property
+    def rotations(self) -> np.ndarray:
+        return np.asarray(self.loaded.rotations, float) - np.asarray(self.rest.rotations, float)
+
+    @property
+    def contact_normal_forces(self) -> np.ndarray:
+        return self.loaded.contact_normal_forces - self.rest.contact_normal_forces
+
+    @property
+    def contact_tangential_forces(self) -> np.ndarray:
+        return self.loaded.contact_tangential_forces - self.rest.contact_tangential_forces
+
+    @property
+    def state(self) -> np.ndarray:
+        """The loaded state's contact states (open, stick, slip)."""
+        return self.loaded.state
+
+    def contact_segments(self):
+        """``(start, vector, force)``: the loaded state's half-segments, then the rest's with
+        their forces negated (both closed sets: a contact that opens under the load gives back
+        its resting force)."""
+        s1, v1, f1 = self.loaded.contact_segments()
+        s0, v0, f0 = self.rest.contact_segments()
+        return (np.concatenate([s1, s0]).reshape(-1, 2), np.concatenate([v1, v0]).reshape(-1, 2),
+                np.concatenate([np.asarray(f1, float), -np.asarray(f0, float)]).reshape(-1, 2))
+
+    def net_torques(self) -> np.ndarray:
+        """(N,) total torque increment on every particle: zero when both states balance."""
+        return np.asarray(self.loaded.net_torques(), float) - np.asarray(self.rest.net_torques(), float)
+
+
+def load_response(loaded, rest) -> LoadResponse:
+    """The loaded state less the resting state of the same network (module docstring).
+
+    Parameters
+    ----------
+    loaded, rest : micro.MicroSolution or micro.PackingSolution
+        Two solutions of one network (the same object, or the same contacts: a packing
+        solved with ``gaps`` has its near pairs in both), the same floor and walls; ``rest``
+        typically ``micro.solve(net, force=0, ...)`` under the loaded state's weight.
+
+    Returns
+    -------
+    LoadResponse or PackingResponse
+        Reads like a solution (``floor_forces``, ``boundary_contacts``, for packings
+        ``contact_segments`` and ``rotations``); ``info["state"] = "response"``.
+
+    Raises
+    ------
+    ValueError
+        The two are not solutions of one network (named).
+    """
+    kinds = (PackingSolution, MicroSolution)
+    for name, s in (("loaded", loaded), ("rest", rest)):
+        if not isinstance(s, kinds):
+            raise ValueError(f"{name} must be a micro solution (micro.solve), got {type(s).__name__}")
+    if type(loaded) is not type(rest):
+        raise ValueError(f"rest: a {type(rest).__name__} is not a resting state of a {type(loaded).__name__}")
+    if loaded.network is not rest.network:
+        _same("positions", loaded.network.positions, rest.network.positions, "another network")
+        _same("bonds", loaded.network.bonds, rest.network.bonds, "another contact network")
+    if int(loaded.load_particle) != int(rest.load_particle):
+        raise ValueError(f"rest: its load particle {rest.load_particle} is not the loaded state's "
+                         f"{loaded.load_particle}")
+    info = {"state": "response", "residual": max(float(loaded.info.get("residual", 0.0)),
+                                                 float(rest.info.get("residual", 0.0)))}
+    if isinstance(loaded, PackingSolution):
+        if loaded.contacts.n_contacts != rest.contacts.n_contacts:
+            raise ValueError("rest: its contacts differ from the loaded state's (solve both with the same gaps)")
+        return PackingResponse(loaded, rest, info)
+    return LoadResponse(loaded, rest, info)
+
+
+__all__ = ["STATES", "LoadResponse", "PackingResponse", "load_response"]
