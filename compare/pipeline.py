@@ -383,9 +383,9 @@ class Pairing:
         state measures that history; its response to the load is what the elastic continuum
         describes.  A lattice built stress-free is linear: its gravity state *is* its
         elastic response to its weight, and ``"response"`` equals its weightless response
-        (to round-off).  Refused (naming ``state``) without a point load on a network with a
-        continuum, and ``"response"`` for one-sided springs (their continuum is nonlinear and
-        stands on the weight's pre-compression).
+        (to round-off).  ``"response"`` is refused (naming ``state``) for one-sided springs
+        (their continuum is nonlinear and stands on the weight's pre-compression); without a
+        continuum or a point load nothing is compared and the state is moot.
     """
 
     micro: Optional[MicroPlan] = None
@@ -438,10 +438,8 @@ class Pairing:
         if self.load.top_force and (self.continuum is not None or self.measures):
             raise ValueError("load top_force has no continuum counterpart: continuum and measures must be empty")
         if self.state is not None:
+            # (without a continuum or a point load nothing is compared: the state is moot, recorded "total")
             checks.choice("state", self.state, STATES)
-            if self.load.kind != "point" or self.continuum is None:
-                raise ValueError(f"state {self.state!r}: the state a network is compared in with its continuum; "
-                                 "it needs a point load and a continuum (or None)")
             if self.state == "response" and isinstance(self.micro, MicroPlan) and self.micro.one_sided:
                 raise ValueError("state 'response': one-sided springs have a nonlinear continuum that stands on the "
                                  "weight's pre-compression (continuum.one_sided), so their response to the force "

@@ -106,7 +106,10 @@ def frictionless(args, out: Path) -> dict:
 def frictional(args, out: Path) -> dict:
     """Part 2: the frictional packing at the angles, and its frictionless solve at 90 degrees."""
     base = scenes.load(scenes.bundled_scenes_dir() / "frictional_dem.toml")
-    over = {"micro.columns": args.dem_columns, "micro.rows": args.dem_rows, "load.magnitude": args.force}
+    # the total state, weight included (the paper's floor profiles; the figure's continuum carries the
+    # weight): a packing's scene default is its load response (compare.state)
+    over = {"micro.columns": args.dem_columns, "micro.rows": args.dem_rows, "load.magnitude": args.force,
+            "compare.state": "total"}
     if args.protocol:
         over["micro.protocol"] = args.protocol
     base = base.with_values(over)

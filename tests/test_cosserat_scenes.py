@@ -39,6 +39,7 @@ angle = 75.0
 gravity = 1.0
 [compare]
 grid = [25, 13]
+state = "total"
 """
 
 
@@ -83,6 +84,16 @@ def test_the_pairing_lays_the_packings_cosserat_slab_over_it():
     assert np.allclose(s[:, 2] - s[:, 3], 4 * m.mu_c * (csol.rotation(pts) - csol.macro_rotation(pts)),
                        rtol=1e-9, atol=1e-12 * np.abs(s).max())
     assert np.isfinite(float(ds["max_antisym_micro"])) and np.isfinite(float(ds["max_antisym_continuum"]))
+    # compared in its load response (a packing's default): the weightless slab carries the force
+    # alone, and the packing's response, its rest taken off, is laid on it
+    resp = execute(make_plan(scene.loads(HEXC.replace('state = "total"', ""))))
+    ds = resp.dataset
+    assert ds.attrs["compare_state"] == "response" and resp.paired.slab.gravity == 0.0
+    assert float(ds["floor_force_continuum"]) == pytest.approx(-10.0 * np.sin(np.radians(75.0)), rel=1e-9)
+    assert float(ds["continuum_lateral_ratio"]) == pytest.approx(m.lam / (m.lam + 2 * m.mu), rel=1e-9)
+    mr, cr = ds["micro_rotation"].values, ds["continuum_rotation"].values
+    ok = np.isfinite(mr) & np.isfinite(cr)
+    assert np.corrcoef(mr[ok], cr[ok])[0, 1] > 0.8
 
 
 def test_slab_run_and_crossover_on_the_cosserat_scene(tmp_path, capsys):

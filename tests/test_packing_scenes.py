@@ -264,9 +264,11 @@ def test_run_of_a_frictional_packing(tmp_path):
     assert np.count_nonzero(ds["bond_tangential"].values) > 0
     assert float(ds["max_rotation"]) == pytest.approx(np.abs(sol.rotations).max())
     assert float(ds["max_rotation_far"]) <= float(ds["max_rotation"])
-    # the asymmetric stress: sxz and szx of the grid are the full tensor at those points
+    # the asymmetric stress: sxz and szx of the grid are the full tensor at those points, of
+    # the state laid on the continuum (a packing's default: its load response)
+    assert ds.attrs["compare_state"] == "response"
     X, Z = np.meshgrid(ds["gx"].values, ds["gz"].values + paired.z0)
-    full = compare.coarse_grain(sol, np.column_stack([X.ravel(), Z.ravel()]), width=1.0, full=True)
+    full = compare.coarse_grain(paired.compared, np.column_stack([X.ravel(), Z.ravel()]), width=1.0, full=True)
     np.testing.assert_allclose(ds["micro_stress"].sel(component="sxz").values.ravel(), full[:, 0, 1],
                                rtol=1e-10, atol=1e-12 * np.abs(full).max())
     np.testing.assert_allclose(ds["micro_stress_szx"].values.ravel(), full[:, 1, 0], rtol=1e-10,

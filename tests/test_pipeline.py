@@ -174,7 +174,7 @@ def test_a_frictional_packing_goes_through_the_pipeline():
     pk = micro.hexagonal_packing(21, 9, seed=3)
     pr = P.Pairing(continuum=P.ContinuumPlan("series"), coarse_grain=P.CoarseGrainPlan(1.0),
                    load=P.LoadPlan("point", 20.0, 60.0, gravity=1.0, increments=4), floor_points=401,
-                   measures=("err_floor", "err_cg"))
+                   measures=("err_floor", "err_cg"), state="total")
     out = P.run(pr, network=pk)
     z = pk.positions[:, 1]
     assert out.slab.height == pytest.approx(z[pk.top_particles].mean() - z[pk.floor_particles].mean(), rel=1e-12)
@@ -190,3 +190,13 @@ def test_a_frictional_packing_goes_through_the_pipeline():
     assert 0 < fb[side, 1].sum() < 0.2 * abs(ext_z)
     assert out.sol.info["increments"] and "err_floor" in out.distances
     assert 0 < out.measure("err_floor") < 1 and 0 < out.measure("err_cg") < 1
+    # compared in its load response (a packing's default): the floor carries the force alone,
+    # less the walls' share of the response
+    resp = P.run(dataclasses.replace(pr, state=None), network=pk)
+    assert resp.info["state"] == "response" and resp.slab.gravity == 0.0
+    _, point, fb = resp.compared.boundary_contacts()
+    side = point[:, 1] > 1e-9
+    force_z = -20.0 * np.sin(np.radians(60.0))
+    assert resp.floor["fz_contact"].sum() == pytest.approx(force_z + fb[side, 1].sum(), abs=1e-9 * abs(ext_z))
+    assert resp.continuum.floor_force == pytest.approx(force_z, rel=1e-6)
+    assert 0 < resp.measure("err_floor") < 1 and 0 < resp.measure("err_cg") < 1

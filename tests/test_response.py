@@ -200,7 +200,7 @@ def test_defaults_refusals_and_what_a_run_writes():
     with pytest.raises(ValueError, match="state"):
         P.Pairing(micro=P.MicroPlan(rows=5, columns=11, one_sided=True), continuum=P.ContinuumPlan("fe"),
                   load=P.LoadPlan("point", 1.0, gravity=0.1), state="response")
-    with pytest.raises(ValueError, match="state"):
-        P.Pairing(load=P.LoadPlan("rest"), state="total")
+    assert P.run(P.Pairing(load=P.LoadPlan("rest"), state="total"),
+                 network=micro.hexagonal_packing(9, 5, seed=1)).info["state"] == "total"  # nothing compared
     with pytest.raises(ValueError, match="state"):
         P.Pairing(continuum=P.ContinuumPlan("series"), state="both")
