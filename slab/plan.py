@@ -237,8 +237,11 @@ def make_plan(scene: Scene) -> Plan:
             resolution = c.resolution or one_sided_continuum.SCENE_RESOLUTION
         cosserat = c.model == "cosserat"
         if cosserat:
-            steps.append(Step("continuum model", True, "Cosserat (micropolar) slab with the packing's Voigt moduli "
-                              "(micro.cosserat_moduli), displacement and rotation, rotation "
+            mm = scene.material
+            moduli = ("the packing's Voigt moduli (micro.cosserat_moduli)" if micro is not None else
+                      f"the scene's material (E={mm.E:g}, nu={mm.nu:g}, mu_c={mm.mu_c:g}, length={mm.length:g})")
+            steps.append(Step("continuum model", True, f"Cosserat (micropolar) slab with {moduli}, "
+                              "displacement and rotation, rotation "
                               + ("held (phi = 0)" if c.floor_rotation == "fixed" else "free")
                               + " on a rigid floor"))
         if method == "auto" and cosserat:

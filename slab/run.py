@@ -366,7 +366,8 @@ def parameters(ds) -> str:
     parts = []
     mat = sc.get("material", {})
     keys = {"lattice": ("K1", "K2"), "isotropic": ("E", "nu"),
-            "orthotropic": ("C11", "C22", "C12", "C66")}.get(mat.get("kind"), ())
+            "orthotropic": ("C11", "C22", "C12", "C66"),
+            "cosserat": ("E", "nu", "mu_c", "length")}.get(mat.get("kind"), ())
     if keys:
         parts.append(", ".join(f"{k}={_g(mat[k])}" for k in keys if k in mat))
     models = sc.get("scene", {}).get("models", [])

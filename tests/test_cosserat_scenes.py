@@ -145,3 +145,85 @@ def test_bundled_cosserat_scene():
     # a classical scene's normalised content (and so its hash) has no Cosserat keys
     c = scene.load(scene.bundled_scenes_dir() / "isotropic_rigid.toml").data["continuum"]
     assert "model" not in c and "floor_rotation" not in c
+
+
+COSSERAT_SLAB = """
+[scene]
+models = ["continuum"]
+outputs = ["floor_profile", "bulk_fields"]
+[slab]
+width = 2.0
+height = 1.0
+[material]
+kind = "cosserat"
+E = 1.0
+nu = 0.25
+mu_c = 0.2
+length = 0.1
+[continuum]
+resolution = 0.5
+order = 2
+[load]
+angle = 75.0
+[compare]
+grid = [21, 11]
+"""
+
+
+def test_a_continuum_only_cosserat_scene():
+    """[material] kind = "cosserat": the scene's own Cosserat slab (B = 4 mu l^2), solved by
+    finite elements with the floor and walls balancing the force and the antisymmetric
+    stress its moment balance 4 mu_c (phi - omega)."""
+    sc = scene.loads(COSSERAT_SLAB)
+    assert sc.data["continuum"]["model"] == "cosserat"
+    res = execute(make_plan(sc))
+    ds, csol = res.dataset, res.paired.continuum
+    assert isinstance(csol, CosseratSolution)
+    m = res.paired.slab.material
+    assert isinstance(m, CosseratMaterial) and (m.lam, m.mu, m.mu_c) == pytest.approx((0.4, 0.4, 0.2), rel=1e-12)
+    assert m.bending == pytest.approx(4 * 0.4 * 0.1**2, rel=1e-12) and ds.attrs["cosserat_length"] == pytest.approx(0.1)
+    fx, fz, _ = np.array(csol.reactions["floor"]) + np.array(csol.reactions["walls"])
+    assert fz == pytest.approx(np.sin(np.radians(75.0)), rel=1e-10)
+    assert fx == pytest.approx(-np.cos(np.radians(75.0)), abs=1e-10)
+    pts = np.array([[0.3, 0.5], [-0.6, 0.2], [0.1, 0.8]])
+    s = csol.stress(pts)
+    assert np.allclose(s[:, 2] - s[:, 3], 4 * m.mu_c * (csol.rotation(pts) - csol.macro_rotation(pts)),
+                       rtol=1e-9, atol=1e-12 * np.abs(s).max())
+    assert "continuum_rotation" in ds and "continuum_stress_antisym" in ds
+    # a sweep of the length re-validates the normalised scene
+    assert sc.with_values({"material.length": 0.05}).material.length == 0.05
+
+
+@pytest.mark.parametrize("change, key", [
+    (("[continuum]", '[continuum]\nmodel = "classical"'), "continuum.model"),
+    (("[continuum]", '[continuum]\nmethod = "series"'), "continuum.method"),
+    (("length = 0.1", "length = -0.1"), "material.length"),
+    (("mu_c = 0.2\n", ""), "material.mu_c"),
+    (("mu_c = 0.2", "mu_c = 0.0\nK1 = 1.0"), "material.K1"),
+])
+def test_continuum_only_cosserat_scene_refusals(change, key):
+    assert err(COSSERAT_SLAB.replace(*change)).key == key
+
+
+def test_a_cosserat_material_belongs_to_a_continuum_only_scene():
+    lattice = COSSERAT_SLAB.replace('models = ["continuum"]', 'models = ["continuum", "micro"]').replace(
+        "[slab]\nwidth = 2.0\nheight = 1.0", "[micro]\nrows = 5")
+    assert err(lattice).key == "material.kind"
+    sub = """
+[scene]
+models = ["continuum"]
+outputs = ["floor_profile"]
+[slab]
+width = 2.0
+height = 1.0
+[floor]
+kind = "substrate"
+depth = 0.5
+[floor.material]
+kind = "cosserat"
+E = 1.0
+nu = 0.25
+mu_c = 0.2
+length = 0.1
+"""
+    assert err(sub).key == "floor.material.kind"

@@ -34,11 +34,13 @@ Reference (every section is optional unless marked; defaults in brackets)::
     height = 20.0                        # h > 0 (required without micro)
     walls = "roller"                     # roller | clamped | free ["roller"]
 
-    [material]                           # kind = lattice | isotropic | orthotropic ["lattice"]
+    [material]                           # kind = lattice | isotropic | orthotropic | cosserat ["lattice"]
     kind = "lattice"
     K1 = 1.0                             # lattice: horizontal springs >= 0 [1.0]
     K2 = 1.0                             # lattice: oblique springs > 0 [1.0]
     # isotropic: E > 0, nu in (-1, 0.5);  orthotropic: C11, C22, C12, C66
+    # cosserat (continuum-only scenes; continuum.model follows): E, nu, the coupling modulus
+    #   mu_c >= 0 and the characteristic length >= 0 (bending modulus B = 4 mu length**2)
 
     [floor]                              # kind = rigid | frictionless | winkler | substrate ["rigid"]
     kind = "winkler"

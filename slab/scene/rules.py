@@ -14,8 +14,10 @@ a whole, in this order:
   :class:`compare.pipeline.PackingPlan` accepts;
 - a Cosserat continuum (``continuum.model = "cosserat"``) is a frictional packing's
   (``micro.kind = "packing"``, ``micro.friction > 0``, ``micro.kt > 0``, not
-  ``micro.solve_frictionless``), solved by finite elements (not ``method = "series"``);
-  ``continuum.floor_rotation`` belongs to it;
+  ``micro.solve_frictionless``) or a continuum-only scene's ``[material] kind =
+  "cosserat"`` (``E``, ``nu``, ``mu_c``, ``length``; the model follows from it), solved by
+  finite elements (not ``method = "series"``); ``continuum.floor_rotation`` belongs to it; a
+  substrate is classical;
 - ``compare.state`` (the state a network is laid on its continuum in,
   :class:`compare.pipeline.Pairing`) needs both models and a point load; a packing's is
   ``"response"`` unless the scene says ``"total"`` (written into the normalised content), a
@@ -205,6 +207,18 @@ def packing_rules(n: dict, data: dict, v: Validator):
 def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
     """The rules of ``continuum.model`` (module docstring)."""
     c, raw = n["continuum"], data.get("continuum", {})
+    if (n["floor"].get("material") or {}).get("kind") == "cosserat":
+        v.err("floor.material.kind", "a substrate is a classical elastic layer", "isotropic | orthotropic")
+    if n["material"] is not None and n["material"]["kind"] == "cosserat":
+        # a continuum-only scene's own Cosserat slab (a network's has its packing's moduli)
+        if raw.get("model", "cosserat") != "cosserat":
+            v.err("continuum.model", "a material of kind = 'cosserat' is a Cosserat slab",
+                  "cosserat (with material.kind = 'cosserat')")
+        c["model"] = "cosserat"
+        if c["method"] == "series":
+            v.err("continuum.method", "a Cosserat slab is solved by finite elements", "auto | fe "
+                  "(with material.kind = 'cosserat')")
+        return
     if c["model"] != "cosserat":
         if "floor_rotation" in raw:
             v.err("continuum.floor_rotation", "belongs to a Cosserat continuum", "continuum.model = 'cosserat'")
@@ -215,7 +229,8 @@ def cosserat_rules(n: dict, data: dict, v: Validator, packing: bool):
     mi = n["micro"] if "micro" in n["scene"]["models"] else None
     if not packing or mi is None:
         v.err("continuum.model", "a Cosserat continuum takes its moduli from a frictional packing "
-              "(micro.cosserat_moduli)", "micro.kind = 'packing' with scene.models including micro")
+              "(micro.cosserat_moduli) or from its [material]", "micro.kind = 'packing' with scene.models "
+              "including micro, or material.kind = 'cosserat' in a continuum-only scene")
     if not (mi["kt"] > 0 and mi["friction"] > 0) or mi.get("solve_frictionless"):
         v.err("continuum.model", f"a Cosserat continuum needs tangential springs held by friction between the "
               f"disks (micro.kt = {mi['kt']:g}, micro.friction = {mi['friction']:g}"

@@ -74,7 +74,9 @@ MAX_SEEDS = 100_000
 
 MODELS = ("continuum", "micro")
 OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "strong_forces", "overlay")
-MATERIAL_KINDS = ("lattice", "isotropic", "orthotropic")
+#: ``cosserat``: an isotropic micropolar material (continuum-only scenes), E, nu, the coupling
+#: modulus mu_c and the characteristic length (CosseratMaterial.from_classical).
+MATERIAL_KINDS = ("lattice", "isotropic", "orthotropic", "cosserat")
 FLOOR_KINDS = ("rigid", "frictionless", "winkler", "substrate")
 #: Networks: a triangular spring lattice, or a packing of disks.
 NETWORK_KINDS = ("lattice", "packing")
@@ -92,10 +94,12 @@ MATERIAL = {
     "C22": F("float", None),
     "C12": F("float", None),
     "C66": F("float", None),
+    "mu_c": F("float", None, low=0.0),
+    "length": F("float", None, low=0.0, high=LENGTH_RANGE[1]),
 }
 #: The parameters of each material kind, and the defaults of those that have one.
 MATERIAL_KEYS = {"lattice": ("K1", "K2"), "isotropic": ("E", "nu"),
-                 "orthotropic": ("C11", "C22", "C12", "C66")}
+                 "orthotropic": ("C11", "C22", "C12", "C66"), "cosserat": ("E", "nu", "mu_c", "length")}
 MATERIAL_DEFAULTS = {"K1": 1.0, "K2": 1.0}
 #: The floor keys that belong to one floor kind only.
 FLOOR_KEYS = {"winkler": ("kn", "kt", "scaled"), "substrate": ("depth", "material")}

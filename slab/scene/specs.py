@@ -13,6 +13,7 @@ from typing import Any, Optional
 
 from continuum.floor import Floor
 from continuum.load import PointForce
+from continuum.cosserat import CosseratMaterial
 from continuum.material import Material
 
 from .schema import DEFAULT_RTOL
@@ -29,9 +30,15 @@ class MaterialSpec:
     C22: Optional[float] = None
     C12: Optional[float] = None
     C66: Optional[float] = None
+    #: cosserat: the coupling modulus and the characteristic length (B = 4 mu length**2)
+    mu_c: Optional[float] = None
+    length: Optional[float] = None
 
     def build(self) -> Material:
-        """The :class:`continuum.Material`."""
+        """The :class:`continuum.Material` (a :class:`continuum.CosseratMaterial` for
+        ``kind = "cosserat"``)."""
+        if self.kind == "cosserat":
+            return CosseratMaterial.from_classical(Material.isotropic(self.E, self.nu), self.mu_c, self.length)
         if self.kind == "lattice":
             return Material.lattice(self.K1, self.K2)
         if self.kind == "isotropic":
