@@ -38,6 +38,9 @@ VARIABLES = {
     "floor_force_micro": ("F", "total vertical force of the network on the floor"),
     "micro_floor_szz": ("F d-1", "coarse-grained micro floor stress sigma_zz(x, 0)"),
     "floor_peak_micro": ("F d-1", "peak of -sigma_zz(x, 0) of the coarse-grained micro floor profile"),
+    "rest_lateral_ratio": ("1", "lateral ratio int sxx / int szz of the resting state over the slab's centre "
+                                "(compare.measures.lateral_ratio; a load-response comparison)"),
+    "continuum_lateral_ratio": ("1", "lateral ratio C12/C22 of the continuum's weight state (uniaxial strain)"),
     "micro_stress": ("F d-1", "coarse-grained micro stress on the bulk grid (sxx, szz, sxz)"),
     "micro_residual": ("1", "relative force residual of the micro solve"),
     "micro_load_dropped": ("1", "1 when load acted on particles taken out of the network (DroppedLoadWarning)"),
@@ -169,7 +172,7 @@ _KEY_UNITS = {"micro.rows": "1", "micro.columns": "1", "micro.aspect": "1", "mic
               "micro.polydispersity": "1", "micro.friction": "1", "micro.wall_friction": "1",
               "micro.kn": "F d-1", "micro.kt": "F d-1", "micro.pressure": "F d-1", "micro.increments": "1", "load.strain": "1", "compare.width": "d",
               "compare.floor_points": "1", "continuum.rtol": "1", "continuum.resolution": "1",
-              "continuum.order": "1"}
+              "continuum.order": "1", "material.mu_c": "F d-1", "material.length": "d"}
 
 
 def _key_units(key: str) -> str:
