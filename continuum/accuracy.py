@@ -24,8 +24,8 @@ within the check's error (``benchmarks/fe_knob.py`` prints estimate / true error
 case of its matrix).  The returned solution is the level itself (order ``k``); the check only
 measures it.
 
-*The mesh: hp.*  An ``rtol`` solve of order 3 or more (unless the material's response fan is
-narrower than :data:`HP_FAN_WIDTH`) uses the ``"hp"`` mesh family of
+*The mesh: hp.*  An ``rtol`` level of order 5 or 6, and of order 3 unless the material's
+response fan is narrower than :data:`HP_FAN_WIDTH` (then P3 is graded), uses the ``"hp"`` mesh family of
 :mod:`continuum.resolution`: large elements away from the load, sizes proportional to the
 distance from the load and from every wall corner down to a tiny ``h_min`` (a geometric mesh),
 on which the error falls exponentially with the order.  Orders 1 and 2 use the per-order
@@ -34,11 +34,11 @@ on which the error falls exponentially with the order.  Orders 1 and 2 use the p
 *The error model* (:func:`predicted_error`: the one model of the solver's error, also used by
 ``slab.plan.choose_order``): on the hp family ``e(k, r) = HP_ERROR_AT_1[k] (w r)**-k``, with
 ``w`` the material's :func:`fan_factor` (1 unless its response fan is narrow); on the graded
-family ``ERROR_AT_1[k] r**-ORDER[k]``.  The constants are rounded up from the worst case of
+family ``ERROR_AT_1[k] r**-ORDER[k]`` (:data:`NARROW_GRADED_P3` for P3 on a narrow fan).  The constants are rounded up from the worst case of
 ``benchmarks/fe_knob.py``'s matrix, so that a level predicted to meet ``rtol`` usually does.
 
 *Levels.*  Without ``order`` the first level is the pair of an order of :func:`knob_orders`
-(:data:`KNOB_ORDERS`; P3 alone for a fan narrower than :data:`HP_FAN_WIDTH`) and a resolution predicted to meet ``rtol`` with the fewest unknowns solved (the level and
+(:data:`KNOB_ORDERS`) and a resolution predicted to meet ``rtol`` with the fewest unknowns solved (the level and
 its check, :func:`plan_level`).  While the estimate exceeds ``rtol`` the model is recalibrated
 by it (``e -> e * estimate / predicted``) and the next level is again the cheapest predicted to
 meet ``rtol``: a higher order on the same mesh (p-refinement: when it is the last check's
@@ -83,6 +83,13 @@ log = logging.getLogger(__name__)
 #: at resolution 1 relative to the peak, roughly, and its nominal order in the resolution
 ERROR_AT_1 = {1: 1e-2, 2: 1e-3, 3: 1e-4, 4: 2e-5}
 ORDER = {1: 1.0, 2: 2.0, 3: 3.0, 4: 3.0}
+#: the graded family's P3 for a fan narrower than HP_FAN_WIDTH (K1/K2 = 0.01): error at
+#: resolution 1 and order in the resolution, measured (L = 4h and 8h, P3 checked by P4) 9e-4 to
+#: 1.3e-3 at resolution 0.5, 3e-4 to 5e-4 at 1, 2e-4 to 3e-4 at 2: the fan, not the load,
+#: limits it, and the hp family's P5 and P6 take over below about 1e-3
+NARROW_GRADED_P3 = (8e-4, 0.7)
+#: and its coarsest level (below it the error grows much faster than the model: 2e-2 at 0.15)
+NARROW_GRADED_MIN_RESOLUTION = 0.4
 #: the hp family (orders 3 to 6): the error at resolution 1 relative to the peak, the worst over
 #: the wide-fan materials of benchmarks/fe_knob.py rounded up; it falls as ``(w r)**-order``
 HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 2e-4, 6: 2e-5}
@@ -90,16 +97,17 @@ HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 2e-4, 6: 2e-5}
 KNOB_ORDERS = (3, 5, 6)
 #: a Cosserat rtol solve (graded family) takes P4 below this rtol, P3 above (:func:`auto_order`)
 AUTO_ORDER_P4_BELOW = 3e-5
-#: the narrowest fan (``min |Im p|``) the hp family serves: measured, K1/K2 = 0.1 (0.35) is served
-#: with estimate / true error 0.67-1.18, K1/K2 = 0.01 (0.11) is not (P7 on the hp mesh does not
-#: resolve its fan much better than P6: estimate / true down to 0.31); narrower fans get the
-#: graded family at P3, checked by P4
+#: below this fan width (``min |Im p|``) P3 and P4 use the graded family (its fan band is made
+#: for them); orders 5 and 6 take the hp family for every material
 HP_FAN_WIDTH = 0.2
 #: the fan width (``min |Im p|``, :func:`continuum.resolution.characteristic_roots`) from which
 #: on the response fan no longer slows the hp family, and the power of the width ratio in
-#: :func:`fan_factor` (measured: K1/K2 = 0.01, width 0.11, needs about twice the resolution of
-#: K1/K2 = 0.1, width 0.35, for the same error)
-FAN_REFERENCE, FAN_POWER = 0.35, 0.6
+#: :func:`fan_factor`: the hp error at resolution r is that of a wide fan at ``w r``, measured
+#: (the estimate over the prediction, P3 to P6, L = 4h and 8h, resolutions 1 to 3) 0.2-1.0
+#: for K1/K2 = 0.1 (width 0.35) and 0.4-1.4 for K1/K2 = 0.01 (width 0.11) with these
+#: constants, where FAN_REFERENCE = 0.35 had K1/K2 = 0.1 at up to 6.7 (levels that missed
+#: their rtol and were repeated)
+FAN_REFERENCE, FAN_POWER = 0.6, 0.67
 #: the order of a solve given neither ``order`` nor ``rtol`` (at resolution 1: within 1e-3 of the peak
 #: for every material of benchmarks/fe_knob.py, where P2 is not for anisotropic lattices)
 DEFAULT_ORDER = 3
@@ -216,11 +224,12 @@ def family(slab, order: int) -> str:
 
 
 def knob_orders(slab) -> tuple:
-    """The orders an rtol solve without ``order`` chooses from: :data:`KNOB_ORDERS` on the hp
-    family, P3 alone (checked by P4) on the graded one (narrow fans)."""
+    """The orders an rtol solve without ``order`` chooses from: :data:`KNOB_ORDERS` (P3 on the
+    graded family for a fan narrower than :data:`HP_FAN_WIDTH`, checked by P4 there; P5 and
+    P6 on the hp family); a one-sided material keeps its default order."""
     if getattr(slab.material, "one_sided", False):
         return (one_sided.DEFAULT_ORDER,)
-    return KNOB_ORDERS if family(slab, 3) == "hp" else (3,)
+    return KNOB_ORDERS
 
 
 def fan_factor(slab) -> float:
@@ -233,18 +242,34 @@ def predicted_error(slab, order: int, resolution: float) -> float:
     ``order`` at ``resolution`` on its family's mesh (see the module docstring)."""
     if family(slab, order) == "hp":
         return HP_ERROR_AT_1[order] * (fan_factor(slab) * resolution) ** -float(order)
-    return ERROR_AT_1[order] * resolution ** -ORDER[order]
+    e1, p = _graded_model(slab, order)
+    return e1 * resolution ** -p
 
 
 def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
     """The resolution at which ``scale * predicted_error(slab, order, r)`` is ``error``."""
     if family(slab, order) == "hp":
         return (scale * HP_ERROR_AT_1[order] / error) ** (1.0 / order) / fan_factor(slab)
-    return (scale * ERROR_AT_1[order] / error) ** (1.0 / ORDER[order])
+    e1, p = _graded_model(slab, order)
+    return (scale * e1 / error) ** (1.0 / p)
+
+
+def _graded_model(slab, order: int) -> tuple:
+    """``(error at resolution 1, order in the resolution)`` of the graded family."""
+    if order == 3 and not _microrotation(slab) and fan_width(slab) < HP_FAN_WIDTH:
+        return NARROW_GRADED_P3
+    return ERROR_AT_1[order], ORDER[order]
 
 
 def min_resolution(slab, order: int) -> float:
-    return HP_MIN_RESOLUTION if family(slab, order) == "hp" else MIN_RESOLUTION[order]
+    """The coarsest level of ``order``: on the hp family :data:`HP_MIN_RESOLUTION` for a wide
+    fan, divided by :func:`fan_factor` for a narrow one (the fan must be resolved as well as a
+    wide fan's: below, P6 and P7 share much of their error and the estimate falls short)."""
+    if family(slab, order) == "hp":
+        return HP_MIN_RESOLUTION / fan_factor(slab)
+    if _graded_model(slab, order) is NARROW_GRADED_P3:
+        return NARROW_GRADED_MIN_RESOLUTION
+    return MIN_RESOLUTION[order]
 
 
 def _spec(slab, order, resolution, grading=None):

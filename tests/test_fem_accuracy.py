@@ -112,10 +112,41 @@ def test_the_order_for_rtol_and_without():
         assert (sol.info["levels"][0]["order"], sol.info["levels"][0]["resolution"]) == (k, pytest.approx(r))
     # a loose tolerance takes a low order, a tight one a high order
     assert plan_level(slab, 1e-2, KNOB_ORDERS)[0] == 3 and plan_level(slab, 1e-5, KNOB_ORDERS)[0] == 6
-    # a narrow fan (K1/K2 = 0.01) is refined on the graded mesh at P3: P6 on the hp mesh did not resolve it
+    # a narrow fan (K1/K2 = 0.01) chooses from the same orders: P3 on the graded mesh, P5, P6 on the hp one
     with pytest.warns(UserWarning, match="close to singular"):
         narrow = Slab(4.0, 1.0, Material.lattice(0.01, 1.0))
-    assert knob_orders(narrow) == (3,)
+    assert knob_orders(narrow) == KNOB_ORDERS
+    assert accuracy.family(narrow, 3) == "graded" and accuracy.family(narrow, 6) == "hp"
+
+
+def _narrow(width):
+    with pytest.warns(UserWarning, match="close to singular"):
+        return Slab(width, 1.0, Material.lattice(0.01, 1.0))
+
+
+def _work(sol):
+    """Unknowns solved: every level and its check."""
+    return sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
+
+
+def test_a_narrow_fan_meets_a_tight_rtol_on_the_hp_mesh():
+    # K1/K2 = 0.01 at rtol = 1e-4: the graded P3 path converged at order 0.7 and stopped at the
+    # work budget (est 2.9e-4 after 138 000 unknowns at L = 8h); P6 on the hp mesh meets it at once
+    slab = _narrow(3.0)
+    sol = solve(slab, FORCE, rtol=1e-4)
+    true = dense_error(sol, lambda x: series.floor_stress(slab, FORCE, x))
+    assert sol.info["rtol_met"] and true <= 1e-4 and 0.5 <= sol.error_estimate / true <= 2.0
+    assert [(lv["order"], lv["mesh_family"]) for lv in sol.info["levels"]] == [(6, "hp")]
+
+
+def test_loose_tolerances_take_one_level_on_narrow_and_anisotropic_fans():
+    # the error model's fan factor: K1/K2 = 0.1 at rtol = 1e-2 took two P3 levels (its error at the
+    # first was 2.3 times the prediction) and cost more time than rtol = 1e-3 (one P5 level); a
+    # narrow fan's 1e-2 took two graded P3 levels from resolution 0.15 (error 10 times the model)
+    for slab in (Slab(4.0, 1.0, Material.lattice(0.1, 1.0), floor=Floor.frictionless()), _narrow(3.0)):
+        sols = {rtol: solve(slab, FORCE, rtol=rtol) for rtol in (1e-2, 1e-3)}
+        assert all(len(s.info["levels"]) == 1 and s.info["rtol_met"] for s in sols.values())
+        assert _work(sols[1e-2]) < _work(sols[1e-3])
 
 
 def test_p_refinement_onto_the_check_is_planned_and_reuses_it(monkeypatch):
