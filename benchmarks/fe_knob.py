@@ -174,34 +174,42 @@ def ngsolve_side_by_side():
         print("\n(NGSolve not installed: pip install -e '.[bench]' for the side-by-side with it)")
         return
     print("\n== rtol = 1e-5 side by side with NGSolve order 6, graded towards the load (same slab) ==")
-    print(f"{'case':34s} {'solver':34s} {'dofs':>8s} {'time s':>7s} {'true err':>9s} {'estimate':>9s}")
+    print("(time s: wall clock; cpu s: CPU time of the process, the fairer measure on this shared machine)")
+    print(f"{'case':34s} {'solver':34s} {'dofs':>8s} {'time s':>7s} {'cpu s':>6s} {'true err':>9s} {'estimate':>9s}")
     force = PointForce(1.0, 90.0)
     for name, slab in (("iso nu=0.3, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.3"])),
                        ("K1/K2=1, rigid, roller, L=8", Slab(8.0, 1.0, MATERIALS["K1/K2=1"]))):
         x = dense_floor_x(slab, uniform=4001)
         ref = series.floor_stress(slab, force, x)
         peak = np.max(np.abs(ref))
-        times = {}
-        for rep in range(2):  # twice, interleaved: the machine's load drifts
+        times, cpus = {}, {}
+        for rep in range(3):  # interleaved (the machine's load drifts); the first is a warm-up
             meshes.clear_cache()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             sol = solve(slab, force, rtol=1e-5)
-            dt = time.perf_counter() - t0
-            times.setdefault("slab", []).append(dt)
+            dt, dc = time.perf_counter() - t0, time.process_time() - c0
+            if rep:
+                times.setdefault("slab", []).append(dt)
+                cpus.setdefault("slab", []).append(dc)
             xs = dense_floor_x(slab, sol, order=7, uniform=4001)
             rs = series.floor_stress(slab, force, xs)
             err = np.max(np.abs(sol.floor_stress(xs) - rs)) / np.max(np.abs(rs))
             lv = "+".join(f"P{v['order']}/P{v['estimator']['order']}" for v in sol.info["levels"])
             print(f"{name:34s} {'slab rtol=1e-5 (' + lv + ')':34s} {sol.info['n_dofs']:8d} "
-                  f"{dt:7.2f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
+                  f"{dt:7.2f} {dc:6.3f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
             for maxh, levels in ((0.3, 6), (0.25, 8)):
+                c0 = time.process_time()
                 fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels)
-                times.setdefault(maxh, []).append(t)
+                dc = time.process_time() - c0  # meshing, assembly and the solve (and the probe set-up)
+                if rep:
+                    times.setdefault(maxh, []).append(t)
+                    cpus.setdefault(maxh, []).append(dc)
                 err = np.max(np.abs(fn(x) - ref)) / peak
-                print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {err:9.2e} "
-                      f"{'-':>9s}", flush=True)
-        print(f"{'':34s} time ratio slab / NGSolve maxh=0.25 (best of 2 each): "
-              f"{min(times['slab']) / min(times[0.25]):.2f}", flush=True)
+                print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {dc:6.3f} "
+                      f"{err:9.2e} {'-':>9s}", flush=True)
+        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last 2 each: wall time "
+              f"{min(times['slab']) / min(times[0.25]):.2f}, CPU time {min(cpus['slab']) / min(cpus[0.25]):.2f} "
+              f"(load average {os.getloadavg()[0]:.1f})", flush=True)
 
 
 ORDER_CASES = (("iso nu=0.3, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.3"])),
@@ -252,7 +260,7 @@ def main(argv=None):
             ngsolve_side_by_side()
         if not args.no_orders:
             orders_table()
-        refs = {}
+        refs, refs_err = {}, {}
         if not args.no_default:
             print("\n== the default solve: solve(slab, force) ==")
             print(f"{'case':44s} {'order':>5s} {'dofs':>8s} {'time s':>7s} {'true err':>9s}  reference")
@@ -262,41 +270,59 @@ def main(argv=None):
                 t0 = time.perf_counter()
                 sol = solve(slab, FORCE)
                 dt = time.perf_counter() - t0
+                refs_err[name] = true_error(sol, ref)
                 print(f"{name:44s} {sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f} "
-                      f"{true_error(sol, ref):9.2e}  {ref.name}", flush=True)
+                      f"{refs_err[name]:9.2e}  {ref.name}", flush=True)
         print("\n== the knob: solve(slab, force, rtol=rtol) ==")
+        print("(work: unknowns solved, every level and its check; cpu s: CPU time of the process)")
         print(f"{'case':44s} {'rtol':>7s} {'estimate':>9s} {'true err':>9s} {'est/true':>8s} {'met':>4s} "
-              f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'time s':>7s}")
-        ratios, worst, tol_rows = [], [], {}
+              f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'work':>8s} {'time s':>7s} {'cpu s':>6s}")
+        ratios, worst, tol_rows, unmet = [], [], {}, []
         for name, slab in cases:
             ref = refs.get(name) or Reference(slab, args.ref_resolution)
             for rtol in rtols:
                 meshes.clear_cache()
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 sol = solve(slab, FORCE, rtol=rtol)
-                dt = time.perf_counter() - t0
+                dt, dc = time.perf_counter() - t0, time.process_time() - c0
                 true = true_error(sol, ref)
                 ratio = sol.error_estimate / true
+                work = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
                 if true > 5 * ref.accuracy:  # the reference resolves this error: the ratio means something
                     ratios.append(ratio)
                     worst.append(true / rtol if sol.info["rtol_met"] else np.nan)
+                if not sol.info["rtol_met"]:
+                    unmet.append(f"{name} at {rtol:g}")
                 print(f"{name:44s} {rtol:7.0e} {sol.error_estimate:9.2e} {true:9.2e} {ratio:8.2f} "
                       f"{'yes' if sol.info['rtol_met'] else 'NO':>4s} {len(sol.info['levels']):6d} "
-                      f"{sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f}", flush=True)
-                tol_rows.setdefault(name, []).append((rtol, dt))
+                      f"{sol.info['order']:5d} {sol.info['n_dofs']:8d} {work:8d} {dt:7.2f} {dc:6.2f}", flush=True)
+                tol_rows.setdefault(name, {})[rtol] = (dt, dc, work)
         r = np.array(ratios)
         if len(r) == 0:
             return
-        print(f"\nestimate / true error over {len(r)} solves (reference at least 5x finer than the error): "
-              f"min {r.min():.2f}, median {np.median(r):.2f}, max {r.max():.2f}; within [0.5, 2]: "
-              f"{np.mean((r >= 0.5) & (r <= 2.0)) * 100:.0f} %")
+        print("\n== the promises ==")
+        print(f"estimate within a factor 2 of the true dense-floor error: {np.sum((r >= 0.5) & (r <= 2.0))} of "
+              f"{len(r)} solves (reference at least 5x finer than the error); est/true min {r.min():.2f}, "
+              f"median {np.median(r):.2f}, max {r.max():.2f}")
+        print(f"rtol met (estimate <= rtol): {sum(len(v) for v in tol_rows.values()) - len(unmet)} of "
+              f"{sum(len(v) for v in tol_rows.values())} solves" + (f"; not met: {', '.join(unmet)}" if unmet else ""))
         w = np.array(worst)
         w = w[np.isfinite(w)]
         if len(w):
-            print(f"true error / rtol where rtol was met: max {w.max():.2f}")
-        loose = [rows for rows in tol_rows.values() if len(rows) > 1]
-        cheaper = sum(all(a[1] < b[1] for a, b in zip(rows[:-1], rows[1:])) for rows in loose)
-        print(f"cases whose time grows strictly with each tighter rtol: {cheaper} of {len(loose)}")
+            print(f"true error / rtol where rtol was met: max {w.max():.2f} ({np.sum(w > 1)} solves above 1)")
+        pairs = [(n, v[1e-2], v[1e-3]) for n, v in tol_rows.items() if 1e-2 in v and 1e-3 in v]
+        if pairs:
+            for i, what in ((0, "wall time"), (1, "CPU time"), (2, "unknowns solved")):
+                slower = [n for n, a, b in pairs if not a[i] < b[i]]
+                print(f"rtol 1e-2 cheaper than 1e-3 in {what}: {len(pairs) - len(slower)} of {len(pairs)} cases"
+                      + (f" (not: {'; '.join(slower)})" if slower else ""))
+        loose = [sorted(v.items(), reverse=True) for v in tol_rows.values() if len(v) > 1]
+        cheaper = sum(all(a[1][1] < b[1][1] for a, b in zip(rows[:-1], rows[1:])) for rows in loose)
+        print(f"cases whose CPU time grows strictly with each tighter rtol: {cheaper} of {len(loose)}")
+        if refs:
+            print(f"the default solve: max true error {max(refs_err.values()):.2e} of the peak over {len(refs_err)} "
+                  f"cases (the promise: <= 1e-3)")
+        print(f"load average at the end: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

@@ -99,10 +99,15 @@ class Condensed:
     The interior dofs of an element (scalar local dofs from ``3 k`` on, :math:`(k-1)(k-2)/2`
     of them) couple to no other element, so ``K_ii`` is block diagonal and they are
     eliminated element by element before the global system is formed:
-    ``K_c = K_bb - K_bi K_ii^-1 K_ib`` and ``f_c = f_b - K_bi K_ii^-1 f_i`` per element (batched
-    dense solves), and recovered after it, ``u_i = K_ii^-1 (f_i - K_ib u_b)``.  The condensed
-    system has the solution of the full one at the vertex and edge dofs exactly (round-off);
-    for P6 it has 16 of every 36 unknowns.
+    ``K_c = K_bb - K_bi K_ii^-1 K_ib`` and ``f_c = f_b - K_bi K_ii^-1 f_i`` per element, and
+    recovered after it, ``u_i = K_ii^-1 (f_i - K_ib u_b)``.  The condensed system has the
+    solution of the full one at the vertex and edge dofs exactly (round-off); for P6 it has 16
+    of every 36 unknowns.
+
+    ``K_ii`` (symmetric positive definite) is factorised by a batched Cholesky, and the
+    triangular solves run over the interior rows, each for all elements at once: numpy's
+    batched ``solve`` with many right-hand sides costs ten times as much (one LAPACK call per
+    element).
 
     Parameters
     ----------
@@ -116,14 +121,25 @@ class Condensed:
     def __init__(self, Ke, gdofs, fe, n_boundary_scalar):
         b = 2 * n_boundary_scalar
         self.b, self.gdofs = b, gdofs
-        Kbb, Kbi, Kii = Ke[:, :b, :b], Ke[:, :b, b:], Ke[:, b:, b:]
-        self.Kii, self.Kib = Kii, np.ascontiguousarray(Ke[:, b:, :b])
+        Kbb, Kii = Ke[:, :b, :b], Ke[:, b:, b:]
+        Kib = Ke[:, b:, :b]
         fe = np.zeros(gdofs.shape) if fe is None else fe
-        self.fi = fe[:, b:]
-        X = np.linalg.solve(Kii, np.concatenate([self.Kib, self.fi[:, :, None]], axis=2))
-        self.Kc = Kbb - Kbi @ X[:, :, :b]
-        self.fc = fe[:, :b] - (Kbi @ X[:, :, b:])[:, :, 0]
-        self.interior = np.unique(gdofs[:, b:])
+        rhs = np.concatenate([Kib, fe[:, b:, None]], axis=2)
+        try:
+            L = np.linalg.cholesky(Kii)
+            Y = _forward(L, rhs)  # L^-1 [K_ib | f_i]
+            X = _backward(L, Y)  # K_ii^-1 [K_ib | f_i]
+        except np.linalg.LinAlgError:  # pragma: no cover - K_ii of an elastic element is definite
+            X = np.linalg.solve(Kii, rhs)
+        # K_bi K_ii^-1 [K_ib | f_i] = K_ib^T X (K symmetric)
+        KbiX = np.matmul(np.ascontiguousarray(Kib.transpose(0, 2, 1)), X)
+        self.Kc = Kbb - KbiX[:, :, :b]
+        self.fc = fe[:, :b] - KbiX[:, :, b]
+        # the interior dofs from the boundary ones: u_i = X_f - X_K u_b
+        self.XK, self.Xf = np.ascontiguousarray(X[:, :, :b]), np.ascontiguousarray(X[:, :, b])
+        interior = np.zeros(int(gdofs.max()) + 1 if gdofs.size else 0, dtype=bool)
+        interior[gdofs[:, b:]] = True
+        self.interior = np.flatnonzero(interior)
 
     def matrix(self, n) -> sp.csr_matrix:
         return scatter(self.Kc, self.gdofs[:, :self.b], n)
@@ -134,8 +150,33 @@ class Condensed:
     def recover(self, x, load=True) -> None:
         """Fill the interior dofs of ``x`` (n,) in place from its boundary dofs (``load``:
         with the element loads; False for a field of no load, such as a rigid-body mode)."""
-        rhs = (self.fi if load else 0.0) - (self.Kib @ x[self.gdofs[:, :self.b]][:, :, None])[:, :, 0]
-        x[self.gdofs[:, self.b:]] = np.linalg.solve(self.Kii, rhs[:, :, None])[:, :, 0]
+        ui = -np.matmul(self.XK, x[self.gdofs[:, :self.b]][:, :, None])[:, :, 0]
+        if load:
+            ui += self.Xf
+        x[self.gdofs[:, self.b:]] = ui
+
+
+def _forward(L, B):
+    """``L^-1 B`` for lower-triangular ``L`` (n_e, m, m) and ``B`` (n_e, m, r), row by row
+    (each row for all elements at once)."""
+    Y = np.empty_like(B)
+    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)
+    Y[:, 0, :] = B[:, 0, :] * d[:, 0, None]
+    for j in range(1, L.shape[-1]):
+        Y[:, j, :] = (B[:, j, :] - np.matmul(L[:, j:j + 1, :j], Y[:, :j, :])[:, 0, :]) * d[:, j, None]
+    return Y
+
+
+def _backward(L, B):
+    """``L^-T B`` for lower-triangular ``L`` (n_e, m, m) and ``B`` (n_e, m, r), row by row."""
+    m = L.shape[-1]
+    U = np.ascontiguousarray(L.transpose(0, 2, 1))  # upper triangular
+    X = np.empty_like(B)
+    d = 1.0 / np.diagonal(L, axis1=1, axis2=2)
+    X[:, m - 1, :] = B[:, m - 1, :] * d[:, m - 1, None]
+    for j in range(m - 2, -1, -1):
+        X[:, j, :] = (B[:, j, :] - np.matmul(U[:, j:j + 1, j + 1:], X[:, j + 1:, :])[:, 0, :]) * d[:, j, None]
+    return X
 
 
 def coupling_matrices(skmesh, elem_u, element_dofs_u, elem_p, element_dofs_p, m, n_u, n_p, elements=None):

@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import (Basis, BilinearForm, ElementTriMini, ElementTriP1, ElementTriP2, ElementTriP3, ElementTriP4,
                    ElementVector, FacetBasis, LinearForm, MeshTri, asm)
+from skfem.assembly.basis import CellBasis
 from skfem.element.element_h1 import ElementH1
 
 from core import linsolve
@@ -90,6 +91,27 @@ def wants_mixed(C: np.ndarray) -> bool:
     # semi-definite for the u-p system to be stable; where it does not, the displacement
     # formulation is used
     return bool(np.linalg.eigvalsh(split(C, True).C_r)[0] >= -1e-12 * w[1])
+
+
+class DofBasis(CellBasis):
+    """A scikit-fem ``CellBasis`` on every element whose basis-function values at the quadrature
+    points (``basis``) are tabulated only when something asks for them.
+
+    The assembly (:mod:`continuum.assembly`) works from reference integrals and needs only the
+    dof layout (``element_dofs``, ``nodal_dofs``, ``N``, ``doflocs``...); tabulating every
+    basis function of a vector P7 on every element was a tenth of a solve's time.  Everything
+    else (``probes``, ``interpolate``, forms) behaves as in ``CellBasis``."""
+
+    def __init__(self, mesh, elem, intorder=None, quadrature=None):
+        super(CellBasis, self).__init__(mesh, elem, None, intorder, quadrature, mesh.refdom, None, False)
+        self.tind, self.nelems = None, mesh.nelements
+        self.dx = np.abs(self.mapping.detDF(self.X)) * np.broadcast_to(self.W, (self.nelems, self.W.shape[-1]))
+
+    def __getattr__(self, name):
+        if name == "basis":  # only reached while it is not yet tabulated
+            self.basis = [self.elem.gbasis(self.mapping, self.X, j, tind=self.tind) for j in range(self.Nbfun)]
+            return self.basis
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
 def _strain(u):
@@ -273,8 +295,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     e_u = ElementVector(e_s)
     # the matrices are assembled from reference integrals (continuum.assembly, exact on affine
     # triangles): the bases need no quadrature of their own, one point keeps them cheap
-    basis_u = Basis(skmesh, e_u, intorder=1)
-    basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
+    basis_u = DofBasis(skmesh, e_u, intorder=1)
+    basis_s = DofBasis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
     dofs_s = basis_s.element_dofs
 
@@ -324,7 +346,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     for reg in regions[1:]:
         K_soft = _region_system(reg, n_u, n)
     if floor.kind == "winkler":
-        W = winkler_matrix(floor, skmesh, e_u, floor_facets)
+        W = winkler_matrix(floor, skmesh, e_u, floor_facets, basis_s.element_dofs)
         K_soft = W if n == n_u else sp.block_diag([W, sp.csr_matrix((n - n_u, n - n_u))], format="csr")
     K = K_slab if K_soft is None else (K_slab + K_soft).tocsr()
     if K_soft is None:
@@ -342,7 +364,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
         interior = np.zeros(0, dtype=np.int64)
     F = F_slab
     fixed, pinned = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
-    free = np.setdiff1d(np.arange(n), np.union1d(fixed, interior))
+    keep = np.ones(n, dtype=bool)
+    keep[fixed] = False
+    keep[interior] = False
+    free = np.flatnonzero(keep)
     slab_dofs = _region_dofs(basis_u, regions[0], skmesh)
     N = deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions)
     t1 = time.perf_counter()
@@ -517,12 +542,13 @@ def _vector_of_h1(e_u) -> bool:
     return isinstance(e_u, ElementVector) and e_u.dim == 2 and isinstance(e_u.elem, ElementH1)
 
 
-def winkler_matrix(floor, skmesh, e_u, floor_facets) -> sp.csr_matrix:
-    """``int (kn u_z v_z + kt u_x v_x) ds`` over the floor facets (the Winkler springs)."""
+def winkler_matrix(floor, skmesh, e_u, floor_facets, element_dofs=None) -> sp.csr_matrix:
+    """``int (kn u_z v_z + kt u_x v_x) ds`` over the floor facets (the Winkler springs);
+    ``element_dofs``: those of the scalar element of ``e_u`` (default: from a new basis)."""
     kn, kt = floor.kn, floor.kt
     if _vector_of_h1(e_u):
         # the scalar trace mass, on both components (vector dof 2 s + c: a Kronecker product)
-        dofs = Basis(skmesh, e_u.elem, intorder=1).element_dofs
+        dofs = DofBasis(skmesh, e_u.elem, intorder=1).element_dofs if element_dofs is None else element_dofs
         M = assembly.EdgeTrace(skmesh, e_u.elem, dofs, floor_facets).mass(int(dofs.max()) + 1)
         return sp.kron(M, sp.diags([kt, kn]), format="csr")
     fb = FacetBasis(skmesh, e_u, facets=floor_facets)
@@ -547,7 +573,7 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity
     if not gravity:
         return F
     if slab.gravity > 0 and _vector_of_h1(e_u):
-        bs = Basis(skmesh, e_u.elem, intorder=1)
+        bs = DofBasis(skmesh, e_u.elem, intorder=1)
         F[1:2 * bs.N:2] -= slab.gravity * assembly.load_vector(skmesh, e_u.elem, bs.element_dofs, bs.N,
                                                                elements=slab_elements)
     elif slab.gravity > 0:
