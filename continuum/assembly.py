@@ -111,15 +111,24 @@ class Condensed:
 
     Parameters
     ----------
-    Ke : (n_e, 2 nb, 2 nb) element matrices (local order ``2 i + c``)
-    gdofs : (n_e, 2 nb) their global dofs
-    fe : (n_e, 2 nb) element load vectors (or None: none)
-    n_boundary_scalar : int
-        Scalar local dofs on the element boundary (vertices and edges: ``3 k``).
+    With the mixed formulation the element's pressure dofs (continuous, shared with the
+    neighbours) are kept with the boundary ones: the element matrix is then the whole u-p
+    block ``[[K, B^T], [B, -M/kappa]]`` in the local order (boundary displacements, pressures,
+    interior displacements), and the condensed one is the same for the first two.
+
+    Parameters
+    ----------
+    Ke : (n_e, m, m) element matrices, the ``n_boundary`` kept local dofs first, then the interior
+        displacement dofs (local order ``2 i + c`` for these)
+    gdofs : (n_e, m) their global dofs
+    fe : (n_e, m) element load vectors (or None: none)
+    n_boundary : int
+        Local dofs kept: the displacement dofs on the element boundary (vertices and edges:
+        ``2 * 3 k``) and, mixed, the element's pressure dofs.
     """
 
-    def __init__(self, Ke, gdofs, fe, n_boundary_scalar):
-        b = 2 * n_boundary_scalar
+    def __init__(self, Ke, gdofs, fe, n_boundary):
+        b = int(n_boundary)
         self.b, self.gdofs = b, gdofs
         Kbb, Kii = Ke[:, :b, :b], Ke[:, b:, b:]
         Kib = Ke[:, b:, :b]
@@ -179,22 +188,29 @@ def _backward(L, B):
     return X
 
 
-def coupling_matrices(skmesh, elem_u, element_dofs_u, elem_p, element_dofs_p, m, n_u, n_p, elements=None):
-    """The mixed formulation's ``B`` (n_p, n_u): ``int q (m_x d_x u_x + m_z d_z u_z)`` and the
-    pressure mass ``M`` (n_p, n_p): ``int p q``, over ``elements`` (default all)."""
+def coupling_elements(skmesh, elem_u, elem_p, m, elements=None):
+    """The mixed formulation's element matrices over ``elements`` (default all): ``Be``
+    (n_e, np, 2 nb), ``int q (m_x d_x u_x + m_z d_z u_z)`` in the displacement's local order
+    ``2 i + c``, and the pressure mass ``Me`` (n_e, np, np), ``int p q``."""
     ref = reference_integrals(elem_u, elem_p)
     R, Mp = ref["R"], ref["Mp"]
     npb, nb = R.shape[1], R.shape[2]
     G, J = affine(skmesh, elements)
+    # Be[e, l, i, c] = |det| m_c sum_p G[e, c, p] R[p, l, i]
+    Gm = G * (np.asarray(m, dtype=np.float64)[None, :, None] * J[:, None, None])
+    Be = (Gm.reshape(-1, 2) @ R.reshape(2, npb * nb)).reshape(len(J), 2, npb, nb).transpose(0, 2, 3, 1)
+    return np.ascontiguousarray(Be).reshape(len(J), npb, 2 * nb), J[:, None, None] * Mp[None]
+
+
+def coupling_matrices(skmesh, elem_u, element_dofs_u, elem_p, element_dofs_p, m, n_u, n_p, elements=None):
+    """The mixed formulation's ``B`` (n_p, n_u): ``int q (m_x d_x u_x + m_z d_z u_z)`` and the
+    pressure mass ``M`` (n_p, n_p): ``int p q``, over ``elements`` (default all)."""
+    Be, Me = coupling_elements(skmesh, elem_u, elem_p, m, elements)
     du = element_dofs_u if elements is None else element_dofs_u[:, elements]
     dp = element_dofs_p if elements is None else element_dofs_p[:, elements]
-    # Be[e, l, c, i] = |det| m_c sum_p G[e, c, p] R[p, l, i]
-    Gm = G * (np.asarray(m, dtype=np.float64)[None, :, None] * J[:, None, None])
-    Be = (Gm.reshape(-1, 2) @ R.reshape(2, npb * nb)).reshape(len(J), 2, npb, nb).transpose(0, 2, 1, 3)
-    rows = np.broadcast_to(dp.T.astype(np.int64)[:, :, None, None], Be.shape)
-    cols = np.broadcast_to(2 * du.T.astype(np.int64)[:, None, None, :] + np.arange(2)[None, None, :, None], Be.shape)
+    rows = np.broadcast_to(dp.T.astype(np.int64)[:, :, None], Be.shape)
+    cols = np.broadcast_to(vector_dofs(du)[:, None, :], Be.shape)
     B = sp.csr_matrix((Be.ravel(), (rows.ravel(), cols.ravel())), shape=(n_p, n_u))
-    Me = J[:, None, None] * Mp[None]
     r = np.broadcast_to(dp.T.astype(np.int64)[:, :, None], Me.shape)
     c = np.broadcast_to(dp.T.astype(np.int64)[:, None, :], Me.shape)
     M = sp.csr_matrix((Me.ravel(), (r.ravel(), c.ravel())), shape=(n_p, n_p))
@@ -274,5 +290,5 @@ class EdgeTrace:
         return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(len(x), n_s))
 
 
-__all__ = ["Condensed", "EdgeTrace", "affine", "coupling_matrices", "elastic_elements", "elastic_matrix",
+__all__ = ["Condensed", "EdgeTrace", "affine", "coupling_elements", "coupling_matrices", "elastic_elements", "elastic_matrix",
            "load_vector", "scatter", "tabulate", "vector_dofs"]

@@ -158,7 +158,7 @@ class Region:
     A: sp.csr_matrix | None = None
     B: sp.csr_matrix | None = None  # (n_p kept, n_u)
     M: sp.csr_matrix | None = None  # pressure mass / kappa
-    condensed: object = None  # continuum.assembly.Condensed of a condensed displacement region
+    condensed: object = None  # continuum.assembly.Condensed of a condensed region
 
 
 @dataclass
@@ -269,10 +269,9 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
         See :mod:`core.linsolve` (``use="fe"``).
     condense : bool, optional
-        Condense the element-interior dofs out before the global solve
+        Condense the element-interior displacement dofs out before the global solve
         (:class:`continuum.assembly.Condensed`; the same solution to round-off, a smaller
-        system).  Default: for the displacement formulation from order 3 on (the mixed
-        formulation is not condensed).
+        system).  Default: from order 3 on (both formulations).
 
     Returns
     -------
@@ -302,38 +301,66 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
 
     regions = []
     offset = n_u
-    # the element-interior dofs of a displacement formulation are condensed out element by
-    # element (continuum.assembly.Condensed): the global system keeps the vertex and edge dofs
-    condense = (not mixed and order >= 3) if condense is None else bool(condense and not mixed and order >= 3)
+    # the element-interior displacement dofs are condensed out element by element
+    # (continuum.assembly.Condensed): the global system keeps the vertex and edge dofs and, with
+    # the mixed formulation, the pressures (continuous: shared between elements)
+    # (mixed: only where the remainder C_r is definite, so that each interior block is)
+    condensable = order >= 3 and all(not mx or _definite(split(m.matrix, True).C_r)
+                                     for (_, m), mx in zip(materials, mixed_any))
+    condense = condensable if condense is None else bool(condense and condensable)
+    b_u = 2 * 3 * order  # local displacement dofs on an element's boundary
     for k, ((name, mat), mx) in enumerate(zip(materials, mixed_any)):
         elements = np.flatnonzero(mesh.region == k)
         reg = Region(name, elements, split(mat.matrix, mx))
         sub = None if len(materials) == 1 else elements
-        if condense:
-            Ke = assembly.elastic_elements(skmesh, e_s, reg.split.C_r, elements=sub)
-            gd = assembly.vector_dofs(dofs_s, sub)
-            fe = None
-            if k == 0 and slab.gravity > 0:  # the slab's weight (a substrate is weightless)
-                _, J = assembly.affine(skmesh, sub)
-                fe = np.zeros(gd.shape)
-                fe[:, 1::2] = -slab.gravity * J[:, None] * reference_integrals(e_s)["m"][None, :]
-            reg.condensed = assembly.Condensed(Ke, gd, fe, 3 * order)
-            reg.A = reg.condensed.matrix(n_u)
-        else:
-            reg.A = assembly.elastic_matrix(skmesh, e_s, dofs_s, reg.split.C_r, n_u, elements=sub)
         if reg.split.mixed:
             e_p = pressure_element(order)
             bp = Basis(skmesh, e_p, elements=elements, quadrature=basis_u.quadrature)
-            B, M = assembly.coupling_matrices(skmesh, e_s, dofs_s, e_p, bp.dofs.element_dofs, reg.split.m, n_u,
-                                              bp.N, elements=elements)
-            keep = np.flatnonzero(M.diagonal() > 0)
+            dp = bp.dofs.element_dofs[:, elements]
+            touched = np.zeros(bp.N, dtype=bool)
+            touched[dp] = True
+            keep = np.flatnonzero(touched)  # the pressure dofs of the region's elements
             reg.basis_p, reg.p_dofs = bp, keep
-            reg.B = B[keep]
-            reg.M = M[keep][:, keep] / reg.split.kappa
             reg.p_slice = slice(offset, offset + len(keep))
             offset += len(keep)
+            pglob = np.full(bp.N, -1, dtype=np.int64)
+            pglob[keep] = np.arange(reg.p_slice.start, reg.p_slice.stop)
+        if condense:
+            Ke = assembly.elastic_elements(skmesh, e_s, reg.split.C_r, elements=sub)
+            gd = assembly.vector_dofs(dofs_s, sub)
+            fe = np.zeros(gd.shape)
+            if k == 0 and slab.gravity > 0:  # the slab's weight (a substrate is weightless)
+                _, J = assembly.affine(skmesh, sub)
+                fe[:, 1::2] = -slab.gravity * J[:, None] * reference_integrals(e_s)["m"][None, :]
+            nb_kept = b_u
+            if reg.split.mixed:
+                # the whole u-p element block, local order (boundary u, pressures, interior u)
+                Be, Me = assembly.coupling_elements(skmesh, e_s, e_p, reg.split.m, elements=elements)
+                npe, m = Be.shape[1], Ke.shape[1] + Be.shape[1]
+                pos_u = np.concatenate([np.arange(b_u), np.arange(b_u + npe, m)])
+                pos_p = np.arange(b_u, b_u + npe)
+                full = np.zeros((len(elements), m, m))
+                full[:, pos_u[:, None], pos_u[None, :]] = Ke
+                full[:, pos_p[:, None], pos_u[None, :]] = Be
+                full[:, pos_u[:, None], pos_p[None, :]] = Be.transpose(0, 2, 1)
+                full[:, pos_p[:, None], pos_p[None, :]] = -Me / reg.split.kappa
+                Ke = full
+                gd = np.concatenate([gd[:, :b_u], pglob[dp.T], gd[:, b_u:]], axis=1)
+                fe = np.concatenate([fe[:, :b_u], np.zeros((len(elements), npe)), fe[:, b_u:]], axis=1)
+                nb_kept = b_u + npe
+            reg.condensed = assembly.Condensed(Ke, gd, fe, nb_kept)
+        else:
+            reg.A = assembly.elastic_matrix(skmesh, e_s, dofs_s, reg.split.C_r, n_u, elements=sub)
+            if reg.split.mixed:
+                B, M = assembly.coupling_matrices(skmesh, e_s, dofs_s, e_p, bp.dofs.element_dofs, reg.split.m, n_u,
+                                                  bp.N, elements=elements)
+                reg.B = B[keep]
+                reg.M = M[keep][:, keep] / reg.split.kappa
         regions.append(reg)
     n = offset
+    for reg in regions:
+        if reg.condensed is not None:  # the whole region's system, its pressures included
+            reg.A = reg.condensed.matrix(n)
 
     # the floor
     floor_facets = facets_of(skmesh, mesh.boundaries["floor"])
@@ -407,9 +434,15 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
                     y=y if N.shape[1] else None, check=check)
 
 
+def _definite(C) -> bool:
+    w = np.linalg.eigvalsh(C)
+    return bool(w[0] > 1e-9 * w[-1])
+
+
 def _region_system(reg, n_u, n) -> sp.csr_matrix:
-    """One region's blocks ``[[A, B^T], [B, -M]]`` placed in the full ``n x n`` system."""
-    if not reg.split.mixed and n == n_u:
+    """One region's blocks ``[[A, B^T], [B, -M]]`` placed in the full ``n x n`` system (a
+    condensed region's ``A`` is that already)."""
+    if reg.condensed is not None or (not reg.split.mixed and n == n_u):
         return reg.A
     A = sp.coo_matrix(reg.A)
     rows, cols, data = [A.row], [A.col], [A.data]

@@ -120,25 +120,31 @@ def test_the_error_falls_exponentially_in_the_order_on_the_hp_mesh():
     assert err[5] < err[3] / 10 and err[6] < err[5] / 3 and err[6] < 1e-4
 
 
-@pytest.mark.parametrize("floor, walls", [("winkler", "free"), ("substrate", "clamped"), ("rigid", "roller")])
-def test_condensing_the_interior_dofs_changes_nothing(floor, walls):
-    # the condensed system (vertex and edge dofs) against the full one, with gravity, a soft
-    # floor's deflated rigid modes (free walls), a substrate region, clamped walls
+@pytest.mark.parametrize("floor, walls, mixed", [("winkler", "free", False), ("substrate", "clamped", False),
+                                                  ("rigid", "roller", False), ("winkler", "free", True),
+                                                  ("substrate", "clamped", True), ("rigid", "roller", True)])
+def test_condensing_the_interior_dofs_changes_nothing(floor, walls, mixed):
+    # the condensed system (vertex and edge dofs; mixed: and the pressures) against the full one,
+    # with gravity, a soft floor's deflated rigid modes (free walls), a substrate region (mixed:
+    # nearly incompressible too), clamped walls
     from continuum import Floor
     from continuum.fem import assemble_and_solve
     from continuum.resolution import mesh_spec
     from meshes import slab_mesh
 
-    fl = {"winkler": Floor.winkler(0.5, 0.2), "substrate": Floor.substrate(Material.lattice(0.5, 1.0), 0.4),
-          "rigid": Floor.rigid()}[floor]
-    slab = Slab(3.0, 1.0, Material.orthotropic(3.0, 1.0, 0.5, 0.4), floor=fl, walls=walls, gravity=0.3)
+    sub = Material.isotropic(0.5, 0.49) if mixed else Material.lattice(0.5, 1.0)
+    fl = {"winkler": Floor.winkler(0.5, 0.2), "substrate": Floor.substrate(sub, 0.4), "rigid": Floor.rigid()}[floor]
+    mat = Material.isotropic(1.0, 0.49) if mixed else Material.orthotropic(3.0, 1.0, 0.5, 0.4)
+    slab = Slab(3.0, 1.0, mat, floor=fl, walls=walls, gravity=0.3)
     mesh = slab_mesh(mesh_spec(slab, 0.8, order=5, family="hp"))
     f = PointForce(1.0, 70.0)
     full = assemble_and_solve(slab, f, mesh, order=5, condense=False)
     cond = assemble_and_solve(slab, f, mesh, order=5, condense=True)
     assert cond.regions[0].condensed is not None and full.regions[0].condensed is None
+    assert cond.formulation == full.formulation == ("mixed" if mixed else "displacement")
     scale = np.max(np.abs(full.u))
     assert np.max(np.abs(cond.u - full.u)) <= 1e-10 * scale
+    assert np.max(np.abs(cond.x - full.x)) <= 1e-10 * np.max(np.abs(full.x))  # the pressures too
     assert np.max(np.abs(cond.u_strain - full.u_strain)) <= 1e-10 * np.max(np.abs(full.u_strain))
     assert np.max(np.abs(cond.reaction - full.reaction)) <= 1e-10 * np.max(np.abs(full.reaction))
     assert cond.check["imbalance"] <= 1e-10 and full.check["imbalance"] <= 1e-10  # balance to round-off
