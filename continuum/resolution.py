@@ -26,6 +26,8 @@ estimate stalled at 0.02 up to 59 000 unknowns; with it rtol = 1e-4 is met with 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from meshes import MeshSizeError, MeshSpec
@@ -57,12 +59,17 @@ HP = {"h_min": 1e-5, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 1e-5, 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
     """The two roots ``p`` (Re p >= 0, Im p > 0) of the plane-wave equation of ``C``."""
-    C11, C22, C12, C66 = C[0, 0], C[1, 1], C[0, 1], C[2, 2]
+    C = np.asarray(C, dtype=np.float64)
+    return _roots(float(C[0, 0]), float(C[1, 1]), float(C[0, 1]), float(C[2, 2])).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _roots(C11, C22, C12, C66):
+    # cached: the rtol planner asks for the same material's roots a few dozen times per solve
     b = C11 * C22 - C12**2 - 2 * C12 * C66
     q = np.roots([C22 * C66, b, C11 * C66]).astype(complex)  # roots in p^2
     p = np.sqrt(q)
-    p = np.where(p.imag < 0, -p, p)
-    return p
+    return np.where(p.imag < 0, -p, p)
 
 
 def family_sizes(family: str, order: int) -> tuple[float, float, float, float, float]:
