@@ -17,7 +17,10 @@ Cases (one run, side by side):
 - ``pressed``: the paper's frictionless system, 10 % polydisperse, 40 x 20, poured, then
   gravity off and 10 mean weights on every top-layer disk (``top_force``,
   ``final_gravity=0``), relaxed again;
-- ``--large N``: a pour of about N particles (square box), for the timing at scale.
+- ``--large N``: a pour of about N particles (square box), for the timing at scale;
+- ``--big COLUMNSxROWS``: the paper's frictional pour (its parameters, as ``paper``) at
+  another size, e.g. ``400x250`` (1e5 disks), with the peak memory of the process
+  (results in ``results/deposit_big.txt``).
 
 Columns: wall time and CPU time of this process (s; LAMMPS runs serially in it, so the CPU
 time is what an unloaded core needs), LAMMPS steps, CPU microseconds per particle-step,
@@ -28,6 +31,10 @@ the largest friction-cone excess (|f_t| - mu |f_n|, <= 0), contacts, rattlers, t
 contact force, the largest side-wall force and the floor's share of the weight.
 
     python benchmarks/deposit.py [--cases paper frictionless jammed pressed] [--large 100000] [--seed 1]
+    python benchmarks/deposit.py --cases --big 400x250 [--save big.npz]
+
+``--save``: the ``--big`` packing written with ``Packing.save`` (``micro.Packing.load``
+reads it back; ``benchmarks/friction.py --big-packing`` loads it).
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import resource
 import sys
 import time
 
@@ -55,7 +63,7 @@ def _d_max(polydispersity):
     return 1.0 / (1.0 - 0.5 * polydispersity)
 
 
-def cases(names, seed, large):
+def cases(names, seed, large, big=None):
     if "paper" in names:
         yield "paper, width 80", lambda: micro.deposit(80, 29, seed=seed, **PAPER)
         yield "paper, width 80 d_max", lambda: micro.deposit(80, 29, seed=seed, width=80 * _d_max(8e-3), **PAPER)
@@ -68,6 +76,9 @@ def cases(names, seed, large):
     if "pressed" in names:
         yield "pressed 10 %, no g", lambda: micro.deposit(40, 20, polydispersity=0.1, seed=seed, top_force=10.0,
                                                           final_gravity=0.0)
+    if big:
+        c, r = (int(v) for v in big.lower().split("x"))
+        yield f"paper {c}x{r}", lambda: micro.deposit(c, r, seed=seed, **PAPER)
     if large:
         side = int(round(np.sqrt(large)))
         yield f"pour {side}x{side}", lambda: micro.deposit(side, side, polydispersity=0.1, friction=0.5,
@@ -93,6 +104,8 @@ def main(argv=None):
     p.add_argument("--cases", nargs="*", default=["paper", "frictionless", "jammed", "pressed"],
                    choices=["paper", "frictionless", "jammed", "pressed"])
     p.add_argument("--large", type=int, default=0, help="also pour about this many particles")
+    p.add_argument("--big", type=str, default="", help="also the paper's pour at COLUMNSxROWS, e.g. 400x250")
+    p.add_argument("--save", type=str, default="", help="write the --big packing here (.npz)")
     p.add_argument("--seed", type=int, default=1)
     args = p.parse_args(argv)
     if not micro.engine.available():
@@ -102,14 +115,23 @@ def main(argv=None):
     print(f"{'case':>22} {'N':>7} {'wall s':>8} {'cpu s':>7} {'steps':>8} {'us/p/st':>8} {'KE/N':>9} {'lmp |F|':>9} "
           f"{'|F| rb':>9} {'|T| rb':>9} {'cone':>9} {'contacts':>8} {'ratt':>6} {'max f':>8} {'wall f':>8} "
           f"{'floor':>6}")
-    for name, make in cases(args.cases, args.seed, args.large):
+    for name, make in cases(args.cases, args.seed, args.large, args.big):
         t0, c0 = time.perf_counter(), time.process_time()
         pk = make()
         print(row(name, pk, time.perf_counter() - t0, time.process_time() - c0), flush=True)
+        if args.big and name.startswith(f"paper {args.big}"):
+            m = pk.meta
+            print(f"{'':>22} stages {m['stages']}, time step {m['timestep']:.4g}, tangential forces repaired "
+                  f"{m.get('repaired_tangential', 0)}, read-back mismatch {m.get('readback_mismatch', 0):.2g}; "
+                  f"peak memory of the process "
+                  f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GB", flush=True)
+            if args.save:
+                print(f"{'':>22} saved to {pk.save(args.save)}")
+    print(f"load average at the end: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     return 0
 
 
 if __name__ == "__main__":
-    with results.record("deposit"):
+    with results.record("deposit_big" if "--big" in " ".join(sys.argv) else "deposit"):
         status = main()
     sys.exit(status)

@@ -4,6 +4,7 @@
     python benchmarks/friction.py --columns 40 --rows 15 --increments 5
     python benchmarks/friction.py --big                # + ~1e5 particles at 90 degrees
     python benchmarks/friction.py --big --angles ""    # that alone (results/friction_big.txt)
+    python benchmarks/friction.py --big --angles "" --big-packing big.npz --gaps 0.1   # a poured one
     python benchmarks/friction.py --threads 0          # MKL's own thread count
     python benchmarks/friction.py --trade --angles 60  # speed against accuracy (results/friction_trade.txt)
 
@@ -15,7 +16,10 @@ loaded on the same resting state by a point force of 150 weights at 90, 75, 60, 
 the contact states at full load, the largest rotation and its distance from the loaded
 particle -- or the instability reported, with the particles it names.  The frictionless
 solve of the same packing (one-sided active set) at 90 degrees is timed beside it.
-``--big``: a 500 x 200 packing (~1e5 particles) at 90 degrees, wall time and peak memory.
+``--big``: a 500 x 200 packing (~1e5 particles) at 90 degrees, wall time and peak memory,
+the parts of the solve, and the final state's balance and cone checks; ``--big-packing``: a
+saved packing instead (``Packing.save``, e.g. the paper's pour at 1e5 disks written by
+``benchmarks/deposit.py --big 400x250 --save``), solved with near pairs ``--gaps``.
 ``--trade``: the speed/accuracy trade at each angle given: the number of increments (the
 path is backward Euler in the load: its error against the finest path) and the balance
 tolerance ``rtol``, each row timed and compared with the reference of 40 increments.
@@ -69,11 +73,11 @@ def _peak_gb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
 
 
-def _row(pk, angle, force, increments, t_ref):
+def _row(pk, angle, force, increments, t_ref, gaps=0.0):
     lp = pk.load_particle
     t, c = time.perf_counter(), time.process_time()
     try:
-        sol = micro.solve(pk, force=force, angle=angle, increments=increments)
+        sol = micro.solve(pk, force=force, angle=angle, increments=increments, gaps=gaps)
     except micro.PackingInstabilityError as err:
         dt, dc = time.perf_counter() - t, time.process_time() - c
         print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} "
@@ -134,6 +138,8 @@ def main(argv=None):
     ap.add_argument("--angles", type=str, default=",".join(f"{a:g}" for a in ANGLES))
     ap.add_argument("--big", action="store_true", help="also a 500 x 200 packing (~1e5 particles) at 90 deg")
     ap.add_argument("--big-size", type=str, default="500x200")
+    ap.add_argument("--big-packing", type=str, default="", help="a saved packing (.npz) for --big")
+    ap.add_argument("--gaps", type=float, default=0.0, help="near pairs of the --big solve (mean diameters)")
     ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
     ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
     args = ap.parse_args(argv)
@@ -169,16 +175,29 @@ def main(argv=None):
     print(f"\nall angles: {total:.2f} s wall, {cpu:.2f} s CPU (target <= 10 s on 2 cores); load average now "
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
     if args.big:
-        c, r = (int(v) for v in args.big_size.split("x"))
-        t = time.perf_counter()
-        big = micro.hexagonal_packing(c, r)
+        t, c0 = time.perf_counter(), time.process_time()
+        if args.big_packing:
+            big = micro.Packing.load(args.big_packing)
+            what = f"{args.big_packing} ({big.meta.get('protocol')}, {big.meta.get('columns')} x {big.meta.get('rows')})"
+        else:
+            c, r = (int(v) for v in args.big_size.split("x"))
+            big = micro.hexagonal_packing(c, r)
+            what = f"hexagonal {c} x {r}"
         t_pack = time.perf_counter() - t
-        print(f"\nbig packing {c} x {r}: {big.n_particles} particles, {big.n_bonds} contacts; built and settled in "
-              f"{t_pack:.1f} s; peak memory so far {_peak_gb():.2f} GB")
+        print(f"\nbig packing {what}: {big.n_particles} particles, {big.n_bonds} contacts + "
+              f"{len(big.wall_particles)} wall contacts; built or read in {t_pack:.1f} s wall, "
+              f"{time.process_time() - c0:.1f} s CPU; peak memory so far {_peak_gb():.2f} GB; gaps {args.gaps:g}; "
+              f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
         print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/pack':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
               f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
-        _row(big, 90.0, args.force, args.increments, t_pack)
-        print(f"peak memory of the process: {_peak_gb():.2f} GB (target: loaded in <= 300 s)")
+        _, _, sol = _row(big, 90.0, args.force, args.increments, t_pack, gaps=args.gaps)
+        if sol is not None:
+            i = sol.info
+            print(f"final state: residual {i['residual']:.2e} of the load (<= 1e-10 required), friction-cone excess "
+                  f"{i['max_cone']:.2e} (<= 0), largest tension {i['max_tension']:.1e}; {i['n_dof']} unknowns; "
+                  f"seconds: {', '.join(f'{k} {v:.1f}' for k, v in i['timings'].items())}")
+        print(f"peak memory of the process: {_peak_gb():.2f} GB (target: loaded in <= 300 s); load average "
+              f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

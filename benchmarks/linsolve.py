@@ -67,6 +67,42 @@ def fe_matrix(order, resolution):
     return seen["K"], seen["b"]
 
 
+def packing_matrix(columns, rows):
+    """The all-stick stiffness ``kn Gn^T Gn + kt Gt^T Gt`` of a resting hexagonal packing
+    (u_x, u_z, theta per disk; the walls and floor hold it)."""
+    import micro
+    from micro.contact import contacts
+
+    pk = micro.hexagonal_packing(columns, rows, settle=False)
+    Gn, Gt = contacts(pk).matrices(pk.n_particles)
+    K = (pk.kn * (Gn.T @ Gn) + pk.kt * (Gt.T @ Gt)).tocsr()
+    return K, np.ones(K.shape[0])
+
+
+def _cpu(f):
+    c = time.process_time()
+    out = f()
+    return time.process_time() - c, out
+
+
+def orderings(cases):
+    """First factorisation and refactorisation, md against nd (CPU s)."""
+    print(f"\n{'case':>34} {'unknowns':>9} {'md first':>9} {'md refac':>9} {'nd first':>9} {'nd refac':>9} "
+          f"{'refac md/nd':>11} {'first md/nd':>11}")
+    for name, (K, b), symmetric in cases:
+        row = {}
+        for o in ("md", "nd"):
+            t1, F = _cpu(lambda: linsolve.PardisoFactor(K, ordering=o, symmetric=symmetric))
+            t2 = min(_cpu(lambda: F.refactor(K))[0] for _ in range(2))
+            x = F.solve(b)
+            assert np.abs(K @ x - b).max() <= 1e-8 * np.abs(b).max()
+            row[o] = (t1, t2)
+            del F
+        (m1, m2), (n1, n2) = row["md"], row["nd"]
+        print(f"{name:>34} {K.shape[0]:>9} {m1:9.3f} {m2:9.3f} {n1:9.3f} {n2:9.3f} {m2 / n2:11.2f} {m1 / n1:11.2f}",
+              flush=True)
+
+
 def best(f, repeat=3):
     out = []
     for _ in range(repeat):
@@ -111,9 +147,22 @@ def table(label, cases, start):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer sizes")
+    ap.add_argument("--orderings", action="store_true", help="only md against nd orderings (refactorisations)")
     args = ap.parse_args(argv)
     if not linsolve.have_pardiso():
         print("PARDISO (pypardiso) is not installed here: 'auto' is SuperLU everywhere")
+        return
+    if args.orderings:
+        with results.record("linsolve_orderings", argv if argv is not None else sys.argv[1:]):
+            print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default')}; CPU seconds of this process; "
+                  f"PARDISO_ND_FROM = {linsolve.PARDISO_ND_FROM}, PARDISO_ND_REUSE_FROM = "
+                  f"{linsolve.PARDISO_ND_REUSE_FROM}")
+            linsolve.PardisoFactor(network_matrix(100)[0])  # started in this process
+            lat = [2_500, 10_000, 30_000] if args.quick else [2_500, 10_000, 30_000, 100_000, 300_000]
+            pks = [(40, 15), (80, 29), (200, 100)] if args.quick else [(40, 15), (80, 29), (200, 100), (500, 200)]
+            orderings([(f"lattice {n} particles (Cholesky)", network_matrix(n), True) for n in lat]
+                      + [(f"packing {c}x{r} stick (general LU)", packing_matrix(c, r), False) for c, r in pks]
+                      + [(f"packing {c}x{r} stick (Cholesky)", packing_matrix(c, r), True) for c, r in pks])
         return
     with results.record("linsolve", argv if argv is not None else sys.argv[1:]):
         start = startup()

@@ -265,7 +265,7 @@ class _Factors:
         U = self.en.upper(chi)
         if self.method == "pardiso":
             if self.factor is None:
-                self.factor = linsolve.PardisoFactor(U, upper=True)
+                self.factor = linsolve.PardisoFactor(U, upper=True, reuse=True)
             else:
                 self.factor.refactor(U, upper=True, same_pattern=True)
         else:

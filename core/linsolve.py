@@ -15,7 +15,8 @@ Methods
     Linux and Windows), on the upper triangle: real symmetric positive definite
     (``mtype = 2``) or, for the indefinite mixed u-p systems, symmetric indefinite
     (``mtype = -2``).  Minimum-degree ordering below :data:`PARDISO_ND_FROM` unknowns,
-    parallel nested dissection from there.
+    parallel nested dissection from there (from :data:`PARDISO_ND_REUSE_FROM` for a matrix
+    refactorised many times on its pattern).
 ``"splu"``
     scipy's SuperLU with the minimum-degree ordering of ``A^T + A`` and diagonal pivots
     (symmetric mode): the fill-reducing ordering suited to symmetric patterns (scipy's
@@ -88,6 +89,15 @@ AUTO_PARDISO_FROM = {
 #: From this many unknowns PARDISO orders by nested dissection instead of minimum degree
 #: (the same time there, and less memory; ``benchmarks/micro.py``).
 PARDISO_ND_FROM = 1_000_000
+
+#: The same for a matrix refactorised many times on one pattern (``PardisoFactor(...,
+#: reuse=True)``: the Newton and active-set iterations of one-sided and frictional solves,
+#: the "one_sided" and "general" uses): there the ordering is paid once and every numerical
+#: factorisation is cheaper with nested dissection's smaller fill.  Measured on this
+#: project's matrices (``benchmarks/linsolve.py --orderings``): equal at 7e3 unknowns, 30 % less at
+#: 6e4, half at 3e5 (a packing's frictional Jacobian), 30 % less at 2e5-6e5 (a lattice's
+#: stiffness), while a single factorisation of a lattice stiffness is 10-30 % dearer there.
+PARDISO_ND_REUSE_FROM = 20_000
 
 #: relative residual a direct solve through :func:`solve` must reach before it is trusted
 #: (SuperLU with diagonal pivots on an indefinite system may miss it: then refined, and
@@ -235,17 +245,20 @@ class PardisoFactor(Factor):
     symmetric : bool
         False: a general real matrix (``mtype = 11``, the whole matrix is stored; Jacobians
         of slipping frictional contacts).
+    reuse : bool
+        The matrix will be refactorised many times on its pattern (:meth:`refactor`): the
+        ``"auto"`` ordering turns to nested dissection from :data:`PARDISO_ND_REUSE_FROM`.
     """
 
     method = "pardiso"
 
-    def __init__(self, K, upper=False, ordering="auto", definite=True, symmetric=True):
+    def __init__(self, K, upper=False, ordering="auto", definite=True, symmetric=True, reuse=False):
         super().__init__(K)
         import pypardiso
 
         checks.choice("ordering", ordering, ("auto", "md", "nd"))
         if ordering == "auto":
-            ordering = "md" if K.shape[0] < PARDISO_ND_FROM else "nd"
+            ordering = "md" if K.shape[0] < (PARDISO_ND_REUSE_FROM if reuse else PARDISO_ND_FROM) else "nd"
         t = time.perf_counter()
         self.symmetric = bool(symmetric)
         self.mtype = (2 if definite else -2) if self.symmetric else 11
@@ -418,7 +431,7 @@ def factorize_general(K, method="auto") -> Factor:
     if K.shape[0] and np.any(np.diff(K.indptr) == 0):
         raise SingularStiffnessError("the Jacobian has an empty row: a degree of freedom no contact holds")
     if resolve(method, K.shape[0], use="general") == "pardiso":
-        return PardisoFactor(K, symmetric=False)
+        return PardisoFactor(K, symmetric=False, reuse=True)
     return GeneralFactor(K)
 
 
@@ -608,7 +621,7 @@ def factorize(K, method="auto", *, use="network", definite=True, near_null=None,
     if K.shape[0] and np.any(np.diff(K.indptr) == 0):
         raise SingularStiffnessError("the stiffness has an empty row: a degree of freedom nothing holds")
     if method == "pardiso":
-        return PardisoFactor(K, definite=definite)
+        return PardisoFactor(K, definite=definite, reuse=use == "one_sided")
     if method == "splu":
         return SpluFactor(K)
     if method == "spsolve":

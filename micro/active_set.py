@@ -202,7 +202,7 @@ class _Solver:
         t = time.perf_counter()
         if self.method == "pardiso":
             if first:
-                self.F = PardisoFactor(self.asm.upper(kc), upper=True)
+                self.F = PardisoFactor(self.asm.upper(kc), upper=True, reuse=True)
             else:  # the fixed-pattern assembly guarantees the pattern
                 self.F.refactor(self.asm.upper(kc), upper=True, same_pattern=True)
         elif self.method == "amg":

@@ -228,7 +228,7 @@ class CoulombIncrements:
         U = self.hess.matrix(dn, dt)
         if self.sym_method == "pardiso":
             if self._sym is None:
-                self._sym = PardisoFactor(U, upper=True)
+                self._sym = PardisoFactor(U, upper=True, reuse=True)
             else:  # the fixed-pattern assembly guarantees the pattern
                 self._sym.refactor(U, upper=True, same_pattern=True)
         else:

@@ -14,11 +14,13 @@ frictional statics, with exact mirror symmetry about the loaded particle on requ
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from core import checks
 
-from .friction import solve_packing
+from .friction import GeometricNonlinearityWarning, solve_packing
 from .lattice import triangular_lattice
 from .packing import FLOOR, LEFT, RIGHT, Packing
 
@@ -107,12 +109,21 @@ def hexagonal_packing(columns, rows, *, polydispersity=0.008, friction=0.94, wal
     if not settle:
         return pk
     # the resting state: the balance of one-sided normal springs (unique, found by the convex
-    # active set); with no tangential force it lies inside every friction cone
-    rest = solve_packing(pk, force=0.0, gravity=gravity, friction=0.0, wall_friction=0.0)
+    # active set); with no tangential force it lies inside every friction cone.  Only its
+    # forces are kept: its displacement, the column's compression under its own weight from
+    # touching contacts (~ gravity rows^2 / kn at the top: 0.58 d at 100 rows, kn = 6000), is
+    # not a motion of the packing, so the small-displacement bound of a loaded state does not
+    # apply to it (the packing's height bounds it), nor the warning on the contacts' turn
+    # (recorded: meta["settle_normal_turn"]); the forces are balanced in the stored geometry
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GeometricNonlinearityWarning)
+        rest = solve_packing(pk, force=0.0, gravity=gravity, friction=0.0, wall_friction=0.0,
+                             max_displacement=float(pk.top_z - pk.floor_z))
     ft = rest.contact_tangential_forces
     xi = -ft / kt if kt > 0 else np.zeros_like(ft)
     fn = rest.contact_normal_forces
-    meta = dict(pk.meta, settle_method=rest.info["method"], settle_residual=rest.info["residual"])
+    meta = dict(pk.meta, settle_method=rest.info["method"], settle_residual=rest.info["residual"],
+                settle_motion=rest.info["max_motion"], settle_normal_turn=rest.info["normal_turn"])
     return Packing(positions=pos, radius=radius, weight=weight, bonds=bonds, normal_forces=fn[:C],
                    tangential_forces=ft[:C], tangential_displacement=xi[:C], wall_particles=wp, wall_side=ws,
                    wall_normal_forces=fn[C:], wall_tangential_forces=ft[C:], wall_tangential_displacement=xi[C:],
