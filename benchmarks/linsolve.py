@@ -79,12 +79,6 @@ def packing_matrix(columns, rows):
     return K, np.ones(K.shape[0])
 
 
-def _cpu(f):
-    c = time.process_time()
-    out = f()
-    return time.process_time() - c, out
-
-
 def orderings(cases):
     """First factorisation and refactorisation, md against nd (CPU s)."""
     print(f"\n{'case':>34} {'unknowns':>9} {'md first':>9} {'md refac':>9} {'nd first':>9} {'nd refac':>9} "
@@ -92,8 +86,14 @@ def orderings(cases):
     for name, (K, b), symmetric in cases:
         row = {}
         for o in ("md", "nd"):
-            t1, F = _cpu(lambda: linsolve.PardisoFactor(K, ordering=o, symmetric=symmetric))
-            t2 = min(_cpu(lambda: F.refactor(K))[0] for _ in range(2))
+            c = time.process_time()
+            F = linsolve.PardisoFactor(K, ordering=o, symmetric=symmetric)
+            t1 = time.process_time() - c
+            t2 = np.inf
+            for _ in range(2):
+                c = time.process_time()
+                F.refactor(K)
+                t2 = min(t2, time.process_time() - c)
             x = F.solve(b)
             assert np.abs(K @ x - b).max() <= 1e-8 * np.abs(b).max()
             row[o] = (t1, t2)
