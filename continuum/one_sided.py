@@ -82,8 +82,10 @@ stress fed in high on the far side of the wedge, below the load, where a sliver 
 other oblique family opens as well runs along the wedge boundary, about one element wide at
 every resolution (its area falls with the mesh; ``--bench`` prints it).  The error is then
 that of open/closed structures at the scale of the mesh and of their transport through the
-wedge, not a power of the element size; a mesh that resolves them would follow the switching
-surfaces (refinement driven by the open/closed state), which is not done here.
+wedge, not a power of the element size.  Refinement driven by the open/closed state does
+not cure it either: splitting, three times over, every element a switching boundary cuts
+(with its neighbours) left the difference between successive meshes at a few per cent of the peak,
+still on the flank, while the Newton iterations grew several-fold on the refined meshes.
 The stress is unique on each mesh (above), so the answer is reproducible; its pointwise floor
 value is known to a few per cent of the response's peak, which is well under one per cent
 of the floor stress *with* the weight, the norm of ``rtol`` (:func:`continuum.solve`: each
