@@ -2,7 +2,10 @@
 
 A closed-form "floor profile" of a scene, so that the engine (sweeps, pools, files,
 resume) is tested apart from the solvers; the real point function is tested in
-test_cli.py.  ``STUDY_TOY_SLEEP`` (seconds) slows each point down for the kill test.
+test_cli.py.  ``STUDY_TOY_SLEEP`` (seconds) slows each point down for the kill test, and
+``STUDY_TOY_SLOW_FROM`` (rows) / ``STUDY_TOY_SLOW`` (seconds) hold the points from that size
+on much longer, so that the test's kill lands while points are still running however loaded
+the machine is (with equal short points, a loaded machine could finish them all first).
 """
 
 import os
@@ -13,8 +16,12 @@ import xarray as xr
 
 
 def profile(scene):
-    time.sleep(float(os.environ.get("STUDY_TOY_SLEEP", "0")))
     rows = scene.micro.rows
+    slow_from = os.environ.get("STUDY_TOY_SLOW_FROM")
+    if slow_from is not None and rows >= int(slow_from):
+        time.sleep(float(os.environ.get("STUDY_TOY_SLOW", "0")))
+    else:
+        time.sleep(float(os.environ.get("STUDY_TOY_SLEEP", "0")))
     x = np.linspace(-3.0, 3.0, 13)
     w = rows * (1.0 + scene.material.K2 / scene.material.K1) / 4 + 0.1 * scene.micro.seed
     szz = -np.exp(-(x / w) ** 2) / (np.sqrt(np.pi) * w)

@@ -300,7 +300,9 @@ def _pool_workers(pid):
 
 def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
     out = tmp_path / "study"
-    env = dict(os.environ, STUDY_TOY_SLEEP="1.0")
+    # the first point (3 rows) ends after 1 s, every later one is held 10 s: the kill below
+    # always lands on a running pool
+    env = dict(os.environ, STUDY_TOY_SLEEP="1.0", STUDY_TOY_SLOW_FROM="4", STUDY_TOY_SLOW="10.0")
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(here=str(HERE), base=BASE, out=str(out))],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
