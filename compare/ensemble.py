@@ -36,8 +36,8 @@ floor length each contact stands for, over the contacts ``5d/4`` or more from th
 and coarse-grained over a probe that grows with the slab (``err_cg`` at Gaussian width
 ``w = h/8``, prefix ``cg_``), with the contacts at their lattice positions (so that all
 realisations share them).  Realisations with a near-mechanism at the load (a bond force
-above ``max_force`` times the load) are left out of the means and counted; the medians
-keep them.
+above ``max_force`` times the load: ``micro.solve`` refuses them, :class:`micro.MechanismError`)
+are left out of the means and counted; the medians keep their refused linear states.
 
 What the disordered crossover is
 --------------------------------
@@ -245,7 +245,7 @@ def _seeds(seeds):
 
 def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, *, floor="rigid",
                    walls="roller", angle=90.0, disorder_kind="uniform", layout="symmetric", cg_points=None,
-                   width=1.0, kernel="gaussian") -> EnsembleProfile:
+                   width=1.0, kernel="gaussian", max_force=micro.MAX_FORCE) -> EnsembleProfile:
     """Ensemble-averaged floor profile of ``micro.triangular_lattice(columns, rows, K1, K2,
     disorder, cutoff, seed)`` over ``seeds`` under a unit point force.
 
@@ -261,6 +261,12 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
         Points (network frame) where the coarse-grained stress is averaged too.
     width, kernel
         Coarse-graining (:func:`compare.coarse_grain`).
+    max_force : float or None
+        As :func:`micro.solve`: a realisation whose solve is refused as near a mechanism
+        (a bond force beyond ``max_force`` times the load, :class:`micro.MechanismError`)
+        keeps its refused linear state in ``samples`` (for medians), is flagged in
+        ``info["outliers"]`` and left out of ``mean``, ``stderr`` and the coarse-grained
+        means; None: every realisation counts.
 
     Returns
     -------
@@ -271,15 +277,20 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
     if cg_points is not None:
         cg_points = checks.finite_array("cg_points", cg_points, shape=(None, 2), limit=MAX_COORDINATE)
     t0 = time.perf_counter()
-    prof, cgs, mats, mods, used, skipped, peak = [], [], [], [], [], [], []
+    prof, cgs, mats, mods, used, skipped, peak, outliers = [], [], [], [], [], [], [], []
     x0 = share0 = None
     for s in seeds:  # one realisation per seed; each solve is a vectorised sparse solve
         net = micro.triangular_lattice(columns, rows, K1, K2, disorder, cutoff, s, disorder_kind=disorder_kind,
                                        layout=layout)
+        outlier = False
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", micro.DroppedLoadWarning)
-                sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls)
+                sol = micro.solve(net, force=1.0, angle=angle, floor=floor, walls=walls, max_force=max_force)
+        except micro.MechanismError as exc:
+            # near a mechanism at the load: its (balanced, exact) linear state is kept for the
+            # medians and left out of the means
+            sol, outlier = exc.solution, True
         except micro.SingularStiffnessError:
             # a mechanism the graph checks of micro.solve do not find: this realisation has no
             # static response to average (counted in info["skipped"])
@@ -308,20 +319,25 @@ def floor_profiles(columns, rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1
         mods.append(info["matrix"])
         used.append(s)
         peak.append(float(np.abs(sol.bond_forces).max()))
-    if len(used) < 2:
-        raise ValueError(f"seeds: fewer than 2 of the {len(seeds)} realisations could be solved (skipped: {skipped})")
+        outliers.append(outlier)
+    keep = ~np.array(outliers, dtype=bool)
+    if keep.sum() < 2:
+        raise ValueError(f"seeds: fewer than 2 of the {len(seeds)} realisations could be solved and are not near a "
+                         f"mechanism (skipped: {skipped}; near a mechanism, max_force={max_force}: "
+                         f"{[s for s, o in zip(used, outliers) if o]})")
     P = np.array(prof)
-    n = len(used)
-    M = np.array(mods)
+    n = int(keep.sum())
+    M = np.array(mods)[keep]
     cg_mean = cg_se = None
     if cgs:
-        cg_mean, _, cg_se, _ = mean_and_stderr(np.array(cgs))
+        cg_mean, _, cg_se, _ = mean_and_stderr(np.array(cgs)[keep])
     info = dict(columns=columns, rows=rows, K1=K1, K2=K2, disorder=disorder, cutoff=cutoff, floor=floor,
                 width=micro.equivalent.equivalent_width(net),
                 walls=walls, angle=angle, layout=layout, skipped=tuple(skipped), max_bond_force=np.array(peak),
+                outliers=~keep, max_force=max_force,
                 moduli_mean=M.mean(axis=0),
                 moduli_stderr=M.std(axis=0, ddof=1) / math.sqrt(n), seconds=time.perf_counter() - t0)
-    p_mean, _, p_se, _ = mean_and_stderr(P)
+    p_mean, _, p_se, _ = mean_and_stderr(P[keep])
     return EnsembleProfile(x=x0, share=share0, samples=P, mean=p_mean, stderr=p_se, cg_mean=cg_mean, cg_stderr=cg_se,
                            materials=tuple(mats), seeds=tuple(used), info=info)
 
@@ -417,7 +433,7 @@ def _decompose(S, W, C_single, C_lat, C_mean, keep, rng):
 
 def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, *, aspect=2.0, floor="rigid",
                        angle=90.0, disorder_kind="uniform", layout="symmetric", cg_fraction=0.125,
-                       max_force=10.0, progress=False) -> dict:
+                       max_force=micro.MAX_FORCE, progress=False) -> dict:
     """The crossover of a disordered network measured the ways of the module docstring,
     at two scales.
 
@@ -436,9 +452,10 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         The ``cg`` scale smears the floor with a Gaussian of width ``w = cg_fraction * h``
         (in (0, 1]): a probe that grows with the slab.
     max_force : float or None
-        Realisations whose largest bond force exceeds ``max_force`` times the load are
-        left out of the means (counted in ``n_outliers``; the medians keep them): a near
-        mechanism at the load, typically the loaded particle held only by its two nearly
+        Realisations that :func:`micro.solve` refuses as near a mechanism, their largest
+        bond force beyond ``max_force`` times the load (:class:`micro.MechanismError`), are
+        left out of the means (counted in ``n_outliers``; the medians keep their refused
+        linear states): a near mechanism at the load, typically the loaded particle held only by its two nearly
         collinear horizontal bonds, whose tension ``~ F / (2 theta)`` and displacement
         ``~ F / (k theta^2)`` grow without bound as their angle ``theta`` closes.  Their
         distances have a tail ``P(err > t) ~ 1/t`` at every size, so the mean over
@@ -482,7 +499,7 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         t0 = time.perf_counter()
         cols = lattice_size(r, aspect)
         ens = floor_profiles(cols, r, per_size[r], K1, K2, disorder, cutoff, floor=floor, angle=angle,
-                             disorder_kind=disorder_kind, layout=layout)
+                             disorder_kind=disorder_kind, layout=layout, max_force=max_force)
         net0 = micro.triangular_lattice(cols, r, K1, K2, disorder, cutoff, ens.seeds[0], disorder_kind=disorder_kind,
                                         layout=layout)
         # err_floor of compare.measures: the contacts WALL_BAND or more from the wall lines
@@ -493,10 +510,8 @@ def disorder_crossover(rows, seeds, K1=1.0, K2=1.0, disorder=0.02, cutoff=1.02, 
         conts_single = [_continuum(net0, floor, m.orthotropic_part(), angle) for m in ens.materials]
         cont_lat = _continuum(net0, floor, "lattice", angle)
         peak = ens.info["max_bond_force"]
-        keep = np.ones(peak.size, dtype=bool) if max_force is None else peak <= max_force
-        if keep.sum() < 2:
-            raise ValueError(f"max_force: fewer than 2 realisations of {r} rows have no bond force above "
-                             f"{max_force:g} F")
+        # the realisations micro.solve refused as near a mechanism (max_force) are left out
+        keep = ~ens.info["outliers"]
         # the ensemble mean of the realisations averaged (the moduli's too)
         C = np.mean([m.matrix for m, k in zip(ens.materials, keep) if k], axis=0)
         mean_material = Material.from_matrix(C, label=f"ensemble mean of {int(keep.sum())} networks")

@@ -33,14 +33,14 @@ from .hexpack import hexagonal_packing
 from .packing import Packing
 from .response import LoadResponse, PackingResponse, load_response
 from .relax import EngineLoadPath, EngineState, compare_states, relax_load_path
-from .statics import DroppedLoadWarning, MicroSolution
+from .statics import MAX_FORCE, DroppedLoadWarning, MechanismError, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
 
 __all__ = [
     "Network", "FloorModel", "MicroSolution", "triangular_lattice", "slab_lattice", "columns_for", "ROW_SPACING", "dilution", "dilute_bonds", "solve", "compress",
     "equivalent_slab", "body_force", "total_weight", "weight_per_particle", "SingularStiffnessError", "AmgConvergenceError", "DroppedLoadWarning", "DISORDER_KINDS",
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
-    "NotAtRestError",
+    "NotAtRestError", "MechanismError", "MAX_FORCE",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
     "relax_load_path", "compare_states", "EngineState", "EngineLoadPath",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",

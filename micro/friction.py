@@ -90,7 +90,7 @@ from .linsolve import SingularStiffnessError
 from .load import point_force
 from .network import Network
 from .packing import FLOOR, LEFT, RIGHT, TOP, Packing, find_rattlers, rattler_threshold
-from .statics import DroppedLoadWarning, LinearSystem
+from .statics import DroppedLoadWarning, LinearSystem, MechanismError
 from .statics import solve as statics_solve
 
 #: Start each increment from the extrapolated displacement of the last one.
@@ -114,8 +114,9 @@ class GeometricNonlinearityWarning(ModelWarning):
     change the linear model leaves out is a sizeable fraction of the load."""
 
 
-class PackingInstabilityError(RuntimeError):
-    """The load drives a mechanism of the packing (no nearby static state).
+class PackingInstabilityError(MechanismError):
+    """The load drives a mechanism of the packing (no nearby static state); a
+    :class:`~micro.statics.MechanismError`.
 
     Attributes
     ----------
@@ -130,13 +131,8 @@ class PackingInstabilityError(RuntimeError):
         or why the smallest increment failed: ``"mechanism"`` (the frozen-cap energy
         falls without bound: a Newton iterate moved a particle ten times that far),
         ``"cycling"``, ``"no convergence"``, ``"singular"``.
+    solution : None
     """
-
-    def __init__(self, message, particles, load_factor, reason="mechanism"):
-        super().__init__(message)
-        self.particles = np.asarray(particles, dtype=np.int64)
-        self.load_factor = float(load_factor)
-        self.reason = str(reason)
 
 
 @dataclass(frozen=True, eq=False)

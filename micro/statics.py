@@ -39,9 +39,94 @@ from .stiffness import compatibility, stiffness_matrix
 #: An AMG solve is held to what its ``amg_rtol`` guarantees (see ``LinearSystem.finish``).
 RESIDUAL_LIMIT = 1e-10
 
+#: Default ``max_force`` of :func:`solve`: the largest bond force accepted, in units of the
+#: total load (the sum of the magnitudes of every applied force, or of the boundary's
+#: forces when the load is prescribed displacements).  A perfect lattice's bonds carry at
+#: most about 0.6 of a point force, a disordered one's a few; beyond ten times the load a
+#: network is near a mechanism (see :class:`MechanismError`).
+MAX_FORCE = 10.0
+
 
 class DroppedLoadWarning(ModelWarning):
     """Load on particles removed as floppy (or across a collinear chain) was dropped."""
+
+
+class MechanismError(RuntimeError):
+    """The load drives a mechanism, or a near-mechanism, of the network or packing: the
+    state the linear model returns is not one the real network reaches.
+
+    For a spring network (:func:`solve`, ``reason="force"``): a bond force beyond
+    ``max_force`` times the total load.  The typical case is a particle held by two nearly
+    collinear bonds (a disordered network's loaded particle on its two horizontal bonds,
+    ``theta`` from collinear): balanced, they carry ``~ F / (2 theta)`` and the particle
+    moves ``~ F / (k theta^2)``, which grow without bound as ``theta`` closes; the linear
+    answer is exact, balanced and meaningless (the bonds would turn).  A bound on the
+    displacement cannot say this for a network: its equations are linear in ``F / k``, in
+    whatever units the user took, while the force ratio does not depend on them.  For a
+    packing (:class:`~micro.friction.PackingInstabilityError`, a subclass) the bound is on
+    the displacement, in its physical units (``max_displacement``).
+
+    Attributes
+    ----------
+    particles : (P,) int
+        The particles concerned, the most loaded (or the farthest moved) first.
+    load_factor : float
+        Fraction of the load reached by the last accepted state (a network: 0, solved at
+        the full load at once).
+    reason : str
+        ``"force"`` for a network; a packing's reasons are listed by its subclass.
+    solution : MicroSolution or None
+        The refused state itself (balanced; a network's ``reason="force"``), for a caller
+        that wants the linear answer anyway (an ensemble's medians), else None.
+    """
+
+    def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None):
+        super().__init__(message)
+        self.particles = np.asarray(particles, dtype=np.int64)
+        self.load_factor = float(load_factor)
+        self.reason = str(reason)
+        self.solution = solution
+
+
+def load_scale(f_ext, reactions, prescribed) -> float:
+    """The total load of a network state: the sum of the magnitudes of the applied forces
+    ``f_ext`` (N, 2), or, with none (a load of prescribed displacements), of the forces the
+    ``prescribed`` (N, 2) bool dofs' boundary exerts (``reactions``)."""
+    total = float(np.hypot(f_ext[:, 0], f_ext[:, 1]).sum())
+    if total > 0:
+        return total
+    r = np.where(prescribed, reactions, 0.0)
+    return float(np.hypot(r[:, 0], r[:, 1]).sum())
+
+
+def check_bond_forces(sol, max_force, scale):
+    """Refuse (:class:`MechanismError`, ``reason="force"``) a network state whose largest
+    bond force exceeds ``max_force`` times the total load ``scale``; the ratio is recorded
+    as ``sol.info["force_ratio"]`` (the refused state's too).  ``max_force=None``: no bound."""
+    t = np.abs(sol.bond_forces)
+    ratio = float(t.max(initial=0.0) / scale) if scale > 0 else 0.0
+    sol.info["force_ratio"] = ratio
+    if max_force is None or ratio <= max_force:
+        return
+    bonds = sol.network.bonds
+    over = np.flatnonzero(t > max_force * scale)
+    over = over[np.argsort(-t[over], kind="stable")]
+    # the particles of the over-loaded bonds, the most loaded first (each once)
+    ends = bonds[over].ravel()
+    _, first = np.unique(ends, return_index=True)
+    particles = ends[np.sort(first)]
+    u = np.hypot(*sol.displacements.T)
+    lp = sol.load_particle
+    at_load = "" if lp is None else f" (the loaded particle {int(lp)}: {u[int(lp)]:.3g})"
+    shown = ", ".join(f"{int(i)}-{int(j)} ({t[b] / scale:.3g})" for (i, j), b in zip(bonds[over[:6]], over[:6]))
+    raise MechanismError(
+        f"the network is near a mechanism: {len(over)} bonds carry more than max_force={max_force:g} times the "
+        f"total load ({scale:.3g}), up to {ratio:.3g} times: bonds {shown}{', ...' if len(over) > 6 else ''} "
+        f"(particles {', '.join(map(str, particles[:8]))}); the largest displacement is {u.max(initial=0.0):.3g}"
+        f"{at_load}.  A particle held by nearly collinear bonds (tension ~ F / "
+        f"(2 theta), displacement ~ F / (k theta^2)): the linear answer is exact and balanced, but the bonds "
+        f"would turn and no real network reaches it.  max_force=None (or a larger bound) returns it",
+        particles[:50], 0.0, "force", sol)
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,8 +271,11 @@ class LinearSystem:
     """
 
     def __init__(self, net, f_ext, fixed, owner, spring, u_prescribed=None, solver="auto", rtol=1e-10,
-                 prestress=None):
+                 prestress=None, max_force=None):
         self.net = net
+        #: bound of :func:`check_bond_forces` on the final state (None: none; a pre-stressed
+        #: system, whose bonds carry more than its load at rest, is never bounded so)
+        self.max_force = max_force
         self.f_ext = f_ext
         self.fixed = fixed
         self.owner = owner.copy()
@@ -347,9 +435,13 @@ class LinearSystem:
             stabilised=fl.stabilised, dropped_load=float(dropped), timings=dict(self.timings),
         )
         open_b = ~active & (self.k > 0)
-        return MicroSolution(network=net, displacements=u, bond_forces=t, open_bonds=open_b,
-                             rattlers=fl.rattlers, external_forces=f_eff, reactions=reactions,
-                             owner=self.owner, load_particle=load_particle, info=info)
+        sol = MicroSolution(network=net, displacements=u, bond_forces=t, open_bonds=open_b,
+                            rattlers=fl.rattlers, external_forces=f_eff, reactions=reactions,
+                            owner=self.owner, load_particle=load_particle, info=info)
+        if check and not np.any(self.e0):
+            held = self.fixed & (self.owner == bd.PRESCRIBED)
+            check_bond_forces(sol, self.max_force, load_scale(self.f_ext, reactions, held))
+        return sol
 
 
 def _decoupled(K, free):
@@ -378,7 +470,7 @@ def _check_network(net):
 
 def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *,
           top_force=0.0, load_particle=None, solver="auto", amg_rtol=1e-10, initial_open=None,
-          max_iterations=100, weight=None, rtol=None) -> MicroSolution:
+          max_iterations=100, weight=None, rtol=None, max_force=MAX_FORCE) -> MicroSolution:
     """Static response of a network to a point force (plus gravity and a top-row load).
 
     Parameters
@@ -425,10 +517,24 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         Deprecated spelling of ``amg_rtol`` (a DeprecationWarning): ``rtol`` is the
         requested accuracy of a result elsewhere (:func:`continuum.solve`), not a linear
         solver's tolerance.
+    max_force : float > 0 or None
+        The largest bond force accepted, in units of the total load (the sum of the
+        magnitudes of the applied forces; of the boundary's forces for a compression),
+        default :data:`MAX_FORCE` (10).  Beyond it the network is near a mechanism and the
+        state is refused (:class:`MechanismError`, ``reason="force"``, naming the bonds
+        and particles; the refused state is ``err.solution``); ``None`` returns it.  The
+        ratio is ``info["force_ratio"]``.
 
     Returns
     -------
     MicroSolution
+
+    Raises
+    ------
+    MechanismError
+        A bond force beyond ``max_force`` times the load (a near-mechanism).
+    SingularStiffnessError
+        A floppy mode the graph checks did not remove (the state would not balance).
     """
     _check_network(net)
     if rtol is not None:
@@ -450,6 +556,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
             "that the rigid-body-mode AMG preconditioner cannot handle; use solver='auto', "
             "'pardiso' or 'splu'"
         )
+    if max_force is not None:
+        max_force = checks.positive("max_force", max_force)
     fm = bd.floor_model(floor, net)
     checks.choice("walls", walls, bd.WALL_KINDS)
     f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
@@ -457,7 +565,7 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
     fixed, owner, spring = bd.constraints(net, fm, walls)
     system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver,
-                          rtol=checks.positive("amg_rtol", amg_rtol))
+                          rtol=checks.positive("amg_rtol", amg_rtol), max_force=max_force)
     _check_supports(system)
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),

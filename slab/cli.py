@@ -23,6 +23,8 @@ import warnings
 
 from core.diagnostics import ModelWarning, record_of
 from micro.active_set import ActiveSetConvergenceError, ActiveSetCyclingError
+from micro.deposition import NotAtRestError
+from micro.statics import MechanismError
 
 from . import __version__
 from .clitools import EXIT_CODES, combine_exit, warnings_exit
@@ -117,10 +119,10 @@ def _run(args) -> int:
         print(f"slab {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
-        # a one-sided network with no stable state (no gravity pre-stress) is a scene that
+        # a one-sided network with no stable state (no gravity pre-stress), a load that
+        # drives a (near-)mechanism, an engine that does not come to rest: a scene that
         # cannot be solved as given: the solver's own message, on one line, not a traceback
-
-        if isinstance(exc, (ActiveSetCyclingError, ActiveSetConvergenceError)):
+        if isinstance(exc, (ActiveSetCyclingError, ActiveSetConvergenceError, MechanismError, NotAtRestError)):
             print(f"slab {args.command}: error: {exc}", file=sys.stderr)
             return 2
         raise
