@@ -2,8 +2,11 @@
 
 A central-force network has a singular stiffness when some particles can move
 without stretching a spring.  Three kinds are found here from the bond graph and the
-bond directions alone (vectorised, iterated to a fixed point, since removing one
-particle can make its neighbour floppy):
+bond directions alone, to a fixed point (removing one particle can make its neighbour
+floppy).  The graph sweeps are compiled (numba, as the pebble game): one breadth-first
+sweep from the ground and one queue of dangling particles reach the fixed point, since
+both tests only fail more on a smaller network and taking off a particle with one bond
+disconnects nothing; ``O(N + B)``, a fraction of the game's own time:
 
 1. *Unsupported clusters and rattlers*: connected components of the bond graph that
    reach no constrained particle (floor, wall, floor spring, prescribed particle).
@@ -31,10 +34,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
-from .rigidity import floppy_particles
+from .rigidity import _adjacency, _jit, floppy_particles
 
 #: Directions whose 2x2 direction tensor has ``det < RANK_TOL * trace**2`` are collinear:
 #: collinear to round-off, no more.  A stabilising spring on a particle whose bonds are only
@@ -71,8 +72,125 @@ class FloppyModes:
         return np.flatnonzero(self.removed)
 
 
-def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray,
-                supported: np.ndarray) -> FloppyModes:
+@_jit
+def _prune(indptr, nbr, bond, bu, bv, alive, bond_alive, n_sup):
+    """Take off (in place) the particles that reach no support through the bonds still
+    alive, then, one by one, those left with at most one spring or support."""
+    n = len(alive)
+    queue = np.empty(n, np.int64)
+    reach = np.zeros(n, np.bool_)
+    degree = n_sup.copy()
+    tail = 0
+    for p in range(n):
+        if alive[p] and n_sup[p] > 0:
+            reach[p] = True
+            queue[tail] = p
+            tail += 1
+    head = 0
+    while head < tail:
+        p = queue[head]
+        head += 1
+        for k in range(indptr[p], indptr[p + 1]):
+            q = nbr[k]
+            if bond_alive[bond[k]] and alive[q]:
+                # q is reached through this bond: it counts towards p's degree
+                degree[p] += 1
+                if not reach[q]:
+                    reach[q] = True
+                    queue[tail] = q
+                    tail += 1
+    tail = 0
+    for p in range(n):
+        alive[p] = alive[p] and reach[p]
+        if alive[p] and degree[p] <= 1:
+            queue[tail] = p
+            tail += 1
+    head = 0
+    while head < tail:
+        p = queue[head]
+        head += 1
+        alive[p] = False
+        for k in range(indptr[p], indptr[p + 1]):
+            q = nbr[k]
+            if bond_alive[bond[k]] and alive[q]:
+                bond_alive[bond[k]] = False
+                degree[q] -= 1
+                if degree[q] == 1:  # queued once, when it first drops to one
+                    queue[tail] = q
+                    tail += 1
+    for e in range(len(bu)):
+        bond_alive[e] = bond_alive[e] and alive[bu[e]] and alive[bv[e]]
+
+
+@_jit
+def _take_off(indptr, nbr, bond, bu, bv, alive, bond_alive, n_sup, gone):
+    """Take off (in place) the particles ``gone`` with their bonds, then, one by one, the
+    neighbours left with at most one spring or support.  Only the neighbourhood of
+    ``gone`` is visited: no component is cut off from the supports by taking off the
+    pebble game's floppy particles (the supports' rigid cluster is connected and holds
+    every particle it keeps by two bars at least), so no sweep from the ground is needed."""
+    n = len(alive)
+    queue = np.empty(n, np.int64)
+    queued = np.zeros(n, np.bool_)
+    tail = 0
+    for p in gone:
+        if alive[p]:
+            queued[p] = True
+            queue[tail] = p
+            tail += 1
+    head = 0
+    while head < tail:
+        p = queue[head]
+        head += 1
+        alive[p] = False
+        for k in range(indptr[p], indptr[p + 1]):
+            q = nbr[k]
+            if bond_alive[bond[k]]:
+                bond_alive[bond[k]] = False
+                if alive[q] and not queued[q]:
+                    degree = n_sup[q]
+                    for j in range(indptr[q], indptr[q + 1]):
+                        if bond_alive[bond[j]] and alive[nbr[j]]:
+                            degree += 1
+                    if degree <= 1:
+                        queued[q] = True
+                        queue[tail] = q
+                        tail += 1
+    return tail - len(gone)
+
+
+@_jit
+def _tensor(n, bu, bv, nvec, pos, bond_alive, supported):
+    """Direction tensor ``sum n n^T`` (xx, xz, zz) of each particle over its live bonds,
+    a held direction adding its unit dyad.  The unit vectors are ``nvec`` or, when it is
+    empty, those of the bonds between ``pos``."""
+    T = np.zeros((n, 3))
+    given = len(nvec) > 0
+    for e in range(len(bu)):
+        if bond_alive[e]:
+            if given:
+                x = nvec[e, 0]
+                z = nvec[e, 1]
+            else:
+                x = pos[bv[e], 0] - pos[bu[e], 0]
+                z = pos[bv[e], 1] - pos[bu[e], 1]
+                s = 1.0 / np.sqrt(x * x + z * z)
+                x *= s
+                z *= s
+            for p in (bu[e], bv[e]):
+                T[p, 0] += x * x
+                T[p, 1] += x * z
+                T[p, 2] += z * z
+    for p in range(n):
+        if supported[p, 0]:
+            T[p, 0] += 1.0
+        if supported[p, 1]:
+            T[p, 2] += 1.0
+    return T
+
+
+def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray | None,
+                supported: np.ndarray, *, positions: np.ndarray | None = None) -> FloppyModes:
     """Find floppy particles of a network.
 
     Parameters
@@ -80,48 +198,37 @@ def find_floppy(n_particles: int, bonds: np.ndarray, directions: np.ndarray,
     n_particles : int
     bonds : (B, 2) int
         Bonds that carry stiffness (open or zero-stiffness bonds left out).
-    directions : (B, 2)
-        Unit bond vectors.
+    directions : (B, 2) or None
+        Unit bond vectors; None: those of the bonds between ``positions`` (computed on the
+        fly, without a ``(B, 2)`` array: memory at 10^7 particles).
     supported : (N, 2) bool
         Dofs held by a constraint or a floor spring.
+    positions : (N, 2), optional
+        Particle positions, needed when ``directions`` is None.
     """
-    N = n_particles
+    N = int(n_particles)
     bonds = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
-    n = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
-    supported = np.asarray(supported, dtype=bool)
+    if directions is None:
+        if positions is None:
+            raise ValueError("find_floppy: give the bond directions or the particle positions")
+        n = np.zeros((0, 2))
+        pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(N, 2)
+    else:
+        n = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 2)
+        pos = np.zeros((0, 2))
+    supported = np.ascontiguousarray(supported, dtype=bool).reshape(N, 2)
+    bu, bv = np.ascontiguousarray(bonds[:, 0]), np.ascontiguousarray(bonds[:, 1])
+    n_sup = supported.sum(axis=1).astype(np.int64)
     alive = np.ones(N, dtype=bool)
     bond_alive = np.ones(len(bonds), dtype=bool)
-    grounded_particle = supported.any(axis=1)
-    pebbles_done = False
-    nn = np.stack([n[:, 0] * n[:, 0], n[:, 0] * n[:, 1], n[:, 1] * n[:, 1]], axis=1)
-
-    while True:
-        # 1. components reaching the ground (node N)
-        b = bonds[bond_alive]
-        g = np.flatnonzero(grounded_particle & alive)
-        rows = np.concatenate([b[:, 0], g])
-        cols = np.concatenate([b[:, 1], np.full(len(g), N)])
-        A = sp.coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(N + 1, N + 1))
-        _, label = connected_components(A, directed=False)
-        reach = label[:N] == label[N]
-        # 2./3. direction tensor and degree
-        w = nn[bond_alive]
-        ends = b.ravel()
-        T = np.column_stack([np.bincount(ends, weights=np.repeat(w[:, k], 2), minlength=N)
-                             for k in range(3)])
-        T[:, 0] += supported[:, 0]
-        T[:, 2] += supported[:, 1]
-        degree = np.bincount(b.ravel(), minlength=N) + supported.sum(axis=1)
-        dangling = degree <= 1
-        dead = alive & (~reach | dangling)
-        if not dead.any() and not pebbles_done:
-            pebbles_done = True
-            dead = alive & floppy_particles(N, b, supported & alive[:, None])
-        if not dead.any():
-            break
-        alive &= ~dead
-        bond_alive &= alive[bonds[:, 0]] & alive[bonds[:, 1]]
-
+    indptr, nbr, bond = _adjacency(N, bu, bv)
+    # 1./2. unsupported components and dangling particles, to their fixed point; then
+    # 4. the pebble game on what is left; what it takes off can leave more of 1./2.
+    _prune(indptr, nbr, bond, bu, bv, alive, bond_alive, n_sup)
+    game = floppy_particles(N, bonds[bond_alive], supported & alive[:, None])
+    _take_off(indptr, nbr, bond, bu, bv, alive, bond_alive, n_sup, np.flatnonzero(game & alive))
+    # 3. collinear particles
+    T = _tensor(N, bu, bv, n, pos, bond_alive, supported)
     tr = T[:, 0] + T[:, 2]
     det = T[:, 0] * T[:, 2] - T[:, 1] ** 2
     collinear = alive & (det < RANK_TOL * tr**2)

@@ -52,6 +52,69 @@ except ImportError:  # pragma: no cover - numba is a base dependency where wheel
 
 
 @_jit
+def _adjacency(n, bu, bv):
+    """CSR adjacency of the bonds ``(bu, bv)`` by a counting sort: ``indptr``, the
+    neighbour and the bond of each entry."""
+    indptr = np.zeros(n + 1, np.int64)
+    for e in range(len(bu)):
+        indptr[bu[e] + 1] += 1
+        indptr[bv[e] + 1] += 1
+    for p in range(n):
+        indptr[p + 1] += indptr[p]
+    fill = indptr[:n].copy()
+    nbr = np.empty(indptr[n], np.int64)
+    bond = np.empty(indptr[n], np.int64)
+    for e in range(len(bu)):
+        u = bu[e]
+        v = bv[e]
+        nbr[fill[u]] = v
+        bond[fill[u]] = e
+        fill[u] += 1
+        nbr[fill[v]] = u
+        bond[fill[v]] = e
+        fill[v] += 1
+    return indptr, nbr, bond
+
+
+@_jit
+def _unique_bonds(n, bu, bv):
+    """The distinct bars of the bonds ``(bu, bv)`` (self-bonds dropped) as ``(lo, hi)``
+    pairs ordered by ``lo`` then ``hi``: a counting sort by ``lo`` and an insertion sort of
+    each particle's few partners, ``O(B)`` (no sort of ``B`` keys)."""
+    start = np.zeros(n + 1, np.int64)
+    for e in range(len(bu)):
+        if bu[e] != bv[e]:
+            start[min(bu[e], bv[e]) + 1] += 1
+    for p in range(n):
+        start[p + 1] += start[p]
+    fill = start[:n].copy()
+    hi = np.empty(start[n], np.int64)
+    for e in range(len(bu)):
+        if bu[e] != bv[e]:
+            lo = min(bu[e], bv[e])
+            hi[fill[lo]] = max(bu[e], bv[e])
+            fill[lo] += 1
+    out_lo = np.empty(start[n], np.int64)
+    out_hi = np.empty(start[n], np.int64)
+    m = 0
+    for p in range(n):
+        a, b = start[p], start[p + 1]
+        for k in range(a + 1, b):
+            v = hi[k]
+            j = k - 1
+            while j >= a and hi[j] > v:
+                hi[j + 1] = hi[j]
+                j -= 1
+            hi[j + 1] = v
+        for k in range(a, b):
+            if k == a or hi[k] != hi[k - 1]:
+                out_lo[m] = p
+                out_hi[m] = hi[k]
+                m += 1
+    return out_lo[:m], out_hi[:m]
+
+
+@_jit
 def _grow(indptr, nbr, n_held):
     """Henneberg type-I growth: particles with >= 2 bars to the rigid body join it."""
     N = len(n_held)
@@ -212,18 +275,11 @@ def floppy_particles(n_particles, bonds, supported, *, return_info=False):
     N = int(n_particles)
     supported = np.asarray(supported, dtype=bool).reshape(N, 2)
     b = np.asarray(bonds, dtype=np.int64).reshape(-1, 2)
-    b = b[b[:, 0] != b[:, 1]]
-    if len(b):
-        lo, hi = np.minimum(b[:, 0], b[:, 1]), np.maximum(b[:, 0], b[:, 1])
-        key = np.sort(lo * N + hi)  # a 1-D key sorted: far faster than unique rows
-        key = key[np.concatenate([[True], key[1:] != key[:-1]])]
-        b = np.column_stack([key // N, key % N])
+    lo, hi = _unique_bonds(N, np.ascontiguousarray(b[:, 0]), np.ascontiguousarray(b[:, 1]))
+    b = np.column_stack([lo, hi])
     n_held = supported.sum(axis=1).astype(np.int64)
     # 1. growth from the ground on the symmetric adjacency
-    ends = np.concatenate([b[:, 0], b[:, 1]])
-    other = np.concatenate([b[:, 1], b[:, 0]])
-    nbr = other[np.argsort(ends, kind="stable")]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(ends, minlength=N))]).astype(np.int64)
+    indptr, nbr, _ = _adjacency(N, lo, hi)
     rigid = _grow(indptr, nbr, n_held)
     # 2. the residue: components of the bonds among the particles not grown
     res = np.flatnonzero(~rigid)

@@ -298,7 +298,9 @@ class LinearSystem:
 
     def floppy(self, active):
         b = np.flatnonzero(active & (self.k > 0))
-        return b, find_floppy(self.net.n_particles, self.net.bonds[b], self.net.directions[b], self.supported)
+        # every bond active (a harmonic solve): the network's own array, no copy
+        bonds = self.net.bonds if len(b) == self.net.n_bonds else self.net.bonds[b]
+        return b, find_floppy(self.net.n_particles, bonds, None, self.supported, positions=self.net.positions)
 
     def reduce(self, active):
         """Free dofs, rattler analysis and the stiffness restricted to them."""
