@@ -14,7 +14,7 @@ unbalanced force on a particle over the load), and peak memory; then the exponen
 between successive sizes next to the O(N) of the game and the O(N^1.5) of nested
 dissection, and the figure ``micro_scaling.png/.pdf``.
 
-    python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg]
+    python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg amg+1]
         [--direct-max 3e6] [--max-gb 20] [--out DIR]
 """
 
@@ -59,6 +59,13 @@ def one(n, solver, seed=6):
     out.update(rigidity=time.perf_counter() - t, floppy=int(fl.sum()), residue=info["residue"],
                largest_component=info["largest_component"])
     out["rss_rigidity"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    asked = solver
+    if solver and solver.startswith("amg+"):
+        # "amg+k": AMG with k extra relaxed near-null candidates (core.linsolve.AmgFactor)
+        from core.linsolve import AmgFactor
+
+        AmgFactor.EXTRA_CANDIDATES = int(solver[4:])
+        solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
         micro.solve(micro.triangular_lattice(21, 10, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
@@ -70,7 +77,7 @@ def one(n, solver, seed=6):
                 warnings.simplefilter("ignore")  # loads on floppy particles dropped: counted below
                 sol = micro.solve(net, force=1.0, solver=solver)
             tm = sol.info["timings"]
-            out.update(solve=time.perf_counter() - t, solver=sol.info["solver"], residual=sol.info["residual"],
+            out.update(solve=time.perf_counter() - t, solver=asked if asked.startswith("amg") else sol.info["solver"], residual=sol.info["residual"],
                        rattlers=int(len(sol.rattlers)), floor=float(-sol.floor_forces()[1].sum()),
                        game_in_solve=tm.get("rattlers", 0.0), assemble=tm.get("assemble", 0.0),
                        factorize=tm.get("factorize", 0.0), backsolve=tm.get("solve", 0.0),
@@ -107,7 +114,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=float, nargs="+", default=[1e3, 1e4, 1e5, 1e6])
     p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"],
-                   help="linear solvers, each size in turn ('none': the pebble game alone)")
+                   help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
+                   "with k extra relaxed near-null candidates)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -135,7 +143,7 @@ def _table(args):
           f"{'balance':>8} {'floor':>6} {'GB game':>7} {'GB all':>6}")
     for n in args.sizes:
         for solver in args.solvers:
-            if solver not in ("amg", "none") and n > args.direct_max:
+            if not solver.startswith("amg") and solver != "none" and n > args.direct_max:
                 continue
             cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--solver", solver,
                    "--seed", str(args.seed)]
@@ -181,7 +189,8 @@ def _table(args):
     _figure(ok, games, args.out)
 
 
-MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU")}
+MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU"),
+           "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate")}
 
 
 def _figure(rows, games, folder):

@@ -488,7 +488,14 @@ class AmgFactor(Factor):
     IMPROVE_CANDIDATES = None
     COARSE_SOLVER = "splu"
 
-    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000):
+    #: Extra near-null candidates: seeded random vectors relaxed by ``CANDIDATE_SWEEPS``
+    #: symmetric block Gauss-Seidel sweeps on ``K x = 0`` (adaptive smoothed aggregation):
+    #: what relaxation cannot reduce, i.e. the soft local modes of a disordered network
+    #: that the rigid-body modes miss, becomes interpolable (``benchmarks/micro_scaling.py``).
+    EXTRA_CANDIDATES = 0
+    CANDIDATE_SWEEPS = 4
+
+    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000, extra_candidates=None):
         holder = K if isinstance(K, list) else None
         K = holder[-1] if holder else K
         super().__init__(K)
@@ -509,8 +516,13 @@ class AmgFactor(Factor):
             K = sp.csr_matrix(K)
             A = K.tobsr(blocksize=(blocksize, blocksize)) if blocksize > 1 else K
         del K
+        B = np.asarray(B, dtype=np.float64)
+        extra = self.EXTRA_CANDIDATES if extra_candidates is None else extra_candidates
+        self.extra_candidates = checks.integer("extra_candidates", extra, low=0)
+        if self.extra_candidates:
+            B = np.hstack([B, _relaxed_candidates(A, self.extra_candidates, self.CANDIDATE_SWEEPS, blocksize)])
         self._ml = pyamg.smoothed_aggregation_solver(
-            A, B=np.asarray(B, dtype=np.float64), symmetry="symmetric", strength=self.STRENGTH,
+            A, B=B, symmetry="symmetric", strength=self.STRENGTH,
             presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500,
             improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
         self.seconds = time.perf_counter() - t
@@ -543,6 +555,24 @@ class AmgFactor(Factor):
                 "singular or too ill-conditioned for it: use a direct solver (solver='pardiso' or "
                 "'splu') or a larger rtol")
         return x
+
+
+def _relaxed_candidates(A, k, sweeps, blocksize, seed=12345):
+    """(n, k) seeded random vectors after ``sweeps`` symmetric block Gauss-Seidel sweeps on
+    ``A x = 0``, each scaled to a largest entry of 1: the error relaxation leaves."""
+    from pyamg.relaxation.relaxation import block_gauss_seidel, gauss_seidel
+
+    rng = np.random.default_rng(seed)
+    X = rng.standard_normal((A.shape[0], k))
+    zero = np.zeros(A.shape[0])
+    for j in range(k):
+        x = np.ascontiguousarray(X[:, j])
+        if blocksize > 1:
+            block_gauss_seidel(A, x, zero, iterations=sweeps, sweep="symmetric", blocksize=blocksize)
+        else:
+            gauss_seidel(A, x, zero, iterations=sweeps, sweep="symmetric")
+        X[:, j] = x / (np.abs(x).max() or 1.0)
+    return X
 
 
 class EmbeddedFactor:
