@@ -213,7 +213,7 @@ def _figure(rows, games, folder):
         N = np.array([r["particles"] for r in mine], float)
         ax.loglog(N, [r["solve"] for r in mine], m + "-", color=c, label=f"micro.solve with {name} (total)")
         ax.loglog(N, [r["factorize"] for r in mine], m + ":", color=c, mfc="white",
-                  label=f"{name} " + ("set-up" if solver == "amg" else "factorisation"))
+                  label=f"{name} " + ("set-up" if solver.startswith("amg") else "factorisation"))
         bx.loglog(N, [r["rss"] for r in mine], m + "-", color=c, label=f"{name}: build + game + solve")
         if solver == "pardiso":
             f = np.array([r["factorize"] for r in mine])

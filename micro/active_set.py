@@ -86,11 +86,16 @@ from core.piecewise import line_search
 EPS_OPEN = 1e-9
 
 #: ``theta`` of the regularisation ``gamma = theta |r| / |f|`` of open bonds in the Newton
-#: matrix (measured best over 1e-3 .. 1e-1 on 10^3 - 10^5 particles).
-REGULARISATION = 1e-2
+#: matrix (measured over 1e-4 .. 1e-1 on 10^3 - 10^5 particles, K1/K2 = 0.01, 1, 100: 3e-3
+#: needs as many Newton iterations as 1e-2 or fewer, far fewer at K1/K2 = 100 and 10^5
+#: particles, where 1e-2 cuts most steps short in the line search; ``benchmarks/micro.py``).
+REGULARISATION = 3e-3
 
 #: Largest open-bond stiffness fraction in the Newton matrix.
 GAMMA_MAX = 1e-1
+
+#: On an unchanged set, a factorisation made with ``gamma <= REUSE_GAMMA`` is kept.
+REUSE_GAMMA = 1e-6
 
 class ActiveSetCyclingError(RuntimeError):
     """The active-set iteration returned to a set of open bonds it had already tried."""
@@ -346,7 +351,11 @@ def solve_one_sided(system, *, load_particle, info, initial_open=None, max_itera
     for iterations in range(1, max_iterations + 1):
         changed = int(np.count_nonzero(closed != factored[0]))
         refactored = False
-        if changed or gamma != factored[1]:
+        # on an unchanged set, a factorisation whose open bonds kept at most REUSE_GAMMA of
+        # their stiffness is the Newton matrix to that relative accuracy: its step is used
+        # (a back-substitution) rather than a refactorisation for a smaller gamma
+        reuse = changed == 0 and factored[1] <= REUSE_GAMMA
+        if (changed or gamma != factored[1]) and not reuse:
             lin.refactor(np.where(closed, k_all, gamma * k_all))
             factored = (closed.copy(), gamma)
             refactored = True
