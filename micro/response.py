@@ -2,9 +2,10 @@
 
 A packing poured or compressed by an engine rests under a pre-stress that the engine's
 history made (the pour, the compression, the damping), not the elastic response of its
-contact stiffness to its weight: a poured frictional packing's lateral stress ratio at rest
-``sigma_xx / sigma_zz`` is about 1/3 where the linear continuum of its contact springs
-gives ``C12 / C22`` (1/7 for the Voigt moduli with tangential springs).  What the
+contact stiffness to its weight: the lateral stress ratio at rest ``sigma_xx / sigma_zz``
+measured 0.93 in the paper's poured 80 x 29 packing and 0.35 in a settled hexagonal one,
+where the linear continuum of their contact springs gives ``C12 / C22`` (1/3 for the
+central-force estimate, 1/7 for the Voigt moduli with tangential springs).  What the
 continuum describes is the *increment* of stress the load adds: the loaded state less the
 resting state under the same weight, the same floor, walls and friction.  A spring lattice
 built stress-free is linear: its loaded state less its state under the weight alone is
