@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from core import checks
+from meshes import TriangleLocator
 
 from .fem import scalar_facet_dofs
 from .floor_traction import FloorTrace
@@ -34,6 +35,7 @@ class ContinuumSolution:
         self.slab, self.force, self.mesh, self._fe = slab, force, mesh, fe
         self.info = info
         self.error_estimate = error_estimate
+        self._locator = None  # built on the first bulk evaluation: floor-only runs never need it
         sdofs = scalar_facet_dofs(fe.basis_s, fe.floor_facets)
         self._trace = FloorTrace(fe.basis_s, fe.floor_facets, sdofs)
         self._zdofs = 2 * sdofs + 1
@@ -134,7 +136,12 @@ class ContinuumSolution:
         eps = 1e-10 * max(L2, h)
         q = np.column_stack([np.clip(pts[:, 0], -L2 + eps, L2 - eps), np.clip(pts[:, 1], z_low + eps, h - eps)])
         basis = self._fe.basis_u
-        cells = basis.mesh.element_finder(mapping=basis.mapping)(q[:, 0], q[:, 1])
+        if self._locator is None:
+            self._locator = TriangleLocator(basis.mesh.p, basis.mesh.t)
+        cells = self._locator(q)
+        if np.any(cells < 0):
+            # cannot happen for points inside the slab's rectangle(s); kept as a clear refusal
+            raise ValueError(f"{np.count_nonzero(cells < 0)} point(s) lie in no triangle of the mesh")
         X = basis.mapping.invF(q.T[:, :, None], tind=cells)
         return pts, cells, X
 
