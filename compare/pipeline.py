@@ -185,14 +185,17 @@ class PackingPlan:
         return True
 
     def key(self) -> str:
-        """The cache key: sha256 of the parameters, the file format and the package
-        version (a new version may make a different packing from the same seed)."""
-        try:
-            version = metadata.version("granular-slab")
-        except metadata.PackageNotFoundError:
-            version = "unknown"
+        """The cache key: sha256 of the parameters, the file format, the package version, the
+        protocols' revision (:data:`micro.deposition.PROTOCOL_REVISION`) and the LAMMPS
+        version (each may make a different packing from the same seed)."""
+        def _version(name):
+            try:
+                return metadata.version(name)
+            except metadata.PackageNotFoundError:
+                return "unknown"
         made = {k: v for k, v in dataclasses.asdict(self).items() if k not in SOLVE_OPTIONS}
-        text = json.dumps(dict(made, format=micro.packing.PACKING_FORMAT, version=version), sort_keys=True)
+        text = json.dumps(dict(made, format=micro.packing.PACKING_FORMAT, version=_version("granular-slab"),
+                               revision=micro.deposition.PROTOCOL_REVISION, lammps=_version("lammps")), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
     def make(self):

@@ -45,6 +45,11 @@ SIZE_DISTRIBUTIONS = ("uniform", "bidisperse")
 
 #: The paper's rest criterion: kinetic energy per particle in mean weights x mean radius.
 REST_ENERGY = 1e-9
+#: Revision of the pour and compression protocols: raised whenever a change makes a different
+#: packing from the same parameters and seed, so that caches keyed by it (the pipeline's
+#: packing cache) never serve a packing the code would no longer make.  2: the relaxation after
+#: a contact-law change runs LAMMPS's setup (before, its time step was read from the heap).
+PROTOCOL_REVISION = 2
 
 MEAN_RADIUS = 0.5
 

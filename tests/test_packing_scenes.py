@@ -106,6 +106,13 @@ def test_engine_packings_are_made_once_per_parameters(monkeypatch, packing_cache
     monkeypatch.setenv(pipeline.PACKING_CACHE_ENV, "off")
     plan.build()
     assert made == [2, 3, 2, 2]
+    # a new revision of the pour protocol is a new packing: the cached one is not served
+    monkeypatch.setenv(pipeline.PACKING_CACHE_ENV, str(packing_cache))
+    plan.build()
+    assert made == [2, 3, 2, 2]
+    monkeypatch.setattr(micro.deposition, "PROTOCOL_REVISION", micro.deposition.PROTOCOL_REVISION + 1)
+    plan.build()
+    assert made == [2, 3, 2, 2, 2]
 
 
 @pytest.mark.parametrize("kw, words", [
