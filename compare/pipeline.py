@@ -295,7 +295,8 @@ class ContinuumPlan:
 
     ``model``: ``"classical"`` (the network's equivalent slab, :func:`micro.equivalent_slab`)
     or ``"cosserat"`` (a frictional packing's Cosserat slab: the same slab with the moduli of
-    :func:`micro.cosserat_moduli`, solved by :func:`continuum.cosserat.solve` with
+    :func:`micro.cosserat_moduli`, ``moduli="lattice"`` its Voigt homogenisation,
+    ``"effective"`` its relaxed one, solved by :func:`continuum.cosserat.solve` with
     ``floor_rotation`` on a rigid floor; finite elements only)."""
 
     method: str
@@ -631,7 +632,10 @@ def counterpart(pairing: Pairing, net):
         if not isinstance(net, micro.Packing):
             raise ValueError(f"continuum model 'cosserat' needs a frictional packing (micro.cosserat_moduli), "
                              f"got a {type(net).__name__}")
-        moduli = micro.cosserat_moduli(net)
+        # "lattice": the kinematic (Voigt) homogenisation; "effective": the packing's own
+        # relaxed stiffness (micro.effective_moduli with the rotations)
+        moduli = micro.cosserat_moduli(
+            net, homogenisation="relaxed" if pairing.continuum.moduli == "effective" else "voigt")
     elif pairing.continuum is not None and pairing.continuum.moduli == "effective":
         # the series needs an orthotropic material (a realisation's couplings are
         # fluctuations of a statistically mirror-symmetric ensemble); FE keeps them

@@ -48,6 +48,7 @@ from continuum import CosseratMaterial
 from core import checks
 
 from .contact import contacts
+from .effective import effective_stiffness
 from .packing import Packing
 
 #: the 4 strain components in the order used here: (e_xx, e_zz, e_xz, e_zx), e_ij = du_j/dx_i
@@ -114,13 +115,36 @@ def isotropic_part(C):
     return float(lam), float(mu), float(mu_c), float(np.linalg.norm(rest) / np.linalg.norm(C))
 
 
-def cosserat_moduli(pk: Packing, *, bending=None, full_output=False):
+#: The homogenisations of :func:`cosserat_moduli`'s ``lambda``, ``mu``, ``mu_c``.
+HOMOGENISATIONS = ("voigt", "relaxed")
+
+
+def _isotropic_voigt(C3):
+    """``(lambda, mu, residual)``: the isotropic part of a (3, 3) Voigt stiffness (xx, zz, xz,
+    engineering shear), least squares over the 4th-order tensor's components, and the
+    relative Frobenius size of the rest."""
+    C3 = checks.finite_array("C3", C3, shape=(3, 3))
+    # the tensor components C1111, C2222, C1122 (twice), C1212 (four times) against lambda, mu
+    rows = np.array([[1, 2], [1, 2], [1, 0], [1, 0], [0, 1], [0, 1], [0, 1], [0, 1]], float)
+    vals = np.array([C3[0, 0], C3[1, 1], C3[0, 1], C3[1, 0], C3[2, 2], C3[2, 2], C3[2, 2], C3[2, 2]])
+    (lam, mu), *_ = np.linalg.lstsq(rows, vals, rcond=None)
+    return float(lam), float(mu), float(np.linalg.norm(vals - rows @ [lam, mu]) / np.linalg.norm(vals))
+
+
+def cosserat_moduli(pk: Packing, *, homogenisation="voigt", bending=None, full_output=False):
     """The isotropic Cosserat material of a frictional packing (module docstring).
 
     Parameters
     ----------
     pk : Packing
         Frictional between particles (``kt > 0`` and ``friction > 0``).
+    homogenisation : {"voigt", "relaxed"}
+        ``"voigt"``: ``lambda``, ``mu``, ``mu_c`` of the kinematic assumption (module
+        docstring); ``"relaxed"``: the isotropic part of the packing's own stiffness with
+        the translations and rotations of the inner disks relaxed non-affinely
+        (:func:`micro.effective_moduli`, fixed boundary), and ``mu_c`` from the relaxed
+        uniform-rotation test there (``info["mu_c"]``).  ``B`` is the particle-centred
+        estimate in both.
     bending : float, optional
         Bending modulus ``B`` (>= 0) replacing the particle-centred estimate.
     full_output : bool
@@ -141,13 +165,20 @@ def cosserat_moduli(pk: Packing, *, bending=None, full_output=False):
         raise ValueError(f"pk: a packing frictionless between particles (kt={pk.kt:g}, friction={pk.friction:g}) "
                          "has no Cosserat "
                          "coupling (its grains rotate freely); micro.effective_moduli gives its classical moduli")
+    checks.choice("homogenisation", homogenisation, HOMOGENISATIONS)
     C, Bt, info = voigt_stiffness(pk)
     lam, mu, mu_c, residual = isotropic_part(C)
+    if homogenisation == "relaxed":
+        _, eff = effective_stiffness(pk)
+        lam, mu, residual = _isotropic_voigt(eff["matrix"])
+        mu_c = float(eff["mu_c"])
+        info.update(relaxed=eff["matrix"], relaxed_seconds=eff["seconds"])
     B = 0.5 * float(np.trace(Bt)) if bending is None else checks.nonnegative("bending", bending)
     live = np.setdiff1d(np.arange(pk.n_particles), pk.rattlers)
     coord = float(2 * pk.n_bonds / max(len(live), 1))
+    how = "Voigt" if homogenisation == "voigt" else "relaxed"
     m = CosseratMaterial.from_lame(lam, mu, mu_c, B,
-                                   label=f"cosserat(packing of {pk.n_particles}, Voigt, kn={pk.kn:g}, kt={pk.kt:g})")
-    info.update(C=C, bending_tensor=Bt, residual=residual, coordination=coord,
+                                   label=f"cosserat(packing of {pk.n_particles}, {how}, kn={pk.kn:g}, kt={pk.kt:g})")
+    info.update(C=C, bending_tensor=Bt, residual=residual, coordination=coord, homogenisation=homogenisation,
                 bending_source="given" if bending is not None else "particle-centred Voigt")
     return (m, info) if full_output else m

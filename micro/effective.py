@@ -36,9 +36,22 @@ symmetric positive semi-definite by construction (equal to the virial of the bon
 
 Floppy parts (rattlers, dangling clusters: diluted networks) carry no energy; ``K`` is
 regularised by ``DELTA`` times the mean spring constant on the diagonal so that it can be
-factorised, which adds at most ``DELTA`` relative stiffness.  Packings: the normal
-contact springs ``kn`` only (central forces, no pre-stress term); tangential springs
-need the particle rotations, which are not relaxed here (refused).
+factorised, which adds at most ``DELTA`` relative stiffness.  Packings: the contact
+springs of the resting contacts between disks, no pre-stress term.  A frictionless packing
+(``kt = 0`` or no friction): the normal springs ``kn`` (central forces, two dofs a disk).
+A frictional packing (``kt > 0`` and ``friction > 0``): the sticking contact, normal
+``kn`` and tangential ``kt`` springs on the relative displacement of the contact points
+(:mod:`micro.contact`), three dofs a disk (``u_x, u_z, theta``).  The boundary disks'
+translations are moved affinely, every rotation and the inner translations relax (a
+classical test: the macroscopic rotation is 0); no contact opens or slips (the
+small-strain tangent of the resting state).  ``info["mu_c"]`` is the Cosserat coupling
+relaxed: every disk turned by the same angle, the boundary translations held, the inner
+ones relaxed, the energy per area ``2 mu_c`` per unit angle squared
+(:func:`micro.cosserat_moduli` with ``homogenisation="relaxed"``).  On a triangular
+packing the relaxed stiffness is the kinematic (Voigt) one up to the boundary layer and
+the polydispersity (every disk is a centre of symmetry, so the affine field balances
+forces and torques); on a poured, disordered packing the relaxation softens the shear
+modulus by about a factor two (``benchmarks/response.py --cases moduli``).
 """
 
 from __future__ import annotations
@@ -54,6 +67,7 @@ from scipy.spatial import ConvexHull, cKDTree
 from continuum import Material
 from core import checks
 
+from .contact import contacts
 from .lattice import CUTOFF_TOLERANCE, ROW_SPACING, bond_keep_mask, triangular_lattice
 from .linsolve import factorize, resolve_method
 from .network import Network
@@ -184,11 +198,6 @@ def _periodic(net, solver, timings):
 def _sample(obj):
     """Positions, bonds, spring constants, boundary particles, area of a Network or Packing."""
     if isinstance(obj, Packing):
-        if obj.kt > 0 and obj.frictional:
-            raise ValueError(
-                f"kt={obj.kt:g}: the tangential contact springs of a frictional packing act through the "
-                "particle rotations, which effective_moduli does not relax; the central (normal-spring) "
-                "moduli are those of the same packing with kt = 0")
         pos = obj.positions
         k = np.full(obj.n_bonds, float(obj.kn))
         bnd = np.union1d(obj.wall_particles, obj.top_particles)
@@ -198,7 +207,55 @@ def _sample(obj):
             float(ConvexHull(pos).volume))
 
 
+def _frictional(pk, solver, timings):
+    """The fixed-boundary tests of a frictional packing: normal springs ``kn`` and sticking
+    tangential springs ``kt`` on the particle-particle contacts, three dofs a disk (module
+    docstring); returns what :func:`_fixed` does, with ``e`` and ``a`` the (2B, 3) relaxed
+    and affine spring extensions (normal rows, then tangential) and ``k`` their stiffnesses."""
+    t = time.perf_counter()
+    pos = pk.positions
+    N = len(pos)
+    ct = contacts(pk)
+    Gn, Gt = ct.matrices(N)
+    pairs = slice(0, ct.n_pairs)
+    G = sp.vstack([Gn[pairs], Gt[pairs]]).tocsr()
+    k = np.concatenate([np.full(ct.n_pairs, float(pk.kn)), np.full(ct.n_pairs, float(pk.kt))])
+    K = (G.T @ sp.diags(k) @ G).tocsr() + sp.identity(3 * N, format="csr") * (DELTA * float(pk.kn))
+    X = pos - pos.mean(axis=0)
+    U = np.zeros((N, 3, 3))
+    U[:, :2, :] = np.einsum("aij,nj->nia", _UNIT_STRAINS, X)  # rotations 0: the strains are symmetric
+    U = U.reshape(3 * N, 3)
+    a = G @ U
+    held = np.zeros((N, 3), dtype=bool)
+    held[np.union1d(pk.wall_particles, pk.top_particles), :2] = True  # translations; every rotation relaxes
+    held = held.ravel()
+    free, hold = np.flatnonzero(~held), np.flatnonzero(held)
+    rhs = -(K[free][:, hold] @ U[hold])
+    timings["assemble"] = time.perf_counter() - t
+    w, method = _relax(K[free][:, free], np.asarray(rhs), solver, timings)
+    U[free] = w
+    e = G @ U
+    area = float(ConvexHull(pos).volume)
+    # the Cosserat coupling relaxed: every disk turned by 1 (the field theta), the boundary
+    # translations held at 0, the others relaxed; its energy per area is 2 mu_c
+    rot = np.zeros((N, 3), dtype=bool)
+    rot[:, 2] = True
+    rot = rot.ravel() | held
+    free_r, hold_r = np.flatnonzero(~rot), np.flatnonzero(rot)
+    Ur = np.zeros(3 * N)
+    Ur[2::3] = 1.0
+    wr, _ = _relax(K[free_r][:, free_r], np.asarray(-(K[free_r][:, hold_r] @ Ur[hold_r]))[:, None], solver, timings)
+    Ur[free_r] = wr[:, 0]
+    er = G @ Ur
+    mu_c = float(er @ (k * er)) / area / 4.0
+    info = dict(boundary="fixed", area=area, n_particles=N, n_bonds=int(ct.n_pairs), n_boundary=int(len(hold) // 2),
+                rotations="relaxed", mu_c=mu_c)
+    return e, a, k, area, method, info
+
+
 def _fixed(obj, solver, timings):
+    if isinstance(obj, Packing) and obj.kt > 0 and obj.frictional:
+        return _frictional(obj, solver, timings)
     t = time.perf_counter()
     pos, bonds, k, bnd, area = _sample(obj)
     N = len(pos)
@@ -229,7 +286,8 @@ def effective_moduli(net, *, boundary="auto", solver="auto", full_output=False):
     Parameters
     ----------
     net : Network or Packing
-        Central springs (a packing: normal springs ``kn``; frictional ``kt`` refused).
+        Central springs; a packing: normal springs ``kn``, and for a frictional one
+        tangential springs ``kt`` with its disks' rotations relaxed (module docstring).
     boundary : {"auto", "periodic", "fixed"}
         ``"auto"``: periodic for a network of :func:`micro.triangular_lattice` with at
         least 4 rows and columns, fixed otherwise.
@@ -244,13 +302,14 @@ def effective_moduli(net, *, boundary="auto", solver="auto", full_output=False):
         ``C11, C22, C12, C66, C16, C26`` in force per unit length; with ``full_output``
         ``(material, info)``, ``info`` holding ``boundary``, ``area``, ``box`` (periodic),
         ``n_particles``, ``n_bonds``, ``matrix`` (3x3), ``affine`` (the stiffness without
-        relaxation: Cauchy-Born on the network's geometry), ``solver`` and ``timings``.
+        relaxation: Cauchy-Born on the network's geometry), ``solver`` and ``timings``;
+        for a frictional packing ``rotations = "relaxed"`` and ``mu_c``.
 
     Raises
     ------
     ValueError
         For an unknown ``boundary`` or ``solver``, a periodic closure of a network that has
-        none, a frictional packing, or a network with no stiffness (e.g. below rigidity
+        none, or a network with no stiffness (e.g. below rigidity
         percolation the stiffness is only semi-definite and no ``Material`` exists: the
         error says so, and ``full_output`` is of no help; use :func:`stiffness_matrix`).
     """

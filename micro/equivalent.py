@@ -201,7 +201,8 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
         that one (e.g. an ensemble mean, :func:`micro.ensemble_moduli`).  Anything but
         ``"lattice"`` is linear elastic (``one_sided`` refused).  A packing: ``"lattice"``
         is its isotropic estimate (module docstring), ``"effective"`` its
-        :func:`micro.effective_moduli` (fixed boundary; frictional packings refused).
+        :func:`micro.effective_moduli` (fixed boundary; a frictional packing's with its
+        tangential springs and rotations relaxed).
 
     Raises ``ValueError`` for ``K1 = 0`` with the lattice moduli (no elastic continuum
     limit, see :meth:`continuum.Material.lattice`).
@@ -215,8 +216,8 @@ def equivalent_slab(net, floor="rigid", walls="roller", one_sided=False, gravity
         else:
             checks.choice("moduli", moduli, MODULI)
             if moduli != "lattice":
-                # its central (normal-spring) moduli relaxed non-affinely, boundary held
-                # affinely (micro.effective; a frictional packing is refused there, by name)
+                # its contact stiffness relaxed non-affinely, boundary held affinely
+                # (micro.effective; a frictional packing's rotations relax too)
                 material = effective_moduli(net)
                 if moduli == "effective_orthotropic":
                     material = material.orthotropic_part()

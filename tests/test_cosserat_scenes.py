@@ -227,3 +227,20 @@ mu_c = 0.2
 length = 0.1
 """
     assert err(sub).key == "floor.material.kind"
+
+
+def test_effective_moduli_give_a_cosserat_or_classical_slab_the_packings_relaxed_stiffness():
+    """``[continuum] moduli = "effective"``: the Cosserat slab gets the relaxed homogenisation
+    (micro.cosserat_moduli(pk, homogenisation="relaxed")), the classical slab the packing's
+    relaxed frictional stiffness (micro.effective_moduli, rotations relaxed)."""
+    sc = scene.loads(HEXC.replace('[continuum]\n', '[continuum]\nmoduli = "effective"\n'))
+    pr = make_plan(sc).pairing
+    pk = pr.micro.build()
+    m = pipeline.counterpart(pr, pk).material
+    ref = micro.cosserat_moduli(pk, homogenisation="relaxed")
+    assert (m.lam, m.mu, m.mu_c, m.bending) == (ref.lam, ref.mu, ref.mu_c, ref.bending)
+    assert abs(m.mu - micro.cosserat_moduli(pk).mu) > 0  # not the Voigt one
+    classical = scene.loads(HEXC.replace('[continuum]\nmodel = "cosserat"\n', '[continuum]\nmoduli = "effective"\n'))
+    pr_c = make_plan(classical).pairing
+    mc, eff = pipeline.counterpart(pr_c, pk).material, micro.effective_moduli(pk)
+    assert (mc.C11, mc.C22, mc.C12, mc.C66) == (eff.C11, eff.C22, eff.C12, eff.C66)

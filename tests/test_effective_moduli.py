@@ -194,5 +194,7 @@ def test_jammed_packing_relaxes_shear_more_than_compression():
     assert G / Ga < 0.5 * (K / Ka)
     assert G / K < 0.5 * Ga / Ka
     assert np.linalg.eigvalsh(info["affine"] - m.matrix)[0] > -1e-9 * Ka
-    with pytest.raises(ValueError, match="kt"):
-        micro.effective_moduli(dataclasses.replace(pk, friction=0.5))
+    # with friction its tangential springs stiffen it (rotations relaxed), above the central moduli
+    mf, info_f = micro.effective_moduli(dataclasses.replace(pk, friction=0.5), full_output=True)
+    assert info_f["rotations"] == "relaxed"
+    assert np.linalg.eigvalsh(mf.matrix - m.matrix)[0] > 0

@@ -83,7 +83,7 @@ def test_equivalent_slab_with_effective_moduli_of_networks_and_packings():
     assert micro.equivalent_slab(net, moduli="effective_orthotropic").material == eff.orthotropic_part()
     pk = micro.hexagonal_packing(9, 5, friction=0.0, wall_friction=0.0)
     assert micro.equivalent_slab(pk, moduli="effective").material == micro.effective_moduli(pk)
-    with pytest.raises(ValueError, match="kt="):  # a frictional packing's rotations are not relaxed
-        micro.equivalent_slab(micro.hexagonal_packing(9, 5), moduli="effective")
+    fr = micro.hexagonal_packing(9, 5)  # a frictional packing: its rotations relax
+    assert micro.equivalent_slab(fr, moduli="effective").material == micro.effective_moduli(fr)
     with pytest.raises(ValueError, match="moduli"):
         micro.equivalent_slab(pk, moduli="affine")

@@ -135,15 +135,9 @@ def apply(n: dict, data: dict, v: Validator):
         # the default: a scene's normalised content (its hash too) is as before the key
         n["continuum"].pop("moduli", None)
     else:
-        if n["continuum"].get("model") == "cosserat":
-            v.err("continuum.moduli", "a Cosserat continuum has the packing's Cosserat moduli "
-                  "(micro.cosserat_moduli)", "lattice (with continuum.model = 'cosserat')")
         if not micro:
             v.err("continuum.moduli", "'effective' are a network's own moduli: scene.models must include "
                   "'micro' (a continuum-only scene has its [material])", "lattice (without micro)")
-        elif packing and n["micro"]["kt"] > 0 and max(n["micro"]["friction"], n["micro"]["wall_friction"]) > 0:
-            v.err("continuum.moduli", "the effective moduli of a frictional packing need its particle rotations, "
-                  "which micro.effective_moduli does not relax", "lattice (with friction), or kt = 0")
         elif micro and n["micro"].get("one_sided"):
             v.err("continuum.moduli", "the effective moduli are linear elastic; one-sided springs have the "
                   "lattice's continuum", "lattice (with micro.one_sided)")
