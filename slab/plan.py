@@ -238,7 +238,8 @@ def make_plan(scene: Scene) -> Plan:
         cosserat = c.model == "cosserat"
         if cosserat:
             mm = scene.material
-            moduli = ("the packing's Voigt moduli (micro.cosserat_moduli)" if micro is not None else
+            how = "relaxed" if c.moduli == "effective" else "Voigt"
+            moduli = (f"the packing's {how} moduli (micro.cosserat_moduli)" if micro is not None else
                       f"the scene's material (E={mm.E:g}, nu={mm.nu:g}, mu_c={mm.mu_c:g}, length={mm.length:g})")
             steps.append(Step("continuum model", True, f"Cosserat (micropolar) slab with {moduli}, "
                               "displacement and rotation, rotation "

@@ -118,7 +118,8 @@ Reference (every section is optional unless marked; defaults in brackets)::
                                          # Material.lattice(K1, K2); a packing's isotropic
                                          # estimate) | effective (the network's own
                                          # micro.effective_moduli: disordered, diluted
-                                         # networks, frictionless packings) ["lattice"]
+                                         # networks, packings; with cosserat: its relaxed
+                                         # homogenisation, lattice: Voigt) ["lattice"]
 
     [compare]
     width = 1.0                          # coarse-graining width w > 0 [1.0]
