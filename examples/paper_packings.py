@@ -17,6 +17,33 @@ script runs them through the toolkit's own scene pipeline (``slab run`` / ``slab
    where they are.  An angle whose load makes the packing unstable (the top row buckling)
    is reported as such.
 
+Frictional against frictionless at 90 degrees.  The paper's sentence ("for an applied force
+at 90 degrees the frictional forces are small enough such that the results [of the
+photoelastic experiments] are described quite well by a model of frictionless particles with
+linear force-displacement laws") is about the *response* to the force, and its frictionless
+model is a spring lattice without pre-stress; the paper does not solve its DEM packing
+without friction.  This script compares the same packing solved with and without friction
+(``micro.solve_frictionless``, each load response taken from its own resting state: the
+scenes' default ``compare.state = "response"``) and prints the floor-profile difference in
+both states:
+
+- the **total** state (weight included) differs little (0.04 on the ``--small`` packing,
+  F = 20 on 185 disks): the weight's floor pressure is the same in both and dominates;
+- the **response** (loaded less resting state) differs by 0.36 there.  A packing settled
+  without tangential forces (``micro.hexagonal_packing``) has the same resting state in both
+  models to round-off, so this is not a mismatch of rests: the frictionless solve's contacts
+  open as the load grows (0.08 at F = 0.5), and at small loads the sticking tangential
+  springs (kt = kn / 2) make the rest of the difference, which vanishes at first order in kt
+  (``tests/test_frictional_response.py``);
+- the paper's own frictionless model, **linear two-sided springs** ``kn`` on the perfect
+  lattice of the same rows and columns (``micro.triangular_lattice``, unstressed), is within
+  0.09 of the frictional response (printed, and drawn in the floor figure).
+
+So the claim holds in the response against linear springs, not against the one-sided
+frictionless solve of the same disks.  On the paper's 80 x 29 system (F = 1.5 to 150 weights,
+``benchmarks/friction_90.py``) the frictional response stays within 0.01-0.05 of the
+linear-spring lattice while its frictionless solve departs by 0.06-0.68.
+
     python examples/paper_packings.py [--out DIR] [--packings 20] [--angles 90,75,60,45,30,15]
     python examples/paper_packings.py --small        # seconds: a tiny version (the test)
 
@@ -33,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 import micro
+from compare import contact_stress as cs
 from compare import force_chains as fc
 from core import figures as fs
 from slab import scene as scenes
@@ -43,6 +71,8 @@ from slab.study.tables import ensemble
 
 #: Depth cuts nearer than this (d) to the top layer or the floor are boundary layers.
 BOUNDARY = 1.0
+#: Width (d) of the Gaussian that coarse-grains the floor forces compared at 90 degrees.
+WIDTH = 1.0
 
 
 def run_scene(sc, out: Path):
@@ -106,10 +136,9 @@ def frictionless(args, out: Path) -> dict:
 def frictional(args, out: Path) -> dict:
     """Part 2: the frictional packing at the angles, and its frictionless solve at 90 degrees."""
     base = scenes.load(scenes.bundled_scenes_dir() / "frictional_dem.toml")
-    # the total state, weight included (the paper's floor profiles; the figure's continuum carries the
-    # weight): a packing's scene default is its load response (compare.state)
-    over = {"micro.columns": args.dem_columns, "micro.rows": args.dem_rows, "load.magnitude": args.force,
-            "compare.state": "total"}
+    # compared in the load response (a packing's scene default, compare.state): the frictional and
+    # the frictionless solve each less its own resting state; the total state is printed beside it
+    over = {"micro.columns": args.dem_columns, "micro.rows": args.dem_rows, "load.magnitude": args.force}
     if args.protocol:
         over["micro.protocol"] = args.protocol
     base = base.with_values(over)
@@ -155,9 +184,20 @@ def frictional(args, out: Path) -> dict:
                        out, "directions_frictional_vs_frictionless",
                        title=f"Directions of the strong contact forces of the same packing, F = "
                              f"{base.load.magnitude:g} at {ref:g} deg")
-    diff = _floor_figure(ds_f, ds_0, out, ref, base.load.magnitude)
-    print(f"floor profile at {ref:g} deg, frictional against frictionless (same packing): relative L2 difference of "
-          f"the coarse-grained profiles {diff:.3f}; strong force directions within 5 deg of +-30, 90 deg: frictional "
+    pk = res_f.paired.sol.network
+    # the paper's frictionless model: linear (two-sided) springs kn on the triangular lattice of the
+    # same rows and columns, unstressed (linear: its response is its weightless solve)
+    lattice = micro.triangular_lattice(base.micro.columns, base.micro.rows, K1=pk.kn, K2=pk.kn)
+    harmonic = micro.solve(lattice, force=base.load.magnitude, angle=ref)
+    _floor_figure(ds_f, ds_0, out, ref, base.load.magnitude, harmonic)
+    diff = {state: _floor_difference(getattr(res_0.paired, attr), getattr(res_f.paired, attr))
+            for state, attr in (("total", "sol"), ("response", "compared"))}
+    diff["harmonic"] = _floor_difference(harmonic, res_f.paired.compared)
+    print(f"floor profile at {ref:g} deg against the frictional packing's (relative L2 of the coarse-grained "
+          f"profiles, w = {WIDTH:g} d): its frictionless solve (each from its own rest) {diff['total']:.3f} in the "
+          f"total state (weight included), {diff['response']:.3f} in the load response; the response of linear "
+          f"springs kn on the perfect {base.micro.columns} x {base.micro.rows} lattice (the paper's frictionless "
+          f"model) {diff['harmonic']:.3f}; strong force directions within 5 deg of +-30, 90 deg: frictional "
           f"{hf.share_near([30, -30, 90]):.3f}, frictionless {h0.share_near([30, -30, 90]):.3f}")
     return dict(runs=runs, failed=failed, rows=rows, floor_difference=diff, frictionless=nofric)
 
@@ -176,8 +216,20 @@ def _rotations(sol, angle, n=3):
         f"{rot[k]:.2e} rad at x = {rel[k, 0]:+.2f}, depth {-rel[k, 1] + 0.0:.2f}" for k in top))
 
 
-def _floor_figure(ds_f, ds_0, out, angle, F):
-    """Floor profile of the frictional solve against the frictionless solve of the same packing."""
+def _floor_difference(a, b):
+    """Relative L2 difference of the coarse-grained floor profiles of two solutions of one
+    packing (``a`` against ``b``; Gaussian of width :data:`WIDTH` over the floor contacts)."""
+    xa, fa = a.floor_forces()
+    xb, fb = b.floor_forces()
+    x = np.linspace(min(np.min(xa), np.min(xb)), max(np.max(xa), np.max(xb)), 8 * len(xa))
+    pa = cs.traction(x, np.asarray(xa, float), np.asarray(fa, float), width=WIDTH)
+    pb = cs.traction(x, np.asarray(xb, float), np.asarray(fb, float), width=WIDTH)
+    return float(np.linalg.norm(pa - pb) / np.linalg.norm(pb))
+
+
+def _floor_figure(ds_f, ds_0, out, angle, F, harmonic):
+    """Floor profile of the frictional solve against the frictionless solve of the same packing
+    (the compared state of the datasets: the load response) and the linear-spring lattice."""
     fig = fs.new_figure((6.4, 4.4))
     ax = fig.add_subplot(111)
     for ds, label, colour, marker in ((ds_f, "frictional", "black", "o"), (ds_0, "frictionless solve", "0.55", "s")):
@@ -185,21 +237,21 @@ def _floor_figure(ds_f, ds_0, out, angle, F):
                 label=f"{label}: floor force per contact")
         ax.plot(ds["x_floor"], -ds["micro_floor_szz"] / F, "-", lw=1.2, color=colour,
                 label=f"{label}: coarse-grained, w = 1 d")
+    xh, fh = harmonic.floor_forces()
+    xs = np.asarray(ds_f["x_floor"].values, float)
+    ax.plot(xs, -cs.traction(xs, np.asarray(xh, float), np.asarray(fh, float), width=WIDTH) / F, ":", lw=1.4,
+            color="black", label="linear springs, perfect lattice: coarse-grained")
     if "continuum_floor_szz" in ds_f:
         ax.plot(ds_f["x_floor"], -ds_f["continuum_floor_szz"] / F, "--", lw=1, color=fs.CONTINUUM_FE,
-                label="continuum (isotropic estimate), with the weight")
+                label="continuum (isotropic estimate), weightless")
     ax.axhline(0.0, color="0.8", lw=0.6)
     ax.set_xlabel(fs.axis_label("x", "d") + " (from the loaded particle)")
     ax.set_ylabel(r"$-\sigma_{zz}(x, 0)$, floor force per contact  [F/d]")
-    ax.set_title(f"Floor profile at {angle:g} deg, F = {F:g} mg, the same packing with and without friction",
-                 fontsize=fs.TITLE_SIZE)
+    ax.set_title(f"Response to F = {F:g} mg at {angle:g} deg (rest subtracted), the same packing with and "
+                 "without friction", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
     fs.legend(ax, fontsize=7)
     fs.save_figure(fig, out, "floor_frictional_vs_frictionless")
-    a, b = ds_f["micro_floor_szz"].values, ds_0["micro_floor_szz"].values
-    if a.shape != b.shape:
-        b = np.interp(ds_f["x_floor"].values, ds_0["x_floor"].values, b)
-    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
 
 
 def main(argv=None):

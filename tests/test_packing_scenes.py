@@ -403,8 +403,12 @@ def test_paper_packings_example(tmp_path):
     (row,) = fr["rows"]
     # a near crystal at 90 degrees: strong chains along the lattice directions, not +-30
     assert row["strong_share_lattice"] > 0.9 and row["strong_share_30"] < 0.05
-    # at 90 degrees friction changes the floor profile little (the paper's finding)
-    assert fr["floor_difference"] < 0.1
+    # at 90 degrees friction changes the total floor profile little (the weight's pressure is the
+    # same in both), the response to the force much more (tests/test_frictional_response.py)
+    diff = fr["floor_difference"]
+    assert diff["total"] < 0.1 and diff["response"] > 3 * diff["total"]
+    # the paper's frictionless model (linear springs on the perfect lattice) is the closer one
+    assert diff["harmonic"] < 0.5 * diff["response"]
     for name in ("frictional/directions_frictional_vs_frictionless.png",
                  "frictional/floor_frictional_vs_frictionless.png", "frictional/angle_90/force_chains_centre.png",
                  "frictionless/ensemble_strong_fraction.png"):
