@@ -27,22 +27,21 @@ without friction.  This script compares the same packing solved with and without
 scenes' default ``compare.state = "response"``) and prints the floor-profile difference in
 both states:
 
-- the **total** state (weight included) differs little (0.04 on the ``--small`` packing,
-  F = 20 on 185 disks): the weight's floor pressure is the same in both and dominates;
-- the **response** (loaded less resting state) differs by 0.36 there.  A packing settled
+- the **total** state (weight included) differs little: the weight's floor pressure is the
+  same in both and dominates;
+- the **response** (loaded less resting state) differs several times more.  A packing settled
   without tangential forces (``micro.hexagonal_packing``) has the same resting state in both
   models to round-off, so this is not a mismatch of rests: the frictionless solve's contacts
-  open as the load grows (0.08 at F = 0.5), and at small loads the sticking tangential
-  springs (kt = kn / 2) make the rest of the difference, which vanishes at first order in kt
-  (``tests/test_frictional_response.py``);
+  open as the load grows (its floor profile turns double-peaked), and at small loads the
+  sticking tangential springs (kt = kn / 2) make the difference, which vanishes at first
+  order in kt (``tests/test_frictional_response.py``);
 - the paper's own frictionless model, **linear two-sided springs** ``kn`` on the perfect
-  lattice of the same rows and columns (``micro.triangular_lattice``, unstressed), is within
-  0.09 of the frictional response (printed, and drawn in the floor figure).
+  lattice of the same rows and columns (``micro.triangular_lattice``, unstressed), is much
+  closer to the frictional response (printed, and drawn in the floor figure).
 
 So the claim holds in the response against linear springs, not against the one-sided
-frictionless solve of the same disks.  On the paper's 80 x 29 system (F = 1.5 to 150 weights,
-``benchmarks/friction_90.py``) the frictional response stays within 0.01-0.05 of the
-linear-spring lattice while its frictionless solve departs by 0.06-0.68.
+frictionless solve of the same disks; ``benchmarks/friction_90.py`` measures it on the
+paper's 80 x 29 system from 1 % to 100 % of its force (numbers: the README).
 
     python examples/paper_packings.py [--out DIR] [--packings 20] [--angles 90,75,60,45,30,15]
     python examples/paper_packings.py --small        # seconds: a tiny version (the test)

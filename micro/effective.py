@@ -47,11 +47,12 @@ classical test: the macroscopic rotation is 0); no contact opens or slips (the
 small-strain tangent of the resting state).  ``info["mu_c"]`` is the Cosserat coupling
 relaxed: every disk turned by the same angle, the boundary translations held, the inner
 ones relaxed, the energy per area ``2 mu_c`` per unit angle squared
-(:func:`micro.cosserat_moduli` with ``homogenisation="relaxed"``).  On a triangular
-packing the relaxed stiffness is the kinematic (Voigt) one up to the boundary layer and
-the polydispersity (every disk is a centre of symmetry, so the affine field balances
-forces and torques); on a poured, disordered packing the relaxation softens the shear
-modulus by about a factor two (``benchmarks/response.py --cases moduli``).
+(:func:`micro.cosserat_moduli` with ``homogenisation="relaxed"``).  Every resting contact
+between disks counts, those at zero normal force too (whose Coulomb cone is a point), as in
+the central-force tests.  On a triangular packing the relaxed stiffness is the kinematic
+(Voigt) one up to the boundary layer and the polydispersity (every disk is a centre of
+symmetry, so the affine field balances forces and torques); a poured, disordered packing
+relaxes its shear modulus much more (``benchmarks/response.py``, the README).
 """
 
 from __future__ import annotations
