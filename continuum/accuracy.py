@@ -26,14 +26,14 @@ measures it.
 
 *The mesh: hp.*  An ``rtol`` level of order 5 or 6, and of order 3 unless the material's
 response fan is narrower than :data:`HP_FAN_WIDTH` (then P3 is graded), uses the ``"hp"`` mesh family of
-:mod:`continuum.resolution`: large elements away from the load, sizes proportional to the
-distance from the load and from every wall corner down to a tiny ``h_min`` (a geometric mesh),
-on which the error falls exponentially with the order.  Orders 1 and 2 use the per-order
+:mod:`continuum.resolution`: large elements away from the load, a few geometric layers at the
+load, sizes proportional to the distance from every wall corner down to a tiny size, on which
+the error falls exponentially with the order.  Orders 1 and 2 use the per-order
 ``"graded"`` family of the default solve.
 
 *The error model* (:func:`predicted_error`: the one model of the solver's error, also used by
-``slab.plan.choose_order``): on the hp family ``e(k, r) = HP_ERROR_AT_1[k] (w r)**-k``, with
-``w`` the material's :func:`fan_factor` (1 unless its response fan is narrow); on the graded
+``slab.plan.choose_order``): on the hp family ``e(k, r) = HP_ERROR_AT_1[k] (w r)**-k``
+(:data:`HP_ERROR_AT_1_MIXED` for the mixed formulation), with ``w`` the material's :func:`fan_factor` (1 unless its response fan is narrow); on the graded
 family ``ERROR_AT_1[k] r**-ORDER[k]`` (:data:`NARROW_GRADED_P3` for P3 on a narrow fan).  The constants are rounded up from the worst case of
 ``benchmarks/fe_knob.py``'s matrix, so that a level predicted to meet ``rtol`` usually does.
 
@@ -73,7 +73,7 @@ from core.diagnostics import AccuracyWarning
 from meshes import MeshSizeError, MeshSpec, slab_mesh
 
 from . import budget, one_sided
-from .fem import MAX_SOLVE_ORDER
+from .fem import MAX_SOLVE_ORDER, wants_mixed
 from .resolution import characteristic_roots, mesh_spec
 from .single import solve_once
 
@@ -91,8 +91,14 @@ NARROW_GRADED_P3 = (8e-4, 0.7)
 #: and its coarsest level (below it the error grows much faster than the model: 2e-2 at 0.15)
 NARROW_GRADED_MIN_RESOLUTION = 0.4
 #: the hp family (orders 3 to 6): the error at resolution 1 relative to the peak, the worst over
-#: the wide-fan materials of benchmarks/fe_knob.py rounded up; it falls as ``(w r)**-order``
-HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 2e-4, 6: 2e-5}
+#: the wide-fan materials of benchmarks/fe_knob.py rounded up, with the displacement formulation
+#: (measured: the P(k+1) estimate times ``(w r)**k`` at resolutions 0.7, 1 and 1.5, every case of
+#: the matrix: P3 up to 1.1e-2, P5 1.0e-4, P6 7.5e-6; K1/K2 = 0.1 up to 1.4e-4 and 3.2e-5 for P5
+#: and P6, where the fan factor under-predicts: a second level); it falls as ``(w r)**-order``
+HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
+#: the same for the mixed (u-p) formulation, nearly incompressible slabs (nu = 0.49: P6 up to
+#: 2.0e-5 with roller walls, 3.9e-5 with free walls on a rigid floor)
+HP_ERROR_AT_1_MIXED = {3: 1.2e-2, 4: 1.2e-3, 5: 1.2e-4, 6: 4e-5}
 #: the orders an rtol solve without ``order`` chooses from (P4 only checks P3: see the docstring)
 KNOB_ORDERS = (3, 5, 6)
 #: a Cosserat rtol solve (graded family) takes P4 below this rtol, P3 above (:func:`auto_order`)
@@ -241,7 +247,7 @@ def predicted_error(slab, order: int, resolution: float) -> float:
     """The error model: the floor-stress error (relative to the peak) of an rtol level of
     ``order`` at ``resolution`` on its family's mesh (see the module docstring)."""
     if family(slab, order) == "hp":
-        return HP_ERROR_AT_1[order] * (fan_factor(slab) * resolution) ** -float(order)
+        return _hp_constants(slab)[order] * (fan_factor(slab) * resolution) ** -float(order)
     e1, p = _graded_model(slab, order)
     return e1 * resolution ** -p
 
@@ -249,9 +255,15 @@ def predicted_error(slab, order: int, resolution: float) -> float:
 def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
     """The resolution at which ``scale * predicted_error(slab, order, r)`` is ``error``."""
     if family(slab, order) == "hp":
-        return (scale * HP_ERROR_AT_1[order] / error) ** (1.0 / order) / fan_factor(slab)
+        return (scale * _hp_constants(slab)[order] / error) ** (1.0 / order) / fan_factor(slab)
     e1, p = _graded_model(slab, order)
     return (scale * e1 / error) ** (1.0 / p)
+
+
+def _hp_constants(slab) -> dict:
+    """:data:`HP_ERROR_AT_1`, or :data:`HP_ERROR_AT_1_MIXED` where the solve is mixed (u-p)."""
+    mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
+    return HP_ERROR_AT_1_MIXED if any(wants_mixed(m.matrix) for m in mats) else HP_ERROR_AT_1
 
 
 def _graded_model(slab, order: int) -> tuple:

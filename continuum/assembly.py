@@ -253,6 +253,8 @@ class EdgeTrace:
         a = _REF_VERTS[np.array(_EDGES)[local, 0]]
         b = _REF_VERTS[np.array(_EDGES)[local, 1]]
         X = (a + s[:, None] * (b - a)).T
+        if hasattr(self.elem, "values"):  # ElementTriPk: all at once
+            return self.elem.values(X)
         return np.array([self.elem.lbasis(X, i)[0] for i in range(len(self.elem.doflocs))])
 
     def mass(self, n_s) -> sp.csr_matrix:

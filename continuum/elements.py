@@ -41,15 +41,16 @@ def multi_indices(k: int) -> np.ndarray:
     return np.array(idx, dtype=np.int64).reshape(-1, 3)
 
 
-def _factor(k: int, n: int, lam):
-    """``P_n(lam)`` and its derivative in ``lam`` (see the module docstring)."""
-    value = np.ones_like(lam)
-    deriv = np.zeros_like(lam)
-    for m in range(n):
+def _factors(k: int, lam):
+    """``[(P_n(lam), P_n'(lam)) for n in 0..k]`` (see the module docstring): each ``P_n`` is
+    ``P_(n-1)`` times one more factor, so all of them cost one pass."""
+    value, deriv = np.ones_like(lam), np.zeros_like(lam)
+    out = [(value, deriv)]
+    for m in range(k):
         f = (k * lam - m) / (m + 1)
-        deriv = deriv * f + value * (k / (m + 1))
-        value = value * f
-    return value, deriv
+        value, deriv = value * f, deriv * f + value * (k / (m + 1))
+        out.append((value, deriv))
+    return out
 
 
 class ElementTriPk(ElementH1):
@@ -86,7 +87,7 @@ class ElementTriPk(ElementH1):
         k = self.k
         lam = (1.0 - X[0] - X[1], X[0], X[1])
         # P_n(l) and P_n'(l) for n = 0..k and each barycentric coordinate
-        tables = [[_factor(k, n, l) for n in range(k + 1)] for l in lam]
+        tables = [_factors(k, l) for l in lam]
         a, b, c = self._idx.T
         pa = np.array([tables[0][n][0] for n in a]); da = np.array([tables[0][n][1] for n in a])
         pb = np.array([tables[1][n][0] for n in b]); db = np.array([tables[1][n][1] for n in b])
@@ -99,6 +100,10 @@ class ElementTriPk(ElementH1):
     def lbasis(self, X, i):
         phi, dphi = self._all(X)
         return phi[i], dphi[i]
+
+    def values(self, X) -> np.ndarray:
+        """Every basis function at the reference points ``X`` (2, n): (nb, n)."""
+        return self._all(X)[0]
 
 
 _TABLES: dict = {}

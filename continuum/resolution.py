@@ -47,14 +47,19 @@ ONE_SIDED_FAN = 0.01
 CORNER = 1.0
 #: the mesh families: ``"graded"`` (per-order sizes, the default solve) and ``"hp"`` (for high orders)
 FAMILIES = ("graded", "hp")
-#: the ``"hp"`` family at resolution 1, relative to h: large elements far from the load
-#: (``h_max``), sizes proportional to the distance from the load and from every wall corner
-#: (``grading``: a geometric mesh, whose layers reach ``h_min``, with about ``log(h_max/h_min)
-#: / grading`` rings), and a band along narrow fans of ``fan`` times their relative width at
-#: the load, widening by ``fan_growth`` times it per unit distance from the load (the fan widens
-#: with the depth).  With it the error falls exponentially in the order on one mesh
-#: (``benchmarks/fe_knob.py`` measures it per order)
-HP = {"h_min": 1e-5, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 1e-5, "fan_growth": 0.25}
+#: the ``"hp"`` family at resolution 1, relative to h: elements ``h_max`` away from the load,
+#: graded (``grading``) from ``h_min`` at the load, then ``layers`` geometric layers cut at the
+#: load, each ``layer_ratio`` times the one outside it (:attr:`meshes.MeshSpec.load_layers`: a
+#: few triangles per layer); sizes proportional to the distance from every wall corner down to
+#: ``corner`` (about ``log(h_max/corner) / grading`` rings); and a band along narrow fans of
+#: ``fan`` times their relative width at the load, widening by ``fan_growth`` times it per unit
+#: distance from the load (the fan widens with the depth).  With it the error falls
+#: exponentially in the order on one mesh (``benchmarks/fe_knob.py`` measures it per order).
+#: The floor-stress error is that of the elements away from the load (measured: the same to two
+#: digits with 2, 4 or 6 layers, from P3 to P7); the family before, a size field graded towards
+#: the load down to 1e-5 h, spent half of its elements there
+HP = {"h_min": 0.15, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 1e-5, "fan_growth": 0.25,
+      "layers": 3, "layer_ratio": 0.15}
 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
@@ -108,7 +113,9 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
         k = int(np.argmin(p.imag))
         if slab.material.near_singular or abs(p[k].imag) < FAN_WIDTH:
             fan_slope = float(abs(p[k].real))
-            fan_size = float(min(h_max, max(h_min, f_fan * abs(p[k].imag) * h / resolution)))
+            # (the hp family's h_min is its coarse size at the load, cut by layers afterwards)
+            floor_size = 1e-9 * h if family == "hp" else h_min
+            fan_size = float(min(h_max, max(floor_size, f_fan * abs(p[k].imag) * h / resolution)))
             if family == "hp":
                 # on the coarse hp mesh a band of one size misses the fan's widening with depth
                 # (measured: the error then jumps by factors up to 100 between resolutions)
@@ -116,10 +123,11 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
     # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
     corner = 0.0 if slab.walls == "roller" else min(h_max, max(f_corner * h / resolution, 1e-9 * h))
+    layers = {"load_layers": HP["layers"], "layer_ratio": HP["layer_ratio"]} if family == "hp" else {}
     try:
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
-                        fan_growth=fan_growth)
+                        fan_growth=fan_growth, **layers)
     except MeshSizeError as err:
         # name the knob the user turned: the sizes came from resolution unless given
         knobs = [f"resolution={resolution:g}"] + [f"{k}={v:g}" for k, v in (("h_min", given[0]), ("h_max", given[1]))

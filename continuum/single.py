@@ -50,7 +50,7 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
                                        f"order {order}, {len(fe.x)} unknowns)", warn=warn)
     timings = {"mesh": t1 - t0, **fe.timings}
     info = {
-        "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
+        "h_min": spec.load_size, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
         "mesh_family": family,
         "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
         "formulation": fe.formulation, "solver": fe.solver, "timings": timings,

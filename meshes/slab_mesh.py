@@ -6,8 +6,10 @@ gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 small along the two characteristic lines of a near-singular material, and near the corners
 of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``).  The mesh is written
 as ``.msh`` to a temporary directory, read back with meshio and mirrored about ``x = 0``,
-so the full mesh is exactly left-right symmetric.  Meshes are cached by their
-:class:`~meshes.spec.MeshSpec` (in-process), so a study does not mesh the same slab twice.
+so the full mesh is exactly left-right symmetric; then, optionally, geometric layers are cut
+at the load (``load_layers``: the triangles there split by a fixed ratio, a few per layer).
+Meshes are cached by their :class:`~meshes.spec.MeshSpec` (in-process), so a study does not
+mesh the same slab twice.
 
 Optionally also on disk, shared by worker processes and runs: set the environment variable
 ``SLAB_MESH_CACHE`` to a directory (unset: no disk cache, nothing written).  A mesh is stored
@@ -104,7 +106,7 @@ def _cached(spec: MeshSpec) -> SlabMesh:
 #: environment variable naming the on-disk mesh cache directory (unset: none)
 CACHE_ENV = "SLAB_MESH_CACHE"
 #: bumped whenever the mesh generation changes (so old cache files are not reused)
-CACHE_FORMAT = 3
+CACHE_FORMAT = 4
 
 
 def _cache_key(spec: MeshSpec) -> str:
@@ -224,7 +226,51 @@ def _generate(spec: MeshSpec) -> SlabMesh:
         # (empty) ReadError message to stdout, a blank line per mesh
         half = meshio.read(path, file_format="gmsh")
     mesh = _mirror(half, spec)
+    if spec.load_layers:
+        mesh = _load_layers(mesh, spec.load_layers, spec.layer_ratio)
     return SlabMesh(**mesh, spec=spec, seconds=time.perf_counter() - t0)
+
+
+def _load_layers(mesh: dict, layers: int, ratio: float) -> dict:
+    """The mesh with ``layers`` geometric layers at the load node (see :class:`MeshSpec`).
+
+    Each pass splits every triangle ``(v, a, b)`` at the load node ``v``: new nodes ``a' = v +
+    ratio (a - v)`` and ``b'`` on its two edges at ``v`` (shared with the neighbour across each
+    edge, so the mesh stays conforming; on the top and on ``x = 0`` when ``a`` is), the triangle
+    ``(v, a', b')`` and the trapezoid ``(a', a, b, b')`` cut along its shorter diagonal (a rule
+    the mirror image follows too: the mesh stays left-right symmetric).  Orientations are kept."""
+    v = mesh["load_node"]
+    points, tri, region = mesh["points"], np.array(mesh["triangles"]), np.array(mesh["region"])
+    bnd = {k: np.array(e) for k, e in mesh["boundaries"].items()}
+    for _ in range(layers):
+        at = np.flatnonzero(np.any(tri == v, axis=1))
+        t = tri[at]
+        start = np.argmax(t == v, axis=1)  # rotate each to (v, a, b): the same orientation
+        t = np.take_along_axis(t, (start[:, None] + np.arange(3)) % 3, axis=1)
+        ends = np.unique(t[:, 1:])  # the far ends of the edges at v
+        n = len(points)
+        points = np.vstack([points, points[v] + ratio * (points[ends] - points[v])])
+        a, b = t[:, 1], t[:, 2]
+        a2, b2 = n + np.searchsorted(ends, a), n + np.searchsorted(ends, b)
+        short = np.hypot(*(points[a2] - points[b]).T) <= np.hypot(*(points[a] - points[b2]).T)
+        vv = np.full(len(t), v)
+        inner = np.stack([vv, a2, b2], axis=1)
+        first = np.where(short[:, None], np.stack([a2, a, b], axis=1), np.stack([a2, a, b2], axis=1))
+        second = np.where(short[:, None], np.stack([a2, b, b2], axis=1), np.stack([a, b, b2], axis=1))
+        keep = np.ones(len(tri), dtype=bool)
+        keep[at] = False
+        tri = np.vstack([tri[keep], inner, first, second])
+        region = np.concatenate([region[keep], np.tile(region[at], 3)])
+        for name, e in bnd.items():
+            hit = np.any(e == v, axis=1)
+            if np.any(hit):
+                far = np.where(e[hit, 0] == v, e[hit, 1], e[hit, 0])
+                mid = n + np.searchsorted(ends, far)
+                bnd[name] = np.vstack([e[~hit], np.stack([np.full(len(far), v), mid], axis=1),
+                                       np.stack([mid, far], axis=1)])
+    for arr in [points, tri, region, *bnd.values()]:
+        arr.flags.writeable = False
+    return dict(mesh, points=points, triangles=tri, region=region, boundaries=bnd)
 
 
 def _cells(half, name: str, kind: str) -> np.ndarray:

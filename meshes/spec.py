@@ -55,6 +55,15 @@ class MeshSpec:
         and, over a substrate, ``(+-L/2, -depth)`` (against the rigid base), with ``size =
         corner_size + grading * distance`` there.  A clamped or free wall can make any of them a
         stress singularity, which, ungraded, slows the convergence of the whole solution.
+    load_layers : int
+        Geometric layers added at the load after meshing (0 to 20; 0: none): the triangles
+        around the load point are split ``load_layers`` times, each time into a triangle
+        ``layer_ratio`` times their size at the load and the trapezoid beyond it (two
+        triangles), as in the geometric meshes of hp finite elements: the elements at the load
+        are then about ``h_min * layer_ratio**load_layers``, with a few triangles per layer
+        (where a size field graded towards the load takes tens per factor of 10).
+    layer_ratio : float
+        The ratio of consecutive layers, in [0.05, 0.5].
     """
 
     width: float
@@ -67,6 +76,8 @@ class MeshSpec:
     fan_size: float = 0.0
     corner_size: float = 0.0
     fan_growth: float = 0.0
+    load_layers: int = 0
+    layer_ratio: float = 0.15
 
     #: refuse meshes that would not fit in memory / take minutes before gmsh sees them
     MAX_ELEMENTS = 4_000_000
@@ -83,6 +94,8 @@ class MeshSpec:
         object.__setattr__(self, "fan_size", checks.nonnegative("fan_size", self.fan_size))
         object.__setattr__(self, "corner_size", checks.nonnegative("corner_size", self.corner_size))
         object.__setattr__(self, "fan_growth", checks.real("fan_growth", self.fan_growth, low=0.0, high=2.0))
+        object.__setattr__(self, "load_layers", checks.integer("load_layers", self.load_layers, low=0, high=20))
+        object.__setattr__(self, "layer_ratio", checks.real("layer_ratio", self.layer_ratio, low=0.05, high=0.5))
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:
@@ -103,6 +116,11 @@ class MeshSpec:
             raise MeshSizeError(
                 f"the mesh would have about {est:.3g} elements (> {self.MAX_ELEMENTS:g}): "
                 "increase h_min/h_max or grading", est)
+
+    @property
+    def load_size(self) -> float:
+        """The element size at the load point: ``h_min``, times ``layer_ratio**load_layers``."""
+        return self.h_min * self.layer_ratio ** self.load_layers
 
     def estimated_elements(self) -> float:
         """A cheap upper-ish estimate of the element count (for validation)."""
@@ -132,4 +150,6 @@ class MeshSpec:
                 fan = 2 * 8.0 * math.log1p(g * length / self.fan_size) / g
             else:
                 fan = 2 * length * 8.0 / self.fan_size
-        return 2.3 * (area / self.h_max**2 + disc + fan)
+        # each layer splits the few triangles at the load (about 6 of them) in three
+        layers = 12.0 * self.load_layers
+        return 2.3 * (area / self.h_max**2 + disc + fan) + layers

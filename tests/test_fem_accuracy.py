@@ -78,7 +78,11 @@ def test_a_loose_tolerance_is_cheaper_than_a_tight_one():
         # everything solved: every level and its check
         work[rtol] = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
         assert sol.error_estimate <= rtol
-    assert work[1e-2] < 0.5 * work[1e-3]  # measured 5.5e3 against 9.0e4 unknowns solved
+    # (unknowns are deterministic: the promise itself, no margin for noise needed) measured 1.1e4
+    # against 1.5e4 on the hp mesh with load layers: 1e-3 is one P5 level where it took P5 and P6
+    # (5.6e4) on the mesh graded towards the load, 1e-2 the same P3 level (1.4e4 before)
+    assert work[1e-2] < work[1e-3]
+    assert len(sol.info["levels"]) == 1
 
 
 def test_levels_are_logged_with_the_observed_order_and_the_total_time(caplog):
@@ -156,15 +160,16 @@ def test_p_refinement_onto_the_check_is_planned_and_reuses_it(monkeypatch):
     rtol = predicted_error(slab, 6, 1.0) * 1.01
     assert plan_level(slab, rtol, KNOB_ORDERS, 1.0, after=(5, 1.0, 6)) == (6, 1.0)
     # and the solve takes it: a model too optimistic about P5 makes the first level P5 and miss
+    # (and right about P6 on that mesh)
     monkeypatch.setitem(accuracy.HP_ERROR_AT_1, 5, 2e-5)
-    monkeypatch.setitem(accuracy.HP_ERROR_AT_1, 6, 2e-5)
-    sol = solve(slab, FORCE, rtol=2e-4)
+    monkeypatch.setitem(accuracy.HP_ERROR_AT_1, 6, 2e-6)
+    sol = solve(slab, FORCE, rtol=1e-4)
     levels = sol.info["levels"]
     assert [lv["order"] for lv in levels] == [5, 6] and levels[1]["reused_check"]
     assert levels[1]["resolution"] == levels[0]["resolution"] and levels[1]["seconds"] == 0.0
     assert levels[1]["n_dofs"] == levels[0]["estimator"]["n_dofs"]
     true = dense_error(sol, lambda x: series.floor_stress(slab, FORCE, x))
-    assert sol.info["rtol_met"] and true <= 2e-4 and 0.5 <= sol.error_estimate / true <= 2.0
+    assert sol.info["rtol_met"] and true <= 1e-4 and 0.5 <= sol.error_estimate / true <= 2.0
 
 
 # ------------------------------------------------------------------ clamped and free walls

@@ -106,8 +106,9 @@ def test_bad_orders_are_refused():
 
 
 def test_the_error_falls_exponentially_in_the_order_on_the_hp_mesh():
-    # against the independent series, on one geometric mesh: each of P3, P5, P6 several times
-    # more accurate than the order before it (measured 7e-3, 1.4e-4, 1.1e-5 at resolution 1)
+    # against the independent series, on one geometric mesh (layers cut at the load): each of
+    # P3, P5, P6 several times more accurate than the order before it (measured 4.0e-3, 9.6e-5,
+    # 7.5e-6 at resolution 1)
     slab = Slab(4.0, 1.0, Material.isotropic(1.0, 0.3))
     f = PointForce(1.0, 80.0)
     err = {}
@@ -116,7 +117,9 @@ def test_the_error_falls_exponentially_in_the_order_on_the_hp_mesh():
         x = dense_floor_x(slab, sol, order=k, uniform=4001)
         ref = series.floor_stress(slab, f, x)
         err[k] = np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref))
-        assert sol.info["mesh_family"] == "hp" and sol.info["h_min"] <= 1e-4
+        spec = sol.mesh.spec
+        assert sol.info["mesh_family"] == "hp" and spec.load_layers >= 2
+        assert sol.info["h_min"] == pytest.approx(spec.h_min * spec.layer_ratio ** spec.load_layers)
     assert err[5] < err[3] / 10 and err[6] < err[5] / 3 and err[6] < 1e-4
 
 

@@ -70,6 +70,41 @@ def test_size_field_is_graded_towards_the_load():
     assert ring[0] < ring[1] < ring[2]
 
 
+@pytest.mark.parametrize("depth", [0.0, 0.4])
+def test_load_layers_are_geometric_conforming_and_symmetric(depth):
+    # the layers cut at the load (the hp family): the elements at the load shrink by the ratio per
+    # layer, the mesh stays a conforming tiling of the slab (every interior edge in two triangles,
+    # the area kept), left-right symmetric, counter-clockwise, with the top group still covering the top
+    base = dict(width=3.0, height=1.0, h_min=0.3, h_max=0.3, substrate_depth=depth)
+    coarse = slab_mesh(MeshSpec(**base))
+    mesh = slab_mesh(MeshSpec(**base, load_layers=4, layer_ratio=0.2))
+    assert mesh.load_node == coarse.load_node and np.array_equal(mesh.points[mesh.load_node], [0.0, 1.0])
+    t = mesh.triangles
+    at = np.any(t == mesh.load_node, axis=1)
+    # each layer splits the triangles at the load in three
+    assert mesh.n_elements == coarse.n_elements + 2 * 4 * np.count_nonzero(np.any(coarse.triangles == coarse.load_node, axis=1))
+    far = np.hypot(*(mesh.points[t[at]] - mesh.points[mesh.load_node]).transpose(2, 0, 1)).max(axis=1)
+    far0 = np.hypot(*(coarse.points[coarse.triangles[np.any(coarse.triangles == coarse.load_node, axis=1)]]
+                      - coarse.points[coarse.load_node]).transpose(2, 0, 1)).max(axis=1)
+    assert far.max() == pytest.approx(far0.max() * 0.2**4, rel=1e-12)
+    area = _areas(mesh)
+    assert np.all(area > 0)
+    assert area[mesh.region == 0].sum() == pytest.approx(3.0, rel=1e-12)
+    assert len(np.unique(t)) == len(mesh.points)
+    edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, count = np.unique(edges, axis=0, return_counts=True)
+    # (over a substrate the floor is the interface: inside)
+    boundary = sum(len(e) for e in mesh.boundaries.values()) - (len(mesh.boundaries["floor"]) if depth else 0)
+    assert set(count) <= {1, 2} and np.count_nonzero(count == 1) == boundary
+    assert _lengths(mesh, "top").sum() == pytest.approx(3.0, rel=1e-12)
+    assert np.allclose(mesh.points[mesh.boundaries["top"].ravel(), 1], 1.0, atol=0)
+    p = mesh.points
+    a = p[np.lexsort((p[:, 1], p[:, 0]))]
+    m = p * [-1.0, 1.0]
+    assert np.array_equal(a, m[np.lexsort((m[:, 1], m[:, 0]))])
+    assert MeshSpec(**base, load_layers=4, layer_ratio=0.2).load_size == pytest.approx(0.3 * 0.2**4)
+
+
 def test_meshes_are_cached_by_their_parameters():
     spec = MeshSpec(width=2.0, height=1.0, h_min=0.03, h_max=0.3)
     first = slab_mesh(spec)
@@ -97,6 +132,8 @@ def test_meshing_works_in_threads_and_worker_processes():
     (dict(h_min=0.5, h_max=0.1), "h_min"), (dict(width=0.0), "width"), (dict(height=float("inf")), "height"),
     (dict(grading=0.0), "grading"), (dict(grading=5.0), "grading"), (dict(substrate_depth=-1.0), "substrate_depth"),
     (dict(fan_slope=0.5), "fan_size"), (dict(h_min=1e-7, h_max=1e-4), "elements"),
+    (dict(load_layers=-1), "load_layers"), (dict(load_layers=2.5), "load_layers"), (dict(load_layers=21), "load_layers"),
+    (dict(layer_ratio=0.9), "layer_ratio"), (dict(layer_ratio=0.0), "layer_ratio"),
 ])
 def test_bad_parameters_are_refused_before_gmsh(kwargs, word):
     args = dict(width=2.0, height=1.0, h_min=0.01, h_max=0.1) | kwargs
