@@ -63,6 +63,7 @@ stating the estimate reached.
 
 from __future__ import annotations
 
+import functools
 import logging
 import time
 import warnings
@@ -93,12 +94,13 @@ NARROW_GRADED_MIN_RESOLUTION = 0.4
 #: the hp family (orders 3 to 6): the error at resolution 1 relative to the peak, the worst over
 #: the wide-fan materials of benchmarks/fe_knob.py rounded up, with the displacement formulation
 #: (measured: the P(k+1) estimate times ``(w r)**k`` at resolutions 0.7, 1 and 1.5, every case of
-#: the matrix: P3 up to 1.1e-2, P5 1.0e-4, P6 7.5e-6; K1/K2 = 0.1 up to 1.4e-4 and 3.2e-5 for P5
-#: and P6, where the fan factor under-predicts: a second level); it falls as ``(w r)**-order``
-HP_ERROR_AT_1 = {3: 1.2e-2, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
-#: the same for the mixed (u-p) formulation, nearly incompressible slabs (nu = 0.49: P6 up to
-#: 2.0e-5 with roller walls, 3.9e-5 with free walls on a rigid floor)
-HP_ERROR_AT_1_MIXED = {3: 1.2e-2, 4: 1.2e-3, 5: 1.2e-4, 6: 4e-5}
+#: the matrix: P3 up to 5.5e-3 (5.0e-3 for K1/K2 = 0.1 with its P3 fan factor), P5 1.0e-4, P6
+#: 7.5e-6; K1/K2 = 0.1 up to 1.4e-4 and 3.2e-5 for P5 and P6, where the fan factor
+#: under-predicts: a second level); it falls as ``(w r)**-order``
+HP_ERROR_AT_1 = {3: 6e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
+#: the same for the mixed (u-p) formulation, nearly incompressible slabs (nu = 0.49: P3 up to
+#: 5.5e-3, P6 2.0e-5 with roller walls, 3.9e-5 with free walls on a rigid floor)
+HP_ERROR_AT_1_MIXED = {3: 6e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 4e-5}
 #: the orders an rtol solve without ``order`` chooses from (P4 only checks P3: see the docstring)
 KNOB_ORDERS = (3, 5, 6)
 #: a Cosserat rtol solve (graded family) takes P4 below this rtol, P3 above (:func:`auto_order`)
@@ -114,15 +116,25 @@ HP_FAN_WIDTH = 0.2
 #: constants, where FAN_REFERENCE = 0.35 had K1/K2 = 0.1 at up to 6.7 (levels that missed
 #: their rtol and were repeated)
 FAN_REFERENCE, FAN_POWER = 0.6, 0.67
+#: the power for P3, whose error a fan slows more (measured, K1/K2 = 0.1: the P3 estimate falls
+#: 2 to 5 times from resolution 1 to 1.5 on the hp mesh with load layers; with 0.67 the P3
+#: constant had to be twice the wide fans' own, and every wide-fan P3 level twice too fine)
+FAN_POWER_P3 = 1.2
 #: the order of a solve given neither ``order`` nor ``rtol`` (at resolution 1: within 1e-3 of the peak
 #: for every material of benchmarks/fe_knob.py, where P2 is not for anisotropic lattices)
 DEFAULT_ORDER = 3
 #: :func:`work` counts the unknowns on the mesh below this many predicted ones; above, it takes
-#: the prediction times HP_UNDERCOUNT (the prediction's measured undercount on hp meshes: 2.2-3.3)
+#: the prediction times HP_UNDERCOUNT (the prediction's measured undercount on hp meshes with
+#: load layers: 1.1-1.4 with roller walls, 1.6-3.7 with clamped or free walls, whose corner
+#: rings it undercounts, 0.35-0.7 for narrow fans, whose band it overcounts)
 COUNT_BELOW, HP_UNDERCOUNT = 100_000, 3.0
 #: plan_level counts the unknowns on the meshes of the candidates predicted within this factor
-#: of the cheapest (the undercount varies by 1.5 between meshes; each count is a gmsh run)
-COUNT_MARGIN = 1.5
+#: of the cheapest (each count is a gmsh run, about 10 ms), with roller walls and with clamped or
+#: free walls: the prediction's undercount varies between the resolutions of one slab by 1.2
+#: (roller walls; narrow fans 1.3: a candidate left uncounted costs at most 6 % more than the
+#: cheapest) and by 2.1 (the corner rings of clamped and free walls); with 1.5 for all, rtol =
+#: 1e-2 on K1/K2 = 0.1 meshed a P5 candidate 1.3 times dearer and took as long as 1e-3
+COUNT_MARGIN, COUNT_MARGIN_WALLED = 1.25, 2.2
 #: smallest resolution step between levels of one order
 RATIO = 1.5
 #: most levels of one rtol solve
@@ -238,16 +250,18 @@ def knob_orders(slab) -> tuple:
     return KNOB_ORDERS
 
 
-def fan_factor(slab) -> float:
-    """``w`` of the error model: ``min(1, (min |Im p| / FAN_REFERENCE)**FAN_POWER)``."""
-    return float(min(1.0, (max(fan_width(slab), 1e-6) / FAN_REFERENCE) ** FAN_POWER))
+def fan_factor(slab, order=None) -> float:
+    """``w`` of the error model: ``min(1, (min |Im p| / FAN_REFERENCE)**FAN_POWER)``
+    (:data:`FAN_POWER_P3` for ``order`` 3)."""
+    power = FAN_POWER_P3 if order == 3 else FAN_POWER
+    return float(min(1.0, (max(fan_width(slab), 1e-6) / FAN_REFERENCE) ** power))
 
 
 def predicted_error(slab, order: int, resolution: float) -> float:
     """The error model: the floor-stress error (relative to the peak) of an rtol level of
     ``order`` at ``resolution`` on its family's mesh (see the module docstring)."""
     if family(slab, order) == "hp":
-        return _hp_constants(slab)[order] * (fan_factor(slab) * resolution) ** -float(order)
+        return _hp_constants(slab)[order] * (fan_factor(slab, order) * resolution) ** -float(order)
     e1, p = _graded_model(slab, order)
     return e1 * resolution ** -p
 
@@ -255,7 +269,7 @@ def predicted_error(slab, order: int, resolution: float) -> float:
 def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
     """The resolution at which ``scale * predicted_error(slab, order, r)`` is ``error``."""
     if family(slab, order) == "hp":
-        return (scale * _hp_constants(slab)[order] / error) ** (1.0 / order) / fan_factor(slab)
+        return (scale * _hp_constants(slab)[order] / error) ** (1.0 / order) / fan_factor(slab, order)
     e1, p = _graded_model(slab, order)
     return (scale * e1 / error) ** (1.0 / p)
 
@@ -263,7 +277,13 @@ def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
 def _hp_constants(slab) -> dict:
     """:data:`HP_ERROR_AT_1`, or :data:`HP_ERROR_AT_1_MIXED` where the solve is mixed (u-p)."""
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
-    return HP_ERROR_AT_1_MIXED if any(wants_mixed(m.matrix) for m in mats) else HP_ERROR_AT_1
+    return HP_ERROR_AT_1_MIXED if any(_mixed(*m.matrix.ravel()) for m in mats) else HP_ERROR_AT_1
+
+
+@functools.lru_cache(maxsize=256)
+def _mixed(*C) -> bool:
+    # cached: the planner asks a few dozen times per solve (two eigenvalue problems each)
+    return wants_mixed(np.reshape(C, (3, 3)))
 
 
 def _graded_model(slab, order: int) -> tuple:
@@ -314,7 +334,7 @@ def plan_level(slab, rtol, orders, scale=1.0, after=None):
     order, a resolution at least :data:`RATIO` times finer; its cost is the unknowns of the
     new solves (a level whose order is the last check's, on the same mesh, reuses that solve).
     The costs are predicted for every candidate and counted on the meshes of those within a
-    factor :data:`COUNT_MARGIN` of the cheapest prediction.  Returns ``(order, resolution)``."""
+    factor :data:`COUNT_MARGIN` (:data:`COUNT_MARGIN_WALLED`) of the cheapest prediction.  Returns ``(order, resolution)``."""
     candidates = []
     for k in orders:
         if after is not None and k < after[0]:
@@ -334,7 +354,8 @@ def plan_level(slab, rtol, orders, scale=1.0, after=None):
         candidates.append((k, r, cost))
     predicted = [c(False) for _, _, c in candidates]
     least = min(predicted)
-    counted = [c(True) if p <= COUNT_MARGIN * least else np.inf for (_, _, c), p in zip(candidates, predicted)]
+    margin = COUNT_MARGIN if slab.walls == "roller" else COUNT_MARGIN_WALLED
+    counted = [c(True) if p <= margin * least else np.inf for (_, _, c), p in zip(candidates, predicted)]
     i = int(np.argmin(counted))
     return candidates[i][0], candidates[i][1]
 
@@ -403,13 +424,24 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
         n = predicted_dofs(slab, kc, rc, {"grading": grading}, mesh_order=k if same else kc)
         return n * fields // 2
 
-    # elements grow about as r**2 (spec.estimated_elements is an upper-ish count), and a Pk
-    # mesh has about k**2 unknowns per triangle: cap r before meshing (MeshSpec refuses
-    # meshes beyond its element limit, and gmsh would take minutes on them)
+    # a Pk mesh has about k**2 unknowns per triangle (spec.estimated_elements is an upper-ish
+    # count): cap r before meshing (MeshSpec refuses meshes beyond its element limit, and gmsh
+    # would take minutes on them)
     def r_cap(k):
         kc, rc, _ = companion(k, 1.0, family(slab, k), os_)
-        per_r2 = _spec(slab, k, rc, grading).estimated_elements()
-        return float(np.sqrt(min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS) / per_r2))
+        limit = min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS)
+        # the estimate at the resolution itself, a few fixed-point steps: a narrow fan's band and
+        # the load layers grow slower than r**2 (extrapolated from r = 1, the cap of K1/K2 = 0.01
+        # was 5 times below the budget and its rtol = 1e-5 stopped short at 1.1e-5)
+        r = 1.0
+        for _ in range(6):
+            try:
+                est = _spec(slab, k, r * rc, grading).estimated_elements()
+            except MeshSizeError:
+                r *= 0.5
+                continue
+            r *= float(np.sqrt(limit / est))
+        return r
 
     def within_budget(k, res):
         """``(order, resolution)``: the largest resolution <= res whose level and check fit in

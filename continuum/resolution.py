@@ -111,7 +111,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     else:
         p = characteristic_roots(slab.material.matrix)
         k = int(np.argmin(p.imag))
-        if slab.material.near_singular or abs(p[k].imag) < FAN_WIDTH:
+        if abs(p[k].imag) < FAN_WIDTH or slab.material.near_singular:
             fan_slope = float(abs(p[k].real))
             # (the hp family's h_min is its coarse size at the load, cut by layers afterwards)
             floor_size = 1e-9 * h if family == "hp" else h_min

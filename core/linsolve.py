@@ -52,6 +52,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import dataclasses
+import functools
 import importlib.util
 import time
 import warnings
@@ -116,10 +117,13 @@ class AmgConvergenceError(SingularStiffnessError):
     singular stiffness handles this too; the usual cause is a (nearly) floppy mode)."""
 
 
+@functools.lru_cache(maxsize=1)
 def have_pardiso() -> bool:
+    # cached: the installed packages do not change in a process, and the look-up costs 0.4 ms
     return importlib.util.find_spec("pypardiso") is not None
 
 
+@functools.lru_cache(maxsize=1)
 def have_pyamg() -> bool:
     return importlib.util.find_spec("pyamg") is not None
 

@@ -242,8 +242,9 @@ def _load_layers(mesh: dict, layers: int, ratio: float) -> dict:
     v = mesh["load_node"]
     points, tri, region = mesh["points"], np.array(mesh["triangles"]), np.array(mesh["region"])
     bnd = {k: np.array(e) for k, e in mesh["boundaries"].items()}
+    bnd_at = [name for name, e in bnd.items() if np.any(e == v)]  # the groups through the load node
     for _ in range(layers):
-        at = np.flatnonzero(np.any(tri == v, axis=1))
+        at = np.flatnonzero((tri[:, 0] == v) | (tri[:, 1] == v) | (tri[:, 2] == v))
         t = tri[at]
         start = np.argmax(t == v, axis=1)  # rotate each to (v, a, b): the same orientation
         t = np.take_along_axis(t, (start[:, None] + np.arange(3)) % 3, axis=1)
@@ -261,13 +262,12 @@ def _load_layers(mesh: dict, layers: int, ratio: float) -> dict:
         keep[at] = False
         tri = np.vstack([tri[keep], inner, first, second])
         region = np.concatenate([region[keep], np.tile(region[at], 3)])
-        for name, e in bnd.items():
-            hit = np.any(e == v, axis=1)
-            if np.any(hit):
-                far = np.where(e[hit, 0] == v, e[hit, 1], e[hit, 0])
-                mid = n + np.searchsorted(ends, far)
-                bnd[name] = np.vstack([e[~hit], np.stack([np.full(len(far), v), mid], axis=1),
-                                       np.stack([mid, far], axis=1)])
+        for name in bnd_at:
+            e = bnd[name]
+            hit = (e[:, 0] == v) | (e[:, 1] == v)
+            far = np.where(e[hit, 0] == v, e[hit, 1], e[hit, 0])
+            mid = n + np.searchsorted(ends, far)
+            bnd[name] = np.vstack([e[~hit], np.column_stack([np.full(len(far), v), mid]), np.column_stack([mid, far])])
     for arr in [points, tri, region, *bnd.values()]:
         arr.flags.writeable = False
     return dict(mesh, points=points, triangles=tri, region=region, boundaries=bnd)
