@@ -164,6 +164,11 @@ def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
     return (lambda x: np.array([szz(mesh(float(xx), 0.0)) for xx in x])), int(fes.ndof), seconds
 
 
+#: rounds of the side-by-side with NGSolve (the first a warm-up; the best of the others counts:
+#: at a load average of 5 to 9 single CPU times of the same solve varied by 30 %)
+ROUNDS = 5
+
+
 def ngsolve_side_by_side():
     """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab, in
     the same run: each timed from an empty mesh cache (meshing included on both sides), the
@@ -183,7 +188,7 @@ def ngsolve_side_by_side():
         ref = series.floor_stress(slab, force, x)
         peak = np.max(np.abs(ref))
         times, cpus = {}, {}
-        for rep in range(3):  # interleaved (the machine's load drifts); the first is a warm-up
+        for rep in range(ROUNDS):  # interleaved (the machine's load drifts); the first is a warm-up
             meshes.clear_cache()
             t0, c0 = time.perf_counter(), time.process_time()
             sol = solve(slab, force, rtol=1e-5)
@@ -207,7 +212,7 @@ def ngsolve_side_by_side():
                 err = np.max(np.abs(fn(x) - ref)) / peak
                 print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {dc:6.3f} "
                       f"{err:9.2e} {'-':>9s}", flush=True)
-        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last 2 each: wall time "
+        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last {ROUNDS - 1} each: wall time "
               f"{min(times['slab']) / min(times[0.25]):.2f}, CPU time {min(cpus['slab']) / min(cpus[0.25]):.2f} "
               f"(load average {os.getloadavg()[0]:.1f})", flush=True)
 

@@ -97,10 +97,10 @@ NARROW_GRADED_MIN_RESOLUTION = 0.4
 #: the matrix: P3 up to 5.5e-3 (5.0e-3 for K1/K2 = 0.1 with its P3 fan factor), P5 1.0e-4, P6
 #: 7.5e-6; K1/K2 = 0.1 up to 1.4e-4 and 3.2e-5 for P5 and P6, where the fan factor
 #: under-predicts: a second level); it falls as ``(w r)**-order``
-HP_ERROR_AT_1 = {3: 6e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
+HP_ERROR_AT_1 = {3: 7e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
 #: the same for the mixed (u-p) formulation, nearly incompressible slabs (nu = 0.49: P3 up to
 #: 5.5e-3, P6 2.0e-5 with roller walls, 3.9e-5 with free walls on a rigid floor)
-HP_ERROR_AT_1_MIXED = {3: 6e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 4e-5}
+HP_ERROR_AT_1_MIXED = {3: 7e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 4e-5}
 #: the orders an rtol solve without ``order`` chooses from (P4 only checks P3: see the docstring)
 KNOB_ORDERS = (3, 5, 6)
 #: a Cosserat rtol solve (graded family) takes P4 below this rtol, P3 above (:func:`auto_order`)
@@ -294,11 +294,15 @@ def _graded_model(slab, order: int) -> tuple:
 
 
 def min_resolution(slab, order: int) -> float:
-    """The coarsest level of ``order``: on the hp family :data:`HP_MIN_RESOLUTION` for a wide
-    fan, divided by :func:`fan_factor` for a narrow one (the fan must be resolved as well as a
-    wide fan's: below, P6 and P7 share much of their error and the estimate falls short)."""
+    """The coarsest level of ``order``: on the hp family :data:`HP_MIN_RESOLUTION`, divided by
+    :func:`fan_factor` for a fan narrower than :data:`HP_FAN_WIDTH` (the fan must be resolved
+    as well as a wide fan's: below, P6 and P7 share much of their error and the estimate falls
+    short).  K1/K2 = 0.1 (width 0.35) needs no more (measured at 0.7, L = 8h: P5, P6, P7 errors
+    1.5e-3, 3.0e-4, 8.9e-5, so each check is 3 to 5 times closer than its level); divided by its
+    factor, its rtol = 1e-2 cost as much as 1e-3 (both a P5 level at resolution 1)."""
     if family(slab, order) == "hp":
-        return HP_MIN_RESOLUTION / fan_factor(slab)
+        narrow = fan_width(slab) < HP_FAN_WIDTH
+        return HP_MIN_RESOLUTION / fan_factor(slab) if narrow else HP_MIN_RESOLUTION
     if _graded_model(slab, order) is NARROW_GRADED_P3:
         return NARROW_GRADED_MIN_RESOLUTION
     return MIN_RESOLUTION[order]
@@ -427,13 +431,19 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
     # a Pk mesh has about k**2 unknowns per triangle (spec.estimated_elements is an upper-ish
     # count): cap r before meshing (MeshSpec refuses meshes beyond its element limit, and gmsh
     # would take minutes on them)
-    def r_cap(k):
+    def r_cap(k, res):
+        """``res``, or the resolution capped where the element estimate reaches the budget."""
         kc, rc, _ = companion(k, 1.0, family(slab, k), os_)
         limit = min(6.0 * max_dofs / (fields * kc**2), 0.5 * MeshSpec.MAX_ELEMENTS)
+        try:
+            if _spec(slab, k, res * rc, grading).estimated_elements() <= limit:
+                return res
+        except MeshSizeError:
+            pass
         # the estimate at the resolution itself, a few fixed-point steps: a narrow fan's band and
         # the load layers grow slower than r**2 (extrapolated from r = 1, the cap of K1/K2 = 0.01
         # was 5 times below the budget and its rtol = 1e-5 stopped short at 1.1e-5)
-        r = 1.0
+        r = res
         for _ in range(6):
             try:
                 est = _spec(slab, k, r * rc, grading).estimated_elements()
@@ -448,7 +458,7 @@ def solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=MAX
         max_dofs, at order ``k`` or, where even its coarsest mesh does not fit (the hp mesh's
         rings and corners do not coarsen), at the next lower allowed order."""
         for kk in [k] + sorted((o for o in orders if o < k), reverse=True):
-            rr = min(res, r_cap(kk))
+            rr = min(res, r_cap(kk, res))
             for _ in range(8):
                 n = check_dofs(kk, rr)
                 if n <= max_dofs:

@@ -274,9 +274,8 @@ class EdgeTrace:
         c = np.broadcast_to(d[:, None, :], Me.shape)
         return sp.csr_matrix((Me.ravel(), (r.ravel(), c.ravel())), shape=(n_s, n_s))
 
-    def probes(self, x, n_s) -> sp.csr_matrix:
-        """The matrix (len(x), n_s) of point values at ``(x, z)`` on the edges (a point on the
-        edge between two of them: either, the traces are continuous)."""
+    def _point_values(self, x):
+        """The edge ``f`` (len(x),) holding each point and every basis function there (nb, len(x))."""
         x = np.asarray(x, dtype=np.float64)
         k = np.clip(np.searchsorted(self._lo, x, side="right") - 1, 0, len(self._lo) - 1)
         f = self._order[k]
@@ -287,9 +286,20 @@ class EdgeTrace:
             sel = self.local[f] == le
             if np.any(sel):
                 vals[:, sel] = self._values(np.full(np.count_nonzero(sel), le), s[sel])
-        rows = np.broadcast_to(np.arange(len(x))[None, :], vals.shape)
+        return f, vals
+
+    def probes(self, x, n_s) -> sp.csr_matrix:
+        """The matrix (len(x), n_s) of point values at ``(x, z)`` on the edges (a point on the
+        edge between two of them: either, the traces are continuous)."""
+        f, vals = self._point_values(x)
+        rows = np.broadcast_to(np.arange(len(f))[None, :], vals.shape)
         cols = self.dofs[:, f]
-        return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(len(x), n_s))
+        return sp.csr_matrix((vals.ravel(), (rows.ravel(), cols.ravel())), shape=(len(f), n_s))
+
+    def evaluate(self, x, field) -> np.ndarray:
+        """``probes(x, len(field)) @ field`` without forming the matrix (a tenth of the time)."""
+        f, vals = self._point_values(x)
+        return np.einsum("ij,ij->j", vals, np.asarray(field, dtype=np.float64)[self.dofs[:, f]])
 
 
 __all__ = ["Condensed", "EdgeTrace", "affine", "coupling_elements", "coupling_matrices", "elastic_elements", "elastic_matrix",

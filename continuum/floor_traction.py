@@ -47,4 +47,4 @@ class FloorTrace:
         full[self.dofs] = coef
         # on a floor edge only the floor dofs' functions are non-zero: the trace of the triangle
         # holding the edge, evaluated on it (no search of the whole mesh)
-        return self._edges.probes(x, self.basis_s.N) @ full
+        return self._edges.evaluate(x, full)

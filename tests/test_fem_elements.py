@@ -94,9 +94,12 @@ def test_edge_trace_probes_are_point_values():
     floor = np.flatnonzero(np.all(np.abs(m.p[1, m.facets]) < 1e-12, axis=0))
     u = np.random.default_rng(3).standard_normal(b.N)
     x = np.linspace(-1.0, 1.0, 101)
-    ours = assembly.EdgeTrace(m, e, b.element_dofs, floor).probes(x, b.N) @ u
+    trace = assembly.EdgeTrace(m, e, b.element_dofs, floor)
+    ours = trace.probes(x, b.N) @ u
     theirs = b.probes(np.vstack([np.clip(x, -1 + 1e-13, 1 - 1e-13), np.zeros_like(x)])) @ u
     assert np.max(np.abs(ours - theirs)) < 1e-9 * np.max(np.abs(u))
+    # and evaluated without the matrix
+    assert np.max(np.abs(trace.evaluate(x, u) - ours)) < 1e-13 * np.max(np.abs(u))
 
 
 def test_bad_orders_are_refused():
