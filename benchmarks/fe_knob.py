@@ -63,6 +63,10 @@ FLOORS = {
     "substrate": Floor.substrate(Material.isotropic(0.3, 0.3), 0.5),
 }
 FORCE = PointForce(1.0, 80.0)
+#: knob rows solved in less CPU time than this (s) are solved again, up to this many times, and
+#: the best times kept: at a load average of 5 to 9 single 50 ms solves varied by 20-30 %, as
+#: much as rtol 1e-2 and 1e-3 differ there
+REPEAT_BELOW = (0.3, 3)
 #: the order of the reference of walled slabs (on the hp mesh at --ref-resolution)
 REF_ORDER = 6
 
@@ -279,17 +283,22 @@ def main(argv=None):
                 print(f"{name:44s} {sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f} "
                       f"{refs_err[name]:9.2e}  {ref.name}", flush=True)
         print("\n== the knob: solve(slab, force, rtol=rtol) ==")
-        print("(work: unknowns solved, every level and its check; cpu s: CPU time of the process)")
+        print(f"(work: unknowns solved, every level and its check; cpu s: CPU time of the process; times: "
+              f"the best of up to {REPEAT_BELOW[1]} solves where one takes less than {REPEAT_BELOW[0]:g} s CPU)")
         print(f"{'case':44s} {'rtol':>7s} {'estimate':>9s} {'true err':>9s} {'est/true':>8s} {'met':>4s} "
               f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'work':>8s} {'time s':>7s} {'cpu s':>6s}")
         ratios, worst, tol_rows, unmet = [], [], {}, []
         for name, slab in cases:
             ref = refs.get(name) or Reference(slab, args.ref_resolution)
             for rtol in rtols:
-                meshes.clear_cache()
-                t0, c0 = time.perf_counter(), time.process_time()
-                sol = solve(slab, FORCE, rtol=rtol)
-                dt, dc = time.perf_counter() - t0, time.process_time() - c0
+                dt = dc = np.inf
+                for _ in range(REPEAT_BELOW[1]):  # short solves again: the best of a few
+                    meshes.clear_cache()
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    sol = solve(slab, FORCE, rtol=rtol)
+                    dt, dc = min(dt, time.perf_counter() - t0), min(dc, time.process_time() - c0)
+                    if dc > REPEAT_BELOW[0]:
+                        break
                 true = true_error(sol, ref)
                 ratio = sol.error_estimate / true
                 work = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
