@@ -78,9 +78,10 @@ def test_a_loose_tolerance_is_cheaper_than_a_tight_one():
         # everything solved: every level and its check
         work[rtol] = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
         assert sol.error_estimate <= rtol
-    # (unknowns are deterministic: the promise itself, no margin for noise needed) measured 1.1e4
-    # against 1.5e4 on the hp mesh with load layers: 1e-3 is one P5 level where it took P5 and P6
-    # (5.6e4) on the mesh graded towards the load, 1e-2 the same P3 level (1.4e4 before)
+    # (unknowns are deterministic: the promise itself, no margin for noise needed) measured 9.2e3
+    # against 1.2e4 on the hp mesh with load layers: 1e-2 is one P5 level at resolution 0.7, 1e-3
+    # one P5 level at 0.94, where on the mesh graded towards the load 1e-2 was P3 (1.4e4) and 1e-3
+    # took P5 and P6 (5.6e4)
     assert work[1e-2] < work[1e-3]
     assert len(sol.info["levels"]) == 1
 
