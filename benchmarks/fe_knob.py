@@ -63,6 +63,10 @@ FLOORS = {
     "substrate": Floor.substrate(Material.isotropic(0.3, 0.3), 0.5),
 }
 FORCE = PointForce(1.0, 80.0)
+#: knob rows solved in less CPU time than this (s) are solved again, up to this many times, and
+#: the best times kept: at a load average of 5 to 9 single 50 ms solves varied by 20-30 %, as
+#: much as rtol 1e-2 and 1e-3 differ there
+REPEAT_BELOW = (0.3, 3)
 #: the order of the reference of walled slabs (on the hp mesh at --ref-resolution)
 REF_ORDER = 6
 
@@ -164,6 +168,11 @@ def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
     return (lambda x: np.array([szz(mesh(float(xx), 0.0)) for xx in x])), int(fes.ndof), seconds
 
 
+#: rounds of the side-by-side with NGSolve (the first a warm-up; the best of the others counts:
+#: at a load average of 5 to 9 single CPU times of the same solve varied by 30 %)
+ROUNDS = 5
+
+
 def ngsolve_side_by_side():
     """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab, in
     the same run: each timed from an empty mesh cache (meshing included on both sides), the
@@ -183,7 +192,7 @@ def ngsolve_side_by_side():
         ref = series.floor_stress(slab, force, x)
         peak = np.max(np.abs(ref))
         times, cpus = {}, {}
-        for rep in range(3):  # interleaved (the machine's load drifts); the first is a warm-up
+        for rep in range(ROUNDS):  # interleaved (the machine's load drifts); the first is a warm-up
             meshes.clear_cache()
             t0, c0 = time.perf_counter(), time.process_time()
             sol = solve(slab, force, rtol=1e-5)
@@ -207,7 +216,7 @@ def ngsolve_side_by_side():
                 err = np.max(np.abs(fn(x) - ref)) / peak
                 print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {dc:6.3f} "
                       f"{err:9.2e} {'-':>9s}", flush=True)
-        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last 2 each: wall time "
+        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last {ROUNDS - 1} each: wall time "
               f"{min(times['slab']) / min(times[0.25]):.2f}, CPU time {min(cpus['slab']) / min(cpus[0.25]):.2f} "
               f"(load average {os.getloadavg()[0]:.1f})", flush=True)
 
@@ -274,17 +283,22 @@ def main(argv=None):
                 print(f"{name:44s} {sol.info['order']:5d} {sol.info['n_dofs']:8d} {dt:7.2f} "
                       f"{refs_err[name]:9.2e}  {ref.name}", flush=True)
         print("\n== the knob: solve(slab, force, rtol=rtol) ==")
-        print("(work: unknowns solved, every level and its check; cpu s: CPU time of the process)")
+        print(f"(work: unknowns solved, every level and its check; cpu s: CPU time of the process; times: "
+              f"the best of up to {REPEAT_BELOW[1]} solves where one takes less than {REPEAT_BELOW[0]:g} s CPU)")
         print(f"{'case':44s} {'rtol':>7s} {'estimate':>9s} {'true err':>9s} {'est/true':>8s} {'met':>4s} "
               f"{'levels':>6s} {'order':>5s} {'dofs':>8s} {'work':>8s} {'time s':>7s} {'cpu s':>6s}")
         ratios, worst, tol_rows, unmet = [], [], {}, []
         for name, slab in cases:
             ref = refs.get(name) or Reference(slab, args.ref_resolution)
             for rtol in rtols:
-                meshes.clear_cache()
-                t0, c0 = time.perf_counter(), time.process_time()
-                sol = solve(slab, FORCE, rtol=rtol)
-                dt, dc = time.perf_counter() - t0, time.process_time() - c0
+                dt = dc = np.inf
+                for _ in range(REPEAT_BELOW[1]):  # short solves again: the best of a few
+                    meshes.clear_cache()
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    sol = solve(slab, FORCE, rtol=rtol)
+                    dt, dc = min(dt, time.perf_counter() - t0), min(dc, time.process_time() - c0)
+                    if dc > REPEAT_BELOW[0]:
+                        break
                 true = true_error(sol, ref)
                 ratio = sol.error_estimate / true
                 work = sum(lv["n_dofs"] + lv["estimator"]["n_dofs"] for lv in sol.info["levels"])
