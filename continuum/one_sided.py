@@ -113,6 +113,7 @@ from skfem import Basis, ElementVector, MeshTri, asm
 
 from core import checks, linsolve
 from core.piecewise import line_search
+from meshes import AlignedSpec
 
 from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
                   facets_of, slab_load, split, winkler_matrix)
@@ -134,6 +135,11 @@ MAX_ITERATIONS = 500
 DEFAULT_ORDER = 2
 #: the resolution of a scene's one-sided continuum when the scene sets neither rtol nor a resolution
 SCENE_RESOLUTION = 0.5
+#: the lattice-aligned mesh (``continuum.solve(..., mesh="aligned")``, :func:`aligned_spec`) at
+#: resolution 1: rows of the coarse mesh (its edge ``2 h / (sqrt 3 rows)``), rounds of red
+#: refinement towards the load and the radius of the first, relative to ``h``: about the
+#: unknowns of the graded mesh at the same resolution
+ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
 #: an energy this many times below its starting scale means a mechanism (no minimiser)
@@ -443,6 +449,18 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             "factorisations": factors.count,
             "confinement": confinement}
     return fe, info, state
+
+
+def aligned_spec(slab, resolution: float = 1.0) -> AlignedSpec:
+    """The lattice-aligned mesh (:mod:`meshes.aligned`) of ``slab`` at ``resolution`` (> 0):
+    ``ceil(ALIGNED_ROWS * resolution)`` rows, ``ALIGNED_LEVELS`` rounds of refinement within
+    ``ALIGNED_RADIUS * h`` of the load (halved each round).  Not over a substrate."""
+    resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
+    if slab.floor.kind == "substrate":
+        raise ValueError("mesh='aligned' does not mesh a substrate floor: use mesh='graded' "
+                         f"(got floor {slab.floor.describe()})")
+    rows = max(1, int(np.ceil(ALIGNED_ROWS * resolution - 1e-9)))
+    return AlignedSpec(slab.width, slab.height, rows, levels=ALIGNED_LEVELS, radius=ALIGNED_RADIUS * slab.height)
 
 
 class _NoForceType:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 
-from meshes import slab_mesh
+from meshes import aligned_mesh, slab_mesh
 
 from . import budget, one_sided, selfcheck
 from .fem import assemble_and_solve, wants_mixed
@@ -23,17 +23,21 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
     (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material.
-    ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`).
+    ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`;
+    ``"aligned"``, a one-sided material only: :func:`continuum.one_sided.aligned_spec`).
     ``max_dofs``, ``max_memory``: the work budget, checked on the prediction of
     :func:`continuum.budget.predict` before meshing (``ValueError`` beyond it)."""
     t0 = time.perf_counter()
-    spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family)
+    if family == "aligned":
+        spec = one_sided.aligned_spec(slab, resolution)
+    else:
+        spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family)
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
     predicted = budget.predict(spec, order, mixed)
     budget.check(predicted, max_dofs=max_dofs, max_memory=max_memory)
-    mesh = slab_mesh(spec)
+    mesh = aligned_mesh(spec) if family == "aligned" else slab_mesh(spec)
     t1 = time.perf_counter()
     if slab.material.one_sided:
         fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver,
@@ -50,7 +54,8 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
                                        f"order {order}, {len(fe.x)} unknowns)", warn=warn)
     timings = {"mesh": t1 - t0, **fe.timings}
     info = {
-        "h_min": spec.h_min, "h_max": spec.h_max, "grading": spec.grading, "resolution": resolution,
+        "h_min": spec.h_min, "h_max": getattr(spec, "h_max", getattr(spec, "spacing", None)),
+        "grading": getattr(spec, "grading", None), "resolution": resolution,
         "mesh_family": family,
         "n_elements": mesh.n_elements, "n_dofs": int(len(fe.x)), "order": order,
         "formulation": fe.formulation, "solver": fe.solver, "timings": timings,
@@ -58,7 +63,9 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         "predicted": {"elements": int(predicted["elements"]), "dofs": int(predicted["dofs"]),
                       "memory": float(predicted["memory"])}, **extra,
     }
-    if spec.fan_slope > 0:
+    if family == "aligned":
+        info["aligned"] = {"rows": spec.rows, "levels": spec.levels, "radius": spec.radius}
+    elif spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
     if state is not None:
         sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)

@@ -13,7 +13,7 @@ from .solution import ContinuumSolution
 
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
-          formulation="auto", solver="auto", max_dofs=None, max_memory=None) -> ContinuumSolution:
+          formulation="auto", solver="auto", max_dofs=None, max_memory=None, mesh="graded") -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -84,6 +84,12 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     :data:`continuum.accuracy.ONE_SIDED_STALL` from the previous level's, the refinement stops
     there with a :class:`continuum.accuracy.ToleranceNotReachedWarning`.
 
+    ``mesh``: ``"graded"`` (default: the gmsh meshes of :mod:`continuum.resolution`) or, for a
+    one-sided material only, ``"aligned"``: the lattice-aligned mesh of :mod:`meshes.aligned`
+    at ``resolution`` (:func:`continuum.one_sided.aligned_spec`; not with ``rtol``,
+    ``h_min``, ``h_max``, ``grading`` or a substrate floor).  It is not more accurate than
+    the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").
+
     A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
     :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
     :class:`continuum.PointCouple` or a sequence of loads), and the result is a
@@ -112,6 +118,13 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if order is not None:
         order = checks.integer("order", order, low=1, high=max(ORDERS))
     checks.choice("formulation", formulation, FORMULATIONS)
+    checks.choice("mesh", mesh, ("graded", "aligned"))
+    if mesh == "aligned":
+        if not slab.material.one_sided:
+            raise ValueError("mesh='aligned' is for a one-sided material (Material.lattice(K1, K2, one_sided=True)); "
+                             "linear materials use the graded meshes")
+        if rtol is not None or h_min is not None or h_max is not None or grading is not None:
+            raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
     if slab.material.one_sided:
         one_sided.check_supported(slab, force)
         if formulation == "mixed":
@@ -135,4 +148,4 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if max_dofs is not None:
         max_dofs = checks.integer("max_dofs", max_dofs, low=1000, high=20_000_000)
     return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs,
-                      family="hp" if order >= 5 else "graded", **knobs)
+                      family="aligned" if mesh == "aligned" else "hp" if order >= 5 else "graded", **knobs)
