@@ -1,6 +1,8 @@
 """The continuum of one-sided springs against one-sided networks, its cost, accuracy and robustness.
 
-Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [--quick]``.
+Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [--quick]``, or
+``python benchmarks/one_sided_continuum.py --aligned [--quick]`` for section 5 alone (written to
+``benchmarks/results/one_sided_aligned.txt``).
 
 1. The paper's case (30 rows x 81 columns, K1 = K2 = 1, rigid floor, roller walls, gravity 1 per
    particle) on a sweep of the force F / weight: floor response to the point force (floor force
@@ -25,6 +27,16 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
 4. ``--sweep``: robustness over F / weight 0.1 .. 1000 and K1/K2 0.01 .. 100 (the paper's
    geometry, P2 at resolution 0.25): solved (iterations, seconds) or refused (the reason);
    and the slab whose Newton iteration once failed, at the default mesh.
+
+5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
+   ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
+   the largest difference of the floor response between successive levels (every element
+   halved) and where, centre/peak, Newton iterations, wall and CPU seconds; uniform aligned
+   meshes too; the same for narrower slabs (L/h = 1.2, 2) at the paper's F / (g h^2); P1 on
+   the aligned mesh of spacing d against the network itself (the mesh's edges are the
+   network's bonds: P1 there is a network of one-sided springs, up to the walls, the floor
+   contacts and the weight per particle); and the issue's target (1e-3 of the peak in <= 5 s)
+   stated met or not.
 
 The figure (PNG + PDF): floor responses of the networks and of the continuum, the open
 regions of the horizontal family, and the distances against the size.
@@ -59,7 +71,7 @@ from continuum import Floor, Material, PointForce, Slab, one_sided, solve  # noq
 from continuum.one_sided import OneSidedConvergenceError  # noqa: E402
 from continuum.resolution import mesh_spec  # noqa: E402
 from continuum.single import solve_once  # noqa: E402
-from meshes import slab_mesh  # noqa: E402
+from meshes import AlignedSpec, aligned_mesh, slab_mesh  # noqa: E402
 from meshes.slab_mesh import SlabMesh  # noqa: E402
 from core.figures import save_figure  # noqa: E402
 from micro.equivalent import floor_share  # noqa: E402
@@ -236,6 +248,98 @@ def bench(paper_net, h, width, quick=False):
           "0.5 h < z < 0.8 h: the sliver along the open wedge's flank below the load)")
 
 
+def _timed(fn, *args, **kw):
+    t, c = time.perf_counter(), time.process_time()
+    out = fn(*args, **kw)
+    return out, time.perf_counter() - t, time.process_time() - c
+
+
+def _level_table(name, sl, force, xs, h, runs):
+    """Print one family's levels: ``runs`` a list of (label, solution, wall, cpu)."""
+    resp = [continuum_response(sl, c, xs) for _, c, _, _ in runs]
+    pk = resp[-1].max()
+    for i, ((label, c, wall, cpu), r) in enumerate(zip(runs, resp)):
+        pkx, cp = peak_stats(xs, r, h)
+        if i + 1 < len(runs):
+            d = np.abs(r - resp[i + 1])
+            nxt = f"{d.max() / pk:14.2e} {abs(xs[np.argmax(d)]) / h:7.3f}"
+        else:
+            nxt = f"{'':>14} {'':>7}"
+        print(f"{name:>16} {label:>14} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:9d} {wall:7.2f} {cpu:7.2f} "
+              f"{pkx:9.3f} {r.max():8.4f} {cp:12.3f} {nxt}")
+    return resp
+
+
+def aligned_study(quick=False):
+    """Section 5 (see the module docstring)."""
+    print("5. lattice-aligned meshes against graded meshes, one-sided continuum, P2")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    head = (f"{'family':>16} {'level':>14} {'dofs':>7} {'Newton it':>9} {'wall s':>7} {'cpu s':>7} {'peak x/h':>9} "
+            f"{'peak':>8} {'centre/peak':>12} {'max diff/peak':>14} {'at x/h':>7}")
+    h = 29 * ROW
+    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    force = PointForce(150.0)
+    xs = np.linspace(-40.0, 40.0, 3201)
+    res = (0.25, 0.5) if quick else (0.25, 0.5, 1.0)
+    print("\n   the paper's case (30 x 81 slab, F = 150 w); 'max diff/peak': to the next level, over the whole floor, "
+          "relative to the peak of the floor response (floor stress less the weight)")
+    print(head)
+    fams = {}
+    for fam, mk in (("graded (gmsh)", lambda r: solve_once(paper, force, 2, r)),
+                    ("aligned", lambda r: solve(paper, force, order=2, resolution=r, mesh="aligned")),
+                    ("aligned uniform", lambda r: _on_mesh(paper, force, aligned_mesh(
+                        AlignedSpec(paper.width, paper.height, int(32 * r)))))):
+        runs = []
+        # the uniform aligned meshes are the cheapest per level: one more, to see the plateau
+        for r in res + ((2.0,) if fam == "aligned uniform" and not quick else ()):
+            c, wall, cpu = _timed(mk, r)
+            runs.append((f"res {r:g}" if fam != "aligned uniform" else f"{int(32 * r)} rows", c, wall, cpu))
+        fams[fam] = _level_table(fam, paper, force, xs, h, runs)
+    a, g = fams["aligned"][-1], fams["graded (gmsh)"][-1]
+    print(f"   finest aligned against finest graded: max {np.abs(a - g).max() / g.max():.2e} of the peak "
+          f"(at x/h {abs(xs[np.argmax(np.abs(a - g))]) / h:.3f})")
+
+    print("\n   narrower slabs, the paper's F / (g h^2) = 0.2 (h = 1, g = 1, F = 0.2), aligned meshes (3 rounds "
+          "within h/4 of the load)")
+    print(head)
+    for L in ((1.2, 3.19) if quick else (1.2, 2.0, 3.19)):
+        sl = Slab(L, 1.0, Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
+        x = np.linspace(-L / 2, L / 2, int(1000 * L) + 1)
+        runs = []
+        for n in ((8, 16) if quick else (8, 16, 32)):
+            spec = AlignedSpec(L, 1.0, n, levels=3, radius=0.25)
+            c, wall, cpu = _timed(_on_mesh, sl, PointForce(0.2), aligned_mesh(spec), max_iterations=2000)
+            runs.append((f"{n} rows", c, wall, cpu))
+        _level_table(f"L/h = {L:g}", sl, PointForce(0.2), x, 1.0, runs)
+
+    print("\n   P1 on the aligned mesh of spacing d (29 and 59 rows) against the one-sided network of the same size")
+    print(f"{'rows':>5} {'dofs':>7} {'Newton it':>9} {'wall s':>7} {'max |net - P1|/peak':>20} {'at x/h':>7} "
+          f"{'same, |x| < L/2 - 2':>20} {'L2':>8} {'centre/peak net':>16} {'P1':>7}")
+    for rows, cols in ((30, 81),) if quick else ((30, 81), (60, 161)):
+        F = 150.0 * ((rows - 1) / 29) ** 2
+        net, _, x, r, _ = network_case(rows, cols, F)
+        sl = micro.equivalent_slab(net, one_sided=True, gravity=1.0)
+        m = aligned_mesh(AlignedSpec(sl.width, sl.height, rows - 1))
+        t = time.perf_counter()
+        fe, info, state = one_sided.assemble_and_solve(sl, PointForce(F), m, order=1, max_iterations=3000)
+        c = one_sided.OneSidedSolution(sl, PointForce(F), m, fe, {"order": 1, "n_elements": m.n_elements,
+                                                                  "n_dofs": fe.n_u, **info}, state)
+        wall = time.perf_counter() - t
+        rc = continuum_response(sl, c, x)
+        pk = r.max()
+        d = np.abs(rc - r)
+        inner = np.abs(x) < sl.width / 2 - 2.0
+        print(f"{rows:5d} {fe.n_u:7d} {info['newton']['iterations']:9d} {wall:7.2f} {d.max() / pk:20.2e} "
+              f"{abs(x[np.argmax(d)]) / sl.height:7.3f} {d[inner].max() / pk:20.2e} "
+              f"{np.linalg.norm(rc - r) / np.linalg.norm(r):8.2e} {r[np.argmin(np.abs(x))] / pk:16.3f} "
+              f"{rc[np.argmin(np.abs(x))] / rc.max():7.3f}")
+    steps = [np.abs(u - v).max() / fams[f][-1].max() for f in fams for u, v in zip(fams[f][:-1], fams[f][1:])]
+    print(f"\n   target of the issue (1e-3 of the peak in <= 5 s): NOT met. The smallest difference between "
+          f"successive levels measured above (paper's case, any family) is {min(steps):.2e} of the response's peak; "
+          "no family converges pointwise there, so no mesh reaches 1e-3 at any cost measured")
+
+
 SWEEP_F = (0.1, 1.0, 10.0, 150.0, 1000.0)
 SWEEP_K1 = (0.01, 0.1, 1.0, 10.0, 100.0)
 
@@ -276,6 +380,7 @@ def main(argv=None):
     ap.add_argument("--bench", action="store_true", help="also the cost and accuracy table (section 3)")
     ap.add_argument("--sweep", action="store_true", help="also the robustness sweep (section 4)")
     ap.add_argument("--quick", action="store_true", help="fewer forces and sizes")
+    ap.add_argument("--aligned", action="store_true", help="section 5 alone (aligned meshes)")
     args = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.1f} (1 min) at the start")
 
@@ -386,5 +491,9 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    with results.record("one_sided_continuum"):
-        main()
+    if "--aligned" in sys.argv[1:]:
+        with results.record("one_sided_aligned"):
+            aligned_study("--quick" in sys.argv[1:])
+    else:
+        with results.record("one_sided_continuum"):
+            main()

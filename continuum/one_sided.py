@@ -91,6 +91,29 @@ value is known to a few per cent of the response's peak, which is well under one
 of the floor stress *with* the weight, the norm of ``rtol`` (:func:`continuum.solve`: each
 level checked at twice the resolution, stopped with a warning where the estimate stalls).
 
+Meshes aligned with the lattice (``continuum.solve(..., mesh="aligned")``, :mod:`meshes.aligned`,
+:func:`aligned_spec`).  Rows of equilateral triangles whose edges run along the three bond
+directions, so that the +-60 degree characteristics of the open wedge and the horizontal
+family are mesh lines, graded towards the load by red refinement (green closure in the
+transition layers).  They do not cure the mesh limit above (``benchmarks/one_sided_continuum.py
+--aligned`` measures it): in the paper's case the largest difference of the floor response
+between successive aligned levels (every element halved) stays at a few per cent of its peak,
+on uniform and on graded aligned meshes alike, as on the gmsh meshes, and it moves to the
+centre of the double peak, which keeps falling with the mesh; the aligned meshes are not more
+accurate than the graded ones at any resolution measured, and need more Newton iterations
+at the same unknowns, so they are a keyword, not the default.  What does change the picture
+is the width of the slab at the same ``F / (g h^2)``: in narrower slabs (``L/h`` 1.2 and 2,
+the walls closer to the open wedge) the same aligned levels converge, slowly (the difference
+between levels falls by about 1.8 and 4.8 per halving), while at the paper's ``L/h = 3.2`` it
+does not fall.  The one-sided networks behave the same way as they grow (their centre/peak
+keeps falling): P1 on the aligned mesh of spacing ``d`` has the network's bonds as its
+element edges and gives nearly the network's floor response, so the network growing and this
+continuum's mesh being refined are nearly one sequence, and the pointwise floor response of the
+one-sided continuum in the paper's geometry is not known better than a few per cent of its
+peak by any discretisation tried.  Where it is well resolved: its integral quantities (the L2
+norm of the floor response falls with the mesh, the floor force balances to round-off), the
+peak's position and height, the open regions; and, pointwise, narrow slabs.
+
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
 energy ``1/2 int sigma0 : (grad u^T grad u) dA``.  It does not appear here, on purpose: the
