@@ -35,8 +35,9 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    meshes too; the same for narrower slabs (L/h = 1.2, 2) at the paper's F / (g h^2); P1 on
    the aligned mesh of spacing d against the network itself (the mesh's edges are the
    network's bonds: P1 there is a network of one-sided springs, up to the walls, the floor
-   contacts and the weight per particle); and the issue's target (1e-3 of the peak in <= 5 s)
-   stated met or not.
+   contacts and the weight per particle); the mesh refined at the load alone (the floor
+   response moves with the element size at the load, with no sign of a limit, and the Newton
+   iterations grow); and the issue's target (1e-3 of the peak in <= 5 s) stated met or not.
 
 The figure (PNG + PDF): floor responses of the networks and of the continuum, the open
 regions of the horizontal family, and the distances against the size.
@@ -299,6 +300,22 @@ def aligned_study(quick=False):
     a, g = fams["aligned"][-1], fams["graded (gmsh)"][-1]
     print(f"   finest aligned against finest graded: max {np.abs(a - g).max() / g.max():.2e} of the peak "
           f"(at x/h {abs(xs[np.argmax(np.abs(a - g))]) / h:.3f})")
+
+    print("\n   refinement at the load alone, the rest of the mesh fixed (the paper's case): aligned, 16 rows and "
+          "0..5 rounds within h/4 of the load (halved each round); graded (gmsh), resolution 0.5 with h_min "
+          "0.8 .. 0.0125 d; 'max diff/peak' to the next row")
+    print(head)
+    runs = []
+    for lev in ((0, 2, 4) if quick else (0, 1, 2, 3, 4, 5)):
+        spec = AlignedSpec(paper.width, paper.height, 16, levels=lev, radius=0.25 * h)
+        c, wall, cpu = _timed(_on_mesh, paper, force, aligned_mesh(spec), max_iterations=3000)
+        runs.append((f"h_min {spec.h_min:.3g}", c, wall, cpu))
+    _level_table("aligned 16 rows", paper, force, xs, h, runs)
+    runs = []
+    for hmin in ((0.8, 0.2) if quick else (0.8, 0.2, 0.05, 0.0125)):
+        c, wall, cpu = _timed(solve_once, paper, force, 2, 0.5, h_min=hmin, one_sided_options={"max_iterations": 3000})
+        runs.append((f"h_min {hmin:g}", c, wall, cpu))
+    _level_table("graded res 0.5", paper, force, xs, h, runs)
 
     print("\n   narrower slabs, the paper's F / (g h^2) = 0.2 (h = 1, g = 1, F = 0.2), aligned meshes (3 rounds "
           "within h/4 of the load)")

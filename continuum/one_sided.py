@@ -110,9 +110,16 @@ keeps falling): P1 on the aligned mesh of spacing ``d`` has the network's bonds 
 element edges and gives nearly the network's floor response, so the network growing and this
 continuum's mesh being refined are nearly one sequence, and the pointwise floor response of the
 one-sided continuum in the paper's geometry is not known better than a few per cent of its
-peak by any discretisation tried.  Where it is well resolved: its integral quantities (the L2
-norm of the floor response falls with the mesh, the floor force balances to round-off), the
-peak's position and height, the open regions; and, pointwise, narrow slabs.
+peak by any discretisation tried.  The load point matters most: refining the mesh at the load
+alone, everything else fixed, moves the floor response by several per cent of its peak at
+every halving of the element size there, back and forth, the centre of the double peak and
+the peak's height most, with no sign of a limit, while the Newton iterations grow several-fold
+(on aligned and graded meshes alike).  A point force has no finite energy, and without
+linearity nothing makes its solution the limit of spread loads: the element size at the load
+acts as the load's width, and the network, whose force acts on one particle, has its own
+(``d``).  Where the continuum is well resolved: the floor force (to round-off), the peak's
+position, the open regions, the L2 norm of the floor response on refining the whole mesh;
+and, pointwise, narrow slabs.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
