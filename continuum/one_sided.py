@@ -91,6 +91,36 @@ value is known to a few per cent of the response's peak, which is well under one
 of the floor stress *with* the weight, the norm of ``rtol`` (:func:`continuum.solve`: each
 level checked at twice the resolution, stopped with a warning where the estimate stalls).
 
+Meshes aligned with the lattice (``continuum.solve(..., mesh="aligned")``, :mod:`meshes.aligned`,
+:func:`aligned_spec`).  Rows of equilateral triangles whose edges run along the three bond
+directions, so that the +-60 degree characteristics of the open wedge and the horizontal
+family are mesh lines, graded towards the load by red refinement (green closure in the
+transition layers).  They do not cure the mesh limit above (``benchmarks/one_sided_continuum.py
+--aligned`` measures it): in the paper's case the largest difference of the floor response
+between successive aligned levels (every element halved) stays at a few per cent of its peak,
+on uniform and on graded aligned meshes alike, as on the gmsh meshes, and it moves to the
+centre of the double peak, which keeps falling with the mesh; the aligned meshes are not more
+accurate than the graded ones at any resolution measured, and need more Newton iterations
+at the same unknowns, so they are a keyword, not the default.  What does change the picture
+is the width of the slab at the same ``F / (g h^2)``: in narrower slabs (``L/h`` 1.2 and 2,
+the walls closer to the open wedge) the same aligned levels converge, slowly (the difference
+between levels falls by about 1.8 and 4.8 per halving), while at the paper's ``L/h = 3.2`` it
+does not fall.  The one-sided networks behave the same way as they grow (their centre/peak
+keeps falling): P1 on the aligned mesh of spacing ``d`` has the network's bonds as its
+element edges and gives nearly the network's floor response, so the network growing and this
+continuum's mesh being refined are nearly one sequence, and the pointwise floor response of the
+one-sided continuum in the paper's geometry is not known better than a few per cent of its
+peak by any discretisation tried.  The load point matters most: refining the mesh at the load
+alone, everything else fixed, moves the floor response by several per cent of its peak at
+every halving of the element size there, back and forth, the centre of the double peak and
+the peak's height most, with no sign of a limit, while the Newton iterations grow several-fold
+(on aligned and graded meshes alike).  A point force has no finite energy, and without
+linearity nothing makes its solution the limit of spread loads: the element size at the load
+acts as the load's width, and the network, whose force acts on one particle, has its own
+(``d``).  Where the continuum is well resolved: the floor force (to round-off), the peak's
+position, the open regions, the L2 norm of the floor response on refining the whole mesh;
+and, pointwise, narrow slabs.
+
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
 energy ``1/2 int sigma0 : (grad u^T grad u) dA``.  It does not appear here, on purpose: the
@@ -113,6 +143,7 @@ from skfem import Basis, ElementVector, MeshTri, asm
 
 from core import checks, linsolve
 from core.piecewise import line_search
+from meshes import AlignedSpec
 
 from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
                   facets_of, slab_load, split, winkler_matrix)
@@ -134,6 +165,11 @@ MAX_ITERATIONS = 500
 DEFAULT_ORDER = 2
 #: the resolution of a scene's one-sided continuum when the scene sets neither rtol nor a resolution
 SCENE_RESOLUTION = 0.5
+#: the lattice-aligned mesh (``continuum.solve(..., mesh="aligned")``, :func:`aligned_spec`) at
+#: resolution 1: rows of the coarse mesh (its edge ``2 h / (sqrt 3 rows)``), rounds of red
+#: refinement towards the load and the radius of the first, relative to ``h``: about the
+#: unknowns of the graded mesh at the same resolution
+ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
 #: an energy this many times below its starting scale means a mechanism (no minimiser)
@@ -443,6 +479,18 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             "factorisations": factors.count,
             "confinement": confinement}
     return fe, info, state
+
+
+def aligned_spec(slab, resolution: float = 1.0) -> AlignedSpec:
+    """The lattice-aligned mesh (:mod:`meshes.aligned`) of ``slab`` at ``resolution`` (> 0):
+    ``ceil(ALIGNED_ROWS * resolution)`` rows, ``ALIGNED_LEVELS`` rounds of refinement within
+    ``ALIGNED_RADIUS * h`` of the load (halved each round).  Not over a substrate."""
+    resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
+    if slab.floor.kind == "substrate":
+        raise ValueError("mesh='aligned' does not mesh a substrate floor: use mesh='graded' "
+                         f"(got floor {slab.floor.describe()})")
+    rows = max(1, int(np.ceil(ALIGNED_ROWS * resolution - 1e-9)))
+    return AlignedSpec(slab.width, slab.height, rows, levels=ALIGNED_LEVELS, radius=ALIGNED_RADIUS * slab.height)
 
 
 class _NoForceType:
