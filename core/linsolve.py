@@ -52,7 +52,11 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import dataclasses
+import functools
+import importlib.metadata
 import importlib.util
+import os
+import threading
 import time
 import warnings
 
@@ -223,9 +227,50 @@ class Factor:
         return self.solve(b)
 
 
+@functools.lru_cache(maxsize=1)
+def _mkl_rt() -> str | None:
+    """Path of MKL's runtime library from the installed ``mkl`` distribution's file list
+    (its wheel's record), or None (MKL installed otherwise: pypardiso searches itself).
+
+    pypardiso's own search, when ``ctypes.util.find_library`` fails (it does in a venv),
+    globs the whole environment recursively for every handle it makes: 0.2 s CPU each
+    with a warm file cache, about 1 s cold."""
+    try:
+        files = importlib.metadata.distribution("mkl").files or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in sorted(files, key=lambda f: len(str(f))):
+        if f.name.startswith("libmkl_rt.so") or f.name in ("mkl_rt.dll", "mkl_rt.2.dll", "libmkl_rt.dylib"):
+            path = f.locate()
+            if path.exists():
+                return str(path.resolve())
+    return None
+
+
+_MKL_ENV = threading.Lock()
+
+
+def _pardiso_handle(mtype):
+    """A new ``pypardiso.PyPardisoSolver``, told where MKL is (:func:`_mkl_rt`) through its
+    ``PYPARDISO_MKL_RT`` variable, set only while the handle is made (under a lock) and
+    restored after: the process's environment is left as it was.  A path the user set
+    is kept."""
+    import pypardiso
+
+    path = _mkl_rt()
+    if path is None or "PYPARDISO_MKL_RT" in os.environ:
+        return pypardiso.PyPardisoSolver(mtype=mtype)
+    with _MKL_ENV:
+        os.environ["PYPARDISO_MKL_RT"] = path
+        try:
+            return pypardiso.PyPardisoSolver(mtype=mtype)
+        finally:
+            os.environ.pop("PYPARDISO_MKL_RT", None)
+
+
 #: Idle PARDISO handles, per matrix type.  The first ``PyPardisoSolver`` of a process costs
 #: more than factorising a 10^4-unknown system (MKL start-up), so handles are recycled
-#: (memory freed) instead of re-created.  A pool of resources, not of results.
+#: (memory freed) instead of re-created (:func:`_pardiso_handle`).  A pool of resources, not of results.
 _PARDISO_POOL: dict[int, list] = {2: [], -2: [], 11: []}
 
 
@@ -254,8 +299,6 @@ class PardisoFactor(Factor):
 
     def __init__(self, K, upper=False, ordering="auto", definite=True, symmetric=True, reuse=False):
         super().__init__(K)
-        import pypardiso
-
         checks.choice("ordering", ordering, ("auto", "md", "nd"))
         if ordering == "auto":
             ordering = "md" if K.shape[0] < (PARDISO_ND_REUSE_FROM if reuse else PARDISO_ND_FROM) else "nd"
@@ -264,7 +307,7 @@ class PardisoFactor(Factor):
         self.mtype = (2 if definite else -2) if self.symmetric else 11
         self._A = self._stored(K, upper)
         pool = _PARDISO_POOL[self.mtype]
-        self._solver = pool.pop() if pool else pypardiso.PyPardisoSolver(mtype=self.mtype)
+        self._solver = pool.pop() if pool else _pardiso_handle(self.mtype)
         _state["pardiso_started"] = True
         # non-default parameters; no built-in iterative refinement (callers refine when
         # needed), which makes back-substitutions several times faster.  Ordering: minimum

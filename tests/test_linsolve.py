@@ -1,5 +1,6 @@
 """The one sparse-solver family (core.linsolve) shared by continuum and micro."""
 
+import os
 import time
 
 import numpy as np
@@ -91,6 +92,28 @@ def test_pardiso_indefinite_mixed_system_agrees_with_superlu():
     b = continuum.solve(slab, order=2, solver="splu")
     assert a.info["formulation"] == "mixed" and a.info["solver"] == "pardiso"
     assert np.abs(a.floor_stress(x) - b.floor_stress(x)).max() <= 1e-9 * np.abs(b.floor_stress(x)).max()
+
+
+@needs_pardiso
+def test_pardiso_handle_finds_mkl_without_searching_the_environment(monkeypatch):
+    # pypardiso globs the whole environment for libmkl_rt on every handle it makes unless
+    # told the path: the handle must come from the mkl package's record, leaving the
+    # process's environment as it was
+    import pypardiso.pardiso_wrapper as wrapper
+
+    def no_glob(*args, **kwargs):
+        raise AssertionError(f"pypardiso searched the file system: glob{args}")
+
+    monkeypatch.setattr(wrapper.glob, "glob", no_glob)
+    monkeypatch.setattr(linsolve, "_PARDISO_POOL", {2: [], -2: [], 11: []})  # a new handle, not a pooled one
+    monkeypatch.delenv("PYPARDISO_MKL_RT", raising=False)
+    before = dict(os.environ)
+    K = _laplacian(50, 0.1)
+    F = linsolve.PardisoFactor(K)
+    assert dict(os.environ) == before
+    assert F._solver.libmkl._name == linsolve._mkl_rt()
+    b = np.arange(50.0)
+    assert np.abs(K @ F.solve(b) - b).max() <= 1e-12 * np.abs(b).max()
 
 
 @needs_pardiso
