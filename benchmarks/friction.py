@@ -65,6 +65,8 @@ _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
 import micro  # noqa: E402
+from core import linsolve
+from micro import coulomb
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
 
@@ -124,6 +126,75 @@ def _trade(pk, angle, force):
               f"{dfn:8.1e} {dft:8.1e} {dfl:8.1e} {nst:6d}")
 
 
+def _pivots(pk, angles, force, runs):
+    """What path following in the load would cost, from measured parts, before building it.
+
+    A piecewise-linear homotopy in ``lambda`` takes every change of a contact's state
+    (open/closed, stick/slip, slip sign) at its breakpoint, one pivot each; each pivot is
+    at least one back-substitution with the current factorisation (the new column of a
+    low-rank update), in practice two for a contact whose normal and tangential rows both
+    change, with a refactorisation every ``RANK_MAX / 2`` contacts.  The number of pivots
+    is bounded below by the contacts that changed state between successive increments of
+    ever finer increment solves (a contact that changes and changes back inside one
+    increment is not seen): it grows with the number of increments."""
+    print(f"\npath following in the load, estimated (F = {force:g}): pivots >= the state changes between successive "
+          "increments of the increment solver;\nthe parts timed on a matrix of the Jacobian's size and pattern "
+          "(all contacts closed and sticking), LU (PARDISO mtype 11), CPU ms\n")
+    sol = None
+    for angle in angles:
+        try:
+            sol = micro.solve(pk, force=force, angle=angle, increments=runs[0])
+            break
+        except micro.PackingInstabilityError:
+            continue
+    ct = sol.contacts
+    Gn, Gt = ct.matrices(pk.n_particles)
+    keep = np.unique(np.concatenate([3 * np.setdiff1d(np.arange(pk.n_particles), sol.rattlers) + k for k in range(3)]))
+    K = (pk.kn * (Gn.T @ Gn) + pk.kt * (Gt.T @ Gt)).tocsr()[keep][:, keep]
+    F = linsolve.PardisoFactor(K, symmetric=False, reuse=True)
+    b1, b2 = np.ones(K.shape[0]), np.ones((K.shape[0], 2))
+    d = np.ones(Gn.shape[1])
+
+    def ms(fn, reps):
+        c = time.process_time()
+        for _ in range(reps):
+            fn()
+        return (time.process_time() - c) / reps * 1e3
+
+    t_fact = ms(lambda: F.refactor(K), 20)
+    t1, t2 = ms(lambda: F.solve(b1), 100), ms(lambda: F.solve(b2), 100)
+    t_ratio = ms(lambda: np.min(np.abs(Gn @ d) + np.abs(Gt @ d)), 200)
+    per = t2 + t_fact / max(coulomb.RANK_MAX // 2, 1) + t_ratio
+    print(f"{K.shape[0]} unknowns: refactorisation {t_fact:.2f}, solve with 1 column {t1:.2f}, with 2 columns {t2:.2f}, "
+          f"ratio test {t_ratio:.2f}\nper pivot: floor (1 column) {t1:.2f}, estimate (2 columns + a refactorisation "
+          f"per {coulomb.RANK_MAX // 2} contacts + ratio test) {per:.2f}\n")
+    print(f"{'angle':>5} {'incr':>5} {'cpu s':>6} {'fact':>5} {'iter':>5} {'changes':>7}   path following at the "
+          "finest: floor s, estimate s")
+    tot = {"cpu": 0.0, "floor": 0.0, "est": 0.0}
+    for angle in angles:
+        for n in runs:
+            c = time.process_time()
+            try:
+                s_ = micro.solve(pk, force=force, angle=angle, increments=n)
+                hist, info = s_.info["increments"], s_.info
+            except micro.PackingInstabilityError as err:
+                print(f"{angle:5.0f} {n:5d} {time.process_time() - c:6.2f}  unstable beyond {err.load_factor:.3g} of F")
+                continue
+            dc = time.process_time() - c
+            P = sum(h["changed"] for h in hist)
+            if n == runs[0]:
+                tot["cpu"] += dc
+            line = f"{angle:5.0f} {n:5d} {dc:6.2f} {info['factorizations']:5d} {info['iterations']:5d} {P:7d}"
+            if n == runs[-1]:
+                tot["floor"] += P * t1 / 1e3
+                tot["est"] += P * per / 1e3
+                line += f"   {P * t1 / 1e3:.2f}, {P * per / 1e3:.2f}"
+            print(line)
+    print(f"\nall stable angles: increment solver ({runs[0]} increments) {tot['cpu']:.2f} s CPU; path following at least "
+          f"{tot['floor']:.2f} s, estimated {tot['est']:.2f} s (pivots of {runs[-1]} increments, a lower bound); load "
+          f"average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+
+
 def _rows_from_top(pk, particles):
     z = pk.positions[:, 1]
     return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
@@ -142,6 +213,8 @@ def main(argv=None):
     ap.add_argument("--gaps", type=float, default=0.0, help="near pairs of the --big solve (mean diameters)")
     ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
     ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
+    ap.add_argument("--pivots", type=str, default="", help="only the path-following estimate, from increment solves "
+                    "with these numbers of increments, e.g. 10,40 (results/friction_pivots.txt)")
     args = ap.parse_args(argv)
     print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}")
     t = time.perf_counter()
@@ -152,6 +225,10 @@ def main(argv=None):
     if args.trade:
         for angle in (float(a) for a in args.angles.split(",") if a):
             _trade(pk, angle, args.force)
+        return
+    if args.pivots:
+        _pivots(pk, [float(a) for a in args.angles.split(",") if a], args.force,
+                [int(v) for v in args.pivots.split(",")])
         return
     t = time.perf_counter()
     try:
@@ -204,6 +281,7 @@ if __name__ == "__main__":
     # the big run alone (--angles "") keeps its own results file
     alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
         ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
-    name = "friction_trade" if "--trade" in sys.argv else "friction_big" if alone else "friction"
+    name = "friction_trade" if "--trade" in sys.argv else "friction_pivots" if any(
+        a.startswith("--pivots") for a in sys.argv) else "friction_big" if alone else "friction"
     with results.record(name):
         main()

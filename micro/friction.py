@@ -166,7 +166,9 @@ class PackingSolution:
     contacts : micro.contact.Contacts
     info : dict
         ``method``, ``increments`` (one dict per accepted increment: ``load_factor``,
-        ``iterations``, ``open``, ``stick``, ``slip``, ``halvings``, ``residual``),
+        ``iterations``, ``open``, ``stick``, ``slip``, ``halvings``, ``residual``, ``cap_updates``,
+        ``changed``: the contacts whose state (open, stick, slip) differs from the last
+        increment's, 0 for the first, ``lambda = 0``),
         ``iterations`` (total), ``halvings``, ``cycles``, ``factorizations``, ``low_rank_solves``
         (linear solves made as low-rank updates of a factorisation instead),
         ``residual`` (largest unbalanced force or torque over the load), ``max_cone``
@@ -872,6 +874,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             step *= 0.5
             continue
         u_old = u
+        changed = 0 if state is None else int(np.sum(res["state"] != state))
         u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
         U3 = u.reshape(-1, 3)
         motion = particle_motion(U3[:, :2], U3[:, 2], pk.radius[live_p])
@@ -884,7 +887,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
-                            cap_updates=res["outer"]))
+                            cap_updates=res["outer"], changed=changed))
         halvings = 0
         prev = None if first else (lam, u_old)
         lam = target

@@ -68,6 +68,18 @@ def test_balance_cones_and_counts(pk, loaded):
     assert np.abs(loaded.rotations[near]).max() == np.abs(loaded.rotations).max()
 
 
+def test_state_changes_per_increment_are_counted(pk, loaded):
+    # info["increments"][k]["changed"]: contacts in another state than after increment k - 1
+    rest = micro.solve(pk, force=0.0)  # the lambda = 0 state of every load path from rest
+    one = micro.solve(pk, force=20.0, angle=60.0, increments=1)
+    assert [h["load_factor"] for h in one.info["increments"]] == [0.0, 1.0]
+    assert [h["changed"] for h in one.info["increments"]] == [0, int(np.sum(one.state != rest.state))]
+    assert one.info["increments"][1]["changed"] > 0
+    # along a path of four, every contact that ends in another state changed at least once
+    four = [h["changed"] for h in loaded.info["increments"]]
+    assert four[0] == 0 and sum(four) >= int(np.sum(loaded.state != rest.state))
+
+
 def test_contact_segments_virial(pk, loaded):
     """sum over segments of force_a vector_b = sum of wall forces x contact point + loads x
     centres: the sign convention that the Glasser-Goldhirsch stress is built on."""
