@@ -132,8 +132,8 @@ def _pivots(pk, angles, force, runs):
     A piecewise-linear homotopy in ``lambda`` takes every change of a contact's state
     (open/closed, stick/slip, slip sign) at its breakpoint, one pivot each; each pivot is
     at least one back-substitution with the current factorisation (the new column of a
-    low-rank update), in practice two for a contact whose normal and tangential rows both
-    change, with a refactorisation every ``RANK_MAX / 2`` contacts.  The number of pivots
+    low-rank update; two for a contact that opens or closes), with a refactorisation every
+    ``RANK_MAX`` columns (``micro.coulomb``'s update).  The number of pivots
     is bounded below by the contacts that changed state between successive increments of
     ever finer increment solves (a contact that changes and changes back inside one
     increment is not seen): it grows with the number of increments."""
@@ -164,10 +164,10 @@ def _pivots(pk, angles, force, runs):
     t_fact = ms(lambda: F.refactor(K), 20)
     t1, t2 = ms(lambda: F.solve(b1), 100), ms(lambda: F.solve(b2), 100)
     t_ratio = ms(lambda: np.min(np.abs(Gn @ d) + np.abs(Gt @ d)), 200)
-    per = t2 + t_fact / max(coulomb.RANK_MAX // 2, 1) + t_ratio
+    per = t1 + t_fact / max(coulomb.RANK_MAX, 1) + t_ratio
     print(f"{K.shape[0]} unknowns: refactorisation {t_fact:.2f}, solve with 1 column {t1:.2f}, with 2 columns {t2:.2f}, "
-          f"ratio test {t_ratio:.2f}\nper pivot: floor (1 column) {t1:.2f}, estimate (2 columns + a refactorisation "
-          f"per {coulomb.RANK_MAX // 2} contacts + ratio test) {per:.2f}\n")
+          f"ratio test {t_ratio:.2f}\nper pivot: floor (1 column) {t1:.2f}, estimate (1 column + a refactorisation "
+          f"per {coulomb.RANK_MAX} columns + ratio test) {per:.2f}\n")
     print(f"{'angle':>5} {'incr':>5} {'cpu s':>6} {'fact':>5} {'iter':>5} {'changes':>7}   path following at the "
           "finest: floor s, estimate s")
     tot = {"cpu": 0.0, "floor": 0.0, "est": 0.0}

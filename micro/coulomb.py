@@ -39,9 +39,10 @@ residual down to 1e-9, so the last steps are Newton steps.  It follows it in ban
 value is kept while the residual stays within :data:`GAMMA_BAND` of the one it was set
 from), so that the matrices of successive steps differ only on the contacts that changed
 state.  Such a matrix is solved as a low-rank (Woodbury) update of the last factorisation
-(:meth:`CoulombIncrements._updated`: two solves per changed contact, one per step) while
-at most ``RANK_MAX / 2`` contacts differ, and refactorised beyond: most steps of a slow
-increment change one to three contacts, far fewer than a refactorisation costs in solves.  The solution is accepted
+(:meth:`CoulombIncrements._updated`: one solve per contact that changed between stick and
+slip, two per contact that opened or closed, one per step) while the update has at most
+``RANK_MAX`` columns, and refactorised beyond: most steps of a slow increment change one to
+three contacts, far fewer than a refactorisation costs in solves.  The solution is accepted
 only as the return mapping of its displacement with a residual below the tolerance, so
 sticking contacts are inside their cones and slipping ones on them exactly.
 
@@ -85,8 +86,9 @@ STALL = 6
 #: Memory of the Anderson mixing of the caps (0: the plain fixed point).
 ANDERSON = 10
 #: Largest rank of the low-rank (Woodbury) update of a factorisation: a matrix differing
-#: from the last factorised one on at most RANK_MAX / 2 contacts is solved through it
-#: (two columns per contact), beyond that it is refactorised (0: always refactorise).
+#: from the last factorised one by at most RANK_MAX columns is solved through it (one
+#: column per contact changed between stick and slip, two per contact opened or closed),
+#: beyond that it is refactorised (0: always refactorise).
 RANK_MAX = 40
 #: ``gamma`` is kept while the residual's value stays within this factor of the one it was
 #: set from (a matrix that differs only on the contacts that changed state: low rank).
@@ -256,46 +258,48 @@ class CoulombIncrements:
 
     def _updated(self, sym, coef, b):
         """``b`` solved with the matrix of ``coef = (dnn, dtt, dtn)`` as a low-rank update of
-        the last factorised one, or None when it differs on more than ``rank_max / 2``
-        contacts (the caller refactorises).
+        the last factorised one, or None when the update needs more than ``rank_max``
+        columns (the caller refactorises).
 
-        With ``S`` the contacts whose coefficients differ, ``P = [Gn_S^T, Gt_S^T]`` and
-        ``C = [[diag dnn, 0], [diag dtn, diag dtt]]`` of the differences, the matrix is
-        ``A0 + P C P^T`` and (Woodbury, without inverting ``C``)::
+        The difference of the coefficients is ``Gn^T dnn Gn + Gt^T (dtn Gn + dtt Gt)``: a
+        column ``Gn_c^T`` for each contact whose ``dnn`` differs (it opened or closed) and a
+        column ``Gt_c^T`` for each whose ``dtt`` or ``dtn`` differs, so a contact that
+        changes between stick and slip (or its slip sign) costs one column, one that opens
+        or closes two.  With ``L`` those columns and ``R^T`` the matching rows
+        (``dnn_c Gn_c``, ``dtn_c Gn_c + dtt_c Gt_c``) the matrix is ``A0 + L R^T`` and
+        (Woodbury)::
 
-            x = y - Z v,   y = A0^-1 b,   Z = A0^-1 P,   (I + C P^T Z) v = C P^T y.
+            x = y - Z v,   y = A0^-1 b,   Z = A0^-1 L,   (I + R^T Z) v = R^T y.
 
-        ``Z`` is kept for the contacts already met since the factorisation (a contact that
-        changes state again only changes ``C``): each new contact costs two solves."""
+        ``Z`` is kept for the columns already met since the factorisation (a contact that
+        changes again only changes ``R``): each new column costs one solve."""
         base, lr = self._base[sym], self._lr[sym]
         if base is None:
             return None
-        diff = [c - c0 for c, c0 in zip(coef, base)]
-        changed = np.flatnonzero((diff[0] != 0) | (diff[1] != 0) | (diff[2] != 0))
-        if not len(changed):
-            return (self._sym if sym else self._gen).solve(b)
-        known = lr["contacts"]
-        new = np.setdiff1d(changed, known, assume_unique=True)
-        k = len(known) + len(new)
-        if 2 * k > self.rank_max:
-            return None
+        dn, dt, dtn = (c - c0 for c, c0 in zip(coef, base))
         F = self._sym if sym else self._gen
-        if len(new):
-            Pn = sp.vstack([self.Gn[new], self.Gt[new]], format="csr").T.tocsc()
-            Zn = F.solve(Pn.toarray())
-            m = len(new)
-            lr["Zn"] = np.hstack([lr["Zn"], Zn[:, :m]])
-            lr["Zt"] = np.hstack([lr["Zt"], Zn[:, m:]])
-            lr["contacts"] = known = np.concatenate([known, new])
-            lr["P"] = sp.vstack([self.Gn[known], self.Gt[known]], format="csr")
-        P, Z = lr["P"], np.hstack([lr["Zn"], lr["Zt"]])
-        dn, dt, dtn = (d[known] for d in diff)
-        C = np.zeros((2 * k, 2 * k))
-        idx = np.arange(k)
-        C[idx, idx], C[k + idx, k + idx], C[k + idx, idx] = dn, dt, dtn
+        need_n = np.flatnonzero(dn != 0)
+        need_t = np.flatnonzero((dt != 0) | (dtn != 0))
+        if not len(need_n) and not len(need_t):
+            return F.solve(b)
+        new_n = np.setdiff1d(need_n, lr["contact"][~lr["tangential"]], assume_unique=True)
+        new_t = np.setdiff1d(need_t, lr["contact"][lr["tangential"]], assume_unique=True)
+        if len(lr["contact"]) + len(new_n) + len(new_t) > self.rank_max:
+            return None
+        if len(new_n) or len(new_t):
+            L = sp.vstack([self.Gn[new_n], self.Gt[new_t]], format="csr").T.toarray()
+            lr["Z"] = np.hstack([lr["Z"], F.solve(L).reshape(self.n, -1)])
+            lr["contact"] = np.concatenate([lr["contact"], new_n, new_t])
+            lr["tangential"] = np.concatenate([lr["tangential"], np.zeros(len(new_n), bool),
+                                               np.ones(len(new_t), bool)])
+            lr["Gn"], lr["Gt"] = self.Gn[lr["contact"]], self.Gt[lr["contact"]]
+        c, tan, Z = lr["contact"], lr["tangential"], lr["Z"]
+        wn = np.where(tan, dtn[c], dn[c])
+        wt = np.where(tan, dt[c], 0.0)
+        RT = sp.diags(wn) @ lr["Gn"] + sp.diags(wt) @ lr["Gt"]
         y = F.solve(b)
-        cap = np.eye(2 * k) + C @ (P @ Z)
-        v = np.linalg.solve(cap, C @ (P @ y))
+        cap = np.eye(len(c)) + RT @ Z
+        v = np.linalg.solve(cap, RT @ y)
         self.counters["updates"] += 1
         return y - Z @ v
 
@@ -311,8 +315,8 @@ class CoulombIncrements:
             if x is None:
                 F = self._factor_sym(dn, dt) if sym else self._factor_general(dn, dt, dtn)
                 self._base[sym] = tuple(c.copy() for c in coef)
-                self._lr[sym] = {"contacts": np.zeros(0, dtype=np.int64), "Zn": np.zeros((self.n, 0)),
-                                 "Zt": np.zeros((self.n, 0)), "P": None}
+                self._lr[sym] = {"contact": np.zeros(0, dtype=np.int64), "tangential": np.zeros(0, dtype=bool),
+                                 "Z": np.zeros((self.n, 0)), "Gn": None, "Gt": None}
                 x = F.solve(b)
             return x
         except SingularStiffnessError:
