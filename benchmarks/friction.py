@@ -65,8 +65,7 @@ _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
 import micro  # noqa: E402
-from core import linsolve
-from micro import coulomb
+from micro import coulomb, friction
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
 
@@ -138,8 +137,8 @@ def _pivots(pk, angles, force, runs):
     ever finer increment solves (a contact that changes and changes back inside one
     increment is not seen): it grows with the number of increments."""
     print(f"\npath following in the load, estimated (F = {force:g}): pivots >= the state changes between successive "
-          "increments of the increment solver;\nthe parts timed on a matrix of the Jacobian's size and pattern "
-          "(all contacts closed and sticking), LU (PARDISO mtype 11), CPU ms\n")
+          "increments of the increment solver;\nthe parts timed on the solver's Jacobian at the first stable angle's "
+          "final state, LU (PARDISO mtype 11), CPU ms\n")
     sol = None
     for angle in angles:
         try:
@@ -147,11 +146,20 @@ def _pivots(pk, angles, force, runs):
             break
         except micro.PackingInstabilityError:
             continue
-    ct = sol.contacts
-    Gn, Gt = ct.matrices(pk.n_particles)
-    keep = np.unique(np.concatenate([3 * np.setdiff1d(np.arange(pk.n_particles), sol.rattlers) + k for k in range(3)]))
-    K = (pk.kn * (Gn.T @ Gn) + pk.kt * (Gt.T @ Gt)).tocsr()[keep][:, keep]
-    F = linsolve.PardisoFactor(K, symmetric=False, reuse=True)
+    # the solver's own Jacobian at that state (the coefficients of micro.coulomb's Newton
+    # steps, regularised as at convergence), LU on its fixed pattern
+    ct, N = sol.contacts, pk.n_particles
+    alive = np.ones(N, dtype=bool)
+    alive[sol.rattlers] = False
+    use = alive[ct.i] & (ct.wall | alive[np.where(ct.wall, 0, ct.j)])
+    Gn, Gt, cols, gn, gt, _ = friction._matrices(ct, alive, use, N)
+    st, mu = sol.state[use], sol.friction[use]
+    law = coulomb.CoulombIncrements(Gn, Gt, cols, gn, gt, pk.kn, pk.kt, mu, np.zeros(len(st)), 1e-12, 1.0,
+                                    solver="pardiso")
+    g = coulomb.EPS_REG * pk.kn
+    F = law._factor_general(np.where(st != coulomb.OPEN, pk.kn, g), np.where(st == coulomb.STICK, pk.kt, g),
+                            np.where(st == coulomb.SLIP, mu * np.sign(sol.contact_tangential_forces[use]) * pk.kn, 0.0))
+    K = F._A
     b1, b2 = np.ones(K.shape[0]), np.ones((K.shape[0], 2))
     d = np.ones(Gn.shape[1])
 
@@ -161,7 +169,7 @@ def _pivots(pk, angles, force, runs):
             fn()
         return (time.process_time() - c) / reps * 1e3
 
-    t_fact = ms(lambda: F.refactor(K), 20)
+    t_fact = ms(lambda: F.refactor(K, same_pattern=True), 20)
     t1, t2 = ms(lambda: F.solve(b1), 100), ms(lambda: F.solve(b2), 100)
     t_ratio = ms(lambda: np.min(np.abs(Gn @ d) + np.abs(Gt @ d)), 200)
     per = t1 + t_fact / max(coulomb.RANK_MAX, 1) + t_ratio
