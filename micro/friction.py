@@ -883,7 +883,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         ncl = closed_contacts(ct.i[sel], ct.j[sel], ct.wall[sel], state, N)[live_p]
         held = (ncl > 0) | (np.abs(load(target).reshape(-1, 3)).max(axis=1) > 0)
         _too_far(np.where(held, motion, 0.0), max_displacement, target, lam, live_p, ncl,
-                 "increment (under an oblique force the top row buckles)")
+                 "increment")
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
