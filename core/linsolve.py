@@ -28,6 +28,7 @@ Methods
     definite systems only, to a relative residual ``rtol`` checked on the true residual
     (:class:`AmgConvergenceError` otherwise).  For systems too large to factorise; the
     caller passes a near-null space (a network: its rigid-body modes) where it has one.
+    On a node-blocked system the local near-mechanisms (:func:`soft_modes`) are deflated.
 
 Errors
 ------
@@ -61,6 +62,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import threadpoolctl
+from scipy.sparse.csgraph import connected_components
 
 from . import checks
 
@@ -478,6 +480,27 @@ class AmgFactor(Factor):
     maxiter : int
         Conjugate-gradient iterations allowed per solve; :class:`AmgConvergenceError` if
         the tolerance is not reached within them (never a silently inaccurate answer).
+    extra_candidates : int, optional
+        Relaxed near-null candidates appended to ``near_null`` (default
+        :data:`EXTRA_CANDIDATES`).
+    deflate : bool, optional
+        Deflate the local near-mechanisms of a node-blocked matrix (:func:`soft_modes`)
+        around the V-cycle (default: :data:`DEFLATE` when ``blocksize > 1``).
+
+    Soft local modes.  A diluted, disordered network holds near-mechanisms: a few
+    particles on nearly aligned bonds (typically a particle with two bonds next to one with
+    three) whose joint motion costs 1e-6 .. 1e-3 of an ordinary local deformation.  Neither
+    the node-block smoother (it moves one particle at a time) nor the rigid-body coarse
+    space represents it, so the preconditioned operator keeps one isolated eigenvalue that
+    small per near-mechanism, and CG pays about 5-15 iterations for each; their number
+    grows with the network (extreme values of the disorder), the iterations with it.  Found
+    locally (clusters of weakly coupled nodes, their Dirichlet eigenmodes) at a cost far
+    below one V-cycle, they are removed exactly by the balancing (BNN) preconditioner
+    ``P = (I - Q K) M (I - K Q) + Q``, ``Q = W (W^T K W)^{-1} W^T`` (``W``: the modes, one
+    sparse column each, ``M``: the V-cycle): symmetric positive definite, as CG needs, and
+    the modes' eigenvalues become 1.  ``benchmarks/amg_spectrum.py`` measures the
+    preconditioned spectrum (Ritz values from the CG coefficients) and the iterations with
+    and without.
 
     Choices (measured on triangular lattices, K1/K2 = 1e-4 .. 1e4): strength of connection
     ``symmetric`` with ``theta = 0`` (every coupling): a positive theta drops whole 2x2
@@ -500,6 +523,9 @@ class AmgFactor(Factor):
     #: (pyamg's default dense pseudo-inverse costs an SVD of the coarsest matrix).
     IMPROVE_CANDIDATES = None
     COARSE_SOLVER = "splu"
+    #: the hierarchy ends at MAX_COARSE unknowns or MAX_LEVELS levels, whichever comes first
+    MAX_COARSE = 500
+    MAX_LEVELS = 10
 
     #: Extra near-null candidates: seeded random vectors relaxed by ``CANDIDATE_SWEEPS``
     #: symmetric block Gauss-Seidel sweeps on ``K x = 0`` (adaptive smoothed aggregation):
@@ -507,8 +533,11 @@ class AmgFactor(Factor):
     #: that the rigid-body modes miss, becomes interpolable (``benchmarks/micro_scaling.py``).
     EXTRA_CANDIDATES = 0
     CANDIDATE_SWEEPS = 4
+    #: Deflate the local near-mechanisms (:func:`soft_modes`) of node-blocked matrices
+    DEFLATE = True
 
-    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000, extra_candidates=None):
+    def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000, extra_candidates=None,
+                 deflate=None):
         holder = K if isinstance(K, list) else None
         K = holder[-1] if holder else K
         super().__init__(K)
@@ -534,14 +563,38 @@ class AmgFactor(Factor):
         self.extra_candidates = checks.integer("extra_candidates", extra, low=0)
         if self.extra_candidates:
             B = np.hstack([B, _relaxed_candidates(A, self.extra_candidates, self.CANDIDATE_SWEEPS, blocksize)])
+        deflate = (self.DEFLATE and blocksize > 1) if deflate is None else checks.boolean("deflate", deflate)
+        if deflate and blocksize < 2:
+            raise ValueError("deflate=True needs a node-blocked matrix (blocksize >= 2): the soft modes are "
+                             "clusters of weakly coupled nodes")
         self._ml = pyamg.smoothed_aggregation_solver(
             A, B=B, symmetry="symmetric", strength=self.STRENGTH,
-            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=500,
-            improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
+            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=self.MAX_COARSE,
+            max_levels=self.MAX_LEVELS, improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
+        cycle = self._ml.aspreconditioner(cycle="V")
+        #: the local near-mechanisms deflated: (n, k) sparse, one column each
+        self.soft_modes = soft_modes(A, blocksize)[0] if deflate else None
+        if self.soft_modes is not None and self.soft_modes.shape[1]:
+            self._M = spla.LinearOperator(A.shape, matvec=_Balancing(A, self.soft_modes, cycle), dtype=np.float64)
+        else:
+            self._M = cycle
         self.seconds = time.perf_counter() - t
         self.iterations = []
 
+    @property
+    def preconditioner(self) -> spla.LinearOperator:
+        """The symmetric positive definite preconditioner CG runs with (``r -> z``): the
+        V-cycle, deflated when soft modes were found."""
+        return spla.aslinearoperator(self._M)
+
+    @property
+    def n_soft_modes(self) -> int:
+        """Local near-mechanisms deflated (0 without deflation)."""
+        return 0 if self.soft_modes is None else int(self.soft_modes.shape[1])
+
     def solve(self, b):
+        import pyamg.krylov
+
         b = np.asarray(b, dtype=np.float64)
         if b.ndim == 2:
             return np.column_stack([self.solve(b[:, i]) for i in range(b.shape[1])])
@@ -552,7 +605,7 @@ class AmgFactor(Factor):
         # near round-off: the true residual is checked, and CG restarted from x (a few times)
         while True:
             res = []
-            x = self._ml.solve(b, x0=x, tol=self.rtol, accel="cg", maxiter=self.maxiter - its, residuals=res)
+            x, _ = pyamg.krylov.cg(A, b, x0=x, tol=self.rtol, maxiter=self.maxiter - its, M=self._M, residuals=res)
             its += max(len(res) - 1, 0)  # res[0] is the initial residual
             r = np.linalg.norm(b - A @ x)
             if r <= goal or its >= self.maxiter or restarts == self.MAX_RESTARTS or not np.isfinite(r):
@@ -588,6 +641,129 @@ def _relaxed_candidates(A, k, sweeps, blocksize, seed=12345):
     return X
 
 
+#: :func:`soft_modes`: a node is weakly coupled with at most this many neighbours (a plane
+#: central-force network: a particle with two or three bonds), clusters of at most
+#: SOFT_MAX_CLUSTER such nodes are analysed, and a cluster mode is soft when its energy,
+#: scaled by the node blocks (``D^{-1/2} K_cc D^{-1/2}``), is below SOFT_THRESHOLD
+SOFT_MAX_NEIGHBOURS = 3
+SOFT_MAX_CLUSTER = 8
+SOFT_THRESHOLD = 1e-2
+
+
+def soft_modes(K, blocksize=2, *, max_neighbours=None, max_cluster=None, threshold=None):
+    """The local near-mechanisms of a node-blocked symmetric positive definite matrix.
+
+    Nodes coupled to at most ``max_neighbours`` others are weakly coupled; each connected
+    cluster of 2 .. ``max_cluster`` of them is cut out with the rest of the matrix held
+    (its Dirichlet block ``K_cc``), and every eigenmode of ``D^{-1/2} K_cc D^{-1/2}``
+    (``D``: the node blocks of ``K_cc``) with eigenvalue below ``threshold`` is a soft
+    mode.  A single node is left out: a node-block smoother solves it exactly.
+
+    Parameters
+    ----------
+    K : (n, n) sparse, symmetric positive definite (BSR of blocks ``blocksize`` is used as it is)
+    blocksize : int
+        Unknowns per node, >= 2.
+    max_neighbours, max_cluster, threshold
+        Default :data:`SOFT_MAX_NEIGHBOURS`, :data:`SOFT_MAX_CLUSTER`, :data:`SOFT_THRESHOLD`.
+
+    Returns
+    -------
+    W : (n, k) CSR
+        One column per soft mode, supported on its cluster's unknowns (largest entry 1).
+        Columns of different clusters share no node and no coupling (``W^T K W`` is
+        diagonal).
+    energies : (k,) float
+        The scaled eigenvalues, dimensionless, in (0, ``threshold``).
+    """
+    bs = checks.integer("blocksize", blocksize, low=2)
+    zmax = checks.integer("max_neighbours", SOFT_MAX_NEIGHBOURS if max_neighbours is None else max_neighbours, low=1)
+    smax = checks.integer("max_cluster", SOFT_MAX_CLUSTER if max_cluster is None else max_cluster, low=2, high=64)
+    tau = checks.positive("threshold", SOFT_THRESHOLD if threshold is None else threshold)
+    if not (sp.isspmatrix_bsr(K) and K.blocksize == (bs, bs)):
+        K = sp.bsr_matrix(sp.csr_matrix(K), blocksize=(bs, bs))
+    K.sort_indices()
+    n = K.shape[0] // bs
+    ip, ix = K.indptr, K.indices
+    z = np.diff(ip) - 1  # couplings of each node: a positive definite matrix stores every diagonal block
+    weak = np.flatnonzero((z >= 1) & (z <= zmax))
+    empty = sp.csr_matrix((K.shape[0], 0))
+    if len(weak) < 2:
+        return empty, np.zeros(0)
+    # couplings between weak nodes, from their (short) block rows only
+    slots = ip[weak][:, None] + np.arange(zmax + 1)
+    valid = slots < ip[weak + 1][:, None]
+    nb = np.where(valid, ix[np.minimum(slots, len(ix) - 1)], -1)
+    local = np.full(n, -1)
+    local[weak] = np.arange(len(weak))
+    li = np.broadcast_to(np.arange(len(weak))[:, None], nb.shape)
+    lj = np.where(nb >= 0, local[np.maximum(nb, 0)], -1)
+    keep = (lj >= 0) & (lj != li)
+    G = sp.csr_matrix((np.ones(int(keep.sum()), np.int8), (li[keep], lj[keep])), shape=(len(weak), len(weak)))
+    nc, lab = connected_components(G, directed=False)
+    size = np.bincount(lab, minlength=nc)
+    order = np.argsort(lab, kind="stable")
+    start = np.concatenate([[0], np.cumsum(size)[:-1]])
+    rows, cols, vals, energies = [], [], [], []
+    k = 0
+    for s in range(2, smax + 1):  # one batch per cluster size
+        cl = np.flatnonzero(size == s)
+        if not len(cl):
+            continue
+        nodes = weak[order[start[cl][:, None] + np.arange(s)]]  # (c, s)
+        # the Dirichlet blocks: block (a, b) of K_cc from node a's row, 0 where not coupled
+        a = np.repeat(nodes, s, axis=1)  # (c, s*s) row node
+        bnode = np.tile(nodes, (1, s))  # column node
+        sl = ip[a][..., None] + np.arange(zmax + 1)
+        hit = (sl < ip[a + 1][..., None]) & (ix[np.minimum(sl, len(ix) - 1)] == bnode[..., None])
+        pos = np.where(hit.any(axis=-1), np.argmax(hit, axis=-1) + ip[a], -1)
+        blocks = np.where((pos >= 0)[..., None, None], K.data[np.maximum(pos, 0)], 0.0)  # (c, s*s, bs, bs)
+        Kcc = blocks.reshape(len(cl), s, s, bs, bs).transpose(0, 1, 3, 2, 4).reshape(len(cl), s * bs, s * bs)
+        d = np.sqrt(np.einsum("cii->ci", Kcc))
+        w, U = np.linalg.eigh(Kcc / d[:, :, None] / d[:, None, :])
+        c, j = np.nonzero(w < tau)
+        if not len(c):
+            continue
+        u = U[c, :, j] / d[c]  # (m, s*bs): the modes in the cluster's unknowns
+        u /= np.abs(u).max(axis=1, keepdims=True)
+        dof = (bs * nodes[c][:, :, None] + np.arange(bs)).reshape(len(c), s * bs)
+        rows.append(dof.ravel())
+        cols.append(np.repeat(np.arange(k, k + len(c)), s * bs))
+        vals.append(u.ravel())
+        energies.append(w[c, j])
+        k += len(c)
+    if not k:
+        return empty, np.zeros(0)
+    W = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(K.shape[0], k))
+    return W, np.concatenate(energies)
+
+
+class _Balancing:
+    """``r -> (I - Q K) M (I - K Q) r + Q r`` with ``Q = W E^{-1} W^T``, ``E = W^T K W``
+    (diagonal: the columns of ``W`` share no coupling), on the rows that ``W`` and ``K W``
+    touch only: one copy of ``r`` and one application of ``M`` per call."""
+
+    def __init__(self, K, W, M):
+        KW = sp.csr_matrix(K @ W)
+        e = np.asarray(W.multiply(KW).sum(axis=0)).ravel()
+        if not np.all(e > 0):
+            raise SingularStiffnessError("a soft mode has no positive energy: the matrix is not positive definite")
+        self.e, self.M = e, M
+        self.rw = np.flatnonzero(np.diff(W.indptr))
+        self.rk = np.flatnonzero(np.diff(KW.indptr))
+        self.W, self.KW = W[self.rw], KW[self.rk]
+        self.Wt, self.KWt = self.W.T.tocsr(), self.KW.T.tocsr()
+
+    def __call__(self, r):
+        r = np.ravel(r)
+        a = (self.Wt @ r[self.rw]) / self.e
+        r1 = r.copy()
+        r1[self.rk] -= self.KW @ a
+        y = np.array(self.M @ r1, dtype=np.float64).ravel()
+        y[self.rw] += self.W @ (a - (self.KWt @ y[self.rk]) / self.e)
+        return y
+
+
 class EmbeddedFactor:
     """Solve a reduced system ``K_ff x = b`` through a solver of the full, node-blocked
     system in which every held dof is decoupled (identity row and column, :func:`embed`):
@@ -604,6 +780,10 @@ class EmbeddedFactor:
     @property
     def n_solves(self):
         return self.inner.n_solves
+
+    @property
+    def n_soft_modes(self):
+        return getattr(self.inner, "n_soft_modes", 0)
 
     def solve(self, b):
         b = np.asarray(b, dtype=np.float64)

@@ -662,6 +662,7 @@ def solve_harmonic(system: LinearSystem, *, load_particle, info) -> MicroSolutio
     info = dict(info, solver=F.method, iterations=0, refinements=refinements)
     if F.method == "amg":
         info["cg_iterations"] = F.iterations
+        info["amg_soft_modes"] = F.n_soft_modes
     sol = system.finish(red, u, active, load_particle=load_particle, info=info, u_strain=u_strain)
     sol.info["timings"]["total"] = time.perf_counter() - t0 + system.timings["assemble_C"]
     return sol

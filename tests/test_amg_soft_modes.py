@@ -1,0 +1,96 @@
+"""AMG deflated by the local near-mechanisms of a disordered network (core.linsolve.soft_modes).
+
+The case: the paper's diluted network (disorder 0.02, cutoff 1.02), 61 x 40, seed 17, rigid
+floor, roller walls, a unit force on the top.  Three clusters of two or three particles on
+nearly aligned bonds each leave one eigenvalue of the AMG-preconditioned stiffness far below
+the rest (isolated near 1e-4 .. 1e-3), which costs CG about 20 extra iterations.
+"""
+
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import micro
+from micro import boundary as bd
+from micro.linsolve import rigid_body_modes
+from micro.statics import LinearSystem, external_forces
+
+pytest.importorskip("pyamg")
+from core.linsolve import AmgFactor, soft_modes
+
+
+def _system(columns=61, rows=40, seed=17):
+    net = micro.triangular_lattice(columns, rows, disorder=0.02, cutoff=1.02, seed=seed)
+    f, _ = external_forces(net, 1.0, 90.0, 0.0, 0.0, None)
+    fixed, owner, spring = bd.constraints(net, bd.floor_model("rigid", net), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring, solver="amg").reduce(np.ones(net.n_bonds, bool))
+    b = np.zeros(2 * net.n_particles)
+    b[red["free_idx"]] = red["rhs"]
+    return net, red["K_embedded"].tobsr(blocksize=(2, 2)), b
+
+
+def _lowest_ritz(K, M, b, tol=1e-10):
+    """Smallest Ritz value of M K from the coefficients of a plain preconditioned CG (Lanczos)."""
+    x, r = np.zeros_like(b), b.copy()
+    z = M @ r
+    p, rz, al, be = z.copy(), r @ z, [], []
+    while np.linalg.norm(r) > tol * np.linalg.norm(b):
+        q = K @ p
+        al.append(rz / (p @ q))
+        x += al[-1] * p
+        r -= al[-1] * q
+        z = M @ r
+        be.append((r @ z) / rz)
+        rz = r @ z
+        p = z + be[-1] * p
+    al, be = np.array(al), np.array(be[:-1])
+    d = 1 / al
+    d[1:] += be / al[:-1]
+    return scipy.linalg.eigh_tridiagonal(d, np.sqrt(be) / al[:-1], eigvals_only=True)[0]
+
+
+def test_deflating_the_soft_modes_removes_their_eigenvalues_and_their_iterations():
+    net, K, b = _system()
+    W, energies = soft_modes(K)
+    # three clusters, each a handful of weakly bonded particles (not a single one: those the
+    # node-block smoother solves), every energy below the threshold
+    assert W.shape == (K.shape[0], 3) and np.all((energies > 0) & (energies < 1e-2))
+    nodes = [np.unique(W[:, j].nonzero()[0] // 2) for j in range(3)]
+    assert all(2 <= len(c) <= 8 for c in nodes) and len(np.unique(np.concatenate(nodes))) == sum(map(len, nodes))
+    assert np.allclose((W.T @ K @ W).toarray(), np.diag(np.diag((W.T @ K @ W).toarray())), atol=1e-14)
+    x_ref = spla.spsolve(sp.csc_matrix(K), b)
+    B = rigid_body_modes(net.positions - net.positions.mean(axis=0))
+    plain = AmgFactor(K.copy(), near_null=B, blocksize=2, deflate=False)
+    deflated = AmgFactor(K.copy(), near_null=B, blocksize=2)  # the default
+    assert plain.n_soft_modes == 0 and deflated.n_soft_modes == 3
+    low = {}
+    for name, F in (("plain", plain), ("deflated", deflated)):
+        x = F.solve(b)
+        assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+        assert np.abs(x - x_ref).max() <= 1e-8 * np.abs(x_ref).max()
+        low[name] = _lowest_ritz(K, F.preconditioner, b)
+    # the plain V-cycle leaves an isolated eigenvalue near 1e-4; deflated, the lowest is the
+    # bulk's (about 0.1, as on networks without near-mechanisms)
+    assert low["plain"] < 1e-3 and low["deflated"] > 5e-2
+    assert plain.iterations[0] >= 40 and deflated.iterations[0] <= 30
+
+
+def test_a_perfect_lattice_has_no_soft_modes():
+    net = micro.triangular_lattice(41, 30)
+    f, _ = external_forces(net, 1.0, 90.0, 0.0, 0.0, None)
+    fixed, owner, spring = bd.constraints(net, bd.floor_model("rigid", net), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring, solver="amg").reduce(np.ones(net.n_bonds, bool))
+    W, energies = soft_modes(red["K_embedded"])
+    assert W.shape[1] == 0 and len(energies) == 0
+
+
+def test_soft_mode_parameters_checked():
+    _, K, _ = _system(21, 10, seed=1)
+    with pytest.raises(ValueError, match="threshold"):
+        soft_modes(K, threshold=0.0)
+    with pytest.raises(ValueError, match="blocksize"):
+        soft_modes(K, blocksize=1)
+    with pytest.raises(ValueError, match="deflate=True needs a node-blocked matrix"):
+        AmgFactor(K.tocsr(), blocksize=1, deflate=True)
