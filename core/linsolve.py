@@ -645,8 +645,8 @@ def _relaxed_candidates(A, k, sweeps, blocksize, seed=12345):
 #: central-force network: a particle with two or three bonds), clusters of at most
 #: SOFT_MAX_CLUSTER such nodes are analysed, and a cluster mode is soft when its energy,
 #: scaled by the node blocks (``D^{-1/2} K_cc D^{-1/2}``), is below SOFT_THRESHOLD
-SOFT_MAX_NEIGHBOURS = 3
-SOFT_MAX_CLUSTER = 8
+SOFT_MAX_NEIGHBOURS = 4
+SOFT_MAX_CLUSTER = 16
 SOFT_THRESHOLD = 1e-2
 
 
