@@ -61,8 +61,8 @@ def _system(n, kind, seed):
     from micro.linsolve import rigid_body_modes
     from micro.statics import LinearSystem, external_forces
 
-    rows = max(int(round(np.sqrt(n / 1.15))), 3)
-    columns = max(int(round(n / rows)), 3)
+    rows = max(round(np.sqrt(n / 1.15)), 3)
+    columns = max(round(n / rows), 3)
     if kind == "disordered":
         net = micro.triangular_lattice(columns, rows, disorder=0.02, cutoff=1.02, seed=seed)
     else:
@@ -114,7 +114,7 @@ def one(n, kind, variants, seed, ritz):
     particles, K, b, B = _system(n, kind, seed)
     for name in variants:
         attrs, kwargs = VARIANTS[name]
-        cls = type("Variant", (AmgFactor,), dict(attrs))
+        cls = type("Variant", (AmgFactor,), attrs)
         c, w = time.process_time(), time.perf_counter()
         F = cls(K.copy(), near_null=B, rtol=1e-10, blocksize=2, **kwargs)
         setup = (time.process_time() - c, time.perf_counter() - w)
@@ -123,10 +123,11 @@ def one(n, kind, variants, seed, ritz):
         cg = (time.process_time() - c, time.perf_counter() - w)
         true = float(np.linalg.norm(b - K @ x) / np.linalg.norm(b))
         low = _ritz(K, F.preconditioner, b)[:3].tolist() if ritz else []
-        print(json.dumps(dict(n=particles, kind=kind, variant=name, levels=len(F._ml.levels),
-                              coarse=int(F._ml.levels[-1].A.shape[0]), soft=F.n_soft_modes, setup=setup, cg=cg,
-                              its=int(F.iterations[0]), true=true, gb=_hierarchy_gb(F._ml), ritz=low,
-                              rss=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20)), flush=True)
+        print(json.dumps({"n": particles, "kind": kind, "variant": name, "levels": len(F._ml.levels),
+                          "coarse": int(F._ml.levels[-1].A.shape[0]), "soft": F.n_soft_modes, "setup": setup,
+                          "cg": cg, "its": int(F.iterations[0]), "true": true, "gb": _hierarchy_gb(F._ml),
+                          "ritz": low, "rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}),
+              flush=True)
         del F, x
 
 
@@ -158,7 +159,7 @@ def _table(args):
         for kind in args.kinds:
             cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--kind", kind, "--seed", str(args.seed),
                    "--variants", *args.variants] + (["--no-ritz"] if args.no_ritz else [])
-            proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+            proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
             if proc.returncode:
                 print(f"{int(n):>9} {kind:>10} failed: {proc.stderr.strip().splitlines()[-1:]}", flush=True)
                 continue

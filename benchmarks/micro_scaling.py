@@ -14,7 +14,7 @@ unbalanced force on a particle over the load), and peak memory; then the exponen
 between successive sizes next to the O(N) of the game and the O(N^1.5) of nested
 dissection, and the figure ``micro_scaling.png/.pdf``.
 
-    python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg amg+1]
+    python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg amg-plain amg+1]
         [--direct-max 3e6] [--max-gb 20] [--out DIR]
 """
 
@@ -60,11 +60,23 @@ def one(n, solver, seed=6):
                largest_component=info["largest_component"])
     out["rss_rigidity"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     asked = solver
-    if solver and solver.startswith("amg+"):
-        # "amg+k": AMG with k extra relaxed near-null candidates (core.linsolve.AmgFactor)
+    if solver and solver.startswith("amg") and solver != "amg":
+        # AMG variants (core.linsolve.AmgFactor's class settings): "amg+k" k extra relaxed
+        # near-null candidates, "amg-plain" no deflation of the soft modes (the default before
+        # them), "amg-levels4" at most 4 levels; combined as "amg-plain+1"
         from core.linsolve import AmgFactor
 
-        AmgFactor.EXTRA_CANDIDATES = int(solver[4:])
+        rest = solver[3:]
+        if "+" in rest:
+            rest, k = rest.split("+")
+            AmgFactor.EXTRA_CANDIDATES = int(k)
+        for part in filter(None, rest.split("-")):
+            if part == "plain":
+                AmgFactor.DEFLATE = False
+            elif part == "levels4":
+                AmgFactor.MAX_LEVELS = 4
+            else:
+                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels4][+k]")
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
@@ -81,7 +93,7 @@ def one(n, solver, seed=6):
                        rattlers=int(len(sol.rattlers)), floor=float(-sol.floor_forces()[1].sum()),
                        game_in_solve=tm.get("rattlers", 0.0), assemble=tm.get("assemble", 0.0),
                        factorize=tm.get("factorize", 0.0), backsolve=tm.get("solve", 0.0),
-                       cg=int(sum(sol.info.get("cg_iterations", [0]))))
+                       cg=int(sum(sol.info.get("cg_iterations", [0]))), soft=int(sol.info.get("amg_soft_modes", 0)))
         except Exception as err:  # reported in the table, not hidden
             out.update(solve=time.perf_counter() - t, solver=f"failed: {type(err).__name__}: {err}"[:80])
     out["rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
@@ -115,7 +127,8 @@ def main(argv=None):
     p.add_argument("--sizes", type=float, nargs="+", default=[1e3, 1e4, 1e5, 1e6])
     p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"],
                    help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
-                   "with k extra relaxed near-null candidates)")
+                   "with k extra relaxed near-null candidates; 'amg-plain': AMG without deflating the soft "
+                   "modes; 'amg-levels4': at most 4 levels)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -137,9 +150,10 @@ def _table(args):
     print(f"disordered network (disorder 0.02, cutoff 1.02, seed {args.seed}), rigid floor, roller walls, "
           "unit point force (floor: the force the floor carries)")
     print("game: the pebble game alone; in solve: rattler analysis (game included), assembly, factorisation")
-    print("(AMG: its set-up), back-substitution (AMG: CG); balance: largest unbalanced force / load")
+    print("(AMG: its set-up), back-substitution (AMG: CG); soft: near-mechanisms AMG deflated; balance: largest")
+    print("unbalanced force / load")
     print(f"{'N':>9} {'bonds':>9} {'build s':>7} {'game s':>7} {'residue':>7} {'floppy':>6} {'solver':>8} "
-          f"{'rattl s':>7} {'asm s':>6} {'factor s':>8} {'solve s':>7} {'total s':>7} {'CG it':>5} "
+          f"{'rattl s':>7} {'asm s':>6} {'factor s':>8} {'solve s':>7} {'total s':>7} {'CG it':>5} {'soft':>4} "
           f"{'balance':>8} {'floor':>6} {'GB game':>7} {'GB all':>6}")
     for n in args.sizes:
         for solver in args.solvers:
@@ -157,7 +171,7 @@ def _table(args):
             if "solve" not in d:  # --solvers none: the pebble game alone
                 games.append(d)
                 print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
-                      f"{d['floppy']:>6} {'(none)':>8} {'':>80} {d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
+                      f"{d['floppy']:>6} {'(none)':>8} {'':>85} {d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
                 continue
             rows.append(d)
             if d["solver"].startswith("failed"):
@@ -166,7 +180,7 @@ def _table(args):
                 continue
             print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
                   f"{d['floppy']:>6} {d['solver']:>8} {d['game_in_solve']:7.2f} {d['assemble']:6.2f} "
-                  f"{d['factorize']:8.2f} {d['backsolve']:7.2f} {d['solve']:7.2f} {d['cg']:5d} {d['residual']:8.1e} {d['floor']:6.3f} "
+                  f"{d['factorize']:8.2f} {d['backsolve']:7.2f} {d['solve']:7.2f} {d['cg']:5d} {d.get('soft', 0):4d} {d['residual']:8.1e} {d['floor']:6.3f} "
                   f"{d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
     ok = [r for r in rows if not r["solver"].startswith("failed")]
     if len(ok) + len(games) < 2:
@@ -190,7 +204,9 @@ def _table(args):
 
 
 MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU"),
-           "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate")}
+           "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate"),
+           "amg-plain": ("<", "black", "AMG-CG, soft modes not deflated"),
+           "amg-levels4": (">", "grey", "AMG-CG, at most 4 levels")}
 
 
 def _figure(rows, games, folder):
