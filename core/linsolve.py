@@ -523,9 +523,14 @@ class AmgFactor(Factor):
     #: (pyamg's default dense pseudo-inverse costs an SVD of the coarsest matrix).
     IMPROVE_CANDIDATES = None
     COARSE_SOLVER = "splu"
-    #: the hierarchy ends at MAX_COARSE unknowns or MAX_LEVELS levels, whichever comes first
+    #: the hierarchy ends at MAX_COARSE unknowns or MAX_LEVELS levels, whichever comes first.
+    #: Each level beyond the third adds a few CG iterations whatever the size (perfect lattices:
+    #: 3 / 4 / 5 levels, 16-17 / 20-23 / 25 iterations at 1e4-4e4 particles; 34 with 5 levels
+    #: against 23-24 with 4 at 1e6-3e6, ``benchmarks/amg_spectrum.py``); at 4 the coarsest
+    #: level keeps about N / 1000 unknowns (1e4-2e4 at 1e7 particles), which SuperLU solves
+    #: at a small fraction of a fine-level sweep.
     MAX_COARSE = 500
-    MAX_LEVELS = 10
+    MAX_LEVELS = 4
 
     #: Extra near-null candidates: seeded random vectors relaxed by ``CANDIDATE_SWEEPS``
     #: symmetric block Gauss-Seidel sweeps on ``K x = 0`` (adaptive smoothed aggregation):

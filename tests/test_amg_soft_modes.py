@@ -94,3 +94,23 @@ def test_soft_mode_parameters_checked():
         soft_modes(K, blocksize=1)
     with pytest.raises(ValueError, match="deflate=True needs a node-blocked matrix"):
         AmgFactor(K.tocsr(), blocksize=1, deflate=True)
+
+
+def test_the_hierarchy_is_capped_at_four_levels_and_the_cap_saves_iterations():
+    """Each V-cycle level beyond the third costs CG iterations whatever the size: a perfect
+    lattice coarsened down to a few unknowns has 5 levels uncapped."""
+    net = micro.triangular_lattice(241, 160)
+    f, _ = external_forces(net, 1.0, 90.0, 0.0, 0.0, None)
+    fixed, owner, spring = bd.constraints(net, bd.floor_model("rigid", net), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring, solver="amg").reduce(np.ones(net.n_bonds, bool))
+    K = red["K_embedded"].tobsr(blocksize=(2, 2))
+    b = np.zeros(2 * net.n_particles)
+    b[red["free_idx"]] = red["rhs"]
+    B = rigid_body_modes(net.positions - net.positions.mean(axis=0))
+    its = {}
+    for levels in (AmgFactor.MAX_LEVELS, 10):
+        F = type("Deep", (AmgFactor,), {"MAX_COARSE": 10, "MAX_LEVELS": levels})(K.copy(), near_null=B, blocksize=2)
+        x = F.solve(b)
+        assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+        its[len(F._ml.levels)] = F.iterations[0]
+    assert AmgFactor.MAX_LEVELS == 4 and set(its) == {4, 5} and its[4] < its[5]
