@@ -14,12 +14,13 @@ hierarchy misses, a low bulk edge a weak cycle.  Then the growth of the iteratio
 per variant (fitted exponent) and the load average.
 
     python benchmarks/amg_spectrum.py [--sizes 1e5 3e5 1e6] [--kinds perfect disordered]
-        [--variants plain default levels4] [--no-ritz]
+        [--variants previous default levels10 nodeflate] [--no-ritz]
 
-Variants: ``plain`` (no deflation: the default before soft modes were deflated),
-``default`` (today's ``AmgFactor``), ``levels4`` (at most 4 levels, the coarsest solved by
-SuperLU), ``plain-levels4``, ``sym`` (symmetric block Gauss-Seidel before and after),
-``cand1`` (one relaxed near-null candidate, ``extra_candidates=1``).
+Variants: ``previous`` (the default before: no deflation, up to 10 levels), ``default``
+(today's ``AmgFactor``: soft modes deflated, at most 4 levels), ``levels10`` (deflated, up
+to 10 levels), ``nodeflate`` (4 levels, not deflated), ``sym`` (symmetric block
+Gauss-Seidel before and after), ``cand1`` (one relaxed near-null candidate,
+``extra_candidates=1``).
 """
 
 from __future__ import annotations
@@ -45,10 +46,10 @@ import numpy as np  # noqa: E402
 SYM = ("block_gauss_seidel", {"sweep": "symmetric", "iterations": 1})
 #: variant -> (AmgFactor class attributes, keyword arguments)
 VARIANTS = {
-    "plain": ({}, {"deflate": False}),
+    "previous": ({"MAX_LEVELS": 10}, {"deflate": False}),
     "default": ({}, {}),
-    "levels4": ({"MAX_LEVELS": 4}, {}),
-    "plain-levels4": ({"MAX_LEVELS": 4}, {"deflate": False}),
+    "levels10": ({"MAX_LEVELS": 10}, {}),
+    "nodeflate": ({}, {"deflate": False}),
     "sym": ({"PRESMOOTHER": SYM, "POSTSMOOTHER": SYM}, {}),
     "cand1": ({}, {"extra_candidates": 1}),
 }
@@ -135,7 +136,8 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", type=float, nargs="+", default=[1e5, 3e5, 1e6])
     p.add_argument("--kinds", nargs="+", default=["perfect", "disordered"], choices=["perfect", "disordered"])
-    p.add_argument("--variants", nargs="+", default=["plain", "default", "levels4"], choices=sorted(VARIANTS))
+    p.add_argument("--variants", nargs="+", default=["previous", "default", "levels10", "nodeflate"],
+                   choices=sorted(VARIANTS))
     p.add_argument("--seed", type=int, default=6)
     p.add_argument("--no-ritz", action="store_true", help="skip the second CG run that gives the Ritz values")
     p.add_argument("--one", type=float, help=argparse.SUPPRESS)

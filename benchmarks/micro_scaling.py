@@ -62,8 +62,8 @@ def one(n, solver, seed=6):
     asked = solver
     if solver and solver.startswith("amg") and solver != "amg":
         # AMG variants (core.linsolve.AmgFactor's class settings): "amg+k" k extra relaxed
-        # near-null candidates, "amg-plain" no deflation of the soft modes (the default before
-        # them), "amg-levels4" at most 4 levels; combined as "amg-plain+1"
+        # near-null candidates, "amg-plain" no deflation of the soft modes, "amg-levels10" up to
+        # 10 levels (4 by default); "amg-plain-levels10" is the default before both, "amg-plain+1"
         from core.linsolve import AmgFactor
 
         rest = solver[3:]
@@ -73,10 +73,10 @@ def one(n, solver, seed=6):
         for part in filter(None, rest.split("-")):
             if part == "plain":
                 AmgFactor.DEFLATE = False
-            elif part == "levels4":
-                AmgFactor.MAX_LEVELS = 4
+            elif part == "levels10":
+                AmgFactor.MAX_LEVELS = 10
             else:
-                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels4][+k]")
+                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][+k]")
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
@@ -128,7 +128,7 @@ def main(argv=None):
     p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"],
                    help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
                    "with k extra relaxed near-null candidates; 'amg-plain': AMG without deflating the soft "
-                   "modes; 'amg-levels4': at most 4 levels)")
+                   "modes; 'amg-levels10': up to 10 levels, not 4; 'amg-plain-levels10': the AMG default before both)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -206,7 +206,7 @@ def _table(args):
 MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU"),
            "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate"),
            "amg-plain": ("<", "black", "AMG-CG, soft modes not deflated"),
-           "amg-levels4": (">", "grey", "AMG-CG, at most 4 levels")}
+           "amg-plain-levels10": (">", "grey", "AMG-CG as before (not deflated, up to 10 levels)")}
 
 
 def _figure(rows, games, folder):
