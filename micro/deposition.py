@@ -33,6 +33,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse import csgraph
 
 from core import checks
 
@@ -402,6 +405,45 @@ def top_layer(positions, radius, left, right, samples_per_diameter=20):
     return top[np.argsort(positions[top, 0], kind="stable")]
 
 
+#: Unknowns of a block of :func:`_least_norm` solved by a dense ``lstsq``; larger blocks by LSQR.
+DENSE_BLOCK = 200
+
+
+def _least_norm(A, b):
+    """Least-squares solution of least norm of the sparse system ``A x = b``, block by block.
+
+    The rows and columns fall apart into the connected blocks of the bipartite graph of
+    ``A`` (mismatched particles and their contacts: a few, small, wherever a read-back goes
+    wrong), and the least-norm solution of a block-diagonal system is that of each block:
+    dense ``lstsq`` (SVD) per block up to :data:`DENSE_BLOCK` unknowns, the same solution
+    to round-off as one dense solve of all of ``A`` (whose memory, 3 x particles times
+    contacts, is gigabytes once thousands of particles of a 1e5 pour mismatch); LSQR from
+    zero (which also converges to the least-norm solution) beyond.  The loop runs over
+    blocks, not particles."""
+    m, n = A.shape
+    graph = sp.bmat([[None, A], [A.T, None]], format="csr")
+    _, label = csgraph.connected_components(graph != 0, directed=False)
+    row_label, col_label = label[:m], label[m:]
+    x = np.zeros(n)
+    col_order = np.argsort(col_label, kind="stable")
+    row_order = np.argsort(row_label, kind="stable")
+    blocks, col_start = np.unique(col_label[col_order], return_index=True)
+    col_end = np.append(col_start[1:], n)
+    row_start = np.searchsorted(row_label[row_order], blocks, side="left")
+    row_end = np.searchsorted(row_label[row_order], blocks, side="right")
+    Acsr = A.tocsr()
+    for c0, c1, r0, r1 in zip(col_start, col_end, row_start, row_end):
+        cj, ri = col_order[c0:c1], row_order[r0:r1]
+        if not len(ri):
+            continue  # columns in no equation: 0, their least norm
+        block = Acsr[ri][:, cj]
+        if len(cj) <= DENSE_BLOCK:
+            x[cj] = np.linalg.lstsq(block.toarray(), b[ri], rcond=None)[0]
+        else:
+            x[cj] = spla.lsqr(block, b[ri], atol=1e-15, btol=1e-15, conlim=1e15, iter_lim=20 * len(cj))[0]
+    return x
+
+
 def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
     """Correct the tangential forces that ``compute pair/local`` read from a wrong history slot.
 
@@ -410,14 +452,17 @@ def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
     pair under the other atom, the search fails and the value read is another contact's (or
     uninitialised memory).  Such a contact shows as a mismatch between the net force and
     torque rebuilt from the read-back and the ones LAMMPS applied, on both its particles.
-    The tangential forces of the contacts of mismatched particles are then solved for, by
-    least squares, from LAMMPS's net forces and torques (three equations per particle);
-    returns the corrected forces and the number of contacts changed.
+    The tangential forces of the contacts between two mismatched particles are then solved
+    for, by least squares (:func:`_least_norm`), from LAMMPS's net forces and torques (three
+    equations per mismatched particle); returns the corrected forces and the number of
+    contacts changed.  A contact with a particle that matches is right (a wrong value shows
+    on both particles), and is kept: solving for it too, from the equations of one of its
+    particles only, would move it off its value and unbalance the particle that matched.
     """
     bad = np.abs(mine - lammps_net).max(axis=1) > tol
     if not bad.any():
         return ft, 0
-    unknown = np.flatnonzero(bad[bonds[:, 0]] | bad[bonds[:, 1]])
+    unknown = np.flatnonzero(bad[bonds[:, 0]] & bad[bonds[:, 1]])
     rows = np.flatnonzero(bad)
     where = -np.ones(len(radius), np.int64)
     where[rows] = np.arange(len(rows))
@@ -426,17 +471,22 @@ def _repair_tangential(lammps_net, mine, pos, radius, bonds, ft, tol):
     r = np.linalg.norm(d, axis=1)
     t = np.column_stack([-d[:, 1], d[:, 0]]) / r[:, None]
     ov = radius[i] + radius[j] - r
-    A = np.zeros((3 * len(rows), len(unknown)))
+    # sparse: a few thousand mismatched particles of a 1e5 pour would make a dense
+    # (3 x particles) x (contacts) matrix of gigabytes; two particles, three rows each, per contact
     cols = np.arange(len(unknown))
+    R, C, V = [], [], []
     for p, sign, lever in ((i, -1.0, radius[i] - 0.5 * ov), (j, 1.0, radius[j] - 0.5 * ov)):
         k = where[p]
         ok = k >= 0
-        A[3 * k[ok], cols[ok]] = sign * t[ok, 0]
-        A[3 * k[ok] + 1, cols[ok]] = sign * t[ok, 1]
-        A[3 * k[ok] + 2, cols[ok]] = -lever[ok]
-    # unknown contacts' current values taken out, then solved for
+        R += [3 * k[ok], 3 * k[ok] + 1, 3 * k[ok] + 2]
+        C += [cols[ok]] * 3
+        V += [sign * t[ok, 0], sign * t[ok, 1], -lever[ok]]
+    A = sp.csr_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))),
+                      shape=(3 * len(rows), len(unknown)))
+    # unknown contacts' current values taken out, then solved for: the least-squares solution
+    # of least norm, as one dense lstsq of the whole matrix gives it, but block by block
     rhs = (lammps_net - mine)[rows].ravel() + A @ ft[unknown]
-    sol = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    sol = _least_norm(A, rhs)
     ft = ft.copy()
     changed = np.abs(sol - ft[unknown]) > tol
     ft[unknown] = sol

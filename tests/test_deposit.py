@@ -12,15 +12,17 @@ from multiprocessing import get_context
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import micro
-from micro import engine
+from micro import deposition, engine
 from micro.deposition import (
     DECAY_TIME,
     REST_ENERGY,
     NotAtRestError,
     _drag,
     _relax,
+    _repair_tangential,
     _setup,
     _timestep,
     _walls,
@@ -28,7 +30,7 @@ from micro.deposition import (
     sample_radii,
     top_layer,
 )
-from micro.packing import FLOOR, LEFT, RIGHT, TOP
+from micro.packing import FLOOR, LEFT, RIGHT, TOP, net_load
 from micro.plots import packing as packing_plot
 from compare import force_chains
 
@@ -428,3 +430,50 @@ def test_packings_example_draws_both_systems(tmp_path):
     f = np.hypot(pk.normal_forces, pk.tangential_forces)
     np.testing.assert_allclose(widths / f, widths[0] / f[0], rtol=1e-12)
     assert np.isclose(max(widths.max(), np.max(lines["walls"].get_linewidths())), 3.0)
+
+
+def _read_back_case(frac, seed=0):
+    """A packing's geometry with random tangential forces, a fraction ``frac`` of them read
+    back wrong: (net forces applied, net forces rebuilt from the read-back, args, true ft)."""
+    pk = micro.hexagonal_packing(24, 12)
+    pos, r, b = pk.positions, pk.radius, np.asarray(pk.bonds)
+    n = len(r)
+    rng = np.random.default_rng(seed)
+    ft = 3.0 * rng.normal(size=len(b))
+
+    def net(f):
+        return net_load(n, pos, r, b, pk.normal_forces, f, pk.wall_particles, pk.wall_side, pk.wall_normal_forces,
+                        pk.wall_tangential_forces, np.zeros(n), 0.0)
+
+    wrong = ft.copy()
+    hit = rng.random(len(b)) < frac
+    wrong[hit] = 10.0 * rng.normal(size=int(hit.sum()))
+    return net(ft), net(wrong), (pos, r, b, wrong), ft, net, int(hit.sum())
+
+
+@pytest.mark.parametrize("frac", [0.003, 0.05, 1.0])
+def test_wrong_tangential_read_backs_are_repaired_exactly(frac):
+    # a wrong value shows on both particles of its contact; the contacts of a mismatched
+    # particle with one that matches are right and must stay so (solving for them too, from one
+    # particle's equations, unbalanced the particle that matched: net errors of ~4 weights)
+    true_net, mine, (pos, r, b, wrong), ft, net, k = _read_back_case(frac)
+    fixed, changed = _repair_tangential(true_net, mine, pos, r, b, wrong, 1e-9)
+    assert changed == k > 0
+    assert np.abs(fixed - ft).max() < 1e-10
+    assert np.abs(net(fixed) - true_net).max() < 1e-10
+
+
+@pytest.mark.parametrize("dense_block", [0, 10_000])
+def test_least_norm_blocks_equal_one_dense_lstsq(dense_block, monkeypatch):
+    # over- and underdetermined blocks side by side: the least-norm least-squares solution,
+    # block by block (dense or LSQR), equals one dense lstsq of the whole matrix
+    rng = np.random.default_rng(3)
+    blocks = [sp.random(m, n, density=0.6, random_state=rng) for m, n in ((6, 3), (3, 7), (9, 9), (1, 4), (12, 5))]
+    A = sp.block_diag(blocks, format="csr")
+    perm_r, perm_c = rng.permutation(A.shape[0]), rng.permutation(A.shape[1])
+    A = A[perm_r][:, perm_c]
+    rhs = rng.normal(size=A.shape[0])
+    monkeypatch.setattr(deposition, "DENSE_BLOCK", dense_block)
+    x = deposition._least_norm(A, rhs)
+    ref = np.linalg.lstsq(A.toarray(), rhs, rcond=None)[0]
+    assert np.abs(x - ref).max() < 1e-10 * np.abs(ref).max()
