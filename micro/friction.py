@@ -40,9 +40,9 @@ load; the forces are the return mapping of the accepted displacement, so every s
 contact is inside its cone and every slipping one on it, exactly.
 
 What is refused or reported.  An increment of the requested size on which the coupled
-Newton method fails is halved at once (the cap fixed point is tried from half the
-requested increment down, :data:`FALLBACK_FROM`: it costs several times more solves than
-two half increments); one whose caps do not converge in
+Newton method fails is halved at once (the cap fixed point is tried from an eighth of
+the requested increment down, :data:`FALLBACK_FROM`: it costs several times more solves
+than two half increments); one whose caps do not converge in
 ``max_iterations`` updates, or whose set of contact states cycles (a set met again with
 the caps no closer to their fixed point), is halved (``info["halvings"]``, ``info["cycles"]``), up to
 ``max_halvings`` times in a row.  If even the smallest increment fails, or a state
@@ -96,8 +96,13 @@ from .statics import solve as statics_solve
 #: Start each increment from the extrapolated displacement of the last one.
 PREDICTOR = True
 #: An increment larger than this fraction of the requested one is halved as soon as the
-#: coupled Newton method fails; smaller ones try the cap fixed point first.
-FALLBACK_FROM = 0.5
+#: coupled Newton method fails; smaller ones try the cap fixed point first.  Where Newton
+#: fails it is stalled (a line search of steps falling to a few per cent while contacts
+#: with caps of 1e-3 weights, and disks whose contacts all slip, change state one or two per
+#: step), not far from a solution that a smaller increment reaches in a few steps: at 1e5
+#: disks the last increment failed in 25 steps, the fixed point on half of it ran 164 steps
+#: (15 cap updates) and cycled, a quarter of it took 9 steps (benchmarks/friction.py --big).
+FALLBACK_FROM = 0.125
 
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")

@@ -178,6 +178,27 @@ def test_newton_start_and_cap_fixed_point_agree(pk, monkeypatch):
     assert np.abs(fast.contact_tangential_forces - slow.contact_tangential_forces).max() <= 1e-9 * 20
 
 
+def test_a_failed_newton_is_halved_before_the_cap_fixed_point(monkeypatch):
+    """Where the coupled Newton method fails on an increment (here its budget cut to 3 steps,
+    as a stalled line search spends the 25 of a 1e5-disk increment), halving the increment
+    again is cheaper than the cap fixed point on the half: fewer Newton iterations and
+    factorisations for the same balanced path (the fixed point ran on the half increment
+    when FALLBACK_FROM was 0.5)."""
+    pk = micro.hexagonal_packing(21, 9)
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 3)
+    runs, ours = {}, friction.FALLBACK_FROM
+    for fallback_from in (ours, 0.5):
+        monkeypatch.setattr(friction, "FALLBACK_FROM", fallback_from)
+        sol = micro.solve(pk, force=150.0, angle=90.0, increments=2)
+        assert_balanced(sol, 150.0)
+        assert_in_cones(sol)
+        runs[fallback_from] = sol.info
+    default, half = runs[ours], runs[0.5]
+    assert half["cap_updates"] > 0   # the mechanism: the fixed point on a half increment
+    assert default["iterations"] < 0.6 * half["iterations"]
+    assert default["factorizations"] < 0.8 * half["factorizations"]
+
+
 def test_low_rank_update_solves_the_changed_matrix(pk):
     """The Woodbury update of one factorisation solves the matrix of other contact
     coefficients on a few contacts (states changed: stick to slip with the coupling, closed
