@@ -77,28 +77,6 @@ def _system(n, kind, seed):
     return net.n_particles, red["K_embedded"].tobsr(blocksize=(2, 2)), b, B
 
 
-def _ritz(K, M, b, tol=1e-10, maxiter=3000):
-    """Ritz values of M K: the Lanczos matrix of a preconditioned CG from its coefficients."""
-    import scipy.linalg
-
-    r = b.copy()
-    z = M @ r
-    p, rz, al, be = z.copy(), r @ z, [], []
-    goal = tol * np.linalg.norm(b)
-    while np.linalg.norm(r) > goal and len(al) < maxiter:
-        q = K @ p
-        al.append(rz / (p @ q))
-        r -= al[-1] * q
-        z = M @ r
-        be.append((r @ z) / rz)
-        rz = r @ z
-        p = z + be[-1] * p
-    al, be = np.array(al), np.array(be[:-1])
-    d = 1 / al
-    d[1:] += be / al[:-1]
-    return scipy.linalg.eigh_tridiagonal(d, np.sqrt(be) / al[:-1], eigvals_only=True)
-
-
 def _hierarchy_gb(ml):
     total = 0
     for level in ml.levels:
@@ -110,7 +88,7 @@ def _hierarchy_gb(ml):
 
 
 def one(n, kind, variants, seed, ritz):
-    from core.linsolve import AmgFactor
+    from core.linsolve import AmgFactor, cg_ritz_values
 
     particles, K, b, B = _system(n, kind, seed)
     for name in variants:
@@ -123,7 +101,7 @@ def one(n, kind, variants, seed, ritz):
         x = F.solve(b)
         cg = (time.process_time() - c, time.perf_counter() - w)
         true = float(np.linalg.norm(b - K @ x) / np.linalg.norm(b))
-        low = _ritz(K, F.preconditioner, b)[:3].tolist() if ritz else []
+        low = cg_ritz_values(K, F.preconditioner, b)[:3].tolist() if ritz else []
         print(json.dumps({"n": particles, "kind": kind, "variant": name, "levels": len(F._ml.levels),
                           "coarse": int(F._ml.levels[-1].A.shape[0]), "soft": F.n_soft_modes, "setup": setup,
                           "cg": cg, "its": int(F.iterations[0]), "true": true, "gb": _hierarchy_gb(F._ml),

@@ -701,6 +701,37 @@ SOFT_MAX_CLUSTER = 16
 SOFT_THRESHOLD = 1e-2
 
 
+def cg_ritz_values(K, M, b, tol=1e-10, maxiter=3000) -> np.ndarray:
+    """Ritz values of the preconditioned operator ``M K`` from a preconditioned CG run on
+    ``K x = b``: ascending (k,), k the iterations taken.
+
+    CG's step lengths ``alpha_j`` and ratios ``beta_j`` are the Lanczos tridiagonal matrix
+    of ``M K`` in disguise (Saad, *Iterative Methods for Sparse Linear Systems*, 6.7.3):
+    diagonal ``1/alpha_0``, ``1/alpha_j + beta_{j-1}/alpha_{j-1}``, off-diagonal
+    ``sqrt(beta_j)/alpha_j``.  Its extreme eigenvalues converge first, so a few isolated small
+    eigenvalues (near-mechanisms the preconditioner misses) show at the bottom long before CG
+    converges.  ``K`` and ``M`` act by ``@`` (matrices or linear operators); ``M`` must be
+    symmetric positive definite (e.g. :attr:`AmgFactor.preconditioner`).  A diagnostic, run as
+    a plain CG: for solving use :func:`factorize`.
+    """
+    r = np.array(b, dtype=np.float64)
+    z = M @ r
+    p, rz, al, be = z.copy(), r @ z, [], []
+    goal = tol * np.linalg.norm(r)
+    while np.linalg.norm(r) > goal and len(al) < maxiter:
+        q = K @ p
+        al.append(rz / (p @ q))
+        r -= al[-1] * q
+        z = M @ r
+        be.append((r @ z) / rz)
+        rz = r @ z
+        p = z + be[-1] * p
+    al, be = np.array(al), np.array(be[:-1])
+    d = 1 / al
+    d[1:] += be / al[:-1]
+    return scipy.linalg.eigh_tridiagonal(d, np.sqrt(be) / al[:-1], eigvals_only=True)
+
+
 def soft_modes(K, blocksize=2, *, max_neighbours=None, max_cluster=None, threshold=None):
     """The local near-mechanisms of a node-blocked symmetric positive definite matrix.
 

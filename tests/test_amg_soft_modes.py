@@ -8,7 +8,6 @@ the rest (isolated near 1e-4 .. 1e-3), which costs CG about 20 extra iterations.
 
 import numpy as np
 import pytest
-import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -18,7 +17,7 @@ from micro.linsolve import rigid_body_modes
 from micro.statics import LinearSystem, external_forces
 
 pytest.importorskip("pyamg")
-from core.linsolve import AmgFactor, soft_modes
+from core.linsolve import AmgFactor, cg_ritz_values, soft_modes
 
 
 def _system(columns=61, rows=40, seed=17):
@@ -29,26 +28,6 @@ def _system(columns=61, rows=40, seed=17):
     b = np.zeros(2 * net.n_particles)
     b[red["free_idx"]] = red["rhs"]
     return net, red["K_embedded"].tobsr(blocksize=(2, 2)), b
-
-
-def _lowest_ritz(K, M, b, tol=1e-10):
-    """Smallest Ritz value of M K from the coefficients of a plain preconditioned CG (Lanczos)."""
-    x, r = np.zeros_like(b), b.copy()
-    z = M @ r
-    p, rz, al, be = z.copy(), r @ z, [], []
-    while np.linalg.norm(r) > tol * np.linalg.norm(b):
-        q = K @ p
-        al.append(rz / (p @ q))
-        x += al[-1] * p
-        r -= al[-1] * q
-        z = M @ r
-        be.append((r @ z) / rz)
-        rz = r @ z
-        p = z + be[-1] * p
-    al, be = np.array(al), np.array(be[:-1])
-    d = 1 / al
-    d[1:] += be / al[:-1]
-    return scipy.linalg.eigh_tridiagonal(d, np.sqrt(be) / al[:-1], eigvals_only=True)[0]
 
 
 def test_deflating_the_soft_modes_removes_their_eigenvalues_and_their_iterations():
@@ -70,11 +49,25 @@ def test_deflating_the_soft_modes_removes_their_eigenvalues_and_their_iterations
         x = F.solve(b)
         assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
         assert np.abs(x - x_ref).max() <= 1e-8 * np.abs(x_ref).max()
-        low[name] = _lowest_ritz(K, F.preconditioner, b)
+        low[name] = cg_ritz_values(K, F.preconditioner, b)[0]
     # the plain V-cycle leaves an isolated eigenvalue near 1e-4; deflated, the lowest is the
     # bulk's (about 0.1, as on networks without near-mechanisms)
     assert low["plain"] < 1e-3 and low["deflated"] > 5e-2
     assert plain.iterations[0] >= 40 and deflated.iterations[0] <= 30
+
+
+def test_ritz_values_from_cg_reach_the_extreme_eigenvalues():
+    # an independent spectrum: a diagonal matrix with one isolated small eigenvalue, and a
+    # Jacobi-like preconditioner that leaves it isolated
+    rng = np.random.default_rng(4)
+    lam = np.concatenate([[1e-4], rng.uniform(0.5, 2.0, 300)])
+    K, M = sp.diags(lam), sp.diags(1.0 / (1.0 + 0.1 * rng.random(301)))
+    ritz = cg_ritz_values(K, M, rng.standard_normal(301), tol=1e-12)
+    exact = np.sort(np.linalg.eigvals((M @ K).toarray()).real)
+    # the isolated eigenvalue to round-off; the edge of the dense bulk only as far as CG's
+    # convergence resolves it (measured 1.7e-6)
+    assert abs(ritz[0] - exact[0]) <= 1e-8 * exact[0] and abs(ritz[-1] - exact[-1]) <= 1e-4 * exact[-1]
+    assert exact[0] * (1 - 1e-10) <= ritz.min() and ritz.max() <= exact[-1] * (1 + 1e-10)  # they interlace
 
 
 def test_a_perfect_lattice_has_no_soft_modes():
