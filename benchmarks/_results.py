@@ -19,6 +19,11 @@ import platform
 import sys
 
 DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+#: complete runs kept in a results file, the newest last: a run of a subset of cases (or of
+#: one size) adds its tables below the earlier ones instead of replacing what they measured
+KEEP_RUNS = 6
+#: the first line of every run's header
+RUN_MARK = "# python benchmarks/"
 PACKAGES = ("numpy", "scipy", "scikit-fem", "gmsh", "pypardiso", "mkl", "pyamg", "threadpoolctl", "dask",
             "lammps")
 
@@ -82,13 +87,36 @@ class _Tee(io.TextIOBase):
             st.flush()
 
 
+def _runs(path: str) -> list[str]:
+    """The runs in a results file, oldest first: blocks starting at a :data:`RUN_MARK` line,
+    or at the ``# ----`` lines just above it (a note added by hand); text before the first
+    run stays with it."""
+    try:
+        with open(path) as f:
+            lines = f.readlines()
+    except FileNotFoundError:
+        return []
+    starts = []
+    for k, line in enumerate(lines):
+        if line.startswith(RUN_MARK):
+            j = k  # a note headed "# ----" just above a run (blank lines between) belongs to it
+            while j > 0 and (lines[j - 1].startswith("# ----") or not lines[j - 1].strip()):
+                j -= 1
+            while j < k and not lines[j].startswith("# ----"):
+                j += 1
+            starts.append(j)
+    starts = [0] + starts[1:] if starts else [0]
+    return ["".join(lines[a:b]) for a, b in zip(starts, starts[1:] + [len(lines)])]
+
+
 @contextlib.contextmanager
 def record(name: str, argv=None, path: str | None = None):
     """Print to the terminal and to ``benchmarks/results/NAME.txt`` (or ``path``) at once.
 
-    The rows go to ``NAME.txt.partial`` as the run goes, renamed to ``NAME.txt`` when it
-    completes: a run that fails or is stopped (or only prints ``--help``) keeps the last
-    complete results."""
+    The rows go to ``NAME.txt.partial`` as the run goes; when the run completes, the earlier
+    complete runs in ``NAME.txt`` (at most ``KEEP_RUNS - 1``, the newest kept) and this one
+    below them replace the file: a run that fails or is stopped (or only prints ``--help``)
+    leaves the file as it was, and a run of some cases never erases another run's."""
     argv = sys.argv[1:] if argv is None else list(argv)
     path = path or os.path.join(DIR, f"{name}.txt")
     os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -101,5 +129,10 @@ def record(name: str, argv=None, path: str | None = None):
             yield path
         finally:
             sys.stdout = old
+    earlier = _runs(path)[-(KEEP_RUNS - 1):] if KEEP_RUNS > 1 else []
+    with open(partial) as f:
+        new = f.read()
+    with open(partial, "w") as f:
+        f.write("".join(r.rstrip("\n") + "\n\n" for r in earlier) + new)
     os.replace(partial, path)
     print(f"(written to {os.path.relpath(path)})")

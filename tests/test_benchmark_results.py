@@ -1,0 +1,46 @@
+"""The benchmarks' results files (benchmarks/_results.py): runs are kept, never clobbered."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+_spec = importlib.util.spec_from_file_location("_results", Path(__file__).parents[1] / "benchmarks" / "_results.py")
+results = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results)
+
+
+def _run(path, text, argv=("--cases", "x")):
+    with results.record("bench", list(argv), path=str(path)):
+        print(text)
+
+
+def test_a_subset_run_is_added_below_the_earlier_runs_and_the_oldest_dropped(tmp_path, monkeypatch):
+    path = tmp_path / "bench.txt"
+    monkeypatch.setattr(results, "KEEP_RUNS", 3)
+    for k in range(4):
+        _run(path, f"table {k}")
+    text = path.read_text()
+    runs = results._runs(str(path))
+    assert len(runs) == 3 and text.count(results.RUN_MARK) == 3
+    assert "table 0" not in text and [f"table {k}" in r for k, r in zip((1, 2, 3), runs)] == [True] * 3
+    assert text.index("table 1") < text.index("table 2") < text.index("table 3")  # newest last
+
+
+def test_a_failed_run_leaves_the_file_and_a_note_stays_with_its_run(tmp_path, monkeypatch):
+    path = tmp_path / "bench.txt"
+    monkeypatch.setattr(results, "KEEP_RUNS", 2)
+    _run(path, "TABLE_ONE")
+    with open(path, "a") as f:
+        f.write("\n# ---- the big case, run by hand\n")  # a note for the next run, as added by hand
+    _run(path, "TABLE_TWO")
+    before = path.read_text()
+    with pytest.raises(RuntimeError):
+        with results.record("bench", [], path=str(path)):
+            print("TABLE_HALF")
+            raise RuntimeError("stopped")
+    assert path.read_text() == before
+    _run(path, "TABLE_THREE")  # keeps one earlier run: the second, with the note above it
+    text = path.read_text()
+    assert "TABLE_ONE" not in text and "# ---- the big case" in text
+    assert text.index("# ---- the big case") < text.index("TABLE_TWO") < text.index("TABLE_THREE")
