@@ -119,16 +119,9 @@ def isotropic_part(C):
 HOMOGENISATIONS = ("voigt", "relaxed")
 
 
-def _isotropic_voigt(C3):
-    """``(lambda, mu, residual)``: the isotropic part of a (3, 3) Voigt stiffness (xx, zz, xz,
-    engineering shear), least squares over the 4th-order tensor's components, and the
-    relative Frobenius size of the rest."""
-    C3 = checks.finite_array("C3", C3, shape=(3, 3))
-    # the tensor components C1111, C2222, C1122 (twice), C1212 (four times) against lambda, mu
-    rows = np.array([[1, 2], [1, 2], [1, 0], [1, 0], [0, 1], [0, 1], [0, 1], [0, 1]], float)
-    vals = np.array([C3[0, 0], C3[1, 1], C3[0, 1], C3[1, 0], C3[2, 2], C3[2, 2], C3[2, 2], C3[2, 2]])
-    (lam, mu), *_ = np.linalg.lstsq(rows, vals, rcond=None)
-    return float(lam), float(mu), float(np.linalg.norm(vals - rows @ [lam, mu]) / np.linalg.norm(vals))
+#: position in the classical (3, 3) Voigt stiffness (xx, zz, engineering shear) of each of the
+#: 4 strain components: the shear stiffness acts on e_xz + e_zx
+_VOIGT_OF = np.array([0, 1, 2, 2])
 
 
 def cosserat_moduli(pk: Packing, *, homogenisation="voigt", bending=None, full_output=False):
@@ -170,7 +163,9 @@ def cosserat_moduli(pk: Packing, *, homogenisation="voigt", bending=None, full_o
     lam, mu, mu_c, residual = isotropic_part(C)
     if homogenisation == "relaxed":
         _, eff = effective_stiffness(pk)
-        lam, mu, residual = _isotropic_voigt(eff["matrix"])
+        # the classical stiffness as a (4, 4) one symmetric in the shears: its isotropic part
+        # the same way as the kinematic one's (mu_c from the rotation test, not from it)
+        lam, mu, _, residual = isotropic_part(np.asarray(eff["matrix"])[np.ix_(_VOIGT_OF, _VOIGT_OF)])
         mu_c = float(eff["mu_c"])
         info.update(relaxed=eff["matrix"], relaxed_seconds=eff["seconds"])
     B = 0.5 * float(np.trace(Bt)) if bending is None else checks.nonnegative("bending", bending)
