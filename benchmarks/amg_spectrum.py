@@ -20,7 +20,8 @@ Variants: ``previous`` (the default before: no deflation, up to 10 levels), ``de
 (today's ``AmgFactor``: soft modes deflated, at most 4 levels), ``levels10`` (deflated, up
 to 10 levels), ``nodeflate`` (4 levels, not deflated), ``sym`` (symmetric block
 Gauss-Seidel before and after), ``cand1`` (one relaxed near-null candidate,
-``extra_candidates=1``).
+``extra_candidates=1``), ``pyamgcycle`` (today's default on pyamg's own V-cycle, not the
+compiled one of ``core.vcycle``).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ VARIANTS = {
     "nodeflate": ({}, {"deflate": False}),
     "sym": ({"PRESMOOTHER": SYM, "POSTSMOOTHER": SYM}, {}),
     "cand1": ({}, {"extra_candidates": 1}),
+    "pyamgcycle": ({"CYCLE": "pyamg"}, {}),
 }
 
 

@@ -63,7 +63,8 @@ def one(n, solver, seed=6):
     if solver and solver.startswith("amg") and solver != "amg":
         # AMG variants (core.linsolve.AmgFactor's class settings): "amg+k" k extra relaxed
         # near-null candidates, "amg-plain" no deflation of the soft modes, "amg-levels10" up to
-        # 10 levels (4 by default); "amg-plain-levels10" is the default before both, "amg-plain+1"
+        # 10 levels (4 by default), "amg-pyamgcycle" pyamg's V-cycle in place of core.vcycle's;
+        # "amg-plain-levels10" is the default before both, "amg-plain+1"
         from core.linsolve import AmgFactor
 
         rest = solver[3:]
@@ -75,13 +76,15 @@ def one(n, solver, seed=6):
                 AmgFactor.DEFLATE = False
             elif part == "levels10":
                 AmgFactor.MAX_LEVELS = 10
+            elif part == "pyamgcycle":
+                AmgFactor.CYCLE = "pyamg"
             else:
-                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][+k]")
+                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][-pyamgcycle][+k]")
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
         micro.solve(micro.triangular_lattice(21, 10, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         try:
             import warnings
 
@@ -89,7 +92,7 @@ def one(n, solver, seed=6):
                 warnings.simplefilter("ignore")  # loads on floppy particles dropped: counted below
                 sol = micro.solve(net, force=1.0, solver=solver)
             tm = sol.info["timings"]
-            out.update(solve=time.perf_counter() - t, solver=asked if asked.startswith("amg") else sol.info["solver"], residual=sol.info["residual"],
+            out.update(solve=time.perf_counter() - t, solve_cpu=time.process_time() - c, solver=asked if asked.startswith("amg") else sol.info["solver"], residual=sol.info["residual"],
                        rattlers=int(len(sol.rattlers)), floor=float(-sol.floor_forces()[1].sum()),
                        game_in_solve=tm.get("rattlers", 0.0), assemble=tm.get("assemble", 0.0),
                        factorize=tm.get("factorize", 0.0), backsolve=tm.get("solve", 0.0),
@@ -128,7 +131,8 @@ def main(argv=None):
     p.add_argument("--solvers", nargs="+", default=["pardiso", "amg"],
                    help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
                    "with k extra relaxed near-null candidates; 'amg-plain': AMG without deflating the soft "
-                   "modes; 'amg-levels10': up to 10 levels, not 4; 'amg-plain-levels10': the AMG default before both)")
+                   "modes; 'amg-levels10': up to 10 levels, not 4; 'amg-plain-levels10': the AMG default before both; "
+                   "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -150,10 +154,10 @@ def _table(args):
     print(f"disordered network (disorder 0.02, cutoff 1.02, seed {args.seed}), rigid floor, roller walls, "
           "unit point force (floor: the force the floor carries)")
     print("game: the pebble game alone; in solve: rattler analysis (game included), assembly, factorisation")
-    print("(AMG: its set-up), back-substitution (AMG: CG); soft: near-mechanisms AMG deflated; balance: largest")
-    print("unbalanced force / load")
+    print("(AMG: its set-up), back-substitution (AMG: CG), total (wall) and its CPU time; soft: near-mechanisms")
+    print("AMG deflated; balance: largest unbalanced force / load")
     print(f"{'N':>9} {'bonds':>9} {'build s':>7} {'game s':>7} {'residue':>7} {'floppy':>6} {'solver':>8} "
-          f"{'rattl s':>7} {'asm s':>6} {'factor s':>8} {'solve s':>7} {'total s':>7} {'CG it':>5} {'soft':>4} "
+          f"{'rattl s':>7} {'asm s':>6} {'factor s':>8} {'solve s':>7} {'total s':>7} {'CPU s':>7} {'CG it':>5} {'soft':>4} "
           f"{'balance':>8} {'floor':>6} {'GB game':>7} {'GB all':>6}")
     for n in args.sizes:
         for solver in args.solvers:
@@ -171,7 +175,7 @@ def _table(args):
             if "solve" not in d:  # --solvers none: the pebble game alone
                 games.append(d)
                 print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
-                      f"{d['floppy']:>6} {'(none)':>8} {'':>85} {d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
+                      f"{d['floppy']:>6} {'(none)':>8} {'':>93} {d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
                 continue
             rows.append(d)
             if d["solver"].startswith("failed"):
@@ -180,7 +184,7 @@ def _table(args):
                 continue
             print(f"{d['particles']:>9} {d['bonds']:>9} {d['build']:7.2f} {d['rigidity']:7.2f} {d['residue']:>7} "
                   f"{d['floppy']:>6} {d['solver']:>8} {d['game_in_solve']:7.2f} {d['assemble']:6.2f} "
-                  f"{d['factorize']:8.2f} {d['backsolve']:7.2f} {d['solve']:7.2f} {d['cg']:5d} {d.get('soft', 0):4d} {d['residual']:8.1e} {d['floor']:6.3f} "
+                  f"{d['factorize']:8.2f} {d['backsolve']:7.2f} {d['solve']:7.2f} {d.get('solve_cpu', float('nan')):7.2f} {d['cg']:5d} {d.get('soft', 0):4d} {d['residual']:8.1e} {d['floor']:6.3f} "
                   f"{d['rss_rigidity']:7.2f} {d['rss']:6.2f}", flush=True)
     ok = [r for r in rows if not r["solver"].startswith("failed")]
     if len(ok) + len(games) < 2:
@@ -206,7 +210,8 @@ def _table(args):
 MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"), "splu": ("D", "black", "SuperLU"),
            "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate"),
            "amg-plain": ("<", "black", "AMG-CG, soft modes not deflated"),
-           "amg-plain-levels10": (">", "grey", "AMG-CG as before (not deflated, up to 10 levels)")}
+           "amg-plain-levels10": (">", "grey", "AMG-CG as before (not deflated, up to 10 levels)"),
+           "amg-pyamgcycle": ("v", "grey", "AMG-CG on pyamg's V-cycle")}
 
 
 def _figure(rows, games, folder):

@@ -555,6 +555,9 @@ class AmgFactor(Factor):
     correction and the backward sweep after it: the V-cycle is then a symmetric positive
     definite preconditioner, as CG needs, at half the smoothing work of symmetric sweeps
     on both sides.  Chebyshev smoothing is cheaper per cycle but fails at K1/K2 = 1e4.
+    pyamg builds the hierarchy; on a node-blocked one the cycle runs compiled
+    (:mod:`core.vcycle`, :attr:`CYCLE`: the same cycle to round-off at a fraction of the
+    work; ``benchmarks/amg_spectrum.py --variants pyamgcycle default`` measures both).
     """
 
     method = "amg"
@@ -586,6 +589,9 @@ class AmgFactor(Factor):
     CANDIDATE_SWEEPS = 4
     #: Deflate the local near-mechanisms (:func:`soft_modes`) of node-blocked matrices
     DEFLATE = True
+    #: The V-cycle: ``"compiled"`` (:mod:`core.vcycle`, on hierarchies it supports: node
+    #: blocks of 2 with up to 3 near-null vectors) or ``"pyamg"`` (pyamg's own, everywhere)
+    CYCLE = "compiled"
 
     def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000, extra_candidates=None,
                  deflate=None):
@@ -622,7 +628,15 @@ class AmgFactor(Factor):
             A, B=B, symmetry="symmetric", strength=self.STRENGTH,
             presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=self.MAX_COARSE,
             max_levels=self.MAX_LEVELS, improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
-        cycle = self._ml.aspreconditioner(cycle="V")
+        # the compiled cycle (core.vcycle) where the hierarchy is node-blocked: pyamg's to
+        # round-off at a third of the work; pyamg's own cycle elsewhere
+        from . import vcycle
+
+        compiled = self.CYCLE == "compiled" and vcycle.supported(self._ml)
+        self.cycle = "compiled" if compiled else "pyamg"
+        cycle = vcycle.VCycle(self._ml) if compiled else self._ml.aspreconditioner(cycle="V")
+        A0 = self._ml.levels[0].A
+        self._A = (vcycle.BsrOperator(A0) if compiled else A0)
         #: the local near-mechanisms deflated: (n, k) sparse, one column each
         self.soft_modes = soft_modes(A, blocksize)[0] if deflate else None
         if self.soft_modes is not None and self.soft_modes.shape[1]:
@@ -649,7 +663,7 @@ class AmgFactor(Factor):
         b = np.asarray(b, dtype=np.float64)
         if b.ndim == 2:
             return np.column_stack([self.solve(b[:, i]) for i in range(b.shape[1])])
-        A = self._ml.levels[0].A
+        A = self._A
         goal = self.rtol * np.linalg.norm(b)
         x, its, restarts = None, 0, 0
         # CG stops on its recursively updated residual, which drifts from the true one

@@ -1,0 +1,96 @@
+"""The compiled V-cycle of AmgFactor (core.vcycle) against pyamg's own cycle.
+
+The case: the paper's diluted network (disorder 0.02, cutoff 1.02), 61 x 40, seed 17, rigid
+floor, roller walls, a unit force on the top (as tests/test_amg_soft_modes.py: three
+near-mechanisms deflated; a hierarchy of two levels), and a perfect 121 x 80 lattice (three
+levels: the cycle's recursion).
+"""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import micro
+from micro import boundary as bd
+from micro.linsolve import rigid_body_modes
+from micro.statics import LinearSystem, external_forces
+
+pytest.importorskip("pyamg")
+pytest.importorskip("numba")
+from core import vcycle
+from core.linsolve import AmgFactor
+
+
+def _system(columns=61, rows=40, seed=17, disorder=0.02, cutoff=1.02):
+    net = micro.triangular_lattice(columns, rows, disorder=disorder, cutoff=cutoff, seed=seed)
+    f, _ = external_forces(net, 1.0, 90.0, 0.0, 0.0, None)
+    fixed, owner, spring = bd.constraints(net, bd.floor_model("rigid", net), "roller")
+    red = LinearSystem(net, f, fixed, owner, spring, solver="amg").reduce(np.ones(net.n_bonds, bool))
+    b = np.zeros(2 * net.n_particles)
+    b[red["free_idx"]] = red["rhs"]
+    B = rigid_body_modes(net.positions - net.positions.mean(axis=0))
+    return red["K_embedded"].tobsr(blocksize=(2, 2)), b, B
+
+
+class _PyamgCycle(AmgFactor):
+    CYCLE = "pyamg"
+
+
+@pytest.mark.parametrize("kind", ["disordered", "perfect"])
+def test_the_compiled_cycle_is_pyamgs_to_round_off(kind):
+    K, b, B = _system() if kind == "disordered" else _system(121, 80, disorder=0.0, cutoff=None, seed=None)
+    F = AmgFactor(K.copy(), near_null=B, blocksize=2, deflate=False)
+    assert F.cycle == "compiled" and len(F._ml.levels) == (2 if kind == "disordered" else 3)
+    V, M = F._M, F._ml.aspreconditioner(cycle="V")
+    rng = np.random.default_rng(3)
+    for r in [b, *rng.standard_normal((3, K.shape[0]))]:
+        y, ref = V @ r, M @ r
+        assert np.linalg.norm(y - ref) <= 1e-13 * np.linalg.norm(ref)
+    # symmetric, as CG needs (pyamg's cycle is, to round-off): u.(V v) = v.(V u)
+    u, v = rng.standard_normal((2, K.shape[0]))
+    assert abs(u @ (V @ v) - v @ (V @ u)) <= 1e-12 * np.linalg.norm(u) * np.linalg.norm(V @ v)
+
+
+def test_the_compiled_products_are_scipys_to_round_off():
+    K, _, B = _system()
+    F = AmgFactor(K.copy(), near_null=B, blocksize=2)
+    rng = np.random.default_rng(5)
+    lv = F._ml.levels[0]
+    for M in (K, lv.P, lv.R, F._ml.levels[1].A):  # block shapes 2x2, 2x3, 3x2, 3x3
+        op = vcycle.BsrOperator(M)
+        x, y = rng.standard_normal(M.shape[1]), rng.standard_normal(M.shape[0])
+        ref = M @ x
+        assert np.linalg.norm(op @ x - ref) <= 1e-14 * np.linalg.norm(ref)
+        acc = y.copy()
+        op.matvec(x, out=acc, accumulate=True)
+        assert np.linalg.norm(acc - (y + ref)) <= 1e-14 * np.linalg.norm(y + ref)
+
+
+def test_cg_takes_no_more_iterations_on_the_compiled_cycle_and_meets_the_reference():
+    # a cycle that were not pyamg's (an error in a sweep, a transposed transfer, a lost
+    # round-off remainder) would cost iterations on this case with its near-mechanisms.  The
+    # two cycles differ by round-off only, which CG's recursion amplifies to some percent of
+    # the residual after 20-45 iterations (measured 3 - 10 %): where a residual lies that close
+    # to rtol the counts may differ by one
+    K, b, B = _system()
+    x_ref = spla.spsolve(sp.csc_matrix(K), b)
+    for deflate in (False, True):
+        new = AmgFactor(K.copy(), near_null=B, blocksize=2, deflate=deflate)
+        old = _PyamgCycle(K.copy(), near_null=B, blocksize=2, deflate=deflate)
+        assert (new.cycle, old.cycle) == ("compiled", "pyamg")
+        for F in (new, old):
+            x = F.solve(b)
+            assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+            assert np.abs(x - x_ref).max() <= 1e-8 * np.abs(x_ref).max()
+        assert new.iterations[0] <= old.iterations[0] + 1
+
+
+def test_hierarchies_without_node_blocks_keep_pyamgs_cycle():
+    K, b, _ = _system()
+    F = AmgFactor(sp.csr_matrix(K), rtol=1e-10)  # scalar aggregation: 1 x 1 blocks
+    assert F.cycle == "pyamg"
+    x = F.solve(b)
+    assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+    with pytest.raises(ValueError, match="compiled V-cycle"):
+        vcycle.VCycle(F._ml)
