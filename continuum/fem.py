@@ -46,7 +46,7 @@ from skfem.element.element_h1 import ElementH1
 
 from core import linsolve
 
-from . import assembly
+from . import assembly, symmetry
 from .elements import MAX_ORDER, ElementTriPk, reference_integrals
 
 FORMULATIONS = ("auto", "displacement", "mixed")
@@ -254,7 +254,7 @@ def pressure_element(order: int):
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "auto",
-                       solver: str = "auto", condense=None) -> FEResult:
+                       solver: str = "auto", condense=None, mirror=None) -> FEResult:
     """Assemble the system for ``slab`` under ``force`` on ``mesh`` and solve it.
 
     Parameters
@@ -272,6 +272,11 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
         Condense the element-interior displacement dofs out before the global solve
         (:class:`continuum.assembly.Condensed`; the same solution to round-off, a smaller
         system).  Default: from order 3 on (both formulations).
+    mirror : bool, optional
+        Solve the symmetric and the antisymmetric part on the left half of the mesh
+        (:mod:`continuum.symmetry`; the same solution to round-off, about half the unknowns
+        per factorisation).  Default: wherever the problem is mirror-symmetric (every material
+        without the couplings ``C16, C26`` on a mirror-symmetric mesh); False: the whole mesh.
 
     Returns
     -------
@@ -298,6 +303,11 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     basis_s = DofBasis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
     dofs_s = basis_s.element_dofs
+    # the mirror-symmetric problem is assembled over the left half only (continuum.symmetry)
+    half = (mirror is None or bool(mirror)) and not any(m.has_couplings for _, m in materials)
+
+    def assembled(elements):
+        return symmetry.left_elements(mesh.points, mesh.triangles, elements) if half else elements
 
     regions = []
     offset = n_u
@@ -312,7 +322,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     for k, ((name, mat), mx) in enumerate(zip(materials, mixed_any)):
         elements = np.flatnonzero(mesh.region == k)
         reg = Region(name, elements, split(mat.matrix, mx))
-        sub = None if len(materials) == 1 else elements
+        asm_el = assembled(elements)
+        sub = None if len(materials) == 1 and not half else asm_el
         if reg.split.mixed:
             e_p = pressure_element(order)
             bp = Basis(skmesh, e_p, elements=elements, quadrature=basis_u.quadrature)
@@ -335,25 +346,25 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
             nb_kept = b_u
             if reg.split.mixed:
                 # the whole u-p element block, local order (boundary u, pressures, interior u)
-                Be, Me = assembly.coupling_elements(skmesh, e_s, e_p, reg.split.m, elements=elements)
+                Be, Me = assembly.coupling_elements(skmesh, e_s, e_p, reg.split.m, elements=asm_el)
                 npe, m = Be.shape[1], Ke.shape[1] + Be.shape[1]
                 pos_u = np.concatenate([np.arange(b_u), np.arange(b_u + npe, m)])
                 pos_p = np.arange(b_u, b_u + npe)
-                full = np.zeros((len(elements), m, m))
+                full = np.zeros((len(asm_el), m, m))
                 full[:, pos_u[:, None], pos_u[None, :]] = Ke
                 full[:, pos_p[:, None], pos_u[None, :]] = Be
                 full[:, pos_u[:, None], pos_p[None, :]] = Be.transpose(0, 2, 1)
                 full[:, pos_p[:, None], pos_p[None, :]] = -Me / reg.split.kappa
                 Ke = full
-                gd = np.concatenate([gd[:, :b_u], pglob[dp.T], gd[:, b_u:]], axis=1)
-                fe = np.concatenate([fe[:, :b_u], np.zeros((len(elements), npe)), fe[:, b_u:]], axis=1)
+                gd = np.concatenate([gd[:, :b_u], pglob[bp.dofs.element_dofs[:, asm_el].T], gd[:, b_u:]], axis=1)
+                fe = np.concatenate([fe[:, :b_u], np.zeros((len(asm_el), npe)), fe[:, b_u:]], axis=1)
                 nb_kept = b_u + npe
             reg.condensed = assembly.Condensed(Ke, gd, fe, nb_kept)
         else:
             reg.A = assembly.elastic_matrix(skmesh, e_s, dofs_s, reg.split.C_r, n_u, elements=sub)
             if reg.split.mixed:
                 B, M = assembly.coupling_matrices(skmesh, e_s, dofs_s, e_p, bp.dofs.element_dofs, reg.split.m, n_u,
-                                                  bp.N, elements=elements)
+                                                  bp.N, elements=asm_el)
                 reg.B = B[keep]
                 reg.M = M[keep][:, keep] / reg.split.kappa
         regions.append(reg)
@@ -373,52 +384,89 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
     for reg in regions[1:]:
         K_soft = _region_system(reg, n_u, n)
     if floor.kind == "winkler":
-        W = winkler_matrix(floor, skmesh, e_u, floor_facets, basis_s.element_dofs)
+        springs = floor_facets
+        if half:
+            springs = floor_facets[skmesh.p[0, skmesh.facets[:, floor_facets]].sum(axis=0) < 0.0]
+        W = winkler_matrix(floor, skmesh, e_u, springs, basis_s.element_dofs)
         K_soft = W if n == n_u else sp.block_diag([W, sp.csr_matrix((n - n_u, n - n_u))], format="csr")
     K = K_slab if K_soft is None else (K_slab + K_soft).tocsr()
     if K_soft is None:
         K_soft = sp.csr_matrix((n, n))
     indefinite = any(reg.split.mixed for reg in regions)
 
-    # loads (point force, gravity on the slab)
-    if condense:  # the point force at its node, the weight condensed onto the element boundaries
-        F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None, n, gravity=False)
-        F_slab += regions[0].condensed.load(n)
+    # loads (point force, gravity on the slab; the weight over the elements assembled)
+    F_point = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None, n, gravity=False)
+    if condense:  # the weight condensed onto the element boundaries
+        F_weight = regions[0].condensed.load(n)
         interior = np.concatenate([reg.condensed.interior for reg in regions])
     else:
-        F_slab = slab_load(slab, force, mesh, skmesh, e_u, basis_u, None if len(materials) == 1
-                           else regions[0].elements, n)
+        slab_el = None if len(materials) == 1 and not half else assembled(regions[0].elements)
+        F_weight = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el, n) - F_point
         interior = np.zeros(0, dtype=np.int64)
-    F = F_slab
     fixed, pinned = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
-    keep = np.ones(n, dtype=bool)
-    keep[fixed] = False
-    keep[interior] = False
-    free = np.flatnonzero(keep)
     slab_dofs = _region_dofs(basis_u, regions[0], skmesh)
-    N = deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions)
+    mir = _mirror(mesh, basis_s, regions, n) if half else None
+    if mir is None and half:  # the mesh is not a mirror image of itself: assemble the whole of it
+        return assemble_and_solve(slab, force, mesh, order, formulation, solver, condense, mirror=False)
+    # the load of the whole mesh (the weight, gravity's symmetric load, mirrored onto the right half)
+    F_slab = F_point + (F_weight if mir is None else mir.force(F_weight, 1))
+    if mir is None:
+        parts = [(None, F_slab, fixed)]
+    else:
+        parts = []
+        for s in (1, -1):
+            held = mir.held(s)
+            held[fixed] = True
+            parts.append((s, mir.load(F_slab, s), held))
+        solved = [p for p in parts if np.any(p[1])] or parts[:1]  # a part of no load is zero
+        # (the rigid motions of a part not solved still count among the slab's free ones)
+        unsolved_modes = sum(_free_motions(slab, basis_s, basis_u, n, np.flatnonzero(p[2]),
+                                           slab_dofs[~mir.is_right[slab_dofs]], e_s)[1].shape[1]
+                             for p in parts if not any(p is q for q in solved))
+        parts = solved
     t1 = time.perf_counter()
 
-    KN = K_soft @ N  # K_slab N = 0: the modes are rigid motions of the slab, exactly
-    ds = linsolve.solve_deflated(K[free][:, free], F[free], N[free], KN[free], solver, use="fe",
-                                 definite=not indefinite)
-    y = np.zeros(n)
-    y[free] = ds.y
-    x = N @ ds.a + y
-    if condense:  # the interior dofs from the boundary ones, element by element
-        for reg in regions:
-            reg.condensed.recover(x)
-            reg.condensed.recover(y)
+    x, y, R = np.zeros(n), np.zeros(n), -F_slab
+    amplitudes, residual, refinements, modes = [], 0.0, 0, 0 if mir is None else unsolved_modes
+    for part, F, held in parts:
+        keep = np.ones(n, dtype=bool)
+        keep[held] = False
+        keep[interior] = False
+        free = np.flatnonzero(keep)
+        own = slab_dofs if mir is None else slab_dofs[~mir.is_right[slab_dofs]]
+        if mir is not None:
+            held = np.flatnonzero(held)
+        N = deflation_modes(slab, basis_s, basis_u, n, held, own, e_s, K, free, solver, regions)
+        KN = K_soft @ N  # K_slab N = 0: the modes are rigid motions of the slab, exactly
+        ds = linsolve.solve_deflated(K[free][:, free], F[free], N[free], KN[free], solver, use="fe",
+                                     definite=not indefinite)
+        yp = np.zeros(n)
+        yp[free] = ds.y
+        xp = N @ ds.a + yp
+        if condense:  # the interior dofs from the boundary ones, element by element
+            for reg in regions:  # (the element loads, the weight, are the symmetric part's)
+                reg.condensed.recover(xp, load=part is None or part > 0)
+                reg.condensed.recover(yp, load=part is None or part > 0)
+        # the force on the slab from its supports, at every slab dof: the slab-region rows of
+        # K_slab y - f (the rigid part N a strains nothing, so only y enters: no cancellation)
+        rp = K_slab @ yp
+        if mir is not None:
+            xp, yp, rp = mir.field(xp, part), mir.field(yp, part), mir.force(rp, part)
+        x += xp
+        y += yp
+        R += rp
+        amplitudes += [float(v) for v in ds.a]
+        residual, refinements = max(residual, ds.residual), max(refinements, ds.refinements)
+        modes += int(N.shape[1])
     t2 = time.perf_counter()
 
-    # the force on the slab from its supports, at every slab dof: the slab-region rows of
-    # K_slab y - f (the rigid part N a strains nothing, so only y enters: no cancellation)
-    R = K_slab @ y - F_slab
     support = np.union1d(np.intersect1d(fixed, slab_dofs), _facet_dofs(basis_s, floor_facets))
-    check = balance(R[:n_u], support, force, slab, ds.residual)
-    check.update(deflated_modes=int(N.shape[1]), refinements=ds.refinements)
-    if N.shape[1]:
-        check["rigid_amplitudes"] = [float(v) for v in ds.a]
+    check = balance(R[:n_u], support, force, slab, residual)
+    check.update(deflated_modes=modes, refinements=refinements)
+    if modes:
+        check["rigid_amplitudes"] = amplitudes
+    if mir is not None:
+        check["mirror_parts"] = len(parts)
 
     if pinned:
         remove_translation(x, skmesh, basis_u, basis_s, floor_facets, order)
@@ -431,7 +479,28 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
                     reaction=reaction, floor_z_dofs=rows, solver=ds.method,
                     formulation="mixed" if mixed else "displacement", pinned=pinned,
                     timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2},
-                    y=y if N.shape[1] else None, check=check)
+                    y=y if modes else None, check=check)
+
+
+def _mirror(mesh, basis_s, regions, n):
+    """The :class:`continuum.symmetry.Mirror` of the unknowns (displacements, then each mixed
+    region's pressures), or None where the mesh is not its own mirror image."""
+    loc = np.array(basis_s.doflocs, dtype=np.float64)
+    if basis_s.interior_dofs.size:  # (the MINI bubble has no node: its element's centroid)
+        centroids = mesh.points[mesh.triangles].mean(axis=1).T
+        for row in basis_s.interior_dofs:
+            gone = ~np.isfinite(loc[0, row])
+            loc[:, row[gone]] = centroids[:, gone]
+    s = np.arange(loc.shape[1])
+    blocks = [(loc, np.column_stack([2 * s, 2 * s + 1]), [-1.0, 1.0], [0, 1])]
+    for reg in regions:
+        if reg.split.mixed:
+            p = np.arange(reg.p_slice.start, reg.p_slice.stop)
+            blocks.append((reg.basis_p.doflocs[:, reg.p_dofs], p[:, None], [1.0], [1]))
+    try:
+        return symmetry.Mirror(n, blocks, float(np.ptp(mesh.points, axis=0).max()))
+    except ValueError:
+        return None
 
 
 def _definite(C) -> bool:
@@ -466,27 +535,9 @@ def _region_dofs(basis_u, reg, skmesh) -> np.ndarray:
     return u.astype(np.int64)
 
 
-def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions,
-                    rotation_dofs=None) -> np.ndarray:
-    """The slab's rigid-body motions that its supports leave free, as unknown vectors (n, m).
-
-    Candidates: the translations ``u = (1, 0)``, ``(0, 1)`` and the rotation
-    ``u = (-(z - h), x)`` about the load point, interpolated at the slab's dofs (exact: Pk
-    holds linear fields; the MINI bubble and every pressure are zero; ``rotation_dofs``, the
-    unknowns of a Cosserat microrotation, turn with the rotation by the same angle), combined into the
-    motions that vanish at the slab's fixed dofs (the null space of those rows, by SVD).  A
-    rigid floor or roller walls on a frictionless floor leave none; a Winkler floor or a
-    substrate leaves the vertical translation under roller walls and all three under free walls
-    (the translation along x is held by the pin at the load node where nothing else holds it).
-
-    Under a substrate each mode is extended into the substrate's own dofs by the discrete
-    elastic field it drives there (with the mode at the interface and the base held), so that
-    ``K N`` vanishes at every dof but those of the interface: ``N`` is then the near-null space
-    itself, not only its trace on the slab.  For the vertical translation between roller walls
-    over an orthotropic substrate that field is the uniform compression ``u_z = (z + D)/D``
-    (a linear field, which the elements hold exactly: no solve); otherwise the substrate's
-    system is solved for it.
-    """
+def _free_motions(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, rotation_dofs=None):
+    """The candidate rigid motions ``c`` (n, 3) of :func:`deflation_modes` and the combinations
+    ``V`` (3, m) of them that the ``fixed`` dofs leave free, and the Lagrange mask of the scalar dofs."""
     loc = basis_s.doflocs
     h = slab.height
     n_s = basis_s.N
@@ -516,6 +567,33 @@ def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, s
         V = Vt[rank:].T
     else:
         V = np.eye(3)
+    return c, V, lagrange
+
+
+def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, solver, regions,
+                    rotation_dofs=None) -> np.ndarray:
+    """The slab's rigid-body motions that its supports leave free, as unknown vectors (n, m).
+
+    Candidates: the translations ``u = (1, 0)``, ``(0, 1)`` and the rotation
+    ``u = (-(z - h), x)`` about the load point, interpolated at the slab's dofs (exact: Pk
+    holds linear fields; the MINI bubble and every pressure are zero; ``rotation_dofs``, the
+    unknowns of a Cosserat microrotation, turn with the rotation by the same angle), combined into the
+    motions that vanish at the slab's fixed dofs (the null space of those rows, by SVD).  A
+    rigid floor or roller walls on a frictionless floor leave none; a Winkler floor or a
+    substrate leaves the vertical translation under roller walls and all three under free walls
+    (the translation along x is held by the pin at the load node where nothing else holds it).
+
+    Under a substrate each mode is extended into the substrate's own dofs by the discrete
+    elastic field it drives there (with the mode at the interface and the base held), so that
+    ``K N`` vanishes at every dof but those of the interface: ``N`` is then the near-null space
+    itself, not only its trace on the slab.  For the vertical translation between roller walls
+    over an orthotropic substrate that field is the uniform compression ``u_z = (z + D)/D``
+    (a linear field, which the elements hold exactly: no solve); otherwise the substrate's
+    system is solved for it.
+    """
+    c, V, lagrange = _free_motions(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, rotation_dofs)
+    loc = basis_s.doflocs
+    iz = 2 * np.arange(basis_s.N) + 1
     if V.shape[1] == 0:
         return np.zeros((n, 0))
     N = c @ V
@@ -525,7 +603,7 @@ def deflation_modes(slab, basis_s, basis_u, n, fixed, slab_dofs, e_s, K, free, s
     other = free[~in_slab[free]]
     sub = regions[1] if len(regions) > 1 else None
     vertical = V.shape[1] == 1 and abs(abs(V[1, 0]) - 1.0) < 1e-12
-    if len(other) and vertical and not slab.floor.material.has_couplings:
+    if len(other) and vertical and slab.walls == "roller" and not slab.floor.material.has_couplings:
         N = c[:, [1]].copy()
         D = slab.floor.depth
         zs = loc[1]
