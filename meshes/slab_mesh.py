@@ -4,8 +4,8 @@ gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 ``size(r) = min(h_max, h_min + grading * r)`` in the distance ``r`` from the load point
 ``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
 small along the two characteristic lines of a near-singular material, and near the corners
-of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``).  The mesh is written
-as ``.msh`` to a temporary directory, read back with meshio and mirrored about ``x = 0``,
+of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``).  The mesh is read
+from gmsh's memory (nodes and the elements of each physical group) and mirrored about ``x = 0``,
 so the full mesh is exactly left-right symmetric; then, optionally, geometric layers are cut
 at the load (``load_layers``: the triangles there split by a fixed ratio, a few per layer).
 Meshes are cached by their :class:`~meshes.spec.MeshSpec` (in-process), so a study does not
@@ -59,7 +59,7 @@ class SlabMesh:
         Index of the node at ``(0, h)``.
     spec : MeshSpec
     seconds : float
-        Time taken by gmsh and meshio to make it.
+        Time taken by gmsh (and the mirroring and load layers) to make it.
     """
 
     points: np.ndarray
@@ -106,7 +106,7 @@ def _cached(spec: MeshSpec) -> SlabMesh:
 #: environment variable naming the on-disk mesh cache directory (unset: none)
 CACHE_ENV = "SLAB_MESH_CACHE"
 #: bumped whenever the mesh generation changes (so old cache files are not reused)
-CACHE_FORMAT = 4
+CACHE_FORMAT = 5
 
 
 def _cache_key(spec: MeshSpec) -> str:
@@ -182,49 +182,41 @@ def _size_expression(spec: MeshSpec) -> str:
 
 
 def _generate(spec: MeshSpec) -> SlabMesh:
-    import meshio
-
     t0 = time.perf_counter()
     L2, h, D = spec.width / 2, spec.height, spec.substrate_depth
-    with tempfile.TemporaryDirectory(prefix="slab-mesh-") as tmp:
-        path = os.path.join(tmp, "half.msh")
-        with gmsh_session() as gmsh:
-            geo = gmsh.model.geo
-            gmsh.model.add("slab")
-            p_fl, p_fc, p_tc, p_tl = (geo.addPoint(-L2, 0, 0), geo.addPoint(0, 0, 0),
-                                      geo.addPoint(0, h, 0), geo.addPoint(-L2, h, 0))
-            floor, mid, top, left = (geo.addLine(p_fl, p_fc), geo.addLine(p_fc, p_tc),
-                                     geo.addLine(p_tc, p_tl), geo.addLine(p_tl, p_fl))
-            slab_surface = geo.addPlaneSurface([geo.addCurveLoop([floor, mid, top, left])])
-            if D > 0:
-                p_bl, p_bc = geo.addPoint(-L2, -D, 0), geo.addPoint(0, -D, 0)
-                sub_left, base, sub_mid = (geo.addLine(p_fl, p_bl), geo.addLine(p_bl, p_bc),
-                                           geo.addLine(p_bc, p_fc))
-                sub_surface = geo.addPlaneSurface([geo.addCurveLoop([sub_left, base, sub_mid, -floor])])
-            geo.synchronize()
-            gmsh.model.addPhysicalGroup(1, [floor], name="floor")
-            gmsh.model.addPhysicalGroup(1, [top], name="top")
-            gmsh.model.addPhysicalGroup(1, [left], name="left")
-            gmsh.model.addPhysicalGroup(2, [slab_surface], name="slab")
-            if D > 0:
-                gmsh.model.addPhysicalGroup(1, [base], name="base")
-                gmsh.model.addPhysicalGroup(1, [sub_left], name="substrate_left")
-                gmsh.model.addPhysicalGroup(2, [sub_surface], name="substrate")
-            fld = gmsh.model.mesh.field
-            f = fld.add("MathEval")
-            fld.setString(f, "F", _size_expression(spec))
-            fld.setAsBackgroundMesh(f)
-            opt = gmsh.option.setNumber
-            opt("Mesh.MeshSizeExtendFromBoundary", 0)
-            opt("Mesh.MeshSizeFromPoints", 0)
-            opt("Mesh.MeshSizeFromCurvature", 0)
-            opt("Mesh.Algorithm", 6)  # frontal-Delaunay: well-shaped triangles in a graded field
-            opt("Mesh.MshFileVersion", 4.1)
-            gmsh.model.mesh.generate(2)
-            gmsh.write(path)
-        # the format named: guessed from ".msh", meshio first tries another reader and prints its
-        # (empty) ReadError message to stdout, a blank line per mesh
-        half = meshio.read(path, file_format="gmsh")
+    with gmsh_session() as gmsh:
+        geo = gmsh.model.geo
+        gmsh.model.add("slab")
+        p_fl, p_fc, p_tc, p_tl = (geo.addPoint(-L2, 0, 0), geo.addPoint(0, 0, 0),
+                                  geo.addPoint(0, h, 0), geo.addPoint(-L2, h, 0))
+        floor, mid, top, left = (geo.addLine(p_fl, p_fc), geo.addLine(p_fc, p_tc),
+                                 geo.addLine(p_tc, p_tl), geo.addLine(p_tl, p_fl))
+        slab_surface = geo.addPlaneSurface([geo.addCurveLoop([floor, mid, top, left])])
+        if D > 0:
+            p_bl, p_bc = geo.addPoint(-L2, -D, 0), geo.addPoint(0, -D, 0)
+            sub_left, base, sub_mid = (geo.addLine(p_fl, p_bl), geo.addLine(p_bl, p_bc),
+                                       geo.addLine(p_bc, p_fc))
+            sub_surface = geo.addPlaneSurface([geo.addCurveLoop([sub_left, base, sub_mid, -floor])])
+        geo.synchronize()
+        gmsh.model.addPhysicalGroup(1, [floor], name="floor")
+        gmsh.model.addPhysicalGroup(1, [top], name="top")
+        gmsh.model.addPhysicalGroup(1, [left], name="left")
+        gmsh.model.addPhysicalGroup(2, [slab_surface], name="slab")
+        if D > 0:
+            gmsh.model.addPhysicalGroup(1, [base], name="base")
+            gmsh.model.addPhysicalGroup(1, [sub_left], name="substrate_left")
+            gmsh.model.addPhysicalGroup(2, [sub_surface], name="substrate")
+        fld = gmsh.model.mesh.field
+        f = fld.add("MathEval")
+        fld.setString(f, "F", _size_expression(spec))
+        fld.setAsBackgroundMesh(f)
+        opt = gmsh.option.setNumber
+        opt("Mesh.MeshSizeExtendFromBoundary", 0)
+        opt("Mesh.MeshSizeFromPoints", 0)
+        opt("Mesh.MeshSizeFromCurvature", 0)
+        opt("Mesh.Algorithm", 6)  # frontal-Delaunay: well-shaped triangles in a graded field
+        gmsh.model.mesh.generate(2)
+        half = _Half(gmsh)  # read from gmsh's memory (a .msh file round trip took half the time)
     mesh = _mirror(half, spec)
     if spec.load_layers:
         mesh = _load_layers(mesh, spec.load_layers, spec.layer_ratio)
@@ -273,11 +265,35 @@ def _load_layers(mesh: dict, layers: int, ratio: float) -> dict:
     return dict(mesh, points=points, triangles=tri, region=region, boundaries=bnd)
 
 
+class _Half:
+    """The half mesh gmsh made: ``points`` (n, 3) and the cells of each physical group."""
+
+
+    def __init__(self, gmsh):
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        tags = np.asarray(tags, dtype=np.int64)
+        self.points = np.asarray(coords, dtype=np.float64).reshape(-1, 3)
+        index = np.zeros(int(tags.max()) + 1 if len(tags) else 0, dtype=np.int64)
+        index[tags] = np.arange(len(tags))
+        self.groups = {}
+        for dim, tag in gmsh.model.getPhysicalGroups():
+            name = gmsh.model.getPhysicalName(dim, tag)
+            cells = []
+            for entity in gmsh.model.getEntitiesForPhysicalGroup(dim, tag):
+                types, _, nodes = gmsh.model.mesh.getElements(dim, entity)
+                for t, nn in zip(types, nodes):
+                    if t == (1 if dim == 1 else 2):
+                        cells.append(index[np.asarray(nn, dtype=np.int64)].reshape(-1, dim + 1))
+            self.groups[name] = np.vstack(cells) if cells else np.zeros((0, dim + 1), dtype=np.int64)
+
+    def cells(self, name: str, kind: str) -> np.ndarray:
+        width = 3 if kind == "triangle" else 2
+        c = self.groups.get(name)
+        return c if c is not None and c.shape[1] == width else np.zeros((0, width), dtype=np.int64)
+
+
 def _cells(half, name: str, kind: str) -> np.ndarray:
-    sets = half.cell_sets_dict.get(name, {})
-    if kind not in sets:
-        return np.zeros((0, 3 if kind == "triangle" else 2), dtype=np.int64)
-    return half.cells_dict[kind][sets[kind]].astype(np.int64)
+    return half.cells(name, kind)
 
 
 def _mirror(half, spec: MeshSpec) -> dict:
