@@ -50,16 +50,19 @@ FAMILIES = ("graded", "hp")
 #: the ``"hp"`` family at resolution 1, relative to h: elements ``h_max`` away from the load,
 #: graded (``grading``) from ``h_min`` at the load, then ``layers`` geometric layers cut at the
 #: load, each ``layer_ratio`` times the one outside it (:attr:`meshes.MeshSpec.load_layers`: a
-#: few triangles per layer); sizes proportional to the distance from every wall corner down to
-#: ``corner`` (about ``log(h_max/corner) / grading`` rings); and a band along narrow fans of
+#: few triangles per layer); at every wall corner (clamped or free walls) sizes graded down to
+#: ``corner`` and then ``corner_layers`` geometric layers of the same ratio
+#: (:attr:`meshes.MeshSpec.corner_layers`; measured on five walled slabs, P5 and P6 at
+#: resolutions 1 and 1.5: the floor-stress error of the size field graded to 1e-5 h in
+#: 35-45 % fewer unknowns, P6 at resolution 1 9-17k instead of 16-29k); and a band along narrow fans of
 #: ``fan`` times their relative width at the load, widening by ``fan_growth`` times it per unit
 #: distance from the load (the fan widens with the depth).  With it the error falls
 #: exponentially in the order on one mesh (``benchmarks/fe_knob.py`` measures it per order).
 #: The floor-stress error is that of the elements away from the load (measured: the same to two
 #: digits with 2, 4 or 6 layers, from P3 to P7); the family before, a size field graded towards
 #: the load down to 1e-5 h, spent half of its elements there
-HP = {"h_min": 0.15, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 1e-5, "fan_growth": 0.25,
-      "layers": 3, "layer_ratio": 0.15}
+HP = {"h_min": 0.15, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 0.05, "fan_growth": 0.25,
+      "layers": 3, "layer_ratio": 0.15, "corner_layers": 4}
 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
@@ -124,6 +127,8 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
     corner = 0.0 if slab.walls == "roller" else min(h_max, max(f_corner * h / resolution, 1e-9 * h))
     layers = {"load_layers": HP["layers"], "layer_ratio": HP["layer_ratio"]} if family == "hp" else {}
+    if family == "hp" and corner > 0:
+        layers["corner_layers"] = HP["corner_layers"]
     try:
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,

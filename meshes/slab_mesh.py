@@ -220,18 +220,36 @@ def _generate(spec: MeshSpec) -> SlabMesh:
     mesh = _mirror(half, spec)
     if spec.load_layers:
         mesh = _load_layers(mesh, spec.load_layers, spec.layer_ratio)
+    if spec.corner_layers:
+        for v in _corner_nodes(mesh["points"], spec):
+            mesh = _load_layers(mesh, spec.corner_layers, spec.layer_ratio, node=v)
     return SlabMesh(**mesh, spec=spec, seconds=time.perf_counter() - t0)
 
 
-def _load_layers(mesh: dict, layers: int, ratio: float) -> dict:
-    """The mesh with ``layers`` geometric layers at the load node (see :class:`MeshSpec`).
+def _corner_nodes(points, spec: MeshSpec) -> list:
+    """The nodes at the corners the walls make (floor, top and, over a substrate, base; both sides)."""
+    L2, tol = spec.width / 2, 1e-12 * max(spec.width, spec.height)
+    zs = [0.0, spec.height] + ([-spec.substrate_depth] if spec.substrate_depth > 0 else [])
+    out = []
+    for side in (-1.0, 1.0):
+        for z in zs:
+            hit = np.flatnonzero((np.abs(points[:, 0] - side * L2) <= tol) & (np.abs(points[:, 1] - z) <= tol))
+            if len(hit) != 1:  # pragma: no cover - the corners are geometric vertices
+                raise RuntimeError(f"the wall corner ({side * L2:g}, {z:g}) is not a mesh node")
+            out.append(int(hit[0]))
+    return out
+
+
+def _load_layers(mesh: dict, layers: int, ratio: float, node=None) -> dict:
+    """The mesh with ``layers`` geometric layers at the load node, or at ``node`` (a wall
+    corner, :attr:`MeshSpec.corner_layers`; see :class:`MeshSpec`).
 
     Each pass splits every triangle ``(v, a, b)`` at the load node ``v``: new nodes ``a' = v +
     ratio (a - v)`` and ``b'`` on its two edges at ``v`` (shared with the neighbour across each
     edge, so the mesh stays conforming; on the top and on ``x = 0`` when ``a`` is), the triangle
     ``(v, a', b')`` and the trapezoid ``(a', a, b, b')`` cut along its shorter diagonal (a rule
     the mirror image follows too: the mesh stays left-right symmetric).  Orientations are kept."""
-    v = mesh["load_node"]
+    v = mesh["load_node"] if node is None else node
     points, tri, region = mesh["points"], np.array(mesh["triangles"]), np.array(mesh["region"])
     bnd = {k: np.array(e) for k, e in mesh["boundaries"].items()}
     bnd_at = [name for name, e in bnd.items() if np.any(e == v)]  # the groups through the load node

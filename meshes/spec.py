@@ -64,6 +64,10 @@ class MeshSpec:
         (where a size field graded towards the load takes tens per factor of 10).
     layer_ratio : float
         The ratio of consecutive layers, in [0.05, 0.5].
+    corner_layers : int
+        Geometric layers added the same way at every wall corner (those of ``corner_size``;
+        0 to 20; 0: none): with a coarse ``corner_size`` the elements at a corner are then about
+        ``corner_size * layer_ratio**corner_layers``.
     """
 
     width: float
@@ -78,6 +82,7 @@ class MeshSpec:
     fan_growth: float = 0.0
     load_layers: int = 0
     layer_ratio: float = 0.15
+    corner_layers: int = 0
 
     #: refuse meshes that would not fit in memory / take minutes before gmsh sees them
     MAX_ELEMENTS = 4_000_000
@@ -96,6 +101,8 @@ class MeshSpec:
         object.__setattr__(self, "fan_growth", checks.real("fan_growth", self.fan_growth, low=0.0, high=2.0))
         object.__setattr__(self, "load_layers", checks.integer("load_layers", self.load_layers, low=0, high=20))
         object.__setattr__(self, "layer_ratio", checks.real("layer_ratio", self.layer_ratio, low=0.05, high=0.5))
+        object.__setattr__(self, "corner_layers", checks.integer("corner_layers", self.corner_layers, low=0,
+                                                                 high=20))
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:
@@ -152,4 +159,6 @@ class MeshSpec:
                 fan = 2 * length * 8.0 / self.fan_size
         # each layer splits the few triangles at the load (about 6 of them) in three
         layers = 12.0 * self.load_layers
+        # a layer splits the one or two triangles at a corner in three
+        layers += 6.0 * self.corner_layers * (6 if self.substrate_depth > 0 else 4)
         return 2.3 * (area / self.h_max**2 + disc + fan) + layers

@@ -105,6 +105,38 @@ def test_load_layers_are_geometric_conforming_and_symmetric(depth):
     assert MeshSpec(**base, load_layers=4, layer_ratio=0.2).load_size == pytest.approx(0.3 * 0.2**4)
 
 
+@pytest.mark.parametrize("depth", [0.0, 0.4])
+def test_corner_layers_are_geometric_at_every_wall_corner(depth):
+    # the layers of the hp family at the corners of clamped and free walls: at each corner (floor,
+    # top, base; both walls) the elements shrink by the ratio per layer; still a conforming,
+    # symmetric tiling of the slab with every boundary group covering its line
+    base = dict(width=3.0, height=1.0, h_min=0.3, h_max=0.3, substrate_depth=depth, corner_size=0.3)
+    coarse = slab_mesh(MeshSpec(**base))
+    mesh = slab_mesh(MeshSpec(**base, corner_layers=3, layer_ratio=0.2))
+    zs = [0.0, 1.0] + ([-depth] if depth else [])
+    for side in (-1.5, 1.5):
+        for z in zs:
+            size = []
+            for m in (coarse, mesh):
+                v = np.flatnonzero((m.points[:, 0] == side) & (m.points[:, 1] == z))
+                assert len(v) == 1
+                at = m.triangles[np.any(m.triangles == v[0], axis=1)]
+                size.append(np.hypot(*(m.points[at] - m.points[v[0]]).transpose(2, 0, 1)).max())
+            assert size[1] == pytest.approx(size[0] * 0.2**3, rel=1e-12)
+    area = _areas(mesh)
+    assert np.all(area > 0) and area.sum() == pytest.approx(3.0 * (1.0 + depth), rel=1e-12)
+    t = mesh.triangles
+    edges = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+    _, count = np.unique(edges, axis=0, return_counts=True)
+    boundary = sum(len(e) for e in mesh.boundaries.values()) - (len(mesh.boundaries["floor"]) if depth else 0)
+    assert set(count) <= {1, 2} and np.count_nonzero(count == 1) == boundary
+    for name, total in (("top", 3.0), ("floor", 3.0), ("left", 1.0), ("right", 1.0)):
+        assert _lengths(mesh, name).sum() == pytest.approx(total, rel=1e-12)
+    p = mesh.points
+    m = p * [-1.0, 1.0]
+    assert np.array_equal(p[np.lexsort((p[:, 1], p[:, 0]))], m[np.lexsort((m[:, 1], m[:, 0]))])
+
+
 def test_meshes_are_cached_by_their_parameters():
     spec = MeshSpec(width=2.0, height=1.0, h_min=0.03, h_max=0.3)
     first = slab_mesh(spec)
