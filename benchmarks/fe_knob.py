@@ -126,13 +126,15 @@ def true_error(sol, ref):
     return float(np.max(np.abs(sol.floor_stress(x) - r)) / np.max(np.abs(r)))
 
 
-def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
+def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8, half=False):
     """NGSolve (optional, the ``bench`` extra) on the same slab: isotropic material, rigid floor,
     roller walls, the point force a nodal load at the load vertex (NGSolve's H1 basis is
     hierarchical: only the vertex function is non-zero there), the mesh refined geometrically
     towards the load (``RefineHP``).  Returns ``(callable x -> sigma_zz(x, 0), unknowns, seconds)``;
     the time covers meshing, assembly and the sparse Cholesky solve (no TaskManager: its
-    spinning threads were measured to slow it down 20 times on this shared machine)."""
+    spinning threads were measured to slow it down 20 times on this shared machine).
+    ``half``: a vertical force solved on the left half with ``u_x = 0`` on ``x = 0`` and half the
+    force there (the mirror symmetry the project's solve uses, :mod:`continuum.symmetry`)."""
     import ngsolve as ng
     from netgen.geom2d import SplineGeometry
 
@@ -141,13 +143,20 @@ def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
     lam, mu = C[0, 1], C[2, 2]
     t0 = time.perf_counter()
     geo = SplineGeometry()
-    corners = [((-L / 2, 0), 0), ((0, 0), 0), ((L / 2, 0), 0), ((L / 2, h), 0), ((0, h), 1), ((-L / 2, h), 0)]
+    if half:
+        if force.angle != 90.0:
+            raise ValueError("half=True is for a vertical force")
+        corners = [((-L / 2, 0), 0), ((0, 0), 0), ((0, h), 1), ((-L / 2, h), 0)]
+        bcs = ["floor", "mid", "top", "left"]
+    else:
+        corners = [((-L / 2, 0), 0), ((0, 0), 0), ((L / 2, 0), 0), ((L / 2, h), 0), ((0, h), 1), ((-L / 2, h), 0)]
+        bcs = ["floor", "floor", "right", "top", "top", "left"]
     pts = [geo.AppendPoint(*p, hpref=hp) for p, hp in corners]
-    for i, bc in enumerate(["floor", "floor", "right", "top", "top", "left"]):
-        geo.Append(["line", pts[i], pts[(i + 1) % 6]], bc=bc, leftdomain=1, rightdomain=0)
+    for i, bc in enumerate(bcs):
+        geo.Append(["line", pts[i], pts[(i + 1) % len(bcs)]], bc=bc, leftdomain=1, rightdomain=0)
     mesh = ng.Mesh(geo.GenerateMesh(maxh=maxh))
     mesh.RefineHP(levels=levels, factor=0.2)
-    fes = ng.VectorH1(mesh, order=order, dirichlet="floor", dirichletx="left|right")
+    fes = ng.VectorH1(mesh, order=order, dirichlet="floor", dirichletx="left|right|mid")
     u, v = fes.TnT()
 
     def sig(w):
@@ -159,13 +168,15 @@ def ngsolve_floor_stress(slab, force, order=6, maxh=0.25, levels=8):
     vid = [i for i, vv in enumerate(mesh.vertices) if abs(vv.point[0]) < 1e-12 and abs(vv.point[1] - h) < 1e-12][0]
     dofs = fes.GetDofNrs(ng.NodeId(ng.VERTEX, vid))
     th = np.radians(force.angle)
-    f.vec[dofs[0]] += force.magnitude * np.cos(th)
-    f.vec[dofs[1]] -= force.magnitude * np.sin(th)
+    share = 0.5 if half else 1.0
+    f.vec[dofs[0]] += share * force.magnitude * np.cos(th)
+    f.vec[dofs[1]] -= share * force.magnitude * np.sin(th)
     gfu = ng.GridFunction(fes)
     gfu.vec.data = a.mat.Inverse(fes.FreeDofs(), inverse="sparsecholesky") * f.vec
     seconds = time.perf_counter() - t0
     szz = sig(gfu)[1, 1]
-    return (lambda x: np.array([szz(mesh(float(xx), 0.0)) for xx in x])), int(fes.ndof), seconds
+    return (lambda x: np.array([szz(mesh(-abs(float(xx)) if half else float(xx), 0.0)) for xx in x])), \
+        int(fes.ndof), seconds
 
 
 #: rounds of the side-by-side with NGSolve (the first a warm-up; the best of the others counts:
@@ -176,7 +187,10 @@ ROUNDS = 5
 def ngsolve_side_by_side():
     """The project's rtol = 1e-5 against NGSolve's order-6 graded solve of the same slab, in
     the same run: each timed from an empty mesh cache (meshing included on both sides), the
-    project with its default solver (PARDISO, MKL threads as installed), NGSolve on one thread."""
+    project with its default solver (PARDISO, MKL threads as installed), NGSolve on one thread.
+    The project solves the mirror-symmetric slab on its half (:mod:`continuum.symmetry`);
+    NGSolve is also timed on the half slab with the same symmetry condition, the like-for-like
+    ratio beside the ratio to NGSolve's whole-slab solve."""
     try:
         import ngsolve  # noqa: F401
     except ImportError:
@@ -206,19 +220,20 @@ def ngsolve_side_by_side():
             lv = "+".join(f"P{v['order']}/P{v['estimator']['order']}" for v in sol.info["levels"])
             print(f"{name:34s} {'slab rtol=1e-5 (' + lv + ')':34s} {sol.info['n_dofs']:8d} "
                   f"{dt:7.2f} {dc:6.3f} {err:9.2e} {sol.error_estimate:9.2e}", flush=True)
-            for maxh, levels in ((0.3, 6), (0.25, 8)):
+            for maxh, levels, half in ((0.3, 6, False), (0.25, 8, False), (0.25, 8, True)):
                 c0 = time.process_time()
-                fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels)
+                fn, n, t = ngsolve_floor_stress(slab, force, 6, maxh, levels, half=half)
                 dc = time.process_time() - c0  # meshing, assembly and the solve (and the probe set-up)
                 if rep:
-                    times.setdefault(maxh, []).append(t)
-                    cpus.setdefault(maxh, []).append(dc)
+                    times.setdefault((maxh, half), []).append(t)
+                    cpus.setdefault((maxh, half), []).append(dc)
                 err = np.max(np.abs(fn(x) - ref)) / peak
-                print(f"{name:34s} {f'NGSolve P6 maxh={maxh} hp levels={levels}':34s} {n:8d} {t:7.2f} {dc:6.3f} "
-                      f"{err:9.2e} {'-':>9s}", flush=True)
-        print(f"{'':34s} slab / NGSolve maxh=0.25, best of the last {ROUNDS - 1} each: wall time "
-              f"{min(times['slab']) / min(times[0.25]):.2f}, CPU time {min(cpus['slab']) / min(cpus[0.25]):.2f} "
-              f"(load average {os.getloadavg()[0]:.1f})", flush=True)
+                what = f"NGSolve P6 maxh={maxh} hp levels={levels}" + (" half" if half else "")
+                print(f"{name:34s} {what:34s} {n:8d} {t:7.2f} {dc:6.3f} {err:9.2e} {'-':>9s}", flush=True)
+        for key, what in (((0.25, False), "NGSolve maxh=0.25"), ((0.25, True), "NGSolve maxh=0.25 on the half slab")):
+            print(f"{'':34s} slab / {what}, best of the last {ROUNDS - 1} each: wall time "
+                  f"{min(times['slab']) / min(times[key]):.2f}, CPU time {min(cpus['slab']) / min(cpus[key]):.2f} "
+                  f"(load average {os.getloadavg()[0]:.1f})", flush=True)
 
 
 ORDER_CASES = (("iso nu=0.3, rigid, roller, L=4", Slab(4.0, 1.0, MATERIALS["iso nu=0.3"])),
