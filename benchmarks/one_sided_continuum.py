@@ -10,9 +10,10 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    centre/peak, the half-width at the floor of the region where horizontal bonds (network) and
    the horizontal family (continuum) are open, and the share of the network's horizontal bonds
    whose state (open/closed) the continuum predicts at their midpoint.
-2. Growing networks at the paper's F / (weight h^2) and L/h (one continuum profile, in units of
-   F/h against x/h, serves every size): the relative L2 distance of the network floor response
-   to the continuum's, and its fitted power of h; then the crossover study of
+2. Growing networks at the paper's F / (weight h^2) and L/h: the relative L2 distance of the
+   network floor response to the continuum of the same size (its load spread over one lattice
+   spacing d, the default: a width d/h that shrinks with the size, so each size has its own
+   continuum) and to the 30-row continuum scaled to the size, and their fitted powers of h; then the crossover study of
    :func:`compare.crossover.run` (``one_sided=True``, the one measure ``err_floor`` of
    :mod:`compare.measures`, of the total floor stress, weight included).
 3. ``--bench``: cost and accuracy of the continuum in the paper's case: P2 and P3 at several
@@ -27,6 +28,13 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
 4. ``--sweep``: robustness over F / weight 0.1 .. 1000 and K1/K2 0.01 .. 100 (the paper's
    geometry, P2 at resolution 0.25): solved (iterations, seconds) or refused (the reason);
    and the slab whose Newton iteration once failed, at the default mesh.
+
+6. ``--width`` (alone, written to ``benchmarks/results/one_sided_width.txt``): the load spread
+   uniformly over the loaded particle's cell (``continuum.solve``'s default ``load_width`` = 1
+   lattice spacing) against the point force on the same graded meshes: the largest difference
+   of the floor response between successive levels, its observed order, each level's error
+   against the finest and the issue's target stated met or not; then the width at a fixed
+   mesh (4 d to d/4: how the answer moves as the load narrows).
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
@@ -357,6 +365,55 @@ def aligned_study(quick=False):
           "no family converges pointwise there, so no mesh reaches 1e-3 at any cost measured")
 
 
+def width_study(quick=False):
+    """Section 6 (see the module docstring)."""
+    print("6. the load spread over a width (continuum.solve's load_width, lattice spacings d), paper's case, P2")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    head = (f"{'load':>16} {'level':>14} {'dofs':>7} {'Newton it':>9} {'wall s':>7} {'cpu s':>7} {'peak x/h':>9} "
+            f"{'peak':>8} {'centre/peak':>12} {'max diff/peak':>14} {'at x/h':>7}")
+    h = 29 * ROW
+    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    force = PointForce(150.0)
+    xs = np.linspace(-40.0, 40.0, 3201)
+    res = (0.25, 0.5, 1.0) if quick else (0.25, 0.5, 1.0, 2.0, 4.0)
+    print("\n   mesh refinement at a fixed load (graded gmsh meshes, every size halved per level; the element size at "
+          "the load 0.1 d / resolution for both loads); 'max diff/peak': to the next level, whole floor, relative to "
+          "the peak of the floor response (floor stress less the weight)")
+    print(head)
+    fams = {}
+    for name, w in (("uniform, d", 1.0), ("point", 0.0)):
+        runs = []
+        for r in res if w > 0 else res[:-1]:
+            c, wall, cpu = _timed(solve, paper, force, order=2, resolution=r, load_width=w)
+            runs.append((f"res {r:g}", c, wall, cpu))
+        fams[name] = (runs, _level_table(name, paper, force, xs, h, runs))
+    for name, (runs, resp) in fams.items():
+        steps = [np.abs(u - v).max() / resp[-1].max() for u, v in zip(resp[:-1], resp[1:])]
+        orders = [math.log2(a / b) for a, b in zip(steps[:-1], steps[1:])]
+        print(f"   {name}: differences between levels " + ", ".join(f"{v:.2e}" for v in steps)
+              + "; observed order per halving " + ", ".join(f"{v:.2f}" for v in orders))
+    runs, resp = fams["uniform, d"]
+    ref = resp[-1]
+    print(f"   uniform load of width d against its finest level ({runs[-1][0]}): max error/peak of each coarser level "
+          + ", ".join(f"{lab} {np.abs(r - ref).max() / ref.max():.2e} ({wall:.1f} s wall, {cpu:.1f} s cpu)"
+                      for (lab, _, wall, cpu), r in zip(runs[:-1], resp[:-1])))
+    best = min(np.abs(r - ref).max() / ref.max() for r in resp[:-1])
+    print(f"   target of the issue (1e-3 of the peak in <= 5 s): {'met' if best <= 1e-3 else 'NOT met'}: the best "
+          f"level but the reference is within {best:.2e} of it")
+
+    print("\n   the width at a fixed mesh (resolution 1 and 2; the element size at the load 0.1 w / resolution at most); "
+          "'max diff/peak': to the next narrower load")
+    print(head)
+    widths = (2.0, 1.0, 0.5) if quick else (4.0, 2.0, 1.0, 0.5, 0.25)
+    for r in (1.0,) if quick else (1.0, 2.0):
+        runs = []
+        for w in widths:
+            c, wall, cpu = _timed(solve, paper, force, order=2, resolution=r, load_width=w)
+            runs.append((f"w {w:g} d", c, wall, cpu))
+        _level_table(f"uniform, res {r:g}", paper, force, xs, h, runs)
+
+
 SWEEP_F = (0.1, 1.0, 10.0, 150.0, 1000.0)
 SWEEP_K1 = (0.01, 0.1, 1.0, 10.0, 100.0)
 
@@ -434,9 +491,13 @@ def main(argv=None):
 
     print("\n2. growing networks at the paper's F/(weight h^2) and L/h")
     net, s, sl, c = paper
+    print("   (the load of every continuum is spread over one lattice spacing d, so each size has its own continuum, "
+          "its load w = d/h of the height: 'own' is the distance to it, 'paper-size' to the 30-row continuum "
+          "scaled to the size)")
     print(f"{'rows':>5} {'columns':>8} {'h':>7} {'F/weight':>9} {'peak x/h':>9} {'centre/peak':>12} "
-          f"{'L2 dist of the response':>24} {'t net s':>8}")
-    sizes, dists = [], []
+          f"{'L2 dist, own continuum':>23} {'max/peak':>9} {'cont. centre/peak':>18} {'paper-size':>11} "
+          f"{'t net s':>8} {'t cont s':>9}")
+    sizes, dists, own = [], [], []
     xx = np.linspace(-width / 2, width / 2, 801)
     ax[0].plot(xx / h, continuum_response(sl, c, xx) * h / 150.0, "-", color="k", lw=1.5,
                label="continuum (one-sided)")
@@ -448,13 +509,20 @@ def main(argv=None):
         F = 150.0 * (hh / h) ** 2
         netk, sk, x, r, tn = network_case(rws, cols, F)
         d = response_l2(x, r, sl, c, scale_x=h / hh, scale_r=(F / 150.0) * (h / hh))
+        slk, ck, tck = continuum_case(netk, F)
+        rck = continuum_response(slk, ck, x)
+        dk = float(np.linalg.norm(r - rck) / np.linalg.norm(rck))
+        _, cpk = peak_stats(x, rck, hh)
         pk, cp = peak_stats(x, r, hh)
         sizes.append(hh)
         dists.append(d)
-        print(f"{rws:5d} {cols:8d} {hh:7.2f} {F:9.1f} {pk:9.3f} {cp:12.3f} {d:24.3f} {tn:8.2f}")
+        own.append(dk)
+        print(f"{rws:5d} {cols:8d} {hh:7.2f} {F:9.1f} {pk:9.3f} {cp:12.3f} {dk:23.3f} "
+              f"{np.abs(r - rck).max() / rck.max():9.3f} {cpk:18.3f} {d:11.3f} {tn:8.2f} {tck:9.2f}")
         ax[0].plot(x / hh, r * hh / F, "o-", ms=2, lw=0.6, color=shades_g[rws], label=f"network {rws} rows")
-    slope = np.polyfit(np.log(sizes), np.log(dists), 1)[0]
-    print(f"fitted distance of the response ~ h^{slope:.2f}")
+    slope = np.polyfit(np.log(sizes), np.log(own), 1)[0]
+    print(f"fitted distance of the response to its own continuum ~ h^{slope:.2f}; to the paper-size one "
+          f"~ h^{np.polyfit(np.log(sizes), np.log(dists), 1)[0]:.2f}")
 
     # the one measure, through the one pipeline: compare.crossover with one-sided springs
     weight = (1.0 / ROW) * h * h / 150.0  # g h^2 / F of the paper's case
@@ -471,7 +539,8 @@ def main(argv=None):
         if f:
             print(f"   {m} ~ h^{f['exponent']:.2f} +- {f['exponent_stderr']:.2f}")
     hs = np.array([t["h"] for t in cr.table])
-    ax[3].loglog(sizes, dists, "o-", color="k", label="floor response (point force), L2")
+    ax[3].loglog(sizes, own, "o-", color="k", label="floor response, L2, to its own continuum (load width d)")
+    ax[3].loglog(sizes, dists, "^:", color="0.3", label="floor response, L2, to the 30-row continuum")
     ax[3].loglog(hs, [t["err_floor"] for t in cr.table], "s--", color="0.5", label="err_floor (total, weight incl.)")
     ax[3].set_xlabel("h / d")
     ax[3].set_ylabel("relative distance network - continuum")
@@ -508,7 +577,10 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    if "--aligned" in sys.argv[1:]:
+    if "--width" in sys.argv[1:]:
+        with results.record("one_sided_width"):
+            width_study("--quick" in sys.argv[1:])
+    elif "--aligned" in sys.argv[1:]:
         with results.record("one_sided_aligned"):
             aligned_study("--quick" in sys.argv[1:])
     else:

@@ -621,6 +621,59 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity
     return F
 
 
+#: the profiles of a spread load (:func:`spread_load`)
+LOAD_PROFILES = ("cos2", "uniform")
+
+
+def load_profile(x, width: float, profile: str = "cos2") -> np.ndarray:
+    """The traction profile ``p(x)`` (per unit length, integral 1) of a load of ``width`` centred
+    at ``x = 0``: ``"cos2"`` is ``(2/width) cos^2(pi x / width)`` for ``|x| < width/2`` (smooth:
+    value and slope vanish at its ends), ``"uniform"`` is ``1/width`` there; both zero outside."""
+    x = np.asarray(x, dtype=np.float64)
+    inside = np.abs(x) < 0.5 * width
+    if profile == "uniform":
+        return np.where(inside, 1.0 / width, 0.0)
+    return np.where(inside, (2.0 / width) * np.cos(np.pi * x / width) ** 2, 0.0)
+
+
+def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "cos2") -> np.ndarray:
+    """The load vector (n,) of the force ``(fx, fz)`` spread as the traction ``(fx, fz) p(x)``
+    over the top surface (:func:`load_profile`), lumped onto the top surface's element
+    vertices: vertex ``i`` carries ``(fx, fz) int p(x) lambda_i(x) dx`` with ``lambda_i`` the
+    piecewise-linear hat of the vertex (Gauss-Legendre, 16 points on each facet's part under
+    the load: exact for ``"uniform"``, to round-off for ``"cos2"``).
+
+    Why lumped, not the consistent load of the element: every vertex then gets a share of the
+    force with its direction (``lambda_i >= 0``), a force pushing on the surface as a
+    particle's does, and the resultant and the moment about ``x = 0`` are the traction's
+    exactly (``sum lambda_i = 1``, ``sum lambda_i x_i = x``).  The consistent P2 load of a
+    traction that varies within a facet gives its end vertices shares of *opposite* sign
+    (``int p phi_i`` with the quadratic ``phi_i < 0`` on half the facet): a pull on the free
+    surface, which a tension-free material cannot hold, so the one-sided energy has no minimum
+    (measured: a uniform load of width ``d`` in the paper's case then stalls the Newton
+    iteration at a residual of 4e-3 while the energy falls linearly without bound; a ``cos^2``
+    load at 3e-5, its tails' pull being that much smaller)."""
+    F = np.zeros(n)
+    ends = skmesh.facets[:, top_facets]  # (2, m) vertex numbers
+    xa, xb = skmesh.p[0, ends[0]], skmesh.p[0, ends[1]]
+    lo, hi = np.maximum(np.minimum(xa, xb), -0.5 * width), np.minimum(np.maximum(xa, xb), 0.5 * width)
+    under = hi > lo
+    if not under.any():
+        return F
+    xa, xb, lo, hi, ends = xa[under], xb[under], lo[under], hi[under], ends[:, under]
+    t, wq = np.polynomial.legendre.leggauss(16)
+    xq = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * t[None, :]  # (m, 16)
+    pw = load_profile(xq, width, profile) * (0.5 * (hi - lo))[:, None] * wq[None, :]
+    lam_b = (xq - xa[:, None]) / (xb - xa)[:, None]  # the hat of vertex b on the facet
+    share_b = (pw * lam_b).sum(axis=1)
+    share_a = pw.sum(axis=1) - share_b
+    nodes = np.concatenate([ends[0], ends[1]])
+    share = np.concatenate([share_a, share_b])
+    for comp, f in ((0, float(force.fx)), (1, float(force.fz))):
+        np.add.at(F, basis_u.nodal_dofs[comp, nodes], f * share)
+    return F
+
+
 def essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets) -> tuple[np.ndarray, bool]:
     """The displacement dofs held at zero by the floor, base and walls, and whether the
     horizontal translation had to be pinned at the load node (see module docstring)."""

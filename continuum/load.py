@@ -7,6 +7,33 @@ from dataclasses import dataclass
 
 from core import checks
 
+#: the width of the load on a one-sided continuum (``Material.lattice(..., one_sided=True)``),
+#: in lattice spacings ``d`` (the length unit of ``Material.lattice``): the loaded particle's
+#: cell on the top surface (``continuum.solve``'s ``load_width``; see :mod:`continuum.one_sided`)
+ONE_SIDED_LOAD_WIDTH = 1.0
+#: its profile (:func:`continuum.fem.load_profile`): uniform over the loaded particle's cell
+ONE_SIDED_LOAD_PROFILE = "uniform"
+
+
+def load_width_of(slab, load_width=None) -> float:
+    """The validated width of the load on ``slab`` (``continuum.solve``'s ``load_width``):
+    ``None`` is :data:`ONE_SIDED_LOAD_WIDTH` for a one-sided material and 0 (the point force)
+    otherwise; a one-sided material takes 0 (the point force, whose answer depends on the mesh
+    at the load: :mod:`continuum.one_sided`) or a width in ``[1e-6 h, L]``; a linear material
+    only 0."""
+    one_sided = bool(getattr(slab.material, "one_sided", False))
+    if load_width is None:
+        return ONE_SIDED_LOAD_WIDTH if one_sided else 0.0
+    w = checks.real("load_width", load_width, low=0.0, high=slab.width)
+    if w > 0 and not one_sided:
+        raise ValueError(f"load_width={w:g}: a spread load is for a one-sided material "
+                         "(Material.lattice(K1, K2, one_sided=True)); a linear slab takes the point force, "
+                         "its own limit of spread loads (load_width=0 or None)")
+    if 0 < w < 1e-6 * slab.height:
+        raise ValueError(f"load_width must be 0 (the point force) or in [1e-6 h, L] = [{1e-6 * slab.height:g}, "
+                         f"{slab.width:g}] (lattice spacings), got {w:g}")
+    return w
+
 
 @dataclass(frozen=True)
 class PointForce:

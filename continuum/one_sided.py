@@ -145,8 +145,9 @@ from core import checks, linsolve
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
-from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
-                  facets_of, slab_load, split, winkler_matrix)
+from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
+                  facets_of, slab_load, split, spread_load, winkler_matrix)
+from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
 from .solution import ContinuumSolution
 
 #: names of the three bond families, in the order of ``Material.families``
@@ -379,13 +380,17 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         u = u + alpha * d
         tr.gamma.append(gamma)
         tr.alpha.append(float(alpha))
-    raise OneSidedConvergenceError(
+    err = OneSidedConvergenceError(
         f"the one-sided Newton iteration ({what}) did not balance within max_iterations={max_iterations}: "
         f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh")
+    err.trace = tr.as_dict()
+    err.u = u
+    raise err
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
-                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None):
+                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None,
+                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE):
     """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
 
     ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
@@ -405,6 +410,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     if intorder is not None:
         intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=20)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
+    load_width = load_width_of(slab, load_width)
+    checks.choice("load_profile", load_profile, LOAD_PROFILES)
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
                          f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")
@@ -436,8 +443,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     if floor.kind == "winkler":
         W = winkler_matrix(floor, skmesh, e_u, floor_facets)
         A_lin = W if A_lin is None else (A_lin + W).tocsr()
-    F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
     Fg = slab_load(slab, _NoForce, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
+    if load_width > 0:
+        top = facets_of(skmesh, mesh.boundaries["top"])
+        F = Fg + spread_load(force, load_width, skmesh, basis_u, top, n_u, load_profile)
+    else:
+        F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
     fixed, _ = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
     free = np.setdiff1d(np.arange(n_u), fixed)
     en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin)
@@ -477,7 +488,9 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
             "intorder": max(2, 2 * (order - 1)) if intorder is None else intorder,
             "factorisations": factors.count,
-            "confinement": confinement}
+            "confinement": confinement,
+            "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
+                     "unit": "lattice spacing d (the slab's length unit)"}}
     return fe, info, state
 
 

@@ -34,6 +34,8 @@ from meshes import MeshSizeError, MeshSpec
 from meshes.spec import LENGTH_RANGE as MESH_LENGTHS
 from core import checks
 
+from .load import load_width_of
+
 #: default sizes relative to the slab height at resolution 1 (calibrated by benchmarks/continuum.py)
 H_MIN = {1: 0.002, 2: 0.004, 3: 0.01, 4: 0.01}
 H_MAX = {1: 0.02, 2: 0.04, 3: 0.12, 4: 0.15}
@@ -43,6 +45,10 @@ FAN = 0.12
 FAN_WIDTH = 0.6
 #: element size along the characteristics of a one-sided lattice, relative to h (resolution 1)
 ONE_SIDED_FAN = 0.01
+#: element size at a spread load (the one-sided continuum's, :mod:`continuum.one_sided`), as a
+#: fraction of its width at resolution 1: the sizes at the load are at most this (10 elements
+#: across the load at resolution 1, the paper's case's graded size at the load)
+LOAD_SIZE = 0.1
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load
 CORNER = 1.0
 #: the mesh families: ``"graded"`` (per-order sizes, the default solve) and ``"hp"`` (for high orders)
@@ -88,9 +94,11 @@ def family_sizes(family: str, order: int) -> tuple[float, float, float, float, f
 
 
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2,
-              family: str = "graded") -> MeshSpec:
+              family: str = "graded", load_width=None) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated); ``family``
-    ``"graded"`` or ``"hp"`` (see the module docstring)."""
+    ``"graded"`` or ``"hp"`` (see the module docstring).  ``load_width`` (as ``continuum.solve``'s,
+    one-sided materials; default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH`): the element size
+    at the load is at most ``LOAD_SIZE * load_width / resolution`` unless ``h_min`` is given."""
     resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
     checks.choice("family", family, FAMILIES)
     f_min, f_max, f_grading, f_fan, f_corner = family_sizes(family, order)
@@ -100,6 +108,9 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     h_max = f_max * h / resolution if h_max is None else checks.real("h_max", h_max, low=lo, high=hi)
     h_min = min(f_min * h / resolution, h_max) if h_min is None else checks.real("h_min", h_min, low=lo,
                                                                                   high=hi)
+    width = load_width_of(slab, load_width)
+    if width > 0 and given[0] is None:
+        h_min = min(h_min, LOAD_SIZE * width / resolution)
     grading = f_grading if grading is None else grading
     fan_slope = fan_size = fan_growth = 0.0
     if slab.material.one_sided:

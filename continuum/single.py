@@ -12,6 +12,7 @@ from meshes import aligned_mesh, slab_mesh
 
 from . import budget, one_sided, selfcheck
 from .fem import assemble_and_solve, wants_mixed
+from .load import load_width_of
 from .resolution import mesh_spec
 from .solution import ContinuumSolution
 
@@ -22,7 +23,9 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
-    (``rtol``, ``max_iterations``, ``confinement``) for a one-sided material.
+    (``rtol``, ``max_iterations``, ``confinement``, ``load_width``, ``load_profile``) for a
+    one-sided material; without ``load_width`` the one-sided load is spread over
+    :data:`continuum.load.ONE_SIDED_LOAD_WIDTH` (the default of ``continuum.solve``).
     ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`;
     ``"aligned"``, a one-sided material only: :func:`continuum.one_sided.aligned_spec`).
     ``max_dofs``, ``max_memory``: the work budget, checked on the prediction of
@@ -31,7 +34,8 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     if family == "aligned":
         spec = one_sided.aligned_spec(slab, resolution)
     else:
-        spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family)
+        spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family,
+                         load_width=(one_sided_options or {}).get("load_width"))
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
@@ -40,8 +44,8 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     mesh = aligned_mesh(spec) if family == "aligned" else slab_mesh(spec)
     t1 = time.perf_counter()
     if slab.material.one_sided:
-        fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver,
-                                                        **(one_sided_options or {}))
+        opts = {"load_width": load_width_of(slab, None), **(one_sided_options or {})}
+        fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver, **opts)
     else:
         fe, extra, state = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation,
                                               solver=solver), {}, None

@@ -6,14 +6,15 @@ from core import checks, linsolve
 
 from . import accuracy, budget, cosserat, one_sided
 from .fem import FORMULATIONS, ORDERS
-from .load import PointForce
+from .load import PointForce, load_width_of
 from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
 from .slab import Slab
 from .solution import ContinuumSolution
 
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
-          formulation="auto", solver="auto", max_dofs=None, max_memory=None, mesh="graded") -> ContinuumSolution:
+          formulation="auto", solver="auto", max_dofs=None, max_memory=None, mesh="graded",
+          load_width=None) -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -90,6 +91,15 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     ``h_min``, ``h_max``, ``grading`` or a substrate floor).  It is not more accurate than
     the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").
 
+    ``load_width``: a one-sided material's load is not a point force but the force spread
+    uniformly over ``load_width`` lattice spacings ``d`` of the top surface, centred at
+    ``x = 0`` (default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH` = 1: the loaded particle's
+    cell; in ``[1e-6 h, L]``, or 0 for the point force, whose one-sided answer depends on the
+    element size at the load and has no mesh limit: see :mod:`continuum.one_sided`).  The
+    element size at the load is then at most ``continuum.resolution.LOAD_SIZE * load_width /
+    resolution``; ``sol.info["load"]`` states the width and profile used.  A linear material
+    takes only the point force (``None`` or 0).
+
     A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
     :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
     :class:`continuum.PointCouple` or a sequence of loads), and the result is a
@@ -102,6 +112,7 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if not isinstance(slab, Slab):
         raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
     if isinstance(slab.material, cosserat.CosseratMaterial):
+        load_width_of(slab, load_width)  # a Cosserat slab takes the point force only
         return cosserat.solve(slab, force, order, rtol, resolution=resolution, h_min=h_min, h_max=h_max,
                               grading=grading, formulation=formulation, solver=solver, max_dofs=max_dofs,
                               max_memory=budget.MAX_MEMORY if max_memory is None else
@@ -125,6 +136,7 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                              "linear materials use the graded meshes")
         if rtol is not None or h_min is not None or h_max is not None or grading is not None:
             raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
+    width = load_width_of(slab, load_width)
     if slab.material.one_sided:
         one_sided.check_supported(slab, force)
         if formulation == "mixed":
@@ -135,6 +147,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                                                                           high=1e15)
     knobs = dict(h_min=h_min, h_max=h_max, grading=grading, formulation=formulation, solver=solver,
                  max_memory=max_memory)
+    if slab.material.one_sided:
+        knobs["one_sided_options"] = {"load_width": width}
     if resolution is not None:
         resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
     if rtol is not None:

@@ -156,7 +156,9 @@ def test_a_load_heavier_than_the_slab_is_balanced_with_the_energy_falling_at_eve
     # resolution is benchmarks/one_sided_continuum.py's robustness case.)
     sl = Slab(width=4.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), floor=Floor.rigid(),
               gravity=1.0)
-    s = solve(sl, PointForce(5.0), resolution=0.35)
+    # the point force (load_width=0): spread over the default one lattice spacing, which is h
+    # in this two-row slab, two families open over a few per cent of the area only
+    s = solve(sl, PointForce(5.0), resolution=0.35, load_width=0.0)
     nt = s.info["newton"]
     assert nt["residual"][-1] <= 1e-10
     E = np.array(nt["energy"])
@@ -173,19 +175,21 @@ def test_rtol_estimate_of_a_one_sided_slab_against_a_finer_reference():
     # each level is checked by the same order at twice the resolution; the estimate of the
     # first level (0.25 against 0.5) must be within 2x of its error against resolution 1;
     # an rtol below what the mesh reaches stops where the estimate stalls, with the warning
+    # (the point force, load_width=0: its estimate stalls at the second level; spread over the
+    # default lattice spacing, 5/6 of this slab's width, the estimate keeps falling)
     sl = Slab(width=1.2, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
     f = PointForce(0.2)
     with pytest.warns(accuracy.ToleranceNotReachedWarning, match="stalls"):
-        s = solve(sl, f, rtol=1e-4, resolution=0.25)
+        s = solve(sl, f, rtol=1e-4, resolution=0.25, load_width=0.0)
     lv = s.info["levels"]
     assert [v["resolution"] for v in lv] == [0.25, 0.5] and not s.info["rtol_met"]
     assert [v["estimator"]["resolution"] for v in lv] == [0.5, 1.0]
     assert s.info["resolution"] == 0.5 and s.error_estimate == lv[-1]["error_estimate"]
-    first, ref = solve(sl, f, resolution=0.25), solve(sl, f, resolution=1.0)
+    first, ref = solve(sl, f, resolution=0.25, load_width=0.0), solve(sl, f, resolution=1.0, load_width=0.0)
     x = accuracy.dense_floor_x(sl, first, ref, order=2)
     s_ref = ref.floor_stress(x)
     true = np.abs(first.floor_stress(x) - s_ref).max() / np.abs(s_ref).max()
     assert 0.5 <= lv[0]["error_estimate"] / true <= 2.0
     # a tolerance the first level meets: one level, met, the level's own solution
-    met = solve(sl, f, rtol=2 * lv[0]["error_estimate"], resolution=0.25)
+    met = solve(sl, f, rtol=2 * lv[0]["error_estimate"], resolution=0.25, load_width=0.0)
     assert met.info["rtol_met"] and len(met.info["levels"]) == 1 and met.info["resolution"] == 0.25
