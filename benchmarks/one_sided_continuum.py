@@ -55,6 +55,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import itertools
 import math
 import os
 import sys
@@ -389,8 +390,8 @@ def width_study(quick=False):
             runs.append((f"res {r:g}", c, wall, cpu))
         fams[name] = (runs, _level_table(name, paper, force, xs, h, runs))
     for name, (runs, resp) in fams.items():
-        steps = [np.abs(u - v).max() / resp[-1].max() for u, v in zip(resp[:-1], resp[1:])]
-        orders = [math.log2(a / b) for a, b in zip(steps[:-1], steps[1:])]
+        steps = [np.abs(u - v).max() / resp[-1].max() for u, v in itertools.pairwise(resp)]
+        orders = [math.log2(a / b) for a, b in itertools.pairwise(steps)]
         print(f"   {name}: differences between levels " + ", ".join(f"{v:.2e}" for v in steps)
               + "; observed order per halving " + ", ".join(f"{v:.2f}" for v in orders))
     runs, resp = fams["uniform, d"]

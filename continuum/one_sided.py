@@ -173,8 +173,11 @@ SCENE_RESOLUTION = 0.5
 ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
-#: an energy this many times below its starting scale means a mechanism (no minimiser)
+#: an energy this many times below its starting scale means a mechanism (no minimiser) ...
 UNBOUNDED = 1e8
+#: ... as do this many successive full steps that change neither the open/closed set nor the
+#: out-of-balance force (relative change below ``STALLED``): the step repeats for ever
+STALLED_STEPS, STALLED = 3, 1e-10
 
 
 def _dot(a, b) -> float:
@@ -187,7 +190,14 @@ def _norm(a) -> float:
 
 
 class OneSidedConvergenceError(RuntimeError):
-    """The Newton iteration did not balance the one-sided energy within ``max_iterations``."""
+    """The Newton iteration did not balance the one-sided energy (within ``max_iterations``, or
+    there is no minimum).  ``trace``: the iteration so far (``NewtonTrace.as_dict``), ``u``:
+    the last iterate (all dofs)."""
+
+    def __init__(self, message, trace=None, u=None):
+        super().__init__(message)
+        self.trace = trace.as_dict() if trace is not None else None
+        self.u = u
 
 
 def check_supported(slab, force=None):
@@ -333,6 +343,8 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
     tr = NewtonTrace()
     k = en.k.ravel()
     energy0 = 1e-300
+    r_prev = closed_prev = None
+    repeats = 0
     for it in range(max_iterations + 1):
         eps = en.strains(u)
         neg = np.minimum(eps, 0.0)
@@ -359,7 +371,21 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
             raise OneSidedConvergenceError(
                 f"the one-sided slab ({what}) has no stable equilibrium: after {it} Newton iterations the "
                 f"energy is {-energy / energy0:.1e} times its starting scale and still falling (the load "
-                "drives a mechanism of the compressed families)")
+                "drives a mechanism of the compressed families)", tr, u)
+        # a full step that leaves the open/closed set and the out-of-balance force as they were
+        # will be repeated for ever: the energy is linear and falling along the step (a
+        # mechanism that the load drives), which the energy's bound above takes hundreds of
+        # steps to see
+        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and np.array_equal(closed, closed_prev)
+                and _norm(r - r_prev) <= STALLED * rn)
+        repeats = repeats + 1 if same else 0
+        if repeats >= STALLED_STEPS:
+            raise OneSidedConvergenceError(
+                f"the one-sided slab ({what}) has no stable equilibrium: after {it} Newton iterations the last "
+                f"{repeats} full steps left the open/closed set and the out-of-balance force ({rn / fnorm:.3g} of "
+                "the load) unchanged while the energy fell by the same amount each: the load drives a mechanism "
+                "of the compressed families", tr, u)
+        r_prev, closed_prev = r, closed
         if it == max_iterations:
             break
         gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
@@ -380,12 +406,9 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         u = u + alpha * d
         tr.gamma.append(gamma)
         tr.alpha.append(float(alpha))
-    err = OneSidedConvergenceError(
+    raise OneSidedConvergenceError(
         f"the one-sided Newton iteration ({what}) did not balance within max_iterations={max_iterations}: "
-        f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh")
-    err.trace = tr.as_dict()
-    err.u = u
-    raise err
+        f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh", tr, u)
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,

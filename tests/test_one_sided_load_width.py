@@ -134,3 +134,27 @@ def test_load_width_refusals():
     with pytest.raises(ValueError, match="load_width=1: a spread load is for a one-sided material"):
         solve(lin, PointForce(1.0), load_width=1.0)
     assert load.load_width_of(lin) == 0.0 and load.load_width_of(sl) == load.ONE_SIDED_LOAD_WIDTH
+
+
+def test_a_pull_on_the_free_surface_is_refused_as_a_mechanism_within_a_few_steps():
+    # a load pulling a top vertex up (as the consistent P2 load of a traction varying within a
+    # facet pulls its end vertices) has no equilibrium in a tension-free material: the energy
+    # falls only linearly along a full step that changes nothing else and is repeated for
+    # ever, which the iteration refuses within a few steps instead of after max_iterations
+    from continuum import one_sided
+
+    sl, force = _slab(10)
+    s = solve(sl, force, order=2, resolution=0.25)
+    en, fe = s._state["energy"], s._fe
+    top = fem.facets_of(fe.skmesh, s.mesh.boundaries["top"])
+    F = fem.slab_load(sl, one_sided._NoForce, s.mesh, fe.skmesh, fe.basis_u.elem, fe.basis_u, None, en.n_u)
+    F += fem.spread_load(force, 1.0, fe.skmesh, fe.basis_u, top, en.n_u, "uniform")
+    vertices = np.unique(fe.skmesh.facets[:, top])
+    pulled = vertices[np.argmin(np.abs(s.mesh.points[vertices, 0] - 1.5))]
+    F[fe.basis_u.nodal_dofs[1, pulled]] += 1e-2 * force.magnitude
+    with pytest.raises(one_sided.OneSidedConvergenceError, match="no stable equilibrium") as err:
+        one_sided._newton(en, F, np.zeros(en.n_u), None, one_sided._Factors(en, "auto"), 1e-10, 500, "a pull")
+    assert "full steps left the open/closed set" in str(err.value)
+    tr = err.value.trace
+    assert tr["iterations"] <= 60 and tr["residual"][-1] > 1e-3
+    assert np.all(np.diff(tr["energy"]) <= 1e-13 * np.abs(tr["energy"]).max())
