@@ -117,9 +117,42 @@ the peak's height most, with no sign of a limit, while the Newton iterations gro
 (on aligned and graded meshes alike).  A point force has no finite energy, and without
 linearity nothing makes its solution the limit of spread loads: the element size at the load
 acts as the load's width, and the network, whose force acts on one particle, has its own
-(``d``).  Where the continuum is well resolved: the floor force (to round-off), the peak's
-position, the open regions, the L2 norm of the floor response on refining the whole mesh;
-and, pointwise, narrow slabs.
+(``d``).  (All of the above was measured with the point force, before the load's width below.)
+
+The load's width.  So the load of this continuum is not a point force: ``continuum.solve``
+spreads it uniformly over ``load_width`` lattice spacings of the top surface, centred at ``x =
+0`` (default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH` = 1 d, ``info["load"]``), the
+traction ``F / w`` over ``|x| < w/2``.  Why this one: a network's force on a top-row particle
+is, coarse-grained, a traction over that particle's cell of the top surface, width ``d``:
+forces on every top particle sum to the uniform traction (``micro.solve(top_force=...)``
+against a uniform pressure), as the weight per particle is spread over its cell's area; the
+loaded particle's two oblique bonds reach the row below at ``x = +-d/2``, the ends of this
+load; and in the paper's case it gives the network's centre/peak (0.12, below).  A ``cos^2``
+profile of width ``d`` (narrower: half the second moment) gives about half that centre, which
+moves more with the mesh.  The traction is lumped onto the top vertices by their hats
+(:func:`continuum.fem.spread_load`), so that every vertex is pushed: the consistent P2 load of
+a traction varying within a facet pulls the facet's end vertex up, which a tension-free
+material cannot hold, and the energy fell without bound (the ``cos^2`` load that "stalled at
+3e-5" before: its tails' pull; uniform: 4e-3).  Such a stagnating step is now refused at once
+(``STALLED_STEPS``).  The element size at the load is at most ``LOAD_SIZE * w / resolution``
+(:mod:`continuum.resolution`: ten elements across the load at resolution 1).
+
+With the width fixed the floor response converges under mesh refinement, slowly: in the
+paper's case (``benchmarks/one_sided_continuum.py --width``) the largest difference between
+successive levels falls from 3e-2 to 1.3e-2 of the peak between resolutions 0.25 and 4
+(observed order about 0.4-0.8 per halving, 4k to 344k unknowns, 23-44 Newton iterations),
+while the point force on the same meshes does not fall; it sits on the peak's steep inner
+flank (``|x|`` 0.37-0.38 h), where the open horizontal region meets the floor and the response
+has a corner.  On the 10-row slab the difference halves per level (a test).  The issue's
+``1e-3`` of the peak is far from reached (about 1e-2 at 344k unknowns, minutes).  The width
+-> 0 limit: below the element size at the load the spread load is lumped onto the load vertex
+and its neighbours in shares proportional to ``w`` and tends to the mesh's point force (a
+test), whose answer has no mesh limit (above); above it, the answer moves with the width
+(``--width`` measures centre/peak for 4 d to d/4 on fixed meshes): the point-force limit does
+not exist for this continuum, and the width is part of the model, as the particle's size is
+part of the network.  ``load_width=0`` keeps the point force.  Where the continuum is well
+resolved: the floor force (to round-off), the peak's position, the open regions, the L2 norm
+of the floor response; pointwise, to about 1e-2 of the peak at a fixed width.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra

@@ -158,3 +158,39 @@ def test_a_pull_on_the_free_surface_is_refused_as_a_mechanism_within_a_few_steps
     tr = err.value.trace
     assert tr["iterations"] <= 60 and tr["residual"][-1] > 1e-3
     assert np.all(np.diff(tr["energy"]) <= 1e-13 * np.abs(tr["energy"]).max())
+
+
+SCENE = """
+[scene]
+name = "tiny-one-sided"
+models = ["continuum", "micro"]
+outputs = ["floor_profile"]
+[material]
+kind = "lattice"
+K1 = 1.0
+K2 = 1.0
+[load]
+magnitude = 1.0
+gravity = 0.05
+[micro]
+rows = 6
+aspect = 2.0
+one_sided = true
+[continuum]
+resolution = 0.3
+"""
+
+
+def test_a_one_sided_scene_spreads_the_continuum_load_over_one_lattice_spacing(tmp_path):
+    from compare import pipeline
+    from slab import plan, scene
+
+    p = tmp_path / "s.toml"
+    p.write_text(SCENE)
+    paired = pipeline.run(plan.make_plan(scene.load(str(p))).pairing)
+    c = paired.continuum
+    assert c.info["load"]["width"] == load.ONE_SIDED_LOAD_WIDTH and c.info["load"]["profile"] == "uniform"
+    # the element size at the load resolves it (ten elements across at resolution 1)
+    assert c.info["h_min"] <= 0.1 * load.ONE_SIDED_LOAD_WIDTH / 0.3 + 1e-12
+    # the continuum carries what the network's floor does
+    assert c.floor_force == pytest.approx(paired.sol.floor_forces()[1].sum(), rel=1e-9)
