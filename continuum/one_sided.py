@@ -117,9 +117,42 @@ the peak's height most, with no sign of a limit, while the Newton iterations gro
 (on aligned and graded meshes alike).  A point force has no finite energy, and without
 linearity nothing makes its solution the limit of spread loads: the element size at the load
 acts as the load's width, and the network, whose force acts on one particle, has its own
-(``d``).  Where the continuum is well resolved: the floor force (to round-off), the peak's
-position, the open regions, the L2 norm of the floor response on refining the whole mesh;
-and, pointwise, narrow slabs.
+(``d``).  (All of the above was measured with the point force, before the load's width below.)
+
+The load's width.  So the load of this continuum is not a point force: ``continuum.solve``
+spreads it uniformly over ``load_width`` lattice spacings of the top surface, centred at ``x =
+0`` (default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH` = 1 d, ``info["load"]``), the
+traction ``F / w`` over ``|x| < w/2``.  Why this one: a network's force on a top-row particle
+is, coarse-grained, a traction over that particle's cell of the top surface, width ``d``:
+forces on every top particle sum to the uniform traction (``micro.solve(top_force=...)``
+against a uniform pressure), as the weight per particle is spread over its cell's area; the
+loaded particle's two oblique bonds reach the row below at ``x = +-d/2``, the ends of this
+load; and in the paper's case it gives the network's centre/peak (0.12, below).  A ``cos^2``
+profile of width ``d`` (narrower: half the second moment) gives about half that centre, which
+moves more with the mesh.  The traction is lumped onto the top vertices by their hats
+(:func:`continuum.fem.spread_load`), so that every vertex is pushed: the consistent P2 load of
+a traction varying within a facet pulls the facet's end vertex up, which a tension-free
+material cannot hold, and the energy fell without bound (the ``cos^2`` load that "stalled at
+3e-5" before: its tails' pull; uniform: 4e-3).  Such a stagnating step is now refused at once
+(``STALLED_STEPS``).  The element size at the load is at most ``LOAD_SIZE * w / resolution``
+(:mod:`continuum.resolution`: ten elements across the load at resolution 1).
+
+With the width fixed the floor response converges under mesh refinement, slowly: in the
+paper's case (``benchmarks/one_sided_continuum.py --width``) the largest difference between
+successive levels falls from 3e-2 to 1.3e-2 of the peak between resolutions 0.25 and 4
+(observed order about 0.4-0.8 per halving, 4k to 344k unknowns, 23-44 Newton iterations),
+while the point force on the same meshes does not fall; it sits on the peak's steep inner
+flank (``|x|`` 0.37-0.38 h), where the open horizontal region meets the floor and the response
+has a corner.  On the 10-row slab the difference halves per level (a test).  The issue's
+``1e-3`` of the peak is far from reached (about 1e-2 at 344k unknowns, minutes).  The width
+-> 0 limit: below the element size at the load the spread load is lumped onto the load vertex
+and its neighbours in shares proportional to ``w`` and tends to the mesh's point force (a
+test), whose answer has no mesh limit (above); above it, the answer moves with the width
+(``--width`` measures centre/peak for 4 d to d/4 on fixed meshes): the point-force limit does
+not exist for this continuum, and the width is part of the model, as the particle's size is
+part of the network.  ``load_width=0`` keeps the point force.  Where the continuum is well
+resolved: the floor force (to round-off), the peak's position, the open regions, the L2 norm
+of the floor response; pointwise, to about 1e-2 of the peak at a fixed width.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
@@ -145,8 +178,9 @@ from core import checks, linsolve
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
-from .fem import (FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
-                  facets_of, slab_load, split, winkler_matrix)
+from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
+                  facets_of, slab_load, split, spread_load, winkler_matrix)
+from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
 from .solution import ContinuumSolution
 
 #: names of the three bond families, in the order of ``Material.families``
@@ -172,8 +206,11 @@ SCENE_RESOLUTION = 0.5
 ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
-#: an energy this many times below its starting scale means a mechanism (no minimiser)
+#: an energy this many times below its starting scale means a mechanism (no minimiser) ...
 UNBOUNDED = 1e8
+#: ... as do this many successive full steps that change neither the open/closed set nor the
+#: out-of-balance force (relative change below ``STALLED``): the step repeats for ever
+STALLED_STEPS, STALLED = 3, 1e-10
 
 
 def _dot(a, b) -> float:
@@ -186,7 +223,14 @@ def _norm(a) -> float:
 
 
 class OneSidedConvergenceError(RuntimeError):
-    """The Newton iteration did not balance the one-sided energy within ``max_iterations``."""
+    """The Newton iteration did not balance the one-sided energy (within ``max_iterations``, or
+    there is no minimum).  ``trace``: the iteration so far (``NewtonTrace.as_dict``), ``u``:
+    the last iterate (all dofs)."""
+
+    def __init__(self, message, trace=None, u=None):
+        super().__init__(message)
+        self.trace = trace.as_dict() if trace is not None else None
+        self.u = u
 
 
 def check_supported(slab, force=None):
@@ -332,6 +376,8 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
     tr = NewtonTrace()
     k = en.k.ravel()
     energy0 = 1e-300
+    r_prev = closed_prev = None
+    repeats = 0
     for it in range(max_iterations + 1):
         eps = en.strains(u)
         neg = np.minimum(eps, 0.0)
@@ -358,7 +404,21 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
             raise OneSidedConvergenceError(
                 f"the one-sided slab ({what}) has no stable equilibrium: after {it} Newton iterations the "
                 f"energy is {-energy / energy0:.1e} times its starting scale and still falling (the load "
-                "drives a mechanism of the compressed families)")
+                "drives a mechanism of the compressed families)", tr, u)
+        # a full step that leaves the open/closed set and the out-of-balance force as they were
+        # will be repeated for ever: the energy is linear and falling along the step (a
+        # mechanism that the load drives), which the energy's bound above takes hundreds of
+        # steps to see
+        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and np.array_equal(closed, closed_prev)
+                and _norm(r - r_prev) <= STALLED * rn)
+        repeats = repeats + 1 if same else 0
+        if repeats >= STALLED_STEPS:
+            raise OneSidedConvergenceError(
+                f"the one-sided slab ({what}) has no stable equilibrium: after {it} Newton iterations the last "
+                f"{repeats} full steps left the open/closed set and the out-of-balance force ({rn / fnorm:.3g} of "
+                "the load) unchanged while the energy fell by the same amount each: the load drives a mechanism "
+                "of the compressed families", tr, u)
+        r_prev, closed_prev = r, closed
         if it == max_iterations:
             break
         gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
@@ -381,11 +441,12 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         tr.alpha.append(float(alpha))
     raise OneSidedConvergenceError(
         f"the one-sided Newton iteration ({what}) did not balance within max_iterations={max_iterations}: "
-        f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh")
+        f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh", tr, u)
 
 
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
-                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None):
+                       max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None,
+                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE):
     """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
 
     ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
@@ -405,6 +466,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     if intorder is not None:
         intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=20)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
+    load_width = load_width_of(slab, load_width)
+    checks.choice("load_profile", load_profile, LOAD_PROFILES)
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
                          f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")
@@ -436,8 +499,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     if floor.kind == "winkler":
         W = winkler_matrix(floor, skmesh, e_u, floor_facets)
         A_lin = W if A_lin is None else (A_lin + W).tocsr()
-    F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
     Fg = slab_load(slab, _NoForce, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
+    if load_width > 0:
+        top = facets_of(skmesh, mesh.boundaries["top"])
+        F = Fg + spread_load(force, load_width, skmesh, basis_u, top, n_u, load_profile)
+    else:
+        F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
     fixed, _ = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
     free = np.setdiff1d(np.arange(n_u), fixed)
     en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin)
@@ -477,7 +544,9 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
             "intorder": max(2, 2 * (order - 1)) if intorder is None else intorder,
             "factorisations": factors.count,
-            "confinement": confinement}
+            "confinement": confinement,
+            "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
+                     "unit": "lattice spacing d (the slab's length unit)"}}
     return fe, info, state
 
 
