@@ -2,10 +2,12 @@
 
 A closed-form "floor profile" of a scene, so that the engine (sweeps, pools, files,
 resume) is tested apart from the solvers; the real point function is tested in
-test_cli.py.  ``STUDY_TOY_SLEEP`` (seconds) slows each point down for the kill test, and
-``STUDY_TOY_SLOW_FROM`` (rows) / ``STUDY_TOY_SLOW`` (seconds) hold the points from that size
-on much longer, so that the test's kill lands while points are still running however loaded
-the machine is (with equal short points, a loaded machine could finish them all first).
+test_cli.py.  ``STUDY_TOY_SLEEP`` (seconds) slows each point down.  For the kill test,
+``STUDY_TOY_SLOW_FROM`` (rows) holds the points from that size on until the file
+``STUDY_TOY_GATE`` exists (an event the test controls, not a duration: the kill lands while
+they run however loaded the machine is), for at most ``STUDY_TOY_SLOW`` seconds (a bound,
+so that a test that fails never leaves a worker waiting); without a gate they sleep
+``STUDY_TOY_SLOW`` seconds.
 """
 
 import os
@@ -19,7 +21,14 @@ def profile(scene):
     rows = scene.micro.rows
     slow_from = os.environ.get("STUDY_TOY_SLOW_FROM")
     if slow_from is not None and rows >= int(slow_from):
-        time.sleep(float(os.environ.get("STUDY_TOY_SLOW", "0")))
+        hold = float(os.environ.get("STUDY_TOY_SLOW", "0"))
+        gate = os.environ.get("STUDY_TOY_GATE")
+        if gate is None:
+            time.sleep(hold)
+        else:
+            until = time.monotonic() + hold
+            while not os.path.exists(gate) and time.monotonic() < until:
+                time.sleep(0.02)
     else:
         time.sleep(float(os.environ.get("STUDY_TOY_SLEEP", "0")))
     x = np.linspace(-3.0, 3.0, 13)

@@ -2,6 +2,7 @@
 provenance.  Points are computed by the closed-form ``study_toy.profile`` so these tests
 exercise the engine, not the solvers."""
 
+import contextlib
 import json
 import os
 import signal
@@ -290,19 +291,29 @@ KILL_SCRIPT = textwrap.dedent("""
 
 def _pool_workers(pid):
     """Child processes forked by the pool (same command line as the parent; this leaves
-    out multiprocessing's resource tracker)."""
+    out multiprocessing's resource tracker, and any child that has already gone)."""
     kids = []
     for task in Path(f"/proc/{pid}/task").iterdir():
-        kids += [int(k) for k in (task / "children").read_text().split()]
+        with contextlib.suppress(FileNotFoundError, ProcessLookupError):
+            kids += [int(k) for k in (task / "children").read_text().split()]
     me = Path(f"/proc/{pid}/cmdline").read_bytes()
-    return [k for k in kids if Path(f"/proc/{k}/cmdline").read_bytes() == me]
+    found = []
+    for k in kids:
+        with contextlib.suppress(FileNotFoundError, ProcessLookupError):
+            if Path(f"/proc/{k}/cmdline").read_bytes() == me:
+                found.append(k)
+    return found
 
 
 def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
     out = tmp_path / "study"
-    # the first point (3 rows) ends after 1 s, every later one is held 10 s: the kill below
-    # always lands on a running pool
-    env = dict(os.environ, STUDY_TOY_SLEEP="1.0", STUDY_TOY_SLOW_FROM="4", STUDY_TOY_SLOW="10.0")
+    # The first point (3 rows) ends at once; every later one waits for a gate file that is
+    # never made (at most 600 s), so when the first point's file appears the other worker is
+    # inside a point, and no later point can end before the kill: an event, not a race
+    # against the points' durations (with points held 0.3 s this test failed 3 of 3 times on
+    # a loaded machine: every point ended before the kill)
+    env = dict(os.environ, STUDY_TOY_SLEEP="0", STUDY_TOY_SLOW_FROM="4", STUDY_TOY_SLOW="600",
+               STUDY_TOY_GATE=str(tmp_path / "never"))
     proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(here=str(HERE), base=BASE, out=str(out))],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -323,7 +334,7 @@ def test_killed_worker_then_rerun_completes_every_point_once(tmp_path):
     assert proc.returncode != 0
     assert "worker process died" in stderr and "re-run" in stderr
     saved = {f.name: f.stat().st_ino for f in (out / "points").glob("p-*.nc")}
-    assert 1 <= len(saved) < 8
+    assert len(saved) == 1  # the first point's; every other one was held at the gate
     pts = study.expand(base(), {"micro.rows": [3, 4, 5, 6, 7, 8, 9, 10]})
     r = go(pts, out)
     assert len(r.skipped) == len(saved) and len(r.computed) == 8 - len(saved)
