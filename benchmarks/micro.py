@@ -4,6 +4,8 @@ active set relative to one linear solve, and PARDISO vs scipy spsolve side by si
     python benchmarks/micro.py            # 10^3 .. 10^5, ratios
     python benchmarks/micro.py --big      # also 10^6 particles (1155 columns x 866 rows, ~3x10^6 bonds)
     python benchmarks/micro.py --only one_sided   # one section
+    python benchmarks/micro.py --only one_sided_bound --one-sided-sizes 10000,100000 --ratios 0.01,1,100
+                                                  # what bounds a one-sided solve's cost (PARDISO phases)
 
 Each case runs in a fresh process so that its peak resident memory is its own.  The tables
 go to ``benchmarks/results/micro.txt`` too (with the date, the machine and the versions).
@@ -28,6 +30,7 @@ _spec.loader.exec_module(results)
 CASES = {
     "harmonic": "run_harmonic",
     "one_sided": "run_one_sided",
+    "one_sided_bound": "run_one_sided_bound",
     "versus": "run_versus",
 }
 
@@ -107,6 +110,98 @@ def run_one_sided(n, K1="1.0", repeats=3):
                 linear_solve=min(tls), iterations=s.info["iterations"],
                 factorizations=s.info["factorizations"], backsolves=s.info["backsolves"],
                 open_bonds=int(s.open_bonds.sum()), residual=s.info["residual"])
+
+
+def _phase_clock():
+    """Wrap PARDISO's calls (:meth:`core.linsolve.PardisoFactor._phase`) to accumulate CPU and
+    wall time per phase (11 ordering + symbolic analysis, 22 numerical factorisation, 33
+    back-substitution): ``clock.take()`` returns and resets ``{phase: [calls, cpu, wall]}``."""
+    import time
+
+    from core.linsolve import PardisoFactor
+
+    acc = {}
+    original = PardisoFactor._phase
+
+    def timed(self, phase, b=None):
+        c, w = time.process_time(), time.perf_counter()
+        try:
+            return original(self, phase, b)
+        finally:
+            a = acc.setdefault(phase, [0, 0.0, 0.0])
+            a[0] += 1
+            a[1] += time.process_time() - c
+            a[2] += time.perf_counter() - w
+
+    PardisoFactor._phase = timed
+
+    class Clock:
+        @staticmethod
+        def take():
+            out = {k: list(v) for k, v in acc.items()}
+            acc.clear()
+            return out
+
+    return Clock
+
+
+def run_one_sided_bound(n, K1="1.0", repeats=2):
+    """What bounds a one-sided solve's cost, measured on its own PARDISO calls (CPU time).
+
+    Side by side in one process, best of ``repeats`` by CPU: the bare harmonic linear solve
+    (PARDISO as ``micro.solve`` uses it: minimum-degree analysis, numerical factorisation,
+    back-substitutions) and the one-sided solve (nested-dissection analysis once, a numerical
+    refactorisation per Newton step).  From the one-sided solve's trace: the bonds changed
+    before each refactorisation, and the floor that any reuse of a factorisation across
+    changed sets (a Woodbury update or CG preconditioned by it, which need about one
+    back-substitution per changed bond) would reach on this sequence of sets,
+    ``sum_i min(refactorisation, changed_i * back-substitution)`` in place of the
+    refactorisations.  ``iterations_for_5``: the most Newton steps that fit 5 bare solves
+    at the measured costs of the analysis, a refactorisation plus the rest of a step, and
+    the set-up."""
+    import time
+
+    import micro
+
+    if not _have_pardiso():
+        raise RuntimeError("the one-sided bound is measured on PARDISO's phases: PARDISO is not installed")
+    clock = _phase_clock()
+    c, r = _lattice_for(n)
+    net = micro.triangular_lattice(c, r, K1=float(K1), K2=1.0)
+    small = micro.triangular_lattice(21, 10, K1=float(K1), K2=1.0)
+    micro.solve(small, force=150.0, gravity=1.0, solver="pardiso")
+    micro.solve(small, force=150.0, gravity=1.0, one_sided=True, solver="pardiso")
+    clock.take()
+    best_h, best_s = None, None
+    for _ in range(repeats):
+        t = time.process_time()
+        micro.solve(net, force=150.0, gravity=1.0, solver="pardiso")
+        ph = (time.process_time() - t, clock.take())
+        t, w = time.process_time(), time.perf_counter()
+        s = micro.solve(net, force=150.0, gravity=1.0, one_sided=True, solver="pardiso")
+        ps = (time.process_time() - t, time.perf_counter() - w, clock.take(), s)
+        best_h = ph if best_h is None or ph[0] < best_h[0] else best_h
+        best_s = ps if best_s is None or ps[0] < best_s[0] else best_s
+    hp = best_h[1]
+    bare = sum(hp[k][1] for k in (11, 22, 33) if k in hp)
+    cpu, wall, sp_, s = best_s
+    i = s.info
+    analysis, numeric, back = sp_[11][1], sp_[22], sp_[33]
+    # the first numerical phase follows the analysis; the rest are refactorisations
+    refactor = (numeric[1] / numeric[0]) if numeric[0] else 0.0
+    per_back = back[1] / max(back[0], 1)
+    pardiso = analysis + numeric[1] + back[1]
+    rest = cpu - pardiso
+    changed = [ch for ch, f in zip(i["changed_trace"], i["refactor_trace"]) if f]
+    floor = cpu - refactor * len(changed) + sum(min(refactor, ch * per_back) for ch in changed)
+    steps = max(i["iterations"], 1)
+    per_step = refactor + per_back + rest / steps
+    fit = int((5 * bare - analysis) // per_step) if per_step > 0 else 0
+    return {"K1": float(K1), "particles": net.n_particles, "dofs": i["n_dof"], "iterations": i["iterations"],
+            "factorizations": i["factorizations"], "backsolves": i["backsolves"], "bare": bare, "cpu": cpu,
+            "wall": wall, "ratio": cpu / bare, "analysis": analysis, "refactor": refactor, "backsolve": per_back,
+            "rest": rest, "harmonic_analysis": hp[11][1], "harmonic_numeric": hp[22][1], "changed": changed,
+            "floor_ratio": floor / bare, "iterations_for_5": fit, "residual": i["residual"]}
 
 
 def _have_pardiso():
@@ -235,6 +330,8 @@ def _tables(args):
             ch = [c for c, f in zip(r["changed"], r["refactor_trace"]) if f]
             print(f"{r['K1']:7g} {r['particles']:>10} {r['one_sided']:9.3f} {r['linear_solve']:9.3f} "
                   f"{r['factor_time']:9.3f} {r['setup_time']:7.3f} {rest:7.3f} {per:15.2f}  {ch}")
+    if args.only == "one_sided_bound":
+        _bound_table(args)
     if args.only not in (None, "versus"):
         return
 
@@ -247,6 +344,29 @@ def _tables(args):
     print(f"{r['particles']:>10} {r['dofs']:>9} " + " ".join(f"{r[m]:10.2f}" for m in names) +
           f" {ratio:16.1f} {r['peak_MB']:8.0f}")
     print("  max difference from the first solver: " + ", ".join(f"{m} {r[m + '_err']:.1e}" for m in names))
+
+
+def _bound_table(args):
+    print("\nwhat bounds a one-sided solve (gravity + force of 150 weights), CPU time of PARDISO's own calls,")
+    print("best of 2 by CPU, side by side with the bare harmonic linear solve of the same network ('bare': PARDISO's")
+    print("minimum-degree analysis + numerical factorisation + back-substitutions inside micro.solve). Units of")
+    print("'bare': analysis = the one-sided nested-dissection ordering and symbolic phase (once); refac. = one")
+    print("numerical (re)factorisation; back = one back-substitution; rest = everything that is not PARDISO")
+    print("(rattler analysis, assembly, line searches, residuals). 'floor' = the ratio if every refactorisation")
+    print("were replaced by changed-bonds back-substitutions where that is cheaper (Woodbury / CG on the last")
+    print("factorisation: about one back-substitution per changed bond); 'its<=5' = the most Newton steps")
+    print("that fit 5 bare solves at these costs")
+    print(f"{'K1/K2':>6} {'particles':>9} {'bare s':>7} {'1-sided s':>9} {'wall s':>7} {'ratio':>6} {'its':>4} "
+          f"{'fact':>4} {'analysis':>8} {'refac.':>6} {'back':>6} {'rest':>5} {'refac/back':>10} {'floor':>6} "
+          f"{'its<=5':>6}  changed before each refactorisation")
+    for K1 in args.ratios.split(","):
+        for n in [int(float(v)) for v in args.one_sided_sizes.split(",")]:
+            r = run("one_sided_bound", n, K1)
+            b = r["bare"]
+            print(f"{r['K1']:6g} {r['particles']:>9} {b:7.3f} {r['cpu']:9.3f} {r['wall']:7.3f} {r['ratio']:6.2f} "
+                  f"{r['iterations']:4d} {r['factorizations']:4d} {r['analysis'] / b:8.2f} {r['refactor'] / b:6.2f} "
+                  f"{r['backsolve'] / b:6.3f} {r['rest'] / b:5.2f} {r['refactor'] / r['backsolve']:10.1f} "
+                  f"{r['floor_ratio']:6.2f} {r['iterations_for_5']:6d}  {r['changed']}", flush=True)
 
 
 if __name__ == "__main__":

@@ -59,8 +59,11 @@ Cost.  Every iteration is one numerical refactorisation and one back-substitutio
 - *warm start*: each step solves for the correction from the current iterate, so a
   step on an unchanged set (the last ones) is a back-substitution on the factorisation
   already made.  Reusing a factorisation across *changed* sets (conjugate gradients
-  preconditioned by it) was measured and dropped: the sets change by hundreds of bonds
-  per step, and CG then needs more back-substitutions than a refactorisation costs.
+  preconditioned by it, or a Woodbury update) was measured and dropped: each changed bond
+  is a rank-one change that costs about one back-substitution, the sets change by
+  hundreds of bonds per step, and a refactorisation costs fewer back-substitutions than
+  that in all but the last steps (``benchmarks/micro.py --only one_sided_bound`` prints
+  the costs and the floor such reuse could reach).
 - no BLAS in the loop: vector inner products use ``einsum``, so that no threaded BLAS
   call competes with PARDISO's OpenMP threads for the cores (see :mod:`core.linsolve`,
   Threads).
