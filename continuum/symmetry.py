@@ -70,9 +70,7 @@ class Mirror:
             if len(left) != len(right):
                 raise ValueError("the nodes are not mirror-symmetric")
             if len(left):
-                dist, idx = cKDTree(np.column_stack([x[left], z[left]])).query(np.column_stack([-x[right], z[right]]))
-                if not np.all(dist <= tol) or np.any(np.bincount(idx, minlength=len(left)) != 1):
-                    raise ValueError("the nodes are not mirror-symmetric")
+                idx = _match(np.column_stack([x[left], z[left]]), np.column_stack([-x[right], z[right]]), tol)
                 self.image[index[right]] = index[left[idx]]
                 self.image[index[left[idx]]] = index[right]
             self.sign[index] = sign
@@ -110,6 +108,22 @@ class Mirror:
         out[self.axis] *= 1.0 + part * self.sign[self.axis]
         out[self.right] = part * self.sign[self.right] * r[self.image[self.right]]
         return out
+
+
+def _match(a, b, tol) -> np.ndarray:
+    """``idx`` with ``a[idx[i]]`` within ``tol`` of ``b[i]`` (a one-to-one match of two point sets
+    (m, 2)), or ValueError.  Sorted on coordinates rounded to ``tol`` (the images differ by
+    round-off only); where a point falls on a rounding boundary, by a k-d tree."""
+    ka, kb = np.round(a / tol).astype(np.int64), np.round(b / tol).astype(np.int64)
+    oa, ob = np.lexsort((ka[:, 1], ka[:, 0])), np.lexsort((kb[:, 1], kb[:, 0]))
+    idx = np.empty(len(b), dtype=np.int64)
+    if np.array_equal(ka[oa], kb[ob]):
+        idx[ob] = oa
+        return idx
+    dist, idx = cKDTree(a).query(b)
+    if not np.all(dist <= tol) or np.any(np.bincount(idx, minlength=len(a)) != 1):
+        raise ValueError("the nodes are not mirror-symmetric")
+    return idx
 
 
 def left_elements(points, triangles, elements) -> np.ndarray:

@@ -74,3 +74,13 @@ def test_the_mirror_refuses_nodes_that_are_not_mirror_images():
     # mirror images: the left node maps to the right one, the axis node to itself
     mir = Mirror(3, [(np.vstack([[-1.0, 0.0, 1.0], np.zeros(3)]), np.arange(3)[:, None], [1.0], [1])], 1.0)
     assert list(mir.image) == [2, 1, 0]
+
+
+def test_points_on_a_rounding_boundary_are_still_matched():
+    # the sorted match rounds to the tolerance: an image a round-off away across a rounding
+    # boundary falls back to the k-d tree
+    tol = 1e-9
+    z = np.array([0.5 * tol, 0.0, 0.0, 0.0, 0.5 * tol * (1 + 1e-9)])  # rounds to 0 and to 1
+    loc = np.vstack([[-1.0, -2.0, 0.0, 2.0, 1.0], z])
+    mir = Mirror(5, [(loc, np.arange(5)[:, None], [1.0], [1])], 1.0)
+    assert list(mir.image) == [4, 3, 2, 1, 0]
