@@ -484,7 +484,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
 
 def _mirror(mesh, basis_s, regions, n):
     """The :class:`continuum.symmetry.Mirror` of the unknowns (displacements, then each mixed
-    region's pressures), or None where the mesh is not its own mirror image."""
+    region's pressures), or None where the mesh is not its own mirror image or an element
+    straddles the axis (a lattice-aligned mesh: its halves are not meshes)."""
+    if symmetry.straddles(mesh.points, mesh.triangles):
+        return None
     loc = np.array(basis_s.doflocs, dtype=np.float64)
     if basis_s.interior_dofs.size:  # (the MINI bubble has no node: its element's centroid)
         centroids = mesh.points[mesh.triangles].mean(axis=1).T

@@ -126,6 +126,13 @@ def _match(a, b, tol) -> np.ndarray:
     return idx
 
 
+def straddles(points, triangles) -> bool:
+    """Whether any triangle has vertices on both sides of the axis ``x = 0``."""
+    x = points[triangles, 0]
+    tol = MATCH_TOL * float(np.ptp(points, axis=0).max())
+    return bool(np.any((x.min(axis=1) < -tol) & (x.max(axis=1) > tol)))
+
+
 def left_elements(points, triangles, elements) -> np.ndarray:
     """The ``elements`` (indices into ``triangles``) whose centroid lies at ``x < 0``."""
     return elements[points[triangles[elements], 0].sum(axis=1) < 0.0]

@@ -84,3 +84,15 @@ def test_points_on_a_rounding_boundary_are_still_matched():
     loc = np.vstack([[-1.0, -2.0, 0.0, 2.0, 1.0], z])
     mir = Mirror(5, [(loc, np.arange(5)[:, None], [1.0], [1])], 1.0)
     assert list(mir.image) == [4, 3, 2, 1, 0]
+
+
+def test_a_mesh_with_elements_across_the_axis_is_solved_whole():
+    # the lattice-aligned meshes have triangles across x = 0: no half mesh, the whole one
+    from continuum.solution import ContinuumSolution
+    from meshes import AlignedSpec, aligned_mesh
+    slab = Slab(2.5, 1.0, Material.lattice(1.0, 1.0))
+    mesh = aligned_mesh(AlignedSpec(2.5, 1.0, 8, levels=2, radius=0.4))
+    fe = assemble_and_solve(slab, PointForce(1.0, 90.0), mesh, order=2)
+    assert "mirror_parts" not in fe.check and fe.check["imbalance"] < 1e-9
+    sol = ContinuumSolution(slab, PointForce(1.0, 90.0), mesh, fe, {})
+    assert abs(sol.floor_force + 1.0) < 1e-9
