@@ -69,13 +69,14 @@ def test_forced_fallback_gives_the_same_solutions(monkeypatch):
     assert min(linsolve.AUTO_PARDISO_FROM["network"][1], linsolve.AUTO_PARDISO_FROM["fe"][1]) <= 24_000
     monkeypatch.setitem(linsolve._state, "pardiso_started", True)  # "auto" picks PARDISO where it can
     ref_net = micro.solve(net, angle=80.0)
-    ref_fe = continuum.solve(slab, order=2, resolution=1.0)  # 2.4e4 unknowns
+    # 4.8e4 unknowns: the mirror-symmetric slab is factorised on its half, 2.4e4 of them
+    ref_fe = continuum.solve(slab, order=2, resolution=1.4)
     if linsolve.have_pardiso():
         assert ref_net.info["solver"] == "pardiso" and ref_fe.info["solver"] == "pardiso"
     monkeypatch.setattr(linsolve, "have_pardiso", lambda: False)
     assert "pardiso" not in linsolve.available()
     fb_net = micro.solve(net, angle=80.0)
-    fb_fe = continuum.solve(slab, order=2, resolution=1.0)
+    fb_fe = continuum.solve(slab, order=2, resolution=1.4)
     assert fb_net.info["solver"] == "splu" and fb_fe.info["solver"] == "splu"
     f = ref_net.bond_forces
     assert np.abs(fb_net.bond_forces - f).max() <= 1e-12 * np.abs(f).max()
