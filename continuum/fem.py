@@ -26,6 +26,11 @@ clamped ``u = 0``, free nothing.  The point force is a nodal load on the node at
 (exact for Lagrange elements: the Dirac delta tested with the basis).  Gravity is a body force
 ``-gravity`` in ``z`` on the slab (the substrate is taken weightless).
 
+A mirror-symmetric problem (every material without the couplings ``C16, C26``, on a mesh
+that is its own mirror image with no element across ``x = 0``) is assembled over the left half
+and solved once per symmetry part with load (:mod:`continuum.symmetry`): the whole mesh's
+solution to round-off, at about half the unknowns per factorisation.
+
 When nothing resists a horizontal translation (free walls on a frictionless floor or on a
 Winkler floor with ``kt = 0``) the translation is removed by holding ``u_x`` at the load node
 and then shifting ``u_x`` so that its mean over the floor is zero; that changes no stress.  A
