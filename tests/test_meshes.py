@@ -110,7 +110,7 @@ def test_corner_layers_are_geometric_at_every_wall_corner(depth):
     # the layers of the hp family at the corners of clamped and free walls: at each corner (floor,
     # top, base; both walls) the elements shrink by the ratio per layer; still a conforming,
     # symmetric tiling of the slab with every boundary group covering its line
-    base = dict(width=3.0, height=1.0, h_min=0.3, h_max=0.3, substrate_depth=depth, corner_size=0.3)
+    base = {"width": 3.0, "height": 1.0, "h_min": 0.3, "h_max": 0.3, "substrate_depth": depth, "corner_size": 0.3}
     coarse = slab_mesh(MeshSpec(**base))
     mesh = slab_mesh(MeshSpec(**base, corner_layers=3, layer_ratio=0.2))
     zs = [0.0, 1.0] + ([-depth] if depth else [])
