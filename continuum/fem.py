@@ -26,6 +26,11 @@ clamped ``u = 0``, free nothing.  The point force is a nodal load on the node at
 (exact for Lagrange elements: the Dirac delta tested with the basis).  Gravity is a body force
 ``-gravity`` in ``z`` on the slab (the substrate is taken weightless).
 
+A mirror-symmetric problem (every material without the couplings ``C16, C26``, on a mesh
+that is its own mirror image with no element across ``x = 0``) is assembled over the left half
+and solved once per symmetry part with load (:mod:`continuum.symmetry`): the whole mesh's
+solution to round-off, at about half the unknowns per factorisation.
+
 When nothing resists a horizontal translation (free walls on a frictionless floor or on a
 Winkler floor with ``kt = 0``) the translation is removed by holding ``u_x`` at the load node
 and then shifting ``u_x`` so that its mean over the floor is zero; that changes no stress.  A
@@ -484,7 +489,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
 
 def _mirror(mesh, basis_s, regions, n):
     """The :class:`continuum.symmetry.Mirror` of the unknowns (displacements, then each mixed
-    region's pressures), or None where the mesh is not its own mirror image."""
+    region's pressures), or None where the mesh is not its own mirror image or an element
+    straddles the axis (a lattice-aligned mesh: its halves are not meshes)."""
+    if symmetry.straddles(mesh.points, mesh.triangles):
+        return None
     loc = np.array(basis_s.doflocs, dtype=np.float64)
     if basis_s.interior_dofs.size:  # (the MINI bubble has no node: its element's centroid)
         centroids = mesh.points[mesh.triangles].mean(axis=1).T
