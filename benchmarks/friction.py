@@ -7,6 +7,7 @@
     python benchmarks/friction.py --big --angles "" --big-packing big.npz --gaps 0.1   # a poured one
     python benchmarks/friction.py --threads 0          # MKL's own thread count
     python benchmarks/friction.py --trade --angles 60  # speed against accuracy (results/friction_trade.txt)
+    python benchmarks/friction.py --profile            # where each angle's time goes (results/friction_profile.txt)
 
 A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal_packing``:
 dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94, mu_wall = 0.35, at rest under gravity) is
@@ -23,6 +24,9 @@ saved packing instead (``Packing.save``, e.g. the paper's pour at 1e5 disks writ
 ``--trade``: the speed/accuracy trade at each angle given: the number of increments (the
 path is backward Euler in the load: its error against the finest path) and the balance
 tolerance ``rtol``, each row timed and compared with the reference of 40 increments.
+``--profile``: per angle, the solve's time split into refactorisations, the low-rank
+updates' column solves, the other back-substitutions and the rest (contact law, residuals,
+line searches, Python), and the work of the attempts that failed and were halved.
 
 Times: wall clock and the CPU time of the process (on a machine shared with other jobs
 the wall clock is up to the number of jobs per core times the CPU time).
@@ -203,6 +207,44 @@ def _pivots(pk, angles, force, runs):
           f"average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
+def _profile(pk, angles, force, increments):
+    """Where the time of each angle goes: the parts of the solve, and the share of the
+    attempts that failed and were halved."""
+    print(f"\nwhere the time goes (F = {force:g}, {increments} increments); seconds of wall clock inside the "
+          "solve unless marked CPU;\nfact: numerical refactorisations (count, s); cols: back-substitutions for the "
+          "low-rank updates' new columns (count, s);\nsubst: the other back-substitutions and the updates' small "
+          "dense algebra; rest: contact law, residuals, line searches, Python;\nfailed: iterations, "
+          "factorisations and seconds of the attempts that failed and were halved\n")
+    print(f"{'angle':>5} {'cpu s':>6} {'wall s':>6} {'iter':>5} {'fact':>5} {'fact s':>6} {'cols':>5} {'cols s':>6} "
+          f"{'subst s':>7} {'rest s':>6} {'failed it':>9} {'fail fact':>9} {'fail s':>6}")
+    tot = {"cpu": 0.0, "wall": 0.0, "fact": 0.0, "cols": 0.0, "subst": 0.0, "rest": 0.0, "failed": 0.0}
+    for angle in angles:
+        t, c = time.perf_counter(), time.process_time()
+        try:
+            sol = micro.solve(pk, force=force, angle=angle, increments=increments)
+        except micro.PackingInstabilityError as err:
+            dt, dc = time.perf_counter() - t, time.process_time() - c
+            tot["cpu"] += dc
+            tot["wall"] += dt
+            print(f"{angle:5.0f} {dc:6.2f} {dt:6.2f}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): "
+                  "no counters returned")
+            continue
+        dt, dc = time.perf_counter() - t, time.process_time() - c
+        i, tm = sol.info, sol.info["timings"]
+        subst = tm["solve"] - tm["factorize"] - tm["columns"]
+        rest = tm["total_newton"] - tm["solve"]
+        for k, v in (("cpu", dc), ("wall", dt), ("fact", tm["factorize"]), ("cols", tm["columns"]), ("subst", subst),
+                     ("rest", rest), ("failed", tm["failed_attempts"])):
+            tot[k] += v
+        print(f"{angle:5.0f} {dc:6.2f} {dt:6.2f} {i['iterations']:5d} {i['factorizations']:5d} {tm['factorize']:6.2f} "
+              f"{i['low_rank_columns']:5d} {tm['columns']:6.2f} {subst:7.2f} {rest:6.2f} {i['failed_iterations']:9d} "
+              f"{i['failed_factorizations']:9d} {tm['failed_attempts']:6.2f}")
+    print(f"\nall angles: {tot['cpu']:.2f} s CPU, {tot['wall']:.2f} s wall; of the stable angles' solves: "
+          f"factorisations {tot['fact']:.2f} s, update columns {tot['cols']:.2f} s, other substitutions "
+          f"{tot['subst']:.2f} s, the rest {tot['rest']:.2f} s; failed attempts {tot['failed']:.2f} s; load average "
+          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+
+
 def _rows_from_top(pk, particles):
     z = pk.positions[:, 1]
     return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
@@ -221,6 +263,8 @@ def main(argv=None):
     ap.add_argument("--gaps", type=float, default=0.0, help="near pairs of the --big solve (mean diameters)")
     ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
     ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
+    ap.add_argument("--profile", action="store_true", help="only where the time of each angle goes "
+                    "(results/friction_profile.txt)")
     ap.add_argument("--pivots", type=str, default="", help="only the path-following estimate, from increment solves "
                     "with these numbers of increments, e.g. 10,40 (results/friction_pivots.txt)")
     args = ap.parse_args(argv)
@@ -233,6 +277,9 @@ def main(argv=None):
     if args.trade:
         for angle in (float(a) for a in args.angles.split(",") if a):
             _trade(pk, angle, args.force)
+        return
+    if args.profile:
+        _profile(pk, [float(a) for a in args.angles.split(",") if a], args.force, args.increments)
         return
     if args.pivots:
         _pivots(pk, [float(a) for a in args.angles.split(",") if a], args.force,
@@ -289,7 +336,8 @@ if __name__ == "__main__":
     # the big run alone (--angles "") keeps its own results file
     alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
         ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
-    name = "friction_trade" if "--trade" in sys.argv else "friction_pivots" if any(
+    name = "friction_trade" if "--trade" in sys.argv else "friction_profile" if "--profile" in sys.argv else \
+        "friction_pivots" if any(
         a.startswith("--pivots") for a in sys.argv) else "friction_big" if alone else "friction"
     with results.record(name):
         main()

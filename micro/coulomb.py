@@ -42,7 +42,12 @@ state.  Such a matrix is solved as a low-rank (Woodbury) update of the last fact
 (:meth:`CoulombIncrements._updated`: one solve per contact that changed between stick and
 slip, two per contact that opened or closed, one per step) while the update has at most
 ``RANK_MAX`` columns, and refactorised beyond: most steps of a slow increment change one to
-three contacts, far fewer than a refactorisation costs in solves.  The solution is accepted
+three contacts, far fewer than a refactorisation costs in solves.  A step whose states and
+slip signs are those of the step before, with a residual at most :data:`CHORD` of that
+step's, reuses its matrix (a chord step): the regularisation would otherwise fall with the
+residual and force a refactorisation on the last, quadratically converging steps of every
+increment, while the old matrix still contracts the residual by about its ``gamma``.  The
+solution is accepted
 only as the return mapping of its displacement with a residual below the tolerance, so
 sticking contacts are inside their cones and slipping ones on them exactly.
 
@@ -93,6 +98,10 @@ RANK_MAX = 40
 #: ``gamma`` is kept while the residual's value stays within this factor of the one it was
 #: set from (a matrix that differs only on the contacts that changed state: low rank).
 GAMMA_BAND = 10.0
+#: A coupled Newton step whose contact states (and slip signs) are those of the last step,
+#: with a residual norm at most this fraction of the last one, reuses the last step's
+#: matrix (0: never).
+CHORD = 0.1
 
 
 def _dot(a, b) -> float:
@@ -197,8 +206,10 @@ class CoulombIncrements:
         self._gamma_at = None
         self.rank_max = RANK_MAX
         self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
-                             mechanisms=0, updates=0)
-        self.timings = dict(factorize=0.0, solve=0.0)
+                             mechanisms=0, updates=0, columns=0)
+        # seconds: factorisations; all linear solves (factorisations and updates included);
+        # the update's new columns (a back-substitution each)
+        self.timings = dict(factorize=0.0, solve=0.0, columns=0.0)
 
     # ------------------------------------------------------------------ the contact law
     def forces(self, u, u_p, xi_p):
@@ -282,24 +293,34 @@ class CoulombIncrements:
         need_t = np.flatnonzero((dt != 0) | (dtn != 0))
         if not len(need_n) and not len(need_t):
             return F.solve(b)
-        new_n = np.setdiff1d(need_n, lr["contact"][~lr["tangential"]], assume_unique=True)
-        new_t = np.setdiff1d(need_t, lr["contact"][lr["tangential"]], assume_unique=True)
-        if len(lr["contact"]) + len(new_n) + len(new_t) > self.rank_max:
+        k = lr["k"]
+        new_n = np.setdiff1d(need_n, lr["contact"][:k][~lr["tangential"][:k]], assume_unique=True)
+        new_t = np.setdiff1d(need_t, lr["contact"][:k][lr["tangential"][:k]], assume_unique=True)
+        m = len(new_n) + len(new_t)
+        if k + m > self.rank_max:
             return None
-        if len(new_n) or len(new_t):
+        if m:
             L = sp.vstack([self.Gn[new_n], self.Gt[new_t]], format="csr").T.toarray()
-            lr["Z"] = np.hstack([lr["Z"], F.solve(L).reshape(self.n, -1)])
-            lr["contact"] = np.concatenate([lr["contact"], new_n, new_t])
-            lr["tangential"] = np.concatenate([lr["tangential"], np.zeros(len(new_n), bool),
-                                               np.ones(len(new_t), bool)])
-            lr["Gn"], lr["Gt"] = self.Gn[lr["contact"]], self.Gt[lr["contact"]]
-        c, tan, Z = lr["contact"], lr["tangential"], lr["Z"]
+            t = time.perf_counter()
+            lr["Z"][:, k:k + m] = F.solve(L).reshape(self.n, -1)
+            self.timings["columns"] += time.perf_counter() - t
+            self.counters["columns"] += m
+            lr["contact"][k:k + m] = np.concatenate([new_n, new_t])
+            lr["tangential"][k:k + m] = np.arange(m) >= len(new_n)
+            k = lr["k"] = k + m
+            c = lr["contact"][:k]
+            lr["Gn"], lr["Gt"] = self.Gn[c], self.Gt[c]
+            # the rows of the columns' contacts on Z (k x k): the capacitance matrix below
+            # is then two row scalings, no sparse product per solve
+            lr["GnZ"], lr["GtZ"] = lr["Gn"] @ lr["Z"][:, :k], lr["Gt"] @ lr["Z"][:, :k]
+        c, tan, Z = lr["contact"][:k], lr["tangential"][:k], lr["Z"][:, :k]
+        # R^T = diag(wn) Gn_c + diag(wt) Gt_c: a column of Gn (opened or closed) carries
+        # dnn, one of Gt the tangential row dtn Gn_c + dtt Gt_c
         wn = np.where(tan, dtn[c], dn[c])
         wt = np.where(tan, dt[c], 0.0)
-        RT = sp.diags(wn) @ lr["Gn"] + sp.diags(wt) @ lr["Gt"]
         y = F.solve(b)
-        cap = np.eye(len(c)) + RT @ Z
-        v = np.linalg.solve(cap, RT @ y)
+        cap = np.eye(k) + wn[:, None] * lr["GnZ"] + wt[:, None] * lr["GtZ"]
+        v = np.linalg.solve(cap, wn * (lr["Gn"] @ y) + wt * (lr["Gt"] @ y))
         self.counters["updates"] += 1
         return y - Z @ v
 
@@ -315,8 +336,11 @@ class CoulombIncrements:
             if x is None:
                 F = self._factor_sym(dn, dt) if sym else self._factor_general(dn, dt, dtn)
                 self._base[sym] = tuple(c.copy() for c in coef)
-                self._lr[sym] = {"contact": np.zeros(0, dtype=np.int64), "tangential": np.zeros(0, dtype=bool),
-                                 "Z": np.zeros((self.n, 0)), "Gn": None, "Gt": None}
+                # the update's columns in place (Fortran order: the first k columns are
+                # one contiguous block)
+                r = max(self.rank_max, 0)
+                self._lr[sym] = {"k": 0, "contact": np.zeros(r, dtype=np.int64), "tangential": np.zeros(r, dtype=bool),
+                                 "Z": np.zeros((self.n, r), order="F"), "Gn": None, "Gt": None}
                 x = F.solve(b)
             return x
         except SingularStiffnessError:
@@ -409,18 +433,32 @@ class CoulombIncrements:
         while the energy's line search stops such a step where the contacts reach their
         caps."""
         kn, kt = self.kn, self.kt
+        kept = None   # the forces and residual of an accepted full step (its trial)
+        last = None   # the residual norm, states, slip signs and coefficients of the last step
         for it in range(iterations + 1):
-            fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
-            R = self.residual(f, fn, ft)
+            if kept is None:
+                fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
+                R = self.residual(f, fn, ft)
+            else:
+                (fn, ft, xi, st, sg), R = kept
+                kept = None
             if np.abs(R).max(initial=0.0) <= self.tol:
                 return dict(u=x, fn=fn, ft=ft, xi=xi, state=st, unbalanced=float(np.abs(R).max(initial=0.0))), x, st
             if it == iterations:
                 break
             rn = float(np.sqrt(_dot(R, R)))
-            gamma = self._gamma(R)
-            dnn = np.where(st != OPEN, kn, gamma * kn)
-            dtt = np.where(st == STICK, kt, gamma * kn)
-            dtn = np.where(st == SLIP, self.mu * sg * kn, 0.0)
+            if (last is not None and rn <= CHORD * last[0] and np.array_equal(st, last[1])
+                    and np.array_equal(sg, last[2])):
+                # the states of the last step and a residual that fell by CHORD or more:
+                # its matrix again (a chord step, one back-substitution), not a
+                # refactorisation for the regularisation of the smaller residual
+                dnn, dtt, dtn = last[3]
+            else:
+                gamma = self._gamma(R)
+                dnn = np.where(st != OPEN, kn, gamma * kn)
+                dtt = np.where(st == STICK, kt, gamma * kn)
+                dtn = np.where(st == SLIP, self.mu * sg * kn, 0.0)
+            last = (rn, st, sg, (dnn, dtt, dtn))
             try:
                 d = self.linear_solve(dnn, dtt, dtn, R)
             except SingularStiffnessError:
@@ -433,12 +471,12 @@ class CoulombIncrements:
             trial = self.forces(y, u_p, xi_p)
             Ry = self.residual(f, trial[0], trial[1])
             if float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn:
-                x = y
+                x, kept = y, (trial, Ry)
             else:
                 if _dot(R, d) <= 0.0:
                     # the Tresca Newton direction of E_g at x (the stick set of its caps)
                     try:
-                        d = self.linear_solve(dnn, np.where(st == STICK, kt, gamma * kn), None, R)
+                        d = self.linear_solve(dnn, dtt, None, R)
                     except SingularStiffnessError:
                         break
                     self.counters["iterations"] += 1

@@ -175,7 +175,9 @@ class PackingSolution:
         ``changed``: the contacts whose state (open, stick, slip) differs from the last
         increment's, 0 for the first, ``lambda = 0``),
         ``iterations`` (total), ``halvings``, ``cycles``, ``factorizations``, ``low_rank_solves``
-        (linear solves made as low-rank updates of a factorisation instead),
+        (linear solves made as low-rank updates of a factorisation instead), ``low_rank_columns``
+        (back-substitutions for the updates' new columns), ``failed_iterations`` and
+        ``failed_factorizations`` (the work of attempts that failed and were halved),
         ``residual`` (largest unbalanced force or torque over the load), ``max_cone``
         (largest ``|f_t| - mu |f_n|`` over the load, <= 0), ``max_displacement``,
         ``max_rotation``, ``timings`` ...
@@ -851,10 +853,17 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                             max_move=10 * max_displacement, max_outer=max_iterations)
     timings = dict(assemble=time.perf_counter() - t_start)
 
+    failed = {"iterations": 0, "factorizations": 0, "seconds": 0.0}
+
     def increment(lam, u_p, xi_p, x0, fallback):
+        it0, f0, t0 = law.counters["iterations"], law.counters["factorizations"], time.perf_counter()
         try:
             return law.solve(load(lam), u_p, xi_p, x0, fallback)
         except IncrementFailure as err:
+            # the work of attempts that were halved: what a better globalisation would save
+            failed["iterations"] += law.counters["iterations"] - it0
+            failed["factorizations"] += law.counters["factorizations"] - f0
+            failed["seconds"] += time.perf_counter() - t0
             return None, err.reason, err.d
 
     history = []
@@ -917,8 +926,9 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                iterations=c["iterations"], factorizations=c["factorizations"],
                halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
                tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
-               low_rank_solves=c["updates"],
-               n_dof=int(n), timings=timings)
+               low_rank_solves=c["updates"], low_rank_columns=c["columns"],
+               failed_iterations=failed["iterations"], failed_factorizations=failed["factorizations"],
+               n_dof=int(n), timings=dict(timings, failed_attempts=failed["seconds"]))
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
                            contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),
                            rattlers=np.flatnonzero(~alive), external_forces=ext, load_particle=lp,

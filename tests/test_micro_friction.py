@@ -238,6 +238,9 @@ def test_low_rank_update_solves_the_changed_matrix(pk):
         assert np.abs(J @ x - b).max() <= 1e-10 * np.abs(b).max()
         assert np.abs(x - spla.spsolve(J, b)).max() <= 1e-9 * np.abs(x).max()
     assert law.counters["factorizations"] == 1 and law.counters["updates"] == 3
+    # one back-substitution per column: a Gn column per opened contact, a Gt column per
+    # contact whose tangential coefficients changed, each once however often it changes
+    assert law.counters["columns"] == np.sum(dnn != kn) + np.sum((dtt != kt) | (dtn != 0))
     law.rank_max = 2   # now over the bound: a refactorisation
     dtt[:5] = 2 * kt
     x = law.linear_solve(dnn, dtt, dtn, b)
@@ -260,6 +263,36 @@ def test_low_rank_updates_give_the_refactorised_path(pk, monkeypatch):
     assert np.abs(fast.rotations - slow.rotations).max() <= 1e-9 * np.abs(fast.rotations).max()
     assert np.abs(fast.contact_normal_forces - slow.contact_normal_forces).max() <= 1e-9 * 20
     assert np.abs(fast.contact_tangential_forces - slow.contact_tangential_forces).max() <= 1e-9 * 20
+
+
+def test_chord_steps_give_the_path_with_fewer_factorisations(pk, monkeypatch):
+    """Once the contact states stop changing and the residual falls fast, the last matrix
+    is reused (chord steps) instead of refactorising for a smaller regularisation: the
+    same states, displacements and forces to 1e-9 of the load, fewer factorisations."""
+    chord = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    monkeypatch.setattr(coulomb, "CHORD", 0.0)
+    newton = micro.solve(pk, force=20.0, angle=45.0, increments=4)
+    assert chord.info["factorizations"] < newton.info["factorizations"]
+    for sol in (chord, newton):
+        assert_balanced(sol, 20.0)
+        assert_in_cones(sol)
+    assert np.array_equal(chord.state, newton.state)
+    assert np.abs(chord.displacements - newton.displacements).max() <= 1e-9 * np.abs(newton.displacements).max()
+    assert np.abs(chord.contact_normal_forces - newton.contact_normal_forces).max() <= 1e-9 * 20
+    assert np.abs(chord.contact_tangential_forces - newton.contact_tangential_forces).max() <= 1e-9 * 20
+
+
+def test_the_work_of_failed_attempts_is_counted(pk, monkeypatch):
+    """Every Newton iteration belongs to an accepted increment or to an attempt that failed
+    and was halved: the two add up to the total, exactly."""
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 2)   # too few for the full increment
+    sol = micro.solve(pk, force=20.0, angle=60.0, increments=1)
+    i = sol.info
+    assert i["halvings"] > 0 and i["failed_iterations"] > 0
+    assert i["iterations"] == sum(h["iterations"] for h in i["increments"]) + i["failed_iterations"]
+    assert 0 <= i["failed_factorizations"] <= i["factorizations"]
+    assert 0.0 < i["timings"]["failed_attempts"] <= i["timings"]["total_newton"]
+    assert_balanced(sol, 20.0)
 
 
 def test_rattlers_are_taken_out(pk):
