@@ -268,7 +268,8 @@ def main(argv=None):
     ap.add_argument("--pivots", type=str, default="", help="only the path-following estimate, from increment solves "
                     "with these numbers of increments, e.g. 10,40 (results/friction_pivots.txt)")
     args = ap.parse_args(argv)
-    print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}")
+    print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}; the code "
+          f"measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}")
     t = time.perf_counter()
     pk = micro.hexagonal_packing(args.columns, args.rows)
     t_pack = time.perf_counter() - t
