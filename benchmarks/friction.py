@@ -8,6 +8,7 @@
     python benchmarks/friction.py --threads 0          # MKL's own thread count
     python benchmarks/friction.py --trade --angles 60  # speed against accuracy (results/friction_trade.txt)
     python benchmarks/friction.py --profile            # where each angle's time goes (results/friction_profile.txt)
+    python benchmarks/friction.py --seeds 0,1,2,3,4 --set CHORD=0   # over packings, constants set (friction_seeds.txt)
 
 A hexagonal packing of slightly polydisperse frictional disks (``micro.hexagonal_packing``:
 dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94, mu_wall = 0.35, at rest under gravity) is
@@ -27,6 +28,9 @@ tolerance ``rtol``, each row timed and compared with the reference of 40 increme
 ``--profile``: per angle, the solve's time split into refactorisations, the low-rank
 updates' column solves, the other back-substitutions and the rest (contact law, residuals,
 line searches, Python), and the work of the attempts that failed and were halved.
+``--seeds``: the angles on packings of several seeds (``--set NAME=VALUE``: with a constant
+of ``micro.coulomb`` or ``micro.friction`` changed): the iteration count of the hard angles
+moves chaotically with any knob of the Newton iteration, so changes are compared over seeds.
 
 Times: wall clock and the CPU time of the process (on a machine shared with other jobs
 the wall clock is up to the number of jobs per core times the CPU time).
@@ -245,6 +249,41 @@ def _profile(pk, angles, force, increments):
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
+def _seeds(args, seeds, settings):
+    """The six angles on packings of several seeds, with solver constants set (NAME=VALUE of
+    micro.coulomb or micro.friction): the cost of the hard angles moves chaotically with any
+    knob of the Newton iteration, so a change is measured over seeds, not on one packing."""
+    for kv in settings:
+        name, value = kv.split("=")
+        mod = coulomb if hasattr(coulomb, name) else friction
+        if not hasattr(mod, name):
+            raise SystemExit(f"--set {kv}: no constant {name} in micro.coulomb or micro.friction")
+        setattr(mod, name, type(getattr(mod, name))(float(value)))
+    print(f"\nsolver constants set: {', '.join(settings) or 'none (the defaults)'}; F = {args.force:g}, "
+          f"{args.increments} increments; per angle: CPU s, iterations / factorisations / halvings "
+          "(U: unstable beyond that load factor)\n")
+    total = {"cpu": 0.0, "iterations": 0, "factorizations": 0}
+    for seed in seeds:
+        pk = micro.hexagonal_packing(args.columns, args.rows, seed=seed)
+        row, cpu = [], 0.0
+        for angle in (float(a) for a in args.angles.split(",") if a):
+            c = time.process_time()
+            try:
+                i = micro.solve(pk, force=args.force, angle=angle, increments=args.increments).info
+                what = f"{i['iterations']}/{i['factorizations']}/{i['halvings']}"
+                total["iterations"] += i["iterations"]
+                total["factorizations"] += i["factorizations"]
+            except micro.PackingInstabilityError as err:
+                what = f"U{err.load_factor:.3g}"
+            dc = time.process_time() - c
+            cpu += dc
+            row.append(f"{angle:g}: {dc:.2f} {what}")
+        total["cpu"] += cpu
+        print(f"seed {seed}: {cpu:6.2f} s CPU | " + " | ".join(row))
+    print(f"\nall seeds: {total['cpu']:.2f} s CPU, {total['iterations']} iterations, {total['factorizations']} "
+          f"factorisations (stable angles); load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+
+
 def _rows_from_top(pk, particles):
     z = pk.positions[:, 1]
     return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
@@ -267,9 +306,16 @@ def main(argv=None):
                     "(results/friction_profile.txt)")
     ap.add_argument("--pivots", type=str, default="", help="only the path-following estimate, from increment solves "
                     "with these numbers of increments, e.g. 10,40 (results/friction_pivots.txt)")
+    ap.add_argument("--seeds", type=str, default="", help="only the six angles on packings of these seeds, e.g. "
+                    "0,1,2,3,4 (results/friction_seeds.txt)")
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="with --seeds: a constant of micro.coulomb or micro.friction, e.g. CHORD=0")
     args = ap.parse_args(argv)
     print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}; the code "
           f"measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}")
+    if args.seeds:
+        _seeds(args, [int(v) for v in args.seeds.split(",")], args.set)
+        return
     t = time.perf_counter()
     pk = micro.hexagonal_packing(args.columns, args.rows)
     t_pack = time.perf_counter() - t
@@ -338,6 +384,7 @@ if __name__ == "__main__":
     alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
         ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
     name = "friction_trade" if "--trade" in sys.argv else "friction_profile" if "--profile" in sys.argv else \
+        "friction_seeds" if any(a.startswith("--seeds") for a in sys.argv) else \
         "friction_pivots" if any(
         a.startswith("--pivots") for a in sys.argv) else "friction_big" if alone else "friction"
     with results.record(name):
