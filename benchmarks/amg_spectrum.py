@@ -21,7 +21,8 @@ Variants: ``previous`` (the default before: no deflation, up to 10 levels), ``de
 to 10 levels), ``nodeflate`` (4 levels, not deflated), ``sym`` (symmetric block
 Gauss-Seidel before and after), ``cand1`` (one relaxed near-null candidate,
 ``extra_candidates=1``), ``pyamgcycle`` (today's default on pyamg's own V-cycle, not the
-compiled one of ``core.vcycle``).
+compiled one of ``core.vcycle``), ``pyamg`` (pyamg's set-up and cycle: the default before
+``core.vcycle``).
 """
 
 from __future__ import annotations
@@ -54,6 +55,7 @@ VARIANTS = {
     "sym": ({"PRESMOOTHER": SYM, "POSTSMOOTHER": SYM}, {}),
     "cand1": ({}, {"extra_candidates": 1}),
     "pyamgcycle": ({"CYCLE": "pyamg"}, {}),
+    "pyamg": ({"CYCLE": "pyamg", "SETUP": "pyamg"}, {}),
 }
 
 

@@ -63,7 +63,8 @@ def one(n, solver, seed=6):
     if solver and solver.startswith("amg") and solver != "amg":
         # AMG variants (core.linsolve.AmgFactor's class settings): "amg+k" k extra relaxed
         # near-null candidates, "amg-plain" no deflation of the soft modes, "amg-levels10" up to
-        # 10 levels (4 by default), "amg-pyamgcycle" pyamg's V-cycle in place of core.vcycle's;
+        # 10 levels (4 by default), "amg-pyamgcycle" pyamg's V-cycle in place of core.vcycle's,
+        # "amg-pyamg" pyamg's set-up and cycle (the default before core.vcycle);
         # "amg-plain-levels10" is the default before both, "amg-plain+1"
         from core.linsolve import AmgFactor
 
@@ -78,8 +79,10 @@ def one(n, solver, seed=6):
                 AmgFactor.MAX_LEVELS = 10
             elif part == "pyamgcycle":
                 AmgFactor.CYCLE = "pyamg"
+            elif part == "pyamg":
+                AmgFactor.CYCLE = AmgFactor.SETUP = "pyamg"
             else:
-                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][-pyamgcycle][+k]")
+                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][-pyamgcycle|-pyamg][+k]")
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
@@ -132,7 +135,8 @@ def main(argv=None):
                    help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
                    "with k extra relaxed near-null candidates; 'amg-plain': AMG without deflating the soft "
                    "modes; 'amg-levels10': up to 10 levels, not 4; 'amg-plain-levels10': the AMG default before both; "
-                   "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one)")
+                   "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one; 'amg-pyamg': pyamg's set-up and cycle, "
+                   "the default before core.vcycle)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
@@ -211,7 +215,8 @@ MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"),
            "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate"),
            "amg-plain": ("<", "black", "AMG-CG, soft modes not deflated"),
            "amg-plain-levels10": (">", "grey", "AMG-CG as before (not deflated, up to 10 levels)"),
-           "amg-pyamgcycle": ("v", "grey", "AMG-CG on pyamg's V-cycle")}
+           "amg-pyamgcycle": ("v", "grey", "AMG-CG on pyamg's V-cycle"),
+           "amg-pyamg": ("o", "black", "AMG-CG on pyamg's set-up and cycle (before)")}
 
 
 def _figure(rows, games, folder):

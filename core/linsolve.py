@@ -592,6 +592,11 @@ class AmgFactor(Factor):
     #: The V-cycle: ``"compiled"`` (:mod:`core.vcycle`, on hierarchies it supports: node
     #: blocks of 2 with up to 3 near-null vectors) or ``"pyamg"`` (pyamg's own, everywhere)
     CYCLE = "compiled"
+    #: The set-up of node-blocked matrices: ``"lanczos"`` (:func:`core.vcycle.smoothed_aggregation`:
+    #: pyamg's steps, the smoothing's spectral radius by a seeded Lanczos run) or ``"pyamg"``
+    #: (``pyamg.smoothed_aggregation_solver``, whose Arnoldi estimate starts from numpy's
+    #: global random state)
+    SETUP = "lanczos"
 
     def __init__(self, K, near_null=None, rtol=1e-10, blocksize=1, maxiter=2000, extra_candidates=None,
                  deflate=None):
@@ -624,13 +629,23 @@ class AmgFactor(Factor):
         if deflate and blocksize < 2:
             raise ValueError("deflate=True needs a node-blocked matrix (blocksize >= 2): the soft modes are "
                              "clusters of weakly coupled nodes")
-        self._ml = pyamg.smoothed_aggregation_solver(
-            A, B=B, symmetry="symmetric", strength=self.STRENGTH,
-            presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=self.MAX_COARSE,
-            max_levels=self.MAX_LEVELS, improve_candidates=self.IMPROVE_CANDIDATES, coarse_solver=self.COARSE_SOLVER)
+        from . import vcycle
+
+        if (self.SETUP == "lanczos" and blocksize > 1 and self.STRENGTH == ("symmetric", {"theta": 0.0})
+                and self.IMPROVE_CANDIDATES is None):
+            # pyamg's set-up from its parts, the spectral radius of the prolongation smoothing
+            # by a seeded Lanczos run (core.vcycle.smoothed_aggregation)
+            self._ml = vcycle.smoothed_aggregation(
+                A, B, max_levels=self.MAX_LEVELS, max_coarse=self.MAX_COARSE, presmoother=self.PRESMOOTHER,
+                postsmoother=self.POSTSMOOTHER, coarse_solver=self.COARSE_SOLVER)
+        else:
+            self._ml = pyamg.smoothed_aggregation_solver(
+                A, B=B, symmetry="symmetric", strength=self.STRENGTH,
+                presmoother=self.PRESMOOTHER, postsmoother=self.POSTSMOOTHER, max_coarse=self.MAX_COARSE,
+                max_levels=self.MAX_LEVELS, improve_candidates=self.IMPROVE_CANDIDATES,
+                coarse_solver=self.COARSE_SOLVER)
         # the compiled cycle (core.vcycle) where the hierarchy is node-blocked: pyamg's to
         # round-off at a third of the work; pyamg's own cycle elsewhere
-        from . import vcycle
 
         compiled = self.CYCLE == "compiled" and vcycle.supported(self._ml)
         self.cycle = "compiled" if compiled else "pyamg"

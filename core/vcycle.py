@@ -1,7 +1,18 @@
-"""The compiled V-cycle of :class:`core.linsolve.AmgFactor`, on pyamg's hierarchy.
+"""The multigrid of :class:`core.linsolve.AmgFactor` on node-blocked matrices: the
+smoothed-aggregation set-up from pyamg's parts, and the V-cycle compiled.
 
-pyamg builds the smoothed-aggregation hierarchy (the level matrices ``A``, the
-prolongations ``P`` and restrictions ``R = P^T``, the coarsest solver); this module runs
+The set-up (:func:`smoothed_aggregation`) is pyamg's ``smoothed_aggregation_solver`` with
+the options ``AmgFactor`` uses (symmetric strength of every coupling, standard aggregation,
+the candidates fitted unsmoothed, one Jacobi step ``P = T - (omega / rho) D^{-1} A T`` on
+the tentative prolongator ``T``), step by step with pyamg's own functions, except for two
+things: the spectral radius ``rho`` of ``D^{-1} A`` comes from a seeded Lanczos run on
+``D^{-1/2} A D^{-1/2}`` through the compiled product (pyamg's restarted Arnoldi starts from
+the unseeded global random state, and was the largest part of its set-up), and ``A T`` is
+scaled by rows instead of a row-scaled copy of ``A`` being multiplied (the same product, one
+copy of the finest matrix less).
+
+pyamg's multilevel solver then holds the hierarchy (the level matrices ``A``, the
+prolongations ``P`` and restrictions ``R = P^T``, the coarsest solver); :class:`VCycle` runs
 the cycle on it, with the same mathematics as pyamg's ``aspreconditioner(cycle="V")`` and
 the pre-smoother a forward block Gauss-Seidel sweep, the post-smoother a backward one:
 
@@ -237,15 +248,111 @@ else:  # pragma: no cover
 BLOCK_SHAPES = tuple(_MATVEC)
 
 
-def _bsr(M, blocksize=None):
-    """``M`` as a BSR matrix with sorted indices and C-contiguous float64 data."""
+def _bsr(M, blocksize=None, sort=True):
+    """``M`` as a BSR matrix (with sorted indices when ``sort``: the sweeps split each row at
+    its diagonal block; the products take any order)."""
     import scipy.sparse as sp
 
     if not sp.issparse(M) or M.format != "bsr" or (blocksize and M.blocksize != blocksize):
         M = sp.bsr_matrix(M, blocksize=blocksize) if blocksize else sp.bsr_matrix(M)
-    if not M.has_sorted_indices:
+    if sort and not M.has_sorted_indices:
         M.sort_indices()
     return M
+
+
+#: Lanczos steps of the spectral radius estimate in :func:`smoothed_aggregation`
+LANCZOS_STEPS = 20
+
+
+def spectral_radius(A, dinv, steps=None, seed=0) -> float:
+    """Largest eigenvalue of ``D^{-1} A`` (``dinv``: (n,) the inverse diagonal, >= 0) for a
+    symmetric positive semi-definite BSR matrix ``A``, from ``steps`` Lanczos steps on the
+    symmetric ``D^{-1/2} A D^{-1/2}`` from a seeded random start: the largest Ritz value, a
+    lower bound that converges from below (dimensionless)."""
+    import scipy.linalg
+
+    steps = LANCZOS_STEPS if steps is None else steps
+    d = np.sqrt(dinv)
+    op = BsrOperator(A) if (_bsr(A, sort=False).blocksize in _MATVEC) else None
+    q = np.random.default_rng(seed).standard_normal(A.shape[0])
+    q /= np.linalg.norm(q)
+    q_old, beta, alphas, betas = np.zeros_like(q), 0.0, [], []
+    w = np.empty_like(q)
+    for _ in range(min(steps, A.shape[0])):
+        u = d * q
+        if op is not None:
+            op.matvec(u, out=w)
+        else:
+            w = np.asarray(A @ u).ravel()
+        w *= d
+        alpha = float(w @ q)
+        w -= alpha * q
+        w -= beta * q_old
+        beta = float(np.linalg.norm(w))
+        alphas.append(alpha)
+        betas.append(beta)
+        if beta <= 1e-14 * abs(alpha):  # an invariant subspace: the Ritz values are exact
+            break
+        q_old, q = q, w / beta
+        w = np.empty_like(q)
+    return float(scipy.linalg.eigh_tridiagonal(np.array(alphas), np.array(betas[:-1]), eigvals_only=True)[-1])
+
+
+def smoothed_aggregation(A, B, *, max_levels, max_coarse, presmoother, postsmoother, coarse_solver="splu",
+                         omega=4.0 / 3.0):
+    """The smoothed-aggregation hierarchy of ``A`` as a pyamg ``MultilevelSolver``.
+
+    Parameters
+    ----------
+    A : (n, n) BSR, symmetric positive definite, square blocks (the nodes); used in place
+        as the finest level.
+    B : (n, m) near-null space (a network: its rigid-body modes).
+    max_levels, max_coarse
+        The hierarchy ends at ``max_levels`` levels or when a level has at most
+        ``max_coarse`` nodes (pyamg's rule).
+    presmoother, postsmoother, coarse_solver
+        As pyamg's.
+    omega : float
+        Jacobi weight of the prolongation smoothing (pyamg's default 4/3).
+    """
+    import scipy.sparse as sp
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.aggregation.tentative import fit_candidates
+    from pyamg.multilevel import MultilevelSolver
+    from pyamg.relaxation.smoothing import change_smoothers
+    from pyamg.strength import symmetric_strength_of_connection
+    from pyamg.util.utils import get_diagonal, scale_rows
+
+    A = _bsr(A, sort=False)
+    B = np.asarray(B, dtype=np.float64).reshape(A.shape[0], -1)
+    A.symmetry = "symmetric"
+    levels = [MultilevelSolver.Level()]
+    levels[0].A, levels[0].B = A, B
+    while len(levels) < max_levels and A.shape[0] // A.blocksize[0] > max_coarse:
+        C = symmetric_strength_of_connection(A, theta=0.0)
+        aggregates, _ = standard_aggregation(C)
+        del C
+        T, Bc = fit_candidates(aggregates, B)
+        dinv = get_diagonal(A, inv=True)
+        AT = A @ T
+        AT = AT if AT.format == "bsr" and AT.blocksize == T.blocksize else sp.bsr_matrix(AT, blocksize=T.blocksize)
+        scale_rows(AT, (omega / spectral_radius(A, dinv)) * dinv, copy=False)
+        P = T - AT
+        del AT, T
+        P = _bsr(P if P.format == "bsr" else sp.bsr_matrix(P, blocksize=(A.blocksize[0], B.shape[1])), sort=False)
+        R = P.T
+        Ac = R @ A @ P
+        # kept in the product's order: the aggregation of the next level visits the couplings
+        # in it (pyamg's hierarchy, the same aggregates); VCycle sorts the rows later
+        Ac = _bsr(Ac if Ac.format == "bsr" else sp.bsr_matrix(Ac, blocksize=(B.shape[1], B.shape[1])), sort=False)
+        Ac.symmetry = "symmetric"
+        levels[-1].P, levels[-1].R = P, R
+        levels.append(MultilevelSolver.Level())
+        levels[-1].A, levels[-1].B = Ac, Bc
+        A, B = Ac, Bc
+    ml = MultilevelSolver(levels, coarse_solver=coarse_solver)
+    change_smoothers(ml, presmoother, postsmoother)
+    return ml
 
 
 def supported(ml) -> bool:
@@ -270,7 +377,7 @@ class BsrOperator:
     product."""
 
     def __init__(self, A):
-        self.A = _bsr(A)
+        self.A = _bsr(A, sort=False)
         self.shape = self.A.shape
         self.dtype = np.dtype(np.float64)
         self._kernel = _MATVEC[self.A.blocksize]

@@ -94,3 +94,54 @@ def test_hierarchies_without_node_blocks_keep_pyamgs_cycle():
     assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
     with pytest.raises(ValueError, match="compiled V-cycle"):
         vcycle.VCycle(F._ml)
+
+
+def _exact_radius(M):
+    """Largest eigenvalue of ``M = D^-1 A`` (real, non-negative: similar to a symmetric
+    positive semi-definite matrix), by ARPACK to machine precision: the reference."""
+    return float(abs(spla.eigs(sp.csr_matrix(M), k=1, which="LM", tol=0, return_eigenvectors=False)[0]))
+
+
+def test_the_lanczos_spectral_radius_meets_the_exact_one_from_below():
+    K, _, _ = _system()
+    from pyamg.util.utils import get_diagonal
+
+    dinv = get_diagonal(K, inv=True)
+    exact = _exact_radius(sp.diags(dinv) @ K)
+    rho = vcycle.spectral_radius(K, dinv)
+    assert exact * (1 - 1e-3) <= rho <= exact * (1 + 1e-12)
+    assert vcycle.spectral_radius(K, dinv) == rho  # seeded: the same value every time
+
+
+def test_the_set_up_is_pyamgs_given_the_same_spectral_radius(monkeypatch):
+    # pyamg estimates rho(D^-1 A) by Arnoldi from numpy's global random state; with both given
+    # the exact radius every level (A, P, R, near-null space) must agree to round-off
+    import pyamg
+    import pyamg.aggregation.smooth as smooth
+
+    K, _, B = _system(121, 80, disorder=0.0, cutoff=None, seed=None)
+    monkeypatch.setattr(smooth, "approximate_spectral_radius", _exact_radius)
+    monkeypatch.setattr(vcycle, "spectral_radius", lambda A, dinv: _exact_radius(sp.diags(dinv) @ A))
+    opts = dict(max_levels=AmgFactor.MAX_LEVELS, max_coarse=AmgFactor.MAX_COARSE,
+                presmoother=AmgFactor.PRESMOOTHER, postsmoother=AmgFactor.POSTSMOOTHER)
+    ours = vcycle.smoothed_aggregation(K.copy(), B, **opts)
+    ref = pyamg.smoothed_aggregation_solver(K.copy(), B=B, symmetry="symmetric", strength=AmgFactor.STRENGTH,
+                                            improve_candidates=None, coarse_solver="splu", **opts)
+    assert len(ours.levels) == len(ref.levels) == 3
+    for a, b in zip(ours.levels, ref.levels):
+        assert np.abs(a.B - b.B).max() <= 1e-13 * np.abs(b.B).max()
+        for name in ("A", "P", "R"):
+            if hasattr(b, name):
+                x, y = getattr(a, name), getattr(b, name)
+                assert x.shape == y.shape and abs(x - y).max() <= 1e-12 * abs(y).max()
+
+
+def test_the_default_set_up_is_deterministic_and_costs_no_iterations():
+    K, b, B = _system()
+    first, second = (AmgFactor(K.copy(), near_null=B, blocksize=2) for _ in range(2))
+    for a, c in zip(first._ml.levels, second._ml.levels):
+        assert (a.A != c.A).nnz == 0
+    pyamgs = type("PyamgSetUp", (AmgFactor,), {"SETUP": "pyamg"})(K.copy(), near_null=B, blocksize=2)
+    x, _ = first.solve(b), pyamgs.solve(b)
+    assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
+    assert first.iterations[0] <= pyamgs.iterations[0] + 1
