@@ -206,11 +206,14 @@ if HAVE_NUMBA:
         """One backward block Gauss-Seidel sweep on ``A x = b``, in place: 2 x 2 blocks."""
         for i in range(len(ip) - 2, -1, -1):
             s0, s1 = b[2 * i], b[2 * i + 1]
-            for k in range(ip[i], ip[i + 1]):
-                if k != dp[i]:
-                    t0, t1 = _b22(d, k, x, 2 * ix[k])
-                    s0 -= t0
-                    s1 -= t1
+            for k in range(ip[i], dp[i]):  # the row but its diagonal block, in two loops: no
+                t0, t1 = _b22(d, k, x, 2 * ix[k])  # test per block
+                s0 -= t0
+                s1 -= t1
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1 = _b22(d, k, x, 2 * ix[k])
+                s0 -= t0
+                s1 -= t1
             x[2 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1
             x[2 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1
 
@@ -219,12 +222,16 @@ if HAVE_NUMBA:
         """:func:`_backward2` for 3 x 3 blocks."""
         for i in range(len(ip) - 2, -1, -1):
             s0, s1, s2 = b[3 * i], b[3 * i + 1], b[3 * i + 2]
-            for k in range(ip[i], ip[i + 1]):
-                if k != dp[i]:
-                    t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
-                    s0 -= t0
-                    s1 -= t1
-                    s2 -= t2
+            for k in range(ip[i], dp[i]):
+                t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
+                s0 -= t0
+                s1 -= t1
+                s2 -= t2
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
+                s0 -= t0
+                s1 -= t1
+                s2 -= t2
             x[3 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1 + dinv[i, 0, 2] * s2
             x[3 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1 + dinv[i, 1, 2] * s2
             x[3 * i + 2] = dinv[i, 2, 0] * s0 + dinv[i, 2, 1] * s1 + dinv[i, 2, 2] * s2
