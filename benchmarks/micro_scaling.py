@@ -15,7 +15,7 @@ between successive sizes next to the O(N) of the game and the O(N^1.5) of nested
 dissection, and the figure ``micro_scaling.png/.pdf``.
 
     python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg amg-plain amg+1]
-        [--direct-max 3e6] [--max-gb 20] [--out DIR]
+        [--direct-max 3e6] [--variant-max 1e6] [--max-gb 20] [--out DIR]
 """
 
 from __future__ import annotations
@@ -138,6 +138,8 @@ def main(argv=None):
                    "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one; 'amg-pyamg': pyamg's set-up and cycle, "
                    "the default before core.vcycle)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
+    p.add_argument("--variant-max", type=float, default=float("inf"),
+                   help="largest N solved by the AMG variants other than the default 'amg'")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
     p.add_argument("--seed", type=int, default=6, help="seed of the disorder (at 10^4 particles seed 5 "
@@ -166,6 +168,8 @@ def _table(args):
     for n in args.sizes:
         for solver in args.solvers:
             if not solver.startswith("amg") and solver != "none" and n > args.direct_max:
+                continue
+            if solver.startswith("amg") and solver != "amg" and n > args.variant_max:
                 continue
             cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--solver", solver,
                    "--seed", str(args.seed)]
