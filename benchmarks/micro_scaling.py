@@ -86,7 +86,8 @@ def one(n, solver, seed=6):
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
-        micro.solve(micro.triangular_lattice(21, 10, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
+        # (41 x 30: AMG builds two levels, so that the compiled cycle's kernels are loaded too)
+        micro.solve(micro.triangular_lattice(41, 30, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
         t, c = time.perf_counter(), time.process_time()
         try:
             import warnings
@@ -223,7 +224,9 @@ MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"),
            "amg-pyamg": ("o", "black", "AMG-CG on pyamg's set-up and cycle (before)")}
 
 
-def _figure(rows, games, folder):
+def _figure(rows, games, folder, load=None):
+    """The figure of a run's ``rows`` (and pebble-game-only ``games``) in ``folder``; ``load``:
+    the load-average text of the title (default: the load at the end of this run)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -231,7 +234,8 @@ def _figure(rows, games, folder):
 
     from core.figures import save_figure
 
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.6), gridspec_kw=dict(wspace=0.28))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 6.8), gridspec_kw=dict(wspace=0.28))
+    fig.subplots_adjust(bottom=0.36, top=0.9)
     game = {r["particles"]: r["rigidity"] for r in rows + games}
     Ng = np.array(sorted(game), float)
     ax.loglog(Ng, [game[n] for n in sorted(game)], "o--", color="black", mfc="white",
@@ -242,6 +246,10 @@ def _figure(rows, games, folder):
         m, c, name = MARKERS.get(solver, ("x", "black", solver))
         N = np.array([r["particles"] for r in mine], float)
         ax.loglog(N, [r["solve"] for r in mine], m + "-", color=c, label=f"micro.solve with {name} (total)")
+        if solver == "amg" and all("solve_cpu" in r for r in mine):
+            # on a shared machine wall and CPU time part: the process's own work
+            ax.loglog(N, [r["solve_cpu"] for r in mine], m + "--", color=c, lw=0.8,
+                      label=f"micro.solve with {name}: CPU time")
         ax.loglog(N, [r["factorize"] for r in mine], m + ":", color=c, mfc="white",
                   label=f"{name} " + ("set-up" if solver.startswith("amg") else "factorisation"))
         bx.loglog(N, [r["rss"] for r in mine], m + "-", color=c, label=f"{name}: build + game + solve")
@@ -257,12 +265,12 @@ def _figure(rows, games, folder):
     ax.text(Ng[0], 300.0 * 1.1, "5 min target", fontsize=8, color="grey")
     ax.set_xlabel("particles N")
     ax.set_ylabel("wall time (s)")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     bx.set_xlabel("particles N")
     bx.set_ylabel("peak resident memory (GB)")
-    bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))
+    bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
     fig.suptitle("disordered network (disorder 0.02, cutoff 1.02), rigid floor, roller walls; 2 cores, "
-                 f"load average {os.getloadavg()[0]:.1f} at the end of the run")
+                 + (load or f"load average {os.getloadavg()[0]:.1f} at the end of the run"))
     paths = save_figure(fig, folder, "micro_scaling")
     plt.close(fig)
     print("figure:", ", ".join(paths))
