@@ -68,7 +68,7 @@ import scipy.sparse.linalg as spla
 import threadpoolctl
 from scipy.sparse.csgraph import connected_components
 
-from . import checks
+from . import checks, vcycle
 
 METHODS = ("auto", "pardiso", "splu", "spsolve", "amg")
 #: what a matrix is, for the "auto" thresholds: a network's stiffness (micro), a finite-
@@ -629,8 +629,6 @@ class AmgFactor(Factor):
         if deflate and blocksize < 2:
             raise ValueError("deflate=True needs a node-blocked matrix (blocksize >= 2): the soft modes are "
                              "clusters of weakly coupled nodes")
-        from . import vcycle
-
         if (self.SETUP == "lanczos" and blocksize > 1 and self.STRENGTH == ("symmetric", {"theta": 0.0})
                 and self.IMPROVE_CANDIDATES is None):
             # pyamg's set-up from its parts, the spectral radius of the prolongation smoothing
