@@ -117,13 +117,13 @@ def test_the_set_up_is_pyamgs_given_the_same_spectral_radius(monkeypatch):
     # pyamg estimates rho(D^-1 A) by Arnoldi from numpy's global random state; with both given
     # the exact radius every level (A, P, R, near-null space) must agree to round-off
     import pyamg
-    import pyamg.aggregation.smooth as smooth
+    from pyamg.aggregation import smooth
 
     K, _, B = _system(121, 80, disorder=0.0, cutoff=None, seed=None)
     monkeypatch.setattr(smooth, "approximate_spectral_radius", _exact_radius)
     monkeypatch.setattr(vcycle, "spectral_radius", lambda A, dinv: _exact_radius(sp.diags(dinv) @ A))
-    opts = dict(max_levels=AmgFactor.MAX_LEVELS, max_coarse=AmgFactor.MAX_COARSE,
-                presmoother=AmgFactor.PRESMOOTHER, postsmoother=AmgFactor.POSTSMOOTHER)
+    opts = {"max_levels": AmgFactor.MAX_LEVELS, "max_coarse": AmgFactor.MAX_COARSE,
+            "presmoother": AmgFactor.PRESMOOTHER, "postsmoother": AmgFactor.POSTSMOOTHER}
     ours = vcycle.smoothed_aggregation(K.copy(), B, **opts)
     ref = pyamg.smoothed_aggregation_solver(K.copy(), B=B, symmetry="symmetric", strength=AmgFactor.STRENGTH,
                                             improve_candidates=None, coarse_solver="splu", **opts)
