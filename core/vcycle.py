@@ -31,7 +31,7 @@ differs is the work:
   read the matrix once, where pyamg reads it twice;
 - the kernels (numba) are written for the block size of each level (2 x 2 node blocks on
   the finest level of a plane network, 3 x 3 on the coarse ones), where pyamg's and scipy's
-  generic block loops take 2-3 times as long per block;
+  generic block loops take longer per block;
 - one thread: numba's parallel loops run on GNU OpenMP, and with that runtime loaded MKL's
   PARDISO threads no longer go to sleep when a solve returns (``core.linsolve``'s block-time
   control is Intel OpenMP's); and on a shared 2-core machine a second thread for the
@@ -60,8 +60,8 @@ if HAVE_NUMBA:
     # Block times a slice of x, for the block shapes of a plane network's hierarchy (2 x 2
     # nodes, 3 x 3 aggregates with the three rigid-body modes, 2 x 3 / 3 x 2 between them),
     # written out and returned as scalars: the kernels below keep the row's sums in
-    # registers.  Loops over a block size known at run time only, or sums accumulated into
-    # array slices, measured 2-3 times slower per block.
+    # registers (loops over a block size known at run time only, or sums accumulated into
+    # array slices, were measured slower).
     @_inline
     def _b22(d, k, x, j):
         x0, x1 = x[j], x[j + 1]
