@@ -139,18 +139,23 @@ material cannot hold, and the energy fell without bound (the ``cos^2`` load that
 
 With the width fixed the floor response converges under mesh refinement, slowly: in the
 paper's case (``benchmarks/one_sided_continuum.py --width``) the largest difference between
-successive levels falls from 3e-2 to 1.3e-2 of the peak between resolutions 0.25 and 4
-(observed order about 0.4-0.8 per halving, 4k to 344k unknowns, 23-44 Newton iterations),
-while the point force on the same meshes does not fall; it sits on the peak's steep inner
-flank (``|x|`` 0.37-0.38 h), where the open horizontal region meets the floor and the response
-has a corner.  On the 10-row slab the difference halves per level (a test).  The issue's
-``1e-3`` of the peak is far from reached (about 1e-2 at 344k unknowns, minutes).  The width
--> 0 limit: below the element size at the load the spread load is lumped onto the load vertex
-and its neighbours in shares proportional to ``w`` and tends to the mesh's point force (a
-test), whose answer has no mesh limit (above); above it, the answer moves with the width
-(``--width`` measures centre/peak for 4 d to d/4 on fixed meshes): the point-force limit does
-not exist for this continuum, and the width is part of the model, as the particle's size is
-part of the network.  ``load_width=0`` keeps the point force.  Where the continuum is well
+successive levels is 3.6e-2, 4.0e-2, 1.8e-2, 1.4e-2 of the peak from resolution 0.25 to 4 (4k
+to 344k unknowns, 23-48 Newton iterations), while the point force on the same meshes does not
+fall (5.7e-2, 5.3e-2, 6.2e-2); it sits on the peak's steep inner flank (``|x|`` 0.37-0.39 h),
+where the open horizontal region meets the floor and the response has a corner.  On the
+10-row slab the difference halves per level (a test).  Not what limits it: the floor mesh
+there (a band of elements 0.1 d / resolution at the floor under the flank: 3.3e-2, 2.2e-2) or
+the load's ends (grading the mesh to 0.01 d / resolution at ``x = +-d/2`` brings back the point
+force's behaviour: 2.6e-2, 2.2e-2, 2.5e-2 with 82-221 Newton iterations; the traction's jump
+is a singular point too).  The issue's ``1e-3`` of the peak is far from reached (1.4e-2 at 98k
+unknowns against 344k).  The width -> 0 behaviour: below the element size at the load the
+spread load is lumped onto the load vertex and its neighbours in shares proportional to
+``w`` and tends to the mesh's point force (a test), whose answer has no mesh limit (above);
+above it the answer moves with the width more than with the mesh (centre/peak 0.40, 0.27,
+0.13, 0.01, -0.05 for 4 d to d/4, the same to 0.015 at two resolutions).  The point force has
+no finite-energy solution, so there is no point-force continuum problem to converge to; the
+width is part of the model, as the particle's size is part of the network.  ``load_width=0``
+keeps the point force.  Where the continuum is well
 resolved: the floor force (to round-off), the peak's position, the open regions, the L2 norm
 of the floor response; pointwise, to about 1e-2 of the peak at a fixed width.
 
