@@ -501,7 +501,7 @@ def main(argv=None):
     sizes, dists, own = [], [], []
     xx = np.linspace(-width / 2, width / 2, 801)
     ax[0].plot(xx / h, continuum_response(sl, c, xx) * h / 150.0, "-", color="k", lw=1.5,
-               label="continuum (one-sided)")
+               label="continuum, 30 rows (load over d)")
     grow = (8, 16, 32, 64) if args.quick else (8, 16, 32, 64, 128)
     shades_g = dict(zip(grow, ("0.8", "0.65", "0.5", "0.35", "0.2")))
     for rws in grow:
@@ -546,7 +546,7 @@ def main(argv=None):
     ax[3].set_xlabel("h / d")
     ax[3].set_ylabel("relative distance network - continuum")
     ax[3].set_title("one-sided networks to the one-sided continuum")
-    ax[3].legend(fontsize=7)
+    ax[3].legend(fontsize=7, loc="center left")
 
     # open regions of the horizontal family, paper case
     mid = net.positions[net.bonds].mean(axis=1)
