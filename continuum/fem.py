@@ -622,10 +622,10 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity
 
 
 #: the profiles of a spread load (:func:`spread_load`)
-LOAD_PROFILES = ("cos2", "uniform")
+LOAD_PROFILES = ("uniform", "cos2")
 
 
-def load_profile(x, width: float, profile: str = "cos2") -> np.ndarray:
+def load_profile(x, width: float, profile: str = "uniform") -> np.ndarray:
     """The traction profile ``p(x)`` (per unit length, integral 1) of a load of ``width`` centred
     at ``x = 0``: ``"cos2"`` is ``(2/width) cos^2(pi x / width)`` for ``|x| < width/2`` (smooth:
     value and slope vanish at its ends), ``"uniform"`` is ``1/width`` there; both zero outside."""
@@ -636,7 +636,7 @@ def load_profile(x, width: float, profile: str = "cos2") -> np.ndarray:
     return np.where(inside, (2.0 / width) * np.cos(np.pi * x / width) ** 2, 0.0)
 
 
-def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "cos2") -> np.ndarray:
+def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "uniform") -> np.ndarray:
     """The load vector (n,) of the force ``(fx, fz)`` spread as the traction ``(fx, fz) p(x)``
     over the top surface (:func:`load_profile`), lumped onto the top surface's element
     vertices: vertex ``i`` carries ``(fx, fz) int p(x) lambda_i(x) dx`` with ``lambda_i`` the

@@ -7,7 +7,8 @@ its strain ``eps_f = n_f . eps(u) . n_f`` is compressive:
     E(u) = int_slab sum_f c_f/2 min(eps_f, 0)**2 dA + (linear parts)/2 - F.u ,
 
 where the linear parts are a substrate (linear elastic) and Winkler springs, and ``F`` holds
-the point force and the weight ``-gravity`` per unit area.  ``E`` is convex, C1 and piecewise
+the force (spread over ``load_width`` of the top surface, or at a point: "The load's width"
+below) and the weight ``-gravity`` per unit area.  ``E`` is convex, C1 and piecewise
 quadratic; its minimiser is the static solution, the stress ``sigma = sum_f c_f min(eps_f, 0)
 n_f n_f`` (tension positive, every family carrying only compression).  ``u`` is the *total*
 displacement, so the strain that decides whether a family is open includes the gravity
