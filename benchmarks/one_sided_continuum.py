@@ -1,6 +1,7 @@
 """The continuum of one-sided springs against one-sided networks, its cost, accuracy and robustness.
 
-Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [--quick]``, or
+Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [--quick] [--resolution R]``
+(``R``: the continuum's mesh resolution in sections 1-2, default 0.5), or
 ``python benchmarks/one_sided_continuum.py --aligned [--quick]`` for section 5 alone (written to
 ``benchmarks/results/one_sided_aligned.txt``).
 
@@ -34,7 +35,7 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    lattice spacing) against the point force on the same graded meshes: the largest difference
    of the floor response between successive levels, its observed order, each level's error
    against the finest and the issue's target stated met or not; then the width at a fixed
-   mesh (4 d to d/4: how the answer moves as the load narrows).
+   mesh (4 d to d/16: how the answer moves as the load narrows).
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
@@ -406,10 +407,11 @@ def width_study(quick=False):
     print("\n   the width at a fixed mesh (resolution 1 and 2; the element size at the load 0.1 w / resolution at most); "
           "'max diff/peak': to the next narrower load")
     print(head)
-    widths = (2.0, 1.0, 0.5) if quick else (4.0, 2.0, 1.0, 0.5, 0.25)
+    widths = (2.0, 1.0, 0.5) if quick else (4.0, 2.0, 1.0, 0.5, 0.25, 0.125, 0.0625)
     for r in (1.0,) if quick else (1.0, 2.0):
         runs = []
-        for w in widths:
+        # (the narrowest two at resolution 1 only: the elements at the load shrink with the width)
+        for w in widths if r == 1.0 else widths[:5]:
             c, wall, cpu = _timed(solve, paper, force, order=2, resolution=r, load_width=w)
             runs.append((f"w {w:g} d", c, wall, cpu))
         _level_table(f"uniform, res {r:g}", paper, force, xs, h, runs)
@@ -456,6 +458,9 @@ def main(argv=None):
     ap.add_argument("--sweep", action="store_true", help="also the robustness sweep (section 4)")
     ap.add_argument("--quick", action="store_true", help="fewer forces and sizes")
     ap.add_argument("--aligned", action="store_true", help="section 5 alone (aligned meshes)")
+    ap.add_argument("--width", action="store_true", help="section 6 alone (the load's width)")
+    ap.add_argument("--resolution", type=float, default=RESOLUTION,
+                    help="mesh resolution of the continuum in sections 1-2 (default 0.5)")
     args = ap.parse_args(argv)
     print(f"load average {os.getloadavg()[0]:.1f} (1 min) at the start")
 
@@ -464,7 +469,7 @@ def main(argv=None):
     width = columns - 1.0
     fig, ax = plt.subplots(1, 4, figsize=(21, 4.6))
 
-    print("1. the paper's case, 30 rows x 81 columns: sweep of F/weight")
+    print(f"1. the paper's case, 30 rows x 81 columns: sweep of F/weight (continuum: P2, resolution {args.resolution:g})")
     print(f"{'F/weight':>9} {'peak x/h net':>13} {'cont':>7} {'centre/peak net':>16} {'cont':>7} "
           f"{'open |x|/h at floor net':>24} {'cont':>7} {'horiz. state agree':>19} {'L2 dist':>8} "
           f"{'t net s':>8} {'t cont s':>9} {'Newton it':>9}")
@@ -473,7 +478,7 @@ def main(argv=None):
     paper = None
     for F in forces:
         net, s, x, r, tn = network_case(rows, columns, F)
-        sl, c, tc = continuum_case(net, F)
+        sl, c, tc = continuum_case(net, F, args.resolution)
         rc = continuum_response(sl, c, x)
         pn, cn = peak_stats(x, r, h)
         pc, cc = peak_stats(x, rc, h)
@@ -510,7 +515,7 @@ def main(argv=None):
         F = 150.0 * (hh / h) ** 2
         netk, sk, x, r, tn = network_case(rws, cols, F)
         d = response_l2(x, r, sl, c, scale_x=h / hh, scale_r=(F / 150.0) * (h / hh))
-        slk, ck, tck = continuum_case(netk, F)
+        slk, ck, tck = continuum_case(netk, F, args.resolution)
         rck = continuum_response(slk, ck, x)
         dk = float(np.linalg.norm(r - rck) / np.linalg.norm(rck))
         _, cpk = peak_stats(x, rck, hh)
