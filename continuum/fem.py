@@ -651,8 +651,9 @@ def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: st
     (``int p phi_i`` with the quadratic ``phi_i < 0`` on half the facet): a pull on the free
     surface, which a tension-free material cannot hold, so the one-sided energy has no minimum
     (measured: a uniform load of width ``d`` in the paper's case then stalls the Newton
-    iteration at a residual of 4e-3 while the energy falls linearly without bound; a ``cos^2``
-    load at 3e-5, its tails' pull being that much smaller)."""
+    iteration at a residual of 4e-3 while the energy falls linearly without bound; the
+    quadratic vertex function against a traction vanishing quadratically at the vertex, as a
+    ``cos^2`` profile's tail does, gives -1/60 of its scale: a smaller pull of the same kind)."""
     F = np.zeros(n)
     ends = skmesh.facets[:, top_facets]  # (2, m) vertex numbers
     xa, xb = skmesh.p[0, ends[0]], skmesh.p[0, ends[1]]

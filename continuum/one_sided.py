@@ -133,8 +133,9 @@ profile of width ``d`` (narrower: half the second moment) gives about half that 
 moves more with the mesh.  The traction is lumped onto the top vertices by their hats
 (:func:`continuum.fem.spread_load`), so that every vertex is pushed: the consistent P2 load of
 a traction varying within a facet pulls the facet's end vertex up, which a tension-free
-material cannot hold, and the energy fell without bound (the ``cos^2`` load that "stalled at
-3e-5" before: its tails' pull; uniform: 4e-3).  Such a stagnating step is now refused at once
+material cannot hold, and the energy fell without bound (measured for the uniform load: the
+residual stuck at 4e-3; the ``cos^2`` load that stalled at 3e-5 in an earlier session, on a
+mesh not kept, is the same pull by its tails, to judge by the sign of its vertex shares).  Such a stagnating step is now refused at once
 (``STALLED_STEPS``).  The element size at the load is at most ``LOAD_SIZE * w / resolution``
 (:mod:`continuum.resolution`: ten elements across the load at resolution 1).
 
