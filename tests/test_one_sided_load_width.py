@@ -80,10 +80,11 @@ def test_the_floor_response_converges_under_mesh_refinement_at_a_fixed_width():
     peak = r[-1].max()
     d1, d2 = np.abs(r[0] - r[1]).max() / peak, np.abs(r[1] - r[2]).max() / peak
     assert math.log2(d1 / d2) >= 0.6 and d2 < 2.5e-2
-    p = [resp for _, resp in _levels(0.0)]
+    point = _levels(0.0)
+    p = [resp for _, resp in point]
     e1, e2 = np.abs(p[0] - p[1]).max() / peak, np.abs(p[1] - p[2]).max() / peak
     assert e2 > e1  # the point force: no convergence
-    assert all(s.info["load"]["profile"] == "point" for s, _ in _levels(0.0, (0.25,)))
+    assert all(s.info["load"]["profile"] == "point" and s.info["load"]["width"] == 0.0 for s, _ in point)
 
 
 def test_a_load_narrower_than_the_element_tends_linearly_to_the_mesh_point_force_answer():
