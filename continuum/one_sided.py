@@ -154,9 +154,10 @@ unknowns against 344k).  The width -> 0 behaviour: below the element size at the
 spread load is lumped onto the load vertex and its neighbours in shares proportional to
 ``w`` and tends to the mesh's point force (a test), whose answer has no mesh limit (above);
 above it the answer moves with the width more than with the mesh (centre/peak 0.40, 0.27,
-0.13, 0.01, -0.05 for 4 d to d/4, the same to 0.015 at two resolutions; -0.059, -0.061 at d/8,
-d/16, the steps shrinking: the narrowing loads seem to have a limit, far from the network's
-answer).  The point force has no finite-energy solution, so there is no point-force continuum
+0.13, 0.01, -0.05 for 4 d to d/4, the same to 0.015 at two resolutions; at d/8, d/16 -0.059,
+-0.061 at resolution 1 and -0.083, -0.083 at resolution 2: on each mesh the narrowing loads
+settle, but where still moves with the mesh, so whether a narrow-load limit exists is open;
+it is far from the network's answer either way).  The point force has no finite-energy solution, so there is no point-force continuum
 problem to converge to, and a nodal force on a mesh is no load of a fixed width; the width
 is part of the model, as the particle's size is part of the network.  ``load_width=0``
 keeps the point force.  Where the continuum is well
