@@ -708,10 +708,10 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity
 
 
 #: the profiles of a spread load (:func:`spread_load`)
-LOAD_PROFILES = ("cos2", "uniform")
+LOAD_PROFILES = ("uniform", "cos2")
 
 
-def load_profile(x, width: float, profile: str = "cos2") -> np.ndarray:
+def load_profile(x, width: float, profile: str = "uniform") -> np.ndarray:
     """The traction profile ``p(x)`` (per unit length, integral 1) of a load of ``width`` centred
     at ``x = 0``: ``"cos2"`` is ``(2/width) cos^2(pi x / width)`` for ``|x| < width/2`` (smooth:
     value and slope vanish at its ends), ``"uniform"`` is ``1/width`` there; both zero outside."""
@@ -722,7 +722,7 @@ def load_profile(x, width: float, profile: str = "cos2") -> np.ndarray:
     return np.where(inside, (2.0 / width) * np.cos(np.pi * x / width) ** 2, 0.0)
 
 
-def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "cos2") -> np.ndarray:
+def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "uniform") -> np.ndarray:
     """The load vector (n,) of the force ``(fx, fz)`` spread as the traction ``(fx, fz) p(x)``
     over the top surface (:func:`load_profile`), lumped onto the top surface's element
     vertices: vertex ``i`` carries ``(fx, fz) int p(x) lambda_i(x) dx`` with ``lambda_i`` the
@@ -737,8 +737,9 @@ def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: st
     (``int p phi_i`` with the quadratic ``phi_i < 0`` on half the facet): a pull on the free
     surface, which a tension-free material cannot hold, so the one-sided energy has no minimum
     (measured: a uniform load of width ``d`` in the paper's case then stalls the Newton
-    iteration at a residual of 4e-3 while the energy falls linearly without bound; a ``cos^2``
-    load at 3e-5, its tails' pull being that much smaller)."""
+    iteration at a residual of 4e-3 while the energy falls linearly without bound; the
+    quadratic vertex function against a traction vanishing quadratically at the vertex, as a
+    ``cos^2`` profile's tail does, gives -1/60 of its scale: a smaller pull of the same kind)."""
     F = np.zeros(n)
     ends = skmesh.facets[:, top_facets]  # (2, m) vertex numbers
     xa, xb = skmesh.p[0, ends[0]], skmesh.p[0, ends[1]]
