@@ -233,9 +233,12 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             attrs["resolution"] = float(info.get("resolution", 0.0))
             if "levels" in info:
                 attrs["continuum_levels"] = len(info["levels"])
-            if getattr(slab.material, "one_sided", False):  # its load is spread over a width (continuum.one_sided)
-                attrs["continuum_load_width"] = float(info["load"]["width"])
-                attrs["continuum_load_profile"] = str(info["load"]["profile"])
+            spread = info.get("load")
+            # a one-sided continuum's load is spread over a width (continuum.one_sided); the
+            # pairing's slab may be one-sided while its continuum (a Cosserat slab) is not
+            if isinstance(spread, dict) and "width" in spread:
+                attrs["continuum_load_width"] = float(spread["width"])
+                attrs["continuum_load_profile"] = str(spread["profile"])
         if isinstance(info.get("timings"), dict):
             attrs["continuum_timings"] = _timings(info)
         est = getattr(csol, "error_estimate", None)
