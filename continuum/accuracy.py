@@ -94,9 +94,8 @@ NARROW_GRADED_MIN_RESOLUTION = 0.4
 #: the hp family (orders 3 to 6): the error at resolution 1 relative to the peak, the worst over
 #: the wide-fan materials of benchmarks/fe_knob.py rounded up, with the displacement formulation
 #: (measured: the P(k+1) estimate times ``(w r)**k`` at resolutions 0.7, 1 and 1.5, every case of
-#: the matrix: P3 up to 5.5e-3 (5.0e-3 for K1/K2 = 0.1 with its P3 fan factor), P5 1.0e-4, P6
-#: 7.5e-6; K1/K2 = 0.1 up to 1.4e-4 and 3.2e-5 for P5 and P6, where the fan factor
-#: under-predicts: a second level); it falls as ``(w r)**-order``
+#: the matrix: P3 up to 5.5e-3, P5 1.0e-4, P6 7.5e-6; the narrow fans' errors on the hp mesh
+#: with its band as wide as the fan: :data:`FAN_POWER`); it falls as ``(w r)**-order``
 HP_ERROR_AT_1 = {3: 7e-3, 4: 1.2e-3, 5: 1.2e-4, 6: 1e-5}
 #: the same for the mixed (u-p) formulation, nearly incompressible slabs (nu = 0.49: P3 up to
 #: 5.5e-3, P6 2.0e-5 with roller walls, 3.9e-5 with free walls on a rigid floor)
@@ -110,16 +109,15 @@ AUTO_ORDER_P4_BELOW = 3e-5
 HP_FAN_WIDTH = 0.2
 #: the fan width (``min |Im p|``, :func:`continuum.resolution.characteristic_roots`) from which
 #: on the response fan no longer slows the hp family, and the power of the width ratio in
-#: :func:`fan_factor`: the hp error at resolution r is that of a wide fan at ``w r``, measured
-#: (the estimate over the prediction, P3 to P6, L = 4h and 8h, resolutions 1 to 3) 0.2-1.0
-#: for K1/K2 = 0.1 (width 0.35) and 0.4-1.4 for K1/K2 = 0.01 (width 0.11) with these
-#: constants, where FAN_REFERENCE = 0.35 had K1/K2 = 0.1 at up to 6.7 (levels that missed
-#: their rtol and were repeated)
-FAN_REFERENCE, FAN_POWER = 0.6, 0.67
-#: the power for P3, whose error a fan slows more (measured, K1/K2 = 0.1: the P3 estimate falls
-#: 2 to 5 times from resolution 1 to 1.5 on the hp mesh with load layers; with 0.67 the P3
-#: constant had to be twice the wide fans' own, and every wide-fan P3 level twice too fine)
-FAN_POWER_P3 = 1.2
+#: :func:`fan_factor`: the hp error at resolution r is that of a wide fan at ``w r``.  With the
+#: hp mesh's band as wide as the fan (``fan_spread``, :mod:`continuum.resolution`) every order
+#: takes the same power (``benchmarks/fe_fan_band.py``, L = 8h, rigid floor): K1/K2 = 0.1 (width
+#: 0.35, ``w`` 0.85) has its P3 to P6 errors at resolutions 0.7 to 3 below the model, and
+#: K1/K2 = 0.01 (width 0.11, ``w`` 0.6) needs 0.72 to 1.1 for P5 and P6 at resolutions 0.7 to
+#: 1.25; ``w`` = 1 for K1/K2 = 0.1 made its free-walled slab (L = 4h) miss its first level at
+#: rtol 1e-2 and 1e-3 (estimates 1.2 and 1.5 times the prediction).  The band one element wide
+#: before needed the power 0.67, and 1.2 for P3, whose errors jumped between resolutions
+FAN_REFERENCE, FAN_POWER = 0.6, 0.4
 #: the order of a solve given neither ``order`` nor ``rtol`` (at resolution 1: within 1e-3 of the peak
 #: for every material of benchmarks/fe_knob.py, where P2 is not for anisotropic lattices)
 DEFAULT_ORDER = 3
@@ -250,18 +248,16 @@ def knob_orders(slab) -> tuple:
     return KNOB_ORDERS
 
 
-def fan_factor(slab, order=None) -> float:
-    """``w`` of the error model: ``min(1, (min |Im p| / FAN_REFERENCE)**FAN_POWER)``
-    (:data:`FAN_POWER_P3` for ``order`` 3)."""
-    power = FAN_POWER_P3 if order == 3 else FAN_POWER
-    return float(min(1.0, (max(fan_width(slab), 1e-6) / FAN_REFERENCE) ** power))
+def fan_factor(slab) -> float:
+    """``w`` of the error model: ``min(1, (min |Im p| / FAN_REFERENCE)**FAN_POWER)``."""
+    return float(min(1.0, (max(fan_width(slab), 1e-6) / FAN_REFERENCE) ** FAN_POWER))
 
 
 def predicted_error(slab, order: int, resolution: float) -> float:
     """The error model: the floor-stress error (relative to the peak) of an rtol level of
     ``order`` at ``resolution`` on its family's mesh (see the module docstring)."""
     if family(slab, order) == "hp":
-        return _hp_constants(slab)[order] * (fan_factor(slab, order) * resolution) ** -float(order)
+        return _hp_constants(slab)[order] * (fan_factor(slab) * resolution) ** -float(order)
     e1, p = _graded_model(slab, order)
     return e1 * resolution ** -p
 
@@ -269,7 +265,7 @@ def predicted_error(slab, order: int, resolution: float) -> float:
 def resolution_for(slab, order: int, error: float, scale: float = 1.0) -> float:
     """The resolution at which ``scale * predicted_error(slab, order, r)`` is ``error``."""
     if family(slab, order) == "hp":
-        return (scale * _hp_constants(slab)[order] / error) ** (1.0 / order) / fan_factor(slab, order)
+        return (scale * _hp_constants(slab)[order] / error) ** (1.0 / order) / fan_factor(slab)
     e1, p = _graded_model(slab, order)
     return (scale * e1 / error) ** (1.0 / p)
 

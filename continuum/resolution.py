@@ -56,13 +56,18 @@ FAMILIES = ("graded", "hp")
 #: resolutions 1 and 1.5: the floor-stress error of the size field graded to 1e-5 h in
 #: 35-45 % fewer unknowns, P6 at resolution 1 9-17k instead of 16-29k); and a band along narrow fans of
 #: ``fan`` times their relative width at the load, widening by ``fan_growth`` times it per unit
-#: distance from the load (the fan widens with the depth).  With it the error falls
+#: distance from the load (the fan widens with the depth), and ``fan_spread`` times the fan's
+#: width wide at every depth (:attr:`meshes.MeshSpec.fan_spread`: the fan's whole width, not only
+#: its centre line; a band one element wide left the fan's foot on the floor, where the floor
+#: stress peaks, to elements as large as the fan is wide, and the P3 error at resolutions 0.7 to
+#: 2 jumped by factors 2 to 5 with where the floor nodes fell, K1/K2 = 0.1:
+#: ``benchmarks/fe_fan_band.py``).  With it the error falls
 #: exponentially in the order on one mesh (``benchmarks/fe_knob.py`` measures it per order).
 #: The floor-stress error is that of the elements away from the load (measured: the same to two
 #: digits with 2, 4 or 6 layers, from P3 to P7); the family before, a size field graded towards
 #: the load down to 1e-5 h, spent half of its elements there
-HP = {"h_min": 0.15, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 0.05, "fan_growth": 0.25,
-      "layers": 3, "layer_ratio": 0.15, "corner_layers": 4}
+HP = {"h_min": 0.15, "h_max": 0.35, "grading": 1.5, "fan": 0.4, "corner": 0.05, "fan_growth": 0.1,
+      "layers": 3, "layer_ratio": 0.15, "corner_layers": 4, "fan_spread": 1.0}
 
 
 def characteristic_roots(C: np.ndarray) -> np.ndarray:
@@ -104,7 +109,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     h_min = min(f_min * h / resolution, h_max) if h_min is None else checks.real("h_min", h_min, low=lo,
                                                                                   high=hi)
     grading = f_grading if grading is None else grading
-    fan_slope = fan_size = fan_growth = 0.0
+    fan_slope = fan_size = fan_growth = fan_spread = 0.0
     if slab.material.one_sided:
         # where the horizontal family opens (a wedge below the load) the material is the
         # K1 = 0 lattice, hyperbolic: the force runs down the characteristics x = +-(h - z)/sqrt 3
@@ -123,6 +128,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
                 # on the coarse hp mesh a band of one size misses the fan's widening with depth
                 # (measured: the error then jumps by factors up to 100 between resolutions)
                 fan_growth = min(grading, HP["fan_growth"] * abs(p[k].imag) / resolution)
+                fan_spread = HP["fan_spread"] * abs(p[k].imag)
     depth = slab.floor.depth if slab.floor.kind == "substrate" else 0.0
     # clamped and free walls may make singular corners (with the floor, the top, the base): grade them
     corner = 0.0 if slab.walls == "roller" else min(h_max, max(f_corner * h / resolution, 1e-9 * h))
@@ -132,7 +138,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     try:
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
-                        fan_growth=fan_growth, **layers)
+                        fan_growth=fan_growth, fan_spread=fan_spread, **layers)
     except MeshSizeError as err:
         # name the knob the user turned: the sizes came from resolution unless given
         knobs = [f"resolution={resolution:g}"] + [f"{k}={v:g}" for k, v in (("h_min", given[0]), ("h_max", given[1]))

@@ -169,6 +169,9 @@ def _size_expression(spec: MeshSpec) -> str:
         along = f"{spec.fan_size!r}"
         if spec.fan_growth > 0:
             along += f" + {spec.fan_growth!r}*Sqrt(x*x + (y - {h!r})*(y - {h!r}))"
+        if spec.fan_spread > 0:
+            # the fan itself, not only its centre line: no grading within fan_spread (h - z) of it
+            dist = f"Max(0, {dist} - {spec.fan_spread!r}*({h!r} - y))"
         expr = f"Min({expr}, {along} + {spec.grading!r}*{dist})"
     if spec.corner_size > 0:
         # distance to the left half's wall corners (the right ones are their mirror images)

@@ -49,6 +49,12 @@ class MeshSpec:
     fan_growth : float
         Growth of the size on those lines with the distance ``r`` from the load, ``fan_size +
         fan_growth * r`` (>= 0; a fan widens in proportion to the depth below the load).
+    fan_spread : float
+        Half-width of the band around each of those lines in which the size stays at the line's,
+        per unit depth below the load: within ``fan_spread * (h - z)`` of the line (in [0, 2];
+        0: the size grows at ``grading`` from the line itself, a band about one element wide).
+        A fan's width is proportional to its depth, and a band narrower than the fan leaves the
+        elements at its foot on the floor to the coarse size around it.
     corner_size : float
         If > 0, also grade the mesh towards every corner a wall makes: ``(+-L/2, 0)`` (the wall
         against the floor or the slab/substrate interface), ``(+-L/2, h)`` (against the free top)
@@ -80,6 +86,7 @@ class MeshSpec:
     fan_size: float = 0.0
     corner_size: float = 0.0
     fan_growth: float = 0.0
+    fan_spread: float = 0.0
     load_layers: int = 0
     layer_ratio: float = 0.15
     corner_layers: int = 0
@@ -99,6 +106,7 @@ class MeshSpec:
         object.__setattr__(self, "fan_size", checks.nonnegative("fan_size", self.fan_size))
         object.__setattr__(self, "corner_size", checks.nonnegative("corner_size", self.corner_size))
         object.__setattr__(self, "fan_growth", checks.real("fan_growth", self.fan_growth, low=0.0, high=2.0))
+        object.__setattr__(self, "fan_spread", checks.real("fan_spread", self.fan_spread, low=0.0, high=2.0))
         object.__setattr__(self, "load_layers", checks.integer("load_layers", self.load_layers, low=0, high=20))
         object.__setattr__(self, "layer_ratio", checks.real("layer_ratio", self.layer_ratio, low=0.05, high=0.5))
         object.__setattr__(self, "corner_layers", checks.integer("corner_layers", self.corner_layers, low=0,
@@ -157,6 +165,9 @@ class MeshSpec:
                 fan = 2 * 8.0 * math.log1p(g * length / self.fan_size) / g
             else:
                 fan = 2 * length * 8.0 / self.fan_size
+            if self.fan_spread > 0:  # and the band's area, 2 fan_spread (h - z) wide, at the floor's size
+                size = self.fan_size + self.fan_growth * length
+                fan += 2 * self.fan_spread * self.height**2 / size**2
         # each layer splits the few triangles at the load (about 6 of them) in three
         layers = 12.0 * self.load_layers
         # a layer splits the one or two triangles at a corner in three

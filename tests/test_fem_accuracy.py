@@ -231,3 +231,23 @@ def test_the_work_budget_stops_refinement_with_a_warning():
         solve(slab, rtol=1e-2, max_dofs=10)
     with pytest.raises(ValueError, match="max_dofs"):
         solve(slab, max_dofs=10_000)
+
+
+def _hp_floor_error(slab, order, resolution):
+    """Max |error| / peak of one hp solve over its dense floor points, against the series."""
+    sol = solve_once(slab, FORCE, order, resolution, family="hp")
+    x = dense_floor_x(slab, sol, order=order, uniform=4001)
+    ref = series.floor_stress(slab, FORCE, x)
+    return float(np.max(np.abs(sol.floor_stress(x) - ref)) / np.max(np.abs(ref)))
+
+
+def test_the_hp_p3_error_of_an_anisotropic_fan_falls_at_every_refinement():
+    # K1/K2 = 0.1: the floor stress peaks at the fan's foot; with the hp mesh's band one element
+    # wide the P3 error there depended on where the floor nodes fell: 1.8e-2, 1.9e-2, 7.7e-3,
+    # 8.7e-3, 1.5e-3 at these resolutions (rising twice); with the band as wide as the fan it
+    # falls at every step, and stays below the error model the rtol planner uses
+    slab = CASES["K1/K2=0.1, rigid, L=8"]
+    res = (0.7, 1.0, 1.25, 1.5, 2.0)
+    err = [_hp_floor_error(slab, 3, r) for r in res]
+    assert all(b < a / 1.2 for a, b in zip(err, err[1:])), err
+    assert all(e <= predicted_error(slab, 3, r) for e, r in zip(err, res)), err

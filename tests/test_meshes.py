@@ -166,6 +166,7 @@ def test_meshing_works_in_threads_and_worker_processes():
     (dict(fan_slope=0.5), "fan_size"), (dict(h_min=1e-7, h_max=1e-4), "elements"),
     (dict(load_layers=-1), "load_layers"), (dict(load_layers=2.5), "load_layers"), (dict(load_layers=21), "load_layers"),
     (dict(layer_ratio=0.9), "layer_ratio"), (dict(layer_ratio=0.0), "layer_ratio"),
+    (dict(fan_spread=-0.1), "fan_spread"), (dict(fan_spread=3.0), "fan_spread"),
 ])
 def test_bad_parameters_are_refused_before_gmsh(kwargs, word):
     args = dict(width=2.0, height=1.0, h_min=0.01, h_max=0.1) | kwargs
