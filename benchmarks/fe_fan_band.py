@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import itertools
 import os
 import sys
 import time
@@ -79,7 +80,7 @@ def main(argv=None):
                           + f" {'rises':>5s}")
                     for k in orders:
                         row = [floor_error(slab, k, r) for r in res]
-                        rises = sum(b[0] >= a[0] for a, b in zip(row, row[1:]))
+                        rises = sum(b[0] >= a[0] for a, b in itertools.pairwise(row))
                         cells = " ".join(f"{e:8.1e} {x:4.2f} {n:6d} ({w:4.2f},{c:4.2f})" for e, x, n, w, c in row)
                         print(f"{'P' + str(k):>5s} {cells} {rises:5d}", flush=True)
         finally:
