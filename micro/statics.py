@@ -507,7 +507,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         the system is large enough to pay its start-up.
     amg_rtol : float
         Relative residual tolerance of the iterative "amg" solver (the speed/accuracy
-        knob of huge systems); direct solvers are exact to round-off.
+        knob of huge systems), in (0, 1): CG stops at ``|r| <= amg_rtol |f|``, which the zero
+        displacement already meets for ``amg_rtol >= 1``; direct solvers are exact to round-off.
     weight : float, optional
         The same as ``gravity``, spelled by its meaning (weight per particle); give one
         of the two.
@@ -567,7 +568,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
     fixed, owner, spring = bd.constraints(net, fm, walls)
     system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver,
-                          rtol=checks.positive("amg_rtol", amg_rtol), max_force=max_force)
+                          rtol=checks.real("amg_rtol", amg_rtol, low=0.0, high=1.0, low_open=True,
+                                           high_open=True), max_force=max_force)
     _check_supports(system)
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),

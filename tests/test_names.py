@@ -83,6 +83,11 @@ def test_amg_tolerance_is_amg_rtol_and_rtol_is_deprecated(lattice):
     assert np.abs(new.bond_forces - ref.bond_forces).max() <= 1e-9 * np.abs(ref.bond_forces).max()
     with pytest.raises(ValueError, match="amg_rtol"):
         micro.solve(lattice, solver="amg", amg_rtol=-1.0)
+    # a relative residual of 1 is met by u = 0: such a tolerance would pass the balance check
+    # with any answer (amg_rtol=2 gave bond forces off by half the load)
+    for bad in (1.0, 2.0):
+        with pytest.raises(ValueError, match=r"amg_rtol must be in \(0\.0, 1\.0\)"):
+            micro.solve(lattice, solver="amg", amg_rtol=bad)
 
 
 def _short(text):
