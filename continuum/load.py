@@ -24,12 +24,15 @@ def load_width_of(slab, load_width=None) -> float:
     one_sided = bool(getattr(slab.material, "one_sided", False))
     if load_width is None:
         return ONE_SIDED_LOAD_WIDTH if one_sided else 0.0
-    w = checks.real("load_width", load_width, low=0.0, high=slab.width)
-    if w > 0 and not one_sided:
+    w = checks.real("load_width", load_width)
+    if w == 0:
+        return 0.0  # also for -0.0
+    if not one_sided:
         raise ValueError(f"load_width={w:g}: a spread load is for a one-sided material "
                          "(Material.lattice(K1, K2, one_sided=True)); a linear slab takes the point force, "
                          "its own limit of spread loads (load_width=0 or None)")
-    if 0 < w < 1e-6 * slab.height:
+    if not 1e-6 * slab.height <= w <= slab.width:
+        # one message for every refusal, with the whole allowed set (a range [0, L] alone hid the gap)
         raise ValueError(f"load_width must be 0 (the point force) or in [1e-6 h, L] = [{1e-6 * slab.height:g}, "
                          f"{slab.width:g}] (lattice spacings), got {w:g}")
     return w

@@ -122,17 +122,20 @@ def test_the_spread_load_that_stalled_newton_converges_with_the_energy_falling()
 
 def test_load_width_refusals():
     sl, force = _slab(10)
-    with pytest.raises(ValueError, match="load_width"):
-        solve(sl, force, load_width=-1.0)
-    with pytest.raises(ValueError, match="load_width"):
-        solve(sl, force, load_width=2 * sl.width)
-    with pytest.raises(ValueError, match="load_width"):
-        solve(sl, force, load_width=1e-9)
+    allowed = r"load_width must be 0 \(the point force\) or in \[1e-6 h, L\]"
+    for bad in (-1.0, 2 * sl.width, 1e-9, -1e-9):  # each refusal names the whole allowed set
+        with pytest.raises(ValueError, match=allowed):
+            solve(sl, force, load_width=bad)
+    for bad in (float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="load_width must be finite"):
+            solve(sl, force, load_width=bad)
     with pytest.raises(ValueError, match="load_width"):
         solve(sl, force, load_width="1")
     lin = Slab(width=4.0, height=1.0, material=Material.lattice(1.0, 1.0), floor=Floor.rigid())
     with pytest.raises(ValueError, match="load_width=1: a spread load is for a one-sided material"):
         solve(lin, PointForce(1.0), load_width=1.0)
+    with pytest.raises(ValueError, match="a spread load is for a one-sided material"):
+        solve(lin, PointForce(1.0), load_width=-1.0)
     assert load.load_width_of(lin) == 0.0 and load.load_width_of(sl) == load.ONE_SIDED_LOAD_WIDTH
 
 
