@@ -233,7 +233,7 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             attrs["resolution"] = float(info.get("resolution", 0.0))
             if "levels" in info:
                 attrs["continuum_levels"] = len(info["levels"])
-            if "load" in info:  # a one-sided continuum's load is spread over a width (continuum.one_sided)
+            if getattr(slab.material, "one_sided", False):  # its load is spread over a width (continuum.one_sided)
                 attrs["continuum_load_width"] = float(info["load"]["width"])
                 attrs["continuum_load_profile"] = str(info["load"]["profile"])
         if isinstance(info.get("timings"), dict):
