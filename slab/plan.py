@@ -268,6 +268,12 @@ def make_plan(scene: Scene) -> Plan:
                     order, r = one_sided_continuum.DEFAULT_ORDER, None
                     why_order = (f"order {order}: the default of the one-sided continuum (higher orders take more "
                                  "Newton iterations for no better floor stress)")
+                elif target is not None and cosserat:
+                    # the Cosserat solver's own rtol order (graded family, P3 or P4): the classical
+                    # planner's orders 5 and 6 are not Cosserat elements (KeyError 5 on cosserat_slab)
+                    order, r = accuracy.auto_order(target), None
+                    why_order = (f"order {order}: the Cosserat slab's order for rtol {target:g} (P3, P4 below "
+                                 f"{accuracy.AUTO_ORDER_P4_BELOW:g}; graded meshes)")
                 elif target is not None:
                     order, r = choose_order(target, slab=continuum_slab(scene) if "micro" not in scene.models
                                             else None)

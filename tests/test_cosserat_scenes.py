@@ -10,7 +10,7 @@ import xarray as xr
 
 import micro
 from compare import pipeline
-from continuum import CosseratMaterial
+from continuum import CosseratMaterial, accuracy
 from continuum.cosserat import CosseratSolution
 from slab import scene
 from slab.plan import make_plan
@@ -145,6 +145,18 @@ def test_bundled_cosserat_scene():
     # a classical scene's normalised content (and so its hash) has no Cosserat keys
     c = scene.load(scene.bundled_scenes_dir() / "isotropic_rigid.toml").data["continuum"]
     assert "model" not in c and "floor_rotation" not in c
+
+
+@pytest.mark.parametrize("name", ["cosserat_slab.toml", "frictional_cosserat.toml"])
+def test_a_cosserat_scene_with_an_accuracy_target_plans_a_cosserat_order(name):
+    # the classical planner picks P5/P6 (hp meshes), which a Cosserat slab does not have:
+    # cosserat_slab.toml (rtol by default 0.01, order "auto") ended in KeyError 5
+    s = scene.load(scene.bundled_scenes_dir() / name)
+    for rtol, order in ((1e-2, 3), (1e-5, 4)):
+        c = make_plan(s.with_values({"continuum.rtol": rtol})).pairing.continuum
+        assert (c.model, c.order, c.rtol) == ("cosserat", order, rtol)
+        assert c.order == accuracy.auto_order(rtol)
+    assert make_plan(s).pairing.continuum.order == 3  # the scene's default target, 0.01
 
 
 COSSERAT_SLAB = """
