@@ -104,6 +104,8 @@ PREDICTOR = True
 #: (15 cap updates) and cycled, a quarter of it took 9 steps (benchmarks/friction.py --big).
 FALLBACK_FROM = 0.125
 
+#: the most load increments a solve takes (as micro.relax.relax_load_path)
+MAX_INCREMENTS = 10_000
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "frictionless", "free")
 METHODS = ("auto", "newton")
@@ -453,7 +455,7 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     gravity : float, optional
         Weight per unit mass (>= 0); default the packing's own (the one it rests under).
     increments : int
-        Equal load increments from 0 to the full force (>= 1).
+        Equal load increments from 0 to the full force (1 to :data:`MAX_INCREMENTS`).
     top_force : float, optional
         A uniform downward force on every particle of ``pk.top_particles`` (mean particle
         weights each, >= 0); default the packing's own ``pk.top_force`` (0 for a plain
@@ -515,7 +517,9 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     fvec = point_force(force, angle)
     gravity = pk.gravity if gravity is None else gravity
     gravity = checks.real("gravity", gravity, low=0.0, high=checks.MAX_FORCE)
-    increments = checks.integer("increments", increments, low=1)
+    # the bound of micro.relax.relax_load_path's, the engine's side of the same load path: refused
+    # before any work (increments=10**9 ran for minutes without a word)
+    increments = checks.integer("increments", increments, low=1, high=MAX_INCREMENTS)
     top_force = checks.real("top_force", pk.top_force if top_force is None else top_force, low=0.0,
                             high=checks.MAX_FORCE)
     if gravity == 0.0 and top_force == 0.0 and pk.top_wall is None:
