@@ -380,7 +380,7 @@ def test_halving_is_reported(pk, monkeypatch):
     (dict(method="dr"), "method"), (dict(max_displacement=0.0), "max_displacement"),
     (dict(one_sided=False), "one_sided"), (dict(solver="amg"), "solver"),
     (dict(force=0.0, top_force=-1.0), "top_force"), (dict(increments=2.5), "increments"),
-    (dict(increments=10**9), r"increments must be an integer in \[1, 10000\]"),
+    ({"increments": 10**9}, r"increments must be an integer in \[1, 10000\]"),
 ])
 def test_bad_input(pk, kw, name):
     with pytest.raises(ValueError, match=name):
