@@ -15,7 +15,7 @@ between successive sizes next to the O(N) of the game and the O(N^1.5) of nested
 dissection, and the figure ``micro_scaling.png/.pdf``.
 
     python benchmarks/micro_scaling.py [--sizes 1e3 1e4 1e5 1e6] [--solvers pardiso amg amg-plain amg+1]
-        [--direct-max 3e6] [--max-gb 20] [--out DIR]
+        [--direct-max 3e6] [--variant-max 1e6] [--max-gb 20] [--out DIR]
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ def one(n, solver, seed=6):
     if solver and solver.startswith("amg") and solver != "amg":
         # AMG variants (core.linsolve.AmgFactor's class settings): "amg+k" k extra relaxed
         # near-null candidates, "amg-plain" no deflation of the soft modes, "amg-levels10" up to
-        # 10 levels (4 by default), "amg-pyamgcycle" pyamg's V-cycle in place of core.vcycle's;
+        # 10 levels (4 by default), "amg-pyamgcycle" pyamg's V-cycle in place of core.vcycle's,
+        # "amg-pyamg" pyamg's set-up and cycle (the default before core.vcycle);
         # "amg-plain-levels10" is the default before both, "amg-plain+1"
         from core.linsolve import AmgFactor
 
@@ -78,12 +79,15 @@ def one(n, solver, seed=6):
                 AmgFactor.MAX_LEVELS = 10
             elif part == "pyamgcycle":
                 AmgFactor.CYCLE = "pyamg"
+            elif part == "pyamg":
+                AmgFactor.CYCLE = AmgFactor.SETUP = "pyamg"
             else:
-                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][-pyamgcycle][+k]")
+                raise SystemExit(f"unknown AMG variant {solver!r}: amg[-plain][-levels10][-pyamgcycle|-pyamg][+k]")
         solver = "amg"
     if solver and solver != "none":
         # start-up (MKL loading its kernels, numba's cache) is not the cost of a size: paid first
-        micro.solve(micro.triangular_lattice(21, 10, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
+        # (41 x 30: AMG builds two levels, so that the compiled cycle's kernels are loaded too)
+        micro.solve(micro.triangular_lattice(41, 30, disorder=0.02, cutoff=1.02, seed=1), solver=solver)
         t, c = time.perf_counter(), time.process_time()
         try:
             import warnings
@@ -132,8 +136,11 @@ def main(argv=None):
                    help="linear solvers, each size in turn ('none': the pebble game alone; 'amg+k': AMG "
                    "with k extra relaxed near-null candidates; 'amg-plain': AMG without deflating the soft "
                    "modes; 'amg-levels10': up to 10 levels, not 4; 'amg-plain-levels10': the AMG default before both; "
-                   "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one)")
+                   "'amg-pyamgcycle': pyamg's own V-cycle, not the compiled one; 'amg-pyamg': pyamg's set-up and cycle, "
+                   "the default before core.vcycle)")
     p.add_argument("--direct-max", type=float, default=3e6, help="largest N solved by a direct solver")
+    p.add_argument("--variant-max", type=float, default=float("inf"),
+                   help="largest N solved by the AMG variants other than the default 'amg'")
     p.add_argument("--max-gb", type=float, default=20.0, help="watchdog: largest resident memory of one run")
     p.add_argument("--min-free-gb", type=float, default=1.0, help="watchdog: least available memory left")
     p.add_argument("--seed", type=int, default=6, help="seed of the disorder (at 10^4 particles seed 5 "
@@ -162,6 +169,8 @@ def _table(args):
     for n in args.sizes:
         for solver in args.solvers:
             if not solver.startswith("amg") and solver != "none" and n > args.direct_max:
+                continue
+            if solver.startswith("amg") and solver != "amg" and n > args.variant_max:
                 continue
             cmd = [sys.executable, os.path.abspath(__file__), "--one", str(n), "--solver", solver,
                    "--seed", str(args.seed)]
@@ -211,10 +220,13 @@ MARKERS = {"pardiso": ("s", "black", "PARDISO"), "amg": ("^", "grey", "AMG-CG"),
            "amg+1": ("v", "black", "AMG-CG, 1 relaxed candidate"),
            "amg-plain": ("<", "black", "AMG-CG, soft modes not deflated"),
            "amg-plain-levels10": (">", "grey", "AMG-CG as before (not deflated, up to 10 levels)"),
-           "amg-pyamgcycle": ("v", "grey", "AMG-CG on pyamg's V-cycle")}
+           "amg-pyamgcycle": ("v", "grey", "AMG-CG on pyamg's V-cycle"),
+           "amg-pyamg": ("o", "black", "AMG-CG on pyamg's set-up and cycle (before)")}
 
 
-def _figure(rows, games, folder):
+def _figure(rows, games, folder, load=None):
+    """The figure of a run's ``rows`` (and pebble-game-only ``games``) in ``folder``; ``load``:
+    the load-average text of the title (default: the load at the end of this run)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -222,7 +234,8 @@ def _figure(rows, games, folder):
 
     from core.figures import save_figure
 
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 4.6), gridspec_kw=dict(wspace=0.28))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11.5, 6.8), gridspec_kw=dict(wspace=0.28))
+    fig.subplots_adjust(bottom=0.36, top=0.9)
     game = {r["particles"]: r["rigidity"] for r in rows + games}
     Ng = np.array(sorted(game), float)
     ax.loglog(Ng, [game[n] for n in sorted(game)], "o--", color="black", mfc="white",
@@ -233,6 +246,10 @@ def _figure(rows, games, folder):
         m, c, name = MARKERS.get(solver, ("x", "black", solver))
         N = np.array([r["particles"] for r in mine], float)
         ax.loglog(N, [r["solve"] for r in mine], m + "-", color=c, label=f"micro.solve with {name} (total)")
+        if solver == "amg" and all("solve_cpu" in r for r in mine):
+            # on a shared machine wall and CPU time part: the process's own work
+            ax.loglog(N, [r["solve_cpu"] for r in mine], m + "--", color=c, lw=0.8,
+                      label=f"micro.solve with {name}: CPU time")
         ax.loglog(N, [r["factorize"] for r in mine], m + ":", color=c, mfc="white",
                   label=f"{name} " + ("set-up" if solver.startswith("amg") else "factorisation"))
         bx.loglog(N, [r["rss"] for r in mine], m + "-", color=c, label=f"{name}: build + game + solve")
@@ -248,12 +265,12 @@ def _figure(rows, games, folder):
     ax.text(Ng[0], 300.0 * 1.1, "5 min target", fontsize=8, color="grey")
     ax.set_xlabel("particles N")
     ax.set_ylabel("wall time (s)")
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     bx.set_xlabel("particles N")
     bx.set_ylabel("peak resident memory (GB)")
-    bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.93))
+    bx.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
     fig.suptitle("disordered network (disorder 0.02, cutoff 1.02), rigid floor, roller walls; 2 cores, "
-                 f"load average {os.getloadavg()[0]:.1f} at the end of the run")
+                 + (load or f"load average {os.getloadavg()[0]:.1f} at the end of the run"))
     paths = save_figure(fig, folder, "micro_scaling")
     plt.close(fig)
     print("figure:", ", ".join(paths))
