@@ -257,8 +257,10 @@ class EdgeTrace:
             return self.elem.values(X)
         return np.array([self.elem.lbasis(X, i)[0] for i in range(len(self.elem.doflocs))])
 
-    def mass(self, n_s) -> sp.csr_matrix:
-        """``int phi_i phi_j ds`` (n_s, n_s) over the edges."""
+    def mass(self, n_s, dofs=None) -> sp.csr_matrix:
+        """``int phi_i phi_j ds`` (n_s, n_s) over the edges; with ``dofs`` (sorted scalar dofs,
+        every one whose function does not vanish on the edges among them) the block of those
+        rows and columns only, (len(dofs), len(dofs)), as ``mass(n_s)[dofs][:, dofs]``."""
         deg = self.elem.maxdeg
         gx, gw = np.polynomial.legendre.leggauss(deg + 1)
         s, w = 0.5 * (gx + 1.0), 0.5 * gw
@@ -272,7 +274,15 @@ class EdgeTrace:
         d = self.dofs.T.astype(np.int64)
         r = np.broadcast_to(d[:, :, None], Me.shape)
         c = np.broadcast_to(d[:, None, :], Me.shape)
-        return sp.csr_matrix((Me.ravel(), (r.ravel(), c.ravel())), shape=(n_s, n_s))
+        if dofs is None:
+            return sp.csr_matrix((Me.ravel(), (r.ravel(), c.ravel())), shape=(n_s, n_s))
+        # the entries of functions off the edge (exact zeros) dropped before the sparse matrix
+        # is built, not sliced out of the whole n_s x n_s one afterwards
+        pos = np.full(n_s, -1, dtype=np.int64)
+        pos[np.asarray(dofs, dtype=np.int64)] = np.arange(len(dofs))
+        r, c = pos[r], pos[c]
+        keep = (r >= 0) & (c >= 0)
+        return sp.csr_matrix((Me[keep], (r[keep], c[keep])), shape=(len(dofs), len(dofs)))
 
     def _point_values(self, x):
         """The edge ``f`` (len(x),) holding each point and every basis function there (nb, len(x))."""

@@ -103,7 +103,15 @@ class ElementTriPk(ElementH1):
 
     def values(self, X) -> np.ndarray:
         """Every basis function at the reference points ``X`` (2, n): (nb, n)."""
-        return self._all(X)[0]
+        X = np.asarray(X, dtype=np.float64)
+        last = getattr(self, "_last", None)
+        if last is not None and last[0].shape == X.shape and np.array_equal(last[0], X):
+            return last[1]
+        # the values alone (the floor traces' evaluation at thousands of points asks for no
+        # gradient, which was two thirds of the work): the same products as in _all
+        k, (a, b, c) = self.k, self._idx.T
+        tables = [np.stack([v for v, _ in _factors(k, lam)]) for lam in (1.0 - X[0] - X[1], X[0], X[1])]
+        return tables[0][a] * tables[1][b] * tables[2][c]
 
 
 _TABLES: dict = {}

@@ -34,7 +34,7 @@ class FloorTrace:
     def __init__(self, basis_s, floor_facets, dofs):
         self.basis_s, self.dofs = basis_s, np.asarray(dofs)
         self._edges = EdgeTrace(basis_s.mesh, basis_s.elem, basis_s.element_dofs, floor_facets)
-        self.M = self._edges.mass(basis_s.N)[self.dofs][:, self.dofs].tocsc()
+        self.M = self._edges.mass(basis_s.N, self.dofs).tocsc()
 
     def recover(self, reactions: np.ndarray) -> np.ndarray:
         """Coefficients ``t`` (on :attr:`dofs`) with ``M t = reactions``."""

@@ -11,7 +11,7 @@ from continuum import Material, PointForce, Slab, series
 from continuum import assembly
 from continuum.accuracy import dense_floor_x
 from continuum.elements import MAX_ORDER, ElementTriPk
-from continuum.fem import _coupling_form, _elastic_form, _mass
+from continuum.fem import _coupling_form, _elastic_form, _mass, scalar_facet_dofs
 from continuum.solve import solve_once
 
 
@@ -84,6 +84,9 @@ def test_vectorised_assembly_is_scikit_fems(k):
     trace = assembly.EdgeTrace(m, e, bs.element_dofs, facets)
     Mf = asm(BilinearForm(lambda u, v, w: u * v), FacetBasis(m, e, facets=facets))
     assert abs(trace.mass(bs.N) - Mf).max() <= 1e-14
+    # the block of the facets' own dofs, built without the whole matrix
+    on = scalar_facet_dofs(bs, facets)
+    assert abs(trace.mass(bs.N, on) - Mf.tocsr()[on][:, on]).max() <= 1e-14
 
 
 def test_edge_trace_probes_are_point_values():
