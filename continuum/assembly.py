@@ -247,15 +247,28 @@ class EdgeTrace:
         lo = np.minimum(self.x0, self.x1)
         self._order = np.argsort(lo)
         self._lo = lo[self._order]
+        # the local basis functions that do not vanish on each local edge (those of its two
+        # vertices and its own edge dofs: k + 1 of the (k + 1)(k + 2)/2 of a Pk triangle); the
+        # others vanish on it, to round-off of the barycentric coordinates
+        if hasattr(elem, "on_edge"):  # ElementTriPk: from its multi-indices
+            self._on = [elem.on_edge(le) for le in range(3)]
+        else:  # scikit-fem's elements: found by their values on the edge
+            probe = np.linspace(0.1, 0.9, 5)
+            self._on = []
+            for le in range(3):
+                v = np.abs(self._values(np.full(len(probe), le), probe)).max(axis=1)
+                self._on.append(np.flatnonzero(v > 1e-10 * v.max()))
 
-    def _values(self, local, s):
-        """All nb basis functions (nb, n) at the points ``s`` of edges with local index ``local``."""
+    def _values(self, local, s, rows=None):
+        """All nb basis functions (nb, n) at the points ``s`` of edges with local index ``local``
+        (``rows``: those local functions only, (len(rows), n))."""
         a = _REF_VERTS[np.array(_EDGES)[local, 0]]
         b = _REF_VERTS[np.array(_EDGES)[local, 1]]
         X = (a + s[:, None] * (b - a)).T
         if hasattr(self.elem, "values"):  # ElementTriPk: all at once
-            return self.elem.values(X)
-        return np.array([self.elem.lbasis(X, i)[0] for i in range(len(self.elem.doflocs))])
+            return self.elem.values(X, rows)
+        v = np.array([self.elem.lbasis(X, i)[0] for i in range(len(self.elem.doflocs))])
+        return v if rows is None else v[rows]
 
     def mass(self, n_s, dofs=None) -> sp.csr_matrix:
         """``int phi_i phi_j ds`` (n_s, n_s) over the edges; with ``dofs`` (sorted scalar dofs,
@@ -284,12 +297,16 @@ class EdgeTrace:
         keep = (r >= 0) & (c >= 0)
         return sp.csr_matrix((Me[keep], (r[keep], c[keep])), shape=(len(dofs), len(dofs)))
 
-    def _point_values(self, x):
-        """The edge ``f`` (len(x),) holding each point and every basis function there (nb, len(x))."""
+    def _locate(self, x):
+        """The edge ``f`` (len(x),) holding each point and the point's parameter ``s`` on it."""
         x = np.asarray(x, dtype=np.float64)
         k = np.clip(np.searchsorted(self._lo, x, side="right") - 1, 0, len(self._lo) - 1)
         f = self._order[k]
-        s = np.clip((x - self.x0[f]) / (self.x1[f] - self.x0[f]), 0.0, 1.0)
+        return f, np.clip((x - self.x0[f]) / (self.x1[f] - self.x0[f]), 0.0, 1.0)
+
+    def _point_values(self, x):
+        """The edge ``f`` (len(x),) holding each point and every basis function there (nb, len(x))."""
+        f, s = self._locate(x)
         nb = self.dofs.shape[0]
         vals = np.zeros((nb, len(x)))
         for le in range(3):
@@ -308,8 +325,17 @@ class EdgeTrace:
 
     def evaluate(self, x, field) -> np.ndarray:
         """``probes(x, len(field)) @ field`` without forming the matrix (a tenth of the time)."""
-        f, vals = self._point_values(x)
-        return np.einsum("ij,ij->j", vals, np.asarray(field, dtype=np.float64)[self.dofs[:, f]])
+        # on each edge only the functions that do not vanish there (k + 1 of them)
+        field = np.asarray(field, dtype=np.float64)
+        f, s = self._locate(x)
+        out = np.zeros(len(f))
+        for le in range(3):
+            sel = np.flatnonzero(self.local[f] == le)
+            if len(sel):
+                rows = self._on[le]
+                vals = self._values(np.full(len(sel), le), s[sel], rows)
+                out[sel] = np.einsum("ij,ij->j", vals, field[self.dofs[rows][:, f[sel]]])
+        return out
 
 
 __all__ = ["Condensed", "EdgeTrace", "affine", "coupling_elements", "coupling_matrices", "elastic_elements", "elastic_matrix",

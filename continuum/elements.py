@@ -97,19 +97,27 @@ class ElementTriPk(ElementH1):
         self._last = (X.copy(), phi, dphi)
         return phi, dphi
 
+    def on_edge(self, local: int) -> np.ndarray:
+        """The local dofs whose functions do not vanish on the reference triangle's edge
+        ``local`` (0: vertices 0-1, 1: 1-2, 2: 0-2): those whose multi-index has no share of
+        the vertex off the edge (``k + 1`` of them)."""
+        return np.flatnonzero(self._idx[:, (2, 0, 1)[local]] == 0)
+
     def lbasis(self, X, i):
         phi, dphi = self._all(X)
         return phi[i], dphi[i]
 
-    def values(self, X) -> np.ndarray:
-        """Every basis function at the reference points ``X`` (2, n): (nb, n)."""
+    def values(self, X, rows=None) -> np.ndarray:
+        """Every basis function at the reference points ``X`` (2, n): (nb, n); with ``rows``
+        (local dof indices) those functions only, (len(rows), n)."""
         X = np.asarray(X, dtype=np.float64)
+        rows = slice(None) if rows is None else np.asarray(rows, dtype=np.int64)
         last = getattr(self, "_last", None)
         if last is not None and last[0].shape == X.shape and np.array_equal(last[0], X):
-            return last[1]
+            return last[1][rows]
         # the values alone (the floor traces' evaluation at thousands of points asks for no
         # gradient, which was two thirds of the work): the same products as in _all
-        k, (a, b, c) = self.k, self._idx.T
+        k, (a, b, c) = self.k, self._idx[rows].T
         tables = [np.stack([v for v, _ in _factors(k, lam)]) for lam in (1.0 - X[0] - X[1], X[0], X[1])]
         return tables[0][a] * tables[1][b] * tables[2][c]
 

@@ -108,7 +108,12 @@ class DofBasis(CellBasis):
     else (``probes``, ``interpolate``, forms) behaves as in ``CellBasis``."""
 
     def __init__(self, mesh, elem, intorder=None, quadrature=None):
-        super(CellBasis, self).__init__(mesh, elem, None, intorder, quadrature, mesh.refdom, None, False)
+        super(CellBasis, self).__init__(mesh, elem, None, intorder, quadrature, mesh.refdom, None, True)
+        # the dof locations as scikit-fem's (its own loop over the local dofs, one numpy
+        # assignment per dof and coordinate, was most of this basis's set-up at P7)
+        loc = self.mapping.F(elem.doflocs.T)  # (2, n_elements, nb)
+        self.doflocs = np.zeros((loc.shape[0], self.N))
+        self.doflocs[:, self.dofs.element_dofs] = loc.transpose(0, 2, 1)
         self.tind, self.nelems = None, mesh.nelements
         self.dx = np.abs(self.mapping.detDF(self.X)) * np.broadcast_to(self.W, (self.nelems, self.W.shape[-1]))
 
@@ -465,7 +470,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, formulation: str = "au
         modes += int(N.shape[1])
     t2 = time.perf_counter()
 
-    support = np.union1d(np.intersect1d(fixed, slab_dofs), _facet_dofs(basis_s, floor_facets))
+    # the held dofs of the slab and every floor dof (masks: sorted sets without a sort)
+    on_slab, on_support = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    on_slab[slab_dofs] = True
+    on_support[fixed[on_slab[fixed]]] = True
+    on_support[_facet_dofs(basis_s, floor_facets)] = True
+    support = np.flatnonzero(on_support)
     check = balance(R[:n_u], support, force, slab, residual)
     check.update(deflated_modes=modes, refinements=refinements)
     if modes:

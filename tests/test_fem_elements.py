@@ -101,6 +101,8 @@ def test_edge_trace_probes_are_point_values():
     ours = trace.probes(x, b.N) @ u
     theirs = b.probes(np.vstack([np.clip(x, -1 + 1e-13, 1 - 1e-13), np.zeros_like(x)])) @ u
     assert np.max(np.abs(ours - theirs)) < 1e-9 * np.max(np.abs(u))
+    # the evaluation from each edge's own k + 1 functions: the same values to round-off
+    assert np.max(np.abs(trace.evaluate(x, u) - ours)) <= 1e-13 * np.max(np.abs(u))
     # and evaluated without the matrix
     assert np.max(np.abs(trace.evaluate(x, u) - ours)) < 1e-13 * np.max(np.abs(u))
 
@@ -157,3 +159,15 @@ def test_condensing_the_interior_dofs_changes_nothing(floor, walls, mixed):
     assert np.max(np.abs(cond.u_strain - full.u_strain)) <= 1e-10 * np.max(np.abs(full.u_strain))
     assert np.max(np.abs(cond.reaction - full.reaction)) <= 1e-10 * np.max(np.abs(full.reaction))
     assert cond.check["imbalance"] <= 1e-10 and full.check["imbalance"] <= 1e-10  # balance to round-off
+
+
+@pytest.mark.parametrize("k", [2, 5, 7])
+def test_on_edge_are_the_functions_alive_on_each_edge(k):
+    # ElementTriPk.on_edge, from the multi-indices, against the values on each reference edge
+    e = ElementTriPk(k)
+    s = np.linspace(0.05, 0.95, 9)
+    for le, (a, b) in enumerate(((0, 1), (1, 2), (0, 2))):
+        ends = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+        X = (ends[a] + s[:, None] * (ends[b] - ends[a])).T
+        alive = np.flatnonzero(np.abs(e.values(X)).max(axis=1) > 1e-12)
+        assert np.array_equal(e.on_edge(le), alive) and len(alive) == k + 1
