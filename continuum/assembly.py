@@ -29,6 +29,9 @@ _B = np.array([[[1.0, 0.0], [0.0, 0.0], [0.0, 1.0]],
 # the reference triangle's edges in scikit-fem's facet order, as (start vertex, end vertex)
 _REF_VERTS = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
 _EDGES = ((0, 1), (1, 2), (0, 2))
+#: interior dofs of an element from which :class:`Condensed` solves its blocks by LAPACK
+#: (numpy's batched ``solve``) rather than by batched row sweeps (12: the vector P5 interior)
+LAPACK_FROM = 12
 
 
 def affine(skmesh, elements=None):
@@ -104,10 +107,11 @@ class Condensed:
     solution of the full one at the vertex and edge dofs exactly (round-off); for P6 it has 16
     of every 36 unknowns.
 
-    ``K_ii`` (symmetric positive definite) is factorised by a batched Cholesky, and the
-    triangular solves run over the interior rows, each for all elements at once: numpy's
-    batched ``solve`` with many right-hand sides costs ten times as much (one LAPACK call per
-    element).
+    ``K_ii`` (symmetric positive definite) of a few interior dofs (P3, P4) is factorised by
+    a batched Cholesky, and the triangular solves run over the interior rows, each for all
+    elements at once; from :data:`LAPACK_FROM` interior dofs on (P5 and up) numpy's batched
+    ``solve`` (one LAPACK call per element, looped in C) costs less than those row sweeps
+    (``benchmarks/fe_overhead.py``).
 
     Parameters
     ----------
@@ -134,12 +138,15 @@ class Condensed:
         Kib = Ke[:, b:, :b]
         fe = np.zeros(gdofs.shape) if fe is None else fe
         rhs = np.concatenate([Kib, fe[:, b:, None]], axis=2)
-        try:
-            L = np.linalg.cholesky(Kii)
-            Y = _forward(L, rhs)  # L^-1 [K_ib | f_i]
-            X = _backward(L, Y)  # K_ii^-1 [K_ib | f_i]
-        except np.linalg.LinAlgError:  # pragma: no cover - K_ii of an elastic element is definite
-            X = np.linalg.solve(Kii, rhs)
+        if Kii.shape[-1] >= LAPACK_FROM:
+            X = np.linalg.solve(Kii, rhs)  # K_ii^-1 [K_ib | f_i]
+        else:
+            try:
+                L = np.linalg.cholesky(Kii)
+                Y = _forward(L, rhs)  # L^-1 [K_ib | f_i]
+                X = _backward(L, Y)  # K_ii^-1 [K_ib | f_i]
+            except np.linalg.LinAlgError:  # pragma: no cover - K_ii of an elastic element is definite
+                X = np.linalg.solve(Kii, rhs)
         # K_bi K_ii^-1 [K_ib | f_i] = K_ib^T X (K symmetric)
         KbiX = np.matmul(np.ascontiguousarray(Kib.transpose(0, 2, 1)), X)
         self.Kc = Kbb - KbiX[:, :, :b]

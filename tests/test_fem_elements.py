@@ -134,7 +134,8 @@ def test_the_error_falls_exponentially_in_the_order_on_the_hp_mesh():
 @pytest.mark.parametrize("floor, walls, mixed", [("winkler", "free", False), ("substrate", "clamped", False),
                                                   ("rigid", "roller", False), ("winkler", "free", True),
                                                   ("substrate", "clamped", True), ("rigid", "roller", True)])
-def test_condensing_the_interior_dofs_changes_nothing(floor, walls, mixed):
+@pytest.mark.parametrize("order", [4, 5])  # the interior blocks by row sweeps (P4) and by LAPACK (P5)
+def test_condensing_the_interior_dofs_changes_nothing(floor, walls, mixed, order):
     # the condensed system (vertex and edge dofs; mixed: and the pressures) against the full one,
     # with gravity, a soft floor's deflated rigid modes (free walls), a substrate region (mixed:
     # nearly incompressible too), clamped walls
@@ -149,8 +150,8 @@ def test_condensing_the_interior_dofs_changes_nothing(floor, walls, mixed):
     slab = Slab(3.0, 1.0, mat, floor=fl, walls=walls, gravity=0.3)
     mesh = slab_mesh(mesh_spec(slab, 0.8, order=5, family="hp"))
     f = PointForce(1.0, 70.0)
-    full = assemble_and_solve(slab, f, mesh, order=5, condense=False)
-    cond = assemble_and_solve(slab, f, mesh, order=5, condense=True)
+    full = assemble_and_solve(slab, f, mesh, order=order, condense=False)
+    cond = assemble_and_solve(slab, f, mesh, order=order, condense=True)
     assert cond.regions[0].condensed is not None and full.regions[0].condensed is None
     assert cond.formulation == full.formulation == ("mixed" if mixed else "displacement")
     scale = np.max(np.abs(full.u))
