@@ -140,8 +140,8 @@ def condensation_table():
             K = A @ A.transpose(0, 2, 1) + m * np.eye(m)
             B = rng.standard_normal((ne, m, r))
             reps = max(1, 2000 // ne)
-            t_old = min(timeit.repeat(lambda: _cholesky_sweeps(K, B), number=reps, repeat=5)) / reps
-            t_new = min(timeit.repeat(lambda: np.linalg.solve(K, B), number=reps, repeat=5)) / reps
+            t_old = min(timeit.repeat(lambda K=K, B=B: _cholesky_sweeps(K, B), number=reps, repeat=5)) / reps
+            t_new = min(timeit.repeat(lambda K=K, B=B: np.linalg.solve(K, B), number=reps, repeat=5)) / reps
             diff = float(np.max(np.abs(_cholesky_sweeps(K, B) - np.linalg.solve(K, B))))
             print(f"{k:5d} {ne:8d} {m:8d} {r:7d} {t_old * 1e3:18.3f} {t_new * 1e3:14.3f} {t_old / t_new:6.2f} "
                   f"{diff:10.1e}", flush=True)
