@@ -11,7 +11,10 @@ The case of ``benchmarks/amg_spectrum.py`` (the paper's network, disorder 0.02, 
    ``(R A) P`` (the library's) and ``R (A P)``;
 2. the CPU time of one V-cycle per level and operation (sweeps, residual, transfers), the
    mean over ``--cycles`` cycles;
-3. conjugate gradients with the library's cycle and with cycle variants that change the
+3. conjugate gradients with the library's cycle, with its previous sweeps (``gs-previous``:
+   the forward sweep and a second pass for the upper triangle's part of the residual, the
+   backward sweep over whole rows; before the sweeps read the lower triangle only), and
+   with cycle variants that change the
    smoothing on the coarse levels (level >= 1) only, every variant symmetric (checked:
    ``|u.(V v) - v.(V u)|`` relative to ``|u| |V v|`` printed), all on the same hierarchy
    and deflation, side by side in one process:
@@ -56,9 +59,117 @@ def _load(name):
 
 results = _load("_results")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-VARIANTS = ("gs", "jacobi", "additive", "none", "gs32")
+VARIANTS = ("gs-previous", "gs", "jacobi", "additive", "none", "gs32")
+
+
+def _previous_sweeps():
+    """The sweeps of core.vcycle before they read the lower triangle only (commit e179993):
+    the forward sweep and, in a second pass, the strict upper triangle's part of the
+    residual; the backward sweep over whole rows.  The same mathematics to round-off."""
+    import numba
+
+    from core import vcycle
+
+    _njit = numba.njit(nogil=True)  # closures: not cached
+
+    @_njit
+    def _old_forward2(ip, ix, dp, d, dinv, b, x, r):
+        """One forward sweep from ``x = 0`` (into ``x``) and ``r = b - (L + D) x``: 2 x 2 blocks."""
+        for i in range(len(ip) - 1):
+            s0, s1 = b[2 * i], b[2 * i + 1]
+            for k in range(ip[i], dp[i]):  # the lower triangle: x is still 0 beyond i
+                t0, t1 = vcycle._b22(d, k, x, 2 * ix[k])
+                s0 -= t0
+                s1 -= t1
+            x0 = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1
+            x1 = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1
+            x[2 * i], x[2 * i + 1] = x0, x1
+            k = dp[i]
+            r[2 * i] = s0 - (d[k, 0, 0] * x0 + d[k, 0, 1] * x1)
+            r[2 * i + 1] = s1 - (d[k, 1, 0] * x0 + d[k, 1, 1] * x1)
+
+    @_njit
+    def _old_forward3(ip, ix, dp, d, dinv, b, x, r):
+        """:func:`_old_forward2` for 3 x 3 blocks."""
+        for i in range(len(ip) - 1):
+            s0, s1, s2 = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+            for k in range(ip[i], dp[i]):
+                t0, t1, t2 = vcycle._b33(d, k, x, 3 * ix[k])
+                s0 -= t0
+                s1 -= t1
+                s2 -= t2
+            x0 = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1 + dinv[i, 0, 2] * s2
+            x1 = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1 + dinv[i, 1, 2] * s2
+            x2 = dinv[i, 2, 0] * s0 + dinv[i, 2, 1] * s1 + dinv[i, 2, 2] * s2
+            x[3 * i], x[3 * i + 1], x[3 * i + 2] = x0, x1, x2
+            t0, t1, t2 = vcycle._b33(d, dp[i], x, 3 * i)
+            r[3 * i], r[3 * i + 1], r[3 * i + 2] = s0 - t0, s1 - t1, s2 - t2
+
+    @_njit
+    def _old_upper2(ip, ix, dp, d, x, r):
+        """``r -= U x``, ``U`` the strict upper block triangle: 2 x 2 blocks."""
+        for i in range(len(ip) - 1):
+            s0 = s1 = 0.0
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1 = vcycle._b22(d, k, x, 2 * ix[k])
+                s0 += t0
+                s1 += t1
+            r[2 * i] -= s0
+            r[2 * i + 1] -= s1
+
+    @_njit
+    def _old_upper3(ip, ix, dp, d, x, r):
+        """:func:`_old_upper2` for 3 x 3 blocks."""
+        for i in range(len(ip) - 1):
+            s0 = s1 = s2 = 0.0
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1, t2 = vcycle._b33(d, k, x, 3 * ix[k])
+                s0 += t0
+                s1 += t1
+                s2 += t2
+            r[3 * i] -= s0
+            r[3 * i + 1] -= s1
+            r[3 * i + 2] -= s2
+
+    @_njit
+    def _old_backward2(ip, ix, dp, d, dinv, b, x):
+        """One backward block Gauss-Seidel sweep on ``A x = b``, in place: 2 x 2 blocks."""
+        for i in range(len(ip) - 2, -1, -1):
+            s0, s1 = b[2 * i], b[2 * i + 1]
+            for k in range(ip[i], dp[i]):  # the row but its diagonal block, in two loops: no
+                t0, t1 = vcycle._b22(d, k, x, 2 * ix[k])  # test per block
+                s0 -= t0
+                s1 -= t1
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1 = vcycle._b22(d, k, x, 2 * ix[k])
+                s0 -= t0
+                s1 -= t1
+            x[2 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1
+            x[2 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1
+
+    @_njit
+    def _old_backward3(ip, ix, dp, d, dinv, b, x):
+        """:func:`_old_backward2` for 3 x 3 blocks."""
+        for i in range(len(ip) - 2, -1, -1):
+            s0, s1, s2 = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+            for k in range(ip[i], dp[i]):
+                t0, t1, t2 = vcycle._b33(d, k, x, 3 * ix[k])
+                s0 -= t0
+                s1 -= t1
+                s2 -= t2
+            for k in range(dp[i] + 1, ip[i + 1]):
+                t0, t1, t2 = vcycle._b33(d, k, x, 3 * ix[k])
+                s0 -= t0
+                s1 -= t1
+                s2 -= t2
+            x[3 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1 + dinv[i, 0, 2] * s2
+            x[3 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1 + dinv[i, 1, 2] * s2
+            x[3 * i + 2] = dinv[i, 2, 0] * s0 + dinv[i, 2, 1] * s1 + dinv[i, 2, 2] * s2
+
+
+    return {2: (_old_forward2, _old_upper2, _old_backward2), 3: (_old_forward3, _old_upper3, _old_backward3)}
 
 
 class _Clock:
@@ -73,6 +184,26 @@ class _Clock:
         self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c
         self.wall[name] = self.wall.get(name, 0.0) + time.perf_counter() - w
         return out
+
+
+def _product(A, T):
+    return A @ T
+
+
+def _difference(T, AT):
+    from core import vcycle
+
+    return vcycle._bsr(T - AT, sort=False)
+
+
+def _galerkin(R, A, P):
+    from core import vcycle
+
+    return vcycle._bsr(R @ A @ P, sort=False)
+
+
+def _matvec(kern, ip, ix, data):
+    return lambda x, y: kern(ip, ix, data, x, y, False)
 
 
 def _timed_setup(K, B, clock):
@@ -94,14 +225,14 @@ def _timed_setup(K, B, clock):
         del C
         T, Bc = clock(f"L{lv} fit candidates", fit_candidates, aggregates, B)
         dinv = get_diagonal(A, inv=True)
-        AT = clock(f"L{lv} A T", lambda: A @ T)
+        AT = clock(f"L{lv} A T", _product, A, T)
         AT = AT if AT.format == "bsr" and AT.blocksize == T.blocksize else sp.bsr_matrix(AT, blocksize=T.blocksize)
         rho = clock(f"L{lv} spectral radius", vcycle.spectral_radius, A, dinv)
         scale_rows(AT, (4.0 / 3.0 / rho) * dinv, copy=False)
-        P = clock(f"L{lv} P = T - A T", lambda: vcycle._bsr(T - AT, sort=False))
+        P = clock(f"L{lv} P = T - A T", _difference, T, AT)
         del AT, T
         R = P.T
-        Ac = clock(f"L{lv} RAP (R A) P", lambda: vcycle._bsr(R @ A @ P, sort=False))
+        Ac = clock(f"L{lv} RAP (R A) P", _galerkin, R, A, P)
         c, w = time.process_time(), time.perf_counter()
         alt = vcycle._bsr(R @ (A @ P), sort=False)
         rap_orders[lv] = {"(RA)P": clock.cpu[f"L{lv} RAP (R A) P"], "R(AP)": time.process_time() - c,
@@ -144,14 +275,18 @@ def _variant_cycle(ml, mode):
                 bs = L.dinv.shape[1]
                 ip, ix, _, data = L.args
                 kern = vcycle._MATVEC[(bs, bs)]
-                mv = (lambda ip, ix, data, kern: lambda x, y: kern(ip, ix, data, x, y, False))(ip, ix, data, kern)
+                mv = _matvec(kern, ip, ix, data)
                 self._mv.append(mv)
                 self._omega.append(_block_radius(L, mv) if mode in ("jacobi", "additive") else 1.0)
+            if mode == "gs-previous":
+                self._previous = _previous_sweeps()
             if mode == "gs32":  # the coarse levels' matrices and block inverses stored in float32
                 for L in self._levels[1:]:
                     ip, ix, dp, data = L.args
                     L.args = (ip, ix, dp, data.astype(np.float32))
-                    L.dinv = L.dinv.astype(np.float32)
+                    # symmetrised before rounding: pinv's blocks are symmetric to round-off only,
+                    # and their rounding would make the cycle unsymmetric at 1e-8
+                    L.dinv = (0.5 * (L.dinv + L.dinv.transpose(0, 2, 1))).astype(np.float32)
                     for op in (L.P, L.R):
                         op._args = (*op._args[:2], op._args[2].astype(np.float32))
 
@@ -161,6 +296,15 @@ def _variant_cycle(ml, mode):
             return self._cycle(k + 1, bc)
 
         def _cycle(self, k, b):
+            if self.mode == "gs-previous":
+                L = self._levels[k]
+                forward, upper, backward = self._previous[L.dinv.shape[1]]
+                x, r = np.zeros(L.n), np.empty(L.n)
+                forward(*L.args, L.dinv, b, x, r)
+                upper(*L.args, x, r)
+                L.P.matvec(self._coarse_solve(k, L.R.matvec(r)), out=x, accumulate=True)
+                backward(*L.args, L.dinv, b, x)
+                return x
             if k == 0 or self.mode in ("gs", "gs32"):
                 return super()._cycle(k, b)
             L, mv, rho = self._levels[k], self._mv[k], self._omega[k]
@@ -196,7 +340,6 @@ def _cycle_profile(V, b, cycles):
         x = np.zeros(L.n)
         r = np.empty(L.n)
         L.forward(*L.args, L.dinv, b, x, r)
-        L.upper(*L.args, x, r)
         tick(f"L{k} forward sweep + residual", t)
         t = time.process_time()
         bc = L.R.matvec(r)
@@ -211,7 +354,7 @@ def _cycle_profile(V, b, cycles):
         L.P.matvec(xc, out=x, accumulate=True)
         tick(f"L{k} prolongation", t)
         t = time.process_time()
-        L.backward(*L.args, L.dinv, b, x)
+        L.backward(*L.args, L.dinv, b, x, r)
         tick(f"L{k} backward sweep", t)
         return x
 
@@ -263,8 +406,9 @@ def one(n, seed, cycles):
     u, v = rng.standard_normal((2, K.shape[0]))
     rec["cg"] = {}
     for mode in VARIANTS:
-        c0, w0 = time.process_time(), time.perf_counter()
+        c0 = time.process_time()
         V = _variant_cycle(F._ml, mode)
+        V @ v  # compiled first (the previous sweeps are not cached)
         prep = time.process_time() - c0
         Vv = V @ v
         sym = abs(u @ Vv - v @ (V @ u)) / (np.linalg.norm(u) * np.linalg.norm(Vv))
@@ -303,7 +447,7 @@ def _table(args):
           f"unit force; AmgFactor rtol 1e-10; OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
     for n in args.sizes:
         out = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", str(n), "--seed", str(args.seed),
-                              "--cycles", str(args.cycles)], capture_output=True, text=True, env=env)
+                              "--cycles", str(args.cycles)], capture_output=True, text=True, env=env, check=False)
         lines = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
         if not lines:
             print(f"N={n:.0e}: failed\n{out.stderr[-2000:]}")
@@ -311,7 +455,8 @@ def _table(args):
         r = json.loads(lines[-1])
         print(f"\nN = {r['n']}  levels (block rows, block size, blocks per row): "
               + "  ".join(f"{a}x{s} ({d})" for a, s, d in r["shape"]) + f"   peak {r['rss']:.2f} GB")
-        print("set-up: total (AmgFactor) CPU %.2f s, wall %.2f s; its steps (CPU s / wall s):" % tuple(r["setup total"]))
+        c, w = r["setup total"]
+        print(f"set-up: total (AmgFactor) CPU {c:.2f} s, wall {w:.2f} s; its steps (CPU s / wall s):")
         for k, (c, w) in r["setup steps"].items():
             print(f"    {k:32s} {c:7.3f} {w:7.3f}")
         for lv, d in r["rap"].items():
@@ -322,11 +467,11 @@ def _table(args):
         for k, s in r["cycle"].items():
             print(f"    {k:32s} {1e3 * s:8.1f} {100 * s / tot:5.1f} %")
         print("CG with coarse-level (>= 1) smoothing variants, same hierarchy and deflation:")
-        print("    variant   its   CPU s  wall s  CPU/gs  true residual  symmetry")
-        base = r["cg"]["gs"]["cpu"]
+        print("    variant      its   CPU s  wall s  CPU/prev  true residual  symmetry")
+        base = r["cg"]["gs-previous"]["cpu"]
         for mode, d in r["cg"].items():
             true = f"{d['true']:.1e}" if isinstance(d["true"], float) else d["true"]
-            print(f"    {mode:8s} {d['its']:5d} {d['cpu']:7.2f} {d['wall']:7.2f} {d['cpu'] / base:7.2f}  {true:>13s}"
+            print(f"    {mode:11s} {d['its']:5d} {d['cpu']:7.2f} {d['wall']:7.2f} {d['cpu'] / base:7.2f}  {true:>13s}"
                   f"  {d['symmetry']:.1e}")
 
 

@@ -27,8 +27,11 @@ differs is the work:
   per application that nothing uses;
 - the forward sweep starts from ``x = 0``, so it reads the lower triangle of each row only
   (the upper one multiplies zeros), and the residual after it needs the strict upper
-  triangle only (``b - (D + L) x`` is the sweep's own remainder): sweep and residual together
-  read the matrix once, where pyamg reads it twice;
+  triangle only (``b - (D + L) x`` is the sweep's own remainder), which the symmetry of the
+  level matrix turns into the transposes of the lower blocks just read, scattered: sweep and
+  residual together read half the matrix once, where pyamg reads it twice;
+- the backward sweep likewise reads the lower triangle only (the new ``x_i`` goes to the
+  rows below through the transposed blocks of row ``i``): half the matrix, in one pass;
 - the kernels (numba) are written for the block size of each level (2 x 2 node blocks on
   the finest level of a plane network, 3 x 3 on the coarse ones), where pyamg's and scipy's
   generic block loops take longer per block;
@@ -142,9 +145,27 @@ if HAVE_NUMBA:
                 s2 += y[3 * i + 2]
             y[3 * i], y[3 * i + 1], y[3 * i + 2] = s0, s1, s2
 
+    # The sweeps read the strict lower block triangle and the diagonal only: the matrix is
+    # symmetric, so the upper block (j, i) a sweep needs is the transpose of the lower block
+    # (i, j) it has just read, and its contribution is scattered to row j from row i instead
+    # of gathered in row j.  One pass over half the matrix per sweep: the gathered upper
+    # halves (a second pass of the forward sweep, a backward sweep streaming whole rows in
+    # descending order) were measured at 1.5 - 3 times a product over the whole matrix on the
+    # 3 x 3 levels.
+    @_inline
+    def _t22(d, k, x0, x1):
+        return d[k, 0, 0] * x0 + d[k, 1, 0] * x1, d[k, 0, 1] * x0 + d[k, 1, 1] * x1
+
+    @_inline
+    def _t33(d, k, x0, x1, x2):
+        return (d[k, 0, 0] * x0 + d[k, 1, 0] * x1 + d[k, 2, 0] * x2,
+                d[k, 0, 1] * x0 + d[k, 1, 1] * x1 + d[k, 2, 1] * x2,
+                d[k, 0, 2] * x0 + d[k, 1, 2] * x1 + d[k, 2, 2] * x2)
+
     @_serial
     def _forward2(ip, ix, dp, d, dinv, b, x, r):
-        """One forward sweep from ``x = 0`` (into ``x``) and ``r = b - (L + D) x``: 2 x 2 blocks."""
+        """One forward sweep from ``x = 0`` (into ``x``) and the residual ``r = b - A x``
+        after it: 2 x 2 blocks."""
         for i in range(len(ip) - 1):
             s0, s1 = b[2 * i], b[2 * i + 1]
             for k in range(ip[i], dp[i]):  # the lower triangle: x is still 0 beyond i
@@ -157,6 +178,11 @@ if HAVE_NUMBA:
             k = dp[i]
             r[2 * i] = s0 - (d[k, 0, 0] * x0 + d[k, 0, 1] * x1)
             r[2 * i + 1] = s1 - (d[k, 1, 0] * x0 + d[k, 1, 1] * x1)
+            for k in range(ip[i], dp[i]):  # row j < i owes A_ji x_i = A_ij^T x_i
+                j = 2 * ix[k]
+                t0, t1 = _t22(d, k, x0, x1)
+                r[j] -= t0
+                r[j + 1] -= t1
 
     @_serial
     def _forward3(ip, ix, dp, d, dinv, b, x, r):
@@ -174,67 +200,54 @@ if HAVE_NUMBA:
             x[3 * i], x[3 * i + 1], x[3 * i + 2] = x0, x1, x2
             t0, t1, t2 = _b33(d, dp[i], x, 3 * i)
             r[3 * i], r[3 * i + 1], r[3 * i + 2] = s0 - t0, s1 - t1, s2 - t2
+            for k in range(ip[i], dp[i]):
+                j = 3 * ix[k]
+                t0, t1, t2 = _t33(d, k, x0, x1, x2)
+                r[j] -= t0
+                r[j + 1] -= t1
+                r[j + 2] -= t2
 
     @_serial
-    def _upper2(ip, ix, dp, d, x, r):
-        """``r -= U x``, ``U`` the strict upper block triangle: 2 x 2 blocks."""
-        for i in range(len(ip) - 1):
-            s0 = s1 = 0.0
-            for k in range(dp[i] + 1, ip[i + 1]):
-                t0, t1 = _b22(d, k, x, 2 * ix[k])
-                s0 += t0
-                s1 += t1
-            r[2 * i] -= s0
-            r[2 * i + 1] -= s1
-
-    @_serial
-    def _upper3(ip, ix, dp, d, x, r):
-        """:func:`_upper2` for 3 x 3 blocks."""
-        for i in range(len(ip) - 1):
-            s0 = s1 = s2 = 0.0
-            for k in range(dp[i] + 1, ip[i + 1]):
-                t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
-                s0 += t0
-                s1 += t1
-                s2 += t2
-            r[3 * i] -= s0
-            r[3 * i + 1] -= s1
-            r[3 * i + 2] -= s2
-
-    @_serial
-    def _backward2(ip, ix, dp, d, dinv, b, x):
-        """One backward block Gauss-Seidel sweep on ``A x = b``, in place: 2 x 2 blocks."""
+    def _backward2(ip, ix, dp, d, dinv, b, x, acc):
+        """One backward block Gauss-Seidel sweep on ``A x = b``, in place: 2 x 2 blocks.
+        ``acc`` (n,): work space, overwritten (the upper-triangle sums, scattered)."""
+        acc[:] = 0.0
         for i in range(len(ip) - 2, -1, -1):
-            s0, s1 = b[2 * i], b[2 * i + 1]
-            for k in range(ip[i], dp[i]):  # the row but its diagonal block, in two loops: no
-                t0, t1 = _b22(d, k, x, 2 * ix[k])  # test per block
-                s0 -= t0
-                s1 -= t1
-            for k in range(dp[i] + 1, ip[i + 1]):
+            s0, s1 = b[2 * i] - acc[2 * i], b[2 * i + 1] - acc[2 * i + 1]
+            for k in range(ip[i], dp[i]):  # the old x below i
                 t0, t1 = _b22(d, k, x, 2 * ix[k])
                 s0 -= t0
                 s1 -= t1
-            x[2 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1
-            x[2 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1
+            x0 = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1
+            x1 = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1
+            x[2 * i], x[2 * i + 1] = x0, x1
+            for k in range(ip[i], dp[i]):  # the new x_i in the rows below, still to come
+                j = 2 * ix[k]
+                t0, t1 = _t22(d, k, x0, x1)
+                acc[j] += t0
+                acc[j + 1] += t1
 
     @_serial
-    def _backward3(ip, ix, dp, d, dinv, b, x):
+    def _backward3(ip, ix, dp, d, dinv, b, x, acc):
         """:func:`_backward2` for 3 x 3 blocks."""
+        acc[:] = 0.0
         for i in range(len(ip) - 2, -1, -1):
-            s0, s1, s2 = b[3 * i], b[3 * i + 1], b[3 * i + 2]
+            s0, s1, s2 = b[3 * i] - acc[3 * i], b[3 * i + 1] - acc[3 * i + 1], b[3 * i + 2] - acc[3 * i + 2]
             for k in range(ip[i], dp[i]):
                 t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
                 s0 -= t0
                 s1 -= t1
                 s2 -= t2
-            for k in range(dp[i] + 1, ip[i + 1]):
-                t0, t1, t2 = _b33(d, k, x, 3 * ix[k])
-                s0 -= t0
-                s1 -= t1
-                s2 -= t2
-            x[3 * i] = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1 + dinv[i, 0, 2] * s2
-            x[3 * i + 1] = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1 + dinv[i, 1, 2] * s2
-            x[3 * i + 2] = dinv[i, 2, 0] * s0 + dinv[i, 2, 1] * s1 + dinv[i, 2, 2] * s2
+            x0 = dinv[i, 0, 0] * s0 + dinv[i, 0, 1] * s1 + dinv[i, 0, 2] * s2
+            x1 = dinv[i, 1, 0] * s0 + dinv[i, 1, 1] * s1 + dinv[i, 1, 2] * s2
+            x2 = dinv[i, 2, 0] * s0 + dinv[i, 2, 1] * s1 + dinv[i, 2, 2] * s2
+            x[3 * i], x[3 * i + 1], x[3 * i + 2] = x0, x1, x2
+            for k in range(ip[i], dp[i]):
+                j = 3 * ix[k]
+                t0, t1, t2 = _t33(d, k, x0, x1, x2)
+                acc[j] += t0
+                acc[j + 1] += t1
+                acc[j + 2] += t2
 
     @_serial
     def _diagonal_positions(ip, ix, dp):
@@ -247,7 +260,7 @@ if HAVE_NUMBA:
                     break
 
     _MATVEC = {(2, 2): _mv22, (3, 3): _mv33, (2, 3): _mv23, (3, 2): _mv32}
-    _SWEEPS = {2: (_forward2, _upper2, _backward2), 3: (_forward3, _upper3, _backward3)}
+    _SWEEPS = {2: (_forward2, _backward2), 3: (_forward3, _backward3)}
 else:  # pragma: no cover
     _MATVEC, _SWEEPS = {}, {}
 
@@ -415,7 +428,7 @@ class _Level:
         # pyamg's own block inverses (pseudo-inverses), cached on the matrix as its smoother does
         dinv = np.ascontiguousarray(get_block_diag(A, blocksize=bs, inv_flag=True), dtype=np.float64)
         self.n = A.shape[0]
-        self.forward, self.upper, self.backward = _SWEEPS[bs]
+        self.forward, self.backward = _SWEEPS[bs]
         self.args = (ip, ix, dp, np.ascontiguousarray(A.data, dtype=np.float64))
         self.dinv = dinv
         self.P, self.R = BsrOperator(level.P), BsrOperator(level.R)
@@ -429,8 +442,9 @@ class VCycle:
     Parameters
     ----------
     ml : pyamg.multilevel.MultilevelSolver
-        A hierarchy :func:`supported` accepts.  Its level matrices are used in place (their
-        indices sorted if they were not).
+        A hierarchy :func:`supported` accepts, of a symmetric matrix (the sweeps read the
+        lower block triangle and the diagonal of every level only).  Its level matrices are
+        used in place (their indices sorted if they were not).
     """
 
     def __init__(self, ml):
@@ -448,14 +462,13 @@ class VCycle:
         x = np.zeros(L.n)
         r = np.empty(L.n)
         L.forward(*L.args, L.dinv, b, x, r)
-        L.upper(*L.args, x, r)
         bc = L.R.matvec(r)
         if k + 1 == len(self._levels):
             xc = np.ravel(self._ml.coarse_solver(self._coarse, bc))
         else:
             xc = self._cycle(k + 1, bc)
         L.P.matvec(xc, out=x, accumulate=True)
-        L.backward(*L.args, L.dinv, b, x)
+        L.backward(*L.args, L.dinv, b, x, r)  # r is spent: the sweep's work space
         return x
 
     def matvec(self, b):

@@ -145,3 +145,32 @@ def test_the_default_set_up_is_deterministic_and_costs_no_iterations():
     x, _ = first.solve(b), pyamgs.solve(b)
     assert np.linalg.norm(b - K @ x) <= 1e-10 * np.linalg.norm(b)
     assert first.iterations[0] <= pyamgs.iterations[0] + 1
+
+
+@pytest.mark.parametrize("level", [0, 1])
+def test_the_lower_triangle_sweeps_are_the_block_gauss_seidel_sweeps(level):
+    # the sweeps read the lower block triangle only (the upper blocks are the transposes of
+    # the lower ones): against the sweeps solved as block-triangular systems with the whole
+    # level matrix, 2 x 2 (level 0) and 3 x 3 blocks (level 1), of a diluted network with
+    # three levels
+    K, _, B = _system(121, 80)
+    F = AmgFactor(K.copy(), near_null=B, blocksize=2, deflate=False)
+    L = vcycle.VCycle(F._ml)._levels[level]
+    A = sp.csr_matrix(F._ml.levels[level].A)
+    bs = F._ml.levels[level].A.blocksize[0]
+    blk = np.arange(A.shape[0]) // bs
+    coo = A.tocoo()
+    lower = sp.csr_matrix((coo.data * (blk[coo.row] >= blk[coo.col]), (coo.row, coo.col)), shape=A.shape)
+    upper = sp.csr_matrix((coo.data * (blk[coo.row] <= blk[coo.col]), (coo.row, coo.col)), shape=A.shape)
+    strict = sp.csr_matrix((coo.data * (blk[coo.row] > blk[coo.col]), (coo.row, coo.col)), shape=A.shape)
+    rng = np.random.default_rng(11)
+    b, x0 = rng.standard_normal((2, A.shape[0]))
+    x, r = np.zeros(L.n), np.empty(L.n)
+    L.forward(*L.args, L.dinv, b, x, r)  # from x = 0: x = (D + L)^-1 b, r = b - A x
+    ref = spla.spsolve(sp.csc_matrix(lower), b)
+    assert np.linalg.norm(x - ref) <= 1e-12 * np.linalg.norm(ref)
+    assert np.linalg.norm(r - (b - A @ x)) <= 1e-12 * np.linalg.norm(b)
+    x = x0.copy()  # backward from x0: x = (D + U)^-1 (b - L_strict x0)
+    L.backward(*L.args, L.dinv, b, x, np.full(L.n, np.nan))  # the work space is overwritten
+    ref = spla.spsolve(sp.csc_matrix(upper), b - strict @ x0)
+    assert np.linalg.norm(x - ref) <= 1e-12 * np.linalg.norm(ref)
