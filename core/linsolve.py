@@ -116,6 +116,11 @@ class SingularStiffnessError(ValueError):
     or a body not held by enough supports."""
 
 
+#: the values of :attr:`AmgFactor.CYCLE` and :attr:`AmgFactor.SETUP`
+CYCLES = ("compiled", "pyamg")
+SETUPS = ("lanczos", "pyamg")
+
+
 class AmgConvergenceError(SingularStiffnessError):
     """Conjugate gradients preconditioned by AMG did not reach the requested tolerance
     within ``maxiter`` iterations (a :class:`SingularStiffnessError`: whoever handles a
@@ -605,6 +610,9 @@ class AmgFactor(Factor):
         super().__init__(K)
         import pyamg
 
+        # a class attribute set by hand (README): a misspelt value would silently run the other path
+        checks.choice("AmgFactor.CYCLE", self.CYCLE, CYCLES)
+        checks.choice("AmgFactor.SETUP", self.SETUP, SETUPS)
         t = time.perf_counter()
         self.rtol = checks.positive("rtol", rtol)
         self.maxiter = checks.integer("maxiter", maxiter, low=1)

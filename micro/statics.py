@@ -36,6 +36,10 @@ from .stiffness import compatibility, stiffness_matrix
 #: Largest unbalanced force on any particle, relative to the largest load or reaction, of
 #: a state a direct solve returns; above it the solve is refused, naming the particles
 #: (a floppy mode missed, or a near-mechanism too ill-conditioned for double precision).
+#: The smallest ``amg_rtol``: a relative residual computed in float64 does not fall below the
+#: machine epsilon, so a smaller one ran CG to its iteration limit (2000 V-cycles, hours at
+#: 10^7 particles) before it failed.
+AMG_RTOL_MIN = float(np.finfo(np.float64).eps)
 #: An AMG solve is held to what its ``amg_rtol`` guarantees (see ``LinearSystem.finish``).
 RESIDUAL_LIMIT = 1e-10
 
@@ -507,8 +511,9 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         the system is large enough to pay its start-up.
     amg_rtol : float
         Relative residual tolerance of the iterative "amg" solver (the speed/accuracy
-        knob of huge systems), in (0, 1): CG stops at ``|r| <= amg_rtol |f|``, which the zero
-        displacement already meets for ``amg_rtol >= 1``; direct solvers are exact to round-off.
+        knob of huge systems), in ``[eps, 1)`` (``eps`` = 2.2e-16, :data:`AMG_RTOL_MIN`: no float64
+        residual is smaller): CG stops at ``|r| <= amg_rtol |f|``, which the zero displacement
+        already meets for ``amg_rtol >= 1``; direct solvers are exact to round-off.
     weight : float, optional
         The same as ``gravity``, spelled by its meaning (weight per particle); give one
         of the two.
@@ -568,8 +573,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
     fixed, owner, spring = bd.constraints(net, fm, walls)
     system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver,
-                          rtol=checks.real("amg_rtol", amg_rtol, low=0.0, high=1.0, low_open=True,
-                                           high_open=True), max_force=max_force)
+                          rtol=checks.real("amg_rtol", amg_rtol, low=AMG_RTOL_MIN, high=1.0, high_open=True),
+                          max_force=max_force)
     _check_supports(system)
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),

@@ -147,6 +147,9 @@ REFUSED = [
     ("floor_distance continuum None", lambda: measures.floor_distance(_msol(), None, None), "continuum must be"),
     ("scene.load None (TypeError)", lambda: slab_scene.load(None), "scene path"),
     ("parse_values None (AttributeError)", lambda: slab_study.parse_values(None), "--param"),
+    # below float64's epsilon no residual is small enough: CG ran its 2000 iterations first
+    ("micro.solve amg_rtol 1e-300 (AmgConvergenceError after maxiter)",
+     lambda: micro.solve(_net(), solver="amg", amg_rtol=1e-300), "amg_rtol must be in"),
 ]
 
 
@@ -277,3 +280,15 @@ def test_cli_refuses_by_name_before_the_work(args, word, tmp_path, capsys):
 def test_cosserat_materials_refused_by_name(call, word):
     with pytest.raises(ValueError, match=word):
         call()
+
+
+@pytest.mark.parametrize("attr, value", [("CYCLE", "compiledd"), ("SETUP", "lanczoss")])
+def test_a_misspelt_amg_class_switch_is_refused(attr, value, monkeypatch):
+    # AmgFactor.CYCLE / SETUP are set by hand (README); a misspelt value silently ran pyamg's
+    # cycle / set-up instead of the one asked for
+    from core.linsolve import AmgFactor
+
+    monkeypatch.setattr(AmgFactor, attr, value)
+    with pytest.raises(ValueError, match=f"AmgFactor.{attr} must be one of"):
+        micro.solve(_net(), solver="amg")
+
