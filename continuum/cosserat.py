@@ -110,6 +110,11 @@ FLOOR_ROTATIONS = ("fixed", "free")
 #: Cosserat materials with ``lambda`` above this multiple of ``mu`` lock in the displacement
 #: formulation (the classical solve switches to u-p there; this one has no mixed form)
 LOCKING_RATIO = 10.0
+#: the largest ``mu_c / mu``: the coupling ``2 mu_c (omega - phi)**2`` is then a penalty on
+#: ``phi = omega`` whose stiffness swamps the elastic one; above it the solve's force balance
+#: degrades to a SelfCheckError while the floor stress no longer changes (the couple-stress
+#: limit is reached; tests/test_boundary.py)
+MAX_COUPLING_RATIO = 1e6
 
 
 @dataclass(frozen=True)
@@ -121,7 +126,8 @@ class CosseratMaterial(Material):
     unit length per unit curvature).
 
     Build one with :meth:`from_lame` or :meth:`from_classical`.  Validated on construction:
-    ``mu > 0``, ``lambda + mu > 0``, ``mu_c >= 0``, ``bending >= 0``, not both zero.
+    ``mu > 0``, ``lambda + mu > 0``, ``0 <= mu_c <= MAX_COUPLING_RATIO mu`` (1e6 mu), ``bending >= 0``,
+    not both zero.
     """
 
     mu_c: float = 0.0
@@ -135,6 +141,10 @@ class CosseratMaterial(Material):
         if self.one_sided:
             raise ValueError("one_sided: a CosseratMaterial is linear")
         object.__setattr__(self, "mu_c", checks.nonnegative("mu_c", self.mu_c))
+        if self.mu_c > MAX_COUPLING_RATIO * self.mu:
+            raise ValueError(f"mu_c must be in [0, {MAX_COUPLING_RATIO:g} mu] = [0, {MAX_COUPLING_RATIO * self.mu:g}], "
+                             f"got {self.mu_c:g}: beyond it the coupling holds phi = omega as a penalty that the "
+                             "solve cannot balance (the couple-stress limit mu_c -> infinity is already reached)")
         object.__setattr__(self, "bending", checks.nonnegative("bending", self.bending))
         if self.mu_c == 0.0 and self.bending == 0.0:
             raise ValueError("mu_c and bending are both 0: the microrotation is then undetermined (no energy "
@@ -143,7 +153,7 @@ class CosseratMaterial(Material):
     @classmethod
     def from_lame(cls, lam, mu, mu_c, bending, *, label=None) -> "CosseratMaterial":
         """From ``lambda``, ``mu`` (plane-strain Lame moduli, ``mu > 0``, ``lambda + mu > 0``),
-        the coupling modulus ``mu_c >= 0`` and the bending modulus ``bending >= 0`` (not both 0)."""
+        the coupling modulus ``mu_c`` in ``[0, 1e6 mu]`` and the bending modulus ``bending >= 0`` (not both 0)."""
         mu = checks.positive("mu", mu)
         lam = checks.real("lam", lam, low=-mu, high=1e12 * mu, low_open=True)  # beyond: incompressible to round-off
         mu_c = checks.nonnegative("mu_c", mu_c)

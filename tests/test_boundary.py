@@ -147,6 +147,12 @@ REFUSED = [
     ("floor_distance continuum None", lambda: measures.floor_distance(_msol(), None, None), "continuum must be"),
     ("scene.load None (TypeError)", lambda: slab_scene.load(None), "scene path"),
     ("parse_values None (AttributeError)", lambda: slab_study.parse_values(None), "--param"),
+    # the coupling as a penalty the solve cannot balance: slab run cosserat_slab --set
+    # material.mu_c=1e300 ended in a SelfCheckError traceback (relative residual 1.6e6)
+    ("cosserat mu_c 1e300 (SelfCheckError)",
+     lambda: continuum.CosseratMaterial.from_lame(1.0, 1.0, 1e300, 0.1), "mu_c must be in [0, 1e+06 mu]"),
+    ("cosserat mu_c 1e10 mu (SelfCheckError)",
+     lambda: continuum.CosseratMaterial.from_classical(Material.isotropic(2.5, 0.25), 1e10, 0.1), "mu_c must be in"),
     # below float64's epsilon no residual is small enough: CG ran its 2000 iterations first
     ("micro.solve amg_rtol 1e-300 (AmgConvergenceError after maxiter)",
      lambda: micro.solve(_net(), solver="amg", amg_rtol=1e-300), "amg_rtol must be in"),
@@ -261,8 +267,9 @@ def test_a_network_put_together_by_hand_is_checked(changes, word):
     (["run", "isotropic_rigid", "--set", "load.magnitude=1e300"], "load.magnitude"),    # NaN in result.nc
     (["tradeoff", "isotropic_rigid", "--widths", "1e-300"], "--widths"),                # after minutes of work
     (["tradeoff", "isotropic_rigid", "--orders", "1.5"], "--orders"),                    # int(1.5) = 1, silently
+    (["run", "cosserat_slab", "--set", "material.mu_c=1e300"], "mu_c must be in"),       # SelfCheckError traceback
 ], ids=["seeds 1e12", "range num 1e8", "product 2e5", "compare.width", "magnitude 1e300", "tradeoff widths",
-        "tradeoff orders"])
+        "tradeoff orders", "cosserat mu_c 1e300"])
 def test_cli_refuses_by_name_before_the_work(args, word, tmp_path, capsys):
     from slab.cli import main
 
