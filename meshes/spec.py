@@ -15,6 +15,18 @@ from core import checks
 LENGTH_RANGE = (1e-110, 1e100)
 
 
+#: The smallest element the geometric layers (``load_layers``, ``corner_layers``) may cut,
+#: relative to the slab's size: a few digits of each element's coordinates are left in float64.
+LAYER_MIN = 1e-12
+
+
+def _max_layers(coarse: float, ratio: float, smallest: float) -> int:
+    """The most layers of ``ratio`` that keep ``coarse * ratio**n >= smallest``."""
+    import math
+
+    return max(0, math.floor(math.log(smallest / coarse) / math.log(ratio) + 1e-9))
+
+
 class MeshSizeError(ValueError):
     """The mesh asked for would have more than :attr:`MeshSpec.MAX_ELEMENTS` elements
     (``elements``: the estimate); raised before gmsh runs."""
@@ -62,7 +74,8 @@ class MeshSpec:
         corner_size + grading * distance`` there.  A clamped or free wall can make any of them a
         stress singularity, which, ungraded, slows the convergence of the whole solution.
     load_layers : int
-        Geometric layers added at the load after meshing (0 to 20; 0: none): the triangles
+        Geometric layers added at the load after meshing (0 to 20, and ``h_min *
+        layer_ratio**load_layers`` at least :data:`LAYER_MIN` times the slab's size; 0: none): the triangles
         around the load point are split ``load_layers`` times, each time into a triangle
         ``layer_ratio`` times their size at the load and the trapezoid beyond it (two
         triangles), as in the geometric meshes of hp finite elements: the elements at the load
@@ -73,7 +86,7 @@ class MeshSpec:
     corner_layers : int
         Geometric layers added the same way at every wall corner (those of ``corner_size``;
         0 to 20; 0: none): with a coarse ``corner_size`` the elements at a corner are then about
-        ``corner_size * layer_ratio**corner_layers``.
+        ``corner_size * layer_ratio**corner_layers``, at least :data:`LAYER_MIN` times the slab's size.
     """
 
     width: float
@@ -122,6 +135,16 @@ class MeshSpec:
                 f"h_min must be >= 1e-9 * max(width, height, substrate depth) = {1e-9 * size:.3g}, "
                 f"got {self.h_min!r}"
             )
+        # the layers are cut by this package (not gmsh) down to the float64 resolution of the
+        # coordinates: below it the innermost nodes coincide and the triangles have zero area
+        for what, knob, coarse, n in (("the load", "load_layers", self.h_min, self.load_layers),
+                                      ("a wall corner", "corner_layers", self.corner_size, self.corner_layers)):
+            if n and coarse > 0 and coarse * self.layer_ratio**n < LAYER_MIN * size:
+                raise ValueError(
+                    f"{knob}={n} with layer_ratio={self.layer_ratio!r} makes elements of "
+                    f"{coarse * self.layer_ratio**n:.3g} at {what}, below {LAYER_MIN:g} * max(width, height, "
+                    f"substrate depth) = {LAYER_MIN * size:.3g} (coincident nodes in float64): {knob} must be "
+                    f"<= {_max_layers(coarse, self.layer_ratio, LAYER_MIN * size)} here")
         if self.h_max > 2 * size:
             object.__setattr__(self, "h_max", 2 * size)  # larger elements cannot exist anyway
             if self.h_min > self.h_max:

@@ -174,6 +174,26 @@ def test_bad_parameters_are_refused_before_gmsh(kwargs, word):
         MeshSpec(**args)
 
 
+@pytest.mark.parametrize("depth", [0.0, 0.5])
+@pytest.mark.parametrize("knob, coarse", [("load_layers", {}), ("corner_layers", {"corner_size": 0.1})])
+def test_layers_stop_before_coincident_nodes(knob, coarse, depth):
+    # corner_layers=20 at layer_ratio 0.05 cut elements of 1e-27 at x = +-2: their nodes coincide in
+    # float64 and the mesh had zero-area triangles (no error until the solve); now the most layers
+    # that keep LAYER_MIN are allowed, one more is refused with that number
+    from meshes.spec import LAYER_MIN
+
+    base = dict(width=4.0, height=1.0, h_min=0.05, h_max=0.5, layer_ratio=0.05, substrate_depth=depth) | coarse
+    with pytest.raises(ValueError, match=f"{knob}=20 .* {knob} must be <= 7 here"):
+        MeshSpec(**base, **{knob: 20})
+    mesh = slab_mesh(MeshSpec(**base, **{knob: 7}))
+    a = _areas(mesh)
+    size = base.get("corner_size", base["h_min"])
+    assert LAYER_MIN * 4.0 <= size * 0.05**7 and a.min() > 0
+    assert a.sum() == pytest.approx(4.0 * (1.0 + depth), rel=1e-12)
+    with pytest.raises(ValueError, match=f"{knob} must be <= 7"):
+        MeshSpec(**base, **{knob: 8})
+
+
 def test_slab_mesh_needs_a_spec():
     with pytest.raises(ValueError, match="MeshSpec"):
         slab_mesh({"width": 1.0})
