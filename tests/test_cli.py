@@ -505,3 +505,29 @@ def test_one_sided_crossover_keeps_the_dimensionless_load(tmp_path, capsys):
 
     sc = scene.load(p)
     assert slab_crossover.size_gravity(sc, [5, 7]) == pytest.approx(list(g))
+
+
+def test_run_the_bundled_cosserat_scene_end_to_end(tmp_path, capsys):
+    # `slab run cosserat_slab` ended in KeyError 5 this session (the classical planner's P5 on a
+    # Cosserat slab) and no test ran the bundled scene through the command line
+    o = tmp_path / "o"
+    code, out, err = slab(["run", "cosserat_slab", "--out", o, "--quiet"], capsys)
+    assert code == 0 and out == "" and "Traceback" not in err, err
+    for stem in ("floor_profile", "bulk_fields", "rotation_fields"):
+        assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
+    assert (o / "report.txt").read_text().startswith("scene 'cosserat-slab'")
+    summary = json.loads((o / "summary.json").read_text())
+    ds = study.read_result(o / "result.nc")
+    assert ds.attrs["continuum_model"] == "cosserat" and ds.attrs["cosserat_floor_rotation"] == "fixed"
+    assert int(ds["accuracy_not_met"]) == 0 and summary["accuracy_not_met"] == 0
+    # roller walls carry no vertical force: the floor alone holds the unit load, in the solve's
+    # reactions and in the sampled floor profile integrated over the whole floor
+    assert summary["floor_force_continuum"] == pytest.approx(-1.0, abs=1e-10)
+    x, szz = ds["x_floor"].values, ds["continuum_floor_szz"].values
+    assert (x[0], x[-1]) == (-1.0, 1.0)
+    assert np.trapezoid(szz, x) == pytest.approx(-1.0, abs=1e-4)
+    # a vertical force on a mirror-symmetric slab: the floor profile is even to round-off
+    assert np.max(np.abs(szz - szz[::-1])) <= 1e-12 * np.max(np.abs(szz))
+    # the rotation is held on the rigid floor (floor_rotation = "fixed")
+    phi = ds["continuum_rotation"].values
+    assert np.nanmax(np.abs(phi[0])) <= 1e-8 * np.nanmax(np.abs(phi))
