@@ -104,6 +104,36 @@ CASES = [
     ("floor_winkler_str", "micro.solve(net(), floor=('winkler', '1', 1.0))", "kn"),
     ("floor_dict_str", "micro.solve(net(), floor={'kn': '1'})", "kn"),
     ("floor_scaled_nan", "micro.solve(net(), floor=('winkler_scaled', float('nan'), 1.0))", "kn"),
+    # ---- new this session: the V-cycle's class switches, the half-slab solve
+    ("amg_cycle_bogus", "from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'compiledd'; "
+                        "r = micro.solve(net(), solver='amg').floor_forces()", "CYCLE"),
+    ("amg_setup_bogus", "from core.linsolve import AmgFactor; AmgFactor.SETUP = 'lanczoss'; "
+                        "r = micro.solve(net(), solver='amg').floor_forces()", "SETUP"),
+    ("amg_cycle_pyamg", "from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'pyamg'; AmgFactor.SETUP = 'pyamg'; "
+                        "r = micro.solve(net(), solver='amg').floor_forces()", None),
+    ("half_slab_c16", "r = solve(Slab(4, 1, Material.anisotropic(2, 2, 0.5, 1, 0.1, 0.1)), PointForce(1, 60), "
+                      "order=2, resolution=0.5).floor_stress([0.0, 1.0])", None),
+    ("half_slab_angle_tiny", "r = solve(slab(), PointForce(1, 1e-9), order=2, resolution=0.5).floor_stress([0.0])",
+     None),
+    ("one_sided_point_load", "r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                             "PointForce(0.1), order=1, resolution=0.5, load_width=0).floor_stress([0.0])", None),
+    ("one_sided_width_L", "r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                          "PointForce(0.1), order=1, resolution=0.5, load_width=4.0).floor_stress([0.0])", None),
+    ("one_sided_width_min", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                             "PointForce(0.1), order=2, resolution=1.0, load_width=1e-6).floor_stress([0.0])"), None),
+    ("one_sided_width_min_hp", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                "PointForce(0.1), order=5, resolution=1.0, load_width=1e-6).floor_stress([0.0])"),
+     None),
+    ("one_sided_width_clamped", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0, "
+                                 "walls='clamped'), PointForce(0.1, 30), order=2, resolution=1.0, "
+                                 "load_width=2.0).floor_stress([0.0])"), None),
+    ("one_sided_width_substrate", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0, "
+                                   "floor=Floor.substrate(Material.lattice(1, 1), 0.5)), PointForce(0.1), order=2, "
+                                   "resolution=1.0, load_width=1.0).floor_stress([0.0])"), None),
+    ("amg_mirror_walls", "r = micro.solve(net(), solver='amg', walls='mirror', amg_rtol=1e-12).floor_forces()", None),
+    ("amg_one_sided", "micro.solve(net(), solver='amg', one_sided=True, gravity=0.1)", "amg"),
+    ("increments_packing_huge", "micro.solve(pk(), force=1.0, increments=10**9)", "increments"),
+    ("increments_packing_bool", "micro.solve(pk(), force=1.0, increments=True)", "increments"),
     ("cutoff_1", "n = micro.triangular_lattice(21, 12, cutoff=1.0); "
                  "r = n.n_bonds == micro.triangular_lattice(21, 12).n_bonds or 1 / 0", None),
 ]
@@ -283,6 +313,24 @@ SPECS = [
                          "h_max": ("0.5", "real"), "grading": ("0.25", "real"), "substrate_depth": ("0.0", "real"),
                          "fan_slope": ("0.0", "real"), "fan_size": ("0.0", "real"), "corner_size": ("0.0", "real")}),
     ("meshes.slab_mesh", {"spec": ("meshes.MeshSpec(4.0, 1.0, 0.05, 0.5)", "obj")}),
+    # ---- new this session: load_width, corner_layers / fan_spread, amg_rtol, increments
+    ("solve", {"slab": ("Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0)", "obj"),
+               "force": ("PointForce(0.1)", "obj"), "order": ("1", "int"), "resolution": ("0.5", "real"),
+               "load_width": ("1.0", "real")}),
+    ("solve", {"slab": ("slab()", "obj"), "order": ("1", "int"), "resolution": ("0.5", "real"),
+               "load_width": ("0.0", "real")}),
+    ("solve", {"slab": ("Slab(4.0, 1.0, continuum.CosseratMaterial.from_lame(1, 1, 0.5, 0.1))", "obj"),
+               "order": ("2", "int"), "resolution": ("0.5", "real"), "load_width": ("0.0", "real")}),
+    ("meshes.MeshSpec", {"width": ("4.0", "real"), "height": ("1.0", "real"), "h_min": ("0.05", "real"),
+                         "h_max": ("0.5", "real"), "fan_slope": ("0.5", "real"), "fan_size": ("0.05", "real"),
+                         "fan_growth": ("0.1", "real"), "fan_spread": ("0.5", "real"),
+                         "corner_size": ("0.1", "real"), "corner_layers": ("2", "int"),
+                         "load_layers": ("2", "int"), "layer_ratio": ("0.15", "real")}),
+    ("meshes.slab_mesh", {"spec": ("meshes.MeshSpec(4.0, 1.0, 0.05, 0.5, corner_size=0.2, corner_layers=3, "
+                                   "fan_slope=0.5, fan_size=0.05, fan_spread=0.5)", "obj")}),
+    ("micro.solve", {"net": ("net()", "obj"), "solver": ("'amg'", "choice"), "amg_rtol": ("1e-10", "real")}),
+    ("micro.solve", {"net": ("pk()", "obj"), "force": ("1.0", "real"), "increments": ("2", "int")}),
+    ("micro.solve", {"net": ("net()", "obj"), "increments": ("2", "int")}),
     ("slab_scene.loads", {"text": ("'[scene]\\nname = \"t\"\\nmodels = [\"micro\"]\\noutputs = [\"floor_profile\"]\\n'",
                                    "obj")}),
     ("slab_scene.load", {"path": ("'isotropic_rigid'", "obj")}),
@@ -319,25 +367,57 @@ CLI_CASES = [
     ("cli run directory", ["run", "/tmp"], "scene"),
     ("cli run rows string", ["run", "isotropic_rigid", "--set", "micro.rows=abc"], "micro.rows"),
     ("cli run set no =", ["run", "isotropic_rigid", "--set", "micro.rows"], "--set"),
-    ("cli run resolution 1e3", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "continuum.rtol=none",
+    ("cli run resolution 1e3", ["run", "isotropic_rigid", "--set", "micro.rows=5",
                                 "--set", "continuum.resolution=1e3"], "resolution"),
     ("cli run K1 1e-300", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "material.K1=1e-300"],
      "K1"),
     ("cli run K1 1e300", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "material.K1=1e300"], "K1"),
     ("cli run cutoff tiny", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "micro.disorder=0.1",
                              "--set", "micro.cutoff=0.1"], "cutoff"),
+    # a floor too soft to matter: the slab sinks whole and the floor stress is uniform, F/L (right)
     ("cli run winkler soft", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "floor.kind=winkler",
-                              "--set", "floor.kn=1e-300", "--set", "floor.kt=0"], "floor.kn"),
+                              "--set", "floor.kn=1e-300", "--set", "floor.kt=0"], None),
     ("cli run gravity huge", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "load.gravity=1e300"],
      "load.gravity"),
     ("cli run angle tiny", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "load.angle=1e-300"],
-     "load.angle"),
+     None),  # in (0, 180): a horizontal force
     ("cli run seed negative", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "micro.seed=-1"],
      "micro.seed"),
     ("cli run grid huge", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set", "compare.grid=[2000,2000]"],
      "compare.grid"),
     ("cli run width huge", ["run", "isotropic_rigid", "--set", "slab.width=1e100"], "slab.width"),
     ("cli run aspect 50", ["run", "isotropic_rigid", "--set", "micro.rows=3", "--set", "micro.aspect=50"], None),
+    # ---- new this session: the frictional increments, the Cosserat scene's keys
+    ("cli run increments 0", ["run", "frictional_dem", "--set", "micro.increments=0"], "micro.increments"),
+    ("cli run increments 1e9", ["run", "frictional_dem", "--set", "micro.increments=1000000000"],
+     "micro.increments"),
+    ("cli run increments abc", ["run", "frictional_dem", "--set", "micro.increments=abc"], "micro.increments"),
+    ("cli run increments 2.5", ["run", "frictional_dem", "--set", "micro.increments=2.5"], "micro.increments"),
+    ("cli run increments lattice", ["run", "isotropic_rigid", "--set", "micro.rows=5", "--set",
+                                    "micro.increments=3"], "micro.increments"),
+    ("cli cosserat", ["run", "cosserat_slab"], None),
+    ("cli cosserat length 0", ["run", "cosserat_slab", "--set", "material.length=0"], None),  # B = 0: phi = omega
+    ("cli cosserat length nan", ["run", "cosserat_slab", "--set", "material.length=nan"], "material.length"),
+    ("cli cosserat length 1e300", ["run", "cosserat_slab", "--set", "material.length=1e300"], "length"),
+    ("cli cosserat length 1e-300", ["run", "cosserat_slab", "--set", "material.length=1e-300"], None),
+    ("cli cosserat mu_c -1", ["run", "cosserat_slab", "--set", "material.mu_c=-1"], "material.mu_c"),
+    ("cli cosserat mu_c 1e300", ["run", "cosserat_slab", "--set", "material.mu_c=1e300"], "mu_c"),
+    ("cli cosserat nu 0.5", ["run", "cosserat_slab", "--set", "material.nu=0.5"], "material.nu"),
+    ("cli cosserat rotation bogus", ["run", "cosserat_slab", "--set", "continuum.floor_rotation=bogus"],
+     "continuum.floor_rotation"),
+    ("cli cosserat rotation free", ["run", "cosserat_slab", "--set", "continuum.floor_rotation=free"], None),
+    ("cli cosserat rtol 1e-7", ["run", "cosserat_slab", "--set", "continuum.rtol=1e-7"], None),  # exit 3
+    ("cli cosserat order 6", ["run", "cosserat_slab", "--set", "continuum.resolution=0.5", "--set",
+                              "continuum.order=6"], "order"),
+    ("cli cosserat solver amg", ["run", "cosserat_slab", "--set", "continuum.solver=amg"], None),
+    ("cli cosserat series", ["run", "cosserat_slab", "--set", "continuum.method=series"], "continuum.method"),
+    ("cli cosserat winkler", ["run", "cosserat_slab", "--set", "floor.kind=winkler", "--set", "floor.kn=1e-300",
+                              "--set", "floor.kt=0"], None),
+    ("cli cosserat angle 1e-300", ["run", "cosserat_slab", "--set", "load.angle=1e-300"], None),
+    ("cli cosserat gravity", ["run", "cosserat_slab", "--set", "load.gravity=1e300"], "load.gravity"),
+    ("cli cosserat width tiny", ["run", "cosserat_slab", "--set", "slab.width=1e-300"], "slab.width"),
+    ("cli one_sided width", ["run", "one_sided_gravity", "--set", "micro.rows=5", "--set", "slab.width=1e-300"],
+     "slab.width"),
     ("cli sweep jobs 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "0"], "--jobs"),
     ("cli sweep jobs -3", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--jobs", "-3"], "--jobs"),
     ("cli sweep workers 0", ["sweep", "isotropic_rigid", "-p", "micro.rows=4,5", "--workers", "0"], "--workers"),
@@ -380,9 +460,10 @@ def _run_cli(args, timeout) -> dict:
         return {"kind": "CRASH", "type": "traceback", "message": err.splitlines()[-1][:300]}
     if p.returncode == 2 and len(errors) == 1:
         return {"kind": "ValueError", "type": "exit 2", "message": errors[0]}
-    if p.returncode == 0:
+    if p.returncode in (0, 3):  # 3: a requested accuracy not reached (slab run's documented exit code)
         nan = _nan_in_outputs(os.path.join(out, "o"))
-        return {"kind": "nan" if nan else "ok", "message": (nan or "exit 0") + (" | " + err if err else "")}
+        return {"kind": "nan" if nan else "ok",
+                "message": (nan or f"exit {p.returncode}") + (" | " + err if err else "")}
     return {"kind": "CRASH", "type": f"exit {p.returncode}", "message": err[-300:]}
 
 
