@@ -105,20 +105,20 @@ CASES = [
     ("floor_dict_str", "micro.solve(net(), floor={'kn': '1'})", "kn"),
     ("floor_scaled_nan", "micro.solve(net(), floor=('winkler_scaled', float('nan'), 1.0))", "kn"),
     # ---- new this session: the V-cycle's class switches, the half-slab solve
-    ("amg_cycle_bogus", "from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'compiledd'; "
-                        "r = micro.solve(net(), solver='amg').floor_forces()", "CYCLE"),
-    ("amg_setup_bogus", "from core.linsolve import AmgFactor; AmgFactor.SETUP = 'lanczoss'; "
-                        "r = micro.solve(net(), solver='amg').floor_forces()", "SETUP"),
-    ("amg_cycle_pyamg", "from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'pyamg'; AmgFactor.SETUP = 'pyamg'; "
-                        "r = micro.solve(net(), solver='amg').floor_forces()", None),
-    ("half_slab_c16", "r = solve(Slab(4, 1, Material.anisotropic(2, 2, 0.5, 1, 0.1, 0.1)), PointForce(1, 60), "
-                      "order=2, resolution=0.5).floor_stress([0.0, 1.0])", None),
+    ("amg_cycle_bogus", ("from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'compiledd'; "
+                         "r = micro.solve(net(), solver='amg').floor_forces()"), "CYCLE"),
+    ("amg_setup_bogus", ("from core.linsolve import AmgFactor; AmgFactor.SETUP = 'lanczoss'; "
+                         "r = micro.solve(net(), solver='amg').floor_forces()"), "SETUP"),
+    ("amg_cycle_pyamg", ("from core.linsolve import AmgFactor; AmgFactor.CYCLE = 'pyamg'; AmgFactor.SETUP = 'pyamg'; "
+                         "r = micro.solve(net(), solver='amg').floor_forces()"), None),
+    ("half_slab_c16", ("r = solve(Slab(4, 1, Material.anisotropic(2, 2, 0.5, 1, 0.1, 0.1)), PointForce(1, 60), "
+                       "order=2, resolution=0.5).floor_stress([0.0, 1.0])"), None),
     ("half_slab_angle_tiny", "r = solve(slab(), PointForce(1, 1e-9), order=2, resolution=0.5).floor_stress([0.0])",
      None),
-    ("one_sided_point_load", "r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
-                             "PointForce(0.1), order=1, resolution=0.5, load_width=0).floor_stress([0.0])", None),
-    ("one_sided_width_L", "r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
-                          "PointForce(0.1), order=1, resolution=0.5, load_width=4.0).floor_stress([0.0])", None),
+    ("one_sided_point_load", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                              "PointForce(0.1), order=1, resolution=0.5, load_width=0).floor_stress([0.0])"), None),
+    ("one_sided_width_L", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                           "PointForce(0.1), order=1, resolution=0.5, load_width=4.0).floor_stress([0.0])"), None),
     ("one_sided_width_min", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
                              "PointForce(0.1), order=2, resolution=1.0, load_width=1e-6).floor_stress([0.0])"), None),
     ("one_sided_width_min_hp", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
@@ -326,8 +326,8 @@ SPECS = [
                          "fan_growth": ("0.1", "real"), "fan_spread": ("0.5", "real"),
                          "corner_size": ("0.1", "real"), "corner_layers": ("2", "int"),
                          "load_layers": ("2", "int"), "layer_ratio": ("0.15", "real")}),
-    ("meshes.slab_mesh", {"spec": ("meshes.MeshSpec(4.0, 1.0, 0.05, 0.5, corner_size=0.2, corner_layers=3, "
-                                   "fan_slope=0.5, fan_size=0.05, fan_spread=0.5)", "obj")}),
+    ("meshes.slab_mesh", {"spec": (("meshes.MeshSpec(4.0, 1.0, 0.05, 0.5, corner_size=0.2, corner_layers=3, "
+                                    "fan_slope=0.5, fan_size=0.05, fan_spread=0.5)"), "obj")}),
     ("micro.solve", {"net": ("net()", "obj"), "solver": ("'amg'", "choice"), "amg_rtol": ("1e-10", "real")}),
     ("micro.solve", {"net": ("pk()", "obj"), "force": ("1.0", "real"), "increments": ("2", "int")}),
     ("micro.solve", {"net": ("net()", "obj"), "increments": ("2", "int")}),

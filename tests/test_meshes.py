@@ -182,7 +182,8 @@ def test_layers_stop_before_coincident_nodes(knob, coarse, depth):
     # that keep LAYER_MIN are allowed, one more is refused with that number
     from meshes.spec import LAYER_MIN
 
-    base = dict(width=4.0, height=1.0, h_min=0.05, h_max=0.5, layer_ratio=0.05, substrate_depth=depth) | coarse
+    base = {"width": 4.0, "height": 1.0, "h_min": 0.05, "h_max": 0.5, "layer_ratio": 0.05,
+            "substrate_depth": depth} | coarse
     with pytest.raises(ValueError, match=f"{knob}=20 .* {knob} must be <= 7 here"):
         MeshSpec(**base, **{knob: 20})
     mesh = slab_mesh(MeshSpec(**base, **{knob: 7}))
