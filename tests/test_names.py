@@ -86,7 +86,7 @@ def test_amg_tolerance_is_amg_rtol_and_rtol_is_deprecated(lattice):
     # a relative residual of 1 is met by u = 0: such a tolerance would pass the balance check
     # with any answer (amg_rtol=2 gave bond forces off by half the load)
     for bad in (1.0, 2.0):
-        with pytest.raises(ValueError, match=r"amg_rtol must be in \(0\.0, 1\.0\)"):
+        with pytest.raises(ValueError, match=r"amg_rtol must be in \[2\.22\d*e-16, 1\.0\)"):
             micro.solve(lattice, solver="amg", amg_rtol=bad)
 
 
