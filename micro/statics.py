@@ -36,12 +36,12 @@ from .stiffness import compatibility, stiffness_matrix
 #: Largest unbalanced force on any particle, relative to the largest load or reaction, of
 #: a state a direct solve returns; above it the solve is refused, naming the particles
 #: (a floppy mode missed, or a near-mechanism too ill-conditioned for double precision).
+#: An AMG solve is held to what its ``amg_rtol`` guarantees (see ``LinearSystem.finish``).
+RESIDUAL_LIMIT = 1e-10
 #: The smallest ``amg_rtol``: a relative residual computed in float64 does not fall below the
 #: machine epsilon, so a smaller one ran CG to its iteration limit (2000 V-cycles, hours at
 #: 10^7 particles) before it failed.
 AMG_RTOL_MIN = float(np.finfo(np.float64).eps)
-#: An AMG solve is held to what its ``amg_rtol`` guarantees (see ``LinearSystem.finish``).
-RESIDUAL_LIMIT = 1e-10
 
 #: Default ``max_force`` of :func:`solve`: the largest bond force accepted, in units of the
 #: total load (the sum of the magnitudes of every applied force, or of the boundary's
