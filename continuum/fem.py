@@ -718,18 +718,35 @@ def slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_elements, n, gravity
 
 
 #: the profiles of a spread load (:func:`spread_load`)
-LOAD_PROFILES = ("uniform", "cos2")
+LOAD_PROFILES = ("uniform", "cos2", "ends")
+#: ``"ends"``: the inner edge of each of its two strips, as a fraction of the half-width
+ENDS_INNER = 0.6
 
 
 def load_profile(x, width: float, profile: str = "uniform") -> np.ndarray:
     """The traction profile ``p(x)`` (per unit length, integral 1) of a load of ``width`` centred
     at ``x = 0``: ``"cos2"`` is ``(2/width) cos^2(pi x / width)`` for ``|x| < width/2`` (smooth:
-    value and slope vanish at its ends), ``"uniform"`` is ``1/width`` there; both zero outside."""
+    value and slope vanish at its ends), ``"uniform"`` is ``1/width`` there; ``"ends"`` puts half
+    the force uniformly on each of two narrow strips at the ends, ``0.3 width < |x| < width/2``
+    (:data:`ENDS_INNER`; two narrow loads, as the loaded particle's two oblique bonds that reach
+    the row below at ``x = +-d/2``: width ``1.25 d`` centres strips of ``d/4`` there); all zero
+    outside."""
     x = np.asarray(x, dtype=np.float64)
     inside = np.abs(x) < 0.5 * width
     if profile == "uniform":
         return np.where(inside, 1.0 / width, 0.0)
+    if profile == "ends":
+        strip = inside & (np.abs(x) > 0.5 * ENDS_INNER * width)
+        return np.where(strip, 1.0 / ((1.0 - ENDS_INNER) * width), 0.0)
     return np.where(inside, (2.0 / width) * np.cos(np.pi * x / width) ** 2, 0.0)
+
+
+def _load_support(width: float, profile: str) -> tuple:
+    """The intervals of ``x`` where :func:`load_profile` is smooth and may be nonzero."""
+    if profile == "ends":
+        a, b = 0.5 * ENDS_INNER * width, 0.5 * width
+        return ((-b, -a), (a, b))
+    return ((-0.5 * width, 0.5 * width),)
 
 
 def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: str = "uniform") -> np.ndarray:
@@ -737,7 +754,8 @@ def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: st
     over the top surface (:func:`load_profile`), lumped onto the top surface's element
     vertices: vertex ``i`` carries ``(fx, fz) int p(x) lambda_i(x) dx`` with ``lambda_i`` the
     piecewise-linear hat of the vertex (Gauss-Legendre, 16 points on each facet's part under
-    the load: exact for ``"uniform"``, to round-off for ``"cos2"``).
+    each smooth piece of the load: exact for ``"uniform"`` and ``"ends"``, to round-off for
+    ``"cos2"``).
 
     Why lumped, not the consistent load of the element: every vertex then gets a share of the
     force with its direction (``lambda_i >= 0``), a force pushing on the surface as a
@@ -751,23 +769,24 @@ def spread_load(force, width: float, skmesh, basis_u, top_facets, n, profile: st
     quadratic vertex function against a traction vanishing quadratically at the vertex, as a
     ``cos^2`` profile's tail does, gives -1/60 of its scale: a smaller pull of the same kind)."""
     F = np.zeros(n)
-    ends = skmesh.facets[:, top_facets]  # (2, m) vertex numbers
-    xa, xb = skmesh.p[0, ends[0]], skmesh.p[0, ends[1]]
-    lo, hi = np.maximum(np.minimum(xa, xb), -0.5 * width), np.minimum(np.maximum(xa, xb), 0.5 * width)
-    under = hi > lo
-    if not under.any():
-        return F
-    xa, xb, lo, hi, ends = xa[under], xb[under], lo[under], hi[under], ends[:, under]
+    ends_all = skmesh.facets[:, top_facets]  # (2, m) vertex numbers
     t, wq = np.polynomial.legendre.leggauss(16)
-    xq = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * t[None, :]  # (m, 16)
-    pw = load_profile(xq, width, profile) * (0.5 * (hi - lo))[:, None] * wq[None, :]
-    lam_b = (xq - xa[:, None]) / (xb - xa)[:, None]  # the hat of vertex b on the facet
-    share_b = (pw * lam_b).sum(axis=1)
-    share_a = pw.sum(axis=1) - share_b
-    nodes = np.concatenate([ends[0], ends[1]])
-    share = np.concatenate([share_a, share_b])
-    for comp, f in ((0, float(force.fx)), (1, float(force.fz))):
-        np.add.at(F, basis_u.nodal_dofs[comp, nodes], f * share)
+    for a, b in _load_support(width, profile):
+        xa, xb = skmesh.p[0, ends_all[0]], skmesh.p[0, ends_all[1]]
+        lo, hi = np.maximum(np.minimum(xa, xb), a), np.minimum(np.maximum(xa, xb), b)
+        under = hi > lo
+        if not under.any():
+            continue
+        xa, xb, lo, hi, ends = xa[under], xb[under], lo[under], hi[under], ends_all[:, under]
+        xq = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * t[None, :]  # (m, 16)
+        pw = load_profile(xq, width, profile) * (0.5 * (hi - lo))[:, None] * wq[None, :]
+        lam_b = (xq - xa[:, None]) / (xb - xa)[:, None]  # the hat of vertex b on the facet
+        share_b = (pw * lam_b).sum(axis=1)
+        share_a = pw.sum(axis=1) - share_b
+        nodes = np.concatenate([ends[0], ends[1]])
+        share = np.concatenate([share_a, share_b])
+        for comp, f in ((0, float(force.fx)), (1, float(force.fz))):
+            np.add.at(F, basis_u.nodal_dofs[comp, nodes], f * share)
     return F
 
 

@@ -27,7 +27,7 @@ from . import active_set
 from . import boundary as bd
 from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError
 from .linsolve import factorize, resolve_method, rigid_body_modes
-from .load import external_forces
+from .load import external_forces, load_shares
 from .network import Network
 from .rattlers import find_floppy
 from .tensionless import check_held, diagnose
@@ -475,7 +475,7 @@ def _check_network(net):
 
 
 def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=False, gravity=0.0, *,
-          top_force=0.0, load_particle=None, solver="auto", amg_rtol=1e-10, initial_open=None,
+          top_force=0.0, load_particle=None, load_width=0.0, solver="auto", amg_rtol=1e-10, initial_open=None,
           max_iterations=100, weight=None, rtol=None, max_force=MAX_FORCE) -> MicroSolution:
     """Static response of a network to a point force (plus gravity and a top-row load).
 
@@ -506,6 +506,14 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     top_force : float
         Downward force on every top-row particle (>= 0).
     load_particle : int, optional
+    load_width : float
+        0 (default): the point force acts on ``load_particle`` alone.  Else the same force is
+        spread uniformly over ``load_width`` particle diameters of the top surface, centred on
+        ``load_particle`` (a top-row particle), each top-row particle taking the part over its
+        own cell (:func:`micro.load.load_shares`: up to one diameter the loaded particle takes
+        it all, 3 gives a third to it and to each neighbour): the load of the one-sided
+        continuum of the same ``load_width`` (``continuum.solve``).  In ``[1e-6, top row's
+        length]``; ``info["load_width"]``.
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
         Linear solver (:mod:`core.linsolve`); "auto" picks PARDISO when installed and
         the system is large enough to pay its start-up.
@@ -568,9 +576,9 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         max_force = checks.positive("max_force", max_force)
     fm = bd.floor_model(floor, net)
     checks.choice("walls", walls, bd.WALL_KINDS)
-    f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle)
+    f_ext, lp = external_forces(net, force, angle, gravity, top_force, load_particle, load_width)
     if walls == "mirror":
-        f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force)
+        f_ext = _mirror_loads(net, f_ext, lp, gravity, top_force, load_width)
     fixed, owner, spring = bd.constraints(net, fm, walls)
     system = LinearSystem(net, f_ext, fixed, owner, spring, solver=solver,
                           rtol=checks.real("amg_rtol", amg_rtol, low=AMG_RTOL_MIN, high=1.0, high_open=True),
@@ -578,7 +586,8 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     _check_supports(system)
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),
-                angle=float(angle), gravity=float(gravity), top_force=float(top_force))
+                angle=float(angle), gravity=float(gravity), top_force=float(top_force),
+                load_width=float(load_width))
     if one_sided:
         max_iterations = checks.integer("max_iterations", max_iterations, low=1)
         check_held(system)  # particles that can only hang: refused before iterating
@@ -594,12 +603,15 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     return solve_harmonic(system, load_particle=lp, info=info)
 
 
-def _mirror_loads(net, f_ext, lp, gravity, top_force):
+def _mirror_loads(net, f_ext, lp, gravity, top_force, load_width=0.0):
     """Loads on a mirror plane count half: the particle is shared by two cells."""
     walled = np.union1d(net.left_particles, net.right_particles)
     if lp in walled:
         raise ValueError(f"load_particle={lp} sits on a mirror wall (walls='mirror'), where a point force "
                          "is shared by two cells; load a particle inside the walls")
+    if load_width and np.isin(load_shares(net, lp, load_width)[0], walled).any():
+        raise ValueError(f"load_width={load_width:g} reaches a mirror wall (walls='mirror'), where a load is "
+                         "shared by two cells; narrow the load or load a particle farther from the walls")
     f = f_ext.copy()
     f[walled, 1] += 0.5 * gravity
     f[np.intersect1d(walled, net.top_particles), 1] += 0.5 * top_force
