@@ -91,10 +91,10 @@ ROW = math.sqrt(3.0) / 2
 RESOLUTION = 0.5
 
 
-def network_case(rows, columns, force):
+def network_case(rows, columns, force, load_width=0.0):
     net = micro.triangular_lattice(columns, rows)
     t = time.perf_counter()
-    s = micro.solve(net, force=force, gravity=1.0, one_sided=True)
+    s = micro.solve(net, force=force, gravity=1.0, one_sided=True, load_width=load_width)
     g = micro.solve(net, force=0.0, gravity=1.0, one_sided=True)
     seconds = time.perf_counter() - t
     x, fz = s.floor_forces()

@@ -205,7 +205,7 @@ def write(result, out) -> None:
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
         aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
         disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric",
-        rtol=None, moduli="lattice", one_sided=False, weight=0.0) -> CrossoverResult:
+        rtol=None, moduli="lattice", one_sided=False, weight=0.0, load_width=None) -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -252,6 +252,13 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         network grows, so that every size solves the same dimensionless problem and one
         continuum profile (``sigma h / F`` against ``x / h``) serves them all; each size
         has ``F = 1`` and ``g = weight / h**2``.
+    load_width : float, optional
+        With ``one_sided``: the force spread uniformly over ``load_width`` diameters of the
+        top surface on both sides (:class:`compare.pipeline.LoadPlan`'s ``width``: the network's
+        top-row particles each take their cell's part, the continuum the traction
+        ``F / load_width``).  None (default): the network's force on the loaded particle and the
+        continuum's load over one ``d`` (its cell).  Fixed in ``d``, so its share ``w/h`` of the
+        slab shrinks as the network grows (module docstring: one-sided crossovers).
 
     Returns
     -------
@@ -276,6 +283,11 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                          "response, and the study compares the point force's")
     if continuum == "series" and walls != "roller":
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
+    if load_width is not None:
+        load_width = checks.real("load_width", load_width, low=0.0, high=1e12)
+        if not one_sided:
+            raise ValueError(f"load_width={load_width:g} needs one_sided=True: a linear continuum takes the point "
+                             "force (continuum.solve), the limit of spread loads")
     make_kernel(kernel, width)
     if out is not None:  # before the work: a folder that cannot be written is a ValueError
         checks.folder("out", out)
@@ -286,7 +298,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                                         width=width, kernel=kernel, continuum=continuum, rtol=rtol, bulk=bulk,
                                         disorder=disorder, cutoff=cutoff, seed=seed, disorder_kind=disorder_kind,
                                         layout=layout, moduli=moduli, one_sided=one_sided,
-                                        gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0)
+                                        gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0,
+                                        load_width=load_width)
         row, profile = size_row(pipeline.run(pairing))
         table.append(row)
         profiles.append(profile)
@@ -298,6 +311,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                           cutoff, seed, disorder_kind)
     if one_sided:
         params.update(one_sided=True, weight=float(weight))
+        if load_width is not None:
+            params["load_width"] = float(load_width)
     result = assemble(table, profiles, params, time.perf_counter() - t_start)
     if out is not None:
         write(result, out)

@@ -258,7 +258,14 @@ class LoadPlan:
     at ``rest`` under its own load (:func:`micro.resting_state`: its weight, the lid of a
     compressed packing; no continuum).  ``increments``: load steps of a packing's frictional solve (its path).
     ``top_force``: a uniform downward force on every top-layer particle (``F`` each;
-    ramped with the point force), on a network only (no continuum counterpart)."""
+    ramped with the point force), on a network only (no continuum counterpart).
+    ``width``: the point force spread uniformly over ``width`` diameters ``d`` of the top
+    surface, on both sides alike: the network's top-row particles each take the part over their
+    cell (``micro.solve(..., load_width=width)``), the continuum the traction ``F / width``
+    (``continuum.solve(..., load_width=width)``, a one-sided continuum only: a linear slab takes
+    the point force); None (the default): the network's force on the loaded particle alone and
+    the continuum's own default (a one-sided continuum's load over one ``d``, the loaded
+    particle's cell).  0 or at least ``1e-6``; a lattice network only."""
 
     kind: str = "point"
     magnitude: float = 1.0
@@ -267,9 +274,12 @@ class LoadPlan:
     strain: Optional[float] = None
     increments: int = 10
     top_force: float = 0.0
+    width: Optional[float] = None
 
     def __post_init__(self):
         checks.choice("load kind", self.kind, LOAD_KINDS)
+        if self.width is not None:
+            object.__setattr__(self, "width", checks.real("load width", self.width, low=0.0, high=checks.MAX_FORCE))
         object.__setattr__(self, "increments", checks.integer("increments", self.increments, low=1))
         object.__setattr__(self, "top_force", checks.real("top_force", self.top_force, low=0.0,
                                                           high=checks.MAX_FORCE))
@@ -441,6 +451,9 @@ class Pairing:
                              "(micro.cosserat_moduli); the micro plan must be a PackingPlan, got a lattice")
         if self.load.top_force and (self.continuum is not None or self.measures):
             raise ValueError("load top_force has no continuum counterpart: continuum and measures must be empty")
+        if self.load.width is not None and isinstance(self.micro, PackingPlan):
+            raise ValueError(f"load width={self.load.width:g}: a spread point force is for a lattice network "
+                             "(micro.solve(..., load_width)); a packing takes it on its loaded disk (width None)")
         if self.state is not None:
             # (without a continuum or a point load nothing is compared: the state is moot, recorded "total")
             checks.choice("state", self.state, STATES)
@@ -535,9 +548,10 @@ def gravity_per_particle(gravity: float) -> float:
     return micro.weight_per_particle(gravity)
 
 
-def solve_continuum(cplan: ContinuumPlan, slab, force):
+def solve_continuum(cplan: ContinuumPlan, slab, force, load_width=None):
     """The continuum solution of ``slab`` under ``force`` as ``cplan`` says (a Cosserat
-    slab by :func:`continuum.cosserat.solve`, with the plan's ``floor_rotation``)."""
+    slab by :func:`continuum.cosserat.solve`, with the plan's ``floor_rotation``);
+    ``load_width``: :class:`LoadPlan`'s ``width`` (None: the solver's default)."""
     if isinstance(slab.material, CosseratMaterial):
         if cplan.method != "fe":
             raise ValueError("a Cosserat slab is solved by finite elements only (method 'fe')")
@@ -551,7 +565,7 @@ def solve_continuum(cplan: ContinuumPlan, slab, force):
         if cplan.rtol is None:
             return series.solve(slab, force)
         return series.solve(slab, force, rtol=min(cplan.rtol, 0.1))
-    kw = {}
+    kw = {} if load_width is None else {"load_width": load_width}
     if cplan.resolution is not None:
         kw["resolution"] = cplan.resolution
     if cplan.solver != "auto":
@@ -582,6 +596,8 @@ def solve_network(pairing: Pairing, net):
                            gravity=p.load.gravity, increments=p.load.increments,
                            top_force=p.load.top_force or None, **kw)  # none given: the packing's own
     kw = {"top_force": p.load.top_force} if p.load.top_force else {}
+    if p.load.width is not None:
+        kw["load_width"] = p.load.width
     return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
                        one_sided=p.micro.one_sided if p.micro is not None else False,
                        gravity=gravity_per_particle(p.load.gravity), **kw)
@@ -733,7 +749,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
             raise ValueError("pairing: a continuum solution needs a network or a slab")
         t0 = time.perf_counter()
         with diagnostics.recording(recorded, "continuum solution", reemit=warn):
-            out.continuum = solve_continuum(p.continuum, out.slab, p.load.force())
+            out.continuum = solve_continuum(p.continuum, out.slab, p.load.force(), p.load.width)
         calls["continuum." + ("series.solve" if p.continuum.method == "series" else "solve")] = 1
         stage("continuum solution", t0)
     else:
@@ -860,7 +876,7 @@ def _continuum_label(cplan, csol):
 def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roller", angle=90.0, width=1.0,
                  kernel="gaussian", continuum="series", rtol=None, bulk=True, disorder=0.0, cutoff=None,
                  seed=None, disorder_kind="uniform", layout="symmetric", moduli="lattice", one_sided=False,
-                 gravity=0.0) -> Pairing:
+                 gravity=0.0, load_width=None) -> Pairing:
     """The pairing of one size of a crossover study: a lattice of ``rows`` at ``L/h =
     aspect`` under a unit force, its continuum by ``continuum`` (``"series"`` or
     ``"fe"``, to ``rtol``, with ``moduli`` of :class:`ContinuumPlan`), and the distances
@@ -869,7 +885,7 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
     ``one_sided`` springs under ``gravity`` (weight per unit area, per unit force; > 0):
     the continuum of one-sided bond families by finite elements (``continuum="fe"``; at the
     one-sided scene resolution, :data:`continuum.one_sided.SCENE_RESOLUTION`, unless
-    ``rtol`` is given)."""
+    ``rtol`` is given); ``load_width``: :class:`LoadPlan`'s ``width``."""
     cols = micro.columns_for(rows, aspect)
     bulk = checks.boolean("bulk", bulk)
     one_sided = checks.boolean("one_sided", one_sided)
@@ -885,7 +901,7 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
                         cutoff=cutoff, seed=seed, layout=layout, one_sided=one_sided),
         continuum=ContinuumPlan(continuum, order=None if continuum == "series" else 2, rtol=rtol,
                                 resolution=resolution, moduli=moduli),
-        coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle, gravity=gravity),
+        coarse_grain=CoarseGrainPlan(width, kernel), load=LoadPlan("point", 1.0, angle, gravity=gravity, width=load_width),
         floor=floor, walls=walls, measures=M.NAMES if bulk else M.NAMES[:2])
 
 
