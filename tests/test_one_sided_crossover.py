@@ -47,3 +47,53 @@ def test_a_spread_load_needs_one_sided_springs_and_a_lattice():
         crossover.run(rows=(8,), continuum="fe", load_width=3.0, progress=False)
     with pytest.raises(ValueError, match="lattice network"):
         pipeline.Pairing(micro=pipeline.PackingPlan(), load=pipeline.LoadPlan("point", 1.0, 90.0, width=3.0))
+
+
+def _response(rows, one_sided, load_width):
+    """The floor response of the paper's case scaled to ``rows`` (floor force with the load less
+    that of the weight alone, per particle; the weight only with one-sided springs, where it
+    holds the network), the force on one particle (``load_width`` 0) or spread."""
+    import micro
+
+    h = (rows - 1) * ROW
+    net = micro.triangular_lattice(int(round(3.185 * h)) + 1, rows)
+    F, g = 150.0 * (h / (29 * ROW)) ** 2, 1.0 if one_sided else 0.0
+    loaded = micro.solve(net, force=F, gravity=g, one_sided=one_sided, load_width=load_width).floor_forces()[1]
+    rest = micro.solve(net, force=0.0, gravity=g, one_sided=one_sided).floor_forces()[1] if one_sided else 0.0
+    return net, F, -(loaded - rest)
+
+
+def test_a_one_sided_floor_remembers_the_load_width_at_every_depth():
+    # spreading the force over 5 d changes a harmonic lattice's floor response by O((w/h)^2),
+    # which falls 4x per doubling of the size (measured 0.088, 0.021 at 8, 16 rows); the
+    # one-sided lattice's open wedge carries the load's shape down undamped: 0.31, 0.29
+    change = {}
+    for one_sided in (False, True):
+        for rows in (8, 16):
+            r1, r5 = _response(rows, one_sided, 0.0)[2], _response(rows, one_sided, 5.0)[2]
+            change[one_sided, rows] = np.linalg.norm(r1 - r5) / np.linalg.norm(r5)
+    assert change[False, 8] / change[False, 16] > 3.0
+    assert change[True, 8] > 0.25 and change[True, 16] > 0.25
+    assert change[True, 16] > 0.8 * change[True, 8]
+
+
+def test_a_load_spread_alike_on_both_sides_brings_network_and_continuum_closer():
+    # 16 rows, the continuum at resolution 1: the network's force on one particle against the
+    # continuum's load over d (the default) is 0.036 apart (L2 of the floor response without the
+    # two particles nearest each wall), the same force spread over 5 d on both sides 0.023
+    import micro
+    from continuum import PointForce
+    from continuum.single import solve_once
+
+    dist = {}
+    for w, cw in ((0.0, 1.0), (5.0, 5.0)):
+        net, F, r = _response(16, True, w)
+        x = micro.solve(net, force=0.0, gravity=1.0, one_sided=True).floor_forces()[0]
+        sl = micro.equivalent_slab(net, one_sided=True, gravity=1.0)
+        c = solve_once(sl, PointForce(F), 2, 1.0, one_sided_options={"load_width": cw})
+        share = micro.equivalent.floor_share(net, x)
+        inner = np.abs(x) <= sl.width / 2 - 1.25
+        rn = r[inner] / share[inner]
+        rc = -c.floor_stress(x[inner]) - sl.gravity * sl.height
+        dist[w] = np.linalg.norm(rn - rc) / np.linalg.norm(rc)
+    assert dist[5.0] < 0.8 * dist[0.0]
