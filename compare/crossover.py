@@ -20,6 +20,27 @@ error (at least three: two points leave no scatter to measure the fit by), with 
 standard error of ``p``; the size where an error falls below 10 %, 5 %, 1 % is
 ``(thr/A)**(1/p)``, flagged as an extrapolation when it lies outside the sizes fitted,
 and, for reference, the smallest measured size at or below it.
+
+One-sided crossovers (``one_sided=True``): the network of one-sided springs under its weight
+against the one-sided continuum (:mod:`continuum.one_sided`) of its own size, at a fixed
+``g h^2 / F`` and ``L/h``.  Below the load the horizontal family is open and the material is
+locally hyperbolic: each oblique family carries its force down its own direction undamped,
+so the floor response keeps the shape of the load at the top at every depth, on the grain
+scale, where an elastic slab forgets it as ``(w/h)^2``: spreading the network's force from
+one particle over five changes its floor response by a size-independent amount, a harmonic
+lattice's by one that falls four times per doubling of the size
+(``benchmarks/one_sided_crossover.py``, the README's one-sided section).  So a network's
+force on one particle has no exact continuum counterpart: the continuum's load over one
+``d`` (the default), over two, a ``cos^2`` of width ``d`` or two narrow loads at ``x = +-d/2``
+each leave a distance that does not fall to zero with the size and moves with the shape
+chosen.  ``load_width`` spreads the force over the same width on both sides (the network's
+top-row particles each take their cell's part of the uniform traction), over a width fixed in
+``d`` (which still leaves a plateau: ``w/h`` shrinks as the network grows, the continuum
+problem changes with the size and a difference at the centre grows), or ``load_fraction``
+spreads it over a fixed fraction of each size's height: then every size solves the same
+continuum problem and the distance falls with the size, a crossover in the plain sense.  With
+the default load (one particle against one ``d``) the distances of a one-sided study are a
+plateau set by the load's description, and their fitted exponent is not a crossover exponent.
 """
 
 from __future__ import annotations
@@ -205,7 +226,8 @@ def write(result, out) -> None:
 def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=1.0, kernel="gaussian",
         aspect=2.0, angle=90.0, bulk=True, continuum="series", out=None, progress=True, *,
         disorder=0.0, cutoff=None, seed=None, disorder_kind="uniform", layout="symmetric",
-        rtol=None, moduli="lattice", one_sided=False, weight=0.0, load_width=None) -> CrossoverResult:
+        rtol=None, moduli="lattice", one_sided=False, weight=0.0, load_width=None,
+        load_fraction=None) -> CrossoverResult:
     """Run the crossover study (module docstring).
 
     Parameters
@@ -259,6 +281,11 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         ``F / load_width``).  None (default): the network's force on the loaded particle and the
         continuum's load over one ``d`` (its cell).  Fixed in ``d``, so its share ``w/h`` of the
         slab shrinks as the network grows (module docstring: one-sided crossovers).
+    load_fraction : float, optional
+        With ``one_sided``, instead of ``load_width``: the width a fixed fraction of each
+        size's height, ``load_width = load_fraction * h`` (in ``(0, 1]``), so that every size
+        solves the same continuum problem and the distance measures the network's approach
+        to it (module docstring).
 
     Returns
     -------
@@ -288,6 +315,13 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         if not one_sided:
             raise ValueError(f"load_width={load_width:g} needs one_sided=True: a linear continuum takes the point "
                              "force (continuum.solve), the limit of spread loads")
+    if load_fraction is not None:
+        load_fraction = checks.real("load_fraction", load_fraction, low=0.0, high=1.0, low_open=True)
+        if not one_sided:
+            raise ValueError(f"load_fraction={load_fraction:g} needs one_sided=True: a linear continuum takes the "
+                             "point force (continuum.solve), the limit of spread loads")
+        if load_width is not None:
+            raise ValueError("give load_width (fixed, in d) or load_fraction (a fraction of h), not both")
     make_kernel(kernel, width)
     if out is not None:  # before the work: a folder that cannot be written is a ValueError
         checks.folder("out", out)
@@ -299,7 +333,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                                         disorder=disorder, cutoff=cutoff, seed=seed, disorder_kind=disorder_kind,
                                         layout=layout, moduli=moduli, one_sided=one_sided,
                                         gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0,
-                                        load_width=load_width)
+                                        load_width=load_width if load_fraction is None
+                                        else load_fraction * (r - 1) * micro.ROW_SPACING)
         row, profile = size_row(pipeline.run(pairing))
         table.append(row)
         profiles.append(profile)
@@ -313,6 +348,8 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
         params.update(one_sided=True, weight=float(weight))
         if load_width is not None:
             params["load_width"] = float(load_width)
+        if load_fraction is not None:
+            params["load_fraction"] = float(load_fraction)
     result = assemble(table, profiles, params, time.perf_counter() - t_start)
     if out is not None:
         write(result, out)

@@ -97,3 +97,25 @@ def test_a_load_spread_alike_on_both_sides_brings_network_and_continuum_closer()
         rc = -c.floor_stress(x[inner]) - sl.gravity * sl.height
         dist[w] = np.linalg.norm(rn - rc) / np.linalg.norm(rc)
     assert dist[5.0] < 0.8 * dist[0.0]
+
+
+def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
+    r = crossover.run(rows=(8,), aspect=3.185, continuum="fe", one_sided=True, weight=WEIGHT, bulk=False,
+                      progress=False, load_fraction=0.25)
+    assert r.params["load_fraction"] == 0.25
+    # the same as the width 0.25 h given directly (8 rows: h = 7 sqrt(3)/2)
+    same = crossover.run(rows=(8,), aspect=3.185, continuum="fe", one_sided=True, weight=WEIGHT, bulk=False,
+                         progress=False, load_width=0.25 * 7 * ROW)
+    assert r.table[0]["err_floor"] == pytest.approx(same.table[0]["err_floor"], rel=1e-12)
+    plain = crossover.run(rows=(8,), aspect=3.185, continuum="fe", one_sided=True, weight=WEIGHT, bulk=False,
+                          progress=False)
+    assert abs(r.table[0]["err_floor"] - plain.table[0]["err_floor"]) > 1e-4
+    for bad in (0.0, 1.5, "0.1"):
+        with pytest.raises(ValueError, match="load_fraction"):
+            crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=bad,
+                          progress=False)
+    with pytest.raises(ValueError, match="not both"):
+        crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_width=3.0, load_fraction=0.1,
+                      progress=False)
+    with pytest.raises(ValueError, match="load_fraction=0.1 needs one_sided=True"):
+        crossover.run(rows=(8,), continuum="fe", load_fraction=0.1, progress=False)
