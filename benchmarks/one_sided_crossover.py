@@ -28,6 +28,11 @@ at the floor; beyond), and the centre/peak ratios of both.
   continuum problem is then the same at every size, so the distance is a crossover in the
   plain sense).  Does the distance then fall with ``h``?
 
+- ``pipeline``: the one measure through the one pipeline, :func:`compare.crossover.run`
+  (``one_sided=True``, the continuum at the scene resolution): ``err_floor`` and ``err_cg`` of the
+  total floor stress with the default load (one particle against one ``d``) and with
+  ``load_fraction=1/8`` (both sides spread over ``h/8``).
+
 Each distance is fitted by ``A h^p`` over rows >= 16 (and >= 32), with the standard error of
 ``p``.  Timings: wall and CPU seconds (``time.process_time``) per solve.
 """
@@ -80,12 +85,12 @@ SHAPES = (("uniform d", "uniform", 1.0), ("uniform 2d", "uniform", 2.0), ("cos2 
           ("two at +-d/2", "ends", 1.25))
 #: network load widths of the ``spread`` section (d; "h/8" scales with the size)
 SPREADS = (3.0, 5.0, "h/8")
-ALL_SECTIONS = "mesh,shapes,spread"
+ALL_SECTIONS = "mesh,shapes,spread,pipeline"
 
 
 def size_of(rows):
     h = (rows - 1) * ROW
-    columns = int(round(ASPECT * h)) + 1
+    columns = round(ASPECT * h) + 1
     return h, columns, PAPER_FORCE * (h / H_PAPER) ** 2
 
 
@@ -102,7 +107,7 @@ def network(rows, load_width=0.0):
     """The network's floor response at ``rows`` (cached per width): (net, x, response, wall, cpu)."""
     key = (rows, float(load_width))
     if key not in _networks:
-        h, columns, F = size_of(rows)
+        _, columns, F = size_of(rows)
         (net, _, x, r, _), wall, cpu = timed(osc.network_case, rows, columns, F, load_width)
         _networks[key] = (net, x, r, wall, cpu)
     return _networks[key]
@@ -250,13 +255,35 @@ def spread_section(rows_list, resolution):
             curves[str(w)].append((rows, h, m["l2"], m["cp_net"], m["cp_cont"], m["l2_in"]))
             if rows == max(rows_list):
                 profiles[str(w)] = (x / h, r * h / F, rc * h / F, ww)
-        _, xp, rp, _, _ = network(rows)
-        _, x5, r5, _, _ = network(rows, 5.0)
+        rp = network(rows)[2]
+        r5 = network(rows, 5.0)[2]
         print(f"   {rows} rows: network with the force on one particle against the network spread over 5 d: "
               f"L2 {np.linalg.norm(rp - r5) / np.linalg.norm(r5):.4f}")
     for w, cur in curves.items():
         print_fits(f"w = {w} | uniform {w}", cur)
     return curves, profiles
+
+
+def pipeline_section(rows_list):
+    from compare import crossover
+
+    weight = (1.0 / ROW) * H_PAPER**2 / PAPER_FORCE
+    print(f"\npipeline: compare.crossover.run(one_sided=True, weight={weight:.3f}, continuum='fe', bulk=False), "
+          "err_floor and err_cg of the total floor stress (weight included)")
+    out = {}
+    for label, kw in (("default load", {}), ("load_fraction=1/8", {"load_fraction": 0.125})):
+        (cr, wall, cpu) = timed(crossover.run, rows=rows_list, aspect=ASPECT, continuum="fe", one_sided=True,
+                                weight=weight, bulk=False, progress=False, **kw)
+        print(f"   {label} ({wall:.0f} s wall, {cpu:.0f} s cpu)")
+        print(f"{'rows':>5} {'h':>7} {'err_floor':>10} {'err_cg':>8}")
+        for row in cr.table:
+            print(f"{row['rows']:5d} {row['h']:7.2f} {row['err_floor']:10.4f} {row['err_cg']:8.4f}")
+        for m in ("err_floor", "err_cg"):
+            f = cr.fit.get(m)
+            if f:
+                print(f"   {m} ~ h^{f['exponent']:.2f} +- {f['exponent_stderr']:.2f}")
+        out[label] = [(row["rows"], row["h"], row["err_floor"], row["err_cg"]) for row in cr.table]
+    return out
 
 
 def _variants(data):
@@ -347,6 +374,10 @@ def figure(data, out):
     a.set_ylabel("network - continuum  (-Δσ_zz h / F)")
     a.set_title("largest size: where the difference sits", fontsize=10)
     a.legend(fontsize=7)
+    res = ", ".join(f"{k} at resolution {data[k + '_resolution']:g}" for k in ("shapes", "spread")
+                    if k + "_resolution" in data)
+    fig.suptitle("one-sided networks (K1 = K2, rigid floor, roller walls, the paper's F/(w h^2) and L/h) against the "
+                 f"one-sided continuum of their size (P2; {res})", fontsize=11)
     fig.tight_layout()
     return save_figure(fig, out, "one_sided_crossover")
 
@@ -385,8 +416,12 @@ def main(argv=None):
         data["mesh"] = mesh_section(rows, args.quick)
     if "shapes" in sections:
         data["shapes"] = shapes_section(rows, res)
+        data["shapes_resolution"] = res
     if "spread" in sections:
         data["spread"] = spread_section(rows, res)
+        data["spread_resolution"] = res
+    if "pipeline" in sections:
+        data["pipeline"] = pipeline_section(rows)
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "one_sided_crossover_" + "_".join(sections) + ".json")
     with open(path, "w") as fh:

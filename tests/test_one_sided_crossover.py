@@ -56,7 +56,7 @@ def _response(rows, one_sided, load_width):
     import micro
 
     h = (rows - 1) * ROW
-    net = micro.triangular_lattice(int(round(3.185 * h)) + 1, rows)
+    net = micro.triangular_lattice(round(3.185 * h) + 1, rows)
     F, g = 150.0 * (h / (29 * ROW)) ** 2, 1.0 if one_sided else 0.0
     loaded = micro.solve(net, force=F, gravity=g, one_sided=one_sided, load_width=load_width).floor_forces()[1]
     rest = micro.solve(net, force=0.0, gravity=g, one_sided=one_sided).floor_forces()[1] if one_sided else 0.0
