@@ -138,8 +138,29 @@ class PackingInstabilityError(MechanismError):
         or why the smallest increment failed: ``"mechanism"`` (the frozen-cap energy
         falls without bound: a Newton iterate moved a particle ten times that far),
         ``"cycling"``, ``"no convergence"``, ``"singular"``.
+    cause : str
+        Which kind of refusal it is, as far as the solver can know: ``"bound"`` (reason
+        ``"displacement"``: the solver converged, a balanced state of the linear model
+        exists there, but it moves disks beyond ``max_displacement``, where the model is no
+        longer the packing; whether the real packing gives way there, the model cannot
+        tell), ``"mechanism"`` (the linear model itself has no state: the frozen-cap energy
+        falls without bound, or a loaded disk lost every contact) or ``"solver"``
+        (``"cycling"``, ``"no convergence"``, ``"singular"``: the iteration found no
+        balanced state even on the smallest increment, which does not show that none
+        exists; other solver settings may reach one).
+    target : float
+        The load fraction of the refused state (``"bound"``) or of the smallest increment
+        that failed; ``load_factor`` is the last one accepted.
     solution : None
     """
+
+    CAUSES = {"displacement": "bound", "mechanism": "mechanism", "cycling": "solver", "no convergence": "solver",
+              "singular": "solver"}
+
+    def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None, target=None):
+        super().__init__(message, particles, load_factor, reason, solution)
+        self.cause = self.CAUSES.get(self.reason, "solver")
+        self.target = float(self.load_factor if target is None else target)
 
 
 @dataclass(frozen=True, eq=False)
@@ -642,20 +663,41 @@ def particle_motion(u, theta, radius):
     return np.maximum(np.hypot(u[:, 0], u[:, 1]), radius * np.abs(theta))
 
 
-def _too_far(motion, max_displacement, target, lam, particles, ncl, what):
-    """Refuse a state that moves particles beyond the geometrically linear model's bound."""
+#: A refused state whose largest motion grew over the last increment by more than this
+#: factor times its mean rate over the path before is reported as softening (the linear model
+#: approaching a mechanism), else as growing in proportion to the load.
+SOFTENING = 2.0
+
+
+def _too_far(motion, max_displacement, target, lam, particles, ncl, what, before=None):
+    """Refuse a state that moves particles beyond the geometrically linear model's bound.
+
+    ``before``: the largest motion of the last accepted state (at ``lam``), to say whether
+    the motion grew in proportion to the load up to the bound or rose faster (softening)."""
     far = np.flatnonzero(motion > max_displacement)
     if not len(far):
         return
     far = far[np.argsort(-motion[far], kind="stable")]
     moved = particles[far]
     few = ", ".join(f"{int(p)} ({motion[k]:.3g} d, {int(ncl[k])} contacts)" for p, k in zip(moved[:6], far[:6]))
+    trend = ""
+    if before is not None and lam > 0 and target > lam:
+        # the rate over the last increment against the mean rate of the path before it: a
+        # mechanism of the linear model shows as a rise, a stiff path as a ratio near 1
+        ratio = (motion[far[0]] - before) / (target - lam) / max(before / lam, 1e-300)
+        trend = (f"  The largest motion was {before:.3g} d at {lam:.3g} of the load and grew over the last "
+                 f"increment at {ratio:.2g} times its mean rate before: " +
+                 ("the linear model softens (approaching a mechanism)." if ratio > SOFTENING else
+                  "in proportion to the load, no softening in the linear model."))
     raise PackingInstabilityError(
-        f"the {what} at {target:.3g} of the load moves {len(far)} particles by up to {motion[far[0]]:.3g} mean "
-        f"diameters (their surfaces: max(|u|, r |theta|)), beyond max_displacement={max_displacement:g}, the "
-        f"bound of the geometrically linear contact model it was solved with: {few}.  A disk held by "
-        "nearly collinear contacts (wedged between two neighbours once the lid or the contacts below it "
-        "open) or a buckling top row: the packing would rearrange", moved[:50], lam, "displacement")
+        f"the {what} at {target:.3g} of the load is balanced (the solver converged) but moves {len(far)} "
+        f"particles by up to {motion[far[0]]:.3g} mean diameters (their surfaces: max(|u|, r |theta|)), beyond "
+        f"max_displacement={max_displacement:g}, the bound of the geometrically linear contact model it was "
+        f"solved with: {few}; states up to {lam:.3g} of the load were accepted.{trend}  Refused because the "
+        "model ends there, not because a mechanism was found: whether the packing gives way (a disk wedged "
+        "between nearly collinear contacts, a top row buckling as its contact lines turn, which the model "
+        "leaves out) the model cannot tell; micro.relax_load_path loads the same packing in the engine",
+        moved[:50], lam, "displacement", target=target)
 
 
 def _final_checks(sol, scale, mu, max_displacement):
@@ -675,8 +717,9 @@ def _final_checks(sol, scale, mu, max_displacement):
     hanging = np.flatnonzero(live & (ncl == 0) & loaded)
     if len(hanging):
         raise PackingInstabilityError(
-            f"the load drives a mechanism: {len(hanging)} loaded particles lost every contact "
-            f"({_names(hanging)}): nothing holds them against their load", hanging[:50], lam, "mechanism")
+            f"the load drives a mechanism of the linear model: {len(hanging)} loaded particles lost every contact "
+            f"({_names(hanging)}) at the full load: nothing holds them against their load", hanging[:50], lam,
+            "mechanism", target=1.0)
     freed = np.flatnonzero(live & (ncl == 0))
     if len(freed):
         # every contact opened and nothing loads them: rattlers of this state, at rest where
@@ -873,6 +916,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     history = []
     state = None
     prev = None
+    reached = 0.0  # the largest motion of the last accepted state
     lam, step, base = 0.0, 0.0, 1.0 / increments
     halvings = 0
     first = True
@@ -888,7 +932,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         if isinstance(res, tuple):
             halvings += 1
             if smallest:
-                _unstable(res, live_p, lam, first)
+                _unstable(res, live_p, lam, first, target)
             step *= 0.5
             continue
         u_old = u
@@ -900,8 +944,9 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         # state (its motion is the solver's regularisation): not a displacement to bound
         ncl = closed_contacts(ct.i[sel], ct.j[sel], ct.wall[sel], state, N)[live_p]
         held = (ncl > 0) | (np.abs(load(target).reshape(-1, 3)).max(axis=1) > 0)
-        _too_far(np.where(held, motion, 0.0), max_displacement, target, lam, live_p, ncl,
-                 "increment")
+        motion = np.where(held, motion, 0.0)
+        _too_far(motion, max_displacement, target, lam, live_p, ncl, "increment", None if first else reached)
+        reached = float(motion.max(initial=0.0))
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
                             slip=int(np.sum(state == SLIP)), halvings=halvings, residual=res["unbalanced"] / scale,
@@ -939,16 +984,25 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                            contacts=ct, info=out)
 
 
-def _unstable(res, live_p, lam, first):
+def _unstable(res, live_p, lam, first, target):
     _, reason, d = res
     m = np.hypot(*d.reshape(-1, 3)[:, :2].T) if len(d) else np.zeros(0)
     order = np.argsort(-m)
     moved = live_p[order][: max(1, int(np.sum(m > 0.5 * m.max(initial=0.0))))] if len(m) else np.zeros(0, int)
-    where = "under gravity alone (the resting state)" if first else f"beyond {lam:.3g} of the force"
-    raise PackingInstabilityError(
-        f"no static state {where}: the increment failed ({reason}) even after halving it; the load drives a "
-        f"mechanism of the contact network (e.g. the top row buckles) moving particles "
-        f"{', '.join(map(str, moved[:8]))}", moved[:50], lam, reason)
+    where = "under gravity alone (the resting state)" if first else \
+        f"from {lam:.3g} to {target:.4g} of the force (states up to {lam:.3g} were accepted)"
+    names = ", ".join(map(str, moved[:8]))
+    if reason == "mechanism":
+        why = (f"a mechanism of the linear model: along the Newton direction the frozen-cap energy kept falling "
+               f"until disks moved beyond ten times max_displacement (particles {names})")
+    else:
+        # the iteration's failure: it shows no mechanism (with NEWTON_ITERATIONS=15 the 30 degree
+        # angle of benchmarks/friction.py is refused on two seeds that the default solves)
+        why = (f"the solver's failure ({reason}): the iteration found no balanced state even on the smallest "
+               f"increment, which does not show that none exists (other solver settings or increments may "
+               f"reach one); its last step moved particles {names}")
+    raise PackingInstabilityError(f"no balanced state {where}: {why}", moved[:50], lam, reason,
+                                  target=0.0 if first else target)
 
 
 def _known_options(target, kwargs, what):

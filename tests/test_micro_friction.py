@@ -316,8 +316,38 @@ def test_buckling_is_reported(size, angle):
     moved = err.value.particles
     assert len(moved) and err.value.load_factor < 1.0
     assert err.value.reason in ("displacement", "mechanism")
+    # the kind of refusal is kept apart from the others, with the load reached and the one refused
+    assert err.value.cause == {"displacement": "bound", "mechanism": "mechanism"}[err.value.reason]
+    assert err.value.load_factor < err.value.target <= 1.0
     top = pk.positions[:, 1].max()
     assert np.all(pk.positions[moved, 1] > top - 2.0)   # the top rows move
+
+
+def test_refusals_say_whether_the_model_or_the_solver_ended_the_path(monkeypatch):
+    """At 15 degrees the loaded disk of a 20 x 9 packing is pushed beyond the model's bound:
+    a balanced state (cause "bound"), the motion growing in proportion to the load (a state just
+    inside the bound, solved, is balanced and its motion scales with the load).  A Newton budget
+    too small for the same load path fails in the iteration: cause "solver", and the message
+    does not claim a mechanism."""
+    pk = micro.hexagonal_packing(20, 9, seed=1)
+    with pytest.raises(micro.PackingInstabilityError) as err:
+        micro.solve(pk, force=150.0, angle=15.0, increments=5)
+    e = err.value
+    assert (e.reason, e.cause) == ("displacement", "bound") and e.target > e.load_factor
+    assert "is balanced (the solver converged)" in str(e) and "not because a mechanism was found" in str(e)
+    assert "in proportion to the load" in str(e)
+    ok = micro.solve(pk, force=150.0 * e.load_factor, angle=15.0, increments=4)
+    assert ok.info["residual"] < 1e-10 and ok.info["max_motion"] <= 0.1
+    half = micro.solve(pk, force=75.0 * e.load_factor, angle=15.0, increments=2)
+    assert 0.4 < half.info["max_motion"] / ok.info["max_motion"] < 0.6   # no softening: linear in the load
+    monkeypatch.setattr(coulomb, "NEWTON_ITERATIONS", 1)
+    monkeypatch.setattr(coulomb, "POLISH_ITERATIONS", 1)
+    with pytest.raises(micro.PackingInstabilityError) as err:
+        micro.solve(pk, force=150.0, angle=30.0, increments=1, max_iterations=1, max_halvings=0)
+    e = err.value
+    assert e.reason in ("no convergence", "cycling") and e.cause == "solver"
+    assert "the solver's failure" in str(e) and "does not show that none exists" in str(e)
+    assert e.load_factor == 0.0 and e.target == 1.0
 
 
 def test_tangential_as_stiff_as_normal(pk):
