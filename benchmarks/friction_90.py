@@ -30,10 +30,10 @@ Distances: relative L2 of the coarse-grained floor profiles (Gaussian, w = 1 d,
 :func:`compare.contact_stress.traction`) on ``|x| <= L/2`` against the frictional
 packing's, in each state; ``peak``: the profile's maximum over the frictional one's;
 ``t/n``: ``sum |df_t| / sum |df_n|`` of the response over the particle contacts (how large
-the frictional forces are).  Systems: the frictional DEM scene with ``micro.protocol =
-"hexagonal"`` (2306 disks) at F = 150, 15, 1.5; the scene's poured packing (2320 disks,
-LAMMPS, cached) with its near pairs (gaps 0.1 d) at F = 30 and 3: it takes no more
-(the scene file's "Known limit").
+the frictional forces are).  Systems: the frictional DEM scene as it is (``micro.protocol =
+"hexagonal"``, 2306 disks) at F = 150, 15, 1.5; its poured packing (``micro.protocol =
+"deposit"``, 2320 disks, LAMMPS, cached) with its near pairs (gaps 0.1 d) at F = 30 and 3: it
+takes no more (the scene file says why).
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def main(argv=None):
             system("hexagonal packing (frictional_dem, micro.protocol = hexagonal)", pk, (150.0, 15.0, 1.5),
                    max_displacement=0.2)
         if "poured" in cases:
-            pk = make_plan(base).pairing.micro.build()
+            pk = make_plan(base.with_values({"micro.protocol": "deposit"})).pairing.micro.build()
             system("poured packing (frictional_dem, LAMMPS, seed 1)", pk, (30.0, 3.0), gaps=0.1)
         print(f"\nload average at the end: {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 

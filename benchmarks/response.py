@@ -20,10 +20,11 @@ of each set of moduli; and the same ratio of the continuum's own weight state, s
 (the slab with its weight and no force), as a check of ``C12/C22``.
 
 Scenes: ``scenes/frictional_cosserat.toml`` (hexagonal 41 x 21, 80 weights at 75 deg) as it
-is; ``scenes/frictional_dem.toml`` (the paper's poured 80 x 29 packing, LAMMPS) with its
+is; ``scenes/frictional_dem.toml`` with ``micro.protocol = "deposit"`` (the paper's poured 80 x 29
+packing, LAMMPS) with its
 near pairs (``micro.near_contacts(pk, 0.1)``) and a force it takes (``--dem-force``, 30
 weights at 90 deg by default): the scene's 150 weights find no static state of the
-poured packing (the scene file's "Known limit").
+poured packing (the scene file says why).
 
 ``--cases moduli`` (the hexagonal scene, response state, at each of ``--forces``): the four
 continua against three versions of the packing's contacts (as built; ``wall_friction = 0``,
@@ -72,9 +73,9 @@ MODULI_NAMES = {("classical", "lattice"): "central", ("classical", "effective"):
                 ("cosserat", "lattice"): "Voigt", ("cosserat", "effective"): "relaxed"}
 
 
-def _pairing(name, force=None, angle=None):
+def _pairing(name, force=None, angle=None, protocol=None):
     sc = scene.load(os.path.join(SCENES, f"{name}.toml"))
-    values = {}
+    values = {} if protocol is None else {"micro.protocol": protocol}
     if force is not None:
         values["load.magnitude"] = force
     if angle is not None:
@@ -242,7 +243,7 @@ def main(argv=None):
             _, pr = _pairing("frictional_cosserat")
             length_case("frictional_cosserat", pr.micro.build(), [float(f) for f in args.forces.split(",")])
         if "dem" in cases:
-            _, pr = _pairing("frictional_dem")
+            _, pr = _pairing("frictional_dem", protocol="deposit")  # the scene's default is the hexagonal one
             t0 = time.perf_counter()
             pk = pr.micro.build()
             print(f"\npoured packing: {pk.n_particles} disks in {time.perf_counter() - t0:.1f} s (cache: "

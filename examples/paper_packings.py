@@ -264,7 +264,7 @@ def main(argv=None):
     p.add_argument("--dem-rows", type=int, default=29)
     p.add_argument("--force", type=float, default=150.0)
     p.add_argument("--protocol", choices=("deposit", "hexagonal"), default=None,
-                   help="the frictional packing's protocol (default the scene's: deposit)")
+                   help="the frictional packing's protocol (default the scene's: hexagonal)")
     p.add_argument("--jobs", type=int, default=1, help="processes for the frictionless ensemble")
     p.add_argument("--small", action="store_true",
                    help="a tiny version: 3 packings of 12 x 6, a 21 x 9 hexagonal frictional packing, F = 20, 90 deg")

@@ -161,7 +161,7 @@ def make_plan(scene: Scene) -> Plan:
         made = {"deposit": "poured under gravity between two walls onto a floor (LAMMPS)",
                 "compress": f"jammed by isotropic compression to the lid pressure {m.pressure or 0.0:g} (LAMMPS, "
                             "no gravity)",
-                "hexagonal": "disks on a triangular lattice at rest under their weight"}[m.protocol]
+                "hexagonal": "on a triangular lattice at rest under their weight"}[m.protocol]
         dist = (f"radii uniform within {m.polydispersity:g} of the largest" if m.size_distribution == "uniform"
                 else f"bidisperse 1:{m.size_ratio:g}")
         steps.append(Step("micro network", True, f"packing of {m.columns} x {m.rows} disks {made}; {dist}; "

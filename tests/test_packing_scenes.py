@@ -15,7 +15,7 @@ import micro
 from compare import ensemble, pipeline
 from compare import force_chains as fc
 from compare.force_chains import strong_force_fraction
-from slab import scene, study
+from slab import cli, scene, study
 from slab.crossover import crossover_scene
 from slab.plan import make_plan
 from slab.run import execute, figures
@@ -250,6 +250,8 @@ def test_bundled_paper_scenes():
     assert a.micro.is_packing and a.micro.polydispersity == 0.1 and a.micro.friction == 0.0
     assert a.load.kind == "rest" and a.micro.protocol == "compress" and len(a.study.seeds) >= 20
     b = scene.load(scene.bundled_scenes_dir() / "frictional_dem.toml")
+    # the paper's packing as the triangular crystal it is in effect (the poured one is one key away)
+    assert b.micro.protocol == "hexagonal"
     assert (b.micro.columns, b.micro.rows, b.micro.kn, b.micro.kt) == (80, 29, 6000.0, 3000.0)
     assert (b.micro.friction, b.micro.wall_friction, b.micro.polydispersity) == (0.94, 0.35, 0.008)
     assert dict(b.study.sweep)["load.angle"] == (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
@@ -259,6 +261,38 @@ def test_bundled_paper_scenes():
 
 
 # ----------------------------------------------------------------------------- slab run
+def test_frictional_dem_scene_runs_and_its_sweep_reports_15_degrees(tmp_path, capsys):
+    """The bundled scene on a smaller packing (20 x 9, F = 200 weights: its 15 degrees is refused
+    at 0.75 F as the 80 x 29's is at 0.8 F): `slab run` exits 0 with the load carried, and
+    `slab sweep` over 90 and 15 degrees reports the 15 degree point as failed, with the reason."""
+    small = ["--set", "micro.columns=20", "--set", "micro.rows=9", "--set", "load.magnitude=200"]
+    o = tmp_path / "run"
+    code = cli.main(["run", "frictional_dem", *small, "--out", str(o), "--quiet"])
+    _, errs = capsys.readouterr()
+    assert code == 0 and "Traceback" not in errs, errs
+    ds = study.read_result(o / "result.nc")
+    # the floor and the walls carry the force and the weight (the whole packing balanced)
+    pk = micro.hexagonal_packing(20, 9, seed=1)
+    sol = micro.solve(pk, force=200.0, angle=90.0, increments=10)
+    _, _, f = sol.boundary_contacts()
+    np.testing.assert_allclose(f.sum(axis=0), [0.0, 200.0 + pk.weight.sum()], rtol=1e-10, atol=1e-8)
+    # what the run wrote is the load response of that solve: the floor's share of the force, the
+    # walls (friction 0.35) holding the rest
+    rest = micro.solve(pk, force=0.0, angle=90.0)
+    floor = float(sol.floor_forces()[1].sum() - rest.floor_forces()[1].sum())
+    assert float(ds["floor_force_micro"]) == pytest.approx(floor, rel=1e-9)
+    assert -200.0 < floor < -0.5 * 200.0
+    for stem in ("floor_profile", "force_chains", "force_chains_centre", "strong_fraction"):
+        assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
+    code = cli.main(["sweep", "frictional_dem", *small, "--param", "load.angle=90,15", "--jobs", "1",
+                     "--out", str(tmp_path / "sweep"), "--quiet"])
+    _, errs = capsys.readouterr()
+    assert code == 1 and "1 of 2 points failed deterministically" in errs and "load.angle=15" in errs, errs
+    assert "PackingInstabilityError" in errs and "is balanced (the solver converged)" in errs
+    assert "beyond max_displacement=0.1" in errs and "states up to 0.7 of the load were accepted" in errs
+    assert "Traceback" not in errs
+
+
 def test_run_of_a_frictional_packing(tmp_path):
     sc = scene.loads(HEX)
     res = execute(make_plan(sc))
