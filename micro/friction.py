@@ -71,10 +71,10 @@ the resting forces as pre-stress): translations only, path independent.
 from __future__ import annotations
 
 import inspect
-
 import time
 import warnings
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -154,8 +154,8 @@ class PackingInstabilityError(MechanismError):
     solution : None
     """
 
-    CAUSES = {"displacement": "bound", "mechanism": "mechanism", "cycling": "solver", "no convergence": "solver",
-              "singular": "solver"}
+    CAUSES: ClassVar[dict] = {"displacement": "bound", "mechanism": "mechanism", "cycling": "solver",
+                              "no convergence": "solver", "singular": "solver"}
 
     def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None, target=None):
         super().__init__(message, particles, load_factor, reason, solution)
