@@ -17,6 +17,7 @@ import io
 import os
 import platform
 import sys
+import tempfile
 
 DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
 #: complete runs kept in a results file, the newest last: a run of a subset of cases (or of
@@ -113,15 +114,19 @@ def _runs(path: str) -> list[str]:
 def record(name: str, argv=None, path: str | None = None):
     """Print to the terminal and to ``benchmarks/results/NAME.txt`` (or ``path``) at once.
 
-    The rows go to ``NAME.txt.partial`` as the run goes; when the run completes, the earlier
+    The rows go to ``NAME.txt.<unique>.partial`` (one per run) as the run goes; when the run completes, the earlier
     complete runs in ``NAME.txt`` (at most ``KEEP_RUNS - 1``, the newest kept) and this one
     below them replace the file: a run that fails or is stopped (or only prints ``--help``)
     leaves the file as it was, and a run of some cases never erases another run's."""
     argv = sys.argv[1:] if argv is None else list(argv)
     path = path or os.path.join(DIR, f"{name}.txt")
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    partial = path + ".partial"
-    with open(partial, "w") as f:
+    # one partial file per run: runs of the same benchmark going at once (cases split over
+    # processes) wrote into one shared NAME.txt.partial, and the first to finish published
+    # the others' rows interleaved with its own, NUL bytes between
+    fd, partial = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".partial",
+                                   dir=os.path.dirname(path))
+    with os.fdopen(fd, "w") as f:
         f.write(header(name, argv) + "\n")
         old = sys.stdout
         sys.stdout = _Tee(old, f)

@@ -44,3 +44,21 @@ def test_a_failed_run_leaves_the_file_and_a_note_stays_with_its_run(tmp_path, mo
     text = path.read_text()
     assert "TABLE_ONE" not in text and "# ---- the big case" in text
     assert text.index("# ---- the big case") < text.index("TABLE_TWO") < text.index("TABLE_THREE")
+
+
+def test_runs_going_at_once_keep_their_own_rows(tmp_path):
+    """Two runs of one benchmark at the same time (its cases split over processes) each
+    publish their own rows: they shared one partial file, and the first to finish wrote the
+    other's rows into its run (NUL bytes between), the second then found no partial file."""
+    path = tmp_path / "bench.txt"
+    with results.record("bench", ["--cases", "a"], path=str(path)):
+        print("TABLE_A")
+        with results.record("bench", ["--cases", "b"], path=str(path)):
+            print("TABLE_B")
+        print("TABLE_A_END")
+    text = path.read_text()
+    runs = results._runs(str(path))
+    assert "\0" not in text and len(runs) == 2
+    assert "--cases b" in runs[0] and "TABLE_B" in runs[0] and "TABLE_A" not in runs[0]
+    assert "--cases a" in runs[1] and "TABLE_A" in runs[1] and "TABLE_A_END" in runs[1]
+    assert not list(tmp_path.glob("*.partial"))
