@@ -144,8 +144,9 @@ paper's case (``benchmarks/one_sided_continuum.py --width``) the largest differe
 successive levels is 3.6e-2, 4.0e-2, 1.8e-2, 1.4e-2 of the peak from resolution 0.25 to 4 (4k
 to 344k unknowns, 23-48 Newton iterations), while the point force on the same meshes does not
 fall (5.7e-2, 5.3e-2, 6.2e-2); it sits on the peak's steep inner flank (``|x|`` 0.37-0.39 h),
-where the open horizontal region meets the floor and the response has a corner.  On the
-10-row slab the difference halves per level (a test).  Not what limits it: the floor mesh
+where the open horizontal region meets the floor and the response has a corner (next
+section).  On the 10-row slab the difference halves from resolution 0.25 to 1 (a test), and not
+beyond (3.7e-2, 1.8e-2, then 2.1e-2 from resolution 1 to 2).  Not what limits it: the floor mesh
 there (a band of elements 0.1 d / resolution at the floor under the flank: 3.3e-2, 2.2e-2) or
 the load's ends (grading the mesh to 0.01 d / resolution at ``x = +-d/2`` brings back the point
 force's behaviour: 2.6e-2, 2.2e-2, 2.5e-2 with 82-221 Newton iterations; the traction's jump
@@ -163,6 +164,44 @@ is part of the model, as the particle's size is part of the network.  ``load_wid
 keeps the point force.  Where the continuum is well
 resolved: the floor force (to round-off), the peak's position, the open regions, the L2 norm
 of the floor response; pointwise, to about 1e-2 of the peak at a fixed width.
+
+Where the pointwise error comes from (``benchmarks/one_sided_continuum.py --wedge``, paper's case,
+P2, load over ``d``, every variant against a much finer solve of the same run).  The largest
+error of the floor response sits at a *corner* of the response at the wedge's foot, where the
+edge of the region in which the horizontal family is open meets the floor (``|x|`` about
+0.40-0.41 h, just outside the inner flank; no jump: the L2 norm converges, and the reference's
+response is continuous there).  Outside the corner the response falls linearly (about 3 peak
+units per h, local exponent 1.0-1.1 of the drop from the peak), inside it rises along the steep
+inner flank (about 20 per h), rounded off over the last 0.01-0.02 h (local exponents 1.45-1.66
+over 0.005-0.04 h: the corner smeared over the elements there).  A corner whose position is
+off by ``delta`` gives a pointwise error of about the slope jump times ``delta``: 23 per h
+times 0.003 h is 1.8 % of the peak, the size of the errors measured.  The corner is where the
+open/closed interface of the horizontal family, a free boundary running from the load to the
+floor, ends, so its position is that of the whole edge: on the graded mesh the edge crosses
+elements of ``h_max`` (0.04 h / resolution) and the foot moves inwards with every level
+(``|x|/h`` 0.427, 0.427, 0.413, 0.408 at resolution 0.5, 1, 2, 4; the finest solve measured,
+559k unknowns with every size halved per level and the band below, 0.404).  Refining a band of
+elements ``ONE_SIDED_BAND * h / resolution`` along the edge (``mesh="wedge"``: the edge found by
+a first solve at a quarter of the resolution, :func:`wedge_edge`, :attr:`meshes.MeshSpec.band`)
+puts the foot within 0.01 h of the finest one at resolution 1 and halves the pointwise error
+there at 1.2 times the unknowns (in the paper's case; on 6- and 10-row slabs it gains nothing
+below resolution 2), but the corner still moves by about 0.003 h per halving of every element,
+so the maximum norm falls slowly whatever the mesh.  The edge itself is steeper than the
+characteristics (``|x| / (h - z)`` 0.36-0.51 against ``1/sqrt 3``), so the +-60 degree
+characteristics from the load's ends leave the wedge at once and reach the floor at ``|x|``
+about 0.6 h through closed material, where the response has no feature (the differences there
+are below 2e-3 of the peak).  What the load's ends do set is the *level* of the response inside
+the wedge: refining only the elements at the load (0.2, 0.1, 0.05, 0.025 d at resolution 1 on
+the wedge mesh) moves centre/peak by up to 0.02 (0.117, 0.116, 0.126, 0.134), bands of 0.005 h
+and 0.0025 h along the characteristics from ``x = +-d/2`` move it to 0.119 and 0.108 (31 and 154
+Newton iterations), and a ``cos^2`` load of the same width moves as much (0.045, 0.058, 0.068),
+so the traction's jump is not the only cause: the open/closed structure at the load, at the
+scale of the elements there, feeds the wedge.  The sliver where a second family opens runs
+along the wedge's edge near the load (``z > 0.7 h``).  The issue's target, ``1e-3`` of the
+response's peak in 5 s, is not met: the best solve within 5 s (the wedge mesh at resolution 1,
+2.3-3 s CPU) is about 1e-2 from the finest solves, which differ from each other at the corner
+by about as much; in the norm of ``rtol`` (the total floor stress, the weight included) that
+is about 1e-3.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
@@ -558,6 +597,53 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
                      "unit": "lattice spacing d (the slab's length unit)"}}
     return fe, info, state
+
+
+#: the first solve that finds the edge of the open wedge (:func:`wedge_edge`) for the mesh of a
+#: one-sided slab at resolution ``r`` is at resolution ``max(WEDGE_PASS_MIN, r * WEDGE_PASS)``
+WEDGE_PASS, WEDGE_PASS_MIN = 0.25, 0.25
+#: the edge is sampled in this many layers of the slab's height
+WEDGE_LAYERS = 16
+#: a strain counts as open for the edge above this share of the largest horizontal strain (the
+#: gravity state's horizontal family sits at zero, round-off either side)
+WEDGE_OPEN = 1e-6
+
+
+def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
+    """The edge of the open wedge below the load, as a polyline in the left half of the slab.
+
+    The wedge is the region where the horizontal family is open (stretched) within the
+    characteristic cone of the load, ``|x| <= (h - z)/sqrt 3 + w/2`` (``w`` the load's width):
+    in it the material is the ``K1 = 0`` lattice and the floor response below it is carried
+    undamped along the +-60 degree characteristics, so where its edge meets the floor the
+    response has a corner, whose position is that of the edge (module docstring, "Where the
+    pointwise error comes from").  Returns ``((0, h), (-x_1, z_1), ..., (-x_f, 0))``: the load,
+    the largest ``|x|`` of an open quadrature point in each of ``layers`` layers of the height
+    (at the layer's middle), and the wedge's foot on the floor (the lowest half-layer); both
+    sides are folded onto the left one (the mesh is mirror-symmetric).  Empty when the
+    horizontal family is nowhere open in the cone."""
+    layers = checks.integer("layers", layers, low=1, high=60)
+    st = sol._state
+    eps = st["eps"][0].ravel()
+    pts = st["points"].reshape(-1, 2)
+    h = sol.slab.height
+    w = float(sol.info.get("load", {}).get("width", 0.0))
+    x, z = np.abs(pts[:, 0]), pts[:, 1]
+    top = float(np.abs(eps).max())
+    sel = (eps > WEDGE_OPEN * top) & (x <= (h - z) / np.sqrt(3.0) + 0.5 * w)
+    if not sel.any():
+        return ()
+    x, z = x[sel], z[sel]
+    dz = h / layers
+    edge = [(0.0, h)]
+    for k in range(layers - 1, -1, -1):
+        inside = (z >= k * dz) & (z < (k + 1) * dz)
+        if inside.any():
+            edge.append((-float(x[inside].max()), (k + 0.5) * dz))
+    foot = z < 0.5 * dz
+    if foot.any():
+        edge.append((-float(x[foot].max()), 0.0))
+    return tuple(edge) if len(edge) > 1 else ()
 
 
 def aligned_spec(slab, resolution: float = 1.0) -> AlignedSpec:

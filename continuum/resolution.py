@@ -45,10 +45,21 @@ FAN = 0.12
 FAN_WIDTH = 0.6
 #: element size along the characteristics of a one-sided lattice, relative to h (resolution 1)
 ONE_SIDED_FAN = 0.01
+#: element size along the edge of the open wedge of a one-sided lattice (where its horizontal
+#: family opens below the load: :func:`continuum.one_sided.wedge_edge`), relative to h at resolution 1
+ONE_SIDED_BAND = 0.01
 #: element size at a spread load (the one-sided continuum's, :mod:`continuum.one_sided`), as a
 #: fraction of its width at resolution 1: the sizes at the load are at most this (10 elements
 #: across the load at resolution 1, the paper's case's graded size at the load)
 LOAD_SIZE = 0.1
+#: the smallest element at the load of a one-sided slab, relative to h, for a spread load and for
+#: the point force: below them the Newton iteration of :mod:`continuum.one_sided` stops
+#: converging within its 500 iterations (``benchmarks/one_sided_continuum.py --load-size``: a
+#: spread load failed at 1e-4 h on the 4 x 1 slab and the paper's case and converged at 2e-4 h
+#: in 186-193 iterations; the point force, whose answer has no mesh limit, failed at 4e-4 h on
+#: the 4 x 1 slab and needed 100-200 iterations at 1e-3 h); sizes from ``resolution`` and
+#: ``load_width`` are floored there, a smaller ``h_min`` is refused
+ONE_SIDED_MIN_LOAD, ONE_SIDED_MIN_POINT_LOAD = 2e-4, 1e-3
 #: element size at a floor corner of a clamped or free wall, in units of the size at the load
 CORNER = 1.0
 #: the mesh families: ``"graded"`` (per-order sizes, the default solve) and ``"hp"`` (for high orders)
@@ -91,6 +102,25 @@ def _roots(C11, C22, C12, C66):
     return np.where(p.imag < 0, -p, p)
 
 
+def _one_sided_load_size(slab, h_min, h_max, given, shrink, least) -> float:
+    """``h_min`` of a one-sided slab whose element at the load (``h_min * shrink``, ``shrink`` the
+    load layers' factor) is at least ``least * h`` (:data:`ONE_SIDED_MIN_LOAD` for a spread
+    load, :data:`ONE_SIDED_MIN_POINT_LOAD` for the point force): floored when it came from
+    ``resolution`` / ``load_width``, refused when ``h_min`` was given (ValueError)."""
+    bound = least * slab.height
+    if h_min * shrink >= bound * (1 - 1e-12):
+        return h_min
+    if given:
+        raise ValueError(
+            f"h_min={h_min:g} makes elements of {h_min * shrink:.3g} at the load of a one-sided slab, below "
+            f"{least:g} h = {bound:.3g} (the {'spread' if least == ONE_SIDED_MIN_LOAD else 'point'} load's bound), "
+            "where the Newton iteration stops converging: h_min must be "
+            f">= {bound / shrink:.3g} here" + (" (a load narrower than the elements is spread over the load vertex "
+                                              "and its neighbours, so a finer mesh at the load adds nothing)"
+                                              if least == ONE_SIDED_MIN_LOAD else ""))
+    return min(h_max, bound / shrink)
+
+
 def family_sizes(family: str, order: int) -> tuple[float, float, float, float, float]:
     """``(h_min, h_max, grading, fan, corner)`` at resolution 1 (sizes relative to ``h``) of a
     mesh family: ``"graded"`` (the per-order defaults :data:`H_MIN`, :data:`H_MAX`,
@@ -102,11 +132,13 @@ def family_sizes(family: str, order: int) -> tuple[float, float, float, float, f
 
 
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2,
-              family: str = "graded", load_width=None) -> MeshSpec:
+              family: str = "graded", load_width=None, band=()) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated); ``family``
     ``"graded"`` or ``"hp"`` (see the module docstring).  ``load_width`` (as ``continuum.solve``'s,
     one-sided materials; default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH`): the element size
-    at the load is at most ``LOAD_SIZE * load_width / resolution`` unless ``h_min`` is given."""
+    at the load is at most ``LOAD_SIZE * load_width / resolution`` unless ``h_min`` is given.
+    ``band`` (one-sided materials): a polyline in the left half, the edge of the open wedge
+    (:func:`continuum.one_sided.wedge_edge`), refined to ``ONE_SIDED_BAND * h / resolution``."""
     resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
     checks.choice("family", family, FAMILIES)
     f_min, f_max, f_grading, f_fan, f_corner = family_sizes(family, order)
@@ -120,6 +152,10 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     if width > 0 and given[0] is None:
         h_min = min(h_min, LOAD_SIZE * width / resolution)
     grading = f_grading if grading is None else grading
+    if slab.material.one_sided:
+        h_min = _one_sided_load_size(slab, h_min, h_max, given[0] is not None,
+                                     HP["layer_ratio"] ** HP["layers"] if family == "hp" else 1.0,
+                                     ONE_SIDED_MIN_LOAD if width > 0 else ONE_SIDED_MIN_POINT_LOAD)
     fan_slope = fan_size = fan_growth = fan_spread = 0.0
     if slab.material.one_sided:
         # where the horizontal family opens (a wedge below the load) the material is the
@@ -147,6 +183,11 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     if family == "hp" and corner > 0:
         layers["corner_layers"] = HP["corner_layers"]
     try:
+        if band:
+            if not slab.material.one_sided:
+                raise ValueError("band is the edge of a one-sided material's open wedge; a linear slab has none")
+            layers["band"] = tuple(band)
+            layers["band_size"] = float(min(h_max, ONE_SIDED_BAND * h / resolution))
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
                         fan_growth=fan_growth, fan_spread=fan_spread, **layers)

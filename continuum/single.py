@@ -29,13 +29,28 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`;
     ``"aligned"``, a one-sided material only: :func:`continuum.one_sided.aligned_spec`).
     ``max_dofs``, ``max_memory``: the work budget, checked on the prediction of
-    :func:`continuum.budget.predict` before meshing (``ValueError`` beyond it)."""
+    :func:`continuum.budget.predict` before meshing (``ValueError`` beyond it).
+    ``family="wedge"`` (a one-sided material): the graded mesh, also refined along the edge of
+    the open wedge below the load (:func:`continuum.one_sided.wedge_edge`), found by a first
+    solve on the graded mesh at a quarter of the resolution (at least
+    :data:`continuum.one_sided.WEDGE_PASS_MIN`); its cost is part of this solve's."""
     t0 = time.perf_counter()
+    first = None
     if family == "aligned":
         spec = one_sided.aligned_spec(slab, resolution)
     else:
-        spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order, family=family,
-                         load_width=(one_sided_options or {}).get("load_width"))
+        band = ()
+        if family == "wedge":
+            if not slab.material.one_sided:
+                raise ValueError("mesh='wedge' is for a one-sided material (Material.lattice(K1, K2, one_sided=True)); "
+                                 "linear materials use the graded meshes")
+            r1 = max(one_sided.WEDGE_PASS_MIN, one_sided.WEDGE_PASS * resolution)
+            first = solve_once(slab, force, order, r1, h_min=h_min, h_max=h_max, grading=grading, solver=solver,
+                               one_sided_options=one_sided_options, max_dofs=max_dofs, max_memory=max_memory)
+            band = one_sided.wedge_edge(first)
+        spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order,
+                         family="graded" if family == "wedge" else family,
+                         load_width=(one_sided_options or {}).get("load_width"), band=band)
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
@@ -74,6 +89,13 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         info["aligned"] = {"rows": spec.rows, "levels": spec.levels, "radius": spec.radius}
     elif spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
+    if family == "wedge":
+        info["wedge_band"] = {"edge": [list(p) for p in spec.band], "size": spec.band_size}
+    if first is not None:
+        # the first pass is part of this solve's cost: its time is in timings["mesh"]
+        info["wedge_pass"] = {"resolution": first.info["resolution"], "n_dofs": first.info["n_dofs"],
+                              "newton_iterations": first.info["newton"]["iterations"],
+                              "seconds": first.info["timings"]["total"]}
     if state is not None:
         sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)
     else:

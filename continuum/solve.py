@@ -89,7 +89,16 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     one-sided material only, ``"aligned"``: the lattice-aligned mesh of :mod:`meshes.aligned`
     at ``resolution`` (:func:`continuum.one_sided.aligned_spec`; not with ``rtol``,
     ``h_min``, ``h_max``, ``grading`` or a substrate floor).  It is not more accurate than
-    the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").
+    the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").  Or, for a
+    one-sided material, ``"wedge"``: the graded mesh also refined along the edge of the open
+    wedge below the load, found by a first solve at a quarter of the resolution (at least
+    0.25; :func:`continuum.one_sided.wedge_edge`; not with ``rtol``): about half the pointwise
+    floor error of the graded mesh at the same resolution, from resolution 1 on, for 1.2 times
+    its unknowns and the first solve (:mod:`continuum.one_sided`, "Where the pointwise error
+    comes from").  The element size at a one-sided slab's load is at least
+    ``continuum.resolution.ONE_SIDED_MIN_LOAD * h`` (sizes from ``resolution`` and
+    ``load_width`` are floored there, a smaller ``h_min`` is refused): below it the Newton
+    iteration stops converging.
 
     ``load_width``: a one-sided material's load is not a point force but the force spread
     uniformly over ``load_width`` lattice spacings ``d`` of the top surface, centred at
@@ -129,11 +138,13 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if order is not None:
         order = checks.integer("order", order, low=1, high=max(ORDERS))
     checks.choice("formulation", formulation, FORMULATIONS)
-    checks.choice("mesh", mesh, ("graded", "aligned"))
+    checks.choice("mesh", mesh, ("graded", "aligned", "wedge"))
+    if mesh != "graded" and not slab.material.one_sided:
+        raise ValueError(f"mesh={mesh!r} is for a one-sided material (Material.lattice(K1, K2, one_sided=True)); "
+                         "linear materials use the graded meshes")
+    if mesh == "wedge" and rtol is not None:
+        raise ValueError("mesh='wedge' is a fixed mesh at resolution: not with rtol (its levels are graded meshes)")
     if mesh == "aligned":
-        if not slab.material.one_sided:
-            raise ValueError("mesh='aligned' is for a one-sided material (Material.lattice(K1, K2, one_sided=True)); "
-                             "linear materials use the graded meshes")
         if rtol is not None or h_min is not None or h_max is not None or grading is not None:
             raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
     width = load_width_of(slab, load_width)
@@ -162,4 +173,4 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if max_dofs is not None:
         max_dofs = checks.integer("max_dofs", max_dofs, low=1000, high=20_000_000)
     return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs,
-                      family="aligned" if mesh == "aligned" else "hp" if order >= 5 else "graded", **knobs)
+                      family=mesh if mesh != "graded" else "hp" if order >= 5 else "graded", **knobs)

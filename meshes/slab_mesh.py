@@ -4,7 +4,8 @@ gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 ``size(r) = min(h_max, h_min + grading * r)`` in the distance ``r`` from the load point
 ``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
 small along the two characteristic lines of a near-singular material, and near the corners
-of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``).  The mesh is read
+of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``), and along a
+polyline (``band``, ``band_size``: a curve found from a solve).  The mesh is read
 from gmsh's memory (nodes and the elements of each physical group) and mirrored about ``x = 0``,
 so the full mesh is exactly left-right symmetric; then, optionally, geometric layers are cut
 at the load (``load_layers``: the triangles there split by a fixed ratio, a few per layer).
@@ -173,6 +174,17 @@ def _size_expression(spec: MeshSpec) -> str:
             # the fan itself, not only its centre line: no grading within fan_spread (h - z) of it
             dist = f"Max(0, {dist} - {spec.fan_spread!r}*({h!r} - y))"
         expr = f"Min({expr}, {along} + {spec.grading!r}*{dist})"
+    for (ax, az), (bx, bz) in zip(spec.band[:-1], spec.band[1:]):
+        # distance to the segment a-b of the band (the left half's; the right one is its mirror)
+        dx, dz = bx - ax, bz - az
+        ll = dx * dx + dz * dz
+        if ll == 0.0:
+            continue
+        # (MathEval reads no sign after an operator: every number in parentheses)
+        px, pz = f"(x - ({ax!r}))", f"(y - ({az!r}))"
+        t = f"Max(0, Min(1, ({px}*({dx!r}) + {pz}*({dz!r}))/{ll!r}))"
+        ex, ez = f"({px} - {t}*({dx!r}))", f"({pz} - {t}*({dz!r}))"
+        expr = f"Min({expr}, {spec.band_size!r} + {spec.grading!r}*Sqrt({ex}*{ex} + {ez}*{ez}))"
     if spec.corner_size > 0:
         # distance to the left half's wall corners (the right ones are their mirror images)
         L2 = spec.width / 2

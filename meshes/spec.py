@@ -87,6 +87,14 @@ class MeshSpec:
         Geometric layers added the same way at every wall corner (those of ``corner_size``;
         0 to 20; 0: none): with a coarse ``corner_size`` the elements at a corner are then about
         ``corner_size * layer_ratio**corner_layers``, at least :data:`LAYER_MIN` times the slab's size.
+    band : tuple of (x, z) pairs
+        A polyline in the left half (``-L/2 <= x <= 0``, ``0 <= z <= h``; mirrored onto the right
+        half) along which the mesh is refined to ``band_size``, growing at ``grading`` with the
+        distance from it (at most :data:`MAX_BAND_POINTS` points; empty: none).  A curve that is
+        found from a solve, such as the edge of the region where a one-sided material's
+        horizontal family is open (:func:`continuum.one_sided.wedge_edge`).
+    band_size : float
+        Element size on ``band`` (> 0 when ``band`` is given).
     """
 
     width: float
@@ -103,7 +111,11 @@ class MeshSpec:
     load_layers: int = 0
     layer_ratio: float = 0.15
     corner_layers: int = 0
+    band: tuple = ()
+    band_size: float = 0.0
 
+    #: the most points of a ``band`` polyline (each segment is a term of the size field)
+    MAX_BAND_POINTS = 64
     #: refuse meshes that would not fit in memory / take minutes before gmsh sees them
     MAX_ELEMENTS = 4_000_000
 
@@ -124,6 +136,10 @@ class MeshSpec:
         object.__setattr__(self, "layer_ratio", checks.real("layer_ratio", self.layer_ratio, low=0.05, high=0.5))
         object.__setattr__(self, "corner_layers", checks.integer("corner_layers", self.corner_layers, low=0,
                                                                  high=20))
+        object.__setattr__(self, "band", self._checked_band(self.band))
+        object.__setattr__(self, "band_size", checks.nonnegative("band_size", self.band_size))
+        if self.band and not self.band_size > 0:
+            raise ValueError(f"band_size must be > 0 when a band is given, got {self.band_size!r}")
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:
@@ -154,6 +170,23 @@ class MeshSpec:
             raise MeshSizeError(
                 f"the mesh would have about {est:.3g} elements (> {self.MAX_ELEMENTS:g}): "
                 "increase h_min/h_max or grading", est)
+
+    def _checked_band(self, band) -> tuple:
+        """``band`` as a tuple of ``(x, z)`` float pairs in the left half of the slab (validated)."""
+        if isinstance(band, (str, bytes)) or not hasattr(band, "__len__"):
+            raise ValueError(f"band must be a sequence of (x, z) points, got {band!r}")
+        if len(band) > self.MAX_BAND_POINTS:
+            raise ValueError(f"band must have at most {self.MAX_BAND_POINTS} points, got {len(band)}")
+        if len(band) == 1:
+            raise ValueError("band must have at least two points (a polyline), got one")
+        out = []
+        for i, p in enumerate(band):
+            if isinstance(p, (str, bytes)) or not hasattr(p, "__len__") or len(p) != 2:
+                raise ValueError(f"band[{i}] must be an (x, z) pair, got {p!r}")
+            x = checks.real(f"band[{i}] x", p[0], low=-self.width / 2, high=0.0)
+            z = checks.real(f"band[{i}] z", p[1], low=0.0, high=self.height)
+            out.append((x, z))
+        return tuple(out)
 
     @property
     def load_size(self) -> float:
@@ -191,6 +224,9 @@ class MeshSpec:
             if self.fan_spread > 0:  # and the band's area, 2 fan_spread (h - z) wide, at the floor's size
                 size = self.fan_size + self.fan_growth * length
                 fan += 2 * self.fan_spread * self.height**2 / size**2
+        if self.band:  # a strip a few elements wide along the polyline
+            length = sum(math.hypot(b[0] - a[0], b[1] - a[1]) for a, b in zip(self.band[:-1], self.band[1:]))
+            fan += 2 * length * 8.0 / self.band_size
         # each layer splits the few triangles at the load (about 6 of them) in three
         layers = 12.0 * self.load_layers
         # a layer splits the one or two triangles at a corner in three
