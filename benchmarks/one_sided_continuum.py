@@ -37,6 +37,21 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    against the finest and the issue's target stated met or not; then the width at a fixed
    mesh (4 d to d/16: how the answer moves as the load narrows).
 
+7. ``--wedge`` (alone, written to ``benchmarks/results/one_sided_wedge.txt``, figure
+   ``one_sided_wedge`` in ``--out``): where the pointwise error of the floor response comes from
+   and what refining there buys, paper's case, P2, load over d: every variant against a much
+   finer reference solved in the same run (``mesh="wedge"`` at resolution 4; the graded mesh at
+   resolution 4 against it gives the reference's own uncertainty), in three norms side by side
+   (max of the response / its peak, relative L2 of the response, max / peak of the total floor
+   stress, the norm of ``rtol``), with wall and CPU seconds; the corner of the response at the
+   wedge's foot (its position on each mesh, the slopes on both sides and the local exponents of
+   the reference); the load's region (the element size at the load, a band along the
+   characteristics from the load's ends); and the issue's target stated met or not.
+8. ``--load-size`` (alone, written to ``benchmarks/results/one_sided_load_size.txt``): the
+   element size at the load below which the Newton iteration does not converge
+   (:data:`continuum.resolution.ONE_SIDED_MIN_LOAD`), on two slabs, spread and point loads,
+   solved on meshes made directly (below the floor that ``continuum.solve`` applies).
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -55,6 +70,7 @@ regions of the horizontal family, and the distances against the size.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import itertools
 import math
@@ -417,6 +433,150 @@ def width_study(quick=False):
         _level_table(f"uniform, res {r:g}", paper, force, xs, h, runs)
 
 
+def _foot(c, h):
+    """|x| / h of the widest open horizontal quadrature point in the lowest 2 % of the height
+    within the load's cone: the wedge's foot on the floor."""
+    p, _ = c.open_region("horizontal")
+    sel = (p[:, 1] < 0.02 * h) & (np.abs(p[:, 0]) < h / np.sqrt(3.0))
+    return float(np.abs(p[sel, 0]).max()) / h if sel.any() else float("nan")
+
+
+def wedge_study(out, quick=False):
+    """Section 7 (see the module docstring)."""
+    print("7. where the pointwise floor error comes from, and refining there; paper's case, P2, load over d")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    h = 29 * ROW
+    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    force = PointForce(150.0)
+    xs = np.linspace(-40.0, 40.0, 16001)
+    r_ref = 1.0 if quick else 4.0
+    ref, rw, rc = _timed(solve, paper, force, order=2, resolution=r_ref, mesh="wedge")
+    R = continuum_response(paper, ref, xs)
+    pk = R.max()
+    total = (R + paper.gravity * h).max()
+    print(f"\n   reference: mesh='wedge', resolution {r_ref:g}: {ref.info['n_dofs']} unknowns, "
+          f"{ref.info['newton']['iterations']} Newton iterations, {rw:.1f} s wall, {rc:.1f} s cpu (first pass included); "
+          f"response peak {pk:.4f} at x/h {abs(xs[np.argmax(R)]) / h:.4f}, centre/peak {R[len(xs) // 2] / pk:.4f}, "
+          f"wedge foot |x|/h {_foot(ref, h):.4f}")
+    head = (f"{'variant':>30} {'dofs':>7} {'Newton':>6} {'wall s':>7} {'cpu s':>6} {'max/peak':>9} {'at x/h':>7} "
+            f"{'L2 rel':>8} {'total max':>9} {'centre/peak':>11} {'peak x/h':>8} {'foot x/h':>8}")
+    print("   'max/peak': max over the floor of |response - reference| / the reference response's peak; 'L2 rel': "
+          "relative L2 of the response; 'total max': max |floor stress - reference| / peak of the total floor "
+          "stress (weight included: the norm of rtol)")
+    print(head)
+    res = (0.25, 0.5) if quick else (0.5, 1.0, 2.0)
+    variants = [(f"graded, res {r:g}", dict(resolution=r)) for r in res + (() if quick else (4.0,))]
+    variants += [(f"wedge, res {r:g}", dict(resolution=r, mesh="wedge")) for r in res]
+    # the load's region on the wedge mesh at resolution 1: finer elements at the load (h_min in d;
+    # the default is 0.1 d) and, as a polyline band, the characteristics from the load's ends
+    variants += [(f"wedge, res 1, h_min {hm:g} d", dict(resolution=1.0, mesh="wedge", h_min=hm))
+                 for hm in ((0.05,) if quick else (0.2, 0.05, 0.025))]
+    rows = {}
+    for name, kw in variants:
+        c, wall, cpu = _timed(solve, paper, force, order=2, **kw)
+        r = continuum_response(paper, c, xs)
+        d = np.abs(r - R)
+        rows[name] = r
+        print(f"{name:>30} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
+              f"{d.max() / pk:9.2e} {abs(xs[np.argmax(d)]) / h:7.3f} {np.linalg.norm(r - R) / np.linalg.norm(R):8.2e} "
+              f"{d.max() / total:9.2e} {r[len(xs) // 2] / r.max():11.4f} {abs(xs[np.argmax(r)]) / h:8.4f} "
+              f"{_foot(c, h):8.4f}")
+    # the characteristics from the load's ends, x = +-(d/2 + (h - z)/sqrt 3) and x = +-(d/2 - (h - z)/sqrt 3),
+    # as one polyline in the left half (mirrored onto the right), at half the band's size
+    s3 = np.sqrt(3.0)
+    chars = ((-0.5 - h / s3, 0.0), (-0.5, h), (0.0, h - s3 / 2 * 0.5), (0.5 - h / s3, 0.0))
+    spec = mesh_spec(paper, 1.0, order=2, load_width=1.0, band=chars)
+    spec = dataclasses.replace(spec, band_size=0.5 * spec.band_size)
+    t, cp = time.perf_counter(), time.process_time()
+    c = _on_mesh(paper, force, slab_mesh(spec), load_width=1.0)
+    wall, cpu = time.perf_counter() - t, time.process_time() - cp
+    r = continuum_response(paper, c, xs)
+    d = np.abs(r - R)
+    print(f"{'graded res 1 + load-end chars':>30} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} "
+          f"{cpu:6.1f} {d.max() / pk:9.2e} {abs(xs[np.argmax(d)]) / h:7.3f} "
+          f"{np.linalg.norm(r - R) / np.linalg.norm(R):8.2e} {d.max() / total:9.2e} {r[len(xs) // 2] / r.max():11.4f} "
+          f"{abs(xs[np.argmax(r)]) / h:8.4f} {_foot(c, h):8.4f}")
+
+    # the corner at the foot: the reference's drop from its peak at distances inside and outside
+    xr, yr = xs[xs > 0], R[xs > 0]
+    i = int(np.argmax(yr))
+    dd = np.array([0.005, 0.01, 0.02, 0.04]) * h
+    print(f"\n   the corner of the reference's response at its peak x/h = {xr[i] / h:.4f} (the wedge's foot "
+          f"{_foot(ref, h):.4f}): drop from the peak at distance 0.005, 0.01, 0.02, 0.04 h, mean slope (per h) and local "
+          "exponent of the drop")
+    for side, sgn in (("inside (towards the centre)", -1), ("outside", 1)):
+        drop = np.array([yr[i] - np.interp(xr[i] + sgn * v, xr, yr) for v in dd])
+        expo = np.polyfit(np.log(dd), np.log(np.maximum(drop, 1e-300)), 1)[0]
+        print(f"   {side:>28}: " + ", ".join(f"{v:.4f}" for v in drop) + "; slope "
+              + ", ".join(f"{v / q * h:.1f}" for v, q in zip(drop, dd)) + f"; exponent {expo:.2f}")
+
+    fig, ax = plt.subplots(1, 3, figsize=(18, 4.8))
+    for name, shade in (("graded, res 1", "0.6"), ("wedge, res 1", "0.3")) if not quick else (("wedge, res 0.5", "0.3"),):
+        ax[0].plot(xs / h, rows[name] * h / 150.0, "-", lw=0.9, color=shade, label=name)
+        ax[1].plot(xs / h, (rows[name] - R) / pk, "-", lw=0.9, color=shade, label=name)
+    if "graded, res 2" in rows:
+        ax[1].plot(xs / h, (rows["graded, res 2"] - R) / pk, "--", lw=0.9, color="0.45", label="graded, res 2")
+    ax[0].plot(xs / h, R * h / 150.0, "-", lw=1.4, color="k", label=f"reference (wedge, res {r_ref:g})")
+    for a in ax[:2]:
+        a.set_xlim(0.0, 0.7)
+        a.set_xlabel("x / h")
+        a.legend(fontsize=7)
+    ax[0].set_ylabel("floor response  -Δσ_zz h / F  (per unit length)")
+    ax[0].set_title("floor response (right half)")
+    ax[1].set_ylabel("(response - reference) / peak")
+    ax[1].set_title("pointwise error: the corner at the wedge's foot")
+    pts, st = ref._state["points"].reshape(-1, 2), ref._state["eps"]
+    for f, (shade, label) in enumerate((("0.7", "horizontal open"), ("k", "+60 open"), ("0.4", "-60 open"))):
+        op = (st[f].ravel() > 0) & (np.abs(pts[:, 0]) < 0.9 * h)
+        ax[2].plot(pts[op, 0] / h, pts[op, 1] / h, ".", ms=0.6, color=shade, label=label)
+    edge = np.array(ref.info["wedge_band"]["edge"])
+    ax[2].plot(edge[:, 0] / h, edge[:, 1] / h, "-", color="k", lw=0.8, label="wedge edge (first pass; mirrored)")
+    zz = np.linspace(0.0, 1.0, 2)
+    for sgn in (-1, 1):
+        ax[2].plot(sgn * (0.5 / h + (1 - zz) / s3), zz, ":", color="k", lw=0.7)
+    ax[2].set_xlim(-0.9, 0.9)
+    ax[2].set_ylim(0.0, 1.02)
+    ax[2].set_aspect("equal")
+    ax[2].set_xlabel("x / h")
+    ax[2].set_ylabel("z / h")
+    ax[2].set_title("open families (reference)\ndotted: characteristics from the load's ends")
+    ax[2].legend(fontsize=7, loc="lower left", markerscale=12)
+    paths = save_figure(fig, out, "one_sided_wedge")
+    print("   figure:", ", ".join(paths))
+    best = min((np.abs(r - R).max() / pk, n) for n, r in rows.items() if f"res {r_ref:g}" not in n)
+    print(f"   target of the issue (1e-3 of the peak in <= 5 s): NOT met: the best variant below the reference's "
+          f"resolution ({best[1]}) is within {best[0]:.2e} of it, and the graded mesh at the reference's resolution "
+          f"differs from the reference by {np.abs(rows[f'graded, res {r_ref:g}'] - R).max() / pk:.2e}"
+          if f"graded, res {r_ref:g}" in rows else "")
+
+
+def load_size_study():
+    """Section 8 (see the module docstring)."""
+    print("8. the element size at the load below which the one-sided Newton iteration does not converge "
+          "(500 iterations), P2, meshes made directly")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    m = Material.lattice(1.0, 1.0, one_sided=True)
+    slabs = (("4 x 1, F = 0.1", Slab(4.0, 1.0, m, gravity=1.0), PointForce(0.1)),
+             ("paper's case", Slab(80.0, 29 * ROW, m, gravity=1.0 / ROW), PointForce(150.0)))
+    print(f"{'slab':>28} {'load':>8} {'size/h':>8} {'status':>8} {'Newton it':>9} {'cpu s':>6}")
+    for name, sl, f in slabs:
+        for rel in (1e-3, 4e-4, 2e-4, 1e-4):
+            for load in ("spread", "point"):
+                base = mesh_spec(sl, 1.0, order=2, load_width=1.0)
+                spec = dataclasses.replace(base, h_min=rel * sl.height)
+                w = 10 * rel * sl.height if load == "spread" else 0.0
+                t = time.process_time()
+                try:
+                    c = _on_mesh(sl, f, slab_mesh(spec), load_width=w)
+                    status, it = "ok", c.info["newton"]["iterations"]
+                except OneSidedConvergenceError as exc:
+                    status, it = "FAILED", (exc.trace or {}).get("iterations", "")
+                print(f"{name:>28} {load:>8} {rel:8.1e} {status:>8} {it!s:>9} {time.process_time() - t:6.1f}",
+                      flush=True)
+
+
 SWEEP_F = (0.1, 1.0, 10.0, 150.0, 1000.0)
 SWEEP_K1 = (0.01, 0.1, 1.0, 10.0, 100.0)
 
@@ -583,7 +743,14 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    if "--width" in sys.argv[1:]:
+    if "--wedge" in sys.argv[1:]:
+        with results.record("one_sided_wedge"):
+            _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
+            wedge_study(_out, "--quick" in sys.argv[1:])
+    elif "--load-size" in sys.argv[1:]:
+        with results.record("one_sided_load_size"):
+            load_size_study()
+    elif "--width" in sys.argv[1:]:
         with results.record("one_sided_width"):
             width_study("--quick" in sys.argv[1:])
     elif "--aligned" in sys.argv[1:]:

@@ -184,8 +184,9 @@ elements of ``h_max`` (0.04 h / resolution) and the foot moves inwards with ever
 elements ``ONE_SIDED_BAND * h / resolution`` along the edge (``mesh="wedge"``: the edge found by
 a first solve at a quarter of the resolution, :func:`wedge_edge`, :attr:`meshes.MeshSpec.band`)
 puts the foot within 0.01 h of the finest one at resolution 1 and halves the pointwise error
-there at 1.2 times the unknowns (in the paper's case; on 6- and 10-row slabs it gains nothing
-below resolution 2), but the corner still moves by about 0.003 h per halving of every element,
+there at 1.2 times the unknowns (in the paper's case; on 6- and 10-row slabs the gain is mixed:
+differences between levels 2.2e-2, 2.3e-2, 6.6e-3 against 3.7e-2, 1.8e-2, 2.1e-2 at 10 rows,
+resolution 0.25 to 2), but the corner still moves by about 0.003 h per halving of every element,
 so the maximum norm falls slowly whatever the mesh.  The edge itself is steeper than the
 characteristics (``|x| / (h - z)`` 0.36-0.51 against ``1/sqrt 3``), so the +-60 degree
 characteristics from the load's ends leave the wedge at once and reach the floor at ``|x|``
