@@ -466,11 +466,11 @@ def wedge_study(out, quick=False):
           "stress (weight included: the norm of rtol)")
     print(head)
     res = (0.25, 0.5) if quick else (0.5, 1.0, 2.0)
-    variants = [(f"graded, res {r:g}", dict(resolution=r)) for r in res + (() if quick else (4.0,))]
-    variants += [(f"wedge, res {r:g}", dict(resolution=r, mesh="wedge")) for r in res]
+    variants = [(f"graded, res {r:g}", {"resolution": r}) for r in res + (() if quick else (4.0,))]
+    variants += [(f"wedge, res {r:g}", {"resolution": r, "mesh": "wedge"}) for r in res]
     # the load's region on the wedge mesh at resolution 1: finer elements at the load (h_min in d;
     # the default is 0.1 d) and, as a polyline band, the characteristics from the load's ends
-    variants += [(f"wedge, res 1, h_min {hm:g} d", dict(resolution=1.0, mesh="wedge", h_min=hm))
+    variants += [(f"wedge, res 1, h_min {hm:g} d", {"resolution": 1.0, "mesh": "wedge", "h_min": hm})
                  for hm in ((0.05,) if quick else (0.2, 0.05, 0.025))]
     rows = {}
     for name, kw in variants:

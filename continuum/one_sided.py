@@ -172,8 +172,8 @@ edge of the region in which the horizontal family is open meets the floor (``|x|
 0.40-0.41 h, just outside the inner flank; no jump: the L2 norm converges, and the reference's
 response is continuous there).  Outside the corner the response falls linearly (about 3 peak
 units per h, local exponent 1.0-1.1 of the drop from the peak), inside it rises along the steep
-inner flank (about 20 per h), rounded off over the last 0.01-0.02 h (local exponents 1.45-1.66
-over 0.005-0.04 h: the corner smeared over the elements there).  A corner whose position is
+inner flank (about 20 per h), rounded off over the last 0.01-0.02 h (local exponents 1.45-1.90
+of the drop over 0.005-0.04 h on the finest solves: the corner smeared over the elements there).  A corner whose position is
 off by ``delta`` gives a pointwise error of about the slope jump times ``delta``: 23 per h
 times 0.003 h is 1.8 % of the peak, the size of the errors measured.  The corner is where the
 open/closed interface of the horizontal family, a free boundary running from the load to the
@@ -183,26 +183,31 @@ elements of ``h_max`` (0.04 h / resolution) and the foot moves inwards with ever
 559k unknowns with every size halved per level and the band below, 0.404).  Refining a band of
 elements ``ONE_SIDED_BAND * h / resolution`` along the edge (``mesh="wedge"``: the edge found by
 a first solve at a quarter of the resolution, :func:`wedge_edge`, :attr:`meshes.MeshSpec.band`)
-puts the foot within 0.01 h of the finest one at resolution 1 and halves the pointwise error
-there at 1.2 times the unknowns (in the paper's case; on 6- and 10-row slabs the gain is mixed:
-differences between levels 2.2e-2, 2.3e-2, 6.6e-3 against 3.7e-2, 1.8e-2, 2.1e-2 at 10 rows,
-resolution 0.25 to 2), but the corner still moves by about 0.003 h per halving of every element,
-so the maximum norm falls slowly whatever the mesh.  The edge itself is steeper than the
+brings the foot at resolution 1 to within 0.007 h of the finest solve (``|x|/h`` 0.4147 against
+0.4075; graded 0.4271) and its pointwise error to 0.6 of the graded mesh's (1.3e-2 against
+2.2e-2 of the peak) at 1.2 times the unknowns, but not at resolution 2 (1.0e-2 against 8.4e-3;
+on 6- and 10-row slabs the gain is mixed: differences between levels 2.2e-2, 2.3e-2, 6.6e-3
+against 3.7e-2, 1.8e-2, 2.1e-2 at 10 rows, resolution 0.25 to 2), and the corner still moves
+by about 0.003 h per halving of every element, so the maximum norm falls slowly whatever the mesh.  The edge itself is steeper than the
 characteristics (``|x| / (h - z)`` 0.36-0.51 against ``1/sqrt 3``), so the +-60 degree
 characteristics from the load's ends leave the wedge at once and reach the floor at ``|x|``
 about 0.6 h through closed material, where the response has no feature (the differences there
 are below 2e-3 of the peak).  What the load's ends do set is the *level* of the response inside
 the wedge: refining only the elements at the load (0.2, 0.1, 0.05, 0.025 d at resolution 1 on
-the wedge mesh) moves centre/peak by up to 0.02 (0.117, 0.116, 0.126, 0.134), bands of 0.005 h
+the wedge mesh) moves centre/peak by up to 0.025 (0.115, 0.116, 0.141, 0.131), bands of 0.005 h
 and 0.0025 h along the characteristics from ``x = +-d/2`` move it to 0.119 and 0.108 (31 and 154
-Newton iterations), and a ``cos^2`` load of the same width moves as much (0.045, 0.058, 0.068),
+Newton iterations; the finest solves measured: 0.107 to 0.119) -- although the same bands on the graded mesh
+at resolution 1, without the wedge's band, gave its lowest error in one run (1.0e-2 of the peak,
+relative L2 3.7e-3, 64k unknowns, 5.8 s CPU), and a ``cos^2`` load of the same width moves as much (0.045, 0.058, 0.068),
 so the traction's jump is not the only cause: the open/closed structure at the load, at the
 scale of the elements there, feeds the wedge.  The sliver where a second family opens runs
 along the wedge's edge near the load (``z > 0.7 h``).  The issue's target, ``1e-3`` of the
-response's peak in 5 s, is not met: the best solve within 5 s (the wedge mesh at resolution 1,
-2.3-3 s CPU) is about 1e-2 from the finest solves, which differ from each other at the corner
-by about as much; in the norm of ``rtol`` (the total floor stress, the weight included) that
-is about 1e-3.
+response's peak in 5 s, is not met: the best solve within 5 s, the wedge mesh at resolution 1
+(2.4 s CPU), is 1.3e-2 from the wedge mesh at resolution 4 (the graded mesh at resolution 1:
+2.2e-2 in 1.9 s), and the finest solves differ from each other by 8.6e-3 (graded against
+wedge at resolution 4, 344k and 378k unknowns); in the norm of ``rtol`` (the total floor
+stress, the weight included) that is 1.6e-3 (graded 2.6e-3), in the relative L2 norm of the
+response 7.9e-3 (graded 9.7e-3).
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra

@@ -54,7 +54,8 @@ ONE_SIDED_BAND = 0.01
 LOAD_SIZE = 0.1
 #: the smallest element at the load of a one-sided slab, relative to h, for a spread load and for
 #: the point force: below them the Newton iteration of :mod:`continuum.one_sided` stops
-#: converging within its 500 iterations (``benchmarks/one_sided_continuum.py --load-size``: a
+#: converging within its 500 iterations (measured with the solves of ``benchmarks/one_sided_continuum.py
+#: --load-size``, P2, resolution 1: a
 #: spread load failed at 1e-4 h on the 4 x 1 slab and the paper's case and converged at 2e-4 h
 #: in 186-193 iterations; the point force, whose answer has no mesh limit, failed at 4e-4 h on
 #: the 4 x 1 slab and needed 100-200 iterations at 1e-3 h); sizes from ``resolution`` and

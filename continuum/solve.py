@@ -144,9 +144,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                          "linear materials use the graded meshes")
     if mesh == "wedge" and rtol is not None:
         raise ValueError("mesh='wedge' is a fixed mesh at resolution: not with rtol (its levels are graded meshes)")
-    if mesh == "aligned":
-        if rtol is not None or h_min is not None or h_max is not None or grading is not None:
-            raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
+    if mesh == "aligned" and (rtol is not None or h_min is not None or h_max is not None or grading is not None):
+        raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
     width = load_width_of(slab, load_width)
     if slab.material.one_sided:
         one_sided.check_supported(slab, force)

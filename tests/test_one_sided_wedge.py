@@ -2,13 +2,19 @@
 mesh="wedge")), the polyline band of meshes.MeshSpec it is made of, and the floor on the
 element size at a one-sided slab's load (below it the Newton iteration stops converging)."""
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 
 from continuum import Material, PointForce, Slab, one_sided, solve
-from continuum.resolution import ONE_SIDED_MIN_LOAD, ONE_SIDED_MIN_POINT_LOAD, ONE_SIDED_BAND, mesh_spec
+from continuum.resolution import (
+    ONE_SIDED_BAND,
+    ONE_SIDED_MIN_LOAD,
+    ONE_SIDED_MIN_POINT_LOAD,
+    mesh_spec,
+)
 from meshes import MeshSpec, slab_mesh
 
 ROW = math.sqrt(3.0) / 2
@@ -39,7 +45,7 @@ def test_a_band_refines_the_mesh_along_its_polyline_on_both_halves():
         edge = np.max(np.hypot(*(P[T] - P[np.roll(T, 1, axis=1)]).transpose(2, 0, 1)), axis=1)
         # elements on the band (the left polyline and its mirror image), away from the load's graded disc
         mirrored = np.column_stack([-np.abs(c[:, 0]), c[:, 1]])
-        d = np.min([_segment_distance(mirrored, a, b) for a, b in zip(band[:-1], band[1:])], axis=0)
+        d = np.min([_segment_distance(mirrored, a, b) for a, b in itertools.pairwise(band)], axis=0)
         if s is spec:
             on = (d < s.band_size) & (c[:, 1] < 0.7)
             assert on.sum() > 40 and np.any(c[on, 0] > 0) and np.any(c[on, 0] < 0)
@@ -55,12 +61,12 @@ def test_a_band_refines_the_mesh_along_its_polyline_on_both_halves():
 
 
 @pytest.mark.parametrize("kw, match", [
-    (dict(band=((0.0, 1.0),), band_size=0.01), "at least two points"),
-    (dict(band=((0.2, 1.0), (0.0, 0.0)), band_size=0.01), r"band\[0\] x"),
-    (dict(band=((0.0, 1.0), (-0.2, 1.5)), band_size=0.01), r"band\[1\] z"),
-    (dict(band=((0.0, 1.0), (-0.2, 0.0))), "band_size must be > 0"),
-    (dict(band="0,1", band_size=0.01), "sequence of"),
-    (dict(band=tuple((-0.001 * i, 1.0 - 0.01 * i) for i in range(65)), band_size=0.01), "at most 64"),
+    ({"band": ((0.0, 1.0),), "band_size": 0.01}, "at least two points"),
+    ({"band": ((0.2, 1.0), (0.0, 0.0)), "band_size": 0.01}, r"band\[0\] x"),
+    ({"band": ((0.0, 1.0), (-0.2, 1.5)), "band_size": 0.01}, r"band\[1\] z"),
+    ({"band": ((0.0, 1.0), (-0.2, 0.0))}, "band_size must be > 0"),
+    ({"band": "0,1", "band_size": 0.01}, "sequence of"),
+    ({"band": tuple((-0.001 * i, 1.0 - 0.01 * i) for i in range(65)), "band_size": 0.01}, "at most 64"),
 ])
 def test_bad_bands_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -127,8 +133,8 @@ def test_the_element_at_a_one_sided_load_is_floored_or_refused():
     # above the bound nothing changes (the paper's load at resolution 1: 0.1 d)
     paper, _ = _slab(30)
     assert mesh_spec(paper, 1.0, load_width=1.0).h_min == pytest.approx(0.1)
-    for kw, bound in ((dict(load_width=1e-3, h_min=1e-4), ONE_SIDED_MIN_LOAD),
-                      (dict(load_width=0.0, h_min=5e-4), ONE_SIDED_MIN_POINT_LOAD)):
+    for kw, bound in (({"load_width": 1e-3, "h_min": 1e-4}, ONE_SIDED_MIN_LOAD),
+                      ({"load_width": 0.0, "h_min": 5e-4}, ONE_SIDED_MIN_POINT_LOAD)):
         with pytest.raises(ValueError, match=rf"h_min=.* must be >= {bound:g}"):
             solve(sl, PointForce(0.1), **kw)
     # a linear slab keeps any h_min
