@@ -170,12 +170,12 @@ P2, load over ``d``, every variant against a much finer solve of the same run). 
 error of the floor response sits at a *corner* of the response at the wedge's foot, where the
 edge of the region in which the horizontal family is open meets the floor (``|x|`` about
 0.40-0.41 h, just outside the inner flank; no jump: the L2 norm converges, and the reference's
-response is continuous there).  Outside the corner the response falls linearly (about 3 peak
-units per h, local exponent 1.0-1.1 of the drop from the peak), inside it rises along the steep
-inner flank (about 20 per h), rounded off over the last 0.01-0.02 h (local exponents 1.45-1.90
-of the drop over 0.005-0.04 h on the finest solves: the corner smeared over the elements there).  A corner whose position is
-off by ``delta`` gives a pointwise error of about the slope jump times ``delta``: 23 per h
-times 0.003 h is 1.8 % of the peak, the size of the errors measured.  The corner is where the
+response is continuous there).  Outside the corner the response falls linearly (by about 0.8
+of its peak per h, local exponent 1.0-1.1 of the drop from the peak), inside it rises along the
+steep inner flank (about 5 peaks per h), rounded off over the last 0.01-0.02 h (local exponents
+1.45-1.90 of the drop over 0.005-0.04 h on the finest solves: the corner smeared over the
+elements there).  A corner whose position is off by ``delta`` gives a pointwise error of about
+the slope jump times ``delta``: 6 peaks per h times 0.003 h is 1.8 % of the peak, the size of the errors measured.  The corner is where the
 open/closed interface of the horizontal family, a free boundary running from the load to the
 floor, ends, so its position is that of the whole edge: on the graded mesh the edge crosses
 elements of ``h_max`` (0.04 h / resolution) and the foot moves inwards with every level
