@@ -55,7 +55,15 @@ An increment fails (:class:`IncrementFailure`, the caller halves it) when the fi
 does not converge in its budget, when its contact states cycle (a set of states met
 again without a lower residual), when a matrix is singular, or when a Tresca iterate
 or a Newton iterate moves a particle further than the caller's bound (the
-frozen-cap energy falls without bound along a mechanism: the top row buckling).
+frozen-cap energy falls without bound along a mechanism: the top row buckling).  An
+attempt whose failure would only be halved (no fixed point after it) stops before its
+budget once it is seen to be hopeless: an iterate that repeats an earlier one
+(:data:`CYCLE_RTOL`), or :data:`CRAWL` damped steps in a row inside one set of contact
+states with the residual falling by less than :data:`CRAWL_FALL` each.  Such a crawl
+approaches the point where the energy's minimiser along the (fixed) Newton direction
+stops moving with the caps, not a balanced state; measured on the paper's packing, the
+attempts stopped so all failed when run to the end of their budget (the same halvings and
+states), so the stop saves their remaining steps without changing the path.
 """
 
 from __future__ import annotations
@@ -102,6 +110,15 @@ GAMMA_BAND = 10.0
 #: with a residual norm at most this fraction of the last one, reuses the last step's
 #: matrix (0: never).
 CHORD = 0.1
+#: A coupled Newton iterate whose contact states, slip signs and residual norm (to this
+#: relative tolerance) are those of an earlier iterate of the same attempt is on a cycle:
+#: the attempt stops there when its failure would only be halved (0: never).
+CYCLE_RTOL = 1e-9
+#: Damped steps in a row within one set of contact states (a rejected full step, the states
+#: and slip signs unchanged, the residual norm fallen by less than CRAWL_FALL) after which
+#: an attempt whose failure would only be halved stops (0: never).
+CRAWL = 3
+CRAWL_FALL = 0.05
 
 
 def _dot(a, b) -> float:
@@ -206,7 +223,7 @@ class CoulombIncrements:
         self._gamma_at = None
         self.rank_max = RANK_MAX
         self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
-                             mechanisms=0, updates=0, columns=0)
+                             mechanisms=0, updates=0, columns=0, newton_cycles=0)
         # seconds: factorisations; all linear solves (factorisations and updates included);
         # the update's new columns (a back-substitution each)
         self.timings = dict(factorize=0.0, solve=0.0, columns=0.0)
@@ -416,7 +433,7 @@ class CoulombIncrements:
             quad, lin = 0.0, -_dot(f, d)
         return line_search(ee, cc, kk, quad, lin)
 
-    def coupled(self, f, x, u_p, xi_p, iterations):
+    def coupled(self, f, x, u_p, xi_p, iterations, stop_cycles=False):
         """Semismooth Newton on the return-mapping residual (the full Coulomb problem) from
         ``x``: ``(state dict or None, last x, states)``.
 
@@ -431,10 +448,18 @@ class CoulombIncrements:
         the residual norm instead stalls at steps of 1e-5 where a particle's contacts all
         slip (its rotation has no stiffness in the Jacobian, the regularised step spins it),
         while the energy's line search stops such a step where the contacts reach their
-        caps."""
+        caps.
+
+        ``stop_cycles``: stop (unconverged) at an iterate that repeats an earlier one
+        (:data:`CYCLE_RTOL`: the equations are piecewise linear, so a full Newton step from
+        any point of a piece lands on one point, and an iteration back at an iterate it
+        has met goes round the same cycle to the end of its budget) or after :data:`CRAWL`
+        crawling steps (module docstring)."""
         kn, kt = self.kn, self.kt
         kept = None   # the forces and residual of an accepted full step (its trial)
         last = None   # the residual norm, states, slip signs and coefficients of the last step
+        seen = {}     # residual norms of the iterates met, per set of states and slip signs
+        crawl, damped = 0, False   # crawling steps in a row; the last step was damped
         for it in range(iterations + 1):
             if kept is None:
                 fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
@@ -447,6 +472,13 @@ class CoulombIncrements:
             if it == iterations:
                 break
             rn = float(np.sqrt(_dot(R, R)))
+            if stop_cycles and CYCLE_RTOL > 0:
+                key = (st.tobytes(), np.where(st == SLIP, sg, 0).astype(np.int8).tobytes())
+                met = seen.setdefault(key, [])
+                if any(abs(rn - r) <= CYCLE_RTOL * rn for r in met):
+                    self.counters["newton_cycles"] += 1
+                    break
+                met.append(rn)
             if (last is not None and rn <= CHORD * last[0] and np.array_equal(st, last[1])
                     and np.array_equal(sg, last[2])):
                 # the states of the last step and a residual that fell by CHORD or more:
@@ -458,6 +490,11 @@ class CoulombIncrements:
                 dnn = np.where(st != OPEN, kn, gamma * kn)
                 dtt = np.where(st == STICK, kt, gamma * kn)
                 dtn = np.where(st == SLIP, self.mu * sg * kn, 0.0)
+            same = last is not None and np.array_equal(st, last[1]) and np.array_equal(sg, last[2])
+            crawl = crawl + 1 if damped and same and rn > (1.0 - CRAWL_FALL) * last[0] else 0
+            if stop_cycles and 0 < CRAWL <= crawl:
+                self.counters["newton_cycles"] += 1
+                break
             last = (rn, st, sg, (dnn, dtt, dtn))
             try:
                 d = self.linear_solve(dnn, dtt, dtn, R)
@@ -470,7 +507,8 @@ class CoulombIncrements:
             y = x + d
             trial = self.forces(y, u_p, xi_p)
             Ry = self.residual(f, trial[0], trial[1])
-            if float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn:
+            damped = float(np.sqrt(_dot(Ry, Ry))) > FULL_STEP * rn
+            if not damped:
                 x, kept = y, (trial, Ry)
             else:
                 if _dot(R, d) <= 0.0:
@@ -512,7 +550,8 @@ class CoulombIncrements:
         x = u_p.copy() if x0 is None else x0.copy()
         # first the coupled Newton method from the predictor: it ends most increments; the
         # cap fixed point below is the fallback
-        done, x, _ = self.coupled(f, x, u_p, xi_p, NEWTON_ITERATIONS)
+        # (an attempt whose failure is halved stops at a cycle: same outcome, less work)
+        done, x, _ = self.coupled(f, x, u_p, xi_p, NEWTON_ITERATIONS, stop_cycles=not fallback)
         if done is not None:
             done.update(iterations=self.counters["iterations"] - it0, outer=0)
             return done

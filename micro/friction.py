@@ -40,7 +40,7 @@ load; the forces are the return mapping of the accepted displacement, so every s
 contact is inside its cone and every slipping one on it, exactly.
 
 What is refused or reported.  An increment of the requested size on which the coupled
-Newton method fails is halved at once (the cap fixed point is tried from an eighth of
+Newton method fails is halved at once (the cap fixed point is tried from a sixteenth of
 the requested increment down, :data:`FALLBACK_FROM`: it costs several times more solves
 than two half increments); one whose caps do not converge in
 ``max_iterations`` updates, or whose set of contact states cycles (a set met again with
@@ -102,7 +102,10 @@ PREDICTOR = True
 #: step), not far from a solution that a smaller increment reaches in a few steps: at 1e5
 #: disks the last increment failed in 25 steps, the fixed point on half of it ran 164 steps
 #: (15 cap updates) and cycled, a quarter of it took 9 steps (benchmarks/friction.py --big).
-FALLBACK_FROM = 0.125
+#: From an eighth down the fixed point still ran 200-250 steps on single increments of the
+#: paper's packing at 30 degrees where one more halving costs a Newton attempt
+#: (``benchmarks/friction.py --seeds``, results/friction_seeds.txt).
+FALLBACK_FROM = 0.0625
 
 #: the most load increments a solve takes (as micro.relax.relax_load_path)
 MAX_INCREMENTS = 10_000
@@ -930,7 +933,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                iterations=c["iterations"], factorizations=c["factorizations"],
                halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
                tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
-               low_rank_solves=c["updates"], low_rank_columns=c["columns"],
+               low_rank_solves=c["updates"], low_rank_columns=c["columns"], newton_cycles=c["newton_cycles"],
                failed_iterations=failed["iterations"], failed_factorizations=failed["factorizations"],
                n_dof=int(n), timings=dict(timings, failed_attempts=failed["seconds"]))
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),

@@ -282,6 +282,32 @@ def test_chord_steps_give_the_path_with_fewer_factorisations(pk, monkeypatch):
     assert np.abs(chord.contact_tangential_forces - newton.contact_tangential_forces).max() <= 1e-9 * 20
 
 
+def test_a_crawling_attempt_stops_early_on_the_same_path(monkeypatch):
+    """An attempt that will be halved stops once its damped steps crawl inside one set of
+    contact states (coupled Newton's line search taking a few per cent per step): the same
+    halvings, the same states and forces as running it to the end of its budget, with fewer
+    iterations, all of them saved in the failed attempts."""
+    pk = micro.hexagonal_packing(21, 9, seed=0)
+    runs = {}
+    for crawl, cycle in ((coulomb.CRAWL, coulomb.CYCLE_RTOL), (0, 0.0)):
+        monkeypatch.setattr(coulomb, "CRAWL", crawl)
+        monkeypatch.setattr(coulomb, "CYCLE_RTOL", cycle)
+        sol = micro.solve(pk, force=150.0, angle=30.0, increments=1)
+        assert_balanced(sol, 150.0)
+        assert_in_cones(sol)
+        runs[crawl > 0] = sol
+    early, full = runs[True], runs[False]
+    assert early.info["newton_cycles"] > 0 and full.info["newton_cycles"] == 0
+    assert [h["load_factor"] for h in early.info["increments"]] == [h["load_factor"] for h in full.info["increments"]]
+    assert np.array_equal(early.state, full.state)
+    assert np.abs(early.displacements - full.displacements).max() <= 1e-9 * np.abs(full.displacements).max()
+    assert np.abs(early.contact_normal_forces - full.contact_normal_forces).max() <= 1e-9 * 150
+    assert np.abs(early.contact_tangential_forces - full.contact_tangential_forces).max() <= 1e-9 * 150
+    saved = full.info["iterations"] - early.info["iterations"]
+    assert saved > 0
+    assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
+
+
 def test_the_work_of_failed_attempts_is_counted(pk, monkeypatch):
     """Every Newton iteration belongs to an accepted increment or to an attempt that failed
     and was halved: the two add up to the total, exactly."""
