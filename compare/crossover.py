@@ -27,8 +27,9 @@ against the one-sided continuum (:mod:`continuum.one_sided`) of its own size, at
 locally hyperbolic: each oblique family carries its force down its own direction undamped,
 so the floor response keeps the shape of the load at the top at every depth, on the grain
 scale, where an elastic slab forgets it as ``(w/h)^2``: spreading the network's force from
-one particle over five changes its floor response by a size-independent amount, a harmonic
-lattice's by one that falls four times per doubling of the size
+one particle over five changes its floor response by an amount that does not fall with the
+size up to ``w/h`` of about 1/10 (and slowly beyond), a harmonic lattice's by one that falls
+four times per doubling of the size
 (``benchmarks/one_sided_crossover.py``, the README's one-sided section).  So a network's
 force on one particle has no exact continuum counterpart: the continuum's load over one
 ``d`` (the default), over two, a ``cos^2`` of width ``d`` or two narrow loads at ``x = +-d/2``
@@ -38,7 +39,8 @@ top-row particles each take their cell's part of the uniform traction), over a w
 ``d`` (which still leaves a plateau: ``w/h`` shrinks as the network grows, the continuum
 problem changes with the size and a difference at the centre grows), or ``load_fraction``
 spreads it over a fixed fraction of each size's height: then every size solves the same
-continuum problem and the distance falls with the size, a crossover in the plain sense.  With
+continuum problem and the distance falls with the size, a crossover in the plain sense (down
+to about the continuum's own discretisation error).  With
 the default load (one particle against one ``d``) the distances of a one-sided study are a
 plateau set by the load's description, and their fitted exponent is not a crossover exponent.
 """
