@@ -119,6 +119,16 @@ CYCLE_RTOL = 1e-9
 #: an attempt whose failure would only be halved stops (0: never).
 CRAWL = 3
 CRAWL_FALL = 0.05
+#: An iterate that enters a set of contact states (and slip signs) for the CYCLE_VISITS-th
+#: time within one attempt, the residual norms at the set's last CYCLE_VISITS entries
+#: (this one included) within a factor 1 / CYCLE_FALL of each other and this one no lower
+#: than the others, is on a near-cycle:
+#: the attempt stops there when its failure would only be halved (0: never).  Measured on the paper's packing: cycles of 3-5
+#: contacts at their caps (period ~6 steps, the same contacts in successive halvings)
+#: whose iterates repeat only to 2-3 digits, where the exact repeat of CYCLE_RTOL fires
+#: late or never.
+CYCLE_VISITS = 3
+CYCLE_FALL = 0.5
 
 
 def _dot(a, b) -> float:
@@ -223,7 +233,8 @@ class CoulombIncrements:
         self._gamma_at = None
         self.rank_max = RANK_MAX
         self.counters = dict(iterations=0, tresca=0, coupled=0, outer=0, factorizations=0, cycles=0,
-                             mechanisms=0, updates=0, columns=0, newton_cycles=0)
+                             mechanisms=0, updates=0, columns=0, newton_cycles=0,
+                             near_cycles=0)
         # seconds: factorisations; all linear solves (factorisations and updates included);
         # the update's new columns (a back-substitution each)
         self.timings = dict(factorize=0.0, solve=0.0, columns=0.0)
@@ -459,6 +470,7 @@ class CoulombIncrements:
         kept = None   # the forces and residual of an accepted full step (its trial)
         last = None   # the residual norm, states, slip signs and coefficients of the last step
         seen = {}     # residual norms of the iterates met, per set of states and slip signs
+        entered, entry = {}, None   # residual norms where each set was entered; the last set
         crawl, damped = 0, False   # crawling steps in a row; the last step was damped
         for it in range(iterations + 1):
             if kept is None:
@@ -472,13 +484,27 @@ class CoulombIncrements:
             if it == iterations:
                 break
             rn = float(np.sqrt(_dot(R, R)))
-            if stop_cycles and CYCLE_RTOL > 0:
+            if stop_cycles and (CYCLE_RTOL > 0 or CYCLE_VISITS > 0):
                 key = (st.tobytes(), np.where(st == SLIP, sg, 0).astype(np.int8).tobytes())
                 met = seen.setdefault(key, [])
-                if any(abs(rn - r) <= CYCLE_RTOL * rn for r in met):
+                if CYCLE_RTOL > 0 and any(abs(rn - r) <= CYCLE_RTOL * rn for r in met):
                     self.counters["newton_cycles"] += 1
                     break
                 met.append(rn)
+                if key != entry:
+                    # entered this set of states again (a step inside one set is a damped
+                    # step, the crawl's business): a near-cycle when the residual norms of its
+                    # last CYCLE_VISITS entries lie within a factor 1 / CYCLE_FALL and this
+                    # one is no new low (an iteration that comes back lower converges, if
+                    # slowly: measured on a 31 x 11 packing at 30 degrees)
+                    came = entered.setdefault(key, [])
+                    window = came[len(came) + 1 - CYCLE_VISITS:] if CYCLE_VISITS > 1 else []
+                    if (0 < CYCLE_VISITS <= len(came) + 1 and rn >= min(window, default=0.0)
+                            and min(window + [rn]) > CYCLE_FALL * max(window + [rn])):
+                        self.counters["near_cycles"] += 1
+                        break
+                    came.append(rn)
+                    entry = key
             if (last is not None and rn <= CHORD * last[0] and np.array_equal(st, last[1])
                     and np.array_equal(sg, last[2])):
                 # the states of the last step and a residual that fell by CHORD or more:

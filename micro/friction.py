@@ -980,6 +980,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
                tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
                low_rank_solves=c["updates"], low_rank_columns=c["columns"], newton_cycles=c["newton_cycles"],
+               near_cycles=c["near_cycles"],
                failed_iterations=failed["iterations"], failed_factorizations=failed["factorizations"],
                n_dof=int(n), timings=dict(timings, failed_attempts=failed["seconds"]))
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),

@@ -308,6 +308,31 @@ def test_a_crawling_attempt_stops_early_on_the_same_path(monkeypatch):
     assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
 
 
+def test_a_near_cycle_stops_the_attempt_on_the_same_path(monkeypatch):
+    """An attempt that will be halved stops when it enters one set of contact states for the
+    third time with its residual flat (a near-cycle over a few contacts at their caps, whose
+    iterates repeat only to a few digits): the same halvings, states and forces as running
+    it to the end of its budget, with fewer iterations, all saved in the failed attempts."""
+    pk = micro.hexagonal_packing(31, 11, seed=1)
+    runs = {}
+    for visits in (coulomb.CYCLE_VISITS, 0):
+        monkeypatch.setattr(coulomb, "CYCLE_VISITS", visits)
+        sol = micro.solve(pk, force=150.0, angle=45.0, increments=4)
+        assert_balanced(sol, 150.0)
+        assert_in_cones(sol)
+        runs[visits > 0] = sol
+    early, full = runs[True], runs[False]
+    assert early.info["near_cycles"] > 0 and full.info["near_cycles"] == 0
+    assert [h["load_factor"] for h in early.info["increments"]] == [h["load_factor"] for h in full.info["increments"]]
+    assert np.array_equal(early.state, full.state)
+    assert np.abs(early.displacements - full.displacements).max() <= 1e-9 * np.abs(full.displacements).max()
+    assert np.abs(early.contact_normal_forces - full.contact_normal_forces).max() <= 1e-9 * 150
+    assert np.abs(early.contact_tangential_forces - full.contact_tangential_forces).max() <= 1e-9 * 150
+    saved = full.info["iterations"] - early.info["iterations"]
+    assert saved > 0
+    assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
+
+
 def test_the_work_of_failed_attempts_is_counted(pk, monkeypatch):
     """Every Newton iteration belongs to an accepted increment or to an attempt that failed
     and was halved: the two add up to the total, exactly."""
