@@ -58,7 +58,9 @@ or a Newton iterate moves a particle further than the caller's bound (the
 frozen-cap energy falls without bound along a mechanism: the top row buckling).  An
 attempt whose failure would only be halved (no fixed point after it) stops before its
 budget once it is seen to be hopeless: an iterate that repeats an earlier one
-(:data:`CYCLE_RTOL`), or :data:`CRAWL` damped steps in a row inside one set of contact
+(:data:`CYCLE_RTOL`), an iterate entering one set of contact states for the
+:data:`CYCLE_VISITS`-th time with a flat residual (a near-cycle, repeating only to a few
+digits), or :data:`CRAWL` damped steps in a row inside one set of contact
 states with the residual falling by less than :data:`CRAWL_FALL` each.  Such a crawl
 approaches the point where the energy's minimiser along the (fixed) Newton direction
 stops moving with the caps, not a balanced state; measured on the paper's packing, the
@@ -122,11 +124,10 @@ CRAWL_FALL = 0.05
 #: An iterate that enters a set of contact states (and slip signs) for the CYCLE_VISITS-th
 #: time within one attempt, the residual norms at the set's last CYCLE_VISITS entries
 #: (this one included) within a factor 1 / CYCLE_FALL of each other and this one no lower
-#: than the others, is on a near-cycle:
-#: the attempt stops there when its failure would only be halved (0: never).  Measured on the paper's packing: cycles of 3-5
-#: contacts at their caps (period ~6 steps, the same contacts in successive halvings)
-#: whose iterates repeat only to 2-3 digits, where the exact repeat of CYCLE_RTOL fires
-#: late or never.
+#: than the others, is on a near-cycle: the attempt stops there when its failure would
+#: only be halved (0: never).  Measured on the paper's packing: cycles of 3-5 contacts at
+#: their caps (period ~6 steps, the same contacts in successive halvings) whose iterates
+#: repeat only to 2-3 digits, where the exact repeat of CYCLE_RTOL fires late or never.
 CYCLE_VISITS = 3
 CYCLE_FALL = 0.5
 
@@ -464,8 +465,8 @@ class CoulombIncrements:
         ``stop_cycles``: stop (unconverged) at an iterate that repeats an earlier one
         (:data:`CYCLE_RTOL`: the equations are piecewise linear, so a full Newton step from
         any point of a piece lands on one point, and an iteration back at an iterate it
-        has met goes round the same cycle to the end of its budget) or after :data:`CRAWL`
-        crawling steps (module docstring)."""
+        has met goes round the same cycle to the end of its budget), at a near-cycle
+        (:data:`CYCLE_VISITS`) or after :data:`CRAWL` crawling steps (module docstring)."""
         kn, kt = self.kn, self.kt
         kept = None   # the forces and residual of an accepted full step (its trial)
         last = None   # the residual norm, states, slip signs and coefficients of the last step

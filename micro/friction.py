@@ -205,6 +205,7 @@ class PackingSolution:
         (back-substitutions for the updates' new columns), ``failed_iterations`` and
         ``failed_factorizations`` (the work of attempts that failed and were halved),
         ``newton_cycles`` (attempts stopped early as cycling or crawling, :mod:`micro.coulomb`),
+        ``near_cycles`` (attempts stopped early at a near-cycle, ``micro.coulomb.CYCLE_VISITS``),
         ``residual`` (largest unbalanced force or torque over the load), ``max_cone``
         (largest ``|f_t| - mu |f_n|`` over the load, <= 0), ``max_displacement``,
         ``max_rotation``, ``timings`` ...
