@@ -593,7 +593,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
                   floor_facets=floor_facets, reaction=reaction, floor_z_dofs=rows, solver=factors.method,
                   formulation="one-sided", pinned=False,
                   timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2}, check=check)
-    qp = b_slab.mapping.F(b_slab.quadrature[0])  # (2, E, Q)
+    # the slab's elements only: over a substrate the mesh has more (eps is the slab's)
+    qp = b_slab.mapping.F(b_slab.quadrature[0], tind=b_slab.tind)  # (2, E_slab, Q)
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,

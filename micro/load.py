@@ -46,14 +46,7 @@ def load_shares(net, load_particle: int, load_width: float) -> tuple[np.ndarray,
     shares : (m,) float64
         Their shares of the force, positive, summing to 1 (to round-off).
     """
-    top = np.asarray(net.top_particles, dtype=np.int64)
-    xt = net.positions[top, 0]
-    order = np.argsort(xt, kind="stable")
-    top, xt = top[order], xt[order]
-    mid = 0.5 * (xt[1:] + xt[:-1])
-    first = xt[0] - (mid[0] - xt[0] if len(mid) else 0.5)
-    last = xt[-1] + (xt[-1] - mid[-1] if len(mid) else 0.5)
-    lo, hi = np.concatenate([[first], mid]), np.concatenate([mid, [last]])
+    top, lo, hi = _top_cells(net)
     x0 = net.positions[load_particle, 0]
     a, b = x0 - 0.5 * load_width, x0 + 0.5 * load_width
     overlap = np.clip(np.minimum(hi, b) - np.maximum(lo, a), 0.0, None)
@@ -61,28 +54,51 @@ def load_shares(net, load_particle: int, load_width: float) -> tuple[np.ndarray,
     return top[keep], overlap[keep] / overlap[keep].sum()
 
 
+def _top_cells(net) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The top-row particles ordered by ``x`` and their cells ``[lo, hi]`` on the top surface
+    (:func:`load_shares`): ``(top (m,) int64, lo (m,), hi (m,))``."""
+    top = np.asarray(net.top_particles, dtype=np.int64)
+    xt = net.positions[top, 0]
+    order = np.argsort(xt, kind="stable")
+    top, xt = top[order], xt[order]
+    mid = 0.5 * (xt[1:] + xt[:-1])
+    first = xt[0] - (mid[0] - xt[0] if len(mid) else 0.5)
+    last = xt[-1] + (xt[-1] - mid[-1] if len(mid) else 0.5)
+    return top, np.concatenate([[first], mid]), np.concatenate([mid, [last]])
+
+
 def top_span(net) -> float:
     """The length of the top surface that the top-row particles' cells cover (:func:`load_shares`),
-    in ``d``: the widest ``load_width`` accepted."""
-    xt = np.sort(net.positions[np.asarray(net.top_particles, dtype=np.int64), 0])
-    if len(xt) < 2:
-        return 1.0
-    return float(xt[-1] - xt[0] + 0.5 * (xt[1] - xt[0]) + 0.5 * (xt[-1] - xt[-2]))
+    in ``d``: the widest ``load_width`` accepted on a particle at its middle."""
+    _, lo, hi = _top_cells(net)
+    return float(hi[-1] - lo[0])
+
+
+def max_load_width(net, load_particle: int) -> float:
+    """The widest ``load_width`` centred on ``load_particle`` that stays on the top surface
+    (the top-row particles' cells, :func:`load_shares`), in ``d``: twice the distance from its
+    centre to the nearer end."""
+    _, lo, hi = _top_cells(net)
+    x0 = float(net.positions[load_particle, 0])
+    return float(2.0 * min(x0 - lo[0], hi[-1] - x0))
 
 
 def check_load_width(net, load_width, load_particle) -> float:
     """``load_width`` validated: 0 (the point force on ``load_particle`` alone) or in
-    ``[1e-6, top_span(net)]`` diameters, centred on a top-row particle."""
+    ``[1e-6, max_load_width(net, load_particle)]`` diameters, centred on a top-row particle."""
     w = checks.real("load_width", load_width)
     if w == 0:
         return 0.0  # also for -0.0
-    span = top_span(net)
-    if not 1e-6 <= w <= span:
-        raise ValueError(f"load_width must be 0 (the force on the load particle alone) or in [1e-6, {span:g}] "
-                         f"(particle diameters, up to the top row's length), got {w:g}")
     if load_particle not in set(np.asarray(net.top_particles).tolist()):
         raise ValueError(f"load_width={w:g} spreads the force over the top row, centred on load_particle; "
                          f"load_particle={load_particle} is not a top-row particle")
+    # a load reaching past the top row's ends would not be the traction F/w centred on the
+    # particle: the shares renormalised over what is left put more force on one side
+    wmax = max_load_width(net, load_particle)
+    if not 1e-6 <= w <= wmax * (1 + 1e-12):
+        raise ValueError(f"load_width must be 0 (the force on the load particle alone) or in [1e-6, {wmax:g}] "
+                         f"(particle diameters: centred on load_particle={load_particle}, the load stays on the "
+                         f"top row, {top_span(net):g} long), got {w:g}")
     return w
 
 
@@ -105,7 +121,7 @@ def external_forces(net, force=1.0, angle=90.0, gravity=0.0, top_force=0.0,
         0 (default): the point force acts on the load particle alone; else the force (same
         magnitude and direction) is spread uniformly over ``load_width`` diameters of the top
         surface centred on the load particle, each top-row particle taking its cell's part
-        (:func:`load_shares`); 0 or in ``[1e-6, top_span(net)]``.
+        (:func:`load_shares`); 0 or in ``[1e-6, max_load_width(net, load_particle)]``.
 
     Returns
     -------

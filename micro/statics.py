@@ -512,8 +512,10 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
         ``load_particle`` (a top-row particle), each top-row particle taking the part over its
         own cell (:func:`micro.load.load_shares`: up to one diameter the loaded particle takes
         it all, 3 gives a third to it and to each neighbour): the load of the one-sided
-        continuum of the same ``load_width`` (``continuum.solve``).  In ``[1e-6, top row's
-        length]``; ``info["load_width"]``.
+        continuum of the same ``load_width`` (``continuum.solve``).  0 or in ``[1e-6, w_max]``,
+        ``w_max`` twice the distance from ``load_particle`` to the nearer end of the top row's
+        cells (:func:`micro.load.max_load_width`: the load stays on the top surface; the top
+        row's length for its middle particle); ``info["load_width"]``.
     solver : {"auto", "pardiso", "splu", "spsolve", "amg"}
         Linear solver (:mod:`core.linsolve`); "auto" picks PARDISO when installed and
         the system is large enough to pay its start-up.
@@ -587,7 +589,7 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=F
     _check_isostatic(net, walls)
     info = dict(floor=fm.describe(), walls=walls, one_sided=bool(one_sided), force=float(force),
                 angle=float(angle), gravity=float(gravity), top_force=float(top_force),
-                load_width=float(load_width))
+                load_width=float(load_width) or 0.0)  # -0.0, the point force, recorded as 0
     if one_sided:
         max_iterations = checks.integer("max_iterations", max_iterations, low=1)
         check_held(system)  # particles that can only hang: refused before iterating

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import micro
-from micro.load import load_shares, top_span
+from micro.load import load_shares, max_load_width, top_span
 
 
 def _net(columns=21, rows=8):
@@ -88,3 +88,27 @@ def test_a_spread_load_needs_a_top_row_centre_and_stays_off_mirror_walls():
     micro.solve(net, force=1.0, walls="mirror", load_width=3.0)  # well inside: accepted
     with pytest.raises(ValueError, match="load_width=21 reaches a mirror wall"):
         micro.solve(net, force=1.0, walls="mirror", load_width=21.0)
+
+
+def test_a_spread_load_stays_on_the_top_surface():
+    # centred on a top-row particle off the middle, a load reaching past the row's end would be
+    # renormalised onto what is left (the corner particle of 21 columns took 1/2 of a width-3 load,
+    # not 1/3, and the traction was no longer F / w): refused with the widest width allowed there
+    net = _net()
+    corner = int(net.top_particles[np.argmin(net.positions[net.top_particles, 0])])
+    assert max_load_width(net, corner) == pytest.approx(1.0)
+    s = micro.solve(net, force=1.0, load_width=1.0, load_particle=corner)
+    assert s.info["load_width"] == 1.0
+    with pytest.raises(ValueError, match=r"load_width must be .*\[1e-6, 1\] .*load_particle="):
+        micro.solve(net, force=1.0, load_width=3.0, load_particle=corner)
+    # 20 columns: the loaded particle at x = 0 is not the middle of the row (x from -9 to 10)
+    even = _net(columns=20)
+    assert top_span(even) == pytest.approx(20.0)
+    assert max_load_width(even, even.load_particle) == pytest.approx(19.0)
+    with pytest.raises(ValueError, match="load_width must be"):
+        micro.solve(even, force=1.0, load_width=20.0)
+    parts, shares = load_shares(even, even.load_particle, 19.0)
+    x = even.positions[parts, 0]
+    assert abs(np.sum(shares * x)) <= 1e-12  # centred: no moment about the loaded particle
+    assert micro.solve(net, force=1.0, load_width=-0.0).info["load_width"] == 0.0
+    assert str(micro.solve(net, force=1.0, load_width=-0.0).info["load_width"]) == "0.0"

@@ -111,6 +111,22 @@ def test_the_wedge_mesh_refines_along_the_edge_and_balances_the_load():
     assert s.info["newton"]["residual"][-1] <= 1e-10
 
 
+def test_the_open_region_and_the_wedge_mesh_over_a_substrate_are_the_slabs():
+    # over a substrate the mesh has the substrate's elements too; the open region (and the
+    # wedge's edge found from it) are the slab's quadrature points only (were the whole mesh's
+    # points against the slab's strains: an IndexError / a numpy broadcast error)
+    from continuum import Floor
+    sl = Slab(width=8.0, height=2.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0,
+              floor=Floor.substrate(Material.isotropic(1.0, 0.3), 1.0))
+    s = solve(sl, PointForce(10.0), order=2, resolution=0.5)
+    pts, areas = s.open_region("horizontal")
+    assert areas.sum() == pytest.approx(s.info["open_area"]["horizontal"], rel=1e-12)
+    assert pts[:, 1].min() >= 0.0 and np.all(s.is_open(pts[:50]))
+    w = solve(sl, PointForce(10.0), order=2, resolution=0.5, mesh="wedge")
+    edge = np.array(w.info["wedge_band"]["edge"])
+    assert len(edge) > 2 and edge[-1, 1] == 0.0 and np.all(edge[:, 1] >= 0.0)
+
+
 def test_the_wedge_mesh_is_refused_where_it_means_nothing():
     linear = Slab(width=3.0, height=1.0, material=Material.lattice(1.0, 1.0), gravity=1.0)
     with pytest.raises(ValueError, match="mesh='wedge' is for a one-sided material"):
