@@ -313,7 +313,10 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     if continuum == "series" and walls != "roller":
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
     if load_width is not None:
-        load_width = checks.real("load_width", load_width, low=0.0, high=1e12)
+        load_width = checks.real("load_width", load_width, low=0.0, high=1e12) or 0.0  # -0.0: the point force
+        if 0 < load_width < 1e-6:
+            raise ValueError(f"load_width must be None, 0 (the point force) or at least 1e-6 (diameters d; at most "
+                             f"the top row of the smallest network), got {load_width:g}")
         if not one_sided:
             raise ValueError(f"load_width={load_width:g} needs one_sided=True: a linear continuum takes the point "
                              "force (continuum.solve), the limit of spread loads")

@@ -265,7 +265,8 @@ class LoadPlan:
     (``continuum.solve(..., load_width=width)``, a one-sided continuum only: a linear slab takes
     the point force); None (the default): the network's force on the loaded particle alone and
     the continuum's own default (a one-sided continuum's load over one ``d``, the loaded
-    particle's cell).  0 or at least ``1e-6``; a lattice network only."""
+    particle's cell).  0 or at least ``1e-6``; a lattice network only, a point load only, and with
+    a continuum only a one-sided one by finite elements (else refused by :class:`Pairing`)."""
 
     kind: str = "point"
     magnitude: float = 1.0
@@ -279,7 +280,13 @@ class LoadPlan:
     def __post_init__(self):
         checks.choice("load kind", self.kind, LOAD_KINDS)
         if self.width is not None:
-            object.__setattr__(self, "width", checks.real("load width", self.width, low=0.0, high=checks.MAX_FORCE))
+            w = checks.real("load width", self.width, low=0.0, high=checks.MAX_FORCE) or 0.0  # -0.0: 0
+            if 0 < w < 1e-6:
+                raise ValueError(f"load width must be None, 0 (the point force) or at least 1e-6 (diameters d), got {w:g}")
+            if self.kind != "point":
+                raise ValueError(f"load width={w:g} spreads the point force; load kind {self.kind!r} has none "
+                                 "(width None)")
+            object.__setattr__(self, "width", w)
         object.__setattr__(self, "increments", checks.integer("increments", self.increments, low=1))
         object.__setattr__(self, "top_force", checks.real("top_force", self.top_force, low=0.0,
                                                           high=checks.MAX_FORCE))
@@ -454,6 +461,15 @@ class Pairing:
         if self.load.width is not None and isinstance(self.micro, PackingPlan):
             raise ValueError(f"load width={self.load.width:g}: a spread point force is for a lattice network "
                              "(micro.solve(..., load_width)); a packing takes it on its loaded disk (width None)")
+        if self.load.width and self.continuum is not None:
+            # the series (and a linear FE slab) take the point force: the network's load spread
+            # over a width would be compared with a continuum's point force
+            one = (getattr(self.slab.material, "one_sided", False) if self.slab is not None
+                   else isinstance(self.micro, MicroPlan) and self.micro.one_sided)
+            if not one or self.continuum.method == "series":
+                raise ValueError(f"load width={self.load.width:g}: a spread load has a continuum counterpart only in "
+                                 "a one-sided continuum by finite elements (micro one_sided=True, continuum method "
+                                 "'fe'); a linear continuum takes the point force (width None or 0)")
         if self.state is not None:
             # (without a continuum or a point load nothing is compared: the state is moot, recorded "total")
             checks.choice("state", self.state, STATES)

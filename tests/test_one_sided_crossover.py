@@ -119,3 +119,25 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
                       progress=False)
     with pytest.raises(ValueError, match="load_fraction=0.1 needs one_sided=True"):
         crossover.run(rows=(8,), continuum="fe", load_fraction=0.1, progress=False)
+
+
+def test_a_spread_load_is_refused_where_it_has_no_counterpart():
+    # the series (and a linear slab) take the point force: a width there compared the network's
+    # spread load with the continuum's point force, silently
+    lattice = pipeline.MicroPlan(columns=21, rows=12)
+    for method in ("series", "fe"):
+        with pytest.raises(ValueError, match="load width=3: a spread load has a continuum counterpart only"):
+            pipeline.Pairing(micro=lattice, continuum=pipeline.ContinuumPlan(method),
+                             load=pipeline.LoadPlan("point", 1.0, 90.0, width=3.0))
+    # without a continuum, or with the point force (0), it is the network's own load
+    pipeline.Pairing(micro=lattice, load=pipeline.LoadPlan("point", 1.0, 90.0, width=3.0))
+    pipeline.Pairing(micro=lattice, continuum=pipeline.ContinuumPlan("series"),
+                     load=pipeline.LoadPlan("point", 1.0, 90.0, width=0.0))
+    # a width needs a point force to spread, and is 0 or at least 1e-6 as micro.solve's
+    with pytest.raises(ValueError, match="load kind 'rest' has none"):
+        pipeline.LoadPlan("rest", width=3.0)
+    with pytest.raises(ValueError, match="at least 1e-6"):
+        pipeline.LoadPlan("point", width=1e-9)
+    with pytest.raises(ValueError, match="at least 1e-6"):
+        crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_width=1e-9, progress=False)
+    assert str(pipeline.LoadPlan("point", width=-0.0).width) == "0.0"
