@@ -92,10 +92,10 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").  Or, for a
     one-sided material, ``"wedge"``: the graded mesh also refined along the edge of the open
     wedge below the load, found by a first solve at a quarter of the resolution (at least
-    0.25; :func:`continuum.one_sided.wedge_edge`; not with ``rtol``): about half the pointwise
-    floor error of the graded mesh at the same resolution, from resolution 1 on, for 1.2 times
-    its unknowns and the first solve (:mod:`continuum.one_sided`, "Where the pointwise error
-    comes from").  The element size at a one-sided slab's load is at least
+    0.25; :func:`continuum.one_sided.wedge_edge`; not with ``rtol``): in the paper's case 0.6 of
+    the graded mesh's pointwise floor error at resolution 1, for 1.2 times its unknowns and the
+    first solve, and no gain at resolution 2 (:mod:`continuum.one_sided`, "Where the pointwise
+    error comes from"); not more accurate than the graded mesh at equal cost.  The element size at a one-sided slab's load is at least
     ``continuum.resolution.ONE_SIDED_MIN_LOAD * h`` (sizes from ``resolution`` and
     ``load_width`` are floored there, a smaller ``h_min`` is refused): below it the Newton
     iteration stops converging.
