@@ -340,7 +340,15 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                                         gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0,
                                         load_width=load_width if load_fraction is None
                                         else load_fraction * (r - 1) * micro.ROW_SPACING)
-        row, profile = size_row(pipeline.run(pairing))
+        try:
+            paired = pipeline.run(pairing)
+        except ValueError as e:
+            if load_fraction is None or "load_width" not in str(e):
+                raise
+            # the width the user did not give: say where it came from
+            raise ValueError(f"load_fraction={load_fraction:g} spreads the load over load_fraction * h = "
+                             f"{pairing.load.width:g} d at {r} rows, which does not fit: {e}") from e
+        row, profile = size_row(paired)
         table.append(row)
         profiles.append(profile)
         if progress:

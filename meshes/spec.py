@@ -140,6 +140,9 @@ class MeshSpec:
         object.__setattr__(self, "band_size", checks.nonnegative("band_size", self.band_size))
         if self.band and not self.band_size > 0:
             raise ValueError(f"band_size must be > 0 when a band is given, got {self.band_size!r}")
+        if self.band_size > 0 and not self.band:
+            raise ValueError(f"band_size={self.band_size!r} is the element size on a band; no band is given "
+                             "(band_size 0 without one)")
         if self.h_min > self.h_max:
             raise ValueError(f"h_min must be <= h_max, got h_min={self.h_min!r} > h_max={self.h_max!r}")
         if self.fan_slope > 0 and self.fan_size <= 0:

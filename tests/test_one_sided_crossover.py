@@ -141,3 +141,10 @@ def test_a_spread_load_is_refused_where_it_has_no_counterpart():
     with pytest.raises(ValueError, match="at least 1e-6"):
         crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_width=1e-9, progress=False)
     assert str(pipeline.LoadPlan("point", width=-0.0).width) == "0.0"
+
+
+def test_a_load_fraction_too_wide_for_the_slab_says_so():
+    # the width is load_fraction * h, not given by the user: the refusal names load_fraction
+    with pytest.raises(ValueError, match=r"load_fraction=1 spreads the load over load_fraction \* h = 6.06218 d at 8 rows, which does not fit"):
+        crossover.run(rows=(8,), aspect=0.8, continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=1.0,
+                      bulk=False, progress=False)

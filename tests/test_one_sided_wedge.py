@@ -67,6 +67,7 @@ def test_a_band_refines_the_mesh_along_its_polyline_on_both_halves():
     ({"band": ((0.0, 1.0), (-0.2, 0.0))}, "band_size must be > 0"),
     ({"band": "0,1", "band_size": 0.01}, "sequence of"),
     ({"band": tuple((-0.001 * i, 1.0 - 0.01 * i) for i in range(65)), "band_size": 0.01}, "at most 64"),
+    ({"band_size": 0.01}, "no band is given"),  # was accepted and ignored
 ])
 def test_bad_bands_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
