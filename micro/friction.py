@@ -150,7 +150,9 @@ class PackingInstabilityError(MechanismError):
         falls without bound, or a loaded disk lost every contact) or ``"solver"``
         (``"cycling"``, ``"no convergence"``, ``"singular"``: the iteration found no
         balanced state even on the smallest increment, which does not show that none
-        exists; other solver settings may reach one).
+        exists; other solver settings may reach one); from :func:`micro.relax_load_path`
+        ``"engine"`` (reason ``"engine: lost disks"``: in the engine's dynamics the packing gave
+        way, disks thrown out of the box).
     target : float
         The load fraction of the refused state (``"bound"``) or of the smallest increment
         that failed; ``load_factor`` is the last one accepted.
@@ -158,7 +160,7 @@ class PackingInstabilityError(MechanismError):
     """
 
     CAUSES: ClassVar[dict] = {"displacement": "bound", "mechanism": "mechanism", "cycling": "solver",
-                              "no convergence": "solver", "singular": "solver"}
+                              "no convergence": "solver", "singular": "solver", "engine: lost disks": "engine"}
 
     def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None, target=None):
         super().__init__(message, particles, load_factor, reason, solution)

@@ -318,7 +318,8 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
         with springs).
     micro.PackingInstabilityError
         The load throws disks out of the box (the top row gives way: ``reason`` ``"engine:
-        lost disks"``, ``load_factor`` the last level at rest).
+        lost disks"``, ``cause`` ``"engine"``, ``load_factor`` the last level at rest, ``target`` the
+        level that gave way).
     micro.NotAtRestError
         A level did not come to rest within ``max_steps``, or its motion does not decay.
     RuntimeError
@@ -400,7 +401,7 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
                 raise PackingInstabilityError(
                     f"in LAMMPS the load throws disks out of the box between {lam_prev:.3g} and {lam:.3g} of the "
                     f"force (the top gives way and rearranges; {exc})", np.zeros(0, dtype=np.int64), lam_prev,
-                    "engine: lost disks") from exc
+                    "engine: lost disks", target=lam) from exc
             steps += level_steps
             ext = resting.copy()
             ext[lp] += lam * fvec

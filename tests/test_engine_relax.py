@@ -97,3 +97,14 @@ def test_bad_input_is_refused_by_name(poured, poured_path):
     with pytest.raises(ValueError, match="sol"):
         compare_states(poured_path.states[0], poured_path.packing)
     assert isinstance(poured_path.states[0], EngineState)
+
+
+def test_a_packing_that_gives_way_in_the_engine_is_no_solver_failure():
+    # disks thrown out of the box: the packing gave way in the dynamics; its cause was "solver"
+    # (the default of an unknown reason: "the iteration failed, which shows no mechanism") and
+    # its target the last level at rest instead of the level that gave way
+    with pytest.raises(micro.PackingInstabilityError) as err:
+        relax_load_path(micro.hexagonal_packing(10, 5), force=1e6, angle=0.0, increments=2)
+    e = err.value
+    assert (e.reason, e.cause) == ("engine: lost disks", "engine")
+    assert e.load_factor == 0.0 and e.target == 0.5
