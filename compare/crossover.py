@@ -115,7 +115,8 @@ class CrossoverResult:
             f"crossover: {network_text(p)} floor={p['floor_label']} walls={p['walls']} "
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
             + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else "")
-            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""),
+            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + load_text(p, ", ").replace(", ", " ", 1),
             *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
                 "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
@@ -196,6 +197,19 @@ def assemble(table, profiles, params, seconds) -> "CrossoverResult":
     refused = {m: f for m, f in fits.items() if not isinstance(f, dict)}
     return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds, fit_refused=refused,
                                                                    continuum=params.get("continuum")))
+
+
+def load_text(p, sep=" ") -> str:
+    """A one-sided study's springs, weight and load (``params``), for headers and titles: the
+    same network sizes give different studies with them ("" for a linear one)."""
+    if not p.get("one_sided"):
+        return ""
+    text = f"{sep}one-sided springs{sep}weight g h^2/F={p['weight']:g}"
+    if "load_width" in p:
+        text += f"{sep}load over {p['load_width']:g} d"
+    elif "load_fraction" in p:
+        text += f"{sep}load over {p['load_fraction']:g} h"
+    return text
 
 
 def network_text(p, sep=" ") -> str:
@@ -543,7 +557,8 @@ def _title(res):
             f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
             + ((f", disorder {p['disorder']:g} " + (f"(mean of {p['n_seeds']} seeds)" if p.get("n_seeds", 1) > 1
                                                      else f"(seed {p['seed']})")) if "disorder" in p else "")
-            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""))
+            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + load_text(p, ", "))
 
 
 def _save(fig, folder, stem):

@@ -110,6 +110,13 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
     plain = crossover.run(rows=(8,), aspect=3.185, continuum="fe", one_sided=True, weight=WEIGHT, bulk=False,
                           progress=False)
     assert abs(r.table[0]["err_floor"] - plain.table[0]["err_floor"]) > 1e-4
+    # the written table's header and the figures' titles say which study it is (they did not say
+    # one-sided, the weight or the load: the three runs above had one header)
+    from compare.crossover import _title
+    heads = [x.summary().splitlines()[0] for x in (r, same, plain)]
+    assert "one-sided springs" in heads[2] and "load over" not in heads[2]
+    assert heads[0].endswith("load over 0.25 h") and heads[1].endswith(f"load over {0.25 * 7 * ROW:g} d")
+    assert _title(r).endswith("load over 0.25 h") and f"weight g h^2/F={WEIGHT:g}" in _title(r)
     for bad in (0.0, 1.5, "0.1"):
         with pytest.raises(ValueError, match="load_fraction"):
             crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=bad,
