@@ -205,7 +205,9 @@ def load_text(p, sep=" ") -> str:
     if not p.get("one_sided"):
         return ""
     text = f"{sep}one-sided springs{sep}weight g h^2/F={p['weight']:g}"
-    if "load_width" in p:
+    if p.get("load_width") == 0:
+        text += f"{sep}point force on both sides"
+    elif "load_width" in p:
         text += f"{sep}load over {p['load_width']:g} d"
     elif "load_fraction" in p:
         text += f"{sep}load over {p['load_fraction']:g} h"

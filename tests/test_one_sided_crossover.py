@@ -117,6 +117,8 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
     assert "one-sided springs" in heads[2] and "load over" not in heads[2]
     assert heads[0].endswith("load over 0.25 h") and heads[1].endswith(f"load over {0.25 * 7 * ROW:g} d")
     assert _title(r).endswith("load over 0.25 h") and f"weight g h^2/F={WEIGHT:g}" in _title(r)
+    from compare.crossover import load_text
+    assert load_text({"one_sided": True, "weight": 1.0, "load_width": 0.0}).endswith("point force on both sides")
     for bad in (0.0, 1.5, "0.1"):
         with pytest.raises(ValueError, match="load_fraction"):
             crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=bad,
