@@ -249,16 +249,20 @@ def _profile(pk, angles, force, increments):
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
-def _seeds(args, seeds, settings):
-    """The six angles on packings of several seeds, with solver constants set (NAME=VALUE of
-    micro.coulomb or micro.friction): the cost of the hard angles moves chaotically with any
-    knob of the Newton iteration, so a change is measured over seeds, not on one packing."""
+def _constants(settings):
     for kv in settings:
         name, value = kv.split("=")
         mod = coulomb if hasattr(coulomb, name) else friction
         if not hasattr(mod, name):
             raise SystemExit(f"--set {kv}: no constant {name} in micro.coulomb or micro.friction")
         setattr(mod, name, type(getattr(mod, name))(float(value)))
+
+
+def _seeds(args, seeds, settings):
+    """The six angles on packings of several seeds, with solver constants set (NAME=VALUE of
+    micro.coulomb or micro.friction): the cost of the hard angles moves chaotically with any
+    knob of the Newton iteration, so a change is measured over seeds, not on one packing."""
+    _constants(settings)
     print(f"\nsolver constants set: {', '.join(settings) or 'none (the defaults)'}; F = {args.force:g}, "
           f"{args.increments} increments; per angle: CPU s, iterations / factorisations / halvings "
           "(U: unstable beyond that load factor)\n")
@@ -309,13 +313,16 @@ def main(argv=None):
     ap.add_argument("--seeds", type=str, default="", help="only the six angles on packings of these seeds, e.g. "
                     "0,1,2,3,4 (results/friction_seeds.txt)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="with --seeds: a constant of micro.coulomb or micro.friction, e.g. CHORD=0")
+                    help="a constant of micro.coulomb or micro.friction, e.g. CHORD=0 (with --seeds or --big)")
     args = ap.parse_args(argv)
     print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}; the code "
           f"measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}")
     if args.seeds:
         _seeds(args, [int(v) for v in args.seeds.split(",")], args.set)
         return
+    if args.set:
+        _constants(args.set)
+        print(f"solver constants set: {', '.join(args.set)}")
     t = time.perf_counter()
     pk = micro.hexagonal_packing(args.columns, args.rows)
     t_pack = time.perf_counter() - t

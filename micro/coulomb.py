@@ -102,6 +102,14 @@ GAMMA_BAND = 10.0
 #: with a residual norm at most this fraction of the last one, reuses the last step's
 #: matrix (0: never).
 CHORD = 0.1
+#: Halvings of a rejected full coupled step tried on the residual norm before the frozen-cap
+#: energy's line search (0: none; 2: half and a quarter of the step), each kept when it
+#: brings the residual norm below ``1 - BACKTRACK_SLOPE * alpha`` of the current one.  Off
+#: by default: measured on the 80 x 29 packing's six angles (five seeds) it costs more
+#: iterations and refuses a solvable angle; on the 10^5-particle load's stalled last
+#: increment it converges where the energy's line search creeps (benchmarks/friction_increment.py).
+BACKTRACK = 0
+BACKTRACK_SLOPE = 0.25
 
 
 def _dot(a, b) -> float:
@@ -470,9 +478,21 @@ class CoulombIncrements:
             y = x + d
             trial = self.forces(y, u_p, xi_p)
             Ry = self.residual(f, trial[0], trial[1])
-            if float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn:
+            accepted = float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn
+            if accepted:
                 x, kept = y, (trial, Ry)
-            else:
+            a = 1.0
+            for _ in range(0 if accepted else BACKTRACK):
+                # a fraction of the step that lowers the residual norm enough (where the
+                # energy's line search is held back by a few kinks of a large network)
+                a *= 0.5
+                y = x + a * d
+                trial = self.forces(y, u_p, xi_p)
+                Ry = self.residual(f, trial[0], trial[1])
+                if float(np.sqrt(_dot(Ry, Ry))) <= (1.0 - BACKTRACK_SLOPE * a) * rn:
+                    x, kept, accepted = y, (trial, Ry), True
+                    break
+            if not accepted:
                 if _dot(R, d) <= 0.0:
                     # the Tresca Newton direction of E_g at x (the stick set of its caps)
                     try:

@@ -295,6 +295,24 @@ def test_the_work_of_failed_attempts_is_counted(pk, monkeypatch):
     assert_balanced(sol, 20.0)
 
 
+def test_backtracking_on_the_residual_rescues_a_stalled_increment(monkeypatch):
+    """An increment on which the coupled Newton method stalls (20 x 9 packing, 30 weights at
+    15 deg in one increment; 1-4 disks whose closed contacts all slip, turned by up to
+    0.06 rad per step) runs out of its Newton budget and is halved; with half and a quarter
+    of a rejected full step tried on the residual norm first (``BACKTRACK = 2``) it
+    converges without halving, in fewer steps.  Both balanced and inside their cones."""
+    pk = micro.hexagonal_packing(20, 9, seed=1)
+    halved = micro.solve(pk, force=30.0, angle=15.0, increments=1)
+    monkeypatch.setattr(coulomb, "BACKTRACK", 2)
+    rescued = micro.solve(pk, force=30.0, angle=15.0, increments=1)
+    assert halved.info["halvings"] > 0 and halved.info["failed_iterations"] > 0
+    assert rescued.info["halvings"] == 0 and rescued.info["failed_iterations"] == 0
+    assert rescued.info["iterations"] < halved.info["iterations"]
+    for sol in (rescued, halved):
+        assert_balanced(sol, 30.0)
+        assert_in_cones(sol)
+
+
 def test_rattlers_are_taken_out(pk):
     inner = int(np.argmin(np.hypot(*(pk.positions - pk.positions.mean(axis=0)).T)))
     rat = replace(pk, rattlers=np.array([inner]))
