@@ -127,17 +127,17 @@ def _replay(path, budget):
             d = {k: law.counters[k] - a0[k] for k in ("iterations", "factorizations", "outer")}
             print(f"{target:8.5f} {fb!s:>6} {why:>15} {time.process_time() - t:6.1f} "
                   f"{d['iterations']:5d} {d['factorizations']:5d} {d['outer']:5d}", flush=True)
-            if time.process_time() - c0 > budget:
-                print(f"CPU budget of {budget:g} s used up")
-                break
             if res is None:
                 if smallest:
                     print("refused: the smallest increment failed")
                     break
                 step *= 0.5
-                continue
-            prev, u, xi, lam = (lam, u), res["u"], res["xi"], target
-            step = min(2 * step, base)
+            else:
+                prev, u, xi, lam = (lam, u), res["u"], res["xi"], target
+                step = min(2 * step, base)
+            if time.process_time() - c0 > budget:
+                print(f"CPU budget of {budget:g} s used up")
+                break
         d = {k: law.counters[k] - k0[k] for k in law.counters}
         print("total: " + json.dumps(dict(reached=round(lam, 6), cpu=round(time.process_time() - c0, 1),
                                           wall=round(time.perf_counter() - w0, 1), **d)), flush=True)
