@@ -113,7 +113,10 @@ class CrossoverResult:
             f"crossover: {network_text(p)} floor={p['floor_label']} walls={p['walls']} "
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
             + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else "")
-            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""),
+            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + (f" load_width={p['load_width']:g}" if "load_width" in p else "")
+            + (f" load_fraction={p['load_fraction']:g} (load width fraction*h per size)"
+               if "load_fraction" in p else ""),
             *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
                 "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "

@@ -112,6 +112,11 @@ def compare_args(scene: Scene) -> dict:
               moduli=scene.continuum.moduli, **network_args(scene))
     if one_sided:
         kw.update(one_sided=True, weight=weight_ratio(scene))
+    # the load spread alike on both sides: over a width fixed in d, or a fraction of each size's h
+    if scene.load.fraction is not None:
+        kw["load_fraction"] = float(scene.load.fraction)
+    elif scene.load.width is not None:
+        kw["load_width"] = float(scene.load.width)
     return kw
 
 
@@ -147,6 +152,12 @@ def crossover_point(scene: Scene):
     data = {k: ((), float(v)) for k, v in row.items() if isinstance(v, (int, float, np.floating, np.integer))}
     wdata, wattrs = warning_fields(warned + paired.info["warnings"])
     data.update(wdata)
+    # the width the force was spread over on each side at this size (load.width, load.fraction * h)
+    if "load_width" in paired.sol.info:  # a lattice's (0: its loaded particle alone)
+        data["load_width_micro"] = ((), float(paired.sol.info["load_width"]))
+    spread = (getattr(paired.continuum, "info", None) or {}).get("load")
+    if isinstance(spread, dict) and "width" in spread:
+        data["load_width_continuum"] = ((), float(spread["width"]))
     data.update({
         "profile_micro": ("x", np.asarray(pr["micro"], float)),
         "profile_continuum": ("x", np.asarray(pr["continuum"], float)),
@@ -267,6 +278,7 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
         params.update(moduli=kw["moduli"])
         if kw.get("one_sided"):
             params.update(one_sided=True, weight=kw["weight"])
+        params.update({k: kw[k] for k in ("load_width", "load_fraction") if k in kw})
     params.update(n_seeds=max(len(v) for v in by_size.values()))
     result = cc.assemble(table, profiles, params, time.perf_counter() - t0)
     table = result.table

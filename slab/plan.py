@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
+import micro
 from compare import measures
 from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, Pairing, gravity_per_particle
 from continuum import one_sided as one_sided_continuum
@@ -151,7 +152,9 @@ def make_plan(scene: Scene) -> Plan:
     want_floor = any(o in FLOOR_OUTPUTS for o in outs)
     ld = scene.load
     inc = scene.micro.increments if scene.micro is not None and scene.micro.is_packing else 10
-    load = LoadPlan(ld.kind, ld.magnitude, ld.angle, ld.gravity, ld.strain, increments=inc, top_force=ld.top_force)
+    width = load_width(scene)
+    load = LoadPlan(ld.kind, ld.magnitude, ld.angle, ld.gravity, ld.strain, increments=inc, top_force=ld.top_force,
+                    width=width)
 
     # ---- micro
     micro = None
@@ -208,6 +211,15 @@ def make_plan(scene: Scene) -> Plan:
         if ld.kind == "compression":
             steps.append(Step("micro load", True, f"isotropic compression {ld.strain:g} prescribed on the "
                               "boundary particles (no floor, no point force)"))
+        if width is not None:
+            how = (f"load.fraction {ld.fraction:g} of h = {width:g} d" if ld.fraction is not None
+                   else f"load.width {width:g} d")
+            steps.append(Step("load width", True, (
+                f"the point force on the loaded particle alone and, on the continuum, at a point ({how} = 0)"
+                if width == 0 else
+                f"the point force spread uniformly over {how} of the top surface, alike on the network (each "
+                "top-row particle takes its cell's part, micro.solve(..., load_width)) and, when it is built, "
+                "the continuum (the traction F / w, continuum.solve(..., load_width))")))
         if m.one_sided:
             steps.append(Step("micro active set", True, "one-sided springs: bonds that would be in tension open"))
         else:
@@ -357,6 +369,17 @@ def make_plan(scene: Scene) -> Plan:
                       state=scene.compare.state if cont is not None and micro is not None and ld.kind == "point"
                       else None)
     return Plan(scene=scene, pairing=pairing, outputs=tuple(outs), steps=tuple(steps))
+
+
+def load_width(scene: Scene) -> Optional[float]:
+    """The width (diameters ``d``) a scene spreads its point force over on both sides
+    (:class:`compare.pipeline.LoadPlan`'s ``width``): ``load.width``, or ``load.fraction`` of the
+    network's height ``h = (rows - 1) sqrt(3)/2`` (:func:`micro.equivalent_height` of a lattice);
+    None when the scene gives neither."""
+    ld = scene.load
+    if ld.width is None and ld.fraction is None:
+        return None
+    return ld.width_for((scene.micro.rows - 1) * micro.ROW_SPACING)
 
 
 def continuum_slab(scene: Scene) -> Slab:

@@ -34,6 +34,10 @@ the network's floor)::
     scalars  floor_force_micro, floor_force_continuum, floor_peak_micro, floor_peak_continuum,
              err_floor, err_cg, err_bulk (the distances of compare.measures),
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
+             load_width_micro (a lattice's point force spread over this many d; 0: its
+             loaded particle alone), load_width_continuum (a one-sided continuum's load width,
+             also attrs continuum_load_width, continuum_load_profile; attrs load_fraction:
+             the scene's load.fraction, the width being load.fraction * h),
              micro_load_dropped, micro_dropped_load, time_micro, time_continuum, time_coarse_grain,
              n_warnings, accuracy_not_met (the model warnings, see warning_fields),
              strong_fraction_mean, strong_share_lattice, strong_share_30 (strong_forces; and
@@ -147,6 +151,8 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
     attrs["pipeline_built"] = ",".join(res.info["built"])
     attrs["pipeline_skipped"] = ",".join(res.info["skipped"])
     attrs["compare_state"] = res.info["state"]
+    if scene.load.fraction is not None:
+        attrs["load_fraction"] = float(scene.load.fraction)
     if "lateral_ratio" in res.info:
         data["rest_lateral_ratio"] = ((), float(res.info["lateral_ratio"]["rest"]))
         data["continuum_lateral_ratio"] = ((), float(res.info["lateral_ratio"]["continuum"]))
@@ -165,6 +171,9 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
         data["n_particles"] = ((), float(net.positions.shape[0]))
         data["n_bonds"] = ((), float(net.bonds.shape[0]))
         data["n_open_bonds"] = ((), float(np.count_nonzero(sol.open_bonds)))
+        if "load_width" in info and pr.load.kind == "point":
+            # the width the network's point force was spread over (0: its loaded particle alone)
+            data["load_width_micro"] = ((), float(info["load_width"]))
         if "residual" in info:
             data["micro_residual"] = ((), float(info["residual"]))
         if pr.micro is not None and pr.micro.active_set:
@@ -239,6 +248,7 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
             if isinstance(spread, dict) and "width" in spread:
                 attrs["continuum_load_width"] = float(spread["width"])
                 attrs["continuum_load_profile"] = str(spread["profile"])
+                data["load_width_continuum"] = ((), float(spread["width"]))
         if isinstance(info.get("timings"), dict):
             attrs["continuum_timings"] = _timings(info)
         est = getattr(csol, "error_estimate", None)
@@ -400,6 +410,10 @@ def parameters(ds) -> str:
     if "angle" in load and load.get("magnitude", 1.0):
         F = float(load.get("magnitude", 1.0))
         parts.append(f"angle {_g(load['angle'])}" + r"$^\circ$" + (f", F={_g(F)}" if F != 1.0 else ""))
+    if "width" in load:
+        parts.append(f"load spread over {_g(load['width'])} d")
+    if "fraction" in load:
+        parts.append(f"load spread over {_g(load['fraction'])} h")
     if load.get("top_force"):
         parts.append(f"{_g(load['top_force'])} per top disk")
     if load.get("kind") == "rest":

@@ -24,6 +24,10 @@ a whole, in this order:
   lattice's ``"total"`` (left out of it: the content and its hash as before the key), and
   one-sided springs refuse ``"response"``;
 - a ``load.top_force`` has no continuum counterpart: ``scene.models = ["micro"]``;
+- ``load.width`` (diameters) or ``load.fraction`` (of the height ``h``; not both) spread the
+  point force over the top surface of a lattice network (not a packing) and its continuum
+  alike, which must then be one-sided (a linear slab takes the point force); the width fits
+  the network's top surface (:func:`load_width_rules`);
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
 - a compression load is applied to a network alone (``scene.models = ["micro"]``), which
   then has no floor (only the outputs of :data:`~slab.scene.schema.COMPRESSION_OUTPUTS`),
@@ -41,7 +45,9 @@ from __future__ import annotations
 import copy
 import warnings
 
+import micro
 from compare.pipeline import PackingPlan
+from micro.lattice import ROW_SPACING
 
 from .schema import (COMPRESSION_OUTPUTS, OUTPUTS, OUTPUT_NEEDS, PACKING_FLOORS, PACKING_WALLS, SCHEMA,
                      STUDY_SECTIONS, SceneError)
@@ -143,6 +149,7 @@ def apply(n: dict, data: dict, v: Validator):
                   "lattice's continuum", "lattice (with micro.one_sided)")
 
     state_rules(n, data, v, packing)
+    load_width_rules(n, v, packing)
 
     if micro and kind == "substrate":
         v.err("floor.kind", "a spring network rests on a rigid, frictionless or winkler floor, not a substrate",
@@ -254,6 +261,46 @@ def state_rules(n: dict, data: dict, v: Validator, packing: bool):
     else:
         # a lattice compared in its total state: the normalised content (its hash too) as before the key
         n["compare"].pop("state", None)
+
+
+def load_width_rules(n: dict, v: Validator, packing: bool):
+    """The rules of ``load.width`` and ``load.fraction`` (module docstring): the point force
+    spread alike over the top surface of a lattice network (``micro.solve(..., load_width)``) and
+    its continuum, which must then be one-sided (``continuum.solve``: a linear slab takes the
+    point force, the limit of spread loads).  The width, ``width`` or ``fraction * h`` with
+    ``h = (rows - 1) sqrt(3)/2``, is 0 (``load.width`` only: the force on the loaded particle and a
+    point force on the continuum) or in ``[1e-6 max(1, h), columns - 1]`` diameters (the slab's
+    width L of the symmetric layout, the top row's length less one cell)."""
+    ld = n["load"]
+    key = "load.fraction" if ld.get("fraction") is not None else "load.width" if ld.get("width") is not None else None
+    if key is None:
+        return
+    models = n["scene"]["models"]
+    if "micro" not in models:
+        v.err(key, "spreads the point force over the top surface of a network and its continuum alike: "
+              "scene.models must include 'micro' (a linear slab alone takes the point force, the limit of "
+              "spread loads)", "none (without micro)")
+    if packing:
+        v.err(key, "a packing takes its point force on its loaded disk (compare.pipeline.LoadPlan width None); "
+              "a spread force is for a lattice network", "none (with micro.kind = 'packing')")
+    mi = n["micro"]
+    if "continuum" in models and not mi.get("one_sided"):
+        v.err(key, "a linear continuum takes the point force, the limit of spread loads (continuum.solve); the "
+              "load's width is matched on both sides for one-sided springs", "micro.one_sided = true, or "
+              "scene.models = ['micro']")
+    if mi.get("rows") is None:
+        return  # micro.rows is refused above
+    h = (mi["rows"] - 1) * ROW_SPACING
+    columns = mi["columns"] if mi.get("columns") is not None else micro.columns_for(mi["rows"], mi["aspect"])
+    w = ld["width"] if key == "load.width" else ld["fraction"] * h
+    if key == "load.width" and w == 0:
+        return
+    lo, hi = 1e-6 * max(1.0, h), float(columns - 1)
+    if not lo <= w <= hi:
+        what = f"{w:g} d" if key == "load.width" else f"{ld['fraction']:g} h = {w:g} d (h = {h:g} d)"
+        v.err(key, f"a width of {what} does not fit this network's top surface",
+              ("0 or " if key == "load.width" else "") + f"a width in [{lo:g}, {hi:g}] d (1e-6 max(1, h) to "
+              f"columns - 1, the slab's width, with micro.rows = {mi['rows']}, columns {columns})")
 
 
 def packing_plan(mi: dict) -> PackingPlan:

@@ -134,6 +134,10 @@ SCHEMA: dict[str, dict[str, F]] = {
         "angle": F("float", 90.0, low=0.0, high=180.0, low_open=True, high_open=True),
         "gravity": F("float", 0.0, low=0.0, high=checks.MAX_FORCE),
         "top_force": F("float", None, low=0.0, high=checks.MAX_FORCE),
+        # the point force spread over a width on both sides (diameters d; rules: a lattice, with
+        # a continuum one-sided springs), or over a fraction of the slab's height; not both
+        "width": F("float", None, low=0.0, high=LENGTH_RANGE[1]),
+        "fraction": F("float", None, low=0.0, high=1.0, low_open=True),
     },
     "micro": {
         "kind": F("choice", "lattice", choices=NETWORK_KINDS),

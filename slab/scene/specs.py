@@ -82,10 +82,22 @@ class LoadSpec:
     angle: float = 90.0
     gravity: float = 0.0
     top_force: float = 0.0
+    #: the point force spread over ``width`` diameters of the top surface on both sides, or over
+    #: ``fraction`` of the slab's height (``width = fraction * h``); None: the models' defaults
+    width: Optional[float] = None
+    fraction: Optional[float] = None
 
     def build(self) -> PointForce:
         """The :class:`continuum.PointForce`."""
         return PointForce(self.magnitude, self.angle)
+
+    def width_for(self, height: float) -> Optional[float]:
+        """The load's width (diameters ``d``) on a slab of ``height`` (d): ``width``, or
+        ``fraction * height``; None when the scene gives neither (each model's default: the
+        network's force on its loaded particle, a one-sided continuum's load over one ``d``)."""
+        if self.fraction is not None:
+            return float(self.fraction) * float(height)
+        return None if self.width is None else float(self.width)
 
 
 @dataclass(frozen=True)

@@ -235,7 +235,7 @@ class Validator:
         kind's keys only."""
         ld = self.table("load", SCHEMA["load"], raw)
         if ld["kind"] in ("compression", "rest"):
-            for key in ("magnitude", "angle", "gravity", "top_force"):
+            for key in ("magnitude", "angle", "gravity", "top_force", "width", "fraction"):
                 if key in raw:
                     self.err(f"load.{key}", "is only used with load.kind = 'point'" + (
                         " (a packing at rest carries its own load: its weight, the lid of a compressed packing)"
@@ -252,6 +252,9 @@ class Validator:
             ld.pop("top_force", None)
         elif ld["top_force"] == 0.0:
             ld.pop("top_force")
+        if ld.get("width") is not None and ld.get("fraction") is not None:
+            self.err("load.fraction", "give load.width (fixed, in diameters d) or load.fraction (of the slab's "
+                     "height h), not both", "one of load.width, load.fraction")
         if ld["kind"] == "point" and ld["magnitude"] == 0.0 and "top_force" not in ld:
             self.err("load.magnitude", "0 is out of range without a load.top_force", "a number > 0 "
                      "(or >= 0 with load.top_force > 0)")

@@ -50,6 +50,10 @@ VARIABLES = {
     "n_particles": ("1", "number of particles"),
     "n_bonds": ("1", "number of bonds"),
     "n_open_bonds": ("1", "number of open (tension-free) bonds"),
+    "load_width_micro": ("d", "width of the top surface the network's point force is spread over (its top-row "
+                              "particles take their cells' parts; 0: the loaded particle alone)"),
+    "load_width_continuum": ("d", "width of the one-sided continuum's load (the traction F / width over the top "
+                                  "surface)"),
     "force_hist": ("1", "probability density of |f|/<|f|> over the bonds"),
     "force_mean": ("F", "mean bond force magnitude <|f|>"),
     "bond_x0": ("d", "x of a bond's first particle"),
@@ -168,7 +172,8 @@ _KEY_UNITS = {"micro.rows": "1", "micro.columns": "1", "micro.aspect": "1", "mic
               "material.K1": "F d-1", "material.K2": "F d-1", "material.E": "F d-1", "material.nu": "1",
               "material.C11": "F d-1", "material.C22": "F d-1", "material.C12": "F d-1", "material.C66": "F d-1",
               "floor.kn": "F d-2", "floor.kt": "F d-2", "floor.depth": "d", "load.magnitude": "F",
-              "load.angle": "degree", "load.gravity": "F d-2", "load.top_force": "F",
+              "load.angle": "degree", "load.gravity": "F d-2", "load.top_force": "F", "load.width": "d",
+              "load.fraction": "1",
               "micro.polydispersity": "1", "micro.friction": "1", "micro.wall_friction": "1",
               "micro.kn": "F d-1", "micro.kt": "F d-1", "micro.pressure": "F d-1", "micro.increments": "1", "load.strain": "1", "compare.width": "d",
               "compare.floor_points": "1", "continuum.rtol": "1", "continuum.resolution": "1",
