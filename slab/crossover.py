@@ -81,6 +81,11 @@ def crossover_scene(scene: Scene) -> Scene:
     d = dict(scene.data)
     d["scene"] = dict(d["scene"], models=["continuum", "micro"], outputs=outs)
     d.setdefault("continuum", {})
+    if "columns" in d["micro"]:
+        # the study keeps L/h (compare.crossover.run's aspect): a scene's columns are its own
+        # size's, and every size takes micro.columns_for(rows, aspect) (the scene's columns at its rows)
+        d["micro"] = {k: v for k, v in d["micro"].items() if k != "columns"}
+        d["micro"]["aspect"] = _aspect(scene)
     return from_dict(d, source=scene.source)
 
 

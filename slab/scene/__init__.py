@@ -68,6 +68,18 @@ Reference (every section is optional unless marked; defaults in brackets)::
     top_force = 0.0                      # a downward force on every top-layer particle, >= 0
                                          # [0.0]; micro only (scene.models = ["micro"]);
                                          # magnitude may then be 0
+    width = 3.0                          # the point force spread uniformly over this many
+                                         # diameters d of the top surface, alike on the network
+                                         # (each top-row particle takes its cell's part) and on
+                                         # the continuum (the traction F / width), 0 (the
+                                         # loaded particle alone; the continuum's point force)
+                                         # or in [1e-6 max(1, h), columns - 1]; a lattice
+                                         # network, with a continuum one-sided springs [none:
+                                         # the network's loaded particle, a one-sided
+                                         # continuum's load over one d]
+    fraction = 0.125                     # instead of width: the width fraction * h of this
+                                         # slab, (0, 1]; in `slab crossover` of every size (the
+                                         # same continuum problem at each size) [none]
 
     [micro]                              # the spring network (models include micro)
     kind = "lattice"                     # lattice | packing (disks in contact, below) ["lattice"]

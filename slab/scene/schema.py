@@ -71,6 +71,8 @@ class F:
 
 #: The largest ensemble a scene's ``study.seeds`` asks for.
 MAX_SEEDS = 100_000
+#: The most columns a scene's lattice has (``micro.columns``), so the widest load (diameters).
+SCHEMA_MAX_COLUMNS = 20000
 
 MODELS = ("continuum", "micro")
 OUTPUTS = ("floor_profile", "bulk_fields", "force_chains", "force_distribution", "strong_forces", "overlay")
@@ -136,13 +138,13 @@ SCHEMA: dict[str, dict[str, F]] = {
         "top_force": F("float", None, low=0.0, high=checks.MAX_FORCE),
         # the point force spread over a width on both sides (diameters d; rules: a lattice, with
         # a continuum one-sided springs), or over a fraction of the slab's height; not both
-        "width": F("float", None, low=0.0, high=LENGTH_RANGE[1]),
+        "width": F("float", None, low=0.0, high=float(SCHEMA_MAX_COLUMNS)),
         "fraction": F("float", None, low=0.0, high=1.0, low_open=True),
     },
     "micro": {
         "kind": F("choice", "lattice", choices=NETWORK_KINDS),
         "rows": F("int", None, low=2, high=4000),
-        "columns": F("int", None, low=3, high=20000),
+        "columns": F("int", None, low=3, high=SCHEMA_MAX_COLUMNS),
         "aspect": F("float", None, low=0.1, high=50.0),
         "disorder": F("float", 0.0, low=0.0, high=0.5, high_open=True),
         "disorder_kind": F("choice", "uniform", choices=("uniform", "sign", "gaussian", "radial")),
