@@ -186,7 +186,7 @@ def test_the_matched_crossover_scene_spreads_fraction_h_at_every_size(tmp_path):
     seen = {}
     for f in sorted((tmp_path / "points").glob("*.nc")):
         with xr.open_dataset(f) as ds:
-            seen[int(round(float(ds.attrs["slab_height"]) / ROW)) + 1] = (
+            seen[round(float(ds.attrs["slab_height"]) / ROW) + 1] = (
                 float(ds["load_width_micro"]), float(ds["load_width_continuum"]))
     for r in rows:
         w = 0.125 * (r - 1) * ROW
@@ -196,7 +196,7 @@ def test_the_matched_crossover_scene_spreads_fraction_h_at_every_size(tmp_path):
     # L/h of the scene kept at every size (its columns are the 30-row network's)
     assert [t["columns"] for t in run.result.table] == [micro.columns_for(r, 80 / (29 * ROW)) for r in rows]
     # the same study as the library's (compare.crossover.run with load_fraction)
-    lib = cc.run(rows=rows, progress=False, **{**{k: v for k, v in _args(xs).items() if k != "rows"}})
+    lib = cc.run(rows=rows, progress=False, **{k: v for k, v in _args(xs).items() if k != "rows"})
     for a, b in zip(run.result.table, lib.table):
         assert a["err_floor"] == pytest.approx(b["err_floor"], rel=1e-9)
 

@@ -50,10 +50,10 @@ VARIABLES = {
     "n_particles": ("1", "number of particles"),
     "n_bonds": ("1", "number of bonds"),
     "n_open_bonds": ("1", "number of open (tension-free) bonds"),
-    "load_width_micro": ("d", "width of the top surface the network's point force is spread over (its top-row "
-                              "particles take their cells' parts; 0: the loaded particle alone)"),
-    "load_width_continuum": ("d", "width of the one-sided continuum's load (the traction F / width over the top "
-                                  "surface)"),
+    "load_width_micro": ("d", ("width of the top surface the network's point force is spread over (its top-row "
+                               "particles take their cells' parts; 0: the loaded particle alone)")),
+    "load_width_continuum": ("d", ("width of the one-sided continuum's load (the traction F / width over the top "
+                                   "surface)")),
     "force_hist": ("1", "probability density of |f|/<|f|> over the bonds"),
     "force_mean": ("F", "mean bond force magnitude <|f|>"),
     "bond_x0": ("d", "x of a bond's first particle"),
