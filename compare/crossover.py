@@ -533,7 +533,10 @@ def _title(res):
             f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
             + ((f", disorder {p['disorder']:g} " + (f"(mean of {p['n_seeds']} seeds)" if p.get("n_seeds", 1) > 1
                                                      else f"(seed {p['seed']})")) if "disorder" in p else "")
-            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""))
+            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + (", one-sided" if p.get("one_sided") else "")
+            + (f", load over {p['load_width']:g}d" if "load_width" in p else "")
+            + (f", load over {p['load_fraction']:g}h" if "load_fraction" in p else ""))
 
 
 def _save(fig, folder, stem):

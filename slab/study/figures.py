@@ -106,7 +106,9 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
                                                                   "element_order", "solver", "n_warnings",
                                                                   "accuracy_not_met")
             and is_numeric_dtype(df[c]) and df[c].nunique() > 1
-            and not c.startswith(("time_", "t_")) and "residual" not in c and not c.startswith("floor_force")]
+            and not c.startswith(("time_", "t_")) and "residual" not in c and not c.startswith("floor_force")
+            # the widths a swept load.width was spread over echo the swept axis
+            and not (c.startswith("load_width_") and "load.width" in swept)]
     top = [c for c in first if c in cand]
     metrics = (top + [c for c in cand if c not in top])[:6]
     if not metrics:
