@@ -116,7 +116,10 @@ class CrossoverResult:
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
             + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else "")
             + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
-            + load_text(p, ", ").replace(", ", " ", 1),
+            + (f" one_sided=True weight={p['weight']:g}" if p.get("one_sided") and "weight" in p else "")
+            + (f" load_width={p['load_width']:g}" if "load_width" in p else "")
+            + (f" load_fraction={p['load_fraction']:g} (load width fraction*h per size)"
+               if "load_fraction" in p else ""),
             *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
                 "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
@@ -204,7 +207,7 @@ def load_text(p, sep=" ") -> str:
     same network sizes give different studies with them ("" for a linear one)."""
     if not p.get("one_sided"):
         return ""
-    text = f"{sep}one-sided springs{sep}weight g h^2/F={p['weight']:g}"
+    text = f"{sep}one-sided springs" + (f"{sep}weight g h^2/F={p['weight']:g}" if "weight" in p else "")
     if p.get("load_width") == 0:
         text += f"{sep}point force on both sides"
     elif "load_width" in p:

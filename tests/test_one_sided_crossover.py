@@ -114,8 +114,8 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
     # one-sided, the weight or the load: the three runs above had one header)
     from compare.crossover import _title
     heads = [x.summary().splitlines()[0] for x in (r, same, plain)]
-    assert "one-sided springs" in heads[2] and "load over" not in heads[2]
-    assert heads[0].endswith("load over 0.25 h") and heads[1].endswith(f"load over {0.25 * 7 * ROW:g} d")
+    assert f"one_sided=True weight={WEIGHT:g}" in heads[2] and "load_" not in heads[2]
+    assert "load_fraction=0.25 " in heads[0] and heads[1].endswith(f"load_width={0.25 * 7 * ROW:g}")
     assert _title(r).endswith("load over 0.25 h") and f"weight g h^2/F={WEIGHT:g}" in _title(r)
     from compare.crossover import load_text
     assert load_text({"one_sided": True, "weight": 1.0, "load_width": 0.0}).endswith("point force on both sides")
