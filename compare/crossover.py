@@ -115,7 +115,11 @@ class CrossoverResult:
             f"crossover: {network_text(p)} floor={p['floor_label']} walls={p['walls']} "
             f"angle={p['angle']:g} kernel={p['kernel']} w={p['width']:g} aspect L/h={p['aspect']:g}"
             + (f" disorder={p['disorder']:g} cutoff={p['cutoff']} seed={p['seed']}" if "disorder" in p else "")
-            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""),
+            + (f" moduli={p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + (f" one_sided=True weight={p['weight']:g}" if p.get("one_sided") and "weight" in p else "")
+            + (f" load_width={p['load_width']:g}" if "load_width" in p else "")
+            + (f" load_fraction={p['load_fraction']:g} (load width fraction*h per size)"
+               if "load_fraction" in p else ""),
             *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
                 "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "
@@ -196,6 +200,21 @@ def assemble(table, profiles, params, seconds) -> "CrossoverResult":
     refused = {m: f for m, f in fits.items() if not isinstance(f, dict)}
     return CrossoverResult(table, fit, params, profiles, info=dict(total_seconds=seconds, fit_refused=refused,
                                                                    continuum=params.get("continuum")))
+
+
+def load_text(p, sep=" ") -> str:
+    """A one-sided study's springs, weight and load (``params``), for headers and titles: the
+    same network sizes give different studies with them ("" for a linear one)."""
+    if not p.get("one_sided"):
+        return ""
+    text = f"{sep}one-sided springs" + (f"{sep}weight g h^2/F={p['weight']:g}" if "weight" in p else "")
+    if p.get("load_width") == 0:
+        text += f"{sep}point force on both sides"
+    elif "load_width" in p:
+        text += f"{sep}load over {p['load_width']:g} d"
+    elif "load_fraction" in p:
+        text += f"{sep}load over {p['load_fraction']:g} h"
+    return text
 
 
 def network_text(p, sep=" ") -> str:
@@ -313,7 +332,10 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
     if continuum == "series" and walls != "roller":
         raise ValueError("continuum='series' needs walls='roller'; use continuum='fe' for other walls")
     if load_width is not None:
-        load_width = checks.real("load_width", load_width, low=0.0, high=1e12)
+        load_width = checks.real("load_width", load_width, low=0.0, high=1e12) or 0.0  # -0.0: the point force
+        if 0 < load_width < 1e-6:
+            raise ValueError(f"load_width must be None, 0 (the point force) or at least 1e-6 (diameters d; at most "
+                             f"the top row of the smallest network), got {load_width:g}")
         if not one_sided:
             raise ValueError(f"load_width={load_width:g} needs one_sided=True: a linear continuum takes the point "
                              "force (continuum.solve), the limit of spread loads")
@@ -337,7 +359,15 @@ def run(rows=DEFAULT_ROWS, K1=1.0, K2=1.0, floor="rigid", walls="roller", width=
                                         gravity=weight / ((r - 1) * micro.ROW_SPACING) ** 2 if one_sided else 0.0,
                                         load_width=load_width if load_fraction is None
                                         else load_fraction * (r - 1) * micro.ROW_SPACING)
-        row, profile = size_row(pipeline.run(pairing))
+        try:
+            paired = pipeline.run(pairing)
+        except ValueError as e:
+            if load_fraction is None or "load_width" not in str(e):
+                raise
+            # the width the user did not give: say where it came from
+            raise ValueError(f"load_fraction={load_fraction:g} spreads the load over load_fraction * h = "
+                             f"{pairing.load.width:g} d at {r} rows, which does not fit: {e}") from e
+        row, profile = size_row(paired)
         table.append(row)
         profiles.append(profile)
         if progress:
@@ -532,7 +562,8 @@ def _title(res):
             f"angle {p['angle']:g}°, {p['kernel']} w={p['width']:g}d"
             + ((f", disorder {p['disorder']:g} " + (f"(mean of {p['n_seeds']} seeds)" if p.get("n_seeds", 1) > 1
                                                      else f"(seed {p['seed']})")) if "disorder" in p else "")
-            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else ""))
+            + (f", moduli {p['moduli']}" if p.get("moduli", "lattice") != "lattice" else "")
+            + load_text(p, ", "))
 
 
 def _save(fig, folder, stem):

@@ -130,6 +130,19 @@ CRAWL_FALL = 0.05
 #: repeat only to 2-3 digits, where the exact repeat of CYCLE_RTOL fires late or never.
 CYCLE_VISITS = 3
 CYCLE_FALL = 0.5
+#: Halvings of a rejected full coupled step tried on the residual norm before the frozen-cap
+#: energy's line search (0: none; 2: half and a quarter of the step), each kept when it
+#: brings the residual norm below ``1 - BACKTRACK_SLOPE * alpha`` of the current one, on
+#: networks of at least BACKTRACK_FROM unknowns.  Measured at two sizes only: on the 80 x 29
+#: packing's six angles (6918 unknowns, five seeds) it costs more iterations and refuses a
+#: solvable angle; on the 10^5-particle load (3e5 unknowns) its stalled last increment
+#: converges where the energy's line search creeps, and the whole load takes a fifth of the
+#: work (benchmarks/friction.py --big, benchmarks/friction_increment.py).  The threshold
+#: between them is not measured: a failed attempt costs a few refactorisations, cheap at the
+#: small size and what dominates at the large one.
+BACKTRACK = 2
+BACKTRACK_SLOPE = 0.25
+BACKTRACK_FROM = 100_000
 
 
 def _dot(a, b) -> float:
@@ -534,10 +547,22 @@ class CoulombIncrements:
             y = x + d
             trial = self.forces(y, u_p, xi_p)
             Ry = self.residual(f, trial[0], trial[1])
-            damped = float(np.sqrt(_dot(Ry, Ry))) > FULL_STEP * rn
-            if not damped:
+            accepted = float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn
+            damped = not accepted
+            if accepted:
                 x, kept = y, (trial, Ry)
-            else:
+            a = 1.0
+            for _ in range(0 if accepted or self.n < BACKTRACK_FROM else BACKTRACK):
+                # a fraction of the step that lowers the residual norm enough (where the
+                # energy's line search is held back by a few kinks of a large network)
+                a *= 0.5
+                y = x + a * d
+                trial = self.forces(y, u_p, xi_p)
+                Ry = self.residual(f, trial[0], trial[1])
+                if float(np.sqrt(_dot(Ry, Ry))) <= (1.0 - BACKTRACK_SLOPE * a) * rn:
+                    x, kept, accepted = y, (trial, Ry), True
+                    break
+            if not accepted:
                 if _dot(R, d) <= 0.0:
                     # the Tresca Newton direction of E_g at x (the stick set of its caps)
                     try:

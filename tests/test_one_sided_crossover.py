@@ -110,6 +110,15 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
     plain = crossover.run(rows=(8,), aspect=3.185, continuum="fe", one_sided=True, weight=WEIGHT, bulk=False,
                           progress=False)
     assert abs(r.table[0]["err_floor"] - plain.table[0]["err_floor"]) > 1e-4
+    # the written table's header and the figures' titles say which study it is (they did not say
+    # one-sided, the weight or the load: the three runs above had one header)
+    from compare.crossover import _title
+    heads = [x.summary().splitlines()[0] for x in (r, same, plain)]
+    assert f"one_sided=True weight={WEIGHT:g}" in heads[2] and "load_" not in heads[2]
+    assert "load_fraction=0.25 " in heads[0] and heads[1].endswith(f"load_width={0.25 * 7 * ROW:g}")
+    assert _title(r).endswith("load over 0.25 h") and f"weight g h^2/F={WEIGHT:g}" in _title(r)
+    from compare.crossover import load_text
+    assert load_text({"one_sided": True, "weight": 1.0, "load_width": 0.0}).endswith("point force on both sides")
     for bad in (0.0, 1.5, "0.1"):
         with pytest.raises(ValueError, match="load_fraction"):
             crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=bad,
@@ -119,3 +128,32 @@ def test_load_fraction_scales_the_width_with_each_size_and_is_checked():
                       progress=False)
     with pytest.raises(ValueError, match="load_fraction=0.1 needs one_sided=True"):
         crossover.run(rows=(8,), continuum="fe", load_fraction=0.1, progress=False)
+
+
+def test_a_spread_load_is_refused_where_it_has_no_counterpart():
+    # the series (and a linear slab) take the point force: a width there compared the network's
+    # spread load with the continuum's point force, silently
+    lattice = pipeline.MicroPlan(columns=21, rows=12)
+    for method in ("series", "fe"):
+        with pytest.raises(ValueError, match="load width=3: a spread load has a continuum counterpart only"):
+            pipeline.Pairing(micro=lattice, continuum=pipeline.ContinuumPlan(method),
+                             load=pipeline.LoadPlan("point", 1.0, 90.0, width=3.0))
+    # without a continuum, or with the point force (0), it is the network's own load
+    pipeline.Pairing(micro=lattice, load=pipeline.LoadPlan("point", 1.0, 90.0, width=3.0))
+    pipeline.Pairing(micro=lattice, continuum=pipeline.ContinuumPlan("series"),
+                     load=pipeline.LoadPlan("point", 1.0, 90.0, width=0.0))
+    # a width needs a point force to spread, and is 0 or at least 1e-6 as micro.solve's
+    with pytest.raises(ValueError, match="load kind 'rest' has none"):
+        pipeline.LoadPlan("rest", width=3.0)
+    with pytest.raises(ValueError, match="at least 1e-6"):
+        pipeline.LoadPlan("point", width=1e-9)
+    with pytest.raises(ValueError, match="at least 1e-6"):
+        crossover.run(rows=(8,), continuum="fe", one_sided=True, weight=WEIGHT, load_width=1e-9, progress=False)
+    assert str(pipeline.LoadPlan("point", width=-0.0).width) == "0.0"
+
+
+def test_a_load_fraction_too_wide_for_the_slab_says_so():
+    # the width is load_fraction * h, not given by the user: the refusal names load_fraction
+    with pytest.raises(ValueError, match=r"load_fraction=1 spreads the load over load_fraction \* h = 6.06218 d at 8 rows, which does not fit"):
+        crossover.run(rows=(8,), aspect=0.8, continuum="fe", one_sided=True, weight=WEIGHT, load_fraction=1.0,
+                      bulk=False, progress=False)

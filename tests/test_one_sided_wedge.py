@@ -67,6 +67,7 @@ def test_a_band_refines_the_mesh_along_its_polyline_on_both_halves():
     ({"band": ((0.0, 1.0), (-0.2, 0.0))}, "band_size must be > 0"),
     ({"band": "0,1", "band_size": 0.01}, "sequence of"),
     ({"band": tuple((-0.001 * i, 1.0 - 0.01 * i) for i in range(65)), "band_size": 0.01}, "at most 64"),
+    ({"band_size": 0.01}, "no band is given"),  # was accepted and ignored
 ])
 def test_bad_bands_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -109,6 +110,22 @@ def test_the_wedge_mesh_refines_along_the_edge_and_balances_the_load():
     total = force.magnitude + sl.gravity * sl.height * sl.width
     assert abs(s.floor_force + total) <= 1e-10 * total
     assert s.info["newton"]["residual"][-1] <= 1e-10
+
+
+def test_the_open_region_and_the_wedge_mesh_over_a_substrate_are_the_slabs():
+    # over a substrate the mesh has the substrate's elements too; the open region (and the
+    # wedge's edge found from it) are the slab's quadrature points only (were the whole mesh's
+    # points against the slab's strains: an IndexError / a numpy broadcast error)
+    from continuum import Floor
+    sl = Slab(width=8.0, height=2.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0,
+              floor=Floor.substrate(Material.isotropic(1.0, 0.3), 1.0))
+    s = solve(sl, PointForce(10.0), order=2, resolution=0.5)
+    pts, areas = s.open_region("horizontal")
+    assert areas.sum() == pytest.approx(s.info["open_area"]["horizontal"], rel=1e-12)
+    assert pts[:, 1].min() >= 0.0 and np.all(s.is_open(pts[:50]))
+    w = solve(sl, PointForce(10.0), order=2, resolution=0.5, mesh="wedge")
+    edge = np.array(w.info["wedge_band"]["edge"])
+    assert len(edge) > 2 and edge[-1, 1] == 0.0 and np.all(edge[:, 1] >= 0.0)
 
 
 def test_the_wedge_mesh_is_refused_where_it_means_nothing():
