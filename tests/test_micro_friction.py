@@ -282,6 +282,19 @@ def test_chord_steps_give_the_path_with_fewer_factorisations(pk, monkeypatch):
     assert np.abs(chord.contact_tangential_forces - newton.contact_tangential_forces).max() <= 1e-9 * 20
 
 
+def _assert_same_path_fewer_iterations(early, full, force):
+    """An early-stopped run ``early`` took the path of ``full`` (same load factors, states,
+    displacements and forces to 1e-9) with fewer iterations, all saved in failed attempts."""
+    assert [h["load_factor"] for h in early.info["increments"]] == [h["load_factor"] for h in full.info["increments"]]
+    assert np.array_equal(early.state, full.state)
+    assert np.abs(early.displacements - full.displacements).max() <= 1e-9 * np.abs(full.displacements).max()
+    assert np.abs(early.contact_normal_forces - full.contact_normal_forces).max() <= 1e-9 * force
+    assert np.abs(early.contact_tangential_forces - full.contact_tangential_forces).max() <= 1e-9 * force
+    saved = full.info["iterations"] - early.info["iterations"]
+    assert saved > 0
+    assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
+
+
 def test_a_crawling_attempt_stops_early_on_the_same_path(monkeypatch):
     """An attempt that will be halved stops once its damped steps crawl inside one set of
     contact states (coupled Newton's line search taking a few per cent per step): the same
@@ -298,14 +311,7 @@ def test_a_crawling_attempt_stops_early_on_the_same_path(monkeypatch):
         runs[crawl > 0] = sol
     early, full = runs[True], runs[False]
     assert early.info["newton_cycles"] > 0 and full.info["newton_cycles"] == 0
-    assert [h["load_factor"] for h in early.info["increments"]] == [h["load_factor"] for h in full.info["increments"]]
-    assert np.array_equal(early.state, full.state)
-    assert np.abs(early.displacements - full.displacements).max() <= 1e-9 * np.abs(full.displacements).max()
-    assert np.abs(early.contact_normal_forces - full.contact_normal_forces).max() <= 1e-9 * 150
-    assert np.abs(early.contact_tangential_forces - full.contact_tangential_forces).max() <= 1e-9 * 150
-    saved = full.info["iterations"] - early.info["iterations"]
-    assert saved > 0
-    assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
+    _assert_same_path_fewer_iterations(early, full, 150.0)
 
 
 def test_a_near_cycle_stops_the_attempt_on_the_same_path(monkeypatch):
@@ -323,14 +329,7 @@ def test_a_near_cycle_stops_the_attempt_on_the_same_path(monkeypatch):
         runs[visits > 0] = sol
     early, full = runs[True], runs[False]
     assert early.info["near_cycles"] > 0 and full.info["near_cycles"] == 0
-    assert [h["load_factor"] for h in early.info["increments"]] == [h["load_factor"] for h in full.info["increments"]]
-    assert np.array_equal(early.state, full.state)
-    assert np.abs(early.displacements - full.displacements).max() <= 1e-9 * np.abs(full.displacements).max()
-    assert np.abs(early.contact_normal_forces - full.contact_normal_forces).max() <= 1e-9 * 150
-    assert np.abs(early.contact_tangential_forces - full.contact_tangential_forces).max() <= 1e-9 * 150
-    saved = full.info["iterations"] - early.info["iterations"]
-    assert saved > 0
-    assert full.info["failed_iterations"] - early.info["failed_iterations"] == saved
+    _assert_same_path_fewer_iterations(early, full, 150.0)
 
 
 def test_the_work_of_failed_attempts_is_counted(pk, monkeypatch):
