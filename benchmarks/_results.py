@@ -141,3 +141,15 @@ def record(name: str, argv=None, path: str | None = None):
         f.write("".join(r.rstrip("\n") + "\n\n" for r in earlier) + new)
     os.replace(partial, path)
     print(f"(written to {os.path.relpath(path)})")
+
+
+def set_constants(settings, *modules):
+    """Set module constants from ``NAME=VALUE`` strings (a benchmark's ``--set``), each in the
+    first of ``modules`` that has it, converted to the type of its current value; an unknown
+    name ends the run naming the modules searched."""
+    for kv in settings:
+        name, _, value = kv.partition("=")
+        mod = next((m for m in modules if hasattr(m, name)), None)
+        if mod is None:
+            raise SystemExit(f"--set {kv}: no constant {name} in {' or '.join(m.__name__ for m in modules)}")
+        setattr(mod, name, type(getattr(mod, name))(float(value)))

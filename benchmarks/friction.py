@@ -249,20 +249,11 @@ def _profile(pk, angles, force, increments):
           f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
-def _constants(settings):
-    for kv in settings:
-        name, value = kv.split("=")
-        mod = coulomb if hasattr(coulomb, name) else friction
-        if not hasattr(mod, name):
-            raise SystemExit(f"--set {kv}: no constant {name} in micro.coulomb or micro.friction")
-        setattr(mod, name, type(getattr(mod, name))(float(value)))
-
-
 def _seeds(args, seeds, settings):
     """The six angles on packings of several seeds, with solver constants set (NAME=VALUE of
     micro.coulomb or micro.friction): the cost of the hard angles moves chaotically with any
     knob of the Newton iteration, so a change is measured over seeds, not on one packing."""
-    _constants(settings)
+    results.set_constants(settings, coulomb, friction)
     print(f"\nsolver constants set: {', '.join(settings) or 'none (the defaults)'}; F = {args.force:g}, "
           f"{args.increments} increments; per angle: CPU s, iterations / factorisations / halvings "
           "(U: unstable beyond that load factor)\n")
@@ -321,7 +312,7 @@ def main(argv=None):
         _seeds(args, [int(v) for v in args.seeds.split(",")], args.set)
         return
     if args.set:
-        _constants(args.set)
+        results.set_constants(args.set, coulomb, friction)
         print(f"solver constants set: {', '.join(args.set)}")
     t = time.perf_counter()
     pk = micro.hexagonal_packing(args.columns, args.rows)

@@ -44,15 +44,6 @@ class _Stop(Exception):
     pass
 
 
-def _set(settings):
-    for kv in settings:
-        name, value = kv.split("=")
-        mod = coulomb if hasattr(coulomb, name) else friction
-        if not hasattr(mod, name):
-            raise SystemExit(f"--set {kv}: no constant {name} in micro.coulomb or micro.friction")
-        setattr(mod, name, type(getattr(mod, name))(float(value)))
-
-
 def _save(path, size, force, increments):
     c, r = (int(v) for v in size.split("x"))
     t, p = time.perf_counter(), time.process_time()
@@ -165,7 +156,7 @@ def main(argv=None):
     ap.add_argument("--budget", type=float, default=1200.0, help="CPU seconds of the replay")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     args = ap.parse_args(argv)
-    _set(args.set)
+    results.set_constants(args.set, coulomb, friction)
     print(f"the code measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}; "
           f"constants set: {', '.join(args.set) or 'none'}")
     if args.save:
