@@ -67,7 +67,9 @@ STATES = micro.response.STATES
 PACKING_PROTOCOLS = ("deposit", "compress", "hexagonal")
 #: :class:`PackingPlan` fields that say how the packing is solved, not how it is made (not
 #: in its cache key).
-SOLVE_OPTIONS = ("solve_frictionless", "gaps")
+SOLVE_OPTIONS = ("solve_frictionless", "gaps", "on_instability")
+#: What a :class:`PackingPlan` does with a load its frictional solve refuses.
+ON_INSTABILITY = ("refuse", "engine")
 #: Environment variable naming the folder of cached packings (``off``: no cache).
 PACKING_CACHE_ENV = "SLAB_PACKING_CACHE"
 
@@ -134,7 +136,10 @@ class PackingPlan:
     solve as one-sided contacts with their initial gap (``micro.solve(pk, gaps=gaps)``,
     :func:`micro.near_contacts`): a poured packing's loose top rests on arches over such
     gaps, and with its resting contacts alone the solve finds no static state beyond a small
-    load.
+    load.  ``on_instability`` (a solve option): ``"refuse"`` (the refusal,
+    :class:`micro.PackingInstabilityError`, is raised) or ``"engine"`` (a refusal with an
+    accepted state is handed to LAMMPS, :func:`micro.rearrange`, and the rearranged state is
+    the solution, its report in ``sol.info["rearranged"]``).
 
     The engine's packings are cached on disk (:meth:`build`), keyed by these parameters
     (the solve options left out).
@@ -154,9 +159,11 @@ class PackingPlan:
     seed: int = 0
     solve_frictionless: bool = False
     gaps: float = 0.0
+    on_instability: str = "refuse"
 
     def __post_init__(self):
         checks.choice("protocol", self.protocol, PACKING_PROTOCOLS)
+        checks.choice("on_instability", self.on_instability, ON_INSTABILITY)
         if not isinstance(self.solve_frictionless, (bool, np.bool_)):
             raise ValueError(f"solve_frictionless must be True or False, got {self.solve_frictionless!r}")
         object.__setattr__(self, "columns", checks.integer("columns", self.columns, low=2))
@@ -608,9 +615,14 @@ def solve_network(pairing: Pairing, net):
         kw = {"friction": 0.0, "wall_friction": 0.0} if plan.solve_frictionless else {}
         if plan.gaps:
             kw["gaps"] = plan.gaps
-        return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
-                           gravity=p.load.gravity, increments=p.load.increments,
-                           top_force=p.load.top_force or None, **kw)  # none given: the packing's own
+        try:
+            return micro.solve(net, force=p.load.magnitude, angle=p.load.angle, floor=p.floor, walls=p.walls,
+                               gravity=p.load.gravity, increments=p.load.increments,
+                               top_force=p.load.top_force or None, **kw)  # none given: the packing's own
+        except micro.PackingInstabilityError as err:
+            if plan.on_instability != "engine" or err.accepted is None:
+                raise
+            return rearranged_solution(micro.rearrange(err))
     kw = {"top_force": p.load.top_force} if p.load.top_force else {}
     if p.load.width is not None:
         kw["load_width"] = p.load.width
@@ -619,18 +631,37 @@ def solve_network(pairing: Pairing, net):
                        gravity=gravity_per_particle(p.load.gravity), **kw)
 
 
+def rearranged_solution(re):
+    """The solution of a :class:`micro.Rearrangement` with its report in
+    ``info["rearranged"]``: ``from`` (the load fraction handed over), ``load_factor``
+    (reached at rest), ``at_rest``, ``reason``, ``moved`` (disks beyond ``micro.relax.MOVED``
+    from the state handed over, farthest first), ``distance`` (N,), ``kept``, ``lost``,
+    ``gained`` (counts), ``handover`` (the engine's forces against the solver's), ``report``
+    (text) and the engine's ``wall_time``, ``cpu_time``."""
+    sol = re.solution
+    sol.info["rearranged"] = {
+        "from": float(re.start.info["load_factor"]), "load_factor": float(re.load_factor), "at_rest": bool(re.at_rest),
+        "reason": re.reason, "moved": re.moved, "distance": re.distance, "kept": len(re.kept), "lost": len(re.lost),
+        "gained": len(re.gained), "handover": dict(re.info["handover"]), "report": re.report(),
+        "wall_time": float(re.info["wall_time"]), "cpu_time": float(re.info["cpu_time"])}
+    return sol
+
+
 def network_weight(pairing: Pairing, net) -> float:
     """Total weight of the network under the pairing's gravity (:func:`micro.total_weight`)."""
     g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
     return micro.total_weight(net, g)
 
 
-def compared_state(pairing: Pairing, net) -> str:
+def compared_state(pairing: Pairing, net, sol=None) -> str:
     """The state ``net`` is compared in with its continuum (:class:`Pairing`, ``state``):
     the pairing's own, else ``"response"`` for a :class:`micro.Packing` and ``"total"`` for
     a spring network.  ``"total"`` when there is nothing to compare (no point load or no
-    continuum)."""
+    continuum), and for a rearranged solution ``sol`` (``info["rearranged"]``, the engine's
+    state: other disks and contacts than the packing's rest, so no response to take)."""
     if pairing.load.kind != "point" or pairing.continuum is None:
+        return "total"
+    if sol is not None and "rearranged" in getattr(sol, "info", {}):
         return "total"
     if pairing.state is not None:
         return pairing.state
@@ -645,7 +676,7 @@ def rest_state(pairing: Pairing, net):
     return solve_network(rest, net)
 
 
-def counterpart(pairing: Pairing, net):
+def counterpart(pairing: Pairing, net, sol=None):
     """The continuum slab of a network: its equivalent slab (:func:`micro.equivalent_slab`;
     for a packing the isotropic estimate of :mod:`micro.equivalent`) with the moduli of
     ``pairing.continuum.moduli`` (with ``pairing.continuum.model == "cosserat"`` the
@@ -660,7 +691,7 @@ def counterpart(pairing: Pairing, net):
 
     This is the one place where the continuum of a pairing is chosen."""
     g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
-    if compared_state(pairing, net) == "response":
+    if compared_state(pairing, net, sol) == "response":
         g = 0.0
     moduli = "lattice"
     if pairing.continuum is not None and pairing.continuum.model == "cosserat":
@@ -737,7 +768,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         out.compared = sol
     else:
         skipped.append("micro solution")
-    state = compared_state(p, net) if net is not None else "total"
+    state = compared_state(p, net, out.sol) if net is not None else "total"
     out.info["state"] = state
     if net is not None and state == "response":
         weighted = p.load.gravity > 0 or isinstance(net, micro.Packing)
@@ -757,7 +788,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
     has_point_load = p.load.kind in ("point", "rest")
     if net is not None and p.load.kind == "point":
         with diagnostics.recording(recorded, "equivalent slab", reemit=warn):
-            out.slab = counterpart(p, net)
+            out.slab = counterpart(p, net, out.sol)
     elif p.slab is not None:
         out.slab = p.slab
     if p.continuum is not None:
@@ -922,4 +953,5 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
 
 
 __all__ = ["STATES", "compared_state", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
-           "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight"]
+           "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight",
+           "rearranged_solution", "ON_INSTABILITY"]

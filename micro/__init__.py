@@ -15,6 +15,7 @@ The scripting interface (README, "The scripting interface")::
     pk = micro.compress_packing(columns, rows, pressure=6.0, seed=None)   # jammed, bidisperse
     path = micro.relax_load_path(pk, force, angle, increments)   # the same load path in LAMMPS
     micro.compare_states(path.states[-1], micro.solve(path.packing, force, angle, increments=increments))
+    re = micro.rearrange(err)          # a refused load (PackingInstabilityError) relaxed on in LAMMPS
 """
 
 from . import series
@@ -32,7 +33,7 @@ from .friction import PackingInstabilityError, PackingSolution, near_contacts, r
 from .hexpack import hexagonal_packing
 from .packing import Packing
 from .response import LoadResponse, PackingResponse, load_response
-from .relax import EngineLoadPath, EngineState, compare_states, relax_load_path
+from .relax import EngineLoadPath, EngineState, Rearrangement, RearrangementWarning, compare_states, rearrange, relax_load_path
 from .statics import MAX_FORCE, DroppedLoadWarning, MechanismError, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
 
@@ -42,7 +43,8 @@ __all__ = [
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "NotAtRestError", "MechanismError", "MAX_FORCE",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
-    "relax_load_path", "compare_states", "EngineState", "EngineLoadPath",
+    "relax_load_path", "compare_states", "EngineState", "EngineLoadPath", "rearrange", "Rearrangement",
+    "RearrangementWarning",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
     "load_response", "LoadResponse", "PackingResponse",
 ]

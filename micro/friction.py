@@ -156,6 +156,12 @@ class PackingInstabilityError(MechanismError):
     target : float
         The load fraction of the refused state (``"bound"``) or of the smallest increment
         that failed; ``load_factor`` is the last one accepted.
+    accepted : PackingSolution or None
+        The last accepted state of a frictional load path (balanced at ``load_factor`` of the
+        point force; its ``external_forces`` are that load, ``info["load_factor"]`` says it,
+        ``info["force"]``, ``info["angle"]`` the full load refused): what
+        :func:`micro.rearrange` hands over to the engine.  None for a refusal under gravity
+        alone, of a frictionless packing (solved at once) or of the final checks.
     solution : None
     """
 
@@ -166,6 +172,13 @@ class PackingInstabilityError(MechanismError):
         super().__init__(message, particles, load_factor, reason, solution)
         self.cause = self.CAUSES.get(self.reason, "solver")
         self.target = float(self.load_factor if target is None else target)
+        self.accepted = None
+
+
+def _with_accepted(err, state):
+    """``err`` carrying the last accepted state of its load path (``err.accepted``)."""
+    err.accepted = state
+    return err
 
 
 @dataclass(frozen=True, eq=False)
@@ -920,6 +933,21 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
             failed["seconds"] += time.perf_counter() - t0
             return None, err.reason, err.d
 
+    def accepted():
+        # the last accepted state (at lam) as a solution, what micro.rearrange hands to the engine
+        FN, FT = np.zeros(ct.n_contacts), np.zeros(ct.n_contacts)
+        FN[sel], FT[sel] = fn, ft
+        ST = np.full(ct.n_contacts, OPEN, dtype=np.int8)
+        ST[sel] = state
+        U = np.zeros((N, 3))
+        U.ravel()[live] = u
+        return PackingSolution(
+            network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(), contact_normal_forces=FN,
+            contact_tangential_forces=FT, state=ST, friction=mu.copy(), rattlers=np.flatnonzero(~alive),
+            external_forces=np.where(alive[:, None], grav + lam * point, 0.0), load_particle=lp, contacts=ct,
+            info=dict(info, method="frictional semismooth Newton", load_factor=float(lam),
+                      increments=list(history), residual=history[-1]["residual"] if history else float("nan")))
+
     history = []
     state = None
     prev = None
@@ -939,20 +967,26 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         if isinstance(res, tuple):
             halvings += 1
             if smallest:
-                _unstable(res, live_p, lam, first, target)
+                try:
+                    _unstable(res, live_p, lam, first, target)
+                except PackingInstabilityError as err:
+                    raise _with_accepted(err, None if first else accepted()) from None
             step *= 0.5
             continue
         u_old = u
         changed = 0 if state is None else int(np.sum(res["state"] != state))
-        u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
-        U3 = u.reshape(-1, 3)
+        U3 = res["u"].reshape(-1, 3)
         motion = particle_motion(U3[:, :2], U3[:, 2], pk.radius[live_p])
         # a particle whose every contact opened while nothing loads it is a rattler of this
         # state (its motion is the solver's regularisation): not a displacement to bound
-        ncl = closed_contacts(ct.i[sel], ct.j[sel], ct.wall[sel], state, N)[live_p]
+        ncl = closed_contacts(ct.i[sel], ct.j[sel], ct.wall[sel], res["state"], N)[live_p]
         held = (ncl > 0) | (np.abs(load(target).reshape(-1, 3)).max(axis=1) > 0)
         motion = np.where(held, motion, 0.0)
-        _too_far(motion, max_displacement, target, lam, live_p, ncl, "increment", None if first else reached)
+        try:
+            _too_far(motion, max_displacement, target, lam, live_p, ncl, "increment", None if first else reached)
+        except PackingInstabilityError as err:
+            raise _with_accepted(err, accepted()) from None
+        u, xi, fn, ft, state = res["u"], res["xi"], res["fn"], res["ft"], res["state"]
         reached = float(motion.max(initial=0.0))
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),

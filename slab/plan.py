@@ -179,6 +179,10 @@ def make_plan(scene: Scene) -> Plan:
             steps.append(Step("near contacts", True, f"pairs (and disks and walls) closer than {m.gaps:g} d but "
                               "not touching join the solve as one-sided contacts with their initial gap "
                               "(micro.near_contacts)"))
+        if m.on_instability == "engine":
+            steps.append(Step("engine hand-over", True, "a load the frictional solve refuses is handed from its last "
+                              "accepted state to LAMMPS, which takes it on to the full force by damped dynamics "
+                              "(micro.rearrange); the rearranged state is the solution, compared in the total state"))
         loads = []
         if ld.kind == "rest":
             loads.append("none added: the packing at rest under its own load (its weight, the lid of a "

@@ -104,6 +104,45 @@ def _packing_scalars(data, pk, sol):
     data["max_rotation_far"] = ((), float(rot[far].max(initial=0.0)))
 
 
+def _mark_moved(ax, ds):
+    """Ring the disks a rearranged state moved beyond ``micro.relax.MOVED`` (dashed rings,
+    in the legend), so that the figure says what the engine rearranged."""
+    if "particle_moved" not in ds:
+        return
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle
+
+    moved = np.flatnonzero(ds["particle_moved"].values > micro.relax.MOVED)
+    x, z, r = (ds[v].values[moved] for v in ("particle_x", "particle_z", "particle_radius"))
+    rings = PatchCollection([Circle((a, b), c) for a, b, c in zip(x, z, r)], facecolor="none",
+                            edgecolor="tab:orange", linewidth=0.9, linestyle="--", zorder=5)
+    ax.add_collection(rings)
+    from matplotlib.lines import Line2D
+
+    forces = ax.get_legend()
+    if forces is not None:
+        ax.add_artist(forces)  # keep the force legend beside the new one
+    ax.legend(handles=[Line2D([], [], marker="o", mfc="none", mec="tab:orange", ls="none",
+                              label=f"moved > {micro.relax.MOVED:g} d by the engine ({len(moved)} disks)")],
+              fontsize=7, loc="lower right")
+
+
+def _rearranged_fields(data, attrs, re):
+    """A load handed to the engine (``micro.on_instability = "engine"``,
+    :func:`compare.pipeline.rearranged_solution`): what rearranged."""
+    for name, value in (("rearranged_from", re["from"]), ("rearranged_load_factor", re["load_factor"]),
+                        ("engine_at_rest", float(re["at_rest"])), ("n_moved", float(len(re["moved"]))),
+                        ("max_moved", float(np.max(re["distance"], initial=0.0))),
+                        ("contacts_kept", float(re["kept"])), ("contacts_lost", float(re["lost"])),
+                        ("contacts_gained", float(re["gained"])), ("time_engine", re["wall_time"]),
+                        ("handover_force_change", re["handover"]["force_change"])):
+        data[name] = ((), float(value))
+    data["particle_moved"] = ("particle", np.asarray(re["distance"], float))
+    attrs["rearrangement"] = re["report"]
+    if re["reason"]:
+        attrs["rearrangement_not_at_rest"] = str(re["reason"])
+
+
 @dataclass
 class RunResult:
     plan: Plan
@@ -158,6 +197,11 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
         data["continuum_lateral_ratio"] = ((), float(res.info["lateral_ratio"]["continuum"]))
     times = res.info["times"]
     net, sol, csol, slab = res.network, res.sol, res.continuum, res.slab
+    rearranged = sol.info.get("rearranged") if sol is not None else None
+    if rearranged is not None:
+        # the engine's state: its disks and contacts are the rearranged packing's
+        net = sol.network
+        _rearranged_fields(data, attrs, rearranged)
 
     if sol is not None:
         info = sol.info
@@ -420,8 +464,13 @@ def parameters(ds) -> str:
         parts.append("at rest under its own load")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
-    if sc.get("compare", {}).get("state") == "response":
+    # the state compared as run (a rearranged state is compared whole, whatever the scene says)
+    if ds.attrs.get("compare_state", sc.get("compare", {}).get("state")) == "response":
         parts.append("load response (rest subtracted)")
+    if "rearranged_from" in ds:
+        parts.append(f"rearranged in LAMMPS from {float(ds['rearranged_from']):.3g} F"
+                     + ("" if float(ds["engine_at_rest"]) else
+                        f", NOT at rest beyond {float(ds['rearranged_load_factor']):.3g} F"))
     return "; ".join(parts)
 
 
@@ -585,6 +634,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
                       centres=np.column_stack([ds["particle_x"], ds["particle_z"]]),
                       radii=ds["particle_radius"].values)
         mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit, **kw)
+        _mark_moved(ax, ds)
         ax.autoscale()
         ax.set_aspect("equal")
         ax.set_xlabel(fs.axis_label("x", "d") + (" (from the loaded particle)" if packing else ""))
@@ -600,6 +650,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
             ax = fig.add_subplot(111)
             mplots.draw_forces(ax, segs, ds["bond_force"].values / F, open_bonds=is_open, force_unit=force_unit,
                                **kw)
+            _mark_moved(ax, ds)
             ax.set_xlim(-L / 6, L / 6)
             ax.set_ylim(*zlim)
             ax.set_aspect("equal")

@@ -113,6 +113,13 @@ Reference (every section is optional unless marked; defaults in brackets)::
     gaps = 0.0                           # near pairs closer than this (mean diameters, [0, 1])
                                          # join the solve as one-sided contacts with their
                                          # initial gap (micro.near_contacts) [0.0]
+    on_instability = "refuse"            # a load the frictional solve refuses
+                                         # (micro.PackingInstabilityError): refuse (the run
+                                         # fails, a sweep reports the point as failed) | engine
+                                         # (micro.rearrange: from the last accepted state LAMMPS
+                                         # takes the load on to the full force; the rearranged
+                                         # state is the solution, its report in the results)
+                                         # ["refuse"]
 
     [continuum]
     method = "auto"                      # fe (finite elements) | series (semi-analytical) |

@@ -306,7 +306,8 @@ def load_width_rules(n: dict, v: Validator, packing: bool):
 def packing_plan(mi: dict) -> PackingPlan:
     """The :class:`compare.pipeline.PackingPlan` of a normalised packing ``[micro]`` table."""
     keys = ("protocol", "columns", "rows", "polydispersity", "size_distribution", "size_ratio", "friction",
-            "wall_friction", "kn", "kt", "pressure", "seed", "solve_frictionless", "gaps")
+            "wall_friction", "kn", "kt", "pressure", "seed", "solve_frictionless", "gaps",
+            "on_instability")
     return PackingPlan(**{k: mi[k] for k in keys if k in mi})
 
 

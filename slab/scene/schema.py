@@ -166,6 +166,8 @@ SCHEMA: dict[str, dict[str, F]] = {
         "solve_frictionless": F("bool", False),
         # near pairs closer than this (mean diameters) solved as one-sided contacts
         "gaps": F("float", 0.0, low=0.0, high=1.0),
+        # a load the quasi-static solve refuses: refused (the default) or handed to the engine
+        "on_instability": F("choice", "refuse", choices=("refuse", "engine")),
     },
     "continuum": {
         "method": F("choice", "auto", choices=("auto", "fe", "series")),
@@ -209,7 +211,8 @@ LABEL_KEYS = (("scene", "name"), ("scene", "description"))
 #: ``pressure`` belongs to ``protocol = "compress"`` only).
 MICRO_KEYS = {"lattice": ("aspect", "disorder", "disorder_kind", "cutoff", "layout", "one_sided"),
               "packing": ("protocol", "polydispersity", "size_distribution", "size_ratio", "friction",
-                          "wall_friction", "kn", "kt", "pressure", "increments", "solve_frictionless", "gaps")}
+                          "wall_friction", "kn", "kt", "pressure", "increments", "solve_frictionless", "gaps",
+                          "on_instability")}
 #: Floors and walls of a packing (micro.solve_packing).
 PACKING_FLOORS = ("rigid", "frictionless")
 PACKING_WALLS = ("roller", "free")

@@ -125,6 +125,7 @@ class MicroSpec:
     increments: Optional[int] = None
     solve_frictionless: Optional[bool] = None
     gaps: Optional[float] = None
+    on_instability: Optional[str] = None
 
     @property
     def is_packing(self) -> bool:

@@ -284,6 +284,8 @@ class Validator:
             if mi["gaps"] == 0.0:
                 # the default: the normalised content (and its hash) is as before the key
                 mi.pop("gaps")
+            if mi["on_instability"] == "refuse":
+                mi.pop("on_instability")  # the default, as gaps
             return mi
         if mi["columns"] is not None and mi["aspect"] is not None:
             self.err("micro.aspect", "give micro.columns or micro.aspect, not both")
