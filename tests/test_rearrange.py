@@ -1,0 +1,175 @@
+"""A refused frictional load handed to LAMMPS (``micro.rearrange``).
+
+Skipped when LAMMPS cannot be loaded (the error for a missing engine is tested without it).
+The small packing: ``hexagonal_packing(12, 7)`` under 150 weights at 5 degrees, whose loaded
+disk the solve refuses to move beyond 0.1 d at 0.7 F (the top row giving way); in the engine
+it rolls off along the top row to the wall.  The engine's precision: its rest criterion (the
+largest net force LAMMPS applies below ``force_tol``, 1e-5 weights) plus the dashpot and drag
+forces of the residual motion, which the forces read back leave out (bounded by the read-back
+check at ``10 force_tol``).
+"""
+
+import numpy as np
+import pytest
+
+import micro
+from micro import engine
+from micro.relax import MOVED, Rearrangement, rearrange
+
+FORCE_TOL = 1e-5
+needs_engine = pytest.mark.skipif(not engine.available(), reason="LAMMPS cannot be loaded")
+
+
+def _refusal(pk, **kw):
+    try:
+        micro.solve(pk, **kw)
+    except micro.PackingInstabilityError as err:
+        return err
+    raise AssertionError("the solve was not refused")
+
+
+@pytest.fixture(scope="module")
+def buckling():
+    pk = micro.hexagonal_packing(12, 7, seed=0)
+    err = _refusal(pk, force=150.0, angle=5.0, increments=10)
+    return pk, err
+
+
+@pytest.fixture(scope="module")
+def handed(buckling):
+    return rearrange(buckling[1])
+
+
+def test_the_refusal_carries_its_last_accepted_state(buckling):
+    pk, err = buckling
+    acc = err.accepted
+    assert err.cause == "bound" and err.target > err.load_factor > 0
+    assert acc.info["load_factor"] == err.load_factor
+    # balanced at that level of the force, to the solver's tolerance
+    F = 150.0
+    assert np.abs(acc.net_forces()).max() <= 1e-10 * F and np.abs(acc.net_torques()).max() <= 1e-10 * F
+    fz = acc.external_forces[acc.load_particle, 1] + pk.weight[acc.load_particle]
+    assert fz == pytest.approx(-err.load_factor * F * np.sin(np.radians(5.0)), rel=1e-12)
+    # and within the bound the refusal is about
+    assert acc.info["increments"][-1]["load_factor"] == err.load_factor
+    assert np.hypot(*acc.displacements.T).max() <= 0.1
+
+
+@needs_engine
+def test_the_hand_over_comes_to_rest_balanced_to_the_engines_precision(handed):
+    re = handed
+    assert isinstance(re, Rearrangement) and re.at_rest and re.reason is None and re.load_factor == 1.0
+    sol = re.solution
+    assert isinstance(sol, micro.PackingSolution)
+    # every disk balanced (forces and torques) at the full load, to the engine's precision
+    assert np.abs(sol.net_forces()).max() <= 10 * FORCE_TOL
+    assert np.abs(sol.net_torques()).max() <= 10 * FORCE_TOL
+    assert sol.info["residual_force"] <= 10 * FORCE_TOL
+    # the floor and walls carry the whole weight and the full force
+    _, _, f = sol.boundary_contacts()
+    load = np.array([150.0 * np.cos(np.radians(5.0)), -150.0 * np.sin(np.radians(5.0))])
+    np.testing.assert_allclose(-f.sum(axis=0), load - [0.0, sol.network.weight.sum()],
+                               atol=sol.network.n_particles * 10 * FORCE_TOL)
+    # no tension, every contact inside its cone (the engine's Coulomb limit)
+    assert sol.contact_normal_forces.max() <= 0.0
+    assert np.all(np.abs(sol.contact_tangential_forces) <= sol.friction * np.abs(sol.contact_normal_forces)
+                  * (1 + 1e-9) + 1e-12)
+    # the springs were handed over exactly (fewer contacts than dofs)
+    assert re.info["handover"]["history_error"] <= 1e-12
+
+
+@needs_engine
+def test_the_contact_bookkeeping_adds_up(handed):
+    re = handed
+    closed = int(np.count_nonzero(re.start.state != micro.friction.OPEN))
+    assert len(re.kept) + len(re.lost) == closed
+    assert len(re.kept) + len(re.gained) == re.solution.contacts.n_contacts
+    rows = {tuple(r) for r in re.kept}
+    assert rows.isdisjoint({tuple(r) for r in re.lost}) and rows.isdisjoint({tuple(r) for r in re.gained})
+    # the kept and gained are the solution's contacts, as rows (i, j) and (i, -1 - side)
+    ct = re.solution.contacts
+    have = {(int(i), int(j) if s < 0 else -1 - int(s)) for i, j, s in zip(ct.i, ct.j, ct.side)}
+    assert have == rows | {tuple(r) for r in re.gained}
+
+
+@needs_engine
+def test_the_report_names_the_disks_that_rearranged(buckling, handed):
+    pk, _ = buckling
+    re = handed
+    start = pk.positions + re.start.displacements
+    dist = np.hypot(*(re.solution.network.positions - start).T)
+    np.testing.assert_allclose(re.distance, dist, atol=1e-12)
+    assert np.array_equal(np.sort(re.moved), np.flatnonzero(dist > MOVED))
+    assert np.all(np.diff(re.distance[re.moved]) <= 0)  # farthest first
+    # the top row gives way: the loaded disk leaves its site, by more than a diameter
+    assert re.moved[0] == pk.load_particle and re.distance[pk.load_particle] > 1.0
+    # displacements are from the packing's rest, as in the quasi-static solution
+    np.testing.assert_allclose(re.solution.network.positions - re.solution.displacements, pk.positions,
+                               atol=1e-12)
+    text = re.report()
+    assert f"{len(re.moved)} disks moved" in text and "at rest under the full force" in text
+
+
+def test_bad_input_is_refused_before_any_work(buckling):
+    with pytest.raises(ValueError, match="refusal must be a micro.PackingInstabilityError"):
+        rearrange(ValueError("not a refusal"))
+    with pytest.raises(ValueError, match="carries no accepted state"):
+        rearrange(micro.PackingInstabilityError("refused under gravity alone", [], 0.0, "mechanism"))
+    pk, err = buckling
+    with pytest.raises(ValueError, match="increments"):
+        rearrange(err, increments=0)
+    # a refusal with an accepted state, of a floor the engine does not have
+    frictionless_floor = _refusal(pk, force=150.0, angle=5.0, increments=10, floor="frictionless")
+    assert frictionless_floor.accepted is not None
+    with pytest.raises(ValueError, match="floor='frictionless'"):
+        rearrange(frictionless_floor)
+
+
+def test_a_missing_engine_is_a_clear_error(buckling, monkeypatch):
+    monkeypatch.setattr(engine, "_STATE", {"error": "the Python package 'lammps' is not installed (test)"})
+    with pytest.raises(engine.EngineUnavailableError, match="lammps"):
+        rearrange(buckling[1])
+
+
+@needs_engine
+def test_the_scene_key_hands_the_refused_load_over(tmp_path, capsys, handed):
+    """`slab run frictional_dem` on the small packing with micro.on_instability = "engine":
+    exit 0, the rearranged state written with its report (the same as micro.rearrange's),
+    the force chains drawn with the moved disks."""
+    from slab import cli, study
+
+    small = ["--set", "micro.columns=12", "--set", "micro.rows=7", "--set", "micro.seed=0",
+             "--set", "load.angle=5", "--set", "micro.on_instability=engine"]
+    o = tmp_path / "run"
+    code = cli.main(["run", "frictional_dem", *small, "--out", str(o), "--quiet"])
+    _, errs = capsys.readouterr()
+    assert code == 0 and "Traceback" not in errs, errs
+    ds = study.read_result(o / "result.nc")
+    assert float(ds["rearranged_from"]) == handed.start.info["load_factor"]
+    assert float(ds["engine_at_rest"]) == 1.0 and float(ds["rearranged_load_factor"]) == 1.0
+    assert int(ds["n_moved"]) == len(handed.moved) and int(ds["contacts_lost"]) == len(handed.lost)
+    np.testing.assert_allclose(ds["particle_moved"].values, handed.distance, atol=1e-6)
+    assert ds.attrs["compare_state"] == "total" and "disks moved" in ds.attrs["rearrangement"]
+    # the force chains are the rearranged packing's (its contacts, where its disks are)
+    np.testing.assert_allclose(ds["particle_x"].values, handed.solution.network.positions[:, 0], atol=1e-6)
+    assert len(ds["bond_force"]) == handed.solution.network.n_bonds
+    for stem in ("force_chains", "force_chains_centre", "floor_profile"):
+        assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
+
+
+@needs_engine
+def test_a_poured_packing_is_handed_over_as_the_solver_left_it():
+    """A packing the engine made rests on its overlaps: handed over at a refusal forced by a
+    tiny bound, the engine's forces in the state set are the solver's to the geometric bound
+    of the linear model, ``2 (|f_0| + F) |u|`` (``micro.relax``), and nothing rearranges."""
+    pk = micro.deposit(10, 6, seed=1, polydispersity=8e-3, friction=0.94, wall_friction=0.35)
+    err = _refusal(pk, force=2.0, angle=90.0, increments=4, max_displacement=3e-4)
+    assert err.cause == "bound" and err.load_factor > 0
+    re = rearrange(err, increments=2)
+    u = float(np.hypot(*re.start.displacements.T).max())
+    f0 = float(np.abs(pk.normal_forces).max())
+    h = re.info["handover"]
+    assert h["unmatched"] == 0 and h["extra"] == 0 and h["history_error"] <= 1e-12 * np.abs(pk.tangential_displacement).max()
+    assert 0 < h["force_change"] <= 2 * (f0 + 2.0 * err.load_factor) * u + 10 * FORCE_TOL
+    assert re.at_rest and len(re.moved) == 0 and len(re.lost) == len(re.gained) == 0
+    assert np.abs(re.solution.net_forces()).max() <= 10 * FORCE_TOL
