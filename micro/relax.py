@@ -838,16 +838,16 @@ def rearrange(refusal, *, increments=None, damping=0.5, viscous=1.0, rest_energy
             ext = resting.copy()
             ext[lp] += lam * fvec
             st = _read_state(lmp, hand, ext, box, ftol)
-            found = dict(st=st, lam=lam, theta=_rotations(lmp, n) - theta0, ext=ext,
-                         ke=_kinetic_energy(lmp) / n, fmax=_net_force(lmp))
+            found = {"st": st, "lam": lam, "theta": _rotations(lmp, n) - theta0, "ext": ext,
+                         "ke": _kinetic_energy(lmp) / n, "fmax": _net_force(lmp)}
             dist = np.hypot(*(st["pos"] - pos).T)
             fl = np.flatnonzero(st["ws"] == FLOOR)
             fl = fl[np.argsort(st["wp"][fl], kind="stable")]
-            levels.append(dict(load_factor=float(lam), steps=int(level_steps), kinetic_energy=found["ke"],
-                               floor_particles=st["wp"][fl].astype(np.int64), floor_forces=st["wfn"][fl].copy(),
-                               max_net_force=found["fmax"], moved=int(np.sum(dist > MOVED)),
-                               max_distance=float(dist.max(initial=0.0)), contacts=len(st["bonds"]) + len(st["wp"]),
-                               wall_time=time.perf_counter() - tk, cpu_time=time.process_time() - ck))
+            levels.append({"load_factor": float(lam), "steps": int(level_steps), "kinetic_energy": found["ke"],
+                               "floor_particles": st["wp"][fl].astype(np.int64), "floor_forces": st["wfn"][fl].copy(),
+                               "max_net_force": found["fmax"], "moved": int(np.sum(dist > MOVED)),
+                               "max_distance": float(dist.max(initial=0.0)), "contacts": len(st["bonds"]) + len(st["wp"]),
+                               "wall_time": time.perf_counter() - tk, "cpu_time": time.process_time() - ck})
             lam_prev = lam
         version = engine.version()
     info = {"handover": handover, "wall_time": time.perf_counter() - t0, "cpu_time": time.process_time() - c0,
@@ -934,11 +934,11 @@ def _engine_solution(pk, acc, found, fvec, inf):
                           contact_tangential_forces=ftt, state=state, friction=mu,
                           rattlers=np.zeros(0, dtype=np.int64), external_forces=found["ext"],
                           load_particle=int(acc.load_particle), contacts=ct,
-                          info=dict(floor=inf["floor"], walls=inf["walls"], force=inf["force"], angle=inf["angle"],
-                                    gravity=inf["gravity"], top_force=inf["top_force"], friction=pk.friction,
-                                    wall_friction=pk.wall_friction, n_particles=n, n_contacts=ct.n_contacts,
-                                    method="engine (LAMMPS damped dynamics)", load_factor=float(lam), increments=[],
-                                    kinetic_energy=found["ke"], max_net_force=found["fmax"]))
+                          info={"floor": inf["floor"], "walls": inf["walls"], "force": inf["force"], "angle": inf["angle"],
+                                    "gravity": inf["gravity"], "top_force": inf["top_force"], "friction": pk.friction,
+                                    "wall_friction": pk.wall_friction, "n_particles": n, "n_contacts": ct.n_contacts,
+                                    "method": "engine (LAMMPS damped dynamics)", "load_factor": float(lam), "increments": [],
+                                    "kinetic_energy": found["ke"], "max_net_force": found["fmax"]})
     scale = max(float(np.hypot(*fvec)) * lam, float(np.abs(pk.resting_load()).max()), 1e-300)
     g = sol._generalised()
     sol.info.update(residual=float(np.abs(g).max(initial=0.0) / scale), residual_force=float(np.abs(g).max()),

@@ -26,7 +26,7 @@ from typing import Optional
 
 import micro
 from compare import measures
-from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, Pairing, gravity_per_particle
+from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, PackingPlan, Pairing, gravity_per_particle
 from continuum import one_sided as one_sided_continuum
 from continuum import series
 from continuum import accuracy
@@ -362,7 +362,10 @@ def make_plan(scene: Scene) -> Plan:
     if micro is not None and cont is not None and ld.kind == "point":
         packing = scene.micro.is_packing
         state = scene.compare.state or ("response" if packing else "total")
-        steps.append(Step("compared state", True, STATE_WHY[state, packing]))
+        why = STATE_WHY[state, packing]
+        if state == "response" and isinstance(micro, PackingPlan) and micro.on_instability == "engine":
+            why += "; a state rearranged in the engine is compared whole (the total state): it has other contacts"
+        steps.append(Step("compared state", True, why))
     slab = continuum_slab(scene) if micro is None and cont is not None else None
     pairing = Pairing(micro=micro, continuum=cont, coarse_grain=cg, load=load,
                       floor=micro_floor(scene) if micro is not None else "rigid", walls=scene.slab.walls, slab=slab,
