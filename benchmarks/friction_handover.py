@@ -194,7 +194,7 @@ def main(argv=None):
     angles = [float(s) for s in a.angles.split(",")]
     if a.figures:
         os.makedirs(a.figures, exist_ok=True)
-    with results.record("friction_handover", sys.argv if argv is None else ["friction_handover.py", *argv]):
+    with results.record("friction_handover", sys.argv[1:] if argv is None else list(argv)):
         run(seeds, angles, a.figures, a.bound, a.packing)
 
 
