@@ -173,3 +173,29 @@ def test_a_poured_packing_is_handed_over_as_the_solver_left_it():
     assert 0 < h["force_change"] <= 2 * (f0 + 2.0 * err.load_factor) * u + 10 * FORCE_TOL
     assert re.at_rest and len(re.moved) == 0 and len(re.lost) == len(re.gained) == 0
     assert np.abs(re.solution.net_forces()).max() <= 10 * FORCE_TOL
+
+
+@needs_engine
+def test_no_rest_is_said_never_a_silent_partial_state(buckling, monkeypatch):
+    """A level that does not come to rest ends the ramp: the last level at rest is returned with
+    ``at_rest`` False, the reason and a warning; without any level at rest, NotAtRestError."""
+    err = buckling[1]
+    with pytest.raises(micro.NotAtRestError, match="hand-over level"):
+        rearrange(err, max_steps=1, check_every=100)
+    from micro import relax
+
+    real, calls = relax._load_level, []
+
+    def fail_on_the_second_level(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise micro.NotAtRestError("the motion does not decay (test)", "no decay", 0, 1.0, 1.0, 0)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(relax, "_load_level", fail_on_the_second_level)
+    with pytest.warns(micro.RearrangementWarning, match="found no rest under the full force"):
+        re = rearrange(err, increments=2)
+    assert not re.at_rest and "did not come to rest" in re.reason and "does not decay" in re.reason
+    assert re.load_factor == err.load_factor and len(re.levels) == 1
+    assert "NOT at rest" in repr(re)
+    assert np.abs(re.solution.net_forces()).max() <= 10 * FORCE_TOL  # the state returned is at rest
