@@ -72,8 +72,9 @@ def _figure(path, tag, seed, angle, pk, qs, qs_inc, re):
     ax.set_title("floor forces", fontsize=9)
     ax = axes[1]
     d = 1.0 - lam_a
+    lam_b = max(round(10 * (lam_a - d)), 0) / 10
     ax.plot(x[on], -qs_inc[on], "-", color="0.55", lw=1.5,
-            label=f"quasi-static, {lam_a - d:.3g} to {lam_a:.3g} F (the last {d:.3g} F accepted)")
+            label=f"quasi-static, {lam_b:.3g} to {lam_a:.3g} F (the last {lam_a - lam_b:.3g} F accepted)")
     ax.plot(x[on], -(e1 - e0)[on], "-", color="k", lw=0.8, label=f"engine, {lam_a:.3g} to {re.load_factor:.3g} F")
     ax.set_ylabel("floor force increment per disk [mean weights]")
     ax.set_title(f"what a load increment of {d:.3g} F adds, before and after the hand-over", fontsize=9)
@@ -163,6 +164,7 @@ def run(seeds, angles, figures, bound, kind="hexagonal"):
             # and quasi-statically over the same load before it (the path's own levels)
             d = 1.0 - lam_a
             k0 = round(10 * (lam_a - d))
+            lam_b = max(k0, 0) / 10  # the quasi-static increment's start (the rest when lam_a < d)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 before = micro.solve(pk, force=(lam_a - d) * F, angle=angle, increments=max(k0, 1),
@@ -173,7 +175,7 @@ def run(seeds, angles, figures, bound, kind="hexagonal"):
             x = pk.positions[:, 0] - pk.positions[pk.load_particle, 0]
             print(f"  floor increment of {d:.3g} F: engine {lam_a:.3g}->{re.load_factor:.3g} F total {-e_inc.sum():.4g}, "
                   f"peak {-e_inc.min():.3g} at x = {x[np.argmin(e_inc)]:.3g}, rms {np.sqrt(np.mean(e_inc**2)):.3g}; "
-                  f"quasi-static {lam_a - d:.3g}->{lam_a:.3g} F total {-q_inc.sum():.4g}, peak {-q_inc.min():.3g} at "
+                  f"quasi-static {lam_b:.3g}->{lam_a:.3g} F total {-q_inc.sum():.4g}, peak {-q_inc.min():.3g} at "
                   f"x = {x[np.argmin(q_inc)]:.3g}, rms {np.sqrt(np.mean(q_inc**2)):.3g} (weights; F sin(angle) "
                   f"x {d:.3g} = {d * F * np.sin(np.radians(angle)):.4g})")
             if figures:

@@ -937,7 +937,8 @@ def _engine_solution(pk, acc, found, fvec, inf):
                           info={"floor": inf["floor"], "walls": inf["walls"], "force": inf["force"], "angle": inf["angle"],
                                     "gravity": inf["gravity"], "top_force": inf["top_force"], "friction": pk.friction,
                                     "wall_friction": pk.wall_friction, "n_particles": n, "n_contacts": ct.n_contacts,
-                                    "method": "engine (LAMMPS damped dynamics)", "load_factor": float(lam), "increments": [],
+                                    "method": "engine (LAMMPS damped dynamics)", "solver": "LAMMPS",
+                                    "load_factor": float(lam), "increments": [],
                                     "kinetic_energy": found["ke"], "max_net_force": found["fmax"]})
     scale = max(float(np.hypot(*fvec)) * lam, float(np.abs(pk.resting_load()).max()), 1e-300)
     g = sol._generalised()
