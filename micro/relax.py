@@ -647,11 +647,12 @@ class Rearrangement:
     def report(self) -> str:
         """A few lines saying what rearranged (the command line prints them)."""
         s = self.start.info
+        h = self.info["handover"]
         lines = [repr(self),
-                 f"  hand-over at {s.get('load_factor', float('nan')):.3g} of F = {s.get('force', 0.0):g} at "
-                 f"{s.get('angle', 90.0):g} deg: engine forces differ from the solver's by up to "
-                 f"{self.info['handover']['force_change']:.3g} weights ({self.info['handover']['unmatched']} closed "
-                 f"contacts without overlap), springs set to {self.info['handover']['history_error']:.2g} d"]
+                 (f"  hand-over at {s.get('load_factor', float('nan')):.3g} of F = {s.get('force', 0.0):g} at "
+                  f"{s.get('angle', 90.0):g} deg: engine forces differ from the solver's by up to "
+                  f"{h['force_change']:.3g} weights ({h['unmatched']} closed contacts without overlap), springs "
+                  f"set to {h['history_error']:.2g} d")]
         for lv in self.levels:
             lines.append(f"  {lv['load_factor']:.3g} F: {lv['moved']} disks moved > {MOVED:g} d (up to "
                          f"{lv['max_distance']:.3g} d), {lv['contacts']} contacts, {lv['steps']} steps, "
