@@ -233,8 +233,9 @@ from core import checks, linsolve
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
-from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, balance, displacement_element, essential_dofs,
-                  facets_of, slab_load, split, spread_load, winkler_matrix)
+from . import symmetry
+from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, _mirror as _mirror_map, balance,
+                  displacement_element, essential_dofs, facets_of, slab_load, split, spread_load, winkler_matrix)
 from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
 from .solution import ContinuumSolution
 
@@ -307,9 +308,16 @@ class _Energy:
 
     ``Gl`` (F, E, Q, Nb): ``eps_f`` at quadrature point ``q`` of element ``e`` per unit value
     of its local dof ``i``; ``k`` (F, E, Q): ``c_f w_eq``; ``dofs`` (Nb, E) the element dofs.
+
+    ``mirror`` (a :class:`continuum.symmetry.Mirror`, or None): the energy is that of the left
+    half of a mirror-symmetric problem (``basis`` over the left elements, ``free`` without the
+    right half's dofs and the axis' ``u_x``).  A symmetric field's energy is then twice the
+    half's, and its out-of-balance force is the half's at the left dofs and twice it on the
+    axis: :meth:`norm` and :attr:`scale` give the whole slab's values, so that the iteration
+    (its regularisation, line searches and stops) is the whole mesh's, on half the unknowns.
     """
 
-    def __init__(self, basis, n_f, c_f, free, n_u, A_lin):
+    def __init__(self, basis, n_f, c_f, free, n_u, A_lin, mirror=None):
         grads = [basis.basis[i][0].grad for i in range(basis.Nbfun)]  # each (2, 2, E, Q)
         G = np.stack(grads, axis=-1)  # (2, 2, E, Q, Nb): d(u_a)/d(x_b)
         self.Gl = np.einsum("fa,fb,abeqi->feqi", n_f, n_f, G)
@@ -317,17 +325,43 @@ class _Energy:
         self.dofs = basis.element_dofs  # (Nb, E)
         self.n_u = n_u
         self.free = free
-        fmap = -np.ones(n_u, dtype=np.int64)
-        fmap[free] = np.arange(len(free))
-        self.fmap = fmap
-        nf = len(free)
-        # the fixed pattern: element entries between free dofs, then the linear part's
+        self.A_lin = A_lin
+        self.mirror = mirror
+        self.scale = 1.0 if mirror is None else 2.0
+        self._w2 = None
+        if mirror is not None:
+            w2 = np.full(n_u, 2.0)
+            w2[mirror.axis] = 4.0
+            self._w2 = w2[free]
+        self._nf = len(free)
+        self._indices = None
+
+    def norm(self, r) -> float:
+        """The whole slab's Euclidean norm of a force ``r`` on the free dofs."""
+        return _norm(r) if self._w2 is None else float(np.sqrt(np.einsum("i,i,i->", self._w2, r, r)))
+
+    def open_fractions(self, opened) -> list:
+        """The open fraction (by area) of each family of the whole slab, ``opened`` (F, E, Q) bool
+        (on a mirrored half the +60 and -60 families are each other's images)."""
+        area = self.k.sum(axis=(1, 2))
+        o = [float(np.sum(self.k[f] * opened[f]) / area[f]) for f in range(3)]
+        if self.mirror is not None:
+            o[1] = o[2] = 0.5 * (o[1] + o[2])
+        return o
+
+    def _pattern(self):
+        """The fixed pattern (made on the first matrix: a solution's energy may never need one):
+        element entries between free dofs, then the linear part's, the upper triangle only."""
+        fmap = -np.ones(self.n_u, dtype=np.int64)
+        fmap[self.free] = np.arange(self._nf)
+        nf = self._nf
         ld = fmap[self.dofs]  # (Nb, E)
         I = np.broadcast_to(ld[:, None, :], (ld.shape[0], ld.shape[0], ld.shape[1]))
         J = np.broadcast_to(ld[None, :, :], I.shape)
         keep = (I >= 0) & (J >= 0)
         self._keep = keep
-        A_ff = A_lin[free][:, free].tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
+        A_lin = self.A_lin
+        A_ff = A_lin[self.free][:, self.free].tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
         rows = np.concatenate([I[keep], A_ff.row])
         cols = np.concatenate([J[keep], A_ff.col])
         # the upper triangle only (PARDISO reads it; the full matrix is U + U^T - diag U)
@@ -338,8 +372,6 @@ class _Energy:
         self._indices = (ukey % nf).astype(np.int32)
         self._indptr = np.searchsorted(ukey // nf, np.arange(nf + 1)).astype(np.int32)
         self._A_data = A_ff.data
-        self._nf = nf
-        self.A_lin = A_lin
 
     def strains(self, u) -> np.ndarray:
         """``eps_f`` (F, E, Q) of the displacement ``u`` (n_u,)."""
@@ -353,6 +385,8 @@ class _Energy:
     def upper(self, chi) -> sp.csr_matrix:
         """Upper triangle (CSR, sorted, the same index arrays every call) of the Newton
         matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]."""
+        if self._indices is None:
+            self._pattern()
         kl = self.k * chi
         # (F, E, Q, Nb) x (F, E, Q) -> contracted pairwise: einsum with three operands and
         # no path is several times slower than these two steps
@@ -397,8 +431,20 @@ class _Factors:
         self.method = linsolve.resolve(solver, en._nf, use="one_sided")
         self.factor = None
         self.count = 0
+        self._chi = None
 
     def solve(self, chi, r) -> np.ndarray:
+        # the same weights give the same matrix: the force's first step, every family closed,
+        # is the gravity state's matrix
+        if self._chi is None or not np.array_equal(chi, self._chi):
+            self._factorise(chi)
+        d = self.factor.solve(r)
+        if not np.all(np.isfinite(d)):
+            raise linsolve.SingularStiffnessError("the one-sided Newton matrix is singular (non-finite step)")
+        return d
+
+    def _factorise(self, chi):
+        self._chi = chi
         U = self.en.upper(chi)
         if self.method == "pardiso":
             if self.factor is None:
@@ -409,10 +455,6 @@ class _Factors:
             self.factor = linsolve.factorize((U + U.T - sp.diags(U.diagonal())).tocsr(), self.method,
                                              use="one_sided")
         self.count += 1
-        d = self.factor.solve(r)
-        if not np.all(np.isfinite(d)):
-            raise linsolve.SingularStiffnessError("the one-sided Newton matrix is singular (non-finite step)")
-        return d
 
 
 def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, what):
@@ -426,8 +468,7 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
     the energy falls at every step."""
     free = en.free
     Ff = F[free]
-    fnorm = _norm(Ff) or 1.0
-    area = en.k.sum(axis=(1, 2))
+    fnorm = en.norm(Ff) or 1.0
     tr = NewtonTrace()
     k = en.k.ravel()
     energy0 = 1e-300
@@ -442,12 +483,13 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         energy = 0.5 * float(np.einsum("feq,feq,feq->", en.k, neg, neg)) - _dot(F, u)
         if A_lin is not None:
             energy += 0.5 * _dot(u, Au)
-        rn = _norm(r)
+        energy *= en.scale  # the whole slab's (twice a mirrored half's)
+        rn = en.norm(r)
         tol_e = CLOSED_TOL * max(float(np.abs(eps).max()), 1e-300)
         closed = eps <= tol_e
         tr.energy.append(energy)
         tr.residual.append(rn / fnorm)
-        tr.open_fraction.append([float(np.sum(en.k[f] * ~closed[f]) / area[f]) for f in range(3)])
+        tr.open_fraction.append(en.open_fractions(~closed))
         if rn <= rtol * fnorm:
             return u, tr
         if it == 1:
@@ -465,7 +507,7 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         # mechanism that the load drives), which the energy's bound above takes hundreds of
         # steps to see
         same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and np.array_equal(closed, closed_prev)
-                and _norm(r - r_prev) <= STALLED * rn)
+                and en.norm(r - r_prev) <= STALLED * rn)
         repeats = repeats + 1 if same else 0
         if repeats >= STALLED_STEPS:
             raise OneSidedConvergenceError(
@@ -499,10 +541,28 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh", tr, u)
 
 
+def _mirror(slab, force, mesh, basis_s, regions, n_u):
+    """The :class:`continuum.symmetry.Mirror` of a mirror-symmetric one-sided problem (a vertical
+    force, a mesh that is its own mirror image), else None.  The floors, walls, gravity, the
+    load's profile and the lattice's families (the +60 and -60 ones each other's images) are
+    symmetric."""
+    if force.fx != 0.0:
+        return None
+    return _mirror_map(mesh, basis_s, regions, n_u)
+
+
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
                        max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None,
-                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE):
+                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE, mirror=None):
     """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
+
+    ``mirror`` (default: wherever the problem is mirror-symmetric, a vertical force on a
+    mirror-symmetric mesh; False: the whole mesh): the Newton iteration runs on the left half
+    (:mod:`continuum.symmetry`, the symmetric part only: the problem is not linear, so a
+    symmetric problem's solution is the symmetric one, which the iteration from the symmetric
+    gravity state keeps), with the whole slab's norms and energies (:class:`_Energy`), so it
+    takes the whole mesh's steps on half the unknowns; the solution is mirrored onto the right
+    half (``info["mirror"]``).
 
     ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
     quadrature rule on which the open/closed state is decided and the energy integrated; a
@@ -563,6 +623,25 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     fixed, _ = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
     free = np.setdiff1d(np.arange(n_u), fixed)
     en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin)
+    # the iteration's energy: the left half's where the problem is mirror-symmetric
+    mir = _mirror(slab, force, mesh, basis_s, regions, n_u) if mirror is None or mirror else None
+    if mir is not None:
+        left = symmetry.left_elements(mesh.points, mesh.triangles, slab_el)
+        b_left = Basis(skmesh, e_u, elements=left, quadrature=basis_u.quadrature)
+        A_half = None
+        if two:
+            A_half = asm(_elastic_form(regions[1].split.C_r),
+                         Basis(skmesh, e_u, elements=symmetry.left_elements(mesh.points, mesh.triangles, sub_el),
+                               quadrature=basis_u.quadrature)).tocsr()
+        if floor.kind == "winkler":
+            springs = floor_facets[skmesh.p[0, skmesh.facets[:, floor_facets]].sum(axis=0) < 0.0]
+            W = winkler_matrix(floor, skmesh, e_u, springs)
+            A_half = W if A_half is None else (A_half + W).tocsr()
+        held = np.flatnonzero(mir.held(+1))
+        en_it = _Energy(b_left, n_f, c_f, np.setdiff1d(free, held), n_u, A_half, mirror=mir)
+        F_it, Fg_it, A_it = mir.load(F, +1), mir.load(Fg, +1), A_half
+    else:
+        en_it, F_it, Fg_it, A_it = en, F, Fg, A_lin
     t1 = time.perf_counter()
 
     # the gravity state: Newton from the walls' prescribed displacement under the weight alone;
@@ -574,10 +653,14 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
         # compression, which keeps every family closed at the start
         wx = 2 * np.arange(basis_s.N)
         u[wx] = -confinement * basis_u.doflocs[0, wx]
-    factors = _Factors(en, solver)
-    u, tr_g = _newton(en, Fg, u, A_lin, factors, rtol, max_iterations, "gravity state")
-    eps_g = en.strains(u)
-    u, tr = _newton(en, F, u, A_lin, factors, rtol, max_iterations, "gravity and point force")
+        if mir is not None:
+            u[mir.right] = 0.0
+    factors = _Factors(en_it, solver)
+    u, tr_g = _newton(en_it, Fg_it, u, A_it, factors, rtol, max_iterations, "gravity state")
+    eps_g = en.strains(u if mir is None else mir.field(u, +1))
+    u, tr = _newton(en_it, F_it, u, A_it, factors, rtol, max_iterations, "gravity and point force")
+    if mir is not None:
+        u = mir.field(u, +1)
     t2 = time.perf_counter()
 
     eps = en.strains(u)
@@ -599,7 +682,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
             "intorder": max(2, 2 * (order - 1)) if intorder is None else intorder,
-            "factorisations": factors.count,
+            "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
                      "unit": "lattice spacing d (the slab's length unit)"}}
