@@ -351,27 +351,31 @@ class _Energy:
 
     def _pattern(self):
         """The fixed pattern (made on the first matrix: a solution's energy may never need one):
-        element entries between free dofs, then the linear part's, the upper triangle only."""
+        the upper triangle (CSR) of the element entries between free dofs and the linear
+        part's; ``_sum`` (entries x element pairs) adds each element's upper pair ``i <= j`` into
+        its entry, ``_A_data`` the linear part's values on the pattern (fixed)."""
         fmap = -np.ones(self.n_u, dtype=np.int64)
         fmap[self.free] = np.arange(self._nf)
         nf = self._nf
-        ld = fmap[self.dofs]  # (Nb, E)
-        I = np.broadcast_to(ld[:, None, :], (ld.shape[0], ld.shape[0], ld.shape[1]))
-        J = np.broadcast_to(ld[None, :, :], I.shape)
+        F, E, Q, Nb = self.Gl.shape
+        self._GlT = np.ascontiguousarray(self.Gl.transpose(1, 0, 2, 3).reshape(E, F * Q, Nb))
+        self._iu, self._ju = np.triu_indices(Nb)
+        ld = fmap[self.dofs].T  # (E, Nb)
+        I, J = ld[:, self._iu], ld[:, self._ju]
         keep = (I >= 0) & (J >= 0)
-        self._keep = keep
         A_lin = self.A_lin
-        A_ff = A_lin[self.free][:, self.free].tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
-        rows = np.concatenate([I[keep], A_ff.row])
-        cols = np.concatenate([J[keep], A_ff.col])
-        # the upper triangle only (PARDISO reads it; the full matrix is U + U^T - diag U)
-        up = rows <= cols
-        rows, cols, self._from = rows[up], cols[up], np.flatnonzero(up)
+        A_ff = sp.triu(A_lin[self.free][:, self.free]).tocoo() if A_lin is not None else sp.coo_matrix((nf, nf))
+        # a local pair is one entry of the upper triangle whichever of its dofs is numbered first
+        rows = np.concatenate([np.minimum(I, J)[keep], A_ff.row])
+        cols = np.concatenate([np.maximum(I, J)[keep], A_ff.col])
         key = rows.astype(np.int64) * nf + cols
-        ukey, self._slot = np.unique(key, return_inverse=True)
+        ukey, slot = np.unique(key, return_inverse=True)
         self._indices = (ukey % nf).astype(np.int32)
         self._indptr = np.searchsorted(ukey // nf, np.arange(nf + 1)).astype(np.int32)
-        self._A_data = A_ff.data
+        n_el = int(keep.sum())
+        self._sum = sp.csr_matrix((np.ones(n_el), (slot[:n_el], np.flatnonzero(keep.ravel()))),
+                                  shape=(len(ukey), keep.size))
+        self._A_data = np.bincount(slot[n_el:], weights=A_ff.data, minlength=len(ukey))
 
     def strains(self, u) -> np.ndarray:
         """``eps_f`` (F, E, Q) of the displacement ``u`` (n_u,)."""
@@ -384,16 +388,16 @@ class _Energy:
 
     def upper(self, chi) -> sp.csr_matrix:
         """Upper triangle (CSR, sorted, the same index arrays every call) of the Newton
-        matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]."""
+        matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]:
+        ``sum_f G_f^T diag(k_f chi_f) G_f`` element by element (one batched product of the
+        element's (F Q, Nb) strain operator with itself), summed onto the pattern by one
+        sparse product (only the values change between calls)."""
         if self._indices is None:
             self._pattern()
-        kl = self.k * chi
-        # (F, E, Q, Nb) x (F, E, Q) -> contracted pairwise: einsum with three operands and
-        # no path is several times slower than these two steps
-        w = self.Gl * kl[..., None]
-        Ke = np.einsum("feqi,feqj->ije", w, self.Gl, optimize=True)  # (Nb, Nb, E)
-        vals = np.concatenate([Ke[self._keep], self._A_data])
-        data = np.bincount(self._slot, weights=vals[self._from], minlength=len(self._indices))
+        E = self._GlT.shape[0]
+        kl = (self.k * chi).transpose(1, 0, 2).reshape(E, -1)  # (E, F Q)
+        Ke = np.matmul((self._GlT * kl[:, :, None]).transpose(0, 2, 1), self._GlT)  # (E, Nb, Nb)
+        data = self._sum @ Ke[:, self._iu, self._ju].ravel() + self._A_data
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self._nf, self._nf))
 
     def matrix(self, chi) -> sp.csr_matrix:
