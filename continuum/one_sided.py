@@ -476,10 +476,11 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
     tr = NewtonTrace()
     k = en.k.ravel()
     energy0 = 1e-300
-    r_prev = closed_prev = None
+    r_prev = closed_prev = eps_next = None
     repeats = 0
     for it in range(max_iterations + 1):
-        eps = en.strains(u)
+        # the strain is linear in u: the step's strain updates it (one strain evaluation per step)
+        eps = en.strains(u) if eps_next is None else eps_next
         neg = np.minimum(eps, 0.0)
         g = en.internal_force(en.k * neg)
         Au = A_lin @ u if A_lin is not None else 0.0
@@ -538,6 +539,7 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         else:
             alpha = line_search(e, c, k, quad, lin)
         u = u + alpha * d
+        eps_next = (e + c if alpha == 1.0 else e + alpha * c).reshape(eps.shape)
         tr.gamma.append(gamma)
         tr.alpha.append(float(alpha))
     raise OneSidedConvergenceError(
