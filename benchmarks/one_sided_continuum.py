@@ -51,6 +51,17 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    element size at the load below which the Newton iteration does not converge
    (:data:`continuum.resolution.ONE_SIDED_MIN_LOAD`), on two slabs, spread and point loads,
    solved on meshes made directly (below the floor that ``continuum.solve`` applies).
+9. ``--speed [--versus DIR] [--speed-res R,R,...]`` (alone, written to
+   ``benchmarks/results/one_sided_speed.txt``): the cost of the one-sided Newton solve, paper's
+   case, P2, graded meshes, load over d.  (a) Side by side in one run, each solve in a fresh
+   process after a warm-up solve (the MKL start-up excluded), alternating: this checkout and the
+   checkout ``DIR`` (default: none), wall and CPU seconds, Newton iterations, factorisations, and
+   the largest difference of their floor stresses (relative to its peak; the solution is unique,
+   so the paths must agree to round-off and the Newton tolerance).  (b) Where the time goes, per
+   resolution (this checkout, CPU seconds by timers around each part): meshing, set-up (bases,
+   strain operators, loads), Newton matrices, PARDISO factorisations and solves, strains and
+   forces, line searches, the rest of the iteration, post-processing (reactions and the floor
+   stress at 16001 points).  (c) ``solve(..., rtol=1e-3)``: its levels, estimates and seconds.
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
@@ -551,6 +562,151 @@ def wedge_study(out, quick=False):
           if f"graded, res {r_ref:g}" in rows else "")
 
 
+_SPEED_CHILD = r"""
+import json, math, sys, time
+import numpy as np
+from continuum import Material, PointForce, Slab, solve
+row = math.sqrt(3.0) / 2
+sl = Slab(width=80.0, height=29 * row, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / row)
+solve(sl, PointForce(150.0), order=2, resolution=0.25)  # warm-up: MKL's start-up, imports
+res, out = float(sys.argv[1]), sys.argv[2]
+t, c = time.perf_counter(), time.process_time()
+s = solve(sl, PointForce(150.0), order=2, resolution=res)
+wall, cpu = time.perf_counter() - t, time.process_time() - c
+np.save(out, s.floor_stress(np.linspace(-40.0, 40.0, 16001)))
+print(json.dumps({"wall": wall, "cpu": cpu, "dofs": s.info["n_dofs"], "iterations": s.info["newton"]["iterations"],
+                  "factorisations": s.info.get("factorisations"), "mirror": s.info.get("mirror", False)}))
+"""
+
+
+def _speed_child(checkout, res, out):
+    """One solve of the paper's case at ``res`` by the packages of ``checkout`` in a fresh process."""
+    import json
+    import subprocess
+
+    env = dict(os.environ, PYTHONPATH=checkout)
+    run = subprocess.run([sys.executable, "-c", _SPEED_CHILD, str(res), out], env=env, cwd=checkout,
+                         capture_output=True, text=True, check=True)
+    return json.loads(run.stdout.strip().splitlines()[-1]), np.load(out)
+
+
+def _phase_timers():
+    """CPU timers around the parts of the one-sided solve (patched in for this measurement)."""
+    from core import linsolve, piecewise
+
+    tm = {}
+    patched = []
+
+    def wrap(owner, name, key):
+        f = getattr(owner, name)
+
+        def timed(*a, **k):
+            c = time.process_time()
+            try:
+                return f(*a, **k)
+            finally:
+                tm[key] = tm.get(key, 0.0) + time.process_time() - c
+                tm[key + " calls"] = tm.get(key + " calls", 0) + 1
+
+        setattr(owner, name, timed)
+        patched.append((owner, name, f))
+
+    wrap(one_sided._Energy, "upper", "Newton matrices")
+    wrap(one_sided._Energy, "strains", "strains")
+    wrap(one_sided._Energy, "internal_force", "forces")
+    wrap(linsolve.PardisoFactor, "refactor", "factorisations")
+    wrap(linsolve.PardisoFactor, "__init__", "analysis + first factorisation")
+    wrap(linsolve.PardisoFactor, "solve", "PARDISO solves")
+    wrap(one_sided, "line_search", "line searches")
+    wrap(one_sided, "_newton", "Newton")
+    wrap(one_sided, "assemble_and_solve", "one-sided solve")
+    from continuum import single
+
+    wrap(single, "slab_mesh", "mesh")
+
+    def restore():
+        for owner, name, f in patched:
+            setattr(owner, name, f)
+
+    return tm, restore, piecewise
+
+
+def speed_study(versus=None, resolutions=(1.0, 2.0, 3.0)):
+    """Section 9 (see the module docstring)."""
+    import tempfile
+
+    print("9. the speed of the one-sided Newton solve: paper's case, P2, graded meshes, load over d")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    here = os.path.dirname(_HERE)
+    h = 29 * ROW
+    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    force = PointForce(150.0)
+    xs = np.linspace(-40.0, 40.0, 16001)
+    if versus:
+        print(f"\n   (a) side by side, each solve in a fresh process after a warm-up: this checkout ({here}) and "
+              f"{versus}")
+        print(f"{'resolution':>10} {'dofs':>7} {'checkout':>10} {'mirror':>6} {'Newton':>6} {'factor.':>7} {'wall s':>7} "
+              f"{'cpu s':>7} {'cpu ratio':>9} {'floor stress diff / peak':>24}")
+        with tempfile.TemporaryDirectory() as tmp:
+            for res in resolutions:
+                rv, fv = _speed_child(versus, res, os.path.join(tmp, "v.npy"))
+                rh, fh = _speed_child(here, res, os.path.join(tmp, "h.npy"))
+                diff = float(np.abs(fh - fv).max() / np.abs(fv).max())
+                for name, r in (("versus", rv), ("this", rh)):
+                    ratio = f"{rv['cpu'] / r['cpu']:9.2f}" if name == "this" else f"{'':>9}"
+                    print(f"{res:10g} {r['dofs']:7d} {name:>10} {r['mirror']!s:>6} {r['iterations']:6d} "
+                          f"{r['factorisations']!s:>7} {r['wall']:7.2f} {r['cpu']:7.2f} {ratio} "
+                          f"{diff if name == 'this' else float('nan'):24.1e}")
+        print("   ('cpu ratio': the versus checkout's CPU time over this one's; the two solves are the same "
+              "problem on the same mesh, whose solution is unique)")
+
+    print("\n   (b) where the CPU time goes (this checkout, in this process; timers around each part)")
+    solve(paper, force, order=2, resolution=0.25)  # MKL's start-up, imports
+    keys = ("mesh", "set-up + recovery", "Newton matrices", "analysis + first factorisation", "factorisations",
+            "PARDISO solves", "strains", "forces", "line searches", "rest of Newton", "solution + floor stress")
+    print(f"{'resolution':>10} {'dofs':>7} {'Newton':>6} {'factor.':>7} {'line s.':>7} {'total cpu':>9} "
+          + " ".join(f"{k:>{max(8, len(k))}}" for k in keys))
+    for res in resolutions:
+        tm, restore, _ = _phase_timers()
+        try:
+            c0 = time.process_time()
+            s = solve(paper, force, order=2, resolution=res)
+            s.floor_stress(xs)
+            total = time.process_time() - c0
+        finally:
+            restore()
+        inside = ("Newton matrices", "analysis + first factorisation", "factorisations", "PARDISO solves",
+                  "strains", "forces", "line searches")
+        parts = {k: tm.get(k, 0.0) for k in inside}
+        # the strains and forces of the set-up and the reactions are outside the iteration
+        parts["rest of Newton"] = tm["Newton"] - sum(parts.values())
+        parts["mesh"] = tm.get("mesh", 0.0)
+        parts["set-up + recovery"] = tm["one-sided solve"] - tm["Newton"]
+        parts["solution + floor stress"] = total - tm["one-sided solve"] - parts["mesh"]
+        print(f"{res:10g} {s.info['n_dofs']:7d} {s.info['newton']['iterations']:6d} {s.info['factorisations']:7d} "
+              f"{tm.get('line searches calls', 0):7d} {total:9.2f} "
+              + " ".join(f"{parts[k]:>{max(8, len(k))}.2f}" for k in keys))
+    print("   (mesh: gmsh (in this process) and the mesh's arrays; set-up + recovery: bases, strain operators, "
+          "loads, then the reactions and the balance check; Newton matrices: the fixed-pattern assembly of every "
+          "factorised matrix; the first PARDISO call includes the ordering; strains and forces include the "
+          "recovery's; solution + floor stress: the solution object, its self-check and the floor stress at "
+          "16001 points)")
+
+    print("\n   (c) solve(..., rtol=1e-3): the one-sided levels (each checked at twice the resolution)")
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s, wall, cpu = _timed(solve, paper, force, rtol=1e-3)
+    for lv in s.info["levels"]:
+        print(f"   level: resolution {lv['resolution']:g}, {lv['n_dofs']} unknowns, estimate {lv['error_estimate']:.2e} "
+              f"(check: resolution {lv['estimator']['resolution']:g}, {lv['estimator']['n_dofs']} unknowns)")
+    print(f"   rtol=1e-3 {'met' if s.info['rtol_met'] else 'NOT met'}: estimate {s.error_estimate:.2e}, returned "
+          f"resolution {s.info['resolution']:g}, {wall:.1f} s wall, {cpu:.1f} s cpu in all"
+          + "".join(f"; warning: {w.message}" for w in caught))
+
+
 def load_size_study():
     """Section 8 (see the module docstring)."""
     print("8. the element size at the load below which the one-sided Newton iteration does not converge "
@@ -747,6 +903,14 @@ if __name__ == "__main__":
         with results.record("one_sided_wedge"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
             wedge_study(_out, "--quick" in sys.argv[1:])
+    elif "--speed" in sys.argv[1:]:
+        with results.record("one_sided_speed"):
+            _sp = argparse.ArgumentParser()
+            _sp.add_argument("--speed", action="store_true")
+            _sp.add_argument("--versus", default=None, help="a checkout to time side by side")
+            _sp.add_argument("--speed-res", default="1,2,3", help="resolutions, comma-separated")
+            _a = _sp.parse_args(sys.argv[1:])
+            speed_study(_a.versus, tuple(float(v) for v in _a.speed_res.split(",")))
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()

@@ -36,9 +36,16 @@ few hundred steps (``MAX_ITERATIONS``; ``benchmarks/one_sided_continuum.py`` cou
 iteration stops when ``|r| <= rtol |F|`` (default 1e-10): the balance is then that of the true
 one-sided energy at every quadrature point; a convex energy that keeps falling far below
 its starting scale is refused as a mechanism (:class:`OneSidedConvergenceError`).  The
-element matrices are summed into a fixed sparse pattern (computed once, the upper triangle)
-by one ``bincount``; PARDISO then repeats only its numerical factorisation per step
-(``use="one_sided"`` of :func:`core.linsolve.resolve`).  With every family
+element matrices (one batched product of each element's strain operator with itself) are
+summed into a fixed sparse pattern (computed once, the upper triangle) by one sparse product;
+PARDISO then repeats only its numerical factorisation per step (``use="one_sided"`` of
+:func:`core.linsolve.resolve`), and a step whose matrix is the last one's (the force's first,
+every family closed, is the gravity state's) reuses its factorisation.  A mirror-symmetric
+problem (a vertical force on a mirror-symmetric mesh: every gmsh mesh of a slab) is iterated
+on the left half of the mesh (:mod:`continuum.symmetry`, its symmetric part), with the whole
+slab's energy and norms, so the steps are the whole mesh's to round-off on half the unknowns
+(``info["mirror"]``; ``benchmarks/one_sided_continuum.py --speed`` times it against the whole
+mesh and says where the time goes: the factorisations, one per step).  With every family
 closed at every quadrature point the Newton matrix is exactly the linear stiffness of
 ``Material.lattice(K1, K2)`` (same quadrature), so where the linear solution keeps every
 family compressed the one-sided solution *is* the linear one.

@@ -9,7 +9,7 @@ import pytest
 from skfem import Basis, BilinearForm, ElementVector, MeshTri, asm
 
 from continuum import Floor, Material, PointForce, Slab, one_sided
-from continuum.fem import displacement_element, winkler_matrix, facets_of
+from continuum.fem import displacement_element, facets_of, winkler_matrix
 from continuum.resolution import mesh_spec
 from continuum.single import solve_once
 from meshes import slab_mesh
