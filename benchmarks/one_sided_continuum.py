@@ -483,12 +483,18 @@ def wedge_study(out, quick=False):
     # the default is 0.1 d) and, as a polyline band, the characteristics from the load's ends
     variants += [(f"wedge, res 1, h_min {hm:g} d", {"resolution": 1.0, "mesh": "wedge", "h_min": hm})
                  for hm in ((0.05,) if quick else (0.2, 0.05, 0.025))]
-    rows = {}
+    # the settings between resolution 1 and 2 (the 5 s budget) and P3 at about P2's unknowns
+    if not quick:
+        variants += [("graded, res 1.5", {"resolution": 1.5}), ("wedge, res 1.5", {"resolution": 1.5, "mesh": "wedge"}),
+                     ("graded P3, res 0.7", {"resolution": 0.7, "order": 3}),
+                     ("graded P3, res 1", {"resolution": 1.0, "order": 3})]
+    rows, cost = {}, {}
     for name, kw in variants:
-        c, wall, cpu = _timed(solve, paper, force, order=2, **kw)
+        c, wall, cpu = _timed(solve, paper, force, **{"order": 2, **kw})
         r = continuum_response(paper, c, xs)
         d = np.abs(r - R)
         rows[name] = r
+        cost[name] = (cpu, d.max() / pk, d.max() / total)
         print(f"{name:>30} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
               f"{d.max() / pk:9.2e} {abs(xs[np.argmax(d)]) / h:7.3f} {np.linalg.norm(r - R) / np.linalg.norm(R):8.2e} "
               f"{d.max() / total:9.2e} {r[len(xs) // 2] / r.max():11.4f} {abs(xs[np.argmax(r)]) / h:8.4f} "
@@ -560,6 +566,15 @@ def wedge_study(out, quick=False):
           f"resolution ({best[1]}) is within {best[0]:.2e} of it, and the graded mesh at the reference's resolution "
           f"differs from the reference by {np.abs(rows[f'graded, res {r_ref:g}'] - R).max() / pk:.2e}"
           if f"graded, res {r_ref:g}" in rows else "")
+    # the same question in the norm of rtol (the total floor stress), and what 5 s of CPU buy in both norms
+    below = {n: v for n, v in cost.items() if f"res {r_ref:g}" not in n}
+    met = sorted((v[0], n) for n, v in below.items() if v[2] <= 1e-3)
+    fast = {n: v for n, v in below.items() if v[0] <= 5.0}
+    print("   in the norm of rtol (max |floor stress - reference| / its peak <= 1e-3): "
+          + (f"met by {', '.join(f'{n} ({c:.1f} s cpu)' for c, n in met)}" if met else "met by no variant")
+          + (f"; within 5 s cpu the best is {min(fast, key=lambda n: fast[n][2])} "
+             f"({fast[min(fast, key=lambda n: fast[n][2])][2]:.2e} total, "
+             f"{fast[min(fast, key=lambda n: fast[n][2])][1]:.2e} of the response's peak)" if fast else ""))
 
 
 _SPEED_CHILD = r"""
