@@ -209,12 +209,13 @@ relative L2 3.7e-3, 64k unknowns, 5.8 s CPU), and a ``cos^2`` load of the same w
 so the traction's jump is not the only cause: the open/closed structure at the load, at the
 scale of the elements there, feeds the wedge.  The sliver where a second family opens runs
 along the wedge's edge near the load (``z > 0.7 h``).  The issue's target, ``1e-3`` of the
-response's peak in 5 s, is not met: the best solve within 5 s, the wedge mesh at resolution 1
-(2.4 s CPU), is 1.3e-2 from the wedge mesh at resolution 4 (the graded mesh at resolution 1:
-2.2e-2 in 1.9 s), and the finest solves differ from each other by 8.6e-3 (graded against
-wedge at resolution 4, 344k and 378k unknowns); in the norm of ``rtol`` (the total floor
-stress, the weight included) that is 1.6e-3 (graded 2.6e-3), in the relative L2 norm of the
-response 7.9e-3 (graded 9.7e-3).
+response's peak in 5 s, is not met: the wedge mesh at resolution 1 is 1.3e-2 from the wedge
+mesh at resolution 4 (the graded mesh at resolution 1: 2.2e-2), and the finest solves differ
+from each other by 8.6e-3 (graded against wedge at resolution 4, 344k and 378k unknowns); in
+the norm of ``rtol`` (the total floor stress, the weight included) that is 1.6e-3 (graded
+2.6e-3), in the relative L2 norm of the response 7.9e-3 (graded 9.7e-3).  In the norm of
+``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference, at about the 5 s
+(the CPU times of every variant are in ``benchmarks/results/one_sided_wedge.txt``).
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
