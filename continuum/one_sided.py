@@ -214,8 +214,8 @@ mesh at resolution 4 (the graded mesh at resolution 1: 2.2e-2), and the finest s
 from each other by 8.6e-3 (graded against wedge at resolution 4, 344k and 378k unknowns); in
 the norm of ``rtol`` (the total floor stress, the weight included) that is 1.6e-3 (graded
 2.6e-3), in the relative L2 norm of the response 7.9e-3 (graded 9.7e-3).  In the norm of
-``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference, at about the 5 s
-(the CPU times of every variant are in ``benchmarks/results/one_sided_wedge.txt``).
+``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference, in about the
+target's 5 s of CPU (the times of every variant: ``benchmarks/results/one_sided_wedge.txt``).
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
