@@ -510,6 +510,7 @@ def wedge_study(out, quick=False):
     wall, cpu = time.perf_counter() - t, time.process_time() - cp
     r = continuum_response(paper, c, xs)
     d = np.abs(r - R)
+    cost["graded res 1 + load-end chars"] = (cpu, d.max() / pk, d.max() / total)
     print(f"{'graded res 1 + load-end chars':>30} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} "
           f"{cpu:6.1f} {d.max() / pk:9.2e} {abs(xs[np.argmax(d)]) / h:7.3f} "
           f"{np.linalg.norm(r - R) / np.linalg.norm(R):8.2e} {d.max() / total:9.2e} {r[len(xs) // 2] / r.max():11.4f} "
