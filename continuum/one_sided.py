@@ -653,6 +653,57 @@ def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
     return tuple(edge) if len(edge) > 1 else ()
 
 
+#: the levels (relative to ``h``) at which :func:`open_edge` finds the open/closed edge: graded
+#: towards the floor, where the edge bends and meets it, then every ``1/16`` of the height
+EDGE_LEVELS = (0.005, 0.01, 0.02, 0.04, 0.07, 0.1) + tuple(np.round(np.arange(0.15, 0.86, 0.05), 4))
+#: sampling step of the edge along each level, relative to ``h``
+EDGE_STEP = 2.5e-4
+
+
+def open_edge(sol, levels=EDGE_LEVELS) -> tuple:
+    """The open/closed edge of the horizontal family below the load as a curve: the zero level
+    set of its total strain ``eps_h`` bounding the open wedge, in the left half of the slab.
+
+    On each level ``z = t h`` (``levels``, relative heights in ``(0, 1)``, increasing) the strain
+    is sampled every ``EDGE_STEP * h`` across the load's cone ``|x| <= (h - z)/sqrt 3 + w/2``;
+    the edge is where ``eps_h`` falls to :data:`WEDGE_OPEN` of its largest value (linear
+    between the samples; the zero, but for round-off) just outside the outermost open sample.  Returns ``((0, h), (-x_top, z_top), ..., (-x_1, z_1), (-x_foot, 0))``: the
+    load point, the edge from the highest level down, and its foot on the floor, extrapolated
+    linearly from the two lowest levels (on a rigid floor ``eps_h`` is zero on the floor itself,
+    so the foot is where the edge of the layer above it lands).  A curve for
+    :attr:`meshes.MeshSpec.band` with ``embed=True`` (the mesh fitted to the edge).  Empty when
+    the horizontal family is open on fewer than two levels."""
+    t = np.asarray(levels, dtype=np.float64)
+    if t.ndim != 1 or len(t) < 2 or not np.all((t > 0) & (t < 1)) or np.any(np.diff(t) <= 0):
+        raise ValueError(f"levels must be at least two increasing relative heights in (0, 1), got {levels!r}")
+    h = sol.slab.height
+    w = float(sol.info.get("load", {}).get("width", 0.0))
+    reach = (1 - t) * h / np.sqrt(3.0) + 0.5 * w
+    n = int(np.ceil(reach.max() / (EDGE_STEP * h))) + 1
+    s = np.linspace(0.0, 1.0, n)
+    x = -(s[None, :] * reach[:, None])  # (levels, n), from the centre outwards
+    z = np.broadcast_to(t[:, None] * h, x.shape)
+    eps = sol.family_strain(np.column_stack([x.ravel(), z.ravel()]))[:, 0].reshape(x.shape)
+    top = float(np.abs(eps).max())
+    is_open = eps > WEDGE_OPEN * top
+    edge = []
+    for k in range(len(t) - 1, -1, -1):
+        j = np.flatnonzero(is_open[k])
+        if len(j) == 0 or j[-1] == n - 1:
+            continue  # nothing open, or open beyond the cone: no edge on this level
+        i = j[-1]
+        # the crossing of the threshold that decides "open" (linear between the samples)
+        e0, e1 = eps[k, i] - WEDGE_OPEN * top, eps[k, i + 1] - WEDGE_OPEN * top
+        frac = e0 / (e0 - e1) if e0 > e1 else 0.0
+        edge.append((float(x[k, i] + frac * (x[k, i + 1] - x[k, i])), float(t[k] * h)))
+    if len(edge) < 2:
+        return ()
+    (x1, z1), (x0, z0) = edge[-2], edge[-1]
+    foot = x0 - z0 * (x1 - x0) / (z1 - z0)
+    foot = float(np.clip(foot, -0.5 * sol.slab.width + 1e-6 * h, -1e-6 * h))
+    return ((0.0, h), *edge, (foot, 0.0))
+
+
 def aligned_spec(slab, resolution: float = 1.0) -> AlignedSpec:
     """The lattice-aligned mesh (:mod:`meshes.aligned`) of ``slab`` at ``resolution`` (> 0):
     ``ceil(ALIGNED_ROWS * resolution)`` rows, ``ALIGNED_LEVELS`` rounds of refinement within

@@ -133,13 +133,15 @@ def family_sizes(family: str, order: int) -> tuple[float, float, float, float, f
 
 
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2,
-              family: str = "graded", load_width=None, band=()) -> MeshSpec:
+              family: str = "graded", load_width=None, band=(), embed=False) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated); ``family``
     ``"graded"`` or ``"hp"`` (see the module docstring).  ``load_width`` (as ``continuum.solve``'s,
     one-sided materials; default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH`): the element size
     at the load is at most ``LOAD_SIZE * load_width / resolution`` unless ``h_min`` is given.
     ``band`` (one-sided materials): a polyline in the left half, the edge of the open wedge
-    (:func:`continuum.one_sided.wedge_edge`), refined to ``ONE_SIDED_BAND * h / resolution``."""
+    (:func:`continuum.one_sided.wedge_edge`), refined to ``ONE_SIDED_BAND * h / resolution``;
+    ``embed``: the band is also a line of the mesh (:attr:`meshes.MeshSpec.embed`, the mesh
+    fitted to the open/closed edge, :func:`continuum.one_sided.open_edge`)."""
     resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
     checks.choice("family", family, FAMILIES)
     f_min, f_max, f_grading, f_fan, f_corner = family_sizes(family, order)
@@ -189,6 +191,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
                 raise ValueError("band is the edge of a one-sided material's open wedge; a linear slab has none")
             layers["band"] = tuple(band)
             layers["band_size"] = float(min(h_max, ONE_SIDED_BAND * h / resolution))
+            layers["embed"] = bool(embed)
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
                         fan_growth=fan_growth, fan_spread=fan_spread, **layers)

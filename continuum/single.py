@@ -19,7 +19,7 @@ from .solution import ContinuumSolution
 
 def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, family="graded",
                formulation="auto", solver="auto", one_sided_options=None, max_dofs=None,
-               max_memory=budget.MAX_MEMORY) -> ContinuumSolution:
+               max_memory=budget.MAX_MEMORY, band=()) -> ContinuumSolution:
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
@@ -33,24 +33,34 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     ``family="wedge"`` (a one-sided material): the graded mesh, also refined along the edge of
     the open wedge below the load (:func:`continuum.one_sided.wedge_edge`), found by a first
     solve on the graded mesh at a quarter of the resolution (at least
-    :data:`continuum.one_sided.WEDGE_PASS_MIN`); its cost is part of this solve's."""
+    :data:`continuum.one_sided.WEDGE_PASS_MIN`); its cost is part of this solve's.
+    ``family="embedded"`` with ``band`` (a one-sided material; not reached from
+    ``continuum.solve``): the graded mesh refined along ``band`` as the wedge mesh and fitted to
+    it, ``band`` a line of the mesh (:attr:`meshes.MeshSpec.embed`; a curve of
+    :func:`continuum.one_sided.open_edge`, the open/closed edge of an earlier solve), used by
+    ``benchmarks/one_sided_continuum.py --fitted``, which measures that fitting the mesh to the
+    edge does not make the floor response converge faster (:mod:`continuum.one_sided`)."""
     t0 = time.perf_counter()
     first = None
     if family == "aligned":
         spec = one_sided.aligned_spec(slab, resolution)
     else:
-        band = ()
+        band = tuple(band) if family == "embedded" else ()
+        if family == "embedded" and not slab.material.one_sided:
+            raise ValueError("family='embedded' is for a one-sided material (Material.lattice(K1, K2, "
+                             "one_sided=True)); linear materials use the graded meshes")
         if family == "wedge":
             if not slab.material.one_sided:
-                raise ValueError("mesh='wedge' is for a one-sided material (Material.lattice(K1, K2, one_sided=True)); "
-                                 "linear materials use the graded meshes")
+                raise ValueError("mesh='wedge' is for a one-sided material (Material.lattice(K1, K2, "
+                                 "one_sided=True)); linear materials use the graded meshes")
             r1 = max(one_sided.WEDGE_PASS_MIN, one_sided.WEDGE_PASS * resolution)
             first = solve_once(slab, force, order, r1, h_min=h_min, h_max=h_max, grading=grading, solver=solver,
                                one_sided_options=one_sided_options, max_dofs=max_dofs, max_memory=max_memory)
             band = one_sided.wedge_edge(first)
         spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order,
-                         family="graded" if family == "wedge" else family,
-                         load_width=(one_sided_options or {}).get("load_width"), band=band)
+                         family="graded" if family in ("wedge", "embedded") else family,
+                         load_width=(one_sided_options or {}).get("load_width"), band=band,
+                         embed=family == "embedded")
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
@@ -89,7 +99,7 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         info["aligned"] = {"rows": spec.rows, "levels": spec.levels, "radius": spec.radius}
     elif spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
-    if family == "wedge":
+    if family in ("wedge", "embedded"):
         info["wedge_band"] = {"edge": [list(p) for p in spec.band], "size": spec.band_size}
     if first is not None:
         # the first pass is part of this solve's cost: its time is in timings["mesh"]
@@ -103,3 +113,4 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     timings["recover"] = timings.get("recover", 0.0) + time.perf_counter() - t2
     timings["total"] = time.perf_counter() - t0
     return sol
+

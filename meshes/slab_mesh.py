@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import itertools
 import math
 import os
 import tempfile
@@ -107,7 +108,7 @@ def _cached(spec: MeshSpec) -> SlabMesh:
 #: environment variable naming the on-disk mesh cache directory (unset: none)
 CACHE_ENV = "SLAB_MESH_CACHE"
 #: bumped whenever the mesh generation changes (so old cache files are not reused)
-CACHE_FORMAT = 5
+CACHE_FORMAT = 6
 
 
 def _cache_key(spec: MeshSpec) -> str:
@@ -204,16 +205,29 @@ def _generate(spec: MeshSpec) -> SlabMesh:
         gmsh.model.add("slab")
         p_fl, p_fc, p_tc, p_tl = (geo.addPoint(-L2, 0, 0), geo.addPoint(0, 0, 0),
                                   geo.addPoint(0, h, 0), geo.addPoint(-L2, h, 0))
-        floor, mid, top, left = (geo.addLine(p_fl, p_fc), geo.addLine(p_fc, p_tc),
-                                 geo.addLine(p_tc, p_tl), geo.addLine(p_tl, p_fl))
-        slab_surface = geo.addPlaneSurface([geo.addCurveLoop([floor, mid, top, left])])
+        # an embedded band ending on the floor splits the floor line there (its foot is a vertex)
+        band = list(spec.band) if spec.embed else []
+        tol = 1e-9 * max(spec.width, h)
+        foot = geo.addPoint(band[-1][0], 0, 0) if band and abs(band[-1][1]) <= tol else None
+        floors = [geo.addLine(p_fl, p_fc)] if foot is None else [geo.addLine(p_fl, foot), geo.addLine(foot, p_fc)]
+        mid, top, left = geo.addLine(p_fc, p_tc), geo.addLine(p_tc, p_tl), geo.addLine(p_tl, p_fl)
+        slab_surface = geo.addPlaneSurface([geo.addCurveLoop([*floors, mid, top, left])])
         if D > 0:
             p_bl, p_bc = geo.addPoint(-L2, -D, 0), geo.addPoint(0, -D, 0)
             sub_left, base, sub_mid = (geo.addLine(p_fl, p_bl), geo.addLine(p_bl, p_bc),
                                        geo.addLine(p_bc, p_fc))
-            sub_surface = geo.addPlaneSurface([geo.addCurveLoop([sub_left, base, sub_mid, -floor])])
+            sub_surface = geo.addPlaneSurface([geo.addCurveLoop([sub_left, base, sub_mid,
+                                                                 *[-f for f in reversed(floors)]])])
+        if band:
+            ends = {0: p_tc} if abs(band[0][0]) <= tol and abs(band[0][1] - h) <= tol else {}
+            if foot is not None:
+                ends[len(band) - 1] = foot
+            tags = [ends[i] if i in ends else geo.addPoint(x, z, 0) for i, (x, z) in enumerate(band)]
+            embedded = [geo.addLine(a, b) for a, b in itertools.pairwise(tags)]
         geo.synchronize()
-        gmsh.model.addPhysicalGroup(1, [floor], name="floor")
+        if band:
+            gmsh.model.mesh.embed(1, embedded, 2, slab_surface)
+        gmsh.model.addPhysicalGroup(1, floors, name="floor")
         gmsh.model.addPhysicalGroup(1, [top], name="top")
         gmsh.model.addPhysicalGroup(1, [left], name="left")
         gmsh.model.addPhysicalGroup(2, [slab_surface], name="slab")

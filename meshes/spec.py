@@ -6,6 +6,7 @@ full mesh is exactly left-right symmetric (symmetry tests then hold to round-off
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 from core import checks
@@ -95,6 +96,13 @@ class MeshSpec:
         horizontal family is open (:func:`continuum.one_sided.wedge_edge`).
     band_size : float
         Element size on ``band`` (> 0 when ``band`` is given).
+    embed : bool
+        If True, ``band`` is also a line of the geometry (an interface-fitted mesh): its points
+        are mesh nodes, its segments element edges, and an end on the floor (``z = 0``) is a
+        vertex of the floor line, so a kink of the solution along the curve (a free boundary
+        such as the open/closed edge of a one-sided material) falls on element edges.  The
+        band must then be a simple curve inside the slab with its ends only on the boundary:
+        ``z`` strictly decreasing along it, its inner points off ``x = 0`` and the walls.
     """
 
     width: float
@@ -113,6 +121,7 @@ class MeshSpec:
     corner_layers: int = 0
     band: tuple = ()
     band_size: float = 0.0
+    embed: bool = False
 
     #: the most points of a ``band`` polyline (each segment is a term of the size field)
     MAX_BAND_POINTS = 64
@@ -140,6 +149,9 @@ class MeshSpec:
         object.__setattr__(self, "band_size", checks.nonnegative("band_size", self.band_size))
         if self.band and not self.band_size > 0:
             raise ValueError(f"band_size must be > 0 when a band is given, got {self.band_size!r}")
+        object.__setattr__(self, "embed", checks.boolean("embed", self.embed))
+        if self.embed:
+            self._check_embedded()
         if self.band_size > 0 and not self.band:
             raise ValueError(f"band_size={self.band_size!r} is the element size on a band; no band is given "
                              "(band_size 0 without one)")
@@ -190,6 +202,26 @@ class MeshSpec:
             z = checks.real(f"band[{i}] z", p[1], low=0.0, high=self.height)
             out.append((x, z))
         return tuple(out)
+
+    def _check_embedded(self) -> None:
+        """An embedded band must be a curve gmsh can put into the half slab: ValueError if not."""
+        if not self.band:
+            raise ValueError("embed=True embeds the band as a line of the mesh; no band is given")
+        z = [p[1] for p in self.band]
+        if any(b >= a for a, b in itertools.pairwise(z)):
+            raise ValueError(f"an embedded band must run downwards (z strictly decreasing along it), got z = {z}")
+        tol = 1e-9 * max(self.width, self.height)
+
+        def inside(x, zz):
+            return -self.width / 2 + tol < x < -tol and tol < zz < self.height - tol
+
+        for i, (x, zz) in enumerate(self.band):
+            first_ok = i == 0 and abs(x) <= tol and abs(zz - self.height) <= tol  # the load point
+            last_ok = i == len(self.band) - 1 and abs(zz) <= tol and -self.width / 2 + tol < x < -tol  # the floor
+            if not (inside(x, zz) or first_ok or last_ok):
+                raise ValueError(f"band[{i}] = ({x!r}, {zz!r}) of an embedded band must lie inside the half slab "
+                                 "(off x = 0, the wall, the floor and the top); only its first point may be the "
+                                 "load point (0, h) and only its last one on the floor")
 
     @property
     def load_size(self) -> float:
