@@ -52,6 +52,19 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    (:data:`continuum.resolution.ONE_SIDED_MIN_LOAD`), on two slabs, spread and point loads,
    solved on meshes made directly (below the floor that ``continuum.solve`` applies).
 
+9. ``--fitted`` (alone, written to ``benchmarks/results/one_sided_fitted.txt``, figure
+   ``one_sided_fitted`` in ``--out``): meshes fitted to the open/closed edge of the horizontal
+   family (:func:`continuum.one_sided.open_edge`, an embedded line of the gmsh geometry,
+   :attr:`meshes.MeshSpec.embed`), iterated from a first graded solve (each next mesh fitted to
+   the blend of the edge it was fitted to and the edge it gave), paper's case, P2, load over d:
+   two references of different families in the same run (fitted and wedge meshes at resolution
+   4) and how far apart they are; per pass at resolutions 1 and 2 the foot of the edge (in/out),
+   the response's peak (its corner), centre/peak and the three norms of section 7 against both
+   references, with cumulative wall and CPU seconds; the fitted line moved by hand (its foot
+   0.395-0.42 h: does the corner follow the mesh line?); the element size at the load on the
+   fitted and graded meshes (does the corner or the level inside the wedge depend on it?); and
+   the issue's target stated met or not.
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -551,6 +564,165 @@ def wedge_study(out, quick=False):
           if f"graded, res {r_ref:g}" in rows else "")
 
 
+def _fit_solve(sl, force, resolution, edge, h_min=None):
+    """One solve on the mesh fitted to ``edge`` (``continuum.single.solve_once``'s ``"embedded"`` family)."""
+    return solve_once(sl, force, 2, resolution, h_min=h_min, family="embedded", band=edge,
+                      one_sided_options={"load_width": 1.0})
+
+
+def _relaxed(old, new, weight=0.5):
+    """The edge ``(1 - weight) old + weight new``, ``new`` interpolated in z onto ``old``'s heights
+    (the plain fixed-point iteration swings the foot from side to side)."""
+    zo, xo = np.array(old).T[1], np.array(old).T[0]
+    zn, xn = np.array(new).T[1], np.array(new).T[0]
+    x = (1 - weight) * xo + weight * np.interp(zo, zn[::-1], xn[::-1])
+    return tuple((float(a), float(b)) for a, b in zip(x, zo))
+
+
+def _fitted_passes(sl, force, resolution, passes, first_resolution=None):
+    """The fitted iteration: a graded solve at ``first_resolution`` (default a quarter of
+    ``resolution``, at least 0.25), then ``passes`` solves on fitted meshes; a list of
+    ``(solution, edge fitted to, edge found, cumulative wall, cumulative cpu)``."""
+    t, c = time.perf_counter(), time.process_time()
+    r1 = max(0.25, resolution / 4) if first_resolution is None else first_resolution
+    edge = one_sided.open_edge(solve(sl, force, order=2, resolution=r1))
+    out = []
+    for _ in range(passes):
+        sol = _fit_solve(sl, force, resolution, edge)
+        new = one_sided.open_edge(sol)
+        out.append((sol, edge, new, time.perf_counter() - t, time.process_time() - c))
+        edge = _relaxed(edge, new)
+    return out
+
+
+def _norms(sl, c, xs, refs, h):
+    """``(response, text)``: max/peak, L2 rel and total max against each reference, corner, centre/peak, foot."""
+    r = continuum_response(sl, c, xs)
+    parts = []
+    for R in refs:
+        d = np.abs(r - R)
+        parts.append(f"{d.max() / R.max():9.2e} {np.linalg.norm(r - R) / np.linalg.norm(R):8.2e} "
+                     f"{d.max() / (R + sl.gravity * h).max():9.2e}")
+    edge = one_sided.open_edge(c)
+    foot = abs(edge[-1][0]) / h if edge else float("nan")
+    return r, (" | ".join(parts) + f" {abs(xs[np.argmax(r)]) / h:8.4f} {r[len(xs) // 2] / r.max():8.4f} {foot:8.4f}")
+
+
+def fitted_study(out, quick=False):
+    """Section 9 (see the module docstring)."""
+    print("9. meshes fitted to the open/closed edge of the horizontal family (embedded line), iterated; "
+          "paper's case, P2, load over d")
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    h = 29 * ROW
+    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
+    force = PointForce(150.0)
+    xs = np.linspace(-40.0, 40.0, 16001)
+    r_ref = 1.5 if quick else 4.0
+    fit_ref = _fitted_passes(paper, force, r_ref, 2, first_resolution=r_ref / 4)
+    wedge_ref, ww, wc = _timed(solve, paper, force, order=2, resolution=r_ref, mesh="wedge")
+    RW = continuum_response(paper, wedge_ref, xs)
+    RF = continuum_response(paper, fit_ref[-1][0], xs)
+    print(f"\n   references at resolution {r_ref:g}: A = fitted (2 passes after a graded first pass at {r_ref / 4:g}), "
+          f"B = mesh='wedge'")
+    for name, c, wall, cpu in [(f"A pass {k + 1}", p[0], p[3], p[4]) for k, p in enumerate(fit_ref)] + [("B wedge", wedge_ref, ww, wc)]:
+        r = continuum_response(paper, c, xs)
+        e = one_sided.open_edge(c)
+        print(f"   {name:>9}: {c.info['n_dofs']} unknowns, {c.info['newton']['iterations']} Newton, {wall:.1f} s wall, "
+              f"{cpu:.1f} s cpu (cumulative); corner (peak) x/h {abs(xs[np.argmax(r)]) / h:.4f}, centre/peak "
+              f"{r[len(xs) // 2] / r.max():.4f}, foot of the edge {abs(e[-1][0]) / h:.4f}")
+    for a, b, ra, rb in (("A pass 1", "A pass 2", continuum_response(paper, fit_ref[0][0], xs), RF),
+                         ("A pass 2", "B", RF, RW)):
+        d = np.abs(ra - rb)
+        print(f"   {a} vs {b}: max/peak {d.max() / rb.max():.2e} at x/h {abs(xs[np.argmax(d)]) / h:.3f}, L2 rel "
+              f"{np.linalg.norm(ra - rb) / np.linalg.norm(rb):.2e}, total max {d.max() / (rb + paper.gravity * h).max():.2e}")
+    refs = (RF, RW)
+    cols = (f"{'max/peak':>9} {'L2 rel':>8} {'total max':>9}")
+    head = (f"{'variant':>34} {'dofs':>7} {'Newton':>6} {'wall s':>7} {'cpu s':>6} {'line foot':>9} | {cols} (vs A) | "
+            f"{cols} (vs B) {'peak x/h':>8} {'c/p':>8} {'foot x/h':>8}")
+    print("\n   every variant against both references: max over the floor of |response - reference| / its peak, "
+          "relative L2 of the response, max |floor stress - reference| / peak of the total floor stress (the rtol "
+          "norm); 'line foot': the foot of the edge the mesh was fitted to, 'foot x/h' the one its solution gives; "
+          "seconds of a fitted pass are cumulative (first pass included)")
+    print(head)
+    res = (1.0,) if quick else (1.0, 2.0)
+    rows = {}
+    for r in res:
+        for name, kw in ((f"graded, res {r:g}", {}), (f"wedge, res {r:g}", {"mesh": "wedge"})):
+            c, wall, cpu = _timed(solve, paper, force, order=2, resolution=r, **kw)
+            rows[name], text = _norms(paper, c, xs, refs, h)
+            print(f"{name:>34} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
+                  f"{'':>9} | {text}")
+        for k, (c, edge, _, wall, cpu) in enumerate(_fitted_passes(paper, force, r, 2 if quick else 4)):
+            name = f"fitted, res {r:g}, pass {k + 1}"
+            rows[name], text = _norms(paper, c, xs, refs, h)
+            print(f"{name:>34} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
+                  f"{abs(edge[-1][0]) / h:9.4f} | {text}")
+            if k == 0 and r == 1.0:
+                fig_sol = c
+    # the line moved by hand: the first pass's edge scaled so that its foot is at the given |x|/h
+    base = fit_ref[0][1]
+    for r in res:
+        for target in ((0.40, 0.41) if quick else (0.395, 0.40, 0.405, 0.41, 0.415, 0.42)):
+            edge = tuple((x * target * h / abs(base[-1][0]), z) for x, z in base)
+            c, wall, cpu = _timed(_fit_solve, paper, force, r, edge)
+            name = f"line moved, res {r:g}"
+            _, text = _norms(paper, c, xs, refs, h)
+            print(f"{name:>34} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
+                  f"{target:9.4f} | {text}")
+    # the element size at the load (h_min in d; the default is 0.1 d at resolution 1)
+    line = tuple((x * 0.41 * h / abs(base[-1][0]), z) for x, z in base)
+    for hm in ((0.05,) if quick else (0.2, 0.1, 0.05, 0.025)):
+        for name, fn, args in ((f"graded, res 1, h_min {hm:g} d", solve, {"order": 2, "resolution": 1.0, "h_min": hm}),
+                               (f"fitted line, res 1, h_min {hm:g} d", _fit_solve, None)):
+            if args is None:
+                c, wall, cpu = _timed(_fit_solve, paper, force, 1.0, line, h_min=hm)
+            else:
+                c, wall, cpu = _timed(fn, paper, force, **args)
+            _, text = _norms(paper, c, xs, refs, h)
+            print(f"{name:>34} {c.info['n_dofs']:7d} {c.info['newton']['iterations']:6d} {wall:7.1f} {cpu:6.1f} "
+                  f"{0.41 if args is None else float('nan'):9.4f} | {text}")
+
+    # the figure: the fitted mesh (resolution 1, first pass) over the open/closed sets near the foot
+    fig, ax = plt.subplots(1, 2, figsize=(14, 5.2))
+    m = fig_sol.mesh
+    P, T = m.points / h, m.triangles
+    ax[0].triplot(P[:, 0], P[:, 1], T, lw=0.25, color="0.55")
+    pts, eps = fig_sol._state["points"].reshape(-1, 2) / h, fig_sol._state["eps"][0].ravel()
+    win = (pts[:, 0] > -0.5) & (pts[:, 0] < -0.3) & (pts[:, 1] < 0.12)
+    op = win & (eps > 0)
+    cl = win & (eps <= 0)
+    ax[0].plot(pts[cl, 0], pts[cl, 1], ".", ms=1.6, color="0.6", label="horizontal family closed (compressed)")
+    ax[0].plot(pts[op, 0], pts[op, 1], ".", ms=1.6, color="k", label="horizontal family open (stretched)")
+    e_in = np.array(fig_sol.info["wedge_band"]["edge"]) / h
+    e_out = np.array(one_sided.open_edge(fig_sol)) / h
+    ax[0].plot(e_in[:, 0], e_in[:, 1], "-", color="k", lw=1.6, label="embedded line (edge of the first, graded solve)")
+    ax[0].plot(e_out[:, 0], e_out[:, 1], "--", color="k", lw=1.2, label="edge of this solve (open_edge)")
+    ax[0].set_xlim(-0.5, -0.3)
+    ax[0].set_ylim(0.0, 0.12)
+    ax[0].set_aspect("equal")
+    ax[0].set_xlabel("x / h")
+    ax[0].set_ylabel("z / h")
+    ax[0].set_title("fitted mesh at resolution 1 near the wedge's foot (left half)")
+    ax[0].legend(fontsize=7, loc="upper right", markerscale=6)
+    for name, style in (("fitted, res 1, pass 1", ("-", "0.55")), ("fitted, res 1, pass 2", ("--", "0.55")),
+                        ("wedge, res 1", (":", "0.3")), ("graded, res 1", ("-.", "0.3"))):
+        ax[1].plot(xs / h, (rows[name] - RW) / RW.max(), style[0], color=style[1], lw=1.0, label=name)
+    ax[1].plot(xs / h, (RF - RW) / RW.max(), "-", color="k", lw=1.4, label=f"reference A - reference B (res {r_ref:g})")
+    ax[1].set_xlim(0.0, 0.7)
+    ax[1].set_xlabel("x / h")
+    ax[1].set_ylabel("(floor response - reference B) / its peak")
+    ax[1].set_title("pointwise error of the floor response (right half)")
+    ax[1].legend(fontsize=7)
+    paths = save_figure(fig, out, "one_sided_fitted")
+    print("   figure:", ", ".join(paths))
+    d_ref = np.abs(RF - RW).max() / RW.max()
+    best = min((max(np.abs(r - R).max() / R.max() for R in refs), n) for n, r in rows.items())
+    print(f"   target of the issue (1e-3 of the peak in <= 5 s): NOT met: the two references differ by {d_ref:.2e} of the "
+          f"peak, and the variant closest to both ({best[1]}) is within {best[0]:.2e} of each" if d_ref > 1e-3 or best[0] > 1e-3
+          else "   target of the issue: met (see the rows above)")
+
+
 def load_size_study():
     """Section 8 (see the module docstring)."""
     print("8. the element size at the load below which the one-sided Newton iteration does not converge "
@@ -747,6 +919,10 @@ if __name__ == "__main__":
         with results.record("one_sided_wedge"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
             wedge_study(_out, "--quick" in sys.argv[1:])
+    elif "--fitted" in sys.argv[1:]:
+        with results.record("one_sided_fitted"):
+            _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
+            fitted_study(_out, "--quick" in sys.argv[1:])
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()
