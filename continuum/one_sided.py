@@ -175,7 +175,9 @@ of its peak per h, local exponent 1.0-1.1 of the drop from the peak), inside it 
 steep inner flank (about 5 peaks per h), rounded off over the last 0.01-0.02 h (local exponents
 1.45-1.90 of the drop over 0.005-0.04 h on the finest solves: the corner smeared over the
 elements there).  A corner whose position is off by ``delta`` gives a pointwise error of about
-the slope jump times ``delta``: 6 peaks per h times 0.003 h is 1.8 % of the peak, the size of the errors measured.  The corner is where the
+the slope jump times ``delta``: 6 peaks per h times 0.003 h is 1.8 % of the peak, the size of the errors measured (on the
+graded and wedge meshes; on meshes fitted to the edge the corner stays within 0.002-0.004 h and the
+error stays at 1-2 %: the level inside the wedge, "Meshes fitted to the open/closed edge" below).  The corner is where the
 open/closed interface of the horizontal family, a free boundary running from the load to the
 floor, ends, so its position is that of the whole edge: on the graded mesh the edge crosses
 elements of ``h_max`` (0.04 h / resolution) and the foot moves inwards with every level
@@ -208,6 +210,38 @@ response's peak in 5 s, is not met: the best solve within 5 s, the wedge mesh at
 wedge at resolution 4, 344k and 378k unknowns); in the norm of ``rtol`` (the total floor
 stress, the weight included) that is 1.6e-3 (graded 2.6e-3), in the relative L2 norm of the
 response 7.9e-3 (graded 9.7e-3).
+
+Meshes fitted to the open/closed edge (``benchmarks/one_sided_continuum.py --fitted``, section 9,
+paper's case, P2, load over ``d``).  The edge as a curve (:func:`open_edge`: where ``eps_h``
+falls to zero on levels graded towards the floor, its foot extrapolated) made a line of the
+mesh (:attr:`meshes.MeshSpec.embed`: nodes and element edges on it, the foot a floor vertex,
+the band's sizes along it), from a first graded solve, then iterated (each next mesh fitted to
+the blend of the edge it was fitted to and the edge it gave) does not make the floor response
+converge faster, and does not settle: (1) the solution's edge does not follow the mesh line
+(fitted to a foot at 0.444 h the solve's own edge lands at 0.407 h), and the response's corner
+hardly moves when the line is moved by hand (feet of the line 0.395-0.42 h: the corner stays at
+0.4055-0.4095 h at resolution 1, 0.404-0.4055 h at resolution 2), so the corner is not pinned by
+the mesh; (2) the foot of the edge found from a solve jitters by about 0.004 h from pass to pass
+on the same resolution (0.4067, 0.4155, 0.4095, 0.4147 at resolution 1): near the foot the
+strain is discontinuous between elements and on a rigid floor ``eps_h`` vanishes on the floor
+itself, so the edge there is known to an element, and the fixed point is not sharper than the
+mesh; (3) what the maximum error is made of at these sizes is the *level* inside the wedge, not
+the corner's position: moving the line (or the element size at the load) moves centre/peak by
+up to 0.02 (0.104-0.125) and the response by 1-2 % of its peak, while the corner stays.  The
+two finest solves, fitted and wedge meshes at resolution 4 (381k and 378k unknowns), differ by
+9.9e-3 of the peak (at the centre: centre/peak 0.109 against 0.119; relative L2 9.7e-3, 1.2e-3
+in the ``rtol`` norm) and two passes of the fitted one by 5.8e-3 (at the corner), so no
+reference is good to 1e-3 pointwise.  Against them (A fitted, B wedge): the fitted mesh at
+resolution 1 is 1.3e-2 / 1.8e-2 of the peak after one pass (2.6 s CPU, first pass included),
+1.1-2.2e-2 / 1.6-2.4e-2 over four passes (10 s); the wedge mesh 1.1e-2 / 1.3e-2 (2.3 s), the
+graded mesh 2.3e-2 / 2.2e-2 (1.8 s); at resolution 2 fitted 0.6-1.4e-2 / 0.6-0.8e-2 (16-63 s),
+wedge 7.8e-3 / 1.0e-2, graded 1.3e-2 / 8.4e-3 (14-17 s).  The element size at the load sets
+the level, not the corner: 0.2, 0.1, 0.05, 0.025 d give centre/peak 0.099, 0.114, 0.122, 0.123
+on one fitted mesh (0.108, 0.130, 0.141, 0.131 graded) with the corner within 0.001 h (0.4061-
+0.4069 h; graded 0.4175-0.4187 h), so a fitted mesh would have to resolve the load's region
+as well, and that has shown no limit at these sizes.  So the fitted mesh is a measurement, not a
+``mesh=`` option: it is not more accurate than the wedge mesh at equal resolution, and each pass
+costs a solve.
 
 The initial-stress (geometric stiffness) term.  A body pre-stressed by ``sigma0`` (here the
 gravity state, ``sigma0_zz = -g (h - z)``) has, at second order in the displacement, the extra
@@ -671,8 +705,11 @@ def open_edge(sol, levels=EDGE_LEVELS) -> tuple:
     load point, the edge from the highest level down, and its foot on the floor, extrapolated
     linearly from the two lowest levels (on a rigid floor ``eps_h`` is zero on the floor itself,
     so the foot is where the edge of the layer above it lands).  A curve for
-    :attr:`meshes.MeshSpec.band` with ``embed=True`` (the mesh fitted to the edge).  Empty when
-    the horizontal family is open on fewer than two levels."""
+    :attr:`meshes.MeshSpec.band` with ``embed=True`` (the mesh fitted to the edge; what that
+    buys is measured in the module docstring, "Meshes fitted to the open/closed edge").
+    :func:`wedge_edge`, the band of ``mesh="wedge"``, is the coarser outline (the widest open
+    quadrature point per layer) that a band of small elements needs, not a curve a mesh line
+    can follow.  Empty when the horizontal family is open on fewer than two levels."""
     t = np.asarray(levels, dtype=np.float64)
     if t.ndim != 1 or len(t) < 2 or not np.all((t > 0) & (t < 1)) or np.any(np.diff(t) <= 0):
         raise ValueError(f"levels must be at least two increasing relative heights in (0, 1), got {levels!r}")
