@@ -112,3 +112,9 @@ def test_a_mesh_fitted_to_the_open_edge_has_it_as_element_edges_and_balances_the
     with pytest.raises(ValueError, match="family='embedded' is for a one-sided material"):
         solve_once(Slab(width=3.0, height=1.0, material=Material.lattice(1.0, 1.0), gravity=1.0), PointForce(1.0),
                    2, 0.5, family="embedded", band=edge)
+
+
+@pytest.mark.parametrize("levels", [(0.5,), (0.2, 0.1), (0.0, 0.5), (0.5, 1.0), ((0.1, 0.2),)])
+def test_bad_edge_levels_are_refused_before_any_work(levels):
+    with pytest.raises(ValueError, match="levels must be at least two increasing relative heights"):
+        one_sided.open_edge(None, levels=levels)
