@@ -5,7 +5,8 @@ gmsh (Python API) meshes the left half ``-L/2 <= x <= 0`` with a size field
 ``(0, h)``, which is a geometric vertex and so a mesh node; optionally the size is also
 small along the two characteristic lines of a near-singular material, and near the corners
 of the walls ``(+-L/2, 0)``, ``(+-L/2, h)`` and ``(+-L/2, -depth)`` (``corner_size``), and along a
-polyline (``band``, ``band_size``: a curve found from a solve).  The mesh is read
+polyline (``band``, ``band_size``: a curve found from a solve; with ``embed`` the polyline is
+also a line of the geometry, so its points are nodes and its segments element edges).  The mesh is read
 from gmsh's memory (nodes and the elements of each physical group) and mirrored about ``x = 0``,
 so the full mesh is exactly left-right symmetric; then, optionally, geometric layers are cut
 at the load (``load_layers``: the triangles there split by a fixed ratio, a few per layer).
