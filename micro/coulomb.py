@@ -166,7 +166,7 @@ class _Pattern:
     matrix-vector products.  ``upper``: only the upper triangle (symmetric matrices,
     ``Dtn = 0``), as PARDISO's Cholesky reads it."""
 
-    def __init__(self, cols, gn, gt, n, upper=False):
+    def __init__(self, cols, gn, gt, n, upper=False, gs=None):
         M = len(cols)
         a, b = np.meshgrid(np.arange(6), np.arange(6), indexing="ij")
         a, b = a.ravel(), b.ravel()
@@ -177,6 +177,7 @@ class _Pattern:
         keys = (R * n + C)[ok]
         contact = np.broadcast_to(np.arange(M)[:, None], R.shape)[ok]
         vnn, vtt, vtn = ((gn[:, a] * gn[:, b])[ok], (gt[:, a] * gt[:, b])[ok], (gt[:, a] * gn[:, b])[ok])
+        vss = None if gs is None else (gs[:, a] * gs[:, b])[ok]
         uniq, inv = np.unique(np.concatenate([keys, np.arange(n, dtype=np.int64) * (n + 1)]), return_inverse=True)
         inv = inv[:len(keys)]
         self.n, self.nnz = n, len(uniq)
@@ -187,13 +188,18 @@ class _Pattern:
         self.Ann = sp.csr_matrix((vnn, (inv, contact)), shape=shape)
         self.Att = sp.csr_matrix((vtt, (inv, contact)), shape=shape)
         self.Atn = None if upper else sp.csr_matrix((vtn, (inv, contact)), shape=shape)
+        # the geometric stiffness Gs^T diag(w) Gs (micro.buckling) on the same pattern: Gs
+        # has the slots of Gn (the translations)
+        self.Ass = None if vss is None else sp.csr_matrix((vss, (inv, contact)), shape=shape)
         self.diag = np.searchsorted(uniq, np.arange(n, dtype=np.int64) * (n + 1))
         self.upper = upper
 
-    def matrix(self, dnn, dtt, dtn=None):
+    def matrix(self, dnn, dtt, dtn=None, dss=None):
         data = self.Ann @ dnn + self.Att @ dtt
         if dtn is not None:
             data += self.Atn @ dtn
+        if dss is not None:
+            data += self.Ass @ dss
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
     def full(self, U):
@@ -225,17 +231,25 @@ class CoulombIncrements:
     max_move : float
         A Tresca or Newton iterate moving a particle further than this from the start of the
         increment (diameters) is taken as a mechanism.
+    Gs, gs : (M, n) CSR and (M, 6), optional
+        The transverse relative translation of the contacts (:func:`micro.buckling.transverse_slots`):
+        with them the increments can carry the initial-stress stiffness (:meth:`set_geometric`).
     """
 
     def __init__(self, Gn, Gt, cols, gn, gt, kn, kt, mu, fn0, tol, fnorm, solver="auto", max_move=1.0,
-                 max_outer=40):
+                 max_outer=40, Gs=None, gs=None):
         self.Gn, self.Gt = Gn, Gt
         self.GnT, self.GtT = Gn.T.tocsr(), Gt.T.tocsr()
         self.kn, self.kt, self.mu, self.fn0 = float(kn), float(kt), mu, fn0
         self.n = Gn.shape[1]
         self.tol, self.fnorm, self.max_move, self.max_outer = tol, fnorm, max_move, max_outer
-        self._cols, self._gn, self._gt = cols, gn, gt
-        self.hess = _Pattern(cols, gn, gt, self.n, upper=True)
+        self._cols, self._gn, self._gt, self._gs = cols, gn, gt, gs
+        self.Gs = Gs
+        self.GsT = None if Gs is None else Gs.T.tocsr()
+        # the geometric term of the current increment (set_geometric): weights f_n / l and
+        # the transverse forces at its start; None: the geometrically linear model
+        self._geo_w = self._geo_g = None
+        self.hess = _Pattern(cols, gn, gt, self.n, upper=True, gs=gs)
         self._jac = None
         self.sym_method = resolve(solver, self.n, use="one_sided")
         self.solver = solver
@@ -273,6 +287,31 @@ class CoulombIncrements:
         """Unbalanced generalised force ``f - Gn^T f_n + Gt^T f_t``."""
         return f - self.GnT @ fn + self.GtT @ ft
 
+    def set_geometric(self, w, g_p):
+        """The initial-stress term of the next increments (:mod:`micro.buckling`): weights
+        ``w = f_n / l`` (M,) of the pre-stress and the transverse forces ``g_p`` (M,) at the
+        increment's start; ``w = None`` switches it off.  The factorisations are renewed
+        (their matrices change by ``Gs^T diag(w) Gs``)."""
+        if w is not None and self.Gs is None:
+            raise ValueError("set_geometric: the solver was built without Gs")
+        changed = (w is None) != (self._geo_w is None) or (w is not None and not np.array_equal(w, self._geo_w))
+        self._geo_w = None if w is None else np.asarray(w, dtype=np.float64).copy()
+        self._geo_g = None if w is None else np.asarray(g_p, dtype=np.float64).copy()
+        if changed:
+            self._base = {True: None, False: None}
+
+    def transverse(self, u, u_p):
+        """(M,) transverse forces ``g = g_p - w Gs (u - u_p)`` at ``u`` (zeros without the term)."""
+        if self._geo_w is None:
+            return np.zeros(self.Gn.shape[0])
+        return self._geo_g - self._geo_w * (self.Gs @ (u - u_p))
+
+    def _geo_force(self, u, u_p):
+        """``Gs^T g``: the generalised force of the transverse forces (0 without the term)."""
+        if self._geo_w is None:
+            return 0.0
+        return self.GsT @ self.transverse(u, u_p)
+
     def caps(self, u):
         """``mu |f_n|`` of the normal forces at ``u`` (0 on open contacts)."""
         return -self.mu * np.minimum(self.fn0 + self.kn * (self.Gn @ u), 0.0)
@@ -280,10 +319,11 @@ class CoulombIncrements:
     # ------------------------------------------------------------------ factorisations
     def _factor_sym(self, dn, dt):
         t = time.perf_counter()
-        U = self.hess.matrix(dn, dt)
+        U = self.hess.matrix(dn, dt, dss=self._geo_w)
         if self.sym_method == "pardiso":
             if self._sym is None:
-                self._sym = PardisoFactor(U, upper=True, reuse=True)
+                # with the geometric term the matrix may be indefinite (a buckling state)
+                self._sym = PardisoFactor(U, upper=True, reuse=True, definite=self.Gs is None)
             else:  # the fixed-pattern assembly guarantees the pattern
                 self._sym.refactor(U, upper=True, same_pattern=True)
         else:
@@ -295,8 +335,8 @@ class CoulombIncrements:
     def _factor_general(self, dnn, dtt, dtn):
         t = time.perf_counter()
         if self._jac is None:
-            self._jac = _Pattern(self._cols, self._gn, self._gt, self.n)
-        J = self._jac.matrix(dnn, dtt, dtn)
+            self._jac = _Pattern(self._cols, self._gn, self._gt, self.n, gs=self._gs)
+        J = self._jac.matrix(dnn, dtt, dtn, dss=self._geo_w)
         if self._gen is None:
             # PARDISO's nonsymmetric refactorisation where the Cholesky is PARDISO's too
             # (SuperLU with partial pivoting is several times slower at 7e3 unknowns)
@@ -417,7 +457,8 @@ class CoulombIncrements:
             xi = xi_p + self.Gt @ (x - u_p)
             closed = e < 0
             stick = np.abs(xi) < b
-            grad = kn * (self.GnT @ np.minimum(e, 0.0)) + self.GtT @ (kt * np.clip(xi, -b, b)) - f
+            grad = kn * (self.GnT @ np.minimum(e, 0.0)) + self.GtT @ (kt * np.clip(xi, -b, b)) - f \
+                - self._geo_force(x, u_p)
             if np.abs(grad).max(initial=0.0) <= self.tol:
                 return x
             gamma = self._gamma(grad)
@@ -456,6 +497,13 @@ class CoulombIncrements:
         else:
             ee, cc, kk = e, cn, np.full(len(e), kn)
             quad, lin = 0.0, -_dot(f, d)
+        if self._geo_w is not None:
+            # the geometric energy sum w (Gs du)^2 / 2 - g_p . Gs du (du = x - u_p): a
+            # quadratic, concave where w < 0 (the line search needs phi convex along d, which
+            # holds while the tangent is definite: micro.buckling's check)
+            cs = self.Gs @ d
+            quad += _dot(self._geo_w * cs, cs)
+            lin -= _dot(self.transverse(x, u_p), cs)
         return line_search(ee, cc, kk, quad, lin)
 
     def coupled(self, f, x, u_p, xi_p, iterations, stop_cycles=False):
@@ -489,12 +537,13 @@ class CoulombIncrements:
         for it in range(iterations + 1):
             if kept is None:
                 fn, ft, xi, st, sg = self.forces(x, u_p, xi_p)
-                R = self.residual(f, fn, ft)
+                R = self.residual(f, fn, ft) + self._geo_force(x, u_p)
             else:
                 (fn, ft, xi, st, sg), R = kept
                 kept = None
             if np.abs(R).max(initial=0.0) <= self.tol:
-                return dict(u=x, fn=fn, ft=ft, xi=xi, state=st, unbalanced=float(np.abs(R).max(initial=0.0))), x, st
+                return dict(u=x, fn=fn, ft=ft, xi=xi, state=st, g=self.transverse(x, u_p),
+                            unbalanced=float(np.abs(R).max(initial=0.0))), x, st
             if it == iterations:
                 break
             rn = float(np.sqrt(_dot(R, R)))
@@ -546,7 +595,7 @@ class CoulombIncrements:
                 break
             y = x + d
             trial = self.forces(y, u_p, xi_p)
-            Ry = self.residual(f, trial[0], trial[1])
+            Ry = self.residual(f, trial[0], trial[1]) + self._geo_force(y, u_p)
             accepted = float(np.sqrt(_dot(Ry, Ry))) <= FULL_STEP * rn
             damped = not accepted
             if accepted:
@@ -558,7 +607,7 @@ class CoulombIncrements:
                 a *= 0.5
                 y = x + a * d
                 trial = self.forces(y, u_p, xi_p)
-                Ry = self.residual(f, trial[0], trial[1])
+                Ry = self.residual(f, trial[0], trial[1]) + self._geo_force(y, u_p)
                 if float(np.sqrt(_dot(Ry, Ry))) <= (1.0 - BACKTRACK_SLOPE * a) * rn:
                     x, kept, accepted = y, (trial, Ry), True
                     break

@@ -83,8 +83,10 @@ from core import checks
 from core.diagnostics import ModelWarning
 
 from . import boundary as bd
+from . import buckling as bk
 from .active_set import ActiveSetConvergenceError, ActiveSetCyclingError, solve_one_sided
 from .contact import Contacts, contact_forces, contacts
+from .buckling import transverse_slots
 from .coulomb import OPEN, SLIP, STICK, CoulombIncrements, IncrementFailure
 from .linsolve import SingularStiffnessError
 from .load import point_force
@@ -140,7 +142,9 @@ class PackingInstabilityError(MechanismError):
         ``"mechanism"`` also when a loaded particle lost every contact,
         or why the smallest increment failed: ``"mechanism"`` (the frozen-cap energy
         falls without bound: a Newton iterate moved a particle ten times that far),
-        ``"cycling"``, ``"no convergence"``, ``"singular"``.
+        ``"cycling"``, ``"no convergence"``, ``"singular"``; ``"buckling"`` (the stability
+        check of ``solve(..., stability=True)``: the tangent of an accepted state, with the
+        initial-stress stiffness of its contact forces, has a negative eigenvalue).
     cause : str
         Which kind of refusal it is, as far as the solver can know: ``"bound"`` (reason
         ``"displacement"``: the solver converged, a balanced state of the linear model
@@ -152,20 +156,29 @@ class PackingInstabilityError(MechanismError):
         balanced state even on the smallest increment, which does not show that none
         exists; other solver settings may reach one); from :func:`micro.relax_load_path`
         ``"engine"`` (reason ``"engine: lost disks"``: in the engine's dynamics the packing gave
-        way, disks thrown out of the box).
+        way, disks thrown out of the box); ``"buckling"`` (reason ``"buckling"``: a balanced
+        state whose tangent stiffness with the initial-stress term of its contact forces is
+        not positive definite, :mod:`micro.buckling`: the packing buckles between
+        ``load_factor`` and ``target``; ``mode`` says how).
     target : float
         The load fraction of the refused state (``"bound"``) or of the smallest increment
         that failed; ``load_factor`` is the last one accepted.
     solution : None
+    mode : micro.buckling.Mode or None
+        With cause ``"buckling"``: the lowest eigenvalue of the tangent, the particles that
+        move most in its mode and their rows from the top.
     """
 
     CAUSES: ClassVar[dict] = {"displacement": "bound", "mechanism": "mechanism", "cycling": "solver",
-                              "no convergence": "solver", "singular": "solver", "engine: lost disks": "engine"}
+                              "no convergence": "solver", "singular": "solver", "engine: lost disks": "engine",
+                              "buckling": "buckling"}
 
-    def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None, target=None):
+    def __init__(self, message, particles, load_factor=0.0, reason="mechanism", solution=None, target=None,
+                 mode=None):
         super().__init__(message, particles, load_factor, reason, solution)
         self.cause = self.CAUSES.get(self.reason, "solver")
         self.target = float(self.load_factor if target is None else target)
+        self.mode = mode
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,6 +238,9 @@ class PackingSolution:
     load_particle: int
     contacts: Contacts
     info: dict = field(default_factory=dict)
+    #: (C + W,) transverse forces of the initial-stress term (``solve(..., geometric=True)``,
+    #: :mod:`micro.buckling`): on ``j`` along ``t`` through the centres (no torque); None: 0
+    contact_transverse_forces: np.ndarray = None
 
     def __repr__(self):
         # one line: what was solved and how (the arrays are attributes)
@@ -313,6 +329,9 @@ class PackingSolution:
         N = self.network.n_particles
         Gn, Gt = self.contacts.matrices(N)
         g = -(Gn.T @ self.contact_normal_forces) + Gt.T @ self.contact_tangential_forces
+        if self.contact_transverse_forces is not None:
+            cols, gs = transverse_slots(self.contacts)
+            g = g + Contacts.csr(cols, gs, 3 * N).T @ self.contact_transverse_forces
         g = g.reshape(N, 3)
         g[:, :2] += self.external_forces
         g[self.rattlers] = 0.0
@@ -350,7 +369,10 @@ class PackingSolution:
         the wall contacts integrated from the centre to the plane.
         """
         ct = self.contacts
-        F = contact_forces(ct, self.contact_normal_forces, self.contact_tangential_forces)
+        # the transverse force of the initial-stress term acts along t like f_t (its lever
+        # is the branch's, the segments' own)
+        tr = 0.0 if self.contact_transverse_forces is None else self.contact_transverse_forces
+        F = contact_forces(ct, self.contact_normal_forces, self.contact_tangential_forces + tr)
         closed = self.state != OPEN
         pos = self.network.positions
         pair = closed & ~ct.wall
@@ -465,7 +487,7 @@ def resting_state(pk: Packing) -> PackingSolution:
 def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roller", gravity=None, *,
                   increments=10, top_force=None, load_particle=None, friction=None, wall_friction=None, method="auto",
                   solver="auto", max_iterations=40, max_halvings=8, rtol=1e-12,
-                  max_displacement=0.1, gaps=0.0) -> PackingSolution:
+                  max_displacement=0.1, gaps=0.0, geometric=False, stability=False) -> PackingSolution:
     """Quasi-static response of a packing to a point force ramped from zero (module docstring).
 
     Parameters
@@ -523,6 +545,17 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
         packing with them (its ``bonds`` aligned with ``sol.bond_forces``).  A bound of the
         order of ``max_displacement`` lets a disk that the load pushes into a gap find the
         disk below it, as the engine's dynamics would.
+    geometric : bool
+        Add the initial-stress (geometric) stiffness of the contact forces to the increments
+        (:mod:`micro.buckling`): each increment with the normal forces of the last accepted
+        state turning with the lines of centres (``sol.contact_transverse_forces``, in the
+        balance).  Frictional packings only.
+    stability : bool
+        After every accepted increment (the resting state at zero load included), check that
+        the tangent of its closed contacts with the initial-stress term is positive definite
+        (:func:`micro.buckling.is_stable`); where not, refuse with
+        ``PackingInstabilityError(cause="buckling")`` naming the load fraction and the mode.
+        Frictional packings only.
 
     Returns
     -------
@@ -563,6 +596,8 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
     max_halvings = checks.integer("max_halvings", max_halvings, low=0)
     rtol = checks.real("rtol", rtol, low=0.0, high=1e-6, low_open=True)
     max_displacement = checks.positive("max_displacement", max_displacement)
+    geometric = checks.boolean("geometric", geometric)
+    stability = checks.boolean("stability", stability)
     N = pk.n_particles
     lp = pk.load_particle if load_particle is None else load_particle
     lp = checks.integer("load_particle", lp, low=0, high=N - 1)
@@ -633,10 +668,14 @@ def solve_packing(pk: Packing, force=1.0, angle=90.0, floor="rigid", walls="roll
                 dropped_load=dropped)
     frictional = kt > 0 and np.any(mu[use] > 0)
     if method == "auto" and not frictional:
+        if geometric or stability:
+            raise ValueError("geometric, stability: only for the frictional solve (a frictional packing, or "
+                             "method='newton'); this packing is solved frictionless")
         sol = _solve_frictionless(pk, ct, use, alive, fn0, grav + point, lp, info, kn, gravity, top_force)
     else:
         sol = _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
-                                increments, max_iterations, max_halvings, rtol, max_displacement, solver)
+                                increments, max_iterations, max_halvings, rtol, max_displacement, solver,
+                                geometric, stability)
     sol.info["timings"]["total"] = time.perf_counter() - t0
     return _final_checks(sol, scale, mu, max_displacement)
 
@@ -885,12 +924,19 @@ def _matrices(ct, alive, use, N):
 
 
 def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp, info, scale,
-                      increments, max_iterations, max_halvings, rtol, max_displacement, solver):
+                      increments, max_iterations, max_halvings, rtol, max_displacement, solver,
+                      geometric=False, stability=False):
     N = pk.n_particles
     t_start = time.perf_counter()
     Gn, Gt, cols, gn, gt, live = _matrices(ct, alive, use, N)
     sel = np.flatnonzero(use)
     live_p = np.flatnonzero(alive)
+    Gs = gs = None
+    if geometric or stability:
+        dof_of = -np.ones(3 * N, dtype=np.int64)
+        dof_of[live] = np.arange(int(live.sum()))
+        scols, gs = transverse_slots(ct, sel, dof_of)
+        Gs = ct.csr(scols, gs, int(live.sum()))
 
     def load(lam):
         f = np.zeros((N, 3))
@@ -904,8 +950,35 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     tol = rtol * scale
     fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
     law = CoulombIncrements(Gn, Gt, cols, gn, gt, kn, kt, mu[sel], fn0[sel], tol, fnorm, solver=solver,
-                            max_move=10 * max_displacement, max_outer=max_iterations)
-    timings = dict(assemble=time.perf_counter() - t_start)
+                            max_move=10 * max_displacement, max_outer=max_iterations,
+                            **(dict(Gs=Gs, gs=gs) if geometric else {}))
+    timings = dict(assemble=time.perf_counter() - t_start, stability=0.0)
+    g = np.zeros(len(sel))  # the transverse forces of the initial-stress term (geometric)
+    checks_run = [0]
+
+    def check(lam_prev, target, first, fn_acc, ft_acc, st_acc):
+        # the tangent of the accepted state with the initial-stress term of its forces
+        t0 = time.perf_counter()
+        w = bk.geometric_weights(ct, fn_acc, st_acc != OPEN, sel)
+        K = bk.tangent(Gn, Gt, st_acc, kn, kt, Gs, w)
+        stable = bk.is_stable(K, kn)
+        checks_run[0] += 1
+        timings["stability"] += time.perf_counter() - t0
+        if stable:
+            return
+        val, vec = bk.lowest_mode(K, kn)
+        mode = bk.describe_mode(vec, live_p, pk.positions, val)
+        where = "the resting state under gravity alone" if first else \
+            f"the state at {target:.4g} of the force (states up to {lam_prev:.3g} were accepted as stable)"
+        few = ", ".join(f"{int(p)} (row {int(r)} from the top, {a:.2f})" for p, r, a in
+                        zip(mode.particles[:8], mode.rows_from_top[:8], mode.amplitude[:8]))
+        raise PackingInstabilityError(
+            f"the packing buckles: {where} is balanced, but its tangent stiffness with the initial-stress "
+            f"(geometric) term of its contact forces has the eigenvalue {val:.3g} weights per diameter (kn = "
+            f"{kn:g}): a displacement that lowers the energy, the contact lines of compressed contacts turning "
+            f"(micro.buckling).  The mode moves {len(mode.particles)} particles by at least half its largest "
+            f"translation: {few}", mode.particles[:50], 0.0 if first else lam_prev, "buckling",
+            target=0.0 if first else target, mode=mode)
 
     failed = {"iterations": 0, "factorizations": 0, "seconds": 0.0}
 
@@ -935,6 +1008,9 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         # predictor: the last increment's displacement rate (the path is piecewise linear in
         # the load between changes of the contact states)
         x0 = None if prev is None or not PREDICTOR else u + (target - lam) / (lam - prev[0]) * (u - prev[1])
+        if geometric:
+            # the pre-stress of the last accepted state (the resting one for the first solve)
+            law.set_geometric(bk.geometric_weights(ct, fn, (fn < 0) if state is None else state != OPEN, sel), g)
         res = increment(target, u, xi, x0, smallest or step <= base * FALLBACK_FROM)
         if isinstance(res, tuple):
             halvings += 1
@@ -953,6 +1029,10 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
         held = (ncl > 0) | (np.abs(load(target).reshape(-1, 3)).max(axis=1) > 0)
         motion = np.where(held, motion, 0.0)
         _too_far(motion, max_displacement, target, lam, live_p, ncl, "increment", None if first else reached)
+        if geometric:
+            g = res["g"]
+        if stability:
+            check(lam, target, first, fn, ft, state)
         reached = float(motion.max(initial=0.0))
         history.append(dict(load_factor=float(target), iterations=res["iterations"],
                             open=int(np.sum(state == OPEN)), stick=int(np.sum(state == STICK)),
@@ -970,6 +1050,10 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     M = ct.n_contacts
     FN, FT = np.zeros(M), np.zeros(M)
     FN[sel], FT[sel] = fn, ft
+    GT = None
+    if geometric:
+        GT = np.zeros(M)
+        GT[sel] = g
     ST = np.full(M, OPEN, dtype=np.int8)
     ST[sel] = state
     U = np.zeros((N, 3))
@@ -983,13 +1067,13 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
                halvings=int(sum(h["halvings"] for h in history)), cycles=c["cycles"],
                tresca_solves=c["tresca"], coupled_steps=c["coupled"], cap_updates=c["outer"],
                low_rank_solves=c["updates"], low_rank_columns=c["columns"], newton_cycles=c["newton_cycles"],
-               near_cycles=c["near_cycles"],
+               near_cycles=c["near_cycles"], geometric=bool(geometric), stability_checks=checks_run[0],
                failed_iterations=failed["iterations"], failed_factorizations=failed["factorizations"],
                n_dof=int(n), timings=dict(timings, failed_attempts=failed["seconds"]))
     return PackingSolution(network=pk, displacements=U[:, :2].copy(), rotations=U[:, 2].copy(),
                            contact_normal_forces=FN, contact_tangential_forces=FT, state=ST, friction=mu.copy(),
                            rattlers=np.flatnonzero(~alive), external_forces=ext, load_particle=lp,
-                           contacts=ct, info=out)
+                           contacts=ct, info=out, contact_transverse_forces=GT)
 
 
 def _unstable(res, live_p, lam, first, target):
