@@ -4,6 +4,7 @@
     python benchmarks/friction_buckling.py --cases hexagonal                # quasi-static only (seconds)
     python benchmarks/friction_buckling.py --cases rest --seeds 0,1 --angles 15
     python benchmarks/friction_buckling.py --cases crystal --angles 15,30
+    python benchmarks/friction_buckling.py --cases geometric                # the stability check (minutes)
 
 The quasi-static solve (``micro.solve``) of ``micro.hexagonal_packing(80, 29, seed=s)`` (the
 packing of ``benchmarks/friction.py``: dR/R = 8e-3, kn = 6000, kt = 3000, mu = 0.94,
@@ -33,6 +34,19 @@ Three measurements tell what that refusal is:
   quasi-static one): the one case where the quasi-static refusal point of the packing
   itself can be put beside the engine's.
 
+- ``geometric``: the initial-stress (geometric) stiffness and the stability check of
+  :mod:`micro.buckling` (``micro.solve(..., geometric=, stability=)``), seeds ``--seeds``:
+  the resting packing under gravity alone (the check must pass: the buckling factor ``m``, by
+  which every contact force would have to grow for the tangent to lose definiteness); the
+  15 degree path with the check, where it fires against the bound (default and raised);
+  ``m`` and ``lam m`` (the load fraction of a buckling if ``m`` fell as ``1/lam``) along the
+  path; the same from the engine's rest (``--rest-check``: one engine level for the rest, then
+  the quasi-static path from it with the near pairs), to put beside the engine's giving way
+  (0.4 F on seeds 0 and 4, 0.6 F on seed 3, seed 1 holding: the ``rest`` case); and at
+  ``--compare-angles`` the states with and without the geometric term (floor profile and
+  contact forces: largest differences over their largest values; iterations,
+  factorisations, CPU seconds) and the cost of the check.
+
 Times: wall and CPU of this process (LAMMPS serial, PARDISO single-threaded).
 """
 
@@ -56,6 +70,7 @@ _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
 import micro
+from micro import buckling as bk
 from micro.friction import closed_contacts, particle_motion
 from micro.relax import compare_states, relax_load_path
 
@@ -165,10 +180,91 @@ def _engine(pk, what, angle, step, top, gaps):
         print(line, flush=True)
 
 
+def _factor(sol):
+    """The buckling factor of a state (:func:`micro.buckling.buckling_factor`)."""
+    KT, Kg = bk.tangents(sol)
+    return bk.buckling_factor(KT, Kg, sol.network.kn)
+
+
+def _check_path(pk, angle, what, levels, **kw):
+    """The path to F with the stability check at the default and a raised bound, and the
+    buckling factor at ``levels``."""
+    for bound in (0.1, 0.3):
+        for geometric in (False, True):
+            t, c = time.perf_counter(), time.process_time()
+            sol, err = _solve(pk, 1.0, angle, 20, stability=True, geometric=geometric, max_displacement=bound, **kw)
+            where = "not refused" if err is None else (
+                f"refused beyond {err.load_factor:.3g} F, target {err.target:.3g} (cause {err.cause!r})")
+            extra = ""
+            if err is not None and err.cause == "buckling":
+                md = err.mode
+                extra = (f"; eigenvalue {md.eigenvalue:.3g}, mode particles {', '.join(map(str, md.particles[:6]))}, "
+                         f"rows from the top {', '.join(map(str, md.rows_from_top[:6]))}")
+            print(f"  {what} {angle:g} deg, 20 increments, check on, geometric={geometric!s:5}, bound {bound:g} d: "
+                  f"{where}{extra}; {time.perf_counter() - t:.1f} s wall, {time.process_time() - c:.1f} s CPU")
+    print(f"  {'lam':>5} {'m':>8} {'lam m':>7} {'m qs d':>7}")
+    for lam in levels:
+        sol, err = _solve(pk, lam, angle, max(1, round(lam / 0.05)), max_displacement=0.3, **kw)
+        if sol is None:
+            print(f"  {lam:5.2f} {_refusal(err, lam)}")
+            continue
+        m = _factor(sol)
+        print(f"  {lam:5.2f} {m:8.3g} {lam * m:7.3g} {sol.info['max_motion']:7.4f}", flush=True)
+
+
+def _geometric(seeds, angles, compare, rest):
+    print("\n== geometric: the stability check (micro.solve(..., stability=True): the tangent of each accepted state "
+          "with the initial-stress term of its contact forces positive definite?) and the geometric term in the "
+          "increments (geometric=True);\nm: the factor by which every contact force of the state would have to grow "
+          "for its tangent to lose definiteness (1: buckling); lam m: where the path would buckle if m fell as "
+          "1/lam\n")
+    for seed in seeds:
+        pk = micro.hexagonal_packing(*SIZE, seed=seed)
+        c = time.process_time()
+        sol, err = _solve(pk, 0.0, 90.0, 1, stability=True)
+        print(f"seed {seed}: gravity alone, check: {'stable' if err is None else _refusal(err)}; resting m "
+              f"{_factor(micro.solve(pk, force=0.0)):.4g}; {time.process_time() - c:.1f} s CPU")
+        for angle in angles:
+            _check_path(pk, angle, f"seed {seed}", (0.2, 0.4, 0.6, 0.8))
+        if rest:
+            t, c = time.perf_counter(), time.process_time()
+            path = relax_load_path(pk, force=0.05 * F, angle=15.0, increments=1)
+            print(f"  the engine's rest: {time.perf_counter() - t:.0f} s wall, {time.process_time() - c:.0f} s CPU")
+            _check_path(path.packing, 15.0, f"seed {seed} engine rest, gaps 0.1", (0.2, 0.3, 0.4, 0.5, 0.6),
+                        gaps=0.1)
+        for angle in compare:
+            row = []
+            sols = {}
+            for variant in ("linear", "geometric", "check"):
+                kw = dict(geometric=variant == "geometric", stability=variant == "check")
+                c = time.process_time()
+                s, e = _solve(pk, 1.0, angle, 10, **kw)
+                sols[variant] = (s, e, time.process_time() - c)
+            (a, ea, ca), (b, eb, cb), (k, ek, ck) = sols["linear"], sols["geometric"], sols["check"]
+            if a is None or b is None:
+                print(f"  {angle:g} deg: linear {_refusal(ea)}, geometric {_refusal(eb)}")
+                continue
+            fa, fb = a.floor_forces()[1], b.floor_forces()[1]
+            dfl = float(np.abs(fb - fa).max() / np.abs(fa).max())
+            dfn = float(np.abs(b.contact_normal_forces - a.contact_normal_forces).max() / F)
+            dft = float(np.abs(b.contact_tangential_forces - a.contact_tangential_forces).max() / F)
+            nst = int(np.sum(a.state != b.state))
+            row.append(f"  {angle:g} deg at F: geometric vs linear: floor profile {dfl:.2e} of its peak, normal forces "
+                       f"{dfn:.2e} F, tangential {dft:.2e} F, {nst} contact states differ, largest motion "
+                       f"{a.info['max_motion']:.4f} / {b.info['max_motion']:.4f} d; iterations {a.info['iterations']} / "
+                       f"{b.info['iterations']}, factorisations {a.info['factorizations']} / "
+                       f"{b.info['factorizations']}, halvings {a.info['halvings']} / {b.info['halvings']}; CPU "
+                       f"{ca:.2f} / {cb:.2f} s; the check alone: "
+                       + ("stable" if ek is None else _refusal(ek)) + f", {ck:.2f} s CPU "
+                       f"({k.info['timings']['stability'] if k is not None else float('nan'):.2f} s in "
+                       f"{k.info['stability_checks'] if k is not None else 0} checks)")
+            print("\n".join(row), flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=["hexagonal", "rest", "crystal"],
-                    choices=["hexagonal", "rest", "crystal"])
+                    choices=["hexagonal", "rest", "crystal", "geometric"])
     ap.add_argument("--seeds", type=str, default="0,1,2,3,4")
     ap.add_argument("--angles", type=str, default="15,30")
     ap.add_argument("--step", type=float, default=0.1, help="load levels at 15 deg, fraction of F")
@@ -178,6 +274,9 @@ def main(argv=None):
     ap.add_argument("--gaps", type=float, default=0.1, help="near pairs of the quasi-static solves from the "
                     "engine's rest (mean diameters)")
     ap.add_argument("--qs-bound", type=float, default=0.3, help="max_displacement of the hexagonal case's levels")
+    ap.add_argument("--compare-angles", type=str, default="90,60,30", help="geometric case: states with and without "
+                    "the geometric term at these angles")
+    ap.add_argument("--rest-check", action="store_true", help="geometric case: also from the engine's rest")
     args = ap.parse_args(argv)
     global SIZE
     SIZE = tuple(int(v) for v in args.size.split("x"))
@@ -187,6 +286,9 @@ def main(argv=None):
           f"F = {F:g} weights; load average {_load()}")
     if "hexagonal" in args.cases:
         _hexagonal(seeds, angles, 0.05, 1.0, args.qs_bound)
+    if "geometric" in args.cases:
+        _geometric(seeds, [a for a in angles if a < 20],
+                   [float(v) for v in args.compare_angles.split(",") if v], args.rest_check)
     if "rest" in args.cases or "crystal" in args.cases:
         print("\n== the engine (micro.relax_load_path) and the quasi-static solve from the engine's rest, level by "
               f"level ({args.step:g} F);\nu eng: the engine's largest disk displacement from its rest (d) and the disk; "

@@ -253,3 +253,18 @@ def describe_mode(vec, live_particles, positions, eigenvalue, share=0.5) -> Mode
     z = np.asarray(positions)[:, 1]
     rows = 1 + np.rint((z.max() - z[p]) / (np.sqrt(3.0) / 2)).astype(np.int64)
     return Mode(float(eigenvalue), p.astype(np.int64), a[keep], rows)
+
+
+def tangents(sol):
+    """``(K_T, K_g)`` (3N, 3N) of a :class:`~micro.friction.PackingSolution`: its constitutive
+    tangent (:func:`tangent` of its contact states) and the geometric stiffness of its normal
+    forces (rattlers' rows are zero)."""
+    pk, ct = sol.network, sol.contacts
+    N = pk.n_particles
+    Gn, Gt = ct.matrices(N)
+    cols, gs = transverse_slots(ct)
+    Gs = Contacts.csr(cols, gs, 3 * N)
+    from .coulomb import OPEN
+
+    w = geometric_weights(ct, sol.contact_normal_forces, sol.state != OPEN)
+    return tangent(Gn, Gt, sol.state, pk.kn, pk.kt), geometric_stiffness(Gs, w)
