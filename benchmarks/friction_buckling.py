@@ -212,7 +212,7 @@ def _check_path(pk, angle, what, levels, **kw):
         print(f"  {lam:5.2f} {m:8.3g} {lam * m:7.3g} {sol.info['max_motion']:7.4f}", flush=True)
 
 
-def _geometric(seeds, angles, compare, rest):
+def _geometric(seeds, angles, compare, rest, paths=True):
     print("\n== geometric: the stability check (micro.solve(..., stability=True): the tangent of each accepted state "
           "with the initial-stress term of its contact forces positive definite?) and the geometric term in the "
           "increments (geometric=True);\nm: the factor by which every contact force of the state would have to grow "
@@ -224,7 +224,7 @@ def _geometric(seeds, angles, compare, rest):
         sol, err = _solve(pk, 0.0, 90.0, 1, stability=True)
         print(f"seed {seed}: gravity alone, check: {'stable' if err is None else _refusal(err)}; resting m "
               f"{_factor(micro.solve(pk, force=0.0)):.4g}; {time.process_time() - c:.1f} s CPU")
-        for angle in angles:
+        for angle in angles if paths else []:
             _check_path(pk, angle, f"seed {seed}", (0.2, 0.4, 0.6, 0.8))
         if rest:
             t, c = time.perf_counter(), time.process_time()
@@ -277,6 +277,8 @@ def main(argv=None):
     ap.add_argument("--compare-angles", type=str, default="90,60,30", help="geometric case: states with and without "
                     "the geometric term at these angles")
     ap.add_argument("--rest-check", action="store_true", help="geometric case: also from the engine's rest")
+    ap.add_argument("--compare-only", action="store_true", help="geometric case: the resting check and the "
+                    "comparison at --compare-angles only")
     args = ap.parse_args(argv)
     global SIZE
     SIZE = tuple(int(v) for v in args.size.split("x"))
@@ -288,7 +290,8 @@ def main(argv=None):
         _hexagonal(seeds, angles, 0.05, 1.0, args.qs_bound)
     if "geometric" in args.cases:
         _geometric(seeds, [a for a in angles if a < 20],
-                   [float(v) for v in args.compare_angles.split(",") if v], args.rest_check)
+                   [float(v) for v in args.compare_angles.split(",") if v], args.rest_check and not args.compare_only,
+                   not args.compare_only)
     if "rest" in args.cases or "crystal" in args.cases:
         print("\n== the engine (micro.relax_load_path) and the quasi-static solve from the engine's rest, level by "
               f"level ({args.step:g} F);\nu eng: the engine's largest disk displacement from its rest (d) and the disk; "

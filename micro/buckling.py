@@ -268,3 +268,45 @@ def tangents(sol):
 
     w = geometric_weights(ct, sol.contact_normal_forces, sol.state != OPEN)
     return tangent(Gn, Gt, sol.state, pk.kn, pk.kt), geometric_stiffness(Gs, w)
+
+
+class StabilityCheck:
+    """:func:`is_stable` for the states of one contact network, assembled on a fixed pattern
+    and refactorised numerically (the solve's check after every increment).
+
+    ``cols, gn, gt`` the (M, 6) slots of the contacts in the solve
+    (:meth:`micro.contact.Contacts.slots`), ``gs`` those of :func:`transverse_slots`,
+    ``n`` the unknowns."""
+
+    def __init__(self, cols, gn, gt, gs, n, kn, kt):
+        from .coulomb import _Pattern
+
+        self.pattern = _Pattern(cols, gn, gt, n, upper=True, gs=gs)
+        self.kn, self.kt, self.n = float(kn), float(kt), n
+        self._factor = None
+
+    def matrix(self, state, w):
+        """The upper triangle (CSR) of the tangent of contact states ``state`` and geometric
+        weights ``w``."""
+        from .coulomb import OPEN, STICK
+
+        state = np.asarray(state)
+        return self.pattern.matrix(np.where(state != OPEN, self.kn, 0.0), np.where(state == STICK, self.kt, 0.0),
+                                   dss=w)
+
+    def __call__(self, state, w) -> bool:
+        U = self.matrix(state, w)
+        U.data[self.pattern.diag] += STABILITY_TOL * self.kn
+        if not have_pardiso():
+            return is_stable(self.pattern.full(U) - STABILITY_TOL * self.kn * sp.identity(self.n, format="csr"),
+                             self.kn)
+        try:
+            if self._factor is None:
+                self._factor = PardisoFactor(U, upper=True, reuse=True, definite=True)
+            else:
+                self._factor.refactor(U, upper=True, same_pattern=True)
+            return True
+        except SingularStiffnessError:
+            # a failed factorisation leaves no factor to refactorise: start afresh next time
+            self._factor = None
+            return False

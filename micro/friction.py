@@ -955,18 +955,18 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     timings = dict(assemble=time.perf_counter() - t_start, stability=0.0)
     g = np.zeros(len(sel))  # the transverse forces of the initial-stress term (geometric)
     checks_run = [0]
+    stable_state = bk.StabilityCheck(cols, gn, gt, gs, n, kn, kt) if stability else None
 
     def check(lam_prev, target, first, fn_acc, ft_acc, st_acc):
         # the tangent of the accepted state with the initial-stress term of its forces
         t0 = time.perf_counter()
         w = bk.geometric_weights(ct, fn_acc, st_acc != OPEN, sel)
-        K = bk.tangent(Gn, Gt, st_acc, kn, kt, Gs, w)
-        stable = bk.is_stable(K, kn)
+        stable = stable_state(st_acc, w)
         checks_run[0] += 1
         timings["stability"] += time.perf_counter() - t0
         if stable:
             return
-        val, vec = bk.lowest_mode(K, kn)
+        val, vec = bk.lowest_mode(bk.tangent(Gn, Gt, st_acc, kn, kt, Gs, w), kn)
         mode = bk.describe_mode(vec, live_p, pk.positions, val)
         where = "the resting state under gravity alone" if first else \
             f"the state at {target:.4g} of the force (states up to {lam_prev:.3g} were accepted as stable)"
