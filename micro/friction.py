@@ -63,6 +63,12 @@ of diameters away, where the real packing rearranges.  Load on rattlers (their w
 top force on the top layer's) is dropped and counted in ``info["dropped_load"]``; a top
 force dropped so is named by a :class:`~micro.statics.DroppedLoadWarning`.
 
+With ``stability=True`` every accepted state (the resting one included) is also checked for
+stability: the symmetric tangent of its closed contacts plus the initial-stress (geometric)
+stiffness of its normal forces must be positive definite (:mod:`micro.buckling`), else the
+path is refused with ``cause="buckling"``; ``geometric=True`` puts that stiffness into the
+increments (the pre-stress of the last accepted state).
+
 Frictionless packings (``kt = 0`` or ``mu = 0`` everywhere) go to the one-sided active
 set of :mod:`micro.active_set` on the contact network (walls as fixed ghost particles,
 the resting forces as pre-stress): translations only, path independent.
