@@ -221,7 +221,7 @@ def _geometric(seeds, angles, compare, rest, paths=True):
     for seed in seeds:
         pk = micro.hexagonal_packing(*SIZE, seed=seed)
         c = time.process_time()
-        sol, err = _solve(pk, 0.0, 90.0, 1, stability=True)
+        _, err = _solve(pk, 0.0, 90.0, 1, stability=True)
         print(f"seed {seed}: gravity alone, check: {'stable' if err is None else _refusal(err)}; resting m "
               f"{_factor(micro.solve(pk, force=0.0)):.4g}; {time.process_time() - c:.1f} s CPU")
         for angle in angles if paths else []:
@@ -236,7 +236,7 @@ def _geometric(seeds, angles, compare, rest, paths=True):
             row = []
             sols = {}
             for variant in ("linear", "geometric", "check"):
-                kw = dict(geometric=variant == "geometric", stability=variant == "check")
+                kw = {"geometric": variant == "geometric", "stability": variant == "check"}
                 c = time.process_time()
                 s, e = _solve(pk, 1.0, angle, 10, **kw)
                 sols[variant] = (s, e, time.process_time() - c)

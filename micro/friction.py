@@ -957,7 +957,7 @@ def _solve_frictional(pk, ct, use, alive, fn0, ft0, mu, kn, kt, grav, point, lp,
     fnorm = max(float(np.linalg.norm(np.concatenate([load(1.0), load(0.0)]))), scale)
     law = CoulombIncrements(Gn, Gt, cols, gn, gt, kn, kt, mu[sel], fn0[sel], tol, fnorm, solver=solver,
                             max_move=10 * max_displacement, max_outer=max_iterations,
-                            **(dict(Gs=Gs, gs=gs) if geometric else {}))
+                            **({"Gs": Gs, "gs": gs} if geometric else {}))
     timings = dict(assemble=time.perf_counter() - t_start, stability=0.0)
     g = np.zeros(len(sel))  # the transverse forces of the initial-stress term (geometric)
     checks_run = [0]

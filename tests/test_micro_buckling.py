@@ -28,7 +28,7 @@ def test_geometric_stiffness_is_the_derivative_of_the_exact_central_force(angle,
     ct = _pair(angle)
     l0 = float(ct.li[0] + ct.lj[0])
     x = np.array([[0.3, -0.2], [0.3, -0.2]]) + np.array([[0.0, 0.0], l0 * ct.normal[0]])
-    Gn, Gt = ct.matrices(2)
+    Gn, _ = ct.matrices(2)
     cols, gs = bk.transverse_slots(ct)
     Gs = Contacts.csr(cols, gs, 6)
     K = (kn * Gn.T @ Gn).toarray()
