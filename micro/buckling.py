@@ -92,6 +92,7 @@ import scipy.sparse.linalg as spla
 from core.linsolve import PardisoFactor, SingularStiffnessError, have_pardiso
 
 from .contact import Contacts
+from .coulomb import OPEN, STICK, _Pattern
 
 #: An eigenvalue of the tangent below ``-STABILITY_TOL * kn`` is negative (weights per
 #: diameter per kn): zero modes (free rotations of slipping disks) sit at round-off, and a
@@ -132,8 +133,6 @@ def tangent(Gn, Gt, state, kn, kt, Gs=None, w=None) -> sp.csr_matrix:
     """The symmetric tangent of a state (module docstring): closed contacts with ``kn``,
     sticking ones with ``kt``, slipping ones without tangential stiffness, plus ``K_g`` of
     the weights ``w`` when given.  ``state`` per contact (:data:`micro.coulomb.OPEN`, ...)."""
-    from .coulomb import OPEN, STICK
-
     state = np.asarray(state)
     K = Gn.T @ sp.diags(np.where(state != OPEN, float(kn), 0.0)) @ Gn
     K = K + Gt.T @ sp.diags(np.where(state == STICK, float(kt), 0.0)) @ Gt
@@ -264,8 +263,6 @@ def tangents(sol):
     Gn, Gt = ct.matrices(N)
     cols, gs = transverse_slots(ct)
     Gs = Contacts.csr(cols, gs, 3 * N)
-    from .coulomb import OPEN
-
     w = geometric_weights(ct, sol.contact_normal_forces, sol.state != OPEN)
     return tangent(Gn, Gt, sol.state, pk.kn, pk.kt), geometric_stiffness(Gs, w)
 
@@ -279,8 +276,6 @@ class StabilityCheck:
     ``n`` the unknowns."""
 
     def __init__(self, cols, gn, gt, gs, n, kn, kt):
-        from .coulomb import _Pattern
-
         self.pattern = _Pattern(cols, gn, gt, n, upper=True, gs=gs)
         self.kn, self.kt, self.n = float(kn), float(kt), n
         self._factor = None
@@ -288,8 +283,6 @@ class StabilityCheck:
     def matrix(self, state, w):
         """The upper triangle (CSR) of the tangent of contact states ``state`` and geometric
         weights ``w``."""
-        from .coulomb import OPEN, STICK
-
         state = np.asarray(state)
         return self.pattern.matrix(np.where(state != OPEN, self.kn, 0.0), np.where(state == STICK, self.kt, 0.0),
                                    dss=w)
