@@ -65,6 +65,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")  # before MKL loads: side by side 
 import warnings
 
 import numpy as np
+import scipy.sparse as sp
 
 _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
 results = importlib.util.module_from_spec(_spec)
@@ -186,6 +187,18 @@ def _factor(sol):
     return bk.buckling_factor(KT, Kg, sol.network.kn)
 
 
+def _hill(sol):
+    """Whether the tangent with the symmetric part of the slip coupling ``Gt^T (mu s kn) Gn``
+    (the non-associated Coulomb tangent of the slipping contacts, Hill's second-order work)
+    added is still definite: the variant of the check that is not used."""
+    KT, Kg = bk.tangents(sol)
+    ct, pk = sol.contacts, sol.network
+    Gn, Gt = ct.matrices(pk.n_particles)
+    slip = sol.state == 2
+    C = Gt.T @ sp.diags(np.where(slip, sol.friction * np.sign(sol.contact_tangential_forces) * pk.kn, 0.0)) @ Gn
+    return bk.is_stable((KT + Kg + 0.5 * (C + C.T)).tocsr(), pk.kn)
+
+
 def _check_path(pk, angle, what, levels, **kw):
     """The path to F with the stability check at the default and a raised bound, and the
     buckling factor at ``levels``."""
@@ -202,22 +215,32 @@ def _check_path(pk, angle, what, levels, **kw):
                          f"rows from the top {', '.join(map(str, md.rows_from_top[:6]))}")
             print(f"  {what} {angle:g} deg, 20 increments, check on, geometric={geometric!s:5}, bound {bound:g} d: "
                   f"{where}{extra}; {time.perf_counter() - t:.1f} s wall, {time.process_time() - c:.1f} s CPU")
-    print(f"  {'lam':>5} {'m':>8} {'lam m':>7} {'m qs d':>7}")
+    print(f"  {'lam':>5} {'m':>8} {'lam m':>7} {'m qs d':>7} {'hill':>5}")
     for lam in levels:
         sol, err = _solve(pk, lam, angle, max(1, round(lam / 0.05)), max_displacement=0.3, **kw)
         if sol is None:
             print(f"  {lam:5.2f} {_refusal(err, lam)}")
             continue
         m = _factor(sol)
-        print(f"  {lam:5.2f} {m:8.3g} {lam * m:7.3g} {sol.info['max_motion']:7.4f}", flush=True)
+        print(f"  {lam:5.2f} {m:8.3g} {lam * m:7.3g} {sol.info['max_motion']:7.4f} "
+              f"{'def' if _hill(sol) else 'indef':>5}", flush=True)
 
 
-def _geometric(seeds, angles, compare, rest, paths=True):
+def _geometric(seeds, angles, compare, rest, paths=True, crystal=False):
     print("\n== geometric: the stability check (micro.solve(..., stability=True): the tangent of each accepted state "
           "with the initial-stress term of its contact forces positive definite?) and the geometric term in the "
           "increments (geometric=True);\nm: the factor by which every contact force of the state would have to grow "
           "for its tangent to lose definiteness (1: buckling); lam m: where the path would buckle if m fell as "
           "1/lam\n")
+    if crystal:
+        # the monodisperse crystal: its engine rest is nearly its own (the cleanest case; the
+        # engine gives way at 0.6 F, the crystal case of this benchmark); hill: the variant
+        # with the slip coupling's symmetric part ('indef': it would fire)
+        pk = micro.hexagonal_packing(*SIZE, polydispersity=0.0, overlap=1e-5)
+        for angle in angles:
+            _check_path(pk, angle, "crystal (overlap 1e-5)", (0.05, 0.2, 0.4, 0.6))
+            path = relax_load_path(pk, force=0.05 * F, angle=angle, increments=1)
+            _check_path(path.packing, angle, "crystal engine rest, gaps 0.1", (0.2, 0.4, 0.5, 0.6), gaps=0.1)
     for seed in seeds:
         pk = micro.hexagonal_packing(*SIZE, seed=seed)
         c = time.process_time()
@@ -277,6 +300,8 @@ def main(argv=None):
     ap.add_argument("--compare-angles", type=str, default="90,60,30", help="geometric case: states with and without "
                     "the geometric term at these angles")
     ap.add_argument("--rest-check", action="store_true", help="geometric case: also from the engine's rest")
+    ap.add_argument("--crystal", action="store_true", help="geometric case: also the monodisperse crystal and its "
+                    "engine rest")
     ap.add_argument("--compare-only", action="store_true", help="geometric case: the resting check and the "
                     "comparison at --compare-angles only")
     args = ap.parse_args(argv)
@@ -291,7 +316,7 @@ def main(argv=None):
     if "geometric" in args.cases:
         _geometric(seeds, [a for a in angles if a < 20],
                    [float(v) for v in args.compare_angles.split(",") if v], args.rest_check and not args.compare_only,
-                   not args.compare_only)
+                   not args.compare_only, args.crystal)
     if "rest" in args.cases or "crystal" in args.cases:
         print("\n== the engine (micro.relax_load_path) and the quasi-static solve from the engine's rest, level by "
               f"level ({args.step:g} F);\nu eng: the engine's largest disk displacement from its rest (d) and the disk; "
