@@ -41,10 +41,11 @@ load), and the contact point's levers ``l_i = r_i - overlap / 2`` change with th
 |f_n| / l``, and their symmetric part is indefinite (eigenvalues ``+-|f_t| / (2 l)``): they
 are the non-conservative part of friction, and friction's own non-conservative tangent
 (the cap moving with the normal force) is not part of the stability check either (below).
-Kept here is the normal-force term only, the conservative part that the literature's
-stability analyses of granular assemblies keep when they separate the contacts'
-geometric stiffness from their constitutive one (Bagi 2007; Kuhn & Chang 2006 add the
-rolling terms of the contact curvature, which for disks are the ``f_t`` terms above).
+Kept here is the normal-force term only: symmetric, conservative and exact for disks.  The
+split of a contact's stiffness into a constitutive and a geometric part, and the rolling
+and contact-curvature terms beside them, are those of the stability analyses of granular
+assemblies (Bagi; Kuhn & Chang); which of their terms those papers keep for disks was not
+checked against them here.
 
 *Walls and the floor* are planes: a disk on a plane has the fixed normal of the plane (the
 contact point is the disk's surface point facing it whatever the disk's position along the
