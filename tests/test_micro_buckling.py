@@ -127,6 +127,8 @@ def test_a_row_of_disks_buckles_where_the_exact_energy_loses_its_minimum():
     e = err.value
     assert (e.cause, e.reason) == ("buckling", "buckling") and e.load_factor < e.target
     assert list(e.mode.particles) == [1] and e.mode.eigenvalue < 0 and "buckles" in str(e)
+    # the refusal carries the last stable state (what micro.rearrange hands to the engine)
+    assert e.accepted is not None and e.accepted.info["load_factor"] == pytest.approx(e.load_factor, abs=1e-15)
     below = micro.solve(pk, force=e.load_factor * F, angle=180.0, increments=1)
     beyond = micro.solve(pk, force=e.target * F, angle=180.0, increments=1)
     assert _exact_lowest(below) > 0 > _exact_lowest(beyond)
