@@ -20,8 +20,9 @@ import sys
 import tempfile
 
 DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
-#: complete runs kept in a results file, the newest last: a run of a subset of cases (or of
-#: one size) adds its tables below the earlier ones instead of replacing what they measured
+#: complete runs of one command line kept in a results file, the newest last: a run of a
+#: subset of cases (or of one size) adds its tables below the earlier ones instead of replacing
+#: what they measured, and only runs of the same command line are dropped (the oldest first)
 KEEP_RUNS = 6
 #: the first line of every run's header
 RUN_MARK = "# python benchmarks/"
@@ -110,13 +111,18 @@ def _runs(path: str) -> list[str]:
     return ["".join(lines[a:b]) for a, b in zip(starts, starts[1:] + [len(lines)])]
 
 
+def _command(run: str) -> str:
+    """The command line of a run (the first line of its header)."""
+    return next((line.strip() for line in run.splitlines() if line.startswith(RUN_MARK)), "")
+
+
 @contextlib.contextmanager
 def record(name: str, argv=None, path: str | None = None):
     """Print to the terminal and to ``benchmarks/results/NAME.txt`` (or ``path``) at once.
 
     The rows go to ``NAME.txt.<unique>.partial`` (one per run) as the run goes; when the run completes, the earlier
-    complete runs in ``NAME.txt`` (at most ``KEEP_RUNS - 1``, the newest kept) and this one
-    below them replace the file: a run that fails or is stopped (or only prints ``--help``)
+    complete runs in ``NAME.txt`` (of those with this run's command line at most ``KEEP_RUNS -
+    1``, the newest; every run of another command line) and this one below them replace the file: a run that fails or is stopped (or only prints ``--help``)
     leaves the file as it was, and a run of some cases never erases another run's."""
     argv = sys.argv[1:] if argv is None else list(argv)
     path = path or os.path.join(DIR, f"{name}.txt")
@@ -134,9 +140,14 @@ def record(name: str, argv=None, path: str | None = None):
             yield path
         finally:
             sys.stdout = old
-    earlier = _runs(path)[-(KEEP_RUNS - 1):] if KEEP_RUNS > 1 else []
     with open(partial) as f:
         new = f.read()
+    # a results file holds the runs of several command lines (cases, sizes, variants) that the
+    # README cites; keeping the newest few of all of them dropped another command's runs
+    earlier = _runs(path)
+    same = [k for k, r in enumerate(earlier) if _command(r) == _command(new)]
+    drop = set(same[:max(len(same) - (KEEP_RUNS - 1), 0)])
+    earlier = [r for k, r in enumerate(earlier) if k not in drop]
     with open(partial, "w") as f:
         f.write("".join(r.rstrip("\n") + "\n\n" for r in earlier) + new)
     os.replace(partial, path)

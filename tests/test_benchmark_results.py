@@ -27,6 +27,19 @@ def test_a_subset_run_is_added_below_the_earlier_runs_and_the_oldest_dropped(tmp
     assert text.index("table 1") < text.index("table 2") < text.index("table 3")  # newest last
 
 
+def test_only_runs_of_the_same_command_line_are_dropped(tmp_path, monkeypatch):
+    """A file holds the runs of several command lines (the cases a README cites): many runs of
+    one of them drop its own oldest, never the other command's run."""
+    path = tmp_path / "bench.txt"
+    monkeypatch.setattr(results, "KEEP_RUNS", 2)
+    _run(path, "OTHER_CASE", argv=("--cases", "y"))
+    for k in range(4):
+        _run(path, f"table {k}")
+    runs = results._runs(str(path))
+    assert len(runs) == 3 and "OTHER_CASE" in runs[0] and "--cases y" in runs[0]
+    assert "table 2" in runs[1] and "table 3" in runs[2] and "table 1" not in path.read_text()
+
+
 def test_a_failed_run_leaves_the_file_and_a_note_stays_with_its_run(tmp_path, monkeypatch):
     path = tmp_path / "bench.txt"
     monkeypatch.setattr(results, "KEEP_RUNS", 2)
