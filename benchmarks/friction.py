@@ -44,6 +44,7 @@ longer (``--threads 0`` measures that).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import os
 import resource
@@ -55,11 +56,22 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
 
 
+def _thread_counts(text):
+    try:
+        counts = [int(v) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(f"--threads: a thread count or a list of them, e.g. 1 or 1,2; got {text!r}") from None
+    if not counts or any(n < 0 for n in counts) or 0 in counts[1:]:
+        raise SystemExit(f"--threads: counts >= 1 (0, MKL's default, only first or alone); got {text!r}")
+    return counts
+
+
 def _threads(argv):
-    # before numpy, scipy or MKL load: the thread count is read once
+    # before numpy, scipy or MKL load: the first thread count is read once from the
+    # environment; the others are set at run time (threadpoolctl) before their table
     ap = argparse.ArgumentParser(add_help=False)
-    ap.add_argument("--threads", type=int, default=1)
-    n = ap.parse_known_args(argv)[0].threads
+    ap.add_argument("--threads", type=str, default="1")
+    n = _thread_counts(ap.parse_known_args(argv)[0].threads)[0]
     if n > 0:
         os.environ["MKL_NUM_THREADS"] = str(n)
     return n
@@ -72,8 +84,12 @@ import numpy as np  # noqa: E402
 _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
+import threadpoolctl  # noqa: E402
+
 import micro  # noqa: E402
 from micro import coulomb, friction
+from slab import angles as load_angles
+from slab.study import executors
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
 
@@ -83,26 +99,31 @@ def _peak_gb():
 
 
 def _row(pk, angle, force, increments, t_ref, gaps=0.0):
-    lp = pk.load_particle
     t, c = time.perf_counter(), time.process_time()
     try:
-        sol = micro.solve(pk, force=force, angle=angle, increments=increments, gaps=gaps)
-    except micro.PackingInstabilityError as err:
-        dt, dc = time.perf_counter() - t, time.process_time() - c
+        sol, err = micro.solve(pk, force=force, angle=angle, increments=increments, gaps=gaps), None
+    except micro.PackingInstabilityError as exc:
+        sol, err = None, exc
+    dt, dc = time.perf_counter() - t, time.process_time() - c
+    _print_row(pk, angle, dt, dc, t_ref, sol, err)
+    return dt, dc, sol if err is None else err
+
+
+def _print_row(pk, angle, dt, dc, t_ref, sol, err, note=""):
+    lp = pk.load_particle
+    if err is not None:
         print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {'':>5} {'':>5} {'':>5} {'':>5} {'':>5} {'':>4} {'':>5} "
               f"{'':>5} {'':>5} {'':>8} {'':>5}  unstable beyond {err.load_factor:.3g} of F ({err.reason}): {len(err.particles)} "
               f"particles, e.g. {', '.join(map(str, err.particles[:6]))} (rows from the top: "
-              f"{_rows_from_top(pk, err.particles[:6])})")
-        return dt, dc, None
-    dt, dc = time.perf_counter() - t, time.process_time() - c
+              f"{_rows_from_top(pk, err.particles[:6])}){note}")
+        return
     i = sol.info
     last = i["increments"][-1]
     k = int(np.argmax(np.abs(sol.rotations)))
     dist = float(np.hypot(*(pk.positions[k] - pk.positions[lp])))
     print(f"{angle:5.0f} {dt:7.2f} {dc:6.2f} {dt / t_ref:6.1f} {i['iterations']:5d} {i['factorizations']:5d} "
           f"{i.get('low_rank_solves', 0):5d} {i['cap_updates']:5d} {i['coupled_steps']:5d} {i['halvings']:4d} {last['open']:5d} {last['stick']:5d} "
-          f"{last['slip']:5d} {i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}")
-    return dt, dc, sol
+          f"{last['slip']:5d} {i['max_rotation']:8.2e} {dist:5.1f}  balanced to {i['residual']:.1e}{note}")
 
 
 def _trade(pk, angle, force):
@@ -279,6 +300,105 @@ def _seeds(args, seeds, settings):
           f"factorisations (stable angles); load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}")
 
 
+HEAD = (f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/fl.':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} "
+        f"{'coupl':>5} {'halv':>4} {'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
+
+
+def _set_threads(n):
+    """MKL's (PARDISO's) and its OpenMP runtime's threads from now on (threadpoolctl; numpy's
+    OpenBLAS left as it is); what they report."""
+    ctl = threadpoolctl.ThreadpoolController().select(internal_api=["mkl", "openmp"])
+    if n > 0:
+        ctl.limit(limits=n)
+    return ", ".join(f"{d['internal_api']} {d['num_threads']}" for d in threadpoolctl.threadpool_info()
+                     if d["internal_api"] in ("mkl", "openmp")) or f"{n} (MKL not loaded yet: its variable)"
+
+
+def _same(a, b) -> str:
+    """'' if two results of one angle are the same path bit for bit, else what differs."""
+    if (a is None) != (b is None) or isinstance(a, Exception) != isinstance(b, Exception):
+        return "solved in one run, refused in the other"
+    if isinstance(a, Exception):
+        same = (type(a) is type(b) and a.load_factor == b.load_factor and a.reason == b.reason
+                and np.array_equal(a.particles, b.particles))
+        return "" if same else f"refused differently ({a.load_factor}, {a.reason} / {b.load_factor}, {b.reason})"
+    keys = ("iterations", "factorizations", "low_rank_solves", "cap_updates", "coupled_steps", "halvings")
+    bad = [k for k in keys if a.info.get(k) != b.info.get(k)]
+    bad += [k for k in ("state", "contact_normal_forces", "contact_tangential_forces", "displacements", "rotations")
+            if not np.array_equal(getattr(a, k), getattr(b, k))]
+    return ", ".join(bad)
+
+
+def _angle_tables(pk, angles, args, t_smooth):
+    """The six angles: one serial table per thread count of --threads, then (--jobs N)
+    the same angles on N worker processes, each row checked against the serial one
+    solved on one thread (bit for bit: iterations, factorisations, states, forces)."""
+    counts = _thread_counts(args.threads)
+    rounds = []
+    for r in range(max(1, args.repeat)):
+        runs, loud = [], r == 0
+        for n in counts:
+            live = _set_threads(n) if n > 0 else "MKL's default"
+            if loud:
+                print(f"serial, one angle after the other; threads: {live}\n{HEAD}")
+            total = cpu = 0.0
+            res = {}
+            out = sys.stdout if loud else open(os.devnull, "w")
+            with contextlib.redirect_stdout(out):
+                for angle in angles:
+                    dt, dc, res[angle] = _row(pk, angle, args.force, args.increments, t_smooth)
+                    total += dt
+                    cpu += dc
+            if not loud:
+                out.close()
+            runs.append((f"serial, {n or 'default'} thread{'s' if n != 1 else ''}", total, cpu, res, n))
+            if loud:
+                print(f"\nall angles: {total:.2f} s wall, {cpu:.2f} s CPU (target <= 10 s on 2 cores); load average "
+                      f"now {' '.join(f'{v:.1f}' for v in os.getloadavg())}\n")
+        if args.jobs > 1:
+            _set_threads(counts[0])
+            ref = next((x for x in runs if x[4] == 1), runs[0])
+            t, c = time.perf_counter(), time.process_time()
+            par = load_angles.solve_angles(pk, angles, jobs=args.jobs, force=args.force, increments=args.increments)
+            wall, parent_cpu = time.perf_counter() - t, time.process_time() - c
+            workers = {}
+            for x in par:
+                workers[x.pid] = workers.get(x.pid, 0.0) + x.wall_time
+            if loud:
+                order = sorted(angles, key=lambda a: -load_angles.expected_cost(a))
+                print(f"{len(workers)} worker processes ({executors.start_method()}, "
+                      f"{executors.worker_threads(args.jobs)} PARDISO thread each), the angles dealt "
+                      f"{', '.join(f'{a:g}' for a in order)}; each row: the worker's wall and CPU time, and "
+                      f"whether the path is that of the table of {ref[0]} bit for bit\n{HEAD}")
+            res = {}
+            for x in par:
+                what = _same(ref[3][x.angle], x.solution if x.error is None else x.error)
+                # the worker's path must be the serial one's: same iterations, states, forces
+                assert not what, f"{x.angle:g} deg on a worker differs from the serial solve: {what}"
+                res[x.angle] = x.solution if x.error is None else x.error
+                if loud:
+                    _print_row(pk, x.angle, x.wall_time, x.cpu_time, t_smooth, x.solution, x.error,
+                               note=f"; pid {x.pid}, = serial")
+            cpu = sum(x.cpu_time for x in par) + parent_cpu
+            busy = ", ".join(f"{v:.2f}" for v in sorted(workers.values(), reverse=True))
+            runs.append((f"{args.jobs} workers", wall, cpu, res, 1))
+            if loud:
+                print(f"\nall angles on {args.jobs} workers: {wall:.2f} s wall from the pool's start to its end "
+                      f"(workers busy {busy} s), {cpu:.2f} s CPU (workers' and this process's); the same paths as "
+                      f"serially, bit for bit (asserted); load average now "
+                      f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}\n")
+        rounds.append(runs)
+        print(f"round {r + 1}: " + "; ".join(f"{name} {w:.2f} s wall, {c:.2f} s CPU" for name, w, c, _, _ in runs)
+              + f" (target <= 10 s wall on 2 cores); load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}",
+              flush=True)
+    if len(rounds) > 1:
+        print(f"\nover {len(rounds)} alternating rounds, wall s: min / median / max (CPU s median)")
+        for k, (name, *_rest) in enumerate(rounds[0]):
+            w = np.array([rd[k][1] for rd in rounds])
+            c = np.array([rd[k][2] for rd in rounds])
+            print(f"  {name:>22}: {w.min():.2f} / {np.median(w):.2f} / {w.max():.2f}  ({np.median(c):.2f})")
+
+
 def _rows_from_top(pk, particles):
     z = pk.positions[:, 1]
     return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
@@ -295,7 +415,12 @@ def main(argv=None):
     ap.add_argument("--big-size", type=str, default="500x200")
     ap.add_argument("--big-packing", type=str, default="", help="a saved packing (.npz) for --big")
     ap.add_argument("--gaps", type=float, default=0.0, help="near pairs of the --big solve (mean diameters)")
-    ap.add_argument("--threads", type=int, default=1, help="MKL threads (0: MKL's default)")
+    ap.add_argument("--threads", type=str, default="1", help="MKL threads of the serial table (0: MKL's default); "
+                    "a list, e.g. 1,2: one serial table per count, side by side in this run")
+    ap.add_argument("--jobs", type=int, default=1, help="also the angles on this many worker processes "
+                    "(slab.angles.solve_angles: one PARDISO thread each), beside the serial tables")
+    ap.add_argument("--repeat", type=int, default=1, help="the serial tables and the worker run this many times, "
+                    "alternating (the tables printed in full once, then one summary line per round)")
     ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
     ap.add_argument("--profile", action="store_true", help="only where the time of each angle goes "
                     "(results/friction_profile.txt)")
@@ -342,15 +467,9 @@ def main(argv=None):
     print("time: wall clock, cpu: CPU time of the process; /fl.: wall time over the frictionless solve;\n"
           "solves: linear solves; fact: factorisations; lr: solves as low-rank updates; caps: cap updates (frozen-cap minimisations);\n"
           "coupled: coupled Newton steps; halv: increment halvings; open/stick/slip at full load\n")
-    print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/fl.':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} {'coupl':>5} "
-          f"{'halv':>4} {'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
-    total = cpu = 0.0
-    for angle in (float(a) for a in args.angles.split(",") if a):
-        dt, dc, _ = _row(pk, angle, args.force, args.increments, t_smooth)
-        total += dt
-        cpu += dc
-    print(f"\nall angles: {total:.2f} s wall, {cpu:.2f} s CPU (target <= 10 s on 2 cores); load average now "
-          f"{' '.join(f'{v:.1f}' for v in os.getloadavg())}")
+    angles = [float(a) for a in args.angles.split(",") if a]
+    if angles:
+        _angle_tables(pk, angles, args, t_smooth)
     if args.big:
         t, c0 = time.perf_counter(), time.process_time()
         if args.big_packing:
@@ -368,7 +487,7 @@ def main(argv=None):
         print(f"{'angle':>5} {'time s':>7} {'cpu s':>6} {'/pack':>6} {'solve':>5} {'fact':>5} {'lr':>5} {'caps':>5} {'coupl':>5} {'halv':>4} "
               f"{'open':>5} {'stick':>5} {'slip':>5} {'max rot':>8} {'at d':>5}  result")
         _, _, sol = _row(big, 90.0, args.force, args.increments, t_pack, gaps=args.gaps)
-        if sol is not None:
+        if not isinstance(sol, Exception):
             i = sol.info
             print(f"final state: residual {i['residual']:.2e} of the load (<= 1e-10 required), friction-cone excess "
                   f"{i['max_cone']:.2e} (<= 0), largest tension {i['max_tension']:.1e}; {i['n_dof']} unknowns; "

@@ -230,6 +230,7 @@ import scipy.sparse as sp
 from skfem import Basis, ElementVector, MeshTri, asm
 
 from core import checks, linsolve
+from core.diagnostics import PicklableError
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
@@ -277,7 +278,7 @@ def _norm(a) -> float:
     return float(np.sqrt(_dot(a, a)))
 
 
-class OneSidedConvergenceError(RuntimeError):
+class OneSidedConvergenceError(PicklableError, RuntimeError):
     """The Newton iteration did not balance the one-sided energy (within ``max_iterations``, or
     there is no minimum).  ``trace``: the iteration so far (``NewtonTrace.as_dict``), ``u``:
     the last iterate (all dofs)."""

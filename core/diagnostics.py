@@ -24,6 +24,26 @@ class AccuracyWarning(ModelWarning):
     """The accuracy a caller requested was not reached (the result is returned anyway)."""
 
 
+# ----------------------------------------------------------------------------- errors
+
+
+def _rebuild_error(cls, args, state):
+    exc = cls.__new__(cls, *args)
+    BaseException.__init__(exc, *args)
+    exc.__dict__.update(state)
+    return exc
+
+
+class PicklableError:
+    """Mixin of an exception whose ``__init__`` takes more than its message: pickle
+    rebuilds it from its ``args`` and attributes, not by calling ``__init__`` with the
+    message alone (which fails, and a process pool whose worker raised it then reports a
+    dead worker instead of the error)."""
+
+    def __reduce__(self):
+        return _rebuild_error, (type(self), self.args, dict(self.__dict__))
+
+
 # ----------------------------------------------------------------------------- records
 
 

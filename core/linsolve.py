@@ -215,6 +215,28 @@ def _quiet_after():
         lib.kmp_set_blocktime(old)
 
 
+#: the variables the native thread pools read when they start (MKL and PARDISO, the Intel
+#: and GNU OpenMP runtimes, OpenBLAS)
+THREAD_VARIABLES = ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def limit_threads(n: int) -> None:
+    """Run every native thread pool of this process (MKL's PARDISO, OpenMP, OpenBLAS) on at
+    most ``n`` threads, for the rest of the process.
+
+    For a worker process that shares the cores with others (a pool of ``jobs`` workers on
+    ``jobs x n`` cores): two workers whose PARDISO each starts one OpenMP thread per core
+    have four spinning threads on two cores.  The pools loaded already are set through
+    ``threadpoolctl``; for those not loaded yet (MKL is loaded by the first PARDISO handle)
+    the variables :data:`THREAD_VARIABLES` are set in the process's environment, which
+    they read when they start.  Meant for a process of its own (a pool worker): it changes
+    that process's environment."""
+    n = checks.integer("threads", n, low=1)
+    for var in THREAD_VARIABLES:
+        os.environ[var] = str(n)
+    threadpoolctl.ThreadpoolController().limit(limits=n)
+
+
 # --- factorisations --------------------------------------------------------------------
 
 

@@ -38,6 +38,7 @@ import scipy.sparse.linalg as spla
 from scipy.sparse import csgraph
 
 from core import checks
+from core.diagnostics import PicklableError
 
 from . import engine
 from .lattice import check_size
@@ -239,7 +240,7 @@ def _run(lmp, steps, first=False):
 DECAY_TIME = 200.0
 
 
-class NotAtRestError(RuntimeError):
+class NotAtRestError(PicklableError, RuntimeError):
     """The engine's damped dynamics did not come to rest.
 
     Attributes

@@ -20,7 +20,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from core import checks
-from core.diagnostics import ModelWarning
+from core.diagnostics import ModelWarning, PicklableError
 from core.linsolve import AmgFactor, EmbeddedFactor, SingularStiffnessError, embed
 
 from . import active_set
@@ -55,7 +55,7 @@ class DroppedLoadWarning(ModelWarning):
     """Load on particles removed as floppy (or across a collinear chain) was dropped."""
 
 
-class MechanismError(RuntimeError):
+class MechanismError(PicklableError, RuntimeError):
     """The load drives a mechanism, or a near-mechanism, of the network or packing: the
     state the linear model returns is not one the real network reaches.
 

@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
+from core.diagnostics import PicklableError
+
 from .active_set import ActiveSetConvergenceError
 
 #: Largest number of free dofs on which the global linear program is run.
@@ -33,7 +35,7 @@ LP_LIMIT = 200_000
 ANGLE_TOL = 1e-9
 
 
-class NoTensionlessEquilibriumError(ActiveSetConvergenceError):
+class NoTensionlessEquilibriumError(PicklableError, ActiveSetConvergenceError):
     """The load drives a mechanism that only opens bonds: no equilibrium without tension.
 
     Attributes

@@ -7,6 +7,16 @@ kill it when its parent dies (``PR_SET_PDEATHSIG`` on Linux) and, on every syste
 watches its parent's pid and exits when it changes (the parent was killed and the worker
 re-parented).  :func:`is_retryable` tells failures that may pass on a re-run (a worker
 died, memory or I/O ran out, a connection dropped) from deterministic ones.
+
+:func:`process_pool` is the one local pool (the study's points, :func:`slab.angles.solve_angles`'s
+load paths): its workers are forked on Linux (a worker starts in milliseconds with the
+parent's modules and data, where a spawned one imports numpy, scipy, MKL and the packages
+again, about a second of CPU each, and is sent its data pickled), spawned elsewhere (macOS's
+system libraries are not safe to fork); each runs its native thread pools (PARDISO's
+OpenMP threads above all) on its share of the cores, ``cpus // workers``
+(:func:`core.linsolve.limit_threads`): PARDISO's default of one thread per core in each of
+two workers put four spinning threads on two cores and made every point two to three
+times slower.
 """
 
 from __future__ import annotations
@@ -14,7 +24,9 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import multiprocessing
 import os
+import pickle
 import signal
 import socket
 import sys
@@ -26,7 +38,7 @@ from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import as_completed as futures_as_completed
 from concurrent.futures.process import BrokenProcessPool
 
-from core import checks
+from core import checks, linsolve
 
 from .errors import StudyError
 
@@ -45,6 +57,65 @@ def timed(func, scene):
     t0 = time.perf_counter()
     ds = func(scene)
     return ds, {"wall_time": time.perf_counter() - t0, "host": socket.gethostname(), "pid": os.getpid()}
+
+
+def _pooled(func, scene):
+    """:func:`timed` in a pool worker: an exception that does not survive pickling (its
+    class cannot be rebuilt from its message) is sent as a ``RuntimeError`` naming it,
+    not lost with the worker's result (the pool would report a dead worker)."""
+    try:
+        return timed(func, scene)
+    except Exception as exc:
+        raise sendable(exc) from None
+
+
+def sendable(exc: Exception) -> Exception:
+    """``exc`` if it survives a pickle round trip (the way back from a worker), else a
+    ``RuntimeError`` with its class name and message."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:
+        return RuntimeError(f"{type(exc).__name__}: {exc}")
+    return exc
+
+
+#: a pool worker's own data, set once by its initializer (:func:`process_pool`'s
+#: ``payload``: e.g. the packing every task of :func:`slab.angles.solve_angles` loads)
+_WORKER: dict = {}
+
+
+def _start_worker(parent_pid: int, threads: int, payload):
+    die_with_parent(parent_pid)
+    linsolve.limit_threads(threads)
+    _WORKER["payload"] = payload
+
+
+def worker_payload():
+    """The ``payload`` this pool worker was started with (None outside a worker)."""
+    return _WORKER.get("payload")
+
+
+def start_method() -> str:
+    """The start method of :func:`process_pool`'s workers: ``"fork"`` on Linux, the
+    system's default elsewhere (module docstring)."""
+    if sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods():
+        return "fork"
+    return multiprocessing.get_start_method(allow_none=False)
+
+
+def worker_threads(workers: int) -> int:
+    """Native threads per worker of a pool of ``workers`` processes: its share of the cores."""
+    return max(1, (os.cpu_count() or 1) // max(1, int(workers)))
+
+
+def process_pool(workers: int, payload=None) -> ProcessPoolExecutor:
+    """The local process pool of ``workers`` processes (module docstring): forked on Linux,
+    each on :func:`worker_threads` native threads, each ending when this process dies;
+    ``payload`` is handed to every worker once (inherited when forked, pickled once per
+    worker when spawned), read there by :func:`worker_payload`."""
+    workers = checks.integer("workers", workers, low=1)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(start_method()),
+                               initializer=_start_worker, initargs=(os.getpid(), worker_threads(workers), payload))
 
 
 def is_worker_death(exc) -> bool:
@@ -126,11 +197,10 @@ def executor(jobs, scheduler, workers, n_todo):
 
         yield submit
         return
-    pool = ProcessPoolExecutor(max_workers=min(jobs, n_todo), initializer=die_with_parent,
-                               initargs=(os.getpid(),))
+    pool = process_pool(min(jobs, n_todo))
     try:
         def submit(func, points):
-            return _completed({pool.submit(timed, func, p.scene): p for p in points}, futures_as_completed)
+            return _completed({pool.submit(_pooled, func, p.scene): p for p in points}, futures_as_completed)
 
         yield submit
     finally:
