@@ -293,6 +293,19 @@ def test_frictional_dem_scene_runs_and_its_sweep_reports_15_degrees(tmp_path, ca
     assert "Traceback" not in errs
 
 
+def test_a_refused_point_on_the_process_pool_is_reported_not_a_dead_worker(tmp_path, capsys):
+    """The sweep's default path (a pool of workers): the refusal of 15 degrees comes back from
+    its worker as the error it is (it did not pickle, and the pool reported a dead worker and
+    saved no point), and the other point is saved."""
+    small = ["--set", "micro.columns=20", "--set", "micro.rows=9", "--set", "load.magnitude=200"]
+    code = cli.main(["sweep", "frictional_dem", *small, "--param", "load.angle=90,15", "--jobs", "2",
+                     "--out", str(tmp_path / "sweep"), "--quiet"])
+    _, errs = capsys.readouterr()
+    assert code == 1 and "1 of 2 points failed deterministically" in errs and "load.angle=15" in errs, errs
+    assert "PackingInstabilityError" in errs and "beyond max_displacement=0.1" in errs
+    assert "worker process died" not in errs and len(list((tmp_path / "sweep" / "points").glob("p-*.nc"))) == 1
+
+
 def test_run_of_a_frictional_packing(tmp_path):
     sc = scene.loads(HEX)
     res = execute(make_plan(sc))
