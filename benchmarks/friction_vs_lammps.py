@@ -36,8 +36,12 @@ Cases:
 - ``pour``: the paper's 2320-disk frictional pour (``micro.deposit(80, 29, ...)``), wall
   and CPU time (target <= 60 s).
 
-Times: wall and CPU of this process (LAMMPS serial, PARDISO single-threaded): the CPU time
-is what an unloaded core needs; the load average is in the header.
+Times: wall and CPU of the process that ran each side (LAMMPS serial, PARDISO
+single-threaded): each side runs on one core at a time, so the CPU-time ratio compares them
+on the same cores, and is what an unloaded core needs; the load average is in the header.
+``--jobs 2``: the crystal's angles on two worker processes on each side
+(``slab.angles.solve_angles``, LAMMPS's paths first, then the quasi-static solves), and the
+wall time of each side's whole two-worker run beside the CPU ratio.
 """
 
 from __future__ import annotations
@@ -59,6 +63,7 @@ results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
 import micro
 from micro.relax import compare_states, relax_load_path
+from slab.angles import solve_angles
 
 PAPER = {"friction": 0.94, "wall_friction": 0.35, "kn": 6000.0, "kt": 3000.0}
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
@@ -76,32 +81,73 @@ HEAD = (f"{'angle':>5} {'qs s':>7} {'qs cpu':>7} {'lmp s':>7} {'lmp cpu':>7} {'c
         f"{'new':>4} {'rot q':>8} {'drot':>8} {'u q':>8} {'du':>8}  note")
 
 
-def _case(name, rest, force, angles, increments):
-    print(f"\n{name}: {rest.n_particles} disks, {rest.n_bonds} contacts + {len(rest.wall_particles)} with walls at "
-          f"rest in LAMMPS; F = {force:g} in {increments} levels")
-    print("forces over F; bound = 2 (|f0|max + F) |u|max / F; open/slip: qs / lammps / in one only (slip: within "
-          "1e-2 of the cone / strict); new: contacts LAMMPS closed; rot, u: largest in qs, and the difference")
-    print(HEAD)
-    tq_all = tl_all = cq_all = cl_all = 0.0
+def _serial(rest, force, angles, increments):
+    """Each angle in this process: the LAMMPS path, then the quasi-static solve of its packing."""
     for angle in angles:
         t, c = time.perf_counter(), time.process_time()
         try:
             path = relax_load_path(rest, force=force, angle=angle, increments=increments)
         except micro.PackingInstabilityError as err:
-            tl, cl = time.perf_counter() - t, time.process_time() - c
-            print(f"{angle:5.0f} {'':>7} {'':>7} {tl:7.1f} {cl:7.1f}  lammps: {err}", flush=True)
+            yield angle, err, time.perf_counter() - t, time.process_time() - c, None, 0.0, 0.0
             continue
-        tl, cl = path.info["load_wall_time"], path.info["load_cpu_time"]
-        steps = sum(s.info["steps"] for s in path.states)
         t, c = time.perf_counter(), time.process_time()
-        note = ""
         try:
             sol = micro.solve(path.packing, force=force, angle=angle, increments=increments)
         except micro.PackingInstabilityError as err:
-            sol = None
+            sol = err
+        yield angle, path, path.info["load_wall_time"], path.info["load_cpu_time"], sol, \
+            time.perf_counter() - t, time.process_time() - c
+
+
+def _parallel(rest, force, angles, increments, jobs, walls):
+    """The same on ``jobs`` worker processes (slab.angles.solve_angles), LAMMPS's paths first,
+    then the quasi-static solves of the packing they start from (the same for every angle:
+    asserted); ``walls`` gets the wall time of each side's whole pool run."""
+    t = time.perf_counter()
+    lmp = solve_angles(rest, angles, jobs=jobs, solve=relax_load_path, force=force, increments=increments)
+    walls["lammps"] = time.perf_counter() - t
+    paths = [r.solution for r in lmp if r.error is None]
+    qs = {}
+    if paths:
+        pk = paths[0].packing
+        for p in paths[1:]:
+            assert np.array_equal(p.packing.positions, pk.positions) and \
+                np.array_equal(p.packing.normal_forces, pk.normal_forces), "LAMMPS rested the packing differently"
+        t = time.perf_counter()
+        ok = [r.angle for r in lmp if r.error is None]
+        qs = {r.angle: r for r in solve_angles(pk, ok, jobs=jobs, force=force, increments=increments)}
+        walls["qs"] = time.perf_counter() - t
+    for r in lmp:
+        if r.error is not None:
+            yield r.angle, r.error, r.wall_time, r.cpu_time, None, 0.0, 0.0
+            continue
+        q = qs[r.angle]
+        yield (r.angle, r.solution, r.solution.info["load_wall_time"], r.solution.info["load_cpu_time"],
+               q.solution if q.error is None else q.error, q.wall_time, q.cpu_time)
+
+
+def _case(name, rest, force, angles, increments, jobs=1):
+    print(f"\n{name}: {rest.n_particles} disks, {rest.n_bonds} contacts + {len(rest.wall_particles)} with walls at "
+          f"rest in LAMMPS; F = {force:g} in {increments} levels"
+          + (f"; the angles on {jobs} worker processes, both sides (one LAMMPS process, one PARDISO thread each)"
+             if jobs > 1 else ""))
+    print("forces over F; bound = 2 (|f0|max + F) |u|max / F; open/slip: qs / lammps / in one only (slip: within "
+          "1e-2 of the cone / strict); new: contacts LAMMPS closed; rot, u: largest in qs, and the difference")
+    print(HEAD)
+    tq_all = tl_all = cq_all = cl_all = 0.0
+    walls = {}
+    runs = _serial(rest, force, angles, increments) if jobs == 1 else \
+        _parallel(rest, force, angles, increments, jobs, walls)
+    for angle, path, tl, cl, sol, tq, cq in runs:
+        if isinstance(path, Exception):
+            print(f"{angle:5.0f} {'':>7} {'':>7} {tl:7.1f} {cl:7.1f}  lammps: {path}", flush=True)
+            continue
+        steps = sum(s.info["steps"] for s in path.states)
+        note = ""
+        if isinstance(sol, Exception):
+            err, sol = sol, None
             note = (f"qs: unstable beyond {err.load_factor:.3g} of F ({err.reason}), particles "
                     f"{', '.join(map(str, err.particles[:6]))}")
-        tq, cq = time.perf_counter() - t, time.process_time() - c
         tq_all, tl_all, cq_all, cl_all = tq_all + tq, tl_all + tl, cq_all + cq, cl_all + cl
         st = path.states[-1]
         moved = float(np.hypot(*st.displacements.T).max())
@@ -122,8 +168,13 @@ def _case(name, rest, force, angles, increments):
               f"{m['open_q']:>4}/{m['open_e']}/{m['open_diff']:<3} "
               f"{m['slip_q']:>4}/{m['slip_e']}/{m['slip_diff']}/{m['slip_diff_strict']:<2} {m['new']:4d} "
               f"{m['rot_max']:8.1e} {m['drot_max']:8.1e} {m['u_max']:8.1e} {m['du_max']:8.1e}  {note}", flush=True)
-    print(f"all angles: qs {tq_all:.2f} s wall, {cq_all:.2f} s CPU; lammps {tl_all:.1f} s wall, {cl_all:.1f} s CPU; "
-          f"CPU ratio lammps / qs {cl_all / max(cq_all, 1e-9):.1f} (targets: qs <= 10 s, >= 10x faster)")
+    print(f"all angles: qs {tq_all:.2f} s wall, {cq_all:.2f} s CPU; lammps {tl_all:.1f} s wall, {cl_all:.1f} s CPU "
+          f"(the load levels); CPU ratio lammps / qs {cl_all / max(cq_all, 1e-9):.1f}, each side on one core at a "
+          "time (LAMMPS serial, PARDISO on one thread) (targets: qs <= 10 s, >= 10x faster)")
+    if walls:
+        print(f"on {jobs} worker processes each side, wall from the pool's start to its end: qs {walls.get('qs', 0):.2f} s,"
+              f" lammps {walls['lammps']:.1f} s (each path's rest in LAMMPS included); wall ratio lammps / qs "
+              f"{walls['lammps'] / max(walls.get('qs', 0), 1e-9):.1f}")
 
 
 def main(argv=None):
@@ -135,6 +186,8 @@ def main(argv=None):
     ap.add_argument("--poured-force", type=float, default=2.0)
     ap.add_argument("--increments", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--jobs", type=int, default=1, help="the angles of a case on this many worker processes, both "
+                    "sides (slab.angles.solve_angles)")
     args = ap.parse_args(argv)
     if not micro.engine.available():
         print("skipped: LAMMPS cannot be loaded (pip install -e '.[lammps]')")
@@ -144,18 +197,18 @@ def main(argv=None):
         rest, t = _engine_rest(micro.hexagonal_packing(80, 29, polydispersity=0.0, **PAPER))
         print(f"\n(crystal: rested in LAMMPS in {t:.1f} s wall)")
         _case("crystal 80 x 29 (monodisperse, triangular, frictional)", rest, args.force, args.angles,
-              args.increments)
+              args.increments, args.jobs)
     if "poured" in args.cases:
         t = time.perf_counter()
         pk = micro.deposit(40, 20, polydispersity=8e-3, seed=args.seed, **PAPER)
         print(f"\n(poured 40 x 20: made in {time.perf_counter() - t:.1f} s wall)")
         _case(f"poured 40 x 20 (dR/R = 8e-3, seed {args.seed})", pk, args.poured_force,
-              [a for a in (90.0, 60.0) if a in args.angles] or args.angles[:1], args.increments)
+              [a for a in (90.0, 60.0) if a in args.angles] or args.angles[:1], args.increments, args.jobs)
     if "frictionless" in args.cases:
         rest, t = _engine_rest(micro.hexagonal_packing(40, 20, polydispersity=0.0, friction=0.0, wall_friction=0.0,
                                                        kn=6000.0, kt=0.0))
         _case("frictionless crystal 40 x 20 (kt = 0)", rest, args.force,
-              [a for a in (90.0, 60.0) if a in args.angles] or args.angles[:1], args.increments)
+              [a for a in (90.0, 60.0) if a in args.angles] or args.angles[:1], args.increments, args.jobs)
     if "pour" in args.cases:
         t, c = time.perf_counter(), time.process_time()
         pk = micro.deposit(80, 29, polydispersity=8e-3, seed=args.seed, **PAPER)
