@@ -399,6 +399,53 @@ def _angle_tables(pk, angles, args, t_smooth):
             print(f"  {name:>22}: {w.min():.2f} / {np.median(w):.2f} / {w.max():.2f}  ({np.median(c):.2f})")
 
 
+def _sweep(args):
+    """``slab sweep frictional_dem`` (the scene's six angles) inline and on ``--jobs``
+    workers: per point its wall time in the worker, the frictional solve's own time and the
+    rest (the scene's packing, the resting state, the continuum, coarse-graining, strong
+    forces, the dataset); the whole sweep's wall and CPU (this process and its workers)."""
+    import json
+    import shutil
+    import tempfile
+
+    import xarray as xr
+
+    from slab import scene as scenes
+    from slab import study
+
+    base = scenes.load(scenes.bundled_scenes_dir() / "frictional_dem.toml")
+    points = study.expand(base)
+    print(f"\nslab sweep frictional_dem: {len(points)} points ({', '.join(p.label() for p in points)}); "
+          f"per point: wall s in its process, of which the frictional solve (micro.solve's timings) and the "
+          "rest; refused points write no file\n")
+    for jobs in dict.fromkeys((1, args.jobs)):
+        out = tempfile.mkdtemp(prefix="friction-sweep-")
+        kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t, c = time.perf_counter(), time.process_time()
+        try:
+            study.run(points, out, jobs=jobs, quiet=True, base=base, figures=True)
+            failed = "none"
+        except study.StudyIncomplete as exc:
+            failed = "; ".join(f"{k[:6]}: {v[:60]}..." for k, v in exc.failed.items())
+        wall, cpu = time.perf_counter() - t, time.process_time() - c
+        now = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu += (now.ru_utime + now.ru_stime) - (kids.ru_utime + kids.ru_stime)
+        rows = []
+        for f in sorted(os.listdir(os.path.join(out, "points"))):
+            with xr.open_dataset(os.path.join(out, "points", f)) as ds:
+                angle = json.loads(ds.attrs["scene_json"])["load"]["angle"]
+                solve = json.loads(ds.attrs["micro_timings"])["total"]
+                rows.append((angle, float(ds.attrs["timing_wall_s"]), solve, float(ds.attrs["timing_cpu_s"])))
+        shutil.rmtree(out, ignore_errors=True)
+        print(f"{'inline' if jobs == 1 else f'{jobs} workers'}:  angle  point s  solve s  rest s  point cpu s")
+        for angle, w, sv, pc in sorted(rows, key=lambda r: -r[0]):
+            print(f"{'':>10}{angle:5.0f} {w:8.2f} {sv:8.2f} {w - sv:7.2f} {pc:12.2f}")
+        print(f"  the sweep: {wall:.2f} s wall, {cpu:.2f} s CPU (this process and its workers); points "
+              f"{sum(r[1] for r in rows):.2f} s wall, {sum(r[3] for r in rows):.2f} s CPU, of which solves "
+              f"{sum(r[2] for r in rows):.2f} s wall; failed: {failed}; "
+              f"load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}\n", flush=True)
+
+
 def _rows_from_top(pk, particles):
     z = pk.positions[:, 1]
     return ", ".join(f"{(z.max() - z[p]) / (np.sqrt(3) / 2):.0f}" for p in particles)
@@ -419,6 +466,8 @@ def main(argv=None):
                     "a list, e.g. 1,2: one serial table per count, side by side in this run")
     ap.add_argument("--jobs", type=int, default=1, help="also the angles on this many worker processes "
                     "(slab.angles.solve_angles: one PARDISO thread each), beside the serial tables")
+    ap.add_argument("--sweep", action="store_true", help="only `slab sweep frictional_dem` inline and on --jobs "
+                    "workers: what a sweep point costs beyond its solve")
     ap.add_argument("--repeat", type=int, default=1, help="the serial tables and the worker run this many times, "
                     "alternating (the tables printed in full once, then one summary line per round)")
     ap.add_argument("--trade", action="store_true", help="only the speed/accuracy table at each angle given")
@@ -435,6 +484,9 @@ def main(argv=None):
           f"measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}")
     if args.seeds:
         _seeds(args, [int(v) for v in args.seeds.split(",")], args.set)
+        return
+    if args.sweep:
+        _sweep(args)
         return
     if args.set:
         results.set_constants(args.set, coulomb, friction)
@@ -500,7 +552,7 @@ if __name__ == "__main__":
     # the big run alone (--angles "") keeps its own results file
     alone = "--big" in sys.argv and any(a in ("--angles=", "--angles") for a in sys.argv) and \
         ("--angles=" in sys.argv or sys.argv[sys.argv.index("--angles") + 1:][:1] == [""])
-    name = "friction_trade" if "--trade" in sys.argv else "friction_profile" if "--profile" in sys.argv else \
+    name = "friction_sweep" if "--sweep" in sys.argv else "friction_trade" if "--trade" in sys.argv else "friction_profile" if "--profile" in sys.argv else \
         "friction_seeds" if any(a.startswith("--seeds") for a in sys.argv) else \
         "friction_pivots" if any(
         a.startswith("--pivots") for a in sys.argv) else "friction_big" if alone else "friction"

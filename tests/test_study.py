@@ -114,6 +114,8 @@ def test_files_carry_provenance_and_table_has_every_point(tmp_path, monkeypatch)
         assert ds.attrs["solver"] == "toy" and ds.attrs["worker_pid"] == os.getpid()
         assert ds.attrs["host"] == socket.gethostname()
         assert 0.05 <= ds.attrs["timing_wall_s"] < 0.05 + 10.0
+        # the CPU time of the point: its sleep takes none
+        assert 0.0 <= ds.attrs["timing_cpu_s"] < ds.attrs["timing_wall_s"] - 0.04
         np.testing.assert_array_equal(ds["floor_szz"].values, study_toy.profile(p.scene)["floor_szz"].values)
     import pandas as pd
 

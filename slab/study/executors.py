@@ -54,9 +54,10 @@ _PR_SET_PDEATHSIG = 1
 
 def timed(func, scene):
     """Run one point (in a worker): the dataset and where/how long it ran."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ds = func(scene)
-    return ds, {"wall_time": time.perf_counter() - t0, "host": socket.gethostname(), "pid": os.getpid()}
+    return ds, {"wall_time": time.perf_counter() - t0, "cpu_time": time.process_time() - c0,
+                "host": socket.gethostname(), "pid": os.getpid()}
 
 
 def _pooled(func, scene):

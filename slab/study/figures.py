@@ -102,7 +102,7 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     x = numeric[0]
     others = [k for k in swept if k != x]
     # the warning counts are printed and tabled, not plotted as results
-    cand = [c for c in df.columns if c not in swept and c not in ("point", "timing_wall_s", "mesh_size",
+    cand = [c for c in df.columns if c not in swept and c not in ("point", "timing_wall_s", "timing_cpu_s", "mesh_size",
                                                                   "element_order", "solver", "n_warnings",
                                                                   "accuracy_not_met")
             and is_numeric_dtype(df[c]) and df[c].nunique() > 1

@@ -236,6 +236,9 @@ def stamp(ds, p: Point, where: dict):
         "host": where.get("host", ""),
         "worker_pid": where.get("pid", 0),
         "timing_wall_s": float(where.get("wall_time", 0.0)),
+        # the CPU time of the process that computed the point (its threads included): on a
+        # shared machine the wall time is that times the number of jobs per core
+        "timing_cpu_s": float(where.get("cpu_time", 0.0)),
     })
     for key in ("solver", "mesh_size", "element_order"):
         attrs.setdefault(key, "")

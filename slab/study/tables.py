@@ -25,7 +25,7 @@ from .store import MANIFEST, POINTS_DIR, read_result, write_atomic, write_text_a
 from .variables import describe, netcdf_name
 
 #: Attributes of a point file that are results too (one value per point).
-SCALAR_ATTRS = ("solver", "mesh_size", "element_order", "timing_wall_s", "warnings")
+SCALAR_ATTRS = ("solver", "mesh_size", "element_order", "timing_wall_s", "timing_cpu_s", "warnings")
 
 
 def scalars(ds) -> dict:

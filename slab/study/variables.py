@@ -122,6 +122,7 @@ VARIABLES = {
     "solver": ("1", "how the point was solved"),
     "warnings": ("1", "model warnings of the point, 'Category: message' each, joined by ' | '"),
     "timing_wall_s": ("s", "wall-clock time of the point"),
+    "timing_cpu_s": ("s", "CPU time of the process that computed the point"),
 }
 #: What a NaN means in the variables that may hold one (each NaN is "not available"); a
 #: variable holding NaN gets this as its ``comment`` attribute when it is written.
