@@ -1,7 +1,7 @@
 """Two PARDISO threads on the paper's six angles: which way of running them is robustly faster.
 
     python benchmarks/friction_threads.py                 # 5 alternating rounds of every variant
-    python benchmarks/friction_threads.py --rounds 3 --variants 1,2,2-fact
+    python benchmarks/friction_threads.py --rounds 3 --variants 1,2,2-fact --angles 90,60
 
 The six angles (80 x 29 hexagonal packing, F = 150 weights, 10 increments) solved one after
 the other in this process, once per variant per round, the variants alternating within
@@ -93,9 +93,9 @@ def variant(name):
         ctl.limit(limits=1)
 
 
-def six(pk, force, increments):
+def six(pk, force, increments, angles=ANGLES):
     wall, cpu, its = time.perf_counter(), time.process_time(), []
-    for a in ANGLES:
+    for a in angles:
         try:
             its.append(micro.solve(pk, force=force, angle=a, increments=increments).info["iterations"])
         except micro.PackingInstabilityError as err:
@@ -109,14 +109,16 @@ def main(argv=None):
     ap.add_argument("--variants", type=str, default=",".join(VARIANTS))
     ap.add_argument("--force", type=float, default=150.0)
     ap.add_argument("--increments", type=int, default=10)
+    ap.add_argument("--angles", type=str, default=",".join(f"{a:g}" for a in ANGLES))
     args = ap.parse_args(argv)
+    angles = [float(a) for a in args.angles.split(",") if a]
     names = [v for v in args.variants.split(",") if v]
     for v in names:
         if v not in VARIANTS:
             raise SystemExit(f"--variants: one of {', '.join(VARIANTS)}; got {v!r}")
     pk = micro.hexagonal_packing(80, 29)
-    six(pk, args.force, args.increments)  # warm: MKL loaded, every cache filled
-    print(f"packing 80 x 29: {pk.n_particles} particles; the six angles per variant per round, wall s / CPU s, "
+    six(pk, args.force, args.increments, angles[:1])  # warm: MKL loaded, every cache filled
+    print(f"packing 80 x 29: {pk.n_particles} particles; the angles {args.angles} per variant per round, wall s / CPU s, "
           f"variants alternating; OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, "
           f"KMP_BLOCKTIME={os.environ.get('KMP_BLOCKTIME', 'unset')}\n")
     rows = {v: [] for v in names}
@@ -125,7 +127,7 @@ def main(argv=None):
         line = []
         for v in (names if r % 2 == 0 else names[::-1]):
             with variant(v):
-                w, c, its = six(pk, args.force, args.increments)
+                w, c, its = six(pk, args.force, args.increments, angles)
             ref = ref or its
             assert its == ref, f"variant {v}: iterations {its}, not {ref}"
             rows[v].append((w, c))

@@ -238,6 +238,8 @@ def _dask_client(scheduler, workers):
                                dashboard_address=None)
     try:
         with Client(cluster) as client:
+            # its workers share this machine's cores as the process pool's do
+            client.run(linsolve.limit_threads, worker_threads(workers))
             yield client
     finally:
         cluster.close()
