@@ -343,14 +343,13 @@ def _angle_tables(pk, angles, args, t_smooth):
                 print(f"serial, one angle after the other; threads: {live}\n{HEAD}")
             total = cpu = 0.0
             res = {}
-            out = sys.stdout if loud else open(os.devnull, "w")
-            with contextlib.redirect_stdout(out):
+            with contextlib.ExitStack() as stack:
+                if not loud:  # the rounds after the first: their summary line only
+                    stack.enter_context(contextlib.redirect_stdout(stack.enter_context(open(os.devnull, "w"))))
                 for angle in angles:
                     dt, dc, res[angle] = _row(pk, angle, args.force, args.increments, t_smooth)
                     total += dt
                     cpu += dc
-            if not loud:
-                out.close()
             runs.append((f"serial, {n or 'default'} thread{'s' if n != 1 else ''}", total, cpu, res, n))
             if loud:
                 print(f"\nall angles: {total:.2f} s wall, {cpu:.2f} s CPU (target <= 10 s on 2 cores); load average "

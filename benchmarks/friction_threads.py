@@ -1,7 +1,7 @@
 """Two PARDISO threads on the paper's six angles: which way of running them is robustly faster.
 
     python benchmarks/friction_threads.py                 # 5 alternating rounds of every variant
-    python benchmarks/friction_threads.py --rounds 3 --variants 1,2,2-fact --angles 90,60
+    python benchmarks/friction_threads.py --rounds 3 --variants 1,2 --angles 90,60
 
 The six angles (80 x 29 hexagonal packing, F = 150 weights, 10 increments) solved one after
 the other in this process, once per variant per round, the variants alternating within
@@ -12,10 +12,15 @@ each round so that a change of the machine's load hits them alike:
   parallel region: the next refactorisation finds them awake);
 - ``2-block0``: two threads, block time 0 everywhere (``KMP_BLOCKTIME=0``: they sleep at
   once and are woken for every parallel region);
-- ``2-fact``: two threads for the numerical refactorisations only, every back-substitution
-  on one (``mkl_set_num_threads_local`` around PARDISO's phase 33);
 - ``2-nodyn``: two threads with ``MKL_DYNAMIC`` off (MKL may not drop threads it judges
   idle).
+
+Not measurable: two threads for the refactorisations and one for the back-substitutions
+(``mkl_set_num_threads_local(1)`` around PARDISO's phase 33, restored after) segfaults in
+the next refactorisation of the same handle (the nonsymmetric ``mtype = 11`` Jacobians):
+PARDISO keeps per-thread work space from phase to phase, and the thread count may not
+change between the phases of one factorisation.  Its back-substitutions are sequential
+anyway (``iparm(25) = 0``, MKL's default).
 
 Each row: the wall and CPU time of the six angles per round, their spread, and the
 iterations (the same in every variant: the paths are the same; asserted).  The thread
@@ -46,8 +51,7 @@ import micro  # noqa: E402
 from core import linsolve  # noqa: E402
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
-VARIANTS = ("1", "2", "2-block0", "2-fact", "2-nodyn")
-_PHASE = linsolve.PardisoFactor._phase
+VARIANTS = ("1", "2", "2-block0", "2-nodyn")
 
 
 def _mkl():
@@ -55,18 +59,6 @@ def _mkl():
         if c.internal_api == "mkl":
             return c.dynlib
     raise SystemExit("MKL is not loaded: this benchmark measures PARDISO's threads")
-
-
-def _phase_solves_on_one(self, phase, b=None):
-    # the back-substitution on one thread, the factorisations on the process's count
-    if phase != 33:
-        return _PHASE(self, phase, b)
-    lib = self._solver.libmkl
-    old = lib.MKL_Set_Num_Threads_Local(ctypes.c_int(1))
-    try:
-        return _PHASE(self, phase, b)
-    finally:
-        lib.MKL_Set_Num_Threads_Local(ctypes.c_int(old))
 
 
 @contextlib.contextmanager
@@ -82,11 +74,8 @@ def variant(name):
             omp.kmp_set_blocktime(0)
         if name == "2-nodyn":
             mkl.MKL_Set_Dynamic(ctypes.c_int(0))
-        if name == "2-fact":
-            linsolve.PardisoFactor._phase = _phase_solves_on_one
         yield
     finally:
-        linsolve.PardisoFactor._phase = _PHASE
         if omp is not None:
             omp.kmp_set_blocktime(block)
         mkl.MKL_Set_Dynamic(ctypes.c_int(dyn))

@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import as_completed
 from dataclasses import dataclass
-from typing import Callable, Optional
 
 import micro
 from core import checks
@@ -47,7 +47,7 @@ class AngleResult:
 
     angle: float
     solution: object = None
-    error: Optional[Exception] = None
+    error: Exception | None = None
     wall_time: float = 0.0
     cpu_time: float = 0.0
     pid: int = 0
