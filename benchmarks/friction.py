@@ -6,6 +6,9 @@
     python benchmarks/friction.py --big --angles ""    # that alone (results/friction_big.txt)
     python benchmarks/friction.py --big --angles "" --big-packing big.npz --gaps 0.1   # a poured one
     python benchmarks/friction.py --threads 0          # MKL's own thread count
+    python benchmarks/friction.py --threads 1,2 --jobs 2   # one thread, two threads, two workers side by side
+    python benchmarks/friction.py --threads 1,2 --jobs 2 --repeat 5   # the same five times, alternating: spread
+    python benchmarks/friction.py --sweep --jobs 2     # slab sweep frictional_dem: a point's cost beyond its solve
     python benchmarks/friction.py --trade --angles 60  # speed against accuracy (results/friction_trade.txt)
     python benchmarks/friction.py --profile            # where each angle's time goes (results/friction_profile.txt)
     python benchmarks/friction.py --seeds 0,1,2,3,4 --set CHORD=0   # over packings, constants set (friction_seeds.txt)
@@ -31,6 +34,13 @@ line searches, Python), and the work of the attempts that failed and were halved
 ``--seeds``: the angles on packings of several seeds (``--set NAME=VALUE``: with a constant
 of ``micro.coulomb`` or ``micro.friction`` changed): the iteration count of the hard angles
 moves chaotically with any knob of the Newton iteration, so changes are compared over seeds.
+
+``--jobs N``: after the serial tables, the same angles on N worker processes
+(``slab.angles.solve_angles``: the packing built once here and inherited by the forked
+workers, the angles dealt farthest from the vertical first, one PARDISO thread per worker);
+each row is the worker's, asserted to be the serial path bit for bit (iterations,
+factorisations, states, forces), and the summary gives the wall time from the pool's start
+to its end beside the serial runs' wall and CPU of the same invocation.
 
 Times: wall clock and the CPU time of the process (on a machine shared with other jobs
 the wall clock is up to the number of jobs per core times the CPU time).
