@@ -57,8 +57,8 @@ def expected_cost(angle: float) -> float:
     """The order in which the pool takes the angles (largest first): the farther the force
     from the vertical, the more contacts slip and the more Newton iterations a path takes
     (on the paper's packing 30 degrees is the longest, 90 the shortest; 15 degrees is
-    refused at 0.75 of the load after about half of 30 degrees' time).  Longest first, a
-    short path is left to fill the last gap."""
+    refused part of the way, after less time than 30 or 45).  Longest first, a short path
+    is left to fill the last gap (``benchmarks/friction.py --jobs 2`` prints the order)."""
     return abs(90.0 - float(angle))
 
 

@@ -11,12 +11,12 @@ died, memory or I/O ran out, a connection dropped) from deterministic ones.
 :func:`process_pool` is the one local pool (the study's points, :func:`slab.angles.solve_angles`'s
 load paths): its workers are forked on Linux (a worker starts in milliseconds with the
 parent's modules and data, where a spawned one imports numpy, scipy, MKL and the packages
-again, about a second of CPU each, and is sent its data pickled), spawned elsewhere (macOS's
-system libraries are not safe to fork); each runs its native thread pools (PARDISO's
-OpenMP threads above all) on its share of the cores, ``cpus // workers``
-(:func:`core.linsolve.limit_threads`): PARDISO's default of one thread per core in each of
-two workers put four spinning threads on two cores and made every point two to three
-times slower.
+again and is sent its data pickled), spawned elsewhere (macOS's system libraries are not
+safe to fork); each runs its native thread pools (PARDISO's OpenMP threads above all) on
+its share of the cores, ``cpus // workers`` (:func:`core.linsolve.limit_threads`):
+PARDISO's default of one thread per core in each of two workers put four spinning threads
+on two cores, and every point took several times its serial time
+(``benchmarks/friction.py --sweep`` measures a sweep's points).
 """
 
 from __future__ import annotations
