@@ -40,6 +40,7 @@ from micro.distribution import force_distribution
 from compare import force_chains, pipeline, crossover, overlay, measures, ensemble, contact_stress
 import meshes
 from slab import scene as slab_scene, study as slab_study
+from slab.angles import solve_angles
 def net(): return micro.triangular_lattice(11, 6)
 def msol(): return micro.solve(net())
 def slab(**kw): return Slab(4.0, 1.0, Material.lattice(1.0, 1.0), **kw)
@@ -60,6 +61,14 @@ CASES = [
     ("cg_points_bool", "compare.coarse_grain(msol(), [[True, False]])", "points"),
     ("cg_floor_none", "compare.floor_stress(None, [0.0])", "sol"),
     ("micro_solve_none", "micro.solve(None)", "net"),
+    ("angles_none_packing", "solve_angles(None, [90.0])", "net"),
+    ("angles_empty", "solve_angles(pk(), [])", "angles"),
+    ("angles_zero", "solve_angles(pk(), [0.0])", "angles"),
+    ("angles_string", "solve_angles(pk(), '90')", "angles"),
+    ("angles_nan", "solve_angles(pk(), [float('nan')])", "angles"),
+    ("angles_jobs_0", "solve_angles(pk(), [90.0], jobs=0)", "jobs"),
+    ("angles_jobs_bool", "solve_angles(pk(), [90.0], jobs=True)", "jobs"),
+    ("angles_two_workers", "solve_angles(pk(), [90.0, 60.0], jobs=2, force=1.0)", None),
     ("eff_moduli_none", "micro.effective_moduli(None)", "net"),
     ("equiv_none", "micro.equivalent_slab(None)", "net"),
     ("contacts_none", "contact_stress.stress([[0, 1]], None)", "contacts"),
