@@ -94,7 +94,7 @@ import numpy as np  # noqa: E402
 _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
-import threadpoolctl  # noqa: E402
+import threadpoolctl
 
 import micro  # noqa: E402
 from micro import coulomb, friction

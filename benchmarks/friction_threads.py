@@ -41,14 +41,14 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.getcwd()) != _HERE]
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
-import threadpoolctl  # noqa: E402
+import numpy as np
+import threadpoolctl
 
 _spec = importlib.util.spec_from_file_location("_results", os.path.join(_HERE, "_results.py"))
 results = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(results)
-import micro  # noqa: E402
-from core import linsolve  # noqa: E402
+import micro
+from core import linsolve
 
 ANGLES = (90.0, 75.0, 60.0, 45.0, 30.0, 15.0)
 VARIANTS = ("1", "2", "2-block0", "2-nodyn")

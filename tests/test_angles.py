@@ -25,7 +25,7 @@ def packing():
 def test_two_workers_give_the_serial_paths_bit_for_bit(packing):
     # 200 weights on the 20 x 9 packing: 60 degrees is carried (contacts slip), 15 refused at
     # 0.7 of the load (the scene test's case)
-    kw = dict(force=200.0, increments=10)
+    kw = {"force": 200.0, "increments": 10}
     serial = [micro.solve(packing, angle=60.0, **kw)]
     with pytest.raises(micro.PackingInstabilityError) as refused:
         micro.solve(packing, angle=15.0, **kw)
@@ -86,10 +86,10 @@ def test_refusals_survive_pickling():
     assert str(executors.sendable(Local("x"))) == "Local: x"
 
 
-@pytest.mark.parametrize("kw, name", [(dict(angles=[]), "angles"), (dict(angles=[0.0]), r"angles\[0\]"),
-                                      (dict(angles=[90.0, 180.0]), r"angles\[1\]"), (dict(angles="90"), "angles"),
-                                      (dict(angles=[True]), r"angles\[0\]"), (dict(angles=[90.0], jobs=0), "jobs"),
-                                      (dict(angles=[90.0], solve="micro.solve"), "solve")])
+@pytest.mark.parametrize("kw, name", [({"angles": []}, "angles"), ({"angles": [0.0]}, r"angles\[0\]"),
+                                      ({"angles": [90.0, 180.0]}, r"angles\[1\]"), ({"angles": "90"}, "angles"),
+                                      ({"angles": [True]}, r"angles\[0\]"), ({"angles": [90.0], "jobs": 0}, "jobs"),
+                                      ({"angles": [90.0], "solve": "micro.solve"}, "solve")])
 def test_bad_input_is_refused_by_name(packing, kw, name):
     with pytest.raises(ValueError, match=name):
         solve_angles(packing, **kw)
