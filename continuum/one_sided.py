@@ -41,9 +41,9 @@ summed into a fixed sparse pattern (computed once, the upper triangle) by one sp
 PARDISO then repeats only its numerical factorisation per step (``use="one_sided"`` of
 :func:`core.linsolve.resolve`), and a step whose matrix is the last one's (the force's first,
 every family closed, is the gravity state's) reuses its factorisation.  A mirror-symmetric
-problem (a vertical force on a mirror-symmetric mesh: every gmsh mesh of a slab) is iterated
-on the left half of the mesh (:mod:`continuum.symmetry`, its symmetric part), with the whole
-slab's energy and norms, so the steps are the whole mesh's to round-off on half the unknowns
+problem (a vertical force on a mirror-symmetric mesh, every gmsh mesh of a slab, over a floor
+without the couplings C16, C26) is iterated on the left half of the mesh
+(:mod:`continuum.symmetry`, its symmetric part), with the whole slab's energy and norms, so the steps are the whole mesh's to round-off on half the unknowns
 (``info["mirror"]``; ``benchmarks/one_sided_continuum.py --speed`` times it against the whole
 mesh and says where the time goes: the factorisations, one per step).  With every family
 closed at every quadrature point the Newton matrix is exactly the linear stiffness of
@@ -591,10 +591,13 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
 
 def _mirror(slab, force, mesh, basis_s, regions, n_u):
     """The :class:`continuum.symmetry.Mirror` of a mirror-symmetric one-sided problem (a vertical
-    force, a mesh that is its own mirror image), else None.  The floors, walls, gravity, the
-    load's profile and the lattice's families (the +60 and -60 ones each other's images) are
-    symmetric."""
+    force, a mesh that is its own mirror image, a substrate without the couplings ``C16, C26``),
+    else None.  The floors, walls, gravity, the load's profile and the lattice's families (the
+    +60 and -60 ones each other's images) are symmetric; a coupled substrate is not (its
+    mirror image has the opposite couplings), as in the linear solve (:mod:`continuum.fem`)."""
     if force.fx != 0.0:
+        return None
+    if slab.floor.material is not None and slab.floor.material.has_couplings:
         return None
     return _mirror_map(mesh, basis_s, regions, n_u)
 

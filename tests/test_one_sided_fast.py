@@ -96,3 +96,21 @@ def test_an_oblique_force_is_solved_on_the_whole_mesh():
     assert not s.info["mirror"]
     total_z = 30.0 * math.sin(math.radians(80.0)) + sl.gravity * sl.height * sl.width
     assert abs(s.floor_force + total_z) <= 1e-10 * total_z
+
+
+def test_a_coupled_substrate_is_solved_on_the_whole_mesh():
+    # a substrate with the couplings C16, C26 is not its own mirror image: the mirrored half
+    # (taken before for any vertical force) gave a floor stress 11 % of the peak off the whole mesh's
+    base = _paper_small()
+    sub = Material.anisotropic(2.0, 1.5, 0.5, 0.6, C16=0.3, C26=0.1)
+    sl = Slab(width=base.width, height=base.height, material=base.material, gravity=base.gravity,
+              floor=Floor.substrate(sub, 3.0))
+    f = PointForce(30.0)
+    s = solve_once(sl, f, 2, 0.5)
+    whole = solve_once(sl, f, 2, 0.5, one_sided_options={"mirror": False})
+    assert not s.info["mirror"]
+    x = np.linspace(-11.9, 11.9, 239)
+    fw = whole.floor_stress(x)
+    assert np.abs(s.floor_stress(x) - fw).max() <= 1e-12 * np.abs(fw).max()
+    # the solution is not symmetric (else the mirrored half would have been right)
+    assert np.abs(fw - fw[::-1]).max() > 1e-2 * np.abs(fw).max()
