@@ -33,7 +33,7 @@ from .friction import PackingInstabilityError, PackingSolution, near_contacts, r
 from .hexpack import hexagonal_packing
 from .packing import Packing
 from .response import LoadResponse, PackingResponse, load_response
-from .relax import EngineLoadPath, EngineState, Rearrangement, RearrangementWarning, compare_states, rearrange, relax_load_path
+from .relax import EngineLoadPath, EngineState, RearrangedSolution, Rearrangement, RearrangementWarning, compare_states, rearrange, relax_load_path
 from .statics import MAX_FORCE, DroppedLoadWarning, MechanismError, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
 
@@ -43,7 +43,7 @@ __all__ = [
     "NoTensionlessEquilibriumError", "Packing", "resting_state", "deposit", "compress_packing", "SIZE_DISTRIBUTIONS", "EngineUnavailableError",
     "NotAtRestError", "MechanismError", "MAX_FORCE",
     "PackingSolution", "PackingInstabilityError", "solve_packing", "near_contacts", "hexagonal_packing",
-    "relax_load_path", "compare_states", "EngineState", "EngineLoadPath", "rearrange", "Rearrangement",
+    "relax_load_path", "compare_states", "EngineState", "EngineLoadPath", "rearrange", "Rearrangement", "RearrangedSolution",
     "RearrangementWarning",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
     "load_response", "LoadResponse", "PackingResponse",

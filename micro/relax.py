@@ -577,9 +577,11 @@ class Rearrangement:
 
     Attributes
     ----------
-    solution : PackingSolution
+    solution : RearrangedSolution
         The engine's state at rest at ``load_factor`` of the force, readable like any
-        solution (force chains, floor forces, coarse-graining, tables): ``network`` is the
+        solution (force chains, floor forces, coarse-graining, tables; positions along the
+        floor from the loaded particle's rest position, where the force was first applied,
+        not from the disk, which may have rolled away): ``network`` is the
         rearranged packing (the disks where the engine left them, the contacts it has
         there, their forces and springs; its top layer and load particle are the original
         ones, and the point force is not part of its resting load but of
@@ -911,6 +913,36 @@ def _handover_change(n, acc, closed, st):
             "extra": int(np.sum(~np.isin(theirs, mine)))}
 
 
+@dataclass(frozen=True, eq=False)
+class RearrangedSolution(PackingSolution):
+    """The engine's state at rest (:func:`rearrange`): a :class:`PackingSolution` whose
+    ``network`` holds the disks where the engine left them and whose ``displacements`` are
+    measured from the original packing's rest.
+
+    Positions along the floor (:meth:`floor_forces`) are measured from where the point force
+    was first applied, the loaded particle's rest position (the slab's frame, in which the
+    continuum's force sits), not from the loaded disk itself: that disk may have rolled off
+    along the top row (at 15 degrees on the 80 x 29 packing it ends at the wall, 40 d away)."""
+
+    @property
+    def rest_positions(self) -> np.ndarray:
+        """(N, 2) the original packing's rest positions (``network.positions - displacements``)."""
+        return np.asarray(self.network.positions, dtype=np.float64) - self.displacements
+
+    def floor_forces(self):
+        """Floor contact forces.
+
+        Returns
+        -------
+        x : (F,) horizontal position of each floor contact measured from the loaded
+            particle's rest position (where the force was first applied), increasing.
+        fz : (F,) vertical force the packing exerts on the floor (negative = pressing down).
+        """
+        x, fz = super().floor_forces()
+        # the base measures from the loaded disk where it is now
+        return x + self.displacements[self.load_particle, 0], fz
+
+
 def _engine_solution(pk, acc, found, fvec, inf):
     """The engine's state at rest as a :class:`PackingSolution` of the rearranged packing."""
     st, lam = found["st"], found["lam"]
@@ -930,7 +962,7 @@ def _engine_solution(pk, acc, found, fvec, inf):
     state = np.where(fn < 0, STICK, OPEN).astype(np.int8)
     state[(state == STICK) & (mu > 0) & (np.abs(ftt) >= mu * np.abs(fn) * (1 - 1e-9))] = SLIP
     rot = acc.rotations + found["theta"]
-    sol = PackingSolution(network=net, displacements=st["pos"] - np.asarray(pk.positions, dtype=np.float64),
+    sol = RearrangedSolution(network=net, displacements=st["pos"] - np.asarray(pk.positions, dtype=np.float64),
                           rotations=(rot + np.pi) % (2 * np.pi) - np.pi, contact_normal_forces=fn,
                           contact_tangential_forces=ftt, state=state, friction=mu,
                           rattlers=np.zeros(0, dtype=np.int64), external_forces=found["ext"],

@@ -94,7 +94,9 @@ def _packing_scalars(data, pk, sol):
     data["n_sticking"] = ((), float(np.count_nonzero(st == STICK)))
     data["n_slipping"] = ((), float(np.count_nonzero(st == SLIP)))
     rot = np.abs(np.asarray(sol.rotations, float))
-    p = np.asarray(pk.positions, float) - np.asarray(pk.positions, float)[sol.load_particle]
+    # from the loaded particle's rest position: a rearranged state's loaded disk may have rolled away
+    rest = getattr(sol, "rest_positions", pk.positions)
+    p = np.asarray(pk.positions, float) - np.asarray(rest, float)[sol.load_particle]
     k = int(np.argmax(rot))
     data["max_rotation"] = ((), float(rot[k]))
     # no rotation at all (frictionless, at rest): there is no "where"

@@ -199,3 +199,25 @@ def test_no_rest_is_said_never_a_silent_partial_state(buckling, monkeypatch):
     assert re.load_factor == err.load_factor and len(re.levels) == 1
     assert "NOT at rest" in repr(re)
     assert np.abs(re.solution.net_forces()).max() <= 10 * FORCE_TOL  # the state returned is at rest
+
+
+@needs_engine
+def test_floor_positions_are_in_the_slabs_frame_when_the_loaded_disk_rolled_away(buckling, handed):
+    """The loaded disk rolls off along the top row; positions along the floor stay measured
+    from where the force was first applied (its rest position), as the continuum's and the
+    quasi-static solution's are: measured from the disk, the floor of the 80 x 29 packing at
+    15 degrees was drawn over [-3.3, 0] h against the continuum's [-1.6, 1.6] h."""
+    pk, _ = buckling
+    sol = handed.solution
+    lp = sol.load_particle
+    assert abs(sol.displacements[lp, 0]) > 1.0  # the disk has rolled away
+    np.testing.assert_allclose(sol.rest_positions, pk.positions, atol=1e-12)
+    x, fz = sol.floor_forces()
+    p, pts, f = sol.boundary_contacts()
+    on_floor = np.isclose(pts[:, 1], pk.floor_z)
+    np.testing.assert_allclose(x, np.sort(pts[on_floor, 0]) - pk.positions[lp, 0], atol=1e-12)
+    # the floor is under the whole slab, from wall to wall about the load point
+    x0 = pk.positions[lp, 0]
+    assert pk.left_wall - x0 <= x.min() < pk.left_wall - x0 + 1.0
+    assert pk.right_wall - x0 - 1.0 < x.max() <= pk.right_wall - x0
+    assert np.sum(fz) == pytest.approx(np.sum(f[on_floor, 1]) * -1.0, rel=1e-12)
