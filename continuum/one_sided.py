@@ -750,6 +750,13 @@ WEDGE_LAYERS = 16
 WEDGE_OPEN = 1e-6
 
 
+def _check_solution(what, sol) -> None:
+    """``sol`` must be a one-sided solve's (the strains of its families are what is read)."""
+    if not isinstance(sol, OneSidedSolution):
+        raise ValueError(f"{what}: sol must be the solution of a one-sided slab (continuum.solve with "
+                         f"Material.lattice(K1, K2, one_sided=True)), got {type(sol).__name__}")
+
+
 def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
     """The edge of the open wedge below the load, as a polyline in the left half of the slab.
 
@@ -763,6 +770,7 @@ def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
     (at the layer's middle), and the wedge's foot on the floor (the lowest half-layer); both
     sides are folded onto the left one (the mesh is mirror-symmetric).  Empty when the
     horizontal family is nowhere open in the cone."""
+    _check_solution("wedge_edge", sol)
     layers = checks.integer("layers", layers, low=1, high=60)
     st = sol._state
     eps = st["eps"][0].ravel()
@@ -810,9 +818,13 @@ def open_edge(sol, levels=EDGE_LEVELS) -> tuple:
     :func:`wedge_edge`, the band of ``mesh="wedge"``, is the coarser outline (the widest open
     quadrature point per layer) that a band of small elements needs, not a curve a mesh line
     can follow.  Empty when the horizontal family is open on fewer than two levels."""
-    t = np.asarray(levels, dtype=np.float64)
+    try:
+        t = np.asarray(levels, dtype=np.float64)
+    except (TypeError, ValueError):
+        t = np.zeros(0)  # not numbers: refused below, by name
     if t.ndim != 1 or len(t) < 2 or not np.all((t > 0) & (t < 1)) or np.any(np.diff(t) <= 0):
         raise ValueError(f"levels must be at least two increasing relative heights in (0, 1), got {levels!r}")
+    _check_solution("open_edge", sol)
     h = sol.slab.height
     w = float(sol.info.get("load", {}).get("width", 0.0))
     reach = (1 - t) * h / np.sqrt(3.0) + 0.5 * w

@@ -185,13 +185,17 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     layers = {"load_layers": HP["layers"], "layer_ratio": HP["layer_ratio"]} if family == "hp" else {}
     if family == "hp" and corner > 0:
         layers["corner_layers"] = HP["corner_layers"]
+    embed = checks.boolean("embed", embed)
     try:
+        if embed and not band:
+            raise ValueError("embed=True fits the mesh to a band (a line of the mesh); no band is given "
+                             "(a curve of continuum.one_sided.open_edge)")
         if band:
             if not slab.material.one_sided:
                 raise ValueError("band is the edge of a one-sided material's open wedge; a linear slab has none")
             layers["band"] = tuple(band)
             layers["band_size"] = float(min(h_max, ONE_SIDED_BAND * h / resolution))
-            layers["embed"] = bool(embed)
+            layers["embed"] = embed
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,
                         fan_growth=fan_growth, fan_spread=fan_spread, **layers)

@@ -118,3 +118,22 @@ def test_a_mesh_fitted_to_the_open_edge_has_it_as_element_edges_and_balances_the
 def test_bad_edge_levels_are_refused_before_any_work(levels):
     with pytest.raises(ValueError, match="levels must be at least two increasing relative heights"):
         one_sided.open_edge(None, levels=levels)
+
+
+def test_what_is_not_a_one_sided_solve_or_not_numbers_is_refused_by_name():
+    with pytest.raises(ValueError, match="levels must be at least two increasing"):
+        one_sided.open_edge(None, levels=(0.1, "a"))
+    sl = Slab(width=3.0, height=1.0, material=Material.lattice(1.0, 1.0), gravity=1.0)
+    linear = solve_once(sl, PointForce(1.0), 2, 0.5)
+    for what in (one_sided.open_edge, one_sided.wedge_edge):
+        for sol in (None, "sol", linear):
+            with pytest.raises(ValueError, match="sol must be the solution of a one-sided slab"):
+                what(sol)
+    # the fitted mesh needs its curve; a string is not True
+    os_slab, force = _slab(10)
+    with pytest.raises(ValueError, match="no band is given"):
+        solve_once(os_slab, force, 2, 0.5, family="embedded")
+    from continuum.resolution import mesh_spec
+
+    with pytest.raises(ValueError, match="embed must be True or False"):
+        mesh_spec(os_slab, 0.5, band=BAND, embed="no")
