@@ -620,8 +620,18 @@ def solve_network(pairing: Pairing, net):
                                gravity=p.load.gravity, increments=p.load.increments,
                                top_force=p.load.top_force or None, **kw)  # none given: the packing's own
         except micro.PackingInstabilityError as err:
-            if plan.on_instability != "engine" or err.accepted is None:
+            if plan.on_instability != "engine":
                 raise
+            if err.accepted is None:
+                # the engine was asked for: say why it was not used, not only the refusal
+                why = ("the frictionless solve takes the load at once" if plan.solve_frictionless
+                       or not net.friction and not net.wall_friction else
+                       "it was refused under gravity alone or by the final checks")
+                raise micro.PackingInstabilityError(
+                    f"{err}  [on_instability='engine' not used: this refusal carries no accepted state to hand "
+                    f"over ({why}); only a frictional load path refused beyond a state it accepted goes to the "
+                    "engine (micro.rearrange)]", err.particles, err.load_factor, err.reason, err.solution,
+                    err.target) from err
             return rearranged_solution(micro.rearrange(err))
     kw = {"top_force": p.load.top_force} if p.load.top_force else {}
     if p.load.width is not None:

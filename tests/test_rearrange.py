@@ -221,3 +221,17 @@ def test_floor_positions_are_in_the_slabs_frame_when_the_loaded_disk_rolled_away
     assert pk.left_wall - x0 <= x.min() < pk.left_wall - x0 + 1.0
     assert pk.right_wall - x0 - 1.0 < x.max() <= pk.right_wall - x0
     assert np.sum(fz) == pytest.approx(np.sum(f[on_floor, 1]) * -1.0, rel=1e-12)
+
+
+def test_the_scene_key_says_why_a_refusal_without_an_accepted_state_is_not_handed_over(tmp_path, capsys):
+    """A frictionless packing is solved at once: its refusal has no accepted state; asked for
+    the engine, the run says so (the refusal alone read as if the key had been ignored)."""
+    from slab import cli
+
+    small = ["--set", "micro.columns=12", "--set", "micro.rows=7", "--set", "micro.seed=0", "--set", "load.angle=5",
+             "--set", "micro.on_instability=engine", "--set", "micro.solve_frictionless=true"]
+    code = cli.main(["run", "frictional_dem", *small, "--out", str(tmp_path / "run"), "--quiet"])
+    _, errs = capsys.readouterr()
+    assert code == 2 and "Traceback" not in errs
+    assert "beyond max_displacement" in errs and "on_instability='engine' not used" in errs
+    assert "frictionless solve takes the load at once" in errs
