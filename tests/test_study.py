@@ -509,3 +509,26 @@ def test_study_figures_are_drawn_and_failures_reported(tmp_path, monkeypatch):
         r = go(pts, tmp_path / "broken", figures=True)
     assert r.figure_errors and "no display" in r.figure_errors[0]
     assert (tmp_path / "broken" / "table.nc").exists()  # the study itself is kept
+
+
+def test_the_study_figure_marks_the_points_rearranged_in_the_engine(tmp_path, monkeypatch):
+    """A sweep with micro.on_instability = "engine": the handed-over point is the total state
+    (floor peak 44 against 3-5 for the others' responses at 15-90 degrees); drawn like the
+    others it read as a jump of the response."""
+    import pandas as pd
+
+    from core import figures as cf
+    from slab.study import figures
+
+    df = pd.DataFrame({"load.angle": [15.0, 30.0, 45.0, 90.0], "floor_peak_micro": [43.9, 2.7, 3.3, 4.9],
+                       "err_cg": [0.22, 0.5, 0.27, 0.06], "rearranged_from": [0.75, np.nan, np.nan, np.nan]})
+    seen = []
+    real = cf.save_figure
+    monkeypatch.setattr(figures.fs, "save_figure", lambda fig, *a, **k: (seen.append(fig), real(fig, *a, **k))[1])
+    figures.plot_table(df, tmp_path, ["load.angle"])
+    axes = seen[0].axes
+    assert len(axes) == 2
+    for ax in axes:
+        marked = [ln for ln in ax.get_lines() if ln.get_label() == figures.HANDED]
+        assert len(marked) == 1 and list(marked[0].get_xdata()) == [15.0]
+    assert figures.HANDED in [t.get_text() for t in axes[0].get_legend().get_texts()]

@@ -89,9 +89,14 @@ def label(key: str, swept: bool = False) -> str:
     return f"{name}  [{pretty}]"
 
 
+#: legend of the points a study handed to the engine (their ``rearranged_from`` is not NaN)
+HANDED = "rearranged in the engine\n(total state, weight included)"
+
+
 def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     """Each scalar result against the first numeric swept parameter (PNG and PDF), with
-    readable labels and units, log axes for the distances.
+    readable labels and units, log axes for the distances; points rearranged in the engine
+    (``rearranged_from`` not NaN: another state than the others') ringed and named.
 
     ``first``: result columns to draw first (the others follow, six panels at most)."""
     from pandas.api.types import is_numeric_dtype
@@ -119,6 +124,8 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     xs = np.asarray(df[x], dtype=float)
     log_x = bool(np.all(xs > 0) and xs.max() >= 8 * xs.min())
     groups = list(df.groupby(others)) if others else [((), df)]
+    # points whose load the engine took on (micro.rearrange): compared in the total state
+    handed = df[np.isfinite(np.asarray(df["rearranged_from"], dtype=float))] if "rearranged_from" in df else df[:0]
     for i, m in enumerate(metrics):
         ax = fig.add_subplot(nrow, ncol, i + 1)
         for j, (key, g) in enumerate(groups):
@@ -127,10 +134,13 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
             lab = ", ".join(f"{NAMES.get(k, k)} = {v:g}" if isinstance(v, (int, float)) else f"{NAMES.get(k, k)} = {v}"
                             for k, v in zip(others, key)) if others else None
             ax.plot(g[x], g[m], "o-", ms=3.5, lw=1.0, color=f"C{j % 10}", label=lab)
+        if len(handed):
+            # another state than the other points' (slab run: micro.on_instability = "engine")
+            ax.plot(handed[x], handed[m], "s", ms=8, mfc="none", mec="k", ls="none", label=HANDED)
         ys = np.asarray(df[m], dtype=float)
         log_y = is_error(m) and bool(np.all(ys[np.isfinite(ys)] > 0))
         fs.log_axes(ax, x=log_x, y=log_y)
-        if others and i == 0:
+        if (others or len(handed)) and i == 0:
             fs.legend(ax, fontsize=6)
         ax.set_xlabel(label(x, swept=True))
         ax.set_ylabel(label(m))
