@@ -213,7 +213,7 @@ def test_floor_positions_are_in_the_slabs_frame_when_the_loaded_disk_rolled_away
     assert abs(sol.displacements[lp, 0]) > 1.0  # the disk has rolled away
     np.testing.assert_allclose(sol.rest_positions, pk.positions, atol=1e-12)
     x, fz = sol.floor_forces()
-    p, pts, f = sol.boundary_contacts()
+    _, pts, f = sol.boundary_contacts()
     on_floor = np.isclose(pts[:, 1], pk.floor_z)
     np.testing.assert_allclose(x, np.sort(pts[on_floor, 0]) - pk.positions[lp, 0], atol=1e-12)
     # the floor is under the whole slab, from wall to wall about the load point
