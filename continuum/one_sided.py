@@ -753,8 +753,9 @@ WEDGE_OPEN = 1e-6
 def _check_solution(what, sol) -> None:
     """``sol`` must be a one-sided solve's (the strains of its families are what is read)."""
     if not isinstance(sol, OneSidedSolution):
-        raise ValueError(f"{what}: sol must be the solution of a one-sided slab (continuum.solve with "
-                         f"Material.lattice(K1, K2, one_sided=True)), got {type(sol).__name__}")  # noqa: TRY004
+        msg = (f"{what}: sol must be the solution of a one-sided slab (continuum.solve with "
+               f"Material.lattice(K1, K2, one_sided=True)), got {type(sol).__name__}")
+        raise ValueError(msg)  # noqa: TRY004 (bad input is a ValueError throughout)
 
 
 def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
