@@ -634,6 +634,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     load_width = load_width_of(slab, load_width)
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
+    if mirror is not None:
+        mirror = checks.boolean("mirror", mirror)  # None: wherever the problem is symmetric
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
                          f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")

@@ -114,3 +114,10 @@ def test_a_coupled_substrate_is_solved_on_the_whole_mesh():
     assert np.abs(s.floor_stress(x) - fw).max() <= 1e-12 * np.abs(fw).max()
     # the solution is not symmetric (else the mirrored half would have been right)
     assert np.abs(fw - fw[::-1]).max() > 1e-2 * np.abs(fw).max()
+
+
+def test_the_mirror_switch_is_true_false_or_none():
+    sl, f = _paper_small(), PointForce(30.0)
+    for bad in ("no", 0, 1.0):
+        with pytest.raises(ValueError, match="mirror must be True or False"):
+            solve_once(sl, f, 2, 0.3, one_sided_options={"mirror": bad})
