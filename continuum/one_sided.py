@@ -828,6 +828,11 @@ def open_edge(sol, levels=EDGE_LEVELS) -> tuple:
     if t.ndim != 1 or len(t) < 2 or not np.all((t > 0) & (t < 1)) or np.any(np.diff(t) <= 0):
         raise ValueError(f"levels must be at least two increasing relative heights in (0, 1), got {levels!r}")
     _check_solution("open_edge", sol)
+    if sol.force is not None and sol.force.fx != 0.0:
+        # the edge is sampled on the left half and a fitted mesh is mirrored: the right half's
+        # line would be the mirror image of the left edge, not the right one
+        raise ValueError(f"open_edge: the solve's force must be vertical (angle=90), got angle={sol.force.angle:g}: "
+                         "the edge is taken on the left half and a mesh fitted to it is mirrored")
     h = sol.slab.height
     w = float(sol.info.get("load", {}).get("width", 0.0))
     reach = (1 - t) * h / np.sqrt(3.0) + 0.5 * w

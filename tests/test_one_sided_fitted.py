@@ -129,6 +129,10 @@ def test_what_is_not_a_one_sided_solve_or_not_numbers_is_refused_by_name():
         for sol in (None, "sol", linear):
             with pytest.raises(ValueError, match="sol must be the solution of a one-sided slab"):
                 what(sol)
+    # an oblique solve's edge is not its own mirror image (a fitted mesh is mirrored)
+    os_slab, force = _slab(10)
+    with pytest.raises(ValueError, match="force must be vertical"):
+        one_sided.open_edge(solve_once(os_slab, PointForce(force.magnitude, 70.0), 2, 0.3))
     # the fitted mesh needs its curve; a string is not True
     os_slab, force = _slab(10)
     with pytest.raises(ValueError, match="no band is given"):
