@@ -41,9 +41,9 @@ summed into a fixed sparse pattern (computed once, the upper triangle) by one sp
 PARDISO then repeats only its numerical factorisation per step (``use="one_sided"`` of
 :func:`core.linsolve.resolve`), and a step whose matrix is the last one's (the force's first,
 every family closed, is the gravity state's) reuses its factorisation.  A mirror-symmetric
-problem (a vertical force on a mirror-symmetric mesh: every gmsh mesh of a slab) is iterated
-on the left half of the mesh (:mod:`continuum.symmetry`, its symmetric part), with the whole
-slab's energy and norms, so the steps are the whole mesh's to round-off on half the unknowns
+problem (a vertical force on a mirror-symmetric mesh, every gmsh mesh of a slab, over a floor
+without the couplings C16, C26) is iterated on the left half of the mesh
+(:mod:`continuum.symmetry`, its symmetric part), with the whole slab's energy and norms, so the steps are the whole mesh's to round-off on half the unknowns
 (``info["mirror"]``; ``benchmarks/one_sided_continuum.py --speed`` times it against the whole
 mesh and says where the time goes: the factorisations, one per step).  With every family
 closed at every quadrature point the Newton matrix is exactly the linear stiffness of
@@ -592,10 +592,13 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
 
 def _mirror(slab, force, mesh, basis_s, regions, n_u):
     """The :class:`continuum.symmetry.Mirror` of a mirror-symmetric one-sided problem (a vertical
-    force, a mesh that is its own mirror image), else None.  The floors, walls, gravity, the
-    load's profile and the lattice's families (the +60 and -60 ones each other's images) are
-    symmetric."""
+    force, a mesh that is its own mirror image, a substrate without the couplings ``C16, C26``),
+    else None.  The floors, walls, gravity, the load's profile and the lattice's families (the
+    +60 and -60 ones each other's images) are symmetric; a coupled substrate is not (its
+    mirror image has the opposite couplings), as in the linear solve (:mod:`continuum.fem`)."""
     if force.fx != 0.0:
+        return None
+    if slab.floor.material is not None and slab.floor.material.has_couplings:
         return None
     return _mirror_map(mesh, basis_s, regions, n_u)
 
@@ -632,6 +635,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     load_width = load_width_of(slab, load_width)
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
+    if mirror is not None:
+        mirror = checks.boolean("mirror", mirror)  # None: wherever the problem is symmetric
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
                          f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")
@@ -748,6 +753,14 @@ WEDGE_LAYERS = 16
 WEDGE_OPEN = 1e-6
 
 
+def _check_solution(what, sol) -> None:
+    """``sol`` must be a one-sided solve's (the strains of its families are what is read)."""
+    if not isinstance(sol, OneSidedSolution):
+        msg = (f"{what}: sol must be the solution of a one-sided slab (continuum.solve with "
+               f"Material.lattice(K1, K2, one_sided=True)), got {type(sol).__name__}")
+        raise ValueError(msg)  # noqa: TRY004 (bad input is a ValueError throughout)
+
+
 def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
     """The edge of the open wedge below the load, as a polyline in the left half of the slab.
 
@@ -761,6 +774,7 @@ def wedge_edge(sol, layers: int = WEDGE_LAYERS) -> tuple:
     (at the layer's middle), and the wedge's foot on the floor (the lowest half-layer); both
     sides are folded onto the left one (the mesh is mirror-symmetric).  Empty when the
     horizontal family is nowhere open in the cone."""
+    _check_solution("wedge_edge", sol)
     layers = checks.integer("layers", layers, low=1, high=60)
     st = sol._state
     eps = st["eps"][0].ravel()
@@ -808,9 +822,18 @@ def open_edge(sol, levels=EDGE_LEVELS) -> tuple:
     :func:`wedge_edge`, the band of ``mesh="wedge"``, is the coarser outline (the widest open
     quadrature point per layer) that a band of small elements needs, not a curve a mesh line
     can follow.  Empty when the horizontal family is open on fewer than two levels."""
-    t = np.asarray(levels, dtype=np.float64)
+    try:
+        t = np.asarray(levels, dtype=np.float64)
+    except (TypeError, ValueError):
+        t = np.zeros(0)  # not numbers: refused below, by name
     if t.ndim != 1 or len(t) < 2 or not np.all((t > 0) & (t < 1)) or np.any(np.diff(t) <= 0):
         raise ValueError(f"levels must be at least two increasing relative heights in (0, 1), got {levels!r}")
+    _check_solution("open_edge", sol)
+    if sol.force is not None and sol.force.fx != 0.0:
+        # the edge is sampled on the left half and a fitted mesh is mirrored: the right half's
+        # line would be the mirror image of the left edge, not the right one
+        raise ValueError(f"open_edge: the solve's force must be vertical (angle=90), got angle={sol.force.angle:g}: "
+                         "the edge is taken on the left half and a mesh fitted to it is mirrored")
     h = sol.slab.height
     w = float(sol.info.get("load", {}).get("width", 0.0))
     reach = (1 - t) * h / np.sqrt(3.0) + 0.5 * w
