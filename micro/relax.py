@@ -183,6 +183,27 @@ class EngineLoadPath:
 
 
 # ----------------------------------------------------------------------------- history
+def _box(pk, pos, radius):
+    """The engine's box around a packing's walls and floor: room above a free top for disks a
+    load throws up (they fall back under gravity)."""
+    lid = pk.top_wall
+    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + (4.0 if lid is not None else 40.0)
+    return (pk.left_wall - 1.0, pk.right_wall + 1.0), (pk.floor_z - 1.0, zhi)
+
+
+def _start(lmp, pk, pos, radius, mass, box, zeta, viscous, dt):
+    """The disks at ``pos`` at rest in one engine session: the packing's contact law, walls,
+    floor, drag and resting top force (the point force is not on)."""
+    wall = _setup(lmp, radius, mass, pos, np.zeros((len(pos), 2)), box, pk.kn, pk.kt, pk.friction, pk.wall_friction,
+                  zeta, pk.gravity, dt, rotations=True)
+    _walls(lmp, wall, pk.left_wall, pk.right_wall, pk.floor_z, pk.top_wall)
+    _drag(lmp, viscous)
+    if pk.top_force > 0:
+        lmp.command("group top id " + " ".join(str(int(i) + 1) for i in np.asarray(pk.top_particles, dtype=np.int64)))
+        lmp.command(f"fix press top addforce 0 {-pk.top_force:.17g} 0")
+    _run(lmp, 0, first=True)
+
+
 def _history_matrix(pk, ct):
     """(M, 3N) CSR: the tangential relative displacement ``s`` of every contact per dof,
     with the radii as lever arms (LAMMPS's relative velocity at the contact)."""
@@ -380,9 +401,7 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     mass = np.asarray(pk.weight, dtype=np.float64)
     top_p = np.asarray(pk.top_particles, dtype=np.int64)
     lid = pk.top_wall
-    # room above a free top for disks a load throws up (they fall back under gravity)
-    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + (4.0 if lid is not None else 40.0)
-    box = ((pk.left_wall - 1.0, pk.right_wall + 1.0), (pk.floor_z - 1.0, zhi))
+    box = _box(pk, pos, radius)
     if np.any(pos[:, 0] - radius < box[0][0]) or np.any(pos[:, 1] - radius < box[1][0]):
         raise ValueError("pk: disks beyond its walls or floor (by more than a diameter)")
     resting = pk.resting_load()
@@ -390,14 +409,7 @@ def relax_load_path(pk: Packing, force=1.0, angle=90.0, increments=10, *, dampin
     ct = contacts(pk)
     states = []
     with engine.lammps_session() as lmp:
-        wall = _setup(lmp, radius, mass, pos, np.zeros((n, 2)), box, pk.kn, pk.kt, pk.friction, pk.wall_friction,
-                      zeta, pk.gravity, dt, rotations=True)
-        _walls(lmp, wall, pk.left_wall, pk.right_wall, pk.floor_z, lid)
-        _drag(lmp, viscous)
-        if pk.top_force > 0:
-            lmp.command("group top id " + " ".join(str(int(i) + 1) for i in top_p))
-            lmp.command(f"fix press top addforce 0 {-pk.top_force:.17g} 0")
-        _run(lmp, 0, first=True)
+        _start(lmp, pk, pos, radius, mass, box, zeta, viscous, dt)
         passes, h_err, set_net = _set_history(lmp, pk, ct, dt, resting, box)
         steps = _relax(lmp, n, e_rest, ftol, check_every, max_steps)
         st = _read_state(lmp, pk, resting, box, ftol)
@@ -791,10 +803,7 @@ def rearrange(refusal, *, increments=None, damping=0.5, viscous=1.0, rest_energy
     pos = np.asarray(pk.positions, dtype=np.float64) + acc.displacements
     radius = np.asarray(pk.radius, dtype=np.float64)
     mass = np.asarray(pk.weight, dtype=np.float64)
-    top_p = np.asarray(pk.top_particles, dtype=np.int64)
-    lid = pk.top_wall
-    zhi = (lid if lid is not None else float((pos[:, 1] + radius).max())) + (4.0 if lid is not None else 40.0)
-    box = ((pk.left_wall - 1.0, pk.right_wall + 1.0), (pk.floor_z - 1.0, zhi))
+    box = _box(pk, pos, radius)
     closed = acc.state != OPEN
     hand, unmatched = _handover_packing(pk, acc, closed, pos)
     ct_h = contacts(hand)
@@ -803,14 +812,7 @@ def rearrange(refusal, *, increments=None, damping=0.5, viscous=1.0, rest_energy
     before, before_rows = _contact_keys(n, acc.contacts.i[closed], acc.contacts.j[closed], acc.contacts.side[closed])
     levels, found, reason = [], None, None
     with engine.lammps_session() as lmp:
-        wall = _setup(lmp, radius, mass, pos, np.zeros((n, 2)), box, pk.kn, pk.kt, pk.friction, pk.wall_friction,
-                      zeta, pk.gravity, dt, rotations=True)
-        _walls(lmp, wall, pk.left_wall, pk.right_wall, pk.floor_z, lid)
-        _drag(lmp, viscous)
-        if pk.top_force > 0:
-            lmp.command("group top id " + " ".join(str(int(i) + 1) for i in top_p))
-            lmp.command(f"fix press top addforce 0 {-pk.top_force:.17g} 0")
-        _run(lmp, 0, first=True)
+        _start(lmp, pk, pos, radius, mass, box, zeta, viscous, dt)
         # (the point force is not on yet: LAMMPS's net forces are those of the resting load)
         passes, h_err, _ = _set_history(lmp, hand, ct_h, dt, resting, box, least_squares=True)
         st = _read_state(lmp, hand, resting, box, ftol)
