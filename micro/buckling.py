@@ -90,6 +90,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from core import checks
 from core.linsolve import PardisoFactor, SingularStiffnessError, have_pardiso
 
 from .contact import Contacts
@@ -164,8 +165,25 @@ def _negative_pivots(A) -> int:
     return int(np.sum(lu.U.diagonal() < 0))
 
 
+def _square(name, K, n=None) -> sp.csr_matrix:
+    """``K`` as a square sparse float64 matrix (of size ``n`` when given) with finite entries,
+    or a ``ValueError`` naming it."""
+    if not sp.issparse(K):
+        raise ValueError(f"{name} must be a scipy.sparse matrix (micro.buckling.tangents gives them), "
+                         f"got {type(K).__name__}")
+    K = sp.csr_matrix(K, dtype=np.float64)
+    if K.shape[0] != K.shape[1] or (n is not None and K.shape[0] != n):
+        want = "square" if n is None else f"{n} x {n}"
+        raise ValueError(f"{name} must be {want}, got shape {K.shape}")
+    if not np.all(np.isfinite(K.data)):
+        raise ValueError(f"{name} must have finite entries (no NaN or infinity)")
+    return K
+
+
 def is_stable(K, kn) -> bool:
     """Whether the symmetric tangent ``K`` has no eigenvalue below ``-STABILITY_TOL kn``."""
+    K = _square("K", K)
+    kn = checks.positive("kn", kn)
     n = K.shape[0]
     if n == 0:
         return True
@@ -210,7 +228,11 @@ def buckling_factor(K_T, K_g, kn) -> float:
     zero modes: the largest eigenvalue ``1/m`` of ``-K_g v = (1/m) (K_T + eps I) v``
     (``eps`` = :data:`STABILITY_TOL` ``kn``: a zero mode of ``K_T`` that ``K_g`` softens
     gives ``m`` of order ``eps / |K_g|``, i.e. unstable at once).  A measure of how far a
-    stable state is from buckling (1: at it)."""
+    stable state is from buckling (1: at it).  ``kn`` the packing's normal stiffness
+    (weights per diameter, > 0)."""
+    K_T = _square("K_T", K_T)
+    K_g = _square("K_g", K_g, K_T.shape[0])
+    kn = checks.positive("kn", kn)
     n = K_T.shape[0]
     if n == 0 or K_g.nnz == 0 or float(np.abs(K_g.data).max(initial=0.0)) == 0.0:
         return float("inf")
@@ -259,6 +281,10 @@ def tangents(sol):
     """``(K_T, K_g)`` (3N, 3N) of a :class:`~micro.friction.PackingSolution`: its constitutive
     tangent (:func:`tangent` of its contact states) and the geometric stiffness of its normal
     forces (rattlers' rows are zero)."""
+    # a lattice's solution has neither contacts nor contact states: say so, not an AttributeError
+    if not all(hasattr(sol, a) for a in ("network", "contacts", "state", "contact_normal_forces")):
+        raise ValueError(f"sol must be a solved packing (a micro.PackingSolution from micro.solve(packing, ...)), "
+                         f"got {type(sol).__name__}")
     pk, ct = sol.network, sol.contacts
     N = pk.n_particles
     Gn, Gt = ct.matrices(N)

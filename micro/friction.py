@@ -1156,6 +1156,10 @@ def solve(net, force=1.0, angle=90.0, floor="rigid", walls="roller", one_sided=N
     (``one_sided`` default False, ``gravity`` default 0), a :class:`~micro.packing.Packing`
     to :func:`solve_packing` (its contacts are always one-sided: ``one_sided`` may only be
     None or True; ``gravity`` default the packing's own)."""
+    # before the options are matched to a solver: a packing's options given with something
+    # that is neither would be refused as "not an option ... for a network"
+    checks.instance("net", net, (Network, Packing), "a micro.Network (micro.triangular_lattice) or a micro.Packing "
+                    "(micro.hexagonal_packing, micro.deposit)")
     if isinstance(net, Packing):
         if one_sided is not None and one_sided is not True:
             raise ValueError(f"one_sided: the contacts of a packing are always one-sided (None or True), "

@@ -12,11 +12,14 @@ serial solve on one thread, bit for bit (``tests/test_angles.py``).
 
 from __future__ import annotations
 
+import inspect
 import os
 import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
 from dataclasses import dataclass
+
+import numpy as np
 
 import micro
 from core import checks
@@ -78,6 +81,23 @@ def _in_worker(angle):
     return res
 
 
+def _check_solve(solve, packing, kwargs):
+    """Refuse a ``solve`` that cannot be called as ``solve(packing, angle=a, **kwargs)``
+    here, by name, not with a builtin's complaint from inside a worker."""
+    what = "a function solve(packing, angle=..., **kwargs) such as micro.solve or micro.relax_load_path"
+    if not callable(solve):
+        raise ValueError(f"solve must be {what}, got {solve!r}")
+    try:
+        sig = inspect.signature(solve)
+    except (TypeError, ValueError):  # a builtin or class without a signature: not a solve
+        raise ValueError(f"solve must be {what}, got {solve!r} (no signature to call it with)") from None
+    try:
+        sig.bind(packing, angle=0.0, **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"solve must be {what}; {getattr(solve, '__name__', solve)!r} cannot be called as "
+                         f"solve(packing, angle=..., {', '.join(f'{k}=...' for k in kwargs)}): {exc}") from None
+
+
 def solve_angles(packing, angles, *, jobs: int = 1, solve: Callable = micro.solve, **kwargs) -> list[AngleResult]:
     """Solve ``packing`` under the point force at each of ``angles``, on ``jobs`` processes.
 
@@ -85,8 +105,9 @@ def solve_angles(packing, angles, *, jobs: int = 1, solve: Callable = micro.solv
     ----------
     packing : micro.Packing (or any network ``solve`` accepts)
         The same network for every angle; each path starts from its resting state.
-    angles : sequence of float
-        Degrees from the horizontal, each in (0, 180); at least one.
+    angles : list, tuple or 1-D array of float
+        Degrees from the horizontal, each in [0, 180] (the range of :func:`micro.solve`);
+        at least one; a repeated angle is solved again.
     jobs : int
         1: one after the other in this process (its thread settings unchanged); more: a
         local process pool of ``min(jobs, len(angles))`` workers
@@ -95,7 +116,8 @@ def solve_angles(packing, angles, *, jobs: int = 1, solve: Callable = micro.solv
     solve : callable
         ``solve(packing, angle=a, **kwargs)``: :func:`micro.solve` (default) or e.g.
         :func:`micro.relax_load_path` (the same load path in LAMMPS); a module-level
-        function (a spawned worker is sent it pickled).
+        function (a spawned worker is sent it pickled).  Refused (``ValueError``) if it
+        cannot be called so with these ``kwargs``.
     **kwargs
         Passed to ``solve`` for every angle: ``force=150.0, increments=10, ...``.
 
@@ -107,15 +129,19 @@ def solve_angles(packing, angles, *, jobs: int = 1, solve: Callable = micro.solv
         is a result with its ``error``; any other exception is raised (after the pool is
         shut down).
     """
-    if isinstance(angles, (str, bytes)) or not hasattr(angles, "__len__"):
-        raise ValueError(f"angles must be a sequence of numbers (degrees from the horizontal), got {angles!r}")
-    angles = [checks.real(f"angles[{i}]", a, low=0.0, high=180.0, low_open=True, high_open=True)
-              for i, a in enumerate(angles)]
+    # a list, tuple or 1-D array: a set has no order to return the results in, a dict's
+    # values would be dropped, a 0-d array does not iterate
+    if not (isinstance(angles, (list, tuple)) or (isinstance(angles, np.ndarray) and angles.ndim == 1)):
+        raise ValueError(f"angles must be a list, tuple or 1-D array of numbers (degrees from the horizontal), "
+                         f"got {angles!r}")
+    # the range of micro.solve's and micro.relax_load_path's angle
+    angles = [checks.real(f"angles[{i}]", a, low=0.0, high=180.0) for i, a in enumerate(angles)]
     if not angles:
         raise ValueError("angles must hold at least one angle (degrees from the horizontal)")
     jobs = checks.integer("jobs", jobs, low=1)
-    if not callable(solve):
-        raise ValueError(f"solve must be a function solve(packing, angle=..., **kwargs), got {solve!r}")
+    if "angle" in kwargs:
+        raise ValueError("angle: the angles are given by angles, not as an option of solve")
+    _check_solve(solve, packing, kwargs)
     if jobs == 1 or len(angles) == 1:
         return [_one(solve, packing, a, kwargs) for a in angles]
     order = sorted(range(len(angles)), key=lambda i: -expected_cost(angles[i]))

@@ -8,6 +8,7 @@ import pickle
 import numpy as np
 import pytest
 import threadpoolctl
+from test_micro_buckling import _chain  # the row of disks that buckles, written once
 
 import micro
 from continuum.one_sided import OneSidedConvergenceError
@@ -86,10 +87,56 @@ def test_refusals_survive_pickling():
     assert str(executors.sendable(Local("x"))) == "Local: x"
 
 
-@pytest.mark.parametrize("kw, name", [({"angles": []}, "angles"), ({"angles": [0.0]}, r"angles\[0\]"),
-                                      ({"angles": [90.0, 180.0]}, r"angles\[1\]"), ({"angles": "90"}, "angles"),
+@pytest.mark.parametrize("kw, name", [({"angles": []}, "angles"), ({"angles": [-1.0]}, r"angles\[0\]"),
+                                      ({"angles": [90.0, 180.5]}, r"angles\[1\]"), ({"angles": "90"}, "angles"),
                                       ({"angles": [True]}, r"angles\[0\]"), ({"angles": [90.0], "jobs": 0}, "jobs"),
                                       ({"angles": [90.0], "solve": "micro.solve"}, "solve")])
 def test_bad_input_is_refused_by_name(packing, kw, name):
     with pytest.raises(ValueError, match=name):
         solve_angles(packing, **kw)
+
+
+def test_a_buckling_refusal_arrives_whole_from_a_worker():
+    # the row of three disks pressed from the side (angle 180, micro.solve's range, and 179):
+    # refused by the stability check in a worker, with the serial refusal's cause, target,
+    # mode and last stable state
+    pk, kw = _chain(), {"force": 60.0, "increments": 24, "stability": True}
+    par = solve_angles(pk, [180.0, 179.0, 0.0], jobs=2, **kw)
+    assert os.getpid() not in {r.pid for r in par} and par[2].error is None
+    for r in par[:2]:
+        with pytest.raises(micro.PackingInstabilityError) as serial:
+            micro.solve(pk, angle=r.angle, **kw)
+        s, e = serial.value, r.error
+        assert (e.cause, e.reason, e.load_factor, e.target, str(e)) == ("buckling", "buckling", s.load_factor,
+                                                                         s.target, str(s))
+        assert e.mode.eigenvalue == s.mode.eigenvalue < 0 and list(e.mode.particles) == list(s.mode.particles) == [1]
+        assert np.array_equal(e.mode.rows_from_top, s.mode.rows_from_top)
+        assert e.accepted.info["load_factor"] == s.accepted.info["load_factor"] == e.load_factor
+        for k in ("contact_normal_forces", "contact_tangential_forces", "displacements", "state"):
+            assert np.array_equal(getattr(e.accepted, k), getattr(s.accepted, k)), k
+
+
+def _solve_of_a_disk(packing, angle):
+    return angle
+
+
+@pytest.mark.parametrize("kw, name", [
+    ({"angles": {90.0, 60.0}}, "angles"),             # a set: no order to return the results in
+    ({"angles": {90.0: 1}}, "angles"),                # a dict
+    ({"angles": np.array(90.0)}, "angles"),           # a 0-d array (does not iterate)
+    ({"angles": [90.0], "angle": 60.0}, "angle"),     # the angle twice
+    ({"angles": [90.0, 60.0], "jobs": 2, "solve": print}, "solve"),   # a builtin that takes anything but angle=
+    ({"angles": [90.0, 60.0], "jobs": 2, "solve": dict}, "solve"),    # no signature
+    ({"angles": [90.0, 60.0], "jobs": 2, "solve": np.sum}, "solve"),  # not callable as solve(pk, angle=...)
+    ({"angles": [90.0], "solve": _solve_of_a_disk, "force": 1.0}, "solve"),   # takes no force
+])
+def test_what_is_not_a_solve_or_a_list_of_angles_is_refused_here(packing, kw, name):
+    # refused in this process by name, before a pool starts (not a builtin's TypeError from a worker)
+    with pytest.raises(ValueError, match=name):
+        solve_angles(packing, **kw)
+
+
+def test_a_packing_option_with_no_packing_names_the_network():
+    # micro.solve(None, increments=...) said "increments: not an option ... for a network"
+    with pytest.raises(ValueError, match="net must be a micro.Network .* or a micro.Packing"):
+        solve_angles(None, [90.0], force=1.0, increments=2)

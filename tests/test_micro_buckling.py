@@ -165,3 +165,23 @@ def test_geometric_and_stability_are_refused_for_the_frictionless_solve():
         micro.solve(pk, force=1.0, friction=0.0, wall_friction=0.0, stability=True)
     with pytest.raises(ValueError, match="geometric"):
         micro.solve(pk, force=1.0, geometric="yes")
+
+
+def test_bad_input_to_the_buckling_factor_and_tangents_is_refused_by_name():
+    # NaN or infinite kn ended in SuperLU's "exactly singular" or an ARPACK error, a negative
+    # or boolean kn passed, a lattice's solution in an AttributeError, is_stable(K, nan) said False
+    pk = micro.hexagonal_packing(9, 5, seed=1)
+    KT, Kg = bk.tangents(micro.solve(pk, force=5.0, increments=2))
+    assert 1 < bk.buckling_factor(KT, Kg, pk.kn) < np.inf
+    for kn in (-1.0, 0.0, float("nan"), float("inf"), "6000", True, None):
+        with pytest.raises(ValueError, match="kn"):
+            bk.buckling_factor(KT, Kg, kn)
+        with pytest.raises(ValueError, match="kn"):
+            bk.is_stable(KT, kn)
+    for args, name in (((KT.toarray(), Kg), "K_T"), ((KT, Kg[:10, :10]), "K_g"), ((None, Kg), "K_T"),
+                       ((KT * np.nan, Kg), "K_T"), ((KT, Kg * np.inf), "K_g")):
+        with pytest.raises(ValueError, match=name):
+            bk.buckling_factor(*args, pk.kn)
+    for sol in (None, micro.solve(micro.triangular_lattice(6, 4), force=1.0)):
+        with pytest.raises(ValueError, match="sol must be a solved packing"):
+            bk.tangents(sol)
