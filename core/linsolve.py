@@ -230,8 +230,9 @@ def limit_threads(n: int) -> None:
     ``threadpoolctl``; for those not loaded yet (MKL is loaded by the first PARDISO handle)
     the variables :data:`THREAD_VARIABLES` are set in the process's environment, which
     they read when they start.  Meant for a process of its own (a pool worker): it changes
-    that process's environment."""
-    n = checks.integer("threads", n, low=1)
+    that process's environment.  ``n`` at most the machine's CPUs: more threads than cores
+    only oversubscribe them, and a count beyond a C int crashes MKL's PARDISO."""
+    n = checks.integer("threads", n, low=1, high=os.cpu_count() or 1)
     for var in THREAD_VARIABLES:
         os.environ[var] = str(n)
     threadpoolctl.ThreadpoolController().limit(limits=n)

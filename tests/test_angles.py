@@ -12,6 +12,7 @@ from test_micro_buckling import _chain  # the row of disks that buckles, written
 
 import micro
 from continuum.one_sided import OneSidedConvergenceError
+from core import linsolve
 from micro.deposition import NotAtRestError
 from micro.tensionless import NoTensionlessEquilibriumError
 from slab.angles import solve_angles
@@ -140,3 +141,14 @@ def test_a_packing_option_with_no_packing_names_the_network():
     # micro.solve(None, increments=...) said "increments: not an option ... for a network"
     with pytest.raises(ValueError, match="net must be a micro.Network .* or a micro.Packing"):
         solve_angles(None, [90.0], force=1.0, increments=2)
+
+
+def test_a_thread_count_beyond_the_cpus_is_refused_by_name():
+    # 2**31 threads segfaulted MKL's PARDISO at its first factorisation, 10**6 made it 4 times
+    # slower; refused before the process's environment is touched
+    cpus = os.cpu_count() or 1
+    before = {v: os.environ.get(v) for v in linsolve.THREAD_VARIABLES}
+    for n in (cpus + 1, 2**31, 0):
+        with pytest.raises(ValueError, match=r"threads must be an integer in \[1, "):
+            linsolve.limit_threads(n)
+    assert {v: os.environ.get(v) for v in linsolve.THREAD_VARIABLES} == before
