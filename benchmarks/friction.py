@@ -71,9 +71,22 @@ def _thread_counts(text):
         counts = [int(v) for v in str(text).split(",") if v.strip()]
     except ValueError:
         raise SystemExit(f"--threads: a thread count or a list of them, e.g. 1 or 1,2; got {text!r}") from None
-    if not counts or any(n < 0 for n in counts) or 0 in counts[1:]:
-        raise SystemExit(f"--threads: counts >= 1 (0, MKL's default, only first or alone); got {text!r}")
+    cpus = os.cpu_count() or 1
+    if not counts or any(n < 0 or n > cpus for n in counts) or 0 in counts[1:]:
+        raise SystemExit(f"--threads: counts in [1, {cpus}] (the CPUs; 0, MKL's default, only first or alone); "
+                         f"got {text!r}")
     return counts
+
+
+def _angles(text):
+    """``--angles`` as a list of floats, at least one (an empty list recorded an empty run)."""
+    try:
+        angles = [float(a) for a in str(text).split(",") if a.strip()]
+    except ValueError:
+        raise SystemExit(f"--angles: degrees from the horizontal, e.g. 90,60; got {text!r}") from None
+    if not angles:
+        raise SystemExit(f"--angles: at least one angle, e.g. 90,60; got {text!r}")
+    return angles
 
 
 def _threads(argv):
@@ -345,7 +358,7 @@ def _angle_tables(pk, angles, args, t_smooth):
     solved on one thread (bit for bit: iterations, factorisations, states, forces)."""
     counts = _thread_counts(args.threads)
     rounds = []
-    for r in range(max(1, args.repeat)):
+    for r in range(args.repeat):
         runs, loud = [], r == 0
         for n in counts:
             live = _set_threads(n) if n > 0 else "MKL's default"
@@ -489,6 +502,12 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="a constant of micro.coulomb or micro.friction, e.g. CHORD=0 (with --seeds or --big)")
     args = ap.parse_args(argv)
+    # refused by name: --jobs 0 and --repeat 0 ran one serial round without a word
+    if args.jobs < 1:
+        ap.error(f"--jobs: worker processes, >= 1 (1: the serial tables only); got {args.jobs}")
+    if args.repeat < 1:
+        ap.error(f"--repeat: rounds, >= 1; got {args.repeat}")
+    _angles(args.angles)
     print(f"MKL threads: {os.environ.get('MKL_NUM_THREADS', 'default') if _THREADS > 0 else 'default'}; the code "
           f"measured: {os.path.dirname(os.path.dirname(os.path.abspath(micro.__file__)))}")
     if args.seeds:

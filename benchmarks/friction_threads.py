@@ -100,8 +100,18 @@ def main(argv=None):
     ap.add_argument("--increments", type=int, default=10)
     ap.add_argument("--angles", type=str, default=",".join(f"{a:g}" for a in ANGLES))
     args = ap.parse_args(argv)
-    angles = [float(a) for a in args.angles.split(",") if a]
+    # by name before the packing is built (--rounds 0 or no variant ended in numpy's empty-array errors)
+    if args.rounds < 1:
+        ap.error(f"--rounds: >= 1; got {args.rounds}")
+    try:
+        angles = [float(a) for a in args.angles.split(",") if a.strip()]
+    except ValueError:
+        ap.error(f"--angles: degrees from the horizontal, e.g. 90,60; got {args.angles!r}")
+    if not angles:
+        ap.error("--angles: at least one angle")
     names = [v for v in args.variants.split(",") if v]
+    if not names:
+        ap.error(f"--variants: at least one of {', '.join(VARIANTS)}")
     for v in names:
         if v not in VARIANTS:
             raise SystemExit(f"--variants: one of {', '.join(VARIANTS)}; got {v!r}")

@@ -189,6 +189,11 @@ def main(argv=None):
     ap.add_argument("--jobs", type=int, default=1, help="the angles of a case on this many worker processes, both "
                     "sides (slab.angles.solve_angles)")
     args = ap.parse_args(argv)
+    # by name before the engine's rest (minutes), not from inside solve_angles after it
+    if args.jobs < 1:
+        ap.error(f"--jobs: worker processes, >= 1; got {args.jobs}")
+    if not args.angles:
+        ap.error("--angles: at least one angle")
     if not micro.engine.available():
         print("skipped: LAMMPS cannot be loaded (pip install -e '.[lammps]')")
         return 0
