@@ -76,7 +76,12 @@ def _one(solve, packing, angle, kwargs) -> AngleResult:
 
 def _in_worker(angle):
     solve, packing, kwargs = executors.worker_payload()
-    res = _one(solve, packing, angle, kwargs)
+    # an error that does not survive the way back (its class cannot be rebuilt from its
+    # pickle) is sent as a RuntimeError naming it: else the pool reports a dead worker
+    try:
+        res = _one(solve, packing, angle, kwargs)
+    except Exception as exc:  # noqa: BLE001 - every error is sent back, as itself or named
+        raise executors.sendable(exc) from None
     res.error = None if res.error is None else executors.sendable(res.error)
     return res
 

@@ -152,3 +152,20 @@ def test_a_thread_count_beyond_the_cpus_is_refused_by_name():
         with pytest.raises(ValueError, match=r"threads must be an integer in \[1, "):
             linsolve.limit_threads(n)
     assert {v: os.environ.get(v) for v in linsolve.THREAD_VARIABLES} == before
+
+
+class _TwoArgumentError(Exception):
+    def __init__(self, what, angle):
+        super().__init__(f"{what} at {angle} deg")
+
+
+def _solve_that_fails_at_60(packing, angle, **kwargs):
+    if angle == 60.0:
+        raise _TwoArgumentError("no state", angle)  # does not rebuild from its pickle
+    return angle
+
+
+def test_an_error_that_does_not_pickle_arrives_named_not_as_a_dead_worker(packing):
+    # it was "BrokenProcessPool: a process in the process pool was terminated abruptly"
+    with pytest.raises(RuntimeError, match=r"^_TwoArgumentError: no state at 60.0 deg$"):
+        solve_angles(packing, [90.0, 60.0], jobs=2, solve=_solve_that_fails_at_60)
