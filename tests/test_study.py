@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import xarray as xr
 
@@ -256,8 +257,16 @@ def test_failed_point_is_reported_and_retried(tmp_path, monkeypatch):
     with pytest.raises(StudyIncomplete, match="1 of 3 points failed.*micro.rows=4.*ZeroDivisionError"):
         study.run(pts, tmp_path, func=study_toy.boom, jobs=1, quiet=True, figures=False)
     assert len(list((tmp_path / "points").glob("*.nc"))) == 2
+    # the table of the points done is written, the failed one a row with its error
+    part = pd.read_csv(tmp_path / "table.csv")
+    assert list(part["micro.rows"]) == [p.scene.micro.rows for p in pts] and len(part) == 3
+    bad = part["micro.rows"] == 4
+    assert "ZeroDivisionError" in part.loc[bad, "error"].item() and part.loc[~bad, "error"].isna().all()
+    num = [c for c in part.columns if c not in ("point", "error") and not c.startswith("micro.")]
+    assert num and part.loc[bad, num].isna().all(axis=None) and part.loc[~bad, num].notna().any(axis=None)
     r = go(pts, tmp_path)
     assert [p.scene.micro.rows for p in r.computed] == [4] and len(r.table) == 3
+    assert "error" not in pd.read_csv(tmp_path / "table.csv").columns
 
 
 @pytest.mark.parametrize("jobs", [1, 2])

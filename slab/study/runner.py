@@ -171,6 +171,21 @@ def run(points: list[Point], out, *, func: Optional[Callable] = None, jobs: Opti
     result = StudyResult(out=out, points=points, computed=computed, skipped=skipped, recomputed=recomputed,
                          failed=failed, removed=removed)
     if failed:
+        # the table of what is done, the failed points as rows with their error (a sweep with a
+        # point refused by design, e.g. a load beyond the model, still has its table); the
+        # study figures and the ensemble wait for a complete study
+        done = [p for p in points if p.id in cached]
+        if done:
+            import pandas as pd
+
+            table = assemble_table(done, cached)
+            rows = [dict({"point": p.id}, **p.values) for p in points if p.id in failed]
+            table = pd.concat([table, pd.DataFrame(rows)], ignore_index=True)
+            table["error"] = [failed.get(i, "") for i in table["point"]]
+            order = {p.id: k for k, p in enumerate(points)}
+            table = table.sort_values("point", key=lambda c: c.map(order), kind="stable", ignore_index=True)
+            write_table(table, out, swept, column_attrs(cached[p.id] for p in done))
+            result.table = table
         raise StudyIncomplete(_failure_message(failed, retryable, len(points), out), failed=failed,
                               retryable=retryable)
     result.warnings = {p.id: warning_records(cached[p.id]) for p in points}
@@ -202,7 +217,8 @@ def _failure_message(failed: dict, retryable: dict, n: int, out) -> str:
         parts.append(f"{len(msgs)} of {n} points failed for a reason that may pass (memory, I/O, a lost "
                      f"connection); re-run the same command to retry them: " + "; ".join(msgs[:3])
                      + (f"; and {len(msgs) - 3} more" if len(msgs) > 3 else ""))
-    return f"the points done are saved in {out}; " + " | ".join(parts)
+    return (f"the points done are saved in {out} (and table.csv, table.nc: the failed points as rows with "
+            "their error); " + " | ".join(parts))
 
 
 def _figures(result: StudyResult, out: Path, swept: list, datasets: list):
