@@ -610,7 +610,11 @@ def coarse_grain_rotation(sol, points, width=1.0, kernel="gaussian", *, cutoff=N
     continuum's ``phi`` is compared with.  ``points`` (n, 2) in the network's frame; NaN
     where no particle lies within the kernel's reach.  (n,)."""
     ker = as_kernel(kernel, width, cutoff)
-    net, _ = _network_and_forces(sol)
+    if getattr(sol, "network", None) is None:
+        _network_and_forces(sol)  # the error naming what a micro solution carries
+    # the rotations are per disk: no contact forces needed (a rearranged state's response,
+    # micro.RearrangedResponse, has none per contact)
+    net = sol.network
     theta = getattr(sol, "rotations", None)
     if theta is None:
         raise ValueError("coarse_grain_rotation needs a packing's solution (sol.rotations, from micro.solve)")
@@ -634,8 +638,18 @@ def coarse_grain_rotation(sol, points, width=1.0, kernel="gaussian", *, cutoff=N
 def floor_stress(sol, x, width=1.0, kernel="gaussian", *, cutoff=None) -> np.ndarray:
     """Coarse-grained floor stress ``sigma_zz(x, 0)`` (n,): the floor forces per unit
     length smeared with the kernel's 1D marginal (see the module docstring).
-    ``x`` measured from the loaded particle; negative = the slab presses on the floor."""
+    ``x`` measured from the loaded particle; negative = the slab presses on the floor.
+
+    A load response (:func:`micro.load_response`) gets its two states' difference: the
+    smearing is linear in the floor forces, so that is the smeared increment where the
+    states share their floor contacts, and for a state the engine rearranged
+    (:class:`micro.RearrangedResponse`, whose floor contacts moved) the field itself less
+    the rest's, not a smearing of its forces gathered on the rest's floor cells."""
+    from micro.response import LoadResponse
+
     ker = as_kernel(kernel, width, cutoff)
+    if isinstance(sol, LoadResponse):
+        return floor_stress(sol.loaded, x, kernel=ker) - floor_stress(sol.rest, x, kernel=ker)
     if not callable(getattr(sol, "contact_segments", None)):
         _network_and_forces(sol)
     if not callable(getattr(sol, "floor_forces", None)):

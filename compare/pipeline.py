@@ -139,7 +139,8 @@ class PackingPlan:
     load.  ``on_instability`` (a solve option): ``"refuse"`` (the refusal,
     :class:`micro.PackingInstabilityError`, is raised) or ``"engine"`` (a refusal with an
     accepted state is handed to LAMMPS, :func:`micro.rearrange`, and the rearranged state is
-    the solution, its report in ``sol.info["rearranged"]``).
+    the solution, its report in ``sol.info["rearranged"]``; compared in the pairing's state
+    like any other, a response taken as fields).
 
     The engine's packings are cached on disk (:meth:`build`), keyed by these parameters
     (the solve options left out).
@@ -531,7 +532,9 @@ class Paired:
         friction), None otherwise.
     compared : micro solution
         What the floor profile, the bulk fields and the distances read of the network:
-        ``sol`` (``state == "total"``) or ``micro.load_response(sol, rest)``.
+        ``sol`` (``state == "total"``) or ``micro.load_response(sol, rest)`` (of a state
+        the engine rearranged, :class:`micro.RearrangedResponse`: its floor profile and
+        coarse-grained stress less the rest's, as fields).
         ``sol`` stays the loaded state itself (force chains, strong forces, rotations).
     info : dict
         ``built``, ``skipped`` (lists of stage names), ``times`` ({stage: s}),
@@ -653,15 +656,14 @@ def network_weight(pairing: Pairing, net) -> float:
     return micro.total_weight(net, g)
 
 
-def compared_state(pairing: Pairing, net, sol=None) -> str:
+def compared_state(pairing: Pairing, net) -> str:
     """The state ``net`` is compared in with its continuum (:class:`Pairing`, ``state``):
     the pairing's own, else ``"response"`` for a :class:`micro.Packing` and ``"total"`` for
     a spring network.  ``"total"`` when there is nothing to compare (no point load or no
-    continuum), and for a rearranged solution ``sol`` (``info["rearranged"]``, the engine's
-    state: other disks and contacts than the packing's rest, so no response to take)."""
+    continuum).  A solution ``sol`` the engine rearranged (``info["rearranged"]``) is
+    compared in the same state as any other: its response is taken as fields
+    (:class:`micro.RearrangedResponse`), its contacts not being the rest's."""
     if pairing.load.kind != "point" or pairing.continuum is None:
-        return "total"
-    if sol is not None and "rearranged" in getattr(sol, "info", {}):
         return "total"
     if pairing.state is not None:
         return pairing.state
@@ -676,7 +678,7 @@ def rest_state(pairing: Pairing, net):
     return solve_network(rest, net)
 
 
-def counterpart(pairing: Pairing, net, sol=None):
+def counterpart(pairing: Pairing, net):
     """The continuum slab of a network: its equivalent slab (:func:`micro.equivalent_slab`;
     for a packing the isotropic estimate of :mod:`micro.equivalent`) with the moduli of
     ``pairing.continuum.moduli`` (with ``pairing.continuum.model == "cosserat"`` the
@@ -691,7 +693,7 @@ def counterpart(pairing: Pairing, net, sol=None):
 
     This is the one place where the continuum of a pairing is chosen."""
     g = pairing.load.gravity if isinstance(net, micro.Packing) else gravity_per_particle(pairing.load.gravity)
-    if compared_state(pairing, net, sol) == "response":
+    if compared_state(pairing, net) == "response":
         g = 0.0
     moduli = "lattice"
     if pairing.continuum is not None and pairing.continuum.model == "cosserat":
@@ -768,7 +770,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
         out.compared = sol
     else:
         skipped.append("micro solution")
-    state = compared_state(p, net, out.sol) if net is not None else "total"
+    state = compared_state(p, net) if net is not None else "total"
     out.info["state"] = state
     if net is not None and state == "response":
         weighted = p.load.gravity > 0 or isinstance(net, micro.Packing)
@@ -788,7 +790,7 @@ def run(pairing: Pairing, network=None, on_stage=None, *, warn: bool = True) -> 
     has_point_load = p.load.kind in ("point", "rest")
     if net is not None and p.load.kind == "point":
         with diagnostics.recording(recorded, "equivalent slab", reemit=warn):
-            out.slab = counterpart(p, net, out.sol)
+            out.slab = counterpart(p, net)
     elif p.slab is not None:
         out.slab = p.slab
     if p.continuum is not None:

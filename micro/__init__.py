@@ -32,7 +32,7 @@ from .network import Network
 from .friction import PackingInstabilityError, PackingSolution, near_contacts, resting_state, solve, solve_packing
 from .hexpack import hexagonal_packing
 from .packing import Packing
-from .response import LoadResponse, PackingResponse, load_response
+from .response import LoadResponse, PackingResponse, RearrangedResponse, load_response
 from .relax import EngineLoadPath, EngineState, Rearrangement, RearrangementWarning, compare_states, rearrange, relax_load_path
 from .statics import MAX_FORCE, DroppedLoadWarning, MechanismError, MicroSolution
 from .tensionless import NoTensionlessEquilibriumError
@@ -46,5 +46,5 @@ __all__ = [
     "relax_load_path", "compare_states", "EngineState", "EngineLoadPath", "rearrange", "Rearrangement",
     "RearrangementWarning",
     "effective_moduli", "effective_stiffness", "cosserat_moduli", "ensemble_moduli", "EnsembleModuli",
-    "load_response", "LoadResponse", "PackingResponse",
+    "load_response", "LoadResponse", "PackingResponse", "RearrangedResponse",
 ]

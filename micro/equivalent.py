@@ -278,10 +278,11 @@ def floor_share(net, x=None) -> np.ndarray:
     """
     if x is None:
         fp = net.floor_particles
-        x = np.sort(net.positions[fp, 0] - net.positions[net.load_particle, 0])
+        x0 = net.load_x if isinstance(net, Packing) else net.positions[net.load_particle, 0]
+        x = np.sort(net.positions[fp, 0] - x0)
     x = np.asarray(x, dtype=np.float64)
     if isinstance(net, Packing):
-        x0 = net.positions[net.load_particle, 0]
+        x0 = net.load_x
         xl = _wall_centre(net, LEFT, net.left_wall, 1.0) - x0
         xr = _wall_centre(net, RIGHT, net.right_wall, -1.0) - x0
         order = np.argsort(x, kind="stable")

@@ -324,13 +324,14 @@ class PackingSolution:
         Returns
         -------
         x : (F,) horizontal position of each floor contact measured from the loaded
-            particle, increasing.
+            particle (:attr:`Packing.load_x`: of a rearranged packing, where that particle
+            rested before the engine moved it), increasing.
         fz : (F,) vertical force the packing exerts on the floor (negative = pressing down).
         """
         p, pts, F, side = self._wall_force_on_particles()
         fl = np.flatnonzero(side == FLOOR)
         fl = fl[np.argsort(pts[fl, 0], kind="stable")]
-        return pts[fl, 0] - self.network.positions[self.load_particle, 0], -F[fl, 1]
+        return pts[fl, 0] - self.network.load_x, -F[fl, 1]
 
     def boundary_contacts(self):
         """Every contact with the floor and the walls.

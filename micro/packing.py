@@ -47,7 +47,9 @@ class Packing:
     Attributes
     ----------
     positions : (N, 2) float64
-        Disk centres ``(x, z)``, in the frame in which the loaded particle sits at ``x = 0``.
+        Disk centres ``(x, z)``, in the frame in which the loaded particle sits at ``x = 0``
+        (a packing rearranged by the engine, :func:`micro.rearrange`, keeps the frame of the
+        packing it came from: :attr:`load_x`).
     radius : (N,) float64
         Disk radii (mean diameter 1).
     weight : (N,) float64
@@ -152,6 +154,17 @@ class Packing:
     @property
     def n_bonds(self) -> int:
         return len(self.bonds)
+
+    @property
+    def load_x(self) -> float:
+        """``x`` of the load point, from which floor positions are measured (d): the loaded
+        particle's centre; for a packing rearranged by the engine (:func:`micro.rearrange`,
+        whose loaded disk may have rolled away) where that disk rested before the hand-over
+        (``meta["load_x"]``), so that its floor lies in the frame of the packing it came from
+        and of the continuum's load point."""
+        if "load_x" in self.meta:
+            return float(self.meta["load_x"])
+        return float(self.positions[self.load_particle, 0])
 
     @property
     def frictional(self) -> bool:

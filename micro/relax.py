@@ -585,7 +585,9 @@ class Rearrangement:
         ones, and the point force is not part of its resting load but of
         ``solution.external_forces``); ``displacements`` and ``rotations`` are measured
         from the original packing's rest (``network.positions - displacements`` are its
-        positions), as in the quasi-static solution; ``state`` marks the contacts on their
+        positions), as in the quasi-static solution, and its floor forces are placed in the
+        original packing's frame (``network.load_x``: where the loaded disk rested, the
+        continuum's load point, wherever that disk went); ``state`` marks the contacts on their
         Coulomb limit (to 1e-9) as slipping; ``info["residual"]``: the largest net force or
         torque over the force, the engine's rest precision.
     start : PackingSolution
@@ -922,7 +924,8 @@ def _engine_solution(pk, acc, found, fvec, inf):
                   wall_side=st["ws"], wall_normal_forces=st["wfn"], wall_tangential_forces=wft,
                   wall_tangential_displacement=-wft / kt if kt > 0 else np.zeros_like(wft),
                   rattlers=np.zeros(0, dtype=np.int64),
-                  meta=dict(pk.meta, rearranged=True, load_factor=float(lam), force=inf["force"], angle=inf["angle"]))
+                  meta=dict(pk.meta, rearranged=True, load_factor=float(lam), force=inf["force"], angle=inf["angle"],
+                            load_x=pk.load_x))
     ct = contacts(net)
     fn = np.concatenate([st["fn"], st["wfn"]])
     ftt = np.concatenate([ft, wft])

@@ -19,6 +19,15 @@ packings ``contact_segments``, ``rotations``), so that every tool that reads a s
 stress and the floor forces are linear in the contact forces of a geometrically linear
 solution, so the difference of the two states' segments (the rest's with their forces
 negated) gives the difference of their stresses.
+
+A state the engine rearranged (:func:`micro.rearrange`: disks moved, contacts lost and
+gained) is not a solution of the rest's contact network, so its contact-by-contact
+difference with the rest is not defined; its *fields* are, whatever the contacts did
+(:class:`RearrangedResponse`): the coarse-grained stress (the difference of the two states'
+segments, as above: exact) and the floor-force profile on the rest's floor contacts (the
+rearranged floor forces spread over their floor cells and gathered on the rest's cells,
+less the rest's).  Such a response contains the rearrangement's own change of the weight's
+distribution (the settling of the disks the engine moved) besides the load's.
 """
 
 from __future__ import annotations
@@ -160,6 +169,104 @@ class PackingResponse(LoadResponse):
         return np.asarray(self.loaded.net_torques(), float) - np.asarray(self.rest.net_torques(), float)
 
 
+def _floor_cells(x):
+    """Boundaries (n + 1,) of the floor cells of the sorted contact positions ``x`` (n,):
+    half-way to the neighbours, the outer cells symmetric about their contact (one mean
+    diameter for a lone contact)."""
+    if x.size == 1:
+        return np.array([x[0] - 0.5, x[0] + 0.5])
+    mid = 0.5 * (x[1:] + x[:-1])
+    return np.concatenate([[2 * x[0] - mid[0]], mid, [2 * x[-1] - mid[-1]]])
+
+
+def gather_floor_forces(x_from, f_from, x_onto) -> np.ndarray:
+    """Floor forces ``f_from`` at the sorted contacts ``x_from``, each spread uniformly over
+    its floor cell (:func:`_floor_cells`), gathered on the floor cells of the sorted
+    contacts ``x_onto`` (half-way between them, the outer ones unbounded): (m,), the same
+    total; on the same contacts it returns ``f_from`` (to round-off)."""
+    x_from = np.asarray(x_from, dtype=np.float64)
+    f_from = np.asarray(f_from, dtype=np.float64)
+    x_onto = np.asarray(x_onto, dtype=np.float64)
+    if x_onto.size == 0:
+        return np.zeros(0)
+    if x_from.size == 0:
+        return np.zeros(x_onto.size)
+    # the cumulative floor force is piecewise linear between the cells' boundaries
+    cum = np.concatenate([[0.0], np.cumsum(f_from)])
+    inner = np.interp(0.5 * (x_onto[1:] + x_onto[:-1]), _floor_cells(x_from), cum)
+    return np.diff(np.concatenate([[0.0], inner, [cum[-1]]]))
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class RearrangedResponse(PackingResponse):
+    """A state the engine rearranged (:func:`micro.rearrange`) less the resting state of
+    the packing it came from, as fields (module docstring): what the floor profile, the
+    coarse-grained stress and the distances of :mod:`compare.measures` read.
+
+    ``network`` is the rest's (the frame, floor level, walls and floor cells of the
+    comparison); ``floor_forces`` are on the rest's floor contacts; ``contact_segments``
+    are the rearranged state's then the rest's with their forces negated (the
+    coarse-grained stress of the response is the difference of the two states' to
+    round-off); ``displacements``, ``rotations``, ``external_forces``, ``net_forces`` and
+    ``net_torques`` are per disk (the disks are the same).  Per-contact quantities
+    (``bond_forces``, ``tangential_forces``, ``contact_normal_forces``, ``state``, ...)
+    have no difference here and are refused, naming the states to read them from:
+    ``loaded`` (the rearranged state, its own contacts) and ``rest``."""
+
+    @property
+    def network(self):
+        return self.rest.network
+
+    def floor_forces(self):
+        """``(x, fz)``: the rest's floor contacts (from the load point, increasing) and the
+        vertical force increment on each floor cell (negative = pressing down): the
+        rearranged state's floor forces gathered on the rest's cells
+        (:func:`gather_floor_forces`) less the rest's.  The total is the difference of the
+        two states' floor forces; on unchanged floor contacts each is the contact's.  (The
+        coarse-grained floor stress, :func:`compare.contact_stress.floor_stress`, takes the
+        two states' fields themselves, not these gathered forces.)"""
+        x, fz = self.loaded.floor_forces()
+        x0, fz0 = self.rest.floor_forces()
+        return x0, gather_floor_forces(x, fz, x0) - np.asarray(fz0, float)
+
+    def _per_contact(self, name):
+        raise ValueError(f"{name}: a state rearranged in the engine has other contacts than its rest, so a response "
+                         f"has no value per contact; read response.loaded.{name} (the rearranged state) and "
+                         f"response.rest.{name}")
+
+    bond_forces = property(lambda self: self._per_contact("bond_forces"))
+    tangential_forces = property(lambda self: self._per_contact("tangential_forces"))
+    contact_normal_forces = property(lambda self: self._per_contact("contact_normal_forces"))
+    contact_tangential_forces = property(lambda self: self._per_contact("contact_tangential_forces"))
+    open_bonds = property(lambda self: self._per_contact("open_bonds"))
+    state = property(lambda self: self._per_contact("state"))
+
+    def boundary_contacts(self):
+        return self._per_contact("boundary_contacts()")
+
+    def __repr__(self):
+        _, fz = self.floor_forces()
+        return (f"{type(self).__name__}({self.network.n_particles} disks; rearranged in the engine, less the "
+                f"packing's rest, as fields: floor force {float(np.sum(fz)):.6g}; "
+                f"residual {self.info.get('residual', float('nan')):.2g})")
+
+
+def _rearranged_of(loaded, rest) -> bool:
+    """``loaded`` is a state the engine rearranged from ``rest``'s packing (checked: the
+    same disks, ``loaded.network.positions - loaded.displacements`` its resting positions)."""
+    if not (isinstance(loaded, PackingSolution) and loaded.network.meta.get("rearranged")):
+        return False
+    a, b = loaded.network, rest.network
+    if a.n_particles != b.n_particles or not np.array_equal(np.asarray(a.radius), np.asarray(b.radius)):
+        raise ValueError("rest: its disks are not those of the rearranged state (a rearranged state's response "
+                         "is taken from the rest of the packing it came from)")
+    origin = np.asarray(a.positions, float) - np.asarray(loaded.displacements, float)
+    if not np.allclose(origin, np.asarray(b.positions, float), rtol=0.0, atol=1e-9):
+        raise ValueError("rest: its positions are not those the rearranged state moved from (a rearranged state's "
+                         "response is taken from the rest of the packing it came from)")
+    return True
+
+
 def load_response(loaded, rest) -> LoadResponse:
     """The loaded state less the resting state of the same network (module docstring).
 
@@ -169,10 +276,13 @@ def load_response(loaded, rest) -> LoadResponse:
         Two solutions of one network (the same object, or the same contacts: a packing
         solved with ``gaps`` has its near pairs in both), the same floor and walls; ``rest``
         typically ``micro.solve(net, force=0, ...)`` under the loaded state's weight.
+        ``loaded`` may be a state the engine rearranged from ``rest``'s packing
+        (:func:`micro.rearrange`: ``loaded.network.meta["rearranged"]``), whose response
+        is taken as fields (:class:`RearrangedResponse`).
 
     Returns
     -------
-    LoadResponse or PackingResponse
+    LoadResponse, PackingResponse or RearrangedResponse
         Reads like a solution (``floor_forces``, ``boundary_contacts``, for packings
         ``contact_segments`` and ``rotations``); ``info["state"] = "response"``.
 
@@ -187,14 +297,16 @@ def load_response(loaded, rest) -> LoadResponse:
             raise ValueError(f"{name} must be a micro solution (micro.solve), got {type(s).__name__}")
     if type(loaded) is not type(rest):
         raise ValueError(f"rest: a {type(rest).__name__} is not a resting state of a {type(loaded).__name__}")
-    if loaded.network is not rest.network:
-        _same("positions", loaded.network.positions, rest.network.positions, "another network")
-        _same("bonds", loaded.network.bonds, rest.network.bonds, "another contact network")
     if int(loaded.load_particle) != int(rest.load_particle):
         raise ValueError(f"rest: its load particle {rest.load_particle} is not the loaded state's "
                          f"{loaded.load_particle}")
     info = {"state": "response", "residual": max(float(loaded.info.get("residual", 0.0)),
                                                  float(rest.info.get("residual", 0.0)))}
+    if _rearranged_of(loaded, rest):
+        return RearrangedResponse(loaded, rest, dict(info, rearranged=True))
+    if loaded.network is not rest.network:
+        _same("positions", loaded.network.positions, rest.network.positions, "another network")
+        _same("bonds", loaded.network.bonds, rest.network.bonds, "another contact network")
     if isinstance(loaded, PackingSolution):
         if loaded.contacts.n_contacts != rest.contacts.n_contacts:
             raise ValueError("rest: its contacts differ from the loaded state's (solve both with the same gaps)")
@@ -202,4 +314,4 @@ def load_response(loaded, rest) -> LoadResponse:
     return LoadResponse(loaded, rest, info)
 
 
-__all__ = ["STATES", "LoadResponse", "PackingResponse", "load_response"]
+__all__ = ["STATES", "LoadResponse", "PackingResponse", "RearrangedResponse", "gather_floor_forces", "load_response"]

@@ -182,7 +182,8 @@ def make_plan(scene: Scene) -> Plan:
         if m.on_instability == "engine":
             steps.append(Step("engine hand-over", True, "a load the frictional solve refuses is handed from its last "
                               "accepted state to LAMMPS, which takes it on to the full force by damped dynamics "
-                              "(micro.rearrange); the rearranged state is the solution, compared in the total state"))
+                              "(micro.rearrange); the rearranged state is the solution, compared in the state below "
+                              "(a response: its floor profile and coarse-grained stress less the rest's, as fields)"))
         loads = []
         if ld.kind == "rest":
             loads.append("none added: the packing at rest under its own load (its weight, the lid of a "
@@ -364,7 +365,8 @@ def make_plan(scene: Scene) -> Plan:
         state = scene.compare.state or ("response" if packing else "total")
         why = STATE_WHY[state, packing]
         if state == "response" and isinstance(micro, PackingPlan) and micro.on_instability == "engine":
-            why += "; a state rearranged in the engine is compared whole (the total state): it has other contacts"
+            why += ("; a state rearranged in the engine has other contacts than its rest: its response is taken "
+                    "as fields (micro.RearrangedResponse), the rearrangement's own settling included")
         steps.append(Step("compared state", True, why))
     slab = continuum_slab(scene) if micro is None and cont is not None else None
     pairing = Pairing(micro=micro, continuum=cont, coarse_grain=cg, load=load,

@@ -94,7 +94,8 @@ def _packing_scalars(data, pk, sol):
     data["n_sticking"] = ((), float(np.count_nonzero(st == STICK)))
     data["n_slipping"] = ((), float(np.count_nonzero(st == SLIP)))
     rot = np.abs(np.asarray(sol.rotations, float))
-    p = np.asarray(pk.positions, float) - np.asarray(pk.positions, float)[sol.load_particle]
+    # from the load point (a rearranged packing's: where its loaded disk rested, Packing.load_x)
+    p = np.asarray(pk.positions, float) - [pk.load_x, float(pk.positions[sol.load_particle, 1])]
     k = int(np.argmax(rot))
     data["max_rotation"] = ((), float(rot[k]))
     # no rotation at all (frictionless, at rest): there is no "where"
@@ -464,7 +465,7 @@ def parameters(ds) -> str:
         parts.append("at rest under its own load")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
-    # the state compared as run (a rearranged state is compared whole, whatever the scene says)
+    # the state compared, as run
     if ds.attrs.get("compare_state", sc.get("compare", {}).get("state")) == "response":
         parts.append("load response (rest subtracted)")
     if "rearranged_from" in ds:
