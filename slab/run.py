@@ -123,6 +123,9 @@ def _mark_moved(ax, ds):
     forces = ax.get_legend()
     if forces is not None:
         ax.add_artist(forces)  # keep the force legend beside the new one
+        # add_artist clips it to the axes, which drops it from the tight bounding box of the
+        # saved figure: the legend beside the axes was cut off
+        forces.set_clip_on(False)
     ax.legend(handles=[Line2D([], [], marker="o", mfc="none", mec="tab:orange", ls="none",
                               label=f"moved > {micro.relax.MOVED:g} d by the engine ({len(moved)} disks)")],
               fontsize=7, loc="lower right")
@@ -475,6 +478,18 @@ def parameters(ds) -> str:
     return "; ".join(parts)
 
 
+def _wrapped(params: str, width: int = 100) -> str:
+    """The parameter line of a title broken at its ``"; "`` separators into lines of about
+    ``width`` characters (a long line would shrink the figure's axes to fit it)."""
+    lines = [""]
+    for part in params.split("; "):
+        if lines[-1] and len(lines[-1]) + 2 + len(part) > width:
+            lines.append(part)
+        else:
+            lines[-1] = f"{lines[-1]}; {part}" if lines[-1] else part
+    return "\n".join(lines)
+
+
 def _edges(centres):
     """Bin edges of equal bins with these centres."""
     c = np.asarray(centres, float)
@@ -562,7 +577,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
     F, force_unit, stress_unit = _units(ds)
     k = {"F/h": h / F, "f/d": 1.0 / F}.get(stress_unit, 1.0)  # stress drawn: -k sigma
     params = parameters(ds)
-    sub = f"\n{params}" if params else ""
+    sub = f"\n{_wrapped(params)}" if params else ""
     if "x_floor" in ds.coords and ("micro_floor_szz" in ds or "continuum_floor_szz" in ds):
         fig = fs.new_figure((6.4, 4.4))
         ax = fig.add_subplot(111)
@@ -638,7 +653,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
         _mark_moved(ax, ds)
         ax.autoscale()
         ax.set_aspect("equal")
-        ax.set_xlabel(fs.axis_label("x", "d") + (" (from the loaded particle)" if packing else ""))
+        ax.set_xlabel(fs.axis_label("x", "d") + (" (from the load point)" if packing else ""))
         ax.set_ylabel(fs.axis_label("z", "d"))
         ax.set_title(f"{name}: force chains{sub}", fontsize=fs.TITLE_SIZE)
         paths += save_figure(fig, out, "force_chains")
@@ -655,7 +670,7 @@ def figures(ds, out: Path, name: str = "run") -> list[Path]:
             ax.set_xlim(-L / 6, L / 6)
             ax.set_ylim(*zlim)
             ax.set_aspect("equal")
-            ax.set_xlabel(fs.axis_label("x", "d") + " (from the loaded particle)")
+            ax.set_xlabel(fs.axis_label("x", "d") + " (from the load point)")
             ax.set_ylabel(fs.axis_label("z", "d"))
             ax.set_title(f"{name}: force chains, central third of the upper half{sub}", fontsize=fs.TITLE_SIZE)
             paths += save_figure(fig, out, "force_chains_centre")

@@ -149,7 +149,12 @@ def test_the_scene_key_hands_the_refused_load_over(tmp_path, capsys, handed):
     assert float(ds["engine_at_rest"]) == 1.0 and float(ds["rearranged_load_factor"]) == 1.0
     assert int(ds["n_moved"]) == len(handed.moved) and int(ds["contacts_lost"]) == len(handed.lost)
     np.testing.assert_allclose(ds["particle_moved"].values, handed.distance, atol=1e-6)
-    assert ds.attrs["compare_state"] == "total" and "disks moved" in ds.attrs["rearrangement"]
+    # compared as a load response, like any point (the rest's floor cells, its floor forces taken off)
+    assert ds.attrs["compare_state"] == "response" and "disks moved" in ds.attrs["rearrangement"]
+    rest = micro.solve(handed.start.network, force=0.0, angle=5.0, gravity=1.0, increments=1)
+    x, fz = micro.load_response(handed.solution, rest).floor_forces()
+    np.testing.assert_allclose(ds["x_contact"].values, x, atol=1e-9)
+    np.testing.assert_allclose(ds["micro_floor_fz"].values, fz, atol=1e-6)
     # the force chains are the rearranged packing's (its contacts, where its disks are)
     np.testing.assert_allclose(ds["particle_x"].values, handed.solution.network.positions[:, 0], atol=1e-6)
     assert len(ds["bond_force"]) == handed.solution.network.n_bonds
@@ -157,15 +162,102 @@ def test_the_scene_key_hands_the_refused_load_over(tmp_path, capsys, handed):
         assert (o / f"{stem}.png").stat().st_size > 0 and (o / f"{stem}.pdf").stat().st_size > 0
 
 
+@pytest.fixture(scope="module")
+def poured():
+    """A pour handed over below its buckling: the refusal forced by a tiny bound (3e-4 d)
+    at 0.25 of 2 weights, taken on to the full force by the engine."""
+    pk = micro.deposit(10, 6, seed=1, polydispersity=8e-3, friction=0.94, wall_friction=0.35)
+    err = _refusal(pk, force=2.0, angle=90.0, increments=4, max_displacement=3e-4)
+    return pk, err, rearrange(err, increments=2)
+
+
+def _cells(x):
+    # floor cells of sorted contacts: half-way to the neighbours, the outer ones symmetric
+    mid = 0.5 * (x[1:] + x[:-1])
+    return np.concatenate([[2 * x[0] - mid[0]], mid, [2 * x[-1] - mid[-1]]])
+
+
 @needs_engine
-def test_a_poured_packing_is_handed_over_as_the_solver_left_it():
+def test_a_rearranged_response_is_the_total_less_the_rest_as_fields(buckling, handed):
+    """The rearranged state's response (``micro.load_response`` of the engine's state and the
+    packing's rest: other contacts, so fields, not contact-by-contact differences): its
+    coarse-grained stress is the total's less the rest's to round-off, its floor force left of
+    every boundary of the rest's floor cells is the total's less the rest's (each floor force
+    spread over its cell), its floor lies in the original frame, and what has no difference
+    per contact is refused by name."""
+    from compare import contact_stress as cs
+
+    pk, _ = buckling
+    sol = handed.solution
+    rest = micro.solve(pk, force=0.0, angle=5.0, increments=1)
+    r = micro.load_response(sol, rest)
+    assert isinstance(r, micro.RearrangedResponse) and r.network is pk and r.info["rearranged"]
+    gx, gz = np.linspace(pk.left_wall, pk.right_wall, 29), np.linspace(0.3, 6.5, 17)
+    total, at_rest = cs.coarse_grain_grid(sol, gx, gz, full=True), cs.coarse_grain_grid(rest, gx, gz, full=True)
+    scale = np.abs(total).max()
+    np.testing.assert_allclose(cs.coarse_grain_grid(r, gx, gz, full=True), total - at_rest, rtol=0, atol=1e-12 * scale)
+    xf = np.linspace(pk.left_wall, pk.right_wall, 61)
+    np.testing.assert_allclose(cs.floor_stress(r, xf), cs.floor_stress(sol, xf) - cs.floor_stress(rest, xf),
+                               rtol=0, atol=1e-12 * scale)
+    # the floor: the rest's contacts, the loaded state's forces gathered on their cells
+    x, fz = r.floor_forces()
+    x1, f1 = sol.floor_forces()
+    x0, f0 = rest.floor_forces()
+    assert np.array_equal(x, x0)
+    # in the original frame: the bottom row stays put (to 0.1 d) while the loaded disk rolled away
+    assert handed.distance[pk.load_particle] > 1.0
+    assert np.abs(x1[:, None] - x0[None, :]).min(axis=1).max() <= MOVED
+    c1 = _cells(x1)
+    frac = np.clip((0.5 * (x0[1:] + x0[:-1])[:, None] - c1[None, :-1]) / np.diff(c1)[None, :], 0.0, 1.0)
+    left_total = frac @ f1  # the loaded state's floor force left of each inner boundary of the rest's cells
+    F = 150.0
+    np.testing.assert_allclose(np.cumsum(fz)[:-1], left_total - np.cumsum(f0)[:-1], rtol=0, atol=1e-12 * F)
+    assert np.sum(fz) == pytest.approx(np.sum(f1) - np.sum(f0), abs=1e-12 * F)
+    # per disk: balanced as both states are
+    assert np.abs(r.net_forces()).max() <= 10 * FORCE_TOL + 1e-9 * F
+    np.testing.assert_allclose(r.displacements, sol.displacements - rest.displacements, atol=0)
+    for name in ("bond_forces", "contact_normal_forces", "state"):
+        with pytest.raises(ValueError, match=f"{name}: a state rearranged in the engine"):
+            getattr(r, name)
+    # the rest of another packing is refused
+    other = micro.solve(micro.hexagonal_packing(12, 7, seed=1), force=0.0, angle=5.0, increments=1)
+    with pytest.raises(ValueError, match="rest: its (disks|positions)"):
+        micro.load_response(sol, other)
+
+
+@needs_engine
+def test_a_hand_over_that_moved_nothing_responds_as_the_quasi_static_solve(poured):
+    """Where the engine moved nothing (a pour handed over below its buckling), the rearranged
+    response is the quasi-static full-load solve's response: floor force per contact within the
+    geometric bound of the linear model, ``2 (|f_0| + F) |u|`` (the engine's forces are
+    ``kn`` times the overlaps of the displaced disks), plus the engine's rest tolerance; the
+    coarse-grained stress within that bound relative to the load."""
+    from compare import contact_stress as cs
+
+    pk, err, re = poured
+    assert re.at_rest and len(re.moved) == 0
+    F = 2.0
+    rest = micro.solve(pk, force=0.0, angle=90.0, increments=1)
+    qs = micro.solve(pk, force=F, angle=90.0, increments=4)
+    r_engine, r_qs = micro.load_response(re.solution, rest), micro.load_response(qs, rest)
+    assert isinstance(r_engine, micro.RearrangedResponse) and not isinstance(r_qs, micro.RearrangedResponse)
+    bound = 2 * (float(np.abs(pk.normal_forces).max()) + F) * float(np.hypot(*qs.displacements.T).max())
+    x_e, f_e = r_engine.floor_forces()
+    x_q, f_q = r_qs.floor_forces()
+    assert np.array_equal(x_e, x_q)
+    assert np.abs(f_e - f_q).max() <= bound + 10 * FORCE_TOL
+    gx, gz = np.linspace(pk.left_wall, pk.right_wall, 31), np.linspace(0.5, 5.0, 15)
+    s_e, s_q = cs.coarse_grain_grid(r_engine, gx, gz), cs.coarse_grain_grid(r_qs, gx, gz)
+    assert np.linalg.norm(s_e - s_q) <= bound / F * np.linalg.norm(s_q)
+
+
+@needs_engine
+def test_a_poured_packing_is_handed_over_as_the_solver_left_it(poured):
     """A packing the engine made rests on its overlaps: handed over at a refusal forced by a
     tiny bound, the engine's forces in the state set are the solver's to the geometric bound
     of the linear model, ``2 (|f_0| + F) |u|`` (``micro.relax``), and nothing rearranges."""
-    pk = micro.deposit(10, 6, seed=1, polydispersity=8e-3, friction=0.94, wall_friction=0.35)
-    err = _refusal(pk, force=2.0, angle=90.0, increments=4, max_displacement=3e-4)
+    pk, err, re = poured
     assert err.cause == "bound" and err.load_factor > 0
-    re = rearrange(err, increments=2)
     u = float(np.hypot(*re.start.displacements.T).max())
     f0 = float(np.abs(pk.normal_forces).max())
     h = re.info["handover"]

@@ -66,6 +66,10 @@ NAMES = {
     "n_bonds": "bonds",
     "micro_load_dropped": "load dropped",
 }
+#: The report of a load handed to the engine (``micro.on_instability = "engine"``): it marks
+#: the points it is in, and is not plotted as a result itself.
+REARRANGED = ("rearranged_from", "rearranged_load_factor", "engine_at_rest", "n_moved", "max_moved",
+              "contacts_kept", "contacts_lost", "contacts_gained", "handover_force_change")
 _COUNTS = ("micro.rows", "micro.columns", "micro.seed", "n_open_bonds", "n_particles", "n_bonds",
            "continuum.order", "micro_load_dropped")
 
@@ -91,7 +95,8 @@ def label(key: str, swept: bool = False) -> str:
 
 def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     """Each scalar result against the first numeric swept parameter (PNG and PDF), with
-    readable labels and units, log axes for the distances.
+    readable labels and units, log axes for the distances; points rearranged in the engine
+    (a ``rearranged_from`` value) ringed, in the legend.
 
     ``first``: result columns to draw first (the others follow, six panels at most)."""
     from pandas.api.types import is_numeric_dtype
@@ -107,6 +112,7 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
                                                                   "accuracy_not_met")
             and is_numeric_dtype(df[c]) and df[c].nunique() > 1
             and not c.startswith(("time_", "t_")) and "residual" not in c and not c.startswith("floor_force")
+            and c not in REARRANGED
             # the widths a swept load.width was spread over echo the swept axis
             and not (c.startswith("load_width_") and "load.width" in swept)]
     top = [c for c in first if c in cand]
@@ -119,6 +125,9 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
     xs = np.asarray(df[x], dtype=float)
     log_x = bool(np.all(xs > 0) and xs.max() >= 8 * xs.min())
     groups = list(df.groupby(others)) if others else [((), df)]
+    # points whose refused load the engine rearranged: compared like the others, ringed
+    moved = (np.isfinite(np.asarray(df["rearranged_from"], dtype=float)) if "rearranged_from" in df
+             else np.zeros(len(df), dtype=bool))
     for i, m in enumerate(metrics):
         ax = fig.add_subplot(nrow, ncol, i + 1)
         for j, (key, g) in enumerate(groups):
@@ -128,9 +137,12 @@ def plot_table(df, out: Path, swept: list, first=PLOT_FIRST) -> list:
                             for k, v in zip(others, key)) if others else None
             ax.plot(g[x], g[m], "o-", ms=3.5, lw=1.0, color=f"C{j % 10}", label=lab)
         ys = np.asarray(df[m], dtype=float)
+        if moved.any():
+            ax.plot(xs[moved], ys[moved], "o", ms=10, mfc="none", mec="tab:orange", mew=1.3, ls="none", zorder=5,
+                    label="rearranged in LAMMPS (micro.on_instability = engine)")
         log_y = is_error(m) and bool(np.all(ys[np.isfinite(ys)] > 0))
         fs.log_axes(ax, x=log_x, y=log_y)
-        if others and i == 0:
+        if (others or moved.any()) and i == 0:
             fs.legend(ax, fontsize=6)
         ax.set_xlabel(label(x, swept=True))
         ax.set_ylabel(label(m))
