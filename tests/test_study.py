@@ -511,3 +511,29 @@ def test_study_figures_are_drawn_and_failures_reported(tmp_path, monkeypatch):
         r = go(pts, tmp_path / "broken", figures=True)
     assert r.figure_errors and "no display" in r.figure_errors[0]
     assert (tmp_path / "broken" / "table.nc").exists()  # the study itself is kept
+
+
+def test_the_study_figure_rings_the_points_rearranged_in_the_engine(tmp_path, monkeypatch):
+    """A sweep whose refused point the engine took on (``micro.on_instability = "engine"``)
+    draws it like the others, ringed and in the legend; the report columns are no panel."""
+    import matplotlib.figure
+    import pandas as pd
+
+    from slab.study import figures
+
+    drawn = []
+    monkeypatch.setattr(figures.fs, "save_figure", lambda fig, out, stem, dpi=120: drawn.append(fig) or [])
+    df = pd.DataFrame({"load.angle": [90.0, 45.0, 15.0], "err_floor": [0.06, 0.27, 5.2],
+                       "floor_peak_micro": [4.9, 3.3, 14.3], "rearranged_from": [np.nan, np.nan, 0.75],
+                       "n_moved": [np.nan, np.nan, 323.0]})
+    figures.plot_table(df, tmp_path, ["load.angle"])
+    fig = drawn[0]
+    assert isinstance(fig, matplotlib.figure.Figure)
+    panels = [ax for ax in fig.axes if ax.get_ylabel()]
+    assert [ax.get_ylabel().split(",")[0].split("  ")[0] for ax in panels] == ["err_floor", r"micro floor peak $-\sigma_{zz}$"]
+    for ax, col in zip(panels, ("err_floor", "floor_peak_micro")):
+        rings = [ln for ln in ax.lines if ln.get_label().startswith("rearranged in LAMMPS")]
+        assert len(rings) == 1
+        np.testing.assert_array_equal(rings[0].get_xdata(), [15.0])
+        np.testing.assert_array_equal(rings[0].get_ydata(), [df[col].iloc[2]])
+    assert "rearranged in LAMMPS" in [t.get_text() for t in panels[0].get_legend().get_texts()][0]
