@@ -234,7 +234,7 @@ def test_a_hand_over_that_moved_nothing_responds_as_the_quasi_static_solve(poure
     coarse-grained stress within that bound relative to the load."""
     from compare import contact_stress as cs
 
-    pk, err, re = poured
+    pk, _, re = poured
     assert re.at_rest and len(re.moved) == 0
     F = 2.0
     rest = micro.solve(pk, force=0.0, angle=90.0, increments=1)

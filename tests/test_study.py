@@ -536,4 +536,4 @@ def test_the_study_figure_rings_the_points_rearranged_in_the_engine(tmp_path, mo
         assert len(rings) == 1
         np.testing.assert_array_equal(rings[0].get_xdata(), [15.0])
         np.testing.assert_array_equal(rings[0].get_ydata(), [df[col].iloc[2]])
-    assert "rearranged in LAMMPS" in [t.get_text() for t in panels[0].get_legend().get_texts()][0]
+    assert "rearranged in LAMMPS" in next(t.get_text() for t in panels[0].get_legend().get_texts())
