@@ -78,6 +78,7 @@ from scipy import special
 from scipy.spatial import cKDTree
 
 from core import checks
+from micro.response import LoadResponse
 
 from .kernels import Kernel, kernel as make_kernel
 
@@ -645,8 +646,6 @@ def floor_stress(sol, x, width=1.0, kernel="gaussian", *, cutoff=None) -> np.nda
     states share their floor contacts, and for a state the engine rearranged
     (:class:`micro.RearrangedResponse`, whose floor contacts moved) the field itself less
     the rest's, not a smearing of its forces gathered on the rest's floor cells."""
-    from micro.response import LoadResponse
-
     ker = as_kernel(kernel, width, cutoff)
     if isinstance(sol, LoadResponse):
         return floor_stress(sol.loaded, x, kernel=ker) - floor_stress(sol.rest, x, kernel=ker)
