@@ -599,7 +599,9 @@ class Rearrangement:
         ones, and the point force is not part of its resting load but of
         ``solution.external_forces``); ``displacements`` and ``rotations`` are measured
         from the original packing's rest (``network.positions - displacements`` are its
-        positions), as in the quasi-static solution; ``state`` marks the contacts on their
+        positions), as in the quasi-static solution, and its floor forces are placed in the
+        original packing's frame (``network.load_x``: where the loaded disk rested, the
+        continuum's load point, wherever that disk went); ``state`` marks the contacts on their
         Coulomb limit (to 1e-9) as slipping; ``info["residual"]``: the largest net force or
         torque over the force, the engine's rest precision.
     start : PackingSolution
@@ -922,27 +924,15 @@ class RearrangedSolution(PackingSolution):
     measured from the original packing's rest.
 
     Positions along the floor (:meth:`floor_forces`) are measured from where the point force
-    was first applied, the loaded particle's rest position (the slab's frame, in which the
-    continuum's force sits), not from the loaded disk itself: that disk may have rolled off
-    along the top row (at 15 degrees on the 80 x 29 packing it ends at the wall, 40 d away)."""
+    was first applied (``network.load_x``, the loaded particle's rest position: the slab's
+    frame, in which the continuum's force sits), not from the loaded disk itself: that disk may
+    have rolled off along the top row (at 15 degrees on the 80 x 29 packing it ends at the
+    wall, 40 d away)."""
 
     @property
     def rest_positions(self) -> np.ndarray:
         """(N, 2) the original packing's rest positions (``network.positions - displacements``)."""
         return np.asarray(self.network.positions, dtype=np.float64) - self.displacements
-
-    def floor_forces(self):
-        """Floor contact forces.
-
-        Returns
-        -------
-        x : (F,) horizontal position of each floor contact measured from the loaded
-            particle's rest position (where the force was first applied), increasing.
-        fz : (F,) vertical force the packing exerts on the floor (negative = pressing down).
-        """
-        x, fz = super().floor_forces()
-        # the base measures from the loaded disk where it is now
-        return x + self.displacements[self.load_particle, 0], fz
 
 
 def _engine_solution(pk, acc, found, fvec, inf):
@@ -956,7 +946,8 @@ def _engine_solution(pk, acc, found, fvec, inf):
                   wall_side=st["ws"], wall_normal_forces=st["wfn"], wall_tangential_forces=wft,
                   wall_tangential_displacement=-wft / kt if kt > 0 else np.zeros_like(wft),
                   rattlers=np.zeros(0, dtype=np.int64),
-                  meta=dict(pk.meta, rearranged=True, load_factor=float(lam), force=inf["force"], angle=inf["angle"]))
+                  meta=dict(pk.meta, rearranged=True, load_factor=float(lam), force=inf["force"], angle=inf["angle"],
+                            load_x=pk.load_x))
     ct = contacts(net)
     fn = np.concatenate([st["fn"], st["wfn"]])
     ftt = np.concatenate([ft, wft])

@@ -522,24 +522,27 @@ def test_study_figures_are_drawn_and_failures_reported(tmp_path, monkeypatch):
     assert (tmp_path / "broken" / "table.nc").exists()  # the study itself is kept
 
 
-def test_the_study_figure_marks_the_points_rearranged_in_the_engine(tmp_path, monkeypatch):
-    """A sweep with micro.on_instability = "engine": the handed-over point is the total state
-    (floor peak 44 against 3-5 for the others' responses at 15-90 degrees); drawn like the
-    others it read as a jump of the response."""
+def test_the_study_figure_rings_the_points_rearranged_in_the_engine(tmp_path, monkeypatch):
+    """A sweep whose refused point the engine took on (``micro.on_instability = "engine"``)
+    draws it like the others, ringed and in the legend; the report columns are no panel."""
+    import matplotlib.figure
     import pandas as pd
 
-    from core import figures as cf
     from slab.study import figures
 
-    df = pd.DataFrame({"load.angle": [15.0, 30.0, 45.0, 90.0], "floor_peak_micro": [43.9, 2.7, 3.3, 4.9],
-                       "err_cg": [0.22, 0.5, 0.27, 0.06], "rearranged_from": [0.75, np.nan, np.nan, np.nan]})
-    seen = []
-    real = cf.save_figure
-    monkeypatch.setattr(figures.fs, "save_figure", lambda fig, *a, **k: (seen.append(fig), real(fig, *a, **k))[1])
+    drawn = []
+    monkeypatch.setattr(figures.fs, "save_figure", lambda fig, out, stem, dpi=120: drawn.append(fig) or [])
+    df = pd.DataFrame({"load.angle": [90.0, 45.0, 15.0], "err_floor": [0.06, 0.27, 5.2],
+                       "floor_peak_micro": [4.9, 3.3, 14.3], "rearranged_from": [np.nan, np.nan, 0.75],
+                       "n_moved": [np.nan, np.nan, 323.0]})
     figures.plot_table(df, tmp_path, ["load.angle"])
-    axes = seen[0].axes
-    assert len(axes) == 2
-    for ax in axes:
-        marked = [ln for ln in ax.get_lines() if ln.get_label() == figures.HANDED]
-        assert len(marked) == 1 and list(marked[0].get_xdata()) == [15.0]
-    assert figures.HANDED in [t.get_text() for t in axes[0].get_legend().get_texts()]
+    fig = drawn[0]
+    assert isinstance(fig, matplotlib.figure.Figure)
+    panels = [ax for ax in fig.axes if ax.get_ylabel()]
+    assert [ax.get_ylabel().split(",")[0].split("  ")[0] for ax in panels] == ["err_floor", r"micro floor peak $-\sigma_{zz}$"]
+    for ax, col in zip(panels, ("err_floor", "floor_peak_micro")):
+        rings = [ln for ln in ax.lines if ln.get_label().startswith("rearranged in LAMMPS")]
+        assert len(rings) == 1
+        np.testing.assert_array_equal(rings[0].get_xdata(), [15.0])
+        np.testing.assert_array_equal(rings[0].get_ydata(), [df[col].iloc[2]])
+    assert "rearranged in LAMMPS" in next(t.get_text() for t in panels[0].get_legend().get_texts())
