@@ -295,7 +295,8 @@ def load_response(loaded, rest) -> LoadResponse:
     for name, s in (("loaded", loaded), ("rest", rest)):
         if not isinstance(s, kinds):
             raise ValueError(f"{name} must be a micro solution (micro.solve), got {type(s).__name__}")
-    if type(loaded) is not type(rest):
+    # (a rearranged state, micro.RearrangedSolution, is a PackingSolution of its own kind)
+    if isinstance(loaded, PackingSolution) != isinstance(rest, PackingSolution):
         raise ValueError(f"rest: a {type(rest).__name__} is not a resting state of a {type(loaded).__name__}")
     if int(loaded.load_particle) != int(rest.load_particle):
         raise ValueError(f"rest: its load particle {rest.load_particle} is not the loaded state's "
