@@ -5,7 +5,7 @@
     python benchmarks/friction.py --big                # + ~1e5 particles at 90 degrees
     python benchmarks/friction.py --big --angles ""    # that alone (results/friction_big.txt)
     python benchmarks/friction.py --big --angles "" --big-packing big.npz --gaps 0.1   # a poured one
-    python benchmarks/friction.py --threads 0          # MKL's own thread count
+    python benchmarks/friction.py --threads 0          # no variable: core.linsolve's per-handle policy
     python benchmarks/friction.py --threads 1,2 --jobs 2   # one thread, two threads, two workers side by side
     python benchmarks/friction.py --threads 1,2 --jobs 2 --repeat 5   # the same five times, alternating: spread
     python benchmarks/friction.py --sweep --jobs 2     # slab sweep frictional_dem: a point's cost beyond its solve
@@ -48,7 +48,8 @@ the wall clock is up to the number of jobs per core times the CPU time).
 MKL runs PARDISO single-threaded unless ``--threads`` says otherwise (the variable
 ``MKL_NUM_THREADS`` is set before MKL loads): on a 2-core machine shared with other jobs
 its OpenMP threads wait for each other, and each refactorisation takes several times
-longer (``--threads 0`` measures that).
+longer.  ``--threads 0`` sets no variable: the library's per-handle choice
+(``core.linsolve.pardiso_threads``, one thread for matrices of this size) decides.
 """
 
 from __future__ import annotations
@@ -320,6 +321,8 @@ def _set_threads(n):
     ctl = threadpoolctl.ThreadpoolController().select(internal_api=["mkl", "openmp"])
     if n > 0:
         ctl.limit(limits=n)
+        # core.linsolve.pardiso_threads obeys the variable (the user's count) over MKL's limit
+        os.environ["MKL_NUM_THREADS"] = str(n)
     return ", ".join(f"{d['internal_api']} {d['num_threads']}" for d in threadpoolctl.threadpool_info()
                      if d["internal_api"] in ("mkl", "openmp")) or f"{n} (MKL not loaded yet: its variable)"
 

@@ -67,6 +67,8 @@ def variant(name):
     ctl = threadpoolctl.ThreadpoolController().select(internal_api=["mkl", "openmp"])
     n = 1 if name == "1" else 2
     ctl.limit(limits=n)
+    # core.linsolve.pardiso_threads obeys the variable (the user's count) over MKL's limit
+    os.environ["MKL_NUM_THREADS"] = str(n)
     block = omp.kmp_get_blocktime() if omp is not None else None
     dyn = mkl.MKL_Get_Dynamic()
     try:
@@ -80,6 +82,7 @@ def variant(name):
             omp.kmp_set_blocktime(block)
         mkl.MKL_Set_Dynamic(ctypes.c_int(dyn))
         ctl.limit(limits=1)
+        os.environ["MKL_NUM_THREADS"] = "1"
 
 
 def six(pk, force, increments, angles=ANGLES):

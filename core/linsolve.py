@@ -46,6 +46,16 @@ through ``threadpoolctl``'s controller of the loaded OpenMP runtime, and restore
 it: the threads sleep as soon as a solve returns (``tests/test_linsolve.py`` measures the
 idle CPU after a solve), while the factorisation keeps the default, under which its many
 parallel regions follow each other without waking threads.
+
+How many threads PARDISO runs is chosen per handle, before its analysis, by
+:func:`pardiso_threads` (one place): one thread for a matrix of fewer than
+:data:`PARDISO_THREADS_FROM` stored nonzeros, where the threads' synchronisation costs more
+than they share out, and the process's threads from there; a count the user set
+(``MKL_NUM_THREADS``, else ``OMP_NUM_THREADS``) is obeyed at every size, and a pool worker's
+share of the cores (:func:`limit_threads`) caps it.  PARDISO fixes a handle's thread count
+at its analysis and keeps per-thread work space from phase to phase: the count is set
+(``mkl_set_num_threads_local``) around every call of one handle alike, never changed between
+them (a crash).  ``benchmarks/linsolve_threads.py`` measures one against two threads.
 """
 
 from __future__ import annotations
@@ -143,7 +153,9 @@ def available() -> list[str]:
     return (["pardiso"] if have_pardiso() else []) + ["splu", "spsolve"] + (["amg"] if have_pyamg() else [])
 
 
-_state = {"pardiso_started": False}  # MKL loaded in this process (a resource, like the handle pool)
+#: MKL loaded in this process (a resource, like the handle pool); the pool worker's share of
+#: the cores (:func:`limit_threads`), None outside a pool
+_state = {"pardiso_started": False, "share": None}
 
 
 def pardiso_started() -> bool:
@@ -215,9 +227,83 @@ def _quiet_after():
         lib.kmp_set_blocktime(old)
 
 
+@contextlib.contextmanager
+def _local_threads(mkl, n):
+    """MKL's thread count for the calling thread set to ``n`` in the block, restored after."""
+    old = mkl.MKL_Set_Num_Threads_Local(ctypes.c_int(n))
+    try:
+        yield
+    finally:
+        mkl.MKL_Set_Num_Threads_Local(ctypes.c_int(old))
+
+
 #: the variables the native thread pools read when they start (MKL and PARDISO, the Intel
 #: and GNU OpenMP runtimes, OpenBLAS)
 THREAD_VARIABLES = ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+#: PARDISO runs on more than one thread only for a matrix of at least this many stored
+#: nonzeros (the upper triangle of a symmetric one, all of a nonsymmetric one).  Measured
+#: side by side (``benchmarks/linsolve_threads.py``): two threads cost more CPU than one and
+#: were slower in wall time on every matrix up to the effective moduli of 10^5 particles
+#: (1.4e6 stored nonzeros), most of all on those refactorised many times (the frictional
+#: Jacobians, the one-sided continuum), and no slower, up to twice as fast, on a lattice of
+#: 10^6 particles (1.1e7).  Between the two, above the 10^5 frictional load's Jacobian
+#: (about 6e6, refactorised: kept on one thread with the other refactorised ones).
+#: 0: threads at every size; a very large number: never.
+PARDISO_THREADS_FROM = 8_000_000
+
+
+def _user_threads(environ) -> int | None:
+    """The thread count the user set for MKL: ``MKL_NUM_THREADS``, else ``OMP_NUM_THREADS``
+    (its first level, as OpenMP reads ``"4,2"``); None when neither is set."""
+    for var in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        raw = environ.get(var, "").strip()
+        if not raw:
+            continue
+        first = raw.split(",")[0].strip()
+        if not first.isdigit() or int(first) < 1:
+            raise ValueError(f"the environment variable {var} must be a positive integer (threads), got {raw!r}")
+        return int(first)
+    return None
+
+
+def pardiso_threads(nnz: int, available: int, *, environ=None, share=None) -> int:
+    """The threads of one PARDISO handle whose stored matrix has ``nnz`` nonzeros.
+
+    Parameters
+    ----------
+    nnz : int
+        Stored nonzeros (the upper triangle of a symmetric matrix).
+    available : int
+        The threads MKL would run now (``mkl_get_max_threads``: the cores, or a limit set in
+        the environment when MKL was loaded, by ``threadpoolctl`` or by :func:`limit_threads`);
+        never exceeded.
+    environ : mapping, optional
+        Where the user's ``MKL_NUM_THREADS`` / ``OMP_NUM_THREADS`` are read (default
+        ``os.environ``).
+    share : int, optional
+        The pool worker's share of the cores set by :func:`limit_threads` (default: this
+        process's, None outside a pool).
+
+    Returns
+    -------
+    int
+        In a pool worker: its share (at most ``available``) from :data:`PARDISO_THREADS_FROM`
+        nonzeros, one thread below.  Elsewhere: the user's count when set (at every size,
+        at most ``available``), otherwise ``available`` from :data:`PARDISO_THREADS_FROM`
+        nonzeros and one thread below.
+    """
+    nnz = checks.integer("nnz", nnz, low=0)
+    available = checks.integer("available", available, low=1)
+    share = _state["share"] if share is None else checks.integer("share", share, low=1)
+    big = nnz >= PARDISO_THREADS_FROM
+    if share is not None:  # a pool worker: the variables are limit_threads', not the user's
+        return min(share, available) if big else 1
+    user = _user_threads(os.environ if environ is None else environ)
+    if user is not None:
+        return min(user, available)
+    return available if big else 1
 
 
 def limit_threads(n: int) -> None:
@@ -232,6 +318,7 @@ def limit_threads(n: int) -> None:
     they read when they start.  Meant for a process of its own (a pool worker): it changes
     that process's environment."""
     n = checks.integer("threads", n, low=1)
+    _state["share"] = n
     for var in THREAD_VARIABLES:
         os.environ[var] = str(n)
     threadpoolctl.ThreadpoolController().limit(limits=n)
@@ -341,6 +428,9 @@ class PardisoFactor(Factor):
         pool = _PARDISO_POOL[self.mtype]
         self._solver = pool.pop() if pool else _pardiso_handle(self.mtype)
         _state["pardiso_started"] = True
+        mkl = self._solver.libmkl
+        #: this handle's threads, fixed for all its calls (:func:`pardiso_threads`)
+        self.threads = pardiso_threads(self._A.nnz, int(mkl.MKL_Get_Max_Threads()))
         # non-default parameters; no built-in iterative refinement (callers refine when
         # needed), which makes back-substitutions several times faster.  Ordering: minimum
         # degree ("md") for moderate sizes -- its analysis is much cheaper than METIS nested
@@ -398,7 +488,7 @@ class PardisoFactor(Factor):
         err = ctypes.c_int32(0)
         i32, f64 = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
         one = ctypes.byref(ctypes.c_int32(1))
-        with _quiet_after() if phase == 33 else contextlib.nullcontext():
+        with _quiet_after() if phase == 33 else contextlib.nullcontext(), _local_threads(p.libmkl, self.threads):
             p._mkl_pardiso(p.pt.ctypes.data_as(ctypes.POINTER(p._pt_type[0])), one, one,
                            ctypes.byref(ctypes.c_int32(p.mtype)), ctypes.byref(ctypes.c_int32(phase)),
                            ctypes.byref(ctypes.c_int32(A.shape[0])), A.data.ctypes.data_as(f64),
@@ -447,7 +537,8 @@ class PardisoFactor(Factor):
 
     def __del__(self):
         try:
-            self._solver.free_memory(everything=True)
+            with _local_threads(self._solver.libmkl, self.threads):
+                self._solver.free_memory(everything=True)
             _PARDISO_POOL[self.mtype].append(self._solver)
         except Exception:
             pass

@@ -118,13 +118,18 @@ def test_pardiso_handle_finds_mkl_without_searching_the_environment(monkeypatch)
 
 
 @needs_pardiso
-def test_threads_sleep_after_a_pardiso_solve():
+def test_threads_sleep_after_a_pardiso_solve(monkeypatch):
     """MKL's OpenMP threads spin for KMP_BLOCKTIME (200 ms) after a parallel region unless
     told otherwise: measured as CPU time burnt by this process while it sleeps."""
     net = micro.triangular_lattice(201, 100)
     K = micro.stiffness.stiffness_matrix(micro.stiffness.compatibility(net), net.stiffness,
                                          np.full((net.n_particles, 2), 1e-3))
     b = np.ones(K.shape[0])
+    # on every thread the process has (below PARDISO_THREADS_FROM the policy runs one, which
+    # has nothing to spin)
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 0)
+    for var in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        monkeypatch.delenv(var, raising=False)
     F = linsolve.PardisoFactor(K)
     F.solve(b)
     c = time.process_time()
@@ -133,3 +138,81 @@ def test_threads_sleep_after_a_pardiso_solve():
     assert idle < 0.005, f"{idle:.3f} s of CPU burnt while idle after a PARDISO solve"
     x = F.solve(b)
     assert np.linalg.norm(K @ x - b) <= 1e-12 * np.linalg.norm(b)
+
+
+# --- PARDISO's thread policy (pure logic: sizes, the user's variables, the pool's share) ---
+
+
+def test_pardiso_threads_by_size_without_variables(monkeypatch):
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
+    assert linsolve.pardiso_threads(999, 2, environ={}, share=None) == 1
+    assert linsolve.pardiso_threads(1000, 2, environ={}, share=None) == 2
+    assert linsolve.pardiso_threads(10**9, 8, environ={}, share=None) == 8
+    assert linsolve.pardiso_threads(10**9, 1, environ={}, share=None) == 1  # a runtime limit of one holds
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 0)  # threads at every size
+    assert linsolve.pardiso_threads(0, 2, environ={}) == 2
+
+
+def test_pardiso_threads_obey_the_users_variables(monkeypatch):
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
+    # the user's count at every size (small ones too), never above what MKL runs
+    assert linsolve.pardiso_threads(10, 4, environ={"MKL_NUM_THREADS": "2"}) == 2
+    assert linsolve.pardiso_threads(10**6, 4, environ={"MKL_NUM_THREADS": "1"}) == 1
+    assert linsolve.pardiso_threads(10, 2, environ={"OMP_NUM_THREADS": "8"}) == 2
+    # MKL's variable before OpenMP's, as MKL reads them; OpenMP's nested list: its first level
+    assert linsolve.pardiso_threads(10, 4, environ={"MKL_NUM_THREADS": "3", "OMP_NUM_THREADS": "1"}) == 3
+    assert linsolve.pardiso_threads(10, 4, environ={"OMP_NUM_THREADS": "3,2"}) == 3
+    assert linsolve.pardiso_threads(10, 4, environ={"MKL_NUM_THREADS": " ", "OMP_NUM_THREADS": "2"}) == 2
+    for bad in ("0", "two", "-1", "1.5"):
+        with pytest.raises(ValueError, match="MKL_NUM_THREADS must be a positive integer"):
+            linsolve.pardiso_threads(10, 2, environ={"MKL_NUM_THREADS": bad})
+
+
+def test_pardiso_threads_in_a_pool_worker(monkeypatch):
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
+    # limit_threads' share caps the large handles; the variables it set are not the user's:
+    # the small handles still run one thread
+    env = {"MKL_NUM_THREADS": "2", "OMP_NUM_THREADS": "2"}
+    assert linsolve.pardiso_threads(10, 4, environ=env, share=2) == 1
+    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=2) == 2
+    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=8) == 4
+    assert linsolve.pardiso_threads(10**6, 1, environ=env, share=2) == 1
+    # the process's share is the one limit_threads records
+    monkeypatch.setitem(linsolve._state, "share", 1)
+    assert linsolve.pardiso_threads(10**6, 2, environ={}) == 1
+    monkeypatch.setitem(linsolve._state, "share", None)
+    assert linsolve.pardiso_threads(10**6, 2, environ={}) == 2
+
+
+def test_pardiso_threads_bad_input_named():
+    for kw, name in (({"nnz": -1, "available": 2}, "nnz"), ({"nnz": 1.5, "available": 2}, "nnz"),
+                     ({"nnz": 1, "available": 0}, "available"), ({"nnz": 1, "available": 2, "share": 0}, "share")):
+        with pytest.raises(ValueError, match=name):
+            linsolve.pardiso_threads(**kw, environ={})
+
+
+@needs_pardiso
+def test_pardiso_handle_threads_chosen_per_handle_same_solution(monkeypatch):
+    """A handle's thread count follows the policy, and one or two threads solve (and
+    refactorise, on a nonsymmetric matrix too) to the same answer to round-off."""
+    for var in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setitem(linsolve._state, "share", None)
+    n = 60
+    L = _laplacian(n)
+    A = (sp.kron(L, sp.identity(n)) + sp.kron(sp.identity(n), L) + 1e-2 * sp.identity(n * n)).tocsr()
+    G = (A + sp.diags(np.full(n * n - 1, 0.3), 1)).tocsr()  # nonsymmetric, same pattern class
+    b = np.linspace(1.0, 2.0, n * n)
+    x = {}
+    for limit in (10**12, 0):
+        monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", limit)
+        F = linsolve.PardisoFactor(A)
+        H = linsolve.PardisoFactor(G, symmetric=False, reuse=True)
+        H.refactor(2.0 * G)
+        available = int(F._solver.libmkl.MKL_Get_Max_Threads())
+        assert F.threads == H.threads == (1 if limit else available)
+        x[limit] = (F.solve(b), H.solve(b))
+    for one, many in zip(x[10**12], x[0]):
+        assert np.abs(one - many).max() <= 1e-12 * np.abs(one).max()
+    assert np.linalg.norm(A @ x[0][0] - b) <= 1e-12 * np.linalg.norm(b)
+    assert np.linalg.norm(2.0 * G @ x[0][1] - b) <= 1e-12 * np.linalg.norm(b)
