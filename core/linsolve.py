@@ -50,7 +50,8 @@ parallel regions follow each other without waking threads.
 How many threads PARDISO runs is chosen per handle, before its analysis, by
 :func:`pardiso_threads` (one place): one thread for a matrix of fewer than
 :data:`PARDISO_THREADS_FROM` stored nonzeros, where the threads' synchronisation costs more
-than they share out, and the process's threads from there; a count the user set
+than they share out, and from there as many as the machine's load leaves cores free
+(:func:`free_cores`: with none free, threads wait for each other); a count the user set
 (``MKL_NUM_THREADS``, else ``OMP_NUM_THREADS``) is obeyed at every size, and a pool worker's
 share of the cores (:func:`limit_threads`) caps it.  PARDISO fixes a handle's thread count
 at its analysis and keeps per-thread work space from phase to phase: the count is set
@@ -243,15 +244,16 @@ THREAD_VARIABLES = ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"
 
 
 #: PARDISO runs on more than one thread only for a matrix of at least this many stored
-#: nonzeros (the upper triangle of a symmetric one, all of a nonsymmetric one).  Measured
-#: side by side (``benchmarks/linsolve_threads.py``): two threads cost more CPU than one and
-#: were slower in wall time on every matrix up to the effective moduli of 10^5 particles
-#: (1.4e6 stored nonzeros), most of all on those refactorised many times (the frictional
-#: Jacobians, the one-sided continuum), and no slower, up to twice as fast, on a lattice of
-#: 10^6 particles (1.1e7).  Between the two, above the 10^5 frictional load's Jacobian
-#: (about 6e6, refactorised: kept on one thread with the other refactorised ones).
-#: 0: threads at every size; a very large number: never.
-PARDISO_THREADS_FROM = 8_000_000
+#: nonzeros (the upper triangle of a symmetric one, all of a nonsymmetric one), and only on
+#: the cores the machine's load leaves free (:func:`free_cores`).  Measured side by side
+#: (``benchmarks/linsolve_threads.py``, 2 cores): with a core free, two threads were 0.68-0.74
+#: of one thread's wall time from 5.8e5 nonzeros (the one-sided continuum at resolution 2,
+#: the frictional Jacobians of 10^4 disks, lattices and effective moduli of 10^5 particles),
+#: for 15-20 % more CPU, but only 0.89-0.92 below 1.8e5 (the paper's 80 x 29 frictional
+#: Jacobians, the one-sided continuum at resolution 1) for a third more CPU; with no core
+#: free (load 4-7) two threads were slower on every matrix up to 1.4e6 nonzeros, 1.1 to 4
+#: times.  0: threads at every size; a very large number: never.
+PARDISO_THREADS_FROM = 300_000
 
 
 def _user_threads(environ) -> int | None:
@@ -268,7 +270,24 @@ def _user_threads(environ) -> int | None:
     return None
 
 
-def pardiso_threads(nnz: int, available: int, *, environ=None, share=None) -> int:
+def free_cores(load=None, cores=None) -> int:
+    """The cores the machine's recent load leaves to this process, at least 1:
+    ``round(cores + 1 - load)``, ``load`` the 1-minute load average (which counts this
+    process's own running thread, hence the 1); all the cores where the load is not known.
+
+    Two PARDISO threads synchronise thousands of times per second: with no core free, a
+    descheduled partner stalls the other, and they are slower than one thread."""
+    cores = (os.cpu_count() or 1) if cores is None else checks.integer("cores", cores, low=1)
+    if load is None:
+        try:
+            load = os.getloadavg()[0]
+        except (OSError, AttributeError):  # no load average on this platform
+            return cores
+    load = checks.real("load", load, low=0.0)
+    return int(min(cores, max(1, round(cores + 1 - load))))
+
+
+def pardiso_threads(nnz: int, available: int, *, environ=None, share=None, free=None) -> int:
     """The threads of one PARDISO handle whose stored matrix has ``nnz`` nonzeros.
 
     Parameters
@@ -285,25 +304,28 @@ def pardiso_threads(nnz: int, available: int, *, environ=None, share=None) -> in
     share : int, optional
         The pool worker's share of the cores set by :func:`limit_threads` (default: this
         process's, None outside a pool).
+    free : int, optional
+        Cores free for this process (default :func:`free_cores`, from the load average; read
+        only for a matrix of :data:`PARDISO_THREADS_FROM` nonzeros or more).
 
     Returns
     -------
     int
-        In a pool worker: its share (at most ``available``) from :data:`PARDISO_THREADS_FROM`
-        nonzeros, one thread below.  Elsewhere: the user's count when set (at every size,
-        at most ``available``), otherwise ``available`` from :data:`PARDISO_THREADS_FROM`
-        nonzeros and one thread below.
+        The user's count when set (outside a pool: at every size, at most ``available``).
+        Otherwise one thread below :data:`PARDISO_THREADS_FROM` nonzeros and from there
+        the least of ``available``, the free cores and the pool worker's share.
     """
     nnz = checks.integer("nnz", nnz, low=0)
     available = checks.integer("available", available, low=1)
     share = _state["share"] if share is None else checks.integer("share", share, low=1)
-    big = nnz >= PARDISO_THREADS_FROM
-    if share is not None:  # a pool worker: the variables are limit_threads', not the user's
-        return min(share, available) if big else 1
-    user = _user_threads(os.environ if environ is None else environ)
-    if user is not None:
-        return min(user, available)
-    return available if big else 1
+    if share is None:  # in a pool worker the variables are limit_threads', not the user's
+        user = _user_threads(os.environ if environ is None else environ)
+        if user is not None:
+            return min(user, available)
+    if nnz < PARDISO_THREADS_FROM:
+        return 1
+    free = free_cores() if free is None else checks.integer("free", free, low=1)
+    return min(available, free, share or available)
 
 
 def limit_threads(n: int) -> None:

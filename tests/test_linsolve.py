@@ -128,6 +128,7 @@ def test_threads_sleep_after_a_pardiso_solve(monkeypatch):
     # on every thread the process has (below PARDISO_THREADS_FROM the policy runs one, which
     # has nothing to spin)
     monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 0)
+    monkeypatch.setattr(linsolve, "free_cores", lambda: os.cpu_count() or 1)
     for var in ("MKL_NUM_THREADS", "OMP_NUM_THREADS"):
         monkeypatch.delenv(var, raising=False)
     F = linsolve.PardisoFactor(K)
@@ -145,19 +146,39 @@ def test_threads_sleep_after_a_pardiso_solve(monkeypatch):
 
 def test_pardiso_threads_by_size_without_variables(monkeypatch):
     monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
-    assert linsolve.pardiso_threads(999, 2, environ={}, share=None) == 1
-    assert linsolve.pardiso_threads(1000, 2, environ={}, share=None) == 2
-    assert linsolve.pardiso_threads(10**9, 8, environ={}, share=None) == 8
-    assert linsolve.pardiso_threads(10**9, 1, environ={}, share=None) == 1  # a runtime limit of one holds
+    assert linsolve.pardiso_threads(999, 2, environ={}, share=None, free=2) == 1
+    assert linsolve.pardiso_threads(1000, 2, environ={}, share=None, free=2) == 2
+    assert linsolve.pardiso_threads(10**9, 8, environ={}, share=None, free=8) == 8
+    assert linsolve.pardiso_threads(10**9, 1, environ={}, share=None, free=8) == 1  # a runtime limit of one holds
     monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 0)  # threads at every size
-    assert linsolve.pardiso_threads(0, 2, environ={}) == 2
+    assert linsolve.pardiso_threads(0, 2, environ={}, free=2) == 2
+
+
+def test_pardiso_threads_only_on_free_cores(monkeypatch):
+    monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
+    # the load average counts this process's running thread: on 2 cores, load 1.4 leaves
+    # both to it, load 1.9 one, a busy machine one
+    assert linsolve.free_cores(load=0.0, cores=2) == 2
+    assert linsolve.free_cores(load=1.4, cores=2) == 2
+    assert linsolve.free_cores(load=1.9, cores=2) == 1
+    assert linsolve.free_cores(load=6.0, cores=2) == 1
+    assert linsolve.free_cores(load=3.0, cores=8) == 6
+    assert linsolve.pardiso_threads(10**6, 8, environ={}, free=linsolve.free_cores(load=3.0, cores=8)) == 6
+    assert linsolve.pardiso_threads(10**6, 2, environ={}, free=1) == 1
+    # the user's count is obeyed whatever the load
+    assert linsolve.pardiso_threads(10**6, 2, environ={"MKL_NUM_THREADS": "2"}, free=1) == 2
+    for kw, name in (({"load": -0.5, "cores": 2}, "load"), ({"load": float("nan"), "cores": 2}, "load"),
+                     ({"load": 1.0, "cores": 0}, "cores")):
+        with pytest.raises(ValueError, match=name):
+            linsolve.free_cores(**kw)
+    assert 1 <= linsolve.free_cores() <= (os.cpu_count() or 1)
 
 
 def test_pardiso_threads_obey_the_users_variables(monkeypatch):
     monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", 1000)
     # the user's count at every size (small ones too), never above what MKL runs
     assert linsolve.pardiso_threads(10, 4, environ={"MKL_NUM_THREADS": "2"}) == 2
-    assert linsolve.pardiso_threads(10**6, 4, environ={"MKL_NUM_THREADS": "1"}) == 1
+    assert linsolve.pardiso_threads(10**6, 4, environ={"MKL_NUM_THREADS": "1"}, free=4) == 1
     assert linsolve.pardiso_threads(10, 2, environ={"OMP_NUM_THREADS": "8"}) == 2
     # MKL's variable before OpenMP's, as MKL reads them; OpenMP's nested list: its first level
     assert linsolve.pardiso_threads(10, 4, environ={"MKL_NUM_THREADS": "3", "OMP_NUM_THREADS": "1"}) == 3
@@ -173,20 +194,22 @@ def test_pardiso_threads_in_a_pool_worker(monkeypatch):
     # limit_threads' share caps the large handles; the variables it set are not the user's:
     # the small handles still run one thread
     env = {"MKL_NUM_THREADS": "2", "OMP_NUM_THREADS": "2"}
-    assert linsolve.pardiso_threads(10, 4, environ=env, share=2) == 1
-    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=2) == 2
-    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=8) == 4
-    assert linsolve.pardiso_threads(10**6, 1, environ=env, share=2) == 1
+    assert linsolve.pardiso_threads(10, 4, environ=env, share=2, free=4) == 1
+    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=2, free=4) == 2
+    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=8, free=4) == 4
+    assert linsolve.pardiso_threads(10**6, 4, environ=env, share=4, free=3) == 3
+    assert linsolve.pardiso_threads(10**6, 1, environ=env, share=2, free=4) == 1
     # the process's share is the one limit_threads records
     monkeypatch.setitem(linsolve._state, "share", 1)
-    assert linsolve.pardiso_threads(10**6, 2, environ={}) == 1
+    assert linsolve.pardiso_threads(10**6, 2, environ={}, free=2) == 1
     monkeypatch.setitem(linsolve._state, "share", None)
-    assert linsolve.pardiso_threads(10**6, 2, environ={}) == 2
+    assert linsolve.pardiso_threads(10**6, 2, environ={}, free=2) == 2
 
 
 def test_pardiso_threads_bad_input_named():
     for kw, name in (({"nnz": -1, "available": 2}, "nnz"), ({"nnz": 1.5, "available": 2}, "nnz"),
-                     ({"nnz": 1, "available": 0}, "available"), ({"nnz": 1, "available": 2, "share": 0}, "share")):
+                     ({"nnz": 1, "available": 0}, "available"), ({"nnz": 1, "available": 2, "share": 0}, "share"),
+                     ({"nnz": 10**12, "available": 2, "free": 0}, "free")):
         with pytest.raises(ValueError, match=name):
             linsolve.pardiso_threads(**kw, environ={})
 
@@ -204,6 +227,7 @@ def test_pardiso_handle_threads_chosen_per_handle_same_solution(monkeypatch):
     G = (A + sp.diags(np.full(n * n - 1, 0.3), 1)).tocsr()  # nonsymmetric, same pattern class
     b = np.linspace(1.0, 2.0, n * n)
     x = {}
+    monkeypatch.setattr(linsolve, "free_cores", lambda: os.cpu_count() or 1)  # not the machine's load
     for limit in (10**12, 0):
         monkeypatch.setattr(linsolve, "PARDISO_THREADS_FROM", limit)
         F = linsolve.PardisoFactor(A)
