@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import threadpoolctl
 import xarray as xr
 
 import study_toy
@@ -100,9 +101,11 @@ def test_sweep_errors_name_the_parameter():
 
 # ----------------------------------------------------------------------------- results
 def test_files_carry_provenance_and_table_has_every_point(tmp_path, monkeypatch):
-    monkeypatch.setenv("STUDY_TOY_SLEEP", "0.05")
+    monkeypatch.setenv("STUDY_TOY_SLEEP", "0.5")
     pts = points()
-    r = go(pts, tmp_path)
+    # (native pools left spinning by earlier tests count as this process's CPU time: one thread)
+    with threadpoolctl.threadpool_limits(limits=1):
+        r = go(pts, tmp_path)
     assert len(r.computed) == 3 and not r.skipped
     files = sorted((tmp_path / "points").glob("*.nc"))
     assert len(files) == 3
@@ -114,9 +117,9 @@ def test_files_carry_provenance_and_table_has_every_point(tmp_path, monkeypatch)
         # where and how long: inline, in this process, and at least the point's sleep
         assert ds.attrs["solver"] == "toy" and ds.attrs["worker_pid"] == os.getpid()
         assert ds.attrs["host"] == socket.gethostname()
-        assert 0.05 <= ds.attrs["timing_wall_s"] < 0.05 + 10.0
+        assert 0.5 <= ds.attrs["timing_wall_s"] < 0.5 + 10.0
         # the CPU time of the point: its sleep takes none
-        assert 0.0 <= ds.attrs["timing_cpu_s"] < ds.attrs["timing_wall_s"] - 0.04
+        assert 0.0 <= ds.attrs["timing_cpu_s"] < 0.5 * ds.attrs["timing_wall_s"]
         np.testing.assert_array_equal(ds["floor_szz"].values, study_toy.profile(p.scene)["floor_szz"].values)
     import pandas as pd
 
