@@ -321,16 +321,26 @@ def _level_table(name, sl, force, xs, h, runs):
     return resp
 
 
+def _machine_line():
+    """The load and thread setting a section's times were measured at."""
+    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
+          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+
+
+def _paper_case():
+    """The paper's one-sided case: 29 rows of 80 under their weight, F = 150 weights; (h, slab, force)."""
+    h = 29 * ROW
+    return h, Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW), \
+        PointForce(150.0)
+
+
 def aligned_study(quick=False):
     """Section 5 (see the module docstring)."""
     print("5. lattice-aligned meshes against graded meshes, one-sided continuum, P2")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    _machine_line()
     head = (f"{'family':>16} {'level':>14} {'dofs':>7} {'Newton it':>9} {'wall s':>7} {'cpu s':>7} {'peak x/h':>9} "
             f"{'peak':>8} {'centre/peak':>12} {'max diff/peak':>14} {'at x/h':>7}")
-    h = 29 * ROW
-    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
-    force = PointForce(150.0)
+    h, paper, force = _paper_case()
     xs = np.linspace(-40.0, 40.0, 3201)
     res = (0.25, 0.5) if quick else (0.25, 0.5, 1.0)
     print("\n   the paper's case (30 x 81 slab, F = 150 w); 'max diff/peak': to the next level, over the whole floor, "
@@ -410,13 +420,10 @@ def aligned_study(quick=False):
 def width_study(quick=False):
     """Section 6 (see the module docstring)."""
     print("6. the load spread over a width (continuum.solve's load_width, lattice spacings d), paper's case, P2")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    _machine_line()
     head = (f"{'load':>16} {'level':>14} {'dofs':>7} {'Newton it':>9} {'wall s':>7} {'cpu s':>7} {'peak x/h':>9} "
             f"{'peak':>8} {'centre/peak':>12} {'max diff/peak':>14} {'at x/h':>7}")
-    h = 29 * ROW
-    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
-    force = PointForce(150.0)
+    h, paper, force = _paper_case()
     xs = np.linspace(-40.0, 40.0, 3201)
     res = (0.25, 0.5, 1.0) if quick else (0.25, 0.5, 1.0, 2.0, 4.0)
     print("\n   mesh refinement at a fixed load (graded gmsh meshes, every size halved per level; the element size at "
@@ -468,11 +475,8 @@ def _foot(c, h):
 def wedge_study(out, quick=False):
     """Section 7 (see the module docstring)."""
     print("7. where the pointwise floor error comes from, and refining there; paper's case, P2, load over d")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
-    h = 29 * ROW
-    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
-    force = PointForce(150.0)
+    _machine_line()
+    h, paper, force = _paper_case()
     xs = np.linspace(-40.0, 40.0, 16001)
     r_ref = 1.0 if quick else 4.0
     ref, rw, rc = _timed(solve, paper, force, order=2, resolution=r_ref, mesh="wedge")
@@ -665,12 +669,9 @@ def speed_study(versus=None, resolutions=(1.0, 2.0, 3.0)):
     import tempfile
 
     print("9. the speed of the one-sided Newton solve: paper's case, P2, graded meshes, load over d")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    _machine_line()
     here = os.path.dirname(_HERE)
-    h = 29 * ROW
-    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
-    force = PointForce(150.0)
+    _, paper, force = _paper_case()
     xs = np.linspace(-40.0, 40.0, 16001)
     if versus:
         print(f"\n   (a) side by side, each solve in a fresh process after a warm-up: this checkout ({here}) and "
@@ -784,11 +785,8 @@ def fitted_study(out, quick=False):
     """Section 9 (see the module docstring)."""
     print("9. meshes fitted to the open/closed edge of the horizontal family (embedded line), iterated; "
           "paper's case, P2, load over d")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
-    h = 29 * ROW
-    paper = Slab(width=80.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / ROW)
-    force = PointForce(150.0)
+    _machine_line()
+    h, paper, force = _paper_case()
     xs = np.linspace(-40.0, 40.0, 16001)
     r_ref = 1.5 if quick else 4.0
     fit_ref = _fitted_passes(paper, force, r_ref, 2, first_resolution=r_ref / 4)
@@ -899,8 +897,7 @@ def load_size_study():
     """Section 8 (see the module docstring)."""
     print("8. the element size at the load below which the one-sided Newton iteration does not converge "
           "(500 iterations), P2, meshes made directly")
-    print(f"   load average {' '.join(f'{v:.1f}' for v in os.getloadavg())}; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', '-')}")
+    _machine_line()
     m = Material.lattice(1.0, 1.0, one_sided=True)
     slabs = (("4 x 1, F = 0.1", Slab(4.0, 1.0, m, gravity=1.0), PointForce(0.1)),
              ("paper's case", Slab(80.0, 29 * ROW, m, gravity=1.0 / ROW), PointForce(150.0)))
