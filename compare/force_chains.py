@@ -301,7 +301,12 @@ def plot_fractions(fractions, folder, stem="force_fraction", title="", reference
         _reference_lines(ax)
     ax.set_xlabel("depth below the top row  [d]")
     ax.set_ylabel("fraction of the vertical load (dimensionless)")
-    ax.set_ylim(0, 1.1)
+    # 0 to 1.1 holds a resting or loaded state's fractions; a state the engine rearranged can carry
+    # more than the load above a cut through its contacts (the walls give some back): show it whole
+    vals = np.concatenate([np.concatenate([np.asarray(ff.total, float), np.asarray(ff.strong, float)])
+                           for ff in fractions] or [np.zeros(0)])
+    vals = vals[np.isfinite(vals)]
+    ax.set_ylim(min(0.0, 1.05 * float(vals.min(initial=0.0))), max(1.1, 1.05 * float(vals.max(initial=0.0))))
     ax.set_title(title or "Load carried by forces larger than the mean (dotted: all forces)", fontsize=fs.TITLE_SIZE)
     ax.grid(True, alpha=0.3)
     fs.legend(ax, fontsize=7)

@@ -89,3 +89,24 @@ def test_resting_state_is_the_packing_at_rest():
     assert np.max(np.abs(ff.total + ff.wall - 1.0)) < 1e-9
     with pytest.raises(ValueError, match="pk"):
         micro.resting_state(micro.triangular_lattice(5, 4))
+
+
+def test_the_fraction_figure_shows_every_fraction(tmp_path, monkeypatch):
+    """A rearranged state's contacts can carry more than the load above a cut (the walls give
+    some back: 'all forces' above 1.1 on the 15 degree hand-over); a fixed 0-1.1 axis cut the
+    curve off the figure."""
+    from compare import force_chains
+    from compare.force_chains import ForceFraction
+
+    drawn = []
+    monkeypatch.setattr(force_chains, "save_figure", lambda fig, folder, stem: drawn.append(fig) or [])
+    d = np.linspace(1.0, 20.0, 8)
+    high = ForceFraction(z=d, depth=d, total=np.linspace(1.0, 1.6, 8), strong=np.full(8, 0.8),
+                         n_crossing=np.ones(8), n_strong=np.ones(8), label="rearranged")
+    force_chains.plot_fractions([high], tmp_path)
+    lo, hi = drawn[0].axes[0].get_ylim()
+    assert lo <= 0.0 and hi >= 1.6
+    usual = ForceFraction(z=d, depth=d, total=np.ones(8), strong=np.full(8, 0.8), n_crossing=np.ones(8),
+                          n_strong=np.ones(8))
+    force_chains.plot_fractions([usual], tmp_path)
+    assert drawn[1].axes[0].get_ylim() == (0.0, 1.1)   # the usual axis for the usual states
