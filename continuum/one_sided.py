@@ -207,7 +207,7 @@ the wedge mesh) moves centre/peak by up to 0.025 (0.115, 0.116, 0.141, 0.131), b
 and 0.0025 h along the characteristics from ``x = +-d/2`` move it to 0.119 and 0.108 (31 and 154
 Newton iterations; the finest solves measured: 0.107 to 0.119) -- although the same bands on the graded mesh
 at resolution 1, without the wedge's band, gave its lowest error in one run (1.0e-2 of the peak,
-relative L2 3.7e-3, 64k unknowns, 5.8 s CPU), and a ``cos^2`` load of the same width moves as much (0.045, 0.058, 0.068),
+relative L2 3.7e-3, 64k unknowns), and a ``cos^2`` load of the same width moves as much (0.045, 0.058, 0.068),
 so the traction's jump is not the only cause: the open/closed structure at the load, at the
 scale of the elements there, feeds the wedge.  The sliver where a second family opens runs
 along the wedge's edge near the load (``z > 0.7 h``).  The issue's target, ``1e-3`` of the
@@ -216,8 +216,7 @@ mesh at resolution 4 (the graded mesh at resolution 1: 2.2e-2), and the finest s
 from each other by 8.6e-3 (graded against wedge at resolution 4, 344k and 378k unknowns); in
 the norm of ``rtol`` (the total floor stress, the weight included) that is 1.6e-3 (graded
 2.6e-3), in the relative L2 norm of the response 7.9e-3 (graded 9.7e-3).  In the norm of
-``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference, in about the
-target's 5 s of CPU (the times of every variant: ``benchmarks/results/one_sided_wedge.txt``).
+``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference (the times of every variant: ``benchmarks/results/one_sided_wedge.txt``).
 
 Meshes fitted to the open/closed edge (``benchmarks/one_sided_continuum.py --fitted``, section 9,
 paper's case, P2, load over ``d``).  The edge as a curve (:func:`open_edge`: where ``eps_h``
@@ -240,10 +239,10 @@ two finest solves, fitted and wedge meshes at resolution 4 (381k and 378k unknow
 9.9e-3 of the peak (at the centre: centre/peak 0.109 against 0.119; relative L2 9.7e-3, 1.2e-3
 in the ``rtol`` norm) and two passes of the fitted one by 5.8e-3 (at the corner), so no
 reference is good to 1e-3 pointwise.  Against them (A fitted, B wedge): the fitted mesh at
-resolution 1 is 1.3e-2 / 1.8e-2 of the peak after one pass (2.6 s CPU, first pass included),
-1.1-2.2e-2 / 1.6-2.4e-2 over four passes (10 s); the wedge mesh 1.1e-2 / 1.3e-2 (2.3 s), the
-graded mesh 2.3e-2 / 2.2e-2 (1.8 s); at resolution 2 fitted 0.6-1.4e-2 / 0.6-0.8e-2 (16-63 s),
-wedge 7.8e-3 / 1.0e-2, graded 1.3e-2 / 8.4e-3 (14-17 s).  The element size at the load sets
+resolution 1 is 1.3e-2 / 1.8e-2 of the peak after one pass, 1.1-2.2e-2 / 1.6-2.4e-2 over four
+passes; the wedge mesh 1.1e-2 / 1.3e-2, the graded mesh 2.3e-2 / 2.2e-2; at resolution 2 fitted
+0.6-1.4e-2 / 0.6-0.8e-2, wedge 7.8e-3 / 1.0e-2, graded 1.3e-2 / 8.4e-3 (the times of every
+variant: ``benchmarks/results/one_sided_fitted.txt``).  The element size at the load sets
 the level, not the corner: 0.2, 0.1, 0.05, 0.025 d give centre/peak 0.099, 0.114, 0.122, 0.123
 on one fitted mesh (0.108, 0.130, 0.141, 0.131 graded) with the corner within 0.001 h (0.4061-
 0.4069 h; graded 0.4175-0.4187 h), so a fitted mesh would have to resolve the load's region

@@ -245,14 +245,10 @@ THREAD_VARIABLES = ("MKL_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"
 
 #: PARDISO runs on more than one thread only for a matrix of at least this many stored
 #: nonzeros (the upper triangle of a symmetric one, all of a nonsymmetric one), and only on
-#: the cores the machine's load leaves free (:func:`free_cores`).  Measured side by side
-#: (``benchmarks/linsolve_threads.py``, 2 cores): with a core free, two threads took 0.64-0.73
-#: of one thread's wall time from 5.8e5 nonzeros (the one-sided continuum at resolution 2
-#: and 3, the frictional Jacobians of 10^4 disks, lattices of 10^5 and 10^6 particles, the
-#: effective moduli of 10^5) for 11-18 % more CPU, but 0.80-0.88 below 1.8e5 (the paper's
-#: 80 x 29 frictional Jacobians, the one-sided continuum at resolution 1) for 16-24 % more;
-#: with no core free (load 4-7) two threads were slower on every matrix up to 1.4e6
-#: nonzeros, 1.1 to 4 times.  0: threads at every size; a very large number: never.
+#: the cores the machine's load leaves free (:func:`free_cores`): with a core free, two threads
+#: paid on the large systems and little on the paper's frictional Jacobians, and with none
+#: free they lost on every size measured (``benchmarks/linsolve_threads.py``, its results
+#: file).  0: threads at every size; a very large number: never.
 PARDISO_THREADS_FROM = 300_000
 
 
