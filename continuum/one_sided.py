@@ -81,7 +81,8 @@ not: the reference (the finest solves differ from each other as much as from the
 ones), the recovery of the floor stress (it is the consistent reaction of
 :mod:`continuum.floor_traction`; the stress of the strain at ``z = 0`` is further off), the
 quadrature of the kinked energy in the elements an open/closed boundary cuts (a degree-6
-rule moves the floor stress by less than the error and not towards the reference), the
+rule moves the floor stress by less than the error and not towards the reference; but see
+"Integrating the kink" below: the rule moves it by about as much as the mesh does), the
 Newton iteration (its residual is at round-off).  What the measurements point to: inside the open wedge only the
 oblique families are stiff, ``sigma = s_+ n_+ n_+ + s_- n_- n_-``, and equilibrium makes each
 ``s_+-`` constant along its own direction (up to the weight): the wedge carries onto the
@@ -98,6 +99,32 @@ The stress is unique on each mesh (above), so the answer is reproducible; its po
 value is known to a few per cent of the response's peak, which is well under one per cent
 of the floor stress *with* the weight, the norm of ``rtol`` (:func:`continuum.solve`: each
 level checked at twice the resolution, stopped with a warning where the estimate stalls).
+
+Integrating the kink (``intorder``).  The energy of an element an open/closed boundary cuts is
+the integral of a kinked function, and how it is integrated is part of the discretisation.
+The default is the linear solve's rule (degree 2 for P2, three points: each point open or
+closed); ``intorder=k`` a rule of degree ``k`` (up to :data:`MAX_INTORDER`); ``intorder="exact"``
+(P2 only) integrates the energy, its gradient and its generalised Hessian exactly over each
+element's compressed part (:mod:`continuum.clipped`: the P2 strain is linear, the part a
+triangle cut by a line), which makes the discrete problem the Galerkin restriction of the
+one-sided energy, with no quadrature error, and the line search exact
+(:meth:`_Energy.line_search`).  Measured (``benchmarks/one_sided_continuum.py --agreement``,
+paper's case, load over d, every variant on the same meshes; ``one_sided_agreement.txt``): the
+rule moves the floor response by about as much as the mesh does.  At resolution 1 degree 2
+and "exact" are 1.3e-2 of the response's peak apart (centre/peak 0.130 against 0.146), higher
+rules tend to "exact" (degrees 12 and 16 within 1.5e-4 of it), and P3's default rule (degree 4)
+is 3-5e-2 of the peak off the others (centre/peak 0.08-0.09, where P3 with a degree-12 rule
+gives 0.12): the apparent disagreement between P2 and P3 of earlier measurements was P3's
+rule.  As the mesh is refined the variants meet: at resolution 8 (1.28M unknowns) "exact" and
+degree 2 are 4.4e-3 of the response's peak apart, 5.3e-4 in the norm of ``rtol``, which is what
+the floor stress of the paper's case is known to; "exact" also falls faster between the last
+two levels (5.1e-3 of the peak from resolution 4 to 8 against 9.3e-3) and takes fewer Newton
+steps (19 against 27 at resolution 1, 31 against 48 at resolution 2).  It is not the default:
+at the resolutions of ordinary solves (0.5-2) it is no closer to the two references than the
+degree-2 rule, and the recorded one-sided results are the default's.  The free top surface is
+where the two integrations differ in kind: there the oblique families carry nothing, so they
+sit at zero strain and any force opens them at some top vertex, which "exact" sees and the
+rule's interior points do not.
 
 Meshes aligned with the lattice (``continuum.solve(..., mesh="aligned")``, :mod:`meshes.aligned`,
 :func:`aligned_spec`).  Rows of equilateral triangles whose edges run along the three bond
@@ -275,7 +302,7 @@ from core.diagnostics import PicklableError
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
-from . import symmetry
+from . import clipped, symmetry
 from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, _mirror as _mirror_map, balance,
                   displacement_element, essential_dofs, facets_of, slab_load, split, spread_load, winkler_matrix)
 from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
@@ -302,13 +329,21 @@ SCENE_RESOLUTION = 0.5
 #: refinement towards the load and the radius of the first, relative to ``h``: about the
 #: unknowns of the graded mesh at the same resolution
 ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
+#: the highest degree of scikit-fem's quadrature rules on triangles (``intorder`` above it is refused)
+MAX_INTORDER = 19
+#: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is
+#: this share of its slope at the start, or after this many trial steps
+LINE_TOL, LINE_STEPS = 1e-12, 60
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
 #: an energy this many times below its starting scale means a mechanism (no minimiser) ...
 UNBOUNDED = 1e8
 #: ... as do this many successive full steps that change neither the open/closed set nor the
-#: out-of-balance force (relative change below ``STALLED``): the step repeats for ever
-STALLED_STEPS, STALLED = 3, 1e-10
+#: out-of-balance force (relative change below ``STALLED``): the step repeats for ever (a full
+#: step on an unchanged set that balanced anything would change the force by its own size;
+#: integrated exactly, the cut elements along a mechanism move a little at each step, changing
+#: the force by about 1e-4 of itself, where the quadrature's points change it by round-off)
+STALLED_STEPS, STALLED = 3, 1e-3
 
 
 def _dot(a, b) -> float:
@@ -359,11 +394,20 @@ class _Energy:
     (its regularisation, line searches and stops) is the whole mesh's, on half the unknowns.
     """
 
-    def __init__(self, basis, n_f, c_f, free, n_u, A_lin, mirror=None):
+    def __init__(self, basis, n_f, c_f, free, n_u, A_lin, mirror=None, exact=False):
         grads = [basis.basis[i][0].grad for i in range(basis.Nbfun)]  # each (2, 2, E, Q)
         G = np.stack(grads, axis=-1)  # (2, 2, E, Q, Nb): d(u_a)/d(x_b)
         self.Gl = np.einsum("fa,fb,abeqi->feqi", n_f, n_f, G)
         self.k = c_f[:, None, None] * basis.dx[None]
+        self.c_f = np.asarray(c_f, dtype=np.float64)
+        # exact integration (P2: the strain linear in each element, :mod:`continuum.clipped`):
+        # the element's energy, force and generalised Hessian over its compressed part,
+        # from the strain at the three points of the degree-2 rule
+        self.exact = bool(exact)
+        if self.exact:
+            self._P = clipped.vertex_map(basis.quadrature[0])
+            self._area = basis.dx.sum(axis=1)  # (E,)
+            self._full = self.k[..., None] * np.eye(self.k.shape[2])  # (F, E, Q, Q): every point closed
         self.dofs = basis.element_dofs  # (Nb, E)
         self.n_u = n_u
         self.free = free
@@ -382,11 +426,18 @@ class _Energy:
         """The whole slab's Euclidean norm of a force ``r`` on the free dofs."""
         return _norm(r) if self._w2 is None else float(np.sqrt(np.einsum("i,i,i->", self._w2, r, r)))
 
-    def open_fractions(self, opened) -> list:
-        """The open fraction (by area) of each family of the whole slab, ``opened`` (F, E, Q) bool
-        (on a mirrored half the +60 and -60 families are each other's images)."""
+    def open_fractions(self, eps, tol=0.0) -> list:
+        """The open fraction (by area) of each family of the whole slab at the strains ``eps``
+        (F, E, Q): open where ``eps_f > tol``, at the quadrature points, or exactly where
+        integrated exactly (on a mirrored half the +60 and -60 families are each other's images)."""
         area = self.k.sum(axis=(1, 2))
-        o = [float(np.sum(self.k[f] * opened[f]) / area[f]) for f in range(3)]
+        if self.exact:
+            v, n, f, e = self._cut(eps, tol)
+            closed = self._area[None, :] * (n == 3)
+            closed[f, e] = clipped.region_mass(v[f, e], self._area[e]).sum(axis=(1, 2))
+            o = [float(1.0 - closed[i].sum() / self._area.sum()) for i in range(3)]
+        else:
+            o = [float(np.sum(self.k[f] * (eps[f] > tol)) / area[f]) for f in range(3)]
         if self.mirror is not None:
             o[1] = o[2] = 0.5 * (o[1] + o[2])
         return o
@@ -423,6 +474,101 @@ class _Energy:
         """``eps_f`` (F, E, Q) of the displacement ``u`` (n_u,)."""
         return np.einsum("feqi,ie->feq", self.Gl, u[self.dofs])
 
+    def _vertex(self, eps) -> np.ndarray:
+        return eps @ self._P.T
+
+    def _cut(self, eps, tol):
+        """The vertex values less ``tol`` (F, E, 3), the number of them ``<= 0`` (F, E), and the
+        family and element indices of the elements the level ``eps_f = tol`` cuts."""
+        v = self._vertex(eps) - tol
+        n = (v <= 0.0).sum(axis=-1)
+        f, e = np.nonzero((n == 1) | (n == 2))
+        return v, n, f, e
+
+    def _cut_mass(self, v, f, e) -> np.ndarray:
+        """``c_f`` times the mass matrices (m, Q, Q), in the points' basis, of the part of the
+        cut elements ``(f, e)`` where the vertex values ``v`` are ``<= 0``."""
+        M = clipped.region_mass(v[f, e], self._area[e])
+        return self.c_f[f][:, None, None] * (self._P.T @ M @ self._P)
+
+    def _mass(self, eps, tol=0.0) -> np.ndarray:
+        """``c_f`` times the mass matrices (F, E, Q, Q) of the part of each element where
+        ``eps_f <= tol`` (exact integration)."""
+        v, n, f, e = self._cut(eps, tol)
+        W = self._full * (n == 3)[..., None, None]
+        W[f, e] = self._cut_mass(v, f, e)
+        return W
+
+    def stresses(self, eps) -> tuple:
+        """``(s, energy)``: the family stresses times weights ``s`` (F, E, Q) whose
+        :meth:`internal_force` is the energy's gradient, and the one-sided energy of the
+        strains ``eps`` (the whole slab's when mirrored: times :attr:`scale`, by the caller)."""
+        if not self.exact:
+            neg = np.minimum(eps, 0.0)
+            s = self.k * neg
+            return s, 0.5 * float(np.einsum("feq,feq->", s, neg))
+        v, n, f, e = self._cut(eps, 0.0)
+        s = np.where((n == 3)[..., None], self.k * eps, 0.0)
+        s[f, e] = (self._cut_mass(v, f, e) @ eps[f, e][..., None])[..., 0]
+        return s, 0.5 * float(np.einsum("feq,feq->", s, eps))
+
+    def closed(self, eps, tol) -> np.ndarray:
+        """Where each family counts as closed in the Newton matrix: at the quadrature points
+        (F, E, Q), or, integrated exactly, at the elements' vertices (F, E, 3)."""
+        return (self._vertex(eps) if self.exact else eps) <= tol
+
+    def newton_weights(self, eps, gamma, tol) -> np.ndarray:
+        """The Newton matrix's family weights: ``chi`` (F, E, Q), 1 closed and ``gamma`` open,
+        or, integrated exactly, ``c_f`` times the mass matrices (F, E, Q, Q) of the closed part
+        plus ``gamma`` times those of the open part."""
+        if not self.exact:
+            return np.where(eps <= tol, 1.0, gamma)
+        Mc = self._mass(eps, tol)
+        return Mc + gamma * (self._full - Mc)
+
+    def line_search(self, e, c, quad, lin) -> float:
+        """The exact minimiser in ``(0, 1]`` of the energy along a step whose strain change is
+        ``c`` from ``e`` (both (F, E, Q)); ``quad``, ``lin`` as :func:`core.piecewise.line_search`.
+
+        Integrated exactly, ``phi'(alpha) = sum_f c_f int_T- (e + alpha c) c + alpha quad + lin``
+        (``T-`` the compressed part at ``alpha``) is continuous and non-decreasing: its root by
+        safeguarded Newton steps (``phi''`` the generalised Hessian along the step), from the
+        pointwise line search's root.  Elements compressed (or stretched) at every vertex at
+        both ends of the step are so all along it (the vertex values are linear in ``alpha``):
+        their terms are fixed, the others are integrated afresh at each trial."""
+        alpha = line_search(e.ravel(), c.ravel(), self.k.ravel(), quad, lin)
+        if not self.exact:
+            return alpha
+        v0, v1 = self._vertex(e), self._vertex(e + c)
+        closed = (v0 <= 0.0).all(axis=-1) & (v1 <= 0.0).all(axis=-1)
+        moving = ~closed & ~((v0 > 0.0).all(axis=-1) & (v1 > 0.0).all(axis=-1))
+        kc = self.k[closed] * c[closed]  # the closed elements' mass matrices are diagonal
+        lin = lin + float(np.einsum("mq,mq->", kc, e[closed]))
+        quad = quad + float(np.einsum("mq,mq->", kc, c[closed]))
+        fi = np.nonzero(moving)[0]
+        em, cm, am, cf = e[moving], c[moving], self._area[np.nonzero(moving)[1]], self.c_f[fi]
+
+        def derivatives(a):
+            y = em + a * cm
+            M = cf[:, None, None] * (self._P.T @ clipped.region_mass(y @ self._P.T, am) @ self._P)
+            Mc = (M @ cm[..., None])[..., 0]
+            return float(np.einsum("mq,mq->", Mc, y)) + a * quad + lin, float(np.einsum("mq,mq->", Mc, cm)) + quad
+
+        d1, _ = derivatives(1.0)
+        if d1 <= 0.0:
+            return 1.0
+        tol = LINE_TOL * abs(derivatives(0.0)[0])
+        lo, hi = 0.0, 1.0
+        a = min(max(alpha, 1e-12), 1.0 - 1e-12)
+        for _ in range(LINE_STEPS):
+            d, h = derivatives(a)
+            if abs(d) <= tol:
+                break
+            lo, hi = (a, hi) if d < 0.0 else (lo, a)
+            step = a - d / h if h > 0.0 else -1.0
+            a = step if lo < step < hi else 0.5 * (lo + hi)
+        return a
+
     def internal_force(self, s) -> np.ndarray:
         """``sum G_f^T s`` (n_u,) of family stresses times weights ``s`` (F, E, Q)."""
         loc = np.einsum("feqi,feq->ie", self.Gl, s)
@@ -437,8 +583,16 @@ class _Energy:
         if self._indices is None:
             self._pattern()
         E = self._GlT.shape[0]
-        kl = (self.k * chi).transpose(1, 0, 2).reshape(E, -1)  # (E, F Q)
-        Ke = np.matmul((self._GlT * kl[:, :, None]).transpose(0, 2, 1), self._GlT)  # (E, Nb, Nb)
+        if chi.ndim == 4:
+            # integrated exactly: a (Q, Q) block per family and element (:meth:`newton_weights`)
+            F, _, Q, _ = chi.shape
+            Wb = np.zeros((E, F * Q, F * Q))
+            for f in range(F):
+                Wb[:, f * Q:(f + 1) * Q, f * Q:(f + 1) * Q] = chi[f]
+            Ke = np.matmul(self._GlT.transpose(0, 2, 1), np.matmul(Wb, self._GlT))  # (E, Nb, Nb)
+        else:
+            kl = (self.k * chi).transpose(1, 0, 2).reshape(E, -1)  # (E, F Q)
+            Ke = np.matmul((self._GlT * kl[:, :, None]).transpose(0, 2, 1), self._GlT)  # (E, Nb, Nb)
         data = self._sum @ Ke[:, self._iu, self._ju].ravel() + self._A_data
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self._nf, self._nf))
 
@@ -516,27 +670,26 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
     Ff = F[free]
     fnorm = en.norm(Ff) or 1.0
     tr = NewtonTrace()
-    k = en.k.ravel()
     energy0 = 1e-300
     r_prev = closed_prev = eps_next = None
     repeats = 0
     for it in range(max_iterations + 1):
         # the strain is linear in u: the step's strain updates it (one strain evaluation per step)
         eps = en.strains(u) if eps_next is None else eps_next
-        neg = np.minimum(eps, 0.0)
-        g = en.internal_force(en.k * neg)
+        s_w, e_slab = en.stresses(eps)
+        g = en.internal_force(s_w)
         Au = A_lin @ u if A_lin is not None else 0.0
         r = (F - g - Au)[free]
-        energy = 0.5 * float(np.einsum("feq,feq,feq->", en.k, neg, neg)) - _dot(F, u)
+        energy = e_slab - _dot(F, u)
         if A_lin is not None:
             energy += 0.5 * _dot(u, Au)
         energy *= en.scale  # the whole slab's (twice a mirrored half's)
         rn = en.norm(r)
         tol_e = CLOSED_TOL * max(float(np.abs(eps).max()), 1e-300)
-        closed = eps <= tol_e
+        closed = en.closed(eps, tol_e)
         tr.energy.append(energy)
         tr.residual.append(rn / fnorm)
-        tr.open_fraction.append(en.open_fractions(~closed))
+        tr.open_fraction.append(en.open_fractions(eps, tol_e))
         if rn <= rtol * fnorm:
             return u, tr
         if it == 1:
@@ -567,21 +720,18 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
             break
         gamma = min(GAMMA_MAX, max(EPS_OPEN, REGULARISATION * rn / fnorm))
         d = np.zeros_like(u)
-        d[free] = factors.solve(np.where(closed, 1.0, gamma), r)
-        c = en.strains(d).ravel()
-        e = eps.ravel()
+        d[free] = factors.solve(en.newton_weights(eps, gamma, tol_e), r)
+        c = en.strains(d)
         Ad = A_lin @ d if A_lin is not None else np.zeros_like(d)
         quad, lin = _dot(d, Ad), _dot(u, Ad) - _dot(F, d)
-        m1 = np.minimum(e + c, 0.0)
-        m0 = neg.ravel()
-        full_drop = 0.5 * (_dot(k * m1, m1) - _dot(k * m0, m0)) + 0.5 * quad + lin
+        full_drop = en.stresses(eps + c)[1] - e_slab + 0.5 * quad + lin
         decrease = _dot(r, d[free])
         if decrease > 0 and full_drop <= -ARMIJO * decrease:
             alpha = 1.0
         else:
-            alpha = line_search(e, c, k, quad, lin)
+            alpha = en.line_search(eps, c, quad, lin)
         u = u + alpha * d
-        eps_next = (e + c if alpha == 1.0 else e + alpha * c).reshape(eps.shape)
+        eps_next = eps + c if alpha == 1.0 else eps + alpha * c
         tr.gamma.append(gamma)
         tr.alpha.append(float(alpha))
     raise OneSidedConvergenceError(
@@ -616,10 +766,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     half (``info["mirror"]``).
 
     ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
-    quadrature rule on which the open/closed state is decided and the energy integrated; a
-    higher one samples the kink of ``min(eps_f, 0)**2`` in the elements an open/closed
-    boundary cuts more finely (``benchmarks/one_sided_continuum.py --bench`` measures that it
-    does not change the accuracy of the floor stress).
+    quadrature rule on which the open/closed state is decided and the energy integrated (2
+    (order - 1) .. :data:`MAX_INTORDER`); a higher one samples the kink of ``min(eps_f, 0)**2``
+    in the elements an open/closed boundary cuts more finely.  ``"exact"`` (order 2): the
+    energy integrated exactly over each element's compressed part (:mod:`continuum.clipped`;
+    "Integrating the kink" in the module docstring: the choice moves the floor stress by
+    about as much as the mesh does, ``benchmarks/one_sided_continuum.py --agreement``).
 
     ``confinement`` (>= 0, roller walls on a frictionless floor only): the walls are pushed in
     by ``confinement * L/2`` each, a uniform horizontal pre-strain ``-confinement`` that closes
@@ -629,8 +781,17 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     check_supported(slab, force)
     rtol = checks.real("rtol", rtol, low=1e-15, high=1e-3)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
-    if intorder is not None:
-        intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=20)
+    # "exact" (P2): the energy integrated exactly over each element's compressed part
+    # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
+    exact = isinstance(intorder, str) and intorder == "exact"
+    if exact:
+        if order != 2:
+            raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
+                             f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
+                             f"degree (2 (order - 1) .. {MAX_INTORDER}) for order {order}")
+        intorder = None
+    elif intorder is not None:
+        intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=MAX_INTORDER)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     load_width = load_width_of(slab, load_width)
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
@@ -675,7 +836,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
         F = slab_load(slab, force, mesh, skmesh, e_u, basis_u, slab_el if two else None, n_u)
     fixed, _ = essential_dofs(slab, force, mesh, skmesh, basis_s, basis_u, floor_facets)
     free = np.setdiff1d(np.arange(n_u), fixed)
-    en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin)
+    en = _Energy(b_slab, n_f, c_f, free, n_u, A_lin, exact=exact)
     # the iteration's energy: the left half's where the problem is mirror-symmetric
     mir = _mirror(slab, force, mesh, basis_s, regions, n_u) if mirror is None or mirror else None
     if mir is not None:
@@ -691,7 +852,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             W = winkler_matrix(floor, skmesh, e_u, springs)
             A_half = W if A_half is None else (A_half + W).tocsr()
         held = np.flatnonzero(mir.held(+1))
-        en_it = _Energy(b_left, n_f, c_f, np.setdiff1d(free, held), n_u, A_half, mirror=mir)
+        en_it = _Energy(b_left, n_f, c_f, np.setdiff1d(free, held), n_u, A_half, mirror=mir, exact=exact)
         F_it, Fg_it, A_it = mir.load(F, +1), mir.load(Fg, +1), A_half
     else:
         en_it, F_it, Fg_it, A_it = en, F, Fg, A_lin
@@ -717,7 +878,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     t2 = time.perf_counter()
 
     eps = en.strains(u)
-    g_slab = en.internal_force(en.k * np.minimum(eps, 0.0))
+    g_slab = en.internal_force(en.stresses(eps)[0])
     rows = floor_z
     reaction = np.zeros(n_u)
     reaction[rows] = g_slab[rows] - F[rows]
@@ -734,7 +895,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
-            "intorder": max(2, 2 * (order - 1)) if intorder is None else intorder,
+            "intorder": "exact" if exact else (max(2, 2 * (order - 1)) if intorder is None else intorder),
             "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
@@ -936,7 +1097,7 @@ class OneSidedSolution(ContinuumSolution):
         ``open_weight`` (0: the true generalised Hessian of the one-sided energy, whose
         definiteness decides whether the open regions are held by their surroundings)."""
         w = checks.real("open_weight", open_weight, low=0.0, high=1.0)
-        return self._state["energy"].matrix(np.where(self._state["eps"] > 0, w, 1.0))
+        return self._state["energy"].matrix(self._state["energy"].newton_weights(self._state["eps"], w, 0.0))
 
     def stress(self, points) -> np.ndarray:
         """Stress ``(sxx, szz, sxz)`` at ``points`` (n, 2) -> (n, 3): ``sum_f c_f min(eps_f, 0)

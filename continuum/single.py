@@ -23,7 +23,8 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
-    (``rtol``, ``max_iterations``, ``confinement``, ``load_width``, ``load_profile``) for a
+    (``rtol``, ``max_iterations``, ``confinement``, ``load_width``, ``load_profile``,
+    ``intorder``: a quadrature degree or ``"exact"``) for a
     one-sided material; without ``load_width`` the one-sided load is spread over
     :data:`continuum.load.ONE_SIDED_LOAD_WIDTH` (the default of ``continuum.solve``).
     ``family``: the mesh family (``"graded"`` or ``"hp"``, :func:`continuum.resolution.mesh_spec`;

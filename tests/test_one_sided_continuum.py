@@ -10,6 +10,7 @@ import scipy.sparse.linalg as spla
 
 from continuum import Floor, Material, PointForce, Slab, accuracy, fem, one_sided, series, solve
 from continuum.resolution import mesh_spec
+from continuum.single import solve_once
 from continuum.solution import ContinuumSolution
 from meshes import slab_mesh
 
@@ -28,14 +29,18 @@ def test_family_energy_is_the_lattice_stiffness_when_all_closed(K1, K2):
 @pytest.mark.parametrize("K1, K2", [(1.0, 1.0), (0.5, 2.0)])
 def test_equals_linear_elasticity_where_every_family_stays_compressed(K1, K2):
     # walls pushed in (horizontal pre-strain -1e-2) and gravity close every family; a small
-    # oblique force keeps them closed at every quadrature point: the solution is the linear one
+    # oblique force keeps them closed at every quadrature point: the solution is the linear one.
+    # (On the degree-2 rule: at the free top surface the oblique families carry nothing, so they
+    # sit at zero strain there and any force opens them at some top vertex; the exactly
+    # integrated energy sees that, the rule's interior points do not.  The exact integration's
+    # own identity, every element closed at its vertices, is the next test.)
     sl = Slab(width=2.0, height=1.0, material=Material.lattice(K1, K2, one_sided=True),
               floor=Floor.frictionless(), gravity=1.0)
     lin_slab = Slab(width=2.0, height=1.0, material=Material.lattice(K1, K2), floor=Floor.frictionless(),
                     gravity=1.0)
     mesh = slab_mesh(mesh_spec(sl, 0.3, order=2))
     f = PointForce(1e-5, 80.0)
-    fe, info, state = one_sided.assemble_and_solve(sl, f, mesh, order=2, confinement=1e-2)
+    fe, info, state = one_sided.assemble_and_solve(sl, f, mesh, order=2, confinement=1e-2, intorder=2)
     s = one_sided.OneSidedSolution(sl, f, mesh, fe, {"order": 2, "n_elements": mesh.n_elements,
                                                      "n_dofs": fe.n_u, **info}, state)
     lin = ContinuumSolution(lin_slab, f, mesh, fem.assemble_and_solve(lin_slab, f, mesh, order=2), {})
@@ -50,6 +55,39 @@ def test_equals_linear_elasticity_where_every_family_stays_compressed(K1, K2):
     pts = np.random.default_rng(0).random((50, 2)) * [2.0, 1.0] - [1.0, 0.0]
     conf = np.array([-1e-2 * (m.C11 - m.C12**2 / m.C22), 0.0, 0.0])
     assert np.abs(s.stress(pts) - lin.stress(pts) - conf).max() <= 1e-10 * np.abs(conf).max()
+
+
+@pytest.mark.parametrize("K1, K2", [(1.0, 1.0), (0.5, 2.0)])
+def test_exact_integration_of_closed_elements_is_the_linear_stiffness(K1, K2):
+    # P2 integrated exactly (intorder="exact"): an element compressed at its three vertices is
+    # compressed all over, and its stiffness is the degree-2 rule's (the linear solve's,
+    # tests/test_one_sided_fast.py) to round-off; its energy's gradient is the internal force
+    # of its stresses, checked by central differences of the energy across open/closed cuts
+    sl = Slab(width=2.0, height=1.0, material=Material.lattice(K1, K2, one_sided=True), gravity=1.0)
+    mesh = slab_mesh(mesh_spec(sl, 0.3, order=2))
+    fe, info, state = one_sided.assemble_and_solve(sl, PointForce(1.0), mesh, order=2, load_width=0.2,
+                                                   intorder="exact")
+    assert info["intorder"] == "exact"
+    en = state["energy"]
+    closed = -np.ones_like(state["eps"])
+    K_exact = en.matrix(en.newton_weights(closed, 0.0, 0.0))
+    K_rule = en.matrix(np.ones_like(closed))
+    assert abs(K_exact - K_rule).max() <= 1e-13 * abs(K_rule).max()
+    rng = np.random.default_rng(5)
+    u = fe.x + 0.3 * np.abs(fe.x).max() * rng.standard_normal(fe.n_u)
+    eps = en.strains(u)
+    v = en._vertex(eps)
+    assert ((v > 0).any(axis=-1) & (v <= 0).any(axis=-1)).mean() > 0.2  # many elements cut
+    s_w, _ = en.stresses(eps)
+    g = en.internal_force(s_w)
+    for _ in range(3):
+        d = rng.standard_normal(fe.n_u) * np.abs(fe.x).max()
+        err = []
+        for h in (1e-3, 1e-4):
+            fd = (en.stresses(en.strains(u + h * d))[1] - en.stresses(en.strains(u - h * d))[1]) / (2 * h)
+            err.append(abs(fd - g @ d) / abs(g @ d))
+        # second order: the gradient is the energy's (a wrong one would leave a fixed error)
+        assert err[1] <= 2e-2 * err[0] and err[1] <= 1e-5
 
 
 @pytest.fixture(scope="module")
@@ -122,6 +160,13 @@ def test_refusals():
         Material.lattice(1.0, 1.0, one_sided="yes")
     with pytest.raises(ValueError, match="formulation='mixed'"):
         solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
+    # the quadrature degree: scikit-fem's triangle rules stop at 19 (20 was passed on and failed inside it)
+    sl = Slab(width=2.0, height=1.0, material=m, gravity=1.0)
+    for bad in (one_sided.MAX_INTORDER + 1, 1, "exakt"):
+        with pytest.raises(ValueError, match="intorder"):
+            solve_once(sl, PointForce(1.0), 2, 0.25, one_sided_options={"intorder": bad})
+    with pytest.raises(ValueError, match="intorder='exact' .* order 2"):
+        solve_once(sl, PointForce(1.0), 3, 0.25, one_sided_options={"intorder": "exact"})
 
 
 def test_equivalent_slab_of_a_one_sided_network_carries_its_weight():
