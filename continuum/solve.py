@@ -14,7 +14,7 @@ from .solution import ContinuumSolution
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
           formulation="auto", solver="auto", max_dofs=None, max_memory=None, mesh="graded",
-          load_width=None) -> ContinuumSolution:
+          load_width=None, intorder=None) -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -109,6 +109,14 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     resolution``; ``sol.info["load"]`` states the width and profile used.  A linear material
     takes only the point force (``None`` or 0).
 
+    ``intorder`` (a one-sided material only): how the one-sided energy is integrated where an
+    element is part open, part closed: a quadrature degree (default: the linear solve's, 2 for
+    P2; on its points each family is open or closed), or ``"exact"`` (P2): the energy integrated
+    exactly over each element's compressed part (:mod:`continuum.clipped`), the Galerkin
+    discretisation of the one-sided energy.  The choice moves the floor stress by about as much
+    as the mesh does ("Integrating the kink" in :mod:`continuum.one_sided`;
+    ``benchmarks/one_sided_continuum.py --agreement``); ``sol.info["intorder"]`` records it.
+
     A Cosserat material (:class:`continuum.CosseratMaterial`) is solved by
     :func:`continuum.cosserat.solve` (displacement and microrotation; ``force`` may also be a
     :class:`continuum.PointCouple` or a sequence of loads), and the result is a
@@ -159,6 +167,11 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                  max_memory=max_memory)
     if slab.material.one_sided:
         knobs["one_sided_options"] = {"load_width": width}
+        if intorder is not None:
+            knobs["one_sided_options"]["intorder"] = intorder
+    elif intorder is not None:
+        raise ValueError(f"intorder={intorder!r} integrates a one-sided material's energy (Material.lattice(K1, "
+                         "K2, one_sided=True)); a linear slab is integrated exactly by its own rule")
     if resolution is not None:
         resolution = checks.real("resolution", resolution, low=0.0, high=1e3, low_open=True)
     if rtol is not None:

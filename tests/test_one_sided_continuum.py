@@ -167,6 +167,15 @@ def test_refusals():
             solve_once(sl, PointForce(1.0), 2, 0.25, one_sided_options={"intorder": bad})
     with pytest.raises(ValueError, match="intorder='exact' .* order 2"):
         solve_once(sl, PointForce(1.0), 3, 0.25, one_sided_options={"intorder": "exact"})
+    with pytest.raises(ValueError, match="intorder='exact' .* order 2"):
+        solve(sl, PointForce(1.0), order=3, resolution=0.25, intorder="exact")
+    with pytest.raises(ValueError, match="intorder='exact' integrates a one-sided material"):
+        solve(Slab(width=2.0, height=1.0, material=Material.lattice(1.0, 1.0)), PointForce(1.0), intorder="exact")
+    # reached from continuum.solve, through the levels of rtol too
+    assert solve(sl, PointForce(1.0), resolution=0.25, intorder="exact").info["intorder"] == "exact"
+    with pytest.warns(accuracy.ToleranceNotReachedWarning):  # rtol out of the budget's reach, on purpose
+        leveled = solve(sl, PointForce(1.0), rtol=1e-6, resolution=0.25, max_dofs=20_000, intorder="exact")
+    assert leveled.info["intorder"] == "exact" and len(leveled.info["levels"]) >= 2
 
 
 def test_equivalent_slab_of_a_one_sided_network_carries_its_weight():
@@ -238,3 +247,26 @@ def test_rtol_estimate_of_a_one_sided_slab_against_a_finer_reference():
     # a tolerance the first level meets: one level, met, the level's own solution
     met = solve(sl, f, rtol=2 * lv[0]["error_estimate"], resolution=0.25, load_width=0.0)
     assert met.info["rtol_met"] and len(met.info["levels"]) == 1 and met.info["resolution"] == 0.25
+
+
+def test_exact_integration_is_the_limit_of_ever_higher_rules_and_keeps_the_iteration_honest():
+    # 10 rows of the paper's geometry, load over d: degree-2, 6, 16 rules approach the exact
+    # integration (each step closer), whose Newton energy falls at every step, whose load
+    # balances, and whose mirrored half takes the whole mesh's steps
+    h = 9 * math.sqrt(3.0) / 2
+    sl = Slab(width=float(round(80.0 / (29 * math.sqrt(3.0) / 2) * h)), height=h,
+              material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0 / math.sqrt(3.0))
+    f = PointForce(150.0 * (9 / 29) ** 2)
+    x = np.linspace(-sl.width / 2, sl.width / 2, 2001)
+    sols = {k: solve_once(sl, f, 2, 0.5, one_sided_options={"intorder": k}) for k in (2, 6, 16, "exact")}
+    resp = {k: -s.floor_stress(x) - sl.gravity * sl.height for k, s in sols.items()}
+    peak = resp["exact"].max()
+    gaps = [np.abs(resp[k] - resp["exact"]).max() / peak for k in (2, 6, 16)]
+    assert gaps[0] > gaps[1] > gaps[2] and gaps[2] < 2e-3 < gaps[0]
+    ex = sols["exact"]
+    assert ex.info["intorder"] == "exact" and ex.info["mirror"]
+    assert np.all(np.diff(ex.info["newton"]["energy"]) <= 1e-12 * np.abs(ex.info["newton"]["energy"]).max())
+    assert ex.info["newton"]["residual"][-1] <= 1e-10
+    whole = solve_once(sl, f, 2, 0.5, one_sided_options={"intorder": "exact", "mirror": False})
+    assert not whole.info["mirror"]
+    assert np.abs(-whole.floor_stress(x) - sl.gravity * sl.height - resp["exact"]).max() <= 1e-9 * peak

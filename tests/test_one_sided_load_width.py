@@ -140,15 +140,19 @@ def test_load_width_refusals():
     assert load.load_width_of(lin) == 0.0 and load.load_width_of(sl) == load.ONE_SIDED_LOAD_WIDTH
 
 
-def test_a_pull_on_the_free_surface_is_refused_as_a_mechanism_within_a_few_steps():
+@pytest.mark.parametrize("intorder", [None, "exact"])
+def test_a_pull_on_the_free_surface_is_refused_as_a_mechanism_within_a_few_steps(intorder):
     # a load pulling a top vertex up (as the consistent P2 load of a traction varying within a
     # facet pulls its end vertices) has no equilibrium in a tension-free material: the energy
     # falls only linearly along a full step that changes nothing else and is repeated for
     # ever, which the iteration refuses within a few steps instead of after max_iterations
+    # (integrated exactly, the cut elements move a little at each step: the force changes by
+    # about 1e-4 of itself, still far from what a balancing step does)
     from continuum import one_sided
+    from continuum.single import solve_once
 
     sl, force = _slab(10)
-    s = solve(sl, force, order=2, resolution=0.25)
+    s = solve_once(sl, force, 2, 0.25, one_sided_options={} if intorder is None else {"intorder": intorder})
     en, fe = s._state["energy"], s._fe
     top = fem.facets_of(fe.skmesh, s.mesh.boundaries["top"])
     F = fem.slab_load(sl, one_sided._NoForce, s.mesh, fe.skmesh, fe.basis_u.elem, fe.basis_u, None, en.n_u)
