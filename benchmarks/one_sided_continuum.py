@@ -76,6 +76,18 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    fitted and graded meshes (does the corner or the level inside the wedge depend on it?); and
    the issue's target stated met or not.
 
+11. ``--agreement [--fine]`` (alone, written to ``benchmarks/results/one_sided_agreement.txt``, figure
+   ``one_sided_agreement`` in ``--out``): do discretisations of the one energy agree?  Paper's case,
+   load over d, every solve on the graded P2 meshes of its resolution: P2 with the energy integrated
+   exactly (``intorder="exact"``, :mod:`continuum.clipped`), with the default degree-2 rule and a
+   degree-6 rule; P3 with the linear solve's degree-4 rule and its default degree-12 rule
+   (:func:`continuum.one_sided.default_intorder`); each family's levels
+   (differences to the previous level, observed orders), the finest solves against each other
+   (response and the norm of ``rtol``), and every solve against the two finest P2 solves as
+   references (``--fine``: both at resolution 8, 1.3M unknowns each), whose distance says what the
+   floor stress is known to; the issue's target stated met or not and whether the references can
+   tell.
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -952,6 +964,169 @@ def sweep(quick=False):
           + ", ".join(f"{k} {v:.3f}" for k, v in c.info["open_fraction"].items()))
 
 
+#: the discretisations of section 11: (label, short label, order, quadrature degree: None for the
+#: default, "exact" for the exact integration of :mod:`continuum.clipped`)
+AGREEMENT_FAMILIES = (("P2, exact", "P2/exact", 2, "exact"), ("P2, degree 2 (default)", "P2/q2", 2, None),
+                      ("P2, degree 6", "P2/q6", 2, 6), ("P3, degree 4 (linear solve's)", "P3/q4", 3, 4),
+                      ("P3, degree 12 (default)", "P3/q12", 3, None))
+
+
+def _agreement_solve(paper, force, order, r, degree, wedge_edge=None, fan=1.0, band=1.0):
+    """One solve of section 11 on the graded P2 mesh of resolution ``r`` (its characteristic band
+    ``fan`` times as fine; with ``wedge_edge`` also refined along that edge, ``band`` times as fine
+    as ``mesh="wedge"``): ``(solution, wall s, cpu s)``."""
+    spec = mesh_spec(paper, r, order=2, load_width=1.0, band=wedge_edge or ())
+    spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan, band_size=spec.band_size * band)
+    opts = {} if degree is None else {"intorder": degree}
+    return _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=1.0, **opts)
+                  if order == 2 else solve_once(paper, force, order, r, h_min=spec.h_min, h_max=spec.h_max,
+                                                grading=spec.grading, one_sided_options=opts, max_dofs=10**7,
+                                                max_memory=20e9))
+
+
+def agreement_study(out, quick=False, fine=False):
+    """Section 11 (see the module docstring)."""
+    print("11. do the discretisations of the one-sided continuum agree? paper's case, load over d")
+    _machine_line()
+    h, paper, force = _paper_case()
+    xs = np.linspace(-40.0, 40.0, 16001)
+    g_h = paper.gravity * h
+    p2res = (0.5, 1.0) if quick else (0.5, 1.0, 2.0, 4.0)
+    p3res = (0.5, 1.0) if quick else (0.5, 1.0, 2.0)
+    print("   each family: one energy (Material.lattice(1, 1, one_sided=True), the load spread over d), one "
+          "element order and one integration of the energy (a quadrature rule, on whose points the open/closed "
+          "state is decided, or exact over each element's compressed part); every family on the same meshes "
+          "(the graded P2 mesh of continuum.resolution.mesh_spec at each resolution); 'to previous': max over "
+          "the floor of |response - the same family one level coarser| / its peak; 'total': the same of the "
+          "total floor stress (weight included) / its peak, the norm of rtol")
+    head = (f"{'family':>26} {'res':>4} {'dofs':>8} {'Newton':>6} {'wall s':>7} {'cpu s':>7} {'peak':>7} "
+            f"{'peak x/h':>8} {'centre/peak':>11} {'to previous':>11} {'at x/h':>6} {'total':>8}")
+    print(head)
+    runs, steps, finest = [], {}, {}
+
+    def row(label, r, c, wall, cpu, prev):
+        R = continuum_response(paper, c, xs)
+        pkx, cp = peak_stats(xs, R, h)
+        tail = f"{'':>11} {'':>6} {'':>8}"
+        if prev is not None:
+            d = np.abs(R - prev)
+            steps[label].append((c.info["n_dofs"], d.max() / R.max()))
+            tail = f"{d.max() / R.max():11.2e} {abs(xs[np.argmax(d)]) / h:6.3f} {d.max() / (R + g_h).max():8.2e}"
+        print(f"{label:>26} {r:4g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {wall:7.1f} "
+              f"{cpu:7.1f} {R.max():7.4f} {pkx:8.3f} {cp:11.4f} {tail}")
+        return R
+
+    for label, tag, order, degree in AGREEMENT_FAMILIES:
+        prev, steps[label] = None, []
+        levels = p3res if order == 3 else p2res + ((8.0,) if fine and degree in ("exact", None) else ())
+        for r in levels:
+            c, wall, cpu = _agreement_solve(paper, force, order, r, degree)
+            prev = row(label, r, c, wall, cpu, prev)
+            runs.append((f"{tag} r{r:g}", c.info["n_dofs"], wall, cpu, prev))
+        finest[f"{tag} r{r:g}"] = prev
+    rates = []
+    for label, st in steps.items():
+        if len(st) >= 2:
+            (n0, d0), (n1, d1) = st[-2], st[-1]
+            # unknowns grow as resolution^2: an order p in the element size is d ~ dofs^(-p/2)
+            rates.append(f"{label} {-2.0 * math.log(d1 / d0) / math.log(n1 / n0):.2f}")
+    if rates:
+        print("   observed order in the element size of the last two differences between levels: " + ", ".join(rates))
+
+    # where the error sits: the characteristic band from the load (the centre of the double peak)
+    # and the edge of the open wedge (the foot of the flank), each refined beyond its default
+    first, _, _ = _agreement_solve(paper, force, 2, 1.5 if fine else 0.5, "exact")
+    edge = one_sided.wedge_edge(first)
+    print(f"\n   P2, exact, refined where the error sits: the band along the characteristics from the load "
+          f"('fan', x its default size) and along the edge of the open wedge (found by an exact solve at "
+          f"resolution {1.5 if fine else 0.5:g}, one_sided.wedge_edge; 'band', x mesh='wedge''s size)")
+    print(head)
+    variants = [(1.0, 0.5, None), (1.0, 0.5, 1.0), (1.0, 0.5, 0.5), (1.5, 0.5, 1.0), (1.5, 0.5, 0.5)]
+    if quick:
+        variants = variants[:2]
+    for r, fan, band in variants:
+        tag = f"P2/exact r{r:g} fan {fan:g}" + ("" if band is None else f" band {band:g}")
+        steps[tag] = []
+        c, wall, cpu = _agreement_solve(paper, force, 2, r, "exact", None if band is None else edge, fan,
+                                        1.0 if band is None else band)
+        runs.append((tag, c.info["n_dofs"], wall, cpu, row(tag, r, c, wall, cpu, None)))
+    refs = {}
+    if fine:
+        # two more references: the finest graded mesh with its characteristic band halved, and the
+        # wedge mesh at resolution 6 with both bands halved (a second mesh family)
+        print("\n   references of other meshes (P2, exact)")
+        print(head)
+        for tag, r, ed, fan, band in (("P2/exact r8 fan 0.5", 8.0, None, 0.5, 1.0),
+                                      ("P2/exact r6 wedge fan 0.5 band 0.5", 6.0, edge, 0.5, 0.5)):
+            steps[tag] = []
+            c, wall, cpu = _agreement_solve(paper, force, 2, r, "exact", ed, fan, band)
+            refs[tag] = row(tag, r, c, wall, cpu, None)
+    refs.update({n: v for n, v in finest.items() if n.startswith(("P2/exact", "P2/q2"))})
+    names = list(finest)
+    pk = max(v.max() for v in finest.values())
+    total = max((v + g_h).max() for v in finest.values())
+    print("\n   the finest solve of each family against the others: max over the floor of the difference / the "
+          "largest response peak (upper triangle), the same of the total floor stress / its peak, the norm of "
+          "rtol (lower triangle)")
+    print(f"{'':>14}" + "".join(f"{n:>14}" for n in names))
+    for i, a in enumerate(names):
+        cells = []
+        for j, b in enumerate(names):
+            d = np.abs(finest[a] - finest[b]).max()
+            cells.append("" if i == j else f"{d / (pk if j > i else total):.2e}")
+        print(f"{a:>14}" + "".join(f"{cell:>14}" for cell in cells))
+    rn = list(refs)
+    unc = max(np.abs(refs[a] - refs[b]).max() for a in rn for b in rn if a < b)
+    print(f"\n   references ({', '.join(rn)}): at most {unc / total:.2e} apart in the norm of rtol ({unc / pk:.2e} "
+          "of the response's peak): what the floor stress of the paper's case is known to")
+    print(f"{'solve':>36} {'dofs':>8} {'wall s':>7} {'cpu s':>7} {'to the farthest reference':>26} {'response':>9} "
+          f"{'within 1e-3':>11}")
+    best = None
+    for name, n, wall, cpu, R in runs:
+        if name in refs:
+            continue
+        e = max(np.abs(R - v).max() for v in refs.values())
+        ok = e / total <= 1e-3
+        if ok and (best is None or cpu < best[1]):
+            best = (name, cpu, wall, e / total)
+        print(f"{name:>36} {n:8d} {wall:7.1f} {cpu:7.1f} {e / total:26.2e} {e / pk:9.2e} {'yes' if ok else 'no':>11}")
+    if best is None:
+        verdict = "NOT met: no solve of this run is within 1e-3 of every reference"
+    else:
+        verdict = (f"{'met' if best[1] <= 5.0 else 'NOT met'}: the cheapest solve within 1e-3 of every reference "
+                   f"is {best[0]} ({best[3]:.2e}; {best[1]:.1f} s cpu, {best[2]:.1f} s wall)")
+    print(f"   target of the issue (1e-3 of the peak, the norm of rtol, in <= 5 s): {verdict}; the references agree "
+          f"to {unc / total:.1e}, so a claim at 1e-3 carries that uncertainty")
+
+    fig, ax = plt.subplots(1, 3, figsize=(17, 4.6))
+    marks = dict(zip(steps, ("o", "s", "^", "v", "D")))
+    shades = dict(zip(steps, ("k", "0.35", "0.6", "k", "0.5")))
+    styles = dict(zip(steps, ("-", "-", "-", "--", "--")))
+    base_name = next(iter(finest))
+    base = finest[base_name]
+    for (name, v), label in zip(finest.items(), steps):
+        ax[0].plot(xs / h, v * h / force.magnitude, styles[label], color=shades[label], lw=1.0, label=name)
+        ax[1].plot(xs / h, (v - base) / pk, styles[label], color=shades[label], lw=1.0, label=f"{name} - {base_name}")
+    for label, st in steps.items():
+        if len(st):
+            ax[2].loglog([c for c, _ in st], [d for _, d in st], styles[label], marker=marks[label], ms=4,
+                         color=shades[label], label=label)
+    ax[0].set_xlim(0.0, 0.8)
+    ax[0].set_xlabel("x / h")
+    ax[0].set_ylabel("floor response  -Δσ_zz h / F  (per unit length)")
+    ax[0].set_title("finest solve of each discretisation")
+    ax[1].set_xlim(0.0, 1.6)
+    ax[1].set_xlabel("x / h")
+    ax[1].set_ylabel("difference of floor responses / peak")
+    ax[1].set_title("how far apart they are")
+    ax[2].set_xlabel("unknowns of the finer level")
+    ax[2].set_ylabel("max difference between levels / peak")
+    ax[2].set_title("each family against itself one level coarser")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    print("figure:", ", ".join(save_figure(fig, out, "one_sided_agreement")))
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
@@ -1103,6 +1278,10 @@ if __name__ == "__main__":
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()
+    elif "--agreement" in sys.argv[1:]:
+        with results.record("one_sided_agreement"):
+            _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
+            agreement_study(_out, "--quick" in sys.argv[1:], "--fine" in sys.argv[1:])
     elif "--width" in sys.argv[1:]:
         with results.record("one_sided_width"):
             width_study("--quick" in sys.argv[1:])

@@ -102,8 +102,8 @@ level checked at twice the resolution, stopped with a warning where the estimate
 
 Integrating the kink (``intorder``).  The energy of an element an open/closed boundary cuts is
 the integral of a kinked function, and how it is integrated is part of the discretisation.
-The default is the linear solve's rule (degree 2 for P2, three points: each point open or
-closed); ``intorder=k`` a rule of degree ``k`` (up to :data:`MAX_INTORDER`); ``intorder="exact"``
+The default is the linear solve's rule up to P2 (degree 2 for P2, three points: each point open
+or closed) and degree 12 from P3 on (:func:`default_intorder`); ``intorder=k`` a rule of degree ``k`` (up to :data:`MAX_INTORDER`); ``intorder="exact"``
 (P2 only) integrates the energy, its gradient and its generalised Hessian exactly over each
 element's compressed part (:mod:`continuum.clipped`: the P2 strain is linear, the part a
 triangle cut by a line), which makes the discrete problem the Galerkin restriction of the
@@ -115,7 +115,7 @@ and "exact" are 1.3e-2 of the response's peak apart (centre/peak 0.130 against 0
 rules tend to "exact" (degrees 12 and 16 within 1.5e-4 of it), and P3's default rule (degree 4)
 is 3-5e-2 of the peak off the others (centre/peak 0.08-0.09, where P3 with a degree-12 rule
 gives 0.12): the apparent disagreement between P2 and P3 of earlier measurements was P3's
-rule.  As the mesh is refined the variants meet: at resolution 8 (1.28M unknowns) "exact" and
+rule, now degree 12 by default.  As the mesh is refined the variants meet: at resolution 8 (1.28M unknowns) "exact" and
 degree 2 are 4.4e-3 of the response's peak apart, 5.3e-4 in the norm of ``rtol``, which is what
 the floor stress of the paper's case is known to; "exact" also falls faster between the last
 two levels (5.1e-3 of the peak from resolution 4 to 8 against 9.3e-3) and takes fewer Newton
@@ -319,8 +319,8 @@ EPS_OPEN, GAMMA_MAX = 1e-9, 1e-1
 CLOSED_TOL = 1e-12
 MAX_ITERATIONS = 500
 #: the element order of ``continuum.solve`` for a one-sided material when none is given: P3
-#: takes twice P2's Newton iterations for no better floor stress at the same unknowns
-#: (``benchmarks/one_sided_continuum.py --bench``)
+#: (on its degree-12 rule) gives no better floor stress than P2 at the same unknowns
+#: (``benchmarks/one_sided_continuum.py --agreement``)
 DEFAULT_ORDER = 2
 #: the resolution of a scene's one-sided continuum when the scene sets neither rtol nor a resolution
 SCENE_RESOLUTION = 0.5
@@ -331,6 +331,21 @@ SCENE_RESOLUTION = 0.5
 ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: the highest degree of scikit-fem's quadrature rules on triangles (``intorder`` above it is refused)
 MAX_INTORDER = 19
+#: the quadrature degree of the one-sided energy for P3 and above when none is given: the linear
+#: solve's degree ``2 (order - 1)`` (4 for P3) decides open and closed on too few points, and its
+#: floor stress is 3-5e-2 of the response's peak off every other discretisation in the paper's
+#: case, where degree 8 is within 1e-3 of the rules' limit and 12 within 4e-4 at resolution 1
+#: (``benchmarks/one_sided_continuum.py --agreement``)
+HIGH_ORDER_INTORDER = 12
+
+
+def default_intorder(order: int) -> int:
+    """The quadrature degree of the one-sided energy at element ``order`` when none is given:
+    the linear solve's (``max(2, 2 (order - 1))``: 2 for P1 and P2) up to P2, and
+    :data:`HIGH_ORDER_INTORDER` from P3 on."""
+    return max(2, 2 * (order - 1)) if order <= 2 else max(HIGH_ORDER_INTORDER, 2 * (order - 1))
+
+
 #: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is
 #: this share of its slope at the start, or after this many trial steps
 LINE_TOL, LINE_STEPS = 1e-12, 60
@@ -765,7 +780,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     takes the whole mesh's steps on half the unknowns; the solution is mirrored onto the right
     half (``info["mirror"]``).
 
-    ``intorder`` (default ``max(2, 2 (order - 1))``, the linear solve's): the degree of the
+    ``intorder`` (default :func:`default_intorder`: the linear solve's up to P2, 12 from P3 on): the degree of the
     quadrature rule on which the open/closed state is decided and the energy integrated (2
     (order - 1) .. :data:`MAX_INTORDER`); a higher one samples the kink of ``min(eps_f, 0)**2``
     in the elements an open/closed boundary cuts more finely.  ``"exact"`` (order 2): the
@@ -789,7 +804,10 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
                              f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
                              f"degree (2 (order - 1) .. {MAX_INTORDER}) for order {order}")
-        intorder = None
+        intorder = default_intorder(order)
+    elif isinstance(intorder, str):
+        raise ValueError(f"intorder must be an integer in [{max(2, 2 * (order - 1))}, {MAX_INTORDER}] (a quadrature "
+                         f"degree) or 'exact' (order 2), got {intorder!r}")
     elif intorder is not None:
         intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=MAX_INTORDER)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
@@ -808,7 +826,9 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     e_s = displacement_element(order, False)
     e_u = ElementVector(e_s)
     # the quadrature of the linear solve: all closed, the Newton matrix is its stiffness exactly
-    basis_u = Basis(skmesh, e_u, intorder=max(2, 2 * (order - 1)) if intorder is None else intorder)
+    if intorder is None:
+        intorder = default_intorder(order)
+    basis_u = Basis(skmesh, e_u, intorder=intorder)
     basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
     two = floor.kind == "substrate"
@@ -895,7 +915,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
-            "intorder": "exact" if exact else (max(2, 2 * (order - 1)) if intorder is None else intorder),
+            "intorder": "exact" if exact else intorder,
             "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",

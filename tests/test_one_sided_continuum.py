@@ -162,9 +162,11 @@ def test_refusals():
         solve(Slab(width=2.0, height=1.0, material=m, gravity=1.0), PointForce(1.0), formulation="mixed")
     # the quadrature degree: scikit-fem's triangle rules stop at 19 (20 was passed on and failed inside it)
     sl = Slab(width=2.0, height=1.0, material=m, gravity=1.0)
-    for bad in (one_sided.MAX_INTORDER + 1, 1, "exakt"):
+    for bad in (one_sided.MAX_INTORDER + 1, 1, 2.0, True):
         with pytest.raises(ValueError, match="intorder"):
             solve_once(sl, PointForce(1.0), 2, 0.25, one_sided_options={"intorder": bad})
+    with pytest.raises(ValueError, match=r"intorder must be an integer in \[2, 19\] \(a quadrature degree\) or 'exact'"):
+        solve(sl, PointForce(1.0), resolution=0.25, intorder="Exact")
     with pytest.raises(ValueError, match="intorder='exact' .* order 2"):
         solve_once(sl, PointForce(1.0), 3, 0.25, one_sided_options={"intorder": "exact"})
     with pytest.raises(ValueError, match="intorder='exact' .* order 2"):
