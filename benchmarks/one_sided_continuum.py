@@ -76,7 +76,7 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    fitted and graded meshes (does the corner or the level inside the wedge depend on it?); and
    the issue's target stated met or not.
 
-11. ``--agreement [--fine]`` (alone, written to ``benchmarks/results/one_sided_agreement.txt``, figure
+11. ``--agreement [--fine | --finest]`` (alone, written to ``benchmarks/results/one_sided_agreement.txt``, figure
    ``one_sided_agreement`` in ``--out``): do discretisations of the one energy agree?  Paper's case,
    load over d, every solve on the graded P2 meshes of its resolution: P2 with the energy integrated
    exactly (``intorder="exact"``, :mod:`continuum.clipped`), with the default degree-2 rule and a
@@ -84,8 +84,10 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    (:func:`continuum.one_sided.default_intorder`); each family's levels
    (differences to the previous level, observed orders), the finest solves against each other
    (response and the norm of ``rtol``), and every solve against the two finest P2 solves as
-   references (``--fine``: both at resolution 8, 1.3M unknowns each), whose distance says what the
-   floor stress is known to; the issue's target stated met or not and whether the references can
+   references (``--fine``: both at resolution 8, 1.3M unknowns each, and two more of P2 "exact":
+   resolution 8 with its characteristic band halved, the wedge mesh at resolution 6 with both
+   bands halved; ``--finest``: also the graded mesh at resolution 12, 2.8M unknowns), whose
+   distance says what the floor stress is known to; the issue's target stated met or not and whether the references can
    tell.
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
@@ -984,7 +986,7 @@ def _agreement_solve(paper, force, order, r, degree, wedge_edge=None, fan=1.0, b
                                                 max_memory=20e9))
 
 
-def agreement_study(out, quick=False, fine=False):
+def agreement_study(out, quick=False, fine=False, finest=False):
     """Section 11 (see the module docstring)."""
     print("11. do the discretisations of the one-sided continuum agree? paper's case, load over d")
     _machine_line()
@@ -1056,8 +1058,9 @@ def agreement_study(out, quick=False, fine=False):
         # wedge mesh at resolution 6 with both bands halved (a second mesh family)
         print("\n   references of other meshes (P2, exact)")
         print(head)
-        for tag, r, ed, fan, band in (("P2/exact r8 fan 0.5", 8.0, None, 0.5, 1.0),
-                                      ("P2/exact r6 wedge fan 0.5 band 0.5", 6.0, edge, 0.5, 0.5)):
+        more = (("P2/exact r8 fan 0.5", 8.0, None, 0.5, 1.0), ("P2/exact r6 wedge fan 0.5 band 0.5", 6.0, edge, 0.5, 0.5))
+        # --finest: the graded mesh at resolution 12 as well (2.8M unknowns, about 6 GB)
+        for tag, r, ed, fan, band in more + ((("P2/exact r12", 12.0, None, 1.0, 1.0),) if finest else ()):
             steps[tag] = []
             c, wall, cpu = _agreement_solve(paper, force, 2, r, "exact", ed, fan, band)
             refs[tag] = row(tag, r, c, wall, cpu, None)
@@ -1281,7 +1284,8 @@ if __name__ == "__main__":
     elif "--agreement" in sys.argv[1:]:
         with results.record("one_sided_agreement"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
-            agreement_study(_out, "--quick" in sys.argv[1:], "--fine" in sys.argv[1:])
+            agreement_study(_out, "--quick" in sys.argv[1:], "--fine" in sys.argv[1:] or "--finest" in sys.argv[1:],
+                            "--finest" in sys.argv[1:])
     elif "--width" in sys.argv[1:]:
         with results.record("one_sided_width"):
             width_study("--quick" in sys.argv[1:])
