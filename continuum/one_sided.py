@@ -447,10 +447,8 @@ class _Energy:
         integrated exactly (on a mirrored half the +60 and -60 families are each other's images)."""
         area = self.k.sum(axis=(1, 2))
         if self.exact:
-            v, n, f, e = self._cut(eps, tol)
-            closed = self._area[None, :] * (n == 3)
-            closed[f, e] = clipped.region_mass(v[f, e], self._area[e]).sum(axis=(1, 2))
-            o = [float(1.0 - closed[i].sum() / self._area.sum()) for i in range(3)]
+            a_open = self.open_parts(eps, tol).sum(axis=-1)  # (F, E)
+            o = [float(a_open[i].sum() / self._area.sum()) for i in range(3)]
         else:
             o = [float(np.sum(self.k[f] * (eps[f] > tol)) / area[f]) for f in range(3)]
         if self.mirror is not None:
@@ -499,6 +497,17 @@ class _Energy:
         n = (v <= 0.0).sum(axis=-1)
         f, e = np.nonzero((n == 1) | (n == 2))
         return v, n, f, e
+
+    def open_parts(self, eps, tol=0.0) -> np.ndarray:
+        """Integrated exactly: ``int lambda_v dA`` (F, E, 3) over the part of each element where
+        ``eps_f > tol`` (``lambda_v`` the element's barycentric functions): summed over ``v`` the
+        open part's area, divided by it the barycentric coordinates of its centroid.  The open
+        part is integrated itself (the region where ``-(eps_f - tol) <= 0``), not as the
+        element less its closed part, so that a sliver has its own area, not a difference."""
+        v, n, f, e = self._cut(eps, tol)
+        rows = np.where((n == 0)[..., None], self._area[None, :, None] / 3.0, np.zeros(v.shape))  # the full mass's row sums
+        rows[f, e] = clipped.region_mass(-v[f, e], self._area[e]).sum(axis=-1)
+        return rows
 
     def _cut_mass(self, v, f, e) -> np.ndarray:
         """``c_f`` times the mass matrices (m, Q, Q), in the points' basis, of the part of the
@@ -912,8 +921,11 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
                   timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2}, check=check)
     # the slab's elements only: over a substrate the mesh has more (eps is the slab's)
     qp = b_slab.mapping.F(b_slab.quadrature[0], tind=b_slab.tind)  # (2, E_slab, Q)
+    # the element vertices (E_slab, 3, 2), in the order of the barycentric functions of :mod:`continuum.clipped`
+    vx = b_slab.mapping.F(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), tind=b_slab.tind)
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
-             "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
+             "points": np.stack([qp[0], qp[1]], axis=-1), "vertices": np.stack([vx[0], vx[1]], axis=-1),
+             "energy": en}
     info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
             "intorder": "exact" if exact else intorder,
             "factorisations": factors.count, "mirror": mir is not None,
@@ -1078,8 +1090,15 @@ class OneSidedSolution(ContinuumSolution):
         self._state = state
         super().__init__(slab, force, mesh, fe, info, error_estimate=error_estimate)
         area = state["weights"].sum(axis=(1, 2))
-        info["open_area"] = {name: float(np.sum(state["weights"][f] * (state["eps"][f] > 0)))
-                             for f, name in enumerate(FAMILIES)}
+        en = state["energy"]
+        if en.exact:
+            # integrated exactly the open region is each element's part where eps_f > 0, not
+            # its quadrature points (as in info["newton"]["open_fraction"] and the energy)
+            a_open = en.open_parts(state["eps"]).sum(axis=-1)  # (F, E)
+            info["open_area"] = {name: float(a_open[f].sum()) for f, name in enumerate(FAMILIES)}
+        else:
+            info["open_area"] = {name: float(np.sum(state["weights"][f] * (state["eps"][f] > 0)))
+                                 for f, name in enumerate(FAMILIES)}
         info["open_fraction"] = {name: info["open_area"][name] / float(area[f]) for f, name in enumerate(FAMILIES)}
 
     @staticmethod
@@ -1105,12 +1124,21 @@ class OneSidedSolution(ContinuumSolution):
         return self.family_strain(points)[:, self._family(family)] > 0
 
     def open_region(self, family="horizontal"):
-        """The quadrature points where ``family`` is open: ``(points (m, 2), areas (m,))``
-        (the areas sum to the open area, ``info["open_area"]``)."""
+        """Where ``family`` is open: ``(points (m, 2), areas (m,))``, the areas summing to the open
+        area, ``info["open_area"]``: the quadrature points where the family is open and their
+        weights, or, integrated exactly (``intorder="exact"``), the centroid and the area of
+        each element's open part (where the strain, linear in the element, is positive)."""
         f = self._family(family)
         st = self._state
-        m = st["eps"][f] > 0
-        return st["points"][m], st["weights"][f][m]
+        en = st["energy"]
+        if not en.exact:
+            m = st["eps"][f] > 0
+            return st["points"][m], st["weights"][f][m]
+        rows = en.open_parts(st["eps"])[f]  # (E, 3)
+        a = rows.sum(axis=-1)
+        m = a > 0.0
+        # the centroid from its barycentric coordinates and the element's vertices (E, 3, 2)
+        return np.einsum("ev,evk->ek", rows[m] / a[m, None], st["vertices"][m]), a[m]
 
     def tangent_stiffness(self, open_weight=0.0) -> sp.csr_matrix:
         """The Newton matrix on the free dofs at the solution, the open families weighted by

@@ -272,3 +272,26 @@ def test_exact_integration_is_the_limit_of_ever_higher_rules_and_keeps_the_itera
     whole = solve_once(sl, f, 2, 0.5, one_sided_options={"intorder": "exact", "mirror": False})
     assert not whole.info["mirror"]
     assert np.abs(-whole.floor_stress(x) - sl.gravity * sl.height - resp["exact"]).max() <= 1e-9 * peak
+
+
+def test_open_region_and_fractions_under_exact_integration_are_the_elements_open_parts():
+    # integrated exactly a family is open on the part of each element where its (linear) strain
+    # is positive: info["open_area"] and open_region must measure those parts (they measured
+    # the three points of the degree-2 rule: 6e-5 of the slab off the iteration's own exact
+    # fractions here, 4e-4 under a load of 1e-6 of the weight), the centroids of the open parts lie where it is open,
+    # and a dense sampling of the strain finds the same fractions
+    h = 9 * math.sqrt(3.0) / 2
+    sl = Slab(width=25.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0 / math.sqrt(3.0))
+    weight = sl.gravity * sl.width * sl.height
+    s = solve_once(sl, PointForce(weight), 2, 0.5, one_sided_options={"intorder": "exact"})  # two families open
+    last = s.info["newton"]["open_fraction"][-1]
+    X, Z = np.meshgrid((np.arange(500) + 0.5) / 500 * sl.width - sl.width / 2, (np.arange(200) + 0.5) / 200 * h)
+    sampled = (s.family_strain(np.column_stack([X.ravel(), Z.ravel()])) > 0).mean(axis=0)
+    total = sl.width * h
+    for f, name in enumerate(one_sided.FAMILIES):
+        assert abs(s.info["open_fraction"][name] - last[f]) <= 1e-7
+        assert abs(s.info["open_fraction"][name] - sampled[f]) <= 1e-3
+        pts, areas = s.open_region(name)
+        assert abs(areas.sum() - s.info["open_area"][name]) <= 1e-12 * total
+        big = areas > 1e-12 * total  # not a sliver of round-off strain
+        assert big.sum() > 100 and s.is_open(pts[big], name).all()
