@@ -349,6 +349,19 @@ def default_intorder(order: int) -> int:
 #: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is
 #: this share of its slope at the start, or after this many trial steps
 LINE_TOL, LINE_STEPS = 1e-12, 60
+#: the smallest Newton tolerance (relative to the load, the weight included): the balance reaches
+#: 2-8e-15 of the load on the paper's meshes at resolution 0.5-1, a tolerance of 1e-15 ran
+#: into max_iterations
+RTOL_MIN = 1e-13
+#: a point force whose load (norm) is below this share of the whole load, the weight included,
+#: is balanced to ``rtol / FORCE_SHARE`` of itself (the tolerance of its iteration tightened in
+#: proportion, :func:`_force_rtol`): the plain ``rtol`` of the whole load took no Newton step for
+#: a force of 1e-12 of the weight, whose response came out as the gravity state's (99 % off), and
+#: one step at 1e-11 (83 % off) ...
+FORCE_SHARE = 1e-1
+#: ... down to the round-off, where the response of a force balanced to ``RTOL_MIN`` of the load
+#: would be off by more than this share of itself: refused
+FORCE_RESOLVED = 1e-3
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
 #: an energy this many times below its starting scale means a mechanism (no minimiser) ...
@@ -763,6 +776,25 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh", tr, u)
 
 
+def _force_rtol(en: _Energy, F, Fg, rtol) -> float:
+    """The stop of the force's Newton iteration (relative to the whole load ``F``, the weight
+    ``Fg`` included): ``rtol``, tightened in proportion where the force is below
+    :data:`FORCE_SHARE` of the load, so that its response is balanced to ``rtol /
+    FORCE_SHARE`` of the force itself; a force too small for that above the round-off
+    (:data:`RTOL_MIN`) to within :data:`FORCE_RESOLVED` is refused by name."""
+    fp, ft = en.norm((F - Fg)[en.free]), en.norm(F[en.free])
+    if fp == 0.0 or fp >= FORCE_SHARE * ft:
+        return rtol  # no force (the gravity state is the answer), or a force of the load's size
+    need = rtol * fp / (FORCE_SHARE * ft)
+    if need < RTOL_MIN and RTOL_MIN * ft > FORCE_RESOLVED * fp:
+        raise ValueError(
+            f"force: the point force's load is {fp / ft:.1e} of the whole load with the weight (their norms), below "
+            f"what a one-sided solve resolves (its balance reaches {RTOL_MIN:g} of the load, round-off, which is "
+            f"more than {FORCE_RESOLVED:g} of this force): raise force.magnitude by a factor of at least "
+            f"{RTOL_MIN * ft / (FORCE_RESOLVED * fp):.2g} (or lower the slab's gravity by as much)")
+    return max(need, RTOL_MIN)
+
+
 def _mirror(slab, force, mesh, basis_s, regions, n_u):
     """The :class:`continuum.symmetry.Mirror` of a mirror-symmetric one-sided problem (a vertical
     force, a mesh that is its own mirror image, a substrate without the couplings ``C16, C26``),
@@ -803,7 +835,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     enough point force keeps every family compressed, and the solution is the linear one.
     """
     check_supported(slab, force)
-    rtol = checks.real("rtol", rtol, low=1e-15, high=1e-3)
+    rtol = checks.real("rtol", rtol, low=RTOL_MIN, high=1e-3)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
     # "exact" (P2): the energy integrated exactly over each element's compressed part
     # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
@@ -898,10 +930,11 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
         u[wx] = -confinement * basis_u.doflocs[0, wx]
         if mir is not None:
             u[mir.right] = 0.0
+    rtol_force = _force_rtol(en_it, F_it, Fg_it, rtol)
     factors = _Factors(en_it, solver)
     u, tr_g = _newton(en_it, Fg_it, u, A_it, factors, rtol, max_iterations, "gravity state")
     eps_g = en.strains(u if mir is None else mir.field(u, +1))
-    u, tr = _newton(en_it, F_it, u, A_it, factors, rtol, max_iterations, "gravity and point force")
+    u, tr = _newton(en_it, F_it, u, A_it, factors, rtol_force, max_iterations, "gravity and point force")
     if mir is not None:
         u = mir.field(u, +1)
     t2 = time.perf_counter()
@@ -926,7 +959,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
              "points": np.stack([qp[0], qp[1]], axis=-1), "vertices": np.stack([vx[0], vx[1]], axis=-1),
              "energy": en}
-    info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
+    info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol, "rtol_force": rtol_force,
             "intorder": "exact" if exact else intorder,
             "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,

@@ -295,3 +295,31 @@ def test_open_region_and_fractions_under_exact_integration_are_the_elements_open
         assert abs(areas.sum() - s.info["open_area"][name]) <= 1e-12 * total
         big = areas > 1e-12 * total  # not a sliver of round-off strain
         assert big.sum() > 100 and s.is_open(pts[big], name).all()
+
+
+@pytest.mark.parametrize("intorder", [2, "exact"])
+def test_a_force_far_below_the_weight_is_balanced_to_its_own_size_or_refused(intorder):
+    # the iteration stopped at rtol of the whole load, the weight included: a force of 1e-11 of
+    # the weight took one Newton step and its response came out 83 % off (1e-12: none, the
+    # gravity state's, 99 % off), both checked "ok".  The response per unit force has a limit
+    # as the force goes to zero (the horizontal family at zero strain opens at any force);
+    # 1e-8 of the weight sits on it (1e-6 and 1e-9 give the same to 1.2e-5 of the peak)
+    h = 9 * math.sqrt(3.0) / 2
+    sl = Slab(width=25.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0 / math.sqrt(3.0))
+    weight = sl.gravity * sl.width * sl.height
+    x = np.linspace(-sl.width / 2, sl.width / 2, 501)
+    opts = {"intorder": intorder}
+
+    def response(m):
+        s = solve_once(sl, PointForce(m * weight), 2, 0.5, one_sided_options=opts)
+        return (-s.floor_stress(x) - sl.gravity * h) / (m * weight), s
+
+    ref, _ = response(1e-8)
+    tiny, s = response(1e-11)
+    assert np.abs(tiny - ref).max() <= 1e-3 * ref.max()  # 3e-4: the round-off of the balance
+    assert s.info["rtol_force"] < s.info["rtol_newton"] and s.info["newton"]["iterations"] >= 5
+    with pytest.raises(ValueError, match=r"force: .* raise force.magnitude by a factor"):
+        solve_once(sl, PointForce(1e-13 * weight), 2, 0.5, one_sided_options=opts)
+    # a Newton tolerance below the round-off of the balance ran into max_iterations: refused by name
+    with pytest.raises(ValueError, match=r"rtol must be in \[1e-13"):
+        solve_once(sl, PointForce(1.0), 2, 0.5, one_sided_options={"rtol": 1e-15, **opts})
