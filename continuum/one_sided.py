@@ -346,6 +346,28 @@ def default_intorder(order: int) -> int:
     return max(2, 2 * (order - 1)) if order <= 2 else max(HIGH_ORDER_INTORDER, 2 * (order - 1))
 
 
+def check_intorder(intorder, order: int) -> tuple:
+    """``(degree, exact)`` of a valid ``intorder`` at element ``order``: a quadrature degree in
+    ``[2 (order - 1), MAX_INTORDER]`` (``None``: :func:`default_intorder`), or ``"exact"``
+    (order 2 only; the degree is then the degree-2 rule's, whose three points carry the strain);
+    anything else is refused by name, before any work (:func:`continuum.solve` calls it first)."""
+    low = 2 * (order - 1)
+    if isinstance(intorder, str):
+        if intorder != "exact":
+            raise ValueError(f"intorder must be an integer in [{low}, {MAX_INTORDER}] (a quadrature degree) or "
+                             f"'exact' (order 2), got {intorder!r}")
+        # "exact" (P2): the energy integrated exactly over each element's compressed part
+        # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
+        if order != 2:
+            raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
+                             f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
+                             f"degree in [{low}, {MAX_INTORDER}] for order {order}")
+        return default_intorder(order), True
+    if intorder is None:
+        return default_intorder(order), False
+    return checks.integer("intorder", intorder, low=low, high=MAX_INTORDER), False
+
+
 #: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is
 #: this share of its slope at the start, or after this many trial steps
 LINE_TOL, LINE_STEPS = 1e-12, 60
@@ -837,20 +859,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     check_supported(slab, force)
     rtol = checks.real("rtol", rtol, low=RTOL_MIN, high=1e-3)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
-    # "exact" (P2): the energy integrated exactly over each element's compressed part
-    # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
-    exact = isinstance(intorder, str) and intorder == "exact"
-    if exact:
-        if order != 2:
-            raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
-                             f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
-                             f"degree (2 (order - 1) .. {MAX_INTORDER}) for order {order}")
-        intorder = default_intorder(order)
-    elif isinstance(intorder, str):
-        raise ValueError(f"intorder must be an integer in [{max(2, 2 * (order - 1))}, {MAX_INTORDER}] (a quadrature "
-                         f"degree) or 'exact' (order 2), got {intorder!r}")
-    elif intorder is not None:
-        intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=MAX_INTORDER)
+    intorder, exact = check_intorder(intorder, order)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     load_width = load_width_of(slab, load_width)
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
@@ -867,8 +876,6 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     e_s = displacement_element(order, False)
     e_u = ElementVector(e_s)
     # the quadrature of the linear solve: all closed, the Newton matrix is its stiffness exactly
-    if intorder is None:
-        intorder = default_intorder(order)
     basis_u = Basis(skmesh, e_u, intorder=intorder)
     basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N

@@ -168,6 +168,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     if slab.material.one_sided:
         knobs["one_sided_options"] = {"load_width": width}
         if intorder is not None:
+            # refused before any meshing (a wedge mesh's first pass, the levels of rtol)
+            one_sided.check_intorder(intorder, order if order is not None else one_sided.DEFAULT_ORDER)
             knobs["one_sided_options"]["intorder"] = intorder
     elif intorder is not None:
         raise ValueError(f"intorder={intorder!r} integrates a one-sided material's energy (Material.lattice(K1, "

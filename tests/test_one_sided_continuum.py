@@ -323,3 +323,22 @@ def test_a_force_far_below_the_weight_is_balanced_to_its_own_size_or_refused(int
     # a Newton tolerance below the round-off of the balance ran into max_iterations: refused by name
     with pytest.raises(ValueError, match=r"rtol must be in \[1e-13"):
         solve_once(sl, PointForce(1.0), 2, 0.5, one_sided_options={"rtol": 1e-15, **opts})
+
+
+def test_a_bad_intorder_is_refused_before_any_mesh_is_made(monkeypatch):
+    # it was refused by the assembly, after meshing (and after a wedge mesh's first pass)
+    import continuum.single
+
+    def no_mesh(*args, **kwargs):
+        raise AssertionError("meshed before refusing intorder")
+
+    monkeypatch.setattr(continuum.single, "slab_mesh", no_mesh)
+    monkeypatch.setattr(continuum.single, "aligned_mesh", no_mesh)
+    sl = Slab(width=2.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
+    for kw in ({"intorder": 20}, {"intorder": "exact", "order": 3}, {"intorder": "gauss", "mesh": "wedge"},
+               {"intorder": float("nan"), "rtol": 1e-3}, {"intorder": True, "mesh": "aligned"}):
+        with pytest.raises(ValueError, match="intorder"):
+            solve(sl, PointForce(1.0), resolution=0.25, **kw)
+    # the range named is the one checked: P1 takes degrees from 0 (its strain is constant per element)
+    with pytest.raises(ValueError, match=r"intorder must be an integer in \[0, 19\] .* got 'Exact'"):
+        solve(sl, PointForce(1.0), order=1, resolution=0.25, intorder="Exact")
