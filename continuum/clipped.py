@@ -62,6 +62,11 @@ def region_mass(ev, area) -> np.ndarray:
     function is ``<= 0``: ``ev`` (..., 3) its vertex values, ``area`` (...) the triangles' areas."""
     ev = np.asarray(ev, dtype=np.float64)
     area = np.broadcast_to(np.asarray(area, dtype=np.float64), ev.shape[:-1])
+    if not (np.isfinite(ev).all() and np.isfinite(area).all()):
+        # a NaN compares as not <= 0: it would count as open (no area), silently
+        raise ValueError("region_mass: the vertex values ev and the areas must be finite numbers, got "
+                         f"{int((~np.isfinite(ev)).sum())} non-finite vertex values and "
+                         f"{int((~np.isfinite(area)).sum())} non-finite areas")
     neg = ev <= 0.0
     n = neg.sum(axis=-1)
     M = np.zeros(ev.shape + (3,))
@@ -71,6 +76,9 @@ def region_mass(ev, area) -> np.ndarray:
     if not cut.any():
         return M
     e, nc, a = ev[cut], n[cut], area[cut]
+    # the cut is where e changes sign, whatever its scale: scaled to at most 1 the differences
+    # below cannot overflow (a cut triangle has a positive vertex value, so the scale is > 0)
+    e = e / np.abs(e).max(axis=-1, keepdims=True)
     # the odd vertex: the one negative vertex, or the one positive vertex
     i = np.where(nc == 1, np.argmax(neg[cut], axis=-1), np.argmin(neg[cut], axis=-1))
     j, k = (i + 1) % 3, (i + 2) % 3

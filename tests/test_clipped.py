@@ -1,6 +1,7 @@
 """Exact integrals over the compressed part of a triangle (continuum.clipped)."""
 
 import numpy as np
+import pytest
 from skfem.quadrature import get_quadrature_tri
 
 from continuum import clipped
@@ -65,3 +66,24 @@ def test_points_basis_of_the_degree_two_rule_diagonalises_the_full_mass():
     P = clipped.vertex_map(_X2)
     M = P.T @ clipped.region_mass(-np.ones(3), 0.5) @ P
     assert np.abs(M - np.diag(_W2)).max() <= 1e-15
+
+
+def test_region_mass_at_the_ends_of_the_float_range_and_refusing_non_finite_values():
+    rng = np.random.default_rng(1)
+    ev = rng.standard_normal((200, 3))
+    ref = clipped.region_mass(ev, 0.7)
+    # the cut depends on the signs and ratios of the values only: near the largest float the
+    # differences e_i - e_j overflowed to inf (the corner's t = 0: the whole cut corner lost)
+    for s in (1.5e308 / np.abs(ev).max(), 1e-300):
+        assert np.abs(clipped.region_mass(ev * s, 0.7) - ref).max() <= 1e-15
+    # signed zeros at vertices: compressed (<= 0) either way, the same mass
+    z = np.array([[0.0, -1.0, 2.0], [-0.0, -1.0, 2.0], [0.0, 0.0, 1.0], [-0.0, 0.0, 1.0]])
+    M = clipped.region_mass(z, 1.0)
+    assert np.array_equal(M[0], M[1]) and np.array_equal(M[2], M[3]) and M[2].sum() == 0.0
+    for bad in (np.nan, np.inf, -np.inf):
+        e = ev[:3].copy()
+        e[1, 2] = bad
+        with pytest.raises(ValueError, match="region_mass: the vertex values ev .* must be finite"):
+            clipped.region_mass(e, 0.7)
+    with pytest.raises(ValueError, match="non-finite areas"):
+        clipped.region_mass(ev[:3], np.nan)
