@@ -150,6 +150,32 @@ CASES = [
     ("one_sided_width_substrate", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0, "
                                    "floor=Floor.substrate(Material.lattice(1, 1), 0.5)), PointForce(0.1), order=2, "
                                    "resolution=1.0, load_width=1.0).floor_stress([0.0])"), None),
+    # the one-sided integration (intorder, continuum.clipped) and a force far below the weight
+    ("one_sided_intorder_exact", ("r = solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                  "PointForce(0.1), order=2, resolution=0.5, intorder='exact').floor_stress([0.0])"),
+     None),
+    ("one_sided_intorder_exact_p3", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                     "PointForce(0.1), order=3, resolution=0.5, intorder='exact')"), "intorder"),
+    ("one_sided_intorder_exact_p1", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                     "PointForce(0.1), order=1, resolution=0.5, intorder='exact')"), "intorder"),
+    ("one_sided_intorder_20", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                               "PointForce(0.1), order=2, resolution=0.5, intorder=20)"), "intorder"),
+    ("one_sided_intorder_nan", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                "PointForce(0.1), order=2, resolution=0.5, intorder=float('nan'))"), "intorder"),
+    ("one_sided_intorder_str", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                "PointForce(0.1), order=2, resolution=0.5, intorder='Exact', mesh='wedge')"),
+     "intorder"),
+    ("one_sided_intorder_bool", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                                 "PointForce(0.1), order=2, rtol=0.01, intorder=True)"), "intorder"),
+    ("intorder_linear", "solve(slab(), PointForce(), intorder='exact')", "intorder"),
+    ("one_sided_force_tiny", ("solve(Slab(4, 1, Material.lattice(1, 1, one_sided=True), gravity=1.0), "
+                              "PointForce(1e-14), order=2, resolution=0.5, intorder='exact')"), "force"),
+    ("one_sided_newton_rtol_tiny", ("from continuum.single import solve_once; solve_once(Slab(4, 1, "
+                                    "Material.lattice(1, 1, one_sided=True), gravity=1.0), PointForce(0.1), 2, 0.5, "
+                                    "one_sided_options={'rtol': 1e-15})"), "rtol"),
+    ("clipped_nan", "continuum.clipped.region_mass([float('nan'), 1.0, -1.0], 1.0)", "ev"),
+    ("clipped_huge", ("r = continuum.clipped.region_mass([1.5e308, -1.5e308, 1.0e308], 1.0); "
+                      "abs(r.sum() - 0.3) < 1e-12 or 1 / 0"), None),
     ("amg_mirror_walls", "r = micro.solve(net(), solver='amg', walls='mirror', amg_rtol=1e-12).floor_forces()", None),
     ("amg_one_sided", "micro.solve(net(), solver='amg', one_sided=True, gravity=0.1)", "amg"),
     ("increments_packing_huge", "micro.solve(pk(), force=1.0, increments=10**9)", "increments"),
