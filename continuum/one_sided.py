@@ -111,7 +111,8 @@ one-sided energy, with no quadrature error, and the line search exact
 (:meth:`_Energy.line_search`).  Measured (``benchmarks/one_sided_continuum.py --agreement``,
 paper's case, load over d, every variant on the same meshes; ``one_sided_agreement.txt``): the
 rule moves the floor response by about as much as the mesh does.  At resolution 1 degree 2
-and "exact" are 1.3e-2 of the response's peak apart (centre/peak 0.130 against 0.146), higher
+and "exact" are 1.7e-2 of the response's peak apart, at the centre (centre/peak 0.130 against
+0.146; 1.3e-2 is degree 2 against degree 6), higher
 rules tend to "exact" (degrees 12 and 16 within 1.5e-4 of it), and P3's default rule (degree 4)
 is 3-5e-2 of the peak off the others (centre/peak 0.08-0.09, where P3 with a degree-12 rule
 gives 0.12): the apparent disagreement between P2 and P3 of earlier measurements was P3's
@@ -347,9 +348,44 @@ def default_intorder(order: int) -> int:
     return max(2, 2 * (order - 1)) if order <= 2 else max(HIGH_ORDER_INTORDER, 2 * (order - 1))
 
 
+def check_intorder(intorder, order: int) -> tuple:
+    """``(degree, exact)`` of a valid ``intorder`` at element ``order``: a quadrature degree in
+    ``[2 (order - 1), MAX_INTORDER]`` (``None``: :func:`default_intorder`), or ``"exact"``
+    (order 2 only; the degree is then the degree-2 rule's, whose three points carry the strain);
+    anything else is refused by name, before any work (:func:`continuum.solve` calls it first)."""
+    low = 2 * (order - 1)
+    if isinstance(intorder, str):
+        if intorder != "exact":
+            raise ValueError(f"intorder must be an integer in [{low}, {MAX_INTORDER}] (a quadrature degree) or "
+                             f"'exact' (order 2), got {intorder!r}")
+        # "exact" (P2): the energy integrated exactly over each element's compressed part
+        # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
+        if order != 2:
+            raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
+                             f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
+                             f"degree in [{low}, {MAX_INTORDER}] for order {order}")
+        return default_intorder(order), True
+    if intorder is None:
+        return default_intorder(order), False
+    return checks.integer("intorder", intorder, low=low, high=MAX_INTORDER), False
+
+
 #: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is
 #: this share of its slope at the start, or after this many trial steps
 LINE_TOL, LINE_STEPS = 1e-12, 60
+#: the smallest Newton tolerance (relative to the load, the weight included): the balance reaches
+#: 2-8e-15 of the load on the paper's meshes at resolution 0.5-1, a tolerance of 1e-15 ran
+#: into max_iterations
+RTOL_MIN = 1e-13
+#: a point force whose load (norm) is below this share of the whole load, the weight included,
+#: is balanced to ``rtol / FORCE_SHARE`` of itself (the tolerance of its iteration tightened in
+#: proportion, :func:`_force_rtol`): the plain ``rtol`` of the whole load took no Newton step for
+#: a force of 1e-12 of the weight, whose response came out as the gravity state's (99 % off), and
+#: one step at 1e-11 (83 % off) ...
+FORCE_SHARE = 1e-1
+#: ... down to the round-off, where the response of a force balanced to ``RTOL_MIN`` of the load
+#: would be off by more than this share of itself: refused
+FORCE_RESOLVED = 1e-3
 #: a full Newton step is taken when it lowers the energy by this share of ``r.d``
 ARMIJO = 1e-4
 #: an energy this many times below its starting scale means a mechanism (no minimiser) ...
@@ -448,10 +484,8 @@ class _Energy:
         integrated exactly (on a mirrored half the +60 and -60 families are each other's images)."""
         area = self.k.sum(axis=(1, 2))
         if self.exact:
-            v, n, f, e = self._cut(eps, tol)
-            closed = self._area[None, :] * (n == 3)
-            closed[f, e] = clipped.region_mass(v[f, e], self._area[e]).sum(axis=(1, 2))
-            o = [float(1.0 - closed[i].sum() / self._area.sum()) for i in range(3)]
+            a_open = self.open_parts(eps, tol).sum(axis=-1)  # (F, E)
+            o = [float(a_open[i].sum() / self._area.sum()) for i in range(3)]
         else:
             o = [float(np.sum(self.k[f] * (eps[f] > tol)) / area[f]) for f in range(3)]
         if self.mirror is not None:
@@ -500,6 +534,17 @@ class _Energy:
         n = (v <= 0.0).sum(axis=-1)
         f, e = np.nonzero((n == 1) | (n == 2))
         return v, n, f, e
+
+    def open_parts(self, eps, tol=0.0) -> np.ndarray:
+        """Integrated exactly: ``int lambda_v dA`` (F, E, 3) over the part of each element where
+        ``eps_f > tol`` (``lambda_v`` the element's barycentric functions): summed over ``v`` the
+        open part's area, divided by it the barycentric coordinates of its centroid.  The open
+        part is integrated itself (the region where ``-(eps_f - tol) <= 0``), not as the
+        element less its closed part, so that a sliver has its own area, not a difference."""
+        v, n, f, e = self._cut(eps, tol)
+        rows = np.where((n == 0)[..., None], self._area[None, :, None] / 3.0, np.zeros(v.shape))  # the full mass's row sums
+        rows[f, e] = clipped.region_mass(-v[f, e], self._area[e]).sum(axis=-1)
+        return rows
 
     def _cut_mass(self, v, f, e) -> np.ndarray:
         """``c_f`` times the mass matrices (m, Q, Q), in the points' basis, of the part of the
@@ -755,6 +800,25 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         f"relative residual {tr.residual[-1]:.3g} (rtol {rtol:g}); raise max_iterations or refine the mesh", tr, u)
 
 
+def _force_rtol(en: _Energy, F, Fg, rtol) -> float:
+    """The stop of the force's Newton iteration (relative to the whole load ``F``, the weight
+    ``Fg`` included): ``rtol``, tightened in proportion where the force is below
+    :data:`FORCE_SHARE` of the load, so that its response is balanced to ``rtol /
+    FORCE_SHARE`` of the force itself; a force too small for that above the round-off
+    (:data:`RTOL_MIN`) to within :data:`FORCE_RESOLVED` is refused by name."""
+    fp, ft = en.norm((F - Fg)[en.free]), en.norm(F[en.free])
+    if fp == 0.0 or fp >= FORCE_SHARE * ft:
+        return rtol  # no force (the gravity state is the answer), or a force of the load's size
+    need = rtol * fp / (FORCE_SHARE * ft)
+    if need < RTOL_MIN and RTOL_MIN * ft > FORCE_RESOLVED * fp:
+        raise ValueError(
+            f"force: the point force's load is {fp / ft:.1e} of the whole load with the weight (their norms), below "
+            f"what a one-sided solve resolves (its balance reaches {RTOL_MIN:g} of the load, round-off, which is "
+            f"more than {FORCE_RESOLVED:g} of this force): raise force.magnitude by a factor of at least "
+            f"{RTOL_MIN * ft / (FORCE_RESOLVED * fp):.2g} (or lower the slab's gravity by as much)")
+    return max(need, RTOL_MIN)
+
+
 def _mirror(slab, force, mesh, basis_s, regions, n_u):
     """The :class:`continuum.symmetry.Mirror` of a mirror-symmetric one-sided problem (a vertical
     force, a mesh that is its own mirror image, a substrate without the couplings ``C16, C26``),
@@ -795,22 +859,9 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     enough point force keeps every family compressed, and the solution is the linear one.
     """
     check_supported(slab, force)
-    rtol = checks.real("rtol", rtol, low=1e-15, high=1e-3)
+    rtol = checks.real("rtol", rtol, low=RTOL_MIN, high=1e-3)
     max_iterations = checks.integer("max_iterations", max_iterations, low=1, high=10_000)
-    # "exact" (P2): the energy integrated exactly over each element's compressed part
-    # (:mod:`continuum.clipped`), on the strain at the three points of the degree-2 rule
-    exact = isinstance(intorder, str) and intorder == "exact"
-    if exact:
-        if order != 2:
-            raise ValueError(f"intorder='exact' integrates the one-sided energy exactly where the strain is "
-                             f"linear in each element: order 2 (P2), got order={order}; give a quadrature "
-                             f"degree (2 (order - 1) .. {MAX_INTORDER}) for order {order}")
-        intorder = default_intorder(order)
-    elif isinstance(intorder, str):
-        raise ValueError(f"intorder must be an integer in [{max(2, 2 * (order - 1))}, {MAX_INTORDER}] (a quadrature "
-                         f"degree) or 'exact' (order 2), got {intorder!r}")
-    elif intorder is not None:
-        intorder = checks.integer("intorder", intorder, low=2 * (order - 1), high=MAX_INTORDER)
+    intorder, exact = check_intorder(intorder, order)
     confinement = checks.real("confinement", confinement, low=0.0, high=0.5)
     load_width = load_width_of(slab, load_width)
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
@@ -827,8 +878,6 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     e_s = displacement_element(order, False)
     e_u = ElementVector(e_s)
     # the quadrature of the linear solve: all closed, the Newton matrix is its stiffness exactly
-    if intorder is None:
-        intorder = default_intorder(order)
     basis_u = Basis(skmesh, e_u, intorder=intorder)
     basis_s = Basis(skmesh, e_s, quadrature=basis_u.quadrature)
     n_u = basis_u.N
@@ -890,10 +939,11 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
         u[wx] = -confinement * basis_u.doflocs[0, wx]
         if mir is not None:
             u[mir.right] = 0.0
+    rtol_force = _force_rtol(en_it, F_it, Fg_it, rtol)
     factors = _Factors(en_it, solver)
     u, tr_g = _newton(en_it, Fg_it, u, A_it, factors, rtol, max_iterations, "gravity state")
     eps_g = en.strains(u if mir is None else mir.field(u, +1))
-    u, tr = _newton(en_it, F_it, u, A_it, factors, rtol, max_iterations, "gravity and point force")
+    u, tr = _newton(en_it, F_it, u, A_it, factors, rtol_force, max_iterations, "gravity and point force")
     if mir is not None:
         u = mir.field(u, +1)
     t2 = time.perf_counter()
@@ -913,9 +963,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
                   timings={"assemble": t1 - t0, "solve": t2 - t1, "recover": t3 - t2}, check=check)
     # the slab's elements only: over a substrate the mesh has more (eps is the slab's)
     qp = b_slab.mapping.F(b_slab.quadrature[0], tind=b_slab.tind)  # (2, E_slab, Q)
+    # the element vertices (E_slab, 3, 2), in the order of the barycentric functions of :mod:`continuum.clipped`
+    vx = b_slab.mapping.F(np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), tind=b_slab.tind)
     state = {"eps": eps, "eps_gravity": eps_g, "weights": en.k / c_f[:, None, None],
-             "points": np.stack([qp[0], qp[1]], axis=-1), "energy": en}
-    info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol,
+             "points": np.stack([qp[0], qp[1]], axis=-1), "vertices": np.stack([vx[0], vx[1]], axis=-1),
+             "energy": en}
+    info = {"gravity_state": tr_g.as_dict(), "newton": tr.as_dict(), "rtol_newton": rtol, "rtol_force": rtol_force,
             "intorder": "exact" if exact else intorder,
             "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,
@@ -1079,8 +1132,15 @@ class OneSidedSolution(ContinuumSolution):
         self._state = state
         super().__init__(slab, force, mesh, fe, info, error_estimate=error_estimate)
         area = state["weights"].sum(axis=(1, 2))
-        info["open_area"] = {name: float(np.sum(state["weights"][f] * (state["eps"][f] > 0)))
-                             for f, name in enumerate(FAMILIES)}
+        en = state["energy"]
+        if en.exact:
+            # integrated exactly the open region is each element's part where eps_f > 0, not
+            # its quadrature points (as in info["newton"]["open_fraction"] and the energy)
+            a_open = en.open_parts(state["eps"]).sum(axis=-1)  # (F, E)
+            info["open_area"] = {name: float(a_open[f].sum()) for f, name in enumerate(FAMILIES)}
+        else:
+            info["open_area"] = {name: float(np.sum(state["weights"][f] * (state["eps"][f] > 0)))
+                                 for f, name in enumerate(FAMILIES)}
         info["open_fraction"] = {name: info["open_area"][name] / float(area[f]) for f, name in enumerate(FAMILIES)}
 
     @staticmethod
@@ -1106,12 +1166,21 @@ class OneSidedSolution(ContinuumSolution):
         return self.family_strain(points)[:, self._family(family)] > 0
 
     def open_region(self, family="horizontal"):
-        """The quadrature points where ``family`` is open: ``(points (m, 2), areas (m,))``
-        (the areas sum to the open area, ``info["open_area"]``)."""
+        """Where ``family`` is open: ``(points (m, 2), areas (m,))``, the areas summing to the open
+        area, ``info["open_area"]``: the quadrature points where the family is open and their
+        weights, or, integrated exactly (``intorder="exact"``), the centroid and the area of
+        each element's open part (where the strain, linear in the element, is positive)."""
         f = self._family(family)
         st = self._state
-        m = st["eps"][f] > 0
-        return st["points"][m], st["weights"][f][m]
+        en = st["energy"]
+        if not en.exact:
+            m = st["eps"][f] > 0
+            return st["points"][m], st["weights"][f][m]
+        rows = en.open_parts(st["eps"])[f]  # (E, 3)
+        a = rows.sum(axis=-1)
+        m = a > 0.0
+        # the centroid from its barycentric coordinates and the element's vertices (E, 3, 2)
+        return np.einsum("ev,evk->ek", rows[m] / a[m, None], st["vertices"][m]), a[m]
 
     def tangent_stiffness(self, open_weight=0.0) -> sp.csr_matrix:
         """The Newton matrix on the free dofs at the solution, the open families weighted by

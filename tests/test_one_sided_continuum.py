@@ -272,3 +272,73 @@ def test_exact_integration_is_the_limit_of_ever_higher_rules_and_keeps_the_itera
     whole = solve_once(sl, f, 2, 0.5, one_sided_options={"intorder": "exact", "mirror": False})
     assert not whole.info["mirror"]
     assert np.abs(-whole.floor_stress(x) - sl.gravity * sl.height - resp["exact"]).max() <= 1e-9 * peak
+
+
+def test_open_region_and_fractions_under_exact_integration_are_the_elements_open_parts():
+    # integrated exactly a family is open on the part of each element where its (linear) strain
+    # is positive: info["open_area"] and open_region must measure those parts (they measured
+    # the three points of the degree-2 rule: 6e-5 of the slab off the iteration's own exact
+    # fractions here, 4e-4 under a load of 1e-6 of the weight), the centroids of the open parts lie where it is open,
+    # and a dense sampling of the strain finds the same fractions
+    h = 9 * math.sqrt(3.0) / 2
+    sl = Slab(width=25.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0 / math.sqrt(3.0))
+    weight = sl.gravity * sl.width * sl.height
+    s = solve_once(sl, PointForce(weight), 2, 0.5, one_sided_options={"intorder": "exact"})  # two families open
+    last = s.info["newton"]["open_fraction"][-1]
+    X, Z = np.meshgrid((np.arange(500) + 0.5) / 500 * sl.width - sl.width / 2, (np.arange(200) + 0.5) / 200 * h)
+    sampled = (s.family_strain(np.column_stack([X.ravel(), Z.ravel()])) > 0).mean(axis=0)
+    total = sl.width * h
+    for f, name in enumerate(one_sided.FAMILIES):
+        assert abs(s.info["open_fraction"][name] - last[f]) <= 1e-7
+        assert abs(s.info["open_fraction"][name] - sampled[f]) <= 1e-3
+        pts, areas = s.open_region(name)
+        assert abs(areas.sum() - s.info["open_area"][name]) <= 1e-12 * total
+        big = areas > 1e-12 * total  # not a sliver of round-off strain
+        assert big.sum() > 100 and s.is_open(pts[big], name).all()
+
+
+@pytest.mark.parametrize("intorder", [2, "exact"])
+def test_a_force_far_below_the_weight_is_balanced_to_its_own_size_or_refused(intorder):
+    # the iteration stopped at rtol of the whole load, the weight included: a force of 1e-11 of
+    # the weight took one Newton step and its response came out 83 % off (1e-12: none, the
+    # gravity state's, 99 % off), both checked "ok".  The response per unit force has a limit
+    # as the force goes to zero (the horizontal family at zero strain opens at any force);
+    # 1e-8 of the weight sits on it (1e-6 and 1e-9 give the same to 1.2e-5 of the peak)
+    h = 9 * math.sqrt(3.0) / 2
+    sl = Slab(width=25.0, height=h, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0 / math.sqrt(3.0))
+    weight = sl.gravity * sl.width * sl.height
+    x = np.linspace(-sl.width / 2, sl.width / 2, 501)
+    opts = {"intorder": intorder}
+
+    def response(m):
+        s = solve_once(sl, PointForce(m * weight), 2, 0.5, one_sided_options=opts)
+        return (-s.floor_stress(x) - sl.gravity * h) / (m * weight), s
+
+    ref, _ = response(1e-8)
+    tiny, s = response(1e-11)
+    assert np.abs(tiny - ref).max() <= 1e-3 * ref.max()  # 3e-4: the round-off of the balance
+    assert s.info["rtol_force"] < s.info["rtol_newton"] and s.info["newton"]["iterations"] >= 5
+    with pytest.raises(ValueError, match=r"force: .* raise force.magnitude by a factor"):
+        solve_once(sl, PointForce(1e-13 * weight), 2, 0.5, one_sided_options=opts)
+    # a Newton tolerance below the round-off of the balance ran into max_iterations: refused by name
+    with pytest.raises(ValueError, match=r"rtol must be in \[1e-13"):
+        solve_once(sl, PointForce(1.0), 2, 0.5, one_sided_options={"rtol": 1e-15, **opts})
+
+
+def test_a_bad_intorder_is_refused_before_any_mesh_is_made(monkeypatch):
+    # it was refused by the assembly, after meshing (and after a wedge mesh's first pass)
+    import continuum.single
+
+    def no_mesh(*args, **kwargs):
+        raise AssertionError("meshed before refusing intorder")
+
+    monkeypatch.setattr(continuum.single, "slab_mesh", no_mesh)
+    monkeypatch.setattr(continuum.single, "aligned_mesh", no_mesh)
+    sl = Slab(width=2.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
+    for kw in ({"intorder": 20}, {"intorder": "exact", "order": 3}, {"intorder": "gauss", "mesh": "wedge"},
+               {"intorder": float("nan"), "rtol": 1e-3}, {"intorder": True, "mesh": "aligned"}):
+        with pytest.raises(ValueError, match="intorder"):
+            solve(sl, PointForce(1.0), resolution=0.25, **kw)
+    # the range named is the one checked: P1 takes degrees from 0 (its strain is constant per element)
+    with pytest.raises(ValueError, match=r"intorder must be an integer in \[0, 19\] .* got 'Exact'"):
+        solve(sl, PointForce(1.0), order=1, resolution=0.25, intorder="Exact")
