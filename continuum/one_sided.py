@@ -111,9 +111,8 @@ one-sided energy, with no quadrature error, and the line search exact
 (:meth:`_Energy.line_search`).  Measured (``benchmarks/one_sided_continuum.py --agreement``,
 paper's case, load over d, every variant on the same meshes; ``one_sided_agreement.txt``): the
 rule moves the floor response by about as much as the mesh does.  At resolution 1 degree 2
-and "exact" are 1.7e-2 of the response's peak apart, at the centre (centre/peak 0.130 against
-0.146; 1.3e-2 is degree 2 against degree 6), higher
-rules tend to "exact" (degrees 12 and 16 within 1.5e-4 of it), and P3's default rule (degree 4)
+and "exact" give centre/peak 0.130 and 0.146 (the largest difference of the two responses, 1.7e-2
+of the peak, is at the centre), higher rules tend to "exact" (degree 6 closer than 2, a test: 16 closer still), and P3 on the linear solve's rule (degree 4)
 is 3-5e-2 of the peak off the others (centre/peak 0.08-0.09, where P3 with a degree-12 rule
 gives 0.12): the apparent disagreement between P2 and P3 of earlier measurements was P3's
 rule, now degree 12 by default.  As the mesh is refined the variants meet: at resolution 8 (1.28M unknowns) "exact" and
