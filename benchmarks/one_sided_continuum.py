@@ -90,6 +90,11 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    distance says what the floor stress is known to; the issue's target stated met or not and whether the references can
    tell.
 
+   ``--smooth`` (alone, the same results file): the centre of the double peak against the load's
+   ends: the band along the characteristics from the load refined alone, for the uniform load
+   over d and a cos^2 load of the same second moment (whose value and slope vanish at its ends);
+   then the smooth load under mesh refinement against a finer solve.
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -1130,6 +1135,56 @@ def agreement_study(out, quick=False, fine=False, finest=False):
     fig.tight_layout()
     print("figure:", ", ".join(save_figure(fig, out, "one_sided_agreement")))
 
+
+def smooth_load_study():
+    """Section 11, ``--smooth`` (see the module docstring)."""
+    print("11b. the centre of the double peak and the load's ends: paper's case, P2 exact, graded meshes")
+    _machine_line()
+    h, paper, force = _paper_case()
+    xs = np.linspace(-40.0, 40.0, 16001)
+
+    def total(R):
+        return (R + paper.gravity * h).max()
+    # a cos^2 load of the uniform load's second moment (w^2/12): width w / sqrt(12 (1/12 - 1/(2 pi^2)))
+    w_cos = 1.0 / math.sqrt(12.0 * (1.0 / 12.0 - 1.0 / (2.0 * math.pi ** 2)))
+    loads = (("uniform over d", "uniform", 1.0), (f"cos^2 over {w_cos:.3f} d", "cos2", w_cos))
+
+    def one(profile, width, r, fan):
+        spec = mesh_spec(paper, r, order=2, load_width=width)
+        spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan)
+        c, _, cpu = _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=width,
+                                            load_profile=profile, intorder="exact"))
+        return c, continuum_response(paper, c, xs), cpu
+
+    print("   the band along the characteristics from the load refined alone (resolution 2; 'fan' x its "
+          "default size); 'to previous': max |response - the previous row's| / its peak and where, 'total' the "
+          "same in the norm of rtol")
+    print(f"{'load':>20} {'fan':>6} {'dofs':>8} {'Newton':>6} {'cpu s':>6} {'centre/peak':>11} {'to previous':>11} "
+          f"{'at x/h':>6} {'total':>8}")
+    for name, profile, width in loads:
+        prev = None
+        for fan in (1.0, 0.5, 0.25, 0.125):
+            c, R, cpu = one(profile, width, 2.0, fan)
+            tail = "" if prev is None else (f"{np.abs(R - prev).max() / R.max():11.2e} "
+                                            f"{abs(xs[np.argmax(np.abs(R - prev))]) / h:6.3f} "
+                                            f"{np.abs(R - prev).max() / total(R):8.2e}")
+            print(f"{name:>20} {fan:6g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {cpu:6.1f} "
+                  f"{peak_stats(xs, R, h)[1]:11.4f} {tail}")
+            prev = R
+    name, profile, width = loads[1]
+    ref, Rref, cpu_ref = one(profile, width, 4.0, 0.125)
+    print(f"\n   the smooth load under mesh refinement (its band at a quarter of the default) against resolution 4 "
+          f"with the band at an eighth ({ref.info['n_dofs']} unknowns, {cpu_ref:.0f} s cpu, centre/peak "
+          f"{peak_stats(xs, Rref, h)[1]:.4f})")
+    print(f"{'load':>20} {'res':>4} {'dofs':>8} {'Newton':>6} {'cpu s':>6} {'centre/peak':>11} {'to reference':>12} "
+          f"{'at x/h':>6} {'total':>8}")
+    for r in (1.0, 1.5, 2.0, 3.0):
+        c, R, cpu = one(profile, width, r, 0.25)
+        d = np.abs(R - Rref)
+        print(f"{name:>20} {r:4g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {cpu:6.1f} "
+              f"{peak_stats(xs, R, h)[1]:11.4f} {d.max() / Rref.max():12.2e} {abs(xs[np.argmax(d)]) / h:6.3f} "
+              f"{d.max() / total(Rref):8.2e}")
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
@@ -1281,6 +1336,9 @@ if __name__ == "__main__":
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()
+    elif "--smooth" in sys.argv[1:]:
+        with results.record("one_sided_agreement"):
+            smooth_load_study()
     elif "--agreement" in sys.argv[1:]:
         with results.record("one_sided_agreement"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"

@@ -119,7 +119,9 @@ rule, now degree 12 by default.  As the mesh is refined the variants meet: at re
 degree 2 are 4.4e-3 of the response's peak apart, 5.3e-4 in the norm of ``rtol``, and five
 references of two mesh families and both integrations (1.0-2.8M unknowns) are at most 8.8e-4
 apart: what the floor stress of the paper's case is known to (the centre of the double peak
-still drifts at 2.8M unknowns: centre/peak 0.122 at resolution 8, 0.114 at 12); "exact" also falls faster between the last
+still drifts at 2.8M unknowns: centre/peak 0.122 at resolution 8, 0.114 at 12; the drift is the
+uniform load's, whose ends are singular points whose rays the open wedge carries to the floor: a
+``cos2`` load of the same second moment settles there, ``--smooth``); "exact" also falls faster between the last
 two levels (5.1e-3 of the peak from resolution 4 to 8 against 9.3e-3) and takes fewer Newton
 steps (19 against 27 at resolution 1, 31 against 48 at resolution 2).  It is not the default:
 at the resolutions of ordinary solves (0.5-2) it is no closer to the two references than the
