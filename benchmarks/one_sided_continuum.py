@@ -93,7 +93,8 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    ``--smooth`` (alone, the same results file): the centre of the double peak against the load's
    ends: the band along the characteristics from the load refined alone, for the uniform load
    over d and a cos^2 load of the same second moment (whose value and slope vanish at its ends);
-   then the smooth load under mesh refinement against a finer solve.
+   then the smooth load under mesh refinement against a finer solve, and on the wedge mesh with
+   its bands refined (the foot of the flank) against two finer solves.
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
@@ -1184,6 +1185,29 @@ def smooth_load_study():
         print(f"{name:>20} {r:4g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {cpu:6.1f} "
               f"{peak_stats(xs, R, h)[1]:11.4f} {d.max() / Rref.max():12.2e} {abs(xs[np.argmax(d)]) / h:6.3f} "
               f"{d.max() / total(Rref):8.2e}")
+    # the foot: the wedge mesh (the edge of the open wedge from an exact solve at resolution 1, its
+    # cost given apart) with the bands refined, against the reference above and a finer one
+    ref6, Rref6, cpu6 = one(profile, width, 6.0, 0.125)
+    (first, _, cpu_first) = _timed(lambda: solve_once(paper, force, 2, 1.0, one_sided_options={
+        "intorder": "exact", "load_width": width, "load_profile": profile}))
+    edge = one_sided.wedge_edge(first)
+    apart = np.abs(Rref6 - Rref).max() / total(Rref6)
+    print(f"\n   the smooth load's foot: the wedge mesh (edge from an exact solve at resolution 1, {cpu_first:.1f} s cpu, "
+          f"not in 'cpu s') with its band along the edge ('band' x mesh='wedge''s) and along the characteristics "
+          f"(a quarter) refined, against resolution 4 and resolution 6 ({ref6.info['n_dofs']} unknowns, {cpu6:.0f} s "
+          f"cpu), both with the characteristic band at an eighth, which are {apart:.2e} apart (norm of rtol)")
+    print(f"{'load':>20} {'res':>4} {'band':>5} {'dofs':>8} {'Newton':>6} {'cpu s':>6} {'centre/peak':>11} "
+          f"{'to res 4':>9} {'to res 6':>9} {'at x/h':>6}")
+    for r, band in ((1.0, 1.0), (1.0, 0.5), (1.5, 0.5), (2.0, 0.5)):
+        spec = mesh_spec(paper, r, order=2, load_width=width, band=edge)
+        spec = dataclasses.replace(spec, fan_size=spec.fan_size * 0.25, band_size=spec.band_size * band)
+        c, _, cpu = _timed(lambda spec=spec: _on_mesh(paper, force, slab_mesh(spec), load_width=width, load_profile=profile,
+                                            intorder="exact"))
+        R = continuum_response(paper, c, xs)
+        d4, d6 = np.abs(R - Rref).max() / total(Rref), np.abs(R - Rref6)
+        print(f"{name:>20} {r:4g} {band:5g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {cpu:6.1f} "
+              f"{peak_stats(xs, R, h)[1]:11.4f} {d4:9.2e} {d6.max() / total(Rref6):9.2e} "
+              f"{abs(xs[np.argmax(d6)]) / h:6.3f}")
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
