@@ -94,7 +94,7 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    ends: the band along the characteristics from the load refined alone, for the uniform load
    over d and a cos^2 load of the same second moment (whose value and slope vanish at its ends);
    then the smooth load under mesh refinement against a finer solve, and on the wedge mesh with
-   its bands refined (the foot of the flank) against two finer solves.
+   its bands refined (the foot of the flank) against four finer solves of both mesh families.
 
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
@@ -1191,23 +1191,37 @@ def smooth_load_study():
     (first, _, cpu_first) = _timed(lambda: solve_once(paper, force, 2, 1.0, one_sided_options={
         "intorder": "exact", "load_width": width, "load_profile": profile}))
     edge = one_sided.wedge_edge(first)
-    apart = np.abs(Rref6 - Rref).max() / total(Rref6)
+    def on_wedge(r, band, fan):
+        spec = mesh_spec(paper, r, order=2, load_width=width, band=edge)
+        spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan, band_size=spec.band_size * band)
+        c, _, cpu = _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=width, load_profile=profile,
+                                            intorder="exact"))
+        return c, continuum_response(paper, c, xs), cpu
+
+    # references of both families: graded (above) and wedge, at resolutions 4 and 6
+    refs = {"graded r4": Rref, "graded r6": Rref6}
+    for r in (4.0, 6.0):
+        c, R, cpu = on_wedge(r, 0.5, 0.125)
+        refs[f"wedge r{r:g}"] = R
+        print(f"   reference: wedge mesh, resolution {r:g}, edge band x0.5, characteristic band x0.125: "
+              f"{c.info['n_dofs']} unknowns, {cpu:.0f} s cpu, centre/peak {peak_stats(xs, R, h)[1]:.4f}")
+    names = list(refs)
+    pairs = [(a, b, np.abs(refs[a] - refs[b])) for i, a in enumerate(names) for b in names[i + 1:]]
+    a, b, d = max(pairs, key=lambda t: t[2].max())
     print(f"\n   the smooth load's foot: the wedge mesh (edge from an exact solve at resolution 1, {cpu_first:.1f} s cpu, "
           f"not in 'cpu s') with its band along the edge ('band' x mesh='wedge''s) and along the characteristics "
-          f"(a quarter) refined, against resolution 4 and resolution 6 ({ref6.info['n_dofs']} unknowns, {cpu6:.0f} s "
-          f"cpu), both with the characteristic band at an eighth, which are {apart:.2e} apart (norm of rtol)")
+          f"(a quarter) refined, against four references (graded and wedge meshes at resolutions 4 and 6, "
+          f"{ref6.info['n_dofs']} graded unknowns at 6, {cpu6:.0f} s cpu); the references are at most "
+          f"{d.max() / total(Rref6):.2e} apart (norm of rtol; {a} and {b}, at x/h {abs(xs[np.argmax(d)]) / h:.3f})")
     print(f"{'load':>20} {'res':>4} {'band':>5} {'dofs':>8} {'Newton':>6} {'cpu s':>6} {'centre/peak':>11} "
-          f"{'to res 4':>9} {'to res 6':>9} {'at x/h':>6}")
+          + "".join(f"{'to ' + n:>15}" for n in names) + f" {'farthest at x/h':>15}")
     for r, band in ((1.0, 1.0), (1.0, 0.5), (1.5, 0.5), (2.0, 0.5)):
-        spec = mesh_spec(paper, r, order=2, load_width=width, band=edge)
-        spec = dataclasses.replace(spec, fan_size=spec.fan_size * 0.25, band_size=spec.band_size * band)
-        c, _, cpu = _timed(lambda spec=spec: _on_mesh(paper, force, slab_mesh(spec), load_width=width, load_profile=profile,
-                                            intorder="exact"))
-        R = continuum_response(paper, c, xs)
-        d4, d6 = np.abs(R - Rref).max() / total(Rref), np.abs(R - Rref6)
+        c, R, cpu = on_wedge(r, band, 0.25)
+        ds = [np.abs(R - v) for v in refs.values()]
+        far = max(ds, key=lambda t: t.max())
         print(f"{name:>20} {r:4g} {band:5g} {c.info['n_dofs']:8d} {c.info['newton']['iterations']:6d} {cpu:6.1f} "
-              f"{peak_stats(xs, R, h)[1]:11.4f} {d4:9.2e} {d6.max() / total(Rref6):9.2e} "
-              f"{abs(xs[np.argmax(d6)]) / h:6.3f}")
+              f"{peak_stats(xs, R, h)[1]:11.4f} " + "".join(f"{x.max() / total(Rref6):15.2e}" for x in ds)
+              + f" {abs(xs[np.argmax(far)]) / h:15.3f}")
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
