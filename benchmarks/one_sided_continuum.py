@@ -979,14 +979,17 @@ AGREEMENT_FAMILIES = (("P2, exact", "P2/exact", 2, "exact"), ("P2, degree 2 (def
                       ("P3, degree 12 (default)", "P3/q12", 3, None))
 
 
-def _agreement_solve(paper, force, order, r, degree, wedge_edge=None, fan=1.0, band=1.0):
+def _agreement_solve(paper, force, order, r, degree, wedge_edge=None, fan=1.0, band=1.0, load_width=1.0,
+                     profile="uniform"):
     """One solve of section 11 on the graded P2 mesh of resolution ``r`` (its characteristic band
     ``fan`` times as fine; with ``wedge_edge`` also refined along that edge, ``band`` times as fine
-    as ``mesh="wedge"``): ``(solution, wall s, cpu s)``."""
-    spec = mesh_spec(paper, r, order=2, load_width=1.0, band=wedge_edge or ())
+    as ``mesh="wedge"``), the load spread over ``load_width`` with ``profile`` (P2 only):
+    ``(solution, wall s, cpu s)``."""
+    spec = mesh_spec(paper, r, order=2, load_width=load_width, band=wedge_edge or ())
     spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan, band_size=spec.band_size * band)
     opts = {} if degree is None else {"intorder": degree}
-    return _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=1.0, **opts)
+    return _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=load_width, load_profile=profile,
+                                   **opts)
                   if order == 2 else solve_once(paper, force, order, r, h_min=spec.h_min, h_max=spec.h_max,
                                                 grading=spec.grading, one_sided_options=opts, max_dofs=10**7,
                                                 max_memory=20e9))
@@ -1150,11 +1153,8 @@ def smooth_load_study():
     w_cos = 1.0 / math.sqrt(12.0 * (1.0 / 12.0 - 1.0 / (2.0 * math.pi ** 2)))
     loads = (("uniform over d", "uniform", 1.0), (f"cos^2 over {w_cos:.3f} d", "cos2", w_cos))
 
-    def one(profile, width, r, fan):
-        spec = mesh_spec(paper, r, order=2, load_width=width)
-        spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan)
-        c, _, cpu = _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=width,
-                                            load_profile=profile, intorder="exact"))
+    def one(profile, width, r, fan, edge=None, band=1.0):
+        c, _, cpu = _agreement_solve(paper, force, 2, r, "exact", edge, fan, band, load_width=width, profile=profile)
         return c, continuum_response(paper, c, xs), cpu
 
     print("   the band along the characteristics from the load refined alone (resolution 2; 'fan' x its "
@@ -1192,11 +1192,7 @@ def smooth_load_study():
         "intorder": "exact", "load_width": width, "load_profile": profile}))
     edge = one_sided.wedge_edge(first)
     def on_wedge(r, band, fan):
-        spec = mesh_spec(paper, r, order=2, load_width=width, band=edge)
-        spec = dataclasses.replace(spec, fan_size=spec.fan_size * fan, band_size=spec.band_size * band)
-        c, _, cpu = _timed(lambda: _on_mesh(paper, force, slab_mesh(spec), load_width=width, load_profile=profile,
-                                            intorder="exact"))
-        return c, continuum_response(paper, c, xs), cpu
+        return one(profile, width, r, fan, edge, band)
 
     # references of both families: graded (above) and wedge, at resolutions 4 and 6
     refs = {"graded r4": Rref, "graded r6": Rref6}
