@@ -504,7 +504,7 @@ def wedge_study(out, quick=False):
     pk = R.max()
     total = (R + paper.gravity * h).max()
     print(f"\n   reference: mesh='wedge', resolution {r_ref:g}: {ref.info['n_dofs']} unknowns, "
-          f"{ref.info['newton']['iterations']} Newton iterations, {rw:.1f} s wall, {rc:.1f} s cpu (first pass included); "
+          f"{ref.info['newton']['iterations']} Newton iterations, {rw:.1f} s wall, {rc:.1f} s cpu (its passes included); "
           f"response peak {pk:.4f} at x/h {abs(xs[np.argmax(R)]) / h:.4f}, centre/peak {R[len(xs) // 2] / pk:.4f}, "
           f"wedge foot |x|/h {_foot(ref, h):.4f}")
     head = (f"{'variant':>30} {'dofs':>7} {'Newton':>6} {'wall s':>7} {'cpu s':>6} {'max/peak':>9} {'at x/h':>7} "
@@ -586,7 +586,7 @@ def wedge_study(out, quick=False):
         op = (st[f].ravel() > 0) & (np.abs(pts[:, 0]) < 0.9 * h)
         ax[2].plot(pts[op, 0] / h, pts[op, 1] / h, ".", ms=0.6, color=shade, label=label)
     edge = np.array(ref.info["wedge_band"]["edge"])
-    ax[2].plot(edge[:, 0] / h, edge[:, 1] / h, "-", color="k", lw=0.8, label="wedge edge (first pass; mirrored)")
+    ax[2].plot(edge[:, 0] / h, edge[:, 1] / h, "-", color="k", lw=0.8, label="wedge edge (found by the stage before; mirrored)")
     zz = np.linspace(0.0, 1.0, 2)
     for sgn in (-1, 1):
         ax[2].plot(sgn * (0.5 / h + (1 - zz) / s3), zz, ":", color="k", lw=0.7)
@@ -1219,6 +1219,146 @@ def smooth_load_study():
               f"{peak_stats(xs, R, h)[1]:11.4f} " + "".join(f"{x.max() / total(Rref6):15.2e}" for x in ds)
               + f" {abs(xs[np.argmax(far)]) / h:15.3f}")
 
+#: section 12's references of the smooth load: (label, mesh, resolution); "graded": the graded
+#: mesh with its characteristic band at an eighth; "wedge": also refined along the edge of a
+#: mesh="wedge" solve at TARGET_EDGE_RES (half mesh="wedge"'s first band), every one P2 exact
+TARGET_REFS = (("graded r6", "graded", 6.0), ("wedge r6", "wedge", 6.0), ("wedge r8", "wedge", 8.0),
+               ("wedge r10", "wedge", 10.0))
+TARGET_REFS_QUICK = (("graded r2", "graded", 2.0), ("wedge r2", "wedge", 2.0), ("wedge r3", "wedge", 3.0))
+TARGET_EDGE_RES = 3.0
+#: the resolutions of mesh="wedge" timed against them
+TARGET_RES = (0.5, 0.75, 1.0, 1.5)
+
+_TARGET_CHILD = r"""
+import json, math, sys, time
+import numpy as np
+from continuum import Material, PointForce, Slab, solve
+row = math.sqrt(3.0) / 2
+sl = Slab(width=80.0, height=29 * row, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / row)
+solve(sl, PointForce(150.0), order=2, resolution=0.25)  # warm-up: MKL's start-up, imports
+res, out = float(sys.argv[1]), sys.argv[2]
+t, c = time.perf_counter(), time.process_time()
+s = solve(sl, PointForce(150.0), order=2, resolution=res, mesh="wedge", intorder="exact", load_profile="cos2")
+wall, cpu = time.perf_counter() - t, time.process_time() - c
+np.save(out, -s.floor_stress(np.linspace(-40.0, 40.0, 16001)) - sl.gravity * sl.height)
+print(json.dumps({"wall": wall, "cpu": cpu, "dofs": s.info["n_dofs"], "iterations": s.info["newton"]["iterations"],
+                  "stages": [s.info["wedge_pass"]["newton_iterations"]]
+                            + [p["newton_iterations"] for p in s.info["wedge_stages"]] + [s.info["newton"]["iterations"]],
+                  "stage_dofs": [s.info["wedge_pass"]["n_dofs"]] + [p["n_dofs"] for p in s.info["wedge_stages"]]}))
+"""
+
+
+def _target_child(res, out, threads):
+    """One ``mesh="wedge"`` solve of the smooth load at ``res`` in a fresh process: ``threads``
+    "1" (OMP_NUM_THREADS=1) or "auto" (the thread policy of :mod:`core.linsolve`)."""
+    import json
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    if threads == "1":
+        env["OMP_NUM_THREADS"] = "1"
+    here = os.path.dirname(_HERE)
+    env["PYTHONPATH"] = here
+    run = subprocess.run([sys.executable, "-c", _TARGET_CHILD, str(res), out], env=env, cwd=here,
+                         capture_output=True, text=True, check=True)
+    return json.loads(run.stdout.strip().splitlines()[-1]), np.load(out)
+
+
+def target_study(out, quick=False):
+    """Section 12, ``--target`` (see the module docstring)."""
+    import tempfile
+
+    from continuum.load import COS2_LOAD_WIDTH
+
+    print("12. the issue's target with the smooth load: paper's case, cos^2 over "
+          f"{COS2_LOAD_WIDTH:.3f} d (the uniform load's second moment), P2 exact, mesh='wedge'")
+    _machine_line()
+    h, paper, force = _paper_case()
+    xs = np.linspace(-40.0, 40.0, 16001)
+    w = COS2_LOAD_WIDTH
+    opts = {"intorder": "exact", "load_profile": "cos2", "load_width": w}
+    edge_res = 1.0 if quick else TARGET_EDGE_RES
+    first, _, cpu_first = _timed(solve_once, paper, force, 2, edge_res, family="wedge", one_sided_options=opts)
+    edge = one_sided.wedge_edge(first)
+    print(f"   the references' edge: mesh='wedge' at resolution {edge_res:g} ({first.info['n_dofs']} unknowns, "
+          f"{cpu_first:.0f} s cpu), foot at |x|/h {-edge[-1][0] / h:.4f}")
+    refs = {}
+    for label, kind, r in TARGET_REFS_QUICK if quick else TARGET_REFS:
+        spec = (mesh_spec(paper, r, load_width=w, fan_scale=0.125) if kind == "graded" else
+                mesh_spec(paper, r, load_width=w, band=edge, band_scale=0.5, fan_scale=0.125))
+        c, wall, cpu = _timed(lambda spec=spec: _on_mesh(paper, force, slab_mesh(spec), intorder="exact",
+                                                         load_width=w, load_profile="cos2"))
+        refs[label] = continuum_response(paper, c, xs)
+        print(f"   reference {label:>10}: {c.info['n_dofs']:8d} unknowns, {c.info['newton']['iterations']:3d} Newton, "
+              f"{cpu:6.0f} s cpu, centre/peak {peak_stats(xs, refs[label], h)[1]:.4f}")
+        del c
+    mean = np.mean(list(refs.values()), axis=0)
+    total = (mean + paper.gravity * h).max()  # the peak of the total floor stress: the norm of rtol
+    names = list(refs)
+    print("\n   the references apart (max |difference| / peak of the total floor stress, and where, x/h)")
+    print(f"{'':>12}" + "".join(f"{n:>18}" for n in names) + f"{'mean':>18}")
+    for a in names:
+        cells = []
+        for b in names + ["mean"]:
+            d = np.abs(refs[a] - (mean if b == "mean" else refs[b]))
+            cells.append("" if a == b else f"{d.max() / total:.2e} @{abs(xs[np.argmax(d)]) / h:.3f}")
+        print(f"{a:>12}" + "".join(f"{c:>18}" for c in cells))
+    unc = max(np.abs(v - mean).max() for v in refs.values()) / total
+    print(f"   their mean is the reference below; every one is within {unc:.2e} of it (its uncertainty, 'ref. unc.')")
+
+    print("\n   mesh='wedge' (a graded pass at a quarter of the resolution, then the stages of "
+          f"continuum.one_sided.WEDGE_STAGES = {one_sided.WEDGE_STAGES}), each in a fresh process after a warm-up; "
+          "threads '1': OMP_NUM_THREADS=1, 'auto': PARDISO's thread policy (both cores where one is free)")
+    print(f"{'res':>5} {'threads':>7} {'dofs':>8} {'stage dofs':>20} {'Newton':>14} {'wall s':>7} {'cpu s':>7} "
+          f"{'to mean':>9} {'at x/h':>6} {'+ ref. unc.':>11} " + "".join(f"{'to ' + n:>14}" for n in names))
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in TARGET_RES[:2] if quick else TARGET_RES:
+            for threads in ("1", "auto"):
+                info, R = _target_child(r, os.path.join(tmp, "r.npy"), threads)
+                d = np.abs(R - mean)
+                bound = d.max() / total + unc
+                rows.append((r, threads, info, bound, R))
+                print(f"{r:5g} {threads:>7} {info['dofs']:8d} {info['stage_dofs']!s:>20} {info['stages']!s:>14} "
+                      f"{info['wall']:7.2f} {info['cpu']:7.2f} {d.max() / total:9.2e} {abs(xs[np.argmax(d)]) / h:6.3f} "
+                      f"{bound:11.2e} " + "".join(f"{np.abs(R - v).max() / total:14.2e}" for v in refs.values()))
+    ok = [(info["wall"], r, threads, bound) for r, threads, info, bound, _ in rows if bound <= 1e-3]
+    if ok:
+        wall, r, threads, bound = min(ok)
+        verdict = (f"{'met' if wall <= 5.0 else 'NOT met'}: the fastest solve within 1e-3 of the references' mean "
+                   f"with their uncertainty added is resolution {r:g}, threads {threads} ({bound:.2e}; {wall:.1f} s wall)")
+    else:
+        verdict = "NOT met: no solve of this run is within 1e-3 of the references' mean with their uncertainty added"
+    print(f"   target of the issue (1e-3 of the peak, the norm of rtol, in <= 5 s) for the smooth load: {verdict}")
+
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
+    shades = ("0.75", "0.6", "0.45", "0.3", "0.15")
+    for (name, v), sh in zip(refs.items(), shades):
+        ax[0].plot(xs / h, v * h / force.magnitude, "-", color=sh, lw=1.0, label=f"reference {name}")
+    cand = [row for row in rows if row[1] == "1"]
+    for (r, _, info, _, R), st in zip(cand, ("--", "-.", ":", "-")):
+        ax[0].plot(xs / h, R * h / force.magnitude, st, color="k", lw=0.9, label=f"mesh='wedge', resolution {r:g}")
+        ax[1].semilogy(xs / h, np.maximum(np.abs(R - mean) / total, 1e-7), st, color="k", lw=0.8,
+                       label=f"resolution {r:g} ({info['dofs']} unknowns)")
+    ax[1].axhline(unc, color="0.5", lw=1.0, label="the references' uncertainty")
+    ax[1].axhline(1e-3, color="k", lw=0.6, ls=(0, (1, 3)), label="the target, 1e-3")
+    ax[0].set_xlim(0.3, 0.45)
+    ax[0].set_ylim(0.6 * (mean * h / force.magnitude)[np.abs(xs / h - 0.3).argmin()],
+                   1.05 * (mean.max() * h / force.magnitude))
+    ax[0].set_xlabel("x / h")
+    ax[0].set_ylabel("floor response  -Δσ_zz h / F  (per unit length)")
+    ax[0].set_title("the flank and the foot of the open wedge")
+    ax[1].set_xlim(0.0, 1.0)
+    ax[1].set_ylim(1e-6, 1e-2)
+    ax[1].set_xlabel("x / h")
+    ax[1].set_ylabel("|floor stress - references' mean| / peak of the total floor stress")
+    ax[1].set_title("the norm of rtol along the floor (one thread)")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    print("   figure:", ", ".join(save_figure(fig, out, "one_sided_target")))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
@@ -1370,6 +1510,10 @@ if __name__ == "__main__":
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()
+    elif "--target" in sys.argv[1:]:
+        with results.record("one_sided_target"):
+            _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
+            target_study(_out, "--quick" in sys.argv[1:])
     elif "--smooth" in sys.argv[1:]:
         with results.record("one_sided_agreement"):
             smooth_load_study()

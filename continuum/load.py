@@ -13,17 +13,22 @@ from core import checks
 ONE_SIDED_LOAD_WIDTH = 1.0
 #: its profile (:func:`continuum.fem.load_profile`): uniform over the loaded particle's cell
 ONE_SIDED_LOAD_PROFILE = "uniform"
+#: the width of a ``"cos2"`` load given no width: that of the second moment of the uniform load
+#: over :data:`ONE_SIDED_LOAD_WIDTH` (``w^2 (1/12 - 1/(2 pi^2)) = d^2/12``: 1.597 d), the smooth
+#: load of the same spread, whose floor response has a mesh limit at the centre where the
+#: uniform load's jumps at its ends send singular rays down the open wedge (:mod:`continuum.one_sided`)
+COS2_LOAD_WIDTH = ONE_SIDED_LOAD_WIDTH / math.sqrt(1.0 - 6.0 / math.pi ** 2)
 
 
-def load_width_of(slab, load_width=None) -> float:
+def load_width_of(slab, load_width=None, profile=None) -> float:
     """The validated width of the load on ``slab`` (``continuum.solve``'s ``load_width``):
-    ``None`` is :data:`ONE_SIDED_LOAD_WIDTH` for a one-sided material and 0 (the point force)
-    otherwise; a one-sided material takes 0 (the point force, whose answer depends on the mesh
+    ``None`` is :data:`ONE_SIDED_LOAD_WIDTH` for a one-sided material (:data:`COS2_LOAD_WIDTH`
+    for ``profile="cos2"``) and 0 (the point force) otherwise; a one-sided material takes 0 (the point force, whose answer depends on the mesh
     at the load: :mod:`continuum.one_sided`) or a width in ``[1e-6 h, L]``; a linear material
     only 0."""
     one_sided = bool(getattr(slab.material, "one_sided", False))
     if load_width is None:
-        return ONE_SIDED_LOAD_WIDTH if one_sided else 0.0
+        return (COS2_LOAD_WIDTH if profile == "cos2" else ONE_SIDED_LOAD_WIDTH) if one_sided else 0.0
     w = checks.real("load_width", load_width)
     if w == 0:
         return 0.0  # also for -0.0

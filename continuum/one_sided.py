@@ -475,6 +475,8 @@ class _Energy:
             self._w2 = w2[free]
         self._nf = len(free)
         self._indices = None
+        # the all-closed elements' upper entries and their sum on the pattern, by the weights' ndim
+        self._closed_upper = {}
 
     def norm(self, r) -> float:
         """The whole slab's Euclidean norm of a force ``r`` on the free dofs."""
@@ -520,6 +522,9 @@ class _Energy:
         n_el = int(keep.sum())
         self._sum = sp.csr_matrix((np.ones(n_el), (slot[:n_el], np.flatnonzero(keep.ravel()))),
                                   shape=(len(ukey), keep.size))
+        # each element pair's entry (E, pairs), -1 where a dof is fixed: the moved elements' changes
+        self._slot = np.full(keep.shape, -1, dtype=np.int64)
+        self._slot[keep] = slot[:n_el]
         self._A_data = np.bincount(slot[n_el:], weights=A_ff.data, minlength=len(ukey))
 
     def strains(self, u) -> np.ndarray:
@@ -637,26 +642,44 @@ class _Energy:
         loc = np.einsum("feqi,feq->ie", self.Gl, s)
         return np.bincount(self.dofs.ravel(), weights=loc.ravel(), minlength=self.n_u)
 
-    def upper(self, chi) -> sp.csr_matrix:
-        """Upper triangle (CSR, sorted, the same index arrays every call) of the Newton
-        matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1]:
-        ``sum_f G_f^T diag(k_f chi_f) G_f`` element by element (one batched product of the
-        element's (F Q, Nb) strain operator with itself), summed onto the pattern by one
-        sparse product (only the values change between calls)."""
-        if self._indices is None:
-            self._pattern()
-        E = self._GlT.shape[0]
+    def _element_matrices(self, chi, idx) -> np.ndarray:
+        """The Newton matrices (m, Nb, Nb) of the elements ``idx`` with family weights ``chi``
+        (F, E, Q), or integrated exactly (F, E, Q, Q): one batched product of each element's
+        (F Q, Nb) strain operator with itself."""
+        G = self._GlT[idx]
         if chi.ndim == 4:
             # integrated exactly: a (Q, Q) block per family and element (:meth:`newton_weights`)
             F, _, Q, _ = chi.shape
-            Wb = np.zeros((E, F * Q, F * Q))
+            Wb = np.zeros((len(idx), F * Q, F * Q))
             for f in range(F):
-                Wb[:, f * Q:(f + 1) * Q, f * Q:(f + 1) * Q] = chi[f]
-            Ke = np.matmul(self._GlT.transpose(0, 2, 1), np.matmul(Wb, self._GlT))  # (E, Nb, Nb)
-        else:
-            kl = (self.k * chi).transpose(1, 0, 2).reshape(E, -1)  # (E, F Q)
-            Ke = np.matmul((self._GlT * kl[:, :, None]).transpose(0, 2, 1), self._GlT)  # (E, Nb, Nb)
-        data = self._sum @ Ke[:, self._iu, self._ju].ravel() + self._A_data
+                Wb[:, f * Q:(f + 1) * Q, f * Q:(f + 1) * Q] = chi[f, idx]
+            return np.matmul(G.transpose(0, 2, 1), np.matmul(Wb, G))
+        kl = (self.k[:, idx] * chi[:, idx]).transpose(1, 0, 2).reshape(len(idx), -1)  # (m, F Q)
+        return np.matmul((G * kl[:, :, None]).transpose(0, 2, 1), G)
+
+    def upper(self, chi) -> sp.csr_matrix:
+        """Upper triangle (CSR, sorted, the same index arrays every call) of the Newton
+        matrix on the free dofs with family weights ``chi`` (F, E, Q) in [0, 1], or integrated
+        exactly (F, E, Q, Q): ``sum_f G_f^T diag(k_f chi_f) G_f`` element by element, summed
+        onto the pattern by one sparse product (only the values change between calls).  An
+        element closed in every family has the linear stiffness, kept from the first call:
+        only the others' matrices are formed again."""
+        if self._indices is None:
+            self._pattern()
+        closed_w = self._full if chi.ndim == 4 else 1.0
+        key = chi.ndim
+        if key not in self._closed_upper:
+            every = np.arange(self._GlT.shape[0])
+            vals = self._element_matrices(np.broadcast_to(closed_w, chi.shape), every)[:, self._iu, self._ju]
+            self._closed_upper[key] = (vals, self._sum @ vals.ravel() + self._A_data)
+        vals, data = self._closed_upper[key]
+        moved = np.flatnonzero(~(chi == closed_w).reshape(chi.shape[0], chi.shape[1], -1).all(axis=(0, 2)))
+        if len(moved):
+            # the moved elements' change from the linear stiffness, onto the pattern
+            delta = self._element_matrices(chi, moved)[:, self._iu, self._ju] - vals[moved]
+            slot = self._slot[moved].ravel()
+            on = slot >= 0
+            data = data + np.bincount(slot[on], weights=delta.ravel()[on], minlength=len(data))
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self._nf, self._nf))
 
     def matrix(self, chi) -> sp.csr_matrix:
@@ -834,10 +857,48 @@ def _mirror(slab, force, mesh, basis_s, regions, n_u):
     return _mirror_map(mesh, basis_s, regions, n_u)
 
 
+def _check_start(start, slab, force, load_width, load_profile, confinement) -> None:
+    """``start`` must be a one-sided solve of this very problem (another mesh's): a start from a
+    different slab, force or load would still converge, but is a mistake the caller should hear of."""
+    if start is None:
+        return
+    _check_solution("start", start)
+    load = start.info.get("load", {})
+    same = {"slab": start.slab == slab, "force": start.force == force,
+            "load_width": float(load.get("width", -1.0)) == load_width,
+            "load_profile": load_width == 0 or load.get("profile") == load_profile,
+            "confinement": float(start.info.get("confinement", 0.0)) == confinement}
+    bad = [k for k, ok in same.items() if not ok]
+    if bad:
+        raise ValueError(f"start: the starting solution solves another problem (its {', '.join(bad)} differ from "
+                         "this solve's); give a solve of the same slab, force and load on another mesh, or None")
+
+
+def _started(u, start, basis_u, free) -> np.ndarray:
+    """``u`` (the gravity state, its prescribed values) with the free dofs ``free`` set to
+    ``start``'s displacement at this basis's nodes (x components at the even dofs)."""
+    v = start.displacement(np.ascontiguousarray(basis_u.doflocs[:, 0::2].T))
+    u0 = np.empty_like(u)
+    u0[0::2], u0[1::2] = v[:, 0], v[:, 1]
+    out = u.copy()
+    out[free] = u0[free]
+    return out
+
+
 def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", rtol: float = 1e-10,
                        max_iterations: int = MAX_ITERATIONS, confinement: float = 0.0, intorder=None,
-                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE, mirror=None):
+                       load_width: float = 0.0, load_profile: str = ONE_SIDED_LOAD_PROFILE, mirror=None,
+                       start=None):
     """Solve the one-sided slab on ``mesh``: ``(FEResult, info, state)`` (see module docstring).
+
+    ``start`` (a :class:`OneSidedSolution` of the same slab, force and load on another mesh,
+    usually a coarser one; default None: from the gravity state): the force's Newton iteration
+    starts from its displacement, interpolated at this mesh's nodes (the walls' and floor's
+    prescribed values kept).  The energy is convex and every step lowers it, so any start
+    reaches the same minimiser (to the Newton tolerance); a nearby one with the open regions
+    nearly in place needs fewer steps than the gravity state, whose first step is the
+    all-closed linear solution (``info["start"]``; ``mesh="wedge"`` starts from its first
+    pass).
 
     ``mirror`` (default: wherever the problem is mirror-symmetric, a vertical force on a
     mirror-symmetric mesh; False: the whole mesh): the Newton iteration runs on the left half
@@ -869,6 +930,7 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     checks.choice("load_profile", load_profile, LOAD_PROFILES)
     if mirror is not None:
         mirror = checks.boolean("mirror", mirror)  # None: wherever the problem is symmetric
+    _check_start(start, slab, force, load_width, load_profile, confinement)
     if confinement > 0 and (slab.walls != "roller" or slab.floor.kind != "frictionless"):
         raise ValueError("confinement > 0 needs walls='roller' on a frictionless floor (the walls slide "
                          f"inwards along the floor), got walls={slab.walls!r}, floor {slab.floor.describe()}")
@@ -945,6 +1007,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     factors = _Factors(en_it, solver)
     u, tr_g = _newton(en_it, Fg_it, u, A_it, factors, rtol, max_iterations, "gravity state")
     eps_g = en.strains(u if mir is None else mir.field(u, +1))
+    if start is not None:
+        u = _started(u, start, basis_u, en_it.free)
     u, tr = _newton(en_it, F_it, u, A_it, factors, rtol_force, max_iterations, "gravity and point force")
     if mir is not None:
         u = mir.field(u, +1)
@@ -974,6 +1038,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             "intorder": "exact" if exact else intorder,
             "factorisations": factors.count, "mirror": mir is not None,
             "confinement": confinement,
+            "start": None if start is None else {"n_dofs": int(start.info.get("n_dofs", len(start._fe.x))),
+                                                 "resolution": start.info.get("resolution")},
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
                      "unit": "lattice spacing d (the slab's length unit)"}}
     return fe, info, state
@@ -982,6 +1048,15 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
 #: the first solve that finds the edge of the open wedge (:func:`wedge_edge`) for the mesh of a
 #: one-sided slab at resolution ``r`` is at resolution ``max(WEDGE_PASS_MIN, r * WEDGE_PASS)``
 WEDGE_PASS, WEDGE_PASS_MIN = 0.25, 0.25
+#: the wedge meshes of ``mesh="wedge"`` after its graded first pass, each refined along the edge
+#: of the open wedge found by the solve before it and started from it, the last one the answer:
+#: ``(band_scale, fan_scale)`` of each, the element sizes along that edge (``ONE_SIDED_BAND h /
+#: resolution``) and along the characteristics from the load (``ONE_SIDED_FAN h / resolution``)
+#: scaled by them (:func:`continuum.resolution.mesh_spec`).  A graded first pass misplaces the
+#: edge near the floor by about 0.02 h at resolution 1 (0.004 h at 2), more than the band is
+#: wide; the middle stage, on a mesh already refined there, finds it to about 0.005 h
+#: (``benchmarks/one_sided_continuum.py --target``)
+WEDGE_STAGES = ((0.5, 0.5), (0.25, 0.25))
 #: the edge is sampled in this many layers of the slab's height
 WEDGE_LAYERS = 16
 #: a strain counts as open for the edge above this share of the largest horizontal strain (the

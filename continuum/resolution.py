@@ -133,7 +133,8 @@ def family_sizes(family: str, order: int) -> tuple[float, float, float, float, f
 
 
 def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=None, order: int = 2,
-              family: str = "graded", load_width=None, band=(), embed=False) -> MeshSpec:
+              family: str = "graded", load_width=None, band=(), embed=False, band_scale: float = 1.0,
+              fan_scale: float = 1.0) -> MeshSpec:
     """The :class:`~meshes.MeshSpec` for ``slab`` at the given knobs (validated); ``family``
     ``"graded"`` or ``"hp"`` (see the module docstring).  ``load_width`` (as ``continuum.solve``'s,
     one-sided materials; default :data:`continuum.load.ONE_SIDED_LOAD_WIDTH`): the element size
@@ -141,8 +142,13 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
     ``band`` (one-sided materials): a polyline in the left half, the edge of the open wedge
     (:func:`continuum.one_sided.wedge_edge`), refined to ``ONE_SIDED_BAND * h / resolution``;
     ``embed``: the band is also a line of the mesh (:attr:`meshes.MeshSpec.embed`, the mesh
-    fitted to the open/closed edge, :func:`continuum.one_sided.open_edge`)."""
+    fitted to the open/closed edge, :func:`continuum.one_sided.open_edge`).  ``band_scale``,
+    ``fan_scale`` (in ``(0, 1]``, one-sided materials): those sizes and that along the
+    characteristics from the load scaled down (the stages of ``mesh="wedge"``,
+    :data:`continuum.one_sided.WEDGE_STAGES`)."""
     resolution = checks.real("resolution", resolution, low=1e-3, high=1e3)
+    band_scale = checks.real("band_scale", band_scale, low=1e-3, high=1.0)
+    fan_scale = checks.real("fan_scale", fan_scale, low=1e-3, high=1.0)
     checks.choice("family", family, FAMILIES)
     f_min, f_max, f_grading, f_fan, f_corner = family_sizes(family, order)
     given = (h_min, h_max)
@@ -165,7 +171,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
         # K1 = 0 lattice, hyperbolic: the force runs down the characteristics x = +-(h - z)/sqrt 3
         # from the load in narrow rays that the mesh must resolve
         fan_slope = 1.0 / np.sqrt(3.0)
-        fan_size = float(min(h_max, max(h_min, ONE_SIDED_FAN * h / resolution)))
+        fan_size = fan_scale * float(min(h_max, max(h_min, ONE_SIDED_FAN * h / resolution)))
     else:
         p = characteristic_roots(slab.material.matrix)
         k = int(np.argmin(p.imag))
@@ -194,7 +200,7 @@ def mesh_spec(slab, resolution: float = 1.0, h_min=None, h_max=None, grading=Non
             if not slab.material.one_sided:
                 raise ValueError("band is the edge of a one-sided material's open wedge; a linear slab has none")
             layers["band"] = tuple(band)
-            layers["band_size"] = float(min(h_max, ONE_SIDED_BAND * h / resolution))
+            layers["band_size"] = band_scale * float(min(h_max, ONE_SIDED_BAND * h / resolution))
             layers["embed"] = embed
         return MeshSpec(width=slab.width, height=h, h_min=h_min, h_max=h_max, grading=grading,
                         substrate_depth=depth, fan_slope=fan_slope, fan_size=fan_size, corner_size=corner,

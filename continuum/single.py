@@ -19,7 +19,8 @@ from .solution import ContinuumSolution
 
 def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, family="graded",
                formulation="auto", solver="auto", one_sided_options=None, max_dofs=None,
-               max_memory=budget.MAX_MEMORY, band=()) -> ContinuumSolution:
+               max_memory=budget.MAX_MEMORY, band=(), band_scale=1.0, fan_scale=1.0,
+               start=None) -> ContinuumSolution:
     """One solve on the mesh of the given knobs (no error estimate).
 
     ``one_sided_options``: keywords of :func:`continuum.one_sided.assemble_and_solve`
@@ -34,7 +35,14 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     ``family="wedge"`` (a one-sided material): the graded mesh, also refined along the edge of
     the open wedge below the load (:func:`continuum.one_sided.wedge_edge`), found by a first
     solve on the graded mesh at a quarter of the resolution (at least
-    :data:`continuum.one_sided.WEDGE_PASS_MIN`); its cost is part of this solve's.
+    :data:`continuum.one_sided.WEDGE_PASS_MIN`), then by one solve on each of the wedge meshes
+    of :data:`continuum.one_sided.WEDGE_STAGES` but the last, each refined along the edge of the
+    solve before it and started from it; this solve is the last stage, started from the one
+    before; the passes' cost is part of this solve's.  ``family="banded"`` (internal: a stage
+    of ``"wedge"``): the graded mesh refined along ``band`` with the sizes scaled by
+    ``band_scale``, ``fan_scale`` (:func:`continuum.resolution.mesh_spec`), no passes.
+    ``start``: a one-sided solve of the same problem the Newton iteration starts from
+    (:func:`continuum.one_sided.assemble_and_solve`).
     ``family="embedded"`` with ``band`` (a one-sided material; not reached from
     ``continuum.solve``): the graded mesh refined along ``band`` as the wedge mesh and fitted to
     it, ``band`` a line of the mesh (:attr:`meshes.MeshSpec.embed`; a curve of
@@ -43,10 +51,17 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     edge does not make the floor response converge faster (:mod:`continuum.one_sided`)."""
     t0 = time.perf_counter()
     first = None
+    stages = []
+    scales = (band_scale, fan_scale)
+    if slab.material.one_sided:
+        # the load's width (default: the profile's, continuum.load.load_width_of) sizes the mesh at the load
+        one_sided_options = dict(one_sided_options or {})
+        one_sided_options["load_width"] = load_width_of(slab, one_sided_options.get("load_width"),
+                                                        one_sided_options.get("load_profile"))
     if family == "aligned":
         spec = one_sided.aligned_spec(slab, resolution)
     else:
-        band = tuple(band) if family == "embedded" else ()
+        band = tuple(band) if family in ("embedded", "banded") else ()
         if family == "embedded" and not slab.material.one_sided:
             raise ValueError("family='embedded' is for a one-sided material (Material.lattice(K1, K2, "
                              "one_sided=True)); linear materials use the graded meshes")
@@ -54,14 +69,20 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
             if not slab.material.one_sided:
                 raise ValueError("mesh='wedge' is for a one-sided material (Material.lattice(K1, K2, "
                                  "one_sided=True)); linear materials use the graded meshes")
+            knobs = {"h_min": h_min, "h_max": h_max, "grading": grading, "solver": solver,
+                     "one_sided_options": one_sided_options, "max_dofs": max_dofs, "max_memory": max_memory}
             r1 = max(one_sided.WEDGE_PASS_MIN, one_sided.WEDGE_PASS * resolution)
-            first = solve_once(slab, force, order, r1, h_min=h_min, h_max=h_max, grading=grading, solver=solver,
-                               one_sided_options=one_sided_options, max_dofs=max_dofs, max_memory=max_memory)
-            band = one_sided.wedge_edge(first)
+            start = first = solve_once(slab, force, order, r1, **knobs)
+            for stage in one_sided.WEDGE_STAGES[:-1]:
+                start = solve_once(slab, force, order, resolution, family="banded", band=one_sided.wedge_edge(start),
+                                   band_scale=stage[0], fan_scale=stage[1], start=start, **knobs)
+                stages.append(start)
+            band = one_sided.wedge_edge(start)
+            scales = one_sided.WEDGE_STAGES[-1]
         spec = mesh_spec(slab, resolution, h_min, h_max, grading, order=order,
-                         family="graded" if family in ("wedge", "embedded") else family,
+                         family="graded" if family in ("wedge", "embedded", "banded") else family,
                          load_width=(one_sided_options or {}).get("load_width"), band=band,
-                         embed=family == "embedded")
+                         embed=family == "embedded", band_scale=scales[0], fan_scale=scales[1])
     mats = [slab.material] + ([slab.floor.material] if slab.floor.kind == "substrate" else [])
     mixed = formulation == "mixed" or (formulation == "auto" and not slab.material.one_sided
                                        and any(wants_mixed(m.matrix) for m in mats))
@@ -70,7 +91,7 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
     mesh = aligned_mesh(spec) if family == "aligned" else slab_mesh(spec)
     t1 = time.perf_counter()
     if slab.material.one_sided:
-        opts = {"load_width": load_width_of(slab, None), **(one_sided_options or {})}
+        opts = {**one_sided_options, "start": start}
         fe, extra, state = one_sided.assemble_and_solve(slab, force, mesh, order=order, solver=solver, **opts)
     else:
         fe, extra, state = assemble_and_solve(slab, force, mesh, order=order, formulation=formulation,
@@ -100,13 +121,15 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         info["aligned"] = {"rows": spec.rows, "levels": spec.levels, "radius": spec.radius}
     elif spec.fan_slope > 0:
         info["fan"] = {"slope": spec.fan_slope, "size": spec.fan_size}
-    if family in ("wedge", "embedded"):
+    if family in ("wedge", "embedded", "banded"):
         info["wedge_band"] = {"edge": [list(p) for p in spec.band], "size": spec.band_size}
     if first is not None:
-        # the first pass is part of this solve's cost: its time is in timings["mesh"]
-        info["wedge_pass"] = {"resolution": first.info["resolution"], "n_dofs": first.info["n_dofs"],
-                              "newton_iterations": first.info["newton"]["iterations"],
-                              "seconds": first.info["timings"]["total"]}
+        # the passes are part of this solve's cost: their time is in timings["mesh"]
+        info["wedge_pass"], info["wedge_stages"] = (
+            [{"resolution": p.info["resolution"], "n_dofs": p.info["n_dofs"],
+              "newton_iterations": p.info["newton"]["iterations"], "seconds": p.info["timings"]["total"]}
+             for p in group] for group in ([first], stages))
+        info["wedge_pass"] = info["wedge_pass"][0]
     if state is not None:
         sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)
     else:

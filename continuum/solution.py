@@ -132,9 +132,11 @@ class ContinuumSolution:
         tol = 1e-12 * max(L2, h)
         if np.any((np.abs(pts[:, 0]) > L2 + tol) | (pts[:, 1] > h + tol) | (pts[:, 1] < z_low - tol)):
             raise ValueError(f"points must lie in the slab, -{L2:g} <= x <= {L2:g}, {z_low:g} <= z <= {h:g}")
-        # nudge boundary points inside so that the element search always finds a triangle
-        eps = 1e-10 * max(L2, h)
-        q = np.column_stack([np.clip(pts[:, 0], -L2 + eps, L2 - eps), np.clip(pts[:, 1], z_low + eps, h - eps)])
+        # onto the slab's rectangle (points outside it by round-off); the locator takes points on
+        # an element's edge (barycentric >= -1e-9), so a boundary point is located where it is:
+        # nudged inside (by 1e-10 of the slab, as before), a node of a small element at the load
+        # moved the field interpolated there by 2e-8 of its element
+        q = np.column_stack([np.clip(pts[:, 0], -L2, L2), np.clip(pts[:, 1], z_low, h)])
         basis = self._fe.basis_u
         if self._locator is None:
             self._locator = TriangleLocator(basis.mesh.p, basis.mesh.t)

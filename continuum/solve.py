@@ -5,7 +5,7 @@ from __future__ import annotations
 from core import checks, linsolve
 
 from . import accuracy, budget, cosserat, one_sided
-from .fem import FORMULATIONS, ORDERS
+from .fem import FORMULATIONS, LOAD_PROFILES, ORDERS
 from .load import PointForce, load_width_of
 from .single import solve_once  # noqa: F401  (the one-mesh solve, also reached as continuum.solve.solve_once)
 from .slab import Slab
@@ -14,7 +14,7 @@ from .solution import ContinuumSolution
 
 def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=None, h_max=None, grading=None,
           formulation="auto", solver="auto", max_dofs=None, max_memory=None, mesh="graded",
-          load_width=None, intorder=None) -> ContinuumSolution:
+          load_width=None, load_profile=None, intorder=None) -> ContinuumSolution:
     """Finite-element Green's function of ``slab`` under a point force at ``(0, h)``.
 
     Parameters
@@ -91,11 +91,18 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     ``h_min``, ``h_max``, ``grading`` or a substrate floor).  It is not more accurate than
     the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").  Or, for a
     one-sided material, ``"wedge"``: the graded mesh also refined along the edge of the open
-    wedge below the load, found by a first solve at a quarter of the resolution (at least
-    0.25; :func:`continuum.one_sided.wedge_edge`; not with ``rtol``): in the paper's case 0.6 of
-    the graded mesh's pointwise floor error at resolution 1, for 1.2 times its unknowns and the
-    first solve, and no gain at resolution 2 (:mod:`continuum.one_sided`, "Where the pointwise
-    error comes from"); not more accurate than the graded mesh at equal cost.  The element size at a one-sided slab's load is at least
+    wedge below the load (:func:`continuum.one_sided.wedge_edge`; not with ``rtol``) and, more
+    finely, along the characteristics from the load, in stages
+    (:data:`continuum.one_sided.WEDGE_STAGES`): a graded solve at a quarter of the resolution
+    (at least 0.25) finds the edge, a solve on a wedge mesh at ``resolution`` finds it again
+    (the graded pass misplaces it near the floor by about 0.02 h at resolution 1), and the
+    answer is the solve on the finer wedge mesh of that edge, each stage's Newton iteration
+    started from the stage before (``info["wedge_pass"]``, ``info["wedge_stages"]``,
+    ``info["start"]``).  For the smooth load (``load_profile="cos2"``) in the paper's case it
+    meets the floor stress to 1e-3 of the peak within seconds (README, "The issue's target
+    with the smooth load"; ``benchmarks/one_sided_continuum.py --target``); what it buys for
+    the default uniform load: :mod:`continuum.one_sided`, "Where the pointwise error comes
+    from".  The element size at a one-sided slab's load is at least
     ``continuum.resolution.ONE_SIDED_MIN_LOAD * h`` (sizes from ``resolution`` and
     ``load_width`` are floored there, a smaller ``h_min`` is refused): below it the Newton
     iteration stops converging.
@@ -108,6 +115,14 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     element size at the load is then at most ``continuum.resolution.LOAD_SIZE * load_width /
     resolution``; ``sol.info["load"]`` states the width and profile used.  A linear material
     takes only the point force (``None`` or 0).
+
+    ``load_profile`` (a one-sided material's spread load only): ``"uniform"`` (default,
+    :data:`continuum.load.ONE_SIDED_LOAD_PROFILE`), ``"cos2"`` (``(2/w) cos^2(pi x/w)``: smooth;
+    without ``load_width`` over :data:`continuum.load.COS2_LOAD_WIDTH` = 1.597 d, the uniform
+    load's second moment, the load whose floor response converges under mesh refinement at the
+    centre of the double peak: "What the floor stress of the paper's case is known to" in the
+    README) or ``"ends"`` (two narrow strips at the load's ends;
+    :func:`continuum.fem.load_profile`).
 
     ``intorder`` (a one-sided material only): how the one-sided energy is integrated where an
     element is part open, part closed: a quadrature degree (default: the linear solve's, 2 for
@@ -130,6 +145,9 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         raise ValueError(f"slab must be a continuum.Slab, got {type(slab).__name__}")
     if isinstance(slab.material, cosserat.CosseratMaterial):
         load_width_of(slab, load_width)  # a Cosserat slab takes the point force only
+        if load_profile is not None:
+            raise ValueError(f"load_profile={load_profile!r} shapes a one-sided material's spread load; a Cosserat "
+                             "slab takes the point force")
         return cosserat.solve(slab, force, order, rtol, resolution=resolution, h_min=h_min, h_max=h_max,
                               grading=grading, formulation=formulation, solver=solver, max_dofs=max_dofs,
                               max_memory=budget.MAX_MEMORY if max_memory is None else
@@ -154,7 +172,14 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
         raise ValueError("mesh='wedge' is a fixed mesh at resolution: not with rtol (its levels are graded meshes)")
     if mesh == "aligned" and (rtol is not None or h_min is not None or h_max is not None or grading is not None):
         raise ValueError("mesh='aligned' is set by resolution alone: not with rtol, h_min, h_max or grading")
-    width = load_width_of(slab, load_width)
+    if load_profile is not None:
+        checks.choice("load_profile", load_profile, LOAD_PROFILES)
+        if not slab.material.one_sided:
+            raise ValueError(f"load_profile={load_profile!r} shapes a one-sided material's spread load "
+                             "(Material.lattice(K1, K2, one_sided=True)); a linear slab takes the point force")
+    width = load_width_of(slab, load_width, load_profile)
+    if load_profile is not None and width == 0:
+        raise ValueError(f"load_profile={load_profile!r} shapes a spread load; load_width=0 is the point force")
     if slab.material.one_sided:
         one_sided.check_supported(slab, force)
         if formulation == "mixed":
@@ -167,6 +192,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                  max_memory=max_memory)
     if slab.material.one_sided:
         knobs["one_sided_options"] = {"load_width": width}
+        if load_profile is not None:
+            knobs["one_sided_options"]["load_profile"] = load_profile
         if intorder is not None:
             # refused before any meshing (a wedge mesh's first pass, the levels of rtol)
             one_sided.check_intorder(intorder, order if order is not None else one_sided.DEFAULT_ORDER)

@@ -59,6 +59,30 @@ def test_fixed_pattern_matrix_equals_scikit_fem_assembly(order):
     # the same pattern at every call: only the values change
     U2 = en.upper(np.ones_like(chi))
     assert U2.indptr is U.indptr and np.shares_memory(U2.indices, U.indices)
+    # most elements closed in every family (their kept linear stiffness), a few moved: as scikit-fem's
+    part = np.ones_like(chi)
+    moved = rng.random(chi.shape[1]) < 0.2
+    part[:, moved] = chi[:, moved]
+    K_part = (_skfem_newton_matrix(basis, n_f, c_f, part) + W)[free][:, free]
+    assert abs(en.matrix(part) - K_part).max() <= 1e-13 * abs(K_part).max()
+    K_closed = (_skfem_newton_matrix(basis, n_f, c_f, np.ones_like(chi)) + W)[free][:, free]
+    assert abs(en.matrix(np.ones_like(chi)) - K_closed).max() <= 1e-13 * abs(K_closed).max()
+
+
+def test_exact_newton_matrix_of_a_part_open_state_is_the_sum_of_its_element_matrices():
+    # integrated exactly (P2): the matrix kept for the closed elements plus the moved elements'
+    # changes equals the sum of every element's matrix of the same weights, formed afresh
+    sl = Slab(width=3.0, height=1.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0)
+    _, _, state = one_sided.assemble_and_solve(sl, PointForce(4.0), slab_mesh(mesh_spec(sl, 0.4, order=2)),
+                                                   order=2, intorder="exact", load_width=0.3, mirror=False)
+    en, eps = state["energy"], state["eps"]
+    Wt = en.newton_weights(eps, 1e-3, 0.0)
+    moved = ~(Wt == en._full).reshape(3, Wt.shape[1], -1).all(axis=(0, 2))
+    assert 0.05 < moved.mean() < 0.95  # part open, part closed
+    U = en.upper(Wt)
+    every = np.arange(Wt.shape[1])
+    direct = en._sum @ en._element_matrices(Wt, every)[:, en._iu, en._ju].ravel() + en._A_data
+    assert np.abs(U.data - direct).max() <= 1e-13 * np.abs(direct).max()
 
 
 def _paper_small():

@@ -99,7 +99,7 @@ def test_the_wedge_mesh_refines_along_the_edge_and_balances_the_load():
     s = solve(sl, force, resolution=0.5, mesh="wedge")
     info = s.info
     assert info["mesh_family"] == "wedge" and info["wedge_pass"]["resolution"] == 0.25
-    assert info["wedge_band"]["size"] == pytest.approx(ONE_SIDED_BAND * sl.height / 0.5)
+    assert info["wedge_band"]["size"] == pytest.approx(one_sided.WEDGE_STAGES[-1][0] * ONE_SIDED_BAND * sl.height / 0.5)
     edge = np.array(info["wedge_band"]["edge"])
     # the elements at the wedge's foot are the band's
     P, T = s.mesh.points, s.mesh.triangles
