@@ -96,6 +96,16 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    then the smooth load under mesh refinement against a finer solve, and on the wedge mesh with
    its bands refined (the foot of the flank) against four finer solves of both mesh families.
 
+12. ``--target [--quick] [--references FILE]`` (alone, written to ``benchmarks/results/one_sided_target.txt``,
+   figure ``one_sided_target`` in ``--out``): the issue's target (1e-3 of the peak in <= 5 s) with
+   the smooth load (``load_profile="cos2"`` over 1.597 d): four references (the graded mesh at
+   resolution 6, the wedge mesh of a ``mesh="wedge"`` solve's edge at 6, 8 and 10; 1.5-3.5M
+   unknowns, 20 min, 11 GB), how far apart they are and from their mean; ``mesh="wedge"`` at
+   resolutions 0.5-1.5, each in a fresh process (one thread and the thread policy), against them;
+   the target stated met or not (the error against the mean plus the references' spread about
+   it).  ``--references FILE``: the references' responses read from ``FILE`` (.npz) if it exists,
+   else written there.
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -1264,8 +1274,10 @@ def _target_child(res, out, threads):
     return json.loads(run.stdout.strip().splitlines()[-1]), np.load(out)
 
 
-def target_study(out, quick=False):
-    """Section 12, ``--target`` (see the module docstring)."""
+def target_study(out, quick=False, references=None):
+    """Section 12, ``--target`` (see the module docstring); ``references``: a ``.npz`` file the
+    references' floor responses are read from if it exists, else written to (so that the
+    solves can be timed again without the references' 20 minutes)."""
     import tempfile
 
     from continuum.load import COS2_LOAD_WIDTH
@@ -1278,12 +1290,26 @@ def target_study(out, quick=False):
     w = COS2_LOAD_WIDTH
     opts = {"intorder": "exact", "load_profile": "cos2", "load_width": w}
     edge_res = 1.0 if quick else TARGET_EDGE_RES
+    refs = {}
     first, _, cpu_first = _timed(solve_once, paper, force, 2, edge_res, family="wedge", one_sided_options=opts)
     edge = one_sided.wedge_edge(first)
     print(f"   the references' edge: mesh='wedge' at resolution {edge_res:g} ({first.info['n_dofs']} unknowns, "
           f"{cpu_first:.0f} s cpu), foot at |x|/h {-edge[-1][0] / h:.4f}")
-    refs = {}
-    for label, kind, r in TARGET_REFS_QUICK if quick else TARGET_REFS:
+    # why mesh="wedge" has stages: where each pass puts the edge near the floor
+    print("   the edge near the floor (wedge_edge's lowest layers, z/h "
+          + ", ".join(f"{z / h:.3f}" for _, z in edge[-4:-1]) + ") found by each pass, |x|/h minus the references' edge's:")
+    for label, fam, r in (("graded, res 0.5", "graded", 0.5), ("graded, res 1", "graded", 1.0),
+                          ("graded, res 2", "graded", 2.0), ("mesh='wedge', res 0.75", "wedge", 0.75),
+                          ("mesh='wedge', res 1", "wedge", 1.0)):
+        e, _, cpu_e = _timed(solve_once, paper, force, 2, r, family=fam, one_sided_options=opts)
+        low = one_sided.wedge_edge(e)[-4:-1]
+        print(f"{label:>26}: " + ", ".join(f"{(b[0] - a[0]) / h:+.4f}" for a, b in zip(low, edge[-4:-1]))
+              + f"  ({cpu_e:.1f} s cpu)")
+    if references and os.path.exists(references):
+        with np.load(references) as z:
+            refs = {str(k): z[k] for k in z.files}
+        print(f"   the references read from {references} (computed by an earlier run of this section): {', '.join(refs)}")
+    for label, kind, r in () if refs else TARGET_REFS_QUICK if quick else TARGET_REFS:
         spec = (mesh_spec(paper, r, load_width=w, fan_scale=0.125) if kind == "graded" else
                 mesh_spec(paper, r, load_width=w, band=edge, band_scale=0.5, fan_scale=0.125))
         c, wall, cpu = _timed(lambda spec=spec: _on_mesh(paper, force, slab_mesh(spec), intorder="exact",
@@ -1292,6 +1318,8 @@ def target_study(out, quick=False):
         print(f"   reference {label:>10}: {c.info['n_dofs']:8d} unknowns, {c.info['newton']['iterations']:3d} Newton, "
               f"{cpu:6.0f} s cpu, centre/peak {peak_stats(xs, refs[label], h)[1]:.4f}")
         del c
+    if references and not os.path.exists(references):
+        np.savez(references, **refs)
     mean = np.mean(list(refs.values()), axis=0)
     total = (mean + paper.gravity * h).max()  # the peak of the total floor stress: the norm of rtol
     names = list(refs)
@@ -1331,28 +1359,35 @@ def target_study(out, quick=False):
         verdict = "NOT met: no solve of this run is within 1e-3 of the references' mean with their uncertainty added"
     print(f"   target of the issue (1e-3 of the peak, the norm of rtol, in <= 5 s) for the smooth load: {verdict}")
 
-    fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
-    shades = ("0.75", "0.6", "0.45", "0.3", "0.15")
-    for (name, v), sh in zip(refs.items(), shades):
-        ax[0].plot(xs / h, v * h / force.magnitude, "-", color=sh, lw=1.0, label=f"reference {name}")
+    fig, ax = plt.subplots(1, 3, figsize=(17, 4.6))
+    shades = ("0.7", "0.55", "0.4", "0.25", "0.1")
+    scale = h / force.magnitude
+    ax[0].plot(xs / h, mean * scale, "-", color="0.6", lw=2.5, label="the references' mean")
     cand = [row for row in rows if row[1] == "1"]
+    for r, _, info, _, R in cand:
+        if r == 0.75:
+            ax[0].plot(xs / h, R * scale, "--", color="k", lw=1.0, label=f"mesh='wedge', resolution {r:g}")
+    for (name, v), sh in zip(refs.items(), shades):
+        ax[1].plot(xs / h, (v - mean) / total, "-", color=sh, lw=0.9, label=name)
+    ax[1].axhline(0.0, color="k", lw=0.5)
     for (r, _, info, _, R), st in zip(cand, ("--", "-.", ":", "-")):
-        ax[0].plot(xs / h, R * h / force.magnitude, st, color="k", lw=0.9, label=f"mesh='wedge', resolution {r:g}")
-        ax[1].semilogy(xs / h, np.maximum(np.abs(R - mean) / total, 1e-7), st, color="k", lw=0.8,
-                       label=f"resolution {r:g} ({info['dofs']} unknowns)")
-    ax[1].axhline(unc, color="0.5", lw=1.0, label="the references' uncertainty")
-    ax[1].axhline(1e-3, color="k", lw=0.6, ls=(0, (1, 3)), label="the target, 1e-3")
-    ax[0].set_xlim(0.3, 0.45)
-    ax[0].set_ylim(0.6 * (mean * h / force.magnitude)[np.abs(xs / h - 0.3).argmin()],
-                   1.05 * (mean.max() * h / force.magnitude))
+        ax[2].semilogy(xs / h, np.maximum(np.abs(R - mean) / total, 1e-7), st, color="k", lw=0.8,
+                       label=f"resolution {r:g} ({info['dofs']} unknowns, {info['wall']:.1f} s)")
+    ax[2].axhline(unc, color="0.5", lw=1.2, label="the references' spread about their mean")
+    ax[2].axhline(1e-3, color="k", lw=0.6, ls=(0, (1, 3)), label="the target, 1e-3")
+    ax[0].set_xlim(0.0, 1.0)
     ax[0].set_xlabel("x / h")
     ax[0].set_ylabel("floor response  -Δσ_zz h / F  (per unit length)")
-    ax[0].set_title("the flank and the foot of the open wedge")
+    ax[0].set_title("paper's case, cos² load over 1.597 d")
     ax[1].set_xlim(0.0, 1.0)
-    ax[1].set_ylim(1e-6, 1e-2)
     ax[1].set_xlabel("x / h")
-    ax[1].set_ylabel("|floor stress - references' mean| / peak of the total floor stress")
-    ax[1].set_title("the norm of rtol along the floor (one thread)")
+    ax[1].set_ylabel("(reference - mean) / peak of the total floor stress")
+    ax[1].set_title("the references about their mean")
+    ax[2].set_xlim(0.0, 1.0)
+    ax[2].set_ylim(1e-6, 1e-2)
+    ax[2].set_xlabel("x / h")
+    ax[2].set_ylabel("|floor stress - mean| / peak of the total floor stress")
+    ax[2].set_title("mesh='wedge' against the mean (norm of rtol)")
     for a in ax:
         a.legend(fontsize=7)
     fig.tight_layout()
@@ -1513,7 +1548,8 @@ if __name__ == "__main__":
     elif "--target" in sys.argv[1:]:
         with results.record("one_sided_target"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"
-            target_study(_out, "--quick" in sys.argv[1:])
+            _refs = sys.argv[sys.argv.index("--references") + 1] if "--references" in sys.argv[1:] else None
+            target_study(_out, "--quick" in sys.argv[1:], _refs)
     elif "--smooth" in sys.argv[1:]:
         with results.record("one_sided_agreement"):
             smooth_load_study()

@@ -897,8 +897,8 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
     prescribed values kept).  The energy is convex and every step lowers it, so any start
     reaches the same minimiser (to the Newton tolerance); a nearby one with the open regions
     nearly in place needs fewer steps than the gravity state, whose first step is the
-    all-closed linear solution (``info["start"]``; ``mesh="wedge"`` starts from its first
-    pass).
+    all-closed linear solution (``info["start"]``; each stage of ``mesh="wedge"`` starts from
+    the one before, :data:`WEDGE_STAGES`).
 
     ``mirror`` (default: wherever the problem is mirror-symmetric, a vertical force on a
     mirror-symmetric mesh; False: the whole mesh): the Newton iteration runs on the left half
@@ -1057,6 +1057,8 @@ WEDGE_PASS, WEDGE_PASS_MIN = 0.25, 0.25
 #: wide; the middle stage, on a mesh already refined there, finds it to about 0.005 h
 #: (``benchmarks/one_sided_continuum.py --target``)
 WEDGE_STAGES = ((0.5, 0.5), (0.25, 0.25))
+#: the Newton tolerance of the stages before the last (they find the edge and the start)
+WEDGE_STAGE_RTOL = 1e-6
 #: the edge is sampled in this many layers of the slab's height
 WEDGE_LAYERS = 16
 #: a strain counts as open for the edge above this share of the largest horizontal strain (the

@@ -17,6 +17,13 @@ from .resolution import mesh_spec
 from .solution import ContinuumSolution
 
 
+def _pass_info(sol) -> dict:
+    """What ``info`` records of a pass of ``mesh="wedge"`` (a solve before the answer)."""
+    return {"resolution": sol.info["resolution"], "n_dofs": sol.info["n_dofs"],
+            "newton_iterations": sol.info["newton"]["iterations"], "rtol_newton": sol.info["rtol_newton"],
+            "seconds": sol.info["timings"]["total"]}
+
+
 def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, grading=None, family="graded",
                formulation="auto", solver="auto", one_sided_options=None, max_dofs=None,
                max_memory=budget.MAX_MEMORY, band=(), band_scale=1.0, fan_scale=1.0,
@@ -73,9 +80,12 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
                      "one_sided_options": one_sided_options, "max_dofs": max_dofs, "max_memory": max_memory}
             r1 = max(one_sided.WEDGE_PASS_MIN, one_sided.WEDGE_PASS * resolution)
             start = first = solve_once(slab, force, order, r1, **knobs)
+            # the stages before the last only find the edge and the start: balanced more loosely
+            loose = {**knobs, "one_sided_options": {**one_sided_options, "rtol": max(
+                one_sided_options.get("rtol", 1e-10), one_sided.WEDGE_STAGE_RTOL)}}
             for stage in one_sided.WEDGE_STAGES[:-1]:
                 start = solve_once(slab, force, order, resolution, family="banded", band=one_sided.wedge_edge(start),
-                                   band_scale=stage[0], fan_scale=stage[1], start=start, **knobs)
+                                   band_scale=stage[0], fan_scale=stage[1], start=start, **loose)
                 stages.append(start)
             band = one_sided.wedge_edge(start)
             scales = one_sided.WEDGE_STAGES[-1]
@@ -125,11 +135,8 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
         info["wedge_band"] = {"edge": [list(p) for p in spec.band], "size": spec.band_size}
     if first is not None:
         # the passes are part of this solve's cost: their time is in timings["mesh"]
-        info["wedge_pass"], info["wedge_stages"] = (
-            [{"resolution": p.info["resolution"], "n_dofs": p.info["n_dofs"],
-              "newton_iterations": p.info["newton"]["iterations"], "seconds": p.info["timings"]["total"]}
-             for p in group] for group in ([first], stages))
-        info["wedge_pass"] = info["wedge_pass"][0]
+        info["wedge_pass"] = _pass_info(first)
+        info["wedge_stages"] = [_pass_info(p) for p in stages]
     if state is not None:
         sol = one_sided.OneSidedSolution(slab, force, mesh, fe, info, state)
     else:

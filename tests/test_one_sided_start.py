@@ -80,6 +80,9 @@ def test_the_wedge_mesh_is_found_in_stages_each_started_from_the_one_before():
     info = s.info
     stages = one_sided.WEDGE_STAGES
     assert [p["resolution"] for p in info["wedge_stages"]] == [0.5] * (len(stages) - 1)
+    # the stages before the last only find the edge: balanced to WEDGE_STAGE_RTOL, the answer to the default
+    assert [p["rtol_newton"] for p in info["wedge_stages"]] == [one_sided.WEDGE_STAGE_RTOL] * (len(stages) - 1)
+    assert info["rtol_newton"] == 1e-10 and info["newton"]["residual"][-1] <= 1e-10
     assert info["start"]["n_dofs"] == info["wedge_stages"][-1]["n_dofs"] < info["n_dofs"]
     assert info["wedge_band"]["size"] == pytest.approx(stages[-1][0] * ONE_SIDED_BAND * sl.height / 0.5)
     assert info["fan"]["size"] == pytest.approx(stages[-1][1] * ONE_SIDED_FAN * sl.height / 0.5)
