@@ -248,6 +248,9 @@ from each other by 8.6e-3 (graded against wedge at resolution 4, 344k and 378k u
 the norm of ``rtol`` (the total floor stress, the weight included) that is 1.6e-3 (graded
 2.6e-3), in the relative L2 norm of the response 7.9e-3 (graded 9.7e-3).  In the norm of
 ``rtol`` the graded mesh at resolution 2 is within 9.9e-4 of the reference (the times of every variant: ``benchmarks/results/one_sided_wedge.txt``).
+(This paragraph's ``mesh="wedge"`` is the one-pass mesh of before :data:`WEDGE_STAGES`; what the
+staged mesh does, for the uniform and the smooth load: the README, "Where the pointwise error
+comes from" and "The issue's target with the smooth load".)
 
 Meshes fitted to the open/closed edge (``benchmarks/one_sided_continuum.py --fitted``, section 9,
 paper's case, P2, load over ``d``).  The edge as a curve (:func:`open_edge`: where ``eps_h``
