@@ -398,6 +398,13 @@ UNBOUNDED = 1e8
 #: integrated exactly, the cut elements along a mechanism move a little at each step, changing
 #: the force by about 1e-4 of itself, where the quadrature's points change it by round-off)
 STALLED_STEPS, STALLED = 3, 1e-3
+#: ... while the out-of-balance force is at least this share of the load: a mechanism that the
+#: load drives leaves the load's part along it out of balance (measured 5e-3 to 6e-2 of the
+#: load; a pull of 1e-2 of the force, above 1e-3).  Near the minimiser the regularisation is
+#: small and a soft mode can repeat a full step that changes neither set nor force for many
+#: steps before a family closes: a narrow load (``load_width=0.01``) on a wedge mesh was refused
+#: as a mechanism at 7e-6 of the load and, not stopped, balanced to 4e-11 in 221 steps
+STALLED_RESIDUAL = 1e-4
 
 
 def _dot(a, b) -> float:
@@ -792,8 +799,8 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         # will be repeated for ever: the energy is linear and falling along the step (a
         # mechanism that the load drives), which the energy's bound above takes hundreds of
         # steps to see
-        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and np.array_equal(closed, closed_prev)
-                and en.norm(r - r_prev) <= STALLED * rn)
+        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and rn >= STALLED_RESIDUAL * fnorm
+                and np.array_equal(closed, closed_prev) and en.norm(r - r_prev) <= STALLED * rn)
         repeats = repeats + 1 if same else 0
         if repeats >= STALLED_STEPS:
             raise OneSidedConvergenceError(

@@ -132,3 +132,18 @@ def test_load_profile_refusals():
     # solve_once with the profile but no width: the profile's default width sizes mesh and load alike
     once = solve_once(sl, force, 2, 0.25, one_sided_options={"load_profile": "cos2"})
     assert once.info["load"]["width"] == COS2_LOAD_WIDTH
+
+
+def test_a_narrow_load_on_the_wedge_mesh_is_balanced_not_refused_as_a_mechanism():
+    # its last stage, started from the one before, repeated a full step that changed neither
+    # the open/closed set nor the out-of-balance force (7e-6 of the load) three times and was
+    # refused as "no stable equilibrium"; it is a soft mode near the minimiser, which the
+    # iteration leaves (one_sided.STALLED_RESIDUAL): balanced in about 220 steps
+    sl, force = _slab()
+    s = solve(sl, force, resolution=0.25, mesh="wedge", load_width=0.01)
+    nt = s.info["newton"]
+    assert nt["residual"][-1] <= 1e-10 and s.info["check"]["status"] == "ok"
+    E = np.array(nt["energy"])
+    assert np.all(np.diff(E) <= 1e-12 * np.abs(E).max())
+    total = force.magnitude + sl.gravity * sl.height * sl.width
+    assert abs(s.floor_force + total) <= 1e-10 * total
