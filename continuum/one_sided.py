@@ -877,7 +877,8 @@ def _check_start(start, slab, force, load_width, load_profile, confinement) -> N
             "confinement": float(start.info.get("confinement", 0.0)) == confinement}
     bad = [k for k, ok in same.items() if not ok]
     if bad:
-        raise ValueError(f"start: the starting solution solves another problem (its {', '.join(bad)} differ from "
+        verb = "differs" if len(bad) == 1 else "differ"
+        raise ValueError(f"start: the starting solution solves another problem (its {', '.join(bad)} {verb} from "
                          "this solve's); give a solve of the same slab, force and load on another mesh, or None")
 
 

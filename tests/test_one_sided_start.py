@@ -58,9 +58,10 @@ def test_a_start_from_another_mesh_reaches_the_same_minimiser():
 
 
 @pytest.mark.parametrize("change, match", [
-    ({"force": PointForce(10.0)}, "force differ"),
-    ({"load_width": 2.0}, "load_width differ"),
-    ({"load_profile": "cos2"}, "load_profile differ"),
+    ({"force": PointForce(10.0)}, "force differs from"),
+    ({"load_width": 2.0}, "load_width differs from"),
+    ({"load_profile": "cos2"}, "load_profile differs from"),
+    ({"force": PointForce(10.0), "load_width": 2.0}, "force, load_width differ from"),
 ])
 def test_a_start_that_solves_another_problem_is_refused(change, match):
     sl, force = _slab()
