@@ -307,8 +307,22 @@ from core.piecewise import line_search
 from meshes import AlignedSpec
 
 from . import clipped, symmetry
-from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, _mirror as _mirror_map, balance,
-                  displacement_element, essential_dofs, facets_of, slab_load, split, spread_load, winkler_matrix)
+from .fem import (
+    LOAD_PROFILES,
+    FEResult,
+    Region,
+    _elastic_form,
+    _facet_dofs,
+    balance,
+    displacement_element,
+    essential_dofs,
+    facets_of,
+    slab_load,
+    split,
+    spread_load,
+    winkler_matrix,
+)
+from .fem import _mirror as _mirror_map
 from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
 from .solution import ContinuumSolution
 
