@@ -310,8 +310,22 @@ from core.piecewise import line_search
 from meshes import AlignedSpec
 
 from . import clipped, symmetry
-from .fem import (LOAD_PROFILES, FEResult, Region, _elastic_form, _facet_dofs, _mirror as _mirror_map, balance,
-                  displacement_element, essential_dofs, facets_of, slab_load, split, spread_load, winkler_matrix)
+from .fem import (
+    LOAD_PROFILES,
+    FEResult,
+    Region,
+    _elastic_form,
+    _facet_dofs,
+    balance,
+    displacement_element,
+    essential_dofs,
+    facets_of,
+    slab_load,
+    split,
+    spread_load,
+    winkler_matrix,
+)
+from .fem import _mirror as _mirror_map
 from .load import ONE_SIDED_LOAD_PROFILE, load_width_of
 from .solution import ContinuumSolution
 
@@ -401,6 +415,13 @@ UNBOUNDED = 1e8
 #: integrated exactly, the cut elements along a mechanism move a little at each step, changing
 #: the force by about 1e-4 of itself, where the quadrature's points change it by round-off)
 STALLED_STEPS, STALLED = 3, 1e-3
+#: ... while the out-of-balance force is at least this share of the load: a mechanism that the
+#: load drives leaves the load's part along it out of balance (measured 5e-3 to 6e-2 of the
+#: load; a pull of 1e-2 of the force, above 1e-3).  Near the minimiser the regularisation is
+#: small and a soft mode can repeat a full step that changes neither set nor force for many
+#: steps before a family closes: a narrow load (``load_width=0.01``) on a wedge mesh was refused
+#: as a mechanism at 7e-6 of the load and, not stopped, balanced to 4e-11 in 221 steps
+STALLED_RESIDUAL = 1e-4
 
 
 def _dot(a, b) -> float:
@@ -795,8 +816,8 @@ def _newton(en: _Energy, F, u, A_lin, factors: _Factors, rtol, max_iterations, w
         # will be repeated for ever: the energy is linear and falling along the step (a
         # mechanism that the load drives), which the energy's bound above takes hundreds of
         # steps to see
-        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and np.array_equal(closed, closed_prev)
-                and en.norm(r - r_prev) <= STALLED * rn)
+        same = (tr.alpha and tr.alpha[-1] == 1.0 and r_prev is not None and rn >= STALLED_RESIDUAL * fnorm
+                and np.array_equal(closed, closed_prev) and en.norm(r - r_prev) <= STALLED * rn)
         repeats = repeats + 1 if same else 0
         if repeats >= STALLED_STEPS:
             raise OneSidedConvergenceError(
@@ -873,7 +894,8 @@ def _check_start(start, slab, force, load_width, load_profile, confinement) -> N
             "confinement": float(start.info.get("confinement", 0.0)) == confinement}
     bad = [k for k, ok in same.items() if not ok]
     if bad:
-        raise ValueError(f"start: the starting solution solves another problem (its {', '.join(bad)} differ from "
+        verb = "differs" if len(bad) == 1 else "differ"
+        raise ValueError(f"start: the starting solution solves another problem (its {', '.join(bad)} {verb} from "
                          "this solve's); give a solve of the same slab, force and load on another mesh, or None")
 
 

@@ -58,9 +58,10 @@ def test_a_start_from_another_mesh_reaches_the_same_minimiser():
 
 
 @pytest.mark.parametrize("change, match", [
-    ({"force": PointForce(10.0)}, "force differ"),
-    ({"load_width": 2.0}, "load_width differ"),
-    ({"load_profile": "cos2"}, "load_profile differ"),
+    ({"force": PointForce(10.0)}, "force differs from"),
+    ({"load_width": 2.0}, "load_width differs from"),
+    ({"load_profile": "cos2"}, "load_profile differs from"),
+    ({"force": PointForce(10.0), "load_width": 2.0}, "force, load_width differ from"),
 ])
 def test_a_start_that_solves_another_problem_is_refused(change, match):
     sl, force = _slab()
@@ -135,3 +136,18 @@ def test_load_profile_refusals():
     # solve_once with the profile but no width: the profile's default width sizes mesh and load alike
     once = solve_once(sl, force, 2, 0.25, one_sided_options={"load_profile": "cos2"})
     assert once.info["load"]["width"] == COS2_LOAD_WIDTH
+
+
+def test_a_narrow_load_on_the_wedge_mesh_is_balanced_not_refused_as_a_mechanism():
+    # its last stage, started from the one before, repeated a full step that changed neither
+    # the open/closed set nor the out-of-balance force (7e-6 of the load) three times and was
+    # refused as "no stable equilibrium"; it is a soft mode near the minimiser, which the
+    # iteration leaves (one_sided.STALLED_RESIDUAL): balanced in about 220 steps
+    sl, force = _slab()
+    s = solve(sl, force, resolution=0.25, mesh="wedge", load_width=0.01)
+    nt = s.info["newton"]
+    assert nt["residual"][-1] <= 1e-10 and s.info["check"]["status"] == "ok"
+    E = np.array(nt["energy"])
+    assert np.all(np.diff(E) <= 1e-12 * np.abs(E).max())
+    total = force.magnitude + sl.gravity * sl.height * sl.width
+    assert abs(s.floor_force + total) <= 1e-10 * total
