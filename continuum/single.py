@@ -76,6 +76,11 @@ def solve_once(slab, force, order, resolution, *, h_min=None, h_max=None, gradin
             if not slab.material.one_sided:
                 raise ValueError("mesh='wedge' is for a one-sided material (Material.lattice(K1, K2, "
                                  "one_sided=True)); linear materials use the graded meshes")
+            if force is not None and force.fx != 0.0:
+                # the band is the left half's edge, mirrored: an oblique force's wedge is not
+                # symmetric, and its finer stages made the solve slower or refused near 60 degrees
+                raise ValueError(f"mesh='wedge' refines along the open wedge of a vertical force (angle=90; its mesh "
+                                 f"is mirror-symmetric), got angle={force.angle:g}: use mesh='graded'")
             knobs = {"h_min": h_min, "h_max": h_max, "grading": grading, "solver": solver,
                      "one_sided_options": one_sided_options, "max_dofs": max_dofs, "max_memory": max_memory}
             r1 = max(one_sided.WEDGE_PASS_MIN, one_sided.WEDGE_PASS * resolution)

@@ -91,7 +91,8 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     ``h_min``, ``h_max``, ``grading`` or a substrate floor).  It is not more accurate than
     the graded one (:mod:`continuum.one_sided`, "Meshes aligned with the lattice").  Or, for a
     one-sided material, ``"wedge"``: the graded mesh also refined along the edge of the open
-    wedge below the load (:func:`continuum.one_sided.wedge_edge`; not with ``rtol``) and, more
+    wedge below the load (:func:`continuum.one_sided.wedge_edge`; a vertical force only, not with
+    ``rtol``) and, more
     finely, along the characteristics from the load, in stages
     (:data:`continuum.one_sided.WEDGE_STAGES`): a graded solve at a quarter of the resolution
     (at least 0.25) finds the edge, a solve on a wedge mesh at ``resolution`` finds it again

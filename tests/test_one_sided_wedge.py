@@ -135,6 +135,8 @@ def test_the_wedge_mesh_is_refused_where_it_means_nothing():
     sl, force = _slab(10)
     with pytest.raises(ValueError, match="not with rtol"):
         solve(sl, force, mesh="wedge", rtol=1e-2)
+    with pytest.raises(ValueError, match=r"mesh='wedge' refines along the open wedge of a vertical force .*angle=70"):
+        solve(sl, PointForce(force.magnitude, 70.0), mesh="wedge")
 
 
 def test_the_element_at_a_one_sided_load_is_floored_or_refused():
