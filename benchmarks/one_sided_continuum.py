@@ -632,24 +632,35 @@ from continuum import Material, PointForce, Slab, solve
 row = math.sqrt(3.0) / 2
 sl = Slab(width=80.0, height=29 * row, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / row)
 solve(sl, PointForce(150.0), order=2, resolution=0.25)  # warm-up: MKL's start-up, imports
-res, out = float(sys.argv[1]), sys.argv[2]
+res, out, kw = float(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
 t, c = time.perf_counter(), time.process_time()
-s = solve(sl, PointForce(150.0), order=2, resolution=res)
+s = solve(sl, PointForce(150.0), order=2, resolution=res, **kw)
 wall, cpu = time.perf_counter() - t, time.process_time() - c
 np.save(out, s.floor_stress(np.linspace(-40.0, 40.0, 16001)))
+passes = [s.info["wedge_pass"]] + s.info.get("wedge_stages", []) if "wedge_pass" in s.info else []
 print(json.dumps({"wall": wall, "cpu": cpu, "dofs": s.info["n_dofs"], "iterations": s.info["newton"]["iterations"],
-                  "factorisations": s.info.get("factorisations"), "mirror": s.info.get("mirror", False)}))
+                  "factorisations": s.info.get("factorisations"), "mirror": s.info.get("mirror", False),
+                  "stages": [p["newton_iterations"] for p in passes] + [s.info["newton"]["iterations"]],
+                  "stage_dofs": [p["n_dofs"] for p in passes]}))
 """
 
 
-def _speed_child(checkout, res, out):
-    """One solve of the paper's case at ``res`` by the packages of ``checkout`` in a fresh process."""
+def _speed_child(checkout, res, out, solve_kw=None, threads=None):
+    """One solve of the paper's case at ``res`` (with ``solve_kw``) by the packages of ``checkout``
+    in a fresh process, after a warm-up solve: ``(info, floor stress at 16001 points)``;
+    ``threads`` "1" (OMP_NUM_THREADS=1) or "auto" (the thread policy of :mod:`core.linsolve`,
+    whatever the environment says), default: the environment's."""
     import json
     import subprocess
 
     env = dict(os.environ, PYTHONPATH=checkout)
-    run = subprocess.run([sys.executable, "-c", _SPEED_CHILD, str(res), out], env=env, cwd=checkout,
-                         capture_output=True, text=True, check=True)
+    if threads is not None:
+        for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.pop(k, None)
+        if threads == "1":
+            env["OMP_NUM_THREADS"] = "1"
+    run = subprocess.run([sys.executable, "-c", _SPEED_CHILD, str(res), out, json.dumps(solve_kw or {})], env=env,
+                         cwd=checkout, capture_output=True, text=True, check=True)
     return json.loads(run.stdout.strip().splitlines()[-1]), np.load(out)
 
 
@@ -1236,43 +1247,9 @@ TARGET_REFS = (("graded r6", "graded", 6.0), ("wedge r6", "wedge", 6.0), ("wedge
                ("wedge r10", "wedge", 10.0))
 TARGET_REFS_QUICK = (("graded r2", "graded", 2.0), ("wedge r2", "wedge", 2.0), ("wedge r3", "wedge", 3.0))
 TARGET_EDGE_RES = 3.0
-#: the resolutions of mesh="wedge" timed against them
+#: the resolutions of mesh="wedge" timed against them, and the solve's other knobs
 TARGET_RES = (0.5, 0.75, 1.0, 1.5)
-
-_TARGET_CHILD = r"""
-import json, math, sys, time
-import numpy as np
-from continuum import Material, PointForce, Slab, solve
-row = math.sqrt(3.0) / 2
-sl = Slab(width=80.0, height=29 * row, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=1.0 / row)
-solve(sl, PointForce(150.0), order=2, resolution=0.25)  # warm-up: MKL's start-up, imports
-res, out = float(sys.argv[1]), sys.argv[2]
-t, c = time.perf_counter(), time.process_time()
-s = solve(sl, PointForce(150.0), order=2, resolution=res, mesh="wedge", intorder="exact", load_profile="cos2")
-wall, cpu = time.perf_counter() - t, time.process_time() - c
-np.save(out, -s.floor_stress(np.linspace(-40.0, 40.0, 16001)) - sl.gravity * sl.height)
-print(json.dumps({"wall": wall, "cpu": cpu, "dofs": s.info["n_dofs"], "iterations": s.info["newton"]["iterations"],
-                  "stages": [s.info["wedge_pass"]["newton_iterations"]]
-                            + [p["newton_iterations"] for p in s.info["wedge_stages"]] + [s.info["newton"]["iterations"]],
-                  "stage_dofs": [s.info["wedge_pass"]["n_dofs"]] + [p["n_dofs"] for p in s.info["wedge_stages"]]}))
-"""
-
-
-def _target_child(res, out, threads):
-    """One ``mesh="wedge"`` solve of the smooth load at ``res`` in a fresh process: ``threads``
-    "1" (OMP_NUM_THREADS=1) or "auto" (the thread policy of :mod:`core.linsolve`)."""
-    import json
-    import subprocess
-
-    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}
-    if threads == "1":
-        env["OMP_NUM_THREADS"] = "1"
-    here = os.path.dirname(_HERE)
-    env["PYTHONPATH"] = here
-    run = subprocess.run([sys.executable, "-c", _TARGET_CHILD, str(res), out], env=env, cwd=here,
-                         capture_output=True, text=True, check=True)
-    return json.loads(run.stdout.strip().splitlines()[-1]), np.load(out)
-
+TARGET_SOLVE = {"mesh": "wedge", "intorder": "exact", "load_profile": "cos2"}
 
 def target_study(out, quick=False, references=None):
     """Section 12, ``--target`` (see the module docstring); ``references``: a ``.npz`` file the
@@ -1343,7 +1320,8 @@ def target_study(out, quick=False, references=None):
     with tempfile.TemporaryDirectory() as tmp:
         for r in TARGET_RES[:2] if quick else TARGET_RES:
             for threads in ("1", "auto"):
-                info, R = _target_child(r, os.path.join(tmp, "r.npy"), threads)
+                info, f = _speed_child(os.path.dirname(_HERE), r, os.path.join(tmp, "r.npy"), TARGET_SOLVE, threads)
+                R = -f - paper.gravity * h
                 d = np.abs(R - mean)
                 bound = d.max() / total + unc
                 rows.append((r, threads, info, bound, R))
