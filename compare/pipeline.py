@@ -36,6 +36,7 @@ import numpy as np
 
 import micro
 from continuum import CosseratMaterial, PointForce, Slab, cosserat, series
+from continuum import load as continuum_load
 from continuum import one_sided as one_sided_continuum
 from continuum import solve as fe_solve
 from core import checks, diagnostics
@@ -58,6 +59,12 @@ CONTINUUM_MODELS = ("classical", "cosserat")
 #: moduli (:func:`micro.effective_moduli`).
 CONTINUUM_MODULI = ("lattice", "effective")
 LOAD_KINDS = ("point", "compression", "rest")
+#: The meshes of a one-sided continuum (:class:`ContinuumPlan`, ``continuum.solve(..., mesh=)``).
+CONTINUUM_MESHES = ("graded", "wedge", "aligned")
+#: The profiles of a one-sided continuum's spread load a pairing takes (:class:`ContinuumPlan`,
+#: ``continuum.solve(..., load_profile=)``): the uniform traction (the network's own, the
+#: default) or the smooth ``cos^2`` load of the same second moment (:func:`continuum_load_width`).
+CONTINUUM_LOAD_PROFILES = ("uniform", "cos2")
 #: The state a network is compared in with its continuum (:class:`Pairing`, ``state``):
 #: ``"total"`` (the loaded state, weight included, against the continuum with the
 #: network's weight) or ``"response"`` (the loaded state less the resting state,
@@ -325,7 +332,19 @@ class ContinuumPlan:
     or ``"cosserat"`` (a frictional packing's Cosserat slab: the same slab with the moduli of
     :func:`micro.cosserat_moduli`, ``moduli="lattice"`` its Voigt homogenisation,
     ``"effective"`` its relaxed one, solved by :func:`continuum.cosserat.solve` with
-    ``floor_rotation`` on a rigid floor; finite elements only)."""
+    ``floor_rotation`` on a rigid floor; finite elements only).
+
+    The knobs of a one-sided continuum (``Material.lattice(K1, K2, one_sided=True)``, the
+    counterpart of ``MicroPlan.one_sided`` springs; finite elements, classical model;
+    :func:`continuum.solve`'s keywords of the same names, refused by :class:`Pairing` for any
+    other continuum): ``mesh`` (:data:`CONTINUUM_MESHES`: ``"graded"``, the default,
+    ``"wedge"``, not with ``rtol``, or ``"aligned"``, not with ``rtol``), ``intorder`` (None:
+    the solver's quadrature; a degree in ``[2 (order - 1), continuum.one_sided.MAX_INTORDER]``,
+    or ``"exact"`` at order 2) and ``load_profile`` (:data:`CONTINUUM_LOAD_PROFILES`; None: the
+    solver's, ``"uniform"``): the shape of the continuum's spread load.  The network has no
+    such profile (``micro.solve(..., load_width)`` spreads its force uniformly over the top
+    particles within the width): with ``"cos2"`` the continuum's load is the ``cos^2`` load of
+    the same second moment as the network's (:func:`continuum_load_width`)."""
 
     method: str
     order: Optional[int] = None
@@ -336,10 +355,16 @@ class ContinuumPlan:
     model: str = "classical"
     floor_rotation: str = "fixed"
     moduli: str = "lattice"
+    mesh: str = "graded"
+    intorder: object = None
+    load_profile: Optional[str] = None
 
     def __post_init__(self):
         checks.choice("continuum method", self.method, METHODS)
         checks.choice("continuum moduli", self.moduli, CONTINUUM_MODULI)
+        checks.choice("continuum mesh", self.mesh, CONTINUUM_MESHES)
+        if self.load_profile is not None:
+            checks.choice("continuum load_profile", self.load_profile, CONTINUUM_LOAD_PROFILES)
         if self.order is not None:
             object.__setattr__(self, "order", checks.integer("order", self.order, low=1, high=6))
         if self.rtol is not None:
@@ -353,6 +378,20 @@ class ContinuumPlan:
         if self.model == "cosserat" and self.method != "fe":
             raise ValueError(f"continuum model 'cosserat' is solved by finite elements only (method 'fe'), "
                              f"got method {self.method!r}")
+        knobs = [f"{n}={v!r}" for n, v, default in (("mesh", self.mesh, "graded"), ("intorder", self.intorder, None),
+                                                     ("load_profile", self.load_profile, None)) if v != default]
+        if knobs and (self.method != "fe" or self.model != "classical"):
+            raise ValueError(f"continuum {', '.join(knobs)}: knobs of the one-sided continuum, solved by finite "
+                             f"elements (method 'fe', model 'classical'), got method {self.method!r}, model "
+                             f"{self.model!r}")
+        if self.mesh != "graded" and self.rtol is not None:
+            raise ValueError(f"continuum mesh={self.mesh!r} is a fixed mesh at resolution: not with rtol={self.rtol:g} "
+                             "(the levels of rtol are graded meshes)")
+        if self.intorder is not None:
+            # the solver's own check, before any work (an integer degree in range, or "exact" at order 2)
+            order = self.order if self.order is not None else one_sided_continuum.DEFAULT_ORDER
+            degree, exact = one_sided_continuum.check_intorder(self.intorder, order)
+            object.__setattr__(self, "intorder", "exact" if exact else degree)
 
 
 @dataclass(frozen=True)
@@ -478,6 +517,20 @@ class Pairing:
                 raise ValueError(f"load width={self.load.width:g}: a spread load has a continuum counterpart only in "
                                  "a one-sided continuum by finite elements (micro one_sided=True, continuum method "
                                  "'fe'); a linear continuum takes the point force (width None or 0)")
+        if self.continuum is not None:
+            knobs = [f"{n}={v!r}" for n, v, default in (("mesh", self.continuum.mesh, "graded"),
+                                                         ("intorder", self.continuum.intorder, None),
+                                                         ("load_profile", self.continuum.load_profile, None))
+                     if v != default]
+            one = (getattr(self.slab.material, "one_sided", False) if self.slab is not None
+                   else isinstance(self.micro, MicroPlan) and self.micro.one_sided)
+            if knobs and not one:
+                raise ValueError(f"continuum {', '.join(knobs)}: knobs of the one-sided continuum (micro "
+                                 "one_sided=True); a linear continuum is solved on the graded meshes by its own "
+                                 "quadrature and takes the point force")
+            if self.continuum.load_profile is not None and self.load.width == 0:
+                raise ValueError(f"continuum load_profile={self.continuum.load_profile!r} shapes a spread load; "
+                                 "load width=0 is the point force (on both sides)")
         if self.state is not None:
             # (without a continuum or a point load nothing is compared: the state is moot, recorded "total")
             checks.choice("state", self.state, STATES)
@@ -574,10 +627,26 @@ def gravity_per_particle(gravity: float) -> float:
     return micro.weight_per_particle(gravity)
 
 
+def continuum_load_width(width, profile=None):
+    """The width (``d``) of a one-sided continuum's load of ``profile`` matched to the network's
+    load spread uniformly over ``width`` (:class:`LoadPlan`'s ``width``; None: the solver's
+    default, itself so matched to the network's loaded particle, and None is returned).
+
+    A uniform load is spread over the same width; a ``"cos2"`` load over
+    ``width * COS2_LOAD_WIDTH / ONE_SIDED_LOAD_WIDTH`` (1.597 ``width``, :mod:`continuum.load`):
+    the ``cos^2`` load with the uniform one's second moment ``width^2 / 12``, as the solver's
+    default cos2 width (1.597 d) is that of the loaded particle's cell.  0 (the point force) is 0."""
+    if width is None or not width or profile != "cos2":
+        return width
+    return float(width) * continuum_load.COS2_LOAD_WIDTH / continuum_load.ONE_SIDED_LOAD_WIDTH
+
+
 def solve_continuum(cplan: ContinuumPlan, slab, force, load_width=None):
     """The continuum solution of ``slab`` under ``force`` as ``cplan`` says (a Cosserat
     slab by :func:`continuum.cosserat.solve`, with the plan's ``floor_rotation``);
-    ``load_width``: :class:`LoadPlan`'s ``width`` (None: the solver's default)."""
+    ``load_width``: :class:`LoadPlan`'s ``width``, the network's (None: the solver's default;
+    a ``"cos2"`` profile's width matched to it, :func:`continuum_load_width`); a one-sided
+    continuum's ``mesh``, ``intorder`` and ``load_profile`` passed as the plan gives them."""
     if isinstance(slab.material, CosseratMaterial):
         if cplan.method != "fe":
             raise ValueError("a Cosserat slab is solved by finite elements only (method 'fe')")
@@ -591,7 +660,13 @@ def solve_continuum(cplan: ContinuumPlan, slab, force, load_width=None):
         if cplan.rtol is None:
             return series.solve(slab, force)
         return series.solve(slab, force, rtol=min(cplan.rtol, 0.1))
-    kw = {} if load_width is None else {"load_width": load_width}
+    kw = {} if load_width is None else {"load_width": continuum_load_width(load_width, cplan.load_profile)}
+    if cplan.mesh != "graded":
+        kw["mesh"] = cplan.mesh
+    if cplan.intorder is not None:
+        kw["intorder"] = cplan.intorder
+    if cplan.load_profile is not None:
+        kw["load_profile"] = cplan.load_profile
     if cplan.resolution is not None:
         kw["resolution"] = cplan.resolution
     if cplan.solver != "auto":
@@ -964,6 +1039,6 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
         floor=floor, walls=walls, measures=M.NAMES if bulk else M.NAMES[:2])
 
 
-__all__ = ["STATES", "compared_state", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+__all__ = ["STATES", "compared_state", "CONTINUUM_MESHES", "CONTINUUM_LOAD_PROFILES", "continuum_load_width", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
            "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight",
            "rearranged_solution", "ON_INSTABILITY"]

@@ -27,6 +27,7 @@ from typing import Optional
 import micro
 from compare import measures
 from compare.pipeline import CoarseGrainPlan, ContinuumPlan, LoadPlan, MicroPlan, PackingPlan, Pairing, gravity_per_particle
+from compare.pipeline import continuum_load_width as pipeline_load_width
 from continuum import one_sided as one_sided_continuum
 from continuum import series
 from continuum import accuracy
@@ -304,7 +305,7 @@ def make_plan(scene: Scene) -> Plan:
                 why_order = f"order {order} (set in the scene)"
             cont = ContinuumPlan("fe", order, target, resolution, c.solver, predicted_resolution=r,
                                  model=c.model, floor_rotation=c.floor_rotation,
-                                 moduli=c.moduli)
+                                 moduli=c.moduli, mesh=c.mesh, intorder=c.intorder, load_profile=c.load_profile)
             if target is not None:
                 mesh_why = (f"graded towards the load, refined only until the error estimate of the floor "
                             f"stress is below rtol {target:g}"
@@ -314,8 +315,25 @@ def make_plan(scene: Scene) -> Plan:
                 if one_sided and c.rtol is None and c.resolution is None:
                     mesh_why += (", the one-sided continuum's scene default (set continuum.rtol for a refinement "
                                  "to a tolerance)")
+            if c.mesh == "wedge":
+                mesh_why += ("; also refined along the edge of the open wedge below the load and along the "
+                             "characteristics from it, in stages (continuum.solve(..., mesh='wedge'))")
+            elif c.mesh == "aligned":
+                mesh_why = (f"aligned with the lattice's rows at fixed resolution {resolution:g} "
+                            "(continuum.solve(..., mesh='aligned'); no error estimate)")
             steps.append(Step("continuum solution", True, f"finite elements, {why_order}"))
             steps.append(Step("finite-element mesh", True, mesh_why))
+            if c.intorder is not None:
+                steps.append(Step("one-sided quadrature", True,
+                                  "the one-sided energy integrated exactly over each element's compressed part "
+                                  "(intorder 'exact')" if c.intorder == "exact" else
+                                  f"the one-sided energy on the points of the degree-{c.intorder} rule"))
+            if c.load_profile == "cos2":
+                steps.append(Step("continuum load profile", True, (
+                    "the continuum's load is the smooth cos^2 traction with the second moment of the network's "
+                    f"uniform load, over {pipeline_load_width(1.0, 'cos2'):.4g} times its width (the loaded "
+                    "particle's cell of 1 d without load.width; continuum.solve(..., load_profile='cos2')); the "
+                    "network's force stays spread uniformly (micro.solve has no cos^2 load)")))
         if micro is not None and not cosserat:
             steps.append(Step("continuum moduli", True, MODULI_WHY[c.moduli, method, scene.micro.is_packing]))
         steps.append(Step("continuum floor profile", True, f"sigma_zz(x, 0) at {scene.compare.floor_points} points")

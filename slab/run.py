@@ -36,7 +36,8 @@ the network's floor)::
              micro_residual, continuum_error_estimate, n_particles, n_bonds, n_open_bonds,
              load_width_micro (a lattice's point force spread over this many d; 0: its
              loaded particle alone), load_width_continuum (a one-sided continuum's load width,
-             also attrs continuum_load_width, continuum_load_profile; attrs load_fraction:
+             also attrs continuum_load_width, continuum_load_profile, continuum_mesh,
+             continuum_intorder (the one-sided continuum's knobs as solved); attrs load_fraction:
              the scene's load.fraction, the width being load.fraction * h),
              micro_load_dropped, micro_dropped_load, time_micro, time_continuum, time_coarse_grain,
              n_warnings, accuracy_not_met (the model warnings, see warning_fields),
@@ -297,6 +298,9 @@ def execute(plan: Plan, *, progress: bool = False, warned: list | None = None) -
                 attrs["continuum_load_width"] = float(spread["width"])
                 attrs["continuum_load_profile"] = str(spread["profile"])
                 data["load_width_continuum"] = ((), float(spread["width"]))
+                # the one-sided continuum's knobs as solved (continuum.mesh, continuum.intorder)
+                attrs["continuum_mesh"] = str(info.get("mesh_family", "graded"))
+                attrs["continuum_intorder"] = str(info.get("intorder"))
         if isinstance(info.get("timings"), dict):
             attrs["continuum_timings"] = _timings(info)
         est = getattr(csol, "error_estimate", None)

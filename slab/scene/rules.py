@@ -28,6 +28,11 @@ a whole, in this order:
   point force over the top surface of a lattice network (not a packing) and its continuum
   alike, which must then be one-sided (a linear slab takes the point force); the width fits
   the network's top surface (:func:`load_width_rules`);
+- ``continuum.mesh`` (``"graded"``, ``"wedge"``, ``"aligned"``), ``continuum.intorder`` (a
+  quadrature degree or ``"exact"``) and ``continuum.load_profile`` (``"uniform"``, ``"cos2"``)
+  are knobs of the one-sided continuum (``micro.one_sided``), refused where
+  :func:`continuum.solve` refuses them (:func:`one_sided_knob_rules`); the network's load stays
+  uniform, a ``"cos2"`` continuum load has its second moment;
 - a continuum-only scene needs ``slab.width`` and ``slab.height``;
 - a compression load is applied to a network alone (``scene.models = ["micro"]``), which
   then has no floor (only the outputs of :data:`~slab.scene.schema.COMPRESSION_OUTPUTS`),
@@ -46,7 +51,8 @@ import copy
 import warnings
 
 import micro
-from compare.pipeline import PackingPlan
+from compare.pipeline import PackingPlan, continuum_load_width
+from continuum import one_sided as one_sided_continuum
 from micro.lattice import ROW_SPACING
 
 from .schema import (COMPRESSION_OUTPUTS, OUTPUTS, OUTPUT_NEEDS, PACKING_FLOORS, PACKING_WALLS, SCHEMA,
@@ -150,6 +156,8 @@ def apply(n: dict, data: dict, v: Validator):
 
     state_rules(n, data, v, packing)
     load_width_rules(n, v, packing)
+    if "continuum" in models:
+        one_sided_knob_rules(n, data, v, packing)
 
     if micro and kind == "substrate":
         v.err("floor.kind", "a spring network rests on a rigid, frictionless or winkler floor, not a substrate",
@@ -301,6 +309,51 @@ def load_width_rules(n: dict, v: Validator, packing: bool):
         v.err(key, f"a width of {what} does not fit this network's top surface",
               ("0 or " if key == "load.width" else "") + f"a width in [{lo:g}, {hi:g}] d (1e-6 max(1, h) to "
               f"columns - 1, the slab's width, with micro.rows = {mi['rows']}, columns {columns})")
+
+
+def one_sided_knob_rules(n: dict, data: dict, v: Validator, packing: bool):
+    """The rules of ``continuum.mesh``, ``continuum.intorder`` and ``continuum.load_profile``
+    (module docstring), the one-sided continuum's knobs of ``continuum.solve``: refused by name
+    for any other continuum and where the solver refuses them (a wedge or aligned mesh with
+    ``continuum.rtol``, ``"exact"`` at an order other than 2, a degree out of range, a profile of
+    the point force, a cos2 load wider than the slab); the defaults (mesh ``"graded"``, profile
+    ``"uniform"``) are left out of the normalised content (its hash as before the keys)."""
+    c, raw = n["continuum"], data.get("continuum", {})
+    given = [k for k in ("mesh", "intorder", "load_profile") if k in raw]
+    mi = n["micro"] if "micro" in n["scene"]["models"] else None
+    if given and (mi is None or packing or not mi.get("one_sided")):
+        v.err(f"continuum.{given[0]}", "is a knob of the continuum of one-sided bond families (continuum.one_sided): "
+              "a linear continuum is solved on the graded meshes by its own quadrature and takes the point force",
+              "micro.one_sided = true (a lattice network in scene.models)")
+    if c["mesh"] != "graded" and c["rtol"] is not None:
+        v.err("continuum.mesh", f"{c['mesh']!r} is a fixed mesh at continuum.resolution: not with continuum.rtol "
+              f"= {c['rtol']:g} (the levels of a tolerance are graded meshes)", "graded (with continuum.rtol)")
+    if c["intorder"] is not None:
+        order = c["order"] if isinstance(c["order"], int) else one_sided_continuum.DEFAULT_ORDER
+        check_build(v, "continuum.intorder", lambda: one_sided_continuum.check_intorder(c["intorder"], order))
+    profile = c["load_profile"]
+    ld = n["load"]
+    if profile is not None and ld.get("width") == 0:
+        v.err("continuum.load_profile", "shapes the continuum's spread load; load.width = 0 is the point force "
+              "(on both sides)", "none (with load.width = 0)")
+    if profile == "cos2" and mi is not None and mi.get("rows") is not None and (
+            ld.get("width") is not None or ld.get("fraction") is not None):
+        # the cos2 load of the network's load's second moment is wider than it (compare.pipeline.continuum_load_width)
+        h = (mi["rows"] - 1) * ROW_SPACING
+        columns = mi["columns"] if mi.get("columns") is not None else micro.columns_for(mi["rows"], mi["aspect"])
+        w = ld["width"] if ld.get("width") is not None else ld["fraction"] * h
+        wc = continuum_load_width(w, "cos2")
+        if wc > columns - 1:
+            key = "load.width" if ld.get("width") is not None else "load.fraction"
+            v.err(key, f"with continuum.load_profile = 'cos2' the continuum's load is spread over {wc:g} d (the "
+                  f"cos2 load of the network's second moment, {wc / w:.4g} times its width {w:g} d), wider than the "
+                  f"slab ({columns - 1} d)", f"a width up to {(columns - 1) * w / wc:g} d")
+    if c["mesh"] == "graded":
+        c.pop("mesh")
+    if c["intorder"] is None:
+        c.pop("intorder")
+    if profile in (None, "uniform"):
+        c.pop("load_profile")  # "uniform": the solver's default, the same scene as none
 
 
 def packing_plan(mi: dict) -> PackingPlan:

@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from compare.pipeline import CONTINUUM_MODULI, STATES
+from compare.pipeline import CONTINUUM_LOAD_PROFILES, CONTINUUM_MESHES, CONTINUUM_MODULI, STATES
+from continuum.one_sided import MAX_INTORDER
 from continuum.floor import LENGTH_RANGE
 from compare.kernels import WIDTH_RANGE
 from core import checks
@@ -36,7 +37,7 @@ class SceneError(ValueError):
 class F:
     """One key of the schema."""
 
-    kind: str  # float, int, bool, str, choice, choices, floats, ints, order, seeds, table
+    kind: str  # float, int, bool, str, choice, choices, floats, ints, order, intorder, seeds, table
     default: Any = None
     required: bool = False
     low: Optional[float] = None
@@ -57,6 +58,8 @@ class F:
             return "a string"
         if self.kind == "order":
             return '1, 2, 3, 4, 5, 6 or "auto"'
+        if self.kind == "intorder":
+            return f'an integer in [2 (order - 1), {MAX_INTORDER}] (a quadrature degree) or "exact" (order 2)'
         if self.kind == "seeds":
             return f"an integer in [1, {MAX_SEEDS}] (ensemble size) or a list of integers >= 0"
         if self.kind == "table":
@@ -180,6 +183,11 @@ SCHEMA: dict[str, dict[str, F]] = {
         # the Cosserat slab's rotation on a rigid floor: held (phi = 0) or free
         "floor_rotation": F("choice", "fixed", choices=("fixed", "free")),
         "moduli": F("choice", "lattice", choices=CONTINUUM_MODULI),
+        # the one-sided continuum's knobs (micro.one_sided; rules): its mesh, the quadrature of its
+        # energy (a degree or "exact") and its spread load's profile (the network's is uniform)
+        "mesh": F("choice", "graded", choices=CONTINUUM_MESHES),
+        "intorder": F("intorder", None),
+        "load_profile": F("choice", None, choices=CONTINUUM_LOAD_PROFILES),
     },
     "compare": {
         "width": F("float", 1.0, low=WIDTH_RANGE[0], high=WIDTH_RANGE[1]),

@@ -143,6 +143,11 @@ class ContinuumSpec:
     model: str = "classical"
     floor_rotation: str = "fixed"
     moduli: str = "lattice"
+    #: a one-sided continuum's mesh, quadrature (a degree or "exact"; None: the solver's) and
+    #: spread load's profile (None: the solver's, uniform)
+    mesh: str = "graded"
+    intorder: Any = None
+    load_profile: Optional[str] = None
 
     @property
     def target(self) -> Optional[float]:

@@ -143,6 +143,13 @@ class Validator:
             if isinstance(v, bool) or not isinstance(v, int) or v not in (1, 2, 3, 4, 5, 6):
                 self.err(key, f"{v!r} is not allowed", f.allowed())
             return v
+        if k == "intorder":
+            # its range depends on the element order: checked against it by the rules
+            if v == "exact":
+                return v
+            if isinstance(v, bool) or not isinstance(v, int):
+                self.err(key, f"{v!r} is not allowed", f.allowed())
+            return v
         if k == "seeds":
             if isinstance(v, bool):
                 self.err(key, f"must be an integer or a list, got {v!r}", f.allowed())
