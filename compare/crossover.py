@@ -119,7 +119,9 @@ class CrossoverResult:
             + (f" one_sided=True weight={p['weight']:g}" if p.get("one_sided") and "weight" in p else "")
             + (f" load_width={p['load_width']:g}" if "load_width" in p else "")
             + (f" load_fraction={p['load_fraction']:g} (load width fraction*h per size)"
-               if "load_fraction" in p else ""),
+               if "load_fraction" in p else "")
+            + "".join(f" {k}={p[k]}" for k in ("continuum_mesh", "continuum_intorder", "continuum_load_profile")
+                      if k in p),
             *([(f"ensemble of {p['n_seeds']} seeds per size: every distance is the mean over the realisations "
                 "(each against its own continuum), +- its standard error")] if p.get("n_seeds", 1) > 1 else []),
             f"{'rows':>5} {'cols':>5} {'h/d':>8} {'err_floor':>10} {'err_cg':>10} {'err_bulk':>10} "

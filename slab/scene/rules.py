@@ -401,7 +401,8 @@ def check_sweep(base: dict, sweep: dict, source, prefix: str = "") -> dict:
             sec, *rest = path.split(".")
             node = norm[sec]
             for r in rest:
-                node = node[r]
+                # a default the normalised content leaves out (its hash as before the key): the value given
+                node = node.get(r, val) if isinstance(node, dict) else val
             checked.append(node)
         if len(set(map(repr, checked))) != len(checked):
             raise SceneError(source, key, "lists a value twice", "distinct values")
