@@ -472,6 +472,13 @@ def parameters(ds) -> str:
         parts.append("at rest under its own load")
     if load.get("gravity"):
         parts.append(f"g={_g(load['gravity'])}")
+    cont = sc.get("continuum") or {}
+    knobs = [f"{cont['load_profile']} load" if "load_profile" in cont else "",
+             f"{cont['mesh']} mesh" if "mesh" in cont else "",
+             f"intorder {cont['intorder']}" if "intorder" in cont else ""]
+    if any(knobs):
+        # the one-sided continuum's knobs (the defaults are left out of the scene's content)
+        parts.append("continuum: " + ", ".join(k for k in knobs if k))
     # the state compared, as run
     if ds.attrs.get("compare_state", sc.get("compare", {}).get("state")) == "response":
         parts.append("load response (rest subtracted)")

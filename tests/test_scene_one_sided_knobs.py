@@ -15,7 +15,7 @@ from continuum import PointForce
 from continuum.load import COS2_LOAD_WIDTH
 from slab import scene
 from slab.plan import make_plan
-from slab.run import execute
+from slab.run import execute, parameters
 from slab.scene import SceneError
 
 ROW = math.sqrt(3.0) / 2
@@ -69,6 +69,12 @@ def test_the_knobs_reach_continuum_solve(knobs, load, direct):
                                                               rel=1e-15)
     # the network's load stays uniform over its own width (or on its loaded particle)
     assert float(ds["load_width_micro"]) == load.get("width", 0.0)
+    # the figures' titles name the knobs given
+    ds.attrs["scene_json"] = sc.canonical_json()  # as slab run writes it
+    assert parameters(ds).endswith("continuum: " + ", ".join(
+        t for t in (f"{knobs['load_profile']} load" if "load_profile" in knobs and knobs["load_profile"] != "uniform"
+                    else "", f"{knobs['mesh']} mesh" if "mesh" in knobs else "",
+                    f"intorder {knobs['intorder']}" if "intorder" in knobs else "") if t))
     # both carry the same load: force plus weight on the floor
     assert float(ds["floor_force_micro"]) == pytest.approx(float(ds["floor_force_continuum"]), rel=1e-9)
 
@@ -97,9 +103,11 @@ def test_without_the_keys_scenes_keep_their_plan_records_and_hash():
     spelled = _one_sided(rows=6, cont={"mesh": "graded", "load_profile": "uniform"})
     assert scene.from_dict(spelled).content_hash() == scene.from_dict(d).content_hash()
     ds = execute(make_plan(scene.from_dict(d))).dataset
+    ds.attrs["scene_json"] = scene.from_dict(d).canonical_json()  # as slab run writes it
     assert ds.attrs["continuum_load_profile"] == "uniform"
     assert ds.attrs["continuum_mesh"] == "graded"
     assert float(ds["load_width_continuum"]) == 1.0
+    assert "continuum:" not in parameters(ds)
 
 
 def test_the_bundled_smooth_scene_is_the_target_solve():
