@@ -300,6 +300,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 from skfem import Basis, ElementVector, MeshTri, asm
+from skfem.quadrature import get_quadrature
+from skfem.refdom import RefTri
 
 from core import checks, linsolve
 from core.diagnostics import PicklableError
@@ -335,6 +337,8 @@ SCENE_RESOLUTION = 0.5
 ALIGNED_ROWS, ALIGNED_LEVELS, ALIGNED_RADIUS = 32, 3, 0.25
 #: the highest degree of scikit-fem's quadrature rules on triangles (``intorder`` above it is refused)
 MAX_INTORDER = 19
+#: the degrees whose rules on triangles have a weight <= 0 (3 and 7), refused by :func:`check_intorder`
+SIGNED_INTORDERS = tuple(d for d in range(MAX_INTORDER + 1) if np.min(get_quadrature(RefTri, d)[1]) <= 0)
 #: the quadrature degree of the one-sided energy for P3 and above when none is given: the linear
 #: solve's degree ``2 (order - 1)`` (4 for P3) decides open and closed on too few points, and its
 #: floor stress is 3-5e-2 of the response's peak off every other discretisation in the paper's
@@ -369,7 +373,15 @@ def check_intorder(intorder, order: int) -> tuple:
         return default_intorder(order), True
     if intorder is None:
         return default_intorder(order), False
-    return checks.integer("intorder", intorder, low=low, high=MAX_INTORDER), False
+    degree = checks.integer("intorder", intorder, low=low, high=MAX_INTORDER)
+    if degree in SIGNED_INTORDERS:
+        # a weight <= 0 makes the energy summed on the rule's points non-convex where an element is
+        # part open (a closed point of negative weight): the Newton matrix is indefinite there
+        raise ValueError(f"intorder={degree}: scikit-fem's degree-{degree} rule on triangles has a weight <= 0, so "
+                         "the one-sided energy on its points is not convex where an element is part open (the "
+                         f"Newton matrix indefinite); give a degree in [{low}, {MAX_INTORDER}] other than "
+                         f"{', '.join(map(str, SIGNED_INTORDERS))}" + (" or 'exact'" if order == 2 else ""))
+    return degree, False
 
 
 #: the exact line search (P2 integrated exactly) stops when the energy's slope along the step is

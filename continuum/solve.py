@@ -126,7 +126,9 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
 
     ``intorder`` (a one-sided material only): how the one-sided energy is integrated where an
     element is part open, part closed: a quadrature degree (default: the linear solve's, 2 for
-    P2; on its points each family is open or closed), or ``"exact"`` (P2): the energy integrated
+    P2; on its points each family is open or closed; 3 and 7 are refused,
+    :data:`continuum.one_sided.SIGNED_INTORDERS`: their rules have a weight <= 0, and the energy
+    on their points is not convex), or ``"exact"`` (P2): the energy integrated
     exactly over each element's compressed part (:mod:`continuum.clipped`), the Galerkin
     discretisation of the one-sided energy.  The choice moves the floor stress by about as much
     as the mesh does ("Integrating the kink" in :mod:`continuum.one_sided`;

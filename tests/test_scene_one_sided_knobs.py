@@ -130,6 +130,8 @@ def test_the_bundled_smooth_scene_is_the_target_solve():
     ({"intorder": "exact", "order": 3}, "continuum.intorder", "order 2"),
     ({"intorder": 1}, "continuum.intorder", "[2, "),
     ({"intorder": 99}, "continuum.intorder", "[2, "),
+    ({"intorder": 3}, "continuum.intorder", "weight <= 0"),
+    ({"intorder": 7}, "continuum.intorder", "weight <= 0"),
     ({"intorder": 2.5}, "continuum.intorder", "quadrature degree"),
     ({"intorder": True}, "continuum.intorder", "quadrature degree"),
     ({"intorder": "exakt"}, "continuum.intorder", "quadrature degree"),
@@ -185,3 +187,23 @@ def test_the_pipeline_refuses_the_knobs_where_the_solver_does():
     with pytest.raises(ValueError, match="point force"):
         pipeline.Pairing(micro=one.micro, continuum=pipeline.ContinuumPlan("fe", 2, load_profile="cos2"),
                          load=pipeline.LoadPlan("point", 1.0, gravity=1.0, width=0.0))
+
+
+def test_quadrature_degrees_with_a_weight_of_either_sign_are_refused_before_any_work():
+    # the degree-3 rule's centroid weight is negative: on an element part open, a closed centroid
+    # would subtract stiffness, and the solve failed with a singular (indefinite) Newton matrix
+    from skfem.quadrature import get_quadrature
+    from skfem.refdom import RefTri
+
+    from continuum import one_sided
+
+    assert one_sided.SIGNED_INTORDERS == (3, 7)
+    assert all(np.min(get_quadrature(RefTri, d)[1]) > 0 for d in range(2, one_sided.MAX_INTORDER + 1)
+               if d not in one_sided.SIGNED_INTORDERS)
+    sc = scene.from_dict(_one_sided(rows=6))
+    sl = execute(make_plan(sc)).paired.slab
+    for d in one_sided.SIGNED_INTORDERS:
+        with pytest.raises(ValueError, match=f"intorder={d}: .* weight <= 0"):
+            continuum.solve(sl, PointForce(1.0), resolution=0.25, intorder=d)
+        with pytest.raises(ValueError, match="weight <= 0"):
+            pipeline.ContinuumPlan("fe", 2, intorder=d)

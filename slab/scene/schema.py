@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any, Optional
 
 from compare.pipeline import CONTINUUM_LOAD_PROFILES, CONTINUUM_MESHES, CONTINUUM_MODULI, STATES
-from continuum.one_sided import MAX_INTORDER
+from continuum.one_sided import MAX_INTORDER, SIGNED_INTORDERS
 from continuum.floor import LENGTH_RANGE
 from compare.kernels import WIDTH_RANGE
 from core import checks
@@ -59,7 +59,8 @@ class F:
         if self.kind == "order":
             return '1, 2, 3, 4, 5, 6 or "auto"'
         if self.kind == "intorder":
-            return f'an integer in [2 (order - 1), {MAX_INTORDER}] (a quadrature degree) or "exact" (order 2)'
+            return (f'an integer in [2 (order - 1), {MAX_INTORDER}] but {", ".join(map(str, SIGNED_INTORDERS))} (a '
+                    'quadrature degree with positive weights) or "exact" (order 2)')
         if self.kind == "seeds":
             return f"an integer in [1, {MAX_SEEDS}] (ensemble size) or a list of integers >= 0"
         if self.kind == "table":
