@@ -1090,9 +1090,8 @@ WEDGE_PASS, WEDGE_PASS_MIN = 0.25, 0.25
 #: ``(band_scale, fan_scale)`` of each, the element sizes along that edge (``ONE_SIDED_BAND h /
 #: resolution``) and along the characteristics from the load (``ONE_SIDED_FAN h / resolution``)
 #: scaled by them (:func:`continuum.resolution.mesh_spec`).  A graded first pass misplaces the
-#: edge near the floor by about 0.02 h at resolution 1 (0.004 h at 2), more than the band is
-#: wide; the middle stage, on a mesh already refined there, finds it to about 0.005 h
-#: (``benchmarks/one_sided_continuum.py --target``)
+#: edge near the floor by more than the band is wide; the middle stage, on a mesh already
+#: refined there, finds it (``benchmarks/one_sided_continuum.py --target`` measures both)
 WEDGE_STAGES = ((0.5, 0.5), (0.25, 0.25))
 #: the Newton tolerance of the stages before the last (they find the edge and the start)
 WEDGE_STAGE_RTOL = 1e-6

@@ -96,7 +96,7 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
     finely, along the characteristics from the load, in stages
     (:data:`continuum.one_sided.WEDGE_STAGES`): a graded solve at a quarter of the resolution
     (at least 0.25) finds the edge, a solve on a wedge mesh at ``resolution`` finds it again
-    (the graded pass misplaces it near the floor by about 0.02 h at resolution 1), and the
+    (the graded pass misplaces it near the floor by more than the band's width), and the
     answer is the solve on the finer wedge mesh of that edge, each stage's Newton iteration
     started from the stage before (``info["wedge_pass"]``, ``info["wedge_stages"]``,
     ``info["start"]``).  For the smooth load (``load_profile="cos2"``) in the paper's case it
