@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from one_sided_scenes import one_sided_scene
 
 import micro
 from compare import crossover as cc
@@ -23,14 +24,7 @@ ROW = math.sqrt(3.0) / 2
 
 def _one_sided(rows=6, models=("continuum", "micro"), **load):
     """A one-sided lattice under gravity (g h^2 / F of the paper's case), the continuum coarse."""
-    h = (rows - 1) * ROW
-    d = {"scene": {"name": "w", "models": list(models), "outputs": ["floor_profile"]},
-         "material": {"kind": "lattice", "K1": 1.0, "K2": 1.0},
-         "load": {"magnitude": 1.0, "gravity": 4.88 / h ** 2, **load},
-         "micro": {"rows": rows, "one_sided": True}}
-    if "continuum" in models:
-        d["continuum"] = {"resolution": 0.5}
-    return d
+    return one_sided_scene(rows, 0.5, "w", models=models, **load)
 
 
 def _top_shares(res, scene_):

@@ -4,10 +4,9 @@
 and knobs of a continuum that has none are refused at the scene boundary with the key named,
 and scenes without the keys keep their plan, their records and their content hash."""
 
-import math
-
 import numpy as np
 import pytest
+from one_sided_scenes import one_sided_scene
 
 import continuum
 from compare import pipeline
@@ -18,19 +17,10 @@ from slab.plan import make_plan
 from slab.run import execute, parameters
 from slab.scene import SceneError
 
-ROW = math.sqrt(3.0) / 2
-
 
 def _one_sided(rows=10, cont=None, models=("continuum", "micro"), one_sided=True, **load):
     """A one-sided lattice under gravity (g h^2 / F of the paper's case), the continuum coarse."""
-    h = (rows - 1) * ROW
-    d = {"scene": {"name": "k", "models": list(models), "outputs": ["floor_profile"]},
-         "material": {"kind": "lattice", "K1": 1.0, "K2": 1.0},
-         "load": {"magnitude": 1.0, "gravity": 4.88 / h ** 2, **load},
-         "micro": {"rows": rows, "one_sided": one_sided}}
-    if "continuum" in models:
-        d["continuum"] = {"resolution": 0.25, **(cont or {})}
-    return d
+    return one_sided_scene(rows, 0.25, "k", cont, models, one_sided, **load)
 
 
 def _refused(d, key, match=None):
