@@ -378,8 +378,7 @@ class ContinuumPlan:
         if self.model == "cosserat" and self.method != "fe":
             raise ValueError(f"continuum model 'cosserat' is solved by finite elements only (method 'fe'), "
                              f"got method {self.method!r}")
-        knobs = [f"{n}={v!r}" for n, v, default in (("mesh", self.mesh, "graded"), ("intorder", self.intorder, None),
-                                                     ("load_profile", self.load_profile, None)) if v != default]
+        knobs = self.one_sided_knobs
         if knobs and (self.method != "fe" or self.model != "classical"):
             raise ValueError(f"continuum {', '.join(knobs)}: knobs of the one-sided continuum, solved by finite "
                              f"elements (method 'fe', model 'classical'), got method {self.method!r}, model "
@@ -392,6 +391,12 @@ class ContinuumPlan:
             order = self.order if self.order is not None else one_sided_continuum.DEFAULT_ORDER
             degree, exact = one_sided_continuum.check_intorder(self.intorder, order)
             object.__setattr__(self, "intorder", "exact" if exact else degree)
+
+    @property
+    def one_sided_knobs(self) -> list:
+        """The one-sided continuum's knobs given other than their defaults, as ``"name=value"``."""
+        return [f"{n}={v!r}" for n, v, default in (("mesh", self.mesh, "graded"), ("intorder", self.intorder, None),
+                                                   ("load_profile", self.load_profile, None)) if v != default]
 
 
 @dataclass(frozen=True)
@@ -518,10 +523,7 @@ class Pairing:
                                  "a one-sided continuum by finite elements (micro one_sided=True, continuum method "
                                  "'fe'); a linear continuum takes the point force (width None or 0)")
         if self.continuum is not None:
-            knobs = [f"{n}={v!r}" for n, v, default in (("mesh", self.continuum.mesh, "graded"),
-                                                         ("intorder", self.continuum.intorder, None),
-                                                         ("load_profile", self.continuum.load_profile, None))
-                     if v != default]
+            knobs = self.continuum.one_sided_knobs
             one = (getattr(self.slab.material, "one_sided", False) if self.slab is not None
                    else isinstance(self.micro, MicroPlan) and self.micro.one_sided)
             if knobs and not one:
