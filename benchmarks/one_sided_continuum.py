@@ -106,6 +106,12 @@ Run ``python benchmarks/one_sided_continuum.py [--out DIR] [--bench] [--sweep] [
    it).  ``--references FILE``: the references' responses read from ``FILE`` (.npz) if it exists,
    else written there.
 
+13. ``--oblique`` (alone, written to ``benchmarks/results/one_sided_oblique.txt``): the one-sided
+   continuum under oblique forces (90, 75, 65 degrees; 10 rows of the paper's geometry, graded
+   meshes at resolutions 0.25-2): the floor response's change per level, the energy, the
+   displacement at the top centre and d/2 below it (what ``continuum.one_sided.ObliqueLoadWarning``
+   says).
+
 5. ``--aligned``: meshes aligned with the lattice directions (:mod:`meshes.aligned`,
    ``continuum.solve(..., mesh="aligned")``) against the graded gmsh meshes, paper's case, P2:
    the largest difference of the floor response between successive levels (every element
@@ -1372,6 +1378,41 @@ def target_study(out, quick=False, references=None):
     print("   figure:", ", ".join(save_figure(fig, out, "one_sided_target")))
 
 
+def oblique_study():
+    """Section 13, ``--oblique`` (see the module docstring)."""
+    print("13. the one-sided continuum under an oblique force: 10 rows of the paper's geometry, F / (g h^2) as "
+          "the paper's, load over d, P2, graded meshes")
+    _machine_line()
+    rows = 10
+    h = (rows - 1) * ROW
+    sl = Slab(width=float(round(80.0 / (29 * ROW) * h)), height=h, material=Material.lattice(1.0, 1.0, one_sided=True),
+              gravity=1.0 / ROW)
+    F = 150.0 * ((rows - 1) / 29) ** 2
+    xs = np.linspace(-sl.width / 2, sl.width / 2, 2001)
+    print("   'change': max |floor response - the previous level's| / its peak; u: the displacement at the top "
+          "centre (a node of the top surface, whose families sit at zero strain: it may float) and d/2 below it")
+    print(f"{'angle':>5} {'res':>5} {'dofs':>7} {'Newton':>6} {'energy':>10} {'change':>9} {'u at (0, h)':>20} "
+          f"{'u at (0, h - d/2)':>20}")
+    import warnings
+
+    for ang in (90.0, 75.0, 65.0):
+        prev = None
+        for r in (0.25, 0.5, 1.0, 2.0):
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", one_sided.ObliqueLoadWarning)
+                    s = solve(sl, PointForce(F, ang), order=2, resolution=r)
+            except OneSidedConvergenceError as e:
+                print(f"{ang:5g} {r:5g}  refused: {str(e)[:110]}")
+                continue
+            R = -s.floor_stress(xs) - sl.gravity * h
+            u0, u1 = s.displacement([[0.0, h], [0.0, h - 0.5]])
+            change = f"{np.abs(R - prev).max() / np.abs(R).max():9.2e}" if prev is not None else f"{'':>9}"
+            print(f"{ang:5g} {r:5g} {s.info['n_dofs']:7d} {s.info['newton']['iterations']:6d} "
+                  f"{s.info['newton']['energy'][-1]:10.2f} {change} ({u0[0]:8.2f},{u0[1]:8.2f}) ({u1[0]:8.2f},{u1[1]:8.2f})")
+            prev = R
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="one-sided-continuum", help="folder of the figure")
@@ -1523,6 +1564,9 @@ if __name__ == "__main__":
     elif "--load-size" in sys.argv[1:]:
         with results.record("one_sided_load_size"):
             load_size_study()
+    elif "--oblique" in sys.argv[1:]:
+        with results.record("one_sided_oblique"):
+            oblique_study()
     elif "--target" in sys.argv[1:]:
         with results.record("one_sided_target"):
             _out = sys.argv[sys.argv.index("--out") + 1] if "--out" in sys.argv[1:] else "one-sided-continuum"

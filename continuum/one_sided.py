@@ -307,7 +307,7 @@ from skfem.quadrature import get_quadrature
 from skfem.refdom import RefTri
 
 from core import checks, linsolve
-from core.diagnostics import PicklableError
+from core.diagnostics import ModelWarning, PicklableError
 from core.piecewise import line_search
 from meshes import AlignedSpec
 
@@ -1080,6 +1080,12 @@ def assemble_and_solve(slab, force, mesh, order: int = 2, solver: str = "auto", 
             "load": {"width": load_width, "profile": load_profile if load_width > 0 else "point",
                      "unit": "lattice spacing d (the slab's length unit)"}}
     return fe, info, state
+
+
+class ObliqueLoadWarning(ModelWarning):
+    """A one-sided slab under an oblique force: its floor response has not been seen to converge
+    under mesh refinement (``benchmarks/one_sided_continuum.py --oblique``); the message says
+    how far it moved.  Issued by ``continuum.solve``."""
 
 
 #: the first solve that finds the edge of the open wedge (:func:`wedge_edge`) for the mesh of a

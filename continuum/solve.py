@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 from core import checks, linsolve
 
 from . import accuracy, budget, cosserat, one_sided
@@ -213,8 +215,21 @@ def solve(slab, force=None, order=None, rtol=None, *, resolution=None, h_min=Non
                              "(with rtol, resolution sets the coarsest level)")
         max_dofs = accuracy.MAX_DOFS if max_dofs is None else checks.integer("max_dofs", max_dofs, low=1000,
                                                                               high=20_000_000)
-        return accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs, max_dofs=max_dofs)
+        return _flag_oblique(accuracy.solve_to_tolerance(slab, force, order, rtol, resolution, knobs,
+                                                         max_dofs=max_dofs))
     if max_dofs is not None:
         max_dofs = checks.integer("max_dofs", max_dofs, low=1000, high=20_000_000)
-    return solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs,
-                      family=mesh if mesh != "graded" else "hp" if order >= 5 else "graded", **knobs)
+    return _flag_oblique(solve_once(slab, force, order, 1.0 if resolution is None else resolution, max_dofs=max_dofs,
+                                    family=mesh if mesh != "graded" else "hp" if order >= 5 else "graded", **knobs))
+
+
+def _flag_oblique(sol):
+    """``sol``, with :class:`continuum.one_sided.ObliqueLoadWarning` issued first if it is a one-sided
+    slab's under an oblique force (after the solve: a refused solve does not warn)."""
+    if getattr(sol.slab.material, "one_sided", False) and sol.force.fx != 0.0:
+        warnings.warn(
+            f"a one-sided slab under an oblique force (angle={sol.force.angle:g}): its floor response has not been "
+            "seen to converge under mesh refinement (at 65-75 degrees it moved by a tenth of its peak and more per "
+            "halving of the elements; README, 'One-sided springs', oblique forces): treat it as mesh-dependent",
+            one_sided.ObliqueLoadWarning, stacklevel=3)
+    return sol

@@ -342,3 +342,20 @@ def test_a_bad_intorder_is_refused_before_any_mesh_is_made(monkeypatch):
     # the range named is the one checked: P1 takes degrees from 0 (its strain is constant per element)
     with pytest.raises(ValueError, match=r"intorder must be an integer in \[0, 19\] .* got 'Exact'"):
         solve(sl, PointForce(1.0), order=1, resolution=0.25, intorder="Exact")
+
+
+def test_an_oblique_force_on_a_one_sided_slab_is_flagged_as_mesh_dependent():
+    # under an oblique force the one-sided floor response moved by a tenth of its peak and more
+    # per halving of the elements (benchmarks/one_sided_continuum.py --oblique): continuum.solve
+    # says so; a vertical force, whose response converges, is not flagged
+    import warnings
+
+    from continuum import ObliqueLoadWarning
+
+    sl = Slab(width=8.0, height=2.0, material=Material.lattice(1.0, 1.0, one_sided=True), gravity=2.0)
+    with pytest.warns(ObliqueLoadWarning, match=r"oblique force \(angle=75\).*mesh-dependent"):
+        s = solve(sl, PointForce(3.0, 75.0), order=2, resolution=0.25)
+    assert s.info["check"]["status"] == "ok"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ObliqueLoadWarning)
+        solve(sl, PointForce(3.0), order=2, resolution=0.25)
