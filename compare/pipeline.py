@@ -65,6 +65,9 @@ CONTINUUM_MESHES = ("graded", "wedge", "aligned")
 #: ``continuum.solve(..., load_profile=)``): the uniform traction (the network's own, the
 #: default) or the smooth ``cos^2`` load of the same second moment (:func:`continuum_load_width`).
 CONTINUUM_LOAD_PROFILES = ("uniform", "cos2")
+#: The one-sided continuum's knobs of :class:`ContinuumPlan` (and of a scene's ``[continuum]``)
+#: with their defaults: ``(name, default)``.
+ONE_SIDED_KNOBS = (("mesh", "graded"), ("intorder", None), ("load_profile", None))
 #: The state a network is compared in with its continuum (:class:`Pairing`, ``state``):
 #: ``"total"`` (the loaded state, weight included, against the continuum with the
 #: network's weight) or ``"response"`` (the loaded state less the resting state,
@@ -395,8 +398,7 @@ class ContinuumPlan:
     @property
     def one_sided_knobs(self) -> list:
         """The one-sided continuum's knobs given other than their defaults, as ``"name=value"``."""
-        return [f"{n}={v!r}" for n, v, default in (("mesh", self.mesh, "graded"), ("intorder", self.intorder, None),
-                                                   ("load_profile", self.load_profile, None)) if v != default]
+        return [f"{n}={getattr(self, n)!r}" for n, default in ONE_SIDED_KNOBS if getattr(self, n) != default]
 
 
 @dataclass(frozen=True)
@@ -1041,6 +1043,6 @@ def size_pairing(rows, *, aspect=2.0, K1=1.0, K2=1.0, floor="rigid", walls="roll
         floor=floor, walls=walls, measures=M.NAMES if bulk else M.NAMES[:2])
 
 
-__all__ = ["STATES", "compared_state", "CONTINUUM_MESHES", "CONTINUUM_LOAD_PROFILES", "continuum_load_width", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
+__all__ = ["STATES", "compared_state", "CONTINUUM_MESHES", "CONTINUUM_LOAD_PROFILES", "ONE_SIDED_KNOBS", "continuum_load_width", "rest_state", "CONTINUUM_MODULI", "MicroPlan", "PackingPlan", "packing_cache_dir", "PACKING_PROTOCOLS", "LoadPlan", "ContinuumPlan", "CoarseGrainPlan", "Pairing", "Paired", "run", "counterpart",
            "solve_continuum", "gravity_per_particle", "size_pairing", "solve_network", "network_weight",
            "rearranged_solution", "ON_INSTABILITY"]

@@ -285,8 +285,7 @@ def run(scene: Scene, out, *, rows=None, threshold=None, jobs=None, scheduler=No
             params.update(one_sided=True, weight=kw["weight"])
             # the one-sided continuum's knobs each size was solved with (continuum.mesh, ...), where set
             c = sc.continuum
-            params.update({f"continuum_{k}": getattr(c, k) for k, default in
-                           (("mesh", "graded"), ("intorder", None), ("load_profile", None))
+            params.update({f"continuum_{k}": getattr(c, k) for k, default in pipeline.ONE_SIDED_KNOBS
                            if getattr(c, k) != default})
         params.update({k: kw[k] for k in ("load_width", "load_fraction") if k in kw})
     params.update(n_seeds=max(len(v) for v in by_size.values()))
